@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -94,7 +95,6 @@ def bench_end_to_end(n: int, axles: int = 4) -> dict:
     log = folder / "log.csv"
     pacsv.write_csv(pa.table(cols), log)
     (folder / "axles.toml").write_text("\n".join(lines) + "\n")
-    t_read = best_of(lambda: pacsv.read_csv(log))
     out = folder / "out.parquet"
     argv = ["compensate", str(log), "--axles", str(folder / "axles.toml"), "-o", str(out), "--json"]
     devnull = open(os.devnull, "w")  # noqa: SIM115
@@ -108,8 +108,22 @@ def bench_end_to_end(n: int, axles: int = 4) -> dict:
             sys.stdout = old
 
     run()
-    t_ours = best_of(run)
+    # alternate the two so that a noisy neighbour hits both alike; each timed
+    # compensate writes a new file (the previous output is removed beforehand,
+    # untimed: replacing a 400 MB file costs the file system 0.1-0.3 s to free it)
+    reads, ours = [], []
+    for _ in range(5):
+        t = time.perf_counter()
+        pacsv.read_csv(log)
+        reads.append(time.perf_counter() - t)
+        out.unlink(missing_ok=True)
+        t = time.perf_counter()
+        run()
+        ours.append(time.perf_counter() - t)
+    t_read, t_ours = min(reads), min(ours)
     size = log.stat().st_size
+    devnull.close()
+    shutil.rmtree(folder, ignore_errors=True)
     return {
         "rows": n,
         "axles": axles,
