@@ -367,6 +367,40 @@ def test_settings_file_overrides(case, capsys):
     assert "onset" in msg and "'sideways'" in msg
 
 
+def test_preset_flag_and_key_equal_the_api(case, capsys):
+    import pyarrow.csv as pacsv
+
+    cols = _log(case["log"], n=6000, seed=1)
+    expected = compensate_axle(
+        cols["a1"], Axle(circumference_m=2.9714), 100.0, Settings.preset("recommended")
+    )
+    default = compensate_axle(cols["a1"], Axle(circumference_m=2.9714), 100.0)
+    assert expected.distance_m[-1] != default.distance_m[-1]  # the preset changes the result
+    out = case["dir"] / "p.csv"
+    base = ("compensate", case["log"], "--axles", case["axles"], "-o", out)
+    code, _, err = run(capsys, *base, "--preset", "recommended")
+    assert code == 0, err
+    got = pacsv.read_csv(out).column("a1_distance_m").to_numpy()
+    np.testing.assert_array_equal(got, expected.distance_m)
+    # the same as a settings key; explicit keys override the preset's
+    settings = case["dir"] / "s.toml"
+    settings.write_text("[settings]\npreset = 'recommended'\n")
+    assert run(capsys, *base, "--settings", settings)[0] == 0
+    np.testing.assert_array_equal(pacsv.read_csv(out).column("a1_distance_m").to_numpy(), got)
+    settings.write_text("[settings]\npreset = 'recommended'\ninterpolation = 'linear'\n")
+    assert run(capsys, *base, "--settings", settings)[0] == 0
+    linear = compensate_axle(
+        cols["a1"], Axle(circumference_m=2.9714), 100.0, Settings(onset="search-back")
+    )
+    assert linear.distance_m[-1] != expected.distance_m[-1]
+    np.testing.assert_array_equal(
+        pacsv.read_csv(out).column("a1_distance_m").to_numpy(), linear.distance_m
+    )
+    settings.write_text("[settings]\npreset = 'best'\n")
+    msg = _bad(case, capsys, extra=("--settings", str(settings)))
+    assert "settings.preset" in msg and "'recommended'" in msg
+
+
 def test_python_m_and_help_start_fast():
     done = subprocess.run(
         [sys.executable, "-m", "slipslide", "--help"], capture_output=True, text=True, check=False

@@ -42,6 +42,12 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--events", help="also write the intervals, one row each (CSV/Parquet)")
     c.add_argument("--settings", help="settings TOML (overrides the axles file's [settings])")
     c.add_argument(
+        "--preset",
+        choices=["paper", "recommended"],
+        help="starting settings that the files' keys override: paper (default, the paper's "
+        "readings) or recommended (search-back onset + Hermite; README, Accuracy)",
+    )
+    c.add_argument(
         "--method",
         choices=["paper", "truncation", "raw"],
         help="paper (default), the truncation baseline, or the observer alone",
@@ -108,7 +114,10 @@ def warn(message: str) -> None:
 
 
 def _settings(
-    config_settings: dict[str, Any], settings_file: str | None, method: str | None
+    config_settings: dict[str, Any],
+    settings_file: str | None,
+    method: str | None,
+    preset: str | None = None,
 ) -> Any:
     from slipslide.io.config import read_settings
     from slipslide.settings import Settings
@@ -118,6 +127,8 @@ def _settings(
         values.update(read_settings(settings_file))
     if method:
         values["method"] = method
+    if preset:
+        values["preset"] = preset
     return Settings.from_mapping(values, file=settings_file)
 
 
@@ -136,7 +147,11 @@ def _check_outputs(inputs: list[str], outputs: list[str | None]) -> None:
 
 
 def compensate_log(
-    log_path: str, axles_path: str, settings_file: str | None = None, method: str | None = None
+    log_path: str,
+    axles_path: str,
+    settings_file: str | None = None,
+    method: str | None = None,
+    preset: str | None = None,
 ) -> tuple[Any, dict[str, Any], Any]:
     """Read a log and its axles file and compensate every axle (shared by CLI commands)."""
     from slipslide.errors import InputError
@@ -145,7 +160,7 @@ def compensate_log(
     from slipslide.pipeline import compensate_axle
 
     config = read_axles(axles_path)
-    settings = _settings(config.settings, settings_file, method)
+    settings = _settings(config.settings, settings_file, method, preset)
     log = read_log(
         log_path, config.axles, sample_rate_hz=config.sample_rate_hz, max_gap_s=settings.max_gap_s
     )
@@ -199,7 +214,7 @@ def _cmd_compensate(args: argparse.Namespace) -> int:
     from slipslide.io.tables import event_columns, output_columns, write_table
 
     _check_outputs([args.log, args.axles], [args.output, args.events])
-    log, results, _ = compensate_log(args.log, args.axles, args.settings, args.method)
+    log, results, _ = compensate_log(args.log, args.axles, args.settings, args.method, args.preset)
     write_table(args.output, output_columns(log.time_s, results))
     if args.events:
         write_table(args.events, event_columns(results))

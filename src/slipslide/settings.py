@@ -30,6 +30,16 @@ _CHOICES: dict[str, tuple[str, ...]] = {
     "method": ("paper", "truncation", "raw"),
 }
 
+#: Named starting points for :class:`Settings` (``Settings.preset``, the ``preset`` key of
+#: a ``[settings]`` table, ``slipslide compensate --preset``). ``"paper"`` is the defaults:
+#: ALGORITHM.md's readings of the paper. ``"recommended"`` takes the two variants that
+#: remove the most slip/slide error in ``benchmarks/accuracy.py`` without making any
+#: axle-run worse (docs/accuracy.md): the searched-back onset and the Hermite candidate.
+PRESETS: dict[str, dict[str, Any]] = {
+    "paper": {},
+    "recommended": {"onset": "search-back", "interpolation": "hermite"},
+}
+
 
 @dataclass(frozen=True, kw_only=True)
 class Settings:
@@ -105,10 +115,12 @@ class Settings:
     end_average_samples : int
         Samples averaged (up to ``k1`` and up to ``k2``) for the guards' end accelerations.
     max_interval_s : float
-        Guard added to Step 5: refuse intervals longer than this, s (default three 5 s
-        windows). The straight line assumes a constant vehicle acceleration; intervals
-        much longer than a slip (a couple of seconds, paper II-B) plus one window are
-        several slips merged, over which the train's own acceleration changes.
+        Guard added to Step 5: refuse intervals longer than this, s (default 60 s). The
+        candidate assumes the train's own acceleration is constant (line) or changes
+        smoothly between the ends (Hermite) over the interval; the endpoint and chord
+        guards check that at the ends, this limit bounds what neither can see, a
+        change inside. Several slips merged while starting from rest last up to about
+        40 s in the benchmark runs; 15 s refused half of them (docs/accuracy.md).
         ``inf`` disables it.
     method : {"paper", "truncation", "raw"}
         ``"paper"``: detection and interpolation (§4). ``"truncation"``: the §5 baseline
@@ -141,7 +153,7 @@ class Settings:
     endpoint_tolerance_mps2: float = 0.08
     max_chord_error_m: float = 0.25
     end_average_samples: int = 50
-    max_interval_s: float = 15.0
+    max_interval_s: float = 60.0
     method: Method = "paper"
     max_accel_mps2: float = 0.5
     max_decel_mps2: float = -0.8
@@ -223,13 +235,20 @@ class Settings:
         """
         known = {f.name: f for f in fields(cls)}
         for key in mapping:
-            if key not in known:
+            if key not in known and key != "preset":
                 raise InputError(
-                    f"unknown setting (known: {', '.join(sorted(known))})",
+                    f"unknown setting (known: {', '.join(sorted([*known, 'preset']))})",
                     file=file,
                     field=f"settings.{key}",
                 )
         values = dict(mapping)
+        name = values.pop("preset", "paper")
+        if not isinstance(name, str) or name not in PRESETS:
+            options = ", ".join(repr(p) for p in PRESETS)
+            raise InputError(
+                f"must be one of {options}, got {name!r}", file=file, field="settings.preset"
+            )
+        values = {**PRESETS[name], **values}
         for key, value in values.items():
             # TOML writes 'inf' as a float already; accept ints where floats are wanted.
             if (
@@ -242,6 +261,23 @@ class Settings:
             return cls(**values)
         except InputError as exc:
             raise exc.located(file=file) from None
+
+    @classmethod
+    def preset(cls, name: str, **changes: Any) -> Settings:
+        """The named starting point of :data:`PRESETS`, with some fields changed.
+
+        Examples
+        --------
+        >>> s = Settings.preset("recommended")
+        >>> s.onset, s.interpolation
+        ('search-back', 'hermite')
+        >>> Settings.preset("paper") == Settings()
+        True
+        """
+        if not isinstance(name, str) or name not in PRESETS:
+            options = ", ".join(repr(p) for p in PRESETS)
+            raise InputError(f"must be one of {options}, got {name!r}", field="preset")
+        return cls(**{**PRESETS[name], **changes})
 
     def replace(self, **changes: Any) -> Settings:
         """A copy with some fields changed (validated again)."""

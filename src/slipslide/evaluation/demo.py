@@ -69,18 +69,14 @@ def run_demo(folder: Path, *, seed: int = 1) -> int:
     log, results, _ = compensate_log(log_path, axles_path)
     write_table(out, output_columns(log.time_s, results))
     write_table(folder / "intervals.csv", event_columns(results))
-    variant_toml = folder / "variant.toml"
-    variant_toml.write_text(
-        '[settings]\nonset = "search-back"\ninterpolation = "hermite"\n', encoding="utf-8"
-    )
-    _, variant, _ = compensate_log(log_path, axles_path, str(variant_toml))
+    _, variant, _ = compensate_log(log_path, axles_path, preset="recommended")
     write_table(folder / "compensated-variant.csv", output_columns(log.time_s, variant))
     pairs = (("tach1", "tach3"), ("tach2", "tach3"))
     truth_end = run.distance_m[-1]
     print("3/3 Table I, max |distance difference| between tachometers:")
     for label, res in (
         ("paper's reading of k1 (default settings)", results),
-        (f"search-back onset + Hermite variant (--settings {variant_toml})", variant),
+        ("search-back onset + Hermite variant (--preset recommended)", variant),
     ):
         print(f"\n  {label}")
         print(format_table1(table1(res, pairs)))
