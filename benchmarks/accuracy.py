@@ -1,6 +1,6 @@
 """Accuracy benchmark: seeded simulations of every scenario, every method, against truth.
 
-    python benchmarks/accuracy.py [--quick] [--jobs 2] [--out docs/accuracy.md]
+    python benchmarks/accuracy.py [--quick] [--jobs 2] [--seed-offset K] [--out docs/accuracy.md]
 
 For each run and each axle whose raw slip/slide error is at least 0.5 m it records the
 share of that error removed at the end of the run (ALGORITHM.md section 7, creep
@@ -9,6 +9,9 @@ distance error (positive: worse). It prints, per method, the median and the wors
 the number of axle-runs made worse by more than 0.25 m, and the median share per
 scenario; then checks the floors of the evaluation issue: the default never makes an
 axle's max error worse by more than 0.25 m, and the median share on ``htl``.
+
+The defaults were chosen on the seeds listed in ``RUNS``; ``--seed-offset 100`` runs the
+same plan on seeds the choices never saw (docs/accuracy.md shows both).
 """
 
 from __future__ import annotations
@@ -111,10 +114,11 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--quick", action="store_true", help="a few runs only")
     p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--seed-offset", type=int, default=0, help="add K to every seed")
     p.add_argument("--out", help="also write the table as Markdown to this file")
     args = p.parse_args()
     plan = QUICK if args.quick else RUNS
-    jobs = [(sc, seed) for sc, seeds in plan.items() for seed in seeds]
+    jobs = [(sc, seed + args.seed_offset) for sc, seeds in plan.items() for seed in seeds]
     from slipslide.progress import Progress
 
     rows: list[dict] = []
@@ -139,16 +143,21 @@ def main() -> int:
         f"({'MET' if default['htl_median'] >= 0.86 else 'NOT MET'}); best method '{best}' "
         f"{stats[best]['htl_median'] * 100:.0f} %",
     ]
+    first, last = args.seed_offset + 1, args.seed_offset + max(len(v) for v in plan.values())
     text = (
-        f"{len(jobs)} seeded runs ({', '.join(f'{k} x{len(v)}' for k, v in plan.items())}), "
+        f"{len(jobs)} seeded runs ({', '.join(f'{k} x{len(v)}' for k, v in plan.items())}; "
+        f"seeds from {first} to at most {last}), "
         f"{len(rows)} axle-method results, {elapsed:.0f} s.\n"
         f"Shares count axle-runs whose raw slip/slide error is at least {MIN_RAW_ERROR_M} m.\n\n"
         f"{table}\n\n" + "\n".join(floors) + "\n"
     )
     print(text)
     if args.out:
+        command = "python benchmarks/accuracy.py" + (
+            f" --seed-offset {args.seed_offset}" if args.seed_offset else ""
+        )
         Path(args.out).write_text(
-            "# Accuracy benchmark\n\n`python benchmarks/accuracy.py`\n\n" + text, encoding="utf-8"
+            f"# Accuracy benchmark\n\n`{command}`\n\n" + text, encoding="utf-8"
         )
     return 0
 
