@@ -242,13 +242,11 @@ class Settings:
                     field=f"settings.{key}",
                 )
         values = dict(mapping)
-        name = values.pop("preset", "paper")
-        if not isinstance(name, str) or name not in PRESETS:
-            options = ", ".join(repr(p) for p in PRESETS)
-            raise InputError(
-                f"must be one of {options}, got {name!r}", file=file, field="settings.preset"
-            )
-        values = {**PRESETS[name], **values}
+        try:
+            start = _preset(values.pop("preset", "paper"))
+        except InputError as exc:
+            raise InputError(exc.message, file=file, field="settings.preset") from None
+        values = {**start, **values}
         for key, value in values.items():
             # TOML writes 'inf' as a float already; accept ints where floats are wanted.
             if (
@@ -274,10 +272,7 @@ class Settings:
         >>> Settings.preset("paper") == Settings()
         True
         """
-        if not isinstance(name, str) or name not in PRESETS:
-            options = ", ".join(repr(p) for p in PRESETS)
-            raise InputError(f"must be one of {options}, got {name!r}", field="preset")
-        return cls(**{**PRESETS[name], **changes})
+        return cls(**{**_preset(name), **changes})
 
     def replace(self, **changes: Any) -> Settings:
         """A copy with some fields changed (validated again)."""
@@ -285,3 +280,10 @@ class Settings:
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+
+def _preset(name: Any) -> dict[str, Any]:
+    if not isinstance(name, str) or name not in PRESETS:
+        options = ", ".join(repr(p) for p in PRESETS)
+        raise InputError(f"must be one of {options}, got {name!r}", field="preset")
+    return PRESETS[name]
