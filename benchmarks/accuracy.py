@@ -38,11 +38,11 @@ QUICK = {"htl": range(1, 4), "wet": range(1, 3), "clean": range(1, 2)}
 MIN_RAW_ERROR_M = 0.5
 
 
-def methods():
+def methods(axles: dict) -> dict:
     from slipslide import Settings
-    from slipslide.evaluation.evaluate import method_settings
+    from slipslide.evaluation.evaluate import method_settings, reference_candidate
 
-    return method_settings(Settings())
+    return method_settings(Settings(), reference_candidate(axles))
 
 
 def one_run(job: tuple[str, int]) -> list[dict]:
@@ -54,7 +54,8 @@ def one_run(job: tuple[str, int]) -> list[dict]:
     axles = run.axles()
     truth = truth_from_simulation(run)
     rows = []
-    for s in evaluate_counters(run.counters, axles, run.scenario.sample_rate_hz, truth, methods()):
+    rate = run.scenario.sample_rate_hz
+    for s in evaluate_counters(run.counters, axles, rate, truth, methods(axles)):
         rows.append(
             {
                 "scenario": scenario,

@@ -105,6 +105,7 @@ def test_compensate_writes_the_documented_columns_and_equals_the_api(case, capsy
         "accepted",
         "correction_m",
         "reason",
+        "reference_axle",
     ]
     assert "a1" in stdout and "wrote" in stdout
 

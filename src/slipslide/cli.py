@@ -161,6 +161,13 @@ def compensate_log(
 
     config = read_axles(axles_path)
     settings = _settings(config.settings, settings_file, method, preset)
+    if settings.reference_axle and settings.reference_axle not in config.axles:
+        raise InputError(
+            f"no axle '{settings.reference_axle}' in {axles_path} "
+            f"(axles: {', '.join(config.axles)})",
+            file=settings_file or axles_path,
+            field="settings.reference_axle",
+        )
     log = read_log(
         log_path, config.axles, sample_rate_hz=config.sample_rate_hz, max_gap_s=settings.max_gap_s
     )
@@ -207,6 +214,12 @@ def compensate_log(
                 "still open at the end of the log and was not compensated"
             )
         results[name] = result
+    if settings.reference_axle:
+        from slipslide.compensator.reference import apply_reference
+
+        results = apply_reference(
+            results, settings.reference_axle, settings.reference_tolerance_mps
+        )
     return log, results, settings
 
 

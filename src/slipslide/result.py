@@ -44,6 +44,9 @@ class Event:
     start_accel_mps2, end_accel_mps2 : float
         Mean acceleration over the ``end_average_samples`` up to ``k1`` and up to ``k2``,
         m/s^2 (the end slopes of the ``hermite`` interpolation).
+    reference_axle : str
+        The axle whose speed replaced this interval after Step 5 refused it
+        (``Settings.reference_axle``); empty when the axle's own candidate was used.
     """
 
     start_index: int
@@ -60,6 +63,7 @@ class Event:
     reason: str
     start_accel_mps2: float = float("nan")
     end_accel_mps2: float = float("nan")
+    reference_axle: str = ""
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -72,6 +76,7 @@ class Event:
             "reference_mps2": self.reference_mps2,
             "tolerance_mps2": self.tolerance_mps2,
             "reason": self.reason,
+            "reference_axle": self.reference_axle,
         }
 
 

@@ -122,6 +122,15 @@ class Settings:
         change inside. Several slips merged while starting from rest last up to about
         40 s in the benchmark runs; 15 s refused half of them (docs/accuracy.md).
         ``inf`` disables it.
+    reference_axle : str
+        Name of another axle of the same log whose speed may replace an interval that
+        Step 5 and its guards refused (beyond the paper: ALGORITHM.md §4, last note;
+        batch runs of several axles only). Empty (default): off. The reference must
+        show no interval of its own over ``[k1, k2]`` and agree with the axle within
+        ``reference_tolerance_mps`` at both ends; see
+        :func:`slipslide.compensator.reference.apply_reference`.
+    reference_tolerance_mps : float
+        How closely the two axles' speeds must agree at ``k1`` and ``k2``, m/s.
     method : {"paper", "truncation", "raw"}
         ``"paper"``: detection and interpolation (§4). ``"truncation"``: the §5 baseline
         that the paper shows to diverge. ``"raw"``: the observer alone.
@@ -154,6 +163,8 @@ class Settings:
     max_chord_error_m: float = 0.25
     end_average_samples: int = 50
     max_interval_s: float = 60.0
+    reference_axle: str = ""
+    reference_tolerance_mps: float = 0.05
     method: Method = "paper"
     max_accel_mps2: float = 0.5
     max_decel_mps2: float = -0.8
@@ -163,6 +174,10 @@ class Settings:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.name == "reference_axle":
+                if not isinstance(value, str):
+                    raise InputError(f"must be an axle name, got {value!r}", field=f.name)
+                continue
             if f.name in _CHOICES:
                 if value not in _CHOICES[f.name]:
                     options = ", ".join(repr(c) for c in _CHOICES[f.name])
@@ -184,6 +199,7 @@ class Settings:
             "max_interval_s",
             "endpoint_tolerance_mps2",
             "max_chord_error_m",
+            "reference_tolerance_mps",
         )
         for name in positive:
             if not getattr(self, name) > 0:

@@ -30,10 +30,16 @@ from slipslide.result import AxleResult
 from slipslide.settings import Settings
 
 
-def method_settings(base: Settings | None = None) -> dict[str, Settings]:
-    """The methods compared: raw, truncation, the paper's default and each variant."""
+def method_settings(
+    base: Settings | None = None, reference_axle: str | None = None
+) -> dict[str, Settings]:
+    """The methods compared: raw, truncation, the paper's default and each variant.
+
+    With ``reference_axle`` (an unpowered axle of the log), also the recommended preset
+    with that axle as the reference for refused intervals.
+    """
     b = Settings() if base is None else base
-    return {
+    methods = {
         "raw": b.replace(method="raw"),
         "truncation": b.replace(method="truncation"),
         "paper": b,
@@ -43,6 +49,16 @@ def method_settings(base: Settings | None = None) -> dict[str, Settings]:
         "search-back+last-excursion": b.replace(onset="search-back", end="last-excursion"),
         "search-back+hermite": b.replace(onset="search-back", interpolation="hermite"),
     }
+    if reference_axle:
+        methods["search-back+hermite+reference"] = methods["search-back+hermite"].replace(
+            reference_axle=reference_axle
+        )
+    return methods
+
+
+def reference_candidate(axles: dict[str, Any]) -> str | None:
+    """The first axle marked ``powered = false``: the natural reference, if any."""
+    return next((n for n, a in axles.items() if a.powered is False), None)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -168,17 +184,28 @@ def evaluate_counters(
     start_time_s: float = 0.0,
 ) -> list[AxleScore]:
     """Compensate every axle with every method and score it."""
+    from slipslide.compensator.reference import apply_reference
     from slipslide.pipeline import compensate_axle
 
     methods = method_settings() if methods is None else methods
-    scores = []
-    for name, axle in axles.items():
-        for label, settings in methods.items():
-            result = compensate_axle(
+    by_method = {}
+    for label, settings in methods.items():
+        results = {
+            name: compensate_axle(
                 counters[name], axle, sample_rate_hz, settings, start_time_s=start_time_s
             )
-            scores.append(score_axle(result, truth, name, label))
-    return scores
+            for name, axle in axles.items()
+        }
+        if settings.reference_axle:
+            results = apply_reference(
+                results, settings.reference_axle, settings.reference_tolerance_mps
+            )
+        by_method[label] = results
+    return [
+        score_axle(by_method[label][name], truth, name, label)
+        for name in axles
+        for label in methods
+    ]
 
 
 def format_scores(scores: list[AxleScore]) -> str:
@@ -232,7 +259,7 @@ def run_evaluate(args: Any) -> int:
         config.axles,
         log.sample_rate_hz,
         truth,
-        method_settings(base),
+        method_settings(base, reference_candidate(config.axles)),
         start_time_s=float(log.time_s[0]),
     )
     if args.json:

@@ -157,4 +157,5 @@ def event_columns(results: Mapping[str, Any]) -> dict[str, Any]:
         "accepted": [e.accepted for _, e in rows],
         "correction_m": [e.correction_m for _, e in rows],
         "reason": [e.reason for _, e in rows],
+        "reference_axle": [e.reference_axle for _, e in rows],
     }

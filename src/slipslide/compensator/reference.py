@@ -1,0 +1,106 @@
+"""A second chance for refused intervals: another axle's speed (beyond the paper).
+
+ALGORITHM.md §4 (last note): two axles of one train, longitudinally apart, rarely slip or
+slide at the same moment, and an unpowered axle without friction brake (the paper's
+tachometer 3) hardly ever. When Step 5 and its guards refuse an interval ``[k1, k2]`` of
+one axle, its speed can be rebuilt from a reference axle that was quiet over the whole
+interval: the candidate is the reference's speed plus the straight line between the two
+axles' speed differences at ``k1`` and ``k2``,
+
+``vc(i) = vr(i) + d1 + (d2 - d1) (i - k1) / (k2 - k1)``,  ``d = v - vr``,
+
+so it meets the axle's own speed at both ends and a constant calibration offset between
+the wheels does not leak into the distance. It is used only when both ``|d1|`` and
+``|d2|`` are within a tolerance (both wheels nominal at the ends, Assumption A1 seen
+from outside). The correction ``T * sum(vc - v)`` over ``[k1, k2)`` is applied from the
+sample the interval was decided on, as for the paper's own candidate.
+
+Batch only: an onboard unit would need the reference axle's stream beside its own.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import replace
+
+import numpy as np
+
+from slipslide.errors import InputError
+from slipslide.result import AxleResult
+
+
+def apply_reference(
+    results: Mapping[str, AxleResult], reference: str, tolerance_mps: float
+) -> dict[str, AxleResult]:
+    """Rebuild refused intervals of every axle but ``reference`` from its speed.
+
+    Parameters
+    ----------
+    results : mapping of str to AxleResult
+        The axles of one log, compensated on the same time grid.
+    reference : str
+        Name of the reference axle in ``results``.
+    tolerance_mps : float
+        Largest ``|v - vr|`` allowed at ``k1`` and at ``k2``, m/s.
+
+    Returns
+    -------
+    dict of str to AxleResult
+        The same axles; those with a rebuilt interval get new speed, distance and events
+        (the event accepted, its ``reference_axle`` set, its ``reason`` cleared).
+
+    Raises
+    ------
+    InputError
+        When ``reference`` is not one of the axles or the grids differ.
+    """
+    if reference not in results:
+        raise InputError(
+            f"no axle '{reference}' (axles: {', '.join(results)})", field="reference_axle"
+        )
+    ref = results[reference]
+    vr = ref.speed_raw_mps
+    out = dict(results)
+    for name, r in results.items():
+        if name == reference or r.settings.method != "paper":
+            continue
+        if r.speed_raw_mps.size != vr.size or r.sample_rate_hz != ref.sample_rate_hz:
+            raise InputError(
+                f"axle '{name}' and the reference '{reference}' are not on one time grid",
+                field="reference_axle",
+            )
+        v = r.speed_raw_mps
+        T = 1.0 / r.sample_rate_hz
+        speed = r.speed_mps
+        distance = r.distance_m
+        events = []
+        for e in r.events:
+            k1, k2 = e.start_index, e.end_index
+            usable = (
+                not e.accepted
+                and k2 > k1
+                and e.decided_index >= k2
+                and not e.reason.startswith("still open")
+                and not ref.slip[k1 : k2 + 1].any()
+            )
+            d1 = float(v[k1] - vr[k1]) if usable else 0.0
+            d2 = float(v[k2] - vr[k2]) if usable else 0.0
+            if not (usable and abs(d1) <= tolerance_mps and abs(d2) <= tolerance_mps):
+                events.append(e)
+                continue
+            ramp = d1 + (d2 - d1) * np.arange(k2 - k1 + 1) / (k2 - k1)
+            candidate = vr[k1 : k2 + 1] + ramp
+            correction = float(T * np.sum(candidate[:-1] - v[k1:k2]))
+            if speed is r.speed_mps:  # copy on first change
+                speed = speed.copy()
+                distance = distance.copy()
+            speed[k1 : k2 + 1] = candidate
+            distance[e.decided_index :] += correction
+            events.append(
+                replace(
+                    e, accepted=True, correction_m=correction, reason="", reference_axle=reference
+                )
+            )
+        if speed is not r.speed_mps:
+            out[name] = replace(r, speed_mps=speed, distance_m=distance, events=events)
+    return out
