@@ -136,3 +136,10 @@ def test_cli_reference_setting(tmp_path: Path, capsys):
     assert code == 2
     assert err.count("\n") == 1 and "settings.reference_axle" in err and "tach4" in err
     assert out.read_text() == "precious"
+
+
+def test_the_streaming_odometer_refuses_a_reference():
+    from slipslide import Odometer
+
+    with pytest.raises(InputError, match="batch"):
+        Odometer(POWERED, RATE, Settings(reference_axle="tach3"))

@@ -25,6 +25,7 @@ __all__ = [
     "InputError",
     "Odometer",
     "Settings",
+    "apply_reference",
     "compensate_axle",
     "unwrap_counts",
 ]
@@ -38,12 +39,14 @@ _LAZY = {
     "InputError": "slipslide.errors",
     "Odometer": "slipslide.odometer",
     "Settings": "slipslide.settings",
+    "apply_reference": "slipslide.compensator.reference",
     "compensate_axle": "slipslide.pipeline",
     "unwrap_counts": "slipslide.counter",
 }
 
 if TYPE_CHECKING:  # pragma: no cover
     from slipslide.axle import Axle
+    from slipslide.compensator.reference import apply_reference
     from slipslide.counter import unwrap_counts
     from slipslide.errors import InputError
     from slipslide.odometer import Estimate, Odometer

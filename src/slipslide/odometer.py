@@ -107,6 +107,12 @@ class Odometer:
 
         if self.settings.method == "truncation":
             raise InputError("the streaming Odometer runs 'paper' or 'raw'", field="method")
+        if self.settings.reference_axle:
+            raise InputError(
+                "a reference axle needs the other axle's samples too: use it in batch "
+                "(slipslide compensate, or apply_reference on the axles' results)",
+                field="reference_axle",
+            )
         if self.settings.observer_start == "moving":
             raise InputError(
                 "'moving' estimates the start speed in hindsight; a streaming unit gives "
