@@ -33,8 +33,9 @@ _CHOICES: dict[str, tuple[str, ...]] = {
 #: Named starting points for :class:`Settings` (``Settings.preset``, the ``preset`` key of
 #: a ``[settings]`` table, ``slipslide compensate --preset``). ``"paper"`` is the defaults:
 #: ALGORITHM.md's readings of the paper. ``"recommended"`` takes the two variants that
-#: remove the most slip/slide error in ``benchmarks/accuracy.py`` without making any
-#: axle-run worse (docs/accuracy.md): the searched-back onset and the Hermite candidate.
+#: remove the most slip/slide error in ``benchmarks/accuracy.py`` while no axle-run's max
+#: error grows by more than 0.25 m (docs/accuracy.md): the searched-back onset and the
+#: Hermite candidate.
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
     "recommended": {"onset": "search-back", "interpolation": "hermite"},

@@ -76,16 +76,16 @@ def apply_reference(
         events = []
         for e in r.events:
             k1, k2 = e.start_index, e.end_index
-            usable = (
-                not e.accepted
-                and k2 > k1
-                and e.decided_index >= k2
-                and not e.reason.startswith("still open")
-                and not ref.slip[k1 : k2 + 1].any()
-            )
-            d1 = float(v[k1] - vr[k1]) if usable else 0.0
-            d2 = float(v[k2] - vr[k2]) if usable else 0.0
-            if not (usable and abs(d1) <= tolerance_mps and abs(d2) <= tolerance_mps):
+            d1 = float(v[k1] - vr[k1])
+            d2 = float(v[k2] - vr[k2])
+            if (
+                e.accepted
+                or e.reason.startswith("still open")
+                or k2 <= k1
+                or ref.slip[k1 : k2 + 1].any()
+                or abs(d1) > tolerance_mps
+                or abs(d2) > tolerance_mps
+            ):
                 events.append(e)
                 continue
             ramp = d1 + (d2 - d1) * np.arange(k2 - k1 + 1) / (k2 - k1)

@@ -27,7 +27,7 @@ from slipslide.evaluation.metrics import (
     within_etcs,
 )
 from slipslide.result import AxleResult
-from slipslide.settings import Settings
+from slipslide.settings import PRESETS, Settings
 
 
 def method_settings(
@@ -47,7 +47,7 @@ def method_settings(
         "last-excursion": b.replace(end="last-excursion"),
         "edges": b.replace(acceptance="edges"),
         "search-back+last-excursion": b.replace(onset="search-back", end="last-excursion"),
-        "search-back+hermite": b.replace(onset="search-back", interpolation="hermite"),
+        "search-back+hermite": b.replace(**PRESETS["recommended"]),
     }
     if reference_axle:
         methods["search-back+hermite+reference"] = methods["search-back+hermite"].replace(

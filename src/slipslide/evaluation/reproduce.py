@@ -40,7 +40,7 @@ def run_reproduce(folder: Path, *, seed: int = 1) -> int:
     variants = {
         "paper (default)": Settings(),
         "search-back": Settings(onset="search-back"),
-        "search-back+hermite": Settings(onset="search-back", interpolation="hermite"),
+        "search-back+hermite": Settings.preset("recommended"),
         "last-excursion": Settings(end="last-excursion"),
         "edges": Settings(acceptance="edges"),
     }

@@ -20,15 +20,11 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     try:
         yield tmp_path
         os.replace(tmp_path, target)
-    except OSError as exc:
+    except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             tmp_path.unlink()
-        if exc.filename is None or exc.filename == str(tmp_path):
+        if isinstance(exc, OSError) and exc.filename in (None, str(tmp_path)):
             exc.filename = str(target)  # name the file the user asked for
-        raise
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            tmp_path.unlink()
         raise
 
 
