@@ -223,8 +223,12 @@ def _report(t1: dict, rows_v: dict, rows2: dict, figs: list[tuple[str, str]], se
         "the train's own acceleration changes; a straight line misplaces the distance there "
         "(the chord and duration guards refuse; the Hermite variant follows the end "
         "accelerations).",
-        "- Slides while braking to a stop end in the stop itself: the interval is refused or "
-        "left open.",
+        "- Slides while braking: the searched-back onset lands where the brake application "
+        "begins, so the Hermite curve starts from the coasting acceleration while the train "
+        "already decelerates; the endpoint guard refuses it and the slide's under-reading "
+        "stays (README, Accuracy). Slides while braking to a stop end in the stop itself. "
+        "An unpowered axle as `reference_axle` rebuilds such intervals when it is quiet "
+        "over them (beyond the paper).",
         "- Slow slips below the vehicle's own acceleration are invisible (scenario "
         "`low-accel-slip`, benchmarks/accuracy.py).",
         "",
