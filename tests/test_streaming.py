@@ -82,3 +82,18 @@ def test_memory_is_bounded_by_the_window():
     assert len(set(sizes)) == 1
     with pytest.raises(RuntimeError, match="record=True"):
         odo.finish()
+
+
+def test_blockwise_batch_run_equals_one_pass(rng, monkeypatch):
+    """Long logs run block by block behind the prefault thread: same result, bit for bit."""
+    from slipslide import pipeline
+
+    _, wheel = profile(rng, 120_000, slips=6, accel_range=(-0.02, 0.03))
+    raw = counts_from_distance(np.concatenate([[0.0], np.cumsum(wheel[:-1]) / 100.0]))
+    settings = Settings.preset("recommended")
+    monkeypatch.setattr(pipeline, "_BLOCK", 1 << 30)  # one block, no helper thread
+    whole = compensate_axle(raw, AXLE, 100.0, settings)
+    monkeypatch.setattr(pipeline, "_BLOCK", 1 << 12)  # 30 blocks, with the helper
+    blocks = compensate_axle(raw, AXLE, 100.0, settings)
+    assert sum(e.accepted for e in whole.events) >= 2, "the log should hold accepted intervals"
+    _same(blocks, whole)

@@ -10,6 +10,8 @@ loop of all of it; :func:`compensate_axle` runs it over a whole log and
 from __future__ import annotations
 
 import math
+import threading
+from collections.abc import Callable
 
 import numpy as np
 from numba import njit
@@ -358,17 +360,18 @@ def compensate_counts(
         )
     gains = gains_for(axle, sample_rate_hz, settings).table
     f, i, bufs = new_kernel_state(settings, sample_rate_hz)
-    out = np.empty((5, n))
+    out, ready = _output_buffer(n)
     table = np.empty((256, S.E_SIZE))
     start, n_events = 0, 0
-    while True:
+    while start < n:
+        # run up to the end of the next block whose memory is mapped
+        end = ready(start)
         done, n_events = pipeline_run(
-            counts, axle.pulse_distance_m, start, f, i, bufs, gains, table, n_events, out
+            counts[:end], axle.pulse_distance_m, start, f, i, bufs, gains, table, n_events, out
         )
         start += done
-        if start >= n:
-            break
-        table = np.concatenate([table, np.empty_like(table)])
+        if n_events == table.shape[0]:
+            table = np.concatenate([table, np.empty_like(table)])
     events = [event_from_row(table[j], sample_rate_hz, start_time_s) for j in range(n_events)]
     last = open_event(f, i, n, sample_rate_hz, start_time_s)
     if last is not None:
@@ -386,6 +389,40 @@ def compensate_counts(
         events=events,
         spikes=np.zeros(0, np.int64) if spikes is None else spikes,
     )
+
+
+#: Samples per block of the output buffer mapped ahead of the compiled loop.
+_BLOCK = 1 << 16
+
+
+def _output_buffer(n: int) -> tuple[NDArray[np.float64], Callable[[int], int]]:
+    """The ``(5, n)`` output array and ``ready(start)``: the end of the block at ``start``,
+    once its pages are mapped.
+
+    Fresh memory costs the kernel a page fault (and a page of zeros) on first write:
+    about 10 ns of the loop's 20-30 ns per sample. For long logs a helper thread writes
+    the blocks ahead of the loop, so the faults are taken on the other core; the loop
+    only ever enters blocks the helper has finished, so it never overwrites a result.
+    """
+    out = np.empty((5, n))
+    if n < 8 * _BLOCK:
+        return out, lambda start: n
+    starts = range(0, n, _BLOCK)
+    done = [threading.Event() for _ in starts]
+
+    def touch() -> None:
+        for event, a in zip(done, starts, strict=True):
+            out[:, a : a + _BLOCK] = 0.0
+            event.set()
+
+    threading.Thread(target=touch, name="slipslide-prefault", daemon=True).start()
+
+    def ready(start: int) -> int:
+        block = start // _BLOCK
+        done[block].wait()
+        return min(n, (block + 1) * _BLOCK)
+
+    return out, ready
 
 
 def initial_speed(
