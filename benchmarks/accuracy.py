@@ -4,7 +4,8 @@
 
 For each run and each axle whose raw slip/slide error is at least 0.5 m it records the
 share of that error removed at the end of the run (ALGORITHM.md section 7, creep
-separated with the truth) and how much the method changed the axle's maximum absolute
+separated with the truth), the same share of the largest error over the run (which a
+final slide that cancels earlier slips cannot flatter) and how much the method changed the axle's maximum absolute
 distance error (positive: worse). It prints, per method, the median and the worst share,
 the number of axle-runs made worse by more than 0.25 m, and the median share per
 scenario; then checks the floors of the evaluation issue: the default never makes an
@@ -65,6 +66,7 @@ def one_run(job: tuple[str, int]) -> list[dict]:
                 "raw_slip_m": s.slip_error_raw_final_m,
                 "comp_slip_m": s.slip_error_final_m,
                 "share": s.share_final,
+                "share_max": s.share_max,
                 "worse_m": s.worse_max_m,
                 "etcs": s.within_etcs,
                 "recall": s.detection.recall,
@@ -78,16 +80,16 @@ def summarise(rows: list[dict]) -> tuple[str, dict]:
     names = list(dict.fromkeys(r["method"] for r in rows))
     scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
     lines = [
-        "| method | median share | worst share | worse > 0.25 m | max worse m | within ETCS | "
-        + " | ".join(f"{s} median" for s in scenarios)
-        + " |",
-        "|---|---:|---:|---:|---:|---:|" + "---:|" * len(scenarios),
+        "| method | median share | median share of max | worst share | worse > 0.25 m | "
+        "max worse m | within ETCS | " + " | ".join(f"{s} median" for s in scenarios) + " |",
+        "|---|---:|---:|---:|---:|---:|---:|" + "---:|" * len(scenarios),
     ]
     stats = {}
     for m in names:
         mine = [r for r in rows if r["method"] == m]
         counted = [r for r in mine if abs(r["raw_slip_m"]) >= MIN_RAW_ERROR_M]
         shares = np.array([r["share"] for r in counted]) if counted else np.array([math.nan])
+        of_max = [r["share_max"] for r in counted]
         worse = np.array([r["worse_m"] for r in mine])
         per = []
         for sc in scenarios:
@@ -96,6 +98,7 @@ def summarise(rows: list[dict]) -> tuple[str, dict]:
         etcs = sum(r["etcs"] for r in mine)
         stats[m] = {
             "median": float(np.median(shares)),
+            "median_max": float(np.median(of_max)) if of_max else math.nan,
             "worst": float(np.min(shares)),
             "worse_count": int(np.sum(worse > 0.25)),
             "max_worse": float(np.max(worse)),
@@ -104,7 +107,8 @@ def summarise(rows: list[dict]) -> tuple[str, dict]:
             ),
         }
         lines.append(
-            f"| {m} | {stats[m]['median'] * 100:.0f} % | {stats[m]['worst'] * 100:.0f} % | "
+            f"| {m} | {stats[m]['median'] * 100:.0f} % | {stats[m]['median_max'] * 100:.0f} % | "
+            f"{stats[m]['worst'] * 100:.0f} % | "
             f"{stats[m]['worse_count']} of {len(mine)} | {stats[m]['max_worse']:.2f} | "
             f"{etcs} of {len(mine)} | " + " | ".join(per) + " |"
         )
