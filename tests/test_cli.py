@@ -434,3 +434,37 @@ def test_tune_command(tmp_path, capsys):
     assert set(data) == {"tach1", "tach2", "tach3"}
     for r in data.values():
         assert r["jerk_rate_std_mps4"] in r["candidates"]
+
+
+def test_a_hint_when_the_papers_reading_accepts_nothing(case, capsys):
+    out = case["dir"] / "o.csv"
+    _log(case["log"], n=6000, seed=1)
+    settings = case["dir"] / "s.toml"
+    settings.write_text("endpoint_tolerance_mps2 = 1e-9\n")  # refuse every interval
+    code, _, err = run(
+        capsys,
+        "compensate",
+        case["log"],
+        "--axles",
+        case["axles"],
+        "-o",
+        out,
+        "--settings",
+        settings,
+    )
+    assert code == 0
+    assert "none of" in err and "--preset recommended" in err
+    code, _, err = run(
+        capsys,
+        "compensate",
+        case["log"],
+        "--axles",
+        case["axles"],
+        "-o",
+        out,
+        "--settings",
+        settings,
+        "--preset",
+        "recommended",
+    )
+    assert code == 0 and "none of" not in err

@@ -214,6 +214,18 @@ def compensate_log(
                 "still open at the end of the log and was not compensated"
             )
         results[name] = result
+    intervals = [e for r in results.values() for e in r.events]
+    if (
+        settings.method == "paper"
+        and settings.onset == "crossing"
+        and len(intervals) >= 3
+        and not any(e.accepted for e in intervals)
+    ):
+        warn(
+            f"{log_path}: none of {len(intervals)} intervals was accepted with the paper's "
+            "reading of the start index (the wheel is usually off its speed there already: "
+            "README, Table I); --preset recommended searches back for the onset"
+        )
     if settings.reference_axle:
         from slipslide.compensator.reference import apply_reference
 
