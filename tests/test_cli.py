@@ -437,34 +437,12 @@ def test_tune_command(tmp_path, capsys):
 
 
 def test_a_hint_when_the_papers_reading_accepts_nothing(case, capsys):
-    out = case["dir"] / "o.csv"
     _log(case["log"], n=6000, seed=1)
     settings = case["dir"] / "s.toml"
     settings.write_text("endpoint_tolerance_mps2 = 1e-9\n")  # refuse every interval
-    code, _, err = run(
-        capsys,
-        "compensate",
-        case["log"],
-        "--axles",
-        case["axles"],
-        "-o",
-        out,
-        "--settings",
-        settings,
-    )
+    base = ("compensate", case["log"], "--axles", case["axles"], "-o", case["dir"] / "o.csv")
+    code, _, err = run(capsys, *base, "--settings", settings)
     assert code == 0
     assert "none of" in err and "--preset recommended" in err
-    code, _, err = run(
-        capsys,
-        "compensate",
-        case["log"],
-        "--axles",
-        case["axles"],
-        "-o",
-        out,
-        "--settings",
-        settings,
-        "--preset",
-        "recommended",
-    )
+    code, _, err = run(capsys, *base, "--settings", settings, "--preset", "recommended")
     assert code == 0 and "none of" not in err
