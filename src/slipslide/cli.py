@@ -41,9 +41,11 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("-o", "--output", required=True, help="output: CSV, or Parquet (.parquet)")
     c.add_argument("--events", help="also write the intervals, one row each (CSV/Parquet)")
     c.add_argument("--settings", help="settings TOML (overrides the axles file's [settings])")
+    from slipslide.settings import PRESETS  # standard library only: --help stays fast
+
     c.add_argument(
         "--preset",
-        choices=["paper", "recommended"],
+        choices=list(PRESETS),
         help="starting settings that the files' keys override: paper (default, the paper's "
         "readings) or recommended (search-back onset + Hermite; README, Accuracy)",
     )
