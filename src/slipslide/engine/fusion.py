@@ -1,0 +1,664 @@
+"""Compiled steps of the fused train odometry (ALGORITHM.md section 8, docs/fusion.md).
+
+Each function is one numbered step of ``docs/fusion.md``; :func:`causal_pass` and
+:func:`stream_step` read as its Step 2 listing, :func:`smooth_assemble` as Step 3. The state
+is named: numpy structured arrays with the dtypes below, one record for the train
+(:data:`TRAIN_DTYPE`), one per axle (:data:`AXLE_DTYPE`) and one for the parameters
+(:data:`PARAM_DTYPE`), so a new field is one edit here. The batch passes and the streaming
+``TrainOdometer`` call the same :func:`filter_step`, so the streamed result equals the causal
+batch result bit for bit.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+#: Per-axle states written to ``<axle>_state``.
+ADHERED, SLIP, SLIDE = 0, 1, 2
+
+#: Parameters of one pass (docs/fusion.md, Inputs and Derived).
+PARAM_DTYPE = np.dtype(
+    [
+        ("T", np.float64),  # sampling period, s
+        ("a_max", np.float64),  # largest train acceleration, m/s^2
+        ("d_max", np.float64),  # largest train deceleration (magnitude), m/s^2
+        ("speed_gate", np.float64),  # m/s
+        ("speed_gate_ratio", np.float64),  # 1
+        ("speed_gate_pulse_s", np.float64),  # s
+        ("drift_time_s", np.float64),  # s
+        ("alpha_drift", np.float64),  # 1
+        ("drift_gate", np.float64),  # m/s
+        ("drift_gate_ratio", np.float64),  # 1
+        ("readmit_n", np.int64),  # samples
+        ("alpha_bias", np.float64),  # 1
+        ("scale_prior_m", np.float64),  # m
+        ("max_scale_deviation", np.float64),  # 1
+        ("bound_pulses", np.float64),  # pulses
+        ("circumference_tolerance", np.float64),  # 1
+        ("speed_uncertainty", np.float64),  # m/s
+        ("a_unc", np.float64),  # m/s^2
+        ("leak_s", np.float64),  # s
+        ("beta1", np.float64),  # tracker speed gain
+        ("has_free", np.bool_),  # the log has free-rolling (unpowered) axles
+        ("standin_ratio", np.float64),  # tracker gain share while driven axles stand in
+        ("jerk_limit", np.float64),  # m/s^3, how fast the predicted acceleration may change
+        ("accel_margin", np.float64),  # m/s^2 beyond the vehicle's limits
+        ("low_speed", np.float64),  # m/s below which the speed gate widens
+        ("low_speed_gate", np.float64),  # m/s added to the gate at standstill
+        ("q_max", np.float64),  # m, largest pulse distance
+        ("has_accel", np.bool_),
+        ("adaptive", np.bool_),  # adaptive scales (F1, streaming) or fixed (F2, B)
+    ]
+)
+
+#: The train's state in the causal filter (Step 2).
+TRAIN_DTYPE = np.dtype(
+    [
+        ("D", np.float64),  # distance, m
+        ("V", np.float64),  # speed, m/s
+        ("A", np.float64),  # acceleration, m/s^2
+        ("b", np.float64),  # accelerometer bias incl. g sin(grade), m/s^2
+        ("P", np.float64),  # tracker speed, m/s
+        ("Ap", np.float64),  # tracker acceleration, m/s^2
+        ("coast", np.float64),  # time coasting so far, s (0: not coasting)
+        ("v_c", np.float64),  # speed when the coast began, m/s
+        ("C", np.float64),  # permanent widening of the bounds, m
+        ("lo", np.float64),  # lower distance bound, m
+        ("hi", np.float64),  # upper distance bound, m
+        ("W", np.int64),  # number of axles used
+    ]
+)
+
+#: One axle's state: its observer (Step 1) and its test (Step 2).
+AXLE_DTYPE = np.dtype(
+    [
+        ("q", np.float64),  # pulse distance c/P, m
+        ("unpowered", np.bool_),
+        ("K0", np.float64),  # steady observer gain (d, v, a, j)
+        ("K1", np.float64),
+        ("K2", np.float64),
+        ("K3", np.float64),
+        ("x0", np.float64),  # observer state: distance, m
+        ("x1", np.float64),  # speed, m/s
+        ("x2", np.float64),  # acceleration, m/s^2
+        ("x3", np.float64),  # jerk, m/s^3
+        ("d_prev", np.float64),  # observer distance at the previous sample, m
+        ("s", np.float64),  # circumference scale against the train
+        ("asum", np.float64),  # adaptive scale: axle distance summed, m
+        ("bsum", np.float64),  # adaptive scale: train distance summed, m
+        ("m", np.float64),  # drift mean of the speed error, m/s
+        ("agree", np.int64),  # samples of agreement, capped at readmit_n
+        ("u", np.float64),  # speed scaled to the train, m/s
+        ("g", np.float64),  # acceleration scaled to the train, m/s^2
+        ("e", np.float64),  # speed error against the prediction, m/s
+        ("gate", np.float64),  # speed gate, m/s
+        ("state", np.int8),  # ADHERED, SLIP or SLIDE
+        ("anomalous", np.bool_),
+        ("candidate", np.bool_),
+        ("used", np.bool_),
+    ]
+)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def clamp(x: float, lo: float, hi: float) -> float:
+    """``min(max(x, lo), hi)``."""
+    return min(max(x, lo), hi)
+
+
+@njit(cache=True, nogil=True)
+def observer_step(ax: Any, i: int, y: float, T: float) -> None:
+    """Step 1: ``x- = A x``, ``x = x- + K (y - x-[0])`` for axle ``i`` (ALGORITHM.md §3)."""
+    r = ax[i]
+    p0 = r.x0 + T * r.x1 + (T * T / 2.0) * r.x2 + (T * T * T / 6.0) * r.x3
+    p1 = r.x1 + T * r.x2 + (T * T / 2.0) * r.x3
+    p2 = r.x2 + T * r.x3
+    innovation = y - p0
+    r.x0 = p0 + r.K0 * innovation
+    r.x1 = p1 + r.K1 * innovation
+    r.x2 = p2 + r.K2 * innovation
+    r.x3 = r.x3 + r.K3 * innovation
+
+
+@njit(cache=True, nogil=True)
+def observe_all(
+    y: NDArray[np.float64], ax: Any, T: float, d: NDArray, v: NDArray, a: NDArray
+) -> None:
+    """Step 1 over a whole log: ``y`` (N, n) measured distances -> ``d, v, a`` (N, n)."""
+    N, n = y.shape
+    for i in range(n):
+        r = ax[i]
+        r.x0 = y[0, i]
+        r.x1 = 0.0
+        r.x2 = 0.0
+        r.x3 = 0.0
+        d[0, i] = r.x0
+        v[0, i] = 0.0
+        a[0, i] = 0.0
+    for k in range(1, N):
+        for i in range(n):
+            observer_step(ax, i, y[k, i], T)
+            r = ax[i]
+            d[k, i] = r.x0
+            v[k, i] = r.x1
+            a[k, i] = r.x2
+
+
+@njit(cache=True, nogil=True)
+def choose_used(ax: Any) -> int:
+    """Step 2, rule 3: the unpowered candidates if any, else the powered ones; returns ``W``."""
+    n = ax.shape[0]
+    any_free = False
+    for i in range(n):
+        if ax[i].candidate and ax[i].unpowered:
+            any_free = True
+    W = 0
+    for i in range(n):
+        use = ax[i].candidate and ax[i].unpowered == any_free
+        ax[i].used = use
+        if use:
+            W += 1
+    return W
+
+
+@njit(cache=True, nogil=True, inline="always")
+def coast_width(t: float, v: float, p: Any) -> float:
+    """``(speed_uncertainty + speed_gate_ratio v) t + a_unc t^2 / 2``, m."""
+    return (p.speed_uncertainty + p.speed_gate_ratio * v) * t + p.a_unc * t * t / 2.0
+
+
+@njit(cache=True, nogil=True)
+def set_bounds(tr: Any, p: Any) -> None:
+    """Step 2, rule 7: ``lo``/``hi`` around ``D``."""
+    base = p.bound_pulses * p.q_max + p.circumference_tolerance * tr.D
+    open_part = coast_width(tr.coast, tr.v_c, p) if tr.coast > 0.0 else 0.0
+    tr.hi = tr.D + base + tr.C + open_part
+    tr.lo = tr.D - base - tr.C - open_part
+
+
+@njit(cache=True, nogil=True)
+def filter_init(train: Any, ax: Any, p: Any, d: NDArray, v: NDArray, f: float) -> None:
+    """Step 2 at ``k = 0``: every axle a candidate, ``V`` the used-set mean."""
+    tr = train[0]
+    n = ax.shape[0]
+    for i in range(n):
+        r = ax[i]
+        r.m = 0.0
+        r.agree = p.readmit_n
+        r.state = ADHERED
+        r.anomalous = False
+        r.candidate = True
+        r.asum = 0.0
+        r.bsum = 0.0
+        r.d_prev = d[i]
+        r.u = v[i] / r.s
+        r.g = 0.0
+        r.e = 0.0
+        r.gate = 0.0
+    W = choose_used(ax)
+    total = 0.0
+    for i in range(n):
+        if ax[i].used:
+            total += ax[i].u
+    tr.W = W
+    tr.V = total / W
+    tr.P = tr.V
+    tr.Ap = 0.0
+    tr.A = 0.0
+    tr.D = 0.0
+    tr.b = f if p.has_accel else 0.0
+    tr.coast = 0.0
+    tr.v_c = 0.0
+    tr.C = 0.0
+    set_bounds(tr, p)
+
+
+@njit(cache=True, nogil=True)
+def test_axles(tr: Any, ax: Any, p: Any, v: NDArray, a: NDArray, P_pred: float) -> float:
+    """Step 2, rule 2: each axle's speed against the tracker's prediction (after the
+    common-mode check), its drift mean, its acceleration limits, its state.
+
+    Returns the prediction in force (the common-mode check may move it).
+    """
+    n = ax.shape[0]
+    for i in range(n):
+        r = ax[i]
+        r.u = v[i] / r.s
+        r.g = a[i] / r.s
+        r.e = r.u - P_pred
+        r.gate = p.speed_gate + p.speed_gate_ratio * P_pred + r.q / p.speed_gate_pulse_s
+        r.gate += p.low_speed_gate * max(0.0, 1.0 - P_pred / p.low_speed)
+    if not p.has_accel and n >= 2:
+        # common mode: every axle off the same way, together, within the vehicle's limits
+        pos = 0
+        neg = 0
+        min_u = np.inf
+        max_u = -np.inf
+        min_gate = np.inf
+        sum_u = 0.0
+        sum_g = 0.0
+        within = True
+        for i in range(n):
+            r = ax[i]
+            if r.e > r.gate:
+                pos += 1
+            elif r.e < -r.gate:
+                neg += 1
+            min_u = min(min_u, r.u)
+            max_u = max(max_u, r.u)
+            min_gate = min(min_gate, r.gate)
+            sum_u += r.u
+            sum_g += r.g
+            if r.g < -p.d_max or r.g > p.a_max:
+                within = False
+        if (pos == n or neg == n) and max_u - min_u <= min_gate and within:
+            P_pred = sum_u / n
+            tr.Ap = sum_g / n
+            for i in range(n):
+                r = ax[i]
+                r.e = r.u - P_pred
+    n_used = 0
+    sum_used = 0.0
+    n_free = 0
+    sum_free = 0.0
+    for i in range(n):
+        if ax[i].used:
+            n_used += 1
+            sum_used += ax[i].u
+            if ax[i].unpowered:
+                n_free += 1
+                sum_free += ax[i].u
+    for i in range(n):
+        r = ax[i]
+        fast = abs(r.e) > r.gate
+        # cross error against the other axles used at k-1 that may judge this one: a
+        # driven axle never judges a free-rolling one
+        if r.unpowered:
+            others = n_free - 1 if r.used else n_free
+            total = sum_free - r.u if r.used else sum_free
+        else:
+            others = n_used - 1 if r.used else n_used
+            total = sum_used - r.u if r.used else sum_used
+        c = 0.0
+        if others > 0:
+            c = r.u - total / others
+        elif not r.used:
+            c = r.e  # nothing trusted to compare with: the prediction
+        r.m = r.m + p.alpha_drift * (clamp(c, -r.gate, r.gate) - r.m)
+        dgate = p.drift_gate + p.drift_gate_ratio * P_pred + r.q / p.drift_time_s
+        drift = abs(r.m) > dgate
+        limit = r.g > p.a_max + p.accel_margin or r.g < -(p.d_max + p.accel_margin)
+        r.anomalous = fast or drift or limit
+        if r.anomalous:
+            r.agree = 0
+            w = r.e if fast else (r.m if drift else r.g)
+            r.state = SLIP if w > 0.0 else SLIDE
+        else:
+            r.agree = min(r.agree + 1, p.readmit_n)
+            r.state = ADHERED
+        r.candidate = (not r.anomalous) and r.agree >= p.readmit_n
+    return P_pred
+
+
+@njit(cache=True, nogil=True)
+def trusted_step(tr: Any, ax: Any, p: Any, d: NDArray, f: float, P_pred: float) -> float:
+    """Step 2, rule 5: the train from the used axles; bias and scales learnt; returns ``dD``."""
+    if tr.coast > 0.0:
+        tr.C += coast_width(tr.coast, tr.v_c, p)
+        tr.coast = 0.0
+    dD = 0.0
+    V = 0.0
+    A = 0.0
+    for i in range(ax.shape[0]):
+        r = ax[i]
+        if r.used:
+            dD += (d[i] - r.d_prev) / r.s
+            V += r.u
+            A += r.g
+    dD /= tr.W
+    tr.V = V / tr.W
+    tr.A = A / tr.W
+    if p.has_accel:
+        tr.b = tr.b + p.alpha_bias * (f - tr.A - tr.b)
+    # the tracker follows the preferred (free-rolling) axles; driven axles standing in
+    # for them pull it only weakly
+    reference = not p.has_free
+    for i in range(ax.shape[0]):
+        if ax[i].used and ax[i].unpowered:
+            reference = True
+    gain = p.beta1 if reference else p.beta1 * p.standin_ratio
+    tr.P = P_pred + gain * (tr.V - P_pred)
+    if p.adaptive and dD > 0.0:
+        for i in range(ax.shape[0]):
+            r = ax[i]
+            if r.candidate:
+                r.asum += d[i] - r.d_prev
+                r.bsum += dD
+                r.s = clamp(
+                    (p.scale_prior_m + r.asum) / (p.scale_prior_m + r.bsum),
+                    1.0 - p.max_scale_deviation,
+                    1.0 + p.max_scale_deviation,
+                )
+    return dD
+
+
+@njit(cache=True, nogil=True)
+def coast_step(tr: Any, ax: Any, p: Any, A_pred: float, P_pred: float) -> float:
+    """Step 2, rule 6: no axle trusted; coast on the prediction, kept on the right side of
+    the wheels (every wheel faster: not above the slowest; every wheel slower: not below
+    the fastest); returns ``dD``."""
+    if tr.coast == 0.0:
+        tr.v_c = tr.V
+    min_e = np.inf
+    max_e = -np.inf
+    min_u = np.inf
+    max_u = -np.inf
+    for i in range(ax.shape[0]):
+        r = ax[i]
+        min_e = min(min_e, r.e)
+        max_e = max(max_e, r.e)
+        min_u = min(min_u, r.u)
+        max_u = max(max_u, r.u)
+    V = P_pred
+    if min_e > 0.0:
+        V = min(V, min_u)
+    if max_e < 0.0:
+        V = max(V, max_u)
+    dD = p.T * (tr.V + V) / 2.0
+    tr.A = A_pred
+    tr.V = V
+    tr.P = V
+    tr.coast += p.T
+    return dD
+
+
+@njit(cache=True, nogil=True)
+def filter_step(train: Any, ax: Any, p: Any, d: NDArray, v: NDArray, a: NDArray, f: float) -> None:
+    """Step 2 for one sample ``k >= 1``: ``d, v, a`` the axles' observer outputs at ``k``."""
+    tr = train[0]
+    # 1. prediction
+    if p.has_accel:
+        A_pred = f - tr.b
+    else:
+        # the used axles' acceleration, followed no faster than the jerk limit
+        # (held while driven axles only stand in for the free-rolling ones)
+        n_used = 0
+        g_used = 0.0
+        reference = not p.has_free
+        for i in range(ax.shape[0]):
+            if ax[i].used:
+                n_used += 1
+                g_used += a[i] / ax[i].s
+                if ax[i].unpowered:
+                    reference = True
+        target = g_used / n_used if n_used > 0 and reference else tr.Ap
+        step = p.jerk_limit * p.T
+        tr.Ap = tr.Ap + clamp(target - tr.Ap, -step, step)
+        A_pred = tr.Ap
+    A_pred = clamp(A_pred, -p.d_max, p.a_max)
+    P_pred = max(tr.P + p.T * A_pred, 0.0)
+    # 2. per-axle test (the common-mode check may move the prediction)
+    P_pred = test_axles(tr, ax, p, v, a, P_pred)
+    # 4. leak allowance: a used axle found anomalous may already have pulled D
+    for i in range(ax.shape[0]):
+        r = ax[i]
+        if r.used and r.anomalous:
+            tr.C += p.leak_s * r.gate
+    # 3. used set
+    tr.W = choose_used(ax)
+    # 5./6. trusted or coasting
+    if tr.W > 0:
+        dD = trusted_step(tr, ax, p, d, f, P_pred)
+    else:
+        dD = coast_step(tr, ax, p, A_pred, P_pred)
+    for i in range(ax.shape[0]):
+        ax[i].d_prev = d[i]
+    # 7. distance and bounds
+    tr.D += dD
+    set_bounds(tr, p)
+
+
+@njit(cache=True, nogil=True)
+def causal_pass(
+    d: NDArray,
+    v: NDArray,
+    a: NDArray,
+    f: NDArray,
+    train: Any,
+    ax: Any,
+    p: Any,
+    out_f: NDArray,
+    state: NDArray,
+    flags: NDArray,
+    scale: NDArray,
+) -> None:
+    """Step 2 over a whole log.
+
+    ``out_f`` (N, 6) gets ``D, V, A, lo, hi, b``; ``state`` (N, n) the axle states;
+    ``flags`` (N, n) bit 0 anomalous, bit 1 candidate, bit 2 used; ``scale`` (N, n) each
+    axle's scale after the sample.
+    """
+    N = d.shape[0]
+    n = ax.shape[0]
+    tr = train[0]
+    filter_init(train, ax, p, d[0], v[0], f[0])
+    for k in range(N):
+        if k > 0:
+            filter_step(train, ax, p, d[k], v[k], a[k], f[k])
+        out_f[k, 0] = tr.D
+        out_f[k, 1] = tr.V
+        out_f[k, 2] = tr.A
+        out_f[k, 3] = tr.lo
+        out_f[k, 4] = tr.hi
+        out_f[k, 5] = tr.b
+        for i in range(n):
+            r = ax[i]
+            state[k, i] = r.state
+            scale[k, i] = r.s
+            flags[k, i] = (
+                (1 if r.anomalous else 0) | (2 if r.candidate else 0) | (4 if r.used else 0)
+            )
+
+
+@njit(cache=True, nogil=True)
+def stream_step(
+    y: NDArray,
+    f: float,
+    first: bool,
+    train: Any,
+    ax: Any,
+    p: Any,
+    d: NDArray,
+    v: NDArray,
+    a: NDArray,
+) -> None:
+    """Step 1 + Step 2 for one streamed sample (``y``: the axles' measured distances)."""
+    n = ax.shape[0]
+    for i in range(n):
+        r = ax[i]
+        if first:
+            r.x0 = y[i]
+            r.x1 = 0.0
+            r.x2 = 0.0
+            r.x3 = 0.0
+        else:
+            observer_step(ax, i, y[i], p.T)
+        d[i] = r.x0
+        v[i] = r.x1
+        a[i] = r.x2
+    if first:
+        filter_init(train, ax, p, d, v, f)
+    else:
+        filter_step(train, ax, p, d, v, a, f)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def hermite(s: float, L: float, va: float, aa: float, vb: float, ab: float) -> float:
+    """Cubic Hermite speed at ``s = tau / L`` through ``(va, aa)`` and ``(vb, ab)``."""
+    s2 = s * s
+    s3 = s2 * s
+    return (
+        (2 * s3 - 3 * s2 + 1) * va
+        + (s3 - 2 * s2 + s) * L * aa
+        + (-2 * s3 + 3 * s2) * vb
+        + (s3 - s2) * L * ab
+    )
+
+
+@njit(cache=True, nogil=True)
+def smooth_assemble(
+    y: NDArray,
+    d: NDArray,
+    v: NDArray,
+    a: NDArray,
+    f: NDArray,
+    s: NDArray,
+    unpowered: NDArray,
+    p: Any,
+    bias_f: NDArray,
+    state_f: NDArray,
+    flags_f: NDArray,
+    state_b: NDArray,
+    flags_b: NDArray,
+    out_f: NDArray,
+    state: NDArray,
+    used: NDArray,
+    z: NDArray,
+) -> None:
+    """Step 3, rules 4-8: exclusion from both passes, trusted samples, gap bridges, bounds,
+    per-axle compensated distances. ``state_b``/``flags_b`` are already in forward order.
+    ``out_f`` (N, 5) gets ``D, V, A, lo, hi``.
+    """
+    N, n = d.shape
+    T = p.T
+    W = np.zeros(N, dtype=np.int64)
+    V = out_f[:, 1]
+    A = out_f[:, 2]
+    dD = np.zeros(N)
+    excluded = np.zeros((N, n), dtype=np.bool_)
+    # 4. exclusion and the used set
+    for k in range(N):
+        any_free = False
+        for i in range(n):
+            ex = not ((flags_f[k, i] & 2) != 0 and (flags_b[k, i] & 2) != 0)
+            excluded[k, i] = ex
+            if not ex and unpowered[i]:
+                any_free = True
+            if (flags_f[k, i] & 1) != 0:
+                state[k, i] = state_f[k, i]
+            elif (flags_b[k, i] & 1) != 0:
+                state[k, i] = state_b[k, i]
+            else:
+                state[k, i] = ADHERED
+        for i in range(n):
+            use = (not excluded[k, i]) and unpowered[i] == any_free
+            used[k, i] = use
+            if use:
+                W[k] += 1
+        # 5. trusted samples
+        if W[k] > 0:
+            sv = 0.0
+            sa = 0.0
+            sd = 0.0
+            for i in range(n):
+                if used[k, i]:
+                    sv += v[k, i] / s[i]
+                    sa += a[k, i] / s[i]
+                    if k > 0:
+                        sd += (d[k, i] - d[k - 1, i]) / s[i]
+            V[k] = sv / W[k]
+            A[k] = sa / W[k]
+            dD[k] = sd / W[k]
+    # 6./7. gaps: bridge speeds; open and permanent bound widths
+    open_w = np.zeros(N)
+    add_c = np.zeros(N)  # added to C from this sample on
+    k = 0
+    while k < N:
+        if W[k] > 0:
+            k += 1
+            continue
+        g0 = k
+        while k < N and W[k] == 0:
+            k += 1
+        g1 = k - 1
+        if g0 == 0 and g1 == N - 1:
+            for j in range(N):
+                V[j] = 0.0
+        elif g0 == 0:
+            kb = g1 + 1
+            ab = clamp(A[kb], -p.d_max, p.a_max)
+            for j in range(g0, kb):
+                V[j] = max(V[kb] - ab * (kb - j) * T, 0.0)
+            ls = kb * T
+            e = p.speed_uncertainty + p.speed_gate_ratio * V[kb]
+            w = e * ls + p.a_unc * ls * ls / 2.0
+            for j in range(g0, kb):
+                open_w[j] = w
+            add_c[kb] += w
+        elif g1 == N - 1:
+            ka = g0 - 1
+            aa = clamp(A[ka], -p.d_max, p.a_max)
+            e = p.speed_uncertainty + p.speed_gate_ratio * V[ka]
+            for j in range(g0, N):
+                ac = clamp(f[j] - bias_f[ka], -p.d_max, p.a_max) if p.has_accel else aa
+                V[j] = max(V[j - 1] + T * ac, 0.0)
+                tau = (j - ka) * T
+                open_w[j] = e * tau + p.a_unc * tau * tau / 2.0
+        else:
+            ka = g0 - 1
+            kb = g1 + 1
+            L = (kb - ka) * T
+            va = V[ka]
+            vb = V[kb]
+            if p.has_accel:
+                w_acc = 0.0
+                ws = np.empty(kb - g0 + 1)
+                for j in range(g0, kb + 1):
+                    w_acc += T * (f[j] - bias_f[ka])
+                    ws[j - g0] = w_acc
+                corr = vb - va - ws[kb - g0]
+                for j in range(g0, kb):
+                    tau = (j - ka) * T
+                    V[j] = max(va + ws[j - g0] + corr * tau / L, 0.0)
+            else:
+                aa = clamp(A[ka], -p.d_max, p.a_max)
+                ab = clamp(A[kb], -p.d_max, p.a_max)
+                for j in range(g0, kb):
+                    tau = (j - ka) * T
+                    V[j] = max(hermite(tau / L, L, va, aa, vb, ab), 0.0)
+            e = p.speed_uncertainty + p.speed_gate_ratio * max(va, vb)
+            for j in range(g0, kb):
+                tau = (j - ka) * T
+                if tau <= L / 2.0:
+                    open_w[j] = e * tau + p.a_unc * tau * tau / 2.0
+                else:
+                    open_w[j] = e * tau + p.a_unc * (L * L / 4.0 - (L - tau) ** 2 / 2.0)
+            add_c[kb] += e * L + p.a_unc * L * L / 4.0
+        for j in range(g0, g1 + 1):
+            if j == 0:
+                dD[j] = 0.0
+                A[j] = 0.0
+            else:
+                dD[j] = T * (V[j - 1] + V[j]) / 2.0
+                A[j] = (V[j] - V[j - 1]) / T
+    # distance, bounds, per-axle compensated distances
+    D = 0.0
+    C = 0.0
+    for k in range(N):
+        D += dD[k]
+        C += add_c[k]
+        base = p.bound_pulses * p.q_max + p.circumference_tolerance * D
+        out_f[k, 0] = D
+        out_f[k, 3] = D - base - C - open_w[k]
+        out_f[k, 4] = D + base + C + open_w[k]
+        for i in range(n):
+            if k == 0:
+                z[k, i] = 0.0
+            elif excluded[k, i]:
+                z[k, i] = z[k - 1, i] + s[i] * dD[k]
+            else:
+                z[k, i] = z[k - 1, i] + y[k, i] - y[k - 1, i]

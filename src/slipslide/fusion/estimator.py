@@ -1,0 +1,434 @@
+"""The fused train odometry over every axle of a log (ALGORITHM.md section 8).
+
+One train speed, acceleration and distance from all axle generators and an optional
+accelerometer, with each axle's state (adhered, slip, slide), whether it was used, its
+circumference scale against the train, its compensated distance and ETCS-style distance
+bounds. The exact algorithm is ``docs/fusion.md``; the compiled steps are in
+:mod:`slipslide.engine.fusion`. The batch estimate is a smoother (a forward and a backward
+pass); ``smooth=False`` gives the causal filter that :class:`~slipslide.TrainOdometer`
+streams.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from slipslide.axle import Axle
+from slipslide.errors import InputError
+from slipslide.fusion.settings import FusionSettings, Vehicle
+
+
+@dataclass(frozen=True, kw_only=True)
+class AxleInterval:
+    """A span over which one axle was anomalous (docs/fusion.md, Step 3 rule 9)."""
+
+    axle: str
+    start: int
+    end: int
+    start_s: float
+    end_s: float
+    kind: str
+    correction_m: float
+
+    @property
+    def duration_s(self) -> float:
+        return self.end_s - self.start_s
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "axle": self.axle,
+            "start_s": self.start_s,
+            "end_s": self.end_s,
+            "duration_s": round(self.duration_s, 9),
+            "kind": self.kind,
+            "correction_m": self.correction_m,
+        }
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class FusionResult:
+    """The fused estimate of a whole log.
+
+    Attributes
+    ----------
+    sample_rate_hz : float
+    distance_m, speed_mps, accel_mps2 : ndarray
+        Train distance (m, from 0 at the first sample), speed (m/s), acceleration (m/s^2).
+    distance_lo_m, distance_hi_m : ndarray
+        Under- and over-reading bounds of the train distance, m.
+    state : dict of str to ndarray of int8
+        Per axle 0 adhered, 1 slip, 2 slide.
+    used : dict of str to ndarray of bool
+        Per axle, whether it entered the train estimate at that sample.
+    axle_distance_m, axle_distance_raw_m : dict of str to ndarray
+        Per axle: its distance with the anomalous spans taken from the train, and its own.
+    scales : dict of str to float
+        Each axle's circumference scale against the train (1 + creep and wear difference).
+    intervals : list of AxleInterval
+    dead : list of str
+        Axles that never moved while the train did.
+    smoothed : bool
+        True for the batch smoother, False for the causal filter.
+    """
+
+    sample_rate_hz: float
+    distance_m: NDArray[np.float64]
+    speed_mps: NDArray[np.float64]
+    accel_mps2: NDArray[np.float64]
+    distance_lo_m: NDArray[np.float64]
+    distance_hi_m: NDArray[np.float64]
+    state: dict[str, NDArray[np.int8]]
+    used: dict[str, NDArray[np.bool_]]
+    axle_distance_m: dict[str, NDArray[np.float64]]
+    axle_distance_raw_m: dict[str, NDArray[np.float64]]
+    scales: dict[str, float]
+    intervals: list[AxleInterval] = field(default_factory=list)
+    dead: list[str] = field(default_factory=list)
+    smoothed: bool = True
+
+    @property
+    def time_s(self) -> NDArray[np.float64]:
+        return np.arange(self.distance_m.size) / self.sample_rate_hz
+
+    def summary(self) -> dict[str, Any]:
+        """Distances at the end, bounds, intervals per axle and the axles left out."""
+        return {
+            "train_distance_m": float(self.distance_m[-1]),
+            "train_distance_lo_m": float(self.distance_lo_m[-1]),
+            "train_distance_hi_m": float(self.distance_hi_m[-1]),
+            "axles": {
+                name: {
+                    "distance_raw_m": float(self.axle_distance_raw_m[name][-1]),
+                    "distance_m": float(self.axle_distance_m[name][-1]),
+                    "scale": self.scales[name],
+                    "intervals": sum(1 for iv in self.intervals if iv.axle == name),
+                    "used_share": float(self.used[name].mean()),
+                    "dead": name in self.dead,
+                }
+                for name in self.state
+            },
+        }
+
+
+def parameters(
+    axles: list[Axle],
+    sample_rate_hz: float,
+    vehicle: Vehicle,
+    settings: FusionSettings,
+    *,
+    has_accel: bool,
+    adaptive: bool,
+    reverse: bool = False,
+) -> NDArray:
+    """The engine's parameter record (docs/fusion.md, Derived)."""
+    from slipslide.engine.fusion import PARAM_DTYPE
+
+    st = settings
+    T = 1.0 / sample_rate_hz
+    a_max, d_max = vehicle.max_accel_mps2, vehicle.max_decel_mps2
+    if reverse:
+        a_max, d_max = d_max, a_max
+    p = np.zeros(1, dtype=PARAM_DTYPE)
+    r = p[0]
+    r["T"] = T
+    r["a_max"] = a_max
+    r["d_max"] = d_max
+    r["speed_gate"] = st.speed_gate_mps
+    r["speed_gate_ratio"] = st.speed_gate_ratio
+    r["speed_gate_pulse_s"] = st.speed_gate_pulse_s
+    r["drift_time_s"] = st.drift_time_s
+    r["alpha_drift"] = min(1.0, T / st.drift_time_s)
+    r["drift_gate"] = st.drift_gate_mps
+    r["drift_gate_ratio"] = st.drift_gate_ratio
+    r["readmit_n"] = max(1, round(st.readmit_s / T))
+    r["alpha_bias"] = min(1.0, T / st.bias_time_s)
+    r["scale_prior_m"] = st.scale_prior_m
+    r["max_scale_deviation"] = st.max_scale_deviation
+    r["bound_pulses"] = st.bound_pulses
+    r["circumference_tolerance"] = st.circumference_tolerance
+    r["speed_uncertainty"] = st.speed_uncertainty_mps
+    r["a_unc"] = (
+        st.accel_uncertainty_mps2
+        if has_accel
+        else st.coast_accel_ratio * (vehicle.max_accel_mps2 + vehicle.max_decel_mps2)
+    )
+    r["leak_s"] = st.leak_s
+    r["beta1"] = min(1.0, 2.0 * T / st.track_time_s)
+    r["jerk_limit"] = st.jerk_limit_mps3
+    r["has_free"] = any(a.powered is False for a in axles)
+    r["standin_ratio"] = st.standin_ratio
+    r["accel_margin"] = st.accel_margin_mps2
+    r["low_speed"] = st.low_speed_mps
+    r["low_speed_gate"] = st.low_speed_gate_mps
+    r["q_max"] = max(a.pulse_distance_m for a in axles)
+    r["has_accel"] = has_accel
+    r["adaptive"] = adaptive
+    return p
+
+
+_GAINS: dict[tuple[float, float, float], NDArray[np.float64]] = {}
+
+
+def axle_records(
+    axles: list[Axle],
+    sample_rate_hz: float,
+    settings: FusionSettings,
+    scales: NDArray[np.float64] | None = None,
+) -> NDArray:
+    """The engine's per-axle records: pulse distance, powered flag, observer gain, scale."""
+    from slipslide.engine.fusion import AXLE_DTYPE
+
+    ax = np.zeros(len(axles), dtype=AXLE_DTYPE)
+    for i, axle in enumerate(axles):
+        K = _gain(1.0 / sample_rate_hz, settings.jerk_rate_std_mps4, axle.pulse_distance_m)
+        r = ax[i]
+        r["q"] = axle.pulse_distance_m
+        r["unpowered"] = axle.powered is False
+        r["K0"], r["K1"], r["K2"], r["K3"] = K
+        r["s"] = 1.0 if scales is None else scales[i]
+    return ax
+
+
+def _gain(T: float, sigma: float, q: float) -> NDArray[np.float64]:
+    key = (T, sigma, q)
+    if key not in _GAINS:
+        from slipslide.observer.model import steady_state_gain
+
+        _GAINS[key] = steady_state_gain(T, sigma, q)
+    return _GAINS[key]
+
+
+def _check_inputs(
+    counts: Mapping[str, ArrayLike],
+    axles: Mapping[str, Axle],
+    sample_rate_hz: float,
+    accel: ArrayLike | None,
+) -> tuple[list[str], NDArray[np.float64], NDArray[np.float64] | None]:
+    if not counts:
+        raise InputError("no axles to fuse")
+    names = list(counts)
+    missing = [n for n in names if n not in axles]
+    if missing:
+        raise InputError(f"no axle description for {', '.join(missing)}", field="axles")
+    if not (sample_rate_hz > 0 and np.isfinite(sample_rate_hz)):
+        raise InputError(f"must be > 0, got {sample_rate_hz!r}", field="sample_rate_hz")
+    cols = [np.asarray(counts[n]) for n in names]
+    N = cols[0].shape[0]
+    if N < 2 or any(c.shape != (N,) for c in cols):
+        raise InputError("every axle needs the same number (>= 2) of samples", field="counts")
+    y = np.empty((N, len(names)))
+    for i, (n, c) in enumerate(zip(names, cols, strict=True)):
+        y[:, i] = c.astype(np.float64) * axles[n].pulse_distance_m
+    f = None
+    if accel is not None:
+        f = np.ascontiguousarray(np.asarray(accel, dtype=np.float64))
+        if f.shape != (N,):
+            raise InputError("must have one value per sample", field="accel")
+        if not np.all(np.isfinite(f)):
+            raise InputError("must be finite numbers", field="accel")
+    return names, y, f
+
+
+def fuse(
+    counts: Mapping[str, ArrayLike],
+    axles: Mapping[str, Axle],
+    sample_rate_hz: float,
+    *,
+    accel: ArrayLike | None = None,
+    vehicle: Vehicle | None = None,
+    settings: FusionSettings | None = None,
+    smooth: bool = True,
+) -> FusionResult:
+    """Fuse every axle (and an accelerometer) into one train odometry.
+
+    Parameters
+    ----------
+    counts : mapping of str to array of int
+        Unwrapped pulse counts per axle (:func:`~slipslide.unwrap_counts`), same length.
+    axles : mapping of str to Axle
+        Circumference, pulses per revolution and ``powered`` of each axle; unpowered axles
+        are the preferred reference.
+    sample_rate_hz : float
+    accel : array of float, optional
+        Longitudinal specific force, m/s^2, forward positive (sign already applied).
+    vehicle : Vehicle, optional
+        The train's acceleration/deceleration limits (default: the most permissive class).
+    settings : FusionSettings, optional
+    smooth : bool
+        True: the batch smoother (docs/fusion.md Step 3); False: the causal filter (Step 2).
+
+    Returns
+    -------
+    FusionResult
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(0, 60, 0.01)
+    >>> x = np.where(t < 30, 0.1 * t**2, 90 + 6 * (t - 30))            # metres
+    >>> axle = Axle(circumference_m=3.0, powered=False)
+    >>> n = np.floor(x / axle.pulse_distance_m).astype(np.int64)
+    >>> res = fuse({"a": n, "b": n}, {"a": axle, "b": axle}, 100.0)
+    >>> bool(abs(res.distance_m[-1] - x[-1]) < 0.1)
+    True
+    """
+    from slipslide.engine import fusion as eng
+
+    vehicle = vehicle or Vehicle()
+    settings = settings or FusionSettings()
+    names, y, f = _check_inputs(counts, axles, sample_rate_hz, accel)
+    axl = [axles[n] for n in names]
+    N, n = y.shape
+    has_accel = f is not None
+    f_arr = f if f is not None else np.zeros(N)
+    T = 1.0 / sample_rate_hz
+
+    def observe(yy: NDArray[np.float64]) -> tuple[NDArray, NDArray, NDArray]:
+        ax = axle_records(axl, sample_rate_hz, settings)
+        d = np.empty((N, n))
+        v = np.empty((N, n))
+        a = np.empty((N, n))
+        eng.observe_all(yy, ax, T, d, v, a)
+        return d, v, a
+
+    def run(
+        d: NDArray,
+        v: NDArray,
+        a: NDArray,
+        ff: NDArray,
+        scales: NDArray | None,
+        reverse: bool = False,
+    ) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+        ax = axle_records(axl, sample_rate_hz, settings, scales)
+        p = parameters(
+            axl,
+            sample_rate_hz,
+            vehicle,
+            settings,
+            has_accel=has_accel,
+            adaptive=scales is None,
+            reverse=reverse,
+        )
+        train = np.zeros(1, dtype=eng.TRAIN_DTYPE)
+        out_f = np.empty((N, 6))
+        state = np.empty((N, n), dtype=np.int8)
+        flags = np.empty((N, n), dtype=np.int8)
+        scale_k = np.empty((N, n))
+        eng.causal_pass(d, v, a, ff, train, ax, p[0], out_f, state, flags, scale_k)
+        return out_f, state, flags, scale_k
+
+    d, v, a = observe(y)
+    out1, state1, flags1, scale_k = run(d, v, a, f_arr, None)
+    scales = np.ascontiguousarray(scale_k[-1])
+    if not smooth:
+        out_f, state, used = out1, state1, (flags1 & 4) != 0
+        excluded = (flags1 & 2) == 0
+        z = _compensated(y, out_f[:, 0], excluded, scale_k)
+        lo, hi = out_f[:, 3], out_f[:, 4]
+    else:
+        out2, state2, flags2, _ = run(d, v, a, f_arr, scales)
+        yr = y[-1] - y[::-1]
+        dr, vr, ar = observe(np.ascontiguousarray(yr))
+        fr = np.ascontiguousarray(-f_arr[::-1])
+        _, stateb, flagsb, _ = run(dr, vr, ar, fr, scales, reverse=True)
+        p = parameters(axl, sample_rate_hz, vehicle, settings, has_accel=has_accel, adaptive=False)
+        out_f = np.zeros((N, 5))
+        state = np.empty((N, n), dtype=np.int8)
+        used = np.empty((N, n), dtype=np.bool_)
+        z = np.empty((N, n))
+        unpowered = np.array([ax_.powered is False for ax_ in axl])
+        eng.smooth_assemble(
+            y,
+            d,
+            v,
+            a,
+            f_arr,
+            scales,
+            unpowered,
+            p[0],
+            np.ascontiguousarray(out2[:, 5]),
+            state2,
+            flags2,
+            np.ascontiguousarray(stateb[::-1]),
+            np.ascontiguousarray(flagsb[::-1]),
+            out_f,
+            state,
+            used,
+            z,
+        )
+        lo, hi = out_f[:, 3], out_f[:, 4]
+    raw = y - y[0]
+    return _result(names, sample_rate_hz, out_f, lo, hi, state, used, z, raw, scales, smooth)
+
+
+def _compensated(y: NDArray, D: NDArray, excluded: NDArray, scales: NDArray) -> NDArray[np.float64]:
+    """Docs/fusion.md Step 3 rule 8 with a given exclusion and per-sample scales (N, n)."""
+    dD = np.diff(D, prepend=D[0])
+    dy = np.diff(y, axis=0, prepend=y[:1])
+    step = np.where(excluded, scales * dD[:, None], dy)
+    step[0] = 0.0
+    return np.cumsum(step, axis=0)
+
+
+def _result(
+    names: list[str],
+    rate: float,
+    out_f: NDArray,
+    lo: NDArray,
+    hi: NDArray,
+    state: NDArray,
+    used: NDArray,
+    z: NDArray,
+    raw: NDArray,
+    scales: NDArray,
+    smooth: bool,
+) -> FusionResult:
+    D = np.ascontiguousarray(out_f[:, 0])
+    intervals: list[AxleInterval] = []
+    dead: list[str] = []
+    for i, name in enumerate(names):
+        col = state[:, i]
+        flagged = col != 0
+        if flagged.any():
+            edges = np.diff(flagged.astype(np.int8), prepend=0, append=0)
+            starts = np.flatnonzero(edges == 1)
+            ends = np.flatnonzero(edges == -1) - 1
+            corr = z[:, i] - raw[:, i]
+            for s0, e0 in zip(starts.tolist(), ends.tolist(), strict=True):
+                before = corr[s0 - 1] if s0 > 0 else 0.0
+                kind = "slip" if corr[e0] - before < 0 else "slide"
+                intervals.append(
+                    AxleInterval(
+                        axle=name,
+                        start=s0,
+                        end=e0,
+                        start_s=round(s0 / rate, 9),
+                        end_s=round(e0 / rate, 9),
+                        kind=kind,
+                        correction_m=float(corr[e0] - before),
+                    )
+                )
+        if raw[-1, i] == 0.0 and D[-1] > 10.0:
+            dead.append(name)
+    intervals.sort(key=lambda iv: (iv.start, iv.axle))
+    return FusionResult(
+        sample_rate_hz=rate,
+        distance_m=D,
+        speed_mps=np.ascontiguousarray(out_f[:, 1]),
+        accel_mps2=np.ascontiguousarray(out_f[:, 2]),
+        distance_lo_m=np.ascontiguousarray(lo),
+        distance_hi_m=np.ascontiguousarray(hi),
+        state={nm: np.ascontiguousarray(state[:, i]) for i, nm in enumerate(names)},
+        used={nm: np.ascontiguousarray(used[:, i]) for i, nm in enumerate(names)},
+        axle_distance_m={nm: np.ascontiguousarray(z[:, i]) for i, nm in enumerate(names)},
+        axle_distance_raw_m={nm: np.ascontiguousarray(raw[:, i]) for i, nm in enumerate(names)},
+        scales={nm: float(scales[i]) for i, nm in enumerate(names)},
+        intervals=intervals,
+        dead=dead,
+        smoothed=smooth,
+    )

@@ -1,0 +1,275 @@
+"""Settings of the fused train odometry and the vehicle's limits (ALGORITHM.md section 8).
+
+Every field is declared once, with its unit, its range and why it has its default, in the
+field's metadata; validation and the settings-file keys are derived from it. All are
+physical quantities, so one file serves a 10 Hz and a 1000 Hz log.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+from slipslide.errors import InputError
+
+
+def _f(default: float, unit: str, lo: float, hi: float, doc: str, *, open_lo: bool = True) -> Any:
+    return field(
+        default=default, metadata={"unit": unit, "range": (lo, hi), "open_lo": open_lo, "doc": doc}
+    )
+
+
+def _validate(obj: object, prefix: str = "") -> None:
+    for f in fields(obj):  # type: ignore[arg-type]
+        meta = f.metadata
+        if "range" not in meta:
+            continue
+        value = getattr(obj, f.name)
+        lo, hi = meta["range"]
+        ok = (
+            not isinstance(value, bool)
+            and isinstance(value, int | float)
+            and math.isfinite(value)
+            and (value > lo if meta["open_lo"] else value >= lo)
+            and value <= hi
+        )
+        if not ok:
+            op = ">" if meta["open_lo"] else ">="
+            raise InputError(
+                f"must be a number {op} {lo:g} and <= {hi:g} ({meta['unit']}), got {value!r}",
+                field=prefix + f.name,
+            )
+        object.__setattr__(obj, f.name, float(value))
+
+
+@dataclass(frozen=True, kw_only=True)
+class FusionSettings:
+    """Tunables of the fused estimator (docs/fusion.md, Inputs).
+
+    Examples
+    --------
+    >>> FusionSettings().readmit_s
+    1.0
+    >>> FusionSettings(speed_gate_mps=-1)
+    Traceback (most recent call last):
+    ...
+    slipslide.errors.InputError: field 'speed_gate_mps': must be a number > 0 and <= 10 (m/s), got -1
+    """
+
+    jerk_rate_std_mps4: float = _f(
+        1.0, "m/s^4", 0.0, 1e4, "sigma_u of each axle's observer (ALGORITHM.md section 3)"
+    )
+    speed_gate_mps: float = _f(
+        0.1, "m/s", 0.0, 10.0, "fixed part of the gate on an axle's speed against the train's"
+    )
+    speed_gate_ratio: float = _f(
+        0.02, "1", 0.0, 0.5, "part of the gate proportional to speed (creep of driven wheels)"
+    )
+    speed_gate_pulse_s: float = _f(
+        0.5, "s", 0.0, 60.0, "the gate adds one pulse distance per this time (quantisation)"
+    )
+    drift_time_s: float = _f(
+        5.0, "s", 0.0, 600.0, "time constant of the drift mean that catches slow creep drift"
+    )
+    drift_gate_mps: float = _f(0.03, "m/s", 0.0, 10.0, "fixed part of the drift gate")
+    drift_gate_ratio: float = _f(
+        0.005, "1", 0.0, 0.5, "part of the drift gate proportional to speed"
+    )
+    readmit_s: float = _f(
+        1.0, "s", 0.0, 600.0, "an axle must agree this long before it is used again"
+    )
+    bias_time_s: float = _f(
+        10.0, "s", 0.0, 1e5, "time constant of the accelerometer bias (incl. g sin(grade))"
+    )
+    scale_prior_m: float = _f(
+        200.0, "m", 0.0, 1e7, "streaming scale estimate: prior weight of scale 1, in metres"
+    )
+    max_scale_deviation: float = _f(
+        0.02, "1", 0.0, 0.5, "a circumference scale stays within 1 +/- this"
+    )
+    bound_pulses: float = _f(
+        2.0, "pulses", 0.0, 1e3, "quantisation part of the distance bounds", open_lo=False
+    )
+    circumference_tolerance: float = _f(
+        0.003,
+        "1",
+        0.0,
+        0.5,
+        "relative uncertainty of the reference wheels' circumference (bounds)",
+        open_lo=False,
+    )
+    speed_uncertainty_mps: float = _f(
+        0.05,
+        "m/s",
+        0.0,
+        10.0,
+        "speed uncertainty at the ends of a bridged span (bounds)",
+        open_lo=False,
+    )
+    accel_uncertainty_mps2: float = _f(
+        0.05, "m/s^2", 0.0, 10.0, "accelerometer's acceleration uncertainty while coasting"
+    )
+    coast_accel_ratio: float = _f(
+        0.25,
+        "1",
+        0.0,
+        1.0,
+        "without accelerometer: coasting uncertainty as a share of the"
+        " vehicle's acceleration range (bounds)",
+    )
+    leak_s: float = _f(
+        0.5,
+        "s",
+        0.0,
+        60.0,
+        "causal bounds: time a slip may pull the distance before it is caught",
+        open_lo=False,
+    )
+
+    track_time_s: float = _f(
+        2.0,
+        "s",
+        0.0,
+        600.0,
+        "time constant of the slow train tracker an axle is tested"
+        " against (events faster than this are seen even on the only reference axle)",
+    )
+    accel_margin_mps2: float = _f(
+        0.5,
+        "m/s^2",
+        0.0,
+        50.0,
+        "an axle accelerating beyond the vehicle's limits by more than this is anomalous",
+        open_lo=False,
+    )
+
+    standin_ratio: float = _f(
+        0.2,
+        "1",
+        0.0,
+        1.0,
+        "while driven axles stand in for the free-rolling ones, the"
+        " tracker follows them with this share of its gain",
+        open_lo=False,
+    )
+    jerk_limit_mps3: float = _f(
+        2.0,
+        "m/s^3",
+        0.0,
+        1e3,
+        "without accelerometer, the predicted train acceleration"
+        " follows the trusted axles no faster than this (brakes and notches build up over"
+        " seconds; a wheel's slip or stiction is faster)",
+    )
+    low_speed_mps: float = _f(
+        1.0,
+        "m/s",
+        0.0,
+        100.0,
+        "below this speed the pulses are sparse and the speed gate"
+        " widens linearly towards standstill",
+    )
+    low_speed_gate_mps: float = _f(
+        0.2, "m/s", 0.0, 10.0, "what the speed gate gains at standstill", open_lo=False
+    )
+
+    def __post_init__(self) -> None:
+        _validate(self)
+
+    @classmethod
+    def from_mapping(cls, values: dict[str, Any], *, file: str | None = None) -> FusionSettings:
+        """Build from a settings table (``[fusion]``), naming the file and key on error."""
+        known = {f.name for f in fields(cls)}
+        for key in values:
+            if key not in known:
+                raise InputError(
+                    f"unknown fusion setting (known: {', '.join(sorted(known))})",
+                    file=file,
+                    field=f"fusion.{key}",
+                )
+        try:
+            return cls(**values)
+        except InputError as exc:
+            raise InputError(exc.message, file=file, field=f"fusion.{exc.field}") from None
+
+
+#: Vehicle classes: (max acceleration, max deceleration magnitude), m/s^2. Freight trains
+#: accelerate at 0.1-0.3 m/s^2 and brake at up to about 1; multiple units and trams
+#: accelerate at 1-1.5 and brake at up to 2.5-3 (emergency). The limits bound the
+#: prediction and the coasting, so they are the largest the class can do.
+VEHICLE_CLASSES: dict[str, tuple[float, float]] = {
+    "freight": (0.5, 1.2),
+    "passenger": (1.5, 3.0),
+    "tram": (1.6, 3.2),
+}
+
+#: Without a [vehicle] table the most permissive class is assumed (it never clamps a real
+#: train's motion; a freight file should say so for tighter coasting).
+DEFAULT_CLASS = "tram"
+
+
+@dataclass(frozen=True, kw_only=True)
+class Vehicle:
+    """The train's own limits (the axles file's ``[vehicle]`` table).
+
+    Examples
+    --------
+    >>> Vehicle.of_class("freight").max_accel_mps2
+    0.5
+    """
+
+    max_accel_mps2: float = _f(
+        VEHICLE_CLASSES[DEFAULT_CLASS][0],
+        "m/s^2",
+        0.0,
+        20.0,
+        "largest acceleration the train can do",
+    )
+    max_decel_mps2: float = _f(
+        VEHICLE_CLASSES[DEFAULT_CLASS][1],
+        "m/s^2",
+        0.0,
+        20.0,
+        "largest deceleration (magnitude) the train can do",
+    )
+    vehicle_class: str = DEFAULT_CLASS
+
+    def __post_init__(self) -> None:
+        _validate(self, "vehicle.")
+        if self.vehicle_class not in VEHICLE_CLASSES:
+            raise InputError(
+                f"must be one of {', '.join(VEHICLE_CLASSES)}, got {self.vehicle_class!r}",
+                field="vehicle.class",
+            )
+
+    @classmethod
+    def of_class(cls, name: str) -> Vehicle:
+        if name not in VEHICLE_CLASSES:
+            raise InputError(
+                f"must be one of {', '.join(VEHICLE_CLASSES)}, got {name!r}", field="vehicle.class"
+            )
+        a, d = VEHICLE_CLASSES[name]
+        return cls(max_accel_mps2=a, max_decel_mps2=d, vehicle_class=name)
+
+    @classmethod
+    def from_mapping(cls, values: dict[str, Any], *, file: str | None = None) -> Vehicle:
+        """From a ``[vehicle]`` table: ``class`` and/or ``max_accel_mps2``, ``max_decel_mps2``."""
+        known = ("class", "max_accel_mps2", "max_decel_mps2")
+        for key in values:
+            if key not in known:
+                raise InputError(
+                    f"unknown key (known: {', '.join(known)})", file=file, field=f"vehicle.{key}"
+                )
+        try:
+            name = values.get("class", DEFAULT_CLASS)
+            if not isinstance(name, str):
+                raise InputError(f"must be a string, got {name!r}", field="vehicle.class")
+            base = cls.of_class(name)
+            return cls(
+                max_accel_mps2=values.get("max_accel_mps2", base.max_accel_mps2),
+                max_decel_mps2=values.get("max_decel_mps2", base.max_decel_mps2),
+                vehicle_class=name,
+            )
+        except InputError as exc:
+            raise InputError(exc.message, file=file, field=exc.field) from None

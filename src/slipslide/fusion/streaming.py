@@ -1,0 +1,218 @@
+"""Streaming fused odometry: one row of counters (and the accelerometer) at a time.
+
+The causal filter of ``docs/fusion.md`` (Steps 1-2, adaptive scales), as an onboard unit
+runs it. Each :meth:`TrainOdometer.update` runs the same compiled step as
+``fuse(..., smooth=False)``, so with ``record=True`` :meth:`TrainOdometer.finish` returns
+that result exactly. Memory without recording: the records of the train and the axles.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slipslide.axle import Axle
+from slipslide.errors import InputError
+from slipslide.fusion.estimator import (
+    FusionResult,
+    _compensated,
+    _result,
+    axle_records,
+    parameters,
+)
+from slipslide.fusion.settings import FusionSettings, Vehicle
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrainEstimate:
+    """The train after one streamed row."""
+
+    speed_mps: float
+    accel_mps2: float
+    distance_m: float
+    distance_lo_m: float
+    distance_hi_m: float
+    state: dict[str, int]
+    used: dict[str, bool]
+
+
+class TrainOdometer:
+    """Causal fused odometry over every axle, one row at a time.
+
+    Parameters
+    ----------
+    axles : mapping of str to Axle
+    sample_rate_hz : float
+    vehicle : Vehicle, optional
+    settings : FusionSettings, optional
+    accel : bool
+        Whether rows come with an accelerometer value.
+    record : bool
+        Keep every output so that :meth:`finish` can return a :class:`FusionResult`.
+
+    Examples
+    --------
+    >>> axle = Axle(circumference_m=3.0, powered=False)
+    >>> odo = TrainOdometer({"a": axle, "b": axle}, 100.0)
+    >>> for k in range(1000):                     # 0.5 m/s^2 from rest, 60 pulses of 5 cm
+    ...     n = int(0.5 * 0.5 * (k / 100) ** 2 / 0.05)
+    ...     est = odo.update([n, n])
+    >>> round(est.speed_mps), round(est.distance_m)
+    (5, 25)
+    """
+
+    def __init__(
+        self,
+        axles: Mapping[str, Axle],
+        sample_rate_hz: float,
+        *,
+        vehicle: Vehicle | None = None,
+        settings: FusionSettings | None = None,
+        accel: bool = False,
+        record: bool = False,
+    ) -> None:
+        from slipslide.engine import fusion as eng
+
+        if not axles:
+            raise InputError("no axles to fuse")
+        if not (
+            isinstance(sample_rate_hz, int | float)
+            and sample_rate_hz > 0
+            and math.isfinite(sample_rate_hz)
+        ):
+            raise InputError(f"must be > 0, got {sample_rate_hz!r}", field="sample_rate_hz")
+        self._eng = eng
+        self.names = list(axles)
+        self._axles = [axles[n] for n in self.names]
+        self.sample_rate_hz = float(sample_rate_hz)
+        self.vehicle = vehicle or Vehicle()
+        self.settings = settings or FusionSettings()
+        self.has_accel = accel
+        n = len(self.names)
+        self._ax = axle_records(self._axles, self.sample_rate_hz, self.settings)
+        self._p = parameters(
+            self._axles,
+            self.sample_rate_hz,
+            self.vehicle,
+            self.settings,
+            has_accel=accel,
+            adaptive=True,
+        )[0]
+        self._train = np.zeros(1, dtype=eng.TRAIN_DTYPE)
+        self._mod = np.array([a.counter_modulus for a in self._axles], dtype=np.int64)
+        self._q = np.array([a.pulse_distance_m for a in self._axles])
+        self._raw_prev: NDArray[np.int64] | None = None
+        self._count = np.zeros(n, dtype=np.int64)
+        self._y = np.zeros(n)
+        self._d = np.zeros(n)
+        self._v = np.zeros(n)
+        self._a = np.zeros(n)
+        self._z = np.zeros(n)
+        self._D_prev = 0.0
+        self.record = record
+        self._rows: list[tuple] = []
+
+    def update(
+        self, counts_row: Sequence[int] | NDArray, accel: float | None = None
+    ) -> TrainEstimate:
+        """Take one row of raw counter values (one per axle, in the axles' order)."""
+        raw = np.asarray(counts_row)
+        if raw.shape != (len(self.names),):
+            raise InputError(
+                f"needs {len(self.names)} counter values, got {raw.shape}", field="counts_row"
+            )
+        finite = raw.dtype.kind == "f" and bool(np.all(np.isfinite(raw)))
+        whole = raw.dtype.kind in "iu" or (finite and bool(np.all(raw == np.round(raw))))
+        if not whole:
+            raise InputError(
+                f"counter values must be whole numbers, got {raw.tolist()}", field="counts_row"
+            )
+        raw = raw.astype(np.int64)
+        if np.any(raw < 0) or np.any(raw >= self._mod):
+            raise InputError("counter value outside 0 .. 2^counter_bits - 1", field="counts_row")
+        if self.has_accel:
+            if accel is None or not math.isfinite(float(accel)):
+                raise InputError(
+                    f"needs a finite accelerometer value, got {accel!r}", field="accel"
+                )
+            f = float(accel)
+        else:
+            if accel is not None:
+                raise InputError("this odometer was made without an accelerometer", field="accel")
+            f = 0.0
+        first = self._raw_prev is None
+        if not first:
+            self._count += (raw - self._raw_prev) % self._mod
+        self._raw_prev = raw
+        y = self._count * self._q
+        eng = self._eng
+        eng.stream_step(y, f, first, self._train, self._ax, self._p, self._d, self._v, self._a)
+        tr = self._train[0]
+        ax = self._ax
+        candidate = ax["candidate"]
+        if not first:
+            dD = float(tr["D"]) - self._D_prev
+            self._z += np.where(candidate, y - self._y, ax["s"] * dD)
+        self._y = y
+        self._D_prev = float(tr["D"])
+        if self.record:
+            self._rows.append(
+                (
+                    float(tr["D"]),
+                    float(tr["V"]),
+                    float(tr["A"]),
+                    float(tr["lo"]),
+                    float(tr["hi"]),
+                    ax["state"].copy(),
+                    ax["used"].copy(),
+                    candidate.copy(),
+                    ax["s"].copy(),
+                    y.copy(),
+                )
+            )
+        return TrainEstimate(
+            speed_mps=float(tr["V"]),
+            accel_mps2=float(tr["A"]),
+            distance_m=float(tr["D"]),
+            distance_lo_m=float(tr["lo"]),
+            distance_hi_m=float(tr["hi"]),
+            state={n: int(s) for n, s in zip(self.names, ax["state"], strict=True)},
+            used={n: bool(u) for n, u in zip(self.names, ax["used"], strict=True)},
+        )
+
+    @property
+    def axle_distance_m(self) -> dict[str, float]:
+        """Each axle's compensated distance so far, m."""
+        return {n: float(z) for n, z in zip(self.names, self._z, strict=True)}
+
+    def finish(self) -> FusionResult:
+        """The recorded causal result (``record=True``), equal to ``fuse(..., smooth=False)``."""
+        if not self.record:
+            raise InputError("finish() needs TrainOdometer(..., record=True)")
+        if len(self._rows) < 2:
+            raise InputError("needs at least two rows")
+        cols = list(zip(*self._rows, strict=True))
+        out_f = np.column_stack([np.array(c) for c in cols[:5]])
+        state = np.array(cols[5], dtype=np.int8)
+        used = np.array(cols[6], dtype=np.bool_)
+        excluded = ~np.array(cols[7], dtype=np.bool_)
+        scale_k = np.array(cols[8])
+        y = np.array(cols[9])
+        z = _compensated(y, out_f[:, 0], excluded, scale_k)
+        return _result(
+            self.names,
+            self.sample_rate_hz,
+            out_f,
+            out_f[:, 3],
+            out_f[:, 4],
+            state,
+            used,
+            z,
+            y - y[0],
+            np.ascontiguousarray(scale_k[-1]),
+            False,
+        )
