@@ -7,11 +7,13 @@ acceleration) when no axle can be trusted. The exact algorithm is ``docs/fusion.
 """
 
 from slipslide.fusion.estimator import AxleInterval, FusionResult, fuse
-from slipslide.fusion.settings import VEHICLE_CLASSES, FusionSettings, Vehicle
+from slipslide.fusion.settings import FusionSettings
 from slipslide.fusion.streaming import TrainEstimate, TrainOdometer
+from slipslide.vehicle import VEHICLE_CLASSES, Accelerometer, Vehicle
 
 __all__ = [
     "VEHICLE_CLASSES",
+    "Accelerometer",
     "AxleInterval",
     "FusionResult",
     "FusionSettings",

@@ -20,7 +20,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from slipslide.axle import Axle
 from slipslide.errors import InputError
-from slipslide.fusion.settings import FusionSettings, Vehicle
+from slipslide.fusion.settings import FusionSettings
+from slipslide.vehicle import Vehicle
 
 
 @dataclass(frozen=True, kw_only=True)

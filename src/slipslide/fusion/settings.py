@@ -51,10 +51,10 @@ class FusionSettings:
     --------
     >>> FusionSettings().readmit_s
     1.0
-    >>> FusionSettings(speed_gate_mps=-1)
+    >>> FusionSettings(speed_gate_mps=-1)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    slipslide.errors.InputError: field 'speed_gate_mps': must be a number > 0 and <= 10 (m/s), got -1
+    slipslide.errors.InputError: field 'speed_gate_mps': must be a number > 0 ... got -1
     """
 
     jerk_rate_std_mps4: float = _f(
@@ -192,84 +192,3 @@ class FusionSettings:
             return cls(**values)
         except InputError as exc:
             raise InputError(exc.message, file=file, field=f"fusion.{exc.field}") from None
-
-
-#: Vehicle classes: (max acceleration, max deceleration magnitude), m/s^2. Freight trains
-#: accelerate at 0.1-0.3 m/s^2 and brake at up to about 1; multiple units and trams
-#: accelerate at 1-1.5 and brake at up to 2.5-3 (emergency). The limits bound the
-#: prediction and the coasting, so they are the largest the class can do.
-VEHICLE_CLASSES: dict[str, tuple[float, float]] = {
-    "freight": (0.5, 1.2),
-    "passenger": (1.5, 3.0),
-    "tram": (1.6, 3.2),
-}
-
-#: Without a [vehicle] table the most permissive class is assumed (it never clamps a real
-#: train's motion; a freight file should say so for tighter coasting).
-DEFAULT_CLASS = "tram"
-
-
-@dataclass(frozen=True, kw_only=True)
-class Vehicle:
-    """The train's own limits (the axles file's ``[vehicle]`` table).
-
-    Examples
-    --------
-    >>> Vehicle.of_class("freight").max_accel_mps2
-    0.5
-    """
-
-    max_accel_mps2: float = _f(
-        VEHICLE_CLASSES[DEFAULT_CLASS][0],
-        "m/s^2",
-        0.0,
-        20.0,
-        "largest acceleration the train can do",
-    )
-    max_decel_mps2: float = _f(
-        VEHICLE_CLASSES[DEFAULT_CLASS][1],
-        "m/s^2",
-        0.0,
-        20.0,
-        "largest deceleration (magnitude) the train can do",
-    )
-    vehicle_class: str = DEFAULT_CLASS
-
-    def __post_init__(self) -> None:
-        _validate(self, "vehicle.")
-        if self.vehicle_class not in VEHICLE_CLASSES:
-            raise InputError(
-                f"must be one of {', '.join(VEHICLE_CLASSES)}, got {self.vehicle_class!r}",
-                field="vehicle.class",
-            )
-
-    @classmethod
-    def of_class(cls, name: str) -> Vehicle:
-        if name not in VEHICLE_CLASSES:
-            raise InputError(
-                f"must be one of {', '.join(VEHICLE_CLASSES)}, got {name!r}", field="vehicle.class"
-            )
-        a, d = VEHICLE_CLASSES[name]
-        return cls(max_accel_mps2=a, max_decel_mps2=d, vehicle_class=name)
-
-    @classmethod
-    def from_mapping(cls, values: dict[str, Any], *, file: str | None = None) -> Vehicle:
-        """From a ``[vehicle]`` table: ``class`` and/or ``max_accel_mps2``, ``max_decel_mps2``."""
-        known = ("class", "max_accel_mps2", "max_decel_mps2")
-        for key in values:
-            if key not in known:
-                raise InputError(
-                    f"unknown key (known: {', '.join(known)})", file=file, field=f"vehicle.{key}"
-                )
-        try:
-            name = values.get("class", DEFAULT_CLASS)
-            if not isinstance(name, str):
-                raise InputError(f"must be a string, got {name!r}", field="vehicle.class")
-            base = cls.of_class(name)
-            return cls(
-                max_accel_mps2=values.get("max_accel_mps2", base.max_accel_mps2),
-                max_decel_mps2=values.get("max_decel_mps2", base.max_decel_mps2),
-                vehicle_class=name,
-            )
-        except InputError as exc:
-            raise InputError(exc.message, file=file, field=exc.field) from None

@@ -24,7 +24,8 @@ from slipslide.fusion.estimator import (
     axle_records,
     parameters,
 )
-from slipslide.fusion.settings import FusionSettings, Vehicle
+from slipslide.fusion.settings import FusionSettings
+from slipslide.vehicle import Vehicle
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -7,7 +7,12 @@ Axles file::
     circumference_m = 2.9714        # required, > 0
     pulses_per_rev = 60             # default 60
     counter_bits = 16               # default 16, 1..63
-    powered = true                  # optional
+    powered = true                  # optional; unpowered axles are the fusion's reference
+    [vehicle]                       # optional: class = "freight" | "passenger" | "tram",
+    class = "freight"               #   max_accel_mps2, max_decel_mps2 (m/s^2, > 0)
+    [accelerometer]                 # optional: the log column of the accelerometer
+    column = "accel_mps2"           #   (m/s^2, forward positive), sign = 1 or -1
+    [fusion]                        # optional, every key of slipslide.fusion.FusionSettings
     [settings]                      # optional, every key of slipslide.Settings
     window_samples = 500
 
@@ -26,8 +31,10 @@ from typing import Any
 from slipslide.axle import Axle
 from slipslide.errors import InputError
 from slipslide.settings import Settings
+from slipslide.vehicle import Accelerometer, Vehicle
 
 _AXLE_KEYS = ("circumference_m", "pulses_per_rev", "counter_bits", "powered")
+_TOP_KEYS = ("axles", "settings", "sample_rate_hz", "vehicle", "accelerometer", "fusion")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -37,6 +44,12 @@ class AxlesConfig:
     axles: dict[str, Axle]
     sample_rate_hz: float | None = None
     settings: dict[str, Any] = field(default_factory=dict)
+    #: The ``[vehicle]`` table (None: not given, the most permissive class is assumed).
+    vehicle: Vehicle | None = None
+    #: The ``[accelerometer]`` table, if the log has one.
+    accelerometer: Accelerometer | None = None
+    #: The ``[fusion]`` table (validated by :class:`~slipslide.fusion.FusionSettings`).
+    fusion: dict[str, Any] = field(default_factory=dict)
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
@@ -65,9 +78,10 @@ def read_axles(path: str | Path) -> AxlesConfig:
     file = str(path)
     data = read_toml(path)
     for key in data:
-        if key not in ("axles", "settings", "sample_rate_hz"):
+        if key not in _TOP_KEYS:
             raise InputError(
-                "unknown top-level key (expected sample_rate_hz, [axles.*], [settings])",
+                "unknown top-level key (expected sample_rate_hz, [axles.*], [vehicle],"
+                " [accelerometer], [fusion], [settings])",
                 file=file,
                 field=key,
             )
@@ -115,7 +129,27 @@ def read_axles(path: str | Path) -> AxlesConfig:
     if not isinstance(settings, dict):
         raise InputError("must be a table", file=file, field="settings")
     Settings.from_mapping(settings, file=file)  # validate now, with the file named
-    return AxlesConfig(axles=axles, sample_rate_hz=rate, settings=settings)
+    vehicle = None
+    if "vehicle" in data:
+        if not isinstance(data["vehicle"], dict):
+            raise InputError("must be a table", file=file, field="vehicle")
+        vehicle = Vehicle.from_mapping(data["vehicle"], file=file)
+    accelerometer = None
+    if "accelerometer" in data:
+        accelerometer = Accelerometer.from_mapping(data["accelerometer"], file=file)
+        if accelerometer.column in axles:
+            raise InputError("names an axle's column", file=file, field="accelerometer.column")
+    fusion = data.get("fusion", {})
+    if not isinstance(fusion, dict):
+        raise InputError("must be a table", file=file, field="fusion")
+    return AxlesConfig(
+        axles=axles,
+        sample_rate_hz=rate,
+        settings=settings,
+        vehicle=vehicle,
+        accelerometer=accelerometer,
+        fusion=fusion,
+    )
 
 
 def read_settings(path: str | Path) -> dict[str, Any]:
