@@ -122,6 +122,9 @@ def main() -> int:
     p.add_argument("--seed-offset", type=int, default=0, help="add K to every seed")
     p.add_argument("--out", help="also write the table as Markdown to this file")
     args = p.parse_args()
+    from slipslide.engine import _cache
+
+    _cache.clear()  # start from a cold cache: what is measured is the code as it is now
     plan = QUICK if args.quick else RUNS
     jobs = [(sc, seed + args.seed_offset) for sc, seeds in plan.items() for seed in seeds]
     from slipslide.progress import Progress

@@ -231,6 +231,9 @@ def main() -> int:
     p.add_argument("--quick", action="store_true")
     p.add_argument("--out")
     args = p.parse_args()
+    from slipslide.engine import _cache
+
+    _cache.clear()  # start from a cold cache: what is timed is the code as it is now
     n = 2_160_000
     batch = bench_batch(n if not args.quick else 500_000)
     e2e = bench_end_to_end(n if not args.quick else 200_000)

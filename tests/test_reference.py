@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from slipslide import Axle, Settings, compensate_axle
+from slipslide.codes import Reason
 from slipslide.compensator.reference import apply_reference
 from slipslide.errors import InputError
 from synthetic import counts_from_distance
@@ -61,7 +62,7 @@ def test_a_quiet_reference_rebuilds_the_slide():
     out = apply_reference(own, "tach3", 0.05)
     r = out["tach1"]
     e = next(ev for ev in r.events if ev.start_index == slide[0].start_index)
-    assert e.accepted and e.reference_axle == "tach3" and e.reason == ""
+    assert e.accepted and e.reference_axle == "tach3" and e.reason == Reason.ACCEPTED
     # the slide's lost distance comes back to within a few pulses
     assert abs(r.distance_m[-1] - true[-1]) < 0.15
     assert abs(r.distance_m[-1] - true[-1]) < 0.2 * raw_error

@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from slipslide import Odometer, Settings, compensate_axle
+from slipslide.codes import Reason
 from slipslide.result import ARRAY_FIELDS
 from synthetic import AXLE, counts_from_distance, profile
 
@@ -68,7 +69,7 @@ def test_corrections_appear_when_their_interval_closes(rng):
     assert decided == [
         e.decided_index
         for e in batch.events
-        if e.decided_index < raw.size - 1 or not e.reason.startswith("still open")
+        if e.decided_index < raw.size - 1 or e.reason != Reason.OPEN_AT_END
     ]
 
 

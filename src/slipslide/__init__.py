@@ -8,7 +8,7 @@ a consistency test.
 
 >>> import slipslide
 >>> sorted(slipslide.__all__)[:3]
-['Axle', 'AxleResult', 'Estimate']
+['Axle', 'AxleResult', 'CompensatedLog']
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ __version__ = "0.1.0"
 __all__ = [
     "Axle",
     "AxleResult",
+    "CompensatedLog",
     "Estimate",
     "Event",
     "InputError",
@@ -27,6 +28,7 @@ __all__ = [
     "Settings",
     "apply_reference",
     "compensate_axle",
+    "compensate_log",
     "unwrap_counts",
 ]
 
@@ -34,6 +36,7 @@ __all__ = [
 _LAZY = {
     "Axle": "slipslide.axle",
     "AxleResult": "slipslide.result",
+    "CompensatedLog": "slipslide.pipeline",
     "Event": "slipslide.result",
     "Estimate": "slipslide.odometer",
     "InputError": "slipslide.errors",
@@ -41,6 +44,7 @@ _LAZY = {
     "Settings": "slipslide.settings",
     "apply_reference": "slipslide.compensator.reference",
     "compensate_axle": "slipslide.pipeline",
+    "compensate_log": "slipslide.pipeline",
     "unwrap_counts": "slipslide.counter",
 }
 
@@ -50,7 +54,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from slipslide.counter import unwrap_counts
     from slipslide.errors import InputError
     from slipslide.odometer import Estimate, Odometer
-    from slipslide.pipeline import compensate_axle
+    from slipslide.pipeline import CompensatedLog, compensate_axle, compensate_log
     from slipslide.result import AxleResult, Event
     from slipslide.settings import Settings
 

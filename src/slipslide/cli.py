@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -115,25 +114,6 @@ def warn(message: str) -> None:
     print(f"slipslide: warning: {message}", file=sys.stderr)
 
 
-def _settings(
-    config_settings: dict[str, Any],
-    settings_file: str | None,
-    method: str | None,
-    preset: str | None = None,
-) -> Any:
-    from slipslide.io.config import read_settings
-    from slipslide.settings import Settings
-
-    values = dict(config_settings)
-    if settings_file:
-        values.update(read_settings(settings_file))
-    if method:
-        values["method"] = method
-    if preset:
-        values["preset"] = preset
-    return Settings.from_mapping(values, file=settings_file)
-
-
 def _check_outputs(inputs: list[str], outputs: list[str | None]) -> None:
     from slipslide.errors import InputError
 
@@ -148,109 +128,33 @@ def _check_outputs(inputs: list[str], outputs: list[str | None]) -> None:
             raise InputError(f"folder {parent} does not exist", file=out)
 
 
-def compensate_log(
-    log_path: str,
-    axles_path: str,
-    settings_file: str | None = None,
-    method: str | None = None,
-    preset: str | None = None,
-) -> tuple[Any, dict[str, Any], Any]:
-    """Read a log and its axles file and compensate every axle (shared by CLI commands)."""
-    from slipslide.errors import InputError
-    from slipslide.io.config import read_axles
-    from slipslide.io.logs import read_log
-    from slipslide.pipeline import compensate_axle
-
-    config = read_axles(axles_path)
-    settings = _settings(config.settings, settings_file, method, preset)
-    if settings.reference_axle and settings.reference_axle not in config.axles:
-        raise InputError(
-            f"no axle '{settings.reference_axle}' in {axles_path} "
-            f"(axles: {', '.join(config.axles)})",
-            file=settings_file or axles_path,
-            field="settings.reference_axle",
-        )
-    log = read_log(
-        log_path, config.axles, sample_rate_hz=config.sample_rate_hz, max_gap_s=settings.max_gap_s
-    )
-    for line in log.warnings:
+def _warn_all(lines: Any) -> None:
+    for line in lines:
         warn(line)
-
-    def one(name: str) -> Any:
-        axle = config.axles[name]
-        try:
-            return compensate_axle(
-                log.counters[name],
-                axle,
-                log.sample_rate_hz,
-                settings,
-                start_time_s=float(log.time_s[0]),
-            )
-        except InputError as exc:
-            row = log.row_of(exc.row - 1) if exc.row is not None else None
-            raise InputError(exc.message, file=log_path, row=row, field=name) from None
-
-    # the compiled kernel releases the GIL: axles run in parallel threads
-    names = list(config.axles)
-    if len(names) > 1:
-        from concurrent.futures import ThreadPoolExecutor
-
-        with ThreadPoolExecutor(max_workers=min(len(names), os.cpu_count() or 1)) as pool:
-            computed = list(pool.map(one, names))
-    else:
-        computed = [one(n) for n in names]
-    results = {}
-    for name, result in zip(names, computed, strict=True):
-        if result.spikes.size:
-            rows = [log.row_of(int(i)) for i in result.spikes[:5]]
-            warn(
-                f"{log_path}: axle '{name}': {result.spikes.size} one-sample counter spike(s) "
-                f"(rows {', '.join(str(r) for r in rows)}"
-                f"{', ...' if result.spikes.size > 5 else ''})"
-                " held at the last good count"
-            )
-        open_events = [e for e in result.events if e.reason.startswith("still open")]
-        if open_events:
-            warn(
-                f"{log_path}: axle '{name}': an interval from {open_events[0].start_s:.2f} s is "
-                "still open at the end of the log and was not compensated"
-            )
-        results[name] = result
-    intervals = [e for r in results.values() for e in r.events]
-    if (
-        settings.method == "paper"
-        and settings.onset == "crossing"
-        and len(intervals) >= 3
-        and not any(e.accepted for e in intervals)
-    ):
-        warn(
-            f"{log_path}: none of {len(intervals)} intervals was accepted with the paper's "
-            "reading of the start index (the wheel is usually off its speed there already: "
-            "README, Table I); --preset recommended searches back for the onset"
-        )
-    if settings.reference_axle:
-        from slipslide.compensator.reference import apply_reference
-
-        results = apply_reference(
-            results, settings.reference_axle, settings.reference_tolerance_mps
-        )
-    return log, results, settings
 
 
 def _cmd_compensate(args: argparse.Namespace) -> int:
-    from slipslide.io.tables import event_columns, output_columns, write_table
+    from slipslide.io.tables import write_table
+    from slipslide.pipeline import compensate_log
 
     _check_outputs([args.log, args.axles], [args.output, args.events])
-    log, results, _ = compensate_log(args.log, args.axles, args.settings, args.method, args.preset)
-    write_table(args.output, output_columns(log.time_s, results))
+    result = compensate_log(
+        args.log,
+        args.axles,
+        settings_file=args.settings,
+        method=args.method,
+        preset=args.preset,
+    )
+    _warn_all(result.warnings)
+    write_table(args.output, result.columns())
     if args.events:
-        write_table(args.events, event_columns(results))
+        write_table(args.events, result.event_columns())
     if args.plot:
         from slipslide import plotting
 
-        for name, r in results.items():
+        for name, r in result.axles.items():
             plotting.save(plotting.plot_axle(r, title=name), _insert_name(args.plot, name))
-    summary = {name: r.summary() for name, r in results.items()}
+    summary = result.summary()
     if args.json:
         print(json.dumps({"log": args.log, "output": args.output, "axles": summary}, indent=2))
     else:
@@ -281,18 +185,12 @@ def _summary_table(summary: dict[str, dict[str, Any]]) -> str:
 def _cmd_tune(args: argparse.Namespace) -> int:
     from slipslide.counter import unwrap_counts
     from slipslide.errors import InputError
-    from slipslide.io.config import read_axles
-    from slipslide.io.logs import read_log
     from slipslide.observer.tune import tune_jerk_rate_std
-    from slipslide.settings import Settings
+    from slipslide.pipeline import read_inputs
 
-    config = read_axles(args.axles)
-    settings = Settings.from_mapping(config.settings, file=args.axles)
-    log = read_log(
-        args.log, config.axles, sample_rate_hz=config.sample_rate_hz, max_gap_s=settings.max_gap_s
-    )
-    for line in log.warnings:
-        warn(line)
+    inputs = read_inputs(args.log, args.axles)
+    _warn_all(inputs.warnings)
+    config, settings, log = inputs.config, inputs.settings, inputs.log
     names = args.axle or list(config.axles)
     out = {}
     for name in names:
@@ -388,17 +286,73 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 def _cmd_demo(args: argparse.Namespace) -> int:
     from slipslide.evaluation.demo import run_demo
+    from slipslide.evaluation.paper import format_table1
+    from slipslide.progress import Progress
 
-    return run_demo(Path(args.output), seed=args.seed)
+    demo = run_demo(Path(args.output), seed=args.seed, progress=Progress, stage=print)
+    _warn_all(dict.fromkeys(demo.warnings))
+    for label, reading in demo.readings.items():
+        print(f"\n  {label}")
+        print(format_table1(demo.tables[label]))
+        for name, r in reading.axles.items():
+            accepted = sum(e.accepted for e in r.events)
+            print(
+                f"  {name}: true {demo.true_distance_m:.2f} m, raw {r.distance_raw_m[-1]:.2f} m, "
+                f"compensated {r.distance_m[-1]:.2f} m, {accepted}/{len(r.events)} intervals "
+                "accepted"
+            )
+    print(
+        "\n  With the paper's k1 (the sample before the deviation crossed its threshold) the "
+        "wheel is\n  already off its nominal speed at k1; the endpoint guard sees it and "
+        "refuses (README, Method)."
+    )
+    for f in demo.files:
+        if f.suffix == ".png":
+            print(f"wrote {f}")
+    return 0
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
-    from slipslide.evaluation.evaluate import run_evaluate
+    from slipslide.errors import InputError
+    from slipslide.evaluation.evaluate import evaluate_files, format_scores
 
-    return run_evaluate(args)
+    if args.folder:
+        folder = Path(args.folder)
+        if not folder.is_dir():
+            raise InputError(
+                "no such folder (give a folder from 'slipslide simulate')", file=str(folder)
+            )
+        log_path = args.log or str(folder / "log.csv")
+        axles_path = args.axles or str(folder / "axles.toml")
+        truth_path = args.truth or str(folder / "truth.csv")
+        events_path = args.events_truth or str(folder / "events.csv")
+    else:
+        if not (args.log and args.axles and args.truth):
+            raise InputError("give a folder, or --log, --axles and --truth")
+        log_path, axles_path, truth_path = args.log, args.axles, args.truth
+        events_path = args.events_truth
+    scores = evaluate_files(log_path, axles_path, truth_path, events_path)
+    if args.json:
+        print(json.dumps([s.as_dict() for s in scores], indent=2))
+    else:
+        print(format_scores(scores))
+        print(
+            "share: slip/slide error removed at the end (1 - |E_comp|/|E_raw|); worse: max "
+            "error minus the raw max error; ETCS: |error| <= 5 m + 5 % at every sample"
+        )
+    return 0
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from slipslide.evaluation.reproduce import run_reproduce
+    from slipslide.evaluation.paper import format_table1
+    from slipslide.evaluation.reproduce import reproduce
+    from slipslide.progress import Progress
 
-    return run_reproduce(Path(args.output), seed=args.seed)
+    folder = Path(args.output)
+    done = reproduce(folder, seed=args.seed, progress=Progress)
+    print(
+        f"wrote {folder}/table1.csv, table1_variants.csv, table2.csv, {done.figures} figures, "
+        "report.md, report.html"
+    )
+    print(format_table1(done.table1))
+    return 0

@@ -14,19 +14,18 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from slipslide import _state as S
 from slipslide.axle import Axle
 from slipslide.counter import StreamingUnwrapper
-from slipslide.pipeline import (
+from slipslide.engine import layout
+from slipslide.engine.loop import run_axle
+from slipslide.result import AxleResult, Event
+from slipslide.runner import (
     assemble_result,
     check_rate,
-    event_from_row,
     gains_for,
-    new_kernel_state,
+    new_engine_state,
     open_event,
-    pipeline_run,
 )
-from slipslide.result import AxleResult, Event
 from slipslide.settings import Settings
 
 
@@ -55,7 +54,7 @@ class Estimate(NamedTuple):
 
 
 def _entry_point(*args: Any) -> Callable[..., tuple[int, int]]:
-    """The compiled entry of :func:`pipeline_run` for these argument types.
+    """The compiled entry of :func:`~slipslide.engine.loop.run_axle` for these argument types.
 
     Calling it directly skips numba's per-call type dispatch (about 0.7 us of the few
     microseconds a streaming sample costs). A zero-length call compiles it if needed
@@ -63,10 +62,10 @@ def _entry_point(*args: Any) -> Callable[..., tuple[int, int]]:
     """
     import numba
 
-    pipeline_run(*args)
+    run_axle(*args)
     signature = tuple(numba.typeof(a) for a in args)
-    entry = getattr(pipeline_run.overloads.get(signature), "entry_point", None)
-    return pipeline_run if entry is None else entry
+    entry = getattr(run_axle.overloads.get(signature), "entry_point", None)
+    return run_axle if entry is None else entry
 
 
 class Odometer:
@@ -122,8 +121,8 @@ class Odometer:
         self.sample_rate_hz = check_rate(sample_rate_hz)
         self.record = record
         self._gains = gains_for(axle, self.sample_rate_hz, self.settings).table
-        self._f, self._i, self._bufs = new_kernel_state(self.settings, self.sample_rate_hz)
-        self._table = np.empty((1, S.E_SIZE))  # room for the one event a sample can decide
+        self._state, self._params, self._bufs = new_engine_state(self.settings, self.sample_rate_hz)
+        self._table = layout.new_events(1)  # room for the one event a sample can decide
         self._count = np.empty(1, np.int64)
         self._out = np.empty((5, 1))
         self._scale = axle.pulse_distance_m
@@ -132,8 +131,8 @@ class Odometer:
             self._count,
             self._scale,
             0,
-            self._f,
-            self._i,
+            self._state,
+            self._params,
             self._bufs,
             self._gains,
             self._table,
@@ -141,7 +140,7 @@ class Odometer:
             self._out,
         )
         self._run = _entry_point(np.empty(0, np.int64), *self._args[1:])
-        self._flag = self._i[S.I_FLAG : S.I_FLAG + 1]  # a view: read without a copy
+        self._open = self._state["open"]  # a view: read without a copy
         self._unwrap = StreamingUnwrapper(
             axle, sample_rate_hz=self.sample_rate_hz, max_speed_mps=self.settings.max_speed_mps
         )
@@ -154,7 +153,7 @@ class Odometer:
     @property
     def samples(self) -> int:
         """Samples taken so far."""
-        return int(self._i[S.I_K])
+        return int(self._state[0]["k"])
 
     def update(self, count: int) -> Estimate:
         """Take one raw counter reading; return the estimate after it."""
@@ -165,7 +164,7 @@ class Odometer:
         v, a, s, draw, dist = self._out[:, 0].tolist()
         event = None
         if decided:
-            event = event_from_row(self._table[0], self.sample_rate_hz, 0.0)
+            event = Event.from_record(self._table[0], self.sample_rate_hz, 0.0)
             self.events_decided += 1
             self.last_event = event
         if self.record:
@@ -179,7 +178,7 @@ class Odometer:
                 self._events.append(event)
             if unwrap.spikes != spikes_before:
                 self._spikes.append(unwrap.index)
-        return Estimate(v, a, dist, self._flag[0] == 1, event)
+        return Estimate(v, a, dist, self._open[0] == 1, event)
 
     def finish(self) -> AxleResult:
         """The whole run as :func:`~slipslide.compensate_axle` would return it."""
@@ -187,7 +186,7 @@ class Odometer:
             raise RuntimeError("finish() needs Odometer(..., record=True)")
         n = self.samples
         events = list(self._events)
-        last = open_event(self._f, self._i, n, self.sample_rate_hz, 0.0)
+        last = open_event(self._state, n, self.sample_rate_hz, 0.0)
         if last is not None:
             events.append(last)
         arrays = [np.frombuffer(r, dtype=np.float64).copy() for r in self._rec]

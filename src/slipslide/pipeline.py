@@ -1,345 +1,52 @@
-"""The whole per-axle pipeline, batch form (ALGORITHM.md §1, §3-5).
+"""Library entry points of the batch method: one axle, or every axle of a log file.
 
-Unwrap the counter, observe speed and acceleration (§3), take the rolling deviation,
-open and close intervals with hysteresis, test and compensate them (§4), integrate the
-distance, or run the §5 truncation baseline. :func:`pipeline_run` is the one compiled
-loop of all of it; :func:`compensate_axle` runs it over a whole log and
+:func:`compensate_axle` runs the paper's method (ALGORITHM.md §1, §3-5) over one axle's
+counter readings; :func:`compensate_log` reads a log with its axles file and settings
+(:func:`read_inputs`, the one reader every command uses) and compensates every axle,
+returning a :class:`CompensatedLog` and printing nothing.
+
+
+Unwrap the counter, then run the compiled per-axle loop
+(:func:`slipslide.engine.loop.run_axle`: observer, rolling deviation, intervals opened
+and closed with hysteresis, tested and compensated), or the §5 truncation baseline.
+:func:`compensate_axle` runs the loop over a whole log and
 :class:`~slipslide.Odometer` over one sample at a time, so the two agree bit for bit.
+This module turns :class:`~slipslide.Settings` into the engine's parameter record and
+the engine's output into an :class:`~slipslide.AxleResult`.
 """
 
 from __future__ import annotations
 
-import math
+import os
 import threading
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from slipslide import _state as S
 from slipslide.axle import Axle
-from slipslide.compensator.interpolation import hermite_intervals, interpolate_intervals
-from slipslide.compensator.kernel import close_interval
-from slipslide.compensator.truncation import truncate_acceleration
+from slipslide.codes import Reason
+from slipslide.compensator.reference import apply_reference
 from slipslide.counter import unwrap_counts
-from slipslide.detector.kernel import open_interval, rolling_std_update
+from slipslide.engine import layout
+from slipslide.engine.loop import run_axle
 from slipslide.errors import InputError
-from slipslide.observer.kernel import observer_step
-from slipslide.observer.model import ObserverGains, observer_gains
-from slipslide.result import AxleResult, Event
+from slipslide.io.config import AxlesConfig, read_axles, read_settings
+from slipslide.io.logs import Log, read_log
+from slipslide.result import AxleResult, Event, event_columns, output_columns
+from slipslide.runner import (
+    assemble_result,
+    check_rate,
+    gains_for,
+    initial_speed,
+    new_engine_state,
+    open_event,
+)
 from slipslide.settings import Settings
-
-
-@njit(cache=True, nogil=True)
-def pipeline_run(
-    counts: NDArray[np.int64],
-    scale: float,
-    offset: int,
-    f: NDArray[np.float64],
-    i: NDArray[np.int64],
-    bufs: NDArray[np.float64],
-    gains: NDArray[np.float64],
-    events: NDArray[np.float64],
-    n_events: int,
-    out: NDArray[np.float64],
-) -> tuple[int, int]:
-    """Run every step over ``counts[offset:]`` (the next samples of the stream), in place.
-
-    The measurement is ``y = count * scale`` (pulses times ``c/P``). The state comes from
-    ``f``/``i`` (sample ``i[I_K]`` is ``counts[offset]``) and goes back there; inside the
-    loop it lives in scalars. ``out[:, offset + j]`` gets speed, acceleration, deviation,
-    raw distance and distance. Decided intervals are appended to ``events`` from row
-    ``n_events``; when it is full the run stops early. Returns ``(samples done,
-    n_events)``. The batch path calls this once for a whole log, the
-    streaming Odometer once per sample: one implementation, so they agree bit for bit.
-    """
-    # parameters
-    T = f[S.P_T]
-    start_threshold = f[S.P_START]
-    end_threshold = f[S.P_END]
-    band = f[S.P_BAND]
-    min_speed = f[S.P_MIN_SPEED]
-    window = i[S.Q_N]
-    detect = i[S.Q_DETECT] == 1
-    search_back = i[S.Q_ONSET] == 1
-    average = i[S.Q_END_AVG]
-    last_gain = gains.shape[0] - 1
-    capacity = events.shape[0]
-    # state
-    x0 = f[S.F_X]
-    x1 = f[S.F_X + 1]
-    x2 = f[S.F_X + 2]
-    x3 = f[S.F_X + 3]
-    s1 = f[S.F_S1]
-    s2 = f[S.F_S2]
-    shift = f[S.F_SHIFT]
-    draw = f[S.F_DRAW]
-    sum_a = f[S.F_SUM_A]
-    sum_v = f[S.F_SUM_V]
-    v1 = f[S.F_V1]
-    a1 = f[S.F_A1]
-    corr = f[S.F_CORRECTION]
-    a1m = f[S.F_A1_MEAN]
-    a1lo = f[S.F_A1_MIN]
-    a1hi = f[S.F_A1_MAX]
-    k = i[S.I_K]
-    flag = i[S.I_FLAG]
-    k1 = i[S.I_K1]
-    last_exc = i[S.I_LAST_EXC]
-    filled = i[S.I_FILLED]
-    since = i[S.I_SINCE_RESEED]
-    last_k2 = i[S.I_LAST_K2]
-    pos = i[S.I_POS]
-    event = np.empty(S.E_SIZE)
-    done = 0
-    for j in range(offset, counts.shape[0]):
-        # Step 1: observer
-        g = min(k, last_gain)
-        y = counts[j] * scale
-        x0, x1, x2, x3 = observer_step(
-            x0, x1, x2, x3, y, gains[g, 0], gains[g, 1], gains[g, 2], gains[g, 3], T
-        )
-        v = x1
-        a = x2
-        bufs[0, pos] = a
-        bufs[1, pos] = v
-        # Step 2: rolling deviation
-        s, s1, s2, shift, filled, since = rolling_std_update(
-            s1, s2, shift, filled, since, bufs, pos, a, window
-        )
-        decided = False
-        if detect:
-            if flag == 0:
-                # Step 3
-                if s > start_threshold and v >= min_speed:
-                    k1, last_exc, sum_a, sum_v, v1, a1, a1m, a1lo, a1hi = open_interval(
-                        bufs, k, filled, last_k2, window, band, search_back, average
-                    )
-                    flag = 1
-            else:
-                sum_a += a
-                sum_v += v
-                if abs(a) > band:
-                    last_exc = k
-                # Step 4, then 5-6 inside close_interval
-                if s < end_threshold:
-                    applied, last_k2 = close_interval(
-                        bufs,
-                        k,
-                        k1,
-                        last_exc,
-                        sum_a,
-                        sum_v,
-                        v1,
-                        a1,
-                        a1m,
-                        a1lo,
-                        a1hi,
-                        f,
-                        i,
-                        event,
-                    )
-                    corr += applied
-                    flag = 0
-                    decided = True
-        # Step 7: Euler integration; corrections count from the sample they are decided at
-        out[0, j] = v
-        out[1, j] = a
-        out[2, j] = s
-        out[3, j] = draw
-        out[4, j] = draw + corr
-        draw = draw + T * v
-        pos = pos + 1 if pos < window else 0
-        k += 1
-        done = j + 1 - offset
-        if decided:
-            events[n_events, :] = event
-            n_events += 1
-            if n_events == capacity:
-                break
-    f[S.F_X] = x0
-    f[S.F_X + 1] = x1
-    f[S.F_X + 2] = x2
-    f[S.F_X + 3] = x3
-    f[S.F_S1] = s1
-    f[S.F_S2] = s2
-    f[S.F_SHIFT] = shift
-    f[S.F_DRAW] = draw
-    f[S.F_SUM_A] = sum_a
-    f[S.F_SUM_V] = sum_v
-    f[S.F_V1] = v1
-    f[S.F_A1] = a1
-    f[S.F_CORRECTION] = corr
-    f[S.F_A1_MEAN] = a1m
-    f[S.F_A1_MIN] = a1lo
-    f[S.F_A1_MAX] = a1hi
-    i[S.I_K] = k
-    i[S.I_FLAG] = flag
-    i[S.I_K1] = k1
-    i[S.I_LAST_EXC] = last_exc
-    i[S.I_FILLED] = filled
-    i[S.I_SINCE_RESEED] = since
-    i[S.I_LAST_K2] = last_k2
-    i[S.I_POS] = pos
-    return done, n_events
-
-
-def new_kernel_state(
-    settings: Settings, sample_rate_hz: float
-) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.float64]]:
-    """Fresh state arrays with the parameters filled in, and the ring buffers."""
-    f, i, bufs = S.new_state(settings.window_samples)
-    f[S.F_X + 1] = settings.initial_speed_mps
-    f[S.P_T] = 1.0 / sample_rate_hz
-    f[S.P_START] = settings.start_threshold_mps2
-    f[S.P_END] = settings.end_threshold_mps2
-    f[S.P_BAND] = settings.quiet_band_mps2
-    f[S.P_TOL0] = settings.acceptance_tolerance_mps2
-    f[S.P_TOL1] = settings.acceptance_tolerance_growth_mps3
-    f[S.P_MAX_CORR] = settings.max_correction_mps
-    f[S.P_MAX_INTERVAL] = settings.max_interval_s
-    f[S.P_ENDPOINT_TOL] = settings.endpoint_tolerance_mps2
-    f[S.P_MAX_CHORD] = settings.max_chord_error_m
-    f[S.P_MIN_SPEED] = settings.min_speed_mps
-    i[S.Q_N] = settings.window_samples
-    i[S.Q_ONSET] = 1 if settings.onset == "search-back" else 0
-    i[S.Q_END] = 1 if settings.end == "last-excursion" else 0
-    i[S.Q_ACCEPT] = 1 if settings.acceptance == "edges" else 0
-    i[S.Q_GUARD] = settings.end_guard_samples
-    i[S.Q_DETECT] = 1 if settings.method == "paper" else 0
-    i[S.Q_END_AVG] = settings.end_average_samples
-    i[S.Q_HERMITE] = 1 if settings.interpolation == "hermite" else 0
-    return f, i, bufs
-
-
-def gains_for(axle: Axle, sample_rate_hz: float, settings: Settings) -> ObserverGains:
-    """The observer gains these settings ask for (cached per parameter set)."""
-    return _gains_cached(
-        1.0 / sample_rate_hz,
-        settings.jerk_rate_std_mps4,
-        axle.pulse_distance_m,
-        settings.observer_start == "rest",
-    )
-
-
-_GAIN_CACHE: dict[tuple[float, float, float, bool], ObserverGains] = {}
-
-
-def _gains_cached(T: float, sigma: float, quantum: float, from_rest: bool) -> ObserverGains:
-    key = (T, sigma, quantum, from_rest)
-    gains = _GAIN_CACHE.get(key)
-    if gains is None:
-        if len(_GAIN_CACHE) > 64:
-            _GAIN_CACHE.clear()
-        gains = observer_gains(T, sigma, quantum, from_rest=from_rest)
-        _GAIN_CACHE[key] = gains
-    return gains
-
-
-def event_from_row(row: NDArray[np.float64], sample_rate_hz: float, start_time_s: float) -> Event:
-    """An :class:`Event` from one row of the compiled kernel's event table."""
-    k1 = int(row[S.E_K1])
-    k2 = int(row[S.E_K2])
-    T = 1.0 / sample_rate_hz
-    return Event(
-        start_index=k1,
-        end_index=k2,
-        decided_index=int(row[S.E_CLOSE]),
-        start_s=start_time_s + k1 * T,
-        end_s=start_time_s + k2 * T,
-        duration_s=(k2 - k1) * T,
-        accepted=bool(row[S.E_ACCEPTED]),
-        correction_m=float(row[S.E_CORRECTION]),
-        slope_mps2=float(row[S.E_SLOPE]),
-        reference_mps2=float(row[S.E_REFERENCE]),
-        tolerance_mps2=float(row[S.E_TOLERANCE]),
-        reason=S.REASONS[int(row[S.E_REASON])],
-        start_accel_mps2=float(row[S.E_A1]),
-        end_accel_mps2=float(row[S.E_A2]),
-    )
-
-
-def open_event(
-    f: NDArray[np.float64],
-    i: NDArray[np.int64],
-    n: int,
-    sample_rate_hz: float,
-    start_time_s: float,
-) -> Event | None:
-    """The interval still open after ``n`` samples, reported and not compensated."""
-    if i[S.I_FLAG] != 1 or n == 0:
-        return None
-    row = np.zeros(S.E_SIZE)
-    row[S.E_K1] = i[S.I_K1]
-    row[S.E_K2] = n - 1
-    row[S.E_CLOSE] = n - 1
-    row[S.E_CORRECTION] = 0.0
-    row[S.E_SLOPE] = math.nan
-    row[S.E_REFERENCE] = math.nan
-    row[S.E_TOLERANCE] = math.nan
-    row[S.E_REASON] = S.R_OPEN_AT_END
-    row[S.E_A1] = math.nan
-    row[S.E_A2] = math.nan
-    return event_from_row(row, sample_rate_hz, start_time_s)
-
-
-def assemble_result(
-    *,
-    axle: Axle,
-    settings: Settings,
-    sample_rate_hz: float,
-    start_time_s: float,
-    speed: NDArray[np.float64],
-    accel: NDArray[np.float64],
-    deviation: NDArray[np.float64],
-    distance_raw: NDArray[np.float64],
-    distance: NDArray[np.float64],
-    events: list[Event],
-    spikes: NDArray[np.int64],
-) -> AxleResult:
-    """Build the result from per-sample outputs and decided events (batch and stream)."""
-    n = speed.size
-    slip = np.zeros(n, np.uint8)
-    for e in events:
-        slip[e.start_index : e.end_index + 1] = 1
-    if settings.method == "truncation":
-        baseline = truncate_acceleration(
-            accel,
-            float(speed[0]) if n else 0.0,
-            1.0 / sample_rate_hz,
-            settings.max_accel_mps2,
-            settings.max_decel_mps2,
-        )
-        speed_out = baseline.speed_mps
-        distance = baseline.distance_m
-        slip = baseline.truncated.astype(np.uint8)
-    else:
-        if settings.interpolation == "hermite":
-            cubic = [
-                (e.start_index, e.end_index, e.start_accel_mps2, e.end_accel_mps2)
-                for e in events
-                if e.accepted
-            ]
-            speed_out = hermite_intervals(speed, cubic, 1.0 / sample_rate_hz)
-        else:
-            accepted = [(e.start_index, e.end_index) for e in events if e.accepted]
-            speed_out = interpolate_intervals(speed, accepted)
-    return AxleResult(
-        distance_m=distance,
-        distance_raw_m=distance_raw,
-        speed_mps=speed_out,
-        speed_raw_mps=speed,
-        accel_mps2=accel,
-        accel_std_mps2=deviation,
-        slip=slip,
-        events=events,
-        spikes=spikes,
-        sample_rate_hz=sample_rate_hz,
-        start_time_s=start_time_s,
-        axle=axle,
-        settings=settings,
-    )
 
 
 def compensate_counts(
@@ -359,21 +66,22 @@ def compensate_counts(
             initial_speed_mps=initial_speed(counts, axle.pulse_distance_m, sample_rate_hz)
         )
     gains = gains_for(axle, sample_rate_hz, settings).table
-    f, i, bufs = new_kernel_state(settings, sample_rate_hz)
+    state, params, bufs = new_engine_state(settings, sample_rate_hz)
     out, ready = _output_buffer(n)
-    table = np.empty((256, S.E_SIZE))
+    table = layout.new_events(256)
     start, n_events = 0, 0
     while start < n:
         # run up to the end of the next block whose memory is mapped
         end = ready(start)
-        done, n_events = pipeline_run(
-            counts[:end], axle.pulse_distance_m, start, f, i, bufs, gains, table, n_events, out
-        )
+        done, n_events = run_axle(
+            counts[:end], axle.pulse_distance_m, start, state, params, bufs, gains, table,
+            n_events, out,
+        )  # fmt: skip
         start += done
         if n_events == table.shape[0]:
-            table = np.concatenate([table, np.empty_like(table)])
-    events = [event_from_row(table[j], sample_rate_hz, start_time_s) for j in range(n_events)]
-    last = open_event(f, i, n, sample_rate_hz, start_time_s)
+            table = np.concatenate([table, layout.new_events(table.shape[0])])
+    events = [Event.from_record(table[j], sample_rate_hz, start_time_s) for j in range(n_events)]
+    last = open_event(state, n, sample_rate_hz, start_time_s)
     if last is not None:
         events.append(last)
     return assemble_result(
@@ -423,33 +131,6 @@ def _output_buffer(n: int) -> tuple[NDArray[np.float64], Callable[[int], int]]:
         return min(n, (block + 1) * _BLOCK)
 
     return out, ready
-
-
-def initial_speed(
-    counts: NDArray[np.int64], pulse_distance_m: float, sample_rate_hz: float, seconds: float = 1.0
-) -> float:
-    """Least-squares speed over the first ``seconds`` of counts, m/s (>= 0).
-
-    Examples
-    --------
-    >>> round(initial_speed(np.arange(0, 300, 2), 0.05, 100.0), 6)
-    10.0
-    """
-    m = int(min(counts.size, max(2, round(seconds * sample_rate_hz))))
-    if m < 2:
-        return 0.0
-    t = np.arange(m) / sample_rate_hz
-    y = counts[:m].astype(np.float64) * pulse_distance_m
-    slope = float(np.polyfit(t, y, 1)[0])
-    return max(slope, 0.0)
-
-
-def check_rate(sample_rate_hz: float) -> float:
-    if isinstance(sample_rate_hz, bool) or not isinstance(sample_rate_hz, int | float):
-        raise InputError(f"must be a number, got {sample_rate_hz!r}", field="sample_rate_hz")
-    if not (sample_rate_hz > 0 and math.isfinite(sample_rate_hz)):
-        raise InputError(f"must be > 0 Hz, got {sample_rate_hz}", field="sample_rate_hz")
-    return float(sample_rate_hz)
 
 
 def compensate_axle(
@@ -505,4 +186,226 @@ def compensate_axle(
         settings,
         start_time_s=start_time_s,
         spikes=unwrapped.spikes,
+    )
+
+
+@dataclass(frozen=True, kw_only=True)
+class LogInputs:
+    """What :func:`read_inputs` read: the axles file, the settings and the log.
+
+    Attributes
+    ----------
+    log_path, axles_path : str
+    config : AxlesConfig
+        The axles file (axles, its rate, its ``[settings]`` table).
+    settings : Settings
+        The axles file's settings, then the settings file's, then the method and preset.
+    log : Log
+        The log on a uniform grid (time, counters, the rows each sample came from).
+    warnings : tuple of str
+        What the reader repaired (duplicated rows, short gaps), one line each.
+    """
+
+    log_path: str
+    axles_path: str
+    config: AxlesConfig
+    settings: Settings
+    log: Log
+    warnings: tuple[str, ...] = ()
+
+
+def read_settings_for(
+    config: AxlesConfig,
+    settings_file: str | None = None,
+    method: str | None = None,
+    preset: str | None = None,
+) -> Settings:
+    """Settings from the axles file's table, overridden by a settings file, a method and
+    a preset (in that order of precedence, lowest first)."""
+    values = dict(config.settings)
+    if settings_file:
+        values.update(read_settings(settings_file))
+    if method:
+        values["method"] = method
+    if preset:
+        values["preset"] = preset
+    return Settings.from_mapping(values, file=settings_file)
+
+
+def read_inputs(
+    log_path: str | Path,
+    axles_path: str | Path,
+    *,
+    settings_file: str | Path | None = None,
+    method: str | None = None,
+    preset: str | None = None,
+) -> LogInputs:
+    """Read an axles file, the settings and a log: the one way every command reads them.
+
+    Every problem is an :class:`~slipslide.InputError` naming the file (and row, field).
+    """
+    log_file, axles_file = str(log_path), str(axles_path)
+    settings_name = None if settings_file is None else str(settings_file)
+    config = read_axles(axles_file)
+    settings = read_settings_for(config, settings_name, method, preset)
+    if settings.reference_axle and settings.reference_axle not in config.axles:
+        raise InputError(
+            f"no axle '{settings.reference_axle}' in {axles_file} "
+            f"(axles: {', '.join(config.axles)})",
+            file=settings_name or axles_file,
+            field="settings.reference_axle",
+        )
+    log = read_log(
+        log_file, config.axles, sample_rate_hz=config.sample_rate_hz, max_gap_s=settings.max_gap_s
+    )
+    return LogInputs(
+        log_path=log_file,
+        axles_path=axles_file,
+        config=config,
+        settings=settings,
+        log=log,
+        warnings=tuple(log.warnings),
+    )
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class CompensatedLog:
+    """Every axle of a log, compensated (:func:`compensate_log`).
+
+    Attributes
+    ----------
+    log_path : str
+    time_s : ndarray
+        Time of each sample, s (the log's grid).
+    axles : dict of str to AxleResult
+        Per axle, in the axles file's order.
+    settings : Settings
+        The settings the axles ran with.
+    warnings : tuple of str
+        Everything worth a user's attention, one line each (repairs of the log, counter
+        spikes, intervals still open at the end, a hint when nothing was accepted).
+    inputs : LogInputs
+        What was read.
+    """
+
+    log_path: str
+    time_s: NDArray[np.float64]
+    axles: dict[str, AxleResult]
+    settings: Settings
+    warnings: tuple[str, ...]
+    inputs: LogInputs
+
+    def columns(self) -> dict[str, Any]:
+        """The output file's columns: ``time_s`` and six per axle."""
+        return output_columns(self.time_s, self.axles)
+
+    def event_columns(self) -> dict[str, Any]:
+        """The events file's columns: one row per interval of every axle."""
+        return event_columns(self.axles)
+
+    def summary(self) -> dict[str, dict[str, Any]]:
+        """Per-axle figures (:meth:`AxleResult.summary`)."""
+        return {name: r.summary() for name, r in self.axles.items()}
+
+
+def compensate_log(
+    log_path: str | Path,
+    axles_path: str | Path,
+    *,
+    settings_file: str | Path | None = None,
+    method: str | None = None,
+    preset: str | None = None,
+) -> CompensatedLog:
+    """Read a log and its axles file and compensate every axle (``slipslide compensate``).
+
+    Parameters
+    ----------
+    log_path : str or Path
+        The log: CSV, or Parquet when it ends in ``.parquet``.
+    axles_path : str or Path
+        The axles TOML file (with an optional ``[settings]`` table).
+    settings_file : str or Path, optional
+        A settings TOML whose keys override the axles file's.
+    method : {"paper", "truncation", "raw"}, optional
+        Overrides the settings' method.
+    preset : str, optional
+        A name of :data:`slipslide.settings.PRESETS`; the files' keys override it.
+
+    Returns
+    -------
+    CompensatedLog
+        Nothing is printed: what a user should see is in ``warnings``.
+
+    Raises
+    ------
+    InputError
+        For any bad input, naming the file, row and field.
+    """
+    inputs = read_inputs(
+        log_path, axles_path, settings_file=settings_file, method=method, preset=preset
+    )
+    log, settings, config = inputs.log, inputs.settings, inputs.config
+    log_file = inputs.log_path
+    warnings = list(inputs.warnings)
+
+    def one(name: str) -> AxleResult:
+        try:
+            return compensate_axle(
+                log.counters[name],
+                config.axles[name],
+                log.sample_rate_hz,
+                settings,
+                start_time_s=float(log.time_s[0]),
+            )
+        except InputError as exc:
+            row = log.row_of(exc.row - 1) if exc.row is not None else None
+            raise InputError(exc.message, file=log_file, row=row, field=name) from None
+
+    # the compiled loop releases the GIL: axles run in parallel threads
+    names = list(config.axles)
+    if len(names) > 1:
+        with ThreadPoolExecutor(max_workers=min(len(names), os.cpu_count() or 1)) as pool:
+            computed = list(pool.map(one, names))
+    else:
+        computed = [one(n) for n in names]
+    results: dict[str, AxleResult] = {}
+    for name, result in zip(names, computed, strict=True):
+        if result.spikes.size:
+            rows = [log.row_of(int(i)) for i in result.spikes[:5]]
+            warnings.append(
+                f"{log_file}: axle '{name}': {result.spikes.size} one-sample counter spike(s) "
+                f"(rows {', '.join(str(r) for r in rows)}"
+                f"{', ...' if result.spikes.size > 5 else ''})"
+                " held at the last good count"
+            )
+        still_open = [e for e in result.events if e.reason == Reason.OPEN_AT_END]
+        if still_open:
+            warnings.append(
+                f"{log_file}: axle '{name}': an interval from {still_open[0].start_s:.2f} s is "
+                "still open at the end of the log and was not compensated"
+            )
+        results[name] = result
+    intervals = [e for r in results.values() for e in r.events]
+    if (
+        settings.method == "paper"
+        and settings.onset == "crossing"
+        and len(intervals) >= 3
+        and not any(e.accepted for e in intervals)
+    ):
+        warnings.append(
+            f"{log_file}: none of {len(intervals)} intervals was accepted with the paper's "
+            "reading of the start index (the wheel is usually off its speed there already: "
+            "README, Table I); --preset recommended searches back for the onset"
+        )
+    if settings.reference_axle:
+        results = apply_reference(
+            results, settings.reference_axle, settings.reference_tolerance_mps
+        )
+    return CompensatedLog(
+        log_path=log_file,
+        time_s=log.time_s,
+        axles=results,
+        settings=settings,
+        warnings=tuple(warnings),
+        inputs=inputs,
     )

@@ -2,82 +2,128 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from slipslide.axle import Axle
+from slipslide.codes import Reason
 from slipslide.settings import Settings
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
 
 
+def _doc(text: str, **metadata: Any) -> dict[str, Any]:
+    return {"doc": text, **metadata}
+
+
 @dataclass(frozen=True, kw_only=True)
 class Event:
     """One identified slip/slide interval ``[k1, k2]`` (ALGORITHM.md §4).
 
-    Attributes
-    ----------
-    start_index, end_index : int
-        ``k1`` and ``k2``, sample indices.
-    decided_index : int
-        Sample at which the interval closed and was decided (``>= k2``); a streaming
-        unit reports the correction from this sample on.
-    start_s, end_s, duration_s : float
-        Times of ``k1``, ``k2`` and their difference, s.
-    accepted : bool
-        Whether the speed was replaced and the distance corrected.
-    correction_m : float
-        ``T * sum(vc - v)`` over ``[k1, k2)``: the distance correction, m (applied only
-        when accepted).
-    slope_mps2 : float
-        Slope of the candidate speed ``(v(k2) - v(k1)) / (k2 - k1) T``, m/s^2.
-    reference_mps2 : float
-        The acceleration the slope is compared with (Step 5), m/s^2.
-    tolerance_mps2 : float
-        ``eps3`` for this duration, m/s^2.
-    reason : str
-        Why a refused interval was refused (empty when accepted).
-    start_accel_mps2, end_accel_mps2 : float
-        Mean acceleration over the ``end_average_samples`` up to ``k1`` and up to ``k2``,
-        m/s^2 (the end slopes of the ``hermite`` interpolation).
-    reference_axle : str
-        The axle whose speed replaced this interval after Step 5 refused it
-        (``Settings.reference_axle``); empty when the axle's own candidate was used.
+    Each field is declared once, here, with its documentation in ``metadata["doc"]``.
+    The fields with ``metadata["record"]`` are the compiled engine's event record
+    (:data:`slipslide.engine.layout.EVENT` is built from them, and
+    :meth:`from_record` reads them back by name); those with ``metadata["column"]`` are
+    the columns of the events file, in this order. A new field is one line here (and the
+    line of the kernel that computes it).
     """
 
-    start_index: int
-    end_index: int
-    decided_index: int
-    start_s: float
-    end_s: float
-    duration_s: float
-    accepted: bool
-    correction_m: float
-    slope_mps2: float
-    reference_mps2: float
-    tolerance_mps2: float
-    reason: str
-    start_accel_mps2: float = float("nan")
-    end_accel_mps2: float = float("nan")
-    reference_axle: str = ""
+    start_index: int = field(metadata=_doc("``k1``, sample index.", record="i8"))
+    end_index: int = field(metadata=_doc("``k2``, sample index.", record="i8"))
+    decided_index: int = field(
+        metadata=_doc(
+            "Sample at which the interval closed and was decided (``>= k2``); a streaming "
+            "unit reports the correction from this sample on.",
+            record="i8",
+        )
+    )
+    start_s: float = field(metadata=_doc("Time of ``k1``, s.", column=True))
+    end_s: float = field(metadata=_doc("Time of ``k2``, s.", column=True))
+    duration_s: float = field(metadata=_doc("``end_s - start_s``, s.", column=True))
+    accepted: bool = field(
+        metadata=_doc("Whether the speed was replaced and the distance corrected.", column=True)
+    )
+    correction_m: float = field(
+        metadata=_doc(
+            "``T * sum(vc - v)`` over ``[k1, k2)``: the distance correction, m (applied "
+            "only when accepted).",
+            record="f8",
+            column=True,
+        )
+    )
+    reason: Reason = field(
+        metadata=_doc(
+            "Why the interval was refused (:class:`~slipslide.codes.Reason`; "
+            "``Reason.ACCEPTED`` when accepted). The events file writes ``reason.text``.",
+            record="i8",
+            column=True,
+        )
+    )
+    slope_mps2: float = field(
+        metadata=_doc(
+            "Slope of the candidate ``(v(k2) - v(k1)) / (k2 - k1) T``, m/s^2.", record="f8"
+        )
+    )
+    reference_mps2: float = field(
+        metadata=_doc("The acceleration the slope is compared with (Step 5), m/s^2.", record="f8")
+    )
+    tolerance_mps2: float = field(metadata=_doc("``eps3`` for this duration, m/s^2.", record="f8"))
+    start_accel_mps2: float = field(
+        default=float("nan"),
+        metadata=_doc(
+            "Mean acceleration over the ``end_average_s`` up to ``k1`` (the Hermite "
+            "candidate's start slope), m/s^2.",
+            record="f8",
+        ),
+    )
+    end_accel_mps2: float = field(
+        default=float("nan"),
+        metadata=_doc("The same up to ``k2``, m/s^2.", record="f8"),
+    )
+    reference_axle: str = field(
+        default="",
+        metadata=_doc(
+            "The axle whose speed replaced this interval after Step 5 refused it "
+            "(``Settings.reference_axle``); empty when the axle's own candidate was used.",
+            column=True,
+        ),
+    )
+
+    @classmethod
+    def from_record(cls, record: Any, sample_rate_hz: float, start_time_s: float) -> Event:
+        """The event of one engine record (a row of :data:`slipslide.engine.layout.EVENT`)."""
+        values: dict[str, Any] = {name: record[name].item() for name in _RECORD_FIELDS}
+        reason = Reason(values.pop("reason"))
+        k1, k2 = values["start_index"], values["end_index"]
+        T = 1.0 / sample_rate_hz
+        return cls(
+            **values,
+            reason=reason,
+            accepted=reason == Reason.ACCEPTED,
+            start_s=start_time_s + k1 * T,
+            end_s=start_time_s + k2 * T,
+            duration_s=(k2 - k1) * T,
+        )
+
+    @classmethod
+    def columns(cls) -> tuple[str, ...]:
+        """The fields written to the events file, in order."""
+        return _COLUMN_FIELDS
 
     def as_dict(self) -> dict[str, Any]:
-        return {
-            "start_s": self.start_s,
-            "end_s": self.end_s,
-            "duration_s": self.duration_s,
-            "accepted": self.accepted,
-            "correction_m": self.correction_m,
-            "slope_mps2": self.slope_mps2,
-            "reference_mps2": self.reference_mps2,
-            "tolerance_mps2": self.tolerance_mps2,
-            "reason": self.reason,
-            "reference_axle": self.reference_axle,
-        }
+        """The events file's fields of this event (``reason`` as its text)."""
+        row: dict[str, Any] = {name: getattr(self, name) for name in _COLUMN_FIELDS}
+        row["reason"] = self.reason.text
+        return row
+
+
+_RECORD_FIELDS = tuple(f.name for f in fields(Event) if "record" in f.metadata)
+_COLUMN_FIELDS = tuple(f.name for f in fields(Event) if f.metadata.get("column"))
 
 
 #: The per-sample array fields of :class:`AxleResult`.
@@ -171,3 +217,26 @@ class AxleResult:
         from slipslide import plotting
 
         return plotting.plot_axle(self, truth=truth)
+
+
+def output_columns(time_s: Any, results: Mapping[str, Any]) -> dict[str, Any]:
+    """The documented output columns: ``time_s`` and six per axle."""
+    columns: dict[str, Any] = {"time_s": time_s}
+    for name, r in results.items():
+        columns[f"{name}_distance_m"] = r.distance_m
+        columns[f"{name}_distance_raw_m"] = r.distance_raw_m
+        columns[f"{name}_speed_mps"] = r.speed_mps
+        columns[f"{name}_speed_raw_mps"] = r.speed_raw_mps
+        columns[f"{name}_accel_mps2"] = r.accel_mps2
+        columns[f"{name}_slip"] = r.slip
+    return columns
+
+
+def event_columns(results: Mapping[str, Any]) -> dict[str, Any]:
+    """One row per identified interval of every axle (the ``--events`` file): the axle and
+    the fields of :meth:`slipslide.result.Event.columns`."""
+    rows = [(name, e.as_dict()) for name, r in results.items() for e in r.events]
+    columns: dict[str, Any] = {"axle": [n for n, _ in rows]}
+    for name in Event.columns():
+        columns[name] = [row[name] for _, row in rows]
+    return columns

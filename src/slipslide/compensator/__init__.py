@@ -2,8 +2,9 @@
 
 A closed interval ``[k1, k2]`` gets a candidate speed, the straight line from ``v(k1)``
 to ``v(k2)``; it replaces the observed speed when the Step 5 consistency test passes.
-:mod:`.kernel` holds the compiled close-and-test step, :mod:`.interpolation` the
-array form that rebuilds the compensated speed, :mod:`.truncation` the §5 baseline,
+The compiled close-and-test step lives in :mod:`slipslide.engine.compensator`;
+:mod:`.interpolation` holds the array form that rebuilds the compensated speed,
+:mod:`.truncation` the §5 baseline,
 :mod:`.reference` the rebuilding of refused intervals from another axle (beyond the paper).
 """
 

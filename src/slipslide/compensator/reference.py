@@ -25,6 +25,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from slipslide.codes import Reason
 from slipslide.errors import InputError
 from slipslide.result import AxleResult
 
@@ -80,7 +81,7 @@ def apply_reference(
             d2 = float(v[k2] - vr[k2])
             if (
                 e.accepted
-                or e.reason.startswith("still open")
+                or e.reason == Reason.OPEN_AT_END
                 or k2 <= k1
                 or ref.slip[k1 : k2 + 1].any()
                 or abs(d1) > tolerance_mps
@@ -98,7 +99,11 @@ def apply_reference(
             distance[e.decided_index :] += correction
             events.append(
                 replace(
-                    e, accepted=True, correction_m=correction, reason="", reference_axle=reference
+                    e,
+                    accepted=True,
+                    correction_m=correction,
+                    reason=Reason.ACCEPTED,
+                    reference_axle=reference,
                 )
             )
         if speed is not r.speed_mps:

@@ -2,8 +2,9 @@
 
 A rolling standard deviation of the observed acceleration flags slip/slide: an interval
 opens when it rises above ``start_threshold_mps2`` and closes when it falls below
-``end_threshold_mps2`` (hysteresis). :mod:`.kernel` holds the compiled per-sample steps,
-:mod:`.rolling` the exact rolling deviation as a plain array function.
+``end_threshold_mps2`` (hysteresis). The compiled per-sample steps live in
+:mod:`slipslide.engine.detector`; :mod:`.rolling` is the exact rolling deviation as a
+plain array function.
 """
 
 from slipslide.detector.rolling import rolling_std

@@ -1,113 +1,117 @@
 """``slipslide demo``: the paper-like HTL run, end to end (ALGORITHM.md section 6).
 
 Simulate the ``htl`` scenario, write its files, compensate all three tachometers from
-the log exactly as a user would, print a Table I-style summary next to the paper's
-figures, and write the figures.
+the log exactly as a user would (:func:`slipslide.pipeline.compensate_log`), compute
+Table I next to the paper's figures, and write the figures. :func:`run_demo` returns
+what it did; the command line prints it.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-#: Saab, Nasr, Badr (2002), Table I: max |difference| of distance, m.
-PAPER_TABLE1 = {
-    "1-3": (14.65, 2.64, 2.04),
-    "2-3": (15.58, 2.58, 1.74),
-}
+from slipslide.evaluation.paper import PAIRS, table1
+from slipslide.evaluation.progress import ProgressFactory, silent
+
+#: The two readings the demo compares: label, preset.
+READINGS = (
+    ("paper's reading of k1 (default settings)", None),
+    ("search-back onset + Hermite variant (--preset recommended)", "recommended"),
+)
 
 
-def table1(
-    results: dict[str, Any], pairs: tuple[tuple[str, str], ...]
-) -> dict[str, tuple[float, float, float]]:
-    """Table I: uncompensated, one compensated, both compensated max differences."""
-    from slipslide.evaluation.metrics import max_abs_difference
+@dataclass(frozen=True, kw_only=True, eq=False)
+class DemoResult:
+    """What :func:`run_demo` made.
 
-    table = {}
-    for a, ref in pairs:
-        ra, rr = results[a], results[ref]
-        table[f"{a[-1]}-{ref[-1]}"] = (
-            max_abs_difference(ra.distance_raw_m, rr.distance_raw_m),
-            max_abs_difference(ra.distance_m, rr.distance_raw_m),
-            max_abs_difference(ra.distance_m, rr.distance_m),
-        )
-    return table
+    Attributes
+    ----------
+    scenario, description : str
+    seed : int
+    true_distance_m : float
+        The simulated train's distance at the end, m.
+    readings : dict of str to CompensatedLog
+        Per reading of :data:`READINGS` (label), every axle compensated.
+    tables : dict of str to dict
+        Table I per reading.
+    files : list of Path
+        Every file written.
+    warnings : tuple of str
+    """
+
+    scenario: str
+    description: str
+    seed: int
+    true_distance_m: float
+    readings: dict[str, Any]
+    tables: dict[str, dict[str, tuple[float, float, float]]]
+    files: list[Path]
+    warnings: tuple[str, ...]
 
 
-def format_table1(table: dict[str, tuple[float, float, float]]) -> str:
-    head = (
-        f"{'pair':<6}{'uncompensated m':>17}{'one compensated m':>19}{'both compensated m':>20}"
-        f"   paper (same columns)"
-    )
-    lines = [head, "-" * len(head)]
-    for pair, (u, one, both) in table.items():
-        p = PAPER_TABLE1.get(pair)
-        paper = f"{p[0]:.2f} / {p[1]:.2f} / {p[2]:.2f}" if p else ""
-        lines.append(f"{pair:<6}{u:>17.2f}{one:>19.2f}{both:>20.2f}   {paper}")
-    return "\n".join(lines)
+def run_demo(
+    folder: Path,
+    *,
+    seed: int = 1,
+    progress: ProgressFactory = silent,
+    stage: Callable[[str], None] | None = None,
+) -> DemoResult:
+    """Simulate ``htl``, compensate its log with both readings, write tables and figures.
 
-
-def run_demo(folder: Path, *, seed: int = 1) -> int:
+    ``stage(text)`` is told each step before it starts (the command prints it).
+    """
     from slipslide import plotting
-    from slipslide.cli import compensate_log
-    from slipslide.io.tables import event_columns, output_columns, write_table
-    from slipslide.progress import Progress
+    from slipslide.io.tables import write_table
+    from slipslide.pipeline import compensate_log
     from slipslide.sim import load_scenario, simulate, write_run
 
+    say = stage or (lambda text: None)
     folder.mkdir(parents=True, exist_ok=True)
     scenario = load_scenario("htl")
-    print(f"1/3 simulating '{scenario.name}' (seed {seed}): {scenario.description}")
-    with Progress("simulate htl") as bar:
+    say(f"1/3 simulating '{scenario.name}' (seed {seed}): {scenario.description}")
+    with progress("simulate htl") as bar:
         run = simulate(scenario, np.random.default_rng(seed), progress=bar.update, seed=seed)
-    write_run(run, folder)
-    log_path = str(folder / "log.csv")
-    axles_path = str(folder / "axles.toml")
+    files = list(write_run(run, folder))
+    log_path = folder / "log.csv"
+    axles_path = folder / "axles.toml"
     out = folder / "compensated.csv"
-    print(f"2/3 compensating, as: slipslide compensate {log_path} --axles {axles_path} -o {out}")
-    log, results, _ = compensate_log(log_path, axles_path)
-    write_table(out, output_columns(log.time_s, results))
-    write_table(folder / "intervals.csv", event_columns(results))
-    _, variant, _ = compensate_log(log_path, axles_path, preset="recommended")
-    write_table(folder / "compensated-variant.csv", output_columns(log.time_s, variant))
-    pairs = (("tach1", "tach3"), ("tach2", "tach3"))
-    truth_end = run.distance_m[-1]
-    print("3/3 Table I, max |distance difference| between tachometers:")
-    for label, res in (
-        ("paper's reading of k1 (default settings)", results),
-        ("search-back onset + Hermite variant (--preset recommended)", variant),
-    ):
-        print(f"\n  {label}")
-        print(format_table1(table1(res, pairs)))
-        for name, r in res.items():
-            accepted = sum(e.accepted for e in r.events)
-            print(
-                f"  {name}: true {truth_end:.2f} m, raw {r.distance_raw_m[-1]:.2f} m, "
-                f"compensated {r.distance_m[-1]:.2f} m, {accepted}/{len(r.events)} intervals "
-                "accepted"
-            )
-    print(
-        "\n  With the paper's k1 (the sample before the deviation crossed its threshold) the "
-        "wheel is\n  already off its nominal speed at k1; the endpoint guard sees it and "
-        "refuses (README, Method)."
-    )
+    say(f"2/3 compensating, as: slipslide compensate {log_path} --axles {axles_path} -o {out}")
+    readings = {label: compensate_log(log_path, axles_path, preset=p) for label, p in READINGS}
+    default, variant = (readings[label] for label, _ in READINGS)
+    write_table(out, default.columns())
+    write_table(folder / "intervals.csv", default.event_columns())
+    write_table(folder / "compensated-variant.csv", variant.columns())
+    files += [out, folder / "intervals.csv", folder / "compensated-variant.csv"]
+    say("3/3 Table I, max |distance difference| between tachometers:")
+    tables = {label: table1(r.axles, PAIRS) for label, r in readings.items()}
     truth = {"time_s": run.time_s, "speed_mps": run.speed_mps}
-    figures = []
-    for name, r in variant.items():
+    for name, r in variant.axles.items():
         fig = plotting.plot_axle(
             r, truth=truth, title=f"{name}: raw vs compensated (search-back + hermite)"
         )
-        figures.append(plotting.save(fig, folder / f"speed-{name}.png"))
+        files.append(plotting.save(fig, folder / f"speed-{name}.png"))
     curves = {}
+    v = variant.axles
     for a in ("tach1", "tach2"):
-        curves[f"{a} - tach3 uncompensated"] = (
-            variant[a].distance_raw_m - variant["tach3"].distance_raw_m
-        )
-        curves[f"{a} - tach3 compensated"] = variant[a].distance_m - variant["tach3"].distance_m
-    fig = plotting.plot_differences(log.time_s, curves, title="distance differences (Figs. 7-8)")
-    figures.append(plotting.save(fig, folder / "differences.png"))
-    figures.append(plotting.save(plotting.plot_simulation(run), folder / "simulation.png"))
-    for f in figures:
-        print(f"wrote {f}")
-    return 0
+        curves[f"{a} - tach3 uncompensated"] = v[a].distance_raw_m - v["tach3"].distance_raw_m
+        curves[f"{a} - tach3 compensated"] = v[a].distance_m - v["tach3"].distance_m
+    fig = plotting.plot_differences(
+        variant.time_s, curves, title="distance differences (Figs. 7-8)"
+    )
+    files.append(plotting.save(fig, folder / "differences.png"))
+    files.append(plotting.save(plotting.plot_simulation(run), folder / "simulation.png"))
+    return DemoResult(
+        scenario=scenario.name,
+        description=scenario.description,
+        seed=seed,
+        true_distance_m=float(run.distance_m[-1]),
+        readings=readings,
+        tables=tables,
+        files=files,
+        warnings=tuple(w for r in readings.values() for w in r.warnings),
+    )

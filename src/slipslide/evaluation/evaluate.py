@@ -1,5 +1,8 @@
 """``slipslide evaluate``: every method against a simulated run's ground truth.
 
+:func:`method_settings` is the one registry of the methods compared (the evaluation,
+``reproduce`` and ``benchmarks/accuracy.py`` all take theirs from it).
+
 For each axle and each method (raw observer, truncation baseline, the paper's default,
 each variant) it reports the max and final absolute distance error, the slip/slide
 share removed (ALGORITHM.md section 7, creep separated with the truth's wheel speed),
@@ -9,7 +12,6 @@ inside the ETCS SUBSET-041 allowance at every sample.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -229,45 +231,27 @@ def format_scores(scores: list[AxleScore]) -> str:
     return "\n".join(lines)
 
 
-def run_evaluate(args: Any) -> int:
-    from slipslide.io.config import read_axles
-    from slipslide.io.logs import read_log
+def evaluate_files(
+    log_path: str | Path,
+    axles_path: str | Path,
+    truth_path: str | Path,
+    events_path: str | Path | None = None,
+) -> list[AxleScore]:
+    """Score every method of :func:`method_settings` on a log against its truth files.
 
-    if args.folder:
-        folder = Path(args.folder)
-        if not folder.is_dir():
-            raise InputError(
-                "no such folder (give a folder from 'slipslide simulate')", file=str(folder)
-            )
-        log_path = args.log or str(folder / "log.csv")
-        axles_path = args.axles or str(folder / "axles.toml")
-        truth_path = args.truth or str(folder / "truth.csv")
-        events_path = args.events_truth or str(folder / "events.csv")
-    else:
-        if not (args.log and args.axles and args.truth):
-            raise InputError("give a folder, or --log, --axles and --truth")
-        log_path, axles_path, truth_path = args.log, args.axles, args.truth
-        events_path = args.events_truth
-    config = read_axles(axles_path)
-    base = Settings.from_mapping(config.settings, file=axles_path)
-    log = read_log(
-        log_path, config.axles, sample_rate_hz=config.sample_rate_hz, max_gap_s=base.max_gap_s
-    )
+    The axles file's settings are the base of every method; an unpowered axle, when the
+    file marks one, is also tried as the reference axle.
+    """
+    from slipslide.pipeline import read_inputs
+
+    inputs = read_inputs(log_path, axles_path)
+    config, log = inputs.config, inputs.log
     truth = read_truth(truth_path, events_path, list(config.axles))
-    scores = evaluate_counters(
+    return evaluate_counters(
         log.counters,
         config.axles,
         log.sample_rate_hz,
         truth,
-        method_settings(base, reference_candidate(config.axles)),
+        method_settings(inputs.settings, reference_candidate(config.axles)),
         start_time_s=float(log.time_s[0]),
     )
-    if args.json:
-        print(json.dumps([s.as_dict() for s in scores], indent=2))
-    else:
-        print(format_scores(scores))
-        print(
-            "share: slip/slide error removed at the end (1 - |E_comp|/|E_raw|); worse: max "
-            "error minus the raw max error; ETCS: |error| <= 5 m + 5 % at every sample"
-        )
-    return 0

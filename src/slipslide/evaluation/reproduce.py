@@ -2,20 +2,25 @@
 
 Writes ``table1.csv`` (default settings, the paper's values beside ours),
 ``table1_variants.csv`` (the same for each variant), ``table2.csv`` (window sizes
-200..900 samples), the figures and ``report.md`` / ``report.html``.
+200..900 samples), the figures and ``report.md`` / ``report.html``, each atomically.
+:func:`reproduce` returns what it wrote; the command line prints it.
 """
 
 from __future__ import annotations
 
 import html
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from slipslide.evaluation.demo import PAPER_TABLE1, table1
+from slipslide.evaluation.evaluate import method_settings
+from slipslide.evaluation.paper import PAIRS, PAPER_TABLE1, table1
+from slipslide.evaluation.progress import ProgressFactory, silent
 
-PAIRS = (("tach1", "tach3"), ("tach2", "tach3"))
+#: The variants of the method registry (:func:`method_settings`) beside the default.
+VARIANTS = ("search-back", "search-back+hermite", "last-excursion", "edges")
 WINDOWS = tuple(range(200, 1000, 100))
 
 
@@ -28,24 +33,43 @@ def _compensate(run: Any, settings: Any) -> dict[str, Any]:
     }
 
 
-def run_reproduce(folder: Path, *, seed: int = 1) -> int:
+@dataclass(frozen=True, kw_only=True)
+class ReproduceResult:
+    """What :func:`reproduce` wrote.
+
+    Attributes
+    ----------
+    table1 : dict
+        Table I with the default settings, per pair: uncompensated, one and both
+        compensated max differences, m.
+    files : list of Path
+        Tables, figures and the reports, in the order written.
+    figures : int
+        How many figures.
+    """
+
+    table1: dict[str, tuple[float, float, float]]
+    files: list[Path]
+    figures: int
+
+
+def reproduce(
+    folder: Path, *, seed: int = 1, progress: ProgressFactory = silent
+) -> ReproduceResult:
+    """Simulate ``htl`` and write Table I/II, Figs. 2-8 and the report into ``folder``."""
     from slipslide import Settings, plotting
+    from slipslide.io.atomic import write_text_atomic
     from slipslide.io.tables import write_table
-    from slipslide.progress import Progress
     from slipslide.sim import load_scenario, simulate
 
     folder.mkdir(parents=True, exist_ok=True)
-    with Progress("simulate htl") as bar:
+    with progress("simulate htl") as bar:
         run = simulate(load_scenario("htl"), np.random.default_rng(seed), progress=bar.update)
-    variants = {
-        "paper (default)": Settings(),
-        "search-back": Settings(onset="search-back"),
-        "search-back+hermite": Settings.preset("recommended"),
-        "last-excursion": Settings(end="last-excursion"),
-        "edges": Settings(acceptance="edges"),
-    }
+    registry = method_settings(Settings())
+    variants = {"paper (default)": registry["paper"]}
+    variants.update({name: registry[name] for name in VARIANTS})
     results = {}
-    with Progress("compensate variants") as bar:
+    with progress("compensate variants") as bar:
         for j, (name, s) in enumerate(variants.items()):
             results[name] = _compensate(run, s)
             bar.update(j + 1, len(variants))
@@ -83,7 +107,7 @@ def run_reproduce(folder: Path, *, seed: int = 1) -> int:
             "both_compensated_m",
         )
     }
-    with Progress("table II windows") as bar:
+    with progress("table II windows") as bar:
         for j, n in enumerate(WINDOWS):
             for name in ("paper (default)", "search-back+hermite"):
                 res = _compensate(run, variants[name].replace(window_samples=n))
@@ -154,16 +178,12 @@ def run_reproduce(folder: Path, *, seed: int = 1) -> int:
         )
 
     md = _report(t1, rows_v, rows2, figs, seed)
-    (folder / "report.md").write_text(md, encoding="utf-8")
-    (folder / "report.html").write_text(_html(md, figs), encoding="utf-8")
-    print(
-        f"wrote {folder}/table1.csv, table1_variants.csv, table2.csv, {len(figs)} figures, "
-        "report.md, report.html"
-    )
-    from slipslide.evaluation.demo import format_table1
-
-    print(format_table1(t1))
-    return 0
+    write_text_atomic(folder / "report.md", md)
+    write_text_atomic(folder / "report.html", _html(md, figs))
+    files = [folder / n for n in ("table1.csv", "table1_variants.csv", "table2.csv")]
+    files += [folder / name for name, _ in figs]
+    files += [folder / "report.md", folder / "report.html"]
+    return ReproduceResult(table1=t1, files=files, figures=len(figs))
 
 
 def _report(t1: dict, rows_v: dict, rows2: dict, figs: list[tuple[str, str]], seed: int) -> str:

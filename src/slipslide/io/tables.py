@@ -131,31 +131,3 @@ def _arrow(values: Any) -> Any:
     if isinstance(values, np.ndarray):
         return pa.array(values)
     return pa.array(list(values))
-
-
-def output_columns(time_s: Any, results: Mapping[str, Any]) -> dict[str, Any]:
-    """The documented output columns: ``time_s`` and six per axle."""
-    columns: dict[str, Any] = {"time_s": time_s}
-    for name, r in results.items():
-        columns[f"{name}_distance_m"] = r.distance_m
-        columns[f"{name}_distance_raw_m"] = r.distance_raw_m
-        columns[f"{name}_speed_mps"] = r.speed_mps
-        columns[f"{name}_speed_raw_mps"] = r.speed_raw_mps
-        columns[f"{name}_accel_mps2"] = r.accel_mps2
-        columns[f"{name}_slip"] = r.slip
-    return columns
-
-
-def event_columns(results: Mapping[str, Any]) -> dict[str, Any]:
-    """One row per identified interval of every axle (the ``--events`` file)."""
-    rows = [(name, e) for name, r in results.items() for e in r.events]
-    return {
-        "axle": [n for n, _ in rows],
-        "start_s": [e.start_s for _, e in rows],
-        "end_s": [e.end_s for _, e in rows],
-        "duration_s": [e.duration_s for _, e in rows],
-        "accepted": [e.accepted for _, e in rows],
-        "correction_m": [e.correction_m for _, e in rows],
-        "reason": [e.reason for _, e in rows],
-        "reference_axle": [e.reference_axle for _, e in rows],
-    }

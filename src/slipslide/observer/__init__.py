@@ -2,8 +2,8 @@
 
 A Kalman filter on the constant-jerk-derivative model observes distance, speed,
 acceleration and jerk from the encoder distance. :mod:`.model` holds the model and the
-gains, :mod:`.kernel` the compiled recursion, :mod:`.tune` the paper's procedure that
-chooses ``sigma_u`` on a log's final stop.
+gains (the compiled recursion is :mod:`slipslide.engine.observer`), :mod:`.tune` the
+paper's procedure that chooses ``sigma_u`` on a log's final stop.
 """
 
 from slipslide.observer.model import ObserverGains, observer_gains, steady_state_gain

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from slipslide.observer.kernel import observe_loop
+from slipslide.engine.observer import observe_loop
 from slipslide.observer.model import ObserverGains
 
 

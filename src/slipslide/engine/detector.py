@@ -1,4 +1,4 @@
-"""Compiled per-sample steps of the detector (ALGORITHM.md §4 steps 2-3).
+"""Compiled steps 2-3 of ALGORITHM.md §4: the rolling deviation and opening an interval.
 
 The rolling standard deviation keeps shifted sums ``S1 = sum(a - c)`` and
 ``S2 = sum((a - c)^2)`` over the last ``N`` samples and re-seeds them exactly from the
@@ -7,7 +7,8 @@ ring buffer every ``N`` samples with ``c`` the window mean, so the variance
 the log (the cost is ``O(1)`` amortised). State is passed and returned as scalars so that
 the compiled loop keeps it in registers.
 
-The ring buffer ``bufs`` has two rows, acceleration and speed, of ``N + 1`` samples.
+The ring buffer ``bufs`` has two rows, acceleration and speed, of ``N + 1`` samples;
+sample ``k`` sits at column ``k % (N + 1)``.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from numpy.typing import NDArray
 
 
 @njit(cache=True, nogil=True, inline="always")
-def rolling_std_update(
+def rolling_deviation(
     s1: float,
     s2: float,
     shift: float,
@@ -31,7 +32,8 @@ def rolling_std_update(
     a: float,
     window: int,
 ) -> tuple[float, float, float, float, int, int]:
-    """Add ``a`` (already at ``bufs[0, pos]``); return ``(std, s1, s2, shift, filled, since)``.
+    """Step 2: add ``a`` (already at ``bufs[0, pos]``); return ``(std, s1, s2, shift,
+    filled, since)``.
 
     ``pos`` is the ring position of the current sample, ``k % (window + 1)``; positions
     are advanced by hand because integer division would dominate the loop.
@@ -76,7 +78,32 @@ def rolling_std_update(
 
 
 @njit(cache=True, nogil=True)
-def trailing_stats(
+def rolling_std_loop(a: NDArray[np.float64], window: int, out: NDArray[np.float64]) -> None:
+    """Step 2 alone over a whole array (``out[k]``: deviation of ``a`` up to ``k``)."""
+    bufs = np.zeros((1, window + 1))
+    s1 = s2 = shift = 0.0
+    filled = since = 0
+    pos = 0
+    for k in range(a.shape[0]):
+        bufs[0, pos] = a[k]
+        out[k], s1, s2, shift, filled, since = rolling_deviation(
+            s1, s2, shift, filled, since, bufs, pos, a[k], window
+        )
+        pos = pos + 1 if pos < window else 0
+
+
+@njit(cache=True, nogil=True)
+def window_sum(bufs: NDArray[np.float64], row: int, first: int, last: int) -> float:
+    """Sum of ``bufs[row]`` over samples ``first .. last`` (both in the window)."""
+    size = bufs.shape[1]
+    total = 0.0
+    for j in range(first, last + 1):
+        total += bufs[row, j % size]
+    return total
+
+
+@njit(cache=True, nogil=True)
+def window_stats(
     bufs: NDArray[np.float64], row: int, k: int, count: int, oldest: int
 ) -> tuple[float, float, float]:
     """Mean, min and max of ``bufs[row]`` over ``count`` samples up to ``k`` (from ``oldest``)."""
@@ -103,22 +130,21 @@ def open_interval(
     band: float,
     search_back: bool,
     average: int,
-) -> tuple[int, int, float, float, float, float, float, float, float]:
-    """Step 3: the deviation crossed the start threshold at ``k``; open an interval.
+) -> tuple[int, int]:
+    """Step 3: the deviation crossed the start threshold at ``k``; return ``(k1, last
+    excursion)``.
 
     ``k1`` is the sample before the crossing (paper) or, with ``search_back``, the last
     quiet sample before the excursion: the first sample of the window that left the
     band around the window's opening acceleration, walked back over its rising edge to
-    within a quarter band of that baseline.
-
-    Returns ``(k1, last_excursion, sum_a, sum_v, v1, a1, a1_mean, a1_min, a1_max)``,
-    the sums over ``[k1, k]``.
+    within a quarter band of that baseline. The last excursion is the latest sample of
+    ``[k1, k]`` whose ``|a|`` left the quiet band (``k`` if none did).
     """
     size = bufs.shape[1]
     oldest = max(0, k - filled + 1, last_k2)
     k1 = k - 1
     if search_back:
-        baseline = trailing_stats(bufs, 0, min(oldest + average - 1, k), average, oldest)[0]
+        baseline = window_stats(bufs, 0, min(oldest + average - 1, k), average, oldest)[0]
         first = -1
         for j in range(oldest, k + 1):
             if abs(bufs[0, j % size] - baseline) > band:
@@ -134,10 +160,4 @@ def open_interval(
         if abs(bufs[0, j % size]) > band:
             last = j
             break
-    sa = 0.0
-    sv = 0.0
-    for j in range(k1, k + 1):
-        sa += bufs[0, j % size]
-        sv += bufs[1, j % size]
-    mean, low, high = trailing_stats(bufs, 0, k1, average, max(0, k - window))
-    return k1, last, sa, sv, bufs[1, k1 % size], bufs[0, k1 % size], mean, low, high
+    return k1, last

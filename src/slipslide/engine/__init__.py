@@ -1,0 +1,19 @@
+"""The compiled engine: every numba function of the per-axle, per-sample loop.
+
+One package, so that one cache key covers it all (:mod:`._cache`: the key hashes every
+``*.py`` file here, whatever its name, so an edit to any kernel starts a fresh cache).
+
+* :mod:`.layout`: the named state, parameters and event records (numpy structured dtypes);
+* :mod:`.observer`: the observer step of ALGORITHM.md §3 and the Riccati gain recursion;
+* :mod:`.detector`: the rolling deviation (§4 step 2) and opening an interval (step 3);
+* :mod:`.compensator`: closing (step 4), accepting (step 5 with its guards) and
+  compensating (step 6) an interval;
+* :mod:`.loop`: the per-axle loop, which reads as the listing of §4.
+
+Python code elsewhere (``slipslide.pipeline``, ``slipslide.odometer``) fills the records
+and calls the loop; nothing here imports the simulator.
+"""
+
+from slipslide.engine import _cache
+
+_cache.install()

@@ -1,0 +1,181 @@
+"""One axle through the compiled engine: settings in, result out (ALGORITHM.md §3-5).
+
+Shared by the batch :func:`~slipslide.compensate_axle` and the streaming
+:class:`~slipslide.Odometer`: the engine's parameter record from
+:class:`~slipslide.Settings` (every setting in physical units, converted to samples at
+the log's rate here), the observer gains, and the :class:`~slipslide.AxleResult` built
+from the engine's per-sample output and events.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slipslide.axle import Axle
+from slipslide.codes import Acceptance, End, Interpolation, Method, Onset, Reason
+from slipslide.compensator.interpolation import hermite_intervals, interpolate_intervals
+from slipslide.compensator.truncation import truncate_acceleration
+from slipslide.engine import layout
+from slipslide.errors import InputError
+from slipslide.observer.model import ObserverGains, observer_gains
+from slipslide.result import AxleResult, Event
+from slipslide.settings import Settings
+
+
+def engine_params(settings: Settings, sample_rate_hz: float) -> NDArray[np.void]:
+    """The engine's parameter record for these settings at this rate."""
+    params = layout.new_params()
+    p = params[0]
+    p["T"] = 1.0 / sample_rate_hz
+    p["start_threshold"] = settings.start_threshold_mps2
+    p["end_threshold"] = settings.end_threshold_mps2
+    p["band"] = settings.quiet_band_mps2
+    p["tolerance0"] = settings.acceptance_tolerance_mps2
+    p["tolerance1"] = settings.acceptance_tolerance_growth_mps3
+    p["max_correction"] = settings.max_correction_mps
+    p["max_interval"] = settings.max_interval_s
+    p["endpoint_tolerance"] = settings.endpoint_tolerance_mps2
+    p["max_chord"] = settings.max_chord_error_m
+    p["min_speed"] = settings.min_speed_mps
+    p["window"] = settings.window_samples
+    p["end_guard"] = settings.end_guard_samples
+    p["end_average"] = settings.end_average_samples
+    p["method"] = Method.from_label(settings.method)
+    p["onset"] = Onset.from_label(settings.onset)
+    p["end"] = End.from_label(settings.end)
+    p["acceptance"] = Acceptance.from_label(settings.acceptance)
+    p["interpolation"] = Interpolation.from_label(settings.interpolation)
+    return params
+
+
+def new_engine_state(
+    settings: Settings, sample_rate_hz: float
+) -> tuple[NDArray[np.void], NDArray[np.void], NDArray[np.float64]]:
+    """Fresh state record, filled parameter record and ring buffers."""
+    params = engine_params(settings, sample_rate_hz)
+    state = layout.new_state()
+    state[0]["v"] = settings.initial_speed_mps
+    return state, params, layout.new_buffers(int(params[0]["window"]))
+
+
+def gains_for(axle: Axle, sample_rate_hz: float, settings: Settings) -> ObserverGains:
+    """The observer gains these settings ask for (cached per parameter set)."""
+    return _gains_cached(
+        1.0 / sample_rate_hz,
+        settings.jerk_rate_std_mps4,
+        axle.pulse_distance_m,
+        settings.observer_start == "rest",
+    )
+
+
+@lru_cache(maxsize=64)
+def _gains_cached(T: float, sigma: float, quantum: float, from_rest: bool) -> ObserverGains:
+    return observer_gains(T, sigma, quantum, from_rest=from_rest)
+
+
+def open_event(
+    state: NDArray[np.void], n: int, sample_rate_hz: float, start_time_s: float
+) -> Event | None:
+    """The interval still open after ``n`` samples, reported and not compensated."""
+    st = state[0]
+    if st["open"] != 1 or n == 0:
+        return None
+    record = layout.new_events(1)[0]
+    record["start_index"] = st["k1"]
+    record["end_index"] = n - 1
+    record["decided_index"] = n - 1
+    record["reason"] = Reason.OPEN_AT_END
+    for name in ("slope_mps2", "reference_mps2", "tolerance_mps2"):
+        record[name] = math.nan
+    record["start_accel_mps2"] = math.nan
+    record["end_accel_mps2"] = math.nan
+    return Event.from_record(record, sample_rate_hz, start_time_s)
+
+
+def assemble_result(
+    *,
+    axle: Axle,
+    settings: Settings,
+    sample_rate_hz: float,
+    start_time_s: float,
+    speed: NDArray[np.float64],
+    accel: NDArray[np.float64],
+    deviation: NDArray[np.float64],
+    distance_raw: NDArray[np.float64],
+    distance: NDArray[np.float64],
+    events: list[Event],
+    spikes: NDArray[np.int64],
+) -> AxleResult:
+    """Build the result from per-sample outputs and decided events (batch and stream)."""
+    n = speed.size
+    slip = np.zeros(n, np.uint8)
+    for e in events:
+        slip[e.start_index : e.end_index + 1] = 1
+    if settings.method == "truncation":
+        baseline = truncate_acceleration(
+            accel,
+            float(speed[0]) if n else 0.0,
+            1.0 / sample_rate_hz,
+            settings.max_accel_mps2,
+            settings.max_decel_mps2,
+        )
+        speed_out = baseline.speed_mps
+        distance = baseline.distance_m
+        slip = baseline.truncated.astype(np.uint8)
+    else:
+        if settings.interpolation == "hermite":
+            cubic = [
+                (e.start_index, e.end_index, e.start_accel_mps2, e.end_accel_mps2)
+                for e in events
+                if e.accepted
+            ]
+            speed_out = hermite_intervals(speed, cubic, 1.0 / sample_rate_hz)
+        else:
+            accepted = [(e.start_index, e.end_index) for e in events if e.accepted]
+            speed_out = interpolate_intervals(speed, accepted)
+    return AxleResult(
+        distance_m=distance,
+        distance_raw_m=distance_raw,
+        speed_mps=speed_out,
+        speed_raw_mps=speed,
+        accel_mps2=accel,
+        accel_std_mps2=deviation,
+        slip=slip,
+        events=events,
+        spikes=spikes,
+        sample_rate_hz=sample_rate_hz,
+        start_time_s=start_time_s,
+        axle=axle,
+        settings=settings,
+    )
+
+
+def initial_speed(
+    counts: NDArray[np.int64], pulse_distance_m: float, sample_rate_hz: float, seconds: float = 1.0
+) -> float:
+    """Least-squares speed over the first ``seconds`` of counts, m/s (>= 0).
+
+    Examples
+    --------
+    >>> round(initial_speed(np.arange(0, 300, 2), 0.05, 100.0), 6)
+    10.0
+    """
+    m = int(min(counts.size, max(2, round(seconds * sample_rate_hz))))
+    if m < 2:
+        return 0.0
+    t = np.arange(m) / sample_rate_hz
+    y = counts[:m].astype(np.float64) * pulse_distance_m
+    slope = float(np.polyfit(t, y, 1)[0])
+    return max(slope, 0.0)
+
+
+def check_rate(sample_rate_hz: float) -> float:
+    if isinstance(sample_rate_hz, bool) or not isinstance(sample_rate_hz, int | float):
+        raise InputError(f"must be a number, got {sample_rate_hz!r}", field="sample_rate_hz")
+    if not (sample_rate_hz > 0 and math.isfinite(sample_rate_hz)):
+        raise InputError(f"must be > 0 Hz, got {sample_rate_hz}", field="sample_rate_hz")
+    return float(sample_rate_hz)
