@@ -229,7 +229,7 @@ def test_row_and_field_are_named(case, capsys):
     assert "row 11" in msg and "field 'a1'" in msg
 
 
-def test_counter_jump_is_refused(case, capsys):
+def test_counter_jump_splits_the_log(case, capsys):
     rows = _rows(case)
     body = rows[1:]
     jumped = []
@@ -238,8 +238,11 @@ def test_counter_jump_is_refused(case, capsys):
         if j >= 2000:
             a1 = str((int(a1) + 30000) % 65536)
         jumped.append(",".join([t, a1, a3]))
-    msg = _bad(case, capsys, log="\n".join([rows[0], *jumped]))
-    assert "reset or jump" in msg and "row 2001" in msg and "'a1'" in msg
+    case["log"].write_text("\n".join([rows[0], *jumped]) + "\n")
+    out = case["dir"] / "out.csv"
+    code, _, err = run(capsys, "compensate", case["log"], "--axles", case["axles"], "-o", out)
+    assert code == 0, err
+    assert "reset or jump at row 2001" in err and "'a1'" in err and "split" in err
 
 
 def test_gap_spike_and_duplicate_are_repaired_with_warnings(case, capsys):
@@ -278,10 +281,13 @@ def test_gap_spike_and_duplicate_are_repaired_with_warnings(case, capsys):
     assert abs(d_rep[-1] - d_cln[-1]) < 0.05
 
 
-def test_long_gap_is_refused(case, capsys):
+def test_long_gap_splits_the_log(case, capsys):
     rows = _rows(case)
-    msg = _bad(case, capsys, log="\n".join([rows[0], *rows[1:1000], *rows[1300:]]))
-    assert "gap of 3" in msg and "max_gap_s" in msg
+    case["log"].write_text("\n".join([rows[0], *rows[1:1000], *rows[1300:]]) + "\n")
+    out = case["dir"] / "out.csv"
+    code, _, err = run(capsys, "compensate", case["log"], "--axles", case["axles"], "-o", out)
+    assert code == 0, err
+    assert "gap of 3" in err and "max_gap_s" in err and "rows 999 and 1000" in err
 
 
 @pytest.mark.parametrize(

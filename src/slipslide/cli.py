@@ -94,10 +94,12 @@ def main(argv: list[str] | None = None) -> int:
         _parser().print_help()
         return 0
     from slipslide.errors import InputError
+    from slipslide.io.atomic import removed_on_signal
 
     try:
         handler = globals()[f"_cmd_{args.command}"]
-        return int(handler(args))
+        with removed_on_signal():  # SIGINT/SIGTERM: temporaries removed, exit 130/143
+            return int(handler(args))
     except InputError as exc:
         print(f"slipslide: error: {exc}", file=sys.stderr)
         return EXIT_INPUT
@@ -134,18 +136,29 @@ def _settings(
     return Settings.from_mapping(values, file=settings_file)
 
 
-def _check_outputs(inputs: list[str], outputs: list[str | None]) -> None:
+def _check_outputs(
+    inputs: list[str | None], outputs: list[str | None], *, tables: bool = True
+) -> None:
     from slipslide.errors import InputError
+    from slipslide.io.formats import output_format
 
-    resolved = {Path(p).resolve() for p in inputs}
+    resolved = {Path(p).resolve() for p in inputs if p is not None}
+    seen: set[Path] = set()
     for out in outputs:
         if out is None:
             continue
         if Path(out).resolve() in resolved:
             raise InputError("refusing to overwrite an input file", file=out)
+        if Path(out).resolve() in seen:
+            raise InputError("named for two outputs of one run", file=out)
+        seen.add(Path(out).resolve())
+        if tables:
+            output_format(out)  # an unknown ending is refused before any work
         parent = Path(out).resolve().parent
         if not parent.is_dir():
             raise InputError(f"folder {parent} does not exist", file=out)
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise InputError(f"cannot write into folder {parent}: permission denied", file=out)
 
 
 def compensate_log(
@@ -159,6 +172,8 @@ def compensate_log(
     from slipslide.errors import InputError
     from slipslide.io.config import read_axles
     from slipslide.io.logs import read_log
+    from slipslide.io.memory import run_bytes_per_sample
+    from slipslide.io.segments import compensate_segments
     from slipslide.pipeline import compensate_axle
 
     config = read_axles(axles_path)
@@ -171,20 +186,29 @@ def compensate_log(
             field="settings.reference_axle",
         )
     log = read_log(
-        log_path, config.axles, sample_rate_hz=config.sample_rate_hz, max_gap_s=settings.max_gap_s
+        log_path,
+        config.axles,
+        columns=config.columns,
+        sample_rate_hz=config.sample_rate_hz,
+        max_gap_s=settings.max_gap_s,
+        max_speed_mps=settings.max_speed_mps,
+        bytes_per_sample=run_bytes_per_sample(len(config.axles)),
     )
     for line in log.warnings:
         warn(line)
 
     def one(name: str) -> Any:
         axle = config.axles[name]
-        try:
-            return compensate_axle(
-                log.counters[name],
+        try:  # each segment of the log on its own, the distance carried over the breaks
+            return compensate_segments(
+                log,
+                name,
                 axle,
-                log.sample_rate_hz,
-                settings,
-                start_time_s=float(log.time_s[0]),
+                lambda counts, t0: compensate_axle(
+                    counts, axle, log.sample_rate_hz, settings, start_time_s=t0
+                ),
+                max_speed_mps=settings.max_speed_mps,
+                warn=lambda line: warn(f"{log_path}: {line}"),
             )
         except InputError as exc:
             row = log.row_of(exc.row - 1) if exc.row is not None else None
@@ -238,18 +262,21 @@ def compensate_log(
 
 
 def _cmd_compensate(args: argparse.Namespace) -> int:
+    from slipslide.io.atomic import all_or_nothing
     from slipslide.io.tables import event_columns, output_columns, write_table
 
-    _check_outputs([args.log, args.axles], [args.output, args.events])
+    _check_outputs([args.log, args.axles, args.settings], [args.output, args.events])
+    _check_outputs([args.log, args.axles, args.settings], [args.plot], tables=False)
     log, results, _ = compensate_log(args.log, args.axles, args.settings, args.method, args.preset)
-    write_table(args.output, output_columns(log.time_s, results))
-    if args.events:
-        write_table(args.events, event_columns(results))
-    if args.plot:
-        from slipslide import plotting
+    with all_or_nothing():  # replace none of the outputs unless all are written
+        write_table(args.output, output_columns(log.time_s, results))
+        if args.events:
+            write_table(args.events, event_columns(results))
+        if args.plot:
+            from slipslide import plotting
 
-        for name, r in results.items():
-            plotting.save(plotting.plot_axle(r, title=name), _insert_name(args.plot, name))
+            for name, r in results.items():
+                plotting.save(plotting.plot_axle(r, title=name), _insert_name(args.plot, name))
     summary = {name: r.summary() for name, r in results.items()}
     if args.json:
         print(json.dumps({"log": args.log, "output": args.output, "axles": summary}, indent=2))
@@ -289,7 +316,11 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     config = read_axles(args.axles)
     settings = Settings.from_mapping(config.settings, file=args.axles)
     log = read_log(
-        args.log, config.axles, sample_rate_hz=config.sample_rate_hz, max_gap_s=settings.max_gap_s
+        args.log,
+        config.axles,
+        columns=config.columns,
+        sample_rate_hz=config.sample_rate_hz,
+        max_gap_s=settings.max_gap_s,
     )
     for line in log.warnings:
         warn(line)

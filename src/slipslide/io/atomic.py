@@ -1,31 +1,117 @@
-"""Write-then-rename, so a failed run never clobbers an existing output file."""
+"""Write-then-rename, so a failed or interrupted run never clobbers an existing output.
+
+* :func:`atomic_path` writes into a hidden temporary file beside the target (created with
+  mode 0666 less the umask, as the finished file should be) and renames it onto the
+  target on success only.
+* :func:`all_or_nothing` makes every write inside it wait: the temporaries are renamed
+  together when the block ends without an error, and all removed otherwise, so a run
+  with several outputs replaces none of them unless all are written.
+* :func:`removed_on_signal` (the command line's main) handles SIGINT and SIGTERM on a
+  thread of their own: the temporaries are removed and the process exits with 130 or 143
+  at once, even while the main thread is inside pyarrow or a compiled loop.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
+import secrets
+import signal
+import threading
 from collections.abc import Callable, Iterator
 from pathlib import Path
+
+from slipslide.errors import InputError
+
+#: Temporary files not yet renamed or removed (what a signal removes).
+_live: set[Path] = set()
+_lock = threading.Lock()
+#: The (temporary, target) pairs of the innermost :func:`all_or_nothing`, or None.
+_pending: list[tuple[Path, Path]] | None = None
+
+
+def _temporary(target: Path) -> Path:
+    folder = target.parent if str(target.parent) else Path(".")
+    for _ in range(100):
+        tmp = folder / f".{target.name}.{secrets.token_hex(4)}.part"
+        try:
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        except FileExistsError:
+            continue
+        except OSError as exc:
+            exc.filename = str(target)  # name the file the user asked for
+            raise
+        with _lock:
+            _live.add(tmp)
+        os.close(fd)
+        return tmp
+    raise FileExistsError(f"cannot create a temporary file beside {target}")
+
+
+def _remove(tmp: Path) -> None:
+    with contextlib.suppress(FileNotFoundError):
+        tmp.unlink()
+    with _lock:
+        _live.discard(tmp)
+
+
+def _rename(tmp: Path, target: Path) -> None:
+    try:
+        os.replace(tmp, target)
+    except OSError as exc:
+        _remove(tmp)
+        exc.filename = str(target)
+        raise
+    with _lock:
+        _live.discard(tmp)
 
 
 @contextlib.contextmanager
 def atomic_path(path: str | Path) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it onto ``path`` on success only."""
     target = Path(path)
-    folder = target.parent if str(target.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=folder)
-    os.close(fd)
-    tmp_path = Path(tmp)
+    tmp = _temporary(target)
     try:
-        yield tmp_path
-        os.replace(tmp_path, target)
+        yield tmp
     except BaseException as exc:
-        with contextlib.suppress(FileNotFoundError):
-            tmp_path.unlink()
-        if isinstance(exc, OSError) and exc.filename in (None, str(tmp_path)):
-            exc.filename = str(target)  # name the file the user asked for
+        _remove(tmp)
+        if isinstance(exc, OSError) and exc.filename in (None, str(tmp)):
+            exc.filename = str(target)
         raise
+    if _pending is None:
+        _rename(tmp, target)
+        return
+    if any(t.resolve() == target.resolve() for _, t in _pending):
+        _remove(tmp)
+        raise InputError("is written twice in one run", file=str(target))
+    _pending.append((tmp, target))
+
+
+@contextlib.contextmanager
+def all_or_nothing() -> Iterator[None]:
+    """Defer the renames of every atomic write inside the block until it succeeds."""
+    global _pending
+    outer = _pending
+    pending: list[tuple[Path, Path]] = []
+    _pending = pending
+    try:
+        yield
+    except BaseException:
+        for tmp, _ in pending:
+            _remove(tmp)
+        raise
+    finally:
+        _pending = outer
+    if outer is not None:
+        outer.extend(pending)
+        return
+    for j, (tmp, target) in enumerate(pending):
+        try:
+            _rename(tmp, target)
+        except OSError:
+            for later, _ in pending[j + 1 :]:
+                _remove(later)
+            raise
 
 
 def write_atomic(path: str | Path, write: Callable[[Path], None]) -> None:
@@ -39,3 +125,53 @@ def write_text_atomic(path: str | Path, text: str) -> None:
         tmp.write_text(text, encoding="utf-8")
 
     write_atomic(path, write)
+
+
+def remove_temporaries() -> None:
+    """Remove every temporary file not yet renamed (safe from any thread)."""
+    with _lock:
+        live = list(_live)
+    for tmp in live:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+
+
+_SIGNALS = {signal.SIGINT: 130, signal.SIGTERM: 143}
+
+
+@contextlib.contextmanager
+def removed_on_signal() -> Iterator[None]:
+    """On SIGINT/SIGTERM inside the block: remove the temporaries, exit 130/143 at once.
+
+    The signals are blocked in this (the main) thread and in every thread it starts
+    (pyarrow's, numba's, the executor's), and a watcher thread waits for them with
+    ``sigtimedwait``: a Python signal handler would run only when the main thread next
+    runs Python code, which a long pyarrow read or compiled loop delays by seconds. Does
+    nothing off the main thread.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    wanted = set(_SIGNALS)
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, wanted)
+    stop = threading.Event()
+
+    def watch() -> None:
+        while not stop.is_set():
+            info = signal.sigtimedwait(wanted, 0.2)
+            if info is None:
+                continue
+            if stop.is_set():  # the block has ended: deliver it as if we were not here
+                os.kill(os.getpid(), info.si_signo)
+                return
+            remove_temporaries()
+            os.write(2, b"slipslide: interrupted\n")
+            os._exit(_SIGNALS[signal.Signals(info.si_signo)])
+
+    watcher = threading.Thread(target=watch, name="slipslide-signals", daemon=True)
+    watcher.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)

@@ -8,6 +8,7 @@ Axles file::
     pulses_per_rev = 60             # default 60
     counter_bits = 16               # default 16, 1..63
     powered = true                  # optional
+    column = "AX1_CNT"              # optional: the log's column (MDF channel) for this axle
     [settings]                      # optional, every key of slipslide.Settings
     window_samples = 500
 
@@ -27,7 +28,7 @@ from slipslide.axle import Axle
 from slipslide.errors import InputError
 from slipslide.settings import Settings
 
-_AXLE_KEYS = ("circumference_m", "pulses_per_rev", "counter_bits", "powered")
+_AXLE_KEYS = ("circumference_m", "pulses_per_rev", "counter_bits", "powered", "column")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -37,15 +38,15 @@ class AxlesConfig:
     axles: dict[str, Axle]
     sample_rate_hz: float | None = None
     settings: dict[str, Any] = field(default_factory=dict)
+    #: The log column of each axle that names one (``column = "AX1_CNT"``).
+    columns: dict[str, str] = field(default_factory=dict)
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
     """Parse a TOML file, every failure an :class:`InputError` naming the file."""
-    p = Path(path)
-    if not p.exists():
-        raise InputError("no such file", file=str(path))
-    if p.is_dir():
-        raise InputError("is a folder, not a TOML file", file=str(path))
+    from slipslide.io.formats import check_regular_file
+
+    p = check_regular_file(path, "TOML file")
     try:
         raw = p.read_bytes()
     except OSError as exc:
@@ -90,6 +91,7 @@ def read_axles(path: str | Path) -> AxlesConfig:
     if not table:
         raise InputError("no axles: [axles] has no [axles.<name>] table", file=file)
     axles: dict[str, Axle] = {}
+    columns: dict[str, str] = {}
     for name, spec in table.items():
         where = f"axles.{name}"
         if not isinstance(spec, dict):
@@ -107,6 +109,16 @@ def read_axles(path: str | Path) -> AxlesConfig:
                 file=file,
                 field=f"{where}.circumference_m",
             )
+        if "column" in spec:
+            spec = dict(spec)
+            column = spec.pop("column")
+            if not isinstance(column, str) or not column.strip():
+                raise InputError(
+                    f"must be a column name (a non-empty string), got {column!r}",
+                    file=file,
+                    field=f"{where}.column",
+                )
+            columns[name] = column.strip()
         try:
             axles[name] = Axle(name=name, **spec)
         except InputError as exc:
@@ -115,7 +127,7 @@ def read_axles(path: str | Path) -> AxlesConfig:
     if not isinstance(settings, dict):
         raise InputError("must be a table", file=file, field="settings")
     Settings.from_mapping(settings, file=file)  # validate now, with the file named
-    return AxlesConfig(axles=axles, sample_rate_hz=rate, settings=settings)
+    return AxlesConfig(axles=axles, sample_rate_hz=rate, settings=settings, columns=columns)
 
 
 def read_settings(path: str | Path) -> dict[str, Any]:

@@ -1,56 +1,98 @@
-"""Reading logger files: ``time_s`` plus one raw counter column per axle (CSV or Parquet).
+"""Reading logger files: a time column plus one raw counter column per axle.
 
-The fast path is pyarrow's multi-threaded reader with the column types fixed. When it
-refuses a file, a slow line-by-line scan finds the exact row and field to name in the
-error. After reading, the time column is checked and repaired where that is safe:
+Formats (:mod:`slipslide.io.formats`): CSV (UTF-8 with or without a byte-order mark;
+``,``, ``;`` or tab delimiters; quoted names, spaces around names), gzip'd CSV, Parquet
+and ASAM MDF4 (:mod:`slipslide.io.mdf`). Time is a ``time_s`` column in seconds, or a
+``time`` column holding ISO-8601 timestamps or epoch numbers (s, ms, us or ns, told
+apart by their size), converted to seconds from the first row. Counters are whole
+numbers, also when written as integral floats (``2.0``). An axle's column is named as
+the axle unless the axles file maps it (``column = "AX1_CNT"``).
 
+CSV is read in blocks with pyarrow's streaming reader into preallocated arrays, so the
+memory held is the columns read (8 bytes a value), not the text; when pyarrow refuses
+a block, a slow line-by-line scan finds the exact row and field to name in the error.
+
+After reading, the time column is checked and repaired where that is safe:
+
+* ``time_s`` in milliseconds (a median step of 1 s or more, 10 Hz to 100 kHz once read
+  as milliseconds; or exactly 1000x the axles file's rate) is read as milliseconds, with
+  a warning;
 * exact duplicate rows are dropped (warning);
+* timestamp jitter is accepted: each step counts as the whole number of sample periods
+  nearest to it (at least one); the output keeps the logged times;
 * gaps up to ``max_gap_s`` are bridged by spreading the counter step evenly over the
   missing samples (warning); the distance after the gap is exact because the counter
   is cumulative;
+* a longer gap, or a counter reset or jump (a step no wheel can make that is not a
+  one-sample spike), splits the log into :attr:`Log.segments` (warning naming the rows);
+  :func:`slipslide.io.segments.compensate_segments` runs each and carries the distance
+  over.
 
-and refused otherwise (empty, header only, missing columns, empty or non-numeric cells,
-time going backwards, a repeated time with other counts, a gap too long, counter values
-outside the counter's range). Rows are counted from 1 after the header.
+and refused otherwise (empty, header only, missing or duplicated columns, empty, NaN or
+non-numeric cells, time going backwards, a repeated time with other counts, counter
+values outside the counter's range, a sample rate more than 1 % away from the axles
+file's). Rows are counted from 1 after the header (empty lines not counted).
 """
 
 from __future__ import annotations
 
 import csv
+import itertools
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from slipslide.axle import Axle
 from slipslide.errors import InputError
+from slipslide.io import formats
 
 TIME = "time_s"
+#: A column of ISO-8601 timestamps or epoch numbers, used when there is no ``time_s``.
+TIMESTAMP = "time"
+
+#: Relative difference between the axles file's rate and the log's that is refused.
+RATE_TOLERANCE = 0.01
+#: Bytes pyarrow's CSV reader parses at a time.
+_BLOCK_BYTES = 4 << 20
+#: Largest integer a float64 holds exactly.
+_EXACT_FLOAT = 2**53
 
 
 @dataclass(frozen=True, kw_only=True)
 class Log:
-    """A logger file on a uniform time grid.
+    """A logger file, checked, with its samples one sample period apart.
 
     Attributes
     ----------
     time_s : ndarray
-        ``t0 + k T`` for every sample, s.
+        The logged time of every sample, s (a filled sample of a bridged gap: spaced
+        evenly between its neighbours). Not a regular grid when the log jitters.
     counters : dict of str to ndarray of int64
-        Raw counter values per axle, on the grid (bridged gaps filled).
+        Raw counter values per axle, by axle name (bridged gaps filled).
     rows : ndarray of int64
         For each sample the data row it came from (1-based), or 0 for a filled sample.
     sample_rate_hz : float
+        The axles file's rate, or the one measured from the times (periods over span).
+    segments : list of slice
+        Runs of samples to compensate separately: the log is split after each gap
+        longer than ``max_gap_s`` and at each counter reset or jump.
+    breaks : list of str
+        Why each segment after the first starts: ``"gap"`` or ``"reset"``.
     warnings : list of str
-        What was repaired, one line each.
+        What was repaired or split, one line each.
     """
 
     time_s: NDArray[np.float64]
     counters: dict[str, NDArray[np.int64]]
     rows: NDArray[np.int64]
     sample_rate_hz: float
+    segments: list[slice] = field(default_factory=list)
+    breaks: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
 
     def row_of(self, index: int) -> int | None:
@@ -62,172 +104,495 @@ class Log:
         return int(real[0]) if real.size else None
 
 
-def _sniff_binary(path: Path) -> None:
-    with path.open("rb") as fh:
-        head = fh.read(4096)
-    if not head:
-        raise InputError("empty file", file=str(path))
-    if b"\x00" in head:
-        raise InputError("not a CSV text file (binary data)", file=str(path))
-    try:
-        head.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        if exc.start < len(head) - 4:  # not just a character cut at the 4 KiB boundary
+# --- reading columns ------------------------------------------------------------------
+
+
+class _Buffer:
+    """A growing 1-D array filled batch by batch (capacity from an estimate, x1.5 if short)."""
+
+    def __init__(self, dtype: Any, capacity: int) -> None:
+        self.data = np.empty(max(capacity, 1024), dtype)
+        self.size = 0
+
+    def append(self, values: NDArray) -> None:
+        end = self.size + values.size
+        if end > self.data.size:
+            grown = np.empty(max(end, int(self.data.size * 1.5)), self.data.dtype)
+            grown[: self.size] = self.data[: self.size]
+            self.data = grown
+        self.data[self.size : end] = values
+        self.size = end
+
+    def array(self) -> NDArray:
+        return self.data[: self.size]
+
+
+class _Collector:
+    """Converts and checks column batches from any reader; rows counted across batches."""
+
+    def __init__(
+        self, file: str, time_column: str, counters: Mapping[str, str], rows_hint: int
+    ) -> None:
+        self.file = file
+        self.time_column = time_column
+        self.counters = dict(counters)  # axle name -> column name
+        self.rows = 0
+        self.time_kind = ""  # "s" (time_s), "epoch" or "ns" (timestamps)
+        self.time = _Buffer(np.float64, rows_hint)
+        self.time_ns = _Buffer(np.int64, 0)
+        self.values = {name: _Buffer(np.int64, rows_hint) for name in counters}
+
+    def add(self, columns: Mapping[str, Any]) -> None:
+        n = len(columns[self.time_column])
+        self._add_time(columns[self.time_column])
+        for name, column in self.counters.items():
+            self.values[name].append(self._counter(columns[column], column))
+        self.rows += n
+
+    # time
+
+    def _null(self, array: Any, column: str) -> None:
+        if array.null_count:
+            mask = array.is_null().to_numpy(zero_copy_only=False)
+            row = self.rows + int(np.flatnonzero(mask)[0]) + 1
+            raise InputError("empty cell", file=self.file, row=row, field=column)
+
+    def _add_time(self, array: Any) -> None:
+        import pyarrow as pa
+        import pyarrow.compute as pc
+
+        column = self.time_column
+        array = _combined(array)
+        self._null(array, column)
+        kind = array.type
+        if column == TIME:
+            if not (pa.types.is_floating(kind) or pa.types.is_integer(kind)):
+                raise InputError(f"must be numbers, found {kind}", file=self.file, field=column)
+            self.time_kind = "s"
+            self.time.append(array.to_numpy(zero_copy_only=False).astype(np.float64))
+            return
+        if pa.types.is_timestamp(kind):
+            ns = pc.cast(array, pa.timestamp("ns", tz=kind.tz)).cast(pa.int64())
+            self._append_ns(ns.to_numpy(zero_copy_only=False))
+            return
+        if pa.types.is_floating(kind) or pa.types.is_integer(kind):
+            self._append_epoch(array.to_numpy(zero_copy_only=False).astype(np.float64))
+            return
+        if not pa.types.is_string(kind) and not pa.types.is_large_string(kind):
             raise InputError(
-                "not a CSV text file (not UTF-8: binary data?)", file=str(path)
-            ) from None
-
-
-def _locate_csv_problem(path: Path, wanted: list[str]) -> InputError:
-    """Scan a CSV file line by line to name the row and field pyarrow refused."""
-    file = str(path)
-    with path.open(newline="", encoding="utf-8", errors="replace") as fh:
-        reader = csv.reader(fh)
-        header = next(reader, None)
-        if header is None:
-            return InputError("empty file", file=file)
-        index = {name.strip(): j for j, name in enumerate(header)}
-        row_number = 0
-        for fields in reader:
-            if not fields or (len(fields) == 1 and not fields[0].strip()):
+                f"must be timestamps or numbers, found {kind}", file=self.file, field=column
+            )
+        text = pc.utf8_trim_whitespace(array)
+        if self.time_kind in ("", "epoch"):
+            try:
+                numbers = pc.cast(pc.replace_substring(text, ",", "."), pa.float64())
+            except pa.ArrowInvalid:
+                if self.time_kind == "epoch":
+                    raise self._bad_time(text, _is_number) from None
+            else:
+                self._append_epoch(numbers.to_numpy(zero_copy_only=False))
+                return
+        for zone in ("UTC", None):
+            try:
+                stamps = pc.cast(text, pa.timestamp("ns", tz=zone))
+            except pa.ArrowInvalid:
                 continue
-            row_number += 1
-            if len(fields) != len(header):
+            self._append_ns(stamps.cast(pa.int64()).to_numpy(zero_copy_only=False))
+            return
+        raise self._bad_time(text, _is_timestamp)
+
+    def _append_epoch(self, values: NDArray[np.float64]) -> None:
+        if self.time_kind not in ("", "epoch"):
+            raise self._mixed()
+        self.time_kind = "epoch"
+        self.time.append(values)
+
+    def _append_ns(self, values: NDArray[np.int64]) -> None:
+        if self.time_kind not in ("", "ns"):
+            raise self._mixed()
+        self.time_kind = "ns"
+        self.time_ns.append(values)
+
+    def _mixed(self) -> InputError:
+        return InputError(
+            "mixes timestamps and plain numbers", file=self.file, row=self.rows + 1, field="time"
+        )
+
+    def _bad_time(self, text: Any, ok: Any) -> InputError:
+        for j, cell in enumerate(text.to_pylist()):
+            if not ok(cell):
                 return InputError(
-                    f"{len(fields)} fields where the header has {len(header)}",
-                    file=file,
-                    row=row_number,
+                    f"{cell[:40]!r} is not an ISO-8601 timestamp or an epoch number",
+                    file=self.file,
+                    row=self.rows + j + 1,
+                    field=self.time_column,
                 )
-            for name in wanted:
-                cell = fields[index[name]].strip()
-                if cell == "":
-                    return InputError("empty cell", file=file, row=row_number, field=name)
-                try:
-                    if name == TIME:
-                        float(cell)
-                    else:
-                        int(cell)
-                except ValueError:
-                    kind = "a number" if name == TIME else "a whole number (raw counter value)"
-                    return InputError(
-                        f"{cell[:40]!r} is not {kind}", file=file, row=row_number, field=name
-                    )
-    return InputError("the CSV reader refused the file", file=file)
+        return InputError(
+            "mixes timestamps with and without a time zone", file=self.file, field="time"
+        )
+
+    def seconds(self) -> NDArray[np.float64]:
+        """Time of every row, s (``time_s`` as logged; timestamps from the first row)."""
+        if self.time_kind == "ns":
+            ns = self.time_ns.array()
+            return (ns - ns[0]).astype(np.float64) / 1e9
+        t = self.time.array()
+        if self.time_kind == "epoch" and t.size:
+            first = abs(float(t[0]))
+            scale = 1e-9 if first > 1e17 else 1e-6 if first > 1e14 else 1e-3 if first > 1e11 else 1
+            return (t - t[0]) * scale
+        return t
+
+    # counters
+
+    def _counter(self, array: Any, column: str) -> NDArray[np.int64]:
+        import pyarrow as pa
+
+        array = _combined(array)
+        self._null(array, column)
+        kind = array.type
+        if pa.types.is_unsigned_integer(kind):
+            values = array.to_numpy(zero_copy_only=False)
+            big = np.flatnonzero(values > np.iinfo(np.int64).max)
+            if big.size:
+                i = int(big[0])
+                raise InputError(
+                    f"counter value {int(values[i])} is above the counter's range "
+                    "(at most 63 bits)",
+                    file=self.file,
+                    row=self.rows + i + 1,
+                    field=column,
+                )
+            return values.astype(np.int64)
+        if pa.types.is_integer(kind):
+            return array.to_numpy(zero_copy_only=False).astype(np.int64, copy=False)
+        if pa.types.is_floating(kind):
+            values = array.to_numpy(zero_copy_only=False).astype(np.float64, copy=False)
+            bad = np.flatnonzero(
+                ~np.isfinite(values)
+                | (values != np.round(values))
+                | (np.abs(values) >= _EXACT_FLOAT)
+            )
+            if bad.size:
+                i = int(bad[0])
+                v = float(values[i])
+                if math.isinf(v):
+                    what = "a number beyond any counter's range"
+                elif math.isfinite(v) and v == round(v):
+                    what = f"{_plain(v)} is too large to be an exact counter value"
+                else:
+                    what = f"{_plain(v)} is not a whole number (raw counter value)"
+                raise InputError(what, file=self.file, row=self.rows + i + 1, field=column)
+            return values.astype(np.int64)
+        raise InputError(
+            f"must be whole numbers (raw counter values), found {kind}",
+            file=self.file,
+            field=column,
+        )
 
 
-def _read_table(path: Path, wanted: list[str]) -> dict[str, NDArray]:
+def _combined(array: Any) -> Any:
     import pyarrow as pa
 
-    file = str(path)
-    if path.suffix.lower() == ".parquet":
-        import pyarrow.parquet as pq
-
-        try:
-            table = pq.read_table(path)
-        except (pa.ArrowException, OSError) as exc:
-            raise InputError(f"not a readable Parquet file: {exc}", file=file) from None
-        names = table.column_names
-    else:
-        import pyarrow.csv as pacsv
-
-        _sniff_binary(path)
-        with path.open(encoding="utf-8", errors="replace", newline="") as fh:
-            first = next(csv.reader([fh.readline()]), [])
-        names = [n.strip() for n in first]
-        if not any(names):
-            raise InputError("empty file (no header line)", file=file)
-        _check_columns(names, wanted, file)
-        types = {name: (pa.float64() if name == TIME else pa.int64()) for name in wanted}
-        try:
-            table = pacsv.read_csv(
-                path,
-                convert_options=pacsv.ConvertOptions(
-                    column_types=types,
-                    include_columns=wanted,
-                    strings_can_be_null=True,
-                ),
-            )
-        except pa.ArrowInvalid:
-            raise _locate_csv_problem(path, wanted) from None
-        names = table.column_names
-    _check_columns(names, wanted, file)
-    if table.num_rows == 0:
-        raise InputError("no data rows (header only)", file=file)
-    out: dict[str, NDArray] = {}
-    for name in wanted:
-        column = table.column(name)
-        if column.null_count:
-            mask = column.is_null().to_numpy(zero_copy_only=False)
-            row = int(np.flatnonzero(mask)[0]) + 1
-            raise InputError("empty cell", file=file, row=row, field=name)
-        if name == TIME:
-            if not pa.types.is_floating(column.type) and not pa.types.is_integer(column.type):
-                raise InputError(f"must be numbers, found {column.type}", file=file, field=name)
-            out[name] = column.to_numpy().astype(np.float64, copy=False)
-        else:
-            if not pa.types.is_integer(column.type):
-                raise InputError(
-                    f"must be whole numbers (raw counter values), found {column.type}",
-                    file=file,
-                    field=name,
-                )
-            out[name] = column.to_numpy().astype(np.int64, copy=False)
-    return out
+    if isinstance(array, pa.ChunkedArray):
+        return array.combine_chunks()
+    return array
 
 
-def _check_columns(names: list[str], wanted: list[str], file: str) -> None:
-    if not names:
-        raise InputError("empty file", file=file)
-    if TIME not in names:
-        raise InputError(f"no '{TIME}' column (columns: {', '.join(names)})", file=file)
-    for name in wanted:
-        if name not in names:
+def _plain(value: float) -> str:
+    """A number as a user writes it (``nan``, ``2.5``, ``1e+20``), never ``np.float64(...)``."""
+    value = float(value)
+    if math.isnan(value):
+        return "NaN"
+    return repr(value) if math.isfinite(value) else ("inf" if value > 0 else "-inf")
+
+
+def _is_number(cell: str | None) -> bool:
+    try:
+        float((cell or "").replace(",", "."))
+    except ValueError:
+        return False
+    return True
+
+
+def _is_timestamp(cell: str | None) -> bool:
+    try:
+        np.datetime64((cell or "").rstrip("Z"))
+    except ValueError:
+        return False
+    return True
+
+
+def _time_column(names: list[str], file: str) -> str:
+    if TIME in names:
+        return TIME
+    if TIMESTAMP in names:
+        return TIMESTAMP
+    raise InputError(
+        f"no '{TIME}' column (nor a '{TIMESTAMP}' column of timestamps; columns: "
+        f"{', '.join(names)})",
+        file=file,
+    )
+
+
+def _check_columns(names: list[str], counters: Mapping[str, str], file: str) -> str:
+    """The time column's name; refuses missing and duplicated columns."""
+    time_column = _time_column(names, file)
+    for name, column in counters.items():
+        if column not in names:
+            what = f"axle '{name}'" + (f" (column '{column}')" if column != name else "")
             raise InputError(
-                f"no column for axle '{name}' (columns: {', '.join(names)})", file=file, field=name
+                f"no column for {what} (columns: {', '.join(names)})", file=file, field=column
             )
+    for column in [time_column, *counters.values()]:
+        where = [j + 1 for j, n in enumerate(names) if n == column]
+        if len(where) > 1:
+            raise InputError(
+                f"{len(where)} columns have this name (columns {_list(where)}): which one "
+                "is meant is ambiguous; rename the others",
+                file=file,
+                field=column,
+            )
+    return time_column
+
+
+def _rows_hint(path: Path, bytes_per_row: float) -> int:
+    size = path.stat().st_size
+    if formats.input_format(path) == "csv.gz":
+        size *= 4
+    return int(size / max(bytes_per_row, 1.0) * 1.05) + 16
+
+
+def _read_csv(path: Path, counters: Mapping[str, str]) -> _Collector:
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    file = str(path)
+    dialect = formats.sniff_csv(path)
+    names = dialect.names
+    time_column = _check_columns(names, counters, file)
+    wanted = [time_column, *dict.fromkeys(counters.values())]
+    # unique names for pyarrow: unwanted columns may repeat or be blank
+    pa_names = [n if n in wanted else f"\x00{j}" for j, n in enumerate(names)]
+    with formats.open_binary(path) as fh:
+        line = fh.readline(formats.CELL_LIMIT * 8)
+        sample = fh.read(1 << 16)
+    bytes_per_row = len(sample) / max(sample.count(b"\n"), 1) if sample else len(line)
+    hint = _rows_hint(path, bytes_per_row)
+    error: Exception | None = None
+    for counter_type in (pa.int64(), pa.float64()):
+        types = dict.fromkeys(counters.values(), counter_type)
+        types[time_column] = pa.float64() if time_column == TIME else pa.string()
+        collector = _Collector(file, time_column, counters, hint)
+        try:
+            with pa.input_stream(str(path), compression="detect") as stream:
+                reader = pacsv.open_csv(
+                    stream,
+                    read_options=pacsv.ReadOptions(
+                        column_names=pa_names, skip_rows=1, block_size=_BLOCK_BYTES
+                    ),
+                    parse_options=pacsv.ParseOptions(delimiter=dialect.delimiter),
+                    convert_options=pacsv.ConvertOptions(
+                        column_types=types,
+                        include_columns=wanted,
+                        null_values=[""],
+                        strings_can_be_null=True,
+                        decimal_point="," if dialect.decimal_comma else ".",
+                    ),
+                )
+                for batch in reader:
+                    collector.add({c: batch.column(c) for c in wanted})
+        except pa.ArrowInvalid as exc:
+            error = exc
+            continue
+        except OSError as exc:
+            raise InputError(f"cannot read: {exc}", file=file) from None
+        return collector
+    raise _locate_csv_problem(path, dialect, time_column, counters, error)
+
+
+def _locate_csv_problem(
+    path: Path,
+    dialect: formats.Dialect,
+    time_column: str,
+    counters: Mapping[str, str],
+    error: Exception | None,
+) -> InputError:
+    """Scan a CSV file line by line to name the row and field pyarrow refused."""
+    file = str(path)
+    index = {name: j for j, name in reversed(list(enumerate(dialect.names)))}
+    checks = [(TIME, index[TIME])] if time_column == TIME else []
+    checks += [(c, index[c]) for c in dict.fromkeys(counters.values())]
+    width = len(dialect.names)
+    with formats.text_lines(path) as fh:
+        reader = csv.reader(fh, delimiter=dialect.delimiter)
+        row = 0
+        try:
+            next(reader, None)
+            for fields in reader:
+                if not fields:
+                    continue  # an empty line: pyarrow skips it too
+                row += 1
+                if len(fields) == 1 and not fields[0].strip():
+                    return InputError(
+                        "a line of only spaces where a data row should be", file=file, row=row
+                    )
+                if len(fields) != width:
+                    return InputError(
+                        f"{len(fields)} fields where the header has {width}", file=file, row=row
+                    )
+                for column, j in checks:
+                    problem = _cell_problem(fields[j].strip(), column == TIME, dialect)
+                    if problem:
+                        return InputError(problem, file=file, row=row, field=column)
+        except csv.Error as exc:
+            return InputError(
+                f"unreadable line: a cell is longer than {formats.CELL_LIMIT // 1024} KiB, "
+                f"or a quote is not closed ({exc})",
+                file=file,
+                row=row + 1,
+            )
+    reason = str(error).splitlines()[0] if error is not None else "unknown"
+    return InputError(f"the CSV reader refused the file: {reason}", file=file)
+
+
+def _cell_problem(cell: str, is_time: bool, dialect: formats.Dialect) -> str:
+    if cell == "":
+        return "empty cell"
+    text = cell.replace(",", ".") if dialect.decimal_comma else cell
+    if is_time:
+        try:
+            float(text)
+        except ValueError:
+            return f"{cell[:40]!r} is not a number"
+        return ""
+    try:
+        value = int(text)
+    except ValueError:
+        pass
+    else:
+        if not -(2**63) <= value < 2**63:
+            return f"counter value {cell[:40]} does not fit in 64 bits"
+        return ""
+    try:
+        number = float(text)
+    except ValueError:
+        return f"{cell[:40]!r} is not a whole number (raw counter value)"
+    if not math.isfinite(number) or number != round(number):
+        return f"{_plain(number)} is not a whole number (raw counter value)"
+    return ""
+
+
+def _read_parquet(path: Path, counters: Mapping[str, str]) -> _Collector:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    file = str(path)
+    try:
+        pf = pq.ParquetFile(path)
+    except (pa.ArrowException, OSError) as exc:
+        raise InputError(f"not a readable Parquet file: {exc}", file=file) from None
+    names = [n.strip() for n in pf.schema_arrow.names]
+    time_column = _check_columns(names, counters, file)
+    raw = {n.strip(): n for n in pf.schema_arrow.names}
+    wanted = [time_column, *dict.fromkeys(counters.values())]
+    collector = _Collector(file, time_column, counters, pf.metadata.num_rows)
+    try:
+        for batch in pf.iter_batches(batch_size=1 << 20, columns=[raw[c] for c in wanted]):
+            collector.add({c: batch.column(raw[c]) for c in wanted})
+    except (pa.ArrowException, OSError) as exc:
+        raise InputError(f"not a readable Parquet file: {exc}", file=file) from None
+    return collector
+
+
+def _read_mdf(path: Path, counters: Mapping[str, str]) -> _Collector:
+    import pyarrow as pa
+
+    from slipslide.io.mdf import read_mdf_channels
+
+    time_s, channels = read_mdf_channels(path, list(dict.fromkeys(counters.values())))
+    collector = _Collector(str(path), TIME, counters, time_s.size)
+    collector.add({TIME: pa.array(time_s), **{c: pa.array(v) for c, v in channels.items()}})
+    return collector
+
+
+def read_columns(
+    path: str | Path, counters: Mapping[str, str]
+) -> tuple[NDArray[np.float64], dict[str, NDArray[np.int64]]]:
+    """Time (s) and the raw counters (by axle name) of a log, unchecked beyond types.
+
+    ``counters`` maps each axle name to its column (or MDF channel) name.
+    """
+    p = formats.check_regular_file(path, "log file")
+    if p.stat().st_size == 0:
+        raise InputError("empty file", file=str(path))
+    kind = formats.input_format(p)
+    if kind == "parquet":
+        collector = _read_parquet(p, counters)
+    elif kind == "mdf":
+        collector = _read_mdf(p, counters)
+    else:
+        collector = _read_csv(p, counters)
+    if collector.rows == 0:
+        raise InputError("no data rows (header only)", file=str(path))
+    return collector.seconds(), {n: b.array() for n, b in collector.values.items()}
+
+
+# --- checking the times and counters ----------------------------------------------------
 
 
 def read_log(
     path: str | Path,
     axles: dict[str, Axle],
     *,
+    columns: Mapping[str, str] | None = None,
     sample_rate_hz: float | None = None,
     max_gap_s: float = 1.0,
+    max_speed_mps: float = 70.0,
+    bytes_per_sample: float | None = None,
 ) -> Log:
     """Read, check and regularise a logger file.
 
     Parameters
     ----------
     path : str or Path
-        CSV, or Parquet when the name ends in ``.parquet``.
+        CSV (``.csv``, any other name), gzip'd CSV (``.gz``), Parquet (``.parquet``) or
+        MDF4 (``.mf4``, ``.mdf``; needs ``slipslide[mdf]``).
     axles : dict of str to Axle
-        The axle columns to read, by name.
+        The axles to read, by name.
+    columns : mapping of str to str, optional
+        Column (or MDF channel) of each axle, when not named as the axle.
     sample_rate_hz : float, optional
-        Expected rate; inferred from the median time step when omitted.
+        The axles file's rate: refused when the log's times say otherwise by more than
+        1 %. Measured from the times when omitted.
     max_gap_s : float
-        Longest gap bridged by interpolation, s.
+        Longest gap bridged by interpolation, s; a longer one splits the log.
+    max_speed_mps : float
+        Fastest plausible wheel speed, m/s: a larger counter step is a reset or a jump.
+    bytes_per_sample : float, optional
+        Memory the caller will need per sample (all axles) beyond reading; the run is
+        refused up front when the file's rows would not fit (:mod:`slipslide.io.memory`).
 
     Raises
     ------
     InputError
         On anything that cannot be processed safely.
     """
-    p = Path(path)
+    from slipslide.io.memory import check_memory
+
     file = str(path)
-    if not p.exists():
-        raise InputError("no such file", file=file)
-    if p.is_dir():
-        raise InputError("is a folder, not a log file", file=file)
-    if p.stat().st_size == 0:
-        raise InputError("empty file", file=file)
+    mapping = {name: (columns or {}).get(name, name) for name in axles}
+    p = formats.check_regular_file(path, "log file")
+    check_memory(p, len(axles), bytes_per_sample)
+    t, data = read_columns(p, mapping)
     names = list(axles)
-    data = _read_table(p, [TIME, *names])
-    t = data[TIME]
-    n = t.size
     warnings: list[str] = []
     bad = np.flatnonzero(~np.isfinite(t))
     if bad.size:
-        raise InputError("time is not a finite number", file=file, row=int(bad[0]) + 1, field=TIME)
+        i = int(bad[0])
+        raise InputError(
+            f"time is {_plain(t[i])}, not a finite number", file=file, row=i + 1, field=TIME
+        )
     for name, axle in axles.items():
         values = data[name]
         out = np.flatnonzero((values < 0) | (values > axle.counter_modulus - 1))
@@ -243,15 +608,19 @@ def read_log(
                 f"0..{axle.counter_modulus - 1})",
                 file=file,
                 row=i + 1,
-                field=name,
+                field=mapping[name],
             )
+    n = t.size
     rows = np.arange(1, n + 1, dtype=np.int64)
     dt = np.diff(t)
     back = np.flatnonzero(dt < 0)
     if back.size:
         i = int(back[0]) + 1
         raise InputError(
-            f"time goes backwards ({t[i - 1]!r} then {t[i]!r})", file=file, row=i + 1, field=TIME
+            f"time goes backwards ({_plain(t[i - 1])} then {_plain(t[i])})",
+            file=file,
+            row=i + 1,
+            field=TIME,
         )
     same = np.flatnonzero(dt == 0)
     if same.size:
@@ -261,16 +630,15 @@ def read_log(
         if not identical.all():
             i = int(same[~identical][0]) + 1
             raise InputError(
-                f"time {t[i]!r} repeats with different counter values",
+                f"time {_plain(t[i])} repeats with different counter values",
                 file=file,
                 row=i + 1,
                 field=TIME,
             )
         keep = np.ones(n, dtype=bool)
         keep[same + 1] = False
-        rows_dropped = (same + 2).tolist()
         warnings.append(
-            f"{file}: dropped {same.size} duplicated row(s) (rows {_list(rows_dropped)})"
+            f"{file}: dropped {same.size} duplicated row(s) (rows {_list((same + 2).tolist())})"
         )
         t = t[keep]
         rows = rows[keep]
@@ -278,60 +646,167 @@ def read_log(
         dt = np.diff(t)
     if t.size < 2:
         raise InputError("needs at least two samples", file=file)
-    rate = sample_rate_hz if sample_rate_hz is not None else 1.0 / float(np.median(dt))
-    if not (rate > 0 and math.isfinite(rate)):
-        raise InputError("cannot infer the sample rate from the time column", file=file, field=TIME)
-    T = 1.0 / rate
-    steps = dt / T
-    whole = np.rint(steps)
-    off = np.flatnonzero((np.abs(steps - whole) > 0.3) | (whole < 1))
-    if off.size:
-        i = int(off[0]) + 1
-        raise InputError(
-            f"time step {dt[i - 1]:.6g} s is not a whole number of sample periods "
-            f"({T:.6g} s at {rate:.6g} Hz)",
-            file=file,
-            row=int(rows[i]),
-            field=TIME,
-        )
-    gaps = np.flatnonzero(whole > 1)
-    counters = {name: data[name] for name in names}
-    if gaps.size:
-        longest = int(whole[gaps].max())
-        if (longest - 1) * T > max_gap_s + 1e-12:
-            g = int(gaps[np.argmax(whole[gaps])])
+    t, dt = _milliseconds(t, dt, sample_rate_hz, file, warnings)
+    whole, measured = _periods(dt)
+    if sample_rate_hz is not None:
+        if abs(measured / sample_rate_hz - 1) > RATE_TOLERANCE:
             raise InputError(
-                f"gap of {dt[g]:.6g} s after row {int(rows[g])} is longer than max_gap_s = "
-                f"{max_gap_s:g} s: refusing to bridge it",
+                f"the log's times give {measured:.6g} Hz ({int(whole.sum())} sample periods "
+                f"in {float(t[-1] - t[0]):.6g} s) but the axles file says sample_rate_hz = "
+                f"{sample_rate_hz:g}: {abs(measured / sample_rate_hz - 1) * 100:.1f} % apart "
+                f"(more than {RATE_TOLERANCE * 100:g} %); fix sample_rate_hz or the times",
                 file=file,
-                row=int(rows[g + 1]),
                 field=TIME,
             )
-        counters, rows = _fill_gaps(counters, rows, whole.astype(np.int64), axles)
-        missing = int((whole[gaps] - 1).sum())
+        rate = float(sample_rate_hz)
+        whole = np.maximum(np.rint(dt * rate), 1).astype(np.int64)
+    else:
+        rate = measured
+    T = 1.0 / rate
+    drift = np.abs((t - t[0]) - np.concatenate([[0], np.cumsum(whole)]) * T)
+    if drift.size and float(drift.max()) > T:
+        k = int(np.argmax(drift))
         warnings.append(
-            f"{file}: {gaps.size} gap(s) in time ({missing} missing sample(s), longest "
+            f"{file}: time_s wanders up to {float(drift[k]):.3g} s (row {int(rows[k])}) from a "
+            f"constant {rate:.6g} Hz; the samples are taken one period apart, the output "
+            "keeps the logged times"
+        )
+    long_gap = (whole - 1) * T > max_gap_s + 1e-12
+    breaks_at = np.flatnonzero(long_gap)  # a long gap after sample i
+    short = (whole > 1) & ~long_gap
+    counters = {name: data[name] for name in names}
+    if short.any():
+        steps = np.where(short, whole, 1)
+        longest = int(whole[short].max())
+        missing = int((whole[short] - 1).sum())
+        counters, rows, t, breaks_at = _fill_gaps(counters, rows, t, steps, breaks_at, axles)
+        warnings.append(
+            f"{file}: {int(short.sum())} gap(s) in time ({missing} missing sample(s), longest "
             f"{(longest - 1) * T:.6g} s) bridged by spreading the counter step evenly"
         )
-    grid = t[0] + np.arange(rows.size) * T
+    starts = {int(i) + 1: "gap" for i in breaks_at}
+    for i in breaks_at.tolist():
+        warnings.append(
+            f"{file}: gap of {float(t[i + 1] - t[i]):.6g} s between rows {int(rows[i])} and "
+            f"{int(rows[i + 1])} is longer than max_gap_s = {max_gap_s:g} s: the log is split "
+            "there and each part compensated; the distance carries over the gap"
+        )
+    gap_after = set(breaks_at.tolist())
+    for name, axle in axles.items():
+        for i in _resets(counters[name], axle, rate, max_speed_mps, gap_after):
+            if i in starts:
+                continue
+            starts[i] = "reset"
+            warnings.append(
+                f"{file}: axle '{name}': counter reset or jump at row {int(rows[i])} (a step of "
+                f"{int((counters[name][i] - counters[name][i - 1]) % axle.counter_modulus)} "
+                "pulses no wheel can make): the log is split there and each part compensated; "
+                "the distance carries over, without that one step"
+            )
+    edges = sorted(starts)
+    bounds = [0, *edges, rows.size]
+    segments = [slice(a, b) for a, b in itertools.pairwise(bounds)]
     return Log(
-        time_s=grid, counters=counters, rows=rows, sample_rate_hz=float(rate), warnings=warnings
+        time_s=t,
+        counters=counters,
+        rows=rows,
+        sample_rate_hz=rate,
+        segments=segments,
+        breaks=[starts[i] for i in edges],
+        warnings=warnings,
     )
+
+
+def _milliseconds(
+    t: NDArray[np.float64],
+    dt: NDArray[np.float64],
+    sample_rate_hz: float | None,
+    file: str,
+    warnings: list[str],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Read ``time_s`` as milliseconds when its rate is implausible in seconds."""
+    step = float(np.median(dt[dt > 0])) if np.any(dt > 0) else 0.0
+    if step <= 0:
+        raise InputError("cannot infer the sample rate from the time column", file=file, field=TIME)
+    if sample_rate_hz is not None:
+        in_ms = abs(1000.0 / step / sample_rate_hz - 1) <= RATE_TOLERANCE
+    else:
+        in_ms = step >= 1.0 and 10.0 <= 1000.0 / step <= 1e5
+    if not in_ms:
+        return t, dt
+    warnings.append(
+        f"{file}: time_s steps by {step:.6g} (median), {1 / step:.3g} Hz in seconds: read as "
+        f"milliseconds ({1000 / step:.6g} Hz); write seconds to silence this"
+    )
+    return t / 1000.0, dt / 1000.0
+
+
+def _periods(dt: NDArray[np.float64]) -> tuple[NDArray[np.int64], float]:
+    """Sample periods in each step (nearest whole number, at least 1) and the rate.
+
+    The period is first the median step; each step counts as the whole number of periods
+    nearest to it, so jitter up to half a period is accepted; the rate is then the number
+    of periods over the time they span, which jitter does not bias.
+    """
+    T = float(np.median(dt[dt > 0]))
+    whole = np.maximum(np.rint(dt / T), 1).astype(np.int64)
+    span = float(dt.sum())
+    rate = float(whole.sum()) / span
+    if not (rate > 0 and math.isfinite(rate)):
+        raise InputError("cannot infer the sample rate from the time column", field=TIME)
+    return whole, float(f"{rate:.6g}")
+
+
+def _resets(
+    values: NDArray[np.int64], axle: Axle, rate: float, max_speed_mps: float, gap_after: set[int]
+) -> list[int]:
+    """Samples at which the counter resets or jumps (not a one-sample spike).
+
+    The same rule as :func:`slipslide.counter.unwrap_counts`, which would refuse these.
+    """
+    from slipslide.counter import max_step_pulses
+
+    mask = axle.counter_modulus - 1
+    limit = max_step_pulses(axle, rate, max_speed_mps)
+    steps = (values[1:] - values[:-1]) & mask
+    suspects = np.flatnonzero(steps > limit)
+    out: list[int] = []
+    spike = -2
+    for s in suspects.tolist():
+        i = s + 1  # the sample the step goes into
+        if s in gap_after or spike == i - 1:
+            continue
+        if i + 1 >= values.size or s + 1 in gap_after:
+            spike = i  # the last sample of a part: held by the unwrapper
+            continue
+        if (int(values[i + 1]) - int(values[i - 1])) & mask <= 2 * limit:
+            spike = i
+            continue
+        out.append(i)
+    return out
 
 
 def _fill_gaps(
     counters: dict[str, NDArray[np.int64]],
     rows: NDArray[np.int64],
+    t: NDArray[np.float64],
     whole: NDArray[np.int64],
+    breaks_at: NDArray[np.int64],
     axles: dict[str, Axle],
-) -> tuple[dict[str, NDArray[np.int64]], NDArray[np.int64]]:
-    """Insert the missing samples, spreading each counter step evenly across them."""
+) -> tuple[dict[str, NDArray[np.int64]], NDArray[np.int64], NDArray[np.float64], NDArray[np.int64]]:
+    """Insert the missing samples, spreading each counter step and the time evenly."""
     positions = np.concatenate([[0], np.cumsum(whole)])
     size = int(positions[-1]) + 1
     new_rows = np.zeros(size, np.int64)
     new_rows[positions] = rows
+    new_t = np.empty(size)
+    new_t[positions] = t
     out: dict[str, NDArray[np.int64]] = {}
     gaps = np.flatnonzero(whole > 1)
+    for g in gaps.tolist():
+        m = int(whole[g])
+        base = int(positions[g])
+        new_t[base + 1 : base + m] = t[g] + (t[g + 1] - t[g]) * np.arange(1, m) / m
     for name, values in counters.items():
         modulus = axles[name].counter_modulus
         filled = np.zeros(size, np.int64)
@@ -343,7 +818,7 @@ def _fill_gaps(
             for j in range(1, m):
                 filled[base + j] = (int(values[g]) + (step * j) // m) % modulus
         out[name] = filled
-    return out, new_rows
+    return out, new_rows, new_t, positions[breaks_at]
 
 
 def _list(rows: list[int], most: int = 5) -> str:

@@ -1,4 +1,8 @@
-"""Write columns as CSV or Parquet (by the file name), atomically, with pyarrow."""
+"""Write columns as CSV, gzip'd CSV or Parquet (by the file name), atomically, with pyarrow.
+
+The format is the name's ending (:func:`slipslide.io.formats.output_format`): ``.csv``,
+``.csv.gz`` or ``.parquet``; any other ending is refused before anything is written.
+"""
 
 from __future__ import annotations
 
@@ -16,7 +20,7 @@ _QUEUED_WRITES = 32
 
 
 def write_table(path: str | Path, columns: Mapping[str, Any]) -> None:
-    """Write ``columns`` (name -> array or list) to ``path``: Parquet for ``.parquet``.
+    """Write ``columns`` (name -> array or list) to ``path`` in the format its name says.
 
     Parquet files are written uncompressed, without dictionary encoding, with
     statistics for ``time_s`` only, and with non-nullable fields for columns that hold
@@ -27,7 +31,9 @@ def write_table(path: str | Path, columns: Mapping[str, Any]) -> None:
     import pyarrow as pa
 
     from slipslide.io.atomic import write_atomic
+    from slipslide.io.formats import output_format
 
+    kind = output_format(path)
     arrays = {name: _arrow(values) for name, values in columns.items()}
     schema = pa.schema(
         [
@@ -38,7 +44,7 @@ def write_table(path: str | Path, columns: Mapping[str, Any]) -> None:
     table = pa.Table.from_arrays(list(arrays.values()), schema=schema)
 
     def write(tmp: Path) -> None:
-        if str(path).lower().endswith(".parquet"):
+        if kind == "parquet":
             import pyarrow.parquet as pq
 
             stats = [n for n in ("time_s",) if n in arrays]
@@ -53,7 +59,12 @@ def write_table(path: str | Path, columns: Mapping[str, Any]) -> None:
         else:
             import pyarrow.csv as pacsv
 
-            pacsv.write_csv(table, tmp, pacsv.WriteOptions(quoting_style="needed"))
+            options = pacsv.WriteOptions(quoting_style="needed")
+            if kind == "csv.gz":
+                with pa.CompressedOutputStream(str(tmp), "gzip") as stream:
+                    pacsv.write_csv(table, stream, options)
+            else:
+                pacsv.write_csv(table, tmp, options)
 
     write_atomic(path, write)
 

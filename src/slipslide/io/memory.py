@@ -1,0 +1,129 @@
+"""Refuse a log that would not fit in memory, up front, instead of being killed half-way.
+
+The number of rows is estimated from the file (the size over the mean length of its first
+lines for CSV, the metadata for Parquet); the memory a run needs is that times the bytes
+per sample: :data:`READ_BYTES_PER_COLUMN` for each column read, plus what the caller will
+need (``slipslide compensate``: :func:`run_bytes_per_sample`). The memory available is
+the smallest of ``MemAvailable`` (``/proc/meminfo``), the cgroup's limit less its use,
+and the address-space limit (``ulimit -v``); unknown on other systems (no check).
+"""
+
+from __future__ import annotations
+
+import os
+import resource
+import struct
+from pathlib import Path
+
+from slipslide.errors import InputError
+from slipslide.io import formats
+
+#: Bytes held per sample and column read: the column (8) plus the row number (8) shared by
+#: the columns, rounded up for the growth of the buffers and the bridging of gaps.
+READ_BYTES_PER_COLUMN = 24
+#: Bytes per sample and axle of ``slipslide compensate`` beyond reading: the result's
+#: seven arrays, the unwrapped counts, the kernel's output table and the output table
+#: being written. Measured with ``benchmarks/memory.py``; rounded up.
+RUN_BYTES_PER_SAMPLE_PER_AXLE = 200
+#: Share of the available memory a run may plan to use.
+HEADROOM = 0.8
+
+
+def run_bytes_per_sample(axles: int) -> float:
+    """Memory ``slipslide compensate`` needs per sample beyond reading, bytes."""
+    return RUN_BYTES_PER_SAMPLE_PER_AXLE * axles
+
+
+def available_bytes() -> int | None:
+    """Memory this process can still use, bytes, or None when unknown."""
+    limits: list[int] = []
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    limits.append(int(line.split()[1]) * 1024)
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        cg = Path("/sys/fs/cgroup")
+        limit = (cg / "memory.max").read_text().strip()
+        if limit != "max":
+            used = int((cg / "memory.current").read_text().strip())
+            limits.append(max(int(limit) - used, 0))
+    except (OSError, ValueError):
+        pass
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    if soft != resource.RLIM_INFINITY:
+        limits.append(max(soft - _address_space_used(), 0))
+    return min(limits) if limits else None
+
+
+def _address_space_used() -> int:
+    try:
+        with open("/proc/self/statm") as fh:
+            return int(fh.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, IndexError):
+        return 0
+
+
+def estimate_rows(path: Path, columns: int) -> int:
+    """Rows of a log file, estimated without reading it all."""
+    kind = formats.input_format(path)
+    size = path.stat().st_size
+    if kind == "parquet":
+        import pyarrow.parquet as pq
+
+        try:
+            return int(pq.ParquetFile(path).metadata.num_rows)
+        except Exception:  # unreadable: the reader says why
+            return 0
+    if kind == "mdf":
+        return size // (8 * (columns + 1))
+    if kind == "csv.gz":
+        size = _gzip_size(path, size)
+    try:
+        with formats.open_binary(path) as fh:
+            fh.readline(1 << 20)
+            sample = fh.read(1 << 16)
+    except (OSError, EOFError):
+        return 0
+    lines = sample.count(b"\n")
+    if not lines:
+        return 1
+    return int(size / (len(sample) / lines)) + 1
+
+
+def _gzip_size(path: Path, compressed: int) -> int:
+    """The uncompressed size from the gzip trailer (modulo 4 GiB), at least 4x compressed."""
+    try:
+        with path.open("rb") as fh:
+            fh.seek(-4, os.SEEK_END)
+            (isize,) = struct.unpack("<I", fh.read(4))
+    except (OSError, struct.error):
+        isize = 0
+    return max(isize, 4 * compressed)
+
+
+def check_memory(path: Path, axles: int, bytes_per_sample: float | None = None) -> None:
+    """Refuse a log whose estimated need exceeds :data:`HEADROOM` of what is available."""
+    available = available_bytes()
+    if available is None:
+        return
+    rows = estimate_rows(path, axles)
+    per_sample = READ_BYTES_PER_COLUMN * (axles + 1) + (bytes_per_sample or 0.0)
+    needed = rows * per_sample
+    if needed > HEADROOM * available:
+        raise InputError(
+            f"about {rows:,} rows would need about {_size(needed)} of memory and "
+            f"{_size(available)} is available: refusing before running out; split the log "
+            "(or compensate fewer axles at a time)",
+            file=str(path),
+        )
+
+
+def _size(n: float) -> str:
+    for unit in ("B", "KB", "MB", "GB", "TB"):
+        if n < 1000 or unit == "TB":
+            return f"{n:.3g} {unit}"
+        n /= 1000
+    return f"{n:.3g} TB"

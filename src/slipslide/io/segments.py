@@ -1,0 +1,134 @@
+"""Compensate a log part by part and join the parts, the distance carried over the breaks.
+
+:func:`slipslide.io.logs.read_log` splits a log after a gap longer than ``max_gap_s``
+and at a counter reset or jump (:attr:`Log.segments`). Each part is compensated on its
+own (the observer starts afresh, as after a power-up); the joined result continues the
+distance from the end of the previous part:
+
+* over a **gap**, the counter kept counting: when no wheel could have wrapped the
+  counter in the gap (``gap * max_speed_mps`` below one counter range), the counter
+  step across the gap is the distance travelled in it, exactly, and is added; otherwise
+  the distance in the gap is unknown and not added (a warning says so);
+* at a **reset** the step is lost: nothing is added for that one sample.
+
+Speed, acceleration and slip are the parts' own; the speed over a gap is unknown (there
+are no samples in it). Event indices and the spikes are shifted to the whole log's
+samples, and event times are the logged times of their samples.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slipslide.axle import Axle
+from slipslide.errors import InputError
+from slipslide.io.logs import Log
+from slipslide.result import ARRAY_FIELDS, AxleResult, Event
+
+
+def gap_pulses(log: Log, name: str, axle: Axle, max_speed_mps: float) -> list[int | None]:
+    """Counter step across each break: the pulses of a gap, None when unknown."""
+    out: list[int | None] = []
+    values = log.counters[name]
+    for seg, kind in zip(log.segments[1:], log.breaks, strict=True):
+        i = seg.start
+        gap_s = float(log.time_s[i] - log.time_s[i - 1])
+        reachable = gap_s * max_speed_mps / axle.pulse_distance_m
+        if kind == "gap" and reachable < axle.counter_modulus - 1:
+            out.append(int((int(values[i]) - int(values[i - 1])) % axle.counter_modulus))
+        else:
+            out.append(None)
+    return out
+
+
+def compensate_segments(
+    log: Log,
+    name: str,
+    axle: Axle,
+    compensate: Callable[[NDArray[np.int64], float], AxleResult],
+    *,
+    max_speed_mps: float = 70.0,
+    warn: Callable[[str], None] | None = None,
+) -> AxleResult:
+    """Run ``compensate(raw_counts, start_time_s)`` on every segment and join the parts.
+
+    An :class:`InputError` from a part has its row shifted to the whole log's sample
+    (1-based), as if the log had not been split.
+    """
+    parts: list[AxleResult] = []
+    for seg in log.segments:
+        counts = log.counters[name][seg]
+        try:
+            parts.append(compensate(counts, float(log.time_s[seg.start])))
+        except InputError as exc:
+            row = exc.row + seg.start if exc.row is not None else None
+            raise InputError(exc.message, file=exc.file, row=row, field=exc.field) from None
+    carried = gap_pulses(log, name, axle, max_speed_mps)
+    if warn is not None:
+        for seg, pulses in zip(log.segments[1:], carried, strict=True):
+            if pulses is None and log.breaks[log.segments.index(seg) - 1] == "gap":
+                warn(
+                    f"axle '{name}': the counter may have wrapped in the gap before row "
+                    f"{log.row_of(seg.start)}: the distance travelled in it is not counted"
+                )
+    return join_segments(parts, log, [p or 0 for p in carried], axle.pulse_distance_m)
+
+
+def join_segments(
+    parts: list[AxleResult], log: Log, carried_pulses: list[int], pulse_distance_m: float
+) -> AxleResult:
+    """One result from the parts of ``log.segments``: distances continued (see module)."""
+    if len(parts) == 1:
+        only = parts[0]
+        return dataclasses.replace(only, events=[_logged(e, log, 0) for e in only.events])
+    arrays: dict[str, list[NDArray]] = {f: [] for f in ARRAY_FIELDS}
+    events: list[Event] = []
+    spikes: list[NDArray[np.int64]] = []
+    offset_m = offset_raw_m = 0.0
+    for j, (seg, part) in enumerate(zip(log.segments, parts, strict=True)):
+        if j:
+            offset_m += carried_pulses[j - 1] * pulse_distance_m
+            offset_raw_m += carried_pulses[j - 1] * pulse_distance_m
+        for f in ARRAY_FIELDS:
+            values = getattr(part, f)
+            if f == "distance_m":
+                values = values + offset_m
+            elif f == "distance_raw_m":
+                values = values + offset_raw_m
+            arrays[f].append(values)
+        if part.distance_m.size:
+            offset_m = float(arrays["distance_m"][-1][-1])
+            offset_raw_m = float(arrays["distance_raw_m"][-1][-1])
+        events.extend(_logged(e, log, seg.start) for e in part.events)
+        spikes.append(part.spikes + seg.start)
+    first = parts[0]
+    joined: dict[str, object] = {f: np.concatenate(v) for f, v in arrays.items()}
+    return dataclasses.replace(
+        first,
+        **joined,  # type: ignore[arg-type]
+        events=events,
+        spikes=np.concatenate(spikes),
+        start_time_s=float(log.time_s[0]),
+    )
+
+
+def _logged(event: Event, log: Log, start: int) -> Event:
+    """The event on the whole log's samples, with the logged times of its samples."""
+    last = log.time_s.size - 1
+    k1 = event.start_index + start
+    k2 = event.end_index + start
+    t1 = float(log.time_s[min(k1, last)])
+    t2 = float(log.time_s[min(k2, last)])
+    return dataclasses.replace(
+        event,
+        start_index=k1,
+        end_index=k2,
+        decided_index=event.decided_index + start,
+        start_s=t1,
+        end_s=t2,
+        duration_s=t2 - t1,
+    )
