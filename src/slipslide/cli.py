@@ -152,6 +152,8 @@ def _check_outputs(
         if Path(out).resolve() in seen:
             raise InputError("named for two outputs of one run", file=out)
         seen.add(Path(out).resolve())
+        if Path(out).is_dir():
+            raise InputError("is a folder, not an output file name", file=out)
         if tables:
             output_format(out)  # an unknown ending is refused before any work
         parent = Path(out).resolve().parent
@@ -173,7 +175,7 @@ def compensate_log(
     from slipslide.io.config import read_axles
     from slipslide.io.logs import read_log
     from slipslide.io.memory import run_bytes_per_sample
-    from slipslide.io.segments import compensate_segments
+    from slipslide.io.segments import compensate_segments, part_settings
     from slipslide.pipeline import compensate_axle
 
     config = read_axles(axles_path)
@@ -204,8 +206,12 @@ def compensate_log(
                 log,
                 name,
                 axle,
-                lambda counts, t0: compensate_axle(
-                    counts, axle, log.sample_rate_hz, settings, start_time_s=t0
+                lambda counts, t0, first: compensate_axle(
+                    counts,
+                    axle,
+                    log.sample_rate_hz,
+                    part_settings(settings, first),
+                    start_time_s=t0,
                 ),
                 max_speed_mps=settings.max_speed_mps,
                 warn=lambda line: warn(f"{log_path}: {line}"),

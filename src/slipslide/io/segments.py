@@ -12,7 +12,9 @@ distance from the end of the previous part:
 * at a **reset** the step is lost: nothing is added for that one sample.
 
 Speed, acceleration and slip are the parts' own; the speed over a gap is unknown (there
-are no samples in it). Event indices and the spikes are shifted to the whole log's
+are no samples in it), so a part after a break starts its observer as on a log that
+starts while moving (:func:`part_settings`: ``observer_start = "moving"`` where the
+settings say ``"rest"``), not from rest. Event indices and the spikes are shifted to the whole log's
 samples, and event times are the logged times of their samples.
 """
 
@@ -28,6 +30,7 @@ from slipslide.axle import Axle
 from slipslide.errors import InputError
 from slipslide.io.logs import Log
 from slipslide.result import ARRAY_FIELDS, AxleResult, Event
+from slipslide.settings import Settings
 
 
 def gap_pulses(log: Log, name: str, axle: Axle, max_speed_mps: float) -> list[int | None]:
@@ -45,25 +48,32 @@ def gap_pulses(log: Log, name: str, axle: Axle, max_speed_mps: float) -> list[in
     return out
 
 
+def part_settings(settings: Settings, first: bool) -> Settings:
+    """The settings for a part: after a break the train may be moving (see the module)."""
+    if first or settings.observer_start != "rest":
+        return settings
+    return dataclasses.replace(settings, observer_start="moving")
+
+
 def compensate_segments(
     log: Log,
     name: str,
     axle: Axle,
-    compensate: Callable[[NDArray[np.int64], float], AxleResult],
+    compensate: Callable[[NDArray[np.int64], float, bool], AxleResult],
     *,
     max_speed_mps: float = 70.0,
     warn: Callable[[str], None] | None = None,
 ) -> AxleResult:
-    """Run ``compensate(raw_counts, start_time_s)`` on every segment and join the parts.
+    """Run ``compensate(raw_counts, start_time_s, first)`` on every segment; join the parts.
 
     An :class:`InputError` from a part has its row shifted to the whole log's sample
     (1-based), as if the log had not been split.
     """
     parts: list[AxleResult] = []
-    for seg in log.segments:
+    for j, seg in enumerate(log.segments):
         counts = log.counters[name][seg]
         try:
-            parts.append(compensate(counts, float(log.time_s[seg.start])))
+            parts.append(compensate(counts, float(log.time_s[seg.start]), j == 0))
         except InputError as exc:
             row = exc.row + seg.start if exc.row is not None else None
             raise InputError(exc.message, file=exc.file, row=row, field=exc.field) from None

@@ -1,0 +1,106 @@
+"""Long gaps and counter resets split a log into segments; the distance carries over."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pyarrow.csv as pacsv
+import pytest
+
+from slipslide import Axle, Settings, compensate_axle
+from slipslide.cli import main
+from slipslide.io.logs import read_log
+from slipslide.io.segments import compensate_segments, part_settings
+from synthetic import counts_from_distance, profile, with_ramp
+
+AXLE = Axle(circumference_m=3.0188)
+AXLES_TOML = "sample_rate_hz = 100.0\n[axles.a1]\ncircumference_m = 3.0188\n"
+
+
+def _run_log(n: int = 6000, seed: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    speed, _ = profile(rng, n)
+    speed, _, _ = with_ramp(speed, speed)
+    distance = np.concatenate([[0.0], np.cumsum(speed[:-1]) * 0.01])
+    t = np.round(np.arange(distance.size) * 0.01, 2)
+    return t, counts_from_distance(distance, AXLE, start=100)
+
+
+def _write(path: Path, t: np.ndarray, counts: np.ndarray) -> None:
+    path.write_text(
+        "time_s,a1\n"
+        + "\n".join(f"{float(a)!r},{int(b)}" for a, b in zip(t, counts, strict=True))
+        + "\n"
+    )
+
+
+def _compensate(tmp_path: Path, capsys, t, counts) -> tuple[np.ndarray, str]:
+    _write(tmp_path / "log.csv", t, counts)
+    (tmp_path / "axles.toml").write_text(AXLES_TOML)
+    out = tmp_path / "out.csv"
+    code = main(
+        ["compensate", str(tmp_path / "log.csv"), "--axles", str(tmp_path / "axles.toml"),
+         "-o", str(out)]
+    )  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 0, err
+    table = pacsv.read_csv(out)
+    np.testing.assert_array_equal(table.column("time_s").to_numpy(), t)
+    return table.column("a1_distance_raw_m").to_numpy(), err
+
+
+def test_a_long_gap_splits_the_log_and_the_gap_distance_is_carried(tmp_path, capsys):
+    t, counts = _run_log()
+    whole, _ = _compensate(tmp_path, capsys, t, counts)
+    keep = np.r_[0:3000, 3400 : t.size]  # 4 s without samples while moving
+    d, err = _compensate(tmp_path, capsys, t[keep], counts[keep])
+    assert "gap of 4.01 s between rows 3000 and 3001" in err and "split" in err
+    log = read_log(tmp_path / "log.csv", {"a1": AXLE}, sample_rate_hz=100.0)
+    assert log.segments == [slice(0, 3000), slice(3000, keep.size)] and log.breaks == ["gap"]
+    # the counter kept counting in the gap: the distance after it is the whole run's
+    assert abs(d[2999] - whole[2999]) < 1e-9
+    assert abs(d[-1] - whole[-1]) < 1.0, (d[-1], whole[-1])
+    assert abs(d[3000] - whole[3400]) < 1.0
+
+
+def test_a_counter_reset_splits_the_log_and_the_distance_continues(tmp_path, capsys):
+    t, counts = _run_log()
+    whole, _ = _compensate(tmp_path, capsys, t, counts)
+    reset = counts.copy()
+    reset[4000:] = (counts[4000:] - counts[4000]) % 65536  # the logger restarted at 0
+    d, err = _compensate(tmp_path, capsys, t, reset)
+    assert "counter reset or jump at row 4001" in err and "split" in err
+    assert 0 <= d[4000] - d[3999] < 0.5  # no jump back, nor the counter's jump forward
+    step = (counts[4000] - counts[3999]) * AXLE.pulse_distance_m  # the one step lost
+    assert abs(d[-1] - (whole[-1] - step)) < 1.0, (d[-1], whole[-1])
+
+
+def test_join_shifts_events_and_spikes_to_the_whole_log(tmp_path):
+    t, counts = _run_log(3000)
+    keep = np.r_[0:1500, 1800 : t.size]
+    counts = counts[keep].copy()
+    counts[2000] = 31337  # a one-sample spike in the second segment
+    _write(tmp_path / "log.csv", t[keep], counts)
+    log = read_log(tmp_path / "log.csv", {"a1": AXLE}, sample_rate_hz=100.0)
+    settings = Settings()
+    seen = []
+
+    def run(c, t0, first):
+        seen.append((c.size, t0, first))
+        return compensate_axle(c, AXLE, 100.0, part_settings(settings, first), start_time_s=t0)
+
+    r = compensate_segments(log, "a1", AXLE, run)
+    assert seen == [(1500, 0.0, True), (keep.size - 1500, float(t[1800]), False)]
+    assert r.distance_m.size == keep.size and r.spikes.tolist() == [2000]
+    assert part_settings(settings, False).observer_start == "moving"
+    assert part_settings(settings, True) is settings
+
+
+def test_a_gap_too_long_to_know_the_counter_is_warned(tmp_path, capsys):
+    t, counts = _run_log(3000)
+    t = t.copy()
+    t[1500:] += 3600.0  # an hour without samples: the counter may have wrapped many times
+    d, err = _compensate(tmp_path, capsys, t, counts)
+    assert "may have wrapped" in err and "not counted" in err
+    assert d[1500] == pytest.approx(d[1499], abs=0.5)

@@ -1,0 +1,112 @@
+"""Time taken from the log: jitter, logged times kept, rate contradictions, milliseconds."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pyarrow.csv as pacsv
+import pytest
+
+from slipslide import Axle
+from slipslide.cli import main
+from slipslide.errors import InputError
+from slipslide.io.logs import read_log
+
+AXLE = Axle(circumference_m=3.0)
+
+
+def _log(path: Path, t: np.ndarray, speed_mps: float = 5.0, decimals: int = 4) -> np.ndarray:
+    """A wheel at constant speed sampled at the times ``t`` (the counter follows t)."""
+    pulses = np.floor((t - t[0]) * speed_mps / AXLE.pulse_distance_m).astype(int) % 65536
+    path.write_text(
+        "time_s,a1\n"
+        + "\n".join(f"{a:.{decimals}f},{b}" for a, b in zip(t, pulses, strict=True))
+        + "\n"
+    )
+    return pulses
+
+
+def _axles(tmp_path: Path, rate: float | None) -> Path:
+    path = tmp_path / "axles.toml"
+    head = f"sample_rate_hz = {rate}\n" if rate else ""
+    path.write_text(head + "[axles.a1]\ncircumference_m = 3.0\n")
+    return path
+
+
+def test_jitter_of_2_ms_at_100_hz_is_accepted_and_the_logged_times_are_kept(tmp_path, capsys):
+    rng = np.random.default_rng(4)
+    t = 10.0 + np.arange(3000) / 100.0 + rng.uniform(-0.002, 0.002, 3000)
+    _log(tmp_path / "log.csv", t)
+    out = tmp_path / "out.csv"
+    code = main(
+        ["compensate", str(tmp_path / "log.csv"), "--axles", str(_axles(tmp_path, 100.0)),
+         "-o", str(out)]
+    )  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 0, err
+    table = pacsv.read_csv(out)
+    np.testing.assert_array_equal(table.column("time_s").to_numpy(), np.round(t, 4))
+    # the distance is the counter's: the jitter does not change it
+    t0 = 10.0 + np.arange(3000) / 100.0
+    pulses = _log(tmp_path / "clean.csv", t0)
+    pulses_jittered = np.floor((t - t[0]) * 5.0 / AXLE.pulse_distance_m).astype(int)
+    main(["compensate", str(tmp_path / "clean.csv"), "--axles", str(tmp_path / "axles.toml"),
+          "-o", str(tmp_path / "clean_out.csv")])  # fmt: skip
+    clean = pacsv.read_csv(tmp_path / "clean_out.csv").column("a1_distance_raw_m").to_numpy()
+    d = table.column("a1_distance_raw_m").to_numpy()
+    expected = (pulses_jittered[-1] - pulses[-1]) * AXLE.pulse_distance_m
+    assert abs((d[-1] - clean[-1]) - expected) < 0.05
+
+
+def test_cumulative_jitter_keeps_the_logged_times(tmp_path):
+    rng = np.random.default_rng(1)
+    t = np.cumsum(0.01 * (1 + rng.uniform(-0.2, 0.2, 4000)))
+    _log(tmp_path / "log.csv", t, decimals=6)
+    log = read_log(tmp_path / "log.csv", {"a1": AXLE})
+    np.testing.assert_allclose(log.time_s, t, atol=1e-6)
+    assert log.time_s.size == t.size
+    grid = t[0] + np.arange(t.size) / log.sample_rate_hz
+    assert np.abs(grid - t).max() > 0.05  # a uniform grid would be this far off
+    assert any("wanders" in w for w in log.warnings)
+
+
+def test_a_rate_contradicting_the_axles_file_is_refused_with_the_measured_rate(tmp_path):
+    t = np.arange(2000) / 80.0
+    _log(tmp_path / "log.csv", t)
+    with pytest.raises(InputError, match=r"give 80 Hz.*sample_rate_hz = 100.*20\.0 % apart"):
+        read_log(tmp_path / "log.csv", {"a1": AXLE}, sample_rate_hz=100.0)
+    assert read_log(tmp_path / "log.csv", {"a1": AXLE}, sample_rate_hz=80.5).sample_rate_hz == 80.5
+    with pytest.raises(InputError, match=r"give 80 Hz"):
+        read_log(tmp_path / "log.csv", {"a1": AXLE}, sample_rate_hz=81.0)  # 1.25 %
+    # half the rate is not mistaken for every other sample missing
+    with pytest.raises(InputError, match=r"give 80 Hz.*sample_rate_hz = 160"):
+        read_log(tmp_path / "log.csv", {"a1": AXLE}, sample_rate_hz=160.0)
+
+
+@pytest.mark.parametrize("rate", [None, 100.0])
+def test_milliseconds_in_time_s_are_detected_and_said(tmp_path, rate):
+    t = np.arange(1000) * 10.0  # ms
+    pulses = _log(tmp_path / "log.csv", t, speed_mps=0.005, decimals=0)
+    log = read_log(tmp_path / "log.csv", {"a1": AXLE}, sample_rate_hz=rate)
+    assert log.sample_rate_hz == 100.0
+    np.testing.assert_allclose(log.time_s, t / 1000.0)
+    np.testing.assert_array_equal(log.counters["a1"], pulses)
+    assert len(log.warnings) == 1 and "read as milliseconds (100 Hz)" in log.warnings[0]
+
+
+def test_seconds_at_one_hz_are_not_taken_for_milliseconds(tmp_path):
+    t = np.arange(100) * 0.5
+    _log(tmp_path / "log.csv", t, speed_mps=0.1)
+    log = read_log(tmp_path / "log.csv", {"a1": AXLE})
+    assert log.sample_rate_hz == 2.0 and log.warnings == []
+
+
+def test_time_going_backwards_is_still_refused_with_plain_numbers(tmp_path):
+    t = np.arange(500) / 100.0
+    t[200] = 1.5
+    _log(tmp_path / "log.csv", t)
+    with pytest.raises(InputError) as info:
+        read_log(tmp_path / "log.csv", {"a1": AXLE}, sample_rate_hz=100.0)
+    assert "row 201" in str(info.value) and "(1.99 then 1.5)" in str(info.value)
+    assert "np." not in str(info.value)
