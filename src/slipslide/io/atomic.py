@@ -1,8 +1,8 @@
 """Write-then-rename, so a failed or interrupted run never clobbers an existing output.
 
-* :func:`atomic_path` writes into a hidden temporary file beside the target (created with
-  mode 0666 less the umask, as the finished file should be) and renames it onto the
-  target on success only.
+* :func:`atomic_path` writes into a temporary file of the target's name in a hidden
+  folder beside it (the file created with mode 0666 less the umask, as the finished file
+  should be) and renames it onto the target on success only.
 * :func:`all_or_nothing` makes every write inside it wait: the temporaries are renamed
   together when the block ends without an error, and all removed otherwise, so a run
   with several outputs replaces none of them unless all are written.
@@ -31,28 +31,50 @@ _pending: list[tuple[Path, Path]] | None = None
 
 
 def _temporary(target: Path) -> Path:
+    """A new empty file named like ``target`` in a new hidden folder beside it.
+
+    The folder (``.NAME.XXXXXXXX.part``) is what :func:`remove_temporaries` removes: once
+    it is gone, a writer that opens its file by name again cannot re-create it.
+    """
     folder = target.parent if str(target.parent) else Path(".")
     for _ in range(100):
-        tmp = folder / f".{target.name}.{secrets.token_hex(4)}.part"
+        box = folder / f".{target.name}.{secrets.token_hex(4)}.part"
         try:
-            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+            with _lock:  # created and registered at once: a signal removes it or nothing
+                os.mkdir(box, 0o700)
+                _live.add(box)
+                fd = os.open(box / target.name, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
         except FileExistsError:
             continue
         except OSError as exc:
+            _remove(box / target.name)
             exc.filename = str(target)  # name the file the user asked for
             raise
-        with _lock:
-            _live.add(tmp)
         os.close(fd)
-        return tmp
+        return box / target.name
     raise FileExistsError(f"cannot create a temporary file beside {target}")
 
 
 def _remove(tmp: Path) -> None:
-    with contextlib.suppress(FileNotFoundError):
-        tmp.unlink()
     with _lock:
-        _live.discard(tmp)
+        _wipe(tmp.parent)
+        _live.discard(tmp.parent)
+
+
+def _wipe(box: Path) -> None:
+    """Remove a temporary folder and what is in it, also if a writer adds to it meanwhile."""
+    for _ in range(100):
+        with contextlib.suppress(FileNotFoundError):
+            for inner in box.iterdir():
+                with contextlib.suppress(FileNotFoundError):
+                    inner.unlink()
+        try:
+            box.rmdir()
+        except FileNotFoundError:
+            return
+        except OSError:
+            continue  # a file appeared in between
+        return
 
 
 def _rename(tmp: Path, target: Path) -> None:
@@ -62,8 +84,7 @@ def _rename(tmp: Path, target: Path) -> None:
         _remove(tmp)
         exc.filename = str(target)
         raise
-    with _lock:
-        _live.discard(tmp)
+    _remove(tmp)
 
 
 @contextlib.contextmanager
@@ -127,13 +148,17 @@ def write_text_atomic(path: str | Path, text: str) -> None:
     write_atomic(path, write)
 
 
-def remove_temporaries() -> None:
-    """Remove every temporary file not yet renamed (safe from any thread)."""
+def remove_temporaries(exit_code: int | None = None) -> None:
+    """Remove every temporary file not yet renamed (safe from any thread); then exit
+    the process with ``exit_code`` when given, still holding the lock so that no new
+    temporary can appear in between."""
     with _lock:
-        live = list(_live)
-    for tmp in live:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
+        for box in list(_live):
+            _wipe(box)
+            _live.discard(box)
+        if exit_code is not None:
+            os.write(2, b"slipslide: interrupted\n")
+            os._exit(exit_code)
 
 
 _SIGNALS = {signal.SIGINT: 130, signal.SIGTERM: 143}
@@ -164,9 +189,7 @@ def removed_on_signal() -> Iterator[None]:
             if stop.is_set():  # the block has ended: deliver it as if we were not here
                 os.kill(os.getpid(), info.si_signo)
                 return
-            remove_temporaries()
-            os.write(2, b"slipslide: interrupted\n")
-            os._exit(_SIGNALS[signal.Signals(info.si_signo)])
+            remove_temporaries(exit_code=_SIGNALS[signal.Signals(info.si_signo)])
 
     watcher = threading.Thread(target=watch, name="slipslide-signals", daemon=True)
     watcher.start()

@@ -1,0 +1,71 @@
+"""SIGTERM/SIGINT: the run stops within a second and leaves no temporary file."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.csv as pacsv
+import pytest
+
+pytestmark = pytest.mark.slow
+
+
+def _case(tmp_path: Path, n: int = 600_000) -> list[str]:
+    t = np.arange(n) / 100.0
+    speed = np.minimum(t * 0.3, 20.0)
+    pulses = np.floor(np.cumsum(speed) / 100.0 / 0.05).astype(np.int64)
+    pacsv.write_csv(
+        pa.table({"time_s": t, "a1": pulses % 65536, "a2": (pulses + 7) % 65536}),
+        tmp_path / "log.csv",
+    )
+    (tmp_path / "axles.toml").write_text(
+        "sample_rate_hz = 100.0\n[axles.a1]\ncircumference_m = 3.0\n"
+        "[axles.a2]\ncircumference_m = 3.0\n"
+    )
+    return [sys.executable, "-m", "slipslide", "compensate", str(tmp_path / "log.csv"),
+            "--axles", str(tmp_path / "axles.toml"), "-o", str(tmp_path / "out.csv")]  # fmt: skip
+
+
+def _stop(proc: subprocess.Popen, sig: int) -> tuple[int, float, str]:
+    sent = time.monotonic()
+    proc.send_signal(sig)
+    try:
+        _, err = proc.communicate(timeout=10)
+    except subprocess.TimeoutExpired:  # pragma: no cover - the failure this test is for
+        proc.kill()
+        raise
+    return proc.returncode, time.monotonic() - sent, err
+
+
+@pytest.mark.parametrize(("sig", "code"), [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_a_signal_while_writing_removes_the_temporary(tmp_path, sig, code):
+    cmd = _case(tmp_path)
+    (tmp_path / "out.csv").write_text("old")
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not list(tmp_path.glob(".out.csv.*.part")):
+        assert proc.poll() is None, proc.communicate()[1]
+        assert time.monotonic() < deadline
+        time.sleep(0.005)
+    returncode, took, err = _stop(proc, sig)
+    assert returncode == code, err
+    assert took < 1.0
+    assert "interrupted" in err and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["axles.toml", "log.csv", "out.csv"]
+    assert (tmp_path / "out.csv").read_text() == "old"
+
+
+def test_a_signal_while_reading_stops_within_a_second(tmp_path):
+    cmd = _case(tmp_path)
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, env=dict(os.environ))
+    time.sleep(1.5)
+    assert proc.poll() is None
+    returncode, took, err = _stop(proc, signal.SIGINT)
+    assert returncode == 130 and took < 1.0, (returncode, took, err)
