@@ -19,12 +19,13 @@ from slipslide.errors import InputError
 from slipslide.io import formats
 
 #: Bytes held per sample and column read: the column (8) plus the row number (8) shared by
-#: the columns, rounded up for the growth of the buffers and the bridging of gaps.
-READ_BYTES_PER_COLUMN = 24
+#: the columns and the checks' differences; ``benchmarks/memory.py`` measured 11.6 on a
+#: 171 MB, 3-column CSV (291 MB beyond the imports for 8.3 M rows); rounded up.
+READ_BYTES_PER_COLUMN = 16
 #: Bytes per sample and axle of ``slipslide compensate`` beyond reading: the result's
-#: seven arrays, the unwrapped counts, the kernel's output table and the output table
-#: being written. Measured with ``benchmarks/memory.py``; rounded up.
-RUN_BYTES_PER_SAMPLE_PER_AXLE = 200
+#: seven arrays, the unwrapped counts, the kernel's output table and the output being
+#: written; measured 40 (663 MB more than reading for 8.3 M rows and 2 axles); x1.5.
+RUN_BYTES_PER_SAMPLE_PER_AXLE = 60
 #: Share of the available memory a run may plan to use.
 HEADROOM = 0.8
 
