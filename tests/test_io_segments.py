@@ -11,7 +11,7 @@ import pytest
 from slipslide import Axle, Settings, compensate_axle
 from slipslide.cli import main
 from slipslide.io.logs import read_log
-from slipslide.io.segments import compensate_segments, part_settings
+from slipslide.io.segments import compensate_segments, gap_pulses, part_settings
 from synthetic import counts_from_distance, profile, with_ramp
 
 AXLE = Axle(circumference_m=3.0188)
@@ -104,3 +104,24 @@ def test_a_gap_too_long_to_know_the_counter_is_warned(tmp_path, capsys):
     d, err = _compensate(tmp_path, capsys, t, counts)
     assert "may have wrapped" in err and "not counted" in err
     assert d[1500] == pytest.approx(d[1499], abs=0.5)
+
+
+def test_at_a_reset_the_other_axles_keep_their_step(tmp_path):
+    t, counts = _run_log(3000)
+    k = 2000 + int(np.flatnonzero(np.diff(counts[1999:]) > 0)[0])  # a step of some pulses
+    reset = counts.copy()
+    reset[k:] = (counts[k:] - counts[k] + 3) % 65536
+    path = tmp_path / "log.csv"
+    path.write_text(
+        "time_s,a1,a2\n"
+        + "\n".join(
+            f"{float(a)!r},{int(b)},{int(c)}" for a, b, c in zip(t, reset, counts, strict=True)
+        )
+        + "\n"
+    )
+    log = read_log(path, {"a1": AXLE, "a2": AXLE}, sample_rate_hz=100.0)
+    assert log.breaks == ["reset"] and log.segments[1].start == k
+    step = int(counts[k] - counts[k - 1])
+    assert step > 0
+    assert gap_pulses(log, "a2", AXLE, 70.0) == [step]
+    assert gap_pulses(log, "a1", AXLE, 70.0) == [None]

@@ -9,7 +9,8 @@ distance from the end of the previous part:
   counter in the gap (``gap * max_speed_mps`` below one counter range), the counter
   step across the gap is the distance travelled in it, exactly, and is added; otherwise
   the distance in the gap is unknown and not added (a warning says so);
-* at a **reset** the step is lost: nothing is added for that one sample.
+* at a **reset** (of any axle: the log is split for all) an axle whose own step there is
+  plausible has it added; the axle that reset loses that one step.
 
 Speed, acceleration and slip are the parts' own; the speed over a gap is unknown (there
 are no samples in it), so a part after a break starts its observer as on a log that
@@ -34,17 +35,21 @@ from slipslide.settings import Settings
 
 
 def gap_pulses(log: Log, name: str, axle: Axle, max_speed_mps: float) -> list[int | None]:
-    """Counter step across each break: the pulses of a gap, None when unknown."""
+    """Counter step across each break when it is the distance travelled, else None."""
+    from slipslide.counter import max_step_pulses
+
     out: list[int | None] = []
     values = log.counters[name]
+    limit = max_step_pulses(axle, log.sample_rate_hz, max_speed_mps)
     for seg, kind in zip(log.segments[1:], log.breaks, strict=True):
         i = seg.start
-        gap_s = float(log.time_s[i] - log.time_s[i - 1])
-        reachable = gap_s * max_speed_mps / axle.pulse_distance_m
-        if kind == "gap" and reachable < axle.counter_modulus - 1:
-            out.append(int((int(values[i]) - int(values[i - 1])) % axle.counter_modulus))
+        step = int((int(values[i]) - int(values[i - 1])) % axle.counter_modulus)
+        if kind == "gap":
+            gap_s = float(log.time_s[i] - log.time_s[i - 1])
+            known = gap_s * max_speed_mps / axle.pulse_distance_m < axle.counter_modulus - 1
         else:
-            out.append(None)
+            known = step <= limit
+        out.append(step if known else None)
     return out
 
 
