@@ -171,11 +171,23 @@ def removed_on_signal() -> Iterator[None]:
     The signals are blocked in this (the main) thread and in every thread it starts
     (pyarrow's, numba's, the executor's), and a watcher thread waits for them with
     ``sigtimedwait``: a Python signal handler would run only when the main thread next
-    runs Python code, which a long pyarrow read or compiled loop delays by seconds. Does
+    runs Python code, which a long pyarrow read or compiled loop delays by seconds. Where
+    ``sigtimedwait`` does not exist (macOS), Python handlers do the same, later. Does
     nothing off the main thread.
     """
     if threading.current_thread() is not threading.main_thread():
         yield
+        return
+    if not hasattr(signal, "sigtimedwait"):  # pragma: no cover - not on Linux
+        handlers = {
+            s: signal.signal(s, lambda n, _: remove_temporaries(exit_code=128 + n))
+            for s in _SIGNALS
+        }
+        try:
+            yield
+        finally:
+            for s, h in handlers.items():
+                signal.signal(s, h)
         return
     wanted = set(_SIGNALS)
     previous = signal.pthread_sigmask(signal.SIG_BLOCK, wanted)
