@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -45,13 +46,14 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument(
         "--preset",
         choices=list(PRESETS),
-        help="starting settings that the files' keys override: paper (default, the paper's "
-        "readings) or recommended (search-back onset + Hermite; README, Accuracy)",
+        help="with --method paper: starting settings that the files' keys override: paper "
+        "(the paper's readings) or recommended (search-back onset + Hermite)",
     )
     c.add_argument(
         "--method",
-        choices=["paper", "truncation", "raw"],
-        help="paper (default), the truncation baseline, or the observer alone",
+        choices=["fusion", "paper", "truncation", "raw"],
+        help="fusion (default: one train odometry from every axle and the accelerometer), "
+        "the paper's per-axle method, the truncation baseline, or the observer alone",
     )
     c.add_argument("--json", action="store_true", help="print the summary as JSON")
     c.add_argument("--plot", help="write a PNG figure per axle: PLOT with the axle name inserted")
@@ -93,10 +95,12 @@ def main(argv: list[str] | None = None) -> int:
         _parser().print_help()
         return 0
     from slipslide.errors import InputError
+    from slipslide.io.atomic import removed_on_signal
 
     try:
         handler = globals()[f"_cmd_{args.command}"]
-        return int(handler(args))
+        with removed_on_signal():  # SIGINT/SIGTERM: temporaries removed, exit 130/143
+            return int(handler(args))
     except InputError as exc:
         print(f"slipslide: error: {exc}", file=sys.stderr)
         return EXIT_INPUT
@@ -114,18 +118,31 @@ def warn(message: str) -> None:
     print(f"slipslide: warning: {message}", file=sys.stderr)
 
 
-def _check_outputs(inputs: list[str], outputs: list[str | None]) -> None:
+def _check_outputs(
+    inputs: list[str | None], outputs: list[str | None], *, tables: bool = True
+) -> None:
     from slipslide.errors import InputError
+    from slipslide.io.formats import output_format
 
-    resolved = {Path(p).resolve() for p in inputs}
+    resolved = {Path(p).resolve() for p in inputs if p is not None}
+    seen: set[Path] = set()
     for out in outputs:
         if out is None:
             continue
         if Path(out).resolve() in resolved:
             raise InputError("refusing to overwrite an input file", file=out)
+        if Path(out).resolve() in seen:
+            raise InputError("named for two outputs of one run", file=out)
+        seen.add(Path(out).resolve())
+        if Path(out).is_dir():
+            raise InputError("is a folder, not an output file name", file=out)
+        if tables:
+            output_format(out)  # an unknown ending is refused before any work
         parent = Path(out).resolve().parent
         if not parent.is_dir():
             raise InputError(f"folder {parent} does not exist", file=out)
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise InputError(f"cannot write into folder {parent}: permission denied", file=out)
 
 
 def _warn_all(lines: Any) -> None:
@@ -134,10 +151,12 @@ def _warn_all(lines: Any) -> None:
 
 
 def _cmd_compensate(args: argparse.Namespace) -> int:
+    from slipslide.io.atomic import all_or_nothing
     from slipslide.io.tables import write_table
     from slipslide.pipeline import compensate_log
 
-    _check_outputs([args.log, args.axles], [args.output, args.events])
+    _check_outputs([args.log, args.axles, args.settings], [args.output, args.events])
+    _check_outputs([args.log, args.axles, args.settings], [args.plot], tables=False)
     result = compensate_log(
         args.log,
         args.axles,
@@ -146,19 +165,29 @@ def _cmd_compensate(args: argparse.Namespace) -> int:
         preset=args.preset,
     )
     _warn_all(result.warnings)
-    write_table(args.output, result.columns())
-    if args.events:
-        write_table(args.events, result.event_columns())
-    if args.plot:
-        from slipslide import plotting
+    with all_or_nothing():  # replace none of the outputs unless all are written
+        write_table(args.output, result.columns())
+        if args.events:
+            write_table(args.events, result.event_columns())
+        if args.plot:
+            from slipslide import plotting
 
-        for name, r in result.axles.items():
-            plotting.save(plotting.plot_axle(r, title=name), _insert_name(args.plot, name))
+            for name, r in result.axles.items():
+                plotting.save(plotting.plot_axle(r, title=name), _insert_name(args.plot, name))
     summary = result.summary()
     if args.json:
-        print(json.dumps({"log": args.log, "output": args.output, "axles": summary}, indent=2))
+        doc = {"log": args.log, "output": args.output, "axles": summary}
+        if result.train is not None:
+            doc["train"] = result.train_summary()
+        print(json.dumps(doc, indent=2))
     else:
         print(_summary_table(summary))
+        train = result.train_summary()
+        if train is not None:
+            print(
+                f"train: {train['train_distance_m']:.2f} m "
+                f"(bounds {train['train_distance_lo_m']:.2f} .. {train['train_distance_hi_m']:.2f} m)"
+            )
         print(f"wrote {args.output}" + (f" and {args.events}" if args.events else ""))
     return 0
 

@@ -216,4 +216,5 @@ class TrainOdometer:
             y - y[0],
             np.ascontiguousarray(scale_k[-1]),
             False,
+            excluded,
         )

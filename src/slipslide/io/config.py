@@ -8,6 +8,7 @@ Axles file::
     pulses_per_rev = 60             # default 60
     counter_bits = 16               # default 16, 1..63
     powered = true                  # optional; unpowered axles are the fusion's reference
+    column = "AX1_CNT"              # optional: the log's column (MDF channel) for this axle
     [vehicle]                       # optional: class = "freight" | "passenger" | "tram",
     class = "freight"               #   max_accel_mps2, max_decel_mps2 (m/s^2, > 0)
     [accelerometer]                 # optional: the log column of the accelerometer
@@ -33,7 +34,7 @@ from slipslide.errors import InputError
 from slipslide.settings import Settings
 from slipslide.vehicle import Accelerometer, Vehicle
 
-_AXLE_KEYS = ("circumference_m", "pulses_per_rev", "counter_bits", "powered")
+_AXLE_KEYS = ("circumference_m", "pulses_per_rev", "counter_bits", "powered", "column")
 _TOP_KEYS = ("axles", "settings", "sample_rate_hz", "vehicle", "accelerometer", "fusion")
 
 
@@ -50,15 +51,15 @@ class AxlesConfig:
     accelerometer: Accelerometer | None = None
     #: The ``[fusion]`` table (validated by :class:`~slipslide.fusion.FusionSettings`).
     fusion: dict[str, Any] = field(default_factory=dict)
+    #: The log column of each axle that names one (``column = "AX1_CNT"``).
+    columns: dict[str, str] = field(default_factory=dict)
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
     """Parse a TOML file, every failure an :class:`InputError` naming the file."""
-    p = Path(path)
-    if not p.exists():
-        raise InputError("no such file", file=str(path))
-    if p.is_dir():
-        raise InputError("is a folder, not a TOML file", file=str(path))
+    from slipslide.io.formats import check_regular_file
+
+    p = check_regular_file(path, "TOML file")
     try:
         raw = p.read_bytes()
     except OSError as exc:
@@ -104,6 +105,7 @@ def read_axles(path: str | Path) -> AxlesConfig:
     if not table:
         raise InputError("no axles: [axles] has no [axles.<name>] table", file=file)
     axles: dict[str, Axle] = {}
+    columns: dict[str, str] = {}
     for name, spec in table.items():
         where = f"axles.{name}"
         if not isinstance(spec, dict):
@@ -121,6 +123,16 @@ def read_axles(path: str | Path) -> AxlesConfig:
                 file=file,
                 field=f"{where}.circumference_m",
             )
+        if "column" in spec:
+            spec = dict(spec)
+            column = spec.pop("column")
+            if not isinstance(column, str) or not column.strip():
+                raise InputError(
+                    f"must be a column name (a non-empty string), got {column!r}",
+                    file=file,
+                    field=f"{where}.column",
+                )
+            columns[name] = column.strip()
         try:
             axles[name] = Axle(name=name, **spec)
         except InputError as exc:
@@ -149,6 +161,7 @@ def read_axles(path: str | Path) -> AxlesConfig:
         vehicle=vehicle,
         accelerometer=accelerometer,
         fusion=fusion,
+        columns=columns,
     )
 
 
