@@ -5,7 +5,8 @@ distance rolled by the wheel surface and ``c_true = c * (1 + calibration_error)`
 true circumference, while the log states the nominal ``c``. The counter holds the
 count modulo ``2**M`` and starts at a random value. Optional defects for robustness
 tests: sampling-time jitter, dropped samples (rows missing from the log) and one-sample
-spikes (a reading replaced by a random value).
+spikes (a reading replaced by a random value); per axle, a dead span (no pulses at all
+for a while: the counter holds still and the distance rolled meanwhile is lost).
 """
 
 from __future__ import annotations
@@ -58,3 +59,20 @@ def counter_readings(
         spikes[0] = False
         counts[spikes] = rng.integers(0, 1 << enc.counter_bits, int(spikes.sum()))
     return counts
+
+
+def dead_span_distance(
+    wheel_distance_m: NDArray[np.float64],
+    time_s: NDArray[np.float64],
+    start_s: float,
+    duration_s: float,
+) -> NDArray[np.float64]:
+    """The distance an encoder counts when it gives no pulses from ``start_s`` for
+    ``duration_s``: it holds still over the span and the distance rolled meanwhile is lost.
+    """
+    if duration_s <= 0:
+        return wheel_distance_m
+    dead = (time_s >= start_s) & (time_s < start_s + duration_s)
+    steps = np.diff(wheel_distance_m, prepend=wheel_distance_m[:1])
+    steps[dead] = 0.0
+    return np.asarray(wheel_distance_m[0] + np.cumsum(steps), dtype=np.float64)

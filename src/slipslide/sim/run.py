@@ -20,12 +20,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipslide.axle import Axle
+from slipslide.sim.accelerometer import AccelerometerTruth, accelerometer_readings
 from slipslide.sim.adhesion import CONDITIONS, peak_coefficient
 from slipslide.sim.control import AntiSlip, Driver
-from slipslide.sim.encoder import counter_readings
+from slipslide.sim.encoder import counter_readings, dead_span_distance
 from slipslide.sim.scenario import Scenario
-from slipslide.sim.track import AdhesionZone, Track
-from slipslide.sim.train import LBF_PER_TON_TO_N_PER_KG, grade_and_curve_resistance_n
+from slipslide.sim.track import CURVE_RESISTANCE_N_PER_KG_DEG, AdhesionZone, Track
+from slipslide.sim.train import LBF_PER_TON_TO_N_PER_KG, G, grade_and_curve_resistance_n
 from slipslide.sim.wheelset import implicit_wheel_step
 
 #: Roller-bearing starting resistance, about 5 lbf/ton below 1 m/s (AREMA ch. 16).
@@ -62,6 +63,18 @@ class SimulationResult:
     wheel_speed_mps, wheel_distance_m, creep : dict of str to ndarray
         Per axle: wheel surface speed, rolled distance and creepage.
     events : list of TruthEvent
+        True slip, slide and stiction intervals of the wheels, and the dead spans of the
+        encoders (``kind = "dead"``).
+    stiction : dict of str to ndarray of bool
+        Per axle: a switch holds the wheel back.
+    adhered_distance_m : dict of str to ndarray
+        Per axle: what its counter would report, in the declared circumference's metres,
+        had the wheel never slipped, slid or stuck (see :func:`adhered_distances`).
+    accel_log_mps2 : ndarray or None
+        The accelerometer column of the log (aligned with ``log_time_s``), m/s^2; None
+        without an accelerometer.
+    accelerometer : AccelerometerTruth or None
+        The accelerometer's reading and its parts at ``time_s``.
     """
 
     scenario: Scenario
@@ -77,6 +90,9 @@ class SimulationResult:
     creep: dict[str, NDArray[np.float64]]
     events: list[TruthEvent]
     stiction: dict[str, NDArray[np.bool_]]
+    adhered_distance_m: dict[str, NDArray[np.float64]]
+    accel_log_mps2: NDArray[np.float64] | None
+    accelerometer: AccelerometerTruth | None
 
     def axles(self) -> dict[str, Axle]:
         """The axles as a user's axles file states them: nominal circumference and the
@@ -92,6 +108,10 @@ class SimulationResult:
             )
             for a in self.scenario.axles
         }
+
+    def vehicle(self) -> VehicleLimits:
+        """The train's class and acceleration limits (what ``axles.toml`` says)."""
+        return vehicle_limits(self.scenario)
 
 
 def _noise_field(
@@ -167,6 +187,9 @@ def simulate(
     m_eq = [a.inertia / r**2 for a, r in zip(axles, radius, strict=True)]
     load = [consist.locomotive_axle_load_n if p else consist.car_axle_load_n for p in powered]
     anti = [AntiSlip(sc.controller) for _ in axles]
+    braked = [a.braked for a in axles]
+    # a braked axle's share of the train's air brake force, N at full application
+    brake_n = [consist.air_brake_decel_mps2 * q / G for q in load]
     n_instr_powered = sum(powered)
     # the axles that are not instrumented, per locomotive (the instrumented ones are on
     # the leading locomotive), each locomotive at its own place in the train
@@ -241,9 +264,17 @@ def simulate(
                 pos = x - axles[j].position_m
                 conds.append(adhesion(pos))
                 if powered[j]:
-                    drives[j] = command * anti[j].step(u[j] - v, v, sign, dt)
+                    if braked[j]:
+                        total = command - driver.air * brake_n[j]
+                        s_j = 1.0 if total >= 0 else -1.0
+                        drives[j] = total * anti[j].step(u[j] - v, v, s_j, dt)
+                    else:
+                        drives[j] = command * anti[j].step(u[j] - v, v, sign, dt)
                     continue
                 drives[j] = -bearing_n if u[j] > 0 else 0.0
+                if braked[j]:
+                    wsp = anti[j].step(u[j] - v, v, -1.0, dt)
+                    drives[j] -= driver.air * brake_n[j] * wsp
                 for switch in track.switches:
                     if pos - v * dt < switch.position_m <= pos and stick_left[j] <= 0:
                         stick_left[j] = switch.duration_s
@@ -301,14 +332,47 @@ def simulate(
     creep = {nm: (out_u[j, :n] - speed) / np.maximum(speed, 0.5) for j, nm in enumerate(names)}
     stiction = {nm: out_stick[j, :n].copy() for j, nm in enumerate(names)}
     counters = {}
+    dead_events: list[TruthEvent] = []
     for j, spec in enumerate(axles):
         c_true = spec.circumference_m * (1.0 + spec.calibration_error)
-        counters[spec.name] = counter_readings(out_sw_sampled[j, :n], c_true, sc.encoder, rng)
+        counted = dead_span_distance(
+            out_sw_sampled[j, :n], time_s, spec.dead_start_s, spec.dead_duration_s
+        )
+        counters[spec.name] = counter_readings(counted, c_true, sc.encoder, rng)
+        dead = np.flatnonzero(
+            (time_s >= spec.dead_start_s) & (time_s < spec.dead_start_s + spec.dead_duration_s)
+        )
+        if spec.dead_duration_s > 0 and dead.size:
+            dead_events.append(
+                TruthEvent(
+                    axle=spec.name,
+                    start_s=float(time_s[dead[0]]),
+                    end_s=float(time_s[dead[-1]]),
+                    kind="dead",
+                )
+            )
     keep = np.ones(n, dtype=bool)
     if sc.encoder.drop_probability > 0:
         keep = rng.random(n) >= sc.encoder.drop_probability
         keep[0] = keep[-1] = True
-    events = truth_events(time_s, speed, wheel_speed, stiction, sc.event_slip_velocity_mps)
+    # drawn last, so the counters of a seed are the same with or without an accelerometer
+    accel: AccelerometerTruth | None = None
+    if sc.accelerometer.enabled:
+        grade = track.grades_percent(out_x[:n] - sc.accelerometer.position_m)
+        accel = accelerometer_readings(sc.accelerometer, time_s, speed, grade, rng)
+    wheel_events = truth_events(time_s, speed, wheel_speed, stiction, sc.event_slip_velocity_mps)
+    declared = {a_.name: 1.0 / (1.0 + a_.calibration_error) for a_ in axles}
+    adhered = adhered_distances(
+        time_s,
+        speed,
+        out_x[:n],
+        wheel_speed,
+        wheel_distance,
+        creep,
+        wheel_events,
+        declared,
+    )
+    events = sorted(wheel_events + dead_events, key=lambda ev: (ev.start_s, ev.axle))
     return SimulationResult(
         scenario=sc,
         seed=seed,
@@ -324,7 +388,120 @@ def simulate(
         creep=creep,
         events=events,
         stiction=stiction,
+        adhered_distance_m=adhered,
+        accel_log_mps2=None if accel is None else accel.reading_mps2[keep],
+        accelerometer=accel,
     )
+
+
+@dataclass(frozen=True, kw_only=True)
+class VehicleLimits:
+    """What the train can do: its class and its acceleration bounds (both magnitudes).
+
+    Attributes
+    ----------
+    vehicle_class : str
+        "freight", "passenger" or "tram".
+    max_accel_mps2 : float
+        Largest acceleration, m/s^2: every locomotive's starting tractive effort (within
+        dry adhesion) plus gravity on the line's steepest downgrade, over the effective mass.
+    max_decel_mps2 : float
+        Largest deceleration without sliding, m/s^2 (a positive magnitude): full air brake
+        plus every locomotive's full dynamic brake, running resistance at 1.2 times the
+        cruise speed plus the starting resistance, gravity on the steepest upgrade and the
+        resistance of the sharpest curve, over the effective mass.
+    """
+
+    vehicle_class: str
+    max_accel_mps2: float
+    max_decel_mps2: float
+
+
+def vehicle_limits(scenario: Scenario) -> VehicleLimits:
+    """The acceleration bounds of ``scenario``'s consist on its line (:class:`VehicleLimits`)."""
+    c = scenario.consist
+    down, up = scenario.track.grade_range_percent()
+    adhesion_n = c.locomotive_axles * CONDITIONS["dry"].mu0 * c.locomotive_axle_load_n
+    traction = c.locomotives * min(c.starting_tractive_effort_n, adhesion_n)
+    accel = (traction + c.mass_kg * G * max(0.0, -down) / 100.0) / c.effective_mass_kg
+    brake = (
+        c.air_brake_decel_mps2 * c.mass_kg
+        + c.locomotives * min(c.dynamic_brake_n, adhesion_n)
+        + c.running_resistance_n(1.2 * scenario.driver.cruise_speed_mps)
+        + STARTING_RESISTANCE_N_PER_KG * c.mass_kg
+        + c.mass_kg * G * max(0.0, up) / 100.0
+        + c.mass_kg * CURVE_RESISTANCE_N_PER_KG_DEG * scenario.track.max_curve_deg()
+    )
+    return VehicleLimits(
+        vehicle_class=scenario.vehicle_class,
+        max_accel_mps2=accel,
+        max_decel_mps2=brake / c.effective_mass_kg,
+    )
+
+
+def adhered_distances(
+    time_s: NDArray[np.float64],
+    speed_mps: NDArray[np.float64],
+    distance_m: NDArray[np.float64],
+    wheel_speed_mps: dict[str, NDArray[np.float64]],
+    wheel_distance_m: dict[str, NDArray[np.float64]],
+    creep: dict[str, NDArray[np.float64]],
+    events: list[TruthEvent],
+    scale: dict[str, float],
+    tail_s: float = 2.0,
+    merge_gap_s: float = 2.0,
+) -> dict[str, NDArray[np.float64]]:
+    """Per axle, the distance its counter would report had the wheel never slipped.
+
+    The physical limit of an odometer without an absolute reference (ALGORITHM.md
+    section 8): the distance a wheel rolls with creep only. Outside the axle's slip,
+    slide and stiction spans it is the wheel's own rolled distance; inside a span, the
+    train's distance times ``1 + c`` with ``c`` the axle's creep just before the span (the
+    median over the second that ends 0.25 s before it; 0 for a span at the start).
+    Each truth event is widened into a span by its tails, the samples next to it (up to
+    ``tail_s``) whose slip velocity ``|u - v|`` still exceeds ``0.02 m/s + 0.5 % of v``
+    (the wheel slipping below the event threshold), and spans closer than
+    ``merge_gap_s`` are joined: the slip between the bursts of one episode is slip, not
+    creep. The result is in the declared circumference's metres (``scale = c_declared /
+    c_true``), so it includes the axle's calibration error, and starts at 0. The limit of
+    a run is the max ``|adhered - true distance|`` of its best free-rolling axle plus one
+    pulse.
+    """
+    n = time_s.size
+    T = float(time_s[1] - time_s[0]) if n > 1 else 0.01
+    tail = round(tail_s / T)
+    gap = round(merge_gap_s / T)
+    dx = np.diff(distance_m)
+    out: dict[str, NDArray[np.float64]] = {}
+    for name, u in wheel_speed_mps.items():
+        slipping = np.abs(u - speed_mps) > 0.02 + 0.005 * speed_mps
+        spans: list[list[int]] = []
+        for ev in events:
+            if ev.axle != name:
+                continue
+            s = round(ev.start_s / T)
+            e = round(ev.end_s / T)
+            lo = s
+            while lo > 0 and s - lo < tail and slipping[lo - 1]:
+                lo -= 1
+            hi = e
+            while hi < n - 1 and hi - e < tail and slipping[hi + 1]:
+                hi += 1
+            if spans and lo - spans[-1][1] <= gap:
+                spans[-1][1] = max(spans[-1][1], hi)
+            else:
+                spans.append([lo, hi])
+        steps = np.diff(wheel_distance_m[name])
+        for lo, hi in spans:
+            # the creep just before: the median over the second that ends 0.25 s before
+            # the span (the last samples before it are already the onset)
+            before = creep[name][max(lo - round(1.0 / T), 0) : max(lo - round(0.25 / T), 0)]
+            c = float(np.median(before)) if before.size else 0.0
+            # the intervals touching the span: from sample lo - 1 to sample hi + 1
+            a = max(lo - 1, 0)
+            steps[a : hi + 1] = dx[a : hi + 1] * (1.0 + c)
+        out[name] = np.concatenate([[0.0], np.cumsum(steps)]) * scale[name]
+    return out
 
 
 def _runs(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
@@ -373,14 +550,48 @@ def truth_events(
     return events
 
 
-def axles_toml(result: SimulationResult) -> str:
-    """The axles file a user would write for this run (what ``compensate`` reads)."""
+def _ceil4(value: float) -> float:
+    """``value`` rounded up to 4 decimals: a written bound stays a bound."""
+    return math.ceil(value * 1e4) / 1e4
+
+
+def axles_toml(result: SimulationResult, *, fusion_tables: bool = True) -> str:
+    """The axles file a user would write for this run (what ``compensate`` reads).
+
+    With ``fusion_tables``: a ``[vehicle]`` table (class and acceleration limits, see
+    :class:`VehicleLimits`) and, when the run has an accelerometer, an ``[accelerometer]``
+    table naming its log column and sign.
+    """
     sc = result.scenario
     lines = [
         f"# axles of simulated scenario '{sc.name}'",
         f"sample_rate_hz = {sc.sample_rate_hz!r}",
         "",
     ]
+    if fusion_tables:
+        lim = result.vehicle()
+        c = sc.consist
+        down, up = sc.track.grade_range_percent()
+        lines += [
+            "[vehicle]",
+            f"# {c.locomotives} locomotives and {c.cars} cars, {c.mass_kg / 1000:.0f} t; "
+            f"grades {down:.2f} % to {up:.2f} %",
+            f'class = "{lim.vehicle_class}"',
+            "# starting tractive effort of every locomotive plus the steepest downgrade",
+            f"max_accel_mps2 = {_ceil4(lim.max_accel_mps2)!r}",
+            "# magnitude: full air brake and dynamic brake (no sliding), resistance,",
+            "# the steepest upgrade and the sharpest curve",
+            f"max_decel_mps2 = {_ceil4(lim.max_decel_mps2)!r}",
+            "",
+        ]
+        if sc.accelerometer.enabled:
+            lines += [
+                "[accelerometer]",
+                "# longitudinal specific force, m/s^2, forward positive after the sign",
+                'column = "accel_mps2"',
+                f"sign = {sc.accelerometer.sign}",
+                "",
+            ]
     for spec in sc.axles:
         lines += [
             f"[axles.{spec.name}]",
@@ -393,14 +604,29 @@ def axles_toml(result: SimulationResult) -> str:
     return "\n".join(lines)
 
 
-def write_run(result: SimulationResult, directory: str | Path) -> list[Path]:
-    """Write ``log.csv``, ``axles.toml``, ``truth.csv`` and ``events.csv`` into ``directory``."""
+def write_run(
+    result: SimulationResult, directory: str | Path, *, fusion_tables: bool = False
+) -> list[Path]:
+    """Write ``log.csv``, ``axles.toml``, ``truth.csv`` and ``events.csv`` into ``directory``.
+
+    ``log.csv``: ``time_s``, one raw counter column per axle and, with an accelerometer,
+    ``accel_mps2``. ``truth.csv``: per nominal sample the train's ``distance_m``,
+    ``speed_mps``, ``accel_mps2`` (mean over the next sample period); per axle
+    ``<axle>_wheel_speed_mps``, ``<axle>_creep``, ``<axle>_wheel_distance_m`` (rolled, m) and
+    ``<axle>_adhered_distance_m`` (see :func:`adhered_distances`); with an accelerometer
+    ``accel_specific_force_mps2`` (noise- and bias-free reading), ``accel_bias_mps2`` and
+    ``accel_grade_percent``. ``events.csv``: ``axle, start_s, end_s, kind`` with kind slip,
+    slide, stiction or dead. ``fusion_tables`` adds ``[vehicle]`` and ``[accelerometer]``
+    to ``axles.toml`` (see :func:`axles_toml`); off until ``io.config`` reads them.
+    """
     from slipslide.io.atomic import write_text_atomic
     from slipslide.io.tables import write_table
 
     folder = Path(directory)
     folder.mkdir(parents=True, exist_ok=True)
-    log = {"time_s": result.log_time_s, **result.counters}
+    log: dict[str, object] = {"time_s": result.log_time_s, **result.counters}
+    if result.accel_log_mps2 is not None:
+        log["accel_mps2"] = result.accel_log_mps2
     truth: dict[str, object] = {
         "time_s": result.time_s,
         "distance_m": result.distance_m,
@@ -411,6 +637,11 @@ def write_run(result: SimulationResult, directory: str | Path) -> list[Path]:
         truth[f"{name}_wheel_speed_mps"] = result.wheel_speed_mps[name]
         truth[f"{name}_creep"] = result.creep[name]
         truth[f"{name}_wheel_distance_m"] = result.wheel_distance_m[name]
+        truth[f"{name}_adhered_distance_m"] = result.adhered_distance_m[name]
+    if result.accelerometer is not None:
+        truth["accel_specific_force_mps2"] = result.accelerometer.specific_force_mps2
+        truth["accel_bias_mps2"] = result.accelerometer.bias_mps2
+        truth["accel_grade_percent"] = result.accelerometer.grade_percent
     events = {
         "axle": [e.axle for e in result.events],
         "start_s": np.array([e.start_s for e in result.events], dtype=np.float64),
@@ -419,7 +650,7 @@ def write_run(result: SimulationResult, directory: str | Path) -> list[Path]:
     }
     paths = [folder / "log.csv", folder / "axles.toml", folder / "truth.csv", folder / "events.csv"]
     write_table(paths[0], log)
-    write_text_atomic(paths[1], axles_toml(result))
+    write_text_atomic(paths[1], axles_toml(result, fusion_tables=fusion_tables))
     write_table(paths[2], truth)
     write_table(paths[3], events)
     return paths

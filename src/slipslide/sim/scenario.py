@@ -9,22 +9,33 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from slipslide.errors import InputError
+from slipslide.sim.accelerometer import AccelerometerSettings
 from slipslide.sim.adhesion import CONDITIONS
 from slipslide.sim.control import AntiSlipSettings, DriverSettings
 from slipslide.sim.encoder import EncoderSettings
 from slipslide.sim.track import AdhesionZone, Segment, Switch, Track
 from slipslide.sim.train import Consist
 
+#: What ``[vehicle] class`` of an axles file may say.
+VEHICLE_CLASSES = ("freight", "passenger", "tram")
+
 
 @dataclass(frozen=True, kw_only=True)
 class AxleSpec:
-    """An instrumented axle."""
+    """An instrumented axle.
+
+    ``braked``: the axle's own friction brake (tread or disc, with wheel-slide protection)
+    acts with the train's air brake, with the axle's share of its force; an unbraked
+    unpowered axle only feels its bearings (the paper's tachometer 3, brake disabled).
+    ``dead_start_s``/``dead_duration_s``: the encoder gives no pulses over that span (a
+    broken cable): the counter holds still and the distance rolled meanwhile is lost.
+    """
 
     name: str
     circumference_m: float
@@ -32,6 +43,9 @@ class AxleSpec:
     position_m: float = 10.0
     calibration_error: float = 0.0
     inertia_kgm2: float = 0.0
+    braked: bool = False
+    dead_start_s: float = 0.0
+    dead_duration_s: float = 0.0
 
     def __post_init__(self) -> None:
         if not (isinstance(self.circumference_m, int | float) and 0 < self.circumference_m < 100):
@@ -45,6 +59,14 @@ class AxleSpec:
             raise InputError("must be within +/-0.2", field=f"axles.{self.name}.calibration_error")
         if not self.position_m >= 0:
             raise InputError("must be >= 0", field=f"axles.{self.name}.position_m")
+        if not isinstance(self.braked, bool):
+            raise InputError("must be true or false", field=f"axles.{self.name}.braked")
+        for key in ("dead_start_s", "dead_duration_s"):
+            value = getattr(self, key)
+            if not (isinstance(value, int | float) and value >= 0 and math.isfinite(value)):
+                raise InputError(
+                    f"must be a number >= 0, got {value!r}", field=f"axles.{self.name}.{key}"
+                )
 
     @property
     def inertia(self) -> float:
@@ -102,6 +124,8 @@ class Scenario:
     axles: tuple[AxleSpec, ...]
     rail: str = "dry"
     random_patches: RandomPatches = RandomPatches()
+    accelerometer: AccelerometerSettings = field(default_factory=AccelerometerSettings)
+    vehicle_class: str = "freight"
     adhesion_noise: float = 0.05
     adhesion_noise_length_m: float = 30.0
     sample_rate_hz: float = 100.0
@@ -115,6 +139,11 @@ class Scenario:
             raise InputError(
                 f"unknown rail condition {self.rail!r} (known: {', '.join(CONDITIONS)})",
                 field="rail",
+            )
+        if self.vehicle_class not in VEHICLE_CLASSES:
+            raise InputError(
+                f"must be one of {', '.join(VEHICLE_CLASSES)}, got {self.vehicle_class!r}",
+                field="vehicle_class",
             )
         if not self.axles:
             raise InputError("a scenario needs at least one [[axles]] entry", field="axles")
@@ -187,6 +216,7 @@ def scenario_from_mapping(data: dict[str, Any], *, file: str = "<scenario>") -> 
         "controller": AntiSlipSettings,
         "encoder": EncoderSettings,
         "random_patches": RandomPatches,
+        "accelerometer": AccelerometerSettings,
     }
     built = {key: _build(cls, data.pop(key, {}), key, file) for key, cls in parts.items()}
     data.setdefault("name", Path(file).stem)

@@ -106,5 +106,23 @@ class Track:
         j = int(self._grid["zone"][self._index(x)])
         return None if j < 0 else self.zones[j]
 
+    def grade_range_percent(self) -> tuple[float, float]:
+        """Steepest downgrade and steepest upgrade of the line, per cent: ``(min, max)``."""
+        grade = self._grid["grade"]
+        return float(grade.min()), float(grade.max())
+
+    def max_curve_deg(self) -> float:
+        """Sharpest curve of the line, degrees."""
+        return float(self._grid["curve"].max())
+
+    def grades_percent(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Grade at many positions ``x`` (m) at once, per cent."""
+        x = np.asarray(x, dtype=np.float64)
+        if self.loop:
+            x = np.mod(x, self.length_m)
+        grade = self._grid["grade"]
+        index = np.clip(x.astype(np.int64), 0, grade.size - 1)
+        return grade[index]
+
     def curve_adhesion_scale(self, x: float) -> float:
         return max(0.3, 1.0 - self.curve_adhesion_loss_per_deg * self.curve_deg(x))
