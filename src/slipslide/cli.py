@@ -184,10 +184,8 @@ def _cmd_compensate(args: argparse.Namespace) -> int:
         print(_summary_table(summary))
         train = result.train_summary()
         if train is not None:
-            print(
-                f"train: {train['train_distance_m']:.2f} m "
-                f"(bounds {train['train_distance_lo_m']:.2f} .. {train['train_distance_hi_m']:.2f} m)"
-            )
+            lo, hi = train["train_distance_lo_m"], train["train_distance_hi_m"]
+            print(f"train: {train['train_distance_m']:.2f} m (bounds {lo:.2f} .. {hi:.2f} m)")
         print(f"wrote {args.output}" + (f" and {args.events}" if args.events else ""))
     return 0
 

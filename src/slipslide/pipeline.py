@@ -489,7 +489,13 @@ class CompensatedLog:
         """The events file's columns: one row per interval of every axle."""
         if self.train is None:
             return event_columns(self.axles)
-        rows = [iv.as_dict() for iv in self.train.intervals]
+        rows = []
+        for iv in self.train.intervals:  # times as logged
+            row = iv.as_dict()
+            row["start_s"] = float(self.time_s[iv.start])
+            row["end_s"] = float(self.time_s[iv.end])
+            row["duration_s"] = round(row["end_s"] - row["start_s"], 9)
+            rows.append(row)
         keys = ("axle", "start_s", "end_s", "duration_s", "kind", "correction_m")
         return {k: [row[k] for row in rows] for k in keys}
 

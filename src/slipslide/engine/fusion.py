@@ -45,6 +45,7 @@ PARAM_DTYPE = np.dtype(
         ("beta1", np.float64),  # tracker speed gain
         ("has_free", np.bool_),  # the log has free-rolling (unpowered) axles
         ("standin_ratio", np.float64),  # tracker gain share while driven axles stand in
+        ("relock_s", np.float64),  # s of coasting before the axles may relock it
         ("jerk_limit", np.float64),  # m/s^3, how fast the predicted acceleration may change
         ("accel_margin", np.float64),  # m/s^2 beyond the vehicle's limits
         ("low_speed", np.float64),  # m/s below which the speed gate widens
@@ -305,6 +306,52 @@ def test_axles(tr: Any, ax: Any, p: Any, v: NDArray, a: NDArray, P_pred: float) 
 
 
 @njit(cache=True, nogil=True)
+def relock(tr: Any, ax: Any, p: Any) -> bool:
+    """Step 2, rule 2b: end a long coast on the axles, if they agree and move as a train;
+    returns whether it did (the prediction is then ``tr.P``)."""
+    n = ax.shape[0]
+    min_u = np.inf
+    max_u = -np.inf
+    min_e = np.inf
+    max_e = -np.inf
+    min_gate = np.inf
+    sum_u = 0.0
+    for i in range(n):
+        r = ax[i]
+        if r.g < -p.d_max or r.g > p.a_max:
+            return False
+        min_u = min(min_u, r.u)
+        max_u = max(max_u, r.u)
+        min_e = min(min_e, r.e)
+        max_e = max(max_e, r.e)
+        min_gate = min(min_gate, r.gate)
+        sum_u += r.u
+    if max_u - min_u > min_gate:
+        return False
+    V = sum_u / n
+    if min_e > 0.0:
+        V = min_u
+    elif max_e < 0.0:
+        V = max_u
+    # with an accelerometer the coast is known to within its uncertainty: the wheels must
+    # agree with it too (every wheel may slide together under braking)
+    P_pred = ax[0].u - ax[0].e
+    if p.has_accel and abs(V - P_pred) > min_gate + p.a_unc * tr.coast:
+        return False
+    tr.P = V
+    for i in range(n):
+        r = ax[i]
+        r.e = r.u - V
+        if abs(r.e) <= r.gate:
+            r.anomalous = False
+            r.state = ADHERED
+            r.agree = p.readmit_n
+            r.m = 0.0
+            r.candidate = True
+    return True
+
+
+@njit(cache=True, nogil=True)
 def trusted_step(tr: Any, ax: Any, p: Any, d: NDArray, f: float, P_pred: float) -> float:
     """Step 2, rule 5: the train from the used axles; bias and scales learnt; returns ``dD``."""
     if tr.coast > 0.0:
@@ -403,6 +450,10 @@ def filter_step(train: Any, ax: Any, p: Any, d: NDArray, v: NDArray, a: NDArray,
     P_pred = max(tr.P + p.T * A_pred, 0.0)
     # 2. per-axle test (the common-mode check may move the prediction)
     P_pred = test_axles(tr, ax, p, v, a, P_pred)
+    # 2b. relock: a coast that has lasted relock_s ends on axles that agree with each
+    # other and move as a train can (every wheel faster: the slowest; slower: the fastest)
+    if tr.W == 0 and tr.coast >= p.relock_s and relock(tr, ax, p):
+        P_pred = tr.P
     # 4. leak allowance: a used axle found anomalous may already have pulled D
     for i in range(ax.shape[0]):
         r = ax[i]

@@ -164,6 +164,7 @@ def parameters(
     r["leak_s"] = st.leak_s
     r["beta1"] = min(1.0, 2.0 * T / st.track_time_s)
     r["jerk_limit"] = st.jerk_limit_mps3
+    r["relock_s"] = st.relock_s
     r["has_free"] = any(a.powered is False for a in axles)
     r["standin_ratio"] = st.standin_ratio
     r["accel_margin"] = st.accel_margin_mps2

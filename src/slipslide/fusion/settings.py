@@ -153,6 +153,14 @@ class FusionSettings:
         " tracker follows them with this share of its gain",
         open_lo=False,
     )
+    relock_s: float = _f(
+        3.0,
+        "s",
+        0.0,
+        3600.0,
+        "a coast this long ends on the axles once they agree with each"
+        " other and move as the train can (a coast must not outlive the wheels' recovery)",
+    )
     jerk_limit_mps3: float = _f(
         2.0,
         "m/s^3",
