@@ -43,9 +43,12 @@ PARAM_DTYPE = np.dtype(
         ("a_unc", np.float64),  # m/s^2
         ("leak_s", np.float64),  # s
         ("beta1", np.float64),  # tracker speed gain
+        ("accel_track_ratio", np.float64),  # tracker gain share with an accelerometer
         ("has_free", np.bool_),  # the log has free-rolling (unpowered) axles
         ("standin_ratio", np.float64),  # tracker gain share while driven axles stand in
         ("relock_s", np.float64),  # s of coasting before the axles may relock it
+        ("standing_speed", np.float64),  # m/s: a wheel slower than this stands
+        ("rolling_speed", np.float64),  # m/s: ... while another faster than this rolls
         ("jerk_limit", np.float64),  # m/s^3, how fast the predicted acceleration may change
         ("accel_margin", np.float64),  # m/s^2 beyond the vehicle's limits
         ("low_speed", np.float64),  # m/s below which the speed gate widens
@@ -240,6 +243,8 @@ def test_axles(tr: Any, ax: Any, p: Any, v: NDArray, a: NDArray, P_pred: float) 
         min_u = np.inf
         max_u = -np.inf
         min_gate = np.inf
+        min_e = np.inf
+        max_e = -np.inf
         sum_u = 0.0
         sum_g = 0.0
         within = True
@@ -251,12 +256,15 @@ def test_axles(tr: Any, ax: Any, p: Any, v: NDArray, a: NDArray, P_pred: float) 
                 neg += 1
             min_u = min(min_u, r.u)
             max_u = max(max_u, r.u)
+            min_e = min(min_e, r.e)
+            max_e = max(max_e, r.e)
             min_gate = min(min_gate, r.gate)
             sum_u += r.u
             sum_g += r.g
             if r.g < -p.d_max or r.g > p.a_max:
                 within = False
-        if (pos == n or neg == n) and max_u - min_u <= min_gate and within:
+        same_side = (pos > 0 and min_e > 0.0) or (neg > 0 and max_e < 0.0)
+        if same_side and max_u - min_u <= min_gate and within:
             P_pred = sum_u / n
             tr.Ap = sum_g / n
             for i in range(n):
@@ -273,9 +281,14 @@ def test_axles(tr: Any, ax: Any, p: Any, v: NDArray, a: NDArray, P_pred: float) 
             if ax[i].unpowered:
                 n_free += 1
                 sum_free += ax[i].u
+    max_u = -np.inf
+    for i in range(n):
+        max_u = max(max_u, ax[i].u)
     for i in range(n):
         r = ax[i]
         fast = abs(r.e) > r.gate
+        # a wheel that stands while another rolls is locked or its sensor dead
+        standing = r.u < p.standing_speed and max_u > p.rolling_speed
         # cross error against the other axles used at k-1 that may judge this one: a
         # driven axle never judges a free-rolling one
         if r.unpowered:
@@ -289,14 +302,15 @@ def test_axles(tr: Any, ax: Any, p: Any, v: NDArray, a: NDArray, P_pred: float) 
             c = r.u - total / others
         elif not r.used:
             c = r.e  # nothing trusted to compare with: the prediction
-        r.m = r.m + p.alpha_drift * (clamp(c, -r.gate, r.gate) - r.m)
+        if not fast:  # the drift mean sees slow drifts only, not a fast excursion's tail
+            r.m = r.m + p.alpha_drift * (clamp(c, -r.gate, r.gate) - r.m)
         dgate = p.drift_gate + p.drift_gate_ratio * P_pred + r.q / p.drift_time_s
         drift = abs(r.m) > dgate
         limit = r.g > p.a_max + p.accel_margin or r.g < -(p.d_max + p.accel_margin)
-        r.anomalous = fast or drift or limit
+        r.anomalous = fast or drift or limit or standing
         if r.anomalous:
             r.agree = 0
-            w = r.e if fast else (r.m if drift else r.g)
+            w = -1.0 if standing else (r.e if fast else (r.m if drift else r.g))
             r.state = SLIP if w > 0.0 else SLIDE
         else:
             r.agree = min(r.agree + 1, p.readmit_n)
@@ -307,36 +321,49 @@ def test_axles(tr: Any, ax: Any, p: Any, v: NDArray, a: NDArray, P_pred: float) 
 
 @njit(cache=True, nogil=True)
 def relock(tr: Any, ax: Any, p: Any) -> bool:
-    """Step 2, rule 2b: end a long coast on the axles, if they agree and move as a train;
-    returns whether it did (the prediction is then ``tr.P``)."""
+    """Step 2, rule 2b: end a long coast on the axles that move as a train can: when every
+    rolling wheel is slower than the prediction, the fastest and those near it; faster, the
+    slowest; otherwise the one nearest the prediction. Returns whether it relocked (the
+    prediction is then ``tr.P``)."""
     n = ax.shape[0]
-    min_u = np.inf
-    max_u = -np.inf
+    P_pred = ax[0].u - ax[0].e
+    max_all = -np.inf
+    for i in range(n):
+        max_all = max(max_all, ax[i].u)
     min_e = np.inf
     max_e = -np.inf
-    min_gate = np.inf
-    sum_u = 0.0
+    best = -1
     for i in range(n):
         r = ax[i]
-        if r.g < -p.d_max or r.g > p.a_max:
-            return False
-        min_u = min(min_u, r.u)
-        max_u = max(max_u, r.u)
+        if r.u < p.standing_speed and max_all > p.rolling_speed:
+            continue  # standing while another rolls: never a reference
         min_e = min(min_e, r.e)
         max_e = max(max_e, r.e)
-        min_gate = min(min_gate, r.gate)
-        sum_u += r.u
-    if max_u - min_u > min_gate:
+        if best < 0 or abs(r.e) < abs(ax[best].e):
+            best = i
+    if best < 0:
         return False
-    V = sum_u / n
-    if min_e > 0.0:
-        V = min_u
-    elif max_e < 0.0:
-        V = max_u
+    V = ax[best].u
+    for i in range(n):
+        r = ax[i]
+        if r.u < p.standing_speed and max_all > p.rolling_speed:
+            continue
+        if min_e > 0.0:
+            V = min(V, r.u)
+        elif max_e < 0.0:
+            V = max(V, r.u)
     # with an accelerometer the coast is known to within its uncertainty: the wheels must
     # agree with it too (every wheel may slide together under braking)
-    P_pred = ax[0].u - ax[0].e
-    if p.has_accel and abs(V - P_pred) > min_gate + p.a_unc * tr.coast:
+    if p.has_accel and abs(V - P_pred) > p.speed_gate + p.a_unc * tr.coast:
+        return False
+    group = 0
+    for i in range(n):
+        r = ax[i]
+        if abs(r.u - V) <= r.gate:
+            if r.g < -p.d_max or r.g > p.a_max:
+                return False  # the group is not moving as a train can (yet)
+            group += 1
+    if group == 0:
         return False
     tr.P = V
     for i in range(n):
@@ -378,6 +405,8 @@ def trusted_step(tr: Any, ax: Any, p: Any, d: NDArray, f: float, P_pred: float) 
         if ax[i].used and ax[i].unpowered:
             reference = True
     gain = p.beta1 if reference else p.beta1 * p.standin_ratio
+    if p.has_accel:
+        gain *= p.accel_track_ratio  # the accelerometer predicts well: follow the axles slowly
     tr.P = P_pred + gain * (tr.V - P_pred)
     if p.adaptive and dD > 0.0:
         for i in range(ax.shape[0]):

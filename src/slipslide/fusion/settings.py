@@ -161,6 +161,23 @@ class FusionSettings:
         "a coast this long ends on the axles once they agree with each"
         " other and move as the train can (a coast must not outlive the wheels' recovery)",
     )
+    standing_speed_mps: float = _f(
+        0.05,
+        "m/s",
+        0.0,
+        10.0,
+        "a wheel slower than this while another rolls faster than"
+        " rolling_speed_mps is locked or its sensor dead",
+    )
+    rolling_speed_mps: float = _f(1.0, "m/s", 0.0, 100.0, "see standing_speed_mps")
+    accel_track_ratio: float = _f(
+        0.2,
+        "1",
+        0.0,
+        1.0,
+        "with an accelerometer the tracker follows the axles with this"
+        " share of its gain (the accelerometer predicts; the axles only correct)",
+    )
     jerk_limit_mps3: float = _f(
         2.0,
         "m/s^3",

@@ -886,13 +886,8 @@ def read_signal(
                     ),
                 )
             array = table.column(0)
-    except pa.ArrowInvalid as exc:
-        text = str(exc)
-        where = text.split("Row #")[-1].split(":")[0] if "Row #" in text else ""
-        row = int(where) - 1 if where.isdigit() else None
-        raise InputError(
-            "must be numbers (the accelerometer, m/s^2)", file=file, row=row, field=column
-        ) from None
+    except pa.ArrowInvalid:
+        raise _bad_signal_cell(p, column) from None
     except (pa.ArrowException, OSError) as exc:
         raise InputError(f"cannot read: {exc}", file=file, field=column) from None
     array = _combined(array)
@@ -921,3 +916,28 @@ def read_signal(
         idx = np.arange(log.rows.size)
         out[~real] = np.interp(idx[~real], idx[real], out[real])
     return out
+
+
+def _bad_signal_cell(path: Path, column: str) -> InputError:
+    """The first cell of ``column`` that is not a number, as an error with its row."""
+    import csv
+
+    dialect = formats.sniff_csv(path)
+    j = dialect.names.index(column)
+    with formats.text_lines(path) as fh:
+        reader = csv.reader(fh, delimiter=dialect.delimiter)
+        next(reader, None)
+        for row, cells in enumerate(reader, 1):
+            cell = cells[j].strip() if j < len(cells) else ""
+            if dialect.decimal_comma:
+                cell = cell.replace(",", ".")
+            try:
+                float(cell)
+            except ValueError:
+                return InputError(
+                    f"{cell[:40]!r} is not a number (the accelerometer, m/s^2)",
+                    file=str(path),
+                    row=row,
+                    field=column,
+                )
+    return InputError("must be numbers (the accelerometer, m/s^2)", file=str(path), field=column)

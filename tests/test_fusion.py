@@ -1,0 +1,287 @@
+"""The fused train odometry (ALGORITHM.md section 8, docs/fusion.md): exact cases,
+properties and the command line. The independent slow reference is tests/reference_fusion.py.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import settings as hsettings
+from hypothesis import strategies as st
+
+from slipslide import Axle
+from slipslide.errors import InputError
+from slipslide.fusion import FusionSettings, TrainOdometer, Vehicle, fuse
+
+FREE = Axle(circumference_m=3.0188, powered=False)
+DRIVEN = Axle(circumference_m=2.9714, powered=True)
+
+
+def motion(rate: float, seconds: float = 120.0) -> tuple[np.ndarray, np.ndarray]:
+    """Train speed and distance: start from rest, cruise, brake, with smooth changes."""
+    t = np.arange(0.0, seconds, 1.0 / rate)
+    accel = np.interp(t, [0, 2, 30, 35, 80, 85, 110, 112], [0, 0.4, 0.4, 0, 0, -0.5, -0.5, 0])
+    v = np.maximum(np.cumsum(accel) / rate, 0.0)
+    x = np.concatenate([[0.0], np.cumsum((v[1:] + v[:-1]) / 2) / rate])
+    return v, x
+
+
+def counts(distance: np.ndarray, axle: Axle, phase: float = 0.3) -> np.ndarray:
+    """Unwrapped pulse counts of a wheel that rolled ``distance`` (declared circumference)."""
+    return np.floor(distance / axle.pulse_distance_m + phase).astype(np.int64)
+
+
+def bump(t: np.ndarray, start: float, width: float, height: float) -> np.ndarray:
+    """A smooth slip (height > 0) or slide (< 0) speed excursion, m/s."""
+    s = np.clip((t - start) / width, 0.0, 1.0)
+    return height * np.sin(np.pi * s) ** 2
+
+
+def wheel_distance(v_wheel: np.ndarray, rate: float) -> np.ndarray:
+    return np.concatenate([[0.0], np.cumsum((v_wheel[1:] + v_wheel[:-1]) / 2) / rate])
+
+
+@pytest.mark.parametrize("rate", [10.0, 100.0, 1000.0])
+def test_clean_axles_are_never_changed_and_give_the_distance(rate: float) -> None:
+    v, x = motion(rate)
+    axles = {"a": FREE, "b": DRIVEN}
+    c = {"a": counts(x, FREE), "b": counts(x, DRIVEN, 0.7)}
+    res = fuse(c, axles, rate, vehicle=Vehicle.of_class("passenger"))
+    assert not res.intervals
+    for name in axles:
+        np.testing.assert_allclose(
+            res.axle_distance_m[name], res.axle_distance_raw_m[name], atol=1e-9
+        )
+        assert not res.state[name].any()
+    # distance within a pulse of the truth (the observer smooths the counts)
+    assert np.max(np.abs(res.distance_m - x)) < FREE.pulse_distance_m * 1.5
+    assert np.all(res.distance_lo_m <= x) and np.all(x <= res.distance_hi_m)
+    assert res.used["a"].all() and not res.used["b"].any()  # the free-rolling axle leads
+
+
+def test_a_slipping_driven_axle_is_left_out() -> None:
+    rate = 100.0
+    v, x = motion(rate)
+    t = np.arange(v.size) / rate
+    slip = v + bump(t, 20.0, 3.0, 1.5)
+    axles = {"free": FREE, "driven": DRIVEN, "driven2": DRIVEN}
+    c = {
+        "free": counts(x, FREE),
+        "driven": counts(wheel_distance(slip, rate), DRIVEN),
+        "driven2": counts(x, DRIVEN, 0.1),
+    }
+    res = fuse(c, axles, rate, vehicle=Vehicle.of_class("passenger"))
+    raw_err = res.axle_distance_raw_m["driven"][-1] - x[-1]
+    assert raw_err > 2.0
+    assert abs(res.distance_m[-1] - x[-1]) < 0.1
+    # its own distance is mended from the train: the slip is gone
+    assert abs(res.axle_distance_m["driven"][-1] - x[-1]) < 0.2
+    mine = [iv for iv in res.intervals if iv.axle == "driven"]
+    main = min(mine, key=lambda iv: iv.correction_m)
+    assert main.kind == "slip" and main.correction_m < -2.0  # the over-reading taken out
+    assert 19.0 < main.start_s < 21.0
+    assert res.state["driven"][int(21.5 * rate)] == 1
+    assert not any(iv.axle == "free" for iv in res.intervals)
+
+
+def test_stiction_of_the_only_free_axle_is_bridged_by_the_driven_ones() -> None:
+    rate = 100.0
+    v, x = motion(rate)
+    t = np.arange(v.size) / rate
+    stuck = v + bump(t, 60.0, 0.4, -3.0)  # a sharp dip of the unpowered wheel (a switch)
+    axles = {"free": FREE, "d1": DRIVEN, "d2": DRIVEN}
+    c = {
+        "free": counts(wheel_distance(stuck, rate), FREE),
+        "d1": counts(x, DRIVEN, 0.2),
+        "d2": counts(x, DRIVEN, 0.6),
+    }
+    res = fuse(c, axles, rate, vehicle=Vehicle.of_class("passenger"))
+    raw = abs(res.axle_distance_raw_m["free"][-1] - x[-1])
+    assert raw > 0.5
+    assert np.max(np.abs(res.distance_m - x)) < 0.15
+    assert any(iv.axle == "free" and iv.kind == "slide" for iv in res.intervals)
+
+
+def test_a_dead_axle_is_reported_and_left_out() -> None:
+    rate = 50.0
+    v, x = motion(rate)
+    axles = {"dead": FREE, "good": FREE}
+    c = {"dead": np.zeros(v.size, np.int64), "good": counts(x, FREE)}
+    res = fuse(c, axles, rate)
+    assert res.dead == ["dead"]
+    # until the dead axle stands out (the other rolls faster than 1 m/s) the two disagree
+    # and the train coasts; then it relocks on the rolling one
+    assert np.max(np.abs(res.distance_m - x)) < 1.0
+
+
+def test_two_driven_axles_slipping_together_coast_on_the_accelerometer() -> None:
+    rate = 100.0
+    v, x = motion(rate)
+    t = np.arange(v.size) / rate
+    rng = np.random.default_rng(7)
+    a_true = np.gradient(v, 1.0 / rate)
+    accel = a_true + 0.03 + rng.normal(0.0, 0.03, v.size) + 0.05 * np.sin(2 * np.pi * 4 * t)
+    slip = v + bump(t, 15.0, 6.0, 1.2)
+    d = wheel_distance(slip, rate)
+    axles = {"a": DRIVEN, "b": DRIVEN}
+    c = {"a": counts(d, DRIVEN), "b": counts(d, DRIVEN, 0.5)}
+    raw = np.max(np.abs(c["a"] * DRIVEN.pulse_distance_m - x))
+    with_acc = fuse(c, axles, rate, accel=accel, vehicle=Vehicle.of_class("passenger"))
+    without = fuse(c, axles, rate, vehicle=Vehicle.of_class("passenger"))
+    assert raw > 2.0
+    assert np.max(np.abs(with_acc.distance_m - x)) < 0.6 * raw
+    assert np.max(np.abs(without.distance_m - x)) <= raw
+
+
+def test_a_common_change_of_the_train_is_not_an_anomaly() -> None:
+    """A hard brake application seen by every axle at once opens no interval."""
+    rate = 100.0
+    t = np.arange(0.0, 60.0, 0.01)
+    # brakes and notches build up within about a second (jerk 1-3 m/s^3)
+    accel = np.interp(t, [0, 0.5, 20, 20.5, 30, 31, 36, 37], [0, 1.0, 1.0, 0, 0, -2.5, -2.5, 0])
+    v = np.maximum(np.cumsum(accel) / rate, 0.0)
+    x = wheel_distance(v, rate)
+    axles = {"a": DRIVEN, "b": DRIVEN}
+    c = {"a": counts(x, DRIVEN), "b": counts(x, DRIVEN, 0.5)}
+    res = fuse(c, axles, rate, vehicle=Vehicle.of_class("tram"))
+    # brief intervals may open where the quantisation of one axle crosses its gate as the
+    # acceleration changes (docs: Method notes), but nothing is corrected by them
+    for name in axles:
+        assert sum(abs(iv.correction_m) for iv in res.intervals if iv.axle == name) < 0.25
+    assert np.max(np.abs(res.distance_m - x)) < 0.1
+
+
+@hsettings(max_examples=15)
+@given(
+    seed=st.integers(0, 10_000),
+    bits=st.integers(8, 16),
+    rate=st.sampled_from([25.0, 100.0, 400.0]),
+)
+def test_streaming_equals_the_causal_batch_bit_for_bit(seed: int, bits: int, rate: float) -> None:
+    rng = np.random.default_rng(seed)
+    v, x = motion(rate, 40.0)
+    t = np.arange(v.size) / rate
+    axle_a = Axle(circumference_m=3.0, powered=False, counter_bits=bits)
+    axle_b = Axle(circumference_m=2.9, powered=True, counter_bits=bits)
+    slip = v + bump(t, float(rng.uniform(5, 30)), 2.0, float(rng.uniform(-1, 1.5)))
+    n_a = counts(x, axle_a, float(rng.random()))
+    n_b = counts(wheel_distance(slip, rate), axle_b, float(rng.random()))
+    accel = np.gradient(v, 1.0 / rate) + rng.normal(0, 0.05, v.size)
+    axles = {"a": axle_a, "b": axle_b}
+    batch = fuse({"a": n_a, "b": n_b}, axles, rate, accel=accel, smooth=False)
+    odo = TrainOdometer(axles, rate, accel=True, record=True)
+    for k in range(v.size):
+        odo.update([n_a[k] % axle_a.counter_modulus, n_b[k] % axle_b.counter_modulus], accel[k])
+    streamed = odo.finish()
+    for field in ("distance_m", "speed_mps", "accel_mps2", "distance_lo_m", "distance_hi_m"):
+        np.testing.assert_array_equal(getattr(streamed, field), getattr(batch, field))
+    for name in axles:
+        np.testing.assert_array_equal(streamed.state[name], batch.state[name])
+        np.testing.assert_array_equal(streamed.used[name], batch.used[name])
+        np.testing.assert_array_equal(streamed.axle_distance_m[name], batch.axle_distance_m[name])
+    assert streamed.scales == batch.scales
+
+
+def test_settings_and_vehicle_are_validated() -> None:
+    with pytest.raises(InputError, match="speed_gate_mps"):
+        FusionSettings(speed_gate_mps=0.0)
+    with pytest.raises(InputError, match="vehicle.class"):
+        Vehicle.from_mapping({"class": "rocket"})
+    with pytest.raises(InputError, match="vehicle.max_decel_mps2"):
+        Vehicle.from_mapping({"max_decel_mps2": -1})
+    assert Vehicle.from_mapping({"class": "freight"}).max_accel_mps2 == 0.5
+    odo = TrainOdometer({"a": FREE}, 100.0)
+    with pytest.raises(InputError, match="whole numbers"):
+        odo.update([3.7])
+    with pytest.raises(InputError, match="accelerometer"):
+        odo.update([3], accel=0.1)
+
+
+# --- the command line --------------------------------------------------------------------
+
+
+def _log(folder: Path, *, accel_cell: str | None = None, sign: int = 1) -> tuple[Path, Path]:
+    rate = 50.0
+    v, x = motion(rate, 60.0)
+    a = counts(x, FREE) % FREE.counter_modulus
+    b = counts(x, DRIVEN, 0.4) % DRIVEN.counter_modulus
+    acc = np.gradient(v, 1.0 / rate)
+    lines = ["time_s,free,driven,acc"]
+    for k in range(v.size):
+        cell = f"{acc[k]:.4f}" if accel_cell is None or k != 10 else accel_cell
+        lines.append(f"{k / rate:.2f},{a[k]},{b[k]},{cell}")
+    log = folder / "log.csv"
+    log.write_text("\n".join(lines) + "\n")
+    axles = folder / "axles.toml"
+    axles.write_text(
+        'sample_rate_hz = 50.0\n[vehicle]\nclass = "passenger"\n'
+        f'[accelerometer]\ncolumn = "acc"\nsign = {sign}\n'
+        "[axles.free]\ncircumference_m = 3.0188\npowered = false\n"
+        "[axles.driven]\ncircumference_m = 2.9714\npowered = true\n"
+    )
+    return log, axles
+
+
+def _run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "slipslide", *args], capture_output=True, text=True, check=False
+    )
+
+
+def test_compensate_defaults_to_the_fusion(tmp_path: Path) -> None:
+    import pyarrow.parquet as pq
+
+    log, axles = _log(tmp_path)
+    out = tmp_path / "out.parquet"
+    proc = _run("compensate", str(log), "--axles", str(axles), "-o", str(out))
+    assert proc.returncode == 0, proc.stderr
+    table = pq.read_table(out)
+    for name in (
+        "train_speed_mps",
+        "train_accel_mps2",
+        "train_distance_m",
+        "train_distance_lo_m",
+        "train_distance_hi_m",
+        "free_state",
+        "free_used",
+        "driven_state",
+        "driven_used",
+        "driven_distance_m",
+    ):
+        assert name in table.column_names
+    d = table.column("train_distance_m").to_numpy()
+    lo = table.column("train_distance_lo_m").to_numpy()
+    hi = table.column("train_distance_hi_m").to_numpy()
+    assert np.all(lo <= d) and np.all(d <= hi)
+    paper = tmp_path / "paper.csv"
+    proc = _run(
+        "compensate", str(log), "--axles", str(axles), "-o", str(paper), "--method", "paper"
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "train_distance_m" not in paper.read_text().splitlines()[0]
+
+
+@pytest.mark.parametrize(
+    ("cell", "sign", "message"),
+    [
+        ("abc", 1, "row"),
+        ("25.0", 1, "plausible"),
+        (None, 2, "sign"),
+    ],
+)
+def test_bad_accelerometer_input_is_one_line_exit_2(
+    tmp_path: Path, cell: str | None, sign: int, message: str
+) -> None:
+    log, axles = _log(tmp_path, accel_cell=cell, sign=sign)
+    out = tmp_path / "out.csv"
+    out.write_text("keep me\n")
+    proc = _run("compensate", str(log), "--axles", str(axles), "-o", str(out))
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and "Traceback" not in proc.stderr
+    assert out.read_text() == "keep me\n"
