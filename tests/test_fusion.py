@@ -48,7 +48,7 @@ def wheel_distance(v_wheel: np.ndarray, rate: float) -> np.ndarray:
 
 @pytest.mark.parametrize("rate", [10.0, 100.0, 1000.0])
 def test_clean_axles_are_never_changed_and_give_the_distance(rate: float) -> None:
-    v, x = motion(rate)
+    _, x = motion(rate)
     axles = {"a": FREE, "b": DRIVEN}
     c = {"a": counts(x, FREE), "b": counts(x, DRIVEN, 0.7)}
     res = fuse(c, axles, rate, vehicle=Vehicle.of_class("passenger"))
@@ -190,9 +190,9 @@ def test_streaming_equals_the_causal_batch_bit_for_bit(seed: int, bits: int, rat
 def test_settings_and_vehicle_are_validated() -> None:
     with pytest.raises(InputError, match="speed_gate_mps"):
         FusionSettings(speed_gate_mps=0.0)
-    with pytest.raises(InputError, match="vehicle.class"):
+    with pytest.raises(InputError, match=r"vehicle\.class"):
         Vehicle.from_mapping({"class": "rocket"})
-    with pytest.raises(InputError, match="vehicle.max_decel_mps2"):
+    with pytest.raises(InputError, match=r"vehicle\.max_decel_mps2"):
         Vehicle.from_mapping({"max_decel_mps2": -1})
     assert Vehicle.from_mapping({"class": "freight"}).max_accel_mps2 == 0.5
     odo = TrainOdometer({"a": FREE}, 100.0)
