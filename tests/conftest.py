@@ -11,6 +11,15 @@ def rng() -> np.random.Generator:
     return np.random.default_rng(20021)
 
 
+@pytest.fixture(scope="session")
+def htl_run():
+    """The simulated HTL run, seed 1: simulated once per session, shared by every test
+    that reads it (it is the suite's most expensive input)."""
+    from slipslide.sim import load_scenario, simulate
+
+    return simulate(load_scenario("htl"), np.random.default_rng(1))
+
+
 from hypothesis import settings  # noqa: E402
 
 # CI explores the same examples every run (no flaky seeds); locally they vary.

@@ -311,8 +311,8 @@ def test_long_gap_is_refused(case, capsys):
         ("[axles.a1]\ncircumference_m = 3.0\ncolour = 'red'\n", "axles.a1.colour"),
         (
             "[axles.a1]\ncircumference_m = 3.0\n[axles.a3]\ncircumference_m = 3.0\n[settings]\n"
-            "window_samples = 1\n",
-            "window_samples",
+            "window_s = 0.01\n",
+            "window_s",
         ),
         (
             "[axles.a1]\ncircumference_m = 3.0\n[axles.a3]\ncircumference_m = 3.0\n[settings]\n"
@@ -350,7 +350,7 @@ def test_never_overwrites_its_input(case, capsys):
 
 def test_settings_file_overrides(case, capsys):
     settings = case["dir"] / "s.toml"
-    settings.write_text("[settings]\nwindow_samples = 300\nonset = 'search-back'\n")
+    settings.write_text("[settings]\nwindow_s = 3.0\nonset = 'search-back'\n")
     code, _, err = run(
         capsys,
         "compensate",
@@ -403,10 +403,23 @@ def test_preset_flag_and_key_equal_the_api(case, capsys):
 
 
 def test_python_m_and_help_start_fast():
-    done = subprocess.run(
-        [sys.executable, "-m", "slipslide", "--help"], capture_output=True, text=True, check=False
+    # fast because --help and argument errors import none of the heavy libraries
+    probe = (
+        "import sys\n"
+        "from slipslide.cli import main\n"
+        "for argv in (['--help'], ['compensate']):\n"
+        "    try:\n"
+        "        main(argv)\n"
+        "    except SystemExit:\n"
+        "        pass\n"
+        "heavy = [m for m in ('numba', 'pyarrow', 'matplotlib', 'scipy') if m in sys.modules]\n"
+        "print('HEAVY', heavy, file=sys.stderr)\n"
     )
-    assert done.returncode == 0 and "compensate" in done.stdout
+    done = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, check=False
+    )
+    assert "HEAVY []" in done.stderr, done.stderr
+    assert "compensate" in done.stdout and "Traceback" not in done.stderr
     done = subprocess.run(
         [sys.executable, "-m", "slipslide", "compensate"],
         capture_output=True,
@@ -416,24 +429,29 @@ def test_python_m_and_help_start_fast():
     assert done.returncode == 2 and "Traceback" not in done.stderr
 
 
-def test_tune_command(tmp_path, capsys):
-    import dataclasses
+def test_tune_command_reports_the_papers_procedure(tmp_path, capsys):
+    from slipslide.observer.tune import tune_jerk_rate_std
 
-    from slipslide.sim import load_scenario, simulate, write_run
-
-    sc = load_scenario("clean")
-    sc = dataclasses.replace(
-        sc, driver=dataclasses.replace(sc.driver, stop_at_m=150.0, cruise_speed_mps=4.0)
+    axle = Axle(circumference_m=3.0188)
+    T = 0.01
+    v = np.concatenate([np.full(500, 8.0), np.maximum(8.0 - 0.2 * np.arange(5000) * T, 0.0)])
+    d = np.concatenate([[0.0], np.cumsum(v[:-1]) * T])  # 8 m/s, a hard stop, 10 s at rest
+    counts = np.floor(d / axle.pulse_distance_m).astype(np.int64)
+    write_csv(tmp_path / "log.csv", {"time_s": np.round(np.arange(d.size) * T, 2), "a3": counts})
+    (tmp_path / "axles.toml").write_text(
+        "sample_rate_hz = 100.0\n[axles.a3]\ncircumference_m = 3.0188\n"
     )
-    write_run(simulate(sc, np.random.default_rng(1)), tmp_path)
     code, out, err = run(
         capsys, "tune", tmp_path / "log.csv", "--axles", tmp_path / "axles.toml", "--json"
     )
     assert code == 0, err
-    data = json.loads(out)
-    assert set(data) == {"tach1", "tach2", "tach3"}
-    for r in data.values():
-        assert r["jerk_rate_std_mps4"] in r["candidates"]
+    got = json.loads(out)["a3"]
+    want = tune_jerk_rate_std(counts, axle.pulse_distance_m, 100.0)
+    assert got["jerk_rate_std_mps4"] == want.jerk_rate_std_mps4
+    assert got["met"] and got["stop_s"] == pytest.approx(want.stop_index * T)
+    # the pick is the smallest sigma whose dip is within the tolerance, and not the first
+    j = got["candidates"].index(got["jerk_rate_std_mps4"])
+    assert j > 0 and got["undershoot_mps"][j] <= 0.1 < got["undershoot_mps"][j - 1]
 
 
 def test_a_hint_when_the_papers_reading_accepts_nothing(case, capsys):

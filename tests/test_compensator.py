@@ -24,12 +24,43 @@ def test_correction_equals_the_area_between_line_and_speed(rng):
         area = T * np.sum(r.speed_mps[k1:k2] - r.speed_raw_mps[k1:k2])
         if e.accepted:
             assert e.correction_m == pytest.approx(area, abs=1e-9)
-    # the distance is the raw integral plus each accepted correction from its decision on
+    # onboard: the raw integral plus each accepted correction from its decision on
     expected = r.distance_raw_m.copy()
     for e in r.events:
         if e.accepted:
             expected[e.decided_index :] += e.correction_m
-    np.testing.assert_allclose(r.distance_m, expected, atol=1e-9)
+    np.testing.assert_allclose(r.distance_online_m, expected, atol=1e-9)
+    # batch (Step 6): the Euler integral of the compensated speed, equal to the onboard
+    # distance from each decided sample on
+    integral = np.concatenate([[0.0], np.cumsum(r.speed_mps[:-1]) * T])
+    np.testing.assert_allclose(r.distance_m, integral, atol=1e-9)
+    last = max(e.decided_index for e in r.events if e.accepted)
+    np.testing.assert_allclose(r.distance_m[last:], r.distance_online_m[last:], atol=1e-9)
+
+
+def test_batch_reintegration_lowers_the_max_error_over_the_interval():
+    # issue 11 item 4 (the paper's Step 6): over an accepted interval the batch distance
+    # follows the candidate, so the largest error over time falls, not only the last
+    n = 6000
+    speed = np.full(n, 6.0)
+    wheel = speed.copy()
+    k = np.arange(200)
+    wheel[3000:3200] += 1.0 * np.sin(np.pi * k / 200) * (1 + 0.4 * np.sin(8 * np.pi * k / 200))
+    speed, wheel, _ = with_ramp(speed, wheel)
+    d_true = np.concatenate([[0.0], np.cumsum(speed[:-1]) * T])
+    d_wheel = np.concatenate([[0.0], np.cumsum(wheel[:-1]) * T])
+    r = compensate_axle(
+        counts_from_distance(d_wheel), AXLE, settings=Settings.preset("recommended")
+    )
+    accepted = [e for e in r.events if e.accepted]
+    assert accepted
+    e = accepted[0]
+    span = slice(e.start_index, e.decided_index)
+    raw = np.max(np.abs(r.distance_raw_m[span] - d_true[span]))
+    online = np.max(np.abs(r.distance_online_m[span] - d_true[span]))
+    batch = np.max(np.abs(r.distance_m[span] - d_true[span]))
+    assert raw > 1.0 and online == pytest.approx(raw)  # onboard: nothing until decided
+    assert batch < 0.2 * raw
 
 
 def test_accepted_slips_reduce_the_error_of_an_injected_slip():

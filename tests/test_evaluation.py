@@ -36,11 +36,6 @@ def test_etcs_allowance_is_5m_plus_5_percent():
     np.testing.assert_allclose(etcs_allowance_m(np.array([0.0, 100.0, 2000.0])), [5.0, 10.0, 105.0])
 
 
-@pytest.fixture(scope="module")
-def htl_run():
-    return simulate(load_scenario("htl"), np.random.default_rng(2))
-
-
 def test_seeded_htl_scores(htl_run):
     run = htl_run
     axles = run.axles()
@@ -90,7 +85,7 @@ def test_reproduce_writes_tables_figures_and_report(tmp_path, capsys):
     assert t1.column("pair").to_pylist() == ["1-3", "2-3"]
     assert t1.column("paper_uncompensated_m").to_pylist() == [14.65, 15.58]
     t2 = pacsv.read_csv(tmp_path / "table2.csv")
-    assert sorted(set(t2.column("window_samples").to_pylist())) == list(range(200, 1000, 100))
+    assert sorted(set(t2.column("window_s").to_pylist())) == [float(n) for n in range(2, 10)]
     pngs = sorted(p.name for p in tmp_path.glob("fig*.png"))
     assert len(pngs) >= 7
     report = (tmp_path / "report.md").read_text()

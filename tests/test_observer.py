@@ -150,3 +150,31 @@ def test_a_log_that_starts_while_moving():
     np.testing.assert_array_equal(odo.finish().distance_m, batch.distance_m)
     with pytest.raises(InputError, match="hindsight"):
         Odometer(axle, settings=Settings(observer_start="moving"))
+
+
+@pytest.mark.parametrize("rate", [10.0, 100.0, 1000.0, 3.0e4, 1.0e6])
+def test_gains_at_any_rate_are_a_stable_filter_that_tracks_a_forward_run(rate):
+    # issue 12: 10 Hz .. 1 MHz either works or fails clearly; never a wrong gain
+    from slipslide import Axle, Settings, compensate_axle
+
+    axle = Axle(circumference_m=3.0188)
+    g = observer_gains(1.0 / rate, 1.0, axle.pulse_distance_m)
+    A, _, H, _, _ = model_matrices(1.0 / rate, 1.0, axle.pulse_distance_m)
+    closed = (np.eye(4) - np.outer(g.steady, H[0])) @ A
+    assert np.all(np.isfinite(g.table))
+    assert np.max(np.abs(np.linalg.eigvals(closed))) < 1.0
+    n = int(min(20 * rate, 400_000))
+    d = 7.3 * np.arange(n) / rate  # a forward run at 7.3 m/s
+    raw = np.floor(d / axle.pulse_distance_m).astype(np.int64) % 65536
+    settings = Settings(observer_start="steady", initial_speed_mps=7.3, method="raw")
+    r = compensate_axle(raw, axle, rate, settings)
+    # (the unconverged gain of issue 12 gave -842 m at 3e4 Hz for such a run)
+    assert abs(r.speed_raw_mps[-1] - 7.3) < 0.15  # 1 MHz: a pulse every 7000 samples
+    assert abs(r.distance_raw_m[-1] - d[-1]) < 0.01 * d[-1]
+
+
+def test_an_impossible_gain_fails_fast_and_names_the_setting():
+    from slipslide.errors import InputError
+
+    with pytest.raises(InputError, match="jerk_rate_std_mps4"):
+        observer_gains(1e-6, 1e-150, Q_M)  # 1 MHz with an absurd sigma_u: no noise left

@@ -70,10 +70,16 @@ def test_a_quiet_reference_rebuilds_the_slide():
     k1, k2 = e.start_index, e.end_index
     assert r.speed_mps[k1] == pytest.approx(r.speed_raw_mps[k1], abs=1e-12)
     assert r.speed_mps[k2] == pytest.approx(r.speed_raw_mps[k2], abs=1e-12)
-    # the correction shows from the sample the interval was decided on, not before
-    delta = r.distance_m - own["tach1"].distance_m
+    # onboard: the correction shows from the sample the interval was decided on
+    delta = r.distance_online_m - own["tach1"].distance_online_m
     assert np.all(delta[: e.decided_index] == 0.0)
     assert delta[e.decided_index] == pytest.approx(e.correction_m)
+    # batch: re-integrated from k1 (Step 6), the whole correction from k2 on
+    batch = r.distance_m - own["tach1"].distance_m
+    assert np.all(batch[: k1 + 1] == 0.0)
+    assert batch[k2] == pytest.approx(e.correction_m, abs=1e-9)
+    expected = np.concatenate([[0.0], np.cumsum(r.speed_mps[:-1])]) / RATE
+    np.testing.assert_allclose(r.distance_m, expected, atol=1e-6)
     # the reference itself is left as it was
     assert out["tach3"] is own["tach3"]
 

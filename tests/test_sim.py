@@ -98,8 +98,8 @@ def test_same_seed_gives_byte_identical_files(tmp_path):
     assert _digest(tmp_path / "a")["log.csv"] != _digest(tmp_path / "c")["log.csv"]
 
 
-def test_htl_makes_slips_and_stiction_like_the_paper():
-    run = simulate(load_scenario("htl"), np.random.default_rng(1))
+def test_htl_makes_slips_and_stiction_like_the_paper(htl_run):
+    run = htl_run
     assert 480 < run.time_s[-1] < 560  # paper: 8 min 34 s
     assert run.distance_m[-1] == pytest.approx(2442.0, abs=10.0)
     kinds = {(e.axle, e.kind) for e in run.events}

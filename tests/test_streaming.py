@@ -49,14 +49,14 @@ def test_batch_equals_streaming_on_random_logs(
         acceptance=acceptance,
         interpolation=interpolation,
         observer_start=start,
-        window_samples=window,
+        window_s=window / 100.0,
     )
     batch = compensate_axle(raw, AXLE, 100.0, s)
     odo = Odometer(AXLE, 100.0, s, record=True)
     reported = [odo.update(int(c)) for c in raw]
     _same(batch, odo.finish())
-    # what the unit reported at each sample is the batch distance at that sample
-    np.testing.assert_array_equal([e.distance_m for e in reported], batch.distance_m)
+    # what the unit reported at each sample is the batch's onboard distance there
+    np.testing.assert_array_equal([e.distance_m for e in reported], batch.distance_online_m)
 
 
 def test_corrections_appear_when_their_interval_closes(rng):
@@ -73,16 +73,32 @@ def test_corrections_appear_when_their_interval_closes(rng):
     ]
 
 
+def _heap_growth(odo: Odometer, blocks: int = 3, n: int = 5000) -> list[int]:
+    """Python heap bytes allocated and kept over each block of ``n`` updates."""
+    import tracemalloc
+
+    tracemalloc.start()
+    try:
+        grown = []
+        for block in range(blocks):
+            before = tracemalloc.get_traced_memory()[0]
+            for k in range(n):
+                odo.update((block * n + k) % 65536)
+            grown.append(tracemalloc.get_traced_memory()[0] - before)
+        return grown
+    finally:
+        tracemalloc.stop()
+
+
 def test_memory_is_bounded_by_the_window():
-    odo = Odometer(AXLE, settings=Settings(window_samples=300))
-    sizes = []
-    for block in range(5):
-        for k in range(20000):
-            odo.update((block * 20000 + k) % 65536)
-        sizes.append((odo._bufs.nbytes, len(odo._events), sum(len(r) for r in odo._rec)))
-    assert len(set(sizes)) == 1
+    # without recording nothing accumulates; with it, every sample is kept (the check
+    # sees a growth when there is one)
+    bounded = _heap_growth(Odometer(AXLE, settings=Settings(window_s=3.0)))
+    recording = _heap_growth(Odometer(AXLE, settings=Settings(window_s=3.0), record=True))
+    assert max(bounded[1:]) < 4096
+    assert min(recording[1:]) > 5000 * 5 * 8
     with pytest.raises(RuntimeError, match="record=True"):
-        odo.finish()
+        Odometer(AXLE).finish()
 
 
 def test_blockwise_batch_run_equals_one_pass(rng, monkeypatch):

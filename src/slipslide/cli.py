@@ -40,7 +40,7 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("-o", "--output", required=True, help="output: CSV, or Parquet (.parquet)")
     c.add_argument("--events", help="also write the intervals, one row each (CSV/Parquet)")
     c.add_argument("--settings", help="settings TOML (overrides the axles file's [settings])")
-    from slipslide.settings import PRESETS  # standard library only: --help stays fast
+    from slipslide.settings import PRESETS, Settings  # no numba: --help stays fast
 
     c.add_argument(
         "--preset",
@@ -50,7 +50,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     c.add_argument(
         "--method",
-        choices=["paper", "truncation", "raw"],
+        choices=list(Settings.choices("method")),
         help="paper (default), the truncation baseline, or the observer alone",
     )
     c.add_argument("--json", action="store_true", help="print the summary as JSON")

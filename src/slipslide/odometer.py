@@ -4,6 +4,12 @@
 is bounded by the window however long it runs. It calls the same compiled step as the
 batch :func:`~slipslide.compensate_axle`; with ``record=True`` its :meth:`~Odometer.finish`
 returns a result equal to the batch one sample for sample.
+
+An onboard unit cannot rewrite the past: it applies an accepted interval's correction
+when the interval closes (the sample it is decided at, about one window after the slip
+ended), so :attr:`Estimate.distance_m` is the batch result's ``distance_online_m``. The
+batch ``distance_m`` re-integrates the distance from ``k1`` (the paper's Step 6) and
+equals the onboard distance from each decided sample on; ``finish()`` gives both.
 """
 
 from __future__ import annotations

@@ -41,6 +41,7 @@ from slipslide.result import AxleResult, Event, event_columns, output_columns
 from slipslide.runner import (
     assemble_result,
     check_rate,
+    engine_params,
     gains_for,
     initial_speed,
     new_engine_state,
@@ -258,6 +259,12 @@ def read_inputs(
     log = read_log(
         log_file, config.axles, sample_rate_hz=config.sample_rate_hz, max_gap_s=settings.max_gap_s
     )
+    try:  # durations that are too short for this log's rate, named against the settings
+        engine_params(settings, log.sample_rate_hz)
+    except InputError as exc:
+        raise InputError(
+            exc.message, file=settings_name or axles_file, field=f"settings.{exc.field}"
+        ) from None
     return LogInputs(
         log_path=log_file,
         axles_path=axles_file,

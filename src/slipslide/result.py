@@ -129,6 +129,7 @@ _COLUMN_FIELDS = tuple(f.name for f in fields(Event) if f.metadata.get("column")
 #: The per-sample array fields of :class:`AxleResult`.
 ARRAY_FIELDS = (
     "distance_m",
+    "distance_online_m",
     "distance_raw_m",
     "speed_mps",
     "speed_raw_mps",
@@ -145,10 +146,15 @@ class AxleResult:
     Attributes
     ----------
     distance_m : ndarray
-        Compensated distance since the first sample, m: the encoder-side Euler integral
-        plus each accepted correction from the sample at which it was decided (what an
-        onboard unit reports; ALGORITHM.md §4). For ``method="truncation"`` the
-        baseline's distance.
+        Compensated distance since the first sample, m: the Euler integral of the
+        compensated speed, i.e. re-integrated from ``k1`` over each accepted interval
+        (the paper's Step 6, ALGORITHM.md §4), so the error falls over the interval
+        itself, not only after it. For ``method="truncation"`` the baseline's distance.
+    distance_online_m : ndarray
+        What an onboard unit reports (:class:`~slipslide.Odometer`): the encoder-side
+        Euler integral plus each accepted correction from the sample at which its
+        interval was decided (about one window after it ended). Equal to
+        ``distance_m`` from each decided sample on.
     distance_raw_m : ndarray
         Euler integral of the observer speed, uncompensated, m.
     speed_mps : ndarray
@@ -173,6 +179,7 @@ class AxleResult:
     """
 
     distance_m: NDArray[np.float64]
+    distance_online_m: NDArray[np.float64]
     distance_raw_m: NDArray[np.float64]
     speed_mps: NDArray[np.float64]
     speed_raw_mps: NDArray[np.float64]

@@ -17,9 +17,9 @@ from numpy.typing import NDArray
 
 from slipslide.axle import Axle
 from slipslide.codes import Acceptance, End, Interpolation, Method, Onset, Reason
-from slipslide.compensator.interpolation import hermite_intervals, interpolate_intervals
 from slipslide.compensator.truncation import truncate_acceleration
 from slipslide.engine import layout
+from slipslide.engine.compensator import reintegrate
 from slipslide.errors import InputError
 from slipslide.observer.model import ObserverGains, observer_gains
 from slipslide.result import AxleResult, Event
@@ -41,9 +41,10 @@ def engine_params(settings: Settings, sample_rate_hz: float) -> NDArray[np.void]
     p["endpoint_tolerance"] = settings.endpoint_tolerance_mps2
     p["max_chord"] = settings.max_chord_error_m
     p["min_speed"] = settings.min_speed_mps
-    p["window"] = settings.window_samples
-    p["end_guard"] = settings.end_guard_samples
-    p["end_average"] = settings.end_average_samples
+    # durations in seconds become samples at this log's rate
+    p["window"] = settings.samples("window_s", sample_rate_hz, least=2)
+    p["end_guard"] = settings.samples("end_guard_s", sample_rate_hz)
+    p["end_average"] = max(1, settings.samples("end_average_s", sample_rate_hz))
     p["method"] = Method.from_label(settings.method)
     p["onset"] = Onset.from_label(settings.onset)
     p["end"] = End.from_label(settings.end)
@@ -126,19 +127,24 @@ def assemble_result(
         speed_out = baseline.speed_mps
         distance = baseline.distance_m
         slip = baseline.truncated.astype(np.uint8)
+        distance_online = distance
     else:
-        if settings.interpolation == "hermite":
-            cubic = [
-                (e.start_index, e.end_index, e.start_accel_mps2, e.end_accel_mps2)
-                for e in events
-                if e.accepted
-            ]
-            speed_out = hermite_intervals(speed, cubic, 1.0 / sample_rate_hz)
-        else:
-            accepted = [(e.start_index, e.end_index) for e in events if e.accepted]
-            speed_out = interpolate_intervals(speed, accepted)
+        # Step 6 in hindsight: the speed replaced and the distance re-integrated from k1
+        # over each accepted interval; the onboard distance keeps its corrections from
+        # the sample each was decided at
+        distance_online = distance
+        speed_out = speed.copy()
+        distance = distance_online.copy()
+        code = int(Interpolation.from_label(settings.interpolation))
+        for e in events:
+            if e.accepted:
+                reintegrate(
+                    speed_out, distance, e.start_index, e.end_index, e.decided_index,
+                    e.start_accel_mps2, e.end_accel_mps2, 1.0 / sample_rate_hz, code,
+                )  # fmt: skip
     return AxleResult(
         distance_m=distance,
+        distance_online_m=distance_online,
         distance_raw_m=distance_raw,
         speed_mps=speed_out,
         speed_raw_mps=speed,

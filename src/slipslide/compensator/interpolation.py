@@ -1,9 +1,16 @@
-"""Array form of Step 6: replace the speed of accepted intervals (ALGORITHM.md §4)."""
+"""Array form of Step 6: replace the speed of accepted intervals (ALGORITHM.md §4).
+
+The candidate is the engine's own (:func:`slipslide.engine.compensator.candidate_speed`):
+Step 6 is written once.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
+
+from slipslide.codes import Interpolation
+from slipslide.engine.compensator import replace_speed
 
 
 def interpolate_intervals(
@@ -18,11 +25,7 @@ def interpolate_intervals(
     """
     out = np.array(speed_mps, dtype=np.float64, copy=True)
     for k1, k2 in intervals:
-        n = k2 - k1
-        v1 = speed_mps[k1]
-        v2 = speed_mps[k2]
-        steps = np.arange(n + 1, dtype=np.float64)
-        out[k1 : k2 + 1] = v1 + (v2 - v1) * steps / n
+        replace_speed(out, k1, k2, 0.0, 0.0, 1.0, int(Interpolation.LINEAR))
     return out
 
 
@@ -43,14 +46,5 @@ def hermite_intervals(
     """
     out = np.array(speed_mps, dtype=np.float64, copy=True)
     for k1, k2, a1, a2 in intervals:
-        n = k2 - k1
-        duration = n * sample_period_s
-        s = np.arange(n + 1, dtype=np.float64) / n
-        h00 = 2 * s**3 - 3 * s**2 + 1
-        h10 = s**3 - 2 * s**2 + s
-        h01 = -2 * s**3 + 3 * s**2
-        h11 = s**3 - s**2
-        v1 = speed_mps[k1]
-        v2 = speed_mps[k2]
-        out[k1 : k2 + 1] = h00 * v1 + h10 * duration * a1 + h01 * v2 + h11 * duration * a2
+        replace_speed(out, k1, k2, a1, a2, sample_period_s, int(Interpolation.HERMITE))
     return out

@@ -13,7 +13,8 @@ so it meets the axle's own speed at both ends and a constant calibration offset 
 the wheels does not leak into the distance. It is used only when both ``|d1|`` and
 ``|d2|`` are within a tolerance (both wheels nominal at the ends, Assumption A1 seen
 from outside). The correction ``T * sum(vc - v)`` over ``[k1, k2)`` is applied from the
-sample the interval was decided on, as for the paper's own candidate.
+sample the interval was decided on (onboard form), and the batch distance is
+re-integrated from ``k1``, as for the paper's own candidate.
 
 Batch only: an onboard unit would need the reference axle's stream beside its own.
 """
@@ -74,6 +75,7 @@ def apply_reference(
         T = 1.0 / r.sample_rate_hz
         speed = r.speed_mps
         distance = r.distance_m
+        online = r.distance_online_m
         events = []
         for e in r.events:
             k1, k2 = e.start_index, e.end_index
@@ -91,12 +93,23 @@ def apply_reference(
                 continue
             ramp = d1 + (d2 - d1) * np.arange(k2 - k1 + 1) / (k2 - k1)
             candidate = vr[k1 : k2 + 1] + ramp
-            correction = float(T * np.sum(candidate[:-1] - v[k1:k2]))
+            # Step 6 as for the own candidate: partial sums re-integrated from k1
+            # (batch), the whole correction from the decided sample (onboard)
+            partial = T * np.cumsum(candidate[:-1] - v[k1:k2])
+            correction = float(partial[-1])
             if speed is r.speed_mps:  # copy on first change
                 speed = speed.copy()
                 distance = distance.copy()
+                online = online.copy()
             speed[k1 : k2 + 1] = candidate
-            distance[e.decided_index :] += correction
+            decided = e.decided_index
+            stop = min(decided, distance.size)
+            inside = np.arange(k1 + 1, k2 + 1)
+            before = inside < stop
+            distance[inside[before]] += partial[before]
+            distance[k2 + 1 : stop] += correction
+            distance[decided:] += correction
+            online[decided:] += correction
             events.append(
                 replace(
                     e,
@@ -107,5 +120,7 @@ def apply_reference(
                 )
             )
         if speed is not r.speed_mps:
-            out[name] = replace(r, speed_mps=speed, distance_m=distance, events=events)
+            out[name] = replace(
+                r, speed_mps=speed, distance_m=distance, distance_online_m=online, events=events
+            )
     return out

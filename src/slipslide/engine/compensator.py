@@ -162,6 +162,26 @@ def interval_correction(
 
 
 @njit(cache=True, nogil=True)
+def replace_speed(
+    speed: NDArray[np.float64],
+    k1: int,
+    k2: int,
+    a1: float,
+    a2: float,
+    T: float,
+    interpolation: int,
+) -> None:
+    """Step 6's speed alone: ``speed[k1..k2]`` replaced by the candidate, in place."""
+    n = k2 - k1
+    duration = n * T
+    v1 = speed[k1]
+    v2 = speed[k2]
+    for i in range(k1, k2):
+        speed[i] = candidate_speed((i - k1) / n, v1, v2, a1, a2, duration, interpolation)
+    speed[k2] = v2
+
+
+@njit(cache=True, nogil=True)
 def reintegrate(
     speed: NDArray[np.float64],
     distance: NDArray[np.float64],

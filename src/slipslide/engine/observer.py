@@ -73,13 +73,17 @@ def riccati_gains(
     """The paper's time-varying gains from ``P(0) = 0`` (Riccati recursion, Joseph form).
 
     Writes ``K(k)`` to ``out[k]`` until every component is within ``rtol`` (relative) of
-    ``steady`` or ``out`` is full; returns the number of rows written. ``H = [1, 0, 0, 0]``.
+    ``steady``, or the recursion stalls (no component moves by more than a few units in
+    the last place: it has converged as far as double precision allows), or ``out`` is
+    full; returns the number of rows written. ``H = [1, 0, 0, 0]``.
     """
     n = 4
     P = np.zeros((n, n))
     AP = np.zeros((n, n))
     M = np.zeros((n, n))
     K = np.zeros(n)
+    previous = np.zeros(n)
+    ulp = 4.0 * np.finfo(np.float64).eps
     rows = out.shape[0]
     for k in range(rows):
         # P- = A P A' + Q
@@ -98,11 +102,15 @@ def riccati_gains(
         # K = P- H' / (H P- H' + R)
         denominator = M[0, 0] + R
         done = True
+        stalled = k > 0
         for i in range(n):
             K[i] = M[i, 0] / denominator
             if abs(K[i] - steady[i]) > rtol * abs(steady[i]):
                 done = False
-        if done:
+            if abs(K[i] - previous[i]) > ulp * abs(K[i]):
+                stalled = False
+            previous[i] = K[i]
+        if done or stalled:
             return k
         for i in range(n):
             out[k, i] = K[i]

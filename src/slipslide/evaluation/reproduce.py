@@ -2,7 +2,8 @@
 
 Writes ``table1.csv`` (default settings, the paper's values beside ours),
 ``table1_variants.csv`` (the same for each variant), ``table2.csv`` (window sizes
-200..900 samples), the figures and ``report.md`` / ``report.html``, each atomically.
+2-9 s, 200..900 samples at 100 Hz), the figures and ``report.md`` / ``report.html``,
+each atomically.
 :func:`reproduce` returns what it wrote; the command line prints it.
 """
 
@@ -21,7 +22,8 @@ from slipslide.evaluation.progress import ProgressFactory, silent
 
 #: The variants of the method registry (:func:`method_settings`) beside the default.
 VARIANTS = ("search-back", "search-back+hermite", "last-excursion", "edges")
-WINDOWS = tuple(range(200, 1000, 100))
+#: Table II's windows, s: 200-900 samples at the paper's 100 Hz.
+WINDOWS = tuple(float(n) for n in range(2, 10))
 
 
 def _compensate(run: Any, settings: Any) -> dict[str, Any]:
@@ -99,7 +101,7 @@ def reproduce(
     rows2: dict[str, list[Any]] = {
         k: []
         for k in (
-            "window_samples",
+            "window_s",
             "method",
             "pair",
             "uncompensated_m",
@@ -110,7 +112,7 @@ def reproduce(
     with progress("table II windows") as bar:
         for j, n in enumerate(WINDOWS):
             for name in ("paper (default)", "search-back+hermite"):
-                res = _compensate(run, variants[name].replace(window_samples=n))
+                res = _compensate(run, variants[name].replace(window_s=n))
                 for pair, (u, one, both) in table1(res, PAIRS).items():
                     for key, val in zip(rows2, (n, name, pair, u, one, both), strict=True):
                         rows2[key].append(val)
@@ -220,15 +222,15 @@ def _report(t1: dict, rows_v: dict, rows2: dict, figs: list[tuple[str, str]], se
         "",
         "## Table II: window size",
         "",
-        "The paper reports compatible results for N = 300-700 samples and worse outside; "
+        "The paper reports compatible results for N = 300-700 samples (3-7 s) and worse outside; "
         "its figures were lost in extraction.",
         "",
-        "| N | method | pair | uncompensated | one compensated | both compensated |",
+        "| window s | method | pair | uncompensated | one compensated | both compensated |",
         "|---:|---|---|---:|---:|---:|",
     ]
     for j in range(len(rows2["method"])):
         lines.append(
-            f"| {rows2['window_samples'][j]} | {rows2['method'][j]} | {rows2['pair'][j]} | "
+            f"| {rows2['window_s'][j]:g} | {rows2['method'][j]} | {rows2['pair'][j]} | "
             f"{rows2['uncompensated_m'][j]:.2f} | {rows2['one_compensated_m'][j]:.2f} | "
             f"{rows2['both_compensated_m'][j]:.2f} |"
         )

@@ -9,7 +9,7 @@ Axles file::
     counter_bits = 16               # default 16, 1..63
     powered = true                  # optional
     [settings]                      # optional, every key of slipslide.Settings
-    window_samples = 500
+    window_s = 5.0
 
 A settings file (``--settings FILE``) holds the keys of :class:`~slipslide.Settings`,
 at the top level or in a ``[settings]`` table.

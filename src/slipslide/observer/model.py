@@ -13,12 +13,16 @@ gain sequence up to convergence, then the DARE gain.
 
 from __future__ import annotations
 
+import math
+import warnings
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
+
+from slipslide.errors import InputError
 
 
 def model_matrices(
@@ -51,10 +55,51 @@ def model_matrices(
     return A, B, H, Q, R
 
 
+def scaled_model(
+    sample_period_s: float, jerk_rate_std_mps4: float, pulse_distance_m: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float, NDArray[np.float64]]:
+    """The model of eq. (6) in scaled coordinates, free of powers of ``T``.
+
+    With ``x' = D x``, ``D = diag(1, T, T^2, T^3)``, the transition matrix ``A' = D A D^-1``
+    no longer depends on ``T``, and with the measurement noise normalised to 1 the
+    process noise is ``Q' = r b b'`` with ``r = sigma_u^2 T^8 / R`` and ``b = D B / T^4``.
+    Solving there keeps the Riccati equation well conditioned from 10 Hz to 1 MHz, where
+    the unscaled matrices span 50 orders of magnitude. Returns ``A', Q', r, D``; the gain
+    of the original model is ``K = K' / D``.
+    """
+    T = sample_period_s
+    A = np.array(
+        [
+            [1.0, 1.0, 1.0 / 2, 1.0 / 6],
+            [0.0, 1.0, 1.0, 1.0 / 2],
+            [0.0, 0.0, 1.0, 1.0],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+    b = np.array([1.0 / 24, 1.0 / 6, 1.0 / 2, 1.0])
+    ratio = jerk_rate_std_mps4**2 * T**8 / (pulse_distance_m**2 / 12.0)
+    D = np.array([1.0, T, T * T, T**3])
+    return A, ratio * np.outer(b, b), ratio, D
+
+
+def _gain_error(sample_period_s: float, jerk_rate_std_mps4: float, what: str) -> InputError:
+    return InputError(
+        f"cannot compute the observer gain at {1.0 / sample_period_s:g} Hz with "
+        f"jerk_rate_std_mps4 = {jerk_rate_std_mps4:g} ({what}); choose a jerk_rate_std_mps4 "
+        "nearer 0.1-100 or resample the log",
+        field="jerk_rate_std_mps4",
+    )
+
+
 def steady_state_gain(
     sample_period_s: float, jerk_rate_std_mps4: float, pulse_distance_m: float
 ) -> NDArray[np.float64]:
     """The steady-state Kalman gain ``K`` from the DARE, shape (4,).
+
+    Solved directly (scipy's ``solve_discrete_are``) in the scaled coordinates of
+    :func:`scaled_model`, then checked: the solution must satisfy the Riccati equation
+    and the filter must be stable, else :class:`~slipslide.InputError` says so (fails fast
+    rather than returning a wrong gain).
 
     Examples
     --------
@@ -62,11 +107,35 @@ def steady_state_gain(
     >>> K.shape
     (4,)
     """
-    A, _, H, Q, R = model_matrices(sample_period_s, jerk_rate_std_mps4, pulse_distance_m)
-    # a-priori (predicted) covariance of the filter at steady state.
-    P = scipy.linalg.solve_discrete_are(A.T, H.T, Q, R)
-    K = P @ H.T / (H @ P @ H.T + R)
-    return np.ascontiguousarray(K[:, 0])
+    A, Q, ratio, D = scaled_model(sample_period_s, jerk_rate_std_mps4, pulse_distance_m)
+    if not (ratio > 1e-280 and math.isfinite(ratio)):
+        raise _gain_error(
+            sample_period_s, jerk_rate_std_mps4, "the model's noise ratio under/overflows"
+        )
+    H = np.array([[1.0, 0.0, 0.0, 0.0]])
+    one = np.array([[1.0]])
+    try:
+        # a-priori (predicted) covariance of the filter at steady state, scaled
+        with warnings.catch_warnings():
+            # scipy's balancing step may warn on a cast near 1 MHz; the solution is
+            # checked below, which is what matters
+            warnings.simplefilter("ignore", RuntimeWarning)
+            P = scipy.linalg.solve_discrete_are(A.T, H.T, Q, one)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise _gain_error(sample_period_s, jerk_rate_std_mps4, str(exc)) from None
+    S = P[0, 0] + 1.0
+    K = P[:, 0] / S
+    residual = A @ (P - np.outer(P[:, 0], P[0, :]) / S) @ A.T + Q - P
+    closed_loop = (np.eye(4) - np.outer(K, H[0])) @ A
+    if not (
+        np.all(np.isfinite(K))
+        and np.max(np.abs(residual)) <= 1e-8 * np.max(np.abs(P))
+        and np.max(np.abs(np.linalg.eigvals(closed_loop))) < 1.0
+    ):
+        raise _gain_error(
+            sample_period_s, jerk_rate_std_mps4, "the Riccati solution fails its check"
+        )
+    return np.ascontiguousarray(K / D)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -101,12 +170,14 @@ def observer_gains(
     *,
     from_rest: bool = True,
     rtol: float = 1e-12,
-    max_samples: int = 1_000_000,
+    max_samples: int = 1 << 20,
 ) -> ObserverGains:
     """Gains for the observer: the paper's time-varying start, then the DARE gain.
 
-    The Riccati recursion runs from ``P(0) = 0`` until every gain component is within
-    ``rtol`` (relative) of the DARE gain; from there on the DARE gain is used.
+    The Riccati recursion (compiled, in the scaled coordinates of :func:`scaled_model`)
+    runs from ``P(0) = 0`` until every gain component is within ``rtol`` (relative) of
+    the DARE gain, or for ``max_samples`` samples at most (about 10 s of log at 100 kHz);
+    from there on the DARE gain is used.
 
     Examples
     --------
@@ -117,18 +188,10 @@ def observer_gains(
     steady = steady_state_gain(sample_period_s, jerk_rate_std_mps4, pulse_distance_m)
     if not from_rest:
         return ObserverGains(sequence=np.zeros((0, 4)), steady=steady)
-    A, _, H, Q, R = model_matrices(sample_period_s, jerk_rate_std_mps4, pulse_distance_m)
-    P = np.zeros((4, 4))
-    rows: list[NDArray[np.float64]] = []
-    identity = np.eye(4)
-    for _ in range(max_samples):
-        P_prior = A @ P @ A.T + Q
-        K = (P_prior @ H.T / (H @ P_prior @ H.T + R))[:, 0]
-        if np.all(np.abs(K - steady) <= rtol * np.abs(steady)):
-            break
-        rows.append(K)
-        # Joseph form keeps P symmetric positive semi-definite over thousands of steps.
-        IKH = identity - np.outer(K, H[0])
-        P = IKH @ P_prior @ IKH.T + np.outer(K, K) * R[0, 0]
-    sequence = np.array(rows) if rows else np.zeros((0, 4))
-    return ObserverGains(sequence=np.ascontiguousarray(sequence), steady=steady)
+    from slipslide.engine.observer import riccati_gains
+
+    A, Q, _, D = scaled_model(sample_period_s, jerk_rate_std_mps4, pulse_distance_m)
+    out = np.empty((max_samples, 4))
+    n = riccati_gains(A, Q, 1.0, np.ascontiguousarray(steady * D), rtol, out)
+    sequence = np.ascontiguousarray(out[:n] / D)
+    return ObserverGains(sequence=sequence, steady=steady)

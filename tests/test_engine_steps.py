@@ -1,0 +1,152 @@
+"""Each step of the compiled engine alone (ALGORITHM.md §4): one test per Step-5 guard
+and per onset/end/acceptance variant, on hand-made numbers."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from slipslide import Settings
+from slipslide.codes import Acceptance, End, Interpolation, Reason
+from slipslide.engine.compensator import (
+    accept_interval,
+    candidate_speed,
+    candidate_sum,
+    end_index,
+    reference_acceleration,
+)
+from slipslide.engine.detector import open_interval
+from slipslide.runner import engine_params
+
+RATE = 100.0
+
+
+def params(**changes):
+    return engine_params(Settings(**changes), RATE)
+
+
+def decide(p, **overrides):
+    """accept_interval on a nominal interval (every test passes), some values changed."""
+    values = {
+        "slope": 0.10,
+        "reference": 0.10,
+        "tolerance": 0.02,
+        "a1_mean": 0.10,
+        "a1_min": 0.09,
+        "a1_max": 0.11,
+        "a2_mean": 0.10,
+        "a2_min": 0.09,
+        "a2_max": 0.11,
+        "duration": 4.0,
+        "correction": 0.4,
+    }
+    values.update(overrides)
+    return Reason(accept_interval(*values.values(), p))
+
+
+def test_a_nominal_interval_is_accepted():
+    assert decide(params()) == Reason.ACCEPTED
+
+
+def test_step5_consistency_test():
+    # Proposition 1: |slope - reference| < eps3
+    assert decide(params(), reference=0.119) == Reason.ACCEPTED
+    assert decide(params(), reference=0.121) == Reason.INCONSISTENT
+
+
+def test_endpoint_guard():
+    # every end acceleration within endpoint_tolerance + growth * D of the slope
+    p = params(endpoint_tolerance_mps2=0.08, acceptance_tolerance_growth_mps3=0.001)
+    limit = 0.08 + 0.001 * 4.0
+    assert decide(p, a2_max=0.10 + limit - 1e-6) == Reason.ACCEPTED
+    assert decide(p, a2_max=0.10 + limit + 1e-6) == Reason.ENDPOINTS
+    assert decide(p, a1_min=0.10 - limit - 1e-6) == Reason.ENDPOINTS
+    assert decide(params(endpoint_tolerance_mps2=math.inf), a1_min=-5.0) == Reason.ACCEPTED
+
+
+def test_chord_guard_and_that_hermite_skips_it():
+    # |a2 - a1| D^2 / 12 < max_chord_error_m; D = 4 s: 0.25 m is |a2 - a1| = 0.1875
+    p = params(endpoint_tolerance_mps2=math.inf, max_chord_error_m=0.25)
+    assert decide(p, a1_mean=0.0, a2_mean=0.18) == Reason.ACCEPTED
+    assert decide(p, a1_mean=0.0, a2_mean=0.19) == Reason.CHORD
+    hermite = params(endpoint_tolerance_mps2=math.inf, interpolation="hermite")
+    assert decide(hermite, a1_mean=0.0, a2_mean=0.19) == Reason.ACCEPTED
+
+
+def test_duration_guard():
+    p = params(max_interval_s=10.0)
+    assert decide(p, duration=9.99) == Reason.ACCEPTED
+    assert decide(p, duration=10.01) == Reason.TOO_LONG
+
+
+def test_size_guard():
+    p = params(max_correction_mps=0.5)  # mean speed correction correction / D
+    assert decide(p, correction=1.99, duration=4.0) == Reason.ACCEPTED
+    assert decide(p, correction=-2.01, duration=4.0) == Reason.TOO_LARGE
+
+
+def test_acceptance_mean_and_edges():
+    assert reference_acceleration(0.3, 0.1, 0.2, int(Acceptance.MEAN)) == 0.3
+    assert reference_acceleration(0.3, 0.1, 0.2, int(Acceptance.EDGES)) == pytest.approx(0.15)
+
+
+def test_end_crossing_and_last_excursion():
+    # the deviation fell below eps2 at k = 900; the last excursion was at 700
+    crossing = int(End.CROSSING)
+    last = int(End.LAST_EXCURSION)
+    assert end_index(900, 400, 700, crossing, 50, 500) == 900
+    assert end_index(900, 400, 700, last, 50, 500) == 750
+    # never before k1 + 1, never out of the window
+    assert end_index(900, 400, 300, last, 50, 500) == 401
+    assert end_index(900, 100, 150, last, 50, 500) == 400
+
+
+def _ring(a: np.ndarray, window: int) -> np.ndarray:
+    """The ring buffers after samples 0..len(a)-1 (acceleration a, speed 5)."""
+    bufs = np.zeros((2, window + 1))
+    for k, value in enumerate(a):
+        bufs[0, k % (window + 1)] = value
+        bufs[1, k % (window + 1)] = 5.0
+    return bufs
+
+
+def test_onset_crossing_is_the_sample_before_the_crossing():
+    a = np.zeros(300)
+    a[200:] = 0.5
+    k = 260
+    k1, last = open_interval(_ring(a[: k + 1], 100), k, 100, 0, 100, 0.12, False, 10)
+    assert k1 == k - 1
+    assert last == k  # the latest sample out of the quiet band
+
+
+def test_onset_search_back_finds_the_rising_edge():
+    # quiet at 0.05, the excursion rises from sample 200 (0.05 -> 0.5 over 20 samples)
+    a = np.full(300, 0.05)
+    a[200:220] = np.linspace(0.05, 0.5, 20)
+    a[220:] = 0.5
+    k = 260
+    k1, _ = open_interval(_ring(a[: k + 1], 100), k, 100, 0, 100, 0.12, True, 10)
+    # the last sample within a quarter band (0.03) of the 0.05 baseline
+    assert 199 <= k1 <= 201
+    assert abs(a[k1] - 0.05) <= 0.03
+
+
+def test_onset_never_reaches_before_the_last_interval():
+    a = np.full(300, 0.05)
+    a[200:] = 0.5
+    k1, _ = open_interval(_ring(a[:261], 100), 260, 100, 230, 100, 0.12, True, 10)
+    assert k1 >= 230
+
+
+@pytest.mark.parametrize("interpolation", [Interpolation.LINEAR, Interpolation.HERMITE])
+def test_step6_closed_form_equals_the_sum_of_the_candidate(interpolation):
+    v1, v2, a1, a2, n, T = 3.0, 4.5, 0.2, -0.1, 737, 0.01
+    duration = n * T
+    direct = sum(
+        candidate_speed(i / n, v1, v2, a1, a2, duration, int(interpolation)) for i in range(n)
+    )
+    assert candidate_sum(v1, v2, a1, a2, n, duration, int(interpolation)) == pytest.approx(
+        direct, rel=1e-12
+    )
