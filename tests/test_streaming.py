@@ -96,7 +96,7 @@ def test_memory_is_bounded_by_the_window():
     bounded = _heap_growth(Odometer(AXLE, settings=Settings(window_s=3.0)))
     recording = _heap_growth(Odometer(AXLE, settings=Settings(window_s=3.0), record=True))
     assert max(bounded[1:]) < 4096
-    assert min(recording[1:]) > 5000 * 5 * 8
+    assert min(recording[1:]) > 5000 * 5 * 8 // 2  # five float arrays, grown in steps
     with pytest.raises(RuntimeError, match="record=True"):
         Odometer(AXLE).finish()
 
