@@ -133,15 +133,16 @@ def assemble_result(
         # over each accepted interval; the onboard distance keeps its corrections from
         # the sample each was decided at
         distance_online = distance
-        speed_out = speed.copy()
-        distance = distance_online.copy()
+        accepted = [e for e in events if e.accepted]
+        # without an accepted interval both are the observer's: no copies
+        speed_out = speed.copy() if accepted else speed
+        distance = distance_online.copy() if accepted else distance_online
         code = int(Interpolation.from_label(settings.interpolation))
-        for e in events:
-            if e.accepted:
-                reintegrate(
-                    speed_out, distance, e.start_index, e.end_index, e.decided_index,
-                    e.start_accel_mps2, e.end_accel_mps2, 1.0 / sample_rate_hz, code,
-                )  # fmt: skip
+        for e in accepted:
+            reintegrate(
+                speed_out, distance, e.start_index, e.end_index, e.decided_index,
+                e.start_accel_mps2, e.end_accel_mps2, 1.0 / sample_rate_hz, code,
+            )  # fmt: skip
     return AxleResult(
         distance_m=distance,
         distance_online_m=distance_online,
