@@ -62,6 +62,7 @@ def test_seeded_htl_scores(htl_run):
         assert scores[(axle, "variant")].detection.recall >= 0.5
 
 
+@pytest.mark.slow
 def test_evaluate_cli_on_a_simulated_folder(tmp_path, capsys):
     sc = load_scenario("wet")
     sc = dataclasses.replace(sc, driver=dataclasses.replace(sc.driver, stop_at_m=300.0))

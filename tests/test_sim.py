@@ -89,6 +89,7 @@ def _digest(folder: Path) -> dict[str, str]:
     return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(folder.iterdir())}
 
 
+@pytest.mark.slow
 def test_same_seed_gives_byte_identical_files(tmp_path):
     sc = short("wet", 150.0)
     for sub in ("a", "b"):
@@ -152,6 +153,7 @@ def test_bad_scenarios_exit_2_with_one_line(tmp_path, capsys, text, needle):
     assert len(err.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_simulate_cli_writes_the_four_files_and_a_plot(tmp_path, capsys):
     sc_file = tmp_path / "s.toml"
     sc_file.write_text("base = 'clean'\n[driver]\nstop_at_m = 80.0\ncruise_speed_mps = 3.0\n")
