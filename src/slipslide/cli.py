@@ -41,7 +41,7 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("-o", "--output", required=True, help="output: CSV, or Parquet (.parquet)")
     c.add_argument("--events", help="also write the intervals, one row each (CSV/Parquet)")
     c.add_argument("--settings", help="settings TOML (overrides the axles file's [settings])")
-    from slipslide.settings import PRESETS  # standard library only: --help stays fast
+    from slipslide.settings import PRESETS, Settings  # no numba: --help stays fast
 
     c.add_argument(
         "--preset",
@@ -51,7 +51,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     c.add_argument(
         "--method",
-        choices=["fusion", "paper", "truncation", "raw"],
+        choices=["fusion", *Settings.choices("method")],
         help="fusion (default: one train odometry from every axle and the accelerometer), "
         "the paper's per-axle method, the truncation baseline, or the observer alone",
     )

@@ -45,6 +45,7 @@ from slipslide.result import AxleResult, Event, event_columns, output_columns
 from slipslide.runner import (
     assemble_result,
     check_rate,
+    engine_params,
     gains_for,
     initial_speed,
     new_engine_state,
@@ -276,6 +277,12 @@ def read_inputs(
         max_speed_mps=settings.max_speed_mps,
         bytes_per_sample=run_bytes_per_sample(len(config.axles)),
     )
+    try:  # durations that are too short for this log's rate, named against the settings
+        engine_params(settings, log.sample_rate_hz)
+    except InputError as exc:
+        raise InputError(
+            exc.message, file=settings_name or axles_file, field=f"settings.{exc.field}"
+        ) from None
     accel = None
     if config.accelerometer is not None:
         accel = config.accelerometer.sign * read_signal(log_file, config.accelerometer.column, log)
@@ -294,7 +301,7 @@ def read_inputs(
 
 #: What ``compensate`` can run over a log: the fused train odometry (the default,
 #: ALGORITHM.md section 8) or one of the per-axle methods of :class:`Settings`.
-METHODS = ("fusion", "paper", "truncation", "raw")
+METHODS = ("fusion", *Settings.choices("method"))
 
 
 def resolve_method(

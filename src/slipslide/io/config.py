@@ -15,7 +15,7 @@ Axles file::
     column = "accel_mps2"           #   (m/s^2, forward positive), sign = 1 or -1
     [fusion]                        # optional, every key of slipslide.fusion.FusionSettings
     [settings]                      # optional, every key of slipslide.Settings
-    window_samples = 500
+    window_s = 5.0
 
 A settings file (``--settings FILE``) holds the keys of :class:`~slipslide.Settings`,
 at the top level or in a ``[settings]`` table.
