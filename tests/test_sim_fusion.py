@@ -27,20 +27,20 @@ def short(name: str, stop_m: float, cruise: float = 4.0, **axle_changes):
 
 @pytest.fixture(scope="module")
 def clean_run():
-    # tach3 reads 0.3 % short: its true circumference is larger than the declared one
-    sc = short("clean", 150.0, tach3={"calibration_error": 0.003})
+    # tach3 reads 0.3 % short: its true circumference is larger than the declared one;
+    # tach2's encoder gives no pulses from 40 s to 60 s
+    sc = short(
+        "clean",
+        150.0,
+        tach2={"dead_start_s": 40.0, "dead_duration_s": 20.0},
+        tach3={"calibration_error": 0.003},
+    )
     return simulate(sc, np.random.default_rng(11))
 
 
 @pytest.fixture(scope="module")
 def wet_run():
     return simulate(short("wet", 200.0), np.random.default_rng(3))
-
-
-@pytest.fixture(scope="module")
-def dead_run():
-    sc = short("clean", 120.0, tach3={"dead_start_s": 40.0, "dead_duration_s": 20.0})
-    return simulate(sc, np.random.default_rng(5))
 
 
 def test_log_accelerometer_is_specific_force_plus_bias_and_noise(wet_run):
@@ -99,8 +99,8 @@ def test_without_fusion_tables_the_axles_file_is_what_io_reads_today(tmp_path, w
         assert "vehicle" not in tomllib.load(f)
 
 
-def test_vehicle_limits_bound_the_true_acceleration(wet_run, clean_run, dead_run):
-    for run in (wet_run, clean_run, dead_run):
+def test_vehicle_limits_bound_the_true_acceleration(wet_run, clean_run):
+    for run in (wet_run, clean_run):
         lim = run.vehicle()
         assert run.accel_mps2.max() < lim.max_accel_mps2
         assert -run.accel_mps2.min() < lim.max_decel_mps2
@@ -112,10 +112,12 @@ def test_vehicle_limits_bound_the_true_acceleration(wet_run, clean_run, dead_run
 
 def test_adhered_distance_is_the_wheel_distance_in_declared_metres_on_clean(clean_run):
     run = clean_run
-    assert run.events == []
+    assert [e.kind for e in run.events] == ["dead"]
     for spec in run.scenario.axles:
         declared = run.wheel_distance_m[spec.name] / (1.0 + spec.calibration_error)
         assert np.max(np.abs(run.adhered_distance_m[spec.name] - declared)) < 1e-9
+        if spec.name == "tach2":
+            continue  # its encoder was dead for a while (next test)
         # and it is what the counter reports, within one pulse
         axle = run.axles()[spec.name]
         counted = unwrap_counts(run.counters[spec.name], axle).counts * axle.pulse_distance_m
@@ -144,48 +146,47 @@ def test_adhered_distance_keeps_the_creep_and_leaves_out_the_slip(wet_run):
         assert np.max(np.abs(np.diff(adhered - x))) < 0.001
 
 
-def test_a_dead_encoder_holds_still_and_loses_the_distance(dead_run):
-    run = dead_run
+def test_a_dead_encoder_holds_still_and_loses_the_distance(clean_run):
+    run = clean_run
     dead = [e for e in run.events if e.kind == "dead"]
-    assert len(dead) == 1 and dead[0].axle == "tach3"
+    assert len(dead) == 1 and dead[0].axle == "tach2"
     assert dead[0].start_s == pytest.approx(40.0) and dead[0].end_s == pytest.approx(59.99)
     t = run.log_time_s
-    c = run.counters["tach3"]
+    c = run.counters["tach2"]
     span = (t >= 40.0) & (t < 60.0)
     assert np.all(c[span] == c[np.flatnonzero(span)[0] - 1])
-    axle = run.axles()["tach3"]
+    axle = run.axles()["tach2"]
     counted = unwrap_counts(c, axle).counts * axle.pulse_distance_m
-    wheel = run.wheel_distance_m["tach3"]
+    wheel = run.wheel_distance_m["tach2"]
     i0, i1 = np.flatnonzero(span)[[0, -1]]
     lost = wheel[i1 + 1] - wheel[i0 - 1]
     assert lost > 10.0  # the train was moving
     shortfall = wheel[-1] - counted[-1]
     assert shortfall == pytest.approx(lost, abs=2 * axle.pulse_distance_m)
     # the wheel itself rolled on: its adhered distance is untouched by the dead span
-    assert np.max(np.abs(run.adhered_distance_m["tach3"] - wheel)) < 1e-9
+    assert np.max(np.abs(run.adhered_distance_m["tach2"] - wheel)) < 1e-9
     # the other axles work
     other = run.axles()["tach1"]
     moving = unwrap_counts(run.counters["tach1"], other).counts
     assert moving[i1] - moving[i0] > 100
 
 
+@pytest.mark.slow
 def test_same_seed_same_channels_and_the_accelerometer_leaves_the_counters_alone():
-    sc = short("wet", 60.0)
+    # (another seed gives another channel: test_sim_accelerometer)
+    sc = short("wet", 40.0)
     a = simulate(sc, np.random.default_rng(8))
     b = simulate(sc, np.random.default_rng(8))
     off = dataclasses.replace(
         sc, accelerometer=dataclasses.replace(sc.accelerometer, enabled=False)
     )
     c = simulate(off, np.random.default_rng(8))
-    d = simulate(sc, np.random.default_rng(9))
     assert a.accel_log_mps2 is not None and b.accel_log_mps2 is not None
     assert np.array_equal(a.accel_log_mps2, b.accel_log_mps2)
     for name in a.counters:
         assert np.array_equal(a.adhered_distance_m[name], b.adhered_distance_m[name])
         assert np.array_equal(a.counters[name], c.counters[name])
     assert c.accel_log_mps2 is None and c.accelerometer is None
-    assert d.accel_log_mps2 is not None
-    assert not np.array_equal(a.accel_log_mps2, d.accel_log_mps2)
 
 
 @pytest.mark.parametrize(
@@ -251,7 +252,13 @@ def scenario_runs():
 
 def _run(cache, name):
     if name not in cache:
-        cache[name] = simulate(load_scenario(name), np.random.default_rng(1))
+        run = simulate(load_scenario(name), np.random.default_rng(1))
+        # every run keeps inside what its axles file says the train can do
+        lim = run.vehicle()
+        assert run.accel_mps2.max() < lim.max_accel_mps2
+        assert -run.accel_mps2.min() < lim.max_decel_mps2
+        assert run.events, name
+        cache[name] = run
     return cache[name]
 
 

@@ -3,10 +3,25 @@
 The train is one mass (with its rotating-mass factor) under the locomotives' tractive
 and dynamic-brake forces, the cars' air brakes, Davis running resistance and grade and
 curve resistance at the train's mid-point. The instrumented wheelsets turn under their
-motor force (anti-slip/WSP controlled) and the creep force of their contact; the
-locomotive axles that are not instrumented pull with their command limited to 90 % of
-the adhesion peak under their own locomotive, as their own controllers hold them.
-Encoders sample the rolled wheel distance at the log's rate.
+motor force (anti-slip/WSP controlled) and the creep force of their contact; a ``braked``
+instrumented axle also carries its share of the air brake through its own friction
+brake, under the same wheel-slide protection. The locomotive axles that are not
+instrumented pull with their command limited to 90 % of the adhesion peak under their
+own locomotive, as their own controllers hold them. Encoders sample the rolled wheel
+distance at the log's rate (an encoder's dead span loses its pulses); the body's
+accelerometer (:mod:`.accelerometer`) reads the specific force at its own position.
+
+Ground truth for the fused odometry (ALGORITHM.md section 8):
+
+* ``adhered_distance_m`` per axle, the *physical limit* of an odometer without an
+  absolute reference: the distance the axle's counter would report, in the declared
+  circumference's metres (so with its calibration error ``c_true / c_declared``), had the
+  wheel never slipped, slid or stuck: the wheel's rolled distance outside its slip, slide
+  and stiction spans, the train's distance times ``1 + c`` (``c`` the axle's creep just
+  before) inside them (:func:`adhered_distances`). The limit of a run is the max
+  ``|adhered - true distance|`` of its best free-rolling axle plus one pulse.
+* :class:`VehicleLimits`: what the consist can do on its line, a true bound of the
+  train's acceleration and deceleration, written to the axles file's ``[vehicle]``.
 """
 
 from __future__ import annotations
