@@ -14,6 +14,7 @@ from slipslide.cli import main
 from slipslide.counter import unwrap_counts
 from slipslide.io.config import read_axles
 from slipslide.sim import builtin_scenarios, load_scenario, simulate, write_run
+from slipslide.sim.run import axles_toml
 from slipslide.sim.train import G
 
 
@@ -281,6 +282,9 @@ def test_two_powered_both_slip_together_then_both_slide(scenario_runs):
 def test_two_powered_noacc_is_the_same_run_without_the_channel(scenario_runs):
     run = _run(scenario_runs, "two-powered-noacc")
     assert run.accel_log_mps2 is None
+    doc = tomllib.loads(axles_toml(run, fusion_tables=True))
+    assert "accelerometer" not in doc
+    assert doc["vehicle"]["class"] == "freight"
     ref = _run(scenario_runs, "two-powered")
     for name in ref.counters:
         assert np.array_equal(run.counters[name], ref.counters[name])
@@ -292,6 +296,12 @@ def test_single_axle_slips_and_slides(scenario_runs):
     assert list(run.counters) == ["tach1"]
     kinds = {e.kind for e in run.events}
     assert {"slip", "slide"} <= kinds
+    # its accelerometer points backwards, and the axles file says so
+    assert tomllib.loads(axles_toml(run, fusion_tables=True))["accelerometer"]["sign"] == -1
+    acc = run.accelerometer
+    assert acc is not None
+    forward = -acc.reading_mps2 - acc.bias_mps2 - acc.specific_force_mps2
+    assert abs(forward.mean()) < 0.01
 
 
 @pytest.mark.slow
