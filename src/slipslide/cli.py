@@ -85,6 +85,18 @@ def _parser() -> argparse.ArgumentParser:
     r = sub.add_parser("reproduce", help="reproduce the paper's Table I/II and figures")
     r.add_argument("-o", "--output", default="slipslide-reproduce")
     r.add_argument("--seed", type=int, default=1)
+
+    b = sub.add_parser("batch", help="compensate a fleet's logs, on Dask or in process")
+    b.add_argument("inputs", nargs="+", help="log files, folders or glob patterns")
+    b.add_argument("-o", "--output", required=True, help="folder for outputs and summary")
+    b.add_argument("--axles", help="axles TOML for every log (default: axles.toml beside it)")
+    b.add_argument("--settings", help="settings TOML (overrides the axles files' [settings])")
+    b.add_argument("--preset", help="as for compensate")
+    b.add_argument("--method", help="as for compensate")
+    b.add_argument("--format", choices=["parquet", "csv"], default="parquet")
+    b.add_argument("--workers", type=int, help="1: in process; default: one process per core")
+    b.add_argument("--scheduler", help="an existing Dask scheduler, e.g. tcp://host:8786")
+    b.add_argument("--report", action="store_true", help="also write report.html")
     return p
 
 
@@ -402,3 +414,56 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from slipslide.evaluation.reproduce import run_reproduce
 
     return run_reproduce(Path(args.output), seed=args.seed)
+
+
+def _cmd_batch(args: argparse.Namespace) -> int:
+    """Logic in slipslide.fleet; here the bar (a terminal) or a line per log, exit codes."""
+    from slipslide import fleet
+    from slipslide.progress import Progress
+
+    bar = Progress("batch", delay_s=0.0)
+    state = {"logs": 0, "bytes": 0, "total": 0, "total_bytes": 0}
+
+    def start(jobs: list[Any], where: str) -> None:
+        state["total"], state["total_bytes"] = len(jobs), sum(j.size_bytes for j in jobs)
+        if not bar.enabled:
+            print(f"{len(jobs)} logs on {where}", flush=True)
+
+    def done(row: dict[str, Any]) -> None:
+        state["logs"] += 1
+        state["bytes"] += row["bytes"]
+        n, total = state["logs"], state["total"]
+        if bar.enabled:
+            mb = f"{state['bytes'] / 1e6:.0f}/{state['total_bytes'] / 1e6:.0f} MB"
+            bar.update(n, total, f"{n}/{total} logs, {mb}")
+        elif row["status"] == "ok":
+            print(f"[{n}/{total}] ok {row['log']} ({row['elapsed_s']:.2f} s)", flush=True)
+        else:
+            print(f"[{n}/{total}] FAILED {row['log']}", flush=True)
+
+    with bar:
+        result = fleet.batch(
+            args.inputs,
+            args.output,
+            axles=args.axles,
+            options=fleet.CompensateOptions(
+                settings_file=args.settings, method=args.method, preset=args.preset
+            ),
+            fmt=args.format,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            report=args.report,
+            on_start=start,
+            on_done=done,
+        )
+    for row in result.rows:
+        for line in row.get("_warnings", []):
+            warn(line)
+    for row in result.failed:
+        print(f"slipslide: error: {row['error']}", file=sys.stderr)
+    print(
+        f"{len(result.rows)} logs: {len(result.rows) - len(result.failed)} ok, "
+        f"{len(result.failed)} failed, {result.elapsed_s:.1f} s on {result.workers}"
+    )
+    print("wrote " + " and ".join(str(p) for p in result.outputs))
+    return 0 if result.ok else 1

@@ -5,7 +5,7 @@ Results hand off to these functions (``AxleResult.plot()``); computing stays els
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -162,4 +162,53 @@ def plot_simulation(run: Any) -> Figure:
         for a in ax:
             a.axvspan(e.start_s, e.end_s, color=colors.get(e.kind, "gray"), alpha=0.12, lw=0)
     fig.suptitle(f"scenario {run.scenario.name} (red: slip, blue: slide, orange: stiction)")
+    return fig
+
+
+def plot_fleet_slip_share(
+    logs: Sequence[str],
+    shares: Mapping[str, Sequence[float | None]],
+    *,
+    failed: Sequence[bool] = (),
+) -> Figure:
+    """Slip/slide share per log of a batch (``slipslide batch --report``).
+
+    Parameters
+    ----------
+    logs : sequence of str
+        The logs' names, one bar each.
+    shares : dict of str to sequence of float or None
+        Per axle, per log, the share of samples inside a slip/slide interval (0..1);
+        None where the axle is not in that log or the log failed.
+    failed : sequence of bool
+        Logs that failed, marked with a red ``x`` on the axis.
+    """
+    n = len(logs)
+    fig, ax = _figure(1, height=3.2, width=min(14.0, max(8.0, 0.25 * n)))
+    a = ax[0]
+    x = np.arange(n)
+    table = np.array(
+        [[np.nan if v is None else 100.0 * v for v in values] for values in shares.values()],
+        dtype=np.float64,
+    ).reshape(len(shares), n)
+    worst = np.zeros(n)
+    has = np.any(~np.isnan(table), axis=0) if table.size else np.zeros(n, bool)
+    if table.size:
+        worst[has] = np.nanmax(table[:, has], axis=0)
+    a.bar(x, worst, color="tab:gray", alpha=0.35, label="largest axle")
+    for name, row in zip(shares, table, strict=True):
+        a.plot(x, row, ls="none", marker="o", ms=4, label=name)
+    bad = np.flatnonzero(np.asarray(failed, dtype=bool)) if len(failed) else np.zeros(0, int)
+    if bad.size:
+        a.plot(
+            bad, np.zeros(bad.size), ls="none", marker="x", ms=8, color="tab:red", label="failed"
+        )
+    a.set_ylabel("slip/slide share, % of samples")
+    a.set_xlim(-0.6, n - 0.4)
+    if n <= 40:
+        a.set_xticks(x, [str(s) for s in logs], rotation=60, ha="right", fontsize=7)
+    else:
+        a.set_xlabel("log (order of the summary)")
+    a.legend(fontsize=8, loc="upper right", ncols=min(6, len(shares) + 2))
+    fig.suptitle(f"slip/slide share per log ({n} logs)")
     return fig

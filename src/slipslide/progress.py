@@ -26,7 +26,8 @@ class Progress:
     def __enter__(self) -> Progress:
         return self
 
-    def update(self, done: float, total: float) -> None:
+    def update(self, done: float, total: float, detail: str = "") -> None:
+        """Draw ``done`` of ``total``; ``detail`` (e.g. ``"3/40 logs"``) follows the bar."""
         if not self.enabled:
             return
         now = time.monotonic()
@@ -40,7 +41,8 @@ class Progress:
         eta = elapsed * (1 - frac) / frac if frac > 0 else 0.0
         sys.stderr.write(
             f"\r{self.label}: [{'#' * filled}{'.' * (width - filled)}] {frac:5.1%} "
-            f"{elapsed:5.1f} s, ~{eta:4.0f} s left"
+            f"{detail + ', ' if detail else ''}{elapsed:5.1f} s, ~{eta:4.0f} s left"
+            + ("\x1b[K" if detail else "")  # the detail may shrink: clear the line's end
         )
         sys.stderr.flush()
         self.drawn = True

@@ -1,0 +1,833 @@
+"""A fleet's logs at once: compensate many logger files, in process or on a Dask cluster.
+
+Operators get a log per train per day; ``slipslide batch`` (and :func:`batch`) takes files,
+folders and glob patterns, compensates each log exactly as ``slipslide compensate`` does
+(same settings resolution, same output columns, same method default), writes the outputs
+below one folder mirroring the inputs' folders below their common parent, and writes a
+summary table with one row per log (``summary.parquet`` and ``summary.csv``).
+
+The work runs on Dask (``pip install slipslide[fleet]``): a local cluster of processes,
+one per core, started and closed here, or an existing cluster (``scheduler=``); with
+``workers=1`` it runs in this process without Dask. Dask serves the same code on a laptop
+and on a cluster, so the tasks are plain functions of file paths; on a cluster the
+workers must see the same paths (a shared file system).
+
+One bad log never stops the batch: its row carries the one-line error that
+``compensate`` would print, and the other logs go on. Problems with the batch itself (no
+input found, two inputs that would write one output, an output that is an input, a bad
+settings file, Dask missing) are :class:`~slipslide.errors.InputError` before any work.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import glob
+import html
+import io
+import math
+import os
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from slipslide.errors import InputError
+
+#: File endings taken from a folder: the formats ``compensate`` reads (CSV, Parquet).
+LOG_SUFFIXES = (".csv", ".parquet")
+#: The axles file looked for beside each log when no ``axles=`` is given.
+AXLES_NAME = "axles.toml"
+#: The summary table's name in the output folder (``.parquet`` and ``.csv``).
+SUMMARY_NAME = "summary"
+REPORT_NAME = "report.html"
+FORMATS = ("parquet", "csv")
+
+_MISSING_DASK = (
+    "more than one worker needs Dask: pip install 'slipslide[fleet]' "
+    "(or run in this process with --workers 1)"
+)
+
+
+@dataclass(frozen=True, kw_only=True)
+class CompensateOptions:
+    """What ``slipslide compensate`` takes besides the log and the axles file.
+
+    Attributes
+    ----------
+    settings_file : str, optional
+        Settings TOML; overrides each axles file's ``[settings]``.
+    method : str, optional
+        Overrides the files' method (``--method``).
+    preset : str, optional
+        Starting settings (``--preset``).
+    """
+
+    settings_file: str | None = None
+    method: str | None = None
+    preset: str | None = None
+
+    def check(self) -> None:
+        """Raise :class:`InputError` now for a bad settings file, method or preset.
+
+        The same files are read again per log (an axles file's ``[settings]`` sits
+        between the defaults and these), so a mistake here would fail every log.
+        """
+        from slipslide.io.config import read_settings
+        from slipslide.settings import Settings
+
+        values: dict[str, Any] = {}
+        if self.settings_file:
+            values.update(read_settings(self.settings_file))
+        if self.method:
+            values["method"] = self.method
+        if self.preset:
+            values["preset"] = self.preset
+        Settings.from_mapping(values, file=self.settings_file)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Job:
+    """One log of a batch: where it is, which axles file, where its output goes.
+
+    Attributes
+    ----------
+    log : str
+        The log file.
+    axles : str or None
+        The axles file; None when neither ``axles=`` nor ``axles.toml`` beside the log
+        exists (the job then fails with that message).
+    output : str
+        The output file (Parquet or CSV by its ending).
+    name : str
+        The log's path below the inputs' common parent (what the summary shows).
+    size_bytes : int
+        The log's size, for the progress over bytes.
+    """
+
+    log: str
+    axles: str | None
+    output: str
+    name: str
+    size_bytes: int
+
+
+@dataclass(frozen=True, kw_only=True)
+class BatchResult:
+    """What a batch did.
+
+    Attributes
+    ----------
+    rows : list of dict
+        One summary row per log, in the order of the inputs (the columns of
+        ``summary.parquet``, :func:`summary_columns`).
+    outputs : list of Path
+        The files written besides the logs' outputs: the summary (and the report).
+    elapsed_s : float
+        Wall time of the whole batch, start-up of the cluster included, s.
+    workers : str
+        Where it ran (``"in process"``, ``"local cluster of N processes"``, the scheduler).
+    """
+
+    rows: list[dict[str, Any]]
+    outputs: list[Path] = field(default_factory=list)
+    elapsed_s: float = 0.0
+    workers: str = ""
+
+    @property
+    def failed(self) -> list[dict[str, Any]]:
+        return [r for r in self.rows if r["status"] != "ok"]
+
+    @property
+    def ok(self) -> bool:
+        return not self.failed
+
+
+# --- discovery and output paths -----------------------------------------------------------
+
+
+def _is_pattern(text: str) -> bool:
+    return any(c in text for c in "*?[")
+
+
+def _walk(folder: Path, skip: Path | None) -> list[Path]:
+    """Every log file below ``folder`` (hidden names and the output folder skipped)."""
+    found: list[Path] = []
+    for root, dirs, files in os.walk(folder):
+        here = Path(root)
+        dirs[:] = sorted(
+            d
+            for d in dirs
+            if not d.startswith(".") and (skip is None or (here / d).resolve() != skip)
+        )
+        found.extend(
+            here / f
+            for f in sorted(files)
+            if not f.startswith(".") and f.lower().endswith(LOG_SUFFIXES)
+        )
+    return found
+
+
+def _below(path: Path, folder: Path | None) -> bool:
+    return folder is not None and path.resolve().is_relative_to(folder)
+
+
+def discover(inputs: Sequence[str], *, skip: str | Path | None = None) -> list[Path]:
+    """The log files named by ``inputs``: files, folders (searched down) or glob patterns.
+
+    Folders give every file ending in one of :data:`LOG_SUFFIXES`; patterns follow
+    :func:`glob.glob` with ``**`` for any depth. Files below ``skip`` (the output folder)
+    are left out of folders and patterns, so a second run does not take the first
+    run's outputs for logs. Duplicates are dropped; the order is the inputs' order.
+
+    Raises
+    ------
+    InputError
+        An input that does not exist, a pattern that matches nothing, no log at all.
+    """
+    skip_dir = Path(skip).resolve() if skip is not None else None
+    found: list[Path] = []
+    for text in inputs:
+        path = Path(text)
+        if path.is_file():
+            found.append(path)
+        elif path.is_dir():
+            logs = [p for p in _walk(path, skip_dir) if not _below(p, skip_dir)]
+            if not logs:
+                raise InputError(
+                    f"no log files ({', '.join('*' + s for s in LOG_SUFFIXES)}) in this folder",
+                    file=text,
+                )
+            found.extend(logs)
+        elif _is_pattern(text):
+            matches = [Path(m) for m in sorted(glob.glob(text, recursive=True))]
+            logs = []
+            for m in matches:
+                if m.is_dir():
+                    logs.extend(_walk(m, skip_dir))
+                elif m.is_file():
+                    logs.append(m)
+            logs = [p for p in logs if not _below(p, skip_dir)]
+            if not logs:
+                raise InputError("no file matches this pattern", file=text)
+            found.extend(logs)
+        else:
+            raise InputError("no such file or folder", file=text)
+    seen: set[Path] = set()
+    unique = []
+    for p in found:
+        key = p.resolve()
+        if key not in seen:
+            seen.add(key)
+            unique.append(p)
+    return unique
+
+
+def plan(
+    logs: Sequence[Path],
+    outdir: str | Path,
+    *,
+    axles: str | Path | None = None,
+    fmt: str = "parquet",
+) -> list[Job]:
+    """A :class:`Job` per log: its axles file and its output below ``outdir``.
+
+    The output mirrors the log's folder below the common parent of all the logs'
+    folders: ``runs/a/log.csv`` and ``runs/b/log.csv`` become ``OUTDIR/a/log.parquet``
+    and ``OUTDIR/b/log.parquet``. The axles file is ``axles`` for every log, else
+    ``axles.toml`` beside each log.
+
+    Raises
+    ------
+    InputError
+        ``axles`` missing; an unknown format; two logs that would write one output; an
+        output that is a log or an axles file, or the summary.
+    """
+    if fmt not in FORMATS:
+        raise InputError(f"unknown format (expected {' or '.join(FORMATS)})", field="format")
+    if axles is not None and not Path(axles).is_file():
+        raise InputError("no such axles file", file=str(axles))
+    if not logs:
+        raise InputError("no logs to compensate")
+    out = Path(outdir)
+    resolved = [p.resolve() for p in logs]
+    parent = Path(os.path.commonpath([str(p.parent) for p in resolved]))
+    reserved = {
+        (out / f"{SUMMARY_NAME}.parquet").resolve(): "the summary",
+        (out / f"{SUMMARY_NAME}.csv").resolve(): "the summary",
+    }
+    inputs = set(resolved)
+    if axles is not None:
+        inputs.add(Path(axles).resolve())
+    jobs: list[Job] = []
+    targets: dict[Path, str] = {}
+    for log, real in zip(logs, resolved, strict=True):
+        relative = real.relative_to(parent)
+        target = out / relative.with_suffix(f".{fmt}")
+        key = target.resolve()
+        side = real.parent / AXLES_NAME
+        axles_file = str(axles) if axles is not None else (str(side) if side.is_file() else None)
+        if key in inputs:
+            raise InputError(
+                "refusing to overwrite an input file (choose another output folder)",
+                file=str(target),
+            )
+        if key in reserved:
+            raise InputError(f"this log's output would overwrite {reserved[key]}", file=str(log))
+        if key in targets:
+            raise InputError(
+                f"{targets[key]} and {log} would both write {target} "
+                "(same name, different format?)",
+                file=str(log),
+            )
+        targets[key] = str(log)
+        jobs.append(
+            Job(
+                log=str(log),
+                axles=axles_file,
+                output=str(target),
+                name=relative.as_posix(),
+                size_bytes=real.stat().st_size,
+            )
+        )
+    return jobs
+
+
+# --- the per-log job -----------------------------------------------------------------------
+
+
+class _ThreadStderr(io.TextIOBase):
+    """``sys.stderr`` that sends each thread's writes to that thread's buffer, if any.
+
+    A bridge: ``cli.compensate_log`` prints its warnings to stderr. A Dask worker can run
+    several logs at once on threads, so a process-wide redirect would mix their warnings;
+    this routes them per thread and passes every other write through.
+    """
+
+    def __init__(self, base: Any) -> None:
+        self.base = base
+        self.local = threading.local()
+
+    def write(self, text: str) -> int:
+        buffer = getattr(self.local, "buffer", None)
+        return (buffer if buffer is not None else self.base).write(text)
+
+    def flush(self) -> None:
+        buffer = getattr(self.local, "buffer", None)
+        if buffer is None:
+            self.base.flush()
+
+    def isatty(self) -> bool:
+        return bool(self.base.isatty())
+
+    def fileno(self) -> int:
+        return int(self.base.fileno())
+
+
+_STDERR_LOCK = threading.Lock()
+
+
+@contextlib.contextmanager
+def _capture_warnings() -> Iterator[list[str]]:
+    """Collect the ``slipslide: warning:`` lines this thread prints, without the prefix."""
+    with _STDERR_LOCK:
+        if not isinstance(sys.stderr, _ThreadStderr):
+            sys.stderr = _ThreadStderr(sys.stderr)
+        proxy = sys.stderr
+    buffer = io.StringIO()
+    proxy.local.buffer = buffer
+    lines: list[str] = []
+    try:
+        yield lines
+    finally:
+        proxy.local.buffer = None
+        prefix = "slipslide: warning: "
+        for line in buffer.getvalue().splitlines():
+            lines.append(line.removeprefix(prefix))
+
+
+def _compensate_one(
+    log_path: str, axles_path: str, options: CompensateOptions, out_path: str
+) -> dict[str, Any]:
+    """Compensate one log exactly as ``slipslide compensate`` does and write its output.
+
+    This is the one place that calls the compensation; everything else in this module
+    reads only the written columns and the per-axle summaries. Returns the log's
+    summary (:func:`summarise`) with its ``warnings``.
+    """
+    from slipslide.cli import compensate_log  # moves to slipslide.pipeline (lead)
+    from slipslide.io.tables import output_columns, write_table
+
+    with _capture_warnings() as warnings:
+        log, results, settings = compensate_log(
+            log_path, axles_path, options.settings_file, options.method, options.preset
+        )
+        columns = output_columns(log.time_s, results)
+        write_table(out_path, columns)
+    axles = {name: r.summary() for name, r in results.items()}
+    return summarise(
+        columns,
+        axles,
+        sample_rate_hz=log.sample_rate_hz,
+        method=settings.method,
+        warnings=warnings,
+    )
+
+
+def _failed_row(job: Job, error: str) -> dict[str, Any]:
+    return {
+        "log": job.name,
+        "input": job.log,
+        "output": "",
+        "axles_file": job.axles or "",
+        "status": "failed",
+        "error": error,
+        "bytes": job.size_bytes,
+        "warnings": 0,
+        "elapsed_s": None,
+    }
+
+
+def run_job(job: Job, options: CompensateOptions) -> dict[str, Any]:
+    """Run one job and return its summary row; never raises for a bad log.
+
+    An :class:`InputError` becomes the row's ``error`` exactly as ``compensate`` would
+    print it; any other exception (a bug, or the disk) is named by its type, so one log
+    cannot stop the batch.
+    """
+    start = time.perf_counter()
+    row = _failed_row(job, "")
+    try:
+        if job.axles is None:
+            raise InputError(
+                f"no axles file: give --axles or put {AXLES_NAME} beside the log", file=job.log
+            )
+        Path(job.output).parent.mkdir(parents=True, exist_ok=True)
+        summary = _compensate_one(job.log, job.axles, options, job.output)
+    except InputError as exc:
+        row["error"] = str(exc)
+    except OSError as exc:
+        name = getattr(exc, "filename", None)
+        row["error"] = f"{name}: {exc.strerror or exc}" if name else str(exc)
+    except Exception as exc:  # one log never stops the batch
+        row["error"] = f"{job.log}: unexpected {type(exc).__name__}: {exc}".splitlines()[0]
+    else:
+        row.update(summary)
+        row["status"] = "ok"
+        row["output"] = job.output
+    row["elapsed_s"] = time.perf_counter() - start
+    return row
+
+
+# --- the summary -----------------------------------------------------------------------------
+
+#: Fused train odometry output columns (ALGORITHM.md section 8), read when present.
+TRAIN_COLUMNS = ("train_distance_m", "train_distance_lo_m", "train_distance_hi_m")
+
+
+def _last(values: Any) -> float | None:
+    return float(values[-1]) if len(values) else None
+
+
+def _share(values: Any) -> float | None:
+    import numpy as np
+
+    a = np.asarray(values)
+    return float(np.count_nonzero(a) / a.size) if a.size else None
+
+
+#: The integer code of "dead" in ``<axle>_state`` if the fused engine writes codes rather
+#: than names; None until it does (the lead sets it from the engine's enum).
+DEAD_STATE_CODE: int | None = None
+
+
+def _is_dead(states: Any) -> bool:
+    """Whether an axle's per-sample state says dead at any sample (names or codes)."""
+    import numpy as np
+
+    a = np.asarray(states)
+    if a.dtype.kind in "USO":
+        return bool(np.any(np.char.lower(a.astype(str)) == "dead"))
+    return DEAD_STATE_CODE is not None and bool(np.any(a == DEAD_STATE_CODE))
+
+
+def summarise(
+    columns: Mapping[str, Any],
+    axles: Mapping[str, Mapping[str, Any]],
+    *,
+    sample_rate_hz: float,
+    method: str,
+    warnings: Sequence[str] = (),
+) -> dict[str, Any]:
+    """One log's summary row from its output columns and per-axle summaries.
+
+    Parameters
+    ----------
+    columns : mapping
+        The output columns as written (``time_s``, ``<axle>_distance_m``, ...; with the
+        fused method also ``train_distance_m`` and its bounds, ``<axle>_used`` and
+        ``<axle>_state``).
+    axles : mapping
+        Per axle ``AxleResult.summary()``: ``intervals`` and ``accepted`` (when the
+        method has intervals).
+    sample_rate_hz : float
+    method : str
+    warnings : sequence of str
+
+    Returns
+    -------
+    dict
+        ``samples, sample_rate_hz, duration_s, method``, the train distance and its
+        bounds (None without fused columns), ``axles_left_out`` (axles never used) and
+        ``axles_dead`` (comma-separated; None without fused columns), ``slip_share``
+        (the largest per-axle share), ``warnings`` (count) and ``warning_text``, and per
+        axle ``<axle>_distance_raw_m``, ``<axle>_distance_m``, ``<axle>_intervals``,
+        ``<axle>_accepted``, ``<axle>_slip_share`` (share of samples inside an interval,
+        or not used by the fusion) and ``<axle>_used_share`` (fused only).
+    """
+    time_s = columns["time_s"]
+    samples = len(time_s)
+    row: dict[str, Any] = {
+        "samples": samples,
+        "sample_rate_hz": float(sample_rate_hz),
+        "duration_s": samples / sample_rate_hz,
+        "method": method,
+    }
+    for name in TRAIN_COLUMNS:
+        row[name] = _last(columns[name]) if name in columns else None
+    fused = any(f"{a}_used" in columns for a in axles)
+    left_out, dead, shares = [], [], []
+    per_axle: dict[str, Any] = {}
+    for name, s in axles.items():
+        per_axle[f"{name}_distance_raw_m"] = _last(columns[f"{name}_distance_raw_m"])
+        per_axle[f"{name}_distance_m"] = _last(columns[f"{name}_distance_m"])
+        per_axle[f"{name}_intervals"] = s.get("intervals")
+        per_axle[f"{name}_accepted"] = s.get("accepted")
+        used = _share(columns[f"{name}_used"]) if f"{name}_used" in columns else None
+        if f"{name}_slip" in columns:
+            slip = _share(columns[f"{name}_slip"])
+        else:
+            slip = None if used is None else 1.0 - used
+        per_axle[f"{name}_slip_share"] = slip
+        if fused:
+            per_axle[f"{name}_used_share"] = used
+        if slip is not None:
+            shares.append(slip)
+        if used == 0.0:
+            left_out.append(name)
+        if f"{name}_state" in columns and _is_dead(columns[f"{name}_state"]):
+            dead.append(name)
+    row["axles_left_out"] = ", ".join(left_out) if fused else None
+    row["axles_dead"] = ", ".join(dead) if any(f"{a}_state" in columns for a in axles) else None
+    row["slip_share"] = max(shares) if shares else None
+    row["warnings"] = len(warnings)
+    row["warning_text"] = " | ".join(warnings)
+    row["_warnings"] = list(warnings)
+    row.update(per_axle)
+    return row
+
+
+#: The summary's first columns in this order; per-axle columns follow, axles in the order
+#: first seen. ``error`` is empty for a log that succeeded.
+LEADING_COLUMNS = (
+    "log",
+    "status",
+    "error",
+    "duration_s",
+    *TRAIN_COLUMNS,
+    "axles_left_out",
+    "axles_dead",
+    "slip_share",
+    "warnings",
+    "elapsed_s",
+    "samples",
+    "sample_rate_hz",
+    "method",
+    "bytes",
+    "input",
+    "output",
+    "axles_file",
+    "warning_text",
+)
+
+
+def summary_columns(rows: Sequence[Mapping[str, Any]]) -> dict[str, list[Any]]:
+    """The summary table: one column per key of any row, None where a row lacks it.
+
+    Keys that start with ``_`` (the warnings as a list) stay out of the table.
+    """
+    names = list(LEADING_COLUMNS)
+    for r in rows:
+        names.extend(k for k in r if k not in names and not k.startswith("_"))
+    columns: dict[str, Any] = {}
+    for n in names:
+        values = [r.get(n) for r in rows]
+        # a column no log has (the fused ones with another method) keeps its type
+        columns[n] = values if any(v is not None for v in values) else _empty(n, len(rows))
+    return columns
+
+
+def _empty(name: str, size: int) -> Any:
+    import pyarrow as pa
+
+    if name.endswith(("_m", "_s", "_share", "_hz")):
+        kind = pa.float64()
+    elif name.endswith(("_intervals", "_accepted", "samples", "warnings", "bytes")):
+        kind = pa.int64()
+    else:
+        kind = pa.string()
+    return pa.nulls(size, kind)
+
+
+def write_summary(rows: Sequence[Mapping[str, Any]], outdir: str | Path) -> list[Path]:
+    """Write ``summary.parquet`` and ``summary.csv`` into ``outdir`` (atomically)."""
+    from slipslide.io.tables import write_table
+
+    columns = summary_columns(rows)
+    paths = [Path(outdir) / f"{SUMMARY_NAME}.parquet", Path(outdir) / f"{SUMMARY_NAME}.csv"]
+    for p in paths:
+        write_table(p, columns)
+    return paths
+
+
+# --- the report ------------------------------------------------------------------------------
+
+
+def _fmt(value: Any, digits: int = 1) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return ""
+    if isinstance(value, float):
+        return f"{value:.{digits}f}"
+    return str(value)
+
+
+def write_report(result: BatchResult, outdir: str | Path) -> Path:
+    """A one-page HTML overview: totals, the slip/slide share per log, a row per log.
+
+    The figure (:func:`slipslide.plotting.plot_fleet_slip_share`) is embedded, so the
+    page is one file.
+    """
+    import base64
+
+    from slipslide import plotting
+    from slipslide.io.atomic import write_text_atomic
+
+    rows = result.rows
+    axle_names: list[str] = []
+    for r in rows:
+        axle_names.extend(
+            k.removesuffix("_slip_share")
+            for k in r
+            if k.endswith("_slip_share") and k != "slip_share"
+        )
+    axle_names = list(dict.fromkeys(axle_names))
+    shares = {a: [r.get(f"{a}_slip_share") for r in rows] for a in axle_names}
+    fig = plotting.plot_fleet_slip_share(
+        [r["log"] for r in rows], shares, failed=[r["status"] != "ok" for r in rows]
+    )
+    png = io.BytesIO()
+    fig.savefig(png, dpi=100, format="png")
+    image = base64.b64encode(png.getvalue()).decode("ascii")
+
+    ok = [r for r in rows if r["status"] == "ok"]
+    hours = sum(r.get("duration_s") or 0.0 for r in ok) / 3600
+    train = [r["train_distance_m"] for r in ok if r.get("train_distance_m") is not None]
+    head = ["log", "status", "duration, s", "train distance, m", "slip/slide share"]
+    head += [f"{a} raw / comp., m" for a in axle_names]
+    head += ["warnings", "time, s", "error"]
+    body = []
+    for r in rows:
+        cells = [
+            r["log"],
+            r["status"],
+            _fmt(r.get("duration_s")),
+            _fmt(r.get("train_distance_m"), 2),
+            _fmt(None if r.get("slip_share") is None else 100 * r["slip_share"], 2) + " %"
+            if r.get("slip_share") is not None
+            else "",
+        ]
+        for a in axle_names:
+            raw, comp = r.get(f"{a}_distance_raw_m"), r.get(f"{a}_distance_m")
+            cells.append(f"{_fmt(raw, 2)} / {_fmt(comp, 2)}" if raw is not None else "")
+        cells += [_fmt(r.get("warnings")), _fmt(r.get("elapsed_s"), 2), r.get("error") or ""]
+        cls = "" if r["status"] == "ok" else ' class="failed"'
+        body.append(
+            f"<tr{cls}>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in cells) + "</tr>"
+        )
+    totals = (
+        f"{len(rows)} logs: {len(ok)} compensated, {len(rows) - len(ok)} failed; "
+        f"{hours:.2f} h of logs"
+        + (f", {sum(train) / 1000:.2f} km of fused train distance" if train else "")
+        + f"; {result.elapsed_s:.1f} s on {html.escape(result.workers)}."
+    )
+    page = f"""<!doctype html>
+<html lang="en"><head><meta charset="utf-8"><title>slipslide fleet report</title>
+<style>
+body {{ font-family: sans-serif; margin: 1.5em; }}
+table {{ border-collapse: collapse; font-size: 0.85em; }}
+td, th {{ border: 1px solid #ccc; padding: 2px 6px; text-align: right; }}
+td:first-child, td:nth-child(2), td:last-child {{ text-align: left; }}
+tr.failed {{ background: #fdd; }}
+</style></head><body>
+<h1>slipslide fleet report</h1>
+<p>{totals}</p>
+<img alt="slip/slide share per log" src="data:image/png;base64,{image}">
+<p>Slip/slide share: the share of samples inside an identified slip/slide interval (or
+not used by the fused odometry), per axle; the bar is the largest axle's.</p>
+<table><tr>{"".join(f"<th>{html.escape(h)}</th>" for h in head)}</tr>
+{chr(10).join(body)}
+</table></body></html>
+"""
+    path = Path(outdir) / REPORT_NAME
+    write_text_atomic(path, page)
+    return path
+
+
+# --- execution -------------------------------------------------------------------------------
+
+
+def _distributed() -> Any:
+    try:
+        import distributed
+    except ImportError:
+        raise InputError(_MISSING_DASK) from None
+    return distributed
+
+
+def _in_process(
+    jobs: Sequence[Job], options: CompensateOptions, on_done: Callable[[dict[str, Any]], None]
+) -> list[dict[str, Any]]:
+    rows = []
+    for job in jobs:
+        row = run_job(job, options)
+        on_done(row)
+        rows.append(row)
+    return rows
+
+
+def _on_client(
+    client: Any,
+    jobs: Sequence[Job],
+    options: CompensateOptions,
+    on_done: Callable[[dict[str, Any]], None],
+) -> list[dict[str, Any]]:
+    distributed = _distributed()
+    # the biggest logs first: the last task to finish is a small one
+    order = sorted(range(len(jobs)), key=lambda i: -jobs[i].size_bytes)
+    futures = {
+        client.submit(run_job, jobs[i], options, pure=False, key=f"slipslide-batch-{i}"): i
+        for i in order
+    }
+    rows: list[dict[str, Any] | None] = [None] * len(jobs)
+    for future in distributed.as_completed(futures):
+        i = futures[future]
+        try:
+            row = future.result()
+        except Exception as exc:  # the worker died (memory, a crash): that log failed
+            job = jobs[i]
+            row = _failed_row(
+                job, f"{job.log}: the worker failed: {type(exc).__name__}: {exc}".splitlines()[0]
+            )
+        rows[i] = row
+        on_done(row)
+    return [r for r in rows if r is not None]
+
+
+def batch(
+    inputs: Sequence[str],
+    outdir: str | Path,
+    *,
+    axles: str | None = None,
+    options: CompensateOptions | None = None,
+    fmt: str = "parquet",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    report: bool = False,
+    on_start: Callable[[list[Job], str], None] | None = None,
+    on_done: Callable[[dict[str, Any]], None] | None = None,
+) -> BatchResult:
+    """Compensate every log of ``inputs`` and write the outputs, the summary (and report).
+
+    Parameters
+    ----------
+    inputs : sequence of str
+        Files, folders and glob patterns (:func:`discover`).
+    outdir : str or Path
+        Output folder (created); outputs mirror the inputs' folders (:func:`plan`).
+    axles : str, optional
+        The axles file for every log; else ``axles.toml`` beside each log.
+    options : CompensateOptions, optional
+        Settings file, method and preset, as for ``compensate``.
+    fmt : {"parquet", "csv"}
+    workers : int, optional
+        1: in this process, without Dask. N > 1: a local Dask cluster of N processes.
+        Default: a local cluster with one process per core.
+    scheduler : str, optional
+        Address of an existing Dask scheduler (``tcp://host:8786``); not with ``workers``.
+    report : bool
+        Also write ``report.html`` (:func:`write_report`).
+    on_start : callable, optional
+        ``on_start(jobs, where)`` once the jobs are planned and the workers are up.
+    on_done : callable, optional
+        ``on_done(row)`` as each log finishes, in the order they finish.
+
+    Raises
+    ------
+    InputError
+        Problems with the batch itself (see the module docstring); a bad log is a
+        failed row instead.
+    """
+    start = time.perf_counter()
+    options = options or CompensateOptions()
+    if workers is not None and workers < 1:
+        raise InputError("must be at least 1", field="workers")
+    if workers is not None and scheduler is not None:
+        raise InputError("give --workers or --scheduler, not both", field="scheduler")
+    options.check()
+    out = Path(outdir)
+    if out.exists() and not out.is_dir():
+        raise InputError("exists and is not a folder", file=str(out))
+    jobs = plan(discover(inputs, skip=out), out, axles=axles, fmt=fmt)
+    done = on_done or (lambda row: None)
+    if workers == 1:
+        out.mkdir(parents=True, exist_ok=True)
+        where = "1 worker in process"
+        if on_start:
+            on_start(jobs, where)
+        rows = _in_process(jobs, options, done)
+    else:
+        distributed = _distributed()
+        out.mkdir(parents=True, exist_ok=True)
+        with contextlib.ExitStack() as stack:
+            if scheduler is not None:
+                try:
+                    client = stack.enter_context(distributed.Client(scheduler, timeout=30))
+                except OSError as exc:
+                    raise InputError(
+                        f"cannot reach the Dask scheduler: {exc}", field="scheduler"
+                    ) from None
+                where = f"the Dask cluster at {scheduler}"
+            else:
+                n = workers or os.cpu_count() or 1
+                cluster = stack.enter_context(
+                    distributed.LocalCluster(
+                        n_workers=n,
+                        threads_per_worker=1,
+                        processes=True,
+                        dashboard_address=None,
+                    )
+                )
+                client = stack.enter_context(distributed.Client(cluster))
+                where = f"a local Dask cluster of {n} processes"
+            if on_start:
+                on_start(jobs, where)
+            rows = _on_client(client, jobs, options, done)
+    paths = write_summary(rows, out)
+    result = BatchResult(
+        rows=rows, outputs=paths, elapsed_s=time.perf_counter() - start, workers=where
+    )
+    if report:
+        paths.append(write_report(result, out))
+    return result
