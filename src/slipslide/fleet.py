@@ -816,7 +816,7 @@ def batch(
                         n_workers=n,
                         threads_per_worker=1,
                         processes=True,
-                        dashboard_address=None,
+                        dashboard_address=":0",  # a free port: never "8787 in use"
                     )
                 )
                 client = stack.enter_context(distributed.Client(cluster))
