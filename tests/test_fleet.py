@@ -6,6 +6,7 @@ the others, and the summary must say what each log gave.
 
 from __future__ import annotations
 
+import pickle
 import sys
 from pathlib import Path
 
@@ -197,6 +198,10 @@ def test_default_local_cluster_is_started_and_closed(
     result = fleet.batch([str(fleet_dir / "a")], out)
     assert result.ok and len(result.rows) == 2 and result.workers.endswith("2 processes")
     (cluster,) = started
+    # worker processes get the task by pickle: a job and the options must survive it
+    job = fleet.plan(fleet.discover([str(fleet_dir / "a")]), out)[0]
+    options = fleet.CompensateOptions(preset="recommended")
+    assert pickle.loads(pickle.dumps((job, options))) == (job, options)
     assert len(cluster.workers) == 0 and cluster.status.name == "closed"  # type: ignore[attr-defined]
 
 
@@ -211,6 +216,7 @@ def test_workers_1_runs_in_process_without_dask(
     code = main(["batch", str(fleet_dir / "*" / "day*"), "-o", str(out), "--workers", "1"])
     captured = capsys.readouterr()
     assert code == 1
+    assert not isinstance(sys.stderr, fleet._ThreadStderr)  # the warnings' capture is gone
     assert "4 logs on 1 worker in process" in captured.out and "FAILED b/day2.csv" in captured.out
     assert "4 logs: 3 ok, 1 failed" in captured.out
     _check_batch(fleet_dir, out, tmp_path)
@@ -234,6 +240,21 @@ def test_workers_1_runs_in_process_without_dask(
     mine, theirs = _read(out_csv / "a" / "day1.csv"), _read(out / "a" / "day1.parquet")
     for column in theirs:
         np.testing.assert_allclose(mine[column], theirs[column], rtol=1e-15, atol=0, err_msg=column)
+
+
+def test_a_bar_on_a_terminal(
+    fleet_dir: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    monkeypatch.setenv("SLIPSLIDE_PROGRESS", "1")  # as if stderr were a terminal
+    log = str(fleet_dir / GOOD[0])
+    assert main(["batch", log, "-o", str(tmp_path / "out"), "--workers", "1"]) == 0
+    captured = capsys.readouterr()
+    size = (fleet_dir / GOOD[0]).stat().st_size / 1e6
+    assert "batch: [" in captured.err and f"1/1 logs, {size:.1f}/{size:.1f} MB" in captured.err
+    assert "[1/1] ok" not in captured.out  # no plain lines beside the bar
 
 
 def test_missing_dask_is_one_line(

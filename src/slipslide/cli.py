@@ -91,8 +91,8 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("-o", "--output", required=True, help="folder for outputs and summary")
     b.add_argument("--axles", help="axles TOML for every log (default: axles.toml beside it)")
     b.add_argument("--settings", help="settings TOML (overrides the axles files' [settings])")
-    b.add_argument("--preset", help="as for compensate")
-    b.add_argument("--method", help="as for compensate")
+    b.add_argument("--preset", help="starting settings, as for compensate")
+    b.add_argument("--method", help="as for compensate (default: the files' or compensate's)")
     b.add_argument("--format", choices=["parquet", "csv"], default="parquet")
     b.add_argument("--workers", type=int, help="1: in process; default: one process per core")
     b.add_argument("--scheduler", help="an existing Dask scheduler, e.g. tcp://host:8786")
@@ -426,7 +426,9 @@ def _cmd_batch(args: argparse.Namespace) -> int:
 
     def start(jobs: list[Any], where: str) -> None:
         state["total"], state["total_bytes"] = len(jobs), sum(j.size_bytes for j in jobs)
-        if not bar.enabled:
+        if bar.enabled:
+            bar.update(0, len(jobs), f"0/{len(jobs)} logs on {where}")
+        else:
             print(f"{len(jobs)} logs on {where}", flush=True)
 
     def done(row: dict[str, Any]) -> None:
@@ -434,7 +436,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         state["bytes"] += row["bytes"]
         n, total = state["logs"], state["total"]
         if bar.enabled:
-            mb = f"{state['bytes'] / 1e6:.0f}/{state['total_bytes'] / 1e6:.0f} MB"
+            mb = f"{state['bytes'] / 1e6:.1f}/{state['total_bytes'] / 1e6:.1f} MB"
             bar.update(n, total, f"{n}/{total} logs, {mb}")
         elif row["status"] == "ok":
             print(f"[{n}/{total}] ok {row['log']} ({row['elapsed_s']:.2f} s)", flush=True)

@@ -24,6 +24,7 @@ import contextlib
 import glob
 import html
 import io
+import logging
 import math
 import os
 import sys
@@ -327,6 +328,7 @@ class _ThreadStderr(io.TextIOBase):
 
 
 _STDERR_LOCK = threading.Lock()
+_CAPTURING = [0]  # captures running in this process; the proxy goes when none is left
 
 
 @contextlib.contextmanager
@@ -336,6 +338,7 @@ def _capture_warnings() -> Iterator[list[str]]:
         if not isinstance(sys.stderr, _ThreadStderr):
             sys.stderr = _ThreadStderr(sys.stderr)
         proxy = sys.stderr
+        _CAPTURING[0] += 1
     buffer = io.StringIO()
     proxy.local.buffer = buffer
     lines: list[str] = []
@@ -343,6 +346,10 @@ def _capture_warnings() -> Iterator[list[str]]:
         yield lines
     finally:
         proxy.local.buffer = None
+        with _STDERR_LOCK:
+            _CAPTURING[0] -= 1
+            if _CAPTURING[0] == 0 and sys.stderr is proxy:
+                sys.stderr = proxy.base
         prefix = "slipslide: warning: "
         for line in buffer.getvalue().splitlines():
             lines.append(line.removeprefix(prefix))
@@ -696,6 +703,37 @@ def _distributed() -> Any:
     return distributed
 
 
+def _warm_up() -> None:
+    """Compensate a tiny log end to end: imports, compiled kernels, reader and writer.
+
+    Run on every worker once the cluster is up, so that the time taken in the summary
+    is the log's own, not the worker's start-up (3-8 s on a busy 2-core machine).
+    """
+    import tempfile
+
+    import numpy as np
+
+    from slipslide.io.tables import write_table
+
+    with tempfile.TemporaryDirectory(prefix="slipslide-warm-") as tmp:
+        folder = Path(tmp)
+        n = 2000
+        write_table(
+            folder / "log.csv",
+            {"time_s": np.arange(n) / 100.0, "a": np.arange(n, dtype=np.int64) // 4},
+        )
+        (folder / AXLES_NAME).write_text(
+            "sample_rate_hz = 100.0\n[axles.a]\ncircumference_m = 3.0\n"
+        )
+        with contextlib.suppress(InputError):
+            _compensate_one(
+                str(folder / "log.csv"),
+                str(folder / AXLES_NAME),
+                CompensateOptions(),
+                str(folder / "out.parquet"),
+            )
+
+
 def _in_process(
     jobs: Sequence[Job], options: CompensateOptions, on_done: Callable[[dict[str, Any]], None]
 ) -> list[dict[str, Any]]:
@@ -794,6 +832,7 @@ def batch(
     if workers == 1:
         out.mkdir(parents=True, exist_ok=True)
         where = "1 worker in process"
+        _warm_up()  # as on a cluster: the first log's time is its own
         if on_start:
             on_start(jobs, where)
         rows = _in_process(jobs, options, done)
@@ -803,7 +842,7 @@ def batch(
         with contextlib.ExitStack() as stack:
             if scheduler is not None:
                 try:
-                    client = stack.enter_context(distributed.Client(scheduler, timeout=30))
+                    client = stack.enter_context(distributed.Client(scheduler, timeout=20))
                 except OSError as exc:
                     raise InputError(
                         f"cannot reach the Dask scheduler: {exc}", field="scheduler"
@@ -817,10 +856,12 @@ def batch(
                         threads_per_worker=1,
                         processes=True,
                         dashboard_address=":0",  # a free port: never "8787 in use"
+                        silence_logs=logging.ERROR,  # no "worker still alive" at close
                     )
                 )
                 client = stack.enter_context(distributed.Client(cluster))
                 where = f"a local Dask cluster of {n} processes"
+            client.run(_warm_up)
             if on_start:
                 on_start(jobs, where)
             rows = _on_client(client, jobs, options, done)
