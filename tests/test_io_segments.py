@@ -11,7 +11,7 @@ import pytest
 from slipslide import Axle, Settings, compensate_axle
 from slipslide.cli import main
 from slipslide.io.logs import read_log
-from slipslide.io.segments import compensate_segments, gap_pulses, part_settings
+from slipslide.segments import compensate_segments, gap_pulses, part_settings
 from synthetic import counts_from_distance, profile, with_ramp
 
 AXLE = Axle(circumference_m=3.0188)

@@ -40,7 +40,7 @@ from slipslide.fusion import FusionResult, FusionSettings, fuse
 from slipslide.io.config import AxlesConfig, read_axles, read_settings
 from slipslide.io.logs import Log, read_log, read_signal
 from slipslide.io.memory import run_bytes_per_sample
-from slipslide.io.segments import compensate_segments, part_settings
+from slipslide.segments import compensate_segments, part_settings
 from slipslide.result import AxleResult, Event, event_columns, output_columns
 from slipslide.runner import (
     assemble_result,
@@ -390,8 +390,17 @@ def fuse_log(inputs: LogInputs, *, smooth: bool = True) -> FusionResult:
 def _join_parts(
     parts: list[FusionResult], offsets: list[float], widen: list[float]
 ) -> FusionResult:
-    def cat(get: Callable[[FusionResult], NDArray], shift: list[float] | None = None) -> NDArray:
-        arrays = [get(p) + (0.0 if shift is None else shift[i]) for i, p in enumerate(parts)]
+    def cat(field: str, shift: list[float] | None = None) -> NDArray:
+        arrays = [
+            getattr(p, field) + (0.0 if shift is None else shift[i]) for i, p in enumerate(parts)
+        ]
+        return np.concatenate(arrays)
+
+    def cat_axle(field: str, name: str, shift: list[float] | None = None) -> NDArray:
+        arrays = [
+            getattr(p, field)[name] + (0.0 if shift is None else shift[i])
+            for i, p in enumerate(parts)
+        ]
         return np.concatenate(arrays)
 
     first = parts[0]
@@ -421,20 +430,16 @@ def _join_parts(
     ]
     return dataclasses.replace(
         first,
-        distance_m=cat(lambda p: p.distance_m, offsets),
-        speed_mps=cat(lambda p: p.speed_mps),
-        accel_mps2=cat(lambda p: p.accel_mps2),
-        distance_lo_m=cat(lambda p: p.distance_lo_m, lo_shift),
-        distance_hi_m=cat(lambda p: p.distance_hi_m, hi_shift),
-        state={n: cat(lambda p, n=n: p.state[n]) for n in names},
-        used={n: cat(lambda p, n=n: p.used[n]) for n in names},
-        replaced={n: cat(lambda p, n=n: p.replaced[n]) for n in names},
-        axle_distance_m={
-            n: cat(lambda p, n=n: p.axle_distance_m[n], axle_offsets[n]) for n in names
-        },
-        axle_distance_raw_m={
-            n: cat(lambda p, n=n: p.axle_distance_raw_m[n], raw_offsets[n]) for n in names
-        },
+        distance_m=cat("distance_m", offsets),
+        speed_mps=cat("speed_mps"),
+        accel_mps2=cat("accel_mps2"),
+        distance_lo_m=cat("distance_lo_m", lo_shift),
+        distance_hi_m=cat("distance_hi_m", hi_shift),
+        state={n: cat_axle("state", n) for n in names},
+        used={n: cat_axle("used", n) for n in names},
+        replaced={n: cat_axle("replaced", n) for n in names},
+        axle_distance_m={n: cat_axle("axle_distance_m", n, axle_offsets[n]) for n in names},
+        axle_distance_raw_m={n: cat_axle("axle_distance_raw_m", n, raw_offsets[n]) for n in names},
         intervals=intervals,
         dead=sorted(set().union(*[set(p.dead) for p in parts])),
     )

@@ -25,7 +25,7 @@ After reading, the time column is checked and repaired where that is safe:
   is cumulative;
 * a longer gap, or a counter reset or jump (a step no wheel can make that is not a
   one-sample spike), splits the log into :attr:`Log.segments` (warning naming the rows);
-  :func:`slipslide.io.segments.compensate_segments` runs each and carries the distance
+  :func:`slipslide.segments.compensate_segments` runs each and carries the distance
   over.
 
 and refused otherwise (empty, header only, missing or duplicated columns, empty, NaN or
