@@ -620,7 +620,7 @@ def axles_toml(result: SimulationResult, *, fusion_tables: bool = True) -> str:
 
 
 def write_run(
-    result: SimulationResult, directory: str | Path, *, fusion_tables: bool = False
+    result: SimulationResult, directory: str | Path, *, fusion_tables: bool = True
 ) -> list[Path]:
     """Write ``log.csv``, ``axles.toml``, ``truth.csv`` and ``events.csv`` into ``directory``.
 
@@ -632,7 +632,7 @@ def write_run(
     ``accel_specific_force_mps2`` (noise- and bias-free reading), ``accel_bias_mps2`` and
     ``accel_grade_percent``. ``events.csv``: ``axle, start_s, end_s, kind`` with kind slip,
     slide, stiction or dead. ``fusion_tables`` adds ``[vehicle]`` and ``[accelerometer]``
-    to ``axles.toml`` (see :func:`axles_toml`); off until ``io.config`` reads them.
+    to ``axles.toml`` (see :func:`axles_toml`); on by default, ``io.config`` reads them.
     """
     from slipslide.io.atomic import write_text_atomic
     from slipslide.io.tables import write_table
