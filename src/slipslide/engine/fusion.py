@@ -718,6 +718,22 @@ def smooth_assemble(
                 else:
                     open_w[j] = e * tau + p.a_unc * (L * L / 4.0 - (L - tau) ** 2 / 2.0)
             add_c[kb] += e * L + p.a_unc * L * L / 4.0
+        # every wheel slipping: the train is not faster than the slowest; every wheel
+        # sliding: not slower than the fastest
+        for j in range(g0, g1 + 1):
+            all_slip = True
+            all_slide = True
+            lo_u = np.inf
+            hi_u = -np.inf
+            for i in range(n):
+                all_slip = all_slip and state[j, i] == SLIP
+                all_slide = all_slide and state[j, i] == SLIDE
+                lo_u = min(lo_u, v[j, i] / s[i])
+                hi_u = max(hi_u, v[j, i] / s[i])
+            if all_slip:
+                V[j] = min(V[j], lo_u)
+            elif all_slide:
+                V[j] = max(V[j], hi_u)
         for j in range(g0, g1 + 1):
             if j == 0:
                 dD[j] = 0.0
