@@ -112,7 +112,11 @@ class RandomPatches:
 
 @dataclass(frozen=True, kw_only=True)
 class Scenario:
-    """Everything one simulated run needs."""
+    """Everything one simulated run needs.
+
+    ``accelerometer`` is the TOML table ``[accelerometer]`` (:class:`AccelerometerSettings`,
+    on by default); ``vehicle_class`` is what the axles file's ``[vehicle] class`` says.
+    """
 
     name: str
     description: str
