@@ -327,3 +327,14 @@ def test_dead_sensor_one_encoder_dead_for_a_minute_while_others_slip(scenario_ru
     assert np.all(c == c[0])
     c4 = run.counters["tach4"][(t >= d.start_s) & (t <= d.end_s)]
     assert np.unique(c4).size > 1000
+
+
+@pytest.mark.slow
+def test_passenger_accelerates_and_brakes_beyond_any_freight_bound(scenario_runs):
+    run = _run(scenario_runs, "passenger")
+    doc = tomllib.loads(axles_toml(run, fusion_tables=True))
+    assert doc["vehicle"]["class"] == "passenger"
+    assert doc["vehicle"]["max_accel_mps2"] > 0.9
+    assert doc["vehicle"]["max_decel_mps2"] > 1.5
+    assert run.accel_mps2.max() > 0.8 and run.accel_mps2.min() < -0.8
+    assert {"slip", "slide"} <= {e.kind for e in run.events}
