@@ -338,3 +338,17 @@ def test_passenger_accelerates_and_brakes_beyond_any_freight_bound(scenario_runs
     assert doc["vehicle"]["max_decel_mps2"] > 1.5
     assert run.accel_mps2.max() > 0.8 and run.accel_mps2.min() < -0.8
     assert {"slip", "slide"} <= {e.kind for e in run.events}
+
+
+@pytest.mark.slow
+def test_tram_eight_axles_a_dead_bogie_and_every_wheel_slides(scenario_runs):
+    run = _run(scenario_runs, "tram")
+    assert len(run.counters) == 8
+    dead = sorted((e.axle, e.start_s, e.end_s) for e in run.events if e.kind == "dead")
+    assert [d[0] for d in dead] == ["tach5", "tach6"]
+    assert dead[0][1:] == dead[1][1:]  # the whole bogie at once
+    sliding = {e.axle for e in run.events if e.kind == "slide"}
+    assert sliding == set(run.counters)
+    doc = tomllib.loads(axles_toml(run, fusion_tables=True))
+    assert doc["vehicle"]["class"] == "tram"
+    assert run.accel_mps2.max() > 1.0
