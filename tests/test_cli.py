@@ -71,7 +71,8 @@ def test_compensate_writes_the_documented_columns_and_equals_the_api(case, capsy
     out = case["dir"] / "out.csv"
     events = case["dir"] / "events.csv"
     code, stdout, err = run(
-        capsys, "compensate", case["log"], "--axles", case["axles"], "-o", out, "--events", events
+        capsys, "compensate", case["log"], "--axles", case["axles"], "-o", out, "--events", events,
+        "--method", "paper",
     )
     assert code == 0, err
     import pyarrow.csv as pacsv
@@ -141,7 +142,10 @@ def test_json_summary(case, capsys):
     assert code == 0
     data = json.loads(stdout)
     assert set(data["axles"]) == {"a1", "a3"}
-    assert data["axles"]["a1"]["method"] == "paper"
+    # the default is the fusion: the per-axle columns come from the observer alone
+    assert data["axles"]["a1"]["method"] == "raw"
+    assert data["train"]["train_distance_lo_m"] <= data["train"]["train_distance_m"]
+    assert data["train"]["train_distance_m"] <= data["train"]["train_distance_hi_m"]
 
 
 def test_truncation_method_is_selectable(case, capsys):
@@ -465,7 +469,7 @@ def test_a_hint_when_the_papers_reading_accepts_nothing(case, capsys):
     settings = case["dir"] / "s.toml"
     settings.write_text("endpoint_tolerance_mps2 = 1e-9\n")  # refuse every interval
     base = ("compensate", case["log"], "--axles", case["axles"], "-o", case["dir"] / "o.csv")
-    code, _, err = run(capsys, *base, "--settings", settings)
+    code, _, err = run(capsys, *base, "--settings", settings, "--method", "paper")
     assert code == 0
     assert "none of" in err and "--preset recommended" in err
     code, _, err = run(capsys, *base, "--settings", settings, "--preset", "recommended")

@@ -135,8 +135,10 @@ def _check_batch(root: Path, out: Path, tmp: Path, suffix: str = ".parquet") -> 
         assert row["slip_share"] == max(row[f"{a}_slip_share"] for a in axles)
         other = ["b1", "b2"] if name.startswith("a/") else ["a1", "a3"]
         assert all(row[f"{a}_distance_m"] is None for a in other)
-        # not the fused method: its columns are there and empty
-        assert row["train_distance_m"] is None and row["axles_dead"] is None
+        # the default is the fusion: the train's distance and bounds as written
+        assert row["train_distance_m"] == theirs["train_distance_m"][-1]
+        assert row["train_distance_lo_m"] <= row["train_distance_m"] <= row["train_distance_hi_m"]
+        assert row["axles_dead"] == ""
         assert row["elapsed_s"] > 0
     # the gap warning belongs to day2 only, even when two logs ran at once in one process
     assert rows["a/day2.csv"]["warnings"] >= 1
