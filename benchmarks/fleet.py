@@ -114,7 +114,9 @@ class SessionCluster:
         exe = Path(sys.executable).with_name("dask")
         port = _free_port()
         self.address = f"tcp://127.0.0.1:{port}"
-        quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+        # as fleet configures its own local cluster: no statistical profiler
+        env = {**os.environ, "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False"}
+        quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "env": env}
         quiet_worker = ["--no-nanny", "--no-dashboard"]
         self.procs = [
             subprocess.Popen(
@@ -157,10 +159,14 @@ def run_batch(root: Path, out: Path, workers: int, *, cluster: bool | str) -> di
     up: list[float] = []
     pids: list[int] = [os.getpid()]
     cpu0: list[float] = []
+    cpu1: list[float] = []
 
     def start(jobs: list, where: str) -> None:
         up.append(time.perf_counter())
         cpu0.append(_cpu_s(pids))
+
+    def done(row: dict) -> None:
+        cpu1[:] = [_cpu_s(pids)]
 
     load = os.getloadavg()[0]
     t0 = time.perf_counter()
@@ -170,28 +176,52 @@ def run_batch(root: Path, out: Path, workers: int, *, cluster: bool | str) -> di
         with SessionCluster(workers) as sc, distributed.Client(sc.address) as client:
             pids[:] = list(client.run(os.getpid).values())
             client.run(fleet._warm_up)
-            result = fleet.batch([str(root)], out, scheduler=sc.address, on_start=start)
+            result = fleet.batch(
+                [str(root)], out, scheduler=sc.address, on_start=start, on_done=done
+            )
             end = time.perf_counter()
-            cpu = _cpu_s(pids) - cpu0[0]
+            cpu = cpu1[0] - cpu0[0]
+    elif cluster and workers > 1:
+        # what `slipslide batch` does by default: fleet starts and closes the cluster
+        import distributed
+
+        real = distributed.LocalCluster
+
+        def local(**kwargs: object) -> object:  # to learn the worker processes' ids
+            lc = real(**kwargs)
+            with distributed.Client(lc) as client:
+                pids[:] = list(client.run(os.getpid).values())
+            return lc
+
+        distributed.LocalCluster = local
+        try:
+            result = fleet.batch([str(root)], out, workers=workers, on_start=start, on_done=done)
+        finally:
+            distributed.LocalCluster = real
+        end = time.perf_counter()
+        cpu = cpu1[0] - cpu0[0]  # at the last log done: the workers are gone by now
     elif cluster:
-        # a local Dask cluster of exactly `workers` processes (workers=1 would mean in process)
+        # one worker process (workers=1 would mean in process), configured as fleet does
+        import dask
         import distributed
 
         with (
+            dask.config.set({"distributed.worker.profile.enabled": False}),
             distributed.LocalCluster(
-                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0"
+                n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0"
             ) as lc,
             distributed.Client(lc) as client,
         ):
             pids[:] = list(client.run(os.getpid).values())
-            client.run(fleet._warm_up)
-            result = fleet.batch([str(root)], out, scheduler=lc.scheduler_address, on_start=start)
+            result = fleet.batch(
+                [str(root)], out, scheduler=lc.scheduler_address, on_start=start, on_done=done
+            )
             end = time.perf_counter()
-            cpu = _cpu_s(pids) - cpu0[0]
+            cpu = cpu1[0] - cpu0[0]
     else:
-        result = fleet.batch([str(root)], out, workers=workers, on_start=start)
+        result = fleet.batch([str(root)], out, workers=workers, on_start=start, on_done=done)
         end = time.perf_counter()
-        cpu = _cpu_s(pids) - cpu0[0]
+        cpu = cpu1[0] - cpu0[0]
     wall = time.perf_counter() - t0  # cluster closed too
     work = end - up[0]  # the workers up and warm: submit, compensate, gather, summary
     assert result.ok, result.failed[:1]
@@ -257,6 +287,7 @@ def main() -> int:
         print(f"wrote {args.logs} logs, {size / 1e6:.0f} MB in {time.perf_counter() - t:.1f} s")
         samples = args.logs * int(args.hours * 3600 * RATE)
         runs: dict[str, dict] = {}
+        history: list[dict[str, dict]] = []
         # warm the numba cache once so no configuration pays the compilation
         from slipslide import fleet
 
@@ -270,6 +301,7 @@ def main() -> int:
             ("Dask, 2 workers, own sessions", 2, "sessions"),
         ]
         for rep in range(args.repeat):
+            history.append({})
             for label, workers, cluster in plan:
                 out = Path(tmp) / f"out-{rep}-{workers}-{cluster}"
                 r = run_batch(root, out, workers, cluster=cluster)
@@ -280,6 +312,7 @@ def main() -> int:
                     f"load {r['load']:.1f}",
                     flush=True,
                 )
+                history[-1][label] = r
                 if label not in runs or r["work_s"] < runs[label]["work_s"]:
                     runs[label] = r
                 shutil.rmtree(out)
@@ -287,13 +320,15 @@ def main() -> int:
     for label, (best, median) in startup.items():
         print(f"{label:>32}: best {best:.3f} s, median {median:.3f} s")
 
-    one, two, cl1, s1, s2 = (runs[label] for label, _, _ in plan)
-    ratios = {
-        "2 processes / in process, work": one["work_s"] / two["work_s"],
-        "2 processes / in process, whole batch": one["wall_s"] / two["wall_s"],
-        "2 processes / 1 process (local cluster), work": cl1["work_s"] / two["work_s"],
-        "2 workers / 1 worker, each in its own session, work": s1["work_s"] / s2["work_s"],
+    # the load of the machine drifts over minutes: each ratio is taken between the two runs
+    # that ran back to back in one repetition, and the median over the repetitions is kept
+    pairs = {
+        "2 processes (local cluster) / in process": (plan[0][0], plan[1][0]),
+        "2 processes / 1 process (local cluster)": (plan[2][0], plan[1][0]),
+        "2 workers / 1 worker, each in its own session": (plan[3][0], plan[4][0]),
     }
+    each = {k: [h[a]["work_s"] / h[b]["work_s"] for h in history] for k, (a, b) in pairs.items()}
+    ratios = {k: statistics.median(v) for k, v in each.items()}
     for k, v in ratios.items():
         print(f"{k}: {v:.2f}x")
     if args.out:
@@ -315,14 +350,24 @@ def main() -> int:
             "median s per log | CPU s | load |",
             "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
         ]
-        for label, r in runs.items():
+        for label, _, _ in plan:
+            r = runs[label]
             lines.append(
                 f"| {label} | {r['wall_s']:.1f} | {r['startup_s']:.1f} | {r['work_s']:.1f} | "
                 f"{r['logs'] / r['work_s']:.2f} | {size / 1e6 / r['work_s']:.0f} | "
                 f"{r['per_log_s']:.2f} | {r['cpu_s']:.1f} | {r['load']:.1f} |"
             )
-        lines += ["", "Scaling (target >= 1.7x on 2 cores):", ""]
-        lines += [f"- {k}: **{v:.2f}x**" for k, v in ratios.items()]
+        lines += [
+            "",
+            "Scaling of the work (target >= 1.7x on 2 cores), the ratio of the two runs "
+            "that ran back to back, median over the repetitions (each repetition's in "
+            "brackets):",
+            "",
+        ]
+        lines += [
+            f"- {k}: **{v:.2f}x** ({', '.join(f'{x:.2f}' for x in each[k])})"
+            for k, v in ratios.items()
+        ]
         lines += [
             "",
             "Start-up of a process (best / median of 5, after one warm-up run):",
@@ -331,7 +376,11 @@ def main() -> int:
             "|---|---:|---:|",
         ]
         lines += [f"| `{k}` | {b:.3f} | {m:.3f} |" for k, (b, m) in startup.items()]
-        Path(args.out).write_text("\n".join(lines) + "\n")
+        out = Path(args.out)
+        # the hand-written reading of a run below the tables stays (it names its numbers)
+        notes = out.read_text().partition("\n## Reading")[2] if out.exists() else ""
+        text = "\n".join(lines) + "\n" + ("\n## Reading" + notes if notes else "")
+        out.write_text(text)
         print(f"wrote {args.out}")
     return 0
 

@@ -30,6 +30,7 @@ import os
 import sys
 import threading
 import time
+import uuid
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -566,6 +567,14 @@ def summary_columns(rows: Sequence[Mapping[str, Any]]) -> dict[str, list[Any]]:
     """The summary table: one column per key of any row, None where a row lacks it.
 
     Keys that start with ``_`` (the warnings as a list) stay out of the table.
+
+    Examples
+    --------
+    >>> rows = [{"log": "a.csv", "status": "ok", "a1_distance_m": 12.5},
+    ...         {"log": "b.csv", "status": "failed", "error": "b.csv: empty file"}]
+    >>> columns = summary_columns(rows)
+    >>> columns["log"], columns["a1_distance_m"], columns["error"]
+    (['a.csv', 'b.csv'], [12.5, None], [None, 'b.csv: empty file'])
     """
     names = list(LEADING_COLUMNS)
     for r in rows:
@@ -756,8 +765,9 @@ def _on_client(
     distributed = _distributed()
     # the biggest logs first: the last task to finish is a small one
     order = sorted(range(len(jobs)), key=lambda i: -jobs[i].size_bytes)
+    batch_id = uuid.uuid4().hex[:12]  # unique on a shared cluster: equal keys share results
     futures = {
-        client.submit(run_job, jobs[i], options, pure=False, key=f"slipslide-batch-{i}"): i
+        client.submit(run_job, jobs[i], options, pure=False, key=f"slipslide-{batch_id}-{i}"): i
         for i in order
     }
     rows: list[dict[str, Any] | None] = [None] * len(jobs)
@@ -818,6 +828,11 @@ def batch(
     InputError
         Problems with the batch itself (see the module docstring); a bad log is a
         failed row instead.
+
+    Notes
+    -----
+    The local cluster starts its worker processes by ``spawn``: a script that calls this
+    with more than one worker needs the ``if __name__ == "__main__":`` guard.
     """
     start = time.perf_counter()
     options = options or CompensateOptions()
@@ -851,7 +866,12 @@ def batch(
                     ) from None
                 where = f"the Dask cluster at {scheduler}"
             else:
+                import dask
+
                 n = workers or os.cpu_count() or 1
+                # the workers' statistical profiler (for a dashboard nobody here watches)
+                # takes the GIL every 10 ms: about a tenth of their CPU time in the benchmark
+                stack.enter_context(dask.config.set({"distributed.worker.profile.enabled": False}))
                 cluster = stack.enter_context(
                     distributed.LocalCluster(
                         n_workers=n,
