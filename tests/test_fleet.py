@@ -154,7 +154,7 @@ def _check_batch(root: Path, out: Path, tmp: Path, suffix: str = ".parquet") -> 
 
 @pytest.fixture(scope="module")
 def dask_cluster() -> object:
-    distributed = pytest.importorskip("distributed", reason="Dask is the fleet extra")
+    distributed = pytest.importorskip("distributed", reason="needs Dask: pip install -e .[fleet]")
     # threads, not processes: worker processes each load numba and the compiled kernels
     # (5-10 s apiece on a busy 2-core runner); the scheduling path is the same
     with distributed.LocalCluster(
@@ -182,7 +182,7 @@ def test_default_local_cluster_is_started_and_closed(
     fleet_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Without --workers: a LocalCluster of one worker per core, closed at the end."""
-    distributed = pytest.importorskip("distributed", reason="Dask is the fleet extra")
+    distributed = pytest.importorskip("distributed", reason="needs Dask: pip install -e .[fleet]")
     started: list[object] = []
     real = distributed.LocalCluster
 
