@@ -135,8 +135,14 @@ def _check_batch(root: Path, out: Path, tmp: Path, suffix: str = ".parquet") -> 
         assert row["slip_share"] == max(row[f"{a}_slip_share"] for a in axles)
         other = ["b1", "b2"] if name.startswith("a/") else ["a1", "a3"]
         assert all(row[f"{a}_distance_m"] is None for a in other)
-        # not the fused method: its columns are there and empty
-        assert row["train_distance_m"] is None and row["axles_dead"] is None
+        # the default method, the fused train odometry: its distance, bounds, axles
+        for column in fleet.TRAIN_COLUMNS:
+            assert row[column] == theirs[column][-1]
+        assert row["train_distance_lo_m"] <= row["train_distance_m"] <= row["train_distance_hi_m"]
+        assert row["axles_dead"] == "" and row["method"] == "fusion"
+        for axle in axles:
+            assert row[f"{axle}_used_share"] == pytest.approx(np.mean(theirs[f"{axle}_used"]))
+        assert row["axles_left_out"] == ", ".join(a for a in axles if not theirs[f"{a}_used"].any())
         assert row["elapsed_s"] > 0
     # the gap warning belongs to day2 only, even when two logs ran at once in one process
     assert rows["a/day2.csv"]["warnings"] >= 1
@@ -216,7 +222,6 @@ def test_workers_1_runs_in_process_without_dask(
     code = main(["batch", str(fleet_dir / "*" / "day*"), "-o", str(out), "--workers", "1"])
     captured = capsys.readouterr()
     assert code == 1
-    assert not isinstance(sys.stderr, fleet._ThreadStderr)  # the warnings' capture is gone
     assert "4 logs on 1 worker in process" in captured.out and "FAILED b/day2.csv" in captured.out
     assert "4 logs: 3 ok, 1 failed" in captured.out
     _check_batch(fleet_dir, out, tmp_path)
@@ -423,14 +428,18 @@ def test_summary_reads_the_fused_columns_when_present() -> None:
         "x_distance_m": np.arange(n, dtype=float),
         "x_distance_raw_m": np.arange(n, dtype=float),
         "x_used": np.array([1, 1, 0, 0, 1], np.uint8),
-        "x_state": np.array(["adhered", "adhered", "slip", "slip", "adhered"]),
+        "x_state": np.array([0, 0, 1, 1, 0], np.int8),
         "y_distance_m": np.zeros(n),
         "y_distance_raw_m": np.zeros(n),
         "y_used": np.zeros(n, np.uint8),
-        "y_state": np.array(["dead"] * n),
+        "y_state": np.zeros(n, np.int8),
     }
     row = fleet.summarise(
-        columns, {"x": {}, "y": {}}, sample_rate_hz=100.0, method="fused", warnings=["w"]
+        columns,
+        {"x": {"dead": False}, "y": {"dead": True}},
+        sample_rate_hz=100.0,
+        method="fused",
+        warnings=["w"],
     )
     assert (row["train_distance_m"], row["train_distance_lo_m"], row["train_distance_hi_m"]) == (
         4.0,

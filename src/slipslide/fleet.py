@@ -27,11 +27,9 @@ import io
 import logging
 import math
 import os
-import sys
-import threading
 import time
 import uuid
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -300,62 +298,6 @@ def plan(
 # --- the per-log job -----------------------------------------------------------------------
 
 
-class _ThreadStderr(io.TextIOBase):
-    """``sys.stderr`` that sends each thread's writes to that thread's buffer, if any.
-
-    A bridge: ``cli.compensate_log`` prints its warnings to stderr. A Dask worker can run
-    several logs at once on threads, so a process-wide redirect would mix their warnings;
-    this routes them per thread and passes every other write through.
-    """
-
-    def __init__(self, base: Any) -> None:
-        self.base = base
-        self.local = threading.local()
-
-    def write(self, text: str) -> int:
-        buffer = getattr(self.local, "buffer", None)
-        return (buffer if buffer is not None else self.base).write(text)
-
-    def flush(self) -> None:
-        buffer = getattr(self.local, "buffer", None)
-        if buffer is None:
-            self.base.flush()
-
-    def isatty(self) -> bool:
-        return bool(self.base.isatty())
-
-    def fileno(self) -> int:
-        return int(self.base.fileno())
-
-
-_STDERR_LOCK = threading.Lock()
-_CAPTURING = [0]  # captures running in this process; the proxy goes when none is left
-
-
-@contextlib.contextmanager
-def _capture_warnings() -> Iterator[list[str]]:
-    """Collect the ``slipslide: warning:`` lines this thread prints, without the prefix."""
-    with _STDERR_LOCK:
-        if not isinstance(sys.stderr, _ThreadStderr):
-            sys.stderr = _ThreadStderr(sys.stderr)
-        proxy = sys.stderr
-        _CAPTURING[0] += 1
-    buffer = io.StringIO()
-    proxy.local.buffer = buffer
-    lines: list[str] = []
-    try:
-        yield lines
-    finally:
-        proxy.local.buffer = None
-        with _STDERR_LOCK:
-            _CAPTURING[0] -= 1
-            if _CAPTURING[0] == 0 and sys.stderr is proxy:
-                sys.stderr = proxy.base
-        prefix = "slipslide: warning: "
-        for line in buffer.getvalue().splitlines():
-            lines.append(line.removeprefix(prefix))
-
-
 def _compensate_one(
     log_path: str, axles_path: str, options: CompensateOptions, out_path: str
 ) -> dict[str, Any]:
@@ -448,21 +390,6 @@ def _share(values: Any) -> float | None:
     return float(np.count_nonzero(a) / a.size) if a.size else None
 
 
-#: The integer code of "dead" in ``<axle>_state`` if the fused engine writes codes rather
-#: than names; None until it does (the lead sets it from the engine's enum).
-DEAD_STATE_CODE: int | None = None
-
-
-def _is_dead(states: Any) -> bool:
-    """Whether an axle's per-sample state says dead at any sample (names or codes)."""
-    import numpy as np
-
-    a = np.asarray(states)
-    if a.dtype.kind in "USO":
-        return bool(np.any(np.char.lower(a.astype(str)) == "dead"))
-    return DEAD_STATE_CODE is not None and bool(np.any(a == DEAD_STATE_CODE))
-
-
 def summarise(
     columns: Mapping[str, Any],
     axles: Mapping[str, Mapping[str, Any]],
@@ -480,8 +407,8 @@ def summarise(
         fused method also ``train_distance_m`` and its bounds, ``<axle>_used`` and
         ``<axle>_state``).
     axles : mapping
-        Per axle ``AxleResult.summary()``: ``intervals`` and ``accepted`` (when the
-        method has intervals).
+        Per axle its summary (``CompensatedLog.summary()``): ``intervals`` and
+        ``accepted`` (when the method has them), with the fusion ``dead``.
     sample_rate_hz : float
     method : str
     warnings : sequence of str
@@ -527,10 +454,10 @@ def summarise(
             shares.append(slip)
         if used == 0.0:
             left_out.append(name)
-        if f"{name}_state" in columns and _is_dead(columns[f"{name}_state"]):
+        if s.get("dead"):
             dead.append(name)
     row["axles_left_out"] = ", ".join(left_out) if fused else None
-    row["axles_dead"] = ", ".join(dead) if any(f"{a}_state" in columns for a in axles) else None
+    row["axles_dead"] = ", ".join(dead) if any("dead" in s for s in axles.values()) else None
     row["slip_share"] = max(shares) if shares else None
     row["warnings"] = len(warnings)
     row["warning_text"] = " | ".join(warnings)
