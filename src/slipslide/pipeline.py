@@ -40,7 +40,6 @@ from slipslide.fusion import FusionResult, FusionSettings, fuse
 from slipslide.io.config import AxlesConfig, read_axles, read_settings
 from slipslide.io.logs import Log, read_log, read_signal
 from slipslide.io.memory import run_bytes_per_sample
-from slipslide.segments import compensate_segments, part_settings
 from slipslide.result import AxleResult, Event, event_columns, output_columns
 from slipslide.runner import (
     assemble_result,
@@ -51,6 +50,7 @@ from slipslide.runner import (
     new_engine_state,
     open_event,
 )
+from slipslide.segments import compensate_segments, part_settings
 from slipslide.settings import Settings
 from slipslide.vehicle import Vehicle
 
