@@ -204,6 +204,7 @@ def plot_fleet_slip_share(
             bad, np.zeros(bad.size), ls="none", marker="x", ms=8, color="tab:red", label="failed"
         )
     a.set_ylabel("slip/slide share, % of samples")
+    a.set_ylim(0.0, max(1.0, 1.15 * float(worst.max(initial=0.0))))  # shares start at 0
     a.set_xlim(-0.6, n - 0.4)
     if n <= 40:
         a.set_xticks(x, [str(s) for s in logs], rotation=60, ha="right", fontsize=7)
