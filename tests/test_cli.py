@@ -71,8 +71,17 @@ def test_compensate_writes_the_documented_columns_and_equals_the_api(case, capsy
     out = case["dir"] / "out.csv"
     events = case["dir"] / "events.csv"
     code, stdout, err = run(
-        capsys, "compensate", case["log"], "--axles", case["axles"], "-o", out, "--events", events,
-        "--method", "paper",
+        capsys,
+        "compensate",
+        case["log"],
+        "--axles",
+        case["axles"],
+        "-o",
+        out,
+        "--events",
+        events,
+        "--method",
+        "paper",
     )
     assert code == 0, err
     import pyarrow.csv as pacsv

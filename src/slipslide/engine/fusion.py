@@ -66,6 +66,7 @@ TRAIN_DTYPE = np.dtype(
         ("V", np.float64),  # speed, m/s
         ("A", np.float64),  # acceleration, m/s^2
         ("b", np.float64),  # accelerometer bias incl. g sin(grade), m/s^2
+        ("n_bias", np.int64),  # trusted samples the bias has learnt from
         ("P", np.float64),  # tracker speed, m/s
         ("Ap", np.float64),  # tracker acceleration, m/s^2
         ("coast", np.float64),  # time coasting so far, s (0: not coasting)
@@ -215,6 +216,7 @@ def filter_init(train: Any, ax: Any, p: Any, d: NDArray, v: NDArray, f: float) -
     tr.A = 0.0
     tr.D = 0.0
     tr.b = f if p.has_accel else 0.0
+    tr.n_bias = 1
     tr.coast = 0.0
     tr.v_c = 0.0
     tr.C = 0.0
@@ -229,6 +231,15 @@ def test_axles(tr: Any, ax: Any, p: Any, v: NDArray, a: NDArray, P_pred: float) 
     Returns the prediction in force (the common-mode check may move it).
     """
     n = ax.shape[0]
+    # at rest: every wheel stands and the prediction is slow (no train slides on locked
+    # wheels below low_speed for long): the train stands (a zero-speed update)
+    rest = P_pred < p.low_speed
+    for i in range(n):
+        if v[i] / ax[i].s >= p.standing_speed:
+            rest = False
+    if rest:
+        P_pred = 0.0
+        tr.Ap = 0.0
     for i in range(n):
         r = ax[i]
         r.u = v[i] / r.s
@@ -397,7 +408,10 @@ def trusted_step(tr: Any, ax: Any, p: Any, d: NDArray, f: float, P_pred: float) 
     tr.V = V / tr.W
     tr.A = A / tr.W
     if p.has_accel:
-        tr.b = tr.b + p.alpha_bias * (f - tr.A - tr.b)
+        # a running mean until bias_time_s of trusted samples, then the exponential mean
+        tr.n_bias += 1
+        alpha = max(p.alpha_bias, 1.0 / tr.n_bias)
+        tr.b = tr.b + alpha * (f - tr.A - tr.b)
     # the tracker follows the preferred (free-rolling) axles; driven axles standing in
     # for them pull it only weakly
     reference = not p.has_free

@@ -344,6 +344,7 @@ def fuse(
         dr, vr, ar = observe(np.ascontiguousarray(yr))
         fr = np.ascontiguousarray(-f_arr[::-1])
         _, stateb, flagsb, _ = run(dr, vr, ar, fr, scales, reverse=True)
+        flagsb = _supported(np.ascontiguousarray(flagsb[::-1]), flags2)[::-1]
         p = parameters(axl, sample_rate_hz, vehicle, settings, has_accel=has_accel, adaptive=False)
         out_f = np.zeros((N, 5))
         state = np.empty((N, n), dtype=np.int8)
@@ -375,6 +376,25 @@ def fuse(
     return _result(
         names, sample_rate_hz, out_f, lo, hi, state, used, z, raw, scales, smooth, excluded
     )
+
+
+def _supported(flags_b: NDArray, flags_f: NDArray) -> NDArray:
+    """Docs/fusion.md Step 3 rule 4: the backward pass only extends what the forward pass
+    found. A run of samples the backward pass excludes an axle for is kept where it
+    overlaps a run the forward pass excludes it for; elsewhere the backward pass is
+    confused (it is leaving an event, its prediction astray) and the forward pass rules.
+    Both in forward order; returns the backward flags with unsupported runs cleared."""
+    out = flags_b.copy()
+    for i in range(flags_b.shape[1]):
+        ex_b = (flags_b[:, i] & 2) == 0
+        ex_f = (flags_f[:, i] & 2) == 0
+        if not ex_b.any():
+            continue
+        edges = np.diff(ex_b.astype(np.int8), prepend=0, append=0)
+        for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
+            if not ex_f[a:b].any():
+                out[a:b, i] = (flags_b[a:b, i] & 4) | 2  # candidate, not anomalous
+    return out
 
 
 def _compensated(y: NDArray, D: NDArray, excluded: NDArray, scales: NDArray) -> NDArray[np.float64]:
