@@ -213,15 +213,21 @@ def test_an_unbraked_free_rolling_axle_is_the_physical_reference() -> None:
 def test_events_follow_their_definition(slippery) -> None:
     t, v = slippery.time_s, slippery.speed_mps
     for name in slippery.axle_names:
-        mine = sorted((e for e in slippery.events if e.axle == name), key=lambda e: e.start_s)
-        diff = np.abs(slippery.wheel_speed_mps[name] - v)
+        mine = [e for e in slippery.events if e.axle == name]
+        diff = slippery.wheel_speed_mps[name] - v
         inside = np.zeros(t.size, dtype=bool)
         for e in mine:
-            inside |= (t >= e.start_s) & (t <= e.end_s)
-            assert diff[(t >= e.start_s) & (t <= e.end_s)].max() > EVENT_THRESHOLD_MPS
-        assert not (diff[~inside] > EVENT_THRESHOLD_MPS).any()
-        for a, b in itertools.pairwise(mine):
-            assert b.start_s - a.end_s >= MERGE_GAP_S
+            span = (t >= e.start_s) & (t <= e.end_s)
+            inside |= span
+            if e.kind == "slip":
+                assert diff[span].max() > EVENT_THRESHOLD_MPS
+            else:
+                assert diff[span].min() < -EVENT_THRESHOLD_MPS
+        assert not (np.abs(diff[~inside]) > EVENT_THRESHOLD_MPS).any()
+        for kind in ("slip", "slide"):
+            same = sorted((e for e in mine if e.kind == kind), key=lambda e: e.start_s)
+            for a, b in itertools.pairwise(same):
+                assert b.start_s - a.end_s >= MERGE_GAP_S
 
 
 def test_adhesion_law_engine_equals_numpy() -> None:

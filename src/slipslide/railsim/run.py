@@ -25,7 +25,13 @@ from slipslide.railsim.engine import STEP_S, simulate
 from slipslide.railsim.scenario import SCENARIOS, RailScenario, Setup, draw
 from slipslide.railsim.sensors import AccelerometerModel, counter_values
 from slipslide.railsim.track import Track, build_track
-from slipslide.railsim.truth import RailEvent, adhered_distance, spans, wheel_events
+from slipslide.railsim.truth import (
+    RailEvent,
+    adhered_distance,
+    anomaly_spans,
+    spans,
+    wheel_events,
+)
 from slipslide.railsim.vehicle import Wheel
 
 DEFAULT_RATE_HZ = 100.0
@@ -159,7 +165,7 @@ def generate(
             if sw.wheel == i and x[-1] >= sw.position_m + wheel.offset_m:
                 t0 = float(np.interp(sw.position_m + wheel.offset_m, x, t_out))
                 windows.append((t0, t0 + sw.duration_s + 0.5))
-        found = wheel_events(wheel.name, t_out, v, w[:, i], windows)
+        found = wheel_events(t_out, v, w[:, i], windows)
         for s, e, kind in found:
             events.append(RailEvent(axle=wheel.name, start_s=t_out[s], end_s=t_out[e], kind=kind))
         wheel_speed[wheel.name] = w[:, i].copy()
@@ -169,7 +175,7 @@ def generate(
             v,
             w[:, i],
             d[:, i],
-            found,
+            anomaly_spans(t_out, v, w[:, i]),
             wheel.circumference_declared_m / wheel.circumference_true_m,
         )
     dead_mask = np.zeros(t_out.size, dtype=bool)

@@ -22,6 +22,7 @@ from slipslide.railsim.track import Curve, Patch, Switch, TrackPlan
 from slipslide.railsim.vehicle import G, Vehicle, Wheel
 
 KINDS = ("slip", "slide", "stiction", "dead")
+PLACES = ("curve-exit", "departure", "braking", "anywhere")
 #: Longest run, s of train time (a run is cut there if the train has not arrived).
 MAX_DURATION_S = 600.0
 #: Steepest grade a freight run gets, fraction.
@@ -48,6 +49,11 @@ class RailScenario:
     patch_places : tuple of str
         Where patches go: ``"curve-exit"`` (where the driver notches up), ``"departure"``
         (a station start), ``"braking"`` (before a stop), ``"anywhere"``.
+    ensure_places : tuple of str
+        Places that always get one more patch, in the first of ``patch_conditions``
+        (what makes ``expects`` hold on every seed).
+    adjacent_powered : bool
+        The instrumented powered wheels are neighbours on one bogie.
     stops : (int, int)
         Intermediate stops (the run also ends at a stop).
     curves : (int, int)
@@ -81,6 +87,8 @@ class RailScenario:
     patches: tuple[int, int] = (1, 3)
     patch_length_m: tuple[float, float] = (80.0, 300.0)
     patch_places: tuple[str, ...] = ("curve-exit", "departure")
+    ensure_places: tuple[str, ...] = ()
+    adjacent_powered: bool = False
     stops: tuple[int, int] = (0, 1)
     curves: tuple[int, int] = (1, 3)
     max_grade: float = 0.01
@@ -105,6 +113,9 @@ class RailScenario:
             raise ValueError("max_grade must be within 0..0.05")
         if not 60.0 <= self.duration_s[0] <= self.duration_s[1] <= 600.0:
             raise ValueError("duration_s must lie within 60..600 s")
+        for place in (*self.patch_places, *self.ensure_places):
+            if place not in PLACES:
+                raise ValueError(f"unknown patch place {place!r} (known: {PLACES})")
         for kind in self.expects:
             if kind not in KINDS:
                 raise ValueError(f"expects: unknown kind {kind!r}")
@@ -323,7 +334,18 @@ def _vehicle(rng: np.random.Generator, sc: RailScenario) -> Vehicle:
             "powered_units": 8,
             "powered_unit_load_n": wheel_load,
         }
-    slots = _pick(rng, powered_slots, n_pow) + _pick(rng, free_slots, n_free)
+    if sc.adjacent_powered and 1 < n_pow < len(powered_slots):
+        # neighbouring axles of one bogie: they meet the same rail within a second
+        starts = [
+            k
+            for k in range(len(powered_slots) - n_pow + 1)
+            if powered_slots[k][0] == powered_slots[k + n_pow - 1][0]
+        ]
+        k = int(rng.choice(starts))
+        chosen = powered_slots[k : k + n_pow]
+    else:
+        chosen = _pick(rng, powered_slots, n_pow)
+    slots = chosen + _pick(rng, free_slots, n_free)
     slots.sort(key=lambda s: s[1])
     return Vehicle(
         vehicle_class=cls,
@@ -333,6 +355,32 @@ def _vehicle(rng: np.random.Generator, sc: RailScenario) -> Vehicle:
         wheels=_wheels(rng, sc, slots, pulses),
         **kwargs,
     )
+
+
+def _fast_spot(
+    rng: np.random.Generator,
+    bounds: np.ndarray,
+    curves: list[Curve],
+    v_line: float,
+    vehicle: Vehicle,
+) -> float:
+    """A front position where the train should run near its highest speed of the run.
+
+    From a rough speed estimate (accelerate from each stop, brake into the next, curve
+    limits), one of the places within 85 % of the highest.
+    """
+    x = np.arange(0.0, float(bounds[-1]), 5.0)
+    a = min(vehicle.max_accel_mps2, 1.0) * 0.7
+    b = 0.5 * vehicle.service_decel_mps2
+    leg = np.clip(np.searchsorted(bounds, x, side="right") - 1, 0, bounds.size - 2)
+    since = x - bounds[leg]
+    until = bounds[leg + 1] - x
+    v = np.minimum.reduce([np.sqrt(2 * a * since), np.sqrt(2 * b * until), np.full(x.size, v_line)])
+    for c in curves:
+        near = (x >= c.start_m - 100.0) & (x <= c.end_m + vehicle.length_m)
+        v[near] = np.minimum(v[near], c.limit_mps)
+    good = np.flatnonzero(v >= 0.85 * v.max())
+    return float(x[int(rng.choice(good))])
 
 
 def _plan(rng: np.random.Generator, sc: RailScenario, vehicle: Vehicle) -> tuple[TrackPlan, float]:
@@ -365,25 +413,27 @@ def _plan(rng: np.random.Generator, sc: RailScenario, vehicle: Vehicle) -> tuple
             Curve(start_m=start, end_m=start + span, limit_mps=min(_u(rng, *curve_limit), v_line))
         )
     curves.sort(key=lambda c: c.start_m)
-    places: list[float] = []
-    kinds: list[str] = []
-    for _ in range(_n(rng, sc.patches)):
-        kind = str(rng.choice(list(sc.patch_places)))
-        kinds.append(kind)
+
+    def place(kind: str) -> float:
         if kind == "curve-exit" and curves:
             c = curves[int(rng.integers(len(curves)))]
-            places.append(c.end_m + vehicle.length_m + _u(rng, -40.0, 10.0))
-        elif kind == "departure":
+            return c.end_m + vehicle.length_m + _u(rng, -40.0, 10.0)
+        if kind == "departure":
             starts = [0.0, *stops_m[:-1]]
-            places.append(starts[int(rng.integers(len(starts)))] + _u(rng, -5.0, 20.0))
-        elif kind == "braking":
-            s = stops_m[int(rng.integers(len(stops_m)))]
-            places.append(s - _u(rng, 60.0, 250.0))
-        else:
-            places.append(_u(rng, 0.0, 0.9 * length))
+            return starts[int(rng.integers(len(starts)))] + _u(rng, -5.0, 20.0)
+        if kind == "braking":
+            return stops_m[int(rng.integers(len(stops_m)))] - _u(rng, 60.0, 250.0)
+        return _u(rng, 0.0, 0.9 * length)
+
+    kinds = [str(rng.choice(list(sc.patch_places))) for _ in range(_n(rng, sc.patches))]
+    places = [place(kind) for kind in kinds]
+    names = [str(rng.choice(list(sc.patch_conditions))) for _ in kinds]
+    for kind in sc.ensure_places:  # the patch that makes the scenario's promise
+        kinds.append(kind)
+        places.append(place(kind))
+        names.append(sc.patch_conditions[0])
     patches = []
-    for p, kind in zip(places, kinds, strict=True):
-        name = str(rng.choice(list(sc.patch_conditions)))
+    for p, kind, name in zip(places, kinds, names, strict=True):
         if cls == "freight" and kind == "departure" and name in ("leaves", "oil"):
             name = "wet"  # a heavy freight train would stall starting on leaves
         patches.append(
@@ -395,14 +445,16 @@ def _plan(rng: np.random.Generator, sc: RailScenario, vehicle: Vehicle) -> tuple
         )
     emergencies: list[float] = []
     if sc.emergency:
-        leg = int(rng.integers(legs))
-        lo, hi = bounds[leg], bounds[leg + 1]
-        at = lo + _u(rng, 0.45, 0.7) * (hi - lo)
+        at = _fast_spot(rng, bounds, curves, v_line, vehicle)
         emergencies.append(at)
-        name = "leaves" if cls == "freight" else str(rng.choice(["leaves", "oil"]))
-        cond = CONDITIONS[name].scaled(_u(rng, 0.8, 1.1))
-        # a short contaminated spot: the train restarts on good rail
-        patches.append(Patch(start_m=at - 30.0, end_m=at + _u(rng, 60.0, 120.0), condition=cond))
+        # a heavy leaf film or oil (0.03-0.07) under every instrumented wheel when the
+        # driver brakes, short enough that the train restarts on good rail
+        name = str(rng.choice(["leaves", "oil"]))
+        cond = CONDITIONS[name].scaled(_u(rng, 0.45, 0.7))
+        rear = max(w.offset_m for w in vehicle.wheels)
+        patches.append(
+            Patch(start_m=at - rear - 30.0, end_m=at + _u(rng, 60.0, 120.0), condition=cond)
+        )
     grades: list[tuple[float, float]] = []
     # a freight train's ruling grade is small (it must be able to start on wet rail)
     steepest = min(sc.max_grade, FREIGHT_MAX_GRADE) if cls == "freight" else sc.max_grade
@@ -509,6 +561,7 @@ SCENARIOS: dict[str, RailScenario] = {
             patch_conditions=("leaves", "wet"),
             patches=(3, 5),
             patch_places=("departure", "braking", "curve-exit"),
+            ensure_places=("braking",),
             stops=(1, 2),
             duration_s=(240.0, 480.0),
             expects=("slip", "slide"),
@@ -524,6 +577,7 @@ SCENARIOS: dict[str, RailScenario] = {
             patch_conditions=("wet", "leaves"),
             patches=(2, 4),
             patch_places=("departure", "curve-exit", "braking"),
+            ensure_places=("departure",),
             stops=(3, 6),
             curves=(2, 5),
             max_grade=0.02,
@@ -556,6 +610,7 @@ SCENARIOS: dict[str, RailScenario] = {
             patch_conditions=("wet", "leaves"),
             patches=(1, 3),
             patch_places=("departure", "anywhere"),
+            ensure_places=("departure",),
             stops=(1, 3),
             max_grade=0.03,
             duration_s=(240.0, 540.0),
@@ -604,6 +659,8 @@ SCENARIOS: dict[str, RailScenario] = {
             patch_conditions=("leaves", "wet"),
             patches=(2, 4),
             patch_places=("departure", "curve-exit"),
+            ensure_places=("curve-exit",),
+            adjacent_powered=True,
             duration_s=(240.0, 480.0),
             accelerometer=0.7,
             expects=("slip",),

@@ -1,9 +1,9 @@
 """Ground truth derived from the simulated motion: event intervals and adhered distance.
 
-* An event of an axle is a span where ``|wheel speed - train speed| > 0.1 m/s``, spans
-  closer than 0.5 s merged. Its kind: ``stiction`` when a switch held the wheel in it,
-  otherwise ``slip`` when the wheel ran ahead of the train on balance, ``slide`` when it
-  ran behind. A dead sensor's span is an event of kind ``dead``.
+* An event of an axle is a span where the wheel runs more than 0.1 m/s ahead of the
+  train (``slip``) or behind it (``slide``; ``stiction`` when a switch held the wheel),
+  spans of one kind closer than 0.5 s merged. A dead sensor's span is an event of kind
+  ``dead``.
 * The adhered distance of an axle (ALGORITHM.md section 8, the benchmark's physical
   limit): what its counter would report with the declared circumference had it never
   slipped, slid or stuck, i.e. the rolled distance with each event's excess replaced
@@ -59,23 +59,38 @@ def spans(mask: NDArray[np.bool_], time_s: NDArray[np.float64], merge_s: float) 
     return [(s, e) for s, e in out]
 
 
+def anomaly_spans(
+    time_s: NDArray[np.float64],
+    train_speed_mps: NDArray[np.float64],
+    wheel_speed_mps: NDArray[np.float64],
+) -> list[tuple[int, int]]:
+    """Spans where ``|wheel - train| > 0.1 m/s``, gaps < 0.5 s merged (either sign)."""
+    diff = wheel_speed_mps - train_speed_mps
+    return spans(np.abs(diff) > EVENT_THRESHOLD_MPS, time_s, MERGE_GAP_S)
+
+
 def wheel_events(
-    axle: str,
     time_s: NDArray[np.float64],
     train_speed_mps: NDArray[np.float64],
     wheel_speed_mps: NDArray[np.float64],
     stiction_windows: list[tuple[float, float]],
 ) -> list[tuple[int, int, str]]:
-    """Spans of one wheel's slip/slide/stiction, as ``(i0, i1, kind)``."""
+    """One wheel's events as ``(i0, i1, kind)``, sorted by start.
+
+    Slip (``wheel - train > 0.1 m/s``) and slide (``< -0.1 m/s``) spans are merged
+    separately, so a traction slip that turns into a braking slide within half a second
+    gives one slip and one slide event (their union is one :func:`anomaly_spans` span).
+    A slide that a switch caused is ``stiction``.
+    """
     diff = wheel_speed_mps - train_speed_mps
     out = []
-    for s, e in spans(np.abs(diff) > EVENT_THRESHOLD_MPS, time_s, MERGE_GAP_S):
+    for s, e in spans(diff > EVENT_THRESHOLD_MPS, time_s, MERGE_GAP_S):
+        out.append((s, e, "slip"))
+    for s, e in spans(diff < -EVENT_THRESHOLD_MPS, time_s, MERGE_GAP_S):
         t0, t1 = time_s[s], time_s[e]
-        if any(a <= t1 and b >= t0 for a, b in stiction_windows):
-            kind = "stiction"
-        else:
-            kind = "slip" if float(np.sum(diff[s : e + 1])) > 0 else "slide"
-        out.append((s, e, kind))
+        stuck = any(a <= t1 and b >= t0 for a, b in stiction_windows)
+        out.append((s, e, "stiction" if stuck else "slide"))
+    out.sort()
     return out
 
 
@@ -84,7 +99,7 @@ def adhered_distance(
     train_speed_mps: NDArray[np.float64],
     wheel_speed_mps: NDArray[np.float64],
     rolled_m: NDArray[np.float64],
-    events: list[tuple[int, int, str]],
+    events: list[tuple[int, int]],
     scale: float,
 ) -> NDArray[np.float64]:
     """The adhered distance of one axle, m (see the module docstring).
@@ -93,13 +108,13 @@ def adhered_distance(
     ----------
     rolled_m : ndarray
         The wheel's rolled distance, m.
-    events : list of (int, int, str)
-        Its spans from :func:`wheel_events`.
+    events : list of (int, int)
+        Its spans from :func:`anomaly_spans`.
     scale : float
         ``c_declared / c_true``.
     """
     excess = np.zeros(time_s.size)  # rolled minus adhered, per sample step
-    for s, e, _kind in events:
+    for s, e in events:
         before = max(s - 1, 0)
         v0 = train_speed_mps[before]
         creep = (wheel_speed_mps[before] - v0) / max(v0, PRE_CREEP_SPEED_MPS)
