@@ -48,6 +48,11 @@ HOLD_CUT_RATE_PER_S = 10.0
 SAND_MU = 0.2
 SAND_BELOW_MPS = 3.0
 
+#: Newton's method on the wheel step: at most this many iterations, stopping once a
+#: correction is below the tolerance (m/s).
+NEWTON_ITERATIONS = 6
+NEWTON_TOLERANCE_MPS = 1e-9
+
 RUNNING, DWELLING, DONE = 0, 1, 2
 
 
@@ -361,10 +366,13 @@ def simulate(  # pragma: no cover - compiled
             w0 = w[i]
             mh = m_eq[i] / h
             w1 = w0
-            for _ in range(5):
+            for _ in range(NEWTON_ITERATIONS):
                 mu, slope = _adhesion(w1 - v, vr, mu0, stiff, fa, fb)
                 g = mh * (w1 - w0) + load[i] * mu - (f_motor[i] - drag)
-                w1 -= g / (mh + load[i] * slope)
+                step = g / (mh + load[i] * slope)
+                w1 -= step
+                if abs(step) < NEWTON_TOLERANCE_MPS:
+                    break
             if w1 < 0.0:
                 w1 = 0.0  # friction holds a locked wheel
             mu, slope = _adhesion(w1 - v, vr, mu0, stiff, fa, fb)
