@@ -1,0 +1,383 @@
+"""A slow, plainly written NumPy reference of the paper's per-axle method.
+
+Written from ALGORITHM.md sections 1, 3, 4 and 5 and the README's "Settings" and "Method
+notes" sections alone, without reading the compiled engine (``slipslide.pipeline`` and the
+kernels it calls). It is the oracle that ``tests/test_reference_paper.py`` checks
+``slipslide.compensate_axle`` against. Every step is a Python loop over samples or a plain
+NumPy expression; nothing here is fast or clever, on purpose.
+
+Readings of my own, where ALGORITHM.md / the README leave a choice open
+----------------------------------------------------------------------
+R1  Unwrap (§1): ``n(0) = 0`` ("distance since the first sample"), then
+    ``n(k) = n(k-1) + ((raw(k) - raw(k-1)) mod 2^M)``; a step above
+    ``v_max T P / c + 1`` pulses is a glitch and raises (the reference does not repair).
+R2  Observer start (§3): ``x(0) = [0, v0, 0, 0]`` (``v0 = initial_speed_mps``, 0 at rest)
+    is the estimate at sample 0 and ``P(0) = 0``; for ``k >= 1``: predict
+    ``x- = A x``, ``P- = A P A' + Q``, gain ``K = P- H' / (H P- H' + R)``, correct,
+    ``P = (I - K H) P-``. (Correcting sample 0 with ``P-(0) = 0`` gives ``K = 0``, the same.)
+    ``rest``: this time-varying gain until ``max|K_k - K_dare| <= 1e-12`` (absolute), the
+    DARE gain from then on. ``steady``: the DARE gain at every sample ``k >= 1``.
+R3  Rolling deviation (§4 step 2): population deviation (divide by the number of samples);
+    for ``k < N - 1`` the deviation of the samples ``a(0..k)`` available so far.
+R4  Opening (step 3): ``s(k) > eps1``, flag low and the observer speed ``v(k) >= v_min``
+    (README ``min_speed_mps``). Closing (step 4): ``s(k) < eps2`` with the flag high. One
+    transition per sample; the sample that closes an interval cannot open the next one.
+R5  ``onset = crossing``: ``k1 = kc - 1`` (``kc`` the opening sample), not below 0.
+    ``onset = search-back`` (the Settings docstring's words): baseline ``b = a(w0)``, the
+    window's first sample ``w0 = max(0, kc - N + 1)``; ``j`` = the first sample of
+    ``w0..kc`` with ``|a(j) - b| > band``; then ``k1`` = the last sample before ``j``
+    with ``|a(i) - b| <= band / 4`` (``w0`` if none). If no sample leaves the band,
+    ``k1 = kc - 1`` as for crossing.
+R6  ``end = crossing``: ``k2 = kd`` (``kd`` the closing sample). ``end = last-excursion``:
+    the last sample ``e`` of ``k1..kd`` with ``|a(e)| > band`` (band around zero, the
+    paper's Fig. 3), ``k2 = min(e + guard, kd)``; ``k2 = kd`` if there is none.
+    The interval is always decided at ``kd`` (``Event.decided_index``).
+R7  Step 5, ``mean``: ``ref = mean(a(k1 .. k2-1))``; ``edges``: ``ref = (a(k1) + a(k2)) / 2``
+    (README: "mean of a(k1), a(k2)"). Accept if ``|slope - ref| < eps3_0 + eps3_1 D``,
+    ``D = (k2 - k1) T``, ``slope = (v(k2) - v(k1)) / D``.
+R8  End accelerations: ``a1 = mean(a(k1-L+1 .. k1))``, ``a2 = mean(a(k2-L+1 .. k2))``
+    (``L = end_average_samples``, clipped at sample 0).
+R9  Guards (all must pass; any one refuses): ``D <= max_interval_s``; endpoint: every
+    ``a`` of both end windows of R8 within ``endpoint_tol + eps3_1 D`` of ``slope``
+    (the line's slope, also for Hermite); chord (linear only):
+    ``|a2 - a1| D^2 / 12 <= max_chord_error_m``; ``|correction| / D <= max_correction``.
+R10 Step 6: linear ``vc(i) = v(k1) + (v(k2) - v(k1)) (i - k1) / (k2 - k1)``; Hermite the
+    cubic with ``vc(k1) = v(k1)``, ``vc(k2) = v(k2)``, slopes ``a1``, ``a2``.
+    ``correction = T sum_{i=k1}^{k2-1} (vc(i) - v(i))``. Accepted: ``v(k1..k2) = vc``
+    in the compensated speed, and the compensated distance is the raw Euler distance plus
+    every accepted correction from its decided sample on (inclusive).
+R11 ``slip = 1`` on ``k1..k2`` of every interval; an interval still open at the end of the
+    log runs to the last sample, is refused and changes nothing.
+R12 Truncation (§5): ``v_t(0) = v(0)``, ``v_t(k+1) = v_t(k) + T clip(a(k))``,
+    ``d_t(k+1) = d_t(k) + T v_t(k)``; no intervals. ``raw``: the observer alone.
+
+Readings resolved against the engine's documentation
+----------------------------------------------------
+(none yet)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg
+
+#: The time-varying gain switches to the DARE gain once every component is this close
+#: (relative) to it (R2, E1).
+GAIN_SWITCH_RTOL = 1e-12
+
+
+@dataclass(frozen=True)
+class Params:
+    """Plain parameters of the reference, in the units ALGORITHM.md writes them."""
+
+    sigma_u: float = 1.0
+    observer_start: str = "rest"  # "rest" or "steady"
+    v0: float = 0.0
+    window: int = 500  # N, samples
+    v_min: float = 1.0
+    eps1: float = 0.08
+    eps2: float = 0.05
+    onset: str = "crossing"  # or "search-back"
+    end: str = "crossing"  # or "last-excursion"
+    band: float = 0.12
+    end_guard: int = 50  # samples
+    acceptance: str = "mean"  # or "edges"
+    interpolation: str = "linear"  # or "hermite"
+    eps3_0: float = 0.02
+    eps3_1: float = 0.001
+    max_correction: float = math.inf
+    endpoint_tol: float = 0.08
+    max_chord: float = 0.25
+    end_average: int = 50  # samples
+    max_interval: float = 60.0  # s
+    method: str = "paper"  # "paper", "truncation" or "raw"
+    a_max: float = 0.5
+    a_min: float = -0.8
+    v_max: float = 70.0
+    #: False: ``x(0)``, ``P(0)`` are the estimate at sample 0 (ALGORITHM.md §3, R2).
+    #: True: they sit one sample before sample 0, which is predicted and corrected as every
+    #: other sample (the engine's convention, E1).
+    start_before_first_sample: bool = False
+
+
+@dataclass
+class Interval:
+    k1: int
+    k2: int
+    decided: int
+    still_open: bool = False
+    accepted: bool = False
+    reasons: list[str] = field(default_factory=list)
+    slope: float = math.nan
+    reference: float = math.nan
+    tolerance: float = math.nan
+    correction: float = 0.0
+    a1: float = math.nan
+    a2: float = math.nan
+
+
+@dataclass
+class Output:
+    distance: np.ndarray
+    distance_raw: np.ndarray
+    speed: np.ndarray
+    speed_raw: np.ndarray
+    accel: np.ndarray
+    accel_std: np.ndarray
+    slip: np.ndarray
+    intervals: list[Interval]
+    margin: float = math.inf  # smallest distance of a decision from its threshold
+
+
+# --- §1 sensor -------------------------------------------------------------------------
+
+
+def unwrap(raw: np.ndarray, bits: int, max_step: float) -> np.ndarray:
+    """Unwrapped pulse count ``n(k)`` from the wrapping counter (R1)."""
+    modulus = 2**bits
+    n = np.zeros(len(raw), dtype=np.int64)
+    for k in range(1, len(raw)):
+        step = (int(raw[k]) - int(raw[k - 1])) % modulus
+        if step > max_step:
+            raise ValueError(f"glitch at sample {k}: {step} pulses")
+        n[k] = n[k - 1] + step
+    return n
+
+
+# --- §3 observer -----------------------------------------------------------------------
+
+
+def model(T: float, sigma_u: float, pulse_m: float) -> tuple[np.ndarray, ...]:
+    A = np.array(
+        [
+            [1.0, T, T**2 / 2, T**3 / 6],
+            [0.0, 1.0, T, T**2 / 2],
+            [0.0, 0.0, 1.0, T],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+    B = np.array([[T**4 / 24], [T**3 / 6], [T**2 / 2], [T]])
+    H = np.array([[1.0, 0.0, 0.0, 0.0]])
+    Q = sigma_u**2 * (B @ B.T)
+    R = np.array([[pulse_m**2 / 12]])
+    return A, B, H, Q, R
+
+
+def dare_gain(T: float, sigma_u: float, pulse_m: float) -> np.ndarray:
+    """Steady-state gain from scipy's DARE solution (the a-priori covariance)."""
+    A, _B, H, Q, R = model(T, sigma_u, pulse_m)
+    P = scipy.linalg.solve_discrete_are(A.T, H.T, Q, R)
+    return (P @ H.T / (H @ P @ H.T + R))[:, 0]
+
+
+def observe(y: np.ndarray, T: float, pulse_m: float, p: Params) -> tuple[np.ndarray, np.ndarray]:
+    """Speed and acceleration of the Kalman observer (R2, E1)."""
+    A, _B, H, Q, R = model(T, p.sigma_u, pulse_m)
+    K_ss = dare_gain(T, p.sigma_u, pulse_m)
+    x = np.array([0.0, p.v0, 0.0, 0.0])
+    P = np.zeros((4, 4))
+    steady = p.observer_start == "steady"
+    speed = np.zeros(len(y))
+    accel = np.zeros(len(y))
+    first = 0 if p.start_before_first_sample else 1
+    speed[0], accel[0] = x[1], x[2]
+    for k in range(first, len(y)):
+        x = A @ x
+        if steady:
+            K = K_ss
+        else:
+            P = A @ P @ A.T + Q
+            K = (P @ H.T / (H @ P @ H.T + R))[:, 0]
+            P = (np.eye(4) - np.outer(K, H[0])) @ P
+            if np.all(np.abs(K - K_ss) <= GAIN_SWITCH_RTOL * np.abs(K_ss)):
+                steady = True
+        x = x + K * (y[k] - x[0])
+        speed[k], accel[k] = x[1], x[2]
+    return speed, accel
+
+
+# --- §4 detector -----------------------------------------------------------------------
+
+
+def rolling_std(a: np.ndarray, N: int) -> np.ndarray:
+    """``s(k)``: population deviation of ``a(k-N+1 .. k)`` (R3)."""
+    s = np.zeros(len(a))
+    for k in range(len(a)):
+        s[k] = np.std(a[max(0, k - N + 1) : k + 1])
+    return s
+
+
+def search_back(a: np.ndarray, kc: int, p: Params) -> int:
+    """Start index of the ``search-back`` onset (R5)."""
+    w0 = max(0, kc - p.window + 1)
+    base = a[w0]
+    j = None
+    for i in range(w0, kc + 1):
+        if abs(a[i] - base) > p.band:
+            j = i
+            break
+    if j is None:
+        return max(0, kc - 1)
+    for i in range(j - 1, w0 - 1, -1):
+        if abs(a[i] - base) <= p.band / 4:
+            return i
+    return w0
+
+
+def last_excursion(a: np.ndarray, k1: int, kd: int, p: Params) -> int:
+    """End index of the ``last-excursion`` variant (R6)."""
+    for e in range(kd, k1 - 1, -1):
+        if abs(a[e]) > p.band:
+            return min(e + p.end_guard, kd)
+    return kd
+
+
+def detect(v: np.ndarray, a: np.ndarray, s: np.ndarray, p: Params) -> tuple[list[Interval], float]:
+    """Steps 3-4: the hysteresis detector; also the closest call to any threshold."""
+    intervals = []
+    margin = math.inf
+    high = False
+    k1 = kc = 0
+    for k in range(len(a)):
+        if not high:
+            margin = min(margin, abs(s[k] - p.eps1))
+            if s[k] > p.eps1:
+                margin = min(margin, abs(v[k] - p.v_min))
+            if s[k] > p.eps1 and v[k] >= p.v_min:
+                kc = k
+                k1 = search_back(a, k, p) if p.onset == "search-back" else max(0, k - 1)
+                high = True
+        else:
+            margin = min(margin, abs(s[k] - p.eps2))
+            if s[k] < p.eps2:
+                k2 = last_excursion(a, k1, k, p) if p.end == "last-excursion" else k
+                intervals.append(Interval(k1=k1, k2=k2, decided=k))
+                high = False
+    del kc
+    if high:
+        intervals.append(Interval(k1=k1, k2=len(a) - 1, decided=len(a) - 1, still_open=True))
+    return intervals, margin
+
+
+# --- §4 steps 5-6 ----------------------------------------------------------------------
+
+
+def end_mean(a: np.ndarray, k: int, L: int) -> float:
+    return float(np.mean(a[max(0, k - L + 1) : k + 1]))
+
+
+def candidate(v: np.ndarray, iv: Interval, T: float, interpolation: str) -> np.ndarray:
+    """Step 6 candidate speed ``vc(k1 .. k2)`` (R10)."""
+    k1, k2 = iv.k1, iv.k2
+    m = k2 - k1
+    i = np.arange(k1, k2 + 1)
+    if interpolation == "linear":
+        return v[k1] + (v[k2] - v[k1]) * (i - k1) / m
+    t = (i - k1) / m
+    D = m * T
+    h00 = 2 * t**3 - 3 * t**2 + 1
+    h10 = t**3 - 2 * t**2 + t
+    h01 = -2 * t**3 + 3 * t**2
+    h11 = t**3 - t**2
+    return h00 * v[k1] + h10 * D * iv.a1 + h01 * v[k2] + h11 * D * iv.a2
+
+
+def decide(v: np.ndarray, a: np.ndarray, iv: Interval, T: float, p: Params) -> float:
+    """Step 5 and the guards (R7-R9); fills ``iv``, returns the closest call."""
+    k1, k2 = iv.k1, iv.k2
+    iv.a1 = end_mean(a, k1, p.end_average)
+    iv.a2 = end_mean(a, k2, p.end_average)
+    if iv.still_open or k2 <= k1:
+        iv.reasons.append("still open" if iv.still_open else "empty")
+        return math.inf
+    D = (k2 - k1) * T
+    iv.slope = (v[k2] - v[k1]) / D
+    if p.acceptance == "mean":
+        iv.reference = float(np.mean(a[k1:k2]))
+    else:
+        iv.reference = (a[k1] + a[k2]) / 2
+    iv.tolerance = p.eps3_0 + p.eps3_1 * D
+    vc = candidate(v, iv, T, p.interpolation)
+    iv.correction = T * float(np.sum(vc[:-1] - v[k1:k2]))
+    margins = []
+    step5 = abs(iv.slope - iv.reference)
+    margins.append(abs(step5 - iv.tolerance))
+    if not step5 < iv.tolerance:
+        iv.reasons.append("step 5")
+    if D > p.max_interval:
+        iv.reasons.append("too long")
+    margins.append(abs(D - p.max_interval))
+    ends = np.concatenate([a[max(0, k1 - p.end_average + 1) : k1 + 1],
+                           a[max(0, k2 - p.end_average + 1) : k2 + 1]])
+    worst = float(np.max(np.abs(ends - iv.slope)))
+    bound = p.endpoint_tol + p.eps3_1 * D
+    margins.append(abs(worst - bound))
+    if worst > bound:
+        iv.reasons.append("endpoint")
+    if p.interpolation == "linear":
+        chord = abs(iv.a2 - iv.a1) * D**2 / 12
+        margins.append(abs(chord - p.max_chord))
+        if chord > p.max_chord:
+            iv.reasons.append("chord")
+    mean_correction = abs(iv.correction) / D
+    margins.append(abs(mean_correction - p.max_correction))
+    if mean_correction > p.max_correction:
+        iv.reasons.append("correction")
+    iv.accepted = not iv.reasons
+    return min(m for m in margins if math.isfinite(m)) if margins else math.inf
+
+
+# --- §5 baseline -----------------------------------------------------------------------
+
+
+def truncate(v: np.ndarray, a: np.ndarray, T: float, p: Params) -> tuple[np.ndarray, np.ndarray]:
+    vt = np.zeros(len(v))
+    dt = np.zeros(len(v))
+    vt[0] = v[0]
+    for k in range(len(v) - 1):
+        at = min(max(a[k], p.a_min), p.a_max)
+        vt[k + 1] = vt[k] + T * at
+        dt[k + 1] = dt[k] + T * vt[k]
+    return vt, dt
+
+
+def euler(v: np.ndarray, T: float) -> np.ndarray:
+    d = np.zeros(len(v))
+    for k in range(len(v) - 1):
+        d[k + 1] = d[k] + T * v[k]
+    return d
+
+
+# --- the whole run ---------------------------------------------------------------------
+
+
+def run(
+    raw: np.ndarray, circumference_m: float, pulses: int, bits: int, rate_hz: float, p: Params
+) -> Output:
+    """ALGORITHM.md §1, 3, 4, 5 on one axle's raw counter log."""
+    T = 1.0 / rate_hz
+    pulse_m = circumference_m / pulses
+    n = unwrap(raw, bits, p.v_max * T / pulse_m + 1)
+    y = pulse_m * n
+    v, a = observe(y, T, pulse_m, p)
+    s = rolling_std(a, p.window)
+    d_raw = euler(v, T)
+    slip = np.zeros(len(v), dtype=np.uint8)
+    if p.method == "raw":
+        return Output(d_raw, d_raw, v.copy(), v, a, s, slip, [])
+    if p.method == "truncation":
+        vt, dt = truncate(v, a, T, p)
+        return Output(dt, d_raw, vt, v, a, s, slip, [])
+    intervals, margin = detect(v, a, s, p)
+    speed = v.copy()
+    distance = d_raw.copy()
+    for iv in intervals:
+        margin = min(margin, decide(v, a, iv, T, p))
+        slip[iv.k1 : iv.k2 + 1] = 1
+        if iv.accepted:
+            speed[iv.k1 : iv.k2 + 1] = candidate(v, iv, T, p.interpolation)
+            distance[iv.decided :] += iv.correction
+    return Output(distance, d_raw, speed, v, a, s, slip, intervals, margin)
