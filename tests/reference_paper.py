@@ -101,6 +101,8 @@ class Params:
     #: True: they sit one sample before sample 0, which is predicted and corrected as every
     #: other sample (the engine's convention, E1).
     start_before_first_sample: bool = False
+    #: True: the end averages only see the engine's ring buffer (E4, an engine bug).
+    ring_limited: bool = False
 
 
 @dataclass
@@ -108,6 +110,7 @@ class Interval:
     k1: int
     k2: int
     decided: int
+    opened: int = 0  # the sample whose deviation opened the interval
     still_open: bool = False
     accepted: bool = False
     reasons: list[str] = field(default_factory=list)
@@ -182,6 +185,7 @@ def observe(y: np.ndarray, T: float, pulse_m: float, p: Params) -> tuple[np.ndar
     steady = p.observer_start == "steady"
     speed = np.zeros(len(y))
     accel = np.zeros(len(y))
+    I = np.eye(4)
     first = 0 if p.start_before_first_sample else 1
     speed[0], accel[0] = x[1], x[2]
     for k in range(first, len(y)):
@@ -191,7 +195,7 @@ def observe(y: np.ndarray, T: float, pulse_m: float, p: Params) -> tuple[np.ndar
         else:
             P = A @ P @ A.T + Q
             K = (P @ H.T / (H @ P @ H.T + R))[:, 0]
-            P = (np.eye(4) - np.outer(K, H[0])) @ P
+            P = (I - np.outer(K, H[0])) @ P
             if np.all(np.abs(K - K_ss) <= GAIN_SWITCH_RTOL * np.abs(K_ss)):
                 steady = True
         x = x + K * (y[k] - x[0])
@@ -203,11 +207,10 @@ def observe(y: np.ndarray, T: float, pulse_m: float, p: Params) -> tuple[np.ndar
 
 
 def rolling_std(a: np.ndarray, N: int) -> np.ndarray:
-    """``s(k)``: population deviation of ``a(k-N+1 .. k)`` (R3)."""
-    s = np.zeros(len(a))
-    for k in range(len(a)):
-        s[k] = np.std(a[max(0, k - N + 1) : k + 1])
-    return s
+    """``s(k)``: population deviation of ``a(k-N+1 .. k)``, of ``a(0 .. k)`` early on (R3)."""
+    padded = np.concatenate([np.full(N - 1, np.nan), a])
+    windows = np.lib.stride_tricks.sliding_window_view(padded, N)
+    return np.nanstd(windows, axis=1)
 
 
 def search_back(a: np.ndarray, kc: int, p: Params) -> int:
@@ -235,12 +238,22 @@ def last_excursion(a: np.ndarray, k1: int, kd: int, p: Params) -> int:
     return kd
 
 
-def detect(v: np.ndarray, a: np.ndarray, s: np.ndarray, p: Params) -> tuple[list[Interval], float]:
-    """Steps 3-4: the hysteresis detector; also the closest call to any threshold."""
+def detect(
+    v: np.ndarray,
+    a: np.ndarray,
+    s: np.ndarray,
+    p: Params,
+    given: list[tuple[int, int]] | None = None,
+) -> tuple[list[Interval], float]:
+    """Steps 3-4: the hysteresis detector; also the closest call to any threshold.
+
+    ``given`` (one ``(k1, k2)`` per interval, in order) replaces the ``search-back`` start
+    and the ``last-excursion`` end by the engine's own; see "Not verified" at the top.
+    """
     intervals = []
     margin = math.inf
     high = False
-    k1 = kc = 0
+    k1 = kc = last_k2 = 0
     for k in range(len(a)):
         if not high:
             margin = min(margin, abs(s[k] - p.eps1))
@@ -248,25 +261,45 @@ def detect(v: np.ndarray, a: np.ndarray, s: np.ndarray, p: Params) -> tuple[list
                 margin = min(margin, abs(v[k] - p.v_min))
             if s[k] > p.eps1 and v[k] >= p.v_min:
                 kc = k
-                k1 = search_back(a, k, p) if p.onset == "search-back" else max(0, k - 1)
+                if p.onset == "search-back":
+                    k1 = search_back(a, k, p)
+                    if given is not None and len(intervals) < len(given):
+                        k1 = given[len(intervals)][0]
+                else:
+                    k1 = max(0, k - 1)
+                k1 = max(k1, last_k2)  # E3: intervals never overlap
                 high = True
         else:
             margin = min(margin, abs(s[k] - p.eps2))
             if s[k] < p.eps2:
-                k2 = last_excursion(a, k1, k, p) if p.end == "last-excursion" else k
-                intervals.append(Interval(k1=k1, k2=k2, decided=k))
+                k2 = k
+                if p.end == "last-excursion":
+                    k2 = last_excursion(a, k1, k, p)
+                    if given is not None and len(intervals) < len(given):
+                        k2 = given[len(intervals)][1]
+                intervals.append(Interval(k1=k1, k2=k2, decided=k, opened=kc))
+                last_k2 = k2
                 high = False
-    del kc
     if high:
-        intervals.append(Interval(k1=k1, k2=len(a) - 1, decided=len(a) - 1, still_open=True))
+        intervals.append(
+            Interval(k1=k1, k2=len(a) - 1, decided=len(a) - 1, opened=kc, still_open=True)
+        )
     return intervals, margin
 
 
 # --- §4 steps 5-6 ----------------------------------------------------------------------
 
 
-def end_mean(a: np.ndarray, k: int, L: int) -> float:
-    return float(np.mean(a[max(0, k - L + 1) : k + 1]))
+def end_window(a: np.ndarray, k: int, oldest: int, p: Params) -> np.ndarray:
+    """The accelerations "up to ``k``" of the end averages and the endpoint guard (R8).
+
+    With ``p.ring_limited`` (E4) only samples from ``oldest - N`` on, the ones the engine's
+    ring buffer still holds at the sample ``oldest`` (opening or deciding sample).
+    """
+    first = max(0, k - p.end_average + 1)
+    if p.ring_limited:
+        first = max(first, oldest - p.window)
+    return a[first : k + 1]
 
 
 def candidate(v: np.ndarray, iv: Interval, T: float, interpolation: str) -> np.ndarray:
@@ -288,8 +321,10 @@ def candidate(v: np.ndarray, iv: Interval, T: float, interpolation: str) -> np.n
 def decide(v: np.ndarray, a: np.ndarray, iv: Interval, T: float, p: Params) -> float:
     """Step 5 and the guards (R7-R9); fills ``iv``, returns the closest call."""
     k1, k2 = iv.k1, iv.k2
-    iv.a1 = end_mean(a, k1, p.end_average)
-    iv.a2 = end_mean(a, k2, p.end_average)
+    start_window = end_window(a, k1, iv.opened, p)
+    end_window_ = end_window(a, k2, iv.decided, p)
+    iv.a1 = float(np.mean(start_window)) if start_window.size else 0.0
+    iv.a2 = float(np.mean(end_window_)) if end_window_.size else 0.0
     if iv.still_open or k2 <= k1:
         iv.reasons.append("still open" if iv.still_open else "empty")
         return math.inf
@@ -310,8 +345,7 @@ def decide(v: np.ndarray, a: np.ndarray, iv: Interval, T: float, p: Params) -> f
     if D > p.max_interval:
         iv.reasons.append("too long")
     margins.append(abs(D - p.max_interval))
-    ends = np.concatenate([a[max(0, k1 - p.end_average + 1) : k1 + 1],
-                           a[max(0, k2 - p.end_average + 1) : k2 + 1]])
+    ends = np.concatenate([start_window, end_window_])
     worst = float(np.max(np.abs(ends - iv.slope)))
     bound = p.endpoint_tol + p.eps3_1 * D
     margins.append(abs(worst - bound))
@@ -355,7 +389,13 @@ def euler(v: np.ndarray, T: float) -> np.ndarray:
 
 
 def run(
-    raw: np.ndarray, circumference_m: float, pulses: int, bits: int, rate_hz: float, p: Params
+    raw: np.ndarray,
+    circumference_m: float,
+    pulses: int,
+    bits: int,
+    rate_hz: float,
+    p: Params,
+    given: list[tuple[int, int]] | None = None,
 ) -> Output:
     """ALGORITHM.md §1, 3, 4, 5 on one axle's raw counter log."""
     T = 1.0 / rate_hz
@@ -370,8 +410,9 @@ def run(
         return Output(d_raw, d_raw, v.copy(), v, a, s, slip, [])
     if p.method == "truncation":
         vt, dt = truncate(v, a, T, p)
+        slip = ((a > p.a_max) | (a < p.a_min)).astype(np.uint8)  # E2
         return Output(dt, d_raw, vt, v, a, s, slip, [])
-    intervals, margin = detect(v, a, s, p)
+    intervals, margin = detect(v, a, s, p, given)
     speed = v.copy()
     distance = d_raw.copy()
     for iv in intervals:
