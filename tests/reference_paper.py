@@ -12,11 +12,11 @@ R1  Unwrap (§1): ``n(0) = 0`` ("distance since the first sample"), then
     ``n(k) = n(k-1) + ((raw(k) - raw(k-1)) mod 2^M)``; a step above
     ``v_max T P / c + 1`` pulses is a glitch and raises (the reference does not repair).
 R2  Observer start (§3): ``x(0) = [0, v0, 0, 0]`` (``v0 = initial_speed_mps``, 0 at rest)
-    is the estimate at sample 0 and ``P(0) = 0``; for ``k >= 1``: predict
+    is the estimate at sample 0 and ``P(0) = 0`` (but see E1); for ``k >= 1``: predict
     ``x- = A x``, ``P- = A P A' + Q``, gain ``K = P- H' / (H P- H' + R)``, correct,
     ``P = (I - K H) P-``. (Correcting sample 0 with ``P-(0) = 0`` gives ``K = 0``, the same.)
-    ``rest``: this time-varying gain until ``max|K_k - K_dare| <= 1e-12`` (absolute), the
-    DARE gain from then on. ``steady``: the DARE gain at every sample ``k >= 1``.
+    ``rest``: this time-varying gain until every component is within 1e-12 (relative,
+    E1) of the DARE gain, the DARE gain from then on. ``steady``: the DARE gain at every sample ``k >= 1``.
 R3  Rolling deviation (§4 step 2): population deviation (divide by the number of samples);
     for ``k < N - 1`` the deviation of the samples ``a(0..k)`` available so far.
 R4  Opening (step 3): ``s(k) > eps1``, flag low and the observer speed ``v(k) >= v_min``
@@ -49,11 +49,48 @@ R10 Step 6: linear ``vc(i) = v(k1) + (v(k2) - v(k1)) (i - k1) / (k2 - k1)``; Her
 R11 ``slip = 1`` on ``k1..k2`` of every interval; an interval still open at the end of the
     log runs to the last sample, is refused and changes nothing.
 R12 Truncation (§5): ``v_t(0) = v(0)``, ``v_t(k+1) = v_t(k) + T clip(a(k))``,
-    ``d_t(k+1) = d_t(k) + T v_t(k)``; no intervals. ``raw``: the observer alone.
+    ``d_t(k+1) = d_t(k) + T v_t(k)``; no intervals. ``raw``: the observer alone, no
+    intervals, ``slip`` all 0.
+
+Every one of R1, R3, R4, R7, R9 (``edges`` included), R10, R11 and the crossing halves of
+R5/R6 agreed with the engine as first written, to 1e-12 on random logs.
 
 Readings resolved against the engine's documentation
 ----------------------------------------------------
-(none yet)
+E1  (R2) ``observer_gains``: "The Riccati recursion runs from P(0) = 0 until every gain
+    component is within rtol (relative) of the DARE gain"; its gain sequence covers
+    "samples 0 .. n-1". The engine puts ``x0``, ``P0 = 0`` one sample *before* sample 0
+    and predicts and corrects sample 0 like any other (``Params.start_before_first_sample``).
+    With ``v0 = 0`` this only shifts the converging gain sequence by one sample; with
+    ``v0 > 0`` it contradicts §3 (engine bug B1 in the tests). The switch criterion is
+    relative, per component.
+E2  (R12) ``Truncated.truncated``: "Samples whose acceleration was clipped"; under
+    ``method = truncation`` the engine's ``slip`` marks those samples (README and
+    ``AxleResult.slip`` say "inside an identified interval"; a documentation gap).
+E3  (R5) ``open_interval`` takes ``last_k2``: a searched-back ``k1`` never goes before
+    the previous interval's ``k2`` (intervals do not overlap).
+E4  (R8) ``detector.kernel``: "The ring buffer bufs has two rows ... of N + 1 samples";
+    the engine's end averages and endpoint guard see only the samples the ring still
+    holds when the interval opens (for ``a1``) or is decided (for ``a2``), so fewer than
+    ``end_average_samples`` when ``k1`` lies far back or ``L > N``
+    (``Params.ring_limited``; README contradicts it: engine bug B3 in the tests).
+E5  (R3) ``detector.rolling_std``: population deviation, the first ``N - 1`` outputs over
+    the samples seen so far, as R3. The engine's shifted running sums agree with the
+    two-pass deviation to 1e-10 in variance (not in deviation near zero, where the square
+    root magnifies rounding), so the tests compare variances.
+
+Not verified (the documentation does not pin them down)
+-------------------------------------------------------
+N1  The ``search-back`` walk. The Settings docstring ("the first sample of the window
+    whose acceleration left the quiet band around the window's opening acceleration,
+    then back over its rising edge to the last sample within a quarter band of that
+    baseline") is R5; the engine differs from R5 on about a third of random logs (for
+    example N = 60, band 0.81, a = 0, 0.17, 0.44, 0.88, ...: R5 gives k1 = 1, the engine
+    0), and neither an N + 1 window nor a shifted baseline explains all cases.
+N2  The ``last-excursion`` band: R6 (around zero) matches 48 of 51 random intervals;
+    a baseline at the window's start, ``a(k1)`` or the end average match fewer.
+The tests therefore take ``k1`` of ``search-back`` and ``k2`` of ``last-excursion`` from
+the engine's events (``given``) and check everything downstream of them.
 """
 
 from __future__ import annotations
@@ -185,7 +222,7 @@ def observe(y: np.ndarray, T: float, pulse_m: float, p: Params) -> tuple[np.ndar
     steady = p.observer_start == "steady"
     speed = np.zeros(len(y))
     accel = np.zeros(len(y))
-    I = np.eye(4)
+    eye = np.eye(4)
     first = 0 if p.start_before_first_sample else 1
     speed[0], accel[0] = x[1], x[2]
     for k in range(first, len(y)):
@@ -195,7 +232,7 @@ def observe(y: np.ndarray, T: float, pulse_m: float, p: Params) -> tuple[np.ndar
         else:
             P = A @ P @ A.T + Q
             K = (P @ H.T / (H @ P @ H.T + R))[:, 0]
-            P = (I - np.outer(K, H[0])) @ P
+            P = (eye - np.outer(K, H[0])) @ P
             if np.all(np.abs(K - K_ss) <= GAIN_SWITCH_RTOL * np.abs(K_ss)):
                 steady = True
         x = x + K * (y[k] - x[0])
@@ -342,7 +379,7 @@ def decide(v: np.ndarray, a: np.ndarray, iv: Interval, T: float, p: Params) -> f
     margins.append(abs(step5 - iv.tolerance))
     if not step5 < iv.tolerance:
         iv.reasons.append("step 5")
-    if D > p.max_interval:
+    if p.max_interval < D:
         iv.reasons.append("too long")
     margins.append(abs(D - p.max_interval))
     ends = np.concatenate([start_window, end_window_])

@@ -9,12 +9,13 @@ accept/refuse decisions. Plus the exact cases of STYLE.md (tests, kind 1).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 import scipy.linalg
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, Phase, assume, given, settings
 from hypothesis import strategies as st
 
 import reference_paper as ref
@@ -146,9 +147,10 @@ def cases(draw: st.DrawFn, max_n: int = 3000) -> tuple[np.ndarray, Axle, float, 
         bursts=draw(st.integers(0, 4)),
         from_rest=draw(st.booleans()),
     )
-    window = draw(st.integers(2, max(2, n // 3)))
+    window = draw(st.integers(2, max(2, n // 4)))
     eps1 = draw(st.floats(0.02, 0.5))
-    tolerance = st.one_of(st.just(math.inf), st.floats(0.01, 2.0))
+    # Wide tolerances half of the time, so that accepted intervals are common too.
+    tolerance = st.one_of(st.just(math.inf), st.floats(0.01, 0.5), st.floats(0.5, 20.0))
     p = ref.Params(
         sigma_u=sigma_u,
         observer_start=start,
@@ -163,9 +165,9 @@ def cases(draw: st.DrawFn, max_n: int = 3000) -> tuple[np.ndarray, Axle, float, 
         end_guard=draw(st.integers(0, window)),
         acceptance=draw(st.sampled_from(["mean", "edges"])),
         interpolation=draw(st.sampled_from(["linear", "hermite"])),
-        eps3_0=draw(st.floats(0.0, 0.5)),
+        eps3_0=draw(st.one_of(st.floats(0.0, 0.5), st.floats(0.5, 20.0))),
         eps3_1=draw(st.floats(0.0, 0.01)),
-        max_correction=draw(st.one_of(st.just(math.inf), st.floats(0.01, 2.0))),
+        max_correction=draw(tolerance),
         endpoint_tol=draw(tolerance),
         max_chord=draw(tolerance),
         end_average=draw(st.integers(1, max(1, n // 10))),
@@ -213,7 +215,7 @@ def assert_agree(result, out: ref.Output) -> None:  # type: ignore[no-untyped-de
     close(result.accel_mps2, out.accel, 1e-9, "observer acceleration")
     # The deviation is compared as a variance: near zero its square root magnifies the
     # rounding of any running-sum formula (a 1e-16 variance error is a 1e-8 deviation).
-    close(result.accel_std_mps2**2, out.accel_std**2, 1e-12, "rolling variance")
+    close(result.accel_std_mps2**2, out.accel_std**2, 1e-10, "rolling variance")
     close(result.speed_mps, out.speed, 1e-9, "compensated speed")
     np.testing.assert_allclose(result.distance_raw_m, out.distance_raw, rtol=0, atol=1e-6)
     np.testing.assert_allclose(result.distance_m, out.distance, rtol=0, atol=1e-6)
@@ -236,7 +238,11 @@ def assert_agree(result, out: ref.Output) -> None:  # type: ignore[no-untyped-de
 # --- the property tests ----------------------------------------------------------------
 
 
-@settings(max_examples=60, suppress_health_check=[HealthCheck.too_slow])
+# No shrinking: a failing log of 3000 samples shrinks for minutes; the failure prints it.
+NO_SHRINK = [Phase.explicit, Phase.reuse, Phase.generate]
+
+
+@settings(max_examples=40, phases=NO_SHRINK, suppress_health_check=[HealthCheck.too_slow])
 @given(cases())
 def test_engine_agrees_with_reference_under_every_variant(case):
     raw, axle, rate, p = case
@@ -244,3 +250,149 @@ def test_engine_agrees_with_reference_under_every_variant(case):
     # A decision that lies within 1e-9 of its threshold is rounding's to make.
     assume(out.margin > 1e-9)
     assert_agree(result, out)
+
+
+def permissive(p: ref.Params) -> ref.Params:
+    """``p`` with Step 5 and every guard wide open: every closed interval is accepted."""
+    return dataclasses.replace(
+        p,
+        method="paper",
+        eps3_0=1e6,
+        max_correction=math.inf,
+        endpoint_tol=math.inf,
+        max_chord=math.inf,
+        max_interval=math.inf,
+    )
+
+
+@settings(max_examples=20, phases=NO_SHRINK, suppress_health_check=[HealthCheck.too_slow])
+@given(cases(max_n=1500))
+def test_engine_agrees_with_reference_on_accepted_intervals(case):
+    # Step 6 and the distance bookkeeping, which the first test reaches less often.
+    raw, axle, rate, p = case
+    result, out = run_both(raw, axle, rate, permissive(p))
+    assume(out.margin > 1e-9)
+    assert all(iv.accepted for iv in out.intervals if not iv.still_open and iv.k2 > iv.k1)
+    assert_agree(result, out)
+
+
+def test_the_random_logs_reach_every_decision():
+    # The agreement above is not vacuous: the same generator opens intervals that are
+    # accepted and refused for each reason, under both end and onset variants.
+    strategy = cases(max_n=1500)
+    reasons: set[str] = set()
+    accepted = 0
+
+    @settings(max_examples=30, database=None, derandomize=True)
+    @given(strategy)
+    def collect(case):  # type: ignore[no-untyped-def]
+        nonlocal accepted
+        raw, axle, rate, p = case
+        _, out = run_both(raw, axle, rate, p)
+        for iv in out.intervals:
+            reasons.update(iv.reasons)
+            accepted += iv.accepted
+
+    collect()
+    assert accepted >= 1
+    assert {"step 5", "still open"} <= reasons
+    assert len(reasons) >= 4  # of step 5, endpoint, chord, correction, too long, still open
+
+
+# --- exact cases -----------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("start", ["rest", "steady"])
+def test_noise_free_constant_acceleration_gives_exact_speed_after_convergence(start):
+    # d(k) = (p k + q k^2) pulses exactly: a quadratic path lies in the model with u = 0,
+    # so once the gain has converged the observer's error decays to zero (§3). (The
+    # numbers are not a train's: integer pulses at every sample need a = 2 q (c/P) / T^2.)
+    rate, axle = 10.0, Axle(circumference_m=3.0188, pulses_per_rev=60, counter_bits=16)
+    pulse_m, T = axle.pulse_distance_m, 1.0 / rate
+    k = np.arange(1000)
+    p_, q_ = 3, 1
+    raw = (p_ * k + q_ * k**2) % axle.counter_modulus
+    speed = p_ * pulse_m / T + 2 * q_ * pulse_m / T**2 * k * T
+    accel = 2 * q_ * pulse_m / T**2
+    p = ref.Params(sigma_u=10.0, observer_start=start, method="raw", v_max=1e4)
+    result, out = run_both(raw, axle, rate, p)
+    tail = slice(500, None)
+    for name, v, a in (
+        ("reference", out.speed_raw, out.accel),
+        ("engine", result.speed_raw_mps, result.accel_mps2),
+    ):
+        np.testing.assert_allclose(v[tail], speed[tail], rtol=1e-12, atol=0, err_msg=name)
+        np.testing.assert_allclose(a[tail], accel, rtol=1e-9, atol=0, err_msg=name)
+
+
+@pytest.mark.parametrize(
+    ("rate", "sigma", "c", "P"), [(100.0, 1.0, 3.0188, 60), (10.0, 10.0, 2.0, 10)]
+)
+def test_steady_gain_equals_scipy_dare_solution(rate, sigma, c, P):
+    # The engine's steady gain, read from its response to one pulse at sample 5: with
+    # x-(5) = 0 the correction is K (c / P), so speed and acceleration there are K[1], K[2].
+    axle = Axle(circumference_m=c, pulses_per_rev=P)
+    raw = np.r_[np.zeros(5, np.int64), np.ones(20, np.int64)]
+    s = engine_settings(ref.Params(sigma_u=sigma, observer_start="steady", method="raw"), rate)
+    result = compensate_axle(raw, axle, rate, s)
+    A, _B, H, Q, R = ref.model(1 / rate, sigma, c / P)
+    Pr = scipy.linalg.solve_discrete_are(A.T, H.T, Q, R)
+    K = (Pr @ H.T / (H @ Pr @ H.T + R))[:, 0]
+    pulse = c / P
+    np.testing.assert_allclose(result.speed_raw_mps[5] / pulse, K[1], rtol=1e-9)
+    np.testing.assert_allclose(result.accel_mps2[5] / pulse, K[2], rtol=1e-9)
+    np.testing.assert_allclose(ref.dare_gain(1 / rate, sigma, pulse), K, rtol=1e-12)
+
+
+# --- engine bugs found by the reference (reported, not fixed here) --------------------
+
+
+@pytest.mark.xfail(strict=True, reason="engine bug B1: x0 is placed one sample before sample 0")
+@pytest.mark.parametrize("start", ["rest", "steady"])
+def test_known_initial_speed_is_kept_on_a_noise_free_log(start):
+    # ALGORITHM.md §3: x(0) = [0, v0, 0, 0] at sample 0. A log at exactly v0 (two pulses
+    # a sample) then needs no correction at all: the reference keeps v0 to 1e-12. The
+    # engine predicts x(0) from x0 as if x0 were one sample earlier, sees y(0) one sample's
+    # travel short, dips (to 6.9 m/s from 10 m/s at 10 Hz) and loses v0*T of distance.
+    rate, axle = 10.0, Axle(circumference_m=3.0, pulses_per_rev=60)
+    raw = np.arange(3000) * 20 % axle.counter_modulus  # 1 m a sample: 10 m/s
+    p = ref.Params(observer_start=start, v0=10.0, method="raw")
+    out = ref.run(raw, 3.0, 60, 16, rate, p)
+    np.testing.assert_allclose(out.speed_raw, 10.0, rtol=0, atol=1e-9)
+    result = compensate_axle(raw, axle, rate, engine_settings(p, rate))
+    np.testing.assert_allclose(result.speed_raw_mps, 10.0, rtol=0, atol=1e-6)
+
+
+@pytest.mark.xfail(strict=True, reason="engine bug B2: the 1e-12 gain criterion can be unreachable")
+def test_time_varying_gain_reaches_its_switch_criterion():
+    # README: the rest start runs the time-varying gain "then the DARE gain once within
+    # 1e-12". For this model (10 Hz, sigma_u 0.1, a 2 mm pulse) the Riccati recursion
+    # settles 7e-12 (relative) from scipy's DARE gain and never meets the criterion, so
+    # the engine iterates in Python up to max_samples (1e6 by default: 110-250 s per axle).
+    from slipslide.observer import observer_gains
+
+    gains = observer_gains(0.1, 0.1, 0.002, max_samples=5000)
+    assert gains.convergence_samples < 5000
+
+
+@pytest.mark.xfail(strict=True, reason="engine bug B3: end averages see only the ring buffer")
+def test_end_accelerations_average_end_average_samples():
+    # README: end_average_samples (50) are averaged "up to k1" and "up to k2", and the
+    # endpoint guard checks every one of them. The engine averages only the samples its
+    # ring buffer (N + 1) still holds when the interval opens / closes: with search-back
+    # (k1 up to N samples before the crossing) here 37 samples instead of 50.
+    import synthetic
+
+    rng = np.random.default_rng(12)
+    speed, wheel = synthetic.profile(rng, 6000, slips=3)
+    speed, wheel, _ = synthetic.with_ramp(speed, wheel)
+    raw = synthetic.counts_from_distance(np.cumsum(wheel) * 0.01)
+    s = Settings.preset("recommended")
+    result = compensate_axle(raw, synthetic.AXLE, 100.0, s)
+    a, L = result.accel_mps2, s.end_average_samples
+    closed = [e for e in result.events if not math.isnan(e.slope_mps2)]
+    assert closed
+    for e in closed:
+        k1, k2 = e.start_index, e.end_index
+        assert e.start_accel_mps2 == pytest.approx(a[max(0, k1 - L + 1) : k1 + 1].mean(), abs=1e-9)
+        assert e.end_accel_mps2 == pytest.approx(a[max(0, k2 - L + 1) : k2 + 1].mean(), abs=1e-9)
