@@ -105,7 +105,8 @@ def make_log(
     for k in np.sort(rng.integers(0, n, 4)):
         accel[k:] = rng.uniform(-0.5, 0.6)
     v0 = 0.0 if from_rest else rng.uniform(0.5, 30.0)
-    train = np.maximum(v0 + np.cumsum(accel) * T, 0.0)
+    # 0-40 m/s: within v_max (70 m/s) of the glitch test and the counter widths drawn.
+    train = np.clip(v0 + np.cumsum(accel) * T, 0.0, 40.0)
     wheel = train.copy()
     for _ in range(bursts):
         width = int(rng.integers(max(3, n // 40), max(4, n // 4)))
@@ -396,3 +397,14 @@ def test_end_accelerations_average_end_average_samples():
         k1, k2 = e.start_index, e.end_index
         assert e.start_accel_mps2 == pytest.approx(a[max(0, k1 - L + 1) : k1 + 1].mean(), abs=1e-9)
         assert e.end_accel_mps2 == pytest.approx(a[max(0, k2 - L + 1) : k2 + 1].mean(), abs=1e-9)
+
+
+@pytest.mark.slow
+@settings(max_examples=300, phases=NO_SHRINK, suppress_health_check=[HealthCheck.too_slow])
+@given(cases(max_n=3000))
+def test_engine_agrees_with_reference_bigger_sweep(case):
+    raw, axle, rate, p = case
+    for q in (p, permissive(p)):
+        result, out = run_both(raw, axle, rate, q)
+        assume(out.margin > 1e-9)
+        assert_agree(result, out)
