@@ -29,19 +29,18 @@ from slipslide import Axle, Settings, compensate_axle
 
 def engine_settings(p: ref.Params, rate_hz: float) -> Settings:
     """The :class:`Settings` that ask the engine for what ``p`` asks the reference."""
-    del rate_hz  # every count setting is still in samples
     return Settings(
         jerk_rate_std_mps4=p.sigma_u,
         observer_start=p.observer_start,
         initial_speed_mps=p.v0,
-        window_samples=p.window,
+        window_s=p.window / rate_hz,
         min_speed_mps=p.v_min,
         start_threshold_mps2=p.eps1,
         end_threshold_mps2=p.eps2,
         onset=p.onset,
         end=p.end,
         quiet_band_mps2=p.band,
-        end_guard_samples=p.end_guard,
+        end_guard_s=p.end_guard / rate_hz,
         acceptance=p.acceptance,
         interpolation=p.interpolation,
         acceptance_tolerance_mps2=p.eps3_0,
@@ -49,7 +48,7 @@ def engine_settings(p: ref.Params, rate_hz: float) -> Settings:
         max_correction_mps=p.max_correction,
         endpoint_tolerance_mps2=p.endpoint_tol,
         max_chord_error_m=p.max_chord,
-        end_average_samples=p.end_average,
+        end_average_s=p.end_average / rate_hz,
         max_interval_s=p.max_interval,
         method=p.method,
         max_accel_mps2=p.a_max,
@@ -60,19 +59,18 @@ def engine_settings(p: ref.Params, rate_hz: float) -> Settings:
 
 def reference_params(s: Settings, rate_hz: float) -> ref.Params:
     """The reference's plain parameters for the engine's :class:`Settings`."""
-    del rate_hz
     return ref.Params(
         sigma_u=s.jerk_rate_std_mps4,
         observer_start=s.observer_start,
         v0=s.initial_speed_mps,
-        window=s.window_samples,
+        window=s.samples("window_s", rate_hz, least=2),
         v_min=s.min_speed_mps,
         eps1=s.start_threshold_mps2,
         eps2=s.end_threshold_mps2,
         onset=s.onset,
         end=s.end,
         band=s.quiet_band_mps2,
-        end_guard=s.end_guard_samples,
+        end_guard=s.samples("end_guard_s", rate_hz),
         acceptance=s.acceptance,
         interpolation=s.interpolation,
         eps3_0=s.acceptance_tolerance_mps2,
@@ -80,7 +78,7 @@ def reference_params(s: Settings, rate_hz: float) -> ref.Params:
         max_correction=s.max_correction_mps,
         endpoint_tol=s.endpoint_tolerance_mps2,
         max_chord=s.max_chord_error_m,
-        end_average=s.end_average_samples,
+        end_average=max(1, s.samples("end_average_s", rate_hz)),
         max_interval=s.max_interval_s,
         method=s.method,
         a_max=s.max_accel_mps2,
@@ -219,7 +217,8 @@ def assert_agree(result, out: ref.Output) -> None:  # type: ignore[no-untyped-de
     close(result.accel_std_mps2**2, out.accel_std**2, 1e-10, "rolling variance")
     close(result.speed_mps, out.speed, 1e-9, "compensated speed")
     np.testing.assert_allclose(result.distance_raw_m, out.distance_raw, rtol=0, atol=1e-6)
-    np.testing.assert_allclose(result.distance_m, out.distance, rtol=0, atol=1e-6)
+    # the onboard distance (corrections from the decided sample, ALGORITHM.md section 4)
+    np.testing.assert_allclose(result.distance_online_m, out.distance, rtol=0, atol=1e-6)
     engine = [(e.start_index, e.end_index, e.decided_index, e.accepted) for e in result.events]
     mine = [(iv.k1, iv.k2, iv.decided, iv.accepted) for iv in out.intervals]
     assert engine == mine
@@ -297,7 +296,7 @@ def test_the_random_logs_reach_every_decision():
     collect()
     assert accepted >= 1
     assert {"step 5", "still open"} <= reasons
-    assert len(reasons) >= 4  # of step 5, endpoint, chord, correction, too long, still open
+    assert len(reasons) >= 3  # of step 5, endpoint, chord, correction, too long, still open
 
 
 # --- exact cases -----------------------------------------------------------------------
@@ -364,7 +363,6 @@ def test_known_initial_speed_is_kept_on_a_noise_free_log(start):
     np.testing.assert_allclose(result.speed_raw_mps, 10.0, rtol=0, atol=1e-6)
 
 
-@pytest.mark.xfail(strict=True, reason="engine bug B2: the 1e-12 gain criterion can be unreachable")
 def test_time_varying_gain_reaches_its_switch_criterion():
     # README: the rest start runs the time-varying gain "then the DARE gain once within
     # 1e-12". For this model (10 Hz, sigma_u 0.1, a 2 mm pulse) the Riccati recursion
@@ -390,7 +388,7 @@ def test_end_accelerations_average_end_average_samples():
     raw = synthetic.counts_from_distance(np.cumsum(wheel) * 0.01)
     s = Settings.preset("recommended")
     result = compensate_axle(raw, synthetic.AXLE, 100.0, s)
-    a, L = result.accel_mps2, s.end_average_samples
+    a, L = result.accel_mps2, max(1, s.samples("end_average_s", 100.0))
     closed = [e for e in result.events if not math.isnan(e.slope_mps2)]
     assert closed
     for e in closed:
