@@ -330,6 +330,14 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
     demo = run_demo(Path(args.output), seed=args.seed, progress=Progress, stage=print)
     _warn_all(dict.fromkeys(demo.warnings))
+    train = demo.fused.train
+    print(
+        f"\n  fused train odometry (the default): distance {train.distance_m[-1]:.2f} m "
+        f"(bounds {train.distance_lo_m[-1]:.2f} .. {train.distance_hi_m[-1]:.2f} m), true "
+        f"{demo.true_distance_m:.2f} m;\n  max |error| over the run {demo.fused_max_error_m:.3f} m,"
+        " raw axles " + ", ".join(f"{n} {e:.2f} m" for n, e in demo.raw_max_error_m.items())
+    )
+    print("\n  the paper's per-axle method (--method paper), Table I:")
     for label, reading in demo.readings.items():
         print(f"\n  {label}")
         print(format_table1(demo.tables[label]))

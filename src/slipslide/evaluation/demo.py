@@ -36,7 +36,14 @@ class DemoResult:
     true_distance_m : float
         The simulated train's distance at the end, m.
     readings : dict of str to CompensatedLog
-        Per reading of :data:`READINGS` (label), every axle compensated.
+        Per reading of :data:`READINGS` (label), every axle compensated by the paper's
+        per-axle method.
+    fused : CompensatedLog
+        The default: the fused train odometry (ALGORITHM.md section 8).
+    fused_max_error_m : float
+        Max |train distance - true distance| over the run, m.
+    raw_max_error_m : dict of str to float
+        The same for each raw axle.
     tables : dict of str to dict
         Table I per reading.
     files : list of Path
@@ -50,6 +57,9 @@ class DemoResult:
     true_distance_m: float
     readings: dict[str, Any]
     tables: dict[str, dict[str, tuple[float, float, float]]]
+    fused: Any
+    fused_max_error_m: float
+    raw_max_error_m: dict[str, float]
     files: list[Path]
     warnings: tuple[str, ...]
 
@@ -81,11 +91,23 @@ def run_demo(
     axles_path = folder / "axles.toml"
     out = folder / "compensated.csv"
     say(f"2/3 compensating, as: slipslide compensate {log_path} --axles {axles_path} -o {out}")
-    readings = {label: compensate_log(log_path, axles_path, preset=p) for label, p in READINGS}
-    default, variant = (readings[label] for label, _ in READINGS)
-    write_table(out, default.columns())
-    write_table(folder / "intervals.csv", default.event_columns())
+    fused = compensate_log(log_path, axles_path)
+    readings = {
+        label: compensate_log(log_path, axles_path, method="paper", preset=p)
+        for label, p in READINGS
+    }
+    _, variant = (readings[label] for label, _ in READINGS)
+    write_table(out, fused.columns())
+    write_table(folder / "intervals.csv", fused.event_columns())
     write_table(folder / "compensated-variant.csv", variant.columns())
+    true_d = np.interp(fused.time_s, run.time_s, run.distance_m)
+    true_d = true_d - true_d[0]
+    assert fused.train is not None
+    fused_err = float(np.max(np.abs(fused.train.distance_m - true_d)))
+    raw_err = {
+        name: float(np.max(np.abs(d - true_d)))
+        for name, d in fused.train.axle_distance_raw_m.items()
+    }
     files += [out, folder / "intervals.csv", folder / "compensated-variant.csv"]
     say("3/3 Table I, max |distance difference| between tachometers:")
     tables = {label: table1(r.axles, PAIRS) for label, r in readings.items()}
@@ -112,6 +134,9 @@ def run_demo(
         true_distance_m=float(run.distance_m[-1]),
         readings=readings,
         tables=tables,
+        fused=fused,
+        fused_max_error_m=fused_err,
+        raw_max_error_m=raw_err,
         files=files,
-        warnings=tuple(w for r in readings.values() for w in r.warnings),
+        warnings=tuple(w for r in (fused, *readings.values()) for w in r.warnings),
     )

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -242,12 +242,12 @@ def evaluate_files(
     The axles file's settings are the base of every method; an unpowered axle, when the
     file marks one, is also tried as the reference axle.
     """
-    from slipslide.pipeline import read_inputs
+    from slipslide.pipeline import fuse_log, read_inputs
 
-    inputs = read_inputs(log_path, axles_path)
+    inputs = read_inputs(log_path, axles_path, method="paper")
     config, log = inputs.config, inputs.log
     truth = read_truth(truth_path, events_path, list(config.axles))
-    return evaluate_counters(
+    scores = evaluate_counters(
         log.counters,
         config.axles,
         log.sample_rate_hz,
@@ -255,3 +255,40 @@ def evaluate_files(
         method_settings(inputs.settings, reference_candidate(config.axles)),
         start_time_s=float(log.time_s[0]),
     )
+    fused = fuse_log(inputs)
+    for name in config.axles:
+        view = cast("AxleResult", _FusedAxle(fused, name, log.time_s))  # what score_axle reads
+        scores.append(score_axle(view, truth, name, "fusion"))
+    return scores
+
+
+@dataclass(frozen=True)
+class _FusedAxle:
+    """One axle of a fused result, seen as :func:`score_axle` reads a result."""
+
+    fused: Any
+    name: str
+    time_s: Any
+
+    @property
+    def distance_m(self) -> Any:
+        return self.fused.axle_distance_m[self.name]
+
+    @property
+    def distance_raw_m(self) -> Any:
+        return self.fused.axle_distance_raw_m[self.name]
+
+    @property
+    def events(self) -> list[Any]:
+        t = self.time_s
+        return [
+            _Span(float(t[iv.start]), float(t[iv.end]))
+            for iv in self.fused.intervals
+            if iv.axle == self.name
+        ]
+
+
+@dataclass(frozen=True)
+class _Span:
+    start_s: float
+    end_s: float

@@ -231,7 +231,8 @@ def _check_inputs(
         raise InputError("every axle needs the same number (>= 2) of samples", field="counts")
     y = np.empty((N, len(names)))
     for i, (n, c) in enumerate(zip(names, cols, strict=True)):
-        y[:, i] = c.astype(np.float64) * axles[n].pulse_distance_m
+        # counted from the first sample, as a streaming unit counts
+        y[:, i] = (c - c[0]).astype(np.float64) * axles[n].pulse_distance_m
     f = None
     if accel is not None:
         f = np.ascontiguousarray(np.asarray(accel, dtype=np.float64))
