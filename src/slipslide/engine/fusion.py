@@ -748,6 +748,7 @@ def smooth_assemble(
                 V[j] = min(V[j], lo_u)
             elif all_slide:
                 V[j] = max(V[j], hi_u)
+            V[j] = max(V[j], 0.0)
         for j in range(g0, g1 + 1):
             if j == 0:
                 dD[j] = 0.0
