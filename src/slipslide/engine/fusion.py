@@ -47,6 +47,7 @@ PARAM_DTYPE = np.dtype(
         ("has_free", np.bool_),  # the log has free-rolling (unpowered) axles
         ("standin_ratio", np.float64),  # tracker gain share while driven axles stand in
         ("relock_s", np.float64),  # s of coasting before the axles may relock it
+        ("max_coast_s", np.float64),  # s after which they relock it whatever it predicts
         ("standing_speed", np.float64),  # m/s: a wheel slower than this stands
         ("rolling_speed", np.float64),  # m/s: ... while another faster than this rolls
         ("jerk_limit", np.float64),  # m/s^3, how fast the predicted acceleration may change
@@ -365,7 +366,12 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
             V = max(V, r.u)
     # with an accelerometer the coast is known to within its uncertainty: the wheels must
     # agree with it too (every wheel may slide together under braking)
-    if p.has_accel and abs(V - P_pred) > p.speed_gate + p.a_unc * tr.coast:
+    # (after max_coast_s the wheels are believed anyway: a coast must never run away)
+    if (
+        p.has_accel
+        and tr.coast < p.max_coast_s
+        and abs(V - P_pred) > p.speed_gate + p.a_unc * tr.coast
+    ):
         return False
     group = 0
     for i in range(n):

@@ -165,6 +165,7 @@ def parameters(
     r["beta1"] = min(1.0, 2.0 * T / st.track_time_s)
     r["jerk_limit"] = st.jerk_limit_mps3
     r["relock_s"] = st.relock_s
+    r["max_coast_s"] = st.max_coast_s
     r["standing_speed"] = st.standing_speed_mps
     r["rolling_speed"] = st.rolling_speed_mps
     r["accel_track_ratio"] = st.accel_track_ratio

@@ -161,6 +161,14 @@ class FusionSettings:
         "a coast this long ends on the axles once they agree with each"
         " other and move as the train can (a coast must not outlive the wheels' recovery)",
     )
+    max_coast_s: float = _f(
+        10.0,
+        "s",
+        0.0,
+        3600.0,
+        "with an accelerometer, a coast this long relocks on the"
+        " wheels even where they disagree with its prediction (a coast must not run away)",
+    )
     standing_speed_mps: float = _f(
         0.05,
         "m/s",
