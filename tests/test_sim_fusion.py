@@ -92,11 +92,14 @@ def test_files_carry_the_accelerometer_vehicle_and_adhered_distance(tmp_path, we
     assert np.allclose(adhered, wet_run.adhered_distance_m["tach1"], rtol=0, atol=1e-12)
 
 
-def test_without_fusion_tables_the_axles_file_is_what_io_reads_today(tmp_path, wet_run):
+def test_the_axles_file_written_is_what_io_reads(tmp_path, wet_run):
     write_run(wet_run, tmp_path)
     config = read_axles(tmp_path / "axles.toml")
     assert list(config.axles) == ["tach1", "tach2", "tach3"]
-    with open(tmp_path / "axles.toml", "rb") as f:
+    assert config.vehicle is not None and config.vehicle.vehicle_class == "freight"
+    assert config.accelerometer is not None and config.accelerometer.column == "accel_mps2"
+    write_run(wet_run, tmp_path / "plain", fusion_tables=False)
+    with open(tmp_path / "plain" / "axles.toml", "rb") as f:
         assert "vehicle" not in tomllib.load(f)
 
 
