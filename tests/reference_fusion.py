@@ -1,0 +1,610 @@
+"""Slow, plain reference of the fused train odometry (docs/fusion.md, ALGORITHM.md section 8).
+
+Written from docs/fusion.md alone, without reading the compiled engine, so that the two
+implementations check each other (STYLE.md, "The compiled engine": an independent slow
+reference is the oracle). Plain Python loops over the samples; the comments carry the spec's
+step and rule numbers. Nothing here imports ``slipslide``: the inputs are plain numbers and
+arrays, and the one place that maps the library's settings onto them lives in
+``tests/test_reference_fusion.py``.
+
+How this reference reads the places where docs/fusion.md leaves a choice
+------------------------------------------------------------------------
+1. ``T = 1 / sample_rate_hz``; ``readmit_n = max(1, round(readmit_s / T))`` with Python's
+   ``round`` (ties to even; the tests avoid exact ties).
+2. Step 1 gain: ``P = solve_discrete_are(A^T, H^T, Q, R)`` (the filter DARE is the control
+   DARE of the transposed system), ``K = P H^T / (H P H^T + R)``.
+3. Step 2 rule 1 uses the bias ``b`` as it stood after sample ``k-1``; rule 2 uses the scales
+   as they stood after sample ``k-1`` (a rule 5 update "takes effect from the next sample").
+4. Step 2 rule 6: ``min_i e_i`` and ``max_i e_i`` run over every axle (not only candidates).
+   As written, both clamps can never change ``V`` (every ``u_i > V_pred`` makes
+   ``min(V_pred, min u_i) = V_pred``); they are kept literally anyway.
+5. Step 2 rule 7: "while coasting" means ``coast > 0`` after rules 5/6 of the same sample,
+   i.e. on every sample of a coast; the sample that ends a coast already has ``open = 0``
+   and the width moved into ``C``.
+6. Step 3 rule 3: the backward pass uses the same gain ``K_i`` (same ``T``, sigma_u, ``q_i``)
+   and starts its observer from ``x(0) = [0, 0, 0, 0]``; its bias starts at ``f^R(0)``.
+7. Step 3 rule 6: ``Aa`` and ``Ab`` are clamped to ``[-d_max, a_max]`` in every kind of gap
+   (the sentence before the list); ``Va``, ``Vb`` are the rule 5 values unclamped. In an end
+   gap ``V(k) = max(V(k-1) + T A_c, 0)`` is applied sample by sample (the recursion runs on
+   the clamped value). ``A(k) = (V(k) - V(k-1)) / T`` and ``dD`` use ``V(k-1)`` of the
+   sample before, which at ``g0`` is the trusted (rule 5) value.
+8. Step 3 rule 7: a start gap adds ``C = e tau0 + a_unc tau0^2 / 2`` with
+   ``tau0 = kb T`` (the width at ``k = 0``, the far end of the gap) from ``kb`` on. A log
+   with no trusted sample at all gets ``open = e tau + a_unc tau^2 / 2`` with ``tau = k T``
+   and ``e = speed_uncertainty`` (``v_g = 0``); the spec does not say. (It happens: F2
+   rejects every axle at the end of the log and B, reversed, at its start.)
+9. Step 3 rule 8 and the streaming rule 8 use the scale in effect at sample ``k``; for an
+   excluded axle it is the same before and after sample ``k`` (only candidates adapt).
+10. ``powered`` is a plain bool here; the mapping in the tests turns ``None`` into ``False``.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg import solve_discrete_are
+
+ADHERED, SLIP, SLIDE = 0, 1, 2
+
+
+@dataclass(frozen=True, kw_only=True)
+class Params:
+    """The settings of docs/fusion.md under the spec's own names (defaults in brackets there)."""
+
+    jerk_rate_std: float = 1.0
+    speed_gate: float = 0.1
+    speed_gate_ratio: float = 0.02
+    speed_gate_pulse_s: float = 0.5
+    drift_time_s: float = 5.0
+    drift_gate: float = 0.03
+    drift_gate_ratio: float = 0.005
+    readmit_s: float = 1.0
+    bias_time_s: float = 10.0
+    scale_prior_m: float = 200.0
+    max_scale_deviation: float = 0.02
+    bound_pulses: float = 2.0
+    circumference_tolerance: float = 0.003
+    speed_uncertainty: float = 0.05
+    accel_uncertainty: float = 0.05
+    coast_accel_ratio: float = 0.25
+    leak_s: float = 0.5
+
+
+@dataclass
+class Output:
+    """Everything a pass produces, per sample (N,) or per axle (n_axles, N)."""
+
+    distance: np.ndarray
+    speed: np.ndarray
+    accel: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    state: np.ndarray  # (n_axles, N) int8
+    used: np.ndarray  # (n_axles, N) bool
+    axle_distance: np.ndarray  # (n_axles, N) compensated z_i
+    axle_distance_raw: np.ndarray  # (n_axles, N) y_i - y_i(0)
+    scales: np.ndarray  # (n_axles,)
+    # only the causal filter fills these
+    anomalous: np.ndarray | None = None
+    candidate: np.ndarray | None = None
+    bias: np.ndarray | None = None
+    extra: dict = field(default_factory=dict)
+
+
+# ---------------------------------------------------------------------------------------
+# Step 1: the per-axle observer (ALGORITHM.md section 3)
+# ---------------------------------------------------------------------------------------
+
+
+def model(T: float, sigma_u: float, q: float):
+    """A, B, H, Q, R of ALGORITHM.md section 3 for period T and pulse distance q."""
+    A = np.array(
+        [
+            [1.0, T, T**2 / 2, T**3 / 6],
+            [0.0, 1.0, T, T**2 / 2],
+            [0.0, 0.0, 1.0, T],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+    B = np.array([[T**4 / 24], [T**3 / 6], [T**2 / 2], [T]])
+    H = np.array([[1.0, 0.0, 0.0, 0.0]])
+    Q = sigma_u**2 * (B @ B.T)
+    R = np.array([[q**2 / 12]])
+    return A, B, H, Q, R
+
+
+@functools.lru_cache(maxsize=256)
+def steady_state_gain(T: float, sigma_u: float, q: float) -> tuple[float, float, float, float]:
+    """K = P H^T (H P H^T + R)^-1, P the a-priori covariance from the filter DARE."""
+    A, _, H, Q, R = model(T, sigma_u, q)
+    P = solve_discrete_are(A.T, H.T, Q, R)
+    K = P @ H.T @ np.linalg.inv(H @ P @ H.T + R)
+    return tuple(float(x) for x in K[:, 0])
+
+
+def observe(y: np.ndarray, T: float, sigma_u: float, q: float, x0: list[float]):
+    """Step 1 on one axle's distance y (m): returns d, v, a (each (N,))."""
+    K = steady_state_gain(T, sigma_u, q)
+    ys = np.asarray(y, dtype=np.float64).tolist()
+    n = len(ys)
+    d = [0.0] * n
+    v = [0.0] * n
+    a = [0.0] * n
+    x = [float(c) for c in x0]  # [d, v, a, j]
+    d[0], v[0], a[0] = x[0], x[1], x[2]
+    for k in range(1, n):
+        # predict x- = A x(k-1), A of ALGORITHM.md section 3 written out
+        x_pred = [
+            x[0] + T * x[1] + T**2 / 2 * x[2] + T**3 / 6 * x[3],
+            x[1] + T * x[2] + T**2 / 2 * x[3],
+            x[2] + T * x[3],
+            x[3],
+        ]
+        # correct x(k) = x- + K (y(k) - x-[0])
+        innovation = ys[k] - x_pred[0]
+        x = [x_pred[j] + K[j] * innovation for j in range(4)]
+        d[k], v[k], a[k] = x[0], x[1], x[2]
+    return np.array(d), np.array(v), np.array(a)
+
+
+# ---------------------------------------------------------------------------------------
+# Step 2: the causal filter
+# ---------------------------------------------------------------------------------------
+
+
+def clamp(x: float, lo: float, hi: float) -> float:
+    return min(max(x, lo), hi)
+
+
+def used_set(candidate: list[bool], powered: list[bool]) -> list[int]:
+    """Rule 3: the unpowered candidates if there is one, else the powered candidates."""
+    unpowered = [i for i, c in enumerate(candidate) if c and not powered[i]]
+    if unpowered:
+        return unpowered
+    return [i for i, c in enumerate(candidate) if c and powered[i]]
+
+
+def derived(p: Params, T: float, q: list[float], has_accel: bool, a_max: float, d_max: float):
+    readmit_n = max(1, round(p.readmit_s / T))
+    alpha_drift = min(1.0, T / p.drift_time_s)
+    alpha_bias = min(1.0, T / p.bias_time_s)
+    q_max = max(q)
+    a_unc = p.accel_uncertainty if has_accel else p.coast_accel_ratio * (a_max + d_max)
+    return readmit_n, alpha_drift, alpha_bias, q_max, a_unc
+
+
+def coast_width(t: float, v: float, p: Params, a_unc: float) -> float:
+    return (p.speed_uncertainty + p.speed_gate_ratio * v) * t + a_unc * t**2 / 2
+
+
+def causal_filter(
+    d: np.ndarray,
+    v: np.ndarray,
+    a: np.ndarray,
+    y: np.ndarray,
+    q: list[float],
+    powered: list[bool],
+    f: np.ndarray | None,
+    a_max: float,
+    d_max: float,
+    T: float,
+    p: Params,
+    fixed_scales: np.ndarray | None = None,
+) -> Output:
+    """Step 2 over observer outputs d, v, a (n_axles, N); y (n_axles, N) for rule 8 only.
+
+    ``fixed_scales=None`` gives adaptive scales starting at 1.
+    """
+    n_axles, n = np.shape(d)
+    has_accel = f is not None
+    # plain Python floats from here on: slow on purpose, but not needlessly slow
+    d, v, a, y = (np.asarray(x, dtype=np.float64).tolist() for x in (d, v, a, y))
+    if has_accel:
+        f = np.asarray(f, dtype=np.float64).tolist()
+    readmit_n, alpha_drift, alpha_bias, q_max, a_unc = derived(p, T, q, has_accel, a_max, d_max)
+    adaptive = fixed_scales is None
+    s = [1.0] * n_axles if adaptive else [float(x) for x in fixed_scales]
+    axles = range(n_axles)
+
+    # one row per sample; turned into arrays at the end
+    rows_D, rows_V, rows_A, rows_lo, rows_hi, rows_b = [], [], [], [], [], []
+    rows_state, rows_anom, rows_cand, rows_used, rows_z = [], [], [], [], []
+
+    # State at k = 0
+    cand = [True] * n_axles
+    U = used_set(cand, powered)
+    D = 0.0
+    A = 0.0
+    V = sum(v[i][0] / s[i] for i in U) / len(U)
+    b = f[0] if has_accel else 0.0
+    m = [0.0] * n_axles
+    agree = [readmit_n] * n_axles
+    coast = 0.0
+    v_c = 0.0
+    C = 0.0
+    Asum = [0.0] * n_axles
+    Bsum = [0.0] * n_axles
+    z = [0.0] * n_axles
+    base = p.bound_pulses * q_max + p.circumference_tolerance * D
+    rows_D.append(D)
+    rows_V.append(V)
+    rows_A.append(A)
+    rows_lo.append(D - base)
+    rows_hi.append(D + base)
+    rows_b.append(b)
+    rows_state.append([ADHERED] * n_axles)
+    rows_anom.append([False] * n_axles)
+    rows_cand.append(list(cand))
+    rows_used.append([i in U for i in axles])
+    rows_z.append(list(z))
+
+    for k in range(1, n):
+        V_prev = V
+        U_prev = U
+
+        # 1. Prediction
+        A_pred = (f[k] - b) if has_accel else A
+        A_pred = clamp(A_pred, -d_max, a_max)
+        V_pred = max(V_prev + T * A_pred, 0.0)
+
+        # 2. Per-axle test
+        u = [0.0] * n_axles
+        e = [0.0] * n_axles
+        gate = [0.0] * n_axles
+        anom = [False] * n_axles
+        state = [ADHERED] * n_axles
+        for i in axles:
+            u[i] = v[i][k] / s[i]
+            e[i] = u[i] - V_pred
+            m[i] = m[i] + alpha_drift * (e[i] - m[i])
+            gate[i] = p.speed_gate + p.speed_gate_ratio * V_pred + q[i] / p.speed_gate_pulse_s
+            dgate = p.drift_gate + p.drift_gate_ratio * V_pred + q[i] / p.drift_time_s
+            anom[i] = abs(e[i]) > gate[i] or abs(m[i]) > dgate
+            if anom[i]:
+                agree[i] = 0
+                w = e[i] if abs(e[i]) > gate[i] else m[i]
+                state[i] = SLIP if w > 0 else SLIDE
+            else:
+                agree[i] = min(agree[i] + 1, readmit_n)
+                state[i] = ADHERED
+            cand[i] = (not anom[i]) and agree[i] >= readmit_n
+
+        # 3. Used set
+        U = used_set(cand, powered)
+        W = len(U)
+
+        # 4. Leak allowance
+        for i in U_prev:
+            if anom[i]:
+                C = C + p.leak_s * gate[i]
+
+        s_now = list(s)  # the scales of sample k (rule 8 of the streaming estimator)
+        if W > 0:
+            # 5. Trusted step
+            if coast > 0:
+                C = C + coast_width(coast, v_c, p, a_unc)
+                coast = 0.0
+            dD = sum((d[i][k] - d[i][k - 1]) / s[i] for i in U) / W
+            V = sum(u[i] for i in U) / W
+            A = sum(a[i][k] / s[i] for i in U) / W
+            if has_accel:
+                b = b + alpha_bias * (f[k] - A - b)
+            if adaptive and dD > 0:
+                for i in axles:
+                    if cand[i]:
+                        Asum[i] += d[i][k] - d[i][k - 1]
+                        Bsum[i] += dD
+                        s[i] = clamp(
+                            (p.scale_prior_m + Asum[i]) / (p.scale_prior_m + Bsum[i]),
+                            1 - p.max_scale_deviation,
+                            1 + p.max_scale_deviation,
+                        )
+        else:
+            # 6. Coast step
+            if coast == 0:
+                v_c = V_prev
+            A = A_pred
+            V = V_pred
+            if min(e) > 0:
+                V = min(V, min(u))
+            if max(e) < 0:
+                V = max(V, max(u))
+            dD = T * (V_prev + V) / 2
+            coast = coast + T
+
+        # 7. Distance and bounds
+        D = D + dD
+        base = p.bound_pulses * q_max + p.circumference_tolerance * D
+        open_ = coast_width(coast, v_c, p, a_unc) if coast > 0 else 0.0
+
+        # Streaming rule 8, with E_i(k) = not candidate_i(k)
+        for i in axles:
+            if not cand[i]:
+                z[i] = z[i] + s_now[i] * dD
+            else:
+                z[i] = z[i] + y[i][k] - y[i][k - 1]
+
+        rows_D.append(D)
+        rows_V.append(V)
+        rows_A.append(A)
+        rows_hi.append(D + base + C + open_)
+        rows_lo.append(D - base - C - open_)
+        rows_b.append(b)
+        rows_state.append(state)
+        rows_anom.append(list(anom))
+        rows_cand.append(list(cand))
+        rows_used.append([i in U for i in axles])
+        rows_z.append(list(z))
+
+    y_arr = np.array(y)
+    return Output(
+        distance=np.array(rows_D),
+        speed=np.array(rows_V),
+        accel=np.array(rows_A),
+        lo=np.array(rows_lo),
+        hi=np.array(rows_hi),
+        state=np.array(rows_state, dtype=np.int8).T,
+        used=np.array(rows_used, dtype=bool).T,
+        axle_distance=np.array(rows_z).T,
+        axle_distance_raw=y_arr - y_arr[:, :1],
+        scales=np.array(s),
+        anomalous=np.array(rows_anom, dtype=bool).T,
+        candidate=np.array(rows_cand, dtype=bool).T,
+        bias=np.array(rows_b),
+    )
+
+
+# ---------------------------------------------------------------------------------------
+# Step 3: the batch smoother
+# ---------------------------------------------------------------------------------------
+
+
+def smoother(
+    y: np.ndarray,
+    q: list[float],
+    powered: list[bool],
+    f: np.ndarray | None,
+    a_max: float,
+    d_max: float,
+    T: float,
+    p: Params,
+) -> Output:
+    """Step 3 on the per-axle distances y (n_axles, N), m."""
+    n_axles, n = y.shape
+    has_accel = f is not None
+    _, _, _, q_max, a_unc = derived(p, T, q, has_accel, a_max, d_max)
+
+    # Step 1, forward
+    d = np.zeros((n_axles, n))
+    v = np.zeros((n_axles, n))
+    a = np.zeros((n_axles, n))
+    for i in range(n_axles):
+        d[i], v[i], a[i] = observe(y[i], T, p.jerk_rate_std, q[i], [y[i, 0], 0, 0, 0])
+
+    # 1. F1 (adaptive scales), 2. F2 (fixed scales of F1)
+    f1 = causal_filter(d, v, a, y, q, powered, f, a_max, d_max, T, p)
+    s = f1.scales.tolist()
+    f2 = causal_filter(d, v, a, y, q, powered, f, a_max, d_max, T, p, fixed_scales=s)
+
+    # 3. B: the reversed log through Step 1 and the causal filter with the fixed scales
+    yR = np.zeros((n_axles, n))
+    for i in range(n_axles):
+        for k in range(n):
+            yR[i, k] = y[i, n - 1] - y[i, n - 1 - k]
+    dR = np.zeros((n_axles, n))
+    vR = np.zeros((n_axles, n))
+    aR = np.zeros((n_axles, n))
+    for i in range(n_axles):
+        dR[i], vR[i], aR[i] = observe(yR[i], T, p.jerk_rate_std, q[i], [0, 0, 0, 0])
+    fR = None if f is None else np.array([-f[n - 1 - k] for k in range(n)])
+    bwd = causal_filter(
+        dR, vR, aR, yR, q, powered, fR, d_max, a_max, T, p, fixed_scales=s
+    )  # limits swapped: a_max^R = d_max, d_max^R = a_max
+    # its outputs at reversed index N-1-k belong to sample k
+    candB = bwd.candidate[:, ::-1].tolist()
+    anomB = bwd.anomalous[:, ::-1].tolist()
+    stateB = bwd.state[:, ::-1].tolist()
+    candF = f2.candidate.tolist()
+    anomF = f2.anomalous.tolist()
+    stateF = f2.state.tolist()
+
+    # 4. Exclusion, states, used set
+    E = [[False] * n for _ in range(n_axles)]
+    state = [[ADHERED] * n for _ in range(n_axles)]
+    Us: list[list[int]] = []
+    for k in range(n):
+        for i in range(n_axles):
+            E[i][k] = not (candF[i][k] and candB[i][k])
+            if anomF[i][k]:
+                state[i][k] = stateF[i][k]
+            elif anomB[i][k]:
+                state[i][k] = stateB[i][k]
+            else:
+                state[i][k] = ADHERED
+        Us.append(used_set([not E[i][k] for i in range(n_axles)], powered))
+    used = np.array([[i in U for U in Us] for i in range(n_axles)], dtype=bool)
+
+    # 5. Trusted samples (forward observer, fixed scales)
+    dl, vl, al = d.tolist(), v.tolist(), a.tolist()
+    V = [0.0] * n
+    A = [0.0] * n
+    dD = [0.0] * n
+    trusted = [len(U) > 0 for U in Us]
+    for k in range(n):
+        U = Us[k]
+        if not U:
+            continue
+        W = len(U)
+        V[k] = sum(vl[i][k] / s[i] for i in U) / W
+        A[k] = sum(al[i][k] / s[i] for i in U) / W
+        if k > 0:
+            dD[k] = sum((dl[i][k] - dl[i][k - 1]) / s[i] for i in U) / W
+
+    # 6. Gaps: maximal runs of untrusted samples
+    gaps = []
+    k = 0
+    while k < n:
+        if trusted[k]:
+            k += 1
+            continue
+        g0 = k
+        while k < n and not trusted[k]:
+            k += 1
+        gaps.append((g0, k - 1))
+
+    open_ = np.zeros(n)  # rule 7's open part inside a gap
+    C_add = np.zeros(n)  # rule 7's C increments, at the sample from which they hold
+    for g0, g1 in gaps:
+        start, end = g0 == 0, g1 == n - 1
+        ka, kb = g0 - 1, g1 + 1
+        if start and end:
+            # no trusted sample at all
+            e_w = p.speed_uncertainty
+            for k in range(n):
+                V[k] = 0.0
+                tau = k * T
+                open_[k] = e_w * tau + a_unc * tau**2 / 2
+        elif start:
+            Vb = V[kb]
+            Ab = clamp(A[kb], -d_max, a_max)
+            e_w = p.speed_uncertainty + p.speed_gate_ratio * Vb
+            for k in range(g0, g1 + 1):
+                V[k] = Vb - Ab * (kb - k) * T
+                tau = (kb - k) * T
+                open_[k] = e_w * tau + a_unc * tau**2 / 2
+            tau0 = kb * T
+            C_add[kb] += e_w * tau0 + a_unc * tau0**2 / 2
+        elif end:
+            Va = V[ka]
+            Aa = clamp(A[ka], -d_max, a_max)
+            e_w = p.speed_uncertainty + p.speed_gate_ratio * Va
+            for k in range(g0, g1 + 1):
+                A_c = clamp(f[k] - f2.bias[ka], -d_max, a_max) if has_accel else Aa
+                V[k] = max(V[k - 1] + T * A_c, 0.0)
+                tau = (k - ka) * T
+                open_[k] = e_w * tau + a_unc * tau**2 / 2
+        else:
+            L = (g1 - g0 + 2) * T
+            Va, Vb = V[ka], V[kb]
+            Aa = clamp(A[ka], -d_max, a_max)
+            Ab = clamp(A[kb], -d_max, a_max)
+            if has_accel:
+                b_a = f2.bias[ka]
+                w = {ka: 0.0}
+                for k in range(g0, kb + 1):
+                    w[k] = w[k - 1] + T * (f[k] - b_a)
+                for k in range(g0, g1 + 1):
+                    tau = (k - ka) * T
+                    V[k] = Va + w[k] + (Vb - Va - w[kb]) * tau / L
+            else:
+                for k in range(g0, g1 + 1):
+                    tau = (k - ka) * T
+                    x = tau / L
+                    h00 = 2 * x**3 - 3 * x**2 + 1
+                    h10 = x**3 - 2 * x**2 + x
+                    h01 = -2 * x**3 + 3 * x**2
+                    h11 = x**3 - x**2
+                    V[k] = h00 * Va + h10 * L * Aa + h01 * Vb + h11 * L * Ab
+            e_w = p.speed_uncertainty + p.speed_gate_ratio * max(Va, Vb)
+            for k in range(g0, g1 + 1):
+                tau = (k - ka) * T
+                if tau <= L / 2:
+                    open_[k] = e_w * tau + a_unc * (tau**2 / 2)
+                else:
+                    open_[k] = e_w * tau + a_unc * (L**2 / 4 - (L - tau) ** 2 / 2)
+            C_add[kb] += e_w * L + a_unc * L**2 / 4
+        # the common tail of rule 6, sample by sample (end gaps already clamped above)
+        for k in range(g0, g1 + 1):
+            V[k] = max(V[k], 0.0)
+            if k == 0:
+                dD[k] = 0.0
+                A[k] = 0.0
+            else:
+                dD[k] = T * (V[k - 1] + V[k]) / 2
+                A[k] = (V[k] - V[k - 1]) / T
+
+    D = np.zeros(n)
+    for k in range(1, n):
+        D[k] = D[k - 1] + dD[k]
+
+    # 7. Bounds
+    lo = np.zeros(n)
+    hi = np.zeros(n)
+    C = 0.0
+    for k in range(n):
+        C = C + C_add[k]
+        base = p.bound_pulses * q_max + p.circumference_tolerance * D[k]
+        hi[k] = D[k] + base + C + open_[k]
+        lo[k] = D[k] - base - C - open_[k]
+
+    # 8. Per-axle compensated distance
+    yl = y.tolist()
+    z = [[0.0] * n for _ in range(n_axles)]
+    for i in range(n_axles):
+        for k in range(1, n):
+            if E[i][k]:
+                z[i][k] = z[i][k - 1] + s[i] * dD[k]
+            else:
+                z[i][k] = z[i][k - 1] + yl[i][k] - yl[i][k - 1]
+
+    return Output(
+        distance=D,
+        speed=np.array(V),
+        accel=np.array(A),
+        lo=lo,
+        hi=hi,
+        state=np.array(state, dtype=np.int8),
+        used=used,
+        axle_distance=np.array(z),
+        axle_distance_raw=y - y[:, :1],
+        scales=np.array(s),
+        extra={"excluded": np.array(E), "f1": f1, "f2": f2, "backward": bwd, "gaps": gaps},
+    )
+
+
+def intervals(state_row: np.ndarray, z_row: np.ndarray, raw_row: np.ndarray):
+    """Rule 9: (first, last, kind, correction_m) of each maximal run of state != 0."""
+    out = []
+    n = len(state_row)
+    k = 0
+    while k < n:
+        if state_row[k] == ADHERED:
+            k += 1
+            continue
+        k0 = k
+        while k < n and state_row[k] != ADHERED:
+            k += 1
+        k1 = k - 1
+        slips = sum(1 for j in range(k0, k1 + 1) if state_row[j] == SLIP)
+        kind = "slip" if slips > (k1 - k0 + 1) / 2 else "slide"
+        correction = (z_row[k1] - raw_row[k1]) - (z_row[k0] - raw_row[k0])
+        out.append((k0, k1, kind, correction))
+    return out
+
+
+def fuse_reference(
+    counts: list[np.ndarray],
+    q: list[float],
+    powered: list[bool],
+    sample_rate_hz: float,
+    accel: np.ndarray | None,
+    a_max: float,
+    d_max: float,
+    p: Params,
+    smooth: bool = True,
+) -> Output:
+    """The whole fusion on unwrapped pulse counts (one array per axle, same length N)."""
+    T = 1.0 / sample_rate_hz
+    y = np.array([q[i] * np.asarray(counts[i], dtype=np.float64) for i in range(len(q))])
+    f = None if accel is None else np.asarray(accel, dtype=np.float64)
+    if smooth:
+        return smoother(y, q, powered, f, a_max, d_max, T, p)
+    n_axles = len(q)
+    d = np.zeros_like(y)
+    v = np.zeros_like(y)
+    a = np.zeros_like(y)
+    for i in range(n_axles):
+        d[i], v[i], a[i] = observe(y[i], T, p.jerk_rate_std, q[i], [y[i, 0], 0, 0, 0])
+    return causal_filter(d, v, a, y, q, powered, f, a_max, d_max, T, p)
