@@ -13,7 +13,17 @@ import functools
 import numpy as np
 import pytest
 
-from reference_fusion import ADHERED, SLIDE, SLIP, Output, Params, fuse_reference
+from reference_fusion import (
+    ADHERED,
+    SLIDE,
+    SLIP,
+    Output,
+    Params,
+    fuse_reference,
+    model,
+    observe,
+    steady_state_gain,
+)
 
 RATE = 100.0
 A_MAX, D_MAX = 1.2, 1.5
@@ -87,6 +97,33 @@ SMOOTH_AND_CAUSAL = pytest.mark.parametrize("smooth", [True, False], ids=["smoot
 # ---------------------------------------------------------------------------------------
 # Part 1: self-checks of the reference
 # ---------------------------------------------------------------------------------------
+
+
+def test_the_gain_is_the_limit_of_the_riccati_recursion():
+    """solve_discrete_are is called on the transposed system: check against iteration."""
+    T, sigma_u, q = 0.01, 1.0, 3.0188 / 60
+    A, _, H, Q, R = model(T, sigma_u, q)
+    P = np.zeros((4, 4))
+    for _ in range(20000):
+        K = P @ H.T @ np.linalg.inv(H @ P @ H.T + R)
+        P_next = A @ ((np.eye(4) - K @ H) @ P) @ A.T + Q
+        if np.allclose(P_next, P, rtol=1e-14, atol=0):
+            break
+        P = P_next
+    else:
+        pytest.fail("the Riccati recursion did not converge")
+    np.testing.assert_allclose(steady_state_gain(T, sigma_u, q), K[:, 0], rtol=1e-9)
+
+
+def test_the_observer_tracks_a_constant_acceleration_exactly():
+    """Noise-free y = v0 t + a t^2 / 2 from its exact state: no error at any sample."""
+    T, acc, v0 = 0.02, 0.7, 3.0
+    t = np.arange(500) * T
+    y = v0 * t + acc * t**2 / 2
+    d, v, a = observe(y, T, 1.0, 0.05, [0.0, v0, acc, 0.0])
+    np.testing.assert_allclose(d, y, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(v, v0 + acc * t, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(a, acc, rtol=0, atol=1e-9)
 
 
 @SMOOTH_AND_CAUSAL
@@ -277,3 +314,284 @@ def test_a_log_cut_while_moving(cut, smooth):
     true = distance(speed)
     assert true[-1] > 200.0
     assert abs(res.distance[-1] - true[-1]) < 0.5
+
+
+# ---------------------------------------------------------------------------------------
+# Part 2: the compiled engine agrees with the reference (batch smoother and causal filter)
+# ---------------------------------------------------------------------------------------
+
+from hypothesis import HealthCheck, given  # noqa: E402
+from hypothesis import settings as hyp_settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def engine():
+    """``slipslide.fusion``; the comparisons skip while it does not exist yet."""
+    return pytest.importorskip("slipslide.fusion")
+
+
+def reference_inputs(counts, axles, sample_rate_hz, accel, vehicle, settings) -> dict:
+    """The one place that maps the library's objects onto the reference's plain numbers.
+
+    ``counts``/``axles`` are the engine's dicts (name -> array / ``slipslide.Axle``);
+    ``settings`` a ``FusionSettings``, ``vehicle`` a ``Vehicle``.
+    """
+    names = list(axles)
+    params = Params(
+        jerk_rate_std=settings.jerk_rate_std_mps4,
+        speed_gate=settings.speed_gate_mps,
+        speed_gate_ratio=settings.speed_gate_ratio,
+        speed_gate_pulse_s=settings.speed_gate_pulse_s,
+        drift_time_s=settings.drift_time_s,
+        drift_gate=settings.drift_gate_mps,
+        drift_gate_ratio=settings.drift_gate_ratio,
+        readmit_s=settings.readmit_s,
+        bias_time_s=settings.bias_time_s,
+        scale_prior_m=settings.scale_prior_m,
+        max_scale_deviation=settings.max_scale_deviation,
+        bound_pulses=settings.bound_pulses,
+        circumference_tolerance=settings.circumference_tolerance,
+        speed_uncertainty=settings.speed_uncertainty_mps,
+        accel_uncertainty=settings.accel_uncertainty_mps2,
+        coast_accel_ratio=settings.coast_accel_ratio,
+        leak_s=settings.leak_s,
+    )
+    return {
+        "counts": [np.asarray(counts[name]) for name in names],
+        "q": [axles[name].circumference_m / axles[name].pulses_per_rev for name in names],
+        "powered": [bool(axles[name].powered) for name in names],
+        "sample_rate_hz": sample_rate_hz,
+        "accel": accel,
+        "a_max": vehicle.max_accel_mps2,
+        "d_max": vehicle.max_decel_mps2,
+        "p": params,
+    }
+
+
+@st.composite
+def random_logs(draw, max_samples: int = 3000):
+    """A short random log: axles, unwrapped counts, accelerometer, rate, vehicle limits.
+
+    The structure comes from hypothesis, the noise from a numpy Generator seeded by it.
+    """
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1), label="seed"))
+    n = draw(st.integers(200, max_samples), label="samples")
+    rate = draw(
+        st.one_of(
+            st.sampled_from([10.0, 50.0, 100.0, 1000.0]),
+            st.floats(10.0, 1000.0, allow_nan=False),
+        ),
+        label="rate_hz",
+    )
+    n_axles = draw(st.integers(1, 5), label="axles")
+    powered = draw(st.lists(st.booleans(), min_size=n_axles, max_size=n_axles), label="powered")
+    has_accel = draw(st.booleans(), label="accelerometer")
+    a_max = draw(st.floats(0.3, 2.0), label="a_max")
+    d_max = draw(st.floats(0.3, 3.0), label="d_max")
+    n_slips = draw(st.integers(0, 3), label="slips")
+    n_slides = draw(st.integers(0, 3), label="slides")
+    n_frozen = draw(st.integers(0, 2), label="frozen")
+    start_moving = draw(st.booleans(), label="start_moving")
+
+    T = 1.0 / rate
+    # a smooth train speed: piecewise constant acceleration within the limits, eased
+    knots = np.sort(rng.integers(0, n, size=rng.integers(1, 6)))
+    accel_true = np.zeros(n)
+    for k in knots:
+        accel_true[k:] = rng.uniform(-d_max, a_max)
+    width = min(n, max(1, round(rng.uniform(0.2, 2.0) * rate)))
+    accel_true = np.convolve(accel_true, np.ones(width) / width, mode="same")
+    v0 = rng.uniform(0.0, 25.0) if start_moving else 0.0
+    speed = np.clip(v0 + np.cumsum(accel_true) * T, 0.0, 30.0)
+
+    axles, counts = {}, {}
+    for i in range(n_axles):
+        circumference = rng.uniform(2.5, 3.2)
+        ppr = int(rng.integers(20, 121))
+        creep = rng.uniform(-0.003, 0.003)
+        wheel = speed * (1 + creep)
+        events = [(+1, n_slips), (-1, n_slides), (0, n_frozen)]
+        for sign, count in events:
+            for _ in range(count if rng.random() < 0.6 else 0):
+                k0 = int(rng.integers(0, n))
+                span = int(rng.integers(2, max(3, n // 4)))
+                if sign == 0:
+                    wheel[k0 : k0 + span] = 0.0
+                else:
+                    shape = np.sin(np.linspace(0, np.pi, len(wheel[k0 : k0 + span]))) ** 2
+                    wheel[k0 : k0 + span] += sign * rng.uniform(0.2, 3.0) * shape
+        wheel = np.maximum(wheel, 0.0)
+        rolled = np.concatenate([[0.0], np.cumsum(wheel[:-1]) * T])
+        q = circumference / ppr
+        pulses = np.floor(rolled / q + rng.random()).astype(np.int64)
+        # a counter wide enough that one sample's pulses stay below a quarter of it
+        step = int(np.max(np.diff(pulses), initial=0))
+        bits = int(rng.integers(max(8, (4 * step + 1).bit_length()), 17))
+        start = int(rng.integers(0, 2**bits))
+        counts[f"axle{i}"] = pulses - pulses[0] + start
+        axles[f"axle{i}"] = (circumference, ppr, bits, powered[i])
+
+    accel = None
+    if has_accel:
+        t = np.arange(n) * T
+        accel = (
+            np.gradient(speed, T)
+            + rng.uniform(-0.3, 0.3)  # bias, grade
+            + rng.uniform(0, 0.1) * rng.standard_normal(n)  # noise
+            + rng.uniform(0, 0.3) * np.sin(2 * np.pi * rng.uniform(1, 0.4 * rate) * t)
+        )
+    return {
+        "counts": counts,
+        "axles": axles,
+        "rate": rate,
+        "accel": accel,
+        "a_max": a_max,
+        "d_max": d_max,
+    }
+
+
+def engine_inputs(engine, log, settings=None):
+    from slipslide import Axle
+
+    axles = {
+        name: Axle(circumference_m=c, pulses_per_rev=ppr, counter_bits=bits, powered=pw, name=name)
+        for name, (c, ppr, bits, pw) in log["axles"].items()
+    }
+    vehicle = engine.Vehicle(max_accel_mps2=log["a_max"], max_decel_mps2=log["d_max"])
+    return axles, vehicle, settings if settings is not None else engine.FusionSettings()
+
+
+# absolute tolerances: m and m/s to 1e-9 (the brief); m/s^2 the same
+ATOL = 1e-9
+
+
+def assert_agrees(res, ref: Output, names: list[str]) -> None:
+    """Every output of the engine equals the reference's (floats to ATOL, flags exactly)."""
+    for i, name in enumerate(names):
+        np.testing.assert_array_equal(res.state[name], ref.state[i], err_msg=f"state {name}")
+        np.testing.assert_array_equal(res.used[name], ref.used[i], err_msg=f"used {name}")
+    pairs = [
+        ("distance_m", res.distance_m, ref.distance),
+        ("speed_mps", res.speed_mps, ref.speed),
+        ("accel_mps2", res.accel_mps2, ref.accel),
+        ("distance_lo_m", res.distance_lo_m, ref.lo),
+        ("distance_hi_m", res.distance_hi_m, ref.hi),
+    ]
+    for i, name in enumerate(names):
+        pairs.append((f"axle_distance_m[{name}]", res.axle_distance_m[name], ref.axle_distance[i]))
+        pairs.append(
+            (
+                f"axle_distance_raw_m[{name}]",
+                res.axle_distance_raw_m[name],
+                ref.axle_distance_raw[i],
+            )
+        )
+    for label, got, want in pairs:
+        np.testing.assert_allclose(got, want, rtol=0, atol=ATOL, err_msg=label)
+    for i, name in enumerate(names):
+        np.testing.assert_allclose(res.scales[name], ref.scales[i], rtol=1e-12, err_msg=name)
+
+
+def _compare(engine, log, smooth: bool, settings=None):
+    axles, vehicle, fs = engine_inputs(engine, log, settings)
+    res = engine.fuse(
+        log["counts"],
+        axles,
+        log["rate"],
+        accel=log["accel"],
+        vehicle=vehicle,
+        settings=fs,
+        smooth=smooth,
+    )
+    ref = fuse_reference(
+        **reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs),
+        smooth=smooth,
+    )
+    assert_agrees(res, ref, list(axles))
+    return res, ref
+
+
+COMPARE = hyp_settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+@COMPARE
+@given(log=random_logs(max_samples=2000))
+def test_the_engine_smoother_agrees_with_the_reference(engine, log):
+    _compare(engine, log, smooth=True)
+
+
+@COMPARE
+@given(log=random_logs())
+def test_the_engine_causal_filter_agrees_with_the_reference(engine, log):
+    _compare(engine, log, smooth=False)
+
+
+@st.composite
+def random_settings(draw):
+    """Keyword arguments for ``FusionSettings``: a few settings away from their defaults."""
+    choices = {
+        "jerk_rate_std_mps4": st.floats(0.3, 10.0),
+        "speed_gate_mps": st.floats(0.05, 0.5),
+        "speed_gate_ratio": st.floats(0.0, 0.05),
+        "drift_time_s": st.floats(0.5, 20.0),
+        "drift_gate_mps": st.floats(0.01, 0.2),
+        "readmit_s": st.floats(0.05, 3.0),
+        "bias_time_s": st.floats(1.0, 60.0),
+        "scale_prior_m": st.floats(10.0, 1000.0),
+        "max_scale_deviation": st.floats(0.001, 0.05),
+        "bound_pulses": st.floats(0.0, 5.0),
+        "leak_s": st.floats(0.0, 2.0),
+        "coast_accel_ratio": st.floats(0.0, 1.0),
+    }
+    keys = draw(st.lists(st.sampled_from(sorted(choices)), max_size=6, unique=True))
+    return {key: draw(choices[key], label=key) for key in keys}
+
+
+@COMPARE
+@given(log=random_logs(max_samples=1500), kwargs=random_settings(), smooth=st.booleans())
+def test_the_engine_agrees_with_other_settings(engine, log, kwargs, smooth):
+    _compare(engine, log, smooth=smooth, settings=engine.FusionSettings(**kwargs))
+
+
+@pytest.mark.slow
+@hyp_settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(log=random_logs(), smooth=st.booleans())
+def test_the_engine_agrees_on_a_bigger_sweep(engine, log, smooth):
+    _compare(engine, log, smooth=smooth)
+
+
+# ---------------------------------------------------------------------------------------
+# Part 3: streaming (TrainOdometer) equals the causal filter
+# ---------------------------------------------------------------------------------------
+
+RESULT_ARRAYS = ("distance_m", "speed_mps", "accel_mps2", "distance_lo_m", "distance_hi_m")
+RESULT_DICTS = ("state", "used", "axle_distance_m", "axle_distance_raw_m", "scales")
+
+
+@hyp_settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(log=random_logs(max_samples=1500))
+def test_streaming_equals_the_causal_filter(engine, log):
+    axles, vehicle, fs = engine_inputs(engine, log)
+    names = list(axles)
+    has_accel = log["accel"] is not None
+    odometer = engine.TrainOdometer(
+        axles, log["rate"], vehicle=vehicle, settings=fs, accel=has_accel, record=True
+    )
+    # the raw counter values as logged: wrapped modulo 2**counter_bits
+    raw = np.array([log["counts"][name] % (1 << axles[name].counter_bits) for name in names])
+    for k in range(raw.shape[1]):
+        odometer.update(raw[:, k], accel=float(log["accel"][k]) if has_accel else None)
+    streamed = odometer.finish()
+
+    batch, ref = _compare(engine, log, smooth=False)
+    for field_name in RESULT_ARRAYS:
+        np.testing.assert_array_equal(
+            getattr(streamed, field_name), getattr(batch, field_name), err_msg=field_name
+        )
+    for field_name in RESULT_DICTS:
+        got, want = getattr(streamed, field_name), getattr(batch, field_name)
+        assert list(got) == names
+        for name in names:
+            np.testing.assert_array_equal(got[name], want[name], err_msg=f"{field_name} {name}")
+    assert_agrees(streamed, ref, names)
