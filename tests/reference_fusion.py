@@ -36,6 +36,8 @@ How this reference reads the places where docs/fusion.md leaves a choice
 9. Step 3 rule 8 and the streaming rule 8 use the scale in effect at sample ``k``; for an
    excluded axle it is the same before and after sample ``k`` (only candidates adapt).
 10. ``powered`` is a plain bool here; the mapping in the tests turns ``None`` into ``False``.
+11. Step 3 rule 9: the correction is taken between the run's first and last samples (both
+    inside the run). Rule 10: "D grows by more than 10 m" is ``D(N-1) - D(0) > 10``.
 """
 
 from __future__ import annotations
@@ -608,3 +610,9 @@ def fuse_reference(
     for i in range(n_axles):
         d[i], v[i], a[i] = observe(y[i], T, p.jerk_rate_std, q[i], [y[i, 0], 0, 0, 0])
     return causal_filter(d, v, a, y, q, powered, f, a_max, d_max, T, p)
+
+
+def dead_axles(counts: list[np.ndarray], D: np.ndarray) -> list[int]:
+    """Rule 10: the axles whose count never changes while D grows by more than 10 m."""
+    grew = D[-1] - D[0] > 10.0  # reading 11: over the whole log
+    return [i for i, c in enumerate(counts) if grew and np.all(np.asarray(c) == c[0])]

@@ -229,9 +229,10 @@ SCENARIOS = _scenarios()
 # strict xfail so that it turns into a failure (to be unmarked) once the spec is changed.
 ONE_STEP = (
     "V is reset to the used axles' mean on every trusted sample, so the consistency test is "
-    "a one-sample innovation: a set of used axles that slips or slides together (or the one "
-    "axle left in U) is caught only by a jump |a_wheel - A_pred| T > speed_gate (0.2 m/s), "
-    "never at 100 Hz, with or without an accelerometer"
+    "a one-sample prediction error: used axles that slip or slide together (or the one axle "
+    "left in U) are caught only if |a_wheel - A_pred| T passes the gate (0.2 m/s + 2 % of V) "
+    "or its 5 s mean the drift gate (about 0.04 m/s), i.e. at 100 Hz beyond 20 (4) m/s^2, "
+    "with or without an accelerometer"
 )
 HELD_ACCEL = (
     "without an accelerometer a coast holds the last trusted acceleration (A = A_pred = "
