@@ -13,31 +13,35 @@ How this reference reads the places where docs/fusion.md leaves a choice
    ``round`` (ties to even; the tests avoid exact ties).
 2. Step 1 gain: ``P = solve_discrete_are(A^T, H^T, Q, R)`` (the filter DARE is the control
    DARE of the transposed system), ``K = P H^T / (H P H^T + R)``.
-3. Step 2 rule 1 uses the bias ``b`` as it stood after sample ``k-1``; rule 2 uses the scales
-   as they stood after sample ``k-1`` (a rule 5 update "takes effect from the next sample").
-4. Step 2 rule 6: ``min_i e_i`` and ``max_i e_i`` run over every axle (not only candidates).
-   As written, both clamps can never change ``V`` (every ``u_i > V_pred`` makes
-   ``min(V_pred, min u_i) = V_pred``); they are kept literally anyway.
-5. Step 2 rule 7: "while coasting" means ``coast > 0`` after rules 5/6 of the same sample,
+3. Step 2 rule 1 uses the bias ``b``, the tracker ``P, Ap`` and the scales as they stood
+   after sample ``k-1`` (a rule 5 update "takes effect from the next sample"). ``Ap`` is
+   only moved by rule 1 without an accelerometer and by the common-mode branch.
+4. Step 2 rule 2, common mode: "the gates keep their values" is read as ``gate_i``; the
+   drift gate ``dgate_i``, defined after that branch, uses the common-mode ``P_pred``, and
+   so do rules 5 (tracker) and 6 (``V = P_pred``).
+5. Step 2 rule 6: ``min_i e_i`` and ``max_i e_i`` run over every axle (not only candidates),
+   with the ``e_i`` of rule 2 (after a common-mode update). As written, both clamps can
+   never change ``V`` (every ``u_i > P_pred`` makes ``min(P_pred, min u_i) = P_pred``);
+   they are kept literally anyway.
+6. Step 2 rule 7: "while coasting" means ``coast > 0`` after rules 5/6 of the same sample,
    i.e. on every sample of a coast; the sample that ends a coast already has ``open = 0``
    and the width moved into ``C``.
-6. Step 3 rule 3: the backward pass uses the same gain ``K_i`` (same ``T``, sigma_u, ``q_i``)
-   and starts its observer from ``x(0) = [0, 0, 0, 0]``; its bias starts at ``f^R(0)``.
-7. Step 3 rule 6: ``Aa`` and ``Ab`` are clamped to ``[-d_max, a_max]`` in every kind of gap
-   (the sentence before the list); ``Va``, ``Vb`` are the rule 5 values unclamped. In an end
-   gap ``V(k) = max(V(k-1) + T A_c, 0)`` is applied sample by sample (the recursion runs on
-   the clamped value). ``A(k) = (V(k) - V(k-1)) / T`` and ``dD`` use ``V(k-1)`` of the
-   sample before, which at ``g0`` is the trusted (rule 5) value.
-8. Step 3 rule 7: a start gap adds ``C = e tau0 + a_unc tau0^2 / 2`` with
-   ``tau0 = kb T`` (the width at ``k = 0``, the far end of the gap) from ``kb`` on. A log
-   with no trusted sample at all gets ``open = e tau + a_unc tau^2 / 2`` with ``tau = k T``
-   and ``e = speed_uncertainty`` (``v_g = 0``); the spec does not say. (It happens: F2
-   rejects every axle at the end of the log and B, reversed, at its start.)
-9. Step 3 rule 8 and the streaming rule 8 use the scale in effect at sample ``k``; for an
-   excluded axle it is the same before and after sample ``k`` (only candidates adapt).
-10. ``powered`` is a plain bool here; the mapping in the tests turns ``None`` into ``False``.
-11. Step 3 rule 9: the correction is taken between the run's first and last samples (both
-    inside the run). Rule 10: "D grows by more than 10 m" is ``D(N-1) - D(0) > 10``.
+7. Step 3 rule 3: the backward pass uses the same gain ``K_i`` (same ``T``, sigma_u, ``q_i``)
+   and starts its observer from ``x(0) = [0, 0, 0, 0]``; its bias starts at ``f^R(0)``;
+   ``has_free`` is the same (it is a property of the axles).
+8. Step 3 rule 6: ``Aa`` and ``Ab`` are clamped to ``[-d_max, a_max]`` in every kind of gap
+   (the sentence before the list); ``Va``, ``Vb`` are the rule 5 values unclamped.
+   ``A(k) = (V(k) - V(k-1)) / T`` and ``dD`` use ``V(k-1)`` of the sample before, which at
+   ``g0`` is the trusted (rule 5) value.
+9. Step 3 rule 7: a log with no trusted sample at all has no gap width (``open = 0``,
+   ``C = 0``), as the engine does; the spec defines ``v_g = 0`` for this case ("none") but
+   gives no width, so the bounds are then ``0 -/+ base``, certain where nothing is known
+   (see ``test_a_log_with_no_trusted_sample_has_honest_bounds``). It happens: F2 rejects
+   every axle at the end of the log and B, reversed, at its start.
+10. Step 3 rule 8 uses the fixed scales and the rule 5/6 ``dD(k)``; the streaming rule 8
+    ``s_i`` after sample ``k``'s update and ``D(k) - D(k-1)``, in ``fuse(smooth=False)`` too.
+11. ``powered`` is a plain bool here; the mapping in the tests turns ``None`` into ``False``.
+12. Rule 10: "D grows by more than 10 m" is ``D(N-1) - D(0) > 10``.
 """
 
 from __future__ import annotations
@@ -72,6 +76,12 @@ class Params:
     accel_uncertainty: float = 0.05
     coast_accel_ratio: float = 0.25
     leak_s: float = 0.5
+    track_time_s: float = 2.0
+    accel_margin: float = 0.5
+    standin_ratio: float = 0.2
+    jerk_limit: float = 2.0
+    low_speed: float = 1.0
+    low_speed_gate: float = 0.2
 
 
 @dataclass
@@ -172,13 +182,19 @@ def derived(p: Params, T: float, q: list[float], has_accel: bool, a_max: float, 
     readmit_n = max(1, round(p.readmit_s / T))
     alpha_drift = min(1.0, T / p.drift_time_s)
     alpha_bias = min(1.0, T / p.bias_time_s)
+    beta1 = min(1.0, 2 * T / p.track_time_s)
     q_max = max(q)
     a_unc = p.accel_uncertainty if has_accel else p.coast_accel_ratio * (a_max + d_max)
-    return readmit_n, alpha_drift, alpha_bias, q_max, a_unc
+    return readmit_n, alpha_drift, alpha_bias, beta1, q_max, a_unc
 
 
 def coast_width(t: float, v: float, p: Params, a_unc: float) -> float:
     return (p.speed_uncertainty + p.speed_gate_ratio * v) * t + a_unc * t**2 / 2
+
+
+def mean(values) -> float:
+    values = list(values)
+    return sum(values) / len(values)
 
 
 def causal_filter(
@@ -205,10 +221,19 @@ def causal_filter(
     d, v, a, y = (np.asarray(x, dtype=np.float64).tolist() for x in (d, v, a, y))
     if has_accel:
         f = np.asarray(f, dtype=np.float64).tolist()
-    readmit_n, alpha_drift, alpha_bias, q_max, a_unc = derived(p, T, q, has_accel, a_max, d_max)
+    readmit_n, alpha_drift, alpha_bias, beta1, q_max, a_unc = derived(
+        p, T, q, has_accel, a_max, d_max
+    )
+    has_free = not all(powered)
     adaptive = fixed_scales is None
     s = [1.0] * n_axles if adaptive else [float(x) for x in fixed_scales]
     axles = range(n_axles)
+
+    def holds_unpowered(axle_set: list[int]) -> bool:
+        return any(not powered[i] for i in axle_set)
+
+    def is_reference(axle_set: list[int]) -> bool:
+        return holds_unpowered(axle_set) or not has_free
 
     # one row per sample; turned into arrays at the end
     rows_D, rows_V, rows_A, rows_lo, rows_hi, rows_b = [], [], [], [], [], []
@@ -219,7 +244,9 @@ def causal_filter(
     U = used_set(cand, powered)
     D = 0.0
     A = 0.0
-    V = sum(v[i][0] / s[i] for i in U) / len(U)
+    V = mean(v[i][0] / s[i] for i in U)
+    P = V  # the tracker
+    Ap = 0.0
     b = f[0] if has_accel else 0.0
     m = [0.0] * n_axles
     agree = [readmit_n] * n_axles
@@ -244,29 +271,61 @@ def causal_filter(
 
     for k in range(1, n):
         V_prev = V
+        D_prev = D
         U_prev = U
 
         # 1. Prediction
-        A_pred = (f[k] - b) if has_accel else A
+        if has_accel:
+            A_pred = f[k] - b
+        else:
+            target = mean(a[i][k] / s[i] for i in U_prev) if U_prev and is_reference(U_prev) else Ap
+            Ap = Ap + clamp(target - Ap, -p.jerk_limit * T, p.jerk_limit * T)
+            A_pred = Ap
         A_pred = clamp(A_pred, -d_max, a_max)
-        V_pred = max(V_prev + T * A_pred, 0.0)
+        P_pred = max(P + T * A_pred, 0.0)
 
         # 2. Per-axle test
-        u = [0.0] * n_axles
-        e = [0.0] * n_axles
-        gate = [0.0] * n_axles
+        u = [v[i][k] / s[i] for i in axles]
+        g = [a[i][k] / s[i] for i in axles]
+        e = [u[i] - P_pred for i in axles]
+        gate = [
+            p.speed_gate
+            + p.speed_gate_ratio * P_pred
+            + q[i] / p.speed_gate_pulse_s
+            + p.low_speed_gate * max(0.0, 1 - P_pred / p.low_speed)
+            for i in axles
+        ]
+        fast = [abs(e[i]) > gate[i] for i in axles]
+        # common mode: the whole train changed its motion
+        if not has_accel and n_axles >= 2:
+            all_above = all(e[i] > gate[i] for i in axles)
+            all_below = all(e[i] < -gate[i] for i in axles)
+            together = max(u) - min(u) <= min(gate)
+            feasible = all(-d_max <= g[i] <= a_max for i in axles)
+            if (all_above or all_below) and together and feasible:
+                P_pred = mean(u)
+                Ap = mean(g)
+                e = [u[i] - P_pred for i in axles]  # the gates keep their values
         anom = [False] * n_axles
         state = [ADHERED] * n_axles
         for i in axles:
-            u[i] = v[i][k] / s[i]
-            e[i] = u[i] - V_pred
-            m[i] = m[i] + alpha_drift * (e[i] - m[i])
-            gate[i] = p.speed_gate + p.speed_gate_ratio * V_pred + q[i] / p.speed_gate_pulse_s
-            dgate = p.drift_gate + p.drift_gate_ratio * V_pred + q[i] / p.drift_time_s
-            anom[i] = abs(e[i]) > gate[i] or abs(m[i]) > dgate
+            fast[i] = abs(e[i]) > gate[i]
+            # the cross error against the axles that may judge axle i
+            J = [j for j in U_prev if j != i and (powered[i] or not powered[j])]
+            if J:
+                c = u[i] - mean(u[j] for j in J)
+            elif i not in U_prev:
+                c = e[i]
+            else:
+                c = 0.0
+            m[i] = m[i] + alpha_drift * (clamp(c, -gate[i], gate[i]) - m[i])
+            dgate = p.drift_gate + p.drift_gate_ratio * P_pred + q[i] / p.drift_time_s
+            drifting = abs(m[i]) > dgate
+            limit = g[i] > a_max + p.accel_margin or g[i] < -(d_max + p.accel_margin)
+            anom[i] = fast[i] or drifting or limit
             if anom[i]:
                 agree[i] = 0
-                w = e[i] if abs(e[i]) > gate[i] else m[i]
+                w = e[i] if fast[i] else (m[i] if drifting else g[i])
                 state[i] = SLIP if w > 0 else SLIDE
             else:
                 agree[i] = min(agree[i] + 1, readmit_n)
@@ -282,7 +341,6 @@ def causal_filter(
             if anom[i]:
                 C = C + p.leak_s * gate[i]
 
-        s_now = list(s)  # the scales of sample k (rule 8 of the streaming estimator)
         if W > 0:
             # 5. Trusted step
             if coast > 0:
@@ -290,9 +348,11 @@ def causal_filter(
                 coast = 0.0
             dD = sum((d[i][k] - d[i][k - 1]) / s[i] for i in U) / W
             V = sum(u[i] for i in U) / W
-            A = sum(a[i][k] / s[i] for i in U) / W
+            A = sum(g[i] for i in U) / W
             if has_accel:
                 b = b + alpha_bias * (f[k] - A - b)
+            gain = beta1 if (holds_unpowered(U) or not has_free) else beta1 * p.standin_ratio
+            P = P_pred + gain * (V - P_pred)
             if adaptive and dD > 0:
                 for i in axles:
                     if cand[i]:
@@ -308,23 +368,25 @@ def causal_filter(
             if coast == 0:
                 v_c = V_prev
             A = A_pred
-            V = V_pred
+            V = P_pred
             if min(e) > 0:
                 V = min(V, min(u))
             if max(e) < 0:
                 V = max(V, max(u))
             dD = T * (V_prev + V) / 2
             coast = coast + T
+            P = V  # Ap unchanged
 
         # 7. Distance and bounds
         D = D + dD
         base = p.bound_pulses * q_max + p.circumference_tolerance * D
         open_ = coast_width(coast, v_c, p, a_unc) if coast > 0 else 0.0
 
-        # Streaming rule 8, with E_i(k) = not candidate_i(k)
+        # Streaming rule 8: E_i(k) = not candidate_i(k), s_i after this sample's update,
+        # dD(k) = D(k) - D(k-1)
         for i in axles:
             if not cand[i]:
-                z[i] = z[i] + s_now[i] * dD
+                z[i] = z[i] + s[i] * (D - D_prev)
             else:
                 z[i] = z[i] + y[i][k] - y[i][k - 1]
 
@@ -376,7 +438,7 @@ def smoother(
     """Step 3 on the per-axle distances y (n_axles, N), m."""
     n_axles, n = y.shape
     has_accel = f is not None
-    _, _, _, q_max, a_unc = derived(p, T, q, has_accel, a_max, d_max)
+    _, _, _, _, q_max, a_unc = derived(p, T, q, has_accel, a_max, d_max)
 
     # Step 1, forward
     d = np.zeros((n_axles, n))
@@ -462,22 +524,19 @@ def smoother(
         start, end = g0 == 0, g1 == n - 1
         ka, kb = g0 - 1, g1 + 1
         if start and end:
-            # no trusted sample at all
-            e_w = p.speed_uncertainty
+            # no trusted sample at all: V = 0; no width (reading 9)
             for k in range(n):
                 V[k] = 0.0
-                tau = k * T
-                open_[k] = e_w * tau + a_unc * tau**2 / 2
         elif start:
             Vb = V[kb]
             Ab = clamp(A[kb], -d_max, a_max)
             e_w = p.speed_uncertainty + p.speed_gate_ratio * Vb
+            Ls = kb * T
+            one_Ls = e_w * Ls + a_unc * Ls**2 / 2
             for k in range(g0, g1 + 1):
                 V[k] = Vb - Ab * (kb - k) * T
-                tau = (kb - k) * T
-                open_[k] = e_w * tau + a_unc * tau**2 / 2
-            tau0 = kb * T
-            C_add[kb] += e_w * tau0 + a_unc * tau0**2 / 2
+                open_[k] = one_Ls
+            C_add[kb] += one_Ls
         elif end:
             Va = V[ka]
             Aa = clamp(A[ka], -d_max, a_max)
@@ -579,10 +638,10 @@ def intervals(state_row: np.ndarray, z_row: np.ndarray, raw_row: np.ndarray):
         while k < n and state_row[k] != ADHERED:
             k += 1
         k1 = k - 1
-        slips = sum(1 for j in range(k0, k1 + 1) if state_row[j] == SLIP)
-        kind = "slip" if slips > (k1 - k0 + 1) / 2 else "slide"
-        correction = (z_row[k1] - raw_row[k1]) - (z_row[k0] - raw_row[k0])
-        out.append((k0, k1, kind, correction))
+        before = 0.0 if k0 == 0 else z_row[k0 - 1] - raw_row[k0 - 1]
+        correction = (z_row[k1] - raw_row[k1]) - before
+        kind = "slip" if correction < 0 else "slide"  # a slipping axle over-read
+        out.append((k0, k1, kind, float(correction)))
     return out
 
 
