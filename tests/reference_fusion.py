@@ -42,6 +42,10 @@ How this reference reads the places where docs/fusion.md leaves a choice
     ``s_i`` after sample ``k``'s update and ``D(k) - D(k-1)``, in ``fuse(smooth=False)`` too.
 11. ``powered`` is a plain bool here; the mapping in the tests turns ``None`` into ``False``.
 12. Rule 10: "D grows by more than 10 m" is ``D(N-1) - D(0) > 10``.
+13. Step 2 rule 5, "if dD > 0": at a standstill dD is 0 or one ulp of D, so two correct
+    implementations may disagree on it; when a candidate's observer still moves then, the
+    scales differ by ~1e-12 relative. Such samples are counted (``extra["scale_ties"]``) and
+    the comparison then holds the scales to 1e-9 instead of 1e-12.
 """
 
 from __future__ import annotations
@@ -53,6 +57,9 @@ import numpy as np
 from scipy.linalg import solve_discrete_are
 
 ADHERED, SLIP, SLIDE = 0, 1, 2
+#: |dD| below this (m) makes rule 5's "dD > 0" a tie that rounding decides: at a standstill
+#: dD is 0 or one ulp of D, and a candidate whose observer still settles adds its step
+SCALE_TIE_M = 1e-12
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -228,6 +235,7 @@ def causal_filter(
     adaptive = fixed_scales is None
     s = [1.0] * n_axles if adaptive else [float(x) for x in fixed_scales]
     axles = range(n_axles)
+    scale_ties = 0
 
     def holds_unpowered(axle_set: list[int]) -> bool:
         return any(not powered[i] for i in axle_set)
@@ -353,6 +361,9 @@ def causal_filter(
                 b = b + alpha_bias * (f[k] - A - b)
             gain = beta1 if (holds_unpowered(U) or not has_free) else beta1 * p.standin_ratio
             P = P_pred + gain * (V - P_pred)
+            moving = [i for i in axles if cand[i] and d[i][k] != d[i][k - 1]]
+            if adaptive and abs(dD) < SCALE_TIE_M and moving:
+                scale_ties += 1  # "dD > 0" is a floating-point coin toss that matters
             if adaptive and dD > 0:
                 for i in axles:
                     if cand[i]:
@@ -417,6 +428,7 @@ def causal_filter(
         anomalous=np.array(rows_anom, dtype=bool).T,
         candidate=np.array(rows_cand, dtype=bool).T,
         bias=np.array(rows_b),
+        extra={"scale_ties": scale_ties},
     )
 
 
@@ -621,7 +633,14 @@ def smoother(
         axle_distance=np.array(z),
         axle_distance_raw=y - y[:, :1],
         scales=np.array(s),
-        extra={"excluded": np.array(E), "f1": f1, "f2": f2, "backward": bwd, "gaps": gaps},
+        extra={
+            "excluded": np.array(E),
+            "f1": f1,
+            "f2": f2,
+            "backward": bwd,
+            "gaps": gaps,
+            "scale_ties": f1.extra["scale_ties"],
+        },
     )
 
 

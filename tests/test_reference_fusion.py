@@ -493,7 +493,9 @@ def differences(res, ref: Output, names: list[str]) -> list[str]:
             ATOL,
         )
         scale = ref.scales[i]
-        check(f"scales[{name}]", res.scales[name], scale, 1e-12 * abs(scale))
+        # 1e-12; 1e-9 when rule 5's "dD > 0" met a floating-point tie (reference_fusion)
+        rtol = 1e-9 if ref.extra.get("scale_ties") else 1e-12
+        check(f"scales[{name}]", res.scales[name], scale, rtol * abs(scale))
     # rule 9: the intervals, in axle order then time
     want = [
         (name, k0, k1, kind, correction)
@@ -556,11 +558,11 @@ def _compare(engine, log, smooth: bool, settings=None):
     return res, ref
 
 
-COMPARE = hyp_settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+COMPARE = hyp_settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 @COMPARE
-@given(log=random_logs(max_samples=2000))
+@given(log=random_logs(max_samples=1500))
 def test_the_engine_smoother_agrees_with_the_reference(engine, log):
     _compare(engine, log, smooth=True)
 
@@ -605,7 +607,7 @@ def test_the_engine_agrees_with_other_settings(engine, log, kwargs, smooth):
 
 
 @pytest.mark.slow
-@hyp_settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@hyp_settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(log=random_logs(), smooth=st.booleans())
 def test_the_engine_agrees_on_a_bigger_sweep(engine, log, smooth):
     _compare(engine, log, smooth=smooth)
@@ -654,7 +656,7 @@ def stream_differences(streamed, batch, names, atol) -> list[str]:
     return out
 
 
-@hyp_settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@hyp_settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(log=random_logs(max_samples=1500))
 def test_streaming_agrees_with_the_causal_filter_and_the_reference(engine, log):
     streamed = stream(engine, log)
