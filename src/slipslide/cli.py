@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -40,18 +41,19 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("-o", "--output", required=True, help="output: CSV, or Parquet (.parquet)")
     c.add_argument("--events", help="also write the intervals, one row each (CSV/Parquet)")
     c.add_argument("--settings", help="settings TOML (overrides the axles file's [settings])")
-    from slipslide.settings import PRESETS  # standard library only: --help stays fast
+    from slipslide.settings import PRESETS, Settings  # no numba: --help stays fast
 
     c.add_argument(
         "--preset",
         choices=list(PRESETS),
-        help="starting settings that the files' keys override: paper (default, the paper's "
-        "readings) or recommended (search-back onset + Hermite; README, Accuracy)",
+        help="with --method paper: starting settings that the files' keys override: paper "
+        "(the paper's readings) or recommended (search-back onset + Hermite)",
     )
     c.add_argument(
         "--method",
-        choices=["paper", "truncation", "raw"],
-        help="paper (default), the truncation baseline, or the observer alone",
+        choices=["fusion", *Settings.choices("method")],
+        help="fusion (default: one train odometry from every axle and the accelerometer), "
+        "the paper's per-axle method, the truncation baseline, or the observer alone",
     )
     c.add_argument("--json", action="store_true", help="print the summary as JSON")
     c.add_argument("--plot", help="write a PNG figure per axle: PLOT with the axle name inserted")
@@ -84,6 +86,18 @@ def _parser() -> argparse.ArgumentParser:
     r = sub.add_parser("reproduce", help="reproduce the paper's Table I/II and figures")
     r.add_argument("-o", "--output", default="slipslide-reproduce")
     r.add_argument("--seed", type=int, default=1)
+
+    b = sub.add_parser("batch", help="compensate a fleet's logs, on Dask or in process")
+    b.add_argument("inputs", nargs="+", help="log files, folders or glob patterns")
+    b.add_argument("-o", "--output", required=True, help="folder for outputs and summary")
+    b.add_argument("--axles", help="axles TOML for every log (default: axles.toml beside it)")
+    b.add_argument("--settings", help="settings TOML (overrides the axles files' [settings])")
+    b.add_argument("--preset", help="starting settings, as for compensate")
+    b.add_argument("--method", help="as for compensate (default: the files' or compensate's)")
+    b.add_argument("--format", choices=["parquet", "csv"], default="parquet")
+    b.add_argument("--workers", type=int, help="1: in process; default: one process per core")
+    b.add_argument("--scheduler", help="an existing Dask scheduler, e.g. tcp://host:8786")
+    b.add_argument("--report", action="store_true", help="also write report.html")
     return p
 
 
@@ -93,10 +107,12 @@ def main(argv: list[str] | None = None) -> int:
         _parser().print_help()
         return 0
     from slipslide.errors import InputError
+    from slipslide.io.atomic import removed_on_signal
 
     try:
         handler = globals()[f"_cmd_{args.command}"]
-        return int(handler(args))
+        with removed_on_signal():  # SIGINT/SIGTERM: temporaries removed, exit 130/143
+            return int(handler(args))
     except InputError as exc:
         print(f"slipslide: error: {exc}", file=sys.stderr)
         return EXIT_INPUT
@@ -114,18 +130,31 @@ def warn(message: str) -> None:
     print(f"slipslide: warning: {message}", file=sys.stderr)
 
 
-def _check_outputs(inputs: list[str], outputs: list[str | None]) -> None:
+def _check_outputs(
+    inputs: list[str | None], outputs: list[str | None], *, tables: bool = True
+) -> None:
     from slipslide.errors import InputError
+    from slipslide.io.formats import output_format
 
-    resolved = {Path(p).resolve() for p in inputs}
+    resolved = {Path(p).resolve() for p in inputs if p is not None}
+    seen: set[Path] = set()
     for out in outputs:
         if out is None:
             continue
         if Path(out).resolve() in resolved:
             raise InputError("refusing to overwrite an input file", file=out)
+        if Path(out).resolve() in seen:
+            raise InputError("named for two outputs of one run", file=out)
+        seen.add(Path(out).resolve())
+        if Path(out).is_dir():
+            raise InputError("is a folder, not an output file name", file=out)
+        if tables:
+            output_format(out)  # an unknown ending is refused before any work
         parent = Path(out).resolve().parent
         if not parent.is_dir():
             raise InputError(f"folder {parent} does not exist", file=out)
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise InputError(f"cannot write into folder {parent}: permission denied", file=out)
 
 
 def _warn_all(lines: Any) -> None:
@@ -134,10 +163,12 @@ def _warn_all(lines: Any) -> None:
 
 
 def _cmd_compensate(args: argparse.Namespace) -> int:
+    from slipslide.io.atomic import all_or_nothing
     from slipslide.io.tables import write_table
     from slipslide.pipeline import compensate_log
 
-    _check_outputs([args.log, args.axles], [args.output, args.events])
+    _check_outputs([args.log, args.axles, args.settings], [args.output, args.events])
+    _check_outputs([args.log, args.axles, args.settings], [args.plot], tables=False)
     result = compensate_log(
         args.log,
         args.axles,
@@ -146,19 +177,27 @@ def _cmd_compensate(args: argparse.Namespace) -> int:
         preset=args.preset,
     )
     _warn_all(result.warnings)
-    write_table(args.output, result.columns())
-    if args.events:
-        write_table(args.events, result.event_columns())
-    if args.plot:
-        from slipslide import plotting
+    with all_or_nothing():  # replace none of the outputs unless all are written
+        write_table(args.output, result.columns())
+        if args.events:
+            write_table(args.events, result.event_columns())
+        if args.plot:
+            from slipslide import plotting
 
-        for name, r in result.axles.items():
-            plotting.save(plotting.plot_axle(r, title=name), _insert_name(args.plot, name))
+            for name, r in result.axles.items():
+                plotting.save(plotting.plot_axle(r, title=name), _insert_name(args.plot, name))
     summary = result.summary()
     if args.json:
-        print(json.dumps({"log": args.log, "output": args.output, "axles": summary}, indent=2))
+        doc = {"log": args.log, "output": args.output, "axles": summary}
+        if result.train is not None:
+            doc["train"] = result.train_summary()
+        print(json.dumps(doc, indent=2))
     else:
         print(_summary_table(summary))
+        train = result.train_summary()
+        if train is not None:
+            lo, hi = train["train_distance_lo_m"], train["train_distance_hi_m"]
+            print(f"train: {train['train_distance_m']:.2f} m (bounds {lo:.2f} .. {hi:.2f} m)")
         print(f"wrote {args.output}" + (f" and {args.events}" if args.events else ""))
     return 0
 
@@ -356,3 +395,58 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     )
     print(format_table1(done.table1))
     return 0
+
+
+def _cmd_batch(args: argparse.Namespace) -> int:
+    """Logic in slipslide.fleet; here the bar (a terminal) or a line per log, exit codes."""
+    from slipslide import fleet
+    from slipslide.progress import Progress
+
+    bar = Progress("batch", delay_s=0.0)
+    state = {"logs": 0, "bytes": 0, "total": 0, "total_bytes": 0}
+
+    def start(jobs: list[Any], where: str) -> None:
+        state["total"], state["total_bytes"] = len(jobs), sum(j.size_bytes for j in jobs)
+        if bar.enabled:
+            bar.update(0, len(jobs), f"0/{len(jobs)} logs on {where}")
+        else:
+            print(f"{len(jobs)} logs on {where}", flush=True)
+
+    def done(row: dict[str, Any]) -> None:
+        state["logs"] += 1
+        state["bytes"] += row["bytes"]
+        n, total = state["logs"], state["total"]
+        if bar.enabled:
+            mb = f"{state['bytes'] / 1e6:.1f}/{state['total_bytes'] / 1e6:.1f} MB"
+            bar.update(n, total, f"{n}/{total} logs, {mb}")
+        elif row["status"] == "ok":
+            print(f"[{n}/{total}] ok {row['log']} ({row['elapsed_s']:.2f} s)", flush=True)
+        else:
+            print(f"[{n}/{total}] FAILED {row['log']}", flush=True)
+
+    with bar:
+        result = fleet.batch(
+            args.inputs,
+            args.output,
+            axles=args.axles,
+            options=fleet.CompensateOptions(
+                settings_file=args.settings, method=args.method, preset=args.preset
+            ),
+            fmt=args.format,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            report=args.report,
+            on_start=start,
+            on_done=done,
+        )
+    for row in result.rows:
+        for line in row.get("_warnings", []):
+            warn(line)
+    for row in result.failed:
+        print(f"slipslide: error: {row['error']}", file=sys.stderr)
+    print(
+        f"{len(result.rows)} logs: {len(result.rows) - len(result.failed)} ok, "
+        f"{len(result.failed)} failed, {result.elapsed_s:.1f} s on {result.workers}"
+    )
+    print("wrote " + " and ".join(str(p) for p in result.outputs))
+    return 0 if result.ok else 1

@@ -17,6 +17,7 @@ the engine's output into an :class:`~slipslide.AxleResult`.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import threading
 from collections.abc import Callable
@@ -35,18 +36,23 @@ from slipslide.counter import unwrap_counts
 from slipslide.engine import layout
 from slipslide.engine.loop import run_axle
 from slipslide.errors import InputError
+from slipslide.fusion import FusionResult, FusionSettings, fuse
 from slipslide.io.config import AxlesConfig, read_axles, read_settings
-from slipslide.io.logs import Log, read_log
+from slipslide.io.logs import Log, read_log, read_signal
+from slipslide.io.memory import run_bytes_per_sample
+from slipslide.segments import compensate_segments, part_settings
 from slipslide.result import AxleResult, Event, event_columns, output_columns
 from slipslide.runner import (
     assemble_result,
     check_rate,
+    engine_params,
     gains_for,
     initial_speed,
     new_engine_state,
     open_event,
 )
 from slipslide.settings import Settings
+from slipslide.vehicle import Vehicle
 
 
 def compensate_counts(
@@ -212,6 +218,9 @@ class LogInputs:
     settings: Settings
     log: Log
     warnings: tuple[str, ...] = ()
+    method: str = "paper"
+    fusion: FusionSettings = dataclasses.field(default_factory=FusionSettings)
+    accel_mps2: NDArray[np.float64] | None = None
 
 
 def read_settings_for(
@@ -247,7 +256,11 @@ def read_inputs(
     log_file, axles_file = str(log_path), str(axles_path)
     settings_name = None if settings_file is None else str(settings_file)
     config = read_axles(axles_file)
-    settings = read_settings_for(config, settings_name, method, preset)
+    log_method = resolve_method(config, settings_name, method, preset)
+    # the fusion's per-axle columns are the observer alone (method "raw")
+    per_axle = "raw" if log_method == "fusion" else log_method
+    settings = read_settings_for(config, settings_name, per_axle, preset)
+    fusion_settings = FusionSettings.from_mapping(config.fusion, file=axles_file)
     if settings.reference_axle and settings.reference_axle not in config.axles:
         raise InputError(
             f"no axle '{settings.reference_axle}' in {axles_file} "
@@ -256,8 +269,23 @@ def read_inputs(
             field="settings.reference_axle",
         )
     log = read_log(
-        log_file, config.axles, sample_rate_hz=config.sample_rate_hz, max_gap_s=settings.max_gap_s
+        log_file,
+        config.axles,
+        columns=config.columns,
+        sample_rate_hz=config.sample_rate_hz,
+        max_gap_s=settings.max_gap_s,
+        max_speed_mps=settings.max_speed_mps,
+        bytes_per_sample=run_bytes_per_sample(len(config.axles)),
     )
+    try:  # durations that are too short for this log's rate, named against the settings
+        engine_params(settings, log.sample_rate_hz)
+    except InputError as exc:
+        raise InputError(
+            exc.message, file=settings_name or axles_file, field=f"settings.{exc.field}"
+        ) from None
+    accel = None
+    if config.accelerometer is not None:
+        accel = config.accelerometer.sign * read_signal(log_file, config.accelerometer.column, log)
     return LogInputs(
         log_path=log_file,
         axles_path=axles_file,
@@ -265,6 +293,155 @@ def read_inputs(
         settings=settings,
         log=log,
         warnings=tuple(log.warnings),
+        method=log_method,
+        fusion=fusion_settings,
+        accel_mps2=accel,
+    )
+
+
+#: What ``compensate`` can run over a log: the fused train odometry (the default,
+#: ALGORITHM.md section 8) or one of the per-axle methods of :class:`Settings`.
+METHODS = ("fusion", *Settings.choices("method"))
+
+
+def resolve_method(
+    config: AxlesConfig,
+    settings_file: str | None = None,
+    method: str | None = None,
+    preset: str | None = None,
+) -> str:
+    """The log's method: ``method``, else the settings files' ``method`` key, else the
+    paper's method when a preset of it is named, else the fusion."""
+    if method is None:
+        table = dict(config.settings)
+        if settings_file:
+            table.update(read_settings(settings_file))
+        default = "paper" if (preset or table.get("preset")) else "fusion"
+        method = table.get("method", default)
+    if method not in METHODS:
+        raise InputError(
+            f"unknown method {method!r} (known: {', '.join(METHODS)})",
+            file=settings_file,
+            field="method",
+        )
+    return str(method)
+
+
+def fuse_log(inputs: LogInputs, *, smooth: bool = True) -> FusionResult:
+    """The fused train odometry of a read log (ALGORITHM.md section 8), segment by segment.
+
+    A log split at a long gap or a counter reset (:attr:`Log.segments`) is fused part by
+    part; each part's distances continue from the previous part's end, plus the distance
+    over the gap when the free-rolling (else every) axle's counter step across it is known
+    (the median of them), and the bounds widen by the spread of those steps.
+    """
+    log, config = inputs.log, inputs.config
+    names = list(config.axles)
+    vehicle = config.vehicle or Vehicle()
+    parts: list[FusionResult] = []
+    offsets: list[float] = [0.0]
+    widen: list[float] = [0.0]
+    free = [n for n in names if config.axles[n].powered is False] or names
+    for j, seg in enumerate(log.segments):
+        counts = {}
+        for name in names:
+            raw = log.counters[name][seg]
+            counts[name] = unwrap_counts(
+                raw,
+                config.axles[name],
+                sample_rate_hz=log.sample_rate_hz,
+                max_speed_mps=inputs.settings.max_speed_mps,
+            ).counts
+        accel = None if inputs.accel_mps2 is None else inputs.accel_mps2[seg]
+        if seg.stop - seg.start < 2:
+            raise InputError(
+                f"a part of the log between breaks has {seg.stop - seg.start} sample(s)",
+                file=inputs.log_path,
+            )
+        part = fuse(
+            counts,
+            config.axles,
+            log.sample_rate_hz,
+            accel=accel,
+            vehicle=vehicle,
+            settings=inputs.fusion,
+            smooth=smooth,
+        )
+        if j > 0:
+            steps = []
+            for name in free:
+                axle = config.axles[name]
+                step = int(log.counters[name][seg.start]) - int(log.counters[name][seg.start - 1])
+                step %= axle.counter_modulus
+                steps.append(step * axle.pulse_distance_m / part.scales[name])
+            gap = float(np.median(steps))
+            offsets.append(offsets[-1] + float(parts[-1].distance_m[-1]) + gap)
+            widen.append(
+                widen[-1]
+                + float(np.ptp(steps))
+                + max(config.axles[n].pulse_distance_m for n in names)
+            )
+        parts.append(part)
+    if len(parts) == 1:
+        return parts[0]
+    return _join_parts(parts, offsets, widen)
+
+
+def _join_parts(
+    parts: list[FusionResult], offsets: list[float], widen: list[float]
+) -> FusionResult:
+    def cat(field: str, shift: list[float] | None = None) -> NDArray:
+        arrays = [
+            getattr(p, field) + (0.0 if shift is None else shift[i]) for i, p in enumerate(parts)
+        ]
+        return np.concatenate(arrays)
+
+    def cat_axle(field: str, name: str, shift: list[float] | None = None) -> NDArray:
+        arrays = [
+            getattr(p, field)[name] + (0.0 if shift is None else shift[i])
+            for i, p in enumerate(parts)
+        ]
+        return np.concatenate(arrays)
+
+    first = parts[0]
+    names = list(first.state)
+    axle_offsets = {n: [0.0] for n in names}
+    raw_offsets = {n: [0.0] for n in names}
+    for i in range(1, len(parts)):
+        gap = offsets[i] - offsets[i - 1] - float(parts[i - 1].distance_m[-1])
+        for n in names:
+            axle_offsets[n].append(
+                axle_offsets[n][-1]
+                + float(parts[i - 1].axle_distance_m[n][-1])
+                + gap * first.scales[n]
+            )
+            raw_offsets[n].append(
+                raw_offsets[n][-1]
+                + float(parts[i - 1].axle_distance_raw_m[n][-1])
+                + gap * first.scales[n]
+            )
+    lo_shift = [o - w for o, w in zip(offsets, widen, strict=True)]
+    hi_shift = [o + w for o, w in zip(offsets, widen, strict=True)]
+    starts = np.cumsum([0] + [p.distance_m.size for p in parts[:-1]])
+    intervals = [
+        dataclasses.replace(iv, start=iv.start + int(s0), end=iv.end + int(s0))
+        for p, s0 in zip(parts, starts, strict=True)
+        for iv in p.intervals
+    ]
+    return dataclasses.replace(
+        first,
+        distance_m=cat("distance_m", offsets),
+        speed_mps=cat("speed_mps"),
+        accel_mps2=cat("accel_mps2"),
+        distance_lo_m=cat("distance_lo_m", lo_shift),
+        distance_hi_m=cat("distance_hi_m", hi_shift),
+        state={n: cat_axle("state", n) for n in names},
+        used={n: cat_axle("used", n) for n in names},
+        replaced={n: cat_axle("replaced", n) for n in names},
+        axle_distance_m={n: cat_axle("axle_distance_m", n, axle_offsets[n]) for n in names},
+        axle_distance_raw_m={n: cat_axle("axle_distance_raw_m", n, raw_offsets[n]) for n in names},
+        intervals=intervals,
+        dead=sorted(set().union(*[set(p.dead) for p in parts])),
     )
 
 
@@ -294,18 +471,66 @@ class CompensatedLog:
     settings: Settings
     warnings: tuple[str, ...]
     inputs: LogInputs
+    train: FusionResult | None = None
 
     def columns(self) -> dict[str, Any]:
-        """The output file's columns: ``time_s`` and six per axle."""
-        return output_columns(self.time_s, self.axles)
+        """The output file's columns: ``time_s`` and six per axle; with the fusion also
+        ``train_*`` and per axle ``<axle>_state`` and ``<axle>_used``, and the axle's
+        distance and speed taken from the train over its anomalous spans."""
+        columns = output_columns(self.time_s, self.axles)
+        train = self.train
+        if train is None:
+            return columns
+        columns["train_speed_mps"] = train.speed_mps
+        columns["train_accel_mps2"] = train.accel_mps2
+        columns["train_distance_m"] = train.distance_m
+        columns["train_distance_lo_m"] = train.distance_lo_m
+        columns["train_distance_hi_m"] = train.distance_hi_m
+        for name, r in self.axles.items():
+            replaced = train.replaced[name]
+            columns[f"{name}_distance_m"] = train.axle_distance_m[name]
+            columns[f"{name}_speed_mps"] = np.where(
+                replaced, train.speed_mps * train.scales[name], r.speed_raw_mps
+            )
+            columns[f"{name}_slip"] = (train.state[name] != 0).astype(np.uint8)
+            columns[f"{name}_state"] = train.state[name]
+            columns[f"{name}_used"] = train.used[name].astype(np.uint8)
+        return columns
 
     def event_columns(self) -> dict[str, Any]:
         """The events file's columns: one row per interval of every axle."""
-        return event_columns(self.axles)
+        if self.train is None:
+            return event_columns(self.axles)
+        rows = []
+        for iv in self.train.intervals:  # times as logged
+            row = iv.as_dict()
+            row["start_s"] = float(self.time_s[iv.start])
+            row["end_s"] = float(self.time_s[iv.end])
+            row["duration_s"] = round(row["end_s"] - row["start_s"], 9)
+            rows.append(row)
+        keys = ("axle", "start_s", "end_s", "duration_s", "kind", "correction_m")
+        return {k: [row[k] for row in rows] for k in keys}
 
-    def summary(self) -> dict[str, dict[str, Any]]:
-        """Per-axle figures (:meth:`AxleResult.summary`)."""
-        return {name: r.summary() for name, r in self.axles.items()}
+    def summary(self) -> dict[str, Any]:
+        """Per-axle figures (:meth:`AxleResult.summary`), and the train's with the fusion."""
+        out: dict[str, Any] = {name: r.summary() for name, r in self.axles.items()}
+        if self.train is not None:
+            fused = self.train.summary()
+            for name, s in fused["axles"].items():
+                out[name]["distance_m"] = s["distance_m"]
+                out[name]["correction_m"] = s["distance_m"] - s["distance_raw_m"]
+                out[name]["intervals"] = s["intervals"]
+                out[name]["used_share"] = s["used_share"]
+                out[name]["scale"] = s["scale"]
+                out[name]["dead"] = s["dead"]
+        return out
+
+    def train_summary(self) -> dict[str, Any] | None:
+        """The fused train distance and its bounds at the end (None without the fusion)."""
+        if self.train is None:
+            return None
+        fused = self.train.summary()
+        return {k: v for k, v in fused.items() if k != "axles"}
 
 
 def compensate_log(
@@ -349,13 +574,21 @@ def compensate_log(
     warnings = list(inputs.warnings)
 
     def one(name: str) -> AxleResult:
-        try:
-            return compensate_axle(
-                log.counters[name],
-                config.axles[name],
-                log.sample_rate_hz,
-                settings,
-                start_time_s=float(log.time_s[0]),
+        axle = config.axles[name]
+        try:  # each segment of the log on its own, the distance carried over the breaks
+            return compensate_segments(
+                log,
+                name,
+                axle,
+                lambda counts, t0, first: compensate_axle(
+                    counts,
+                    axle,
+                    log.sample_rate_hz,
+                    part_settings(settings, first),
+                    start_time_s=t0,
+                ),
+                max_speed_mps=settings.max_speed_mps,
+                warn=lambda line: warnings.append(f"{log_file}: {line}"),
             )
         except InputError as exc:
             row = log.row_of(exc.row - 1) if exc.row is not None else None
@@ -401,6 +634,14 @@ def compensate_log(
         results = apply_reference(
             results, settings.reference_axle, settings.reference_tolerance_mps
         )
+    train = None
+    if inputs.method == "fusion":
+        train = fuse_log(inputs)
+        for name in train.dead:
+            warnings.append(
+                f"{log_file}: axle '{name}' never moves while the train travels "
+                f"{train.distance_m[-1]:.0f} m: reported dead and left out"
+            )
     return CompensatedLog(
         log_path=log_file,
         time_s=log.time_s,
@@ -408,4 +649,5 @@ def compensate_log(
         settings=settings,
         warnings=tuple(warnings),
         inputs=inputs,
+        train=train,
     )

@@ -68,6 +68,8 @@ class FusionResult:
         Per axle, whether it entered the train estimate at that sample.
     axle_distance_m, axle_distance_raw_m : dict of str to ndarray
         Per axle: its distance with the anomalous spans taken from the train, and its own.
+    replaced : dict of str to ndarray of bool
+        Per axle, the samples whose distance step came from the train (left out).
     scales : dict of str to float
         Each axle's circumference scale against the train (1 + creep and wear difference).
     intervals : list of AxleInterval
@@ -87,6 +89,7 @@ class FusionResult:
     used: dict[str, NDArray[np.bool_]]
     axle_distance_m: dict[str, NDArray[np.float64]]
     axle_distance_raw_m: dict[str, NDArray[np.float64]]
+    replaced: dict[str, NDArray[np.bool_]]
     scales: dict[str, float]
     intervals: list[AxleInterval] = field(default_factory=list)
     dead: list[str] = field(default_factory=list)
@@ -161,6 +164,10 @@ def parameters(
     r["leak_s"] = st.leak_s
     r["beta1"] = min(1.0, 2.0 * T / st.track_time_s)
     r["jerk_limit"] = st.jerk_limit_mps3
+    r["relock_s"] = st.relock_s
+    r["standing_speed"] = st.standing_speed_mps
+    r["rolling_speed"] = st.rolling_speed_mps
+    r["accel_track_ratio"] = st.accel_track_ratio
     r["has_free"] = any(a.powered is False for a in axles)
     r["standin_ratio"] = st.standin_ratio
     r["accel_margin"] = st.accel_margin_mps2
@@ -363,8 +370,11 @@ def fuse(
             z,
         )
         lo, hi = out_f[:, 3], out_f[:, 4]
+        excluded = ((flags2 & 2) == 0) | ((flagsb[::-1] & 2) == 0)
     raw = y - y[0]
-    return _result(names, sample_rate_hz, out_f, lo, hi, state, used, z, raw, scales, smooth)
+    return _result(
+        names, sample_rate_hz, out_f, lo, hi, state, used, z, raw, scales, smooth, excluded
+    )
 
 
 def _compensated(y: NDArray, D: NDArray, excluded: NDArray, scales: NDArray) -> NDArray[np.float64]:
@@ -388,6 +398,7 @@ def _result(
     raw: NDArray,
     scales: NDArray,
     smooth: bool,
+    excluded: NDArray,
 ) -> FusionResult:
     D = np.ascontiguousarray(out_f[:, 0])
     intervals: list[AxleInterval] = []
@@ -428,6 +439,7 @@ def _result(
         used={nm: np.ascontiguousarray(used[:, i]) for i, nm in enumerate(names)},
         axle_distance_m={nm: np.ascontiguousarray(z[:, i]) for i, nm in enumerate(names)},
         axle_distance_raw_m={nm: np.ascontiguousarray(raw[:, i]) for i, nm in enumerate(names)},
+        replaced={nm: np.ascontiguousarray(excluded[:, i]) for i, nm in enumerate(names)},
         scales={nm: float(scales[i]) for i, nm in enumerate(names)},
         intervals=intervals,
         dead=dead,
