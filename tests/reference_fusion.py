@@ -89,6 +89,7 @@ class Params:
     jerk_limit: float = 2.0
     low_speed: float = 1.0
     low_speed_gate: float = 0.2
+    relock_s: float = 3.0
 
 
 @dataclass
@@ -339,6 +340,28 @@ def causal_filter(
                 agree[i] = min(agree[i] + 1, readmit_n)
                 state[i] = ADHERED
             cand[i] = (not anom[i]) and agree[i] >= readmit_n
+
+        # 2b. Relock: after a long coast, take back the axles that agree with each other
+        if not U_prev and coast >= p.relock_s:
+            feasible = all(-d_max <= g[i] <= a_max for i in axles)
+            together = max(u) - min(u) <= min(gate)
+            if min(e) > 0:
+                V_r = min(u)
+            elif max(e) < 0:
+                V_r = max(u)
+            else:
+                V_r = mean(u)
+            near = not has_accel or abs(V_r - P_pred) <= min(gate) + a_unc * coast
+            if feasible and together and near:
+                P = P_pred = V_r
+                for i in axles:
+                    if abs(u[i] - V_r) <= gate[i]:
+                        anom[i] = False
+                        state[i] = ADHERED
+                        agree[i] = readmit_n
+                        m[i] = 0.0
+                        cand[i] = True
+                e = [u[i] - V_r for i in axles]
 
         # 3. Used set
         U = used_set(cand, powered)

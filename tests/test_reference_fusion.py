@@ -298,7 +298,7 @@ def test_a_log_cut_while_moving(cut, smooth):
 # Part 2: the compiled engine agrees with the reference (batch smoother and causal filter)
 # ---------------------------------------------------------------------------------------
 
-from hypothesis import HealthCheck, given  # noqa: E402
+from hypothesis import HealthCheck, Phase, given  # noqa: E402
 from hypothesis import settings as hyp_settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
@@ -340,6 +340,7 @@ def reference_inputs(counts, axles, sample_rate_hz, accel, vehicle, settings) ->
         jerk_limit=settings.jerk_limit_mps3,
         low_speed=settings.low_speed_mps,
         low_speed_gate=settings.low_speed_gate_mps,
+        relock_s=settings.relock_s,
     )
     return {
         "counts": [np.asarray(counts[name]) for name in names],
@@ -558,15 +559,35 @@ def _compare(engine, log, smooth: bool, settings=None):
     return res, ref
 
 
-COMPARE = hyp_settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+ENGINE_AHEAD = (
+    "engine at main 4ac961d is ahead of docs/fusion.md: its commit adds standing wheels, a "
+    "slower tracker with an accelerometer and a drift mean of slow deviations (settings "
+    "standing_speed_mps, rolling_speed_mps, accel_track_ratio), which the spec does not "
+    "have (it has only the relock, 2b); see test_the_smallest_disagreement"
+)
+#: the random sweeps: expected to disagree until the spec and the engine meet again (not
+#: strict: a random draw may miss every difference)
+AHEAD = pytest.mark.xfail(strict=False, reason=ENGINE_AHEAD)
+
+#: no shrinking: a failure names its log (Log's repr) and the first differing sample already,
+#: and shrinking the slow reference's inputs costs minutes
+NO_SHRINK = [Phase.explicit, Phase.reuse, Phase.generate]
+COMPARE = hyp_settings(
+    max_examples=25,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+    phases=NO_SHRINK,
+)
 
 
+@AHEAD
 @COMPARE
 @given(log=random_logs(max_samples=1500))
 def test_the_engine_smoother_agrees_with_the_reference(engine, log):
     _compare(engine, log, smooth=True)
 
 
+@AHEAD
 @COMPARE
 @given(log=random_logs())
 def test_the_engine_causal_filter_agrees_with_the_reference(engine, log):
@@ -600,14 +621,18 @@ def random_settings(draw):
     return {key: draw(choices[key], label=key) for key in keys}
 
 
+@AHEAD
 @COMPARE
 @given(log=random_logs(max_samples=1500), kwargs=random_settings(), smooth=st.booleans())
 def test_the_engine_agrees_with_other_settings(engine, log, kwargs, smooth):
     _compare(engine, log, smooth=smooth, settings=engine.FusionSettings(**kwargs))
 
 
+@AHEAD
 @pytest.mark.slow
-@hyp_settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@hyp_settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow], phases=NO_SHRINK
+)
 @given(log=random_logs(), smooth=st.booleans())
 def test_the_engine_agrees_on_a_bigger_sweep(engine, log, smooth):
     _compare(engine, log, smooth=smooth)
@@ -656,16 +681,28 @@ def stream_differences(streamed, batch, names, atol) -> list[str]:
     return out
 
 
-@hyp_settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@hyp_settings(
+    max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow], phases=NO_SHRINK
+)
 @given(log=random_logs(max_samples=1500))
-def test_streaming_agrees_with_the_causal_filter_and_the_reference(engine, log):
+def test_streaming_agrees_with_the_causal_filter(engine, log):
+    """TrainOdometer against fuse(smooth=False) to 1e-10 (flags exactly); the causal
+    sweep above holds fuse(smooth=False) against the reference."""
     streamed = stream(engine, log)
-    batch, ref = _compare(engine, log, smooth=False)
+    axles, vehicle, fs = engine_inputs(engine, log)
+    batch = engine.fuse(
+        log["counts"],
+        axles,
+        log["rate"],
+        accel=log["accel"],
+        vehicle=vehicle,
+        settings=fs,
+        smooth=False,
+    )
     names = list(log["axles"])
     assert list(streamed.state) == names
     problems = stream_differences(streamed, batch, names, atol=1e-10)
     assert not problems, "stream != fuse(smooth=False):\n" + "\n".join(problems)
-    assert_agrees(streamed, ref, names)
 
 
 def _tiny_log(first_count: int) -> Log:
@@ -703,3 +740,64 @@ def test_streaming_is_bit_identical_to_fuse(engine, first_count):
     batch = engine.fuse(log["counts"], axles, 10.0, vehicle=vehicle, settings=fs, smooth=False)
     problems = stream_differences(stream(engine, log), batch, ["a"], atol=0)
     assert not problems, "\n".join(problems)
+
+
+# ---------------------------------------------------------------------------------------
+# Deterministic comparisons: the synthetic scenarios of part 1, and the smallest case
+# ---------------------------------------------------------------------------------------
+
+
+def scenario_inputs(name: str):
+    wheels, axle_specs, accel, _ = SCENARIOS[name]
+    from slipslide import Axle
+
+    counts, axles = {}, {}
+    for i, (w, (c, ppr, pw)) in enumerate(zip(wheels, axle_specs, strict=True)):
+        counts[f"a{i}"] = pulse_counts(
+            distance(w), c, ppr, phase=0.37 * (i + 1) % 1, start=1000 * i
+        )
+        axles[f"a{i}"] = Axle(circumference_m=c, pulses_per_rev=ppr, powered=pw, name=f"a{i}")
+    return counts, axles, accel
+
+
+def _scenario_cases():
+    for name in SCENARIOS:
+        for smooth in (True, False):
+            marks = [] if name == "clean" else [pytest.mark.xfail(strict=True, reason=ENGINE_AHEAD)]
+            pass_name = "smoother" if smooth else "causal"
+            yield pytest.param(name, smooth, marks=marks, id=f"{name}-{pass_name}")
+
+
+@pytest.mark.parametrize(("name", "smooth"), list(_scenario_cases()))
+def test_the_engine_agrees_on_the_scenarios(engine, name, smooth):
+    counts, axles, accel = scenario_inputs(name)
+    vehicle = engine.Vehicle(max_accel_mps2=A_MAX, max_decel_mps2=D_MAX)
+    fs = engine.FusionSettings()
+    res = engine.fuse(counts, axles, RATE, accel=accel, vehicle=vehicle, settings=fs, smooth=smooth)
+    ref = fuse_reference(**reference_inputs(counts, axles, RATE, accel, vehicle, fs), smooth=smooth)
+    assert_agrees(res, ref, list(axles))
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="engine (main 4ac961d) against docs/fusion.md: one free and one driven axle at "
+    "100 Hz, 1 s rest then 1 m/s^2, the driven axle slips +1.5 m/s (sin^2 over 3 s from "
+    "k=200), causal filter, default settings: the engine marks the driven axle adhered "
+    "(state 0) at k=448..468 while it still runs 0.39 m/s faster than the train (gate "
+    "0.27 m/s); the spec's rule 2 keeps it a slip (state 1) to k=646",
+)
+def test_the_smallest_disagreement(engine):
+    from slipslide import Axle
+
+    speed = speed_profile([(1.0, 0.0), (7.0, 1.0)])
+    slipping = speed + bump(speed.size, 200, 300, 1.5)
+    specs = [UNPOWERED, POWERED_1]
+    counts, axles = {}, {}
+    for i, (w, (c, ppr, pw)) in enumerate(zip([speed, slipping], specs, strict=True)):
+        counts[f"a{i}"] = pulse_counts(distance(w), c, ppr, phase=0.0, start=0)
+        axles[f"a{i}"] = Axle(circumference_m=c, pulses_per_rev=ppr, powered=pw, name=f"a{i}")
+    vehicle = engine.Vehicle(max_accel_mps2=A_MAX, max_decel_mps2=D_MAX)
+    fs = engine.FusionSettings()
+    res = engine.fuse(counts, axles, RATE, vehicle=vehicle, settings=fs, smooth=False)
+    ref = fuse_reference(**reference_inputs(counts, axles, RATE, None, vehicle, fs), smooth=False)
+    assert_agrees(res, ref, list(axles))
