@@ -46,6 +46,21 @@ How this reference reads the places where docs/fusion.md leaves a choice
     implementations may disagree on it; when a candidate's observer still moves then, the
     scales differ by ~1e-12 relative. Such samples are counted (``extra["scale_ties"]``) and
     the comparison then holds the scales to 1e-9 instead of 1e-12.
+14. Inputs: the counts are rebased (``n_i(0) = 0``) before Step 1, so ``y_i(0) = 0`` and
+    the forward observer starts at ``[0, 0, 0, 0]`` like the backward one.
+15. Step 2 rule 2, at rest: tested before the gates with ``u_i = v_i(k) / s_i`` (the scales
+    after sample ``k-1``); ``standing_i`` uses ``max_j u_j`` over every axle. The drift mean
+    is fed when ``fast_i`` is false after the common-mode branch.
+16. Step 2 rule 2b: ``R``, ``best`` and ``V_r`` use the ``e_i`` of rule 2 (after common
+    mode); the gap to ``P_pred`` (accelerometer) is checked before the group ``G``.
+17. Step 3 rule 6, the wheel clamp: applied to every gap sample after the gap's own formula;
+    in an end gap the recursion ``V(k-1) + T A_c`` uses ``V(k-1)`` clipped at 0 only (the
+    clamp is "then"), while ``dD`` and ``A`` use the clamped ``V(k-1)``.
+18. Step 3 rule 4: the runs are cleared in B's ``candidate`` and ``anomalous`` only; a run
+    that is not cleared keeps B's states (``state^B`` where F2 is not anomalous).
+
+``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
+reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
 """
 
 from __future__ import annotations
@@ -57,6 +72,8 @@ import numpy as np
 from scipy.linalg import solve_discrete_are
 
 ADHERED, SLIP, SLIDE = 0, 1, 2
+#: extra["why"] of the causal filter: the first of rule 2's reasons that holds
+WHY_FAST, WHY_DRIFT, WHY_LIMIT, WHY_STANDING = 1, 2, 3, 4
 #: |dD| below this (m) makes rule 5's "dD > 0" a tie that rounding decides: at a standstill
 #: dD is 0 or one ulp of D, and a candidate whose observer still settles adds its step
 SCALE_TIE_M = 1e-12
@@ -90,6 +107,9 @@ class Params:
     low_speed: float = 1.0
     low_speed_gate: float = 0.2
     relock_s: float = 3.0
+    standing_speed: float = 0.05
+    rolling_speed: float = 1.0
+    accel_track_ratio: float = 0.2
 
 
 @dataclass
@@ -247,6 +267,7 @@ def causal_filter(
     # one row per sample; turned into arrays at the end
     rows_D, rows_V, rows_A, rows_lo, rows_hi, rows_b = [], [], [], [], [], []
     rows_state, rows_anom, rows_cand, rows_used, rows_z = [], [], [], [], []
+    rows_why = []  # why an axle is anomalous (WHY_*), for reading a disagreement
 
     # State at k = 0
     cand = [True] * n_axles
@@ -257,6 +278,7 @@ def causal_filter(
     P = V  # the tracker
     Ap = 0.0
     b = f[0] if has_accel else 0.0
+    nb = 1  # the bias count: b is a running mean at first
     m = [0.0] * n_axles
     agree = [readmit_n] * n_axles
     coast = 0.0
@@ -277,6 +299,8 @@ def causal_filter(
     rows_cand.append(list(cand))
     rows_used.append([i in U for i in axles])
     rows_z.append(list(z))
+    rows_why.append([0] * n_axles)
+    rows_e, rows_gate = [[0.0] * n_axles], [[0.0] * n_axles]  # rule 2's e_i and gate_i
 
     for k in range(1, n):
         V_prev = V
@@ -296,6 +320,10 @@ def causal_filter(
         # 2. Per-axle test
         u = [v[i][k] / s[i] for i in axles]
         g = [a[i][k] / s[i] for i in axles]
+        # at rest: the train stands
+        if P_pred < p.low_speed and all(u[i] < p.standing_speed for i in axles):
+            P_pred = 0.0
+            Ap = 0.0
         e = [u[i] - P_pred for i in axles]
         gate = [
             p.speed_gate
@@ -317,6 +345,10 @@ def causal_filter(
                 e = [u[i] - P_pred for i in axles]  # the gates keep their values
         anom = [False] * n_axles
         state = [ADHERED] * n_axles
+        # a wheel that stands while another rolls is locked or its sensor dead
+        rolls = max(u) > p.rolling_speed
+        standing = [u[i] < p.standing_speed and rolls for i in axles]
+        why = [0] * n_axles
         for i in axles:
             fast[i] = abs(e[i]) > gate[i]
             # the cross error against the axles that may judge axle i
@@ -327,14 +359,30 @@ def causal_filter(
                 c = e[i]
             else:
                 c = 0.0
-            m[i] = m[i] + alpha_drift * (clamp(c, -gate[i], gate[i]) - m[i])
+            if not fast[i]:  # a fast excursion's tail is not a drift
+                m[i] = m[i] + alpha_drift * (clamp(c, -gate[i], gate[i]) - m[i])
             dgate = p.drift_gate + p.drift_gate_ratio * P_pred + q[i] / p.drift_time_s
             drifting = abs(m[i]) > dgate
             limit = g[i] > a_max + p.accel_margin or g[i] < -(d_max + p.accel_margin)
-            anom[i] = fast[i] or drifting or limit
+            anom[i] = fast[i] or drifting or limit or standing[i]
+            why[i] = next(
+                (
+                    c
+                    for c, hit in enumerate((fast[i], drifting, limit, standing[i]), start=1)
+                    if hit
+                ),
+                0,
+            )
             if anom[i]:
                 agree[i] = 0
-                w = e[i] if fast[i] else (m[i] if drifting else g[i])
+                if standing[i]:
+                    w = -1.0
+                elif fast[i]:
+                    w = e[i]
+                elif drifting:
+                    w = m[i]
+                else:
+                    w = g[i]
                 state[i] = SLIP if w > 0 else SLIDE
             else:
                 agree[i] = min(agree[i] + 1, readmit_n)
@@ -343,25 +391,30 @@ def causal_filter(
 
         # 2b. Relock: after a long coast, take back the axles that agree with each other
         if not U_prev and coast >= p.relock_s:
-            feasible = all(-d_max <= g[i] <= a_max for i in axles)
-            together = max(u) - min(u) <= min(gate)
-            if min(e) > 0:
-                V_r = min(u)
-            elif max(e) < 0:
-                V_r = max(u)
-            else:
-                V_r = mean(u)
-            near = not has_accel or abs(V_r - P_pred) <= min(gate) + a_unc * coast
-            if feasible and together and near:
-                P = P_pred = V_r
-                for i in axles:
-                    if abs(u[i] - V_r) <= gate[i]:
+            R = [i for i in axles if not standing[i]]
+            V_r = None
+            if R:
+                best = min(R, key=lambda i: abs(e[i]))  # min() keeps the first such
+                if all(e[i] > 0 for i in R):
+                    V_r = min(u[i] for i in R)
+                elif all(e[i] < 0 for i in R):
+                    V_r = max(u[i] for i in R)
+                else:
+                    V_r = u[best]
+                if has_accel and not abs(V_r - P_pred) <= p.speed_gate + a_unc * coast:
+                    V_r = None
+            if V_r is not None:
+                G = [i for i in axles if abs(u[i] - V_r) <= gate[i]]
+                if G and all(-d_max <= g[i] <= a_max for i in G):
+                    P = P_pred = V_r
+                    e = [u[i] - V_r for i in axles]
+                    for i in G:
                         anom[i] = False
+                        why[i] = 0
                         state[i] = ADHERED
                         agree[i] = readmit_n
                         m[i] = 0.0
                         cand[i] = True
-                e = [u[i] - V_r for i in axles]
 
         # 3. Used set
         U = used_set(cand, powered)
@@ -381,8 +434,11 @@ def causal_filter(
             V = sum(u[i] for i in U) / W
             A = sum(g[i] for i in U) / W
             if has_accel:
-                b = b + alpha_bias * (f[k] - A - b)
+                nb = nb + 1
+                b = b + max(alpha_bias, 1 / nb) * (f[k] - A - b)
             gain = beta1 if (holds_unpowered(U) or not has_free) else beta1 * p.standin_ratio
+            if has_accel:
+                gain = gain * p.accel_track_ratio  # the accelerometer predicts
             P = P_pred + gain * (V - P_pred)
             moving = [i for i in axles if cand[i] and d[i][k] != d[i][k - 1]]
             if adaptive and abs(dD) < SCALE_TIE_M and moving:
@@ -435,6 +491,9 @@ def causal_filter(
         rows_cand.append(list(cand))
         rows_used.append([i in U for i in axles])
         rows_z.append(list(z))
+        rows_why.append(list(why))
+        rows_e.append(list(e))
+        rows_gate.append(list(gate))
 
     y_arr = np.array(y)
     return Output(
@@ -451,7 +510,12 @@ def causal_filter(
         anomalous=np.array(rows_anom, dtype=bool).T,
         candidate=np.array(rows_cand, dtype=bool).T,
         bias=np.array(rows_b),
-        extra={"scale_ties": scale_ties},
+        extra={
+            "scale_ties": scale_ties,
+            "why": np.array(rows_why, dtype=np.int8).T,
+            "e": np.array(rows_e).T,
+            "gate": np.array(rows_gate).T,
+        },
     )
 
 
@@ -508,6 +572,22 @@ def smoother(
     candF = f2.candidate.tolist()
     anomF = f2.anomalous.tolist()
     stateF = f2.state.tolist()
+
+    # 4. the backward pass only extends what the forward pass found: a maximal run of
+    # "not candidate" in B with no "not candidate" of F2 inside is cleared in B
+    for i in range(n_axles):
+        k = 0
+        while k < n:
+            if candB[i][k]:
+                k += 1
+                continue
+            r0 = k
+            while k < n and not candB[i][k]:
+                k += 1
+            if all(candF[i][j] for j in range(r0, k)):
+                for j in range(r0, k):
+                    candB[i][j] = True
+                    anomB[i][j] = False
 
     # 4. Exclusion, states, used set
     E = [[False] * n for _ in range(n_axles)]
@@ -611,8 +691,13 @@ def smoother(
                 else:
                     open_[k] = e_w * tau + a_unc * (L**2 / 4 - (L - tau) ** 2 / 2)
             C_add[kb] += e_w * L + a_unc * L**2 / 4
-        # the common tail of rule 6, sample by sample (end gaps already clamped above)
+        # the common tail of rule 6, sample by sample (end gaps already clipped above):
+        # the wheel clamp where every axle slips or every axle slides, then V >= 0
         for k in range(g0, g1 + 1):
+            if all(state[i][k] == SLIP for i in range(n_axles)):
+                V[k] = min(V[k], min(vl[i][k] / s[i] for i in range(n_axles)))
+            elif all(state[i][k] == SLIDE for i in range(n_axles)):
+                V[k] = max(V[k], max(vl[i][k] / s[i] for i in range(n_axles)))
             V[k] = max(V[k], 0.0)
             if k == 0:
                 dD[k] = 0.0
@@ -700,7 +785,9 @@ def fuse_reference(
 ) -> Output:
     """The whole fusion on unwrapped pulse counts (one array per axle, same length N)."""
     T = 1.0 / sample_rate_hz
-    y = np.array([q[i] * np.asarray(counts[i], dtype=np.float64) for i in range(len(q))])
+    # counted from the first sample: n_i(0) = 0, as a streaming unit counts
+    n0 = [np.asarray(c, dtype=np.int64) - np.asarray(c, dtype=np.int64)[0] for c in counts]
+    y = np.array([q[i] * n0[i].astype(np.float64) for i in range(len(q))])
     f = None if accel is None else np.asarray(accel, dtype=np.float64)
     if smooth:
         return smoother(y, q, powered, f, a_max, d_max, T, p)

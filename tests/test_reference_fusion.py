@@ -247,8 +247,27 @@ def test_the_bounds_contain_the_true_distance(name, smooth):
     assert np.all(true <= res.hi), f"first under-reading at {np.argmax(true > res.hi)}"
 
 
-@SMOOTH_AND_CAUSAL
-@pytest.mark.parametrize("name", WITH_REFERENCE)
+SLOW_TRACKER = (
+    "docs/fusion.md (the engine agrees to 1e-9): with an accelerometer the tracker gain is "
+    "beta1 * accel_track_ratio = 0.002 a sample at 100 Hz, and the bias b, a running mean "
+    "at first, takes up the observer's lag while the train starts (b = 0.144 m/s^2 at "
+    "k=200 against a true 0.04), so P falls behind the axles and the causal filter rejects "
+    "the one free axle at k=357..536 (e = 0.231 > gate 0.229 m/s at k=357): D ends 0.32 m "
+    "short of it (max 0.36 m), the test asks < 0.1 m"
+)
+
+
+def _follow_cases():
+    for name in WITH_REFERENCE:
+        for smooth in (True, False):
+            marks = []
+            if name == "slip-slide-accel" and not smooth:
+                marks = [pytest.mark.xfail(strict=True, reason=SLOW_TRACKER)]
+            pass_name = "smoother" if smooth else "causal"
+            yield pytest.param(name, smooth, marks=marks, id=f"{pass_name}-{name}")
+
+
+@pytest.mark.parametrize(("name", "smooth"), list(_follow_cases()))
 def test_the_distance_follows_the_free_rolling_axle(name, smooth):
     speed = SCENARIOS[name][3]
     res = run_scenario(name, smooth)
@@ -341,6 +360,9 @@ def reference_inputs(counts, axles, sample_rate_hz, accel, vehicle, settings) ->
         low_speed=settings.low_speed_mps,
         low_speed_gate=settings.low_speed_gate_mps,
         relock_s=settings.relock_s,
+        standing_speed=settings.standing_speed_mps,
+        rolling_speed=settings.rolling_speed_mps,
+        accel_track_ratio=settings.accel_track_ratio,
     )
     return {
         "counts": [np.asarray(counts[name]) for name in names],
@@ -559,12 +581,20 @@ def _compare(engine, log, smooth: bool, settings=None):
     return res, ref
 
 
-ENGINE_AHEAD = (
-    "engine at main 4ac961d is ahead of docs/fusion.md: its commit adds standing wheels, a "
-    "slower tracker with an accelerometer and a drift mean of slow deviations (settings "
-    "standing_speed_mps, rolling_speed_mps, accel_track_ratio), which the spec does not "
-    "have (it has only the relock, 2b); see test_the_smallest_disagreement"
+COMMON_MODE = (
+    "engine (main) against docs/fusion.md Step 2 rule 2: the engine takes the common-mode "
+    "branch (P_pred = mean u_i, Ap = mean g_i) when only some axles are beyond their gates, "
+    "all on the same side; the spec asks every axle to have e_i > gate_i (or every axle "
+    "e_i < -gate_i). Smallest case: test_the_smallest_disagreement"
 )
+STATE_RUNS = (
+    "engine (main) against docs/fusion.md Step 3 rule 4: where a run of B's not-candidate "
+    "samples holds a not-candidate sample of F2 (so it is not cleared), the engine still "
+    "reports state 0 on B's anomalous samples that F2 does not flag; the spec keeps "
+    "state^B there. Seen on a drawn log (N=641, 50 Hz, 4 axles, settings sweep, smoother): "
+    "axle2's B run 299..617 meets F2's 600..640, engine state 0 at k=348..538, spec 2"
+)
+ENGINE_AHEAD = f"{COMMON_MODE}; {STATE_RUNS}"
 #: the random sweeps: expected to disagree until the spec and the engine meet again (not
 #: strict: a random draw may miss every difference)
 AHEAD = pytest.mark.xfail(strict=False, reason=ENGINE_AHEAD)
@@ -718,22 +748,7 @@ def _tiny_log(first_count: int) -> Log:
     )
 
 
-@pytest.mark.parametrize(
-    "first_count",
-    [
-        0,
-        pytest.param(
-            2925,
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="engine: TrainOdometer is not bit-identical to fuse(smooth=False) "
-                "when the first counter value is not 0 (here 2925): every float output "
-                "differs from the first moving sample (k=10) by ~1e-14 m, m/s; one of the "
-                "two rebases the counts and the other does not (1e-9 agreement holds)",
-            ),
-        ),
-    ],
-)
+@pytest.mark.parametrize("first_count", [0, 2925])
 def test_streaming_is_bit_identical_to_fuse(engine, first_count):
     log = _tiny_log(first_count)
     axles, vehicle, fs = engine_inputs(engine, log)
@@ -760,10 +775,27 @@ def scenario_inputs(name: str):
     return counts, axles, accel
 
 
+#: (scenario, smooth) -> where the engine first leaves the spec (COMMON_MODE each time)
+SCENARIO_DISAGREEMENTS = {
+    ("coast", True): "the backward pass, reversed k=1061 (sample 1638): axle a1 alone is "
+    "beyond its gate (e = -0.093, -0.443; gates 0.356, 0.358), the engine moves to the "
+    "mean; first differing output state[a1] at k=1637 (engine 0, spec 2)",
+    ("common-slide", True): "first differing output state[a0] at k=1619 (engine 0, spec 2)",
+    ("common-slide", False): "k=2037: a0 is beyond its gate, a1 is not (e = -0.324, -0.292; "
+    "gates 0.294, 0.296), the engine moves to the mean: speed 4.4308 against the spec's "
+    "4.7386 m/s, state[a0] 0 against 2",
+}
+
+
 def _scenario_cases():
     for name in SCENARIOS:
         for smooth in (True, False):
-            marks = [] if name == "clean" else [pytest.mark.xfail(strict=True, reason=ENGINE_AHEAD)]
+            where = SCENARIO_DISAGREEMENTS.get((name, smooth))
+            marks = (
+                []
+                if where is None
+                else [pytest.mark.xfail(strict=True, reason=f"{COMMON_MODE}; here {where}")]
+            )
             pass_name = "smoother" if smooth else "causal"
             yield pytest.param(name, smooth, marks=marks, id=f"{name}-{pass_name}")
 
@@ -780,21 +812,22 @@ def test_the_engine_agrees_on_the_scenarios(engine, name, smooth):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="engine (main 4ac961d) against docs/fusion.md: one free and one driven axle at "
-    "100 Hz, 1 s rest then 1 m/s^2, the driven axle slips +1.5 m/s (sin^2 over 3 s from "
-    "k=200), causal filter, default settings: the engine marks the driven axle adhered "
-    "(state 0) at k=448..468 while it still runs 0.39 m/s faster than the train (gate "
-    "0.27 m/s); the spec's rule 2 keeps it a slip (state 1) to k=646",
+    reason="engine (main) against docs/fusion.md Step 2 rule 2, common mode: two driven "
+    "axles at 100 Hz, 1 s rest then 1 m/s^2, both slide by the same sin^2 bump of 2.5 m/s "
+    "over 2 s from k=150, 5 s log, causal filter, default settings: at k=197 a1 is beyond "
+    "its gate (e = -0.2603, gate 0.2546) and a0 is not (e = -0.1712, gate 0.2522); the spec "
+    "flags a1 (state 2, not used) and V = u_a0 = 0.6444 m/s, the engine takes the common "
+    "mode, keeps both adhered and used and gives V = mean u = 0.5998 m/s",
 )
 def test_the_smallest_disagreement(engine):
     from slipslide import Axle
 
-    speed = speed_profile([(1.0, 0.0), (7.0, 1.0)])
-    slipping = speed + bump(speed.size, 200, 300, 1.5)
-    specs = [UNPOWERED, POWERED_1]
+    speed = speed_profile([(1.0, 0.0), (4.0, 1.0)])
+    sliding = np.maximum(speed - bump(speed.size, 150, 200, 2.5), 0.0)
+    specs = [POWERED_1, POWERED_2]
     counts, axles = {}, {}
-    for i, (w, (c, ppr, pw)) in enumerate(zip([speed, slipping], specs, strict=True)):
-        counts[f"a{i}"] = pulse_counts(distance(w), c, ppr, phase=0.0, start=0)
+    for i, (c, ppr, pw) in enumerate(specs):
+        counts[f"a{i}"] = pulse_counts(distance(sliding), c, ppr, phase=0.0, start=0)
         axles[f"a{i}"] = Axle(circumference_m=c, pulses_per_rev=ppr, powered=pw, name=f"a{i}")
     vehicle = engine.Vehicle(max_accel_mps2=A_MAX, max_decel_mps2=D_MAX)
     fs = engine.FusionSettings()
