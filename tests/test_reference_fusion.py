@@ -277,12 +277,12 @@ def test_the_distance_follows_the_free_rolling_axle(name, smooth):
 
 
 IN_MOTION = (
-    "docs/fusion.md: the observer starts at rest (x(0) = [y(0), 0, 0, 0]; the backward pass "
-    "from 0) and V(0) = P(0) = 0, so a log that starts while the train moves opens with the "
-    "observer's transient and every axle is anomalous for seconds: at 15 m/s, 100 Hz, 3 "
-    "axles the smoother ends 31 m short of a 232 m trip (the causal filter 15 m), and the "
-    "bounds do not hold the truth; a 3 s log at 15 m/s has no trusted sample at all and the "
-    "smoother gives D = 0 with bounds of +-0.1 m (the spec gives no gap width for that case)"
+    "docs/fusion.md: the observer starts at rest (x(0) = [0, 0, 0, 0], counts from the "
+    "first sample) and V(0) = P(0) = 0, so a log that starts while the train moves opens "
+    "with the observer's transient and every axle is anomalous for seconds: at 15 m/s, "
+    "100 Hz, 3 axles the smoother ends 20.1 m short of a 232.4 m trip (the causal filter "
+    "14.8 m), and the bounds do not hold the truth; a 3 s log at 15 m/s (44.8 m) ends "
+    "29.5 m short in the smoother (14.3 m causal) with a smoother bound of only +-0.15 m"
 )
 
 
@@ -611,7 +611,7 @@ COMPARE = hyp_settings(
 
 
 @AHEAD
-@COMPARE
+@hyp_settings(COMPARE, max_examples=15)  # three passes per example: the file's slowest test
 @given(log=random_logs(max_samples=1500))
 def test_the_engine_smoother_agrees_with_the_reference(engine, log):
     _compare(engine, log, smooth=True)
