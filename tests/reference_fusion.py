@@ -52,7 +52,8 @@ How this reference reads the places where docs/fusion.md leaves a choice
     after sample ``k-1``); ``standing_i`` uses ``max_j u_j`` over every axle. The drift mean
     is fed when ``fast_i`` is false after the common-mode branch.
 16. Step 2 rule 2b: ``R``, ``best`` and ``V_r`` use the ``e_i`` of rule 2 (after common
-    mode); the gap to ``P_pred`` (accelerometer) is checked before the group ``G``.
+    mode); the gap to ``P_pred`` (accelerometer, lifted once ``coast >= max_coast_s``) is
+    checked before the group ``G``.
 17. Step 3 rule 6, the wheel clamp: applied to every gap sample after the gap's own formula;
     in an end gap the recursion ``V(k-1) + T A_c`` uses ``V(k-1)`` clipped at 0 only (the
     clamp is "then"), while ``dD`` and ``A`` use the clamped ``V(k-1)``.
@@ -110,6 +111,7 @@ class Params:
     standing_speed: float = 0.05
     rolling_speed: float = 1.0
     accel_track_ratio: float = 0.2
+    max_coast_s: float = 10.0
 
 
 @dataclass
@@ -401,8 +403,9 @@ def causal_filter(
                     V_r = max(u[i] for i in R)
                 else:
                     V_r = u[best]
-                if has_accel and not abs(V_r - P_pred) <= p.speed_gate + a_unc * coast:
-                    V_r = None
+                near = abs(V_r - P_pred) <= p.speed_gate + a_unc * coast
+                if has_accel and not near and coast < p.max_coast_s:
+                    V_r = None  # after max_coast_s the wheels are believed anyway
             if V_r is not None:
                 G = [i for i in axles if abs(u[i] - V_r) <= gate[i]]
                 if G and all(-d_max <= g[i] <= a_max for i in G):
