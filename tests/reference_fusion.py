@@ -1,0 +1,809 @@
+"""Slow, plain reference of the fused train odometry (docs/fusion.md, ALGORITHM.md section 8).
+
+Written from docs/fusion.md alone, without reading the compiled engine, so that the two
+implementations check each other (STYLE.md, "The compiled engine": an independent slow
+reference is the oracle). Plain Python loops over the samples; the comments carry the spec's
+step and rule numbers. Nothing here imports ``slipslide``: the inputs are plain numbers and
+arrays, and the one place that maps the library's settings onto them lives in
+``tests/test_reference_fusion.py``.
+
+How this reference reads the places where docs/fusion.md leaves a choice
+------------------------------------------------------------------------
+1. ``T = 1 / sample_rate_hz``; ``readmit_n = max(1, round(readmit_s / T))`` with Python's
+   ``round`` (ties to even; the tests avoid exact ties).
+2. Step 1 gain: ``P = solve_discrete_are(A^T, H^T, Q, R)`` (the filter DARE is the control
+   DARE of the transposed system), ``K = P H^T / (H P H^T + R)``.
+3. Step 2 rule 1 uses the bias ``b``, the tracker ``P, Ap`` and the scales as they stood
+   after sample ``k-1`` (a rule 5 update "takes effect from the next sample"). ``Ap`` is
+   only moved by rule 1 without an accelerometer and by the common-mode branch.
+4. Step 2 rule 2, common mode: "the gates keep their values" is read as ``gate_i``; the
+   drift gate ``dgate_i``, defined after that branch, uses the common-mode ``P_pred``, and
+   so do rules 5 (tracker) and 6 (``V = P_pred``).
+5. Step 2 rule 6: ``min_i e_i`` and ``max_i e_i`` run over every axle (not only candidates),
+   with the ``e_i`` of rule 2 (after a common-mode update). As written, both clamps can
+   never change ``V`` (every ``u_i > P_pred`` makes ``min(P_pred, min u_i) = P_pred``);
+   they are kept literally anyway.
+6. Step 2 rule 7: "while coasting" means ``coast > 0`` after rules 5/6 of the same sample,
+   i.e. on every sample of a coast; the sample that ends a coast already has ``open = 0``
+   and the width moved into ``C``.
+7. Step 3 rule 3: the backward pass uses the same gain ``K_i`` (same ``T``, sigma_u, ``q_i``)
+   and starts its observer from ``x(0) = [0, 0, 0, 0]``; its bias starts at ``f^R(0)``;
+   ``has_free`` is the same (it is a property of the axles).
+8. Step 3 rule 6: ``Aa`` and ``Ab`` are clamped to ``[-d_max, a_max]`` in every kind of gap
+   (the sentence before the list); ``Va``, ``Vb`` are the rule 5 values unclamped.
+   ``A(k) = (V(k) - V(k-1)) / T`` and ``dD`` use ``V(k-1)`` of the sample before, which at
+   ``g0`` is the trusted (rule 5) value.
+9. Step 3 rule 7: a log with no trusted sample at all has no gap width (``open = 0``,
+   ``C = 0``), as the engine does; the spec defines ``v_g = 0`` for this case ("none") but
+   gives no width, so the bounds are then ``0 -/+ base``, certain where nothing is known
+   (see ``test_a_log_with_no_trusted_sample_has_honest_bounds``). It happens: F2 rejects
+   every axle at the end of the log and B, reversed, at its start.
+10. Step 3 rule 8 uses the fixed scales and the rule 5/6 ``dD(k)``; the streaming rule 8
+    ``s_i`` after sample ``k``'s update and ``D(k) - D(k-1)``, in ``fuse(smooth=False)`` too.
+11. ``powered`` is a plain bool here; the mapping in the tests turns ``None`` into ``False``.
+12. Rule 10: "D grows by more than 10 m" is ``D(N-1) - D(0) > 10``.
+13. Step 2 rule 5, "if dD > 0": at a standstill dD is 0 or one ulp of D, so two correct
+    implementations may disagree on it; when a candidate's observer still moves then, the
+    scales differ by ~1e-12 relative. Such samples are counted (``extra["scale_ties"]``) and
+    the comparison then holds the scales to 1e-9 instead of 1e-12.
+14. Inputs: the counts are rebased (``n_i(0) = 0``) before Step 1, so ``y_i(0) = 0`` and
+    the forward observer starts at ``[0, 0, 0, 0]`` like the backward one.
+15. Step 2 rule 2, at rest: tested before the gates with ``u_i = v_i(k) / s_i`` (the scales
+    after sample ``k-1``); ``standing_i`` uses ``max_j u_j`` over every axle. The drift mean
+    is fed when ``fast_i`` is false after the common-mode branch.
+16. Step 2 rule 2b: ``R``, ``best`` and ``V_r`` use the ``e_i`` of rule 2 (after common
+    mode); the gap to ``P_pred`` (accelerometer, lifted once ``coast >= max_coast_s``) is
+    checked before the group ``G``.
+17. Step 3 rule 6, the wheel clamp: applied to every gap sample after the gap's own formula;
+    in an end gap the recursion ``V(k-1) + T A_c`` uses ``V(k-1)`` clipped at 0 only (the
+    clamp is "then"), while ``dD`` and ``A`` use the clamped ``V(k-1)``.
+18. Step 3 rule 4: the runs are cleared in B's ``candidate`` and ``anomalous`` only; a run
+    that is not cleared keeps B's states (``state^B`` where F2 is not anomalous).
+
+``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
+reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg import solve_discrete_are
+
+ADHERED, SLIP, SLIDE = 0, 1, 2
+#: extra["why"] of the causal filter: the first of rule 2's reasons that holds
+WHY_FAST, WHY_DRIFT, WHY_LIMIT, WHY_STANDING = 1, 2, 3, 4
+#: |dD| below this (m) makes rule 5's "dD > 0" a tie that rounding decides: at a standstill
+#: dD is 0 or one ulp of D, and a candidate whose observer still settles adds its step
+SCALE_TIE_M = 1e-12
+
+
+@dataclass(frozen=True, kw_only=True)
+class Params:
+    """The settings of docs/fusion.md under the spec's own names (defaults in brackets there)."""
+
+    jerk_rate_std: float = 1.0
+    speed_gate: float = 0.1
+    speed_gate_ratio: float = 0.02
+    speed_gate_pulse_s: float = 0.5
+    drift_time_s: float = 5.0
+    drift_gate: float = 0.03
+    drift_gate_ratio: float = 0.005
+    readmit_s: float = 1.0
+    bias_time_s: float = 10.0
+    scale_prior_m: float = 200.0
+    max_scale_deviation: float = 0.02
+    bound_pulses: float = 2.0
+    circumference_tolerance: float = 0.003
+    speed_uncertainty: float = 0.05
+    accel_uncertainty: float = 0.05
+    coast_accel_ratio: float = 0.25
+    leak_s: float = 0.5
+    track_time_s: float = 2.0
+    accel_margin: float = 0.5
+    standin_ratio: float = 0.2
+    jerk_limit: float = 2.0
+    low_speed: float = 1.0
+    low_speed_gate: float = 0.2
+    relock_s: float = 3.0
+    standing_speed: float = 0.05
+    rolling_speed: float = 1.0
+    accel_track_ratio: float = 0.2
+    max_coast_s: float = 10.0
+
+
+@dataclass
+class Output:
+    """Everything a pass produces, per sample (N,) or per axle (n_axles, N)."""
+
+    distance: np.ndarray
+    speed: np.ndarray
+    accel: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    state: np.ndarray  # (n_axles, N) int8
+    used: np.ndarray  # (n_axles, N) bool
+    axle_distance: np.ndarray  # (n_axles, N) compensated z_i
+    axle_distance_raw: np.ndarray  # (n_axles, N) y_i - y_i(0)
+    scales: np.ndarray  # (n_axles,)
+    # only the causal filter fills these
+    anomalous: np.ndarray | None = None
+    candidate: np.ndarray | None = None
+    bias: np.ndarray | None = None
+    extra: dict = field(default_factory=dict)
+
+
+# ---------------------------------------------------------------------------------------
+# Step 1: the per-axle observer (ALGORITHM.md section 3)
+# ---------------------------------------------------------------------------------------
+
+
+def model(T: float, sigma_u: float, q: float):
+    """A, B, H, Q, R of ALGORITHM.md section 3 for period T and pulse distance q."""
+    A = np.array(
+        [
+            [1.0, T, T**2 / 2, T**3 / 6],
+            [0.0, 1.0, T, T**2 / 2],
+            [0.0, 0.0, 1.0, T],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+    B = np.array([[T**4 / 24], [T**3 / 6], [T**2 / 2], [T]])
+    H = np.array([[1.0, 0.0, 0.0, 0.0]])
+    Q = sigma_u**2 * (B @ B.T)
+    R = np.array([[q**2 / 12]])
+    return A, B, H, Q, R
+
+
+@functools.lru_cache(maxsize=256)
+def steady_state_gain(T: float, sigma_u: float, q: float) -> tuple[float, float, float, float]:
+    """K = P H^T (H P H^T + R)^-1, P the a-priori covariance from the filter DARE."""
+    A, _, H, Q, R = model(T, sigma_u, q)
+    P = solve_discrete_are(A.T, H.T, Q, R)
+    K = P @ H.T @ np.linalg.inv(H @ P @ H.T + R)
+    return tuple(float(x) for x in K[:, 0])
+
+
+def observe(y: np.ndarray, T: float, sigma_u: float, q: float, x0: list[float]):
+    """Step 1 on one axle's distance y (m): returns d, v, a (each (N,))."""
+    K = steady_state_gain(T, sigma_u, q)
+    ys = np.asarray(y, dtype=np.float64).tolist()
+    n = len(ys)
+    d = [0.0] * n
+    v = [0.0] * n
+    a = [0.0] * n
+    x = [float(c) for c in x0]  # [d, v, a, j]
+    d[0], v[0], a[0] = x[0], x[1], x[2]
+    for k in range(1, n):
+        # predict x- = A x(k-1), A of ALGORITHM.md section 3 written out
+        x_pred = [
+            x[0] + T * x[1] + T**2 / 2 * x[2] + T**3 / 6 * x[3],
+            x[1] + T * x[2] + T**2 / 2 * x[3],
+            x[2] + T * x[3],
+            x[3],
+        ]
+        # correct x(k) = x- + K (y(k) - x-[0])
+        innovation = ys[k] - x_pred[0]
+        x = [x_pred[j] + K[j] * innovation for j in range(4)]
+        d[k], v[k], a[k] = x[0], x[1], x[2]
+    return np.array(d), np.array(v), np.array(a)
+
+
+# ---------------------------------------------------------------------------------------
+# Step 2: the causal filter
+# ---------------------------------------------------------------------------------------
+
+
+def clamp(x: float, lo: float, hi: float) -> float:
+    return min(max(x, lo), hi)
+
+
+def used_set(candidate: list[bool], powered: list[bool]) -> list[int]:
+    """Rule 3: the unpowered candidates if there is one, else the powered candidates."""
+    unpowered = [i for i, c in enumerate(candidate) if c and not powered[i]]
+    if unpowered:
+        return unpowered
+    return [i for i, c in enumerate(candidate) if c and powered[i]]
+
+
+def derived(p: Params, T: float, q: list[float], has_accel: bool, a_max: float, d_max: float):
+    readmit_n = max(1, round(p.readmit_s / T))
+    alpha_drift = min(1.0, T / p.drift_time_s)
+    alpha_bias = min(1.0, T / p.bias_time_s)
+    beta1 = min(1.0, 2 * T / p.track_time_s)
+    q_max = max(q)
+    a_unc = p.accel_uncertainty if has_accel else p.coast_accel_ratio * (a_max + d_max)
+    return readmit_n, alpha_drift, alpha_bias, beta1, q_max, a_unc
+
+
+def coast_width(t: float, v: float, p: Params, a_unc: float) -> float:
+    return (p.speed_uncertainty + p.speed_gate_ratio * v) * t + a_unc * t**2 / 2
+
+
+def mean(values) -> float:
+    values = list(values)
+    return sum(values) / len(values)
+
+
+def causal_filter(
+    d: np.ndarray,
+    v: np.ndarray,
+    a: np.ndarray,
+    y: np.ndarray,
+    q: list[float],
+    powered: list[bool],
+    f: np.ndarray | None,
+    a_max: float,
+    d_max: float,
+    T: float,
+    p: Params,
+    fixed_scales: np.ndarray | None = None,
+) -> Output:
+    """Step 2 over observer outputs d, v, a (n_axles, N); y (n_axles, N) for rule 8 only.
+
+    ``fixed_scales=None`` gives adaptive scales starting at 1.
+    """
+    n_axles, n = np.shape(d)
+    has_accel = f is not None
+    # plain Python floats from here on: slow on purpose, but not needlessly slow
+    d, v, a, y = (np.asarray(x, dtype=np.float64).tolist() for x in (d, v, a, y))
+    if has_accel:
+        f = np.asarray(f, dtype=np.float64).tolist()
+    readmit_n, alpha_drift, alpha_bias, beta1, q_max, a_unc = derived(
+        p, T, q, has_accel, a_max, d_max
+    )
+    has_free = not all(powered)
+    adaptive = fixed_scales is None
+    s = [1.0] * n_axles if adaptive else [float(x) for x in fixed_scales]
+    axles = range(n_axles)
+    scale_ties = 0
+
+    def holds_unpowered(axle_set: list[int]) -> bool:
+        return any(not powered[i] for i in axle_set)
+
+    def is_reference(axle_set: list[int]) -> bool:
+        return holds_unpowered(axle_set) or not has_free
+
+    # one row per sample; turned into arrays at the end
+    rows_D, rows_V, rows_A, rows_lo, rows_hi, rows_b = [], [], [], [], [], []
+    rows_state, rows_anom, rows_cand, rows_used, rows_z = [], [], [], [], []
+    rows_why = []  # why an axle is anomalous (WHY_*), for reading a disagreement
+
+    # State at k = 0
+    cand = [True] * n_axles
+    U = used_set(cand, powered)
+    D = 0.0
+    A = 0.0
+    V = mean(v[i][0] / s[i] for i in U)
+    P = V  # the tracker
+    Ap = 0.0
+    b = f[0] if has_accel else 0.0
+    nb = 1  # the bias count: b is a running mean at first
+    m = [0.0] * n_axles
+    agree = [readmit_n] * n_axles
+    coast = 0.0
+    v_c = 0.0
+    C = 0.0
+    Asum = [0.0] * n_axles
+    Bsum = [0.0] * n_axles
+    z = [0.0] * n_axles
+    base = p.bound_pulses * q_max + p.circumference_tolerance * D
+    rows_D.append(D)
+    rows_V.append(V)
+    rows_A.append(A)
+    rows_lo.append(D - base)
+    rows_hi.append(D + base)
+    rows_b.append(b)
+    rows_state.append([ADHERED] * n_axles)
+    rows_anom.append([False] * n_axles)
+    rows_cand.append(list(cand))
+    rows_used.append([i in U for i in axles])
+    rows_z.append(list(z))
+    rows_why.append([0] * n_axles)
+    rows_e, rows_gate = [[0.0] * n_axles], [[0.0] * n_axles]  # rule 2's e_i and gate_i
+
+    for k in range(1, n):
+        V_prev = V
+        D_prev = D
+        U_prev = U
+
+        # 1. Prediction
+        if has_accel:
+            A_pred = f[k] - b
+        else:
+            target = mean(a[i][k] / s[i] for i in U_prev) if U_prev and is_reference(U_prev) else Ap
+            Ap = Ap + clamp(target - Ap, -p.jerk_limit * T, p.jerk_limit * T)
+            A_pred = Ap
+        A_pred = clamp(A_pred, -d_max, a_max)
+        P_pred = max(P + T * A_pred, 0.0)
+
+        # 2. Per-axle test
+        u = [v[i][k] / s[i] for i in axles]
+        g = [a[i][k] / s[i] for i in axles]
+        # at rest: the train stands
+        if P_pred < p.low_speed and all(u[i] < p.standing_speed for i in axles):
+            P_pred = 0.0
+            Ap = 0.0
+        e = [u[i] - P_pred for i in axles]
+        gate = [
+            p.speed_gate
+            + p.speed_gate_ratio * P_pred
+            + q[i] / p.speed_gate_pulse_s
+            + p.low_speed_gate * max(0.0, 1 - P_pred / p.low_speed)
+            for i in axles
+        ]
+        fast = [abs(e[i]) > gate[i] for i in axles]
+        # common mode: the whole train changed its motion
+        if not has_accel and n_axles >= 2:
+            all_above = all(e[i] > gate[i] for i in axles)
+            all_below = all(e[i] < -gate[i] for i in axles)
+            together = max(u) - min(u) <= min(gate)
+            feasible = all(-d_max <= g[i] <= a_max for i in axles)
+            if (all_above or all_below) and together and feasible:
+                P_pred = mean(u)
+                Ap = mean(g)
+                e = [u[i] - P_pred for i in axles]  # the gates keep their values
+        anom = [False] * n_axles
+        state = [ADHERED] * n_axles
+        # a wheel that stands while another rolls is locked or its sensor dead
+        rolls = max(u) > p.rolling_speed
+        standing = [u[i] < p.standing_speed and rolls for i in axles]
+        why = [0] * n_axles
+        for i in axles:
+            fast[i] = abs(e[i]) > gate[i]
+            # the cross error against the axles that may judge axle i
+            J = [j for j in U_prev if j != i and (powered[i] or not powered[j])]
+            if J:
+                c = u[i] - mean(u[j] for j in J)
+            elif i not in U_prev:
+                c = e[i]
+            else:
+                c = 0.0
+            if not fast[i]:  # a fast excursion's tail is not a drift
+                m[i] = m[i] + alpha_drift * (clamp(c, -gate[i], gate[i]) - m[i])
+            dgate = p.drift_gate + p.drift_gate_ratio * P_pred + q[i] / p.drift_time_s
+            drifting = abs(m[i]) > dgate
+            limit = g[i] > a_max + p.accel_margin or g[i] < -(d_max + p.accel_margin)
+            anom[i] = fast[i] or drifting or limit or standing[i]
+            why[i] = next(
+                (
+                    c
+                    for c, hit in enumerate((fast[i], drifting, limit, standing[i]), start=1)
+                    if hit
+                ),
+                0,
+            )
+            if anom[i]:
+                agree[i] = 0
+                if standing[i]:
+                    w = -1.0
+                elif fast[i]:
+                    w = e[i]
+                elif drifting:
+                    w = m[i]
+                else:
+                    w = g[i]
+                state[i] = SLIP if w > 0 else SLIDE
+            else:
+                agree[i] = min(agree[i] + 1, readmit_n)
+                state[i] = ADHERED
+            cand[i] = (not anom[i]) and agree[i] >= readmit_n
+
+        # 2b. Relock: after a long coast, take back the axles that agree with each other
+        if not U_prev and coast >= p.relock_s:
+            R = [i for i in axles if not standing[i]]
+            V_r = None
+            if R:
+                best = min(R, key=lambda i: abs(e[i]))  # min() keeps the first such
+                if all(e[i] > 0 for i in R):
+                    V_r = min(u[i] for i in R)
+                elif all(e[i] < 0 for i in R):
+                    V_r = max(u[i] for i in R)
+                else:
+                    V_r = u[best]
+                near = abs(V_r - P_pred) <= p.speed_gate + a_unc * coast
+                if has_accel and not near and coast < p.max_coast_s:
+                    V_r = None  # after max_coast_s the wheels are believed anyway
+            if V_r is not None:
+                G = [i for i in axles if abs(u[i] - V_r) <= gate[i]]
+                if G and all(-d_max <= g[i] <= a_max for i in G):
+                    P = P_pred = V_r
+                    e = [u[i] - V_r for i in axles]
+                    for i in G:
+                        anom[i] = False
+                        why[i] = 0
+                        state[i] = ADHERED
+                        agree[i] = readmit_n
+                        m[i] = 0.0
+                        cand[i] = True
+
+        # 3. Used set
+        U = used_set(cand, powered)
+        W = len(U)
+
+        # 4. Leak allowance
+        for i in U_prev:
+            if anom[i]:
+                C = C + p.leak_s * gate[i]
+
+        if W > 0:
+            # 5. Trusted step
+            if coast > 0:
+                C = C + coast_width(coast, v_c, p, a_unc)
+                coast = 0.0
+            dD = sum((d[i][k] - d[i][k - 1]) / s[i] for i in U) / W
+            V = sum(u[i] for i in U) / W
+            A = sum(g[i] for i in U) / W
+            if has_accel:
+                nb = nb + 1
+                b = b + max(alpha_bias, 1 / nb) * (f[k] - A - b)
+            gain = beta1 if (holds_unpowered(U) or not has_free) else beta1 * p.standin_ratio
+            if has_accel:
+                gain = gain * p.accel_track_ratio  # the accelerometer predicts
+            P = P_pred + gain * (V - P_pred)
+            moving = [i for i in axles if cand[i] and d[i][k] != d[i][k - 1]]
+            if adaptive and abs(dD) < SCALE_TIE_M and moving:
+                scale_ties += 1  # "dD > 0" is a floating-point coin toss that matters
+            if adaptive and dD > 0:
+                for i in axles:
+                    if cand[i]:
+                        Asum[i] += d[i][k] - d[i][k - 1]
+                        Bsum[i] += dD
+                        s[i] = clamp(
+                            (p.scale_prior_m + Asum[i]) / (p.scale_prior_m + Bsum[i]),
+                            1 - p.max_scale_deviation,
+                            1 + p.max_scale_deviation,
+                        )
+        else:
+            # 6. Coast step
+            if coast == 0:
+                v_c = V_prev
+            A = A_pred
+            V = P_pred
+            if min(e) > 0:
+                V = min(V, min(u))
+            if max(e) < 0:
+                V = max(V, max(u))
+            dD = T * (V_prev + V) / 2
+            coast = coast + T
+            P = V  # Ap unchanged
+
+        # 7. Distance and bounds
+        D = D + dD
+        base = p.bound_pulses * q_max + p.circumference_tolerance * D
+        open_ = coast_width(coast, v_c, p, a_unc) if coast > 0 else 0.0
+
+        # Streaming rule 8: E_i(k) = not candidate_i(k), s_i after this sample's update,
+        # dD(k) = D(k) - D(k-1)
+        for i in axles:
+            if not cand[i]:
+                z[i] = z[i] + s[i] * (D - D_prev)
+            else:
+                z[i] = z[i] + y[i][k] - y[i][k - 1]
+
+        rows_D.append(D)
+        rows_V.append(V)
+        rows_A.append(A)
+        rows_hi.append(D + base + C + open_)
+        rows_lo.append(D - base - C - open_)
+        rows_b.append(b)
+        rows_state.append(state)
+        rows_anom.append(list(anom))
+        rows_cand.append(list(cand))
+        rows_used.append([i in U for i in axles])
+        rows_z.append(list(z))
+        rows_why.append(list(why))
+        rows_e.append(list(e))
+        rows_gate.append(list(gate))
+
+    y_arr = np.array(y)
+    return Output(
+        distance=np.array(rows_D),
+        speed=np.array(rows_V),
+        accel=np.array(rows_A),
+        lo=np.array(rows_lo),
+        hi=np.array(rows_hi),
+        state=np.array(rows_state, dtype=np.int8).T,
+        used=np.array(rows_used, dtype=bool).T,
+        axle_distance=np.array(rows_z).T,
+        axle_distance_raw=y_arr - y_arr[:, :1],
+        scales=np.array(s),
+        anomalous=np.array(rows_anom, dtype=bool).T,
+        candidate=np.array(rows_cand, dtype=bool).T,
+        bias=np.array(rows_b),
+        extra={
+            "scale_ties": scale_ties,
+            "why": np.array(rows_why, dtype=np.int8).T,
+            "e": np.array(rows_e).T,
+            "gate": np.array(rows_gate).T,
+        },
+    )
+
+
+# ---------------------------------------------------------------------------------------
+# Step 3: the batch smoother
+# ---------------------------------------------------------------------------------------
+
+
+def smoother(
+    y: np.ndarray,
+    q: list[float],
+    powered: list[bool],
+    f: np.ndarray | None,
+    a_max: float,
+    d_max: float,
+    T: float,
+    p: Params,
+) -> Output:
+    """Step 3 on the per-axle distances y (n_axles, N), m."""
+    n_axles, n = y.shape
+    has_accel = f is not None
+    _, _, _, _, q_max, a_unc = derived(p, T, q, has_accel, a_max, d_max)
+
+    # Step 1, forward
+    d = np.zeros((n_axles, n))
+    v = np.zeros((n_axles, n))
+    a = np.zeros((n_axles, n))
+    for i in range(n_axles):
+        d[i], v[i], a[i] = observe(y[i], T, p.jerk_rate_std, q[i], [y[i, 0], 0, 0, 0])
+
+    # 1. F1 (adaptive scales), 2. F2 (fixed scales of F1)
+    f1 = causal_filter(d, v, a, y, q, powered, f, a_max, d_max, T, p)
+    s = f1.scales.tolist()
+    f2 = causal_filter(d, v, a, y, q, powered, f, a_max, d_max, T, p, fixed_scales=s)
+
+    # 3. B: the reversed log through Step 1 and the causal filter with the fixed scales
+    yR = np.zeros((n_axles, n))
+    for i in range(n_axles):
+        for k in range(n):
+            yR[i, k] = y[i, n - 1] - y[i, n - 1 - k]
+    dR = np.zeros((n_axles, n))
+    vR = np.zeros((n_axles, n))
+    aR = np.zeros((n_axles, n))
+    for i in range(n_axles):
+        dR[i], vR[i], aR[i] = observe(yR[i], T, p.jerk_rate_std, q[i], [0, 0, 0, 0])
+    fR = None if f is None else np.array([-f[n - 1 - k] for k in range(n)])
+    bwd = causal_filter(
+        dR, vR, aR, yR, q, powered, fR, d_max, a_max, T, p, fixed_scales=s
+    )  # limits swapped: a_max^R = d_max, d_max^R = a_max
+    # its outputs at reversed index N-1-k belong to sample k
+    candB = bwd.candidate[:, ::-1].tolist()
+    anomB = bwd.anomalous[:, ::-1].tolist()
+    stateB = bwd.state[:, ::-1].tolist()
+    candF = f2.candidate.tolist()
+    anomF = f2.anomalous.tolist()
+    stateF = f2.state.tolist()
+
+    # 4. the backward pass only extends what the forward pass found: a maximal run of
+    # "not candidate" in B with no "not candidate" of F2 inside is cleared in B
+    for i in range(n_axles):
+        k = 0
+        while k < n:
+            if candB[i][k]:
+                k += 1
+                continue
+            r0 = k
+            while k < n and not candB[i][k]:
+                k += 1
+            if all(candF[i][j] for j in range(r0, k)):
+                for j in range(r0, k):
+                    candB[i][j] = True
+                    anomB[i][j] = False
+
+    # 4. Exclusion, states, used set
+    E = [[False] * n for _ in range(n_axles)]
+    state = [[ADHERED] * n for _ in range(n_axles)]
+    Us: list[list[int]] = []
+    for k in range(n):
+        for i in range(n_axles):
+            E[i][k] = not (candF[i][k] and candB[i][k])
+            if anomF[i][k]:
+                state[i][k] = stateF[i][k]
+            elif anomB[i][k]:
+                state[i][k] = stateB[i][k]
+            else:
+                state[i][k] = ADHERED
+        Us.append(used_set([not E[i][k] for i in range(n_axles)], powered))
+    used = np.array([[i in U for U in Us] for i in range(n_axles)], dtype=bool)
+
+    # 5. Trusted samples (forward observer, fixed scales)
+    dl, vl, al = d.tolist(), v.tolist(), a.tolist()
+    V = [0.0] * n
+    A = [0.0] * n
+    dD = [0.0] * n
+    trusted = [len(U) > 0 for U in Us]
+    for k in range(n):
+        U = Us[k]
+        if not U:
+            continue
+        W = len(U)
+        V[k] = sum(vl[i][k] / s[i] for i in U) / W
+        A[k] = sum(al[i][k] / s[i] for i in U) / W
+        if k > 0:
+            dD[k] = sum((dl[i][k] - dl[i][k - 1]) / s[i] for i in U) / W
+
+    # 6. Gaps: maximal runs of untrusted samples
+    gaps = []
+    k = 0
+    while k < n:
+        if trusted[k]:
+            k += 1
+            continue
+        g0 = k
+        while k < n and not trusted[k]:
+            k += 1
+        gaps.append((g0, k - 1))
+
+    open_ = np.zeros(n)  # rule 7's open part inside a gap
+    C_add = np.zeros(n)  # rule 7's C increments, at the sample from which they hold
+    for g0, g1 in gaps:
+        start, end = g0 == 0, g1 == n - 1
+        ka, kb = g0 - 1, g1 + 1
+        if start and end:
+            # no trusted sample at all: V = 0; no width (reading 9)
+            for k in range(n):
+                V[k] = 0.0
+        elif start:
+            Vb = V[kb]
+            Ab = clamp(A[kb], -d_max, a_max)
+            e_w = p.speed_uncertainty + p.speed_gate_ratio * Vb
+            Ls = kb * T
+            one_Ls = e_w * Ls + a_unc * Ls**2 / 2
+            for k in range(g0, g1 + 1):
+                V[k] = Vb - Ab * (kb - k) * T
+                open_[k] = one_Ls
+            C_add[kb] += one_Ls
+        elif end:
+            Va = V[ka]
+            Aa = clamp(A[ka], -d_max, a_max)
+            e_w = p.speed_uncertainty + p.speed_gate_ratio * Va
+            for k in range(g0, g1 + 1):
+                A_c = clamp(f[k] - f2.bias[ka], -d_max, a_max) if has_accel else Aa
+                V[k] = max(V[k - 1] + T * A_c, 0.0)
+                tau = (k - ka) * T
+                open_[k] = e_w * tau + a_unc * tau**2 / 2
+        else:
+            L = (g1 - g0 + 2) * T
+            Va, Vb = V[ka], V[kb]
+            Aa = clamp(A[ka], -d_max, a_max)
+            Ab = clamp(A[kb], -d_max, a_max)
+            if has_accel:
+                b_a = f2.bias[ka]
+                w = {ka: 0.0}
+                for k in range(g0, kb + 1):
+                    w[k] = w[k - 1] + T * (f[k] - b_a)
+                for k in range(g0, g1 + 1):
+                    tau = (k - ka) * T
+                    V[k] = Va + w[k] + (Vb - Va - w[kb]) * tau / L
+            else:
+                for k in range(g0, g1 + 1):
+                    tau = (k - ka) * T
+                    x = tau / L
+                    h00 = 2 * x**3 - 3 * x**2 + 1
+                    h10 = x**3 - 2 * x**2 + x
+                    h01 = -2 * x**3 + 3 * x**2
+                    h11 = x**3 - x**2
+                    V[k] = h00 * Va + h10 * L * Aa + h01 * Vb + h11 * L * Ab
+            e_w = p.speed_uncertainty + p.speed_gate_ratio * max(Va, Vb)
+            for k in range(g0, g1 + 1):
+                tau = (k - ka) * T
+                if tau <= L / 2:
+                    open_[k] = e_w * tau + a_unc * (tau**2 / 2)
+                else:
+                    open_[k] = e_w * tau + a_unc * (L**2 / 4 - (L - tau) ** 2 / 2)
+            C_add[kb] += e_w * L + a_unc * L**2 / 4
+        # the common tail of rule 6, sample by sample (end gaps already clipped above):
+        # the wheel clamp where every axle slips or every axle slides, then V >= 0
+        for k in range(g0, g1 + 1):
+            if all(state[i][k] == SLIP for i in range(n_axles)):
+                V[k] = min(V[k], min(vl[i][k] / s[i] for i in range(n_axles)))
+            elif all(state[i][k] == SLIDE for i in range(n_axles)):
+                V[k] = max(V[k], max(vl[i][k] / s[i] for i in range(n_axles)))
+            V[k] = max(V[k], 0.0)
+            if k == 0:
+                dD[k] = 0.0
+                A[k] = 0.0
+            else:
+                dD[k] = T * (V[k - 1] + V[k]) / 2
+                A[k] = (V[k] - V[k - 1]) / T
+
+    D = np.zeros(n)
+    for k in range(1, n):
+        D[k] = D[k - 1] + dD[k]
+
+    # 7. Bounds
+    lo = np.zeros(n)
+    hi = np.zeros(n)
+    C = 0.0
+    for k in range(n):
+        C = C + C_add[k]
+        base = p.bound_pulses * q_max + p.circumference_tolerance * D[k]
+        hi[k] = D[k] + base + C + open_[k]
+        lo[k] = D[k] - base - C - open_[k]
+
+    # 8. Per-axle compensated distance
+    yl = y.tolist()
+    z = [[0.0] * n for _ in range(n_axles)]
+    for i in range(n_axles):
+        for k in range(1, n):
+            if E[i][k]:
+                z[i][k] = z[i][k - 1] + s[i] * dD[k]
+            else:
+                z[i][k] = z[i][k - 1] + yl[i][k] - yl[i][k - 1]
+
+    return Output(
+        distance=D,
+        speed=np.array(V),
+        accel=np.array(A),
+        lo=lo,
+        hi=hi,
+        state=np.array(state, dtype=np.int8),
+        used=used,
+        axle_distance=np.array(z),
+        axle_distance_raw=y - y[:, :1],
+        scales=np.array(s),
+        extra={
+            "excluded": np.array(E),
+            "f1": f1,
+            "f2": f2,
+            "backward": bwd,
+            "gaps": gaps,
+            "scale_ties": f1.extra["scale_ties"],
+        },
+    )
+
+
+def intervals(state_row: np.ndarray, z_row: np.ndarray, raw_row: np.ndarray):
+    """Rule 9: (first, last, kind, correction_m) of each maximal run of state != 0."""
+    out = []
+    n = len(state_row)
+    k = 0
+    while k < n:
+        if state_row[k] == ADHERED:
+            k += 1
+            continue
+        k0 = k
+        while k < n and state_row[k] != ADHERED:
+            k += 1
+        k1 = k - 1
+        before = 0.0 if k0 == 0 else z_row[k0 - 1] - raw_row[k0 - 1]
+        correction = (z_row[k1] - raw_row[k1]) - before
+        kind = "slip" if correction < 0 else "slide"  # a slipping axle over-read
+        out.append((k0, k1, kind, float(correction)))
+    return out
+
+
+def fuse_reference(
+    counts: list[np.ndarray],
+    q: list[float],
+    powered: list[bool],
+    sample_rate_hz: float,
+    accel: np.ndarray | None,
+    a_max: float,
+    d_max: float,
+    p: Params,
+    smooth: bool = True,
+) -> Output:
+    """The whole fusion on unwrapped pulse counts (one array per axle, same length N)."""
+    T = 1.0 / sample_rate_hz
+    # counted from the first sample: n_i(0) = 0, as a streaming unit counts
+    n0 = [np.asarray(c, dtype=np.int64) - np.asarray(c, dtype=np.int64)[0] for c in counts]
+    y = np.array([q[i] * n0[i].astype(np.float64) for i in range(len(q))])
+    f = None if accel is None else np.asarray(accel, dtype=np.float64)
+    if smooth:
+        return smoother(y, q, powered, f, a_max, d_max, T, p)
+    n_axles = len(q)
+    d = np.zeros_like(y)
+    v = np.zeros_like(y)
+    a = np.zeros_like(y)
+    for i in range(n_axles):
+        d[i], v[i], a[i] = observe(y[i], T, p.jerk_rate_std, q[i], [y[i, 0], 0, 0, 0])
+    return causal_filter(d, v, a, y, q, powered, f, a_max, d_max, T, p)
+
+
+def dead_axles(counts: list[np.ndarray], D: np.ndarray) -> list[int]:
+    """Rule 10: the axles whose count never changes while D grows by more than 10 m."""
+    grew = D[-1] - D[0] > 10.0  # reading 11: over the whole log
+    return [i for i, c in enumerate(counts) if grew and np.all(np.asarray(c) == c[0])]

@@ -1,0 +1,837 @@
+"""The slow fusion reference (tests/reference_fusion.py) checked on its own, then as the
+oracle of the compiled engine (docs/fusion.md; STYLE.md "an independent slow reference").
+
+Part 1 needs nothing but the reference: synthetic logs with a known true distance.
+Part 2 and 3 compare it with ``slipslide.fusion`` (batch smoother, causal filter,
+streaming ``TrainOdometer``) on random logs drawn by hypothesis.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+
+from reference_fusion import (
+    ADHERED,
+    SLIDE,
+    SLIP,
+    Output,
+    Params,
+    dead_axles,
+    fuse_reference,
+    intervals,
+    model,
+    observe,
+    steady_state_gain,
+)
+
+RATE = 100.0
+A_MAX, D_MAX = 1.2, 1.5
+#: (circumference m, pulses per revolution, powered)
+UNPOWERED = (3.0188, 60, False)
+POWERED_1 = (2.9714, 60, True)
+POWERED_2 = (3.0426, 60, True)
+
+
+# ---------------------------------------------------------------------------------------
+# synthetic logs with a known truth
+# ---------------------------------------------------------------------------------------
+
+
+def speed_profile(
+    segments: list[tuple[float, float]], rate: float = RATE, ease_s: float = 2.0
+) -> np.ndarray:
+    """Train speed (m/s) from (duration s, acceleration m/s^2) segments, from rest.
+
+    The acceleration steps are eased over ``ease_s`` (jerk 0.5 m/s^3 for a 1 m/s^2 step):
+    with the default sigma_u an abrupt stop makes the observer undershoot by 0.26 m/s,
+    beyond the 0.2 m/s gate, and the one axle would rightly be flagged at the stop.
+    """
+    accel = np.concatenate([np.full(round(dur * rate), acc) for dur, acc in segments])
+    width = max(1, round(ease_s * rate))
+    padded = np.concatenate([np.zeros(width), accel, np.full(width, accel[-1])])
+    accel = np.convolve(padded, np.ones(width) / width, mode="same")[width:-width]
+    return np.maximum(np.cumsum(accel) / rate, 0.0)
+
+
+def distance(speed: np.ndarray, rate: float = RATE) -> np.ndarray:
+    """Trapezoidal distance (m) of a speed series, 0 at the first sample."""
+    steps = (speed[1:] + speed[:-1]) / (2 * rate)
+    return np.concatenate([[0.0], np.cumsum(steps)])
+
+
+def pulse_counts(rolled_m: np.ndarray, circumference_m: float, ppr: int, phase: float, start: int):
+    """Unwrapped counts of an encoder whose wheel rolled ``rolled_m``."""
+    return np.floor(rolled_m / (circumference_m / ppr) + phase).astype(np.int64) + start
+
+
+def bump(n: int, k0: int, width: int, amplitude: float) -> np.ndarray:
+    """A smooth sin^2 bump of ``amplitude`` (m/s) over ``width`` samples from ``k0``."""
+    out = np.zeros(n)
+    out[k0 : k0 + width] = amplitude * np.sin(np.linspace(0, np.pi, width)) ** 2
+    return out
+
+
+def run(
+    wheel_speeds: list[np.ndarray],
+    axles: list[tuple[float, int, bool]],
+    smooth: bool,
+    accel: np.ndarray | None = None,
+    params: Params = Params(),  # noqa: B008 - frozen
+    rate: float = RATE,
+) -> Output:
+    counts = [
+        pulse_counts(distance(w, rate), c, ppr, phase=0.37 * (i + 1) % 1, start=1000 * i)
+        for i, (w, (c, ppr, _)) in enumerate(zip(wheel_speeds, axles, strict=True))
+    ]
+    q = [c / ppr for c, ppr, _ in axles]
+    powered = [pw for _, _, pw in axles]
+    return fuse_reference(counts, q, powered, rate, accel, A_MAX, D_MAX, params, smooth)
+
+
+#: rest, 1.0 m/s^2 to 8 m/s, cruise, brake at 1.0 m/s^2 to rest, rest (27 s)
+TRIP = [(2.0, 0.0), (8.0, 1.0), (6.0, 0.0), (8.0, -1.0), (3.0, 0.0)]
+SMOOTH_AND_CAUSAL = pytest.mark.parametrize("smooth", [True, False], ids=["smoother", "causal"])
+
+
+# ---------------------------------------------------------------------------------------
+# Part 1: self-checks of the reference
+# ---------------------------------------------------------------------------------------
+
+
+def test_the_gain_is_the_limit_of_the_riccati_recursion():
+    """solve_discrete_are is called on the transposed system: check against iteration."""
+    T, sigma_u, q = 0.01, 1.0, 3.0188 / 60
+    A, _, H, Q, R = model(T, sigma_u, q)
+    P = np.zeros((4, 4))
+    for _ in range(20000):
+        K = P @ H.T @ np.linalg.inv(H @ P @ H.T + R)
+        P_next = A @ ((np.eye(4) - K @ H) @ P) @ A.T + Q
+        if np.allclose(P_next, P, rtol=1e-14, atol=0):
+            break
+        P = P_next
+    else:
+        pytest.fail("the Riccati recursion did not converge")
+    np.testing.assert_allclose(steady_state_gain(T, sigma_u, q), K[:, 0], rtol=1e-9)
+
+
+def test_the_observer_tracks_a_constant_acceleration_exactly():
+    """Noise-free y = v0 t + a t^2 / 2 from its exact state: no error at any sample."""
+    T, acc, v0 = 0.02, 0.7, 3.0
+    t = np.arange(500) * T
+    y = v0 * t + acc * t**2 / 2
+    d, v, a = observe(y, T, 1.0, 0.05, [0.0, v0, acc, 0.0])
+    np.testing.assert_allclose(d, y, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(v, v0 + acc * t, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(a, acc, rtol=0, atol=1e-9)
+
+
+@SMOOTH_AND_CAUSAL
+def test_clean_single_axle_gives_the_counted_distance(smooth):
+    speed = speed_profile(TRIP)
+    res = run([speed], [UNPOWERED], smooth)
+    counted = res.axle_distance_raw[0]
+    pulse = UNPOWERED[0] / UNPOWERED[1]
+    assert counted[-1] > 100.0, "a real trip"
+    assert np.max(np.abs(res.distance - counted)) < pulse
+    assert np.all(res.state == ADHERED)
+    assert np.all(res.used)
+    # nothing excluded: the compensated distance is the axle's own
+    np.testing.assert_allclose(res.axle_distance[0], counted, atol=1e-9)
+
+
+@SMOOTH_AND_CAUSAL
+def test_a_dead_axle_is_left_out_and_the_distance_follows_the_others(smooth):
+    speed = speed_profile(TRIP)
+    axles = [UNPOWERED, (3.01, 60, False), (2.99, 60, False)]
+    res = run([speed, speed, np.zeros_like(speed)], axles, smooth)
+    alone = run([speed, speed], axles[:2], smooth)
+    moving = speed > 1.0
+    assert not res.used[2][moving].any()
+    assert np.all(res.state[2][moving] != ADHERED)
+    assert res.used[0][moving].all() and res.used[1][moving].all()
+    pulse = max(c / p for c, p, _ in axles)
+    # the dead axle is averaged in until its error passes the gate, which near standstill
+    # is widened by low_speed_gate: measured 0.055 m (smoother) and 0.153 m (causal) lost
+    lag = 2 if smooth else 4
+    assert np.max(np.abs(res.distance - alone.distance)) < lag * pulse
+    assert abs(res.distance[-1] - distance(speed)[-1]) < (lag + 1) * pulse
+
+
+@SMOOTH_AND_CAUSAL
+def test_a_wheel_lock_among_moving_axles_is_a_slide(smooth):
+    speed = speed_profile(TRIP)
+    n = speed.size
+    k0 = round(12 * RATE)  # cruising at 8 m/s
+    locked = speed.copy()
+    locked[k0 : k0 + round(2 * RATE)] = 0.0
+    axles = [UNPOWERED, (3.01, 60, False), POWERED_1]
+    res = run([speed, speed, locked], axles, smooth)
+    assert np.all(res.state[2][k0 + 20 : k0 + 200] == SLIDE)
+    assert not res.used[2][k0 + 20 : k0 + 200].any()
+    assert not (res.state[:2] != ADHERED).any()
+    assert abs(res.distance[-1] - distance(speed)[-1]) < 0.2
+    assert n > k0 + 400
+
+
+@SMOOTH_AND_CAUSAL
+def test_a_slip_on_a_powered_axle_does_not_move_the_distance(smooth):
+    speed = speed_profile(TRIP)
+    n = speed.size
+    k0 = round(6 * RATE)  # accelerating: traction slip
+    slipping = speed + bump(n, k0, round(3 * RATE), 1.5)
+    axles = [UNPOWERED, POWERED_1, POWERED_2]
+    res = run([speed, slipping, speed], axles, smooth)
+    clean = run([speed, speed, speed], axles, smooth)
+    np.testing.assert_allclose(res.distance, clean.distance, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(res.speed, clean.speed, rtol=0, atol=1e-9)
+    # the slip is seen (wheel faster) and the axle's own distance is put right
+    assert np.mean(res.state[1][k0 + 100 : k0 + 200] == SLIP) > 0.9
+    assert not res.used[1][k0 + 100 : k0 + 200].any()
+    true = distance(speed)[-1]
+    raw_error = abs(res.axle_distance_raw[1][-1] - true)
+    fixed_error = abs(res.axle_distance[1][-1] - true)
+    assert raw_error > 2.0
+    assert fixed_error < 0.2 * raw_error
+
+
+def _scenarios():
+    """Synthetic logs (wheel speeds, axles, accelerometer, true train speed) by name."""
+    rng = np.random.default_rng(7)
+    speed = speed_profile(TRIP)
+    n = speed.size
+    t = np.arange(n) / RATE
+    true_accel = np.gradient(speed, 1 / RATE)
+    accel = true_accel + 0.04 + 0.02 * rng.standard_normal(n) + 0.1 * np.sin(2 * np.pi * 7 * t)
+    k_slip = round(6 * RATE)  # accelerating: traction slip
+    k_brake = round(17 * RATE)  # braking: slide
+    slip = speed + bump(n, k_slip, round(3 * RATE), 1.5)
+    slide = np.maximum(speed - bump(n, k_brake, round(3 * RATE), 2.5), 0.0)
+    slip_on_brake = speed + bump(n, k_brake, round(3 * RATE), 2.0)
+    two_powered = [POWERED_1, POWERED_2]
+    return {
+        "clean": ([speed, speed], [UNPOWERED, POWERED_1], None, speed),
+        "slip": ([speed, slip, speed], [UNPOWERED, POWERED_1, POWERED_2], None, speed),
+        "dead": ([speed, np.zeros(n)], [UNPOWERED, POWERED_1], None, speed),
+        # two powered axles that disagree (one slides, one slips): the filter coasts
+        "coast": ([slide, slip_on_brake], two_powered, None, speed),
+        "coast-accel": ([slide, slip_on_brake], two_powered, accel, speed),
+        "slip-slide-accel": ([slip, slide, speed], [POWERED_1, POWERED_2, UNPOWERED], accel, speed),
+        # every axle slips or slides together
+        "common-slide": ([slide, slide], two_powered, None, speed),
+        "common-slip-accel": ([slip, slip], two_powered, accel, speed),
+    }
+
+
+SCENARIOS = _scenarios()
+#: the scenarios with an adhered free-rolling axle throughout: D is that axle's distance
+WITH_REFERENCE = ["clean", "slip", "dead", "slip-slide-accel"]
+
+
+@functools.cache
+def run_scenario(name: str, smooth: bool) -> Output:
+    wheels, axles, accel, _ = SCENARIOS[name]
+    return run(wheels, axles, smooth, accel=accel)
+
+
+@SMOOTH_AND_CAUSAL
+@pytest.mark.parametrize("name", list(SCENARIOS))
+def test_the_bounds_contain_the_true_distance(name, smooth):
+    speed = SCENARIOS[name][3]
+    res = run_scenario(name, smooth)
+    true = distance(speed)
+    assert np.all(res.lo < res.distance) and np.all(res.distance < res.hi)
+    assert np.all(res.lo <= true), f"first over-reading at {np.argmax(res.lo > true)}"
+    assert np.all(true <= res.hi), f"first under-reading at {np.argmax(true > res.hi)}"
+
+
+SLOW_TRACKER = (
+    "docs/fusion.md (the engine agrees to 1e-9): with an accelerometer the tracker gain is "
+    "beta1 * accel_track_ratio = 0.002 a sample at 100 Hz, and the bias b, a running mean "
+    "at first, takes up the observer's lag while the train starts (b = 0.144 m/s^2 at "
+    "k=200 against a true 0.04), so P falls behind the axles and the causal filter rejects "
+    "the one free axle at k=357..536 (e = 0.231 > gate 0.229 m/s at k=357): D ends 0.32 m "
+    "short of it (max 0.36 m), the test asks < 0.1 m"
+)
+
+
+def _follow_cases():
+    for name in WITH_REFERENCE:
+        for smooth in (True, False):
+            marks = []
+            if name == "slip-slide-accel" and not smooth:
+                marks = [pytest.mark.xfail(strict=True, reason=SLOW_TRACKER)]
+            pass_name = "smoother" if smooth else "causal"
+            yield pytest.param(name, smooth, marks=marks, id=f"{pass_name}-{name}")
+
+
+@pytest.mark.parametrize(("name", "smooth"), list(_follow_cases()))
+def test_the_distance_follows_the_free_rolling_axle(name, smooth):
+    speed = SCENARIOS[name][3]
+    res = run_scenario(name, smooth)
+    true = distance(speed)
+    assert true[-1] > 100.0
+    assert np.max(np.abs(res.distance - true)) < 0.1
+
+
+IN_MOTION = (
+    "docs/fusion.md: the observer starts at rest (x(0) = [0, 0, 0, 0], counts from the "
+    "first sample) and V(0) = P(0) = 0, so a log that starts while the train moves opens "
+    "with the observer's transient and every axle is anomalous for seconds: at 15 m/s, "
+    "100 Hz, 3 axles the smoother ends 20.1 m short of a 232.4 m trip (the causal filter "
+    "14.8 m), and the bounds do not hold the truth; a 3 s log at 15 m/s (44.8 m) ends "
+    "29.5 m short in the smoother (14.3 m causal) with a smoother bound of only +-0.15 m"
+)
+
+
+@pytest.mark.parametrize(
+    ("cut", "smooth"),
+    [
+        pytest.param("start", True, marks=pytest.mark.xfail(strict=True, reason=IN_MOTION)),
+        pytest.param("start", False, marks=pytest.mark.xfail(strict=True, reason=IN_MOTION)),
+        pytest.param("end", True),
+        pytest.param("end", False),
+        pytest.param("both", True, marks=pytest.mark.xfail(strict=True, reason=IN_MOTION)),
+        pytest.param("both", False, marks=pytest.mark.xfail(strict=True, reason=IN_MOTION)),
+    ],
+)
+def test_a_log_cut_while_moving(cut, smooth):
+    """From rest to 15 m/s and on (cut at the end), the reverse (cut at the start), or 3 s
+    at 15 m/s (cut at both ends): D within 0.5 m and the bounds hold the truth."""
+    speed = speed_profile([(2.0, 0.0), (15.0, 1.0), (8.0, 0.0)])
+    if cut == "start":
+        speed = speed[::-1].copy()
+    elif cut == "both":
+        speed = np.full(round(3 * RATE), 15.0)
+    axles = [UNPOWERED, POWERED_1, POWERED_2]
+    res = run([speed, speed, speed], axles, smooth)
+    true = distance(speed)
+    assert true[-1] > 40.0
+    assert abs(res.distance[-1] - true[-1]) < 0.5
+    assert np.all(res.lo <= true) and np.all(true <= res.hi)
+
+
+# ---------------------------------------------------------------------------------------
+# Part 2: the compiled engine agrees with the reference (batch smoother and causal filter)
+# ---------------------------------------------------------------------------------------
+
+from hypothesis import HealthCheck, Phase, given  # noqa: E402
+from hypothesis import settings as hyp_settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def engine():
+    """``slipslide.fusion``; the comparisons skip while it does not exist yet."""
+    return pytest.importorskip("slipslide.fusion")
+
+
+def reference_inputs(counts, axles, sample_rate_hz, accel, vehicle, settings) -> dict:
+    """The one place that maps the library's objects onto the reference's plain numbers.
+
+    ``counts``/``axles`` are the engine's dicts (name -> array / ``slipslide.Axle``);
+    ``settings`` a ``FusionSettings``, ``vehicle`` a ``Vehicle``.
+    """
+    names = list(axles)
+    params = Params(
+        jerk_rate_std=settings.jerk_rate_std_mps4,
+        speed_gate=settings.speed_gate_mps,
+        speed_gate_ratio=settings.speed_gate_ratio,
+        speed_gate_pulse_s=settings.speed_gate_pulse_s,
+        drift_time_s=settings.drift_time_s,
+        drift_gate=settings.drift_gate_mps,
+        drift_gate_ratio=settings.drift_gate_ratio,
+        readmit_s=settings.readmit_s,
+        bias_time_s=settings.bias_time_s,
+        scale_prior_m=settings.scale_prior_m,
+        max_scale_deviation=settings.max_scale_deviation,
+        bound_pulses=settings.bound_pulses,
+        circumference_tolerance=settings.circumference_tolerance,
+        speed_uncertainty=settings.speed_uncertainty_mps,
+        accel_uncertainty=settings.accel_uncertainty_mps2,
+        coast_accel_ratio=settings.coast_accel_ratio,
+        leak_s=settings.leak_s,
+        track_time_s=settings.track_time_s,
+        accel_margin=settings.accel_margin_mps2,
+        standin_ratio=settings.standin_ratio,
+        jerk_limit=settings.jerk_limit_mps3,
+        low_speed=settings.low_speed_mps,
+        low_speed_gate=settings.low_speed_gate_mps,
+        relock_s=settings.relock_s,
+        standing_speed=settings.standing_speed_mps,
+        rolling_speed=settings.rolling_speed_mps,
+        accel_track_ratio=settings.accel_track_ratio,
+        max_coast_s=settings.max_coast_s,
+    )
+    return {
+        "counts": [np.asarray(counts[name]) for name in names],
+        "q": [axles[name].circumference_m / axles[name].pulses_per_rev for name in names],
+        "powered": [bool(axles[name].powered) for name in names],
+        "sample_rate_hz": sample_rate_hz,
+        "accel": accel,
+        "a_max": vehicle.max_accel_mps2,
+        "d_max": vehicle.max_decel_mps2,
+        "p": params,
+    }
+
+
+@st.composite
+def random_logs(draw, max_samples: int = 3000):
+    """A short random log: axles, unwrapped counts, accelerometer, rate, vehicle limits.
+
+    The structure comes from hypothesis, the noise from a numpy Generator seeded by it.
+    """
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1), label="seed"))
+    n = draw(st.integers(200, max_samples), label="samples")
+    rate = draw(
+        st.one_of(
+            st.sampled_from([10.0, 50.0, 100.0, 1000.0]),
+            st.floats(10.0, 1000.0, allow_nan=False),
+        ),
+        label="rate_hz",
+    )
+    n_axles = draw(st.integers(1, 5), label="axles")
+    powered = draw(st.lists(st.booleans(), min_size=n_axles, max_size=n_axles), label="powered")
+    has_accel = draw(st.booleans(), label="accelerometer")
+    a_max = draw(st.floats(0.3, 2.0), label="a_max")
+    d_max = draw(st.floats(0.3, 3.0), label="d_max")
+    n_slips = draw(st.integers(0, 3), label="slips")
+    n_slides = draw(st.integers(0, 3), label="slides")
+    n_frozen = draw(st.integers(0, 2), label="frozen")
+    start_moving = draw(st.booleans(), label="start_moving")
+
+    T = 1.0 / rate
+    # a smooth train speed: piecewise constant acceleration within the limits, eased
+    knots = np.sort(rng.integers(0, n, size=rng.integers(1, 6)))
+    accel_true = np.zeros(n)
+    for k in knots:
+        accel_true[k:] = rng.uniform(-d_max, a_max)
+    width = min(n, max(1, round(rng.uniform(0.2, 2.0) * rate)))
+    accel_true = np.convolve(accel_true, np.ones(width) / width, mode="same")
+    v0 = rng.uniform(0.0, 25.0) if start_moving else 0.0
+    speed = np.clip(v0 + np.cumsum(accel_true) * T, 0.0, 30.0)
+
+    axles, counts = {}, {}
+    for i in range(n_axles):
+        circumference = rng.uniform(2.5, 3.2)
+        ppr = int(rng.integers(20, 121))
+        creep = rng.uniform(-0.003, 0.003)
+        wheel = speed * (1 + creep)
+        events = [(+1, n_slips), (-1, n_slides), (0, n_frozen)]
+        for sign, count in events:
+            for _ in range(count if rng.random() < 0.6 else 0):
+                k0 = int(rng.integers(0, n))
+                span = int(rng.integers(2, max(3, n // 4)))
+                if sign == 0:
+                    wheel[k0 : k0 + span] = 0.0
+                else:
+                    shape = np.sin(np.linspace(0, np.pi, len(wheel[k0 : k0 + span]))) ** 2
+                    wheel[k0 : k0 + span] += sign * rng.uniform(0.2, 3.0) * shape
+        wheel = np.maximum(wheel, 0.0)
+        rolled = np.concatenate([[0.0], np.cumsum(wheel[:-1]) * T])
+        q = circumference / ppr
+        pulses = np.floor(rolled / q + rng.random()).astype(np.int64)
+        # a counter wide enough that one sample's pulses stay below a quarter of it
+        step = int(np.max(np.diff(pulses), initial=0))
+        bits = int(rng.integers(max(8, (4 * step + 1).bit_length()), 17))
+        start = int(rng.integers(0, 2**bits))
+        counts[f"axle{i}"] = pulses - pulses[0] + start
+        axles[f"axle{i}"] = (circumference, ppr, bits, powered[i])
+
+    accel = None
+    if has_accel:
+        t = np.arange(n) * T
+        accel = (
+            np.gradient(speed, T)
+            + rng.uniform(-0.3, 0.3)  # bias, grade
+            + rng.uniform(0, 0.1) * rng.standard_normal(n)  # noise
+            + rng.uniform(0, 0.3) * np.sin(2 * np.pi * rng.uniform(1, 0.4 * rate) * t)
+        )
+    return Log(counts=counts, axles=axles, rate=rate, accel=accel, a_max=a_max, d_max=d_max)
+
+
+class Log(dict):
+    """A drawn log (a dict) whose repr is short enough to read in a failure report."""
+
+    def __repr__(self) -> str:
+        n = len(next(iter(self["counts"].values())))
+        axles = [
+            f"{name}(c={c:.4f}, P={ppr}, bits={bits}, powered={pw}, n0={self['counts'][name][0]})"
+            for name, (c, ppr, bits, pw) in self["axles"].items()
+        ]
+        return (
+            f"Log(N={n}, rate={self['rate']!r}, a_max={self['a_max']!r}, "
+            f"d_max={self['d_max']!r}, accel={self['accel'] is not None}, axles={axles})"
+        )
+
+
+def engine_inputs(engine, log, settings=None):
+    from slipslide import Axle
+
+    axles = {
+        name: Axle(circumference_m=c, pulses_per_rev=ppr, counter_bits=bits, powered=pw, name=name)
+        for name, (c, ppr, bits, pw) in log["axles"].items()
+    }
+    vehicle = engine.Vehicle(max_accel_mps2=log["a_max"], max_decel_mps2=log["d_max"])
+    return axles, vehicle, settings if settings is not None else engine.FusionSettings()
+
+
+# absolute tolerances: m and m/s to 1e-9 (the brief); m/s^2 the same
+ATOL = 1e-9
+
+
+def differences(res, ref: Output, names: list[str]) -> list[str]:
+    """Every output of the engine against the reference's: one line per field that differs,
+    naming its first differing sample (flags exactly, floats to ATOL, scales to 1e-12)."""
+    out = []
+
+    def check(label, got, want, atol):
+        got, want = np.asarray(got), np.asarray(want)
+        if got.shape != want.shape:
+            out.append(f"{label}: shape {got.shape} != {want.shape}")
+            return
+        bad = got != want if atol is None else ~(np.abs(got - want) <= atol)
+        if np.any(bad):
+            k = int(np.argmax(bad))
+            out.append(
+                f"{label}: {int(bad.sum())} samples differ, first at k={k}: "
+                f"engine {got.flat[k]!r}, reference {want.flat[k]!r}"
+            )
+
+    for i, name in enumerate(names):
+        check(f"state[{name}]", res.state[name], ref.state[i], None)
+        check(f"used[{name}]", res.used[name], ref.used[i], None)
+    check("distance_m", res.distance_m, ref.distance, ATOL)
+    check("speed_mps", res.speed_mps, ref.speed, ATOL)
+    check("accel_mps2", res.accel_mps2, ref.accel, ATOL)
+    check("distance_lo_m", res.distance_lo_m, ref.lo, ATOL)
+    check("distance_hi_m", res.distance_hi_m, ref.hi, ATOL)
+    for i, name in enumerate(names):
+        check(f"axle_distance_m[{name}]", res.axle_distance_m[name], ref.axle_distance[i], ATOL)
+        check(
+            f"axle_distance_raw_m[{name}]",
+            res.axle_distance_raw_m[name],
+            ref.axle_distance_raw[i],
+            ATOL,
+        )
+        scale = ref.scales[i]
+        # 1e-12; 1e-9 when rule 5's "dD > 0" met a floating-point tie (reference_fusion)
+        rtol = 1e-9 if ref.extra.get("scale_ties") else 1e-12
+        check(f"scales[{name}]", res.scales[name], scale, rtol * abs(scale))
+    # rule 9: the intervals, in axle order then time
+    want = [
+        (name, k0, k1, kind, correction)
+        for i, name in enumerate(names)
+        for k0, k1, kind, correction in intervals(
+            ref.state[i], ref.axle_distance[i], ref.axle_distance_raw[i]
+        )
+    ]
+    got = sorted(
+        ((iv.axle, iv.start, iv.end, iv.kind, iv.correction_m) for iv in res.intervals),
+        key=lambda iv: (names.index(iv[0]), iv[1]),
+    )
+    if [g[:4] for g in got] != [w[:4] for w in want]:
+        first = next(
+            (j for j, (g, w) in enumerate(zip(got, want, strict=False)) if g[:4] != w[:4]),
+            min(len(got), len(want)),
+        )
+        out.append(
+            f"intervals: {len(got)} vs {len(want)}, first differing #{first}: "
+            f"engine {got[first : first + 1]}, reference {want[first : first + 1]}"
+        )
+    else:
+        for g, w in zip(got, want, strict=True):
+            if not abs(g[4] - w[4]) <= ATOL:
+                out.append(f"interval correction {g[:4]}: engine {g[4]!r}, reference {w[4]!r}")
+                break
+    # rule 10: dead axles
+    dead = [names[i] for i in dead_axles(ref_counts(ref), ref.distance)]
+    if list(res.dead) != dead:
+        out.append(f"dead: engine {list(res.dead)}, reference {dead}")
+    return out
+
+
+def ref_counts(ref: Output) -> list[np.ndarray]:
+    """Rule 10 only asks whether a count changed: the raw distance tells as well."""
+    return list(ref.axle_distance_raw)
+
+
+def assert_agrees(res, ref: Output, names: list[str]) -> None:
+    problems = differences(res, ref, names)
+    assert not problems, "engine != reference:\n" + "\n".join(problems)
+
+
+def _compare(engine, log, smooth: bool, settings=None):
+    axles, vehicle, fs = engine_inputs(engine, log, settings)
+    res = engine.fuse(
+        log["counts"],
+        axles,
+        log["rate"],
+        accel=log["accel"],
+        vehicle=vehicle,
+        settings=fs,
+        smooth=smooth,
+    )
+    ref = fuse_reference(
+        **reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs),
+        smooth=smooth,
+    )
+    assert_agrees(res, ref, list(axles))
+    return res, ref
+
+
+COMMON_MODE = (
+    "engine (main) against docs/fusion.md Step 2 rule 2: the engine takes the common-mode "
+    "branch (P_pred = mean u_i, Ap = mean g_i) when only some axles are beyond their gates, "
+    "all on the same side; the spec asks every axle to have e_i > gate_i (or every axle "
+    "e_i < -gate_i). Smallest case: test_the_smallest_disagreement"
+)
+STATE_RUNS = (
+    "engine (main) against docs/fusion.md Step 3 rule 4: where a run of B's not-candidate "
+    "samples holds a not-candidate sample of F2 (so it is not cleared), the engine still "
+    "reports state 0 on B's anomalous samples that F2 does not flag; the spec keeps "
+    "state^B there. Seen on a drawn log (N=641, 50 Hz, 4 axles, settings sweep, smoother): "
+    "axle2's B run 299..617 meets F2's 600..640, engine state 0 at k=348..538, spec 2"
+)
+ENGINE_AHEAD = f"{COMMON_MODE}; {STATE_RUNS}"
+#: the random sweeps: expected to disagree until the spec and the engine meet again (not
+#: strict: a random draw may miss every difference)
+AHEAD = pytest.mark.xfail(strict=False, reason=ENGINE_AHEAD)
+
+#: no shrinking: a failure names its log (Log's repr) and the first differing sample already,
+#: and shrinking the slow reference's inputs costs minutes
+NO_SHRINK = [Phase.explicit, Phase.reuse, Phase.generate]
+COMPARE = hyp_settings(
+    max_examples=25,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+    phases=NO_SHRINK,
+)
+
+
+@AHEAD
+@hyp_settings(COMPARE, max_examples=15)  # three passes per example: the file's slowest test
+@given(log=random_logs(max_samples=1500))
+def test_the_engine_smoother_agrees_with_the_reference(engine, log):
+    _compare(engine, log, smooth=True)
+
+
+@AHEAD
+@COMPARE
+@given(log=random_logs())
+def test_the_engine_causal_filter_agrees_with_the_reference(engine, log):
+    _compare(engine, log, smooth=False)
+
+
+@st.composite
+def random_settings(draw):
+    """Keyword arguments for ``FusionSettings``: a few settings away from their defaults."""
+    choices = {
+        "jerk_rate_std_mps4": st.floats(0.3, 10.0),
+        "speed_gate_mps": st.floats(0.05, 0.5),
+        "speed_gate_ratio": st.floats(0.001, 0.05),
+        "drift_time_s": st.floats(0.5, 20.0),
+        "drift_gate_mps": st.floats(0.01, 0.2),
+        "readmit_s": st.floats(0.05, 3.0),
+        "bias_time_s": st.floats(1.0, 60.0),
+        "scale_prior_m": st.floats(10.0, 1000.0),
+        "max_scale_deviation": st.floats(0.001, 0.05),
+        "bound_pulses": st.floats(0.0, 5.0),
+        "leak_s": st.floats(0.0, 2.0),
+        "coast_accel_ratio": st.floats(0.01, 1.0),
+        "track_time_s": st.floats(0.2, 10.0),
+        "accel_margin_mps2": st.floats(0.0, 2.0),
+        "standin_ratio": st.floats(0.0, 1.0),
+        "jerk_limit_mps3": st.floats(0.2, 10.0),
+        "low_speed_mps": st.floats(0.1, 3.0),
+        "low_speed_gate_mps": st.floats(0.0, 0.5),
+    }
+    keys = draw(st.lists(st.sampled_from(sorted(choices)), max_size=6, unique=True))
+    return {key: draw(choices[key], label=key) for key in keys}
+
+
+@AHEAD
+@COMPARE
+@given(log=random_logs(max_samples=1500), kwargs=random_settings(), smooth=st.booleans())
+def test_the_engine_agrees_with_other_settings(engine, log, kwargs, smooth):
+    _compare(engine, log, smooth=smooth, settings=engine.FusionSettings(**kwargs))
+
+
+@AHEAD
+@pytest.mark.slow
+@hyp_settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow], phases=NO_SHRINK
+)
+@given(log=random_logs(), smooth=st.booleans())
+def test_the_engine_agrees_on_a_bigger_sweep(engine, log, smooth):
+    _compare(engine, log, smooth=smooth)
+
+
+# ---------------------------------------------------------------------------------------
+# Part 3: streaming (TrainOdometer) equals the causal filter
+# ---------------------------------------------------------------------------------------
+
+RESULT_ARRAYS = ("distance_m", "speed_mps", "accel_mps2", "distance_lo_m", "distance_hi_m")
+RESULT_DICTS = ("state", "used", "axle_distance_m", "axle_distance_raw_m")
+
+
+def stream(engine, log):
+    """Feed the log's raw (wrapped) counter values to a TrainOdometer, one row per sample."""
+    axles, vehicle, fs = engine_inputs(engine, log)
+    has_accel = log["accel"] is not None
+    odometer = engine.TrainOdometer(
+        axles, log["rate"], vehicle=vehicle, settings=fs, accel=has_accel, record=True
+    )
+    raw = np.array([log["counts"][name] % (1 << axles[name].counter_bits) for name in axles])
+    for k in range(raw.shape[1]):
+        odometer.update(raw[:, k], accel=float(log["accel"][k]) if has_accel else None)
+    return odometer.finish()
+
+
+def stream_differences(streamed, batch, names, atol) -> list[str]:
+    """Streaming against ``fuse(smooth=False)``: flags exactly, floats to ``atol``."""
+    out = []
+    pairs = [(f, getattr(streamed, f), getattr(batch, f)) for f in RESULT_ARRAYS]
+    for field_name in RESULT_DICTS:
+        for name in names:
+            got, want = getattr(streamed, field_name)[name], getattr(batch, field_name)[name]
+            pairs.append((f"{field_name}[{name}]", got, want))
+    pairs += [(f"scales[{n}]", streamed.scales[n], batch.scales[n]) for n in names]
+    for label, got, want in pairs:
+        got, want = np.asarray(got), np.asarray(want)
+        exact = got.dtype.kind in "bi" or atol == 0
+        bad = got != want if exact else ~(np.abs(got - want) <= atol)
+        if np.any(bad):
+            k = int(np.argmax(bad))
+            out.append(
+                f"{label}: first at k={k}: stream {got.flat[k]!r}, batch {want.flat[k]!r}, "
+                f"max {np.max(np.abs(got.astype(float) - want.astype(float))):.3g}"
+            )
+    return out
+
+
+@hyp_settings(
+    max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow], phases=NO_SHRINK
+)
+@given(log=random_logs(max_samples=1500))
+def test_streaming_agrees_with_the_causal_filter(engine, log):
+    """TrainOdometer against fuse(smooth=False) to 1e-10 (flags exactly); the causal
+    sweep above holds fuse(smooth=False) against the reference."""
+    streamed = stream(engine, log)
+    axles, vehicle, fs = engine_inputs(engine, log)
+    batch = engine.fuse(
+        log["counts"],
+        axles,
+        log["rate"],
+        accel=log["accel"],
+        vehicle=vehicle,
+        settings=fs,
+        smooth=False,
+    )
+    names = list(log["axles"])
+    assert list(streamed.state) == names
+    problems = stream_differences(streamed, batch, names, atol=1e-10)
+    assert not problems, "stream != fuse(smooth=False):\n" + "\n".join(problems)
+
+
+def _tiny_log(first_count: int) -> Log:
+    """One free axle at 10 Hz, at rest for 1 s then 3 pulses a sample (2.5 m/s)."""
+    counts = first_count + np.concatenate([np.zeros(10), np.cumsum(np.full(50, 3))])
+    return Log(
+        counts={"a": counts.astype(np.int64)},
+        axles={"a": (3.0, 60, 15, False)},
+        rate=10.0,
+        accel=None,
+        a_max=1.0,
+        d_max=1.0,
+    )
+
+
+@pytest.mark.parametrize("first_count", [0, 2925])
+def test_streaming_is_bit_identical_to_fuse(engine, first_count):
+    log = _tiny_log(first_count)
+    axles, vehicle, fs = engine_inputs(engine, log)
+    batch = engine.fuse(log["counts"], axles, 10.0, vehicle=vehicle, settings=fs, smooth=False)
+    problems = stream_differences(stream(engine, log), batch, ["a"], atol=0)
+    assert not problems, "\n".join(problems)
+
+
+# ---------------------------------------------------------------------------------------
+# Deterministic comparisons: the synthetic scenarios of part 1, and the smallest case
+# ---------------------------------------------------------------------------------------
+
+
+def scenario_inputs(name: str):
+    wheels, axle_specs, accel, _ = SCENARIOS[name]
+    from slipslide import Axle
+
+    counts, axles = {}, {}
+    for i, (w, (c, ppr, pw)) in enumerate(zip(wheels, axle_specs, strict=True)):
+        counts[f"a{i}"] = pulse_counts(
+            distance(w), c, ppr, phase=0.37 * (i + 1) % 1, start=1000 * i
+        )
+        axles[f"a{i}"] = Axle(circumference_m=c, pulses_per_rev=ppr, powered=pw, name=f"a{i}")
+    return counts, axles, accel
+
+
+#: (scenario, smooth) -> where the engine first leaves the spec (COMMON_MODE each time)
+SCENARIO_DISAGREEMENTS = {
+    ("coast", True): "the backward pass, reversed k=1061 (sample 1638): axle a1 alone is "
+    "beyond its gate (e = -0.093, -0.443; gates 0.356, 0.358), the engine moves to the "
+    "mean; first differing output state[a1] at k=1637 (engine 0, spec 2)",
+    ("common-slide", True): "first differing output state[a0] at k=1619 (engine 0, spec 2)",
+    ("common-slide", False): "k=2037: a0 is beyond its gate, a1 is not (e = -0.324, -0.292; "
+    "gates 0.294, 0.296), the engine moves to the mean: speed 4.4308 against the spec's "
+    "4.7386 m/s, state[a0] 0 against 2",
+}
+
+
+def _scenario_cases():
+    for name in SCENARIOS:
+        for smooth in (True, False):
+            where = SCENARIO_DISAGREEMENTS.get((name, smooth))
+            marks = (
+                []
+                if where is None
+                else [pytest.mark.xfail(strict=True, reason=f"{COMMON_MODE}; here {where}")]
+            )
+            pass_name = "smoother" if smooth else "causal"
+            yield pytest.param(name, smooth, marks=marks, id=f"{name}-{pass_name}")
+
+
+@pytest.mark.parametrize(("name", "smooth"), list(_scenario_cases()))
+def test_the_engine_agrees_on_the_scenarios(engine, name, smooth):
+    counts, axles, accel = scenario_inputs(name)
+    vehicle = engine.Vehicle(max_accel_mps2=A_MAX, max_decel_mps2=D_MAX)
+    fs = engine.FusionSettings()
+    res = engine.fuse(counts, axles, RATE, accel=accel, vehicle=vehicle, settings=fs, smooth=smooth)
+    ref = fuse_reference(**reference_inputs(counts, axles, RATE, accel, vehicle, fs), smooth=smooth)
+    assert_agrees(res, ref, list(axles))
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="engine (main) against docs/fusion.md Step 2 rule 2, common mode: two driven "
+    "axles at 100 Hz, 1 s rest then 1 m/s^2, both slide by the same sin^2 bump of 2.5 m/s "
+    "over 2 s from k=150, 5 s log, causal filter, default settings: at k=197 a1 is beyond "
+    "its gate (e = -0.2603, gate 0.2546) and a0 is not (e = -0.1712, gate 0.2522); the spec "
+    "flags a1 (state 2, not used) and V = u_a0 = 0.6444 m/s, the engine takes the common "
+    "mode, keeps both adhered and used and gives V = mean u = 0.5998 m/s",
+)
+def test_the_smallest_disagreement(engine):
+    from slipslide import Axle
+
+    speed = speed_profile([(1.0, 0.0), (4.0, 1.0)])
+    sliding = np.maximum(speed - bump(speed.size, 150, 200, 2.5), 0.0)
+    specs = [POWERED_1, POWERED_2]
+    counts, axles = {}, {}
+    for i, (c, ppr, pw) in enumerate(specs):
+        counts[f"a{i}"] = pulse_counts(distance(sliding), c, ppr, phase=0.0, start=0)
+        axles[f"a{i}"] = Axle(circumference_m=c, pulses_per_rev=ppr, powered=pw, name=f"a{i}")
+    vehicle = engine.Vehicle(max_accel_mps2=A_MAX, max_decel_mps2=D_MAX)
+    fs = engine.FusionSettings()
+    res = engine.fuse(counts, axles, RATE, vehicle=vehicle, settings=fs, smooth=False)
+    ref = fuse_reference(**reference_inputs(counts, axles, RATE, None, vehicle, fs), smooth=False)
+    assert_agrees(res, ref, list(axles))
