@@ -779,3 +779,56 @@ def smooth_assemble(
                 z[k, i] = z[k - 1, i] + s[i] * dD[k]
             else:
                 z[k, i] = z[k - 1, i] + y[k, i] - y[k - 1, i]
+
+
+@njit(cache=True, nogil=True)
+def stream_row(
+    raw: NDArray,
+    f: float,
+    first: bool,
+    train: Any,
+    ax: Any,
+    p: Any,
+    st: NDArray,
+    q: NDArray,
+    z: NDArray,
+    out: NDArray,
+) -> int:
+    """One streamed row of raw counter values: unwrap, Step 1 + Step 2, the axles'
+    compensated distances. ``st`` (n, 3) int64 holds per axle the previous raw value, the
+    count and the modulus; ``q`` the pulse distances; ``z`` (2n) the compensated distances
+    then the previous measured distances; ``out`` gets ``D, V, A, lo, hi``. Returns the
+    index of an axle whose value is outside its counter's range, else -1 (then nothing
+    changed)."""
+    n = ax.shape[0]
+    for i in range(n):
+        if raw[i] < 0 or raw[i] >= st[i, 2]:
+            return i
+    y = np.empty(n)
+    for i in range(n):
+        if not first:
+            st[i, 1] += (raw[i] - st[i, 0]) % st[i, 2]
+        st[i, 0] = raw[i]
+        y[i] = st[i, 1] * q[i]
+    d = np.empty(n)
+    v = np.empty(n)
+    a = np.empty(n)
+    D_prev = train[0].D
+    prev = np.empty(n)
+    for i in range(n):
+        prev[i] = z[n + i]  # the previous measured distance
+    stream_step(y, f, first, train, ax, p, d, v, a)
+    tr = train[0]
+    if not first:
+        dD = tr.D - D_prev
+        for i in range(n):
+            r = ax[i]
+            z[i] += (y[i] - prev[i]) if r.candidate else r.s * dD
+    for i in range(n):
+        z[n + i] = y[i]
+    out[0] = tr.D
+    out[1] = tr.V
+    out[2] = tr.A
+    out[3] = tr.lo
+    out[4] = tr.hi
+    return -1

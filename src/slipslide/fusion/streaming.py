@@ -104,16 +104,14 @@ class TrainOdometer:
             adaptive=True,
         )[0]
         self._train = np.zeros(1, dtype=eng.TRAIN_DTYPE)
-        self._mod = np.array([a.counter_modulus for a in self._axles], dtype=np.int64)
+        self._n = n
+        # per axle: previous raw value, count, counter modulus (int64); pulse distances
+        self._st = np.zeros((n, 3), dtype=np.int64)
+        self._st[:, 2] = [a.counter_modulus for a in self._axles]
         self._q = np.array([a.pulse_distance_m for a in self._axles])
-        self._raw_prev: NDArray[np.int64] | None = None
-        self._count = np.zeros(n, dtype=np.int64)
-        self._y = np.zeros(n)
-        self._d = np.zeros(n)
-        self._v = np.zeros(n)
-        self._a = np.zeros(n)
-        self._z = np.zeros(n)
-        self._D_prev = 0.0
+        self._z = np.zeros(2 * n)  # compensated distances, then the previous measured ones
+        self._out = np.zeros(5)
+        self._first = True
         self.record = record
         self._rows: list[tuple] = []
 
@@ -121,22 +119,13 @@ class TrainOdometer:
         self, counts_row: Sequence[int] | NDArray, accel: float | None = None
     ) -> TrainEstimate:
         """Take one row of raw counter values (one per axle, in the axles' order)."""
-        raw = np.asarray(counts_row)
-        if raw.shape != (len(self.names),):
-            raise InputError(
-                f"needs {len(self.names)} counter values, got {raw.shape}", field="counts_row"
-            )
-        finite = raw.dtype.kind == "f" and bool(np.all(np.isfinite(raw)))
-        whole = raw.dtype.kind in "iu" or (finite and bool(np.all(raw == np.round(raw))))
-        if not whole:
-            raise InputError(
-                f"counter values must be whole numbers, got {raw.tolist()}", field="counts_row"
-            )
-        raw = raw.astype(np.int64)
-        if np.any(raw < 0) or np.any(raw >= self._mod):
-            raise InputError("counter value outside 0 .. 2^counter_bits - 1", field="counts_row")
+        raw = counts_row
+        if not (isinstance(raw, np.ndarray) and raw.dtype == np.int64):
+            raw = self._checked(counts_row)
+        elif raw.shape != (self._n,):
+            raise InputError(f"needs {self._n} counter values, got {raw.shape}", field="counts_row")
         if self.has_accel:
-            if accel is None or not math.isfinite(float(accel)):
+            if accel is None or not math.isfinite(accel):
                 raise InputError(
                     f"needs a finite accelerometer value, got {accel!r}", field="accel"
                 )
@@ -145,50 +134,57 @@ class TrainOdometer:
             if accel is not None:
                 raise InputError("this odometer was made without an accelerometer", field="accel")
             f = 0.0
-        first = self._raw_prev is None
-        if not first:
-            self._count += (raw - self._raw_prev) % self._mod
-        self._raw_prev = raw
-        y = self._count * self._q
-        eng = self._eng
-        eng.stream_step(y, f, first, self._train, self._ax, self._p, self._d, self._v, self._a)
-        tr = self._train[0]
+        first = self._first
+        bad = self._eng.stream_row(
+            raw, f, first, self._train, self._ax, self._p, self._st, self._q, self._z, self._out
+        )
+        if bad >= 0:
+            raise InputError(
+                f"counter value {int(raw[bad])} outside 0 .. 2^counter_bits - 1",
+                field=self.names[bad],
+            )
+        self._first = False
         ax = self._ax
-        candidate = ax["candidate"]
-        if not first:
-            dD = float(tr["D"]) - self._D_prev
-            self._z += np.where(candidate, y - self._y, ax["s"] * dD)
-        self._y = y
-        self._D_prev = float(tr["D"])
+        out = self._out
         if self.record:
+            n = self._n
             self._rows.append(
                 (
-                    float(tr["D"]),
-                    float(tr["V"]),
-                    float(tr["A"]),
-                    float(tr["lo"]),
-                    float(tr["hi"]),
+                    *out.tolist(),
                     ax["state"].copy(),
                     ax["used"].copy(),
-                    candidate.copy(),
+                    ax["candidate"].copy(),
                     ax["s"].copy(),
-                    y.copy(),
+                    self._z[n:].copy(),
                 )
             )
         return TrainEstimate(
-            speed_mps=float(tr["V"]),
-            accel_mps2=float(tr["A"]),
-            distance_m=float(tr["D"]),
-            distance_lo_m=float(tr["lo"]),
-            distance_hi_m=float(tr["hi"]),
-            state={n: int(s) for n, s in zip(self.names, ax["state"], strict=True)},
-            used={n: bool(u) for n, u in zip(self.names, ax["used"], strict=True)},
+            speed_mps=float(out[1]),
+            accel_mps2=float(out[2]),
+            distance_m=float(out[0]),
+            distance_lo_m=float(out[3]),
+            distance_hi_m=float(out[4]),
+            state=dict(zip(self.names, ax["state"].tolist(), strict=True)),
+            used=dict(zip(self.names, ax["used"].tolist(), strict=True)),
         )
+
+    def _checked(self, counts_row: Sequence[int] | NDArray) -> NDArray[np.int64]:
+        """The row as int64 counter values, or a clear error (not a whole number, NaN...)."""
+        raw = np.asarray(counts_row)
+        if raw.shape != (self._n,):
+            raise InputError(f"needs {self._n} counter values, got {raw.shape}", field="counts_row")
+        finite = raw.dtype.kind == "f" and bool(np.all(np.isfinite(raw)))
+        whole = raw.dtype.kind in "iu" or (finite and bool(np.all(raw == np.round(raw))))
+        if not whole:
+            raise InputError(
+                f"counter values must be whole numbers, got {raw.tolist()}", field="counts_row"
+            )
+        return np.ascontiguousarray(raw.astype(np.int64))
 
     @property
     def axle_distance_m(self) -> dict[str, float]:
         """Each axle's compensated distance so far, m."""
-        return {n: float(z) for n, z in zip(self.names, self._z, strict=True)}
+        return dict(zip(self.names, self._z[: self._n].tolist(), strict=True))
 
     def finish(self) -> FusionResult:
         """The recorded causal result (``record=True``), equal to ``fuse(..., smooth=False)``."""
