@@ -116,7 +116,7 @@ def clamp(x: float, lo: float, hi: float) -> float:
     return min(max(x, lo), hi)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def observer_step(ax: Any, i: int, y: float, T: float) -> None:
     """Step 1: ``x- = A x``, ``x = x- + K (y - x-[0])`` for axle ``i`` (ALGORITHM.md §3)."""
     r = ax[i]
@@ -154,7 +154,7 @@ def observe_all(
             a[k, i] = r.x2
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def choose_used(ax: Any) -> int:
     """Step 2, rule 3: the unpowered candidates if any, else the powered ones; returns ``W``."""
     n = ax.shape[0]
@@ -177,7 +177,7 @@ def coast_width(t: float, v: float, p: Any) -> float:
     return (p.speed_uncertainty + p.speed_gate_ratio * v) * t + p.a_unc * t * t / 2.0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def set_bounds(tr: Any, p: Any) -> None:
     """Step 2, rule 7: ``lo``/``hi`` around ``D``."""
     base = p.bound_pulses * p.q_max + p.circumference_tolerance * tr.D
@@ -224,7 +224,7 @@ def filter_init(train: Any, ax: Any, p: Any, d: NDArray, v: NDArray, f: float) -
     set_bounds(tr, p)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def test_axles(tr: Any, ax: Any, p: Any, v: NDArray, a: NDArray, P_pred: float) -> float:
     """Step 2, rule 2: each axle's speed against the tracker's prediction (after the
     common-mode check), its drift mean, its acceleration limits, its state.
@@ -331,7 +331,7 @@ def test_axles(tr: Any, ax: Any, p: Any, v: NDArray, a: NDArray, P_pred: float) 
     return P_pred
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def relock(tr: Any, ax: Any, p: Any) -> bool:
     """Step 2, rule 2b: end a long coast on the axles that move as a train can: when every
     rolling wheel is slower than the prediction, the fastest and those near it; faster, the
@@ -395,7 +395,7 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def trusted_step(tr: Any, ax: Any, p: Any, d: NDArray, f: float, P_pred: float) -> float:
     """Step 2, rule 5: the train from the used axles; bias and scales learnt; returns ``dD``."""
     if tr.coast > 0.0:
@@ -442,7 +442,7 @@ def trusted_step(tr: Any, ax: Any, p: Any, d: NDArray, f: float, P_pred: float) 
     return dD
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def coast_step(tr: Any, ax: Any, p: Any, A_pred: float, P_pred: float) -> float:
     """Step 2, rule 6: no axle trusted; coast on the prediction, kept on the right side of
     the wheels (every wheel faster: not above the slowest; every wheel slower: not below
@@ -472,7 +472,7 @@ def coast_step(tr: Any, ax: Any, p: Any, A_pred: float, P_pred: float) -> float:
     return dD
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def filter_step(train: Any, ax: Any, p: Any, d: NDArray, v: NDArray, a: NDArray, f: float) -> None:
     """Step 2 for one sample ``k >= 1``: ``d, v, a`` the axles' observer outputs at ``k``."""
     tr = train[0]
