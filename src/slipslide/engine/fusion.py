@@ -17,6 +17,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from slipslide.engine.observer import observer_step
+
 #: Per-axle states written to ``<axle>_state``.
 ADHERED, SLIP, SLIDE = 0, 1, 2
 
@@ -117,17 +119,11 @@ def clamp(x: float, lo: float, hi: float) -> float:
 
 
 @njit(cache=True, nogil=True, inline="always")
-def observer_step(ax: Any, i: int, y: float, T: float) -> None:
-    """Step 1: ``x- = A x``, ``x = x- + K (y - x-[0])`` for axle ``i`` (ALGORITHM.md §3)."""
+def observe_axle(ax: Any, i: int, y: float, T: float) -> None:
+    """Step 1 for axle ``i``: the observer step of ALGORITHM.md section 3
+    (:func:`slipslide.engine.observer.observer_step`) on the axle's record."""
     r = ax[i]
-    p0 = r.x0 + T * r.x1 + (T * T / 2.0) * r.x2 + (T * T * T / 6.0) * r.x3
-    p1 = r.x1 + T * r.x2 + (T * T / 2.0) * r.x3
-    p2 = r.x2 + T * r.x3
-    innovation = y - p0
-    r.x0 = p0 + r.K0 * innovation
-    r.x1 = p1 + r.K1 * innovation
-    r.x2 = p2 + r.K2 * innovation
-    r.x3 = r.x3 + r.K3 * innovation
+    r.x0, r.x1, r.x2, r.x3 = observer_step(r.x0, r.x1, r.x2, r.x3, y, r.K0, r.K1, r.K2, r.K3, T)
 
 
 @njit(cache=True, nogil=True)
@@ -147,7 +143,7 @@ def observe_all(
         a[0, i] = 0.0
     for k in range(1, N):
         for i in range(n):
-            observer_step(ax, i, y[k, i], T)
+            observe_axle(ax, i, y[k, i], T)
             r = ax[i]
             d[k, i] = r.x0
             v[k, i] = r.x1
@@ -586,7 +582,7 @@ def stream_step(
             r.x2 = 0.0
             r.x3 = 0.0
         else:
-            observer_step(ax, i, y[i], p.T)
+            observe_axle(ax, i, y[i], p.T)
         d[i] = r.x0
         v[i] = r.x1
         a[i] = r.x2

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -180,9 +181,6 @@ def parameters(
     return p
 
 
-_GAINS: dict[tuple[float, float, float], NDArray[np.float64]] = {}
-
-
 def axle_records(
     axles: list[Axle],
     sample_rate_hz: float,
@@ -203,13 +201,11 @@ def axle_records(
     return ax
 
 
+@lru_cache(maxsize=64)
 def _gain(T: float, sigma: float, q: float) -> NDArray[np.float64]:
-    key = (T, sigma, q)
-    if key not in _GAINS:
-        from slipslide.observer.model import steady_state_gain
+    from slipslide.observer.model import steady_state_gain
 
-        _GAINS[key] = steady_state_gain(T, sigma, q)
-    return _GAINS[key]
+    return steady_state_gain(T, sigma, q)
 
 
 def _check_inputs(
