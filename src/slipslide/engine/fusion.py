@@ -828,3 +828,73 @@ def stream_row(
     out[3] = tr.lo
     out[4] = tr.hi
     return -1
+
+
+@njit(cache=True, nogil=True)
+def observe_chunk(
+    y: NDArray[np.float64],
+    ax: Any,
+    T: float,
+    first: bool,
+    d: NDArray,
+    v: NDArray,
+    a: NDArray,
+) -> None:
+    """:func:`observe_all` over the next ``y`` (M, n) of a log read in chunks: the
+    observers start at ``y[0]`` when ``first``, else continue from their state in ``ax``
+    (identical outputs to one call over the whole log)."""
+    N, n = y.shape
+    for k in range(N):
+        for i in range(n):
+            r = ax[i]
+            if first and k == 0:
+                r.x0 = y[0, i]
+                r.x1 = 0.0
+                r.x2 = 0.0
+                r.x3 = 0.0
+            else:
+                observe_axle(ax, i, y[k, i], T)
+            d[k, i] = r.x0
+            v[k, i] = r.x1
+            a[k, i] = r.x2
+
+
+@njit(cache=True, nogil=True)
+def causal_chunk(
+    d: NDArray,
+    v: NDArray,
+    a: NDArray,
+    f: NDArray,
+    first: bool,
+    train: Any,
+    ax: Any,
+    p: Any,
+    out_f: NDArray,
+    state: NDArray,
+    flags: NDArray,
+    scale: NDArray,
+) -> None:
+    """:func:`causal_pass` over the next samples of a log read in chunks: Step 2 starts
+    (``filter_init``) at ``d[0]`` when ``first``, else continues from ``train`` and ``ax``
+    (identical outputs to one call over the whole log)."""
+    N = d.shape[0]
+    n = ax.shape[0]
+    tr = train[0]
+    for k in range(N):
+        if first and k == 0:
+            filter_init(train, ax, p, d[0], v[0], f[0])
+        else:
+            filter_step(train, ax, p, d[k], v[k], a[k], f[k])
+        out_f[k, 0] = tr.D
+        out_f[k, 1] = tr.V
+        out_f[k, 2] = tr.A
+        out_f[k, 3] = tr.lo
+        out_f[k, 4] = tr.hi
+        out_f[k, 5] = tr.b
+        for i in range(n):
+            r = ax[i]
+            state[k, i] = r.state
+            scale[k, i] = r.s
+            flags[k, i] = (
+                (1 if r.anomalous else 0) | (2 if r.candidate else 0) | (4 if r.used else 0)
+            )

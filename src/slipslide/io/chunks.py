@@ -1,0 +1,670 @@
+"""Reading a big log in chunks: the same checks and repairs as :func:`~slipslide.io.logs.read_log`,
+with only a few arrays of the whole log in memory.
+
+:func:`scan_log` streams the file in record batches (pyarrow's CSV streaming reader,
+``ParquetFile.iter_batches``), checks every batch as :func:`read_log` checks the whole
+(types, finite times, counter ranges, time going backwards, duplicated rows, the rate,
+jitter, gaps, counter resets), and leaves the regularised log on disk in a
+:class:`ChunkStore` (time, data row and raw counters per sample) with its segments and
+warnings. :meth:`ScannedLog.unwrapped` then unwraps each segment's counters chunk by chunk
+(:func:`~slipslide.counter.unwrap_counts` on each chunk with its neighbours, the spike
+decision carried over the borders). Held in memory over the whole log: the time column
+and the sample periods of its steps (8 bytes each per sample), while the rate is measured.
+
+The results equal :func:`read_log`'s and :func:`unwrap_counts`'s exactly (the tests compare
+them); only when a file has several problems may a different one be named first (a
+chunk's problems are named before a later chunk's).
+"""
+
+from __future__ import annotations
+
+import itertools
+import shutil
+import tempfile
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slipslide.axle import Axle
+from slipslide.errors import CounterGlitchError, InputError
+from slipslide.io import formats, logs
+
+#: Samples processed at a time by default (about 100 MB of working arrays for 4 axles).
+DEFAULT_CHUNK_ROWS = 1 << 20
+
+
+class ChunkStore:
+    """Columns of a long table on disk, appended in pieces and read back by sample range.
+
+    Each piece is one ``.npy`` file per field in ``folder``; :meth:`read` loads only the
+    pieces a range touches.
+    """
+
+    def __init__(self, folder: Path, name: str) -> None:
+        self.folder = folder
+        self.name = name
+        self.starts: list[int] = []
+        self.size = 0
+
+    def append(self, **fields: NDArray) -> None:
+        sizes = {v.shape[0] for v in fields.values()}
+        if len(sizes) != 1:
+            raise ValueError("fields of one piece differ in length")
+        (m,) = sizes
+        if m == 0:
+            return
+        j = len(self.starts)
+        for key, values in fields.items():
+            np.save(self.folder / f"{self.name}-{j}-{key}.npy", values, allow_pickle=False)
+        self.starts.append(self.size)
+        self.size += m
+
+    def read(self, key: str, a: int, b: int) -> NDArray:
+        """Field ``key`` over samples ``[a, b)``."""
+        a, b = max(a, 0), min(b, self.size)
+        j0 = int(np.searchsorted(self.starts, a, side="right")) - 1
+        parts = []
+        j = max(j0, 0)
+        while j < len(self.starts) and self.starts[j] < b:
+            s0 = self.starts[j]
+            piece = np.load(self.folder / f"{self.name}-{j}-{key}.npy")
+            parts.append(piece[max(a - s0, 0) : b - s0])
+            j += 1
+        if not parts:
+            return np.zeros((0,), np.int64)
+        return parts[0].copy() if len(parts) == 1 else np.concatenate(parts)
+
+    def pieces(self) -> Iterator[tuple[int, int]]:
+        """``(start, stop)`` of every piece, in order."""
+        ends = [*self.starts[1:], self.size]
+        return zip(self.starts, ends, strict=True)
+
+    def remove(self) -> None:
+        for path in self.folder.glob(f"{self.name}-*.npy"):
+            path.unlink(missing_ok=True)
+        self.starts, self.size = [], 0
+
+
+@dataclass(kw_only=True)
+class ScannedLog:
+    """A log checked and regularised by :func:`scan_log`, its samples on disk.
+
+    Attributes
+    ----------
+    file : str
+    names : list of str
+        Axle names, the order of the counters' columns.
+    store : ChunkStore
+        Fields ``t`` (s, as :attr:`Log.time_s`), ``rows`` (as :attr:`Log.rows`) and ``c``
+        (samples x axles raw counters, int64).
+    size : int
+        Samples.
+    sample_rate_hz : float
+    segments : list of slice
+    breaks : list of str
+    warnings : list of str
+    """
+
+    file: str
+    names: list[str]
+    store: ChunkStore
+    size: int
+    sample_rate_hz: float
+    segments: list[slice] = field(default_factory=list)
+    breaks: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+    def time(self, a: int, b: int) -> NDArray[np.float64]:
+        return self.store.read("t", a, b)
+
+    def counters(self, a: int, b: int) -> NDArray[np.int64]:
+        return self.store.read("c", a, b)
+
+    def row_of(self, index: int) -> int | None:
+        """As :meth:`Log.row_of`: the data row of sample ``index`` (the next real one)."""
+        if not 0 <= index < self.size:
+            return None
+        a = index
+        while a < self.size:
+            rows = self.store.read("rows", a, a + 4096)
+            real = rows[rows > 0]
+            if real.size:
+                return int(real[0])
+            a += 4096
+        return None
+
+
+# --- reading batches ------------------------------------------------------------------
+
+
+class _Restart(Exception):
+    """pyarrow refused a batch with the integer counter type: read again as floats."""
+
+
+def _batches(
+    path: Path, mapping: Mapping[str, str], chunk_rows: int, counter_type: Any
+) -> Iterator[tuple[logs._Collector, dict[str, Any]]]:
+    """The file's record batches as column dicts (CSV or Parquet), with the collector that
+    converts them (its row count is the rows before the batch)."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+    import pyarrow.parquet as pq
+
+    file = str(path)
+    kind = formats.input_format(path)
+    if kind == "parquet":
+        try:
+            pf = pq.ParquetFile(path)
+        except (pa.ArrowException, OSError) as exc:
+            raise InputError(f"not a readable Parquet file: {exc}", file=file) from None
+        names = [n.strip() for n in pf.schema_arrow.names]
+        time_column = logs._check_columns(names, mapping, file)
+        raw = {n.strip(): n for n in pf.schema_arrow.names}
+        wanted = [time_column, *dict.fromkeys(mapping.values())]
+        collector = logs._Collector(file, time_column, mapping, 0)
+        try:
+            for batch in pf.iter_batches(batch_size=chunk_rows, columns=[raw[c] for c in wanted]):
+                yield collector, {c: batch.column(raw[c]) for c in wanted}
+        except (pa.ArrowException, OSError) as exc:
+            raise InputError(f"not a readable Parquet file: {exc}", file=file) from None
+        return
+    dialect = formats.sniff_csv(path)
+    names = dialect.names
+    time_column = logs._check_columns(names, mapping, file)
+    wanted = [time_column, *dict.fromkeys(mapping.values())]
+    pa_names = [n if n in wanted else f"\x00{j}" for j, n in enumerate(names)]
+    with formats.open_binary(path) as fh:
+        fh.readline(formats.CELL_LIMIT * 8)
+        sample = fh.read(1 << 16)
+    per_row = len(sample) / max(sample.count(b"\n"), 1) if sample else 64.0
+    block = int(min(max(chunk_rows * per_row, 1 << 14), 1 << 24))
+    types = dict.fromkeys(mapping.values(), counter_type)
+    types[time_column] = pa.float64() if time_column == logs.TIME else pa.string()
+    collector = logs._Collector(file, time_column, mapping, 0)
+    try:
+        with pa.input_stream(file, compression="detect") as stream:
+            reader = pacsv.open_csv(
+                stream,
+                read_options=pacsv.ReadOptions(column_names=pa_names, skip_rows=1, block_size=block),
+                parse_options=pacsv.ParseOptions(delimiter=dialect.delimiter),
+                convert_options=pacsv.ConvertOptions(
+                    column_types=types,
+                    include_columns=wanted,
+                    null_values=[""],
+                    strings_can_be_null=True,
+                    decimal_point="," if dialect.decimal_comma else ".",
+                ),
+            )
+            for batch in reader:
+                yield collector, {c: batch.column(c) for c in wanted}
+    except pa.ArrowInvalid as exc:
+        raise _Restart(str(exc)) from None
+    except OSError as exc:
+        raise InputError(f"cannot read: {exc}", file=file) from None
+
+
+def _take(collector: logs._Collector, columns: dict[str, Any], names: list[str]) -> tuple[
+    NDArray, dict[str, NDArray[np.int64]]
+]:
+    """Convert one batch (the collector's checks) and empty its buffers again."""
+    collector.add(columns)
+    if collector.time_kind == "ns":
+        t = collector.time_ns.array().copy()
+    else:
+        t = collector.time.array().copy()
+    counts = {n: collector.values[n].array().copy() for n in names}
+    collector.time.size = 0
+    collector.time_ns.size = 0
+    for buffer in collector.values.values():
+        buffer.size = 0
+    return t, counts
+
+
+def _seconds(kind: str, t: NDArray, first: Any) -> NDArray[np.float64]:
+    """As :meth:`_Collector.seconds` with the whole file's first value."""
+    if kind == "ns":
+        return (t - first).astype(np.float64) / 1e9
+    if kind == "epoch":
+        f = abs(float(first))
+        scale = 1e-9 if f > 1e17 else 1e-6 if f > 1e14 else 1e-3 if f > 1e11 else 1
+        return (t - first) * scale
+    return t.astype(np.float64, copy=False)
+
+
+# --- the scan -------------------------------------------------------------------------
+
+
+def scan_log(
+    path: str | Path,
+    axles: dict[str, Axle],
+    *,
+    columns: Mapping[str, str] | None = None,
+    sample_rate_hz: float | None = None,
+    max_gap_s: float = 1.0,
+    max_speed_mps: float = 70.0,
+    chunk_rows: int = DEFAULT_CHUNK_ROWS,
+    folder: Path,
+) -> ScannedLog:
+    """Check and regularise a CSV or Parquet log as :func:`read_log` does, in chunks.
+
+    The samples go to a :class:`ChunkStore` in ``folder``; raises :class:`InputError` as
+    :func:`read_log` does.
+    """
+    import pyarrow as pa
+
+    file = str(path)
+    p = formats.check_regular_file(path, "log file")
+    if p.stat().st_size == 0:
+        raise InputError("empty file", file=file)
+    mapping = {name: (columns or {}).get(name, name) for name in axles}
+    names = list(axles)
+    error = ""
+    for counter_type in (pa.int64(), pa.float64()):
+        raw = ChunkStore(folder, "raw")
+        try:
+            t, dropped, rows_read = _first_pass(p, axles, mapping, chunk_rows, counter_type, raw)
+        except _Restart as exc:
+            raw.remove()
+            error = str(exc)
+            continue
+        break
+    else:
+        dialect = formats.sniff_csv(p)
+        time_column = logs._time_column(dialect.names, file)
+        raise logs._locate_csv_problem(
+            p, dialect, time_column, mapping, Exception(error) if error else None
+        )
+    if rows_read == 0:
+        raise InputError("no data rows (header only)", file=file)
+    warnings: list[str] = []
+    if dropped:
+        count, first_rows = dropped
+        text = ", ".join(str(r) for r in first_rows)
+        text += f", ... ({count} in all)" if count > 5 else ""
+        warnings.append(f"{file}: dropped {count} duplicated row(s) (rows {text})")
+    if t.size < 2:
+        raise InputError("needs at least two samples", file=file)
+    dt = np.diff(t)
+    t, dt = logs._milliseconds(t, dt, sample_rate_hz, file, warnings)
+    whole, measured = logs._periods(dt)
+    if sample_rate_hz is not None:
+        if abs(measured / sample_rate_hz - 1) > logs.RATE_TOLERANCE:
+            raise InputError(
+                f"the log's times give {measured:.6g} Hz ({int(whole.sum())} sample periods "
+                f"in {float(t[-1] - t[0]):.6g} s) but the axles file says sample_rate_hz = "
+                f"{sample_rate_hz:g}: {abs(measured / sample_rate_hz - 1) * 100:.1f} % apart "
+                f"(more than {logs.RATE_TOLERANCE * 100:g} %); fix sample_rate_hz or the times",
+                file=file,
+                field=logs.TIME,
+            )
+        rate = float(sample_rate_hz)
+        del whole
+        whole = np.empty(dt.size, np.int64)
+        for a in range(0, dt.size, chunk_rows):
+            part = dt[a : a + chunk_rows]
+            whole[a : a + part.size] = np.maximum(np.rint(part * rate), 1)
+    else:
+        rate = measured
+    del dt
+    T = 1.0 / rate
+    worst, worst_k, carry = -1.0, 0, 0
+    for a in range(0, t.size, chunk_rows):
+        b = min(a + chunk_rows, t.size)
+        # sample periods from the first sample to each of [a, b)
+        periods = carry + np.concatenate([[0], np.cumsum(whole[a : b - 1])])
+        drift = np.abs((t[a:b] - t[0]) - periods * T)
+        k = int(np.argmax(drift))
+        if float(drift[k]) > worst:
+            worst, worst_k = float(drift[k]), a + k
+        carry = int(periods[-1]) + (int(whole[b - 1]) if b - 1 < whole.size else 0)
+    if worst > T:
+        warnings.append(
+            f"{file}: time_s wanders up to {worst:.3g} s (row {int(raw.read('rows', worst_k, worst_k + 1)[0])}) "
+            f"from a constant {rate:.6g} Hz; the samples are taken one period apart, the output "
+            "keeps the logged times"
+        )
+    long_gap = (whole - 1) * T > max_gap_s + 1e-12
+    breaks_at = np.flatnonzero(long_gap)
+    short = np.flatnonzero((whole > 1) & ~long_gap)
+    short_whole = whole[short]
+    del long_gap, whole
+    filled = ChunkStore(folder, "log")
+    _fill(raw, t, short, short_whole, axles, names, filled)
+    shift = np.concatenate([[0], np.cumsum(short_whole - 1)])
+    # a sample's index once the gaps before it are filled
+    gap_after = (breaks_at + shift[np.searchsorted(short, breaks_at, side="left")]).astype(np.int64)
+    del t
+    raw.remove()
+    if short.size:
+        missing = int((short_whole - 1).sum())
+        longest = int(short_whole.max())
+        warnings.append(
+            f"{file}: {short.size} gap(s) in time ({missing} missing sample(s), longest "
+            f"{(longest - 1) * T:.6g} s) bridged by spreading the counter step evenly"
+        )
+    starts = {int(i) + 1: "gap" for i in gap_after}
+    for i in gap_after.tolist():
+        tt = filled.read("t", i, i + 2)
+        rr = filled.read("rows", i, i + 2)
+        warnings.append(
+            f"{file}: gap of {float(tt[1] - tt[0]):.6g} s between rows {int(rr[0])} and "
+            f"{int(rr[1])} is longer than max_gap_s = {max_gap_s:g} s: the log is split "
+            "there and each part compensated; the distance carries over the gap"
+        )
+    gaps = set(gap_after.tolist())
+    for j, (name, axle) in enumerate(axles.items()):
+        for i in _resets(filled, j, axle, rate, max_speed_mps, gaps):
+            if i in starts:
+                continue
+            starts[i] = "reset"
+            values = filled.read("c", i - 1, i + 1)[:, j]
+            row = int(filled.read("rows", i, i + 1)[0])
+            warnings.append(
+                f"{file}: axle '{name}': counter reset or jump at row {row} (a step of "
+                f"{int((int(values[1]) - int(values[0])) % axle.counter_modulus)} "
+                "pulses no wheel can make): the log is split there and each part compensated; "
+                "the distance carries over, without that one step"
+            )
+    edges = sorted(starts)
+    bounds = [0, *edges, filled.size]
+    return ScannedLog(
+        file=file,
+        names=names,
+        store=filled,
+        size=filled.size,
+        sample_rate_hz=rate,
+        segments=[slice(a, b) for a, b in itertools.pairwise(bounds)],
+        breaks=[starts[i] for i in edges],
+        warnings=warnings,
+    )
+
+
+def _first_pass(
+    p: Path,
+    axles: dict[str, Axle],
+    mapping: Mapping[str, str],
+    chunk_rows: int,
+    counter_type: Any,
+    out: ChunkStore,
+) -> tuple[NDArray[np.float64], tuple[int, list[int]] | None, int]:
+    """Read every batch: convert, check, drop duplicated rows; the rows and counters to
+    ``out``; returns the times (s, the whole log), the duplicates and the rows read."""
+    file = str(p)
+    names = list(axles)
+    times = logs._Buffer(np.float64, 1 << 16)
+    first: Any = None
+    prev_t: float | None = None
+    prev_c: NDArray[np.int64] | None = None
+    n_dropped, dropped_rows = 0, []
+    offset = 0
+    kind = ""
+    for collector, columns in _batches(p, mapping, chunk_rows, counter_type):
+        collector.rows = offset
+        raw_t, counts = _take(collector, columns, names)
+        m = raw_t.size
+        if m == 0:
+            continue
+        kind = collector.time_kind
+        if first is None:
+            first = raw_t[0]
+        t = _seconds(kind, raw_t, first)
+        bad = np.flatnonzero(~np.isfinite(t))
+        if bad.size:
+            i = int(bad[0])
+            raise InputError(
+                f"time is {logs._plain(t[i])}, not a finite number",
+                file=file,
+                row=offset + i + 1,
+                field=logs.TIME,
+            )
+        c = np.empty((m, len(names)), np.int64)
+        for j, (name, axle) in enumerate(axles.items()):
+            values = counts[name]
+            outside = np.flatnonzero((values < 0) | (values > axle.counter_modulus - 1))
+            if outside.size:
+                i = int(outside[0])
+                what = (
+                    "negative counter value"
+                    if values[i] < 0
+                    else "counter value above the counter's range"
+                )
+                raise InputError(
+                    f"{what} {int(values[i])} (a {axle.counter_bits}-bit counter holds "
+                    f"0..{axle.counter_modulus - 1})",
+                    file=file,
+                    row=offset + i + 1,
+                    field=mapping[name],
+                )
+            c[:, j] = values
+        # steps from the previous batch's last row on
+        tt = t if prev_t is None else np.concatenate([[prev_t], t])
+        cc = c if prev_c is None else np.concatenate([prev_c[None, :], c])
+        base = offset if prev_t is None else offset - 1  # raw index of tt[0]
+        dt = np.diff(tt)
+        back = np.flatnonzero(dt < 0)
+        if back.size:
+            i = base + int(back[0]) + 1
+            raise InputError(
+                f"time goes backwards ({logs._plain(tt[i - base - 1])} then "
+                f"{logs._plain(tt[i - base])})",
+                file=file,
+                row=i + 1,
+                field=logs.TIME,
+            )
+        keep = np.ones(m, dtype=bool)
+        same = np.flatnonzero(dt == 0)
+        if same.size:
+            identical = np.all(cc[same] == cc[same + 1], axis=1)
+            if not identical.all():
+                i = base + int(same[~identical][0]) + 1
+                raise InputError(
+                    f"time {logs._plain(tt[i - base])} repeats with different counter values",
+                    file=file,
+                    row=i + 1,
+                    field=logs.TIME,
+                )
+            drop = same + (1 if prev_t is None else 0)  # index into this batch
+            keep[drop] = False
+            n_dropped += same.size
+            dropped_rows.extend((offset + drop[: max(0, 5 - len(dropped_rows))] + 1).tolist())
+        rows = np.arange(offset + 1, offset + m + 1, dtype=np.int64)
+        times.append(t[keep])
+        out.append(rows=rows[keep], c=c[keep])
+        prev_t, prev_c = float(t[-1]), c[-1].copy()
+        offset += m
+    dropped = (n_dropped, dropped_rows) if n_dropped else None
+    return times.array(), dropped, offset
+
+
+def _fill(
+    raw: ChunkStore,
+    t: NDArray[np.float64],
+    short: NDArray[np.int64],
+    short_whole: NDArray[np.int64],
+    axles: dict[str, Axle],
+    names: list[str],
+    out: ChunkStore,
+) -> None:
+    """The samples with the short gaps filled, as :func:`logs._fill_gaps`, piece by piece."""
+    moduli = np.array([axles[n].counter_modulus for n in names], dtype=object)
+    pieces = list(raw.pieces())
+    g = 0  # next short gap
+    for a, b in pieces:
+        rows = raw.read("rows", a, b)
+        c = raw.read("c", a, b)
+        tt = t[a:b]
+        gaps_here = []
+        while g < short.size and short[g] < b:
+            gaps_here.append((int(short[g]), int(short_whole[g])))
+            g += 1
+        if not gaps_here:
+            out.append(t=tt, rows=rows, c=c)
+            continue
+        extra = sum(m - 1 for _, m in gaps_here)
+        size = (b - a) + extra
+        new_t = np.empty(size)
+        new_rows = np.zeros(size, np.int64)
+        new_c = np.empty((size, len(names)), np.int64)
+        cursor, src = 0, 0
+        for gi, m in gaps_here:
+            j = gi - a  # the sample before the gap, in this piece
+            n_copy = j + 1 - src
+            new_t[cursor : cursor + n_copy] = tt[src : j + 1]
+            new_rows[cursor : cursor + n_copy] = rows[src : j + 1]
+            new_c[cursor : cursor + n_copy] = c[src : j + 1]
+            cursor += n_copy
+            src = j + 1
+            t_next = float(t[gi + 1])
+            c_next = c[j + 1] if j + 1 < c.shape[0] else raw.read("c", gi + 1, gi + 2)[0]
+            new_t[cursor : cursor + m - 1] = tt[j] + (t_next - tt[j]) * np.arange(1, m) / m
+            for i, modulus in enumerate(moduli):
+                v0 = int(c[j, i])
+                step = (int(c_next[i]) - v0) % modulus
+                new_c[cursor : cursor + m - 1, i] = [
+                    (v0 + (step * k) // m) % modulus for k in range(1, m)
+                ]
+            cursor += m - 1
+        n_copy = (b - a) - src
+        new_t[cursor : cursor + n_copy] = tt[src:]
+        new_rows[cursor : cursor + n_copy] = rows[src:]
+        new_c[cursor : cursor + n_copy] = c[src:]
+        out.append(t=new_t, rows=new_rows, c=new_c)
+
+
+def _resets(
+    store: ChunkStore, j: int, axle: Axle, rate: float, max_speed_mps: float, gap_after: set[int]
+) -> list[int]:
+    """As :func:`logs._resets` for axle column ``j``, piece by piece (state carried)."""
+    from slipslide.counter import max_step_pulses
+
+    mask = axle.counter_modulus - 1
+    limit = max_step_pulses(axle, rate, max_speed_mps)
+    out: list[int] = []
+    spike = -2
+    n = store.size
+    prev: int | None = None
+    for a, b in store.pieces():
+        values = store.read("c", a, b)[:, j]
+        ext = values if prev is None else np.concatenate([[prev], values])
+        base = a if prev is None else a - 1  # sample index of ext[0]
+        steps = (ext[1:] - ext[:-1]) & mask
+        nxt = store.read("c", b, b + 1)[:, j] if b < n else np.zeros(0, np.int64)
+        look = np.concatenate([ext, nxt])
+        for s_local in np.flatnonzero(steps > limit).tolist():
+            s = base + s_local
+            i = s + 1
+            if s in gap_after or spike == i - 1:
+                continue
+            if i + 1 >= n or s + 1 in gap_after:
+                spike = i
+                continue
+            li = i - base
+            if (int(look[li + 1]) - int(look[li - 1])) & mask <= 2 * limit:
+                spike = i
+                continue
+            out.append(i)
+        prev = int(values[-1])
+    return out
+
+
+# --- unwrapping -----------------------------------------------------------------------
+
+
+def unwrap_segment(
+    scanned: ScannedLog,
+    seg: slice,
+    axles: dict[str, Axle],
+    max_speed_mps: float,
+    chunk_rows: int,
+    out: ChunkStore,
+) -> list[NDArray[np.int64]]:
+    """Unwrap every axle over ``seg`` as :func:`unwrap_counts` does over the segment, into
+    ``out`` (field ``n``: samples x axles pulses since the segment's first sample, one
+    piece per chunk from the segment's start). Returns each axle's spikes (sample indices
+    of the whole log). A :class:`CounterGlitchError` names the segment's sample (1-based)."""
+    from slipslide.counter import max_step_pulses, unwrap_counts
+
+    names = list(axles)
+    n_ax = len(names)
+    rate = scanned.sample_rate_hz
+    total = np.zeros(n_ax, np.int64)
+    last_good = np.zeros(n_ax, np.int64)  # the last sample's value once repaired
+    was_spike = np.zeros(n_ax, dtype=bool)
+    spikes: list[list[int]] = [[] for _ in names]
+    limits = [max_step_pulses(axles[n], rate, max_speed_mps) for n in names]
+    for a in range(seg.start, seg.stop, chunk_rows):
+        b = min(a + chunk_rows, seg.stop)
+        c = scanned.counters(a, b + 1 if b < seg.stop else b)
+        has_next = b < seg.stop
+        counts = np.empty((b - a, n_ax), np.int64)
+        for i, name in enumerate(names):
+            col = c[:, i]
+            if a == seg.start:
+                window, lead = col, 0
+            elif was_spike[i]:
+                # the step out of a spike: measured from the held count, never re-tested
+                window, lead = col, 0
+            else:
+                window, lead = np.concatenate([[last_good[i]], col]), 1
+            try:
+                un = unwrap_counts(
+                    window, axles[name], sample_rate_hz=rate, max_speed_mps=max_speed_mps
+                )
+            except CounterGlitchError as exc:
+                row = exc.row - lead + (a - seg.start) if exc.row is not None else None
+                raise CounterGlitchError(exc.message, row=row) from None
+            part = un.counts[lead : lead + (b - a)]
+            if a != seg.start and was_spike[i]:
+                back = (int(col[0]) - int(last_good[i])) % axles[name].counter_modulus
+                if back > 2 * limits[i]:  # pragma: no cover - refused by the scan
+                    raise CounterGlitchError("counter jumped", row=a - seg.start + 1)
+                part = part + back
+            counts[:, i] = part + total[i]
+            local = [int(s) - lead for s in un.spikes.tolist()]
+            local = [s for s in local if 0 <= s < b - a]
+            spikes[i].extend(a + s for s in local)
+            last = b - a - 1
+            was_spike[i] = bool(local) and local[-1] == last and has_next
+            if not has_next and local and local[-1] == last:
+                was_spike[i] = False
+            total[i] = counts[last, i]
+            # the value the next chunk steps from: held at a spike
+            last_good[i] = last_good_value(col, last, local, window, lead, last_good[i])
+        out.append(n=counts)
+    return [np.asarray(s, np.int64) for s in spikes]
+
+
+def last_good_value(
+    col: NDArray[np.int64],
+    last: int,
+    spikes: list[int],
+    window: NDArray[np.int64],
+    lead: int,
+    previous: int,
+) -> int:
+    """The raw value of sample ``last`` of a chunk after repair: a spike holds the value
+    of the last sample that was not one."""
+    k = last
+    held = set(spikes)
+    while k >= 0 and k in held:
+        k -= 1
+    if k >= 0:
+        return int(col[k])
+    return int(previous) if lead else int(window[0])
+
+
+def temporary_folder(near: str | Path | None = None) -> Path:
+    """A fresh folder for the chunks (beside ``near`` when given, else the system's)."""
+    where = None if near is None else str(Path(near).resolve().parent)
+    try:
+        return Path(tempfile.mkdtemp(prefix=".slipslide-chunks-", dir=where))
+    except OSError:
+        return Path(tempfile.mkdtemp(prefix="slipslide-chunks-"))
+
+
+def remove_folder(folder: Path) -> None:
+    shutil.rmtree(folder, ignore_errors=True)
