@@ -57,6 +57,13 @@ def _parser() -> argparse.ArgumentParser:
     )
     c.add_argument("--json", action="store_true", help="print the summary as JSON")
     c.add_argument("--plot", help="write a PNG figure per axle: PLOT with the axle name inserted")
+    c.add_argument(
+        "--chunk-rows",
+        type=int,
+        metavar="N",
+        help="read and compensate the log N rows at a time (bounded memory; the default "
+        "does so by itself for logs too big for the whole-log path)",
+    )
 
     t = sub.add_parser("tune", help="choose sigma_u by the paper's final-stop procedure")
     t.add_argument("log")
@@ -169,6 +176,8 @@ def _cmd_compensate(args: argparse.Namespace) -> int:
 
     _check_outputs([args.log, args.axles, args.settings], [args.output, args.events])
     _check_outputs([args.log, args.axles, args.settings], [args.plot], tables=False)
+    if _compensate_in_chunks(args):
+        return 0
     result = compensate_log(
         args.log,
         args.axles,
@@ -186,15 +195,50 @@ def _cmd_compensate(args: argparse.Namespace) -> int:
 
             for name, r in result.axles.items():
                 plotting.save(plotting.plot_axle(r, title=name), _insert_name(args.plot, name))
-    summary = result.summary()
+    _print_summary(args, result.summary(), result.train_summary())
+    return 0
+
+
+def _compensate_in_chunks(args: argparse.Namespace) -> bool:
+    """Run ``compensate`` by chunks (:mod:`slipslide.chunked`) when asked (``--chunk-rows``,
+    ``SLIPSLIDE_CHUNK_ROWS``) or when the log is too big for the whole-log path; False
+    when the whole-log path is to run."""
+    from slipslide import chunked
+    from slipslide.errors import InputError
+    from slipslide.io.atomic import all_or_nothing
+    from slipslide.io.memory import chunk_rows_for
+
+    rows = args.chunk_rows if args.chunk_rows is not None else chunked.chunk_rows_setting()
+    if rows is not None and rows < 2:
+        raise InputError(f"must be at least 2, got {rows}", field="--chunk-rows")
+    if rows is None:
+        rows = chunk_rows_for(args.log, args.axles)
+    if rows is None or args.plot:  # the figures need the whole log's arrays
+        return False
+    try:
+        with all_or_nothing():
+            run = chunked.compensate_chunked(
+                args.log, args.axles, args.output, events=args.events,
+                settings_file=args.settings, method=args.method, preset=args.preset,
+                chunk_rows=rows,
+            )  # fmt: skip
+    except chunked.NotChunkable:
+        return False
+    _warn_all(run.warnings)
+    _print_summary(args, run.axles, run.train)
+    return True
+
+
+def _print_summary(
+    args: argparse.Namespace, summary: dict[str, Any], train: dict[str, Any] | None
+) -> None:
     if args.json:
         doc = {"log": args.log, "output": args.output, "axles": summary}
-        if result.train is not None:
-            doc["train"] = result.train_summary()
+        if train is not None:
+            doc["train"] = train
         print(json.dumps(doc, indent=2))
     else:
         print(_summary_table(summary))
-        train = result.train_summary()
         if train is not None:
             lo, hi = train["train_distance_lo_m"], train["train_distance_hi_m"]
             print(f"train: {train['train_distance_m']:.2f} m (bounds {lo:.2f} .. {hi:.2f} m)")

@@ -260,6 +260,9 @@ def scan_log(
     p = formats.check_regular_file(path, "log file")
     if p.stat().st_size == 0:
         raise InputError("empty file", file=file)
+    from slipslide.io.memory import check_chunked_memory
+
+    check_chunked_memory(p, len(axles), chunk_rows)
     mapping = {name: (columns or {}).get(name, name) for name in axles}
     names = list(axles)
     error = ""

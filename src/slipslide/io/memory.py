@@ -122,6 +122,68 @@ def check_memory(path: Path, axles: int, bytes_per_sample: float | None = None) 
         )
 
 
+#: Whole-log runs whose estimated need is above this go by chunks (:mod:`slipslide.chunked`).
+CHUNKED_ABOVE_BYTES = 1 << 30
+#: Bytes per sample the chunked path holds over the whole log while it measures the rate:
+#: the time column, its steps and the median's copy of them (:func:`slipslide.io.chunks.scan_log`).
+CHUNKED_BYTES_PER_SAMPLE = 32
+#: Bytes per sample of a chunk and axle (the passes' arrays, the held samples), and per
+#: sample beyond the axles; ``benchmarks/memory.py`` measures the whole.
+CHUNK_BYTES_PER_SAMPLE_PER_AXLE = 200
+CHUNK_BYTES_PER_SAMPLE = 200
+
+
+def whole_log_bytes(path: Path, axles: int) -> float:
+    """Estimated memory of ``slipslide compensate`` over the whole log in memory, bytes."""
+    rows = estimate_rows(path, axles)
+    return rows * (READ_BYTES_PER_COLUMN * (axles + 1) + run_bytes_per_sample(axles))
+
+
+def chunked_bytes(rows: int, axles: int, chunk_rows: int) -> float:
+    """Estimated memory of the chunked path over ``rows`` rows (beyond the imports), bytes."""
+    chunk = min(rows, chunk_rows) * (
+        CHUNK_BYTES_PER_SAMPLE + CHUNK_BYTES_PER_SAMPLE_PER_AXLE * axles
+    )
+    return max(rows * CHUNKED_BYTES_PER_SAMPLE, chunk)
+
+
+def chunk_rows_for(log_path: str | Path, axles_path: str | Path) -> int | None:
+    """The chunk size ``compensate`` takes by itself for a log: the default chunk when the
+    whole-log path would need more than :data:`CHUNKED_ABOVE_BYTES` (and so more than
+    twice the file), else None (the whole-log path)."""
+    from slipslide.io.chunks import DEFAULT_CHUNK_ROWS
+    from slipslide.io.config import read_axles
+
+    path = Path(log_path)
+    try:
+        if not path.is_file() or formats.input_format(path) == "mdf":
+            return None
+        axles = len(read_axles(str(axles_path)).axles)
+        need = whole_log_bytes(path, axles)
+    except (InputError, OSError):
+        return None  # the whole-log path names the problem
+    if need > max(CHUNKED_ABOVE_BYTES, 2 * path.stat().st_size):
+        return DEFAULT_CHUNK_ROWS
+    return None
+
+
+def check_chunked_memory(path: Path, axles: int, chunk_rows: int) -> None:
+    """Refuse up front a chunked run whose estimated need exceeds :data:`HEADROOM` of
+    what is available."""
+    available = available_bytes()
+    if available is None:
+        return
+    rows = estimate_rows(path, axles)
+    needed = chunked_bytes(rows, axles, chunk_rows)
+    if needed > HEADROOM * available:
+        raise InputError(
+            f"about {rows:,} rows read by chunks of {chunk_rows:,} would need about "
+            f"{_size(needed)} of memory and {_size(available)} is available: refusing "
+            "before running out; split the log (or use a smaller --chunk-rows)",
+            file=str(path),
+        )
+
+
 def _size(n: float) -> str:
     for unit in ("B", "KB", "MB", "GB", "TB"):
         if n < 1000 or unit == "TB":

@@ -1,0 +1,990 @@
+"""``slipslide compensate`` over a big log in chunks: bounded memory, the whole-log results.
+
+:func:`compensate_chunked` reads the log in record batches (:func:`slipslide.io.chunks.scan_log`:
+the same checks, repairs and segments as :func:`~slipslide.io.logs.read_log`), keeps the
+regularised samples on disk, and writes the output incrementally (Parquet row groups or
+CSV batches) to a temporary file renamed onto the output at the end
+(:mod:`slipslide.io.atomic`: nothing is replaced when a run fails). Per segment:
+
+* the counters are unwrapped chunk by chunk (:func:`~slipslide.io.chunks.unwrap_segment`);
+* **per axle** the compiled loop of ALGORITHM.md section 4 (:func:`slipslide.engine.loop.run_axle`)
+  resumes from its state record; the batch re-integration of an accepted interval from
+  ``k1`` (Step 6 in hindsight) is applied to the samples still held: a sample is written
+  only once no interval can start at or before it (the deviation window plus one sample
+  before the current one, or the open interval's ``k1``);
+* **the fused odometry** (ALGORITHM.md section 8, docs/fusion.md) runs its passes over the
+  chunks with their states carried (:func:`slipslide.engine.fusion.observe_chunk`,
+  :func:`~slipslide.engine.fusion.causal_chunk`): the adaptive forward pass (the scales),
+  the forward pass with fixed scales (its per-sample results spilled to disk), the backward
+  pass over the chunks in reverse order (spilled; Step 3 rule 4's support test carried over
+  the chunk borders), then Step 3's assembly (:func:`~slipslide.engine.fusion.smooth_assemble`)
+  over windows that begin and end at a sample with a trusted axle, so a gap bridge is
+  always computed whole; the distance, bounds and compensated axle distances of a window
+  continue from the previous window's last sample.
+
+Speeds, accelerations, states, flags and events equal the whole-log path's exactly; the
+cumulative columns of the fusion (train distance, its bounds, the axles' fused distances)
+differ from it by floating-point summation order only (each window's sums start at zero and
+are added to the previous window's end), below 1e-9 relative (the tests measure it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slipslide.axle import Axle
+from slipslide.codes import Reason
+from slipslide.errors import InputError
+from slipslide.io.chunks import (
+    DEFAULT_CHUNK_ROWS,
+    ChunkStore,
+    ScannedLog,
+    remove_folder,
+    scan_log,
+    temporary_folder,
+    unwrap_segment,
+)
+from slipslide.result import Event
+from slipslide.settings import Settings
+
+#: Environment variable that forces the chunked path with this many rows per chunk.
+CHUNK_ROWS_ENV = "SLIPSLIDE_CHUNK_ROWS"
+
+
+class NotChunkable(Exception):
+    """The run needs something the chunked path does not do (the reason is the message)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class ChunkedRun:
+    """What :func:`compensate_chunked` did (the output is already written).
+
+    Attributes
+    ----------
+    log_path : str
+    samples : int
+    warnings : tuple of str
+    axles : dict
+        Per axle the figures of :meth:`CompensatedLog.summary`.
+    train : dict or None
+        The fused train distance and bounds at the end (:meth:`CompensatedLog.train_summary`).
+    """
+
+    log_path: str
+    samples: int
+    warnings: tuple[str, ...]
+    axles: dict[str, dict[str, Any]]
+    train: dict[str, Any] | None
+
+
+# --- the output -------------------------------------------------------------------------
+
+
+class _Writer:
+    """Columns appended batch by batch to a CSV, gzip'd CSV or Parquet file (by its name)."""
+
+    def __init__(self, tmp: Path, kind: str) -> None:
+        self.tmp, self.kind = tmp, kind
+        self._writer: Any = None
+        self._stream: Any = None
+
+    def write(self, columns: dict[str, NDArray]) -> None:
+        import pyarrow as pa
+
+        arrays = [pa.array(v) for v in columns.values()]
+        if self._writer is None:
+            schema = pa.schema(
+                [pa.field(n, a.type, nullable=False) for n, a in zip(columns, arrays, strict=True)]
+            )
+            if self.kind == "parquet":
+                import pyarrow.parquet as pq
+
+                stats = ["time_s"] if "time_s" in columns else False
+                self._writer = pq.ParquetWriter(
+                    str(self.tmp),
+                    schema,
+                    compression="none",
+                    use_dictionary=False,
+                    write_statistics=stats,
+                )
+            else:
+                import pyarrow.csv as pacsv
+
+                target: Any = str(self.tmp)
+                if self.kind == "csv.gz":
+                    self._stream = pa.CompressedOutputStream(str(self.tmp), "gzip")
+                    target = self._stream
+                options = pacsv.WriteOptions(quoting_style="needed")
+                self._writer = pacsv.CSVWriter(target, schema, write_options=options)
+            self.schema = schema
+        self._writer.write_table(pa.Table.from_arrays(arrays, schema=self.schema))
+
+    def close(self) -> None:
+        if self._writer is not None:
+            self._writer.close()
+        if self._stream is not None:
+            self._stream.close()
+
+
+def _write_columns(path: str, columns: dict[str, Any]) -> None:
+    from slipslide.io.tables import write_table
+
+    write_table(path, columns)
+
+
+# --- per axle (paper, raw) ----------------------------------------------------------------
+
+
+def _axle_stream(
+    counts_of: Callable[[int, int], NDArray[np.int64]],
+    size: int,
+    axle: Axle,
+    rate: float,
+    settings: Settings,
+    chunk_rows: int,
+    emit: Callable[[dict[str, NDArray]], None],
+) -> list[Event]:
+    """The per-axle loop over one segment of ``size`` samples (``counts_of(a, b)`` its
+    unwrapped counts), as :func:`slipslide.pipeline.compensate_counts`: ``emit`` gets the
+    segment's six output columns block by block in order; returns the events (indices of
+    the segment, times from the segment's start as the whole-log path's parts)."""
+    from slipslide.engine import layout
+    from slipslide.engine.compensator import reintegrate
+    from slipslide.engine.loop import run_axle
+    from slipslide.runner import gains_for, initial_speed, new_engine_state, open_event
+    from slipslide.codes import Interpolation
+
+    if settings.observer_start == "moving":
+        m = int(min(size, max(2, round(rate))))
+        settings = settings.replace(
+            initial_speed_mps=initial_speed(counts_of(0, m), axle.pulse_distance_m, rate)
+        )
+    gains = gains_for(axle, rate, settings).table
+    state, params, bufs = new_engine_state(settings, rate)
+    margin = bufs.shape[1] + 1
+    table = layout.new_events(256)
+    n_events = 0
+    events: list[Event] = []
+    T = 1.0 / rate
+    code = int(Interpolation.from_label(settings.interpolation))
+    paper = settings.method != "raw"
+    held_start = 0
+    held: dict[str, NDArray] = {}
+
+    def release(upto: int) -> None:
+        nonlocal held_start, held
+        n = upto - held_start
+        if n <= 0:
+            return
+        emit({k: v[:n] for k, v in held.items()})
+        held = {k: v[n:].copy() for k, v in held.items()}
+        held_start = upto
+
+    for a in range(0, size, chunk_rows):
+        b = min(a + chunk_rows, size)
+        counts = np.ascontiguousarray(counts_of(a, b))
+        out = np.empty((5, b - a))
+        start = 0
+        before = n_events
+        while start < b - a:
+            done, n_events = run_axle(
+                counts, axle.pulse_distance_m, start, state, params, bufs, gains, table,
+                n_events, out,
+            )  # fmt: skip
+            start += done
+            if n_events == table.shape[0]:
+                table = np.concatenate([table, layout.new_events(table.shape[0])])
+        block = {
+            "speed_raw": out[0],
+            "accel": out[1],
+            "distance_raw": out[3],
+            "speed": out[0].copy(),
+            "distance": out[4].copy(),
+            "slip": np.zeros(b - a, np.uint8),
+        }
+        held = block if not held else {k: np.concatenate([held[k], block[k]]) for k in held}
+        for j in range(before, n_events):
+            e = Event.from_record(table[j], rate, 0.0)
+            events.append(e)
+            _apply(held, held_start, e, T, code, reintegrate)
+        st = state[0]
+        first_open = int(st["k1"]) if st["open"] == 1 else int(st["k"])
+        if paper:
+            release(max(min(first_open - margin, b), held_start))
+        else:
+            release(b)
+    last = open_event(state, size, rate, 0.0)
+    if last is not None:
+        events.append(last)
+        held["slip"][max(last.start_index - held_start, 0) : last.end_index + 1 - held_start] = 1
+    release(size)
+    return events
+
+
+def _apply(
+    held: dict[str, NDArray], start: int, e: Event, T: float, code: int, reintegrate: Any
+) -> None:
+    """Slip marks and the re-integration of one decided interval on the held samples."""
+    k1, k2 = e.start_index - start, e.end_index - start
+    if k1 < 0:  # pragma: no cover - the hold-back keeps k1
+        raise RuntimeError("an interval starts before the samples still held")
+    held["slip"][k1 : k2 + 1] = 1
+    if e.accepted:
+        reintegrate(
+            held["speed"], held["distance"], k1, k2, e.decided_index - start,
+            e.start_accel_mps2, e.end_accel_mps2, T, code,
+        )  # fmt: skip
+
+
+# --- the fusion -------------------------------------------------------------------------
+
+
+class _Fusion:
+    """The fused odometry of one segment over chunks (see the module)."""
+
+    def __init__(
+        self,
+        counts_of: Callable[[int, int], NDArray[np.int64]],
+        size: int,
+        axles: list[Axle],
+        rate: float,
+        vehicle: Any,
+        settings: Any,
+        chunk_rows: int,
+        folder: Path,
+        tag: str,
+    ) -> None:
+        self.counts_of, self.size, self.axles = counts_of, size, axles
+        self.rate, self.vehicle, self.settings = rate, vehicle, settings
+        self.chunk_rows, self.folder, self.tag = chunk_rows, folder, tag
+        self.q = np.array([a.pulse_distance_m for a in axles])
+        self.grid = [(a, min(a + chunk_rows, size)) for a in range(0, size, chunk_rows)]
+
+    def y(self, a: int, b: int) -> NDArray[np.float64]:
+        return self.counts_of(a, b).astype(np.float64) * self.q
+
+    def _path(self, what: str, a: int) -> Path:
+        return self.folder / f"{self.tag}-{what}-{a}.npy"
+
+    def _records(self, scales: NDArray | None, reverse: bool = False) -> tuple[Any, Any, Any]:
+        from slipslide.engine import fusion as eng
+        from slipslide.fusion.estimator import axle_records, parameters
+
+        ax = axle_records(self.axles, self.rate, self.settings, scales)
+        p = parameters(
+            self.axles,
+            self.rate,
+            self.vehicle,
+            self.settings,
+            has_accel=False,
+            adaptive=scales is None,
+            reverse=reverse,
+        )
+        return ax, p, np.zeros(1, dtype=eng.TRAIN_DTYPE)
+
+    def _observer(self) -> Any:
+        from slipslide.fusion.estimator import axle_records
+
+        return axle_records(self.axles, self.rate, self.settings)
+
+    def _causal(
+        self, y: NDArray, obs: Any, rec: tuple, first: bool, reverse: bool = False
+    ) -> tuple[NDArray, ...]:
+        from slipslide.engine import fusion as eng
+
+        m, n = y.shape
+        T = 1.0 / self.rate
+        d, v, a = np.empty((m, n)), np.empty((m, n)), np.empty((m, n))
+        eng.observe_chunk(y, obs, T, first, d, v, a)
+        ax, p, train = rec
+        out_f = np.empty((m, 6))
+        state = np.empty((m, n), np.int8)
+        flags = np.empty((m, n), np.int8)
+        scale = np.empty((m, n))
+        f = -np.zeros(m) if reverse else np.zeros(m)  # as the whole log's -f[::-1]
+        eng.causal_chunk(d, v, a, f, first, train, ax, p[0], out_f, state, flags, scale)
+        return out_f, state, flags, scale
+
+    def run(self, emit: Callable[[dict[str, NDArray]], None]) -> dict[str, Any]:
+        from slipslide.engine import fusion as eng
+
+        n = len(self.axles)
+        # 1. the adaptive forward pass: the scales
+        obs, rec = self._observer(), self._records(None)
+        for a, b in self.grid:
+            _, _, _, scale = self._causal(self.y(a, b), obs, rec, a == 0)
+        scales = np.ascontiguousarray(scale[-1])
+        y_last = self.y(self.size - 1, self.size)[0]
+        # 2. forward with the scales fixed: spilled
+        obs, rec = self._observer(), self._records(scales)
+        for a, b in self.grid:
+            out2, state2, flags2, _ = self._causal(self.y(a, b), obs, rec, a == 0)
+            np.save(self._path("bias", a), np.ascontiguousarray(out2[:, 5]))
+            np.save(self._path("sf", a), np.concatenate([state2, flags2], axis=1))
+        # 3. backward over the chunks in reverse order, Step 3 rule 4 carried over them
+        obs, rec = self._observer(), self._records(scales, reverse=True)
+        clears: list[tuple[int, int, int]] = []
+        carry = [(False, False, 0)] * n  # (in a run, overlaps the forward's, run's end)
+        for a, b in reversed(self.grid):
+            yr = np.ascontiguousarray(y_last - self.y(a, b)[::-1])
+            _, stateb, flagsb, _ = self._causal(yr, obs, rec, b == self.size, reverse=True)
+            stateb, flagsb = stateb[::-1], flagsb[::-1]
+            np.save(self._path("sb", a), np.concatenate([stateb, flagsb], axis=1))
+            flags2 = np.load(self._path("sf", a))[:, n:]
+            for i in range(n):
+                carry[i] = _support_runs(
+                    (flagsb[:, i] & 2) == 0, (flags2[:, i] & 2) == 0, a, b, carry[i], clears, i
+                )
+        # 4. Step 3's assembly over windows between trusted samples
+        return self._assemble(scales, clears, emit)
+
+    def _assemble(
+        self,
+        scales: NDArray,
+        clears: list[tuple[int, int, int]],
+        emit: Callable[[dict[str, NDArray]], None],
+    ) -> dict[str, Any]:
+        from slipslide.engine import fusion as eng
+        from slipslide.fusion.estimator import parameters
+
+        n = len(self.axles)
+        T = 1.0 / self.rate
+        p = parameters(
+            self.axles, self.rate, self.vehicle, self.settings, has_accel=False, adaptive=False
+        )[0]
+        unpowered = np.array([a.powered is False for a in self.axles])
+        bq = p["bound_pulses"] * p["q_max"]
+        tol = p["circumference_tolerance"]
+        obs = self._observer()
+        held: dict[str, NDArray] | None = None
+        D0, C0 = 0.0, 0.0
+        z0 = np.zeros(n)
+        emitted = 0  # samples of the segment written
+        start = 0  # the segment's sample at the window's start
+        intervals = _Intervals(n, self.rate)
+        for a, b in self.grid:
+            y = self.y(a, b)
+            m = b - a
+            d, v, acc = np.empty((m, n)), np.empty((m, n)), np.empty((m, n))
+            eng.observe_chunk(y, obs, T, a == 0, d, v, acc)
+            sf = np.load(self._path("sf", a))
+            sb = np.load(self._path("sb", a))
+            flagsb = np.ascontiguousarray(sb[:, n:])
+            for s0, s1, i in clears:
+                lo, hi = max(s0, a), min(s1, b)
+                if lo < hi:
+                    flagsb[lo - a : hi - a, i] = (flagsb[lo - a : hi - a, i] & 4) | 2
+            block = {
+                "y": y,
+                "d": d,
+                "v": v,
+                "a": acc,
+                "bias": np.load(self._path("bias", a)),
+                "state2": np.ascontiguousarray(sf[:, :n]),
+                "flags2": np.ascontiguousarray(sf[:, n:]),
+                "stateb": np.ascontiguousarray(sb[:, :n]),
+                "flagsb": flagsb,
+            }
+            for what in ("bias", "sf", "sb"):
+                self._path(what, a).unlink()
+            w = block if held is None else {k: np.concatenate([held[k], block[k]]) for k in held}
+            L = w["y"].shape[0]
+            out_f = np.zeros((L, 5))
+            state = np.empty((L, n), np.int8)
+            used = np.empty((L, n), np.bool_)
+            z = np.empty((L, n))
+            eng.smooth_assemble(
+                w["y"], w["d"], w["v"], w["a"], np.zeros(L), scales, unpowered, p, w["bias"],
+                w["state2"], w["flags2"], w["stateb"], w["flagsb"], out_f, state, used, z,
+            )  # fmt: skip
+            last = b == self.size
+            trusted = np.flatnonzero(used.any(axis=1))
+            e = L - 1 if last else (int(trusted[-1]) if trusted.size else -1)
+            skip = emitted - start  # 0 for the first window, else 1 (its start is written)
+            if e >= skip:
+                D_l = out_f[: e + 1, 0]
+                base_l = bq + tol * D_l
+                if start:  # continued from the previous window's last sample
+                    D_g = D0 + D_l
+                    base_g = bq + tol * D_g
+                    lo = D_g - base_g - (C0 + (D_l - base_l - out_f[: e + 1, 3]))
+                    hi = D_g + base_g + (C0 + (out_f[: e + 1, 4] - D_l - base_l))
+                    zg = z0 + z[: e + 1]
+                else:
+                    D_g, lo, hi, zg = D_l, out_f[: e + 1, 3], out_f[: e + 1, 4], z[: e + 1]
+                ex = ((w["flags2"][: e + 1] & 2) == 0) | ((w["flagsb"][: e + 1] & 2) == 0)
+                sl = slice(skip, e + 1)
+                raw = w["y"][sl]
+                intervals.add(start + skip, state[sl], zg[sl], raw)
+                emit(
+                    {
+                        "D": D_g[sl],
+                        "V": out_f[sl, 1],
+                        "A": out_f[sl, 2],
+                        "lo": lo[sl],
+                        "hi": hi[sl],
+                        "state": state[sl],
+                        "used": used[sl],
+                        "z": zg[sl],
+                        "replaced": ex[sl],
+                        "raw": raw,
+                    }
+                )
+                emitted = start + e + 1
+                D0 = float(D_g[e])
+                C0 = float(C0 + (D_l[e] - base_l[e] - out_f[e, 3]))
+                z0 = zg[e].copy()
+            if e > 0:
+                start += e
+                held = {k: v[e:].copy() for k, v in w.items()}
+            else:
+                held = w
+        return {"scales": scales, "intervals": intervals.done()}
+
+
+def _support_runs(
+    ex_b: NDArray[np.bool_],
+    ex_f: NDArray[np.bool_],
+    a: int,
+    b: int,
+    carry: tuple[bool, bool, int],
+    clears: list[tuple[int, int, int]],
+    axle: int,
+) -> tuple[bool, bool, int]:
+    """Docs/fusion.md Step 3 rule 4 (:func:`slipslide.fusion.estimator._supported`) over
+    chunks visited from the last: a run of backward exclusions overlapping no forward
+    exclusion is cleared (appended to ``clears`` as ``(start, stop, axle)``). ``carry``:
+    whether a run continues past ``b``, whether it overlapped, where it stops."""
+    in_run, overlap, stop = carry
+    edges = np.diff(ex_b.astype(np.int8), prepend=0, append=0)
+    starts = np.flatnonzero(edges == 1)
+    ends = np.flatnonzero(edges == -1)
+    runs = list(zip(starts.tolist(), ends.tolist(), strict=True))
+    out = (False, False, 0)
+    for s, e in reversed(runs):
+        ov = bool(ex_f[s:e].any())
+        run_stop = a + e
+        if e == b - a and in_run:
+            ov, run_stop = ov or overlap, stop
+        if s == 0 and a > 0:
+            out = (True, ov, run_stop)
+            continue
+        if not ov:
+            clears.append((a + s, run_stop, axle))
+    if in_run and not (runs and runs[-1][1] == b - a):
+        # the run that continued past b stopped right there
+        if not overlap:
+            clears.append((b, stop, axle))
+    return out
+
+
+class _Intervals:
+    """The fusion's axle intervals (:func:`slipslide.fusion.estimator._result`) by chunk."""
+
+    def __init__(self, n: int, rate: float) -> None:
+        self.n, self.rate = n, rate
+        self.open: list[int | None] = [None] * n  # start of the run in progress
+        self.before = [0.0] * n  # the correction before it
+        self.prev_corr = [0.0] * n  # the correction at the last sample seen
+        self.found: list[tuple[int, int, int, float]] = []  # start, axle, end, correction
+        self.end = -1
+        self.last_raw = np.zeros(n)
+
+    def add(self, a: int, state: NDArray, z: NDArray, raw: NDArray) -> None:
+        m = state.shape[0]
+        if m == 0:
+            return
+        corr = z - raw
+        for i in range(self.n):
+            flagged = state[:, i] != 0
+            begin_open = self.open[i]
+            if begin_open is not None and not flagged[0]:  # it ended at the last block's end
+                self.found.append((begin_open, i, self.end, self.prev_corr[i] - self.before[i]))
+                self.open[i] = None
+            edges = np.diff(flagged.astype(np.int8), prepend=0, append=0)
+            starts = np.flatnonzero(edges == 1)
+            ends = np.flatnonzero(edges == -1) - 1
+            for s0, e0 in zip(starts.tolist(), ends.tolist(), strict=True):
+                if s0 == 0 and self.open[i] is not None:
+                    begin, before = self.open[i], self.before[i]
+                else:
+                    begin = a + s0
+                    before = (corr[s0 - 1, i] if s0 > 0 else self.prev_corr[i]) if a + s0 > 0 else 0.0
+                self.open[i] = None
+                if e0 == m - 1:
+                    self.open[i], self.before[i] = begin, float(before)
+                    continue
+                self.found.append((begin, i, a + e0, float(corr[e0, i] - before)))
+            self.prev_corr[i] = float(corr[-1, i])
+        self.end = a + m - 1
+        self.last_raw = raw[-1].copy()
+
+    def done(self) -> list[tuple[int, int, int, float]]:
+        for i in range(self.n):
+            begin = self.open[i]
+            if begin is not None:
+                self.found.append((begin, i, self.end, self.prev_corr[i] - self.before[i]))
+                self.open[i] = None
+        return self.found
+
+
+# --- the run ----------------------------------------------------------------------------
+
+
+def chunk_rows_setting() -> int | None:
+    """Rows per chunk forced by :data:`CHUNK_ROWS_ENV` (for tests), else None."""
+    text = os.environ.get(CHUNK_ROWS_ENV, "").strip()
+    if not text:
+        return None
+    try:
+        rows = int(text)
+    except ValueError:
+        raise InputError(f"must be a whole number of rows, got {text!r}", field=CHUNK_ROWS_ENV) from None
+    if rows < 2:
+        raise InputError(f"must be at least 2 rows, got {rows}", field=CHUNK_ROWS_ENV)
+    return rows
+
+
+def _logged(e: Event, time_of: Callable[[int], float], start: int, last: int) -> Event:
+    """As :func:`slipslide.segments._logged`: the event on the whole log's samples."""
+    k1, k2 = e.start_index + start, e.end_index + start
+    t1, t2 = time_of(min(k1, last)), time_of(min(k2, last))
+    return dataclasses.replace(
+        e,
+        start_index=k1,
+        end_index=k2,
+        decided_index=e.decided_index + start,
+        start_s=t1,
+        end_s=t2,
+        duration_s=t2 - t1,
+    )
+
+
+def _gap_pulses(
+    scanned: ScannedLog, i_axle: int, axle: Axle, max_speed_mps: float
+) -> list[int | None]:
+    """As :func:`slipslide.segments.gap_pulses`, from the samples on disk."""
+    from slipslide.counter import max_step_pulses
+
+    out: list[int | None] = []
+    limit = max_step_pulses(axle, scanned.sample_rate_hz, max_speed_mps)
+    for seg, kind in zip(scanned.segments[1:], scanned.breaks, strict=True):
+        i = seg.start
+        values = scanned.counters(i - 1, i + 1)[:, i_axle]
+        step = int((int(values[1]) - int(values[0])) % axle.counter_modulus)
+        if kind == "gap":
+            t = scanned.time(i - 1, i + 1)
+            gap_s = float(t[1] - t[0])
+            known = gap_s * max_speed_mps / axle.pulse_distance_m < axle.counter_modulus - 1
+        else:
+            known = step <= limit
+        out.append(step if known else None)
+    return out
+
+
+def compensate_chunked(
+    log_path: str | Path,
+    axles_path: str | Path,
+    output: str | Path,
+    *,
+    events: str | Path | None = None,
+    settings_file: str | Path | None = None,
+    method: str | None = None,
+    preset: str | None = None,
+    chunk_rows: int = DEFAULT_CHUNK_ROWS,
+) -> ChunkedRun:
+    """``slipslide compensate`` in chunks: reads, compensates and writes ``output`` (and
+    ``events``) with bounded memory; the same outputs as
+    :func:`slipslide.pipeline.compensate_log` then :meth:`CompensatedLog.columns`.
+
+    Raises
+    ------
+    NotChunkable
+        For a run the chunked path does not do: an accelerometer channel, a reference
+        axle, the truncation method, an MDF4 log (the caller takes the whole-log path).
+    InputError
+        For any bad input, as the whole-log path.
+    """
+    from slipslide.fusion import FusionSettings
+    from slipslide.io import formats
+    from slipslide.io.atomic import atomic_path
+    from slipslide.io.config import read_axles
+    from slipslide.pipeline import read_settings_for, resolve_method
+    from slipslide.runner import engine_params
+    from slipslide.segments import part_settings
+    from slipslide.vehicle import Vehicle
+
+    log_file, axles_file = str(log_path), str(axles_path)
+    settings_name = None if settings_file is None else str(settings_file)
+    config = read_axles(axles_file)
+    log_method = resolve_method(config, settings_name, method, preset)
+    per_axle = "raw" if log_method == "fusion" else log_method
+    settings = read_settings_for(config, settings_name, per_axle, preset)
+    fusion_settings = FusionSettings.from_mapping(config.fusion, file=axles_file)
+    if config.accelerometer is not None:
+        raise NotChunkable("the log has an accelerometer channel")
+    if settings.reference_axle:
+        raise NotChunkable("settings.reference_axle is set")
+    if settings.method == "truncation":
+        raise NotChunkable("the truncation method")
+    if formats.input_format(log_file) == "mdf":
+        raise NotChunkable("an MDF4 log")
+    out_kind = formats.output_format(output)
+    if events is not None:
+        formats.output_format(events)
+    fused = log_method == "fusion"
+    names = list(config.axles)
+    axl = [config.axles[n] for n in names]
+    vehicle = config.vehicle or Vehicle()
+    folder = temporary_folder(output)
+    try:
+        scanned = scan_log(
+            log_file,
+            config.axles,
+            columns=config.columns,
+            sample_rate_hz=config.sample_rate_hz,
+            max_gap_s=settings.max_gap_s,
+            max_speed_mps=settings.max_speed_mps,
+            chunk_rows=chunk_rows,
+            folder=folder,
+        )
+        try:
+            engine_params(settings, scanned.sample_rate_hz)
+        except InputError as exc:
+            raise InputError(
+                exc.message, file=settings_name or axles_file, field=f"settings.{exc.field}"
+            ) from None
+        with atomic_path(output) as tmp:
+            writer = _Writer(tmp, out_kind)
+            try:
+                run = _Run(scanned, config.axles, settings, fusion_settings, vehicle, chunk_rows,
+                           folder, writer, fused, part_settings)  # fmt: skip
+                run.all_segments()
+            finally:
+                writer.close()
+        if events is not None:
+            _write_columns(str(events), run.event_columns())
+    finally:
+        remove_folder(folder)
+    return ChunkedRun(
+        log_path=log_file,
+        samples=scanned.size,
+        warnings=tuple(run.warnings),
+        axles=run.summary(),
+        train=run.train_summary(),
+    )
+
+
+class _Run:
+    """Every segment of a scanned log: compensated, joined and written (see the module)."""
+
+    def __init__(
+        self,
+        scanned: ScannedLog,
+        axles: dict[str, Axle],
+        settings: Settings,
+        fusion_settings: Any,
+        vehicle: Any,
+        chunk_rows: int,
+        folder: Path,
+        writer: _Writer,
+        fused: bool,
+        part_settings: Callable[[Settings, bool], Settings],
+    ) -> None:
+        self.scanned, self.axles, self.settings = scanned, axles, settings
+        self.fusion_settings, self.vehicle = fusion_settings, vehicle
+        self.chunk_rows, self.folder, self.writer = chunk_rows, folder, writer
+        self.fused, self.part_settings = fused, part_settings
+        self.names = list(axles)
+        self.file = scanned.file
+        self.warnings = list(scanned.warnings)
+        n = len(self.names)
+        # per axle, joined over the segments (slipslide.segments.join_segments)
+        self.offset_m = [0.0] * n
+        self.offset_raw_m = [0.0] * n
+        self.events: list[list[Event]] = [[] for _ in range(n)]
+        self.spikes: list[list[int]] = [[] for _ in range(n)]
+        self.carried = [
+            _gap_pulses(scanned, i, axles[nm], settings.max_speed_mps)
+            for i, nm in enumerate(self.names)
+        ]
+        # the fusion, joined (slipslide.pipeline._join_parts)
+        self.train_offset = 0.0
+        self.widen = 0.0
+        self.z_offset = np.zeros(n)
+        self.raw_offset = np.zeros(n)
+        self.first_scales: NDArray | None = None
+        self.end_D = self.end_lo = self.end_hi = 0.0
+        self.end_z = np.zeros(n)
+        self.end_raw = np.zeros(n)
+        self.used_sum = np.zeros(n)
+        self.dead: set[str] = set()
+        self.intervals: list[dict[str, Any]] = []
+        self.last_seg_D = 0.0
+        self.last_seg_z = np.zeros(n)
+        self.last_seg_raw = np.zeros(n)
+
+    def time_of(self, k: int) -> float:
+        return float(self.scanned.time(k, k + 1)[0])
+
+    def all_segments(self) -> None:
+        for j, seg in enumerate(self.scanned.segments):
+            self.segment(j, seg)
+        self._final_warnings()
+
+    def segment(self, j: int, seg: slice) -> None:
+        sc, names, rows = self.scanned, self.names, self.chunk_rows
+        size = seg.stop - seg.start
+        if self.fused and size < 2:
+            raise InputError(f"a part of the log between breaks has {size} sample(s)", file=self.file)
+        un = ChunkStore(self.folder, f"un{j}")
+        try:
+            spikes = unwrap_segment(sc, seg, self.axles, self.settings.max_speed_mps, rows, un)
+        except InputError as exc:
+            row = sc.row_of(exc.row - 1 + seg.start) if exc.row is not None else None
+            raise InputError(exc.message, file=self.file, row=row, field=exc.field) from None
+        stores = []
+        settings = self.part_settings(self.settings, j == 0)
+        last = sc.size - 1
+        for i, name in enumerate(names):
+            store = ChunkStore(self.folder, f"ax{j}-{i}")
+            evs = _axle_stream(
+                lambda a, b, i=i: un.read("n", a, b)[:, i],
+                size,
+                self.axles[name],
+                sc.sample_rate_hz,
+                settings,
+                rows,
+                lambda cols, store=store: store.append(**cols),
+            )
+            self.events[i].extend(_logged(e, self.time_of, seg.start, last) for e in evs)
+            self.spikes[i].extend(spikes[i].tolist())
+            stores.append(store)
+        fu = None
+        if self.fused:
+            fu = ChunkStore(self.folder, f"fu{j}")
+            fusion = _Fusion(
+                lambda a, b: un.read("n", a, b), size, [self.axles[n] for n in names],
+                sc.sample_rate_hz, self.vehicle, self.fusion_settings, rows, self.folder, f"f{j}",
+            )  # fmt: skip
+            info = fusion.run(lambda cols: fu.append(**cols))
+            self._join_fusion(j, seg, info)
+        un.remove()
+        # per-axle offsets for this part
+        if j:
+            for i, name in enumerate(names):
+                pulses = self.carried[i][j - 1] or 0
+                self.offset_m[i] += pulses * self.axles[name].pulse_distance_m
+                self.offset_raw_m[i] += pulses * self.axles[name].pulse_distance_m
+        for a in range(0, size, rows):
+            b = min(a + rows, size)
+            self.writer.write(self._columns(seg.start + a, seg.start + b, a, b, stores, fu))
+        for i, store in enumerate(stores):
+            if size:
+                self.offset_m[i] = float(store.read("distance", size - 1, size)[0] + self.offset_m[i])
+                self.offset_raw_m[i] = float(
+                    store.read("distance_raw", size - 1, size)[0] + self.offset_raw_m[i]
+                )
+            store.remove()
+        if fu is not None:
+            fu.remove()
+
+    def _join_fusion(self, j: int, seg: slice, info: dict[str, Any]) -> None:
+        names = self.names
+        scales = info["scales"]
+        if j == 0:
+            self.first_scales = scales
+        else:
+            free = [i for i, n in enumerate(names) if self.axles[n].powered is False] or list(
+                range(len(names))
+            )
+            values = self.scanned.counters(seg.start - 1, seg.start + 1)
+            steps = []
+            for i in free:
+                axle = self.axles[names[i]]
+                step = (int(values[1, i]) - int(values[0, i])) % axle.counter_modulus
+                steps.append(step * axle.pulse_distance_m / scales[i])
+            gap = float(np.median(steps))
+            assert self.first_scales is not None
+            first = self.first_scales
+            self.train_offset = self.train_offset + self.last_seg_D + gap
+            self.widen = (
+                self.widen
+                + float(np.ptp(steps))
+                + max(self.axles[n].pulse_distance_m for n in names)
+            )
+            for i in range(len(names)):
+                self.z_offset[i] = self.z_offset[i] + float(self.last_seg_z[i]) + gap * first[i]
+                self.raw_offset[i] = (
+                    self.raw_offset[i] + float(self.last_seg_raw[i]) + gap * first[i]
+                )
+        found = sorted(info["intervals"], key=lambda r: (r[0], names[r[1]]))
+        for s0, i, e0, corr in found:
+            self.intervals.append(
+                {"start": s0 + seg.start, "axle": names[i], "end": e0 + seg.start, "corr": corr}
+            )
+
+    def _columns(
+        self, ga: int, gb: int, a: int, b: int, stores: list[ChunkStore], fu: ChunkStore | None
+    ) -> dict[str, NDArray]:
+        cols: dict[str, NDArray] = {"time_s": self.scanned.time(ga, gb)}
+        per = []
+        for i, name in enumerate(self.names):
+            r = {k: stores[i].read(k, a, b) for k in
+                 ("distance", "distance_raw", "speed", "speed_raw", "accel", "slip")}  # fmt: skip
+            per.append(r)
+            cols[f"{name}_distance_m"] = r["distance"] + self.offset_m[i]
+            cols[f"{name}_distance_raw_m"] = r["distance_raw"] + self.offset_raw_m[i]
+            cols[f"{name}_speed_mps"] = r["speed"]
+            cols[f"{name}_speed_raw_mps"] = r["speed_raw"]
+            cols[f"{name}_accel_mps2"] = r["accel"]
+            cols[f"{name}_slip"] = r["slip"]
+        if fu is None:
+            return cols
+        f = {k: fu.read(k, a, b) for k in ("D", "V", "A", "lo", "hi", "state", "used", "z", "replaced", "raw")}
+        assert self.first_scales is not None
+        cols["train_speed_mps"] = f["V"]
+        cols["train_accel_mps2"] = f["A"]
+        cols["train_distance_m"] = f["D"] + self.train_offset
+        cols["train_distance_lo_m"] = f["lo"] + (self.train_offset - self.widen)
+        cols["train_distance_hi_m"] = f["hi"] + (self.train_offset + self.widen)
+        for i, name in enumerate(self.names):
+            cols[f"{name}_distance_m"] = f["z"][:, i] + self.z_offset[i]
+            cols[f"{name}_speed_mps"] = np.where(
+                f["replaced"][:, i], f["V"] * self.first_scales[i], per[i]["speed_raw"]
+            )
+            cols[f"{name}_slip"] = (f["state"][:, i] != 0).astype(np.uint8)
+            cols[f"{name}_state"] = np.ascontiguousarray(f["state"][:, i])
+            cols[f"{name}_used"] = f["used"][:, i].astype(np.uint8)
+            self.used_sum[i] += int(f["used"][:, i].sum())
+        if b == fu.size:
+            self.last_seg_D = float(f["D"][-1])
+            self.last_seg_z = f["z"][-1].copy()
+            self.last_seg_raw = f["raw"][-1].copy()
+            self.end_D = float(cols["train_distance_m"][-1])
+            self.end_lo = float(cols["train_distance_lo_m"][-1])
+            self.end_hi = float(cols["train_distance_hi_m"][-1])
+            for i, name in enumerate(self.names):
+                self.end_z[i] = float(cols[f"{name}_distance_m"][-1])
+                self.end_raw[i] = float(self.last_seg_raw[i] + self.raw_offset[i])
+                if self.last_seg_raw[i] == 0.0 and self.last_seg_D > 10.0:
+                    self.dead.add(name)
+        return cols
+
+    def _final_warnings(self) -> None:
+        file = self.file
+        for i, name in enumerate(self.names):
+            for seg, pulses, kind in zip(
+                self.scanned.segments[1:], self.carried[i], self.scanned.breaks, strict=True
+            ):
+                if pulses is None and kind == "gap":
+                    self.warnings.append(
+                        f"{file}: axle '{name}': the counter may have wrapped in the gap before "
+                        f"row {self.scanned.row_of(seg.start)}: the distance travelled in it is "
+                        "not counted"
+                    )
+        for i, name in enumerate(self.names):
+            spikes = self.spikes[i]
+            if spikes:
+                rows = [self.scanned.row_of(int(k)) for k in spikes[:5]]
+                self.warnings.append(
+                    f"{file}: axle '{name}': {len(spikes)} one-sample counter spike(s) "
+                    f"(rows {', '.join(str(r) for r in rows)}"
+                    f"{', ...' if len(spikes) > 5 else ''})"
+                    " held at the last good count"
+                )
+            still_open = [e for e in self.events[i] if e.reason == Reason.OPEN_AT_END]
+            if still_open:
+                self.warnings.append(
+                    f"{file}: axle '{name}': an interval from {still_open[0].start_s:.2f} s is "
+                    "still open at the end of the log and was not compensated"
+                )
+        intervals = [e for evs in self.events for e in evs]
+        st = self.settings
+        if (
+            st.method == "paper"
+            and st.onset == "crossing"
+            and len(intervals) >= 3
+            and not any(e.accepted for e in intervals)
+        ):
+            self.warnings.append(
+                f"{file}: none of {len(intervals)} intervals was accepted with the paper's "
+                "reading of the start index (the wheel is usually off its speed there already: "
+                "README, Table I); --preset recommended searches back for the onset"
+            )
+        if self.fused:
+            dead = [n for n in self.names if n in self.dead]
+            for name in dead if len(self.scanned.segments) == 1 else sorted(dead):
+                self.warnings.append(
+                    f"{file}: axle '{name}' never moves while the train travels "
+                    f"{self.end_D:.0f} m: reported dead and left out"
+                )
+
+    def summary(self) -> dict[str, dict[str, Any]]:
+        rate = self.scanned.sample_rate_hz
+        out: dict[str, dict[str, Any]] = {}
+        for i, name in enumerate(self.names):
+            evs = self.events[i]
+            accepted = [e for e in evs if e.accepted]
+            out[name] = {
+                "samples": self.scanned.size,
+                "duration_s": float(self.scanned.size / rate),
+                "distance_raw_m": self.offset_raw_m[i],
+                "distance_m": self.offset_m[i],
+                "intervals": len(evs),
+                "accepted": len(accepted),
+                "refused": len(evs) - len(accepted),
+                "correction_m": float(sum(e.correction_m for e in accepted)),
+                "spikes": len(self.spikes[i]),
+                "method": self.settings.method,
+            }
+            if self.fused:
+                assert self.first_scales is not None
+                s = out[name]
+                s["distance_m"] = float(self.end_z[i])
+                s["correction_m"] = float(self.end_z[i]) - float(self.end_raw[i])
+                s["intervals"] = sum(1 for iv in self.intervals if iv["axle"] == name)
+                s["used_share"] = float(self.used_sum[i] / self.scanned.size)
+                s["scale"] = float(self.first_scales[i])
+                s["dead"] = name in self.dead
+        return out
+
+    def train_summary(self) -> dict[str, Any] | None:
+        if not self.fused:
+            return None
+        return {
+            "train_distance_m": self.end_D,
+            "train_distance_lo_m": self.end_lo,
+            "train_distance_hi_m": self.end_hi,
+        }
+
+    def event_columns(self) -> dict[str, Any]:
+        if not self.fused:
+            rows = [(n, e.as_dict()) for n, evs in zip(self.names, self.events, strict=True) for e in evs]
+            columns: dict[str, Any] = {"axle": [n for n, _ in rows]}
+            for key in Event.columns():
+                columns[key] = [row[key] for _, row in rows]
+            return columns
+        rows2 = []
+        for iv in self.intervals:
+            start_s, end_s = self.time_of(iv["start"]), self.time_of(iv["end"])
+            rows2.append(
+                {
+                    "axle": iv["axle"],
+                    "start_s": start_s,
+                    "end_s": end_s,
+                    "duration_s": round(end_s - start_s, 9),
+                    "kind": "slip" if iv["corr"] < 0 else "slide",
+                    "correction_m": iv["corr"],
+                }
+            )
+        keys = ("axle", "start_s", "end_s", "duration_s", "kind", "correction_m")
+        return {k: [row[k] for row in rows2] for k in keys}
