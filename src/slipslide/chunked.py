@@ -156,11 +156,11 @@ def _axle_stream(
     unwrapped counts), as :func:`slipslide.pipeline.compensate_counts`: ``emit`` gets the
     segment's six output columns block by block in order; returns the events (indices of
     the segment, times from the segment's start as the whole-log path's parts)."""
+    from slipslide.codes import Interpolation
     from slipslide.engine import layout
     from slipslide.engine.compensator import reintegrate
     from slipslide.engine.loop import run_axle
     from slipslide.runner import gains_for, initial_speed, new_engine_state, open_event
-    from slipslide.codes import Interpolation
 
     if settings.observer_start == "moving":
         m = int(min(size, max(2, round(rate))))
@@ -314,8 +314,6 @@ class _Fusion:
         return out_f, state, flags, scale
 
     def run(self, emit: Callable[[dict[str, NDArray]], None]) -> dict[str, Any]:
-        from slipslide.engine import fusion as eng
-
         n = len(self.axles)
         # 1. the adaptive forward pass: the scales
         obs, rec = self._observer(), self._records(None)
@@ -366,7 +364,7 @@ class _Fusion:
         obs = self._observer()
         held: dict[str, NDArray] | None = None
         D0, C0 = 0.0, 0.0
-        z0 = np.zeros(n)
+        z0: NDArray[np.float64] = np.zeros(n)
         emitted = 0  # samples of the segment written
         start = 0  # the segment's sample at the window's start
         intervals = _Intervals(n, self.rate)
@@ -379,9 +377,9 @@ class _Fusion:
             sb = np.load(self._path("sb", a))
             flagsb = np.ascontiguousarray(sb[:, n:])
             for s0, s1, i in clears:
-                lo, hi = max(s0, a), min(s1, b)
-                if lo < hi:
-                    flagsb[lo - a : hi - a, i] = (flagsb[lo - a : hi - a, i] & 4) | 2
+                c0, c1 = max(s0, a) - a, min(s1, b) - a
+                if c0 < c1:
+                    flagsb[c0:c1, i] = (flagsb[c0:c1, i] & 4) | 2
             block = {
                 "y": y,
                 "d": d,
@@ -479,10 +477,8 @@ def _support_runs(
             continue
         if not ov:
             clears.append((a + s, run_stop, axle))
-    if in_run and not (runs and runs[-1][1] == b - a):
-        # the run that continued past b stopped right there
-        if not overlap:
-            clears.append((b, stop, axle))
+    if in_run and not overlap and not (runs and runs[-1][1] == b - a):
+        clears.append((b, stop, axle))  # the run that continued past b began right there
     return out
 
 
@@ -517,11 +513,14 @@ class _Intervals:
                     begin, before = self.open[i], self.before[i]
                 else:
                     begin = a + s0
-                    before = (corr[s0 - 1, i] if s0 > 0 else self.prev_corr[i]) if a + s0 > 0 else 0.0
+                    before = (
+                        (corr[s0 - 1, i] if s0 > 0 else self.prev_corr[i]) if a + s0 > 0 else 0.0
+                    )
                 self.open[i] = None
                 if e0 == m - 1:
                     self.open[i], self.before[i] = begin, float(before)
                     continue
+                assert begin is not None
                 self.found.append((begin, i, a + e0, float(corr[e0, i] - before)))
             self.prev_corr[i] = float(corr[-1, i])
         self.end = a + m - 1
@@ -547,10 +546,20 @@ def chunk_rows_setting() -> int | None:
     try:
         rows = int(text)
     except ValueError:
-        raise InputError(f"must be a whole number of rows, got {text!r}", field=CHUNK_ROWS_ENV) from None
+        raise InputError(
+            f"must be a whole number of rows, got {text!r}", field=CHUNK_ROWS_ENV
+        ) from None
     if rows < 2:
         raise InputError(f"must be at least 2 rows, got {rows}", field=CHUNK_ROWS_ENV)
     return rows
+
+
+def _column_reader(store: ChunkStore, i: int) -> Callable[[int, int], NDArray[np.int64]]:
+    return lambda a, b: store.read("n", a, b)[:, i]
+
+
+def _appender(store: ChunkStore) -> Callable[[dict[str, NDArray]], None]:
+    return lambda columns: store.append(**columns)
 
 
 def _logged(e: Event, time_of: Callable[[int], float], start: int, last: int) -> Event:
@@ -641,8 +650,6 @@ def compensate_chunked(
     if events is not None:
         formats.output_format(events)
     fused = log_method == "fusion"
-    names = list(config.axles)
-    axl = [config.axles[n] for n in names]
     vehicle = config.vehicle or Vehicle()
     folder = temporary_folder(output)
     try:
@@ -744,7 +751,9 @@ class _Run:
         sc, names, rows = self.scanned, self.names, self.chunk_rows
         size = seg.stop - seg.start
         if self.fused and size < 2:
-            raise InputError(f"a part of the log between breaks has {size} sample(s)", file=self.file)
+            raise InputError(
+                f"a part of the log between breaks has {size} sample(s)", file=self.file
+            )
         un = ChunkStore(self.folder, f"un{j}")
         try:
             spikes = unwrap_segment(sc, seg, self.axles, self.settings.max_speed_mps, rows, un)
@@ -757,14 +766,9 @@ class _Run:
         for i, name in enumerate(names):
             store = ChunkStore(self.folder, f"ax{j}-{i}")
             evs = _axle_stream(
-                lambda a, b, i=i: un.read("n", a, b)[:, i],
-                size,
-                self.axles[name],
-                sc.sample_rate_hz,
-                settings,
-                rows,
-                lambda cols, store=store: store.append(**cols),
-            )
+                _column_reader(un, i), size, self.axles[name], sc.sample_rate_hz, settings,
+                rows, _appender(store),
+            )  # fmt: skip
             self.events[i].extend(_logged(e, self.time_of, seg.start, last) for e in evs)
             self.spikes[i].extend(spikes[i].tolist())
             stores.append(store)
@@ -789,7 +793,9 @@ class _Run:
             self.writer.write(self._columns(seg.start + a, seg.start + b, a, b, stores, fu))
         for i, store in enumerate(stores):
             if size:
-                self.offset_m[i] = float(store.read("distance", size - 1, size)[0] + self.offset_m[i])
+                self.offset_m[i] = float(
+                    store.read("distance", size - 1, size)[0] + self.offset_m[i]
+                )
                 self.offset_raw_m[i] = float(
                     store.read("distance_raw", size - 1, size)[0] + self.offset_raw_m[i]
                 )
@@ -849,7 +855,10 @@ class _Run:
             cols[f"{name}_slip"] = r["slip"]
         if fu is None:
             return cols
-        f = {k: fu.read(k, a, b) for k in ("D", "V", "A", "lo", "hi", "state", "used", "z", "replaced", "raw")}
+        f = {
+            k: fu.read(k, a, b)
+            for k in ("D", "V", "A", "lo", "hi", "state", "used", "z", "replaced", "raw")
+        }
         assert self.first_scales is not None
         cols["train_speed_mps"] = f["V"]
         cols["train_accel_mps2"] = f["A"]
@@ -968,7 +977,11 @@ class _Run:
 
     def event_columns(self) -> dict[str, Any]:
         if not self.fused:
-            rows = [(n, e.as_dict()) for n, evs in zip(self.names, self.events, strict=True) for e in evs]
+            rows = [
+                (n, e.as_dict())
+                for n, evs in zip(self.names, self.events, strict=True)
+                for e in evs
+            ]
             columns: dict[str, Any] = {"axle": [n for n, _ in rows]}
             for key in Event.columns():
                 columns[key] = [row[key] for _, row in rows]

@@ -243,7 +243,6 @@ def _print_summary(
             lo, hi = train["train_distance_lo_m"], train["train_distance_hi_m"]
             print(f"train: {train['train_distance_m']:.2f} m (bounds {lo:.2f} .. {hi:.2f} m)")
         print(f"wrote {args.output}" + (f" and {args.events}" if args.events else ""))
-    return 0
 
 
 def _insert_name(pattern: str, name: str) -> str:

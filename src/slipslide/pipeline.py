@@ -397,8 +397,9 @@ def _join_parts(
         return np.concatenate(arrays)
 
     def cat_axle(field: str, name: str, shift: list[float] | None = None) -> NDArray:
+        # no shift: the parts' own dtype (int8 states, bool flags), not float
         arrays = [
-            getattr(p, field)[name] + (0.0 if shift is None else shift[i])
+            getattr(p, field)[name] if shift is None else getattr(p, field)[name] + shift[i]
             for i, p in enumerate(parts)
         ]
         return np.concatenate(arrays)

@@ -32,9 +32,7 @@ from numpy.typing import NDArray
 from slipslide.axle import Axle
 from slipslide.errors import CounterGlitchError, InputError
 from slipslide.io import formats, logs
-
-#: Samples processed at a time by default (about 100 MB of working arrays for 4 axles).
-DEFAULT_CHUNK_ROWS = 1 << 20
+from slipslide.io.memory import DEFAULT_CHUNK_ROWS, check_chunked_memory
 
 
 class ChunkStore:
@@ -189,7 +187,9 @@ def _batches(
         with pa.input_stream(file, compression="detect") as stream:
             reader = pacsv.open_csv(
                 stream,
-                read_options=pacsv.ReadOptions(column_names=pa_names, skip_rows=1, block_size=block),
+                read_options=pacsv.ReadOptions(
+                    column_names=pa_names, skip_rows=1, block_size=block
+                ),
                 parse_options=pacsv.ParseOptions(delimiter=dialect.delimiter),
                 convert_options=pacsv.ConvertOptions(
                     column_types=types,
@@ -207,9 +207,9 @@ def _batches(
         raise InputError(f"cannot read: {exc}", file=file) from None
 
 
-def _take(collector: logs._Collector, columns: dict[str, Any], names: list[str]) -> tuple[
-    NDArray, dict[str, NDArray[np.int64]]
-]:
+def _take(
+    collector: logs._Collector, columns: dict[str, Any], names: list[str]
+) -> tuple[NDArray, dict[str, NDArray[np.int64]]]:
     """Convert one batch (the collector's checks) and empty its buffers again."""
     collector.add(columns)
     if collector.time_kind == "ns":
@@ -260,8 +260,6 @@ def scan_log(
     p = formats.check_regular_file(path, "log file")
     if p.stat().st_size == 0:
         raise InputError("empty file", file=file)
-    from slipslide.io.memory import check_chunked_memory
-
     check_chunked_memory(p, len(axles), chunk_rows)
     mapping = {name: (columns or {}).get(name, name) for name in axles}
     names = list(axles)
@@ -325,8 +323,9 @@ def scan_log(
             worst, worst_k = float(drift[k]), a + k
         carry = int(periods[-1]) + (int(whole[b - 1]) if b - 1 < whole.size else 0)
     if worst > T:
+        row = int(raw.read("rows", worst_k, worst_k + 1)[0])
         warnings.append(
-            f"{file}: time_s wanders up to {worst:.3g} s (row {int(raw.read('rows', worst_k, worst_k + 1)[0])}) "
+            f"{file}: time_s wanders up to {worst:.3g} s (row {row}) "
             f"from a constant {rate:.6g} Hz; the samples are taken one period apart, the output "
             "keeps the logged times"
         )
@@ -402,7 +401,7 @@ def _first_pass(
     first: Any = None
     prev_t: float | None = None
     prev_c: NDArray[np.int64] | None = None
-    n_dropped, dropped_rows = 0, []
+    n_dropped, dropped_rows = 0, list[int]()
     offset = 0
     kind = ""
     for collector, columns in _batches(p, mapping, chunk_rows, counter_type):

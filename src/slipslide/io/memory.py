@@ -122,6 +122,8 @@ def check_memory(path: Path, axles: int, bytes_per_sample: float | None = None) 
         )
 
 
+#: Samples the chunked path processes at a time by default (:mod:`slipslide.io.chunks`).
+DEFAULT_CHUNK_ROWS = 1 << 19
 #: Whole-log runs whose estimated need is above this go by chunks (:mod:`slipslide.chunked`).
 CHUNKED_ABOVE_BYTES = 1 << 30
 #: Bytes per sample the chunked path holds over the whole log while it measures the rate:
@@ -151,7 +153,6 @@ def chunk_rows_for(log_path: str | Path, axles_path: str | Path) -> int | None:
     """The chunk size ``compensate`` takes by itself for a log: the default chunk when the
     whole-log path would need more than :data:`CHUNKED_ABOVE_BYTES` (and so more than
     twice the file), else None (the whole-log path)."""
-    from slipslide.io.chunks import DEFAULT_CHUNK_ROWS
     from slipslide.io.config import read_axles
 
     path = Path(log_path)

@@ -1,0 +1,216 @@
+"""``compensate`` by chunks equals the whole-log path (slipslide.chunked, io/chunks.py)."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.csv as pacsv
+import pytest
+
+from slipslide import chunked
+from slipslide.cli import main
+from slipslide.counter import unwrap_counts
+from slipslide.io import memory
+from slipslide.io.chunks import ChunkStore, scan_log, unwrap_segment
+from slipslide.io.config import read_axles
+from slipslide.io.logs import read_log
+
+ROWS = 500  # rows per chunk in these tests
+#: The fused odometry's cumulative columns: summation order only (see slipslide.chunked).
+CUMULATIVE = re.compile(r"(train_distance(_lo|_hi)?_m|.*_distance_m)$")
+CUMULATIVE_TOLERANCE_M = 1e-8
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory, htl_run) -> Path:
+    """The HTL run's first 8000 samples (4 axles, slips and slides), without its
+    accelerometer, then damaged: duplicated rows, short and long gaps, a counter reset
+    and spikes, several of them at chunk borders."""
+    from slipslide.sim import write_run
+
+    folder = tmp_path_factory.mktemp("chunked")
+    write_run(htl_run, folder)
+    axles = (folder / "axles.toml").read_text()
+    (folder / "axles.toml").write_text(re.sub(r"\[accelerometer\][^\[]*", "", axles))
+    table = pacsv.read_csv(folder / "log.csv")
+    n = 8000
+    t = table.column("time_s").to_numpy()[:n]
+    names = [c for c in table.column_names if c not in ("time_s", "accel_mps2")]
+    counts = {c: table.column(c).to_numpy()[:n].copy() for c in names}
+    keep = np.ones(n, bool)
+    keep[2498:2501] = False  # a short gap across a border
+    keep[5100:5300] = False  # a long gap
+    idx = np.flatnonzero(keep)
+    idx = np.sort(np.concatenate([idx, [3499, 3499, 4200]]))  # duplicated rows
+    t2 = t[idx]
+    c2 = {c: v[idx].copy() for c, v in counts.items()}
+    first, second = names[0], names[1]
+    c2[first][6500:] = (c2[first][6500:] - c2[first][6500]) % 65536  # a reset
+    for k in (1996, 3000, 4499):  # spikes: before, at and after borders
+        c2[second][k] = (c2[second][k] + 30000) % 65536
+    pacsv.write_csv(pa.table({"time_s": t, **counts}), folder / "clean.csv")
+    pacsv.write_csv(pa.table({"time_s": t2, **c2}), folder / "damaged.csv")
+    return folder
+
+
+def _compensate(folder: Path, log: str, out: str, *extra: str) -> str:
+    code = main(
+        ["compensate", str(folder / log), "--axles", str(folder / "axles.toml"),
+         "-o", str(folder / out), "--json", *extra]
+    )  # fmt: skip
+    assert code == 0
+    return (folder / out).read_text() if out.endswith(".csv") else ""
+
+
+def test_the_scan_equals_read_log_and_the_unwrap_equals_unwrap_counts(run_dir, tmp_path):
+    config = read_axles(run_dir / "axles.toml")
+    log = read_log(run_dir / "damaged.csv", config.axles, sample_rate_hz=config.sample_rate_hz)
+    assert len(log.segments) == 3 and log.breaks == ["gap", "reset"]
+    for rows in (ROWS, 333):
+        folder = tmp_path / str(rows)
+        folder.mkdir()
+        scanned = scan_log(
+            run_dir / "damaged.csv",
+            config.axles,
+            sample_rate_hz=config.sample_rate_hz,
+            chunk_rows=rows,
+            folder=folder,
+        )
+        assert scanned.segments == log.segments and scanned.breaks == log.breaks
+        assert scanned.warnings == log.warnings
+        np.testing.assert_array_equal(scanned.time(0, scanned.size), log.time_s)
+        np.testing.assert_array_equal(scanned.store.read("rows", 0, scanned.size), log.rows)
+        counters = scanned.counters(0, scanned.size)
+        for j, name in enumerate(config.axles):
+            np.testing.assert_array_equal(counters[:, j], log.counters[name])
+        for seg in log.segments:
+            store = ChunkStore(folder, "unwrapped")
+            spikes = unwrap_segment(scanned, seg, config.axles, 70.0, rows, store)
+            got = store.read("n", 0, store.size)
+            for j, (name, axle) in enumerate(config.axles.items()):
+                want = unwrap_counts(log.counters[name][seg], axle, sample_rate_hz=100.0)
+                np.testing.assert_array_equal(got[:, j], want.counts)
+                np.testing.assert_array_equal(spikes[j], want.spikes + seg.start)
+            store.remove()
+
+
+@pytest.mark.parametrize("log", ["clean.csv", "damaged.csv"])
+def test_the_paper_method_by_chunks_writes_the_same_files(run_dir, log, capsys):
+    capsys.readouterr()
+    whole = _compensate(run_dir, log, "whole.csv", "--method", "paper", "--events",
+                        str(run_dir / "ev-whole.csv"))  # fmt: skip
+    out_whole = capsys.readouterr()
+    parts = _compensate(run_dir, log, "parts.csv", "--method", "paper", "--events",
+                        str(run_dir / "ev-parts.csv"), "--chunk-rows", str(ROWS))  # fmt: skip
+    out_parts = capsys.readouterr()
+    assert parts == whole  # byte for byte
+    assert (run_dir / "ev-parts.csv").read_text() == (run_dir / "ev-whole.csv").read_text()
+    assert out_parts.err == out_whole.err  # the same warnings
+    assert out_parts.out.replace("parts.csv", "whole.csv") == out_whole.out
+
+
+@pytest.mark.parametrize("log", ["clean.csv", "damaged.csv"])
+def test_the_fusion_by_chunks_equals_the_whole_log(run_dir, log, capsys):
+    capsys.readouterr()
+    _compensate(run_dir, log, "whole.parquet", "--events", str(run_dir / "ev-whole.csv"))
+    out_whole = capsys.readouterr()
+    _compensate(run_dir, log, "parts.parquet", "--events", str(run_dir / "ev-parts.csv"),
+                "--chunk-rows", str(ROWS))  # fmt: skip
+    out_parts = capsys.readouterr()
+    import pyarrow.parquet as pq
+
+    whole = pq.read_table(run_dir / "whole.parquet")
+    parts = pq.read_table(run_dir / "parts.parquet")
+    assert parts.schema.equals(whole.schema)
+    assert parts.num_rows == whole.num_rows
+    inexact = []
+    for name in whole.column_names:
+        a, b = whole.column(name).to_numpy(), parts.column(name).to_numpy()
+        if CUMULATIVE.match(name) and not name.endswith("_raw_m"):
+            np.testing.assert_allclose(b, a, rtol=0, atol=CUMULATIVE_TOLERANCE_M, err_msg=name)
+            inexact.append(name)
+        else:
+            np.testing.assert_array_equal(b, a, err_msg=name)  # speeds, states, flags
+    assert "train_distance_m" in inexact
+    ev_w = pacsv.read_csv(run_dir / "ev-whole.csv")
+    ev_p = pacsv.read_csv(run_dir / "ev-parts.csv")
+    assert ev_w.num_rows == ev_p.num_rows > 5
+    for name in ev_w.column_names:
+        if name == "correction_m":
+            np.testing.assert_allclose(
+                ev_p.column(name).to_numpy(), ev_w.column(name).to_numpy(), atol=1e-8
+            )
+        else:
+            assert ev_p.column(name).to_pylist() == ev_w.column(name).to_pylist()
+    assert out_parts.err == out_whole.err
+
+
+def test_a_failure_midway_leaves_the_old_output_and_no_temporary_file(
+    run_dir, tmp_path, monkeypatch
+):
+    (tmp_path / "axles.toml").write_text((run_dir / "axles.toml").read_text())
+    (tmp_path / "log.csv").write_text((run_dir / "damaged.csv").read_text())
+    out = tmp_path / "out.csv"
+    out.write_text("the previous output\n")
+    calls = []
+    real = chunked._Writer.write
+
+    def failing(self, columns):
+        calls.append(1)
+        if len(calls) == 4:
+            raise OSError(28, "No space left on device")
+        real(self, columns)
+
+    monkeypatch.setattr(chunked._Writer, "write", failing)
+    code = main(["compensate", str(tmp_path / "log.csv"), "--axles",
+                 str(tmp_path / "axles.toml"), "-o", str(out), "--chunk-rows", str(ROWS)])  # fmt: skip
+    assert code != 0 and len(calls) == 4
+    assert out.read_text() == "the previous output\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["axles.toml", "log.csv", "out.csv"]
+
+
+def test_a_bad_cell_in_a_later_chunk_is_named_with_its_row(run_dir, tmp_path, capsys):
+    text = (run_dir / "clean.csv").read_text().splitlines()
+    cells = text[3001].split(",")
+    cells[1] = "x"
+    text[3001] = ",".join(cells)
+    (tmp_path / "log.csv").write_text("\n".join(text) + "\n")
+    (tmp_path / "axles.toml").write_text((run_dir / "axles.toml").read_text())
+    code = main(["compensate", str(tmp_path / "log.csv"), "--axles",
+                 str(tmp_path / "axles.toml"), "-o", str(tmp_path / "o.csv"),
+                 "--chunk-rows", str(ROWS)])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and "row 3001" in err and "Traceback" not in err, err
+    assert not (tmp_path / "o.csv").exists()
+
+
+def test_big_logs_take_the_chunked_path_by_themselves(run_dir, monkeypatch):
+    log, axles = run_dir / "clean.csv", run_dir / "axles.toml"
+    assert memory.chunk_rows_for(log, axles) is None  # small: the whole-log path
+    monkeypatch.setattr(memory, "CHUNKED_ABOVE_BYTES", 1000)
+    assert memory.chunk_rows_for(log, axles) == memory.DEFAULT_CHUNK_ROWS
+
+
+def test_the_chunked_path_refuses_up_front_what_would_not_fit(run_dir, monkeypatch, tmp_path):
+    config = read_axles(run_dir / "axles.toml")
+    monkeypatch.setattr(memory, "available_bytes", lambda: 5_000_000)
+    assert memory.chunked_bytes(8000, 4, ROWS) < 4_000_000  # fits by small chunks
+    scan_log(run_dir / "clean.csv", config.axles, chunk_rows=ROWS, folder=tmp_path)
+    with pytest.raises(Exception, match="would need about") as info:
+        scan_log(run_dir / "clean.csv", config.axles, chunk_rows=10**6, folder=tmp_path)
+    assert "--chunk-rows" in str(info.value)
+
+
+def test_an_accelerometer_log_falls_back_to_the_whole_log_path(run_dir, tmp_path, capsys):
+    axles = tmp_path / "axles.toml"
+    axles.write_text(
+        (run_dir / "axles.toml").read_text() + '\n[accelerometer]\ncolumn = "accel_mps2"\n'
+    )
+    log = run_dir / "log.csv"  # the run's whole log, with its accelerometer column
+    with pytest.raises(chunked.NotChunkable, match="accelerometer"):
+        chunked.compensate_chunked(log, axles, tmp_path / "x.csv", chunk_rows=ROWS)
+    assert main(["compensate", str(log), "--axles", str(axles), "-o",
+                 str(tmp_path / "o.csv"), "--chunk-rows", str(ROWS)]) == 0  # fmt: skip
