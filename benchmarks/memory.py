@@ -1,6 +1,7 @@
 """Peak memory of reading and compensating a big CSV log, as a ratio to the file's size.
 
     python benchmarks/memory.py [--mb 200] [--src DIR]
+    python benchmarks/memory.py --sim-gb 1.0 [--dir DIR] [--whole]
 
 Writes a 100 Hz, 2-axle CSV of about ``--mb`` MB, then runs in fresh processes, each
 reporting its own peak resident memory (``ru_maxrss``):
@@ -11,6 +12,15 @@ reporting its own peak resident memory (``ru_maxrss``):
 ``--src DIR`` runs the same against another source tree (e.g. an older commit exported
 with ``git archive``), for a before/after comparison in one sitting. Ratios only: the
 machine's other load does not change memory much, unlike time.
+
+``--sim-gb G`` measures the chunked path (:mod:`slipslide.chunked`) instead: a CSV of
+about ``G`` GB and 4 axles made by repeating a simulated run (scenario ``wet``, seed 1,
+its three axles and a fourth, a copy of the first with its counter offset) with the
+counters and the time continued, then ``compensate`` to Parquet in fresh processes: the
+fusion (the default) and ``--method paper``, each by chunks of 524288 rows (what
+``compensate`` takes by itself for a big file) and, with ``--whole``, over the whole log in memory
+(``--chunk-rows 0``). The files go to ``--dir`` (default: the system's temporary folder);
+each output is deleted once measured.
 """
 
 from __future__ import annotations
@@ -18,9 +28,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +55,16 @@ else:
     n = 0
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 print(json.dumps({"peak": peak, "rows": n, "s": time.perf_counter() - start}))
+"""
+
+_RUN = r"""
+import json, resource, sys, time
+from slipslide.cli import main
+start = time.perf_counter()
+code = main(["compensate", *sys.argv[1:]])
+assert code == 0, code
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+print(json.dumps({"peak": peak, "s": time.perf_counter() - start}))
 """
 
 _BASE = r"""
@@ -81,11 +103,98 @@ def run(src: str | None, *args: str) -> dict[str, float]:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
+def write_sim_log(folder: Path, gb: float) -> int:
+    """The repeated simulated 4-axle log (see the module) and its axles file; its rows."""
+    import pyarrow.csv as pacsv
+
+    from slipslide.counter import unwrap_counts
+    from slipslide.io.config import read_axles
+    from slipslide.sim import load_scenario, simulate, write_run
+
+    run_dir = folder / "run"
+    write_run(simulate(load_scenario("wet"), np.random.default_rng(1)), run_dir)
+    text = (run_dir / "axles.toml").read_text()
+    text = re.sub(r"\[accelerometer\][^\[]*", "", text)
+    first = text.index("[axles.tach1]")
+    block = text[first:].split("\n[", 1)[0]
+    text += "\n" + block.replace("[axles.tach1]", "[axles.tach4]") + "\n"
+    (folder / "axles.toml").write_text(text)
+    config = read_axles(folder / "axles.toml")
+    table = pacsv.read_csv(run_dir / "log.csv")
+    t = table.column("time_s").to_numpy()
+    names = ["tach1", "tach2", "tach3"]
+    counts = [
+        unwrap_counts(table.column(n).to_numpy(), config.axles[n]).counts
+        + int(table.column(n)[0].as_py())
+        for n in names
+    ]
+    counts.append(counts[0] + 12345)
+    names.append("tach4")
+    period = float(t[1] - t[0])
+    span = float(t[-1] - t[0]) + period
+    # the train stands at the end: the next copy starts where it stopped
+    step = [int(c[-1] - c[0]) for c in counts]
+    log = folder / "log.csv"
+    rows = 0
+    with pacsv.CSVWriter(
+        str(log), pa.schema([("time_s", pa.float64())] + [(n, pa.int64()) for n in names])
+    ) as writer:
+        r = 0
+        while log.stat().st_size < gb * 1e9:
+            cols = {"time_s": np.round(t + r * span, 6)}
+            for n, c, s in zip(names, counts, step, strict=True):
+                cols[n] = (c + r * s) % 65536
+            writer.write_table(pa.table(cols))
+            rows += t.size
+            r += 1
+    (run_dir / "log.csv").unlink()
+    return rows
+
+
+def sim_main(args: argparse.Namespace) -> None:
+    with tempfile.TemporaryDirectory(dir=args.dir) as tmp:
+        folder = Path(tmp)
+        rows = write_sim_log(folder, args.sim_gb)
+        log, axles, out = folder / "log.csv", folder / "axles.toml", folder / "out.parquet"
+        size = log.stat().st_size
+        print(f"log: {size / 1e6:.0f} MB, {rows:,} rows, 4 axles (a simulated run repeated)")
+        base = run(None, "base")["peak"]
+        print(f"imports alone {base / 1e6:.0f} MB")
+        runs = [("fusion", []), ("paper", ["--method", "paper"])]
+        for label, extra in runs:
+            for how, rows_arg in [("chunks", ["--chunk-rows", str(1 << 19)])] + (
+                [("whole", ["--chunk-rows", "0"])] if args.whole else []
+            ):
+                env = dict(os.environ)
+                started = time.perf_counter()
+                done = subprocess.run(
+                    [sys.executable, "-c", _RUN, str(log), "--axles", str(axles), "-o", str(out),
+                     *extra, *rows_arg],
+                    env=env, capture_output=True, text=True, check=False,
+                )  # fmt: skip
+                wall = time.perf_counter() - started
+                if done.returncode:
+                    print(f"  {label:<6} {how:<6}: failed: {done.stderr.strip().splitlines()[-1:]}")
+                    continue
+                r = json.loads(done.stdout.strip().splitlines()[-1])
+                print(
+                    f"  {label:<6} {how:<6}: peak {r['peak'] / 1e6:6.0f} MB = "
+                    f"{r['peak'] / size:4.2f}x the file, {r['s']:.0f} s ({wall:.0f} s wall)"
+                )
+                out.unlink(missing_ok=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--mb", type=float, default=200.0)
     ap.add_argument("--src", help="another source tree to measure beside this one")
+    ap.add_argument("--sim-gb", type=float, help="measure the chunked path on a G GB log")
+    ap.add_argument("--dir", help="folder for the files (default: the system's temporary)")
+    ap.add_argument("--whole", action="store_true", help="also the whole-log path")
     args = ap.parse_args()
+    if args.sim_gb:
+        sim_main(args)
+        return
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         log, axles, out = folder / "log.csv", folder / "axles.toml", folder / "out.csv"

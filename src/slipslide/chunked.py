@@ -549,8 +549,10 @@ def chunk_rows_setting() -> int | None:
         raise InputError(
             f"must be a whole number of rows, got {text!r}", field=CHUNK_ROWS_ENV
         ) from None
-    if rows < 2:
-        raise InputError(f"must be at least 2 rows, got {rows}", field=CHUNK_ROWS_ENV)
+    if rows < 2 and rows != 0:
+        raise InputError(
+            f"must be 0 (the whole log) or at least 2, got {rows}", field=CHUNK_ROWS_ENV
+        )
     return rows
 
 
@@ -558,8 +560,8 @@ def _column_reader(store: ChunkStore, i: int) -> Callable[[int, int], NDArray[np
     return lambda a, b: store.read("n", a, b)[:, i]
 
 
-def _appender(store: ChunkStore) -> Callable[[dict[str, NDArray]], None]:
-    return lambda columns: store.append(**columns)
+def _appender(store: ChunkStore, keep: tuple[str, ...]) -> Callable[[dict[str, NDArray]], None]:
+    return lambda columns: store.append(**{k: columns[k] for k in keep})
 
 
 def _logged(e: Event, time_of: Callable[[int], float], start: int, last: int) -> Event:
@@ -711,6 +713,12 @@ class _Run:
         self.chunk_rows, self.folder, self.writer = chunk_rows, folder, writer
         self.fused, self.part_settings = fused, part_settings
         self.names = list(axles)
+        # the per-axle columns written (the fusion replaces distance, speed and slip)
+        self._kept = (
+            ("distance_raw", "speed_raw", "accel")
+            if fused
+            else ("distance", "distance_raw", "speed", "speed_raw", "accel", "slip")
+        )
         self.file = scanned.file
         self.warnings = list(scanned.warnings)
         n = len(self.names)
@@ -767,7 +775,7 @@ class _Run:
             store = ChunkStore(self.folder, f"ax{j}-{i}")
             evs = _axle_stream(
                 _column_reader(un, i), size, self.axles[name], sc.sample_rate_hz, settings,
-                rows, _appender(store),
+                rows, _appender(store, self._kept),
             )  # fmt: skip
             self.events[i].extend(_logged(e, self.time_of, seg.start, last) for e in evs)
             self.spikes[i].extend(spikes[i].tolist())
@@ -792,10 +800,11 @@ class _Run:
             b = min(a + rows, size)
             self.writer.write(self._columns(seg.start + a, seg.start + b, a, b, stores, fu))
         for i, store in enumerate(stores):
-            if size:
+            if size and not self.fused:
                 self.offset_m[i] = float(
                     store.read("distance", size - 1, size)[0] + self.offset_m[i]
                 )
+            if size:
                 self.offset_raw_m[i] = float(
                     store.read("distance_raw", size - 1, size)[0] + self.offset_raw_m[i]
                 )
@@ -844,15 +853,16 @@ class _Run:
         cols: dict[str, NDArray] = {"time_s": self.scanned.time(ga, gb)}
         per = []
         for i, name in enumerate(self.names):
-            r = {k: stores[i].read(k, a, b) for k in
-                 ("distance", "distance_raw", "speed", "speed_raw", "accel", "slip")}  # fmt: skip
+            r = {k: stores[i].read(k, a, b) for k in self._kept}
             per.append(r)
-            cols[f"{name}_distance_m"] = r["distance"] + self.offset_m[i]
+            # the fusion fills the placeholders; they keep the whole-log path's column order
+            distance = r["distance"] + self.offset_m[i] if "distance" in r else r["accel"]
+            cols[f"{name}_distance_m"] = distance
             cols[f"{name}_distance_raw_m"] = r["distance_raw"] + self.offset_raw_m[i]
-            cols[f"{name}_speed_mps"] = r["speed"]
+            cols[f"{name}_speed_mps"] = r.get("speed", r["accel"])
             cols[f"{name}_speed_raw_mps"] = r["speed_raw"]
             cols[f"{name}_accel_mps2"] = r["accel"]
-            cols[f"{name}_slip"] = r["slip"]
+            cols[f"{name}_slip"] = r.get("slip", r["accel"])
         if fu is None:
             return cols
         f = {

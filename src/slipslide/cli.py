@@ -61,8 +61,8 @@ def _parser() -> argparse.ArgumentParser:
         "--chunk-rows",
         type=int,
         metavar="N",
-        help="read and compensate the log N rows at a time (bounded memory; the default "
-        "does so by itself for logs too big for the whole-log path)",
+        help="read and compensate the log N rows at a time (bounded memory; done by itself "
+        "with 524288 for logs too big for the whole-log path; 0: the whole log in memory)",
     )
 
     t = sub.add_parser("tune", help="choose sigma_u by the paper's final-stop procedure")
@@ -209,8 +209,12 @@ def _compensate_in_chunks(args: argparse.Namespace) -> bool:
     from slipslide.io.memory import chunk_rows_for
 
     rows = args.chunk_rows if args.chunk_rows is not None else chunked.chunk_rows_setting()
+    if rows == 0:
+        return False  # asked for the whole-log path
     if rows is not None and rows < 2:
-        raise InputError(f"must be at least 2, got {rows}", field="--chunk-rows")
+        raise InputError(
+            f"must be 0 (the whole log) or at least 2, got {rows}", field="--chunk-rows"
+        )
     if rows is None:
         rows = chunk_rows_for(args.log, args.axles)
     if rows is None or args.plot:  # the figures need the whole log's arrays
