@@ -17,7 +17,7 @@ machine's other load does not change memory much, unlike time.
 about ``G`` GB and 4 axles made by repeating a simulated run (scenario ``wet``, seed 1,
 its three axles and a fourth, a copy of the first with its counter offset) with the
 counters and the time continued, then ``compensate`` to Parquet in fresh processes: the
-fusion (the default) and ``--method paper``, each by chunks of 524288 rows (what
+fusion (the default) and ``--method paper``, each by chunks of 262144 rows (what
 ``compensate`` takes by itself for a big file) and, with ``--whole``, over the whole log in memory
 (``--chunk-rows 0``). The files go to ``--dir`` (default: the system's temporary folder);
 each output is deleted once measured.
@@ -162,7 +162,7 @@ def sim_main(args: argparse.Namespace) -> None:
         print(f"imports alone {base / 1e6:.0f} MB")
         runs = [("fusion", []), ("paper", ["--method", "paper"])]
         for label, extra in runs:
-            for how, rows_arg in [("chunks", ["--chunk-rows", str(1 << 19)])] + (
+            for how, rows_arg in [("chunks", ["--chunk-rows", str(1 << 18)])] + (
                 [("whole", ["--chunk-rows", "0"])] if args.whole else []
             ):
                 env = dict(os.environ)

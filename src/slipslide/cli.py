@@ -62,7 +62,7 @@ def _parser() -> argparse.ArgumentParser:
         type=int,
         metavar="N",
         help="read and compensate the log N rows at a time (bounded memory; done by itself "
-        "with 524288 for logs too big for the whole-log path; 0: the whole log in memory)",
+        "with 262144 rows for logs too big for the whole-log path; 0: the whole log in memory)",
     )
 
     t = sub.add_parser("tune", help="choose sigma_u by the paper's final-stop procedure")
@@ -216,7 +216,7 @@ def _compensate_in_chunks(args: argparse.Namespace) -> bool:
             f"must be 0 (the whole log) or at least 2, got {rows}", field="--chunk-rows"
         )
     if rows is None:
-        rows = chunk_rows_for(args.log, args.axles)
+        rows = chunk_rows_for(args.log, args.axles, fused=args.method in (None, "fusion"))
     if rows is None or args.plot:  # the figures need the whole log's arrays
         return False
     try:

@@ -275,7 +275,7 @@ def read_inputs(
         sample_rate_hz=config.sample_rate_hz,
         max_gap_s=settings.max_gap_s,
         max_speed_mps=settings.max_speed_mps,
-        bytes_per_sample=run_bytes_per_sample(len(config.axles)),
+        bytes_per_sample=run_bytes_per_sample(len(config.axles), fused=log_method == "fusion"),
     )
     try:  # durations that are too short for this log's rate, named against the settings
         engine_params(settings, log.sample_rate_hz)

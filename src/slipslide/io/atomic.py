@@ -55,6 +55,29 @@ def _temporary(target: Path) -> Path:
     raise FileExistsError(f"cannot create a temporary file beside {target}")
 
 
+def scratch_folder(near: Path) -> Path:
+    """A new hidden folder beside ``near`` for temporary work files (``.NAME.XXXXXXXX.tmp``),
+    removed like the temporaries on SIGINT/SIGTERM; :func:`remove_scratch` removes it."""
+    folder = near.parent if str(near.parent) else Path(".")
+    for _ in range(100):
+        box = folder / f".{near.name}.{secrets.token_hex(4)}.tmp"
+        try:
+            with _lock:
+                os.mkdir(box, 0o700)
+                _live.add(box)
+        except FileExistsError:
+            continue
+        return box
+    raise FileExistsError(f"cannot create a temporary folder beside {near}")
+
+
+def remove_scratch(box: Path) -> None:
+    """Remove a folder of :func:`scratch_folder` and everything in it."""
+    with _lock:
+        _wipe(box)
+        _live.discard(box)
+
+
 def _remove(tmp: Path) -> None:
     with _lock:
         _wipe(tmp.parent)

@@ -19,8 +19,6 @@ chunk's problems are named before a later chunk's).
 from __future__ import annotations
 
 import itertools
-import shutil
-import tempfile
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -659,14 +657,15 @@ def last_good_value(
     return int(previous) if lead else int(window[0])
 
 
-def temporary_folder(near: str | Path | None = None) -> Path:
-    """A fresh folder for the chunks (beside ``near`` when given, else the system's)."""
-    where = None if near is None else str(Path(near).resolve().parent)
-    try:
-        return Path(tempfile.mkdtemp(prefix=".slipslide-chunks-", dir=where))
-    except OSError:
-        return Path(tempfile.mkdtemp(prefix="slipslide-chunks-"))
+def temporary_folder(near: str | Path) -> Path:
+    """A fresh hidden folder for the chunks beside ``near`` (the output), removed also on
+    SIGINT/SIGTERM (:func:`slipslide.io.atomic.scratch_folder`)."""
+    from slipslide.io.atomic import scratch_folder
+
+    return scratch_folder(Path(near))
 
 
 def remove_folder(folder: Path) -> None:
-    shutil.rmtree(folder, ignore_errors=True)
+    from slipslide.io.atomic import remove_scratch
+
+    remove_scratch(folder)

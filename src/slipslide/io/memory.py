@@ -6,6 +6,11 @@ per sample: :data:`READ_BYTES_PER_COLUMN` for each column read, plus what the ca
 need (``slipslide compensate``: :func:`run_bytes_per_sample`). The memory available is
 the smallest of ``MemAvailable`` (``/proc/meminfo``), the cgroup's limit less its use,
 and the address-space limit (``ulimit -v``); unknown on other systems (no check).
+
+``compensate`` goes by chunks by itself (:mod:`slipslide.chunked`) when the whole-log
+path would need more than :data:`CHUNKED_ABOVE_BYTES` (:func:`chunk_rows_for`); the
+chunked path's need (:func:`chunked_bytes`: the time column while the rate is measured, or
+one chunk's working arrays) is checked up front the same way (:func:`check_chunked_memory`).
 """
 
 from __future__ import annotations
@@ -30,9 +35,11 @@ RUN_BYTES_PER_SAMPLE_PER_AXLE = 60
 HEADROOM = 0.8
 
 
-def run_bytes_per_sample(axles: int) -> float:
-    """Memory ``slipslide compensate`` needs per sample beyond reading, bytes."""
-    return RUN_BYTES_PER_SAMPLE_PER_AXLE * axles
+def run_bytes_per_sample(axles: int, *, fused: bool = False) -> float:
+    """Memory ``slipslide compensate`` needs per sample beyond reading, bytes (``fused``:
+    with the fused odometry, :data:`FUSION_BYTES_PER_SAMPLE_PER_AXLE` more per axle)."""
+    extra = FUSION_BYTES_PER_SAMPLE_PER_AXLE if fused else 0
+    return (RUN_BYTES_PER_SAMPLE_PER_AXLE + extra) * axles
 
 
 def available_bytes() -> int | None:
@@ -122,23 +129,31 @@ def check_memory(path: Path, axles: int, bytes_per_sample: float | None = None) 
         )
 
 
+#: Bytes per sample and axle of the fused odometry over the whole log (its passes' and the
+#: smoother's arrays): ``benchmarks/memory.py --sim-gb 0.1 --whole`` measured 237
+#: (3.0 GB beyond the imports for 3.2 M rows x 4 axles).
+FUSION_BYTES_PER_SAMPLE_PER_AXLE = 240
 #: Samples the chunked path processes at a time by default (:mod:`slipslide.io.chunks`).
-DEFAULT_CHUNK_ROWS = 1 << 19
+DEFAULT_CHUNK_ROWS = 1 << 18
 #: Whole-log runs whose estimated need is above this go by chunks (:mod:`slipslide.chunked`).
 CHUNKED_ABOVE_BYTES = 1 << 30
-#: Bytes per sample the chunked path holds over the whole log while it measures the rate:
-#: the time column, its steps and the median's copy of them (:func:`slipslide.io.chunks.scan_log`).
-CHUNKED_BYTES_PER_SAMPLE = 32
-#: Bytes per sample of a chunk and axle (the passes' arrays, the held samples), and per
-#: sample beyond the axles; ``benchmarks/memory.py`` measures the whole.
-CHUNK_BYTES_PER_SAMPLE_PER_AXLE = 200
+#: Bytes per sample the chunked path holds over the whole log while it measures the rate
+#: (:func:`slipslide.io.chunks.scan_log`): the times and their steps (8 each), the median's
+#: mask and two copies of the steps; then the times and the periods of the steps.
+CHUNKED_BYTES_PER_SAMPLE = 34
+#: Bytes per sample of a chunk and axle (the passes' arrays, the samples held), and per
+#: sample beyond the axles: ``benchmarks/memory.py --sim-gb 0.1`` measured about 1030 per
+#: sample of a chunk of the fusion with 4 axles (540 MB beyond the imports for chunks of
+#: 524288 rows), 460 for the paper's method.
+CHUNK_BYTES_PER_SAMPLE_PER_AXLE = 220
 CHUNK_BYTES_PER_SAMPLE = 200
 
 
-def whole_log_bytes(path: Path, axles: int) -> float:
-    """Estimated memory of ``slipslide compensate`` over the whole log in memory, bytes."""
+def whole_log_bytes(path: Path, axles: int, *, fused: bool = True) -> float:
+    """Estimated memory of ``slipslide compensate`` over the whole log in memory, bytes
+    (``fused``: the fused odometry on top of the per-axle observers)."""
     rows = estimate_rows(path, axles)
-    return rows * (READ_BYTES_PER_COLUMN * (axles + 1) + run_bytes_per_sample(axles))
+    return rows * (READ_BYTES_PER_COLUMN * (axles + 1) + run_bytes_per_sample(axles, fused=fused))
 
 
 def chunked_bytes(rows: int, axles: int, chunk_rows: int) -> float:
@@ -149,10 +164,12 @@ def chunked_bytes(rows: int, axles: int, chunk_rows: int) -> float:
     return max(rows * CHUNKED_BYTES_PER_SAMPLE, chunk)
 
 
-def chunk_rows_for(log_path: str | Path, axles_path: str | Path) -> int | None:
+def chunk_rows_for(
+    log_path: str | Path, axles_path: str | Path, *, fused: bool = True
+) -> int | None:
     """The chunk size ``compensate`` takes by itself for a log: the default chunk when the
-    whole-log path would need more than :data:`CHUNKED_ABOVE_BYTES` (and so more than
-    twice the file), else None (the whole-log path)."""
+    whole-log path would need more than :data:`CHUNKED_ABOVE_BYTES` and more than twice
+    the file, else None (the whole-log path)."""
     from slipslide.io.config import read_axles
 
     path = Path(log_path)
@@ -160,7 +177,7 @@ def chunk_rows_for(log_path: str | Path, axles_path: str | Path) -> int | None:
         if not path.is_file() or formats.input_format(path) == "mdf":
             return None
         axles = len(read_axles(str(axles_path)).axles)
-        need = whole_log_bytes(path, axles)
+        need = whole_log_bytes(path, axles, fused=fused)
     except (InputError, OSError):
         return None  # the whole-log path names the problem
     if need > max(CHUNKED_ABOVE_BYTES, 2 * path.stat().st_size):
