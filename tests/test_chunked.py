@@ -16,7 +16,7 @@ from slipslide.counter import unwrap_counts
 from slipslide.io import memory
 from slipslide.io.chunks import ChunkStore, scan_log, unwrap_segment
 from slipslide.io.config import read_axles
-from slipslide.io.logs import read_log
+from slipslide.io.logs import read_log, read_signal
 
 ROWS = 500  # rows per chunk in these tests
 #: The fused odometry's cumulative columns: summation order only (see slipslide.chunked).
@@ -26,20 +26,24 @@ CUMULATIVE_TOLERANCE_M = 1e-8
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory, htl_run) -> Path:
-    """The HTL run's first 8000 samples (4 axles, slips and slides), without its
-    accelerometer, then damaged: duplicated rows, short and long gaps, a counter reset
-    and spikes, several of them at chunk borders."""
+    """The HTL run's first 8000 samples (3 axles, slips and slides, an accelerometer),
+    then damaged: duplicated rows, short and long gaps, a counter reset and spikes,
+    several of them at chunk borders. ``axles.toml`` leaves out the accelerometer,
+    ``axles-acc.toml`` has it."""
     from slipslide.sim import write_run
 
     folder = tmp_path_factory.mktemp("chunked")
     write_run(htl_run, folder)
     axles = (folder / "axles.toml").read_text()
+    assert "[accelerometer]" in axles
+    (folder / "axles-acc.toml").write_text(axles)
     (folder / "axles.toml").write_text(re.sub(r"\[accelerometer\][^\[]*", "", axles))
     table = pacsv.read_csv(folder / "log.csv")
     n = 8000
     t = table.column("time_s").to_numpy()[:n]
     names = [c for c in table.column_names if c not in ("time_s", "accel_mps2")]
     counts = {c: table.column(c).to_numpy()[:n].copy() for c in names}
+    counts["accel_mps2"] = table.column("accel_mps2").to_numpy()[:n]
     keep = np.ones(n, bool)
     keep[2498:2501] = False  # a short gap across a border
     keep[5100:5300] = False  # a long gap
@@ -56,9 +60,9 @@ def run_dir(tmp_path_factory, htl_run) -> Path:
     return folder
 
 
-def _compensate(folder: Path, log: str, out: str, *extra: str) -> str:
+def _compensate(folder: Path, log: str, out: str, *extra: str, axles: str = "axles.toml") -> str:
     code = main(
-        ["compensate", str(folder / log), "--axles", str(folder / "axles.toml"),
+        ["compensate", str(folder / log), "--axles", str(folder / axles),
          "-o", str(folder / out), "--json", *extra]
     )  # fmt: skip
     assert code == 0
@@ -68,6 +72,7 @@ def _compensate(folder: Path, log: str, out: str, *extra: str) -> str:
 def test_the_scan_equals_read_log_and_the_unwrap_equals_unwrap_counts(run_dir, tmp_path):
     config = read_axles(run_dir / "axles.toml")
     log = read_log(run_dir / "damaged.csv", config.axles, sample_rate_hz=config.sample_rate_hz)
+    accel = read_signal(run_dir / "damaged.csv", "accel_mps2", log)
     assert len(log.segments) == 3 and log.breaks == ["gap", "reset"]
     for rows in (ROWS, 333):
         folder = tmp_path / str(rows)
@@ -78,11 +83,13 @@ def test_the_scan_equals_read_log_and_the_unwrap_equals_unwrap_counts(run_dir, t
             sample_rate_hz=config.sample_rate_hz,
             chunk_rows=rows,
             folder=folder,
+            accel_column="accel_mps2",
         )
         assert scanned.segments == log.segments and scanned.breaks == log.breaks
         assert scanned.warnings == log.warnings
         np.testing.assert_array_equal(scanned.time(0, scanned.size), log.time_s)
         np.testing.assert_array_equal(scanned.store.read("rows", 0, scanned.size), log.rows)
+        np.testing.assert_array_equal(scanned.store.read("a", 0, scanned.size), accel)
         counters = scanned.counters(0, scanned.size)
         for j, name in enumerate(config.axles):
             np.testing.assert_array_equal(counters[:, j], log.counters[name])
@@ -112,13 +119,16 @@ def test_the_paper_method_by_chunks_writes_the_same_files(run_dir, log, capsys):
     assert out_parts.out.replace("parts.csv", "whole.csv") == out_whole.out
 
 
-@pytest.mark.parametrize("log", ["clean.csv", "damaged.csv"])
-def test_the_fusion_by_chunks_equals_the_whole_log(run_dir, log, capsys):
+@pytest.mark.parametrize(
+    ("log", "axles"), [("clean.csv", "axles.toml"), ("damaged.csv", "axles-acc.toml")]
+)
+def test_the_fusion_by_chunks_equals_the_whole_log(run_dir, log, axles, capsys):
     capsys.readouterr()
-    _compensate(run_dir, log, "whole.parquet", "--events", str(run_dir / "ev-whole.csv"))
+    _compensate(run_dir, log, "whole.parquet", "--events", str(run_dir / "ev-whole.csv"),
+                axles=axles)  # fmt: skip
     out_whole = capsys.readouterr()
     _compensate(run_dir, log, "parts.parquet", "--events", str(run_dir / "ev-parts.csv"),
-                "--chunk-rows", str(ROWS))  # fmt: skip
+                "--chunk-rows", str(ROWS), axles=axles)  # fmt: skip
     out_parts = capsys.readouterr()
     import pyarrow.parquet as pq
 
@@ -204,13 +214,14 @@ def test_the_chunked_path_refuses_up_front_what_would_not_fit(run_dir, monkeypat
     assert "--chunk-rows" in str(info.value)
 
 
-def test_an_accelerometer_log_falls_back_to_the_whole_log_path(run_dir, tmp_path, capsys):
+def test_a_reference_axle_falls_back_to_the_whole_log_path(run_dir, tmp_path):
     axles = tmp_path / "axles.toml"
     axles.write_text(
-        (run_dir / "axles.toml").read_text() + '\n[accelerometer]\ncolumn = "accel_mps2"\n'
+        (run_dir / "axles.toml").read_text() + '\n[settings]\nreference_axle = "tach1"\n'
     )
-    log = run_dir / "log.csv"  # the run's whole log, with its accelerometer column
-    with pytest.raises(chunked.NotChunkable, match="accelerometer"):
-        chunked.compensate_chunked(log, axles, tmp_path / "x.csv", chunk_rows=ROWS)
-    assert main(["compensate", str(log), "--axles", str(axles), "-o",
-                 str(tmp_path / "o.csv"), "--chunk-rows", str(ROWS)]) == 0  # fmt: skip
+    log = run_dir / "clean.csv"
+    with pytest.raises(chunked.NotChunkable, match="reference_axle"):
+        chunked.compensate_chunked(log, axles, tmp_path / "x.csv", method="paper", chunk_rows=ROWS)
+    code = main(["compensate", str(log), "--axles", str(axles), "-o", str(tmp_path / "o.csv"),
+                 "--method", "paper", "--chunk-rows", str(ROWS)])  # fmt: skip
+    assert code == 0 and (tmp_path / "o.csv").exists()

@@ -261,8 +261,10 @@ class _Fusion:
         chunk_rows: int,
         folder: Path,
         tag: str,
+        accel_of: Callable[[int, int], NDArray[np.float64]] | None = None,
     ) -> None:
         self.counts_of, self.size, self.axles = counts_of, size, axles
+        self.accel_of = accel_of
         self.rate, self.vehicle, self.settings = rate, vehicle, settings
         self.chunk_rows, self.folder, self.tag = chunk_rows, folder, tag
         self.q = np.array([a.pulse_distance_m for a in axles])
@@ -284,7 +286,7 @@ class _Fusion:
             self.rate,
             self.vehicle,
             self.settings,
-            has_accel=False,
+            has_accel=self.accel_of is not None,
             adaptive=scales is None,
             reverse=reverse,
         )
@@ -295,8 +297,14 @@ class _Fusion:
 
         return axle_records(self.axles, self.rate, self.settings)
 
+    def f(self, a: int, b: int, reverse: bool = False) -> NDArray[np.float64]:
+        """The accelerometer over ``[a, b)`` (zeros without one), reversed and negated for
+        the backward pass as the whole log's ``-f[::-1]``."""
+        f = self.accel_of(a, b) if self.accel_of is not None else np.zeros(b - a)
+        return np.ascontiguousarray(-f[::-1]) if reverse else np.ascontiguousarray(f)
+
     def _causal(
-        self, y: NDArray, obs: Any, rec: tuple, first: bool, reverse: bool = False
+        self, y: NDArray, f: NDArray, obs: Any, rec: tuple, first: bool
     ) -> tuple[NDArray, ...]:
         from slipslide.engine import fusion as eng
 
@@ -309,7 +317,6 @@ class _Fusion:
         state = np.empty((m, n), np.int8)
         flags = np.empty((m, n), np.int8)
         scale = np.empty((m, n))
-        f = -np.zeros(m) if reverse else np.zeros(m)  # as the whole log's -f[::-1]
         eng.causal_chunk(d, v, a, f, first, train, ax, p[0], out_f, state, flags, scale)
         return out_f, state, flags, scale
 
@@ -318,13 +325,13 @@ class _Fusion:
         # 1. the adaptive forward pass: the scales
         obs, rec = self._observer(), self._records(None)
         for a, b in self.grid:
-            _, _, _, scale = self._causal(self.y(a, b), obs, rec, a == 0)
+            _, _, _, scale = self._causal(self.y(a, b), self.f(a, b), obs, rec, a == 0)
         scales = np.ascontiguousarray(scale[-1])
         y_last = self.y(self.size - 1, self.size)[0]
         # 2. forward with the scales fixed: spilled
         obs, rec = self._observer(), self._records(scales)
         for a, b in self.grid:
-            out2, state2, flags2, _ = self._causal(self.y(a, b), obs, rec, a == 0)
+            out2, state2, flags2, _ = self._causal(self.y(a, b), self.f(a, b), obs, rec, a == 0)
             np.save(self._path("bias", a), np.ascontiguousarray(out2[:, 5]))
             np.save(self._path("sf", a), np.concatenate([state2, flags2], axis=1))
         # 3. backward over the chunks in reverse order, Step 3 rule 4 carried over them
@@ -333,7 +340,8 @@ class _Fusion:
         carry = [(False, False, 0)] * n  # (in a run, overlaps the forward's, run's end)
         for a, b in reversed(self.grid):
             yr = np.ascontiguousarray(y_last - self.y(a, b)[::-1])
-            _, stateb, flagsb, _ = self._causal(yr, obs, rec, b == self.size, reverse=True)
+            fr = self.f(a, b, reverse=True)
+            _, stateb, flagsb, _ = self._causal(yr, fr, obs, rec, b == self.size)
             stateb, flagsb = stateb[::-1], flagsb[::-1]
             np.save(self._path("sb", a), np.concatenate([stateb, flagsb], axis=1))
             flags2 = np.load(self._path("sf", a))[:, n:]
@@ -355,8 +363,9 @@ class _Fusion:
 
         n = len(self.axles)
         T = 1.0 / self.rate
+        has_accel = self.accel_of is not None
         p = parameters(
-            self.axles, self.rate, self.vehicle, self.settings, has_accel=False, adaptive=False
+            self.axles, self.rate, self.vehicle, self.settings, has_accel=has_accel, adaptive=False
         )[0]
         unpowered = np.array([a.powered is False for a in self.axles])
         bq = p["bound_pulses"] * p["q_max"]
@@ -382,6 +391,7 @@ class _Fusion:
                     flagsb[c0:c1, i] = (flagsb[c0:c1, i] & 4) | 2
             block = {
                 "y": y,
+                "f": self.f(a, b),
                 "d": d,
                 "v": v,
                 "a": acc,
@@ -400,7 +410,7 @@ class _Fusion:
             used = np.empty((L, n), np.bool_)
             z = np.empty((L, n))
             eng.smooth_assemble(
-                w["y"], w["d"], w["v"], w["a"], np.zeros(L), scales, unpowered, p, w["bias"],
+                w["y"], w["d"], w["v"], w["a"], w["f"], scales, unpowered, p, w["bias"],
                 w["state2"], w["flags2"], w["stateb"], w["flagsb"], out_f, state, used, z,
             )  # fmt: skip
             last = b == self.size
@@ -640,8 +650,6 @@ def compensate_chunked(
     per_axle = "raw" if log_method == "fusion" else log_method
     settings = read_settings_for(config, settings_name, per_axle, preset)
     fusion_settings = FusionSettings.from_mapping(config.fusion, file=axles_file)
-    if config.accelerometer is not None:
-        raise NotChunkable("the log has an accelerometer channel")
     if settings.reference_axle:
         raise NotChunkable("settings.reference_axle is set")
     if settings.method == "truncation":
@@ -664,6 +672,7 @@ def compensate_chunked(
             max_speed_mps=settings.max_speed_mps,
             chunk_rows=chunk_rows,
             folder=folder,
+            accel_column=None if config.accelerometer is None else config.accelerometer.column,
         )
         try:
             engine_params(settings, scanned.sample_rate_hz)
@@ -674,8 +683,9 @@ def compensate_chunked(
         with atomic_path(output) as tmp:
             writer = _Writer(tmp, out_kind)
             try:
+                sign = None if config.accelerometer is None else config.accelerometer.sign
                 run = _Run(scanned, config.axles, settings, fusion_settings, vehicle, chunk_rows,
-                           folder, writer, fused, part_settings)  # fmt: skip
+                           folder, writer, fused, part_settings, sign)  # fmt: skip
                 run.all_segments()
             finally:
                 writer.close()
@@ -707,7 +717,9 @@ class _Run:
         writer: _Writer,
         fused: bool,
         part_settings: Callable[[Settings, bool], Settings],
+        accel_sign: float | None = None,
     ) -> None:
+        self.accel_sign = accel_sign
         self.scanned, self.axles, self.settings = scanned, axles, settings
         self.fusion_settings, self.vehicle = fusion_settings, vehicle
         self.chunk_rows, self.folder, self.writer = chunk_rows, folder, writer
@@ -746,6 +758,13 @@ class _Run:
         self.last_seg_D = 0.0
         self.last_seg_z = np.zeros(n)
         self.last_seg_raw = np.zeros(n)
+
+    def _accel_reader(self, seg: slice) -> Callable[[int, int], NDArray[np.float64]] | None:
+        sign = self.accel_sign
+        if sign is None:
+            return None
+        store, s0 = self.scanned.store, seg.start
+        return lambda a, b: sign * store.read("a", s0 + a, s0 + b)
 
     def time_of(self, k: int) -> float:
         return float(self.scanned.time(k, k + 1)[0])
@@ -786,6 +805,7 @@ class _Run:
             fusion = _Fusion(
                 lambda a, b: un.read("n", a, b), size, [self.axles[n] for n in names],
                 sc.sample_rate_hz, self.vehicle, self.fusion_settings, rows, self.folder, f"f{j}",
+                self._accel_reader(seg),
             )  # fmt: skip
             info = fusion.run(lambda cols: fu.append(**cols))
             self._join_fusion(j, seg, info)

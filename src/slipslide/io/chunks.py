@@ -142,7 +142,11 @@ class _Restart(Exception):
 
 
 def _batches(
-    path: Path, mapping: Mapping[str, str], chunk_rows: int, counter_type: Any
+    path: Path,
+    mapping: Mapping[str, str],
+    chunk_rows: int,
+    counter_type: Any,
+    accel: str | None = None,
 ) -> Iterator[tuple[logs._Collector, dict[str, Any]]]:
     """The file's record batches as column dicts (CSV or Parquet), with the collector that
     converts them (its row count is the rows before the batch)."""
@@ -161,6 +165,9 @@ def _batches(
         time_column = logs._check_columns(names, mapping, file)
         raw = {n.strip(): n for n in pf.schema_arrow.names}
         wanted = [time_column, *dict.fromkeys(mapping.values())]
+        if accel is not None:
+            _check_accel(accel, list(raw), file)
+            wanted += [accel] if accel not in wanted else []
         collector = logs._Collector(file, time_column, mapping, 0)
         try:
             for batch in pf.iter_batches(batch_size=chunk_rows, columns=[raw[c] for c in wanted]):
@@ -172,6 +179,9 @@ def _batches(
     names = dialect.names
     time_column = logs._check_columns(names, mapping, file)
     wanted = [time_column, *dict.fromkeys(mapping.values())]
+    if accel is not None:
+        _check_accel(accel, names, file)
+        wanted += [accel] if accel not in wanted else []
     pa_names = [n if n in wanted else f"\x00{j}" for j, n in enumerate(names)]
     with formats.open_binary(path) as fh:
         fh.readline(formats.CELL_LIMIT * 8)
@@ -180,6 +190,8 @@ def _batches(
     block = int(min(max(chunk_rows * per_row, 1 << 14), 1 << 24))
     types = dict.fromkeys(mapping.values(), counter_type)
     types[time_column] = pa.float64() if time_column == logs.TIME else pa.string()
+    if accel is not None:
+        types[accel] = pa.float64()
     collector = logs._Collector(file, time_column, mapping, 0)
     try:
         with pa.input_stream(file, compression="detect") as stream:
@@ -203,6 +215,38 @@ def _batches(
         raise _Restart(str(exc)) from None
     except OSError as exc:
         raise InputError(f"cannot read: {exc}", file=file) from None
+
+
+def _check_accel(column: str, names: list[str], file: str) -> None:
+    if column not in names:
+        raise InputError(
+            f"no column for the accelerometer (columns: {', '.join(names)})",
+            file=file,
+            field=column,
+        )
+
+
+def _accel_values(array: Any, column: str, file: str, offset: int) -> NDArray[np.float64]:
+    """One batch of the accelerometer, checked as :func:`logs.read_signal` checks it."""
+    array = logs._combined(array)
+    if array.null_count:
+        mask = array.is_null().to_numpy(zero_copy_only=False)
+        raise InputError(
+            "empty cell", file=file, row=offset + int(np.flatnonzero(mask)[0]) + 1, field=column
+        )
+    values = array.to_numpy(zero_copy_only=False).astype(np.float64)
+    limit = logs.MAX_SPECIFIC_FORCE_MPS2
+    bad = np.flatnonzero(~np.isfinite(values) | (np.abs(values) > limit))
+    if bad.size:
+        i = int(bad[0])
+        raise InputError(
+            f"{logs._plain(float(values[i]))} m/s^2 is not a plausible specific force "
+            f"(|a| <= {limit:g})",
+            file=file,
+            row=offset + i + 1,
+            field=column,
+        )
+    return values
 
 
 def _take(
@@ -246,11 +290,13 @@ def scan_log(
     max_speed_mps: float = 70.0,
     chunk_rows: int = DEFAULT_CHUNK_ROWS,
     folder: Path,
+    accel_column: str | None = None,
 ) -> ScannedLog:
     """Check and regularise a CSV or Parquet log as :func:`read_log` does, in chunks.
 
     The samples go to a :class:`ChunkStore` in ``folder``; raises :class:`InputError` as
-    :func:`read_log` does.
+    :func:`read_log` does. ``accel_column``: also the accelerometer channel (field ``a``),
+    checked and filled as :func:`logs.read_signal` does.
     """
     import pyarrow as pa
 
@@ -265,7 +311,9 @@ def scan_log(
     for counter_type in (pa.int64(), pa.float64()):
         raw = ChunkStore(folder, "raw")
         try:
-            t, dropped, rows_read = _first_pass(p, axles, mapping, chunk_rows, counter_type, raw)
+            t, dropped, rows_read = _first_pass(
+                p, axles, mapping, chunk_rows, counter_type, raw, accel_column
+            )
         except _Restart as exc:
             raw.remove()
             error = str(exc)
@@ -274,9 +322,12 @@ def scan_log(
     else:
         dialect = formats.sniff_csv(p)
         time_column = logs._time_column(dialect.names, file)
-        raise logs._locate_csv_problem(
+        problem = logs._locate_csv_problem(
             p, dialect, time_column, mapping, Exception(error) if error else None
         )
+        if accel_column is not None and problem.row is None:
+            problem = logs._bad_signal_cell(p, accel_column)
+        raise problem
     if rows_read == 0:
         raise InputError("no data rows (header only)", file=file)
     warnings: list[str] = []
@@ -333,7 +384,7 @@ def scan_log(
     short_whole = whole[short]
     del long_gap, whole
     filled = ChunkStore(folder, "log")
-    _fill(raw, t, short, short_whole, axles, names, filled)
+    _fill(raw, t, short, short_whole, axles, names, filled, accel_column is not None)
     shift = np.concatenate([[0], np.cumsum(short_whole - 1)])
     # a sample's index once the gaps before it are filled
     gap_after = (breaks_at + shift[np.searchsorted(short, breaks_at, side="left")]).astype(np.int64)
@@ -390,6 +441,7 @@ def _first_pass(
     chunk_rows: int,
     counter_type: Any,
     out: ChunkStore,
+    accel: str | None = None,
 ) -> tuple[NDArray[np.float64], tuple[int, list[int]] | None, int]:
     """Read every batch: convert, check, drop duplicated rows; the rows and counters to
     ``out``; returns the times (s, the whole log), the duplicates and the rows read."""
@@ -402,8 +454,11 @@ def _first_pass(
     n_dropped, dropped_rows = 0, list[int]()
     offset = 0
     kind = ""
-    for collector, columns in _batches(p, mapping, chunk_rows, counter_type):
+    for collector, columns in _batches(p, mapping, chunk_rows, counter_type, accel):
         collector.rows = offset
+        accel_values = None
+        if accel is not None:
+            accel_values = _accel_values(columns[accel], accel, file, offset)
         raw_t, counts = _take(collector, columns, names)
         m = raw_t.size
         if m == 0:
@@ -473,7 +528,10 @@ def _first_pass(
             dropped_rows.extend((offset + drop[: max(0, 5 - len(dropped_rows))] + 1).tolist())
         rows = np.arange(offset + 1, offset + m + 1, dtype=np.int64)
         times.append(t[keep])
-        out.append(rows=rows[keep], c=c[keep])
+        if accel_values is not None:
+            out.append(rows=rows[keep], c=c[keep], a=accel_values[keep])
+        else:
+            out.append(rows=rows[keep], c=c[keep])
         prev_t, prev_c = float(t[-1]), c[-1].copy()
         offset += m
     dropped = (n_dropped, dropped_rows) if n_dropped else None
@@ -488,27 +546,34 @@ def _fill(
     axles: dict[str, Axle],
     names: list[str],
     out: ChunkStore,
+    has_accel: bool = False,
 ) -> None:
-    """The samples with the short gaps filled, as :func:`logs._fill_gaps`, piece by piece."""
+    """The samples with the short gaps filled, as :func:`logs._fill_gaps` (and the
+    accelerometer as :func:`logs.read_signal`), piece by piece."""
     moduli = np.array([axles[n].counter_modulus for n in names], dtype=object)
     pieces = list(raw.pieces())
     g = 0  # next short gap
     for a, b in pieces:
         rows = raw.read("rows", a, b)
         c = raw.read("c", a, b)
+        acc = raw.read("a", a, b) if has_accel else None
         tt = t[a:b]
         gaps_here = []
         while g < short.size and short[g] < b:
             gaps_here.append((int(short[g]), int(short_whole[g])))
             g += 1
         if not gaps_here:
-            out.append(t=tt, rows=rows, c=c)
+            if acc is not None:
+                out.append(t=tt, rows=rows, c=c, a=acc)
+            else:
+                out.append(t=tt, rows=rows, c=c)
             continue
         extra = sum(m - 1 for _, m in gaps_here)
         size = (b - a) + extra
         new_t = np.empty(size)
         new_rows = np.zeros(size, np.int64)
         new_c = np.empty((size, len(names)), np.int64)
+        new_a = np.empty(size) if acc is not None else None
         cursor, src = 0, 0
         for gi, m in gaps_here:
             j = gi - a  # the sample before the gap, in this piece
@@ -516,6 +581,16 @@ def _fill(
             new_t[cursor : cursor + n_copy] = tt[src : j + 1]
             new_rows[cursor : cursor + n_copy] = rows[src : j + 1]
             new_c[cursor : cursor + n_copy] = c[src : j + 1]
+            if new_a is not None and acc is not None:
+                new_a[cursor : cursor + n_copy] = acc[src : j + 1]
+                a_next = acc[j + 1] if j + 1 < acc.size else raw.read("a", gi + 1, gi + 2)[0]
+                # as np.interp over the whole log's real samples does between these two
+                x0 = float(cursor + n_copy - 1)
+                new_a[cursor + n_copy : cursor + n_copy + m - 1] = np.interp(
+                    np.arange(cursor + n_copy, cursor + n_copy + m - 1, dtype=np.float64),
+                    [x0, x0 + m],
+                    [float(acc[j]), float(a_next)],
+                )
             cursor += n_copy
             src = j + 1
             t_next = float(t[gi + 1])
@@ -532,7 +607,11 @@ def _fill(
         new_t[cursor : cursor + n_copy] = tt[src:]
         new_rows[cursor : cursor + n_copy] = rows[src:]
         new_c[cursor : cursor + n_copy] = c[src:]
-        out.append(t=new_t, rows=new_rows, c=new_c)
+        if new_a is not None and acc is not None:
+            new_a[cursor : cursor + n_copy] = acc[src:]
+            out.append(t=new_t, rows=new_rows, c=new_c, a=new_a)
+        else:
+            out.append(t=new_t, rows=new_rows, c=new_c)
 
 
 def _resets(
