@@ -225,3 +225,24 @@ def test_a_reference_axle_falls_back_to_the_whole_log_path(run_dir, tmp_path):
     code = main(["compensate", str(log), "--axles", str(axles), "-o", str(tmp_path / "o.csv"),
                  "--method", "paper", "--chunk-rows", str(ROWS)])  # fmt: skip
     assert code == 0 and (tmp_path / "o.csv").exists()
+
+
+@pytest.mark.parametrize("rate", [None, 100.0])
+@pytest.mark.parametrize("unit", [1.0, 1000.0])
+def test_the_scan_measures_the_rate_as_read_log(tmp_path, rate, unit):
+    """Jittered times, in seconds or milliseconds, with or without the axles file's rate."""
+    from slipslide import Axle
+
+    rng = np.random.default_rng(3)
+    n = 3000
+    t = np.arange(n) * 0.01 + rng.uniform(-0.002, 0.002, n)
+    t[0] = 0.0
+    counts = np.cumsum(rng.integers(0, 5, n)) % 65536
+    path = tmp_path / "log.csv"
+    pacsv.write_csv(pa.table({"time_s": t * unit, "a1": counts}), path)
+    axles = {"a1": Axle(circumference_m=3.0)}
+    log = read_log(path, axles, sample_rate_hz=rate)
+    scanned = scan_log(path, axles, sample_rate_hz=rate, chunk_rows=700, folder=tmp_path)
+    assert scanned.sample_rate_hz == log.sample_rate_hz
+    assert scanned.warnings == log.warnings and len(log.warnings) == (unit > 1)
+    np.testing.assert_array_equal(scanned.time(0, scanned.size), log.time_s)

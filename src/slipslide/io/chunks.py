@@ -19,6 +19,7 @@ chunk's problems are named before a later chunk's).
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -338,9 +339,7 @@ def scan_log(
         warnings.append(f"{file}: dropped {count} duplicated row(s) (rows {text})")
     if t.size < 2:
         raise InputError("needs at least two samples", file=file)
-    dt = np.diff(t)
-    t, dt = logs._milliseconds(t, dt, sample_rate_hz, file, warnings)
-    whole, measured = logs._periods(dt)
+    t, dt, whole, measured = _measure_rate(t, sample_rate_hz, file, warnings, chunk_rows)
     if sample_rate_hz is not None:
         if abs(measured / sample_rate_hz - 1) > logs.RATE_TOLERANCE:
             raise InputError(
@@ -434,6 +433,52 @@ def scan_log(
     )
 
 
+def _measure_rate(
+    t: NDArray[np.float64],
+    sample_rate_hz: float | None,
+    file: str,
+    warnings: list[str],
+    chunk_rows: int,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], float]:
+    """:func:`logs._milliseconds` then :func:`logs._periods` (the same values), with the
+    steps' medians taken in place: the times, their steps, the sample periods of each
+    step and the measured rate, 24 bytes a sample at most (``t`` is changed in place)."""
+    dt = np.diff(t)  # every step > 0: duplicates were dropped, backward steps refused
+
+    def median(scale: float) -> float:
+        value = float(np.median(dt, overwrite_input=True))
+        np.subtract(t[1:], t[:-1], out=dt)  # the steps again, as np.diff gives them
+        if scale != 1.0:
+            np.divide(dt, scale, out=dt)
+        return value
+
+    step = median(1.0)
+    if sample_rate_hz is not None:
+        in_ms = abs(1000.0 / step / sample_rate_hz - 1) <= logs.RATE_TOLERANCE
+    else:
+        in_ms = step >= 1.0 and 10.0 <= 1000.0 / step <= 1e5
+    scale = 1.0
+    if in_ms:
+        warnings.append(
+            f"{file}: time_s steps by {step:.6g} (median), {1 / step:.3g} Hz in seconds: read "
+            f"as milliseconds ({1000 / step:.6g} Hz); write seconds to silence this"
+        )
+        scale = 1000.0
+        dt /= scale
+    T = median(scale)
+    if scale != 1.0:
+        t /= scale
+    whole = np.empty(dt.size, np.int64)
+    for a in range(0, dt.size, chunk_rows):
+        part = dt[a : a + chunk_rows]
+        whole[a : a + part.size] = np.maximum(np.rint(part / T), 1)
+    span = float(dt.sum())
+    rate = float(whole.sum()) / span
+    if not (rate > 0 and math.isfinite(rate)):
+        raise InputError("cannot infer the sample rate from the time column", field=logs.TIME)
+    return t, dt, whole, float(f"{rate:.6g}")
+
+
 def _first_pass(
     p: Path,
     axles: dict[str, Axle],
@@ -447,7 +492,10 @@ def _first_pass(
     ``out``; returns the times (s, the whole log), the duplicates and the rows read."""
     file = str(p)
     names = list(axles)
-    times = logs._Buffer(np.float64, 1 << 16)
+    from slipslide.io.memory import estimate_rows
+
+    # sized from the file, so that it does not grow (a growth holds 2.5x the column)
+    times = logs._Buffer(np.float64, int(estimate_rows(p, len(names)) * 1.05) + 1024)
     first: Any = None
     prev_t: float | None = None
     prev_c: NDArray[np.int64] | None = None
