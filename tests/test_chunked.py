@@ -246,3 +246,39 @@ def test_the_scan_measures_the_rate_as_read_log(tmp_path, rate, unit):
     assert scanned.sample_rate_hz == log.sample_rate_hz
     assert scanned.warnings == log.warnings and len(log.warnings) == (unit > 1)
     np.testing.assert_array_equal(scanned.time(0, scanned.size), log.time_s)
+
+
+@pytest.mark.slow
+def test_a_signal_while_compensating_by_chunks_leaves_no_temporary(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    n = 600_000
+    t = np.arange(n) / 100.0
+    pulses = np.floor(np.cumsum(np.minimum(t * 0.3, 20.0)) / 100.0 / 0.05).astype(np.int64)
+    pacsv.write_csv(
+        pa.table({"time_s": t, "a1": pulses % 65536, "a2": (pulses + 7) % 65536}),
+        tmp_path / "log.csv",
+    )
+    (tmp_path / "axles.toml").write_text(
+        "sample_rate_hz = 100.0\n[axles.a1]\ncircumference_m = 3.0\n"
+        "[axles.a2]\ncircumference_m = 3.0\n"
+    )
+    (tmp_path / "out.csv").write_text("old")
+    cmd = [sys.executable, "-m", "slipslide", "compensate", str(tmp_path / "log.csv"),
+           "--axles", str(tmp_path / "axles.toml"), "-o", str(tmp_path / "out.csv"),
+           "--chunk-rows", "20000"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not (list(tmp_path.glob(".out.csv.*.part")) and list(tmp_path.glob(".out.csv.*.tmp"))):
+        assert proc.poll() is None, proc.communicate()[1]
+        assert time.monotonic() < deadline
+        time.sleep(0.005)
+    time.sleep(0.3)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=10)
+    assert proc.returncode == 143, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["axles.toml", "log.csv", "out.csv"]
+    assert (tmp_path / "out.csv").read_text() == "old"

@@ -188,7 +188,8 @@ def _batches(
         fh.readline(formats.CELL_LIMIT * 8)
         sample = fh.read(1 << 16)
     per_row = len(sample) / max(sample.count(b"\n"), 1) if sample else 64.0
-    block = int(min(max(chunk_rows * per_row, 1 << 14), 1 << 24))
+    # pyarrow's streaming reader holds about 36 blocks decoded ahead: 1 MB blocks (36 MB)
+    block = int(min(max(chunk_rows * per_row, 1 << 14), 1 << 20))
     types = dict.fromkeys(mapping.values(), counter_type)
     types[time_column] = pa.float64() if time_column == logs.TIME else pa.string()
     if accel is not None:
@@ -377,11 +378,16 @@ def scan_log(
             f"from a constant {rate:.6g} Hz; the samples are taken one period apart, the output "
             "keeps the logged times"
         )
-    long_gap = (whole - 1) * T > max_gap_s + 1e-12
-    breaks_at = np.flatnonzero(long_gap)
-    short = np.flatnonzero((whole > 1) & ~long_gap)
+    found_breaks, found_short = [], []
+    for a in range(0, whole.size, chunk_rows):
+        w = whole[a : a + chunk_rows]
+        long_gap = (w - 1) * T > max_gap_s + 1e-12
+        found_breaks.append(np.flatnonzero(long_gap) + a)
+        found_short.append(np.flatnonzero((w > 1) & ~long_gap) + a)
+    breaks_at = np.concatenate(found_breaks)
+    short = np.concatenate(found_short)
     short_whole = whole[short]
-    del long_gap, whole
+    del whole
     filled = ChunkStore(folder, "log")
     _fill(raw, t, short, short_whole, axles, names, filled, accel_column is not None)
     shift = np.concatenate([[0], np.cumsum(short_whole - 1)])
