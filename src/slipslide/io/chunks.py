@@ -60,6 +60,19 @@ class ChunkStore:
         self.starts.append(self.size)
         self.size += m
 
+    def move_piece(self, source: ChunkStore, j: int, **fields: NDArray) -> None:
+        """Append piece ``j`` of ``source`` by renaming its files (no copy), with ``fields``
+        added to it."""
+        m = ([*source.starts[1:], source.size][j]) - source.starts[j]
+        k = len(self.starts)
+        for path in source.folder.glob(f"{source.name}-{j}-*.npy"):
+            key = path.name[len(f"{source.name}-{j}-") : -len(".npy")]
+            path.replace(self.folder / f"{self.name}-{k}-{key}.npy")
+        for key, values in fields.items():
+            np.save(self.folder / f"{self.name}-{k}-{key}.npy", values, allow_pickle=False)
+        self.starts.append(self.size)
+        self.size += m
+
     def read(self, key: str, a: int, b: int) -> NDArray:
         """Field ``key`` over samples ``[a, b)``."""
         a, b = max(a, 0), min(b, self.size)
@@ -607,7 +620,10 @@ def _fill(
     moduli = np.array([axles[n].counter_modulus for n in names], dtype=object)
     pieces = list(raw.pieces())
     g = 0  # next short gap
-    for a, b in pieces:
+    for j, (a, b) in enumerate(pieces):
+        if not (g < short.size and short[g] < b):  # no gap to fill: the piece as it is
+            out.move_piece(raw, j, t=t[a:b])
+            continue
         rows = raw.read("rows", a, b)
         c = raw.read("c", a, b)
         acc = raw.read("a", a, b) if has_accel else None
