@@ -19,9 +19,9 @@ from slipslide.io.config import read_axles
 from slipslide.io.logs import read_log, read_signal
 
 ROWS = 500  # rows per chunk in these tests
-#: The fused odometry's cumulative columns: summation order only (see slipslide.chunked).
-CUMULATIVE = re.compile(r"(train_distance(_lo|_hi)?_m|.*_distance_m)$")
-CUMULATIVE_TOLERANCE_M = 1e-8
+#: The fused distance's bounds: their widths recovered from each window (slipslide.chunked).
+BOUNDS = ("train_distance_lo_m", "train_distance_hi_m")
+BOUNDS_TOLERANCE_M = 1e-9
 
 
 @pytest.fixture(scope="module")
@@ -136,26 +136,16 @@ def test_the_fusion_by_chunks_equals_the_whole_log(run_dir, log, axles, capsys):
     parts = pq.read_table(run_dir / "parts.parquet")
     assert parts.schema.equals(whole.schema)
     assert parts.num_rows == whole.num_rows
-    inexact = []
     for name in whole.column_names:
         a, b = whole.column(name).to_numpy(), parts.column(name).to_numpy()
-        if CUMULATIVE.match(name) and not name.endswith("_raw_m"):
-            np.testing.assert_allclose(b, a, rtol=0, atol=CUMULATIVE_TOLERANCE_M, err_msg=name)
-            inexact.append(name)
-        else:
-            np.testing.assert_array_equal(b, a, err_msg=name)  # speeds, states, flags
-    assert "train_distance_m" in inexact
-    ev_w = pacsv.read_csv(run_dir / "ev-whole.csv")
-    ev_p = pacsv.read_csv(run_dir / "ev-parts.csv")
-    assert ev_w.num_rows == ev_p.num_rows > 5
-    for name in ev_w.column_names:
-        if name == "correction_m":
-            np.testing.assert_allclose(
-                ev_p.column(name).to_numpy(), ev_w.column(name).to_numpy(), atol=1e-8
-            )
-        else:
-            assert ev_p.column(name).to_pylist() == ev_w.column(name).to_pylist()
+        if name in BOUNDS:
+            np.testing.assert_allclose(b, a, rtol=0, atol=BOUNDS_TOLERANCE_M, err_msg=name)
+        else:  # distances, speeds, states, flags: bit for bit
+            np.testing.assert_array_equal(b, a, err_msg=name)
+    events = (run_dir / "ev-parts.csv").read_text()
+    assert events == (run_dir / "ev-whole.csv").read_text() and events.count("\n") > 5
     assert out_parts.err == out_whole.err
+    assert out_parts.out.replace("parts.parquet", "whole.parquet") == out_whole.out
 
 
 def test_a_failure_midway_leaves_the_old_output_and_no_temporary_file(

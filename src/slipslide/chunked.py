@@ -19,13 +19,13 @@ CSV batches) to a temporary file renamed onto the output at the end
   pass over the chunks in reverse order (spilled; Step 3 rule 4's support test carried over
   the chunk borders), then Step 3's assembly (:func:`~slipslide.engine.fusion.smooth_assemble`)
   over windows that begin and end at a sample with a trusted axle, so a gap bridge is
-  always computed whole; the distance, bounds and compensated axle distances of a window
-  continue from the previous window's last sample.
+  always computed whole; the train distance and the axles' compensated distances of a
+  window are continued from the previous window's last sample in the assembly's own
+  order of sums (:func:`_continue_distances`), its bounds by their widths.
 
-Speeds, accelerations, states, flags and events equal the whole-log path's exactly; the
-cumulative columns of the fusion (train distance, its bounds, the axles' fused distances)
-differ from it by floating-point summation order only (each window's sums start at zero and
-are added to the previous window's end), below 1e-9 relative (the tests measure it).
+Everything written equals the whole-log path's bit for bit (the tests compare the files)
+except the fusion's distance bounds (``train_distance_lo_m``/``hi_m``), whose widths are
+recovered from each window's bounds: they differ by rounding, below 1e-12 m in the tests.
 """
 
 from __future__ import annotations
@@ -38,6 +38,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from slipslide.axle import Axle
@@ -420,15 +421,20 @@ class _Fusion:
             if e >= skip:
                 D_l = out_f[: e + 1, 0]
                 base_l = bq + tol * D_l
+                ex = ((w["flags2"][: e + 1] & 2) == 0) | ((w["flagsb"][: e + 1] & 2) == 0)
                 if start:  # continued from the previous window's last sample
-                    D_g = D0 + D_l
+                    D_g = np.empty(e + 1)
+                    zg = np.empty((e + 1, n))
+                    _continue_distances(
+                        w["y"][: e + 1], w["d"][: e + 1], scales, used[: e + 1], ex,
+                        out_f[: e + 1, 1], T, D0, z0, D_g, zg,
+                    )  # fmt: skip
                     base_g = bq + tol * D_g
+                    # the bounds' widths (C and the open gap's) as the window has them
                     lo = D_g - base_g - (C0 + (D_l - base_l - out_f[: e + 1, 3]))
                     hi = D_g + base_g + (C0 + (out_f[: e + 1, 4] - D_l - base_l))
-                    zg = z0 + z[: e + 1]
                 else:
                     D_g, lo, hi, zg = D_l, out_f[: e + 1, 3], out_f[: e + 1, 4], z[: e + 1]
-                ex = ((w["flags2"][: e + 1] & 2) == 0) | ((w["flagsb"][: e + 1] & 2) == 0)
                 sl = slice(skip, e + 1)
                 raw = w["y"][sl]
                 intervals.add(start + skip, state[sl], zg[sl], raw)
@@ -456,6 +462,40 @@ class _Fusion:
             else:
                 held = w
         return {"scales": scales, "intervals": intervals.done()}
+
+
+@njit(cache=True, nogil=True)
+def _continue_distances(
+    y: NDArray, d: NDArray, s: NDArray, used: NDArray, excluded: NDArray, V: NDArray,
+    T: float, D0: float, z0: NDArray, D: NDArray, z: NDArray,
+) -> None:  # fmt: skip
+    """The train distance and the axles' compensated distances over a window from its
+    second sample on, continued from ``D0``, ``z0`` at its first: the sums of
+    :func:`slipslide.engine.fusion.smooth_assemble` (Step 3 rules 5, 6 and 8) in its
+    order, so that they equal the whole log's bit for bit (its own sums start at 0)."""
+    N, n = y.shape
+    D[0] = D0
+    for i in range(n):
+        z[0, i] = z0[i]
+    for k in range(1, N):
+        W = 0
+        for i in range(n):
+            if used[k, i]:
+                W += 1
+        if W > 0:  # rule 5: the used axles' mean step
+            sd = 0.0
+            for i in range(n):
+                if used[k, i]:
+                    sd += (d[k, i] - d[k - 1, i]) / s[i]
+            dD = sd / W
+        else:  # rule 6: a gap, the bridged speed integrated
+            dD = T * (V[k - 1] + V[k]) / 2.0
+        D[k] = D[k - 1] + dD
+        for i in range(n):
+            if excluded[k, i]:
+                z[k, i] = z[k - 1, i] + s[i] * dD
+            else:
+                z[k, i] = z[k - 1, i] + y[k, i] - y[k - 1, i]
 
 
 def _support_runs(
@@ -850,7 +890,10 @@ class _Run:
             gap = float(np.median(steps))
             assert self.first_scales is not None
             first = self.first_scales
+            previous = self.train_offset
             self.train_offset = self.train_offset + self.last_seg_D + gap
+            # the axles' offsets take the gap back from the train's (as _join_parts does)
+            gap = self.train_offset - previous - self.last_seg_D
             self.widen = (
                 self.widen
                 + float(np.ptp(steps))
