@@ -67,6 +67,9 @@ def scratch_folder(near: Path) -> Path:
                 _live.add(box)
         except FileExistsError:
             continue
+        except OSError as exc:
+            exc.filename = str(near)  # name the file the user asked for
+            raise
         return box
     raise FileExistsError(f"cannot create a temporary folder beside {near}")
 
