@@ -33,6 +33,7 @@ from __future__ import annotations
 import dataclasses
 import os
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -827,18 +828,22 @@ class _Run:
         except InputError as exc:
             row = sc.row_of(exc.row - 1 + seg.start) if exc.row is not None else None
             raise InputError(exc.message, file=self.file, row=row, field=exc.field) from None
-        stores = []
         settings = self.part_settings(self.settings, j == 0)
         last = sc.size - 1
-        for i, name in enumerate(names):
-            store = ChunkStore(self.folder, f"ax{j}-{i}")
-            evs = _axle_stream(
-                _column_reader(un, i), size, self.axles[name], sc.sample_rate_hz, settings,
-                rows, _appender(store, self._kept),
+        stores = [ChunkStore(self.folder, f"ax{j}-{i}") for i in range(len(names))]
+
+        def one(i: int) -> list[Event]:
+            return _axle_stream(
+                _column_reader(un, i), size, self.axles[names[i]], sc.sample_rate_hz,
+                settings, rows, _appender(stores[i], self._kept),
             )  # fmt: skip
+
+        # the compiled loop releases the GIL: axles run in parallel threads, as whole
+        with ThreadPoolExecutor(max_workers=min(len(names), os.cpu_count() or 1)) as pool:
+            computed = list(pool.map(one, range(len(names))))
+        for i, evs in enumerate(computed):
             self.events[i].extend(_logged(e, self.time_of, seg.start, last) for e in evs)
             self.spikes[i].extend(spikes[i].tolist())
-            stores.append(store)
         fu = None
         if self.fused:
             fu = ChunkStore(self.folder, f"fu{j}")
