@@ -504,8 +504,8 @@ class CompensatedLog:
         rows = []
         for iv in self.train.intervals:  # times as logged
             row = iv.as_dict()
-            row["start_s"] = float(self.time_s[iv.start])
-            row["end_s"] = float(self.time_s[iv.end])
+            row["start_s"] = round(float(self.time_s[iv.start]), 9)  # the sample's time
+            row["end_s"] = round(float(self.time_s[iv.end]), 9)
             row["duration_s"] = round(row["end_s"] - row["start_s"], 9)
             rows.append(row)
         keys = ("axle", "start_s", "end_s", "duration_s", "kind", "correction_m")

@@ -105,9 +105,10 @@ class Event:
             **values,
             reason=reason,
             accepted=reason == Reason.ACCEPTED,
-            start_s=start_time_s + k1 * T,
-            end_s=start_time_s + k2 * T,
-            duration_s=(k2 - k1) * T,
+            # the samples' times (51.16 s, not 51.160000000000004: k * T in floating point)
+            start_s=round(start_time_s + k1 * T, 9),
+            end_s=round(start_time_s + k2 * T, 9),
+            duration_s=round((k2 - k1) * T, 9),
         )
 
     @classmethod

@@ -136,8 +136,8 @@ def _logged(event: Event, log: Log, start: int) -> Event:
     last = log.time_s.size - 1
     k1 = event.start_index + start
     k2 = event.end_index + start
-    t1 = float(log.time_s[min(k1, last)])
-    t2 = float(log.time_s[min(k2, last)])
+    t1 = round(float(log.time_s[min(k1, last)]), 9)  # as the sample's time, not k * T
+    t2 = round(float(log.time_s[min(k2, last)]), 9)
     return dataclasses.replace(
         event,
         start_index=k1,
@@ -145,5 +145,5 @@ def _logged(event: Event, log: Log, start: int) -> Event:
         decided_index=event.decided_index + start,
         start_s=t1,
         end_s=t2,
-        duration_s=t2 - t1,
+        duration_s=round(t2 - t1, 9),
     )

@@ -43,7 +43,7 @@ def axles_toml(run: RailRun) -> str:
 
 
 def log_columns(run: RailRun) -> dict[str, np.ndarray]:
-    columns: dict[str, np.ndarray] = {"time_s": run.time_s}
+    columns: dict[str, np.ndarray] = {"time_s": np.round(run.time_s, 9)}
     columns.update(run.counters)
     if run.accel_mps2 is not None:
         columns[ACCEL_COLUMN] = run.accel_mps2
@@ -52,7 +52,7 @@ def log_columns(run: RailRun) -> dict[str, np.ndarray]:
 
 def truth_columns(run: RailRun) -> dict[str, np.ndarray]:
     columns: dict[str, np.ndarray] = {
-        "time_s": run.time_s,
+        "time_s": np.round(run.time_s, 9),
         "distance_m": run.distance_m,
         "speed_mps": run.speed_mps,
         "accel_mps2": run.true_accel_mps2,
@@ -67,8 +67,8 @@ def truth_columns(run: RailRun) -> dict[str, np.ndarray]:
 def event_columns(run: RailRun) -> dict[str, list]:
     return {
         "axle": [e.axle for e in run.events],
-        "start_s": [float(e.start_s) for e in run.events],
-        "end_s": [float(e.end_s) for e in run.events],
+        "start_s": [round(float(e.start_s), 9) for e in run.events],
+        "end_s": [round(float(e.end_s), 9) for e in run.events],
         "kind": [e.kind for e in run.events],
     }
 

@@ -639,11 +639,12 @@ def write_run(
 
     folder = Path(directory)
     folder.mkdir(parents=True, exist_ok=True)
-    log: dict[str, object] = {"time_s": result.log_time_s, **result.counters}
+    # times as the sample's time (0.3, not 0.30000000000000004: k * T in floating point)
+    log: dict[str, object] = {"time_s": np.round(result.log_time_s, 9), **result.counters}
     if result.accel_log_mps2 is not None:
         log["accel_mps2"] = result.accel_log_mps2
     truth: dict[str, object] = {
-        "time_s": result.time_s,
+        "time_s": np.round(result.time_s, 9),
         "distance_m": result.distance_m,
         "speed_mps": result.speed_mps,
         "accel_mps2": result.accel_mps2,
@@ -659,8 +660,8 @@ def write_run(
         truth["accel_grade_percent"] = result.accelerometer.grade_percent
     events = {
         "axle": [e.axle for e in result.events],
-        "start_s": np.array([e.start_s for e in result.events], dtype=np.float64),
-        "end_s": np.array([e.end_s for e in result.events], dtype=np.float64),
+        "start_s": np.round(np.array([e.start_s for e in result.events], dtype=np.float64), 9),
+        "end_s": np.round(np.array([e.end_s for e in result.events], dtype=np.float64), 9),
         "kind": [e.kind for e in result.events],
     }
     paths = [folder / "log.csv", folder / "axles.toml", folder / "truth.csv", folder / "events.csv"]
