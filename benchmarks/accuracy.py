@@ -47,7 +47,8 @@ def methods(axles: dict) -> dict:
 
 
 def one_run(job: tuple[str, int]) -> list[dict]:
-    from slipslide.evaluation.evaluate import evaluate_counters, truth_from_simulation
+    from slipslide.evaluation.evaluate import evaluate_counters
+    from slipslide.evaluation.truth import truth_from_simulation
     from slipslide.sim import load_scenario, simulate
 
     scenario, seed = job

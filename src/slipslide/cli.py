@@ -75,13 +75,26 @@ def _parser() -> argparse.ArgumentParser:
     d.add_argument("-o", "--output", default="slipslide-demo", help="folder (default: %(default)s)")
     d.add_argument("--seed", type=int, default=1)
 
-    e = sub.add_parser("evaluate", help="score every method against a simulated run's truth")
+    e = sub.add_parser(
+        "evaluate",
+        help="score the fused train distance and every method against a truth",
+        description="Score the fused train distance (the default method) and every axle "
+        "under every method against a truth: a folder from 'slipslide simulate', or --log, "
+        "--axles and --truth FILE with just time_s and distance_m (speed_mps and "
+        "<axle>_wheel_speed_mps optional), on any times that overlap the log's.",
+    )
     e.add_argument("folder", nargs="?", help="a folder written by 'slipslide simulate'")
-    e.add_argument("--log")
-    e.add_argument("--axles")
-    e.add_argument("--truth")
-    e.add_argument("--events-truth", dest="events_truth")
-    e.add_argument("--json", action="store_true")
+    e.add_argument("--log", help="the log (default: FOLDER/log.csv)")
+    e.add_argument("--axles", help="its axles TOML (default: FOLDER/axles.toml)")
+    e.add_argument(
+        "--truth", help="CSV/Parquet with time_s, distance_m (default: FOLDER/truth.csv)"
+    )
+    e.add_argument(
+        "--events-truth",
+        dest="events_truth",
+        help="true intervals: axle, start_s, end_s (default: FOLDER/events.csv if there)",
+    )
+    e.add_argument("--json", action="store_true", help="print the scores as strict JSON")
 
     r = sub.add_parser("reproduce", help="reproduce the paper's Table I/II and figures")
     r.add_argument("-o", "--output", default="slipslide-reproduce")
@@ -191,7 +204,7 @@ def _cmd_compensate(args: argparse.Namespace) -> int:
         doc = {"log": args.log, "output": args.output, "axles": summary}
         if result.train is not None:
             doc["train"] = result.train_summary()
-        print(json.dumps(doc, indent=2))
+        print(_strict_json(doc))
     else:
         print(_summary_table(summary))
         train = result.train_summary()
@@ -361,7 +374,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from slipslide.errors import InputError
-    from slipslide.evaluation.evaluate import evaluate_files, format_scores
+    from slipslide.evaluation.evaluate import evaluate_files, format_evaluation
 
     if args.folder:
         folder = Path(args.folder)
@@ -372,22 +385,27 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         log_path = args.log or str(folder / "log.csv")
         axles_path = args.axles or str(folder / "axles.toml")
         truth_path = args.truth or str(folder / "truth.csv")
-        events_path = args.events_truth or str(folder / "events.csv")
+        events_path = args.events_truth
+        if events_path is None and (folder / "events.csv").exists():
+            events_path = str(folder / "events.csv")
     else:
         if not (args.log and args.axles and args.truth):
             raise InputError("give a folder, or --log, --axles and --truth")
         log_path, axles_path, truth_path = args.log, args.axles, args.truth
         events_path = args.events_truth
-    scores = evaluate_files(log_path, axles_path, truth_path, events_path)
+    evaluation = evaluate_files(log_path, axles_path, truth_path, events_path)
     if args.json:
-        print(json.dumps([s.as_dict() for s in scores], indent=2))
+        print(_strict_json(evaluation.as_dict()))
     else:
-        print(format_scores(scores))
-        print(
-            "share: slip/slide error removed at the end (1 - |E_comp|/|E_raw|); worse: max "
-            "error minus the raw max error; ETCS: |error| <= 5 m + 5 % at every sample"
-        )
+        print(format_evaluation(evaluation))
     return 0
+
+
+def _strict_json(doc: Any) -> str:
+    """``doc`` as strict JSON: nan and infinity are null (strict parsers refuse ``NaN``)."""
+    from slipslide.evaluation.evaluate import json_safe
+
+    return json.dumps(json_safe(doc), indent=2, allow_nan=False)
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
