@@ -448,29 +448,20 @@ def test_python_m_and_help_start_fast():
     assert done.returncode == 2 and "Traceback" not in done.stderr
 
 
-def test_tune_command_reports_the_papers_procedure(tmp_path, capsys):
-    from slipslide.observer.tune import tune_jerk_rate_std
+def test_there_is_no_tune_command(capsys):
+    # removed (issue 12): its advice lowered the recommended preset's share (README, Settings)
+    with pytest.raises(SystemExit) as exc:
+        main(["tune", "log.csv", "--axles", "axles.toml"])
+    assert exc.value.code == 2
+    assert "invalid choice: 'tune'" in capsys.readouterr().err
+    assert "tune" not in _commands()
 
-    axle = Axle(circumference_m=3.0188)
-    T = 0.01
-    v = np.concatenate([np.full(500, 8.0), np.maximum(8.0 - 0.2 * np.arange(5000) * T, 0.0)])
-    d = np.concatenate([[0.0], np.cumsum(v[:-1]) * T])  # 8 m/s, a hard stop, 10 s at rest
-    counts = np.floor(d / axle.pulse_distance_m).astype(np.int64)
-    write_csv(tmp_path / "log.csv", {"time_s": np.round(np.arange(d.size) * T, 2), "a3": counts})
-    (tmp_path / "axles.toml").write_text(
-        "sample_rate_hz = 100.0\n[axles.a3]\ncircumference_m = 3.0188\n"
-    )
-    code, out, err = run(
-        capsys, "tune", tmp_path / "log.csv", "--axles", tmp_path / "axles.toml", "--json"
-    )
-    assert code == 0, err
-    got = json.loads(out)["a3"]
-    want = tune_jerk_rate_std(counts, axle.pulse_distance_m, 100.0)
-    assert got["jerk_rate_std_mps4"] == want.jerk_rate_std_mps4
-    assert got["met"] and got["stop_s"] == pytest.approx(want.stop_index * T)
-    # the pick is the smallest sigma whose dip is within the tolerance, and not the first
-    j = got["candidates"].index(got["jerk_rate_std_mps4"])
-    assert j > 0 and got["undershoot_mps"][j] <= 0.1 < got["undershoot_mps"][j - 1]
+
+def _commands() -> list[str]:
+    from slipslide.cli import _parser
+
+    sub = next(a for a in _parser()._actions if a.dest == "command")
+    return list(sub.choices)
 
 
 def test_a_hint_when_the_papers_reading_accepts_nothing(case, capsys):

@@ -8,7 +8,6 @@ import scipy.linalg
 
 from slipslide.observer import observe, observer_gains, steady_state_gain
 from slipslide.observer.model import model_matrices
-from slipslide.observer.tune import tune_jerk_rate_std
 
 T = 0.01
 Q_M = 3.0188 / 60
@@ -87,39 +86,6 @@ def test_steady_and_rest_starts_agree_once_converged(rng):
     a = observe(y, T, observer_gains(T, 2.0, Q_M, from_rest=True)).speed_mps
     b = observe(y, T, observer_gains(T, 2.0, Q_M, from_rest=False)).speed_mps
     assert abs(a[-1] - b[-1]) < 1e-9
-
-
-def _stop_log(decel: float) -> np.ndarray:
-    n = int((8.0 / decel + 10.0) / T)  # decelerate from 8 m/s, then 10 s at rest
-    v = np.maximum(8.0 - decel * np.arange(n) * T, 0.0)
-    d = np.concatenate([[0.0], np.cumsum(v[:-1]) * T])
-    return np.floor(d / Q_M).astype(np.int64)
-
-
-def test_tune_picks_the_smallest_sigma_without_a_visible_dip():
-    counts = _stop_log(0.3)  # a hard stop: the over-smoothed speed dips below zero
-    r = tune_jerk_rate_std(counts, Q_M, 100.0, tolerance_mps=0.11)
-    assert r.met
-    j = int(np.flatnonzero(r.candidates == r.jerk_rate_std_mps4)[0])
-    assert r.undershoot_mps[j] <= 0.11
-    assert j > 0 and np.all(r.undershoot_mps[:j] > 0.11)
-    # and smaller sigma really dips more (the paper's observation)
-    assert r.undershoot_mps[0] > r.undershoot_mps[j]
-
-
-def test_tune_refuses_a_log_that_does_not_end_at_rest():
-    from slipslide.errors import InputError
-
-    counts = np.arange(3000)
-    with pytest.raises(InputError, match="does not end at rest"):
-        tune_jerk_rate_std(counts, Q_M, 100.0)
-
-
-def test_tune_falls_back_to_the_least_dip_and_says_so():
-    r = tune_jerk_rate_std(_stop_log(0.3), Q_M, 100.0, tolerance_mps=0.01)
-    assert not r.met
-    assert r.jerk_rate_std_mps4 == r.candidates[np.argmin(r.undershoot_mps)]
-    assert "no candidate" in r.explanation
 
 
 def test_a_log_that_starts_while_moving():

@@ -1,4 +1,4 @@
-"""The ``slipslide`` command line: compensate, tune, simulate, demo, evaluate, reproduce.
+"""The ``slipslide`` command line: compensate, simulate, demo, evaluate, reproduce, batch.
 
 Every bad input ends with one line on stderr, ``slipslide: error: FILE, row N, field F:
 what is wrong``, and exit code 2; never a traceback. Outputs are written to a temporary
@@ -57,12 +57,6 @@ def _parser() -> argparse.ArgumentParser:
     )
     c.add_argument("--json", action="store_true", help="print the summary as JSON")
     c.add_argument("--plot", help="write a PNG figure per axle: PLOT with the axle name inserted")
-
-    t = sub.add_parser("tune", help="choose sigma_u by the paper's final-stop procedure")
-    t.add_argument("log")
-    t.add_argument("--axles", required=True)
-    t.add_argument("--axle", action="append", help="tune only this axle (repeatable)")
-    t.add_argument("--json", action="store_true")
 
     s = sub.add_parser("simulate", help="simulate a scenario: log, axles, truth and events")
     s.add_argument("scenario", help="built-in name or a scenario TOML file")
@@ -232,72 +226,6 @@ def _summary_table(summary: dict[str, dict[str, Any]]) -> str:
             f"{s['correction_m']:>8.2f} {s['intervals']:>9d} {s['accepted']:>8d}"
         )
     return "\n".join(lines)
-
-
-def _cmd_tune(args: argparse.Namespace) -> int:
-    from slipslide.counter import unwrap_counts
-    from slipslide.errors import InputError
-    from slipslide.observer.tune import tune_jerk_rate_std
-    from slipslide.pipeline import read_inputs
-
-    inputs = read_inputs(args.log, args.axles)
-    _warn_all(inputs.warnings)
-    config, settings, log = inputs.config, inputs.settings, inputs.log
-    names = args.axle or list(config.axles)
-    out = {}
-    for name in names:
-        if name not in config.axles:
-            raise InputError(
-                f"no such axle (axles: {', '.join(config.axles)})", file=args.axles, field=name
-            )
-        axle = config.axles[name]
-        counts = unwrap_counts(
-            log.counters[name],
-            axle,
-            sample_rate_hz=log.sample_rate_hz,
-            max_speed_mps=settings.max_speed_mps,
-        ).counts
-        try:
-            r = tune_jerk_rate_std(
-                counts,
-                axle.pulse_distance_m,
-                log.sample_rate_hz,
-                from_rest=settings.observer_start == "rest",
-            )
-        except InputError as exc:
-            raise exc.located(file=args.log, field=name) from None
-        out[name] = r
-    if args.json:
-        print(
-            json.dumps(
-                {
-                    n: {
-                        "jerk_rate_std_mps4": r.jerk_rate_std_mps4,
-                        "met": r.met,
-                        "candidates": r.candidates.tolist(),
-                        "undershoot_mps": r.undershoot_mps.tolist(),
-                        "stop_s": float(log.time_s[r.stop_index]),
-                        "explanation": r.explanation,
-                    }
-                    for n, r in out.items()
-                },
-                indent=2,
-            )
-        )
-        return 0
-    for name, r in out.items():
-        print(f"axle {name}: final stop at {log.time_s[r.stop_index]:.2f} s")
-        print(f"  {'sigma_u m/s^4':>14} {'dip below 0, m/s':>17}")
-        for sigma, dip in zip(r.candidates, r.undershoot_mps, strict=True):
-            mark = "  <- chosen" if sigma == r.jerk_rate_std_mps4 else ""
-            print(f"  {sigma:>14.4g} {dip:>17.4f}{mark}")
-        print(f"  chose jerk_rate_std_mps4 = {r.jerk_rate_std_mps4:.4g}: {r.explanation}")
-    sigmas = sorted(r.jerk_rate_std_mps4 for r in out.values())
-    print(
-        f"put in [settings]: jerk_rate_std_mps4 = {sigmas[len(sigmas) // 2]:.4g}"
-        + ("  (median over the axles)" if len(sigmas) > 1 else "")
-    )
-    return 0
 
 
 def _progress(label: str) -> Any:

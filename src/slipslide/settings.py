@@ -105,8 +105,8 @@ class Settings:
         unit="m/s^4",
         above=0.0,
         doc="``sigma_u``, standard deviation of the derivative of jerk driving the observer "
-        "model (§3, paper III-B). The one tuning knob of the observer; ``slipslide tune`` "
-        "applies the paper's procedure to choose it.",
+        "model (§3, paper III-B). The one tuning knob of the observer (the paper's final-stop "
+        "procedure for it made the recommended preset worse: README, Settings).",
     )
     observer_start: ObserverStartName = setting(
         "rest",

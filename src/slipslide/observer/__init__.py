@@ -2,8 +2,7 @@
 
 A Kalman filter on the constant-jerk-derivative model observes distance, speed,
 acceleration and jerk from the encoder distance. :mod:`.model` holds the model and the
-gains (the compiled recursion is :mod:`slipslide.engine.observer`), :mod:`.tune` the
-paper's procedure that chooses ``sigma_u`` on a log's final stop.
+gains (the compiled recursion is :mod:`slipslide.engine.observer`).
 """
 
 from slipslide.observer.model import ObserverGains, observer_gains, steady_state_gain
