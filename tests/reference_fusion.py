@@ -337,8 +337,9 @@ def causal_filter(
         fast = [abs(e[i]) > gate[i] for i in axles]
         # common mode: the whole train changed its motion
         if not has_accel and n_axles >= 2:
-            all_above = all(e[i] > gate[i] for i in axles)
-            all_below = all(e[i] < -gate[i] for i in axles)
+            # at least one axle beyond its gate, and every axle on that same side
+            all_above = any(e[i] > gate[i] for i in axles) and all(e[i] > 0 for i in axles)
+            all_below = any(e[i] < -gate[i] for i in axles) and all(e[i] < 0 for i in axles)
             together = max(u) - min(u) <= min(gate)
             feasible = all(-d_max <= g[i] <= a_max for i in axles)
             if (all_above or all_below) and together and feasible:

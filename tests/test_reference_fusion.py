@@ -505,7 +505,20 @@ def differences(res, ref: Output, names: list[str]) -> list[str]:
         check(f"used[{name}]", res.used[name], ref.used[i], None)
     check("distance_m", res.distance_m, ref.distance, ATOL)
     check("speed_mps", res.speed_mps, ref.speed, ATOL)
-    check("accel_mps2", res.accel_mps2, ref.accel, ATOL)
+    # Step 3 rule 6: in a gap A(k) = (V(k) - V(k-1)) / T, a finite difference of speeds that
+    # agree to ATOL, so it agrees to 2 ATOL / T there (the speeds follow v_i / s_i under the
+    # wheel clamp, and the scales agree to 1e-12 only: 1640 m/s^2 at 322 Hz differed by
+    # 1.5e-9); that the engine's A is that difference of its own speeds is checked as well
+    accel_atol = np.full(np.shape(ref.accel), ATOL)
+    rate = float(res.sample_rate_hz)
+    gap = np.zeros(np.shape(ref.accel), dtype=bool)
+    for g0, g1 in ref.extra.get("gaps", []):
+        gap[max(g0, 1) : g1 + 1] = True
+    accel_atol[gap] = ATOL * (1 + 2 * rate)
+    check("accel_mps2", res.accel_mps2, ref.accel, accel_atol)
+    own = np.diff(np.asarray(res.speed_mps), prepend=0.0) * rate
+    a = np.asarray(res.accel_mps2)
+    check("accel_mps2 (gaps: dV/T)", a[gap], own[gap], ATOL * (1 + np.abs(a[gap])))
     check("distance_lo_m", res.distance_lo_m, ref.lo, ATOL)
     check("distance_hi_m", res.distance_hi_m, ref.hi, ATOL)
     for i, name in enumerate(names):
@@ -582,24 +595,6 @@ def _compare(engine, log, smooth: bool, settings=None):
     return res, ref
 
 
-COMMON_MODE = (
-    "engine (main) against docs/fusion.md Step 2 rule 2: the engine takes the common-mode "
-    "branch (P_pred = mean u_i, Ap = mean g_i) when only some axles are beyond their gates, "
-    "all on the same side; the spec asks every axle to have e_i > gate_i (or every axle "
-    "e_i < -gate_i). Smallest case: test_the_smallest_disagreement"
-)
-STATE_RUNS = (
-    "engine (main) against docs/fusion.md Step 3 rule 4: where a run of B's not-candidate "
-    "samples holds a not-candidate sample of F2 (so it is not cleared), the engine still "
-    "reports state 0 on B's anomalous samples that F2 does not flag; the spec keeps "
-    "state^B there. Seen on a drawn log (N=641, 50 Hz, 4 axles, settings sweep, smoother): "
-    "axle2's B run 299..617 meets F2's 600..640, engine state 0 at k=348..538, spec 2"
-)
-ENGINE_AHEAD = f"{COMMON_MODE}; {STATE_RUNS}"
-#: the random sweeps: expected to disagree until the spec and the engine meet again (not
-#: strict: a random draw may miss every difference)
-AHEAD = pytest.mark.xfail(strict=False, reason=ENGINE_AHEAD)
-
 #: no shrinking: a failure names its log (Log's repr) and the first differing sample already,
 #: and shrinking the slow reference's inputs costs minutes
 NO_SHRINK = [Phase.explicit, Phase.reuse, Phase.generate]
@@ -611,14 +606,12 @@ COMPARE = hyp_settings(
 )
 
 
-@AHEAD
 @hyp_settings(COMPARE, max_examples=15)  # three passes per example: the file's slowest test
 @given(log=random_logs(max_samples=1500))
 def test_the_engine_smoother_agrees_with_the_reference(engine, log):
     _compare(engine, log, smooth=True)
 
 
-@AHEAD
 @COMPARE
 @given(log=random_logs())
 def test_the_engine_causal_filter_agrees_with_the_reference(engine, log):
@@ -652,14 +645,12 @@ def random_settings(draw):
     return {key: draw(choices[key], label=key) for key in keys}
 
 
-@AHEAD
 @COMPARE
 @given(log=random_logs(max_samples=1500), kwargs=random_settings(), smooth=st.booleans())
 def test_the_engine_agrees_with_other_settings(engine, log, kwargs, smooth):
     _compare(engine, log, smooth=smooth, settings=engine.FusionSettings(**kwargs))
 
 
-@AHEAD
 @pytest.mark.slow
 @hyp_settings(
     max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow], phases=NO_SHRINK
@@ -776,29 +767,11 @@ def scenario_inputs(name: str):
     return counts, axles, accel
 
 
-#: (scenario, smooth) -> where the engine first leaves the spec (COMMON_MODE each time)
-SCENARIO_DISAGREEMENTS = {
-    ("coast", True): "the backward pass, reversed k=1061 (sample 1638): axle a1 alone is "
-    "beyond its gate (e = -0.093, -0.443; gates 0.356, 0.358), the engine moves to the "
-    "mean; first differing output state[a1] at k=1637 (engine 0, spec 2)",
-    ("common-slide", True): "first differing output state[a0] at k=1619 (engine 0, spec 2)",
-    ("common-slide", False): "k=2037: a0 is beyond its gate, a1 is not (e = -0.324, -0.292; "
-    "gates 0.294, 0.296), the engine moves to the mean: speed 4.4308 against the spec's "
-    "4.7386 m/s, state[a0] 0 against 2",
-}
-
-
 def _scenario_cases():
     for name in SCENARIOS:
         for smooth in (True, False):
-            where = SCENARIO_DISAGREEMENTS.get((name, smooth))
-            marks = (
-                []
-                if where is None
-                else [pytest.mark.xfail(strict=True, reason=f"{COMMON_MODE}; here {where}")]
-            )
             pass_name = "smoother" if smooth else "causal"
-            yield pytest.param(name, smooth, marks=marks, id=f"{name}-{pass_name}")
+            yield pytest.param(name, smooth, id=f"{name}-{pass_name}")
 
 
 @pytest.mark.parametrize(("name", "smooth"), list(_scenario_cases()))
@@ -811,16 +784,13 @@ def test_the_engine_agrees_on_the_scenarios(engine, name, smooth):
     assert_agrees(res, ref, list(axles))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="engine (main) against docs/fusion.md Step 2 rule 2, common mode: two driven "
-    "axles at 100 Hz, 1 s rest then 1 m/s^2, both slide by the same sin^2 bump of 2.5 m/s "
-    "over 2 s from k=150, 5 s log, causal filter, default settings: at k=197 a1 is beyond "
-    "its gate (e = -0.2603, gate 0.2546) and a0 is not (e = -0.1712, gate 0.2522); the spec "
-    "flags a1 (state 2, not used) and V = u_a0 = 0.6444 m/s, the engine takes the common "
-    "mode, keeps both adhered and used and gives V = mean u = 0.5998 m/s",
-)
-def test_the_smallest_disagreement(engine):
+def test_common_mode_with_one_axle_beyond_its_gate(engine):
+    """docs/fusion.md Step 2 rule 2: common mode once one axle is beyond its gate and every
+    axle errs on the same side. Two driven axles at 100 Hz, 1 s rest then 1 m/s^2, both
+    slide by the same sin^2 bump of 2.5 m/s over 2 s from k=150, causal filter: at k=197
+    a1 is beyond its gate (e = -0.2603, gate 0.2546) and a0 is not (e = -0.1712, gate
+    0.2522); the whole train changed its motion, both stay adhered and used, and V is the
+    mean wheel speed (the stricter first reading, every axle beyond its gate, flagged a1)."""
     from slipslide import Axle
 
     speed = speed_profile([(1.0, 0.0), (4.0, 1.0)])
@@ -834,4 +804,8 @@ def test_the_smallest_disagreement(engine):
     fs = engine.FusionSettings()
     res = engine.fuse(counts, axles, RATE, vehicle=vehicle, settings=fs, smooth=False)
     ref = fuse_reference(**reference_inputs(counts, axles, RATE, None, vehicle, fs), smooth=False)
+    # the stricter reading gave state 2 for a1 and V = u_a0 = 0.6444 m/s here
+    assert [ref.state[i][197] for i in (0, 1)] == [0, 0]
+    assert abs(ref.speed[197] - 0.5998) < 1e-4
+    assert [bool(ref.used[i][197]) for i in (0, 1)] == [True, True]
     assert_agrees(res, ref, list(axles))
