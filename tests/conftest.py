@@ -14,7 +14,8 @@ def rng() -> np.random.Generator:
 @pytest.fixture(scope="session")
 def htl_run():
     """The simulated HTL run, seed 1: simulated once per session, shared by every test
-    that reads it (it is the suite's most expensive input)."""
+    that reads it (it is the suite's most expensive input: the tests that read it are
+    end-to-end checks marked slow)."""
     from slipslide.sim import load_scenario, simulate
 
     return simulate(load_scenario("htl"), np.random.default_rng(1))

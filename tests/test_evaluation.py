@@ -37,6 +37,7 @@ def test_etcs_allowance_is_5m_plus_5_percent():
     np.testing.assert_allclose(etcs_allowance_m(np.array([0.0, 100.0, 2000.0])), [5.0, 10.0, 105.0])
 
 
+@pytest.mark.slow  # a whole htl run (about 10 s of CPU) and four methods: end to end
 def test_seeded_htl_scores(htl_run):
     run = htl_run
     axles = run.axles()

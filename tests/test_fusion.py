@@ -4,8 +4,6 @@ properties and the command line. The independent slow reference is tests/referen
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -227,19 +225,23 @@ def _log(folder: Path, *, accel_cell: str | None = None, sign: int = 1) -> tuple
     return log, axles
 
 
-def _run(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "slipslide", *args], capture_output=True, text=True, check=False
-    )
+def _run(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
+    """``slipslide ARGS`` in this process (``python -m slipslide`` itself: tests/test_cli.py):
+    exit code, stdout, stderr; an uncaught exception (a traceback) fails the test."""
+    from slipslide.cli import main
+
+    code = main(list(args))
+    out, err = capsys.readouterr()
+    return code, out, err
 
 
-def test_compensate_defaults_to_the_fusion(tmp_path: Path) -> None:
+def test_compensate_defaults_to_the_fusion(tmp_path: Path, capsys) -> None:
     import pyarrow.parquet as pq
 
     log, axles = _log(tmp_path)
     out = tmp_path / "out.parquet"
-    proc = _run("compensate", str(log), "--axles", str(axles), "-o", str(out))
-    assert proc.returncode == 0, proc.stderr
+    code, _, err = _run(capsys, "compensate", str(log), "--axles", str(axles), "-o", str(out))
+    assert code == 0, err
     table = pq.read_table(out)
     for name in (
         "train_speed_mps",
@@ -259,10 +261,10 @@ def test_compensate_defaults_to_the_fusion(tmp_path: Path) -> None:
     hi = table.column("train_distance_hi_m").to_numpy()
     assert np.all(lo <= d) and np.all(d <= hi)
     paper = tmp_path / "paper.csv"
-    proc = _run(
-        "compensate", str(log), "--axles", str(axles), "-o", str(paper), "--method", "paper"
+    code, _, err = _run(
+        capsys, "compensate", str(log), "--axles", str(axles), "-o", str(paper), "--method", "paper"
     )
-    assert proc.returncode == 0, proc.stderr
+    assert code == 0, err
     assert "train_distance_m" not in paper.read_text().splitlines()[0]
 
 
@@ -275,13 +277,13 @@ def test_compensate_defaults_to_the_fusion(tmp_path: Path) -> None:
     ],
 )
 def test_bad_accelerometer_input_is_one_line_exit_2(
-    tmp_path: Path, cell: str | None, sign: int, message: str
+    tmp_path: Path, capsys, cell: str | None, sign: int, message: str
 ) -> None:
     log, axles = _log(tmp_path, accel_cell=cell, sign=sign)
     out = tmp_path / "out.csv"
     out.write_text("keep me\n")
-    proc = _run("compensate", str(log), "--axles", str(axles), "-o", str(out))
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and message in lines[0] and "Traceback" not in proc.stderr
+    code, _, err = _run(capsys, "compensate", str(log), "--axles", str(axles), "-o", str(out))
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and "Traceback" not in err
     assert out.read_text() == "keep me\n"

@@ -99,6 +99,7 @@ def test_same_seed_gives_byte_identical_files(tmp_path):
     assert _digest(tmp_path / "a")["log.csv"] != _digest(tmp_path / "c")["log.csv"]
 
 
+@pytest.mark.slow  # a whole htl run (about 10 s of CPU): end to end
 def test_htl_makes_slips_and_stiction_like_the_paper(htl_run):
     run = htl_run
     assert 480 < run.time_s[-1] < 560  # paper: 8 min 34 s
