@@ -88,7 +88,32 @@ def run(
     ]
     q = [c / ppr for c, ppr, _ in axles]
     powered = [pw for _, _, pw in axles]
-    return fuse_reference(counts, q, powered, rate, accel, A_MAX, D_MAX, params, smooth)
+    return reference_once(counts, q, powered, rate, accel, A_MAX, D_MAX, params, smooth)
+
+
+_REFERENCE_RUNS: dict[tuple, Output] = {}
+
+
+def reference_once(counts, q, powered, sample_rate_hz, accel, a_max, d_max, p, smooth=True):
+    """:func:`fuse_reference`, run once per distinct input: the scenario logs of Part 1 and
+    Part 2 are the same logs (keyed on the inputs' exact bytes, so nothing else is shared;
+    the outputs are only read)."""
+    key = (
+        tuple(np.asarray(c, dtype=np.int64).tobytes() for c in counts),
+        tuple(float(x) for x in q),
+        tuple(bool(x) for x in powered),
+        float(sample_rate_hz),
+        None if accel is None else np.asarray(accel, dtype=np.float64).tobytes(),
+        float(a_max),
+        float(d_max),
+        p,
+        bool(smooth),
+    )
+    if key not in _REFERENCE_RUNS:
+        _REFERENCE_RUNS[key] = fuse_reference(
+            counts, q, powered, sample_rate_hz, accel, a_max, d_max, p, smooth
+        )
+    return _REFERENCE_RUNS[key]
 
 
 #: rest, 1.0 m/s^2 to 8 m/s, cruise, brake at 1.0 m/s^2 to rest, rest (27 s)
@@ -780,7 +805,7 @@ def test_the_engine_agrees_on_the_scenarios(engine, name, smooth):
     vehicle = engine.Vehicle(max_accel_mps2=A_MAX, max_decel_mps2=D_MAX)
     fs = engine.FusionSettings()
     res = engine.fuse(counts, axles, RATE, accel=accel, vehicle=vehicle, settings=fs, smooth=smooth)
-    ref = fuse_reference(**reference_inputs(counts, axles, RATE, accel, vehicle, fs), smooth=smooth)
+    ref = reference_once(**reference_inputs(counts, axles, RATE, accel, vehicle, fs), smooth=smooth)
     assert_agrees(res, ref, list(axles))
 
 
