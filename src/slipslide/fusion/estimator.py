@@ -12,6 +12,7 @@ streams.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any
@@ -337,11 +338,19 @@ def fuse(
         z = _compensated(y, out_f[:, 0], excluded, scale_k)
         lo, hi = out_f[:, 3], out_f[:, 4]
     else:
-        out2, state2, flags2, _ = run(d, v, a, f_arr, scales)
-        yr = y[-1] - y[::-1]
-        dr, vr, ar = observe(np.ascontiguousarray(yr))
-        fr = np.ascontiguousarray(-f_arr[::-1])
-        _, stateb, flagsb, _ = run(dr, vr, ar, fr, scales, reverse=True)
+
+        def backward() -> tuple[NDArray, NDArray, NDArray, NDArray]:
+            yr = y[-1] - y[::-1]
+            dr, vr, ar = observe(np.ascontiguousarray(yr))
+            fr = np.ascontiguousarray(-f_arr[::-1])
+            return run(dr, vr, ar, fr, scales, reverse=True)
+
+        # F2 and B are independent given the scales, and the compiled passes release the
+        # GIL: on two cores they run side by side
+        with ThreadPoolExecutor(max_workers=1) as pool:
+            back = pool.submit(backward)
+            out2, state2, flags2, _ = run(d, v, a, f_arr, scales)
+            _, stateb, flagsb, _ = back.result()
         flagsb = _supported(np.ascontiguousarray(flagsb[::-1]), flags2)[::-1]
         p = parameters(axl, sample_rate_hz, vehicle, settings, has_accel=has_accel, adaptive=False)
         out_f = np.zeros((N, 5))
