@@ -151,10 +151,27 @@ def test_json_summary(case, capsys):
     assert code == 0
     data = json.loads(stdout)
     assert set(data["axles"]) == {"a1", "a3"}
-    # the default is the fusion: the per-axle columns come from the observer alone
-    assert data["axles"]["a1"]["method"] == "raw"
+    # the default is the fusion: it leaves an anomalous axle out and accepts no interval
+    assert data["axles"]["a1"]["method"] == "fusion"
+    assert "accepted" not in data["axles"]["a1"] and "used_share" in data["axles"]["a1"]
     assert data["train"]["train_distance_lo_m"] <= data["train"]["train_distance_m"]
     assert data["train"]["train_distance_m"] <= data["train"]["train_distance_hi_m"]
+
+
+def test_a_settings_file_chooses_the_fusion_and_its_settings(case, capsys):
+    settings = case["dir"] / "s.toml"
+    settings.write_text('method = "fusion"\n[fusion]\nspeed_gate_mps = 0.12\n')
+    args = ["compensate", case["log"], "--axles", case["axles"], "--settings", settings]
+    code, stdout, _ = run(capsys, *args, "-o", case["dir"] / "f.csv", "--json")
+    assert code == 0 and json.loads(stdout)["train"] is not None
+    settings.write_text('method = "fusion"\n[fusion]\nspeed_gate_mps = -1\n')
+    out = case["dir"] / "g.csv"
+    code, _, err = run(capsys, *args, "-o", out)
+    assert code == 2 and not out.exists()
+    assert "s.toml" in err and "fusion.speed_gate_mps" in err and len(err.strip().splitlines()) == 1
+    settings.write_text('[settings]\nmethod = "paper"\n')
+    code, stdout, _ = run(capsys, *args, "-o", case["dir"] / "p.csv", "--json")
+    assert code == 0 and json.loads(stdout).get("train") is None
 
 
 def test_truncation_method_is_selectable(case, capsys):

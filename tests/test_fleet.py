@@ -131,7 +131,8 @@ def _check_batch(root: Path, out: Path, tmp: Path, suffix: str = ".parquet") -> 
             assert row[f"{axle}_distance_m"] == theirs[f"{axle}_distance_m"][-1]
             assert row[f"{axle}_distance_raw_m"] == theirs[f"{axle}_distance_raw_m"][-1]
             assert row[f"{axle}_slip_share"] == pytest.approx(np.mean(theirs[f"{axle}_slip"]))
-            assert row[f"{axle}_intervals"] >= row[f"{axle}_accepted"] >= 0
+            # the fusion (the default) leaves axles out and accepts no per-axle interval
+            assert row[f"{axle}_intervals"] >= 0 and row[f"{axle}_accepted"] is None
         assert row["slip_share"] == max(row[f"{a}_slip_share"] for a in axles)
         other = ["b1", "b2"] if name.startswith("a/") else ["a1", "a3"]
         assert all(row[f"{a}_distance_m"] is None for a in other)

@@ -208,15 +208,20 @@ def _insert_name(pattern: str, name: str) -> str:
 
 
 def _summary_table(summary: dict[str, dict[str, Any]]) -> str:
-    head = (
-        f"{'axle':<10} {'raw m':>10} {'comp. m':>10} {'corr. m':>8} {'intervals':>9} "
-        f"{'accepted':>8}"
-    )
+    fused = any("used_share" in s for s in summary.values())
+    last = f"{'used %':>8} {'scale':>8}" if fused else f"{'accepted':>8}"
+    head = f"{'axle':<10} {'raw m':>10} {'comp. m':>10} {'corr. m':>8} {'intervals':>9} {last}"
     lines = [head, "-" * len(head)]
     for name, s in summary.items():
+        if fused:
+            tail = f"{100 * s['used_share']:>8.1f} {s['scale']:>8.5f}"
+            if s.get("dead"):
+                tail += "  dead"
+        else:
+            tail = f"{s['accepted']:>8d}"
         lines.append(
             f"{name:<10} {s['distance_raw_m']:>10.2f} {s['distance_m']:>10.2f} "
-            f"{s['correction_m']:>8.2f} {s['intervals']:>9d} {s['accepted']:>8d}"
+            f"{s['correction_m']:>8.2f} {s['intervals']:>9d} {tail}"
         )
     return "\n".join(lines)
 

@@ -75,7 +75,8 @@ class CompensateOptions:
         The same files are read again per log (an axles file's ``[settings]`` sits
         between the defaults and these), so a mistake here would fail every log.
         """
-        from slipslide.io.config import read_settings
+        from slipslide.fusion import FusionSettings
+        from slipslide.io.config import per_axle_values, read_fusion_settings, read_settings
         from slipslide.settings import Settings
 
         values: dict[str, Any] = {}
@@ -85,7 +86,11 @@ class CompensateOptions:
             values["method"] = self.method
         if self.preset:
             values["preset"] = self.preset
-        Settings.from_mapping(values, file=self.settings_file)
+        Settings.from_mapping(per_axle_values(values), file=self.settings_file)
+        if self.settings_file:
+            FusionSettings.from_mapping(
+                read_fusion_settings(self.settings_file), file=self.settings_file
+            )
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -37,7 +37,13 @@ from slipslide.engine import layout
 from slipslide.engine.loop import run_axle
 from slipslide.errors import InputError
 from slipslide.fusion import FusionResult, FusionSettings, fuse
-from slipslide.io.config import AxlesConfig, read_axles, read_settings
+from slipslide.io.config import (
+    AxlesConfig,
+    per_axle_values,
+    read_axles,
+    read_fusion_settings,
+    read_settings,
+)
 from slipslide.io.logs import Log, read_log, read_signal
 from slipslide.io.memory import run_bytes_per_sample
 from slipslide.result import AxleResult, Event, event_columns, output_columns
@@ -238,7 +244,7 @@ def read_settings_for(
         values["method"] = method
     if preset:
         values["preset"] = preset
-    return Settings.from_mapping(values, file=settings_file)
+    return Settings.from_mapping(per_axle_values(values), file=settings_file)
 
 
 def read_inputs(
@@ -260,7 +266,14 @@ def read_inputs(
     # the fusion's per-axle columns are the observer alone (method "raw")
     per_axle = "raw" if log_method == "fusion" else log_method
     settings = read_settings_for(config, settings_name, per_axle, preset)
-    fusion_settings = FusionSettings.from_mapping(config.fusion, file=axles_file)
+    fusion_table = dict(config.fusion)
+    fusion_file = axles_file
+    if settings_name:
+        extra = read_fusion_settings(settings_name)
+        if extra:
+            fusion_table.update(extra)
+            fusion_file = settings_name
+    fusion_settings = FusionSettings.from_mapping(fusion_table, file=fusion_file)
     if settings.reference_axle and settings.reference_axle not in config.axles:
         raise InputError(
             f"no axle '{settings.reference_axle}' in {axles_file} "
@@ -523,6 +536,10 @@ class CompensatedLog:
                 out[name]["used_share"] = s["used_share"]
                 out[name]["scale"] = s["scale"]
                 out[name]["dead"] = s["dead"]
+                # the fusion accepts no per-axle interval: it leaves the axle out instead
+                out[name].pop("accepted", None)
+                out[name].pop("refused", None)
+                out[name]["method"] = "fusion"
         return out
 
     def train_summary(self) -> dict[str, Any] | None:

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -140,7 +141,7 @@ def read_axles(path: str | Path) -> AxlesConfig:
     settings = data.get("settings", {})
     if not isinstance(settings, dict):
         raise InputError("must be a table", file=file, field="settings")
-    Settings.from_mapping(settings, file=file)  # validate now, with the file named
+    Settings.from_mapping(per_axle_values(settings), file=file)  # validate now, named
     vehicle = None
     if "vehicle" in data:
         if not isinstance(data["vehicle"], dict):
@@ -165,11 +166,38 @@ def read_axles(path: str | Path) -> AxlesConfig:
     )
 
 
+#: The ``method`` value that names the fused train odometry, not a per-axle method.
+FUSION = "fusion"
+
+
+def per_axle_values(table: Mapping[str, Any]) -> dict[str, Any]:
+    """A settings table for :class:`~slipslide.Settings`: ``method = "fusion"`` chooses
+    the fused train odometry (its per-axle columns are the observer alone, ``raw``)."""
+    values = dict(table)
+    if values.get("method") == FUSION:
+        values["method"] = "raw"
+    return values
+
+
 def read_settings(path: str | Path) -> dict[str, Any]:
-    """Keys of a settings file (top level or a ``[settings]`` table), validated."""
+    """Keys of a settings file (top level or a ``[settings]`` table), validated.
+
+    ``method`` may be ``"fusion"``; a ``[fusion]`` table of the file is not among the keys
+    (:func:`read_fusion_settings`).
+    """
     data = read_toml(path)
-    table = data["settings"] if set(data) == {"settings"} else data
+    table = data["settings"] if set(data) <= {"settings", "fusion"} and "settings" in data else data
     if not isinstance(table, dict):
         raise InputError("must be a table", file=str(path), field="settings")
-    Settings.from_mapping(table, file=str(path))
+    table = {k: v for k, v in table.items() if k != "fusion"}
+    Settings.from_mapping(per_axle_values(table), file=str(path))
+    return table
+
+
+def read_fusion_settings(path: str | Path) -> dict[str, Any]:
+    """The ``[fusion]`` table of a settings file (keys of
+    :class:`~slipslide.fusion.FusionSettings`, validated by the caller), or empty."""
+    table = read_toml(path).get("fusion", {})
+    if not isinstance(table, dict):
+        raise InputError("must be a table", file=str(path), field="fusion")
     return table
