@@ -50,6 +50,7 @@ from numpy.typing import NDArray
 from slipslide.axle import Axle
 from slipslide.errors import InputError
 from slipslide.io import formats
+from slipslide.io.arrow import to_numpy
 
 TIME = "time_s"
 #: A column of ISO-8601 timestamps or epoch numbers, used when there is no ``time_s``.
@@ -153,13 +154,12 @@ class _Collector:
 
     def _null(self, array: Any, column: str) -> None:
         if array.null_count:
-            mask = array.is_null().to_numpy(zero_copy_only=False)
+            mask = to_numpy(array.is_null())
             row = self.rows + int(np.flatnonzero(mask)[0]) + 1
             raise InputError("empty cell", file=self.file, row=row, field=column)
 
     def _add_time(self, array: Any) -> None:
         import pyarrow as pa
-        import pyarrow.compute as pc
 
         column = self.time_column
         array = _combined(array)
@@ -169,14 +169,16 @@ class _Collector:
             if not (pa.types.is_floating(kind) or pa.types.is_integer(kind)):
                 raise InputError(f"must be numbers, found {kind}", file=self.file, field=column)
             self.time_kind = "s"
-            self.time.append(array.to_numpy(zero_copy_only=False).astype(np.float64))
+            self.time.append(to_numpy(array).astype(np.float64))
             return
+        import pyarrow.compute as pc  # only for timestamps and text (0.1-0.4 s to import)
+
         if pa.types.is_timestamp(kind):
             ns = pc.cast(array, pa.timestamp("ns", tz=kind.tz)).cast(pa.int64())
-            self._append_ns(ns.to_numpy(zero_copy_only=False))
+            self._append_ns(to_numpy(ns))
             return
         if pa.types.is_floating(kind) or pa.types.is_integer(kind):
-            self._append_epoch(array.to_numpy(zero_copy_only=False).astype(np.float64))
+            self._append_epoch(to_numpy(array).astype(np.float64))
             return
         if not pa.types.is_string(kind) and not pa.types.is_large_string(kind):
             raise InputError(
@@ -190,14 +192,14 @@ class _Collector:
                 if self.time_kind == "epoch":
                     raise self._bad_time(text, _is_number) from None
             else:
-                self._append_epoch(numbers.to_numpy(zero_copy_only=False))
+                self._append_epoch(to_numpy(numbers))
                 return
         for zone in ("UTC", None):
             try:
                 stamps = pc.cast(text, pa.timestamp("ns", tz=zone))
             except pa.ArrowInvalid:
                 continue
-            self._append_ns(stamps.cast(pa.int64()).to_numpy(zero_copy_only=False))
+            self._append_ns(to_numpy(stamps.cast(pa.int64())))
             return
         raise self._bad_time(text, _is_timestamp)
 
@@ -252,7 +254,7 @@ class _Collector:
         self._null(array, column)
         kind = array.type
         if pa.types.is_unsigned_integer(kind):
-            values = array.to_numpy(zero_copy_only=False)
+            values = to_numpy(array)
             big = np.flatnonzero(values > np.iinfo(np.int64).max)
             if big.size:
                 i = int(big[0])
@@ -265,9 +267,9 @@ class _Collector:
                 )
             return values.astype(np.int64)
         if pa.types.is_integer(kind):
-            return array.to_numpy(zero_copy_only=False).astype(np.int64, copy=False)
+            return to_numpy(array).astype(np.int64, copy=False)
         if pa.types.is_floating(kind):
-            values = array.to_numpy(zero_copy_only=False).astype(np.float64, copy=False)
+            values = to_numpy(array).astype(np.float64, copy=False)
             bad = np.flatnonzero(
                 ~np.isfinite(values)
                 | (values != np.round(values))
@@ -892,11 +894,11 @@ def read_signal(
         raise InputError(f"cannot read: {exc}", file=file, field=column) from None
     array = _combined(array)
     if array.null_count:
-        mask = array.is_null().to_numpy(zero_copy_only=False)
+        mask = to_numpy(array.is_null())
         raise InputError(
             "empty cell", file=file, row=int(np.flatnonzero(mask)[0]) + 1, field=column
         )
-    values = array.to_numpy(zero_copy_only=False).astype(np.float64)
+    values = to_numpy(array).astype(np.float64)
     bad = np.flatnonzero(~np.isfinite(values) | (np.abs(values) > limit))
     if bad.size:
         i = int(bad[0])

@@ -139,6 +139,8 @@ class _ThreadedSink:
 def _arrow(values: Any) -> Any:
     import pyarrow as pa
 
+    from slipslide.io.arrow import from_numpy
+
     if isinstance(values, np.ndarray):
-        return pa.array(values)
+        return from_numpy(values)
     return pa.array(list(values))
