@@ -23,6 +23,7 @@ import threading
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -38,8 +39,10 @@ from slipslide.engine.loop import run_axle
 from slipslide.errors import InputError
 from slipslide.fusion import FusionResult, FusionSettings, fuse
 from slipslide.io.config import AxlesConfig, read_axles, read_settings
-from slipslide.io.logs import Log, read_log, read_signal
+from slipslide.io.logs import Log, read_signal
 from slipslide.io.memory import run_bytes_per_sample
+from slipslide.io.speeds import read_log
+from slipslide.observer.model import SPEED_GAIN_ROWS, speed_gains
 from slipslide.result import AxleResult, Event, event_columns, output_columns
 from slipslide.runner import (
     assemble_result,
@@ -50,7 +53,7 @@ from slipslide.runner import (
     new_engine_state,
     open_event,
 )
-from slipslide.segments import compensate_segments, part_settings
+from slipslide.segments import compensate_segments, compensate_speed_segments, part_settings
 from slipslide.settings import Settings
 from slipslide.vehicle import Vehicle
 
@@ -66,13 +69,115 @@ def compensate_counts(
 ) -> AxleResult:
     """Run the pipeline on unwrapped pulse counts (pulses since the first sample)."""
     counts = np.ascontiguousarray(counts, dtype=np.int64)
-    n = counts.size
     if settings.observer_start == "moving":
         settings = settings.replace(
             initial_speed_mps=initial_speed(counts, axle.pulse_distance_m, sample_rate_hz)
         )
     gains = gains_for(axle, sample_rate_hz, settings).table
+    return _run_engine(
+        counts, axle.pulse_distance_m, False, gains, axle, sample_rate_hz, settings,
+        start_time_s=start_time_s, spikes=spikes,
+    )  # fmt: skip
+
+
+def compensate_speeds(
+    speed_mps: ArrayLike,
+    axle: Axle,
+    sample_rate_hz: float,
+    settings: Settings | None = None,
+    *,
+    start_time_s: float = 0.0,
+) -> AxleResult:
+    """The paper's method (or the observer alone) on a speed channel.
+
+    Parameters
+    ----------
+    speed_mps : array_like of float
+        The axle's speed, m/s, one value per sample of a uniform grid; NaN where the
+        channel had no message (the observer predicts there without a measurement).
+    axle : Axle
+        A speed channel (``signal`` ``speed_mps`` or ``speed_kmh``): its resolution and
+        noise give the measurement variance.
+    sample_rate_hz : float
+    settings : Settings, optional
+
+    Returns
+    -------
+    AxleResult
+        As for a counter; the raw distance is the integral of the estimated speed.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from slipslide import Axle
+    >>> axle = Axle(signal="speed_kmh", resolution=0.1)
+    >>> v = np.full(3000, 10.0)                 # 10 m/s for 30 s at 100 Hz
+    >>> v[1::2] = np.nan                        # a message every other sample
+    >>> r = compensate_speeds(v, axle, 100.0)
+    >>> round(float(r.distance_raw_m[-1]), 6)
+    299.9
+    """
+    settings = Settings() if settings is None else settings
+    rate = check_rate(sample_rate_hz)
+    z = np.ascontiguousarray(speed_mps, dtype=np.float64)
+    if not axle.is_speed:
+        raise InputError(f"axle '{axle.name}' is a counter, not a speed channel", field="signal")
+    known = np.flatnonzero(np.isfinite(z))
+    if known.size == 0:
+        raise InputError("no speed value (every sample is empty)", field=axle.name)
+    gains = speed_gains_for(axle, rate, settings, _longest_empty_run(z))
+    # the speed is measured: the observer starts at the first message's speed (a log
+    # that starts while moving needs no setting; negative when running in reverse)
+    return _run_engine(
+        z, 1.0, True, gains, axle, rate, settings, start_time_s=start_time_s,
+        initial_speed_mps=float(z[known[0]]),
+    )  # fmt: skip
+
+
+def _longest_empty_run(z: NDArray[np.float64]) -> int:
+    """The most consecutive NaN samples of ``z``."""
+    empty = np.isnan(z)
+    if not empty.any():
+        return 0
+    edges = np.diff(empty.astype(np.int8), prepend=0, append=0)
+    return int((np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)).max())
+
+
+def speed_gains_for(
+    axle: Axle, sample_rate_hz: float, settings: Settings, longest_empty: int
+) -> NDArray[np.float64]:
+    """A speed channel's gain table, rows up to ``longest_empty`` empty samples (cached)."""
+    rows = min(longest_empty + 1, SPEED_GAIN_ROWS)
+    return _speed_gains_cached(
+        1.0 / sample_rate_hz, settings.jerk_rate_std_mps4, axle.speed_variance, rows
+    )
+
+
+@lru_cache(maxsize=64)
+def _speed_gains_cached(T: float, sigma: float, variance: float, rows: int) -> NDArray[np.float64]:
+    table = speed_gains(T, sigma, variance, rows)
+    table.setflags(write=False)
+    return table
+
+
+def _run_engine(
+    values: NDArray,
+    scale: float,
+    speed: bool,
+    gains: NDArray[np.float64],
+    axle: Axle,
+    sample_rate_hz: float,
+    settings: Settings,
+    *,
+    start_time_s: float,
+    spikes: NDArray[np.int64] | None = None,
+    initial_speed_mps: float | None = None,
+) -> AxleResult:
+    """The compiled per-axle loop over a whole log, block by block (see module)."""
+    n = values.size
     state, params, bufs = new_engine_state(settings, sample_rate_hz)
+    if initial_speed_mps is not None:
+        state[0]["v"] = initial_speed_mps
     out, ready = _output_buffer(n)
     table = layout.new_events(256)
     start, n_events = 0, 0
@@ -80,9 +185,8 @@ def compensate_counts(
         # run up to the end of the next block whose memory is mapped
         end = ready(start)
         done, n_events = run_axle(
-            counts[:end], axle.pulse_distance_m, start, state, params, bufs, gains, table,
-            n_events, out,
-        )  # fmt: skip
+            values[:end], scale, start, state, params, bufs, gains, table, n_events, out, speed
+        )
         start += done
         if n_events == table.shape[0]:
             table = np.concatenate([table, layout.new_events(table.shape[0])])
@@ -343,8 +447,11 @@ def fuse_log(inputs: LogInputs, *, smooth: bool = True) -> FusionResult:
     widen: list[float] = [0.0]
     free = [n for n in names if config.axles[n].powered is False] or names
     for j, seg in enumerate(log.segments):
-        counts = {}
+        counts: dict[str, NDArray] = {}
         for name in names:
+            if config.axles[name].is_speed:
+                counts[name] = log.speeds[name][seg]
+                continue
             raw = log.counters[name][seg]
             counts[name] = unwrap_counts(
                 raw,
@@ -369,11 +476,18 @@ def fuse_log(inputs: LogInputs, *, smooth: bool = True) -> FusionResult:
         )
         if j > 0:
             steps = []
-            for name in free:
+            counted = [n for n in free if not config.axles[n].is_speed] or [
+                n for n in names if not config.axles[n].is_speed
+            ]
+            for name in counted:
                 axle = config.axles[name]
                 step = int(log.counters[name][seg.start]) - int(log.counters[name][seg.start - 1])
                 step %= axle.counter_modulus
                 steps.append(step * axle.pulse_distance_m / part.scales[name])
+            if not steps:  # speed channels only: the train's speeds at the gap's ends
+                dt = float(log.time_s[seg.start] - log.time_s[seg.start - 1])
+                before, after = float(parts[-1].speed_mps[-1]), float(part.speed_mps[0])
+                steps = [before * dt, after * dt]
             gap = float(np.median(steps))
             offsets.append(offsets[-1] + float(parts[-1].distance_m[-1]) + gap)
             widen.append(
@@ -576,6 +690,19 @@ def compensate_log(
     def one(name: str) -> AxleResult:
         axle = config.axles[name]
         try:  # each segment of the log on its own, the distance carried over the breaks
+            if axle.is_speed:
+                return compensate_speed_segments(
+                    log,
+                    name,
+                    lambda speeds, t0, first: compensate_speeds(
+                        speeds,
+                        axle,
+                        log.sample_rate_hz,
+                        part_settings(settings, first),
+                        start_time_s=t0,
+                    ),
+                    warn=lambda line: warnings.append(f"{log_file}: {line}"),
+                )
             return compensate_segments(
                 log,
                 name,

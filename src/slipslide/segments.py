@@ -12,6 +12,10 @@ distance from the end of the previous part:
 * at a **reset** (of any axle: the log is split for all) an axle whose own step there is
   plausible has it added; the axle that reset loses that one step.
 
+* for a **speed channel** (:mod:`slipslide.io.speeds`) the distance over a gap is
+  estimated from the speeds at its ends (trapezoid rule) and added, with a warning; at a
+  reset of another axle the step is one sample's integral of the speed.
+
 Speed, acceleration and slip are the parts' own; the speed over a gap is unknown (there
 are no samples in it), so a part after a break starts its observer as on a log that
 starts while moving (:func:`part_settings`: ``observer_start = "moving"`` where the
@@ -22,7 +26,7 @@ samples, and event times are the logged times of their samples.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -93,8 +97,39 @@ def compensate_segments(
     return join_segments(parts, log, [p or 0 for p in carried], axle.pulse_distance_m)
 
 
+def compensate_speed_segments(
+    log: Log,
+    name: str,
+    compensate: Callable[[NDArray[np.float64], float, bool], AxleResult],
+    *,
+    warn: Callable[[str], None] | None = None,
+) -> AxleResult:
+    """:func:`compensate_segments` for a speed channel: ``compensate(speed_mps, start_time_s,
+    first)`` on every segment; over each break the distance is the trapezoid of the
+    estimated speeds at its ends over the time between them (see module)."""
+    parts: list[AxleResult] = []
+    for j, seg in enumerate(log.segments):
+        try:
+            parts.append(compensate(log.speeds[name][seg], float(log.time_s[seg.start]), j == 0))
+        except InputError as exc:
+            row = exc.row + seg.start if exc.row is not None else None
+            raise InputError(exc.message, file=exc.file, row=row, field=exc.field) from None
+    carried: list[float] = []
+    for j, seg in enumerate(log.segments[1:]):
+        i = seg.start
+        dt = float(log.time_s[i] - log.time_s[i - 1])
+        before, after = float(parts[j].speed_mps[-1]), float(parts[j + 1].speed_mps[0])
+        carried.append(0.5 * (before + after) * dt)
+        if warn is not None and log.breaks[j] == "gap":
+            warn(
+                f"axle '{name}': the distance over the gap before row {log.row_of(i)} "
+                f"({dt:.6g} s) is estimated from the speeds at its ends: {carried[-1]:.6g} m"
+            )
+    return join_segments(parts, log, carried, 1.0)
+
+
 def join_segments(
-    parts: list[AxleResult], log: Log, carried_pulses: list[int], pulse_distance_m: float
+    parts: list[AxleResult], log: Log, carried_pulses: Sequence[float], pulse_distance_m: float
 ) -> AxleResult:
     """One result from the parts of ``log.segments``: distances continued (see module)."""
     if len(parts) == 1:

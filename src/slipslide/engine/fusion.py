@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from slipslide.engine.observer import observer_step
+from slipslide.engine.observer import SPEED_GAIN_ROWS, observer_step, speed_observer_step
 
 #: Per-axle states written to ``<axle>_state``.
 ADHERED, SLIP, SLIDE = 0, 1, 2
@@ -108,6 +108,12 @@ AXLE_DTYPE = np.dtype(
         ("anomalous", np.bool_),
         ("candidate", np.bool_),
         ("used", np.bool_),
+        # a speed channel (slipslide.io.speeds): its observer measures speed, with the
+        # gain by the number of empty samples before a message (row ``missed``)
+        ("speed", np.bool_),
+        ("missed", np.int64),
+        ("n_gains", np.int64),
+        ("G", np.float64, (SPEED_GAIN_ROWS, 3)),
     ]
 )
 
@@ -123,6 +129,13 @@ def observe_axle(ax: Any, i: int, y: float, T: float) -> None:
     """Step 1 for axle ``i``: the observer step of ALGORITHM.md section 3
     (:func:`slipslide.engine.observer.observer_step`) on the axle's record."""
     r = ax[i]
+    if r.speed:  # y is the speed (m/s), NaN when the channel had no message
+        g = min(r.missed, r.n_gains - 1)
+        r.x0, r.x1, r.x2, r.x3 = speed_observer_step(
+            r.x0, r.x1, r.x2, r.x3, y, r.G[g, 0], r.G[g, 1], r.G[g, 2], T
+        )
+        r.missed = r.missed + 1 if y != y else 0
+        return
     r.x0, r.x1, r.x2, r.x3 = observer_step(r.x0, r.x1, r.x2, r.x3, y, r.K0, r.K1, r.K2, r.K3, T)
 
 
@@ -130,7 +143,8 @@ def observe_axle(ax: Any, i: int, y: float, T: float) -> None:
 def observe_all(
     y: NDArray[np.float64], ax: Any, T: float, d: NDArray, v: NDArray, a: NDArray
 ) -> None:
-    """Step 1 over a whole log: ``y`` (N, n) measured distances -> ``d, v, a`` (N, n)."""
+    """Step 1 over a whole log: ``y`` (N, n) measured distances (a speed channel: speeds,
+    NaN where it had no message) -> ``d, v, a`` (N, n)."""
     N, n = y.shape
     for i in range(n):
         r = ax[i]
@@ -138,8 +152,15 @@ def observe_all(
         r.x1 = 0.0
         r.x2 = 0.0
         r.x3 = 0.0
+        if r.speed:  # from distance 0 at the first message's speed
+            r.x0 = 0.0
+            r.missed = 0
+            for k in range(N):
+                if y[k, i] == y[k, i]:
+                    r.x1 = y[k, i]
+                    break
         d[0, i] = r.x0
-        v[0, i] = 0.0
+        v[0, i] = r.x1
         a[0, i] = 0.0
     for k in range(1, N):
         for i in range(n):

@@ -51,6 +51,8 @@ STATE = np.dtype(
         ("a1_mean", F8),  # mean, min and max of a over the end_average samples up to k1
         ("a1_min", F8),
         ("a1_max", F8),
+        # a speed channel: empty samples since its last message (its gain's row)
+        ("missed", I8),
     ],
     align=True,
 )

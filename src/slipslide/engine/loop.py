@@ -26,7 +26,7 @@ from slipslide.engine.detector import (
     window_stats,
     window_sum,
 )
-from slipslide.engine.observer import observer_step
+from slipslide.engine.observer import observer_step, speed_observer_step
 
 _PAPER = int(Method.PAPER)
 _SEARCH_BACK = int(Onset.SEARCH_BACK)
@@ -48,10 +48,14 @@ def run_axle(
     events: NDArray[np.void],
     n_events: int,
     out: NDArray[np.float64],
+    speed: bool = False,
 ) -> tuple[int, int]:
     """Run every step over ``counts[offset:]`` (the next samples of the stream), in place.
 
-    The measurement is ``y = count * scale`` (pulses times ``c/P``). The state comes from
+    The measurement is ``y = count * scale`` (pulses times ``c/P``); with ``speed`` it is
+    a speed channel's ``z = counts[j] * scale`` (m/s, NaN: no message in that sample) and
+    ``gains`` is its table by the number of empty samples before a message
+    (:func:`slipslide.observer.model.speed_gains`). The state comes from
     the ``state`` record (sample ``state.k`` is ``counts[offset]``) and goes back there.
     ``out[:, offset + j]`` gets speed, acceleration, deviation, raw distance and the
     onboard distance (corrections from the sample they are decided at). Decided
@@ -75,15 +79,25 @@ def run_axle(
     s1, s2, shift, filled, since, pos = st.s1, st.s2, st.shift, st.filled, st.since_reseed, st.pos
     draw, corr = st.draw, st.correction
     k, is_open, k1, last_exc, last_k2 = st.k, st.open, st.k1, st.last_excursion, st.last_k2
+    missed = st.missed
     sum_a, sum_v, v1, a1 = st.sum_a, st.sum_v, st.v1, st.a1
     a1_mean, a1_min, a1_max = st.a1_mean, st.a1_min, st.a1_max
     done = 0
     for j in range(offset, counts.shape[0]):
         # 1) v(k), a(k) from the observer
-        g = min(k, last_gain)
-        x0, x1, x2, x3 = observer_step(
-            x0, x1, x2, x3, counts[j] * scale, gains[g, 0], gains[g, 1], gains[g, 2], gains[g, 3], T
-        )
+        if speed:
+            z = counts[j] * scale
+            g = min(missed, last_gain)
+            x0, x1, x2, x3 = speed_observer_step(
+                x0, x1, x2, x3, z, gains[g, 1], gains[g, 2], gains[g, 3], T
+            )
+            missed = missed + 1 if z != z else 0
+        else:
+            g = min(k, last_gain)
+            x0, x1, x2, x3 = observer_step(
+                x0, x1, x2, x3, counts[j] * scale, gains[g, 0], gains[g, 1], gains[g, 2],
+                gains[g, 3], T,
+            )  # fmt: skip
         v = x1
         a = x2
         bufs[0, pos] = a
@@ -141,6 +155,7 @@ def run_axle(
     st.s1, st.s2, st.shift, st.filled, st.since_reseed, st.pos = s1, s2, shift, filled, since, pos
     st.draw, st.correction = draw, corr
     st.k, st.open, st.k1, st.last_excursion, st.last_k2 = k, is_open, k1, last_exc, last_k2
+    st.missed = missed
     st.sum_a, st.sum_v, st.v1, st.a1 = sum_a, sum_v, v1, a1
     st.a1_mean, st.a1_min, st.a1_max = a1_mean, a1_min, a1_max
     return done, n_events

@@ -4,7 +4,8 @@
 out for the four-state model on plain scalars, so that the compiled loops keep the state
 in registers (an array-held state runs about seven times slower). The same step serves
 the per-axle loop (:mod:`.loop`), the observer alone and any other compiled loop that
-observes an axle.
+observes an axle. :func:`speed_observer_step` is the step of a speed channel
+(``z = v + e``, ``H = [0, 1, 0, 0]``), beside it.
 """
 
 from __future__ import annotations
@@ -12,6 +13,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+
+#: Most rows of a speed channel's gain table, by empty samples before a message (a longer
+#: run of empty samples uses the last row).
+SPEED_GAIN_ROWS = 64
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -35,6 +40,31 @@ def observer_step(
     innovation = y - p0
     # correct: x = x- + K (y - H x-)
     return p0 + k0 * innovation, p1 + k1 * innovation, p2 + k2 * innovation, x3 + k3 * innovation
+
+
+@njit(cache=True, nogil=True, inline="always")
+def speed_observer_step(
+    x0: float,
+    x1: float,
+    x2: float,
+    x3: float,
+    z: float,
+    k1: float,
+    k2: float,
+    k3: float,
+    T: float,
+) -> tuple[float, float, float, float]:
+    """One step of the observer on a speed channel: predict with ``A``, then, when ``z``
+    (a speed, m/s) is a number, correct ``x = x- + K (z - v-)`` with ``K = (0, k1, k2, k3)``;
+    ``z`` NaN (no message in this sample): the prediction alone. The distance is the
+    integral of the estimated motion (its gain is 0: speed does not observe it)."""
+    p0 = x0 + T * x1 + (T * T / 2.0) * x2 + (T * T * T / 6.0) * x3
+    p1 = x1 + T * x2 + (T * T / 2.0) * x3
+    p2 = x2 + T * x3
+    if z != z:
+        return p0, p1, p2, x3
+    innovation = z - p1
+    return p0, p1 + k1 * innovation, p2 + k2 * innovation, x3 + k3 * innovation
 
 
 @njit(cache=True, nogil=True)

@@ -186,19 +186,50 @@ def axle_records(
     sample_rate_hz: float,
     settings: FusionSettings,
     scales: NDArray[np.float64] | None = None,
+    speed_rows: int = 1,
 ) -> NDArray:
-    """The engine's per-axle records: pulse distance, powered flag, observer gain, scale."""
+    """The engine's per-axle records: pulse distance, powered flag, observer gain, scale
+    (a speed channel: its gain table for up to ``speed_rows - 1`` empty samples)."""
     from slipslide.engine.fusion import AXLE_DTYPE
 
     ax = np.zeros(len(axles), dtype=AXLE_DTYPE)
     for i, axle in enumerate(axles):
-        K = _gain(1.0 / sample_rate_hz, settings.jerk_rate_std_mps4, axle.pulse_distance_m)
         r = ax[i]
-        r["q"] = axle.pulse_distance_m
+        if axle.is_speed:
+            _speed_record(r, axle, sample_rate_hz, settings, speed_rows)
+        else:
+            K = _gain(1.0 / sample_rate_hz, settings.jerk_rate_std_mps4, axle.pulse_distance_m)
+            r["q"] = axle.pulse_distance_m
+            r["K0"], r["K1"], r["K2"], r["K3"] = K
         r["unpowered"] = axle.powered is False
-        r["K0"], r["K1"], r["K2"], r["K3"] = K
         r["s"] = 1.0 if scales is None else scales[i]
     return ax
+
+
+def _speed_record(
+    r: Any, axle: Axle, sample_rate_hz: float, settings: FusionSettings, rows: int
+) -> None:
+    """A speed channel's observer in its record: the gain table by empty samples
+    (:func:`slipslide.observer.model.speed_gains`). Its quantum ``q`` is the distance its
+    resolution makes over ``speed_gate_pulse_s`` (so the gates widen by one resolution,
+    as a counter's do by one pulse per that time)."""
+    from slipslide.engine.observer import SPEED_GAIN_ROWS
+
+    rows = max(1, min(rows, SPEED_GAIN_ROWS))
+    table = _speed_table(
+        1.0 / sample_rate_hz, settings.jerk_rate_std_mps4, axle.speed_variance, rows
+    )
+    r["speed"] = True
+    r["q"] = axle.resolution_mps * settings.speed_gate_pulse_s
+    r["n_gains"] = rows
+    r["G"][:rows] = table[:, 1:]
+
+
+@lru_cache(maxsize=64)
+def _speed_table(T: float, sigma: float, variance: float, rows: int) -> NDArray[np.float64]:
+    from slipslide.observer.model import speed_gains
+
+    return speed_gains(T, sigma, variance, rows)
 
 
 @lru_cache(maxsize=64)
@@ -228,6 +259,11 @@ def _check_inputs(
         raise InputError("every axle needs the same number (>= 2) of samples", field="counts")
     y = np.empty((N, len(names)))
     for i, (n, c) in enumerate(zip(names, cols, strict=True)):
+        if axles[n].is_speed:  # a speed channel's speeds, m/s (NaN: no message)
+            y[:, i] = c.astype(np.float64)
+            if not np.isfinite(y[:, i]).any():
+                raise InputError("no speed value (every sample is empty)", field=n)
+            continue
         # counted from the first sample, as a streaming unit counts
         y[:, i] = (c - c[0]).astype(np.float64) * axles[n].pulse_distance_m
     f = None
@@ -255,7 +291,9 @@ def fuse(
     Parameters
     ----------
     counts : mapping of str to array of int
-        Unwrapped pulse counts per axle (:func:`~slipslide.unwrap_counts`), same length.
+        Unwrapped pulse counts per axle (:func:`~slipslide.unwrap_counts`), same length;
+        for a speed channel (``axles[name].is_speed``) its speeds in m/s, NaN where it
+        had no message (:mod:`slipslide.io.speeds`).
     axles : mapping of str to Axle
         Circumference, pulses per revolution and ``powered`` of each axle; unpowered axles
         are the preferred reference.
@@ -294,8 +332,11 @@ def fuse(
     f_arr = f if f is not None else np.zeros(N)
     T = 1.0 / sample_rate_hz
 
+    speed = np.array([ax_.is_speed for ax_ in axl])
+    rows = _longest_empty_run(y[:, speed]) + 1 if speed.any() else 1
+
     def observe(yy: NDArray[np.float64]) -> tuple[NDArray, NDArray, NDArray]:
-        ax = axle_records(axl, sample_rate_hz, settings)
+        ax = axle_records(axl, sample_rate_hz, settings, speed_rows=rows)
         d = np.empty((N, n))
         v = np.empty((N, n))
         a = np.empty((N, n))
@@ -310,7 +351,7 @@ def fuse(
         scales: NDArray | None,
         reverse: bool = False,
     ) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-        ax = axle_records(axl, sample_rate_hz, settings, scales)
+        ax = axle_records(axl, sample_rate_hz, settings, scales, speed_rows=rows)
         p = parameters(
             axl,
             sample_rate_hz,
@@ -328,7 +369,11 @@ def fuse(
         eng.causal_pass(d, v, a, ff, train, ax, p[0], out_f, state, flags, scale_k)
         return out_f, state, flags, scale_k
 
+    measured = y
     d, v, a = observe(y)
+    if speed.any():
+        # a speed channel's measured distance is the integral of its estimated speed
+        y = np.where(speed, d, y)
     out1, state1, flags1, scale_k = run(d, v, a, f_arr, None)
     scales = np.ascontiguousarray(scale_k[-1])
     if not smooth:
@@ -338,7 +383,8 @@ def fuse(
         lo, hi = out_f[:, 3], out_f[:, 4]
     else:
         out2, state2, flags2, _ = run(d, v, a, f_arr, scales)
-        yr = y[-1] - y[::-1]
+        # backwards in time the train runs forwards: distances from the end, same speeds
+        yr = np.where(speed, measured[::-1], y[-1] - y[::-1])
         dr, vr, ar = observe(np.ascontiguousarray(yr))
         fr = np.ascontiguousarray(-f_arr[::-1])
         _, stateb, flagsb, _ = run(dr, vr, ar, fr, scales, reverse=True)
@@ -374,6 +420,18 @@ def fuse(
     return _result(
         names, sample_rate_hz, out_f, lo, hi, state, used, z, raw, scales, smooth, excluded
     )
+
+
+def _longest_empty_run(z: NDArray[np.float64]) -> int:
+    """The most consecutive NaN samples in any column of ``z`` (N, m)."""
+    longest = 0
+    for i in range(z.shape[1]):
+        empty = np.isnan(z[:, i])
+        if empty.any():
+            edges = np.diff(empty.astype(np.int8), prepend=0, append=0)
+            runs = np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)
+            longest = max(longest, int(runs.max()))
+    return longest
 
 
 def _supported(flags_b: NDArray, flags_f: NDArray) -> NDArray:

@@ -9,6 +9,11 @@ Axles file::
     counter_bits = 16               # default 16, 1..63
     powered = true                  # optional; unpowered axles are the fusion's reference
     column = "AX1_CNT"              # optional: the log's column (MDF channel) for this axle
+    signal = "counter"              # "counter" (default), "speed_mps" or "speed_kmh"
+    [axles.ax2]                     # a speed channel: the bus's wheel speed
+    signal = "speed_kmh"            #   circumference_m optional (informative)
+    resolution = 0.1                #   required: the signal's resolution, in its units
+    noise_std_mps = 0.0             #   optional: noise beyond quantisation, m/s
     [vehicle]                       # optional: class = "freight" | "passenger" | "tram",
     class = "freight"               #   max_accel_mps2, max_decel_mps2 (m/s^2, > 0)
     [accelerometer]                 # optional: the log column of the accelerometer
@@ -34,7 +39,18 @@ from slipslide.errors import InputError
 from slipslide.settings import Settings
 from slipslide.vehicle import Accelerometer, Vehicle
 
-_AXLE_KEYS = ("circumference_m", "pulses_per_rev", "counter_bits", "powered", "column")
+_AXLE_KEYS = (
+    "circumference_m",
+    "pulses_per_rev",
+    "counter_bits",
+    "powered",
+    "column",
+    "signal",
+    "resolution",
+    "noise_std_mps",
+)
+#: Keys that only a counter has.
+_COUNTER_KEYS = ("pulses_per_rev", "counter_bits")
 _TOP_KEYS = ("axles", "settings", "sample_rate_hz", "vehicle", "accelerometer", "fusion")
 
 
@@ -117,7 +133,16 @@ def read_axles(path: str | Path) -> AxlesConfig:
                     file=file,
                     field=f"{where}.{key}",
                 )
-        if "circumference_m" not in spec:
+        signal = spec.get("signal", "counter")
+        if signal != "counter":
+            for key in _COUNTER_KEYS:
+                if key in spec:
+                    raise InputError(
+                        f"only for a counter, not for signal = {signal!r}",
+                        file=file,
+                        field=f"{where}.{key}",
+                    )
+        elif "circumference_m" not in spec:
             raise InputError(
                 "missing (the wheel circumference in metres)",
                 file=file,

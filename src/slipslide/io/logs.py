@@ -73,7 +73,7 @@ class Log:
         The logged time of every sample, s (a filled sample of a bridged gap: spaced
         evenly between its neighbours). Not a regular grid when the log jitters.
     counters : dict of str to ndarray of int64
-        Raw counter values per axle, by axle name (bridged gaps filled).
+        Raw counter values per counter axle, by axle name (bridged gaps filled).
     rows : ndarray of int64
         For each sample the data row it came from (1-based), or 0 for a filled sample.
     sample_rate_hz : float
@@ -85,6 +85,9 @@ class Log:
         Why each segment after the first starts: ``"gap"`` or ``"reset"``.
     warnings : list of str
         What was repaired or split, one line each.
+    speeds : dict of str to ndarray of float64
+        The speed of each speed channel (:mod:`slipslide.io.speeds`), m/s, per sample;
+        NaN where the channel had no message.
     """
 
     time_s: NDArray[np.float64]
@@ -94,6 +97,7 @@ class Log:
     segments: list[slice] = field(default_factory=list)
     breaks: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    speeds: dict[str, NDArray[np.float64]] = field(default_factory=dict)
 
     def row_of(self, index: int) -> int | None:
         """The data row of sample ``index`` (the next real row for a filled one)."""
@@ -551,7 +555,8 @@ def read_log(
     max_speed_mps: float = 70.0,
     bytes_per_sample: float | None = None,
 ) -> Log:
-    """Read, check and regularise a logger file.
+    """Read, check and regularise a logger file of counters (speed channels, and logs
+    that mix them with counters: :func:`slipslide.io.speeds.read_log`).
 
     Parameters
     ----------
@@ -580,10 +585,16 @@ def read_log(
     """
     from slipslide.io.memory import check_memory
 
-    file = str(path)
-    mapping = {name: (columns or {}).get(name, name) for name in axles}
+    for name, axle in axles.items():
+        if axle.is_speed:
+            raise InputError(
+                "is a speed channel: read the log with slipslide.io.speeds.read_log",
+                field=name,
+            )
     p = formats.check_regular_file(path, "log file")
     check_memory(p, len(axles), bytes_per_sample)
+    file = str(p)
+    mapping = {name: (columns or {}).get(name, name) for name in axles}
     t, data = read_columns(p, mapping)
     names = list(axles)
     warnings: list[str] = []
@@ -840,57 +851,9 @@ def read_signal(
     interpolation of its neighbours. Missing, empty, non-numeric or implausible values
     (``|value| > limit``) are an :class:`InputError` naming the file, row and column.
     """
-    import pyarrow as pa
-    import pyarrow.csv as pacsv
-    import pyarrow.parquet as pq
-
     file = str(path)
     p = formats.check_regular_file(path, "log file")
-    kind = formats.input_format(p)
-    try:
-        if kind == "parquet":
-            pf = pq.ParquetFile(p)
-            raw = {n.strip(): n for n in pf.schema_arrow.names}
-            if column not in raw:
-                raise InputError(
-                    f"no column for the accelerometer (columns: {', '.join(raw)})",
-                    file=file,
-                    field=column,
-                )
-            array = pf.read(columns=[raw[column]]).column(0)
-        elif kind == "mdf":
-            from slipslide.io.mdf import read_mdf_channels
-
-            _, channels = read_mdf_channels(p, [column])
-            array = pa.array(channels[column])
-        else:
-            dialect = formats.sniff_csv(p)
-            names = dialect.names
-            if column not in names:
-                raise InputError(
-                    f"no column for the accelerometer (columns: {', '.join(names)})",
-                    file=file,
-                    field=column,
-                )
-            pa_names = [n if n == column else f"\x00{j}" for j, n in enumerate(names)]
-            with pa.input_stream(str(p), compression="detect") as stream:
-                table = pacsv.read_csv(
-                    stream,
-                    read_options=pacsv.ReadOptions(column_names=pa_names, skip_rows=1),
-                    parse_options=pacsv.ParseOptions(delimiter=dialect.delimiter),
-                    convert_options=pacsv.ConvertOptions(
-                        column_types={column: pa.float64()},
-                        include_columns=[column],
-                        null_values=[""],
-                        decimal_point="," if dialect.decimal_comma else ".",
-                    ),
-                )
-            array = table.column(0)
-    except pa.ArrowInvalid:
-        raise _bad_signal_cell(p, column) from None
-    except (pa.ArrowException, OSError) as exc:
-        raise InputError(f"cannot read: {exc}", file=file, field=column) from None
-    array = _combined(array)
+    array = read_float_column(p, column, "the accelerometer", "m/s^2")
     if array.null_count:
         mask = array.is_null().to_numpy(zero_copy_only=False)
         raise InputError(
@@ -918,7 +881,62 @@ def read_signal(
     return out
 
 
-def _bad_signal_cell(path: Path, column: str) -> InputError:
+def read_float_column(p: Path, column: str, what: str, unit: str) -> Any:
+    """One column of floats of a log (CSV, Parquet or MDF), empty cells as nulls: a
+    pyarrow array with one value per data row. ``what`` and ``unit`` name it in errors."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+    import pyarrow.parquet as pq
+
+    file = str(p)
+    kind = formats.input_format(p)
+    try:
+        if kind == "parquet":
+            pf = pq.ParquetFile(p)
+            raw = {n.strip(): n for n in pf.schema_arrow.names}
+            if column not in raw:
+                raise InputError(
+                    f"no column for {what} (columns: {', '.join(raw)})",
+                    file=file,
+                    field=column,
+                )
+            array = pf.read(columns=[raw[column]]).column(0)
+        elif kind == "mdf":
+            from slipslide.io.mdf import read_mdf_channels
+
+            _, channels = read_mdf_channels(p, [column])
+            array = pa.array(channels[column])
+        else:
+            dialect = formats.sniff_csv(p)
+            names = dialect.names
+            if column not in names:
+                raise InputError(
+                    f"no column for {what} (columns: {', '.join(names)})",
+                    file=file,
+                    field=column,
+                )
+            pa_names = [n if n == column else f"\x00{j}" for j, n in enumerate(names)]
+            with pa.input_stream(str(p), compression="detect") as stream:
+                table = pacsv.read_csv(
+                    stream,
+                    read_options=pacsv.ReadOptions(column_names=pa_names, skip_rows=1),
+                    parse_options=pacsv.ParseOptions(delimiter=dialect.delimiter),
+                    convert_options=pacsv.ConvertOptions(
+                        column_types={column: pa.float64()},
+                        include_columns=[column],
+                        null_values=[""],
+                        decimal_point="," if dialect.decimal_comma else ".",
+                    ),
+                )
+            array = table.column(0)
+    except pa.ArrowInvalid:
+        raise _bad_signal_cell(p, column, what, unit) from None
+    except (pa.ArrowException, OSError) as exc:
+        raise InputError(f"cannot read: {exc}", file=file, field=column) from None
+    return _combined(array)
+
+
+def _bad_signal_cell(path: Path, column: str, what: str, unit: str) -> InputError:
     """The first cell of ``column`` that is not a number, as an error with its row."""
     import csv
 
@@ -929,15 +947,17 @@ def _bad_signal_cell(path: Path, column: str) -> InputError:
         next(reader, None)
         for row, cells in enumerate(reader, 1):
             cell = cells[j].strip() if j < len(cells) else ""
+            if not cell:
+                continue  # an empty cell is a null, not what pyarrow refused
             if dialect.decimal_comma:
                 cell = cell.replace(",", ".")
             try:
                 float(cell)
             except ValueError:
                 return InputError(
-                    f"{cell[:40]!r} is not a number (the accelerometer, m/s^2)",
+                    f"{cell[:40]!r} is not a number ({what}, {unit})",
                     file=str(path),
                     row=row,
                     field=column,
                 )
-    return InputError("must be numbers (the accelerometer, m/s^2)", file=str(path), field=column)
+    return InputError(f"must be numbers ({what}, {unit})", file=str(path), field=column)

@@ -22,6 +22,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
+from slipslide.engine.observer import SPEED_GAIN_ROWS
 from slipslide.errors import InputError
 
 
@@ -195,3 +196,80 @@ def observer_gains(
     n = riccati_gains(A, Q, 1.0, np.ascontiguousarray(steady * D), rtol, out)
     sequence = np.ascontiguousarray(out[:n] / D)
     return ObserverGains(sequence=sequence, steady=steady)
+
+
+# --- a speed channel: the observer measures speed ---------------------------------------
+
+
+def speed_gain(
+    sample_period_s: float, jerk_rate_std_mps4: float, variance: float, missed: int = 0
+) -> NDArray[np.float64]:
+    """Steady-state gain ``(0, K_v, K_a, K_j)`` of the observer on a speed channel.
+
+    The measurement is ``z = v + e``, ``H = [0, 1, 0, 0]``, with variance ``variance``
+    (quantisation ``resolution^2 / 12`` plus noise). The distance is not observable from
+    speed: it is the integral of the estimated motion (its gain is 0), and the DARE is
+    solved on ``[v, a, j]`` (the model of ALGORITHM.md §3 without its first row), in the
+    scaled coordinates ``[v, T a, T^2 j]`` of :func:`scaled_model`. ``missed`` empty
+    samples before a measurement (a sparse or irregular stream on the sample grid): the
+    gain of the same model sampled every ``missed + 1`` periods, the process noise summed
+    over them (the lifted system), solved directly and checked as
+    :func:`steady_state_gain` is.
+
+    Examples
+    --------
+    >>> K = speed_gain(0.01, 1.0, 0.03**2 / 12)
+    >>> float(K[0]), bool(0 < K[1] < 1)
+    (0.0, True)
+    """
+    T = sample_period_s
+    if not (variance > 0 and math.isfinite(variance)):
+        raise InputError(f"must be > 0, got {variance!r}", field="resolution")
+    A1 = np.array([[1.0, 1.0, 0.5], [0.0, 1.0, 1.0], [0.0, 0.0, 1.0]])
+    b = np.array([1.0 / 6, 1.0 / 2, 1.0])
+    ratio = jerk_rate_std_mps4**2 * T**6 / variance
+    if not (ratio > 1e-280 and math.isfinite(ratio)):
+        raise _gain_error(T, jerk_rate_std_mps4, "the model's noise ratio under/overflows")
+    Q1 = ratio * np.outer(b, b)
+    A = np.eye(3)
+    Q = np.zeros((3, 3))
+    for _ in range(missed + 1):  # x(k+m+1) = A^(m+1) x(k) + noise of every step
+        Q = A1 @ Q @ A1.T + Q1
+        A = A1 @ A
+    H = np.array([[1.0, 0.0, 0.0]])
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            P = scipy.linalg.solve_discrete_are(A.T, H.T, Q, np.array([[1.0]]))
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise _gain_error(T, jerk_rate_std_mps4, str(exc)) from None
+    S = P[0, 0] + 1.0
+    K = P[:, 0] / S
+    residual = A @ (P - np.outer(P[:, 0], P[0, :]) / S) @ A.T + Q - P
+    closed_loop = (np.eye(3) - np.outer(K, H[0])) @ A
+    if not (
+        np.all(np.isfinite(K))
+        and np.max(np.abs(residual)) <= 1e-8 * np.max(np.abs(P))
+        and np.max(np.abs(np.linalg.eigvals(closed_loop))) < 1.0
+    ):
+        raise _gain_error(T, jerk_rate_std_mps4, "the Riccati solution fails its check")
+    return np.array([0.0, K[0], K[1] / T, K[2] / (T * T)])
+
+
+def speed_gains(
+    sample_period_s: float, jerk_rate_std_mps4: float, variance: float, rows: int = 1
+) -> NDArray[np.float64]:
+    """The gain table of a speed channel, shape ``(rows, 4)``: row ``m`` is
+    :func:`speed_gain` after ``m`` empty samples (``rows`` at most
+    :data:`SPEED_GAIN_ROWS`; a longer run of empty samples uses the last row).
+
+    Examples
+    --------
+    >>> G = speed_gains(0.01, 1.0, 0.03**2 / 12, rows=5)
+    >>> G.shape, bool(np.all(np.diff(G[:, 1]) > 0))    # the longer the wait, the more trust
+    ((5, 4), True)
+    """
+    rows = max(1, min(int(rows), SPEED_GAIN_ROWS))
+    return np.ascontiguousarray(
+        [speed_gain(sample_period_s, jerk_rate_std_mps4, variance, m) for m in range(rows)]
+    )

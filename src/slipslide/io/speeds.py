@@ -1,0 +1,454 @@
+"""Reading speed channels: the train bus's wheel speed, from irregular message streams.
+
+An axle whose axles-file entry says ``signal = "speed_mps"`` or ``"speed_kmh"`` has a
+column of speeds (floats, in the signal's units; negative when the log says the train
+runs in reverse). A cell may be empty where that channel had no message in that row (the
+sparse channels of a merged message stream): the observer then predicts without a
+measurement (ALGORITHM.md §3; :func:`slipslide.engine.observer.speed_observer_step`).
+
+**With counter axles** the log's rows are the counters' samples (:func:`read_log`'s
+checks and repairs of time as for any counter log); each speed sits on the sample of
+the row it was logged in.
+
+**Speed channels only**: the rows are messages at irregular times (not on a grid, with
+gaps, and often a backlog at the start). They are put on a uniform sample grid, each
+message at the sample nearest to its time (a time error of at most half a period, which
+does not accumulate: the distance is the integral of the speed over the real time), and:
+
+* a **backlog at the start** (a burst of messages with non-increasing or nearly equal
+  times, as when a logger flushes its buffer: their times are not when they were
+  measured) is dropped, with a warning naming the rows;
+* the grid's rate is the axles file's ``sample_rate_hz``, else set from the messages
+  (one sample per shortest regular message interval, so that messages rarely share a
+  sample; those that do are averaged, with a warning);
+* gaps in the messages up to ``max_gap_s`` are predicted over; after a longer silence of
+  every channel the log is split (:attr:`Log.segments`, warning), the distance carried
+  over the gap from the speeds at its ends (:mod:`slipslide.segments`);
+
+and refused otherwise, with the one-line error naming file, row and column: time going
+backwards after the start, a burst of messages later in the log, one channel silent for
+longer than ``max_gap_s`` while others talk, a column with no value, a value that is not
+a number, or an implausible speed (``|v| > 150 m/s``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slipslide.axle import Axle
+from slipslide.errors import InputError
+from slipslide.io import formats, logs
+from slipslide.io.logs import (
+    TIME,
+    Log,
+    _check_columns,
+    _list,
+    _milliseconds,
+    _plain,
+    read_columns,
+    read_float_column,
+)
+
+#: Fastest plausible wheel speed in a log, m/s (540 km/h); a larger value is refused.
+MAX_SPEED_MPS = 150.0
+#: A message step below this share of the channel's median interval is "nearly equal".
+NEARLY_EQUAL = 0.25
+#: Regular steps in a row that mark the end of a backlog at the start.
+REGULAR_RUN = 20
+#: Nearly equal steps in a row, after the start, that are a burst (refused).
+BURST_STEPS = 3
+
+
+def read_log(
+    path: str | Path,
+    axles: dict[str, Axle],
+    *,
+    columns: Mapping[str, str] | None = None,
+    sample_rate_hz: float | None = None,
+    max_gap_s: float = 1.0,
+    max_speed_mps: float = 70.0,
+    bytes_per_sample: float | None = None,
+) -> Log:
+    """Read, check and regularise any logger file: counters, speed channels or both.
+
+    The parameters are those of :func:`slipslide.io.logs.read_log`, which reads a log of
+    counters alone (and is what this calls then). With speed channels see the module;
+    ``sample_rate_hz`` is then, for a log of speed channels only, the rate of the sample
+    grid the messages are put on (measured from the messages when omitted).
+
+    Raises
+    ------
+    InputError
+        On anything that cannot be processed safely.
+    """
+    from slipslide.io.memory import check_memory
+
+    counter_axles = {n: a for n, a in axles.items() if not a.is_speed}
+    speed_axles = {n: a for n, a in axles.items() if a.is_speed}
+    if not speed_axles:
+        return logs.read_log(
+            path,
+            axles,
+            columns=columns,
+            sample_rate_hz=sample_rate_hz,
+            max_gap_s=max_gap_s,
+            max_speed_mps=max_speed_mps,
+            bytes_per_sample=bytes_per_sample,
+        )
+    p = formats.check_regular_file(path, "log file")
+    if not counter_axles:
+        check_memory(p, len(axles), bytes_per_sample)
+        return read_speed_log(p, speed_axles, columns, sample_rate_hz, max_gap_s)
+    log = logs.read_log(
+        p,
+        counter_axles,
+        columns=columns,
+        sample_rate_hz=sample_rate_hz,
+        max_gap_s=max_gap_s,
+        max_speed_mps=max_speed_mps,
+        bytes_per_sample=bytes_per_sample,
+    )
+    return speeds_on_counter_log(p, log, speed_axles, columns, max_gap_s)
+
+
+def speed_columns(
+    p: Path, axles: Mapping[str, Axle], columns: Mapping[str, str] | None, rows: int
+) -> dict[str, NDArray[np.float64]]:
+    """Each speed channel's column, m/s per data row (NaN: no message), checked; ``rows``
+    data rows are expected (at least)."""
+    file = str(p)
+    out: dict[str, NDArray[np.float64]] = {}
+    for name, axle in axles.items():
+        column = (columns or {}).get(name, name)
+        array = read_float_column(p, column, f"axle '{name}'", axle.unit_label)
+        values = array.to_numpy(zero_copy_only=False).astype(np.float64)
+        if values.size < rows:
+            raise InputError(
+                f"has {values.size} rows where the time column has {rows}", file=file, field=column
+            )
+        bad = np.flatnonzero(
+            np.isinf(values) | (np.abs(values) * axle.speed_unit_mps > MAX_SPEED_MPS)
+        )
+        if bad.size:
+            i = int(bad[0])
+            raw = float(values[i])
+            mps = _plain(round(raw * axle.speed_unit_mps, 3))
+            raise InputError(
+                f"speed {_plain(raw)} {axle.unit_label} ({mps} m/s) is not a plausible wheel "
+                f"speed (|v| <= {MAX_SPEED_MPS:g} m/s)",
+                file=file,
+                row=i + 1,
+                field=column,
+            )
+        if not np.isfinite(values).any():
+            raise InputError(
+                f"no speed value in this column (every one of its {rows} cells is empty or NaN)",
+                file=file,
+                field=column,
+            )
+        out[name] = values * axle.speed_unit_mps
+    return out
+
+
+def speeds_on_counter_log(
+    p: Path,
+    log: Log,
+    axles: Mapping[str, Axle],
+    columns: Mapping[str, str] | None,
+    max_gap_s: float,
+) -> Log:
+    """Add the speed channels to a log read for its counter axles (see module)."""
+    import dataclasses
+
+    raw = speed_columns(p, axles, columns, int(log.rows.max(initial=0)))
+    real = log.rows > 0
+    speeds = {}
+    for name, values in raw.items():
+        out = np.full(log.rows.size, np.nan)
+        out[real] = values[log.rows[real] - 1]
+        for seg in log.segments:
+            _check_silence(log, out, seg, name, (columns or {}).get(name, name), max_gap_s, str(p))
+        speeds[name] = out
+    return dataclasses.replace(log, speeds=speeds)
+
+
+def _check_silence(
+    log: Log,
+    z: NDArray[np.float64],
+    seg: slice,
+    name: str,
+    column: str,
+    max_gap_s: float,
+    file: str,
+) -> None:
+    """Refuse a channel silent for longer than ``max_gap_s`` within a part of the log."""
+    t = log.time_s[seg]
+    known = np.flatnonzero(np.isfinite(z[seg]))
+    if known.size == 0:
+        raise InputError(
+            f"axle '{name}' has no message from row {log.row_of(seg.start)} to row "
+            f"{log.row_of(seg.stop - 1)}: its speed there is unknown",
+            file=file,
+            row=log.row_of(seg.start),
+            field=column,
+        )
+    edges = np.concatenate([[0], known, [t.size - 1]])
+    silent = np.diff(t[edges])
+    worst = int(np.argmax(silent))
+    if silent[worst] > max_gap_s + 1e-12:
+        a, b = int(edges[worst]) + seg.start, int(edges[worst + 1]) + seg.start
+        raise InputError(
+            f"axle '{name}' has no message for {float(silent[worst]):.6g} s (rows "
+            f"{log.row_of(a)} to {log.row_of(b)}), longer than max_gap_s = {max_gap_s:g} s while "
+            "the log goes on: its speed there is unknown",
+            file=file,
+            row=log.row_of(b),
+            field=column,
+        )
+
+
+def read_speed_log(
+    p: Path,
+    axles: Mapping[str, Axle],
+    columns: Mapping[str, str] | None,
+    sample_rate_hz: float | None,
+    max_gap_s: float,
+) -> Log:
+    """A log of speed channels only, on a uniform sample grid (see module)."""
+    file = str(p)
+    mapping = {name: (columns or {}).get(name, name) for name in axles}
+    kind = formats.input_format(p)
+    if kind == "mdf":
+        raise InputError(
+            "speed channels are read from CSV or Parquet logs (MDF4: export the channels "
+            "to CSV, or log counters)",
+            file=file,
+        )
+    names = (
+        [n.strip() for n in _parquet_names(p)] if kind == "parquet" else formats.sniff_csv(p).names
+    )
+    _check_columns(names, mapping, file)
+    t, _ = read_columns(p, {})
+    bad = np.flatnonzero(~np.isfinite(t))
+    if bad.size:
+        i = int(bad[0])
+        raise InputError(
+            f"time is {_plain(t[i])}, not a finite number", file=file, row=i + 1, field=TIME
+        )
+    values = speed_columns(p, axles, mapping, t.size)
+    warnings: list[str] = []
+    if t.size < 2:
+        raise InputError("needs at least two rows", file=file)
+    t, _ = _milliseconds(t, np.diff(t), None, file, warnings)
+    rows = np.arange(1, t.size + 1, dtype=np.int64)
+    # 1. a backlog at the start: drop it
+    cut = 0
+    for name, v in values.items():
+        cut = max(cut, _backlog(t, v, name, mapping[name], file))
+    if cut:
+        warnings.append(
+            f"{file}: dropped {cut} row(s) at the start (rows 1 to {cut}): a backlog of "
+            "messages with non-increasing or nearly equal times (a logger flushing its "
+            "buffer), whose times are not when they were measured"
+        )
+        t, rows = t[cut:], rows[cut:]
+        values = {n: v[cut:] for n, v in values.items()}
+    back = np.flatnonzero(np.diff(t) < 0)
+    if back.size:
+        i = int(back[0]) + 1
+        raise InputError(
+            f"time goes backwards ({_plain(t[i - 1])} then {_plain(t[i])}) after the start",
+            file=file,
+            row=int(rows[i]),
+            field=TIME,
+        )
+    # 2. bursts later on are refused; the grid's rate from the regular steps
+    shortest = []
+    for name, v in values.items():
+        tm = t[np.isfinite(v)]
+        if tm.size < 2:
+            raise InputError(
+                f"axle '{name}' has {tm.size} message(s) after the start: too few",
+                file=file,
+                field=mapping[name],
+            )
+        steps = np.diff(tm)
+        regular = steps >= NEARLY_EQUAL * _median_step(steps)
+        _refuse_burst(regular, rows[np.isfinite(v)], name, mapping[name], file)
+        shortest.append(float(np.percentile(steps[regular], 5)))
+    if sample_rate_hz is not None:
+        rate = float(sample_rate_hz)
+    else:
+        rate = float(f"{1.0 / min(shortest):.3g}")
+    return _on_grid(t, rows, values, rate, max_gap_s, file, warnings, mapping)
+
+
+def _parquet_names(p: Path) -> list[str]:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    try:
+        return list(pq.ParquetFile(p).schema_arrow.names)
+    except (pa.ArrowException, OSError) as exc:
+        raise InputError(f"not a readable Parquet file: {exc}", file=str(p)) from None
+
+
+def _median_step(steps: NDArray[np.float64]) -> float:
+    positive = steps[steps > 0]
+    return float(np.median(positive)) if positive.size else 0.0
+
+
+def _backlog(
+    t: NDArray[np.float64], v: NDArray[np.float64], name: str, column: str, file: str
+) -> int:
+    """Rows before the channel's regular stream begins (0: no backlog).
+
+    The stream begins after the last irregular step (nearly equal or backwards: less
+    than :data:`NEARLY_EQUAL` of the median interval) that precedes the first
+    :data:`REGULAR_RUN` regular steps in a row.
+    """
+    idx = np.flatnonzero(np.isfinite(v))
+    if idx.size < 2:
+        return 0
+    steps = np.diff(t[idx])
+    regular = steps >= NEARLY_EQUAL * _median_step(steps)
+    run = min(REGULAR_RUN, regular.size)
+    if regular[:run].all():
+        return 0
+    windows = np.convolve(regular.astype(np.int64), np.ones(run, np.int64), mode="valid")
+    starts = np.flatnonzero(windows == run)
+    if starts.size == 0:
+        raise InputError(
+            f"axle '{name}': no regular stream of messages ({run} steps forward in a row) "
+            "to start from: the times are not usable",
+            file=file,
+            field=column,
+        )
+    # the message that ends the first irregular step run is still part of the burst
+    return int(idx[int(starts[0]) + 1])
+
+
+def _refuse_burst(
+    regular: NDArray[np.bool_], rows: NDArray[np.int64], name: str, column: str, file: str
+) -> None:
+    """Refuse :data:`BURST_STEPS` nearly equal steps in a row after the start."""
+    bad = (~regular).astype(np.int64)
+    if bad.size < BURST_STEPS:
+        return
+    windows = np.convolve(bad, np.ones(BURST_STEPS, np.int64), mode="valid")
+    hits = np.flatnonzero(windows == BURST_STEPS)
+    if hits.size:
+        i = int(hits[0])
+        raise InputError(
+            f"axle '{name}': a burst of {BURST_STEPS + 1} or more messages at nearly the same "
+            f"time (rows {int(rows[i])} to {int(rows[i + BURST_STEPS])}) after the start, as when "
+            "a logger flushes its buffer: their times cannot be trusted",
+            file=file,
+            row=int(rows[i]),
+            field=column,
+        )
+
+
+def _on_grid(
+    t: NDArray[np.float64],
+    rows: NDArray[np.int64],
+    values: dict[str, NDArray[np.float64]],
+    rate: float,
+    max_gap_s: float,
+    file: str,
+    warnings: list[str],
+    mapping: Mapping[str, str],
+) -> Log:
+    """Messages at their nearest samples of a ``rate`` grid; split after long silences."""
+    T = 1.0 / rate
+    any_msg = np.zeros(t.size, dtype=bool)
+    for v in values.values():
+        any_msg |= np.isfinite(v)
+    msg = np.flatnonzero(any_msg)
+    tm = t[msg]
+    gaps = np.diff(tm)
+    long_gap = np.flatnonzero(gaps > max_gap_s + 1e-12)  # after message msg[i]
+    group_of = np.zeros(msg.size, np.int64)
+    group_of[long_gap + 1] = 1
+    group_of = np.cumsum(group_of)
+    slot = np.empty(msg.size, np.int64)
+    starts: list[int] = []
+    base = 0
+    for g in range(int(group_of[-1]) + 1):
+        where = np.flatnonzero(group_of == g)
+        t0 = tm[where[0]]
+        local = np.rint((tm[where] - t0) * rate).astype(np.int64)
+        slot[where] = base + local
+        starts.append(base)
+        base += int(local[-1]) + 1
+    n = base
+    # the time of a sample: its messages' mean logged time, else the grid's
+    grid_t = np.empty(n)
+    for g, s0 in enumerate(starts):
+        end = starts[g + 1] if g + 1 < len(starts) else n
+        t0 = tm[np.flatnonzero(group_of == g)[0]]
+        grid_t[s0:end] = t0 + np.arange(end - s0) * T
+    count = np.bincount(slot, minlength=n)
+    filled = count > 0
+    time_s = grid_t.copy()
+    time_s[filled] = np.bincount(slot, weights=tm, minlength=n)[filled] / count[filled]
+    sample_rows = np.zeros(n, np.int64)
+    first = np.unique(slot, return_index=True)[1]
+    sample_rows[slot[first]] = rows[msg[first]]
+    speeds: dict[str, NDArray[np.float64]] = {}
+    for name, v in values.items():
+        has = np.isfinite(v[msg])
+        s = slot[has]
+        c = np.bincount(s, minlength=n)
+        z = np.full(n, np.nan)
+        z[c > 0] = np.bincount(s, weights=v[msg][has], minlength=n)[c > 0] / c[c > 0]
+        shared = int((c[c > 1] - 1).sum())
+        if shared:
+            warnings.append(
+                f"{file}: axle '{name}': {shared} message(s) fall on the same sample as another "
+                f"of the axle (closer than 1/{rate:g} Hz): averaged"
+            )
+        speeds[name] = z
+    segments = [slice(a, b) for a, b in zip(starts, [*starts[1:], n], strict=True)]
+    log = Log(
+        time_s=time_s,
+        counters={},
+        rows=sample_rows,
+        sample_rate_hz=rate,
+        segments=segments,
+        breaks=["gap"] * (len(segments) - 1),
+        warnings=warnings,
+        speeds=speeds,
+    )
+    for name, z in speeds.items():
+        for seg in segments:
+            _check_silence(log, z, seg, name, mapping[name], max_gap_s, file)
+    per_channel = []
+    for name, v in values.items():
+        steps = np.diff(t[np.isfinite(v)])
+        per_channel.append(f"'{name}' {1.0 / _median_step(steps):.3g} Hz")
+    warnings.insert(
+        0,
+        f"{file}: speed messages at irregular times (median rate {', '.join(per_channel)}): "
+        f"each put on the nearest sample of a {rate:g} Hz grid (at most {500.0 / rate:.3g} ms "
+        "off); the observer predicts over the samples without a message",
+    )
+    short = np.flatnonzero((gaps > 2.5 * T) & (gaps <= max_gap_s + 1e-12))
+    if short.size:
+        warnings.append(
+            f"{file}: {short.size} gap(s) in the messages (longest "
+            f"{float(gaps[short].max()):.3g} s, after row(s) "
+            f"{_list(rows[msg[short]].tolist())}): predicted over by the observer"
+        )
+    for i in long_gap.tolist():
+        warnings.append(
+            f"{file}: gap of {float(gaps[i]):.6g} s in the messages between rows "
+            f"{int(rows[msg[i]])} and {int(rows[msg[i + 1]])} is longer than max_gap_s = "
+            f"{max_gap_s:g} s: the log is split there and each part compensated; the distance "
+            "over the gap is estimated from the speeds at its ends"
+        )
+    return log
