@@ -29,6 +29,7 @@ __all__ = [
     "apply_reference",
     "compensate_axle",
     "compensate_log",
+    "compensate_speeds",
     "unwrap_counts",
 ]
 
@@ -45,6 +46,7 @@ _LAZY = {
     "apply_reference": "slipslide.compensator.reference",
     "compensate_axle": "slipslide.pipeline",
     "compensate_log": "slipslide.pipeline",
+    "compensate_speeds": "slipslide.pipeline",
     "unwrap_counts": "slipslide.counter",
 }
 
@@ -54,7 +56,12 @@ if TYPE_CHECKING:  # pragma: no cover
     from slipslide.counter import unwrap_counts
     from slipslide.errors import InputError
     from slipslide.odometer import Estimate, Odometer
-    from slipslide.pipeline import CompensatedLog, compensate_axle, compensate_log
+    from slipslide.pipeline import (
+        CompensatedLog,
+        compensate_axle,
+        compensate_log,
+        compensate_speeds,
+    )
     from slipslide.result import AxleResult, Event
     from slipslide.settings import Settings
 

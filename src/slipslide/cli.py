@@ -238,6 +238,12 @@ def _cmd_tune(args: argparse.Namespace) -> int:
                 f"no such axle (axles: {', '.join(config.axles)})", file=args.axles, field=name
             )
         axle = config.axles[name]
+        if axle.is_speed:
+            raise InputError(
+                "is a speed channel: tune chooses jerk_rate_std_mps4 from counters only",
+                file=args.axles,
+                field=name,
+            )
         counts = unwrap_counts(
             log.counters[name],
             axle,

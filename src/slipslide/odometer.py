@@ -110,6 +110,12 @@ class Odometer:
         self.settings = Settings() if settings is None else settings
         from slipslide.errors import InputError
 
+        if axle.is_speed:
+            raise InputError(
+                "is a speed channel: the streaming Odometer takes counters only (a log of "
+                "speed channels: slipslide.compensate_speeds or slipslide compensate)",
+                field="signal",
+            )
         if self.settings.method == "truncation":
             raise InputError("the streaming Odometer runs 'paper' or 'raw'", field="method")
         if self.settings.reference_axle:

@@ -86,6 +86,13 @@ class TrainOdometer:
             and math.isfinite(sample_rate_hz)
         ):
             raise InputError(f"must be > 0, got {sample_rate_hz!r}", field="sample_rate_hz")
+        for name, axle in axles.items():
+            if axle.is_speed:
+                raise InputError(
+                    "is a speed channel: the streaming odometer takes counters only (fuse a "
+                    "log of speed channels in batch: slipslide compensate)",
+                    field=name,
+                )
         self._eng = eng
         self.names = list(axles)
         self._axles = [axles[n] for n in self.names]

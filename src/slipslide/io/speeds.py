@@ -245,18 +245,27 @@ def read_speed_log(
         raise InputError("needs at least two rows", file=file)
     t, _ = _milliseconds(t, np.diff(t), None, file, warnings)
     rows = np.arange(1, t.size + 1, dtype=np.int64)
-    # 1. a backlog at the start: drop it
+    # 1. a backlog at the start: each channel's messages before its regular stream,
+    # and the rows left without a message
     cut = 0
     for name, v in values.items():
-        cut = max(cut, _backlog(t, v, name, mapping[name], file))
+        start = _backlog(t, v, name, mapping[name], file)
+        if start:
+            v[:start] = np.nan
+            cut = max(cut, start)
     if cut:
+        empty = ~np.any([np.isfinite(v[:cut]) for v in values.values()], axis=0)
+        dropped = rows[:cut][empty]
+        keep = np.ones(t.size, dtype=bool)
+        keep[:cut] = ~empty
         warnings.append(
-            f"{file}: dropped {cut} row(s) at the start (rows 1 to {cut}): a backlog of "
-            "messages with non-increasing or nearly equal times (a logger flushing its "
-            "buffer), whose times are not when they were measured"
+            f"{file}: dropped {dropped.size} row(s) at the start (rows "
+            f"{_ranges(dropped.tolist())}): a backlog of messages with non-increasing or "
+            "nearly equal times (a logger flushing its buffer), whose times are not when "
+            "they were measured"
         )
-        t, rows = t[cut:], rows[cut:]
-        values = {n: v[cut:] for n, v in values.items()}
+        t, rows = t[keep], rows[keep]
+        values = {n: v[keep] for n, v in values.items()}
     back = np.flatnonzero(np.diff(t) < 0)
     if back.size:
         i = int(back[0]) + 1
@@ -285,6 +294,13 @@ def read_speed_log(
     else:
         rate = float(f"{1.0 / min(shortest):.3g}")
     return _on_grid(t, rows, values, rate, max_gap_s, file, warnings, mapping)
+
+
+def _ranges(rows: list[int]) -> str:
+    """``1 to 30`` for consecutive rows, else the list (shortened)."""
+    if rows and rows[-1] - rows[0] == len(rows) - 1:
+        return f"{rows[0]} to {rows[-1]}" if len(rows) > 1 else str(rows[0])
+    return _list(rows)
 
 
 def _parquet_names(p: Path) -> list[str]:
@@ -386,16 +402,14 @@ def _on_grid(
         starts.append(base)
         base += int(local[-1]) + 1
     n = base
-    # the time of a sample: its messages' mean logged time, else the grid's
+    # the time of a sample is the grid's: the distance there is the integral of the
+    # speed up to it (a message's own time is within half a period)
     grid_t = np.empty(n)
     for g, s0 in enumerate(starts):
         end = starts[g + 1] if g + 1 < len(starts) else n
         t0 = tm[np.flatnonzero(group_of == g)[0]]
         grid_t[s0:end] = t0 + np.arange(end - s0) * T
-    count = np.bincount(slot, minlength=n)
-    filled = count > 0
-    time_s = grid_t.copy()
-    time_s[filled] = np.bincount(slot, weights=tm, minlength=n)[filled] / count[filled]
+    time_s = grid_t
     sample_rows = np.zeros(n, np.int64)
     first = np.unique(slot, return_index=True)[1]
     sample_rows[slot[first]] = rows[msg[first]]
