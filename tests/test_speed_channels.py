@@ -177,9 +177,9 @@ def test_the_fused_distance_of_speed_messages(tmp_path, seed):
     assert train is not None
     times = res.time_s - 1000.0
     error = train.distance_m - (truth_at(times) - truth_at(times[:1]))
-    # measured (seeds 1-3): end within 0.05 m, everywhere within 0.15 m of 3833 m
-    assert abs(error[-1]) < 0.2
-    assert np.abs(error).max() < 0.3
+    # measured (seeds 1-3): end within 0.017 m, everywhere within 0.028 m of 3833 m
+    assert abs(error[-1]) < 0.1
+    assert np.abs(error).max() < 0.1
     # the slip on ax1 is found and taken out; ax2 (free rolling) stays used
     slipping = (times > 30.5) & (times < 33.5)
     assert train.state["ax1"][slipping].mean() > 0.8
@@ -223,7 +223,7 @@ def test_a_long_gap_splits_and_the_distance_is_carried(tmp_path):
     assert res.train is not None
     times = res.time_s - 1000.0
     error = res.train.distance_m - (truth_at(times) - truth_at(times[:1]))
-    assert abs(error[-1]) < 0.3  # at 20 m/s the trapezoid over 2.5 s is exact
+    assert abs(error[-1]) < 0.15  # at 20 m/s the trapezoid over 2.5 s is exact; 0.04 m
     assert any("is longer than max_gap_s" in w for w in res.warnings)
 
 
@@ -269,7 +269,7 @@ def test_a_mixed_log_of_a_counter_and_a_speed_channel(tmp_path):
     assert res.inputs.log.sample_rate_hz == pytest.approx(100.0, rel=1e-4)
     assert np.array_equal(res.time_s, np.round(rows_t, 4))  # the logged times
     error = res.train.distance_m - np.interp(rows_t, t, d)
-    assert abs(error[-1]) < 0.15 and np.abs(error).max() < 0.3
+    assert abs(error[-1]) < 0.1 and np.abs(error).max() < 0.2  # measured 0.033, 0.081 m
     spd = res.train.state["spd"]
     assert spd[(rows_t > 30.5) & (rows_t < 33.5)].mean() > 0.8
     # the speed channel's own distance: its integral, the slip in it
