@@ -420,3 +420,39 @@ def test_the_simulated_htl_run_as_speed_messages_against_its_counters(tmp_path):
     assert abs(errors["counters"][0]) < 0.3
     assert abs(errors["speeds"][0]) < 0.3 and errors["speeds"][1] < 0.5
     assert abs(speed.train.distance_m[-1] - counters.train.distance_m[-1]) < 0.3
+
+
+def test_a_speed_log_in_parquet_on_the_axles_files_grid(tmp_path):
+    """``sample_rate_hz`` in the axles file is the grid the messages are put on (here
+    100 Hz: about 6 of 7 samples without a message); Parquet reads as CSV does.
+    Measured: the fused distance ends 0.044 m off (largest error 0.064 m)."""
+    import pyarrow.parquet as pq
+
+    log, axles, _ = write_case(tmp_path, axles="sample_rate_hz = 100.0\n" + AXLES)
+    pq.write_table(pacsv.read_csv(log), tmp_path / "log.parquet")
+    res = compensate_log(tmp_path / "log.parquet", axles)
+    assert res.inputs.log.sample_rate_hz == 100.0
+    assert np.allclose(np.diff(res.time_s), 0.01)
+    assert res.train is not None
+    times = res.time_s - 1000.0
+    error = res.train.distance_m - (truth_at(times) - truth_at(times[:1]))
+    assert abs(error[-1]) < 0.1 and np.abs(error).max() < 0.15
+
+
+def test_epoch_timestamps_of_speed_messages(tmp_path):
+    """A ``time`` column of epoch milliseconds: seconds from the first row (the backlog's).
+    Measured: within 0.015 m of the truth all along (60 s to 20 m/s)."""
+    t, v, d = truth(60.0)
+    messages = speed_messages(np.random.default_rng(6), t, {"AX1_V": v, "AX2_V": v})
+    with open(tmp_path / "log.csv", "w") as fh:
+        fh.write("time,AX1_V,AX2_V\n")
+        for k, tk in enumerate(messages.time_s):
+            cells = ["" if np.isnan(c[k]) else f"{c[k]:.1f}" for c in messages.columns.values()]
+            fh.write(f"{1.7e12 + 1000.0 * tk:.1f}," + ",".join(cells) + "\n")
+    (tmp_path / "axles.toml").write_text(AXLES)
+    res = compensate_log(tmp_path / "log.csv", tmp_path / "axles.toml")
+    assert res.train is not None
+    times = res.time_s + messages.time_s[0]  # back on the truth's clock
+    inside = times < t[-1]
+    error = res.train.distance_m - (np.interp(times, t, d) - np.interp(times[0], t, d))
+    assert inside[-5:-1].all() and np.abs(error[inside]).max() < 0.05
