@@ -333,7 +333,23 @@ def test_time_going_backwards_after_the_start_is_refused(tmp_path, capsys):
     rows = _stream()
     rows[100][0] = "1.0"
     err = _cli_error(tmp_path, capsys, _csv(rows))
-    assert "row 101, field 'time_s': time goes backwards" in err
+    assert "row 101, field 'time_s': time goes backwards for axle 'ax1'" in err
+
+
+def test_channels_interleaved_out_of_time_order_are_sorted(tmp_path):
+    rows = _stream()
+    for j in range(50, 150, 10):  # the next channel's message written first (33 ms early)
+        rows[j], rows[j + 1] = rows[j + 1], rows[j]
+    (tmp_path / "log.csv").write_text(_csv(rows))
+    (tmp_path / "axles.toml").write_text(AXLES)
+    res = compensate_log(tmp_path / "log.csv", tmp_path / "axles.toml", method="raw")
+    assert any(
+        "20 row(s) out of time order between axles (rows 51, 52, 61, 62, 71, ... (20 in all))" in w
+        for w in res.warnings
+    ), res.warnings
+    span = res.time_s[-1] - res.time_s[0]
+    for r in res.axles.values():
+        assert abs(r.distance_m[-1] - 10.0 * span) < 0.2  # 36 km/h all along
 
 
 def test_a_burst_later_in_the_log_is_refused(tmp_path, capsys):

@@ -25,10 +25,13 @@ does not accumulate: the distance is the integral of the speed over the real tim
   every channel the log is split (:attr:`Log.segments`, warning), the distance carried
   over the gap from the speeds at its ends (:mod:`slipslide.segments`);
 
-and refused otherwise, with the one-line error naming file, row and column: time going
-backwards after the start, a burst of messages later in the log, one channel silent for
-longer than ``max_gap_s`` while others talk, a column with no value, a value that is not
-a number, or an implausible speed (``|v| > 150 m/s``).
+* rows of different channels out of time order (a merged stream of sources stamped
+  apart) are taken in time order (warning);
+
+and refused otherwise, with the one-line error naming file, row and column: a channel's
+own time going backwards after the start, a burst of messages later in the log, one
+channel silent for longer than ``max_gap_s`` while others talk, a column with no value,
+a value that is not a number, or an implausible speed (``|v| > 150 m/s``).
 """
 
 from __future__ import annotations
@@ -164,7 +167,18 @@ def speeds_on_counter_log(
     """Add the speed channels to a log read for its counter axles (see module)."""
     import dataclasses
 
-    raw = speed_columns(p, axles, columns, int(log.rows.max(initial=0)))
+    file = str(p)
+    mapping = {name: (columns or {}).get(name, name) for name in axles}
+    kind = formats.input_format(p)
+    if kind == "mdf":
+        raise InputError(
+            "speed channels are read from CSV or Parquet logs (MDF4: their own time bases "
+            "are not the counters'; export the channels to CSV)",
+            file=file,
+        )
+    names = [n.strip() for n in _parquet_names(p)] if kind == "parquet" else None
+    _check_columns(formats.sniff_csv(p).names if names is None else names, mapping, file)
+    raw = speed_columns(p, axles, mapping, int(log.rows.max(initial=0)))
     real = log.rows > 0
     speeds = {}
     for name, values in raw.items():
@@ -266,15 +280,29 @@ def read_speed_log(
         )
         t, rows = t[keep], rows[keep]
         values = {n: v[keep] for n, v in values.items()}
-    back = np.flatnonzero(np.diff(t) < 0)
-    if back.size:
-        i = int(back[0]) + 1
-        raise InputError(
-            f"time goes backwards ({_plain(t[i - 1])} then {_plain(t[i])}) after the start",
-            file=file,
-            row=int(rows[i]),
-            field=TIME,
+    # each channel's own messages in time order; the merged stream may interleave them
+    # out of order (sources stamped apart): taken in time order
+    for name, v in values.items():
+        idx = np.flatnonzero(np.isfinite(v))
+        back = np.flatnonzero(np.diff(t[idx]) < 0)
+        if back.size:
+            i, j = int(idx[back[0]]), int(idx[back[0] + 1])
+            raise InputError(
+                f"time goes backwards for axle '{name}' ({_plain(t[i])} then {_plain(t[j])}) "
+                "after the start",
+                file=file,
+                row=int(rows[j]),
+                field=TIME,
+            )
+    if np.any(np.diff(t) < 0):
+        order = np.argsort(t, kind="stable")
+        moved = rows[order != np.arange(t.size)]
+        warnings.append(
+            f"{file}: {moved.size} row(s) out of time order between axles (rows "
+            f"{_list(moved.tolist())}): taken in time order"
         )
+        t, rows = t[order], rows[order]
+        values = {n: v[order] for n, v in values.items()}
     # 2. bursts later on are refused; the grid's rate from the regular steps
     shortest = []
     for name, v in values.items():
