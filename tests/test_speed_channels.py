@@ -15,6 +15,8 @@ from pathlib import Path
 import numpy as np
 import pyarrow.csv as pacsv
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from slipslide import Axle
 from slipslide.cli import main
@@ -139,6 +141,25 @@ def test_the_dare_gain_is_where_the_kalman_filter_converges(missed):
         P = P - np.outer(K, H @ P)
     assert np.allclose(speed_gain(T, sigma, R, missed)[1:], K[1:], rtol=1e-6)
     assert speed_gain(T, sigma, R, missed)[0] == 0.0  # speed does not observe distance
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    speed=st.floats(-40.0, 40.0),
+    rate=st.sampled_from([10.0, 19.1, 100.0]),
+    seed=st.integers(0, 2**32 - 1),
+    empty=st.floats(0.0, 0.9),
+)
+def test_a_constant_speed_gives_the_exact_distance_whatever_messages_are_missing(
+    speed, rate, seed, empty
+):
+    """Exact case: at a constant speed (either direction) every innovation is 0, so the
+    estimate is the speed and the distance ``v t`` exactly, however sparse the stream."""
+    z = np.full(2000, speed)
+    z[1:][np.random.default_rng(seed).random(1999) < empty] = np.nan
+    r = compensate_speeds(z, Axle(signal="speed_mps", resolution=0.01), rate)
+    assert np.allclose(r.speed_mps, speed, rtol=0, atol=1e-9)
+    assert r.distance_raw_m[-1] == pytest.approx(speed * 1999 / rate, rel=1e-9, abs=1e-9)
 
 
 def test_the_distance_is_the_integral_of_the_estimated_speed():

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 import scipy.linalg
@@ -271,5 +271,11 @@ def speed_gains(
     """
     rows = max(1, min(int(rows), SPEED_GAIN_ROWS))
     return np.ascontiguousarray(
-        [speed_gain(sample_period_s, jerk_rate_std_mps4, variance, m) for m in range(rows)]
+        [_speed_gain_row(sample_period_s, jerk_rate_std_mps4, variance, m) for m in range(rows)]
     )
+
+
+@lru_cache(maxsize=4096)
+def _speed_gain_row(T: float, sigma: float, variance: float, missed: int) -> tuple[float, ...]:
+    """:func:`speed_gain`, cached by row (each is a DARE solve of about 10 ms)."""
+    return tuple(float(k) for k in speed_gain(T, sigma, variance, missed))
