@@ -350,6 +350,18 @@ def test_a_speed_that_is_not_a_number_is_refused(tmp_path, capsys):
     assert "row 41, field 'AX1_V': 'fast' is not a number (axle 'ax1', km/h)" in err
 
 
+def test_blank_cells_are_no_message(tmp_path):
+    rows = _stream()
+    for r in rows:
+        r[1] = r[1] or " "
+        r[2] = r[2] or "  "
+    (tmp_path / "log.csv").write_text(_csv(rows))
+    (tmp_path / "axles.toml").write_text(AXLES)
+    res = compensate_log(tmp_path / "log.csv", tmp_path / "axles.toml", method="raw")
+    span = res.time_s[-1] - res.time_s[0]
+    assert abs(res.axles["ax1"].distance_m[-1] - 10.0 * span) < 0.05
+
+
 def test_time_going_backwards_after_the_start_is_refused(tmp_path, capsys):
     rows = _stream()
     rows[100][0] = "1.0"

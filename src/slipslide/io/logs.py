@@ -930,10 +930,40 @@ def read_float_column(p: Path, column: str, what: str, unit: str) -> Any:
                 )
             array = table.column(0)
     except pa.ArrowInvalid:
-        raise _bad_signal_cell(p, column, what, unit) from None
+        array = _blank_as_null(p, column)
+        if array is None:
+            raise _bad_signal_cell(p, column, what, unit) from None
     except (pa.ArrowException, OSError) as exc:
         raise InputError(f"cannot read: {exc}", file=file, field=column) from None
     return _combined(array)
+
+
+def _blank_as_null(p: Path, column: str) -> Any:
+    """A CSV column of numbers whose cells may be blank (spaces only, a null), or None
+    when some cell is not a number either way."""
+    import pyarrow as pa
+    import pyarrow.compute as pc
+    import pyarrow.csv as pacsv
+
+    dialect = formats.sniff_csv(p)
+    pa_names = [n if n == column else f"\x00{j}" for j, n in enumerate(dialect.names)]
+    try:
+        with pa.input_stream(str(p), compression="detect") as stream:
+            table = pacsv.read_csv(
+                stream,
+                read_options=pacsv.ReadOptions(column_names=pa_names, skip_rows=1),
+                parse_options=pacsv.ParseOptions(delimiter=dialect.delimiter),
+                convert_options=pacsv.ConvertOptions(
+                    column_types={column: pa.string()}, include_columns=[column]
+                ),
+            )
+        text = pc.utf8_trim_whitespace(table.column(0))
+        if dialect.decimal_comma:
+            text = pc.replace_substring(text, ",", ".")
+        blank = pc.equal(text, "")
+        return pc.if_else(blank, pa.scalar(None, pa.string()), text).cast(pa.float64())
+    except (pa.ArrowException, OSError):
+        return None
 
 
 def _bad_signal_cell(path: Path, column: str, what: str, unit: str) -> InputError:
