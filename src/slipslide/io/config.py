@@ -9,6 +9,11 @@ Axles file::
     counter_bits = 16               # default 16, 1..63
     powered = true                  # optional; unpowered axles are the fusion's reference
     column = "AX1_CNT"              # optional: the log's column (MDF channel) for this axle
+    signal = "counter"              # "counter" (default), "speed_mps" or "speed_kmh"
+    [axles.ax2]                     # a speed channel: the bus's wheel speed
+    signal = "speed_kmh"            #   circumference_m optional (informative)
+    resolution = 0.1                #   required: the signal's resolution, in its units
+    noise_std_mps = 0.0             #   optional: noise beyond quantisation, m/s
     [vehicle]                       # optional: class = "freight" | "passenger" | "tram",
     class = "freight"               #   max_accel_mps2, max_decel_mps2 (m/s^2, > 0)
     [accelerometer]                 # optional: the log column of the accelerometer
@@ -25,6 +30,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -34,7 +40,18 @@ from slipslide.errors import InputError
 from slipslide.settings import Settings
 from slipslide.vehicle import Accelerometer, Vehicle
 
-_AXLE_KEYS = ("circumference_m", "pulses_per_rev", "counter_bits", "powered", "column")
+_AXLE_KEYS = (
+    "circumference_m",
+    "pulses_per_rev",
+    "counter_bits",
+    "powered",
+    "column",
+    "signal",
+    "resolution",
+    "noise_std_mps",
+)
+#: Keys that only a counter has.
+_COUNTER_KEYS = ("pulses_per_rev", "counter_bits")
 _TOP_KEYS = ("axles", "settings", "sample_rate_hz", "vehicle", "accelerometer", "fusion")
 
 
@@ -117,7 +134,16 @@ def read_axles(path: str | Path) -> AxlesConfig:
                     file=file,
                     field=f"{where}.{key}",
                 )
-        if "circumference_m" not in spec:
+        signal = spec.get("signal", "counter")
+        if signal != "counter":
+            for key in _COUNTER_KEYS:
+                if key in spec:
+                    raise InputError(
+                        f"only for a counter, not for signal = {signal!r}",
+                        file=file,
+                        field=f"{where}.{key}",
+                    )
+        elif "circumference_m" not in spec:
             raise InputError(
                 "missing (the wheel circumference in metres)",
                 file=file,
@@ -140,7 +166,7 @@ def read_axles(path: str | Path) -> AxlesConfig:
     settings = data.get("settings", {})
     if not isinstance(settings, dict):
         raise InputError("must be a table", file=file, field="settings")
-    Settings.from_mapping(settings, file=file)  # validate now, with the file named
+    Settings.from_mapping(per_axle_values(settings), file=file)  # validate now, named
     vehicle = None
     if "vehicle" in data:
         if not isinstance(data["vehicle"], dict):
@@ -165,11 +191,38 @@ def read_axles(path: str | Path) -> AxlesConfig:
     )
 
 
+#: The ``method`` value that names the fused train odometry, not a per-axle method.
+FUSION = "fusion"
+
+
+def per_axle_values(table: Mapping[str, Any]) -> dict[str, Any]:
+    """A settings table for :class:`~slipslide.Settings`: ``method = "fusion"`` chooses
+    the fused train odometry (its per-axle columns are the observer alone, ``raw``)."""
+    values = dict(table)
+    if values.get("method") == FUSION:
+        values["method"] = "raw"
+    return values
+
+
 def read_settings(path: str | Path) -> dict[str, Any]:
-    """Keys of a settings file (top level or a ``[settings]`` table), validated."""
+    """Keys of a settings file (top level or a ``[settings]`` table), validated.
+
+    ``method`` may be ``"fusion"``; a ``[fusion]`` table of the file is not among the keys
+    (:func:`read_fusion_settings`).
+    """
     data = read_toml(path)
-    table = data["settings"] if set(data) == {"settings"} else data
+    table = data["settings"] if set(data) <= {"settings", "fusion"} and "settings" in data else data
     if not isinstance(table, dict):
         raise InputError("must be a table", file=str(path), field="settings")
-    Settings.from_mapping(table, file=str(path))
+    table = {k: v for k, v in table.items() if k != "fusion"}
+    Settings.from_mapping(per_axle_values(table), file=str(path))
+    return table
+
+
+def read_fusion_settings(path: str | Path) -> dict[str, Any]:
+    """The ``[fusion]`` table of a settings file (keys of
+    :class:`~slipslide.fusion.FusionSettings`, validated by the caller), or empty."""
+    table = read_toml(path).get("fusion", {})
+    if not isinstance(table, dict):
+        raise InputError("must be a table", file=str(path), field="fusion")
     return table

@@ -50,6 +50,7 @@ from numpy.typing import NDArray
 from slipslide.axle import Axle
 from slipslide.errors import InputError
 from slipslide.io import formats
+from slipslide.io.arrow import to_numpy
 
 TIME = "time_s"
 #: A column of ISO-8601 timestamps or epoch numbers, used when there is no ``time_s``.
@@ -73,7 +74,7 @@ class Log:
         The logged time of every sample, s (a filled sample of a bridged gap: spaced
         evenly between its neighbours). Not a regular grid when the log jitters.
     counters : dict of str to ndarray of int64
-        Raw counter values per axle, by axle name (bridged gaps filled).
+        Raw counter values per counter axle, by axle name (bridged gaps filled).
     rows : ndarray of int64
         For each sample the data row it came from (1-based), or 0 for a filled sample.
     sample_rate_hz : float
@@ -85,6 +86,9 @@ class Log:
         Why each segment after the first starts: ``"gap"`` or ``"reset"``.
     warnings : list of str
         What was repaired or split, one line each.
+    speeds : dict of str to ndarray of float64
+        The speed of each speed channel (:mod:`slipslide.io.speeds`), m/s, per sample;
+        NaN where the channel had no message.
     """
 
     time_s: NDArray[np.float64]
@@ -94,6 +98,7 @@ class Log:
     segments: list[slice] = field(default_factory=list)
     breaks: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    speeds: dict[str, NDArray[np.float64]] = field(default_factory=dict)
 
     def row_of(self, index: int) -> int | None:
         """The data row of sample ``index`` (the next real row for a filled one)."""
@@ -153,13 +158,12 @@ class _Collector:
 
     def _null(self, array: Any, column: str) -> None:
         if array.null_count:
-            mask = array.is_null().to_numpy(zero_copy_only=False)
+            mask = to_numpy(array.is_null())
             row = self.rows + int(np.flatnonzero(mask)[0]) + 1
             raise InputError("empty cell", file=self.file, row=row, field=column)
 
     def _add_time(self, array: Any) -> None:
         import pyarrow as pa
-        import pyarrow.compute as pc
 
         column = self.time_column
         array = _combined(array)
@@ -169,14 +173,16 @@ class _Collector:
             if not (pa.types.is_floating(kind) or pa.types.is_integer(kind)):
                 raise InputError(f"must be numbers, found {kind}", file=self.file, field=column)
             self.time_kind = "s"
-            self.time.append(array.to_numpy(zero_copy_only=False).astype(np.float64))
+            self.time.append(to_numpy(array).astype(np.float64))
             return
+        import pyarrow.compute as pc  # only for timestamps and text (0.1-0.4 s to import)
+
         if pa.types.is_timestamp(kind):
             ns = pc.cast(array, pa.timestamp("ns", tz=kind.tz)).cast(pa.int64())
-            self._append_ns(ns.to_numpy(zero_copy_only=False))
+            self._append_ns(to_numpy(ns))
             return
         if pa.types.is_floating(kind) or pa.types.is_integer(kind):
-            self._append_epoch(array.to_numpy(zero_copy_only=False).astype(np.float64))
+            self._append_epoch(to_numpy(array).astype(np.float64))
             return
         if not pa.types.is_string(kind) and not pa.types.is_large_string(kind):
             raise InputError(
@@ -190,14 +196,14 @@ class _Collector:
                 if self.time_kind == "epoch":
                     raise self._bad_time(text, _is_number) from None
             else:
-                self._append_epoch(numbers.to_numpy(zero_copy_only=False))
+                self._append_epoch(to_numpy(numbers))
                 return
         for zone in ("UTC", None):
             try:
                 stamps = pc.cast(text, pa.timestamp("ns", tz=zone))
             except pa.ArrowInvalid:
                 continue
-            self._append_ns(stamps.cast(pa.int64()).to_numpy(zero_copy_only=False))
+            self._append_ns(to_numpy(stamps.cast(pa.int64())))
             return
         raise self._bad_time(text, _is_timestamp)
 
@@ -252,7 +258,7 @@ class _Collector:
         self._null(array, column)
         kind = array.type
         if pa.types.is_unsigned_integer(kind):
-            values = array.to_numpy(zero_copy_only=False)
+            values = to_numpy(array)
             big = np.flatnonzero(values > np.iinfo(np.int64).max)
             if big.size:
                 i = int(big[0])
@@ -265,9 +271,9 @@ class _Collector:
                 )
             return values.astype(np.int64)
         if pa.types.is_integer(kind):
-            return array.to_numpy(zero_copy_only=False).astype(np.int64, copy=False)
+            return to_numpy(array).astype(np.int64, copy=False)
         if pa.types.is_floating(kind):
-            values = array.to_numpy(zero_copy_only=False).astype(np.float64, copy=False)
+            values = to_numpy(array).astype(np.float64, copy=False)
             bad = np.flatnonzero(
                 ~np.isfinite(values)
                 | (values != np.round(values))
@@ -551,7 +557,8 @@ def read_log(
     max_speed_mps: float = 70.0,
     bytes_per_sample: float | None = None,
 ) -> Log:
-    """Read, check and regularise a logger file.
+    """Read, check and regularise a logger file of counters (speed channels, and logs
+    that mix them with counters: :func:`slipslide.io.speeds.read_log`).
 
     Parameters
     ----------
@@ -580,10 +587,16 @@ def read_log(
     """
     from slipslide.io.memory import check_memory
 
-    file = str(path)
-    mapping = {name: (columns or {}).get(name, name) for name in axles}
+    for name, axle in axles.items():
+        if axle.is_speed:
+            raise InputError(
+                "is a speed channel: read the log with slipslide.io.speeds.read_log",
+                field=name,
+            )
     p = formats.check_regular_file(path, "log file")
     check_memory(p, len(axles), bytes_per_sample)
+    file = str(p)
+    mapping = {name: (columns or {}).get(name, name) for name in axles}
     t, data = read_columns(p, mapping)
     names = list(axles)
     warnings: list[str] = []
@@ -840,63 +853,15 @@ def read_signal(
     interpolation of its neighbours. Missing, empty, non-numeric or implausible values
     (``|value| > limit``) are an :class:`InputError` naming the file, row and column.
     """
-    import pyarrow as pa
-    import pyarrow.csv as pacsv
-    import pyarrow.parquet as pq
-
     file = str(path)
     p = formats.check_regular_file(path, "log file")
-    kind = formats.input_format(p)
-    try:
-        if kind == "parquet":
-            pf = pq.ParquetFile(p)
-            raw = {n.strip(): n for n in pf.schema_arrow.names}
-            if column not in raw:
-                raise InputError(
-                    f"no column for the accelerometer (columns: {', '.join(raw)})",
-                    file=file,
-                    field=column,
-                )
-            array = pf.read(columns=[raw[column]]).column(0)
-        elif kind == "mdf":
-            from slipslide.io.mdf import read_mdf_channels
-
-            _, channels = read_mdf_channels(p, [column])
-            array = pa.array(channels[column])
-        else:
-            dialect = formats.sniff_csv(p)
-            names = dialect.names
-            if column not in names:
-                raise InputError(
-                    f"no column for the accelerometer (columns: {', '.join(names)})",
-                    file=file,
-                    field=column,
-                )
-            pa_names = [n if n == column else f"\x00{j}" for j, n in enumerate(names)]
-            with pa.input_stream(str(p), compression="detect") as stream:
-                table = pacsv.read_csv(
-                    stream,
-                    read_options=pacsv.ReadOptions(column_names=pa_names, skip_rows=1),
-                    parse_options=pacsv.ParseOptions(delimiter=dialect.delimiter),
-                    convert_options=pacsv.ConvertOptions(
-                        column_types={column: pa.float64()},
-                        include_columns=[column],
-                        null_values=[""],
-                        decimal_point="," if dialect.decimal_comma else ".",
-                    ),
-                )
-            array = table.column(0)
-    except pa.ArrowInvalid:
-        raise _bad_signal_cell(p, column) from None
-    except (pa.ArrowException, OSError) as exc:
-        raise InputError(f"cannot read: {exc}", file=file, field=column) from None
-    array = _combined(array)
+    array = read_float_column(p, column, "the accelerometer", "m/s^2")
     if array.null_count:
-        mask = array.is_null().to_numpy(zero_copy_only=False)
+        mask = to_numpy(array.is_null())
         raise InputError(
             "empty cell", file=file, row=int(np.flatnonzero(mask)[0]) + 1, field=column
         )
-    values = array.to_numpy(zero_copy_only=False).astype(np.float64)
+    values = to_numpy(array).astype(np.float64)
     bad = np.flatnonzero(~np.isfinite(values) | (np.abs(values) > limit))
     if bad.size:
         i = int(bad[0])
@@ -918,7 +883,92 @@ def read_signal(
     return out
 
 
-def _bad_signal_cell(path: Path, column: str) -> InputError:
+def read_float_column(p: Path, column: str, what: str, unit: str) -> Any:
+    """One column of floats of a log (CSV, Parquet or MDF), empty cells as nulls: a
+    pyarrow array with one value per data row. ``what`` and ``unit`` name it in errors."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+    import pyarrow.parquet as pq
+
+    file = str(p)
+    kind = formats.input_format(p)
+    try:
+        if kind == "parquet":
+            pf = pq.ParquetFile(p)
+            raw = {n.strip(): n for n in pf.schema_arrow.names}
+            if column not in raw:
+                raise InputError(
+                    f"no column for {what} (columns: {', '.join(raw)})",
+                    file=file,
+                    field=column,
+                )
+            array = pf.read(columns=[raw[column]]).column(0)
+        elif kind == "mdf":
+            from slipslide.io.mdf import read_mdf_channels
+
+            _, channels = read_mdf_channels(p, [column])
+            array = pa.array(channels[column])
+        else:
+            dialect = formats.sniff_csv(p)
+            names = dialect.names
+            if column not in names:
+                raise InputError(
+                    f"no column for {what} (columns: {', '.join(names)})",
+                    file=file,
+                    field=column,
+                )
+            pa_names = [n if n == column else f"\x00{j}" for j, n in enumerate(names)]
+            with pa.input_stream(str(p), compression="detect") as stream:
+                table = pacsv.read_csv(
+                    stream,
+                    read_options=pacsv.ReadOptions(column_names=pa_names, skip_rows=1),
+                    parse_options=pacsv.ParseOptions(delimiter=dialect.delimiter),
+                    convert_options=pacsv.ConvertOptions(
+                        column_types={column: pa.float64()},
+                        include_columns=[column],
+                        null_values=[""],
+                        decimal_point="," if dialect.decimal_comma else ".",
+                    ),
+                )
+            array = table.column(0)
+    except pa.ArrowInvalid:
+        array = _blank_as_null(p, column)
+        if array is None:
+            raise _bad_signal_cell(p, column, what, unit) from None
+    except (pa.ArrowException, OSError) as exc:
+        raise InputError(f"cannot read: {exc}", file=file, field=column) from None
+    return _combined(array)
+
+
+def _blank_as_null(p: Path, column: str) -> Any:
+    """A CSV column of numbers whose cells may be blank (spaces only, a null), or None
+    when some cell is not a number either way."""
+    import pyarrow as pa
+    import pyarrow.compute as pc
+    import pyarrow.csv as pacsv
+
+    dialect = formats.sniff_csv(p)
+    pa_names = [n if n == column else f"\x00{j}" for j, n in enumerate(dialect.names)]
+    try:
+        with pa.input_stream(str(p), compression="detect") as stream:
+            table = pacsv.read_csv(
+                stream,
+                read_options=pacsv.ReadOptions(column_names=pa_names, skip_rows=1),
+                parse_options=pacsv.ParseOptions(delimiter=dialect.delimiter),
+                convert_options=pacsv.ConvertOptions(
+                    column_types={column: pa.string()}, include_columns=[column]
+                ),
+            )
+        text = pc.utf8_trim_whitespace(table.column(0))
+        if dialect.decimal_comma:
+            text = pc.replace_substring(text, ",", ".")
+        blank = pc.equal(text, "")
+        return pc.if_else(blank, pa.scalar(None, pa.string()), text).cast(pa.float64())
+    except (pa.ArrowException, OSError):
+        return None
+
+
+def _bad_signal_cell(path: Path, column: str, what: str, unit: str) -> InputError:
     """The first cell of ``column`` that is not a number, as an error with its row."""
     import csv
 
@@ -929,15 +979,17 @@ def _bad_signal_cell(path: Path, column: str) -> InputError:
         next(reader, None)
         for row, cells in enumerate(reader, 1):
             cell = cells[j].strip() if j < len(cells) else ""
+            if not cell:
+                continue  # an empty cell is a null, not what pyarrow refused
             if dialect.decimal_comma:
                 cell = cell.replace(",", ".")
             try:
                 float(cell)
             except ValueError:
                 return InputError(
-                    f"{cell[:40]!r} is not a number (the accelerometer, m/s^2)",
+                    f"{cell[:40]!r} is not a number ({what}, {unit})",
                     file=str(path),
                     row=row,
                     field=column,
                 )
-    return InputError("must be numbers (the accelerometer, m/s^2)", file=str(path), field=column)
+    return InputError(f"must be numbers ({what}, {unit})", file=str(path), field=column)
