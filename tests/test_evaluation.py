@@ -298,3 +298,27 @@ def test_event_times_are_the_samples_times():
     for e in r.events:  # printed or written, a time is the sample's: 51.16
         for x in (e.start_s, e.end_s, e.duration_s):
             assert repr(x) == repr(round(x, 2)), repr(x)
+
+
+def test_evaluate_scores_a_log_with_a_speed_channel(user_case, tmp_path, capsys):
+    """a3 logged as a speed (m/s, 0.01 resolution) instead of a counter: scored the same."""
+    t, true = user_case["time_s"], user_case["true_m"]
+    speed = np.round(np.gradient(true, t), 2)
+    counters = (user_case["dir"] / "log.csv").read_text().splitlines()
+    lines = ["time_s,a1,a3"] + [
+        f"{row.split(',')[0]},{row.split(',')[1]},{v:.2f}"
+        for row, v in zip(counters[1:], speed, strict=True)
+    ]
+    (tmp_path / "log.csv").write_text("\n".join(lines) + "\n")
+    (tmp_path / "axles.toml").write_text(
+        EVAL_AXLES.replace(
+            "[axles.a3]\ncircumference_m = 3.0188\n", '[axles.a3]\nsignal = "speed_mps"\n'
+        ).replace("powered = false", "powered = false\nresolution = 0.01")
+    )
+    truth = _truth_file(tmp_path / "truth.csv", t, true)
+    case = {"dir": tmp_path}
+    code, out, err = _evaluate(capsys, case, truth, "--json")
+    assert code == 0, err
+    rows = {(r["axle"], r["method"]): r for r in json.loads(out, parse_constant=_no_nan)["axles"]}
+    assert rows[("a3", "raw")]["max_error_m"] < 0.1  # the speed's integral is the truth
+    assert rows[("a1", "raw")]["max_error_m"] > 3.0

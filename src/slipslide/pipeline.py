@@ -664,6 +664,45 @@ class CompensatedLog:
         return {k: v for k, v in fused.items() if k != "axles"}
 
 
+def compensate_logged_axle(
+    log: Log,
+    name: str,
+    axle: Axle,
+    settings: Settings,
+    *,
+    warn: Callable[[str], None] | None = None,
+) -> AxleResult:
+    """One axle of a read log (counter or speed channel) under ``settings``: each segment
+    on its own, the distance carried over the breaks (as :func:`compensate_log` does)."""
+    if axle.is_speed:
+        return compensate_speed_segments(
+            log,
+            name,
+            lambda speeds, t0, first: compensate_speeds(
+                speeds,
+                axle,
+                log.sample_rate_hz,
+                part_settings(settings, first),
+                start_time_s=t0,
+            ),
+            warn=warn,
+        )
+    return compensate_segments(
+        log,
+        name,
+        axle,
+        lambda counts, t0, first: compensate_axle(
+            counts,
+            axle,
+            log.sample_rate_hz,
+            part_settings(settings, first),
+            start_time_s=t0,
+        ),
+        max_speed_mps=settings.max_speed_mps,
+        warn=warn,
+    )
+
+
 def compensate_log(
     log_path: str | Path,
     axles_path: str | Path,
@@ -705,33 +744,12 @@ def compensate_log(
     warnings = list(inputs.warnings)
 
     def one(name: str) -> AxleResult:
-        axle = config.axles[name]
-        try:  # each segment of the log on its own, the distance carried over the breaks
-            if axle.is_speed:
-                return compensate_speed_segments(
-                    log,
-                    name,
-                    lambda speeds, t0, first: compensate_speeds(
-                        speeds,
-                        axle,
-                        log.sample_rate_hz,
-                        part_settings(settings, first),
-                        start_time_s=t0,
-                    ),
-                    warn=lambda line: warnings.append(f"{log_file}: {line}"),
-                )
-            return compensate_segments(
+        try:
+            return compensate_logged_axle(
                 log,
                 name,
-                axle,
-                lambda counts, t0, first: compensate_axle(
-                    counts,
-                    axle,
-                    log.sample_rate_hz,
-                    part_settings(settings, first),
-                    start_time_s=t0,
-                ),
-                max_speed_mps=settings.max_speed_mps,
+                config.axles[name],
+                settings,
                 warn=lambda line: warnings.append(f"{log_file}: {line}"),
             )
         except InputError as exc:

@@ -415,21 +415,15 @@ def evaluate_files(
 
 
 def _compensate(inputs: Any, settings: Settings) -> dict[str, AxleResult]:
-    """Every axle of a read log under ``settings``, segment by segment (as compensate)."""
+    """Every axle of a read log under ``settings``, as ``slipslide compensate`` runs it."""
     from slipslide.compensator.reference import apply_reference
-    from slipslide.segments import compensate_segments
+    from slipslide.pipeline import compensate_logged_axle
 
     log = inputs.log
     results = {}
     for name, axle in inputs.config.axles.items():
         try:
-            results[name] = compensate_segments(
-                log,
-                name,
-                axle,
-                _Part(axle, log.sample_rate_hz, settings),
-                max_speed_mps=settings.max_speed_mps,
-            )
+            results[name] = compensate_logged_axle(log, name, axle, settings)
         except InputError as exc:
             row = log.row_of(exc.row - 1) if exc.row is not None else None
             raise InputError(exc.message, file=inputs.log_path, row=row, field=name) from None
@@ -438,27 +432,6 @@ def _compensate(inputs: Any, settings: Settings) -> dict[str, AxleResult]:
             results, settings.reference_axle, settings.reference_tolerance_mps
         )
     return results
-
-
-@dataclass(frozen=True)
-class _Part:
-    """One segment of an axle compensated, as :func:`compensate_segments` calls it."""
-
-    axle: Any
-    sample_rate_hz: float
-    settings: Settings
-
-    def __call__(self, counts: NDArray[np.int64], t0: float, first: bool) -> AxleResult:
-        from slipslide.pipeline import compensate_axle
-        from slipslide.segments import part_settings
-
-        return compensate_axle(
-            counts,
-            self.axle,
-            self.sample_rate_hz,
-            part_settings(self.settings, first),
-            start_time_s=t0,
-        )
 
 
 @dataclass(frozen=True)
