@@ -618,7 +618,8 @@ def _appender(store: ChunkStore, keep: tuple[str, ...]) -> Callable[[dict[str, N
 def _logged(e: Event, time_of: Callable[[int], float], start: int, last: int) -> Event:
     """As :func:`slipslide.segments._logged`: the event on the whole log's samples."""
     k1, k2 = e.start_index + start, e.end_index + start
-    t1, t2 = time_of(min(k1, last)), time_of(min(k2, last))
+    t1 = round(time_of(min(k1, last)), 9)  # as the sample's time, not k * T
+    t2 = round(time_of(min(k2, last)), 9)
     return dataclasses.replace(
         e,
         start_index=k1,
@@ -626,7 +627,7 @@ def _logged(e: Event, time_of: Callable[[int], float], start: int, last: int) ->
         decided_index=e.decided_index + start,
         start_s=t1,
         end_s=t2,
-        duration_s=t2 - t1,
+        duration_s=round(t2 - t1, 9),
     )
 
 
@@ -671,7 +672,8 @@ def compensate_chunked(
     ------
     NotChunkable
         For a run the chunked path does not do: an accelerometer channel, a reference
-        axle, the truncation method, an MDF4 log (the caller takes the whole-log path).
+        axle, the truncation method, speed channels, an MDF4 log (the caller takes the
+        whole-log path).
     InputError
         For any bad input, as the whole-log path.
     """
@@ -693,6 +695,8 @@ def compensate_chunked(
     fusion_settings = FusionSettings.from_mapping(config.fusion, file=axles_file)
     if settings.reference_axle:
         raise NotChunkable("settings.reference_axle is set")
+    if any(getattr(a, "is_speed", False) for a in config.axles.values()):
+        raise NotChunkable("the log has speed channels")
     if settings.method == "truncation":
         raise NotChunkable("the truncation method")
     if formats.input_format(log_file) == "mdf":
@@ -1042,6 +1046,10 @@ class _Run:
                 s["used_share"] = float(self.used_sum[i] / self.scanned.size)
                 s["scale"] = float(self.first_scales[i])
                 s["dead"] = name in self.dead
+                # the fusion accepts no per-axle interval: it leaves the axle out instead
+                s.pop("accepted", None)
+                s.pop("refused", None)
+                s["method"] = "fusion"
         return out
 
     def train_summary(self) -> dict[str, Any] | None:
@@ -1066,7 +1074,8 @@ class _Run:
             return columns
         rows2 = []
         for iv in self.intervals:
-            start_s, end_s = self.time_of(iv["start"]), self.time_of(iv["end"])
+            start_s = round(self.time_of(iv["start"]), 9)  # the sample's time
+            end_s = round(self.time_of(iv["end"]), 9)
             rows2.append(
                 {
                     "axle": iv["axle"],

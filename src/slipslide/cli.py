@@ -1,4 +1,4 @@
-"""The ``slipslide`` command line: compensate, tune, simulate, demo, evaluate, reproduce.
+"""The ``slipslide`` command line: compensate, simulate, demo, evaluate, reproduce, batch.
 
 Every bad input ends with one line on stderr, ``slipslide: error: FILE, row N, field F:
 what is wrong``, and exit code 2; never a traceback. Outputs are written to a temporary
@@ -65,12 +65,6 @@ def _parser() -> argparse.ArgumentParser:
         "with 262144 rows for logs too big for the whole-log path; 0: the whole log in memory)",
     )
 
-    t = sub.add_parser("tune", help="choose sigma_u by the paper's final-stop procedure")
-    t.add_argument("log")
-    t.add_argument("--axles", required=True)
-    t.add_argument("--axle", action="append", help="tune only this axle (repeatable)")
-    t.add_argument("--json", action="store_true")
-
     s = sub.add_parser("simulate", help="simulate a scenario: log, axles, truth and events")
     s.add_argument("scenario", help="built-in name or a scenario TOML file")
     s.add_argument("--seed", type=int, default=1)
@@ -82,13 +76,26 @@ def _parser() -> argparse.ArgumentParser:
     d.add_argument("-o", "--output", default="slipslide-demo", help="folder (default: %(default)s)")
     d.add_argument("--seed", type=int, default=1)
 
-    e = sub.add_parser("evaluate", help="score every method against a simulated run's truth")
+    e = sub.add_parser(
+        "evaluate",
+        help="score the fused train distance and every method against a truth",
+        description="Score the fused train distance (the default method) and every axle "
+        "under every method against a truth: a folder from 'slipslide simulate', or --log, "
+        "--axles and --truth FILE with just time_s and distance_m (speed_mps and "
+        "<axle>_wheel_speed_mps optional), on any times that overlap the log's.",
+    )
     e.add_argument("folder", nargs="?", help="a folder written by 'slipslide simulate'")
-    e.add_argument("--log")
-    e.add_argument("--axles")
-    e.add_argument("--truth")
-    e.add_argument("--events-truth", dest="events_truth")
-    e.add_argument("--json", action="store_true")
+    e.add_argument("--log", help="the log (default: FOLDER/log.csv)")
+    e.add_argument("--axles", help="its axles TOML (default: FOLDER/axles.toml)")
+    e.add_argument(
+        "--truth", help="CSV/Parquet with time_s, distance_m (default: FOLDER/truth.csv)"
+    )
+    e.add_argument(
+        "--events-truth",
+        dest="events_truth",
+        help="true intervals: axle, start_s, end_s (default: FOLDER/events.csv if there)",
+    )
+    e.add_argument("--json", action="store_true", help="print the scores as strict JSON")
 
     r = sub.add_parser("reproduce", help="reproduce the paper's Table I/II and figures")
     r.add_argument("-o", "--output", default="slipslide-reproduce")
@@ -240,7 +247,7 @@ def _print_summary(
         doc = {"log": args.log, "output": args.output, "axles": summary}
         if train is not None:
             doc["train"] = train
-        print(json.dumps(doc, indent=2))
+        print(_strict_json(doc))
     else:
         print(_summary_table(summary))
         if train is not None:
@@ -255,83 +262,22 @@ def _insert_name(pattern: str, name: str) -> str:
 
 
 def _summary_table(summary: dict[str, dict[str, Any]]) -> str:
-    head = (
-        f"{'axle':<10} {'raw m':>10} {'comp. m':>10} {'corr. m':>8} {'intervals':>9} "
-        f"{'accepted':>8}"
-    )
+    fused = any("used_share" in s for s in summary.values())
+    last = f"{'used %':>8} {'scale':>8}" if fused else f"{'accepted':>8}"
+    head = f"{'axle':<10} {'raw m':>10} {'comp. m':>10} {'corr. m':>8} {'intervals':>9} {last}"
     lines = [head, "-" * len(head)]
     for name, s in summary.items():
+        if fused:
+            tail = f"{100 * s['used_share']:>8.1f} {s['scale']:>8.5f}"
+            if s.get("dead"):
+                tail += "  dead"
+        else:
+            tail = f"{s['accepted']:>8d}"
         lines.append(
             f"{name:<10} {s['distance_raw_m']:>10.2f} {s['distance_m']:>10.2f} "
-            f"{s['correction_m']:>8.2f} {s['intervals']:>9d} {s['accepted']:>8d}"
+            f"{s['correction_m']:>8.2f} {s['intervals']:>9d} {tail}"
         )
     return "\n".join(lines)
-
-
-def _cmd_tune(args: argparse.Namespace) -> int:
-    from slipslide.counter import unwrap_counts
-    from slipslide.errors import InputError
-    from slipslide.observer.tune import tune_jerk_rate_std
-    from slipslide.pipeline import read_inputs
-
-    inputs = read_inputs(args.log, args.axles)
-    _warn_all(inputs.warnings)
-    config, settings, log = inputs.config, inputs.settings, inputs.log
-    names = args.axle or list(config.axles)
-    out = {}
-    for name in names:
-        if name not in config.axles:
-            raise InputError(
-                f"no such axle (axles: {', '.join(config.axles)})", file=args.axles, field=name
-            )
-        axle = config.axles[name]
-        counts = unwrap_counts(
-            log.counters[name],
-            axle,
-            sample_rate_hz=log.sample_rate_hz,
-            max_speed_mps=settings.max_speed_mps,
-        ).counts
-        try:
-            r = tune_jerk_rate_std(
-                counts,
-                axle.pulse_distance_m,
-                log.sample_rate_hz,
-                from_rest=settings.observer_start == "rest",
-            )
-        except InputError as exc:
-            raise exc.located(file=args.log, field=name) from None
-        out[name] = r
-    if args.json:
-        print(
-            json.dumps(
-                {
-                    n: {
-                        "jerk_rate_std_mps4": r.jerk_rate_std_mps4,
-                        "met": r.met,
-                        "candidates": r.candidates.tolist(),
-                        "undershoot_mps": r.undershoot_mps.tolist(),
-                        "stop_s": float(log.time_s[r.stop_index]),
-                        "explanation": r.explanation,
-                    }
-                    for n, r in out.items()
-                },
-                indent=2,
-            )
-        )
-        return 0
-    for name, r in out.items():
-        print(f"axle {name}: final stop at {log.time_s[r.stop_index]:.2f} s")
-        print(f"  {'sigma_u m/s^4':>14} {'dip below 0, m/s':>17}")
-        for sigma, dip in zip(r.candidates, r.undershoot_mps, strict=True):
-            mark = "  <- chosen" if sigma == r.jerk_rate_std_mps4 else ""
-            print(f"  {sigma:>14.4g} {dip:>17.4f}{mark}")
-        print(f"  chose jerk_rate_std_mps4 = {r.jerk_rate_std_mps4:.4g}: {r.explanation}")
-    sigmas = sorted(r.jerk_rate_std_mps4 for r in out.values())
-    print(
-        f"put in [settings]: jerk_rate_std_mps4 = {sigmas[len(sigmas) // 2]:.4g}"
-        + ("  (median over the axles)" if len(sigmas) > 1 else "")
-    )
-    return 0
 
 
 def _progress(label: str) -> Any:
@@ -408,7 +354,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from slipslide.errors import InputError
-    from slipslide.evaluation.evaluate import evaluate_files, format_scores
+    from slipslide.evaluation.evaluate import evaluate_files, format_evaluation
 
     if args.folder:
         folder = Path(args.folder)
@@ -419,22 +365,27 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         log_path = args.log or str(folder / "log.csv")
         axles_path = args.axles or str(folder / "axles.toml")
         truth_path = args.truth or str(folder / "truth.csv")
-        events_path = args.events_truth or str(folder / "events.csv")
+        events_path = args.events_truth
+        if events_path is None and (folder / "events.csv").exists():
+            events_path = str(folder / "events.csv")
     else:
         if not (args.log and args.axles and args.truth):
             raise InputError("give a folder, or --log, --axles and --truth")
         log_path, axles_path, truth_path = args.log, args.axles, args.truth
         events_path = args.events_truth
-    scores = evaluate_files(log_path, axles_path, truth_path, events_path)
+    evaluation = evaluate_files(log_path, axles_path, truth_path, events_path)
     if args.json:
-        print(json.dumps([s.as_dict() for s in scores], indent=2))
+        print(_strict_json(evaluation.as_dict()))
     else:
-        print(format_scores(scores))
-        print(
-            "share: slip/slide error removed at the end (1 - |E_comp|/|E_raw|); worse: max "
-            "error minus the raw max error; ETCS: |error| <= 5 m + 5 % at every sample"
-        )
+        print(format_evaluation(evaluation))
     return 0
+
+
+def _strict_json(doc: Any) -> str:
+    """``doc`` as strict JSON: nan and infinity are null (strict parsers refuse ``NaN``)."""
+    from slipslide.evaluation.evaluate import json_safe
+
+    return json.dumps(json_safe(doc), indent=2, allow_nan=False)
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:

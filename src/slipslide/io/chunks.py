@@ -341,7 +341,7 @@ def scan_log(
             p, dialect, time_column, mapping, Exception(error) if error else None
         )
         if accel_column is not None and problem.row is None:
-            problem = logs._bad_signal_cell(p, accel_column)
+            problem = logs._bad_signal_cell(p, accel_column, "the accelerometer", "m/s^2")
         raise problem
     if rows_read == 0:
         raise InputError("no data rows (header only)", file=file)
