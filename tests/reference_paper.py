@@ -40,7 +40,14 @@ R8  End accelerations: ``a1 = mean(a(k1-L+1 .. k1))``, ``a2 = mean(a(k2-L+1 .. k
 R9  Guards (all must pass; any one refuses): ``D <= max_interval_s``; endpoint: every
     ``a`` of both end windows of R8 within ``endpoint_tol + eps3_1 D`` of ``slope``
     (the line's slope, also for Hermite); chord (linear only):
-    ``|a2 - a1| D^2 / 12 <= max_chord_error_m``; ``|correction| / D <= max_correction``.
+    ``|a2 - a1| D^2 / 12 <= max_chord_error_m``; ``|correction| / D <= max_correction``;
+    standstill (issue 12): not both ``v(k1)`` and ``v(k2)`` below ``v_min``; vehicle limits
+    (issue 12, README "Step 5 guards"): the corrected distance ``T sum v(k1..k2-1) +
+    correction`` within ``[L - s, U + s]``, ``L, U`` the integrals of
+    ``max(v1 - d t, v2 - a (D - t), 0)`` and ``min(v1 + a t, v2 + d (D - t))`` over
+    ``[0, D]`` (``v1, v2 = max(v(k1), 0), max(v(k2), 0)``, ``a, d`` the vehicle's limits),
+    refused outright when ``v2 - v1 > a D`` or ``v1 - v2 > d D``;
+    slack ``s = 2 c/P + T (|v(k1)| + |v(k2)|)``.
 R10 Step 6: linear ``vc(i) = v(k1) + (v(k2) - v(k1)) (i - k1) / (k2 - k1)``; Hermite the
     cubic with ``vc(k1) = v(k1)``, ``vc(k2) = v(k2)``, slopes ``a1``, ``a2``.
     ``correction = T sum_{i=k1}^{k2-1} (vc(i) - v(i))``. Accepted: ``v(k1..k2) = vc``
@@ -134,6 +141,10 @@ class Params:
     a_max: float = 0.5
     a_min: float = -0.8
     v_max: float = 70.0
+    #: The vehicle's limits (magnitudes, m/s^2) of the size guard (R9); the pulse, m.
+    veh_accel: float = 1.6
+    veh_decel: float = 3.2
+    pulse_m: float = 0.0
     #: False: ``x(0)``, ``P(0)`` are the estimate at sample 0 (ALGORITHM.md §3, R2).
     #: True: they sit one sample before sample 0, which is predicted and corrected as every
     #: other sample (the engine's convention, E1).
@@ -397,6 +408,30 @@ def decide(v: np.ndarray, a: np.ndarray, iv: Interval, T: float, p: Params) -> f
     margins.append(abs(mean_correction - p.max_correction))
     if mean_correction > p.max_correction:
         iv.reasons.append("correction")
+    if p.v_min > 0:
+        fastest = max(v[k1], v[k2])
+        margins.append(abs(fastest - p.v_min))
+        if fastest < p.v_min:
+            iv.reasons.append("standstill")
+    v1, v2 = max(v[k1], 0.0), max(v[k2], 0.0)
+    A, B = p.veh_accel, p.veh_decel
+    if v2 - v1 > A * D or v1 - v2 > B * D:
+        iv.reasons.append("limits")
+        margins.append(min(abs(v2 - v1 - A * D), abs(v1 - v2 - B * D)))
+    else:
+        # both bounds are piecewise linear: exact by the trapezoid rule on a grid that
+        # holds every kink (the meeting points and the zero crossings of the lower one)
+        kinks = [(v2 - v1 + B * D) / (A + B), (v1 - v2 + A * D) / (A + B), v1 / B, D - v2 / A]
+        t = np.union1d(np.linspace(0.0, D, 201), np.clip(kinks, 0.0, D))
+        upper = np.minimum(v1 + A * t, v2 + B * (D - t))
+        lower = np.maximum(np.maximum(v1 - B * t, v2 - A * (D - t)), 0.0)
+        L = float(np.sum((lower[1:] + lower[:-1]) / 2 * np.diff(t)))
+        U = float(np.sum((upper[1:] + upper[:-1]) / 2 * np.diff(t)))
+        corrected = T * float(np.sum(v[k1:k2])) + iv.correction
+        slack = 2 * p.pulse_m + T * (abs(v[k1]) + abs(v[k2]))
+        margins.append(min(abs(corrected - (L - slack)), abs(corrected - (U + slack))))
+        if not L - slack <= corrected <= U + slack:
+            iv.reasons.append("limits")
     iv.accepted = not iv.reasons
     return min(m for m in margins if math.isfinite(m)) if margins else math.inf
 

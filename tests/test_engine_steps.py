@@ -14,11 +14,13 @@ from slipslide.engine.compensator import (
     accept_interval,
     candidate_speed,
     candidate_sum,
+    distance_envelope,
     end_index,
     reference_acceleration,
 )
 from slipslide.engine.detector import open_interval
 from slipslide.runner import engine_params
+from slipslide.vehicle import Vehicle
 
 RATE = 100.0
 
@@ -41,8 +43,14 @@ def decide(p, **overrides):
         "a2_max": 0.11,
         "duration": 4.0,
         "correction": 0.4,
+        "v1": 10.0,
+        "v2": 10.4,
+        "wheel_m": None,
     }
     values.update(overrides)
+    if values["wheel_m"] is None:  # the wheel ran `correction` less than the line
+        line = values["duration"] * (values["v1"] + values["v2"]) / 2.0
+        values["wheel_m"] = line - values["correction"]
     return Reason(accept_interval(*values.values(), p))
 
 
@@ -85,6 +93,49 @@ def test_size_guard():
     p = params(max_correction_mps=0.5)  # mean speed correction correction / D
     assert decide(p, correction=1.99, duration=4.0) == Reason.ACCEPTED
     assert decide(p, correction=-2.01, duration=4.0) == Reason.TOO_LARGE
+
+
+def test_standstill_guard():
+    # both ends below min_speed_mps: the candidate would hold the train standing while
+    # the wheel rolled (the tram's stop-to-stop intervals of issue 12)
+    p = params(min_speed_mps=1.0)
+    standing = {"slope": 0.0, "reference": 0.0, "a1_mean": 0.0, "a1_min": 0.0, "a1_max": 0.0}
+    standing |= {"a2_mean": 0.0, "a2_min": 0.0, "a2_max": 0.0, "v1": 0.0, "v2": 0.0}
+    assert decide(p, **standing, wheel_m=300.0, correction=-300.0) == Reason.STANDSTILL
+    # a departure slip (one end moving) is not refused by it
+    departure = {"slope": 0.4, "reference": 0.4, "a1_mean": 0.4, "a1_min": 0.39, "a1_max": 0.41}
+    departure |= {"a2_mean": 0.4, "a2_min": 0.39, "a2_max": 0.41, "v1": 0.0, "v2": 1.6}
+    assert decide(p, **departure, correction=-0.4) == Reason.ACCEPTED
+
+
+def test_vehicle_limit_guard_envelope():
+    # 10 -> 10 m/s in 4 s with |dv/dt| <= 1 (accel) / 2 (decel): the speed lies between
+    # max(10 - 2t, 10 - (4 - t)) and min(10 + t, 10 + 2 (4 - t)), the distance in
+    # [40 - 16/3, 40 + 16/3]
+    lo, hi = distance_envelope(10.0, 10.0, 4.0, 1.0, 2.0)
+    assert lo == pytest.approx(40.0 - 16.0 / 3.0)
+    assert hi == pytest.approx(40.0 + 16.0 / 3.0)
+    # from rest to rest the train may have stood: the least distance is 0, never below
+    assert distance_envelope(0.0, 0.0, 4.0, 1.0, 2.0)[0] == 0.0
+    # an end-speed change beyond the limits: no motion fits
+    assert distance_envelope(0.0, 5.0, 4.0, 1.0, 2.0) == (math.inf, -math.inf)
+
+
+def test_vehicle_limit_guard_refuses_beyond_and_accepts_a_real_slip():
+    p = engine_params(Settings(), RATE, Vehicle(max_accel_mps2=1.0, max_decel_mps2=2.0), 0.05)
+    flat = {"slope": 0.0, "reference": 0.0, "a1_mean": 0.0, "a1_min": 0.0, "a1_max": 0.0}
+    flat |= {"a2_mean": 0.0, "a2_min": 0.0, "a2_max": 0.0, "v1": 10.0, "v2": 10.0}
+    # a real slip: the wheel ran 1.3 m ahead of a steady 10 m/s over 4 s; the line
+    # (40 m) is in [34.67, 45.33]
+    assert decide(p, **flat, wheel_m=41.3, correction=-1.3) == Reason.ACCEPTED
+    # a correction that takes the distance below what the vehicle can do: the wheel
+    # read 46 m, the candidate claims 34 m
+    assert decide(p, **flat, wheel_m=46.0, correction=-12.0) == Reason.BEYOND_LIMITS
+    assert decide(p, **flat, wheel_m=30.0, correction=16.0) == Reason.BEYOND_LIMITS
+    # inside by a pulse: accepted (the slack), by 0.5 m outside: refused
+    edge = 40.0 - 16.0 / 3.0
+    assert decide(p, **flat, wheel_m=edge + 9.0, correction=-9.0 - 0.05) == Reason.ACCEPTED
+    assert decide(p, **flat, wheel_m=edge + 9.0, correction=-9.5) == Reason.BEYOND_LIMITS
 
 
 def test_acceptance_mean_and_edges():

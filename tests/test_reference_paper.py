@@ -20,6 +20,7 @@ from hypothesis import strategies as st
 
 import reference_paper as ref
 from slipslide import Axle, Settings, compensate_axle
+from slipslide.vehicle import Vehicle
 
 # --- the one place that knows the Settings field names --------------------------------
 #
@@ -57,8 +58,11 @@ def engine_settings(p: ref.Params, rate_hz: float) -> Settings:
     )
 
 
-def reference_params(s: Settings, rate_hz: float) -> ref.Params:
+def reference_params(
+    s: Settings, rate_hz: float, pulse_m: float = 0.0, vehicle: Vehicle | None = None
+) -> ref.Params:
     """The reference's plain parameters for the engine's :class:`Settings`."""
+    vehicle = Vehicle() if vehicle is None else vehicle
     return ref.Params(
         sigma_u=s.jerk_rate_std_mps4,
         observer_start=s.observer_start,
@@ -84,6 +88,10 @@ def reference_params(s: Settings, rate_hz: float) -> ref.Params:
         a_max=s.max_accel_mps2,
         a_min=s.max_decel_mps2,
         v_max=s.max_speed_mps,
+        # the vehicle's limits of the size guard and the pulse (its slack)
+        veh_accel=vehicle.max_accel_mps2,
+        veh_decel=vehicle.max_decel_mps2,
+        pulse_m=pulse_m,
         # The engine places x0, P0 one sample before the first count (E1, engine bug B1).
         start_before_first_sample=True,
         # The engine's end averages see only its ring buffer (E4, engine bug B3).
@@ -189,7 +197,8 @@ def run_both(raw: np.ndarray, axle: Axle, rate: float, p: ref.Params):  # type: 
     "Not verified"); everything else the reference computes on its own.
     """
     s = engine_settings(p, rate)
-    result = compensate_axle(raw, axle, rate, s)
+    vehicle = Vehicle(max_accel_mps2=p.veh_accel, max_decel_mps2=p.veh_decel)
+    result = compensate_axle(raw, axle, rate, s, vehicle=vehicle)
     given = [(e.start_index, e.end_index) for e in result.events]
     out = ref.run(
         raw,
@@ -197,7 +206,7 @@ def run_both(raw: np.ndarray, axle: Axle, rate: float, p: ref.Params):  # type: 
         axle.pulses_per_rev,
         axle.counter_bits,
         rate,
-        reference_params(s, rate),
+        reference_params(s, rate, axle.pulse_distance_m, vehicle),
         given=given,
     )
     return result, out
@@ -262,6 +271,9 @@ def permissive(p: ref.Params) -> ref.Params:
         endpoint_tol=math.inf,
         max_chord=math.inf,
         max_interval=math.inf,
+        v_min=0.0,  # no standstill guard
+        veh_accel=20.0,  # the widest limits a Vehicle takes
+        veh_decel=20.0,
     )
 
 
@@ -272,7 +284,8 @@ def test_engine_agrees_with_reference_on_accepted_intervals(case):
     raw, axle, rate, p = case
     result, out = run_both(raw, axle, rate, permissive(p))
     assume(out.margin > 1e-9)
-    assert all(iv.accepted for iv in out.intervals if not iv.still_open and iv.k2 > iv.k1)
+    closed = [iv for iv in out.intervals if not iv.still_open and iv.k2 > iv.k1]
+    assert all(iv.accepted or iv.reasons == ["limits"] for iv in closed)
     assert_agree(result, out)
 
 

@@ -97,6 +97,8 @@ class Reason(IntEnum):
     TOO_LARGE = 4
     ENDPOINTS = 5
     CHORD = 6
+    BEYOND_LIMITS = 7
+    STANDSTILL = 8
 
     @property
     def text(self) -> str:
@@ -114,4 +116,8 @@ _REASON_TEXT = {
     "than endpoint_tolerance_mps2 + growth * duration (an end was not nominal)",
     Reason.CHORD: "chord guard: the end accelerations differ so much that a straight line "
     "would misplace the distance by more than max_chord_error_m",
+    Reason.BEYOND_LIMITS: "size guard: the corrected distance lies outside what the vehicle's "
+    "acceleration limits allow between v(k1) and v(k2) over the interval's duration",
+    Reason.STANDSTILL: "standstill guard: both ends below min_speed_mps, the candidate would "
+    "hold the train standing while the wheel rolled",
 }

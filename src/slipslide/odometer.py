@@ -33,6 +33,7 @@ from slipslide.runner import (
     open_event,
 )
 from slipslide.settings import Settings
+from slipslide.vehicle import Vehicle
 
 
 class Estimate(NamedTuple):
@@ -86,6 +87,9 @@ class Odometer:
         integration only and is a batch baseline).
     record : bool
         Keep every sample so that :meth:`finish` can return the whole result.
+    vehicle : Vehicle, optional
+        The train's acceleration limits for Step 5's size guard (default: the most
+        permissive class), as in :func:`~slipslide.compensate_axle`.
 
     Examples
     --------
@@ -105,6 +109,7 @@ class Odometer:
         sample_rate_hz: float = 100.0,
         settings: Settings | None = None,
         record: bool = False,
+        vehicle: Vehicle | None = None,
     ) -> None:
         self.axle = axle
         self.settings = Settings() if settings is None else settings
@@ -127,7 +132,9 @@ class Odometer:
         self.sample_rate_hz = check_rate(sample_rate_hz)
         self.record = record
         self._gains = gains_for(axle, self.sample_rate_hz, self.settings).table
-        self._state, self._params, self._bufs = new_engine_state(self.settings, self.sample_rate_hz)
+        self._state, self._params, self._bufs = new_engine_state(
+            self.settings, self.sample_rate_hz, vehicle, axle.pulse_distance_m
+        )
         self._table = layout.new_events(1)  # room for the one event a sample can decide
         self._count = np.empty(1, np.int64)
         self._out = np.empty((5, 1))

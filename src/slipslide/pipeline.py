@@ -63,6 +63,7 @@ def compensate_counts(
     *,
     start_time_s: float = 0.0,
     spikes: NDArray[np.int64] | None = None,
+    vehicle: Vehicle | None = None,
 ) -> AxleResult:
     """Run the pipeline on unwrapped pulse counts (pulses since the first sample)."""
     counts = np.ascontiguousarray(counts, dtype=np.int64)
@@ -72,7 +73,7 @@ def compensate_counts(
             initial_speed_mps=initial_speed(counts, axle.pulse_distance_m, sample_rate_hz)
         )
     gains = gains_for(axle, sample_rate_hz, settings).table
-    state, params, bufs = new_engine_state(settings, sample_rate_hz)
+    state, params, bufs = new_engine_state(settings, sample_rate_hz, vehicle, axle.pulse_distance_m)
     out, ready = _output_buffer(n)
     table = layout.new_events(256)
     start, n_events = 0, 0
@@ -146,6 +147,7 @@ def compensate_axle(
     settings: Settings | None = None,
     *,
     start_time_s: float = 0.0,
+    vehicle: Vehicle | None = None,
 ) -> AxleResult:
     """Speed, acceleration and slip/slide-compensated distance of one axle.
 
@@ -162,6 +164,10 @@ def compensate_axle(
         truncation baseline or the observer alone.
     start_time_s : float
         Time of the first sample, s (for the events' times).
+    vehicle : Vehicle, optional
+        The train's acceleration limits for Step 5's size guard (the axles file's
+        ``[vehicle]`` table); default :class:`~slipslide.vehicle.Vehicle`, the most
+        permissive class.
 
     Returns
     -------
@@ -192,6 +198,7 @@ def compensate_axle(
         settings,
         start_time_s=start_time_s,
         spikes=unwrapped.spikes,
+        vehicle=vehicle,
     )
 
 
@@ -586,6 +593,7 @@ def compensate_log(
                     log.sample_rate_hz,
                     part_settings(settings, first),
                     start_time_s=t0,
+                    vehicle=config.vehicle,
                 ),
                 max_speed_mps=settings.max_speed_mps,
                 warn=lambda line: warnings.append(f"{log_file}: {line}"),

@@ -24,10 +24,21 @@ from slipslide.errors import InputError
 from slipslide.observer.model import ObserverGains, observer_gains
 from slipslide.result import AxleResult, Event
 from slipslide.settings import Settings
+from slipslide.vehicle import Vehicle
 
 
-def engine_params(settings: Settings, sample_rate_hz: float) -> NDArray[np.void]:
-    """The engine's parameter record for these settings at this rate."""
+def engine_params(
+    settings: Settings,
+    sample_rate_hz: float,
+    vehicle: Vehicle | None = None,
+    pulse_distance_m: float = 0.0,
+) -> NDArray[np.void]:
+    """The engine's parameter record for these settings at this rate.
+
+    ``vehicle`` gives the size guard its limits (default :class:`Vehicle`: the most
+    permissive class); ``pulse_distance_m`` its slack.
+    """
+    vehicle = Vehicle() if vehicle is None else vehicle
     params = layout.new_params()
     p = params[0]
     p["T"] = 1.0 / sample_rate_hz
@@ -41,6 +52,9 @@ def engine_params(settings: Settings, sample_rate_hz: float) -> NDArray[np.void]
     p["endpoint_tolerance"] = settings.endpoint_tolerance_mps2
     p["max_chord"] = settings.max_chord_error_m
     p["min_speed"] = settings.min_speed_mps
+    p["max_accel"] = vehicle.max_accel_mps2
+    p["max_decel"] = vehicle.max_decel_mps2
+    p["quantum"] = pulse_distance_m
     # durations in seconds become samples at this log's rate
     p["window"] = settings.samples("window_s", sample_rate_hz, least=2)
     p["end_guard"] = settings.samples("end_guard_s", sample_rate_hz)
@@ -54,10 +68,13 @@ def engine_params(settings: Settings, sample_rate_hz: float) -> NDArray[np.void]
 
 
 def new_engine_state(
-    settings: Settings, sample_rate_hz: float
+    settings: Settings,
+    sample_rate_hz: float,
+    vehicle: Vehicle | None = None,
+    pulse_distance_m: float = 0.0,
 ) -> tuple[NDArray[np.void], NDArray[np.void], NDArray[np.float64]]:
     """Fresh state record, filled parameter record and ring buffers."""
-    params = engine_params(settings, sample_rate_hz)
+    params = engine_params(settings, sample_rate_hz, vehicle, pulse_distance_m)
     state = layout.new_state()
     state[0]["v"] = settings.initial_speed_mps
     return state, params, layout.new_buffers(int(params[0]["window"]))

@@ -4,8 +4,11 @@ The candidate speed over ``[k1, k2]`` is the paper's straight line from ``v(k1)`
 ``v(k2)`` or (variant) the cubic Hermite curve that also matches the mean end
 accelerations; both are :func:`candidate_speed`. Step 5 compares the candidate's slope
 with a reference acceleration within a tolerance growing with the duration (Proposition
-1); the guards beyond the paper (endpoint, chord, duration, size) then check that both
-ends look nominal and the candidate is plausible. Step 6 replaces the speed and
+1); the guards beyond the paper (endpoint, chord, duration, mean correction, standstill,
+vehicle limits) then check that both ends look nominal and the candidate is plausible:
+the last (:func:`distance_envelope`) refuses any correction that takes the distance over
+the interval outside what the vehicle's acceleration limits allow between ``v(k1)`` and
+``v(k2)`` in its duration. Step 6 replaces the speed and
 re-integrates the distance from ``k1`` (:func:`reintegrate`, batch); a streaming unit
 keeps no speed history beyond the window and adds the same total ``T * sum(vc - v)``
 over ``[k1, k2)`` when the interval closes (:func:`interval_correction`, closed form).
@@ -25,6 +28,8 @@ _ENDPOINTS = int(Reason.ENDPOINTS)
 _CHORD = int(Reason.CHORD)
 _TOO_LONG = int(Reason.TOO_LONG)
 _TOO_LARGE = int(Reason.TOO_LARGE)
+_BEYOND_LIMITS = int(Reason.BEYOND_LIMITS)
+_STANDSTILL = int(Reason.STANDSTILL)
 _LAST_EXCURSION = int(End.LAST_EXCURSION)
 _EDGES = int(Acceptance.EDGES)
 _HERMITE = int(Interpolation.HERMITE)
@@ -75,6 +80,77 @@ def chord_error(a1_mean: float, a2_mean: float, duration: float) -> float:
     return abs(a2_mean - a1_mean) * duration * duration / 12.0
 
 
+@njit(cache=True, nogil=True, inline="always")
+def positive_area(f0: float, f1: float, duration: float) -> float:
+    """``integral_0^D max(0, f(t)) dt`` for ``f`` linear from ``f0`` to ``f1`` over ``D``."""
+    if duration <= 0.0 or (f0 <= 0.0 and f1 <= 0.0):
+        return 0.0
+    if f0 >= 0.0 and f1 >= 0.0:
+        return 0.5 * (f0 + f1) * duration
+    t = duration * f0 / (f0 - f1)  # the zero crossing
+    return 0.5 * f0 * t if f0 > 0.0 else 0.5 * f1 * (duration - t)
+
+
+@njit(cache=True, nogil=True)
+def distance_envelope(
+    v1: float, v2: float, duration: float, accel: float, decel: float
+) -> tuple[float, float]:
+    """The least and the most distance a train can cover in ``D`` from ``v1`` to ``v2``.
+
+    A train whose acceleration stays within ``-decel <= dv/dt <= accel`` (the vehicle's
+    limits, :class:`slipslide.vehicle.Vehicle`) and whose speed is ``v1`` at ``t = 0``
+    and ``v2`` at ``t = D`` (both ends nominal, Assumption A1) has at every ``t``
+
+    ``l(t) = max(v1 - decel t, v2 - accel (D - t), 0) <= v(t)
+    <= u(t) = min(v1 + accel t, v2 + decel (D - t))``
+
+    (it cannot have gained or lost speed faster than its limits since ``k1``, nor
+    faster than them until ``k2``; it does not run backwards), so its distance over the
+    interval lies in ``[L, U] = [integral l, integral u]``. Both are areas under two
+    straight pieces meeting at ``t_u = (v2 - v1 + decel D) / (accel + decel)`` (``u``)
+    and ``t_l = (v1 - v2 + accel D) / (accel + decel)`` (``l``). Returns ``(L, U)``, m;
+    ``(inf, -inf)`` when no such motion exists (``v2 - v1 > accel D`` or
+    ``v1 - v2 > decel D``).
+    """
+    v1 = max(v1, 0.0)
+    v2 = max(v2, 0.0)
+    if v2 - v1 > accel * duration or v1 - v2 > decel * duration:
+        return np.inf, -np.inf
+    if not (accel < np.inf and decel < np.inf):
+        return 0.0, np.inf
+    t_u = (v2 - v1 + decel * duration) / (accel + decel)
+    peak = v1 + accel * t_u
+    hi = 0.5 * (v1 + peak) * t_u + 0.5 * (peak + v2) * (duration - t_u)
+    t_l = (v1 - v2 + accel * duration) / (accel + decel)
+    low = v1 - decel * t_l
+    lo = positive_area(v1, low, t_l) + positive_area(low, v2, duration - t_l)
+    return lo, hi
+
+
+@njit(cache=True, nogil=True)
+def within_limits(
+    wheel_m: float,
+    correction: float,
+    v1: float,
+    v2: float,
+    duration: float,
+    accel: float,
+    decel: float,
+    slack: float,
+) -> bool:
+    """Size guard: the corrected distance ``wheel_m + correction`` over the interval lies
+    in :func:`distance_envelope` (within ``slack``, m).
+
+    The true distance ``X`` lies in ``[L, U]``, so the wheel's own distance ``W`` cannot
+    have been off by less than its distance outside ``[L, U]`` nor by more than
+    ``max(W - L, U - W)``: a correction that takes the distance outside ``[L, U]``
+    claims an error the vehicle cannot have made, whatever the wheel did.
+    """
+    lo, hi = distance_envelope(v1, v2, duration, accel, decel)
+    corrected = wheel_m + correction
+    return lo - slack <= corrected <= hi + slack
+
+
 @njit(cache=True, nogil=True)
 def accept_interval(
     slope: float,
@@ -88,9 +164,16 @@ def accept_interval(
     a2_max: float,
     duration: float,
     correction: float,
+    v1: float,
+    v2: float,
+    wheel_m: float,
     params: NDArray[np.void],
 ) -> int:
-    """Step 5 and its guards, in order; the :class:`~slipslide.codes.Reason` code."""
+    """Step 5 and its guards, in order; the :class:`~slipslide.codes.Reason` code.
+
+    ``v1, v2`` are the speeds at ``k1, k2`` and ``wheel_m`` the wheel's own distance over
+    ``[k1, k2)`` (``T`` times the sum of its speed), which ``correction`` changes.
+    """
     p = params[0]
     if not consistent(slope, reference, tolerance):
         return _INCONSISTENT
@@ -104,6 +187,13 @@ def accept_interval(
         return _TOO_LONG
     if abs(correction / duration) > p.max_correction:
         return _TOO_LARGE
+    if p.min_speed > 0.0 and max(v1, v2) < p.min_speed:
+        return _STANDSTILL
+    # the Euler sums over n samples differ from the integrals by up to T |v1 - v2| / 2
+    # and the observer's speeds by a pulse or two
+    slack = 2.0 * p.quantum + p.T * (abs(v1) + abs(v2))
+    if not within_limits(wheel_m, correction, v1, v2, duration, p.max_accel, p.max_decel, slack):
+        return _BEYOND_LIMITS
     return _ACCEPTED
 
 

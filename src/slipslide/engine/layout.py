@@ -69,6 +69,9 @@ PARAMS = np.dtype(
         ("endpoint_tolerance", F8),  # m/s^2 (inf: off)
         ("max_chord", F8),  # m (inf: off)
         ("min_speed", F8),  # m/s
+        ("max_accel", F8),  # the vehicle's largest acceleration, m/s^2 (inf: off)
+        ("max_decel", F8),  # the vehicle's largest deceleration (magnitude), m/s^2
+        ("quantum", F8),  # pulse distance c/P, m (the size guard's slack)
         ("window", I8),  # N, samples
         ("end_guard", I8),  # samples
         ("end_average", I8),  # samples

@@ -185,7 +185,7 @@ def decide_interval(
     correction = interval_correction(v1, v2, a1_mean, a2_mean, n, T, sv, p.interpolation)
     reason = accept_interval(
         slope, reference, tolerance, a1_mean, a1_min, a1_max, a2_mean, a2_min, a2_max,
-        duration, correction, params,
+        duration, correction, v1, v2, T * sv, params,
     )  # fmt: skip
     e = events[row]
     e.start_index = k1
