@@ -63,15 +63,17 @@ def test_agrees_with_filterpy_to_1e9(rng):
     y = np.floor(np.cumsum(speed) * T / Q_M) * Q_M
     kf = KalmanFilter(dim_x=4, dim_z=1)
     kf.F, kf.H, kf.Q, kf.R = A, H, Q, R
-    kf.x = np.zeros((4, 1))
+    # ALGORITHM.md §3: x(0) = [y(0), 0, 0, 0], P(0) = 0 is the estimate at sample 0;
+    # every later sample is one predict/update step
+    kf.x = np.array([[y[0]], [0.0], [0.0], [0.0]])
     kf.P = np.zeros((4, 4))
-    ref_v = np.empty(n)
-    ref_a = np.empty(n)
-    gains = np.empty((n, 4))
-    for k in range(n):
+    ref_v = np.zeros(n)
+    ref_a = np.zeros(n)
+    gains = np.empty((n - 1, 4))
+    for k in range(1, n):
         kf.predict()
         kf.update(y[k])
-        gains[k] = kf.K[:, 0]
+        gains[k - 1] = kf.K[:, 0]
         ref_v[k] = kf.x[1, 0]
         ref_a[k] = kf.x[2, 0]
     g = observer_gains(T, sigma, Q_M, from_rest=True)

@@ -92,10 +92,10 @@ def reference_params(
         veh_accel=vehicle.max_accel_mps2,
         veh_decel=vehicle.max_decel_mps2,
         pulse_m=pulse_m,
-        # The engine places x0, P0 one sample before the first count (E1, engine bug B1).
-        start_before_first_sample=True,
-        # The engine's end averages see only its ring buffer (E4, engine bug B3).
-        ring_limited=True,
+        # x(0), P(0) are the estimate at sample 0 (§3; engine bug B1, fixed) and the end
+        # averages see all their samples (engine bug B3, fixed)
+        start_before_first_sample=False,
+        ring_limited=False,
     )
 
 
@@ -357,16 +357,15 @@ def test_steady_gain_equals_scipy_dare_solution(rate, sigma, c, P):
     np.testing.assert_allclose(ref.dare_gain(1 / rate, sigma, pulse), K, rtol=1e-12)
 
 
-# --- engine bugs found by the reference (reported, not fixed here) --------------------
+# --- engine bugs found by the reference (B1 and B3, fixed) ----------------------------
 
 
-@pytest.mark.xfail(strict=True, reason="engine bug B1: x0 is placed one sample before sample 0")
 @pytest.mark.parametrize("start", ["rest", "steady"])
 def test_known_initial_speed_is_kept_on_a_noise_free_log(start):
     # ALGORITHM.md §3: x(0) = [0, v0, 0, 0] at sample 0. A log at exactly v0 (two pulses
     # a sample) then needs no correction at all: the reference keeps v0 to 1e-12. The
-    # engine predicts x(0) from x0 as if x0 were one sample earlier, sees y(0) one sample's
-    # travel short, dips (to 6.9 m/s from 10 m/s at 10 Hz) and loses v0*T of distance.
+    # engine used to predict x(0) from x0 as if x0 were one sample earlier, saw y(0) one
+    # sample's travel short, dipped (to 6.9 m/s from 10 m/s at 10 Hz) and lost v0*T.
     rate, axle = 10.0, Axle(circumference_m=3.0, pulses_per_rev=60)
     raw = np.arange(3000) * 20 % axle.counter_modulus  # 1 m a sample: 10 m/s
     p = ref.Params(observer_start=start, v0=10.0, method="raw")
@@ -387,12 +386,12 @@ def test_time_varying_gain_reaches_its_switch_criterion():
     assert gains.convergence_samples < 5000
 
 
-@pytest.mark.xfail(strict=True, reason="engine bug B3: end averages see only the ring buffer")
 def test_end_accelerations_average_end_average_samples():
     # README: end_average_samples (50) are averaged "up to k1" and "up to k2", and the
-    # endpoint guard checks every one of them. The engine averages only the samples its
-    # ring buffer (N + 1) still holds when the interval opens / closes: with search-back
-    # (k1 up to N samples before the crossing) here 37 samples instead of 50.
+    # endpoint guard checks every one of them. The engine used to average only the
+    # samples its ring buffer (N + 1) still held when the interval opened / closed: with
+    # search-back (k1 up to N samples before the crossing) here 37 samples instead of 50.
+    # The ring now holds N + L samples.
     import synthetic
 
     rng = np.random.default_rng(12)

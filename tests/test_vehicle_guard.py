@@ -55,7 +55,7 @@ def test_no_preset_makes_the_trams_unpowered_bogie_worse(tram, preset):
 
 
 def test_the_streaming_unit_refuses_them_too(tram):
-    run, vehicle, logs = tram
+    _run, vehicle, logs = tram
     counts = next(iter(logs.values()))
     settings = Settings.preset("recommended")
     odo = Odometer(AXLE, RATE, settings, record=True, vehicle=vehicle)

@@ -77,7 +77,8 @@ def new_engine_state(
     params = engine_params(settings, sample_rate_hz, vehicle, pulse_distance_m)
     state = layout.new_state()
     state[0]["v"] = settings.initial_speed_mps
-    return state, params, layout.new_buffers(int(params[0]["window"]))
+    p = params[0]
+    return state, params, layout.new_buffers(int(p["window"]), int(p["end_average"]))
 
 
 def gains_for(axle: Axle, sample_rate_hz: float, settings: Settings) -> ObserverGains:

@@ -7,8 +7,10 @@ ring buffer every ``N`` samples with ``c`` the window mean, so the variance
 the log (the cost is ``O(1)`` amortised). State is passed and returned as scalars so that
 the compiled loop keeps it in registers.
 
-The ring buffer ``bufs`` has two rows, acceleration and speed, of ``N + 1`` samples;
-sample ``k`` sits at column ``k % (N + 1)``.
+The ring buffer ``bufs`` has two rows, acceleration and speed, of ``N + L`` samples
+(``L`` the end average's length): the window, the sample leaving it and the ``L - 1``
+before, so that the end averages up to ``k1 >= k - N`` see all their ``L`` samples
+(engine bug B3); sample ``k`` sits at column ``k % (N + L)``.
 """
 
 from __future__ import annotations
@@ -35,14 +37,14 @@ def rolling_deviation(
     """Step 2: add ``a`` (already at ``bufs[0, pos]``); return ``(std, s1, s2, shift,
     filled, since)``.
 
-    ``pos`` is the ring position of the current sample, ``k % (window + 1)``; positions
-    are advanced by hand because integer division would dominate the loop.
+    ``pos`` is the ring position of the current sample, ``k % size`` (``size >= window +
+    1``); positions are advanced by hand because integer division would dominate the loop.
     """
     size = bufs.shape[1]
     if filled == 0:
         shift = a  # a constant signal then has exactly zero sums
     if filled == window:
-        leaving = pos + 1 if pos + 1 < size else 0  # sample k - window
+        leaving = pos - window if pos >= window else pos - window + size  # sample k - window
         old = bufs[0, leaving] - shift
         s1 -= old
         s2 -= old * old
@@ -144,10 +146,14 @@ def open_interval(
     oldest = max(0, k - filled + 1, last_k2)
     k1 = k - 1
     if search_back:
-        baseline = window_stats(bufs, 0, min(oldest + average - 1, k), average, oldest)[0]
+        baseline, low, high = window_stats(bufs, 0, min(oldest + average - 1, k), average, oldest)
+        # the observer's own ripple over those quiet samples (at a few pulses a sample the
+        # staircase of counts beats with the sample rate) widens the band: a ripple peak
+        # is no excursion
+        ripple = max(high - baseline, baseline - low)
         first = -1
         for j in range(oldest, k + 1):
-            if abs(bufs[0, j % size] - baseline) > band:
+            if abs(bufs[0, j % size] - baseline) > band + ripple:
                 first = j
                 break
         if first >= 0:

@@ -33,7 +33,7 @@ STATE = np.dtype(
         ("shift", F8),
         ("filled", I8),  # samples in the window (<= N)
         ("since_reseed", I8),
-        ("pos", I8),  # ring-buffer position of the next sample, k % (N + 1)
+        ("pos", I8),  # ring-buffer position of the next sample, k % (N + L)
         # distance: the Euler integral of the observer speed (excluding sample k) and
         # the sum of the corrections accepted so far
         ("draw", F8),
@@ -106,6 +106,7 @@ def new_events(capacity: int) -> NDArray[np.void]:
     return np.zeros(capacity, EVENT)
 
 
-def new_buffers(window: int) -> NDArray[np.float64]:
-    """The ring buffers: acceleration and speed over the window plus the sample leaving it."""
-    return np.zeros((2, window + 1))
+def new_buffers(window: int, end_average: int = 1) -> NDArray[np.float64]:
+    """The ring buffers: acceleration and speed over the window, the sample leaving it and
+    the ``end_average - 1`` before (the end averages up to the window's oldest sample)."""
+    return np.zeros((2, window + max(1, end_average)))

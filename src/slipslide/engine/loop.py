@@ -77,13 +77,19 @@ def run_axle(
     k, is_open, k1, last_exc, last_k2 = st.k, st.open, st.k1, st.last_excursion, st.last_k2
     sum_a, sum_v, v1, a1 = st.sum_a, st.sum_v, st.v1, st.a1
     a1_mean, a1_min, a1_max = st.a1_mean, st.a1_min, st.a1_max
+    size = bufs.shape[1]
     done = 0
     for j in range(offset, counts.shape[0]):
-        # 1) v(k), a(k) from the observer
-        g = min(k, last_gain)
-        x0, x1, x2, x3 = observer_step(
-            x0, x1, x2, x3, counts[j] * scale, gains[g, 0], gains[g, 1], gains[g, 2], gains[g, 3], T
-        )
+        # 1) v(k), a(k) from the observer; x(0) = [y(0), v0, 0, 0] is the estimate at
+        # sample 0 (§3), the first predict/correct step is sample 1 with the gain K(1)
+        if k == 0:
+            x0, x2, x3 = counts[j] * scale, 0.0, 0.0
+        else:
+            g = min(k - 1, last_gain)
+            x0, x1, x2, x3 = observer_step(
+                x0, x1, x2, x3, counts[j] * scale,
+                gains[g, 0], gains[g, 1], gains[g, 2], gains[g, 3], T,
+            )  # fmt: skip
         v = x1
         a = x2
         bufs[0, pos] = a
@@ -103,10 +109,10 @@ def run_axle(
                     is_open = 1
                     sum_a = window_sum(bufs, 0, k1, k)
                     sum_v = window_sum(bufs, 1, k1, k)
-                    size = bufs.shape[1]
                     v1 = bufs[1, k1 % size]
                     a1 = bufs[0, k1 % size]
-                    a1_mean, a1_min, a1_max = window_stats(bufs, 0, k1, average, max(0, k - window))
+                    oldest = max(0, k + 1 - size)
+                    a1_mean, a1_min, a1_max = window_stats(bufs, 0, k1, average, oldest)
             else:
                 sum_a += a
                 sum_v += v
@@ -130,7 +136,7 @@ def run_axle(
         out[3, j] = draw
         out[4, j] = draw + corr
         draw = draw + T * v
-        pos = pos + 1 if pos < window else 0
+        pos = pos + 1 if pos + 1 < size else 0
         k += 1
         done = j + 1 - offset
         if decided:
@@ -181,7 +187,7 @@ def decide_interval(
     slope = (v2 - v1) / duration
     reference = reference_acceleration(sa / n, a1, a2, p.acceptance)
     tolerance = p.tolerance0 + p.tolerance1 * duration
-    a2_mean, a2_min, a2_max = window_stats(bufs, 0, k2, p.end_average, max(0, k - p.window))
+    a2_mean, a2_min, a2_max = window_stats(bufs, 0, k2, p.end_average, max(0, k + 1 - size))
     correction = interval_correction(v1, v2, a1_mean, a2_mean, n, T, sv, p.interpolation)
     reason = accept_interval(
         slope, reference, tolerance, a1_mean, a1_min, a1_max, a2_mean, a2_min, a2_max,

@@ -45,15 +45,21 @@ def observe_loop(
     speed: NDArray[np.float64],
     accel: NDArray[np.float64],
 ) -> None:
-    """Run the observer over a whole array from ``x = 0`` (the observer alone).
+    """Run the observer over a whole array (the observer alone): ``x(0) = [y(0), 0, 0, 0]``
+    is the estimate at sample 0 (§3), each later sample ``k`` one step with ``K(k)``.
 
-    ``gains`` holds the time-varying gains, one row per sample, then the steady gain
-    as its last row.
+    ``gains`` holds the time-varying gains ``K(1), K(2), ...``, one row per step, then
+    the steady gain as its last row.
     """
-    x0 = x1 = x2 = x3 = 0.0
+    if y.shape[0] == 0:
+        return
+    x0 = y[0]
+    x1 = x2 = x3 = 0.0
+    speed[0] = 0.0
+    accel[0] = 0.0
     last = gains.shape[0] - 1
-    for k in range(y.shape[0]):
-        g = min(k, last)
+    for k in range(1, y.shape[0]):
+        g = min(k - 1, last)
         x0, x1, x2, x3 = observer_step(
             x0, x1, x2, x3, y[k], gains[g, 0], gains[g, 1], gains[g, 2], gains[g, 3], T
         )
