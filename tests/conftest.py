@@ -23,6 +23,8 @@ def htl_run():
 from hypothesis import settings  # noqa: E402
 
 # CI explores the same examples every run (no flaky seeds); locally they vary.
+# $HYPOTHESIS_PROFILE names the profile (.ci/run sets "ci"); else "ci" when $CI is set.
 settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True)
 settings.register_profile("dev", deadline=None)
-settings.load_profile("ci" if __import__("os").environ.get("CI") else "dev")
+_env = __import__("os").environ
+settings.load_profile(_env.get("HYPOTHESIS_PROFILE") or ("ci" if _env.get("CI") else "dev"))

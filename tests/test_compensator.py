@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 from slipslide import Settings, compensate_axle
 from slipslide.compensator import interpolate_intervals, truncate_acceleration
+from slipslide.settings import PRESETS
 from synthetic import AXLE, counts_from_distance, profile, with_ramp
 
 T = 0.01
@@ -80,6 +81,21 @@ def test_accepted_slips_reduce_the_error_of_an_injected_slip():
     assert comp_error < 0.2 * raw_error
 
 
+def _clean_run(seed: int, settings: Settings):  # type: ignore[no-untyped-def]
+    """The clean log of ``seed`` (benchmarks/clean_data.py draws the same) compensated."""
+    # clean data inside the detector's design envelope: the vehicle's own acceleration
+    # changes by less than twice the start threshold within a window (a step of size D
+    # alone gives a deviation of D/2)
+    rng = np.random.default_rng(seed)
+    speed, _ = profile(rng, 5000, slips=0, accel_range=(0.0, 0.15))
+    d = np.concatenate([[0.0], np.cumsum(speed[:-1]) * T])
+    return compensate_axle(counts_from_distance(d, phase=rng.random()), AXLE, settings=settings)
+
+
+#: Largest change clean data may see: a presets' run, m (issue 12).
+CLEAN_LIMIT_M = 0.05
+
+
 @settings(max_examples=60, deadline=None)
 @given(
     seed=st.integers(0, 10_000),
@@ -87,22 +103,48 @@ def test_accepted_slips_reduce_the_error_of_an_injected_slip():
     interpolation=st.sampled_from(["linear", "hermite"]),
 )
 def test_clean_data_is_never_changed(seed, onset, interpolation):
-    # clean data inside the detector's design envelope: the vehicle's own acceleration
-    # changes by less than twice the start threshold within a window (a step of size D
-    # alone gives a deviation of D/2)
-    rng = np.random.default_rng(seed)
-    speed, _ = profile(rng, 5000, slips=0, accel_range=(0.0, 0.15))
-    d = np.concatenate([[0.0], np.cumsum(speed[:-1]) * T])
-    r = compensate_axle(
-        counts_from_distance(d, phase=rng.random()),
-        AXLE,
-        settings=Settings(onset=onset, interpolation=interpolation),
-    )
+    r = _clean_run(seed, Settings(onset=onset, interpolation=interpolation))
     # never changed beyond the encoder's own resolution: at most two pulses (c/P = 5 cm
-    # each), reached only where a sharp jerk at low speed meets the quantisation
+    # each); the straight line of search-back may misplace an interval over which the
+    # vehicle's own acceleration changes by up to max_chord_error_m (a preset holds
+    # CLEAN_LIMIT_M: test_every_preset_keeps_clean_data)
     limit = 2 * AXLE.pulse_distance_m
     assert not any(e.accepted and abs(e.correction_m) > limit for e in r.events)
     assert abs(r.distance_m[-1] - r.distance_raw_m[-1]) <= limit
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), preset=st.sampled_from(sorted(PRESETS)))
+def test_every_preset_keeps_clean_data(seed, preset):
+    r = _clean_run(seed, Settings.preset(preset))
+    assert np.max(np.abs(r.distance_m - r.distance_raw_m)) <= CLEAN_LIMIT_M
+
+
+@pytest.mark.parametrize("seed", [276, 1726, 2399])
+@pytest.mark.parametrize("preset", ["recommended", "search-back"])
+def test_clean_seeds_that_search_back_changed(seed, preset):
+    # issue 12: these seeds' clean logs were changed by 0.20, 0.31 and 0.68 m with the
+    # recommended preset (0.20, 0 and 0.88 m with search-back alone). At 2.5-5 m/s the
+    # 5 cm pulses at 100 Hz make the observer's acceleration ripple by +-0.1-0.15 m/s^2,
+    # as much as the quiet band: the search-back walked back into that ripple, taking
+    # its first peak up to a window before the crossing as the onset, and the 7-9 s
+    # intervals it opened carried the ripple's error at their ends over their whole
+    # length. The band is now widened by the ripple seen over the baseline.
+    settings = Settings.preset(preset) if preset in PRESETS else Settings(onset=preset)
+    r = _clean_run(seed, settings)
+    assert np.max(np.abs(r.distance_m - r.distance_raw_m)) <= CLEAN_LIMIT_M
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="not fixed: at 4.5-5.8 m/s (about one 5 cm pulse a sample at 100 Hz) the "
+    "observer's acceleration ripples by +-0.3 m/s^2; the recommended preset opens a 6.3 s "
+    "interval there and the Hermite candidate's end slopes (means over end_average_s) "
+    "carry the ripple: 0.068 m, the one seed of 3000 over 0.05 m (benchmarks/clean_data.py)",
+)
+def test_clean_seed_1496_with_the_hermite_candidate():
+    r = _clean_run(1496, Settings.preset("recommended"))
+    assert np.max(np.abs(r.distance_m - r.distance_raw_m)) <= CLEAN_LIMIT_M
 
 
 def test_interpolation_is_the_straight_line():
