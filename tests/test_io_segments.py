@@ -93,7 +93,9 @@ def test_join_shifts_events_and_spikes_to_the_whole_log(tmp_path):
     r = compensate_segments(log, "a1", AXLE, run)
     assert seen == [(1500, 0.0, True), (keep.size - 1500, float(t[1800]), False)]
     assert r.distance_m.size == keep.size and r.spikes.tolist() == [2000]
-    assert part_settings(settings, False).observer_start == "moving"
+    # the default start (auto) detects a moving start itself; "rest" becomes "moving"
+    assert part_settings(settings, False) is settings
+    assert part_settings(Settings(observer_start="rest"), False).observer_start == "moving"
     assert part_settings(settings, True) is settings
 
 

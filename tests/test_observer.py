@@ -126,7 +126,6 @@ def test_tune_falls_back_to_the_least_dip_and_says_so():
 
 def test_a_log_that_starts_while_moving():
     from slipslide import Axle, Odometer, Settings, compensate_axle
-    from slipslide.errors import InputError
 
     axle = Axle(circumference_m=3.0188)
     n = 3000
@@ -134,8 +133,10 @@ def test_a_log_that_starts_while_moving():
     d = 13.7 * np.arange(n) * T + 0.3
     raw = (np.floor(d / axle.pulse_distance_m).astype(np.int64) + 123) % 65536
     truth = d - d[0]
-    at_rest = compensate_axle(raw, axle)
+    at_rest = compensate_axle(raw, axle, settings=Settings(observer_start="rest"))
     moving = compensate_axle(raw, axle, settings=Settings(observer_start="moving"))
+    auto = compensate_axle(raw, axle)  # the default detects the moving start
+    np.testing.assert_array_equal(auto.distance_m, moving.distance_m)
     # the paper's start at rest loses the observer's start transient in distance
     assert abs(at_rest.distance_raw_m[-1] - truth[-1]) > 5.0
     # started from the estimated speed: within a few pulses (the 1 s estimate carries
@@ -143,15 +144,12 @@ def test_a_log_that_starts_while_moving():
     assert abs(moving.distance_raw_m[-1] - truth[-1]) < 5 * axle.pulse_distance_m
     assert abs(moving.distance_m[-1] - truth[-1]) < 5 * axle.pulse_distance_m
     assert abs(moving.speed_raw_mps[0] - 13.7) < 0.05
-    # a streaming unit told its start speed agrees with the batch run told the same
-    s = Settings(observer_start="steady", initial_speed_mps=float(moving.speed_raw_mps[0]))
-    odo = Odometer(axle, settings=s, record=True)
-    for c in raw:
-        odo.update(int(c))
-    batch = compensate_axle(raw, axle, settings=s)
-    np.testing.assert_array_equal(odo.finish().distance_m, batch.distance_m)
-    with pytest.raises(InputError, match="hindsight"):
-        Odometer(axle, settings=Settings(observer_start="moving"))
+    # a streaming unit buffers the first second, fits the same start and agrees
+    for s in (Settings(), Settings(observer_start="moving")):
+        odo = Odometer(axle, settings=s, record=True)
+        for c in raw:
+            odo.update(int(c))
+        np.testing.assert_array_equal(odo.finish().distance_m, moving.distance_m)
 
 
 @pytest.mark.parametrize("rate", [10.0, 100.0, 1000.0, 3.0e4, 1.0e6])

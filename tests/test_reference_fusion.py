@@ -277,7 +277,10 @@ def test_the_distance_follows_the_free_rolling_axle(name, smooth):
 
 
 IN_MOTION = (
-    "docs/fusion.md: the observer starts at rest (x(0) = [0, 0, 0, 0], counts from the "
+    "the reference has not yet been updated to the new start rule (docs/fusion.md Step 1: "
+    "the observer starts from the state fitted to the first second when it shows motion; "
+    "the engine does, tests/test_start_moving.py). Before it, by the reference's rule: "
+    "the observer starts at rest (x(0) = [0, 0, 0, 0], counts from the "
     "first sample) and V(0) = P(0) = 0, so a log that starts while the train moves opens "
     "with the observer's transient and every axle is anomalous for seconds: at 15 m/s, "
     "100 Hz, 3 axles the smoother ends 20.1 m short of a 232.4 m trip (the causal filter "

@@ -52,11 +52,14 @@ class Method(_Labelled):
 
 class ObserverStart(_Labelled):
     """How the observer starts (§3): the paper's time-varying gain from rest, the DARE gain
-    from sample 0, or the DARE gain from a speed estimated from the first second."""
+    from sample 0, the DARE gain from the state fitted to the first second (moving), or
+    (auto, the default) moving when the first second shows motion, else from rest
+    (:mod:`slipslide.observer.start`)."""
 
     REST = 0
     STEADY = 1
     MOVING = 2
+    AUTO = 3
 
 
 class Onset(_Labelled):

@@ -24,12 +24,15 @@ from slipslide.axle import Axle
 from slipslide.counter import StreamingUnwrapper
 from slipslide.engine import layout
 from slipslide.engine.loop import run_axle
+from slipslide.observer.start import AT_REST, Start, start_samples
 from slipslide.result import AxleResult, Event
 from slipslide.runner import (
     assemble_result,
     check_rate,
     gains_for,
+    needs_start_fit,
     new_engine_state,
+    observer_start,
     open_event,
 )
 from slipslide.settings import Settings
@@ -123,22 +126,31 @@ class Odometer:
                 "(slipslide compensate, or apply_reference on the axles' results)",
                 field="reference_axle",
             )
-        if self.settings.observer_start == "moving":
-            raise InputError(
-                "'moving' estimates the start speed in hindsight; a streaming unit gives "
-                "initial_speed_mps instead",
-                field="observer_start",
-            )
         self.sample_rate_hz = check_rate(sample_rate_hz)
         self.record = record
-        self._gains = gains_for(axle, self.sample_rate_hz, self.settings).table
-        self._state, self._params, self._bufs = new_engine_state(
-            self.settings, self.sample_rate_hz, vehicle, axle.pulse_distance_m
-        )
+        self._vehicle = vehicle
         self._table = layout.new_events(1)  # room for the one event a sample can decide
         self._count = np.empty(1, np.int64)
         self._out = np.empty((5, 1))
         self._scale = axle.pulse_distance_m
+        # auto / moving: the start is fitted to the first second, which is buffered
+        self._pending: list[int] | None = [] if needs_start_fit(self.settings) else None
+        self._begin(AT_REST)
+        self._unwrap = StreamingUnwrapper(
+            axle, sample_rate_hz=self.sample_rate_hz, max_speed_mps=self.settings.max_speed_mps
+        )
+        self.events_decided = 0
+        self.last_event: Event | None = None
+        self._events: list[Event] = []
+        self._spikes: list[int] = []
+        self._rec = [array("d") for _ in range(5)]
+
+    def _begin(self, start: Start) -> None:
+        """Fresh engine state and the compiled entry for this start."""
+        self._gains = gains_for(self.axle, self.sample_rate_hz, self.settings, start).table
+        self._state, self._params, self._bufs = new_engine_state(
+            self.settings, self.sample_rate_hz, self._vehicle, self._scale, start
+        )
         # the same argument objects every sample: the count array is refilled in place
         self._args = (
             self._count,
@@ -154,14 +166,6 @@ class Odometer:
         )
         self._run = _entry_point(np.empty(0, np.int64), *self._args[1:])
         self._open = self._state["open"]  # a view: read without a copy
-        self._unwrap = StreamingUnwrapper(
-            axle, sample_rate_hz=self.sample_rate_hz, max_speed_mps=self.settings.max_speed_mps
-        )
-        self.events_decided = 0
-        self.last_event: Event | None = None
-        self._events: list[Event] = []
-        self._spikes: list[int] = []
-        self._rec = [array("d") for _ in range(5)]
 
     @property
     def samples(self) -> int:
@@ -169,10 +173,45 @@ class Odometer:
         return int(self._state[0]["k"])
 
     def update(self, count: int) -> Estimate:
-        """Take one raw counter reading; return the estimate after it."""
+        """Take one raw counter reading; return the estimate after it.
+
+        With ``observer_start`` ``auto`` (the default) or ``moving`` the first second of
+        readings is buffered to fit the start (:mod:`slipslide.observer.start`); until it
+        is full the estimate is provisional: the counter's distance since the first
+        reading and its mean speed, no acceleration. The recorded result
+        (:meth:`finish`) is the batch one throughout.
+        """
         unwrap = self._unwrap
         spikes_before = unwrap.spikes
-        self._count[0] = unwrap.push(count)
+        unwrapped = unwrap.push(count)
+        pending = self._pending
+        if pending is not None:
+            if unwrap.spikes != spikes_before:
+                self._spikes.append(unwrap.index)
+            pending.append(unwrapped)
+            if len(pending) < start_samples(self.sample_rate_hz):
+                y = (unwrapped - pending[0]) * self._scale
+                t = (len(pending) - 1) / self.sample_rate_hz
+                return Estimate(y / t if t > 0 else 0.0, 0.0, y, False, None)
+            return self._flush()
+        return self._step(unwrapped, unwrap.spikes != spikes_before)
+
+    def _flush(self) -> Estimate:
+        """The start fitted to the buffered first second; run the engine over it."""
+        pending = self._pending
+        assert pending is not None
+        self._pending = None
+        counts = np.asarray(pending, np.int64)
+        self._begin(observer_start(counts, self.axle, self.sample_rate_hz, self.settings))
+        estimate = None
+        for c in pending:
+            estimate = self._step(int(c), False)
+        assert estimate is not None
+        return estimate
+
+    def _step(self, unwrapped: int, spiked: bool) -> Estimate:
+        """One unwrapped count through the compiled loop."""
+        self._count[0] = unwrapped
         decided = self._run(*self._args)[1]
         v, a, s, draw, dist = self._out[:, 0].tolist()
         event = None
@@ -189,14 +228,16 @@ class Odometer:
             rec[4].append(dist)
             if event is not None:
                 self._events.append(event)
-            if unwrap.spikes != spikes_before:
-                self._spikes.append(unwrap.index)
+            if spiked:
+                self._spikes.append(self._unwrap.index)
         return Estimate(v, a, dist, self._open[0] == 1, event)
 
     def finish(self) -> AxleResult:
         """The whole run as :func:`~slipslide.compensate_axle` would return it."""
         if not self.record:
             raise RuntimeError("finish() needs Odometer(..., record=True)")
+        if self._pending:  # a log shorter than the start fit
+            self._flush()
         n = self.samples
         events = list(self._events)
         last = open_event(self._state, n, self.sample_rate_hz, 0.0)

@@ -46,8 +46,8 @@ from slipslide.runner import (
     check_rate,
     engine_params,
     gains_for,
-    initial_speed,
     new_engine_state,
+    observer_start,
     open_event,
 )
 from slipslide.segments import compensate_segments, part_settings
@@ -68,12 +68,11 @@ def compensate_counts(
     """Run the pipeline on unwrapped pulse counts (pulses since the first sample)."""
     counts = np.ascontiguousarray(counts, dtype=np.int64)
     n = counts.size
-    if settings.observer_start == "moving":
-        settings = settings.replace(
-            initial_speed_mps=initial_speed(counts, axle.pulse_distance_m, sample_rate_hz)
-        )
-    gains = gains_for(axle, sample_rate_hz, settings).table
-    state, params, bufs = new_engine_state(settings, sample_rate_hz, vehicle, axle.pulse_distance_m)
+    begin = observer_start(counts, axle, sample_rate_hz, settings)
+    gains = gains_for(axle, sample_rate_hz, settings, begin).table
+    state, params, bufs = new_engine_state(
+        settings, sample_rate_hz, vehicle, axle.pulse_distance_m, begin
+    )
     out, ready = _output_buffer(n)
     table = layout.new_events(256)
     start, n_events = 0, 0

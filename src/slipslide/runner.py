@@ -22,6 +22,7 @@ from slipslide.engine import layout
 from slipslide.engine.compensator import reintegrate
 from slipslide.errors import InputError
 from slipslide.observer.model import ObserverGains, observer_gains
+from slipslide.observer.start import AT_REST, Start, fit_start
 from slipslide.result import AxleResult, Event
 from slipslide.settings import Settings
 from slipslide.vehicle import Vehicle
@@ -72,22 +73,55 @@ def new_engine_state(
     sample_rate_hz: float,
     vehicle: Vehicle | None = None,
     pulse_distance_m: float = 0.0,
+    start: Start = AT_REST,
 ) -> tuple[NDArray[np.void], NDArray[np.void], NDArray[np.float64]]:
-    """Fresh state record, filled parameter record and ring buffers."""
+    """Fresh state record, filled parameter record and ring buffers.
+
+    The state holds the observer's start ``x(0) - [y(0), 0, 0, 0]``: the fitted ``start``
+    when it is moving, else ``v0 = initial_speed_mps``.
+    """
     params = engine_params(settings, sample_rate_hz, vehicle, pulse_distance_m)
     state = layout.new_state()
-    state[0]["v"] = settings.initial_speed_mps
+    if start.moving:
+        state[0]["d"] = start.offset_m
+        state[0]["v"] = start.speed_mps
+        state[0]["a"] = start.accel_mps2
+    else:
+        state[0]["v"] = settings.initial_speed_mps
     p = params[0]
     return state, params, layout.new_buffers(int(p["window"]), int(p["end_average"]))
 
 
-def gains_for(axle: Axle, sample_rate_hz: float, settings: Settings) -> ObserverGains:
-    """The observer gains these settings ask for (cached per parameter set)."""
+def needs_start_fit(settings: Settings) -> bool:
+    """Whether the start depends on the first second of counts (``auto``, ``moving``)."""
+    return settings.observer_start in ("auto", "moving")
+
+
+def observer_start(
+    counts: NDArray[np.int64], axle: Axle, sample_rate_hz: float, settings: Settings
+) -> Start:
+    """The observer's start for these settings and the first second of these counts."""
+    if not needs_start_fit(settings):
+        return AT_REST
+    return fit_start(
+        counts * axle.pulse_distance_m,
+        axle.pulse_distance_m,
+        sample_rate_hz,
+        force=settings.observer_start == "moving",
+    )
+
+
+def gains_for(
+    axle: Axle, sample_rate_hz: float, settings: Settings, start: Start = AT_REST
+) -> ObserverGains:
+    """The observer gains these settings ask for (cached per parameter set): the
+    time-varying gain from rest for ``rest`` (and ``auto`` not moving), else the DARE gain."""
+    mode = settings.observer_start
     return _gains_cached(
         1.0 / sample_rate_hz,
         settings.jerk_rate_std_mps4,
         axle.pulse_distance_m,
-        settings.observer_start == "rest",
+        mode == "rest" or (mode == "auto" and not start.moving),
     )
 
 
@@ -177,25 +211,6 @@ def assemble_result(
         axle=axle,
         settings=settings,
     )
-
-
-def initial_speed(
-    counts: NDArray[np.int64], pulse_distance_m: float, sample_rate_hz: float, seconds: float = 1.0
-) -> float:
-    """Least-squares speed over the first ``seconds`` of counts, m/s (>= 0).
-
-    Examples
-    --------
-    >>> round(initial_speed(np.arange(0, 300, 2), 0.05, 100.0), 6)
-    10.0
-    """
-    m = int(min(counts.size, max(2, round(seconds * sample_rate_hz))))
-    if m < 2:
-        return 0.0
-    t = np.arange(m) / sample_rate_hz
-    y = counts[:m].astype(np.float64) * pulse_distance_m
-    slope = float(np.polyfit(t, y, 1)[0])
-    return max(slope, 0.0)
 
 
 def check_rate(sample_rate_hz: float) -> float:

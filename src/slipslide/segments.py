@@ -15,7 +15,8 @@ distance from the end of the previous part:
 Speed, acceleration and slip are the parts' own; the speed over a gap is unknown (there
 are no samples in it), so a part after a break starts its observer as on a log that
 starts while moving (:func:`part_settings`: ``observer_start = "moving"`` where the
-settings say ``"rest"``), not from rest. Event indices and the spikes are shifted to the whole log's
+settings say ``"rest"``; the default ``"auto"`` tells from the part's first second), not
+from rest. Event indices and the spikes are shifted to the whole log's
 samples, and event times are the logged times of their samples.
 """
 

@@ -24,7 +24,7 @@ EndName = Literal["crossing", "last-excursion"]
 AcceptanceName = Literal["mean", "edges"]
 InterpolationName = Literal["linear", "hermite"]
 MethodName = Literal["paper", "truncation", "raw"]
-ObserverStartName = Literal["rest", "steady", "moving"]
+ObserverStartName = Literal["rest", "steady", "moving", "auto"]
 
 #: Where a setting acts: in both the batch and the streaming runs, or in batch only.
 BOTH = "batch and streaming"
@@ -109,19 +109,23 @@ class Settings:
         "applies the paper's procedure to choose it.",
     )
     observer_start: ObserverStartName = setting(
-        "rest",
+        "auto",
         choices=ObserverStart,
-        doc="``rest``: the paper's time-varying filter from ``x0 = 0, P0 = 0``, switching to "
-        "the steady-state gain once converged. ``steady``: the DARE gain from sample 0. "
-        "``moving`` (batch only, for logs that start while the train moves): the DARE gain "
-        "from sample 0 and the initial speed estimated from the first second of counts.",
+        doc="``auto`` (default): ``moving`` when the first second of counts advances by more "
+        "than 3 pulses and its fitted speed at sample 0 is more than half its mean speed, "
+        "else ``rest`` (no setting needed for a log that starts while the train moves; a "
+        "streaming unit buffers that first second). ``rest``: the paper's time-varying "
+        "filter from ``x(0) = [y(0), v0, 0, 0], P(0) = 0``, switching to the steady-state "
+        "gain once converged. ``steady``: the DARE gain from sample 0. ``moving``: the DARE "
+        "gain from sample 0 and ``[x, v, a](0)`` the least-squares parabola through the "
+        "first second of distances (:mod:`slipslide.observer.start`).",
     )
     initial_speed_mps: float = setting(
         0.0,
         unit="m/s",
         minimum=0.0,
-        doc="Speed the observer starts from (default 0: at rest, as the paper). Set it for a "
-        "streaming unit that starts while moving; ``moving`` estimates it in batch.",
+        doc="``v0`` of the ``rest`` and ``steady`` starts (and of ``auto`` when the first "
+        "second shows no motion); default 0: at rest, as the paper.",
     )
     # -- detection and compensation (§4), batch and streaming ---------------------------
     window_s: float = setting(

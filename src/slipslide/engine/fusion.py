@@ -150,6 +150,64 @@ def observe_all(
             a[k, i] = r.x2
 
 
+@njit(cache=True, nogil=True)
+def observe_all_from(
+    y: NDArray[np.float64],
+    ax: Any,
+    T: float,
+    start: NDArray[np.float64],
+    d: NDArray,
+    v: NDArray,
+    a: NDArray,
+) -> None:
+    """Step 1 over a whole log from a given start: :func:`observe_all` with axle ``i``'s
+    observer at ``x(0) = [y(0) + start[i, 0], start[i, 1], start[i, 2], 0]`` (the fitted
+    moving start of :mod:`slipslide.observer.start`; zeros: at rest)."""
+    N, n = y.shape
+    for i in range(n):
+        r = ax[i]
+        r.x0 = y[0, i] + start[i, 0]
+        r.x1 = start[i, 1]
+        r.x2 = start[i, 2]
+        r.x3 = 0.0
+        d[0, i] = r.x0
+        v[0, i] = r.x1
+        a[0, i] = r.x2
+    for k in range(1, N):
+        for i in range(n):
+            observe_axle(ax, i, y[k, i], T)
+            r = ax[i]
+            d[k, i] = r.x0
+            v[k, i] = r.x1
+            a[k, i] = r.x2
+
+
+@njit(cache=True, nogil=True)
+def restart_from(
+    train: Any, ax: Any, p: Any, start: NDArray[np.float64], f: float, out: NDArray
+) -> None:
+    """A streamed first row again from a given start (:func:`observe_all_from`'s): the
+    axles' observers at ``x(0) + start``, Step 2's initial state from them, ``out``
+    (``D, V, A, lo, hi``) rewritten. Called right after :func:`stream_row` took row 0."""
+    n = ax.shape[0]
+    d = np.empty(n)
+    v = np.empty(n)
+    for i in range(n):
+        r = ax[i]
+        r.x0 += start[i, 0]
+        r.x1 = start[i, 1]
+        r.x2 = start[i, 2]
+        d[i] = r.x0
+        v[i] = r.x1
+    filter_init(train, ax, p, d, v, f)
+    tr = train[0]
+    out[0] = tr.D
+    out[1] = tr.V
+    out[2] = tr.A
+    out[3] = tr.lo
+    out[4] = tr.hi
+
+
 @njit(cache=True, nogil=True, inline="always")
 def choose_used(ax: Any) -> int:
     """Step 2, rule 3: the unpowered candidates if any, else the powered ones; returns ``W``."""

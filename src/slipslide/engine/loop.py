@@ -80,10 +80,11 @@ def run_axle(
     size = bufs.shape[1]
     done = 0
     for j in range(offset, counts.shape[0]):
-        # 1) v(k), a(k) from the observer; x(0) = [y(0), v0, 0, 0] is the estimate at
-        # sample 0 (§3), the first predict/correct step is sample 1 with the gain K(1)
+        # 1) v(k), a(k) from the observer; x(0) = [y(0), v0, 0, 0] (or the fitted moving
+        # start) is the estimate at sample 0 (§3), the first predict/correct step is
+        # sample 1 with the gain K(1)
         if k == 0:
-            x0, x2, x3 = counts[j] * scale, 0.0, 0.0
+            x0 = counts[j] * scale + x0  # the state holds x(0) - [y(0), 0, 0, 0]
         else:
             g = min(k - 1, last_gain)
             x0, x1, x2, x3 = observer_step(

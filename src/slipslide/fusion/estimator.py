@@ -22,6 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 from slipslide.axle import Axle
 from slipslide.errors import InputError
 from slipslide.fusion.settings import FusionSettings
+from slipslide.observer.start import fit_start
 from slipslide.vehicle import Vehicle
 
 
@@ -201,6 +202,20 @@ def axle_records(
     return ax
 
 
+def observer_starts(
+    y: NDArray[np.float64], axles: list[Axle], sample_rate_hz: float
+) -> NDArray[np.float64]:
+    """Step 1's start per axle, ``(n, 3)``: ``x(0) - y(0)``, ``v(0)``, ``a(0)`` fitted to the
+    first second of its distances when it shows motion, else zeros (at rest; docs/fusion.md
+    Step 1, :mod:`slipslide.observer.start`)."""
+    start = np.zeros((len(axles), 3))
+    for i, axle in enumerate(axles):
+        s = fit_start(y[:, i], axle.pulse_distance_m, sample_rate_hz)
+        if s.moving:
+            start[i] = (s.offset_m, s.speed_mps, s.accel_mps2)
+    return start
+
+
 @lru_cache(maxsize=64)
 def _gain(T: float, sigma: float, q: float) -> NDArray[np.float64]:
     from slipslide.observer.model import steady_state_gain
@@ -299,7 +314,7 @@ def fuse(
         d = np.empty((N, n))
         v = np.empty((N, n))
         a = np.empty((N, n))
-        eng.observe_all(yy, ax, T, d, v, a)
+        eng.observe_all_from(yy, ax, T, observer_starts(yy, axl, sample_rate_hz), d, v, a)
         return d, v, a
 
     def run(

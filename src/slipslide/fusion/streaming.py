@@ -22,9 +22,11 @@ from slipslide.fusion.estimator import (
     _compensated,
     _result,
     axle_records,
+    observer_starts,
     parameters,
 )
 from slipslide.fusion.settings import FusionSettings
+from slipslide.observer.start import start_samples
 from slipslide.vehicle import Vehicle
 
 
@@ -112,13 +114,21 @@ class TrainOdometer:
         self._z = np.zeros(2 * n)  # compensated distances, then the previous measured ones
         self._out = np.zeros(5)
         self._first = True
+        # the first second's rows, buffered until the observers' start is fitted to them
+        self._pending: list[tuple[NDArray[np.int64], float]] | None = []
         self.record = record
         self._rows: list[tuple] = []
 
     def update(
         self, counts_row: Sequence[int] | NDArray, accel: float | None = None
     ) -> TrainEstimate:
-        """Take one row of raw counter values (one per axle, in the axles' order)."""
+        """Take one row of raw counter values (one per axle, in the axles' order).
+
+        The first second of rows is buffered: the observers start from the state fitted to
+        it when it shows motion (docs/fusion.md Step 1). Until it is full the estimate is
+        provisional (the axles' mean counter distance and speed, unbounded); the recorded
+        result (:meth:`finish`) is the batch one throughout.
+        """
         raw = counts_row
         if not (isinstance(raw, np.ndarray) and raw.dtype == np.int64):
             raw = self._checked(counts_row)
@@ -134,6 +144,51 @@ class TrainOdometer:
             if accel is not None:
                 raise InputError("this odometer was made without an accelerometer", field="accel")
             f = 0.0
+        pending = self._pending
+        if pending is not None:
+            # the first second is buffered: the observers' start is fitted to it
+            bad = np.flatnonzero((raw < 0) | (raw >= self._st[:, 2]))
+            if bad.size:
+                i = int(bad[0])
+                raise InputError(
+                    f"counter value {int(raw[i])} outside 0 .. 2^counter_bits - 1",
+                    field=self.names[i],
+                )
+            pending.append((raw.copy(), f))
+            if len(pending) < start_samples(self.sample_rate_hz):
+                steps = (raw - pending[0][0]) % self._st[:, 2]  # within a second: no wrap
+                y = float(np.mean(steps * self._q))
+                t = (len(pending) - 1) / self.sample_rate_hz
+                return TrainEstimate(
+                    speed_mps=y / t if t > 0 else 0.0,
+                    accel_mps2=0.0,
+                    distance_m=y,
+                    distance_lo_m=-math.inf,
+                    distance_hi_m=math.inf,
+                    state=dict.fromkeys(self.names, 0),
+                    used=dict.fromkeys(self.names, False),
+                )
+            return self._flush()
+        return self._row(raw, f)
+
+    def _flush(self) -> TrainEstimate:
+        """Fit the start to the buffered rows, then run them (docs/fusion.md Step 1)."""
+        pending = self._pending
+        assert pending is not None
+        self._pending = None
+        raws = np.array([r for r, _ in pending], dtype=np.int64)
+        steps = np.diff(raws, axis=0) % self._st[:, 2]
+        y = np.vstack([np.zeros((1, self._n)), np.cumsum(steps, axis=0)]) * self._q
+        start = observer_starts(y, self._axles, self.sample_rate_hz)
+        estimate = self._row(pending[0][0], pending[0][1], start)
+        for raw, f in pending[1:]:
+            estimate = self._row(raw, f)
+        return estimate
+
+    def _row(
+        self, raw: NDArray[np.int64], f: float, start: NDArray[np.float64] | None = None
+    ) -> TrainEstimate:
+        """One row through the compiled step (``start``: the first row's fitted start)."""
         first = self._first
         bad = self._eng.stream_row(
             raw, f, first, self._train, self._ax, self._p, self._st, self._q, self._z, self._out
@@ -143,6 +198,8 @@ class TrainOdometer:
                 f"counter value {int(raw[bad])} outside 0 .. 2^counter_bits - 1",
                 field=self.names[bad],
             )
+        if first and start is not None:
+            self._eng.restart_from(self._train, self._ax, self._p, start, f, self._out)
         self._first = False
         ax = self._ax
         out = self._out
@@ -190,6 +247,8 @@ class TrainOdometer:
         """The recorded causal result (``record=True``), equal to ``fuse(..., smooth=False)``."""
         if not self.record:
             raise InputError("finish() needs TrainOdometer(..., record=True)")
+        if self._pending:  # a log shorter than the start fit
+            self._flush()
         if len(self._rows) < 2:
             raise InputError("needs at least two rows")
         cols = list(zip(*self._rows, strict=True))
