@@ -159,9 +159,10 @@ class Settings:
         "crossing",
         choices=Onset,
         doc="Start index ``k1``: the sample before the crossing (paper), or ``search-back``: "
-        "the first sample of the window whose acceleration left the quiet band around the "
-        "window's opening acceleration, then back over its rising edge to the last sample "
-        "within a quarter band of that baseline.",
+        "the first sample of the window whose acceleration left the quiet band (widened by "
+        "half the range of the opening samples, the observer's quantisation ripple) around "
+        "the window's opening acceleration, then back over its rising edge to the last "
+        "sample within a quarter band of that baseline.",
     )
     end: EndName = setting(
         "crossing",

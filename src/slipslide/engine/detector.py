@@ -138,9 +138,11 @@ def open_interval(
 
     ``k1`` is the sample before the crossing (paper) or, with ``search_back``, the last
     quiet sample before the excursion: the first sample of the window that left the
-    band around the window's opening acceleration, walked back over its rising edge to
-    within a quarter band of that baseline. The last excursion is the latest sample of
-    ``[k1, k]`` whose ``|a|`` left the quiet band (``k`` if none did).
+    band around the window's opening acceleration (the mean of its first ``average``
+    samples; the band widened by half their range, the observer's quantisation ripple),
+    walked back over its rising edge to within a quarter band of that baseline. The last
+    excursion is the latest sample of ``[k1, k]`` whose ``|a|`` left the quiet band
+    (``k`` if none did).
     """
     size = bufs.shape[1]
     oldest = max(0, k - filled + 1, last_k2)
@@ -148,9 +150,9 @@ def open_interval(
     if search_back:
         baseline, low, high = window_stats(bufs, 0, min(oldest + average - 1, k), average, oldest)
         # the observer's own ripple over those quiet samples (at a few pulses a sample the
-        # staircase of counts beats with the sample rate) widens the band: a ripple peak
-        # is no excursion
-        ripple = max(high - baseline, baseline - low)
+        # staircase of counts beats with the sample rate) widens the band by half its
+        # range: a ripple peak is no excursion
+        ripple = 0.5 * (high - low)
         first = -1
         for j in range(oldest, k + 1):
             if abs(bufs[0, j % size] - baseline) > band + ripple:
