@@ -62,15 +62,17 @@ def test_agrees_with_filterpy_to_1e9(rng):
     y = np.floor(np.cumsum(speed) * T / Q_M) * Q_M
     kf = KalmanFilter(dim_x=4, dim_z=1)
     kf.F, kf.H, kf.Q, kf.R = A, H, Q, R
-    kf.x = np.zeros((4, 1))
+    # ALGORITHM.md §3: x(0) = [y(0), 0, 0, 0], P(0) = 0 is the estimate at sample 0;
+    # every later sample is one predict/update step
+    kf.x = np.array([[y[0]], [0.0], [0.0], [0.0]])
     kf.P = np.zeros((4, 4))
-    ref_v = np.empty(n)
-    ref_a = np.empty(n)
-    gains = np.empty((n, 4))
-    for k in range(n):
+    ref_v = np.zeros(n)
+    ref_a = np.zeros(n)
+    gains = np.empty((n - 1, 4))
+    for k in range(1, n):
         kf.predict()
         kf.update(y[k])
-        gains[k] = kf.K[:, 0]
+        gains[k - 1] = kf.K[:, 0]
         ref_v[k] = kf.x[1, 0]
         ref_a[k] = kf.x[2, 0]
     g = observer_gains(T, sigma, Q_M, from_rest=True)
@@ -90,7 +92,6 @@ def test_steady_and_rest_starts_agree_once_converged(rng):
 
 def test_a_log_that_starts_while_moving():
     from slipslide import Axle, Odometer, Settings, compensate_axle
-    from slipslide.errors import InputError
 
     axle = Axle(circumference_m=3.0188)
     n = 3000
@@ -98,8 +99,10 @@ def test_a_log_that_starts_while_moving():
     d = 13.7 * np.arange(n) * T + 0.3
     raw = (np.floor(d / axle.pulse_distance_m).astype(np.int64) + 123) % 65536
     truth = d - d[0]
-    at_rest = compensate_axle(raw, axle)
+    at_rest = compensate_axle(raw, axle, settings=Settings(observer_start="rest"))
     moving = compensate_axle(raw, axle, settings=Settings(observer_start="moving"))
+    auto = compensate_axle(raw, axle)  # the default detects the moving start
+    np.testing.assert_array_equal(auto.distance_m, moving.distance_m)
     # the paper's start at rest loses the observer's start transient in distance
     assert abs(at_rest.distance_raw_m[-1] - truth[-1]) > 5.0
     # started from the estimated speed: within a few pulses (the 1 s estimate carries
@@ -107,15 +110,12 @@ def test_a_log_that_starts_while_moving():
     assert abs(moving.distance_raw_m[-1] - truth[-1]) < 5 * axle.pulse_distance_m
     assert abs(moving.distance_m[-1] - truth[-1]) < 5 * axle.pulse_distance_m
     assert abs(moving.speed_raw_mps[0] - 13.7) < 0.05
-    # a streaming unit told its start speed agrees with the batch run told the same
-    s = Settings(observer_start="steady", initial_speed_mps=float(moving.speed_raw_mps[0]))
-    odo = Odometer(axle, settings=s, record=True)
-    for c in raw:
-        odo.update(int(c))
-    batch = compensate_axle(raw, axle, settings=s)
-    np.testing.assert_array_equal(odo.finish().distance_m, batch.distance_m)
-    with pytest.raises(InputError, match="hindsight"):
-        Odometer(axle, settings=Settings(observer_start="moving"))
+    # a streaming unit buffers the first second, fits the same start and agrees
+    for s in (Settings(), Settings(observer_start="moving")):
+        odo = Odometer(axle, settings=s, record=True)
+        for c in raw:
+            odo.update(int(c))
+        np.testing.assert_array_equal(odo.finish().distance_m, moving.distance_m)
 
 
 @pytest.mark.parametrize("rate", [10.0, 100.0, 1000.0, 3.0e4, 1.0e6])

@@ -153,6 +153,7 @@ def _axle_stream(
     settings: Settings,
     chunk_rows: int,
     emit: Callable[[dict[str, NDArray]], None],
+    vehicle: Any = None,
 ) -> list[Event]:
     """The per-axle loop over one segment of ``size`` samples (``counts_of(a, b)`` its
     unwrapped counts), as :func:`slipslide.pipeline.compensate_counts`: ``emit`` gets the
@@ -162,15 +163,13 @@ def _axle_stream(
     from slipslide.engine import layout
     from slipslide.engine.compensator import reintegrate
     from slipslide.engine.loop import run_axle
-    from slipslide.runner import gains_for, initial_speed, new_engine_state, open_event
+    from slipslide.observer.start import start_samples
+    from slipslide.runner import gains_for, new_engine_state, observer_start, open_event
 
-    if settings.observer_start == "moving":
-        m = int(min(size, max(2, round(rate))))
-        settings = settings.replace(
-            initial_speed_mps=initial_speed(counts_of(0, m), axle.pulse_distance_m, rate)
-        )
-    gains = gains_for(axle, rate, settings).table
-    state, params, bufs = new_engine_state(settings, rate)
+    # the observer's start from the segment's first second, as the whole-log path's
+    begin = observer_start(counts_of(0, min(size, start_samples(rate) + 1)), axle, rate, settings)
+    gains = gains_for(axle, rate, settings, begin).table
+    state, params, bufs = new_engine_state(settings, rate, vehicle, axle.pulse_distance_m, begin)
     margin = bufs.shape[1] + 1
     table = layout.new_events(256)
     n_events = 0
@@ -305,15 +304,35 @@ class _Fusion:
         f = self.accel_of(a, b) if self.accel_of is not None else np.zeros(b - a)
         return np.ascontiguousarray(-f[::-1]) if reverse else np.ascontiguousarray(f)
 
+    def starts(self, reverse: bool = False) -> NDArray[np.float64]:
+        """Step 1's fitted start (docs/fusion.md) from the first samples of the segment,
+        or of the reversed segment for the backward pass, as the whole-log path's."""
+        from slipslide.fusion.estimator import observer_starts
+        from slipslide.observer.start import start_samples
+
+        m = min(self.size, start_samples(self.rate) + 1)
+        if reverse:
+            tail = self.y(self.size - m, self.size)
+            head = np.ascontiguousarray(tail[-1] - tail[::-1])
+        else:
+            head = self.y(0, m)
+        return observer_starts(head, self.axles, self.rate)
+
     def _causal(
-        self, y: NDArray, f: NDArray, obs: Any, rec: tuple, first: bool
+        self,
+        y: NDArray,
+        f: NDArray,
+        obs: Any,
+        rec: tuple,
+        first: bool,
+        start: NDArray[np.float64],
     ) -> tuple[NDArray, ...]:
         from slipslide.engine import fusion as eng
 
         m, n = y.shape
         T = 1.0 / self.rate
         d, v, a = np.empty((m, n)), np.empty((m, n)), np.empty((m, n))
-        eng.observe_chunk(y, obs, T, first, d, v, a)
+        eng.observe_chunk(y, obs, T, first, start, d, v, a)
         ax, p, train = rec
         out_f = np.empty((m, 6))
         state = np.empty((m, n), np.int8)
@@ -325,15 +344,18 @@ class _Fusion:
     def run(self, emit: Callable[[dict[str, NDArray]], None]) -> dict[str, Any]:
         n = len(self.axles)
         # 1. the adaptive forward pass: the scales
+        ahead, behind = self.starts(), self.starts(reverse=True)
         obs, rec = self._observer(), self._records(None)
         for a, b in self.grid:
-            _, _, _, scale = self._causal(self.y(a, b), self.f(a, b), obs, rec, a == 0)
+            _, _, _, scale = self._causal(self.y(a, b), self.f(a, b), obs, rec, a == 0, ahead)
         scales = np.ascontiguousarray(scale[-1])
         y_last = self.y(self.size - 1, self.size)[0]
         # 2. forward with the scales fixed: spilled
         obs, rec = self._observer(), self._records(scales)
         for a, b in self.grid:
-            out2, state2, flags2, _ = self._causal(self.y(a, b), self.f(a, b), obs, rec, a == 0)
+            out2, state2, flags2, _ = self._causal(
+                self.y(a, b), self.f(a, b), obs, rec, a == 0, ahead
+            )
             np.save(self._path("bias", a), np.ascontiguousarray(out2[:, 5]))
             np.save(self._path("sf", a), np.concatenate([state2, flags2], axis=1))
         # 3. backward over the chunks in reverse order, Step 3 rule 4 carried over them
@@ -343,7 +365,7 @@ class _Fusion:
         for a, b in reversed(self.grid):
             yr = np.ascontiguousarray(y_last - self.y(a, b)[::-1])
             fr = self.f(a, b, reverse=True)
-            _, stateb, flagsb, _ = self._causal(yr, fr, obs, rec, b == self.size)
+            _, stateb, flagsb, _ = self._causal(yr, fr, obs, rec, b == self.size, behind)
             stateb, flagsb = stateb[::-1], flagsb[::-1]
             np.save(self._path("sb", a), np.concatenate([stateb, flagsb], axis=1))
             flags2 = np.load(self._path("sf", a))[:, n:]
@@ -383,7 +405,7 @@ class _Fusion:
             y = self.y(a, b)
             m = b - a
             d, v, acc = np.empty((m, n)), np.empty((m, n)), np.empty((m, n))
-            eng.observe_chunk(y, obs, T, a == 0, d, v, acc)
+            eng.observe_chunk(y, obs, T, a == 0, self.starts(), d, v, acc)
             sf = np.load(self._path("sf", a))
             sb = np.load(self._path("sb", a))
             flagsb = np.ascontiguousarray(sb[:, n:])
@@ -839,7 +861,7 @@ class _Run:
         def one(i: int) -> list[Event]:
             return _axle_stream(
                 _column_reader(un, i), size, self.axles[names[i]], sc.sample_rate_hz,
-                settings, rows, _appender(stores[i], self._kept),
+                settings, rows, _appender(stores[i], self._kept), self.vehicle,
             )  # fmt: skip
 
         # the compiled loop releases the GIL: axles run in parallel threads, as whole

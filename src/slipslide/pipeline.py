@@ -49,14 +49,15 @@ from slipslide.io.logs import Log, read_signal
 from slipslide.io.memory import run_bytes_per_sample
 from slipslide.io.speeds import read_log
 from slipslide.observer.model import SPEED_GAIN_ROWS, speed_gains
+from slipslide.observer.start import AT_REST, Start
 from slipslide.result import AxleResult, Event, event_columns, output_columns
 from slipslide.runner import (
     assemble_result,
     check_rate,
     engine_params,
     gains_for,
-    initial_speed,
     new_engine_state,
+    observer_start,
     open_event,
 )
 from slipslide.segments import compensate_segments, compensate_speed_segments, part_settings
@@ -72,17 +73,15 @@ def compensate_counts(
     *,
     start_time_s: float = 0.0,
     spikes: NDArray[np.int64] | None = None,
+    vehicle: Vehicle | None = None,
 ) -> AxleResult:
     """Run the pipeline on unwrapped pulse counts (pulses since the first sample)."""
     counts = np.ascontiguousarray(counts, dtype=np.int64)
-    if settings.observer_start == "moving":
-        settings = settings.replace(
-            initial_speed_mps=initial_speed(counts, axle.pulse_distance_m, sample_rate_hz)
-        )
-    gains = gains_for(axle, sample_rate_hz, settings).table
+    begin = observer_start(counts, axle, sample_rate_hz, settings)
+    gains = gains_for(axle, sample_rate_hz, settings, begin).table
     return _run_engine(
         counts, axle.pulse_distance_m, False, gains, axle, sample_rate_hz, settings,
-        start_time_s=start_time_s, spikes=spikes,
+        start_time_s=start_time_s, spikes=spikes, vehicle=vehicle, begin=begin,
     )  # fmt: skip
 
 
@@ -93,6 +92,7 @@ def compensate_speeds(
     settings: Settings | None = None,
     *,
     start_time_s: float = 0.0,
+    vehicle: Vehicle | None = None,
 ) -> AxleResult:
     """The paper's method (or the observer alone) on a speed channel.
 
@@ -136,7 +136,7 @@ def compensate_speeds(
     # that starts while moving needs no setting; negative when running in reverse)
     return _run_engine(
         z, 1.0, True, gains, axle, rate, settings, start_time_s=start_time_s,
-        initial_speed_mps=float(z[known[0]]),
+        initial_speed_mps=float(z[known[0]]), vehicle=vehicle,
     )  # fmt: skip
 
 
@@ -178,10 +178,13 @@ def _run_engine(
     start_time_s: float,
     spikes: NDArray[np.int64] | None = None,
     initial_speed_mps: float | None = None,
+    vehicle: Vehicle | None = None,
+    begin: Start = AT_REST,
 ) -> AxleResult:
     """The compiled per-axle loop over a whole log, block by block (see module)."""
     n = values.size
-    state, params, bufs = new_engine_state(settings, sample_rate_hz)
+    quantum = axle.pulse_distance_m if not speed else 0.0
+    state, params, bufs = new_engine_state(settings, sample_rate_hz, vehicle, quantum, begin)
     if initial_speed_mps is not None:
         state[0]["v"] = initial_speed_mps
     out, ready = _output_buffer(n)
@@ -256,6 +259,7 @@ def compensate_axle(
     settings: Settings | None = None,
     *,
     start_time_s: float = 0.0,
+    vehicle: Vehicle | None = None,
 ) -> AxleResult:
     """Speed, acceleration and slip/slide-compensated distance of one axle.
 
@@ -272,6 +276,10 @@ def compensate_axle(
         truncation baseline or the observer alone.
     start_time_s : float
         Time of the first sample, s (for the events' times).
+    vehicle : Vehicle, optional
+        The train's acceleration limits for Step 5's size guard (the axles file's
+        ``[vehicle]`` table); default :class:`~slipslide.vehicle.Vehicle`, the most
+        permissive class.
 
     Returns
     -------
@@ -302,6 +310,7 @@ def compensate_axle(
         settings,
         start_time_s=start_time_s,
         spikes=unwrapped.spikes,
+        vehicle=vehicle,
     )
 
 
@@ -672,9 +681,11 @@ def compensate_logged_axle(
     settings: Settings,
     *,
     warn: Callable[[str], None] | None = None,
+    vehicle: Vehicle | None = None,
 ) -> AxleResult:
     """One axle of a read log (counter or speed channel) under ``settings``: each segment
-    on its own, the distance carried over the breaks (as :func:`compensate_log` does)."""
+    on its own, the distance carried over the breaks (as :func:`compensate_log` does);
+    ``vehicle`` bounds the size of an accepted correction (the axles file's ``[vehicle]``)."""
     if axle.is_speed:
         return compensate_speed_segments(
             log,
@@ -685,6 +696,7 @@ def compensate_logged_axle(
                 log.sample_rate_hz,
                 part_settings(settings, first),
                 start_time_s=t0,
+                vehicle=vehicle,
             ),
             warn=warn,
         )
@@ -698,6 +710,7 @@ def compensate_logged_axle(
             log.sample_rate_hz,
             part_settings(settings, first),
             start_time_s=t0,
+            vehicle=vehicle,
         ),
         max_speed_mps=settings.max_speed_mps,
         warn=warn,
@@ -751,6 +764,7 @@ def compensate_log(
                 name,
                 config.axles[name],
                 settings,
+                vehicle=config.vehicle,
                 warn=lambda line: warnings.append(f"{log_file}: {line}"),
             )
         except InputError as exc:
