@@ -27,8 +27,9 @@ How this reference reads the places where docs/fusion.md leaves a choice
    i.e. on every sample of a coast; the sample that ends a coast already has ``open = 0``
    and the width moved into ``C``.
 7. Step 3 rule 3: the backward pass uses the same gain ``K_i`` (same ``T``, sigma_u, ``q_i``)
-   and starts its observer from ``x(0) = [0, 0, 0, 0]``; its bias starts at ``f^R(0)``;
-   ``has_free`` is the same (it is a property of the axles).
+   and starts its observer by Step 1's start rule on ``y_i^R`` (at rest:
+   ``x(0) = [0, 0, 0, 0]``); its bias starts at ``f^R(0)``; ``has_free`` is the same (it
+   is a property of the axles).
 8. Step 3 rule 6: ``Aa`` and ``Ab`` are clamped to ``[-d_max, a_max]`` in every kind of gap
    (the sentence before the list); ``Va``, ``Vb`` are the rule 5 values unclamped.
    ``A(k) = (V(k) - V(k-1)) / T`` and ``dD`` use ``V(k-1)`` of the sample before, which at
@@ -46,8 +47,14 @@ How this reference reads the places where docs/fusion.md leaves a choice
     implementations may disagree on it; when a candidate's observer still moves then, the
     scales differ by ~1e-12 relative. Such samples are counted (``extra["scale_ties"]``) and
     the comparison then holds the scales to 1e-9 instead of 1e-12.
-14. Inputs: the counts are rebased (``n_i(0) = 0``) before Step 1, so ``y_i(0) = 0`` and
-    the forward observer starts at ``[0, 0, 0, 0]`` like the backward one.
+14. Inputs: the counts are rebased (``n_i(0) = 0``) before Step 1, so ``y_i(0) = 0``; at
+    rest the forward observer starts at ``[0, 0, 0, 0]`` like the backward one.
+19. Step 1, start rule (:func:`start_state`, written from docs/fusion.md; the docstring of
+    ``slipslide.observer.start`` says the same, its code is not called): ``M`` uses
+    Python's ``round(1.0 / T)``; the parabola is fitted by ``numpy.linalg.lstsq`` on the
+    design matrix ``[1, t, t^2]`` (the engine's fit may differ by rounding, ~1e-15 m/s);
+    both comparisons are strict (``>``), and the rule has no setting here (the library's
+    ``observer_start = "auto"``, its default, is what docs/fusion.md describes).
 15. Step 2 rule 2, at rest: tested before the gates with ``u_i = v_i(k) / s_i`` (the scales
     after sample ``k-1``); ``standing_i`` uses ``max_j u_j`` over every axle. The drift mean
     is fed when ``fast_i`` is false after the common-mode branch.
@@ -189,6 +196,30 @@ def observe(y: np.ndarray, T: float, sigma_u: float, q: float, x0: list[float]):
         x = [x_pred[j] + K[j] * innovation for j in range(4)]
         d[k], v[k], a[k] = x[0], x[1], x[2]
     return np.array(d), np.array(v), np.array(a)
+
+
+def start_state(y: np.ndarray, T: float, q: float) -> list[float]:
+    """Step 1's start rule: ``x(0) = [y(0) + e, v0, a0, 0]`` from the first second of y.
+
+    The first ``M = max(5, round(1 s / T))`` samples (all if the log is shorter; fewer
+    than 3: at rest), ``t_k = k T``, ``r_k = y(k) - y(0)`` and the least-squares parabola
+    ``r ~ c0 + c1 t + c2 t^2``. Moving when ``r_{M-1} > 3 q`` and
+    ``c1 > r_{M-1} / (2 t_{M-1})``: ``e = c0``, ``v0 = c1``, ``a0 = 2 c2``; else at rest.
+    """
+    ys = np.asarray(y, dtype=np.float64).tolist()
+    M = min(len(ys), max(5, round(1.0 / T)))
+    y0 = ys[0] if ys else 0.0
+    if M < 3:
+        return [y0, 0.0, 0.0, 0.0]
+    t = [k * T for k in range(M)]
+    r = [ys[k] - y0 for k in range(M)]
+    # least squares through the design matrix [1, t, t^2] (not the normal equations)
+    design = np.array([[1.0, tk, tk * tk] for tk in t])
+    (c0, c1, c2), *_ = np.linalg.lstsq(design, np.array(r), rcond=None)
+    moving = r[M - 1] > 3 * q and c1 > r[M - 1] / (2 * t[M - 1])
+    if not moving:
+        return [y0, 0.0, 0.0, 0.0]
+    return [y0 + float(c0), float(c1), 2.0 * float(c2), 0.0]
 
 
 # ---------------------------------------------------------------------------------------
@@ -548,7 +579,7 @@ def smoother(
     v = np.zeros((n_axles, n))
     a = np.zeros((n_axles, n))
     for i in range(n_axles):
-        d[i], v[i], a[i] = observe(y[i], T, p.jerk_rate_std, q[i], [y[i, 0], 0, 0, 0])
+        d[i], v[i], a[i] = observe(y[i], T, p.jerk_rate_std, q[i], start_state(y[i], T, q[i]))
 
     # 1. F1 (adaptive scales), 2. F2 (fixed scales of F1)
     f1 = causal_filter(d, v, a, y, q, powered, f, a_max, d_max, T, p)
@@ -564,7 +595,7 @@ def smoother(
     vR = np.zeros((n_axles, n))
     aR = np.zeros((n_axles, n))
     for i in range(n_axles):
-        dR[i], vR[i], aR[i] = observe(yR[i], T, p.jerk_rate_std, q[i], [0, 0, 0, 0])
+        dR[i], vR[i], aR[i] = observe(yR[i], T, p.jerk_rate_std, q[i], start_state(yR[i], T, q[i]))
     fR = None if f is None else np.array([-f[n - 1 - k] for k in range(n)])
     bwd = causal_filter(
         dR, vR, aR, yR, q, powered, fR, d_max, a_max, T, p, fixed_scales=s
@@ -800,7 +831,7 @@ def fuse_reference(
     v = np.zeros_like(y)
     a = np.zeros_like(y)
     for i in range(n_axles):
-        d[i], v[i], a[i] = observe(y[i], T, p.jerk_rate_std, q[i], [y[i, 0], 0, 0, 0])
+        d[i], v[i], a[i] = observe(y[i], T, p.jerk_rate_std, q[i], start_state(y[i], T, q[i]))
     return causal_filter(d, v, a, y, q, powered, f, a_max, d_max, T, p)
 
 

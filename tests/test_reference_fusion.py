@@ -301,28 +301,15 @@ def test_the_distance_follows_the_free_rolling_axle(name, smooth):
     assert np.max(np.abs(res.distance - true)) < 0.1
 
 
-IN_MOTION = (
-    "the reference has not yet been updated to the new start rule (docs/fusion.md Step 1: "
-    "the observer starts from the state fitted to the first second when it shows motion; "
-    "the engine does, tests/test_start_moving.py). Before it, by the reference's rule: "
-    "the observer starts at rest (x(0) = [0, 0, 0, 0], counts from the "
-    "first sample) and V(0) = P(0) = 0, so a log that starts while the train moves opens "
-    "with the observer's transient and every axle is anomalous for seconds: at 15 m/s, "
-    "100 Hz, 3 axles the smoother ends 20.1 m short of a 232.4 m trip (the causal filter "
-    "14.8 m), and the bounds do not hold the truth; a 3 s log at 15 m/s (44.8 m) ends "
-    "29.5 m short in the smoother (14.3 m causal) with a smoother bound of only +-0.15 m"
-)
-
-
 @pytest.mark.parametrize(
     ("cut", "smooth"),
     [
-        pytest.param("start", True, marks=pytest.mark.xfail(strict=True, reason=IN_MOTION)),
-        pytest.param("start", False, marks=pytest.mark.xfail(strict=True, reason=IN_MOTION)),
-        pytest.param("end", True),
-        pytest.param("end", False),
-        pytest.param("both", True, marks=pytest.mark.xfail(strict=True, reason=IN_MOTION)),
-        pytest.param("both", False, marks=pytest.mark.xfail(strict=True, reason=IN_MOTION)),
+        ("start", True),
+        ("start", False),
+        ("end", True),
+        ("end", False),
+        ("both", True),
+        ("both", False),
     ],
 )
 def test_a_log_cut_while_moving(cut, smooth):
