@@ -52,7 +52,8 @@ How this reference reads the places where docs/fusion.md leaves a choice
 19. Step 1, start rule (:func:`start_state`, written from docs/fusion.md; the docstring of
     ``slipslide.observer.start`` says the same, its code is not called): ``M`` uses
     Python's ``round(1.0 / T)``; the parabola is fitted by ``numpy.linalg.lstsq`` on the
-    design matrix ``[1, t, t^2]`` (the engine's fit may differ by rounding, ~1e-15 m/s);
+    design matrix ``[1, t, t^2]`` (against ``fit_start`` it differed by <= 3e-14 on 100
+    drawn logs, never in the decision);
     both comparisons are strict (``>``), and the rule has no setting here (the library's
     ``observer_start = "auto"``, its default, is what docs/fusion.md describes).
 15. Step 2 rule 2, at rest: tested before the gates with ``u_i = v_i(k) / s_i`` (the scales
