@@ -626,26 +626,7 @@ def causal_pass(
     ``flags`` (N, n) bit 0 anomalous, bit 1 candidate, bit 2 used; ``scale`` (N, n) each
     axle's scale after the sample.
     """
-    N = d.shape[0]
-    n = ax.shape[0]
-    tr = train[0]
-    filter_init(train, ax, p, d[0], v[0], f[0])
-    for k in range(N):
-        if k > 0:
-            filter_step(train, ax, p, d[k], v[k], a[k], f[k])
-        out_f[k, 0] = tr.D
-        out_f[k, 1] = tr.V
-        out_f[k, 2] = tr.A
-        out_f[k, 3] = tr.lo
-        out_f[k, 4] = tr.hi
-        out_f[k, 5] = tr.b
-        for i in range(n):
-            r = ax[i]
-            state[k, i] = r.state
-            scale[k, i] = r.s
-            flags[k, i] = (
-                (1 if r.anomalous else 0) | (2 if r.candidate else 0) | (4 if r.used else 0)
-            )
+    causal_chunk(d, v, a, f, True, train, ax, p, out_f, state, flags, scale)
 
 
 @njit(cache=True, nogil=True)
