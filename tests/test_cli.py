@@ -491,3 +491,23 @@ def test_a_hint_when_the_papers_reading_accepts_nothing(case, capsys):
     assert "none of" in err and "--preset recommended" in err
     code, _, err = run(capsys, *base, "--settings", settings, "--preset", "recommended")
     assert code == 0 and "none of" not in err
+
+
+def test_a_settings_file_may_mix_top_level_keys_and_a_settings_table(case, capsys):
+    settings = case["dir"] / "mixed.toml"
+    settings.write_text('method = "paper"\n[settings]\nonset = "search-back"\n')
+    args = ["compensate", case["log"], "--axles", case["axles"], "--settings", settings]
+    code, stdout, _ = run(capsys, *args, "-o", case["dir"] / "m.csv", "--json")
+    assert code == 0 and json.loads(stdout).get("train") is None  # the paper's method
+    settings.write_text('onset = "crossing"\n[settings]\nonset = "search-back"\n')
+    code, _, err = run(capsys, *args, "-o", case["dir"] / "n.csv")
+    assert code == 2 and "field 'onset': given both at the top level and in [settings]" in err
+
+
+def test_an_unknown_method_names_every_method_including_the_fusion(case, capsys):
+    settings = case["dir"] / "bad.toml"
+    settings.write_text('method = "kalman"\n')
+    args = ["compensate", case["log"], "--axles", case["axles"], "--settings", settings]
+    code, _, err = run(capsys, *args, "-o", case["dir"] / "k.csv")
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert "'fusion', 'paper', 'truncation', 'raw', got 'kalman'" in err

@@ -311,15 +311,22 @@ def evaluate_counters(
 
 
 def format_scores(scores: list[AxleScore]) -> str:
-    """The per-axle table of ``slipslide evaluate`` ("-" where a score is not computed)."""
-    head = (
-        f"{'axle':<7}{'method':<31}{'max err m':>10}{'final m':>9}{'raw max':>9}{'raw fin':>9}"
-        f"{'slip/slide m':>13}{'share':>7}{'worse m':>9}{'prec':>6}{'rec':>6}{'onset s':>8}"
-        f"{'offset s':>9}{'ETCS':>6}"
-    )
+    """The per-axle table of ``slipslide evaluate`` ("-" where a score is not computed);
+    columns are right-aligned and always one space apart, however wide a number is."""
+    names = [
+        "max err m", "final m", "raw max", "raw fin", "slip/slide m", "share", "worse m",
+        "prec", "rec", "onset s", "offset s", "ETCS",
+    ]  # fmt: skip
+    widths = [9, 8, 8, 8, 12, 6, 8, 5, 5, 7, 8, 5]
+
+    def row(axle: str, method: str, cells: list[str]) -> str:
+        right = " ".join(c.rjust(w) for c, w in zip(cells, widths, strict=True))
+        return f"{axle:<7}{method:<31}{right}"
+
+    head = row("axle", "method", names)
     lines = [head, "-" * len(head)]
 
-    def f(x: float, spec: str) -> str:
+    def f(x: float, spec: str = ".2f") -> str:
         return "-" if math.isnan(x) else format(x, spec)
 
     nan = float("nan")
@@ -331,13 +338,12 @@ def format_scores(scores: list[AxleScore]) -> str:
             else (d.precision, d.recall, d.onset_error_s, d.offset_error_s)
         )
         share = "-" if math.isnan(s.share_final) else f"{s.share_final * 100:.0f}%"
-        lines.append(
-            f"{s.axle:<7}{s.method:<31}{s.max_error_m:>10.2f}{s.final_error_m:>9.2f}"
-            f"{s.raw_max_error_m:>9.2f}{s.raw_final_error_m:>9.2f}"
-            f"{f(s.slip_error_final_m, '.2f'):>13}{share:>7}{s.worse_max_m:>9.2f}"
-            f"{f(prec, '.2f'):>6}{f(rec, '.2f'):>6}{f(onset, '.2f'):>8}"
-            f"{f(offset, '.2f'):>9}{'yes' if s.within_etcs else 'NO':>6}"
-        )
+        cells = [
+            f(s.max_error_m), f(s.final_error_m), f(s.raw_max_error_m), f(s.raw_final_error_m),
+            f(s.slip_error_final_m), share, f(s.worse_max_m), f(prec), f(rec), f(onset),
+            f(offset), "yes" if s.within_etcs else "NO",
+        ]  # fmt: skip
+        lines.append(row(s.axle, s.method, cells))
     return "\n".join(lines)
 
 

@@ -166,7 +166,7 @@ def read_axles(path: str | Path) -> AxlesConfig:
     settings = data.get("settings", {})
     if not isinstance(settings, dict):
         raise InputError("must be a table", file=file, field="settings")
-    Settings.from_mapping(per_axle_values(settings), file=file)  # validate now, named
+    Settings.from_mapping(per_axle_values(settings, file=file), file=file)  # validate, named
     vehicle = None
     if "vehicle" in data:
         if not isinstance(data["vehicle"], dict):
@@ -195,12 +195,19 @@ def read_axles(path: str | Path) -> AxlesConfig:
 FUSION = "fusion"
 
 
-def per_axle_values(table: Mapping[str, Any]) -> dict[str, Any]:
+def per_axle_values(table: Mapping[str, Any], *, file: str | None = None) -> dict[str, Any]:
     """A settings table for :class:`~slipslide.Settings`: ``method = "fusion"`` chooses
     the fused train odometry (its per-axle columns are the observer alone, ``raw``)."""
     values = dict(table)
-    if values.get("method") == FUSION:
-        values["method"] = "raw"
+    if "method" in values:
+        known = (FUSION, *Settings.choices("method"))
+        if values["method"] not in known:
+            options = ", ".join(repr(m) for m in known)
+            raise InputError(
+                f"must be one of {options}, got {values['method']!r}", file=file, field="method"
+            )
+        if values["method"] == FUSION:
+            values["method"] = "raw"
     return values
 
 
@@ -211,11 +218,18 @@ def read_settings(path: str | Path) -> dict[str, Any]:
     (:func:`read_fusion_settings`).
     """
     data = read_toml(path)
-    table = data["settings"] if set(data) <= {"settings", "fusion"} and "settings" in data else data
-    if not isinstance(table, dict):
-        raise InputError("must be a table", file=str(path), field="settings")
-    table = {k: v for k, v in table.items() if k != "fusion"}
-    Settings.from_mapping(per_axle_values(table), file=str(path))
+    table = {k: v for k, v in data.items() if k not in ("settings", "fusion")}
+    if "settings" in data:
+        inner = data["settings"]
+        if not isinstance(inner, dict):
+            raise InputError("must be a table", file=str(path), field="settings")
+        for key in inner:
+            if key in table:
+                raise InputError(
+                    "given both at the top level and in [settings]", file=str(path), field=key
+                )
+        table.update(inner)
+    Settings.from_mapping(per_axle_values(table, file=str(path)), file=str(path))
     return table
 
 
