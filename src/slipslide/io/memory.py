@@ -135,8 +135,11 @@ def check_memory(path: Path, axles: int, bytes_per_sample: float | None = None) 
 FUSION_BYTES_PER_SAMPLE_PER_AXLE = 240
 #: Samples the chunked path processes at a time by default (:mod:`slipslide.io.chunks`).
 DEFAULT_CHUNK_ROWS = 1 << 18
-#: Whole-log runs whose estimated need is above this go by chunks (:mod:`slipslide.chunked`).
-CHUNKED_ABOVE_BYTES = 1 << 30
+#: Whole-log runs whose estimated need is above this (and above twice the file) go by
+#: chunks (:mod:`slipslide.chunked`), as do runs that would not fit in the memory available.
+#: 4 GiB keeps a 6 h x 4 axle log (2.6 GB estimated) on the faster whole-log path: the
+#: chunked fusion took 5.5 s there against 4.6 s whole (pyarrow reads it in 0.17 s).
+CHUNKED_ABOVE_BYTES = 4 << 30
 #: Bytes per sample the chunked path holds over the whole log while it measures the rate
 #: (:func:`slipslide.io.chunks.scan_log`): the times and their steps (8 each), the median's
 #: mask and two copies of the steps; then the times and the periods of the steps.
@@ -169,7 +172,7 @@ def chunk_rows_for(
 ) -> int | None:
     """The chunk size ``compensate`` takes by itself for a log: the default chunk when the
     whole-log path would need more than :data:`CHUNKED_ABOVE_BYTES` and more than twice
-    the file, else None (the whole-log path)."""
+    the file, or more than the memory available allows, else None (the whole-log path)."""
     from slipslide.io.config import read_axles
 
     path = Path(log_path)
@@ -182,6 +185,9 @@ def chunk_rows_for(
         return None  # the whole-log path names the problem
     if need > max(CHUNKED_ABOVE_BYTES, 2 * path.stat().st_size):
         return DEFAULT_CHUNK_ROWS
+    available = available_bytes()
+    if available is not None and need > HEADROOM * available:
+        return DEFAULT_CHUNK_ROWS  # the whole log would not fit: by chunks, not refused
     return None
 
 
