@@ -139,36 +139,24 @@ def observe_axle(ax: Any, i: int, y: float, T: float) -> None:
     r.x0, r.x1, r.x2, r.x3 = observer_step(r.x0, r.x1, r.x2, r.x3, y, r.K0, r.K1, r.K2, r.K3, T)
 
 
-@njit(cache=True, nogil=True)
-def observe_all(
-    y: NDArray[np.float64], ax: Any, T: float, d: NDArray, v: NDArray, a: NDArray
-) -> None:
-    """Step 1 over a whole log: ``y`` (N, n) measured distances (a speed channel: speeds,
-    NaN where it had no message) -> ``d, v, a`` (N, n)."""
-    N, n = y.shape
-    for i in range(n):
-        r = ax[i]
-        r.x0 = y[0, i]
+@njit(cache=True, nogil=True, inline="always")
+def start_axle(ax: Any, i: int, y: NDArray[np.float64], start: NDArray[np.float64]) -> None:
+    """Step 1's ``x(0)`` for axle ``i``: ``[y(0) + start[i, 0], start[i, 1], start[i, 2], 0]``;
+    a speed channel from distance 0 at its first message's speed in ``y`` (no fitted start)."""
+    r = ax[i]
+    r.x0 = y[0, i] + start[i, 0]
+    r.x1 = start[i, 1]
+    r.x2 = start[i, 2]
+    r.x3 = 0.0
+    if r.speed:
+        r.x0 = 0.0
         r.x1 = 0.0
         r.x2 = 0.0
-        r.x3 = 0.0
-        if r.speed:  # from distance 0 at the first message's speed
-            r.x0 = 0.0
-            r.missed = 0
-            for k in range(N):
-                if y[k, i] == y[k, i]:
-                    r.x1 = y[k, i]
-                    break
-        d[0, i] = r.x0
-        v[0, i] = r.x1
-        a[0, i] = 0.0
-    for k in range(1, N):
-        for i in range(n):
-            observe_axle(ax, i, y[k, i], T)
-            r = ax[i]
-            d[k, i] = r.x0
-            v[k, i] = r.x1
-            a[k, i] = r.x2
+        r.missed = 0
+        for k in range(y.shape[0]):
+            if y[k, i] == y[k, i]:
+                r.x1 = y[k, i]
+                break
 
 
 @njit(cache=True, nogil=True)
@@ -181,25 +169,14 @@ def observe_all_from(
     v: NDArray,
     a: NDArray,
 ) -> None:
-    """Step 1 over a whole log from a given start: :func:`observe_all` with axle ``i``'s
-    observer at ``x(0) = [y(0) + start[i, 0], start[i, 1], start[i, 2], 0]`` (the fitted
-    moving start of :mod:`slipslide.observer.start`; zeros: at rest)."""
+    """Step 1 over a whole log: ``y`` (N, n) measured distances (a speed channel: speeds,
+    NaN where it had no message) -> ``d, v, a`` (N, n), axle ``i``'s observer from
+    :func:`start_axle` (the fitted moving start of :mod:`slipslide.observer.start`;
+    zeros: at rest)."""
     N, n = y.shape
     for i in range(n):
+        start_axle(ax, i, y, start)
         r = ax[i]
-        r.x0 = y[0, i] + start[i, 0]
-        r.x1 = start[i, 1]
-        r.x2 = start[i, 2]
-        r.x3 = 0.0
-        if r.speed:  # from distance 0 at the first message's speed (no fitted start)
-            r.x0 = 0.0
-            r.x1 = 0.0
-            r.x2 = 0.0
-            r.missed = 0
-            for k in range(N):
-                if y[k, i] == y[k, i]:
-                    r.x1 = y[k, i]
-                    break
         d[0, i] = r.x0
         v[0, i] = r.x1
         a[0, i] = r.x2
@@ -918,10 +895,7 @@ def observe_chunk(
         for i in range(n):
             r = ax[i]
             if first and k == 0:
-                r.x0 = y[0, i] + start[i, 0]
-                r.x1 = start[i, 1]
-                r.x2 = start[i, 2]
-                r.x3 = 0.0
+                start_axle(ax, i, y, start)
             else:
                 observe_axle(ax, i, y[k, i], T)
             d[k, i] = r.x0
