@@ -157,6 +157,25 @@ def speed_columns(
     return out
 
 
+def _speed_mapping(
+    p: Path, axles: Mapping[str, Axle], columns: Mapping[str, str] | None, mdf_hint: str
+) -> dict[str, str]:
+    """Each speed axle's column, checked against the log's header (CSV or Parquet; MDF4
+    is refused with ``mdf_hint``)."""
+    file = str(p)
+    mapping = {name: (columns or {}).get(name, name) for name in axles}
+    kind = formats.input_format(p)
+    if kind == "mdf":
+        raise InputError(
+            f"speed channels are read from CSV or Parquet logs (MDF4: {mdf_hint})", file=file
+        )
+    names = (
+        [n.strip() for n in _parquet_names(p)] if kind == "parquet" else formats.sniff_csv(p).names
+    )
+    _check_columns(names, mapping, file)
+    return mapping
+
+
 def speeds_on_counter_log(
     p: Path,
     log: Log,
@@ -167,17 +186,9 @@ def speeds_on_counter_log(
     """Add the speed channels to a log read for its counter axles (see module)."""
     import dataclasses
 
-    file = str(p)
-    mapping = {name: (columns or {}).get(name, name) for name in axles}
-    kind = formats.input_format(p)
-    if kind == "mdf":
-        raise InputError(
-            "speed channels are read from CSV or Parquet logs (MDF4: their own time bases "
-            "are not the counters'; export the channels to CSV)",
-            file=file,
-        )
-    names = [n.strip() for n in _parquet_names(p)] if kind == "parquet" else None
-    _check_columns(formats.sniff_csv(p).names if names is None else names, mapping, file)
+    mapping = _speed_mapping(
+        p, axles, columns, "their own time bases are not the counters'; export the channels to CSV"
+    )
     raw = speed_columns(p, axles, mapping, int(log.rows.max(initial=0)))
     real = log.rows > 0
     speeds = {}
@@ -234,18 +245,7 @@ def read_speed_log(
 ) -> Log:
     """A log of speed channels only, on a uniform sample grid (see module)."""
     file = str(p)
-    mapping = {name: (columns or {}).get(name, name) for name in axles}
-    kind = formats.input_format(p)
-    if kind == "mdf":
-        raise InputError(
-            "speed channels are read from CSV or Parquet logs (MDF4: export the channels "
-            "to CSV, or log counters)",
-            file=file,
-        )
-    names = (
-        [n.strip() for n in _parquet_names(p)] if kind == "parquet" else formats.sniff_csv(p).names
-    )
-    _check_columns(names, mapping, file)
+    mapping = _speed_mapping(p, axles, columns, "export the channels to CSV, or log counters")
     t, _ = read_columns(p, {})
     bad = np.flatnonzero(~np.isfinite(t))
     if bad.size:
