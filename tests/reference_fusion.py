@@ -43,10 +43,12 @@ How this reference reads the places where docs/fusion.md leaves a choice
     ``s_i`` after sample ``k``'s update and ``D(k) - D(k-1)``, in ``fuse(smooth=False)`` too.
 11. ``powered`` is a plain bool here; the mapping in the tests turns ``None`` into ``False``.
 12. Rule 10: "D grows by more than 10 m" is ``D(N-1) - D(0) > 10``.
-13. Step 2 rule 5, "if dD > 0": at a standstill dD is 0 or one ulp of D, so two correct
-    implementations may disagree on it; when a candidate's observer still moves then, the
-    scales differ by ~1e-12 relative. Such samples are counted (``extra["scale_ties"]``) and
-    the comparison then holds the scales to 1e-9 instead of 1e-12.
+13. Step 2 rule 5, "if dD > 1e-9 m": a dD within 1e-12 m of the threshold is a tie that
+    two correct implementations may decide either way; when a candidate's observer moves
+    then, the scales differ slightly. Such samples are counted (``extra["scale_ties"]``)
+    and the comparison then holds the scales to 1e-9 instead of 1e-12. (The rule read
+    "dD > 0" until a drawn 10 Hz log stood for 25 s with D moving by ulps while an
+    observer settled: 251 ties, the scales 3e-7 apart.)
 14. Inputs: the counts are rebased (``n_i(0) = 0``) before Step 1, so ``y_i(0) = 0``; at
     rest the forward observer starts at ``[0, 0, 0, 0]`` like the backward one.
 19. Step 1, start rule (:func:`start_state`, written from docs/fusion.md; the docstring of
@@ -83,8 +85,9 @@ from scipy.linalg import solve_discrete_are
 ADHERED, SLIP, SLIDE = 0, 1, 2
 #: extra["why"] of the causal filter: the first of rule 2's reasons that holds
 WHY_FAST, WHY_DRIFT, WHY_LIMIT, WHY_STANDING = 1, 2, 3, 4
-#: |dD| below this (m) makes rule 5's "dD > 0" a tie that rounding decides: at a standstill
-#: dD is 0 or one ulp of D, and a candidate whose observer still settles adds its step
+#: Step 2 rule 5 learns the scales only while the train moves: ``dD > 1e-9`` m
+SCALE_STEP_M = 1e-9
+#: ``dD`` within this (m) of SCALE_STEP_M makes rule 5 a tie that rounding decides
 SCALE_TIE_M = 1e-12
 
 
@@ -477,9 +480,9 @@ def causal_filter(
                 gain = gain * p.accel_track_ratio  # the accelerometer predicts
             P = P_pred + gain * (V - P_pred)
             moving = [i for i in axles if cand[i] and d[i][k] != d[i][k - 1]]
-            if adaptive and abs(dD) < SCALE_TIE_M and moving:
-                scale_ties += 1  # "dD > 0" is a floating-point coin toss that matters
-            if adaptive and dD > 0:
+            if adaptive and abs(dD - SCALE_STEP_M) < SCALE_TIE_M and moving:
+                scale_ties += 1  # "dD > 1e-9" is a floating-point coin toss that matters
+            if adaptive and dD > SCALE_STEP_M:
                 for i in axles:
                     if cand[i]:
                         Asum[i] += d[i][k] - d[i][k - 1]

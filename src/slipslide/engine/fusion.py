@@ -22,6 +22,12 @@ from slipslide.engine.observer import SPEED_GAIN_ROWS, observer_step, speed_obse
 #: Per-axle states written to ``<axle>_state``.
 ADHERED, SLIP, SLIDE = 0, 1, 2
 
+#: Step 2 rule 5: the scales learn only from samples over which the train moved more than
+#: this, m. At a standstill ``dD`` is 0 or a rounding error of ``D`` while an axle's
+#: observer may still settle by up to millimetres a sample (10 Hz); with ``dD > 0`` those
+#: steps counted or not as the last bit of ``D`` fell.
+MOVED_M = 1e-9
+
 #: Parameters of one pass (docs/fusion.md, Inputs and Derived).
 PARAM_DTYPE = np.dtype(
     [
@@ -489,7 +495,7 @@ def trusted_step(tr: Any, ax: Any, p: Any, d: NDArray, f: float, P_pred: float) 
     if p.has_accel:
         gain *= p.accel_track_ratio  # the accelerometer predicts well: follow the axles slowly
     tr.P = P_pred + gain * (tr.V - P_pred)
-    if p.adaptive and dD > 0.0:
+    if p.adaptive and dD > MOVED_M:
         for i in range(ax.shape[0]):
             r = ax[i]
             if r.candidate:
