@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from pathlib import Path
 
@@ -25,15 +26,17 @@ BOUNDS_TOLERANCE_M = 1e-9
 
 
 @pytest.fixture(scope="module")
-def run_dir(tmp_path_factory, htl_run) -> Path:
-    """The HTL run's first 8000 samples (3 axles, slips and slides, an accelerometer),
+def run_dir(tmp_path_factory) -> Path:
+    """The HTL run's first 8000 samples (3 axles, the first slips, an accelerometer;
+    simulated for 81 s only: its counters equal the whole run's there),
     then damaged: duplicated rows, short and long gaps, a counter reset and spikes,
     several of them at chunk borders. ``axles.toml`` leaves out the accelerometer,
     ``axles-acc.toml`` has it."""
-    from slipslide.sim import write_run
+    from slipslide.sim import load_scenario, simulate, write_run
 
+    scenario = dataclasses.replace(load_scenario("htl"), max_duration_s=81.0)
     folder = tmp_path_factory.mktemp("chunked")
-    write_run(htl_run, folder)
+    write_run(simulate(scenario, np.random.default_rng(1)), folder)
     axles = (folder / "axles.toml").read_text()
     assert "[accelerometer]" in axles
     (folder / "axles-acc.toml").write_text(axles)

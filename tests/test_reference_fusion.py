@@ -621,16 +621,30 @@ COMPARE = hyp_settings(
 )
 
 
-@hyp_settings(COMPARE, max_examples=15)  # three passes per example: the file's slowest test
-@given(log=random_logs(max_samples=1500))
-def test_the_engine_smoother_agrees_with_the_reference(engine, log):
-    _compare(engine, log, smooth=True)
+#: Each engine-against-reference sweep runs twice: a quick one in the fast suite and a
+#: wider one under the slow marker (``.ci/run`` runs both); the reference is plain Python,
+#: about 60 us a sample and axle, so the examples are most of the suite's time.
+SWEEPS = [pytest.param(1, id="quick"), pytest.param(4, id="wide", marks=pytest.mark.slow)]
 
 
-@COMPARE
-@given(log=random_logs())
-def test_the_engine_causal_filter_agrees_with_the_reference(engine, log):
-    _compare(engine, log, smooth=False)
+@pytest.mark.parametrize("width", SWEEPS)
+def test_the_engine_smoother_agrees_with_the_reference(engine, width):
+    @hyp_settings(COMPARE, max_examples=5 * width)  # three passes per example
+    @given(log=random_logs(max_samples=1500))
+    def sweep(log):
+        _compare(engine, log, smooth=True)
+
+    sweep()
+
+
+@pytest.mark.parametrize("width", SWEEPS)
+def test_the_engine_causal_filter_agrees_with_the_reference(engine, width):
+    @hyp_settings(COMPARE, max_examples=10 * width)
+    @given(log=random_logs())
+    def sweep(log):
+        _compare(engine, log, smooth=False)
+
+    sweep()
 
 
 @st.composite
@@ -660,19 +674,14 @@ def random_settings(draw):
     return {key: draw(choices[key], label=key) for key in keys}
 
 
-@COMPARE
-@given(log=random_logs(max_samples=1500), kwargs=random_settings(), smooth=st.booleans())
-def test_the_engine_agrees_with_other_settings(engine, log, kwargs, smooth):
-    _compare(engine, log, smooth=smooth, settings=engine.FusionSettings(**kwargs))
+@pytest.mark.parametrize("width", SWEEPS)
+def test_the_engine_agrees_with_other_settings(engine, width):
+    @hyp_settings(COMPARE, max_examples=10 * width)
+    @given(log=random_logs(max_samples=1500), kwargs=random_settings(), smooth=st.booleans())
+    def sweep(log, kwargs, smooth):
+        _compare(engine, log, smooth=smooth, settings=engine.FusionSettings(**kwargs))
 
-
-@pytest.mark.slow
-@hyp_settings(
-    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow], phases=NO_SHRINK
-)
-@given(log=random_logs(), smooth=st.booleans())
-def test_the_engine_agrees_on_a_bigger_sweep(engine, log, smooth):
-    _compare(engine, log, smooth=smooth)
+    sweep()
 
 
 # ---------------------------------------------------------------------------------------
@@ -718,13 +727,20 @@ def stream_differences(streamed, batch, names, atol) -> list[str]:
     return out
 
 
-@hyp_settings(
-    max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow], phases=NO_SHRINK
-)
-@given(log=random_logs(max_samples=1500))
-def test_streaming_agrees_with_the_causal_filter(engine, log):
+@pytest.mark.parametrize("width", SWEEPS)
+def test_streaming_agrees_with_the_causal_filter(engine, width):
     """TrainOdometer against fuse(smooth=False) to 1e-10 (flags exactly); the causal
     sweep above holds fuse(smooth=False) against the reference."""
+
+    @hyp_settings(COMPARE, max_examples=8 * width)
+    @given(log=random_logs(max_samples=1500))
+    def sweep(log):
+        _streaming_agrees(engine, log)
+
+    sweep()
+
+
+def _streaming_agrees(engine, log) -> None:
     streamed = stream(engine, log)
     axles, vehicle, fs = engine_inputs(engine, log)
     batch = engine.fuse(
