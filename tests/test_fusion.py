@@ -154,7 +154,7 @@ def test_a_common_change_of_the_train_is_not_an_anomaly() -> None:
     assert np.max(np.abs(res.distance_m - x)) < 0.1
 
 
-@hsettings(max_examples=15)
+@hsettings(max_examples=8)  # tests/test_reference_fusion.py sweeps streaming more widely
 @given(
     seed=st.integers(0, 10_000),
     bits=st.integers(8, 16),

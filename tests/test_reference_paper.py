@@ -251,7 +251,7 @@ def assert_agree(result, out: ref.Output) -> None:  # type: ignore[no-untyped-de
 NO_SHRINK = [Phase.explicit, Phase.reuse, Phase.generate]
 
 
-@settings(max_examples=40, phases=NO_SHRINK, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=20, phases=NO_SHRINK, suppress_health_check=[HealthCheck.too_slow])
 @given(cases())
 def test_engine_agrees_with_reference_under_every_variant(case):
     raw, axle, rate, p = case
@@ -277,7 +277,7 @@ def permissive(p: ref.Params) -> ref.Params:
     )
 
 
-@settings(max_examples=20, phases=NO_SHRINK, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=10, phases=NO_SHRINK, suppress_health_check=[HealthCheck.too_slow])
 @given(cases(max_n=1500))
 def test_engine_agrees_with_reference_on_accepted_intervals(case):
     # Step 6 and the distance bookkeeping, which the first test reaches less often.

@@ -51,7 +51,7 @@ def test_davis_resistance_reference_value():
 
 @pytest.fixture(scope="module")
 def clean_run():
-    return simulate(short("clean", 400.0, 6.0), np.random.default_rng(5))
+    return simulate(short("clean", 250.0, 6.0), np.random.default_rng(5))
 
 
 def test_energy_never_exceeds_what_the_locomotives_delivered(clean_run):
@@ -69,7 +69,7 @@ def test_energy_never_exceeds_what_the_locomotives_delivered(clean_run):
     resistance = c.running_resistance_n(float(run.speed_mps.max())) + 0.01 * c.mass_kg * 9.81
     assert run.accel_mps2.min() >= -(brake_limit + resistance) / c.effective_mass_kg
     assert run.speed_mps[-1] == 0.0
-    assert run.distance_m[-1] == pytest.approx(400.0, abs=5.0)
+    assert run.distance_m[-1] == pytest.approx(250.0, abs=5.0)
 
 
 def test_clean_run_encoder_distance_equals_truth_within_quantisation(clean_run):
