@@ -200,6 +200,30 @@ def test_settings_and_vehicle_are_validated() -> None:
         odo.update([3], accel=0.1)
 
 
+def test_each_fusion_setting_is_declared_once_and_the_readme_says_the_same() -> None:
+    # FusionSettings and Vehicle use slipslide.settings.setting(): both ends of each range
+    # are checked, integral numbers become floats, and the README's table is describe()
+    rows = FusionSettings.describe()
+    readme = (Path(__file__).parents[1] / "README.md").read_text()
+    for row in rows:
+        line = f"| `{row['name']}` | {row['default']:g} | {row['unit']} | {row['range']} |"
+        assert line in readme, line
+        low, high = row["range"].split(", ")
+        bound = float(high.removeprefix("<= "))
+        with pytest.raises(InputError, match=rf"field '{row['name']}': must be <="):
+            FusionSettings(**{row["name"]: bound * 2})
+        edge = float(low.split(" ")[1])
+        if low.startswith("> "):
+            with pytest.raises(InputError, match=rf"field '{row['name']}': must be >"):
+                FusionSettings(**{row["name"]: edge})
+        else:
+            assert getattr(FusionSettings(**{row["name"]: int(edge)}), row["name"]) == edge
+    assert isinstance(FusionSettings(readmit_s=2).readmit_s, float)
+    with pytest.raises(InputError, match=r"field 'vehicle\.max_accel_mps2': must be <= 20"):
+        Vehicle(max_accel_mps2=21)
+    assert isinstance(Vehicle(max_accel_mps2=1).max_accel_mps2, float)
+
+
 # --- the command line --------------------------------------------------------------------
 
 

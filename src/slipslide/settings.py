@@ -55,6 +55,7 @@ def setting(
     doc: str,
     unit: str = "",
     minimum: float | None = None,
+    maximum: float | None = None,
     above: float | None = None,
     below: float | None = None,
     finite: bool = True,
@@ -64,7 +65,7 @@ def setting(
 ) -> Any:
     """A :class:`Settings` field with its unit, range and documentation.
 
-    ``minimum`` is inclusive, ``above``/``below`` exclusive; ``finite=False`` allows
+    ``minimum``/``maximum`` are inclusive, ``above``/``below`` exclusive; ``finite=False`` allows
     ``inf`` (a guard switched off); ``choices`` names the :mod:`slipslide.codes` enum
     whose labels the value must be one of; ``text`` marks a free string.
     """
@@ -72,6 +73,7 @@ def setting(
         "doc": doc,
         "unit": unit,
         "minimum": minimum,
+        "maximum": maximum,
         "above": above,
         "below": below,
         "finite": finite,
@@ -308,8 +310,7 @@ class Settings:
     )
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            _check(f.name, getattr(self, f.name), f.metadata)
+        check_fields(self)
         if self.end_threshold_mps2 > self.start_threshold_mps2:
             raise InputError(
                 f"must be <= start_threshold_mps2 ({self.start_threshold_mps2}), "
@@ -332,21 +333,7 @@ class Settings:
     @classmethod
     def describe(cls) -> list[dict[str, Any]]:
         """Every field: name, default, unit, range, choices, scope and documentation."""
-        rows = []
-        for f in fields(cls):
-            m = f.metadata
-            rows.append(
-                {
-                    "name": f.name,
-                    "default": f.default,
-                    "unit": m["unit"],
-                    "range": _range_text(m),
-                    "choices": cls.choices(f.name) if m["choices"] else (),
-                    "scope": m["scope"],
-                    "doc": m["doc"],
-                }
-            )
-        return rows
+        return describe_fields(cls)
 
     @classmethod
     def from_mapping(cls, mapping: Mapping[str, Any], *, file: str | None = None) -> Settings:
@@ -432,6 +419,39 @@ def _is_number_field(f: Any) -> bool:
     return not (f.metadata["choices"] or f.metadata["text"])
 
 
+def check_fields(obj: Any, *, numbers_as_float: bool = False, prefix: str = "") -> None:
+    """Validate every field of a dataclass declared with :func:`setting` (``Settings``,
+    ``FusionSettings``, ``Vehicle``; other fields are skipped); ``numbers_as_float`` stores
+    an integral number as a float; ``prefix`` goes before the field's name in errors."""
+    for f in fields(obj):
+        if "scope" not in f.metadata:
+            continue
+        value = getattr(obj, f.name)
+        _check(prefix + f.name, value, f.metadata)
+        if numbers_as_float and _is_number_field(f) and not isinstance(value, float):
+            object.__setattr__(obj, f.name, float(value))
+
+
+def describe_fields(cls: Any) -> list[dict[str, Any]]:
+    """Every field of a :func:`setting` dataclass: name, default, unit, range, choices,
+    scope and documentation."""
+    rows = []
+    for f in fields(cls):
+        m = f.metadata
+        rows.append(
+            {
+                "name": f.name,
+                "default": f.default,
+                "unit": m["unit"],
+                "range": _range_text(m),
+                "choices": tuple(m["choices"].labels()) if m["choices"] else (),
+                "scope": m["scope"],
+                "doc": m["doc"],
+            }
+        )
+    return rows
+
+
 def _check(name: str, value: Any, m: Mapping[str, Any]) -> None:
     """Validate one value against its field's metadata."""
     if m["choices"] is not None:
@@ -452,6 +472,8 @@ def _check(name: str, value: Any, m: Mapping[str, Any]) -> None:
         raise InputError(f"must be < {m['below']:g}, got {value}", field=name)
     if m["minimum"] is not None and not value >= m["minimum"]:
         raise InputError(f"must be >= {m['minimum']:g}, got {value}", field=name)
+    if m["maximum"] is not None and not value <= m["maximum"]:
+        raise InputError(f"must be <= {m['maximum']:g}, got {value}", field=name)
     if m["finite"] and not math.isfinite(value):
         raise InputError(f"must be finite, got {value}", field=name)
 
@@ -464,6 +486,8 @@ def _range_text(m: Mapping[str, Any]) -> str:
         parts.append(f"< {m['below']:g}")
     if m["minimum"] is not None:
         parts.append(f">= {m['minimum']:g}")
+    if m["maximum"] is not None:
+        parts.append(f"<= {m['maximum']:g}")
     if not m["choices"] and not m["text"] and not m["finite"]:
         parts.append("inf allowed")
     return ", ".join(parts)

@@ -8,15 +8,15 @@ a freight constant.
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from slipslide.errors import InputError
+from slipslide.settings import check_fields, setting
 
 
 def _limit(default: float, doc: str) -> Any:
-    return field(default=default, metadata={"unit": "m/s^2", "doc": doc})
+    return setting(default, unit="m/s^2", above=0.0, maximum=20.0, doc=doc)
 
 
 #: Vehicle classes: (max acceleration, max deceleration magnitude), m/s^2. Freight trains
@@ -53,18 +53,7 @@ class Vehicle:
     vehicle_class: str = DEFAULT_CLASS
 
     def __post_init__(self) -> None:
-        for name in ("max_accel_mps2", "max_decel_mps2"):
-            value = getattr(self, name)
-            if (
-                isinstance(value, bool)
-                or not isinstance(value, int | float)
-                or not (math.isfinite(value) and 0 < value <= 20)
-            ):
-                raise InputError(
-                    f"must be a number > 0 and <= 20 (m/s^2), got {value!r}",
-                    field=f"vehicle.{name}",
-                )
-            object.__setattr__(self, name, float(value))
+        check_fields(self, numbers_as_float=True, prefix="vehicle.")
         if self.vehicle_class not in VEHICLE_CLASSES:
             raise InputError(
                 f"must be one of {', '.join(VEHICLE_CLASSES)}, got {self.vehicle_class!r}",

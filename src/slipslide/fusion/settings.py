@@ -7,40 +7,11 @@ physical quantities, so one file serves a 10 Hz and a 1000 Hz log.
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from typing import Any
 
 from slipslide.errors import InputError
-
-
-def _f(default: float, unit: str, lo: float, hi: float, doc: str, *, open_lo: bool = True) -> Any:
-    return field(
-        default=default, metadata={"unit": unit, "range": (lo, hi), "open_lo": open_lo, "doc": doc}
-    )
-
-
-def _validate(obj: object, prefix: str = "") -> None:
-    for f in fields(obj):  # type: ignore[arg-type]
-        meta = f.metadata
-        if "range" not in meta:
-            continue
-        value = getattr(obj, f.name)
-        lo, hi = meta["range"]
-        ok = (
-            not isinstance(value, bool)
-            and isinstance(value, int | float)
-            and math.isfinite(value)
-            and (value > lo if meta["open_lo"] else value >= lo)
-            and value <= hi
-        )
-        if not ok:
-            op = ">" if meta["open_lo"] else ">="
-            raise InputError(
-                f"must be a number {op} {lo:g} and <= {hi:g} ({meta['unit']}), got {value!r}",
-                field=prefix + f.name,
-            )
-        object.__setattr__(obj, f.name, float(value))
+from slipslide.settings import check_fields, describe_fields, setting
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -51,164 +22,227 @@ class FusionSettings:
     --------
     >>> FusionSettings().readmit_s
     1.0
-    >>> FusionSettings(speed_gate_mps=-1)  # doctest: +ELLIPSIS
+    >>> FusionSettings(speed_gate_mps=-1)
     Traceback (most recent call last):
     ...
-    slipslide.errors.InputError: field 'speed_gate_mps': must be a number > 0 ... got -1
+    slipslide.errors.InputError: field 'speed_gate_mps': must be > 0, got -1
     """
 
-    jerk_rate_std_mps4: float = _f(
-        1.0, "m/s^4", 0.0, 1e4, "sigma_u of each axle's observer (ALGORITHM.md section 3)"
+    jerk_rate_std_mps4: float = setting(
+        1.0,
+        unit="m/s^4",
+        above=0.0,
+        maximum=10000.0,
+        doc="sigma_u of each axle's observer (ALGORITHM.md section 3)",
     )
-    speed_gate_mps: float = _f(
-        0.1, "m/s", 0.0, 10.0, "fixed part of the gate on an axle's speed against the train's"
+    speed_gate_mps: float = setting(
+        0.1,
+        unit="m/s",
+        above=0.0,
+        maximum=10.0,
+        doc="fixed part of the gate on an axle's speed against the train's",
     )
-    speed_gate_ratio: float = _f(
-        0.02, "1", 0.0, 0.5, "part of the gate proportional to speed (creep of driven wheels)"
+    speed_gate_ratio: float = setting(
+        0.02,
+        unit="1",
+        above=0.0,
+        maximum=0.5,
+        doc="part of the gate proportional to speed (creep of driven wheels)",
     )
-    speed_gate_pulse_s: float = _f(
-        0.5, "s", 0.0, 60.0, "the gate adds one pulse distance per this time (quantisation)"
+    speed_gate_pulse_s: float = setting(
+        0.5,
+        unit="s",
+        above=0.0,
+        maximum=60.0,
+        doc="the gate adds one pulse distance per this time (quantisation)",
     )
-    drift_time_s: float = _f(
-        5.0, "s", 0.0, 600.0, "time constant of the drift mean that catches slow creep drift"
+    drift_time_s: float = setting(
+        5.0,
+        unit="s",
+        above=0.0,
+        maximum=600.0,
+        doc="time constant of the drift mean that catches slow creep drift",
     )
-    drift_gate_mps: float = _f(0.03, "m/s", 0.0, 10.0, "fixed part of the drift gate")
-    drift_gate_ratio: float = _f(
-        0.005, "1", 0.0, 0.5, "part of the drift gate proportional to speed"
+    drift_gate_mps: float = setting(
+        0.03,
+        unit="m/s",
+        above=0.0,
+        maximum=10.0,
+        doc="fixed part of the drift gate",
     )
-    readmit_s: float = _f(
-        1.0, "s", 0.0, 600.0, "an axle must agree this long before it is used again"
+    drift_gate_ratio: float = setting(
+        0.005,
+        unit="1",
+        above=0.0,
+        maximum=0.5,
+        doc="part of the drift gate proportional to speed",
     )
-    bias_time_s: float = _f(
-        10.0, "s", 0.0, 1e5, "time constant of the accelerometer bias (incl. g sin(grade))"
+    readmit_s: float = setting(
+        1.0,
+        unit="s",
+        above=0.0,
+        maximum=600.0,
+        doc="an axle must agree this long before it is used again",
     )
-    scale_prior_m: float = _f(
-        200.0, "m", 0.0, 1e7, "streaming scale estimate: prior weight of scale 1, in metres"
+    bias_time_s: float = setting(
+        10.0,
+        unit="s",
+        above=0.0,
+        maximum=100000.0,
+        doc="time constant of the accelerometer bias (incl. g sin(grade))",
     )
-    max_scale_deviation: float = _f(
-        0.02, "1", 0.0, 0.5, "a circumference scale stays within 1 +/- this"
+    scale_prior_m: float = setting(
+        200.0,
+        unit="m",
+        above=0.0,
+        maximum=10000000.0,
+        doc="streaming scale estimate: prior weight of scale 1, in metres",
     )
-    bound_pulses: float = _f(
-        2.0, "pulses", 0.0, 1e3, "quantisation part of the distance bounds", open_lo=False
+    max_scale_deviation: float = setting(
+        0.02,
+        unit="1",
+        above=0.0,
+        maximum=0.5,
+        doc="a circumference scale stays within 1 +/- this",
     )
-    circumference_tolerance: float = _f(
+    bound_pulses: float = setting(
+        2.0,
+        unit="pulses",
+        minimum=0.0,
+        maximum=1000.0,
+        doc="quantisation part of the distance bounds",
+    )
+    circumference_tolerance: float = setting(
         0.003,
-        "1",
-        0.0,
-        0.5,
-        "relative uncertainty of the reference wheels' circumference (bounds)",
-        open_lo=False,
+        unit="1",
+        minimum=0.0,
+        maximum=0.5,
+        doc="relative uncertainty of the reference wheels' circumference (bounds)",
     )
-    speed_uncertainty_mps: float = _f(
+    speed_uncertainty_mps: float = setting(
         0.05,
-        "m/s",
-        0.0,
-        10.0,
-        "speed uncertainty at the ends of a bridged span (bounds)",
-        open_lo=False,
+        unit="m/s",
+        minimum=0.0,
+        maximum=10.0,
+        doc="speed uncertainty at the ends of a bridged span (bounds)",
     )
-    accel_uncertainty_mps2: float = _f(
-        0.05, "m/s^2", 0.0, 10.0, "accelerometer's acceleration uncertainty while coasting"
+    accel_uncertainty_mps2: float = setting(
+        0.05,
+        unit="m/s^2",
+        above=0.0,
+        maximum=10.0,
+        doc="accelerometer's acceleration uncertainty while coasting",
     )
-    coast_accel_ratio: float = _f(
+    coast_accel_ratio: float = setting(
         0.25,
-        "1",
-        0.0,
-        1.0,
-        "without accelerometer: coasting uncertainty as a share of the"
-        " vehicle's acceleration range (bounds)",
+        unit="1",
+        above=0.0,
+        maximum=1.0,
+        doc="without accelerometer: coasting uncertainty as a share of the vehicle's acceleration"
+        " range (bounds)",
     )
-    leak_s: float = _f(
+    leak_s: float = setting(
         0.5,
-        "s",
-        0.0,
-        60.0,
-        "causal bounds: time a slip may pull the distance before it is caught",
-        open_lo=False,
+        unit="s",
+        minimum=0.0,
+        maximum=60.0,
+        doc="causal bounds: time a slip may pull the distance before it is caught",
     )
-
-    track_time_s: float = _f(
+    track_time_s: float = setting(
         2.0,
-        "s",
-        0.0,
-        600.0,
-        "time constant of the slow train tracker an axle is tested"
-        " against (events faster than this are seen even on the only reference axle)",
+        unit="s",
+        above=0.0,
+        maximum=600.0,
+        doc="time constant of the slow train tracker an axle is tested against (events faster "
+        "than this are seen even on the only reference axle)",
     )
-    accel_margin_mps2: float = _f(
+    accel_margin_mps2: float = setting(
         0.5,
-        "m/s^2",
-        0.0,
-        50.0,
-        "an axle accelerating beyond the vehicle's limits by more than this is anomalous",
-        open_lo=False,
+        unit="m/s^2",
+        minimum=0.0,
+        maximum=50.0,
+        doc="an axle accelerating beyond the vehicle's limits by more than this is anomalous",
     )
-
-    standin_ratio: float = _f(
+    standin_ratio: float = setting(
         0.2,
-        "1",
-        0.0,
-        1.0,
-        "while driven axles stand in for the free-rolling ones, the"
-        " tracker follows them with this share of its gain",
-        open_lo=False,
+        unit="1",
+        minimum=0.0,
+        maximum=1.0,
+        doc="while driven axles stand in for the free-rolling ones, the tracker follows them with"
+        " this share of its gain",
     )
-    relock_s: float = _f(
+    relock_s: float = setting(
         3.0,
-        "s",
-        0.0,
-        3600.0,
-        "a coast this long ends on the axles once they agree with each"
-        " other and move as the train can (a coast must not outlive the wheels' recovery)",
+        unit="s",
+        above=0.0,
+        maximum=3600.0,
+        doc="a coast this long ends on the axles once they agree with each other and move as the "
+        "train can (a coast must not outlive the wheels' recovery)",
     )
-    max_coast_s: float = _f(
+    max_coast_s: float = setting(
         10.0,
-        "s",
-        0.0,
-        3600.0,
-        "with an accelerometer, a coast this long relocks on the"
-        " wheels even where they disagree with its prediction (a coast must not run away)",
+        unit="s",
+        above=0.0,
+        maximum=3600.0,
+        doc="with an accelerometer, a coast this long relocks on the wheels even where they "
+        "disagree with its prediction (a coast must not run away)",
     )
-    standing_speed_mps: float = _f(
+    standing_speed_mps: float = setting(
         0.05,
-        "m/s",
-        0.0,
-        10.0,
-        "a wheel slower than this while another rolls faster than"
-        " rolling_speed_mps is locked or its sensor dead",
+        unit="m/s",
+        above=0.0,
+        maximum=10.0,
+        doc="a wheel slower than this while another rolls faster than rolling_speed_mps is locked"
+        " or its sensor dead",
     )
-    rolling_speed_mps: float = _f(1.0, "m/s", 0.0, 100.0, "see standing_speed_mps")
-    accel_track_ratio: float = _f(
+    rolling_speed_mps: float = setting(
+        1.0,
+        unit="m/s",
+        above=0.0,
+        maximum=100.0,
+        doc="see standing_speed_mps",
+    )
+    accel_track_ratio: float = setting(
         0.2,
-        "1",
-        0.0,
-        1.0,
-        "with an accelerometer the tracker follows the axles with this"
-        " share of its gain (the accelerometer predicts; the axles only correct)",
+        unit="1",
+        above=0.0,
+        maximum=1.0,
+        doc="with an accelerometer the tracker follows the axles with this share of its gain (the"
+        " accelerometer predicts; the axles only correct)",
     )
-    jerk_limit_mps3: float = _f(
+    jerk_limit_mps3: float = setting(
         2.0,
-        "m/s^3",
-        0.0,
-        1e3,
-        "without accelerometer, the predicted train acceleration"
-        " follows the trusted axles no faster than this (brakes and notches build up over"
-        " seconds; a wheel's slip or stiction is faster)",
+        unit="m/s^3",
+        above=0.0,
+        maximum=1000.0,
+        doc="without accelerometer, the predicted train acceleration follows the trusted axles no"
+        " faster than this (brakes and notches build up over seconds; a wheel's slip or "
+        "stiction is faster)",
     )
-    low_speed_mps: float = _f(
+    low_speed_mps: float = setting(
         1.0,
-        "m/s",
-        0.0,
-        100.0,
-        "below this speed the pulses are sparse and the speed gate"
-        " widens linearly towards standstill",
+        unit="m/s",
+        above=0.0,
+        maximum=100.0,
+        doc="below this speed the pulses are sparse and the speed gate widens linearly towards "
+        "standstill",
     )
-    low_speed_gate_mps: float = _f(
-        0.2, "m/s", 0.0, 10.0, "what the speed gate gains at standstill", open_lo=False
+    low_speed_gate_mps: float = setting(
+        0.2,
+        unit="m/s",
+        minimum=0.0,
+        maximum=10.0,
+        doc="what the speed gate gains at standstill",
     )
 
     def __post_init__(self) -> None:
-        _validate(self)
+        check_fields(self, numbers_as_float=True)
+
+    @classmethod
+    def describe(cls) -> list[dict[str, Any]]:
+        """Every field: name, default, unit, range and documentation (as
+        :meth:`slipslide.Settings.describe`)."""
+        return describe_fields(cls)
 
     @classmethod
     def from_mapping(cls, values: dict[str, Any], *, file: str | None = None) -> FusionSettings:
