@@ -21,7 +21,7 @@ CSV batches) to a temporary file renamed onto the output at the end
   over windows that begin and end at a sample with a trusted axle, so a gap bridge is
   always computed whole; the train distance and the axles' compensated distances of a
   window are continued from the previous window's last sample in the assembly's own
-  order of sums (:func:`_continue_distances`), its bounds by their widths.
+  order of sums (:func:`slipslide.engine.fusion.continue_distances`), its bounds by their widths.
 
 Everything written equals the whole-log path's bit for bit (the tests compare the files)
 except the fusion's distance bounds (``train_distance_lo_m``/``hi_m``), whose widths are
@@ -39,7 +39,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
 from slipslide.axle import Axle
@@ -448,7 +447,7 @@ class _Fusion:
                 if start:  # continued from the previous window's last sample
                     D_g = np.empty(e + 1)
                     zg = np.empty((e + 1, n))
-                    _continue_distances(
+                    eng.continue_distances(
                         w["y"][: e + 1], w["d"][: e + 1], scales, used[: e + 1], ex,
                         out_f[: e + 1, 1], T, D0, z0, D_g, zg,
                     )  # fmt: skip
@@ -485,40 +484,6 @@ class _Fusion:
             else:
                 held = w
         return {"scales": scales, "intervals": intervals.done()}
-
-
-@njit(cache=True, nogil=True)
-def _continue_distances(
-    y: NDArray, d: NDArray, s: NDArray, used: NDArray, excluded: NDArray, V: NDArray,
-    T: float, D0: float, z0: NDArray, D: NDArray, z: NDArray,
-) -> None:  # fmt: skip
-    """The train distance and the axles' compensated distances over a window from its
-    second sample on, continued from ``D0``, ``z0`` at its first: the sums of
-    :func:`slipslide.engine.fusion.smooth_assemble` (Step 3 rules 5, 6 and 8) in its
-    order, so that they equal the whole log's bit for bit (its own sums start at 0)."""
-    N, n = y.shape
-    D[0] = D0
-    for i in range(n):
-        z[0, i] = z0[i]
-    for k in range(1, N):
-        W = 0
-        for i in range(n):
-            if used[k, i]:
-                W += 1
-        if W > 0:  # rule 5: the used axles' mean step
-            sd = 0.0
-            for i in range(n):
-                if used[k, i]:
-                    sd += (d[k, i] - d[k - 1, i]) / s[i]
-            dD = sd / W
-        else:  # rule 6: a gap, the bridged speed integrated
-            dD = T * (V[k - 1] + V[k]) / 2.0
-        D[k] = D[k - 1] + dD
-        for i in range(n):
-            if excluded[k, i]:
-                z[k, i] = z[k - 1, i] + s[i] * dD
-            else:
-                z[k, i] = z[k - 1, i] + y[k, i] - y[k - 1, i]
 
 
 def _support_runs(

@@ -10,7 +10,12 @@ One package, so that one cache key covers it all (:mod:`._cache`: the key hashes
   compensating (step 6) an interval;
 * :mod:`.loop`: the per-axle loop, which reads as the listing of §4;
 * :mod:`.fusion`: the fused train odometry over every axle (ALGORITHM.md §8, the exact
-  steps in ``docs/fusion.md``): its causal filter and the batch smoother's assembly.
+  steps in ``docs/fusion.md``): its causal filter and the batch smoother's assembly
+  (whole, or continued over a big log's chunks).
+
+Compiled code elsewhere: the counters' one-pass unwrap (:mod:`slipslide.counter`, input
+preparation below the engine's layer, not a step of the loop) and the simulators' own
+physics (:mod:`slipslide.sim`, :mod:`slipslide.railsim`, kept apart from the estimators).
 
 Python code elsewhere (``slipslide.pipeline``, ``slipslide.odometer``) fills the records
 and calls the loop; nothing here imports the simulator.

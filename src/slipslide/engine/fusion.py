@@ -948,3 +948,38 @@ def causal_chunk(
             flags[k, i] = (
                 (1 if r.anomalous else 0) | (2 if r.candidate else 0) | (4 if r.used else 0)
             )
+
+
+@njit(cache=True, nogil=True)
+def continue_distances(
+    y: NDArray, d: NDArray, s: NDArray, used: NDArray, excluded: NDArray, V: NDArray,
+    T: float, D0: float, z0: NDArray, D: NDArray, z: NDArray,
+) -> None:  # fmt: skip
+    """Step 3 rules 5, 6 and 8 for a log run by chunks (:mod:`slipslide.chunked`): the
+    train distance and the axles' compensated distances over a window from its second
+    sample on, continued from ``D0``, ``z0`` at its first, with the sums of
+    :func:`smooth_assemble` in its order, so that they equal the whole log's bit for bit
+    (its own sums start at 0)."""
+    N, n = y.shape
+    D[0] = D0
+    for i in range(n):
+        z[0, i] = z0[i]
+    for k in range(1, N):
+        W = 0
+        for i in range(n):
+            if used[k, i]:
+                W += 1
+        if W > 0:  # rule 5: the used axles' mean step
+            sd = 0.0
+            for i in range(n):
+                if used[k, i]:
+                    sd += (d[k, i] - d[k - 1, i]) / s[i]
+            dD = sd / W
+        else:  # rule 6: a gap, the bridged speed integrated
+            dD = T * (V[k - 1] + V[k]) / 2.0
+        D[k] = D[k - 1] + dD
+        for i in range(n):
+            if excluded[k, i]:
+                z[k, i] = z[k - 1, i] + s[i] * dD
+            else:
+                z[k, i] = z[k - 1, i] + y[k, i] - y[k - 1, i]
