@@ -165,7 +165,6 @@ def _batches(
     """The file's record batches as column dicts (CSV or Parquet), with the collector that
     converts them (its row count is the rows before the batch)."""
     import pyarrow as pa
-    import pyarrow.csv as pacsv
     import pyarrow.parquet as pq
 
     file = str(path)
@@ -196,40 +195,18 @@ def _batches(
     if accel is not None:
         _check_accel(accel, names, file)
         wanted += [accel] if accel not in wanted else []
-    pa_names = [n if n in wanted else f"\x00{j}" for j, n in enumerate(names)]
-    with formats.open_binary(path) as fh:
-        fh.readline(formats.CELL_LIMIT * 8)
-        sample = fh.read(1 << 16)
-    per_row = len(sample) / max(sample.count(b"\n"), 1) if sample else 64.0
+    per_row = logs.csv_bytes_per_row(path)
     # pyarrow's streaming reader holds about 36 blocks decoded ahead: 1 MB blocks (36 MB)
     block = int(min(max(chunk_rows * per_row, 1 << 14), 1 << 20))
-    types = dict.fromkeys(mapping.values(), counter_type)
-    types[time_column] = pa.float64() if time_column == logs.TIME else pa.string()
-    if accel is not None:
-        types[accel] = pa.float64()
+    types = logs.csv_column_types(
+        time_column, mapping.values(), counter_type, [accel] if accel is not None else []
+    )
     collector = logs._Collector(file, time_column, mapping, 0)
     try:
-        with pa.input_stream(file, compression="detect") as stream:
-            reader = pacsv.open_csv(
-                stream,
-                read_options=pacsv.ReadOptions(
-                    column_names=pa_names, skip_rows=1, block_size=block
-                ),
-                parse_options=pacsv.ParseOptions(delimiter=dialect.delimiter),
-                convert_options=pacsv.ConvertOptions(
-                    column_types=types,
-                    include_columns=wanted,
-                    null_values=[""],
-                    strings_can_be_null=True,
-                    decimal_point="," if dialect.decimal_comma else ".",
-                ),
-            )
-            for batch in reader:
-                yield collector, {c: batch.column(c) for c in wanted}
+        for columns in logs.csv_batches(path, dialect, wanted, types, block):
+            yield collector, columns
     except pa.ArrowInvalid as exc:
         raise _Restart(str(exc)) from None
-    except OSError as exc:
-        raise InputError(f"cannot read: {exc}", file=file) from None
 
 
 def _check_accel(column: str, names: list[str], file: str) -> None:

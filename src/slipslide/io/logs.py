@@ -39,7 +39,7 @@ from __future__ import annotations
 import csv
 import itertools
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -369,50 +369,83 @@ def _rows_hint(path: Path, bytes_per_row: float) -> int:
     return int(size / max(bytes_per_row, 1.0) * 1.05) + 16
 
 
-def _read_csv(path: Path, counters: Mapping[str, str]) -> _Collector:
+def csv_column_types(
+    time_column: str, counters: Iterable[str], counter_type: Any, extra: Iterable[str] = ()
+) -> dict[str, Any]:
+    """pyarrow column types of a CSV log: counters as ``counter_type``, a ``time_s``
+    column as floats (any other time column as text, parsed later), ``extra`` as floats."""
     import pyarrow as pa
-    import pyarrow.csv as pacsv
 
-    file = str(path)
-    dialect = formats.sniff_csv(path)
-    names = dialect.names
-    time_column = _check_columns(names, counters, file)
-    wanted = [time_column, *dict.fromkeys(counters.values())]
-    # unique names for pyarrow: unwanted columns may repeat or be blank
-    pa_names = [n if n in wanted else f"\x00{j}" for j, n in enumerate(names)]
+    types = dict.fromkeys(counters, counter_type)
+    types[time_column] = pa.float64() if time_column == TIME else pa.string()
+    types.update(dict.fromkeys(extra, pa.float64()))
+    return types
+
+
+def csv_bytes_per_row(path: Path) -> float:
+    """The mean length of a data row in the first 64 KiB after the header."""
     with formats.open_binary(path) as fh:
         line = fh.readline(formats.CELL_LIMIT * 8)
         sample = fh.read(1 << 16)
-    bytes_per_row = len(sample) / max(sample.count(b"\n"), 1) if sample else len(line)
-    hint = _rows_hint(path, bytes_per_row)
+    return len(sample) / max(sample.count(b"\n"), 1) if sample else float(len(line) or 64)
+
+
+def csv_batches(
+    path: Path,
+    dialect: formats.Dialect,
+    wanted: list[str],
+    types: Mapping[str, Any],
+    block_size: int,
+) -> Iterator[dict[str, Any]]:
+    """The ``wanted`` columns of a CSV log, batch by batch, as pyarrow's streaming reader
+    parses them with ``types``. A cell pyarrow refuses raises ``pyarrow.ArrowInvalid``
+    (the caller re-reads with other types or locates the row); a read error is an
+    InputError naming the file."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    # unique names for pyarrow: unwanted columns may repeat or be blank
+    pa_names = [n if n in wanted else f"\x00{j}" for j, n in enumerate(dialect.names)]
+    try:
+        with pa.input_stream(str(path), compression="detect") as stream:
+            reader = pacsv.open_csv(
+                stream,
+                read_options=pacsv.ReadOptions(
+                    column_names=pa_names, skip_rows=1, block_size=block_size
+                ),
+                parse_options=pacsv.ParseOptions(delimiter=dialect.delimiter),
+                convert_options=pacsv.ConvertOptions(
+                    column_types=dict(types),
+                    include_columns=wanted,
+                    null_values=[""],
+                    strings_can_be_null=True,
+                    decimal_point="," if dialect.decimal_comma else ".",
+                ),
+            )
+            for batch in reader:
+                yield {c: batch.column(c) for c in wanted}
+    except OSError as exc:
+        raise InputError(f"cannot read: {exc}", file=str(path)) from None
+
+
+def _read_csv(path: Path, counters: Mapping[str, str]) -> _Collector:
+    import pyarrow as pa
+
+    file = str(path)
+    dialect = formats.sniff_csv(path)
+    time_column = _check_columns(dialect.names, counters, file)
+    wanted = [time_column, *dict.fromkeys(counters.values())]
+    hint = _rows_hint(path, csv_bytes_per_row(path))
     error: Exception | None = None
     for counter_type in (pa.int64(), pa.float64()):
-        types = dict.fromkeys(counters.values(), counter_type)
-        types[time_column] = pa.float64() if time_column == TIME else pa.string()
+        types = csv_column_types(time_column, counters.values(), counter_type)
         collector = _Collector(file, time_column, counters, hint)
         try:
-            with pa.input_stream(str(path), compression="detect") as stream:
-                reader = pacsv.open_csv(
-                    stream,
-                    read_options=pacsv.ReadOptions(
-                        column_names=pa_names, skip_rows=1, block_size=_BLOCK_BYTES
-                    ),
-                    parse_options=pacsv.ParseOptions(delimiter=dialect.delimiter),
-                    convert_options=pacsv.ConvertOptions(
-                        column_types=types,
-                        include_columns=wanted,
-                        null_values=[""],
-                        strings_can_be_null=True,
-                        decimal_point="," if dialect.decimal_comma else ".",
-                    ),
-                )
-                for batch in reader:
-                    collector.add({c: batch.column(c) for c in wanted})
+            for columns in csv_batches(path, dialect, wanted, types, _BLOCK_BYTES):
+                collector.add(columns)
         except pa.ArrowInvalid as exc:
             error = exc
             continue
-        except OSError as exc:
-            raise InputError(f"cannot read: {exc}", file=file) from None
         return collector
     raise _locate_csv_problem(path, dialect, time_column, counters, error)
 
