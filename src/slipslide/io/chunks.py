@@ -511,49 +511,17 @@ def _first_pass(
         if first is None:
             first = raw_t[0]
         t = _seconds(kind, raw_t, first)
-        bad = np.flatnonzero(~np.isfinite(t))
-        if bad.size:
-            i = int(bad[0])
-            raise InputError(
-                f"time is {logs._plain(t[i])}, not a finite number",
-                file=file,
-                row=offset + i + 1,
-                field=logs.TIME,
-            )
+        logs.check_times_are_finite(t, file, offset)
         c = np.empty((m, len(names)), np.int64)
         for j, (name, axle) in enumerate(axles.items()):
-            values = counts[name]
-            outside = np.flatnonzero((values < 0) | (values > axle.counter_modulus - 1))
-            if outside.size:
-                i = int(outside[0])
-                what = (
-                    "negative counter value"
-                    if values[i] < 0
-                    else "counter value above the counter's range"
-                )
-                raise InputError(
-                    f"{what} {int(values[i])} (a {axle.counter_bits}-bit counter holds "
-                    f"0..{axle.counter_modulus - 1})",
-                    file=file,
-                    row=offset + i + 1,
-                    field=mapping[name],
-                )
-            c[:, j] = values
+            logs.check_counter_range(counts[name], axle, file, mapping[name], offset)
+            c[:, j] = counts[name]
         # steps from the previous batch's last row on
         tt = t if prev_t is None else np.concatenate([[prev_t], t])
         cc = c if prev_c is None else np.concatenate([prev_c[None, :], c])
         base = offset if prev_t is None else offset - 1  # raw index of tt[0]
         dt = np.diff(tt)
-        back = np.flatnonzero(dt < 0)
-        if back.size:
-            i = base + int(back[0]) + 1
-            raise InputError(
-                f"time goes backwards ({logs._plain(tt[i - base - 1])} then "
-                f"{logs._plain(tt[i - base])})",
-                file=file,
-                row=i + 1,
-                field=logs.TIME,
-            )
+        logs.check_time_goes_forward(tt, dt, file, base)
         keep = np.ones(m, dtype=bool)
         same = np.flatnonzero(dt == 0)
         if same.size:

@@ -450,6 +450,54 @@ def _read_csv(path: Path, counters: Mapping[str, str]) -> _Collector:
     raise _locate_csv_problem(path, dialect, time_column, counters, error)
 
 
+def check_times_are_finite(t: NDArray[np.float64], file: str, offset: int = 0) -> None:
+    """A time that is not a finite number is an error naming its row (``offset`` rows
+    precede ``t`` in the file's data)."""
+    bad = np.flatnonzero(~np.isfinite(t))
+    if bad.size:
+        i = int(bad[0])
+        raise InputError(
+            f"time is {_plain(t[i])}, not a finite number",
+            file=file,
+            row=offset + i + 1,
+            field=TIME,
+        )
+
+
+def check_counter_range(
+    values: NDArray[np.int64], axle: Axle, file: str, column: str, offset: int = 0
+) -> None:
+    """A counter value outside ``0..modulus-1`` is an error naming its row and column."""
+    out = np.flatnonzero((values < 0) | (values > axle.counter_modulus - 1))
+    if out.size:
+        i = int(out[0])
+        what = (
+            "negative counter value" if values[i] < 0 else "counter value above the counter's range"
+        )
+        raise InputError(
+            f"{what} {int(values[i])} (a {axle.counter_bits}-bit counter holds "
+            f"0..{axle.counter_modulus - 1})",
+            file=file,
+            row=offset + i + 1,
+            field=column,
+        )
+
+
+def check_time_goes_forward(
+    t: NDArray[np.float64], dt: NDArray[np.float64], file: str, offset: int = 0
+) -> None:
+    """A time step below zero (``dt = diff(t)``) is an error naming the later row."""
+    back = np.flatnonzero(dt < 0)
+    if back.size:
+        i = int(back[0]) + 1
+        raise InputError(
+            f"time goes backwards ({_plain(t[i - 1])} then {_plain(t[i])})",
+            file=file,
+            row=offset + i + 1,
+            field=TIME,
+        )
+
+
 def _locate_csv_problem(
     path: Path,
     dialect: formats.Dialect,
@@ -633,41 +681,13 @@ def read_log(
     t, data = read_columns(p, mapping)
     names = list(axles)
     warnings: list[str] = []
-    bad = np.flatnonzero(~np.isfinite(t))
-    if bad.size:
-        i = int(bad[0])
-        raise InputError(
-            f"time is {_plain(t[i])}, not a finite number", file=file, row=i + 1, field=TIME
-        )
+    check_times_are_finite(t, file)
     for name, axle in axles.items():
-        values = data[name]
-        out = np.flatnonzero((values < 0) | (values > axle.counter_modulus - 1))
-        if out.size:
-            i = int(out[0])
-            what = (
-                "negative counter value"
-                if values[i] < 0
-                else "counter value above the counter's range"
-            )
-            raise InputError(
-                f"{what} {int(values[i])} (a {axle.counter_bits}-bit counter holds "
-                f"0..{axle.counter_modulus - 1})",
-                file=file,
-                row=i + 1,
-                field=mapping[name],
-            )
+        check_counter_range(data[name], axle, file, mapping[name])
     n = t.size
     rows = np.arange(1, n + 1, dtype=np.int64)
     dt = np.diff(t)
-    back = np.flatnonzero(dt < 0)
-    if back.size:
-        i = int(back[0]) + 1
-        raise InputError(
-            f"time goes backwards ({_plain(t[i - 1])} then {_plain(t[i])})",
-            file=file,
-            row=i + 1,
-            field=TIME,
-        )
+    check_time_goes_forward(t, dt, file)
     same = np.flatnonzero(dt == 0)
     if same.size:
         identical = np.ones(same.size, dtype=bool)
