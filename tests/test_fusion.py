@@ -185,6 +185,34 @@ def test_streaming_equals_the_causal_batch_bit_for_bit(seed: int, bits: int, rat
     assert streamed.scales == batch.scales
 
 
+def test_one_thread_gives_the_same_result(monkeypatch) -> None:
+    # slipslide.threads: a Dask worker (OMP_NUM_THREADS=1) runs F2 and B one after the
+    # other, and compensate_log's axles in turn; the result is the same bit for bit
+    from slipslide.threads import available_threads
+
+    rate = 100.0
+    v, x = motion(rate, 30.0)
+    t = np.arange(v.size) / rate
+    slip = v + bump(t, 12.0, 2.0, 1.0)
+    axle_a, axle_b = Axle(circumference_m=3.0, powered=False), Axle(circumference_m=2.9)
+    counts_ = {"a": counts(x, axle_a, 0.3), "b": counts(wheel_distance(slip, rate), axle_b, 0.6)}
+    axles = {"a": axle_a, "b": axle_b}
+    monkeypatch.delenv("SLIPSLIDE_THREADS", raising=False)
+    monkeypatch.setenv("OMP_NUM_THREADS", "2")
+    assert available_threads() == 2
+    two = fuse(counts_, axles, rate)
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")
+    assert available_threads() == 1
+    one = fuse(counts_, axles, rate)
+    monkeypatch.setenv("SLIPSLIDE_THREADS", "3")
+    assert available_threads() == 3
+    for field in ("distance_m", "speed_mps", "distance_lo_m", "distance_hi_m"):
+        np.testing.assert_array_equal(getattr(one, field), getattr(two, field))
+    for name in axles:
+        np.testing.assert_array_equal(one.state[name], two.state[name])
+    assert one.intervals == two.intervals
+
+
 def test_settings_and_vehicle_are_validated() -> None:
     with pytest.raises(InputError, match="speed_gate_mps"):
         FusionSettings(speed_gate_mps=0.0)

@@ -55,6 +55,7 @@ from slipslide.io.chunks import (
 )
 from slipslide.result import Event
 from slipslide.settings import Settings
+from slipslide.threads import available_threads
 
 #: Environment variable that forces the chunked path with this many rows per chunk.
 CHUNK_ROWS_ENV = "SLIPSLIDE_CHUNK_ROWS"
@@ -830,7 +831,7 @@ class _Run:
             )  # fmt: skip
 
         # the compiled loop releases the GIL: axles run in parallel threads, as whole
-        with ThreadPoolExecutor(max_workers=min(len(names), os.cpu_count() or 1)) as pool:
+        with ThreadPoolExecutor(max_workers=min(len(names), available_threads())) as pool:
             computed = list(pool.map(one, range(len(names))))
         for i, evs in enumerate(computed):
             self.events[i].extend(_logged(e, self.time_of, seg.start, last) for e in evs)

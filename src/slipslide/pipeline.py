@@ -18,7 +18,6 @@ the engine's output into an :class:`~slipslide.AxleResult`.
 from __future__ import annotations
 
 import dataclasses
-import os
 import threading
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -62,6 +61,7 @@ from slipslide.runner import (
 )
 from slipslide.segments import compensate_segments, compensate_speed_segments, part_settings
 from slipslide.settings import Settings
+from slipslide.threads import available_threads
 from slipslide.vehicle import Vehicle
 
 
@@ -773,8 +773,8 @@ def compensate_log(
 
     # the compiled loop releases the GIL: axles run in parallel threads
     names = list(config.axles)
-    if len(names) > 1:
-        with ThreadPoolExecutor(max_workers=min(len(names), os.cpu_count() or 1)) as pool:
+    if len(names) > 1 and available_threads() > 1:
+        with ThreadPoolExecutor(max_workers=min(len(names), available_threads())) as pool:
             computed = list(pool.map(one, names))
     else:
         computed = [one(n) for n in names]

@@ -24,6 +24,7 @@ from slipslide.axle import Axle
 from slipslide.errors import InputError
 from slipslide.fusion.settings import FusionSettings
 from slipslide.observer.start import fit_start
+from slipslide.threads import available_threads
 from slipslide.vehicle import Vehicle
 
 
@@ -409,11 +410,16 @@ def fuse(
             return run(dr, vr, ar, fr, scales, reverse=True)
 
         # F2 and B are independent given the scales, and the compiled passes release the
-        # GIL: on two cores they run side by side
-        with ThreadPoolExecutor(max_workers=1) as pool:
-            back = pool.submit(backward)
+        # GIL: on two cores they run side by side (slipslide.threads: one where processes
+        # share the cores already)
+        if available_threads() > 1:
+            with ThreadPoolExecutor(max_workers=1) as pool:
+                back = pool.submit(backward)
+                out2, state2, flags2, _ = run(d, v, a, f_arr, scales)
+                _, stateb, flagsb, _ = back.result()
+        else:
             out2, state2, flags2, _ = run(d, v, a, f_arr, scales)
-            _, stateb, flagsb, _ = back.result()
+            _, stateb, flagsb, _ = backward()
         flagsb = _supported(np.ascontiguousarray(flagsb[::-1]), flags2)[::-1]
         p = parameters(axl, sample_rate_hz, vehicle, settings, has_accel=has_accel, adaptive=False)
         out_f = np.zeros((N, 5))
