@@ -509,3 +509,41 @@ def test_epoch_timestamps_of_speed_messages(tmp_path):
     inside = times < t[-1]
     error = res.train.distance_m - (np.interp(times, t, d) - np.interp(times[0], t, d))
     assert inside[-5:-1].all() and np.abs(error[inside]).max() < 0.05
+
+
+def test_a_speed_only_mdf4_log_with_a_time_base_per_channel(tmp_path):
+    """MDF4 of bus speeds as a logger writes them: each channel on its own time stamps,
+    raw integers with a linear conversion to km/h (asammdf applies it). Read as one
+    message stream, it gives what the same messages exported to CSV give.
+    Measured: the fused distance ends 0.001 m off the truth (3833 m), 0.05 m at most."""
+    asammdf = pytest.importorskip("asammdf")
+    t, v, _ = truth()
+    log = speed_messages(np.random.default_rng(4), t, {"AX1_V": v + slip(t), "AX2_V": v}, backlog=0)
+    mdf = asammdf.MDF(version="4.10")
+    for name, column in log.columns.items():
+        has = np.isfinite(column)
+        raw = np.round(column[has] / 0.1).astype(np.uint16)  # 0.1 km/h a bit
+        conversion = {"a": 0.1, "b": 0.0}
+        mdf.append([asammdf.Signal(raw, log.time_s[has], name=name, conversion=conversion)])
+    mdf.save(tmp_path / "bus.mf4", overwrite=True)
+    mdf.close()
+    log.write_csv(str(tmp_path / "bus.csv"))
+    (tmp_path / "axles.toml").write_text("sample_rate_hz = 20.0\n" + AXLES)
+    from_mdf = compensate_log(tmp_path / "bus.mf4", tmp_path / "axles.toml")
+    from_csv = compensate_log(tmp_path / "bus.csv", tmp_path / "axles.toml")
+    assert from_mdf.train is not None and from_csv.train is not None
+    np.testing.assert_allclose(from_mdf.time_s, from_csv.time_s, atol=1e-4)
+    # the CSV's times are written to 0.1 ms: a message near the middle of two samples may
+    # fall on the other one (measured: 1.8 mm apart at most)
+    np.testing.assert_allclose(
+        from_mdf.train.distance_m, from_csv.train.distance_m, rtol=0, atol=0.01
+    )
+    times = from_mdf.time_s
+    error = from_mdf.train.distance_m - (truth_at(times) - truth_at(times[:1]))
+    assert abs(error[-1]) < 0.05 and np.abs(error).max() < 0.1
+    # a speed channel beside counters in MDF4 stays refused, saying what to do
+    (tmp_path / "mixed.toml").write_text(
+        AXLES + '[axles.c]\ncircumference_m = 3.0\ncolumn = "AX1_V"\n'
+    )
+    with pytest.raises(InputError, match="speed-only MDF4"):
+        compensate_log(tmp_path / "bus.mf4", tmp_path / "mixed.toml")

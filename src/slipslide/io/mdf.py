@@ -2,14 +2,18 @@
 
 asammdf is an optional extra (``pip install "slipslide[mdf]"``). Each axle is a channel
 named as the axle (or as its ``column`` in the axles file); the time is the channels'
-master (time) channel, s. The axles' channels must share one time base (one channel
+master (time) channel, s. Counter channels must share one time base (one channel
 group, or groups logged at the same instants): counters from different rasters would
-need resampling, which a raw counter does not survive.
+need resampling, which a raw counter does not survive. Speed channels (``signal =
+"speed_mps"`` or ``"speed_kmh"``, a log of speed channels only) may each have their own
+time stamps, as bus messages do: they are read as one message stream
+(:func:`read_mdf_messages`) and put on a grid as a CSV export of them would be.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -17,10 +21,7 @@ from numpy.typing import NDArray
 from slipslide.errors import InputError
 
 
-def read_mdf_channels(
-    path: Path, channels: list[str]
-) -> tuple[NDArray[np.float64], dict[str, NDArray]]:
-    """The shared time (s) and the samples of ``channels`` of an MDF file."""
+def _open(path: Path) -> Any:
     file = str(path)
     try:
         from asammdf import MDF
@@ -30,34 +31,48 @@ def read_mdf_channels(
             file=file,
         ) from None
     try:
-        mdf = MDF(str(path))
+        return MDF(str(path))
     except Exception as exc:  # asammdf raises many kinds on a file that is not MDF
         raise InputError(f"not a readable MDF file: {exc}", file=file) from None
+
+
+def _signal(mdf: Any, name: str, file: str, *, raw: bool) -> tuple[NDArray, NDArray]:
+    """The time stamps (s) and samples of one named channel, refused when missing,
+    ambiguous or not a channel of single values."""
+    where = mdf.channels_db.get(name, ())
+    if not where:
+        known = sorted(mdf.channels_db)
+        raise InputError(
+            f"no channel for this axle (channels: {', '.join(known)})", file=file, field=name
+        )
+    if len(where) > 1:
+        raise InputError(
+            f"{len(where)} channels have this name (groups "
+            f"{', '.join(str(g) for g, _ in where)}): which one is meant is ambiguous",
+            file=file,
+            field=name,
+        )
+    signal = mdf.get(name, raw=raw)
+    stamps = np.asarray(signal.timestamps, dtype=np.float64)
+    samples = np.asarray(signal.samples)
+    if samples.ndim != 1:
+        raise InputError("is not a channel of single values", file=file, field=name)
+    return stamps, samples
+
+
+def read_mdf_channels(
+    path: Path, channels: list[str]
+) -> tuple[NDArray[np.float64], dict[str, NDArray]]:
+    """The shared time (s) and the raw samples of ``channels`` of an MDF file (counters:
+    they must share one time base)."""
+    file = str(path)
+    mdf = _open(path)
     try:
-        known = list(mdf.channels_db)
         time: NDArray[np.float64] | None = None
         first = ""
         out: dict[str, NDArray] = {}
         for name in channels:
-            where = mdf.channels_db.get(name, ())
-            if not where:
-                raise InputError(
-                    f"no channel for this axle (channels: {', '.join(sorted(known))})",
-                    file=file,
-                    field=name,
-                )
-            if len(where) > 1:
-                raise InputError(
-                    f"{len(where)} channels have this name (groups "
-                    f"{', '.join(str(g) for g, _ in where)}): which one is meant is ambiguous",
-                    file=file,
-                    field=name,
-                )
-            signal = mdf.get(name, raw=True)
-            stamps = np.asarray(signal.timestamps, dtype=np.float64)
-            samples = np.asarray(signal.samples)
-            if samples.ndim != 1:
-                raise InputError("is not a channel of single values", file=file, field=name)
+            stamps, samples = _signal(mdf, name, file, raw=True)
             if time is None:
                 time, first = stamps, name
             elif stamps.shape != time.shape or not np.array_equal(stamps, time):
@@ -72,3 +87,32 @@ def read_mdf_channels(
         mdf.close()
     assert time is not None
     return time, out
+
+
+def read_mdf_messages(
+    path: Path, channels: list[str]
+) -> tuple[NDArray[np.float64], dict[str, NDArray[np.float64]]]:
+    """Speed channels of an MDF file as one message stream: every sample of every channel
+    is a row, in time order (a channel's own samples keep their order among equal times),
+    with that channel's physical value (asammdf applies the channel's conversion) and NaN
+    in the other channels, as a CSV export of a bus log has them. Each channel keeps its
+    own time stamps: :mod:`slipslide.io.speeds` puts them on a grid."""
+    file = str(path)
+    mdf = _open(path)
+    try:
+        read = [_signal(mdf, name, file, raw=False) for name in channels]
+    finally:
+        mdf.close()
+    for name, (_, samples) in zip(channels, read, strict=True):
+        if samples.dtype.kind not in "iuf":
+            raise InputError(f"holds {samples.dtype} values, not numbers", file=file, field=name)
+    time = np.concatenate([stamps for stamps, _ in read])
+    order = np.argsort(time, kind="stable")
+    out: dict[str, NDArray[np.float64]] = {}
+    start = 0
+    for name, (stamps, samples) in zip(channels, read, strict=True):
+        column = np.full(time.size, np.nan)
+        column[start : start + stamps.size] = samples.astype(np.float64)
+        out[name] = column[order]
+        start += stamps.size
+    return time[order], out

@@ -28,7 +28,11 @@ does not accumulate: the distance is the integral of the speed over the real tim
 * rows of different channels out of time order (a merged stream of sources stamped
   apart) are taken in time order (warning);
 
-and refused otherwise, with the one-line error naming file, row and column: a channel's
+An MDF4 log of speed channels only (each channel on its own time stamps, as bus
+messages are logged) is read as such a message stream, a row per message in time order
+(:func:`slipslide.io.mdf.read_mdf_messages`): its row numbers count those messages.
+
+Refused otherwise, with the one-line error naming file, row and column: a channel's
 own time going backwards after the start, a burst of messages later in the log, one
 channel silent for longer than ``max_gap_s`` while others talk, a column with no value,
 a value that is not a number, or an implausible speed (``|v| > 150 m/s``).
@@ -133,41 +137,51 @@ def speed_columns(
             raise InputError(
                 f"has {values.size} rows where the time column has {rows}", file=file, field=column
             )
-        bad = np.flatnonzero(
-            np.isinf(values) | (np.abs(values) * axle.speed_unit_mps > MAX_SPEED_MPS)
-        )
-        if bad.size:
-            i = int(bad[0])
-            raw = float(values[i])
-            mps = _plain(round(raw * axle.speed_unit_mps, 3))
-            raise InputError(
-                f"speed {_plain(raw)} {axle.unit_label} ({mps} m/s) is not a plausible wheel "
-                f"speed (|v| <= {MAX_SPEED_MPS:g} m/s)",
-                file=file,
-                row=i + 1,
-                field=column,
-            )
-        if not np.isfinite(values).any():
-            raise InputError(
-                f"no speed value in this column (every one of its {rows} cells is empty or NaN)",
-                file=file,
-                field=column,
-            )
-        out[name] = values * axle.speed_unit_mps
+        out[name] = _checked_speeds(values, axle, file, column)
     return out
 
 
+def _checked_speeds(
+    values: NDArray[np.float64], axle: Axle, file: str, column: str
+) -> NDArray[np.float64]:
+    """One channel's values (the axle's unit, NaN: no message) in m/s, refused where a
+    value is not a plausible wheel speed or the channel has none."""
+    rows = values.size
+    bad = np.flatnonzero(np.isinf(values) | (np.abs(values) * axle.speed_unit_mps > MAX_SPEED_MPS))
+    if bad.size:
+        i = int(bad[0])
+        raw = float(values[i])
+        mps = _plain(round(raw * axle.speed_unit_mps, 3))
+        raise InputError(
+            f"speed {_plain(raw)} {axle.unit_label} ({mps} m/s) is not a plausible wheel "
+            f"speed (|v| <= {MAX_SPEED_MPS:g} m/s)",
+            file=file,
+            row=i + 1,
+            field=column,
+        )
+    if not np.isfinite(values).any():
+        raise InputError(
+            f"no speed value in this column (every one of its {rows} cells is empty or NaN)",
+            file=file,
+            field=column,
+        )
+    return values * axle.speed_unit_mps
+
+
 def _speed_mapping(
-    p: Path, axles: Mapping[str, Axle], columns: Mapping[str, str] | None, mdf_hint: str
+    p: Path, axles: Mapping[str, Axle], columns: Mapping[str, str] | None, mdf_hint: str | None
 ) -> dict[str, str]:
-    """Each speed axle's column, checked against the log's header (CSV or Parquet; MDF4
-    is refused with ``mdf_hint``)."""
+    """Each speed axle's column, checked against the log's header (CSV or Parquet; MDF4's
+    channels are checked as they are read, or refused with ``mdf_hint``)."""
     file = str(p)
     mapping = {name: (columns or {}).get(name, name) for name in axles}
     kind = formats.input_format(p)
     if kind == "mdf":
+        if mdf_hint is None:
+            return mapping
         raise InputError(
-            f"speed channels are read from CSV or Parquet logs (MDF4: {mdf_hint})", file=file
+            f"speed channels are read from CSV, Parquet or speed-only MDF4 logs ({mdf_hint})",
+            file=file,
         )
     names = (
         [n.strip() for n in _parquet_names(p)] if kind == "parquet" else formats.sniff_csv(p).names
@@ -187,7 +201,10 @@ def speeds_on_counter_log(
     import dataclasses
 
     mapping = _speed_mapping(
-        p, axles, columns, "their own time bases are not the counters'; export the channels to CSV"
+        p,
+        axles,
+        columns,
+        "beside counters their own time bases are not the counters': export them to CSV",
     )
     raw = speed_columns(p, axles, mapping, int(log.rows.max(initial=0)))
     real = log.rows > 0
@@ -245,15 +262,27 @@ def read_speed_log(
 ) -> Log:
     """A log of speed channels only, on a uniform sample grid (see module)."""
     file = str(p)
-    mapping = _speed_mapping(p, axles, columns, "export the channels to CSV, or log counters")
-    t, _ = read_columns(p, {})
+    mapping = _speed_mapping(p, axles, columns, None)
+    if formats.input_format(p) == "mdf":
+        from slipslide.io.mdf import read_mdf_messages
+
+        # each channel on its own time stamps: one message stream, a row a message
+        t, channels = read_mdf_messages(p, list(dict.fromkeys(mapping.values())))
+        values = {
+            name: _checked_speeds(channels[mapping[name]].copy(), axle, file, mapping[name])
+            for name, axle in axles.items()
+        }
+    else:
+        t, _ = read_columns(p, {})
+        values = {}
     bad = np.flatnonzero(~np.isfinite(t))
     if bad.size:
         i = int(bad[0])
         raise InputError(
             f"time is {_plain(t[i])}, not a finite number", file=file, row=i + 1, field=TIME
         )
-    values = speed_columns(p, axles, mapping, t.size)
+    if not values:
+        values = speed_columns(p, axles, mapping, t.size)
     warnings: list[str] = []
     if t.size < 2:
         raise InputError("needs at least two rows", file=file)
