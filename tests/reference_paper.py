@@ -47,7 +47,8 @@ R9  Guards (all must pass; any one refuses): ``D <= max_interval_s``; endpoint: 
     ``max(v1 - d t, v2 - a (D - t), 0)`` and ``min(v1 + a t, v2 + d (D - t))`` over
     ``[0, D]`` (``v1, v2 = max(v(k1), 0), max(v(k2), 0)``, ``a, d`` the vehicle's limits),
     refused outright when ``v2 - v1 > a D`` or ``v1 - v2 > d D``;
-    slack ``s = 2 c/P + T (|v(k1)| + |v(k2)|)``.
+    slack ``s = 2 c/P + T (|v(k1)| + |v(k2)|)``; quantisation (README "Step 5 guards"):
+    ``|correction| > 2 c/P``.
 R10 Step 6: linear ``vc(i) = v(k1) + (v(k2) - v(k1)) (i - k1) / (k2 - k1)``; Hermite the
     cubic with ``vc(k1) = v(k1)``, ``vc(k2) = v(k2)``, slopes ``a1``, ``a2``.
     ``correction = T sum_{i=k1}^{k2-1} (vc(i) - v(i))``. Accepted: ``v(k1..k2) = vc``
@@ -432,6 +433,10 @@ def decide(v: np.ndarray, a: np.ndarray, iv: Interval, T: float, p: Params) -> f
         margins.append(min(abs(corrected - (L - slack)), abs(corrected - (U + slack))))
         if not L - slack <= corrected <= U + slack:
             iv.reasons.append("limits")
+    if p.pulse_m > 0:
+        margins.append(abs(abs(iv.correction) - 2 * p.pulse_m))
+        if abs(iv.correction) <= 2 * p.pulse_m:
+            iv.reasons.append("quantisation")
     iv.accepted = not iv.reasons
     return min(m for m in margins if math.isfinite(m)) if margins else math.inf
 

@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from slipslide import Settings, compensate_axle
+from slipslide.codes import Reason
 from slipslide.compensator import interpolate_intervals, truncate_acceleration
 from slipslide.settings import PRESETS
 from synthetic import AXLE, counts_from_distance, profile, with_ramp
@@ -135,15 +136,15 @@ def test_clean_seeds_that_search_back_changed(seed, preset):
     assert np.max(np.abs(r.distance_m - r.distance_raw_m)) <= CLEAN_LIMIT_M
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="not fixed: at 4.5-5.8 m/s (about one 5 cm pulse a sample at 100 Hz) the "
-    "observer's acceleration ripples by +-0.3 m/s^2; the recommended preset opens a 6.3 s "
-    "interval there and the Hermite candidate's end slopes (means over end_average_s) "
-    "carry the ripple: 0.068 m, the one seed of 3000 over 0.05 m (benchmarks/clean_data.py)",
-)
 def test_clean_seed_1496_with_the_hermite_candidate():
+    # at 4.5-5.8 m/s (about one 5 cm pulse a sample at 100 Hz) the observer's acceleration
+    # ripples by +-0.3 m/s^2; the recommended preset opens a 6.3 s interval there and the
+    # Hermite candidate's end slopes carry the ripple: a -0.068 m correction (1.35 pulses),
+    # the one seed of 3000 over 0.05 m (benchmarks/clean_data.py) until the quantisation
+    # guard (README, Step 5 guards) refused corrections within two pulses
     r = _clean_run(1496, Settings.preset("recommended"))
+    first = next(e for e in r.events if e.end_index > e.start_index)
+    assert first.reason == Reason.QUANTISATION
     assert np.max(np.abs(r.distance_m - r.distance_raw_m)) <= CLEAN_LIMIT_M
 
 

@@ -108,6 +108,16 @@ def test_standstill_guard():
     assert decide(p, **departure, correction=-0.4) == Reason.ACCEPTED
 
 
+def test_quantisation_guard():
+    # |correction| <= 2 pulse distances (a pulse at each end of the interval): refused
+    p = engine_params(Settings(), RATE, pulse_distance_m=0.05)
+    assert decide(p, correction=0.1001) == Reason.ACCEPTED
+    assert decide(p, correction=-0.0999) == Reason.QUANTISATION
+    assert decide(p, correction=0.0) == Reason.QUANTISATION
+    # a speed channel has no pulse: nothing is refused for its size
+    assert decide(params(), correction=1e-6) == Reason.ACCEPTED
+
+
 def test_vehicle_limit_guard_envelope():
     # 10 -> 10 m/s in 4 s with |dv/dt| <= 1 (accel) / 2 (decel): the speed lies between
     # max(10 - 2t, 10 - (4 - t)) and min(10 + t, 10 + 2 (4 - t)), the distance in

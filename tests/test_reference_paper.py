@@ -285,7 +285,9 @@ def test_engine_agrees_with_reference_on_accepted_intervals(case):
     result, out = run_both(raw, axle, rate, permissive(p))
     assume(out.margin > 1e-9)
     closed = [iv for iv in out.intervals if not iv.still_open and iv.k2 > iv.k1]
-    assert all(iv.accepted or iv.reasons == ["limits"] for iv in closed)
+    # left: the guards that are not settings (the vehicle's limits, the quantisation)
+    left = {"limits", "quantisation"}
+    assert all(iv.accepted or set(iv.reasons) <= left for iv in closed)
     assert_agree(result, out)
 
 

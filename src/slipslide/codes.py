@@ -102,6 +102,7 @@ class Reason(IntEnum):
     CHORD = 6
     BEYOND_LIMITS = 7
     STANDSTILL = 8
+    QUANTISATION = 9
 
     @property
     def text(self) -> str:
@@ -123,4 +124,6 @@ _REASON_TEXT = {
     "acceleration limits allow between v(k1) and v(k2) over the interval's duration",
     Reason.STANDSTILL: "standstill guard: both ends below min_speed_mps, the candidate would "
     "hold the train standing while the wheel rolled",
+    Reason.QUANTISATION: "quantisation guard: the correction is within two pulse distances, "
+    "what the counts' quantisation alone makes at the interval's two ends: nothing to correct",
 }

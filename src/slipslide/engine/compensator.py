@@ -30,6 +30,7 @@ _TOO_LONG = int(Reason.TOO_LONG)
 _TOO_LARGE = int(Reason.TOO_LARGE)
 _BEYOND_LIMITS = int(Reason.BEYOND_LIMITS)
 _STANDSTILL = int(Reason.STANDSTILL)
+_QUANTISATION = int(Reason.QUANTISATION)
 _LAST_EXCURSION = int(End.LAST_EXCURSION)
 _EDGES = int(Acceptance.EDGES)
 _HERMITE = int(Interpolation.HERMITE)
@@ -194,6 +195,10 @@ def accept_interval(
     slack = 2.0 * p.quantum + p.T * (abs(v1) + abs(v2))
     if not within_limits(wheel_m, correction, v1, v2, duration, p.max_accel, p.max_decel, slack):
         return _BEYOND_LIMITS
+    # the counted distance over [k1, k2] is uncertain by a pulse at each end: a correction
+    # no larger cannot be told from quantisation (clean data changed by it, issue 12)
+    if abs(correction) <= 2.0 * p.quantum:
+        return _QUANTISATION
     return _ACCEPTED
 
 
