@@ -148,6 +148,17 @@ def test_clean_seed_1496_with_the_hermite_candidate():
     assert np.max(np.abs(r.distance_m - r.distance_raw_m)) <= CLEAN_LIMIT_M
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="not traced: search-back with the straight line (a variant, not a preset) "
+    "accepts a -0.130 m correction (2.6 pulses) over 43.8-49.0 s of clean seed 2494 "
+    "(benchmarks/clean_data.py, seeds 0-2999: the one case over 0.05 m)",
+)
+def test_clean_seed_2494_with_search_back_and_the_line():
+    r = _clean_run(2494, Settings(onset="search-back", interpolation="linear"))
+    assert not any(e.accepted and abs(e.correction_m) > 2 * AXLE.pulse_distance_m for e in r.events)
+
+
 def test_interpolation_is_the_straight_line():
     v = np.array([1.0, 9.0, -3.0, 7.0, 2.0, 2.0])
     out = interpolate_intervals(v, [(1, 4)])
