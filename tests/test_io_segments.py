@@ -127,3 +127,42 @@ def test_at_a_reset_the_other_axles_keep_their_step(tmp_path):
     assert step > 0
     assert gap_pulses(log, "a2", AXLE, 70.0) == [step]
     assert gap_pulses(log, "a1", AXLE, 70.0) == [None]
+
+
+@pytest.mark.parametrize("reset", [("free",), ("free", "driven"), ("free", "driven", "other")])
+@pytest.mark.parametrize("chunk_rows", ["0", "1000"])
+def test_a_reset_of_the_free_axle_keeps_the_fused_distance(tmp_path, capsys, reset, chunk_rows):
+    # found by a new user: a reset of the free-rolling axle added its wrapped counter
+    # step (45240 pulses, about 2250 m) to the fused distance. The step across a reset
+    # is now taken from the axles that did not reset, or from the speed when all did.
+    t, counts = _run_log()
+    distance = counts - counts[0]
+    names = ("free", "driven", "other")
+    columns = {n: counts.copy() for n in names}
+    for n in reset:
+        columns[n][4000:] = (counts[4000:] - counts[4000]) % 65536  # restarted at 0
+    lines = ["time_s," + ",".join(names)]
+    lines += [
+        f"{float(t[k])!r}," + ",".join(str(columns[n][k]) for n in names) for k in range(t.size)
+    ]
+    (tmp_path / "log.csv").write_text("\n".join(lines) + "\n")
+    toml = "sample_rate_hz = 100.0\n"
+    for n in names:
+        toml += f"[axles.{n}]\ncircumference_m = 3.0188\npowered = {str(n != 'free').lower()}\n"
+    (tmp_path / "axles.toml").write_text(toml)
+    out = tmp_path / "out.csv"
+    code = main(
+        ["compensate", str(tmp_path / "log.csv"), "--axles", str(tmp_path / "axles.toml"),
+         "-o", str(out), "--chunk-rows", chunk_rows]
+    )  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 0, err
+    assert f"of {'axles' if len(reset) > 1 else 'axle'} 'free'" in err
+    assert all(f"'{n}' (a step of" in err for n in reset)
+    table = pacsv.read_csv(out)
+    train = table.column("train_distance_m").to_numpy()
+    truth = distance * AXLE.pulse_distance_m
+    # one sample's step is estimated, not counted, when every axle reset
+    assert np.max(np.abs(train - truth)) < 0.2, np.max(np.abs(train - truth))
+    lo, hi = (table.column(c).to_numpy() for c in ("train_distance_lo_m", "train_distance_hi_m"))
+    assert np.all((lo <= truth + 0.06) & (truth - 0.06 <= hi))

@@ -54,6 +54,7 @@ from slipslide.io.chunks import (
     unwrap_segment,
 )
 from slipslide.result import Event
+from slipslide.segments import fused_gap
 from slipslide.settings import Settings
 from slipslide.threads import available_threads
 
@@ -789,6 +790,7 @@ class _Run:
         self.dead: set[str] = set()
         self.intervals: list[dict[str, Any]] = []
         self.last_seg_D = 0.0
+        self.last_seg_V = 0.0
         self.last_seg_z = np.zeros(n)
         self.last_seg_raw = np.zeros(n)
 
@@ -875,27 +877,22 @@ class _Run:
         if j == 0:
             self.first_scales = scales
         else:
-            free = [i for i, n in enumerate(names) if self.axles[n].powered is False] or list(
-                range(len(names))
+            # the step across the break where it is the distance (not an axle that reset)
+            t = self.scanned.time(seg.start - 1, seg.start + 1)
+            gap, spread = fused_gap(
+                self.axles,
+                {n: self.carried[i][j - 1] for i, n in enumerate(names)},
+                {n: float(scales[i]) for i, n in enumerate(names)},
+                (self.last_seg_V, self.last_seg_V),
+                float(t[1] - t[0]),
             )
-            values = self.scanned.counters(seg.start - 1, seg.start + 1)
-            steps = []
-            for i in free:
-                axle = self.axles[names[i]]
-                step = (int(values[1, i]) - int(values[0, i])) % axle.counter_modulus
-                steps.append(step * axle.pulse_distance_m / scales[i])
-            gap = float(np.median(steps))
             assert self.first_scales is not None
             first = self.first_scales
             previous = self.train_offset
             self.train_offset = self.train_offset + self.last_seg_D + gap
             # the axles' offsets take the gap back from the train's (as _join_parts does)
             gap = self.train_offset - previous - self.last_seg_D
-            self.widen = (
-                self.widen
-                + float(np.ptp(steps))
-                + max(self.axles[n].pulse_distance_m for n in names)
-            )
+            self.widen = self.widen + spread + max(self.axles[n].pulse_distance_m for n in names)
             for i in range(len(names)):
                 self.z_offset[i] = self.z_offset[i] + float(self.last_seg_z[i]) + gap * first[i]
                 self.raw_offset[i] = (
@@ -946,6 +943,7 @@ class _Run:
             self.used_sum[i] += int(f["used"][:, i].sum())
         if b == fu.size:
             self.last_seg_D = float(f["D"][-1])
+            self.last_seg_V = float(f["V"][-1])
             self.last_seg_z = f["z"][-1].copy()
             self.last_seg_raw = f["raw"][-1].copy()
             self.end_D = float(cols["train_distance_m"][-1])

@@ -59,7 +59,13 @@ from slipslide.runner import (
     observer_start,
     open_event,
 )
-from slipslide.segments import compensate_segments, compensate_speed_segments, part_settings
+from slipslide.segments import (
+    compensate_segments,
+    compensate_speed_segments,
+    fused_gap,
+    gap_pulses,
+    part_settings,
+)
 from slipslide.settings import Settings
 from slipslide.threads import available_threads
 from slipslide.vehicle import Vehicle
@@ -467,7 +473,11 @@ def fuse_log(inputs: LogInputs, *, smooth: bool = True) -> FusionResult:
     parts: list[FusionResult] = []
     offsets: list[float] = [0.0]
     widen: list[float] = [0.0]
-    free = [n for n in names if config.axles[n].powered is False] or names
+    pulses = {
+        n: gap_pulses(log, n, a, inputs.settings.max_speed_mps)
+        for n, a in config.axles.items()
+        if not a.is_speed
+    }
     for j, seg in enumerate(log.segments):
         counts: dict[str, NDArray] = {}
         for name in names:
@@ -497,26 +507,16 @@ def fuse_log(inputs: LogInputs, *, smooth: bool = True) -> FusionResult:
             smooth=smooth,
         )
         if j > 0:
-            steps = []
-            counted = [n for n in free if not config.axles[n].is_speed] or [
-                n for n in names if not config.axles[n].is_speed
-            ]
-            for name in counted:
-                axle = config.axles[name]
-                step = int(log.counters[name][seg.start]) - int(log.counters[name][seg.start - 1])
-                step %= axle.counter_modulus
-                steps.append(step * axle.pulse_distance_m / part.scales[name])
-            if not steps:  # speed channels only: the train's speeds at the gap's ends
-                dt = float(log.time_s[seg.start] - log.time_s[seg.start - 1])
-                before, after = float(parts[-1].speed_mps[-1]), float(part.speed_mps[0])
-                steps = [before * dt, after * dt]
-            gap = float(np.median(steps))
-            offsets.append(offsets[-1] + float(parts[-1].distance_m[-1]) + gap)
-            widen.append(
-                widen[-1]
-                + float(np.ptp(steps))
-                + max(config.axles[n].pulse_distance_m for n in names)
+            # the step across the break where it is the distance (not an axle that reset)
+            gap, spread = fused_gap(
+                config.axles,
+                {n: pulses[n][j - 1] for n in pulses},
+                part.scales,
+                (float(parts[-1].speed_mps[-1]), float(part.speed_mps[0])),
+                float(log.time_s[seg.start] - log.time_s[seg.start - 1]),
             )
+            offsets.append(offsets[-1] + float(parts[-1].distance_m[-1]) + gap)
+            widen.append(widen[-1] + spread + max(config.axles[n].pulse_distance_m for n in names))
         parts.append(part)
     if len(parts) == 1:
         return parts[0]

@@ -58,6 +58,29 @@ def gap_pulses(log: Log, name: str, axle: Axle, max_speed_mps: float) -> list[in
     return out
 
 
+def fused_gap(
+    axles: dict[str, Axle],
+    pulses: dict[str, int | None],
+    scales: dict[str, float],
+    end_speeds_mps: tuple[float, float],
+    dt_s: float,
+) -> tuple[float, float]:
+    """The train's distance over a break of a fused log and the spread of its estimates, m.
+
+    The median of the counted steps across the break (``pulses``: :func:`gap_pulses`,
+    None where the step is not the distance: an axle that reset, or a gap long enough
+    to wrap its counter) of the free-rolling axles, else of every counter axle, each
+    divided by its scale; with no counted step (every axle reset, or speed channels
+    only) the train speeds at the break's two ends times ``dt_s``.
+    """
+    counted = [n for n, axle in axles.items() if not axle.is_speed and pulses.get(n) is not None]
+    use = [n for n in counted if axles[n].powered is False] or counted
+    steps = [pulses[n] * axles[n].pulse_distance_m / scales[n] for n in use]  # type: ignore[operator]
+    if not steps:
+        steps = [end_speeds_mps[0] * dt_s, end_speeds_mps[1] * dt_s]
+    return float(np.median(steps)), float(np.ptp(steps))
+
+
 def part_settings(settings: Settings, first: bool) -> Settings:
     """The settings for a part: after a break the train may be moving (see the module)."""
     if first or settings.observer_start != "rest":

@@ -402,19 +402,18 @@ def scan_log(
             "there and each part compensated; the distance carries over the gap"
         )
     gaps = set(gap_after.tolist())
+    resets: dict[int, list[tuple[str, int]]] = {}
     for j, (name, axle) in enumerate(axles.items()):
         for i in _resets(filled, j, axle, rate, max_speed_mps, gaps):
-            if i in starts:
-                continue
-            starts[i] = "reset"
-            values = filled.read("c", i - 1, i + 1)[:, j]
-            row = int(filled.read("rows", i, i + 1)[0])
-            warnings.append(
-                f"{file}: axle '{name}': counter reset or jump at row {row} (a step of "
-                f"{int((int(values[1]) - int(values[0])) % axle.counter_modulus)} "
-                "pulses no wheel can make): the log is split there and each part compensated; "
-                "the distance carries over, without that one step"
-            )
+            if starts.get(i) != "gap":
+                values = filled.read("c", i - 1, i + 1)[:, j]
+                step = int((int(values[1]) - int(values[0])) % axle.counter_modulus)
+                resets.setdefault(i, []).append((name, step))
+    for i in sorted(resets):
+        starts[i] = "reset"
+        row = int(filled.read("rows", i, i + 1)[0])
+        names, steps = [n for n, _ in resets[i]], [k for _, k in resets[i]]
+        warnings.append(logs.reset_warning(file, row, names, steps))
     edges = sorted(starts)
     bounds = [0, *edges, filled.size]
     return ScannedLog(

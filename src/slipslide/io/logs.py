@@ -450,6 +450,18 @@ def _read_csv(path: Path, counters: Mapping[str, str]) -> _Collector:
     raise _locate_csv_problem(path, dialect, time_column, counters, error)
 
 
+def reset_warning(file: str, row: int, names: list[str], steps: list[int]) -> str:
+    """The warning for a counter reset or jump of ``names`` at ``row`` (their steps)."""
+    what = ", ".join(f"'{n}' (a step of {k} pulses)" for n, k in zip(names, steps, strict=True))
+    return (
+        f"{file}: counter reset or jump at row {row} of "
+        f"{'axles' if len(names) > 1 else 'axle'} {what}, a step no wheel can make: the "
+        "log is split there and each part compensated; the distance carries over (an "
+        "axle that reset loses that one step; the fused train distance takes it from "
+        "the other axles, or from the speed when every axle reset)"
+    )
+
+
 def check_times_are_finite(t: NDArray[np.float64], file: str, offset: int = 0) -> None:
     """A time that is not a finite number is an error naming its row (``offset`` rows
     precede ``t`` in the file's data)."""
@@ -758,17 +770,17 @@ def read_log(
             "there and each part compensated; the distance carries over the gap"
         )
     gap_after = set(breaks_at.tolist())
+    resets: dict[int, list[str]] = {}
     for name, axle in axles.items():
         for i in _resets(counters[name], axle, rate, max_speed_mps, gap_after):
-            if i in starts:
-                continue
-            starts[i] = "reset"
-            warnings.append(
-                f"{file}: axle '{name}': counter reset or jump at row {int(rows[i])} (a step of "
-                f"{int((counters[name][i] - counters[name][i - 1]) % axle.counter_modulus)} "
-                "pulses no wheel can make): the log is split there and each part compensated; "
-                "the distance carries over, without that one step"
-            )
+            if starts.get(i) != "gap":
+                resets.setdefault(i, []).append(name)
+    for i in sorted(resets):
+        starts[i] = "reset"
+        steps_i = [
+            int((counters[n][i] - counters[n][i - 1]) % axles[n].counter_modulus) for n in resets[i]
+        ]
+        warnings.append(reset_warning(file, int(rows[i]), resets[i], steps_i))
     edges = sorted(starts)
     bounds = [0, *edges, rows.size]
     segments = [slice(a, b) for a, b in itertools.pairwise(bounds)]
