@@ -34,8 +34,9 @@ BATCH = "batch only"
 #: a ``[settings]`` table, ``slipslide compensate --preset``). ``"paper"`` is the defaults:
 #: ALGORITHM.md's readings of the paper. ``"recommended"`` takes the two variants that
 #: remove the most slip/slide error in ``benchmarks/accuracy.py`` while no axle-run's max
-#: error grows by more than 0.25 m (docs/accuracy.md): the searched-back onset and the
-#: Hermite candidate.
+#: error grew by more than 0.25 m when chosen (docs/accuracy.md; since Step 5's
+#: quantisation guard one long-haul axle-run grows by 0.35 m): the searched-back onset
+#: and the Hermite candidate.
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
     "recommended": {"onset": "search-back", "interpolation": "hermite"},
