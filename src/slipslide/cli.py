@@ -30,15 +30,20 @@ def _parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="slipslide",
         description="Train odometry from axle generators: speed, acceleration and wheel "
-        "slip/slide-compensated distance (Saab, Nasr, Badr 2002).",
+        "slip/slide-compensated distance, fused over every axle and an accelerometer "
+        "(default), or per axle as in Saab, Nasr, Badr 2002 (--method paper).",
     )
     p.add_argument("--version", action="version", version="slipslide 0.1.0")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
     c = sub.add_parser("compensate", help="compensate a logger file, write speed and distance")
-    c.add_argument("log", help="log file: CSV, or Parquet when it ends in .parquet")
+    c.add_argument(
+        "log", help="log file: CSV (also .csv.gz), Parquet (.parquet) or MDF4 (.mf4, .mdf)"
+    )
     c.add_argument("--axles", required=True, help="axles TOML file")
-    c.add_argument("-o", "--output", required=True, help="output: CSV, or Parquet (.parquet)")
+    c.add_argument(
+        "-o", "--output", required=True, help="output by its suffix: .csv, .csv.gz or .parquet"
+    )
     c.add_argument("--events", help="also write the intervals, one row each (CSV/Parquet)")
     c.add_argument("--settings", help="settings TOML (overrides the axles file's [settings])")
     from slipslide.settings import PRESETS, Settings  # no numba: --help stays fast
@@ -56,7 +61,11 @@ def _parser() -> argparse.ArgumentParser:
         "the paper's per-axle method, the truncation baseline, or the observer alone",
     )
     c.add_argument("--json", action="store_true", help="print the summary as JSON")
-    c.add_argument("--plot", help="write a PNG figure per axle: PLOT with the axle name inserted")
+    c.add_argument(
+        "--plot",
+        help="write a PNG figure per axle, PLOT with the axle name inserted: the per-axle "
+        "observer, its intervals and the paper method's compensation (not the fusion's)",
+    )
     c.add_argument(
         "--chunk-rows",
         type=int,
@@ -66,11 +75,15 @@ def _parser() -> argparse.ArgumentParser:
     )
 
     s = sub.add_parser("simulate", help="simulate a scenario: log, axles, truth and events")
-    s.add_argument("scenario", help="built-in name or a scenario TOML file")
+    s.add_argument(
+        "scenario",
+        nargs="?",
+        help="built-in name (slipslide simulate --list) or a scenario TOML file",
+    )
     s.add_argument("--seed", type=int, default=1)
-    s.add_argument("-o", "--output", required=True, help="folder to write into")
+    s.add_argument("-o", "--output", help="folder to write into (required)")
     s.add_argument("--plot", action="store_true", help="also write run.png")
-    s.add_argument("--list", action="store_true", help=argparse.SUPPRESS)
+    s.add_argument("--list", action="store_true", help="list the built-in scenarios and exit")
 
     d = sub.add_parser("demo", help="the paper-like HTL run: simulate, compensate, Table I")
     d.add_argument("-o", "--output", default="slipslide-demo", help="folder (default: %(default)s)")
@@ -98,7 +111,9 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("--json", action="store_true", help="print the scores as strict JSON")
 
     r = sub.add_parser("reproduce", help="reproduce the paper's Table I/II and figures")
-    r.add_argument("-o", "--output", default="slipslide-reproduce")
+    r.add_argument(
+        "-o", "--output", default="slipslide-reproduce", help="folder (default: %(default)s)"
+    )
     r.add_argument("--seed", type=int, default=1)
 
     b = sub.add_parser("batch", help="compensate a fleet's logs, on Dask or in process")
@@ -106,9 +121,18 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("-o", "--output", required=True, help="folder for outputs and summary")
     b.add_argument("--axles", help="axles TOML for every log (default: axles.toml beside it)")
     b.add_argument("--settings", help="settings TOML (overrides the axles files' [settings])")
-    b.add_argument("--preset", help="starting settings, as for compensate")
-    b.add_argument("--method", help="as for compensate (default: the files' or compensate's)")
-    b.add_argument("--format", choices=["parquet", "csv"], default="parquet")
+    b.add_argument("--preset", choices=list(PRESETS), help="as for compensate")
+    b.add_argument(
+        "--method",
+        choices=["fusion", *Settings.choices("method")],
+        help="as for compensate (default: the files' or compensate's)",
+    )
+    b.add_argument(
+        "--format",
+        choices=["parquet", "csv"],
+        default="parquet",
+        help="of each log's output (default: %(default)s); the summary is written as both",
+    )
     b.add_argument("--workers", type=int, help="1: in process; default: one process per core")
     b.add_argument("--scheduler", help="an existing Dask scheduler, e.g. tcp://host:8786")
     b.add_argument("--report", action="store_true", help="also write report.html")
@@ -200,9 +224,13 @@ def _cmd_compensate(args: argparse.Namespace) -> int:
         if args.plot:
             from slipslide import plotting
 
+            figures = []
             for name, r in result.axles.items():
-                plotting.save(plotting.plot_axle(r, title=name), _insert_name(args.plot, name))
+                figures.append(_insert_name(args.plot, name))
+                plotting.save(plotting.plot_axle(r, title=name), figures[-1])
     _print_summary(args, result.summary(), result.train_summary())
+    if args.plot and not args.json:
+        print("wrote " + ", ".join(str(f) for f in figures))
     return 0
 
 
@@ -289,13 +317,18 @@ def _progress(label: str) -> Any:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from slipslide.sim import load_scenario, simulate, write_run
+    from slipslide.errors import InputError
+    from slipslide.sim import builtin_scenarios, load_scenario, simulate, write_run
 
+    if args.list:
+        print("\n".join(builtin_scenarios()))
+        return 0
+    for name in ("scenario", "output"):
+        if getattr(args, name) is None:
+            raise InputError("is required (or --list the built-in scenarios)", field=name)
     scenario = load_scenario(args.scenario)
     out = Path(args.output)
     if out.exists() and not out.is_dir():
-        from slipslide.errors import InputError
-
         raise InputError("exists and is not a folder", file=str(out))
     with _progress(f"simulate {scenario.name}") as bar:
         run = simulate(

@@ -382,6 +382,12 @@ def read_inputs(
     settings_name = None if settings_file is None else str(settings_file)
     config = read_axles(axles_file)
     log_method = resolve_method(config, settings_name, method, preset)
+    implied: tuple[str, ...] = ()
+    if preset and method is None and log_method == "paper":
+        implied = (
+            f"{log_file}: --preset {preset} is a starting point of the paper's per-axle "
+            "method: running --method paper (the fusion, the default, has no presets)",
+        )
     # the fusion's per-axle columns are the observer alone (method "raw")
     per_axle = "raw" if log_method == "fusion" else log_method
     settings = read_settings_for(config, settings_name, per_axle, preset)
@@ -424,7 +430,7 @@ def read_inputs(
         config=config,
         settings=settings,
         log=log,
-        warnings=tuple(log.warnings),
+        warnings=tuple(log.warnings) + implied,
         method=log_method,
         fusion=fusion_settings,
         accel_mps2=accel,
