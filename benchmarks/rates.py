@@ -419,6 +419,16 @@ def tables(rows: list[dict[str, Any]], rates: tuple[float, ...]) -> list[str]:
     return out
 
 
+def _compact(row: dict[str, Any]) -> dict[str, Any]:
+    """A row for the JSON file: floats to 6 significant digits, nan as None."""
+    out: dict[str, Any] = {}
+    for k, v in row.items():
+        if isinstance(v, float):
+            v = None if math.isnan(v) else float(f"{v:.6g}")
+        out[k] = v
+    return out
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--rates", default="10,25,50,100,200,1000", help="Hz, comma-separated")
@@ -462,7 +472,9 @@ def main() -> int:
     print(text)
     if args.out:
         Path(args.out).write_text(text, encoding="utf-8")
-        Path(args.out).with_suffix(".json").write_text(json.dumps(rows, indent=1))
+        Path(args.out).with_suffix(".json").write_text(
+            json.dumps([_compact(r) for r in rows], separators=(",", ":")) + "\n"
+        )
     return 0
 
 
