@@ -1,7 +1,8 @@
 """Accuracy at every logging rate: one physical run, logged at 10, 25, 50, 100, 200, 1000 Hz.
 
     python benchmarks/rates.py [--rates 10,25,50,100,200,1000] [--quick] [--jobs 2]
-                               [--seed-offset K] [--out docs/accuracy-rates.md]
+                               [--seed-offset K] [--cache DIR] [--out FILE]
+                               [--threshold-floor K]
 
 Each (scenario, seed) is simulated once by ``slipslide.sim`` at the highest rate asked for
 (1000 Hz, one substep of 1 ms), and every lower rate is the same run logged more slowly:
@@ -27,13 +28,19 @@ removed at the end of the run, creep separated, on axle-runs whose raw slip/slid
 at least 0.5 m), and the fused train odometry (read from files as ``slipslide
 compensate`` reads them): its max |distance error| against the run's physical limit
 (``benchmarks/fusion_accuracy.py``) and the share of each axle's slip/slide error its
-per-axle distance removes.
+per-axle distance removes. It also counts the recommended preset's intervals per rate
+(found, refused, accepted where the truth has none) and measures the observer's
+acceleration noise on the free-rolling axle against its model quantisation floor
+(:func:`quantisation_floor_mps2`), which explain the rates where it falls short
+(docs/accuracy-rates.md). ``--threshold-floor K`` is an experiment, not a setting of the
+library: the recommended preset's thresholds raised to ``K`` times that floor.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import json
 import math
 import pickle
@@ -103,6 +110,7 @@ def logged_at(run: Any, rate_hz: float) -> Any:
     )
 
 
+@functools.lru_cache(maxsize=256)
 def quantisation_floor_mps2(rate_hz: float, pulse_distance_m: float, sigma_u: float) -> float:
     """Std of the observer's acceleration from white quantisation noise, m/s^2.
 
@@ -110,20 +118,21 @@ def quantisation_floor_mps2(rate_hz: float, pulse_distance_m: float, sigma_u: fl
     time-invariant from the counted distance to the acceleration; a counter read every
     ``T`` whose error is uniform over one pulse and independent from sample to sample
     (several pulses per sample, the low rates) gives it the variance ``(c/P)^2 / 12``
-    times the sum of the squared impulse response. Above about one pulse per sample the
-    error is a sawtooth far above the observer's band, so this overstates the floor.
+    times the sum of the squared impulse response (a discrete Lyapunov equation). Above
+    about one pulse per sample the error is a sawtooth far above the observer's band, so
+    this overstates the floor there.
     """
+    import scipy.linalg
+
     from slipslide.observer.model import steady_state_gain
 
     T = 1.0 / rate_hz
     gain = steady_state_gain(T, sigma_u, pulse_distance_m)
     A = np.array([[1, T, T * T / 2, T**3 / 6], [0, 1, T, T * T / 2], [0, 0, 1, T], [0, 0, 0, 1.0]])
     M = (np.eye(4) - np.outer(gain, [1.0, 0, 0, 0])) @ A  # x+(k+1) = M x+(k) + K y(k+1)
-    x, total = gain.copy(), 0.0
-    for _ in range(round(200 * rate_hz)):  # 200 s: the response has long died out
-        total += x[2] ** 2
-        x = M @ x
-    return math.sqrt(pulse_distance_m**2 / 12.0 * total)
+    # X = sum_k M^k K K' M'^k, the impulse response's Gramian
+    X = scipy.linalg.solve_discrete_lyapunov(M, np.outer(gain, gain))
+    return math.sqrt(pulse_distance_m**2 / 12.0 * float(X[2, 2]))
 
 
 class _FusedView:
@@ -136,8 +145,16 @@ class _FusedView:
         self.events: list[Any] = []
 
 
-def score_rate(run: Any, rate_hz: float, truth: Any, folder: Path) -> list[dict[str, Any]]:
-    """Every method on ``run`` logged at ``rate_hz``: per-axle rows and one train row."""
+def score_rate(
+    run: Any, rate_hz: float, truth: Any, folder: Path, floor_k: float | None = None
+) -> list[dict[str, Any]]:
+    """Every method on ``run`` logged at ``rate_hz``: per-axle rows and one train row.
+
+    ``floor_k`` (an experiment, ``--threshold-floor``): the recommended preset's start and
+    end thresholds and endpoint tolerance raised to at least ``floor_k`` times the
+    observer's quantisation floor at this rate (the largest over the run's axles).
+    """
+    from slipslide.codes import Reason
     from slipslide.evaluation.evaluate import (
         evaluate_counters,
         method_settings,
@@ -155,6 +172,18 @@ def score_rate(run: Any, rate_hz: float, truth: Any, folder: Path) -> list[dict[
     base = {"scenario": run.scenario.name, "seed": run.seed, "rate_hz": rate_hz}
     every = method_settings()
     methods = {label: every[label] for label in PER_AXLE}
+    rec = methods["search-back+hermite"]
+    if floor_k:
+        q = floor_k * max(
+            quantisation_floor_mps2(rate_hz, a.pulse_distance_m, rec.jerk_rate_std_mps4)
+            for a in axles.values()
+        )
+        rec = rec.replace(
+            start_threshold_mps2=max(rec.start_threshold_mps2, q),
+            end_threshold_mps2=max(rec.end_threshold_mps2, q),
+            endpoint_tolerance_mps2=max(rec.endpoint_tolerance_mps2, q),
+        )
+        methods["search-back+hermite"] = rec
     rows: list[dict[str, Any]] = []
     t0 = time.perf_counter()
     for s in evaluate_counters(log.counters, axles, rate_hz, truth, methods):
@@ -173,6 +202,28 @@ def score_rate(run: Any, rate_hz: float, truth: Any, folder: Path) -> list[dict[
         )
     t_axle = time.perf_counter() - t0
     from slipslide.pipeline import compensate_axle
+
+    # the recommended preset's intervals against the true ones (slip, slide, stiction)
+    for row in rows:
+        if row["method"] != "recommended":
+            continue
+        name = row["axle"]
+        events = compensate_axle(log.counters[name], axles[name], rate_hz, rec).events
+        true = [(e.start_s, e.end_s) for e in run.events if e.axle == name]
+        false = [
+            abs(e.correction_m)
+            for e in events
+            if e.accepted and not any(a <= e.end_s and b >= e.start_s for a, b in true)
+        ]
+        row.update(
+            intervals=len(events),
+            accepted=sum(e.accepted for e in events),
+            too_long=sum(e.reason == Reason.TOO_LONG for e in events),
+            endpoints=sum(e.reason == Reason.ENDPOINTS for e in events),
+            false_accepted=len(false),
+            false_over_quarter_m=sum(c > 0.25 for c in false),
+            false_max_m=max(false, default=0.0),
+        )
 
     free = [n for n, a in axles.items() if a.powered is False]
     deviation = math.nan
@@ -236,11 +287,13 @@ def score_rate(run: Any, rate_hz: float, truth: Any, folder: Path) -> list[dict[
     return rows
 
 
-def one_run(job: tuple[str, int, tuple[float, ...], str | None]) -> list[dict[str, Any]]:
+def one_run(
+    job: tuple[str, int, tuple[float, ...], str | None, float | None],
+) -> list[dict[str, Any]]:
     """Simulate one (scenario, seed) at the top rate and score it at every rate."""
     from slipslide.evaluation.truth import truth_from_simulation
 
-    scenario, seed, rates, cache = job
+    scenario, seed, rates, cache, floor_k = job
     t0 = time.perf_counter()
     kept = None if cache is None else Path(cache) / f"{scenario}-{seed}-{max(rates):g}.pickle"
     if kept is not None and kept.exists():
@@ -257,7 +310,7 @@ def one_run(job: tuple[str, int, tuple[float, ...], str | None]) -> list[dict[st
     rows: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory() as tmp:
         for rate in rates:
-            rows.extend(score_rate(run, rate, truth, Path(tmp)))
+            rows.extend(score_rate(run, rate, truth, Path(tmp), floor_k))
     for r in rows:
         r["t_sim_s"] = t_sim
     return rows
@@ -395,6 +448,35 @@ def tables(rows: list[dict[str, Any]], rates: tuple[float, ...]) -> list[str]:
         out.append(f"| {label(sc)} | {n} | " + " | ".join(cells) + f" | {lim} |")
     out += [
         "",
+        "### The recommended preset's intervals, summed over every axle-run",
+        "",
+        "Found; accepted; refused as longer than `max_interval_s`; refused by the endpoint "
+        "guard; accepted where the truth has no slip, slide or stiction (of them changing "
+        "the distance by more than 0.25 m; the largest change, m).",
+        "",
+        f"| | {head} |",
+        "|---|" + "---:|" * len(rates),
+    ]
+    fields = {
+        "found": "intervals",
+        "accepted": "accepted",
+        "refused: too long": "too_long",
+        "refused: endpoint guard": "endpoints",
+        "accepted without a true interval": "false_accepted",
+        "of them > 0.25 m": "false_over_quarter_m",
+    }
+    for title, field in fields.items():
+        cells = [
+            str(sum(r[field] for r in _rows(rows, "recommended", rate, "all"))) for rate in rates
+        ]
+        out.append(f"| {title} | " + " | ".join(cells) + " |")
+    cells = [
+        f"{max(r['false_max_m'] for r in _rows(rows, 'recommended', rate, 'all')):.2f}"
+        for rate in rates
+    ]
+    out.append("| largest of them, m | " + " | ".join(cells) + " |")
+    out += [
+        "",
         "### The observer's acceleration noise on the free-rolling axle, m/s^2",
         "",
         "Measured: the median over every run of the rolling deviation of acceleration "
@@ -433,15 +515,25 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--rates", default="10,25,50,100,200,1000", help="Hz, comma-separated")
     p.add_argument("--quick", action="store_true", help="one htl run only")
+    p.add_argument("--max-seeds", type=int, help="at most this many seeds per scenario")
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--seed-offset", type=int, default=0, help="add K to every seed")
+    p.add_argument(
+        "--threshold-floor",
+        type=float,
+        metavar="K",
+        help="experiment: the recommended preset's thresholds and endpoint tolerance raised\n"
+        "to at least K times the observer's quantisation floor at the log's rate",
+    )
     p.add_argument("--cache", help="keep the simulated runs in this folder and reuse them")
     p.add_argument("--out", help="also write the tables as Markdown (and the rows as .json)")
     args = p.parse_args()
     rates = tuple(sorted(float(x) for x in args.rates.split(",")))
     plan = QUICK if args.quick else RUNS
+    if args.max_seeds:
+        plan = {sc: seeds[: args.max_seeds] for sc, seeds in plan.items()}
     jobs = [
-        (sc, seed + args.seed_offset, rates, args.cache)
+        (sc, seed + args.seed_offset, rates, args.cache, args.threshold_floor)
         for sc, seeds in plan.items()
         for seed in seeds
     ]
@@ -464,6 +556,10 @@ def main() -> int:
     command = "python benchmarks/rates.py" + (
         f" --seed-offset {args.seed_offset}" if args.seed_offset else ""
     )
+    if args.max_seeds:
+        command += f" --max-seeds {args.max_seeds}"
+    if args.threshold_floor:
+        command += f" --threshold-floor {args.threshold_floor:g}"
     text = (
         f"`{command}`: {len(jobs)} runs ({', '.join(f'{k} x{len(v)}' for k, v in plan.items())}"
         f", seeds from {args.seed_offset + 1}), each logged at {', '.join(f'{r:g}' for r in rates)}"
