@@ -121,11 +121,11 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("-o", "--output", required=True, help="folder for outputs and summary")
     b.add_argument("--axles", help="axles TOML for every log (default: axles.toml beside it)")
     b.add_argument("--settings", help="settings TOML (overrides the axles files' [settings])")
-    b.add_argument("--preset", choices=list(PRESETS), help="as for compensate")
+    b.add_argument("--preset", help=f"as for compensate: {', '.join(PRESETS)}")
     b.add_argument(
         "--method",
-        choices=["fusion", *Settings.choices("method")],
-        help="as for compensate (default: the files' or compensate's)",
+        help=f"as for compensate: {', '.join(['fusion', *Settings.choices('method')])} "
+        "(default: the files' or compensate's)",
     )
     b.add_argument(
         "--format",
