@@ -54,6 +54,8 @@ from typing import Any
 
 import numpy as np
 
+from slipslide.observer.model import quantisation_floor_mps2
+
 ROOT = Path(__file__).resolve().parent.parent
 RATES = (10.0, 25.0, 50.0, 100.0, 200.0, 1000.0)
 REFERENCE_HZ = 100.0
@@ -111,30 +113,6 @@ def logged_at(run: Any, rate_hz: float) -> Any:
 
 
 @functools.lru_cache(maxsize=256)
-def quantisation_floor_mps2(rate_hz: float, pulse_distance_m: float, sigma_u: float) -> float:
-    """Std of the observer's acceleration from white quantisation noise, m/s^2.
-
-    The steady-state filter (DARE gain of ALGORITHM.md section 3) is linear and
-    time-invariant from the counted distance to the acceleration; a counter read every
-    ``T`` whose error is uniform over one pulse and independent from sample to sample
-    (several pulses per sample, the low rates) gives it the variance ``(c/P)^2 / 12``
-    times the sum of the squared impulse response (a discrete Lyapunov equation). Above
-    about one pulse per sample the error is a sawtooth far above the observer's band, so
-    this overstates the floor there.
-    """
-    import scipy.linalg
-
-    from slipslide.observer.model import steady_state_gain
-
-    T = 1.0 / rate_hz
-    gain = steady_state_gain(T, sigma_u, pulse_distance_m)
-    A = np.array([[1, T, T * T / 2, T**3 / 6], [0, 1, T, T * T / 2], [0, 0, 1, T], [0, 0, 0, 1.0]])
-    M = (np.eye(4) - np.outer(gain, [1.0, 0, 0, 0])) @ A  # x+(k+1) = M x+(k) + K y(k+1)
-    # X = sum_k M^k K K' M'^k, the impulse response's Gramian
-    X = scipy.linalg.solve_discrete_lyapunov(M, np.outer(gain, gain))
-    return math.sqrt(pulse_distance_m**2 / 12.0 * float(X[2, 2]))
-
-
 class _FusedView:
     """One axle of a fused result as :func:`score_axle` reads an axle result."""
 

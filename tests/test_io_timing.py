@@ -110,3 +110,28 @@ def test_time_going_backwards_is_still_refused_with_plain_numbers(tmp_path):
         read_log(tmp_path / "log.csv", {"a1": AXLE}, sample_rate_hz=100.0)
     assert "row 201" in str(info.value) and "(1.99 then 1.5)" in str(info.value)
     assert "np." not in str(info.value)
+
+
+@pytest.mark.parametrize("rate", [10.0, 100.0])
+def test_the_paper_method_warns_where_its_thresholds_stand_in_the_noise(tmp_path, capsys, rate):
+    # docs/accuracy-rates.md: at 10-25 Hz the observer's quantisation noise in acceleration
+    # reaches the paper method's thresholds; the fusion holds at every rate
+    from slipslide.cli import main
+
+    t = np.arange(0.0, 60.0, 1.0 / rate)
+    d = np.where(t < 30, 0.2 * t**2, 180 + 12 * (t - 30))
+    counts = np.floor(d / (3.0188 / 60)).astype(np.int64) % 65536
+    log = tmp_path / "log.csv"
+    log.write_text(
+        "time_s,a1\n" + "".join(f"{a:.2f},{b}\n" for a, b in zip(t, counts, strict=True))
+    )
+    (tmp_path / "axles.toml").write_text(
+        f"sample_rate_hz = {rate}\n[axles.a1]\ncircumference_m = 3.0188\n"
+    )
+    for method in ("paper", "fusion"):
+        argv = ["compensate", str(log), "--axles", str(tmp_path / "axles.toml"),
+                "-o", str(tmp_path / "out.csv"), "--method", method]  # fmt: skip
+        assert main(argv) == 0
+        err = capsys.readouterr().err
+        warned = "quantisation noise of axle 'a1''s observed acceleration (0.095 m/s^2)" in err
+        assert warned == (rate == 10.0 and method == "paper"), err

@@ -680,6 +680,38 @@ class CompensatedLog:
         return {k: v for k, v in fused.items() if k != "axles"}
 
 
+#: The paper method's detector needs its end threshold above the observer's quantisation
+#: noise: at this share of it or more, intervals open on noise and seldom close.
+NOISE_SHARE_OF_THRESHOLD = 0.75
+
+
+def _low_rate_warning(axles: dict[str, Axle], rate_hz: float, settings: Settings) -> str:
+    """A warning when the paper method's thresholds stand in the quantisation noise of a
+    counter axle's observed acceleration at this log's rate (docs/accuracy-rates.md)."""
+    from slipslide.observer.model import quantisation_floor_mps2
+
+    if settings.method != "paper":
+        return ""
+    floors = {
+        n: quantisation_floor_mps2(rate_hz, a.pulse_distance_m, settings.jerk_rate_std_mps4)
+        for n, a in axles.items()
+        if not a.is_speed
+    }
+    if not floors:
+        return ""
+    name = max(floors, key=lambda n: floors[n])
+    share = floors[name] / settings.end_threshold_mps2
+    if share < NOISE_SHARE_OF_THRESHOLD:
+        return ""
+    return (
+        f"at {rate_hz:g} Hz the quantisation noise of axle '{name}''s observed acceleration "
+        f"({floors[name]:.3f} m/s^2) is {share:.2f} of end_threshold_mps2 "
+        f"({settings.end_threshold_mps2:g}): the paper's method opens intervals on noise "
+        "there and may change clean data by metres (docs/accuracy-rates.md: the recommended "
+        "preset removes 0-68 % at 10-50 Hz); the fusion (the default) holds at every rate"
+    )
+
+
 def compensate_logged_axle(
     log: Log,
     name: str,
@@ -813,6 +845,9 @@ def compensate_log(
             "reading of the start index (the wheel is usually off its speed there already: "
             "README, Table I); --preset recommended searches back for the onset"
         )
+    low_rate = _low_rate_warning(config.axles, log.sample_rate_hz, settings)
+    if low_rate:
+        warnings.append(f"{log_file}: {low_rate}")
     if settings.reference_axle:
         results = apply_reference(
             results, settings.reference_axle, settings.reference_tolerance_mps

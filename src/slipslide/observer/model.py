@@ -279,3 +279,28 @@ def speed_gains(
 def _speed_gain_row(T: float, sigma: float, variance: float, missed: int) -> tuple[float, ...]:
     """:func:`speed_gain`, cached by row (each is a DARE solve of about 10 ms)."""
     return tuple(float(k) for k in speed_gain(T, sigma, variance, missed))
+
+
+def quantisation_floor_mps2(rate_hz: float, pulse_distance_m: float, sigma_u: float) -> float:
+    """Std of the observer's acceleration from white quantisation noise, m/s^2.
+
+    The steady-state filter (DARE gain of ALGORITHM.md section 3) is linear and
+    time-invariant from the counted distance to the acceleration; a counter read every
+    ``T`` whose error is uniform over one pulse and independent from sample to sample
+    (several pulses per sample, the low rates) gives it the variance ``(c/P)^2 / 12``
+    times the sum of the squared impulse response (a discrete Lyapunov equation). Above
+    about one pulse per sample the error is a sawtooth far above the observer's band, so
+    this overstates the floor there. The paper method's thresholds must stand above it
+    (docs/accuracy-rates.md: at 10-25 Hz they do not).
+
+    Examples
+    --------
+    >>> round(quantisation_floor_mps2(10.0, 3.0188 / 60, 1.0), 3)
+    0.095
+    """
+    T = 1.0 / rate_hz
+    gain = steady_state_gain(T, sigma_u, pulse_distance_m)
+    A = model_matrices(T, sigma_u, pulse_distance_m)[0]
+    M = (np.eye(4) - np.outer(gain, [1.0, 0.0, 0.0, 0.0])) @ A  # x+(k+1) = M x+(k) + K y
+    X = scipy.linalg.solve_discrete_lyapunov(M, np.outer(gain, gain))  # impulse Gramian
+    return math.sqrt(pulse_distance_m**2 / 12.0 * float(X[2, 2]))
