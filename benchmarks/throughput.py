@@ -5,8 +5,8 @@
 * batch: the whole per-axle pipeline (unwrap, observer, rolling deviation, detection,
   compensation, distance) on in-memory arrays, against filterpy's KalmanFilter
   predict/update loop alone on the same data;
-* end to end: ``slipslide compensate`` of a 6-hour, 4-axle, 100 Hz CSV to Parquet,
-  against pyarrow merely reading the same CSV;
+* end to end: ``slipslide compensate`` of a 6-hour, 4-axle, 100 Hz CSV to Parquet (one
+  train: every axle follows its speed), against pyarrow merely reading the same CSV;
 * streaming: median ``Odometer.update()`` time per sample and the process's resident
   memory while it runs (flat means bounded);
 * batch peak memory (tracemalloc) against the input and output array bytes;
@@ -40,6 +40,49 @@ def synthetic_counts(n: int, seed: int, circumference: float = 3.0188) -> np.nda
     for k in slips:
         speed[k : k + 200] += 0.8 * np.sin(np.linspace(0, np.pi, 200)) * (speed[k] > 2)
     d = np.concatenate([[0.0], np.cumsum(speed[:-1]) * T])
+    pulses = np.floor(d / (circumference / 60) + rng.random()).astype(np.int64)
+    return (pulses + int(rng.integers(0, 65536))) % 65536
+
+
+def train_speed(n: int, rng: np.random.Generator) -> np.ndarray:
+    """The train's speed, m/s, over ``n`` samples of a day in service: runs between
+    stations (a dwell of 20-120 s, traction at 0.2-0.5 m/s^2 up to a cruise of 10-35 m/s
+    held for 1-10 minutes, braking at 0.3-0.7 m/s^2 to a stop)."""
+    T = 1 / RATE
+    accel = np.zeros(n)
+    k = 0
+    while k < n:
+        k += int(rng.uniform(20, 120) * RATE)  # dwell
+        cruise = rng.uniform(10, 35)
+        up, down = rng.uniform(0.2, 0.5), rng.uniform(0.3, 0.7)
+        t_up, t_hold = int(cruise / up * RATE), int(rng.uniform(60, 600) * RATE)
+        t_down = int(cruise / down * RATE)
+        accel[k : k + t_up] = up
+        accel[k + t_up + t_hold : k + t_up + t_hold + t_down] = -down
+        k += t_up + t_hold + t_down
+    return np.clip(np.cumsum(accel) * T, 0, 35)
+
+
+def axle_counts(
+    speed: np.ndarray,
+    rng: np.random.Generator,
+    circumference: float,
+    *,
+    powered: bool,
+) -> np.ndarray:
+    """Raw 16-bit counter readings of one axle of the train moving at ``speed``: its own
+    wear (a scale within 0.3 % of the declared circumference), slips of 2 s up to 0.8 m/s
+    while a driven axle accelerates, slides of 2 s up to 0.5 m/s while any axle brakes."""
+    T = 1 / RATE
+    wheel = speed * (1 + rng.uniform(-0.003, 0.003))
+    dv = np.diff(speed, prepend=0.0)
+    bump = np.sin(np.linspace(0, np.pi, 200))
+    for k in rng.integers(0, speed.size - 400, speed.size // 20000):
+        if powered and dv[k] > 0 and speed[k] > 2:
+            wheel[k : k + 200] += 0.8 * bump
+        elif dv[k] < 0 and speed[k] > 2:
+            wheel[k : k + 200] -= np.minimum(0.5 * bump, wheel[k : k + 200])
+    d = np.concatenate([[0.0], np.cumsum(wheel[:-1]) * T])
     pulses = np.floor(d / (circumference / 60) + rng.random()).astype(np.int64)
     return (pulses + int(rng.integers(0, 65536))) % 65536
 
@@ -80,21 +123,35 @@ def bench_batch(n: int) -> dict:
     return {"ours_sps": ours, "filterpy_sps": base, "ratio": ours / base}
 
 
-def bench_end_to_end(n: int, axles: int = 4) -> dict:
+def write_train_log(folder: Path, n: int, axles: int = 4) -> Path:
+    """``folder/log.csv`` (``n`` rows at 100 Hz, ``axles`` counters of one train) and
+    ``folder/axles.toml``; returns the log's path."""
     import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    # one train: every axle of the log follows the same speed (its own wear and slips);
+    # the first half of the axles are driven, the others free-rolling
+    rng = np.random.default_rng(11)
+    speed = train_speed(n, rng)
+    cols = {"time_s": pa.array(np.round(np.arange(n) / RATE, 2))}
+    lines = ["sample_rate_hz = 100.0"]
+    for j in range(axles):
+        c, powered = 3.0 + 0.01 * j, j < axles // 2
+        cols[f"a{j}"] = pa.array(axle_counts(speed, rng, c, powered=powered))
+        lines += [f"[axles.a{j}]", f"circumference_m = {c}", f"powered = {str(powered).lower()}"]
+    log = folder / "log.csv"
+    pacsv.write_csv(pa.table(cols), log)
+    (folder / "axles.toml").write_text("\n".join(lines) + "\n")
+    return log
+
+
+def bench_end_to_end(n: int, axles: int = 4) -> dict:
     import pyarrow.csv as pacsv
 
     from slipslide.cli import main
 
     folder = Path(tempfile.mkdtemp(prefix="slipslide-bench-"))
-    cols = {"time_s": pa.array(np.round(np.arange(n) / RATE, 2))}
-    lines = ["sample_rate_hz = 100.0"]
-    for j in range(axles):
-        cols[f"a{j}"] = pa.array(synthetic_counts(n, 10 + j))
-        lines += [f"[axles.a{j}]", f"circumference_m = {3.0 + 0.01 * j}"]
-    log = folder / "log.csv"
-    pacsv.write_csv(pa.table(cols), log)
-    (folder / "axles.toml").write_text("\n".join(lines) + "\n")
+    log = write_train_log(folder, n, axles)
     out = folder / "out.parquet"
     argv = ["compensate", str(log), "--axles", str(folder / "axles.toml"), "-o", str(out), "--json"]
     devnull = open(os.devnull, "w")  # noqa: SIM115
