@@ -13,13 +13,14 @@ CSV batches) to a temporary file renamed onto the output at the end
   only once no interval can start at or before it (the deviation window plus one sample
   before the current one, or the open interval's ``k1``);
 * **the fused odometry** (ALGORITHM.md section 8, docs/fusion.md) runs its passes over the
-  chunks with their states carried (:func:`slipslide.engine.fusion.observe_chunk`,
-  :func:`~slipslide.engine.fusion.causal_chunk`): the adaptive forward pass (the scales),
-  the forward pass with fixed scales (its per-sample results spilled to disk), the backward
-  pass over the chunks in reverse order (spilled; Step 3 rule 4's support test carried over
-  the chunk borders), then Step 3's assembly (:func:`~slipslide.engine.fusion.smooth_assemble`)
-  over windows that begin and end at a sample with a trusted axle, so a gap bridge is
-  always computed whole; the train distance and the axles' compensated distances of a
+  chunks with their states carried (:func:`slipslide.engine.fusion.causal_pass`, each
+  axle's observer run on the way): the adaptive forward pass (the scales), the forward
+  pass with fixed scales (its per-sample results spilled to disk), the backward pass over
+  the chunks in reverse order (spilled; Step 3 rule 4's support test carried over the
+  chunk borders), then Step 3's assembly (:func:`~slipslide.engine.fusion.smooth_assemble`,
+  the observers' outputs from :func:`~slipslide.engine.fusion.observe_chunk`) over
+  windows that begin and end at a sample with a trusted axle, so a gap bridge is always
+  computed whole; the train distance and the axles' compensated distances of a
   window are continued from the previous window's last sample in the assembly's own
   order of sums (:func:`_continue_distances`), its bounds by their widths.
 
@@ -272,7 +273,8 @@ class _Fusion:
         self.grid = [(a, min(a + chunk_rows, size)) for a in range(0, size, chunk_rows)]
 
     def y(self, a: int, b: int) -> NDArray[np.float64]:
-        return self.counts_of(a, b).astype(np.float64) * self.q
+        """The measured distances over ``[a, b)``, axle by axle (n, b - a)."""
+        return np.ascontiguousarray((self.counts_of(a, b).astype(np.float64) * self.q).T)
 
     def _path(self, what: str, a: int) -> Path:
         return self.folder / f"{self.tag}-{what}-{a}.npy"
@@ -298,80 +300,81 @@ class _Fusion:
 
         return axle_records(self.axles, self.rate, self.settings)
 
-    def f(self, a: int, b: int, reverse: bool = False) -> NDArray[np.float64]:
-        """The accelerometer over ``[a, b)`` (zeros without one), reversed and negated for
-        the backward pass as the whole log's ``-f[::-1]``."""
+    def f(self, a: int, b: int) -> NDArray[np.float64]:
+        """The accelerometer over ``[a, b)`` (zeros without one)."""
         f = self.accel_of(a, b) if self.accel_of is not None else np.zeros(b - a)
-        return np.ascontiguousarray(-f[::-1]) if reverse else np.ascontiguousarray(f)
+        return np.ascontiguousarray(f)
 
     def starts(self, reverse: bool = False) -> NDArray[np.float64]:
         """Step 1's fitted start (docs/fusion.md) from the first samples of the segment,
         or of the reversed segment for the backward pass, as the whole-log path's."""
-        from slipslide.fusion.estimator import observer_starts
+        from slipslide.fusion.estimator import observer_starts, reversed_head
         from slipslide.observer.start import start_samples
 
         m = min(self.size, start_samples(self.rate) + 1)
         if reverse:
-            tail = self.y(self.size - m, self.size)
-            head = np.ascontiguousarray(tail[-1] - tail[::-1])
+            head = reversed_head(self.y(self.size - m, self.size), self.rate)
         else:
             head = self.y(0, m)
         return observer_starts(head, self.axles, self.rate)
 
     def _causal(
         self,
-        y: NDArray,
-        f: NDArray,
-        obs: Any,
+        a: int,
+        b: int,
         rec: tuple,
-        first: bool,
         start: NDArray[np.float64],
-    ) -> tuple[NDArray, ...]:
+        *,
+        record: bool,
+        reverse: bool = False,
+        last: NDArray[np.float64] | None = None,
+    ) -> tuple[NDArray, NDArray, NDArray]:
+        """One causal pass (:func:`slipslide.engine.fusion.causal_pass`) over ``[a, b)``,
+        continued from ``rec``; with ``record`` its bias (m) and the states and flags
+        (n, m), in forward order."""
         from slipslide.engine import fusion as eng
 
-        m, n = y.shape
-        T = 1.0 / self.rate
-        d, v, a = np.empty((m, n)), np.empty((m, n)), np.empty((m, n))
-        eng.observe_chunk(y, obs, T, first, start, d, v, a)
+        n, m = len(self.axles), b - a if record else 0
+        first = b == self.size if reverse else a == 0
         ax, p, train = rec
-        out_f = np.empty((m, 6))
-        state = np.empty((m, n), np.int8)
-        flags = np.empty((m, n), np.int8)
-        scale = np.empty((m, n))
-        eng.causal_chunk(d, v, a, f, first, train, ax, p[0], out_f, state, flags, scale)
-        return out_f, state, flags, scale
+        bias = np.empty(m if record and not reverse else 0)
+        state = np.empty((n, m), np.int8)
+        flags = np.empty((n, m), np.int8)
+        eng.causal_pass(
+            self.y(a, b), self.f(a, b), reverse, np.empty(0) if last is None else last,
+            first, start, train, ax, p[0], np.empty((5, 0)), bias, state, flags,
+            np.empty((n, 0)),
+        )  # fmt: skip
+        return bias, state, flags
 
     def run(self, emit: Callable[[dict[str, NDArray]], None]) -> dict[str, Any]:
         n = len(self.axles)
         # 1. the adaptive forward pass: the scales
         ahead, behind = self.starts(), self.starts(reverse=True)
-        obs, rec = self._observer(), self._records(None)
+        rec = self._records(None)
         for a, b in self.grid:
-            _, _, _, scale = self._causal(self.y(a, b), self.f(a, b), obs, rec, a == 0, ahead)
-        scales = np.ascontiguousarray(scale[-1])
-        y_last = self.y(self.size - 1, self.size)[0]
+            self._causal(a, b, rec, ahead, record=False)
+        scales = np.array(rec[0]["s"])
+        y_last = np.ascontiguousarray(self.y(self.size - 1, self.size)[:, 0])
         # 2. forward with the scales fixed: spilled
-        obs, rec = self._observer(), self._records(scales)
+        rec = self._records(scales)
         for a, b in self.grid:
-            out2, state2, flags2, _ = self._causal(
-                self.y(a, b), self.f(a, b), obs, rec, a == 0, ahead
-            )
-            np.save(self._path("bias", a), np.ascontiguousarray(out2[:, 5]))
-            np.save(self._path("sf", a), np.concatenate([state2, flags2], axis=1))
+            bias, state2, flags2 = self._causal(a, b, rec, ahead, record=True)
+            np.save(self._path("bias", a), bias)
+            np.save(self._path("sf", a), np.concatenate([state2, flags2]))
         # 3. backward over the chunks in reverse order, Step 3 rule 4 carried over them
-        obs, rec = self._observer(), self._records(scales, reverse=True)
+        rec = self._records(scales, reverse=True)
         clears: list[tuple[int, int, int]] = []
         carry = [(False, False, 0)] * n  # (in a run, overlaps the forward's, run's end)
         for a, b in reversed(self.grid):
-            yr = np.ascontiguousarray(y_last - self.y(a, b)[::-1])
-            fr = self.f(a, b, reverse=True)
-            _, stateb, flagsb, _ = self._causal(yr, fr, obs, rec, b == self.size, behind)
-            stateb, flagsb = stateb[::-1], flagsb[::-1]
-            np.save(self._path("sb", a), np.concatenate([stateb, flagsb], axis=1))
-            flags2 = np.load(self._path("sf", a))[:, n:]
+            _, stateb, flagsb = self._causal(
+                a, b, rec, behind, record=True, reverse=True, last=y_last
+            )
+            np.save(self._path("sb", a), np.concatenate([stateb, flagsb]))
+            flags2 = np.load(self._path("sf", a))[n:]
             for i in range(n):
                 carry[i] = _support_runs(
-                    (flagsb[:, i] & 2) == 0, (flags2[:, i] & 2) == 0, a, b, carry[i], clears, i
+                    (flagsb[i] & 2) == 0, (flags2[i] & 2) == 0, a, b, carry[i], clears, i
                 )
         # 4. Step 3's assembly over windows between trusted samples
         return self._assemble(scales, clears, emit)
@@ -402,89 +405,97 @@ class _Fusion:
         start = 0  # the segment's sample at the window's start
         intervals = _Intervals(n, self.rate)
         for a, b in self.grid:
+            # every array of a window has its samples last: per axle (n, m), (3, n, m)
             y = self.y(a, b)
             m = b - a
-            d, v, acc = np.empty((m, n)), np.empty((m, n)), np.empty((m, n))
-            eng.observe_chunk(y, obs, T, a == 0, self.starts(), d, v, acc)
+            dva = np.empty((3, n, m))
+            eng.observe_chunk(y, obs, T, a == 0, self.starts(), dva)
             sf = np.load(self._path("sf", a))
             sb = np.load(self._path("sb", a))
-            flagsb = np.ascontiguousarray(sb[:, n:])
+            flagsb = np.ascontiguousarray(sb[n:])
             for s0, s1, i in clears:
                 c0, c1 = max(s0, a) - a, min(s1, b) - a
                 if c0 < c1:
-                    flagsb[c0:c1, i] = (flagsb[c0:c1, i] & 4) | 2
+                    flagsb[i, c0:c1] = (flagsb[i, c0:c1] & 4) | 2
             block = {
                 "y": y,
                 "f": self.f(a, b),
-                "d": d,
-                "v": v,
-                "a": acc,
+                "dva": dva,
                 "bias": np.load(self._path("bias", a)),
-                "state2": np.ascontiguousarray(sf[:, :n]),
-                "flags2": np.ascontiguousarray(sf[:, n:]),
-                "stateb": np.ascontiguousarray(sb[:, :n]),
+                "state2": np.ascontiguousarray(sf[:n]),
+                "flags2": np.ascontiguousarray(sf[n:]),
+                "stateb": np.ascontiguousarray(sb[:n]),
                 "flagsb": flagsb,
             }
             for what in ("bias", "sf", "sb"):
                 self._path(what, a).unlink()
-            w = block if held is None else {k: np.concatenate([held[k], block[k]]) for k in held}
-            L = w["y"].shape[0]
-            out_f = np.zeros((L, 5))
-            state = np.empty((L, n), np.int8)
-            used = np.empty((L, n), np.bool_)
-            z = np.empty((L, n))
+            w = (
+                block
+                if held is None
+                else {k: np.concatenate([held[k], block[k]], axis=-1) for k in held}
+            )
+            L = w["y"].shape[1]
+            out = np.zeros((5, L))
+            state = np.empty((n, L), np.int8)
+            used = np.empty((n, L), np.bool_)
+            z = np.empty((n, L))
+            ex = np.empty((n, L), np.bool_)
             eng.smooth_assemble(
-                w["y"], w["d"], w["v"], w["a"], w["f"], scales, unpowered, p, w["bias"],
-                w["state2"], w["flags2"], w["stateb"], w["flagsb"], out_f, state, used, z,
+                w["y"], w["dva"], w["f"], scales, unpowered, p, w["bias"],
+                w["state2"], w["flags2"], w["stateb"], w["flagsb"], out, state, used, z, ex,
             )  # fmt: skip
             last = b == self.size
-            trusted = np.flatnonzero(used.any(axis=1))
+            trusted = np.flatnonzero(used.any(axis=0))
             e = L - 1 if last else (int(trusted[-1]) if trusted.size else -1)
             skip = emitted - start  # 0 for the first window, else 1 (its start is written)
             if e >= skip:
-                D_l = out_f[: e + 1, 0]
+                D_l = out[0, : e + 1]
                 base_l = bq + tol * D_l
-                ex = ((w["flags2"][: e + 1] & 2) == 0) | ((w["flagsb"][: e + 1] & 2) == 0)
                 if start:  # continued from the previous window's last sample
                     D_g = np.empty(e + 1)
-                    zg = np.empty((e + 1, n))
+                    zg = np.empty((n, e + 1))
                     _continue_distances(
-                        w["y"][: e + 1], w["d"][: e + 1], scales, used[: e + 1], ex,
-                        out_f[: e + 1, 1], T, D0, z0, D_g, zg,
+                        w["y"][:, : e + 1], w["dva"][0, :, : e + 1], scales,
+                        used[:, : e + 1], ex[:, : e + 1], out[1, : e + 1], T, D0, z0, D_g, zg,
                     )  # fmt: skip
                     base_g = bq + tol * D_g
                     # the bounds' widths (C and the open gap's) as the window has them
-                    lo = D_g - base_g - (C0 + (D_l - base_l - out_f[: e + 1, 3]))
-                    hi = D_g + base_g + (C0 + (out_f[: e + 1, 4] - D_l - base_l))
+                    lo = D_g - base_g - (C0 + (D_l - base_l - out[3, : e + 1]))
+                    hi = D_g + base_g + (C0 + (out[4, : e + 1] - D_l - base_l))
                 else:
-                    D_g, lo, hi, zg = D_l, out_f[: e + 1, 3], out_f[: e + 1, 4], z[: e + 1]
+                    D_g, lo, hi, zg = D_l, out[3, : e + 1], out[4, : e + 1], z[:, : e + 1]
                 sl = slice(skip, e + 1)
-                raw = w["y"][sl]
-                intervals.add(start + skip, state[sl], zg[sl], raw)
+                raw = w["y"][:, sl]
+                intervals.add(start + skip, state[:, sl], zg[:, sl], raw)
                 emit(
                     {
                         "D": D_g[sl],
-                        "V": out_f[sl, 1],
-                        "A": out_f[sl, 2],
+                        "V": out[1, sl],
+                        "A": out[2, sl],
                         "lo": lo[sl],
                         "hi": hi[sl],
-                        "state": state[sl],
-                        "used": used[sl],
-                        "z": zg[sl],
-                        "replaced": ex[sl],
-                        "raw": raw,
+                        "state": _samples_first(state[:, sl]),
+                        "used": _samples_first(used[:, sl]),
+                        "z": _samples_first(zg[:, sl]),
+                        "replaced": _samples_first(ex[:, sl]),
+                        "raw": _samples_first(raw),
                     }
                 )
                 emitted = start + e + 1
                 D0 = float(D_g[e])
-                C0 = float(C0 + (D_l[e] - base_l[e] - out_f[e, 3]))
-                z0 = zg[e].copy()
+                C0 = float(C0 + (D_l[e] - base_l[e] - out[3, e]))
+                z0 = zg[:, e].copy()
             if e > 0:
                 start += e
-                held = {k: v[e:].copy() for k, v in w.items()}
+                held = {k: v[..., e:].copy() for k, v in w.items()}
             else:
                 held = w
         return {"scales": scales, "intervals": intervals.done()}
+
+
+def _samples_first(x: NDArray) -> NDArray:
+    """An axle-by-axle array (n, m) as the store's columns, sample by sample (m, n)."""
+    return np.ascontiguousarray(x.T)
 
 
 @njit(cache=True, nogil=True)
@@ -495,30 +506,31 @@ def _continue_distances(
     """The train distance and the axles' compensated distances over a window from its
     second sample on, continued from ``D0``, ``z0`` at its first: the sums of
     :func:`slipslide.engine.fusion.smooth_assemble` (Step 3 rules 5, 6 and 8) in its
-    order, so that they equal the whole log's bit for bit (its own sums start at 0)."""
-    N, n = y.shape
+    order, so that they equal the whole log's bit for bit (its own sums start at 0).
+    Per axle arrays are (n, N)."""
+    n, N = y.shape
     D[0] = D0
     for i in range(n):
-        z[0, i] = z0[i]
+        z[i, 0] = z0[i]
     for k in range(1, N):
         W = 0
         for i in range(n):
-            if used[k, i]:
+            if used[i, k]:
                 W += 1
         if W > 0:  # rule 5: the used axles' mean step
             sd = 0.0
             for i in range(n):
-                if used[k, i]:
-                    sd += (d[k, i] - d[k - 1, i]) / s[i]
+                if used[i, k]:
+                    sd += (d[i, k] - d[i, k - 1]) / s[i]
             dD = sd / W
         else:  # rule 6: a gap, the bridged speed integrated
             dD = T * (V[k - 1] + V[k]) / 2.0
         D[k] = D[k - 1] + dD
         for i in range(n):
-            if excluded[k, i]:
-                z[k, i] = z[k - 1, i] + s[i] * dD
+            if excluded[i, k]:
+                z[i, k] = z[i, k - 1] + s[i] * dD
             else:
-                z[k, i] = z[k - 1, i] + y[k, i] - y[k - 1, i]
+                z[i, k] = z[i, k - 1] + y[i, k] - y[i, k - 1]
 
 
 def _support_runs(
@@ -530,7 +542,7 @@ def _support_runs(
     clears: list[tuple[int, int, int]],
     axle: int,
 ) -> tuple[bool, bool, int]:
-    """Docs/fusion.md Step 3 rule 4 (:func:`slipslide.fusion.estimator._supported`) over
+    """Docs/fusion.md Step 3 rule 4 (:func:`slipslide.engine.fusion.supported`) over
     chunks visited from the last: a run of backward exclusions overlapping no forward
     exclusion is cleared (appended to ``clears`` as ``(start, stop, axle)``). ``carry``:
     whether a run continues past ``b``, whether it overlapped, where it stops."""
@@ -568,12 +580,13 @@ class _Intervals:
         self.last_raw = np.zeros(n)
 
     def add(self, a: int, state: NDArray, z: NDArray, raw: NDArray) -> None:
-        m = state.shape[0]
+        """The samples from ``a`` on: per axle (n, m) ``state``, ``z`` and ``raw``."""
+        m = state.shape[1]
         if m == 0:
             return
         corr = z - raw
         for i in range(self.n):
-            flagged = state[:, i] != 0
+            flagged = state[i] != 0
             begin_open = self.open[i]
             if begin_open is not None and not flagged[0]:  # it ended at the last block's end
                 self.found.append((begin_open, i, self.end, self.prev_corr[i] - self.before[i]))
@@ -587,17 +600,17 @@ class _Intervals:
                 else:
                     begin = a + s0
                     before = (
-                        (corr[s0 - 1, i] if s0 > 0 else self.prev_corr[i]) if a + s0 > 0 else 0.0
+                        (corr[i, s0 - 1] if s0 > 0 else self.prev_corr[i]) if a + s0 > 0 else 0.0
                     )
                 self.open[i] = None
                 if e0 == m - 1:
                     self.open[i], self.before[i] = begin, float(before)
                     continue
                 assert begin is not None
-                self.found.append((begin, i, a + e0, float(corr[e0, i] - before)))
-            self.prev_corr[i] = float(corr[-1, i])
+                self.found.append((begin, i, a + e0, float(corr[i, e0] - before)))
+            self.prev_corr[i] = float(corr[i, -1])
         self.end = a + m - 1
-        self.last_raw = raw[-1].copy()
+        self.last_raw = raw[:, -1].copy()
 
     def done(self) -> list[tuple[int, int, int, float]]:
         for i in range(self.n):

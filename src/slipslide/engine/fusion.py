@@ -1,7 +1,9 @@
 """Compiled steps of the fused train odometry (ALGORITHM.md section 8, docs/fusion.md).
 
 Each function is one numbered step of ``docs/fusion.md``; :func:`causal_pass` and
-:func:`stream_step` read as its Step 2 listing, :func:`smooth_assemble` as Step 3. The state
+:func:`stream_step` read as its Step 1 and Step 2 listings, :func:`smooth_assemble` as Step 3.
+The batch arrays are laid out axle by axle, ``(n, N)``: each axle's samples are contiguous,
+so its columns of the result are views, not copies. The state
 is named: numpy structured arrays with the dtypes below, one record for the train
 (:data:`TRAIN_DTYPE`), one per axle (:data:`AXLE_DTYPE`) and one for the parameters
 (:data:`PARAM_DTYPE`), so a new field is one edit here. The batch passes and the streaming
@@ -140,60 +142,107 @@ def observe_axle(ax: Any, i: int, y: float, T: float) -> None:
 
 
 @njit(cache=True, nogil=True, inline="always")
-def start_axle(ax: Any, i: int, y: NDArray[np.float64], start: NDArray[np.float64]) -> None:
-    """Step 1's ``x(0)`` for axle ``i``: ``[y(0) + start[i, 0], start[i, 1], start[i, 2], 0]``;
-    a speed channel from distance 0 at its first message's speed in ``y`` (no fitted start)."""
+def first_message(y: NDArray[np.float64], i: int, reverse: bool) -> float:
+    """A speed channel's first speed in ``y[i]`` (the last when ``reverse``); 0 if none."""
+    m = y.shape[1]
+    for j in range(m):
+        k = m - 1 - j if reverse else j
+        if y[i, k] == y[i, k]:
+            return y[i, k]
+    return 0.0
+
+
+@njit(cache=True, nogil=True, inline="always")
+def start_axle(
+    ax: Any, i: int, x: float, start: NDArray[np.float64], y: NDArray, reverse: bool
+) -> None:
+    """Step 1's ``x(0)`` for axle ``i``: ``[x + start[i, 0], start[i, 1], start[i, 2], 0]``
+    with ``x`` its first measured value; a speed channel from distance 0 at its first
+    message's speed in ``y`` (no fitted start)."""
     r = ax[i]
-    r.x0 = y[0, i] + start[i, 0]
+    r.x0 = x + start[i, 0]
     r.x1 = start[i, 1]
     r.x2 = start[i, 2]
     r.x3 = 0.0
     if r.speed:
         r.x0 = 0.0
-        r.x1 = 0.0
+        r.x1 = first_message(y, i, reverse)
         r.x2 = 0.0
         r.missed = 0
-        for k in range(y.shape[0]):
-            if y[k, i] == y[k, i]:
-                r.x1 = y[k, i]
-                break
 
 
-@njit(cache=True, nogil=True)
-def observe_all_from(
-    y: NDArray[np.float64],
+@njit(cache=True, nogil=True, inline="always")
+def measured(
+    ax: Any, y: NDArray, i: int, k: int, reverse: bool, last: NDArray[np.float64]
+) -> float:
+    """Axle ``i``'s measurement at sample ``k`` of ``y`` (n, m) as its pass sees it: forwards
+    ``y[i, k]``; backwards in time the train runs forwards, so a counter's distance is
+    counted from the end, ``last[i] - y[i, k]`` (a speed channel's speed is as measured)."""
+    if reverse and not ax[i].speed:
+        return last[i] - y[i, k]
+    return y[i, k]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def observe_sample(
     ax: Any,
-    T: float,
+    y: NDArray,
+    k: int,
+    reverse: bool,
+    last: NDArray[np.float64],
+    begin: bool,
     start: NDArray[np.float64],
+    T: float,
     d: NDArray,
     v: NDArray,
     a: NDArray,
 ) -> None:
-    """Step 1 over a whole log: ``y`` (N, n) measured distances (a speed channel: speeds,
-    NaN where it had no message) -> ``d, v, a`` (N, n), axle ``i``'s observer from
-    :func:`start_axle` (the fitted moving start of :mod:`slipslide.observer.start`;
-    zeros: at rest)."""
-    N, n = y.shape
-    for i in range(n):
-        start_axle(ax, i, y, start)
+    """Step 1 for every axle at sample ``k`` (:func:`start_axle` when ``begin``):
+    the observers' distance, speed and acceleration in ``d, v, a`` (n)."""
+    for i in range(ax.shape[0]):
+        x = measured(ax, y, i, k, reverse, last)
+        if begin:
+            start_axle(ax, i, x, start, y, reverse)
+        else:
+            observe_axle(ax, i, x, T)
         r = ax[i]
-        d[0, i] = r.x0
-        v[0, i] = r.x1
-        a[0, i] = r.x2
-    for k in range(1, N):
+        d[i] = r.x0
+        v[i] = r.x1
+        a[i] = r.x2
+
+
+@njit(cache=True, nogil=True)
+def observe_chunk(
+    y: NDArray[np.float64],
+    ax: Any,
+    T: float,
+    first: bool,
+    start: NDArray[np.float64],
+    dva: NDArray,
+) -> None:
+    """Step 1 over the samples of ``y`` (n, m) (a speed channel: speeds, NaN where it had
+    no message) -> ``dva`` (3, n, m): the observers' distances, speeds, accelerations.
+    The observers start (:func:`start_axle`: the fitted moving start of
+    :mod:`slipslide.observer.start`, zeros at rest) when ``first``, else continue from
+    their state in ``ax``: a log read in chunks gives the whole log's outputs."""
+    n, m = y.shape
+    d = np.empty(n)
+    v = np.empty(n)
+    a = np.empty(n)
+    none = np.empty(0)
+    for k in range(m):
+        observe_sample(ax, y, k, False, none, first and k == 0, start, T, d, v, a)
         for i in range(n):
-            observe_axle(ax, i, y[k, i], T)
-            r = ax[i]
-            d[k, i] = r.x0
-            v[k, i] = r.x1
-            a[k, i] = r.x2
+            dva[0, i, k] = d[i]
+            dva[1, i, k] = v[i]
+            dva[2, i, k] = a[i]
 
 
 @njit(cache=True, nogil=True)
 def restart_from(
     train: Any, ax: Any, p: Any, start: NDArray[np.float64], f: float, out: NDArray
 ) -> None:
-    """A streamed first row again from a given start (:func:`observe_all_from`'s): the
+    """A streamed first row again from a given start (:func:`start_axle`'s): the
     axles' observers at ``x(0) + start``, Step 2's initial state from them, ``out``
     (``D, V, A, lo, hi``) rewritten. Called right after :func:`stream_row` took row 0."""
     n = ax.shape[0]
@@ -583,27 +632,82 @@ def filter_step(train: Any, ax: Any, p: Any, d: NDArray, v: NDArray, a: NDArray,
     set_bounds(tr, p)
 
 
-@njit(cache=True, nogil=True)
-def causal_pass(
-    d: NDArray,
-    v: NDArray,
-    a: NDArray,
-    f: NDArray,
-    train: Any,
+@njit(cache=True, nogil=True, inline="always")
+def record_sample(
+    tr: Any,
     ax: Any,
-    p: Any,
-    out_f: NDArray,
+    k: int,
+    out: NDArray,
+    bias: NDArray,
     state: NDArray,
     flags: NDArray,
     scale: NDArray,
 ) -> None:
-    """Step 2 over a whole log.
+    """A pass's outputs at sample ``k`` (an output of no samples is not kept): ``out``
+    (5, m) ``D, V, A, lo, hi``; ``bias`` (m) the accelerometer bias; ``state`` (n, m) the
+    axle states, ``flags`` (n, m) bit 0 anomalous, bit 1 candidate, bit 2 used; ``scale``
+    (n, m) each axle's scale after the sample."""
+    if out.shape[1] > 0:
+        out[0, k] = tr.D
+        out[1, k] = tr.V
+        out[2, k] = tr.A
+        out[3, k] = tr.lo
+        out[4, k] = tr.hi
+    if bias.shape[0] > 0:
+        bias[k] = tr.b
+    for i in range(ax.shape[0]):
+        r = ax[i]
+        if state.shape[1] > 0:
+            state[i, k] = r.state
+            flags[i, k] = (
+                (1 if r.anomalous else 0) | (2 if r.candidate else 0) | (4 if r.used else 0)
+            )
+        if scale.shape[1] > 0:
+            scale[i, k] = r.s
 
-    ``out_f`` (N, 6) gets ``D, V, A, lo, hi, b``; ``state`` (N, n) the axle states;
-    ``flags`` (N, n) bit 0 anomalous, bit 1 candidate, bit 2 used; ``scale`` (N, n) each
-    axle's scale after the sample.
+
+@njit(cache=True, nogil=True)
+def causal_pass(
+    y: NDArray,
+    f: NDArray,
+    reverse: bool,
+    last: NDArray,
+    first: bool,
+    start: NDArray,
+    train: Any,
+    ax: Any,
+    p: Any,
+    out: NDArray,
+    bias: NDArray,
+    state: NDArray,
+    flags: NDArray,
+    scale: NDArray,
+) -> None:
+    """Steps 1 and 2 over the samples of ``y`` (n, m), the axles' measurements
+    (:func:`observe_sample`, each axle's observer in its record of ``ax``), ``f`` (m) the
+    accelerometer; the outputs of :func:`record_sample`, each at its sample's index.
+
+    ``first``: the observers start from ``start`` at the pass's first sample and Step 2
+    with ``filter_init``; else both continue from ``ax`` and ``train`` (a log read in
+    chunks gives the whole log's outputs). ``reverse``: the backward pass, from the last
+    sample to the first, the counters' distances from ``last`` (:func:`measured`) and the
+    accelerometer negated.
     """
-    causal_chunk(d, v, a, f, True, train, ax, p, out_f, state, flags, scale)
+    n, m = y.shape
+    d = np.empty(n)
+    v = np.empty(n)
+    a = np.empty(n)
+    tr = train[0]
+    for j in range(m):
+        k = m - 1 - j if reverse else j
+        fk = -f[k] if reverse else f[k]
+        begin = first and j == 0
+        observe_sample(ax, y, k, reverse, last, begin, start, p.T, d, v, a)
+        if begin:
+            filter_init(train, ax, p, d, v, fk)
+        else:
+            filter_step(train, ax, p, d, v, a, fk)
+        record_sample(tr, ax, k, out, bias, state, flags, scale)
 
 
 @njit(cache=True, nogil=True)
@@ -652,11 +756,54 @@ def hermite(s: float, L: float, va: float, aa: float, vb: float, ab: float) -> f
 
 
 @njit(cache=True, nogil=True)
+def supported(flags_b: NDArray, flags_f: NDArray) -> None:
+    """Step 3, rule 4: the backward pass only extends what the forward pass found. A run
+    of samples the backward pass excludes an axle for is kept where it overlaps a run the
+    forward pass excludes it for; elsewhere the backward pass is confused (it is leaving
+    an event, its prediction astray) and the forward pass rules: the run's flags become
+    "candidate, not anomalous" (its used bit kept). Both (n, N) in forward order;
+    ``flags_b`` is changed in place."""
+    n, N = flags_b.shape
+    for i in range(n):
+        k = 0
+        while k < N:
+            if (flags_b[i, k] & 2) != 0:
+                k += 1
+                continue
+            a = k  # a run of backward exclusions: [a, k)
+            overlap = False
+            while k < N and (flags_b[i, k] & 2) == 0:
+                overlap = overlap or (flags_f[i, k] & 2) == 0
+                k += 1
+            if not overlap:
+                for j in range(a, k):
+                    flags_b[i, j] = (flags_b[i, j] & 4) | 2
+
+
+@njit(cache=True, nogil=True)
+def nonzero_runs(x: NDArray) -> NDArray[np.int64]:
+    """The runs of nonzero values of ``x`` (N), ``(r, 2)``: each one's first and last
+    sample (Step 3, rule 9: an axle's intervals are the runs of its state)."""
+    N = x.shape[0]
+    r = 0
+    for k in range(N):
+        if x[k] != 0 and (k == 0 or x[k - 1] == 0):
+            r += 1
+    runs = np.empty((r, 2), dtype=np.int64)
+    j = 0
+    for k in range(N):
+        if x[k] != 0 and (k == 0 or x[k - 1] == 0):
+            runs[j, 0] = k
+        if x[k] != 0 and (k == N - 1 or x[k + 1] == 0):
+            runs[j, 1] = k
+            j += 1
+    return runs
+
+
+@njit(cache=True, nogil=True)
 def smooth_assemble(
     y: NDArray,
-    d: NDArray,
-    v: NDArray,
-    a: NDArray,
+    dva: NDArray,
     f: NDArray,
     s: NDArray,
     unpowered: NDArray,
@@ -666,39 +813,45 @@ def smooth_assemble(
     flags_f: NDArray,
     state_b: NDArray,
     flags_b: NDArray,
-    out_f: NDArray,
+    out: NDArray,
     state: NDArray,
     used: NDArray,
     z: NDArray,
+    excluded: NDArray,
 ) -> None:
     """Step 3, rules 4-8: exclusion from both passes, trusted samples, gap bridges, bounds,
-    per-axle compensated distances. ``state_b``/``flags_b`` are already in forward order.
-    ``out_f`` (N, 5) gets ``D, V, A, lo, hi``.
+    per-axle compensated distances. Per axle (n, N): ``y`` the measured distances, ``dva``
+    (3, n, N) the observers' distances, speeds and accelerations (:func:`observe_chunk`),
+    the passes' ``state_f``/``flags_f`` and ``state_b``/``flags_b`` (both in forward order),
+    and the outputs ``state``, ``used``, ``z`` (compensated distances), ``excluded``;
+    ``out`` (5, N) gets ``D, V, A, lo, hi``.
     """
-    N, n = d.shape
+    n, N = y.shape
+    d = dva[0]
+    v = dva[1]
+    a = dva[2]
     T = p.T
     W = np.zeros(N, dtype=np.int64)
-    V = out_f[:, 1]
-    A = out_f[:, 2]
+    V = out[1]
+    A = out[2]
     dD = np.zeros(N)
-    excluded = np.zeros((N, n), dtype=np.bool_)
     # 4. exclusion and the used set
     for k in range(N):
         any_free = False
         for i in range(n):
-            ex = not ((flags_f[k, i] & 2) != 0 and (flags_b[k, i] & 2) != 0)
-            excluded[k, i] = ex
+            ex = not ((flags_f[i, k] & 2) != 0 and (flags_b[i, k] & 2) != 0)
+            excluded[i, k] = ex
             if not ex and unpowered[i]:
                 any_free = True
-            if (flags_f[k, i] & 1) != 0:
-                state[k, i] = state_f[k, i]
-            elif (flags_b[k, i] & 1) != 0:
-                state[k, i] = state_b[k, i]
+            if (flags_f[i, k] & 1) != 0:
+                state[i, k] = state_f[i, k]
+            elif (flags_b[i, k] & 1) != 0:
+                state[i, k] = state_b[i, k]
             else:
-                state[k, i] = ADHERED
+                state[i, k] = ADHERED
         for i in range(n):
-            use = (not excluded[k, i]) and unpowered[i] == any_free
-            used[k, i] = use
+            use = (not excluded[i, k]) and unpowered[i] == any_free
+            used[i, k] = use
             if use:
                 W[k] += 1
         # 5. trusted samples
@@ -707,11 +860,11 @@ def smooth_assemble(
             sa = 0.0
             sd = 0.0
             for i in range(n):
-                if used[k, i]:
-                    sv += v[k, i] / s[i]
-                    sa += a[k, i] / s[i]
+                if used[i, k]:
+                    sv += v[i, k] / s[i]
+                    sa += a[i, k] / s[i]
                     if k > 0:
-                        sd += (d[k, i] - d[k - 1, i]) / s[i]
+                        sd += (d[i, k] - d[i, k - 1]) / s[i]
             V[k] = sv / W[k]
             A[k] = sa / W[k]
             dD[k] = sd / W[k]
@@ -788,10 +941,10 @@ def smooth_assemble(
             lo_u = np.inf
             hi_u = -np.inf
             for i in range(n):
-                all_slip = all_slip and state[j, i] == SLIP
-                all_slide = all_slide and state[j, i] == SLIDE
-                lo_u = min(lo_u, v[j, i] / s[i])
-                hi_u = max(hi_u, v[j, i] / s[i])
+                all_slip = all_slip and state[i, j] == SLIP
+                all_slide = all_slide and state[i, j] == SLIDE
+                lo_u = min(lo_u, v[i, j] / s[i])
+                hi_u = max(hi_u, v[i, j] / s[i])
             if all_slip:
                 V[j] = min(V[j], lo_u)
             elif all_slide:
@@ -811,16 +964,16 @@ def smooth_assemble(
         D += dD[k]
         C += add_c[k]
         base = p.bound_pulses * p.q_max + p.circumference_tolerance * D
-        out_f[k, 0] = D
-        out_f[k, 3] = D - base - C - open_w[k]
-        out_f[k, 4] = D + base + C + open_w[k]
+        out[0, k] = D
+        out[3, k] = D - base - C - open_w[k]
+        out[4, k] = D + base + C + open_w[k]
         for i in range(n):
             if k == 0:
-                z[k, i] = 0.0
-            elif excluded[k, i]:
-                z[k, i] = z[k - 1, i] + s[i] * dD[k]
+                z[i, k] = 0.0
+            elif excluded[i, k]:
+                z[i, k] = z[i, k - 1] + s[i] * dD[k]
             else:
-                z[k, i] = z[k - 1, i] + y[k, i] - y[k - 1, i]
+                z[i, k] = z[i, k - 1] + y[i, k] - y[i, k - 1]
 
 
 @njit(cache=True, nogil=True)
@@ -874,71 +1027,3 @@ def stream_row(
     out[3] = tr.lo
     out[4] = tr.hi
     return -1
-
-
-@njit(cache=True, nogil=True)
-def observe_chunk(
-    y: NDArray[np.float64],
-    ax: Any,
-    T: float,
-    first: bool,
-    start: NDArray[np.float64],
-    d: NDArray,
-    v: NDArray,
-    a: NDArray,
-) -> None:
-    """:func:`observe_all_from` over the next ``y`` (M, n) of a log read in chunks: the
-    observers start at ``y[0] + start`` when ``first``, else continue from their state in
-    ``ax`` (identical outputs to one call over the whole log)."""
-    N, n = y.shape
-    for k in range(N):
-        for i in range(n):
-            r = ax[i]
-            if first and k == 0:
-                start_axle(ax, i, y, start)
-            else:
-                observe_axle(ax, i, y[k, i], T)
-            d[k, i] = r.x0
-            v[k, i] = r.x1
-            a[k, i] = r.x2
-
-
-@njit(cache=True, nogil=True)
-def causal_chunk(
-    d: NDArray,
-    v: NDArray,
-    a: NDArray,
-    f: NDArray,
-    first: bool,
-    train: Any,
-    ax: Any,
-    p: Any,
-    out_f: NDArray,
-    state: NDArray,
-    flags: NDArray,
-    scale: NDArray,
-) -> None:
-    """:func:`causal_pass` over the next samples of a log read in chunks: Step 2 starts
-    (``filter_init``) at ``d[0]`` when ``first``, else continues from ``train`` and ``ax``
-    (identical outputs to one call over the whole log)."""
-    N = d.shape[0]
-    n = ax.shape[0]
-    tr = train[0]
-    for k in range(N):
-        if first and k == 0:
-            filter_init(train, ax, p, d[0], v[0], f[0])
-        else:
-            filter_step(train, ax, p, d[k], v[k], a[k], f[k])
-        out_f[k, 0] = tr.D
-        out_f[k, 1] = tr.V
-        out_f[k, 2] = tr.A
-        out_f[k, 3] = tr.lo
-        out_f[k, 4] = tr.hi
-        out_f[k, 5] = tr.b
-        for i in range(n):
-            r = ax[i]
-            state[k, i] = r.state
-            scale[k, i] = r.s
-            flags[k, i] = (
-                (1 if r.anomalous else 0) | (2 if r.candidate else 0) | (4 if r.used else 0)
-            )

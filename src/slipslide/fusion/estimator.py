@@ -238,13 +238,13 @@ def observer_starts(
     y: NDArray[np.float64], axles: list[Axle], sample_rate_hz: float
 ) -> NDArray[np.float64]:
     """Step 1's start per axle, ``(n, 3)``: ``x(0) - y(0)``, ``v(0)``, ``a(0)`` fitted to the
-    first second of its distances when it shows motion, else zeros (at rest; docs/fusion.md
-    Step 1, :mod:`slipslide.observer.start`)."""
+    first second of its distances ``y`` (n, m) when it shows motion, else zeros (at rest;
+    docs/fusion.md Step 1, :mod:`slipslide.observer.start`)."""
     start = np.zeros((len(axles), 3))
     for i, axle in enumerate(axles):
         if axle.is_speed:
             continue  # a speed channel starts at its first message's speed
-        s = fit_start(y[:, i], axle.pulse_distance_m, sample_rate_hz)
+        s = fit_start(y[i], axle.pulse_distance_m, sample_rate_hz)
         if s.moving:
             start[i] = (s.offset_m, s.speed_mps, s.accel_mps2)
     return start
@@ -275,15 +275,15 @@ def _check_inputs(
     N = cols[0].shape[0]
     if N < 2 or any(c.shape != (N,) for c in cols):
         raise InputError("every axle needs the same number (>= 2) of samples", field="counts")
-    y = np.empty((N, len(names)))
+    y = np.empty((len(names), N))  # axle by axle: each one's samples contiguous
     for i, (n, c) in enumerate(zip(names, cols, strict=True)):
         if axles[n].is_speed:  # a speed channel's speeds, m/s (NaN: no message)
-            y[:, i] = c.astype(np.float64)
-            if not np.isfinite(y[:, i]).any():
+            y[i] = c
+            if not np.isfinite(y[i]).any():
                 raise InputError("no speed value (every sample is empty)", field=n)
             continue
         # counted from the first sample, as a streaming unit counts
-        y[:, i] = (c - c[0]).astype(np.float64) * axles[n].pulse_distance_m
+        np.multiply(c - c[0], axles[n].pulse_distance_m, out=y[i])
     f = None
     if accel is not None:
         f = np.ascontiguousarray(np.asarray(accel, dtype=np.float64))
@@ -345,30 +345,29 @@ def fuse(
     settings = settings or FusionSettings()
     names, y, f = _check_inputs(counts, axles, sample_rate_hz, accel)
     axl = [axles[n] for n in names]
-    N, n = y.shape
+    n, N = y.shape
     has_accel = f is not None
     f_arr = f if f is not None else np.zeros(N)
-    T = 1.0 / sample_rate_hz
-
     speed = np.array([ax_.is_speed for ax_ in axl])
-    rows = _longest_empty_run(y[:, speed]) + 1 if speed.any() else 1
-
-    def observe(yy: NDArray[np.float64]) -> tuple[NDArray, NDArray, NDArray]:
-        ax = axle_records(axl, sample_rate_hz, settings, speed_rows=rows)
-        d = np.empty((N, n))
-        v = np.empty((N, n))
-        a = np.empty((N, n))
-        eng.observe_all_from(yy, ax, T, observer_starts(yy, axl, sample_rate_hz), d, v, a)
-        return d, v, a
+    rows = _longest_empty_run(y[speed]) + 1 if speed.any() else 1
+    # backwards in time the train runs forwards: distances from the end, same speeds
+    last = np.ascontiguousarray(y[:, -1])
+    ahead = observer_starts(y, axl, sample_rate_hz)
+    behind = observer_starts(reversed_head(y, sample_rate_hz), axl, sample_rate_hz)
 
     def run(
-        d: NDArray,
-        v: NDArray,
-        a: NDArray,
-        ff: NDArray,
         scales: NDArray | None,
         reverse: bool = False,
-    ) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+        *,
+        out: NDArray | None = None,
+        bias: NDArray | None = None,
+        state: NDArray | None = None,
+        flags: NDArray | None = None,
+        scale: NDArray | None = None,
+    ) -> NDArray[np.float64]:
+        """One causal pass over the log (Steps 1 and 2, the observers on the way) into the
+        outputs given (:func:`slipslide.engine.fusion.record_sample`); returns the axles'
+        scales at its end."""
         ax = axle_records(axl, sample_rate_hz, settings, scales, speed_rows=rows)
         p = parameters(
             axl,
@@ -380,79 +379,106 @@ def fuse(
             reverse=reverse,
         )
         train = np.zeros(1, dtype=eng.TRAIN_DTYPE)
-        out_f = np.empty((N, 6))
-        state = np.empty((N, n), dtype=np.int8)
-        flags = np.empty((N, n), dtype=np.int8)
-        scale_k = np.empty((N, n))
-        eng.causal_pass(d, v, a, ff, train, ax, p[0], out_f, state, flags, scale_k)
-        return out_f, state, flags, scale_k
+        none_f, none_k = np.empty((n, 0)), np.empty((n, 0), dtype=np.int8)
+        eng.causal_pass(
+            y,
+            f_arr,
+            reverse,
+            last,
+            True,
+            behind if reverse else ahead,
+            train,
+            ax,
+            p[0],
+            np.empty((5, 0)) if out is None else out,
+            np.empty(0) if bias is None else bias,
+            none_k if state is None else state,
+            none_k if flags is None else flags,
+            none_f if scale is None else scale,
+        )
+        return np.array(ax["s"])
 
-    measured = y
-    d, v, a = observe(y)
-    if speed.any():
-        # a speed channel's measured distance is the integral of its estimated speed
-        y = np.where(speed, d, y)
-    out1, state1, flags1, scale_k = run(d, v, a, f_arr, None)
-    scales = np.ascontiguousarray(scale_k[-1])
+    def observe() -> NDArray[np.float64]:
+        """Step 1 alone: the observers' distances, speeds, accelerations (3, n, N)."""
+        dva = np.empty((3, n, N))
+        ax = axle_records(axl, sample_rate_hz, settings, speed_rows=rows)
+        eng.observe_chunk(y, ax, 1.0 / sample_rate_hz, True, ahead, dva)
+        return dva
+
     if not smooth:
-        out_f, state, used = out1, state1, (flags1 & 4) != 0
-        excluded = (flags1 & 2) == 0
-        z = _compensated(y, out_f[:, 0], excluded, scale_k)
-        lo, hi = out_f[:, 3], out_f[:, 4]
+        out = np.empty((5, N))
+        state = np.empty((n, N), dtype=np.int8)
+        flags = np.empty((n, N), dtype=np.int8)
+        scale_k = np.empty((n, N))
+        scales = run(None, out=out, state=state, flags=flags, scale=scale_k)
+        if speed.any():  # a speed channel's measured distance: its estimated speed's integral
+            y[speed] = observe()[0][speed]
+        used = (flags & 4) != 0
+        excluded = (flags & 2) == 0
+        z = _compensated(y, out[0], excluded, scale_k)
     else:
-
-        def backward() -> tuple[NDArray, NDArray, NDArray, NDArray]:
-            # backwards in time the train runs forwards: distances from the end, same speeds
-            yr = np.where(speed, measured[::-1], y[-1] - y[::-1])
-            dr, vr, ar = observe(np.ascontiguousarray(yr))
-            fr = np.ascontiguousarray(-f_arr[::-1])
-            return run(dr, vr, ar, fr, scales, reverse=True)
-
+        scales = run(None)  # the adaptive pass: only its scales are kept
+        state2 = np.empty((n, N), dtype=np.int8)
+        flags2 = np.empty((n, N), dtype=np.int8)
+        stateb = np.empty((n, N), dtype=np.int8)
+        flagsb = np.empty((n, N), dtype=np.int8)
+        bias = np.zeros(N)  # the accelerometer's bias (none: 0)
         # F2 and B are independent given the scales, and the compiled passes release the
         # GIL: on two cores they run side by side
         with ThreadPoolExecutor(max_workers=1) as pool:
-            back = pool.submit(backward)
-            out2, state2, flags2, _ = run(d, v, a, f_arr, scales)
-            _, stateb, flagsb, _ = back.result()
-        flagsb = _supported(np.ascontiguousarray(flagsb[::-1]), flags2)[::-1]
+            back = pool.submit(run, scales, True, state=stateb, flags=flagsb)
+            run(scales, bias=bias if has_accel else None, state=state2, flags=flags2)
+            dva = observe()
+            back.result()
+        eng.supported(flagsb, flags2)
+        if speed.any():  # a speed channel's measured distance: its estimated speed's integral
+            y[speed] = dva[0][speed]
         p = parameters(axl, sample_rate_hz, vehicle, settings, has_accel=has_accel, adaptive=False)
-        out_f = np.zeros((N, 5))
-        state = np.empty((N, n), dtype=np.int8)
-        used = np.empty((N, n), dtype=np.bool_)
-        z = np.empty((N, n))
+        out = np.zeros((5, N))
+        state = np.empty((n, N), dtype=np.int8)
+        used = np.empty((n, N), dtype=np.bool_)
+        z = np.empty((n, N))
+        excluded = np.empty((n, N), dtype=np.bool_)
         unpowered = np.array([ax_.powered is False for ax_ in axl])
         eng.smooth_assemble(
             y,
-            d,
-            v,
-            a,
+            dva,
             f_arr,
             scales,
             unpowered,
             p[0],
-            np.ascontiguousarray(out2[:, 5]),
+            bias,
             state2,
             flags2,
-            np.ascontiguousarray(stateb[::-1]),
-            np.ascontiguousarray(flagsb[::-1]),
-            out_f,
+            stateb,
+            flagsb,
+            out,
             state,
             used,
             z,
+            excluded,
         )
-        lo, hi = out_f[:, 3], out_f[:, 4]
-        excluded = ((flags2 & 2) == 0) | ((flagsb[::-1] & 2) == 0)
-    raw = y - y[0]
-    return _result(
-        names, sample_rate_hz, out_f, lo, hi, state, used, z, raw, scales, smooth, excluded
-    )
+        del dva
+    raw = y if not y[:, 0].any() else y - y[:, :1]  # (every axle's y(0) is 0)
+    return _result(names, sample_rate_hz, out, state, used, z, raw, scales, smooth, excluded)
+
+
+def reversed_head(y: NDArray[np.float64], sample_rate_hz: float) -> NDArray[np.float64]:
+    """The first samples of the reversed log (``y`` (n, N), measured distances), as the
+    backward pass measures them: the distances from the end, enough for
+    :func:`observer_starts`."""
+    from slipslide.observer.start import start_samples
+
+    m = min(y.shape[1], start_samples(sample_rate_hz) + 1)
+    tail = y[:, y.shape[1] - m :]
+    return tail[:, -1:] - tail[:, ::-1]
 
 
 def _longest_empty_run(z: NDArray[np.float64]) -> int:
-    """The most consecutive NaN samples in any column of ``z`` (N, m)."""
+    """The most consecutive NaN samples in any row of ``z`` (m, N)."""
     longest = 0
-    for i in range(z.shape[1]):
-        empty = np.isnan(z[:, i])
+    for i in range(z.shape[0]):
+        empty = np.isnan(z[i])
         if empty.any():
             edges = np.diff(empty.astype(np.int8), prepend=0, append=0)
             runs = np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)
@@ -460,40 +486,19 @@ def _longest_empty_run(z: NDArray[np.float64]) -> int:
     return longest
 
 
-def _supported(flags_b: NDArray, flags_f: NDArray) -> NDArray:
-    """Docs/fusion.md Step 3 rule 4: the backward pass only extends what the forward pass
-    found. A run of samples the backward pass excludes an axle for is kept where it
-    overlaps a run the forward pass excludes it for; elsewhere the backward pass is
-    confused (it is leaving an event, its prediction astray) and the forward pass rules.
-    Both in forward order; returns the backward flags with unsupported runs cleared."""
-    out = flags_b.copy()
-    for i in range(flags_b.shape[1]):
-        ex_b = (flags_b[:, i] & 2) == 0
-        ex_f = (flags_f[:, i] & 2) == 0
-        if not ex_b.any():
-            continue
-        edges = np.diff(ex_b.astype(np.int8), prepend=0, append=0)
-        for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
-            if not ex_f[a:b].any():
-                out[a:b, i] = (flags_b[a:b, i] & 4) | 2  # candidate, not anomalous
-    return out
-
-
 def _compensated(y: NDArray, D: NDArray, excluded: NDArray, scales: NDArray) -> NDArray[np.float64]:
-    """Docs/fusion.md Step 3 rule 8 with a given exclusion and per-sample scales (N, n)."""
+    """Docs/fusion.md Step 3 rule 8 with a given exclusion and per-sample scales (n, N)."""
     dD = np.diff(D, prepend=D[0])
-    dy = np.diff(y, axis=0, prepend=y[:1])
-    step = np.where(excluded, scales * dD[:, None], dy)
-    step[0] = 0.0
-    return np.cumsum(step, axis=0)
+    dy = np.diff(y, axis=1, prepend=y[:, :1])
+    step = np.where(excluded, scales * dD, dy)
+    step[:, 0] = 0.0
+    return np.cumsum(step, axis=1)
 
 
 def _result(
     names: list[str],
     rate: float,
-    out_f: NDArray,
-    lo: NDArray,
-    hi: NDArray,
+    out: NDArray,
     state: NDArray,
     used: NDArray,
     z: NDArray,
@@ -502,46 +507,42 @@ def _result(
     smooth: bool,
     excluded: NDArray,
 ) -> FusionResult:
-    D = np.ascontiguousarray(out_f[:, 0])
+    """The result of ``out`` (5, N) ``D, V, A, lo, hi`` and the axles' rows (n, N)."""
+    from slipslide.engine.fusion import nonzero_runs
+
+    D = out[0]
     intervals: list[AxleInterval] = []
     dead: list[str] = []
     for i, name in enumerate(names):
-        col = state[:, i]
-        flagged = col != 0
-        if flagged.any():
-            edges = np.diff(flagged.astype(np.int8), prepend=0, append=0)
-            starts = np.flatnonzero(edges == 1)
-            ends = np.flatnonzero(edges == -1) - 1
-            corr = z[:, i] - raw[:, i]
-            for s0, e0 in zip(starts.tolist(), ends.tolist(), strict=True):
-                before = corr[s0 - 1] if s0 > 0 else 0.0
-                kind = "slip" if corr[e0] - before < 0 else "slide"
-                intervals.append(
-                    AxleInterval(
-                        axle=name,
-                        start=s0,
-                        end=e0,
-                        start_s=round(s0 / rate, 9),
-                        end_s=round(e0 / rate, 9),
-                        kind=kind,
-                        correction_m=float(corr[e0] - before),
-                    )
+        for s0, e0 in nonzero_runs(state[i]).tolist():
+            before = z[i, s0 - 1] - raw[i, s0 - 1] if s0 > 0 else 0.0
+            correction = z[i, e0] - raw[i, e0] - before
+            intervals.append(
+                AxleInterval(
+                    axle=name,
+                    start=s0,
+                    end=e0,
+                    start_s=round(s0 / rate, 9),
+                    end_s=round(e0 / rate, 9),
+                    kind="slip" if correction < 0 else "slide",
+                    correction_m=float(correction),
                 )
-        if raw[-1, i] == 0.0 and D[-1] > 10.0:
+            )
+        if raw[i, -1] == 0.0 and D[-1] > 10.0:
             dead.append(name)
     intervals.sort(key=lambda iv: (iv.start, iv.axle))
     return FusionResult(
         sample_rate_hz=rate,
         distance_m=D,
-        speed_mps=np.ascontiguousarray(out_f[:, 1]),
-        accel_mps2=np.ascontiguousarray(out_f[:, 2]),
-        distance_lo_m=np.ascontiguousarray(lo),
-        distance_hi_m=np.ascontiguousarray(hi),
-        state={nm: np.ascontiguousarray(state[:, i]) for i, nm in enumerate(names)},
-        used={nm: np.ascontiguousarray(used[:, i]) for i, nm in enumerate(names)},
-        axle_distance_m={nm: np.ascontiguousarray(z[:, i]) for i, nm in enumerate(names)},
-        axle_distance_raw_m={nm: np.ascontiguousarray(raw[:, i]) for i, nm in enumerate(names)},
-        replaced={nm: np.ascontiguousarray(excluded[:, i]) for i, nm in enumerate(names)},
+        speed_mps=out[1],
+        accel_mps2=out[2],
+        distance_lo_m=out[3],
+        distance_hi_m=out[4],
+        state={nm: state[i] for i, nm in enumerate(names)},
+        used={nm: used[i] for i, nm in enumerate(names)},
+        axle_distance_m={nm: z[i] for i, nm in enumerate(names)},
+        axle_distance_raw_m={nm: raw[i] for i, nm in enumerate(names)},
+        replaced={nm: excluded[i] for i, nm in enumerate(names)},
         scales={nm: float(scales[i]) for i, nm in enumerate(names)},
         intervals=intervals,
         dead=dead,

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -186,7 +187,7 @@ class TrainOdometer:
         raws = np.array([r for r, _ in pending], dtype=np.int64)
         steps = np.diff(raws, axis=0) % self._st[:, 2]
         y = np.vstack([np.zeros((1, self._n)), np.cumsum(steps, axis=0)]) * self._q
-        start = observer_starts(y, self._axles, self.sample_rate_hz)
+        start = observer_starts(np.ascontiguousarray(y.T), self._axles, self.sample_rate_hz)
         estimate = self._row(pending[0][0], pending[0][1], start)
         for raw, f in pending[1:]:
             estimate = self._row(raw, f)
@@ -259,24 +260,26 @@ class TrainOdometer:
         if len(self._rows) < 2:
             raise InputError("needs at least two rows")
         cols = list(zip(*self._rows, strict=True))
-        out_f = np.column_stack([np.array(c) for c in cols[:5]])
-        state = np.array(cols[5], dtype=np.int8)
-        used = np.array(cols[6], dtype=np.bool_)
-        excluded = ~np.array(cols[7], dtype=np.bool_)
-        scale_k = np.array(cols[8])
-        y = np.array(cols[9])
-        z = _compensated(y, out_f[:, 0], excluded, scale_k)
+        out = np.array([np.array(c) for c in cols[:5]])  # (5, N): D, V, A, lo, hi
+
+        def axle_rows(rows: tuple, dtype: Any = np.float64) -> NDArray:
+            return np.ascontiguousarray(np.array(rows, dtype=dtype).T)  # (n, N)
+
+        state = axle_rows(cols[5], np.int8)
+        used = axle_rows(cols[6], np.bool_)
+        excluded = ~axle_rows(cols[7], np.bool_)
+        scale_k = axle_rows(cols[8])
+        y = axle_rows(cols[9])
+        z = _compensated(y, out[0], excluded, scale_k)
         return _result(
             self.names,
             self.sample_rate_hz,
-            out_f,
-            out_f[:, 3],
-            out_f[:, 4],
+            out,
             state,
             used,
             z,
-            y - y[0],
-            np.ascontiguousarray(scale_k[-1]),
+            y - y[:, :1],
+            np.ascontiguousarray(scale_k[:, -1]),
             False,
             excluded,
         )
