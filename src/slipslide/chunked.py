@@ -279,7 +279,8 @@ class _Fusion:
     def _path(self, what: str, a: int) -> Path:
         return self.folder / f"{self.tag}-{what}-{a}.npy"
 
-    def _records(self, scales: NDArray | None, reverse: bool = False) -> tuple[Any, Any, Any]:
+    def _records(self, scales: NDArray | None, reverse: bool = False) -> tuple[Any, Any, Any, Any]:
+        """A pass's records: the observers', the axles' (with ``scales``), parameters, train."""
         from slipslide.engine import fusion as eng
         from slipslide.fusion.estimator import axle_records, parameters
 
@@ -293,7 +294,7 @@ class _Fusion:
             adaptive=scales is None,
             reverse=reverse,
         )
-        return ax, p, np.zeros(1, dtype=eng.TRAIN_DTYPE)
+        return self._observer(), ax, p, np.zeros(1, dtype=eng.TRAIN_DTYPE)
 
     def _observer(self) -> Any:
         from slipslide.fusion.estimator import axle_records
@@ -336,13 +337,13 @@ class _Fusion:
 
         n, m = len(self.axles), b - a if record else 0
         first = b == self.size if reverse else a == 0
-        ax, p, train = rec
+        obs, ax, p, train = rec
         bias = np.empty(m if record and not reverse else 0)
         state = np.empty((n, m), np.int8)
         flags = np.empty((n, m), np.int8)
         eng.causal_pass(
             self.y(a, b), self.f(a, b), reverse, np.empty(0) if last is None else last,
-            first, start, train, ax, p[0], np.empty((5, 0)), bias, state, flags,
+            first, start, obs, train, ax, p[0], np.empty((5, 0)), bias, state, flags,
             np.empty((n, 0)),
         )  # fmt: skip
         return bias, state, flags
@@ -354,7 +355,7 @@ class _Fusion:
         rec = self._records(None)
         for a, b in self.grid:
             self._causal(a, b, rec, ahead, record=False)
-        scales = np.array(rec[0]["s"])
+        scales = np.array(rec[1]["s"])
         y_last = np.ascontiguousarray(self.y(self.size - 1, self.size)[:, 0])
         # 2. forward with the scales fixed: spilled
         rec = self._records(scales)

@@ -633,37 +633,32 @@ def filter_step(train: Any, ax: Any, p: Any, d: NDArray, v: NDArray, a: NDArray,
 
 
 @njit(cache=True, nogil=True, inline="always")
-def record_sample(
-    tr: Any,
-    ax: Any,
+def pass_sample(
+    j: int,
     k: int,
-    out: NDArray,
-    bias: NDArray,
-    state: NDArray,
-    flags: NDArray,
-    scale: NDArray,
+    reverse: bool,
+    y: NDArray,
+    f: NDArray,
+    last: NDArray,
+    first: bool,
+    start: NDArray,
+    obs: Any,
+    train: Any,
+    ax: Any,
+    p: Any,
+    d: NDArray,
+    v: NDArray,
+    a: NDArray,
 ) -> None:
-    """A pass's outputs at sample ``k`` (an output of no samples is not kept): ``out``
-    (5, m) ``D, V, A, lo, hi``; ``bias`` (m) the accelerometer bias; ``state`` (n, m) the
-    axle states, ``flags`` (n, m) bit 0 anomalous, bit 1 candidate, bit 2 used; ``scale``
-    (n, m) each axle's scale after the sample."""
-    if out.shape[1] > 0:
-        out[0, k] = tr.D
-        out[1, k] = tr.V
-        out[2, k] = tr.A
-        out[3, k] = tr.lo
-        out[4, k] = tr.hi
-    if bias.shape[0] > 0:
-        bias[k] = tr.b
-    for i in range(ax.shape[0]):
-        r = ax[i]
-        if state.shape[1] > 0:
-            state[i, k] = r.state
-            flags[i, k] = (
-                (1 if r.anomalous else 0) | (2 if r.candidate else 0) | (4 if r.used else 0)
-            )
-        if scale.shape[1] > 0:
-            scale[i, k] = r.s
+    """The ``j``-th step of a pass, at sample ``k``: Step 1 (:func:`observe_sample`), then
+    Step 2 (``filter_init`` at the first sample of a log, else :func:`filter_step`)."""
+    fk = -f[k] if reverse else f[k]
+    begin = first and j == 0
+    observe_sample(obs, y, k, reverse, last, begin, start, p.T, d, v, a)
+    if begin:
+        filter_init(train, ax, p, d, v, fk)
+    else:
+        filter_step(train, ax, p, d, v, a, fk)
 
 
 @njit(cache=True, nogil=True)
@@ -674,6 +669,7 @@ def causal_pass(
     last: NDArray,
     first: bool,
     start: NDArray,
+    obs: Any,
     train: Any,
     ax: Any,
     p: Any,
@@ -683,31 +679,56 @@ def causal_pass(
     flags: NDArray,
     scale: NDArray,
 ) -> None:
-    """Steps 1 and 2 over the samples of ``y`` (n, m), the axles' measurements
-    (:func:`observe_sample`, each axle's observer in its record of ``ax``), ``f`` (m) the
-    accelerometer; the outputs of :func:`record_sample`, each at its sample's index.
+    """Steps 1 and 2 over the samples of ``y`` (n, m), the axles' measurements, and ``f``
+    (m), the accelerometer (:func:`pass_sample`; the observers in their own records
+    ``obs``: sharing the filter's records ``ax`` makes the pass twice as slow).
+
+    Outputs, each at its sample's index; one of no samples is not kept: ``out`` (5, m)
+    ``D, V, A, lo, hi``; ``bias`` (m) the accelerometer bias; ``state`` (n, m) the axle
+    states and ``flags`` (n, m) bit 0 anomalous, bit 1 candidate, bit 2 used; ``scale``
+    (n, m) each axle's scale after the sample. (They are written here, not by a helper:
+    a helper taking them makes the pass a third slower.)
 
     ``first``: the observers start from ``start`` at the pass's first sample and Step 2
-    with ``filter_init``; else both continue from ``ax`` and ``train`` (a log read in
-    chunks gives the whole log's outputs). ``reverse``: the backward pass, from the last
-    sample to the first, the counters' distances from ``last`` (:func:`measured`) and the
-    accelerometer negated.
+    with ``filter_init``; else both continue from ``obs``, ``ax`` and ``train`` (a log
+    read in chunks gives the whole log's outputs). ``reverse``: the backward pass, from
+    the last sample to the first, the counters' distances from ``last``
+    (:func:`measured`) and the accelerometer negated (each direction's step compiled
+    with its direction a constant: tested inside the step, it makes the pass twice as
+    slow).
     """
     n, m = y.shape
     d = np.empty(n)
     v = np.empty(n)
     a = np.empty(n)
     tr = train[0]
+    keep_out = out.shape[1] > 0
+    keep_bias = bias.shape[0] > 0
+    keep_state = state.shape[1] > 0
+    keep_scale = scale.shape[1] > 0
     for j in range(m):
         k = m - 1 - j if reverse else j
-        fk = -f[k] if reverse else f[k]
-        begin = first and j == 0
-        observe_sample(ax, y, k, reverse, last, begin, start, p.T, d, v, a)
-        if begin:
-            filter_init(train, ax, p, d, v, fk)
+        if reverse:
+            pass_sample(j, k, True, y, f, last, first, start, obs, train, ax, p, d, v, a)
         else:
-            filter_step(train, ax, p, d, v, a, fk)
-        record_sample(tr, ax, k, out, bias, state, flags, scale)
+            pass_sample(j, k, False, y, f, last, first, start, obs, train, ax, p, d, v, a)
+        if keep_out:
+            out[0, k] = tr.D
+            out[1, k] = tr.V
+            out[2, k] = tr.A
+            out[3, k] = tr.lo
+            out[4, k] = tr.hi
+        if keep_bias:
+            bias[k] = tr.b
+        for i in range(n):
+            r = ax[i]
+            if keep_state:
+                state[i, k] = r.state
+                flags[i, k] = (
+                    (1 if r.anomalous else 0) | (2 if r.candidate else 0) | (4 if r.used else 0)
+                )
+            if keep_scale:
+                scale[i, k] = r.s
 
 
 @njit(cache=True, nogil=True)

@@ -366,9 +366,10 @@ def fuse(
         scale: NDArray | None = None,
     ) -> NDArray[np.float64]:
         """One causal pass over the log (Steps 1 and 2, the observers on the way) into the
-        outputs given (:func:`slipslide.engine.fusion.record_sample`); returns the axles'
+        outputs given (:func:`slipslide.engine.fusion.causal_pass`); returns the axles'
         scales at its end."""
         ax = axle_records(axl, sample_rate_hz, settings, scales, speed_rows=rows)
+        obs = axle_records(axl, sample_rate_hz, settings, speed_rows=rows)
         p = parameters(
             axl,
             sample_rate_hz,
@@ -387,6 +388,7 @@ def fuse(
             last,
             True,
             behind if reverse else ahead,
+            obs,
             train,
             ax,
             p[0],
