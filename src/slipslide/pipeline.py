@@ -629,9 +629,9 @@ class CompensatedLog:
             columns[f"{name}_speed_mps"] = np.where(
                 replaced, train.speed_mps * train.scales[name], r.speed_raw_mps
             )
-            columns[f"{name}_slip"] = (train.state[name] != 0).astype(np.uint8)
+            columns[f"{name}_slip"] = (train.state[name] != 0).view(np.uint8)
             columns[f"{name}_state"] = train.state[name]
-            columns[f"{name}_used"] = train.used[name].astype(np.uint8)
+            columns[f"{name}_used"] = train.used[name].view(np.uint8)  # bools: 0/1 bytes
         return columns
 
     def event_columns(self) -> dict[str, Any]:
@@ -771,13 +771,22 @@ def compensate_log(
             row = log.row_of(exc.row - 1) if exc.row is not None else None
             raise InputError(exc.message, file=log_file, row=row, field=name) from None
 
-    # the compiled loop releases the GIL: axles run in parallel threads
+    # the compiled loops release the GIL: axles run in parallel threads, beside the
+    # fusion on this one (its first pass has a core to itself otherwise idle); an error
+    # of an axle is reported before one of the fusion, as when they ran one after the other
     names = list(config.axles)
-    if len(names) > 1:
-        with ThreadPoolExecutor(max_workers=min(len(names), os.cpu_count() or 1)) as pool:
-            computed = list(pool.map(one, names))
-    else:
-        computed = [one(n) for n in names]
+    train = None
+    failed: InputError | None = None
+    with ThreadPoolExecutor(max_workers=min(len(names), os.cpu_count() or 1)) as pool:
+        futures = [pool.submit(one, n) for n in names]
+        if inputs.method == "fusion":
+            try:
+                train = fuse_log(inputs)
+            except InputError as exc:
+                failed = exc
+        computed = [f.result() for f in futures]
+    if failed is not None:
+        raise failed
     results: dict[str, AxleResult] = {}
     for name, result in zip(names, computed, strict=True):
         if result.spikes.size:
@@ -811,9 +820,7 @@ def compensate_log(
         results = apply_reference(
             results, settings.reference_axle, settings.reference_tolerance_mps
         )
-    train = None
-    if inputs.method == "fusion":
-        train = fuse_log(inputs)
+    if train is not None:
         for name in train.dead:
             warnings.append(
                 f"{log_file}: axle '{name}' never moves while the train travels "
