@@ -27,6 +27,7 @@ Ground truth for the fused odometry (ALGORITHM.md section 8):
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -153,6 +154,19 @@ def _with_random_patches(track: Track, sc: Scenario, rng: np.random.Generator) -
     return dataclasses.replace(track, zones=zones + track.zones, _grid={})
 
 
+#: Speeds (m/s) of the adhesion peak tables that the locomotives' traction limit reads.
+PEAK_SPEEDS = np.arange(0.0, 80.0, 0.5)
+
+
+@functools.cache
+def _peak_table(condition: str) -> NDArray[np.float64]:
+    """The peak adhesion coefficient of a rail condition at :data:`PEAK_SPEEDS` (computed
+    once per process: a numerical search, 400 creep forces a speed)."""
+    table = np.array([peak_coefficient(s, CONDITIONS[condition]) for s in PEAK_SPEEDS])
+    table.flags.writeable = False
+    return table
+
+
 def simulate(
     scenario: Scenario,
     rng: np.random.Generator,
@@ -186,10 +200,8 @@ def simulate(
     if sc.encoder.jitter_s > 0:
         jitter = np.clip(rng.normal(0.0, sc.encoder.jitter_s, n_max), -0.4 * T, 0.4 * T)
 
-    speeds = np.arange(0.0, 80.0, 0.5)
-    peak_tables = {
-        name: np.array([peak_coefficient(s, c) for s in speeds]) for name, c in CONDITIONS.items()
-    }
+    speeds = PEAK_SPEEDS
+    peak_tables = {name: _peak_table(name) for name in CONDITIONS}
 
     cond_params = {name: c.params for name, c in CONDITIONS.items()}
     mass = consist.mass_kg
