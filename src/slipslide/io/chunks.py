@@ -218,29 +218,6 @@ def _check_accel(column: str, names: list[str], file: str) -> None:
         )
 
 
-def _accel_values(array: Any, column: str, file: str, offset: int) -> NDArray[np.float64]:
-    """One batch of the accelerometer, checked as :func:`logs.read_signal` checks it."""
-    array = logs._combined(array)
-    if array.null_count:
-        mask = array.is_null().to_numpy(zero_copy_only=False)
-        raise InputError(
-            "empty cell", file=file, row=offset + int(np.flatnonzero(mask)[0]) + 1, field=column
-        )
-    values = array.to_numpy(zero_copy_only=False).astype(np.float64)
-    limit = logs.MAX_SPECIFIC_FORCE_MPS2
-    bad = np.flatnonzero(~np.isfinite(values) | (np.abs(values) > limit))
-    if bad.size:
-        i = int(bad[0])
-        raise InputError(
-            f"{logs._plain(float(values[i]))} m/s^2 is not a plausible specific force "
-            f"(|a| <= {limit:g})",
-            file=file,
-            row=offset + i + 1,
-            field=column,
-        )
-    return values
-
-
 def _take(
     collector: logs._Collector, columns: dict[str, Any], names: list[str]
 ) -> tuple[NDArray, dict[str, NDArray[np.int64]]]:
@@ -501,7 +478,7 @@ def _first_pass(
         collector.rows = offset
         accel_values = None
         if accel is not None:
-            accel_values = _accel_values(columns[accel], accel, file, offset)
+            accel_values = logs.specific_force_values(columns[accel], accel, file, offset)
         raw_t, counts = _take(collector, columns, names)
         m = raw_t.size
         if m == 0:

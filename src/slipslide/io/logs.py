@@ -908,6 +908,32 @@ def _list(rows: list[int], most: int = 5) -> str:
 MAX_SPECIFIC_FORCE_MPS2 = 20.0
 
 
+def specific_force_values(
+    array: Any, column: str, file: str, offset: int = 0, *, limit: float = MAX_SPECIFIC_FORCE_MPS2
+) -> NDArray[np.float64]:
+    """An accelerometer column (a pyarrow array, ``offset`` data rows before it) as floats,
+    m/s^2; an empty cell or a value that is not finite or beyond ``limit`` is an error
+    naming its row."""
+    array = _combined(array)
+    if array.null_count:
+        mask = to_numpy(array.is_null())
+        raise InputError(
+            "empty cell", file=file, row=offset + int(np.flatnonzero(mask)[0]) + 1, field=column
+        )
+    values = to_numpy(array).astype(np.float64)
+    bad = np.flatnonzero(~np.isfinite(values) | (np.abs(values) > limit))
+    if bad.size:
+        i = int(bad[0])
+        raise InputError(
+            f"{_plain(float(values[i]))} m/s^2 is not a plausible specific force "
+            f"(|a| <= {limit:g})",
+            file=file,
+            row=offset + i + 1,
+            field=column,
+        )
+    return values
+
+
 def read_signal(
     path: str | Path, column: str, log: Log, *, limit: float = MAX_SPECIFIC_FORCE_MPS2
 ) -> NDArray[np.float64]:
@@ -921,22 +947,7 @@ def read_signal(
     file = str(path)
     p = formats.check_regular_file(path, "log file")
     array = read_float_column(p, column, "the accelerometer", "m/s^2")
-    if array.null_count:
-        mask = to_numpy(array.is_null())
-        raise InputError(
-            "empty cell", file=file, row=int(np.flatnonzero(mask)[0]) + 1, field=column
-        )
-    values = to_numpy(array).astype(np.float64)
-    bad = np.flatnonzero(~np.isfinite(values) | (np.abs(values) > limit))
-    if bad.size:
-        i = int(bad[0])
-        raise InputError(
-            f"{_plain(float(values[i]))} m/s^2 is not a plausible specific force "
-            f"(|a| <= {limit:g})",
-            file=file,
-            row=i + 1,
-            field=column,
-        )
+    values = specific_force_values(array, column, file, limit=limit)
     real = log.rows > 0
     if int(log.rows.max(initial=0)) > values.size:
         raise InputError("has fewer rows than the counters", file=file, field=column)
