@@ -92,6 +92,38 @@ def _gain_error(sample_period_s: float, jerk_rate_std_mps4: float, what: str) ->
     )
 
 
+def _checked_gain(
+    A: NDArray[np.float64], Q: NDArray[np.float64], sample_period_s: float, jerk: float
+) -> NDArray[np.float64]:
+    """The steady-state Kalman gain of ``x(k+1) = A x(k) + w``, ``z = x_0 + e`` (``Q`` the
+    covariance of ``w``, ``e``'s variance 1), solved directly and then checked: the
+    solution must satisfy the Riccati equation and the filter must be stable, else
+    :class:`~slipslide.InputError` says so (fails fast rather than a wrong gain)."""
+    n = A.shape[0]
+    H = np.zeros((1, n))
+    H[0, 0] = 1.0
+    try:
+        # a-priori (predicted) covariance of the filter at steady state
+        with warnings.catch_warnings():
+            # scipy's balancing step may warn on a cast near 1 MHz; the solution is
+            # checked below, which is what matters
+            warnings.simplefilter("ignore", RuntimeWarning)
+            P = scipy.linalg.solve_discrete_are(A.T, H.T, Q, np.array([[1.0]]))
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise _gain_error(sample_period_s, jerk, str(exc)) from None
+    S = P[0, 0] + 1.0
+    K = P[:, 0] / S
+    residual = A @ (P - np.outer(P[:, 0], P[0, :]) / S) @ A.T + Q - P
+    closed_loop = (np.eye(n) - np.outer(K, H[0])) @ A
+    if not (
+        np.all(np.isfinite(K))
+        and np.max(np.abs(residual)) <= 1e-8 * np.max(np.abs(P))
+        and np.max(np.abs(np.linalg.eigvals(closed_loop))) < 1.0
+    ):
+        raise _gain_error(sample_period_s, jerk, "the Riccati solution fails its check")
+    return K
+
+
 def steady_state_gain(
     sample_period_s: float, jerk_rate_std_mps4: float, pulse_distance_m: float
 ) -> NDArray[np.float64]:
@@ -113,29 +145,7 @@ def steady_state_gain(
         raise _gain_error(
             sample_period_s, jerk_rate_std_mps4, "the model's noise ratio under/overflows"
         )
-    H = np.array([[1.0, 0.0, 0.0, 0.0]])
-    one = np.array([[1.0]])
-    try:
-        # a-priori (predicted) covariance of the filter at steady state, scaled
-        with warnings.catch_warnings():
-            # scipy's balancing step may warn on a cast near 1 MHz; the solution is
-            # checked below, which is what matters
-            warnings.simplefilter("ignore", RuntimeWarning)
-            P = scipy.linalg.solve_discrete_are(A.T, H.T, Q, one)
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise _gain_error(sample_period_s, jerk_rate_std_mps4, str(exc)) from None
-    S = P[0, 0] + 1.0
-    K = P[:, 0] / S
-    residual = A @ (P - np.outer(P[:, 0], P[0, :]) / S) @ A.T + Q - P
-    closed_loop = (np.eye(4) - np.outer(K, H[0])) @ A
-    if not (
-        np.all(np.isfinite(K))
-        and np.max(np.abs(residual)) <= 1e-8 * np.max(np.abs(P))
-        and np.max(np.abs(np.linalg.eigvals(closed_loop))) < 1.0
-    ):
-        raise _gain_error(
-            sample_period_s, jerk_rate_std_mps4, "the Riccati solution fails its check"
-        )
+    K = _checked_gain(A, Q, sample_period_s, jerk_rate_std_mps4)
     return np.ascontiguousarray(K / D)
 
 
@@ -236,23 +246,7 @@ def speed_gain(
     for _ in range(missed + 1):  # x(k+m+1) = A^(m+1) x(k) + noise of every step
         Q = A1 @ Q @ A1.T + Q1
         A = A1 @ A
-    H = np.array([[1.0, 0.0, 0.0]])
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            P = scipy.linalg.solve_discrete_are(A.T, H.T, Q, np.array([[1.0]]))
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise _gain_error(T, jerk_rate_std_mps4, str(exc)) from None
-    S = P[0, 0] + 1.0
-    K = P[:, 0] / S
-    residual = A @ (P - np.outer(P[:, 0], P[0, :]) / S) @ A.T + Q - P
-    closed_loop = (np.eye(3) - np.outer(K, H[0])) @ A
-    if not (
-        np.all(np.isfinite(K))
-        and np.max(np.abs(residual)) <= 1e-8 * np.max(np.abs(P))
-        and np.max(np.abs(np.linalg.eigvals(closed_loop))) < 1.0
-    ):
-        raise _gain_error(T, jerk_rate_std_mps4, "the Riccati solution fails its check")
+    K = _checked_gain(A, Q, T, jerk_rate_std_mps4)
     return np.array([0.0, K[0], K[1] / T, K[2] / (T * T)])
 
 
