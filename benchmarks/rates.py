@@ -113,6 +113,21 @@ def logged_at(run: Any, rate_hz: float) -> Any:
 
 
 @functools.lru_cache(maxsize=256)
+def _axle_row(base: dict[str, Any], axle: str, method: str, s: Any) -> dict[str, Any]:
+    """One axle-run's row of the tables from its score (an AxleScore)."""
+    return {
+        **base,
+        "axle": axle,
+        "method": method,
+        "raw_slip_m": s.slip_error_raw_final_m,
+        "share": s.share_final,
+        "share_max": s.share_max,
+        "max_m": s.max_error_m,
+        "raw_max_m": s.raw_max_error_m,
+        "worse_m": s.worse_max_m,
+    }
+
+
 class _FusedView:
     """One axle of a fused result as :func:`score_axle` reads an axle result."""
 
@@ -165,19 +180,7 @@ def score_rate(
     rows: list[dict[str, Any]] = []
     t0 = time.perf_counter()
     for s in evaluate_counters(log.counters, axles, rate_hz, truth, methods):
-        rows.append(
-            {
-                **base,
-                "axle": s.axle,
-                "method": PER_AXLE[s.method],
-                "raw_slip_m": s.slip_error_raw_final_m,
-                "share": s.share_final,
-                "share_max": s.share_max,
-                "max_m": s.max_error_m,
-                "raw_max_m": s.raw_max_error_m,
-                "worse_m": s.worse_max_m,
-            }
-        )
+        rows.append(_axle_row(base, s.axle, PER_AXLE[s.method], s))
     t_axle = time.perf_counter() - t0
     from slipslide.pipeline import compensate_axle
 
@@ -229,19 +232,7 @@ def score_rate(
     train = score_train(fused, on)
     for name in axles:
         s = score_axle(_FusedView(fused, name, t), truth, name, "fusion", on)  # type: ignore[arg-type]
-        rows.append(
-            {
-                **base,
-                "axle": name,
-                "method": "fusion",
-                "raw_slip_m": s.slip_error_raw_final_m,
-                "share": s.share_final,
-                "share_max": s.share_max,
-                "max_m": s.max_error_m,
-                "raw_max_m": s.raw_max_error_m,
-                "worse_m": s.worse_max_m,
-            }
-        )
+        rows.append(_axle_row(base, name, "fusion", s))
     d_true = on.distance_m
     limits = []
     for name, axle in axles.items():
