@@ -860,7 +860,7 @@ class _Run:
                 self._accel_reader(seg),
             )  # fmt: skip
             info = fusion.run(lambda cols: fu.append(**cols))
-            self._join_fusion(j, seg, info)
+            self._join_fusion(j, seg, info, float(fu.read("V", 0, 1)[0]))
         un.remove()
         # per-axle offsets for this part
         if j:
@@ -884,7 +884,7 @@ class _Run:
         if fu is not None:
             fu.remove()
 
-    def _join_fusion(self, j: int, seg: slice, info: dict[str, Any]) -> None:
+    def _join_fusion(self, j: int, seg: slice, info: dict[str, Any], first_V: float) -> None:
         names = self.names
         scales = info["scales"]
         if j == 0:
@@ -896,7 +896,7 @@ class _Run:
                 self.axles,
                 {n: self.carried[i][j - 1] for i, n in enumerate(names)},
                 {n: float(scales[i]) for i, n in enumerate(names)},
-                (self.last_seg_V, self.last_seg_V),
+                (self.last_seg_V, first_V),
                 float(t[1] - t[0]),
             )
             assert self.first_scales is not None

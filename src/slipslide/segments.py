@@ -73,9 +73,9 @@ def fused_gap(
     divided by its scale; with no counted step (every axle reset, or speed channels
     only) the train speeds at the break's two ends times ``dt_s``.
     """
-    counted = [n for n, axle in axles.items() if not axle.is_speed and pulses.get(n) is not None]
-    use = [n for n in counted if axles[n].powered is False] or counted
-    steps = [pulses[n] * axles[n].pulse_distance_m / scales[n] for n in use]  # type: ignore[operator]
+    counted = {n: k for n, k in pulses.items() if k is not None and not axles[n].is_speed}
+    use = [n for n in counted if axles[n].powered is False] or list(counted)
+    steps = [counted[n] * axles[n].pulse_distance_m / scales[n] for n in use]
     if not steps:
         steps = [end_speeds_mps[0] * dt_s, end_speeds_mps[1] * dt_s]
     return float(np.median(steps)), float(np.ptp(steps))
