@@ -613,10 +613,7 @@ def smoother(
     stateF = f2.state.tolist()
 
     # 4. the backward pass only extends what the forward pass found: a maximal run of
-    # "not candidate" in B with no "not candidate" of F2 inside it or within readmit_n
-    # samples after it is cleared in B (each pass flags late in its own direction of
-    # time: a short event's two runs may only meet, or leave a gap, in its middle)
-    readmit_n = derived(p, T, q, has_accel, a_max, d_max)[0]
+    # "not candidate" in B with no "not candidate" of F2 inside is cleared in B
     for i in range(n_axles):
         k = 0
         while k < n:
@@ -626,7 +623,7 @@ def smoother(
             r0 = k
             while k < n and not candB[i][k]:
                 k += 1
-            if all(candF[i][j] for j in range(r0, min(n, k + readmit_n))):
+            if all(candF[i][j] for j in range(r0, k)):
                 for j in range(r0, k):
                     candB[i][j] = True
                     anomB[i][j] = False
@@ -648,7 +645,7 @@ def smoother(
     used = np.array([[i in U for U in Us] for i in range(n_axles)], dtype=bool)
 
     # 5. Trusted samples (forward observer, fixed scales)
-    vl, al, yl = v.tolist(), a.tolist(), y.tolist()
+    dl, vl, al = d.tolist(), v.tolist(), a.tolist()
     V = [0.0] * n
     A = [0.0] * n
     dD = [0.0] * n
@@ -660,8 +657,8 @@ def smoother(
         W = len(U)
         V[k] = sum(vl[i][k] / s[i] for i in U) / W
         A[k] = sum(al[i][k] / s[i] for i in U) / W
-        if k > 0:  # the counted pulses' step, not the observer's
-            dD[k] = sum((yl[i][k] - yl[i][k - 1]) / s[i] for i in U) / W
+        if k > 0:
+            dD[k] = sum((dl[i][k] - dl[i][k - 1]) / s[i] for i in U) / W
 
     # 6. Gaps: maximal runs of untrusted samples
     gaps = []
@@ -763,6 +760,7 @@ def smoother(
         lo[k] = D[k] - base - C - open_[k]
 
     # 8. Per-axle compensated distance
+    yl = y.tolist()
     z = [[0.0] * n for _ in range(n_axles)]
     for i in range(n_axles):
         for k in range(1, n):

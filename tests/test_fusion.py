@@ -101,9 +101,7 @@ def test_stiction_of_the_only_free_axle_is_bridged_by_the_driven_ones() -> None:
     res = fuse(c, axles, rate, vehicle=Vehicle.of_class("passenger"))
     raw = abs(res.axle_distance_raw_m["free"][-1] - x[-1])
     assert raw > 0.5
-    # the train distance counts pulses (docs/fusion.md Step 3 rule 5): one pulse of
-    # quantisation on top of the bridge's error
-    assert np.max(np.abs(res.distance_m - x)) < 0.15 + FREE.pulse_distance_m
+    assert np.max(np.abs(res.distance_m - x)) < 0.15
     assert any(iv.axle == "free" and iv.kind == "slide" for iv in res.intervals)
 
 
@@ -135,9 +133,7 @@ def test_two_driven_axles_slipping_together_coast_on_the_accelerometer() -> None
     without = fuse(c, axles, rate, vehicle=Vehicle.of_class("passenger"))
     assert raw > 2.0
     assert np.max(np.abs(with_acc.distance_m - x)) < 0.6 * raw
-    # without it the two are a train's motion (common mode): the fused distance is their
-    # mean count, within half a pulse of either's (docs/fusion.md Step 3 rule 5)
-    assert np.max(np.abs(without.distance_m - x)) <= raw + DRIVEN.pulse_distance_m / 2
+    assert np.max(np.abs(without.distance_m - x)) <= raw
 
 
 def test_a_common_change_of_the_train_is_not_an_anomaly() -> None:

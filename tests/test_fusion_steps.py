@@ -13,14 +13,13 @@ def runs_by_numpy(x: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1, strict=True))
 
 
-def supported_by_numpy(flags_b: np.ndarray, flags_f: np.ndarray, tail: int) -> np.ndarray:
-    """Rule 4: a backward run of exclusions with no forward one inside it or within
-    ``tail`` samples after it is cleared."""
+def supported_by_numpy(flags_b: np.ndarray, flags_f: np.ndarray) -> np.ndarray:
+    """Rule 4: a backward run of exclusions overlapping no forward one is cleared."""
     out = flags_b.copy()
     for i in range(flags_b.shape[0]):
         ex_b, ex_f = (flags_b[i] & 2) == 0, (flags_f[i] & 2) == 0
         for a, b in runs_by_numpy(ex_b.astype(np.int8)):
-            if not ex_f[a : b + 1 + tail].any():
+            if not ex_f[a : b + 1].any():
                 out[i, a : b + 1] = (flags_b[i, a : b + 1] & 4) | 2
     return out
 
@@ -46,7 +45,6 @@ def test_the_backward_pass_only_extends_what_the_forward_pass_found(seed: int) -
 
     flags_b = np.array([flags() for _ in range(n)])
     flags_f = np.array([flags() for _ in range(n)])
-    tail = int(rng.integers(0, 25))
-    expected = supported_by_numpy(flags_b, flags_f, tail)
-    supported(flags_b, flags_f, tail)
+    expected = supported_by_numpy(flags_b, flags_f)
+    supported(flags_b, flags_f)
     np.testing.assert_array_equal(flags_b, expected)

@@ -280,17 +280,6 @@ class _Fusion:
     def _path(self, what: str, a: int) -> Path:
         return self.folder / f"{self.tag}-{what}-{a}.npy"
 
-    def _forward_flags(self, a: int, b: int) -> NDArray[np.int8]:
-        """The forward pass's flags (n, m) of samples ``[a, b)`` (cut at the end), from the
-        spilled chunks."""
-        n = len(self.axles)
-        parts = []
-        for c0, c1 in self.grid:
-            if c1 > a and c0 < b:
-                f = np.load(self._path("sf", c0))[n:]
-                parts.append(f[:, max(a, c0) - c0 : min(b, c1) - c0])
-        return np.concatenate(parts, axis=1)
-
     def _records(self, scales: NDArray | None, reverse: bool = False) -> tuple[Any, Any, Any, Any]:
         """A pass's records: the observers', the axles' (with ``scales``), parameters, train."""
         from slipslide.engine import fusion as eng
@@ -379,16 +368,15 @@ class _Fusion:
         rec = self._records(scales, reverse=True)
         clears: list[tuple[int, int, int]] = []
         carry = [(False, False, 0)] * n  # (in a run, overlaps the forward's, run's end)
-        tail = int(rec[2][0]["readmit_n"])  # rule 4 looks this far past a backward run
         for a, b in reversed(self.grid):
             _, stateb, flagsb = self._causal(
                 a, b, rec, behind, record=True, reverse=True, last=y_last
             )
             np.save(self._path("sb", a), np.concatenate([stateb, flagsb]))
-            flags2 = self._forward_flags(a, b + tail)
+            flags2 = np.load(self._path("sf", a))[n:]
             for i in range(n):
                 carry[i] = _support_runs(
-                    (flagsb[i] & 2) == 0, (flags2[i] & 2) == 0, a, b, carry[i], clears, i, tail
+                    (flagsb[i] & 2) == 0, (flags2[i] & 2) == 0, a, b, carry[i], clears, i
                 )
         # 4. Step 3's assembly over windows between trusted samples
         return self._assemble(scales, clears, emit)
@@ -469,7 +457,7 @@ class _Fusion:
                     D_g = np.empty(e + 1)
                     zg = np.empty((n, e + 1))
                     eng.continue_distances(
-                        w["y"][:, : e + 1], scales,
+                        w["y"][:, : e + 1], w["dva"][0, :, : e + 1], scales,
                         used[:, : e + 1], ex[:, : e + 1], out[1, : e + 1], T, D0, z0, D_g, zg,
                     )  # fmt: skip
                     base_g = bq + tol * D_g
@@ -520,14 +508,11 @@ def _support_runs(
     carry: tuple[bool, bool, int],
     clears: list[tuple[int, int, int]],
     axle: int,
-    tail: int,
 ) -> tuple[bool, bool, int]:
     """Docs/fusion.md Step 3 rule 4 (:func:`slipslide.engine.fusion.supported`) over
-    chunks visited from the last: a run of backward exclusions with no forward exclusion
-    inside it or within ``tail`` samples after it is cleared (appended to ``clears`` as
-    ``(start, stop, axle)``). ``ex_b`` covers the chunk ``[a, b)``, ``ex_f`` that and the
-    ``tail`` samples after it (fewer at the log's end). ``carry``: whether a run continues
-    past ``b``, whether it overlapped, where it stops."""
+    chunks visited from the last: a run of backward exclusions overlapping no forward
+    exclusion is cleared (appended to ``clears`` as ``(start, stop, axle)``). ``carry``:
+    whether a run continues past ``b``, whether it overlapped, where it stops."""
     in_run, overlap, stop = carry
     edges = np.diff(ex_b.astype(np.int8), prepend=0, append=0)
     starts = np.flatnonzero(edges == 1)
@@ -535,11 +520,10 @@ def _support_runs(
     runs = list(zip(starts.tolist(), ends.tolist(), strict=True))
     out = (False, False, 0)
     for s, e in reversed(runs):
+        ov = bool(ex_f[s:e].any())
         run_stop = a + e
-        if e == b - a and in_run:  # it goes on: its tail was looked at past b
-            ov, run_stop = bool(ex_f[s:e].any()) or overlap, stop
-        else:
-            ov = bool(ex_f[s : e + tail].any())
+        if e == b - a and in_run:
+            ov, run_stop = ov or overlap, stop
         if s == 0 and a > 0:
             out = (True, ov, run_stop)
             continue

@@ -783,15 +783,13 @@ def hermite(s: float, L: float, va: float, aa: float, vb: float, ab: float) -> f
 
 
 @njit(cache=True, nogil=True)
-def supported(flags_b: NDArray, flags_f: NDArray, tail: int) -> None:
+def supported(flags_b: NDArray, flags_f: NDArray) -> None:
     """Step 3, rule 4: the backward pass only extends what the forward pass found. A run
-    of samples the backward pass excludes an axle for is kept where the forward pass
-    excludes it inside the run or within ``tail`` samples (``readmit_n``) after it: each
-    pass flags an event late in its own direction of time, so a short event's two runs
-    may only meet in its middle, or leave a gap there. Elsewhere the backward pass is
-    confused (it is leaving an event, its prediction astray) and the forward pass rules:
-    the run's flags become "candidate, not anomalous" (its used bit kept). Both (n, N) in
-    forward order; ``flags_b`` is changed in place."""
+    of samples the backward pass excludes an axle for is kept where it overlaps a run the
+    forward pass excludes it for; elsewhere the backward pass is confused (it is leaving
+    an event, its prediction astray) and the forward pass rules: the run's flags become
+    "candidate, not anomalous" (its used bit kept). Both (n, N) in forward order;
+    ``flags_b`` is changed in place."""
     n, N = flags_b.shape
     for i in range(n):
         k = 0
@@ -804,8 +802,6 @@ def supported(flags_b: NDArray, flags_f: NDArray, tail: int) -> None:
             while k < N and (flags_b[i, k] & 2) == 0:
                 overlap = overlap or (flags_f[i, k] & 2) == 0
                 k += 1
-            for j in range(k, min(N, k + tail)):
-                overlap = overlap or (flags_f[i, j] & 2) == 0
             if not overlap:
                 for j in range(a, k):
                     flags_b[i, j] = (flags_b[i, j] & 4) | 2
@@ -851,14 +847,14 @@ def smooth_assemble(
     excluded: NDArray,
 ) -> None:
     """Step 3, rules 4-8: exclusion from both passes, trusted samples, gap bridges, bounds,
-    per-axle compensated distances. Per axle (n, N): ``y`` the measured distances (rule 5's
-    distance steps), ``dva`` (3, n, N) the observers' distances, speeds and accelerations
-    (:func:`observe_chunk`; the speeds and accelerations are used),
+    per-axle compensated distances. Per axle (n, N): ``y`` the measured distances, ``dva``
+    (3, n, N) the observers' distances, speeds and accelerations (:func:`observe_chunk`),
     the passes' ``state_f``/``flags_f`` and ``state_b``/``flags_b`` (both in forward order),
     and the outputs ``state``, ``used``, ``z`` (compensated distances), ``excluded``;
     ``out`` (5, N) gets ``D, V, A, lo, hi``.
     """
     n, N = y.shape
+    d = dva[0]
     v = dva[1]
     a = dva[2]
     T = p.T
@@ -894,8 +890,8 @@ def smooth_assemble(
                 if used[i, k]:
                     sv += v[i, k] / s[i]
                     sa += a[i, k] / s[i]
-                    if k > 0:  # the counted pulses' step, not the observer's
-                        sd += (y[i, k] - y[i, k - 1]) / s[i]
+                    if k > 0:
+                        sd += (d[i, k] - d[i, k - 1]) / s[i]
             V[k] = sv / W[k]
             A[k] = sa / W[k]
             dD[k] = sd / W[k]
@@ -1062,7 +1058,7 @@ def stream_row(
 
 @njit(cache=True, nogil=True)
 def continue_distances(
-    y: NDArray, s: NDArray, used: NDArray, excluded: NDArray, V: NDArray,
+    y: NDArray, d: NDArray, s: NDArray, used: NDArray, excluded: NDArray, V: NDArray,
     T: float, D0: float, z0: NDArray, D: NDArray, z: NDArray,
 ) -> None:  # fmt: skip
     """Step 3 rules 5, 6 and 8 for a log run by chunks (:mod:`slipslide.chunked`): the
@@ -1083,7 +1079,7 @@ def continue_distances(
             sd = 0.0
             for i in range(n):
                 if used[i, k]:
-                    sd += (y[i, k] - y[i, k - 1]) / s[i]
+                    sd += (d[i, k] - d[i, k - 1]) / s[i]
             dD = sd / W
         else:  # rule 6: a gap, the bridged speed integrated
             dD = T * (V[k - 1] + V[k]) / 2.0

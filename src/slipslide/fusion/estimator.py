@@ -439,10 +439,10 @@ def fuse(
             run(scales, True, state=stateb, flags=flagsb)
             run(scales, bias=bias if has_accel else None, state=state2, flags=flags2)
             dva = observe()
-        p = parameters(axl, sample_rate_hz, vehicle, settings, has_accel=has_accel, adaptive=False)
-        eng.supported(flagsb, flags2, int(p[0]["readmit_n"]))
+        eng.supported(flagsb, flags2)
         if speed.any():  # a speed channel's measured distance: its estimated speed's integral
             y[speed] = dva[0][speed]
+        p = parameters(axl, sample_rate_hz, vehicle, settings, has_accel=has_accel, adaptive=False)
         out = np.zeros((5, N))
         state = np.empty((n, N), dtype=np.int8)
         used = np.empty((n, N), dtype=np.bool_)
