@@ -37,6 +37,7 @@ from slipslide.engine import layout
 from slipslide.engine.loop import run_axle
 from slipslide.errors import InputError
 from slipslide.fusion import FusionResult, FusionSettings, fuse
+from slipslide.fusion.checks import plausibility_warnings
 from slipslide.io.config import (
     AxlesConfig,
     per_axle_values,
@@ -872,6 +873,8 @@ def compensate_log(
                 f"{log_file}: axle '{name}' never moves while the train travels "
                 f"{train.distance_m[-1]:.0f} m: reported dead and left out"
             )
+        for line in plausibility_warnings(train, inputs.accel_mps2):
+            warnings.append(f"{log_file}: {line}")
     return CompensatedLog(
         log_path=log_file,
         time_s=log.time_s,

@@ -1,0 +1,87 @@
+"""Plausibility checks of a fused result (slipslide.fusion.checks): a wrong pulses_per_rev
+or a backward accelerometer is warned about; a dead minute, a slip or a clean log is not."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from tests.test_fusion import DRIVEN, FREE, bump, counts, motion, wheel_distance
+
+from slipslide import Axle
+from slipslide.fusion import Vehicle, fuse
+from slipslide.fusion.checks import accelerometer_sign_warning, disagreement_warning
+
+RATE = 50.0
+
+
+def _two_free(declared_b: Axle) -> tuple[dict[str, np.ndarray], dict[str, Axle]]:
+    _, x = motion(RATE)
+    c = {"a": counts(x, FREE), "b": counts(x, FREE, 0.6)}  # both wheels really FREE
+    return c, {"a": FREE, "b": declared_b}
+
+
+def test_a_wrong_pulses_per_rev_is_warned_about() -> None:
+    wrong = Axle(circumference_m=FREE.circumference_m, pulses_per_rev=40, powered=False)
+    c, axles = _two_free(wrong)  # b counts 60 a turn, declared 40: it reads 1.5x
+    res = fuse(c, axles, RATE)
+    line = disagreement_warning(res)
+    assert line is not None
+    assert "'a' x0.800" in line and "'b' x1.200" in line
+    assert "pulses_per_rev" in line
+
+
+@pytest.mark.parametrize("error", [0.0, 0.003, 0.01])
+def test_creep_wear_and_a_lathe_error_are_not(error: float) -> None:
+    near = Axle(circumference_m=FREE.circumference_m * (1 + error), powered=False)
+    c, axles = _two_free(near)
+    assert disagreement_warning(fuse(c, axles, RATE)) is None
+
+
+def test_a_dead_minute_and_a_slip_are_not() -> None:
+    v, x = motion(RATE)
+    t = np.arange(v.size) / RATE
+    dead = counts(x, FREE)
+    hold = (t > 40) & (t < 100)
+    dead[hold] = dead[np.argmax(hold) - 1]  # the encoder gives nothing for a minute
+    dead[t >= 100] -= dead[t >= 100][0] - dead[np.argmax(hold) - 1]
+    slipping = counts(wheel_distance(v + bump(t, 20.0, 8.0, 2.0), RATE), DRIVEN)
+    c = {"dead": dead, "good": counts(x, FREE, 0.6), "slip": slipping}
+    res = fuse(c, {"dead": FREE, "good": FREE, "slip": DRIVEN}, RATE)
+    assert abs(res.axle_distance_raw_m["dead"][-1] - x[-1]) > 100.0  # it did lose that
+    assert disagreement_warning(res) is None
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_a_backward_accelerometer_is_warned_about(sign: float) -> None:
+    v, x = motion(RATE)
+    rng = np.random.default_rng(3)
+    accel = np.gradient(v, 1.0 / RATE) + 0.02 + rng.normal(0.0, 0.05, v.size)
+    c = {"a": counts(x, FREE), "b": counts(x, DRIVEN, 0.5)}
+    axles = {"a": FREE, "b": DRIVEN}
+    f = sign * accel  # as read with the wrong sign in the axles file
+    res = fuse(c, axles, RATE, accel=f, vehicle=Vehicle.of_class("passenger"))
+    line = accelerometer_sign_warning(res, f)
+    if sign > 0:
+        assert line is None
+    else:
+        assert line is not None and "sign" in line
+
+
+def test_the_command_prints_the_warning(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    from slipslide.cli import main
+
+    _, x = motion(RATE)
+    n = counts(x, FREE)
+    log = tmp_path / "log.csv"
+    t = np.arange(n.size) / RATE
+    rows = ["time_s,a,b"] + [f"{t[k]:.2f},{n[k] % 65536},{n[k] % 65536}" for k in range(n.size)]
+    log.write_text("\n".join(rows) + "\n")
+    axles = tmp_path / "axles.toml"
+    axles.write_text(
+        f"sample_rate_hz = {RATE}\n"
+        "[axles.a]\ncircumference_m = 3.0188\npulses_per_rev = 60\npowered = false\n"
+        "[axles.b]\ncircumference_m = 3.0188\npulses_per_rev = 90\npowered = false\n"
+    )
+    assert main(["compensate", str(log), "--axles", str(axles), "-o", str(tmp_path / "o.csv")]) == 0
+    err = capsys.readouterr().err
+    assert "pulses_per_rev" in err and "x1.2" in err
