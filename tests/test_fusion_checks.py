@@ -67,6 +67,35 @@ def test_a_backward_accelerometer_is_warned_about(sign: float) -> None:
         assert line is not None and "sign" in line
 
 
+def _log(tmp_path, ppr_b: int, extra: str = "") -> tuple[str, str]:  # type: ignore[no-untyped-def]
+    _, x = motion(RATE)
+    n = counts(x, FREE)
+    log = tmp_path / "log.csv"
+    t = np.arange(n.size) / RATE
+    rows = ["time_s,a,b"] + [f"{t[k]:.2f},{n[k] % 65536},{n[k] % 65536}" for k in range(n.size)]
+    log.write_text("\n".join(rows) + "\n")
+    axles = tmp_path / "axles.toml"
+    axles.write_text(
+        f"sample_rate_hz = {RATE}\n"
+        "[axles.a]\ncircumference_m = 3.0188\npulses_per_rev = 60\npowered = false\n"
+        f"[axles.b]\ncircumference_m = 3.0188\npulses_per_rev = {ppr_b}\npowered = false\n" + extra
+    )
+    return str(log), str(axles)
+
+
+@pytest.mark.parametrize("method", [None, "paper"])
+def test_paper_settings_under_the_fusion_are_said_to_be_ignored(tmp_path, method) -> None:  # type: ignore[no-untyped-def]
+    from slipslide.pipeline import compensate_log
+
+    log, axles = _log(tmp_path, 60, '[settings]\nonset = "search-back"\nmax_gap_s = 2.0\n')
+    said = [w for w in compensate_log(log, axles, method=method).warnings if "ignores" in w]
+    if method is None:
+        assert len(said) == 1 and "onset set the paper's" in said[0]
+        assert "max_gap_s" not in said[0]  # the fusion's run reads that one
+    else:
+        assert said == []
+
+
 def test_the_command_prints_the_warning(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     from slipslide.cli import main
 
@@ -85,3 +114,13 @@ def test_the_command_prints_the_warning(tmp_path, capsys) -> None:  # type: igno
     assert main(["compensate", str(log), "--axles", str(axles), "-o", str(tmp_path / "o.csv")]) == 0
     err = capsys.readouterr().err
     assert "pulses_per_rev" in err and "x1.2" in err
+
+
+def test_raw_counter_values_are_refused_by_fuse() -> None:
+    from slipslide.errors import InputError
+
+    _, x = motion(RATE)
+    n = counts(x, FREE)
+    with pytest.raises(InputError, match="unwrapped counts") as info:
+        fuse({"a": n % 4096, "b": n}, {"a": FREE, "b": FREE}, RATE)  # a 12-bit counter
+    assert info.value.field == "a"

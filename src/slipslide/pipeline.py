@@ -367,6 +367,31 @@ def read_settings_for(
     return Settings.from_mapping(per_axle_values(values), file=settings_file)
 
 
+#: settings keys that only the paper's per-axle method reads (its Steps 3-6): with the
+#: fusion they change nothing
+PAPER_ONLY = frozenset(
+    {
+        "window_s",
+        "min_speed_mps",
+        "start_threshold_mps2",
+        "end_threshold_mps2",
+        "onset",
+        "end",
+        "quiet_band_mps2",
+        "end_guard_s",
+        "acceptance",
+        "interpolation",
+        "acceptance_tolerance_mps2",
+        "acceptance_tolerance_growth_mps3",
+        "max_correction_mps",
+        "endpoint_tolerance_mps2",
+        "max_chord_error_m",
+        "end_average_s",
+        "max_interval_s",
+    }
+)
+
+
 def read_inputs(
     log_path: str | Path,
     axles_path: str | Path,
@@ -389,6 +414,17 @@ def read_inputs(
             f"{log_file}: --preset {preset} is a starting point of the paper's per-axle "
             "method: running --method paper (the fusion, the default, has no presets)",
         )
+    if log_method == "fusion":
+        table = dict(config.settings)
+        if settings_name:
+            table.update(read_settings(settings_name))
+        ignored = sorted(k for k in table if k in PAPER_ONLY)
+        if ignored:
+            implied += (
+                f"{settings_name or axles_file}: {', '.join(ignored)} set the paper's "
+                "per-axle method only: the fusion (the default) ignores them (--method "
+                "paper uses them; the fusion's settings go in a [fusion] table)",
+            )
     # the fusion's per-axle columns are the observer alone (method "raw")
     per_axle = "raw" if log_method == "fusion" else log_method
     settings = read_settings_for(config, settings_name, per_axle, preset)

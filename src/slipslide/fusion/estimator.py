@@ -283,6 +283,14 @@ def _check_inputs(
             if not np.isfinite(y[i]).any():
                 raise InputError("no speed value (every sample is empty)", field=n)
             continue
+        down = np.flatnonzero(np.diff(c) < 0)
+        if down.size:  # raw counter values (a wrap) or a counter that counts down
+            k = int(down[0]) + 1
+            raise InputError(
+                f"the count goes down at sample {k} ({c[k - 1]} -> {c[k]}): fuse takes "
+                "unwrapped counts, which never decrease (slipslide.unwrap_counts)",
+                field=n,
+            )
         # counted from the first sample, as a streaming unit counts
         np.multiply(c - c[0], axles[n].pulse_distance_m, out=y[i])
     f = None
@@ -310,7 +318,8 @@ def fuse(
     Parameters
     ----------
     counts : mapping of str to array of int
-        Unwrapped pulse counts per axle (:func:`~slipslide.unwrap_counts`), same length;
+        Unwrapped pulse counts per axle (:func:`~slipslide.unwrap_counts`: raw counter
+        values, which wrap, are refused), same length;
         for a speed channel (``axles[name].is_speed``) its speeds in m/s, NaN where it
         had no message (:mod:`slipslide.io.speeds`).
     axles : mapping of str to Axle
