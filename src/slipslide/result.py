@@ -215,7 +215,13 @@ class AxleResult:
             "intervals": len(self.events),
             "accepted": len(accepted),
             "refused": len(self.events) - len(accepted),
-            "correction_m": self.total_correction_m,
+            # what the method changed by the end (the paper's: its accepted corrections;
+            # truncation has no intervals)
+            "correction_m": (
+                float(self.distance_m[-1] - self.distance_raw_m[-1])
+                if self.distance_m.size
+                else 0.0
+            ),
             "spikes": int(self.spikes.size),
             "method": self.settings.method,
         }
