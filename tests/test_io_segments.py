@@ -166,3 +166,53 @@ def test_a_reset_of_the_free_axle_keeps_the_fused_distance(tmp_path, capsys, res
     assert np.max(np.abs(train - truth)) < 0.2, np.max(np.abs(train - truth))
     lo, hi = (table.column(c).to_numpy() for c in ("train_distance_lo_m", "train_distance_hi_m"))
     assert np.all((lo <= truth + 0.06) & (truth - 0.06 <= hi))
+
+
+@pytest.mark.parametrize("kind", ["gap", "reset"])
+@pytest.mark.parametrize("chunk_rows", ["0", "1000"])
+def test_the_fused_bounds_never_narrow_at_a_break(tmp_path, capsys, kind, chunk_rows):
+    # found by a new user: at a long gap (or a reset) the bounds of the part before it
+    # were dropped, the width fell from 8.52 m to 0.30 m. Each part now carries the
+    # previous part's final under- and over-reading widths, plus what the break adds.
+    # 60 s at 100 Hz: from rest at 0.5 m/s^2 to 15 m/s, about 670 m (the bounds widen
+    # by circumference_tolerance of it)
+    t = np.round(np.arange(6000) * 0.01, 2)
+    distance = np.where(t < 30.0, 0.25 * t**2, 225.0 + 15.0 * (t - 30.0))
+    counts = counts_from_distance(distance, AXLE, start=100)
+    names = ("free", "driven")
+    columns = {n: counts.copy() for n in names}
+    if kind == "gap":
+        keep = np.r_[0:3000, 3400 : t.size]  # 4 s without samples while moving
+        t = t[keep]
+        columns = {n: c[keep] for n, c in columns.items()}
+        k = 3000
+    else:
+        k = 4500
+        columns["driven"][k:] = (counts[k:] - counts[k]) % 65536  # restarted at 0
+    truth = (columns["free"] - columns["free"][0]) * AXLE.pulse_distance_m
+    lines = ["time_s," + ",".join(names)]
+    lines += [
+        f"{float(t[i])!r}," + ",".join(str(columns[n][i]) for n in names) for i in range(t.size)
+    ]
+    (tmp_path / "log.csv").write_text("\n".join(lines) + "\n")
+    toml = "sample_rate_hz = 100.0\n"
+    for n in names:
+        toml += f"[axles.{n}]\ncircumference_m = 3.0188\npowered = {str(n != 'free').lower()}\n"
+    (tmp_path / "axles.toml").write_text(toml)
+    out = tmp_path / "out.csv"
+    code = main(
+        ["compensate", str(tmp_path / "log.csv"), "--axles", str(tmp_path / "axles.toml"),
+         "-o", str(out), "--chunk-rows", chunk_rows]
+    )  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    table = pacsv.read_csv(out)
+    train, lo, hi = (
+        table.column(c).to_numpy()
+        for c in ("train_distance_m", "train_distance_lo_m", "train_distance_hi_m")
+    )
+    under, over = train - lo, hi - train
+    assert under[k - 1] > 0.4 and over[k - 1] > 0.4, (under[k - 1], over[k - 1])
+    # the break adds at least one pulse to each side
+    assert under[k] >= under[k - 1] + AXLE.pulse_distance_m, (under[k - 1], under[k])
+    assert over[k] >= over[k - 1] + AXLE.pulse_distance_m, (over[k - 1], over[k])
+    assert np.all((lo <= truth + 1e-9) & (truth - 1e-9 <= hi))

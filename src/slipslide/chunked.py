@@ -55,7 +55,7 @@ from slipslide.io.chunks import (
     unwrap_segment,
 )
 from slipslide.result import Event
-from slipslide.segments import fused_gap
+from slipslide.segments import break_width, fused_gap
 from slipslide.settings import Settings
 from slipslide.threads import available_threads
 
@@ -808,7 +808,7 @@ class _Run:
         ]
         # the fusion, joined (slipslide.pipeline._join_parts)
         self.train_offset = 0.0
-        self.widen = 0.0
+        self.under = self.over = 0.0  # the widths the bounds carry over the breaks
         self.z_offset = np.zeros(n)
         self.raw_offset = np.zeros(n)
         self.first_scales: NDArray | None = None
@@ -820,6 +820,7 @@ class _Run:
         self.intervals: list[dict[str, Any]] = []
         self.last_seg_D = 0.0
         self.last_seg_V = 0.0
+        self.last_seg_under = self.last_seg_over = 0.0
         self.last_seg_z = np.zeros(n)
         self.last_seg_raw = np.zeros(n)
 
@@ -921,7 +922,9 @@ class _Run:
             self.train_offset = self.train_offset + self.last_seg_D + gap
             # the axles' offsets take the gap back from the train's (as _join_parts does)
             gap = self.train_offset - previous - self.last_seg_D
-            self.widen = self.widen + spread + max(self.axles[n].pulse_distance_m for n in names)
+            step = spread + max(self.axles[n].pulse_distance_m for n in names)
+            self.under = break_width(self.under, self.last_seg_under, step)
+            self.over = break_width(self.over, self.last_seg_over, step)
             for i in range(len(names)):
                 self.z_offset[i] = self.z_offset[i] + float(self.last_seg_z[i]) + gap * first[i]
                 self.raw_offset[i] = (
@@ -959,8 +962,8 @@ class _Run:
         cols["train_speed_mps"] = f["V"]
         cols["train_accel_mps2"] = f["A"]
         cols["train_distance_m"] = f["D"] + self.train_offset
-        cols["train_distance_lo_m"] = f["lo"] + (self.train_offset - self.widen)
-        cols["train_distance_hi_m"] = f["hi"] + (self.train_offset + self.widen)
+        cols["train_distance_lo_m"] = f["lo"] + (self.train_offset - self.under)
+        cols["train_distance_hi_m"] = f["hi"] + (self.train_offset + self.over)
         for i, name in enumerate(self.names):
             cols[f"{name}_distance_m"] = f["z"][:, i] + self.z_offset[i]
             cols[f"{name}_speed_mps"] = np.where(
@@ -973,6 +976,8 @@ class _Run:
         if b == fu.size:
             self.last_seg_D = float(f["D"][-1])
             self.last_seg_V = float(f["V"][-1])
+            self.last_seg_under = float(f["D"][-1] - f["lo"][-1])
+            self.last_seg_over = float(f["hi"][-1] - f["D"][-1])
             self.last_seg_z = f["z"][-1].copy()
             self.last_seg_raw = f["raw"][-1].copy()
             self.end_D = float(cols["train_distance_m"][-1])

@@ -60,6 +60,7 @@ from slipslide.runner import (
     open_event,
 )
 from slipslide.segments import (
+    break_width,
     compensate_segments,
     compensate_speed_segments,
     fused_gap,
@@ -471,14 +472,18 @@ def fuse_log(inputs: LogInputs, *, smooth: bool = True) -> FusionResult:
     A log split at a long gap or a counter reset (:attr:`Log.segments`) is fused part by
     part; each part's distances continue from the previous part's end, plus the distance
     over the gap when the free-rolling (else every) axle's counter step across it is known
-    (the median of them), and the bounds widen by the spread of those steps.
+    (the median of them). The bounds never narrow at a break: each part's carry the
+    previous part's final under- and over-reading widths, widened by the spread of those
+    steps and one pulse (:func:`break_width`).
     """
     log, config = inputs.log, inputs.config
     names = list(config.axles)
     vehicle = config.vehicle or Vehicle()
     parts: list[FusionResult] = []
     offsets: list[float] = [0.0]
-    widen: list[float] = [0.0]
+    # each part's bounds carry the under- and over-reading widths of the log before it
+    under: list[float] = [0.0]
+    over: list[float] = [0.0]
     pulses = {
         n: gap_pulses(log, n, a, inputs.settings.max_speed_mps)
         for n, a in config.axles.items()
@@ -522,15 +527,22 @@ def fuse_log(inputs: LogInputs, *, smooth: bool = True) -> FusionResult:
                 float(log.time_s[seg.start] - log.time_s[seg.start - 1]),
             )
             offsets.append(offsets[-1] + float(parts[-1].distance_m[-1]) + gap)
-            widen.append(widen[-1] + spread + max(config.axles[n].pulse_distance_m for n in names))
+            before = parts[-1]
+            step = spread + max(config.axles[n].pulse_distance_m for n in names)
+            under.append(
+                break_width(under[-1], before.distance_m[-1] - before.distance_lo_m[-1], step)
+            )
+            over.append(
+                break_width(over[-1], before.distance_hi_m[-1] - before.distance_m[-1], step)
+            )
         parts.append(part)
     if len(parts) == 1:
         return parts[0]
-    return _join_parts(parts, offsets, widen)
+    return _join_parts(parts, offsets, under, over)
 
 
 def _join_parts(
-    parts: list[FusionResult], offsets: list[float], widen: list[float]
+    parts: list[FusionResult], offsets: list[float], under: list[float], over: list[float]
 ) -> FusionResult:
     def cat(field: str, shift: list[float] | None = None) -> NDArray:
         arrays = [
@@ -563,8 +575,8 @@ def _join_parts(
                 + float(parts[i - 1].axle_distance_raw_m[n][-1])
                 + gap * first.scales[n]
             )
-    lo_shift = [o - w for o, w in zip(offsets, widen, strict=True)]
-    hi_shift = [o + w for o, w in zip(offsets, widen, strict=True)]
+    lo_shift = [o - w for o, w in zip(offsets, under, strict=True)]
+    hi_shift = [o + w for o, w in zip(offsets, over, strict=True)]
     starts = np.cumsum([0] + [p.distance_m.size for p in parts[:-1]])
     intervals = [
         dataclasses.replace(iv, start=iv.start + int(s0), end=iv.end + int(s0))

@@ -81,6 +81,16 @@ def fused_gap(
     return float(np.median(steps)), float(np.ptp(steps))
 
 
+def break_width(carried_m: float, part_end_m: float, step_m: float) -> float:
+    """The under- (or over-) reading width a part after a break carries, m.
+
+    ``carried_m`` is what the previous part carried, ``part_end_m`` that part's own width
+    at its last sample and ``step_m`` what the break adds (the spread of the distance
+    estimates across it plus one pulse): the width never shrinks across a break.
+    """
+    return carried_m + float(part_end_m) + step_m
+
+
 def part_settings(settings: Settings, first: bool) -> Settings:
     """The settings for a part: after a break the train may be moving (see the module)."""
     if first or settings.observer_start != "rest":
