@@ -216,3 +216,65 @@ def test_the_fused_bounds_never_narrow_at_a_break(tmp_path, capsys, kind, chunk_
     assert under[k] >= under[k - 1] + AXLE.pulse_distance_m, (under[k - 1], under[k])
     assert over[k] >= over[k - 1] + AXLE.pulse_distance_m, (over[k - 1], over[k])
     assert np.all((lo <= truth + 1e-9) & (truth - 1e-9 <= hi))
+
+
+def _write_axles(tmp_path: Path, columns: dict[str, np.ndarray], t: np.ndarray) -> None:
+    names = list(columns)
+    lines = ["time_s," + ",".join(names)]
+    lines += [
+        f"{float(t[i])!r}," + ",".join(str(columns[n][i]) for n in names) for i in range(t.size)
+    ]
+    (tmp_path / "log.csv").write_text("\n".join(lines) + "\n")
+    toml = "sample_rate_hz = 100.0\n"
+    for n in names:
+        toml += f"[axles.{n}]\ncircumference_m = 3.0188\npowered = {str(n != 'free').lower()}\n"
+    (tmp_path / "axles.toml").write_text(toml)
+
+
+@pytest.mark.parametrize("method", ["fusion", "paper"])
+@pytest.mark.parametrize("chunk_rows", ["0", "1000"])
+def test_a_counter_that_counts_down_is_refused_with_its_row(tmp_path, capsys, method, chunk_rows):
+    # found by a new user: a reversing train's counters gave "a part of the log between
+    # breaks has 1 sample(s)". A counter that keeps counting down is now refused in one
+    # line naming the file, the column and the first row where it goes down.
+    t = np.round(np.arange(4000) * 0.01, 2)
+    v = np.where(t < 20.0, 2.0, -2.0)  # 2 m/s forward for 20 s, then backwards
+    distance = np.concatenate([[0.0], np.cumsum(v[:-1]) * 0.01])
+    counts = counts_from_distance(distance, AXLE, start=30000)
+    first_down = int(np.flatnonzero(np.diff(counts) < 0)[0]) + 1  # its sample
+    _write_axles(tmp_path, {"free": counts, "driven": counts}, t)
+    out = tmp_path / "out.csv"
+    out.write_text("old\n")
+    code = main(
+        ["compensate", str(tmp_path / "log.csv"), "--axles", str(tmp_path / "axles.toml"),
+         "-o", str(out), "--method", method, "--chunk-rows", chunk_rows]
+    )  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert err.startswith(
+        f"slipslide: error: {tmp_path / 'log.csv'}, row {first_down + 1}, field 'free': "
+        "the counter counts down"
+    ), err
+    assert "counters must count up" in err and "speed channels" in err
+    assert out.read_text() == "old\n"
+
+
+@pytest.mark.parametrize("chunk_rows", ["0", "1000"])
+def test_a_reset_to_near_zero_is_split_not_taken_for_a_reversal(tmp_path, capsys, chunk_rows):
+    # the rule that tells them apart: a reset is one step down, then counting up again
+    t, counts = _run_log()
+    k = 5000
+    low = counts.copy()
+    low[k:] = (counts[k:] - counts[k] + 2) % 65536
+    low[:k] = (counts[:k] - counts[k - 1] + 5) % 65536  # 5 before the reset, 2 after
+    assert low[k - 1] == 5 and low[k] == 2 and np.all(np.diff(low[k:]) >= 0)
+    _write_axles(tmp_path, {"free": counts, "driven": low}, t)
+    out = tmp_path / "out.csv"
+    code = main(
+        ["compensate", str(tmp_path / "log.csv"), "--axles", str(tmp_path / "axles.toml"),
+         "-o", str(out), "--chunk-rows", chunk_rows]
+    )  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 0, err
+    assert f"counter reset or jump at row {k + 1} of axle 'driven'" in err

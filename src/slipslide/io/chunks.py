@@ -18,6 +18,7 @@ chunk's problems are named before a later chunk's).
 
 from __future__ import annotations
 
+import bisect
 import itertools
 import math
 from collections.abc import Iterator, Mapping
@@ -136,16 +137,7 @@ class ScannedLog:
 
     def row_of(self, index: int) -> int | None:
         """As :meth:`Log.row_of`: the data row of sample ``index`` (the next real one)."""
-        if not 0 <= index < self.size:
-            return None
-        a = index
-        while a < self.size:
-            rows = self.store.read("rows", a, a + 4096)
-            real = rows[rows > 0]
-            if real.size:
-                return int(real[0])
-            a += 4096
-        return None
+        return _row_at(self.store, index)
 
 
 # --- reading batches ------------------------------------------------------------------
@@ -380,9 +372,21 @@ def scan_log(
         )
     gaps = set(gap_after.tolist())
     resets: dict[int, list[tuple[str, int]]] = {}
+    from slipslide.counter import max_step_pulses
+
+    part_ends = [*sorted(g + 1 for g in gaps), filled.size]
     for j, (name, axle) in enumerate(axles.items()):
+        limit = max_step_pulses(axle, rate, max_speed_mps)
         for i in _resets(filled, j, axle, rate, max_speed_mps, gaps):
             if starts.get(i) != "gap":
+                logs.check_counts_up(
+                    lambda a, b: filled.read("c", a, b)[:, j],  # noqa: B023 (called at once)
+                    i,
+                    part_ends[bisect.bisect_right(part_ends, i)],
+                    axle,
+                    limit,
+                    (file, mapping[name], _row_at(filled, i)),
+                )
                 values = filled.read("c", i - 1, i + 1)[:, j]
                 step = int((int(values[1]) - int(values[0])) % axle.counter_modulus)
                 resets.setdefault(i, []).append((name, step))
@@ -603,6 +607,20 @@ def _fill(
             out.append(t=new_t, rows=new_rows, c=new_c, a=new_a)
         else:
             out.append(t=new_t, rows=new_rows, c=new_c)
+
+
+def _row_at(store: ChunkStore, index: int) -> int | None:
+    """The data row of sample ``index`` of ``store`` (the next real one for a filled one)."""
+    if not 0 <= index < store.size:
+        return None
+    a = index
+    while a < store.size:
+        rows = store.read("rows", a, a + 4096)
+        real = rows[rows > 0]
+        if real.size:
+            return int(real[0])
+        a += 4096
+    return None
 
 
 def _resets(

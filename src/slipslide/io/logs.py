@@ -36,10 +36,11 @@ file's). Rows are counted from 1 after the header (empty lines not counted).
 
 from __future__ import annotations
 
+import bisect
 import csv
 import itertools
 import math
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -462,6 +463,46 @@ def reset_warning(file: str, row: int, names: list[str], steps: list[int]) -> st
     )
 
 
+def check_counts_up(
+    read: Callable[[int, int], NDArray[np.int64]],
+    i: int,
+    stop: int,
+    axle: Axle,
+    limit: int,
+    where: tuple[str, str, int | None],
+) -> None:
+    """Refuse a counter that counts down into sample ``i`` (a reversing train).
+
+    The rule that tells a reversal from a reset: the count goes down into ``i`` by a
+    step a wheel can make (1..``limit`` pulses below the sample before) and its next
+    change before ``stop`` (the end of the part) goes down again. A reset (or a wrap
+    at power-up) is one step down followed by counting up, and is split and warned by
+    the caller. ``read(a, b)`` gives the counter over samples ``[a, b)``; ``where`` is
+    the file, the axle's column and the data row of sample ``i``.
+    """
+    mask = axle.counter_modulus - 1
+    before, value = (int(v) for v in read(i - 1, i + 1))
+    if not 0 < (before - value) & mask <= limit:
+        return
+    a = i + 1
+    while a < stop:
+        block = read(a, min(a + 4096, stop))
+        changed = np.flatnonzero(block != value)
+        if changed.size:
+            if 0 < (value - int(block[changed[0]])) & mask <= limit:
+                file, column, row = where
+                raise InputError(
+                    f"the counter counts down ({before} then {value}, then "
+                    f"{int(block[changed[0]])}): counters must count up (a reversing train "
+                    "is supported on speed channels only, README: Speed channels)",
+                    file=file,
+                    row=row,
+                    field=column,
+                )
+            return
+        a += block.size
+
+
 def check_times_are_finite(t: NDArray[np.float64], file: str, offset: int = 0) -> None:
     """A time that is not a finite number is an error naming its row (``offset`` rows
     precede ``t`` in the file's data)."""
@@ -771,9 +812,23 @@ def read_log(
         )
     gap_after = set(breaks_at.tolist())
     resets: dict[int, list[str]] = {}
+    from slipslide.counter import max_step_pulses
+
+    part_ends = [*sorted(g + 1 for g in gap_after), rows.size]
     for name, axle in axles.items():
-        for i in _resets(counters[name], axle, rate, max_speed_mps, gap_after):
+        values = counters[name]
+        limit = max_step_pulses(axle, rate, max_speed_mps)
+        for i in _resets(values, axle, rate, max_speed_mps, gap_after):
             if starts.get(i) != "gap":
+                real = rows[i:][rows[i:] > 0]  # the next real row for a filled sample
+                check_counts_up(
+                    lambda a, b: values[a:b],  # noqa: B023 (called at once)
+                    i,
+                    part_ends[bisect.bisect_right(part_ends, i)],
+                    axle,
+                    limit,
+                    (file, mapping[name], int(real[0]) if real.size else None),
+                )
                 resets.setdefault(i, []).append(name)
     for i in sorted(resets):
         starts[i] = "reset"

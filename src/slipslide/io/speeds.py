@@ -110,6 +110,8 @@ def read_log(
     if not counter_axles:
         check_memory(p, len(axles), bytes_per_sample)
         return read_speed_log(p, speed_axles, columns, sample_rate_hz, max_gap_s)
+    # refused (an MDF4 log) or its columns checked before the counters are read
+    _speed_mapping(p, speed_axles, columns, _MIXED_MDF_HINT)
     log = logs.read_log(
         p,
         counter_axles,
@@ -190,6 +192,10 @@ def _speed_mapping(
     return mapping
 
 
+#: Why an MDF4 log that mixes counters and speed channels is refused.
+_MIXED_MDF_HINT = "beside counters their own time bases are not the counters': export them to CSV"
+
+
 def speeds_on_counter_log(
     p: Path,
     log: Log,
@@ -200,12 +206,7 @@ def speeds_on_counter_log(
     """Add the speed channels to a log read for its counter axles (see module)."""
     import dataclasses
 
-    mapping = _speed_mapping(
-        p,
-        axles,
-        columns,
-        "beside counters their own time bases are not the counters': export them to CSV",
-    )
+    mapping = _speed_mapping(p, axles, columns, _MIXED_MDF_HINT)
     raw = speed_columns(p, axles, mapping, int(log.rows.max(initial=0)))
     real = log.rows > 0
     speeds = {}
