@@ -511,3 +511,35 @@ def test_an_unknown_method_names_every_method_including_the_fusion(case, capsys)
     code, _, err = run(capsys, *args, "-o", case["dir"] / "k.csv")
     assert code == 2 and len(err.strip().splitlines()) == 1
     assert "'fusion', 'paper', 'truncation', 'raw', got 'kalman'" in err
+
+
+@pytest.mark.parametrize("chunk_rows", ["0", "400"])
+def test_the_summary_raw_distance_is_the_counted_distance(tmp_path, capsys, chunk_rows):
+    # found by a new user: on a 20 Hz log the summary's "raw m" was the observer's
+    # integral, 0.17 m ahead of pulses x pulse distance even after standing 35 s
+    rate = 20.0
+    t = np.round(np.arange(int(150 * rate)) / rate, 6)
+    # from rest to 15 m/s, braking to a stop at 100 s, standing 50 s
+    v = np.interp(t, [0.0, 30.0, 80.0, 100.0], [0.0, 15.0, 15.0, 0.0])
+    distance = np.concatenate([[0.0], np.cumsum(v[:-1]) / rate])
+    axles = {"a1": Axle(circumference_m=2.9714), "a3": Axle(circumference_m=3.0188)}
+    cols = {
+        "time_s": t,
+        "a1": counts_from_distance(distance, axles["a1"], start=65000),
+        "a3": counts_from_distance(distance, axles["a3"], start=12),
+    }
+    write_csv(tmp_path / "log.csv", cols)
+    toml = AXLES_TOML.replace("sample_rate_hz = 100.0", "sample_rate_hz = 20.0")
+    (tmp_path / "axles.toml").write_text(toml)
+    code, stdout, err = run(
+        capsys, "compensate", tmp_path / "log.csv", "--axles", tmp_path / "axles.toml",
+        "-o", tmp_path / "o.csv", "--json", "--chunk-rows", chunk_rows,
+    )  # fmt: skip
+    assert code == 0, err
+    summary = json.loads(stdout)["axles"]
+    for name, axle in axles.items():
+        pulses = int((cols[name][-1] - cols[name][0]) % axle.counter_modulus)
+        counted = pulses * axle.pulse_distance_m
+        s = summary[name]
+        assert abs(s["distance_raw_m"] - counted) < 1e-9, (name, s["distance_raw_m"], counted)
+        assert abs(s["distance_raw_m"] + s["correction_m"] - s["distance_m"]) < 1e-9

@@ -1060,6 +1060,7 @@ class _Run:
             if self.fused:
                 assert self.first_scales is not None
                 s = out[name]
+                s["distance_raw_m"] = float(self.end_raw[i])  # counted, as the whole log's
                 s["distance_m"] = float(self.end_z[i])
                 s["correction_m"] = float(self.end_z[i]) - float(self.end_raw[i])
                 s["intervals"] = sum(1 for iv in self.intervals if iv["axle"] == name)

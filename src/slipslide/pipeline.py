@@ -672,6 +672,9 @@ class CompensatedLog:
         if self.train is not None:
             fused = self.train.summary()
             for name, s in fused["axles"].items():
+                # the axle's counted distance (a speed channel: its estimated speed's
+                # integral), not its observer's integral, which runs ahead of it
+                out[name]["distance_raw_m"] = s["distance_raw_m"]
                 out[name]["distance_m"] = s["distance_m"]
                 out[name]["correction_m"] = s["distance_m"] - s["distance_raw_m"]
                 out[name]["intervals"] = s["intervals"]
