@@ -543,3 +543,34 @@ def test_the_summary_raw_distance_is_the_counted_distance(tmp_path, capsys, chun
         s = summary[name]
         assert abs(s["distance_raw_m"] - counted) < 1e-9, (name, s["distance_raw_m"], counted)
         assert abs(s["distance_raw_m"] + s["correction_m"] - s["distance_m"]) < 1e-9
+
+
+@pytest.mark.parametrize("method", ["fusion", "paper"])
+@pytest.mark.parametrize("chunk_rows", ["0", "400"])
+def test_a_counter_too_narrow_for_the_rate_is_refused_naming_the_axle(
+    tmp_path, capsys, method, chunk_rows
+):
+    # found by a new user: counter_bits = 6 at 70 pulses a sample silently gave 280 m
+    # for a 1510 m run (the counter wrapped more than once between samples)
+    rate = 10.0
+    t = np.round(np.arange(1100) / rate, 6)
+    v = np.interp(t, [0.0, 10.0, 100.0, 110.0], [0.0, 14.0, 14.0, 14.0])
+    distance = np.concatenate([[0.0], np.cumsum(v[:-1]) / rate])
+    narrow = Axle(circumference_m=3.0188, counter_bits=6)
+    cols = {
+        "time_s": t,
+        "a1": counts_from_distance(distance, Axle(circumference_m=2.9714)),
+        "a3": counts_from_distance(distance, narrow),
+    }
+    write_csv(tmp_path / "log.csv", cols)
+    toml = AXLES_TOML.replace("sample_rate_hz = 100.0", "sample_rate_hz = 10.0")
+    (tmp_path / "axles.toml").write_text(toml + "counter_bits = 6\n")
+    code, stdout, err = run(
+        capsys, "compensate", tmp_path / "log.csv", "--axles", tmp_path / "axles.toml",
+        "-o", tmp_path / "o.csv", "--method", method, "--chunk-rows", chunk_rows,
+    )  # fmt: skip
+    assert code == 2, (stdout, err)
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert err.startswith(f"slipslide: error: {tmp_path / 'log.csv'}, field 'a3': axle 'a3': ")
+    assert "6-bit counter (0..63) is too narrow for 10 Hz" in err
+    assert not (tmp_path / "o.csv").exists()

@@ -29,8 +29,10 @@ def test_wrapping_counter_gives_the_distance_of_an_unwrapped_one(steps, bits, st
     axle_wide = Axle(circumference_m=3.0, counter_bits=63)
     pulses = np.cumsum([0, *steps])
     wrapped = (pulses + start) % axle_small.counter_modulus
-    a = unwrap_counts(wrapped, axle_small).counts
-    b = unwrap_counts(pulses + start, axle_wide).counts
+    # at most 3 pulses a sample (15 m/s at 100 Hz): a 3-bit counter cannot wrap unseen
+    vmax = 3 * axle_small.pulse_distance_m * 100.0
+    a = unwrap_counts(wrapped, axle_small, max_speed_mps=vmax).counts
+    b = unwrap_counts(pulses + start, axle_wide, max_speed_mps=vmax).counts
     np.testing.assert_array_equal(a, b)
 
 
@@ -100,3 +102,19 @@ def test_streaming_unwrapper_is_the_batch_twin(steps, spike_at, spike):
                 stream.push(int(value))
         return
     assert [stream.push(int(v)) for v in raw] == batch
+
+
+def test_a_counter_that_may_wrap_between_samples_is_refused():
+    # found by a new user: a 6-bit counter at 70 pulses a sample wrapped more than once
+    # between samples and gave 280 m for a 1510 m run, silently
+    axle = Axle(name="ax2", circumference_m=3.0, counter_bits=6)  # 0.05 m a pulse
+    fits = 63 * axle.pulse_distance_m * 10.0  # 63 pulses a sample at 10 Hz
+    unwrap_counts([0, 63, 62], axle, sample_rate_hz=10.0, max_speed_mps=fits)
+    StreamingUnwrapper(axle, sample_rate_hz=10.0, max_speed_mps=fits)
+    too_fast = 64 * axle.pulse_distance_m * 10.0
+    with pytest.raises(InputError, match=r"axle 'ax2': its 6-bit counter .* too narrow"):
+        unwrap_counts([0, 1, 2], axle, sample_rate_hz=10.0, max_speed_mps=too_fast)
+    with pytest.raises(InputError, match="64 pulses a sample"):
+        StreamingUnwrapper(axle, sample_rate_hz=10.0, max_speed_mps=too_fast)
+    with pytest.raises(InputError, match="too narrow for 10 Hz"):
+        compensate_axle([0, 1, 2] * 100, axle, 10.0)  # the default max_speed_mps, 70 m/s

@@ -47,6 +47,27 @@ def max_step_pulses(axle: Axle, sample_rate_hz: float, max_speed_mps: float) -> 
     return math.ceil(max_speed_mps / sample_rate_hz / axle.pulse_distance_m) + 1
 
 
+def check_counter_width(axle: Axle, sample_rate_hz: float, max_speed_mps: float) -> None:
+    """Refuse a counter too narrow for the rate: one that may wrap between two samples.
+
+    Unwrapping (§1) takes each step modulo ``2**counter_bits``, so the counter's range
+    must exceed the pulses a wheel can turn in one sample at ``max_speed_mps``
+    (``max_speed_mps * T / pulse_distance``, rounded up); otherwise whole wraps are lost
+    without a trace. Raises :class:`~slipslide.errors.InputError` naming the axle.
+    """
+    per_sample = max_speed_mps / sample_rate_hz / axle.pulse_distance_m
+    if math.ceil(per_sample - 1e-9) < axle.counter_modulus:  # (rounding of v T / c)
+        return
+    raise InputError(
+        f"axle '{axle.name}': its {axle.counter_bits}-bit counter (0..{axle.counter_modulus - 1})"
+        f" is too narrow for {sample_rate_hz:g} Hz: at max_speed_mps = {max_speed_mps:g} m/s "
+        f"a wheel turns up to {per_sample:.4g} pulses a sample and the counter may wrap "
+        "between samples unseen; its range must exceed that (more counter_bits, a higher "
+        "rate or a lower max_speed_mps)",
+        field="counter_bits",
+    )
+
+
 def unwrap_counts(
     raw: ArrayLike,
     axle: Axle,
@@ -100,6 +121,7 @@ def unwrap_counts(
         else:
             raise InputError("counter readings must be whole numbers")
     values = values.astype(np.int64, copy=False)
+    check_counter_width(axle, sample_rate_hz, max_speed_mps)
     modulus = axle.counter_modulus
     limit = max_step_pulses(axle, sample_rate_hz, max_speed_mps)
     counts = np.empty(values.size, np.int64)
@@ -198,6 +220,7 @@ class StreamingUnwrapper:
     __slots__ = ("_limit", "_modulus", "_pending", "_prev", "count", "index", "spikes")
 
     def __init__(self, axle: Axle, *, sample_rate_hz: float, max_speed_mps: float) -> None:
+        check_counter_width(axle, sample_rate_hz, max_speed_mps)
         self._limit = max_step_pulses(axle, sample_rate_hz, max_speed_mps)
         self._modulus = axle.counter_modulus
         self._prev = -1

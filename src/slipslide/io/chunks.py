@@ -318,6 +318,7 @@ def scan_log(
             whole[a : a + part.size] = np.maximum(np.rint(part * rate), 1)
     else:
         rate = measured
+    logs.check_counters_fit(axles, mapping, rate, max_speed_mps, file)
     del dt
     T = 1.0 / rate
     worst, worst_k, carry = -1.0, 0, 0

@@ -503,6 +503,24 @@ def check_counts_up(
         a += block.size
 
 
+def check_counters_fit(
+    axles: Mapping[str, Axle],
+    columns: Mapping[str, str],
+    sample_rate_hz: float,
+    max_speed_mps: float,
+    file: str,
+) -> None:
+    """Refuse, naming the axle and its column, a counter that may wrap between samples
+    at this rate (:func:`slipslide.counter.check_counter_width`)."""
+    from slipslide.counter import check_counter_width
+
+    for name, axle in axles.items():
+        try:
+            check_counter_width(axle, sample_rate_hz, max_speed_mps)
+        except InputError as exc:
+            raise InputError(exc.message, file=file, field=columns[name]) from None
+
+
 def check_times_are_finite(t: NDArray[np.float64], file: str, offset: int = 0) -> None:
     """A time that is not a finite number is an error naming its row (``offset`` rows
     precede ``t`` in the file's data)."""
@@ -781,6 +799,7 @@ def read_log(
         whole = np.maximum(np.rint(dt * rate), 1).astype(np.int64)
     else:
         rate = measured
+    check_counters_fit(axles, mapping, rate, max_speed_mps, file)
     T = 1.0 / rate
     drift = np.abs((t - t[0]) - np.concatenate([[0], np.cumsum(whole)]) * T)
     if drift.size and float(drift.max()) > T:
