@@ -133,5 +133,9 @@ def test_the_paper_method_warns_where_its_thresholds_stand_in_the_noise(tmp_path
                 "-o", str(tmp_path / "out.csv"), "--method", method]  # fmt: skip
         assert main(argv) == 0
         err = capsys.readouterr().err
-        warned = "quantisation noise of axle 'a1''s observed acceleration (0.095 m/s^2)" in err
+        warned = (
+            "axle 'a1': its observed acceleration's quantisation noise at 10 Hz (0.095 m/s^2)"
+            in err
+        )
         assert warned == (rate == 10.0 and method == "paper"), err
+        assert "''s" not in err  # found by a new user: "axle 'a1''s observed acceleration"

@@ -719,7 +719,7 @@ def _low_rate_warning(axles: dict[str, Axle], rate_hz: float, settings: Settings
     if share < NOISE_SHARE_OF_THRESHOLD:
         return ""
     return (
-        f"at {rate_hz:g} Hz the quantisation noise of axle '{name}''s observed acceleration "
+        f"axle '{name}': its observed acceleration's quantisation noise at {rate_hz:g} Hz "
         f"({floors[name]:.3f} m/s^2) is {share:.2f} of end_threshold_mps2 "
         f"({settings.end_threshold_mps2:g}): the paper's method opens intervals on noise "
         "there and may change clean data by metres (docs/accuracy-rates.md: the recommended "
