@@ -278,3 +278,26 @@ def test_a_reset_to_near_zero_is_split_not_taken_for_a_reversal(tmp_path, capsys
     err = capsys.readouterr().err
     assert code == 0, err
     assert f"counter reset or jump at row {k + 1} of axle 'driven'" in err
+
+
+@pytest.mark.parametrize("chunk_rows", ["0", "1000"])
+def test_a_part_too_short_to_fuse_is_named_by_its_row(tmp_path, capsys, chunk_rows):
+    # two counter jumps on consecutive rows leave a part of one sample between them:
+    # the error says where, and why
+    t, counts = _run_log()
+    k = 4000
+    jumped = counts.copy()
+    jumped[k] = (counts[k] + 20000) % 65536
+    jumped[k + 1 :] = (counts[k + 1 :] + 40000) % 65536
+    _write_axles(tmp_path, {"free": counts, "driven": jumped}, t)
+    code = main(
+        ["compensate", str(tmp_path / "log.csv"), "--axles", str(tmp_path / "axles.toml"),
+         "-o", str(tmp_path / "out.csv"), "--chunk-rows", chunk_rows]
+    )  # fmt: skip
+    err = capsys.readouterr().err.splitlines()
+    assert code == 2
+    assert err[-1] == (
+        f"slipslide: error: {tmp_path / 'log.csv'}, row {k + 1}: the part of the log from "
+        "this row to the next break (a gap longer than max_gap_s or a counter reset or "
+        "jump) has 1 sample(s): too short to fuse"
+    ), err

@@ -55,7 +55,7 @@ from slipslide.io.chunks import (
     unwrap_segment,
 )
 from slipslide.result import Event
-from slipslide.segments import break_width, fused_gap
+from slipslide.segments import break_width, fused_gap, short_part_message
 from slipslide.settings import Settings
 from slipslide.threads import available_threads
 
@@ -844,7 +844,7 @@ class _Run:
         size = seg.stop - seg.start
         if self.fused and size < 2:
             raise InputError(
-                f"a part of the log between breaks has {size} sample(s)", file=self.file
+                short_part_message(size), file=self.file, row=self.scanned.row_of(seg.start)
             )
         un = ChunkStore(self.folder, f"un{j}")
         try:

@@ -66,6 +66,7 @@ from slipslide.segments import (
     fused_gap,
     gap_pulses,
     part_settings,
+    short_part_message,
 )
 from slipslide.settings import Settings
 from slipslide.threads import available_threads
@@ -505,8 +506,9 @@ def fuse_log(inputs: LogInputs, *, smooth: bool = True) -> FusionResult:
         accel = None if inputs.accel_mps2 is None else inputs.accel_mps2[seg]
         if seg.stop - seg.start < 2:
             raise InputError(
-                f"a part of the log between breaks has {seg.stop - seg.start} sample(s)",
+                short_part_message(seg.stop - seg.start),
                 file=inputs.log_path,
+                row=log.row_of(seg.start),
             )
         part = fuse(
             counts,

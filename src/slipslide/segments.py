@@ -91,6 +91,14 @@ def break_width(carried_m: float, part_end_m: float, step_m: float) -> float:
     return carried_m + float(part_end_m) + step_m
 
 
+def short_part_message(size: int) -> str:
+    """Why the fusion refuses a part of ``size`` samples (fewer than 2) between breaks."""
+    return (
+        f"the part of the log from this row to the next break (a gap longer than "
+        f"max_gap_s or a counter reset or jump) has {size} sample(s): too short to fuse"
+    )
+
+
 def part_settings(settings: Settings, first: bool) -> Settings:
     """The settings for a part: after a break the train may be moving (see the module)."""
     if first or settings.observer_start != "rest":
