@@ -61,11 +61,13 @@ from slipslide.runner import (
     open_event,
 )
 from slipslide.segments import (
+    break_width,
     compensate_segments,
     compensate_speed_segments,
     fused_gap,
     gap_pulses,
     part_settings,
+    short_part_message,
 )
 from slipslide.settings import Settings
 from slipslide.threads import available_threads
@@ -508,14 +510,18 @@ def fuse_log(inputs: LogInputs, *, smooth: bool = True) -> FusionResult:
     A log split at a long gap or a counter reset (:attr:`Log.segments`) is fused part by
     part; each part's distances continue from the previous part's end, plus the distance
     over the gap when the free-rolling (else every) axle's counter step across it is known
-    (the median of them), and the bounds widen by the spread of those steps.
+    (the median of them). The bounds never narrow at a break: each part's carry the
+    previous part's final under- and over-reading widths, widened by the spread of those
+    steps and one pulse (:func:`break_width`).
     """
     log, config = inputs.log, inputs.config
     names = list(config.axles)
     vehicle = config.vehicle or Vehicle()
     parts: list[FusionResult] = []
     offsets: list[float] = [0.0]
-    widen: list[float] = [0.0]
+    # each part's bounds carry the under- and over-reading widths of the log before it
+    under: list[float] = [0.0]
+    over: list[float] = [0.0]
     pulses = {
         n: gap_pulses(log, n, a, inputs.settings.max_speed_mps)
         for n, a in config.axles.items()
@@ -537,8 +543,9 @@ def fuse_log(inputs: LogInputs, *, smooth: bool = True) -> FusionResult:
         accel = None if inputs.accel_mps2 is None else inputs.accel_mps2[seg]
         if seg.stop - seg.start < 2:
             raise InputError(
-                f"a part of the log between breaks has {seg.stop - seg.start} sample(s)",
+                short_part_message(seg.stop - seg.start),
                 file=inputs.log_path,
+                row=log.row_of(seg.start),
             )
         part = fuse(
             counts,
@@ -559,15 +566,22 @@ def fuse_log(inputs: LogInputs, *, smooth: bool = True) -> FusionResult:
                 float(log.time_s[seg.start] - log.time_s[seg.start - 1]),
             )
             offsets.append(offsets[-1] + float(parts[-1].distance_m[-1]) + gap)
-            widen.append(widen[-1] + spread + max(config.axles[n].pulse_distance_m for n in names))
+            before = parts[-1]
+            step = spread + max(config.axles[n].pulse_distance_m for n in names)
+            under.append(
+                break_width(under[-1], before.distance_m[-1] - before.distance_lo_m[-1], step)
+            )
+            over.append(
+                break_width(over[-1], before.distance_hi_m[-1] - before.distance_m[-1], step)
+            )
         parts.append(part)
     if len(parts) == 1:
         return parts[0]
-    return _join_parts(parts, offsets, widen)
+    return _join_parts(parts, offsets, under, over)
 
 
 def _join_parts(
-    parts: list[FusionResult], offsets: list[float], widen: list[float]
+    parts: list[FusionResult], offsets: list[float], under: list[float], over: list[float]
 ) -> FusionResult:
     def cat(field: str, shift: list[float] | None = None) -> NDArray:
         arrays = [
@@ -600,8 +614,8 @@ def _join_parts(
                 + float(parts[i - 1].axle_distance_raw_m[n][-1])
                 + gap * first.scales[n]
             )
-    lo_shift = [o - w for o, w in zip(offsets, widen, strict=True)]
-    hi_shift = [o + w for o, w in zip(offsets, widen, strict=True)]
+    lo_shift = [o - w for o, w in zip(offsets, under, strict=True)]
+    hi_shift = [o + w for o, w in zip(offsets, over, strict=True)]
     starts = np.cumsum([0] + [p.distance_m.size for p in parts[:-1]])
     intervals = [
         dataclasses.replace(iv, start=iv.start + int(s0), end=iv.end + int(s0))
@@ -697,6 +711,9 @@ class CompensatedLog:
         if self.train is not None:
             fused = self.train.summary()
             for name, s in fused["axles"].items():
+                # the axle's counted distance (a speed channel: its estimated speed's
+                # integral), not its observer's integral, which runs ahead of it
+                out[name]["distance_raw_m"] = s["distance_raw_m"]
                 out[name]["distance_m"] = s["distance_m"]
                 out[name]["correction_m"] = s["distance_m"] - s["distance_raw_m"]
                 out[name]["intervals"] = s["intervals"]
@@ -741,7 +758,7 @@ def _low_rate_warning(axles: dict[str, Axle], rate_hz: float, settings: Settings
     if share < NOISE_SHARE_OF_THRESHOLD:
         return ""
     return (
-        f"at {rate_hz:g} Hz the quantisation noise of axle '{name}''s observed acceleration "
+        f"axle '{name}': its observed acceleration's quantisation noise at {rate_hz:g} Hz "
         f"({floors[name]:.3f} m/s^2) is {share:.2f} of end_threshold_mps2 "
         f"({settings.end_threshold_mps2:g}): the paper's method opens intervals on noise "
         "there and may change clean data by metres (docs/accuracy-rates.md: the recommended "
