@@ -443,7 +443,7 @@ class _Fusion:
             z = np.empty((n, L))
             ex = np.empty((n, L), np.bool_)
             eng.smooth_assemble(
-                w["y"], w["dva"], w["f"], scales, unpowered, p, w["bias"],
+                w["y"], w["dva"], obs, self.starts(), w["f"], scales, unpowered, p, w["bias"],
                 w["state2"], w["flags2"], w["stateb"], w["flagsb"], out, state, used, z, ex,
             )  # fmt: skip
             last = b == self.size

@@ -831,6 +831,8 @@ def nonzero_runs(x: NDArray) -> NDArray[np.int64]:
 def smooth_assemble(
     y: NDArray,
     dva: NDArray,
+    obs: Any,
+    start: NDArray,
     f: NDArray,
     s: NDArray,
     unpowered: NDArray,
@@ -847,160 +849,241 @@ def smooth_assemble(
     excluded: NDArray,
 ) -> None:
     """Step 3, rules 4-8: exclusion from both passes, trusted samples, gap bridges, bounds,
-    per-axle compensated distances. Per axle (n, N): ``y`` the measured distances, ``dva``
-    (3, n, N) the observers' distances, speeds and accelerations (:func:`observe_chunk`),
-    the passes' ``state_f``/``flags_f`` and ``state_b``/``flags_b`` (both in forward order),
+    per-axle compensated distances. Per axle (n, N): ``y`` the measured distances, the
+    passes' ``state_f``/``flags_f`` and ``state_b``/``flags_b`` (both in forward order),
     and the outputs ``state``, ``used``, ``z`` (compensated distances), ``excluded``;
-    ``out`` (5, N) gets ``D, V, A, lo, hi``.
+    ``out`` (5, N) gets ``D, V, A, lo, hi``. Each output sample is written after its
+    passes' samples are read: ``state``, ``used`` and ``excluded`` may be the passes'
+    arrays (``state_f``, and bool views of ``flags_f`` and ``flags_b``).
+
+    The observers (Step 1): ``dva`` (3, n, N) their distances, speeds and accelerations
+    (:func:`observe_chunk`); with no samples in ``dva`` they run here, on the way, from
+    ``start`` in their records ``obs`` (:func:`observe_sample`), and no column of them is
+    kept. A speed channel's measured distance (its observer's) is written into ``y``.
     """
+    trusted = np.empty(y.shape[1], dtype=np.bool_)
+    trusted_samples(
+        y, dva, obs, start, s, unpowered, p.T, state_f, flags_f, state_b, flags_b,
+        out, state, used, excluded, trusted,
+    )  # fmt: skip
+    bridge_gaps(f, p, bias_f, state, trusted, out)
+    compensated_distances(y, s, excluded, out[0], z)
+    distance_bounds(p, out)
+
+
+@njit(cache=True, nogil=True)
+def trusted_samples(
+    y: NDArray, dva: NDArray, obs: Any, start: NDArray, s: NDArray, unpowered: NDArray,
+    T: float, state_f: NDArray, flags_f: NDArray, state_b: NDArray, flags_b: NDArray,
+    out: NDArray, state: NDArray, used: NDArray, excluded: NDArray, trusted: NDArray,
+) -> None:  # fmt: skip
+    """Step 3, rules 4 and 5 (with Step 1 on the way, see :func:`smooth_assemble`): each
+    sample's exclusion, state and used set; at a trusted sample (``trusted``) the used
+    axles' means ``V``, ``A`` in ``out[1]``, ``out[2]`` and ``dD`` in ``out[0]``; at a
+    sample of a gap the slowest and the fastest axle speed there in ``out[1]``,
+    ``out[2]`` (for rule 6, which replaces them). ``out[3]`` and ``out[4]`` (rule 7's open
+    and permanent widths) start at 0."""
     n, N = y.shape
-    d = dva[0]
-    v = dva[1]
-    a = dva[2]
-    T = p.T
-    W = np.zeros(N, dtype=np.int64)
-    V = out[1]
-    A = out[2]
-    dD = np.zeros(N)
-    # 4. exclusion and the used set
+    observing = dva.shape[2] == 0
+    d = np.empty(n)
+    v = np.empty(n)
+    a = np.empty(n)
+    d_prev = np.empty(n)
+    none = np.empty(0)
     for k in range(N):
+        # 1. the observers
+        if observing:
+            observe_sample(obs, y, k, False, none, k == 0, start, T, d, v, a)
+        else:
+            for i in range(n):
+                d[i] = dva[0, i, k]
+                v[i] = dva[1, i, k]
+                a[i] = dva[2, i, k]
+        for i in range(n):
+            if obs[i].speed:
+                y[i, k] = d[i]
+        # 4. exclusion and the used set
         any_free = False
         for i in range(n):
-            ex = not ((flags_f[i, k] & 2) != 0 and (flags_b[i, k] & 2) != 0)
-            excluded[i, k] = ex
-            if not ex and unpowered[i]:
-                any_free = True
-            if (flags_f[i, k] & 1) != 0:
+            ff = flags_f[i, k]
+            fb = flags_b[i, k]
+            if (ff & 1) != 0:
                 state[i, k] = state_f[i, k]
-            elif (flags_b[i, k] & 1) != 0:
+            elif (fb & 1) != 0:
                 state[i, k] = state_b[i, k]
             else:
                 state[i, k] = ADHERED
+            ex = not ((ff & 2) != 0 and (fb & 2) != 0)
+            excluded[i, k] = ex
+            if not ex and unpowered[i]:
+                any_free = True
+        W = 0
         for i in range(n):
             use = (not excluded[i, k]) and unpowered[i] == any_free
             used[i, k] = use
             if use:
-                W[k] += 1
+                W += 1
         # 5. trusted samples
-        if W[k] > 0:
+        trusted[k] = W > 0
+        if W > 0:
             sv = 0.0
             sa = 0.0
             sd = 0.0
             for i in range(n):
                 if used[i, k]:
-                    sv += v[i, k] / s[i]
-                    sa += a[i, k] / s[i]
+                    sv += v[i] / s[i]
+                    sa += a[i] / s[i]
                     if k > 0:
-                        sd += (d[i, k] - d[i, k - 1]) / s[i]
-            V[k] = sv / W[k]
-            A[k] = sa / W[k]
-            dD[k] = sd / W[k]
-    # 6./7. gaps: bridge speeds; open and permanent bound widths
-    open_w = np.zeros(N)
-    add_c = np.zeros(N)  # added to C from this sample on
+                        sd += (d[i] - d_prev[i]) / s[i]
+            out[1, k] = sv / W
+            out[2, k] = sa / W
+            out[0, k] = sd / W
+        else:
+            lo_u = np.inf
+            hi_u = -np.inf
+            for i in range(n):
+                lo_u = min(lo_u, v[i] / s[i])
+                hi_u = max(hi_u, v[i] / s[i])
+            out[1, k] = lo_u
+            out[2, k] = hi_u
+        out[3, k] = 0.0
+        out[4, k] = 0.0
+        for i in range(n):
+            d_prev[i] = d[i]
+
+
+@njit(cache=True, nogil=True)
+def bridge_gaps(
+    f: NDArray, p: Any, bias_f: NDArray, state: NDArray, trusted: NDArray, out: NDArray
+) -> None:
+    """Step 3, rule 6 and the gaps' part of rule 7: each maximal run of samples without a
+    trusted one (``trusted``) bridged from the trusted samples at its ends (``V``, ``A``,
+    ``dD`` of :func:`trusted_samples` in ``out``), kept on the right side of the wheels
+    where all slip or all slide; its open bound width in ``out[3]`` and the permanent
+    one it adds to ``C`` at its end in ``out[4]``."""
+    n, N = state.shape
+    T = p.T
+    dD = out[0]
+    V = out[1]
+    A = out[2]
+    open_w = out[3]
+    add_c = out[4]  # added to C from this sample on
     k = 0
     while k < N:
-        if W[k] > 0:
+        if trusted[k]:
             k += 1
             continue
         g0 = k
-        while k < N and W[k] == 0:
+        while k < N and not trusted[k]:
             k += 1
         g1 = k - 1
-        if g0 == 0 and g1 == N - 1:
-            for j in range(N):
-                V[j] = 0.0
-        elif g0 == 0:
-            kb = g1 + 1
-            ab = clamp(A[kb], -p.d_max, p.a_max)
-            for j in range(g0, kb):
-                V[j] = max(V[kb] - ab * (kb - j) * T, 0.0)
-            ls = kb * T
-            e = p.speed_uncertainty + p.speed_gate_ratio * V[kb]
-            w = e * ls + p.a_unc * ls * ls / 2.0
-            for j in range(g0, kb):
-                open_w[j] = w
-            add_c[kb] += w
-        elif g1 == N - 1:
-            ka = g0 - 1
-            aa = clamp(A[ka], -p.d_max, p.a_max)
-            e = p.speed_uncertainty + p.speed_gate_ratio * V[ka]
-            for j in range(g0, N):
-                ac = clamp(f[j] - bias_f[ka], -p.d_max, p.a_max) if p.has_accel else aa
-                V[j] = max(V[j - 1] + T * ac, 0.0)
-                tau = (j - ka) * T
-                open_w[j] = e * tau + p.a_unc * tau * tau / 2.0
+        ka = g0 - 1
+        kb = g1 + 1
+        whole = g0 == 0 and g1 == N - 1
+        at_start = g0 == 0 and not whole
+        at_end = g1 == N - 1 and not whole
+        L = (kb - ka) * T
+        va = 0.0 if g0 == 0 else V[ka]
+        vb = 0.0 if g1 == N - 1 else V[kb]
+        aa = 0.0 if g0 == 0 else clamp(A[ka], -p.d_max, p.a_max)
+        ab = 0.0 if g1 == N - 1 else clamp(A[kb], -p.d_max, p.a_max)
+        if at_start:
+            e = p.speed_uncertainty + p.speed_gate_ratio * vb
+        elif at_end:
+            e = p.speed_uncertainty + p.speed_gate_ratio * va
         else:
-            ka = g0 - 1
-            kb = g1 + 1
-            L = (kb - ka) * T
-            va = V[ka]
-            vb = V[kb]
-            if p.has_accel:
-                w_acc = 0.0
-                ws = np.empty(kb - g0 + 1)
-                for j in range(g0, kb + 1):
-                    w_acc += T * (f[j] - bias_f[ka])
-                    ws[j - g0] = w_acc
-                corr = vb - va - ws[kb - g0]
-                for j in range(g0, kb):
-                    tau = (j - ka) * T
-                    V[j] = max(va + ws[j - g0] + corr * tau / L, 0.0)
-            else:
-                aa = clamp(A[ka], -p.d_max, p.a_max)
-                ab = clamp(A[kb], -p.d_max, p.a_max)
-                for j in range(g0, kb):
-                    tau = (j - ka) * T
-                    V[j] = max(hermite(tau / L, L, va, aa, vb, ab), 0.0)
             e = p.speed_uncertainty + p.speed_gate_ratio * max(va, vb)
-            for j in range(g0, kb):
-                tau = (j - ka) * T
+        ls = kb * T
+        w_start = e * ls + p.a_unc * ls * ls / 2.0  # a start gap's width, open and added
+        ws = np.empty(0)
+        corr = 0.0
+        if p.has_accel and not (whole or at_start or at_end):
+            # the accelerometer's speed change from ka, its drift spread over the gap
+            w_acc = 0.0
+            ws = np.empty(kb - g0 + 1)
+            for j in range(g0, kb + 1):
+                w_acc += T * (f[j] - bias_f[ka])
+                ws[j - g0] = w_acc
+            corr = vb - va - ws[kb - g0]
+        prev = va  # an end gap's speed so far (before the wheels' limits)
+        for j in range(g0, g1 + 1):
+            lo_u = V[j]  # the slowest and the fastest wheel (trusted_samples)
+            hi_u = A[j]
+            tau = (j - ka) * T
+            if whole:
+                bridged = 0.0
+            elif at_start:
+                bridged = max(vb - ab * (kb - j) * T, 0.0)
+                open_w[j] = w_start
+            elif at_end:
+                ac = clamp(f[j] - bias_f[ka], -p.d_max, p.a_max) if p.has_accel else aa
+                bridged = max(prev + T * ac, 0.0)
+                prev = bridged
+                open_w[j] = e * tau + p.a_unc * tau * tau / 2.0
+            else:
+                if p.has_accel:
+                    bridged = max(va + ws[j - g0] + corr * tau / L, 0.0)
+                else:
+                    bridged = max(hermite(tau / L, L, va, aa, vb, ab), 0.0)
                 if tau <= L / 2.0:
                     open_w[j] = e * tau + p.a_unc * tau * tau / 2.0
                 else:
                     open_w[j] = e * tau + p.a_unc * (L * L / 4.0 - (L - tau) ** 2 / 2.0)
-            add_c[kb] += e * L + p.a_unc * L * L / 4.0
-        # every wheel slipping: the train is not faster than the slowest; every wheel
-        # sliding: not slower than the fastest
-        for j in range(g0, g1 + 1):
+            # every wheel slipping: the train is not faster than the slowest; every wheel
+            # sliding: not slower than the fastest
             all_slip = True
             all_slide = True
-            lo_u = np.inf
-            hi_u = -np.inf
             for i in range(n):
                 all_slip = all_slip and state[i, j] == SLIP
                 all_slide = all_slide and state[i, j] == SLIDE
-                lo_u = min(lo_u, v[i, j] / s[i])
-                hi_u = max(hi_u, v[i, j] / s[i])
             if all_slip:
-                V[j] = min(V[j], lo_u)
+                bridged = min(bridged, lo_u)
             elif all_slide:
-                V[j] = max(V[j], hi_u)
-            V[j] = max(V[j], 0.0)
-        for j in range(g0, g1 + 1):
+                bridged = max(bridged, hi_u)
+            V[j] = max(bridged, 0.0)
             if j == 0:
                 dD[j] = 0.0
                 A[j] = 0.0
             else:
                 dD[j] = T * (V[j - 1] + V[j]) / 2.0
                 A[j] = (V[j] - V[j - 1]) / T
-    # distance, bounds, per-axle compensated distances
+        if at_start:
+            add_c[kb] += w_start
+        elif not (whole or at_end):
+            add_c[kb] += e * L + p.a_unc * L * L / 4.0
+
+
+@njit(cache=True, nogil=True)
+def compensated_distances(
+    y: NDArray, s: NDArray, excluded: NDArray, dD: NDArray, z: NDArray
+) -> None:
+    """Step 3, rule 8: each axle's distance, its own steps where it is not excluded, the
+    train's ``dD`` (N) times its scale where it is; ``z`` (n, N)."""
+    n, N = y.shape
+    for i in range(n):
+        zi = 0.0
+        z[i, 0] = zi
+        for k in range(1, N):
+            zi = zi + s[i] * dD[k] if excluded[i, k] else zi + y[i, k] - y[i, k - 1]
+            z[i, k] = zi
+
+
+@njit(cache=True, nogil=True)
+def distance_bounds(p: Any, out: NDArray) -> None:
+    """Step 3, rules 6 and 7: ``D`` the sum of the steps ``dD`` (``out[0]``, replaced by
+    it), then ``lo``, ``hi`` in ``out[3]``, ``out[4]`` from the open widths there and the
+    permanent ones added to ``C`` (:func:`bridge_gaps`)."""
+    N = out.shape[1]
     D = 0.0
     C = 0.0
     for k in range(N):
-        D += dD[k]
-        C += add_c[k]
+        D += out[0, k]
+        C += out[4, k]
+        open_w = out[3, k]
         base = p.bound_pulses * p.q_max + p.circumference_tolerance * D
         out[0, k] = D
-        out[3, k] = D - base - C - open_w[k]
-        out[4, k] = D + base + C + open_w[k]
-        for i in range(n):
-            if k == 0:
-                z[i, k] = 0.0
-            elif excluded[i, k]:
-                z[i, k] = z[i, k - 1] + s[i] * dD[k]
-            else:
-                z[i, k] = z[i, k - 1] + y[i, k] - y[i, k - 1]
+        out[3, k] = D - base - C - open_w
+        out[4, k] = D + base + C + open_w
 
 
 @njit(cache=True, nogil=True)

@@ -433,25 +433,23 @@ def fuse(
             with ThreadPoolExecutor(max_workers=1) as pool:
                 back = pool.submit(run, scales, True, state=stateb, flags=flagsb)
                 run(scales, bias=bias if has_accel else None, state=state2, flags=flags2)
-                dva = observe()
                 back.result()
         else:
             run(scales, True, state=stateb, flags=flagsb)
             run(scales, bias=bias if has_accel else None, state=state2, flags=flags2)
-            dva = observe()
         eng.supported(flagsb, flags2)
-        if speed.any():  # a speed channel's measured distance: its estimated speed's integral
-            y[speed] = dva[0][speed]
         p = parameters(axl, sample_rate_hz, vehicle, settings, has_accel=has_accel, adaptive=False)
-        out = np.zeros((5, N))
-        state = np.empty((n, N), dtype=np.int8)
-        used = np.empty((n, N), dtype=np.bool_)
+        out = np.empty((5, N))
         z = np.empty((n, N))
-        excluded = np.empty((n, N), dtype=np.bool_)
+        # the outputs over the passes' arrays (each sample read before it is written)
+        state, used, excluded = state2, flags2.view(np.bool_), flagsb.view(np.bool_)
         unpowered = np.array([ax_.powered is False for ax_ in axl])
+        obs = axle_records(axl, sample_rate_hz, settings, speed_rows=rows)
         eng.smooth_assemble(
             y,
-            dva,
+            np.empty((3, n, 0)),  # the observers run in the assembly
+            obs,
+            ahead,
             f_arr,
             scales,
             unpowered,
@@ -467,7 +465,6 @@ def fuse(
             z,
             excluded,
         )
-        del dva
     raw = y if not y[:, 0].any() else y - y[:, :1]  # (every axle's y(0) is 0)
     return _result(names, sample_rate_hz, out, state, used, z, raw, scales, smooth, excluded)
 
