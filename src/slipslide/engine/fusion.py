@@ -93,6 +93,8 @@ TRAIN_DTYPE = np.dtype(
 AXLE_DTYPE = np.dtype(
     [
         ("q", np.float64),  # pulse distance c/P, m
+        ("q_gate", np.float64),  # q / speed_gate_pulse_s, m/s (set by filter_init)
+        ("q_drift", np.float64),  # q / drift_time_s, m/s (set by filter_init)
         ("unpowered", np.bool_),
         ("K0", np.float64),  # steady observer gain (d, v, a, j)
         ("K1", np.float64),
@@ -102,6 +104,9 @@ AXLE_DTYPE = np.dtype(
         ("x1", np.float64),  # speed, m/s
         ("x2", np.float64),  # acceleration, m/s^2
         ("x3", np.float64),  # jerk, m/s^3
+        ("d", np.float64),  # Step 1's outputs at this sample: distance, m
+        ("v", np.float64),  # speed, m/s
+        ("a", np.float64),  # acceleration, m/s^2
         ("d_prev", np.float64),  # observer distance at the previous sample, m
         ("s", np.float64),  # circumference scale against the train
         ("asum", np.float64),  # adaptive scale: axle distance summed, m
@@ -199,12 +204,12 @@ def observe_sample(
     begin: bool,
     start: NDArray[np.float64],
     T: float,
-    d: NDArray,
-    v: NDArray,
-    a: NDArray,
+    to: Any,
 ) -> None:
     """Step 1 for every axle at sample ``k`` (:func:`start_axle` when ``begin``):
-    the observers' distance, speed and acceleration in ``d, v, a`` (n)."""
+    the observers' distance, speed and acceleration in the records ``to``'s ``d, v, a``
+    (the filter's records, or ``ax`` itself: records, unlike arrays of numbers, hold
+    them without counting references at every sample)."""
     for i in range(ax.shape[0]):
         x = measured(ax, y, i, k, reverse, last)
         if begin:
@@ -212,9 +217,10 @@ def observe_sample(
         else:
             observe_axle(ax, i, x, T)
         r = ax[i]
-        d[i] = r.x0
-        v[i] = r.x1
-        a[i] = r.x2
+        o = to[i]
+        o.d = r.x0
+        o.v = r.x1
+        o.a = r.x2
 
 
 @njit(cache=True, nogil=True)
@@ -232,16 +238,14 @@ def observe_chunk(
     :mod:`slipslide.observer.start`, zeros at rest) when ``first``, else continue from
     their state in ``ax``: a log read in chunks gives the whole log's outputs."""
     n, m = y.shape
-    d = np.empty(n)
-    v = np.empty(n)
-    a = np.empty(n)
     none = np.empty(0)
     for k in range(m):
-        observe_sample(ax, y, k, False, none, first and k == 0, start, T, d, v, a)
+        observe_sample(ax, y, k, False, none, first and k == 0, start, T, ax)
         for i in range(n):
-            dva[0, i, k] = d[i]
-            dva[1, i, k] = v[i]
-            dva[2, i, k] = a[i]
+            r = ax[i]
+            dva[0, i, k] = r.d
+            dva[1, i, k] = r.v
+            dva[2, i, k] = r.a
 
 
 @njit(cache=True, nogil=True)
@@ -251,18 +255,15 @@ def restart_from(
     """A streamed first row again from a given start (:func:`start_axle`'s): the
     axles' observers at ``x(0) + start``, Step 2's initial state from them, ``out``
     (``D, V, A, lo, hi``) rewritten. Called right after :func:`stream_row` took row 0."""
-    n = ax.shape[0]
-    d = np.empty(n)
-    v = np.empty(n)
-    for i in range(n):
+    for i in range(ax.shape[0]):
         r = ax[i]
         r.x0 += start[i, 0]
         r.x1 = start[i, 1]
         r.x2 = start[i, 2]
-        d[i] = r.x0
-        v[i] = r.x1
-    filter_init(train, ax, p, d, v, f)
+        r.d = r.x0
+        r.v = r.x1
     tr = train[0]
+    filter_init(tr, ax, p, f)
     out[0] = tr.D
     out[1] = tr.V
     out[2] = tr.A
@@ -303,9 +304,9 @@ def set_bounds(tr: Any, p: Any) -> None:
 
 
 @njit(cache=True, nogil=True)
-def filter_init(train: Any, ax: Any, p: Any, d: NDArray, v: NDArray, f: float) -> None:
-    """Step 2 at ``k = 0``: every axle a candidate, ``V`` the used-set mean."""
-    tr = train[0]
+def filter_init(tr: Any, ax: Any, p: Any, f: float) -> None:
+    """Step 2 at ``k = 0`` from the observers' outputs in ``ax`` (``d``, ``v``): every axle
+    a candidate, ``V`` the used-set mean (``tr`` the train's record)."""
     n = ax.shape[0]
     for i in range(n):
         r = ax[i]
@@ -316,8 +317,10 @@ def filter_init(train: Any, ax: Any, p: Any, d: NDArray, v: NDArray, f: float) -
         r.candidate = True
         r.asum = 0.0
         r.bsum = 0.0
-        r.d_prev = d[i]
-        r.u = v[i] / r.s
+        r.d_prev = r.d
+        r.q_gate = r.q / p.speed_gate_pulse_s
+        r.q_drift = r.q / p.drift_time_s
+        r.u = r.v / r.s
         r.g = 0.0
         r.e = 0.0
         r.gate = 0.0
@@ -341,7 +344,7 @@ def filter_init(train: Any, ax: Any, p: Any, d: NDArray, v: NDArray, f: float) -
 
 
 @njit(cache=True, nogil=True, inline="always")
-def test_axles(tr: Any, ax: Any, p: Any, v: NDArray, a: NDArray, P_pred: float) -> float:
+def test_axles(tr: Any, ax: Any, p: Any, P_pred: float) -> float:
     """Step 2, rule 2: each axle's speed against the tracker's prediction (after the
     common-mode check), its drift mean, its acceleration limits, its state.
 
@@ -352,18 +355,21 @@ def test_axles(tr: Any, ax: Any, p: Any, v: NDArray, a: NDArray, P_pred: float) 
     # wheels below low_speed for long): the train stands (a zero-speed update)
     rest = P_pred < p.low_speed
     for i in range(n):
-        if v[i] / ax[i].s >= p.standing_speed:
+        r = ax[i]
+        r.u = r.v / r.s
+        if r.u >= p.standing_speed:
             rest = False
     if rest:
         P_pred = 0.0
         tr.Ap = 0.0
+    gate = p.speed_gate + p.speed_gate_ratio * P_pred
+    widen = p.low_speed_gate * max(0.0, 1.0 - P_pred / p.low_speed)
     for i in range(n):
         r = ax[i]
-        r.u = v[i] / r.s
-        r.g = a[i] / r.s
+        r.g = r.a / r.s
         r.e = r.u - P_pred
-        r.gate = p.speed_gate + p.speed_gate_ratio * P_pred + r.q / p.speed_gate_pulse_s
-        r.gate += p.low_speed_gate * max(0.0, 1.0 - P_pred / p.low_speed)
+        r.gate = gate + r.q_gate
+        r.gate += widen
     if not p.has_accel and n >= 2:
         # common mode: every axle off the same way, together, within the vehicle's limits
         pos = 0
@@ -412,6 +418,7 @@ def test_axles(tr: Any, ax: Any, p: Any, v: NDArray, a: NDArray, P_pred: float) 
     max_u = -np.inf
     for i in range(n):
         max_u = max(max_u, ax[i].u)
+    drift_gate = p.drift_gate + p.drift_gate_ratio * P_pred
     for i in range(n):
         r = ax[i]
         fast = abs(r.e) > r.gate
@@ -432,7 +439,7 @@ def test_axles(tr: Any, ax: Any, p: Any, v: NDArray, a: NDArray, P_pred: float) 
             c = r.e  # nothing trusted to compare with: the prediction
         if not fast:  # the drift mean sees slow drifts only, not a fast excursion's tail
             r.m = r.m + p.alpha_drift * (clamp(c, -r.gate, r.gate) - r.m)
-        dgate = p.drift_gate + p.drift_gate_ratio * P_pred + r.q / p.drift_time_s
+        dgate = drift_gate + r.q_drift
         drift = abs(r.m) > dgate
         limit = r.g > p.a_max + p.accel_margin or r.g < -(p.d_max + p.accel_margin)
         r.anomalous = fast or drift or limit or standing
@@ -512,7 +519,7 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
 
 
 @njit(cache=True, nogil=True, inline="always")
-def trusted_step(tr: Any, ax: Any, p: Any, d: NDArray, f: float, P_pred: float) -> float:
+def trusted_step(tr: Any, ax: Any, p: Any, f: float, P_pred: float) -> float:
     """Step 2, rule 5: the train from the used axles; bias and scales learnt; returns ``dD``."""
     if tr.coast > 0.0:
         tr.C += coast_width(tr.coast, tr.v_c, p)
@@ -523,7 +530,7 @@ def trusted_step(tr: Any, ax: Any, p: Any, d: NDArray, f: float, P_pred: float) 
     for i in range(ax.shape[0]):
         r = ax[i]
         if r.used:
-            dD += (d[i] - r.d_prev) / r.s
+            dD += (r.d - r.d_prev) / r.s
             V += r.u
             A += r.g
     dD /= tr.W
@@ -548,7 +555,7 @@ def trusted_step(tr: Any, ax: Any, p: Any, d: NDArray, f: float, P_pred: float) 
         for i in range(ax.shape[0]):
             r = ax[i]
             if r.candidate:
-                r.asum += d[i] - r.d_prev
+                r.asum += r.d - r.d_prev
                 r.bsum += dD
                 r.s = clamp(
                     (p.scale_prior_m + r.asum) / (p.scale_prior_m + r.bsum),
@@ -589,9 +596,10 @@ def coast_step(tr: Any, ax: Any, p: Any, A_pred: float, P_pred: float) -> float:
 
 
 @njit(cache=True, nogil=True, inline="always")
-def filter_step(train: Any, ax: Any, p: Any, d: NDArray, v: NDArray, a: NDArray, f: float) -> None:
-    """Step 2 for one sample ``k >= 1``: ``d, v, a`` the axles' observer outputs at ``k``."""
-    tr = train[0]
+def filter_step(tr: Any, ax: Any, p: Any, f: float) -> None:
+    """Step 2 for one sample ``k >= 1``: ``ax``'s ``d, v, a`` the axles' observer outputs
+    at ``k``, ``tr`` the train's record (a record, unlike an array, is passed without
+    counting references)."""
     # 1. prediction
     if p.has_accel:
         A_pred = f - tr.b
@@ -604,7 +612,7 @@ def filter_step(train: Any, ax: Any, p: Any, d: NDArray, v: NDArray, a: NDArray,
         for i in range(ax.shape[0]):
             if ax[i].used:
                 n_used += 1
-                g_used += a[i] / ax[i].s
+                g_used += ax[i].a / ax[i].s
                 if ax[i].unpowered:
                     reference = True
         target = g_used / n_used if n_used > 0 and reference else tr.Ap
@@ -614,7 +622,7 @@ def filter_step(train: Any, ax: Any, p: Any, d: NDArray, v: NDArray, a: NDArray,
     A_pred = clamp(A_pred, -p.d_max, p.a_max)
     P_pred = max(tr.P + p.T * A_pred, 0.0)
     # 2. per-axle test (the common-mode check may move the prediction)
-    P_pred = test_axles(tr, ax, p, v, a, P_pred)
+    P_pred = test_axles(tr, ax, p, P_pred)
     # 2b. relock: a coast that has lasted relock_s ends on axles that agree with each
     # other and move as a train can (every wheel faster: the slowest; slower: the fastest)
     if tr.W == 0 and tr.coast >= p.relock_s and relock(tr, ax, p):
@@ -627,12 +635,9 @@ def filter_step(train: Any, ax: Any, p: Any, d: NDArray, v: NDArray, a: NDArray,
     # 3. used set
     tr.W = choose_used(ax)
     # 5./6. trusted or coasting
-    if tr.W > 0:
-        dD = trusted_step(tr, ax, p, d, f, P_pred)
-    else:
-        dD = coast_step(tr, ax, p, A_pred, P_pred)
+    dD = trusted_step(tr, ax, p, f, P_pred) if tr.W > 0 else coast_step(tr, ax, p, A_pred, P_pred)
     for i in range(ax.shape[0]):
-        ax[i].d_prev = d[i]
+        ax[i].d_prev = ax[i].d
     # 7. distance and bounds
     tr.D += dD
     set_bounds(tr, p)
@@ -649,22 +654,19 @@ def pass_sample(
     first: bool,
     start: NDArray,
     obs: Any,
-    train: Any,
+    tr: Any,
     ax: Any,
     p: Any,
-    d: NDArray,
-    v: NDArray,
-    a: NDArray,
 ) -> None:
     """The ``j``-th step of a pass, at sample ``k``: Step 1 (:func:`observe_sample`), then
     Step 2 (``filter_init`` at the first sample of a log, else :func:`filter_step`)."""
     fk = -f[k] if reverse else f[k]
     begin = first and j == 0
-    observe_sample(obs, y, k, reverse, last, begin, start, p.T, d, v, a)
+    observe_sample(obs, y, k, reverse, last, begin, start, p.T, ax)
     if begin:
-        filter_init(train, ax, p, d, v, fk)
+        filter_init(tr, ax, p, fk)
     else:
-        filter_step(train, ax, p, d, v, a, fk)
+        filter_step(tr, ax, p, fk)
 
 
 @njit(cache=True, nogil=True)
@@ -704,9 +706,6 @@ def causal_pass(
     slow).
     """
     n, m = y.shape
-    d = np.empty(n)
-    v = np.empty(n)
-    a = np.empty(n)
     tr = train[0]
     keep_out = out.shape[1] > 0
     keep_bias = bias.shape[0] > 0
@@ -715,9 +714,9 @@ def causal_pass(
     for j in range(m):
         k = m - 1 - j if reverse else j
         if reverse:
-            pass_sample(j, k, True, y, f, last, first, start, obs, train, ax, p, d, v, a)
+            pass_sample(j, k, True, y, f, last, first, start, obs, tr, ax, p)
         else:
-            pass_sample(j, k, False, y, f, last, first, start, obs, train, ax, p, d, v, a)
+            pass_sample(j, k, False, y, f, last, first, start, obs, tr, ax, p)
         if keep_out:
             out[0, k] = tr.D
             out[1, k] = tr.V
@@ -742,12 +741,9 @@ def stream_step(
     y: NDArray,
     f: float,
     first: bool,
-    train: Any,
+    tr: Any,
     ax: Any,
     p: Any,
-    d: NDArray,
-    v: NDArray,
-    a: NDArray,
 ) -> None:
     """Step 1 + Step 2 for one streamed sample (``y``: the axles' measured distances)."""
     n = ax.shape[0]
@@ -760,13 +756,13 @@ def stream_step(
             r.x3 = 0.0
         else:
             observe_axle(ax, i, y[i], p.T)
-        d[i] = r.x0
-        v[i] = r.x1
-        a[i] = r.x2
+        r.d = r.x0
+        r.v = r.x1
+        r.a = r.x2
     if first:
-        filter_init(train, ax, p, d, v, f)
+        filter_init(tr, ax, p, f)
     else:
-        filter_step(train, ax, p, d, v, a, f)
+        filter_step(tr, ax, p, f)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -885,23 +881,20 @@ def trusted_samples(
     and permanent widths) start at 0."""
     n, N = y.shape
     observing = dva.shape[2] == 0
-    d = np.empty(n)
-    v = np.empty(n)
-    a = np.empty(n)
     d_prev = np.empty(n)
     none = np.empty(0)
     for k in range(N):
-        # 1. the observers
+        # 1. the observers (their outputs in the records' d, v, a)
         if observing:
-            observe_sample(obs, y, k, False, none, k == 0, start, T, d, v, a)
-        else:
-            for i in range(n):
-                d[i] = dva[0, i, k]
-                v[i] = dva[1, i, k]
-                a[i] = dva[2, i, k]
+            observe_sample(obs, y, k, False, none, k == 0, start, T, obs)
         for i in range(n):
-            if obs[i].speed:
-                y[i, k] = d[i]
+            r = obs[i]
+            if not observing:
+                r.d = dva[0, i, k]
+                r.v = dva[1, i, k]
+                r.a = dva[2, i, k]
+            if r.speed:
+                y[i, k] = r.d
         # 4. exclusion and the used set
         any_free = False
         for i in range(n):
@@ -931,10 +924,11 @@ def trusted_samples(
             sd = 0.0
             for i in range(n):
                 if used[i, k]:
-                    sv += v[i] / s[i]
-                    sa += a[i] / s[i]
+                    r = obs[i]
+                    sv += r.v / s[i]
+                    sa += r.a / s[i]
                     if k > 0:
-                        sd += (d[i] - d_prev[i]) / s[i]
+                        sd += (r.d - d_prev[i]) / s[i]
             out[1, k] = sv / W
             out[2, k] = sa / W
             out[0, k] = sd / W
@@ -942,14 +936,14 @@ def trusted_samples(
             lo_u = np.inf
             hi_u = -np.inf
             for i in range(n):
-                lo_u = min(lo_u, v[i] / s[i])
-                hi_u = max(hi_u, v[i] / s[i])
+                lo_u = min(lo_u, obs[i].v / s[i])
+                hi_u = max(hi_u, obs[i].v / s[i])
             out[1, k] = lo_u
             out[2, k] = hi_u
         out[3, k] = 0.0
         out[4, k] = 0.0
         for i in range(n):
-            d_prev[i] = d[i]
+            d_prev[i] = obs[i].d
 
 
 @njit(cache=True, nogil=True)
@@ -1115,15 +1109,12 @@ def stream_row(
             st[i, 1] += (raw[i] - st[i, 0]) % st[i, 2]
         st[i, 0] = raw[i]
         y[i] = st[i, 1] * q[i]
-    d = np.empty(n)
-    v = np.empty(n)
-    a = np.empty(n)
     D_prev = train[0].D
     prev = np.empty(n)
     for i in range(n):
         prev[i] = z[n + i]  # the previous measured distance
-    stream_step(y, f, first, train, ax, p, d, v, a)
     tr = train[0]
+    stream_step(y, f, first, tr, ax, p)
     if not first:
         dD = tr.D - D_prev
         for i in range(n):
