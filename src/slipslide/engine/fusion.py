@@ -9,6 +9,15 @@ is named: numpy structured arrays with the dtypes below, one record for the trai
 (:data:`PARAM_DTYPE`), so a new field is one edit here. The batch passes and the streaming
 ``TrainOdometer`` call the same :func:`filter_step`, so the streamed result equals the causal
 batch result bit for bit.
+
+Written for speed without changing a bit of the results: the steps that run at every
+sample are inlined into the passes and take the train's state as its record and the
+observers' outputs in the axles' records (an array handed to an inlined step is reference
+counted, atomically, each time: it cost the passes half their time); the rare ones
+(:func:`relock`, :func:`coast_step`) are called. Every step compiles with numpy's error
+model: no division here can be by zero (each divisor is a positive setting, a scale
+within ``max_scale_deviation`` of 1, or a count tested above 0), and Python's model would
+test every one and keep a path to raise from at every sample.
 """
 
 from __future__ import annotations
@@ -131,13 +140,13 @@ AXLE_DTYPE = np.dtype(
 )
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def clamp(x: float, lo: float, hi: float) -> float:
     """``min(max(x, lo), hi)``."""
     return min(max(x, lo), hi)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def observe_axle(ax: Any, i: int, y: float, T: float) -> None:
     """Step 1 for axle ``i``: the observer step of ALGORITHM.md section 3
     (:func:`slipslide.engine.observer.observer_step`) on the axle's record."""
@@ -152,7 +161,7 @@ def observe_axle(ax: Any, i: int, y: float, T: float) -> None:
     r.x0, r.x1, r.x2, r.x3 = observer_step(r.x0, r.x1, r.x2, r.x3, y, r.K0, r.K1, r.K2, r.K3, T)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def first_message(y: NDArray[np.float64], i: int, reverse: bool) -> float:
     """A speed channel's first speed in ``y[i]`` (the last when ``reverse``); 0 if none."""
     m = y.shape[1]
@@ -163,7 +172,7 @@ def first_message(y: NDArray[np.float64], i: int, reverse: bool) -> float:
     return 0.0
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def start_axle(
     ax: Any, i: int, x: float, start: NDArray[np.float64], y: NDArray, reverse: bool
 ) -> None:
@@ -182,7 +191,7 @@ def start_axle(
         r.missed = 0
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def measured(
     ax: Any, y: NDArray, i: int, k: int, reverse: bool, last: NDArray[np.float64]
 ) -> float:
@@ -194,7 +203,7 @@ def measured(
     return y[i, k]
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def observe_sample(
     ax: Any,
     y: NDArray,
@@ -223,7 +232,7 @@ def observe_sample(
         o.a = r.x2
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def observe_chunk(
     y: NDArray[np.float64],
     ax: Any,
@@ -248,7 +257,7 @@ def observe_chunk(
             dva[2, i, k] = r.a
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def restart_from(
     train: Any, ax: Any, p: Any, start: NDArray[np.float64], f: float, out: NDArray
 ) -> None:
@@ -271,7 +280,7 @@ def restart_from(
     out[4] = tr.hi
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def choose_used(ax: Any) -> int:
     """Step 2, rule 3: the unpowered candidates if any, else the powered ones; returns ``W``."""
     n = ax.shape[0]
@@ -288,13 +297,13 @@ def choose_used(ax: Any) -> int:
     return W
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def coast_width(t: float, v: float, p: Any) -> float:
     """``(speed_uncertainty + speed_gate_ratio v) t + a_unc t^2 / 2``, m."""
     return (p.speed_uncertainty + p.speed_gate_ratio * v) * t + p.a_unc * t * t / 2.0
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def set_bounds(tr: Any, p: Any) -> None:
     """Step 2, rule 7: ``lo``/``hi`` around ``D``."""
     base = p.bound_pulses * p.q_max + p.circumference_tolerance * tr.D
@@ -303,7 +312,7 @@ def set_bounds(tr: Any, p: Any) -> None:
     tr.lo = tr.D - base - tr.C - open_part
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def filter_init(tr: Any, ax: Any, p: Any, f: float) -> None:
     """Step 2 at ``k = 0`` from the observers' outputs in ``ax`` (``d``, ``v``): every axle
     a candidate, ``V`` the used-set mean (``tr`` the train's record)."""
@@ -343,7 +352,7 @@ def filter_init(tr: Any, ax: Any, p: Any, f: float) -> None:
     set_bounds(tr, p)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def test_axles(tr: Any, ax: Any, p: Any, P_pred: float) -> float:
     """Step 2, rule 2: each axle's speed against the tracker's prediction (after the
     common-mode check), its drift mean, its acceleration limits, its state.
@@ -454,7 +463,7 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float) -> float:
     return P_pred
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy")
 def relock(tr: Any, ax: Any, p: Any) -> bool:
     """Step 2, rule 2b: end a long coast on the axles that move as a train can: when every
     rolling wheel is slower than the prediction, the fastest and those near it; faster, the
@@ -476,9 +485,10 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
         max_e = max(max_e, r.e)
         if best < 0 or abs(r.e) < abs(ax[best].e):
             best = i
-    if best < 0:
-        return False
-    V = ax[best].u
+    # (one way out, not a return at each refusal: each return of an inlined step costs
+    # the pass reference counting at every sample)
+    locked = best >= 0
+    V = ax[best].u if locked else 0.0
     for i in range(n):
         r = ax[i]
         if r.u < p.standing_speed and max_all > p.rolling_speed:
@@ -495,30 +505,30 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
         and tr.coast < p.max_coast_s
         and abs(V - P_pred) > p.speed_gate + p.a_unc * tr.coast
     ):
-        return False
+        locked = False
     group = 0
     for i in range(n):
         r = ax[i]
         if abs(r.u - V) <= r.gate:
             if r.g < -p.d_max or r.g > p.a_max:
-                return False  # the group is not moving as a train can (yet)
+                locked = False  # the group is not moving as a train can (yet)
             group += 1
-    if group == 0:
-        return False
-    tr.P = V
-    for i in range(n):
-        r = ax[i]
-        r.e = r.u - V
-        if abs(r.e) <= r.gate:
-            r.anomalous = False
-            r.state = ADHERED
-            r.agree = p.readmit_n
-            r.m = 0.0
-            r.candidate = True
-    return True
+    locked = locked and group > 0
+    if locked:
+        tr.P = V
+        for i in range(n):
+            r = ax[i]
+            r.e = r.u - V
+            if abs(r.e) <= r.gate:
+                r.anomalous = False
+                r.state = ADHERED
+                r.agree = p.readmit_n
+                r.m = 0.0
+                r.candidate = True
+    return locked
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def trusted_step(tr: Any, ax: Any, p: Any, f: float, P_pred: float) -> float:
     """Step 2, rule 5: the train from the used axles; bias and scales learnt; returns ``dD``."""
     if tr.coast > 0.0:
@@ -565,7 +575,7 @@ def trusted_step(tr: Any, ax: Any, p: Any, f: float, P_pred: float) -> float:
     return dD
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy")
 def coast_step(tr: Any, ax: Any, p: Any, A_pred: float, P_pred: float) -> float:
     """Step 2, rule 6: no axle trusted; coast on the prediction, kept on the right side of
     the wheels (every wheel faster: not above the slowest; every wheel slower: not below
@@ -595,7 +605,7 @@ def coast_step(tr: Any, ax: Any, p: Any, A_pred: float, P_pred: float) -> float:
     return dD
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def filter_step(tr: Any, ax: Any, p: Any, f: float) -> None:
     """Step 2 for one sample ``k >= 1``: ``ax``'s ``d, v, a`` the axles' observer outputs
     at ``k``, ``tr`` the train's record (a record, unlike an array, is passed without
@@ -643,7 +653,7 @@ def filter_step(tr: Any, ax: Any, p: Any, f: float) -> None:
     set_bounds(tr, p)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def pass_sample(
     j: int,
     k: int,
@@ -669,7 +679,7 @@ def pass_sample(
         filter_step(tr, ax, p, fk)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def causal_pass(
     y: NDArray,
     f: NDArray,
@@ -736,7 +746,7 @@ def causal_pass(
                 scale[i, k] = r.s
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def stream_step(
     y: NDArray,
     f: float,
@@ -765,7 +775,7 @@ def stream_step(
         filter_step(tr, ax, p, f)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def hermite(s: float, L: float, va: float, aa: float, vb: float, ab: float) -> float:
     """Cubic Hermite speed at ``s = tau / L`` through ``(va, aa)`` and ``(vb, ab)``."""
     s2 = s * s
@@ -778,7 +788,7 @@ def hermite(s: float, L: float, va: float, aa: float, vb: float, ab: float) -> f
     )
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def supported(flags_b: NDArray, flags_f: NDArray) -> None:
     """Step 3, rule 4: the backward pass only extends what the forward pass found. A run
     of samples the backward pass excludes an axle for is kept where it overlaps a run the
@@ -803,7 +813,7 @@ def supported(flags_b: NDArray, flags_f: NDArray) -> None:
                     flags_b[i, j] = (flags_b[i, j] & 4) | 2
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def nonzero_runs(x: NDArray) -> NDArray[np.int64]:
     """The runs of nonzero values of ``x`` (N), ``(r, 2)``: each one's first and last
     sample (Step 3, rule 9: an axle's intervals are the runs of its state)."""
@@ -823,7 +833,7 @@ def nonzero_runs(x: NDArray) -> NDArray[np.int64]:
     return runs
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def smooth_assemble(
     y: NDArray,
     dva: NDArray,
@@ -867,7 +877,7 @@ def smooth_assemble(
     distance_bounds(p, out)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def trusted_samples(
     y: NDArray, dva: NDArray, obs: Any, start: NDArray, s: NDArray, unpowered: NDArray,
     T: float, state_f: NDArray, flags_f: NDArray, state_b: NDArray, flags_b: NDArray,
@@ -946,7 +956,7 @@ def trusted_samples(
             d_prev[i] = obs[i].d
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def bridge_gaps(
     f: NDArray, p: Any, bias_f: NDArray, state: NDArray, trusted: NDArray, out: NDArray
 ) -> None:
@@ -1047,7 +1057,7 @@ def bridge_gaps(
             add_c[kb] += e * L + p.a_unc * L * L / 4.0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def compensated_distances(
     y: NDArray, s: NDArray, excluded: NDArray, dD: NDArray, z: NDArray
 ) -> None:
@@ -1062,7 +1072,7 @@ def compensated_distances(
             z[i, k] = zi
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def distance_bounds(p: Any, out: NDArray) -> None:
     """Step 3, rules 6 and 7: ``D`` the sum of the steps ``dD`` (``out[0]``, replaced by
     it), then ``lo``, ``hi`` in ``out[3]``, ``out[4]`` from the open widths there and the
@@ -1080,7 +1090,7 @@ def distance_bounds(p: Any, out: NDArray) -> None:
         out[4, k] = D + base + C + open_w
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def stream_row(
     raw: NDArray,
     f: float,
@@ -1130,7 +1140,7 @@ def stream_row(
     return -1
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def continue_distances(
     y: NDArray, d: NDArray, s: NDArray, used: NDArray, excluded: NDArray, V: NDArray,
     T: float, D0: float, z0: NDArray, D: NDArray, z: NDArray,
