@@ -632,9 +632,11 @@ class CompensatedLog:
         for name, r in self.axles.items():
             replaced = train.replaced[name]
             columns[f"{name}_distance_m"] = train.axle_distance_m[name]
-            columns[f"{name}_speed_mps"] = np.where(
-                replaced, train.speed_mps * train.scales[name], r.speed_raw_mps
-            )
+            # the train's speed times the axle's scale over its replaced samples (one new
+            # column, not two)
+            speed = r.speed_raw_mps.copy()
+            np.multiply(train.speed_mps, train.scales[name], out=speed, where=replaced)
+            columns[f"{name}_speed_mps"] = speed
             columns[f"{name}_slip"] = (train.state[name] != 0).view(np.uint8)
             columns[f"{name}_state"] = train.state[name]
             columns[f"{name}_used"] = train.used[name].view(np.uint8)  # bools: 0/1 bytes

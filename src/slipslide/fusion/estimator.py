@@ -283,8 +283,10 @@ def _check_inputs(
             if not np.isfinite(y[i]).any():
                 raise InputError("no speed value (every sample is empty)", field=n)
             continue
-        # counted from the first sample, as a streaming unit counts
-        np.multiply(c - c[0], axles[n].pulse_distance_m, out=y[i])
+        # counted from the first sample, as a streaming unit counts (the count's steps, exact
+        # integers, straight into the row: no temporary column)
+        np.subtract(c, c[0], out=y[i])
+        y[i] *= axles[n].pulse_distance_m
     f = None
     if accel is not None:
         f = np.ascontiguousarray(np.asarray(accel, dtype=np.float64))
