@@ -9,6 +9,15 @@ is named: numpy structured arrays with the dtypes below, one record for the trai
 (:data:`PARAM_DTYPE`), so a new field is one edit here. The batch passes and the streaming
 ``TrainOdometer`` call the same :func:`filter_step`, so the streamed result equals the causal
 batch result bit for bit.
+
+Written for speed without changing a bit of the results: the steps that run at every
+sample are inlined into the passes and take the train's state as its record and the
+observers' outputs in the axles' records (an array handed to an inlined step is reference
+counted, atomically, each time: it cost the passes half their time); the rare ones
+(:func:`relock`, :func:`coast_step`) are called. Every step compiles with numpy's error
+model: no division here can be by zero (each divisor is a positive setting, a scale
+within ``max_scale_deviation`` of 1, or a count tested above 0), and Python's model would
+test every one and keep a path to raise from at every sample.
 """
 
 from __future__ import annotations
@@ -93,6 +102,8 @@ TRAIN_DTYPE = np.dtype(
 AXLE_DTYPE = np.dtype(
     [
         ("q", np.float64),  # pulse distance c/P, m
+        ("q_gate", np.float64),  # q / speed_gate_pulse_s, m/s (set by filter_init)
+        ("q_drift", np.float64),  # q / drift_time_s, m/s (set by filter_init)
         ("unpowered", np.bool_),
         ("K0", np.float64),  # steady observer gain (d, v, a, j)
         ("K1", np.float64),
@@ -102,6 +113,9 @@ AXLE_DTYPE = np.dtype(
         ("x1", np.float64),  # speed, m/s
         ("x2", np.float64),  # acceleration, m/s^2
         ("x3", np.float64),  # jerk, m/s^3
+        ("d", np.float64),  # Step 1's outputs at this sample: distance, m
+        ("v", np.float64),  # speed, m/s
+        ("a", np.float64),  # acceleration, m/s^2
         ("d_prev", np.float64),  # observer distance at the previous sample, m
         ("s", np.float64),  # circumference scale against the train
         ("asum", np.float64),  # adaptive scale: axle distance summed, m
@@ -126,13 +140,13 @@ AXLE_DTYPE = np.dtype(
 )
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def clamp(x: float, lo: float, hi: float) -> float:
     """``min(max(x, lo), hi)``."""
     return min(max(x, lo), hi)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def observe_axle(ax: Any, i: int, y: float, T: float) -> None:
     """Step 1 for axle ``i``: the observer step of ALGORITHM.md section 3
     (:func:`slipslide.engine.observer.observer_step`) on the axle's record."""
@@ -147,7 +161,7 @@ def observe_axle(ax: Any, i: int, y: float, T: float) -> None:
     r.x0, r.x1, r.x2, r.x3 = observer_step(r.x0, r.x1, r.x2, r.x3, y, r.K0, r.K1, r.K2, r.K3, T)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def first_message(y: NDArray[np.float64], i: int, reverse: bool) -> float:
     """A speed channel's first speed in ``y[i]`` (the last when ``reverse``); 0 if none."""
     m = y.shape[1]
@@ -158,7 +172,7 @@ def first_message(y: NDArray[np.float64], i: int, reverse: bool) -> float:
     return 0.0
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def start_axle(
     ax: Any, i: int, x: float, start: NDArray[np.float64], y: NDArray, reverse: bool
 ) -> None:
@@ -177,7 +191,7 @@ def start_axle(
         r.missed = 0
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def measured(
     ax: Any, y: NDArray, i: int, k: int, reverse: bool, last: NDArray[np.float64]
 ) -> float:
@@ -189,7 +203,7 @@ def measured(
     return y[i, k]
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def observe_sample(
     ax: Any,
     y: NDArray,
@@ -199,12 +213,12 @@ def observe_sample(
     begin: bool,
     start: NDArray[np.float64],
     T: float,
-    d: NDArray,
-    v: NDArray,
-    a: NDArray,
+    to: Any,
 ) -> None:
     """Step 1 for every axle at sample ``k`` (:func:`start_axle` when ``begin``):
-    the observers' distance, speed and acceleration in ``d, v, a`` (n)."""
+    the observers' distance, speed and acceleration in the records ``to``'s ``d, v, a``
+    (the filter's records, or ``ax`` itself: records, unlike arrays of numbers, hold
+    them without counting references at every sample)."""
     for i in range(ax.shape[0]):
         x = measured(ax, y, i, k, reverse, last)
         if begin:
@@ -212,12 +226,13 @@ def observe_sample(
         else:
             observe_axle(ax, i, x, T)
         r = ax[i]
-        d[i] = r.x0
-        v[i] = r.x1
-        a[i] = r.x2
+        o = to[i]
+        o.d = r.x0
+        o.v = r.x1
+        o.a = r.x2
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def observe_chunk(
     y: NDArray[np.float64],
     ax: Any,
@@ -232,37 +247,32 @@ def observe_chunk(
     :mod:`slipslide.observer.start`, zeros at rest) when ``first``, else continue from
     their state in ``ax``: a log read in chunks gives the whole log's outputs."""
     n, m = y.shape
-    d = np.empty(n)
-    v = np.empty(n)
-    a = np.empty(n)
     none = np.empty(0)
     for k in range(m):
-        observe_sample(ax, y, k, False, none, first and k == 0, start, T, d, v, a)
+        observe_sample(ax, y, k, False, none, first and k == 0, start, T, ax)
         for i in range(n):
-            dva[0, i, k] = d[i]
-            dva[1, i, k] = v[i]
-            dva[2, i, k] = a[i]
+            r = ax[i]
+            dva[0, i, k] = r.d
+            dva[1, i, k] = r.v
+            dva[2, i, k] = r.a
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def restart_from(
     train: Any, ax: Any, p: Any, start: NDArray[np.float64], f: float, out: NDArray
 ) -> None:
     """A streamed first row again from a given start (:func:`start_axle`'s): the
     axles' observers at ``x(0) + start``, Step 2's initial state from them, ``out``
     (``D, V, A, lo, hi``) rewritten. Called right after :func:`stream_row` took row 0."""
-    n = ax.shape[0]
-    d = np.empty(n)
-    v = np.empty(n)
-    for i in range(n):
+    for i in range(ax.shape[0]):
         r = ax[i]
         r.x0 += start[i, 0]
         r.x1 = start[i, 1]
         r.x2 = start[i, 2]
-        d[i] = r.x0
-        v[i] = r.x1
-    filter_init(train, ax, p, d, v, f)
+        r.d = r.x0
+        r.v = r.x1
     tr = train[0]
+    filter_init(tr, ax, p, f)
     out[0] = tr.D
     out[1] = tr.V
     out[2] = tr.A
@@ -270,7 +280,7 @@ def restart_from(
     out[4] = tr.hi
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def choose_used(ax: Any) -> int:
     """Step 2, rule 3: the unpowered candidates if any, else the powered ones; returns ``W``."""
     n = ax.shape[0]
@@ -287,13 +297,13 @@ def choose_used(ax: Any) -> int:
     return W
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def coast_width(t: float, v: float, p: Any) -> float:
     """``(speed_uncertainty + speed_gate_ratio v) t + a_unc t^2 / 2``, m."""
     return (p.speed_uncertainty + p.speed_gate_ratio * v) * t + p.a_unc * t * t / 2.0
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def set_bounds(tr: Any, p: Any) -> None:
     """Step 2, rule 7: ``lo``/``hi`` around ``D``."""
     base = p.bound_pulses * p.q_max + p.circumference_tolerance * tr.D
@@ -302,10 +312,10 @@ def set_bounds(tr: Any, p: Any) -> None:
     tr.lo = tr.D - base - tr.C - open_part
 
 
-@njit(cache=True, nogil=True)
-def filter_init(train: Any, ax: Any, p: Any, d: NDArray, v: NDArray, f: float) -> None:
-    """Step 2 at ``k = 0``: every axle a candidate, ``V`` the used-set mean."""
-    tr = train[0]
+@njit(cache=True, nogil=True, error_model="numpy")
+def filter_init(tr: Any, ax: Any, p: Any, f: float) -> None:
+    """Step 2 at ``k = 0`` from the observers' outputs in ``ax`` (``d``, ``v``): every axle
+    a candidate, ``V`` the used-set mean (``tr`` the train's record)."""
     n = ax.shape[0]
     for i in range(n):
         r = ax[i]
@@ -316,8 +326,10 @@ def filter_init(train: Any, ax: Any, p: Any, d: NDArray, v: NDArray, f: float) -
         r.candidate = True
         r.asum = 0.0
         r.bsum = 0.0
-        r.d_prev = d[i]
-        r.u = v[i] / r.s
+        r.d_prev = r.d
+        r.q_gate = r.q / p.speed_gate_pulse_s
+        r.q_drift = r.q / p.drift_time_s
+        r.u = r.v / r.s
         r.g = 0.0
         r.e = 0.0
         r.gate = 0.0
@@ -340,8 +352,8 @@ def filter_init(train: Any, ax: Any, p: Any, d: NDArray, v: NDArray, f: float) -
     set_bounds(tr, p)
 
 
-@njit(cache=True, nogil=True, inline="always")
-def test_axles(tr: Any, ax: Any, p: Any, v: NDArray, a: NDArray, P_pred: float) -> float:
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def test_axles(tr: Any, ax: Any, p: Any, P_pred: float) -> float:
     """Step 2, rule 2: each axle's speed against the tracker's prediction (after the
     common-mode check), its drift mean, its acceleration limits, its state.
 
@@ -352,18 +364,21 @@ def test_axles(tr: Any, ax: Any, p: Any, v: NDArray, a: NDArray, P_pred: float) 
     # wheels below low_speed for long): the train stands (a zero-speed update)
     rest = P_pred < p.low_speed
     for i in range(n):
-        if v[i] / ax[i].s >= p.standing_speed:
+        r = ax[i]
+        r.u = r.v / r.s
+        if r.u >= p.standing_speed:
             rest = False
     if rest:
         P_pred = 0.0
         tr.Ap = 0.0
+    gate = p.speed_gate + p.speed_gate_ratio * P_pred
+    widen = p.low_speed_gate * max(0.0, 1.0 - P_pred / p.low_speed)
     for i in range(n):
         r = ax[i]
-        r.u = v[i] / r.s
-        r.g = a[i] / r.s
+        r.g = r.a / r.s
         r.e = r.u - P_pred
-        r.gate = p.speed_gate + p.speed_gate_ratio * P_pred + r.q / p.speed_gate_pulse_s
-        r.gate += p.low_speed_gate * max(0.0, 1.0 - P_pred / p.low_speed)
+        r.gate = gate + r.q_gate
+        r.gate += widen
     if not p.has_accel and n >= 2:
         # common mode: every axle off the same way, together, within the vehicle's limits
         pos = 0
@@ -412,6 +427,7 @@ def test_axles(tr: Any, ax: Any, p: Any, v: NDArray, a: NDArray, P_pred: float) 
     max_u = -np.inf
     for i in range(n):
         max_u = max(max_u, ax[i].u)
+    drift_gate = p.drift_gate + p.drift_gate_ratio * P_pred
     for i in range(n):
         r = ax[i]
         fast = abs(r.e) > r.gate
@@ -432,7 +448,7 @@ def test_axles(tr: Any, ax: Any, p: Any, v: NDArray, a: NDArray, P_pred: float) 
             c = r.e  # nothing trusted to compare with: the prediction
         if not fast:  # the drift mean sees slow drifts only, not a fast excursion's tail
             r.m = r.m + p.alpha_drift * (clamp(c, -r.gate, r.gate) - r.m)
-        dgate = p.drift_gate + p.drift_gate_ratio * P_pred + r.q / p.drift_time_s
+        dgate = drift_gate + r.q_drift
         drift = abs(r.m) > dgate
         limit = r.g > p.a_max + p.accel_margin or r.g < -(p.d_max + p.accel_margin)
         r.anomalous = fast or drift or limit or standing
@@ -447,7 +463,7 @@ def test_axles(tr: Any, ax: Any, p: Any, v: NDArray, a: NDArray, P_pred: float) 
     return P_pred
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy")
 def relock(tr: Any, ax: Any, p: Any) -> bool:
     """Step 2, rule 2b: end a long coast on the axles that move as a train can: when every
     rolling wheel is slower than the prediction, the fastest and those near it; faster, the
@@ -469,9 +485,10 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
         max_e = max(max_e, r.e)
         if best < 0 or abs(r.e) < abs(ax[best].e):
             best = i
-    if best < 0:
-        return False
-    V = ax[best].u
+    # (one way out, not a return at each refusal: each return of an inlined step costs
+    # the pass reference counting at every sample)
+    locked = best >= 0
+    V = ax[best].u if locked else 0.0
     for i in range(n):
         r = ax[i]
         if r.u < p.standing_speed and max_all > p.rolling_speed:
@@ -488,31 +505,31 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
         and tr.coast < p.max_coast_s
         and abs(V - P_pred) > p.speed_gate + p.a_unc * tr.coast
     ):
-        return False
+        locked = False
     group = 0
     for i in range(n):
         r = ax[i]
         if abs(r.u - V) <= r.gate:
             if r.g < -p.d_max or r.g > p.a_max:
-                return False  # the group is not moving as a train can (yet)
+                locked = False  # the group is not moving as a train can (yet)
             group += 1
-    if group == 0:
-        return False
-    tr.P = V
-    for i in range(n):
-        r = ax[i]
-        r.e = r.u - V
-        if abs(r.e) <= r.gate:
-            r.anomalous = False
-            r.state = ADHERED
-            r.agree = p.readmit_n
-            r.m = 0.0
-            r.candidate = True
-    return True
+    locked = locked and group > 0
+    if locked:
+        tr.P = V
+        for i in range(n):
+            r = ax[i]
+            r.e = r.u - V
+            if abs(r.e) <= r.gate:
+                r.anomalous = False
+                r.state = ADHERED
+                r.agree = p.readmit_n
+                r.m = 0.0
+                r.candidate = True
+    return locked
 
 
-@njit(cache=True, nogil=True, inline="always")
-def trusted_step(tr: Any, ax: Any, p: Any, d: NDArray, f: float, P_pred: float) -> float:
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def trusted_step(tr: Any, ax: Any, p: Any, f: float, P_pred: float) -> float:
     """Step 2, rule 5: the train from the used axles; bias and scales learnt; returns ``dD``."""
     if tr.coast > 0.0:
         tr.C += coast_width(tr.coast, tr.v_c, p)
@@ -523,7 +540,7 @@ def trusted_step(tr: Any, ax: Any, p: Any, d: NDArray, f: float, P_pred: float) 
     for i in range(ax.shape[0]):
         r = ax[i]
         if r.used:
-            dD += (d[i] - r.d_prev) / r.s
+            dD += (r.d - r.d_prev) / r.s
             V += r.u
             A += r.g
     dD /= tr.W
@@ -548,7 +565,7 @@ def trusted_step(tr: Any, ax: Any, p: Any, d: NDArray, f: float, P_pred: float) 
         for i in range(ax.shape[0]):
             r = ax[i]
             if r.candidate:
-                r.asum += d[i] - r.d_prev
+                r.asum += r.d - r.d_prev
                 r.bsum += dD
                 r.s = clamp(
                     (p.scale_prior_m + r.asum) / (p.scale_prior_m + r.bsum),
@@ -558,7 +575,7 @@ def trusted_step(tr: Any, ax: Any, p: Any, d: NDArray, f: float, P_pred: float) 
     return dD
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy")
 def coast_step(tr: Any, ax: Any, p: Any, A_pred: float, P_pred: float) -> float:
     """Step 2, rule 6: no axle trusted; coast on the prediction, kept on the right side of
     the wheels (every wheel faster: not above the slowest; every wheel slower: not below
@@ -588,10 +605,11 @@ def coast_step(tr: Any, ax: Any, p: Any, A_pred: float, P_pred: float) -> float:
     return dD
 
 
-@njit(cache=True, nogil=True, inline="always")
-def filter_step(train: Any, ax: Any, p: Any, d: NDArray, v: NDArray, a: NDArray, f: float) -> None:
-    """Step 2 for one sample ``k >= 1``: ``d, v, a`` the axles' observer outputs at ``k``."""
-    tr = train[0]
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def filter_step(tr: Any, ax: Any, p: Any, f: float) -> None:
+    """Step 2 for one sample ``k >= 1``: ``ax``'s ``d, v, a`` the axles' observer outputs
+    at ``k``, ``tr`` the train's record (a record, unlike an array, is passed without
+    counting references)."""
     # 1. prediction
     if p.has_accel:
         A_pred = f - tr.b
@@ -604,7 +622,7 @@ def filter_step(train: Any, ax: Any, p: Any, d: NDArray, v: NDArray, a: NDArray,
         for i in range(ax.shape[0]):
             if ax[i].used:
                 n_used += 1
-                g_used += a[i] / ax[i].s
+                g_used += ax[i].a / ax[i].s
                 if ax[i].unpowered:
                     reference = True
         target = g_used / n_used if n_used > 0 and reference else tr.Ap
@@ -614,7 +632,7 @@ def filter_step(train: Any, ax: Any, p: Any, d: NDArray, v: NDArray, a: NDArray,
     A_pred = clamp(A_pred, -p.d_max, p.a_max)
     P_pred = max(tr.P + p.T * A_pred, 0.0)
     # 2. per-axle test (the common-mode check may move the prediction)
-    P_pred = test_axles(tr, ax, p, v, a, P_pred)
+    P_pred = test_axles(tr, ax, p, P_pred)
     # 2b. relock: a coast that has lasted relock_s ends on axles that agree with each
     # other and move as a train can (every wheel faster: the slowest; slower: the fastest)
     if tr.W == 0 and tr.coast >= p.relock_s and relock(tr, ax, p):
@@ -627,18 +645,15 @@ def filter_step(train: Any, ax: Any, p: Any, d: NDArray, v: NDArray, a: NDArray,
     # 3. used set
     tr.W = choose_used(ax)
     # 5./6. trusted or coasting
-    if tr.W > 0:
-        dD = trusted_step(tr, ax, p, d, f, P_pred)
-    else:
-        dD = coast_step(tr, ax, p, A_pred, P_pred)
+    dD = trusted_step(tr, ax, p, f, P_pred) if tr.W > 0 else coast_step(tr, ax, p, A_pred, P_pred)
     for i in range(ax.shape[0]):
-        ax[i].d_prev = d[i]
+        ax[i].d_prev = ax[i].d
     # 7. distance and bounds
     tr.D += dD
     set_bounds(tr, p)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def pass_sample(
     j: int,
     k: int,
@@ -649,25 +664,22 @@ def pass_sample(
     first: bool,
     start: NDArray,
     obs: Any,
-    train: Any,
+    tr: Any,
     ax: Any,
     p: Any,
-    d: NDArray,
-    v: NDArray,
-    a: NDArray,
 ) -> None:
     """The ``j``-th step of a pass, at sample ``k``: Step 1 (:func:`observe_sample`), then
     Step 2 (``filter_init`` at the first sample of a log, else :func:`filter_step`)."""
     fk = -f[k] if reverse else f[k]
     begin = first and j == 0
-    observe_sample(obs, y, k, reverse, last, begin, start, p.T, d, v, a)
+    observe_sample(obs, y, k, reverse, last, begin, start, p.T, ax)
     if begin:
-        filter_init(train, ax, p, d, v, fk)
+        filter_init(tr, ax, p, fk)
     else:
-        filter_step(train, ax, p, d, v, a, fk)
+        filter_step(tr, ax, p, fk)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def causal_pass(
     y: NDArray,
     f: NDArray,
@@ -704,9 +716,6 @@ def causal_pass(
     slow).
     """
     n, m = y.shape
-    d = np.empty(n)
-    v = np.empty(n)
-    a = np.empty(n)
     tr = train[0]
     keep_out = out.shape[1] > 0
     keep_bias = bias.shape[0] > 0
@@ -715,9 +724,9 @@ def causal_pass(
     for j in range(m):
         k = m - 1 - j if reverse else j
         if reverse:
-            pass_sample(j, k, True, y, f, last, first, start, obs, train, ax, p, d, v, a)
+            pass_sample(j, k, True, y, f, last, first, start, obs, tr, ax, p)
         else:
-            pass_sample(j, k, False, y, f, last, first, start, obs, train, ax, p, d, v, a)
+            pass_sample(j, k, False, y, f, last, first, start, obs, tr, ax, p)
         if keep_out:
             out[0, k] = tr.D
             out[1, k] = tr.V
@@ -737,17 +746,14 @@ def causal_pass(
                 scale[i, k] = r.s
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def stream_step(
     y: NDArray,
     f: float,
     first: bool,
-    train: Any,
+    tr: Any,
     ax: Any,
     p: Any,
-    d: NDArray,
-    v: NDArray,
-    a: NDArray,
 ) -> None:
     """Step 1 + Step 2 for one streamed sample (``y``: the axles' measured distances)."""
     n = ax.shape[0]
@@ -760,16 +766,16 @@ def stream_step(
             r.x3 = 0.0
         else:
             observe_axle(ax, i, y[i], p.T)
-        d[i] = r.x0
-        v[i] = r.x1
-        a[i] = r.x2
+        r.d = r.x0
+        r.v = r.x1
+        r.a = r.x2
     if first:
-        filter_init(train, ax, p, d, v, f)
+        filter_init(tr, ax, p, f)
     else:
-        filter_step(train, ax, p, d, v, a, f)
+        filter_step(tr, ax, p, f)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def hermite(s: float, L: float, va: float, aa: float, vb: float, ab: float) -> float:
     """Cubic Hermite speed at ``s = tau / L`` through ``(va, aa)`` and ``(vb, ab)``."""
     s2 = s * s
@@ -782,7 +788,7 @@ def hermite(s: float, L: float, va: float, aa: float, vb: float, ab: float) -> f
     )
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def supported(flags_b: NDArray, flags_f: NDArray) -> None:
     """Step 3, rule 4: the backward pass only extends what the forward pass found. A run
     of samples the backward pass excludes an axle for is kept where it overlaps a run the
@@ -807,7 +813,7 @@ def supported(flags_b: NDArray, flags_f: NDArray) -> None:
                     flags_b[i, j] = (flags_b[i, j] & 4) | 2
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def nonzero_runs(x: NDArray) -> NDArray[np.int64]:
     """The runs of nonzero values of ``x`` (N), ``(r, 2)``: each one's first and last
     sample (Step 3, rule 9: an axle's intervals are the runs of its state)."""
@@ -827,10 +833,12 @@ def nonzero_runs(x: NDArray) -> NDArray[np.int64]:
     return runs
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def smooth_assemble(
     y: NDArray,
     dva: NDArray,
+    obs: Any,
+    start: NDArray,
     f: NDArray,
     s: NDArray,
     unpowered: NDArray,
@@ -847,163 +855,242 @@ def smooth_assemble(
     excluded: NDArray,
 ) -> None:
     """Step 3, rules 4-8: exclusion from both passes, trusted samples, gap bridges, bounds,
-    per-axle compensated distances. Per axle (n, N): ``y`` the measured distances, ``dva``
-    (3, n, N) the observers' distances, speeds and accelerations (:func:`observe_chunk`),
-    the passes' ``state_f``/``flags_f`` and ``state_b``/``flags_b`` (both in forward order),
+    per-axle compensated distances. Per axle (n, N): ``y`` the measured distances, the
+    passes' ``state_f``/``flags_f`` and ``state_b``/``flags_b`` (both in forward order),
     and the outputs ``state``, ``used``, ``z`` (compensated distances), ``excluded``;
-    ``out`` (5, N) gets ``D, V, A, lo, hi``.
+    ``out`` (5, N) gets ``D, V, A, lo, hi``. Each output sample is written after its
+    passes' samples are read: ``state``, ``used`` and ``excluded`` may be the passes'
+    arrays (``state_f``, and bool views of ``flags_f`` and ``flags_b``).
+
+    The observers (Step 1): ``dva`` (3, n, N) their distances, speeds and accelerations
+    (:func:`observe_chunk`); with no samples in ``dva`` they run here, on the way, from
+    ``start`` in their records ``obs`` (:func:`observe_sample`), and no column of them is
+    kept. A speed channel's measured distance (its observer's) is written into ``y``.
     """
+    trusted = np.empty(y.shape[1], dtype=np.bool_)
+    trusted_samples(
+        y, dva, obs, start, s, unpowered, p.T, state_f, flags_f, state_b, flags_b,
+        out, state, used, excluded, trusted,
+    )  # fmt: skip
+    bridge_gaps(f, p, bias_f, state, trusted, out)
+    compensated_distances(y, s, excluded, out[0], z)
+    distance_bounds(p, out)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def trusted_samples(
+    y: NDArray, dva: NDArray, obs: Any, start: NDArray, s: NDArray, unpowered: NDArray,
+    T: float, state_f: NDArray, flags_f: NDArray, state_b: NDArray, flags_b: NDArray,
+    out: NDArray, state: NDArray, used: NDArray, excluded: NDArray, trusted: NDArray,
+) -> None:  # fmt: skip
+    """Step 3, rules 4 and 5 (with Step 1 on the way, see :func:`smooth_assemble`): each
+    sample's exclusion, state and used set; at a trusted sample (``trusted``) the used
+    axles' means ``V``, ``A`` in ``out[1]``, ``out[2]`` and ``dD`` in ``out[0]``; at a
+    sample of a gap the slowest and the fastest axle speed there in ``out[1]``,
+    ``out[2]`` (for rule 6, which replaces them). ``out[3]`` and ``out[4]`` (rule 7's open
+    and permanent widths) start at 0."""
     n, N = y.shape
-    d = dva[0]
-    v = dva[1]
-    a = dva[2]
-    T = p.T
-    W = np.zeros(N, dtype=np.int64)
-    V = out[1]
-    A = out[2]
-    dD = np.zeros(N)
-    # 4. exclusion and the used set
+    observing = dva.shape[2] == 0
+    d_prev = np.empty(n)
+    none = np.empty(0)
     for k in range(N):
+        # 1. the observers (their outputs in the records' d, v, a)
+        if observing:
+            observe_sample(obs, y, k, False, none, k == 0, start, T, obs)
+        for i in range(n):
+            r = obs[i]
+            if not observing:
+                r.d = dva[0, i, k]
+                r.v = dva[1, i, k]
+                r.a = dva[2, i, k]
+            if r.speed:
+                y[i, k] = r.d
+        # 4. exclusion and the used set
         any_free = False
         for i in range(n):
-            ex = not ((flags_f[i, k] & 2) != 0 and (flags_b[i, k] & 2) != 0)
-            excluded[i, k] = ex
-            if not ex and unpowered[i]:
-                any_free = True
-            if (flags_f[i, k] & 1) != 0:
+            ff = flags_f[i, k]
+            fb = flags_b[i, k]
+            if (ff & 1) != 0:
                 state[i, k] = state_f[i, k]
-            elif (flags_b[i, k] & 1) != 0:
+            elif (fb & 1) != 0:
                 state[i, k] = state_b[i, k]
             else:
                 state[i, k] = ADHERED
+            ex = not ((ff & 2) != 0 and (fb & 2) != 0)
+            excluded[i, k] = ex
+            if not ex and unpowered[i]:
+                any_free = True
+        W = 0
         for i in range(n):
             use = (not excluded[i, k]) and unpowered[i] == any_free
             used[i, k] = use
             if use:
-                W[k] += 1
+                W += 1
         # 5. trusted samples
-        if W[k] > 0:
+        trusted[k] = W > 0
+        if W > 0:
             sv = 0.0
             sa = 0.0
             sd = 0.0
             for i in range(n):
                 if used[i, k]:
-                    sv += v[i, k] / s[i]
-                    sa += a[i, k] / s[i]
+                    r = obs[i]
+                    sv += r.v / s[i]
+                    sa += r.a / s[i]
                     if k > 0:
-                        sd += (d[i, k] - d[i, k - 1]) / s[i]
-            V[k] = sv / W[k]
-            A[k] = sa / W[k]
-            dD[k] = sd / W[k]
-    # 6./7. gaps: bridge speeds; open and permanent bound widths
-    open_w = np.zeros(N)
-    add_c = np.zeros(N)  # added to C from this sample on
+                        sd += (r.d - d_prev[i]) / s[i]
+            out[1, k] = sv / W
+            out[2, k] = sa / W
+            out[0, k] = sd / W
+        else:
+            lo_u = np.inf
+            hi_u = -np.inf
+            for i in range(n):
+                lo_u = min(lo_u, obs[i].v / s[i])
+                hi_u = max(hi_u, obs[i].v / s[i])
+            out[1, k] = lo_u
+            out[2, k] = hi_u
+        out[3, k] = 0.0
+        out[4, k] = 0.0
+        for i in range(n):
+            d_prev[i] = obs[i].d
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def bridge_gaps(
+    f: NDArray, p: Any, bias_f: NDArray, state: NDArray, trusted: NDArray, out: NDArray
+) -> None:
+    """Step 3, rule 6 and the gaps' part of rule 7: each maximal run of samples without a
+    trusted one (``trusted``) bridged from the trusted samples at its ends (``V``, ``A``,
+    ``dD`` of :func:`trusted_samples` in ``out``), kept on the right side of the wheels
+    where all slip or all slide; its open bound width in ``out[3]`` and the permanent
+    one it adds to ``C`` at its end in ``out[4]``."""
+    n, N = state.shape
+    T = p.T
+    dD = out[0]
+    V = out[1]
+    A = out[2]
+    open_w = out[3]
+    add_c = out[4]  # added to C from this sample on
     k = 0
     while k < N:
-        if W[k] > 0:
+        if trusted[k]:
             k += 1
             continue
         g0 = k
-        while k < N and W[k] == 0:
+        while k < N and not trusted[k]:
             k += 1
         g1 = k - 1
-        if g0 == 0 and g1 == N - 1:
-            for j in range(N):
-                V[j] = 0.0
-        elif g0 == 0:
-            kb = g1 + 1
-            ab = clamp(A[kb], -p.d_max, p.a_max)
-            for j in range(g0, kb):
-                V[j] = max(V[kb] - ab * (kb - j) * T, 0.0)
-            ls = kb * T
-            e = p.speed_uncertainty + p.speed_gate_ratio * V[kb]
-            w = e * ls + p.a_unc * ls * ls / 2.0
-            for j in range(g0, kb):
-                open_w[j] = w
-            add_c[kb] += w
-        elif g1 == N - 1:
-            ka = g0 - 1
-            aa = clamp(A[ka], -p.d_max, p.a_max)
-            e = p.speed_uncertainty + p.speed_gate_ratio * V[ka]
-            for j in range(g0, N):
-                ac = clamp(f[j] - bias_f[ka], -p.d_max, p.a_max) if p.has_accel else aa
-                V[j] = max(V[j - 1] + T * ac, 0.0)
-                tau = (j - ka) * T
-                open_w[j] = e * tau + p.a_unc * tau * tau / 2.0
+        ka = g0 - 1
+        kb = g1 + 1
+        whole = g0 == 0 and g1 == N - 1
+        at_start = g0 == 0 and not whole
+        at_end = g1 == N - 1 and not whole
+        L = (kb - ka) * T
+        va = 0.0 if g0 == 0 else V[ka]
+        vb = 0.0 if g1 == N - 1 else V[kb]
+        aa = 0.0 if g0 == 0 else clamp(A[ka], -p.d_max, p.a_max)
+        ab = 0.0 if g1 == N - 1 else clamp(A[kb], -p.d_max, p.a_max)
+        if at_start:
+            e = p.speed_uncertainty + p.speed_gate_ratio * vb
+        elif at_end:
+            e = p.speed_uncertainty + p.speed_gate_ratio * va
         else:
-            ka = g0 - 1
-            kb = g1 + 1
-            L = (kb - ka) * T
-            va = V[ka]
-            vb = V[kb]
-            if p.has_accel:
-                w_acc = 0.0
-                ws = np.empty(kb - g0 + 1)
-                for j in range(g0, kb + 1):
-                    w_acc += T * (f[j] - bias_f[ka])
-                    ws[j - g0] = w_acc
-                corr = vb - va - ws[kb - g0]
-                for j in range(g0, kb):
-                    tau = (j - ka) * T
-                    V[j] = max(va + ws[j - g0] + corr * tau / L, 0.0)
-            else:
-                aa = clamp(A[ka], -p.d_max, p.a_max)
-                ab = clamp(A[kb], -p.d_max, p.a_max)
-                for j in range(g0, kb):
-                    tau = (j - ka) * T
-                    V[j] = max(hermite(tau / L, L, va, aa, vb, ab), 0.0)
             e = p.speed_uncertainty + p.speed_gate_ratio * max(va, vb)
-            for j in range(g0, kb):
-                tau = (j - ka) * T
+        ls = kb * T
+        w_start = e * ls + p.a_unc * ls * ls / 2.0  # a start gap's width, open and added
+        ws = np.empty(0)
+        corr = 0.0
+        if p.has_accel and not (whole or at_start or at_end):
+            # the accelerometer's speed change from ka, its drift spread over the gap
+            w_acc = 0.0
+            ws = np.empty(kb - g0 + 1)
+            for j in range(g0, kb + 1):
+                w_acc += T * (f[j] - bias_f[ka])
+                ws[j - g0] = w_acc
+            corr = vb - va - ws[kb - g0]
+        prev = va  # an end gap's speed so far (before the wheels' limits)
+        for j in range(g0, g1 + 1):
+            lo_u = V[j]  # the slowest and the fastest wheel (trusted_samples)
+            hi_u = A[j]
+            tau = (j - ka) * T
+            if whole:
+                bridged = 0.0
+            elif at_start:
+                bridged = max(vb - ab * (kb - j) * T, 0.0)
+                open_w[j] = w_start
+            elif at_end:
+                ac = clamp(f[j] - bias_f[ka], -p.d_max, p.a_max) if p.has_accel else aa
+                bridged = max(prev + T * ac, 0.0)
+                prev = bridged
+                open_w[j] = e * tau + p.a_unc * tau * tau / 2.0
+            else:
+                if p.has_accel:
+                    bridged = max(va + ws[j - g0] + corr * tau / L, 0.0)
+                else:
+                    bridged = max(hermite(tau / L, L, va, aa, vb, ab), 0.0)
                 if tau <= L / 2.0:
                     open_w[j] = e * tau + p.a_unc * tau * tau / 2.0
                 else:
                     open_w[j] = e * tau + p.a_unc * (L * L / 4.0 - (L - tau) ** 2 / 2.0)
-            add_c[kb] += e * L + p.a_unc * L * L / 4.0
-        # every wheel slipping: the train is not faster than the slowest; every wheel
-        # sliding: not slower than the fastest
-        for j in range(g0, g1 + 1):
+            # every wheel slipping: the train is not faster than the slowest; every wheel
+            # sliding: not slower than the fastest
             all_slip = True
             all_slide = True
-            lo_u = np.inf
-            hi_u = -np.inf
             for i in range(n):
                 all_slip = all_slip and state[i, j] == SLIP
                 all_slide = all_slide and state[i, j] == SLIDE
-                lo_u = min(lo_u, v[i, j] / s[i])
-                hi_u = max(hi_u, v[i, j] / s[i])
             if all_slip:
-                V[j] = min(V[j], lo_u)
+                bridged = min(bridged, lo_u)
             elif all_slide:
-                V[j] = max(V[j], hi_u)
-            V[j] = max(V[j], 0.0)
-        for j in range(g0, g1 + 1):
+                bridged = max(bridged, hi_u)
+            V[j] = max(bridged, 0.0)
             if j == 0:
                 dD[j] = 0.0
                 A[j] = 0.0
             else:
                 dD[j] = T * (V[j - 1] + V[j]) / 2.0
                 A[j] = (V[j] - V[j - 1]) / T
-    # distance, bounds, per-axle compensated distances
+        if at_start:
+            add_c[kb] += w_start
+        elif not (whole or at_end):
+            add_c[kb] += e * L + p.a_unc * L * L / 4.0
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def compensated_distances(
+    y: NDArray, s: NDArray, excluded: NDArray, dD: NDArray, z: NDArray
+) -> None:
+    """Step 3, rule 8: each axle's distance, its own steps where it is not excluded, the
+    train's ``dD`` (N) times its scale where it is; ``z`` (n, N)."""
+    n, N = y.shape
+    for i in range(n):
+        zi = 0.0
+        z[i, 0] = zi
+        for k in range(1, N):
+            zi = zi + s[i] * dD[k] if excluded[i, k] else zi + y[i, k] - y[i, k - 1]
+            z[i, k] = zi
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def distance_bounds(p: Any, out: NDArray) -> None:
+    """Step 3, rules 6 and 7: ``D`` the sum of the steps ``dD`` (``out[0]``, replaced by
+    it), then ``lo``, ``hi`` in ``out[3]``, ``out[4]`` from the open widths there and the
+    permanent ones added to ``C`` (:func:`bridge_gaps`)."""
+    N = out.shape[1]
     D = 0.0
     C = 0.0
     for k in range(N):
-        D += dD[k]
-        C += add_c[k]
+        D += out[0, k]
+        C += out[4, k]
+        open_w = out[3, k]
         base = p.bound_pulses * p.q_max + p.circumference_tolerance * D
         out[0, k] = D
-        out[3, k] = D - base - C - open_w[k]
-        out[4, k] = D + base + C + open_w[k]
-        for i in range(n):
-            if k == 0:
-                z[i, k] = 0.0
-            elif excluded[i, k]:
-                z[i, k] = z[i, k - 1] + s[i] * dD[k]
-            else:
-                z[i, k] = z[i, k - 1] + y[i, k] - y[i, k - 1]
+        out[3, k] = D - base - C - open_w
+        out[4, k] = D + base + C + open_w
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def stream_row(
     raw: NDArray,
     f: float,
@@ -1032,15 +1119,12 @@ def stream_row(
             st[i, 1] += (raw[i] - st[i, 0]) % st[i, 2]
         st[i, 0] = raw[i]
         y[i] = st[i, 1] * q[i]
-    d = np.empty(n)
-    v = np.empty(n)
-    a = np.empty(n)
     D_prev = train[0].D
     prev = np.empty(n)
     for i in range(n):
         prev[i] = z[n + i]  # the previous measured distance
-    stream_step(y, f, first, train, ax, p, d, v, a)
     tr = train[0]
+    stream_step(y, f, first, tr, ax, p)
     if not first:
         dD = tr.D - D_prev
         for i in range(n):
@@ -1056,7 +1140,7 @@ def stream_row(
     return -1
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def continue_distances(
     y: NDArray, d: NDArray, s: NDArray, used: NDArray, excluded: NDArray, V: NDArray,
     T: float, D0: float, z0: NDArray, D: NDArray, z: NDArray,
