@@ -13,6 +13,7 @@ from slipslide.cli import main
 from slipslide.counter import unwrap_counts
 from slipslide.sim import builtin_scenarios, load_scenario, simulate, write_run
 from slipslide.sim.adhesion import CONDITIONS, creep_force, peak_coefficient
+from slipslide.sim.run import PEAK_SPEEDS, _peak_table, interp
 from slipslide.sim.train import Consist
 
 
@@ -112,6 +113,33 @@ def test_htl_makes_slips_and_stiction_like_the_paper(htl_run):
     assert abs(stiction[0] - 300) < 30 and abs(stiction[1] - 460) < 30
     first_slips = [e.start_s for e in run.events if e.kind == "slip"]
     assert min(first_slips) < 120  # while starting from rest
+
+
+@pytest.mark.parametrize("loop", [True, False])
+def test_the_metre_tables_give_what_the_track_methods_give(loop):
+    """The simulator's loop reads Track.metre_tables(): the same values as the methods,
+    on a loop and on an open line, before its start, past its end and between metres."""
+    track = dataclasses.replace(load_scenario("htl").track, loop=loop, _grid={})
+    assert track.zones and track.max_curve_deg() > 0 and track.grade_range_percent() != (0, 0)
+    tables = track.metre_tables()
+    rng = np.random.default_rng(3)
+    xs = np.concatenate([rng.uniform(-3 * track.length_m, 3 * track.length_m, 4000), [0.0]])
+    for x in xs.tolist():
+        m = tables.index(x)
+        assert tables.curve_deg[m] == track.curve_deg(x)
+        assert tables.grade_percent[m] == track.grade_percent(x)
+        assert tables.curve_adhesion_scale[m] == track.curve_adhesion_scale(x)
+        assert tables.zone[m] is track.zone_at(x)
+
+
+def test_interp_is_numpys_bit_for_bit():
+    """The simulator's scalar interpolation of the adhesion peak tables (sim.run.interp)."""
+    xp = PEAK_SPEEDS
+    fp = _peak_table("wet")
+    rng = np.random.default_rng(8)
+    xs = np.concatenate([rng.uniform(-1.0, 85.0, 3000), xp, [xp[-1], np.nextafter(xp[-1], 0)]])
+    got = np.array([interp(x, xp.tolist(), fp.tolist()) for x in xs.tolist()])
+    assert np.array_equal(got, np.interp(xs, xp, fp))
 
 
 def test_every_builtin_scenario_loads():

@@ -26,6 +26,7 @@ Ground truth for the fused odometry (ALGORITHM.md section 8):
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import functools
 import math
@@ -167,6 +168,20 @@ def _peak_table(condition: str) -> NDArray[np.float64]:
     return table
 
 
+def interp(x: float, xp: list[float], fp: list[float]) -> float:
+    """``float(numpy.interp(x, xp, fp))`` for one finite ``x`` and increasing ``xp``, in
+    the same arithmetic as numpy's (bit for bit), without its per-call cost."""
+    j = bisect.bisect_right(xp, x) - 1
+    if j < 0:
+        return fp[0]
+    if j >= len(xp) - 1:
+        return fp[-1]
+    if xp[j] == x:
+        return fp[j]
+    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+    return slope * (x - xp[j]) + fp[j]
+
+
 def simulate(
     scenario: Scenario,
     rng: np.random.Generator,
@@ -200,8 +215,10 @@ def simulate(
     if sc.encoder.jitter_s > 0:
         jitter = np.clip(rng.normal(0.0, sc.encoder.jitter_s, n_max), -0.4 * T, 0.4 * T)
 
-    speeds = PEAK_SPEEDS
-    peak_tables = {name: _peak_table(name) for name in CONDITIONS}
+    # the loop reads Python floats from lists (the same values as the arrays and the
+    # Track methods give: numpy scalar look-ups cost several times more)
+    speeds = PEAK_SPEEDS.tolist()
+    peak_tables = {name: _peak_table(name).tolist() for name in CONDITIONS}
 
     cond_params = {name: c.params for name, c in CONDITIONS.items()}
     mass = consist.mass_kg
@@ -223,20 +240,35 @@ def simulate(
     per_loco = [consist.locomotive_axles] * consist.locomotives
     per_loco[0] = max(per_loco[0] - n_instr_powered, 0)
     loco_offsets = [LOCO_LENGTH_M * (i + 0.5) for i in range(consist.locomotives)]
+    loco_axle_load = consist.locomotive_axle_load_n
+    loco_axles = consist.locomotive_axles
+    tractive_limit_n = consist.tractive_limit_n
+    dynamic_brake_limit_n = consist.dynamic_brake_limit_n
+    switches = track.switches
+    jitter_at = jitter.tolist()
     driver = Driver(sc.driver)
     bearing_n = 150.0
     stick_left = [0.0] * na
     stick_force = [0.0] * na
 
+    metres = track.metre_tables()
+    metre_index = metres.index
+    # per metre: the rail condition and the zone's scale (the open rail outside zones)
+    zone_cond = [sc.rail if z is None else z.condition for z in metres.zone]
+    zone_scale = [1.0 if z is None else z.scale for z in metres.zone]
+    curve_scale = metres.curve_adhesion_scale
+    grade_at = metres.grade_percent
+    curve_at = metres.curve_deg
+    noise_at = noise.tolist()
+    last_noise = noise.size - 2
+
     def adhesion(pos: float) -> tuple[str, float]:
-        zone = track.zone_at(pos)
-        cond = sc.rail if zone is None else zone.condition
-        scale = 1.0 if zone is None else zone.scale
+        m = metre_index(pos)
         j = pos / spacing
-        i0 = min(max(int(j), 0), noise.size - 2)
+        i0 = min(max(int(j), 0), last_noise)
         fr = min(max(j - i0, 0.0), 1.0)
-        field = noise[i0] * (1 - fr) + noise[i0 + 1] * fr
-        return cond, scale * field * track.curve_adhesion_scale(pos)
+        field = noise_at[i0] * (1 - fr) + noise_at[i0 + 1] * fr
+        return zone_cond[m], zone_scale[m] * field * curve_scale[m]
 
     # outputs at nominal sample times
     out_t = np.arange(n_max, dtype=np.float64) * T
@@ -275,15 +307,15 @@ def simulate(
                 break
         driver.step(t, x, v, a, T)
         for _ in range(sc.substeps):
-            tract = driver.notch * consist.tractive_limit_n(v) / consist.locomotive_axles
-            brake = driver.dynamic * consist.dynamic_brake_limit_n(v) / consist.locomotive_axles
+            tract = driver.notch * tractive_limit_n(v) / loco_axles
+            brake = driver.dynamic * dynamic_brake_limit_n(v) / loco_axles
             command = tract - brake  # per locomotive axle, N
             sign = 1.0 if command >= 0 else -1.0
             other = 0.0
             for count, offset in zip(per_loco, loco_offsets, strict=True):
                 cond_l, scale_l = adhesion(x - offset)
-                peak = float(np.interp(v, speeds, peak_tables[cond_l])) * scale_l
-                other += count * min(abs(command), 0.9 * peak * consist.locomotive_axle_load_n)
+                peak = interp(v, speeds, peak_tables[cond_l]) * scale_l
+                other += count * min(abs(command), 0.9 * peak * loco_axle_load)
             other *= sign
             drives = [0.0] * na
             conds: list[tuple[str, float]] = []
@@ -302,7 +334,7 @@ def simulate(
                 if braked[j]:
                     wsp = anti[j].step(u[j] - v, v, -1.0, dt)
                     drives[j] -= driver.air * brake_n[j] * wsp
-                for switch in track.switches:
+                for switch in switches:
                     if pos - v * dt < switch.position_m <= pos and stick_left[j] <= 0:
                         stick_left[j] = switch.duration_s
                         stick_force[j] = switch.stiction_torque_nm / radius[j]
@@ -312,10 +344,8 @@ def simulate(
                     stick_left[j] -= dt
             # the train (not stiff): explicit step with forces at the start of the step
             resist = consist.running_resistance_n(v)
-            mid = x - train_length / 2
-            resist += grade_and_curve_resistance_n(
-                mass, track.grade_percent(mid), track.curve_deg(mid)
-            )
+            mid = metre_index(x - train_length / 2)
+            resist += grade_and_curve_resistance_n(mass, grade_at[mid], curve_at[mid])
             if v < 1.0:
                 resist += STARTING_RESISTANCE_N_PER_KG * mass * (1.0 - v)
             air = driver.air * consist.air_brake_decel_mps2 * mass
@@ -336,8 +366,8 @@ def simulate(
             x += 0.5 * dt * (v + v_new)
             v = v_new
             t += dt
-            while next_read < n_max and next_read * T + jitter[next_read] <= t + 1e-12:
-                tr = next_read * T + jitter[next_read]
+            while next_read < n_max and next_read * T + jitter_at[next_read] <= t + 1e-12:
+                tr = next_read * T + jitter_at[next_read]
                 w = 0.0 if t <= prev_t else (tr - prev_t) / (t - prev_t)
                 for j in range(na):
                     out_sw_sampled[j, next_read] = prev_sw[j] + w * (sw[j] - prev_sw[j])

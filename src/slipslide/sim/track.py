@@ -12,6 +12,7 @@ wheelset is reduced because lateral creep uses part of the friction; we scale it
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -95,6 +96,30 @@ class Track:
             x = x % self.length_m
         return min(max(int(x), 0), self._grid["curve"].size - 1)
 
+    def metre_tables(self) -> MetreTables:
+        """The per-metre profile as Python lists, for a per-sample loop: what
+        :meth:`curve_deg`, :meth:`grade_percent`, :meth:`curve_adhesion_scale` and
+        :meth:`zone_at` return at ``x`` is the entry at ``index(x)`` (the same values: a
+        list look-up costs a fraction of these methods' numpy scalar look-ups)."""
+        curve = self._grid["curve"].tolist()
+        zones = [None if j < 0 else self.zones[int(j)] for j in self._grid["zone"].tolist()]
+        last = len(curve) - 1
+        length = self.length_m
+
+        def index(x: float) -> int:  # _index, without its attribute look-ups
+            return min(max(int(x % length), 0), last)
+
+        def index_open(x: float) -> int:
+            return min(max(int(x), 0), last)
+
+        return MetreTables(
+            index=index if self.loop else index_open,
+            curve_deg=curve,
+            grade_percent=self._grid["grade"].tolist(),
+            curve_adhesion_scale=[self._curve_scale(c) for c in curve],
+            zone=zones,
+        )
+
     def curve_deg(self, x: float) -> float:
         return float(self._grid["curve"][self._index(x)])
 
@@ -125,4 +150,18 @@ class Track:
         return grade[index]
 
     def curve_adhesion_scale(self, x: float) -> float:
-        return max(0.3, 1.0 - self.curve_adhesion_loss_per_deg * self.curve_deg(x))
+        return self._curve_scale(self.curve_deg(x))
+
+    def _curve_scale(self, curve_deg: float) -> float:
+        return max(0.3, 1.0 - self.curve_adhesion_loss_per_deg * curve_deg)
+
+
+@dataclass(frozen=True, kw_only=True)
+class MetreTables:
+    """:meth:`Track.metre_tables`: entry ``index(x)`` of each list is the track at ``x``."""
+
+    index: Callable[[float], int]
+    curve_deg: list[float]
+    grade_percent: list[float]
+    curve_adhesion_scale: list[float]
+    zone: list[AdhesionZone | None]

@@ -21,6 +21,7 @@ import math
 from dataclasses import dataclass
 
 from slipslide.errors import InputError
+from slipslide.sim.track import CURVE_RESISTANCE_N_PER_KG_DEG
 
 G = 9.80665
 LBF_PER_TON_TO_N_PER_KG = 4.448222 / 907.18474
@@ -126,6 +127,4 @@ class Consist:
 
 def grade_and_curve_resistance_n(mass_kg: float, grade_percent: float, curve_deg: float) -> float:
     """Gravity along a grade plus AREMA curve resistance, N (positive resists motion)."""
-    from slipslide.sim.track import CURVE_RESISTANCE_N_PER_KG_DEG
-
     return mass_kg * (G * grade_percent / 100.0 + CURVE_RESISTANCE_N_PER_KG_DEG * curve_deg)
