@@ -2,6 +2,15 @@
 
 from __future__ import annotations
 
+import os
+
+# One OpenBLAS thread, set before numpy (and scipy) load their OpenBLAS: the tests solve
+# hundreds of 3x3 and 4x4 Riccati equations (scipy.linalg.solve_discrete_are), and
+# OpenBLAS's threaded triangular solve costs more waking its threads than the solve:
+# 6 ms instead of 1 ms per equation on this 2-core machine, 20 ms while other work runs.
+# No test reads anything large enough to gain from BLAS threads. A value already set wins.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 import numpy as np
 import pytest
 
