@@ -35,7 +35,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.signal import lfilter
 
 from slipslide.errors import InputError
 from slipslide.sim.train import G
@@ -139,8 +138,15 @@ def ornstein_uhlenbeck(
     phi = math.exp(-dt_s / time_constant_s)
     shocks = rng.standard_normal(n) * (std * math.sqrt(1.0 - phi * phi))
     shocks[0] = std * rng.standard_normal()
-    # x_k = phi x_{k-1} + e_k, x_0 = e_0 drawn from the stationary distribution
-    return np.asarray(lfilter([1.0], [1.0, -phi], shocks), dtype=np.float64)
+    # x_k = phi x_{k-1} + e_k, x_0 = e_0 drawn from the stationary distribution: what
+    # scipy.signal.lfilter([1], [1, -phi], shocks) gives, bit for bit (its transposed
+    # direct form adds an exact 0 * e_k), without importing scipy.signal (a second)
+    out = np.empty(n)
+    x = 0.0
+    for k, e in enumerate(shocks.tolist()):
+        x = phi * x + e
+        out[k] = x
+    return out
 
 
 def accelerometer_readings(
