@@ -104,8 +104,14 @@ def creep_force(
 
 def peak_coefficient(speed_mps: float, cond: RailCondition, scale: float = 1.0) -> float:
     """Largest ``F/Q`` over slip velocities at this speed (numerical search)."""
+    return float(_peak_search(speed_mps, *cond.params(scale)))
+
+
+@njit(cache=True, nogil=True)
+def _peak_search(v: float, mu0: float, A: float, B: float, kA: float, kS: float, G: float) -> float:
+    """:func:`peak_coefficient`'s search, compiled: the largest of 399 creep forces."""
     best = 0.0
     for j in range(1, 400):
         w = 0.0025 * j * j / 40.0
-        best = max(best, creep_force(w, speed_mps, 1.0, cond, scale))
+        best = max(best, polach_force(w, v, 1.0, mu0, A, B, kA, kS, G))
     return best
