@@ -32,9 +32,10 @@ def htl_run():
 
 from hypothesis import settings  # noqa: E402
 
-# CI explores the same examples every run (no flaky seeds); locally they vary.
-# $HYPOTHESIS_PROFILE names the profile (.ci/run sets "ci"); else "ci" when $CI is set.
+# Every run explores the same examples (no flaky seeds: a fresh clone's `python -m pytest`
+# is what CI runs); HYPOTHESIS_PROFILE=explore draws new ones each run, to hunt (README,
+# Development, lists what such hunts found and is not fixed yet).
 settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True)
-settings.register_profile("dev", deadline=None)
+settings.register_profile("explore", deadline=None, print_blob=True)
 _env = __import__("os").environ
-settings.load_profile(_env.get("HYPOTHESIS_PROFILE") or ("ci" if _env.get("CI") else "dev"))
+settings.load_profile(_env.get("HYPOTHESIS_PROFILE") or "ci")
