@@ -432,7 +432,9 @@ def causal_filter(
             R = [i for i in axles if not standing[i]]
             V_r = None
             if R:
-                best = min(R, key=lambda i: abs(e[i]))  # min() keeps the first such
+                smallest = min(abs(e[i]) for i in R)
+                # the first within 1e-9 m/s of the smallest: a tie is not decided by rounding
+                best = next(i for i in R if abs(e[i]) <= smallest + 1e-9)
                 if all(e[i] > 0 for i in R):
                     V_r = min(u[i] for i in R)
                 elif all(e[i] < 0 for i in R):

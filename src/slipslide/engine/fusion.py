@@ -485,6 +485,17 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
         max_e = max(max_e, r.e)
         if best < 0 or abs(r.e) < abs(ax[best].e):
             best = i
+    # the first within 1e-9 m/s of the smallest |e|: a tie (two axles, the common-mode
+    # prediction at their mean) is not decided by the last bit
+    if best >= 0:
+        smallest = abs(ax[best].e)
+        for i in range(n):
+            r = ax[i]
+            if r.u < p.standing_speed and max_all > p.rolling_speed:
+                continue
+            if abs(r.e) <= smallest + 1e-9:
+                best = i
+                break
     # (one way out, not a return at each refusal: each return of an inlined step costs
     # the pass reference counting at every sample)
     locked = best >= 0
