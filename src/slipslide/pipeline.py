@@ -351,6 +351,14 @@ class LogInputs:
     accel_mps2: NDArray[np.float64] | None = None
 
 
+def settings_table(config: AxlesConfig, settings_file: str | None = None) -> dict[str, Any]:
+    """The settings keys as written: the axles file's table, a settings file's over it."""
+    values = dict(config.settings)
+    if settings_file:
+        values.update(read_settings(settings_file))
+    return values
+
+
 def read_settings_for(
     config: AxlesConfig,
     settings_file: str | None = None,
@@ -359,9 +367,7 @@ def read_settings_for(
 ) -> Settings:
     """Settings from the axles file's table, overridden by a settings file, a method and
     a preset (in that order of precedence, lowest first)."""
-    values = dict(config.settings)
-    if settings_file:
-        values.update(read_settings(settings_file))
+    values = settings_table(config, settings_file)
     if method:
         values["method"] = method
     if preset:
@@ -417,10 +423,7 @@ def read_inputs(
             "method: running --method paper (the fusion, the default, has no presets)",
         )
     if log_method == "fusion":
-        table = dict(config.settings)
-        if settings_name:
-            table.update(read_settings(settings_name))
-        ignored = sorted(k for k in table if k in PAPER_ONLY)
+        ignored = sorted(k for k in settings_table(config, settings_name) if k in PAPER_ONLY)
         if ignored:
             implied += (
                 f"{settings_name or axles_file}: {', '.join(ignored)} set the paper's "
@@ -490,9 +493,7 @@ def resolve_method(
     """The log's method: ``method``, else the settings files' ``method`` key, else the
     paper's method when a preset of it is named, else the fusion."""
     if method is None:
-        table = dict(config.settings)
-        if settings_file:
-            table.update(read_settings(settings_file))
+        table = settings_table(config, settings_file)
         default = "paper" if (preset or table.get("preset")) else "fusion"
         method = table.get("method", default)
     if method not in METHODS:

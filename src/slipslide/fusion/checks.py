@@ -77,12 +77,11 @@ def disagreement_warning(result: FusionResult) -> str | None:
 
 def _moving_mean(x: NDArray[np.float64], n: int) -> NDArray[np.float64]:
     """The centred mean over ``2 n + 1`` samples (the ends over fewer)."""
-    width = 2 * n + 1
     c = np.concatenate(([0.0], np.cumsum(x)))
     k = np.arange(x.size)
     lo = np.maximum(k - n, 0)
     hi = np.minimum(k + n + 1, x.size)
-    return (c[hi] - c[lo]) / (hi - lo) if width > 1 else x
+    return (c[hi] - c[lo]) / (hi - lo)
 
 
 def _axle_accel(raw: NDArray[np.float64], n: int, T: float) -> NDArray[np.float64]:
