@@ -99,19 +99,8 @@ def test_paper_settings_under_the_fusion_are_said_to_be_ignored(tmp_path, method
 def test_the_command_prints_the_warning(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     from slipslide.cli import main
 
-    _, x = motion(RATE)
-    n = counts(x, FREE)
-    log = tmp_path / "log.csv"
-    t = np.arange(n.size) / RATE
-    rows = ["time_s,a,b"] + [f"{t[k]:.2f},{n[k] % 65536},{n[k] % 65536}" for k in range(n.size)]
-    log.write_text("\n".join(rows) + "\n")
-    axles = tmp_path / "axles.toml"
-    axles.write_text(
-        f"sample_rate_hz = {RATE}\n"
-        "[axles.a]\ncircumference_m = 3.0188\npulses_per_rev = 60\npowered = false\n"
-        "[axles.b]\ncircumference_m = 3.0188\npulses_per_rev = 90\npowered = false\n"
-    )
-    assert main(["compensate", str(log), "--axles", str(axles), "-o", str(tmp_path / "o.csv")]) == 0
+    log, axles = _log(tmp_path, 90)
+    assert main(["compensate", log, "--axles", axles, "-o", str(tmp_path / "o.csv")]) == 0
     err = capsys.readouterr().err
     assert "pulses_per_rev" in err and "x1.2" in err
 

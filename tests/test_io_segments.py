@@ -129,6 +129,25 @@ def test_at_a_reset_the_other_axles_keep_their_step(tmp_path):
     assert gap_pulses(log, "a1", AXLE, 70.0) == [None]
 
 
+def _write_axles(tmp_path: Path, columns: dict[str, np.ndarray], t: np.ndarray) -> None:
+    names = list(columns)
+    lines = ["time_s," + ",".join(names)]
+    lines += [
+        f"{float(t[i])!r}," + ",".join(str(columns[n][i]) for n in names) for i in range(t.size)
+    ]
+    (tmp_path / "log.csv").write_text("\n".join(lines) + "\n")
+    toml = "sample_rate_hz = 100.0\n"
+    for n in names:
+        toml += f"[axles.{n}]\ncircumference_m = 3.0188\npowered = {str(n != 'free').lower()}\n"
+    (tmp_path / "axles.toml").write_text(toml)
+
+
+def _main(tmp_path: Path, out: Path, *options: str) -> int:
+    """``slipslide compensate`` of :func:`_write_axles`' files into ``out``."""
+    log, axles = str(tmp_path / "log.csv"), str(tmp_path / "axles.toml")
+    return main(["compensate", log, "--axles", axles, "-o", str(out), *options])
+
+
 @pytest.mark.parametrize("reset", [("free",), ("free", "driven"), ("free", "driven", "other")])
 @pytest.mark.parametrize("chunk_rows", ["0", "1000"])
 def test_a_reset_of_the_free_axle_keeps_the_fused_distance(tmp_path, capsys, reset, chunk_rows):
@@ -141,20 +160,9 @@ def test_a_reset_of_the_free_axle_keeps_the_fused_distance(tmp_path, capsys, res
     columns = {n: counts.copy() for n in names}
     for n in reset:
         columns[n][4000:] = (counts[4000:] - counts[4000]) % 65536  # restarted at 0
-    lines = ["time_s," + ",".join(names)]
-    lines += [
-        f"{float(t[k])!r}," + ",".join(str(columns[n][k]) for n in names) for k in range(t.size)
-    ]
-    (tmp_path / "log.csv").write_text("\n".join(lines) + "\n")
-    toml = "sample_rate_hz = 100.0\n"
-    for n in names:
-        toml += f"[axles.{n}]\ncircumference_m = 3.0188\npowered = {str(n != 'free').lower()}\n"
-    (tmp_path / "axles.toml").write_text(toml)
+    _write_axles(tmp_path, columns, t)
     out = tmp_path / "out.csv"
-    code = main(
-        ["compensate", str(tmp_path / "log.csv"), "--axles", str(tmp_path / "axles.toml"),
-         "-o", str(out), "--chunk-rows", chunk_rows]
-    )  # fmt: skip
+    code = _main(tmp_path, out, "--chunk-rows", chunk_rows)
     err = capsys.readouterr().err
     assert code == 0, err
     assert f"of {'axles' if len(reset) > 1 else 'axle'} 'free'" in err
@@ -190,20 +198,9 @@ def test_the_fused_bounds_never_narrow_at_a_break(tmp_path, capsys, kind, chunk_
         k = 4500
         columns["driven"][k:] = (counts[k:] - counts[k]) % 65536  # restarted at 0
     truth = (columns["free"] - columns["free"][0]) * AXLE.pulse_distance_m
-    lines = ["time_s," + ",".join(names)]
-    lines += [
-        f"{float(t[i])!r}," + ",".join(str(columns[n][i]) for n in names) for i in range(t.size)
-    ]
-    (tmp_path / "log.csv").write_text("\n".join(lines) + "\n")
-    toml = "sample_rate_hz = 100.0\n"
-    for n in names:
-        toml += f"[axles.{n}]\ncircumference_m = 3.0188\npowered = {str(n != 'free').lower()}\n"
-    (tmp_path / "axles.toml").write_text(toml)
+    _write_axles(tmp_path, columns, t)
     out = tmp_path / "out.csv"
-    code = main(
-        ["compensate", str(tmp_path / "log.csv"), "--axles", str(tmp_path / "axles.toml"),
-         "-o", str(out), "--chunk-rows", chunk_rows]
-    )  # fmt: skip
+    code = _main(tmp_path, out, "--chunk-rows", chunk_rows)
     assert code == 0, capsys.readouterr().err
     table = pacsv.read_csv(out)
     train, lo, hi = (
@@ -216,19 +213,6 @@ def test_the_fused_bounds_never_narrow_at_a_break(tmp_path, capsys, kind, chunk_
     assert under[k] >= under[k - 1] + AXLE.pulse_distance_m, (under[k - 1], under[k])
     assert over[k] >= over[k - 1] + AXLE.pulse_distance_m, (over[k - 1], over[k])
     assert np.all((lo <= truth + 1e-9) & (truth - 1e-9 <= hi))
-
-
-def _write_axles(tmp_path: Path, columns: dict[str, np.ndarray], t: np.ndarray) -> None:
-    names = list(columns)
-    lines = ["time_s," + ",".join(names)]
-    lines += [
-        f"{float(t[i])!r}," + ",".join(str(columns[n][i]) for n in names) for i in range(t.size)
-    ]
-    (tmp_path / "log.csv").write_text("\n".join(lines) + "\n")
-    toml = "sample_rate_hz = 100.0\n"
-    for n in names:
-        toml += f"[axles.{n}]\ncircumference_m = 3.0188\npowered = {str(n != 'free').lower()}\n"
-    (tmp_path / "axles.toml").write_text(toml)
 
 
 @pytest.mark.parametrize("method", ["fusion", "paper"])
@@ -245,10 +229,7 @@ def test_a_counter_that_counts_down_is_refused_with_its_row(tmp_path, capsys, me
     _write_axles(tmp_path, {"free": counts, "driven": counts}, t)
     out = tmp_path / "out.csv"
     out.write_text("old\n")
-    code = main(
-        ["compensate", str(tmp_path / "log.csv"), "--axles", str(tmp_path / "axles.toml"),
-         "-o", str(out), "--method", method, "--chunk-rows", chunk_rows]
-    )  # fmt: skip
+    code = _main(tmp_path, out, "--method", method, "--chunk-rows", chunk_rows)
     err = capsys.readouterr().err
     assert code == 2
     assert err.count("\n") == 1 and "Traceback" not in err
@@ -271,10 +252,7 @@ def test_a_reset_to_near_zero_is_split_not_taken_for_a_reversal(tmp_path, capsys
     assert low[k - 1] == 5 and low[k] == 2 and np.all(np.diff(low[k:]) >= 0)
     _write_axles(tmp_path, {"free": counts, "driven": low}, t)
     out = tmp_path / "out.csv"
-    code = main(
-        ["compensate", str(tmp_path / "log.csv"), "--axles", str(tmp_path / "axles.toml"),
-         "-o", str(out), "--chunk-rows", chunk_rows]
-    )  # fmt: skip
+    code = _main(tmp_path, out, "--chunk-rows", chunk_rows)
     err = capsys.readouterr().err
     assert code == 0, err
     assert f"counter reset or jump at row {k + 1} of axle 'driven'" in err
@@ -290,10 +268,7 @@ def test_a_part_too_short_to_fuse_is_named_by_its_row(tmp_path, capsys, chunk_ro
     jumped[k] = (counts[k] + 20000) % 65536
     jumped[k + 1 :] = (counts[k + 1 :] + 40000) % 65536
     _write_axles(tmp_path, {"free": counts, "driven": jumped}, t)
-    code = main(
-        ["compensate", str(tmp_path / "log.csv"), "--axles", str(tmp_path / "axles.toml"),
-         "-o", str(tmp_path / "out.csv"), "--chunk-rows", chunk_rows]
-    )  # fmt: skip
+    code = _main(tmp_path, tmp_path / "out.csv", "--chunk-rows", chunk_rows)
     err = capsys.readouterr().err.splitlines()
     assert code == 2
     assert err[-1] == (
