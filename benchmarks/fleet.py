@@ -8,7 +8,12 @@
   work alone (from the workers being up to the last log done);
 * start-up: a bare ``slipslide --help`` process, ``slipslide compensate --help``, and a
   ``slipslide compensate`` process on a 1-second log (imports and the compiled kernels'
-  loading, the cost every per-log process would pay), against ``python -c pass``.
+  loading, the cost every per-log process would pay), against ``python -c pass``, a
+  process importing numpy and pyarrow's CSV and Parquet modules, and the floor of any
+  numba-compiled engine: a process that imports numba and calls one trivial
+  ``@njit(cache=True)`` kernel loaded from its cache (numba's import, its typing and
+  lowering registries, LLVM's start and the cache load; ``--startup-only`` runs just
+  these).
 
 The logs are synthesised with numpy from a speed profile (stops, cruising, a few slips)
 through wrapping 16-bit counters, written as CSV with pyarrow: every run reads and writes
@@ -246,8 +251,19 @@ def bench_startup(folder: Path) -> dict:
     pacsv.write_csv(pa.table(cols), folder / "tiny.csv")
     (folder / "axles.toml").write_text(axles_toml())
     exe = Path(sys.executable).with_name("slipslide")
+    floor = folder / "numba_floor.py"
+    floor.write_text(
+        "import numpy as np\nimport numba\n\n\n@numba.njit(cache=True)\ndef f(x):\n"
+        "    return x[0] + 1.0\n\n\nf(np.ones(1))\n"
+    )
     commands = {
         "python -c pass": [sys.executable, "-c", "pass"],
+        "python: import numpy, pyarrow csv + parquet": [
+            sys.executable,
+            "-c",
+            "import numpy, pyarrow.csv, pyarrow.parquet",
+        ],
+        "python: numba, one cached kernel": [sys.executable, str(floor)],
         "slipslide --help": [str(exe), "--help"],
         "slipslide compensate --help": [str(exe), "compensate", "--help"],
         "slipslide compensate (1 s log)": [
@@ -278,7 +294,13 @@ def main() -> int:
     p.add_argument("--hours", type=float, default=1.0)
     p.add_argument("--repeat", type=int, default=2, help="runs of each configuration")
     p.add_argument("--out", help="write the results as Markdown here")
+    p.add_argument("--startup-only", action="store_true", help="only the start-up processes")
     args = p.parse_args()
+    if args.startup_only:
+        with tempfile.TemporaryDirectory(prefix="slipslide-startup-") as tmp:
+            for label, (best, median) in bench_startup(Path(tmp)).items():
+                print(f"{label:>44}: best {best:.3f} s, median {median:.3f} s")
+        return 0
 
     with tempfile.TemporaryDirectory(prefix="slipslide-fleet-") as tmp:
         root = Path(tmp) / "runs"
