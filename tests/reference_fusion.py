@@ -371,15 +371,20 @@ def causal_filter(
         ]
         fast = [abs(e[i]) > gate[i] for i in axles]
         # common mode: the whole train changed its motion
-        if not has_accel and n_axles >= 2:
-            # at least one axle beyond its gate, and every axle on that same side
+        if n_axles >= 2 and (has_free or not has_accel):
+            # at least one axle beyond its gate, and every axle on that same side; with an
+            # accelerometer only the faster side (a free-rolling wheel cannot be faster)
             all_above = any(e[i] > gate[i] for i in axles) and all(e[i] > 0 for i in axles)
             all_below = any(e[i] < -gate[i] for i in axles) and all(e[i] < 0 for i in axles)
+            if has_accel:
+                all_below = False
             together = max(u) - min(u) <= min(gate)
             feasible = all(-d_max <= g[i] <= a_max for i in axles)
             if (all_above or all_below) and together and feasible:
                 P_pred = mean(u)
                 Ap = mean(g)
+                if has_accel:
+                    P_pred = mean(u[i] for i in axles if not powered[i])
                 e = [u[i] - P_pred for i in axles]  # the gates keep their values
         anom = [False] * n_axles
         state = [ADHERED] * n_axles

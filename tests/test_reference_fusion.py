@@ -272,24 +272,11 @@ def test_the_bounds_contain_the_true_distance(name, smooth):
     assert np.all(true <= res.hi), f"first under-reading at {np.argmax(true > res.hi)}"
 
 
-SLOW_TRACKER = (
-    "docs/fusion.md (the engine agrees to 1e-9): with an accelerometer the tracker gain is "
-    "beta1 * accel_track_ratio = 0.002 a sample at 100 Hz, and the bias b, a running mean "
-    "at first, takes up the observer's lag while the train starts (b = 0.144 m/s^2 at "
-    "k=200 against a true 0.04), so P falls behind the axles and the causal filter rejects "
-    "the one free axle at k=357..536 (e = 0.231 > gate 0.229 m/s at k=357): D ends 0.32 m "
-    "short of it (max 0.36 m), the test asks < 0.1 m"
-)
-
-
 def _follow_cases():
     for name in WITH_REFERENCE:
         for smooth in (True, False):
-            marks = []
-            if name == "slip-slide-accel" and not smooth:
-                marks = [pytest.mark.xfail(strict=True, reason=SLOW_TRACKER)]
             pass_name = "smoother" if smooth else "causal"
-            yield pytest.param(name, smooth, marks=marks, id=f"{pass_name}-{name}")
+            yield pytest.param(name, smooth, id=f"{pass_name}-{name}")
 
 
 @pytest.mark.parametrize(("name", "smooth"), list(_follow_cases()))

@@ -379,7 +379,7 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float) -> float:
         r.e = r.u - P_pred
         r.gate = gate + r.q_gate
         r.gate += widen
-    if not p.has_accel and n >= 2:
+    if n >= 2 and (p.has_free or not p.has_accel):
         # common mode: every axle off the same way, together, within the vehicle's limits
         pos = 0
         neg = 0
@@ -407,9 +407,21 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float) -> float:
             if r.g < -p.d_max or r.g > p.a_max:
                 within = False
         same_side = (pos > 0 and min_e > 0.0) or (neg > 0 and max_e < 0.0)
+        if p.has_accel:
+            # with an accelerometer only every axle faster, free-rolling ones too: a free
+            # wheel cannot spin faster than the train, so the prediction is low
+            same_side = pos > 0 and min_e > 0.0
         if same_side and max_u - min_u <= min_gate and within:
             P_pred = sum_u / n
             tr.Ap = sum_g / n
+            if p.has_accel:  # the free-rolling wheels' mean: driven ones may creep
+                k_free = 0
+                s_free = 0.0
+                for i in range(n):
+                    if ax[i].unpowered:
+                        k_free += 1
+                        s_free += ax[i].u
+                P_pred = s_free / k_free
             for i in range(n):
                 r = ax[i]
                 r.e = r.u - P_pred
