@@ -112,6 +112,7 @@ class Params:
     accel_uncertainty: float = 0.05
     coast_accel_ratio: float = 0.25
     leak_s: float = 0.5
+    creep_ratio: float = 0.01
     track_time_s: float = 2.0
     accel_margin: float = 0.5
     standin_ratio: float = 0.2
@@ -320,7 +321,8 @@ def causal_filter(
     agree = [readmit_n] * n_axles
     coast = 0.0
     v_c = 0.0
-    C = 0.0
+    C_lo = 0.0  # the bounds' permanent widening below D
+    C_hi = 0.0  # ... and above it
     Asum = [0.0] * n_axles
     Bsum = [0.0] * n_axles
     z = [0.0] * n_axles
@@ -464,16 +466,22 @@ def causal_filter(
         # 4. Leak allowance
         for i in U_prev:
             if anom[i]:
-                C = C + p.leak_s * gate[i]
+                C_lo = C_lo + p.leak_s * gate[i]
+                C_hi = C_hi + p.leak_s * gate[i]
 
         if W > 0:
             # 5. Trusted step
             if coast > 0:
-                C = C + coast_width(coast, v_c, p, a_unc)
+                C_lo = C_lo + coast_width(coast, v_c, p, a_unc)
+                C_hi = C_hi + coast_width(coast, v_c, p, a_unc)
                 coast = 0.0
             dD = sum((d[i][k] - d[i][k - 1]) / s[i] for i in U) / W
             V = sum(u[i] for i in U) / W
             A = sum(g[i] for i in U) / W
+            if not holds_unpowered(U):  # driven axles only: their creep is unseen
+                C_lo = C_lo + p.creep_ratio * abs(dD)
+                if A < 0:  # braking: they may slide too
+                    C_hi = C_hi + p.creep_ratio * abs(dD)
             if has_accel:
                 nb = nb + 1
                 b = b + max(alpha_bias, 1 / nb) * (f[k] - A - b)
@@ -524,8 +532,8 @@ def causal_filter(
         rows_D.append(D)
         rows_V.append(V)
         rows_A.append(A)
-        rows_hi.append(D + base + C + open_)
-        rows_lo.append(D - base - C - open_)
+        rows_hi.append(D + base + C_hi + open_)
+        rows_lo.append(D - base - C_lo - open_)
         rows_b.append(b)
         rows_state.append(state)
         rows_anom.append(list(anom))
@@ -754,12 +762,20 @@ def smoother(
     # 7. Bounds
     lo = np.zeros(n)
     hi = np.zeros(n)
-    C = 0.0
+    C_lo = 0.0
+    C_hi = 0.0
     for k in range(n):
-        C = C + C_add[k]
+        C_lo = C_lo + C_add[k]
+        C_hi = C_hi + C_add[k]
+        # driven axles only (a trusted sample whose U holds no unpowered axle): their
+        # creep; A is still rule 5's value at a trusted sample
+        if k >= 1 and Us[k] and not any(not powered[i] for i in Us[k]):
+            C_lo = C_lo + p.creep_ratio * abs(dD[k])
+            if A[k] < 0:
+                C_hi = C_hi + p.creep_ratio * abs(dD[k])
         base = p.bound_pulses * q_max + p.circumference_tolerance * D[k]
-        hi[k] = D[k] + base + C + open_[k]
-        lo[k] = D[k] - base - C - open_[k]
+        hi[k] = D[k] + base + C_hi + open_[k]
+        lo[k] = D[k] - base - C_lo - open_[k]
 
     # 8. Per-axle compensated distance
     yl = y.tolist()

@@ -136,6 +136,39 @@ def test_two_driven_axles_slipping_together_coast_on_the_accelerometer() -> None
     assert np.max(np.abs(without.distance_m - x)) <= raw
 
 
+@pytest.mark.parametrize("smooth", [True, False])
+def test_the_bounds_hold_an_unseen_creep_of_driven_axles_used_alone(smooth: bool) -> None:
+    """Two driven axles creeping 0.8 % forward together while they pull, and 0.8 % back
+    while the train brakes: nothing can see it (no free-rolling axle; a common creep below
+    the gates), the distance over-reads by up to 0.8 % of the run. The bounds' creep
+    allowance (``creep_ratio`` 1 % of the distance while driven axles alone are used)
+    holds the truth; without it (0) the old bounds excluded it."""
+    rate = 100.0
+    v, x = motion(rate)
+    braking = np.gradient(v) < 0.0
+    wheel = wheel_distance(v * np.where(braking, 1.0 - 0.008, 1.0 + 0.008), rate)
+    axles = {"a": DRIVEN, "b": DRIVEN}
+    c = {"a": counts(wheel, DRIVEN), "b": counts(wheel, DRIVEN, 0.6)}
+    vehicle = Vehicle.of_class("passenger")
+    res = fuse(c, axles, rate, vehicle=vehicle, smooth=smooth)
+    old = fuse(c, axles, rate, vehicle=vehicle, smooth=smooth,
+               settings=FusionSettings(creep_ratio=0.0))  # fmt: skip
+    over = res.distance_m - x
+    assert over.max() > 4.0, "the creep is not seen: the distance over-reads"
+    assert not any(res.state[n].any() for n in axles)
+    np.testing.assert_array_equal(res.distance_m, old.distance_m)  # only the bounds change
+    assert np.mean((old.distance_lo_m <= x) & (x <= old.distance_hi_m)) < 0.5
+    assert np.all(res.distance_lo_m <= x) and np.all(x <= res.distance_hi_m)
+    # one-sided: pulling widens only the under-reading side
+    k = int(60 * rate)  # cruising
+    assert res.distance_m[k] - res.distance_lo_m[k] > 1.5 * (
+        res.distance_hi_m[k] - res.distance_m[k]
+    )
+    assert np.all(res.distance_lo_m <= res.distance_m) and np.all(
+        res.distance_m <= res.distance_hi_m
+    )
+
+
 def test_a_common_change_of_the_train_is_not_an_anomaly() -> None:
     """A hard brake application seen by every axle at once opens no interval."""
     rate = 100.0

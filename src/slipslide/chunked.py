@@ -401,7 +401,7 @@ class _Fusion:
         tol = p["circumference_tolerance"]
         obs = self._observer()
         held: dict[str, NDArray] | None = None
-        D0, C0 = 0.0, 0.0
+        D0, C0_lo, C0_hi = 0.0, 0.0, 0.0  # the bounds' widths below and above D so far
         z0: NDArray[np.float64] = np.zeros(n)
         emitted = 0  # samples of the segment written
         start = 0  # the segment's sample at the window's start
@@ -462,8 +462,8 @@ class _Fusion:
                     )  # fmt: skip
                     base_g = bq + tol * D_g
                     # the bounds' widths (C and the open gap's) as the window has them
-                    lo = D_g - base_g - (C0 + (D_l - base_l - out[3, : e + 1]))
-                    hi = D_g + base_g + (C0 + (out[4, : e + 1] - D_l - base_l))
+                    lo = D_g - base_g - (C0_lo + (D_l - base_l - out[3, : e + 1]))
+                    hi = D_g + base_g + (C0_hi + (out[4, : e + 1] - D_l - base_l))
                 else:
                     D_g, lo, hi, zg = D_l, out[3, : e + 1], out[4, : e + 1], z[:, : e + 1]
                 sl = slice(skip, e + 1)
@@ -485,7 +485,8 @@ class _Fusion:
                 )
                 emitted = start + e + 1
                 D0 = float(D_g[e])
-                C0 = float(C0 + (D_l[e] - base_l[e] - out[3, e]))
+                C0_lo = float(C0_lo + (D_l[e] - base_l[e] - out[3, e]))
+                C0_hi = float(C0_hi + (out[4, e] - D_l[e] - base_l[e]))
                 z0 = zg[:, e].copy()
             if e > 0:
                 start += e

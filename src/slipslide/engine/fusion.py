@@ -61,6 +61,7 @@ PARAM_DTYPE = np.dtype(
         ("speed_uncertainty", np.float64),  # m/s
         ("a_unc", np.float64),  # m/s^2
         ("leak_s", np.float64),  # s
+        ("creep_ratio", np.float64),  # 1, undetected creep of driven axles used alone
         ("beta1", np.float64),  # tracker speed gain
         ("accel_track_ratio", np.float64),  # tracker gain share with an accelerometer
         ("has_free", np.bool_),  # the log has free-rolling (unpowered) axles
@@ -91,7 +92,8 @@ TRAIN_DTYPE = np.dtype(
         ("Ap", np.float64),  # tracker acceleration, m/s^2
         ("coast", np.float64),  # time coasting so far, s (0: not coasting)
         ("v_c", np.float64),  # speed when the coast began, m/s
-        ("C", np.float64),  # permanent widening of the bounds, m
+        ("C_lo", np.float64),  # permanent widening of the bounds below D, m
+        ("C_hi", np.float64),  # ... and above D, m
         ("lo", np.float64),  # lower distance bound, m
         ("hi", np.float64),  # upper distance bound, m
         ("W", np.int64),  # number of axles used
@@ -308,8 +310,8 @@ def set_bounds(tr: Any, p: Any) -> None:
     """Step 2, rule 7: ``lo``/``hi`` around ``D``."""
     base = p.bound_pulses * p.q_max + p.circumference_tolerance * tr.D
     open_part = coast_width(tr.coast, tr.v_c, p) if tr.coast > 0.0 else 0.0
-    tr.hi = tr.D + base + tr.C + open_part
-    tr.lo = tr.D - base - tr.C - open_part
+    tr.hi = tr.D + base + tr.C_hi + open_part
+    tr.lo = tr.D - base - tr.C_lo - open_part
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -348,7 +350,8 @@ def filter_init(tr: Any, ax: Any, p: Any, f: float) -> None:
     tr.n_bias = 1
     tr.coast = 0.0
     tr.v_c = 0.0
-    tr.C = 0.0
+    tr.C_lo = 0.0
+    tr.C_hi = 0.0
     set_bounds(tr, p)
 
 
@@ -543,7 +546,9 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
 def trusted_step(tr: Any, ax: Any, p: Any, f: float, P_pred: float) -> float:
     """Step 2, rule 5: the train from the used axles; bias and scales learnt; returns ``dD``."""
     if tr.coast > 0.0:
-        tr.C += coast_width(tr.coast, tr.v_c, p)
+        w = coast_width(tr.coast, tr.v_c, p)
+        tr.C_lo += w
+        tr.C_hi += w
         tr.coast = 0.0
     dD = 0.0
     V = 0.0
@@ -564,10 +569,18 @@ def trusted_step(tr: Any, ax: Any, p: Any, f: float, P_pred: float) -> float:
         tr.b = tr.b + alpha * (f - tr.A - tr.b)
     # the tracker follows the preferred (free-rolling) axles; driven axles standing in
     # for them pull it only weakly
-    reference = not p.has_free
+    free_used = False
     for i in range(ax.shape[0]):
         if ax[i].used and ax[i].unpowered:
-            reference = True
+            free_used = True
+    if not free_used:
+        # driven axles only: a creep below the gates is seen by nothing; pulling, they
+        # over-read (lo widens); braking, they may also slide and under-read (hi too)
+        c = p.creep_ratio * abs(dD)
+        tr.C_lo += c
+        if tr.A < 0.0:
+            tr.C_hi += c
+    reference = free_used or not p.has_free
     gain = p.beta1 if reference else p.beta1 * p.standin_ratio
     if p.has_accel:
         gain *= p.accel_track_ratio  # the accelerometer predicts well: follow the axles slowly
@@ -652,7 +665,8 @@ def filter_step(tr: Any, ax: Any, p: Any, f: float) -> None:
     for i in range(ax.shape[0]):
         r = ax[i]
         if r.used and r.anomalous:
-            tr.C += p.leak_s * r.gate
+            tr.C_lo += p.leak_s * r.gate
+            tr.C_hi += p.leak_s * r.gate
     # 3. used set
     tr.W = choose_used(ax)
     # 5./6. trusted or coasting
@@ -879,13 +893,14 @@ def smooth_assemble(
     kept. A speed channel's measured distance (its observer's) is written into ``y``.
     """
     trusted = np.empty(y.shape[1], dtype=np.bool_)
+    driven = np.empty(y.shape[1], dtype=np.bool_)
     trusted_samples(
         y, dva, obs, start, s, unpowered, p.T, state_f, flags_f, state_b, flags_b,
-        out, state, used, excluded, trusted,
+        out, state, used, excluded, trusted, driven,
     )  # fmt: skip
     bridge_gaps(f, p, bias_f, state, trusted, out)
     compensated_distances(y, s, excluded, out[0], z)
-    distance_bounds(p, out)
+    distance_bounds(p, driven, out)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -893,10 +908,12 @@ def trusted_samples(
     y: NDArray, dva: NDArray, obs: Any, start: NDArray, s: NDArray, unpowered: NDArray,
     T: float, state_f: NDArray, flags_f: NDArray, state_b: NDArray, flags_b: NDArray,
     out: NDArray, state: NDArray, used: NDArray, excluded: NDArray, trusted: NDArray,
+    driven: NDArray,
 ) -> None:  # fmt: skip
     """Step 3, rules 4 and 5 (with Step 1 on the way, see :func:`smooth_assemble`): each
-    sample's exclusion, state and used set; at a trusted sample (``trusted``) the used
-    axles' means ``V``, ``A`` in ``out[1]``, ``out[2]`` and ``dD`` in ``out[0]``; at a
+    sample's exclusion, state and used set; at a trusted sample (``trusted``; ``driven``
+    where its used axles are all powered) the used axles' means ``V``, ``A`` in
+    ``out[1]``, ``out[2]`` and ``dD`` in ``out[0]``; at a
     sample of a gap the slowest and the fastest axle speed there in ``out[1]``,
     ``out[2]`` (for rule 6, which replaces them). ``out[3]`` and ``out[4]`` (rule 7's open
     and permanent widths) start at 0."""
@@ -939,6 +956,7 @@ def trusted_samples(
                 W += 1
         # 5. trusted samples
         trusted[k] = W > 0
+        driven[k] = W > 0 and not any_free
         if W > 0:
             sv = 0.0
             sa = 0.0
@@ -1084,21 +1102,30 @@ def compensated_distances(
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def distance_bounds(p: Any, out: NDArray) -> None:
+def distance_bounds(p: Any, driven: NDArray, out: NDArray) -> None:
     """Step 3, rules 6 and 7: ``D`` the sum of the steps ``dD`` (``out[0]``, replaced by
-    it), then ``lo``, ``hi`` in ``out[3]``, ``out[4]`` from the open widths there and the
-    permanent ones added to ``C`` (:func:`bridge_gaps`)."""
+    it), then ``lo``, ``hi`` in ``out[3]``, ``out[4]`` from the open widths there, the
+    permanent ones added to ``C_lo`` and ``C_hi`` (:func:`bridge_gaps`) and the driven
+    axles' creep where they alone are used (``driven``; ``A`` in ``out[2]``)."""
     N = out.shape[1]
     D = 0.0
-    C = 0.0
+    C_lo = 0.0
+    C_hi = 0.0
     for k in range(N):
-        D += out[0, k]
-        C += out[4, k]
+        dD = out[0, k]
+        D += dD
+        C_lo += out[4, k]
+        C_hi += out[4, k]
+        if driven[k] and k > 0:
+            c = p.creep_ratio * abs(dD)
+            C_lo += c
+            if out[2, k] < 0.0:
+                C_hi += c
         open_w = out[3, k]
         base = p.bound_pulses * p.q_max + p.circumference_tolerance * D
         out[0, k] = D
-        out[3, k] = D - base - C - open_w
-        out[4, k] = D + base + C + open_w
+        out[3, k] = D - base - C_lo - open_w
+        out[4, k] = D + base + C_hi + open_w
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

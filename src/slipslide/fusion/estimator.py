@@ -166,6 +166,7 @@ def parameters(
         else st.coast_accel_ratio * (vehicle.max_accel_mps2 + vehicle.max_decel_mps2)
     )
     r["leak_s"] = st.leak_s
+    r["creep_ratio"] = st.creep_ratio
     r["beta1"] = min(1.0, 2.0 * T / st.track_time_s)
     r["jerk_limit"] = st.jerk_limit_mps3
     r["relock_s"] = st.relock_s

@@ -148,6 +148,14 @@ class FusionSettings:
         maximum=60.0,
         doc="causal bounds: time a slip may pull the distance before it is caught",
     )
+    creep_ratio: float = setting(
+        0.01,
+        unit="1",
+        minimum=0.0,
+        maximum=0.5,
+        doc="bounds: while only driven axles are used, the distance may over-read by this share"
+        " (their creep, seen by nothing; under braking also under-read)",
+    )
     track_time_s: float = setting(
         2.0,
         unit="s",
