@@ -128,6 +128,9 @@ def score_run(job: tuple[str, str, int]) -> dict[str, Any]:
     out["inside"] = float(inside.mean())
     half = (train.distance_hi_m - train.distance_lo_m) / 2
     out["tightness"] = float(np.max(half / (5.0 + 0.05 * np.abs(d_true))))
+    # the estimate's own error against the same allowance: above 0.1, no bounds that hold
+    # the truth can be 10x tighter than ETCS there (the two floors conflict)
+    out["error_etcs"] = float(np.max(np.abs(err) / (5.0 + 0.05 * np.abs(d_true))))
     out["intervals"] = len(train.intervals)
     out["clean_change_m"] = float(
         max(np.max(np.abs(train.axle_distance_m[n] - train.axle_distance_raw_m[n])) for n in axles)
@@ -159,9 +162,10 @@ def summarise(rows: list[dict[str, Any]], title: str) -> list[str]:
     lines.append(
         "| scenario | runs | axles | accel | fused max m (median / worst) | limit m (median) "
         "| fused - limit m (median / worst) | best raw max m (median) | worse than best raw "
-        "| bounds hold (min share) | bound width / ETCS (max) | intervals (median) |"
+        "| bounds hold (min share) | bound width / ETCS (max) | fused error / ETCS (max) "
+        "| intervals (median) |"
     )
-    lines.append("|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    lines.append("|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     by: dict[str, list[dict[str, Any]]] = {}
     for r in rows:
         by.setdefault(r["scenario"], []).append(r)
@@ -178,6 +182,7 @@ def summarise(rows: list[dict[str, Any]], title: str) -> list[str]:
             f"| {statistics.median([r['best_raw_max_m'] for r in rs]):.3f} "
             f"| {worse} of {len(rs)} | {min(r['inside'] for r in rs):.4f} "
             f"| {max(r['tightness'] for r in rs):.3f} "
+            f"| {max(r['error_etcs'] for r in rs):.3f} "
             f"| {statistics.median([r['intervals'] for r in rs]):.0f} |"
         )
     lines.append("")
@@ -269,6 +274,15 @@ def floors(rows: list[dict[str, Any]]) -> list[str]:
         f"- bounds contain the truth in >= 99 % of every run's samples: worst run "
         f"{held:.2%}, {verdict(held >= 0.99)}; >= 10x tighter than 5 m + 5 %: widest "
         f"{tight:.3f} of it, {verdict(tight <= 0.1)}"
+    )
+    conflict = [r for r in rows if r["error_etcs"] > 0.1]
+    rest = [r for r in rows if r["error_etcs"] <= 0.1]
+    out.append(
+        f"- the two bound floors conflict (the fused error itself exceeds 0.1x ETCS, so bounds "
+        f"that hold it cannot be 10x tighter) on {len(conflict)} of {len(rows)} runs; of the "
+        f"other {len(rest)}: bounds hold on {sum(r['inside'] >= 0.99 for r in rest)}, within "
+        f"0.1x ETCS on {sum(r['tightness'] <= 0.1 for r in rest)}, both on "
+        f"{sum(r['inside'] >= 0.99 and r['tightness'] <= 0.1 for r in rest)}"
     )
     return out
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import re
 from pathlib import Path
 
@@ -41,6 +42,8 @@ def run_dir(tmp_path_factory) -> Path:
     assert "[accelerometer]" in axles
     (folder / "axles-acc.toml").write_text(axles)
     (folder / "axles.toml").write_text(re.sub(r"\[accelerometer\][^\[]*", "", axles))
+    # every axle driven: the bounds' creep widening makes them asymmetric (C_lo != C_hi)
+    (folder / "axles-driven.toml").write_text(axles.replace("powered = false", "powered = true"))
     table = pacsv.read_csv(folder / "log.csv")
     n = 8000
     t = table.column("time_s").to_numpy()[:n]
@@ -123,7 +126,12 @@ def test_the_paper_method_by_chunks_writes_the_same_files(run_dir, log, capsys):
 
 
 @pytest.mark.parametrize(
-    ("log", "axles"), [("clean.csv", "axles.toml"), ("damaged.csv", "axles-acc.toml")]
+    ("log", "axles"),
+    [
+        ("clean.csv", "axles.toml"),
+        ("damaged.csv", "axles-acc.toml"),
+        ("damaged.csv", "axles-driven.toml"),
+    ],
 )
 def test_the_fusion_by_chunks_equals_the_whole_log(run_dir, log, axles, capsys):
     capsys.readouterr()
@@ -145,10 +153,19 @@ def test_the_fusion_by_chunks_equals_the_whole_log(run_dir, log, axles, capsys):
             np.testing.assert_allclose(b, a, rtol=0, atol=BOUNDS_TOLERANCE_M, err_msg=name)
         else:  # distances, speeds, states, flags: bit for bit
             np.testing.assert_array_equal(b, a, err_msg=name)
+    if axles == "axles-driven.toml":  # the two widths carried apart across the windows
+        d, lo, hi = (whole.column(c).to_numpy() for c in ("train_distance_m", *BOUNDS))
+        assert np.max((d - lo) - (hi - d)) > 0.1
     events = (run_dir / "ev-parts.csv").read_text()
     assert events == (run_dir / "ev-whole.csv").read_text() and events.count("\n") > 5
     assert out_parts.err == out_whole.err
-    assert out_parts.out.replace("parts.parquet", "whole.parquet") == out_whole.out
+    # the summary as written, but for its final bounds: rounding of their recovered widths
+    summary_parts = json.loads(out_parts.out.replace("parts.parquet", "whole.parquet"))
+    summary_whole = json.loads(out_whole.out)
+    for key in BOUNDS:
+        got, want = summary_parts["train"].pop(key), summary_whole["train"].pop(key)
+        assert abs(got - want) <= BOUNDS_TOLERANCE_M, key
+    assert summary_parts == summary_whole
 
 
 def test_a_failure_midway_leaves_the_old_output_and_no_temporary_file(

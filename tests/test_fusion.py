@@ -159,7 +159,10 @@ def test_the_bounds_hold_an_unseen_creep_of_driven_axles_used_alone(smooth: bool
     np.testing.assert_array_equal(res.distance_m, old.distance_m)  # only the bounds change
     assert np.mean((old.distance_lo_m <= x) & (x <= old.distance_hi_m)) < 0.5
     assert np.all(res.distance_lo_m <= x) and np.all(x <= res.distance_hi_m)
-    # one-sided: pulling widens only the under-reading side
+    # braking (A < 0) widens hi too: they may slide back
+    hi_w, old_hi_w = res.distance_hi_m - res.distance_m, old.distance_hi_m - old.distance_m
+    assert hi_w[-1] > old_hi_w[-1] + 0.5
+    # one-sided while they pull: lo widens, hi does not
     k = int(60 * rate)  # cruising
     assert res.distance_m[k] - res.distance_lo_m[k] > 1.5 * (
         res.distance_hi_m[k] - res.distance_m[k]
