@@ -275,3 +275,98 @@ def test_a_signal_while_compensating_by_chunks_leaves_no_temporary(tmp_path):
     assert proc.returncode == 143, err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["axles.toml", "log.csv", "out.csv"]
     assert (tmp_path / "out.csv").read_text() == "old"
+
+
+def _same_fused_outputs(folder: Path, whole: str, parts: str) -> None:
+    """The two Parquet outputs agree as the fusion's tests demand (bit for bit but the
+    bounds)."""
+    import pyarrow.parquet as pq
+
+    a_table, b_table = pq.read_table(folder / whole), pq.read_table(folder / parts)
+    assert b_table.schema.equals(a_table.schema) and b_table.num_rows == a_table.num_rows
+    for name in a_table.column_names:
+        a, b = a_table.column(name).to_numpy(), b_table.column(name).to_numpy()
+        if name in BOUNDS:
+            np.testing.assert_allclose(b, a, rtol=0, atol=BOUNDS_TOLERANCE_M, err_msg=name)
+        else:
+            np.testing.assert_array_equal(b, a, err_msg=name)
+
+
+def _both_paths(folder: Path, log: str, *extra: str, axles: str, capsys, out: str = "parquet"):  # type: ignore[no-untyped-def]
+    """The whole-log path's and the chunked path's stderr and stdout (outputs written to
+    whole.OUT and parts.OUT)."""
+    capsys.readouterr()
+    _compensate(folder, log, f"whole.{out}", *extra, "--chunk-rows", "0", axles=axles)
+    out_whole = capsys.readouterr()
+    _compensate(folder, log, f"parts.{out}", *extra, "--chunk-rows", str(ROWS), axles=axles)
+    out_parts = capsys.readouterr()
+    assert out_parts.out.replace(f"parts.{out}", f"whole.{out}") == out_whole.out
+    return out_whole.err, out_parts.err
+
+
+def test_a_settings_files_fusion_table_and_paper_keys_by_chunks(run_dir, tmp_path, capsys):
+    """The settings file's [fusion] table is used (it changes the result) and its
+    paper-only [settings] keys are said to be ignored, as over the whole log."""
+    (run_dir / "settings.toml").write_text(
+        '[settings]\nonset = "search-back"\nmax_gap_s = 1.0\n'
+        "[fusion]\njerk_rate_std_mps4 = 9.0\nspeed_gate_mps = 0.2\n"
+    )
+    extra = ("--settings", str(run_dir / "settings.toml"))
+    err_whole, err_parts = _both_paths(run_dir, "damaged.csv", *extra, axles="axles-acc.toml",
+                                       capsys=capsys)  # fmt: skip
+    assert err_parts == err_whole
+    assert "onset set the paper's per-axle method only" in err_whole
+    _same_fused_outputs(run_dir, "whole.parquet", "parts.parquet")
+    import pyarrow.parquet as pq
+
+    _compensate(run_dir, "damaged.csv", "plain.parquet", "--chunk-rows", str(ROWS),
+                axles="axles-acc.toml")  # fmt: skip
+    plain = pq.read_table(run_dir / "plain.parquet").column("train_speed_mps").to_numpy()
+    tuned = pq.read_table(run_dir / "parts.parquet").column("train_speed_mps").to_numpy()
+    assert not np.array_equal(plain, tuned)  # the [fusion] table was read
+
+
+@pytest.fixture(scope="module")
+def bad_dir(tmp_path_factory) -> Path:
+    """A 120 s, 50 Hz run (6000 rows) whose axles file is wrong: axle 'b' declared with
+    75 pulses a turn (it gives 60), the accelerometer's sign backwards; axle 'c' slips,
+    'd' never counts (dead: left out of the checks, known only at the end), a long gap
+    splits the log in two."""
+    from tests.test_fusion import DRIVEN, FREE, bump, counts, motion, wheel_distance
+
+    rate = 50.0
+    v, x = motion(rate)
+    t = np.arange(v.size) / rate
+    rng = np.random.default_rng(5)
+    accel = np.gradient(v, 1.0 / rate) + 0.02 + rng.normal(0.0, 0.05, v.size)
+    columns = {
+        "time_s": t,
+        "a": counts(x, FREE) % 65536,
+        "b": counts(x, FREE, 0.6) % 65536,
+        "c": counts(wheel_distance(v + bump(t, 20.0, 8.0, 2.0), rate), DRIVEN) % 65536,
+        "d": np.full(v.size, 1234),
+        "accel": accel,
+    }
+    keep = (t < 113.0) | (t > 115.0)  # a long gap (standing: no step in the distance)
+    folder = tmp_path_factory.mktemp("bad")
+    pacsv.write_csv(pa.table({k: c[keep] for k, c in columns.items()}), folder / "log.csv")
+    (folder / "axles.toml").write_text(
+        f"sample_rate_hz = {rate}\n"
+        '[accelerometer]\ncolumn = "accel"\nsign = -1.0\n'
+        "[axles.a]\ncircumference_m = 3.0188\npowered = false\n"
+        "[axles.b]\ncircumference_m = 3.0188\npulses_per_rev = 75\npowered = false\n"
+        "[axles.c]\ncircumference_m = 2.9714\npowered = true\n"
+        "[axles.d]\ncircumference_m = 3.0188\npowered = false\n"
+    )
+    return folder
+
+
+def test_the_plausibility_checks_by_chunks_warn_as_over_the_whole_log(bad_dir, capsys):
+    """A wrong pulses_per_rev and a backward accelerometer: both warned about, the same
+    lines by chunks (the counted distances kept on disk, checked once the dead axles are
+    known)."""
+    err_whole, err_parts = _both_paths(bad_dir, "log.csv", axles="axles.toml", capsys=capsys)
+    assert err_parts == err_whole
+    assert "'b' x0.8" in err_whole and "pulses_per_rev" in err_whole
+    assert "[accelerometer] sign" in err_whole and "axle 'd' never moves" in err_whole
+    _same_fused_outputs(bad_dir, "whole.parquet", "parts.parquet")

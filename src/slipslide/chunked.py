@@ -679,22 +679,19 @@ def compensate_chunked(
     InputError
         For any bad input, as the whole-log path.
     """
-    from slipslide.fusion import FusionSettings
     from slipslide.io import formats
     from slipslide.io.atomic import atomic_path
-    from slipslide.io.config import read_axles
-    from slipslide.pipeline import read_settings_for, resolve_method
+    from slipslide.pipeline import read_run_settings
     from slipslide.runner import engine_params
     from slipslide.segments import part_settings
     from slipslide.vehicle import Vehicle
 
     log_file, axles_file = str(log_path), str(axles_path)
-    settings_name = None if settings_file is None else str(settings_file)
-    config = read_axles(axles_file)
-    log_method = resolve_method(config, settings_name, method, preset)
-    per_axle = "raw" if log_method == "fusion" else log_method
-    settings = read_settings_for(config, settings_name, per_axle, preset)
-    fusion_settings = FusionSettings.from_mapping(config.fusion, file=axles_file)
+    run_settings = read_run_settings(
+        log_file, axles_file, settings_file=settings_file, method=method, preset=preset
+    )
+    config, log_method, settings = run_settings.config, run_settings.method, run_settings.settings
+    settings_name, fusion_settings = run_settings.settings_file, run_settings.fusion
     if settings.reference_axle:
         raise NotChunkable("settings.reference_axle is set")
     if any(getattr(a, "is_speed", False) for a in config.axles.values()):
@@ -732,7 +729,8 @@ def compensate_chunked(
             try:
                 sign = None if config.accelerometer is None else config.accelerometer.sign
                 run = _Run(scanned, config.axles, settings, fusion_settings, vehicle, chunk_rows,
-                           folder, writer, fused, part_settings, sign)  # fmt: skip
+                           folder, writer, fused, part_settings, sign,
+                           run_settings.warnings)  # fmt: skip
                 run.all_segments()
             finally:
                 writer.close()
@@ -765,6 +763,7 @@ class _Run:
         fused: bool,
         part_settings: Callable[[Settings, bool], Settings],
         accel_sign: float | None = None,
+        warnings: tuple[str, ...] = (),
     ) -> None:
         self.accel_sign = accel_sign
         self.scanned, self.axles, self.settings = scanned, axles, settings
@@ -779,8 +778,11 @@ class _Run:
             else ("distance", "distance_raw", "speed", "speed_raw", "accel", "slip")
         )
         self.file = scanned.file
-        self.warnings = list(scanned.warnings)
+        self.warnings = [*scanned.warnings, *warnings]
         n = len(self.names)
+        # the fusion's counted distances, joined over the segments, for the plausibility
+        # checks once the dead axles are known (slipslide.fusion.checks)
+        self.counted = ChunkStore(folder, "counted")
         # per axle, joined over the segments (slipslide.segments.join_segments)
         self.offset_m = [0.0] * n
         self.offset_raw_m = [0.0] * n
@@ -957,6 +959,14 @@ class _Run:
             cols[f"{name}_state"] = np.ascontiguousarray(f["state"][:, i])
             cols[f"{name}_used"] = f["used"][:, i].astype(np.uint8)
             self.used_sum[i] += int(f["used"][:, i].sum())
+        # as the whole log's axle_distance_raw_m: each part's shifted by its offset
+        self.counted.append(
+            raw=np.ascontiguousarray(
+                np.stack(
+                    [f["raw"][:, i] + self.raw_offset[i] for i in range(len(self.names))], axis=1
+                )
+            )
+        )
         if b == fu.size:
             self.last_seg_D = float(f["D"][-1])
             self.last_seg_V = float(f["V"][-1])
@@ -1015,6 +1025,11 @@ class _Run:
                 "reading of the start index (the wheel is usually off its speed there already: "
                 "README, Table I); --preset recommended searches back for the onset"
             )
+        from slipslide.pipeline import _low_rate_warning
+
+        low_rate = _low_rate_warning(self.axles, self.scanned.sample_rate_hz, self.settings)
+        if low_rate:
+            self.warnings.append(f"{file}: {low_rate}")
         if self.fused:
             dead = [n for n in self.names if n in self.dead]
             for name in dead if len(self.scanned.segments) == 1 else sorted(dead):
@@ -1022,6 +1037,25 @@ class _Run:
                     f"{file}: axle '{name}' never moves while the train travels "
                     f"{self.end_D:.0f} m: reported dead and left out"
                 )
+            self.warnings.extend(f"{file}: {line}" for line in self._plausibility())
+        self.counted.remove()
+
+    def _plausibility(self) -> list[str]:
+        """The fused result's plausibility checks, from the counted distances on disk."""
+        from slipslide.fusion.checks import plausibility_by_chunks
+
+        keep = [i for i, n in enumerate(self.names) if n not in self.dead]
+        counted, sign, store = self.counted, self.accel_sign, self.scanned.store
+        accel = None if sign is None else (lambda a, b: sign * store.read("a", a, b))
+        return plausibility_by_chunks(
+            [self.names[i] for i in keep],
+            lambda a, b: counted.read("raw", a, b)[:, keep].T,
+            accel,
+            self.scanned.size,
+            self.scanned.sample_rate_hz,
+            self.end_D,
+            self.chunk_rows,
+        )
 
     def summary(self) -> dict[str, dict[str, Any]]:
         rate = self.scanned.sample_rate_hz

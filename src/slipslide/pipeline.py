@@ -400,19 +400,44 @@ PAPER_ONLY = frozenset(
 )
 
 
-def read_inputs(
-    log_path: str | Path,
-    axles_path: str | Path,
+@dataclass(frozen=True, kw_only=True)
+class RunSettings:
+    """What :func:`read_run_settings` read: everything of a run but the log.
+
+    Attributes
+    ----------
+    config : AxlesConfig
+    method : str
+        The log's method (:func:`resolve_method`): ``fusion`` or a per-axle method.
+    settings : Settings
+        The per-axle settings (method ``raw`` under the fusion).
+    fusion : FusionSettings
+        The axles file's ``[fusion]`` table with a settings file's over it.
+    settings_file : str or None
+    warnings : tuple of str
+        What the settings imply that a user should know (a preset that picks the paper's
+        method, paper-only keys the fusion ignores).
+    """
+
+    config: AxlesConfig
+    method: str
+    settings: Settings
+    fusion: FusionSettings
+    settings_file: str | None
+    warnings: tuple[str, ...] = ()
+
+
+def read_run_settings(
+    log_file: str,
+    axles_file: str,
     *,
     settings_file: str | Path | None = None,
     method: str | None = None,
     preset: str | None = None,
-) -> LogInputs:
-    """Read an axles file, the settings and a log: the one way every command reads them.
-
-    Every problem is an :class:`~slipslide.InputError` naming the file (and row, field).
-    """
-    log_file, axles_file = str(log_path), str(axles_path)
+) -> RunSettings:
+    """The axles file and the settings of a run, checked, with their warnings: the one
+    reading of them for the whole-log path (:func:`read_inputs`) and the chunked one
+    (:func:`slipslide.chunked.compensate_chunked`)."""
     settings_name = None if settings_file is None else str(settings_file)
     config = read_axles(axles_file)
     log_method = resolve_method(config, settings_name, method, preset)
@@ -448,6 +473,34 @@ def read_inputs(
             file=settings_name or axles_file,
             field="settings.reference_axle",
         )
+    return RunSettings(
+        config=config,
+        method=log_method,
+        settings=settings,
+        fusion=fusion_settings,
+        settings_file=settings_name,
+        warnings=implied,
+    )
+
+
+def read_inputs(
+    log_path: str | Path,
+    axles_path: str | Path,
+    *,
+    settings_file: str | Path | None = None,
+    method: str | None = None,
+    preset: str | None = None,
+) -> LogInputs:
+    """Read an axles file, the settings and a log: the one way every command reads them.
+
+    Every problem is an :class:`~slipslide.InputError` naming the file (and row, field).
+    """
+    log_file, axles_file = str(log_path), str(axles_path)
+    run = read_run_settings(
+        log_file, axles_file, settings_file=settings_file, method=method, preset=preset
+    )
+    config, log_method, settings = run.config, run.method, run.settings
+    settings_name = run.settings_file
     log = read_log(
         log_file,
         config.axles,
@@ -472,9 +525,9 @@ def read_inputs(
         config=config,
         settings=settings,
         log=log,
-        warnings=tuple(log.warnings) + implied,
+        warnings=tuple(log.warnings) + run.warnings,
         method=log_method,
-        fusion=fusion_settings,
+        fusion=run.fusion,
         accel_mps2=accel,
     )
 

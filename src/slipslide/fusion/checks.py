@@ -11,6 +11,8 @@ not errors: the result is returned as computed, with the reason not to trust it.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -35,25 +37,66 @@ SIGN_MIN_S = 10.0
 
 def disagreement_warning(result: FusionResult) -> str | None:
     """A warning when axles count a distance off the others' by a factor through most of
-    the log.
+    the log (:func:`disagreement_by_chunks` over the result's arrays)."""
+    raws = _raw_of(result)
+    size = result.distance_m.size
+    end = float(result.distance_m[-1]) if size else 0.0
+    return disagreement_by_chunks(list(raws), _reader(raws), size, end, max(size, 1))
+
+
+def _raw_of(result: FusionResult) -> dict[str, NDArray[np.float64]]:
+    """The counted distances of the axles not reported dead."""
+    return {n: r for n, r in result.axle_distance_raw_m.items() if n not in result.dead}
+
+
+def _reader(
+    raws: dict[str, NDArray[np.float64]],
+) -> Callable[[int, int], NDArray[np.float64]]:
+    return lambda a, b: np.array([np.asarray(r[a:b], dtype=np.float64) for r in raws.values()])
+
+
+def disagreement_by_chunks(
+    names: list[str],
+    raw_of: Callable[[int, int], NDArray[np.float64]],
+    size: int,
+    distance_m: float,
+    chunk_rows: int,
+) -> str | None:
+    """A warning when axles count a distance off the others' by a factor through most of
+    the log, reading the counted distances ``raw_of(a, b)`` (axles ``names`` x samples
+    ``[a, b)``, dead axles left out) ``chunk_rows`` samples at a time; ``distance_m`` is
+    the train distance at the end (for the message).
 
     The log is cut into spans over which the median axle counts ``DISAGREEMENT_SPAN_M``;
     each axle's ratio to the median axle is taken in every span it counted in, and its
     median over those spans is the axle's factor: a calibration mistake is the same factor
-    everywhere, a slip or a slide only a few spans, a dead encoder none. Axles reported
-    dead are left out.
+    everywhere, a slip or a slide only a few spans, a dead encoder none. The spans' edges
+    (the first sample where the median axle's running maximum reaches each mark) are found
+    chunk by chunk: the result does not depend on the chunks.
     """
-    names = [n for n in result.axle_distance_raw_m if n not in result.dead]
-    if len(names) < 2:
+    if len(names) < 2 or size == 0:
         return None
-    raw = np.array([result.axle_distance_raw_m[n] for n in names], dtype=np.float64)
-    middle = np.median(raw, axis=0)
-    if middle.size == 0 or middle[-1] < DISAGREEMENT_SPAN_M * DISAGREEMENT_MIN_SPANS:
+    end = float(np.median(raw_of(size - 1, size), axis=0)[0])
+    if end < DISAGREEMENT_SPAN_M * DISAGREEMENT_MIN_SPANS:
         return None
-    marks = np.arange(0.0, middle[-1], DISAGREEMENT_SPAN_M)
-    edges = np.searchsorted(np.maximum.accumulate(middle), marks)
-    steps = np.diff(raw[:, edges], axis=1)  # each axle's count over each span
-    ref = np.diff(middle[edges])
+    marks = np.arange(0.0, end, DISAGREEMENT_SPAN_M)
+    at_raw: list[NDArray[np.float64]] = []  # each axle's count at each edge (n, chunk's edges)
+    at_middle: list[NDArray[np.float64]] = []
+    found, top = 0, -np.inf
+    for a in range(0, size, chunk_rows):
+        if found == marks.size:
+            break
+        raw = raw_of(a, min(a + chunk_rows, size))
+        middle = np.median(raw, axis=0)
+        running = np.maximum(np.maximum.accumulate(middle), top)
+        top = float(running[-1])
+        local = np.searchsorted(running, marks[found:])
+        local = local[local < running.size]
+        at_raw.append(raw[:, local])
+        at_middle.append(middle[local])
+        found += local.size
+    steps = np.diff(np.concatenate(at_raw, axis=1), axis=1)  # each axle's count over each span
+    ref = np.diff(np.concatenate(at_middle))
     keep = ref > 0.5 * DISAGREEMENT_SPAN_M
     if keep.sum() < DISAGREEMENT_MIN_SPANS:
         return None
@@ -71,7 +114,7 @@ def disagreement_warning(result: FusionResult) -> str | None:
         f"axles count a distance off the other axles' by a factor through most of the log "
         f"({listed}; median over {DISAGREEMENT_SPAN_M:.0f} m spans): slip, slide, creep and "
         "wear never do that; check their circumference_m and pulses_per_rev (the train "
-        f"distance {result.distance_m[-1]:.1f} m is not to be trusted)"
+        f"distance {distance_m:.1f} m is not to be trusted)"
     )
 
 
@@ -101,39 +144,106 @@ def _axle_accel(raw: NDArray[np.float64], n: int, T: float) -> NDArray[np.float6
 def accelerometer_sign_warning(
     result: FusionResult, accel: NDArray[np.float64] | None
 ) -> str | None:
-    """A warning when the accelerometer reads against the axles' acceleration.
+    """A warning when the accelerometer reads against the axles' acceleration
+    (:func:`sign_by_chunks` over the result's arrays)."""
+    if accel is None:
+        return None
+    raws = _raw_of(result)
+    size = result.distance_m.size
+    f = np.asarray(accel, dtype=np.float64)
+    return sign_by_chunks(
+        _reader(raws) if raws else None,
+        lambda a, b: f[a:b],
+        size,
+        result.sample_rate_hz,
+        max(size, 1),
+    )
+
+
+class _Moments:
+    """Means, centred sums of squares and co-moment of two series, merged chunk by chunk
+    (Chan, Golub and LeVeque's pairwise update)."""
+
+    def __init__(self) -> None:
+        self.n = 0
+        self.mean = np.zeros(2)
+        self.m2 = np.zeros(2)
+        self.co = 0.0
+        self.low, self.high = np.inf, -np.inf
+
+    def add(self, f: NDArray[np.float64], a: NDArray[np.float64]) -> None:
+        m = f.size
+        if m == 0:
+            return
+        self.low, self.high = min(self.low, float(f.min())), max(self.high, float(f.max()))
+        mean = np.array([f.mean(), a.mean()])
+        df, da = f - mean[0], a - mean[1]
+        m2 = np.array([np.sum(df * df), np.sum(da * da)])
+        co = float(np.sum(df * da))
+        if self.n == 0:
+            self.n, self.mean, self.m2, self.co = m, mean, m2, co
+            return
+        n = self.n + m
+        d = mean - self.mean
+        w = self.n * m / n
+        self.mean = self.mean + d * (m / n)
+        self.m2 = self.m2 + m2 + d * d * w
+        self.co = self.co + co + float(d[0] * d[1]) * w
+        self.n = n
+
+
+def sign_by_chunks(
+    raw_of: Callable[[int, int], NDArray[np.float64]] | None,
+    accel_of: Callable[[int, int], NDArray[np.float64]],
+    size: int,
+    rate: float,
+    chunk_rows: int,
+) -> str | None:
+    """A warning when the accelerometer reads against the axles' acceleration, reading
+    the axles' counted distances ``raw_of(a, b)`` (axles x samples ``[a, b)``, dead axles
+    left out; None: none left) and the accelerometer ``accel_of(a, b)`` (its sign applied)
+    ``chunk_rows`` samples at a time.
 
     The axles' acceleration is the median over the axles (slips and slides are a
     minority of axles and of the time) of two centred 1 s differences of each counted
-    distance; the accelerometer (its sign applied) is smoothed the same way; over the
-    whole log, a clearly negative correlation means the sensor points backwards. The
-    fusion's own decisions are not used: with a backward sensor they are wrong.
+    distance; the accelerometer is smoothed the same way (two centred 1 s means); over the
+    whole log but its first and last 2 s, a clearly negative correlation means the sensor
+    points backwards. The fusion's own decisions are not used: with a backward sensor they
+    are wrong. A constant accelerometer (or one with a non-finite value) says nothing.
+
+    Each chunk is read with 2 s either side, so the smoothed series equal the whole log's
+    up to the rounding of the moving means' running sums; the correlation is merged chunk
+    by chunk (:class:`_Moments`): logs read in different chunks give it to about 1e-12,
+    the same warning unless it sits that close to the threshold (or to a rounding of its
+    two printed decimals).
     """
-    if accel is None:
+    if raw_of is None:
         return None
-    rate = result.sample_rate_hz
     T = 1.0 / rate
     n = max(1, round(rate))  # 1 s
-    size = result.distance_m.size
     if size < SIGN_MIN_S * rate or size <= 4 * n:
         return None
-    axles = [
-        _axle_accel(np.asarray(raw, dtype=np.float64), n, T)
-        for name, raw in result.axle_distance_raw_m.items()
-        if name not in result.dead
-    ]
-    if not axles:
+    moments = _Moments()
+    finite = True
+    for a in range(0, size, chunk_rows):
+        b = min(a + chunk_rows, size)
+        lo, hi = max(a - 2 * n, 0), min(b + 2 * n, size)
+        f = np.asarray(accel_of(lo, hi), dtype=np.float64)
+        finite = finite and bool(np.isfinite(f[a - lo : b - lo]).all())
+        k0, k1 = max(a, 2 * n), min(b, size - 2 * n)  # the held ends say nothing
+        if not finite or k0 >= k1:
+            continue
+        raw = raw_of(lo, hi)
+        axles = [_axle_accel(np.asarray(r, dtype=np.float64), n, T) for r in raw]
+        acc = np.median(np.array(axles), axis=0)[k0 - lo : k1 - lo]
+        smooth = _moving_mean(_moving_mean(f, n), n)[k0 - lo : k1 - lo]
+        moments.add(smooth, acc)
+    if not finite or moments.n == 0:
         return None
-    a = np.median(np.array(axles), axis=0)
-    f = np.asarray(accel, dtype=np.float64)
-    if not np.isfinite(f).all():
+    std = np.sqrt(moments.m2 / moments.n)
+    if std[1] < SIGN_MIN_STD_MPS2 or std[0] == 0.0 or moments.low == moments.high:
         return None
-    f = _moving_mean(_moving_mean(f, n), n)
-    inner = slice(2 * n, size - 2 * n)  # the held ends say nothing
-    a, f = a[inner], f[inner]
-    if a.std() < SIGN_MIN_STD_MPS2 or f.std() == 0.0:
-        return None
-    r = float(np.corrcoef(f, a)[0, 1])
+    r = float(np.clip(moments.co / np.sqrt(moments.m2[0] * moments.m2[1]), -1.0, 1.0))
     if r >= SIGN_CORRELATION:
         return None
     return (
@@ -148,4 +258,24 @@ def plausibility_warnings(
 ) -> list[str]:
     """Every check of this module that fires, as one-line warnings."""
     found = [disagreement_warning(result), accelerometer_sign_warning(result, accel)]
+    return [w for w in found if w is not None]
+
+
+def plausibility_by_chunks(
+    names: list[str],
+    raw_of: Callable[[int, int], NDArray[np.float64]],
+    accel_of: Callable[[int, int], NDArray[np.float64]] | None,
+    size: int,
+    rate: float,
+    distance_m: float,
+    chunk_rows: int,
+) -> list[str]:
+    """:func:`plausibility_warnings` of a log read ``chunk_rows`` samples at a time: the
+    counted distances of the axles ``names`` (not dead) ``raw_of(a, b)`` (axles x samples),
+    the accelerometer ``accel_of(a, b)`` (its sign applied; None without one) and the
+    train distance at the end ``distance_m`` (:func:`disagreement_by_chunks`,
+    :func:`sign_by_chunks`)."""
+    found = [disagreement_by_chunks(names, raw_of, size, distance_m, chunk_rows)]
+    if accel_of is not None:
+        found.append(sign_by_chunks(raw_of if names else None, accel_of, size, rate, chunk_rows))
     return [w for w in found if w is not None]
