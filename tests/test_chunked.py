@@ -8,12 +8,14 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
+import pyarrow.compute
 import pyarrow.csv as pacsv
 import pytest
 
 from slipslide import chunked
 from slipslide.cli import main
 from slipslide.counter import unwrap_counts
+from slipslide.errors import InputError
 from slipslide.io import memory
 from slipslide.io.chunks import ChunkStore, scan_log, unwrap_segment
 from slipslide.io.config import read_axles
@@ -207,17 +209,42 @@ def test_the_chunked_path_refuses_up_front_what_would_not_fit(run_dir, monkeypat
     assert "--chunk-rows" in str(info.value)
 
 
-def test_a_reference_axle_falls_back_to_the_whole_log_path(run_dir, tmp_path):
-    axles = tmp_path / "axles.toml"
-    axles.write_text(
-        (run_dir / "axles.toml").read_text() + '\n[settings]\nreference_axle = "tach1"\n'
+@pytest.mark.parametrize("log", ["clean.csv", "damaged.csv"])
+def test_a_reference_axle_by_chunks_writes_the_same_files(run_dir, log, capsys):
+    """Refused intervals rebuilt from the reference axle's speed (5 on the clean log, one
+    before the long gap and the reset of the damaged one, its correction carried through
+    the later parts): byte for byte, the events and the summary too."""
+    (run_dir / "reference.toml").write_text(
+        '[settings]\nreference_axle = "tach3"\nreference_tolerance_mps = 0.5\n'
     )
-    log = run_dir / "clean.csv"
-    with pytest.raises(chunked.NotChunkable, match="reference_axle"):
-        chunked.compensate_chunked(log, axles, tmp_path / "x.csv", method="paper", chunk_rows=ROWS)
-    code = main(["compensate", str(log), "--axles", str(axles), "-o", str(tmp_path / "o.csv"),
-                 "--method", "paper", "--chunk-rows", str(ROWS)])  # fmt: skip
-    assert code == 0 and (tmp_path / "o.csv").exists()
+    extra = ("--method", "paper", "--settings", str(run_dir / "reference.toml"))
+    capsys.readouterr()
+    _compensate(run_dir, log, "whole.csv", *extra, "--events", str(run_dir / "ev-whole.csv"),
+                "--chunk-rows", "0")  # fmt: skip
+    out_whole = capsys.readouterr()
+    _compensate(run_dir, log, "parts.csv", *extra, "--events", str(run_dir / "ev-parts.csv"),
+                "--chunk-rows", str(ROWS))  # fmt: skip
+    out_parts = capsys.readouterr()
+    assert (run_dir / "parts.csv").read_text() == (run_dir / "whole.csv").read_text()
+    events = (run_dir / "ev-whole.csv").read_text()
+    assert (run_dir / "ev-parts.csv").read_text() == events
+    assert events.count(',"tach3"\n') == (5 if log == "clean.csv" else 1)  # rebuilt
+    assert out_parts.err == out_whole.err
+    assert out_parts.out.replace("parts.csv", "whole.csv") == out_whole.out
+    # by chunks indeed: the rebuilt intervals are applied as the chunks are written
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(chunked._Run, "_referenced", lambda *args: None)
+        _compensate(run_dir, log, "off.csv", *extra, "--chunk-rows", str(ROWS))
+    assert (run_dir / "off.csv").read_text() != (run_dir / "whole.csv").read_text()
+
+
+def test_an_unknown_reference_axle_is_named_by_chunks_as_over_the_whole_log(run_dir, tmp_path):
+    axles = tmp_path / "axles.toml"
+    axles.write_text((run_dir / "axles.toml").read_text() + '\n[settings]\nreference_axle = "x"\n')
+    with pytest.raises(InputError, match="no axle 'x'") as info:
+        chunked.compensate_chunked(run_dir / "clean.csv", axles, tmp_path / "o.csv",
+                                   method="paper", chunk_rows=ROWS)  # fmt: skip
+    assert info.value.field == "settings.reference_axle"
 
 
 @pytest.mark.parametrize("rate", [None, 100.0])
@@ -370,3 +397,23 @@ def test_the_plausibility_checks_by_chunks_warn_as_over_the_whole_log(bad_dir, c
     assert "'b' x0.8" in err_whole and "pulses_per_rev" in err_whole
     assert "[accelerometer] sign" in err_whole and "axle 'd' never moves" in err_whole
     _same_fused_outputs(bad_dir, "whole.parquet", "parts.parquet")
+
+
+@pytest.mark.parametrize("log", ["clean.csv", "damaged.csv"])
+def test_the_truncation_method_by_chunks_writes_the_same_files(run_dir, log, capsys):
+    """The truncation baseline's running sums carried over the chunks: byte for byte."""
+    extra = ("--method", "truncation")
+    err_whole, err_parts = _both_paths(run_dir, log, *extra, axles="axles.toml", capsys=capsys,
+                                       out="csv")  # fmt: skip
+    assert err_parts == err_whole
+    whole = (run_dir / "whole.csv").read_text()
+    assert (run_dir / "parts.csv").read_text() == whole
+    table = pacsv.read_csv(run_dir / "whole.csv")
+    clipped = sum(int(pa.compute.sum(table.column(c)).as_py()) for c in table.column_names
+                  if c.endswith("_slip"))  # fmt: skip
+    assert clipped > 0
+    # by chunks indeed (not the whole-log fallback): without the carried sums it differs
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(chunked._Truncation, "apply", lambda self, block: None)
+        _compensate(run_dir, log, "off.csv", *extra, "--chunk-rows", str(ROWS))
+    assert (run_dir / "off.csv").read_text() != whole

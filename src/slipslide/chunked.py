@@ -178,7 +178,8 @@ def _axle_stream(
     events: list[Event] = []
     T = 1.0 / rate
     code = int(Interpolation.from_label(settings.interpolation))
-    paper = settings.method != "raw"
+    paper = settings.method == "paper"
+    truncation = _Truncation(settings, T) if settings.method == "truncation" else None
     held_start = 0
     held: dict[str, NDArray] = {}
 
@@ -213,6 +214,8 @@ def _axle_stream(
             "distance": out[4].copy(),
             "slip": np.zeros(b - a, np.uint8),
         }
+        if truncation is not None:  # the detector is off: no interval
+            truncation.apply(block)
         held = block if not held else {k: np.concatenate([held[k], block[k]]) for k in held}
         for j in range(before, n_events):
             e = Event.from_record(table[j], rate, 0.0)
@@ -230,6 +233,44 @@ def _axle_stream(
         held["slip"][max(last.start_index - held_start, 0) : last.end_index + 1 - held_start] = 1
     release(size)
     return events
+
+
+class _Truncation:
+    """The truncation baseline (:func:`slipslide.compensator.truncation.truncate_acceleration`,
+    as :func:`slipslide.runner.assemble_result` runs it over a part) block by block: its
+    running sums carried, so the speed and distance equal the whole part's bit for bit
+    (``np.cumsum`` adds in order)."""
+
+    def __init__(self, settings: Settings, T: float) -> None:
+        self.T = T
+        self.low, self.high = settings.max_decel_mps2, settings.max_accel_mps2
+        self.v0 = 0.0
+        self.speed_sum = 0.0  # sum of T * clipped acceleration before the block
+        self.distance = 0.0  # sum of T * speed before the block
+        self.first = True
+
+    def apply(self, block: dict[str, NDArray]) -> None:
+        """Speed, distance and slip (the clipped samples) of the next ``block``."""
+        a = block["accel"]
+        if a.size == 0:
+            return
+        clipped = np.clip(a, self.low, self.high)
+        T = self.T
+        if self.first:  # as the whole part's: speed[0] = v0, distance[0] = 0
+            self.v0 = float(block["speed_raw"][0])
+            sums = np.cumsum(T * clipped)
+            speed = np.concatenate([[self.v0], sums[:-1] + self.v0])
+            distances = np.cumsum(T * speed)
+            distance = np.concatenate([[0.0], distances[:-1]])
+        else:
+            sums = np.cumsum(np.concatenate([[self.speed_sum], T * clipped]))
+            speed = sums[:-1] + self.v0
+            distances = np.cumsum(np.concatenate([[self.distance], T * speed]))
+            distance = distances[:-1]
+        self.first = False
+        self.speed_sum, self.distance = float(sums[-1]), float(distances[-1])
+        block["speed"], block["distance"] = speed, distance
+        block["slip"] = (clipped != a).astype(np.uint8)
 
 
 def _apply(
@@ -692,12 +733,8 @@ def compensate_chunked(
     )
     config, log_method, settings = run_settings.config, run_settings.method, run_settings.settings
     settings_name, fusion_settings = run_settings.settings_file, run_settings.fusion
-    if settings.reference_axle:
-        raise NotChunkable("settings.reference_axle is set")
     if any(getattr(a, "is_speed", False) for a in config.axles.values()):
         raise NotChunkable("the log has speed channels")
-    if settings.method == "truncation":
-        raise NotChunkable("the truncation method")
     if formats.input_format(log_file) == "mdf":
         raise NotChunkable("an MDF4 log")
     out_kind = formats.output_format(output)
@@ -792,6 +829,20 @@ class _Run:
             _gap_pulses(scanned, i, axles[nm], settings.max_speed_mps)
             for i, nm in enumerate(self.names)
         ]
+        # settings.reference_axle (the paper's method only, as apply_reference)
+        self.reference = (
+            self.names.index(settings.reference_axle)
+            if settings.reference_axle and settings.method == "paper"
+            else None
+        )
+        #: per axle its rebuilt intervals: k1, k2, decided (of the whole log), the
+        #: candidate speed, the partial sums and the correction
+        self.rebuilt: list[list[tuple[int, int, int, NDArray, NDArray, float]]] = [
+            [] for _ in range(n)
+        ]
+        self.last_distance = [0.0] * n  # the distance column's last value written
+        self.accepted_before_reference = False
+        self.intervals_before_reference = 0
         # the fusion, joined (slipslide.pipeline._join_parts)
         self.train_offset = 0.0
         self.under = self.over = 0.0  # the widths the bounds carry over the breaks
@@ -852,7 +903,12 @@ class _Run:
         with ThreadPoolExecutor(max_workers=min(len(names), available_threads())) as pool:
             computed = list(pool.map(one, range(len(names))))
         for i, evs in enumerate(computed):
-            self.events[i].extend(_logged(e, self.time_of, seg.start, last) for e in evs)
+            logged = [_logged(e, self.time_of, seg.start, last) for e in evs]
+            self.accepted_before_reference |= any(e.accepted for e in logged)
+            self.intervals_before_reference += len(logged)
+            if self.reference is not None and i != self.reference:
+                logged = self._rebuild(i, evs, logged, stores, seg.start)
+            self.events[i].extend(logged)
             self.spikes[i].extend(spikes[i].tolist())
         fu = None
         if self.fused:
@@ -886,6 +942,74 @@ class _Run:
             store.remove()
         if fu is not None:
             fu.remove()
+
+    def _rebuild(
+        self,
+        i: int,
+        events: list[Event],
+        logged: list[Event],
+        stores: list[ChunkStore],
+        start: int,
+    ) -> list[Event]:
+        """:func:`slipslide.compensator.reference.apply_reference` over one segment of axle
+        ``i``: its refused intervals rebuilt from the reference axle's speed where that was
+        quiet, the same arithmetic; the changes to the speed and distance are kept
+        (:attr:`rebuilt`) and applied as the chunks are written (:meth:`_columns`)."""
+        assert self.reference is not None
+        st = self.settings
+        T = 1.0 / self.scanned.sample_rate_hz
+        ref, own = stores[self.reference], stores[i]
+        out = list(logged)
+        for j, e in enumerate(events):
+            k1, k2 = e.start_index, e.end_index
+            if e.accepted or e.reason == Reason.OPEN_AT_END or k2 <= k1:
+                continue
+            if ref.read("slip", k1, k2 + 1).any():
+                continue
+            v = own.read("speed_raw", k1, k2 + 1)
+            vr = ref.read("speed_raw", k1, k2 + 1)
+            d1 = float(v[0] - vr[0])
+            d2 = float(v[-1] - vr[-1])
+            if abs(d1) > st.reference_tolerance_mps or abs(d2) > st.reference_tolerance_mps:
+                continue
+            ramp = d1 + (d2 - d1) * np.arange(k2 - k1 + 1) / (k2 - k1)
+            candidate = vr + ramp
+            partial = T * np.cumsum(candidate[:-1] - v[:-1])
+            correction = float(partial[-1])
+            g = logged[j]
+            self.rebuilt[i].append(
+                (g.start_index, g.end_index, g.decided_index, candidate, partial, correction)
+            )
+            out[j] = dataclasses.replace(
+                g,
+                accepted=True,
+                correction_m=correction,
+                reason=Reason.ACCEPTED,
+                reference_axle=self.names[self.reference],
+            )
+        return out
+
+    def _referenced(self, i: int, ga: int, gb: int, speed: NDArray, distance: NDArray) -> None:
+        """The rebuilt intervals' changes (:meth:`_rebuild`) to samples ``[ga, gb)`` of
+        axle ``i``, in the order and the sums of ``apply_reference``."""
+        size = self.scanned.size
+        for k1, k2, decided, candidate, partial, correction in self.rebuilt[i]:
+            if k1 >= gb:
+                break
+            lo, hi = max(k1, ga), min(k2 + 1, gb)
+            if lo < hi:
+                speed[lo - ga : hi - ga] = candidate[lo - k1 : hi - k1]
+            stop = min(decided, size)
+            # the samples inside before the decided one: the partial sums
+            lo, hi = max(k1 + 1, ga), min(k2 + 1, stop, gb)
+            if lo < hi:
+                distance[lo - ga : hi - ga] += partial[lo - k1 - 1 : hi - k1 - 1]
+            lo, hi = max(k2 + 1, ga), min(stop, gb)
+            if lo < hi:
+                distance[lo - ga : hi - ga] += correction
+            lo = max(decided, ga)
+            if lo < gb:
+                distance[lo - ga :] += correction
 
     def _join_fusion(self, j: int, seg: slice, info: dict[str, Any], first_V: float) -> None:
         names = self.names
@@ -932,9 +1056,14 @@ class _Run:
             per.append(r)
             # the fusion fills the placeholders; they keep the whole-log path's column order
             distance = r["distance"] + self.offset_m[i] if "distance" in r else r["accel"]
+            speed = r.get("speed", r["accel"])
+            if self.rebuilt[i]:
+                self._referenced(i, ga, gb, speed, distance)
+            if distance.size and "distance" in r:
+                self.last_distance[i] = float(distance[-1])
             cols[f"{name}_distance_m"] = distance
             cols[f"{name}_distance_raw_m"] = r["distance_raw"] + self.offset_raw_m[i]
-            cols[f"{name}_speed_mps"] = r.get("speed", r["accel"])
+            cols[f"{name}_speed_mps"] = speed
             cols[f"{name}_speed_raw_mps"] = r["speed_raw"]
             cols[f"{name}_accel_mps2"] = r["accel"]
             cols[f"{name}_slip"] = r.get("slip", r["accel"])
@@ -1012,16 +1141,16 @@ class _Run:
                     f"{file}: axle '{name}': an interval from {still_open[0].start_s:.2f} s is "
                     "still open at the end of the log and was not compensated"
                 )
-        intervals = [e for evs in self.events for e in evs]
         st = self.settings
+        count = self.intervals_before_reference  # as the whole log's, before the reference
         if (
             st.method == "paper"
             and st.onset == "crossing"
-            and len(intervals) >= 3
-            and not any(e.accepted for e in intervals)
+            and count >= 3
+            and not self.accepted_before_reference
         ):
             self.warnings.append(
-                f"{file}: none of {len(intervals)} intervals was accepted with the paper's "
+                f"{file}: none of {count} intervals was accepted with the paper's "
                 "reading of the start index (the wheel is usually off its speed there already: "
                 "README, Table I); --preset recommended searches back for the onset"
             )
@@ -1067,11 +1196,12 @@ class _Run:
                 "samples": self.scanned.size,
                 "duration_s": float(self.scanned.size / rate),
                 "distance_raw_m": self.offset_raw_m[i],
-                "distance_m": self.offset_m[i],
+                "distance_m": self.last_distance[i],
                 "intervals": len(evs),
                 "accepted": len(accepted),
                 "refused": len(evs) - len(accepted),
-                "correction_m": float(sum(e.correction_m for e in accepted)),
+                # as AxleResult.summary: what the method changed by the end
+                "correction_m": float(self.last_distance[i] - self.offset_raw_m[i]),
                 "spikes": len(self.spikes[i]),
                 "method": self.settings.method,
             }
