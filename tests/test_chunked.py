@@ -417,3 +417,30 @@ def test_the_truncation_method_by_chunks_writes_the_same_files(run_dir, log, cap
         mp.setattr(chunked._Truncation, "apply", lambda self, block: None)
         _compensate(run_dir, log, "off.csv", *extra, "--chunk-rows", str(ROWS))
     assert (run_dir / "off.csv").read_text() != whole
+
+
+def test_what_still_takes_the_whole_log_path_says_so(tmp_path, monkeypatch, capsys):
+    """Speed channels are not done by chunks: asked for by chunks, or too big for the
+    whole-log path, the run says it goes over the whole log in memory (and how much)."""
+    n = 2000
+    t = np.arange(n) / 100.0
+    pacsv.write_csv(pa.table({"time_s": t, "v1": np.round(np.minimum(t * 3.6, 40.0), 1)}),
+                    tmp_path / "log.csv")  # fmt: skip
+    (tmp_path / "axles.toml").write_text(
+        'sample_rate_hz = 100.0\n[axles.v1]\nsignal = "speed_kmh"\nresolution = 0.1\n'
+    )
+    capsys.readouterr()
+    _compensate(tmp_path, "log.csv", "whole.csv", "--chunk-rows", "0")
+    plain = capsys.readouterr().err
+    assert "chunks" not in plain
+    _compensate(tmp_path, "log.csv", "forced.csv", "--chunk-rows", str(ROWS))
+    err = capsys.readouterr().err
+    assert err.endswith(plain)  # one line before the whole-log path's
+    assert "the log has speed channels (not done by chunks): compensated over the whole log" in err
+    assert "GB" not in err  # small: the whole-log path is fine
+    assert (tmp_path / "forced.csv").read_text() == (tmp_path / "whole.csv").read_text()
+    monkeypatch.setattr(memory, "CHUNKED_ABOVE_BYTES", 1000)  # as if it were big
+    _compensate(tmp_path, "log.csv", "big.csv")
+    err = capsys.readouterr().err
+    assert "speed channels" in err and "which needs about 0.0 GB" in err
+    assert (tmp_path / "big.csv").read_text() == (tmp_path / "whole.csv").read_text()

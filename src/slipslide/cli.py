@@ -250,9 +250,17 @@ def _compensate_in_chunks(args: argparse.Namespace) -> bool:
         raise InputError(
             f"must be 0 (the whole log) or at least 2, got {rows}", field="--chunk-rows"
         )
+    fused = args.method in (None, "fusion")
+    forced = rows is not None
     if rows is None:
-        rows = chunk_rows_for(args.log, args.axles, fused=args.method in (None, "fusion"))
-    if rows is None or args.plot:  # the figures need the whole log's arrays
+        rows = chunk_rows_for(args.log, args.axles, fused=fused)
+    if rows is None and _is_mdf(args.log):
+        _whole_log_warning(args, False, "an MDF4 log is not read by chunks", fused)
+        return False
+    if rows is None:
+        return False
+    if args.plot:  # the figures need the whole log's arrays
+        _whole_log_warning(args, forced, "--plot needs the whole log's arrays", fused)
         return False
     try:
         with all_or_nothing():
@@ -261,11 +269,35 @@ def _compensate_in_chunks(args: argparse.Namespace) -> bool:
                 settings_file=args.settings, method=args.method, preset=args.preset,
                 chunk_rows=rows,
             )  # fmt: skip
-    except chunked.NotChunkable:
+    except chunked.NotChunkable as exc:
+        _whole_log_warning(args, forced, f"{exc} (not done by chunks)", fused)
         return False
     _warn_all(run.warnings)
     _print_summary(args, run.axles, run.train)
     return True
+
+
+def _is_mdf(log: str) -> bool:
+    from slipslide.io import formats
+
+    try:
+        return formats.input_format(log) == "mdf"
+    except Exception:  # the reader names the problem
+        return False
+
+
+def _whole_log_warning(args: argparse.Namespace, forced: bool, reason: str, fused: bool) -> None:
+    """Say that a run asked for by chunks, or too big for the whole-log path, takes it."""
+    from slipslide.io.memory import big_log_bytes
+
+    need = big_log_bytes(args.log, args.axles, fused=fused)
+    if need is not None:
+        warn(
+            f"{args.log}: {reason}: compensated over the whole log in memory, which needs "
+            f"about {need / 1e9:.1f} GB (it may be refused up front or run out of memory)"
+        )
+    elif forced:
+        warn(f"{args.log}: {reason}: compensated over the whole log in memory")
 
 
 def _print_summary(

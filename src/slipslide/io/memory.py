@@ -172,22 +172,38 @@ def chunk_rows_for(
 ) -> int | None:
     """The chunk size ``compensate`` takes by itself for a log: the default chunk when the
     whole-log path would need more than :data:`CHUNKED_ABOVE_BYTES` and more than twice
-    the file, or more than the memory available allows, else None (the whole-log path)."""
-    from slipslide.io.config import read_axles
-
+    the file, or more than the memory available allows (:func:`big_log_bytes`), else
+    None (the whole-log path; always for MDF4, not read by chunks)."""
     path = Path(log_path)
     try:
         if not path.is_file() or formats.input_format(path) == "mdf":
             return None
+    except (InputError, OSError):
+        return None
+    return DEFAULT_CHUNK_ROWS if big_log_bytes(log_path, axles_path, fused=fused) else None
+
+
+def big_log_bytes(
+    log_path: str | Path, axles_path: str | Path, *, fused: bool = True
+) -> float | None:
+    """The whole-log path's estimated need for a log too big for it (the test of
+    :func:`chunk_rows_for`), bytes, else None (also when the files are unreadable: the
+    whole-log path names the problem)."""
+    from slipslide.io.config import read_axles
+
+    path = Path(log_path)
+    try:
+        if not path.is_file():
+            return None
         axles = len(read_axles(str(axles_path)).axles)
         need = whole_log_bytes(path, axles, fused=fused)
     except (InputError, OSError):
-        return None  # the whole-log path names the problem
+        return None
     if need > max(CHUNKED_ABOVE_BYTES, 2 * path.stat().st_size):
-        return DEFAULT_CHUNK_ROWS
+        return need
     available = available_bytes()
     if available is not None and need > HEADROOM * available:
-        return DEFAULT_CHUNK_ROWS  # the whole log would not fit: by chunks, not refused
+        return need  # the whole log would not fit: by chunks, not refused
     return None
 
 
