@@ -55,7 +55,7 @@ from slipslide.io.chunks import (
     unwrap_segment,
 )
 from slipslide.result import Event
-from slipslide.segments import break_width, fused_gap, short_part_message
+from slipslide.segments import FusedEnd, FusedOffsets, fused_break, short_part_message
 from slipslide.settings import Settings
 from slipslide.threads import available_threads
 
@@ -844,10 +844,8 @@ class _Run:
         self.accepted_before_reference = False
         self.intervals_before_reference = 0
         # the fusion, joined (slipslide.pipeline._join_parts)
-        self.train_offset = 0.0
-        self.under = self.over = 0.0  # the widths the bounds carry over the breaks
-        self.z_offset = np.zeros(n)
-        self.raw_offset = np.zeros(n)
+        self.joined = FusedOffsets(axle_m=(0.0,) * n, axle_raw_m=(0.0,) * n)
+        self.last_end: FusedEnd | None = None  # the last segment's end, unshifted
         self.first_scales: NDArray | None = None
         self.end_D = self.end_lo = self.end_hi = 0.0
         self.end_z = np.zeros(n)
@@ -855,11 +853,6 @@ class _Run:
         self.used_sum = np.zeros(n)
         self.dead: set[str] = set()
         self.intervals: list[dict[str, Any]] = []
-        self.last_seg_D = 0.0
-        self.last_seg_V = 0.0
-        self.last_seg_under = self.last_seg_over = 0.0
-        self.last_seg_z = np.zeros(n)
-        self.last_seg_raw = np.zeros(n)
 
     def _accel_reader(self, seg: slice) -> Callable[[int, int], NDArray[np.float64]] | None:
         sign = self.accel_sign
@@ -1016,30 +1009,20 @@ class _Run:
         scales = info["scales"]
         if j == 0:
             self.first_scales = scales
-        else:
-            # the step across the break where it is the distance (not an axle that reset)
+        else:  # the one break step of both paths
             t = self.scanned.time(seg.start - 1, seg.start + 1)
-            gap, spread = fused_gap(
+            assert self.first_scales is not None
+            assert self.last_end is not None
+            self.joined = fused_break(
+                self.joined,
+                self.last_end,
                 self.axles,
                 {n: self.carried[i][j - 1] for i, n in enumerate(names)},
                 {n: float(scales[i]) for i, n in enumerate(names)},
-                (self.last_seg_V, first_V),
+                [float(s) for s in self.first_scales],
+                first_V,
                 float(t[1] - t[0]),
             )
-            assert self.first_scales is not None
-            first = self.first_scales
-            previous = self.train_offset
-            self.train_offset = self.train_offset + self.last_seg_D + gap
-            # the axles' offsets take the gap back from the train's (as _join_parts does)
-            gap = self.train_offset - previous - self.last_seg_D
-            step = spread + max(self.axles[n].pulse_distance_m for n in names)
-            self.under = break_width(self.under, self.last_seg_under, step)
-            self.over = break_width(self.over, self.last_seg_over, step)
-            for i in range(len(names)):
-                self.z_offset[i] = self.z_offset[i] + float(self.last_seg_z[i]) + gap * first[i]
-                self.raw_offset[i] = (
-                    self.raw_offset[i] + float(self.last_seg_raw[i]) + gap * first[i]
-                )
         found = sorted(info["intervals"], key=lambda r: (r[0], names[r[1]]))
         for s0, i, e0, corr in found:
             self.intervals.append(
@@ -1076,11 +1059,12 @@ class _Run:
         assert self.first_scales is not None
         cols["train_speed_mps"] = f["V"]
         cols["train_accel_mps2"] = f["A"]
-        cols["train_distance_m"] = f["D"] + self.train_offset
-        cols["train_distance_lo_m"] = f["lo"] + (self.train_offset - self.under)
-        cols["train_distance_hi_m"] = f["hi"] + (self.train_offset + self.over)
+        o = self.joined
+        cols["train_distance_m"] = f["D"] + o.distance_m
+        cols["train_distance_lo_m"] = f["lo"] + (o.distance_m - o.under_m)
+        cols["train_distance_hi_m"] = f["hi"] + (o.distance_m + o.over_m)
         for i, name in enumerate(self.names):
-            cols[f"{name}_distance_m"] = f["z"][:, i] + self.z_offset[i]
+            cols[f"{name}_distance_m"] = f["z"][:, i] + o.axle_m[i]
             cols[f"{name}_speed_mps"] = np.where(
                 f["replaced"][:, i], f["V"] * self.first_scales[i], per[i]["speed_raw"]
             )
@@ -1091,25 +1075,25 @@ class _Run:
         # as the whole log's axle_distance_raw_m: each part's shifted by its offset
         self.counted.append(
             raw=np.ascontiguousarray(
-                np.stack(
-                    [f["raw"][:, i] + self.raw_offset[i] for i in range(len(self.names))], axis=1
-                )
+                np.stack([f["raw"][:, i] + o.axle_raw_m[i] for i in range(len(self.names))], axis=1)
             )
         )
         if b == fu.size:
-            self.last_seg_D = float(f["D"][-1])
-            self.last_seg_V = float(f["V"][-1])
-            self.last_seg_under = float(f["D"][-1] - f["lo"][-1])
-            self.last_seg_over = float(f["hi"][-1] - f["D"][-1])
-            self.last_seg_z = f["z"][-1].copy()
-            self.last_seg_raw = f["raw"][-1].copy()
+            end = self.last_end = FusedEnd(
+                distance_m=float(f["D"][-1]),
+                under_m=float(f["D"][-1] - f["lo"][-1]),
+                over_m=float(f["hi"][-1] - f["D"][-1]),
+                speed_mps=float(f["V"][-1]),
+                axle_m=tuple(float(v) for v in f["z"][-1]),
+                axle_raw_m=tuple(float(v) for v in f["raw"][-1]),
+            )
             self.end_D = float(cols["train_distance_m"][-1])
             self.end_lo = float(cols["train_distance_lo_m"][-1])
             self.end_hi = float(cols["train_distance_hi_m"][-1])
             for i, name in enumerate(self.names):
                 self.end_z[i] = float(cols[f"{name}_distance_m"][-1])
-                self.end_raw[i] = float(self.last_seg_raw[i] + self.raw_offset[i])
-                if self.last_seg_raw[i] == 0.0 and self.last_seg_D > 10.0:
+                self.end_raw[i] = float(end.axle_raw_m[i] + o.axle_raw_m[i])
+                if end.axle_raw_m[i] == 0.0 and end.distance_m > 10.0:
                     self.dead.add(name)
         return cols
 

@@ -61,10 +61,11 @@ from slipslide.runner import (
     open_event,
 )
 from slipslide.segments import (
-    break_width,
+    FusedEnd,
+    FusedOffsets,
     compensate_segments,
     compensate_speed_segments,
-    fused_gap,
+    fused_break,
     gap_pulses,
     part_settings,
     short_part_message,
@@ -566,16 +567,16 @@ def fuse_log(inputs: LogInputs, *, smooth: bool = True) -> FusionResult:
     over the gap when the free-rolling (else every) axle's counter step across it is known
     (the median of them). The bounds never narrow at a break: each part's carry the
     previous part's final under- and over-reading widths, widened by the spread of those
-    steps and one pulse (:func:`break_width`).
+    steps and one pulse (:func:`slipslide.segments.fused_break`, the break step the
+    chunked path takes too).
     """
     log, config = inputs.log, inputs.config
     names = list(config.axles)
     vehicle = config.vehicle or Vehicle()
     parts: list[FusionResult] = []
-    offsets: list[float] = [0.0]
-    # each part's bounds carry the under- and over-reading widths of the log before it
-    under: list[float] = [0.0]
-    over: list[float] = [0.0]
+    # each part's shifts: its distances continue the log before it, its bounds carry the
+    # under- and over-reading widths of it (slipslide.segments.fused_break)
+    offsets = [FusedOffsets(axle_m=(0.0,) * len(names), axle_raw_m=(0.0,) * len(names))]
     pulses = {
         n: gap_pulses(log, n, a, inputs.settings.max_speed_mps)
         for n, a in config.axles.items()
@@ -612,31 +613,34 @@ def fuse_log(inputs: LogInputs, *, smooth: bool = True) -> FusionResult:
         )
         if j > 0:
             # the step across the break where it is the distance (not an axle that reset)
-            gap, spread = fused_gap(
-                config.axles,
-                {n: pulses[n][j - 1] for n in pulses},
-                part.scales,
-                (float(parts[-1].speed_mps[-1]), float(part.speed_mps[0])),
-                float(log.time_s[seg.start] - log.time_s[seg.start - 1]),
-            )
-            offsets.append(offsets[-1] + float(parts[-1].distance_m[-1]) + gap)
             before = parts[-1]
-            step = spread + max(config.axles[n].pulse_distance_m for n in names)
-            under.append(
-                break_width(under[-1], before.distance_m[-1] - before.distance_lo_m[-1], step)
+            end = FusedEnd(
+                distance_m=float(before.distance_m[-1]),
+                under_m=float(before.distance_m[-1] - before.distance_lo_m[-1]),
+                over_m=float(before.distance_hi_m[-1] - before.distance_m[-1]),
+                speed_mps=float(before.speed_mps[-1]),
+                axle_m=tuple(float(before.axle_distance_m[n][-1]) for n in names),
+                axle_raw_m=tuple(float(before.axle_distance_raw_m[n][-1]) for n in names),
             )
-            over.append(
-                break_width(over[-1], before.distance_hi_m[-1] - before.distance_m[-1], step)
+            offsets.append(
+                fused_break(
+                    offsets[-1],
+                    end,
+                    config.axles,
+                    {n: pulses[n][j - 1] for n in pulses},
+                    part.scales,
+                    [parts[0].scales[n] for n in names],
+                    float(part.speed_mps[0]),
+                    float(log.time_s[seg.start] - log.time_s[seg.start - 1]),
+                )
             )
         parts.append(part)
     if len(parts) == 1:
         return parts[0]
-    return _join_parts(parts, offsets, under, over)
+    return _join_parts(parts, offsets)
 
 
-def _join_parts(
-    parts: list[FusionResult], offsets: list[float], under: list[float], over: list[float]
-) -> FusionResult:
+def _join_parts(parts: list[FusionResult], offsets: list[FusedOffsets]) -> FusionResult:
     def cat(field: str, shift: list[float] | None = None) -> NDArray:
         arrays = [
             getattr(p, field) + (0.0 if shift is None else shift[i]) for i, p in enumerate(parts)
@@ -653,23 +657,11 @@ def _join_parts(
 
     first = parts[0]
     names = list(first.state)
-    axle_offsets = {n: [0.0] for n in names}
-    raw_offsets = {n: [0.0] for n in names}
-    for i in range(1, len(parts)):
-        gap = offsets[i] - offsets[i - 1] - float(parts[i - 1].distance_m[-1])
-        for n in names:
-            axle_offsets[n].append(
-                axle_offsets[n][-1]
-                + float(parts[i - 1].axle_distance_m[n][-1])
-                + gap * first.scales[n]
-            )
-            raw_offsets[n].append(
-                raw_offsets[n][-1]
-                + float(parts[i - 1].axle_distance_raw_m[n][-1])
-                + gap * first.scales[n]
-            )
-    lo_shift = [o - w for o, w in zip(offsets, under, strict=True)]
-    hi_shift = [o + w for o, w in zip(offsets, over, strict=True)]
+    axle_offsets = {n: [o.axle_m[i] for o in offsets] for i, n in enumerate(names)}
+    raw_offsets = {n: [o.axle_raw_m[i] for o in offsets] for i, n in enumerate(names)}
+    distance = [o.distance_m for o in offsets]
+    lo_shift = [o.distance_m - o.under_m for o in offsets]
+    hi_shift = [o.distance_m + o.over_m for o in offsets]
     starts = np.cumsum([0] + [p.distance_m.size for p in parts[:-1]])
     intervals = [
         dataclasses.replace(iv, start=iv.start + int(s0), end=iv.end + int(s0))
@@ -678,7 +670,7 @@ def _join_parts(
     ]
     return dataclasses.replace(
         first,
-        distance_m=cat("distance_m", offsets),
+        distance_m=cat("distance_m", distance),
         speed_mps=cat("speed_mps"),
         accel_mps2=cat("accel_mps2"),
         distance_lo_m=cat("distance_lo_m", lo_shift),

@@ -91,6 +91,78 @@ def break_width(carried_m: float, part_end_m: float, step_m: float) -> float:
     return carried_m + float(part_end_m) + step_m
 
 
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class FusedOffsets:
+    """What a fused part's values are shifted by once joined to the parts before it, m.
+
+    Attributes
+    ----------
+    distance_m : float
+        The train distance's (its bounds take ``under_m`` below and ``over_m`` above).
+    under_m, over_m : float
+        The under- and over-reading widths the bounds carry (:func:`break_width`).
+    axle_m, axle_raw_m : tuple of float
+        Each axle's compensated and counted distance's, in the axles' order.
+    """
+
+    distance_m: float = 0.0
+    under_m: float = 0.0
+    over_m: float = 0.0
+    axle_m: tuple[float, ...] = ()
+    axle_raw_m: tuple[float, ...] = ()
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class FusedEnd:
+    """A fused part's own values (unshifted) at its last sample, m and m/s: what the
+    break step (:func:`fused_break`) continues from."""
+
+    distance_m: float
+    under_m: float  # distance_m - the lower bound
+    over_m: float  # the upper bound - distance_m
+    speed_mps: float
+    axle_m: tuple[float, ...]
+    axle_raw_m: tuple[float, ...]
+
+
+def fused_break(
+    before: FusedOffsets,
+    end: FusedEnd,
+    axles: dict[str, Axle],
+    pulses: dict[str, int | None],
+    scales: dict[str, float],
+    first_scales: Sequence[float],
+    first_speed_mps: float,
+    dt_s: float,
+) -> FusedOffsets:
+    """The offsets of the part after a break of a fused log: the one break step of the
+    whole-log path (:func:`slipslide.pipeline.fuse_log`) and the chunked one.
+
+    ``before``: the previous part's offsets; ``end``: its values at its last sample;
+    ``pulses``: each counter axle's step across the break (:func:`gap_pulses`);
+    ``scales``: the new part's; ``first_scales``: the first part's, in the axles' order
+    (the axles' distances continue by the train's gap times them); ``first_speed_mps``:
+    the new part's first train speed; ``dt_s``: the time across the break.
+    """
+    gap, spread = fused_gap(axles, pulses, scales, (end.speed_mps, first_speed_mps), dt_s)
+    distance = before.distance_m + end.distance_m + gap
+    # the axles' offsets take the gap back from the train's
+    gap = distance - before.distance_m - end.distance_m
+    step = spread + max(a.pulse_distance_m for a in axles.values())
+    return FusedOffsets(
+        distance_m=distance,
+        under_m=break_width(before.under_m, end.under_m, step),
+        over_m=break_width(before.over_m, end.over_m, step),
+        axle_m=tuple(
+            o + z + gap * s for o, z, s in zip(before.axle_m, end.axle_m, first_scales, strict=True)
+        ),
+        axle_raw_m=tuple(
+            o + r + gap * s
+            for o, r, s in zip(before.axle_raw_m, end.axle_raw_m, first_scales, strict=True)
+        ),
+    )
+
+
 def short_part_message(size: int) -> str:
     """Why the fusion refuses a part of ``size`` samples (fewer than 2) between breaks."""
     return (
