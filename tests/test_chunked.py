@@ -444,3 +444,24 @@ def test_what_still_takes_the_whole_log_path_says_so(tmp_path, monkeypatch, caps
     err = capsys.readouterr().err
     assert "speed channels" in err and "which needs about 0.0 GB" in err
     assert (tmp_path / "big.csv").read_text() == (tmp_path / "whole.csv").read_text()
+
+
+def test_the_low_rate_warning_by_chunks(tmp_path, capsys):
+    """A 10 Hz log under the paper's method: its quantisation warning by chunks too."""
+    from tests.test_fusion import DRIVEN, FREE, counts, motion
+
+    rate = 10.0
+    v, x = motion(rate)
+    t = np.arange(v.size) / rate
+    pacsv.write_csv(
+        pa.table({"time_s": t, "a": counts(x, FREE) % 65536, "c": counts(x, DRIVEN) % 65536}),
+        tmp_path / "log.csv",
+    )
+    (tmp_path / "axles.toml").write_text(
+        f"sample_rate_hz = {rate}\n[axles.a]\ncircumference_m = 3.0188\npowered = false\n"
+        "[axles.c]\ncircumference_m = 2.9714\npowered = true\n"
+    )
+    err_whole, err_parts = _both_paths(tmp_path, "log.csv", "--method", "paper",
+                                       axles="axles.toml", capsys=capsys, out="csv")  # fmt: skip
+    assert err_parts == err_whole and "quantisation noise at 10 Hz" in err_whole
+    assert (tmp_path / "parts.csv").read_text() == (tmp_path / "whole.csv").read_text()

@@ -113,3 +113,31 @@ def test_raw_counter_values_are_refused_by_fuse() -> None:
     with pytest.raises(InputError, match="unwrapped counts") as info:
         fuse({"a": n % 4096, "b": n}, {"a": FREE, "b": FREE}, RATE)  # a 12-bit counter
     assert info.value.field == "a"
+
+
+@pytest.mark.parametrize("rows", [97, 1000, 2999])
+def test_the_checks_by_chunks_give_the_whole_arrays_lines(rows: int) -> None:
+    """slipslide.fusion.checks.*_by_chunks read in chunks of any size: the same lines (the
+    span edges found chunk by chunk; the correlation merged, equal to rounding)."""
+    from slipslide.fusion.checks import _Moments, plausibility_by_chunks, plausibility_warnings
+
+    v, x = motion(RATE)
+    rng = np.random.default_rng(3)
+    f = -(np.gradient(v, 1.0 / RATE) + 0.02 + rng.normal(0.0, 0.05, v.size))
+    wrong = Axle(circumference_m=FREE.circumference_m, pulses_per_rev=40, powered=False)
+    c = {"a": counts(x, FREE), "b": counts(x, FREE, 0.6), "c": counts(x, DRIVEN, 0.5)}
+    res = fuse(c, {"a": FREE, "b": wrong, "c": DRIVEN}, RATE, accel=f)
+    whole = plausibility_warnings(res, f)
+    assert len(whole) == 2
+    raw = np.array([res.axle_distance_raw_m[n] for n in c])
+    got = plausibility_by_chunks(
+        list(c), lambda a, b: raw[:, a:b], lambda a, b: f[a:b], f.size, RATE,
+        float(res.distance_m[-1]), rows,
+    )  # fmt: skip
+    assert got == whole
+    one, merged = _Moments(), _Moments()
+    one.add(f, x)
+    for a in range(0, f.size, rows):
+        merged.add(f[a : a + rows], x[a : a + rows])
+    np.testing.assert_allclose(merged.m2, one.m2, rtol=1e-12)
+    assert merged.co == pytest.approx(one.co, rel=1e-12)

@@ -24,9 +24,23 @@ CSV batches) to a temporary file renamed onto the output at the end
   window are continued from the previous window's last sample in the assembly's own
   order of sums (:func:`slipslide.engine.fusion.continue_distances`), its bounds by their widths.
 
+Beside them, as the whole-log path (:func:`slipslide.pipeline.compensate_log`): the
+settings are read by the same function (:func:`slipslide.pipeline.read_run_settings`: a
+settings file's ``[fusion]`` table, the warnings about a preset and paper-only keys); the
+truncation baseline carries its running sums over the chunks (:class:`_Truncation`); a
+``reference_axle`` rebuilds refused intervals per segment with ``apply_reference``'s
+arithmetic, applied as the chunks are written (:meth:`_Run._rebuild`); a fused log's
+breaks take the one break step of both paths (:func:`slipslide.segments.fused_break`);
+the fusion's plausibility checks (:mod:`slipslide.fusion.checks`) read the counted
+distances kept on disk once the dead axles are known.
+
 Everything written equals the whole-log path's bit for bit (the tests compare the files)
 except the fusion's distance bounds (``train_distance_lo_m``/``hi_m``), whose widths are
 recovered from each window's bounds: they differ by rounding, below 1e-12 m in the tests.
+The warnings are the same lines; the accelerometer-sign check's correlation is merged
+chunk by chunk, so it may differ from the whole log's in its last digits
+(:func:`slipslide.fusion.checks.sign_by_chunks`). Speed channels and MDF4 logs are not
+done here (:class:`NotChunkable`: the command says it takes the whole-log path).
 """
 
 from __future__ import annotations
@@ -714,9 +728,8 @@ def compensate_chunked(
     Raises
     ------
     NotChunkable
-        For a run the chunked path does not do: an accelerometer channel, a reference
-        axle, the truncation method, speed channels, an MDF4 log (the caller takes the
-        whole-log path).
+        For a run the chunked path does not do: speed channels, an MDF4 log (the caller
+        takes the whole-log path).
     InputError
         For any bad input, as the whole-log path.
     """
