@@ -141,3 +141,10 @@ def test_the_checks_by_chunks_give_the_whole_arrays_lines(rows: int) -> None:
         merged.add(f[a : a + rows], x[a : a + rows])
     np.testing.assert_allclose(merged.m2, one.m2, rtol=1e-12)
     assert merged.co == pytest.approx(one.co, rel=1e-12)
+
+
+def test_the_whole_results_checks_read_the_chunked_paths_default_chunks() -> None:
+    from slipslide.fusion.checks import CHECK_ROWS
+    from slipslide.io.memory import DEFAULT_CHUNK_ROWS
+
+    assert CHECK_ROWS == DEFAULT_CHUNK_ROWS

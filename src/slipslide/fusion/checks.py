@@ -33,6 +33,10 @@ SIGN_CORRELATION = -0.3
 SIGN_MIN_STD_MPS2 = 0.02
 #: seconds of log the sign check needs
 SIGN_MIN_S = 10.0
+#: samples the checks of a whole result read at a time (bounded memory): the chunked
+#: path's default chunk (:data:`slipslide.io.memory.DEFAULT_CHUNK_ROWS`), so by default
+#: both paths merge the sign check's correlation over the same chunks, to the same bits
+CHECK_ROWS = 1 << 18
 
 
 def disagreement_warning(result: FusionResult) -> str | None:
@@ -41,7 +45,7 @@ def disagreement_warning(result: FusionResult) -> str | None:
     raws = _raw_of(result)
     size = result.distance_m.size
     end = float(result.distance_m[-1]) if size else 0.0
-    return disagreement_by_chunks(list(raws), _reader(raws), size, end, max(size, 1))
+    return disagreement_by_chunks(list(raws), _reader(raws), size, end, CHECK_ROWS)
 
 
 def _raw_of(result: FusionResult) -> dict[str, NDArray[np.float64]]:
@@ -156,7 +160,7 @@ def accelerometer_sign_warning(
         lambda a, b: f[a:b],
         size,
         result.sample_rate_hz,
-        max(size, 1),
+        CHECK_ROWS,
     )
 
 
@@ -215,7 +219,8 @@ def sign_by_chunks(
     up to the rounding of the moving means' running sums; the correlation is merged chunk
     by chunk (:class:`_Moments`): logs read in different chunks give it to about 1e-12,
     the same warning unless it sits that close to the threshold (or to a rounding of its
-    two printed decimals).
+    two printed decimals). A whole result is read in chunks of :data:`CHECK_ROWS`, the
+    chunked path's default: the same bits there.
     """
     if raw_of is None:
         return None
