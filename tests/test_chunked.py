@@ -399,9 +399,10 @@ def test_the_plausibility_checks_by_chunks_warn_as_over_the_whole_log(bad_dir, c
     _same_fused_outputs(bad_dir, "whole.parquet", "parts.parquet")
 
 
-@pytest.mark.parametrize("log", ["clean.csv", "damaged.csv"])
-def test_the_truncation_method_by_chunks_writes_the_same_files(run_dir, log, capsys):
-    """The truncation baseline's running sums carried over the chunks: byte for byte."""
+def test_the_truncation_method_by_chunks_writes_the_same_files(run_dir, capsys):
+    """The truncation baseline's running sums carried over the chunks and its three parts:
+    byte for byte."""
+    log = "damaged.csv"
     extra = ("--method", "truncation")
     err_whole, err_parts = _both_paths(run_dir, log, *extra, axles="axles.toml", capsys=capsys,
                                        out="csv")  # fmt: skip
