@@ -358,7 +358,7 @@ def bad_dir(tmp_path_factory) -> Path:
     """A 120 s, 50 Hz run (6000 rows) whose axles file is wrong: axle 'b' declared with
     75 pulses a turn (it gives 60), the accelerometer's sign backwards; axle 'c' slips,
     'd' never counts (dead: left out of the checks, known only at the end), a long gap
-    splits the log in two."""
+    splits the log in two (``log.csv``: standing, ``moving.csv``: at speed)."""
     from tests.test_fusion import DRIVEN, FREE, bump, counts, motion, wheel_distance
 
     rate = 50.0
@@ -374,9 +374,11 @@ def bad_dir(tmp_path_factory) -> Path:
         "d": np.full(v.size, 1234),
         "accel": accel,
     }
-    keep = (t < 113.0) | (t > 115.0)  # a long gap (standing: no step in the distance)
     folder = tmp_path_factory.mktemp("bad")
-    pacsv.write_csv(pa.table({k: c[keep] for k, c in columns.items()}), folder / "log.csv")
+    # a long gap standing, or moving at 12 m/s (the counted distances step by 24 m there)
+    for log, (t0, t1) in (("log.csv", (113.0, 115.0)), ("moving.csv", (60.0, 62.0))):
+        keep = (t < t0) | (t > t1)
+        pacsv.write_csv(pa.table({k: c[keep] for k, c in columns.items()}), folder / log)
     (folder / "axles.toml").write_text(
         f"sample_rate_hz = {rate}\n"
         '[accelerometer]\ncolumn = "accel"\nsign = -1.0\n'
@@ -388,11 +390,13 @@ def bad_dir(tmp_path_factory) -> Path:
     return folder
 
 
-def test_the_plausibility_checks_by_chunks_warn_as_over_the_whole_log(bad_dir, capsys):
+@pytest.mark.parametrize("log", ["log.csv", "moving.csv"])
+def test_the_plausibility_checks_by_chunks_warn_as_over_the_whole_log(bad_dir, log, capsys):
     """A wrong pulses_per_rev and a backward accelerometer: both warned about, the same
     lines by chunks (the counted distances kept on disk, checked once the dead axles are
-    known)."""
-    err_whole, err_parts = _both_paths(bad_dir, "log.csv", axles="axles.toml", capsys=capsys)
+    known); a gap at speed does not hide the sign (the samples around a break are left
+    out: the step over the gap had made the correlation -0.30, no warning)."""
+    err_whole, err_parts = _both_paths(bad_dir, log, axles="axles.toml", capsys=capsys)
     assert err_parts == err_whole
     assert "'b' x0.8" in err_whole and "pulses_per_rev" in err_whole
     assert "[accelerometer] sign" in err_whole and "axle 'd' never moves" in err_whole

@@ -1181,6 +1181,7 @@ class _Run:
             self.scanned.sample_rate_hz,
             self.end_D,
             self.chunk_rows,
+            [seg.start for seg in self.scanned.segments[1:]],
         )
 
     def summary(self) -> dict[str, dict[str, Any]]:

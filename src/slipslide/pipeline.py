@@ -974,7 +974,8 @@ def compensate_log(
                 f"{log_file}: axle '{name}' never moves while the train travels "
                 f"{train.distance_m[-1]:.0f} m: reported dead and left out"
             )
-        for line in plausibility_warnings(train, inputs.accel_mps2):
+        breaks = [seg.start for seg in log.segments[1:]]
+        for line in plausibility_warnings(train, inputs.accel_mps2, breaks):
             warnings.append(f"{log_file}: {line}")
     return CompensatedLog(
         log_path=log_file,

@@ -11,7 +11,7 @@ not errors: the result is returned as computed, with the reason not to trust it.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -146,10 +146,11 @@ def _axle_accel(raw: NDArray[np.float64], n: int, T: float) -> NDArray[np.float6
 
 
 def accelerometer_sign_warning(
-    result: FusionResult, accel: NDArray[np.float64] | None
+    result: FusionResult, accel: NDArray[np.float64] | None, breaks: Sequence[int] = ()
 ) -> str | None:
     """A warning when the accelerometer reads against the axles' acceleration
-    (:func:`sign_by_chunks` over the result's arrays)."""
+    (:func:`sign_by_chunks` over the result's arrays; ``breaks``: the first sample of
+    each part after a break of the log)."""
     if accel is None:
         return None
     raws = _raw_of(result)
@@ -161,6 +162,7 @@ def accelerometer_sign_warning(
         size,
         result.sample_rate_hz,
         CHECK_ROWS,
+        breaks,
     )
 
 
@@ -202,6 +204,7 @@ def sign_by_chunks(
     size: int,
     rate: float,
     chunk_rows: int,
+    breaks: Sequence[int] = (),
 ) -> str | None:
     """A warning when the accelerometer reads against the axles' acceleration, reading
     the axles' counted distances ``raw_of(a, b)`` (axles x samples ``[a, b)``, dead axles
@@ -211,9 +214,12 @@ def sign_by_chunks(
     The axles' acceleration is the median over the axles (slips and slides are a
     minority of axles and of the time) of two centred 1 s differences of each counted
     distance; the accelerometer is smoothed the same way (two centred 1 s means); over the
-    whole log but its first and last 2 s, a clearly negative correlation means the sensor
-    points backwards. The fusion's own decisions are not used: with a backward sensor they
-    are wrong. A constant accelerometer (or one with a non-finite value) says nothing.
+    whole log but its first and last 2 s and the 2 s either side of each break
+    (``breaks``: the first sample of each part after one; the counted distances step
+    there by the distance over a gap, which no accelerometer reads), a clearly negative
+    correlation means the sensor points backwards. The fusion's own decisions are not
+    used: with a backward sensor they are wrong. A constant accelerometer (or one with a
+    non-finite value) says nothing.
 
     Each chunk is read with 2 s either side, so the smoothed series equal the whole log's
     up to the rounding of the moving means' running sums; the correlation is merged chunk
@@ -242,6 +248,12 @@ def sign_by_chunks(
         axles = [_axle_accel(np.asarray(r, dtype=np.float64), n, T) for r in raw]
         acc = np.median(np.array(axles), axis=0)[k0 - lo : k1 - lo]
         smooth = _moving_mean(_moving_mean(f, n), n)[k0 - lo : k1 - lo]
+        near = [k for k in breaks if k0 - 2 * n < k < k1 + 2 * n]
+        if near:  # the samples whose 2 s either side cross a break
+            keep = np.ones(k1 - k0, dtype=bool)
+            for k in near:
+                keep[max(k - 2 * n - k0, 0) : max(k + 2 * n - k0, 0)] = False
+            smooth, acc = smooth[keep], acc[keep]
         moments.add(smooth, acc)
     if not finite or moments.n == 0:
         return None
@@ -259,10 +271,11 @@ def sign_by_chunks(
 
 
 def plausibility_warnings(
-    result: FusionResult, accel: NDArray[np.float64] | None = None
+    result: FusionResult, accel: NDArray[np.float64] | None = None, breaks: Sequence[int] = ()
 ) -> list[str]:
-    """Every check of this module that fires, as one-line warnings."""
-    found = [disagreement_warning(result), accelerometer_sign_warning(result, accel)]
+    """Every check of this module that fires, as one-line warnings (``breaks``: the first
+    sample of each part after a break of the log)."""
+    found = [disagreement_warning(result), accelerometer_sign_warning(result, accel, breaks)]
     return [w for w in found if w is not None]
 
 
@@ -274,13 +287,15 @@ def plausibility_by_chunks(
     rate: float,
     distance_m: float,
     chunk_rows: int,
+    breaks: Sequence[int] = (),
 ) -> list[str]:
     """:func:`plausibility_warnings` of a log read ``chunk_rows`` samples at a time: the
     counted distances of the axles ``names`` (not dead) ``raw_of(a, b)`` (axles x samples),
     the accelerometer ``accel_of(a, b)`` (its sign applied; None without one) and the
-    train distance at the end ``distance_m`` (:func:`disagreement_by_chunks`,
-    :func:`sign_by_chunks`)."""
+    train distance at the end ``distance_m``; ``breaks`` the first sample of each part
+    after a break (:func:`disagreement_by_chunks`, :func:`sign_by_chunks`)."""
     found = [disagreement_by_chunks(names, raw_of, size, distance_m, chunk_rows)]
     if accel_of is not None:
-        found.append(sign_by_chunks(raw_of if names else None, accel_of, size, rate, chunk_rows))
+        raws = raw_of if names else None
+        found.append(sign_by_chunks(raws, accel_of, size, rate, chunk_rows, breaks))
     return [w for w in found if w is not None]
