@@ -9,12 +9,14 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
+import pyarrow.compute
 import pyarrow.csv as pacsv
 import pytest
 
 from slipslide import chunked
 from slipslide.cli import main
 from slipslide.counter import unwrap_counts
+from slipslide.errors import InputError
 from slipslide.io import memory
 from slipslide.io.chunks import ChunkStore, scan_log, unwrap_segment
 from slipslide.io.config import read_axles
@@ -224,17 +226,42 @@ def test_the_chunked_path_refuses_up_front_what_would_not_fit(run_dir, monkeypat
     assert "--chunk-rows" in str(info.value)
 
 
-def test_a_reference_axle_falls_back_to_the_whole_log_path(run_dir, tmp_path):
-    axles = tmp_path / "axles.toml"
-    axles.write_text(
-        (run_dir / "axles.toml").read_text() + '\n[settings]\nreference_axle = "tach1"\n'
+@pytest.mark.parametrize("log", ["clean.csv", "damaged.csv"])
+def test_a_reference_axle_by_chunks_writes_the_same_files(run_dir, log, capsys):
+    """Refused intervals rebuilt from the reference axle's speed (5 on the clean log, one
+    before the long gap and the reset of the damaged one, its correction carried through
+    the later parts): byte for byte, the events and the summary too."""
+    (run_dir / "reference.toml").write_text(
+        '[settings]\nreference_axle = "tach3"\nreference_tolerance_mps = 0.5\n'
     )
-    log = run_dir / "clean.csv"
-    with pytest.raises(chunked.NotChunkable, match="reference_axle"):
-        chunked.compensate_chunked(log, axles, tmp_path / "x.csv", method="paper", chunk_rows=ROWS)
-    code = main(["compensate", str(log), "--axles", str(axles), "-o", str(tmp_path / "o.csv"),
-                 "--method", "paper", "--chunk-rows", str(ROWS)])  # fmt: skip
-    assert code == 0 and (tmp_path / "o.csv").exists()
+    extra = ("--method", "paper", "--settings", str(run_dir / "reference.toml"))
+    capsys.readouterr()
+    _compensate(run_dir, log, "whole.csv", *extra, "--events", str(run_dir / "ev-whole.csv"),
+                "--chunk-rows", "0")  # fmt: skip
+    out_whole = capsys.readouterr()
+    _compensate(run_dir, log, "parts.csv", *extra, "--events", str(run_dir / "ev-parts.csv"),
+                "--chunk-rows", str(ROWS))  # fmt: skip
+    out_parts = capsys.readouterr()
+    assert (run_dir / "parts.csv").read_text() == (run_dir / "whole.csv").read_text()
+    events = (run_dir / "ev-whole.csv").read_text()
+    assert (run_dir / "ev-parts.csv").read_text() == events
+    assert events.count(',"tach3"\n') == (5 if log == "clean.csv" else 1)  # rebuilt
+    assert out_parts.err == out_whole.err
+    assert out_parts.out.replace("parts.csv", "whole.csv") == out_whole.out
+    # by chunks indeed: the rebuilt intervals are applied as the chunks are written
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(chunked._Run, "_referenced", lambda *args: None)
+        _compensate(run_dir, log, "off.csv", *extra, "--chunk-rows", str(ROWS))
+    assert (run_dir / "off.csv").read_text() != (run_dir / "whole.csv").read_text()
+
+
+def test_an_unknown_reference_axle_is_named_by_chunks_as_over_the_whole_log(run_dir, tmp_path):
+    axles = tmp_path / "axles.toml"
+    axles.write_text((run_dir / "axles.toml").read_text() + '\n[settings]\nreference_axle = "x"\n')
+    with pytest.raises(InputError, match="no axle 'x'") as info:
+        chunked.compensate_chunked(run_dir / "clean.csv", axles, tmp_path / "o.csv",
+                                   method="paper", chunk_rows=ROWS)  # fmt: skip
+    assert info.value.field == "settings.reference_axle"
 
 
 @pytest.mark.parametrize("rate", [None, 100.0])
@@ -292,3 +319,171 @@ def test_a_signal_while_compensating_by_chunks_leaves_no_temporary(tmp_path):
     assert proc.returncode == 143, err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["axles.toml", "log.csv", "out.csv"]
     assert (tmp_path / "out.csv").read_text() == "old"
+
+
+def _same_fused_outputs(folder: Path, whole: str, parts: str) -> None:
+    """The two Parquet outputs agree as the fusion's tests demand (bit for bit but the
+    bounds)."""
+    import pyarrow.parquet as pq
+
+    a_table, b_table = pq.read_table(folder / whole), pq.read_table(folder / parts)
+    assert b_table.schema.equals(a_table.schema) and b_table.num_rows == a_table.num_rows
+    for name in a_table.column_names:
+        a, b = a_table.column(name).to_numpy(), b_table.column(name).to_numpy()
+        if name in BOUNDS:
+            np.testing.assert_allclose(b, a, rtol=0, atol=BOUNDS_TOLERANCE_M, err_msg=name)
+        else:
+            np.testing.assert_array_equal(b, a, err_msg=name)
+
+
+def _both_paths(folder: Path, log: str, *extra: str, axles: str, capsys, out: str = "parquet"):  # type: ignore[no-untyped-def]
+    """The whole-log path's and the chunked path's stderr and stdout (outputs written to
+    whole.OUT and parts.OUT)."""
+    capsys.readouterr()
+    _compensate(folder, log, f"whole.{out}", *extra, "--chunk-rows", "0", axles=axles)
+    out_whole = capsys.readouterr()
+    _compensate(folder, log, f"parts.{out}", *extra, "--chunk-rows", str(ROWS), axles=axles)
+    out_parts = capsys.readouterr()
+    assert out_parts.out.replace(f"parts.{out}", f"whole.{out}") == out_whole.out
+    return out_whole.err, out_parts.err
+
+
+def test_a_settings_files_fusion_table_and_paper_keys_by_chunks(run_dir, tmp_path, capsys):
+    """The settings file's [fusion] table is used (it changes the result) and its
+    paper-only [settings] keys are said to be ignored, as over the whole log."""
+    (run_dir / "settings.toml").write_text(
+        '[settings]\nonset = "search-back"\nmax_gap_s = 1.0\n'
+        "[fusion]\njerk_rate_std_mps4 = 9.0\nspeed_gate_mps = 0.2\n"
+    )
+    extra = ("--settings", str(run_dir / "settings.toml"))
+    err_whole, err_parts = _both_paths(run_dir, "damaged.csv", *extra, axles="axles-acc.toml",
+                                       capsys=capsys)  # fmt: skip
+    assert err_parts == err_whole
+    assert "onset set the paper's per-axle method only" in err_whole
+    _same_fused_outputs(run_dir, "whole.parquet", "parts.parquet")
+    import pyarrow.parquet as pq
+
+    _compensate(run_dir, "damaged.csv", "plain.parquet", "--chunk-rows", str(ROWS),
+                axles="axles-acc.toml")  # fmt: skip
+    plain = pq.read_table(run_dir / "plain.parquet").column("train_speed_mps").to_numpy()
+    tuned = pq.read_table(run_dir / "parts.parquet").column("train_speed_mps").to_numpy()
+    assert not np.array_equal(plain, tuned)  # the [fusion] table was read
+
+
+@pytest.fixture(scope="module")
+def bad_dir(tmp_path_factory) -> Path:
+    """A 120 s, 50 Hz run (6000 rows) whose axles file is wrong: axle 'b' declared with
+    75 pulses a turn (it gives 60), the accelerometer's sign backwards; axle 'c' slips,
+    'd' never counts (dead: left out of the checks, known only at the end), a long gap
+    splits the log in two (``log.csv``: standing, ``moving.csv``: at speed)."""
+    from tests.test_fusion import DRIVEN, FREE, bump, counts, motion, wheel_distance
+
+    rate = 50.0
+    v, x = motion(rate)
+    t = np.arange(v.size) / rate
+    rng = np.random.default_rng(5)
+    accel = np.gradient(v, 1.0 / rate) + 0.02 + rng.normal(0.0, 0.05, v.size)
+    columns = {
+        "time_s": t,
+        "a": counts(x, FREE) % 65536,
+        "b": counts(x, FREE, 0.6) % 65536,
+        "c": counts(wheel_distance(v + bump(t, 20.0, 8.0, 2.0), rate), DRIVEN) % 65536,
+        "d": np.full(v.size, 1234),
+        "accel": accel,
+    }
+    folder = tmp_path_factory.mktemp("bad")
+    # a long gap standing, or moving at 12 m/s (the counted distances step by 24 m there)
+    for log, (t0, t1) in (("log.csv", (113.0, 115.0)), ("moving.csv", (60.0, 62.0))):
+        keep = (t < t0) | (t > t1)
+        pacsv.write_csv(pa.table({k: c[keep] for k, c in columns.items()}), folder / log)
+    (folder / "axles.toml").write_text(
+        f"sample_rate_hz = {rate}\n"
+        '[accelerometer]\ncolumn = "accel"\nsign = -1.0\n'
+        "[axles.a]\ncircumference_m = 3.0188\npowered = false\n"
+        "[axles.b]\ncircumference_m = 3.0188\npulses_per_rev = 75\npowered = false\n"
+        "[axles.c]\ncircumference_m = 2.9714\npowered = true\n"
+        "[axles.d]\ncircumference_m = 3.0188\npowered = false\n"
+    )
+    return folder
+
+
+@pytest.mark.parametrize("log", ["log.csv", "moving.csv"])
+def test_the_plausibility_checks_by_chunks_warn_as_over_the_whole_log(bad_dir, log, capsys):
+    """A wrong pulses_per_rev and a backward accelerometer: both warned about, the same
+    lines by chunks (the counted distances kept on disk, checked once the dead axles are
+    known); a gap at speed does not hide the sign (the samples around a break are left
+    out: the step over the gap had made the correlation -0.30, no warning)."""
+    err_whole, err_parts = _both_paths(bad_dir, log, axles="axles.toml", capsys=capsys)
+    assert err_parts == err_whole
+    assert "'b' x0.8" in err_whole and "pulses_per_rev" in err_whole
+    assert "[accelerometer] sign" in err_whole and "axle 'd' never moves" in err_whole
+    _same_fused_outputs(bad_dir, "whole.parquet", "parts.parquet")
+
+
+def test_the_truncation_method_by_chunks_writes_the_same_files(run_dir, capsys):
+    """The truncation baseline's running sums carried over the chunks and its three parts:
+    byte for byte."""
+    log = "damaged.csv"
+    extra = ("--method", "truncation")
+    err_whole, err_parts = _both_paths(run_dir, log, *extra, axles="axles.toml", capsys=capsys,
+                                       out="csv")  # fmt: skip
+    assert err_parts == err_whole
+    whole = (run_dir / "whole.csv").read_text()
+    assert (run_dir / "parts.csv").read_text() == whole
+    table = pacsv.read_csv(run_dir / "whole.csv")
+    clipped = sum(int(pa.compute.sum(table.column(c)).as_py()) for c in table.column_names
+                  if c.endswith("_slip"))  # fmt: skip
+    assert clipped > 0
+    # by chunks indeed (not the whole-log fallback): without the carried sums it differs
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(chunked._Truncation, "apply", lambda self, block: None)
+        _compensate(run_dir, log, "off.csv", *extra, "--chunk-rows", str(ROWS))
+    assert (run_dir / "off.csv").read_text() != whole
+
+
+def test_what_still_takes_the_whole_log_path_says_so(tmp_path, monkeypatch, capsys):
+    """Speed channels are not done by chunks: asked for by chunks, or too big for the
+    whole-log path, the run says it goes over the whole log in memory (and how much)."""
+    n = 2000
+    t = np.arange(n) / 100.0
+    pacsv.write_csv(pa.table({"time_s": t, "v1": np.round(np.minimum(t * 3.6, 40.0), 1)}),
+                    tmp_path / "log.csv")  # fmt: skip
+    (tmp_path / "axles.toml").write_text(
+        'sample_rate_hz = 100.0\n[axles.v1]\nsignal = "speed_kmh"\nresolution = 0.1\n'
+    )
+    capsys.readouterr()
+    _compensate(tmp_path, "log.csv", "whole.csv", "--chunk-rows", "0")
+    plain = capsys.readouterr().err
+    assert "chunks" not in plain
+    _compensate(tmp_path, "log.csv", "forced.csv", "--chunk-rows", str(ROWS))
+    err = capsys.readouterr().err
+    assert err.endswith(plain)  # one line before the whole-log path's
+    assert "the log has speed channels (not done by chunks): compensated over the whole log" in err
+    assert "GB" not in err  # small: the whole-log path is fine
+    assert (tmp_path / "forced.csv").read_text() == (tmp_path / "whole.csv").read_text()
+    monkeypatch.setattr(memory, "CHUNKED_ABOVE_BYTES", 1000)  # as if it were big
+    _compensate(tmp_path, "log.csv", "big.csv")
+    err = capsys.readouterr().err
+    assert "speed channels" in err and "which needs about 0.0 GB" in err
+    assert (tmp_path / "big.csv").read_text() == (tmp_path / "whole.csv").read_text()
+
+
+def test_the_low_rate_warning_by_chunks(tmp_path, capsys):
+    """A 10 Hz log under the paper's method: its quantisation warning by chunks too."""
+    from tests.test_fusion import DRIVEN, FREE, counts, motion
+
+    rate = 10.0
+    v, x = motion(rate)
+    t = np.arange(v.size) / rate
+    pacsv.write_csv(
+        pa.table({"time_s": t, "a": counts(x, FREE) % 65536, "c": counts(x, DRIVEN) % 65536}),
+        tmp_path / "log.csv",
+    )
+    (tmp_path / "axles.toml").write_text(
+        f"sample_rate_hz = {rate}\n[axles.a]\ncircumference_m = 3.0188\npowered = false\n"
+        "[axles.c]\ncircumference_m = 2.9714\npowered = true\n"
+    )
+    err_whole, err_parts = _both_paths(tmp_path, "log.csv", "--method", "paper",
+                                       axles="axles.toml", capsys=capsys, out="csv")  # fmt: skip
+    assert err_parts == err_whole and "quantisation noise at 10 Hz" in err_whole
+    assert (tmp_path / "parts.csv").read_text() == (tmp_path / "whole.csv").read_text()

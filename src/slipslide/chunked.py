@@ -24,9 +24,23 @@ CSV batches) to a temporary file renamed onto the output at the end
   window are continued from the previous window's last sample in the assembly's own
   order of sums (:func:`slipslide.engine.fusion.continue_distances`), its bounds by their widths.
 
+Beside them, as the whole-log path (:func:`slipslide.pipeline.compensate_log`): the
+settings are read by the same function (:func:`slipslide.pipeline.read_run_settings`: a
+settings file's ``[fusion]`` table, the warnings about a preset and paper-only keys); the
+truncation baseline carries its running sums over the chunks (:class:`_Truncation`); a
+``reference_axle`` rebuilds refused intervals per segment with ``apply_reference``'s
+arithmetic, applied as the chunks are written (:meth:`_Run._rebuild`); a fused log's
+breaks take the one break step of both paths (:func:`slipslide.segments.fused_break`);
+the fusion's plausibility checks (:mod:`slipslide.fusion.checks`) read the counted
+distances kept on disk once the dead axles are known.
+
 Everything written equals the whole-log path's bit for bit (the tests compare the files)
 except the fusion's distance bounds (``train_distance_lo_m``/``hi_m``), whose widths are
 recovered from each window's bounds: they differ by rounding, below 1e-12 m in the tests.
+The warnings are the same lines; the accelerometer-sign check's correlation is merged
+chunk by chunk, so it may differ from the whole log's in its last digits
+(:func:`slipslide.fusion.checks.sign_by_chunks`). Speed channels and MDF4 logs are not
+done here (:class:`NotChunkable`: the command says it takes the whole-log path).
 """
 
 from __future__ import annotations
@@ -55,7 +69,7 @@ from slipslide.io.chunks import (
     unwrap_segment,
 )
 from slipslide.result import Event
-from slipslide.segments import break_width, fused_gap, short_part_message
+from slipslide.segments import FusedEnd, FusedOffsets, fused_break, short_part_message
 from slipslide.settings import Settings
 from slipslide.threads import available_threads
 
@@ -178,7 +192,8 @@ def _axle_stream(
     events: list[Event] = []
     T = 1.0 / rate
     code = int(Interpolation.from_label(settings.interpolation))
-    paper = settings.method != "raw"
+    paper = settings.method == "paper"
+    truncation = _Truncation(settings, T) if settings.method == "truncation" else None
     held_start = 0
     held: dict[str, NDArray] = {}
 
@@ -213,6 +228,8 @@ def _axle_stream(
             "distance": out[4].copy(),
             "slip": np.zeros(b - a, np.uint8),
         }
+        if truncation is not None:  # the detector is off: no interval
+            truncation.apply(block)
         held = block if not held else {k: np.concatenate([held[k], block[k]]) for k in held}
         for j in range(before, n_events):
             e = Event.from_record(table[j], rate, 0.0)
@@ -230,6 +247,44 @@ def _axle_stream(
         held["slip"][max(last.start_index - held_start, 0) : last.end_index + 1 - held_start] = 1
     release(size)
     return events
+
+
+class _Truncation:
+    """The truncation baseline (:func:`slipslide.compensator.truncation.truncate_acceleration`,
+    as :func:`slipslide.runner.assemble_result` runs it over a part) block by block: its
+    running sums carried, so the speed and distance equal the whole part's bit for bit
+    (``np.cumsum`` adds in order)."""
+
+    def __init__(self, settings: Settings, T: float) -> None:
+        self.T = T
+        self.low, self.high = settings.max_decel_mps2, settings.max_accel_mps2
+        self.v0 = 0.0
+        self.speed_sum = 0.0  # sum of T * clipped acceleration before the block
+        self.distance = 0.0  # sum of T * speed before the block
+        self.first = True
+
+    def apply(self, block: dict[str, NDArray]) -> None:
+        """Speed, distance and slip (the clipped samples) of the next ``block``."""
+        a = block["accel"]
+        if a.size == 0:
+            return
+        clipped = np.clip(a, self.low, self.high)
+        T = self.T
+        if self.first:  # as the whole part's: speed[0] = v0, distance[0] = 0
+            self.v0 = float(block["speed_raw"][0])
+            sums = np.cumsum(T * clipped)
+            speed = np.concatenate([[self.v0], sums[:-1] + self.v0])
+            distances = np.cumsum(T * speed)
+            distance = np.concatenate([[0.0], distances[:-1]])
+        else:
+            sums = np.cumsum(np.concatenate([[self.speed_sum], T * clipped]))
+            speed = sums[:-1] + self.v0
+            distances = np.cumsum(np.concatenate([[self.distance], T * speed]))
+            distance = distances[:-1]
+        self.first = False
+        self.speed_sum, self.distance = float(sums[-1]), float(distances[-1])
+        block["speed"], block["distance"] = speed, distance
+        block["slip"] = (clipped != a).astype(np.uint8)
 
 
 def _apply(
@@ -674,34 +729,26 @@ def compensate_chunked(
     Raises
     ------
     NotChunkable
-        For a run the chunked path does not do: an accelerometer channel, a reference
-        axle, the truncation method, speed channels, an MDF4 log (the caller takes the
-        whole-log path).
+        For a run the chunked path does not do: speed channels, an MDF4 log (the caller
+        takes the whole-log path).
     InputError
         For any bad input, as the whole-log path.
     """
-    from slipslide.fusion import FusionSettings
     from slipslide.io import formats
     from slipslide.io.atomic import atomic_path
-    from slipslide.io.config import read_axles
-    from slipslide.pipeline import read_settings_for, resolve_method
+    from slipslide.pipeline import read_run_settings
     from slipslide.runner import engine_params
     from slipslide.segments import part_settings
     from slipslide.vehicle import Vehicle
 
     log_file, axles_file = str(log_path), str(axles_path)
-    settings_name = None if settings_file is None else str(settings_file)
-    config = read_axles(axles_file)
-    log_method = resolve_method(config, settings_name, method, preset)
-    per_axle = "raw" if log_method == "fusion" else log_method
-    settings = read_settings_for(config, settings_name, per_axle, preset)
-    fusion_settings = FusionSettings.from_mapping(config.fusion, file=axles_file)
-    if settings.reference_axle:
-        raise NotChunkable("settings.reference_axle is set")
+    run_settings = read_run_settings(
+        log_file, axles_file, settings_file=settings_file, method=method, preset=preset
+    )
+    config, log_method, settings = run_settings.config, run_settings.method, run_settings.settings
+    settings_name, fusion_settings = run_settings.settings_file, run_settings.fusion
     if any(getattr(a, "is_speed", False) for a in config.axles.values()):
         raise NotChunkable("the log has speed channels")
-    if settings.method == "truncation":
-        raise NotChunkable("the truncation method")
     if formats.input_format(log_file) == "mdf":
         raise NotChunkable("an MDF4 log")
     out_kind = formats.output_format(output)
@@ -733,7 +780,8 @@ def compensate_chunked(
             try:
                 sign = None if config.accelerometer is None else config.accelerometer.sign
                 run = _Run(scanned, config.axles, settings, fusion_settings, vehicle, chunk_rows,
-                           folder, writer, fused, part_settings, sign)  # fmt: skip
+                           folder, writer, fused, part_settings, sign,
+                           run_settings.warnings)  # fmt: skip
                 run.all_segments()
             finally:
                 writer.close()
@@ -766,6 +814,7 @@ class _Run:
         fused: bool,
         part_settings: Callable[[Settings, bool], Settings],
         accel_sign: float | None = None,
+        warnings: tuple[str, ...] = (),
     ) -> None:
         self.accel_sign = accel_sign
         self.scanned, self.axles, self.settings = scanned, axles, settings
@@ -780,8 +829,11 @@ class _Run:
             else ("distance", "distance_raw", "speed", "speed_raw", "accel", "slip")
         )
         self.file = scanned.file
-        self.warnings = list(scanned.warnings)
+        self.warnings = [*scanned.warnings, *warnings]
         n = len(self.names)
+        # the fusion's counted distances, joined over the segments, for the plausibility
+        # checks once the dead axles are known (slipslide.fusion.checks)
+        self.counted = ChunkStore(folder, "counted")
         # per axle, joined over the segments (slipslide.segments.join_segments)
         self.offset_m = [0.0] * n
         self.offset_raw_m = [0.0] * n
@@ -791,11 +843,23 @@ class _Run:
             _gap_pulses(scanned, i, axles[nm], settings.max_speed_mps)
             for i, nm in enumerate(self.names)
         ]
+        # settings.reference_axle (the paper's method only, as apply_reference)
+        self.reference = (
+            self.names.index(settings.reference_axle)
+            if settings.reference_axle and settings.method == "paper"
+            else None
+        )
+        #: per axle its rebuilt intervals: k1, k2, decided (of the whole log), the
+        #: candidate speed, the partial sums and the correction
+        self.rebuilt: list[list[tuple[int, int, int, NDArray, NDArray, float]]] = [
+            [] for _ in range(n)
+        ]
+        self.last_distance = [0.0] * n  # the distance column's last value written
+        self.accepted_before_reference = False
+        self.intervals_before_reference = 0
         # the fusion, joined (slipslide.pipeline._join_parts)
-        self.train_offset = 0.0
-        self.under = self.over = 0.0  # the widths the bounds carry over the breaks
-        self.z_offset = np.zeros(n)
-        self.raw_offset = np.zeros(n)
+        self.joined = FusedOffsets(axle_m=(0.0,) * n, axle_raw_m=(0.0,) * n)
+        self.last_end: FusedEnd | None = None  # the last segment's end, unshifted
         self.first_scales: NDArray | None = None
         self.end_D = self.end_lo = self.end_hi = 0.0
         self.end_z = np.zeros(n)
@@ -803,11 +867,6 @@ class _Run:
         self.used_sum = np.zeros(n)
         self.dead: set[str] = set()
         self.intervals: list[dict[str, Any]] = []
-        self.last_seg_D = 0.0
-        self.last_seg_V = 0.0
-        self.last_seg_under = self.last_seg_over = 0.0
-        self.last_seg_z = np.zeros(n)
-        self.last_seg_raw = np.zeros(n)
 
     def _accel_reader(self, seg: slice) -> Callable[[int, int], NDArray[np.float64]] | None:
         sign = self.accel_sign
@@ -851,7 +910,12 @@ class _Run:
         with ThreadPoolExecutor(max_workers=min(len(names), available_threads())) as pool:
             computed = list(pool.map(one, range(len(names))))
         for i, evs in enumerate(computed):
-            self.events[i].extend(_logged(e, self.time_of, seg.start, last) for e in evs)
+            logged = [_logged(e, self.time_of, seg.start, last) for e in evs]
+            self.accepted_before_reference |= any(e.accepted for e in logged)
+            self.intervals_before_reference += len(logged)
+            if self.reference is not None and i != self.reference:
+                logged = self._rebuild(i, evs, logged, stores, seg.start)
+            self.events[i].extend(logged)
             self.spikes[i].extend(spikes[i].tolist())
         fu = None
         if self.fused:
@@ -886,35 +950,93 @@ class _Run:
         if fu is not None:
             fu.remove()
 
+    def _rebuild(
+        self,
+        i: int,
+        events: list[Event],
+        logged: list[Event],
+        stores: list[ChunkStore],
+        start: int,
+    ) -> list[Event]:
+        """:func:`slipslide.compensator.reference.apply_reference` over one segment of axle
+        ``i``: its refused intervals rebuilt from the reference axle's speed where that was
+        quiet, the same arithmetic; the changes to the speed and distance are kept
+        (:attr:`rebuilt`) and applied as the chunks are written (:meth:`_columns`)."""
+        assert self.reference is not None
+        st = self.settings
+        T = 1.0 / self.scanned.sample_rate_hz
+        ref, own = stores[self.reference], stores[i]
+        out = list(logged)
+        for j, e in enumerate(events):
+            k1, k2 = e.start_index, e.end_index
+            if e.accepted or e.reason == Reason.OPEN_AT_END or k2 <= k1:
+                continue
+            if ref.read("slip", k1, k2 + 1).any():
+                continue
+            v = own.read("speed_raw", k1, k2 + 1)
+            vr = ref.read("speed_raw", k1, k2 + 1)
+            d1 = float(v[0] - vr[0])
+            d2 = float(v[-1] - vr[-1])
+            if abs(d1) > st.reference_tolerance_mps or abs(d2) > st.reference_tolerance_mps:
+                continue
+            ramp = d1 + (d2 - d1) * np.arange(k2 - k1 + 1) / (k2 - k1)
+            candidate = vr + ramp
+            partial = T * np.cumsum(candidate[:-1] - v[:-1])
+            correction = float(partial[-1])
+            g = logged[j]
+            self.rebuilt[i].append(
+                (g.start_index, g.end_index, g.decided_index, candidate, partial, correction)
+            )
+            out[j] = dataclasses.replace(
+                g,
+                accepted=True,
+                correction_m=correction,
+                reason=Reason.ACCEPTED,
+                reference_axle=self.names[self.reference],
+            )
+        return out
+
+    def _referenced(self, i: int, ga: int, gb: int, speed: NDArray, distance: NDArray) -> None:
+        """The rebuilt intervals' changes (:meth:`_rebuild`) to samples ``[ga, gb)`` of
+        axle ``i``, in the order and the sums of ``apply_reference``."""
+        size = self.scanned.size
+        for k1, k2, decided, candidate, partial, correction in self.rebuilt[i]:
+            if k1 >= gb:
+                break
+            lo, hi = max(k1, ga), min(k2 + 1, gb)
+            if lo < hi:
+                speed[lo - ga : hi - ga] = candidate[lo - k1 : hi - k1]
+            stop = min(decided, size)
+            # the samples inside before the decided one: the partial sums
+            lo, hi = max(k1 + 1, ga), min(k2 + 1, stop, gb)
+            if lo < hi:
+                distance[lo - ga : hi - ga] += partial[lo - k1 - 1 : hi - k1 - 1]
+            lo, hi = max(k2 + 1, ga), min(stop, gb)
+            if lo < hi:
+                distance[lo - ga : hi - ga] += correction
+            lo = max(decided, ga)
+            if lo < gb:
+                distance[lo - ga :] += correction
+
     def _join_fusion(self, j: int, seg: slice, info: dict[str, Any], first_V: float) -> None:
         names = self.names
         scales = info["scales"]
         if j == 0:
             self.first_scales = scales
-        else:
-            # the step across the break where it is the distance (not an axle that reset)
+        else:  # the one break step of both paths
             t = self.scanned.time(seg.start - 1, seg.start + 1)
-            gap, spread = fused_gap(
+            assert self.first_scales is not None
+            assert self.last_end is not None
+            self.joined = fused_break(
+                self.joined,
+                self.last_end,
                 self.axles,
                 {n: self.carried[i][j - 1] for i, n in enumerate(names)},
                 {n: float(scales[i]) for i, n in enumerate(names)},
-                (self.last_seg_V, first_V),
+                [float(s) for s in self.first_scales],
+                first_V,
                 float(t[1] - t[0]),
             )
-            assert self.first_scales is not None
-            first = self.first_scales
-            previous = self.train_offset
-            self.train_offset = self.train_offset + self.last_seg_D + gap
-            # the axles' offsets take the gap back from the train's (as _join_parts does)
-            gap = self.train_offset - previous - self.last_seg_D
-            step = spread + max(self.axles[n].pulse_distance_m for n in names)
-            self.under = break_width(self.under, self.last_seg_under, step)
-            self.over = break_width(self.over, self.last_seg_over, step)
-            for i in range(len(names)):
-                self.z_offset[i] = self.z_offset[i] + float(self.last_seg_z[i]) + gap * first[i]
-                self.raw_offset[i] = (
-                    self.raw_offset[i] + float(self.last_seg_raw[i]) + gap * first[i]
-                )
         found = sorted(info["intervals"], key=lambda r: (r[0], names[r[1]]))
         for s0, i, e0, corr in found:
             self.intervals.append(
@@ -931,9 +1053,14 @@ class _Run:
             per.append(r)
             # the fusion fills the placeholders; they keep the whole-log path's column order
             distance = r["distance"] + self.offset_m[i] if "distance" in r else r["accel"]
+            speed = r.get("speed", r["accel"])
+            if self.rebuilt[i]:
+                self._referenced(i, ga, gb, speed, distance)
+            if distance.size and "distance" in r:
+                self.last_distance[i] = float(distance[-1])
             cols[f"{name}_distance_m"] = distance
             cols[f"{name}_distance_raw_m"] = r["distance_raw"] + self.offset_raw_m[i]
-            cols[f"{name}_speed_mps"] = r.get("speed", r["accel"])
+            cols[f"{name}_speed_mps"] = speed
             cols[f"{name}_speed_raw_mps"] = r["speed_raw"]
             cols[f"{name}_accel_mps2"] = r["accel"]
             cols[f"{name}_slip"] = r.get("slip", r["accel"])
@@ -946,11 +1073,12 @@ class _Run:
         assert self.first_scales is not None
         cols["train_speed_mps"] = f["V"]
         cols["train_accel_mps2"] = f["A"]
-        cols["train_distance_m"] = f["D"] + self.train_offset
-        cols["train_distance_lo_m"] = f["lo"] + (self.train_offset - self.under)
-        cols["train_distance_hi_m"] = f["hi"] + (self.train_offset + self.over)
+        o = self.joined
+        cols["train_distance_m"] = f["D"] + o.distance_m
+        cols["train_distance_lo_m"] = f["lo"] + (o.distance_m - o.under_m)
+        cols["train_distance_hi_m"] = f["hi"] + (o.distance_m + o.over_m)
         for i, name in enumerate(self.names):
-            cols[f"{name}_distance_m"] = f["z"][:, i] + self.z_offset[i]
+            cols[f"{name}_distance_m"] = f["z"][:, i] + o.axle_m[i]
             cols[f"{name}_speed_mps"] = np.where(
                 f["replaced"][:, i], f["V"] * self.first_scales[i], per[i]["speed_raw"]
             )
@@ -958,20 +1086,28 @@ class _Run:
             cols[f"{name}_state"] = np.ascontiguousarray(f["state"][:, i])
             cols[f"{name}_used"] = f["used"][:, i].astype(np.uint8)
             self.used_sum[i] += int(f["used"][:, i].sum())
+        # as the whole log's axle_distance_raw_m: each part's shifted by its offset
+        self.counted.append(
+            raw=np.ascontiguousarray(
+                np.stack([f["raw"][:, i] + o.axle_raw_m[i] for i in range(len(self.names))], axis=1)
+            )
+        )
         if b == fu.size:
-            self.last_seg_D = float(f["D"][-1])
-            self.last_seg_V = float(f["V"][-1])
-            self.last_seg_under = float(f["D"][-1] - f["lo"][-1])
-            self.last_seg_over = float(f["hi"][-1] - f["D"][-1])
-            self.last_seg_z = f["z"][-1].copy()
-            self.last_seg_raw = f["raw"][-1].copy()
+            end = self.last_end = FusedEnd(
+                distance_m=float(f["D"][-1]),
+                under_m=float(f["D"][-1] - f["lo"][-1]),
+                over_m=float(f["hi"][-1] - f["D"][-1]),
+                speed_mps=float(f["V"][-1]),
+                axle_m=tuple(float(v) for v in f["z"][-1]),
+                axle_raw_m=tuple(float(v) for v in f["raw"][-1]),
+            )
             self.end_D = float(cols["train_distance_m"][-1])
             self.end_lo = float(cols["train_distance_lo_m"][-1])
             self.end_hi = float(cols["train_distance_hi_m"][-1])
             for i, name in enumerate(self.names):
                 self.end_z[i] = float(cols[f"{name}_distance_m"][-1])
-                self.end_raw[i] = float(self.last_seg_raw[i] + self.raw_offset[i])
-                if self.last_seg_raw[i] == 0.0 and self.last_seg_D > 10.0:
+                self.end_raw[i] = float(end.axle_raw_m[i] + o.axle_raw_m[i])
+                if end.axle_raw_m[i] == 0.0 and end.distance_m > 10.0:
                     self.dead.add(name)
         return cols
 
@@ -1003,19 +1139,24 @@ class _Run:
                     f"{file}: axle '{name}': an interval from {still_open[0].start_s:.2f} s is "
                     "still open at the end of the log and was not compensated"
                 )
-        intervals = [e for evs in self.events for e in evs]
         st = self.settings
+        count = self.intervals_before_reference  # as the whole log's, before the reference
         if (
             st.method == "paper"
             and st.onset == "crossing"
-            and len(intervals) >= 3
-            and not any(e.accepted for e in intervals)
+            and count >= 3
+            and not self.accepted_before_reference
         ):
             self.warnings.append(
-                f"{file}: none of {len(intervals)} intervals was accepted with the paper's "
+                f"{file}: none of {count} intervals was accepted with the paper's "
                 "reading of the start index (the wheel is usually off its speed there already: "
                 "README, Table I); --preset recommended searches back for the onset"
             )
+        from slipslide.pipeline import _low_rate_warning
+
+        low_rate = _low_rate_warning(self.axles, self.scanned.sample_rate_hz, self.settings)
+        if low_rate:
+            self.warnings.append(f"{file}: {low_rate}")
         if self.fused:
             dead = [n for n in self.names if n in self.dead]
             for name in dead if len(self.scanned.segments) == 1 else sorted(dead):
@@ -1023,6 +1164,26 @@ class _Run:
                     f"{file}: axle '{name}' never moves while the train travels "
                     f"{self.end_D:.0f} m: reported dead and left out"
                 )
+            self.warnings.extend(f"{file}: {line}" for line in self._plausibility())
+        self.counted.remove()
+
+    def _plausibility(self) -> list[str]:
+        """The fused result's plausibility checks, from the counted distances on disk."""
+        from slipslide.fusion.checks import plausibility_by_chunks
+
+        keep = [i for i, n in enumerate(self.names) if n not in self.dead]
+        counted, sign, store = self.counted, self.accel_sign, self.scanned.store
+        accel = None if sign is None else (lambda a, b: sign * store.read("a", a, b))
+        return plausibility_by_chunks(
+            [self.names[i] for i in keep],
+            lambda a, b: counted.read("raw", a, b)[:, keep].T,
+            accel,
+            self.scanned.size,
+            self.scanned.sample_rate_hz,
+            self.end_D,
+            self.chunk_rows,
+            [seg.start for seg in self.scanned.segments[1:]],
+        )
 
     def summary(self) -> dict[str, dict[str, Any]]:
         rate = self.scanned.sample_rate_hz
@@ -1034,11 +1195,12 @@ class _Run:
                 "samples": self.scanned.size,
                 "duration_s": float(self.scanned.size / rate),
                 "distance_raw_m": self.offset_raw_m[i],
-                "distance_m": self.offset_m[i],
+                "distance_m": self.last_distance[i],
                 "intervals": len(evs),
                 "accepted": len(accepted),
                 "refused": len(evs) - len(accepted),
-                "correction_m": float(sum(e.correction_m for e in accepted)),
+                # as AxleResult.summary: what the method changed by the end
+                "correction_m": float(self.last_distance[i] - self.offset_raw_m[i]),
                 "spikes": len(self.spikes[i]),
                 "method": self.settings.method,
             }
