@@ -393,9 +393,14 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float) -> float:
         max_e = -np.inf
         sum_u = 0.0
         sum_g = 0.0
+        n_free_all = 0
+        sum_free_all = 0.0
         within = True
         for i in range(n):
             r = ax[i]
+            if r.unpowered:
+                n_free_all += 1
+                sum_free_all += r.u
             if r.e > r.gate:
                 pos += 1
             elif r.e < -r.gate:
@@ -418,13 +423,7 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float) -> float:
             P_pred = sum_u / n
             tr.Ap = sum_g / n
             if p.has_accel:  # the free-rolling wheels' mean: driven ones may creep
-                k_free = 0
-                s_free = 0.0
-                for i in range(n):
-                    if ax[i].unpowered:
-                        k_free += 1
-                        s_free += ax[i].u
-                P_pred = s_free / k_free
+                P_pred = sum_free_all / n_free_all
             for i in range(n):
                 r = ax[i]
                 r.e = r.u - P_pred
