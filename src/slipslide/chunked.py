@@ -58,6 +58,7 @@ from numpy.typing import NDArray
 
 from slipslide.axle import Axle
 from slipslide.codes import Reason
+from slipslide.compensator.reference import rebuilt_interval
 from slipslide.errors import InputError
 from slipslide.io.chunks import (
     DEFAULT_CHUNK_ROWS,
@@ -973,16 +974,15 @@ class _Run:
                 continue
             if ref.read("slip", k1, k2 + 1).any():
                 continue
-            v = own.read("speed_raw", k1, k2 + 1)
-            vr = ref.read("speed_raw", k1, k2 + 1)
-            d1 = float(v[0] - vr[0])
-            d2 = float(v[-1] - vr[-1])
-            if abs(d1) > st.reference_tolerance_mps or abs(d2) > st.reference_tolerance_mps:
+            rebuilt = rebuilt_interval(
+                own.read("speed_raw", k1, k2 + 1),
+                ref.read("speed_raw", k1, k2 + 1),
+                T,
+                st.reference_tolerance_mps,
+            )
+            if rebuilt is None:
                 continue
-            ramp = d1 + (d2 - d1) * np.arange(k2 - k1 + 1) / (k2 - k1)
-            candidate = vr + ramp
-            partial = T * np.cumsum(candidate[:-1] - v[:-1])
-            correction = float(partial[-1])
+            candidate, partial, correction = rebuilt
             g = logged[j]
             self.rebuilt[i].append(
                 (g.start_index, g.end_index, g.decided_index, candidate, partial, correction)

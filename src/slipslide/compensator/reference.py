@@ -25,10 +25,34 @@ from collections.abc import Mapping
 from dataclasses import replace
 
 import numpy as np
+from numpy.typing import NDArray
 
 from slipslide.codes import Reason
 from slipslide.errors import InputError
 from slipslide.result import AxleResult
+
+
+def rebuilt_interval(
+    v: NDArray[np.float64], vr: NDArray[np.float64], T: float, tolerance_mps: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float] | None:
+    """One interval ``k1 .. k2`` rebuilt from the reference axle's speed.
+
+    ``v`` and ``vr`` are the axle's and the reference's observer speeds over ``k1 .. k2``
+    (both ends included), ``T`` the sampling period in s. None when either end differs
+    from the reference by more than ``tolerance_mps``; else the candidate speed (the
+    reference's, plus the straight line between the two end differences), the partial
+    sums of the distance change re-integrated from ``k1`` (Step 6, batch) and the whole
+    correction (their last), m.
+    """
+    d1 = float(v[0] - vr[0])
+    d2 = float(v[-1] - vr[-1])
+    if abs(d1) > tolerance_mps or abs(d2) > tolerance_mps:
+        return None
+    n = v.size - 1
+    ramp = d1 + (d2 - d1) * np.arange(n + 1) / n
+    candidate = vr + ramp
+    partial = T * np.cumsum(candidate[:-1] - v[:-1])
+    return candidate, partial, float(partial[-1])
 
 
 def apply_reference(
@@ -79,24 +103,18 @@ def apply_reference(
         events = []
         for e in r.events:
             k1, k2 = e.start_index, e.end_index
-            d1 = float(v[k1] - vr[k1])
-            d2 = float(v[k2] - vr[k2])
-            if (
+            rebuilt = None
+            if not (
                 e.accepted
                 or e.reason == Reason.OPEN_AT_END
                 or k2 <= k1
                 or ref.slip[k1 : k2 + 1].any()
-                or abs(d1) > tolerance_mps
-                or abs(d2) > tolerance_mps
             ):
+                rebuilt = rebuilt_interval(v[k1 : k2 + 1], vr[k1 : k2 + 1], T, tolerance_mps)
+            if rebuilt is None:
                 events.append(e)
                 continue
-            ramp = d1 + (d2 - d1) * np.arange(k2 - k1 + 1) / (k2 - k1)
-            candidate = vr[k1 : k2 + 1] + ramp
-            # Step 6 as for the own candidate: partial sums re-integrated from k1
-            # (batch), the whole correction from the decided sample (onboard)
-            partial = T * np.cumsum(candidate[:-1] - v[k1:k2])
-            correction = float(partial[-1])
+            candidate, partial, correction = rebuilt
             if speed is r.speed_mps:  # copy on first change
                 speed = speed.copy()
                 distance = distance.copy()
