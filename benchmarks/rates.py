@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import functools
 import json
 import math
 import pickle
@@ -112,7 +111,6 @@ def logged_at(run: Any, rate_hz: float) -> Any:
     )
 
 
-@functools.lru_cache(maxsize=256)
 def _axle_row(base: dict[str, Any], axle: str, method: str, s: Any) -> dict[str, Any]:
     """One axle-run's row of the tables from its score (an AxleScore)."""
     return {
@@ -201,6 +199,7 @@ def score_rate(
             accepted=sum(e.accepted for e in events),
             too_long=sum(e.reason == Reason.TOO_LONG for e in events),
             endpoints=sum(e.reason == Reason.ENDPOINTS for e in events),
+            noise=sum(e.reason == Reason.NOISE for e in events),
             false_accepted=len(false),
             false_over_quarter_m=sum(c > 0.25 for c in false),
             false_max_m=max(false, default=0.0),
@@ -420,7 +419,7 @@ def tables(rows: list[dict[str, Any]], rates: tuple[float, ...]) -> list[str]:
         "### The recommended preset's intervals, summed over every axle-run",
         "",
         "Found; accepted; refused as longer than `max_interval_s`; refused by the endpoint "
-        "guard; accepted where the truth has no slip, slide or stiction (of them changing "
+        "guard; refused by the noise guard (`quantisation_sigmas`); accepted where the truth has no slip, slide or stiction (of them changing "
         "the distance by more than 0.25 m; the largest change, m).",
         "",
         f"| | {head} |",
@@ -431,6 +430,7 @@ def tables(rows: list[dict[str, Any]], rates: tuple[float, ...]) -> list[str]:
         "accepted": "accepted",
         "refused: too long": "too_long",
         "refused: endpoint guard": "endpoints",
+        "refused: noise guard": "noise",
         "accepted without a true interval": "false_accepted",
         "of them > 0.25 m": "false_over_quarter_m",
     }

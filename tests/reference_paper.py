@@ -56,6 +56,17 @@ R10 Step 6: linear ``vc(i) = v(k1) + (v(k2) - v(k1)) (i - k1) / (k2 - k1)``; Her
     every accepted correction from its decided sample on (inclusive).
 R11 ``slip = 1`` on ``k1..k2`` of every interval; an interval still open at the end of the
     log runs to the last sample, is refused and changes nothing.
+R13 ``quantisation_sigmas = z > 0`` (the Settings docstring): the quantisation noise
+    the steady observer predicts, by its impulse response ``h(i) = M^i K`` (``M = (I -
+    K H) A``, ``K`` the DARE gain) summed until it has died out, the counter error white
+    with variance ``R = (c/P)^2 / 12``: autocovariance ``C(t) = R sum_i h(i + t) h(i)'``.
+    With ``c_a(t)`` its acceleration entry: the window mean's variance ``m = (1/N) sum_{|t|
+    < N} (1 - |t|/N) c_a(t)``, ``E = c_a(0) - m``, ``S = sqrt((2/N) sum_{|t| < N} (1 -
+    |t|/N) c_a(t)^2)``; an interval opens when ``s^2 - E - z S > eps1^2`` and closes when
+    ``s^2 - E - z S < eps2^2``; the end-mean variance ``e = (1/L) sum_{|t| < L} (1 -
+    |t|/L) c_a(t)`` and the speed's ``c_v(0)`` give the noise guard's spread ``sigma =
+    sqrt(2 ((D/2)^2 c_v(0) + [hermite] (D^2/12)^2 e))``: refused unless ``sigma <
+    |correction|``. Off for a counter without a pulse (``pulse_m = 0``).
 R12 Truncation (§5): ``v_t(0) = v(0)``, ``v_t(k+1) = v_t(k) + T clip(a(k))``,
     ``d_t(k+1) = d_t(k) + T v_t(k)``; no intervals. ``raw``: the observer alone, no
     intervals, ``slip`` all 0.
@@ -152,6 +163,8 @@ class Params:
     start_before_first_sample: bool = False
     #: True: the end averages only see the engine's ring buffer (E4, an engine bug).
     ring_limited: bool = False
+    #: ``quantisation_sigmas`` (R13): 0 off.
+    noise_sigmas: float = 0.0
 
 
 @dataclass
@@ -252,6 +265,33 @@ def observe(y: np.ndarray, T: float, pulse_m: float, p: Params) -> tuple[np.ndar
     return speed, accel
 
 
+def noise(T: float, pulse_m: float, p: Params) -> tuple[float, float, float, float]:
+    """R13: ``(E + z S, c_a(0), c_v(0), e)`` of the observer's quantisation noise."""
+    A, _B, H, _Q, R = model(T, p.sigma_u, pulse_m)
+    K = dare_gain(T, p.sigma_u, pulse_m)
+    M = (np.eye(4) - np.outer(K, H[0])) @ A
+    h = [K]
+    while np.max(np.abs(h[-1])) > 1e-17 * np.max(np.abs(K)) and len(h) < 10**6:
+        h.append(M @ h[-1])
+    H_ = np.array(h)  # impulse response, one row per sample
+    lags = max(p.window, p.end_average)
+    c_a = np.zeros(lags)
+    for t in range(min(lags, len(h))):
+        c_a[t] = R[0, 0] * float(np.sum(H_[t:, 2] * H_[: len(h) - t, 2]))
+    c_v0 = R[0, 0] * float(np.sum(H_[:, 1] ** 2))
+
+    def weighted(c: np.ndarray, n: int) -> float:
+        total = c[0]
+        for t in range(1, n):
+            total += 2 * (1 - t / n) * c[t]
+        return total / n
+
+    E = c_a[0] - weighted(c_a, p.window)
+    S = math.sqrt(2 * weighted(c_a**2, p.window))
+    e = weighted(c_a, p.end_average)
+    return E + p.noise_sigmas * S, c_a[0], c_v0, e
+
+
 # --- §4 detector -----------------------------------------------------------------------
 
 
@@ -293,22 +333,29 @@ def detect(
     s: np.ndarray,
     p: Params,
     given: list[tuple[int, int]] | None = None,
+    excess: float | None = None,
 ) -> tuple[list[Interval], float]:
     """Steps 3-4: the hysteresis detector; also the closest call to any threshold.
 
     ``given`` (one ``(k1, k2)`` per interval, in order) replaces the ``search-back`` start
     and the ``last-excursion`` end by the engine's own; see "Not verified" at the top.
+    ``excess``: R13's ``E + z S``, the statistic is then ``s^2 - excess`` against the
+    squared thresholds.
     """
     intervals = []
     margin = math.inf
     high = False
     k1 = kc = last_k2 = 0
+    if excess is None:
+        stat, eps1, eps2 = s, p.eps1, p.eps2
+    else:
+        stat, eps1, eps2 = s**2 - excess, p.eps1**2, p.eps2**2
     for k in range(len(a)):
         if not high:
-            margin = min(margin, abs(s[k] - p.eps1))
-            if s[k] > p.eps1:
+            margin = min(margin, abs(stat[k] - eps1))
+            if stat[k] > eps1:
                 margin = min(margin, abs(v[k] - p.v_min))
-            if s[k] > p.eps1 and v[k] >= p.v_min:
+            if stat[k] > eps1 and v[k] >= p.v_min:
                 kc = k
                 if p.onset == "search-back":
                     k1 = search_back(a, k, p)
@@ -319,8 +366,8 @@ def detect(
                 k1 = max(k1, last_k2)  # E3: intervals never overlap
                 high = True
         else:
-            margin = min(margin, abs(s[k] - p.eps2))
-            if s[k] < p.eps2:
+            margin = min(margin, abs(stat[k] - eps2))
+            if stat[k] < eps2:
                 k2 = k
                 if p.end == "last-excursion":
                     k2 = last_excursion(a, k1, k, p)
@@ -367,8 +414,16 @@ def candidate(v: np.ndarray, iv: Interval, T: float, interpolation: str) -> np.n
     return h00 * v[k1] + h10 * D * iv.a1 + h01 * v[k2] + h11 * D * iv.a2
 
 
-def decide(v: np.ndarray, a: np.ndarray, iv: Interval, T: float, p: Params) -> float:
-    """Step 5 and the guards (R7-R9); fills ``iv``, returns the closest call."""
+def decide(
+    v: np.ndarray,
+    a: np.ndarray,
+    iv: Interval,
+    T: float,
+    p: Params,
+    q: tuple[float, float, float, float] | None = None,
+) -> float:
+    """Step 5 and the guards (R7-R9, R13 with ``q`` of :func:`noise`); fills ``iv``,
+    returns the closest call."""
     k1, k2 = iv.k1, iv.k2
     start_window = end_window(a, k1, iv.opened, p)
     end_window_ = end_window(a, k2, iv.decided, p)
@@ -433,6 +488,14 @@ def decide(v: np.ndarray, a: np.ndarray, iv: Interval, T: float, p: Params) -> f
         margins.append(min(abs(corrected - (L - slack)), abs(corrected - (U + slack))))
         if not L - slack <= corrected <= U + slack:
             iv.reasons.append("limits")
+    if q is not None:
+        var = (D / 2) ** 2 * q[2]
+        if p.interpolation == "hermite":
+            var += (D**2 / 12) ** 2 * q[3]
+        spread = math.sqrt(2 * var)
+        margins.append(abs(spread - abs(iv.correction)))
+        if not spread < abs(iv.correction):
+            iv.reasons.append("noise")
     if p.pulse_m > 0:
         margins.append(abs(abs(iv.correction) - 2 * p.pulse_m))
         if abs(iv.correction) <= 2 * p.pulse_m:
@@ -489,11 +552,12 @@ def run(
         vt, dt = truncate(v, a, T, p)
         slip = ((a > p.a_max) | (a < p.a_min)).astype(np.uint8)  # E2
         return Output(dt, d_raw, vt, v, a, s, slip, [])
-    intervals, margin = detect(v, a, s, p, given)
+    q = noise(T, pulse_m, p) if p.noise_sigmas > 0 and p.pulse_m > 0 else None
+    intervals, margin = detect(v, a, s, p, given, None if q is None else q[0])
     speed = v.copy()
     distance = d_raw.copy()
     for iv in intervals:
-        margin = min(margin, decide(v, a, iv, T, p))
+        margin = min(margin, decide(v, a, iv, T, p, q))
         slip[iv.k1 : iv.k2 + 1] = 1
         if iv.accepted:
             speed[iv.k1 : iv.k2 + 1] = candidate(v, iv, T, p.interpolation)

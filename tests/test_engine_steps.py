@@ -19,6 +19,7 @@ from slipslide.engine.compensator import (
     reference_acceleration,
 )
 from slipslide.engine.detector import open_interval
+from slipslide.observer.model import quantisation_noise
 from slipslide.runner import engine_params
 from slipslide.vehicle import Vehicle
 
@@ -116,6 +117,49 @@ def test_quantisation_guard():
     assert decide(p, correction=0.0) == Reason.QUANTISATION
     # a speed channel has no pulse: nothing is refused for its size
     assert decide(params(), correction=1e-6) == Reason.ACCEPTED
+
+
+def test_noise_guard():
+    # quantisation_sigmas > 0: refused unless the correction exceeds the deviation the
+    # observer's predicted quantisation noise at both ends makes of the distance,
+    # sqrt(2 ((D/2)^2 var_v + (D^2/12)^2 var_a)) for the Hermite candidate (var_a: that of
+    # the mean of end_average accelerations), the line's without the second term
+    on = {"quantisation_sigmas": 3.0, "interpolation": "hermite", "end_average_s": 0.01}
+    q = quantisation_noise(RATE, 0.05, 1.0, 500, 1)
+    D = 20.0
+    spread = math.sqrt(2 * ((D / 2) ** 2 * q.speed_var + (D * D / 12) ** 2 * q.end_mean_var))
+    assert spread > 0.2  # above the quantisation guard's two pulses
+    p = engine_params(Settings(**on), RATE, pulse_distance_m=0.05)
+    values = {"duration": D, "v1": 10.0, "v2": 10.0}
+    assert decide(p, correction=spread * 0.999, **values) == Reason.NOISE
+    assert decide(p, correction=-spread * 0.999, **values) == Reason.NOISE
+    assert decide(p, correction=spread * 1.001, **values) == Reason.ACCEPTED
+    assert decide(p, correction=-spread * 1.001, **values) == Reason.ACCEPTED
+    line = math.sqrt(2 * (D / 2) ** 2 * q.speed_var)
+    assert 0.1 < line < spread
+    p_line = engine_params(
+        Settings(**{**on, "interpolation": "linear"}), RATE, pulse_distance_m=0.05
+    )
+    assert decide(p_line, correction=line * 0.999, **values) == Reason.NOISE
+    assert decide(p_line, correction=line * 1.001, **values) == Reason.ACCEPTED
+    # off by default, and for a speed channel (no pulse)
+    assert decide(params(), correction=spread * 0.5, **values) == Reason.ACCEPTED
+    assert decide(engine_params(Settings(**on), RATE), correction=1e-3) == Reason.ACCEPTED
+
+
+def test_noise_thresholds():
+    # the squared deviation's excess over the noise's expected square plus z of its
+    # standard deviations, against eps^2: thresholds sqrt(eps^2 + E + z S) on s
+    q = quantisation_noise(10.0, 0.05, 1.0, 50, 5)
+    p = engine_params(Settings(quantisation_sigmas=2.0), 10.0, pulse_distance_m=0.05)[0]
+    noise = q.deviation_sq + 2.0 * q.deviation_sq_std
+    assert p["start_threshold"] == pytest.approx(math.sqrt(0.08**2 + noise), rel=1e-12)
+    assert p["end_threshold"] == pytest.approx(math.sqrt(0.05**2 + noise), rel=1e-12)
+    # at 10 Hz the noise (about 0.095 m/s^2) is above both thresholds of the paper
+    assert math.sqrt(q.deviation_sq) > 0.08
+    off = engine_params(Settings(), 10.0, pulse_distance_m=0.05)[0]
+    assert (off["start_threshold"], off["end_threshold"]) == (0.08, 0.05)
+    assert off["speed_noise_var"] == 0.0
 
 
 def test_vehicle_limit_guard_envelope():

@@ -55,6 +55,7 @@ def engine_settings(p: ref.Params, rate_hz: float) -> Settings:
         max_accel_mps2=p.a_max,
         max_decel_mps2=p.a_min,
         max_speed_mps=p.v_max,
+        quantisation_sigmas=p.noise_sigmas,
     )
 
 
@@ -96,6 +97,7 @@ def reference_params(
         # averages see all their samples (engine bug B3, fixed)
         start_before_first_sample=False,
         ring_limited=False,
+        noise_sigmas=s.quantisation_sigmas,
     )
 
 
@@ -182,6 +184,8 @@ def cases(draw: st.DrawFn, max_n: int = 3000) -> tuple[np.ndarray, Axle, float, 
         method=draw(st.sampled_from(["paper", "paper", "paper", "truncation", "raw"])),
         a_max=draw(st.floats(0.05, 1.0)),
         a_min=-draw(st.floats(0.05, 1.5)),
+        # the quantisation-noise tests (R13) a third of the time
+        noise_sigmas=draw(st.one_of(st.just(0.0), st.just(0.0), st.floats(0.5, 4.0))),
     )
     return raw, axle, rate, p
 
@@ -285,8 +289,9 @@ def test_engine_agrees_with_reference_on_accepted_intervals(case):
     result, out = run_both(raw, axle, rate, permissive(p))
     assume(out.margin > 1e-9)
     closed = [iv for iv in out.intervals if not iv.still_open and iv.k2 > iv.k1]
-    # left: the guards that are not settings (the vehicle's limits, the quantisation)
-    left = {"limits", "quantisation"}
+    # left: the guards that are not settings (the vehicle's limits, the quantisation) and
+    # the noise guard's own test (a correction within its noise, R13)
+    left = {"limits", "quantisation", "noise"}
     assert all(iv.accepted or set(iv.reasons) <= left for iv in closed)
     assert_agree(result, out)
 

@@ -50,22 +50,32 @@ def test_no_preset_makes_the_trams_unpowered_bogie_worse(tram, preset):
         assert max(abs(r.distance_m - r.distance_raw_m)) <= 0.5
         refused |= {e.reason for e in r.events if not e.accepted}
     if preset == "recommended":
-        # the stop-to-stop intervals are still found, and refused by the standstill guard
+        # the stop-to-stop intervals: the noise-aware detector (quantisation_sigmas) finds
+        # none of them at the 0.01 m pulses' 10 Hz; without it they are still found, and
+        # refused by the standstill guard
+        bare = Settings.preset(preset, quantisation_sigmas=0.0)
+        for counts in logs.values():
+            r = compensate_axle(counts, AXLE, RATE, bare, vehicle=vehicle)
+            worse = abs(r.distance_m[-1] - truth) - abs(r.distance_raw_m[-1] - truth)
+            assert worse <= 0.05
+            refused |= {e.reason for e in r.events if not e.accepted}
         assert Reason.STANDSTILL in refused
 
 
 def test_the_streaming_unit_refuses_them_too(tram):
     _run, vehicle, logs = tram
     counts = next(iter(logs.values()))
-    settings = Settings.preset("recommended")
-    odo = Odometer(AXLE, RATE, settings, record=True, vehicle=vehicle)
-    for c in counts:
-        odo.update(int(c))
-    streamed = odo.finish()
-    batch = compensate_axle(counts, AXLE, RATE, settings, vehicle=vehicle)
-    np.testing.assert_array_equal(streamed.distance_m, batch.distance_m)
-    assert [e.reason for e in streamed.events] == [e.reason for e in batch.events]
-    assert any(e.reason == Reason.STANDSTILL for e in streamed.events)
+    for z in (0.0, 3.0):  # without and with the recommended preset's noise-aware tests
+        settings = Settings.preset("recommended", quantisation_sigmas=z)
+        odo = Odometer(AXLE, RATE, settings, record=True, vehicle=vehicle)
+        for c in counts:
+            odo.update(int(c))
+        streamed = odo.finish()
+        batch = compensate_axle(counts, AXLE, RATE, settings, vehicle=vehicle)
+        np.testing.assert_array_equal(streamed.distance_m, batch.distance_m)
+        assert [e.reason for e in streamed.events] == [e.reason for e in batch.events]
+        if z == 0.0:
+            assert any(e.reason == Reason.STANDSTILL for e in streamed.events)
 
 
 def test_a_real_slip_is_still_accepted_under_the_tightest_limits():

@@ -103,6 +103,7 @@ class Reason(IntEnum):
     BEYOND_LIMITS = 7
     STANDSTILL = 8
     QUANTISATION = 9
+    NOISE = 10
 
     @property
     def text(self) -> str:
@@ -126,4 +127,7 @@ _REASON_TEXT = {
     "hold the train standing while the wheel rolled",
     Reason.QUANTISATION: "quantisation guard: the correction is within two pulse distances, "
     "what the counts' quantisation alone makes at the interval's two ends: nothing to correct",
+    Reason.NOISE: "noise guard: the correction is within one standard deviation of what the "
+    "observer's quantisation noise at the candidate's end speeds and accelerations alone "
+    "makes of the distance (quantisation_sigmas > 0)",
 }

@@ -21,7 +21,7 @@ from slipslide.compensator.truncation import truncate_acceleration
 from slipslide.engine import layout
 from slipslide.engine.compensator import reintegrate
 from slipslide.errors import InputError
-from slipslide.observer.model import ObserverGains, observer_gains
+from slipslide.observer.model import ObserverGains, observer_gains, quantisation_noise
 from slipslide.observer.start import AT_REST, Start, fit_start
 from slipslide.result import AxleResult, Event
 from slipslide.settings import Settings
@@ -65,6 +65,22 @@ def engine_params(
     p["end"] = End.from_label(settings.end)
     p["acceptance"] = Acceptance.from_label(settings.acceptance)
     p["interpolation"] = Interpolation.from_label(settings.interpolation)
+    z = settings.quantisation_sigmas
+    if z > 0.0 and pulse_distance_m > 0.0:
+        q = quantisation_noise(
+            sample_rate_hz,
+            pulse_distance_m,
+            settings.jerk_rate_std_mps4,
+            int(p["window"]),
+            int(p["end_average"]),
+        )
+        # Steps 3-4 test the squared deviation's excess over the noise's own (its expected
+        # square plus z of its standard deviations): the same test as thresholds on s
+        noise = q.deviation_sq + z * q.deviation_sq_std
+        p["start_threshold"] = math.sqrt(settings.start_threshold_mps2**2 + noise)
+        p["end_threshold"] = math.sqrt(settings.end_threshold_mps2**2 + noise)
+        p["speed_noise_var"] = q.speed_var
+        p["end_noise_var"] = q.end_mean_var
     return params
 
 

@@ -39,7 +39,7 @@ BATCH = "batch only"
 #: and the Hermite candidate.
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
-    "recommended": {"onset": "search-back", "interpolation": "hermite"},
+    "recommended": {"onset": "search-back", "interpolation": "hermite", "quantisation_sigmas": 3.0},
 }
 
 #: Settings renamed when they became physical units: old name -> (new name, hint).
@@ -239,6 +239,20 @@ class Settings:
         "much that a straight line would misplace the distance by more than this, "
         "estimated as ``|a2 - a1| D^2 / 12`` for duration ``D``. Not applied to the "
         "``hermite`` candidate, which follows the end accelerations. ``inf`` disables it.",
+    )
+    quantisation_sigmas: float = setting(
+        0.0,
+        minimum=0.0,
+        doc="Not in the paper (issue 12, docs/accuracy-rates.md): 0 (paper) off; ``z > 0`` "
+        "makes Steps 3-5 count the quantisation noise the observer itself predicts at the "
+        "log's rate and pulse distance (a white counter error of ``(c/P)^2 / 12`` through "
+        "its steady gain: ``slipslide.observer.model.quantisation_noise``; no per-rate "
+        "constant). An interval opens when the squared deviation exceeds that noise's "
+        "expected square plus ``z`` of its standard deviations by more than ``eps1^2`` and "
+        "closes when it does by less than ``eps2^2``; and the **noise guard** refuses a "
+        "correction no larger than the standard deviation of what the noise of the "
+        "candidate's end speeds and end accelerations alone makes of the distance. Off for "
+        "a speed channel (no pulse).",
     )
     end_average_s: float = setting(
         0.5,

@@ -31,6 +31,7 @@ _TOO_LARGE = int(Reason.TOO_LARGE)
 _BEYOND_LIMITS = int(Reason.BEYOND_LIMITS)
 _STANDSTILL = int(Reason.STANDSTILL)
 _QUANTISATION = int(Reason.QUANTISATION)
+_NOISE = int(Reason.NOISE)
 _LAST_EXCURSION = int(End.LAST_EXCURSION)
 _EDGES = int(Acceptance.EDGES)
 _HERMITE = int(Interpolation.HERMITE)
@@ -79,6 +80,25 @@ def chord_error(a1_mean: float, a2_mean: float, duration: float) -> float:
     """Distance a straight line misplaces when the acceleration goes linearly from
     ``a1`` to ``a2`` over ``duration``: ``|a2 - a1| D^2 / 12``, m."""
     return abs(a2_mean - a1_mean) * duration * duration / 12.0
+
+
+@njit(cache=True, nogil=True)
+def candidate_noise(duration: float, speed_var: float, end_var: float, interpolation: int) -> float:
+    """Std of the distance error the candidate takes from the observer's quantisation
+    noise at its two ends, m.
+
+    The candidate covers ``D (v1 + v2) / 2`` (line) plus ``D^2 (a1 - a2) / 12``
+    (Hermite); with each end's speed noise of variance ``speed_var`` and end
+    acceleration noise ``end_var``, independent between the ends (an interval is longer
+    than the observer's correlation time; the speed-acceleration covariance of one end
+    cancels between the two), the variance is ``2 ((D/2)^2 speed_var + (D^2/12)^2
+    end_var)`` (the line: the first term only).
+    """
+    var = 0.25 * duration * duration * speed_var
+    if interpolation == _HERMITE:
+        chord = duration * duration / 12.0
+        var += chord * chord * end_var
+    return np.sqrt(2.0 * var)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -195,6 +215,14 @@ def accept_interval(
     slack = 2.0 * p.quantum + p.T * (abs(v1) + abs(v2))
     if not within_limits(wheel_m, correction, v1, v2, duration, p.max_accel, p.max_decel, slack):
         return _BEYOND_LIMITS
+    # the candidate's ends carry the observer's quantisation noise: a correction no larger
+    # than the deviation that noise alone makes of the distance cannot be told from it
+    # (quantisation_sigmas, issue 12)
+    if p.speed_noise_var > 0.0 and not (
+        candidate_noise(duration, p.speed_noise_var, p.end_noise_var, p.interpolation)
+        < abs(correction)
+    ):
+        return _NOISE
     # the counted distance over [k1, k2] is uncertain by a pulse at each end: a correction
     # no larger cannot be told from quantisation (clean data changed by it, issue 12)
     if abs(correction) <= 2.0 * p.quantum:

@@ -74,6 +74,9 @@ PARAMS = np.dtype(
         ("max_accel", F8),  # the vehicle's largest acceleration, m/s^2 (inf: off)
         ("max_decel", F8),  # the vehicle's largest deceleration (magnitude), m/s^2
         ("quantum", F8),  # pulse distance c/P, m (the size guard's slack)
+        # quantisation_sigmas > 0 (else 0): the observer's predicted quantisation noise
+        ("speed_noise_var", F8),  # of its speed, (m/s)^2
+        ("end_noise_var", F8),  # of an end acceleration (the mean of end_average), (m/s^2)^2
         ("window", I8),  # N, samples
         ("end_guard", I8),  # samples
         ("end_average", I8),  # samples

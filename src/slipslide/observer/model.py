@@ -298,3 +298,77 @@ def quantisation_floor_mps2(rate_hz: float, pulse_distance_m: float, sigma_u: fl
     M = (np.eye(4) - np.outer(gain, [1.0, 0.0, 0.0, 0.0])) @ A  # x+(k+1) = M x+(k) + K y
     X = scipy.linalg.solve_discrete_lyapunov(M, np.outer(gain, gain))  # impulse Gramian
     return math.sqrt(pulse_distance_m**2 / 12.0 * float(X[2, 2]))
+
+
+@dataclass(frozen=True, kw_only=True)
+class QuantisationNoise:
+    """What white quantisation noise makes of the observer's output at one rate.
+
+    The steady-state filter is linear from the counted distance to the state; a counter
+    error uniform over one pulse and independent from sample to sample (variance
+    ``(c/P)^2 / 12``, the model's own ``R``) gives the state the covariance ``X`` of a
+    discrete Lyapunov equation and the acceleration the autocovariance ``C(t) = (M^t
+    X)[2, 2]`` at a lag of ``t`` samples. Every figure here follows from the gain, the
+    pulse distance and the window lengths; none is a per-rate constant.
+
+    Attributes
+    ----------
+    accel_var : float
+        Variance of the observer's acceleration, (m/s^2)^2.
+    speed_var : float
+        Variance of the observer's speed, (m/s)^2.
+    end_mean_var : float
+        Variance of the mean of ``average`` consecutive accelerations (the guards' and the
+        Hermite candidate's end accelerations), (m/s^2)^2.
+    deviation_sq : float
+        Expected squared rolling deviation over ``window`` samples, (m/s^2)^2.
+    deviation_sq_std : float
+        Standard deviation of the squared rolling deviation (Gaussian approximation:
+        ``2 / N sum (1 - |t| / N) C(t)^2``), (m/s^2)^2.
+    """
+
+    accel_var: float
+    speed_var: float
+    end_mean_var: float
+    deviation_sq: float
+    deviation_sq_std: float
+
+
+@lru_cache(maxsize=256)
+def quantisation_noise(
+    rate_hz: float, pulse_distance_m: float, sigma_u: float, window: int, average: int
+) -> QuantisationNoise:
+    """:class:`QuantisationNoise` of the steady-state observer at ``rate_hz``.
+
+    ``window`` is the rolling deviation's length and ``average`` the end averages', in
+    samples at that rate.
+
+    Examples
+    --------
+    >>> q = quantisation_noise(10.0, 3.0188 / 60, 1.0, 50, 5)
+    >>> round(q.accel_var ** 0.5, 3), round(q.speed_var ** 0.5, 3)
+    (0.095, 0.04)
+    """
+    T = 1.0 / rate_hz
+    gain = steady_state_gain(T, sigma_u, pulse_distance_m)
+    A = model_matrices(T, sigma_u, pulse_distance_m)[0]
+    M = (np.eye(4) - np.outer(gain, [1.0, 0.0, 0.0, 0.0])) @ A
+    X = scipy.linalg.solve_discrete_lyapunov(M, np.outer(gain, gain)) * pulse_distance_m**2 / 12
+    lags = max(window, average)
+    C = np.empty(lags)
+    P = X
+    for lag in range(lags):
+        C[lag] = P[2, 2]  # the autocovariance of the acceleration at this lag
+        P = M @ P
+    t = np.arange(window)
+    w = np.where(t == 0, 1.0, 2.0) * (1.0 - t / window)  # both signs of each lag
+    window_mean_var = float(np.sum(w * C[:window])) / window
+    s = np.arange(average)
+    wa = np.where(s == 0, 1.0, 2.0) * (1.0 - s / average)
+    return QuantisationNoise(
+        accel_var=float(X[2, 2]),
+        speed_var=float(X[1, 1]),
+        end_mean_var=max(0.0, float(np.sum(wa * C[:average])) / average),
+        deviation_sq=max(0.0, float(X[2, 2]) - window_mean_var),
+        deviation_sq_std=math.sqrt(max(0.0, 2.0 / window * float(np.sum(w * C[:window] ** 2)))),
+    )
