@@ -36,7 +36,9 @@ BATCH = "batch only"
 #: remove the most slip/slide error in ``benchmarks/accuracy.py`` while no axle-run's max
 #: error grew by more than 0.25 m when chosen (docs/accuracy.md; since Step 5's
 #: quantisation guard one long-haul axle-run grows by 0.35 m): the searched-back onset
-#: and the Hermite candidate.
+#: and the Hermite candidate; and the noise-aware detector and noise guard
+#: (``quantisation_sigmas = 3``, chosen on benchmarks/rates.py seeds 1-8: safe at
+#: 10-1000 Hz, docs/accuracy-rates.md).
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
     "recommended": {"onset": "search-back", "interpolation": "hermite", "quantisation_sigmas": 3.0},
