@@ -2,7 +2,7 @@
 
     python benchmarks/rates.py [--rates 10,25,50,100,200,1000] [--quick] [--jobs 2]
                                [--seed-offset K] [--cache DIR] [--out FILE]
-                               [--threshold-floor K]
+                               [--threshold-floor K] [--quantisation-sigmas Z]
 
 Each (scenario, seed) is simulated once by ``slipslide.sim`` at the highest rate asked for
 (1000 Hz, one substep of 1 ms), and every lower rate is the same run logged more slowly:
@@ -34,6 +34,8 @@ acceleration noise on the free-rolling axle against its model quantisation floor
 (:func:`quantisation_floor_mps2`), which explain the rates where it falls short
 (docs/accuracy-rates.md). ``--threshold-floor K`` is an experiment, not a setting of the
 library: the recommended preset's thresholds raised to ``K`` times that floor.
+``--quantisation-sigmas Z`` scores the recommended preset with the library's
+``quantisation_sigmas = Z`` (an option in no preset; docs/accuracy-rates.md).
 """
 
 from __future__ import annotations
@@ -137,7 +139,12 @@ class _FusedView:
 
 
 def score_rate(
-    run: Any, rate_hz: float, truth: Any, folder: Path, floor_k: float | None = None
+    run: Any,
+    rate_hz: float,
+    truth: Any,
+    folder: Path,
+    floor_k: float | None = None,
+    sigmas: float | None = None,
 ) -> list[dict[str, Any]]:
     """Every method on ``run`` logged at ``rate_hz``: per-axle rows and one train row.
 
@@ -164,6 +171,9 @@ def score_rate(
     every = method_settings()
     methods = {label: every[label] for label in PER_AXLE}
     rec = methods["search-back+hermite"]
+    if sigmas:  # the library's noise-aware option (--quantisation-sigmas)
+        rec = rec.replace(quantisation_sigmas=sigmas)
+        methods["search-back+hermite"] = rec
     if floor_k:
         q = floor_k * max(
             quantisation_floor_mps2(rate_hz, a.pulse_distance_m, rec.jerk_rate_std_mps4)
@@ -256,12 +266,12 @@ def score_rate(
 
 
 def one_run(
-    job: tuple[str, int, tuple[float, ...], str | None, float | None],
+    job: tuple[str, int, tuple[float, ...], str | None, float | None, float | None],
 ) -> list[dict[str, Any]]:
     """Simulate one (scenario, seed) at the top rate and score it at every rate."""
     from slipslide.evaluation.truth import truth_from_simulation
 
-    scenario, seed, rates, cache, floor_k = job
+    scenario, seed, rates, cache, floor_k, sigmas = job
     t0 = time.perf_counter()
     kept = None if cache is None else Path(cache) / f"{scenario}-{seed}-{max(rates):g}.pickle"
     if kept is not None and kept.exists():
@@ -278,7 +288,7 @@ def one_run(
     rows: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory() as tmp:
         for rate in rates:
-            rows.extend(score_rate(run, rate, truth, Path(tmp), floor_k))
+            rows.extend(score_rate(run, rate, truth, Path(tmp), floor_k, sigmas))
     for r in rows:
         r["t_sim_s"] = t_sim
     return rows
@@ -494,6 +504,12 @@ def main() -> int:
         help="experiment: the recommended preset's thresholds and endpoint tolerance raised\n"
         "to at least K times the observer's quantisation floor at the log's rate",
     )
+    p.add_argument(
+        "--quantisation-sigmas",
+        type=float,
+        metavar="Z",
+        help="score the recommended preset with quantisation_sigmas = Z (in no preset)",
+    )
     p.add_argument("--cache", help="keep the simulated runs in this folder and reuse them")
     p.add_argument("--out", help="also write the tables as Markdown (and the rows as .json)")
     args = p.parse_args()
@@ -502,7 +518,14 @@ def main() -> int:
     if args.max_seeds:
         plan = {sc: seeds[: args.max_seeds] for sc, seeds in plan.items()}
     jobs = [
-        (sc, seed + args.seed_offset, rates, args.cache, args.threshold_floor)
+        (
+            sc,
+            seed + args.seed_offset,
+            rates,
+            args.cache,
+            args.threshold_floor,
+            args.quantisation_sigmas,
+        )
         for sc, seeds in plan.items()
         for seed in seeds
     ]
@@ -529,6 +552,8 @@ def main() -> int:
         command += f" --max-seeds {args.max_seeds}"
     if args.threshold_floor:
         command += f" --threshold-floor {args.threshold_floor:g}"
+    if args.quantisation_sigmas:
+        command += f" --quantisation-sigmas {args.quantisation_sigmas:g}"
     text = (
         f"`{command}`: {len(jobs)} runs ({', '.join(f'{k} x{len(v)}' for k, v in plan.items())}"
         f", seeds from {args.seed_offset + 1}), each logged at {', '.join(f'{r:g}' for r in rates)}"

@@ -427,10 +427,7 @@ def test_preset_flag_and_key_equal_the_api(case, capsys):
     settings.write_text("[settings]\npreset = 'recommended'\ninterpolation = 'linear'\n")
     assert run(capsys, *base, "--settings", settings)[0] == 0
     linear = compensate_axle(
-        cols["a1"],
-        Axle(circumference_m=2.9714),
-        100.0,
-        Settings(onset="search-back", quantisation_sigmas=3.0),
+        cols["a1"], Axle(circumference_m=2.9714), 100.0, Settings(onset="search-back")
     )
     assert linear.distance_m[-1] != expected.distance_m[-1]
     np.testing.assert_array_equal(

@@ -141,13 +141,13 @@ def test_clean_seed_1496_with_the_hermite_candidate():
     # ripples by +-0.3 m/s^2; the recommended preset opens a 6.3 s interval there and the
     # Hermite candidate's end slopes carry the ripple: a -0.068 m correction (1.35 pulses),
     # the one seed of 3000 over 0.05 m (benchmarks/clean_data.py) until the quantisation
-    # guard (README, Step 5 guards) refused corrections within two pulses; the recommended
-    # preset's noise-aware detector (quantisation_sigmas) no longer opens that interval
-    r = _clean_run(1496, Settings.preset("recommended", quantisation_sigmas=0.0))
+    # guard (README, Step 5 guards) refused corrections within two pulses; with the
+    # noise-aware detector (quantisation_sigmas) that interval does not open at all
+    r = _clean_run(1496, Settings.preset("recommended"))
     first = next(e for e in r.events if e.end_index > e.start_index)
     assert first.reason == Reason.QUANTISATION
     assert np.max(np.abs(r.distance_m - r.distance_raw_m)) <= CLEAN_LIMIT_M
-    r = _clean_run(1496, Settings.preset("recommended"))
+    r = _clean_run(1496, Settings.preset("recommended", quantisation_sigmas=3.0))
     assert not any(e.accepted for e in r.events)
     assert r.events[0].start_index > 4500  # only one, opened at the end of the log
     assert np.max(np.abs(r.distance_m - r.distance_raw_m)) <= CLEAN_LIMIT_M

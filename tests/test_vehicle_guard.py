@@ -50,22 +50,14 @@ def test_no_preset_makes_the_trams_unpowered_bogie_worse(tram, preset):
         assert max(abs(r.distance_m - r.distance_raw_m)) <= 0.5
         refused |= {e.reason for e in r.events if not e.accepted}
     if preset == "recommended":
-        # the stop-to-stop intervals: the noise-aware detector (quantisation_sigmas) finds
-        # none of them at the 0.01 m pulses' 10 Hz; without it they are still found, and
-        # refused by the standstill guard
-        bare = Settings.preset(preset, quantisation_sigmas=0.0)
-        for counts in logs.values():
-            r = compensate_axle(counts, AXLE, RATE, bare, vehicle=vehicle)
-            worse = abs(r.distance_m[-1] - truth) - abs(r.distance_raw_m[-1] - truth)
-            assert worse <= 0.05
-            refused |= {e.reason for e in r.events if not e.accepted}
+        # the stop-to-stop intervals are still found, and refused by the standstill guard
         assert Reason.STANDSTILL in refused
 
 
 def test_the_streaming_unit_refuses_them_too(tram):
     _run, vehicle, logs = tram
     counts = next(iter(logs.values()))
-    for z in (0.0, 3.0):  # without and with the recommended preset's noise-aware tests
+    for z in (0.0, 3.0):  # without and with the noise-aware tests (quantisation_sigmas)
         settings = Settings.preset("recommended", quantisation_sigmas=z)
         odo = Odometer(AXLE, RATE, settings, record=True, vehicle=vehicle)
         for c in counts:
@@ -101,3 +93,28 @@ def test_a_real_slip_is_still_accepted_under_the_tightest_limits():
         raw_error = abs(r.distance_raw_m[-1] - true[-1])
         assert raw_error > 0.5
         assert abs(r.distance_m[-1] - true[-1]) < 0.3 * raw_error, name
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="not fixed (docs/accuracy-rates.md, why quantisation_sigmas is in no preset): on "
+    "railsim tram-8axle seed 2 at 10 Hz the noise-aware detector closes an interval at "
+    "96.5 s instead of 114.5 s, where both ends look nominal, and the Hermite candidate over "
+    "those 19.4 s takes 28.5 m off the unpowered ax8 (the tram's own speed changes inside; "
+    "the vehicle envelope allows it); without the option it was refused",
+)
+def test_the_noise_aware_tests_make_no_tram_wheel_worse():
+    run = railsim.generate("tram-8axle", np.random.default_rng(2), sample_rate_hz=RATE)
+    vehicle = Vehicle(
+        max_accel_mps2=run.max_accel_mps2, max_decel_mps2=run.max_decel_mps2, vehicle_class="tram"
+    )
+    truth = float(run.distance_m[-1])
+    settings = Settings.preset("recommended", quantisation_sigmas=3.0)
+    worst = 0.0
+    for wheel in run.wheels:
+        speed = run.wheel_speed_mps[wheel.name]
+        rolled = np.concatenate([[0.0], np.cumsum(speed[:-1]) / RATE])
+        counts = np.floor(rolled / AXLE.pulse_distance_m).astype(np.int64)
+        r = compensate_axle(counts, AXLE, RATE, settings, vehicle=vehicle)
+        worst = max(worst, abs(r.distance_m[-1] - truth) - abs(r.distance_raw_m[-1] - truth))
+    assert worst <= 0.05

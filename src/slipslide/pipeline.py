@@ -764,9 +764,9 @@ def _low_rate_warning(axles: dict[str, Axle], rate_hz: float, settings: Settings
         f"axle '{name}': its observed acceleration's quantisation noise at {rate_hz:g} Hz "
         f"({floors[name]:.3f} m/s^2) is {share:.2f} of end_threshold_mps2 "
         f"({settings.end_threshold_mps2:g}): the paper's method opens intervals on noise "
-        "there and, without quantisation_sigmas, may change clean data by metres "
-        "(docs/accuracy-rates.md: the recommended preset removes 0-65 % at 10-50 Hz); the "
-        "fusion (the default) holds at every rate"
+        "there and may change clean data by metres (docs/accuracy-rates.md: the recommended "
+        "preset removes 0-68 % at 10-50 Hz; quantisation_sigmas = 3 is safer there, not "
+        "better); the fusion (the default) holds at every rate"
     )
 
 

@@ -36,12 +36,11 @@ BATCH = "batch only"
 #: remove the most slip/slide error in ``benchmarks/accuracy.py`` while no axle-run's max
 #: error grew by more than 0.25 m when chosen (docs/accuracy.md; since Step 5's
 #: quantisation guard one long-haul axle-run grows by 0.35 m): the searched-back onset
-#: and the Hermite candidate; and the noise-aware detector and noise guard
-#: (``quantisation_sigmas = 3``, chosen on benchmarks/rates.py seeds 1-8: safe at
-#: 10-1000 Hz, docs/accuracy-rates.md).
+#: and the Hermite candidate. ``quantisation_sigmas`` is not in it (docs/accuracy-rates.md:
+#: safer on the main simulator at 10-50 Hz, but a railsim tram run made 28 m worse).
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
-    "recommended": {"onset": "search-back", "interpolation": "hermite", "quantisation_sigmas": 3.0},
+    "recommended": {"onset": "search-back", "interpolation": "hermite"},
 }
 
 #: Settings renamed when they became physical units: old name -> (new name, hint).
@@ -245,7 +244,7 @@ class Settings:
     quantisation_sigmas: float = setting(
         0.0,
         minimum=0.0,
-        doc="Not in the paper (issue 12, docs/accuracy-rates.md): 0 (paper) off; ``z > 0`` "
+        doc="Not in the paper (issue 12, docs/accuracy-rates.md; in no preset): 0 off; ``z > 0`` "
         "makes Steps 3-5 count the quantisation noise the observer itself predicts at the "
         "log's rate and pulse distance (a white counter error of ``(c/P)^2 / 12`` through "
         "its steady gain: ``slipslide.observer.model.quantisation_noise``; no per-rate "
