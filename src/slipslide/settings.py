@@ -36,7 +36,8 @@ BATCH = "batch only"
 #: remove the most slip/slide error in ``benchmarks/accuracy.py`` while no axle-run's max
 #: error grew by more than 0.25 m when chosen (docs/accuracy.md; since Step 5's
 #: quantisation guard one long-haul axle-run grows by 0.35 m): the searched-back onset
-#: and the Hermite candidate.
+#: and the Hermite candidate. ``quantisation_sigmas`` is not in it (docs/accuracy-rates.md:
+#: safer on the main simulator at 10-50 Hz, but a railsim tram run made 28 m worse).
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
     "recommended": {"onset": "search-back", "interpolation": "hermite"},
@@ -239,6 +240,20 @@ class Settings:
         "much that a straight line would misplace the distance by more than this, "
         "estimated as ``|a2 - a1| D^2 / 12`` for duration ``D``. Not applied to the "
         "``hermite`` candidate, which follows the end accelerations. ``inf`` disables it.",
+    )
+    quantisation_sigmas: float = setting(
+        0.0,
+        minimum=0.0,
+        doc="Not in the paper (issue 12, docs/accuracy-rates.md; in no preset): 0 off; ``z > 0`` "
+        "makes Steps 3-5 count the quantisation noise the observer itself predicts at the "
+        "log's rate and pulse distance (a white counter error of ``(c/P)^2 / 12`` through "
+        "its steady gain: ``slipslide.observer.model.quantisation_noise``; no per-rate "
+        "constant). An interval opens when the squared deviation exceeds that noise's "
+        "expected square plus ``z`` of its standard deviations by more than ``eps1^2`` and "
+        "closes when it does by less than ``eps2^2``; and the **noise guard** refuses a "
+        "correction no larger than the standard deviation of what the noise of the "
+        "candidate's end speeds and end accelerations alone makes of the distance. Off for "
+        "a speed channel (no pulse).",
     )
     end_average_s: float = setting(
         0.5,
