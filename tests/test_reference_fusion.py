@@ -386,24 +386,23 @@ def random_logs(draw, max_samples: int = 3000):
 
     The structure comes from hypothesis, the noise from a numpy Generator seeded by it.
     """
-    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1), label="seed"))
-    n = draw(st.integers(200, max_samples), label="samples")
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    n = draw(st.integers(200, max_samples))
     rate = draw(
         st.one_of(
             st.sampled_from([10.0, 50.0, 100.0, 1000.0]),
             st.floats(10.0, 1000.0, allow_nan=False),
-        ),
-        label="rate_hz",
+        )
     )
-    n_axles = draw(st.integers(1, 5), label="axles")
-    powered = draw(st.lists(st.booleans(), min_size=n_axles, max_size=n_axles), label="powered")
-    has_accel = draw(st.booleans(), label="accelerometer")
-    a_max = draw(st.floats(0.3, 2.0), label="a_max")
-    d_max = draw(st.floats(0.3, 3.0), label="d_max")
-    n_slips = draw(st.integers(0, 3), label="slips")
-    n_slides = draw(st.integers(0, 3), label="slides")
-    n_frozen = draw(st.integers(0, 2), label="frozen")
-    start_moving = draw(st.booleans(), label="start_moving")
+    n_axles = draw(st.integers(1, 5))
+    powered = draw(st.lists(st.booleans(), min_size=n_axles, max_size=n_axles))
+    has_accel = draw(st.booleans())
+    a_max = draw(st.floats(0.3, 2.0))
+    d_max = draw(st.floats(0.3, 3.0))
+    n_slips = draw(st.integers(0, 3))
+    n_slides = draw(st.integers(0, 3))
+    n_frozen = draw(st.integers(0, 2))
+    start_moving = draw(st.booleans())
 
     T = 1.0 / rate
     # a smooth train speed: piecewise constant acceleration within the limits, eased
@@ -660,7 +659,7 @@ def random_settings(draw):
         "low_speed_gate_mps": st.floats(0.0, 0.5),
     }
     keys = draw(st.lists(st.sampled_from(sorted(choices)), max_size=6, unique=True))
-    return {key: draw(choices[key], label=key) for key in keys}
+    return {key: draw(choices[key]) for key in keys}
 
 
 @pytest.mark.parametrize("width", SWEEPS)
