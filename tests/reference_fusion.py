@@ -792,6 +792,14 @@ def smoother(
             else:
                 z[i][k] = z[i][k - 1] + yl[i][k] - yl[i][k - 1]
 
+    # 9. Each run of state != 0 takes its interval's kind (the state column agrees with
+    # the events)
+    raw = y - y[:, :1]
+    for i in range(n_axles):
+        for k0, k1, kind, _ in intervals(state[i], np.array(z[i]), raw[i]):
+            for k in range(k0, k1 + 1):
+                state[i][k] = SLIP if kind == "slip" else SLIDE
+
     return Output(
         distance=D,
         speed=np.array(V),

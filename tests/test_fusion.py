@@ -87,6 +87,27 @@ def test_a_slipping_driven_axle_is_left_out() -> None:
     assert not any(iv.axle == "free" for iv in res.intervals)
 
 
+def test_the_state_column_agrees_with_the_intervals() -> None:
+    """A slip's samples are all "slip" in the smoother's state (docs/fusion.md Step 3
+    rule 9), though the passes flag its spin-down by the acceleration limit (negative)
+    and the backward pass sees time reversed; the causal filter keeps its own."""
+    rate = 100.0
+    v, x = motion(rate)
+    t = np.arange(v.size) / rate
+    slip = v + bump(t, 20.0, 3.0, 2.0)
+    axles = {"free": FREE, "driven": DRIVEN}
+    c = {"free": counts(x, FREE), "driven": counts(wheel_distance(slip, rate), DRIVEN)}
+    res = fuse(c, axles, rate, vehicle=Vehicle.of_class("passenger"))
+    assert res.intervals
+    for iv in res.intervals:
+        run = res.state[iv.axle][iv.start : iv.end + 1]
+        assert np.all(run == (1 if iv.kind == "slip" else 2)), (iv, np.unique(run))
+    flagged = res.state["driven"] != 0
+    assert flagged.sum() == sum(iv.end - iv.start + 1 for iv in res.intervals)
+    causal = fuse(c, axles, rate, vehicle=Vehicle.of_class("passenger"), smooth=False)
+    assert set(np.unique(causal.state["driven"])) <= {0, 1, 2}
+
+
 def test_stiction_of_the_only_free_axle_is_bridged_by_the_driven_ones() -> None:
     rate = 100.0
     v, x = motion(rate)

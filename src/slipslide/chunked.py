@@ -1043,6 +1043,16 @@ class _Run:
                 {"start": s0 + seg.start, "axle": names[i], "end": e0 + seg.start, "corr": corr}
             )
 
+    def _interval_states(self, name: str, ga: int, gb: int, state: NDArray) -> NDArray:
+        """Samples ``[ga, gb)`` of axle ``name``'s state with each interval's samples set to
+        its kind (1 slip, 2 slide), as :func:`slipslide.fusion.estimator._result` does."""
+        out = np.array(state, dtype=np.int8)
+        for iv in self.intervals:
+            if iv["axle"] == name and iv["start"] < gb and iv["end"] >= ga:
+                lo, hi = max(iv["start"], ga), min(iv["end"] + 1, gb)
+                out[lo - ga : hi - ga] = 1 if iv["corr"] < 0 else 2
+        return out
+
     def _columns(
         self, ga: int, gb: int, a: int, b: int, stores: list[ChunkStore], fu: ChunkStore | None
     ) -> dict[str, NDArray]:
@@ -1083,7 +1093,7 @@ class _Run:
                 f["replaced"][:, i], f["V"] * self.first_scales[i], per[i]["speed_raw"]
             )
             cols[f"{name}_slip"] = (f["state"][:, i] != 0).astype(np.uint8)
-            cols[f"{name}_state"] = np.ascontiguousarray(f["state"][:, i])
+            cols[f"{name}_state"] = self._interval_states(name, ga, gb, f["state"][:, i])
             cols[f"{name}_used"] = f["used"][:, i].astype(np.uint8)
             self.used_sum[i] += int(f["used"][:, i].sum())
         # as the whole log's axle_distance_raw_m: each part's shifted by its offset

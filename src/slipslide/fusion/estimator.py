@@ -526,15 +526,19 @@ def _result(
     excluded: NDArray,
 ) -> FusionResult:
     """The result of ``out`` (5, N) ``D, V, A, lo, hi`` and the axles' rows (n, N)."""
-    from slipslide.engine.fusion import nonzero_runs
+    from slipslide.engine.fusion import SLIDE, SLIP, nonzero_runs
 
     D = out[0]
     intervals: list[AxleInterval] = []
     dead: list[str] = []
+    if smooth:  # rule 9: each run takes its interval's kind (the state agrees with events)
+        state = state.copy()
     for i, name in enumerate(names):
         for s0, e0 in nonzero_runs(state[i]).tolist():
             before = z[i, s0 - 1] - raw[i, s0 - 1] if s0 > 0 else 0.0
             correction = z[i, e0] - raw[i, e0] - before
+            if smooth:
+                state[i, s0 : e0 + 1] = SLIP if correction < 0 else SLIDE
             intervals.append(
                 AxleInterval(
                     axle=name,
