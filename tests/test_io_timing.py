@@ -139,3 +139,15 @@ def test_the_paper_method_warns_where_its_thresholds_stand_in_the_noise(tmp_path
         )
         assert warned == (rate == 10.0 and method == "paper"), err
         assert "''s" not in err  # found by a new user: "axle 'a1''s observed acceleration"
+
+
+def test_the_low_rate_warning_names_every_axle_in_the_noise() -> None:
+    """A new user's three 0.05 m-pulse axles at 10 Hz: the warning named only one."""
+    from slipslide.axle import Axle
+    from slipslide.pipeline import _low_rate_warning
+    from slipslide.settings import Settings
+
+    axles = {n: Axle(circumference_m=c) for n, c in (("t1", 2.97), ("t2", 3.02), ("t3", 2.95))}
+    text = _low_rate_warning(axles, 10.0, Settings())
+    assert text.startswith("axle 't2' (also 't1', 't3'):"), text
+    assert _low_rate_warning(axles, 1000.0, Settings()) == ""

@@ -805,9 +805,12 @@ def _low_rate_warning(axles: dict[str, Axle], rate_hz: float, settings: Settings
     share = floors[name] / settings.end_threshold_mps2
     if share < NOISE_SHARE_OF_THRESHOLD:
         return ""
+    limit = NOISE_SHARE_OF_THRESHOLD * settings.end_threshold_mps2
+    others = [n for n in floors if n != name and floors[n] >= limit]
+    also = f" (also {', '.join(repr(n) for n in others)})" if others else ""
     return (
-        f"axle '{name}': its observed acceleration's quantisation noise at {rate_hz:g} Hz "
-        f"({floors[name]:.3f} m/s^2) is {share:.2f} of end_threshold_mps2 "
+        f"axle '{name}'{also}: its observed acceleration's quantisation noise at "
+        f"{rate_hz:g} Hz ({floors[name]:.3f} m/s^2) is {share:.2f} of end_threshold_mps2 "
         f"({settings.end_threshold_mps2:g}): the paper's method opens intervals on noise "
         "there and may change clean data by metres (docs/accuracy-rates.md: the recommended "
         "preset removes 0-68 % at 10-50 Hz; quantisation_sigmas = 3 is safer there, not "
