@@ -450,3 +450,32 @@ def test_summary_reads_the_fused_columns_when_present() -> None:
     assert row["axles_left_out"] == "y" and row["axles_dead"] == "y"
     assert row["x_used_share"] == pytest.approx(0.6) and row["x_slip_share"] == pytest.approx(0.4)
     assert row["x_intervals"] is None and row["slip_share"] == 1.0 and row["warnings"] == 1
+
+
+def test_batch_by_chunks_as_compensate_by_chunks(fleet_dir: Path, tmp_path: Path) -> None:
+    """``--chunk-rows`` (a new user: batch had none, and ignored SLIPSLIDE_CHUNK_ROWS):
+    each output equals ``compensate --chunk-rows`` byte for byte, the summary row the
+    whole-log batch's (its figures read back from the written file)."""
+    good = [str(fleet_dir / g) for g in GOOD]
+    by_chunks, whole = tmp_path / "chunks", tmp_path / "whole"
+    base = ["--workers", "1", "--format", "csv"]
+    assert main(["batch", *good, "-o", str(by_chunks), "--chunk-rows", "500", *base]) == 0
+    assert main(["batch", *good, "-o", str(whole), *base]) == 0
+    for name in GOOD:
+        log = fleet_dir / name
+        mine = by_chunks / Path(name).with_suffix(".csv")
+        theirs = tmp_path / f"{log.parent.name}-{log.stem}.csv"
+        argv = ["compensate", str(log), "--axles", str(log.parent / "axles.toml")]
+        assert main([*argv, "-o", str(theirs), "--chunk-rows", "500"]) == 0
+        assert mine.read_bytes() == theirs.read_bytes(), name
+    rows = [pacsv.read_csv(d / "summary.csv").to_pydict() for d in (by_chunks, whole)]
+    for key in rows[1]:
+        if key in ("elapsed_s", "output"):
+            continue
+        for a, b in zip(rows[0][key], rows[1][key], strict=True):
+            if isinstance(b, float):
+                assert a == pytest.approx(b, rel=1e-12, abs=1e-9), key
+            else:
+                assert a == b, key
+    with _no_exit():
+        assert main(["batch", *good, "-o", str(tmp_path / "x"), "--chunk-rows", "1", *base]) == 2

@@ -90,6 +90,9 @@ class ChunkedRun:
     ----------
     log_path : str
     samples : int
+    sample_rate_hz : float
+    method : str
+        The method that ran (``fusion``, ``paper`` or ``truncation``).
     warnings : tuple of str
     axles : dict
         Per axle the figures of :meth:`CompensatedLog.summary`.
@@ -99,6 +102,8 @@ class ChunkedRun:
 
     log_path: str
     samples: int
+    sample_rate_hz: float
+    method: str
     warnings: tuple[str, ...]
     axles: dict[str, dict[str, Any]]
     train: dict[str, Any] | None
@@ -712,6 +717,80 @@ def _gap_pulses(
     return out
 
 
+def compensate_if_big(
+    log_path: str | Path,
+    axles_path: str | Path,
+    output: str | Path,
+    *,
+    events: str | Path | None = None,
+    settings_file: str | Path | None = None,
+    method: str | None = None,
+    preset: str | None = None,
+    chunk_rows: int | None = None,
+    whole_log_reason: str | None = None,
+    warn: Callable[[str], None] | None = None,
+) -> ChunkedRun | None:
+    """``compensate``'s choice of path for one log (the command and ``slipslide batch``):
+    by chunks when asked (``chunk_rows``, else :data:`CHUNK_ROWS_ENV`; 0 asks for the
+    whole-log path) or when the whole log would not fit in memory
+    (:func:`slipslide.io.memory.chunk_rows_for`), with the outputs written; None when
+    the whole-log path is to run. ``whole_log_reason`` names a need of the caller's that
+    only the whole-log path meets (``--plot``); a run that takes the whole-log path
+    although asked for by chunks, or too big for it, is said through ``warn``.
+    """
+    from slipslide.io.atomic import all_or_nothing
+    from slipslide.io.memory import big_log_bytes, chunk_rows_for
+
+    rows = chunk_rows if chunk_rows is not None else chunk_rows_setting()
+    if rows == 0:
+        return None  # asked for the whole-log path
+    if rows is not None and rows < 2:
+        raise InputError(
+            f"must be 0 (the whole log) or at least 2, got {rows}", field="--chunk-rows"
+        )
+    fused = method in (None, "fusion")
+    forced = rows is not None
+
+    def whole(reason: str) -> None:
+        need = big_log_bytes(log_path, axles_path, fused=fused)
+        if warn is not None and need is not None:
+            warn(
+                f"{log_path}: {reason}: compensated over the whole log in memory, which "
+                f"needs about {need / 1e9:.1f} GB (it may be refused up front or run out "
+                "of memory)"
+            )
+        elif warn is not None and forced:
+            warn(f"{log_path}: {reason}: compensated over the whole log in memory")
+
+    if rows is None:
+        rows = chunk_rows_for(log_path, axles_path, fused=fused)
+    if rows is None:
+        if _is_mdf(log_path):
+            whole("an MDF4 log is not read by chunks")
+        return None
+    if whole_log_reason is not None:
+        whole(whole_log_reason)
+        return None
+    try:
+        with all_or_nothing():
+            return compensate_chunked(
+                log_path, axles_path, output, events=events, settings_file=settings_file,
+                method=method, preset=preset, chunk_rows=rows,
+            )  # fmt: skip
+    except NotChunkable as exc:
+        whole(f"{exc} (not done by chunks)")
+        return None
+
+
+def _is_mdf(log_path: str | Path) -> bool:
+    from slipslide.io import formats
+
+    try:
+        return formats.input_format(log_path) == "mdf"
+    except Exception:  # the reader names the problem
+        return False
+
+
 def compensate_chunked(
     log_path: str | Path,
     axles_path: str | Path,
@@ -793,6 +872,8 @@ def compensate_chunked(
     return ChunkedRun(
         log_path=log_file,
         samples=scanned.size,
+        sample_rate_hz=float(scanned.sample_rate_hz),
+        method=log_method,
         warnings=tuple(run.warnings),
         axles=run.summary(),
         train=run.train_summary(),

@@ -133,6 +133,12 @@ def _parser() -> argparse.ArgumentParser:
         default="parquet",
         help="of each log's output (default: %(default)s); the summary is written as both",
     )
+    b.add_argument(
+        "--chunk-rows",
+        type=int,
+        help="rows per chunk for every log, as for compensate (0: each log whole; default: "
+        "by chunks where a log would not fit in memory)",
+    )
     b.add_argument("--workers", type=int, help="1: in process; default: one process per core")
     b.add_argument("--scheduler", help="an existing Dask scheduler, e.g. tcp://host:8786")
     b.add_argument("--report", action="store_true", help="also write report.html")
@@ -235,69 +241,22 @@ def _cmd_compensate(args: argparse.Namespace) -> int:
 
 
 def _compensate_in_chunks(args: argparse.Namespace) -> bool:
-    """Run ``compensate`` by chunks (:mod:`slipslide.chunked`) when asked (``--chunk-rows``,
-    ``SLIPSLIDE_CHUNK_ROWS``) or when the log is too big for the whole-log path; False
-    when the whole-log path is to run."""
+    """Run ``compensate`` by chunks (:func:`slipslide.chunked.compensate_if_big`) when
+    asked (``--chunk-rows``, ``SLIPSLIDE_CHUNK_ROWS``) or when the log is too big for the
+    whole-log path; False when the whole-log path is to run."""
     from slipslide import chunked
-    from slipslide.errors import InputError
-    from slipslide.io.atomic import all_or_nothing
-    from slipslide.io.memory import chunk_rows_for
 
-    rows = args.chunk_rows if args.chunk_rows is not None else chunked.chunk_rows_setting()
-    if rows == 0:
-        return False  # asked for the whole-log path
-    if rows is not None and rows < 2:
-        raise InputError(
-            f"must be 0 (the whole log) or at least 2, got {rows}", field="--chunk-rows"
-        )
-    fused = args.method in (None, "fusion")
-    forced = rows is not None
-    if rows is None:
-        rows = chunk_rows_for(args.log, args.axles, fused=fused)
-    if rows is None and _is_mdf(args.log):
-        _whole_log_warning(args, False, "an MDF4 log is not read by chunks", fused)
-        return False
-    if rows is None:
-        return False
-    if args.plot:  # the figures need the whole log's arrays
-        _whole_log_warning(args, forced, "--plot needs the whole log's arrays", fused)
-        return False
-    try:
-        with all_or_nothing():
-            run = chunked.compensate_chunked(
-                args.log, args.axles, args.output, events=args.events,
-                settings_file=args.settings, method=args.method, preset=args.preset,
-                chunk_rows=rows,
-            )  # fmt: skip
-    except chunked.NotChunkable as exc:
-        _whole_log_warning(args, forced, f"{exc} (not done by chunks)", fused)
+    run = chunked.compensate_if_big(
+        args.log, args.axles, args.output, events=args.events, settings_file=args.settings,
+        method=args.method, preset=args.preset, chunk_rows=args.chunk_rows,
+        whole_log_reason="--plot needs the whole log's arrays" if args.plot else None,
+        warn=warn,
+    )  # fmt: skip
+    if run is None:
         return False
     _warn_all(run.warnings)
     _print_summary(args, run.axles, run.train)
     return True
-
-
-def _is_mdf(log: str) -> bool:
-    from slipslide.io import formats
-
-    try:
-        return formats.input_format(log) == "mdf"
-    except Exception:  # the reader names the problem
-        return False
-
-
-def _whole_log_warning(args: argparse.Namespace, forced: bool, reason: str, fused: bool) -> None:
-    """Say that a run asked for by chunks, or too big for the whole-log path, takes it."""
-    from slipslide.io.memory import big_log_bytes
-
-    need = big_log_bytes(args.log, args.axles, fused=fused)
-    if need is not None:
-        warn(
-            f"{args.log}: {reason}: compensated over the whole log in memory, which needs "
-            f"about {need / 1e9:.1f} GB (it may be refused up front or run out of memory)"
-        )
-    elif forced:
-        warn(f"{args.log}: {reason}: compensated over the whole log in memory")
 
 
 def _print_summary(
@@ -501,7 +460,10 @@ def _cmd_batch(args: argparse.Namespace) -> int:
             args.output,
             axles=args.axles,
             options=fleet.CompensateOptions(
-                settings_file=args.settings, method=args.method, preset=args.preset
+                settings_file=args.settings,
+                method=args.method,
+                preset=args.preset,
+                chunk_rows=args.chunk_rows,
             ),
             fmt=args.format,
             workers=args.workers,

@@ -63,11 +63,15 @@ class CompensateOptions:
         Overrides the files' method (``--method``).
     preset : str, optional
         Starting settings (``--preset``).
+    chunk_rows : int, optional
+        Rows per chunk (``--chunk-rows``; 0: the whole log); by default a log runs by
+        chunks when it would not fit in memory, as ``compensate``.
     """
 
     settings_file: str | None = None
     method: str | None = None
     preset: str | None = None
+    chunk_rows: int | None = None
 
     def check(self) -> None:
         """Raise :class:`InputError` now for a bad settings file, method or preset.
@@ -79,6 +83,11 @@ class CompensateOptions:
         from slipslide.io.config import per_axle_values, read_fusion_settings, read_settings
         from slipslide.settings import Settings
 
+        if self.chunk_rows is not None and self.chunk_rows != 0 and self.chunk_rows < 2:
+            raise InputError(
+                f"must be 0 (the whole log) or at least 2, got {self.chunk_rows}",
+                field="--chunk-rows",
+            )
         values: dict[str, Any] = {}
         if self.settings_file:
             values.update(read_settings(self.settings_file))
@@ -312,9 +321,24 @@ def _compensate_one(
     reads only the written columns and the per-axle summaries. Returns the log's
     summary (:func:`summarise`) with its ``warnings``.
     """
+    from slipslide.chunked import compensate_if_big
     from slipslide.io.tables import write_table
     from slipslide.pipeline import compensate_log
 
+    said: list[str] = []
+    run = compensate_if_big(
+        log_path, axles_path, out_path, settings_file=options.settings_file,
+        method=options.method, preset=options.preset, chunk_rows=options.chunk_rows,
+        warn=said.append,
+    )  # fmt: skip
+    if run is not None:  # by chunks, as compensate would: the output is written
+        return summarise(
+            ColumnFigures.of_file(out_path),
+            run.axles,
+            sample_rate_hz=run.sample_rate_hz,
+            method=run.method,
+            warnings=[*said, *run.warnings],
+        )
     result = compensate_log(
         log_path,
         axles_path,
@@ -329,7 +353,7 @@ def _compensate_one(
         result.summary(),
         sample_rate_hz=result.inputs.log.sample_rate_hz,
         method=result.inputs.method,
-        warnings=list(result.warnings),
+        warnings=[*said, *result.warnings],
     )
 
 
@@ -384,19 +408,79 @@ def run_job(job: Job, options: CompensateOptions) -> dict[str, Any]:
 TRAIN_COLUMNS = ("train_distance_m", "train_distance_lo_m", "train_distance_hi_m")
 
 
-def _last(values: Any) -> float | None:
-    return float(values[-1]) if len(values) else None
+@dataclass(frozen=True)
+class ColumnFigures:
+    """What a log's summary row takes from its output columns.
 
+    Attributes
+    ----------
+    samples : int
+    last : dict of str to float or None
+        Each column's last value (None for an empty log).
+    share : dict of str to float or None
+        Each ``*_used`` / ``*_slip`` column's share of nonzero samples.
+    """
 
-def _share(values: Any) -> float | None:
-    import numpy as np
+    samples: int
+    last: dict[str, float | None]
+    share: dict[str, float | None]
 
-    a = np.asarray(values)
-    return float(np.count_nonzero(a) / a.size) if a.size else None
+    @staticmethod
+    def of(columns: Mapping[str, Any]) -> ColumnFigures:
+        """The figures of columns held in memory."""
+        import numpy as np
+
+        samples = len(columns["time_s"])
+        last = {k: (float(v[-1]) if len(v) else None) for k, v in columns.items()}
+        share = {
+            k: (float(np.count_nonzero(np.asarray(v)) / samples) if samples else None)
+            for k, v in columns.items()
+            if k.endswith(("_used", "_slip"))
+        }
+        return ColumnFigures(samples, last, share)
+
+    @staticmethod
+    def of_file(path: str | Path) -> ColumnFigures:
+        """The figures of a written output, read batch by batch (bounded memory: a big
+        log compensated by chunks is never held whole)."""
+        import numpy as np
+
+        from slipslide.io.formats import output_format
+
+        if output_format(path) == "parquet":
+            import pyarrow.parquet as pq
+
+            pf = pq.ParquetFile(str(path))
+            names = pf.schema_arrow.names
+            batches: Any = pf.iter_batches(batch_size=1 << 18)
+        else:
+            import pyarrow.csv as pacsv
+
+            batches = pacsv.open_csv(str(path))
+            names = batches.schema.names
+        counted = [n for n in names if n.endswith(("_used", "_slip"))]
+        samples = 0
+        nonzero = dict.fromkeys(counted, 0)
+        last: dict[str, float | None] = dict.fromkeys(names)
+        for batch in batches:
+            rows = batch.num_rows
+            if rows == 0:
+                continue
+            samples += rows
+            for n in names:
+                column = batch.column(n)
+                value = column[rows - 1].as_py()
+                last[n] = None if value is None else float(value)
+                if n in nonzero:
+                    nonzero[n] += int(np.count_nonzero(column.to_numpy(zero_copy_only=False)))
+        share: dict[str, float | None] = {
+            n: (nonzero[n] / samples if samples else None) for n in counted
+        }
+        return ColumnFigures(samples, last, share)
 
 
 def summarise(
-    columns: Mapping[str, Any],
+    columns: Mapping[str, Any] | ColumnFigures,
     axles: Mapping[str, Mapping[str, Any]],
     *,
     sample_rate_hz: float,
@@ -407,10 +491,10 @@ def summarise(
 
     Parameters
     ----------
-    columns : mapping
+    columns : mapping or ColumnFigures
         The output columns as written (``time_s``, ``<axle>_distance_m``, ...; with the
         fused method also ``train_distance_m`` and its bounds, ``<axle>_used`` and
-        ``<axle>_state``).
+        ``<axle>_state``), or their figures (:meth:`ColumnFigures.of_file`).
     axles : mapping
         Per axle its summary (``CompensatedLog.summary()``): ``intervals`` and
         ``accepted`` (when the method has them), with the fusion ``dead``.
@@ -429,8 +513,8 @@ def summarise(
         ``<axle>_accepted``, ``<axle>_slip_share`` (share of samples inside an interval,
         or not used by the fusion) and ``<axle>_used_share`` (fused only).
     """
-    time_s = columns["time_s"]
-    samples = len(time_s)
+    figures = columns if isinstance(columns, ColumnFigures) else ColumnFigures.of(columns)
+    samples = figures.samples
     row: dict[str, Any] = {
         "samples": samples,
         "sample_rate_hz": float(sample_rate_hz),
@@ -438,18 +522,18 @@ def summarise(
         "method": method,
     }
     for name in TRAIN_COLUMNS:
-        row[name] = _last(columns[name]) if name in columns else None
-    fused = any(f"{a}_used" in columns for a in axles)
+        row[name] = figures.last.get(name)
+    fused = any(f"{a}_used" in figures.share for a in axles)
     left_out, dead, shares = [], [], []
     per_axle: dict[str, Any] = {}
     for name, s in axles.items():
-        per_axle[f"{name}_distance_raw_m"] = _last(columns[f"{name}_distance_raw_m"])
-        per_axle[f"{name}_distance_m"] = _last(columns[f"{name}_distance_m"])
+        per_axle[f"{name}_distance_raw_m"] = figures.last[f"{name}_distance_raw_m"]
+        per_axle[f"{name}_distance_m"] = figures.last[f"{name}_distance_m"]
         per_axle[f"{name}_intervals"] = s.get("intervals")
         per_axle[f"{name}_accepted"] = s.get("accepted")
-        used = _share(columns[f"{name}_used"]) if f"{name}_used" in columns else None
-        if f"{name}_slip" in columns:
-            slip = _share(columns[f"{name}_slip"])
+        used = figures.share.get(f"{name}_used")
+        if f"{name}_slip" in figures.share:
+            slip = figures.share[f"{name}_slip"]
         else:
             slip = None if used is None else 1.0 - used
         per_axle[f"{name}_slip_share"] = slip
