@@ -276,3 +276,41 @@ def test_a_part_too_short_to_fuse_is_named_by_its_row(tmp_path, capsys, chunk_ro
         "this row to the next break (a gap longer than max_gap_s or a counter reset or "
         "jump) has 1 sample(s): too short to fuse"
     ), err
+
+
+@pytest.mark.parametrize("chunk_rows", ["0", "1500"])
+def test_a_minute_gap_while_moving_is_counted_within_the_vehicle_limits(
+    tmp_path, capsys, chunk_rows
+):
+    """A new user's 60 s logger gap at 10 m/s with 16-bit counters (a range of 3244 m,
+    under the 4200 m that max_speed_mps = 70 allows in a minute): the fusion took the
+    train's end speeds times the gap, 150 m short. A passenger train between those end
+    speeds cannot run a counter range in 60 s, so the counted steps are the distance."""
+    rate, q = 100.0, 2.97 / 60
+    t_all = np.arange(0.0, 200.0, 1 / rate)
+    accel = np.interp(t_all, [0, 5, 20, 25, 140, 150, 185, 190], [0, 0.5, 0.5, 0, 0, -0.3, -0.3, 0])
+    v = np.maximum(np.cumsum(accel) / rate, 0.0)
+    x = np.concatenate([[0.0], np.cumsum((v[1:] + v[:-1]) / 2) / rate])
+    keep = (t_all < 50.0) | (t_all >= 110.0)
+    cols = {}
+    for name, c in (("free", 2.97), ("driven", 3.0), ("other", 2.94)):
+        cols[name] = (np.floor(x / (c / 60) + 0.3).astype(np.int64) % 65536)[keep]
+    t = np.round(t_all[keep], 2)
+    lines = ["time_s," + ",".join(cols)]
+    lines += [f"{float(t[i])!r}," + ",".join(str(cols[n][i]) for n in cols) for i in range(t.size)]
+    (tmp_path / "log.csv").write_text("\n".join(lines) + "\n")
+    toml = 'sample_rate_hz = 100.0\n[vehicle]\nclass = "passenger"\n'
+    for name, c in (("free", 2.97), ("driven", 3.0), ("other", 2.94)):
+        toml += f"[axles.{name}]\ncircumference_m = {c}\npulses_per_rev = 60\n"
+        toml += f"counter_bits = 16\npowered = {str(name != 'free').lower()}\n"
+    (tmp_path / "axles.toml").write_text(toml)
+    out = tmp_path / "out.csv"
+    assert _main(tmp_path, out, "--chunk-rows", chunk_rows) == 0
+    capsys.readouterr()
+    res = pacsv.read_csv(out).to_pydict()
+    true = x[keep]
+    got = np.asarray(res["train_distance_m"])
+    assert q * 60 * 10 < true[-1] - got[-1] + 1e9  # (the log is long enough to matter)
+    assert abs(got[-1] - true[-1]) < 0.5, (got[-1], true[-1])
+    assert np.all(np.asarray(res["train_distance_lo_m"]) <= true + 1e-9)
+    assert np.all(true <= np.asarray(res["train_distance_hi_m"]) + 1e-9)

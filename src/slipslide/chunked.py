@@ -1117,12 +1117,26 @@ class _Run:
                 [float(s) for s in self.first_scales],
                 first_V,
                 float(t[1] - t[0]),
+                gap_steps=self._gap_steps(seg.start)
+                if self.scanned.breaks[j - 1] == "gap"
+                else None,
+                limits=(self.vehicle.max_accel_mps2, self.vehicle.max_decel_mps2),
             )
         found = sorted(info["intervals"], key=lambda r: (r[0], names[r[1]]))
         for s0, i, e0, corr in found:
             self.intervals.append(
                 {"start": s0 + seg.start, "axle": names[i], "end": e0 + seg.start, "corr": corr}
             )
+
+    def _gap_steps(self, i: int) -> dict[str, int]:
+        """Each counter axle's step modulo its counter's range across the gap before
+        sample ``i`` (as :func:`slipslide.segments.gap_steps`)."""
+        values = self.scanned.counters(i - 1, i + 1)
+        return {
+            n: int((int(values[1, k]) - int(values[0, k])) % a.counter_modulus)
+            for k, (n, a) in enumerate(self.axles.items())
+            if not a.is_speed
+        }
 
     def _interval_states(self, name: str, ga: int, gb: int, state: NDArray) -> NDArray:
         """Samples ``[ga, gb)`` of axle ``name``'s state with each interval's samples set to

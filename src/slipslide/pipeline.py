@@ -67,6 +67,7 @@ from slipslide.segments import (
     compensate_speed_segments,
     fused_break,
     gap_pulses,
+    gap_steps,
     part_settings,
     short_part_message,
 )
@@ -582,6 +583,7 @@ def fuse_log(inputs: LogInputs, *, smooth: bool = True) -> FusionResult:
         for n, a in config.axles.items()
         if not a.is_speed
     }
+    steps = {n: gap_steps(log, n, a) for n, a in config.axles.items() if not a.is_speed}
     for j, seg in enumerate(log.segments):
         counts: dict[str, NDArray] = {}
         for name in names:
@@ -632,6 +634,8 @@ def fuse_log(inputs: LogInputs, *, smooth: bool = True) -> FusionResult:
                     [parts[0].scales[n] for n in names],
                     float(part.speed_mps[0]),
                     float(log.time_s[seg.start] - log.time_s[seg.start - 1]),
+                    gap_steps={n: k for n in steps if (k := steps[n][j - 1]) is not None},
+                    limits=(vehicle.max_accel_mps2, vehicle.max_decel_mps2),
                 )
             )
         parts.append(part)

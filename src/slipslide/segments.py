@@ -39,6 +39,18 @@ from slipslide.result import ARRAY_FIELDS, AxleResult, Event
 from slipslide.settings import Settings
 
 
+def gap_steps(log: Log, name: str, axle: Axle) -> list[int | None]:
+    """Each break's counter step modulo the counter's range over a gap, None at a reset
+    (for :func:`fused_break`)."""
+    values = log.counters[name]
+    return [
+        int((int(values[s.start]) - int(values[s.start - 1])) % axle.counter_modulus)
+        if kind == "gap"
+        else None
+        for s, kind in zip(log.segments[1:], log.breaks, strict=True)
+    ]
+
+
 def gap_pulses(log: Log, name: str, axle: Axle, max_speed_mps: float) -> list[int | None]:
     """Counter step across each break when it is the distance travelled, else None."""
     from slipslide.counter import max_step_pulses
@@ -79,6 +91,16 @@ def fused_gap(
     if not steps:
         steps = [end_speeds_mps[0] * dt_s, end_speeds_mps[1] * dt_s]
     return float(np.median(steps)), float(np.ptp(steps))
+
+
+def reachable_m(v0: float, v1: float, dt_s: float, a_max: float, d_max: float) -> float:
+    """The longest distance a train can run in ``dt_s`` from speed ``v0`` to ``v1`` (m/s)
+    within its limits ``a_max``, ``d_max`` (m/s^2): accelerate, then brake (m). An upper
+    bound also where the two speeds cannot be joined in ``dt_s``."""
+    v0, v1 = max(v0, 0.0), max(v1, 0.0)
+    peak = max((dt_s + v0 / a_max + v1 / d_max) / (1.0 / a_max + 1.0 / d_max), v0, v1)
+    t1, t2 = (peak - v0) / a_max, (peak - v1) / d_max
+    return (v0 + peak) / 2 * t1 + peak * max(0.0, dt_s - t1 - t2) + (peak + v1) / 2 * t2
 
 
 def break_width(carried_m: float, part_end_m: float, step_m: float) -> float:
@@ -134,6 +156,9 @@ def fused_break(
     first_scales: Sequence[float],
     first_speed_mps: float,
     dt_s: float,
+    *,
+    gap_steps: dict[str, int] | None = None,
+    limits: tuple[float, float] | None = None,
 ) -> FusedOffsets:
     """The offsets of the part after a break of a fused log: the one break step of the
     whole-log path (:func:`slipslide.pipeline.fuse_log`) and the chunked one.
@@ -143,7 +168,19 @@ def fused_break(
     ``scales``: the new part's; ``first_scales``: the first part's, in the axles' order
     (the axles' distances continue by the train's gap times them); ``first_speed_mps``:
     the new part's first train speed; ``dt_s``: the time across the break.
+    ``gap_steps``: over a gap, each counter axle's step modulo its counter's range, and
+    ``limits``: the vehicle's ``(max_accel, max_decel)``; an axle whose step
+    :func:`gap_pulses` could not take (a wrap possible at ``max_speed_mps``) has it
+    counted when the train cannot have run a counter range in the gap from the speeds
+    at its ends within those limits (:func:`reachable_m`).
     """
+    if gap_steps and limits is not None:
+        bound = reachable_m(end.speed_mps, first_speed_mps, dt_s, *limits)
+        pulses = dict(pulses)
+        for n, counted in gap_steps.items():
+            a = axles[n]
+            if pulses.get(n) is None and bound / a.pulse_distance_m < a.counter_modulus - 1:
+                pulses[n] = counted
     gap, spread = fused_gap(axles, pulses, scales, (end.speed_mps, first_speed_mps), dt_s)
     distance = before.distance_m + end.distance_m + gap
     # the axles' offsets take the gap back from the train's
