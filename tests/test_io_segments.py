@@ -104,7 +104,9 @@ def test_a_gap_too_long_to_know_the_counter_is_warned(tmp_path, capsys):
     t = t.copy()
     t[1500:] += 3600.0  # an hour without samples: the counter may have wrapped many times
     d, err = _compensate(tmp_path, capsys, t, counts)
-    assert "may have wrapped" in err and "not counted" in err
+    # the fusion (the default) says it once for the train, with what it takes instead
+    assert "may have wrapped" in err and "speeds at its ends" in err
+    assert "not counted" not in err
     assert d[1500] == pytest.approx(d[1499], abs=0.5)
 
 

@@ -70,7 +70,13 @@ from slipslide.io.chunks import (
     unwrap_segment,
 )
 from slipslide.result import Event
-from slipslide.segments import FusedEnd, FusedOffsets, fused_break, short_part_message
+from slipslide.segments import (
+    FusedEnd,
+    FusedOffsets,
+    fused_break,
+    fused_wrap_message,
+    short_part_message,
+)
 from slipslide.settings import Settings
 from slipslide.threads import available_threads
 
@@ -1218,7 +1224,16 @@ class _Run:
 
     def _final_warnings(self) -> None:
         file = self.file
+        if self.fused:  # said once for the train (as the whole-log path)
+            for j, (seg, kind) in enumerate(
+                zip(self.scanned.segments[1:], self.scanned.breaks, strict=True)
+            ):
+                if kind == "gap" and any(c[j] is None for c in self.carried):
+                    row = self.scanned.row_of(seg.start)
+                    self.warnings.append(f"{file}: {fused_wrap_message(row)}")
         for i, name in enumerate(self.names):
+            if self.fused:
+                break
             for seg, pulses, kind in zip(
                 self.scanned.segments[1:], self.carried[i], self.scanned.breaks, strict=True
             ):

@@ -66,6 +66,7 @@ from slipslide.segments import (
     compensate_segments,
     compensate_speed_segments,
     fused_break,
+    fused_wrap_message,
     gap_pulses,
     gap_steps,
     part_settings,
@@ -830,10 +831,13 @@ def compensate_logged_axle(
     *,
     warn: Callable[[str], None] | None = None,
     vehicle: Vehicle | None = None,
+    wrap_warnings: bool = True,
 ) -> AxleResult:
     """One axle of a read log (counter or speed channel) under ``settings``: each segment
     on its own, the distance carried over the breaks (as :func:`compensate_log` does);
-    ``vehicle`` bounds the size of an accepted correction (the axles file's ``[vehicle]``)."""
+    ``vehicle`` bounds the size of an accepted correction (the axles file's ``[vehicle]``).
+    ``wrap_warnings=False``: a counter's possible wrap in a gap is not said per axle (a
+    fused log says it once, :func:`slipslide.segments.fused_wrap_message`)."""
     if axle.is_speed:
         return compensate_speed_segments(
             log,
@@ -861,7 +865,7 @@ def compensate_logged_axle(
             vehicle=vehicle,
         ),
         max_speed_mps=settings.max_speed_mps,
-        warn=warn,
+        warn=warn if wrap_warnings else None,
     )
 
 
@@ -914,6 +918,7 @@ def compensate_log(
                 settings,
                 vehicle=config.vehicle,
                 warn=lambda line: warnings.append(f"{log_file}: {line}"),
+                wrap_warnings=inputs.method != "fusion",
             )
         except InputError as exc:
             row = log.row_of(exc.row - 1) if exc.row is not None else None
@@ -940,6 +945,14 @@ def compensate_log(
             train = fuse_log(inputs)
     if failed is not None:
         raise failed
+    if inputs.method == "fusion":
+        for j, seg in enumerate(log.segments[1:]):
+            if log.breaks[j] == "gap" and any(
+                gap_pulses(log, n, a, settings.max_speed_mps)[j] is None
+                for n, a in config.axles.items()
+                if not a.is_speed
+            ):
+                warnings.append(f"{log_file}: {fused_wrap_message(log.row_of(seg.start))}")
     results: dict[str, AxleResult] = {}
     for name, result in zip(names, computed, strict=True):
         if result.spikes.size:

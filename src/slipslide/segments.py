@@ -200,6 +200,16 @@ def fused_break(
     )
 
 
+def fused_wrap_message(row: int | None) -> str:
+    """What a fused log says of a gap where a counter may have wrapped at
+    ``max_speed_mps`` (:func:`gap_pulses`), once for the train, not per axle."""
+    return (
+        f"a counter may have wrapped in the gap before row {row} at max_speed_mps: the "
+        "train distance over it is the counted steps where the vehicle's limits rule a "
+        "wrap out, else the train's speeds at its ends times the gap"
+    )
+
+
 def short_part_message(size: int) -> str:
     """Why the fusion refuses a part of ``size`` samples (fewer than 2) between breaks."""
     return (
