@@ -73,9 +73,12 @@ from slipslide.result import Event
 from slipslide.segments import (
     FusedEnd,
     FusedOffsets,
+    axle_wrap_message,
+    counter_step,
     fused_break,
-    fused_wrap_message,
+    fused_wrap_warnings,
     short_part_message,
+    step_if_distance,
 )
 from slipslide.settings import Settings
 from slipslide.threads import available_threads
@@ -707,19 +710,14 @@ def _gap_pulses(
     """As :func:`slipslide.segments.gap_pulses`, from the samples on disk."""
     from slipslide.counter import max_step_pulses
 
-    out: list[int | None] = []
     limit = max_step_pulses(axle, scanned.sample_rate_hz, max_speed_mps)
+    out: list[int | None] = []
     for seg, kind in zip(scanned.segments[1:], scanned.breaks, strict=True):
         i = seg.start
         values = scanned.counters(i - 1, i + 1)[:, i_axle]
-        step = int((int(values[1]) - int(values[0])) % axle.counter_modulus)
-        if kind == "gap":
-            t = scanned.time(i - 1, i + 1)
-            gap_s = float(t[1] - t[0])
-            known = gap_s * max_speed_mps / axle.pulse_distance_m < axle.counter_modulus - 1
-        else:
-            known = step <= limit
-        out.append(step if known else None)
+        t = scanned.time(i - 1, i + 1)
+        step = counter_step(values[0], values[1], axle)
+        out.append(step_if_distance(step, kind, float(t[1] - t[0]), axle, limit, max_speed_mps))
     return out
 
 
@@ -1139,7 +1137,7 @@ class _Run:
         sample ``i`` (as :func:`slipslide.segments.gap_steps`)."""
         values = self.scanned.counters(i - 1, i + 1)
         return {
-            n: int((int(values[1, k]) - int(values[0, k])) % a.counter_modulus)
+            n: counter_step(values[0, k], values[1, k], a)
             for k, (n, a) in enumerate(self.axles.items())
             if not a.is_speed
         }
@@ -1224,25 +1222,15 @@ class _Run:
 
     def _final_warnings(self) -> None:
         file = self.file
+        rows = [self.scanned.row_of(seg.start) for seg in self.scanned.segments[1:]]
         if self.fused:  # said once for the train (as the whole-log path)
-            for j, (seg, kind) in enumerate(
-                zip(self.scanned.segments[1:], self.scanned.breaks, strict=True)
-            ):
-                if kind == "gap" and any(c[j] is None for c in self.carried):
-                    row = self.scanned.row_of(seg.start)
-                    self.warnings.append(f"{file}: {fused_wrap_message(row)}")
-        for i, name in enumerate(self.names):
-            if self.fused:
-                break
-            for seg, pulses, kind in zip(
-                self.scanned.segments[1:], self.carried[i], self.scanned.breaks, strict=True
-            ):
-                if pulses is None and kind == "gap":
-                    self.warnings.append(
-                        f"{file}: axle '{name}': the counter may have wrapped in the gap before "
-                        f"row {self.scanned.row_of(seg.start)}: the distance travelled in it is "
-                        "not counted"
-                    )
+            for line in fused_wrap_warnings(self.scanned.breaks, self.carried, rows):
+                self.warnings.append(f"{file}: {line}")
+        else:
+            for name, carried in zip(self.names, self.carried, strict=True):
+                for row, pulses, kind in zip(rows, carried, self.scanned.breaks, strict=True):
+                    if pulses is None and kind == "gap":
+                        self.warnings.append(f"{file}: {axle_wrap_message(name, row)}")
         for i, name in enumerate(self.names):
             spikes = self.spikes[i]
             if spikes:

@@ -66,7 +66,7 @@ from slipslide.segments import (
     compensate_segments,
     compensate_speed_segments,
     fused_break,
-    fused_wrap_message,
+    fused_wrap_warnings,
     gap_pulses,
     gap_steps,
     part_settings,
@@ -837,7 +837,7 @@ def compensate_logged_axle(
     on its own, the distance carried over the breaks (as :func:`compensate_log` does);
     ``vehicle`` bounds the size of an accepted correction (the axles file's ``[vehicle]``).
     ``wrap_warnings=False``: a counter's possible wrap in a gap is not said per axle (a
-    fused log says it once, :func:`slipslide.segments.fused_wrap_message`)."""
+    fused log says it once, :func:`slipslide.segments.fused_wrap_warnings`)."""
     if axle.is_speed:
         return compensate_speed_segments(
             log,
@@ -946,13 +946,14 @@ def compensate_log(
     if failed is not None:
         raise failed
     if inputs.method == "fusion":
-        for j, seg in enumerate(log.segments[1:]):
-            if log.breaks[j] == "gap" and any(
-                gap_pulses(log, n, a, settings.max_speed_mps)[j] is None
-                for n, a in config.axles.items()
-                if not a.is_speed
-            ):
-                warnings.append(f"{log_file}: {fused_wrap_message(log.row_of(seg.start))}")
+        carried = [
+            gap_pulses(log, n, a, settings.max_speed_mps)
+            for n, a in config.axles.items()
+            if not a.is_speed
+        ]
+        rows = [log.row_of(seg.start) for seg in log.segments[1:]]
+        for line in fused_wrap_warnings(log.breaks, carried, rows):
+            warnings.append(f"{log_file}: {line}")
     results: dict[str, AxleResult] = {}
     for name, result in zip(names, computed, strict=True):
         if result.spikes.size:

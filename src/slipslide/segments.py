@@ -39,35 +39,53 @@ from slipslide.result import ARRAY_FIELDS, AxleResult, Event
 from slipslide.settings import Settings
 
 
+def counter_step(before: int, after: int, axle: Axle) -> int:
+    """The counter's step from ``before`` to ``after``, modulo its range (pulses)."""
+    return int((int(after) - int(before)) % axle.counter_modulus)
+
+
+def step_if_distance(
+    step: int, kind: str, gap_s: float, axle: Axle, limit_pulses: int, max_speed_mps: float
+) -> int | None:
+    """``step`` (:func:`counter_step`) across a break of ``kind`` (``gap`` of ``gap_s``
+    seconds, else a reset) when it is the distance travelled, else None: over a gap when
+    no wheel at ``max_speed_mps`` could have wrapped the counter in it, at a reset when
+    the step is within ``limit_pulses`` (one sample at ``max_speed_mps``)."""
+    if kind == "gap":
+        known = gap_s * max_speed_mps / axle.pulse_distance_m < axle.counter_modulus - 1
+    else:
+        known = step <= limit_pulses
+    return step if known else None
+
+
 def gap_steps(log: Log, name: str, axle: Axle) -> list[int | None]:
     """Each break's counter step modulo the counter's range over a gap, None at a reset
     (for :func:`fused_break`)."""
     values = log.counters[name]
     return [
-        int((int(values[s.start]) - int(values[s.start - 1])) % axle.counter_modulus)
-        if kind == "gap"
-        else None
+        counter_step(values[s.start - 1], values[s.start], axle) if kind == "gap" else None
         for s, kind in zip(log.segments[1:], log.breaks, strict=True)
     ]
 
 
 def gap_pulses(log: Log, name: str, axle: Axle, max_speed_mps: float) -> list[int | None]:
-    """Counter step across each break when it is the distance travelled, else None."""
+    """Counter step across each break when it is the distance travelled, else None
+    (:func:`step_if_distance`)."""
     from slipslide.counter import max_step_pulses
 
-    out: list[int | None] = []
     values = log.counters[name]
     limit = max_step_pulses(axle, log.sample_rate_hz, max_speed_mps)
-    for seg, kind in zip(log.segments[1:], log.breaks, strict=True):
-        i = seg.start
-        step = int((int(values[i]) - int(values[i - 1])) % axle.counter_modulus)
-        if kind == "gap":
-            gap_s = float(log.time_s[i] - log.time_s[i - 1])
-            known = gap_s * max_speed_mps / axle.pulse_distance_m < axle.counter_modulus - 1
-        else:
-            known = step <= limit
-        out.append(step if known else None)
-    return out
+    return [
+        step_if_distance(
+            counter_step(values[s.start - 1], values[s.start], axle),
+            kind,
+            float(log.time_s[s.start] - log.time_s[s.start - 1]),
+            axle,
+            limit,
+            max_speed_mps,
+        )
+        for s, kind in zip(log.segments[1:], log.breaks, strict=True)
+    ]
 
 
 def fused_gap(
@@ -200,14 +218,31 @@ def fused_break(
     )
 
 
-def fused_wrap_message(row: int | None) -> str:
-    """What a fused log says of a gap where a counter may have wrapped at
-    ``max_speed_mps`` (:func:`gap_pulses`), once for the train, not per axle."""
+def axle_wrap_message(name: str, row: int | None) -> str:
+    """What the per-axle methods say of a gap where axle ``name``'s counter may have
+    wrapped at ``max_speed_mps`` (:func:`gap_pulses`): its step is not added."""
     return (
+        f"axle '{name}': the counter may have wrapped in the gap before row {row}: the "
+        "distance travelled in it is not counted"
+    )
+
+
+def fused_wrap_warnings(
+    breaks: Sequence[str],
+    carried: Sequence[Sequence[int | None]],
+    rows: Sequence[int | None],
+) -> list[str]:
+    """What a fused log says of each gap where a counter may have wrapped at
+    ``max_speed_mps``, once for the train, not per axle: ``breaks`` the kind of each
+    break, ``carried`` each counter axle's :func:`gap_pulses`, ``rows`` the row after each
+    break (the whole-log path and the chunked one)."""
+    return [
         f"a counter may have wrapped in the gap before row {row} at max_speed_mps: the "
         "train distance over it is the counted steps where the vehicle's limits rule a "
         "wrap out, else the train's speeds at its ends times the gap"
-    )
+        for j, (kind, row) in enumerate(zip(breaks, rows, strict=True))
+        if kind == "gap" and any(c[j] is None for c in carried)
+    ]
 
 
 def short_part_message(size: int) -> str:
@@ -251,10 +286,7 @@ def compensate_segments(
     if warn is not None:
         for seg, pulses in zip(log.segments[1:], carried, strict=True):
             if pulses is None and log.breaks[log.segments.index(seg) - 1] == "gap":
-                warn(
-                    f"axle '{name}': the counter may have wrapped in the gap before row "
-                    f"{log.row_of(seg.start)}: the distance travelled in it is not counted"
-                )
+                warn(axle_wrap_message(name, log.row_of(seg.start)))
     return join_segments(parts, log, [p or 0 for p in carried], axle.pulse_distance_m)
 
 
