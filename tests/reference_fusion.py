@@ -485,7 +485,7 @@ def causal_filter(
             A = sum(g[i] for i in U) / W
             if not holds_unpowered(U):  # driven axles only: their creep is unseen
                 C_lo = C_lo + p.creep_ratio * abs(dD)
-                if A < 0:  # braking: they may slide too
+                if A < -1e-9:  # braking: they may slide too (a rounding of 0 is not)
                     C_hi = C_hi + p.creep_ratio * abs(dD)
             if has_accel:
                 nb = nb + 1
@@ -776,7 +776,7 @@ def smoother(
         # creep; A is still rule 5's value at a trusted sample
         if k >= 1 and Us[k] and not any(not powered[i] for i in Us[k]):
             C_lo = C_lo + p.creep_ratio * abs(dD[k])
-            if A[k] < 0:
+            if A[k] < -1e-9:
                 C_hi = C_hi + p.creep_ratio * abs(dD[k])
         base = p.bound_pulses * q_max + p.circumference_tolerance * D[k]
         hi[k] = D[k] + base + C_hi + open_[k]

@@ -614,6 +614,29 @@ COMPARE = hyp_settings(
 SWEEPS = [pytest.param(1, id="quick"), pytest.param(4, id="wide", marks=pytest.mark.slow)]
 
 
+@pytest.mark.parametrize("smooth", [True, False])
+def test_a_steady_train_on_driven_axles_alone_agrees(engine, smooth):
+    """Two driven axles at exactly 7 pulses a sample from the start: the observers settle
+    on a constant speed, the train acceleration ``A`` is a rounding of 0 whose sign the
+    engine and the reference may compute differently; the creep allowance's braking test
+    (``A < -1e-9``) must not follow it (a stored hypothesis example, 17.7 Hz: the upper
+    bounds parted by 3 mm a sample)."""
+    n = 600
+    log = {
+        "counts": {"a": 7 * np.arange(n), "b": 7 * np.arange(n) + 3},
+        "axles": {"a": (3.0, 100, 32, True), "b": (3.0, 100, 32, True)},
+        "rate": 17.7,
+        "accel": None,
+        "a_max": 0.6,
+        "d_max": 2.3,
+    }
+    res, _ = _compare(engine, log, smooth)
+    # no braking anywhere: only the over-reading width grows by the creep allowance
+    base = 2 * 0.03 + 0.003 * res.distance_m
+    np.testing.assert_allclose(res.distance_hi_m - res.distance_m, base, atol=1e-9)
+    assert res.distance_m[-1] - res.distance_lo_m[-1] > base[-1] + 0.009 * res.distance_m[-1]
+
+
 @pytest.mark.parametrize("width", SWEEPS)
 def test_the_engine_smoother_agrees_with_the_reference(engine, width):
     @hyp_settings(COMPARE, max_examples=5 * width)  # three passes per example

@@ -589,7 +589,7 @@ def trusted_step(tr: Any, ax: Any, p: Any, f: float, P_pred: float) -> float:
         # over-read (lo widens); braking, they may also slide and under-read (hi too)
         c = p.creep_ratio * abs(dD)
         tr.C_lo += c
-        if tr.A < 0.0:
+        if tr.A < -1e-9:  # braking: not a rounding of a standstill's 0
             tr.C_hi += c
     reference = free_used or not p.has_free
     gain = p.beta1 if reference else p.beta1 * p.standin_ratio
@@ -1130,7 +1130,7 @@ def distance_bounds(p: Any, driven: NDArray, out: NDArray) -> None:
         if driven[k] and k > 0:
             c = p.creep_ratio * abs(dD)
             C_lo += c
-            if out[2, k] < 0.0:
+            if out[2, k] < -1e-9:  # braking: not a rounding of 0
                 C_hi += c
         open_w = out[3, k]
         base = p.bound_pulses * p.q_max + p.circumference_tolerance * D
