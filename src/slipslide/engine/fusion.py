@@ -72,6 +72,7 @@ PARAM_DTYPE = np.dtype(
         ("rolling_speed", np.float64),  # m/s: ... while another faster than this rolls
         ("jerk_limit", np.float64),  # m/s^3, how fast the predicted acceleration may change
         ("accel_margin", np.float64),  # m/s^2 beyond the vehicle's limits
+        ("island_n", np.int64),  # samples: shorter trusted runs between gaps join them
         ("low_speed", np.float64),  # m/s below which the speed gate widens
         ("low_speed_gate", np.float64),  # m/s added to the gate at standstill
         ("q_max", np.float64),  # m, largest pulse distance
@@ -905,10 +906,13 @@ def smooth_assemble(
     """
     trusted = np.empty(y.shape[1], dtype=np.bool_)
     driven = np.empty(y.shape[1], dtype=np.bool_)
+    span = np.empty((2, y.shape[1]))
     trusted_samples(
         y, dva, obs, start, s, unpowered, p.T, state_f, flags_f, state_b, flags_b,
-        out, state, used, excluded, trusted, driven,
+        out, state, used, excluded, trusted, driven, span,
     )  # fmt: skip
+    if p.has_accel and p.island_n > 0:
+        drop_islands(p.island_n, trusted, driven, used, excluded, span, out)
     bridge_gaps(f, p, bias_f, state, trusted, out)
     compensated_distances(y, s, excluded, out[0], z)
     distance_bounds(p, driven, out)
@@ -919,15 +923,15 @@ def trusted_samples(
     y: NDArray, dva: NDArray, obs: Any, start: NDArray, s: NDArray, unpowered: NDArray,
     T: float, state_f: NDArray, flags_f: NDArray, state_b: NDArray, flags_b: NDArray,
     out: NDArray, state: NDArray, used: NDArray, excluded: NDArray, trusted: NDArray,
-    driven: NDArray,
+    driven: NDArray, span: NDArray,
 ) -> None:  # fmt: skip
     """Step 3, rules 4 and 5 (with Step 1 on the way, see :func:`smooth_assemble`): each
     sample's exclusion, state and used set; at a trusted sample (``trusted``; ``driven``
     where its used axles are all powered) the used axles' means ``V``, ``A`` in
     ``out[1]``, ``out[2]`` and ``dD`` in ``out[0]``; at a
     sample of a gap the slowest and the fastest axle speed there in ``out[1]``,
-    ``out[2]`` (for rule 6, which replaces them). ``out[3]`` and ``out[4]`` (rule 7's open
-    and permanent widths) start at 0."""
+    ``out[2]`` (for rule 6, which replaces them), and at every sample in ``span`` (for rule
+    5b). ``out[3]`` and ``out[4]`` (rule 7's open and permanent widths) start at 0."""
     n, N = y.shape
     observing = dva.shape[2] == 0
     d_prev = np.empty(n)
@@ -982,18 +986,55 @@ def trusted_samples(
             out[1, k] = sv / W
             out[2, k] = sa / W
             out[0, k] = sd / W
-        else:
-            lo_u = np.inf
-            hi_u = -np.inf
-            for i in range(n):
-                lo_u = min(lo_u, obs[i].v / s[i])
-                hi_u = max(hi_u, obs[i].v / s[i])
+        lo_u = np.inf
+        hi_u = -np.inf
+        for i in range(n):
+            lo_u = min(lo_u, obs[i].v / s[i])
+            hi_u = max(hi_u, obs[i].v / s[i])
+        span[0, k] = lo_u
+        span[1, k] = hi_u
+        if W == 0:
             out[1, k] = lo_u
             out[2, k] = hi_u
         out[3, k] = 0.0
         out[4, k] = 0.0
         for i in range(n):
             d_prev[i] = obs[i].d
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def drop_islands(
+    island_n: int,
+    trusted: NDArray,
+    driven: NDArray,
+    used: NDArray,
+    excluded: NDArray,
+    span: NDArray,
+    out: NDArray,
+) -> None:
+    """Step 3, rule 5b: a run of fewer than ``island_n`` trusted samples with a gap on
+    either side joins the gaps (its used axles excluded, its ``V``, ``A`` in ``out`` the
+    slowest and fastest wheel, ``span``, as a gap's samples have them for rule 6)."""
+    N = trusted.shape[0]
+    n = used.shape[0]
+    k = 0
+    while k < N:
+        if not trusted[k]:
+            k += 1
+            continue
+        a = k
+        while k < N and trusted[k]:
+            k += 1
+        if a > 0 and k < N and k - a < island_n:
+            for j in range(a, k):
+                trusted[j] = False
+                driven[j] = False
+                for i in range(n):
+                    if used[i, j]:
+                        excluded[i, j] = True
+                    used[i, j] = False
+                out[1, j] = span[0, j]
+                out[2, j] = span[1, j]
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

@@ -171,6 +171,15 @@ class FusionSettings:
         maximum=50.0,
         doc="an axle accelerating beyond the vehicle's limits by more than this is anomalous",
     )
+    island_s: float = setting(
+        15.0,
+        unit="s",
+        minimum=0.0,
+        maximum=3600.0,
+        doc="batch, with an accelerometer: a trusted span shorter than this between two "
+        "bridged ones is bridged with them (wheels passing through the train's speed in a "
+        "long slip or slide; 0: off)",
+    )
     standin_ratio: float = setting(
         0.2,
         unit="1",
