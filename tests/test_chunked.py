@@ -487,3 +487,22 @@ def test_the_low_rate_warning_by_chunks(tmp_path, capsys):
                                        axles="axles.toml", capsys=capsys, out="csv")  # fmt: skip
     assert err_parts == err_whole and "quantisation noise at 10 Hz" in err_whole
     assert (tmp_path / "parts.csv").read_text() == (tmp_path / "whole.csv").read_text()
+
+
+@pytest.mark.parametrize(
+    ("trusted", "island_n", "end"),
+    [
+        ("1100111", 0, 6),  # no islands: the last trusted sample
+        ("1100111", 4, 1),  # a short run after a gap at the end: undecided, held
+        ("1100111", 3, 6),  # as long as an island can be: decided
+        ("1111111", 4, 6),  # one run from the window's start: decided
+        ("0000111", 4, -1),  # nothing decided: the whole window is held
+        ("0000000", 4, -1),
+        ("1101100", 4, 4),  # the run is followed by a gap: decided (rule 5b kept it)
+    ],
+)
+def test_a_window_ends_before_a_trusted_run_that_may_be_an_island(trusted, island_n, end):
+    """Step 3 rule 5b by windows: a short trusted run at a window's end is an island or
+    not by what follows it, so the window is written up to the trusted sample before it."""
+    flags = np.array([c == "1" for c in trusted])
+    assert chunked._window_end(flags, island_n) == end

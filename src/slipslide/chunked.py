@@ -467,6 +467,7 @@ class _Fusion:
             self.axles, self.rate, self.vehicle, self.settings, has_accel=has_accel, adaptive=False
         )[0]
         unpowered = np.array([a.powered is False for a in self.axles])
+        island_n = int(p["island_n"]) if has_accel else 0
         bq = p["bound_pulses"] * p["q_max"]
         tol = p["circumference_tolerance"]
         obs = self._observer()
@@ -517,8 +518,7 @@ class _Fusion:
                 w["state2"], w["flags2"], w["stateb"], w["flagsb"], out, state, used, z, ex,
             )  # fmt: skip
             last = b == self.size
-            trusted = np.flatnonzero(used.any(axis=0))
-            e = L - 1 if last else (int(trusted[-1]) if trusted.size else -1)
+            e = L - 1 if last else _window_end(used.any(axis=0), island_n)
             skip = emitted - start  # 0 for the first window, else 1 (its start is written)
             if e >= skip:
                 D_l = out[0, : e + 1]
@@ -564,6 +564,26 @@ class _Fusion:
             else:
                 held = w
         return {"scales": scales, "intervals": intervals.done()}
+
+
+def _window_end(trusted: NDArray[np.bool_], island_n: int) -> int:
+    """The last sample of a window (not the log's last) whose result the next window
+    cannot change: its last trusted sample (-1: none), unless the trusted run that ends
+    the window follows a gap and is shorter than ``island_n`` samples (Step 3 rule 5b:
+    what follows decides whether it is an island): then the last trusted sample before
+    that run."""
+    idx = np.flatnonzero(trusted)
+    if idx.size == 0:
+        return -1
+    e = int(idx[-1])
+    L = trusted.size
+    if e == L - 1 and island_n > 0:
+        gaps = np.flatnonzero(~trusted)
+        run0 = int(gaps[-1]) + 1 if gaps.size else 0
+        if run0 > 0 and L - run0 < island_n:
+            before = idx[idx < run0]
+            e = int(before[-1]) if before.size else -1
+    return e
 
 
 def _samples_first(x: NDArray) -> NDArray:
