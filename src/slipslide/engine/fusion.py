@@ -906,13 +906,14 @@ def smooth_assemble(
     """
     trusted = np.empty(y.shape[1], dtype=np.bool_)
     driven = np.empty(y.shape[1], dtype=np.bool_)
-    span = np.empty((2, y.shape[1]))
     trusted_samples(
         y, dva, obs, start, s, unpowered, p.T, state_f, flags_f, state_b, flags_b,
-        out, state, used, excluded, trusted, driven, span,
+        out, state, used, excluded, trusted, driven,
     )  # fmt: skip
     if p.has_accel and p.island_n > 0:
-        drop_islands(p.island_n, trusted, driven, used, excluded, span, out)
+        drop_islands(p.island_n, trusted, driven, used, excluded, out)
+    out[3, :] = 0.0  # the wheels' span, read; now rule 7's widths
+    out[4, :] = 0.0
     bridge_gaps(f, p, bias_f, state, trusted, out)
     compensated_distances(y, s, excluded, out[0], z)
     distance_bounds(p, driven, out)
@@ -923,15 +924,15 @@ def trusted_samples(
     y: NDArray, dva: NDArray, obs: Any, start: NDArray, s: NDArray, unpowered: NDArray,
     T: float, state_f: NDArray, flags_f: NDArray, state_b: NDArray, flags_b: NDArray,
     out: NDArray, state: NDArray, used: NDArray, excluded: NDArray, trusted: NDArray,
-    driven: NDArray, span: NDArray,
+    driven: NDArray,
 ) -> None:  # fmt: skip
     """Step 3, rules 4 and 5 (with Step 1 on the way, see :func:`smooth_assemble`): each
     sample's exclusion, state and used set; at a trusted sample (``trusted``; ``driven``
     where its used axles are all powered) the used axles' means ``V``, ``A`` in
     ``out[1]``, ``out[2]`` and ``dD`` in ``out[0]``; at a
     sample of a gap the slowest and the fastest axle speed there in ``out[1]``,
-    ``out[2]`` (for rule 6, which replaces them), and at every sample in ``span`` (for rule
-    5b). ``out[3]`` and ``out[4]`` (rule 7's open and permanent widths) start at 0."""
+    ``out[2]`` (for rule 6, which replaces them), and at every sample in ``out[3]``,
+    ``out[4]`` (for rule 5b; the caller then zeroes them for rule 7's widths)."""
     n, N = y.shape
     observing = dva.shape[2] == 0
     d_prev = np.empty(n)
@@ -991,13 +992,11 @@ def trusted_samples(
         for i in range(n):
             lo_u = min(lo_u, obs[i].v / s[i])
             hi_u = max(hi_u, obs[i].v / s[i])
-        span[0, k] = lo_u
-        span[1, k] = hi_u
+        out[3, k] = lo_u
+        out[4, k] = hi_u
         if W == 0:
             out[1, k] = lo_u
             out[2, k] = hi_u
-        out[3, k] = 0.0
-        out[4, k] = 0.0
         for i in range(n):
             d_prev[i] = obs[i].d
 
@@ -1009,12 +1008,12 @@ def drop_islands(
     driven: NDArray,
     used: NDArray,
     excluded: NDArray,
-    span: NDArray,
     out: NDArray,
 ) -> None:
     """Step 3, rule 5b: a run of fewer than ``island_n`` trusted samples with a gap on
     either side joins the gaps (its used axles excluded, its ``V``, ``A`` in ``out`` the
-    slowest and fastest wheel, ``span``, as a gap's samples have them for rule 6)."""
+    slowest and fastest wheel, ``out[3]``, ``out[4]``, as a gap's samples have them for
+    rule 6)."""
     N = trusted.shape[0]
     n = used.shape[0]
     k = 0
@@ -1033,8 +1032,8 @@ def drop_islands(
                     if used[i, j]:
                         excluded[i, j] = True
                     used[i, j] = False
-                out[1, j] = span[0, j]
-                out[2, j] = span[1, j]
+                out[1, j] = out[3, j]
+                out[2, j] = out[4, j]
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
