@@ -69,6 +69,14 @@ How this reference reads the places where docs/fusion.md leaves a choice
     clamp is "then"), while ``dD`` and ``A`` use the clamped ``V(k-1)``.
 18. Step 3 rule 4: the runs are cleared in B's ``candidate`` and ``anomalous`` only; a run
     that is not cleared keeps B's states (``state^B`` where F2 is not anomalous).
+20. Step 3 rule 5b: ``island_n = round(island_s / T)`` (Python's ``round``); the runs are
+    those of rule 5's trusted samples, found once before any is joined (joining one
+    cannot change another's neighbours: maximal runs are separated by gaps already); the
+    run and its neighbours are tested on ``U(k)`` only. ``E_i(k)`` becomes true for the
+    axles of ``U(k)`` alone, as written: a candidate outside ``U(k)`` (a driven axle while
+    a free-rolling one is used) keeps ``E_i(k) = false``, so rule 8 follows its own
+    count there. Rule 6's ``Va, Aa, Vb, Ab`` and ``b_a`` are then those at the ends of the
+    joined gap, and rule 7's creep term skips the island (its ``U`` is empty).
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -116,6 +124,7 @@ class Params:
     track_time_s: float = 2.0
     accel_margin: float = 0.5
     standin_ratio: float = 0.2
+    island_s: float = 15.0
     jerk_limit: float = 2.0
     low_speed: float = 1.0
     low_speed_gate: float = 0.2
@@ -657,7 +666,6 @@ def smoother(
             else:
                 state[i][k] = ADHERED
         Us.append(used_set([not E[i][k] for i in range(n_axles)], powered))
-    used = np.array([[i in U for U in Us] for i in range(n_axles)], dtype=bool)
 
     # 5. Trusted samples (forward observer, fixed scales)
     dl, vl, al = d.tolist(), v.tolist(), a.tolist()
@@ -665,6 +673,34 @@ def smoother(
     A = [0.0] * n
     dD = [0.0] * n
     trusted = [len(U) > 0 for U in Us]
+
+    # 5b. Islands (with an accelerometer, island_n > 0): a maximal trusted run shorter
+    # than island_n samples with an empty U right before and right after it (not at the
+    # log's start or end) joins the gaps: E_i = true for the axles of its U(k), then U(k)
+    # is empty; the states are kept (reading 20)
+    island_n = round(p.island_s / T)
+    islands = []
+    if has_accel and island_n > 0:
+        k = 0
+        while k < n:
+            if not trusted[k]:
+                k += 1
+                continue
+            r0 = k
+            while k < n and trusted[k]:
+                k += 1
+            r1 = k - 1
+            inside = r0 > 0 and r1 < n - 1  # so an empty U on both sides (the run is maximal)
+            if inside and r1 - r0 + 1 < island_n:
+                islands.append((r0, r1))
+        for r0, r1 in islands:
+            for k in range(r0, r1 + 1):
+                for i in Us[k]:
+                    E[i][k] = True
+                Us[k] = []
+                trusted[k] = False
+    used = np.array([[i in U for U in Us] for i in range(n_axles)], dtype=bool)
+
     for k in range(n):
         U = Us[k]
         if not U:
@@ -817,6 +853,7 @@ def smoother(
             "f2": f2,
             "backward": bwd,
             "gaps": gaps,
+            "islands": islands,
             "scale_ties": f1.extra["scale_ties"],
         },
     )

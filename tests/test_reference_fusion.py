@@ -359,6 +359,7 @@ def reference_inputs(counts, axles, sample_rate_hz, accel, vehicle, settings) ->
         track_time_s=settings.track_time_s,
         accel_margin=settings.accel_margin_mps2,
         standin_ratio=settings.standin_ratio,
+        island_s=settings.island_s,
         jerk_limit=settings.jerk_limit_mps3,
         low_speed=settings.low_speed_mps,
         low_speed_gate=settings.low_speed_gate_mps,
@@ -677,6 +678,7 @@ def random_settings(draw):
         "track_time_s": st.floats(0.2, 10.0),
         "accel_margin_mps2": st.floats(0.0, 2.0),
         "standin_ratio": st.floats(0.0, 1.0),
+        "island_s": st.floats(0.0, 30.0),
         "jerk_limit_mps3": st.floats(0.2, 10.0),
         "low_speed_mps": st.floats(0.1, 3.0),
         "low_speed_gate_mps": st.floats(0.0, 0.5),
@@ -851,3 +853,99 @@ def test_common_mode_with_one_axle_beyond_its_gate(engine):
     assert abs(ref.speed[197] - 0.5998) < 1e-4
     assert [bool(ref.used[i][197]) for i in (0, 1)] == [True, True]
     assert_agrees(res, ref, list(axles))
+
+
+def _smooth_window(t: np.ndarray, t0: float, t1: float, ramp_in: float, ramp_out: float):
+    """1 on [t0 + ramp_in, t1 - ramp_out], 0 outside [t0, t1], smoothstep ramps between."""
+
+    def smoothstep(x):
+        x = np.clip(x, 0.0, 1.0)
+        return x * x * (3 - 2 * x)
+
+    return smoothstep((t - t0) / ramp_in) * (1 - smoothstep((t - (t1 - ramp_out)) / ramp_out))
+
+
+def _long_slide_with_an_island():
+    """25 Hz, 30 s: 20 m/s, braking at 0.8 m/s^2 from 2 s to rest at 27 s. Both axles (a0
+    free-rolling, a1 driven) slide 1.5 m/s below the train from 10 s (0.5 s onset) to 22 s
+    (3 s recovery); in the middle a0 recovers (2 s ramp) to 0.2 m/s below the train, within
+    its gate, for about 3 s and slides again (1 s ramp) from 18.5 s. An accelerometer with
+    a 0.03 m/s^2 bias and 0.02 m/s^2 noise. Returns counts, axles, rate, accel, true speed."""
+    from slipslide import Axle
+
+    rate = 25.0
+    t = np.arange(round(30 * rate)) / rate
+    accel_true = -0.8 / (1 + np.exp(-(t - 2.0) / 0.4))
+    speed = np.maximum(20.0 + np.cumsum(accel_true) / rate, 0.0)
+    slide = 1.5 * _smooth_window(t, 10.0, 22.0, 0.5, 3.0)
+    notch = _smooth_window(t, 13.5, 19.5, 2.0, 1.0)
+    wheels = [
+        np.maximum(speed - (slide * (1 - notch) + 0.2 * notch), 0.0),
+        np.maximum(speed - slide, 0.0),
+    ]
+    rng = np.random.default_rng(3)
+    accel = np.gradient(speed, 1 / rate) + 0.03 + 0.02 * rng.standard_normal(t.size)
+    counts, axles = {}, {}
+    for i, (w, (c, ppr, pw)) in enumerate(zip(wheels, [UNPOWERED, POWERED_1], strict=True)):
+        counts[f"a{i}"] = pulse_counts(distance(w, rate), c, ppr, phase=0.37 * (i + 1) % 1, start=0)
+        axles[f"a{i}"] = Axle(circumference_m=c, pulses_per_rev=ppr, powered=pw, name=f"a{i}")
+    return counts, axles, rate, accel, speed
+
+
+def test_a_short_trusted_island_in_a_long_slide_is_bridged(engine):
+    """docs/fusion.md Step 3 rule 5b: in a long slide of every axle under braking, a0
+    re-adheres for a moment (a trusted run of about 2.8 s, less than island_s = 15 s) while
+    still creeping 0.2 m/s below the train. With the rule the run joins the gaps either side
+    (used false, a0 excluded, its compensated distance follows the fused one, the states
+    kept) and the accelerometer bridges the whole slide; with island_s = 0 the same run stays
+    trusted. Measured max |D - true|: 0.055 m with the rule, 1.66 m without."""
+    counts, axles, rate, accel, speed = _long_slide_with_an_island()
+    names = list(axles)
+    true = distance(speed, rate)
+    vehicle = engine.Vehicle(max_accel_mps2=A_MAX, max_decel_mps2=D_MAX)
+    runs = {}
+    for island_s in (15.0, 0.0):
+        fs = engine.FusionSettings(island_s=island_s)
+        res = engine.fuse(counts, axles, rate, accel=accel, vehicle=vehicle, settings=fs)
+        ref = fuse_reference(**reference_inputs(counts, axles, rate, accel, vehicle, fs))
+        # (a) the engine agrees with the reference, with the rule and without it
+        assert_agrees(res, ref, names)
+        runs[island_s] = res, ref
+    (res, ref), (res_off, ref_off) = runs[15.0], runs[0.0]
+
+    # the rule found exactly one island: inside a0's re-adhesion, shorter than island_n
+    assert len(ref.extra["islands"]) == 1
+    r0, r1 = ref.extra["islands"][0]
+    island = np.arange(r0, r1 + 1)
+    assert 14.0 * rate < r0 and r1 < 19.0 * rate
+    assert 1.0 * rate < island.size < 15.0 * rate
+    assert ref_off.extra["islands"] == []
+    # ... and it is one gap with the slide on either side
+    assert any(g0 < r0 and r1 < g1 for g0, g1 in ref.extra["gaps"])
+
+    # (b) with the rule nothing is used on the island, a0 is excluded: its compensated
+    # distance follows the fused distance (rule 8), in the engine's own output as well
+    for name in names:
+        assert not np.asarray(res.used[name])[island].any()
+    assert ref.extra["excluded"][0][island].all()
+    z_step = np.diff(np.asarray(res.axle_distance_m["a0"]))[island - 1]
+    fused_step = np.diff(np.asarray(res.distance_m))[island - 1]
+    np.testing.assert_allclose(z_step, res.scales["a0"] * fused_step, rtol=0, atol=1e-9)
+    # the states are kept: the same samples are anomalous with the rule and without
+    for name in names:
+        assert np.array_equal(
+            np.asarray(res.state[name]) != 0, np.asarray(res_off.state[name]) != 0
+        )
+
+    # (c) with island_s = 0 the same samples are trusted: a0 is used and follows its count
+    assert np.asarray(res_off.used["a0"])[island].all()
+    assert not ref_off.extra["excluded"][0][island].any()
+    own_step = np.diff(np.asarray(res_off.axle_distance_raw_m["a0"]))[island - 1]
+    z_off = np.diff(np.asarray(res_off.axle_distance_m["a0"]))[island - 1]
+    np.testing.assert_allclose(z_off, own_step, rtol=0, atol=1e-9)
+
+    # (d) the bridge over the whole slide is the better estimate of the known distance
+    error_on = np.max(np.abs(np.asarray(res.distance_m) - true))
+    error_off = np.max(np.abs(np.asarray(res_off.distance_m) - true))
+    assert error_on < 0.5 * error_off, (error_on, error_off)
+    assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
