@@ -490,7 +490,7 @@ def causal_filter(
                 C_hi = C_hi + coast_width(coast, v_c, p, a_unc)
                 coast = 0.0
             dD = sum((d[i][k] - d[i][k - 1]) / s[i] for i in U) / W
-            V = sum(u[i] for i in U) / W
+            V = max(sum(u[i] for i in U) / W, 0.0)
             A = sum(g[i] for i in U) / W
             if not holds_unpowered(U):  # driven axles only: their creep is unseen
                 C_lo = C_lo + p.creep_ratio * abs(dD)
@@ -706,7 +706,7 @@ def smoother(
         if not U:
             continue
         W = len(U)
-        V[k] = sum(vl[i][k] / s[i] for i in U) / W
+        V[k] = max(sum(vl[i][k] / s[i] for i in U) / W, 0.0)
         A[k] = sum(al[i][k] / s[i] for i in U) / W
         if k > 0:
             dD[k] = sum((dl[i][k] - dl[i][k - 1]) / s[i] for i in U) / W

@@ -62,6 +62,21 @@ def test_clean_axles_are_never_changed_and_give_the_distance(rate: float) -> Non
     assert res.used["a"].all() and not res.used["b"].any()  # the free-rolling axle leads
 
 
+@pytest.mark.parametrize("smooth", [True, False])
+def test_the_train_speed_does_not_ring_below_zero_at_a_stop(smooth: bool) -> None:
+    """The observers overshoot below 0 as a braked wheel stops (about -0.1 m/s, the axle
+    columns keep it); the train's speed does not: counters count up (docs/fusion.md Step 2
+    rule 5)."""
+    rate = 100.0
+    _, x = motion(rate)
+    axles = {"a": FREE, "b": DRIVEN}
+    c = {"a": counts(x, FREE), "b": counts(x, DRIVEN, 0.7)}
+    res = fuse(c, axles, rate, vehicle=Vehicle.of_class("passenger"), smooth=smooth)
+    stop = int(112 * rate)  # braking at 0.5 m/s^2 ends at rest
+    assert np.min(res.speed_mps[stop:]) >= 0.0
+    assert np.max(np.abs(res.speed_mps[stop + int(5 * rate) :])) < 0.02  # and settles at 0
+
+
 def test_a_slipping_driven_axle_is_left_out() -> None:
     rate = 100.0
     v, x = motion(rate)

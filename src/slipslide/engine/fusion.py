@@ -572,7 +572,7 @@ def trusted_step(tr: Any, ax: Any, p: Any, f: float, P_pred: float) -> float:
             V += r.u
             A += r.g
     dD /= tr.W
-    tr.V = V / tr.W
+    tr.V = max(V / tr.W, 0.0)  # counters count up: a stopping wheel's observer rings below 0
     tr.A = A / tr.W
     if p.has_accel:
         # a running mean until bias_time_s of trusted samples, then the exponential mean
@@ -984,7 +984,7 @@ def trusted_samples(
                     sa += r.a / s[i]
                     if k > 0:
                         sd += (r.d - d_prev[i]) / s[i]
-            out[1, k] = sv / W
+            out[1, k] = max(sv / W, 0.0)
             out[2, k] = sa / W
             out[0, k] = sd / W
         lo_u = np.inf
