@@ -410,14 +410,106 @@ def bad_dir(tmp_path_factory) -> Path:
 @pytest.mark.parametrize("log", ["log.csv", "moving.csv"])
 def test_the_plausibility_checks_by_chunks_warn_as_over_the_whole_log(bad_dir, log, capsys):
     """A wrong pulses_per_rev and a backward accelerometer: both warned about, the same
-    lines by chunks (the counted distances kept on disk, checked once the dead axles are
-    known); a gap at speed does not hide the sign (the samples around a break are left
-    out: the step over the gap had made the correlation -0.30, no warning)."""
+    lines by chunks (the counted distances kept on disk, the factors checked once the
+    dead axles are known; the sign before fusing, the axle that never counts left out,
+    the accelerometer then left out of the fusion); a gap at speed does not hide the sign
+    (the samples around a break are left out: the step over the gap had made the
+    correlation -0.30, no warning)."""
     err_whole, err_parts = _both_paths(bad_dir, log, axles="axles.toml", capsys=capsys)
     assert err_parts == err_whole
     assert "'b' x0.8" in err_whole and "pulses_per_rev" in err_whole
-    assert "[accelerometer] sign" in err_whole and "axle 'd' never moves" in err_whole
+    assert "axle 'd' never moves" in err_whole
+    # declared -1 and reading against the axles: the advice is the other sign
+    assert err_whole.count("left out, the train fused from the axles alone") == 1
+    assert "set [accelerometer] sign = 1\n" in err_whole
     _same_fused_outputs(bad_dir, "whole.parquet", "parts.parquet")
+
+
+@pytest.fixture(scope="module")
+def sign_dir(tmp_path_factory) -> Path:
+    """The two-powered run's first 60 s (6000 rows at 100 Hz, an accelerometer; the
+    first 100 s of HTL vary too little for the sign check to say anything):
+    ``log.csv`` as simulated, ``flipped.csv`` with the accelerometer's column negated,
+    ``flipped-gap.csv`` that with a long gap at speed (two parts); ``axles.toml``
+    declares the accelerometer, ``none.toml`` is that without its table."""
+    from slipslide.sim import load_scenario, simulate, write_run
+
+    scenario = dataclasses.replace(load_scenario("two-powered"), max_duration_s=60.0)
+    folder = tmp_path_factory.mktemp("sign")
+    write_run(simulate(scenario, np.random.default_rng(1)), folder)
+    axles = (folder / "axles.toml").read_text()
+    assert "[accelerometer]" in axles
+    (folder / "none.toml").write_text(re.sub(r"\[accelerometer\][^\[]*", "", axles))
+    table = pacsv.read_csv(folder / "log.csv")
+    columns = {c: table.column(c).to_numpy() for c in table.column_names}
+    columns["accel_mps2"] = -columns["accel_mps2"]
+    pacsv.write_csv(pa.table(columns), folder / "flipped.csv")
+    keep = np.ones(columns["time_s"].size, bool)
+    keep[3000:3300] = False  # 3 s: a long gap, at speed
+    pacsv.write_csv(pa.table({k: v[keep] for k, v in columns.items()}), folder / "flipped-gap.csv")
+    return folder
+
+
+LEFT_OUT = "left out, the train fused from the axles alone"
+
+
+@pytest.mark.parametrize("log", ["flipped.csv", "flipped-gap.csv"])
+def test_a_backwards_accelerometer_is_left_out_before_fusing(sign_dir, log, capsys):
+    """The accelerometer's column negated: both paths check it before fusing and fuse
+    without it, saying so once; every output equals the run whose axles file declares no
+    accelerometer, bit for bit (the bounds too), by chunks as over the whole log; fused
+    with it the train would differ."""
+    import pyarrow.parquet as pq
+
+    from slipslide.pipeline import read_inputs
+
+    err = {}
+    for axles in ("axles.toml", "none.toml"):
+        for rows in ("0", str(ROWS)):
+            capsys.readouterr()
+            _compensate(sign_dir, log, f"{axles}-{rows}.parquet", "--chunk-rows", rows,
+                        axles=axles)  # fmt: skip
+            err[axles, rows] = capsys.readouterr().err.replace(f"{axles}-{rows}", "out")
+    err_whole = err["axles.toml", "0"]
+    assert err["axles.toml", str(ROWS)] == err_whole
+    said = [line for line in err_whole.splitlines() if "the accelerometer" in line]
+    assert len(said) == 1 and LEFT_OUT in said[0], err_whole
+    assert re.search(r"\(correlation -0\.9\d with their acceleration\)", said[0])
+    assert said[0].endswith("if it points backwards set [accelerometer] sign = -1")
+    for rows in ("0", str(ROWS)):  # the same warnings but that one, the same outputs
+        assert err["none.toml", rows] == err_whole.replace(said[0] + "\n", "")
+        a_table = pq.read_table(sign_dir / f"axles.toml-{rows}.parquet")
+        b_table = pq.read_table(sign_dir / f"none.toml-{rows}.parquet")
+        assert a_table.equals(b_table)
+    _same_fused_outputs(sign_dir, "axles.toml-0.parquet", f"axles.toml-{ROWS}.parquet")
+    if log == "flipped.csv":  # fused with the backwards accelerometer: another train
+        from slipslide.fusion import fuse
+
+        inputs = read_inputs(sign_dir / log, sign_dir / "axles.toml")
+        counts = {n: unwrap_counts(inputs.log.counters[n], a).counts
+                  for n, a in inputs.config.axles.items()}  # fmt: skip
+        with_it = fuse(counts, inputs.config.axles, inputs.log.sample_rate_hz,
+                       accel=inputs.accel_mps2, vehicle=inputs.config.vehicle)  # fmt: skip
+        left_out = pq.read_table(sign_dir / "axles.toml-0.parquet").column("train_distance_m")
+        assert np.max(np.abs(with_it.distance_m - left_out.to_numpy())) > 0.01
+
+
+def test_an_accelerometer_that_reads_with_the_axles_is_fused_as_before(sign_dir):
+    """The accelerometer as mounted: no warning, and the train is the one ``fuse`` gives
+    with it (the check before fusing changes nothing)."""
+    from slipslide.fusion import fuse
+    from slipslide.pipeline import compensate_log
+
+    res = compensate_log(sign_dir / "log.csv", sign_dir / "axles.toml")
+    assert not [w for w in res.warnings if "the accelerometer" in w]
+    inputs = res.inputs
+    assert inputs.accel_mps2 is not None and res.train is not None
+    counts = {n: unwrap_counts(inputs.log.counters[n], a).counts
+              for n, a in inputs.config.axles.items()}  # fmt: skip
+    with_it = fuse(counts, inputs.config.axles, inputs.log.sample_rate_hz,
+                   accel=inputs.accel_mps2, vehicle=inputs.config.vehicle)  # fmt: skip
+    np.testing.assert_array_equal(res.train.distance_m, with_it.distance_m)
+    np.testing.assert_array_equal(res.train.distance_hi_m, with_it.distance_hi_m)
 
 
 def test_the_truncation_method_by_chunks_writes_the_same_files(run_dir, capsys):

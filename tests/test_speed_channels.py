@@ -214,6 +214,42 @@ def test_the_fused_distance_of_speed_messages(tmp_path, seed):
     assert "1 gap(s) in the messages" in text
 
 
+def test_a_speed_channels_distance_for_the_sign_check():
+    """Before fusing, a speed channel's counted distance is its speed summed (an empty
+    sample holds the last speed; before the first message, the first)."""
+    from slipslide.pipeline import _speed_distance
+
+    v = np.array([np.nan, 2.0, np.nan, np.nan, 4.0, np.nan])
+    np.testing.assert_array_equal(_speed_distance(v, 0.5), [0.0, 1.0, 2.0, 3.0, 4.0, 6.0])
+
+
+@pytest.mark.parametrize("sign", [1, -1])
+def test_a_backwards_accelerometer_beside_speed_channels_is_left_out(tmp_path, sign):
+    """Speed channels and an accelerometer declared with the wrong sign: left out before
+    fusing, the train as fused without it; with the right sign, no warning."""
+    t, v, _ = truth(60.0)
+    t, v = t[::10], v[::10]  # 100 Hz, a message every sample
+    accel = np.gradient(v, t) + np.random.default_rng(1).normal(0.0, 0.05, t.size)
+    rows = [
+        f"{a:.2f},{b * 3.6:.1f},{b * 3.6:.1f},{c:.4f}" for a, b, c in zip(t, v, accel, strict=True)
+    ]
+    (tmp_path / "log.csv").write_text("\n".join(["time_s,AX1_V,AX2_V,acc", *rows]) + "\n")
+    (tmp_path / "none.toml").write_text("sample_rate_hz = 100.0\n" + AXLES)
+    (tmp_path / "acc.toml").write_text(
+        f'sample_rate_hz = 100.0\n[accelerometer]\ncolumn = "acc"\nsign = {sign}\n' + AXLES
+    )
+    res = compensate_log(tmp_path / "log.csv", tmp_path / "acc.toml")
+    said = [w for w in res.warnings if "the accelerometer" in w.split(": ", 1)[1]]
+    if sign == 1:
+        assert said == []
+        return
+    assert len(said) == 1 and "left out, the train fused from the axles alone" in said[0]
+    assert said[0].endswith("set [accelerometer] sign = 1")
+    without = compensate_log(tmp_path / "log.csv", tmp_path / "none.toml")
+    assert res.train is not None and without.train is not None
+    np.testing.assert_array_equal(res.train.distance_m, without.train.distance_m)
+
+
 def test_the_paper_method_on_speed_messages(tmp_path):
     """The paper's per-axle method on the estimated speed and acceleration (§4). Measured
     (seeds 1-3): ax1's slip (+3.05..3.11 m) accepted on seeds 2 and 3 (left -0.29, -0.23

@@ -31,15 +31,19 @@ truncation baseline carries its running sums over the chunks (:class:`_Truncatio
 ``reference_axle`` rebuilds refused intervals per segment with ``apply_reference``'s
 arithmetic, applied as the chunks are written (:meth:`_Run._rebuild`); a fused log's
 breaks take the one break step of both paths (:func:`slipslide.segments.fused_break`);
-the fusion's plausibility checks (:mod:`slipslide.fusion.checks`) read the counted
-distances kept on disk once the dead axles are known.
+with an accelerometer, every segment is unwrapped before the first is fused and its sign
+checked against the counted distances read across them (:meth:`_Run._check_accelerometer`,
+as :func:`slipslide.pipeline.fuse_log`): one that reads against the axles is left out of
+the fusion; the check of the axles' factors (:mod:`slipslide.fusion.checks`) reads the
+counted distances kept on disk once the dead axles are known.
 
 Everything written equals the whole-log path's bit for bit (the tests compare the files)
 except the fusion's distance bounds (``train_distance_lo_m``/``hi_m``), whose widths are
 recovered from each window's bounds: they differ by rounding, below 1e-12 m in the tests.
 The warnings are the same lines; the accelerometer-sign check's correlation is merged
 chunk by chunk, so it may differ from the whole log's in its last digits
-(:func:`slipslide.fusion.checks.sign_by_chunks`). Speed channels and MDF4 logs are not
+(:func:`slipslide.fusion.checks.sign_correlation`; the two paths decide differently only
+when it sits within about 1e-12 of the threshold). Speed channels and MDF4 logs are not
 done here (:class:`NotChunkable`: the command says it takes the whole-log path).
 """
 
@@ -973,10 +977,14 @@ class _Run:
         self.used_sum = np.zeros(n)
         self.dead: set[str] = set()
         self.intervals: list[dict[str, Any]] = []
+        # the accelerometer read against the axles before fusing: left out (the line)
+        self.accel_line: str | None = None
+        # the segments unwrapped ahead of their turn (the sign check before fusing)
+        self.unwrapped: dict[int, tuple[ChunkStore, list[NDArray[np.int64]]]] = {}
 
     def _accel_reader(self, seg: slice) -> Callable[[int, int], NDArray[np.float64]] | None:
         sign = self.accel_sign
-        if sign is None:
+        if sign is None or self.accel_line is not None:
             return None
         store, s0 = self.scanned.store, seg.start
         return lambda a, b: sign * store.read("a", s0 + a, s0 + b)
@@ -985,23 +993,74 @@ class _Run:
         return float(self.scanned.time(k, k + 1)[0])
 
     def all_segments(self) -> None:
+        if self.fused and self.accel_sign is not None:
+            self._check_accelerometer()
         for j, seg in enumerate(self.scanned.segments):
             self.segment(j, seg)
         self._final_warnings()
 
-    def segment(self, j: int, seg: slice) -> None:
-        sc, names, rows = self.scanned, self.names, self.chunk_rows
+    def _unwrap(self, j: int, seg: slice) -> tuple[ChunkStore, list[NDArray[np.int64]]]:
+        """Segment ``j``'s counters unwrapped into a store, and each axle's spikes."""
         size = seg.stop - seg.start
         if self.fused and size < 2:
             raise InputError(
                 short_part_message(size), file=self.file, row=self.scanned.row_of(seg.start)
             )
+        sc = self.scanned
         un = ChunkStore(self.folder, f"un{j}")
         try:
-            spikes = unwrap_segment(sc, seg, self.axles, self.settings.max_speed_mps, rows, un)
+            spikes = unwrap_segment(
+                sc, seg, self.axles, self.settings.max_speed_mps, self.chunk_rows, un
+            )
         except InputError as exc:
             row = sc.row_of(exc.row - 1 + seg.start) if exc.row is not None else None
             raise InputError(exc.message, file=self.file, row=row, field=exc.field) from None
+        return un, spikes
+
+    def _check_accelerometer(self) -> None:
+        """The accelerometer's sign before fusing, as :func:`slipslide.pipeline.fuse_log`
+        checks it: every segment unwrapped first (kept for its turn), the counted
+        distances read across them (:func:`slipslide.fusion.checks.accelerometer_before_fusion`;
+        an axle that never moved in any segment left out); one that reads against the
+        axles is left out of the fusion (:attr:`accel_line`)."""
+        from slipslide.fusion.checks import accelerometer_before_fusion
+
+        segments = self.scanned.segments
+        for j, seg in enumerate(segments):
+            self.unwrapped[j] = self._unwrap(j, seg)
+        stores = [self.unwrapped[j][0] for j in range(len(segments))]
+        ends = [
+            un.read("n", s.stop - s.start - 1, s.stop - s.start)[0]
+            for un, s in zip(stores, segments, strict=True)
+        ]
+        keep = [i for i in range(len(self.names)) if any(e[i] != 0 for e in ends)]
+        q = np.array([self.axles[n].pulse_distance_m for n in self.names])[keep]
+
+        def counted(a: int, b: int) -> NDArray[np.float64]:
+            pieces = []
+            for un, s in zip(stores, segments, strict=True):
+                lo, hi = max(a, s.start), min(b, s.stop)
+                if lo < hi:
+                    n = un.read("n", lo - s.start, hi - s.start)[:, keep]
+                    pieces.append(n.astype(np.float64) * q)
+            return np.ascontiguousarray(np.concatenate(pieces).T)
+
+        sign, store = self.accel_sign, self.scanned.store
+        assert sign is not None
+        self.accel_line = accelerometer_before_fusion(
+            counted if keep else None,
+            lambda a, b: sign * store.read("a", a, b),
+            self.scanned.size,
+            self.scanned.sample_rate_hz,
+            self.chunk_rows,
+            [seg.start for seg in segments[1:]],
+            sign=sign,
+        )
+
+    def segment(self, j: int, seg: slice) -> None:
+        sc, names, rows = self.scanned, self.names, self.chunk_rows
+        size = seg.stop - seg.start
+        un, spikes = self.unwrapped.pop(j) if j in self.unwrapped else self._unwrap(j, seg)
         settings = self.part_settings(self.settings, j == 0)
         last = sc.size - 1
         stores = [ChunkStore(self.folder, f"ax{j}-{i}") for i in range(len(names))]
@@ -1293,19 +1352,21 @@ class _Run:
                     f"{self.end_D:.0f} m: reported dead and left out"
                 )
             self.warnings.extend(f"{file}: {line}" for line in self._plausibility())
+            if self.accel_line is not None:
+                self.warnings.append(f"{file}: {self.accel_line}")
         self.counted.remove()
 
     def _plausibility(self) -> list[str]:
-        """The fused result's plausibility checks, from the counted distances on disk."""
+        """The fused result's plausibility check of the axles' factors, from the counted
+        distances on disk (the accelerometer's sign was checked before fusing)."""
         from slipslide.fusion.checks import plausibility_by_chunks
 
         keep = [i for i, n in enumerate(self.names) if n not in self.dead]
-        counted, sign, store = self.counted, self.accel_sign, self.scanned.store
-        accel = None if sign is None else (lambda a, b: sign * store.read("a", a, b))
+        counted = self.counted
         return plausibility_by_chunks(
             [self.names[i] for i in keep],
             lambda a, b: counted.read("raw", a, b)[:, keep].T,
-            accel,
+            None,
             self.scanned.size,
             self.scanned.sample_rate_hz,
             self.end_D,

@@ -37,7 +37,11 @@ from slipslide.engine import layout
 from slipslide.engine.loop import run_axle
 from slipslide.errors import InputError
 from slipslide.fusion import FusionResult, FusionSettings, fuse
-from slipslide.fusion.checks import plausibility_warnings
+from slipslide.fusion.checks import (
+    CHECK_ROWS,
+    accelerometer_before_fusion,
+    disagreement_warning,
+)
 from slipslide.io.config import (
     AxlesConfig,
     per_axle_values,
@@ -561,7 +565,9 @@ def resolve_method(
     return str(method)
 
 
-def fuse_log(inputs: LogInputs, *, smooth: bool = True) -> FusionResult:
+def fuse_log(
+    inputs: LogInputs, *, smooth: bool = True, warn: Callable[[str], None] | None = None
+) -> FusionResult:
     """The fused train odometry of a read log (ALGORITHM.md section 8), segment by segment.
 
     A log split at a long gap or a counter reset (:attr:`Log.segments`) is fused part by
@@ -571,6 +577,11 @@ def fuse_log(inputs: LogInputs, *, smooth: bool = True) -> FusionResult:
     previous part's final under- and over-reading widths, widened by the spread of those
     steps and one pulse (:func:`slipslide.segments.fused_break`, the break step the
     chunked path takes too).
+
+    Before fusing, the accelerometer's sign is checked against the axles' counted
+    distances (:func:`accelerometer_check`): one that reads against them is left out,
+    the log fused as if the axles file declared none, and ``warn`` gets the line that
+    says so (without the file's name).
     """
     log, config = inputs.log, inputs.config
     names = list(config.axles)
@@ -585,7 +596,8 @@ def fuse_log(inputs: LogInputs, *, smooth: bool = True) -> FusionResult:
         if not a.is_speed
     }
     steps = {n: gap_steps(log, n, a) for n, a in config.axles.items() if not a.is_speed}
-    for j, seg in enumerate(log.segments):
+    measured: list[dict[str, NDArray]] = []  # per part its unwrapped counts (speeds)
+    for seg in log.segments:
         counts: dict[str, NDArray] = {}
         for name in names:
             if config.axles[name].is_speed:
@@ -598,13 +610,23 @@ def fuse_log(inputs: LogInputs, *, smooth: bool = True) -> FusionResult:
                 sample_rate_hz=log.sample_rate_hz,
                 max_speed_mps=inputs.settings.max_speed_mps,
             ).counts
-        accel = None if inputs.accel_mps2 is None else inputs.accel_mps2[seg]
         if seg.stop - seg.start < 2:
             raise InputError(
                 short_part_message(seg.stop - seg.start),
                 file=inputs.log_path,
                 row=log.row_of(seg.start),
             )
+        measured.append(counts)
+    accel_all = inputs.accel_mps2
+    if accel_all is not None:
+        line = accelerometer_check(inputs, measured)
+        if line is not None:
+            accel_all = None
+            if warn is not None:
+                warn(line)
+    for j, seg in enumerate(log.segments):
+        counts = measured[j]
+        accel = None if accel_all is None else accel_all[seg]
         part = fuse(
             counts,
             config.axles,
@@ -640,9 +662,59 @@ def fuse_log(inputs: LogInputs, *, smooth: bool = True) -> FusionResult:
                 )
             )
         parts.append(part)
+        measured[j] = {}  # the part's counts are no longer needed
     if len(parts) == 1:
         return parts[0]
     return _join_parts(parts, offsets)
+
+
+def accelerometer_check(inputs: LogInputs, measured: list[dict[str, NDArray]]) -> str | None:
+    """The line to warn with when the log's accelerometer reads against its axles, from
+    each part's unwrapped counts (speeds) ``measured`` before fusing (None: fuse with it;
+    :func:`slipslide.fusion.checks.accelerometer_before_fusion`).
+
+    The counted distances are each part's counts times the pulse distance (a speed
+    channel: the integral of its speed, an empty sample holding the last speed); an axle
+    that never moved in any part is left out, as the chunked path does.
+    """
+    config, log = inputs.config, inputs.log
+    accel = inputs.accel_mps2
+    assert accel is not None
+    T = 1.0 / log.sample_rate_hz
+    rows: list[NDArray[np.float64]] = []
+    for name, axle in config.axles.items():
+        pieces = [
+            _speed_distance(part[name], T)
+            if axle.is_speed
+            else np.asarray(part[name], dtype=np.float64) * axle.pulse_distance_m
+            for part in measured
+        ]
+        if any(p[-1] != p[0] for p in pieces):
+            rows.append(np.concatenate(pieces))
+    raw = np.array(rows) if rows else None
+    return accelerometer_before_fusion(
+        None if raw is None else (lambda a, b: raw[:, a:b]),
+        lambda a, b: accel[a:b],
+        accel.size,
+        log.sample_rate_hz,
+        CHECK_ROWS,
+        [seg.start for seg in log.segments[1:]],
+        sign=1 if config.accelerometer is None else config.accelerometer.sign,
+    )
+
+
+def _speed_distance(speed: NDArray, T: float) -> NDArray[np.float64]:
+    """A speed channel's distance from its first sample, m: the speed (m/s; NaN: no
+    message, the last speed held, before the first the first) summed times ``T``."""
+    v = np.asarray(speed, dtype=np.float64)
+    known = np.isfinite(v)
+    if not known.any():
+        return np.zeros(v.size)
+    idx = np.where(known, np.arange(v.size), 0)
+    np.maximum.accumulate(idx, out=idx)
+    held = v[idx]
+    held[: np.argmax(known)] = v[np.argmax(known)]
+    return np.concatenate([[0.0], np.cumsum(held[:-1] * T)])
 
 
 def _join_parts(parts: list[FusionResult], offsets: list[FusedOffsets]) -> FusionResult:
@@ -930,19 +1002,20 @@ def compensate_log(
     names = list(config.axles)
     train = None
     failed: InputError | None = None
+    fused_lines: list[str] = []  # what the fusion decided (said after the dead axles)
     if available_threads() > 1:
         with ThreadPoolExecutor(max_workers=min(len(names), available_threads())) as pool:
             futures = [pool.submit(one, n) for n in names]
             if inputs.method == "fusion":
                 try:
-                    train = fuse_log(inputs)
+                    train = fuse_log(inputs, warn=fused_lines.append)
                 except InputError as exc:
                     failed = exc
             computed = [f.result() for f in futures]
     else:  # slipslide.threads: one after the other where processes share the cores
         computed = [one(n) for n in names]
         if inputs.method == "fusion":
-            train = fuse_log(inputs)
+            train = fuse_log(inputs, warn=fused_lines.append)
     if failed is not None:
         raise failed
     if inputs.method == "fusion":
@@ -996,9 +1069,10 @@ def compensate_log(
                 f"{log_file}: axle '{name}' never moves while the train travels "
                 f"{train.distance_m[-1]:.0f} m: reported dead and left out"
             )
-        breaks = [seg.start for seg in log.segments[1:]]
-        for line in plausibility_warnings(train, inputs.accel_mps2, breaks):
-            warnings.append(f"{log_file}: {line}")
+        # the accelerometer's sign was checked before fusing (fuse_log)
+        for said in (disagreement_warning(train), *fused_lines):
+            if said is not None:
+                warnings.append(f"{log_file}: {said}")
     return CompensatedLog(
         log_path=log_file,
         time_s=log.time_s,

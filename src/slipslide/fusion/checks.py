@@ -5,8 +5,12 @@ free-rolling axle, or an accelerometer mounted backwards (``sign``), make every 
 wrong without any input being malformed. Slip, slide, creep and wear never look like
 either over a whole log: creep and wear are 0.1-0.3 % (ALGORITHM.md section 8), a slip or
 a slide lasts seconds; a factor between the axles' counts of a whole log, or an
-accelerometer that reads against the axles, is the file's mistake. These are warnings,
-not errors: the result is returned as computed, with the reason not to trust it.
+accelerometer that reads against the axles, is the file's mistake. A factor is a
+warning: the result is returned as computed, with the reason not to trust it. The
+accelerometer's sign needs only the counted distances, so the batch paths check it before
+fusing (:func:`accelerometer_before_fusion`) and, when it reads against the axles, fuse
+without it (:func:`slipslide.pipeline.fuse_log`, :mod:`slipslide.chunked`): a backwards
+accelerometer costs more than none.
 """
 
 from __future__ import annotations
@@ -198,18 +202,18 @@ class _Moments:
         self.n = n
 
 
-def sign_by_chunks(
+def sign_correlation(
     raw_of: Callable[[int, int], NDArray[np.float64]] | None,
     accel_of: Callable[[int, int], NDArray[np.float64]],
     size: int,
     rate: float,
     chunk_rows: int,
     breaks: Sequence[int] = (),
-) -> str | None:
-    """A warning when the accelerometer reads against the axles' acceleration, reading
-    the axles' counted distances ``raw_of(a, b)`` (axles x samples ``[a, b)``, dead axles
-    left out; None: none left) and the accelerometer ``accel_of(a, b)`` (its sign applied)
-    ``chunk_rows`` samples at a time.
+) -> float | None:
+    """The correlation of the accelerometer with the axles' acceleration, reading the
+    axles' counted distances ``raw_of(a, b)`` (axles x samples ``[a, b)``, dead axles left
+    out; None: none left) and the accelerometer ``accel_of(a, b)`` (its sign applied)
+    ``chunk_rows`` samples at a time; None where it says nothing.
 
     The axles' acceleration is the median over the axles (slips and slides are a
     minority of axles and of the time) of two centred 1 s differences of each counted
@@ -219,13 +223,14 @@ def sign_by_chunks(
     there by the distance over a gap, which no accelerometer reads), a clearly negative
     correlation means the sensor points backwards. The fusion's own decisions are not
     used: with a backward sensor they are wrong. A constant accelerometer (or one with a
-    non-finite value) says nothing.
+    non-finite value), fewer than :data:`SIGN_MIN_S` seconds, or axles whose acceleration
+    varies by less than :data:`SIGN_MIN_STD_MPS2` say nothing.
 
     Each chunk is read with 2 s either side, so the smoothed series equal the whole log's
     up to the rounding of the moving means' running sums; the correlation is merged chunk
     by chunk (:class:`_Moments`): logs read in different chunks give it to about 1e-12,
-    the same warning unless it sits that close to the threshold (or to a rounding of its
-    two printed decimals). A whole result is read in chunks of :data:`CHECK_ROWS`, the
+    the same verdict unless it sits that close to the threshold (or to a rounding of its
+    two printed decimals). The whole-log path reads in chunks of :data:`CHECK_ROWS`, the
     chunked path's default: the same bits there.
     """
     if raw_of is None:
@@ -260,13 +265,59 @@ def sign_by_chunks(
     std = np.sqrt(moments.m2 / moments.n)
     if std[1] < SIGN_MIN_STD_MPS2 or std[0] == 0.0 or moments.low == moments.high:
         return None
-    r = float(np.clip(moments.co / np.sqrt(moments.m2[0] * moments.m2[1]), -1.0, 1.0))
-    if r >= SIGN_CORRELATION:
+    return float(np.clip(moments.co / np.sqrt(moments.m2[0] * moments.m2[1]), -1.0, 1.0))
+
+
+def sign_by_chunks(
+    raw_of: Callable[[int, int], NDArray[np.float64]] | None,
+    accel_of: Callable[[int, int], NDArray[np.float64]],
+    size: int,
+    rate: float,
+    chunk_rows: int,
+    breaks: Sequence[int] = (),
+) -> str | None:
+    """A warning when the accelerometer reads against the axles' acceleration: its
+    :func:`sign_correlation` below :data:`SIGN_CORRELATION` (a result fused with it, as
+    :func:`~slipslide.fusion.fuse` called directly returns one)."""
+    r = sign_correlation(raw_of, accel_of, size, rate, chunk_rows, breaks)
+    if r is None or r >= SIGN_CORRELATION:
         return None
     return (
         f"the accelerometer reads against the axles (correlation {r:.2f} with their "
         "acceleration): is [accelerometer] sign right? (-1 when the sensor points "
         "backwards); the estimates where the train coasts on it are not to be trusted"
+    )
+
+
+def accelerometer_before_fusion(
+    raw_of: Callable[[int, int], NDArray[np.float64]] | None,
+    accel_of: Callable[[int, int], NDArray[np.float64]],
+    size: int,
+    rate: float,
+    chunk_rows: int,
+    breaks: Sequence[int] = (),
+    *,
+    sign: float = 1.0,
+) -> str | None:
+    """The line to warn with when the accelerometer reads against the axles, checked
+    before fusing (None: fuse with it): its :func:`sign_correlation` below
+    :data:`SIGN_CORRELATION`. The caller then fuses without it, as if the axles file
+    declared none; it is not flipped, since a wrong column could read against the axles
+    too. ``sign``: the declared ``[accelerometer] sign`` (for the advice).
+
+    ``raw_of`` reads the counted distances of every axle that moved in the log (each
+    part's counts from its first sample, times the pulse distance; an axle whose count
+    is the same at the end of every part as at its start is left out: the fusion would
+    report it dead, and before fusing nothing else is known of it); both batch paths
+    read the same values.
+    """
+    r = sign_correlation(raw_of, accel_of, size, rate, chunk_rows, breaks)
+    if r is None or r >= SIGN_CORRELATION:
+        return None
+    return (
+        f"the accelerometer reads against the axles (correlation {r:.2f} with their "
+        "acceleration): left out, the train fused from the axles alone; if it points "
+        f"backwards set [accelerometer] sign = {-sign:g}"
     )
 
 

@@ -4,6 +4,11 @@ The causal filter of ``docs/fusion.md`` (Steps 1-2, adaptive scales), as an onbo
 runs it. Each :meth:`TrainOdometer.update` runs the same compiled step as
 ``fuse(..., smooth=False)``, so with ``record=True`` :meth:`TrainOdometer.finish` returns
 that result exactly. Memory without recording: the records of the train and the axles.
+
+An accelerometer is used as given: a streaming unit cannot look ahead to check its sign
+against the axles, as the batch paths do before fusing (they leave an accelerometer that
+reads against the axles out, :func:`slipslide.pipeline.fuse_log`); a backwards one
+(a wrong ``sign``) is fused here as it reads.
 """
 
 from __future__ import annotations
@@ -54,7 +59,8 @@ class TrainOdometer:
     vehicle : Vehicle, optional
     settings : FusionSettings, optional
     accel : bool
-        Whether rows come with an accelerometer value.
+        Whether rows come with an accelerometer value (used as given, its sign not
+        checked: see the module).
     record : bool
         Keep every output so that :meth:`finish` can return a :class:`FusionResult`.
 
