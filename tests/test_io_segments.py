@@ -316,3 +316,26 @@ def test_a_minute_gap_while_moving_is_counted_within_the_vehicle_limits(
     assert abs(got[-1] - true[-1]) < 0.5, (got[-1], true[-1])
     assert np.all(np.asarray(res["train_distance_lo_m"]) <= true + 1e-9)
     assert np.all(true <= np.asarray(res["train_distance_hi_m"]) + 1e-9)
+
+
+@pytest.mark.parametrize("chunked", [False, True])
+def test_a_long_bridged_gap_is_warned_that_its_inside_is_a_straight_line(tmp_path, chunked):
+    """A max_gap_s raised over a gap bridges it by a constant speed, which no bound
+    allows for: the warning says so and how to split instead (both readers' words);
+    a gap within the default second is warned as before."""
+    from slipslide.io.chunks import scan_log
+
+    t, counts = _run_log()
+    for gap, long in ((300, True), (50, False)):  # 3 s and 0.5 s without samples
+        keep = np.r_[0:3000, 3000 + gap : t.size]
+        _write(tmp_path / "log.csv", t[keep], counts[keep])
+        if chunked:
+            scanned = scan_log(tmp_path / "log.csv", {"a1": AXLE}, sample_rate_hz=100.0,
+                               max_gap_s=5.0, chunk_rows=1000, folder=tmp_path)  # fmt: skip
+            warnings = scanned.warnings
+        else:
+            log = read_log(tmp_path / "log.csv", {"a1": AXLE}, sample_rate_hz=100.0,
+                           max_gap_s=5.0)  # fmt: skip
+            warnings = log.warnings
+        line = next(w for w in warnings if "bridged by spreading" in w)
+        assert ("a max_gap_s below the gap splits the log there instead" in line) is long

@@ -358,10 +358,7 @@ def scan_log(
     if short.size:
         missing = int((short_whole - 1).sum())
         longest = int(short_whole.max())
-        warnings.append(
-            f"{file}: {short.size} gap(s) in time ({missing} missing sample(s), longest "
-            f"{(longest - 1) * T:.6g} s) bridged by spreading the counter step evenly"
-        )
+        warnings.append(logs.bridged_gaps_warning(file, short.size, missing, (longest - 1) * T))
     starts = {int(i) + 1: "gap" for i in gap_after}
     for i in gap_after.tolist():
         tt = filled.read("t", i, i + 2)

@@ -110,6 +110,28 @@ class Log:
         return int(real[0]) if real.size else None
 
 
+#: A bridged gap longer than this (s) gets the warning's second half: inside it the
+#: train's acceleration is not seen
+LONG_BRIDGE_S = 1.0
+
+
+def bridged_gaps_warning(file: str | Path, gaps: int, missing: int, longest_s: float) -> str:
+    """The warning for ``gaps`` gaps in time bridged by spreading the counter step evenly
+    (``missing`` samples filled, the longest ``longest_s`` seconds), both paths' words."""
+    line = (
+        f"{file}: {gaps} gap(s) in time ({missing} missing sample(s), longest "
+        f"{longest_s:.6g} s) bridged by spreading the counter step evenly"
+    )
+    if longest_s > LONG_BRIDGE_S:
+        line += (
+            ": inside a bridged gap the speed is the gap's mean speed and the distance a "
+            "straight line, and the fused bounds there do not allow for the train's "
+            "acceleration (a minute's gap across a start: 22 m off, outside them); "
+            "a max_gap_s below the gap splits the log there instead"
+        )
+    return line
+
+
 # --- reading columns ------------------------------------------------------------------
 
 
@@ -818,10 +840,7 @@ def read_log(
         longest = int(whole[short].max())
         missing = int((whole[short] - 1).sum())
         counters, rows, t, breaks_at = _fill_gaps(counters, rows, t, steps, breaks_at, axles)
-        warnings.append(
-            f"{file}: {int(short.sum())} gap(s) in time ({missing} missing sample(s), longest "
-            f"{(longest - 1) * T:.6g} s) bridged by spreading the counter step evenly"
-        )
+        warnings.append(bridged_gaps_warning(file, int(short.sum()), missing, (longest - 1) * T))
     starts = {int(i) + 1: "gap" for i in breaks_at}
     for i in breaks_at.tolist():
         warnings.append(
