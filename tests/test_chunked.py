@@ -494,6 +494,33 @@ def test_a_backwards_accelerometer_is_left_out_before_fusing(sign_dir, log, caps
         assert np.max(np.abs(with_it.distance_m - left_out.to_numpy())) > 0.01
 
 
+def test_evaluate_says_it_left_a_backwards_accelerometer_out(sign_dir, capsys):
+    """``evaluate`` fuses as ``compensate`` does, and says what it left out (a new user
+    found it silent): on stderr, and in --json's warnings."""
+    args = ["evaluate", "--log", str(sign_dir / "flipped.csv"), "--axles",
+            str(sign_dir / "axles.toml"), "--truth", str(sign_dir / "truth.csv")]  # fmt: skip
+    capsys.readouterr()
+    assert main(args) == 0
+    err = capsys.readouterr().err
+    assert sum(LEFT_OUT in line for line in err.splitlines()) == 1, err
+    assert main([*args, "--json"]) == 0
+    out = capsys.readouterr().out
+    assert sum(LEFT_OUT in w for w in json.loads(out)["warnings"]) == 1
+
+
+@pytest.mark.parametrize("rows", ["0", str(ROWS)])
+def test_compensate_json_carries_the_warnings(sign_dir, rows, capsys):
+    """``compensate --json``: stdout's document has every warning stderr printed (a
+    script that reads stdout would miss them), by chunks as over the whole log."""
+    capsys.readouterr()
+    _compensate(sign_dir, "flipped-gap.csv", "j.parquet", "--chunk-rows", rows)  # --json
+    captured = capsys.readouterr()
+    printed = [line.removeprefix("slipslide: warning: ") for line in captured.err.splitlines()]
+    doc = json.loads(captured.out)
+    assert doc["warnings"] == printed and len(printed) >= 2  # the gap's split and LEFT_OUT
+    assert any(LEFT_OUT in w for w in doc["warnings"])
+
+
 def test_an_accelerometer_that_reads_with_the_axles_is_fused_as_before(sign_dir):
     """The accelerometer as mounted: no warning, and the train is the one ``fuse`` gives
     with it (the check before fusing changes nothing)."""

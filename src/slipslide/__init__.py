@@ -26,6 +26,7 @@ __all__ = [
     "InputError",
     "Odometer",
     "Settings",
+    "TrainOdometer",
     "apply_reference",
     "compensate_axle",
     "compensate_log",
@@ -43,6 +44,7 @@ _LAZY = {
     "InputError": "slipslide.errors",
     "Odometer": "slipslide.odometer",
     "Settings": "slipslide.settings",
+    "TrainOdometer": "slipslide.fusion.streaming",
     "apply_reference": "slipslide.compensator.reference",
     "compensate_axle": "slipslide.pipeline",
     "compensate_log": "slipslide.pipeline",
@@ -55,6 +57,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from slipslide.compensator.reference import apply_reference
     from slipslide.counter import unwrap_counts
     from slipslide.errors import InputError
+    from slipslide.fusion.streaming import TrainOdometer
     from slipslide.odometer import Estimate, Odometer
     from slipslide.pipeline import (
         CompensatedLog,

@@ -13,6 +13,7 @@ import argparse
 import json
 import os
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -234,7 +235,7 @@ def _cmd_compensate(args: argparse.Namespace) -> int:
             for name, r in result.axles.items():
                 figures.append(_insert_name(args.plot, name))
                 plotting.save(plotting.plot_axle(r, title=name), figures[-1])
-    _print_summary(args, result.summary(), result.train_summary())
+    _print_summary(args, result.summary(), result.train_summary(), result.warnings)
     if args.plot and not args.json:
         print("wrote " + ", ".join(str(f) for f in figures))
     return 0
@@ -246,26 +247,36 @@ def _compensate_in_chunks(args: argparse.Namespace) -> bool:
     whole-log path; False when the whole-log path is to run."""
     from slipslide import chunked
 
+    said: list[str] = []
+
+    def warn_and_keep(line: str) -> None:
+        said.append(line)
+        warn(line)
+
     run = chunked.compensate_if_big(
         args.log, args.axles, args.output, events=args.events, settings_file=args.settings,
         method=args.method, preset=args.preset, chunk_rows=args.chunk_rows,
         whole_log_reason="--plot needs the whole log's arrays" if args.plot else None,
-        warn=warn,
+        warn=warn_and_keep,
     )  # fmt: skip
     if run is None:
         return False
     _warn_all(run.warnings)
-    _print_summary(args, run.axles, run.train)
+    _print_summary(args, run.axles, run.train, (*said, *run.warnings))
     return True
 
 
 def _print_summary(
-    args: argparse.Namespace, summary: dict[str, Any], train: dict[str, Any] | None
+    args: argparse.Namespace,
+    summary: dict[str, Any],
+    train: dict[str, Any] | None,
+    warnings: Sequence[str] = (),
 ) -> None:
-    if args.json:
-        doc = {"log": args.log, "output": args.output, "axles": summary}
+    if args.json:  # the warnings too (stderr has them; a script reading stdout needs them)
+        doc: dict[str, Any] = {"log": args.log, "output": args.output, "axles": summary}
         if train is not None:
             doc["train"] = train
+        doc["warnings"] = list(warnings)
         print(_strict_json(doc))
     else:
         print(_summary_table(summary))
@@ -398,6 +409,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         log_path, axles_path, truth_path = args.log, args.axles, args.truth
         events_path = args.events_truth
     evaluation = evaluate_files(log_path, axles_path, truth_path, events_path)
+    _warn_all(evaluation.warnings)
     if args.json:
         print(_strict_json(evaluation.as_dict()))
     else:

@@ -146,6 +146,10 @@ class Evaluation:
         The first and last scored sample's time, s.
     not_scored : tuple of str
         What the truth could not score, one sentence each (nothing is made up).
+    warnings : tuple of str
+        What reading the log repaired or split, and what the fusion left out (an
+        accelerometer that reads against the axles), one line each, as ``compensate``
+        prints them.
     """
 
     train: TrainScore
@@ -155,6 +159,7 @@ class Evaluation:
     scored_from_s: float
     scored_to_s: float
     not_scored: tuple[str, ...] = ()
+    warnings: tuple[str, ...] = ()
 
     def as_dict(self) -> dict[str, Any]:
         """The whole evaluation as strict JSON values (no nan or infinity)."""
@@ -165,6 +170,7 @@ class Evaluation:
                 "scored_from_s": self.scored_from_s,
                 "scored_to_s": self.scored_to_s,
                 "not_scored": list(self.not_scored),
+                "warnings": list(self.warnings),
                 "train": self.train.as_dict(),
                 "axles": [s.as_dict() for s in self.axles],
             }
@@ -403,7 +409,8 @@ def evaluate_files(
     methods = method_settings(inputs.settings, reference_candidate(config.axles))
     scores = []
     by_method = {label: _compensate(inputs, settings) for label, settings in methods.items()}
-    fused = fuse_log(inputs)
+    fused_lines: list[str] = []
+    fused = fuse_log(inputs, warn=fused_lines.append)
     for name in names:
         for label in methods:
             scores.append(score_axle(by_method[label][name], truth, name, label, on))
@@ -417,6 +424,7 @@ def evaluate_files(
         scored_from_s=float(log.time_s[on.start]),
         scored_to_s=float(log.time_s[on.stop - 1]),
         not_scored=tuple(truth.missing(names)),
+        warnings=tuple(inputs.warnings) + tuple(f"{log_path}: {w}" for w in fused_lines),
     )
 
 
