@@ -315,6 +315,22 @@ def test_outputs_mirror_the_folders_below_the_common_parent(tmp_path: Path) -> N
     assert len(fleet.discover([str(tmp_path / "runs/**/*.csv")], skip=tmp_path / "runs/out")) == 2
 
 
+def test_a_folder_of_simulated_runs_gives_their_logs_only(tmp_path: Path) -> None:
+    """``slipslide simulate`` and ``demo`` folders hold a truth, true events and outputs
+    beside the log (a new user's batch over them failed 6 of 9 "logs"); elsewhere every
+    table is a log, and a file named on the command line is taken whatever its name."""
+    for rel in ["runs/wet/log.csv", "runs/wet/truth.csv", "runs/wet/events.csv",
+                "runs/demo/log.csv", "runs/demo/truth.csv", "runs/demo/compensated.csv",
+                "runs/logger/truth.csv", "runs/logger/day2.csv"]:  # fmt: skip
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text("time_s\n")
+    found = sorted(str(p.relative_to(tmp_path)) for p in fleet.discover([str(tmp_path / "runs")]))
+    assert found == ["runs/demo/log.csv", "runs/logger/day2.csv", "runs/logger/truth.csv",
+                     "runs/wet/log.csv"]  # fmt: skip
+    named = fleet.discover([str(tmp_path / "runs/wet/truth.csv")])
+    assert [p.name for p in named] == ["truth.csv"]
+
+
 @pytest.mark.parametrize(
     ("inputs", "outdir", "fmt", "message"),
     [

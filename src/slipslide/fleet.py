@@ -176,12 +176,21 @@ def _walk(folder: Path, skip: Path | None) -> list[Path]:
             for d in dirs
             if not d.startswith(".") and (skip is None or (here / d).resolve() != skip)
         )
-        found.extend(
-            here / f
-            for f in sorted(files)
-            if not f.startswith(".") and f.lower().endswith(LOG_SUFFIXES)
-        )
+        tables = [
+            f for f in sorted(files) if not f.startswith(".") and f.lower().endswith(LOG_SUFFIXES)
+        ]
+        found.extend(here / f for f in _logs_of_a_run(tables))
     return found
+
+
+def _logs_of_a_run(tables: list[str]) -> list[str]:
+    """The log tables among one folder's ``tables``: all of them, but in a folder that
+    ``slipslide simulate`` or ``demo`` wrote (a ``log.*`` beside a ``truth.*``) only its
+    log: the truth, the true events and the demo's outputs there are not logs."""
+    stems = {f.split(".", 1)[0].lower() for f in tables}
+    if "log" in stems and "truth" in stems:
+        return [f for f in tables if f.split(".", 1)[0].lower() == "log"]
+    return tables
 
 
 def _below(path: Path, folder: Path | None) -> bool:
