@@ -331,6 +331,19 @@ def test_a_folder_of_simulated_runs_gives_their_logs_only(tmp_path: Path) -> Non
     assert [p.name for p in named] == ["truth.csv"]
 
 
+def test_a_folder_gives_every_format_compensate_reads(tmp_path: Path) -> None:
+    """gzip'd CSV and MDF4 too (issue 9: "whatever formats compensate reads"); an output's
+    name drops the whole ending (``day.csv.gz`` -> ``day.parquet``)."""
+    names = ["a.csv", "b.csv.gz", "c.parquet", "d.mf4", "e.MDF", "notes.txt"]
+    for name in names:
+        (tmp_path / "logs" / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / "logs" / name).write_text("")
+    logs = fleet.discover([str(tmp_path / "logs")])
+    assert sorted(p.name for p in logs) == names[:5]
+    jobs = fleet.plan(logs, tmp_path / "out")
+    assert sorted(Path(j.output).name for j in jobs) == [f"{c}.parquet" for c in "abcde"]
+
+
 @pytest.mark.parametrize(
     ("inputs", "outdir", "fmt", "message"),
     [

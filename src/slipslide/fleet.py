@@ -36,8 +36,9 @@ from typing import Any
 
 from slipslide.errors import InputError
 
-#: File endings taken from a folder: the formats ``compensate`` reads (CSV, Parquet).
-LOG_SUFFIXES = (".csv", ".parquet")
+#: File endings taken from a folder: the formats ``compensate`` reads (CSV, gzip'd CSV,
+#: Parquet, MDF4: :mod:`slipslide.io.formats`), the longest first (an output's name drops it)
+LOG_SUFFIXES = (".csv.gz", ".csv", ".parquet", ".mf4", ".mdf")
 #: The axles file looked for beside each log when no ``axles=`` is given.
 AXLES_NAME = "axles.toml"
 #: The summary table's name in the output folder (``.parquet`` and ``.csv``).
@@ -193,6 +194,14 @@ def _logs_of_a_run(tables: list[str]) -> list[str]:
     return tables
 
 
+def _stem(name: str) -> str:
+    """A log's name without its format's ending (``day.csv.gz`` -> ``day``)."""
+    for ending in LOG_SUFFIXES:
+        if name.lower().endswith(ending):
+            return name[: -len(ending)]
+    return Path(name).stem
+
+
 def _below(path: Path, folder: Path | None) -> bool:
     return folder is not None and path.resolve().is_relative_to(folder)
 
@@ -288,7 +297,7 @@ def plan(
     targets: dict[Path, str] = {}
     for log, real in zip(logs, resolved, strict=True):
         relative = real.relative_to(parent)
-        target = out / relative.with_suffix(f".{fmt}")
+        target = out / relative.with_name(f"{_stem(relative.name)}.{fmt}")
         key = target.resolve()
         side = real.parent / AXLES_NAME
         axles_file = str(axles) if axles is not None else (str(side) if side.is_file() else None)
