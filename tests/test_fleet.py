@@ -143,7 +143,9 @@ def _check_batch(root: Path, out: Path, tmp: Path, suffix: str = ".parquet") -> 
         assert row["axles_dead"] == "" and row["method"] == "fusion"
         for axle in axles:
             assert row[f"{axle}_used_share"] == pytest.approx(np.mean(theirs[f"{axle}_used"]))
-        assert row["axles_left_out"] == ", ".join(a for a in axles if not theirs[f"{a}_used"].any())
+        assert row["axles_never_used"] == ", ".join(
+            a for a in axles if not theirs[f"{a}_used"].any()
+        )
         assert row["elapsed_s"] > 0
     # the gap warning belongs to day2 only, even when two logs ran at once in one process
     assert rows["a/day2.csv"]["warnings"] >= 1
@@ -476,7 +478,7 @@ def test_summary_reads_the_fused_columns_when_present() -> None:
         3.9,
         4.1,
     )
-    assert row["axles_left_out"] == "y" and row["axles_dead"] == "y"
+    assert row["axles_never_used"] == "y" and row["axles_dead"] == "y"
     assert row["x_used_share"] == pytest.approx(0.6) and row["x_slip_share"] == pytest.approx(0.4)
     assert row["x_intervals"] is None and row["slip_share"] == 1.0 and row["warnings"] == 1
 

@@ -524,7 +524,7 @@ def summarise(
     -------
     dict
         ``samples, sample_rate_hz, duration_s, method``, the train distance and its
-        bounds (None without fused columns), ``axles_left_out`` (axles never used) and
+        bounds (None without fused columns), ``axles_never_used`` (axles never used for the train: a dead or anomalous axle, and also a driven one beside free-rolling ones that stay adhered, the reference) and
         ``axles_dead`` (comma-separated; None without fused columns), ``slip_share``
         (the largest per-axle share), ``warnings`` (count) and ``warning_text``, and per
         axle ``<axle>_distance_raw_m``, ``<axle>_distance_m``, ``<axle>_intervals``,
@@ -563,7 +563,7 @@ def summarise(
             left_out.append(name)
         if s.get("dead"):
             dead.append(name)
-    row["axles_left_out"] = ", ".join(left_out) if fused else None
+    row["axles_never_used"] = ", ".join(left_out) if fused else None
     row["axles_dead"] = ", ".join(dead) if any("dead" in s for s in axles.values()) else None
     row["slip_share"] = max(shares) if shares else None
     row["warnings"] = len(warnings)
@@ -581,7 +581,7 @@ LEADING_COLUMNS = (
     "error",
     "duration_s",
     *TRAIN_COLUMNS,
-    "axles_left_out",
+    "axles_never_used",
     "axles_dead",
     "slip_share",
     "warnings",
