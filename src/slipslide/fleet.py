@@ -524,7 +524,9 @@ def summarise(
     -------
     dict
         ``samples, sample_rate_hz, duration_s, method``, the train distance and its
-        bounds (None without fused columns), ``axles_never_used`` (axles never used for the train: a dead or anomalous axle, and also a driven one beside free-rolling ones that stay adhered, the reference) and
+        bounds (None without fused columns), ``axles_never_used`` (never used for the
+        train: dead or anomalous throughout, and also a driven axle beside free-rolling
+        ones that stay adhered, the reference) and
         ``axles_dead`` (comma-separated; None without fused columns), ``slip_share``
         (the largest per-axle share), ``warnings`` (count) and ``warning_text``, and per
         axle ``<axle>_distance_raw_m``, ``<axle>_distance_m``, ``<axle>_intervals``,
