@@ -1316,8 +1316,8 @@ class _Run:
                 rows = [self.scanned.row_of(int(k)) for k in spikes[:5]]
                 self.warnings.append(
                     f"{file}: axle '{name}': {len(spikes)} one-sample counter spike(s) "
-                    f"(rows {', '.join(str(r) for r in rows)}"
-                    f"{', ...' if len(spikes) > 5 else ''})"
+                    f"({'row' if len(spikes) == 1 else 'rows'} "
+                    f"{', '.join(str(r) for r in rows)}{', ...' if len(spikes) > 5 else ''})"
                     " held at the last good count"
                 )
             still_open = [e for e in self.events[i] if e.reason == Reason.OPEN_AT_END]

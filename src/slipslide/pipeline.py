@@ -1033,8 +1033,8 @@ def compensate_log(
             rows = [log.row_of(int(i)) for i in result.spikes[:5]]
             warnings.append(
                 f"{log_file}: axle '{name}': {result.spikes.size} one-sample counter spike(s) "
-                f"(rows {', '.join(str(r) for r in rows)}"
-                f"{', ...' if result.spikes.size > 5 else ''})"
+                f"({'row' if result.spikes.size == 1 else 'rows'} "
+                f"{', '.join(str(r) for r in rows)}{', ...' if result.spikes.size > 5 else ''})"
                 " held at the last good count"
             )
         still_open = [e for e in result.events if e.reason == Reason.OPEN_AT_END]

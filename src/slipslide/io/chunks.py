@@ -296,7 +296,9 @@ def scan_log(
         count, first_rows = dropped
         text = ", ".join(str(r) for r in first_rows)
         text += f", ... ({count} in all)" if count > 5 else ""
-        warnings.append(f"{file}: dropped {count} duplicated row(s) (rows {text})")
+        warnings.append(
+            f"{file}: dropped {count} duplicated row(s) ({'row' if count == 1 else 'rows'} {text})"
+        )
     if t.size < 2:
         raise InputError("needs at least two samples", file=file)
     t, dt, whole, measured = _measure_rate(t, sample_rate_hz, file, warnings, chunk_rows)

@@ -797,7 +797,8 @@ def read_log(
         keep = np.ones(n, dtype=bool)
         keep[same + 1] = False
         warnings.append(
-            f"{file}: dropped {same.size} duplicated row(s) (rows {_list((same + 2).tolist())})"
+            f"{file}: dropped {same.size} duplicated row(s) "
+            f"({'row' if same.size == 1 else 'rows'} {_list((same + 2).tolist())})"
         )
         t = t[keep]
         rows = rows[keep]
