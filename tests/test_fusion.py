@@ -257,6 +257,53 @@ def test_streaming_equals_the_causal_batch_bit_for_bit(seed: int, bits: int, rat
     assert streamed.scales == batch.scales
 
 
+def test_a_streaming_odometer_from_an_axles_file_reads_it_as_compensate_does(
+    tmp_path: Path,
+) -> None:
+    """``TrainOdometer.from_axles_file``: the file's axles, rate, vehicle, accelerometer
+    sign and [fusion] table (a new user had to read them by hand and pass them on): fed
+    the raw, backwards-mounted sensor's column, it equals the causal batch given the
+    sign-corrected accelerometer, the vehicle and the settings."""
+    from slipslide.fusion.settings import FusionSettings
+    from slipslide.vehicle import Vehicle
+
+    rate = 50.0
+    rng = np.random.default_rng(3)
+    v, x = motion(rate, 40.0)
+    t = np.arange(v.size) / rate
+    axle_a = Axle(circumference_m=3.0, powered=False)
+    axle_b = Axle(circumference_m=2.9, powered=True)
+    slip = v + bump(t, 12.0, 2.0, 1.2)
+    n_a = counts(x, axle_a)
+    n_b = counts(wheel_distance(slip, rate), axle_b)
+    accel = np.gradient(v, 1.0 / rate) + rng.normal(0, 0.05, v.size)
+    (tmp_path / "axles.toml").write_text(
+        'sample_rate_hz = 50.0\n[vehicle]\nclass = "tram"\n'
+        '[accelerometer]\ncolumn = "acc"\nsign = -1\n[fusion]\nreadmit_s = 0.5\n'
+        "[axles.a]\ncircumference_m = 3.0\npowered = false\n"
+        "[axles.b]\ncircumference_m = 2.9\npowered = true\n"
+    )
+    odo = TrainOdometer.from_axles_file(tmp_path / "axles.toml", record=True)
+    for k in range(v.size):
+        odo.update([n_a[k] % 65536, n_b[k] % 65536], -accel[k])  # as the sensor logs it
+    streamed = odo.finish()
+    batch = fuse({"a": n_a, "b": n_b}, {"a": axle_a, "b": axle_b}, rate, accel=accel,
+                 smooth=False, vehicle=Vehicle.of_class("tram"),
+                 settings=FusionSettings(readmit_s=0.5))  # fmt: skip
+    np.testing.assert_array_equal(streamed.distance_m, batch.distance_m)
+    np.testing.assert_array_equal(streamed.distance_hi_m, batch.distance_hi_m)
+    as_given = fuse({"a": n_a, "b": n_b}, {"a": axle_a, "b": axle_b}, rate, accel=-accel,
+                    smooth=False, vehicle=Vehicle.of_class("tram"),
+                    settings=FusionSettings(readmit_s=0.5))  # fmt: skip
+    assert not np.array_equal(as_given.distance_m, batch.distance_m)  # the sign mattered
+    plain = fuse({"a": n_a, "b": n_b}, {"a": axle_a, "b": axle_b}, rate, accel=accel,
+                 smooth=False)  # fmt: skip
+    assert not np.array_equal(plain.axle_distance_m["b"], batch.axle_distance_m["b"])  # [fusion]
+    assert odo.vehicle == Vehicle.of_class("tram") and odo.accel_sign == -1
+    with pytest.raises(InputError, match="must be 1 or -1"):
+        TrainOdometer({"a": axle_a}, rate, accel=True, accel_sign=2)
+
+
 def test_one_thread_gives_the_same_result(monkeypatch) -> None:
     # slipslide.threads: a Dask worker (OMP_NUM_THREADS=1) runs F2 and B one after the
     # other, and compensate_log's axles in turn; the result is the same bit for bit
@@ -390,6 +437,24 @@ def test_compensate_defaults_to_the_fusion(tmp_path: Path, capsys) -> None:
     )
     assert code == 0, err
     assert "train_distance_m" not in paper.read_text().splitlines()[0]
+
+
+def test_compensate_plot_draws_the_fusion_or_each_axle(tmp_path: Path, capsys) -> None:
+    """``--plot`` under the fusion: one figure of the train and its axles (a new user got
+    the per-axle paper figures, flat at 0 under the fusion); --method paper: one per axle."""
+    log, axles = _log(tmp_path)
+    code, out, err = _run(capsys, "compensate", str(log), "--axles", str(axles),
+                          "-o", str(tmp_path / "f.csv"), "--plot", str(tmp_path / "f.png"))  # fmt: skip
+    assert code == 0, err
+    assert sorted(p.name for p in tmp_path.glob("f*.png")) == ["f-train.png"]
+    assert (tmp_path / "f-train.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "f-train.png" in out
+    code, out, err = _run(capsys, "compensate", str(log), "--axles", str(axles), "-o",
+                          str(tmp_path / "p.csv"), "--method", "paper", "--plot",
+                          str(tmp_path / "p.png"))  # fmt: skip
+    assert code == 0, err
+    names = sorted(p.name for p in tmp_path.glob("p-*.png"))
+    assert names and "p-train.png" not in names
 
 
 @pytest.mark.parametrize(

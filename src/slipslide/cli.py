@@ -64,8 +64,8 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--json", action="store_true", help="print the summary as JSON")
     c.add_argument(
         "--plot",
-        help="write a PNG figure per axle, PLOT with the axle name inserted: the per-axle "
-        "observer, its intervals and the paper method's compensation (not the fusion's)",
+        help="write PNG figures, PLOT with a name inserted: the fusion's train and axles "
+        "(PLOT-train.png); --method paper/truncation: one per axle (PLOT-<axle>.png)",
     )
     c.add_argument(
         "--chunk-rows",
@@ -232,9 +232,15 @@ def _cmd_compensate(args: argparse.Namespace) -> int:
             from slipslide import plotting
 
             figures = []
-            for name, r in result.axles.items():
-                figures.append(_insert_name(args.plot, name))
-                plotting.save(plotting.plot_axle(r, title=name), figures[-1])
+            if result.train is not None:  # the fusion: the train and every axle in one
+                figures.append(_insert_name(args.plot, "train"))
+                speeds = {n: r.speed_raw_mps for n, r in result.axles.items()}
+                fig = plotting.plot_train(result.time_s, result.train, speeds, title="train")
+                plotting.save(fig, figures[-1])
+            else:
+                for name, r in result.axles.items():
+                    figures.append(_insert_name(args.plot, name))
+                    plotting.save(plotting.plot_axle(r, title=name), figures[-1])
     _print_summary(args, result.summary(), result.train_summary(), result.warnings)
     if args.plot and not args.json:
         print("wrote " + ", ".join(str(f) for f in figures))

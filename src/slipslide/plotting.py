@@ -75,6 +75,42 @@ def plot_axle(result: AxleResult, *, truth: Any = None, title: str = "") -> Figu
     return fig
 
 
+def plot_train(
+    time_s: Any, train: Any, axle_speeds: Mapping[str, Any], *, title: str = ""
+) -> Figure:
+    """The fused train (:class:`slipslide.fusion.FusionResult` ``train``): its speed over
+    each axle's observer speed (``axle_speeds``, m/s), each axle's slip (red) and slide
+    (blue) spans; each axle's compensated minus counted distance; the train distance's
+    under- and over-reading widths."""
+    t = np.asarray(time_s)
+    names = list(train.state)
+    fig, ax = _figure(3)
+    for name in names:
+        ax[0].plot(t, axle_speeds[name], lw=0.6, alpha=0.8, label=name)
+    ax[0].plot(t, train.speed_mps, color="k", lw=1.2, label="train (fused)")
+    ax[0].set_ylabel("speed, m/s")
+    ax[0].legend(loc="upper right", fontsize=8, ncol=min(len(names) + 1, 5))
+    for name in names:
+        ax[1].plot(t, train.axle_distance_m[name] - train.axle_distance_raw_m[name], lw=0.9,
+                   label=name)  # fmt: skip
+        state = np.asarray(train.state[name])
+        for kind, color in ((1, "tab:red"), (2, "tab:blue")):
+            on = np.diff(np.concatenate([[0], (state == kind).astype(np.int8), [0]]))
+            for a, b in zip(np.flatnonzero(on == 1), np.flatnonzero(on == -1), strict=True):
+                ax[0].axvspan(t[a], t[b - 1], color=color, alpha=0.08, lw=0)
+    ax[1].set_ylabel("compensated - counted, m")
+    ax[1].legend(loc="upper right", fontsize=8, ncol=min(len(names), 5))
+    d = np.asarray(train.distance_m)
+    ax[2].plot(t, np.asarray(train.distance_hi_m) - d, color="tab:orange", label="hi - distance")
+    ax[2].plot(t, d - np.asarray(train.distance_lo_m), color="tab:green", label="distance - lo")
+    ax[2].set_ylabel("bound widths, m")
+    ax[2].set_xlabel("time, s")
+    ax[2].legend(loc="upper left", fontsize=8)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
 def plot_slip_sample(
     result: AxleResult, event_index: int, *, bound_mps2: float, title: str = ""
 ) -> Figure:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -59,8 +60,11 @@ class TrainOdometer:
     vehicle : Vehicle, optional
     settings : FusionSettings, optional
     accel : bool
-        Whether rows come with an accelerometer value (used as given, its sign not
-        checked: see the module).
+        Whether rows come with an accelerometer value (its sign not checked: see the
+        module).
+    accel_sign : int
+        1, or -1 when the sensor points backwards (the axles file's ``[accelerometer]
+        sign``): each row's value is multiplied by it.
     record : bool
         Keep every output so that :meth:`finish` can return a :class:`FusionResult`.
 
@@ -83,9 +87,13 @@ class TrainOdometer:
         vehicle: Vehicle | None = None,
         settings: FusionSettings | None = None,
         accel: bool = False,
+        accel_sign: int = 1,
         record: bool = False,
     ) -> None:
         from slipslide.engine import fusion as eng
+
+        if accel_sign not in (1, -1) or isinstance(accel_sign, bool):
+            raise InputError(f"must be 1 or -1, got {accel_sign!r}", field="accel_sign")
 
         if not axles:
             raise InputError("no axles to fuse")
@@ -109,6 +117,7 @@ class TrainOdometer:
         self.vehicle = vehicle or Vehicle()
         self.settings = settings or FusionSettings()
         self.has_accel = accel
+        self.accel_sign = int(accel_sign)
         n = len(self.names)
         self._ax = axle_records(self._axles, self.sample_rate_hz, self.settings)
         self._p = parameters(
@@ -133,6 +142,45 @@ class TrainOdometer:
         self.record = record
         self._rows: list[tuple] = []
 
+    @classmethod
+    def from_axles_file(
+        cls,
+        path: str | Path,
+        *,
+        sample_rate_hz: float | None = None,
+        settings: FusionSettings | None = None,
+        record: bool = False,
+    ) -> TrainOdometer:
+        """The odometer an axles file describes: its axles (in the file's order), its
+        ``sample_rate_hz`` (or the one given), its ``[vehicle]``, its ``[accelerometer]``
+        (rows then need its value, its ``sign`` applied here) and its ``[fusion]`` table
+        (unless ``settings`` is given), as ``slipslide compensate`` reads them.
+
+        A streaming unit cannot look ahead: a backwards accelerometer is not found and
+        left out here as the batch runs do, nor can a gap in time be said (one row is one
+        sample period): README, Streaming.
+        """
+        from slipslide.io.config import read_axles
+
+        config = read_axles(path)
+        rate = sample_rate_hz if sample_rate_hz is not None else config.sample_rate_hz
+        if rate is None:
+            raise InputError(
+                "no sample_rate_hz in the axles file: give sample_rate_hz=", file=str(path)
+            )
+        if settings is None:
+            settings = FusionSettings.from_mapping(dict(config.fusion), file=str(path))
+        meter = config.accelerometer
+        return cls(
+            config.axles,
+            rate,
+            vehicle=config.vehicle,
+            settings=settings,
+            accel=meter is not None,
+            accel_sign=meter.sign if meter is not None else 1,
+            record=record,
+        )
+
     def update(
         self, counts_row: Sequence[int] | NDArray, accel: float | None = None
     ) -> TrainEstimate:
@@ -153,7 +201,7 @@ class TrainOdometer:
                 raise InputError(
                     f"needs a finite accelerometer value, got {accel!r}", field="accel"
                 )
-            f = float(accel)
+            f = self.accel_sign * float(accel)
         else:
             if accel is not None:
                 raise InputError("this odometer was made without an accelerometer", field="accel")
