@@ -370,7 +370,9 @@ def format_evaluation(ev: Evaluation) -> str:
     lines = [format_train(ev.train), "", format_scores(ev.axles), ""]
     lines.append(
         "max err / final: |error| of the compensated distance (raw: the axle's own), m; "
-        "share: slip/slide error removed at the end (1 - |E_comp|/|E_raw|, creep "
+        "raw max / raw fin: the axle's uncompensated distance, which for the paper's "
+        "methods is its observer's speed integrated (the raw row) and for the fusion its "
+        "counted pulses; share: slip/slide error removed at the end (1 - |E_comp|/|E_raw|, creep "
         "separated); worse: max error minus the raw max error; ETCS: |error| <= 5 m + 5 % "
         "at every sample"
     )
