@@ -489,9 +489,16 @@ def test_a_backwards_accelerometer_is_left_out_before_fusing(sign_dir, log, caps
         counts = {n: unwrap_counts(inputs.log.counters[n], a).counts
                   for n, a in inputs.config.axles.items()}  # fmt: skip
         with_it = fuse(counts, inputs.config.axles, inputs.log.sample_rate_hz,
-                       accel=inputs.accel_mps2, vehicle=inputs.config.vehicle)  # fmt: skip
+                       accel=inputs.accel_mps2, vehicle=inputs.config.vehicle,
+                       check_accel=False)  # fmt: skip
         left_out = pq.read_table(sign_dir / "axles.toml-0.parquet").column("train_distance_m")
         assert np.max(np.abs(with_it.distance_m - left_out.to_numpy())) > 0.01
+        # fuse() itself checks too (arrays, no file): left out, said in its warnings
+        checked = fuse(counts, inputs.config.axles, inputs.log.sample_rate_hz,
+                       accel=inputs.accel_mps2, vehicle=inputs.config.vehicle)  # fmt: skip
+        np.testing.assert_array_equal(checked.distance_m, left_out.to_numpy())
+        assert len(checked.warnings) == 1 and LEFT_OUT in checked.warnings[0]
+        assert not with_it.warnings
 
 
 def test_evaluate_says_it_left_a_backwards_accelerometer_out(sign_dir, capsys):

@@ -294,8 +294,8 @@ def test_a_streaming_odometer_from_an_axles_file_reads_it_as_compensate_does(
     np.testing.assert_array_equal(streamed.distance_hi_m, batch.distance_hi_m)
     as_given = fuse({"a": n_a, "b": n_b}, {"a": axle_a, "b": axle_b}, rate, accel=-accel,
                     smooth=False, vehicle=Vehicle.of_class("tram"),
-                    settings=FusionSettings(readmit_s=0.5))  # fmt: skip
-    assert not np.array_equal(as_given.distance_m, batch.distance_m)  # the sign mattered
+                    settings=FusionSettings(readmit_s=0.5), check_accel=False)  # fmt: skip
+    assert not np.array_equal(as_given.distance_hi_m, batch.distance_hi_m)  # the sign mattered
     plain = fuse({"a": n_a, "b": n_b}, {"a": axle_a, "b": axle_b}, rate, accel=accel,
                  smooth=False)  # fmt: skip
     assert not np.array_equal(plain.axle_distance_m["b"], batch.axle_distance_m["b"])  # [fusion]

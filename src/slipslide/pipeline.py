@@ -635,6 +635,7 @@ def fuse_log(
             vehicle=vehicle,
             settings=inputs.fusion,
             smooth=smooth,
+            check_accel=False,  # checked above, over every part
         )
         if j > 0:
             # the step across the break where it is the distance (not an axle that reset)

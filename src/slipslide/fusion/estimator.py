@@ -11,6 +11,7 @@ streams.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -81,6 +82,9 @@ class FusionResult:
         Axles that never moved while the train did.
     smoothed : bool
         True for the batch smoother, False for the causal filter.
+    warnings : tuple of str
+        What :func:`fuse` decided that its caller should know: an accelerometer that
+        reads against the axles, left out (one line each).
     """
 
     sample_rate_hz: float
@@ -98,6 +102,7 @@ class FusionResult:
     intervals: list[AxleInterval] = field(default_factory=list)
     dead: list[str] = field(default_factory=list)
     smoothed: bool = True
+    warnings: tuple[str, ...] = ()
 
     @property
     def time_s(self) -> NDArray[np.float64]:
@@ -316,6 +321,7 @@ def fuse(
     vehicle: Vehicle | None = None,
     settings: FusionSettings | None = None,
     smooth: bool = True,
+    check_accel: bool = True,
 ) -> FusionResult:
     """Fuse every axle (and an accelerometer) into one train odometry.
 
@@ -337,6 +343,12 @@ def fuse(
     settings : FusionSettings, optional
     smooth : bool
         True: the batch smoother (docs/fusion.md Step 3); False: the causal filter (Step 2).
+    check_accel : bool
+        Check the accelerometer against the counter axles' counted distances first
+        (:func:`slipslide.fusion.checks.accelerometer_before_fusion`): one that reads
+        against them (a backwards sensor, a wrong sign) is left out, the train fused from
+        the axles alone, and the result's ``warnings`` say so. False: use it as given
+        (``slipslide compensate`` checks the whole log, all its parts, before it fuses).
 
     Returns
     -------
@@ -360,6 +372,23 @@ def fuse(
     names, y, f = _check_inputs(counts, axles, sample_rate_hz, accel)
     axl = [axles[n] for n in names]
     n, N = y.shape
+    said: list[str] = []
+    if f is not None and check_accel:
+        from slipslide.fusion.checks import CHECK_ROWS, accelerometer_before_fusion
+
+        moved = [i for i in range(n) if not axl[i].is_speed and y[i, -1] != y[i, 0]]
+        counted = y[moved] if moved else None
+        accel_f = f
+        line = accelerometer_before_fusion(
+            None if counted is None else (lambda a, b: counted[:, a:b]),
+            lambda a, b: accel_f[a:b],
+            N,
+            sample_rate_hz,
+            CHECK_ROWS,
+        )
+        if line is not None:
+            f = None
+            said.append(line)
     has_accel = f is not None
     f_arr = f if f is not None else np.zeros(N)
     speed = np.array([ax_.is_speed for ax_ in axl])
@@ -479,7 +508,8 @@ def fuse(
             excluded,
         )
     raw = y if not y[:, 0].any() else y - y[:, :1]  # (every axle's y(0) is 0)
-    return _result(names, sample_rate_hz, out, state, used, z, raw, scales, smooth, excluded)
+    result = _result(names, sample_rate_hz, out, state, used, z, raw, scales, smooth, excluded)
+    return dataclasses.replace(result, warnings=tuple(said)) if said else result
 
 
 def reversed_head(y: NDArray[np.float64], sample_rate_hz: float) -> NDArray[np.float64]:
