@@ -158,7 +158,7 @@ class TrainOdometer:
 
         A streaming unit cannot look ahead: a backwards accelerometer is not found and
         left out here as the batch runs do, nor can a gap in time be said (one row is one
-        sample period): README, Streaming.
+        sample period): README, "Fused train odometry".
         """
         from slipslide.io.config import read_axles
 
