@@ -89,7 +89,9 @@ def plot_train(
         ax[0].plot(t, axle_speeds[name], lw=0.6, alpha=0.8, label=name)
     ax[0].plot(t, train.speed_mps, color="k", lw=1.2, label="train (fused)")
     ax[0].set_ylabel("speed, m/s")
-    ax[0].legend(loc="upper right", fontsize=8, ncol=min(len(names) + 1, 5))
+    ax[0].axvspan(t[0], t[0], color="tab:red", alpha=0.3, lw=0, label="an axle slips")
+    ax[0].axvspan(t[0], t[0], color="tab:blue", alpha=0.3, lw=0, label="an axle slides")
+    ax[0].legend(loc="upper right", fontsize=8, ncol=min(len(names) + 3, 6))
     for name in names:
         ax[1].plot(t, train.axle_distance_m[name] - train.axle_distance_raw_m[name], lw=0.9,
                    label=name)  # fmt: skip
@@ -97,11 +99,12 @@ def plot_train(
         for kind, color in ((1, "tab:red"), (2, "tab:blue")):
             on = np.diff(np.concatenate([[0], (state == kind).astype(np.int8), [0]]))
             for a, b in zip(np.flatnonzero(on == 1), np.flatnonzero(on == -1), strict=True):
-                ax[0].axvspan(t[a], t[b - 1], color=color, alpha=0.08, lw=0)
+                ax[0].axvspan(t[a], t[b - 1], color=color, alpha=0.12, lw=0)
     ax[1].set_ylabel("compensated - counted, m")
     ax[1].legend(loc="upper right", fontsize=8, ncol=min(len(names), 5))
     d = np.asarray(train.distance_m)
-    ax[2].plot(t, np.asarray(train.distance_hi_m) - d, color="tab:orange", label="hi - distance")
+    ax[2].plot(t, np.asarray(train.distance_hi_m) - d, color="tab:orange", ls="--",
+               label="hi - distance")  # fmt: skip
     ax[2].plot(t, d - np.asarray(train.distance_lo_m), color="tab:green", label="distance - lo")
     ax[2].set_ylabel("bound widths, m")
     ax[2].set_xlabel("time, s")
