@@ -16,11 +16,13 @@ accelerometer costs more than none.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from slipslide.fusion.estimator import FusionResult
+if TYPE_CHECKING:  # pragma: no cover (fusion.estimator calls this module before fusing)
+    from slipslide.fusion.estimator import FusionResult
 
 #: an axle's factor against the median axle off 1 by more than this: not creep, not wear
 #: (0.1-0.3 %), nor a diameter error a wheel lathe leaves (below 1 %)
