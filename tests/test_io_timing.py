@@ -84,6 +84,28 @@ def test_a_rate_contradicting_the_axles_file_is_refused_with_the_measured_rate(t
         read_log(tmp_path / "log.csv", {"a1": AXLE}, sample_rate_hz=160.0)
 
 
+@pytest.mark.parametrize("chunked", [False, True])
+def test_the_rate_refusal_names_the_time_column_the_log_has(tmp_path, chunked):
+    """A log timed by an ISO-8601 ``time`` column: the refusal's field is ``time``, not
+    ``time_s`` (a new user's log; both readers)."""
+    from datetime import datetime, timedelta
+
+    from slipslide.io.chunks import scan_log
+
+    t = np.arange(600) / 50.0
+    pulses = np.floor(t * 5.0 / AXLE.pulse_distance_m).astype(int)
+    t0 = datetime(2026, 12, 23, 8, 0, 0)
+    stamps = [(t0 + timedelta(seconds=float(x))).isoformat(timespec="milliseconds") for x in t]
+    log = tmp_path / "log.csv"
+    log.write_text("time,a1\n" + "".join(f"{a},{b}\n" for a, b in zip(stamps, pulses, strict=True)))
+    with pytest.raises(InputError, match=r"give 50 Hz") as caught:
+        if chunked:
+            scan_log(log, {"a1": AXLE}, sample_rate_hz=100.0, folder=tmp_path)
+        else:
+            read_log(log, {"a1": AXLE}, sample_rate_hz=100.0)
+    assert caught.value.field == "time"
+
+
 @pytest.mark.parametrize("rate", [None, 100.0])
 def test_milliseconds_in_time_s_are_detected_and_said(tmp_path, rate):
     t = np.arange(1000) * 10.0  # ms

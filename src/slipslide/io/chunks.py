@@ -310,7 +310,7 @@ def scan_log(
                 f"{sample_rate_hz:g}: {abs(measured / sample_rate_hz - 1) * 100:.1f} % apart "
                 f"(more than {logs.RATE_TOLERANCE * 100:g} %); fix sample_rate_hz or the times",
                 file=file,
-                field=logs.TIME,
+                field=logs.time_field(p),
             )
         rate = float(sample_rate_hz)
         del whole

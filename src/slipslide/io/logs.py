@@ -352,6 +352,25 @@ def _is_timestamp(cell: str | None) -> bool:
     return True
 
 
+def time_field(path: str | Path) -> str:
+    """The name of a log's time column as its header has it (``time_s``, or ``time`` for
+    timestamps), for a message about the times; ``time_s`` where it cannot be read."""
+    try:
+        p = Path(path)
+        kind = formats.input_format(p)
+        if kind == "parquet":
+            import pyarrow.parquet as pq
+
+            names = [n.strip() for n in pq.read_schema(p).names]
+        elif kind == "mdf":
+            return TIME
+        else:
+            names = formats.sniff_csv(p).names
+        return _time_column(names, str(p))
+    except Exception:  # the message it serves is about something else; keep it
+        return TIME
+
+
 def _time_column(names: list[str], file: str) -> str:
     if TIME in names:
         return TIME
@@ -816,7 +835,7 @@ def read_log(
                 f"{sample_rate_hz:g}: {abs(measured / sample_rate_hz - 1) * 100:.1f} % apart "
                 f"(more than {RATE_TOLERANCE * 100:g} %); fix sample_rate_hz or the times",
                 file=file,
-                field=TIME,
+                field=time_field(p),
             )
         rate = float(sample_rate_hz)
         whole = np.maximum(np.rint(dt * rate), 1).astype(np.int64)
