@@ -906,14 +906,15 @@ def smooth_assemble(
     """
     trusted = np.empty(y.shape[1], dtype=np.bool_)
     driven = np.empty(y.shape[1], dtype=np.bool_)
+    islands = p.has_accel and p.island_n > 0
     trusted_samples(
         y, dva, obs, start, s, unpowered, p.T, state_f, flags_f, state_b, flags_b,
-        out, state, used, excluded, trusted, driven,
+        out, state, used, excluded, trusted, driven, islands,
     )  # fmt: skip
-    if p.has_accel and p.island_n > 0:
+    if islands:
         drop_islands(p.island_n, trusted, driven, used, excluded, out)
-    out[3, :] = 0.0  # the wheels' span, read; now rule 7's widths
-    out[4, :] = 0.0
+        out[3, :] = 0.0  # the wheels' span, read; now rule 7's widths
+        out[4, :] = 0.0
     bridge_gaps(f, p, bias_f, state, trusted, out)
     compensated_distances(y, s, excluded, out[0], z)
     distance_bounds(p, driven, out)
@@ -924,15 +925,16 @@ def trusted_samples(
     y: NDArray, dva: NDArray, obs: Any, start: NDArray, s: NDArray, unpowered: NDArray,
     T: float, state_f: NDArray, flags_f: NDArray, state_b: NDArray, flags_b: NDArray,
     out: NDArray, state: NDArray, used: NDArray, excluded: NDArray, trusted: NDArray,
-    driven: NDArray,
+    driven: NDArray, span: bool,
 ) -> None:  # fmt: skip
     """Step 3, rules 4 and 5 (with Step 1 on the way, see :func:`smooth_assemble`): each
     sample's exclusion, state and used set; at a trusted sample (``trusted``; ``driven``
     where its used axles are all powered) the used axles' means ``V``, ``A`` in
     ``out[1]``, ``out[2]`` and ``dD`` in ``out[0]``; at a
     sample of a gap the slowest and the fastest axle speed there in ``out[1]``,
-    ``out[2]`` (for rule 6, which replaces them), and at every sample in ``out[3]``,
-    ``out[4]`` (for rule 5b; the caller then zeroes them for rule 7's widths)."""
+    ``out[2]`` (for rule 6, which replaces them). ``out[3]`` and ``out[4]`` (rule 7's open
+    and permanent widths) start at 0, or with ``span`` hold those two speeds at every
+    sample (for rule 5b; the caller then zeroes them)."""
     n, N = y.shape
     observing = dva.shape[2] == 0
     d_prev = np.empty(n)
@@ -987,16 +989,20 @@ def trusted_samples(
             out[1, k] = max(sv / W, 0.0)
             out[2, k] = sa / W
             out[0, k] = sd / W
-        lo_u = np.inf
-        hi_u = -np.inf
-        for i in range(n):
-            lo_u = min(lo_u, obs[i].v / s[i])
-            hi_u = max(hi_u, obs[i].v / s[i])
-        out[3, k] = lo_u
-        out[4, k] = hi_u
-        if W == 0:
-            out[1, k] = lo_u
-            out[2, k] = hi_u
+        out[3, k] = 0.0
+        out[4, k] = 0.0
+        if W == 0 or span:
+            lo_u = np.inf
+            hi_u = -np.inf
+            for i in range(n):
+                lo_u = min(lo_u, obs[i].v / s[i])
+                hi_u = max(hi_u, obs[i].v / s[i])
+            if span:
+                out[3, k] = lo_u
+                out[4, k] = hi_u
+            if W == 0:
+                out[1, k] = lo_u
+                out[2, k] = hi_u
         for i in range(n):
             d_prev[i] = obs[i].d
 
