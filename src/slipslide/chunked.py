@@ -1310,40 +1310,21 @@ class _Run:
                 for row, pulses, kind in zip(rows, carried, self.scanned.breaks, strict=True):
                     if pulses is None and kind == "gap":
                         self.warnings.append(f"{file}: {axle_wrap_message(name, row)}")
+        from slipslide.pipeline import axle_warnings, method_warnings
+
         for i, name in enumerate(self.names):
             spikes = self.spikes[i]
-            if spikes:
-                rows = [self.scanned.row_of(int(k)) for k in spikes[:5]]
-                self.warnings.append(
-                    f"{file}: axle '{name}': {len(spikes)} one-sample counter spike(s) "
-                    f"({'row' if len(spikes) == 1 else 'rows'} "
-                    f"{', '.join(str(r) for r in rows)}{', ...' if len(spikes) > 5 else ''})"
-                    " held at the last good count"
-                )
-            still_open = [e for e in self.events[i] if e.reason == Reason.OPEN_AT_END]
-            if still_open:
-                self.warnings.append(
-                    f"{file}: axle '{name}': an interval from {still_open[0].start_s:.2f} s is "
-                    "still open at the end of the log and was not compensated"
-                )
-        st = self.settings
-        count = self.intervals_before_reference  # as the whole log's, before the reference
-        if (
-            st.method == "paper"
-            and st.onset == "crossing"
-            and count >= 3
-            and not self.accepted_before_reference
+            rows = [self.scanned.row_of(int(k)) for k in spikes[:5]]
+            for line in axle_warnings(name, len(spikes), rows, self.events[i]):
+                self.warnings.append(f"{file}: {line}")
+        for line in method_warnings(
+            self.axles,
+            self.scanned.sample_rate_hz,
+            self.settings,
+            self.intervals_before_reference,  # as the whole log's, before the reference
+            self.accepted_before_reference,
         ):
-            self.warnings.append(
-                f"{file}: none of {count} intervals was accepted with the paper's "
-                "reading of the start index (the wheel is usually off its speed there already: "
-                "README, Table I); --preset recommended searches back for the onset"
-            )
-        from slipslide.pipeline import _low_rate_warning
-
-        low_rate = _low_rate_warning(self.axles, self.scanned.sample_rate_hz, self.settings)
-        if low_rate:
-            self.warnings.append(f"{file}: {low_rate}")
+            self.warnings.append(f"{file}: {line}")
         if self.fused:
             dead = [n for n in self.names if n in self.dead]
             for name in dead if len(self.scanned.segments) == 1 else sorted(dead):

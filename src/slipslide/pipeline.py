@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import lru_cache
@@ -865,6 +865,48 @@ class CompensatedLog:
 NOISE_SHARE_OF_THRESHOLD = 0.75
 
 
+def axle_warnings(
+    name: str, spikes: int, spike_rows: Sequence[int | None], events: Sequence[Event]
+) -> list[str]:
+    """An axle's warnings, in both paths' words (without the file): its ``spikes``
+    one-sample counter spikes held (the first rows ``spike_rows``), an interval of its
+    ``events`` still open at the end of the log."""
+    lines = []
+    if spikes:
+        listed = ", ".join(str(r) for r in spike_rows) + (", ..." if spikes > 5 else "")
+        lines.append(
+            f"axle '{name}': {spikes} one-sample counter spike(s) "
+            f"({'row' if spikes == 1 else 'rows'} {listed}) held at the last good count"
+        )
+    still_open = [e for e in events if e.reason == Reason.OPEN_AT_END]
+    if still_open:
+        lines.append(
+            f"axle '{name}': an interval from {still_open[0].start_s:.2f} s is still open at "
+            "the end of the log and was not compensated"
+        )
+    return lines
+
+
+def method_warnings(
+    axles: dict[str, Axle], rate_hz: float, settings: Settings, intervals: int, accepted: bool
+) -> list[str]:
+    """A run's warnings about its per-axle method, in both paths' words (without the
+    file): the paper's start index accepting none of 3 or more ``intervals``, and its
+    thresholds in the observer's quantisation noise (:func:`_low_rate_warning`)."""
+    lines = []
+    paper_onset = settings.method == "paper" and settings.onset == "crossing"
+    if paper_onset and intervals >= 3 and not accepted:
+        lines.append(
+            f"none of {intervals} intervals was accepted with the paper's reading of the "
+            "start index (the wheel is usually off its speed there already: README, "
+            "Table I); --preset recommended searches back for the onset"
+        )
+    low_rate = _low_rate_warning(axles, rate_hz, settings)
+    if low_rate:
+        lines.append(low_rate)
+    return lines
+
+
 def _low_rate_warning(axles: dict[str, Axle], rate_hz: float, settings: Settings) -> str:
     """A warning when the paper method's thresholds stand in the quantisation noise of a
     counter axle's observed acceleration at this log's rate (docs/accuracy-rates.md)."""
@@ -1030,36 +1072,16 @@ def compensate_log(
             warnings.append(f"{log_file}: {line}")
     results: dict[str, AxleResult] = {}
     for name, result in zip(names, computed, strict=True):
-        if result.spikes.size:
-            rows = [log.row_of(int(i)) for i in result.spikes[:5]]
-            warnings.append(
-                f"{log_file}: axle '{name}': {result.spikes.size} one-sample counter spike(s) "
-                f"({'row' if result.spikes.size == 1 else 'rows'} "
-                f"{', '.join(str(r) for r in rows)}{', ...' if result.spikes.size > 5 else ''})"
-                " held at the last good count"
-            )
-        still_open = [e for e in result.events if e.reason == Reason.OPEN_AT_END]
-        if still_open:
-            warnings.append(
-                f"{log_file}: axle '{name}': an interval from {still_open[0].start_s:.2f} s is "
-                "still open at the end of the log and was not compensated"
-            )
+        rows = [log.row_of(int(i)) for i in result.spikes[:5]]
+        for line in axle_warnings(name, int(result.spikes.size), rows, result.events):
+            warnings.append(f"{log_file}: {line}")
         results[name] = result
     intervals = [e for r in results.values() for e in r.events]
-    if (
-        settings.method == "paper"
-        and settings.onset == "crossing"
-        and len(intervals) >= 3
-        and not any(e.accepted for e in intervals)
+    accepted = any(e.accepted for e in intervals)
+    for line in method_warnings(
+        config.axles, log.sample_rate_hz, settings, len(intervals), accepted
     ):
-        warnings.append(
-            f"{log_file}: none of {len(intervals)} intervals was accepted with the paper's "
-            "reading of the start index (the wheel is usually off its speed there already: "
-            "README, Table I); --preset recommended searches back for the onset"
-        )
-    low_rate = _low_rate_warning(config.axles, log.sample_rate_hz, settings)
-    if low_rate:
-        warnings.append(f"{log_file}: {low_rate}")
+        warnings.append(f"{log_file}: {line}")
     if settings.reference_axle:
         results = apply_reference(
             results, settings.reference_axle, settings.reference_tolerance_mps

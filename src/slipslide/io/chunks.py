@@ -294,11 +294,7 @@ def scan_log(
     warnings: list[str] = []
     if dropped:
         count, first_rows = dropped
-        text = ", ".join(str(r) for r in first_rows)
-        text += f", ... ({count} in all)" if count > 5 else ""
-        warnings.append(
-            f"{file}: dropped {count} duplicated row(s) ({'row' if count == 1 else 'rows'} {text})"
-        )
+        warnings.append(logs.duplicated_rows_warning(file, count, first_rows))
     if t.size < 2:
         raise InputError("needs at least two samples", file=file)
     t, dt, whole, measured = _measure_rate(t, sample_rate_hz, file, warnings, chunk_rows)

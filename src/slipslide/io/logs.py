@@ -40,7 +40,7 @@ import bisect
 import csv
 import itertools
 import math
-from collections.abc import Callable, Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -113,6 +113,13 @@ class Log:
 #: A bridged gap longer than this (s) gets the warning's second half: inside it the
 #: train's acceleration is not seen
 LONG_BRIDGE_S = 1.0
+
+
+def duplicated_rows_warning(file: str | Path, count: int, first_rows: Sequence[int]) -> str:
+    """The warning for ``count`` exact duplicate rows dropped (the first five of their data
+    rows ``first_rows``), both paths' words."""
+    listed = _list(first_rows, total=count)
+    return f"{file}: dropped {count} duplicated row(s) ({'row' if count == 1 else 'rows'} {listed})"
 
 
 def bridged_gaps_warning(file: str | Path, gaps: int, missing: int, longest_s: float) -> str:
@@ -815,10 +822,7 @@ def read_log(
             )
         keep = np.ones(n, dtype=bool)
         keep[same + 1] = False
-        warnings.append(
-            f"{file}: dropped {same.size} duplicated row(s) "
-            f"({'row' if same.size == 1 else 'rows'} {_list((same + 2).tolist())})"
-        )
+        warnings.append(duplicated_rows_warning(file, same.size, (same + 2).tolist()))
         t = t[keep]
         rows = rows[keep]
         data = {k: v[keep] for k, v in data.items()}
@@ -1012,9 +1016,12 @@ def _fill_gaps(
     return out, new_rows, new_t, positions[breaks_at]
 
 
-def _list(rows: list[int], most: int = 5) -> str:
+def _list(rows: Sequence[int], most: int = 5, total: int | None = None) -> str:
+    """The first ``most`` of ``rows``, and how many in all (``total``, else ``len(rows)``)
+    when there are more."""
+    count = len(rows) if total is None else total
     text = ", ".join(str(r) for r in rows[:most])
-    return text + (f", ... ({len(rows)} in all)" if len(rows) > most else "")
+    return text + (f", ... ({count} in all)" if count > most else "")
 
 
 #: Largest plausible longitudinal specific force of a train, m/s^2 (issue 11: |a| > 20).
