@@ -37,11 +37,7 @@ from slipslide.engine import layout
 from slipslide.engine.loop import run_axle
 from slipslide.errors import InputError
 from slipslide.fusion import FusionResult, FusionSettings, fuse
-from slipslide.fusion.checks import (
-    CHECK_ROWS,
-    accelerometer_before_fusion,
-    disagreement_warning,
-)
+from slipslide.fusion.checks import accelerometer_check_arrays, disagreement_warning
 from slipslide.io.config import (
     AxlesConfig,
     per_axle_values,
@@ -692,13 +688,10 @@ def accelerometer_check(inputs: LogInputs, measured: list[dict[str, NDArray]]) -
         ]
         if any(p[-1] != p[0] for p in pieces):
             rows.append(np.concatenate(pieces))
-    raw = np.array(rows) if rows else None
-    return accelerometer_before_fusion(
-        None if raw is None else (lambda a, b: raw[:, a:b]),
-        lambda a, b: accel[a:b],
-        accel.size,
+    return accelerometer_check_arrays(
+        np.array(rows) if rows else None,
+        accel,
         log.sample_rate_hz,
-        CHECK_ROWS,
         [seg.start for seg in log.segments[1:]],
         sign=1 if config.accelerometer is None else config.accelerometer.sign,
     )

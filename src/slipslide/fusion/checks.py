@@ -323,6 +323,29 @@ def accelerometer_before_fusion(
     )
 
 
+def accelerometer_check_arrays(
+    counted: NDArray[np.float64] | None,
+    accel: NDArray[np.float64],
+    rate: float,
+    breaks: Sequence[int] = (),
+    *,
+    sign: float = 1.0,
+) -> str | None:
+    """:func:`accelerometer_before_fusion` over arrays held whole (:func:`~slipslide.fusion.fuse`,
+    :func:`slipslide.pipeline.fuse_log`): ``counted`` the counted distances (axles x
+    samples, the axles that moved; None: none), ``accel`` the accelerometer (its sign
+    applied), read in chunks of :data:`CHECK_ROWS` as the chunked path reads its own."""
+    return accelerometer_before_fusion(
+        None if counted is None else (lambda a, b: counted[:, a:b]),
+        lambda a, b: accel[a:b],
+        accel.size,
+        rate,
+        CHECK_ROWS,
+        breaks,
+        sign=sign,
+    )
+
+
 def plausibility_warnings(
     result: FusionResult, accel: NDArray[np.float64] | None = None, breaks: Sequence[int] = ()
 ) -> list[str]:

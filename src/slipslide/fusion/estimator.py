@@ -374,18 +374,10 @@ def fuse(
     n, N = y.shape
     said: list[str] = []
     if f is not None and check_accel:
-        from slipslide.fusion.checks import CHECK_ROWS, accelerometer_before_fusion
+        from slipslide.fusion.checks import accelerometer_check_arrays
 
         moved = [i for i in range(n) if not axl[i].is_speed and y[i, -1] != y[i, 0]]
-        counted = y[moved] if moved else None
-        accel_f = f
-        line = accelerometer_before_fusion(
-            None if counted is None else (lambda a, b: counted[:, a:b]),
-            lambda a, b: accel_f[a:b],
-            N,
-            sample_rate_hz,
-            CHECK_ROWS,
-        )
+        line = accelerometer_check_arrays(y[moved] if moved else None, f, sample_rate_hz)
         if line is not None:
             f = None
             said.append(line)
