@@ -544,7 +544,7 @@ def summarise(
     for name in TRAIN_COLUMNS:
         row[name] = figures.last.get(name)
     fused = any(f"{a}_used" in figures.share for a in axles)
-    left_out, dead, shares = [], [], []
+    never_used, dead, shares = [], [], []
     per_axle: dict[str, Any] = {}
     for name, s in axles.items():
         per_axle[f"{name}_distance_raw_m"] = figures.last[f"{name}_distance_raw_m"]
@@ -562,10 +562,10 @@ def summarise(
         if slip is not None:
             shares.append(slip)
         if used == 0.0:
-            left_out.append(name)
+            never_used.append(name)
         if s.get("dead"):
             dead.append(name)
-    row["axles_never_used"] = ", ".join(left_out) if fused else None
+    row["axles_never_used"] = ", ".join(never_used) if fused else None
     row["axles_dead"] = ", ".join(dead) if any("dead" in s for s in axles.values()) else None
     row["slip_share"] = max(shares) if shares else None
     row["warnings"] = len(warnings)

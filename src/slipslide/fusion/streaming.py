@@ -94,7 +94,6 @@ class TrainOdometer:
 
         if accel_sign not in (1, -1) or isinstance(accel_sign, bool):
             raise InputError(f"must be 1 or -1, got {accel_sign!r}", field="accel_sign")
-
         if not axles:
             raise InputError("no axles to fuse")
         if not (
