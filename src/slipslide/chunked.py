@@ -472,6 +472,7 @@ class _Fusion:
         )[0]
         unpowered = np.array([a.powered is False for a in self.axles])
         island_n = int(p["island_n"]) if has_accel else 0
+        anchor_n = int(p["anchor_n"]) if has_accel else 0
         bq = p["bound_pulses"] * p["q_max"]
         tol = p["circumference_tolerance"]
         obs = self._observer()
@@ -522,7 +523,9 @@ class _Fusion:
                 w["state2"], w["flags2"], w["stateb"], w["flagsb"], out, state, used, z, ex,
             )  # fmt: skip
             last = b == self.size
-            e = L - 1 if last else _window_end(np.asarray(used.any(axis=0)), island_n)
+            e = L - 1 if last else _window_end(
+                np.asarray(used.any(axis=0)), island_n, anchor_n
+            )
             skip = emitted - start  # 0 for the first window, else 1 (its start is written)
             if e >= skip:
                 D_l = out[0, : e + 1]
@@ -570,24 +573,27 @@ class _Fusion:
         return {"scales": scales, "intervals": intervals.done()}
 
 
-def _window_end(trusted: NDArray[np.bool_], island_n: int) -> int:
+def _window_end(trusted: NDArray[np.bool_], island_n: int, anchor_n: int = 0) -> int:
     """The last sample of a window (not the log's last) whose result the next window
-    cannot change: its last trusted sample (-1: none), unless the trusted run that ends
-    the window follows a gap and is shorter than ``island_n`` samples (Step 3 rule 5b:
-    what follows decides whether it is an island): then the last trusted sample before
-    that run."""
-    idx = np.flatnonzero(trusted)
-    if idx.size == 0:
-        return -1
-    e = int(idx[-1])
+    cannot change (-1: none), and from which the next window starts.
+
+    It is a trusted sample, in the last trusted run ``[r0, r1]`` of the window that is
+    decided: one that a gap closes within the window, or one that runs to the window's
+    end and either began with the window or is already as long as an island can be
+    (Step 3 rule 5b: what follows a shorter one decides whether it is an island) and as
+    ``anchor_n`` samples (rule 6: the end speed of the gap before it needs that many).
+    Within that run it is ``max(r0, r1 - anchor_n + 1)``: a gap after the run takes its
+    start speed from up to ``anchor_n`` samples of it, which the next window then holds.
+    """
+    need = max(anchor_n, 1)
     L = trusted.size
-    if e == L - 1 and island_n > 0:
-        gaps = np.flatnonzero(~trusted)
-        run0 = int(gaps[-1]) + 1 if gaps.size else 0
-        if run0 > 0 and L - run0 < island_n:
-            before = idx[idx < run0]
-            e = int(before[-1]) if before.size else -1
-    return e
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], trusted.astype(np.int8), [0]))))
+    for r0, r_end in zip(edges[-2::-2], edges[::-2], strict=True):
+        r1 = int(r_end) - 1
+        if r1 == L - 1 and r0 > 0 and (L - r0 < island_n or L - r0 < need):
+            continue  # undecided: what follows the window decides it
+        return max(int(r0), r1 - need + 1)
+    return -1
 
 
 def _samples_first(x: NDArray) -> NDArray:

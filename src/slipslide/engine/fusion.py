@@ -73,6 +73,7 @@ PARAM_DTYPE = np.dtype(
         ("jerk_limit", np.float64),  # m/s^3, how fast the predicted acceleration may change
         ("accel_margin", np.float64),  # m/s^2 beyond the vehicle's limits
         ("island_n", np.int64),  # samples: shorter trusted runs between gaps join them
+        ("anchor_n", np.int64),  # samples beside a gap whose speeds give its end speeds
         ("low_speed", np.float64),  # m/s below which the speed gate widens
         ("low_speed_gate", np.float64),  # m/s added to the gate at standstill
         ("q_max", np.float64),  # m, largest pulse distance
@@ -1088,6 +1089,9 @@ def bridge_gaps(
         ws = np.empty(0)
         corr = 0.0
         if p.has_accel and not (whole or at_start or at_end):
+            if p.anchor_n > 1:
+                va = anchor_speed(f, bias_f[ka], V, trusted, ka, -1, p.anchor_n, T)
+                vb = anchor_speed(f, bias_f[ka], V, trusted, kb, 1, p.anchor_n, T)
             # the accelerometer's speed change from ka, its drift spread over the gap
             w_acc = 0.0
             ws = np.empty(kb - g0 + 1)
@@ -1141,6 +1145,29 @@ def bridge_gaps(
             add_c[kb] += w_start
         elif not (whole or at_end):
             add_c[kb] += e * L + p.a_unc * L * L / 4.0
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def anchor_speed(
+    f: NDArray, b: float, V: NDArray, trusted: NDArray, k0: int, step: int, m: int, T: float
+) -> float:
+    """Step 3, rule 6: a gap's end speed at ``k0`` (its trusted neighbour), the median over
+    up to ``m`` trusted samples of the run beside it (``step`` -1: before, 1: after) of
+    each one's speed carried to ``k0`` by the accelerometer (``f - b``)."""
+    N = V.size
+    vals = np.empty(m)
+    c = 0
+    w = 0.0  # the accelerometer's speed change from sample j to k0
+    j = k0
+    while c < m and 0 <= j < N and trusted[j]:
+        vals[c] = V[j] + w
+        c += 1
+        if step < 0:
+            w += T * (f[j] - b)  # from j - 1 to j
+        else:
+            w -= T * (f[j + 1] - b) if j + 1 < N else 0.0
+        j += step
+    return float(np.median(vals[:c]))
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

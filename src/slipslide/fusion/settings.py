@@ -180,6 +180,15 @@ class FusionSettings:
         "bridged ones is bridged with them (wheels passing through the train's speed in a "
         "long slip or slide; 0: off)",
     )
+    anchor_s: float = setting(
+        2.0,
+        unit="s",
+        minimum=0.0,
+        maximum=60.0,
+        doc="batch, with an accelerometer: a bridged span's end speeds are the median, over "
+        "this long a part of the trusted span beside it, of the speeds carried to the end by "
+        "the accelerometer (0: the end sample's own)",
+    )
     standin_ratio: float = setting(
         0.2,
         unit="1",
