@@ -632,3 +632,59 @@ def test_a_window_ends_before_a_trusted_run_that_may_be_an_island(trusted, islan
     not by what follows it, so the window is written up to the trusted sample before it."""
     flags = np.array([c == "1" for c in trusted])
     assert chunked._window_end(flags, island_n) == end
+
+
+@pytest.fixture(scope="module")
+def slides_dir(tmp_path_factory) -> Path:
+    """120 s at 100 Hz, a free-rolling and a driven axle that slide together four times
+    (3 s each, 26 s apart: no islands), with an accelerometer: at least three bridged gaps."""
+    from tests.test_fusion import DRIVEN, FREE, bump, counts, motion, wheel_distance
+
+    rate = 100.0
+    v, _ = motion(rate)
+    t = np.arange(v.size) / rate
+    slide = sum(bump(t, t0, 3.0, -1.5) for t0 in (10.0, 36.0, 62.0, 88.0))
+    wheel = np.maximum(v + slide, 0.0)
+    accel = np.gradient(v, 1.0 / rate) + np.random.default_rng(3).normal(0.0, 0.02, v.size)
+    folder = tmp_path_factory.mktemp("slides")
+    pacsv.write_csv(
+        pa.table({"time_s": t, "a": counts(wheel_distance(wheel, rate), FREE) % 65536,
+                  "c": counts(wheel_distance(wheel * 1.002, rate), DRIVEN) % 65536,
+                  "accel_mps2": accel}),
+        folder / "log.csv",
+    )  # fmt: skip
+    (folder / "axles.toml").write_text(
+        f'sample_rate_hz = {rate}\n[accelerometer]\ncolumn = "accel_mps2"\n'
+        "[axles.a]\ncircumference_m = 3.0188\npowered = false\n"
+        "[axles.c]\ncircumference_m = 2.9714\npowered = true\n"
+    )
+    return folder
+
+
+def test_a_gaps_end_speeds_by_chunks_as_over_the_whole_log(slides_dir):
+    """Step 3 rule 6's end speeds come from up to ``anchor_s`` of trusted samples beside
+    each gap, some near a window's border (137 rows): each window ends where the next one
+    holds every sample such a median reads, and the outputs equal the whole log's."""
+    import pyarrow.parquet as pq
+
+    _compensate(slides_dir, "log.csv", "whole.parquet")
+    _compensate(slides_dir, "log.csv", "parts.parquet", "--chunk-rows", "137")
+    _same_fused_outputs(slides_dir, "whole.parquet", "parts.parquet")
+    table = pq.read_table(slides_dir / "whole.parquet", columns=["a_used", "c_used"])
+    used = (table.column("a_used").to_numpy() + table.column("c_used").to_numpy()) > 0
+    assert np.count_nonzero(np.diff(used.astype(np.int8)) == -1) >= 3  # bridged gaps
+
+
+@pytest.mark.parametrize(
+    ("trusted", "anchor_n", "end"),
+    [
+        ("1111011111", 3, 7),  # a long run at the end: the next gap's anchors held
+        ("1111011", 3, 1),  # a run shorter than the anchors at the end: held whole
+        ("1110100", 3, 4),  # a run a gap closes: decided, from its start
+        ("0111111", 3, 4),
+        ("1111111", 1, 6),  # one sample: the last trusted one, as without anchors
+    ],
+)
+def test_a_window_ends_where_the_next_holds_a_gaps_anchors(trusted, anchor_n, end):
+    flags = np.array([c == "1" for c in trusted])
+    assert chunked._window_end(flags, 0, anchor_n) == end
