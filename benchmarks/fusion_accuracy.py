@@ -6,7 +6,10 @@ exactly as ``slipslide compensate`` does, and scored against the generator's tru
 
 * fused max |distance error| against the physical limit of the run: the max |error| its
   best free-rolling axle shows with creep only (``<axle>_adhered_distance_m`` of the
-  truth, in the declared circumference) plus one pulse;
+  truth, in the declared circumference) plus one pulse; and, a diagnostic with no floor,
+  against the mean of the free-rolling axles with creep only: railsim's free wheels are
+  0-0.3 % off their declared circumference, and without an absolute reference no
+  estimator can tell which of them is right;
 * the best raw axle, the bounds' coverage and their width against +/-(5 m + 5 %);
 * clean runs: the largest change of an axle's distance, and the intervals found;
 * single-axle runs: the share of the slip/slide error removed, fusion vs the paper's
@@ -117,13 +120,24 @@ def score_run(job: tuple[str, str, int]) -> dict[str, Any]:
         raw_final[name] = float(e[-1])
     out["best_raw_max_m"] = min(raw_max.values())
     limits = []
+    adhered = []  # the free-rolling axles' adhered distances, the dead ones left out
     for name, axle in axles.items():
         key = f"{name}_adhered_distance_m"
         if axle.powered is False and key in truth:
             adh = np.interp(t, truth["time_s"], truth[key])
             adh = adh - adh[0]
             limits.append(float(np.max(np.abs(adh - d_true))) + axle.pulse_distance_m)
+            if name not in train.dead:
+                adhered.append(adh)
     out["limit_m"] = min(limits) if limits else None
+    # what the free-rolling axles' mean shows with creep only: the limit of an estimator
+    # that cannot tell which of them has the true circumference (a diagnostic, no floor)
+    out["limit_mean_m"] = (
+        float(np.max(np.abs(np.mean(adhered, axis=0) - d_true)))
+        + max(a.pulse_distance_m for a in axles.values())
+        if adhered
+        else None
+    )
     inside = (d_true >= train.distance_lo_m - 1e-9) & (d_true <= train.distance_hi_m + 1e-9)
     out["inside"] = float(inside.mean())
     half = (train.distance_hi_m - train.distance_lo_m) / 2
@@ -209,6 +223,15 @@ def floors(rows: list[dict[str, Any]]) -> list[str]:
             f"- worst within 0.3 m of the limit: {worst:+.3f} m ({w['scenario']} seed "
             f"{w['seed']}), {verdict(worst <= 0.3)}"
         )
+        means = [r for r in multi if r.get("limit_mean_m") is not None]
+        if means:
+            g = [r["fused_max_m"] - r["limit_mean_m"] for r in means]
+            out.append(
+                "  - (diagnostic, no floor) against the free-rolling axles' mean with creep "
+                "only, which no estimator without an absolute reference can beat when their "
+                f"circumferences differ: median {statistics.median(g):+.3f} m, worst "
+                f"{max(g):+.3f} m over {len(means)} runs"
+            )
     worse = [r for r in rows if r["fused_max_m"] > r["best_raw_max_m"] + 1e-9]
     out.append(
         f"- never worse than the best raw axle: {len(worse)} of {len(rows)} runs worse"
