@@ -77,6 +77,13 @@ How this reference reads the places where docs/fusion.md leaves a choice
     a free-rolling one is used) keeps ``E_i(k) = false``, so rule 8 follows its own
     count there. Rule 6's ``Va, Aa, Vb, Ab`` and ``b_a`` are then those at the ends of the
     joined gap, and rule 7's creep term skips the island (its ``U`` is empty).
+21. Step 3 rule 6, the anchors (:func:`anchor_speeds`): ``anchor_n = round(anchor_s / T)``
+    (Python's ``round``); only an interior gap with an accelerometer and ``anchor_n > 1``
+    takes the medians, both carried with the one ``b_a`` (F2's bias after ``ka``), also
+    for ``Vb``. The medians replace ``Va, Vb`` in the bridge only: rule 7's ``v_g`` keeps
+    rule 5's ``V(ka)``, ``V(kb)``. "Trusted" is after rule 5b (an island stops the walk);
+    the walk also stops at a sample of another gap. The sums are accumulated from the
+    gap's end outwards, one sample at a time.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -125,6 +132,7 @@ class Params:
     accel_margin: float = 0.5
     standin_ratio: float = 0.2
     island_s: float = 15.0
+    anchor_s: float = 2.0
     jerk_limit: float = 2.0
     low_speed: float = 1.0
     low_speed_gate: float = 0.2
@@ -723,6 +731,9 @@ def smoother(
             k += 1
         gaps.append((g0, k - 1))
 
+    # the end speeds of an interior accelerometer bridge: medians over anchor_n trusted
+    # samples beside the gap (reading 21)
+    anchor_n = round(p.anchor_s / T)
     open_ = np.zeros(n)  # rule 7's open part inside a gap
     C_add = np.zeros(n)  # rule 7's C increments, at the sample from which they hold
     for g0, g1 in gaps:
@@ -758,6 +769,8 @@ def smoother(
             Ab = clamp(A[kb], -d_max, a_max)
             if has_accel:
                 b_a = f2.bias[ka]
+                if anchor_n > 1:
+                    Va, Vb = anchor_speeds(V, f, b_a, trusted, ka, kb, anchor_n, T)
                 w = {ka: 0.0}
                 for k in range(g0, kb + 1):
                     w[k] = w[k - 1] + T * (f[k] - b_a)
@@ -773,7 +786,8 @@ def smoother(
                     h01 = -2 * x**3 + 3 * x**2
                     h11 = x**3 - x**2
                     V[k] = h00 * Va + h10 * L * Aa + h01 * Vb + h11 * L * Ab
-            e_w = p.speed_uncertainty + p.speed_gate_ratio * max(Va, Vb)
+            # rule 7's v_g takes rule 5's Va, Vb at ka, kb (not the anchors' medians)
+            e_w = p.speed_uncertainty + p.speed_gate_ratio * max(V[ka], V[kb])
             for k in range(g0, g1 + 1):
                 tau = (k - ka) * T
                 if tau <= L / 2:
@@ -857,6 +871,53 @@ def smoother(
             "scale_ties": f1.extra["scale_ties"],
         },
     )
+
+
+def median(values: list[float]) -> float:
+    """The middle value; of an even count the mean of the middle two."""
+    ordered = sorted(values)
+    m = len(ordered)
+    if m % 2:
+        return ordered[m // 2]
+    return (ordered[m // 2 - 1] + ordered[m // 2]) / 2
+
+
+def anchor_speeds(
+    V: list[float],
+    f: list[float] | np.ndarray,
+    b_a: float,
+    trusted: list[bool],
+    ka: int,
+    kb: int,
+    anchor_n: int,
+    T: float,
+) -> tuple[float, float]:
+    """Step 3 rule 6, an interior gap with an accelerometer: ``Va, Vb`` as medians over the
+    trusted samples next to the gap, each carried to the gap's end by the accelerometer.
+
+    ``Va = median(V(j) + sum_{i=j+1..ka} T (f(i) - b_a))`` over ``j = ka, ka-1, ..`` while
+    ``j >= 0``, ``ka - j < anchor_n`` and ``j`` is trusted (stopping at the first that is
+    not); ``Vb = median(V(j) - sum_{i=kb+1..j} T (f(i) - b_a))`` over ``j = kb, kb+1, ..``
+    while ``j <= N-1``, ``j - kb < anchor_n`` and ``j`` is trusted. ``V(j)`` are rule 5's
+    values (rule 5b applied: ``trusted`` is false on an island).
+    """
+    n = len(V)
+    before = []
+    carried = 0.0  # sum_{i=j+1..ka} T (f(i) - b_a)
+    j = ka
+    while j >= 0 and ka - j < anchor_n and trusted[j]:
+        before.append(V[j] + carried)
+        carried += T * (f[j] - b_a)
+        j -= 1
+    after = []
+    carried = 0.0  # sum_{i=kb+1..j} T (f(i) - b_a)
+    j = kb
+    while j <= n - 1 and j - kb < anchor_n and trusted[j]:
+        after.append(V[j] - carried)
+        j += 1
+        if j <= n - 1:
+            carried += T * (f[j] - b_a)
+    return median(before), median(after)
 
 
 def intervals(state_row: np.ndarray, z_row: np.ndarray, raw_row: np.ndarray):

@@ -360,6 +360,7 @@ def reference_inputs(counts, axles, sample_rate_hz, accel, vehicle, settings) ->
         accel_margin=settings.accel_margin_mps2,
         standin_ratio=settings.standin_ratio,
         island_s=settings.island_s,
+        anchor_s=settings.anchor_s,
         jerk_limit=settings.jerk_limit_mps3,
         low_speed=settings.low_speed_mps,
         low_speed_gate=settings.low_speed_gate_mps,
@@ -679,6 +680,7 @@ def random_settings(draw):
         "accel_margin_mps2": st.floats(0.0, 2.0),
         "standin_ratio": st.floats(0.0, 1.0),
         "island_s": st.floats(0.0, 30.0),
+        "anchor_s": st.floats(0.0, 5.0),
         "jerk_limit_mps3": st.floats(0.2, 10.0),
         "low_speed_mps": st.floats(0.1, 3.0),
         "low_speed_gate_mps": st.floats(0.0, 0.5),
@@ -949,3 +951,71 @@ def test_a_short_trusted_island_in_a_long_slide_is_bridged(engine):
     error_off = np.max(np.abs(np.asarray(res_off.distance_m) - true))
     assert error_on < 0.5 * error_off, (error_on, error_off)
     assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
+
+
+def _emergency_brake_slide():
+    """50 Hz, 14 s: 12 m/s, an emergency brake at 1.3 m/s^2 from 1 s (0.4 s onset) to rest
+    at about 10.2 s. Every axle, the free-rolling a0 among them, slides 0.5 m/s below the
+    train from 3 s (within 0.15 s) and re-adheres over 1.5 s up to 7 s. An accelerometer
+    with a 0.03 m/s^2 bias and 0.02 m/s^2 noise. Returns counts, axles, rate, accel, true
+    speed."""
+    from slipslide import Axle
+
+    rate = 50.0
+    t = np.arange(round(14 * rate)) / rate
+    accel_true = -1.3 / (1 + np.exp(-(t - 1.0) / 0.4))
+    speed = np.maximum(12.0 + np.cumsum(accel_true) / rate, 0.0)
+    slide = 0.5 * _smooth_window(t, 3.0, 7.0, 0.15, 1.5)
+    wheel = np.maximum(speed - slide, 0.0)
+    rng = np.random.default_rng(5)
+    accel = np.gradient(speed, 1 / rate) + 0.03 + 0.02 * rng.standard_normal(t.size)
+    counts, axles = {}, {}
+    for i, (c, ppr, pw) in enumerate([UNPOWERED, POWERED_1]):
+        counts[f"a{i}"] = pulse_counts(
+            distance(wheel, rate), c, ppr, phase=0.37 * (i + 1) % 1, start=0
+        )
+        axles[f"a{i}"] = Axle(circumference_m=c, pulses_per_rev=ppr, powered=pw, name=f"a{i}")
+    return counts, axles, rate, accel, speed
+
+
+def test_a_bridge_takes_its_end_speeds_from_before_the_detector_lag(engine):
+    """docs/fusion.md Step 3 rule 6, the anchors: under an emergency brake every axle slides
+    at once, so nothing rolls free to compare with and the detector lags: the trusted
+    samples right next to the gap are on wheels already 0.32 m/s below the train (rule 5's
+    Va and Vb), and the accelerometer bridge between them carries that error over the 3 s
+    gap. With anchor_s = 2 s the bridge's end speeds are the medians of 2 s of trusted
+    samples beside the gap carried to its ends by the accelerometer, mostly from before the
+    wheels left the train's speed. Measured max |D - true|: 0.214 m with anchor_s = 2, 1.097
+    m with anchor_s = 0 (whose bounds then miss the truth); the gap's worst speed error 0.086
+    and 0.320 m/s. The engine agrees with the reference with the rule and without it."""
+    counts, axles, rate, accel, speed = _emergency_brake_slide()
+    names = list(axles)
+    true = distance(speed, rate)
+    vehicle = engine.Vehicle(max_accel_mps2=A_MAX, max_decel_mps2=D_MAX)
+    runs = {}
+    for anchor_s in (2.0, 0.0):
+        fs = engine.FusionSettings(anchor_s=anchor_s)
+        ref = fuse_reference(**reference_inputs(counts, axles, rate, accel, vehicle, fs))
+        res = engine.fuse(counts, axles, rate, accel=accel, vehicle=vehicle, settings=fs)
+        assert_agrees(res, ref, names)
+        runs[anchor_s] = ref
+    ref, ref_off = runs[2.0], runs[0.0]
+
+    # one interior gap over the slide, the same with either setting (the rule moves no
+    # sample in or out of a gap); its trusted ends are on wheels off the train's speed
+    assert ref.extra["gaps"] == ref_off.extra["gaps"]
+    assert len(ref.extra["gaps"]) == 1
+    g0, g1 = ref.extra["gaps"][0]
+    assert 3.0 * rate < g0 < 4.0 * rate and 5.5 * rate < g1 < 7.0 * rate
+    ka, kb = g0 - 1, g1 + 1
+    assert speed[ka] - ref.speed[ka] > 0.25 and speed[kb] - ref.speed[kb] > 0.25
+    gap = slice(g0, g1 + 1)
+    speed_error = np.max(np.abs(ref.speed[gap] - speed[gap]))
+    speed_error_off = np.max(np.abs(ref_off.speed[gap] - speed[gap]))
+    assert speed_error < 0.15 < 0.25 < speed_error_off, (speed_error, speed_error_off)
+
+    # the known distance: the anchored bridge is the better estimate, and its bounds hold
+    error = np.max(np.abs(ref.distance - true))
+    error_off = np.max(np.abs(ref_off.distance - true))
+    assert error < 0.35 and error_off > 0.8 and error < 0.4 * error_off, (error, error_off)
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)

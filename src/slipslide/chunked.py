@@ -523,9 +523,7 @@ class _Fusion:
                 w["state2"], w["flags2"], w["stateb"], w["flagsb"], out, state, used, z, ex,
             )  # fmt: skip
             last = b == self.size
-            e = L - 1 if last else _window_end(
-                np.asarray(used.any(axis=0)), island_n, anchor_n
-            )
+            e = L - 1 if last else _window_end(np.asarray(used.any(axis=0)), island_n, anchor_n)
             skip = emitted - start  # 0 for the first window, else 1 (its start is written)
             if e >= skip:
                 D_l = out[0, : e + 1]
