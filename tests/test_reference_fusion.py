@@ -980,14 +980,15 @@ def _emergency_brake_slide():
 
 def test_a_bridge_takes_its_end_speeds_from_before_the_detector_lag(engine):
     """docs/fusion.md Step 3 rule 6, the anchors: under an emergency brake every axle slides
-    at once, so nothing rolls free to compare with and the detector lags: the trusted
-    samples right next to the gap are on wheels already 0.32 m/s below the train (rule 5's
-    Va and Vb), and the accelerometer bridge between them carries that error over the 3 s
-    gap. With anchor_s = 2 s the bridge's end speeds are the medians of 2 s of trusted
-    samples beside the gap carried to its ends by the accelerometer, mostly from before the
-    wheels left the train's speed. Measured max |D - true|: 0.214 m with anchor_s = 2, 1.097
-    m with anchor_s = 0 (whose bounds then miss the truth); the gap's worst speed error 0.086
-    and 0.320 m/s. The engine agrees with the reference with the rule and without it."""
+    at once, nothing rolls free to compare with, and the trusted samples right next to the
+    gap are on wheels 0.32 m/s below the train (rule 5's Va: the detector's lag at the
+    slide's start; Vb: the wheels still recovering); the accelerometer bridge between them
+    carries that error over the 3 s gap. With anchor_s = 2 s the bridge's end speeds are
+    the medians of 2 s of trusted samples beside the gap, carried to its ends by the
+    accelerometer, most of them where the wheels still (before) or again (after) roll with
+    the train. Measured max |D - true|: 0.214 m with anchor_s = 2, 1.097 m with anchor_s = 0
+    (whose bounds then miss the truth); the gap's worst speed error 0.086 and 0.320 m/s.
+    The engine agrees with the reference with the rule and without it."""
     counts, axles, rate, accel, speed = _emergency_brake_slide()
     names = list(axles)
     true = distance(speed, rate)
