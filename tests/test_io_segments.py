@@ -339,3 +339,59 @@ def test_a_long_bridged_gap_is_warned_that_its_inside_is_a_straight_line(tmp_pat
             warnings = log.warnings
         line = next(w for w in warnings if "bridged by spreading" in w)
         assert ("a max_gap_s below the gap splits the log there instead" in line) is long
+
+
+@pytest.mark.parametrize("chunk_rows", ["0", "700"])
+def test_the_fused_bounds_widen_inside_a_filled_gap(tmp_path, capsys, monkeypatch, chunk_rows):
+    """A 4 s gap bridged by filling (max_gap_s = 5) while the train accelerates at
+    0.5 m/s^2: the counters step evenly there, so the fused distance follows the chord,
+    about 1 m off the truth. The bounds widen by what the vehicle's limits allow,
+    a tau (L - tau) / 2 (passenger: 1.5 m/s^2 below, 3.0 m/s^2 above), on top of the
+    fusion's own widths (the same run with the widening taken out), and hold the truth;
+    at every real sample they are the fusion's own. By chunks as at once."""
+    import slipslide.chunked
+    import slipslide.pipeline
+
+    rate, q = 100.0, 2.97 / 60
+    t_all = np.arange(0.0, 60.0, 1 / rate)
+    accel = np.interp(t_all, [0, 2, 40, 42], [0, 0.5, 0.5, 0])
+    v = np.maximum(np.cumsum(accel) / rate, 0.0)
+    x = np.concatenate([[0.0], np.cumsum((v[1:] + v[:-1]) / 2) / rate])
+    keep = (t_all < 20.0) | (t_all >= 24.0)  # 20.00 .. 23.99 s missing
+    _write(tmp_path / "log.csv", np.round(t_all[keep], 2),
+           np.floor(x / q + 0.3).astype(np.int64)[keep])  # fmt: skip
+    (tmp_path / "axles.toml").write_text(
+        'sample_rate_hz = 100.0\n[vehicle]\nclass = "passenger"\n'
+        "[axles.a1]\ncircumference_m = 2.97\npulses_per_rev = 60\npowered = false\n"
+    )
+    (tmp_path / "settings.toml").write_text("max_gap_s = 5.0\n")
+
+    def bounds(out: str) -> dict[str, np.ndarray]:
+        code = main(["compensate", str(tmp_path / "log.csv"), "--axles",
+                     str(tmp_path / "axles.toml"), "--settings", str(tmp_path / "settings.toml"),
+                     "-o", str(tmp_path / out), "--chunk-rows", chunk_rows])  # fmt: skip
+        assert code == 0, capsys.readouterr().err
+        res = pacsv.read_csv(tmp_path / out).to_pydict()
+        return {k: np.asarray(res[k]) for k in ("time_s", "train_distance_m",
+                                                "train_distance_lo_m", "train_distance_hi_m")}  # fmt: skip
+
+    got = bounds("out.csv")
+    with monkeypatch.context() as mp:
+        for module in (slipslide.pipeline, slipslide.chunked):
+            mp.setattr(module, "filled_widths", lambda *args: None)
+        own = bounds("own.csv")
+    # the gap's 400 samples filled, 20.00 .. 23.99 s, between the real 19.99 and 24.00 s
+    np.testing.assert_allclose(got["time_s"][[1999, 2000, 2399, 2400]], [19.99, 20.0, 23.99, 24.0])
+    d = got["train_distance_m"]
+    np.testing.assert_array_equal(d, own["train_distance_m"])
+    inside = slice(2000, 2400)
+    assert np.max(np.abs(d[inside] - x[inside])) > 0.8  # the chord, far off the truth
+    assert np.all(
+        (got["train_distance_lo_m"] <= x + 1e-9) & (x <= got["train_distance_hi_m"] + 1e-9)
+    )
+    tau = (np.arange(2000, 2400) - 1999) / rate
+    room = tau * (4.01 - tau) / 2  # the chord's room, per m/s^2
+    for key, a in (("train_distance_lo_m", -1.5), ("train_distance_hi_m", 3.0)):
+        np.testing.assert_allclose(got[key][inside] - own[key][inside], a * room, atol=1e-9)
+        real = np.r_[0:2000, 2400 : d.size]
+        np.testing.assert_array_equal(got[key][real], own[key][real])

@@ -79,6 +79,7 @@ from slipslide.segments import (
     FusedOffsets,
     axle_wrap_message,
     counter_step,
+    filled_widths,
     fused_break,
     fused_wrap_warnings,
     short_part_message,
@@ -1235,6 +1236,23 @@ class _Run:
                 out[lo - ga : hi - ga] = 1 if iv["corr"] < 0 else 2
         return out
 
+    def _filled(self, ga: int, gb: int) -> tuple[NDArray, NDArray] | None:
+        """:func:`slipslide.segments.filled_widths` at samples ``[ga, gb)``, from the rows
+        around them out to a real sample on either side (a filled gap is at most
+        ``max_gap_s`` long)."""
+        sc = self.scanned
+        m = int(self.settings.max_gap_s * sc.sample_rate_hz) + 2
+        while True:
+            a0, b0 = max(ga - m, 0), min(gb + m, sc.size)
+            rows = sc.store.read("rows", a0, b0)
+            if (a0 == 0 or rows[0] != 0) and (b0 == sc.size or rows[-1] != 0):
+                break
+            m *= 2
+        w = filled_widths(
+            rows, 1.0 / sc.sample_rate_hz, self.vehicle.max_accel_mps2, self.vehicle.max_decel_mps2
+        )
+        return None if w is None else (w[0][ga - a0 : gb - a0], w[1][ga - a0 : gb - a0])
+
     def _columns(
         self, ga: int, gb: int, a: int, b: int, stores: list[ChunkStore], fu: ChunkStore | None
     ) -> dict[str, NDArray]:
@@ -1269,6 +1287,10 @@ class _Run:
         cols["train_distance_m"] = f["D"] + o.distance_m
         cols["train_distance_lo_m"] = f["lo"] + (o.distance_m - o.under_m)
         cols["train_distance_hi_m"] = f["hi"] + (o.distance_m + o.over_m)
+        widths = self._filled(ga, gb)
+        if widths is not None:  # inside the short gaps filled (as fuse_log)
+            cols["train_distance_lo_m"] -= widths[0]
+            cols["train_distance_hi_m"] += widths[1]
         for i, name in enumerate(self.names):
             cols[f"{name}_distance_m"] = f["z"][:, i] + o.axle_m[i]
             cols[f"{name}_speed_mps"] = np.where(

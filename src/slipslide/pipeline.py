@@ -65,6 +65,7 @@ from slipslide.segments import (
     FusedOffsets,
     compensate_segments,
     compensate_speed_segments,
+    filled_widths,
     fused_break,
     fused_wrap_warnings,
     gap_pulses,
@@ -660,9 +661,21 @@ def fuse_log(
             )
         parts.append(part)
         measured[j] = {}  # the part's counts are no longer needed
-    if len(parts) == 1:
-        return parts[0]
-    return _join_parts(parts, offsets)
+    joined = parts[0] if len(parts) == 1 else _join_parts(parts, offsets)
+    widths = (
+        filled_widths(
+            log.rows, 1.0 / log.sample_rate_hz, vehicle.max_accel_mps2, vehicle.max_decel_mps2
+        )
+        if log.counters  # the rows are the counters' samples (not a speed channel's grid)
+        else None
+    )
+    if widths is None:
+        return joined
+    return dataclasses.replace(
+        joined,
+        distance_lo_m=joined.distance_lo_m - widths[0],
+        distance_hi_m=joined.distance_hi_m + widths[1],
+    )
 
 
 def accelerometer_check(inputs: LogInputs, measured: list[dict[str, NDArray]]) -> str | None:

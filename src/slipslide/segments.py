@@ -218,6 +218,31 @@ def fused_break(
     )
 
 
+def filled_widths(
+    rows: NDArray[np.int64], T: float, a_max: float, d_max: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+    """How far below and above the fused distance the true one may be inside the short
+    gaps :func:`slipslide.io.logs.read_log` filled (``rows`` 0: a filled sample; None: no
+    filled sample).
+
+    A filled gap's counters step evenly, so the fused distance there follows the chord
+    between the real samples at its ends, ``tau`` after the first and ``L`` between them;
+    a train whose acceleration stays within ``[-d_max, a_max]`` is at most
+    ``d_max tau (L - tau) / 2`` ahead of that chord and ``a_max tau (L - tau) / 2``
+    behind it. Zero at every real sample (the counters are exact there).
+    """
+    filled = rows == 0
+    if not filled.any():
+        return None
+    n = rows.size
+    idx = np.arange(n)
+    before = np.maximum.accumulate(np.where(filled, -1, idx))
+    after = np.minimum.accumulate(np.where(filled, n, idx)[::-1])[::-1]
+    tau = (idx - before) * T
+    q = np.where(filled & (before >= 0) & (after < n), tau * ((after - before) * T - tau) / 2, 0.0)
+    return a_max * q, d_max * q
+
+
 def axle_wrap_message(name: str, row: int | None) -> str:
     """What the per-axle methods say of a gap where axle ``name``'s counter may have
     wrapped at ``max_speed_mps`` (:func:`gap_pulses`): its step is not added."""

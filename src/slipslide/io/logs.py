@@ -132,8 +132,8 @@ def bridged_gaps_warning(file: str | Path, gaps: int, missing: int, longest_s: f
     if longest_s > LONG_BRIDGE_S:
         line += (
             ": inside a bridged gap the speed is the gap's mean speed and the distance a "
-            "straight line, and the fused bounds there do not allow for the train's "
-            "acceleration (a minute's gap across a start: 22 m off, outside them); "
+            "straight line (the fused bounds widen there by what the vehicle's acceleration "
+            "limits allow: 1 m/s^2 gives +/-450 m at a minute's gap's middle); "
             "a max_gap_s below the gap splits the log there instead"
         )
     return line
