@@ -101,7 +101,7 @@ def plot_train(
             for a, b in zip(np.flatnonzero(on == 1), np.flatnonzero(on == -1), strict=True):
                 ax[0].axvspan(t[a], t[b - 1], color=color, alpha=0.12, lw=0)
     ax[1].set_ylabel("compensated - counted, m")
-    ax[1].legend(loc="upper right", fontsize=8, ncol=min(len(names), 5))
+    ax[1].legend(loc="best", fontsize=8, ncol=min(len(names), 5))  # off the final steps
     d = np.asarray(train.distance_m)
     ax[2].plot(t, np.asarray(train.distance_hi_m) - d, color="tab:orange", ls="--",
                label="hi - distance")  # fmt: skip
