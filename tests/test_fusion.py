@@ -13,6 +13,7 @@ from hypothesis import settings as hsettings
 from hypothesis import strategies as st
 
 from slipslide import Axle
+from slipslide.counter import unwrap_counts
 from slipslide.errors import InputError
 from slipslide.fusion import FusionSettings, TrainOdometer, Vehicle, fuse
 
@@ -476,3 +477,65 @@ def test_bad_accelerometer_input_is_one_line_exit_2(
     lines = err.strip().splitlines()
     assert len(lines) == 1 and message in lines[0] and "Traceback" not in err
     assert out.read_text() == "keep me\n"
+
+
+def test_streaming_with_times_fills_a_gap_as_the_reader_does(tmp_path: Path) -> None:
+    """Rows given with their ``time_s``, with jitter, dropouts of 0.3 and 0.9 s and an
+    exact duplicate row: the recorded result equals the causal batch over the log as
+    ``read_log`` reads it (the gaps filled), bit for bit; fed the same rows without their
+    times, the 0.9 s dropout alone costs metres. A time that goes back is refused."""
+    from slipslide.io.logs import read_log, read_signal
+
+    rate = 50.0
+    rng = np.random.default_rng(5)
+    v, x = motion(rate, 60.0)
+    t = np.arange(v.size) / rate
+    axle_a = Axle(circumference_m=3.0, powered=False)
+    axle_b = Axle(circumference_m=2.9, powered=True)
+    n_a = counts(x, axle_a) % 65536
+    n_b = counts(wheel_distance(v + bump(t, 20.0, 2.0, 1.2), rate), axle_b) % 65536
+    accel = np.round(np.gradient(v, 1.0 / rate) + rng.normal(0, 0.05, v.size), 4)
+    keep = np.ones(v.size, bool)
+    keep[1000:1015] = False  # 0.3 s
+    keep[2000:2045] = False  # 0.9 s, at 12 m/s
+    idx = np.flatnonzero(keep)
+    idx = np.sort(np.concatenate([idx, [500]]))  # row 500 twice
+    times = np.round(t + rng.uniform(-0.004, 0.004, t.size), 4)[idx]
+    lines = ["time_s,a,b,acc"] + [
+        f"{float(times[i])!r},{n_a[k]},{n_b[k]},{float(accel[k])!r}" for i, k in enumerate(idx)
+    ]
+    (tmp_path / "log.csv").write_text("\n".join(lines) + "\n")
+    axles = {"a": axle_a, "b": axle_b}
+    log = read_log(tmp_path / "log.csv", axles, sample_rate_hz=rate)
+    assert log.time_s.size == v.size and len(log.segments) == 1  # filled, not split
+    unwrapped = {n: unwrap_counts(log.counters[n], axles[n], sample_rate_hz=rate).counts
+                 for n in axles}  # fmt: skip
+    batch = fuse(unwrapped, axles, rate, accel=read_signal(tmp_path / "log.csv", "acc", log),
+                 smooth=False)  # fmt: skip
+    odo = TrainOdometer(axles, rate, accel=True, record=True)
+    untimed = TrainOdometer(axles, rate, accel=True)
+    for i, k in enumerate(idx):
+        est = odo.update([n_a[k], n_b[k]], accel[k], time_s=times[i])
+        late = untimed.update([n_a[k], n_b[k]], accel[k])
+    streamed = odo.finish()
+    for field in ("distance_m", "speed_mps", "distance_lo_m", "distance_hi_m"):
+        np.testing.assert_array_equal(getattr(streamed, field), getattr(batch, field))
+    assert odo.warnings == []  # a 16-bit counter of 5 cm pulses does not wrap in 0.9 s
+    assert abs(est.distance_m - x[-1]) < 0.3
+    assert abs(late.distance_m - x[-1]) > 5.0  # 0.9 s at 12 m/s taken as one period
+    with pytest.raises(InputError, match=r"field 'time_s': time goes back"):
+        odo.update([n_a[-1], n_b[-1]], accel[-1], time_s=float(times[-1]) - 1.0)
+    with pytest.raises(InputError, match="on every row or on none"):
+        odo.update([n_a[-1], n_b[-1]], accel[-1])
+
+
+def test_streaming_warns_of_a_gap_a_counter_may_have_wrapped_in() -> None:
+    """An 8-bit counter of 5 cm pulses spans 12.8 m: a 1 s dropout at max_speed_mps = 70
+    could hide a wrap. The gap is filled from the step modulo the range and said."""
+    axle = Axle(circumference_m=3.0, counter_bits=8, powered=False)
+    odo = TrainOdometer({"a": axle}, 10.0)
+    for k in range(30):
+        odo.update([(k * 2) % 256], time_s=k / 10)
+    assert odo.warnings == []
+    odo.update([(40 * 2) % 256], time_s=4.0)
+    assert len(odo.warnings) == 1 and "the counter of a may have wrapped" in odo.warnings[0]

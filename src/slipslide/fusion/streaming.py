@@ -9,6 +9,15 @@ An accelerometer is used as given: a streaming unit cannot look ahead to check i
 against the axles, as the batch paths do before fusing (they leave an accelerometer that
 reads against the axles out, :func:`slipslide.pipeline.fuse_log`); a backwards one
 (a wrong ``sign``) is fused here as it reads.
+
+Rows given with their ``time_s`` may come with gaps in time: each step counts as the
+whole number of sample periods nearest to it (at least one), as
+:func:`slipslide.io.logs.read_log` counts them, and the missing samples are filled as it
+fills a short gap (each counter's step spread evenly, the accelerometer interpolated),
+so the distance after a dropout is the counters' own. A dropout so long that a counter
+could have wrapped in it unseen (``max_speed_mps`` over its range) is filled all the
+same and said in :attr:`TrainOdometer.warnings`; the batch runs split a log at a gap
+longer than ``max_gap_s`` instead.
 """
 
 from __future__ import annotations
@@ -66,7 +75,11 @@ class TrainOdometer:
         1, or -1 when the sensor points backwards (the axles file's ``[accelerometer]
         sign``): each row's value is multiplied by it.
     record : bool
-        Keep every output so that :meth:`finish` can return a :class:`FusionResult`.
+        Keep every output so that :meth:`finish` can return a :class:`FusionResult`
+        (one sample per sample period: the samples filled in a gap in time included).
+    max_speed_mps : float
+        Fastest the train can run, m/s: a gap in time over which a counter could have
+        wrapped at this speed is warned about (:attr:`warnings`).
 
     Examples
     --------
@@ -89,6 +102,7 @@ class TrainOdometer:
         accel: bool = False,
         accel_sign: int = 1,
         record: bool = False,
+        max_speed_mps: float = 70.0,
     ) -> None:
         from slipslide.engine import fusion as eng
 
@@ -140,6 +154,12 @@ class TrainOdometer:
         self._pending: list[tuple[NDArray[np.int64], float]] | None = []
         self.record = record
         self._rows: list[tuple] = []
+        self.max_speed_mps = float(max_speed_mps)
+        #: What the unit noticed (a gap in time over which a counter may have wrapped).
+        self.warnings: list[str] = []
+        self._last: tuple[float, NDArray[np.int64], float] | None = None  # time, raw, f
+        self._timed: bool | None = None  # rows come with time_s (None: no row yet)
+        self._estimate: TrainEstimate | None = None  # the last timed row's
 
     @classmethod
     def from_axles_file(
@@ -156,8 +176,8 @@ class TrainOdometer:
         (unless ``settings`` is given), as ``slipslide compensate`` reads them.
 
         A streaming unit cannot look ahead: a backwards accelerometer is not found and
-        left out here as the batch runs do, nor can a gap in time be said (one row is one
-        sample period): README, "Fused train odometry".
+        left out here as the batch runs do (README, "Fused train odometry"); a gap in time
+        is filled when the rows come with their ``time_s`` (:meth:`update`).
         """
         from slipslide.io.config import read_axles
 
@@ -181,7 +201,10 @@ class TrainOdometer:
         )
 
     def update(
-        self, counts_row: Sequence[int] | NDArray, accel: float | None = None
+        self,
+        counts_row: Sequence[int] | NDArray,
+        accel: float | None = None,
+        time_s: float | None = None,
     ) -> TrainEstimate:
         """Take one row of raw counter values (one per axle, in the axles' order).
 
@@ -189,7 +212,14 @@ class TrainOdometer:
         it when it shows motion (docs/fusion.md Step 1). Until it is full the estimate is
         provisional (the axles' mean counter distance and speed, unbounded); the recorded
         result (:meth:`finish`) is the batch one throughout.
+
+        ``time_s``, the row's time (s, given on every row or on none): a step of more than
+        one sample period is a gap, filled before this row (module docstring).
         """
+        timed = time_s is not None
+        if self._timed is not None and timed != self._timed:
+            raise InputError("give time_s on every row or on none", field="time_s")
+        self._timed = timed
         raw = counts_row
         if not (isinstance(raw, np.ndarray) and raw.dtype == np.int64):
             raw = self._checked(counts_row)
@@ -205,6 +235,57 @@ class TrainOdometer:
             if accel is not None:
                 raise InputError("this odometer was made without an accelerometer", field="accel")
             f = 0.0
+        if time_s is not None:
+            return self._timed_row(raw, f, time_s)
+        return self._one(raw, f)
+
+    def _timed_row(self, raw: NDArray[np.int64], f: float, time_s: float) -> TrainEstimate:
+        """A row at ``time_s``: the samples of a gap before it filled first."""
+        t = float(time_s)
+        if not math.isfinite(t):
+            raise InputError(f"needs a finite time, got {time_s!r}", field="time_s")
+        last = self._last
+        if last is not None:
+            dt = t - last[0]
+            if dt == 0 and np.array_equal(raw, last[1]) and f == last[2] and self._estimate:
+                return self._estimate  # an exact duplicate row: taken once, as read_log does
+            if not dt > 0:
+                raise InputError(
+                    f"time goes back or repeats: {t!r} s after {last[0]!r} s", field="time_s"
+                )
+            m = max(round(dt * self.sample_rate_hz), 1)  # sample periods, nearest
+            if m > 1:
+                mod = self._st[:, 2]
+                bad = np.flatnonzero((raw < 0) | (raw >= mod))
+                if bad.size == 0:  # (a bad value is refused with its axle below)
+                    self._fill(last[1], raw, last[2], f, m, dt)
+        self._last = (t, raw.copy(), f)
+        self._estimate = self._one(raw, f)
+        return self._estimate
+
+    def _fill(
+        self, before: NDArray[np.int64], raw: NDArray[np.int64], f0: float, f1: float, m: int,
+        dt: float,
+    ) -> None:  # fmt: skip
+        """The ``m - 1`` samples of a gap, as :func:`slipslide.io.logs.read_log` fills."""
+        mod = self._st[:, 2]
+        step = (raw - before) % mod
+        wraps = [
+            name
+            for name, axle, q in zip(self.names, self._axles, self._q.tolist(), strict=True)
+            if dt * self.max_speed_mps >= axle.counter_modulus * q
+        ]
+        if wraps:
+            self.warnings.append(
+                f"a gap of {dt:.6g} s in time: the counter of {', '.join(wraps)} may have "
+                f"wrapped in it unseen (at max_speed_mps = {self.max_speed_mps:g}); its step "
+                "across the gap taken as the distance"
+            )
+        for j in range(1, m):
+            self._one((before + (step * j) // m) % mod, f0 + (f1 - f0) * j / m)
+
+    def _one(self, raw: NDArray[np.int64], f: float) -> TrainEstimate:
+        """One sample period's row, checked."""
         pending = self._pending
         if pending is not None:
             # the first second is buffered: the observers' start is fitted to it
