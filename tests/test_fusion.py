@@ -539,3 +539,28 @@ def test_streaming_warns_of_a_gap_a_counter_may_have_wrapped_in() -> None:
     assert odo.warnings == []
     odo.update([(40 * 2) % 256], time_s=4.0)
     assert len(odo.warnings) == 1 and "the counter of a may have wrapped" in odo.warnings[0]
+
+
+@pytest.mark.parametrize("sign", [1, -1])
+def test_streaming_warns_once_of_an_accelerometer_that_reads_against_the_axles(sign: int) -> None:
+    """The batch runs check the accelerometer's sign over the whole log before fusing;
+    a streaming unit checks it second by second and warns once, after 30 s of evidence,
+    when it reads against the axles (it still fuses it as given). Mounted right: no word."""
+    rate = 50.0
+    rng = np.random.default_rng(11)
+    v, x = motion(rate, 120.0)
+    axle_a = Axle(circumference_m=3.0, powered=False)
+    axle_b = Axle(circumference_m=2.9, powered=True)
+    n_a, n_b = counts(x, axle_a) % 65536, counts(x, axle_b) % 65536
+    accel = sign * (np.gradient(v, 1.0 / rate) + rng.normal(0, 0.05, v.size))
+    odo = TrainOdometer({"a": axle_a, "b": axle_b}, rate, accel=True)
+    said = []
+    for k in range(v.size):
+        odo.update([n_a[k], n_b[k]], accel[k])
+        if odo.warnings and not said:
+            said.append(k / rate)
+    if sign == 1:
+        assert odo.warnings == []
+    else:
+        assert len(odo.warnings) == 1 and "reads against the axles" in odo.warnings[0]
+        assert 30.0 <= said[0] <= 60.0  # as soon as 30 s of evidence say so

@@ -8,7 +8,9 @@ that result exactly. Memory without recording: the records of the train and the 
 An accelerometer is used as given: a streaming unit cannot look ahead to check its sign
 against the axles, as the batch paths do before fusing (they leave an accelerometer that
 reads against the axles out, :func:`slipslide.pipeline.fuse_log`); a backwards one
-(a wrong ``sign``) is fused here as it reads.
+(a wrong ``sign``) is fused here as it reads, and said once in
+:attr:`TrainOdometer.warnings` when 30 s of the axles' acceleration say so
+(:class:`_SignWatch`).
 
 Rows given with their ``time_s`` may come with gaps in time: each step counts as the
 whole number of sample periods nearest to it (at least one), as
@@ -160,6 +162,7 @@ class TrainOdometer:
         self._last: tuple[float, NDArray[np.int64], float] | None = None  # time, raw, f
         self._timed: bool | None = None  # rows come with time_s (None: no row yet)
         self._estimate: TrainEstimate | None = None  # the last timed row's
+        self._watch = _SignWatch(self.sample_rate_hz) if accel else None
 
     @classmethod
     def from_axles_file(
@@ -343,6 +346,14 @@ class TrainOdometer:
         if first and start is not None:
             self._eng.restart_from(self._train, self._ax, self._p, start, f, self._out)
         self._first = False
+        watch = self._watch
+        if watch is not None:  # the accelerometer's sign, second by second
+            watch.fsum += f
+            watch.k += 1
+            if watch.k == watch.n:
+                line = watch.second(self._z[self._n :])
+                if line is not None:
+                    self.warnings.append(line)
         ax = self._ax
         out = self._out
         if self.record:
@@ -417,3 +428,66 @@ class TrainOdometer:
             False,
             excluded,
         )
+
+
+class _SignWatch:
+    """The accelerometer's sign against the axles, as a streaming unit can check it
+    (:func:`slipslide.fusion.checks.sign_correlation` checks a whole log): each second
+    the axles' acceleration (the median over the axles of the second difference of their
+    counted distances a second apart) against the accelerometer's mean over the two
+    seconds it spans; once at least :data:`SIGN_WATCH_S` of them vary by at least
+    :data:`~slipslide.fusion.checks.SIGN_MIN_STD_MPS2` and correlate below
+    :data:`~slipslide.fusion.checks.SIGN_CORRELATION`, one warning. The unit still fuses
+    the accelerometer as given (changing its estimator mid-run would make it another)."""
+
+    def __init__(self, rate: float) -> None:
+        self.n = max(1, round(rate))  # rows in a second
+        self.span = self.n / rate  # s
+        self.k = 0
+        self.fsum = 0.0
+        self.y: list[NDArray[np.float64]] = []  # the last three seconds' counted distances
+        self.f: list[float] = []  # the last two seconds' mean accelerometer
+        self.count = 0
+        self.mean = [0.0, 0.0]
+        self.m2 = [0.0, 0.0]
+        self.co = 0.0
+        self.done = False
+
+    def second(self, y: NDArray[np.float64]) -> str | None:
+        """A second ended at counted distances ``y`` (per axle): the warning, once."""
+        from slipslide.fusion.checks import SIGN_CORRELATION, SIGN_MIN_STD_MPS2
+
+        self.y = [*self.y[-2:], y.copy()]
+        self.f = [*self.f[-1:], self.fsum / self.k]
+        self.k = 0
+        self.fsum = 0.0
+        if self.done or len(self.y) < 3:
+            return None
+        y0, y1, y2 = self.y
+        a = float(np.median((y2 - 2 * y1 + y0) / self.span**2))
+        x = (self.f[0] + self.f[1]) / 2
+        self.count += 1
+        c = self.count
+        dx, da = x - self.mean[0], a - self.mean[1]
+        self.mean = [self.mean[0] + dx / c, self.mean[1] + da / c]
+        self.m2 = [self.m2[0] + dx * (x - self.mean[0]), self.m2[1] + da * (a - self.mean[1])]
+        self.co += dx * (a - self.mean[1])
+        if c * self.span < SIGN_WATCH_S or self.m2[0] <= 0.0:
+            return None
+        if math.sqrt(self.m2[1] / c) < SIGN_MIN_STD_MPS2:
+            return None
+        r = self.co / math.sqrt(self.m2[0] * self.m2[1])
+        if r >= SIGN_CORRELATION:
+            return None
+        self.done = True
+        return (
+            f"the accelerometer reads against the axles (correlation {r:.2f} with their "
+            f"acceleration over {c * self.span:.0f} s): is [accelerometer] sign right? (-1 "
+            "when the sensor points backwards); this unit still fuses it as given, and its "
+            "estimates where the train coasts on it are not to be trusted"
+        )
+
+
+#: Seconds of the axles' and the accelerometer's accelerations before the streaming
+#: sign check says anything (the batch check reads the whole log).
+SIGN_WATCH_S = 30.0
