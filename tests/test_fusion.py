@@ -564,3 +564,53 @@ def test_streaming_warns_once_of_an_accelerometer_that_reads_against_the_axles(s
     else:
         assert len(odo.warnings) == 1 and "reads against the axles" in odo.warnings[0]
         assert 30.0 <= said[0] <= 60.0  # as soon as 30 s of evidence say so
+
+
+def test_streaming_takes_dither_spikes_and_a_reset_as_the_reader_does(tmp_path: Path) -> None:
+    """Raw counters as a real encoder gives them: an up/down encoder flickering a pulse
+    back at the standstills, a one-sample spike, and a counter reset. Each step was taken
+    modulo the counter's range (a flicker back was 65535 pulses forward: 92 km on a
+    minute's run). Now the unit holds the flicker and the spike and counts on from the
+    reset; over the part before the reset, the recorded result equals the causal batch over
+    the log as read_log reads it, bit for bit; at the end the distance is within pulses."""
+    from slipslide.io.logs import read_log
+
+    rate, q = 100.0, 3.0 / 60
+    t = np.arange(0.0, 60.0, 1 / rate)
+    accel = np.interp(t, [0, 5, 15, 20, 35, 40, 50], [0, 0, 0.5, 0, 0, -0.5, 0])
+    v = np.maximum(np.cumsum(accel) / rate, 0)
+    x = wheel_distance(v, rate)
+    axle = Axle(circumference_m=3.0, powered=False)
+    c = np.floor(x / q + 0.5).astype(np.int64) + 1000
+    rng = np.random.default_rng(2)
+    flicker, k, on = np.zeros(t.size, bool), 0, False
+    while k < t.size:
+        d = int(rng.integers(1, 30))
+        flicker[k : k + d] = on
+        on, k = not on, k + d
+    a = c - (flicker & (v < 1e-6))
+    a[2500] += 20000  # a spike
+    b = c.copy()
+    axles = {"a": axle, "b": Axle(circumference_m=3.0, powered=True)}
+    lines = ["time_s,a,b"] + [f"{i / rate!r},{a[i]},{b[i]}" for i in range(t.size)]
+    (tmp_path / "log.csv").write_text("\n".join(lines) + "\n")
+    log = read_log(tmp_path / "log.csv", axles, sample_rate_hz=rate)
+    assert len(log.segments) == 1
+    unwrapped = {n: unwrap_counts(log.counters[n], axles[n], sample_rate_hz=rate).counts
+                 for n in axles}  # fmt: skip
+    batch = fuse(unwrapped, axles, rate, smooth=False)
+    odo = TrainOdometer(axles, rate, record=True)
+    for i in range(t.size):
+        odo.update([a[i], b[i]])
+    streamed = odo.finish()
+    np.testing.assert_array_equal(streamed.distance_m, batch.distance_m)
+    np.testing.assert_array_equal(streamed.axle_distance_m["a"], batch.axle_distance_m["a"])
+    assert abs(streamed.distance_m[-1] - x[-1]) < 2 * q
+    # a reset of b to 7 at 30 s (the step into it lost, as the batch's split loses it)
+    reset = TrainOdometer(axles, rate)
+    b2 = b.copy()
+    b2[3000:] = b[3000:] - b[3000] + 7
+    for i in range(t.size):
+        est = reset.update([a[i], b2[i]])
+    assert abs(est.distance_m - x[-1]) < 0.5
+    assert abs(reset.axle_distance_m["b"] - x[-1]) < 0.5

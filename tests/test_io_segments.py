@@ -222,12 +222,16 @@ def test_the_fused_bounds_never_narrow_at_a_break(tmp_path, capsys, kind, chunk_
 def test_a_counter_that_counts_down_is_refused_with_its_row(tmp_path, capsys, method, chunk_rows):
     # found by a new user: a reversing train's counters gave "a part of the log between
     # breaks has 1 sample(s)". A counter that keeps counting down is now refused in one
-    # line naming the file, the column and the first row where it goes down.
+    # line naming the file, the column and the first row where it goes down by more than
+    # the dither a wheel rocking at a pulse edge makes (counter.DITHER_PULSES, held).
+    from slipslide.counter import DITHER_PULSES
+
     t = np.round(np.arange(4000) * 0.01, 2)
     v = np.where(t < 20.0, 2.0, -2.0)  # 2 m/s forward for 20 s, then backwards
     distance = np.concatenate([[0.0], np.cumsum(v[:-1]) * 0.01])
     counts = counts_from_distance(distance, AXLE, start=30000)
-    first_down = int(np.flatnonzero(np.diff(counts) < 0)[0]) + 1  # its sample
+    below = np.maximum.accumulate(counts) - counts
+    first_down = int(np.flatnonzero(below > DITHER_PULSES)[0])  # its sample
     _write_axles(tmp_path, {"free": counts, "driven": counts}, t)
     out = tmp_path / "out.csv"
     out.write_text("old\n")
@@ -395,3 +399,53 @@ def test_the_fused_bounds_widen_inside_a_filled_gap(tmp_path, capsys, monkeypatc
         np.testing.assert_allclose(got[key][inside] - own[key][inside], a * room, atol=1e-9)
         real = np.r_[0:2000, 2400 : d.size]
         np.testing.assert_array_equal(got[key][real], own[key][real])
+
+
+def test_hold_dither_holds_a_count_a_pulse_or_two_back_and_carries_across_batches() -> None:
+    from slipslide.io.logs import hold_dither
+
+    v = np.array([5, 6, 5, 5, 6, 7, 6, 4, 3, 9, 8, 10], np.int64)
+    out, held = hold_dither(v)
+    # 5 under 6 twice, 6 under 7, 4 under 7 is 3 below: left for the reset/reversal rules
+    np.testing.assert_array_equal(out, [5, 6, 6, 6, 6, 7, 7, 4, 4, 9, 9, 10])
+    np.testing.assert_array_equal(held, [2, 3, 6, 8, 10])
+    for cut in range(1, v.size):  # batch by batch, the previous batch's last output carried
+        first, h1 = hold_dither(v[:cut])
+        second, h2 = hold_dither(v[cut:], int(first[-1]))
+        np.testing.assert_array_equal(np.concatenate([first, second]), out)
+        np.testing.assert_array_equal(np.concatenate([h1, h2 + cut]), held)
+    same, none = hold_dither(np.arange(10, dtype=np.int64))
+    assert none.size == 0 and same.base is None  # nothing to hold: the values as given
+
+
+@pytest.mark.parametrize("chunk_rows", ["0", "700"])
+def test_an_encoder_rocking_at_a_pulse_edge_at_a_standstill_is_held_not_split(
+    tmp_path, capsys, chunk_rows
+):
+    """A new user's up/down encoder at standstill flickers between two counts (1-30
+    samples each): each flicker back was a counter reset, the log split 49 times and the
+    distance a pulse longer each time (+2.4 m). The flicker is held at the higher count,
+    said once, and the distance is the counters' own."""
+    rate, q = 100.0, 3.0188 / 60  # _write_axles' axles
+    t = np.round(np.arange(0.0, 60.0, 1 / rate), 2)
+    accel = np.interp(t, [0, 5, 15, 20, 35, 40, 50], [0, 0, 0.5, 0, 0, -0.5, 0])
+    v = np.maximum(np.cumsum(accel) / rate, 0)
+    x = np.concatenate([[0.0], np.cumsum((v[1:] + v[:-1]) / 2) / rate])
+    c = np.floor(x / q + 0.5).astype(np.int64) + 1000
+    rng = np.random.default_rng(2)
+    flicker, k, on = np.zeros(t.size, bool), 0, False
+    while k < t.size:
+        d = int(rng.integers(1, 30))
+        flicker[k : k + d] = on
+        on, k = not on, k + d
+    rocking = c - (flicker & (v < 1e-6))
+    _write_axles(tmp_path, {"free": rocking, "driven": c}, t)
+    out = tmp_path / "out.csv"
+    assert _main(tmp_path, out, "--chunk-rows", chunk_rows) == 0
+    err = capsys.readouterr().err
+    assert "counter reset" not in err
+    assert err.count("pulses below the count before them") == 1, err
+    assert "axle 'free'" in err and "a wheel rocking at a pulse edge" in err
+    res = pacsv.read_csv(out).to_pydict()
+    assert res["free_distance_raw_m"][-1] == pytest.approx(res["driven_distance_raw_m"][-1])
+    assert abs(res["train_distance_m"][-1] - x[-1]) < 2 * q

@@ -42,6 +42,12 @@ class Unwrapped:
     spikes: NDArray[np.int64]
 
 
+#: Pulses a counter may read below the count before it and still be that count: an
+#: up/down (quadrature) encoder whose wheel rocks at a pulse edge at a standstill
+#: (:func:`slipslide.io.logs.hold_dither`, the streaming unwrap).
+DITHER_PULSES = 2
+
+
 def max_step_pulses(axle: Axle, sample_rate_hz: float, max_speed_mps: float) -> int:
     """Largest plausible counter step in one sample: ``ceil(v_max*T*P/c) + 1`` pulses."""
     return math.ceil(max_speed_mps / sample_rate_hz / axle.pulse_distance_m) + 1

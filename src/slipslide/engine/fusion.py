@@ -1213,6 +1213,33 @@ def distance_bounds(p: Any, driven: NDArray, out: NDArray) -> None:
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def unwrap_step(st: NDArray, raw: int, first: bool) -> None:
+    """One raw counter value into an axle's count, as the batch reader takes a log
+    (:func:`slipslide.io.logs.hold_dither`, the spike and reset rules of
+    :func:`slipslide.counter.unwrap_counts` and :func:`slipslide.io.logs.read_log`).
+    ``st``: last good raw value, count, modulus, raw value seen last, largest plausible
+    step, dither (pulses). A value a pulse or two back from the last good one is held
+    (dither); a plausible step forward from it is counted; an implausible one is held
+    (a one-sample spike) unless it is a plausible step from the value seen last, which
+    then started again elsewhere (a reset: the step into it lost, as the batch's)."""
+    if first:
+        st[0] = raw
+        st[3] = raw
+        return
+    mod = st[2]
+    step = (raw - st[0]) % mod
+    if step <= st[4]:
+        st[1] += step
+        st[0] = raw
+    elif mod - step > st[5]:  # not dither: a spike, or a reset
+        again = (raw - st[3]) % mod
+        if st[3] != st[0] and again <= st[4]:
+            st[1] += again
+            st[0] = raw
+    st[3] = raw
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def stream_row(
     raw: NDArray,
     f: float,
@@ -1225,21 +1252,20 @@ def stream_row(
     z: NDArray,
     out: NDArray,
 ) -> int:
-    """One streamed row of raw counter values: unwrap, Step 1 + Step 2, the axles'
-    compensated distances. ``st`` (n, 3) int64 holds per axle the previous raw value, the
-    count and the modulus; ``q`` the pulse distances; ``z`` (2n) the compensated distances
-    then the previous measured distances; ``out`` gets ``D, V, A, lo, hi``. Returns the
-    index of an axle whose value is outside its counter's range, else -1 (then nothing
-    changed)."""
+    """One streamed row of raw counter values: unwrap (:func:`unwrap_step`), Step 1 +
+    Step 2, the axles' compensated distances. ``st`` (n, 6) int64 holds per axle the
+    last good raw value, the count, the modulus, the raw value seen last, the largest
+    plausible step and the dither (pulses); ``q`` the pulse distances; ``z`` (2n) the
+    compensated distances then the previous measured distances; ``out`` gets ``D, V, A,
+    lo, hi``. Returns the index of an axle whose value is outside its counter's range,
+    else -1 (then nothing changed)."""
     n = ax.shape[0]
     for i in range(n):
         if raw[i] < 0 or raw[i] >= st[i, 2]:
             return i
     y = np.empty(n)
     for i in range(n):
-        if not first:
-            st[i, 1] += (raw[i] - st[i, 0]) % st[i, 2]
-        st[i, 0] = raw[i]
+        unwrap_step(st[i], raw[i], first)
         y[i] = st[i, 1] * q[i]
     D_prev = train[0].D
     prev = np.empty(n)

@@ -34,6 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipslide.axle import Axle
+from slipslide.counter import DITHER_PULSES, max_step_pulses
 from slipslide.errors import InputError
 from slipslide.fusion.estimator import (
     FusionResult,
@@ -145,15 +146,22 @@ class TrainOdometer:
         )[0]
         self._train = np.zeros(1, dtype=eng.TRAIN_DTYPE)
         self._n = n
-        # per axle: previous raw value, count, counter modulus (int64); pulse distances
-        self._st = np.zeros((n, 3), dtype=np.int64)
+        # per axle (int64): last good raw value, count, counter modulus, raw value seen
+        # last, largest plausible step, dither (engine.fusion.unwrap_step); pulse distances
+        self._st = np.zeros((n, 6), dtype=np.int64)
         self._st[:, 2] = [a.counter_modulus for a in self._axles]
+        self._st[:, 4] = [
+            max_step_pulses(a, float(sample_rate_hz), max_speed_mps) for a in self._axles
+        ]
+        self._st[:, 5] = DITHER_PULSES
+        self._pst = self._st.copy()  # the same, over the first second's buffered rows
         self._q = np.array([a.pulse_distance_m for a in self._axles])
         self._z = np.zeros(2 * n)  # compensated distances, then the previous measured ones
         self._out = np.zeros(5)
         self._first = True
         # the first second's rows, buffered until the observers' start is fitted to them
         self._pending: list[tuple[NDArray[np.int64], float]] | None = []
+        self._counts: list[NDArray[np.int64]] = []  # their unwrapped counts
         self.record = record
         self._rows: list[tuple] = []
         self.max_speed_mps = float(max_speed_mps)
@@ -300,9 +308,11 @@ class TrainOdometer:
                     field=self.names[i],
                 )
             pending.append((raw.copy(), f))
+            for i in range(self._n):  # unwrapped as the compiled step will
+                self._eng.unwrap_step(self._pst[i], int(raw[i]), len(pending) == 1)
+            self._counts.append(self._pst[:, 1].copy())
             if len(pending) < start_samples(self.sample_rate_hz):
-                steps = (raw - pending[0][0]) % self._st[:, 2]  # within a second: no wrap
-                y = float(np.mean(steps * self._q))
+                y = float(np.mean(self._pst[:, 1] * self._q))
                 t = (len(pending) - 1) / self.sample_rate_hz
                 return TrainEstimate(
                     speed_mps=y / t if t > 0 else 0.0,
@@ -321,9 +331,8 @@ class TrainOdometer:
         pending = self._pending
         assert pending is not None
         self._pending = None
-        raws = np.array([r for r, _ in pending], dtype=np.int64)
-        steps = np.diff(raws, axis=0) % self._st[:, 2]
-        y = np.vstack([np.zeros((1, self._n)), np.cumsum(steps, axis=0)]) * self._q
+        y = np.array(self._counts, dtype=np.float64) * self._q
+        self._counts = []
         start = observer_starts(np.ascontiguousarray(y.T), self._axles, self.sample_rate_hz)
         estimate = self._row(pending[0][0], pending[0][1], start)
         for raw, f in pending[1:]:

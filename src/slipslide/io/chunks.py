@@ -272,7 +272,7 @@ def scan_log(
     for counter_type in (pa.int64(), pa.float64()):
         raw = ChunkStore(folder, "raw")
         try:
-            t, dropped, rows_read = _first_pass(
+            t, dropped, rows_read, held = _first_pass(
                 p, axles, mapping, chunk_rows, counter_type, raw, accel_column
             )
         except _Restart as exc:
@@ -291,7 +291,7 @@ def scan_log(
         raise problem
     if rows_read == 0:
         raise InputError("no data rows (header only)", file=file)
-    warnings: list[str] = []
+    warnings: list[str] = list(held)  # as read_log: the dither first, then the duplicates
     if dropped:
         count, first_rows = dropped
         warnings.append(logs.duplicated_rows_warning(file, count, first_rows))
@@ -459,9 +459,11 @@ def _first_pass(
     counter_type: Any,
     out: ChunkStore,
     accel: str | None = None,
-) -> tuple[NDArray[np.float64], tuple[int, list[int]] | None, int]:
-    """Read every batch: convert, check, drop duplicated rows; the rows and counters to
-    ``out``; returns the times (s, the whole log), the duplicates and the rows read."""
+) -> tuple[NDArray[np.float64], tuple[int, list[int]] | None, int, list[str]]:
+    """Read every batch: convert, check, hold each counter's dither
+    (:func:`logs.hold_dither`), drop duplicated rows; the rows and counters to ``out``;
+    returns the times (s, the whole log), the duplicates, the rows read and the dither
+    warnings."""
     file = str(p)
     names = list(axles)
     from slipslide.io.memory import estimate_rows
@@ -472,6 +474,7 @@ def _first_pass(
     prev_t: float | None = None
     prev_c: NDArray[np.int64] | None = None
     n_dropped, dropped_rows = 0, list[int]()
+    dither: dict[str, tuple[int, list[int]]] = {}  # per axle: samples held, first rows
     offset = 0
     kind = ""
     for collector, columns in _batches(p, mapping, chunk_rows, counter_type, accel):
@@ -491,7 +494,13 @@ def _first_pass(
         c = np.empty((m, len(names)), np.int64)
         for j, (name, axle) in enumerate(axles.items()):
             logs.check_counter_range(counts[name], axle, file, mapping[name], offset)
-            c[:, j] = counts[name]
+            before = None if prev_c is None else int(prev_c[j])
+            values, at = logs.hold_dither(counts[name], before)
+            if at.size:
+                count, first_rows = dither.get(name, (0, []))
+                first_rows += (offset + at[: max(0, 5 - len(first_rows))] + 1).tolist()
+                dither[name] = (count + at.size, first_rows)
+            c[:, j] = values
         # steps from the previous batch's last row on
         tt = t if prev_t is None else np.concatenate([[prev_t], t])
         cc = c if prev_c is None else np.concatenate([prev_c[None, :], c])
@@ -523,7 +532,8 @@ def _first_pass(
         prev_t, prev_c = float(t[-1]), c[-1].copy()
         offset += m
     dropped = (n_dropped, dropped_rows) if n_dropped else None
-    return times.array(), dropped, offset
+    held = [logs.dither_warning(file, n, *dither[n]) for n in names if n in dither]
+    return times.array(), dropped, offset, held
 
 
 def _fill(
