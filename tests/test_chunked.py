@@ -447,10 +447,35 @@ def sign_dir(tmp_path_factory) -> Path:
     keep = np.ones(columns["time_s"].size, bool)
     keep[3000:3300] = False  # 3 s: a long gap, at speed
     pacsv.write_csv(pa.table({k: v[keep] for k, v in columns.items()}), folder / "flipped-gap.csv")
+    columns["accel_mps2"] = -columns["accel_mps2"] / 9.80665  # as mounted, but in g
+    pacsv.write_csv(pa.table(columns), folder / "in-g.csv")
     return folder
 
 
 LEFT_OUT = "left out, the train fused from the axles alone"
+
+
+def test_an_accelerometer_in_g_is_left_out_before_fusing(sign_dir, capsys):
+    """The accelerometer's column in g (0.102 of m/s^2): both paths say its gain on the
+    axles' acceleration and fuse without it, as for a backwards one (the same outputs
+    as the axles file without an accelerometer, by chunks as over the whole log)."""
+    import pyarrow.parquet as pq
+
+    err = {}
+    for axles in ("axles.toml", "none.toml"):
+        for rows in ("0", str(ROWS)):
+            capsys.readouterr()
+            _compensate(sign_dir, "in-g.csv", f"g-{axles}-{rows}.parquet", "--chunk-rows",
+                        rows, axles=axles)  # fmt: skip
+            err[axles, rows] = capsys.readouterr().err.replace(f"g-{axles}-{rows}", "out")
+    said = [line for line in err["axles.toml", "0"].splitlines() if "the accelerometer" in line]
+    assert err["axles.toml", str(ROWS)] == err["axles.toml", "0"]
+    assert len(said) == 1 and LEFT_OUT in said[0] and "give its column in m/s^2" in said[0]
+    gain = float(re.search(r"reads ([0-9.]+) times the axles' acceleration", said[0])[1])
+    assert 0.05 < gain < 0.15
+    for rows in ("0", str(ROWS)):
+        a_table = pq.read_table(sign_dir / f"g-axles.toml-{rows}.parquet")
+        assert a_table.equals(pq.read_table(sign_dir / f"g-none.toml-{rows}.parquet"))
 
 
 @pytest.mark.parametrize("log", ["flipped.csv", "flipped-gap.csv"])

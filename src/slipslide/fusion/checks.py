@@ -39,6 +39,10 @@ SIGN_CORRELATION = -0.3
 SIGN_MIN_STD_MPS2 = 0.02
 #: seconds of log the sign check needs
 SIGN_MIN_S = 10.0
+#: the accelerometer's gain on the axles' acceleration (its regression on theirs) outside
+#: this range is the wrong unit (in g it is about 0.1); simulated runs of both generators
+#: with the right one: 0.44-1.22
+GAIN_RANGE = (0.25, 4.0)
 #: samples the checks of a whole result read at a time (bounded memory): the chunked
 #: path's default chunk (:data:`slipslide.io.memory.DEFAULT_CHUNK_ROWS`), so by default
 #: both paths merge the sign check's correlation over the same chunks, to the same bits
@@ -212,7 +216,21 @@ def sign_correlation(
     chunk_rows: int,
     breaks: Sequence[int] = (),
 ) -> float | None:
-    """The correlation of the accelerometer with the axles' acceleration, reading the
+    """The correlation of :func:`accelerometer_fit` (None where it says nothing)."""
+    fit = accelerometer_fit(raw_of, accel_of, size, rate, chunk_rows, breaks)
+    return None if fit is None else fit[0]
+
+
+def accelerometer_fit(
+    raw_of: Callable[[int, int], NDArray[np.float64]] | None,
+    accel_of: Callable[[int, int], NDArray[np.float64]],
+    size: int,
+    rate: float,
+    chunk_rows: int,
+    breaks: Sequence[int] = (),
+) -> tuple[float, float] | None:
+    """The correlation of the accelerometer with the axles' acceleration, and its gain on
+    it (the slope of its regression on theirs: 1 in the right unit), reading the
     axles' counted distances ``raw_of(a, b)`` (axles x samples ``[a, b)``, dead axles left
     out; None: none left) and the accelerometer ``accel_of(a, b)`` (its sign applied)
     ``chunk_rows`` samples at a time; None where it says nothing.
@@ -267,7 +285,8 @@ def sign_correlation(
     std = np.sqrt(moments.m2 / moments.n)
     if std[1] < SIGN_MIN_STD_MPS2 or std[0] == 0.0 or moments.low == moments.high:
         return None
-    return float(np.clip(moments.co / np.sqrt(moments.m2[0] * moments.m2[1]), -1.0, 1.0))
+    r = float(np.clip(moments.co / np.sqrt(moments.m2[0] * moments.m2[1]), -1.0, 1.0))
+    return r, float(moments.co / moments.m2[1])
 
 
 def sign_by_chunks(
@@ -302,10 +321,11 @@ def accelerometer_before_fusion(
     sign: float = 1.0,
 ) -> str | None:
     """The line to warn with when the accelerometer reads against the axles, checked
-    before fusing (None: fuse with it): its :func:`sign_correlation` below
-    :data:`SIGN_CORRELATION`. The caller then fuses without it, as if the axles file
-    declared none; it is not flipped, since a wrong column could read against the axles
-    too. ``sign``: the declared ``[accelerometer] sign`` (for the advice).
+    before fusing (None: fuse with it): its correlation (:func:`accelerometer_fit`) below
+    :data:`SIGN_CORRELATION`, or its gain outside :data:`GAIN_RANGE` (the wrong unit).
+    The caller then fuses without it, as if the axles file declared none; it is not
+    flipped (nor scaled), since a wrong column could read against the axles too.
+    ``sign``: the declared ``[accelerometer] sign`` (for the advice).
 
     ``raw_of`` reads the counted distances of every axle that moved in the log (each
     part's counts from its first sample, times the pulse distance; an axle whose count
@@ -313,13 +333,22 @@ def accelerometer_before_fusion(
     report it dead, and before fusing nothing else is known of it); both batch paths
     read the same values.
     """
-    r = sign_correlation(raw_of, accel_of, size, rate, chunk_rows, breaks)
-    if r is None or r >= SIGN_CORRELATION:
+    fit = accelerometer_fit(raw_of, accel_of, size, rate, chunk_rows, breaks)
+    if fit is None:
+        return None
+    r, gain = fit
+    if r < SIGN_CORRELATION:
+        return (
+            f"the accelerometer reads against the axles (correlation {r:.2f} with their "
+            "acceleration): left out, the train fused from the axles alone; if it points "
+            f"backwards set [accelerometer] sign = {-sign:g}"
+        )
+    if GAIN_RANGE[0] <= gain <= GAIN_RANGE[1]:
         return None
     return (
-        f"the accelerometer reads against the axles (correlation {r:.2f} with their "
-        "acceleration): left out, the train fused from the axles alone; if it points "
-        f"backwards set [accelerometer] sign = {-sign:g}"
+        f"the accelerometer reads {gain:.3g} times the axles' acceleration (1 in m/s^2; "
+        f"{1 / 9.80665:.3g} in g): left out, the train fused from the axles alone; give "
+        "its column in m/s^2"
     )
 
 
