@@ -43,6 +43,10 @@ SIGN_MIN_S = 10.0
 #: this range is the wrong unit (in g it is about 0.1); simulated runs of both generators
 #: with the right one: 0.44-1.22
 GAIN_RANGE = (0.25, 4.0)
+#: ... where they correlate at least this well (the unit scales the accelerometer, not
+#: its correlation; where every wheel slides for long, the axles' acceleration is far
+#: from the train's and the gain says nothing)
+GAIN_MIN_CORRELATION = 0.8
 #: samples the checks of a whole result read at a time (bounded memory): the chunked
 #: path's default chunk (:data:`slipslide.io.memory.DEFAULT_CHUNK_ROWS`), so by default
 #: both paths merge the sign check's correlation over the same chunks, to the same bits
@@ -343,8 +347,8 @@ def accelerometer_before_fusion(
             "acceleration): left out, the train fused from the axles alone; if it points "
             f"backwards set [accelerometer] sign = {-sign:g}"
         )
-    if GAIN_RANGE[0] <= gain <= GAIN_RANGE[1]:
-        return None
+    if r < GAIN_MIN_CORRELATION or GAIN_RANGE[0] <= gain <= GAIN_RANGE[1]:
+        return None  # a gain says the unit only where the two clearly move together
     return (
         f"the accelerometer reads {gain:.3g} times the axles' acceleration (1 in m/s^2; "
         f"{1 / 9.80665:.3g} in g): left out, the train fused from the axles alone; give "
