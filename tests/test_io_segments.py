@@ -449,3 +449,21 @@ def test_an_encoder_rocking_at_a_pulse_edge_at_a_standstill_is_held_not_split(
     res = pacsv.read_csv(out).to_pydict()
     assert res["free_distance_raw_m"][-1] == pytest.approx(res["driven_distance_raw_m"][-1])
     assert abs(res["train_distance_m"][-1] - x[-1]) < 2 * q
+
+
+def test_the_per_axle_method_holds_dither_in_batch_and_streaming() -> None:
+    """compensate_axle and the streaming Odometer on raw counts with a flicker of two
+    samples a pulse back (it was refused as a counter reset): held, the same counts."""
+    from slipslide import Odometer
+
+    raw = np.concatenate([np.arange(100, 400), [399, 398, 398, 399, 400], np.arange(401, 700)])
+    res = compensate_axle(raw.astype(np.int64), AXLE, 100.0)
+    odo = Odometer(AXLE, sample_rate_hz=100.0, record=True)
+    for c in raw.tolist():
+        odo.update(c)
+    streamed = odo.finish()
+    np.testing.assert_array_equal(streamed.distance_raw_m, res.distance_raw_m)
+    from slipslide.counter import unwrap_counts
+
+    counts = unwrap_counts(raw, AXLE, sample_rate_hz=100.0).counts
+    assert np.diff(counts).min() == 0 and counts[-1] == 599  # 399 held over the flicker

@@ -44,8 +44,44 @@ class Unwrapped:
 
 #: Pulses a counter may read below the count before it and still be that count: an
 #: up/down (quadrature) encoder whose wheel rocks at a pulse edge at a standstill
-#: (:func:`slipslide.io.logs.hold_dither`, the streaming unwrap).
+#: (:func:`slipslide.counter.hold_dither`, the streaming unwrap).
 DITHER_PULSES = 2
+
+
+def hold_dither(
+    values: NDArray[np.int64], before: int | None = None
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """A counter column with its dither held: a value 1..:data:`DITHER_PULSES` below the
+    output before it (``before``: the previous batch's last output) takes that output,
+    so the count never steps back by a pulse or two; a larger step back is left for the
+    reset and reversal rules. Returns the values and the indices held.
+
+    A wheel standing at a pulse edge of an up/down encoder flickers between two counts:
+    each flicker back and up again was taken for a counter reset, the log split there
+    and a pulse gained each time (49 splits and +2.4 m over a minute's standstill).
+    """
+    if before is None:
+        drop, first = values[:-1] - values[1:], 1  # into each sample from the one before
+    else:
+        drop, first = np.concatenate([[before], values[:-1]]) - values, 0
+    cand = np.flatnonzero((drop > 0) & (drop <= DITHER_PULSES)) + first
+    if cand.size == 0:
+        return values, cand
+    out = values.copy()
+    held: list[int] = []
+    end = 0
+    n = values.size
+    for c in cand.tolist():
+        if c < end:
+            continue
+        last = int(out[c - 1]) if c > 0 else int(before)  # type: ignore[arg-type]
+        k = c
+        while k < n and 0 < last - int(values[k]) <= DITHER_PULSES:
+            out[k] = last
+            held.append(k)
+            k += 1
+        end = k
+    return out, np.asarray(held, np.int64)
 
 
 def max_step_pulses(axle: Axle, sample_rate_hz: float, max_speed_mps: float) -> int:
@@ -142,6 +178,7 @@ def unwrap_counts(
             f"({axle.counter_bits}-bit counter)",
             row=i + 1,
         )
+    values = hold_dither(values)[0]  # (the readers have held it already)
     steps = np.empty(values.size, np.int64)
     steps[0] = 0
     np.subtract(values[1:], values[:-1], out=steps[1:])
@@ -247,6 +284,9 @@ class StreamingUnwrapper:
             self._prev = raw
             return 0
         step = (raw - self._prev) % self._modulus
+        if 0 < self._modulus - step <= DITHER_PULSES:
+            self._pending = -1  # a pulse or two back from the last good value: held
+            return self.count
         if self._pending >= 0:
             # the previous sample was held as a suspected spike.
             self._pending = -1

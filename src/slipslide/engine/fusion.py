@@ -1215,7 +1215,7 @@ def distance_bounds(p: Any, driven: NDArray, out: NDArray) -> None:
 @njit(cache=True, nogil=True, error_model="numpy")
 def unwrap_step(st: NDArray, raw: int, first: bool) -> None:
     """One raw counter value into an axle's count, as the batch reader takes a log
-    (:func:`slipslide.io.logs.hold_dither`, the spike and reset rules of
+    (:func:`slipslide.counter.hold_dither`, the spike and reset rules of
     :func:`slipslide.counter.unwrap_counts` and :func:`slipslide.io.logs.read_log`).
     ``st``: last good raw value, count, modulus, raw value seen last, largest plausible
     step, dither (pulses). A value a pulse or two back from the last good one is held

@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipslide.axle import Axle
+from slipslide.counter import hold_dither
 from slipslide.errors import CounterGlitchError, InputError
 from slipslide.io import formats, logs
 from slipslide.io.memory import DEFAULT_CHUNK_ROWS, check_chunked_memory
@@ -461,7 +462,7 @@ def _first_pass(
     accel: str | None = None,
 ) -> tuple[NDArray[np.float64], tuple[int, list[int]] | None, int, list[str]]:
     """Read every batch: convert, check, hold each counter's dither
-    (:func:`logs.hold_dither`), drop duplicated rows; the rows and counters to ``out``;
+    (:func:`slipslide.counter.hold_dither`), drop duplicated rows; the rows and counters to ``out``;
     returns the times (s, the whole log), the duplicates, the rows read and the dither
     warnings."""
     file = str(p)
@@ -495,7 +496,7 @@ def _first_pass(
         for j, (name, axle) in enumerate(axles.items()):
             logs.check_counter_range(counts[name], axle, file, mapping[name], offset)
             before = None if prev_c is None else int(prev_c[j])
-            values, at = logs.hold_dither(counts[name], before)
+            values, at = hold_dither(counts[name], before)
             if at.size:
                 count, first_rows = dither.get(name, (0, []))
                 first_rows += (offset + at[: max(0, 5 - len(first_rows))] + 1).tolist()

@@ -49,7 +49,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipslide.axle import Axle
-from slipslide.counter import DITHER_PULSES
+from slipslide.counter import DITHER_PULSES, hold_dither
 from slipslide.errors import InputError
 from slipslide.io import formats
 from slipslide.io.arrow import to_numpy
@@ -114,42 +114,6 @@ class Log:
 #: A bridged gap longer than this (s) gets the warning's second half: inside it the
 #: train's acceleration is not seen
 LONG_BRIDGE_S = 1.0
-
-
-def hold_dither(
-    values: NDArray[np.int64], before: int | None = None
-) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """A counter column with its dither held: a value 1..:data:`DITHER_PULSES` below the
-    output before it (``before``: the previous batch's last output) takes that output,
-    so the count never steps back by a pulse or two; a larger step back is left for the
-    reset and reversal rules. Returns the values and the indices held.
-
-    A wheel standing at a pulse edge of an up/down encoder flickers between two counts:
-    each flicker back and up again was taken for a counter reset, the log split there
-    and a pulse gained each time (49 splits and +2.4 m over a minute's standstill).
-    """
-    if before is None:
-        drop, first = values[:-1] - values[1:], 1  # into each sample from the one before
-    else:
-        drop, first = np.concatenate([[before], values[:-1]]) - values, 0
-    cand = np.flatnonzero((drop > 0) & (drop <= DITHER_PULSES)) + first
-    if cand.size == 0:
-        return values, cand
-    out = values.copy()
-    held: list[int] = []
-    end = 0
-    n = values.size
-    for c in cand.tolist():
-        if c < end:
-            continue
-        last = int(out[c - 1]) if c > 0 else int(before)  # type: ignore[arg-type]
-        k = c
-        while k < n and 0 < last - int(values[k]) <= DITHER_PULSES:
-            out[k] = last
-            held.append(k)
-            k += 1
-        end = k
-    return out, np.asarray(held, np.int64)
 
 
 def dither_warning(file: str | Path, name: str, count: int, first_rows: Sequence[int]) -> str:
