@@ -51,3 +51,14 @@ def with_ramp(
     n0 = int(speed[0] / accel * rate) + 500
     ramp = np.minimum(np.arange(n0) / rate * accel, speed[0])
     return np.concatenate([ramp, speed]), np.concatenate([ramp, wheel]), n0
+
+
+def flicker(n: int, rng: np.random.Generator) -> np.ndarray:
+    """Where an up/down encoder rocking at a pulse edge reads one pulse back: on and off
+    in turns, 1-29 samples each (a boolean mask of ``n`` samples)."""
+    out, k, on = np.zeros(n, bool), 0, False
+    while k < n:
+        d = int(rng.integers(1, 30))
+        out[k : k + d] = on
+        on, k = not on, k + d
+    return out

@@ -16,6 +16,7 @@ from slipslide import Axle
 from slipslide.counter import unwrap_counts
 from slipslide.errors import InputError
 from slipslide.fusion import FusionSettings, TrainOdometer, Vehicle, fuse
+from synthetic import flicker
 
 FREE = Axle(circumference_m=3.0188, powered=False)
 DRIVEN = Axle(circumference_m=2.9714, powered=True)
@@ -582,13 +583,8 @@ def test_streaming_takes_dither_spikes_and_a_reset_as_the_reader_does(tmp_path: 
     x = wheel_distance(v, rate)
     axle = Axle(circumference_m=3.0, powered=False)
     c = np.floor(x / q + 0.5).astype(np.int64) + 1000
-    rng = np.random.default_rng(2)
-    flicker, k, on = np.zeros(t.size, bool), 0, False
-    while k < t.size:
-        d = int(rng.integers(1, 30))
-        flicker[k : k + d] = on
-        on, k = not on, k + d
-    a = c - (flicker & (v < 1e-6))
+    back = flicker(t.size, np.random.default_rng(2))
+    a = c - (back & (v < 1e-6))
     a[2500] += 20000  # a spike
     b = c.copy()
     axles = {"a": axle, "b": Axle(circumference_m=3.0, powered=True)}

@@ -12,7 +12,7 @@ from slipslide import Axle, Settings, compensate_axle
 from slipslide.cli import main
 from slipslide.io.logs import read_log
 from slipslide.segments import compensate_segments, gap_pulses, part_settings
-from synthetic import counts_from_distance, profile, with_ramp
+from synthetic import counts_from_distance, flicker, profile, with_ramp
 
 AXLE = Axle(circumference_m=3.0188)
 AXLES_TOML = "sample_rate_hz = 100.0\n[axles.a1]\ncircumference_m = 3.0188\n"
@@ -432,13 +432,8 @@ def test_an_encoder_rocking_at_a_pulse_edge_at_a_standstill_is_held_not_split(
     v = np.maximum(np.cumsum(accel) / rate, 0)
     x = np.concatenate([[0.0], np.cumsum((v[1:] + v[:-1]) / 2) / rate])
     c = np.floor(x / q + 0.5).astype(np.int64) + 1000
-    rng = np.random.default_rng(2)
-    flicker, k, on = np.zeros(t.size, bool), 0, False
-    while k < t.size:
-        d = int(rng.integers(1, 30))
-        flicker[k : k + d] = on
-        on, k = not on, k + d
-    rocking = c - (flicker & (v < 1e-6))
+    back = flicker(t.size, np.random.default_rng(2))
+    rocking = c - (back & (v < 1e-6))
     _write_axles(tmp_path, {"free": rocking, "driven": c}, t)
     out = tmp_path / "out.csv"
     assert _main(tmp_path, out, "--chunk-rows", chunk_rows) == 0

@@ -42,7 +42,7 @@ except the fusion's distance bounds (``train_distance_lo_m``/``hi_m``), whose wi
 recovered from each window's bounds: they differ by rounding, below 1e-12 m in the tests.
 The warnings are the same lines; the accelerometer-sign check's correlation is merged
 chunk by chunk, so it may differ from the whole log's in its last digits
-(:func:`slipslide.fusion.checks.sign_correlation`; the two paths decide differently only
+(:func:`slipslide.fusion.checks.accelerometer_fit`; the two paths decide differently only
 when it sits within about 1e-12 of the threshold). Speed channels and MDF4 logs are not
 done here (:class:`NotChunkable`: the command says it takes the whole-log path).
 """

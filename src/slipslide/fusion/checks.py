@@ -212,19 +212,6 @@ class _Moments:
         self.n = n
 
 
-def sign_correlation(
-    raw_of: Callable[[int, int], NDArray[np.float64]] | None,
-    accel_of: Callable[[int, int], NDArray[np.float64]],
-    size: int,
-    rate: float,
-    chunk_rows: int,
-    breaks: Sequence[int] = (),
-) -> float | None:
-    """The correlation of :func:`accelerometer_fit` (None where it says nothing)."""
-    fit = accelerometer_fit(raw_of, accel_of, size, rate, chunk_rows, breaks)
-    return None if fit is None else fit[0]
-
-
 def accelerometer_fit(
     raw_of: Callable[[int, int], NDArray[np.float64]] | None,
     accel_of: Callable[[int, int], NDArray[np.float64]],
@@ -302,9 +289,10 @@ def sign_by_chunks(
     breaks: Sequence[int] = (),
 ) -> str | None:
     """A warning when the accelerometer reads against the axles' acceleration: its
-    :func:`sign_correlation` below :data:`SIGN_CORRELATION` (a result fused with it, as
-    :func:`~slipslide.fusion.fuse` called directly returns one)."""
-    r = sign_correlation(raw_of, accel_of, size, rate, chunk_rows, breaks)
+    correlation (:func:`accelerometer_fit`) below :data:`SIGN_CORRELATION` (a result
+    fused with it, as :func:`~slipslide.fusion.fuse` called directly returns one)."""
+    fit = accelerometer_fit(raw_of, accel_of, size, rate, chunk_rows, breaks)
+    r = None if fit is None else fit[0]
     if r is None or r >= SIGN_CORRELATION:
         return None
     return (

@@ -441,7 +441,7 @@ class TrainOdometer:
 
 class _SignWatch:
     """The accelerometer's sign against the axles, as a streaming unit can check it
-    (:func:`slipslide.fusion.checks.sign_correlation` checks a whole log): each second
+    (:func:`slipslide.fusion.checks.accelerometer_fit` checks a whole log): each second
     the axles' acceleration (the median over the axles of the second difference of their
     counted distances a second apart) against the accelerometer's mean over the two
     seconds it spans; once at least :data:`SIGN_WATCH_S` of them vary by at least
