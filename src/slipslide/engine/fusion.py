@@ -74,6 +74,7 @@ PARAM_DTYPE = np.dtype(
         ("accel_margin", np.float64),  # m/s^2 beyond the vehicle's limits
         ("island_n", np.int64),  # samples: shorter trusted runs between gaps join them
         ("anchor_n", np.int64),  # samples beside a gap whose speeds give its end speeds
+        ("time_sign", np.float64),  # 1 forward, -1 for the backward pass
         ("low_speed", np.float64),  # m/s below which the speed gate widens
         ("low_speed_gate", np.float64),  # m/s added to the gate at standstill
         ("q_max", np.float64),  # m, largest pulse distance
@@ -358,7 +359,7 @@ def filter_init(tr: Any, ax: Any, p: Any, f: float) -> None:
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def test_axles(tr: Any, ax: Any, p: Any, P_pred: float) -> float:
+def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
     """Step 2, rule 2: each axle's speed against the tracker's prediction (after the
     common-mode check), its drift mean, its acceleration limits, its state.
 
@@ -395,6 +396,7 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float) -> float:
         max_e = -np.inf
         sum_u = 0.0
         sum_g = 0.0
+        max_g = -np.inf
         n_free_all = 0
         sum_free_all = 0.0
         within = True
@@ -414,13 +416,21 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float) -> float:
             min_gate = min(min_gate, r.gate)
             sum_u += r.u
             sum_g += r.g
+            max_g = max(max_g, p.time_sign * r.g)
             if r.g < -p.d_max or r.g > p.a_max:
                 within = False
         same_side = (pos > 0 and min_e > 0.0) or (neg > 0 and max_e < 0.0)
         if p.has_accel:
-            # with an accelerometer only every axle faster, free-rolling ones too: a free
-            # wheel cannot spin faster than the train, so the prediction is low
-            same_side = pos > 0 and min_e > 0.0
+            # with an accelerometer: every axle faster, free-rolling ones too (a free
+            # wheel cannot spin faster than the train, so the prediction is low), or
+            # every axle slower while the prediction does not brake and no wheel gains
+            # on it (a free wheel slides only under braking, and a sliding one recovers
+            # towards the train: the prediction is high, a grade the bias lags).
+            # Forward-time accelerations (the backward pass runs time the other way).
+            ahead = p.time_sign * A_pred
+            same_side = (pos > 0 and min_e > 0.0) or (
+                neg > 0 and max_e < 0.0 and ahead >= 0.0 and max_g <= ahead
+            )
         if same_side and max_u - min_u <= min_gate and within:
             P_pred = sum_u / n
             tr.Ap = sum_g / n
@@ -669,7 +679,7 @@ def filter_step(tr: Any, ax: Any, p: Any, f: float) -> None:
     A_pred = clamp(A_pred, -p.d_max, p.a_max)
     P_pred = max(tr.P + p.T * A_pred, 0.0)
     # 2. per-axle test (the common-mode check may move the prediction)
-    P_pred = test_axles(tr, ax, p, P_pred)
+    P_pred = test_axles(tr, ax, p, P_pred, A_pred)
     # 2b. relock: a coast that has lasted relock_s ends on axles that agree with each
     # other and move as a train can (every wheel faster: the slowest; slower: the fastest)
     if tr.W == 0 and tr.coast >= p.relock_s and relock(tr, ax, p):

@@ -184,6 +184,7 @@ def parameters(
     r["accel_margin"] = st.accel_margin_mps2
     r["island_n"] = round(st.island_s / T)
     r["anchor_n"] = round(st.anchor_s / T)
+    r["time_sign"] = -1.0 if reverse else 1.0
     r["low_speed"] = st.low_speed_mps
     r["low_speed_gate"] = st.low_speed_gate_mps
     r["q_max"] = max(a.pulse_distance_m for a in axles)
