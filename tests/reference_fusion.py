@@ -84,6 +84,11 @@ How this reference reads the places where docs/fusion.md leaves a choice
     rule 5's ``V(ka)``, ``V(kb)``. "Trusted" is after rule 5b (an island stops the walk);
     the walk also stops at a sample of another gap. The sums are accumulated from the
     gap's end outwards, one sample at a time.
+22. Step 2 rule 2, common mode on the slower side with an accelerometer: ``A_pred`` is rule
+    1's clamped value and ``g_i = a_i(k) / s_i`` of the pass itself (the reversed observer's
+    in the backward pass, so ``tau g_i`` and ``tau A_pred`` are forward-time values); both
+    comparisons are non-strict, as written. ``tau = 1`` in F1, F2 and the streaming filter,
+    ``-1`` in B.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -293,10 +298,12 @@ def causal_filter(
     T: float,
     p: Params,
     fixed_scales: np.ndarray | None = None,
+    tau: float = 1.0,
 ) -> Output:
     """Step 2 over observer outputs d, v, a (n_axles, N); y (n_axles, N) for rule 8 only.
 
-    ``fixed_scales=None`` gives adaptive scales starting at 1.
+    ``fixed_scales=None`` gives adaptive scales starting at 1. ``tau`` is the direction of
+    time of the pass (rule 2, common mode): 1 forward, -1 for Step 3's backward pass.
     """
     n_axles, n = np.shape(d)
     has_accel = f is not None
@@ -392,11 +399,16 @@ def causal_filter(
         # common mode: the whole train changed its motion
         if n_axles >= 2 and (has_free or not has_accel):
             # at least one axle beyond its gate, and every axle on that same side; with an
-            # accelerometer only the faster side (a free-rolling wheel cannot be faster)
+            # accelerometer the slower side only while, in forward time, the prediction does
+            # not brake and no wheel gains on it (a free-rolling wheel slides only braked)
             all_above = any(e[i] > gate[i] for i in axles) and all(e[i] > 0 for i in axles)
             all_below = any(e[i] < -gate[i] for i in axles) and all(e[i] < 0 for i in axles)
             if has_accel:
-                all_below = False
+                all_below = (
+                    all_below
+                    and tau * A_pred >= 0
+                    and all(tau * g[i] <= tau * A_pred for i in axles)
+                )
             together = max(u) - min(u) <= min(gate)
             feasible = all(-d_max <= g[i] <= a_max for i in axles)
             if (all_above or all_below) and together and feasible:
@@ -634,8 +646,8 @@ def smoother(
         dR[i], vR[i], aR[i] = observe(yR[i], T, p.jerk_rate_std, q[i], start_state(yR[i], T, q[i]))
     fR = None if f is None else np.array([-f[n - 1 - k] for k in range(n)])
     bwd = causal_filter(
-        dR, vR, aR, yR, q, powered, fR, d_max, a_max, T, p, fixed_scales=s
-    )  # limits swapped: a_max^R = d_max, d_max^R = a_max
+        dR, vR, aR, yR, q, powered, fR, d_max, a_max, T, p, fixed_scales=s, tau=-1.0
+    )  # limits swapped: a_max^R = d_max, d_max^R = a_max; time runs backward (tau = -1)
     # its outputs at reversed index N-1-k belong to sample k
     candB = bwd.candidate[:, ::-1].tolist()
     anomB = bwd.anomalous[:, ::-1].tolist()

@@ -857,6 +857,51 @@ def test_common_mode_with_one_axle_beyond_its_gate(engine):
     assert_agrees(res, ref, list(axles))
 
 
+def _cruise_under_a_grade_step():
+    """25 Hz, 60 s: a clean cruise at 8 m/s on two free-rolling axles and one driven axle
+    (60 pulses per revolution). The accelerometer reads 0.03 m/s^2 of bias, 0.02 m/s^2 of
+    noise and, from 15 s to 35 s, 0.15 m/s^2 more: an uphill grade change that is not in
+    the true acceleration (0). Returns counts, axles, rate, accel, true distance."""
+    from slipslide import Axle
+
+    rate = 25.0
+    t = np.arange(round(60 * rate)) / rate
+    rng = np.random.default_rng(7)
+    accel = 0.03 + 0.02 * rng.standard_normal(t.size) + 0.15 * ((t >= 15.0) & (t < 35.0))
+    rolled = 8.0 * t
+    counts, axles = {}, {}
+    specs = [UNPOWERED, (2.9950, 60, False), POWERED_1]
+    for i, (c, ppr, pw) in enumerate(specs):
+        counts[f"a{i}"] = pulse_counts(rolled, c, ppr, phase=0.37 * (i + 1) % 1, start=0)
+        axles[f"a{i}"] = Axle(circumference_m=c, pulses_per_rev=ppr, powered=pw, name=f"a{i}")
+    return counts, axles, rate, accel, rolled
+
+
+@SMOOTH_AND_CAUSAL
+def test_a_grade_step_in_the_accelerometer_is_not_a_slide(engine, smooth):
+    """docs/fusion.md Step 2 rule 2, common mode on the slower side with an accelerometer:
+    the prediction integrates a reading 0.15 m/s^2 too high that the bias has not learnt,
+    and every axle falls below it together while the prediction does not brake and no
+    wheel gains on it; that says the prediction is high, not that every wheel slides.
+    Measured: max |D - true| = 0.009 m (0.2 pulses) with the smoother and the causal filter,
+    no axle ever flagged; the reference without the slower side (before this rule) flagged
+    every axle on 255 samples and was 0.26 m off with the smoother, 8.2 m with the causal
+    filter. The engine agrees with the reference."""
+    counts, axles, rate, accel, true = _cruise_under_a_grade_step()
+    names = list(axles)
+    vehicle = engine.Vehicle(max_accel_mps2=A_MAX, max_decel_mps2=D_MAX)
+    fs = engine.FusionSettings()
+    ref = fuse_reference(**reference_inputs(counts, axles, rate, accel, vehicle, fs), smooth=smooth)
+    res = engine.fuse(counts, axles, rate, accel=accel, vehicle=vehicle, settings=fs, smooth=smooth)
+    assert_agrees(res, ref, names)
+    pulse = min(a.circumference_m / a.pulses_per_rev for a in axles.values())
+    error = np.max(np.abs(ref.distance - true))
+    assert error < 1.0 * pulse, error
+    assert not (ref.state != ADHERED).any()
+    assert ref.used.any(axis=0).all()
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+
+
 def _smooth_window(t: np.ndarray, t0: float, t1: float, ramp_in: float, ramp_out: float):
     """1 on [t0 + ramp_in, t1 - ramp_out], 0 outside [t0, t1], smoothstep ramps between."""
 
