@@ -297,7 +297,11 @@ def test_a_streaming_odometer_from_an_axles_file_reads_it_as_compensate_does(
     as_given = fuse({"a": n_a, "b": n_b}, {"a": axle_a, "b": axle_b}, rate, accel=-accel,
                     smooth=False, vehicle=Vehicle.of_class("tram"),
                     settings=FusionSettings(readmit_s=0.5), check_accel=False)  # fmt: skip
-    assert not np.array_equal(as_given.distance_hi_m, batch.distance_hi_m)  # the sign mattered
+    np.testing.assert_array_equal(streamed.state["b"], batch.state["b"])
+    # the sign mattered: with it flipped the driven axle's slip is flagged elsewhere (the
+    # train's distance follows the free-rolling axle, and the slower common mode takes
+    # the flipped prediction's drift back, so the distance and bounds are the same)
+    assert not np.array_equal(as_given.state["b"], batch.state["b"])
     plain = fuse({"a": n_a, "b": n_b}, {"a": axle_a, "b": axle_b}, rate, accel=accel,
                  smooth=False)  # fmt: skip
     assert not np.array_equal(plain.axle_distance_m["b"], batch.axle_distance_m["b"])  # [fusion]
