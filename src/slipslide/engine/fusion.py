@@ -1144,6 +1144,12 @@ def bridge_gaps(
                 bridged = min(bridged, lo_u)
             elif all_slide:
                 bridged = max(bridged, hi_u)
+            if j > 0:  # no faster a change than the train can make (the wheels' clamps jump)
+                bridged = clamp(
+                    bridged,
+                    V[j - 1] - (p.d_max + p.accel_margin) * T,
+                    V[j - 1] + (p.a_max + p.accel_margin) * T,
+                )
             V[j] = max(bridged, 0.0)
             if j == 0:
                 dD[j] = 0.0
