@@ -808,12 +808,21 @@ def smoother(
                     open_[k] = e_w * tau + a_unc * (L**2 / 4 - (L - tau) ** 2 / 2)
             C_add[kb] += e_w * L + a_unc * L**2 / 4
         # the common tail of rule 6, sample by sample (end gaps already clipped above):
-        # the wheel clamp where every axle slips or every axle slides, then V >= 0
+        # the wheel clamp where every axle slips or every axle slides, then the rate
+        # clamp from the sample before, then V >= 0
         for k in range(g0, g1 + 1):
             if all(state[i][k] == SLIP for i in range(n_axles)):
                 V[k] = min(V[k], min(vl[i][k] / s[i] for i in range(n_axles)))
             elif all(state[i][k] == SLIDE for i in range(n_axles)):
                 V[k] = max(V[k], max(vl[i][k] / s[i] for i in range(n_axles)))
+            if k >= 1:
+                # the speed moves by no more than the vehicle's limits (+ accel_margin)
+                # per sample from V(k-1) as final (rule 5's, or this loop's in the gap)
+                V[k] = clamp(
+                    V[k],
+                    V[k - 1] - (d_max + p.accel_margin) * T,
+                    V[k - 1] + (a_max + p.accel_margin) * T,
+                )
             V[k] = max(V[k], 0.0)
             if k == 0:
                 dD[k] = 0.0
