@@ -817,11 +817,13 @@ def smoother(
                 V[k] = max(V[k], max(vl[i][k] / s[i] for i in range(n_axles)))
             if k >= 1:
                 # the speed moves by no more than the vehicle's limits (+ accel_margin)
-                # per sample from V(k-1) as final (rule 5's, or this loop's in the gap)
+                # per sample from V(k-1) as final (this loop's in the gap), at the gap's
+                # first sample from the bridge's start speed Va (the anchored one)
+                before = Va if k == g0 else V[k - 1]
                 V[k] = clamp(
                     V[k],
-                    V[k - 1] - (d_max + p.accel_margin) * T,
-                    V[k - 1] + (a_max + p.accel_margin) * T,
+                    before - (d_max + p.accel_margin) * T,
+                    before + (a_max + p.accel_margin) * T,
                 )
             V[k] = max(V[k], 0.0)
             if k == 0:

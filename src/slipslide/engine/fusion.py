@@ -1145,10 +1145,11 @@ def bridge_gaps(
             elif all_slide:
                 bridged = max(bridged, hi_u)
             if j > 0:  # no faster a change than the train can make (the wheels' clamps jump)
+                before = va if j == g0 else V[j - 1]  # from the bridge's own start speed
                 bridged = clamp(
                     bridged,
-                    V[j - 1] - (p.d_max + p.accel_margin) * T,
-                    V[j - 1] + (p.a_max + p.accel_margin) * T,
+                    before - (p.d_max + p.accel_margin) * T,
+                    before + (p.a_max + p.accel_margin) * T,
                 )
             V[j] = max(bridged, 0.0)
             if j == 0:
