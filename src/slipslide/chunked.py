@@ -1239,8 +1239,10 @@ class _Run:
     def _filled(self, ga: int, gb: int) -> tuple[NDArray, NDArray] | None:
         """:func:`slipslide.segments.filled_widths` at samples ``[ga, gb)``, from the rows
         around them out to a real sample on either side (a filled gap is at most
-        ``max_gap_s`` long)."""
+        ``max_gap_s`` long); None without a read when the scan filled nothing."""
         sc = self.scanned
+        if sc.filled == 0:
+            return None
         m = int(self.settings.max_gap_s * sc.sample_rate_hz) + 2
         while True:
             a0, b0 = max(ga - m, 0), min(gb + m, sc.size)

@@ -119,6 +119,8 @@ class ScannedLog:
     segments : list of slice
     breaks : list of str
     warnings : list of str
+    filled : int
+        Samples filled in the short gaps (``rows`` 0 there).
     """
 
     file: str
@@ -129,6 +131,7 @@ class ScannedLog:
     segments: list[slice] = field(default_factory=list)
     breaks: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    filled: int = 0
 
     def time(self, a: int, b: int) -> NDArray[np.float64]:
         return self.store.read("t", a, b)
@@ -354,8 +357,8 @@ def scan_log(
     gap_after = (breaks_at + shift[np.searchsorted(short, breaks_at, side="left")]).astype(np.int64)
     del t
     raw.remove()
+    missing = int((short_whole - 1).sum())  # samples filled
     if short.size:
-        missing = int((short_whole - 1).sum())
         longest = int(short_whole.max())
         warnings.append(logs.bridged_gaps_warning(file, short.size, missing, (longest - 1) * T))
     starts = {int(i) + 1: "gap" for i in gap_after}
@@ -403,6 +406,7 @@ def scan_log(
         segments=[slice(a, b) for a, b in itertools.pairwise(bounds)],
         breaks=[starts[i] for i in edges],
         warnings=warnings,
+        filled=missing,
     )
 
 
