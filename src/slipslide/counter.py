@@ -84,6 +84,13 @@ def hold_dither(
     return out, np.asarray(held, np.int64)
 
 
+def may_wrap(distance_m: float, axle: Axle) -> bool:
+    """Whether a wheel rolling ``distance_m`` unseen could wrap ``axle``'s counter (then
+    its step across a gap is not the distance: :func:`slipslide.segments.step_if_distance`
+    and :func:`slipslide.segments.fused_break`, the streaming fill)."""
+    return not distance_m / axle.pulse_distance_m < axle.counter_modulus - 1
+
+
 def max_step_pulses(axle: Axle, sample_rate_hz: float, max_speed_mps: float) -> int:
     """Largest plausible counter step in one sample: ``ceil(v_max*T*P/c) + 1`` pulses."""
     return math.ceil(max_speed_mps / sample_rate_hz / axle.pulse_distance_m) + 1

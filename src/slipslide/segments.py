@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipslide.axle import Axle
+from slipslide.counter import may_wrap
 from slipslide.errors import InputError
 from slipslide.io.logs import Log
 from slipslide.result import ARRAY_FIELDS, AxleResult, Event
@@ -51,10 +52,7 @@ def step_if_distance(
     seconds, else a reset) when it is the distance travelled, else None: over a gap when
     no wheel at ``max_speed_mps`` could have wrapped the counter in it, at a reset when
     the step is within ``limit_pulses`` (one sample at ``max_speed_mps``)."""
-    if kind == "gap":
-        known = gap_s * max_speed_mps / axle.pulse_distance_m < axle.counter_modulus - 1
-    else:
-        known = step <= limit_pulses
+    known = not may_wrap(gap_s * max_speed_mps, axle) if kind == "gap" else step <= limit_pulses
     return step if known else None
 
 
@@ -197,7 +195,7 @@ def fused_break(
         pulses = dict(pulses)
         for n, counted in gap_steps.items():
             a = axles[n]
-            if pulses.get(n) is None and bound / a.pulse_distance_m < a.counter_modulus - 1:
+            if pulses.get(n) is None and not may_wrap(bound, a):
                 pulses[n] = counted
     gap, spread = fused_gap(axles, pulses, scales, (end.speed_mps, first_speed_mps), dt_s)
     distance = before.distance_m + end.distance_m + gap

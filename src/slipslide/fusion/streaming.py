@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipslide.axle import Axle
-from slipslide.counter import DITHER_PULSES, max_step_pulses
+from slipslide.counter import DITHER_PULSES, max_step_pulses, may_wrap
 from slipslide.errors import InputError
 from slipslide.fusion.estimator import (
     FusionResult,
@@ -281,10 +281,10 @@ class TrainOdometer:
         """The ``m - 1`` samples of a gap, as :func:`slipslide.io.logs.read_log` fills."""
         mod = self._st[:, 2]
         step = (raw - before) % mod
-        wraps = [
+        wraps = [  # the batch's rule for a step across a gap
             name
-            for name, axle, q in zip(self.names, self._axles, self._q.tolist(), strict=True)
-            if dt * self.max_speed_mps >= axle.counter_modulus * q
+            for name, axle in zip(self.names, self._axles, strict=True)
+            if may_wrap(dt * self.max_speed_mps, axle)
         ]
         if wraps:
             self.warnings.append(
