@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 from slipslide.axle import Axle
 from slipslide.counter import DITHER_PULSES, max_step_pulses, may_wrap
 from slipslide.errors import InputError
+from slipslide.fusion.checks import _Moments
 from slipslide.fusion.estimator import (
     FusionResult,
     _compensated,
@@ -456,10 +457,7 @@ class _SignWatch:
         self.fsum = 0.0
         self.y: list[NDArray[np.float64]] = []  # the last three seconds' counted distances
         self.f: list[float] = []  # the last two seconds' mean accelerometer
-        self.count = 0
-        self.mean = [0.0, 0.0]
-        self.m2 = [0.0, 0.0]
-        self.co = 0.0
+        self.moments = _Moments()  # of (accelerometer, axles), one pair a second
         self.done = False
 
     def second(self, y: NDArray[np.float64]) -> str | None:
@@ -475,23 +473,19 @@ class _SignWatch:
         y0, y1, y2 = self.y
         a = float(np.median((y2 - 2 * y1 + y0) / self.span**2))
         x = (self.f[0] + self.f[1]) / 2
-        self.count += 1
-        c = self.count
-        dx, da = x - self.mean[0], a - self.mean[1]
-        self.mean = [self.mean[0] + dx / c, self.mean[1] + da / c]
-        self.m2 = [self.m2[0] + dx * (x - self.mean[0]), self.m2[1] + da * (a - self.mean[1])]
-        self.co += dx * (a - self.mean[1])
-        if c * self.span < SIGN_WATCH_S or self.m2[0] <= 0.0:
+        mo = self.moments
+        mo.add(np.array([x]), np.array([a]))
+        if mo.n * self.span < SIGN_WATCH_S or mo.m2[0] <= 0.0:
             return None
-        if math.sqrt(self.m2[1] / c) < SIGN_MIN_STD_MPS2:
+        if math.sqrt(mo.m2[1] / mo.n) < SIGN_MIN_STD_MPS2:
             return None
-        r = self.co / math.sqrt(self.m2[0] * self.m2[1])
+        r = mo.co / math.sqrt(mo.m2[0] * mo.m2[1])
         if r >= SIGN_CORRELATION:
             return None
         self.done = True
         return (
             f"the accelerometer reads against the axles (correlation {r:.2f} with their "
-            f"acceleration over {c * self.span:.0f} s): is [accelerometer] sign right? (-1 "
+            f"acceleration over {mo.n * self.span:.0f} s): is [accelerometer] sign right? (-1 "
             "when the sensor points backwards); this unit still fuses it as given, and its "
             "estimates where the train coasts on it are not to be trusted"
         )
