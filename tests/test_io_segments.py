@@ -323,10 +323,10 @@ def test_a_minute_gap_while_moving_is_counted_within_the_vehicle_limits(
 
 
 @pytest.mark.parametrize("chunked", [False, True])
-def test_a_long_bridged_gap_is_warned_that_its_inside_is_a_straight_line(tmp_path, chunked):
-    """A max_gap_s raised over a gap bridges it by a constant speed, which no bound
-    allows for: the warning says so and how to split instead (both readers' words);
-    a gap within the default second is warned as before."""
+def test_a_long_bridged_gap_is_warned_that_its_inside_is_a_guess(tmp_path, chunked):
+    """A max_gap_s raised over a gap bridges it with a guess of the wheel's motion
+    inside: the warning says so and how to split instead (both readers' words); a gap
+    within the default second is warned as before."""
     from slipslide.io.chunks import scan_log
 
     t, counts = _run_log()
@@ -341,18 +341,21 @@ def test_a_long_bridged_gap_is_warned_that_its_inside_is_a_straight_line(tmp_pat
             log = read_log(tmp_path / "log.csv", {"a1": AXLE}, sample_rate_hz=100.0,
                            max_gap_s=5.0)  # fmt: skip
             warnings = log.warnings
-        line = next(w for w in warnings if "bridged by spreading" in w)
+        line = next(w for w in warnings if "bridged by filling" in w)
         assert ("a max_gap_s below the gap splits the log there instead" in line) is long
 
 
 @pytest.mark.parametrize("chunk_rows", ["0", "700"])
 def test_the_fused_bounds_widen_inside_a_filled_gap(tmp_path, capsys, monkeypatch, chunk_rows):
     """A 4 s gap bridged by filling (max_gap_s = 5) while the train accelerates at
-    0.5 m/s^2: the counters step evenly there, so the fused distance follows the chord,
-    about 1 m off the truth. The bounds widen by what the vehicle's limits allow,
-    a tau (L - tau) / 2 (passenger: 1.5 m/s^2 below, 3.0 m/s^2 above), on top of the
-    fusion's own widths (the same run with the widening taken out), and hold the truth;
-    at every real sample they are the fusion's own. By chunks as at once."""
+    0.5 m/s^2: the counters are filled at the acceleration from the wheel's speed into the
+    gap to the gap's exact step (slipslide.counter.gap_fill), so the fused distance stays
+    within a few cm of the truth where the chord between the gap's ends is 1 m off. The
+    bounds widen by what the vehicle's limits allow about that chord, a tau (L - tau) / 2
+    (passenger: 1.5 m/s^2 below, 3.0 m/s^2 above), plus the fill's distance from the
+    chord on the side it lies, on top of the fusion's own widths (the same run with the
+    widening taken out), and hold the truth; at every real sample they are the fusion's
+    own. By chunks as at once."""
     import slipslide.chunked
     import slipslide.pipeline
 
@@ -389,14 +392,19 @@ def test_the_fused_bounds_widen_inside_a_filled_gap(tmp_path, capsys, monkeypatc
     d = got["train_distance_m"]
     np.testing.assert_array_equal(d, own["train_distance_m"])
     inside = slice(2000, 2400)
-    assert np.max(np.abs(d[inside] - x[inside])) > 0.8  # the chord, far off the truth
+    chord = np.interp(np.arange(2000, 2400), [1999, 2400], x[[1999, 2400]])
+    assert np.max(np.abs(chord - x[inside])) > 0.8  # the chord: far off the truth
+    assert np.max(np.abs(d[inside] - x[inside])) < 0.1  # the fill: near it
     assert np.all(
         (got["train_distance_lo_m"] <= x + 1e-9) & (x <= got["train_distance_hi_m"] + 1e-9)
     )
     tau = (np.arange(2000, 2400) - 1999) / rate
     room = tau * (4.01 - tau) / 2  # the chord's room, per m/s^2
-    for key, a in (("train_distance_lo_m", -1.5), ("train_distance_hi_m", 3.0)):
-        np.testing.assert_allclose(got[key][inside] - own[key][inside], a * room, atol=1e-9)
+    off = d[inside] - np.interp(np.arange(2000, 2400), [1999, 2400], d[[1999, 2400]])
+    assert off.min() < -0.5  # the fill (as the truth) is behind its chord, accelerating
+    for key, a, side in (("train_distance_lo_m", -1.5, -np.maximum(off, 0)),
+                         ("train_distance_hi_m", 3.0, np.maximum(-off, 0))):  # fmt: skip
+        np.testing.assert_allclose(got[key][inside] - own[key][inside], a * room + side, atol=1e-9)
         real = np.r_[0:2000, 2400 : d.size]
         np.testing.assert_array_equal(got[key][real], own[key][real])
 
@@ -462,3 +470,53 @@ def test_the_per_axle_method_holds_dither_in_batch_and_streaming() -> None:
 
     counts = unwrap_counts(raw, AXLE, sample_rate_hz=100.0).counts
     assert np.diff(counts).min() == 0 and counts[-1] == 599  # 399 held over the flicker
+
+
+def test_gap_fill_keeps_the_acceleration_into_a_gap_and_ends_on_its_step() -> None:
+    """slipslide.counter.gap_fill: a wheel at a constant acceleration through the entry
+    window and the gap is filled on its own curve (to a pulse), a steady one on the chord;
+    the count ends exactly on the gap's step, never turns back, and wraps with the
+    counter; without an entry rate the chord."""
+    from slipslide.counter import gap_fill
+
+    k, m = 50, 400  # 0.5 s of rows before a 4 s gap, at 100 Hz
+    a = 0.01  # pulses per period^2: a steady 1 m/s^2 on 1 cm pulses
+    c = 100.0 + a * np.arange(-k, m + 1) ** 2 / 2 + 3.0 * np.arange(-k, m + 1)
+    n = np.floor(c).astype(np.int64)  # counts from k periods before the gap to its end
+    entry, step = int(n[k] - n[0]), int(n[-1] - n[k])
+    got = gap_fill(int(n[k]), step, m, entry, k, 65536)
+    assert np.max(np.abs(got - n[k + 1 : -1])) <= 1
+    chord = gap_fill(int(n[k]), step, m, None, k, 65536)
+    assert np.max(np.abs(chord - n[k + 1 : -1])) > 150  # a pulse is a cm: 1.5 m off
+    steady = gap_fill(7, 800, m, 100, k, 65536)  # 2 pulses a period before and across
+    np.testing.assert_array_equal(steady, 7 + 2 * np.arange(1, m))
+    wild = gap_fill(65530, 40, m, 4000, k, 65536)  # an entry rate the gap cannot hold
+    steps = np.diff(np.concatenate([[65530], wild, [(65530 + 40) % 65536]])) % 65536
+    assert steps.sum() == 40  # forward only, across the wrap, onto the step
+    assert gap_fill(0, 0, m, 0, k, 65536).tolist() == [0] * (m - 1)
+
+
+@pytest.mark.parametrize("chunk_rows", [7, 64, 1000])
+def test_short_gaps_are_filled_alike_by_both_readers(tmp_path, chunk_rows):
+    """Short gaps across a run that accelerates and brakes, one at the log's start (no
+    0.5 s of rows before it: the chord), one 0.3 s after another (the chord too) and a
+    0.03 s one every 0.97 s (entry windows across the reader's pieces), read by read_log
+    and scanned by chunks smaller and larger than the 0.5 s entry window: the same
+    samples, the same filled counts."""
+    from slipslide.io.chunks import scan_log
+
+    t, counts = _run_log()
+    keep = np.ones(t.size, bool)
+    for a, b in ((10, 40), (900, 960), (1250, 1300), (1330, 1420), (3017, 3080), (5003, 5004)):
+        keep[a:b] = False
+    for a in range(1500, 6000, 97):
+        keep[a : a + 3] = False
+    kwargs = {"sample_rate_hz": 100.0, "max_gap_s": 2.0}
+    _write(tmp_path / "log.csv", t[keep], counts[keep])
+    log = read_log(tmp_path / "log.csv", {"a1": AXLE}, **kwargs)
+    assert log.time_s.size == t.size and len(log.segments) == 1
+    # away from the chord where the wheel's speed changes (not a test of the truth)
+    assert np.max(np.abs(log.counters["a1"] - counts)) < 10
+    scanned = scan_log(tmp_path / "log.csv", {"a1": AXLE}, chunk_rows=chunk_rows,
+                       folder=tmp_path, **kwargs)  # fmt: skip
+    np.testing.assert_array_equal(scanned.counters(0, scanned.size)[:, 0], log.counters["a1"])

@@ -1104,9 +1104,10 @@ class _Run:
                 pulses = self.carried[i][j - 1] or 0
                 self.offset_m[i] += pulses * self.axles[name].pulse_distance_m
                 self.offset_raw_m[i] += pulses * self.axles[name].pulse_distance_m
+        part = range(seg.start, seg.start + size)
         for a in range(0, size, rows):
             b = min(a + rows, size)
-            self.writer.write(self._columns(seg.start + a, seg.start + b, a, b, stores, fu))
+            self.writer.write(self._columns(seg.start + a, seg.start + b, a, b, stores, fu, part))
         for i, store in enumerate(stores):
             if size and not self.fused:
                 self.offset_m[i] = float(
@@ -1236,27 +1237,41 @@ class _Run:
                 out[lo - ga : hi - ga] = 1 if iv["corr"] < 0 else 2
         return out
 
-    def _filled(self, ga: int, gb: int) -> tuple[NDArray, NDArray] | None:
-        """:func:`slipslide.segments.filled_widths` at samples ``[ga, gb)``, from the rows
-        around them out to a real sample on either side (a filled gap is at most
-        ``max_gap_s`` long); None without a read when the scan filled nothing."""
+    def _filled(
+        self, ga: int, gb: int, part: range, fu: ChunkStore
+    ) -> tuple[NDArray, NDArray] | None:
+        """:func:`slipslide.segments.filled_widths` at samples ``[ga, gb)`` of ``part``,
+        from the rows and fused distances around them out to a real sample on either side
+        (a filled gap is at most ``max_gap_s`` long, and never crosses a part's ends);
+        None without a read when the scan filled nothing."""
         sc = self.scanned
         if sc.filled == 0:
             return None
         m = int(self.settings.max_gap_s * sc.sample_rate_hz) + 2
         while True:
-            a0, b0 = max(ga - m, 0), min(gb + m, sc.size)
+            a0, b0 = max(ga - m, part.start), min(gb + m, part.stop)
             rows = sc.store.read("rows", a0, b0)
-            if (a0 == 0 or rows[0] != 0) and (b0 == sc.size or rows[-1] != 0):
+            if (a0 == part.start or rows[0] != 0) and (b0 == part.stop or rows[-1] != 0):
                 break
             m *= 2
         w = filled_widths(
-            rows, 1.0 / sc.sample_rate_hz, self.vehicle.max_accel_mps2, self.vehicle.max_decel_mps2
+            rows,
+            1.0 / sc.sample_rate_hz,
+            self.vehicle.max_accel_mps2,
+            self.vehicle.max_decel_mps2,
+            fu.read("D", a0 - part.start, b0 - part.start),
         )
         return None if w is None else (w[0][ga - a0 : gb - a0], w[1][ga - a0 : gb - a0])
 
     def _columns(
-        self, ga: int, gb: int, a: int, b: int, stores: list[ChunkStore], fu: ChunkStore | None
+        self,
+        ga: int,
+        gb: int,
+        a: int,
+        b: int,
+        stores: list[ChunkStore],
+        fu: ChunkStore | None,
+        part: range,
     ) -> dict[str, NDArray]:
         cols: dict[str, NDArray] = {"time_s": self.scanned.time(ga, gb)}
         per = []
@@ -1289,7 +1304,7 @@ class _Run:
         cols["train_distance_m"] = f["D"] + o.distance_m
         cols["train_distance_lo_m"] = f["lo"] + (o.distance_m - o.under_m)
         cols["train_distance_hi_m"] = f["hi"] + (o.distance_m + o.over_m)
-        widths = self._filled(ga, gb)
+        widths = self._filled(ga, gb, part, fu)
         if widths is not None:  # inside the short gaps filled (as fuse_log)
             cols["train_distance_lo_m"] -= widths[0]
             cols["train_distance_hi_m"] += widths[1]

@@ -84,6 +84,50 @@ def hold_dither(
     return out, np.asarray(held, np.int64)
 
 
+GAP_ENTRY_S = 0.5
+"""How far back the speed into a filled gap is measured, s (:func:`gap_fill`)."""
+
+
+def entry_periods(sample_rate_hz: float) -> int:
+    """The sample periods over which :func:`gap_fill`'s entry rate is measured: the last
+    ``GAP_ENTRY_S`` seconds, at least one."""
+    return max(round(GAP_ENTRY_S * sample_rate_hz), 1)
+
+
+def gap_fill(
+    before: int, step: int, m: int, entry_step: int | None, entry_k: int, modulus: int
+) -> NDArray[np.int64]:
+    """The ``m - 1`` counts a reader puts inside a short gap of ``m`` sample periods
+    across which the counter steps ``step`` pulses (modulo its range) from ``before``.
+
+    The wheel is taken to keep one acceleration through the ``entry_k`` periods of real
+    samples before the gap and the gap itself: the pulses per period are
+    ``c_in = entry_step / entry_k`` on average before it (``entry_step`` None: not known,
+    a gap or a part's start among them) and ``step / m`` across it, so at the gap's start
+    they are ``c0 = c_in + (step / m - c_in) k / (m + k)`` (each mean is the rate at its
+    span's middle), and the count ``j`` periods in is
+    ``floor(c0 j + (step - c0 m) j^2 / m^2)``. ``c0`` is capped at ``2 step / m``: the wheel
+    then reaches standstill just at the gap's end, and never turns back. Without an entry
+    rate the step is spread evenly (the chord). Either way the count is exact at the gap's
+    end, and the three readers (:func:`slipslide.io.logs.read_log`, the chunked reader and
+    :class:`slipslide.TrainOdometer`) fill alike.
+
+    Spreading the step evenly would hand the estimators a speed step into every gap a
+    train accelerates or brakes across (at 1 m/s^2 over 4 s, 2 m/s at each end), which
+    they took for a slip and a slide.
+    """
+    j = np.arange(1, m, dtype=np.int64)
+    if entry_step is None:
+        inside = (step * j) // m
+    else:
+        c_in = entry_step / entry_k
+        c0 = min(c_in + (step / m - c_in) * entry_k / (m + entry_k), 2.0 * step / m)
+        x = j.astype(np.float64)
+        inside = np.floor(c0 * x + (step - c0 * m) * (x * x) / (m * m)).astype(np.int64)
+        inside = np.clip(inside, 0, step)
+    return (before + inside) % modulus
+
+
 def may_wrap(distance_m: float, axle: Axle) -> bool:
     """Whether a wheel rolling ``distance_m`` unseen could wrap ``axle``'s counter (then
     its step across a gap is not the distance: :func:`slipslide.segments.step_if_distance`

@@ -664,7 +664,11 @@ def fuse_log(
     joined = parts[0] if len(parts) == 1 else _join_parts(parts, offsets)
     widths = (
         filled_widths(
-            log.rows, 1.0 / log.sample_rate_hz, vehicle.max_accel_mps2, vehicle.max_decel_mps2
+            log.rows,
+            1.0 / log.sample_rate_hz,
+            vehicle.max_accel_mps2,
+            vehicle.max_decel_mps2,
+            joined.distance_m,
         )
         if log.counters  # the rows are the counters' samples (not a speed channel's grid)
         else None

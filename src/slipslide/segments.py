@@ -217,17 +217,25 @@ def fused_break(
 
 
 def filled_widths(
-    rows: NDArray[np.int64], T: float, a_max: float, d_max: float
+    rows: NDArray[np.int64],
+    T: float,
+    a_max: float,
+    d_max: float,
+    distance: NDArray[np.float64] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
     """How far below and above the fused distance the true one may be inside the short
     gaps :func:`slipslide.io.logs.read_log` filled (``rows`` 0: a filled sample; None: no
     filled sample).
 
-    A filled gap's counters step evenly, so the fused distance there follows the chord
-    between the real samples at its ends, ``tau`` after the first and ``L`` between them;
-    a train whose acceleration stays within ``[-d_max, a_max]`` is at most
-    ``d_max tau (L - tau) / 2`` ahead of that chord and ``a_max tau (L - tau) / 2``
-    behind it. Zero at every real sample (the counters are exact there).
+    Only a filled gap's ends are measured, ``L`` apart: ``tau`` after the first, a train
+    whose acceleration stays within ``[-d_max, a_max]`` is at most
+    ``d_max tau (L - tau) / 2`` ahead of the chord between them and
+    ``a_max tau (L - tau) / 2`` behind it. The readers fill along a curve, not the chord
+    (:func:`slipslide.counter.gap_fill`), so the fused ``distance`` (the samples' own,
+    same length as ``rows``; None: taken to follow the chord) is away from the chord by
+    ``s``; the widths are ``a_max tau (L - tau) / 2 + max(s, 0)`` below and
+    ``d_max tau (L - tau) / 2 + max(-s, 0)`` above, so the bounds hold wherever the
+    chord's do. Zero at every real sample (the counters are exact there).
     """
     filled = rows == 0
     if not filled.any():
@@ -236,9 +244,17 @@ def filled_widths(
     idx = np.arange(n)
     before = np.maximum.accumulate(np.where(filled, -1, idx))
     after = np.minimum.accumulate(np.where(filled, n, idx)[::-1])[::-1]
+    inside = filled & (before >= 0) & (after < n)
     tau = (idx - before) * T
-    q = np.where(filled & (before >= 0) & (after < n), tau * ((after - before) * T - tau) / 2, 0.0)
-    return a_max * q, d_max * q
+    q = np.where(inside, tau * ((after - before) * T - tau) / 2, 0.0)
+    under, over = a_max * q, d_max * q
+    if distance is not None:
+        a, b = np.where(inside, before, 0), np.where(inside, after, 0)
+        span = np.where(inside, (b - a).astype(np.float64), 1.0)
+        chord = distance[a] + (distance[b] - distance[a]) * (idx - a) / span
+        s = np.where(inside, distance - chord, 0.0)
+        under, over = under + np.maximum(s, 0.0), over + np.maximum(-s, 0.0)
+    return under, over
 
 
 def axle_wrap_message(name: str, row: int | None) -> str:

@@ -321,8 +321,8 @@ class Settings:
         minimum=0.0,
         finite=False,
         scope=BATCH,
-        doc="Longest gap in a log's time column that is bridged by interpolating the "
-        "counter; longer gaps are refused.",
+        doc="Longest gap in a log's time column that is bridged by filling the counter "
+        "(:func:`slipslide.counter.gap_fill`); a longer gap splits the log there.",
     )
 
     def __post_init__(self) -> None:

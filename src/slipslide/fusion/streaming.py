@@ -15,7 +15,9 @@ reads against the axles out, :func:`slipslide.pipeline.fuse_log`); a backwards o
 Rows given with their ``time_s`` may come with gaps in time: each step counts as the
 whole number of sample periods nearest to it (at least one), as
 :func:`slipslide.io.logs.read_log` counts them, and the missing samples are filled as it
-fills a short gap (each counter's step spread evenly, the accelerometer interpolated),
+fills a short gap (each counter at one acceleration from its speed over the last 0.5 s
+of rows to its step across the gap, :func:`slipslide.counter.gap_fill`; the
+accelerometer interpolated),
 so the distance after a dropout is the counters' own. A dropout so long that a counter
 could have wrapped in it unseen (``max_speed_mps`` over its range) is filled all the
 same and said in :attr:`TrainOdometer.warnings`; the batch runs split a log at a gap
@@ -25,6 +27,7 @@ longer than ``max_gap_s`` instead.
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,7 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipslide.axle import Axle
-from slipslide.counter import DITHER_PULSES, max_step_pulses, may_wrap
+from slipslide.counter import DITHER_PULSES, entry_periods, gap_fill, max_step_pulses, may_wrap
 from slipslide.errors import InputError
 from slipslide.fusion.checks import _Moments
 from slipslide.fusion.estimator import (
@@ -169,6 +172,9 @@ class TrainOdometer:
         #: What the unit noticed (a gap in time over which a counter may have wrapped).
         self.warnings: list[str] = []
         self._last: tuple[float, NDArray[np.int64], float] | None = None  # time, raw, f
+        # the rows since the last gap, the last entry_k periods of them (a gap's entry rate)
+        self._entry_k = entry_periods(self.sample_rate_hz)
+        self._since_gap: deque[NDArray[np.int64]] = deque(maxlen=self._entry_k + 1)
         self._timed: bool | None = None  # rows come with time_s (None: no row yet)
         self._estimate: TrainEstimate | None = None  # the last timed row's
         self._watch = _SignWatch(self.sample_rate_hz) if accel else None
@@ -271,7 +277,9 @@ class TrainOdometer:
                 bad = np.flatnonzero((raw < 0) | (raw >= mod))
                 if bad.size == 0:  # (a bad value is refused with its axle below)
                     self._fill(last[1], raw, last[2], f, m, dt)
+                self._since_gap.clear()
         self._last = (t, raw.copy(), f)
+        self._since_gap.append(self._last[1])
         self._estimate = self._one(raw, f)
         return self._estimate
 
@@ -293,8 +301,14 @@ class TrainOdometer:
                 f"wrapped in it unseen (at max_speed_mps = {self.max_speed_mps:g}); its step "
                 "across the gap taken as the distance"
             )
+        k = self._entry_k
+        back = self._since_gap[0] if len(self._since_gap) == k + 1 else None
+        inside = np.empty((m - 1, before.size), np.int64)
+        for i in range(before.size):
+            into = None if back is None else int((before[i] - back[i]) % mod[i])
+            inside[:, i] = gap_fill(int(before[i]), int(step[i]), m, into, k, int(mod[i]))
         for j in range(1, m):
-            self._one((before + (step * j) // m) % mod, f0 + (f1 - f0) * j / m)
+            self._one(inside[j - 1], f0 + (f1 - f0) * j / m)
 
     def _one(self, raw: NDArray[np.int64], f: float) -> TrainEstimate:
         """One sample period's row, checked."""

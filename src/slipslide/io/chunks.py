@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipslide.axle import Axle
-from slipslide.counter import hold_dither
+from slipslide.counter import entry_periods, gap_fill, hold_dither
 from slipslide.errors import CounterGlitchError, InputError
 from slipslide.io import formats, logs
 from slipslide.io.memory import DEFAULT_CHUNK_ROWS, check_chunked_memory
@@ -349,9 +349,16 @@ def scan_log(
     breaks_at = np.concatenate(found_breaks)
     short = np.concatenate(found_short)
     short_whole = whole[short]
-    del whole
+    entry_k = entry_periods(rate)  # a gap's entry rate needs entry_k periods of rows
+    apart = np.flatnonzero(whole != 1)
+    last_apart = np.concatenate([[-1], apart])[np.searchsorted(apart, short, side="left")]
+    known = (short >= entry_k) & (last_apart < short - entry_k)
+    del whole, apart, last_apart
     filled = ChunkStore(folder, "log")
-    _fill(raw, t, short, short_whole, axles, names, filled, accel_column is not None)
+    _fill(
+        raw, t, short, short_whole, axles, names, filled, accel_column is not None,
+        (entry_k, known),
+    )  # fmt: skip
     shift = np.concatenate([[0], np.cumsum(short_whole - 1)])
     # a sample's index once the gaps before it are filled
     gap_after = (breaks_at + shift[np.searchsorted(short, breaks_at, side="left")]).astype(np.int64)
@@ -549,24 +556,30 @@ def _fill(
     axles: dict[str, Axle],
     names: list[str],
     out: ChunkStore,
-    has_accel: bool = False,
+    has_accel: bool,
+    entry: tuple[int, NDArray[np.bool_]],
 ) -> None:
     """The samples with the short gaps filled, as :func:`logs._fill_gaps` (and the
-    accelerometer as :func:`logs.read_signal`), piece by piece."""
+    accelerometer as :func:`logs.read_signal`), piece by piece; ``entry``: the periods
+    a gap's entry rate is measured over, and for each gap whether they are all rows."""
+    entry_k, known = entry
     moduli = np.array([axles[n].counter_modulus for n in names], dtype=object)
     pieces = list(raw.pieces())
     g = 0  # next short gap
+    tail = np.empty((0, len(names)), np.int64)  # the raw counts of the entry_k rows before
     for j, (a, b) in enumerate(pieces):
         if not (g < short.size and short[g] < b):  # no gap to fill: the piece as it is
+            tail = np.concatenate([tail, raw.read("c", max(a, b - entry_k), b)])[-entry_k:]
             out.move_piece(raw, j, t=t[a:b])
             continue
         rows = raw.read("rows", a, b)
         c = raw.read("c", a, b)
+        before_piece, tail = tail, np.concatenate([tail, c[-entry_k:]])[-entry_k:]
         acc = raw.read("a", a, b) if has_accel else None
         tt = t[a:b]
         gaps_here = []
         while g < short.size and short[g] < b:
-            gaps_here.append((int(short[g]), int(short_whole[g])))
+            gaps_here.append((int(short[g]), int(short_whole[g]), bool(known[g])))
             g += 1
         if not gaps_here:
             if acc is not None:
@@ -574,14 +587,14 @@ def _fill(
             else:
                 out.append(t=tt, rows=rows, c=c)
             continue
-        extra = sum(m - 1 for _, m in gaps_here)
+        extra = sum(m - 1 for _, m, _ in gaps_here)
         size = (b - a) + extra
         new_t = np.empty(size)
         new_rows = np.zeros(size, np.int64)
         new_c = np.empty((size, len(names)), np.int64)
         new_a = np.empty(size) if acc is not None else None
         cursor, src = 0, 0
-        for gi, m in gaps_here:
+        for gi, m, ok in gaps_here:
             j = gi - a  # the sample before the gap, in this piece
             n_copy = j + 1 - src
             new_t[cursor : cursor + n_copy] = tt[src : j + 1]
@@ -602,12 +615,17 @@ def _fill(
             t_next = float(t[gi + 1])
             c_next = c[j + 1] if j + 1 < c.shape[0] else raw.read("c", gi + 1, gi + 2)[0]
             new_t[cursor : cursor + m - 1] = tt[j] + (t_next - tt[j]) * np.arange(1, m) / m
+            back = None  # the counts entry_k periods before the gap
+            if ok:
+                at = j - entry_k  # (before this piece: in the rows kept of the ones before)
+                back = c[at] if at >= 0 else before_piece[at]
             for i, modulus in enumerate(moduli):
                 v0 = int(c[j, i])
                 step = (int(c_next[i]) - v0) % modulus
-                new_c[cursor : cursor + m - 1, i] = [
-                    (v0 + (step * k) // m) % modulus for k in range(1, m)
-                ]
+                into = None if back is None else (v0 - int(back[i])) % modulus
+                new_c[cursor : cursor + m - 1, i] = gap_fill(
+                    v0, step, m, into, entry_k, int(modulus)
+                )
             cursor += m - 1
         n_copy = (b - a) - src
         new_t[cursor : cursor + n_copy] = tt[src:]

@@ -20,9 +20,10 @@ After reading, the time column is checked and repaired where that is safe:
 * exact duplicate rows are dropped (warning);
 * timestamp jitter is accepted: each step counts as the whole number of sample periods
   nearest to it (at least one); the output keeps the logged times;
-* gaps up to ``max_gap_s`` are bridged by spreading the counter step evenly over the
-  missing samples (warning); the distance after the gap is exact because the counter
-  is cumulative;
+* gaps up to ``max_gap_s`` are bridged by filling the missing samples, each counter at
+  one acceleration from its speed into the gap to its step across it
+  (:func:`slipslide.counter.gap_fill`; warning); the distance after the gap is exact
+  because the counter is cumulative;
 * a longer gap, or a counter reset or jump (a step no wheel can make that is not a
   one-sample spike), splits the log into :attr:`Log.segments` (warning naming the rows);
   :func:`slipslide.segments.compensate_segments` runs each and carries the distance
@@ -49,7 +50,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipslide.axle import Axle
-from slipslide.counter import DITHER_PULSES, hold_dither
+from slipslide.counter import DITHER_PULSES, entry_periods, gap_fill, hold_dither
 from slipslide.errors import InputError
 from slipslide.io import formats
 from slipslide.io.arrow import to_numpy
@@ -73,8 +74,8 @@ class Log:
     Attributes
     ----------
     time_s : ndarray
-        The logged time of every sample, s (a filled sample of a bridged gap: spaced
-        evenly between its neighbours). Not a regular grid when the log jitters.
+        The logged time of every sample, s (a filled sample of a bridged gap: its time
+        spaced evenly between its neighbours). Not a regular grid when the log jitters.
     counters : dict of str to ndarray of int64
         Raw counter values per counter axle, by axle name (bridged gaps filled).
     rows : ndarray of int64
@@ -133,17 +134,19 @@ def duplicated_rows_warning(file: str | Path, count: int, first_rows: Sequence[i
 
 
 def bridged_gaps_warning(file: str | Path, gaps: int, missing: int, longest_s: float) -> str:
-    """The warning for ``gaps`` gaps in time bridged by spreading the counter step evenly
-    (``missing`` samples filled, the longest ``longest_s`` seconds), both paths' words."""
+    """The warning for ``gaps`` gaps in time bridged by filling
+    (:func:`slipslide.counter.gap_fill`; ``missing`` samples filled, the longest
+    ``longest_s`` seconds), both paths' words."""
     line = (
         f"{file}: {gaps} gap(s) in time ({missing} missing sample(s), longest "
-        f"{longest_s:.6g} s) bridged by spreading the counter step evenly"
+        f"{longest_s:.6g} s) bridged by filling each counter at one acceleration from its "
+        "speed into the gap to its step across it"
     )
     if longest_s > LONG_BRIDGE_S:
         line += (
-            ": inside a bridged gap the speed is the gap's mean speed and the distance a "
-            "straight line (the fused bounds widen there by what the vehicle's acceleration "
-            "limits allow: 1 m/s^2 gives +/-450 m at a minute's gap's middle); "
+            ": inside a bridged gap the speed and the distance are that guess (the fused "
+            "bounds widen there by what the vehicle's acceleration limits allow: 1 m/s^2 "
+            "gives +/-450 m at a minute's gap's middle); "
             "a max_gap_s below the gap splits the log there instead"
         )
     return line
@@ -876,7 +879,9 @@ def read_log(
         steps = np.where(short, whole, 1)
         longest = int(whole[short].max())
         missing = int((whole[short] - 1).sum())
-        counters, rows, t, breaks_at = _fill_gaps(counters, rows, t, steps, breaks_at, axles)
+        counters, rows, t, breaks_at = _fill_gaps(
+            counters, rows, t, steps, breaks_at, axles, whole, entry_periods(rate)
+        )
         warnings.append(bridged_gaps_warning(file, int(short.sum()), missing, (longest - 1) * T))
     starts = {int(i) + 1: "gap" for i in breaks_at}
     for i in breaks_at.tolist():
@@ -1001,8 +1006,13 @@ def _fill_gaps(
     whole: NDArray[np.int64],
     breaks_at: NDArray[np.int64],
     axles: dict[str, Axle],
+    periods: NDArray[np.int64],
+    entry_k: int,
 ) -> tuple[dict[str, NDArray[np.int64]], NDArray[np.int64], NDArray[np.float64], NDArray[np.int64]]:
-    """Insert the missing samples, spreading each counter step and the time evenly."""
+    """Insert the missing samples: the time spread evenly, each counter's step as
+    :func:`slipslide.counter.gap_fill` puts it (``periods``: the sample periods between
+    successive rows, long gaps included; the entry rate needs ``entry_k`` periods of
+    successive rows before a gap)."""
     positions = np.concatenate([[0], np.cumsum(whole)])
     size = int(positions[-1]) + 1
     new_rows = np.zeros(size, np.int64)
@@ -1015,16 +1025,18 @@ def _fill_gaps(
         m = int(whole[g])
         base = int(positions[g])
         new_t[base + 1 : base + m] = t[g] + (t[g + 1] - t[g]) * np.arange(1, m) / m
+    apart = np.concatenate([[0], np.cumsum(periods != 1)])  # gaps among the rows before
+    known = [g >= entry_k and apart[g] == apart[g - entry_k] for g in gaps.tolist()]
     for name, values in counters.items():
         modulus = axles[name].counter_modulus
         filled = np.zeros(size, np.int64)
         filled[positions] = values
-        for g in gaps.tolist():
+        for g, ok in zip(gaps.tolist(), known, strict=True):
             m = int(whole[g])
             step = (int(values[g + 1]) - int(values[g])) % modulus
+            entry = (int(values[g]) - int(values[g - entry_k])) % modulus if ok else None
             base = int(positions[g])
-            for j in range(1, m):
-                filled[base + j] = (int(values[g]) + (step * j) // m) % modulus
+            filled[base + 1 : base + m] = gap_fill(int(values[g]), step, m, entry, entry_k, modulus)
         out[name] = filled
     return out, new_rows, new_t, positions[breaks_at]
 
