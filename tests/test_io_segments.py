@@ -10,6 +10,7 @@ import pytest
 
 from slipslide import Axle, Settings, compensate_axle
 from slipslide.cli import main
+from slipslide.errors import CounterGlitchError
 from slipslide.io.logs import read_log
 from slipslide.segments import compensate_segments, gap_pulses, part_settings
 from synthetic import counts_from_distance, flicker, profile, with_ramp
@@ -520,3 +521,57 @@ def test_short_gaps_are_filled_alike_by_both_readers(tmp_path, chunk_rows):
     scanned = scan_log(tmp_path / "log.csv", {"a1": AXLE}, chunk_rows=chunk_rows,
                        folder=tmp_path, **kwargs)  # fmt: skip
     np.testing.assert_array_equal(scanned.counters(0, scanned.size)[:, 0], log.counters["a1"])
+
+
+def test_unwrap_counts_holds_a_spike_the_counter_comes_back_from_a_pulse_behind() -> None:
+    """A one-sample spike whose next sample is a pulse or two behind the one before it
+    (an encoder rocking at a standstill): the spike and the rocking are held at the last
+    good count, as the streaming units hold them; it used to be taken for a reset."""
+    from slipslide.counter import StreamingUnwrapper, unwrap_counts
+
+    axle = Axle(circumference_m=3.0)
+    raw = np.array([990, 995, 999, 31000, 998, 998, 999, 997, 999, 1000, 1003], np.int64)
+    got = unwrap_counts(raw, axle, sample_rate_hz=100.0)
+    np.testing.assert_array_equal(got.counts, [0, 5, 9, 9, 9, 9, 9, 9, 9, 10, 13])
+    np.testing.assert_array_equal(got.spikes, [3])
+    stream = StreamingUnwrapper(axle, sample_rate_hz=100.0, max_speed_mps=70.0)
+    assert [stream.push(v) for v in raw.tolist()] == got.counts.tolist()
+    with pytest.raises(CounterGlitchError):  # three pulses behind: not dither, a jump
+        unwrap_counts(np.array([990, 999, 31000, 996, 997], np.int64), axle, sample_rate_hz=100.0)
+
+
+@pytest.mark.parametrize("chunk_rows", ["0", "200", "301", "302"])
+def test_a_spike_before_a_flicker_is_held_by_every_batch_path(tmp_path, capsys, chunk_rows):
+    """Two axles on one train that stops; at the standstill one counter spikes for a
+    sample and then rocks a pulse back and forth. Every batch path (at once, by chunks
+    with the spike and the rocking on either side of a chunk's border) holds both: the
+    log is not split (it was refused, a one-sample part), the two axles' counted
+    distances agree, and TrainOdometer counts the same."""
+    from slipslide import TrainOdometer
+
+    n = 600
+    a = np.full(n, 999, np.int64)
+    a[:200] = np.arange(200) // 2 + 900
+    b = a + 1000
+    a[300] = 31000  # the spike, then a pulse back every other sample
+    a[301:340:2] = 998
+    (tmp_path / "log.csv").write_text(
+        "time_s,a,b\n" + "\n".join(f"{i / 100!r},{a[i]},{b[i]}" for i in range(n)) + "\n"
+    )
+    (tmp_path / "axles.toml").write_text(
+        "sample_rate_hz = 100.0\n[axles.a]\ncircumference_m = 3.0\npowered = false\n"
+        "[axles.b]\ncircumference_m = 3.0\npowered = false\n"
+    )
+    out = tmp_path / "out.csv"
+    code = main(["compensate", str(tmp_path / "log.csv"), "--axles", str(tmp_path / "axles.toml"),
+                 "-o", str(out), "--chunk-rows", chunk_rows])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 0, err
+    assert "1 one-sample counter spike(s) (row 301)" in err
+    res = pacsv.read_csv(out).to_pydict()
+    np.testing.assert_array_equal(res["a_distance_raw_m"], res["b_distance_raw_m"])
+    odo = TrainOdometer({"a": Axle(circumference_m=3.0, powered=False),
+                         "b": Axle(circumference_m=3.0, powered=False)}, 100.0)  # fmt: skip
+    for i in range(n):
+        odo.update([a[i], b[i]])
+    assert odo.axle_distance_m["a"] == odo.axle_distance_m["b"]

@@ -128,6 +128,16 @@ def gap_fill(
     return (before + inside) % modulus
 
 
+def spike_returns(before: int, after: int, mask: int, limit: int) -> bool:
+    """Whether a counter that made an implausible step into one sample is back after it:
+    the sample after is within ``2 limit`` pulses forward of the sample before, or a pulse
+    or two behind it (an up/down encoder rocking at a standstill, held as dither). The one
+    sample between is then a spike (held at the last good count), not a reset; the rule
+    of both readers and :func:`unwrap_counts` (``mask``: the counter's range minus one).
+    The streaming units hold such a sample as dither of the last good count alike."""
+    return (after - before) & mask <= 2 * limit or 0 < (before - after) & mask <= DITHER_PULSES
+
+
 def may_wrap(distance_m: float, axle: Axle) -> bool:
     """Whether a wheel rolling ``distance_m`` unseen could wrap ``axle``'s counter (then
     its step across a gap is not the distance: :func:`slipslide.segments.step_if_distance`
@@ -279,7 +289,8 @@ def _repair(
     modulus: int,
     spikes: list[int],
 ) -> None:
-    """Decide whether the implausible step into sample ``i`` is a one-sample spike."""
+    """Decide whether the implausible step into sample ``i`` is a one-sample spike
+    (:func:`spike_returns`)."""
     prev = int(values[i - 1])
     if i + 1 < values.size:
         back = (int(values[i + 1]) - prev) % modulus
@@ -288,6 +299,20 @@ def _repair(
             values[i] = prev
             steps[i] = 0
             steps[i + 1] = back
+            spikes.append(i)
+            return
+        if spike_returns(prev, int(values[i + 1]), modulus - 1, limit):
+            # a spike, and the samples after it a pulse or two behind the last good
+            # count: dither of that count, held
+            values[i] = prev
+            steps[i] = 0
+            k = i + 1
+            while k < values.size and 0 < (prev - int(values[k])) % modulus <= DITHER_PULSES:
+                values[k] = prev
+                steps[k] = 0
+                k += 1
+            if k < values.size:
+                steps[k] = (int(values[k]) - prev) % modulus
             spikes.append(i)
             return
     else:

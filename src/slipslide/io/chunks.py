@@ -30,7 +30,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipslide.axle import Axle
-from slipslide.counter import entry_periods, gap_fill, hold_dither
+from slipslide.counter import (
+    DITHER_PULSES,
+    entry_periods,
+    gap_fill,
+    hold_dither,
+    spike_returns,
+)
 from slipslide.errors import CounterGlitchError, InputError
 from slipslide.io import formats, logs
 from slipslide.io.memory import DEFAULT_CHUNK_ROWS, check_chunked_memory
@@ -680,7 +686,7 @@ def _resets(
                 spike = i
                 continue
             li = i - base
-            if (int(look[li + 1]) - int(look[li - 1])) & mask <= 2 * limit:
+            if spike_returns(int(look[li - 1]), int(look[li + 1]), mask, limit):
                 spike = i
                 continue
             out.append(i)
@@ -720,9 +726,13 @@ def unwrap_segment(
         counts = np.empty((b - a, n_ax), np.int64)
         for i, name in enumerate(names):
             col = c[:, i]
+            modulus = axles[name].counter_modulus
+            out_of_spike = was_spike[i] and not (
+                0 < (int(last_good[i]) - int(col[0])) % modulus <= DITHER_PULSES
+            )  # (back to a pulse or two behind the held count: dither of it, as below)
             if a == seg.start:
                 window, lead = col, 0
-            elif was_spike[i]:
+            elif out_of_spike:
                 # the step out of a spike: measured from the held count, never re-tested
                 window, lead = col, 0
             else:
@@ -735,8 +745,8 @@ def unwrap_segment(
                 row = exc.row - lead + (a - seg.start) if exc.row is not None else None
                 raise CounterGlitchError(exc.message, row=row) from None
             part = un.counts[lead : lead + (b - a)]
-            if a != seg.start and was_spike[i]:
-                back = (int(col[0]) - int(last_good[i])) % axles[name].counter_modulus
+            if a != seg.start and out_of_spike:
+                back = (int(col[0]) - int(last_good[i])) % modulus
                 if back > 2 * limits[i]:  # pragma: no cover - refused by the scan
                     raise CounterGlitchError("counter jumped", row=a - seg.start + 1)
                 part = part + back
@@ -749,29 +759,11 @@ def unwrap_segment(
             if not has_next and local and local[-1] == last:
                 was_spike[i] = False
             total[i] = counts[last, i]
-            # the value the next chunk steps from: held at a spike
-            last_good[i] = last_good_value(col, last, local, window, lead, last_good[i])
+            # the value the next chunk steps from, as repaired (a spike and dither held):
+            # the window's first value and the count since it
+            last_good[i] = (int(window[0]) + int(un.counts[lead + last])) % modulus
         out.append(n=counts)
     return [np.asarray(s, np.int64) for s in spikes]
-
-
-def last_good_value(
-    col: NDArray[np.int64],
-    last: int,
-    spikes: list[int],
-    window: NDArray[np.int64],
-    lead: int,
-    previous: int,
-) -> int:
-    """The raw value of sample ``last`` of a chunk after repair: a spike holds the value
-    of the last sample that was not one."""
-    k = last
-    held = set(spikes)
-    while k >= 0 and k in held:
-        k -= 1
-    if k >= 0:
-        return int(col[k])
-    return int(previous) if lead else int(window[0])
 
 
 def temporary_folder(near: str | Path) -> Path:

@@ -50,7 +50,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipslide.axle import Axle
-from slipslide.counter import DITHER_PULSES, entry_periods, gap_fill, hold_dither
+from slipslide.counter import (
+    DITHER_PULSES,
+    entry_periods,
+    gap_fill,
+    hold_dither,
+    spike_returns,
+)
 from slipslide.errors import InputError
 from slipslide.io import formats
 from slipslide.io.arrow import to_numpy
@@ -992,7 +998,7 @@ def _resets(
         if i + 1 >= values.size or s + 1 in gap_after:
             spike = i  # the last sample of a part: held by the unwrapper
             continue
-        if (int(values[i + 1]) - int(values[i - 1])) & mask <= 2 * limit:
+        if spike_returns(int(values[i - 1]), int(values[i + 1]), mask, limit):
             spike = i
             continue
         out.append(i)
