@@ -272,6 +272,23 @@ def floors(rows: list[dict[str, Any]]) -> list[str]:
                 f"median {statistics.median(shares):.0%} over {len(shares)} runs (>= 80 %), "
                 f"{verdict(worst >= 0.8)}"
             )
+            # what is left at the limit is the free-rolling axle's own error (its creep and
+            # its circumference off the declared one), which no fusion can take out
+            removable = [
+                1.0
+                - max(r["fused_max_m"] - r["limit_m"], 0.0)
+                / (r["powered_raw_max_m"] - r["limit_m"])
+                for r in drift
+                if r.get("limit_m") is not None
+                and r.get("powered_raw_max_m", 0.0) > r["limit_m"] + 1e-9
+            ]
+            if removable:
+                out.append(
+                    "  - (diagnostic, no floor) of the drift above the limit (the powered "
+                    "axles' max error less the best free-rolling axle's with creep only): "
+                    f"worst {min(removable):.0%}, median {statistics.median(removable):.0%} "
+                    f"over {len(removable)} runs"
+                )
     single = [r for r in rows if "single_raw_final_m" in r]
     if single:
         fused_s = [_share(r["single_raw_max_m"], r["fused_max_m"]) for r in single]
