@@ -575,3 +575,39 @@ def test_a_spike_before_a_flicker_is_held_by_every_batch_path(tmp_path, capsys, 
     for i in range(n):
         odo.update([a[i], b[i]])
     assert odo.axle_distance_m["a"] == odo.axle_distance_m["b"]
+
+
+@pytest.mark.parametrize("chunk_rows", ["0", "300"])
+def test_a_counter_reset_inside_a_short_gap_splits_the_log_once(tmp_path, capsys, chunk_rows):
+    """A 0.5 s gap (within max_gap_s) across which one counter restarted from 0: filling
+    it handed each filled sample a step no wheel makes and split the log at every one of
+    them (52 parts, 51 warnings naming row 0). Now the gap splits the log once, its
+    warning says why and names the rows, the other axle carries the distance over it, by
+    chunks as at once; TrainOdometer holds that counter over the dropout and warns."""
+    from slipslide import TrainOdometer
+
+    t = np.round(np.arange(0.0, 20.0, 0.01), 2)
+    c = np.floor(np.arange(t.size) * 0.2).astype(np.int64) + 100  # 20 pulses/s
+    keep = (t < 5.0) | (t >= 5.5)
+    a = c.copy()
+    a[t >= 5.5] -= a[np.searchsorted(t, 5.5)]  # restarted from 0 in the gap
+    _write_axles(tmp_path, {"a": a[keep], "free": c[keep]}, t[keep])
+    out = tmp_path / "out.csv"
+    code = main(["compensate", str(tmp_path / "log.csv"), "--axles", str(tmp_path / "axles.toml"),
+                 "-o", str(out), "--chunk-rows", chunk_rows])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 0, err
+    lines = [w for w in err.splitlines() if "warning" in w]
+    assert len(lines) == 1, lines
+    assert "gap of 0.51 s between rows 500 and 501 (within max_gap_s = 1 s, but across it" in err
+    step = int((a[550] - a[499]) % 65536)  # rows 500 and 501 are samples 499 and 550
+    assert f"'a' steps {step} pulses" in " ".join(err.split()), err
+    res = pacsv.read_csv(out).to_pydict()
+    assert res["time_s"][-1] == 19.99 and len(res["time_s"]) == keep.sum()  # not filled
+    true = (c[keep] - c[0]) * AXLE.pulse_distance_m
+    assert abs(res["train_distance_m"][-1] - true[-1]) < 0.1
+    odo = TrainOdometer({"a": AXLE, "free": Axle(circumference_m=3.0188, powered=False)}, 100.0)
+    for i in np.flatnonzero(keep):
+        est = odo.update([a[i], c[i]], time_s=float(t[i]))
+    assert any(f"'a' steps {step} pulses" in w for w in odo.warnings), odo.warnings
+    assert abs(est.distance_m - true[-1]) < 0.5

@@ -304,9 +304,22 @@ class TrainOdometer:
         k = self._entry_k
         back = self._since_gap[0] if len(self._since_gap) == k + 1 else None
         inside = np.empty((m - 1, before.size), np.int64)
-        for i in range(before.size):
+        crossing = []
+        for i, axle in enumerate(self._axles):
+            if int(step[i]) > max_step_pulses(axle, self.sample_rate_hz / m, self.max_speed_mps):
+                # no wheel turns that far in the gap: a reset inside it (the batch readers
+                # split there); held, the row after it taken by the reset rule
+                inside[:, i] = before[i]
+                crossing.append(f"'{self.names[i]}' steps {int(step[i])} pulses")
+                continue
             into = None if back is None else int((before[i] - back[i]) % mod[i])
             inside[:, i] = gap_fill(int(before[i]), int(step[i]), m, into, k, int(mod[i]))
+        if crossing:
+            self.warnings.append(
+                f"a gap of {dt:.6g} s in time: across it {', '.join(crossing)}, more than a "
+                "wheel turns in that time (a counter reset or jump inside the gap): held "
+                "over the gap"
+            )
         for j in range(1, m):
             self._one(inside[j - 1], f0 + (f1 - f0) * j / m)
 

@@ -354,6 +354,15 @@ def scan_log(
         found_short.append(np.flatnonzero((w > 1) & ~long_gap) + a)
     breaks_at = np.concatenate(found_breaks)
     short = np.concatenate(found_short)
+    # a short gap a counter cannot cross in its time (a reset in it) splits, as a long one
+    crossing = logs.implausible_crossings(
+        _crossing_steps(raw, short, [axles[n] for n in names]), whole[short], names, axles,
+        rate, max_speed_mps,
+    )  # fmt: skip
+    crossed = {int(short[g]): c for g, c in crossing.items()}
+    if crossed:
+        breaks_at = np.union1d(breaks_at, list(crossed)).astype(np.int64)
+        short = np.setdiff1d(short, list(crossed)).astype(np.int64)
     short_whole = whole[short]
     entry_k = entry_periods(rate)  # a gap's entry rate needs entry_k periods of rows
     apart = np.flatnonzero(whole != 1)
@@ -375,13 +384,13 @@ def scan_log(
         longest = int(short_whole.max())
         warnings.append(logs.bridged_gaps_warning(file, short.size, missing, (longest - 1) * T))
     starts = {int(i) + 1: "gap" for i in gap_after}
-    for i in gap_after.tolist():
+    for i, i0 in zip(gap_after.tolist(), breaks_at.tolist(), strict=True):
         tt = filled.read("t", i, i + 2)
         rr = filled.read("rows", i, i + 2)
         warnings.append(
-            f"{file}: gap of {float(tt[1] - tt[0]):.6g} s between rows {int(rr[0])} and "
-            f"{int(rr[1])} is longer than max_gap_s = {max_gap_s:g} s: the log is split "
-            "there and each part compensated; the distance carries over the gap"
+            logs.gap_break_warning(
+                file, float(tt[1] - tt[0]), (int(rr[0]), int(rr[1])), max_gap_s, crossed.get(i0)
+            )
         )
     gaps = set(gap_after.tolist())
     resets: dict[int, list[tuple[str, int]]] = {}
@@ -552,6 +561,21 @@ def _first_pass(
     dropped = (n_dropped, dropped_rows) if n_dropped else None
     held = [logs.dither_warning(file, n, *dither[n]) for n in names if n in dither]
     return times.array(), dropped, offset, held
+
+
+def _crossing_steps(raw: ChunkStore, short: NDArray[np.int64], axles: list[Axle]) -> NDArray:
+    """Each counter's step across the short gaps after samples ``short`` (sorted), modulo
+    its range, piece by piece: (gaps, axles)."""
+    masks = np.array([a.counter_modulus - 1 for a in axles], dtype=np.int64)
+    out = np.empty((short.size, len(axles)), np.int64)
+    for a, b in raw.pieces():
+        lo, hi = np.searchsorted(short, [a, b])
+        if lo == hi:
+            continue
+        c = raw.read("c", a, b + 1)  # (the first sample of the next piece with it)
+        idx = short[lo:hi] - a
+        out[lo:hi] = (c[idx + 1] - c[idx]) & masks
+    return out
 
 
 def _fill(

@@ -518,6 +518,52 @@ def _read_csv(path: Path, counters: Mapping[str, str]) -> _Collector:
     raise _locate_csv_problem(path, dialect, time_column, counters, error)
 
 
+def gap_break_warning(
+    file: str,
+    dt: float,
+    rows: tuple[int, int],
+    max_gap_s: float,
+    crossing: list[tuple[str, int]] | None = None,
+) -> str:
+    """The warning for a gap in time the log is split at (both paths' words): longer than
+    ``max_gap_s``, or (``crossing``: the axles and their steps across it) a short one whose
+    counter step no wheel can turn in it, a reset or jump inside the gap."""
+    where = f"{file}: gap of {dt:.6g} s between rows {rows[0]} and {rows[1]}"
+    if crossing:
+        what = ", ".join(f"'{n}' steps {k} pulses" for n, k in crossing)
+        why = (
+            f" (within max_gap_s = {max_gap_s:g} s, but across it {what}, more than a wheel "
+            "turns in that time: a counter reset or jump inside the gap)"
+        )
+    else:
+        why = f" is longer than max_gap_s = {max_gap_s:g} s"
+    return (
+        f"{where}{why}: the log is split there and each part compensated; the distance "
+        "carries over the gap"
+    )
+
+
+def implausible_crossings(
+    steps: NDArray[np.int64], periods: NDArray[np.int64], names: list[str],
+    axles: dict[str, Axle], rate: float, max_speed_mps: float,
+) -> dict[int, list[tuple[str, int]]]:  # fmt: skip
+    """For short gaps ``g`` (``steps`` (gaps, axles): each counter's step across them,
+    modulo its range; ``periods``: their sample periods), the axles whose step no wheel
+    can turn in that time at ``max_speed_mps`` (``ceil(v_max m T / c) + 1`` pulses), by
+    the gap's position in ``steps``. Filling such a gap would hand every filled sample a
+    step no wheel can make, and split the log at each (a reset inside the gap)."""
+    from slipslide.counter import max_step_pulses
+
+    out: dict[int, list[tuple[str, int]]] = {}
+    for j, name in enumerate(names):
+        axle = axles[name]
+        for g in range(periods.size):
+            m = int(periods[g])
+            if int(steps[g, j]) > max_step_pulses(axle, rate / m, max_speed_mps):
+                out.setdefault(g, []).append((name, int(steps[g, j])))
+    return out
+
+
 def reset_warning(file: str, row: int, names: list[str], steps: list[int]) -> str:
     """The warning for a counter reset or jump of ``names`` at ``row`` (their steps)."""
     what = ", ".join(f"'{n}' (a step of {k} pulses)" for n, k in zip(names, steps, strict=True))
@@ -878,9 +924,23 @@ def read_log(
             "keeps the logged times"
         )
     long_gap = (whole - 1) * T > max_gap_s + 1e-12
-    breaks_at = np.flatnonzero(long_gap)  # a long gap after sample i
     short = (whole > 1) & ~long_gap
     counters = {name: data[name] for name in names}
+    # a short gap a counter cannot cross in its time (a reset in it) splits, as a long one
+    at = np.flatnonzero(short)
+    crossing = implausible_crossings(
+        np.stack(
+            [(data[n][at + 1] - data[n][at]) & (axles[n].counter_modulus - 1) for n in names],
+            axis=1,
+        ).reshape(at.size, len(names)),
+        whole[at], names, axles, rate, max_speed_mps,
+    )  # fmt: skip
+    crossed = {int(at[g]): c for g, c in crossing.items()}
+    if crossed:
+        long_gap[list(crossed)] = True
+        short[list(crossed)] = False
+    breaks_at = np.flatnonzero(long_gap)  # a long gap after sample i
+    originally = breaks_at.copy()
     if short.any():
         steps = np.where(short, whole, 1)
         longest = int(whole[short].max())
@@ -890,12 +950,9 @@ def read_log(
         )
         warnings.append(bridged_gaps_warning(file, int(short.sum()), missing, (longest - 1) * T))
     starts = {int(i) + 1: "gap" for i in breaks_at}
-    for i in breaks_at.tolist():
-        warnings.append(
-            f"{file}: gap of {float(t[i + 1] - t[i]):.6g} s between rows {int(rows[i])} and "
-            f"{int(rows[i + 1])} is longer than max_gap_s = {max_gap_s:g} s: the log is split "
-            "there and each part compensated; the distance carries over the gap"
-        )
+    for i, i0 in zip(breaks_at.tolist(), originally.tolist(), strict=True):
+        span, between = float(t[i + 1] - t[i]), (int(rows[i]), int(rows[i + 1]))
+        warnings.append(gap_break_warning(file, span, between, max_gap_s, crossed.get(i0)))
     gap_after = set(breaks_at.tolist())
     resets: dict[int, list[str]] = {}
     from slipslide.counter import max_step_pulses
