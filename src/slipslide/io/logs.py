@@ -557,7 +557,9 @@ def implausible_crossings(
     out: dict[int, list[tuple[str, int]]] = {}
     for j, name in enumerate(names):
         axle = axles[name]
-        for g in range(periods.size):
+        # (a step one sample could make is plausible over any gap: only the others tested)
+        over = np.flatnonzero(steps[:, j] > max_step_pulses(axle, rate, max_speed_mps))
+        for g in over.tolist():
             m = int(periods[g])
             if int(steps[g, j]) > max_step_pulses(axle, rate / m, max_speed_mps):
                 out.setdefault(g, []).append((name, int(steps[g, j])))
@@ -928,13 +930,10 @@ def read_log(
     counters = {name: data[name] for name in names}
     # a short gap a counter cannot cross in its time (a reset in it) splits, as a long one
     at = np.flatnonzero(short)
-    crossing = implausible_crossings(
-        np.stack(
-            [(data[n][at + 1] - data[n][at]) & (axles[n].counter_modulus - 1) for n in names],
-            axis=1,
-        ).reshape(at.size, len(names)),
-        whole[at], names, axles, rate, max_speed_mps,
-    )  # fmt: skip
+    across = np.empty((at.size, len(names)), np.int64)
+    for j, name in enumerate(names):
+        across[:, j] = (data[name][at + 1] - data[name][at]) & (axles[name].counter_modulus - 1)
+    crossing = implausible_crossings(across, whole[at], names, axles, rate, max_speed_mps)
     crossed = {int(at[g]): c for g, c in crossing.items()}
     if crossed:
         long_gap[list(crossed)] = True
