@@ -611,3 +611,42 @@ def test_a_counter_reset_inside_a_short_gap_splits_the_log_once(tmp_path, capsys
         est = odo.update([a[i], c[i]], time_s=float(t[i]))
     assert any(f"'a' steps {step} pulses" in w for w in odo.warnings), odo.warnings
     assert abs(est.distance_m - true[-1]) < 0.5
+
+
+@pytest.mark.parametrize("bits", [16, 32])
+@pytest.mark.parametrize("chunk_rows", ["0", "300"])
+def test_the_only_counter_resetting_inside_a_short_gap_adds_no_distance(
+    tmp_path, capsys, bits, chunk_rows
+):
+    """A single-axle log whose counter restarts from 0 inside a 0.5 s gap: the step
+    across it (up to 2^bits pulses) is no distance a wheel turns in 0.5 s, so it is not
+    carried (it was: +3.3 km with 16 bits, +2e8 m with 32, found by a fuzzer); the fused
+    train distance takes the gap from the speed, and the per-axle paper method loses just
+    that gap's distance."""
+    t = np.round(np.arange(0.0, 20.0, 0.01), 2)
+    c = np.floor(np.arange(t.size) * 0.2).astype(np.int64) + 2**bits - 5000
+    keep = (t < 5.0) | (t >= 5.5)
+    c[t >= 5.5] -= c[np.searchsorted(t, 5.5)]
+    c %= 2**bits
+    (tmp_path / "log.csv").write_text(
+        "time_s,a\n" + "\n".join(f"{float(t[i])!r},{int(c[i])}" for i in np.flatnonzero(keep))
+        + "\n"
+    )
+    (tmp_path / "axles.toml").write_text(
+        f"sample_rate_hz = 100.0\n[axles.a]\ncircumference_m = 3.0188\ncounter_bits = {bits}\n"
+    )
+    true = 0.2 * (t[keep][-1] * 100) * AXLE.pulse_distance_m
+    for method in ("fusion", "paper"):
+        out = tmp_path / f"{method}.csv"
+        code = main(["compensate", str(tmp_path / "log.csv"), "--axles",
+                     str(tmp_path / "axles.toml"), "-o", str(out), "--method", method,
+                     "--chunk-rows", chunk_rows])  # fmt: skip
+        err = capsys.readouterr().err
+        assert code == 0, err
+        assert "may have wrapped" not in err  # (no counter of these wraps in 0.5 s)
+        res = pacsv.read_csv(out).to_pydict()
+        if method == "fusion":
+            assert abs(res["train_distance_m"][-1] - true) < 0.5, res["train_distance_m"][-1]
+        else:
+            lost = 0.2 * 51 * AXLE.pulse_distance_m  # the gap's 0.51 s not counted
+            assert abs(res["a_distance_raw_m"][-1] - (true - lost)) < 0.2

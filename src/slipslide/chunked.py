@@ -63,6 +63,7 @@ from numpy.typing import NDArray
 from slipslide.axle import Axle
 from slipslide.codes import Reason
 from slipslide.compensator.reference import rebuilt_interval
+from slipslide.counter import may_wrap
 from slipslide.errors import InputError
 from slipslide.io.chunks import (
     DEFAULT_CHUNK_ROWS,
@@ -1345,13 +1346,23 @@ class _Run:
     def _final_warnings(self) -> None:
         file = self.file
         rows = [self.scanned.row_of(seg.start) for seg in self.scanned.segments[1:]]
+        spans = [
+            float(np.ptp(self.scanned.time(seg.start - 1, seg.start + 1)))
+            for seg in self.scanned.segments[1:]
+        ]
+        vmax = self.settings.max_speed_mps
         if self.fused:  # said once for the train (as the whole-log path)
-            for line in fused_wrap_warnings(self.scanned.breaks, self.carried, rows):
+            axles = [self.axles[n] for n in self.names]
+            wraps = [any(may_wrap(dt * vmax, a) for a in axles) for dt in spans]
+            for line in fused_wrap_warnings(self.scanned.breaks, self.carried, rows, wraps):
                 self.warnings.append(f"{file}: {line}")
         else:
             for name, carried in zip(self.names, self.carried, strict=True):
-                for row, pulses, kind in zip(rows, carried, self.scanned.breaks, strict=True):
-                    if pulses is None and kind == "gap":
+                for row, pulses, kind, dt in zip(
+                    rows, carried, self.scanned.breaks, spans, strict=True
+                ):
+                    wraps_here = may_wrap(dt * vmax, self.axles[name])
+                    if pulses is None and kind == "gap" and wraps_here:
                         self.warnings.append(f"{file}: {axle_wrap_message(name, row)}")
         from slipslide.pipeline import axle_warnings, method_warnings
 

@@ -32,7 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 from slipslide.axle import Axle
 from slipslide.codes import Reason
 from slipslide.compensator.reference import apply_reference
-from slipslide.counter import unwrap_counts
+from slipslide.counter import may_wrap, unwrap_counts
 from slipslide.engine import layout
 from slipslide.engine.loop import run_axle
 from slipslide.errors import InputError
@@ -1078,7 +1078,16 @@ def compensate_log(
             if not a.is_speed
         ]
         rows = [log.row_of(seg.start) for seg in log.segments[1:]]
-        for line in fused_wrap_warnings(log.breaks, carried, rows):
+        spans = [float(log.time_s[s.start] - log.time_s[s.start - 1]) for s in log.segments[1:]]
+        wraps = [
+            any(
+                may_wrap(dt * settings.max_speed_mps, a)
+                for a in config.axles.values()
+                if not a.is_speed
+            )
+            for dt in spans
+        ]
+        for line in fused_wrap_warnings(log.breaks, carried, rows, wraps):
             warnings.append(f"{log_file}: {line}")
     results: dict[str, AxleResult] = {}
     for name, result in zip(names, computed, strict=True):

@@ -27,13 +27,14 @@ samples, and event times are the logged times of their samples.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
 from slipslide.axle import Axle
-from slipslide.counter import may_wrap
+from slipslide.counter import max_step_pulses, may_wrap
 from slipslide.errors import InputError
 from slipslide.io.logs import Log
 from slipslide.result import ARRAY_FIELDS, AxleResult, Event
@@ -50,9 +51,15 @@ def step_if_distance(
 ) -> int | None:
     """``step`` (:func:`counter_step`) across a break of ``kind`` (``gap`` of ``gap_s``
     seconds, else a reset) when it is the distance travelled, else None: over a gap when
-    no wheel at ``max_speed_mps`` could have wrapped the counter in it, at a reset when
-    the step is within ``limit_pulses`` (one sample at ``max_speed_mps``)."""
-    known = not may_wrap(gap_s * max_speed_mps, axle) if kind == "gap" else step <= limit_pulses
+    no wheel at ``max_speed_mps`` could have wrapped the counter in it and the step is
+    one it could turn in that time (``ceil(v_max gap_s / c) + 1`` pulses; a larger one
+    is a reset or jump inside the gap), at a reset when the step is within
+    ``limit_pulses`` (one sample at ``max_speed_mps``)."""
+    if kind == "gap":
+        reachable = step <= max_step_pulses(axle, 1.0 / gap_s, max_speed_mps)
+        known = reachable and not may_wrap(gap_s * max_speed_mps, axle)
+    else:
+        known = step <= limit_pulses
     return step if known else None
 
 
@@ -188,14 +195,17 @@ def fused_break(
     ``limits``: the vehicle's ``(max_accel, max_decel)``; an axle whose step
     :func:`gap_pulses` could not take (a wrap possible at ``max_speed_mps``) has it
     counted when the train cannot have run a counter range in the gap from the speeds
-    at its ends within those limits (:func:`reachable_m`).
+    at its ends within those limits (:func:`reachable_m`) and the step is within that
+    reach (plus a pulse).
     """
     if gap_steps and limits is not None:
         bound = reachable_m(end.speed_mps, first_speed_mps, dt_s, *limits)
         pulses = dict(pulses)
         for n, counted in gap_steps.items():
             a = axles[n]
-            if pulses.get(n) is None and not may_wrap(bound, a):
+            # (a step beyond that reach is no distance either: a reset inside the gap)
+            reach = counted <= math.ceil(bound / a.pulse_distance_m) + 1
+            if pulses.get(n) is None and not may_wrap(bound, a) and reach:
                 pulses[n] = counted
     gap, spread = fused_gap(axles, pulses, scales, (end.speed_mps, first_speed_mps), dt_s)
     distance = before.distance_m + end.distance_m + gap
@@ -270,17 +280,20 @@ def fused_wrap_warnings(
     breaks: Sequence[str],
     carried: Sequence[Sequence[int | None]],
     rows: Sequence[int | None],
+    wraps: Sequence[bool],
 ) -> list[str]:
     """What a fused log says of each gap where a counter may have wrapped at
     ``max_speed_mps``, once for the train, not per axle: ``breaks`` the kind of each
     break, ``carried`` each counter axle's :func:`gap_pulses`, ``rows`` the row after each
-    break (the whole-log path and the chunked one)."""
+    break, ``wraps`` whether some counter may wrap in it (:func:`slipslide.counter.
+    may_wrap`: a step refused only for being more than a wheel turns in the gap is a
+    reset inside it, which the reader said) (the whole-log path and the chunked one)."""
     return [
         f"a counter may have wrapped in the gap before row {row} at max_speed_mps: the "
         "train distance over it is the counted steps where the vehicle's limits rule a "
         "wrap out, else the train's speeds at its ends times the gap"
         for j, (kind, row) in enumerate(zip(breaks, rows, strict=True))
-        if kind == "gap" and any(c[j] is None for c in carried)
+        if kind == "gap" and wraps[j] and any(c[j] is None for c in carried)
     ]
 
 
@@ -323,8 +336,9 @@ def compensate_segments(
             raise InputError(exc.message, file=exc.file, row=row, field=exc.field) from None
     carried = gap_pulses(log, name, axle, max_speed_mps)
     if warn is not None:
-        for seg, pulses in zip(log.segments[1:], carried, strict=True):
-            if pulses is None and log.breaks[log.segments.index(seg) - 1] == "gap":
+        for seg, pulses, kind in zip(log.segments[1:], carried, log.breaks, strict=True):
+            dt = float(log.time_s[seg.start] - log.time_s[seg.start - 1])
+            if pulses is None and kind == "gap" and may_wrap(dt * max_speed_mps, axle):
                 warn(axle_wrap_message(name, log.row_of(seg.start)))
     return join_segments(parts, log, [p or 0 for p in carried], axle.pulse_distance_m)
 
