@@ -1263,14 +1263,16 @@ def stream_row(
     first: bool,
     train: Any,
     ax: Any,
-    p: Any,
+    params: Any,
     st: NDArray,
     q: NDArray,
     z: NDArray,
     out: NDArray,
 ) -> int:
     """One streamed row of raw counter values: unwrap (:func:`unwrap_step`), Step 1 +
-    Step 2, the axles' compensated distances. ``st`` (n, 6) int64 holds per axle the
+    Step 2, the axles' compensated distances. ``params`` is the parameters' array of one
+    record (not the record: numba types a record given from Python by a slow path, 3-4 us
+    a call, against 0.1-0.2 us for an array). ``st`` (n, 6) int64 holds per axle the
     last good raw value, the count, the modulus, the raw value seen last, the largest
     plausible step and the dither (pulses); ``q`` the pulse distances; ``z`` (2n) the
     compensated distances then the previous measured distances; ``out`` gets ``D, V, A,
@@ -1289,7 +1291,7 @@ def stream_row(
     for i in range(n):
         prev[i] = z[n + i]  # the previous measured distance
     tr = train[0]
-    stream_step(y, f, first, tr, ax, p)
+    stream_step(y, f, first, tr, ax, params[0])
     if not first:
         dD = tr.D - D_prev
         for i in range(n):

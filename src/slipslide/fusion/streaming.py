@@ -140,14 +140,15 @@ class TrainOdometer:
         self.accel_sign = int(accel_sign)
         n = len(self.names)
         self._ax = axle_records(self._axles, self.sample_rate_hz, self.settings)
-        self._p = parameters(
+        self._params = parameters(
             self._axles,
             self.sample_rate_hz,
             self.vehicle,
             self.settings,
             has_accel=accel,
             adaptive=True,
-        )[0]
+        )  # one record: the compiled step takes the array (a record is slow to pass)
+        self._p = self._params[0]
         self._train = np.zeros(1, dtype=eng.TRAIN_DTYPE)
         self._n = n
         # per axle (int64): last good raw value, count, counter modulus, raw value seen
@@ -360,7 +361,16 @@ class TrainOdometer:
         """One row through the compiled step (``start``: the first row's fitted start)."""
         first = self._first
         bad = self._eng.stream_row(
-            raw, f, first, self._train, self._ax, self._p, self._st, self._q, self._z, self._out
+            raw,
+            f,
+            first,
+            self._train,
+            self._ax,
+            self._params,
+            self._st,
+            self._q,
+            self._z,
+            self._out,
         )
         if bad >= 0:
             raise InputError(
