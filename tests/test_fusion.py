@@ -259,6 +259,55 @@ def test_streaming_equals_the_causal_batch_bit_for_bit(seed: int, bits: int, rat
     assert streamed.scales == batch.scales
 
 
+def test_each_streamed_estimate_is_its_recorded_row_and_owns_its_dicts() -> None:
+    """Each row's TrainEstimate (from the row the start is fitted on) equals the recorded
+    result at that row, exactly, its axles' states and use included while they change
+    (a slip, then a slide of the driven axle, a slide of the free one); it is made as TrainEstimate(...) makes one
+    and stays as it was when later rows are fed; its dicts are its own."""
+    from dataclasses import fields
+
+    from slipslide.fusion import TrainEstimate
+    from slipslide.observer.start import start_samples
+
+    rate = 100.0
+    rng = np.random.default_rng(5)
+    v, _ = motion(rate, 40.0)
+    t = np.arange(v.size) / rate
+    axle_a = Axle(circumference_m=3.0, powered=False)
+    axle_b = Axle(circumference_m=2.9, powered=True)
+    wheel = v + bump(t, 10.0, 2.0, 1.5) + bump(t, 33.0, 2.0, -1.0)
+    free = np.maximum(v + bump(t, 24.0, 2.0, -1.0), 0.0)
+    n_a = counts(wheel_distance(free, rate), axle_a) % 65536
+    n_b = counts(wheel_distance(np.maximum(wheel, 0.0), rate), axle_b) % 65536
+    accel = np.gradient(v, 1.0 / rate) + rng.normal(0, 0.05, v.size)
+    odo = TrainOdometer({"a": axle_a, "b": axle_b}, rate, accel=True, record=True)
+    estimates = [odo.update([n_a[k], n_b[k]], accel[k]) for k in range(v.size)]
+    res = odo.finish()
+    names = [f.name for f in fields(TrainEstimate)]
+    for k in range(start_samples(rate) - 1, v.size):
+        est = estimates[k]
+        assert list(vars(est)) == names
+        assert est == TrainEstimate(
+            speed_mps=float(res.speed_mps[k]),
+            accel_mps2=float(res.accel_mps2[k]),
+            distance_m=float(res.distance_m[k]),
+            distance_lo_m=float(res.distance_lo_m[k]),
+            distance_hi_m=float(res.distance_hi_m[k]),
+            state={n: int(res.state[n][k]) for n in ("a", "b")},
+            used={n: bool(res.used[n][k]) for n in ("a", "b")},
+        ), k
+    assert {1, 2} <= set(np.unique(res.state["b"]))  # the states changed, both ways
+    assert 2 in res.state["a"]
+    assert {tuple(e.used.values()) for e in estimates[start_samples(rate) :]} == {
+        (True, False),
+        (False, True),
+    }
+    last, before = estimates[-1], estimates[-2]
+    assert last.state is not before.state and last.used is not before.used
+    last.state["a"] = 7
+    assert before.state["a"] == 0 and odo.update([n_a[-1], n_b[-1]], accel[-1]).state["a"] == 0
+
+
 def test_a_streaming_odometer_from_an_axles_file_reads_it_as_compensate_does(
     tmp_path: Path,
 ) -> None:

@@ -1276,8 +1276,9 @@ def stream_row(
     last good raw value, the count, the modulus, the raw value seen last, the largest
     plausible step and the dither (pulses); ``q`` the pulse distances; ``z`` (2n) the
     compensated distances then the previous measured distances; ``out`` gets ``D, V, A,
-    lo, hi``. Returns the index of an axle whose value is outside its counter's range,
-    else -1 (then nothing changed)."""
+    lo, hi``. Returns the index of an axle whose value is outside its counter's range
+    (then nothing changed), else -1 when every axle's ``state`` and ``used`` are as
+    before the row, -2 when one changed (the caller rebuilds its view of them only then)."""
     n = ax.shape[0]
     for i in range(n):
         if raw[i] < 0 or raw[i] >= st[i, 2]:
@@ -1288,8 +1289,10 @@ def stream_row(
         y[i] = st[i, 1] * q[i]
     D_prev = train[0].D
     prev = np.empty(n)
+    was = np.empty(n, np.int8)
     for i in range(n):
         prev[i] = z[n + i]  # the previous measured distance
+        was[i] = 2 * ax[i].state + ax[i].used
     tr = train[0]
     stream_step(y, f, first, tr, ax, params[0])
     if not first:
@@ -1304,6 +1307,9 @@ def stream_row(
     out[2] = tr.A
     out[3] = tr.lo
     out[4] = tr.hi
+    for i in range(n):
+        if 2 * ax[i].state + ax[i].used != was[i]:
+            return -2
     return -1
 
 

@@ -66,6 +66,32 @@ class TrainEstimate:
     used: dict[str, bool]
 
 
+_new = object.__new__
+_set = object.__setattr__
+
+
+def _estimate(out: list[float], state: dict[str, int], used: dict[str, bool]) -> TrainEstimate:
+    """``TrainEstimate(...)`` of a row's ``D, V, A, lo, hi`` and its axles' dicts (owned
+    by it), made as its ``__init__`` would make it, in one write of its attributes: the
+    frozen dataclass's ``__init__`` (seven guarded writes, keywords) took 1.7 us a row,
+    this 0.5 us."""
+    estimate = _new(TrainEstimate)
+    _set(
+        estimate,
+        "__dict__",
+        {
+            "speed_mps": out[1],
+            "accel_mps2": out[2],
+            "distance_m": out[0],
+            "distance_lo_m": out[3],
+            "distance_hi_m": out[4],
+            "state": state,
+            "used": used,
+        },
+    )
+    return estimate
+
+
 class TrainOdometer:
     """Causal fused odometry over every axle, one row at a time.
 
@@ -179,6 +205,9 @@ class TrainOdometer:
         self._timed: bool | None = None  # rows come with time_s (None: no row yet)
         self._estimate: TrainEstimate | None = None  # the last timed row's
         self._watch = _SignWatch(self.sample_rate_hz) if accel else None
+        # the axles' states and use as of the last row (copied into each estimate)
+        self._state: dict[str, int] = {}
+        self._used: dict[str, bool] = {}
 
     @classmethod
     def from_axles_file(
@@ -379,6 +408,10 @@ class TrainOdometer:
             )
         if first and start is not None:
             self._eng.restart_from(self._train, self._ax, self._p, start, f, self._out)
+        ax = self._ax
+        if bad == -2 or first:  # an axle's state or use changed: the estimates' dicts anew
+            self._state = dict(zip(self.names, ax["state"].tolist(), strict=True))
+            self._used = dict(zip(self.names, ax["used"].tolist(), strict=True))
         self._first = False
         watch = self._watch
         if watch is not None:  # the accelerometer's sign, second by second
@@ -388,13 +421,12 @@ class TrainOdometer:
                 line = watch.second(self._z[self._n :])
                 if line is not None:
                     self.warnings.append(line)
-        ax = self._ax
-        out = self._out
+        out = self._out.tolist()  # D, V, A, lo, hi
         if self.record:
             n = self._n
             self._rows.append(
                 (
-                    *out.tolist(),
+                    *out,
                     ax["state"].copy(),
                     ax["used"].copy(),
                     ax["candidate"].copy(),
@@ -402,15 +434,7 @@ class TrainOdometer:
                     self._z[n:].copy(),
                 )
             )
-        return TrainEstimate(
-            speed_mps=float(out[1]),
-            accel_mps2=float(out[2]),
-            distance_m=float(out[0]),
-            distance_lo_m=float(out[3]),
-            distance_hi_m=float(out[4]),
-            state=dict(zip(self.names, ax["state"].tolist(), strict=True)),
-            used=dict(zip(self.names, ax["used"].tolist(), strict=True)),
-        )
+        return _estimate(out, self._state.copy(), self._used.copy())
 
     def _checked(self, counts_row: Sequence[int] | NDArray) -> NDArray[np.int64]:
         """The row as int64 counter values, or a clear error (not a whole number, NaN...)."""
