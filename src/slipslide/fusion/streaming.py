@@ -66,6 +66,7 @@ class TrainEstimate:
     used: dict[str, bool]
 
 
+_INT64 = np.dtype(np.int64)
 _new = object.__new__
 _set = object.__setattr__
 
@@ -177,6 +178,7 @@ class TrainOdometer:
         self._p = self._params[0]
         self._train = np.zeros(1, dtype=eng.TRAIN_DTYPE)
         self._n = n
+        self._shape = (n,)  # a row's
         # per axle (int64): last good raw value, count, counter modulus, raw value seen
         # last, largest plausible step, dither (engine.fusion.unwrap_step); pulse distances
         self._st = np.zeros((n, 6), dtype=np.int64)
@@ -265,13 +267,14 @@ class TrainOdometer:
         one sample period is a gap, filled before this row (module docstring).
         """
         timed = time_s is not None
-        if self._timed is not None and timed != self._timed:
-            raise InputError("give time_s on every row or on none", field="time_s")
-        self._timed = timed
+        if timed is not self._timed:
+            if self._timed is not None:
+                raise InputError("give time_s on every row or on none", field="time_s")
+            self._timed = timed
         raw = counts_row
-        if not (isinstance(raw, np.ndarray) and raw.dtype == np.int64):
-            raw = self._checked(counts_row)
-        elif raw.shape != (self._n,):
+        if not (isinstance(raw, np.ndarray) and raw.dtype is _INT64):
+            raw = self._checked(counts_row)  # (any other int64 dtype too)
+        elif raw.shape != self._shape:
             raise InputError(f"needs {self._n} counter values, got {raw.shape}", field="counts_row")
         if self.has_accel:
             if accel is None or not math.isfinite(accel):
@@ -285,6 +288,8 @@ class TrainOdometer:
             f = 0.0
         if time_s is not None:
             return self._timed_row(raw, f, time_s)
+        if self._pending is None:
+            return self._row(raw, f)
         return self._one(raw, f)
 
     def _timed_row(self, raw: NDArray[np.int64], f: float, time_s: float) -> TrainEstimate:
