@@ -8,7 +8,9 @@
 * end to end: ``slipslide compensate`` of a 6-hour, 4-axle, 100 Hz CSV to Parquet (one
   train: every axle follows its speed), against pyarrow merely reading the same CSV;
 * streaming: median ``Odometer.update()`` time per sample and the process's resident
-  memory while it runs (flat means bounded);
+  memory while it runs (flat means bounded); median ``TrainOdometer.update()`` time per
+  row of 4 axles, with an accelerometer and without, against a Python no-op call with
+  the same arguments timed alike (``--streaming``: these rows alone);
 * batch peak memory (tracemalloc) against the input and output array bytes;
 * start-up: ``slipslide --help`` and the first compensate call in a fresh process.
 """
@@ -239,6 +241,65 @@ def bench_streaming(n_timed: int, n_memory: int) -> dict:
     }
 
 
+def train_rows(n: int, axles: int = 4) -> tuple[np.ndarray, list[float]]:
+    """``n`` rows of raw counter values of one train (``axles`` axles, the first half
+    driven, as :func:`write_train_log`'s) and its accelerometer (the speed's derivative
+    plus 0.05 m/s^2 of noise), m/s^2."""
+    rng = np.random.default_rng(12)
+    speed = train_speed(n, rng)
+    cols = [axle_counts(speed, rng, 3.0 + 0.01 * j, powered=j < axles // 2) for j in range(axles)]
+    accel = np.gradient(speed, 1 / RATE) + rng.normal(0, 0.05, n)
+    return np.ascontiguousarray(np.column_stack(cols), dtype=np.int64), accel.tolist()
+
+
+def bench_train_streaming(n: int, axles: int = 4) -> dict:
+    """``TrainOdometer.update()`` per row of ``axles`` counters, with an accelerometer and
+    without, against a Python no-op call with the same arguments timed alike, in
+    alternate blocks of rows (a noisy neighbour hits both)."""
+    from slipslide import Axle, TrainOdometer
+
+    rows, accel = train_rows(n, axles)
+    # the axles as train_rows made them (write_train_log's)
+    named = {
+        f"a{j}": Axle(circumference_m=3.0 + 0.01 * j, powered=j < axles // 2) for j in range(axles)
+    }
+
+    def no_op(counts_row: np.ndarray, accel: float | None = None) -> None:
+        return None
+
+    clock = time.perf_counter_ns
+    result = {}
+    for with_accel in (True, False):
+        update = TrainOdometer(named, RATE, accel=with_accel).update
+        ours: list[int] = []
+        base: list[int] = []
+        block = 2000
+        for lo in range(0, n, block):
+            for fn, times in ((no_op, base), (update, ours)):
+                if with_accel:
+                    for row, a in zip(rows[lo : lo + block], accel[lo : lo + block], strict=True):
+                        t = clock()
+                        fn(row, a)
+                        times.append(clock() - t)
+                else:
+                    for row in rows[lo : lo + block]:
+                        t = clock()
+                        fn(row)
+                        times.append(clock() - t)
+        skip = int(2 * RATE)  # the first second's rows are buffered, then run at once
+        ours_a, base_a = np.array(ours[skip:]), np.array(base[skip:])
+        median = float(np.median(ours_a)) / 1000
+        noop = float(np.median(base_a)) / 1000
+        result["accel" if with_accel else "plain"] = {
+            "median_us": median,
+            "p90_us": float(np.percentile(ours_a, 90)) / 1000,
+            "noop_us": noop,
+            "ratio": median / noop,
+        }
+    result["axles"] = axles
+    return result
+
+
 def bench_memory(n: int) -> dict:
     from slipslide import Axle, compensate_axle
     from slipslide.result import ARRAY_FIELDS
@@ -287,10 +348,29 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--quick", action="store_true")
     p.add_argument("--out")
+    p.add_argument(
+        "--streaming", action="store_true", help="only the streaming TrainOdometer's rows"
+    )
     args = p.parse_args()
     from slipslide.engine import _cache
 
     _cache.clear()  # start from a cold cache: what is timed is the code as it is now
+    train = bench_train_streaming(200_000 if not args.quick else 50_000)
+    train_rows_ = [
+        (
+            f"streaming TrainOdometer.update(), {train['axles']} axles"
+            + (" + accelerometer" if key == "accel" else ""),
+            f"median {train[key]['median_us']:.2f} us (p90 {train[key]['p90_us']:.2f})",
+            f"Python no-op call {train[key]['noop_us']:.2f} us",
+            f"{train[key]['ratio']:.1f}x",
+            "<= 10 us",
+        )
+        for key in ("accel", "plain")
+    ]
+    if args.streaming:
+        header = ["| what | slipslide | baseline | ratio | target |", "|---|---|---|---|---|"]
+        print("\n".join(header + ["| " + " | ".join(r) + " |" for r in train_rows_]))
+        return 0
     n = 2_160_000
     batch = bench_batch(n if not args.quick else 500_000)
     e2e = bench_end_to_end(n if not args.quick else 200_000)
@@ -320,6 +400,7 @@ def main() -> int:
             "",
             "<= 5 us",
         ),
+        *train_rows_,
         (
             f"streaming memory over {stream['samples'] / 1e6:.0f} M samples",
             f"Python heap {stream['heap_kb'][0]:.1f} -> {stream['heap_kb'][-1]:.1f} kB after "
