@@ -1265,33 +1265,36 @@ def stream_row(
     ax: Any,
     params: Any,
     st: NDArray,
-    q: NDArray,
-    z: NDArray,
-    out: NDArray,
+    w: NDArray,
 ) -> int:
     """One streamed row of raw counter values: unwrap (:func:`unwrap_step`), Step 1 +
     Step 2, the axles' compensated distances. ``params`` is the parameters' array of one
     record (not the record: numba types a record given from Python by a slow path, 3-4 us
     a call, against 0.1-0.2 us for an array). ``st`` (n, 6) int64 holds per axle the
     last good raw value, the count, the modulus, the raw value seen last, the largest
-    plausible step and the dither (pulses); ``q`` the pulse distances; ``z`` (2n) the
-    compensated distances then the previous measured distances; ``out`` gets ``D, V, A,
-    lo, hi``. Returns the index of an axle whose value is outside its counter's range
-    (then nothing changed), else -1 when every axle's ``state`` and ``used`` are as
-    before the row, -2 when one changed (the caller rebuilds its view of them only then)."""
+    plausible step and the dither (pulses). ``w`` (5 + 7n float64) is the row's outputs
+    then the axles' running values, in one array (each argument costs the call from Python
+    about 0.1 us): ``D, V, A, lo, hi``; per axle its ``state``, ``used``, ``candidate``
+    and scale ``s`` after the row; its measured distance at the row (then the previous
+    one, while the row runs); its compensated distance; its pulse distance (an input).
+    ``w[: 5 + 5n]`` is what a recording caller keeps of the row. Returns the index of an
+    axle whose value is outside its counter's range (then nothing changed), else -1 when
+    every axle's ``state`` and ``used`` are as before the row, -2 when one changed (the
+    caller rebuilds its view of them only then)."""
     n = ax.shape[0]
+    Y = 5 + 4 * n  # offsets in w: the measured distances,
+    Z = Y + n  # the compensated distances,
+    Q = Z + n  # the pulse distances
     for i in range(n):
         if raw[i] < 0 or raw[i] >= st[i, 2]:
             return i
     y = np.empty(n)
     for i in range(n):
         unwrap_step(st[i], raw[i], first)
-        y[i] = st[i, 1] * q[i]
+        y[i] = st[i, 1] * w[Q + i]
     D_prev = train[0].D
-    prev = np.empty(n)
     was = np.empty(n, np.int8)
     for i in range(n):
-        prev[i] = z[n + i]  # the previous measured distance
         was[i] = 2 * ax[i].state + ax[i].used
     tr = train[0]
     stream_step(y, f, first, tr, ax, params[0])
@@ -1299,18 +1302,24 @@ def stream_row(
         dD = tr.D - D_prev
         for i in range(n):
             r = ax[i]
-            z[i] += (y[i] - prev[i]) if r.candidate else r.s * dD
+            # w[Y + i]: the previous measured distance
+            w[Z + i] += (y[i] - w[Y + i]) if r.candidate else r.s * dD
+    w[0] = tr.D
+    w[1] = tr.V
+    w[2] = tr.A
+    w[3] = tr.lo
+    w[4] = tr.hi
+    changed = False
     for i in range(n):
-        z[n + i] = y[i]
-    out[0] = tr.D
-    out[1] = tr.V
-    out[2] = tr.A
-    out[3] = tr.lo
-    out[4] = tr.hi
-    for i in range(n):
-        if 2 * ax[i].state + ax[i].used != was[i]:
-            return -2
-    return -1
+        r = ax[i]
+        w[5 + i] = r.state
+        w[5 + n + i] = r.used
+        w[5 + 2 * n + i] = r.candidate
+        w[5 + 3 * n + i] = r.s
+        w[Y + i] = y[i]
+        if 2 * r.state + r.used != was[i]:
+            changed = True
+    return -2 if changed else -1
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

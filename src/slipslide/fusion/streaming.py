@@ -67,6 +67,7 @@ class TrainEstimate:
 
 
 _INT64 = np.dtype(np.int64)
+_CHUNK = 4096  # recorded rows an array
 _new = object.__new__
 _set = object.__setattr__
 
@@ -188,15 +189,24 @@ class TrainOdometer:
         ]
         self._st[:, 5] = DITHER_PULSES
         self._pst = self._st.copy()  # the same, over the first second's buffered rows
-        self._q = np.array([a.pulse_distance_m for a in self._axles])
-        self._z = np.zeros(2 * n)  # compensated distances, then the previous measured ones
-        self._out = np.zeros(5)
+        # the compiled step's outputs and running values (engine.fusion.stream_row): D, V,
+        # A, lo, hi; per axle state, used, candidate, scale; measured distance;
+        # compensated distance; pulse distance. A recorded row keeps w[: 5 + 5n].
+        self._w = w = np.zeros(5 + 7 * n)
+        self._out = w[:5]
+        self._y = w[5 + 4 * n : 5 + 5 * n]  # measured distances
+        self._zc = w[5 + 5 * n : 5 + 6 * n]  # compensated distances
+        self._q = w[5 + 6 * n :]
+        self._q[:] = [a.pulse_distance_m for a in self._axles]
+        self._kept = w[: 5 + 5 * n]
         self._first = True
         # the first second's rows, buffered until the observers' start is fitted to them
         self._pending: list[tuple[NDArray[np.int64], float]] | None = []
         self._counts: list[NDArray[np.int64]] = []  # their unwrapped counts
         self.record = record
-        self._rows: list[tuple] = []
+        self._chunks: list[NDArray[np.float64]] = []  # the recorded rows, _CHUNK at a time
+        self._rec = np.empty((_CHUNK if record else 0, 5 + 5 * n))  # ... and the last ones
+        self._rec_i = 0  # rows in it
         self.max_speed_mps = float(max_speed_mps)
         #: What the unit noticed (a gap in time over which a counter may have wrapped).
         self.warnings: list[str] = []
@@ -402,9 +412,7 @@ class TrainOdometer:
             self._ax,
             self._params,
             self._st,
-            self._q,
-            self._z,
-            self._out,
+            self._w,
         )
         if bad >= 0:
             raise InputError(
@@ -413,6 +421,7 @@ class TrainOdometer:
             )
         if first and start is not None:
             self._eng.restart_from(self._train, self._ax, self._p, start, f, self._out)
+            self._axles_kept()
         ax = self._ax
         if bad == -2 or first:  # an axle's state or use changed: the estimates' dicts anew
             self._state = dict(zip(self.names, ax["state"].tolist(), strict=True))
@@ -423,23 +432,25 @@ class TrainOdometer:
             watch.fsum += f
             watch.k += 1
             if watch.k == watch.n:
-                line = watch.second(self._z[self._n :])
+                line = watch.second(self._y)
                 if line is not None:
                     self.warnings.append(line)
-        out = self._out.tolist()  # D, V, A, lo, hi
         if self.record:
-            n = self._n
-            self._rows.append(
-                (
-                    *out,
-                    ax["state"].copy(),
-                    ax["used"].copy(),
-                    ax["candidate"].copy(),
-                    ax["s"].copy(),
-                    self._z[n:].copy(),
-                )
-            )
-        return _estimate(out, self._state.copy(), self._used.copy())
+            i = self._rec_i
+            if i == _CHUNK:
+                self._chunks.append(self._rec)
+                self._rec = np.empty_like(self._rec)
+                i = 0
+            self._rec[i] = self._kept
+            self._rec_i = i + 1
+        return _estimate(self._out.tolist(), self._state.copy(), self._used.copy())
+
+    def _axles_kept(self) -> None:
+        """The axles' state, used, candidate and scale into ``w`` as the compiled step
+        writes them (after :func:`~slipslide.engine.fusion.restart_from` changed them)."""
+        ax, w, n = self._ax, self._w, self._n
+        for j, field in enumerate(("state", "used", "candidate", "s")):
+            w[5 + j * n : 5 + (j + 1) * n] = ax[field]
 
     def _checked(self, counts_row: Sequence[int] | NDArray) -> NDArray[np.int64]:
         """The row as int64 counter values, or a clear error (not a whole number, NaN...)."""
@@ -457,7 +468,7 @@ class TrainOdometer:
     @property
     def axle_distance_m(self) -> dict[str, float]:
         """Each axle's compensated distance so far, m."""
-        return dict(zip(self.names, self._z[: self._n].tolist(), strict=True))
+        return dict(zip(self.names, self._zc.tolist(), strict=True))
 
     def finish(self) -> FusionResult:
         """The recorded causal result (``record=True``), equal to ``fuse(..., smooth=False)``."""
@@ -465,19 +476,20 @@ class TrainOdometer:
             raise InputError("finish() needs TrainOdometer(..., record=True)")
         if self._pending:  # a log shorter than the start fit
             self._flush()
-        if len(self._rows) < 2:
+        rows = np.concatenate([*self._chunks, self._rec[: self._rec_i]])  # (N, 5 + 5n)
+        if rows.shape[0] < 2:
             raise InputError("needs at least two rows")
-        cols = list(zip(*self._rows, strict=True))
-        out = np.array([np.array(c) for c in cols[:5]])  # (5, N): D, V, A, lo, hi
+        n = self._n
 
-        def axle_rows(rows: tuple, dtype: Any = np.float64) -> NDArray:
-            return np.ascontiguousarray(np.array(rows, dtype=dtype).T)  # (n, N)
+        def cols(j: int, width: int, dtype: Any = np.float64) -> NDArray:
+            return np.ascontiguousarray(rows[:, j : j + width].T.astype(dtype))  # (width, N)
 
-        state = axle_rows(cols[5], np.int8)
-        used = axle_rows(cols[6], np.bool_)
-        excluded = ~axle_rows(cols[7], np.bool_)
-        scale_k = axle_rows(cols[8])
-        y = axle_rows(cols[9])
+        out = cols(0, 5)  # D, V, A, lo, hi
+        state = cols(5, n, np.int8)
+        used = cols(5 + n, n, np.bool_)
+        excluded = ~cols(5 + 2 * n, n, np.bool_)
+        scale_k = cols(5 + 3 * n, n)
+        y = cols(5 + 4 * n, n)
         z = _compensated(y, out[0], excluded, scale_k)
         return _result(
             self.names,
