@@ -271,7 +271,7 @@ def test_each_streamed_estimate_is_its_recorded_row_and_owns_its_dicts() -> None
 
     rate = 100.0
     rng = np.random.default_rng(5)
-    v, _ = motion(rate, 40.0)
+    v, _ = motion(rate, 45.0)  # 4500 rows: more than one array of recorded rows
     t = np.arange(v.size) / rate
     axle_a = Axle(circumference_m=3.0, powered=False)
     axle_b = Axle(circumference_m=2.9, powered=True)

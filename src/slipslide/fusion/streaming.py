@@ -67,7 +67,7 @@ class TrainEstimate:
 
 
 _INT64 = np.dtype(np.int64)
-_CHUNK = 4096  # recorded rows an array
+_CHUNK = 4096  # recorded rows an array (tests run more than this)
 _new = object.__new__
 _set = object.__setattr__
 
