@@ -325,7 +325,7 @@ class TrainOdometer:
                 self._since_gap.clear()
         self._last = (t, raw.copy(), f)
         self._since_gap.append(self._last[1])
-        self._estimate = self._one(raw, f)
+        self._estimate = self._row(raw, f) if self._pending is None else self._one(raw, f)
         return self._estimate
 
     def _fill(
