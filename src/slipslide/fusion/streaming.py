@@ -447,7 +447,9 @@ class TrainOdometer:
 
     def _axles_kept(self) -> None:
         """The axles' state, used, candidate and scale into ``w`` as the compiled step
-        writes them (after :func:`~slipslide.engine.fusion.restart_from` changed them)."""
+        writes them, after :func:`~slipslide.engine.fusion.restart_from` (its Step 2 start
+        sets them as the first row's did, today: kept so that a start that changes them
+        is recorded as it is)."""
         ax, w, n = self._ax, self._w, self._n
         for j, field in enumerate(("state", "used", "candidate", "s")):
             w[5 + j * n : 5 + (j + 1) * n] = ax[field]
