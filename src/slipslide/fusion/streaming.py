@@ -205,8 +205,8 @@ class TrainOdometer:
         self._counts: list[NDArray[np.int64]] = []  # their unwrapped counts
         self.record = record
         self._chunks: list[NDArray[np.float64]] = []  # the recorded rows, _CHUNK at a time
-        self._rec = np.empty((_CHUNK if record else 0, 5 + 5 * n))  # ... and the last ones
-        self._rec_i = 0  # rows in it
+        self._rec = np.empty((0, 5 + 5 * n))  # ... and the last ones (made on the first)
+        self._rec_i = _CHUNK  # rows in it (as if full: the first recorded row makes it)
         self.max_speed_mps = float(max_speed_mps)
         #: What the unit noticed (a gap in time over which a counter may have wrapped).
         self.warnings: list[str] = []
@@ -437,9 +437,10 @@ class TrainOdometer:
                     self.warnings.append(line)
         if self.record:
             i = self._rec_i
-            if i == _CHUNK:
-                self._chunks.append(self._rec)
-                self._rec = np.empty_like(self._rec)
+            if i == _CHUNK:  # full, or none yet
+                if self._rec.size:
+                    self._chunks.append(self._rec)
+                self._rec = np.empty((_CHUNK, self._kept.size))
                 i = 0
             self._rec[i] = self._kept
             self._rec_i = i + 1
