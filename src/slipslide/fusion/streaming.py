@@ -66,6 +66,34 @@ class TrainEstimate:
     used: dict[str, bool]
 
 
+_INT64 = np.dtype(np.int64)
+_CHUNK = 4096  # recorded rows an array (tests run more than this)
+_new = object.__new__
+_set = object.__setattr__
+
+
+def _estimate(out: list[float], state: dict[str, int], used: dict[str, bool]) -> TrainEstimate:
+    """``TrainEstimate(...)`` of a row's ``D, V, A, lo, hi`` and its axles' dicts (owned
+    by it), made as its ``__init__`` would make it, in one write of its attributes: the
+    frozen dataclass's ``__init__`` (seven guarded writes, keywords) took 1.7 us a row,
+    this 0.5 us."""
+    estimate = _new(TrainEstimate)
+    _set(
+        estimate,
+        "__dict__",
+        {
+            "speed_mps": out[1],
+            "accel_mps2": out[2],
+            "distance_m": out[0],
+            "distance_lo_m": out[3],
+            "distance_hi_m": out[4],
+            "state": state,
+            "used": used,
+        },
+    )
+    return estimate
+
+
 class TrainOdometer:
     """Causal fused odometry over every axle, one row at a time.
 
@@ -140,16 +168,18 @@ class TrainOdometer:
         self.accel_sign = int(accel_sign)
         n = len(self.names)
         self._ax = axle_records(self._axles, self.sample_rate_hz, self.settings)
-        self._p = parameters(
+        self._params = parameters(
             self._axles,
             self.sample_rate_hz,
             self.vehicle,
             self.settings,
             has_accel=accel,
             adaptive=True,
-        )[0]
+        )  # one record: the compiled step takes the array (a record is slow to pass)
+        self._p = self._params[0]
         self._train = np.zeros(1, dtype=eng.TRAIN_DTYPE)
         self._n = n
+        self._shape = (n,)  # a row's
         # per axle (int64): last good raw value, count, counter modulus, raw value seen
         # last, largest plausible step, dither (engine.fusion.unwrap_step); pulse distances
         self._st = np.zeros((n, 6), dtype=np.int64)
@@ -159,15 +189,24 @@ class TrainOdometer:
         ]
         self._st[:, 5] = DITHER_PULSES
         self._pst = self._st.copy()  # the same, over the first second's buffered rows
-        self._q = np.array([a.pulse_distance_m for a in self._axles])
-        self._z = np.zeros(2 * n)  # compensated distances, then the previous measured ones
-        self._out = np.zeros(5)
+        # the compiled step's outputs and running values (engine.fusion.stream_row): D, V,
+        # A, lo, hi; per axle state, used, candidate, scale; measured distance;
+        # compensated distance; pulse distance. A recorded row keeps w[: 5 + 5n].
+        self._w = w = np.zeros(5 + 7 * n)
+        self._out = w[:5]
+        self._y = w[5 + 4 * n : 5 + 5 * n]  # measured distances
+        self._zc = w[5 + 5 * n : 5 + 6 * n]  # compensated distances
+        self._q = w[5 + 6 * n :]
+        self._q[:] = [a.pulse_distance_m for a in self._axles]
+        self._kept = w[: 5 + 5 * n]
         self._first = True
         # the first second's rows, buffered until the observers' start is fitted to them
         self._pending: list[tuple[NDArray[np.int64], float]] | None = []
         self._counts: list[NDArray[np.int64]] = []  # their unwrapped counts
         self.record = record
-        self._rows: list[tuple] = []
+        self._chunks: list[NDArray[np.float64]] = []  # the recorded rows, _CHUNK at a time
+        self._rec = np.empty((0, 5 + 5 * n))  # ... and the last ones (made on the first)
+        self._rec_i = _CHUNK  # rows in it (as if full: the first recorded row makes it)
         self.max_speed_mps = float(max_speed_mps)
         #: What the unit noticed (a gap in time over which a counter may have wrapped).
         self.warnings: list[str] = []
@@ -178,6 +217,9 @@ class TrainOdometer:
         self._timed: bool | None = None  # rows come with time_s (None: no row yet)
         self._estimate: TrainEstimate | None = None  # the last timed row's
         self._watch = _SignWatch(self.sample_rate_hz) if accel else None
+        # the axles' states and use as of the last row (copied into each estimate)
+        self._state: dict[str, int] = {}
+        self._used: dict[str, bool] = {}
 
     @classmethod
     def from_axles_file(
@@ -235,13 +277,14 @@ class TrainOdometer:
         one sample period is a gap, filled before this row (module docstring).
         """
         timed = time_s is not None
-        if self._timed is not None and timed != self._timed:
-            raise InputError("give time_s on every row or on none", field="time_s")
-        self._timed = timed
+        if timed is not self._timed:
+            if self._timed is not None:
+                raise InputError("give time_s on every row or on none", field="time_s")
+            self._timed = timed
         raw = counts_row
-        if not (isinstance(raw, np.ndarray) and raw.dtype == np.int64):
-            raw = self._checked(counts_row)
-        elif raw.shape != (self._n,):
+        if not (isinstance(raw, np.ndarray) and raw.dtype is _INT64):
+            raw = self._checked(counts_row)  # (any other int64 dtype too)
+        elif raw.shape != self._shape:
             raise InputError(f"needs {self._n} counter values, got {raw.shape}", field="counts_row")
         if self.has_accel:
             if accel is None or not math.isfinite(accel):
@@ -255,6 +298,8 @@ class TrainOdometer:
             f = 0.0
         if time_s is not None:
             return self._timed_row(raw, f, time_s)
+        if self._pending is None:
+            return self._row(raw, f)
         return self._one(raw, f)
 
     def _timed_row(self, raw: NDArray[np.int64], f: float, time_s: float) -> TrainEstimate:
@@ -280,7 +325,7 @@ class TrainOdometer:
                 self._since_gap.clear()
         self._last = (t, raw.copy(), f)
         self._since_gap.append(self._last[1])
-        self._estimate = self._one(raw, f)
+        self._estimate = self._row(raw, f) if self._pending is None else self._one(raw, f)
         return self._estimate
 
     def _fill(
@@ -373,7 +418,14 @@ class TrainOdometer:
         """One row through the compiled step (``start``: the first row's fitted start)."""
         first = self._first
         bad = self._eng.stream_row(
-            raw, f, first, self._train, self._ax, self._p, self._st, self._q, self._z, self._out
+            raw,
+            f,
+            first,
+            self._train,
+            self._ax,
+            self._params,
+            self._st,
+            self._w,
         )
         if bad >= 0:
             raise InputError(
@@ -382,38 +434,39 @@ class TrainOdometer:
             )
         if first and start is not None:
             self._eng.restart_from(self._train, self._ax, self._p, start, f, self._out)
+            self._axles_kept()
+        ax = self._ax
+        if bad == -2 or first:  # an axle's state or use changed: the estimates' dicts anew
+            self._state = dict(zip(self.names, ax["state"].tolist(), strict=True))
+            self._used = dict(zip(self.names, ax["used"].tolist(), strict=True))
         self._first = False
         watch = self._watch
         if watch is not None:  # the accelerometer's sign, second by second
             watch.fsum += f
             watch.k += 1
             if watch.k == watch.n:
-                line = watch.second(self._z[self._n :])
+                line = watch.second(self._y)
                 if line is not None:
                     self.warnings.append(line)
-        ax = self._ax
-        out = self._out
         if self.record:
-            n = self._n
-            self._rows.append(
-                (
-                    *out.tolist(),
-                    ax["state"].copy(),
-                    ax["used"].copy(),
-                    ax["candidate"].copy(),
-                    ax["s"].copy(),
-                    self._z[n:].copy(),
-                )
-            )
-        return TrainEstimate(
-            speed_mps=float(out[1]),
-            accel_mps2=float(out[2]),
-            distance_m=float(out[0]),
-            distance_lo_m=float(out[3]),
-            distance_hi_m=float(out[4]),
-            state=dict(zip(self.names, ax["state"].tolist(), strict=True)),
-            used=dict(zip(self.names, ax["used"].tolist(), strict=True)),
-        )
+            i = self._rec_i
+            if i == _CHUNK:  # full, or none yet
+                if self._rec.size:
+                    self._chunks.append(self._rec)
+                self._rec = np.empty((_CHUNK, self._kept.size))
+                i = 0
+            self._rec[i] = self._kept
+            self._rec_i = i + 1
+        return _estimate(self._out.tolist(), self._state.copy(), self._used.copy())
+
+    def _axles_kept(self) -> None:
+        """The axles' state, used, candidate and scale into ``w`` as the compiled step
+        writes them, after :func:`~slipslide.engine.fusion.restart_from` (its Step 2 start
+        sets them as the first row's did, today: kept so that a start that changes them
+        is recorded as it is)."""
+        ax, w, n = self._ax, self._w, self._n
+        for j, field in enumerate(("state", "used", "candidate", "s")):
+            w[5 + j * n : 5 + (j + 1) * n] = ax[field]
 
     def _checked(self, counts_row: Sequence[int] | NDArray) -> NDArray[np.int64]:
         """The row as int64 counter values, or a clear error (not a whole number, NaN...)."""
@@ -431,7 +484,7 @@ class TrainOdometer:
     @property
     def axle_distance_m(self) -> dict[str, float]:
         """Each axle's compensated distance so far, m."""
-        return dict(zip(self.names, self._z[: self._n].tolist(), strict=True))
+        return dict(zip(self.names, self._zc.tolist(), strict=True))
 
     def finish(self) -> FusionResult:
         """The recorded causal result (``record=True``), equal to ``fuse(..., smooth=False)``."""
@@ -439,19 +492,20 @@ class TrainOdometer:
             raise InputError("finish() needs TrainOdometer(..., record=True)")
         if self._pending:  # a log shorter than the start fit
             self._flush()
-        if len(self._rows) < 2:
+        rows = np.concatenate([*self._chunks, self._rec[: self._rec_i]])  # (N, 5 + 5n)
+        if rows.shape[0] < 2:
             raise InputError("needs at least two rows")
-        cols = list(zip(*self._rows, strict=True))
-        out = np.array([np.array(c) for c in cols[:5]])  # (5, N): D, V, A, lo, hi
+        n = self._n
 
-        def axle_rows(rows: tuple, dtype: Any = np.float64) -> NDArray:
-            return np.ascontiguousarray(np.array(rows, dtype=dtype).T)  # (n, N)
+        def cols(j: int, width: int, dtype: Any = np.float64) -> NDArray:
+            return np.ascontiguousarray(rows[:, j : j + width].T.astype(dtype))  # (width, N)
 
-        state = axle_rows(cols[5], np.int8)
-        used = axle_rows(cols[6], np.bool_)
-        excluded = ~axle_rows(cols[7], np.bool_)
-        scale_k = axle_rows(cols[8])
-        y = axle_rows(cols[9])
+        out = cols(0, 5)  # D, V, A, lo, hi
+        state = cols(5, n, np.int8)
+        used = cols(5 + n, n, np.bool_)
+        excluded = ~cols(5 + 2 * n, n, np.bool_)
+        scale_k = cols(5 + 3 * n, n)
+        y = cols(5 + 4 * n, n)
         z = _compensated(y, out[0], excluded, scale_k)
         return _result(
             self.names,
