@@ -629,7 +629,8 @@ def test_the_only_counter_resetting_inside_a_short_gap_adds_no_distance(
     c[t >= 5.5] -= c[np.searchsorted(t, 5.5)]
     c %= 2**bits
     (tmp_path / "log.csv").write_text(
-        "time_s,a\n" + "\n".join(f"{float(t[i])!r},{int(c[i])}" for i in np.flatnonzero(keep))
+        "time_s,a\n"
+        + "\n".join(f"{float(t[i])!r},{int(c[i])}" for i in np.flatnonzero(keep))
         + "\n"
     )
     (tmp_path / "axles.toml").write_text(
