@@ -651,3 +651,35 @@ def test_the_only_counter_resetting_inside_a_short_gap_adds_no_distance(
         else:
             lost = 0.2 * 51 * AXLE.pulse_distance_m  # the gap's 0.51 s not counted
             assert abs(res["a_distance_raw_m"][-1] - (true - lost)) < 0.2
+
+
+@pytest.mark.parametrize("chunk_rows", ["0", "300"])
+def test_a_step_across_a_long_gap_beyond_the_trains_reach_is_not_its_distance(
+    tmp_path, capsys, chunk_rows
+):
+    """The free-rolling axle's counter restarts inside a 4 s gap (the log split there),
+    its step across it 180 m: within max_speed_mps (280 m in 4 s) but beyond what a
+    passenger train at 6-10 m/s can run in 4 s within its limits. It was the train's
+    distance over the gap (the free axle's step preferred: +140 m); now that step is left
+    out and the driven axles' steps carry the gap."""
+    t = np.round(np.arange(0.0, 30.0, 0.01), 2)
+    v = np.interp(t, [0, 10, 30], [0.0, 8.0, 12.0])
+    x = np.concatenate([[0.0], np.cumsum((v[1:] + v[:-1]) / 2) * 0.01])
+    keep = (t < 15.0) | (t >= 19.0)
+    cols = {
+        n: np.floor(x / AXLE.pulse_distance_m).astype(np.int64) + 7 for n in ("d1", "d2", "free")
+    }
+    after = t >= 19.0
+    cols["free"][after] = cols["free"][after] - cols["free"][np.argmax(after)] + 100
+    cols["free"][after] += cols["free"][np.argmax(after) - 400] + 3600 - 100  # 180 m step
+    _write_axles(tmp_path, {n: c[keep] % 65536 for n, c in cols.items()}, t[keep])
+    out = tmp_path / "out.csv"
+    code = main(["compensate", str(tmp_path / "log.csv"), "--axles", str(tmp_path / "axles.toml"),
+                 "-o", str(out), "--chunk-rows", chunk_rows])  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    res = pacsv.read_csv(out).to_pydict()
+    true = x[keep] - x[0]
+    assert abs(res["train_distance_m"][-1] - true[-1]) < 1.0, (
+        res["train_distance_m"][-1],
+        true[-1],
+    )

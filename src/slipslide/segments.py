@@ -192,20 +192,23 @@ def fused_break(
     (the axles' distances continue by the train's gap times them); ``first_speed_mps``:
     the new part's first train speed; ``dt_s``: the time across the break.
     ``gap_steps``: over a gap, each counter axle's step modulo its counter's range, and
-    ``limits``: the vehicle's ``(max_accel, max_decel)``; an axle whose step
-    :func:`gap_pulses` could not take (a wrap possible at ``max_speed_mps``) has it
-    counted when the train cannot have run a counter range in the gap from the speeds
-    at its ends within those limits (:func:`reachable_m`) and the step is within that
-    reach (plus a pulse).
+    ``limits``: the vehicle's ``(max_accel, max_decel)``: a step beyond what the train
+    can run in the gap from the speeds at its ends within those limits
+    (:func:`reachable_m`, plus a pulse) is not counted (a counter reset inside the gap),
+    and an axle whose step :func:`gap_pulses` could not take (a wrap possible at
+    ``max_speed_mps``) has it counted when the train cannot have run a counter range in
+    that reach and the step is within it.
     """
     if gap_steps and limits is not None:
         bound = reachable_m(end.speed_mps, first_speed_mps, dt_s, *limits)
         pulses = dict(pulses)
         for n, counted in gap_steps.items():
             a = axles[n]
-            # (a step beyond that reach is no distance either: a reset inside the gap)
+            # a step beyond that reach is no distance: a reset inside the gap
             reach = counted <= math.ceil(bound / a.pulse_distance_m) + 1
-            if pulses.get(n) is None and not may_wrap(bound, a) and reach:
+            if not reach:
+                pulses[n] = None
+            elif pulses.get(n) is None and not may_wrap(bound, a):
                 pulses[n] = counted
     gap, spread = fused_gap(axles, pulses, scales, (end.speed_mps, first_speed_mps), dt_s)
     distance = before.distance_m + end.distance_m + gap
