@@ -192,23 +192,28 @@ def fused_break(
     (the axles' distances continue by the train's gap times them); ``first_speed_mps``:
     the new part's first train speed; ``dt_s``: the time across the break.
     ``gap_steps``: over a gap, each counter axle's step modulo its counter's range, and
-    ``limits``: the vehicle's ``(max_accel, max_decel)``: a step beyond what the train
-    can run in the gap from the speeds at its ends within those limits
-    (:func:`reachable_m`, plus a pulse) is not counted (a counter reset inside the gap),
-    and an axle whose step :func:`gap_pulses` could not take (a wrap possible at
-    ``max_speed_mps``) has it counted when the train cannot have run a counter range in
-    that reach and the step is within it.
+    ``limits``: the vehicle's ``(max_accel, max_decel)``: a step beyond twice what the
+    train can run in the gap from the speeds at its ends within those limits
+    (:func:`reachable_m`, plus a pulse) is not counted (a counter reset inside the gap;
+    twice, as those speeds are the fused ones at the parts' ends), and an axle whose step
+    :func:`gap_pulses` could not take (a wrap possible at ``max_speed_mps``) has it
+    counted when the train cannot have run a counter range in that reach and the step is
+    within it.
     """
     if gap_steps and limits is not None:
         bound = reachable_m(end.speed_mps, first_speed_mps, dt_s, *limits)
         pulses = dict(pulses)
         for n, counted in gap_steps.items():
             a = axles[n]
-            # a step beyond that reach is no distance: a reset inside the gap
-            reach = counted <= math.ceil(bound / a.pulse_distance_m) + 1
-            if not reach:
+            if counted > math.ceil(2.0 * bound / a.pulse_distance_m) + 1:
+                # beyond twice that reach: a reset inside the gap (the end speeds, the
+                # fused ones, may be off by some per cent; never by half)
                 pulses[n] = None
-            elif pulses.get(n) is None and not may_wrap(bound, a):
+            elif (
+                pulses.get(n) is None
+                and not may_wrap(bound, a)
+                and counted <= math.ceil(bound / a.pulse_distance_m) + 1
+            ):
                 pulses[n] = counted
     gap, spread = fused_gap(axles, pulses, scales, (end.speed_mps, first_speed_mps), dt_s)
     distance = before.distance_m + end.distance_m + gap
