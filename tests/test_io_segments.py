@@ -683,3 +683,18 @@ def test_a_step_across_a_long_gap_beyond_the_trains_reach_is_not_its_distance(
         res["train_distance_m"][-1],
         true[-1],
     )
+
+
+def test_gap_fill_keeps_every_filled_step_plausible() -> None:
+    """From a standstill into a gap whose step needs 80 % of the largest plausible
+    rate on average: at one acceleration the last filled samples would step 1.6x that
+    (no wheel can: the readers took each for a reset, row 0), so with ``limit`` the
+    acceleration is bent to keep both ends below it; the step stays exact."""
+    from slipslide.counter import gap_fill
+
+    m, k, limit = 33, 50, 18
+    step = int(0.8 * (limit - 1) * m)
+    free = np.diff(np.concatenate([[0], gap_fill(0, step, m, 0, k, 4096), [step]]))
+    assert free.max() > limit  # what the readers used to split at
+    held = np.diff(np.concatenate([[0], gap_fill(0, step, m, 0, k, 4096, limit), [step]]))
+    assert held.max() <= limit and held.min() >= 0 and held.sum() == step

@@ -95,7 +95,13 @@ def entry_periods(sample_rate_hz: float) -> int:
 
 
 def gap_fill(
-    before: int, step: int, m: int, entry_step: int | None, entry_k: int, modulus: int
+    before: int,
+    step: int,
+    m: int,
+    entry_step: int | None,
+    entry_k: int,
+    modulus: int,
+    limit: int | None = None,
 ) -> NDArray[np.int64]:
     """The ``m - 1`` counts a reader puts inside a short gap of ``m`` sample periods
     across which the counter steps ``step`` pulses (modulo its range) from ``before``.
@@ -107,7 +113,10 @@ def gap_fill(
     they are ``c0 = c_in + (step / m - c_in) k / (m + k)`` (each mean is the rate at its
     span's middle), and the count ``j`` periods in is
     ``floor(c0 j + (step - c0 m) j^2 / m^2)``. ``c0`` is capped at ``2 step / m``: the wheel
-    then reaches standstill just at the gap's end, and never turns back. Without an entry
+    then reaches standstill just at the gap's end, and never turns back; with ``limit``
+    (the largest plausible step in one sample, :func:`max_step_pulses`) the rates at both
+    ends stay below it (``c0`` within ``[2 step / m - limit + 1, limit - 1]``; the chord
+    where that is empty), so no filled sample steps as no wheel can. Without an entry
     rate the step is spread evenly (the chord). Either way the count is exact at the gap's
     end, and the three readers (:func:`slipslide.io.logs.read_log`, the chunked reader and
     :class:`slipslide.TrainOdometer`) fill alike.
@@ -121,7 +130,12 @@ def gap_fill(
         inside = (step * j) // m
     else:
         c_in = entry_step / entry_k
-        c0 = min(c_in + (step / m - c_in) * entry_k / (m + entry_k), 2.0 * step / m)
+        mean = step / m
+        lo, hi = 0.0, 2.0 * mean
+        if limit is not None:
+            lo, hi = max(lo, 2.0 * mean - (limit - 1)), min(hi, limit - 1.0)
+        c0 = c_in + (mean - c_in) * entry_k / (m + entry_k)
+        c0 = min(max(c0, lo), hi) if lo <= hi else mean
         x = j.astype(np.float64)
         inside = np.floor(c0 * x + (step - c0 * m) * (x * x) / (m * m)).astype(np.int64)
         inside = np.clip(inside, 0, step)

@@ -358,7 +358,8 @@ class TrainOdometer:
                 crossing.append(f"'{self.names[i]}' steps {int(step[i])} pulses")
                 continue
             into = None if back is None else int((before[i] - back[i]) % mod[i])
-            inside[:, i] = gap_fill(int(before[i]), int(step[i]), m, into, k, int(mod[i]))
+            one = max_step_pulses(axle, self.sample_rate_hz, self.max_speed_mps)
+            inside[:, i] = gap_fill(int(before[i]), int(step[i]), m, into, k, int(mod[i]), one)
         if crossing:
             self.warnings.append(
                 f"a gap of {dt:.6g} s in time: across it {', '.join(crossing)}, more than a "

@@ -35,6 +35,7 @@ from slipslide.counter import (
     entry_periods,
     gap_fill,
     hold_dither,
+    max_step_pulses,
     spike_returns,
 )
 from slipslide.errors import CounterGlitchError, InputError
@@ -370,9 +371,10 @@ def scan_log(
     known = (short >= entry_k) & (last_apart < short - entry_k)
     del whole, apart, last_apart
     filled = ChunkStore(folder, "log")
+    limits = [max_step_pulses(axles[n], rate, max_speed_mps) for n in names]
     _fill(
         raw, t, short, short_whole, axles, names, filled, accel_column is not None,
-        (entry_k, known),
+        (entry_k, known, limits),
     )  # fmt: skip
     shift = np.concatenate([[0], np.cumsum(short_whole - 1)])
     # a sample's index once the gaps before it are filled
@@ -394,8 +396,6 @@ def scan_log(
         )
     gaps = set(gap_after.tolist())
     resets: dict[int, list[tuple[str, int]]] = {}
-    from slipslide.counter import max_step_pulses
-
     part_ends = [*sorted(g + 1 for g in gaps), filled.size]
     for j, (name, axle) in enumerate(axles.items()):
         limit = max_step_pulses(axle, rate, max_speed_mps)
@@ -587,12 +587,13 @@ def _fill(
     names: list[str],
     out: ChunkStore,
     has_accel: bool,
-    entry: tuple[int, NDArray[np.bool_]],
+    entry: tuple[int, NDArray[np.bool_], list[int]],
 ) -> None:
     """The samples with the short gaps filled, as :func:`logs._fill_gaps` (and the
     accelerometer as :func:`logs.read_signal`), piece by piece; ``entry``: the periods
-    a gap's entry rate is measured over, and for each gap whether they are all rows."""
-    entry_k, known = entry
+    a gap's entry rate is measured over, for each gap whether they are all rows, and each
+    counter's largest plausible step in one sample."""
+    entry_k, known, limits = entry
     moduli = np.array([axles[n].counter_modulus for n in names], dtype=object)
     pieces = list(raw.pieces())
     g = 0  # next short gap
@@ -654,7 +655,7 @@ def _fill(
                 step = (int(c_next[i]) - v0) % modulus
                 into = None if back is None else (v0 - int(back[i])) % modulus
                 new_c[cursor : cursor + m - 1, i] = gap_fill(
-                    v0, step, m, into, entry_k, int(modulus)
+                    v0, step, m, into, entry_k, int(modulus), limits[i]
                 )
             cursor += m - 1
         n_copy = (b - a) - src
@@ -686,8 +687,6 @@ def _resets(
     store: ChunkStore, j: int, axle: Axle, rate: float, max_speed_mps: float, gap_after: set[int]
 ) -> list[int]:
     """As :func:`logs._resets` for axle column ``j``, piece by piece (state carried)."""
-    from slipslide.counter import max_step_pulses
-
     mask = axle.counter_modulus - 1
     limit = max_step_pulses(axle, rate, max_speed_mps)
     out: list[int] = []
@@ -733,7 +732,7 @@ def unwrap_segment(
     ``out`` (field ``n``: samples x axles pulses since the segment's first sample, one
     piece per chunk from the segment's start). Returns each axle's spikes (sample indices
     of the whole log). A :class:`CounterGlitchError` names the segment's sample (1-based)."""
-    from slipslide.counter import max_step_pulses, unwrap_counts
+    from slipslide.counter import unwrap_counts
 
     names = list(axles)
     n_ax = len(names)

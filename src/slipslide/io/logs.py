@@ -55,6 +55,7 @@ from slipslide.counter import (
     entry_periods,
     gap_fill,
     hold_dither,
+    max_step_pulses,
     spike_returns,
 )
 from slipslide.errors import InputError
@@ -552,8 +553,6 @@ def implausible_crossings(
     can turn in that time at ``max_speed_mps`` (``ceil(v_max m T / c) + 1`` pulses), by
     the gap's position in ``steps``. Filling such a gap would hand every filled sample a
     step no wheel can make, and split the log at each (a reset inside the gap)."""
-    from slipslide.counter import max_step_pulses
-
     out: dict[int, list[tuple[str, int]]] = {}
     for j, name in enumerate(names):
         axle = axles[name]
@@ -944,8 +943,9 @@ def read_log(
         steps = np.where(short, whole, 1)
         longest = int(whole[short].max())
         missing = int((whole[short] - 1).sum())
+        limits = {n: max_step_pulses(axles[n], rate, max_speed_mps) for n in names}
         counters, rows, t, breaks_at = _fill_gaps(
-            counters, rows, t, steps, breaks_at, axles, whole, entry_periods(rate)
+            counters, rows, t, steps, breaks_at, axles, whole, entry_periods(rate), limits
         )
         warnings.append(bridged_gaps_warning(file, int(short.sum()), missing, (longest - 1) * T))
     starts = {int(i) + 1: "gap" for i in breaks_at}
@@ -954,8 +954,6 @@ def read_log(
         warnings.append(gap_break_warning(file, span, between, max_gap_s, crossed.get(i0)))
     gap_after = set(breaks_at.tolist())
     resets: dict[int, list[str]] = {}
-    from slipslide.counter import max_step_pulses
-
     part_ends = [*sorted(g + 1 for g in gap_after), rows.size]
     for name, axle in axles.items():
         values = counters[name]
@@ -1039,8 +1037,6 @@ def _resets(
 
     The same rule as :func:`slipslide.counter.unwrap_counts`, which would refuse these.
     """
-    from slipslide.counter import max_step_pulses
-
     mask = axle.counter_modulus - 1
     limit = max_step_pulses(axle, rate, max_speed_mps)
     steps = (values[1:] - values[:-1]) & mask
@@ -1070,9 +1066,11 @@ def _fill_gaps(
     axles: dict[str, Axle],
     periods: NDArray[np.int64],
     entry_k: int,
+    limits: dict[str, int],
 ) -> tuple[dict[str, NDArray[np.int64]], NDArray[np.int64], NDArray[np.float64], NDArray[np.int64]]:
     """Insert the missing samples: the time spread evenly, each counter's step as
-    :func:`slipslide.counter.gap_fill` puts it (``periods``: the sample periods between
+    :func:`slipslide.counter.gap_fill` puts it (``limits``: each counter's largest
+    plausible step in one sample; ``periods``: the sample periods between
     successive rows, long gaps included; the entry rate needs ``entry_k`` periods of
     successive rows before a gap)."""
     positions = np.concatenate([[0], np.cumsum(whole)])
@@ -1098,7 +1096,9 @@ def _fill_gaps(
             step = (int(values[g + 1]) - int(values[g])) % modulus
             entry = (int(values[g]) - int(values[g - entry_k])) % modulus if ok else None
             base = int(positions[g])
-            filled[base + 1 : base + m] = gap_fill(int(values[g]), step, m, entry, entry_k, modulus)
+            filled[base + 1 : base + m] = gap_fill(
+                int(values[g]), step, m, entry, entry_k, modulus, limits[name]
+            )
         out[name] = filled
     return out, new_rows, new_t, positions[breaks_at]
 
