@@ -655,11 +655,31 @@ def test_streaming_takes_dither_spikes_and_a_reset_as_the_reader_does(tmp_path: 
     np.testing.assert_array_equal(streamed.distance_m, batch.distance_m)
     np.testing.assert_array_equal(streamed.axle_distance_m["a"], batch.axle_distance_m["a"])
     assert abs(streamed.distance_m[-1] - x[-1]) < 2 * q
-    # a reset of b to 7 at 30 s (the step into it lost, as the batch's split loses it)
+    # a reset of b to 7 at 30 s: the sample into it counted at the pace of the one after
     reset = TrainOdometer(axles, rate)
     b2 = b.copy()
     b2[3000:] = b[3000:] - b[3000] + 7
     for i in range(t.size):
         est = reset.update([a[i], b2[i]])
     assert abs(est.distance_m - x[-1]) < 0.5
-    assert abs(reset.axle_distance_m["b"] - x[-1]) < 0.5
+    assert abs(reset.axle_distance_m["b"] - x[-1]) < 2 * q  # (the sample's step: 2.5 pulses)
+
+
+def test_streaming_counts_the_sample_into_a_reset_at_the_wheels_pace() -> None:
+    """The free-rolling reference resets at 16 m/s (3.2 pulses a sample): the sample
+    into the reset has no step of its own; counted at the pace of the sample after it,
+    the train and the axle keep their distance (a new user's streaming run lost that
+    sample, 0.15 m, where the batch took it from the other axles)."""
+    rate, q = 100.0, 3.0 / 60
+    t = np.arange(0.0, 40.0, 1 / rate)
+    v = np.minimum(t, 16.0)
+    x = wheel_distance(v, rate)
+    axles = {"a": Axle(circumference_m=3.0, powered=False), "b": Axle(circumference_m=3.0)}
+    c = np.floor(x / q + 0.5).astype(np.int64) + 1000
+    a = c.copy()
+    a[3000:] = c[3000:] - c[3000] + 7  # restarted at 7 at 30 s
+    odo = TrainOdometer(axles, rate)
+    for i in range(t.size):
+        est = odo.update([a[i], c[i]])
+    assert abs(odo.axle_distance_m["a"] - x[-1]) < 2 * q
+    assert abs(est.distance_m - x[-1]) < 2 * q

@@ -1238,7 +1238,9 @@ def unwrap_step(st: NDArray, raw: int, first: bool) -> None:
     step, dither (pulses). A value a pulse or two back from the last good one is held
     (dither); a plausible step forward from it is counted; an implausible one is held
     (a one-sample spike) unless it is a plausible step from the value seen last, which
-    then started again elsewhere (a reset: the step into it lost, as the batch's)."""
+    then started again elsewhere (a reset): that step is counted twice, once for the
+    sample into the reset, whose own step is lost, so the count goes on at the wheel's
+    pace (the batch splits there and takes the train's distance from the other axles)."""
     if first:
         st[0] = raw
         st[3] = raw
@@ -1251,7 +1253,7 @@ def unwrap_step(st: NDArray, raw: int, first: bool) -> None:
     elif mod - step > st[5]:  # not dither: a spike, or a reset
         again = (raw - st[3]) % mod
         if st[3] != st[0] and again <= st[4]:
-            st[1] += again
+            st[1] += 2 * again
             st[0] = raw
     st[3] = raw
 
