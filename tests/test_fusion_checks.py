@@ -113,6 +113,27 @@ def test_raw_counter_values_are_refused_by_fuse() -> None:
     with pytest.raises(InputError, match="unwrapped counts") as info:
         fuse({"a": n % 4096, "b": n}, {"a": FREE, "b": FREE}, RATE)  # a 12-bit counter
     assert info.value.field == "a"
+    k = int(np.flatnonzero(np.diff(n % 4096) < 0)[0]) + 1  # the first sample it goes down
+    assert f"at sample {k} (" in info.value.message
+
+
+@pytest.mark.parametrize("dtype", [np.int64, np.int32, np.float64])
+def test_the_counted_distances_are_numpys(dtype: type) -> None:
+    """fuse's measured distances ``(c - c[0]) * q`` (compiled for int64 counts) are the
+    numpy expression's bits, and a count that goes down is found at its first sample."""
+    from slipslide.fusion.estimator import _count_to_distance
+
+    rng = np.random.default_rng(5)
+    c = (np.cumsum(rng.integers(0, 40, 5000)) + 3_000_000_017).astype(dtype)
+    q = FREE.pulse_distance_m
+    want = np.empty(c.size)
+    np.subtract(c, c[0], out=want)
+    want *= q
+    got = np.empty(c.size)
+    assert _count_to_distance(c, q, got) == -1
+    assert np.array_equal(got.view(np.int64), want.view(np.int64))
+    c[1234] = c[1233] - 1
+    assert _count_to_distance(c, q, got) == 1234
 
 
 @pytest.mark.parametrize("rows", [97, 1000, 2999])
@@ -148,3 +169,17 @@ def test_the_whole_results_checks_read_the_chunked_paths_default_chunks() -> Non
     from slipslide.io.memory import DEFAULT_CHUNK_ROWS
 
     assert CHECK_ROWS == DEFAULT_CHUNK_ROWS
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 8])
+def test_the_compiled_column_medians_are_numpys_bit_for_bit(n: int) -> None:
+    from slipslide.engine.columns import column_medians
+
+    rng = np.random.default_rng(n)
+    x = np.round(rng.normal(size=(n, 4000)) * 3) / 3  # ties
+    x[:, :500] = rng.choice([0.0, -0.0, 1.0], size=(n, 500))  # signed zeros
+    x[rng.integers(0, n, 40), rng.integers(500, 4000, 40)] = np.nan
+    want, got = np.median(x, axis=0), column_medians(x)
+    assert np.array_equal(np.isnan(got), np.isnan(want))
+    ok = ~np.isnan(want)
+    assert np.array_equal(got[ok].view(np.int64), want[ok].view(np.int64))

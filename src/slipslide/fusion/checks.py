@@ -105,7 +105,7 @@ def disagreement_by_chunks(
         if found == marks.size:
             break
         raw = raw_of(a, min(a + chunk_rows, size))
-        middle = np.median(raw, axis=0)
+        middle = _medians(raw)
         running = np.maximum(np.maximum.accumulate(middle), top)
         top = float(running[-1])
         local = np.searchsorted(running, marks[found:])
@@ -134,6 +134,17 @@ def disagreement_by_chunks(
         "wear never do that; check their circumference_m and pulses_per_rev (the train "
         f"distance {distance_m:.1f} m is not to be trusted)"
     )
+
+
+def _medians(x: NDArray) -> NDArray[np.float64]:
+    """``np.median(x, axis=0)``, compiled for float64 (the same bits,
+    :func:`slipslide.engine.columns.column_medians`: numpy's partition across the few
+    axles of each sample cost this check most of its time)."""
+    if x.dtype != np.float64 or x.ndim != 2 or x.shape[0] == 0:
+        return np.asarray(np.median(x, axis=0))
+    from slipslide.engine.columns import column_medians
+
+    return column_medians(x)
 
 
 def _moving_mean(x: NDArray[np.float64], n: int) -> NDArray[np.float64]:

@@ -292,18 +292,13 @@ def _check_inputs(
             if not np.isfinite(y[i]).any():
                 raise InputError("no speed value (every sample is empty)", field=n)
             continue
-        down = np.flatnonzero(c[1:] < c[:-1])
-        if down.size:  # raw counter values (a wrap) or a counter that counts down
-            k = int(down[0]) + 1
+        k = _count_to_distance(c, axles[n].pulse_distance_m, y[i])
+        if k >= 0:  # raw counter values (a wrap) or a counter that counts down
             raise InputError(
                 f"the count goes down at sample {k} ({c[k - 1]} -> {c[k]}): fuse takes "
                 "unwrapped counts, which never decrease (slipslide.unwrap_counts)",
                 field=n,
             )
-        # counted from the first sample, as a streaming unit counts (the count's steps, exact
-        # integers, straight into the row: no temporary column)
-        np.subtract(c, c[0], out=y[i])
-        y[i] *= axles[n].pulse_distance_m
     f = None
     if accel is not None:
         f = np.ascontiguousarray(np.asarray(accel, dtype=np.float64))
@@ -312,6 +307,24 @@ def _check_inputs(
         if not np.all(np.isfinite(f)):
             raise InputError("must be finite numbers", field="accel")
     return names, y, f
+
+
+def _count_to_distance(c: NDArray, q: float, out: NDArray[np.float64]) -> int:
+    """An axle's distances counted from its first sample, as a streaming unit counts,
+    ``out[:] = (c - c[0]) * q`` (the count's steps, exact integers, straight into the row:
+    no temporary column); returns the first sample at which the count goes down (then
+    ``out`` is unfinished), else -1. int64 counts in one compiled pass
+    (:func:`slipslide.engine.columns.counted_distances`, the same bits), others by numpy."""
+    if c.dtype == np.int64:
+        from slipslide.engine.columns import counted_distances
+
+        return int(counted_distances(c, q, out))
+    down = np.flatnonzero(c[1:] < c[:-1])
+    if down.size:
+        return int(down[0]) + 1
+    np.subtract(c, c[0], out=out)
+    out *= q
+    return -1
 
 
 def fuse(
