@@ -58,17 +58,21 @@ class _FullDisk:
     def close(self) -> None:
         self.real.close()
 
+    @property
+    def closed(self) -> bool:
+        return self.real.closed
 
-def test_disk_error_on_writer_thread_is_raised_and_keeps_old_file(tmp_path, monkeypatch):
+
+def test_disk_error_while_writing_is_raised_and_keeps_old_file(tmp_path, monkeypatch):
+    import pyarrow as pa
+
     path = tmp_path / "out.parquet"
     path.write_bytes(b"previous results")
-    init = tables._ThreadedSink.__init__
 
-    def failing_init(self, p):
-        init(self, p)
-        self._file = _FullDisk(self._file, after=3)
+    def failing_sink(p):  # the disk fills after three of the writer's writes
+        return pa.PythonFile(_FullDisk(open(p, "wb"), after=3), mode="w")
 
-    monkeypatch.setattr(tables._ThreadedSink, "__init__", failing_init)
+    monkeypatch.setattr(tables, "_parquet_sink", failing_sink)
     with pytest.raises(OSError, match="No space left") as info:
         write_table(path, _columns())
     assert info.value.filename == str(path)

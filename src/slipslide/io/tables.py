@@ -6,17 +6,12 @@ The format is the name's ending (:func:`slipslide.io.formats.output_format`): ``
 
 from __future__ import annotations
 
-import queue
-import threading
 from collections.abc import Mapping
+from functools import cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-#: Bytes handed to the disk thread and not yet written are bounded by this many pages
-#: (pyarrow hands over about 1 MB at a time).
-_QUEUED_WRITES = 32
 
 
 def write_table(path: str | Path, columns: Mapping[str, Any]) -> None:
@@ -26,7 +21,8 @@ def write_table(path: str | Path, columns: Mapping[str, Any]) -> None:
     statistics for ``time_s`` only, and with non-nullable fields for columns that hold
     no null: measured floats barely compress (snappy saves about 10 %), and each of
     those choices roughly halves the writer's CPU time (``benchmarks/throughput.py``).
-    The encoder and the disk run in parallel (:class:`_ThreadedSink`).
+    Pyarrow writes the file itself (:func:`_parquet_sink`) in pages of up to 1 MiB
+    (:func:`_page_options`).
     """
     import pyarrow as pa
 
@@ -48,13 +44,14 @@ def write_table(path: str | Path, columns: Mapping[str, Any]) -> None:
             import pyarrow.parquet as pq
 
             stats = [n for n in ("time_s",) if n in arrays]
-            with _ThreadedSink(tmp) as sink:
+            with _parquet_sink(tmp) as sink:
                 pq.write_table(
                     table,
                     sink,
                     compression="none",
                     use_dictionary=False,
                     write_statistics=stats or False,
+                    **_page_options(),
                 )
         else:
             import pyarrow.csv as pacsv
@@ -69,71 +66,33 @@ def write_table(path: str | Path, columns: Mapping[str, Any]) -> None:
     write_atomic(path, write)
 
 
-class _ThreadedSink:
-    """A write-only binary file whose writes go to disk on a second thread.
+def _parquet_sink(path: Path) -> Any:
+    """The temporary Parquet file, opened by pyarrow: its writer then writes the encoded
+    pages itself, without the GIL. A Python file object costs the writer a Python call
+    and a ``bytes`` copy of every page; a thread that took those writes off the encoder
+    (the writer before) still paid them, and on two cores shared with the compiled passes
+    the whole write took 0.45-0.62 s against 0.25-0.31 s so (2.16 M rows x 38 columns,
+    ``benchmarks/throughput.py``'s log)."""
+    import pyarrow as pa
 
-    pyarrow's Parquet writer encodes and writes on one thread; handing each encoded
-    page to a thread that does the (GIL-free) ``write`` system call lets the next page
-    be encoded meanwhile.  An error on the disk thread is raised by the next
-    ``write`` or by ``close``.
-    """
+    return pa.OSFile(str(path), "wb")
 
-    def __init__(self, path: Path) -> None:
-        self._file = open(path, "wb", buffering=0)  # noqa: SIM115 (closed by close())
-        self._queue: queue.Queue[bytes | None] = queue.Queue(maxsize=_QUEUED_WRITES)
-        self._error: BaseException | None = None
-        self._position = 0
-        self.closed = False
-        self._thread = threading.Thread(target=self._drain, name="slipslide-writer", daemon=True)
-        self._thread.start()
 
-    def _drain(self) -> None:
-        while (chunk := self._queue.get()) is not None:
-            if self._error is None:
-                try:
-                    view = memoryview(chunk)
-                    while view:
-                        view = view[self._file.write(view) :]
-                except BaseException as exc:  # re-raised on the caller's thread
-                    self._error = exc
+@cache
+def _page_options() -> dict[str, Any]:
+    """Data pages cut by their size alone (pyarrow's ``data_page_size``, 1 MiB), not also
+    every 20 000 rows (pyarrow's ``max_rows_per_page`` default in the releases that have
+    the option; older ones cut by size alone): 160 kB pages of a float column cost the
+    writer a page header and a write each, six times as many. The values, the schema
+    and the row groups are the same either way; only the pages' boundaries move (any
+    Parquet reader reads either)."""
+    import inspect
 
-    def _raise(self) -> None:
-        if self._error is not None:
-            raise self._error
+    import pyarrow.parquet as pq
 
-    def write(self, data: Any) -> int:
-        self._raise()
-        chunk = bytes(data)
-        self._queue.put(chunk)
-        self._position += len(chunk)
-        return len(chunk)
-
-    def tell(self) -> int:
-        return self._position
-
-    def writable(self) -> bool:
-        return True
-
-    def seekable(self) -> bool:
-        return False
-
-    def flush(self) -> None:
-        self._raise()
-
-    def close(self) -> None:
-        if self.closed:
-            return
-        self.closed = True
-        self._queue.put(None)
-        self._thread.join()
-        self._file.close()
-        self._raise()
-
-    def __enter__(self) -> _ThreadedSink:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+    if "max_rows_per_page" in inspect.signature(pq.ParquetWriter.__init__).parameters:
+        return {"max_rows_per_page": 1 << 62}
+    return {}
 
 
 def _arrow(values: Any) -> Any:
