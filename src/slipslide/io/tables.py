@@ -57,25 +57,36 @@ def write_table(path: str | Path, columns: Mapping[str, Any]) -> None:
             import pyarrow.csv as pacsv
 
             options = pacsv.WriteOptions(quoting_style="needed")
-            if kind == "csv.gz":
-                with pa.CompressedOutputStream(str(tmp), "gzip") as stream:
-                    pacsv.write_csv(table, stream, options)
-            else:
-                pacsv.write_csv(table, tmp, options)
+            with _opened(tmp) as file:
+                if kind == "csv.gz":
+                    with pa.CompressedOutputStream(file, "gzip") as stream:
+                        pacsv.write_csv(table, stream, options)
+                else:
+                    pacsv.write_csv(table, file, options)
 
     write_atomic(path, write)
 
 
 def _parquet_sink(path: Path) -> Any:
-    """The temporary Parquet file, opened by pyarrow: its writer then writes the encoded
-    pages itself, without the GIL. A Python file object costs the writer a Python call
-    and a ``bytes`` copy of every page; a thread that took those writes off the encoder
-    (the writer before) still paid them, and on two cores shared with the compiled passes
-    the whole write took 0.45-0.62 s against 0.25-0.31 s so (2.16 M rows x 38 columns,
-    ``benchmarks/throughput.py``'s log)."""
+    """The temporary Parquet file, opened by pyarrow (:func:`_opened`): its writer then
+    writes the encoded pages itself, without the GIL. A Python file object costs the
+    writer a Python call and a ``bytes`` copy of every page; a thread that took those
+    writes off the encoder (the writer before) still paid them, and on two cores shared
+    with the compiled passes the whole write took 0.45-0.62 s against 0.25-0.31 s so
+    (2.16 M rows x 38 columns, ``benchmarks/throughput.py``'s log)."""
+    return _opened(path)
+
+
+def _opened(path: Path) -> Any:
+    """The temporary file, empty (:func:`slipslide.io.atomic.atomic_path` creates it so),
+    opened by pyarrow to append, not truncated again: a file truncated on opening is one
+    that ext4 and XFS write out to disk on close (their guard for a file replaced by
+    truncating it, ext4's ``auto_da_alloc``), 0.17-0.20 s for the benchmark's 553 MB
+    Parquet output, where nothing here asks for the data on disk before the kernel
+    writes it back. Appended to an empty file, the bytes are the same."""
     import pyarrow as pa
 
-    return pa.OSFile(str(path), "wb")
+    return pa.OSFile(str(path), "ab")
 
 
 @cache
