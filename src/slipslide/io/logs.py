@@ -851,8 +851,10 @@ def read_log(
         dt = np.diff(t)
     if t.size < 2:
         raise InputError("needs at least two samples", file=file)
-    t, dt = _milliseconds(t, dt, sample_rate_hz, file, warnings)
-    whole, measured = _periods(dt)
+    step = _median_step(dt)  # one median for both (the same steps unless read as ms)
+    t, dt_s = _milliseconds(t, dt, sample_rate_hz, file, warnings, step)
+    whole, measured = _periods(dt_s, step if dt_s is dt else None)
+    dt = dt_s
     if sample_rate_hz is not None:
         if abs(measured / sample_rate_hz - 1) > RATE_TOLERANCE:
             raise InputError(
@@ -942,9 +944,11 @@ def _milliseconds(
     sample_rate_hz: float | None,
     file: str,
     warnings: list[str],
+    step: float | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Read ``time_s`` as milliseconds when its rate is implausible in seconds."""
-    step = float(np.median(dt[dt > 0])) if np.any(dt > 0) else 0.0
+    """Read ``time_s`` as milliseconds when its rate is implausible in seconds (``step``:
+    :func:`_median_step` of ``dt`` when the caller has it); the same arrays when not."""
+    step = _median_step(dt) if step is None else step
     if step <= 0:
         raise InputError("cannot infer the sample rate from the time column", file=file, field=TIME)
     if sample_rate_hz is not None:
@@ -960,14 +964,21 @@ def _milliseconds(
     return t / 1000.0, dt / 1000.0
 
 
-def _periods(dt: NDArray[np.float64]) -> tuple[NDArray[np.int64], float]:
+def _median_step(dt: NDArray[np.float64]) -> float:
+    """The median of the steps ``dt`` above 0 (0 without one)."""
+    positive = dt[dt > 0]  # a copy of its own: partitioned in place
+    return float(np.median(positive, overwrite_input=True)) if positive.size else 0.0
+
+
+def _periods(dt: NDArray[np.float64], T: float | None = None) -> tuple[NDArray[np.int64], float]:
     """Sample periods in each step (nearest whole number, at least 1) and the rate.
 
-    The period is first the median step; each step counts as the whole number of periods
-    nearest to it, so jitter up to half a period is accepted; the rate is then the number
-    of periods over the time they span, which jitter does not bias.
+    The period is first the median step (``T``: :func:`_median_step` of ``dt`` when the
+    caller has it); each step counts as the whole number of periods nearest to it, so
+    jitter up to half a period is accepted; the rate is then the number of periods over
+    the time they span, which jitter does not bias.
     """
-    T = float(np.median(dt[dt > 0]))
+    T = _median_step(dt) if T is None else T
     whole = np.maximum(np.rint(dt / T), 1).astype(np.int64)
     span = float(dt.sum())
     rate = float(whole.sum()) / span
