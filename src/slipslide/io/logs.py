@@ -464,33 +464,40 @@ def csv_batches(
     wanted: list[str],
     types: Mapping[str, Any],
     block_size: int,
+    *,
+    whole: bool = False,
 ) -> Iterator[dict[str, Any]]:
     """The ``wanted`` columns of a CSV log, batch by batch, as pyarrow's streaming reader
-    parses them with ``types``. A cell pyarrow refuses raises ``pyarrow.ArrowInvalid``
-    (the caller re-reads with other types or locates the row); a read error is an
-    InputError naming the file."""
+    parses them with ``types``; ``whole``: as its table reader does, the whole file at
+    once, then its batches (the same values; parsed on every core, where the streaming
+    reader uses one: 0.31 s against 0.17-0.20 s for the benchmark's 2.16 M rows on two).
+    A cell pyarrow refuses raises ``pyarrow.ArrowInvalid`` (the caller re-reads with
+    other types or locates the row); a read error is an InputError naming the file."""
     import pyarrow as pa
     import pyarrow.csv as pacsv
 
     # unique names for pyarrow: unwanted columns may repeat or be blank
     pa_names = [n if n in wanted else f"\x00{j}" for j, n in enumerate(dialect.names)]
+    options: dict[str, Any] = {
+        "read_options": pacsv.ReadOptions(
+            column_names=pa_names, skip_rows=1, block_size=block_size
+        ),
+        "parse_options": pacsv.ParseOptions(delimiter=dialect.delimiter),
+        "convert_options": pacsv.ConvertOptions(
+            column_types=dict(types),
+            include_columns=wanted,
+            null_values=[""],
+            strings_can_be_null=True,
+            decimal_point="," if dialect.decimal_comma else ".",
+        ),
+    }
     try:
         with pa.input_stream(str(path), compression="detect") as stream:
-            reader = pacsv.open_csv(
-                stream,
-                read_options=pacsv.ReadOptions(
-                    column_names=pa_names, skip_rows=1, block_size=block_size
-                ),
-                parse_options=pacsv.ParseOptions(delimiter=dialect.delimiter),
-                convert_options=pacsv.ConvertOptions(
-                    column_types=dict(types),
-                    include_columns=wanted,
-                    null_values=[""],
-                    strings_can_be_null=True,
-                    decimal_point="," if dialect.decimal_comma else ".",
-                ),
-            )
-            for batch in reader:
+            if whole:
+                batches: Any = pacsv.read_csv(stream, **options).to_batches()
+            else:
+                batches = pacsv.open_csv(stream, **options)
+            for batch in batches:
                 yield {c: batch.column(c) for c in wanted}
     except OSError as exc:
         raise InputError(f"cannot read: {exc}", file=str(path)) from None
@@ -509,7 +516,7 @@ def _read_csv(path: Path, counters: Mapping[str, str]) -> _Collector:
         types = csv_column_types(time_column, counters.values(), counter_type)
         collector = _Collector(file, time_column, counters, hint)
         try:
-            for columns in csv_batches(path, dialect, wanted, types, _BLOCK_BYTES):
+            for columns in csv_batches(path, dialect, wanted, types, _BLOCK_BYTES, whole=True):
                 collector.add(columns)
         except pa.ArrowInvalid as exc:
             error = exc
