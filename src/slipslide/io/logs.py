@@ -465,33 +465,40 @@ def csv_batches(
     wanted: list[str],
     types: Mapping[str, Any],
     block_size: int,
+    *,
+    whole: bool = False,
 ) -> Iterator[dict[str, Any]]:
     """The ``wanted`` columns of a CSV log, batch by batch, as pyarrow's streaming reader
-    parses them with ``types``. A cell pyarrow refuses raises ``pyarrow.ArrowInvalid``
-    (the caller re-reads with other types or locates the row); a read error is an
-    InputError naming the file."""
+    parses them with ``types``; ``whole``: as its table reader does, the whole file at
+    once, then its batches (the same values; parsed on every core, where the streaming
+    reader uses one: 0.31 s against 0.17-0.20 s for the benchmark's 2.16 M rows on two).
+    A cell pyarrow refuses raises ``pyarrow.ArrowInvalid`` (the caller re-reads with
+    other types or locates the row); a read error is an InputError naming the file."""
     import pyarrow as pa
     import pyarrow.csv as pacsv
 
     # unique names for pyarrow: unwanted columns may repeat or be blank
     pa_names = [n if n in wanted else f"\x00{j}" for j, n in enumerate(dialect.names)]
+    options: dict[str, Any] = {
+        "read_options": pacsv.ReadOptions(
+            column_names=pa_names, skip_rows=1, block_size=block_size
+        ),
+        "parse_options": pacsv.ParseOptions(delimiter=dialect.delimiter),
+        "convert_options": pacsv.ConvertOptions(
+            column_types=dict(types),
+            include_columns=wanted,
+            null_values=[""],
+            strings_can_be_null=True,
+            decimal_point="," if dialect.decimal_comma else ".",
+        ),
+    }
     try:
         with pa.input_stream(str(path), compression="detect") as stream:
-            reader = pacsv.open_csv(
-                stream,
-                read_options=pacsv.ReadOptions(
-                    column_names=pa_names, skip_rows=1, block_size=block_size
-                ),
-                parse_options=pacsv.ParseOptions(delimiter=dialect.delimiter),
-                convert_options=pacsv.ConvertOptions(
-                    column_types=dict(types),
-                    include_columns=wanted,
-                    null_values=[""],
-                    strings_can_be_null=True,
-                    decimal_point="," if dialect.decimal_comma else ".",
-                ),
-            )
-            for batch in reader:
+            if whole:
+                batches: Any = pacsv.read_csv(stream, **options).to_batches()
+            else:
+                batches = pacsv.open_csv(stream, **options)
+            for batch in batches:
                 yield {c: batch.column(c) for c in wanted}
     except OSError as exc:
         raise InputError(f"cannot read: {exc}", file=str(path)) from None
@@ -510,7 +517,7 @@ def _read_csv(path: Path, counters: Mapping[str, str]) -> _Collector:
         types = csv_column_types(time_column, counters.values(), counter_type)
         collector = _Collector(file, time_column, counters, hint)
         try:
-            for columns in csv_batches(path, dialect, wanted, types, _BLOCK_BYTES):
+            for columns in csv_batches(path, dialect, wanted, types, _BLOCK_BYTES, whole=True):
                 collector.add(columns)
         except pa.ArrowInvalid as exc:
             error = exc
@@ -898,8 +905,10 @@ def read_log(
         dt = np.diff(t)
     if t.size < 2:
         raise InputError("needs at least two samples", file=file)
-    t, dt = _milliseconds(t, dt, sample_rate_hz, file, warnings)
-    whole, measured = _periods(dt)
+    step = _median_step(dt)  # one median for both (the same steps unless read as ms)
+    t, dt_s = _milliseconds(t, dt, sample_rate_hz, file, warnings, step)
+    whole, measured = _periods(dt_s, step if dt_s is dt else None)
+    dt = dt_s
     if sample_rate_hz is not None:
         if abs(measured / sample_rate_hz - 1) > RATE_TOLERANCE:
             raise InputError(
@@ -996,9 +1005,11 @@ def _milliseconds(
     sample_rate_hz: float | None,
     file: str,
     warnings: list[str],
+    step: float | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Read ``time_s`` as milliseconds when its rate is implausible in seconds."""
-    step = float(np.median(dt[dt > 0])) if np.any(dt > 0) else 0.0
+    """Read ``time_s`` as milliseconds when its rate is implausible in seconds (``step``:
+    :func:`_median_step` of ``dt`` when the caller has it); the same arrays when not."""
+    step = _median_step(dt) if step is None else step
     if step <= 0:
         raise InputError("cannot infer the sample rate from the time column", file=file, field=TIME)
     if sample_rate_hz is not None:
@@ -1014,14 +1025,21 @@ def _milliseconds(
     return t / 1000.0, dt / 1000.0
 
 
-def _periods(dt: NDArray[np.float64]) -> tuple[NDArray[np.int64], float]:
+def _median_step(dt: NDArray[np.float64]) -> float:
+    """The median of the steps ``dt`` above 0 (0 without one)."""
+    positive = dt[dt > 0]  # a copy of its own: partitioned in place
+    return float(np.median(positive, overwrite_input=True)) if positive.size else 0.0
+
+
+def _periods(dt: NDArray[np.float64], T: float | None = None) -> tuple[NDArray[np.int64], float]:
     """Sample periods in each step (nearest whole number, at least 1) and the rate.
 
-    The period is first the median step; each step counts as the whole number of periods
-    nearest to it, so jitter up to half a period is accepted; the rate is then the number
-    of periods over the time they span, which jitter does not bias.
+    The period is first the median step (``T``: :func:`_median_step` of ``dt`` when the
+    caller has it); each step counts as the whole number of periods nearest to it, so
+    jitter up to half a period is accepted; the rate is then the number of periods over
+    the time they span, which jitter does not bias.
     """
-    T = float(np.median(dt[dt > 0]))
+    T = _median_step(dt) if T is None else T
     whole = np.maximum(np.rint(dt / T), 1).astype(np.int64)
     span = float(dt.sum())
     rate = float(whole.sum()) / span
