@@ -266,9 +266,10 @@ def test_a_reset_to_near_zero_is_split_not_taken_for_a_reversal(tmp_path, capsys
 
 
 @pytest.mark.parametrize("chunk_rows", ["0", "1000"])
-def test_a_part_too_short_to_fuse_is_named_by_its_row(tmp_path, capsys, chunk_rows):
-    # two counter jumps on consecutive rows leave a part of one sample between them:
-    # the error says where, and why
+def test_a_part_of_one_sample_between_two_jumps_is_left_out(tmp_path, capsys, chunk_rows):
+    # two counter jumps on consecutive rows leave a part of one sample between them: it
+    # was refused whole ("too short to fuse"); the row is left out, named, the two
+    # breaks taken as one, and the free axle carries the distance over them
     t, counts = _run_log()
     k = 4000
     jumped = counts.copy()
@@ -276,13 +277,13 @@ def test_a_part_too_short_to_fuse_is_named_by_its_row(tmp_path, capsys, chunk_ro
     jumped[k + 1 :] = (counts[k + 1 :] + 40000) % 65536
     _write_axles(tmp_path, {"free": counts, "driven": jumped}, t)
     code = _main(tmp_path, tmp_path / "out.csv", "--chunk-rows", chunk_rows)
-    err = capsys.readouterr().err.splitlines()
-    assert code == 2
-    assert err[-1] == (
-        f"slipslide: error: {tmp_path / 'log.csv'}, row {k + 1}: the part of the log from "
-        "this row to the next break (a gap longer than max_gap_s or a counter reset or "
-        "jump) has 1 sample(s): too short to fuse"
-    ), err
+    err = " ".join(capsys.readouterr().err.split())
+    assert code == 0, err
+    assert f"row {k + 1} lies alone between two breaks" in err
+    res = pacsv.read_csv(tmp_path / "out.csv").to_pydict()
+    assert len(res["time_s"]) == t.size - 1
+    true = (counts[-1] - counts[0]) % 65536 * AXLE.pulse_distance_m
+    assert abs(res["train_distance_m"][-1] - true) < 0.2
 
 
 @pytest.mark.parametrize("chunk_rows", ["0", "1500"])
@@ -698,3 +699,46 @@ def test_gap_fill_keeps_every_filled_step_plausible() -> None:
     assert free.max() > limit  # what the readers used to split at
     held = np.diff(np.concatenate([[0], gap_fill(0, step, m, 0, k, 4096, limit), [step]]))
     assert held.max() <= limit and held.min() >= 0 and held.sum() == step
+
+
+def test_lone_rows_between_breaks_are_left_out_and_their_breaks_joined() -> None:
+    """slipslide.io.logs.lone_samples / without_lone: a part of one sample (between two
+    gaps, a gap and a reset, at the log's start or end, or two in a row) is left out;
+    the breaks on its sides become one, a gap only if both were."""
+    from slipslide.io.logs import lone_samples, without_lone
+
+    starts = {10: "gap", 11: "gap", 50: "reset", 51: "gap", 80: "gap"}
+    assert lone_samples(starts, 100) == [10, 50]
+    assert without_lone(starts, [10, 50]) == {10: "gap", 49: "reset", 78: "gap"}
+    ends = {1: "gap", 99: "reset"}  # a lone first row and a lone last row
+    assert lone_samples(ends, 100) == [0, 99]
+    assert without_lone(ends, [0, 99]) == {}
+    chain = {20: "gap", 21: "reset", 22: "gap"}  # two lone rows in a row
+    assert lone_samples(chain, 40) == [20, 21]
+    assert without_lone(chain, [20, 21]) == {20: "reset"}
+    assert lone_samples({1: "gap"}, 3) == [0]
+    assert lone_samples({1: "gap"}, 2) == []  # (nothing would be left)
+
+
+@pytest.mark.parametrize("chunk_rows", ["0", "300"])
+def test_a_row_alone_between_two_gaps_is_left_out_not_the_whole_log(tmp_path, capsys, chunk_rows):
+    """A logger's lone row between a 2 s dropout and a 0.5 s one across which a counter
+    restarted (two breaks one row apart): the log was refused whole ("1 sample(s): too
+    short to fuse"). The row is left out with a warning naming it, the two breaks taken
+    as one, and the distance is carried over both."""
+    t = np.round(np.arange(0.0, 30.0, 0.01), 2)
+    c = np.floor(np.arange(t.size) * 0.2).astype(np.int64) + 100  # 10 m/s on 5 cm pulses
+    keep = (t < 10.0) | ((t >= 12.0) & (t < 12.01)) | (t >= 12.5)
+    a = c.copy()
+    a[t >= 12.5] -= a[np.searchsorted(t, 12.5)]  # restarted in the second dropout
+    _write_axles(tmp_path, {"a": a[keep], "free": c[keep]}, t[keep])
+    out = tmp_path / "out.csv"
+    code = main(["compensate", str(tmp_path / "log.csv"), "--axles", str(tmp_path / "axles.toml"),
+                 "-o", str(out), "--chunk-rows", chunk_rows])  # fmt: skip
+    err = " ".join(capsys.readouterr().err.split())
+    assert code == 0, err
+    assert "row 1001 lies alone between two breaks" in err
+    res = pacsv.read_csv(out).to_pydict()
+    assert len(res["time_s"]) == keep.sum() - 1 and 12.0 not in res["time_s"]
+    true = (c[keep][-1] - c[0]) * AXLE.pulse_distance_m
+    assert abs(res["train_distance_m"][-1] - true) < 0.5, (res["train_distance_m"][-1], true)

@@ -850,6 +850,7 @@ def compensate_chunked(
     """
     from slipslide.io import formats
     from slipslide.io.atomic import atomic_path
+    from slipslide.io.logs import lone_samples
     from slipslide.pipeline import read_run_settings
     from slipslide.runner import engine_params
     from slipslide.segments import part_settings
@@ -883,6 +884,9 @@ def compensate_chunked(
             folder=folder,
             accel_column=None if config.accelerometer is None else config.accelerometer.column,
         )
+        starts = {s.start: k for s, k in zip(scanned.segments[1:], scanned.breaks, strict=True)}
+        if lone_samples(starts, scanned.size):
+            raise NotChunkable("a row alone between two breaks")
         try:
             engine_params(settings, scanned.sample_rate_hz)
         except InputError as exc:

@@ -985,6 +985,14 @@ def read_log(
             int((counters[n][i] - counters[n][i - 1]) % axles[n].counter_modulus) for n in resets[i]
         ]
         warnings.append(reset_warning(file, int(rows[i]), resets[i], steps_i))
+    lone = lone_samples(starts, rows.size)
+    if lone:
+        warnings.append(lone_rows_warning(file, [int(rows[i]) for i in lone]))
+        keep = np.ones(rows.size, bool)
+        keep[lone] = False
+        t, rows = t[keep], rows[keep]
+        counters = {name: values[keep] for name, values in counters.items()}
+        starts = without_lone(starts, lone)
     edges = sorted(starts)
     bounds = [0, *edges, rows.size]
     segments = [slice(a, b) for a, b in itertools.pairwise(bounds)]
@@ -996,6 +1004,46 @@ def read_log(
         segments=segments,
         breaks=[starts[i] for i in edges],
         warnings=warnings,
+    )
+
+
+def lone_samples(starts: Mapping[int, str], size: int) -> list[int]:
+    """The samples that are a part of the log alone between two breaks (``starts``: the
+    first sample of each part after a break, by kind; ``size`` samples), when at least
+    two other samples are left."""
+    bounds = [0, *sorted(starts), size]
+    lone = [a for a, b in itertools.pairwise(bounds) if b - a == 1]
+    return lone if size - len(lone) >= 2 else []
+
+
+def without_lone(starts: Mapping[int, str], lone: Sequence[int]) -> dict[int, str]:
+    """The breaks once the ``lone`` samples (:func:`lone_samples`) are taken out: the
+    breaks on either side of each become one, a ``gap`` if every one of them was (its
+    step then judged over the whole time across), else a ``reset``; none before the
+    first part or after the last."""
+    gone = set(lone)
+    out: dict[int, str] = {}
+    for e in sorted(starts):
+        if e in gone:
+            continue  # the break into a lone sample: joined to the one after it
+        kinds = [starts[e]]
+        k = e - 1
+        while k in gone:
+            kinds.append(starts.get(k, "gap"))
+            k -= 1
+        if k < 0:
+            continue  # lone samples at the log's start: no part before them
+        out[e - bisect.bisect_left(lone, e)] = "gap" if set(kinds) == {"gap"} else "reset"
+    return out
+
+
+def lone_rows_warning(file: str, rows: list[int]) -> str:
+    """The warning for data rows left out as parts alone between two breaks."""
+    many = len(rows) > 1
+    return (
+        f"{file}: row{'s' if many else ''} {_list(rows)} lie{'' if many else 's'} alone "
+        "between two breaks (gaps or counter resets), too short to compensate: left out, "
+        "the breaks on either side taken as one"
     )
 
 
