@@ -614,8 +614,11 @@ def check_counts_up(
                 file, column, row = where
                 raise InputError(
                     f"the counter counts down ({before} then {value}, then "
-                    f"{int(block[changed[0]])}): counters must count up (a reversing train "
-                    "is supported on speed channels only, README: Speed channels)",
+                    f"{int(block[changed[0]])}; a value 1-2 pulses below the last is held "
+                    "as an encoder rocking, so this is the row where it is "
+                    f"{DITHER_PULSES + 1} or more below, the descent began up to "
+                    f"{DITHER_PULSES} changes before): counters must count up (a reversing "
+                    "train is supported on speed channels only, README: Speed channels)",
                     file=file,
                     row=row,
                     field=column,
