@@ -680,10 +680,16 @@ def test_a_step_across_a_long_gap_beyond_the_trains_reach_is_not_its_distance(
     assert code == 0, capsys.readouterr().err
     res = pacsv.read_csv(out).to_pydict()
     true = x[keep] - x[0]
-    assert abs(res["train_distance_m"][-1] - true[-1]) < 1.0, (
-        res["train_distance_m"][-1],
-        true[-1],
-    )
+    assert abs(res["train_distance_m"][-1] - true[-1]) < 1.0, res["train_distance_m"][-1]
+    # the per-axle paper method: that axle loses the gap (37.7 m), it gains no 180 m
+    paper = tmp_path / "paper.csv"
+    code = main(["compensate", str(tmp_path / "log.csv"), "--axles", str(tmp_path / "axles.toml"),
+                 "-o", str(paper), "--method", "paper", "--chunk-rows", chunk_rows])  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    got = pacsv.read_csv(paper).to_pydict()
+    gap = x[1900] - x[1499]
+    assert abs(got["free_distance_raw_m"][-1] - (true[-1] - gap)) < 0.5
+    assert abs(got["d1_distance_raw_m"][-1] - true[-1]) < 0.5  # its step carried
 
 
 def test_gap_fill_keeps_every_filled_step_plausible() -> None:

@@ -79,6 +79,7 @@ from slipslide.segments import (
     FusedEnd,
     FusedOffsets,
     axle_wrap_message,
+    beyond_reach,
     counter_step,
     filled_widths,
     fused_break,
@@ -963,6 +964,7 @@ class _Run:
             _gap_pulses(scanned, i, axles[nm], settings.max_speed_mps)
             for i, nm in enumerate(self.names)
         ]
+        self.last_speed = [0.0] * n  # each axle's speed at its part's end (per-axle runs)
         # settings.reference_axle (the paper's method only, as apply_reference)
         self.reference = (
             self.names.index(settings.reference_axle)
@@ -1107,6 +1109,14 @@ class _Run:
         if j:
             for i, name in enumerate(names):
                 pulses = self.carried[i][j - 1] or 0
+                if not self.fused and pulses and self.scanned.breaks[j - 1] == "gap":
+                    # as compensate_segments: a step beyond the train's reach is a reset
+                    ends = (self.last_speed[i], float(stores[i].read("speed", 0, 1)[0]))
+                    dt = float(np.ptp(self.scanned.time(seg.start - 1, seg.start + 1)))
+                    limits = (self.vehicle.max_accel_mps2, self.vehicle.max_decel_mps2)
+                    if beyond_reach(pulses, self.axles[name], ends, dt, limits):
+                        pulses = 0
+                        self.carried[i][j - 1] = None
                 self.offset_m[i] += pulses * self.axles[name].pulse_distance_m
                 self.offset_raw_m[i] += pulses * self.axles[name].pulse_distance_m
         part = range(seg.start, seg.start + size)
@@ -1118,6 +1128,7 @@ class _Run:
                 self.offset_m[i] = float(
                     store.read("distance", size - 1, size)[0] + self.offset_m[i]
                 )
+                self.last_speed[i] = float(store.read("speed", size - 1, size)[0])
             if size:
                 self.offset_raw_m[i] = float(
                     store.read("distance_raw", size - 1, size)[0] + self.offset_raw_m[i]

@@ -977,6 +977,9 @@ def compensate_logged_axle(
             ),
             warn=warn,
         )
+    # (a fused log carries its axles over the breaks by the train: fused_break)
+    v = vehicle or Vehicle()
+    limits = None if settings.method == "fusion" else (v.max_accel_mps2, v.max_decel_mps2)
     return compensate_segments(
         log,
         name,
@@ -991,6 +994,7 @@ def compensate_logged_axle(
         ),
         max_speed_mps=settings.max_speed_mps,
         warn=warn if wrap_warnings else None,
+        limits=limits,
     )
 
 

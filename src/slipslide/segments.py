@@ -126,6 +126,18 @@ def reachable_m(v0: float, v1: float, dt_s: float, a_max: float, d_max: float) -
     return (v0 + peak) / 2 * t1 + peak * max(0.0, dt_s - t1 - t2) + (peak + v1) / 2 * t2
 
 
+def beyond_reach(
+    step: int, axle: Axle, end_speeds_mps: tuple[float, float], dt_s: float,
+    limits: tuple[float, float],
+) -> bool:  # fmt: skip
+    """Whether a counter ``step`` across a gap of ``dt_s`` is more than twice what the
+    train can run in it from ``end_speeds_mps`` within its ``limits``
+    (:func:`reachable_m`), plus a pulse: a counter reset inside the gap, not a distance
+    (twice: those speeds are estimates at the parts' ends, some per cent off)."""
+    bound = reachable_m(end_speeds_mps[0], end_speeds_mps[1], dt_s, *limits)
+    return step > math.ceil(2.0 * bound / axle.pulse_distance_m) + 1
+
+
 def break_width(carried_m: float, part_end_m: float, step_m: float) -> float:
     """The under- (or over-) reading width a part after a break carries, m.
 
@@ -205,9 +217,7 @@ def fused_break(
         pulses = dict(pulses)
         for n, counted in gap_steps.items():
             a = axles[n]
-            if counted > math.ceil(2.0 * bound / a.pulse_distance_m) + 1:
-                # beyond twice that reach: a reset inside the gap (the end speeds, the
-                # fused ones, may be off by some per cent; never by half)
+            if beyond_reach(counted, a, (end.speed_mps, first_speed_mps), dt_s, limits):
                 pulses[n] = None
             elif (
                 pulses.get(n) is None
@@ -328,11 +338,14 @@ def compensate_segments(
     *,
     max_speed_mps: float = 70.0,
     warn: Callable[[str], None] | None = None,
+    limits: tuple[float, float] | None = None,
 ) -> AxleResult:
     """Run ``compensate(raw_counts, start_time_s, first)`` on every segment; join the parts.
 
     An :class:`InputError` from a part has its row shifted to the whole log's sample
-    (1-based), as if the log had not been split.
+    (1-based), as if the log had not been split. ``limits``: the vehicle's
+    ``(max_accel, max_decel)``; a step across a gap :func:`beyond_reach` from the axle's
+    own speeds at the parts' ends is not carried (a reset inside the gap).
     """
     parts: list[AxleResult] = []
     for j, seg in enumerate(log.segments):
@@ -343,6 +356,15 @@ def compensate_segments(
             row = exc.row + seg.start if exc.row is not None else None
             raise InputError(exc.message, file=exc.file, row=row, field=exc.field) from None
     carried = gap_pulses(log, name, axle, max_speed_mps)
+    if limits is not None:
+        for j, (seg, kind) in enumerate(zip(log.segments[1:], log.breaks, strict=True)):
+            step, before, after = carried[j], parts[j], parts[j + 1]
+            if kind != "gap" or step is None or not before.speed_mps.size:
+                continue
+            ends = (float(before.speed_mps[-1]), float(after.speed_mps[0]))
+            dt = float(log.time_s[seg.start] - log.time_s[seg.start - 1])
+            if beyond_reach(step, axle, ends, dt, limits):
+                carried[j] = None
     if warn is not None:
         for seg, pulses, kind in zip(log.segments[1:], carried, log.breaks, strict=True):
             dt = float(log.time_s[seg.start] - log.time_s[seg.start - 1])
