@@ -681,6 +681,12 @@ def test_a_step_across_a_long_gap_beyond_the_trains_reach_is_not_its_distance(
     res = pacsv.read_csv(out).to_pydict()
     true = x[keep] - x[0]
     assert abs(res["train_distance_m"][-1] - true[-1]) < 1.0, res["train_distance_m"][-1]
+    parts = tmp_path / "parts.csv"  # by chunks the same (the per-axle columns too)
+    code = main(["compensate", str(tmp_path / "log.csv"), "--axles", str(tmp_path / "axles.toml"),
+                 "-o", str(parts), "--chunk-rows", "250"])  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    for name, values in pacsv.read_csv(parts).to_pydict().items():
+        np.testing.assert_allclose(values, res[name], rtol=0, atol=1e-9, err_msg=name)
     # the per-axle paper method: that axle loses the gap (37.7 m), it gains no 180 m
     paper = tmp_path / "paper.csv"
     code = main(["compensate", str(tmp_path / "log.csv"), "--axles", str(tmp_path / "axles.toml"),

@@ -957,12 +957,16 @@ def compensate_logged_axle(
     warn: Callable[[str], None] | None = None,
     vehicle: Vehicle | None = None,
     wrap_warnings: bool = True,
+    fused: bool = False,
 ) -> AxleResult:
     """One axle of a read log (counter or speed channel) under ``settings``: each segment
     on its own, the distance carried over the breaks (as :func:`compensate_log` does);
     ``vehicle`` bounds the size of an accepted correction (the axles file's ``[vehicle]``).
     ``wrap_warnings=False``: a counter's possible wrap in a gap is not said per axle (a
-    fused log says it once, :func:`slipslide.segments.fused_wrap_warnings`)."""
+    fused log says it once, :func:`slipslide.segments.fused_wrap_warnings`).
+    ``fused``: the run is the fusion's (a step across a gap beyond the train's reach is
+    then left to :func:`slipslide.segments.fused_break`; the per-axle methods leave it
+    out here, :func:`slipslide.segments.beyond_reach`)."""
     if axle.is_speed:
         return compensate_speed_segments(
             log,
@@ -977,9 +981,8 @@ def compensate_logged_axle(
             ),
             warn=warn,
         )
-    # (a fused log carries its axles over the breaks by the train: fused_break)
     v = vehicle or Vehicle()
-    limits = None if settings.method == "fusion" else (v.max_accel_mps2, v.max_decel_mps2)
+    limits = None if fused else (v.max_accel_mps2, v.max_decel_mps2)
     return compensate_segments(
         log,
         name,
@@ -1048,6 +1051,7 @@ def compensate_log(
                 vehicle=config.vehicle,
                 warn=lambda line: warnings.append(f"{log_file}: {line}"),
                 wrap_warnings=inputs.method != "fusion",
+                fused=inputs.method == "fusion",
             )
         except InputError as exc:
             row = log.row_of(exc.row - 1) if exc.row is not None else None
