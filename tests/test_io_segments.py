@@ -754,3 +754,34 @@ def test_a_row_alone_between_two_gaps_is_left_out_not_the_whole_log(tmp_path, ca
     assert len(res["time_s"]) == keep.sum() - 1 and 12.0 not in res["time_s"]
     true = (c[keep][-1] - c[0]) * AXLE.pulse_distance_m
     assert abs(res["train_distance_m"][-1] - true) < 0.5, (res["train_distance_m"][-1], true)
+
+
+@pytest.mark.parametrize("chunk_rows", ["0", "250"])
+def test_a_step_across_a_long_gap_short_of_the_trains_least_is_not_its_distance(
+    tmp_path, capsys, chunk_rows
+):
+    """The free-rolling axle's counter restarts inside a 4 s gap at 8-10 m/s so that its
+    step across is 14 m, where the train runs at least 25 m in 4 s from those speeds
+    within its limits (the logger-defect fuzzer: the only counted free axle's 14 m stood
+    for a 60 m gap, 46 m lost). Half that least, less a pulse, is the floor: the step is
+    left out and the driven axles carry the gap."""
+    from slipslide.segments import least_m
+
+    t = np.round(np.arange(0.0, 30.0, 0.01), 2)
+    v = np.interp(t, [0, 10, 30], [0.0, 8.0, 12.0])
+    x = np.concatenate([[0.0], np.cumsum((v[1:] + v[:-1]) / 2) * 0.01])
+    keep = (t < 15.0) | (t >= 19.0)
+    cols = {
+        n: np.floor(x / AXLE.pulse_distance_m).astype(np.int64) + 7 for n in ("d1", "d2", "free")
+    }
+    after = t >= 19.0
+    cols["free"][after] += 280 - (cols["free"][np.argmax(after)] - cols["free"][1499])  # 14 m
+    _write_axles(tmp_path, {n: c[keep] % 65536 for n, c in cols.items()}, t[keep])
+    assert least_m(float(v[1499]), float(v[1900]), 4.01, 1.6, 3.2) > 2 * 14.0 + 0.1
+    out = tmp_path / "out.csv"
+    code = main(["compensate", str(tmp_path / "log.csv"), "--axles", str(tmp_path / "axles.toml"),
+                 "-o", str(out), "--chunk-rows", chunk_rows])  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    res = pacsv.read_csv(out).to_pydict()
+    true = x[keep][-1] - x[0]
+    assert abs(res["train_distance_m"][-1] - true) < 1.0, (res["train_distance_m"][-1], true)

@@ -126,16 +126,34 @@ def reachable_m(v0: float, v1: float, dt_s: float, a_max: float, d_max: float) -
     return (v0 + peak) / 2 * t1 + peak * max(0.0, dt_s - t1 - t2) + (peak + v1) / 2 * t2
 
 
+def least_m(v0: float, v1: float, dt_s: float, a_max: float, d_max: float) -> float:
+    """The shortest distance a train can run in ``dt_s`` from speed ``v0`` to ``v1``
+    (m/s) within its limits (m/s^2): brake, stand if it must, then accelerate (m). 0
+    where the two speeds cannot be joined in ``dt_s`` (no bound then)."""
+    v0, v1 = max(v0, 0.0), max(v1, 0.0)
+    if abs(v1 - v0) > (a_max if v1 > v0 else d_max) * dt_s:
+        return 0.0
+    low = (v0 * a_max + v1 * d_max - a_max * d_max * dt_s) / (a_max + d_max)
+    if low <= 0.0:
+        return v0 * v0 / (2.0 * d_max) + v1 * v1 / (2.0 * a_max)
+    t1, t2 = (v0 - low) / d_max, (v1 - low) / a_max
+    return (v0 + low) / 2 * t1 + (v1 + low) / 2 * t2
+
+
 def beyond_reach(
     step: int, axle: Axle, end_speeds_mps: tuple[float, float], dt_s: float,
     limits: tuple[float, float],
 ) -> bool:  # fmt: skip
     """Whether a counter ``step`` across a gap of ``dt_s`` is more than twice what the
     train can run in it from ``end_speeds_mps`` within its ``limits``
-    (:func:`reachable_m`), plus a pulse: a counter reset inside the gap, not a distance
-    (twice: those speeds are estimates at the parts' ends, some per cent off)."""
-    bound = reachable_m(end_speeds_mps[0], end_speeds_mps[1], dt_s, *limits)
-    return step > math.ceil(2.0 * bound / axle.pulse_distance_m) + 1
+    (:func:`reachable_m`), or less than half the least it can run (:func:`least_m`),
+    by more than a pulse: a counter reset inside the gap, not a distance (twice and
+    half: those speeds are estimates at the parts' ends, some per cent off)."""
+    v0, v1 = end_speeds_mps
+    c = axle.pulse_distance_m
+    most = reachable_m(v0, v1, dt_s, *limits)
+    least = least_m(v0, v1, dt_s, *limits)
+    return step > math.ceil(2.0 * most / c) + 1 or step < math.floor(least / (2.0 * c)) - 1
 
 
 def break_width(carried_m: float, part_end_m: float, step_m: float) -> float:
