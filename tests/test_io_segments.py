@@ -654,6 +654,21 @@ def test_the_only_counter_resetting_inside_a_short_gap_adds_no_distance(
             assert abs(res["a_distance_raw_m"][-1] - (true - lost)) < 0.2
 
 
+def _restart_in_a_gap() -> tuple[np.ndarray, ...]:
+    """A train at 8-10 m/s across a 4 s gap (15-19 s) on driven d1, d2 and a free axle:
+    the times, speeds, distances, the rows kept, the counts by axle and the samples
+    after the gap (for the free axle's restart)."""
+    t = np.round(np.arange(0.0, 30.0, 0.01), 2)
+    v = np.interp(t, [0, 10, 30], [0.0, 8.0, 12.0])
+    x = np.concatenate([[0.0], np.cumsum((v[1:] + v[:-1]) / 2) * 0.01])
+    keep = (t < 15.0) | (t >= 19.0)
+    cols = {
+        n: np.floor(x / AXLE.pulse_distance_m).astype(np.int64) + 7 for n in ("d1", "d2", "free")
+    }
+    after = t >= 19.0
+    return t, v, x, keep, cols, after
+
+
 @pytest.mark.parametrize("chunk_rows", ["0", "300"])
 def test_a_step_across_a_long_gap_beyond_the_trains_reach_is_not_its_distance(
     tmp_path, capsys, chunk_rows
@@ -663,14 +678,7 @@ def test_a_step_across_a_long_gap_beyond_the_trains_reach_is_not_its_distance(
     passenger train at 6-10 m/s can run in 4 s within its limits. It was the train's
     distance over the gap (the free axle's step preferred: +140 m); now that step is left
     out and the driven axles' steps carry the gap."""
-    t = np.round(np.arange(0.0, 30.0, 0.01), 2)
-    v = np.interp(t, [0, 10, 30], [0.0, 8.0, 12.0])
-    x = np.concatenate([[0.0], np.cumsum((v[1:] + v[:-1]) / 2) * 0.01])
-    keep = (t < 15.0) | (t >= 19.0)
-    cols = {
-        n: np.floor(x / AXLE.pulse_distance_m).astype(np.int64) + 7 for n in ("d1", "d2", "free")
-    }
-    after = t >= 19.0
+    t, _v, x, keep, cols, after = _restart_in_a_gap()
     cols["free"][after] = cols["free"][after] - cols["free"][np.argmax(after)] + 100
     cols["free"][after] += cols["free"][np.argmax(after) - 400] + 3600 - 100  # 180 m step
     _write_axles(tmp_path, {n: c[keep] % 65536 for n, c in cols.items()}, t[keep])
@@ -767,14 +775,7 @@ def test_a_step_across_a_long_gap_short_of_the_trains_least_is_not_its_distance(
     left out and the driven axles carry the gap."""
     from slipslide.segments import least_m
 
-    t = np.round(np.arange(0.0, 30.0, 0.01), 2)
-    v = np.interp(t, [0, 10, 30], [0.0, 8.0, 12.0])
-    x = np.concatenate([[0.0], np.cumsum((v[1:] + v[:-1]) / 2) * 0.01])
-    keep = (t < 15.0) | (t >= 19.0)
-    cols = {
-        n: np.floor(x / AXLE.pulse_distance_m).astype(np.int64) + 7 for n in ("d1", "d2", "free")
-    }
-    after = t >= 19.0
+    t, v, x, keep, cols, after = _restart_in_a_gap()
     cols["free"][after] += 280 - (cols["free"][np.argmax(after)] - cols["free"][1499])  # 14 m
     _write_axles(tmp_path, {n: c[keep] % 65536 for n, c in cols.items()}, t[keep])
     assert least_m(float(v[1499]), float(v[1900]), 4.01, 1.6, 3.2) > 2 * 14.0 + 0.1
