@@ -142,6 +142,12 @@ def gap_fill(
     return (before + inside) % modulus
 
 
+def is_dither(held: int, value: int, modulus: int) -> bool:
+    """Whether counter ``value`` is 1..:data:`DITHER_PULSES` pulses behind the ``held``
+    count (modulo the counter's range): dither of that count, held at it."""
+    return 0 < (held - value) % modulus <= DITHER_PULSES
+
+
 def spike_returns(before: int, after: int, mask: int, limit: int) -> bool:
     """Whether a counter that made an implausible step into one sample is back after it:
     the sample after is within ``2 limit`` pulses forward of the sample before, or a pulse
@@ -149,7 +155,7 @@ def spike_returns(before: int, after: int, mask: int, limit: int) -> bool:
     sample between is then a spike (held at the last good count), not a reset; the rule
     of both readers and :func:`unwrap_counts` (``mask``: the counter's range minus one).
     The streaming units hold such a sample as dither of the last good count alike."""
-    return (after - before) & mask <= 2 * limit or 0 < (before - after) & mask <= DITHER_PULSES
+    return (after - before) & mask <= 2 * limit or is_dither(before, after, mask + 1)
 
 
 def may_wrap(distance_m: float, axle: Axle) -> bool:
@@ -321,7 +327,7 @@ def _repair(
             values[i] = prev
             steps[i] = 0
             k = i + 1
-            while k < values.size and 0 < (prev - int(values[k])) % modulus <= DITHER_PULSES:
+            while k < values.size and is_dither(prev, int(values[k]), modulus):
                 values[k] = prev
                 steps[k] = 0
                 k += 1
@@ -373,10 +379,10 @@ class StreamingUnwrapper:
         if self._prev < 0:
             self._prev = raw
             return 0
-        step = (raw - self._prev) % self._modulus
-        if 0 < self._modulus - step <= DITHER_PULSES:
+        if is_dither(self._prev, raw, self._modulus):
             self._pending = -1  # a pulse or two back from the last good value: held
             return self.count
+        step = (raw - self._prev) % self._modulus
         if self._pending >= 0:
             # the previous sample was held as a suspected spike.
             self._pending = -1

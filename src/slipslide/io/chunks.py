@@ -31,10 +31,10 @@ from numpy.typing import NDArray
 
 from slipslide.axle import Axle
 from slipslide.counter import (
-    DITHER_PULSES,
     entry_periods,
     gap_fill,
     hold_dither,
+    is_dither,
     max_step_pulses,
     spike_returns,
 )
@@ -750,9 +750,8 @@ def unwrap_segment(
         for i, name in enumerate(names):
             col = c[:, i]
             modulus = axles[name].counter_modulus
-            out_of_spike = was_spike[i] and not (
-                0 < (int(last_good[i]) - int(col[0])) % modulus <= DITHER_PULSES
-            )  # (back to a pulse or two behind the held count: dither of it, as below)
+            # (back to a pulse or two behind the held count: dither of it, as below)
+            out_of_spike = was_spike[i] and not is_dither(int(last_good[i]), int(col[0]), modulus)
             if a == seg.start:
                 window, lead = col, 0
             elif out_of_spike:
