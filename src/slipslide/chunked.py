@@ -1368,8 +1368,9 @@ class _Run:
         vmax = self.settings.max_speed_mps
         if self.fused:  # said once for the train (as the whole-log path)
             axles = [self.axles[n] for n in self.names]
-            wraps = [any(may_wrap(dt * vmax, a) for a in axles) for dt in spans]
-            for line in fused_wrap_warnings(self.scanned.breaks, self.carried, rows, wraps):
+            for line in fused_wrap_warnings(
+                self.scanned.breaks, self.carried, rows, spans, axles, vmax
+            ):
                 self.warnings.append(f"{file}: {line}")
         else:
             for name, carried in zip(self.names, self.carried, strict=True):

@@ -32,7 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 from slipslide.axle import Axle
 from slipslide.codes import Reason
 from slipslide.compensator.reference import apply_reference
-from slipslide.counter import may_wrap, unwrap_counts
+from slipslide.counter import unwrap_counts
 from slipslide.engine import layout
 from slipslide.engine.loop import run_axle
 from slipslide.errors import InputError
@@ -956,17 +956,16 @@ def compensate_logged_axle(
     *,
     warn: Callable[[str], None] | None = None,
     vehicle: Vehicle | None = None,
-    wrap_warnings: bool = True,
     fused: bool = False,
 ) -> AxleResult:
     """One axle of a read log (counter or speed channel) under ``settings``: each segment
     on its own, the distance carried over the breaks (as :func:`compensate_log` does);
     ``vehicle`` bounds the size of an accepted correction (the axles file's ``[vehicle]``).
-    ``wrap_warnings=False``: a counter's possible wrap in a gap is not said per axle (a
-    fused log says it once, :func:`slipslide.segments.fused_wrap_warnings`).
-    ``fused``: the run is the fusion's (a step across a gap beyond the train's reach is
-    then left to :func:`slipslide.segments.fused_break`; the per-axle methods leave it
-    out here, :func:`slipslide.segments.beyond_reach`)."""
+    ``fused``: the run is the fusion's: a counter's possible wrap in a gap is not said per
+    axle (a fused log says it once, :func:`slipslide.segments.fused_wrap_warnings`), and
+    a step across a gap beyond the train's reach is left to
+    :func:`slipslide.segments.fused_break` (the per-axle methods leave it out here,
+    :func:`slipslide.segments.beyond_reach`)."""
     if axle.is_speed:
         return compensate_speed_segments(
             log,
@@ -996,7 +995,7 @@ def compensate_logged_axle(
             vehicle=vehicle,
         ),
         max_speed_mps=settings.max_speed_mps,
-        warn=warn if wrap_warnings else None,
+        warn=None if fused else warn,
         limits=limits,
     )
 
@@ -1050,7 +1049,6 @@ def compensate_log(
                 settings,
                 vehicle=config.vehicle,
                 warn=lambda line: warnings.append(f"{log_file}: {line}"),
-                wrap_warnings=inputs.method != "fusion",
                 fused=inputs.method == "fusion",
             )
         except InputError as exc:
@@ -1087,15 +1085,10 @@ def compensate_log(
         ]
         rows = [log.row_of(seg.start) for seg in log.segments[1:]]
         spans = [float(log.time_s[s.start] - log.time_s[s.start - 1]) for s in log.segments[1:]]
-        wraps = [
-            any(
-                may_wrap(dt * settings.max_speed_mps, a)
-                for a in config.axles.values()
-                if not a.is_speed
-            )
-            for dt in spans
-        ]
-        for line in fused_wrap_warnings(log.breaks, carried, rows, wraps):
+        counters = [a for a in config.axles.values() if not a.is_speed]
+        for line in fused_wrap_warnings(
+            log.breaks, carried, rows, spans, counters, settings.max_speed_mps
+        ):
             warnings.append(f"{log_file}: {line}")
     results: dict[str, AxleResult] = {}
     for name, result in zip(names, computed, strict=True):

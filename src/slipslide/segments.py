@@ -316,14 +316,18 @@ def fused_wrap_warnings(
     breaks: Sequence[str],
     carried: Sequence[Sequence[int | None]],
     rows: Sequence[int | None],
-    wraps: Sequence[bool],
+    spans: Sequence[float],
+    axles: Sequence[Axle],
+    max_speed_mps: float,
 ) -> list[str]:
     """What a fused log says of each gap where a counter may have wrapped at
     ``max_speed_mps``, once for the train, not per axle: ``breaks`` the kind of each
     break, ``carried`` each counter axle's :func:`gap_pulses`, ``rows`` the row after each
-    break, ``wraps`` whether some counter may wrap in it (:func:`slipslide.counter.
-    may_wrap`: a step refused only for being more than a wheel turns in the gap is a
-    reset inside it, which the reader said) (the whole-log path and the chunked one)."""
+    break, ``spans`` its time (s), ``axles`` the counter axles; said where some counter
+    may wrap in it (:func:`slipslide.counter.may_wrap`: a step refused only for being
+    more than a wheel turns in the gap is a reset inside it, which the reader said) (the
+    whole-log path and the chunked one)."""
+    wraps = [any(may_wrap(dt * max_speed_mps, a) for a in axles) for dt in spans]
     return [
         f"a counter may have wrapped in the gap before row {row} at max_speed_mps: the "
         "train distance over it is the counted steps where the vehicle's limits rule a "
