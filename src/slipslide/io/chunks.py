@@ -366,10 +366,8 @@ def scan_log(
         short = np.setdiff1d(short, list(crossed)).astype(np.int64)
     short_whole = whole[short]
     entry_k = entry_periods(rate)  # a gap's entry rate needs entry_k periods of rows
-    apart = np.flatnonzero(whole != 1)
-    last_apart = np.concatenate([[-1], apart])[np.searchsorted(apart, short, side="left")]
-    known = (short >= entry_k) & (last_apart < short - entry_k)
-    del whole, apart, last_apart
+    known = logs.entry_known(short, whole, entry_k)
+    del whole
     filled = ChunkStore(folder, "log")
     limits = [max_step_pulses(axles[n], rate, max_speed_mps) for n in names]
     _fill(

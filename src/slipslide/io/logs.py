@@ -1126,6 +1126,18 @@ def _resets(
     return out
 
 
+def entry_known(
+    gaps: NDArray[np.int64], periods: NDArray[np.int64], entry_k: int
+) -> NDArray[np.bool_]:
+    """For each gap after sample ``gaps[i]`` (sorted), whether the ``entry_k`` sample
+    periods before it are all between successive rows (``periods``: between each row and
+    the next, long gaps included): the rows :func:`slipslide.counter.gap_fill`'s entry
+    rate is measured over (both readers)."""
+    apart = np.flatnonzero(periods != 1)
+    last_apart = np.concatenate([[-1], apart])[np.searchsorted(apart, gaps, side="left")]
+    return (gaps >= entry_k) & (last_apart < gaps - entry_k)
+
+
 def _fill_gaps(
     counters: dict[str, NDArray[np.int64]],
     rows: NDArray[np.int64],
@@ -1154,8 +1166,7 @@ def _fill_gaps(
         m = int(whole[g])
         base = int(positions[g])
         new_t[base + 1 : base + m] = t[g] + (t[g + 1] - t[g]) * np.arange(1, m) / m
-    apart = np.concatenate([[0], np.cumsum(periods != 1)])  # gaps among the rows before
-    known = [g >= entry_k and apart[g] == apart[g - entry_k] for g in gaps.tolist()]
+    known = entry_known(gaps, periods, entry_k).tolist()
     for name, values in counters.items():
         modulus = axles[name].counter_modulus
         filled = np.zeros(size, np.int64)
