@@ -218,21 +218,32 @@ def test_the_fused_bounds_never_narrow_at_a_break(tmp_path, capsys, kind, chunk_
     assert np.all((lo <= truth + 1e-9) & (truth - 1e-9 <= hi))
 
 
+def _reversing() -> tuple[np.ndarray, np.ndarray, int]:
+    """A counter at 2 m/s forward for 20 s, then backwards; the sample its descent began
+    (the first below the one before it, sample 2001: held as dither up to sample 2006,
+    where it is more than counter.DITHER_PULSES below the count)."""
+    from slipslide.counter import DITHER_PULSES
+
+    t = np.round(np.arange(4000) * 0.01, 2)
+    v = np.where(t < 20.0, 2.0, -2.0)
+    distance = np.concatenate([[0.0], np.cumsum(v[:-1]) * 0.01])
+    counts = counts_from_distance(distance, AXLE, start=30000)
+    below = np.maximum.accumulate(counts) - counts
+    deeper = int(np.flatnonzero(below > DITHER_PULSES)[0])  # its sample
+    first_down = int(np.flatnonzero(np.diff(counts) < 0)[0]) + 1
+    assert (first_down, deeper) == (2001, 2006)  # (the chunks' borders below)
+    return t, counts, first_down
+
+
 @pytest.mark.parametrize("method", ["fusion", "paper"])
 @pytest.mark.parametrize("chunk_rows", ["0", "1000"])
 def test_a_counter_that_counts_down_is_refused_with_its_row(tmp_path, capsys, method, chunk_rows):
     # found by a new user: a reversing train's counters gave "a part of the log between
     # breaks has 1 sample(s)". A counter that keeps counting down is now refused in one
-    # line naming the file, the column and the first row where it goes down by more than
-    # the dither a wheel rocking at a pulse edge makes (counter.DITHER_PULSES, held).
-    from slipslide.counter import DITHER_PULSES
-
-    t = np.round(np.arange(4000) * 0.01, 2)
-    v = np.where(t < 20.0, 2.0, -2.0)  # 2 m/s forward for 20 s, then backwards
-    distance = np.concatenate([[0.0], np.cumsum(v[:-1]) * 0.01])
-    counts = counts_from_distance(distance, AXLE, start=30000)
-    below = np.maximum.accumulate(counts) - counts
-    first_down = int(np.flatnonzero(below > DITHER_PULSES)[0])  # its sample
+    # line naming the file, the column and the row where the descent began (the first
+    # below the one before it), not the row where it is more than the dither a wheel
+    # rocking at a pulse edge makes (counter.DITHER_PULSES, held) below the count.
+    t, counts, first_down = _reversing()
     _write_axles(tmp_path, {"free": counts, "driven": counts}, t)
     out = tmp_path / "out.csv"
     out.write_text("old\n")
@@ -246,6 +257,26 @@ def test_a_counter_that_counts_down_is_refused_with_its_row(tmp_path, capsys, me
     ), err
     assert "counters must count up" in err and "speed channels" in err
     assert out.read_text() == "old\n"
+
+
+@pytest.mark.parametrize("chunk_rows", ["1000", "2003", "2006"])
+def test_a_reversal_is_named_where_it_began_across_a_chunks_border(tmp_path, capsys, chunk_rows):
+    """By chunks (Parquet: batches of exactly chunk_rows rows) the held descent may
+    straddle a batch's border (2003) or end just after it (2006): the row named is the
+    descent's first still."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    t, counts, first_down = _reversing()
+    _write_axles(tmp_path, {"free": counts}, t)
+    log = tmp_path / "log.parquet"
+    pq.write_table(pa.table({"time_s": t, "free": counts}), log)
+    out = tmp_path / "out.csv"
+    code = main(["compensate", str(log), "--axles", str(tmp_path / "axles.toml"), "-o",
+                 str(out), "--chunk-rows", chunk_rows])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.startswith(f"slipslide: error: {log}, row {first_down + 1}, field 'free'"), err
 
 
 @pytest.mark.parametrize("chunk_rows", ["0", "1000"])
@@ -786,3 +817,78 @@ def test_a_step_across_a_long_gap_short_of_the_trains_least_is_not_its_distance(
     res = pacsv.read_csv(out).to_pydict()
     true = x[keep][-1] - x[0]
     assert abs(res["train_distance_m"][-1] - true) < 1.0, (res["train_distance_m"][-1], true)
+
+
+def _spiky_log() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Two axles at 20 pulses/s for 20 s: counter 'a' spikes at rows 51 (inside the
+    streaming unit's first, buffered second) and 801, counter 'b' resets at row 1201."""
+    t = np.round(np.arange(0.0, 20.0, 0.01), 2)
+    c = np.floor(np.arange(t.size) * 0.2).astype(np.int64) + 100
+    a, b = c.copy(), c + 500
+    a[50], a[800] = 20000, 31000
+    b[1200:] -= b[1200] - 3
+    return t, a, b
+
+
+@pytest.mark.parametrize("chunk_rows", ["0", "300"])
+def test_streaming_warns_of_a_reset_and_a_spike_at_the_rows_the_batch_names(
+    tmp_path, capsys, chunk_rows
+):
+    """TrainOdometer held the spikes and counted on over the reset without a word, where
+    the batch readers warn of both. Now it warns of each once, naming the axle and the
+    data row (from 1, as the batch counts them), with or without times."""
+    import re
+
+    from slipslide import TrainOdometer
+
+    t, a, b = _spiky_log()
+    (tmp_path / "log.csv").write_text(
+        "time_s,a,b\n" + "\n".join(f"{float(t[i])!r},{a[i]},{b[i]}" for i in range(t.size)) + "\n"
+    )
+    (tmp_path / "axles.toml").write_text(
+        "sample_rate_hz = 100.0\n[axles.a]\ncircumference_m = 3.0\npowered = false\n"
+        "[axles.b]\ncircumference_m = 3.0\n"
+    )
+    out = tmp_path / "out.csv"
+    code = main(["compensate", str(tmp_path / "log.csv"), "--axles", str(tmp_path / "axles.toml"),
+                 "-o", str(out), "--chunk-rows", chunk_rows])  # fmt: skip
+    err = " ".join(capsys.readouterr().err.split())
+    assert code == 0, err
+    resets = re.findall(r"counter reset or jump at row (\d+) of axle '(\w+)'", err)
+    spikes = re.findall(r"axle '(\w+)': \d+ one-sample counter spike\(s\) \(rows? ([\d, ]+)\)", err)
+    batch_resets = {(name, int(row)) for row, name in resets}
+    batch_spikes = {(name, int(r)) for name, rows in spikes for r in rows.split(", ")}
+    assert batch_resets == {("b", 1201)} and batch_spikes == {("a", 51), ("a", 801)}, err
+    axles = {"a": Axle(circumference_m=3.0, powered=False), "b": Axle(circumference_m=3.0)}
+    for timed in (False, True):
+        odo = TrainOdometer(axles, 100.0)
+        for i in range(t.size):
+            odo.update([a[i], b[i]], time_s=float(t[i]) if timed else None)
+        said = " | ".join(odo.warnings)
+        assert len(odo.warnings) == 3, said
+        found = re.findall(r"counter reset or jump at row (\d+) of axle '(\w+)'", said)
+        assert {(name, int(row)) for row, name in found} == batch_resets, said
+        found = re.findall(r"axle '(\w+)': one-sample counter spike \(row (\d+)", said)
+        assert {(name, int(row)) for name, row in found} == batch_spikes, said
+        assert "a step of 30741 pulses" in said  # (31000 - 259, the count before it)
+
+
+def test_streaming_warns_of_the_first_few_spikes_of_an_axle_then_once_more():
+    """A noisy counter's spikes are each warned up to WARN_EACH, then once that more
+    follow: the unit's warnings stay a short list over an endless run."""
+    from slipslide import TrainOdometer
+    from slipslide.fusion.streaming import WARN_EACH
+
+    c = np.floor(np.arange(3000) * 0.2).astype(np.int64) + 100
+    a = c.copy()
+    a[200:3000:100] = 40000  # 28 spikes
+    odo = TrainOdometer({"a": Axle(circumference_m=3.0), "b": Axle(circumference_m=3.0)}, 100.0)
+    for i in range(c.size):
+        odo.update([a[i], c[i]])
+    assert len(odo.warnings) == WARN_EACH + 1, odo.warnings
+    assert all("one-sample counter spike (row" in w for w in odo.warnings[:WARN_EACH])
+    assert odo.warnings[-1] == (
+        f"axle 'a': more one-sample counter spikes from row {201 + 100 * WARN_EACH} on, not "
+        "warned one by one"
+    )
+    assert odo.axle_distance_m["a"] == odo.axle_distance_m["b"]  # all held

@@ -84,6 +84,25 @@ def hold_dither(
     return out, np.asarray(held, np.int64)
 
 
+def descents(out: NDArray[np.int64], held: NDArray[np.int64]) -> tuple[dict[int, int], int | None]:
+    """Where a counter's held dither hid the start of a deeper drop: ``out`` and ``held``
+    as :func:`hold_dither` returns them. For each run of held samples followed by a
+    sample more than :data:`DITHER_PULSES` below the held count, ``{that sample: the
+    run's first}`` (where the counter began to go down, the reversal rule's error names
+    it); and the first sample of a run still open at the end (``None`` when none)."""
+    if held.size == 0:
+        return {}, None
+    cut = np.flatnonzero(np.diff(held) != 1)
+    first = held[np.concatenate([[0], cut + 1])]
+    last = held[np.concatenate([cut, [held.size - 1]])]
+    inside = last + 1 < out.size
+    after = last[inside] + 1
+    deeper = out[after - 1] - out[after] > DITHER_PULSES
+    found = dict(zip(after[deeper].tolist(), first[inside][deeper].tolist(), strict=True))
+    still = int(first[-1]) if int(last[-1]) == out.size - 1 else None
+    return found, still
+
+
 GAP_ENTRY_S = 0.5
 """How far back the speed into a filled gap is measured, s (:func:`gap_fill`)."""
 

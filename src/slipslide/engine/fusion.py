@@ -1229,8 +1229,14 @@ def distance_bounds(p: Any, driven: NDArray, out: NDArray) -> None:
         out[4, k] = D + base + C_hi + open_w
 
 
+#: :func:`unwrap_step`'s codes (its docstring)
+UNWRAP_HELD = 1
+UNWRAP_RESET = 2
+UNWRAP_SPIKE = 3
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
-def unwrap_step(st: NDArray, raw: int, first: bool) -> None:
+def unwrap_step(st: NDArray, raw: int, first: bool) -> int:
     """One raw counter value into an axle's count, as the batch reader takes a log
     (:func:`slipslide.counter.hold_dither`, the spike and reset rules of
     :func:`slipslide.counter.unwrap_counts` and :func:`slipslide.io.logs.read_log`).
@@ -1240,13 +1246,21 @@ def unwrap_step(st: NDArray, raw: int, first: bool) -> None:
     (a one-sample spike) unless it is a plausible step from the value seen last, which
     then started again elsewhere (a reset): that step is counted twice, once for the
     sample into the reset, whose own step is lost, so the count goes on at the wheel's
-    pace (the batch splits there and takes the train's distance from the other axles)."""
+    pace (the batch splits there and takes the train's distance from the other axles).
+
+    ``st[6]`` keeps the last value's code, which is returned: 0 an ordinary value
+    (counted, or dither held), :data:`UNWRAP_HELD` an implausible step held,
+    :data:`UNWRAP_RESET` a reset (the held value before it was the counter's first
+    after it started again), :data:`UNWRAP_SPIKE` an ordinary value after a held one
+    (which was a one-sample spike)."""
     if first:
         st[0] = raw
         st[3] = raw
-        return
+        st[6] = 0
+        return 0
     mod = st[2]
     step = (raw - st[0]) % mod
+    code = UNWRAP_SPIKE if st[6] == UNWRAP_HELD else 0
     if step <= st[4]:
         st[1] += step
         st[0] = raw
@@ -1255,7 +1269,12 @@ def unwrap_step(st: NDArray, raw: int, first: bool) -> None:
         if st[3] != st[0] and again <= st[4]:
             st[1] += 2 * again
             st[0] = raw
+            code = UNWRAP_RESET
+        else:  # (after a held one too: the caller takes that one for a spike)
+            code = UNWRAP_HELD
     st[3] = raw
+    st[6] = code
+    return code
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1272,17 +1291,19 @@ def stream_row(
     """One streamed row of raw counter values: unwrap (:func:`unwrap_step`), Step 1 +
     Step 2, the axles' compensated distances. ``params`` is the parameters' array of one
     record (not the record: numba types a record given from Python by a slow path, 3-4 us
-    a call, against 0.1-0.2 us for an array). ``st`` (n, 6) int64 holds per axle the
+    a call, against 0.1-0.2 us for an array). ``st`` (n, 7) int64 holds per axle the
     last good raw value, the count, the modulus, the raw value seen last, the largest
-    plausible step and the dither (pulses). ``w`` (5 + 7n float64) is the row's outputs
-    then the axles' running values, in one array (each argument costs the call from Python
-    about 0.1 us): ``D, V, A, lo, hi``; per axle its ``state``, ``used``, ``candidate``
-    and scale ``s`` after the row; its measured distance at the row (then the previous
-    one, while the row runs); its compensated distance; its pulse distance (an input).
-    ``w[: 5 + 5n]`` is what a recording caller keeps of the row. Returns the index of an
-    axle whose value is outside its counter's range (then nothing changed), else -1 when
-    every axle's ``state`` and ``used`` are as before the row, -2 when one changed (the
-    caller rebuilds its view of them only then)."""
+    plausible step, the dither (pulses) and the last value's :func:`unwrap_step` code.
+    ``w`` (5 + 7n float64) is the row's outputs then the axles' running values, in one
+    array (each argument costs the call from Python about 0.1 us): ``D, V, A, lo, hi``;
+    per axle its ``state``, ``used``, ``candidate`` and scale ``s`` after the row; its
+    measured distance at the row (then the previous one, while the row runs); its
+    compensated distance; its pulse distance (an input). ``w[: 5 + 5n]`` is what a
+    recording caller keeps of the row. Returns the index of an axle whose value is
+    outside its counter's range (then nothing changed), else ``-1 - flags``: flag 1 when
+    an axle's ``state`` or ``used`` changed in the row (the caller rebuilds its view of
+    them only then), flag 2 when an axle's value had a nonzero :func:`unwrap_step` code
+    (in ``st[:, 6]``: the caller warns); -1 for an ordinary row."""
     n = ax.shape[0]
     Y = 5 + 4 * n  # offsets in w: the measured distances,
     Z = Y + n  # the compensated distances,
@@ -1291,8 +1312,9 @@ def stream_row(
         if raw[i] < 0 or raw[i] >= st[i, 2]:
             return i
     y = np.empty(n)
+    events = 0
     for i in range(n):
-        unwrap_step(st[i], raw[i], first)
+        events |= unwrap_step(st[i], raw[i], first)
         y[i] = st[i, 1] * w[Q + i]
     D_prev = train[0].D
     was = np.empty(n, np.int8)
@@ -1321,7 +1343,7 @@ def stream_row(
         w[Y + i] = y[i]
         if 2 * r.state + r.used != was[i]:
             changed = True
-    return -2 if changed else -1
+    return -1 - (1 if changed else 0) - (2 if events else 0)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

@@ -181,8 +181,9 @@ class TrainOdometer:
         self._n = n
         self._shape = (n,)  # a row's
         # per axle (int64): last good raw value, count, counter modulus, raw value seen
-        # last, largest plausible step, dither (engine.fusion.unwrap_step); pulse distances
-        self._st = np.zeros((n, 6), dtype=np.int64)
+        # last, largest plausible step, dither, the last value's code
+        # (engine.fusion.unwrap_step)
+        self._st = np.zeros((n, 7), dtype=np.int64)
         self._st[:, 2] = [a.counter_modulus for a in self._axles]
         self._st[:, 4] = [
             max_step_pulses(a, float(sample_rate_hz), max_speed_mps) for a in self._axles
@@ -208,8 +209,17 @@ class TrainOdometer:
         self._rec = np.empty((0, 5 + 5 * n))  # ... and the last ones (made on the first)
         self._rec_i = _CHUNK  # rows in it (as if full: the first recorded row makes it)
         self.max_speed_mps = float(max_speed_mps)
-        #: What the unit noticed (a gap in time over which a counter may have wrapped).
+        #: What the unit noticed: a gap in time over which a counter may have wrapped, a
+        #: counter reset or a one-sample spike (:meth:`_unwrapped`), a backwards
+        #: accelerometer.
         self.warnings: list[str] = []
+        self._row_no = 0  # rows given to update(), the data rows of a log, from 1
+        # per axle: its implausible value held, while the next says what it was (its row,
+        # step, and whether a gap's warning said it already), or None
+        self._held: list[tuple[int, int, bool] | None] = [None] * n
+        self._said: tuple[int, set[int]] = (0, set())  # a row, the axles a gap said
+        self._told = [[0, 0] for _ in range(n)]  # per axle: spikes, resets warned
+        self._replay = False  # running the buffered first second (their values said)
         self._last: tuple[float, NDArray[np.int64], float] | None = None  # time, raw, f
         # the rows since the last gap, the last entry_k periods of them (a gap's entry rate)
         self._entry_k = entry_periods(self.sample_rate_hz)
@@ -276,6 +286,7 @@ class TrainOdometer:
         ``time_s``, the row's time (s, given on every row or on none): a step of more than
         one sample period is a gap, filled before this row (module docstring).
         """
+        self._row_no += 1
         timed = time_s is not None
         if timed is not self._timed:
             if self._timed is not None:
@@ -350,12 +361,14 @@ class TrainOdometer:
         back = self._since_gap[0] if len(self._since_gap) == k + 1 else None
         inside = np.empty((m - 1, before.size), np.int64)
         crossing = []
+        self._said = (self._row_no, set())  # the axles said here: not again (_unwrapped)
         for i, axle in enumerate(self._axles):
             if int(step[i]) > max_step_pulses(axle, self.sample_rate_hz / m, self.max_speed_mps):
                 # no wheel turns that far in the gap: a reset inside it (the batch readers
                 # split there); held, the row after it taken by the reset rule
                 inside[:, i] = before[i]
                 crossing.append(f"'{self.names[i]}' steps {int(step[i])} pulses")
+                self._said[1].add(i)
                 continue
             into = None if back is None else int((before[i] - back[i]) % mod[i])
             one = max_step_pulses(axle, self.sample_rate_hz, self.max_speed_mps)
@@ -382,8 +395,11 @@ class TrainOdometer:
                     field=self.names[i],
                 )
             pending.append((raw.copy(), f))
+            events = 0
             for i in range(self._n):  # unwrapped as the compiled step will
-                self._eng.unwrap_step(self._pst[i], int(raw[i]), len(pending) == 1)
+                events |= self._eng.unwrap_step(self._pst[i], int(raw[i]), len(pending) == 1)
+            if events:
+                self._unwrapped(raw, self._pst)
             self._counts.append(self._pst[:, 1].copy())
             if len(pending) < start_samples(self.sample_rate_hz):
                 y = float(np.mean(self._pst[:, 1] * self._q))
@@ -408,9 +424,11 @@ class TrainOdometer:
         y = np.array(self._counts, dtype=np.float64) * self._q
         self._counts = []
         start = observer_starts(np.ascontiguousarray(y.T), self._axles, self.sample_rate_hz)
+        self._replay = True  # (their values said as they came)
         estimate = self._row(pending[0][0], pending[0][1], start)
         for raw, f in pending[1:]:
             estimate = self._row(raw, f)
+        self._replay = False
         return estimate
 
     def _row(
@@ -428,16 +446,19 @@ class TrainOdometer:
             self._st,
             self._w,
         )
-        if bad >= 0:
-            raise InputError(
-                f"counter value {int(raw[bad])} outside 0 .. 2^counter_bits - 1",
-                field=self.names[bad],
-            )
+        if bad != -1:  # (-1: an ordinary row)
+            if bad >= 0:
+                raise InputError(
+                    f"counter value {int(raw[bad])} outside 0 .. 2^counter_bits - 1",
+                    field=self.names[bad],
+                )
+            if bad <= -3 and not self._replay:  # a value held, or what a held one was
+                self._unwrapped(raw, self._st)
         if first and start is not None:
             self._eng.restart_from(self._train, self._ax, self._p, start, f, self._out)
             self._axles_kept()
         ax = self._ax
-        if bad == -2 or first:  # an axle's state or use changed: the estimates' dicts anew
+        if not bad & 1 or first:  # (-2, -4) an axle's state or use changed: the dicts anew
             self._state = dict(zip(self.names, ax["state"].tolist(), strict=True))
             self._used = dict(zip(self.names, ax["used"].tolist(), strict=True))
         self._first = False
@@ -459,6 +480,53 @@ class TrainOdometer:
             self._rec[i] = self._kept
             self._rec_i = i + 1
         return _estimate(self._out.tolist(), self._state.copy(), self._used.copy())
+
+    def _unwrapped(self, raw: NDArray[np.int64], st: NDArray[np.int64]) -> None:
+        """Warn of what the unwrapping of a row found (``st[:, 6]``, the codes of
+        :func:`slipslide.engine.fusion.unwrap_step`), as the batch readers warn of the
+        same events, naming the row (:attr:`warnings`): a value held because no wheel
+        steps that far is, by the value after it, a counter reset (the counter went on
+        from it) or a one-sample spike (it came back, or the next one is held too)."""
+        eng = self._eng
+        for i in np.flatnonzero(st[:, 6]).tolist():
+            code, held = int(st[i, 6]), self._held[i]
+            if code == eng.UNWRAP_HELD:
+                if held is not None:
+                    self._said_of(i, held, reset=False)
+                step = int((int(raw[i]) - int(st[i, 0])) % int(st[i, 2]))
+                said = self._said[0] == self._row_no and i in self._said[1]
+                self._held[i] = (self._row_no, step, said)
+            elif held is not None:
+                self._held[i] = None
+                self._said_of(i, held, reset=code == eng.UNWRAP_RESET)
+
+    def _said_of(self, i: int, held: tuple[int, int, bool], *, reset: bool) -> None:
+        """The warning for axle ``i``'s held value ``held`` (row, step, said by a gap's
+        warning already), a reset or a spike: the first :data:`WARN_EACH` of each kind
+        an axle has one by one, then one line that more follow (the list stays short)."""
+        row, step, said = held
+        told = self._told[i]
+        k = int(reset)
+        if said or told[k] > WARN_EACH:
+            return
+        told[k] += 1
+        name = self.names[i]
+        if told[k] > WARN_EACH:
+            what = "counter resets or jumps" if reset else "one-sample counter spikes"
+            line = f"axle '{name}': more {what} from row {row} on, not warned one by one"
+        elif reset:
+            line = (
+                f"counter reset or jump at row {row} of axle '{name}' (a step of {step} "
+                "pulses), a step no wheel can make: counted on from the new value (the "
+                "step into that row taken as the one after it; the batch runs split the "
+                "log there)"
+            )
+        else:
+            line = (
+                f"axle '{name}': one-sample counter spike (row {row}, a step of {step} "
+                "pulses) held at the last good count"
+            )
+        self.warnings.append(line)
 
     def _axles_kept(self) -> None:
         """The axles' state, used, candidate and scale into ``w`` as the compiled step
@@ -576,3 +644,8 @@ class _SignWatch:
 #: Seconds of the axles' and the accelerometer's accelerations before the streaming
 #: sign check says anything (the batch check reads the whole log).
 SIGN_WATCH_S = 30.0
+
+
+#: Counter resets, and one-sample spikes, of an axle the streaming unit warns of one by
+#: one (then once that more follow).
+WARN_EACH = 5

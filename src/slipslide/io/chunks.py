@@ -31,6 +31,8 @@ from numpy.typing import NDArray
 
 from slipslide.axle import Axle
 from slipslide.counter import (
+    DITHER_PULSES,
+    descents,
     entry_periods,
     gap_fill,
     hold_dither,
@@ -283,7 +285,7 @@ def scan_log(
     for counter_type in (pa.int64(), pa.float64()):
         raw = ChunkStore(folder, "raw")
         try:
-            t, dropped, rows_read, held = _first_pass(
+            t, dropped, rows_read, held, began = _first_pass(
                 p, axles, mapping, chunk_rows, counter_type, raw, accel_column
             )
         except _Restart as exc:
@@ -405,7 +407,7 @@ def scan_log(
                     part_ends[bisect.bisect_right(part_ends, i)],
                     axle,
                     limit,
-                    (file, mapping[name], _row_at(filled, i)),
+                    (file, mapping[name], logs.began_at(began[name], _row_at(filled, i))),
                 )
                 values = filled.read("c", i - 1, i + 1)[:, j]
                 step = int((int(values[1]) - int(values[0])) % axle.counter_modulus)
@@ -484,11 +486,14 @@ def _first_pass(
     counter_type: Any,
     out: ChunkStore,
     accel: str | None = None,
-) -> tuple[NDArray[np.float64], tuple[int, list[int]] | None, int, list[str]]:
+) -> tuple[
+    NDArray[np.float64], tuple[int, list[int]] | None, int, list[str], dict[str, dict[int, int]]
+]:
     """Read every batch: convert, check, hold each counter's dither
     (:func:`slipslide.counter.hold_dither`), drop duplicated rows; the rows and counters to ``out``;
-    returns the times (s, the whole log), the duplicates, the rows read and the dither
-    warnings."""
+    returns the times (s, the whole log), the duplicates, the rows read, the dither
+    warnings and per axle the rows where a drop its dither hid began
+    (:func:`slipslide.counter.descents`, by data rows)."""
     file = str(p)
     names = list(axles)
     from slipslide.io.memory import estimate_rows
@@ -500,6 +505,8 @@ def _first_pass(
     prev_c: NDArray[np.int64] | None = None
     n_dropped, dropped_rows = 0, list[int]()
     dither: dict[str, tuple[int, list[int]]] = {}  # per axle: samples held, first rows
+    began: dict[str, dict[int, int]] = {name: {} for name in names}
+    still: dict[str, int | None] = dict.fromkeys(names)  # a held run's first row, if open
     offset = 0
     kind = ""
     for collector, columns in _batches(p, mapping, chunk_rows, counter_type, accel):
@@ -521,6 +528,7 @@ def _first_pass(
             logs.check_counter_range(counts[name], axle, file, mapping[name], offset)
             before = None if prev_c is None else int(prev_c[j])
             values, at = hold_dither(counts[name], before)
+            _descents(values, at, before, offset, began[name], still, name)
             if at.size:
                 count, first_rows = dither.get(name, (0, []))
                 first_rows += (offset + at[: max(0, 5 - len(first_rows))] + 1).tolist()
@@ -558,7 +566,28 @@ def _first_pass(
         offset += m
     dropped = (n_dropped, dropped_rows) if n_dropped else None
     held = [logs.dither_warning(file, n, *dither[n]) for n in names if n in dither]
-    return times.array(), dropped, offset, held
+    return times.array(), dropped, offset, held, began
+
+
+def _descents(
+    values: NDArray[np.int64], at: NDArray[np.int64], before: int | None, offset: int,
+    began: dict[int, int], still: dict[str, int | None], name: str,
+) -> None:  # fmt: skip
+    """:func:`slipslide.counter.descents` of one batch's held counter (the batch after
+    data row ``offset``, ``before`` the held value before it) into ``began`` by data
+    rows, a held run open at a batch's end carried over in ``still[name]``."""
+    found, open_at = descents(values, at)
+    rows = {offset + k + 1: offset + s + 1 for k, s in found.items()}
+    carried = still[name]
+    if carried is not None:  # a held run from the batch before
+        if at.size and at[0] == 0:  # goes on into this one: its first row is that one's
+            rows = {k: carried if r == offset + 1 else r for k, r in rows.items()}
+            if open_at == 0:
+                open_at = carried - offset - 1
+        elif before is not None and before - int(values[0]) > DITHER_PULSES:
+            rows[offset + 1] = carried  # ended by a deeper drop into this batch's first
+    began.update(rows)
+    still[name] = None if open_at is None else offset + open_at + 1
 
 
 def _crossing_steps(raw: ChunkStore, short: NDArray[np.int64], axles: list[Axle]) -> NDArray:

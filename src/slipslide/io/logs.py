@@ -52,6 +52,7 @@ from numpy.typing import NDArray
 from slipslide.axle import Axle
 from slipslide.counter import (
     DITHER_PULSES,
+    descents,
     entry_periods,
     gap_fill,
     hold_dither,
@@ -598,8 +599,10 @@ def check_counts_up(
     step a wheel can make (1..``limit`` pulses below the sample before) and its next
     change before ``stop`` (the end of the part) goes down again. A reset (or a wrap
     at power-up) is one step down followed by counting up, and is split and warned by
-    the caller. ``read(a, b)`` gives the counter over samples ``[a, b)``; ``where`` is
-    the file, the axle's column and the data row of sample ``i``.
+    the caller. ``read(a, b)`` gives the counter over samples ``[a, b)`` (its dither
+    held); ``where`` is the file, the axle's column and the data row where the descent
+    into ``i`` began (:func:`began_at`: the held dither before ``i`` hides it), which the
+    error names.
     """
     mask = axle.counter_modulus - 1
     before, value = (int(v) for v in read(i - 1, i + 1))
@@ -613,11 +616,8 @@ def check_counts_up(
             if 0 < (value - int(block[changed[0]])) & mask <= limit:
                 file, column, row = where
                 raise InputError(
-                    f"the counter counts down ({before} then {value}, then "
-                    f"{int(block[changed[0]])}; a value 1-2 pulses below the last is held "
-                    "as an encoder rocking, so this is the row where it is "
-                    f"{DITHER_PULSES + 1} or more below, the descent began up to "
-                    f"{DITHER_PULSES} changes before): counters must count up (a reversing "
+                    f"the counter counts down from this row on (from {before} to {value}, "
+                    f"then {int(block[changed[0]])}): counters must count up (a reversing "
                     "train is supported on speed channels only, README: Speed channels)",
                     file=file,
                     row=row,
@@ -625,6 +625,13 @@ def check_counts_up(
                 )
             return
         a += block.size
+
+
+def began_at(rows: dict[int, int], row: int | None) -> int | None:
+    """The data row where the descent into data row ``row`` began: ``rows`` maps the
+    row after a run of held dither to that run's first (:func:`slipslide.counter.descents`,
+    both readers); ``row`` itself when no dither was held before it."""
+    return row if row is None else rows.get(row, row)
 
 
 def check_counters_fit(
@@ -877,9 +884,12 @@ def read_log(
     names = list(axles)
     warnings: list[str] = []
     check_times_are_finite(t, file)
+    began: dict[str, dict[int, int]] = {}  # per axle: rows where a drop dither hid began
     for name, axle in axles.items():
         check_counter_range(data[name], axle, file, mapping[name])
         data[name], held = hold_dither(data[name])
+        found, _ = descents(data[name], held)
+        began[name] = {k + 1: s + 1 for k, s in found.items()}  # (data rows)
         if held.size:
             warnings.append(dither_warning(file, name, held.size, (held[:5] + 1).tolist()))
     n = t.size
@@ -979,7 +989,11 @@ def read_log(
                     part_ends[bisect.bisect_right(part_ends, i)],
                     axle,
                     limit,
-                    (file, mapping[name], int(real[0]) if real.size else None),
+                    (
+                        file,
+                        mapping[name],
+                        began_at(began[name], int(real[0]) if real.size else None),
+                    ),
                 )
                 resets.setdefault(i, []).append(name)
     for i in sorted(resets):
