@@ -892,3 +892,40 @@ def test_streaming_warns_of_the_first_few_spikes_of_an_axle_then_once_more():
         "warned one by one"
     )
     assert odo.axle_distance_m["a"] == odo.axle_distance_m["b"]  # all held
+
+
+def test_a_runs_warnings_come_by_row_in_both_paths(tmp_path, capsys):
+    """The warnings of a run came in the order the code found them (the reader's reset
+    at row 1201 before the spikes at rows 51 and 801, the dither at row 1303 before the
+    gap at row 1500 or after it by path). Now both paths give the same lines: those
+    naming no row first (a dead axle), then by the first row each names; slipslide
+    compensate prints them so."""
+    import re
+
+    from slipslide.chunked import compensate_chunked
+    from slipslide.pipeline import compensate_log
+
+    t, a, b = _spiky_log()
+    a[1300:1320:2] -= 1  # a pulse back every other row: dither, rows 1303...
+    keep = (t < 15.0) | (t >= 17.0)  # a gap of 2 s after row 1500: split there
+    log, axles = tmp_path / "log.csv", tmp_path / "axles.toml"
+    log.write_text(
+        "time_s,a,b,c\n"
+        + "\n".join(f"{float(t[i])!r},{a[i]},{b[i]},7" for i in np.flatnonzero(keep))
+        + "\n"
+    )
+    axles.write_text(
+        "sample_rate_hz = 100.0\n[axles.a]\ncircumference_m = 3.0\npowered = false\n"
+        "[axles.b]\ncircumference_m = 3.0\n[axles.c]\ncircumference_m = 3.0\n"
+    )
+    whole = compensate_log(log, axles).warnings
+    chunked = compensate_chunked(log, axles, tmp_path / "out.csv", chunk_rows=300).warnings
+    assert whole == chunked
+    assert whole[0].startswith(f"{log}: axle 'c' never moves"), whole
+    firsts = [int(re.search(r"\brows? (\d+)", w).group(1)) for w in whole[1:]]  # type: ignore[union-attr]
+    assert firsts == [51, 1201, 1303, 1500], whole
+    code = main(["compensate", str(log), "--axles", str(axles), "-o", str(tmp_path / "o.csv")])
+    err = " ".join(capsys.readouterr().err.split())
+    assert code == 0, err
+    said = [err.index(" ".join(w.split())) for w in whole]
+    assert said == sorted(said), err

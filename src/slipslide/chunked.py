@@ -110,6 +110,8 @@ class ChunkedRun:
     method : str
         The method that ran (``fusion``, ``paper`` or ``truncation``).
     warnings : tuple of str
+        As :attr:`CompensatedLog.warnings`: the whole run's first, then by row
+        (:func:`slipslide.pipeline.by_row`).
     axles : dict
         Per axle the figures of :meth:`CompensatedLog.summary`.
     train : dict or None
@@ -852,7 +854,7 @@ def compensate_chunked(
     from slipslide.io import formats
     from slipslide.io.atomic import atomic_path
     from slipslide.io.logs import lone_samples
-    from slipslide.pipeline import read_run_settings
+    from slipslide.pipeline import by_row, read_run_settings
     from slipslide.runner import engine_params
     from slipslide.segments import part_settings
     from slipslide.vehicle import Vehicle
@@ -913,7 +915,7 @@ def compensate_chunked(
         samples=scanned.size,
         sample_rate_hz=float(scanned.sample_rate_hz),
         method=log_method,
-        warnings=tuple(run.warnings),
+        warnings=by_row(run.warnings, run.file),
         axles=run.summary(),
         train=run.train_summary(),
     )

@@ -18,6 +18,7 @@ the engine's output into an :class:`~slipslide.AxleResult`.
 from __future__ import annotations
 
 import dataclasses
+import re
 import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -788,7 +789,9 @@ class CompensatedLog:
         The settings the axles ran with.
     warnings : tuple of str
         Everything worth a user's attention, one line each (repairs of the log, counter
-        spikes, intervals still open at the end, a hint when nothing was accepted).
+        spikes, intervals still open at the end, a hint when nothing was accepted): those
+        about the whole run first, then those naming a row of the log by that row
+        (:func:`by_row`).
     inputs : LogInputs
         What was read.
     """
@@ -873,6 +876,24 @@ class CompensatedLog:
 #: The paper method's detector needs its end threshold above the observer's quantisation
 #: noise: at this share of it or more, intervals open on noise and seldom close.
 NOISE_SHARE_OF_THRESHOLD = 0.75
+
+
+_ROW = re.compile(r"\brows?(?:\(s\))? (\d+)")
+
+
+def by_row(lines: Sequence[str], log_file: str) -> tuple[str, ...]:
+    """A run's warnings in the order a user reads a log: first those naming no row of it
+    (the settings', the run's as a whole: an interval open at the end, a dead axle), in
+    their order, then those naming a row (``row 5``, ``rows 5, 9``, ``between rows 5
+    and 6``...) by the first row each names, stably (both paths, the same lines in the
+    same order). The row is looked for after the ``log_file: `` a line starts with."""
+
+    def row(line: str) -> int:
+        text = line.removeprefix(f"{log_file}: ")
+        found = _ROW.search(text)
+        return -1 if found is None else int(found.group(1))
+
+    return tuple(sorted(lines, key=row))
 
 
 def axle_warnings(
@@ -1121,7 +1142,7 @@ def compensate_log(
         time_s=log.time_s,
         axles=results,
         settings=settings,
-        warnings=tuple(warnings),
+        warnings=by_row(warnings, log_file),
         inputs=inputs,
         train=train,
     )

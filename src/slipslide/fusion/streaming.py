@@ -22,6 +22,12 @@ so the distance after a dropout is the counters' own. A dropout so long that a c
 could have wrapped in it unseen (``max_speed_mps`` over its range) is filled all the
 same and said in :attr:`TrainOdometer.warnings`; the batch runs split a log at a gap
 longer than ``max_gap_s`` instead.
+
+Counters are unwrapped as the batch readers read them (dither held, a one-sample spike
+held, a reset counted on from its new value), and a reset or a spike said in
+:attr:`TrainOdometer.warnings` as they say it, naming the axle and the row (the rows
+given to :meth:`TrainOdometer.update`, from 1, as a log's data rows are numbered): the
+compiled step flags a row with one, so an ordinary row costs nothing more.
 """
 
 from __future__ import annotations
