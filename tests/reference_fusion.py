@@ -97,7 +97,7 @@ reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.linalg import solve_discrete_are
@@ -145,6 +145,7 @@ class Params:
     standing_speed: float = 0.05
     rolling_speed: float = 1.0
     accel_track_ratio: float = 0.2
+    smoother_accel_track_ratio: float = 0.1  # accel_track_ratio in Step 3's passes
     max_coast_s: float = 10.0
 
 
@@ -621,6 +622,9 @@ def smoother(
     n_axles, n = y.shape
     has_accel = f is not None
     _, _, _, _, q_max, a_unc = derived(p, T, q, has_accel, a_max, d_max)
+
+    # the three passes track the axles with the smoother's share (Inputs)
+    p = replace(p, accel_track_ratio=p.smoother_accel_track_ratio)
 
     # Step 1, forward
     d = np.zeros((n_axles, n))

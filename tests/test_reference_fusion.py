@@ -368,6 +368,7 @@ def reference_inputs(counts, axles, sample_rate_hz, accel, vehicle, settings) ->
         standing_speed=settings.standing_speed_mps,
         rolling_speed=settings.rolling_speed_mps,
         accel_track_ratio=settings.accel_track_ratio,
+        smoother_accel_track_ratio=settings.smoother_accel_track_ratio,
         max_coast_s=settings.max_coast_s,
     )
     return {

@@ -372,6 +372,7 @@ class _Fusion:
             self.settings,
             has_accel=self.accel_of is not None,
             adaptive=scales is None,
+            smoother=True,
             reverse=reverse,
         )
         return self._observer(), ax, p, np.zeros(1, dtype=eng.TRAIN_DTYPE)
@@ -473,7 +474,13 @@ class _Fusion:
         T = 1.0 / self.rate
         has_accel = self.accel_of is not None
         p = parameters(
-            self.axles, self.rate, self.vehicle, self.settings, has_accel=has_accel, adaptive=False
+            self.axles,
+            self.rate,
+            self.vehicle,
+            self.settings,
+            has_accel=has_accel,
+            adaptive=False,
+            smoother=True,
         )[0]
         unpowered = np.array([a.powered is False for a in self.axles])
         island_n = int(p["island_n"]) if has_accel else 0

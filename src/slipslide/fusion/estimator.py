@@ -137,8 +137,10 @@ def parameters(
     has_accel: bool,
     adaptive: bool,
     reverse: bool = False,
+    smoother: bool = False,
 ) -> NDArray:
-    """The engine's parameter record (docs/fusion.md, Derived)."""
+    """The engine's parameter record (docs/fusion.md, Derived); ``smoother`` for the batch
+    smoother's passes (Step 3: ``smoother_accel_track_ratio``), else the causal filter's."""
     from slipslide.engine.fusion import PARAM_DTYPE
 
     st = settings
@@ -178,7 +180,7 @@ def parameters(
     r["max_coast_s"] = st.max_coast_s
     r["standing_speed"] = st.standing_speed_mps
     r["rolling_speed"] = st.rolling_speed_mps
-    r["accel_track_ratio"] = st.accel_track_ratio
+    r["accel_track_ratio"] = st.smoother_accel_track_ratio if smoother else st.accel_track_ratio
     r["has_free"] = any(a.powered is False for a in axles)
     r["standin_ratio"] = st.standin_ratio
     r["accel_margin"] = st.accel_margin_mps2
@@ -428,6 +430,7 @@ def fuse(
             has_accel=has_accel,
             adaptive=scales is None,
             reverse=reverse,
+            smoother=smooth,
         )
         train = np.zeros(1, dtype=eng.TRAIN_DTYPE)
         none_f, none_k = np.empty((n, 0)), np.empty((n, 0), dtype=np.int8)
@@ -487,7 +490,15 @@ def fuse(
             run(scales, True, state=stateb, flags=flagsb)
             run(scales, bias=bias if has_accel else None, state=state2, flags=flags2)
         eng.supported(flagsb, flags2)
-        p = parameters(axl, sample_rate_hz, vehicle, settings, has_accel=has_accel, adaptive=False)
+        p = parameters(
+            axl,
+            sample_rate_hz,
+            vehicle,
+            settings,
+            has_accel=has_accel,
+            adaptive=False,
+            smoother=True,
+        )
         out = np.empty((5, N))
         z = np.empty((n, N))
         # the outputs over the passes' arrays (each sample read before it is written)

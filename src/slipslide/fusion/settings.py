@@ -236,6 +236,15 @@ class FusionSettings:
         doc="with an accelerometer the tracker follows the axles with this share of its gain (the"
         " accelerometer predicts; the axles only correct)",
     )
+    smoother_accel_track_ratio: float = setting(
+        0.1,
+        unit="1",
+        above=0.0,
+        maximum=1.0,
+        doc="accel_track_ratio in the batch smoother's three passes: a pass the wheels drag less"
+        " leaves them out sooner and longer, and the smoother bridges from both ends (the causal"
+        " TrainOdometer, with no backward pass to mend a coast, keeps accel_track_ratio)",
+    )
     jerk_limit_mps3: float = setting(
         2.0,
         unit="m/s^3",
