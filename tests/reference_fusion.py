@@ -144,7 +144,7 @@ class Params:
     relock_s: float = 3.0
     standing_speed: float = 0.05
     rolling_speed: float = 1.0
-    accel_track_ratio: float = 0.2
+    accel_track_ratio: float = 0.5
     smoother_accel_track_ratio: float = 0.1  # accel_track_ratio in Step 3's passes
     max_coast_s: float = 10.0
 

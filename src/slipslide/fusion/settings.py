@@ -229,12 +229,12 @@ class FusionSettings:
         doc="see standing_speed_mps",
     )
     accel_track_ratio: float = setting(
-        0.2,
+        0.5,
         unit="1",
         above=0.0,
         maximum=1.0,
-        doc="with an accelerometer the tracker follows the axles with this share of its gain (the"
-        " accelerometer predicts; the axles only correct)",
+        doc="with an accelerometer the causal filter's tracker (TrainOdometer) follows the axles"
+        " with this share of its gain (the accelerometer predicts; the axles only correct)",
     )
     smoother_accel_track_ratio: float = setting(
         0.1,
