@@ -6,6 +6,7 @@ import dataclasses
 import json
 import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pyarrow as pa
@@ -593,14 +594,17 @@ def test_the_truncation_method_by_chunks_writes_the_same_files(run_dir, capsys):
 
 
 def test_what_still_takes_the_whole_log_path_says_so(tmp_path, monkeypatch, capsys):
-    """Speed channels are not done by chunks: asked for by chunks, or too big for the
-    whole-log path, the run says it goes over the whole log in memory (and how much)."""
+    """Speed channels beside an accelerometer are not done by chunks: asked for by chunks,
+    or too big for the whole-log path, the run says it goes over the whole log in memory
+    (and how much)."""
     n = 2000
     t = np.arange(n) / 100.0
-    pacsv.write_csv(pa.table({"time_s": t, "v1": np.round(np.minimum(t * 3.6, 40.0), 1)}),
+    v = np.round(np.minimum(t * 3.6, 40.0), 1)
+    pacsv.write_csv(pa.table({"time_s": t, "v1": v, "a": np.where(t < 11.1, 1.0, 0.0)}),
                     tmp_path / "log.csv")  # fmt: skip
     (tmp_path / "axles.toml").write_text(
         'sample_rate_hz = 100.0\n[axles.v1]\nsignal = "speed_kmh"\nresolution = 0.1\n'
+        '[accelerometer]\ncolumn = "a"\n'
     )
     capsys.readouterr()
     _compensate(tmp_path, "log.csv", "whole.csv", "--chunk-rows", "0")
@@ -609,7 +613,10 @@ def test_what_still_takes_the_whole_log_path_says_so(tmp_path, monkeypatch, caps
     _compensate(tmp_path, "log.csv", "forced.csv", "--chunk-rows", str(ROWS))
     err = capsys.readouterr().err
     assert err.endswith(plain)  # one line before the whole-log path's
-    assert "the log has speed channels (not done by chunks): compensated over the whole log" in err
+    assert (
+        "an accelerometer beside speed channels (not done by chunks): compensated over the "
+        "whole log" in err
+    )
     assert "GB" not in err  # small: the whole-log path is fine
     assert (tmp_path / "forced.csv").read_text() == (tmp_path / "whole.csv").read_text()
     monkeypatch.setattr(memory, "CHUNKED_ABOVE_BYTES", 1000)  # as if it were big
@@ -713,3 +720,140 @@ def test_a_gaps_end_speeds_by_chunks_as_over_the_whole_log(slides_dir):
 def test_a_window_ends_where_the_next_holds_a_gaps_anchors(trusted, anchor_n, end):
     flags = np.array([c == "1" for c in trusted])
     assert chunked._window_end(flags, 0, anchor_n) == end
+
+
+# --- speed channels by chunks -----------------------------------------------------------
+
+#: A 0.7 s gap in the messages whose empty samples (1989-2002) straddle a chunk border
+#: (2000), predicted over; a 2.5 s gap that splits the log.
+SPEED_GAPS = ((104.5, 105.2), (150.0, 152.5))
+
+
+@pytest.fixture(scope="module")
+def speed_dir(tmp_path_factory) -> Path:
+    """The speed-message run of tests/test_speed_channels.py (two km/h channels at 10-20
+    Hz, a backlog at the start, a slip of the powered axle) with :data:`SPEED_GAPS`;
+    ``log.parquet`` holds the same rows."""
+    import pyarrow.parquet as pq
+
+    from slipslide.io.speeds import read_log as read_speeds
+    from test_speed_channels import write_case
+
+    folder = tmp_path_factory.mktemp("speeds")
+    log, axles, _ = write_case(folder, gaps=SPEED_GAPS)
+    pq.write_table(pacsv.read_csv(log), folder / "log.parquet")
+    config = read_axles(axles)
+    read = read_speeds(log, config.axles, columns=config.columns)
+    empty = np.all([np.isnan(v) for v in read.speeds.values()], axis=0)
+    assert empty[1989:2003].all() and len(read.segments) == 2  # the gaps as meant
+    return folder
+
+
+def _same_results(folder: Path, out_whole: Any, out_parts: Any) -> None:
+    """whole.parquet and parts.parquet, their events, warnings and summaries agree as
+    the chunked path promises (bit for bit but the fused bounds, to 1e-9 m)."""
+    _same_fused_outputs(folder, "whole.parquet", "parts.parquet")
+    events = (folder / "ev-parts.csv").read_text()
+    assert events == (folder / "ev-whole.csv").read_text()
+    assert out_parts.err == out_whole.err
+    parts = json.loads(out_parts.out.replace("parts.parquet", "whole.parquet"))
+    whole = json.loads(out_whole.out)
+    for key in BOUNDS if whole.get("train") else ():
+        assert abs(parts["train"].pop(key) - whole["train"].pop(key)) <= BOUNDS_TOLERANCE_M
+    assert parts == whole
+
+
+def _whole_and_parts(folder: Path, log: str, *extra: str, capsys, rows: int = ROWS):  # type: ignore[no-untyped-def]
+    capsys.readouterr()
+    _compensate(folder, log, "whole.parquet", "--events", str(folder / "ev-whole.csv"),
+                "--chunk-rows", "0", *extra)  # fmt: skip
+    out_whole = capsys.readouterr()
+    _compensate(folder, log, "parts.parquet", "--events", str(folder / "ev-parts.csv"),
+                "--chunk-rows", str(rows), *extra)  # fmt: skip
+    return out_whole, capsys.readouterr()
+
+
+@pytest.mark.parametrize(
+    ("log", "method"), [("log.csv", "fusion"), ("log.parquet", "fusion"), ("log.csv", "paper")]
+)
+def test_speed_channels_by_chunks_equal_the_whole_log(speed_dir, log, method, capsys, monkeypatch):
+    """A log of speed messages by chunks of 500 samples: the same output columns, values
+    (the fused bounds to 1e-9 m), events (the slip), warnings and summary as over the
+    whole log, across the gap at a chunk border and the split (its distance carried by
+    the trapezoid of the speeds at its ends)."""
+    # one thread: the whole-log path says its axles' gap lines in the axles' order
+    monkeypatch.setenv("SLIPSLIDE_THREADS", "1")
+    out_whole, out_parts = _whole_and_parts(speed_dir, log, "--method", method, capsys=capsys)
+    assert "not done by chunks" not in out_parts.err
+    assert out_whole.err.count(": the distance over the gap before row") == 2  # per axle
+    _same_results(speed_dir, out_whole, out_parts)
+    assert (speed_dir / "ev-whole.csv").read_text().count("\n") > 1  # the slip
+
+
+def test_a_speed_channel_that_starts_late_by_chunks(tmp_path, capsys):
+    """A channel whose first message comes 0.8 s (15 samples) after the other's and whose
+    last comes 0.8 s before it: by chunks of 8 samples its observer still starts at its
+    first message going forwards and at its last going backwards (the first and last
+    chunks reach them), so the fused result equals the whole log's; the plain grid of
+    chunks does not."""
+    rng = np.random.default_rng(2)
+    rows = []
+    for j, (t0, t1) in enumerate(((0.0, 15.0), (0.8, 14.2))):
+        t = t0 + np.cumsum(rng.uniform(0.05, 0.1, 350))
+        t = t[t < t1]
+        v = np.round(np.minimum(t, 20.0) * 0.5 * 3.6, 1)
+        rows += [(float(a), j, float(b)) for a, b in zip(t, v, strict=True)]
+    rows.sort()
+    with open(tmp_path / "log.csv", "w") as fh:
+        fh.write("time_s,v1,v2\n")
+        for t, j, v in rows:
+            fh.write(f"{t:.4f},{v if j == 0 else ''},{v if j == 1 else ''}\n")
+    (tmp_path / "axles.toml").write_text(
+        "".join(f'[axles.v{i}]\nsignal = "speed_kmh"\nresolution = 0.1\n' for i in (1, 2))
+    )
+    out_whole, out_parts = _whole_and_parts(tmp_path, "log.csv", capsys=capsys, rows=8)
+    _same_results(tmp_path, out_whole, out_parts)
+    with pytest.MonkeyPatch.context() as mp:  # the plain grid: the test can fail
+        mp.setattr(chunked, "_grid", lambda size, rows, first, last: [
+            (a, min(a + rows, size)) for a in range(0, size, rows)
+        ])  # fmt: skip
+        _compensate(tmp_path, "log.csv", "plain.parquet", "--chunk-rows", "8")
+    import pyarrow.parquet as pq
+
+    plain = pq.read_table(tmp_path / "plain.parquet").column("train_distance_m").to_numpy()
+    whole = pq.read_table(tmp_path / "whole.parquet").column("train_distance_m").to_numpy()
+    assert not np.array_equal(plain, whole)
+
+
+def test_a_mixed_log_by_chunks_equals_the_whole_log(tmp_path, capsys, monkeypatch):
+    """A 100 Hz counter and a sparse km/h channel (its cells empty where it had no
+    message): by chunks of 500 rows, across a short gap bridged at a chunk border and a
+    long gap that splits the log, the same files and lines as over the whole log."""
+    from test_speed_channels import slip, truth
+
+    monkeypatch.setenv("SLIPSLIDE_THREADS", "1")
+    rng = np.random.default_rng(4)
+    t, v, d = truth(80.0)
+    n = 7900
+    rows_t = np.arange(n) * 0.01 + rng.uniform(-0.002, 0.002, n)
+    rows_t[0] = 0.0
+    counts = np.floor(np.interp(rows_t, t, d) / 0.05).astype(np.int64) % 65536
+    speed = np.full(n, np.nan)
+    msg = np.unique(np.searchsorted(rows_t, np.cumsum(rng.uniform(0.05, 0.1, 1400))))
+    msg = msg[msg < n]
+    speed[msg] = np.round(np.interp(rows_t[msg], t, v + slip(t)) * 3.6, 1)
+    keep = np.ones(n, bool)
+    keep[1990:2020] = False  # 0.3 s: bridged, across the border at 2000
+    keep[5000:5300] = False  # 3 s: split
+    with open(tmp_path / "log.csv", "w") as fh:
+        fh.write("time_s,CNT,SPD\n")
+        for k in np.flatnonzero(keep):
+            cell = "" if np.isnan(speed[k]) else f"{speed[k]:.1f}"
+            fh.write(f"{rows_t[k]:.4f},{counts[k]},{cell}\n")
+    (tmp_path / "axles.toml").write_text(
+        '[axles.cnt]\ncircumference_m = 3.0\ncolumn = "CNT"\npowered = false\n'
+        '[axles.spd]\nsignal = "speed_kmh"\nresolution = 0.1\ncolumn = "SPD"\npowered = true\n'
+    )
+    out_whole, out_parts = _whole_and_parts(tmp_path, "log.csv", capsys=capsys)
+    assert "bridged" in out_whole.err and "is estimated from the speeds" in out_whole.err
+    _same_results(tmp_path, out_whole, out_parts)

@@ -50,6 +50,7 @@ done here (:class:`NotChunkable`: the command says it takes the whole-log path).
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import os
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -71,6 +72,7 @@ from slipslide.io.chunks import (
     ScannedLog,
     remove_folder,
     scan_log,
+    scan_speed_log,
     temporary_folder,
     unwrap_segment,
 )
@@ -192,11 +194,14 @@ def _axle_stream(
     chunk_rows: int,
     emit: Callable[[dict[str, NDArray]], None],
     vehicle: Any = None,
+    speed: _SpeedFacts | None = None,
 ) -> list[Event]:
     """The per-axle loop over one segment of ``size`` samples (``counts_of(a, b)`` its
     unwrapped counts), as :func:`slipslide.pipeline.compensate_counts`: ``emit`` gets the
     segment's six output columns block by block in order; returns the events (indices of
-    the segment, times from the segment's start as the whole-log path's parts)."""
+    the segment, times from the segment's start as the whole-log path's parts). A speed
+    channel (``speed``: its facts over the segment): ``counts_of`` gives its speeds,
+    m/s, as :func:`slipslide.pipeline.compensate_speeds`."""
     from slipslide.codes import Interpolation
     from slipslide.engine import layout
     from slipslide.engine.compensator import reintegrate
@@ -204,10 +209,20 @@ def _axle_stream(
     from slipslide.observer.start import start_samples
     from slipslide.runner import gains_for, new_engine_state, observer_start, open_event
 
-    # the observer's start from the segment's first second, as the whole-log path's
-    begin = observer_start(counts_of(0, min(size, start_samples(rate) + 1)), axle, rate, settings)
-    gains = gains_for(axle, rate, settings, begin).table
-    state, params, bufs = new_engine_state(settings, rate, vehicle, axle.pulse_distance_m, begin)
+    scale = axle.pulse_distance_m
+    if speed is not None:  # as compensate_speeds: from its first message's speed
+        from slipslide.pipeline import speed_gains_for
+
+        gains = speed_gains_for(axle, rate, settings, speed.longest_empty)
+        state, params, bufs = new_engine_state(settings, rate, vehicle, 0.0)
+        state[0]["v"] = speed.first_mps
+        scale = 1.0
+    else:
+        # the observer's start from the segment's first second, as the whole-log path's
+        head = counts_of(0, min(size, start_samples(rate) + 1))
+        begin = observer_start(head, axle, rate, settings)
+        gains = gains_for(axle, rate, settings, begin).table
+        state, params, bufs = new_engine_state(settings, rate, vehicle, scale, begin)
     margin = bufs.shape[1] + 1
     table = layout.new_events(256)
     n_events = 0
@@ -236,8 +251,8 @@ def _axle_stream(
         before = n_events
         while start < b - a:
             done, n_events = run_axle(
-                counts, axle.pulse_distance_m, start, state, params, bufs, gains, table,
-                n_events, out,
+                counts, scale, start, state, params, bufs, gains, table, n_events, out,
+                speed is not None,
             )  # fmt: skip
             start += done
             if n_events == table.shape[0]:
@@ -269,6 +284,58 @@ def _axle_stream(
         held["slip"][max(last.start_index - held_start, 0) : last.end_index + 1 - held_start] = 1
     release(size)
     return events
+
+
+@dataclass(frozen=True)
+class _SpeedFacts:
+    """What a speed channel's runs over a segment take from all of it: its longest run of
+    empty samples (the gain table's rows), its first message's speed and the first and
+    last samples with a message (the segment's)."""
+
+    longest_empty: int
+    first_mps: float
+    first: int
+    last: int
+
+
+def _speed_facts(
+    read: Callable[[int, int], NDArray[np.float64]], size: int, chunk_rows: int, n: int
+) -> list[_SpeedFacts]:
+    """:class:`_SpeedFacts` of each of ``n`` speed channels over a segment of ``size``
+    samples (``read(a, b)``: samples x channels), chunk by chunk."""
+    longest, run = [0] * n, [0] * n
+    first, last, first_v = [-1] * n, [-1] * n, [0.0] * n
+    for a in range(0, size, chunk_rows):
+        b = min(a + chunk_rows, size)
+        v = read(a, b)
+        for i in range(n):
+            known = np.flatnonzero(~np.isnan(v[:, i]))
+            if known.size == 0:
+                run[i] += b - a
+                longest[i] = max(longest[i], run[i])
+                continue
+            if first[i] < 0:
+                first[i], first_v[i] = a + int(known[0]), float(v[known[0], i])
+            last[i] = a + int(known[-1])
+            inner = int((np.diff(known) - 1).max(initial=0))
+            longest[i] = max(longest[i], run[i] + int(known[0]), inner)
+            run[i] = b - a - 1 - int(known[-1])
+            longest[i] = max(longest[i], run[i])
+    return [_SpeedFacts(longest[i], first_v[i], first[i], last[i]) for i in range(n)]
+
+
+def _grid(size: int, chunk_rows: int, first: int, last: int) -> list[tuple[int, int]]:
+    """Chunks of ``chunk_rows`` over ``size`` samples, the first one reaching past sample
+    ``first`` and the last one beginning at or before ``last`` (a speed channel's observer
+    starts at its first message in the first chunk a pass reads, its last going
+    backwards: the whole segment's)."""
+    bounds = [0]
+    x = max(chunk_rows, first + 1)
+    while x < size and x <= last:
+        bounds.append(x)
+        x += chunk_rows
+    bounds.append(size)
+    return list(itertools.pairwise(bounds))
 
 
 class _Truncation:
@@ -342,6 +409,8 @@ class _Fusion:
         folder: Path,
         tag: str,
         accel_of: Callable[[int, int], NDArray[np.float64]] | None = None,
+        speeds: tuple[Callable[[int, int], NDArray[np.float64]], list[int], list[_SpeedFacts]]
+        | None = None,
     ) -> None:
         self.counts_of, self.size, self.axles = counts_of, size, axles
         self.accel_of = accel_of
@@ -349,10 +418,33 @@ class _Fusion:
         self.chunk_rows, self.folder, self.tag = chunk_rows, folder, tag
         self.q = np.array([a.pulse_distance_m for a in axles])
         self.grid = [(a, min(a + chunk_rows, size)) for a in range(0, size, chunk_rows)]
+        #: with speed channels: their reader (samples x channels), each axle's column
+        #: (of the counters or of the channels) and the channels' facts
+        self.speeds = speeds
+        self.speed_rows = 1
+        if speeds is not None:
+            facts = speeds[2]
+            # as fuse: the gain tables' rows for the longest run of empty samples
+            self.speed_rows = max(f.longest_empty for f in facts) + 1
+            first, last = max(f.first for f in facts), min(f.last for f in facts)
+            self.grid = _grid(size, chunk_rows, first, last)
 
     def y(self, a: int, b: int) -> NDArray[np.float64]:
-        """The measured distances over ``[a, b)``, axle by axle (n, b - a)."""
-        return np.ascontiguousarray((self.counts_of(a, b).astype(np.float64) * self.q).T)
+        """The measured distances over ``[a, b)``, axle by axle (n, b - a) (a speed
+        channel's speeds, m/s, NaN where it had no message)."""
+        if self.speeds is None:
+            return np.ascontiguousarray((self.counts_of(a, b).astype(np.float64) * self.q).T)
+        read, column, _ = self.speeds
+        v = read(a, b)
+        counts = self.counts_of(a, b) if not all(x.is_speed for x in self.axles) else None
+        out = np.empty((len(self.axles), b - a))
+        for i, axle in enumerate(self.axles):
+            if axle.is_speed:
+                out[i] = v[:, column[i]]
+            else:
+                assert counts is not None
+                out[i] = counts[:, column[i]].astype(np.float64) * self.q[i]
+        return out
 
     def _path(self, what: str, a: int) -> Path:
         return self.folder / f"{self.tag}-{what}-{a}.npy"
@@ -362,7 +454,7 @@ class _Fusion:
         from slipslide.engine import fusion as eng
         from slipslide.fusion.estimator import axle_records, parameters
 
-        ax = axle_records(self.axles, self.rate, self.settings, scales)
+        ax = axle_records(self.axles, self.rate, self.settings, scales, self.speed_rows)
         p = parameters(
             self.axles,
             self.rate,
@@ -377,7 +469,7 @@ class _Fusion:
     def _observer(self) -> Any:
         from slipslide.fusion.estimator import axle_records
 
-        return axle_records(self.axles, self.rate, self.settings)
+        return axle_records(self.axles, self.rate, self.settings, speed_rows=self.speed_rows)
 
     def f(self, a: int, b: int) -> NDArray[np.float64]:
         """The accelerometer over ``[a, b)`` (zeros without one)."""
@@ -844,8 +936,8 @@ def compensate_chunked(
     Raises
     ------
     NotChunkable
-        For a run the chunked path does not do: speed channels, an MDF4 log (the caller
-        takes the whole-log path).
+        For a run the chunked path does not do: an MDF4 log, speed channels beside an
+        accelerometer (the caller takes the whole-log path).
     InputError
         For any bad input, as the whole-log path.
     """
@@ -863,10 +955,11 @@ def compensate_chunked(
     )
     config, log_method, settings = run_settings.config, run_settings.method, run_settings.settings
     settings_name, fusion_settings = run_settings.settings_file, run_settings.fusion
-    if any(getattr(a, "is_speed", False) for a in config.axles.values()):
-        raise NotChunkable("the log has speed channels")
     if formats.input_format(log_file) == "mdf":
         raise NotChunkable("an MDF4 log")
+    speed = any(a.is_speed for a in config.axles.values())
+    if speed and config.accelerometer is not None:
+        raise NotChunkable("an accelerometer beside speed channels")
     out_kind = formats.output_format(output)
     if events is not None:
         formats.output_format(events)
@@ -874,17 +967,29 @@ def compensate_chunked(
     vehicle = config.vehicle or Vehicle()
     folder = temporary_folder(output)
     try:
-        scanned = scan_log(
-            log_file,
-            config.axles,
-            columns=config.columns,
-            sample_rate_hz=config.sample_rate_hz,
-            max_gap_s=settings.max_gap_s,
-            max_speed_mps=settings.max_speed_mps,
-            chunk_rows=chunk_rows,
-            folder=folder,
-            accel_column=None if config.accelerometer is None else config.accelerometer.column,
-        )
+        if speed:
+            scanned = scan_speed_log(
+                log_file,
+                config.axles,
+                columns=config.columns,
+                sample_rate_hz=config.sample_rate_hz,
+                max_gap_s=settings.max_gap_s,
+                max_speed_mps=settings.max_speed_mps,
+                chunk_rows=chunk_rows,
+                folder=folder,
+            )
+        else:
+            scanned = scan_log(
+                log_file,
+                config.axles,
+                columns=config.columns,
+                sample_rate_hz=config.sample_rate_hz,
+                max_gap_s=settings.max_gap_s,
+                max_speed_mps=settings.max_speed_mps,
+                chunk_rows=chunk_rows,
+                folder=folder,
+                accel_column=None if config.accelerometer is None else config.accelerometer.column,
+            )
         starts = {s.start: k for s, k in zip(scanned.segments[1:], scanned.breaks, strict=True)}
         if lone_samples(starts, scanned.size):
             raise NotChunkable("a row alone between two breaks")
@@ -960,10 +1065,21 @@ class _Run:
         self.offset_raw_m = [0.0] * n
         self.events: list[list[Event]] = [[] for _ in range(n)]
         self.spikes: list[list[int]] = [[] for _ in range(n)]
+        # each axle's column: of the counters (scanned.counters, the unwrapped "n") or of
+        # the speed channels (scanned.speed)
+        counters = [nm for nm in self.names if not axles[nm].is_speed]
+        self.column = {
+            nm: scanned.speed_names.index(nm) if axles[nm].is_speed else counters.index(nm)
+            for nm in self.names
+        }
         self.carried = [
-            _gap_pulses(scanned, i, axles[nm], settings.max_speed_mps)
-            for i, nm in enumerate(self.names)
+            [None] * len(scanned.breaks)
+            if axles[nm].is_speed
+            else _gap_pulses(scanned, self.column[nm], axles[nm], settings.max_speed_mps)
+            for nm in self.names
         ]
+        #: per speed channel what it says of each gap (the distance carried over it)
+        self.speed_lines: list[list[str]] = [[] for _ in range(n)]
         self.last_speed = [0.0] * n  # each axle's speed at its part's end (per-axle runs)
         # settings.reference_axle (the paper's method only, as apply_reference)
         self.reference = (
@@ -1020,13 +1136,20 @@ class _Run:
             )
         sc = self.scanned
         un = ChunkStore(self.folder, f"un{j}")
+        counters = {n: a for n, a in self.axles.items() if not a.is_speed}
         try:
-            spikes = unwrap_segment(
-                sc, seg, self.axles, self.settings.max_speed_mps, self.chunk_rows, un
+            found = (
+                unwrap_segment(sc, seg, counters, self.settings.max_speed_mps, self.chunk_rows, un)
+                if counters
+                else []
             )
         except InputError as exc:
             row = sc.row_of(exc.row - 1 + seg.start) if exc.row is not None else None
             raise InputError(exc.message, file=self.file, row=row, field=exc.field) from None
+        spikes = [
+            np.zeros(0, np.int64) if a.is_speed else found[self.column[n]]
+            for n, a in self.axles.items()
+        ]
         return un, spikes
 
     def _check_accelerometer(self) -> None:
@@ -1076,11 +1199,25 @@ class _Run:
         settings = self.part_settings(self.settings, j == 0)
         last = sc.size - 1
         stores = [ChunkStore(self.folder, f"ax{j}-{i}") for i in range(len(names))]
+        s0 = seg.start
+        facts = (
+            _speed_facts(lambda a, b: sc.speed(s0 + a, s0 + b), size, rows, len(sc.speed_names))
+            if sc.speed_names
+            else []
+        )
+
+        def reader(i: int) -> Callable[[int, int], NDArray]:
+            k = self.column[names[i]]
+            if self.axles[names[i]].is_speed:
+                return lambda a, b: sc.speed(s0 + a, s0 + b)[:, k]
+            return _column_reader(un, k)
 
         def one(i: int) -> list[Event]:
+            axle = self.axles[names[i]]
             return _axle_stream(
-                _column_reader(un, i), size, self.axles[names[i]], sc.sample_rate_hz,
-                settings, rows, _appender(stores[i], self._kept), self.vehicle,
+                reader(i), size, axle, sc.sample_rate_hz, settings, rows,
+                _appender(stores[i], self._kept), self.vehicle,
+                facts[self.column[names[i]]] if axle.is_speed else None,
             )  # fmt: skip
 
         # the compiled loop releases the GIL: axles run in parallel threads, as whole
@@ -1101,6 +1238,9 @@ class _Run:
                 lambda a, b: un.read("n", a, b), size, [self.axles[n] for n in names],
                 sc.sample_rate_hz, self.vehicle, self.fusion_settings, rows, self.folder, f"f{j}",
                 self._accel_reader(seg),
+                (lambda a, b: sc.speed(s0 + a, s0 + b), [self.column[n] for n in names], facts)
+                if facts
+                else None,
             )  # fmt: skip
             info = fusion.run(lambda cols: fu.append(**cols))
             self._join_fusion(j, seg, info, float(fu.read("V", 0, 1)[0]))
@@ -1108,6 +1248,9 @@ class _Run:
         # per-axle offsets for this part
         if j:
             for i, name in enumerate(names):
+                if self.axles[name].is_speed:
+                    self._speed_break(i, j, seg, stores[i])
+                    continue
                 pulses = self.carried[i][j - 1] or 0
                 if not self.fused and pulses and self.scanned.breaks[j - 1] == "gap":
                     # as compensate_segments: a step beyond the train's reach is a reset
@@ -1129,6 +1272,8 @@ class _Run:
                     store.read("distance", size - 1, size)[0] + self.offset_m[i]
                 )
                 self.last_speed[i] = float(store.read("speed", size - 1, size)[0])
+            elif size and self.axles[names[i]].is_speed:  # the observer alone (raw)
+                self.last_speed[i] = float(store.read("speed_raw", size - 1, size)[0])
             if size:
                 self.offset_raw_m[i] = float(
                     store.read("distance_raw", size - 1, size)[0] + self.offset_raw_m[i]
@@ -1136,6 +1281,23 @@ class _Run:
             store.remove()
         if fu is not None:
             fu.remove()
+
+    def _speed_break(self, i: int, j: int, seg: slice, store: ChunkStore) -> None:
+        """Speed channel ``i``'s distance over break ``j - 1`` (before ``seg``), as
+        :func:`slipslide.segments.compensate_speed_segments`: the trapezoid of its speeds
+        at the two ends over the time between them, added to its offsets (and said)."""
+        t = self.scanned.time(seg.start - 1, seg.start + 1)
+        dt = float(t[1] - t[0])
+        key = "speed_raw" if self.fused else "speed"
+        carried = 0.5 * (self.last_speed[i] + float(store.read(key, 0, 1)[0])) * dt
+        if self.scanned.breaks[j - 1] == "gap":
+            self.speed_lines[i].append(
+                f"axle '{self.names[i]}': the distance over the gap before row "
+                f"{self.scanned.row_of(seg.start)} ({dt:.6g} s) is estimated from the speeds "
+                f"at its ends: {carried:.6g} m"
+            )
+        self.offset_m[i] += carried
+        self.offset_raw_m[i] += carried
 
     def _rebuild(
         self,
@@ -1217,7 +1379,11 @@ class _Run:
                 self.joined,
                 self.last_end,
                 self.axles,
-                {n: self.carried[i][j - 1] for i, n in enumerate(names)},
+                {
+                    n: self.carried[i][j - 1]
+                    for i, n in enumerate(names)
+                    if not self.axles[n].is_speed
+                },
                 {n: float(scales[i]) for i, n in enumerate(names)},
                 [float(s) for s in self.first_scales],
                 first_V,
@@ -1238,8 +1404,8 @@ class _Run:
         sample ``i`` (as :func:`slipslide.segments.gap_steps`)."""
         values = self.scanned.counters(i - 1, i + 1)
         return {
-            n: counter_step(values[0, k], values[1, k], a)
-            for k, (n, a) in enumerate(self.axles.items())
+            n: counter_step(values[0, self.column[n]], values[1, self.column[n]], a)
+            for n, a in self.axles.items()
             if not a.is_speed
         }
 
@@ -1367,13 +1533,23 @@ class _Run:
         ]
         vmax = self.settings.max_speed_mps
         if self.fused:  # said once for the train (as the whole-log path)
-            axles = [self.axles[n] for n in self.names]
+            for lines in self.speed_lines:
+                self.warnings.extend(f"{file}: {line}" for line in lines)
+            counters = [i for i, n in enumerate(self.names) if not self.axles[n].is_speed]
             for line in fused_wrap_warnings(
-                self.scanned.breaks, self.carried, rows, spans, axles, vmax
+                self.scanned.breaks,
+                [self.carried[i] for i in counters],
+                rows,
+                spans,
+                [self.axles[self.names[i]] for i in counters],
+                vmax,
             ):
                 self.warnings.append(f"{file}: {line}")
         else:
-            for name, carried in zip(self.names, self.carried, strict=True):
+            for i, (name, carried) in enumerate(zip(self.names, self.carried, strict=True)):
+                if self.axles[name].is_speed:
+                    self.warnings.extend(f"{file}: {line}" for line in self.speed_lines[i])
+                    continue
                 for row, pulses, kind, dt in zip(
                     rows, carried, self.scanned.breaks, spans, strict=True
                 ):

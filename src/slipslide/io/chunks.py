@@ -128,6 +128,10 @@ class ScannedLog:
     warnings : list of str
     filled : int
         Samples filled in the short gaps (``rows`` 0 there).
+    speeds : ChunkStore or None
+        The speed channels (:mod:`slipslide.io.speeds`): field ``v``, samples x channels,
+        m/s (NaN: no message), in the order of ``speed_names``; None without any.
+    speed_names : list of str
     """
 
     file: str
@@ -139,6 +143,8 @@ class ScannedLog:
     breaks: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     filled: int = 0
+    speeds: ChunkStore | None = None
+    speed_names: list[str] = field(default_factory=list)
 
     def time(self, a: int, b: int) -> NDArray[np.float64]:
         return self.store.read("t", a, b)
@@ -149,6 +155,11 @@ class ScannedLog:
     def row_of(self, index: int) -> int | None:
         """As :meth:`Log.row_of`: the data row of sample ``index`` (the next real one)."""
         return _row_at(self.store, index)
+
+    def speed(self, a: int, b: int) -> NDArray[np.float64]:
+        """The speed channels over samples ``[a, b)`` (samples x channels, m/s)."""
+        assert self.speeds is not None
+        return self.speeds.read("v", a, b)
 
 
 # --- reading batches ------------------------------------------------------------------
@@ -784,6 +795,77 @@ def unwrap_segment(
             last_good[i] = (int(window[0]) + int(un.counts[lead + last])) % modulus
         out.append(n=counts)
     return [np.asarray(s, np.int64) for s in spikes]
+
+
+# --- speed channels -----------------------------------------------------------------
+
+
+def scan_speed_log(
+    path: str | Path,
+    axles: dict[str, Axle],
+    *,
+    columns: Mapping[str, str] | None = None,
+    sample_rate_hz: float | None = None,
+    max_gap_s: float = 1.0,
+    max_speed_mps: float = 70.0,
+    chunk_rows: int = DEFAULT_CHUNK_ROWS,
+    folder: Path,
+) -> ScannedLog:
+    """A log with speed channels (:mod:`slipslide.io.speeds`) checked and regularised as
+    :func:`slipslide.io.speeds.read_log` does, its samples on disk (:attr:`ScannedLog.speeds`).
+
+    With counters the counters are scanned by :func:`scan_log` and each speed sits on the
+    sample of its row; of speed channels only, the message stream is put on its grid by
+    :func:`slipslide.io.speeds.read_speed_log` and its arrays moved to disk. Either way the
+    time and one column at a time over the whole log (8 bytes a row each) are held while
+    reading, as :func:`scan_log` holds the time column; raises :class:`InputError` as
+    :func:`slipslide.io.speeds.read_log` does.
+    """
+    from slipslide.io import speeds
+
+    file = str(path)
+    counter_axles = {n: a for n, a in axles.items() if not a.is_speed}
+    speed_axles = {n: a for n, a in axles.items() if a.is_speed}
+    names = list(speed_axles)
+    p = formats.check_regular_file(path, "log file")
+    if not counter_axles:
+        check_chunked_memory(p, len(axles), chunk_rows)
+        log = speeds.read_speed_log(p, speed_axles, columns, sample_rate_hz, max_gap_s)
+        store, sp = ChunkStore(folder, "log"), ChunkStore(folder, "speeds")
+        for a in range(0, log.time_s.size, chunk_rows):
+            b = min(a + chunk_rows, log.time_s.size)
+            store.append(t=log.time_s[a:b], rows=log.rows[a:b], c=np.zeros((b - a, 0), np.int64))
+            sp.append(v=np.stack([log.speeds[n][a:b] for n in names], axis=1))
+        return ScannedLog(
+            file=file, names=[], store=store, size=store.size,
+            sample_rate_hz=log.sample_rate_hz, segments=list(log.segments),
+            breaks=list(log.breaks), warnings=list(log.warnings), speeds=sp, speed_names=names,
+        )  # fmt: skip
+    mapping = speeds.mixed_mapping(p, speed_axles, columns)
+    scanned = scan_log(
+        p, counter_axles, columns=columns, sample_rate_hz=sample_rate_hz, max_gap_s=max_gap_s,
+        max_speed_mps=max_speed_mps, chunk_rows=chunk_rows, folder=folder,
+    )  # fmt: skip
+    store = scanned.store
+    top = max((int(store.read("rows", a, b).max(initial=0)) for a, b in store.pieces()), default=0)
+    raw = speeds.speed_columns(p, speed_axles, mapping, top)
+    sp = ChunkStore(folder, "speeds")
+    for a, b in store.pieces():
+        rows = store.read("rows", a, b)
+        real = rows > 0
+        v = np.full((b - a, len(names)), np.nan)
+        for j, name in enumerate(names):
+            v[real, j] = raw[name][rows[real] - 1]
+        sp.append(v=v)
+    del raw
+    for j, name in enumerate(names):
+        for seg in scanned.segments:
+            speeds.check_silence(
+                scanned.time(seg.start, seg.stop), sp.read("v", seg.start, seg.stop)[:, j],
+                seg.start, scanned.row_of, name, mapping[name], max_gap_s, file,
+            )  # fmt: skip
+    scanned.speeds, scanned.speed_names = sp, names
+    return scanned
 
 
 def temporary_folder(near: str | Path) -> Path:

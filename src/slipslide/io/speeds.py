@@ -40,7 +40,7 @@ a value that is not a number, or an implausible speed (``|v| > 150 m/s``).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -196,6 +196,14 @@ def _speed_mapping(
 _MIXED_MDF_HINT = "beside counters their own time bases are not the counters': export them to CSV"
 
 
+def mixed_mapping(
+    p: Path, axles: Mapping[str, Axle], columns: Mapping[str, str] | None
+) -> dict[str, str]:
+    """The speed channels' columns of a log that has counters too, checked against its
+    header before the counters are read (an MDF4 log refused), as :func:`read_log`."""
+    return _speed_mapping(p, axles, columns, _MIXED_MDF_HINT)
+
+
 def speeds_on_counter_log(
     p: Path,
     log: Log,
@@ -229,27 +237,42 @@ def _check_silence(
     file: str,
 ) -> None:
     """Refuse a channel silent for longer than ``max_gap_s`` within a part of the log."""
-    t = log.time_s[seg]
-    known = np.flatnonzero(np.isfinite(z[seg]))
+    check_silence(log.time_s[seg], z[seg], seg.start, log.row_of, name, column, max_gap_s, file)
+
+
+def check_silence(
+    t: NDArray[np.float64],
+    z: NDArray[np.float64],
+    start: int,
+    row_of: Callable[[int], int | None],
+    name: str,
+    column: str,
+    max_gap_s: float,
+    file: str,
+) -> None:
+    """Refuse a channel silent for longer than ``max_gap_s`` within a part of the log:
+    ``t`` and ``z`` its times and speeds, ``start`` its first sample, ``row_of`` the data
+    row of a sample of the log (:meth:`Log.row_of`; the chunked reader's too)."""
+    known = np.flatnonzero(np.isfinite(z))
     if known.size == 0:
         raise InputError(
-            f"axle '{name}' has no message from row {log.row_of(seg.start)} to row "
-            f"{log.row_of(seg.stop - 1)}: its speed there is unknown",
+            f"axle '{name}' has no message from row {row_of(start)} to row "
+            f"{row_of(start + t.size - 1)}: its speed there is unknown",
             file=file,
-            row=log.row_of(seg.start),
+            row=row_of(start),
             field=column,
         )
     edges = np.concatenate([[0], known, [t.size - 1]])
     silent = np.diff(t[edges])
     worst = int(np.argmax(silent))
     if silent[worst] > max_gap_s + 1e-12:
-        a, b = int(edges[worst]) + seg.start, int(edges[worst + 1]) + seg.start
+        a, b = int(edges[worst]) + start, int(edges[worst + 1]) + start
         raise InputError(
             f"axle '{name}' has no message for {float(silent[worst]):.6g} s (rows "
-            f"{log.row_of(a)} to {log.row_of(b)}), longer than max_gap_s = {max_gap_s:g} s while "
+            f"{row_of(a)} to {row_of(b)}), longer than max_gap_s = {max_gap_s:g} s while "
             "the log goes on: its speed there is unknown",
             file=file,
-            row=log.row_of(b),
+            row=row_of(b),
             field=column,
         )
 
