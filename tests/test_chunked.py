@@ -857,3 +857,30 @@ def test_a_mixed_log_by_chunks_equals_the_whole_log(tmp_path, capsys, monkeypatc
     out_whole, out_parts = _whole_and_parts(tmp_path, "log.csv", capsys=capsys)
     assert "bridged" in out_whole.err and "is estimated from the speeds" in out_whole.err
     _same_results(tmp_path, out_whole, out_parts)
+
+
+def test_a_speed_only_mdf4_log_by_chunks_equals_the_whole_log(tmp_path, capsys, monkeypatch):
+    """MDF4 of speed channels, each on its own time stamps (raw 0.1 km/h steps with a
+    conversion): read as one message stream as over the whole log, then by chunks of 500
+    samples, across the gap at a border and the split: the same results."""
+    asammdf = pytest.importorskip("asammdf")
+    from speed_messages import speed_messages
+    from test_speed_channels import AXLES, slip, truth
+
+    monkeypatch.setenv("SLIPSLIDE_THREADS", "1")
+    t, v, _ = truth()
+    wheels = {"AX1_V": v + slip(t), "AX2_V": v}
+    log = speed_messages(np.random.default_rng(4), t, wheels, gaps=SPEED_GAPS, backlog=0)
+    mdf = asammdf.MDF(version="4.10")
+    for name, column in log.columns.items():
+        has = np.isfinite(column)
+        raw = np.round(column[has] / 0.1).astype(np.uint16)
+        mdf.append(
+            [asammdf.Signal(raw, log.time_s[has], name=name, conversion={"a": 0.1, "b": 0.0})]
+        )
+    mdf.save(tmp_path / "bus.mf4", overwrite=True)
+    mdf.close()
+    (tmp_path / "axles.toml").write_text(AXLES)
+    out_whole, out_parts = _whole_and_parts(tmp_path, "bus.mf4", capsys=capsys)
+    assert "not done by chunks" not in out_parts.err and "split there" in out_whole.err
+    _same_results(tmp_path, out_whole, out_parts)

@@ -43,8 +43,11 @@ recovered from each window's bounds: they differ by rounding, below 1e-12 m in t
 The warnings are the same lines; the accelerometer-sign check's correlation is merged
 chunk by chunk, so it may differ from the whole log's in its last digits
 (:func:`slipslide.fusion.checks.accelerometer_fit`; the two paths decide differently only
-when it sits within about 1e-12 of the threshold). Speed channels and MDF4 logs are not
-done here (:class:`NotChunkable`: the command says it takes the whole-log path).
+when it sits within about 1e-12 of the threshold). Speed channels
+(:func:`slipslide.io.chunks.scan_speed_log`) are read as the whole-log path reads them and
+run as counters are, their speeds for counts. MDF4 logs of counters and speed channels
+beside an accelerometer are not done here (:class:`NotChunkable`: the command says it
+takes the whole-log path).
 """
 
 from __future__ import annotations
@@ -892,8 +895,8 @@ def compensate_if_big(
     if rows is None:
         rows = chunk_rows_for(log_path, axles_path, fused=fused)
     if rows is None:
-        if _is_mdf(log_path):
-            whole("an MDF4 log is not read by chunks")
+        if _is_mdf(log_path) and not _speeds_only(axles_path):
+            whole("an MDF4 log of counters is not read by chunks")
         return None
     if whole_log_reason is not None:
         whole(whole_log_reason)
@@ -907,6 +910,13 @@ def compensate_if_big(
     except NotChunkable as exc:
         whole(f"{exc} (not done by chunks)")
         return None
+
+
+def _speeds_only(axles_path: str | Path) -> bool:
+    """Whether every axle of the axles file is a speed channel (False if unreadable)."""
+    from slipslide.io.memory import speeds_only
+
+    return speeds_only(axles_path)
 
 
 def _is_mdf(log_path: str | Path) -> bool:
@@ -936,8 +946,8 @@ def compensate_chunked(
     Raises
     ------
     NotChunkable
-        For a run the chunked path does not do: an MDF4 log, speed channels beside an
-        accelerometer (the caller takes the whole-log path).
+        For a run the chunked path does not do: an MDF4 log of counters, speed channels
+        beside an accelerometer (the caller takes the whole-log path).
     InputError
         For any bad input, as the whole-log path.
     """
@@ -955,9 +965,11 @@ def compensate_chunked(
     )
     config, log_method, settings = run_settings.config, run_settings.method, run_settings.settings
     settings_name, fusion_settings = run_settings.settings_file, run_settings.fusion
-    if formats.input_format(log_file) == "mdf":
-        raise NotChunkable("an MDF4 log")
     speed = any(a.is_speed for a in config.axles.values())
+    if formats.input_format(log_file) == "mdf" and not all(
+        a.is_speed for a in config.axles.values()
+    ):
+        raise NotChunkable("an MDF4 log of counters")
     if speed and config.accelerometer is not None:
         raise NotChunkable("an accelerometer beside speed channels")
     out_kind = formats.output_format(output)
