@@ -884,3 +884,25 @@ def test_a_speed_only_mdf4_log_by_chunks_equals_the_whole_log(tmp_path, capsys, 
     out_whole, out_parts = _whole_and_parts(tmp_path, "bus.mf4", capsys=capsys)
     assert "not done by chunks" not in out_parts.err and "split there" in out_whole.err
     _same_results(tmp_path, out_whole, out_parts)
+
+
+@pytest.mark.parametrize("method", ["fusion", "paper"])
+def test_an_mdf4_log_of_counters_by_chunks_equals_the_whole_log(run_dir, method, capsys):
+    """The damaged log (duplicated rows, short and long gaps, a reset, spikes at chunk
+    borders) as MDF4, its counters on one time base: read 500 records at a time
+    (:func:`slipslide.io.mdf.mdf_batches`), the same results as read whole."""
+    asammdf = pytest.importorskip("asammdf")
+    table = pacsv.read_csv(run_dir / "damaged.csv")
+    t = table.column("time_s").to_numpy()
+    mdf = asammdf.MDF(version="4.10")
+    names = [c for c in table.column_names if c.startswith("tach")]
+    signals = [
+        asammdf.Signal(table.column(n).to_numpy().astype(np.uint16), t, name=n) for n in names
+    ]
+    mdf.append(signals)
+    mdf.save(run_dir / "damaged.mf4", overwrite=True)
+    mdf.close()
+    out_whole, out_parts = _whole_and_parts(run_dir, "damaged.mf4", "--method", method,
+                                            capsys=capsys)  # fmt: skip
+    assert "not done by chunks" not in out_parts.err and "counter reset" in out_whole.err
+    _same_results(run_dir, out_whole, out_parts)

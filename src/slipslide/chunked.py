@@ -45,8 +45,9 @@ chunk by chunk, so it may differ from the whole log's in its last digits
 (:func:`slipslide.fusion.checks.accelerometer_fit`; the two paths decide differently only
 when it sits within about 1e-12 of the threshold). Speed channels
 (:func:`slipslide.io.chunks.scan_speed_log`) are read as the whole-log path reads them and
-run as counters are, their speeds for counts. MDF4 logs of counters and speed channels
-beside an accelerometer are not done here (:class:`NotChunkable`: the command says it
+run as counters are, their speeds for counts; an MDF4 log of counters is read a range of
+records at a time (:func:`slipslide.io.mdf.mdf_batches`). An accelerometer beside speed
+channels or in an MDF4 log is not done here (:class:`NotChunkable`: the command says it
 takes the whole-log path).
 """
 
@@ -895,8 +896,6 @@ def compensate_if_big(
     if rows is None:
         rows = chunk_rows_for(log_path, axles_path, fused=fused)
     if rows is None:
-        if _is_mdf(log_path) and not _speeds_only(axles_path):
-            whole("an MDF4 log of counters is not read by chunks")
         return None
     if whole_log_reason is not None:
         whole(whole_log_reason)
@@ -910,22 +909,6 @@ def compensate_if_big(
     except NotChunkable as exc:
         whole(f"{exc} (not done by chunks)")
         return None
-
-
-def _speeds_only(axles_path: str | Path) -> bool:
-    """Whether every axle of the axles file is a speed channel (False if unreadable)."""
-    from slipslide.io.memory import speeds_only
-
-    return speeds_only(axles_path)
-
-
-def _is_mdf(log_path: str | Path) -> bool:
-    from slipslide.io import formats
-
-    try:
-        return formats.input_format(log_path) == "mdf"
-    except Exception:  # the reader names the problem
-        return False
 
 
 def compensate_chunked(
@@ -946,8 +929,8 @@ def compensate_chunked(
     Raises
     ------
     NotChunkable
-        For a run the chunked path does not do: an MDF4 log of counters, speed channels
-        beside an accelerometer (the caller takes the whole-log path).
+        For a run the chunked path does not do: an accelerometer beside speed channels or
+        in an MDF4 log (the caller takes the whole-log path).
     InputError
         For any bad input, as the whole-log path.
     """
@@ -966,10 +949,8 @@ def compensate_chunked(
     config, log_method, settings = run_settings.config, run_settings.method, run_settings.settings
     settings_name, fusion_settings = run_settings.settings_file, run_settings.fusion
     speed = any(a.is_speed for a in config.axles.values())
-    if formats.input_format(log_file) == "mdf" and not all(
-        a.is_speed for a in config.axles.values()
-    ):
-        raise NotChunkable("an MDF4 log of counters")
+    if formats.input_format(log_file) == "mdf" and config.accelerometer is not None:
+        raise NotChunkable("an accelerometer in an MDF4 log")
     if speed and config.accelerometer is not None:
         raise NotChunkable("an accelerometer beside speed channels")
     out_kind = formats.output_format(output)

@@ -183,6 +183,16 @@ def _batches(
 
     file = str(path)
     kind = formats.input_format(path)
+    if kind == "mdf":  # the channels' master is the time (s), as logs.read_log reads it
+        from slipslide.io.mdf import mdf_batches
+
+        collector = logs._Collector(file, logs.TIME, mapping, 0)
+        for t, channels in mdf_batches(path, list(dict.fromkeys(mapping.values())), chunk_rows):
+            yield (
+                collector,
+                {logs.TIME: pa.array(t), **{c: pa.array(v) for c, v in channels.items()}},
+            )
+        return
     if kind == "parquet":
         try:
             pf = pq.ParquetFile(path)
@@ -275,7 +285,7 @@ def scan_log(
     folder: Path,
     accel_column: str | None = None,
 ) -> ScannedLog:
-    """Check and regularise a CSV or Parquet log as :func:`read_log` does, in chunks.
+    """Check and regularise a CSV, Parquet or MDF4 log as :func:`read_log` does, in chunks.
 
     The samples go to a :class:`ChunkStore` in ``folder``; raises :class:`InputError` as
     :func:`read_log` does. ``accel_column``: also the accelerometer channel (field ``a``),

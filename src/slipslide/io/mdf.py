@@ -12,6 +12,7 @@ time stamps, as bus messages do: they are read as one message stream
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -36,9 +37,8 @@ def _open(path: Path) -> Any:
         raise InputError(f"not a readable MDF file: {exc}", file=file) from None
 
 
-def _signal(mdf: Any, name: str, file: str, *, raw: bool) -> tuple[NDArray, NDArray]:
-    """The time stamps (s) and samples of one named channel, refused when missing,
-    ambiguous or not a channel of single values."""
+def _locate(mdf: Any, name: str, file: str) -> tuple[int, int]:
+    """The group and index of one named channel, refused when missing or ambiguous."""
     where = mdf.channels_db.get(name, ())
     if not where:
         known = sorted(mdf.channels_db)
@@ -52,7 +52,23 @@ def _signal(mdf: Any, name: str, file: str, *, raw: bool) -> tuple[NDArray, NDAr
             file=file,
             field=name,
         )
-    signal = mdf.get(name, raw=raw)
+    group, index = where[0]
+    return int(group), int(index)
+
+
+def _signal(
+    mdf: Any, name: str, file: str, *, raw: bool, records: tuple[int, int] | None = None
+) -> tuple[NDArray, NDArray]:
+    """The time stamps (s) and samples of one named channel (``records``: only
+    ``(offset, count)`` of them), refused when missing, ambiguous or not a channel of
+    single values."""
+    group, index = _locate(mdf, name, file)
+    if records is None:
+        signal = mdf.get(group=group, index=index, raw=raw)
+    else:
+        signal = mdf.get(
+            group=group, index=index, raw=raw, record_offset=records[0], record_count=records[1]
+        )
     stamps = np.asarray(signal.timestamps, dtype=np.float64)
     samples = np.asarray(signal.samples)
     if samples.ndim != 1:
@@ -76,17 +92,54 @@ def read_mdf_channels(
             if time is None:
                 time, first = stamps, name
             elif stamps.shape != time.shape or not np.array_equal(stamps, time):
-                raise InputError(
-                    f"is sampled at other times than channel '{first}': the counters must "
-                    "share one time base",
-                    file=file,
-                    field=name,
-                )
+                raise _other_times(name, first, file)
             out[name] = samples
     finally:
         mdf.close()
     assert time is not None
     return time, out
+
+
+def _other_times(name: str, first: str, file: str) -> InputError:
+    return InputError(
+        f"is sampled at other times than channel '{first}': the counters must share one time base",
+        file=file,
+        field=name,
+    )
+
+
+def mdf_batches(
+    path: Path, channels: list[str], records: int
+) -> Iterator[tuple[NDArray[np.float64], dict[str, NDArray]]]:
+    """The shared time (s) and the raw samples of ``channels`` (counters) ``records`` at a
+    time, as :func:`read_mdf_channels` reads them whole: each channel located (missing or
+    ambiguous: refused) before the first batch, its records counted against the first
+    channel's, and each batch's time stamps compared (asammdf reads a range of records,
+    ``MDF.get(record_offset=, record_count=)``, from the data blocks it lies in)."""
+    file = str(path)
+    mdf = _open(path)
+    try:
+        where = {name: _locate(mdf, name, file) for name in channels}
+        cycles = {n: int(mdf.groups[g].channel_group.cycles_nr) for n, (g, _) in where.items()}
+        first = channels[0]
+        for name in channels[1:]:
+            if cycles[name] != cycles[first]:
+                raise _other_times(name, first, file)
+        for a in range(0, cycles[first], records):
+            span = (a, min(records, cycles[first] - a))
+            time: NDArray[np.float64] | None = None
+            out: dict[str, NDArray] = {}
+            for name in channels:
+                stamps, samples = _signal(mdf, name, file, raw=True, records=span)
+                if time is None:
+                    time = stamps
+                elif stamps.shape != time.shape or not np.array_equal(stamps, time):
+                    raise _other_times(name, first, file)
+                out[name] = samples
+            assert time is not None
+            yield time, out
+    finally:
+        mdf.close()
 
 
 def read_mdf_messages(

@@ -173,26 +173,14 @@ def chunk_rows_for(
     """The chunk size ``compensate`` takes by itself for a log: the default chunk when the
     whole-log path would need more than :data:`CHUNKED_ABOVE_BYTES` and more than twice
     the file, or more than the memory available allows (:func:`big_log_bytes`), else
-    None (the whole-log path; always for an MDF4 log of counters, not read by chunks)."""
+    None (the whole-log path)."""
     path = Path(log_path)
     try:
         if not path.is_file():
             return None
-        if formats.input_format(path) == "mdf" and not speeds_only(axles_path):
-            return None
     except (InputError, OSError):
         return None
     return DEFAULT_CHUNK_ROWS if big_log_bytes(log_path, axles_path, fused=fused) else None
-
-
-def speeds_only(axles_path: str | Path) -> bool:
-    """Whether every axle of the axles file is a speed channel (False if unreadable)."""
-    from slipslide.io.config import read_axles
-
-    try:
-        return all(a.is_speed for a in read_axles(str(axles_path)).axles.values())
-    except (InputError, OSError):
-        return False
 
 
 def big_log_bytes(
