@@ -40,6 +40,7 @@ a value that is not a number, or an implausible speed (``|v| > 150 m/s``).
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
@@ -287,6 +288,20 @@ def read_speed_log(
     """A log of speed channels only, on a uniform sample grid (see module)."""
     file = str(p)
     mapping = _speed_mapping(p, axles, columns, None)
+    stream, rate, warnings = _message_stream(p, axles, mapping, sample_rate_hz, file)
+    return _on_grid(stream, rate, max_gap_s, file, warnings, mapping)
+
+
+def _message_stream(
+    p: Path,
+    axles: Mapping[str, Axle],
+    mapping: Mapping[str, str],
+    sample_rate_hz: float | None,
+    file: str,
+) -> tuple[dict[str, object], float, list[str]]:
+    """The messages of a log of speed channels only, checked and repaired (the backlog,
+    the order), as ``{"t", "rows", "values"}``, the grid's rate and the warnings so far
+    (a function of its own: its working arrays are let go when it returns)."""
     if formats.input_format(p) == "mdf":
         from slipslide.io.mdf import read_mdf_messages
 
@@ -374,7 +389,7 @@ def read_speed_log(
         rate = float(sample_rate_hz)
     else:
         rate = float(f"{1.0 / min(shortest):.3g}")
-    return _on_grid(t, rows, values, rate, max_gap_s, file, warnings, mapping)
+    return {"t": t, "rows": rows, "values": values}, rate, warnings
 
 
 def _ranges(rows: list[int]) -> str:
@@ -451,63 +466,97 @@ def _refuse_burst(
 
 
 def _on_grid(
-    t: NDArray[np.float64],
-    rows: NDArray[np.int64],
-    values: dict[str, NDArray[np.float64]],
+    stream: dict[str, object],
     rate: float,
     max_gap_s: float,
     file: str,
     warnings: list[str],
     mapping: Mapping[str, str],
 ) -> Log:
-    """Messages at their nearest samples of a ``rate`` grid; split after long silences."""
+    """Messages at their nearest samples of a ``rate`` grid; split after long silences.
+
+    ``stream`` holds the messages' ``t``, ``rows`` and ``values`` (per channel), and is
+    emptied as they are used: each array of the messages is let go once the grid no longer
+    needs it (a message stream of millions of rows is several of its arrays at once)."""
+    t: NDArray[np.float64] = stream.pop("t")  # type: ignore[assignment]
+    rows: NDArray[np.int64] = stream.pop("rows")  # type: ignore[assignment]
+    values: dict[str, NDArray[np.float64]] = stream.pop("values")  # type: ignore[assignment]
     T = 1.0 / rate
     any_msg = np.zeros(t.size, dtype=bool)
     for v in values.values():
         any_msg |= np.isfinite(v)
     msg = np.flatnonzero(any_msg)
+    del any_msg
+    per_channel = []
+    for name, v in values.items():
+        steps = np.diff(t[np.isfinite(v)])
+        per_channel.append(f"'{name}' {1.0 / _median_step(steps):.3g} Hz")
+    del steps
     tm = t[msg]
+    del t
     gaps = np.diff(tm)
     long_gap = np.flatnonzero(gaps > max_gap_s + 1e-12)  # after message msg[i]
-    group_of = np.zeros(msg.size, np.int64)
-    group_of[long_gap + 1] = 1
-    group_of = np.cumsum(group_of)
+    # what the gaps say (said after the averaging below)
+    gap_lines = []
+    short = np.flatnonzero((gaps > 2.5 * T) & (gaps <= max_gap_s + 1e-12))
+    if short.size:
+        gap_lines.append(
+            f"{file}: {short.size} gap(s) in the messages (longest "
+            f"{float(gaps[short].max()):.3g} s, after row(s) "
+            f"{_list(rows[msg[short]].tolist())}): predicted over by the observer"
+        )
+    for i in long_gap.tolist():
+        gap_lines.append(
+            f"{file}: gap of {float(gaps[i]):.6g} s in the messages between rows "
+            f"{int(rows[msg[i]])} and {int(rows[msg[i + 1]])} is longer than max_gap_s = "
+            f"{max_gap_s:g} s: the log is split there and each part compensated; the distance "
+            "over the gap is estimated from the speeds at its ends"
+        )
+    del gaps, short
+    # the groups between long gaps: messages [bounds[g], bounds[g + 1])
+    bounds = [0, *(long_gap + 1).tolist(), msg.size]
     slot = np.empty(msg.size, np.int64)
     starts: list[int] = []
+    firsts: list[float] = []
     base = 0
-    for g in range(int(group_of[-1]) + 1):
-        where = np.flatnonzero(group_of == g)
-        t0 = tm[where[0]]
-        local = np.rint((tm[where] - t0) * rate).astype(np.int64)
-        slot[where] = base + local
+    for g0, g1 in itertools.pairwise(bounds):
+        t0 = tm[g0]
+        local = np.rint((tm[g0:g1] - t0) * rate).astype(np.int64)
+        slot[g0:g1] = base + local
         starts.append(base)
+        firsts.append(float(t0))
         base += int(local[-1]) + 1
+    del tm
     n = base
     # the time of a sample is the grid's: the distance there is the integral of the
     # speed up to it (a message's own time is within half a period)
     grid_t = np.empty(n)
     for g, s0 in enumerate(starts):
         end = starts[g + 1] if g + 1 < len(starts) else n
-        t0 = tm[np.flatnonzero(group_of == g)[0]]
-        grid_t[s0:end] = t0 + np.arange(end - s0) * T
+        grid_t[s0:end] = firsts[g] + np.arange(end - s0) * T
     time_s = grid_t
     sample_rows = np.zeros(n, np.int64)
-    first = np.unique(slot, return_index=True)[1]
+    # the first message of each sample (slot never decreases: the messages are in order)
+    first = np.flatnonzero(np.concatenate([[True], slot[1:] != slot[:-1]])) if slot.size else slot
     sample_rows[slot[first]] = rows[msg[first]]
+    del first, rows
     speeds: dict[str, NDArray[np.float64]] = {}
-    for name, v in values.items():
-        has = np.isfinite(v[msg])
+    for name in list(values):
+        v = values.pop(name)[msg]
+        has = np.isfinite(v)
         s = slot[has]
         c = np.bincount(s, minlength=n)
         z = np.full(n, np.nan)
-        z[c > 0] = np.bincount(s, weights=v[msg][has], minlength=n)[c > 0] / c[c > 0]
+        z[c > 0] = np.bincount(s, weights=v[has], minlength=n)[c > 0] / c[c > 0]
         shared = int((c[c > 1] - 1).sum())
+        del v, has, s, c
         if shared:
             warnings.append(
                 f"{file}: axle '{name}': {shared} message(s) fall on the same sample as another "
                 f"of the axle (closer than 1/{rate:g} Hz): averaged"
             )
         speeds[name] = z
+    del slot, msg
     segments = [slice(a, b) for a, b in zip(starts, [*starts[1:], n], strict=True)]
     log = Log(
         time_s=time_s,
@@ -522,28 +571,11 @@ def _on_grid(
     for name, z in speeds.items():
         for seg in segments:
             _check_silence(log, z, seg, name, mapping[name], max_gap_s, file)
-    per_channel = []
-    for name, v in values.items():
-        steps = np.diff(t[np.isfinite(v)])
-        per_channel.append(f"'{name}' {1.0 / _median_step(steps):.3g} Hz")
     warnings.insert(
         0,
         f"{file}: speed messages at irregular times (median rate {', '.join(per_channel)}): "
         f"each put on the nearest sample of a {rate:g} Hz grid (at most {500.0 / rate:.3g} ms "
         "off); the observer predicts over the samples without a message",
     )
-    short = np.flatnonzero((gaps > 2.5 * T) & (gaps <= max_gap_s + 1e-12))
-    if short.size:
-        warnings.append(
-            f"{file}: {short.size} gap(s) in the messages (longest "
-            f"{float(gaps[short].max()):.3g} s, after row(s) "
-            f"{_list(rows[msg[short]].tolist())}): predicted over by the observer"
-        )
-    for i in long_gap.tolist():
-        warnings.append(
-            f"{file}: gap of {float(gaps[i]):.6g} s in the messages between rows "
-            f"{int(rows[msg[i]])} and {int(rows[msg[i + 1]])} is longer than max_gap_s = "
-            f"{max_gap_s:g} s: the log is split there and each part compensated; the distance "
-            "over the gap is estimated from the speeds at its ends"
-        )
+    warnings.extend(gap_lines)
     return log
