@@ -2,7 +2,8 @@
 with only a few arrays of the whole log in memory.
 
 :func:`scan_log` streams the file in record batches (pyarrow's CSV streaming reader,
-``ParquetFile.iter_batches``), checks every batch as :func:`read_log` checks the whole
+``ParquetFile.iter_batches``, an MDF4 file's records a range at a time:
+:func:`slipslide.io.mdf.mdf_batches`), checks every batch as :func:`read_log` checks the whole
 (types, finite times, counter ranges, time going backwards, duplicated rows, the rate,
 jitter, gaps, counter resets), and leaves the regularised log on disk in a
 :class:`ChunkStore` (time, data row and raw counters per sample) with its segments and
@@ -10,6 +11,9 @@ warnings. :meth:`ScannedLog.unwrapped` then unwraps each segment's counters chun
 (:func:`~slipslide.counter.unwrap_counts` on each chunk with its neighbours, the spike
 decision carried over the borders). Held in memory over the whole log: the time column
 and the sample periods of its steps (8 bytes each per sample), while the rate is measured.
+:func:`scan_speed_log` reads a log with speed channels: the counters so, each speed
+column whole; a log of speed channels only as :func:`slipslide.io.speeds.read_speed_log`
+reads it (its message stream in memory), then on disk.
 
 The results equal :func:`read_log`'s and :func:`unwrap_counts`'s exactly (the tests compare
 them); only when a file has several problems may a different one be named first (a
