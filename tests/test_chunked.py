@@ -906,3 +906,22 @@ def test_an_mdf4_log_of_counters_by_chunks_equals_the_whole_log(run_dir, method,
                                             capsys=capsys)  # fmt: skip
     assert "not done by chunks" not in out_parts.err and "counter reset" in out_whole.err
     _same_results(run_dir, out_whole, out_parts)
+
+
+def test_a_speed_log_too_big_to_read_is_refused_up_front(speed_dir, monkeypatch, tmp_path):
+    """A log of speed channels only is read whole before it goes by chunks: a reading that
+    would not fit is refused up front (about 120 bytes a message row for 2 channels)."""
+    from slipslide.io.chunks import scan_speed_log
+
+    config = read_axles(speed_dir / "axles.toml")
+    kwargs = {"columns": config.columns, "chunk_rows": ROWS, "folder": tmp_path}
+    rows = memory.estimate_rows(speed_dir / "log.csv", 2)
+    need = rows * (
+        memory.SPEED_READ_BYTES_PER_ROW + 2 * memory.SPEED_READ_BYTES_PER_ROW_PER_CHANNEL
+    )
+    monkeypatch.setattr(memory, "available_bytes", lambda: int(need / memory.HEADROOM) + 1)
+    scan_speed_log(speed_dir / "log.csv", config.axles, **kwargs)  # just fits
+    monkeypatch.setattr(memory, "available_bytes", lambda: int(0.9 * need / memory.HEADROOM))
+    assert memory.chunked_bytes(rows, 2, ROWS) < 0.9 * need  # the chunks would fit
+    with pytest.raises(InputError, match="speed messages would need about"):
+        scan_speed_log(speed_dir / "log.csv", config.axles, **kwargs)

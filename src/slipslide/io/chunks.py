@@ -44,7 +44,11 @@ from slipslide.counter import (
 )
 from slipslide.errors import CounterGlitchError, InputError
 from slipslide.io import formats, logs
-from slipslide.io.memory import DEFAULT_CHUNK_ROWS, check_chunked_memory
+from slipslide.io.memory import (
+    DEFAULT_CHUNK_ROWS,
+    check_chunked_memory,
+    check_speed_read_memory,
+)
 
 
 class ChunkStore:
@@ -844,6 +848,7 @@ def scan_speed_log(
     p = formats.check_regular_file(path, "log file")
     if not counter_axles:
         check_chunked_memory(p, len(axles), chunk_rows)
+        check_speed_read_memory(p, len(axles))
         log = speeds.read_speed_log(p, speed_axles, columns, sample_rate_hz, max_gap_s)
         store, sp = ChunkStore(folder, "log"), ChunkStore(folder, "speeds")
         for a in range(0, log.time_s.size, chunk_rows):

@@ -224,6 +224,40 @@ def check_chunked_memory(path: Path, axles: int, chunk_rows: int) -> None:
         )
 
 
+#: Bytes per message row that reading a log of speed channels only holds at its peak
+#: (:func:`slipslide.io.speeds.read_speed_log`: the messages, their checks and the grid),
+#: and per channel: ``benchmarks/memory.py --speed-mb 200`` measured 111 beyond the
+#: imports for a CSV of 2 channels (11.8 M rows), 189 per message for its MDF4; x1.1.
+SPEED_READ_BYTES_PER_ROW = 40
+SPEED_READ_BYTES_PER_ROW_PER_CHANNEL = 40
+#: Bytes an MDF4 file takes per message at least (a 2-byte value and its 8-byte time
+#: stamp), for the messages it may hold.
+MDF_BYTES_PER_MESSAGE = 10
+
+
+def check_speed_read_memory(path: Path, channels: int) -> None:
+    """Refuse up front a log of speed channels only whose reading (its message stream in
+    memory, :data:`SPEED_READ_BYTES_PER_ROW`) would exceed :data:`HEADROOM` of what is
+    available."""
+    available = available_bytes()
+    if available is None:
+        return
+    if formats.input_format(path) == "mdf":
+        rows = path.stat().st_size // MDF_BYTES_PER_MESSAGE
+        per_row = 2.0 * (SPEED_READ_BYTES_PER_ROW + SPEED_READ_BYTES_PER_ROW_PER_CHANNEL * channels)
+    else:
+        rows = estimate_rows(path, channels)
+        per_row = SPEED_READ_BYTES_PER_ROW + SPEED_READ_BYTES_PER_ROW_PER_CHANNEL * channels
+    needed = rows * per_row
+    if needed > HEADROOM * available:
+        raise InputError(
+            f"about {rows:,} speed messages would need about {_size(needed)} of memory to "
+            f"read (the messages are read whole) and {_size(available)} is available: "
+            "refusing before running out; split the log",
+            file=str(path),
+        )
+
+
 def _size(n: float) -> str:
     for unit in ("B", "KB", "MB", "GB", "TB"):
         if n < 1000 or unit == "TB":
