@@ -226,8 +226,8 @@ def check_chunked_memory(path: Path, axles: int, chunk_rows: int) -> None:
 
 #: Bytes per message row that reading a log of speed channels only holds at its peak
 #: (:func:`slipslide.io.speeds.read_speed_log`: the messages, their checks and the grid),
-#: and per channel: ``benchmarks/memory.py --speed-mb 200`` measured 111 beyond the
-#: imports for a CSV of 2 channels (11.8 M rows), 189 per message for its MDF4; x1.1.
+#: and per channel: ``benchmarks/memory.py --speed-mb 200 --mdf`` measured 112 beyond the
+#: imports for a CSV of 2 channels (11.8 M rows), 90 per message for its MDF4; x1.07.
 SPEED_READ_BYTES_PER_ROW = 40
 SPEED_READ_BYTES_PER_ROW_PER_CHANNEL = 40
 #: Bytes an MDF4 file takes per message at least (a 2-byte value and its 8-byte time
@@ -244,10 +244,9 @@ def check_speed_read_memory(path: Path, channels: int) -> None:
         return
     if formats.input_format(path) == "mdf":
         rows = path.stat().st_size // MDF_BYTES_PER_MESSAGE
-        per_row = 2.0 * (SPEED_READ_BYTES_PER_ROW + SPEED_READ_BYTES_PER_ROW_PER_CHANNEL * channels)
     else:
         rows = estimate_rows(path, channels)
-        per_row = SPEED_READ_BYTES_PER_ROW + SPEED_READ_BYTES_PER_ROW_PER_CHANNEL * channels
+    per_row = SPEED_READ_BYTES_PER_ROW + SPEED_READ_BYTES_PER_ROW_PER_CHANNEL * channels
     needed = rows * per_row
     if needed > HEADROOM * available:
         raise InputError(
