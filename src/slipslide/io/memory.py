@@ -173,10 +173,10 @@ def chunk_rows_for(
     """The chunk size ``compensate`` takes by itself for a log: the default chunk when the
     whole-log path would need more than :data:`CHUNKED_ABOVE_BYTES` and more than twice
     the file, or more than the memory available allows (:func:`big_log_bytes`), else
-    None (the whole-log path; always for MDF4, not read by chunks)."""
+    None (the whole-log path)."""
     path = Path(log_path)
     try:
-        if not path.is_file() or formats.input_format(path) == "mdf":
+        if not path.is_file():
             return None
     except (InputError, OSError):
         return None
@@ -220,6 +220,39 @@ def check_chunked_memory(path: Path, axles: int, chunk_rows: int) -> None:
             f"about {rows:,} rows read by chunks of {chunk_rows:,} would need about "
             f"{_size(needed)} of memory and {_size(available)} is available: refusing "
             "before running out; split the log (or use a smaller --chunk-rows)",
+            file=str(path),
+        )
+
+
+#: Bytes per message row that reading a log of speed channels only holds at its peak
+#: (:func:`slipslide.io.speeds.read_speed_log`: the messages, their checks and the grid),
+#: and per channel: ``benchmarks/memory.py --speed-mb 200 --mdf`` measured 112 beyond the
+#: imports for a CSV of 2 channels (11.8 M rows), 90 per message for its MDF4; x1.07.
+SPEED_READ_BYTES_PER_ROW = 40
+SPEED_READ_BYTES_PER_ROW_PER_CHANNEL = 40
+#: Bytes an MDF4 file takes per message at least (a 2-byte value and its 8-byte time
+#: stamp), for the messages it may hold.
+MDF_BYTES_PER_MESSAGE = 10
+
+
+def check_speed_read_memory(path: Path, channels: int) -> None:
+    """Refuse up front a log of speed channels only whose reading (its message stream in
+    memory, :data:`SPEED_READ_BYTES_PER_ROW`) would exceed :data:`HEADROOM` of what is
+    available."""
+    available = available_bytes()
+    if available is None:
+        return
+    if formats.input_format(path) == "mdf":
+        rows = path.stat().st_size // MDF_BYTES_PER_MESSAGE
+    else:
+        rows = estimate_rows(path, channels)
+    per_row = SPEED_READ_BYTES_PER_ROW + SPEED_READ_BYTES_PER_ROW_PER_CHANNEL * channels
+    needed = rows * per_row
+    if needed > HEADROOM * available:
+        raise InputError(
+            f"about {rows:,} speed messages would need about {_size(needed)} of memory to "
+            f"read (the messages are read whole) and {_size(available)} is available: "
+            "refusing before running out; split the log",
             file=str(path),
         )
 
