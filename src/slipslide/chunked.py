@@ -969,29 +969,19 @@ def compensate_chunked(
     vehicle = config.vehicle or Vehicle()
     folder = temporary_folder(output)
     try:
+        common: dict[str, Any] = {
+            "columns": config.columns,
+            "sample_rate_hz": config.sample_rate_hz,
+            "max_gap_s": settings.max_gap_s,
+            "max_speed_mps": settings.max_speed_mps,
+            "chunk_rows": chunk_rows,
+            "folder": folder,
+        }
         if speed:
-            scanned = scan_speed_log(
-                log_file,
-                config.axles,
-                columns=config.columns,
-                sample_rate_hz=config.sample_rate_hz,
-                max_gap_s=settings.max_gap_s,
-                max_speed_mps=settings.max_speed_mps,
-                chunk_rows=chunk_rows,
-                folder=folder,
-            )
-        else:
-            scanned = scan_log(
-                log_file,
-                config.axles,
-                columns=config.columns,
-                sample_rate_hz=config.sample_rate_hz,
-                max_gap_s=settings.max_gap_s,
-                max_speed_mps=settings.max_speed_mps,
-                chunk_rows=chunk_rows,
-                folder=folder,
-                accel_column=None if config.accelerometer is None else config.accelerometer.column,
-            )
+            scanned = scan_speed_log(log_file, config.axles, **common)
+        else:  # an accelerometer only beside counters (speed channels: NotChunkable above)
+            accel = None if config.accelerometer is None else config.accelerometer.column
+            scanned = scan_log(log_file, config.axles, **common, accel_column=accel)
         starts = {s.start: k for s, k in zip(scanned.segments[1:], scanned.breaks, strict=True)}
         if lone_samples(starts, scanned.size):
             raise NotChunkable("a row alone between two breaks")
