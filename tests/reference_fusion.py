@@ -985,6 +985,16 @@ def fuse_reference(
     y = np.array([q[i] * n0[i].astype(np.float64) for i in range(len(q))])
     f = None if accel is None else np.asarray(accel, dtype=np.float64)
     if smooth:
+        # Step 3 rule 0: a counter that never changes while another counts more than 10 m
+        moves = [bool(np.any(n0[i] != 0)) for i in range(len(q))]
+        furthest = max(q[i] * float(n0[i][-1]) for i in range(len(q)))
+        dead = [i for i in range(len(q)) if not moves[i]] if furthest > 10.0 else []
+        if dead and len(dead) < len(q):
+            live = [i for i in range(len(q)) if i not in dead]
+            part = smoother(
+                y[live], [q[i] for i in live], [powered[i] for i in live], f, a_max, d_max, T, p
+            )
+            return with_dead_axles(part, live, len(q))
         return smoother(y, q, powered, f, a_max, d_max, T, p)
     n_axles = len(q)
     d = np.zeros_like(y)
@@ -993,6 +1003,35 @@ def fuse_reference(
     for i in range(n_axles):
         d[i], v[i], a[i] = observe(y[i], T, p.jerk_rate_std, q[i], start_state(y[i], T, q[i]))
     return causal_filter(d, v, a, y, q, powered, f, a_max, d_max, T, p)
+
+
+def with_dead_axles(part: Output, live: list[int], n_axles: int) -> Output:
+    """Step 3 rule 0: the smoother's output over the live axles, the dead ones put back:
+    state 2 and unused everywhere, their distance the train's (scale 1), raw distance 0."""
+    n = part.distance.size
+
+    def rows(have: np.ndarray, fill, dtype) -> np.ndarray:
+        full = np.empty((n_axles, n), dtype=dtype)
+        for i in range(n_axles):
+            full[i] = have[live.index(i)] if i in live else fill
+        return full
+
+    scales = np.ones(n_axles)
+    for j, i in enumerate(live):
+        scales[i] = part.scales[j]
+    return Output(
+        distance=part.distance,
+        speed=part.speed,
+        accel=part.accel,
+        lo=part.lo,
+        hi=part.hi,
+        state=rows(part.state, 2, np.int8),
+        used=rows(part.used, False, bool),
+        axle_distance=rows(part.axle_distance, part.distance, np.float64),
+        axle_distance_raw=rows(part.axle_distance_raw, 0.0, np.float64),
+        scales=scales,
+        extra={**part.extra, "dead": [i for i in range(n_axles) if i not in live]},
+    )
 
 
 def dead_axles(counts: list[np.ndarray], D: np.ndarray) -> list[int]:

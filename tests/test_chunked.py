@@ -412,17 +412,31 @@ def bad_dir(tmp_path_factory) -> Path:
 def test_the_plausibility_checks_by_chunks_warn_as_over_the_whole_log(bad_dir, log, capsys):
     """A wrong pulses_per_rev and a backward accelerometer: both warned about, the same
     lines by chunks (the counted distances kept on disk, the factors checked once the
-    dead axles are known; the sign before fusing, the axle that never counts left out,
+    dead axles are known; the sign before fusing, the axle that never counts left out
+    (with it in the axles file the log goes to the whole-log path, rule 0; without it by chunks),
     the accelerometer then left out of the fusion); a gap at speed does not hide the sign
     (the samples around a break are left out: the step over the gap had made the
     correlation -0.30, no warning)."""
     err_whole, err_parts = _both_paths(bad_dir, log, axles="axles.toml", capsys=capsys)
-    assert err_parts == err_whole
+    # 'd' never counts: the batch fusion leaves it out of the whole log (docs/fusion.md
+    # Step 3 rule 0), which the chunked path hands to the whole-log one, saying so
+    said = "a counter that never changes while another does (not done by chunks)"
+    fallback = [line for line in err_parts.splitlines(keepends=True) if said in line]
+    assert len(fallback) == 1, err_parts
+    assert err_parts.replace(fallback[0], "") == err_whole
     assert "'b' x0.8" in err_whole and "pulses_per_rev" in err_whole
     assert "axle 'd' never moves" in err_whole
     # declared -1 and reading against the axles: the advice is the other sign
     assert err_whole.count("left out, the train fused from the axles alone") == 1
     assert "set [accelerometer] sign = 1\n" in err_whole
+    _same_fused_outputs(bad_dir, "whole.parquet", "parts.parquet")
+    # without 'd' the checks run by chunks, and say the same
+    live = bad_dir / "live.toml"
+    text = (bad_dir / "axles.toml").read_text()
+    live.write_text(text.replace("[axles.d]\ncircumference_m = 3.0188\npowered = false\n", ""))
+    err_whole, err_parts = _both_paths(bad_dir, log, axles="live.toml", capsys=capsys)
+    assert err_parts == err_whole
+    assert "'b' x0.8" in err_whole and "not done by chunks" not in err_parts
     _same_fused_outputs(bad_dir, "whole.parquet", "parts.parquet")
 
 

@@ -144,15 +144,43 @@ def test_stiction_of_the_only_free_axle_is_bridged_by_the_driven_ones() -> None:
 
 
 def test_a_dead_axle_is_reported_and_left_out() -> None:
+    """Docs/fusion.md Step 3 rule 0: the batch fuses as if the dead axle were not in the
+    file (it was the free-rolling reference while the train started, and pulled the
+    estimate to its standstill: 19 m off on the demo run); the causal filter cannot know
+    and leaves it out once another axle rolls, warning from TrainOdometer."""
     rate = 50.0
     v, x = motion(rate)
-    axles = {"dead": FREE, "good": FREE}
-    c = {"dead": np.zeros(v.size, np.int64), "good": counts(x, FREE)}
-    res = fuse(c, axles, rate)
+    t = np.arange(v.size) / rate
+    rng = np.random.default_rng(3)
+    accel = np.gradient(v, 1.0 / rate) + rng.normal(0.0, 0.03, v.size)
+    axles = {"dead": FREE, "good": DRIVEN, "also": DRIVEN}
+    good = counts(wheel_distance(v + bump(t, 30.0, 4.0, 1.0), rate), DRIVEN)
+    c = {"dead": np.zeros(v.size, np.int64), "good": good, "also": counts(x, DRIVEN)}
+    res = fuse(c, axles, rate, accel=accel)
+    alone = fuse({"good": c["good"], "also": c["also"]}, axles, rate, accel=accel)
     assert res.dead == ["dead"]
-    # until the dead axle stands out (the other rolls faster than 1 m/s) the two disagree
-    # and the train coasts; then it relocks on the rolling one
-    assert np.max(np.abs(res.distance_m - x)) < 1.0
+    for field in ("distance_m", "speed_mps", "accel_mps2", "distance_lo_m", "distance_hi_m"):
+        np.testing.assert_array_equal(getattr(res, field), getattr(alone, field))
+    for name in ("good", "also"):
+        np.testing.assert_array_equal(res.state[name], alone.state[name])
+        np.testing.assert_array_equal(res.axle_distance_m[name], alone.axle_distance_m[name])
+    assert list(res.state) == ["dead", "good", "also"]  # the axles' order kept
+    assert (res.state["dead"] == 2).all() and not res.used["dead"].any()
+    np.testing.assert_array_equal(res.axle_distance_m["dead"], res.distance_m)
+    assert res.scales["dead"] == 1.0
+    whole = [iv for iv in res.intervals if iv.axle == "dead"]
+    assert [(iv.start, iv.end, iv.kind) for iv in whole] == [(0, v.size - 1, "slide")]
+    assert np.max(np.abs(res.distance_m - x)) < 0.5
+    # streaming: a warning once the train has run 10 m, and only of the dead axle
+    odo = TrainOdometer(axles, rate, accel=True)
+    for k in range(v.size):
+        odo.update([int(c["dead"][k]), int(c["good"][k]), int(c["also"][k])], float(accel[k]))
+    dead = [w for w in odo.warnings if "counted no pulse" in w]
+    assert len(dead) == 1 and dead[0].startswith("axle 'dead' has counted no pulse"), odo.warnings
+    # a train that runs less than 10 m: nobody is dead
+    short = np.flatnonzero(x < 9.0)
+    few = {n: c[n][short] for n in c}
+    assert fuse(few, axles, rate, accel=accel[short]).dead == []
 
 
 def test_two_driven_axles_slipping_together_coast_on_the_accelerometer() -> None:

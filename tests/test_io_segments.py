@@ -899,7 +899,8 @@ def test_a_runs_warnings_come_by_row_in_both_paths(tmp_path, capsys):
     at row 1201 before the spikes at rows 51 and 801, the dither at row 1303 before the
     gap at row 1500 or after it by path). Now both paths give the same lines: those
     naming no row first (a dead axle), then by the first row each names; slipslide
-    compensate prints them so."""
+    compensate prints them so. (By chunks without the dead axle: with it the chunked path
+    hands the log to the whole-log one.)"""
     import re
 
     from slipslide.chunked import compensate_chunked
@@ -919,8 +920,12 @@ def test_a_runs_warnings_come_by_row_in_both_paths(tmp_path, capsys):
         "[axles.b]\ncircumference_m = 3.0\n[axles.c]\ncircumference_m = 3.0\n"
     )
     whole = compensate_log(log, axles).warnings
-    chunked = compensate_chunked(log, axles, tmp_path / "out.csv", chunk_rows=300).warnings
-    assert whole == chunked
+    # by chunks without the dead axle (with it the chunked path hands the log to the
+    # whole-log one: docs/fusion.md Step 3 rule 0)
+    live = tmp_path / "live.toml"
+    live.write_text(axles.read_text().replace("[axles.c]\ncircumference_m = 3.0\n", ""))
+    chunked = compensate_chunked(log, live, tmp_path / "out.csv", chunk_rows=300).warnings
+    assert whole[1:] == chunked
     assert whole[0].startswith(f"{log}: axle 'c' never moves"), whole
     firsts = [int(re.search(r"\brows? (\d+)", w).group(1)) for w in whole[1:]]  # type: ignore[union-attr]
     assert firsts == [51, 1201, 1303, 1500], whole

@@ -564,8 +564,9 @@ def differences(res, ref: Output, names: list[str]) -> list[str]:
             if not abs(g[4] - w[4]) <= ATOL:
                 out.append(f"interval correction {g[:4]}: engine {g[4]!r}, reference {w[4]!r}")
                 break
-    # rule 10: dead axles
-    dead = [names[i] for i in dead_axles(ref_counts(ref), ref.distance)]
+    # rules 0 and 10: dead axles (those rule 0 left out, and those rule 10 finds)
+    found = set(dead_axles(ref_counts(ref), ref.distance)) | set(ref.extra.get("dead", []))
+    dead = [names[i] for i in sorted(found)]
     if list(res.dead) != dead:
         out.append(f"dead: engine {list(res.dead)}, reference {dead}")
     return out

@@ -679,6 +679,27 @@ class _Fusion:
         return {"scales": scales, "intervals": intervals.done()}
 
 
+def _counter_stands(scanned: ScannedLog, chunk_rows: int) -> bool:
+    """Whether in some part of the log a counter never changes while another does: the
+    batch fusion may leave that axle out of the part (docs/fusion.md Step 3 rule 0), which
+    the whole-log path decides (the passes by chunks take every axle)."""
+    for seg in scanned.segments:
+        first: NDArray[np.int64] | None = None
+        changed: NDArray[np.bool_] | None = None
+        for a in range(seg.start, seg.stop, chunk_rows):
+            c = scanned.counters(a, min(a + chunk_rows, seg.stop))
+            if c.ndim != 2 or c.shape[1] < 2 or c.shape[0] == 0:
+                return False  # fewer than two counters: nothing to compare
+            if first is None:
+                first = c[0].copy()
+                changed = np.zeros(c.shape[1], dtype=np.bool_)
+            assert changed is not None
+            changed |= (c != first).any(axis=0)
+        if changed is not None and changed.any() and not changed.all():
+            return True
+    return False
+
+
 def _window_end(trusted: NDArray[np.bool_], island_n: int, anchor_n: int = 0) -> int:
     """The last sample of a window (not the log's last) whose result the next window
     cannot change (-1: none), and from which the next window starts.
@@ -985,6 +1006,8 @@ def compensate_chunked(
         starts = {s.start: k for s, k in zip(scanned.segments[1:], scanned.breaks, strict=True)}
         if lone_samples(starts, scanned.size):
             raise NotChunkable("a row alone between two breaks")
+        if fused and _counter_stands(scanned, chunk_rows):
+            raise NotChunkable("a counter that never changes while another does")
         try:
             engine_params(settings, scanned.sample_rate_hz)
         except InputError as exc:

@@ -382,6 +382,105 @@ def fuse(
     >>> bool(abs(res.distance_m[-1] - x[-1]) < 0.1)
     True
     """
+    if smooth:
+        dead = dead_before(counts, axles)
+        if dead and len(dead) < len(counts):
+            live = [name for name in counts if name not in dead]
+            result = _fuse(
+                {name: counts[name] for name in live},
+                axles,
+                sample_rate_hz,
+                accel=accel,
+                vehicle=vehicle,
+                settings=settings,
+                smooth=True,
+                check_accel=check_accel,
+            )
+            return with_dead(result, list(counts), dead)
+    return _fuse(
+        counts,
+        axles,
+        sample_rate_hz,
+        accel=accel,
+        vehicle=vehicle,
+        settings=settings,
+        smooth=smooth,
+        check_accel=check_accel,
+    )
+
+
+DEAD_MOVE_M = 10.0
+"""Docs/fusion.md Step 3 rule 0: an axle whose count never changes while another axle's
+counted distance grows by more than this (m) is dead."""
+
+
+def dead_before(counts: Mapping[str, ArrayLike], axles: Mapping[str, Axle]) -> list[str]:
+    """Docs/fusion.md Step 3 rule 0: the counter axles whose count never changes while
+    another counter axle's counted distance grows by more than :data:`DEAD_MOVE_M`
+    (speed channels are neither)."""
+    moved: dict[str, bool] = {}
+    reach = 0.0
+    for name, c in counts.items():
+        if axles[name].is_speed:
+            continue
+        a = np.asarray(c)
+        moved[name] = bool(a.size and (a != a[0]).any())
+        if a.size:
+            reach = max(reach, float(a[-1] - a[0]) * axles[name].pulse_distance_m)
+    if reach <= DEAD_MOVE_M:
+        return []
+    return [name for name, m in moved.items() if not m]
+
+
+def with_dead(result: FusionResult, names: list[str], dead: list[str]) -> FusionResult:
+    """The batch result of the live axles with the dead ones put back (docs/fusion.md Step 3
+    rule 0): state 2 and not used at every sample, their distance the train's (scale 1),
+    replaced throughout, one interval over the whole log, and reported dead."""
+    N = result.distance_m.size
+    D = result.distance_m
+
+    def put(field: dict[str, Any], value: Any) -> dict[str, Any]:
+        return {name: field[name] if name in field else value() for name in names}
+
+    intervals = list(result.intervals)
+    for name in dead:
+        intervals.append(
+            AxleInterval(
+                axle=name,
+                start=0,
+                end=N - 1,
+                start_s=0.0,
+                end_s=round((N - 1) / result.sample_rate_hz, 9),
+                kind="slide",
+                correction_m=float(D[-1]),
+            )
+        )
+    intervals.sort(key=lambda iv: (iv.start, iv.axle))
+    return dataclasses.replace(
+        result,
+        state=put(result.state, lambda: np.full(N, 2, dtype=np.int8)),
+        used=put(result.used, lambda: np.zeros(N, dtype=np.bool_)),
+        axle_distance_m=put(result.axle_distance_m, lambda: D.copy()),
+        axle_distance_raw_m=put(result.axle_distance_raw_m, lambda: np.zeros(N)),
+        replaced=put(result.replaced, lambda: np.ones(N, dtype=np.bool_)),
+        scales=put(result.scales, lambda: 1.0),
+        intervals=intervals,
+        dead=[name for name in names if name in dead or name in result.dead],
+    )
+
+
+def _fuse(
+    counts: Mapping[str, ArrayLike],
+    axles: Mapping[str, Axle],
+    sample_rate_hz: float,
+    *,
+    accel: ArrayLike | None,
+    vehicle: Vehicle | None,
+    settings: FusionSettings | None,
+    smooth: bool,
+    check_accel: bool,
+) -> FusionResult:
+    """:func:`fuse` over the axles given (Steps 1-3 without rule 0)."""
     from slipslide.engine import fusion as eng
 
     vehicle = vehicle or Vehicle()

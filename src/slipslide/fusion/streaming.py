@@ -233,6 +233,11 @@ class TrainOdometer:
         self._timed: bool | None = None  # rows come with time_s (None: no row yet)
         self._estimate: TrainEstimate | None = None  # the last timed row's
         self._watch = _SignWatch(self.sample_rate_hz) if accel else None
+        # the axles not yet seen to count while the train ran DEAD_MOVE_M (checked once a
+        # second): a dead sensor is warned of, as the batch reports it
+        self._quiet = list(range(n))
+        self._quiet_n = max(1, round(float(sample_rate_hz)))
+        self._quiet_k = 0
         # the axles' states and use as of the last row (copied into each estimate)
         self._state: dict[str, int] = {}
         self._used: dict[str, bool] = {}
@@ -468,6 +473,11 @@ class TrainOdometer:
             self._state = dict(zip(self.names, ax["state"].tolist(), strict=True))
             self._used = dict(zip(self.names, ax["used"].tolist(), strict=True))
         self._first = False
+        if self._quiet:
+            self._quiet_k += 1
+            if self._quiet_k == self._quiet_n:
+                self._quiet_k = 0
+                self._check_quiet()
         watch = self._watch
         if watch is not None:  # the accelerometer's sign, second by second
             watch.fsum += f
@@ -486,6 +496,24 @@ class TrainOdometer:
             self._rec[i] = self._kept
             self._rec_i = i + 1
         return _estimate(self._out.tolist(), self._state.copy(), self._used.copy())
+
+    def _check_quiet(self) -> None:
+        """Warn of each axle that has counted no pulse while the train ran more than
+        :data:`~slipslide.fusion.estimator.DEAD_MOVE_M` (docs/fusion.md Step 3 rule 0: the
+        batch leaves such an axle out of the whole log; a causal unit cannot know it will
+        never move, and leaves it out while it stands, Step 2 rule 2)."""
+        from slipslide.fusion.estimator import DEAD_MOVE_M
+
+        self._quiet = [i for i in self._quiet if self._st[i, 1] == 0]
+        if not self._quiet or not self._out[0] > DEAD_MOVE_M:
+            return
+        for i in self._quiet:
+            self.warnings.append(
+                f"axle '{self.names[i]}' has counted no pulse while the train ran "
+                f"{float(self._out[0]):.0f} m (by row {self._row_no}): a dead sensor? Left "
+                "out while it stands (a batch run leaves it out of the whole log)"
+            )
+        self._quiet = []
 
     def _unwrapped(self, raw: NDArray[np.int64], st: NDArray[np.int64]) -> None:
         """Warn of what the unwrapping of a row found (``st[:, 6]``, the codes of
