@@ -428,6 +428,16 @@ def test_settings_and_vehicle_are_validated() -> None:
         odo.update([3.7])
     with pytest.raises(InputError, match="accelerometer"):
         odo.update([3], accel=0.1)
+    # a row as a mapping of axle name to value, in the axles' order (a new user's dict got
+    # "needs 3 counter values, got ()")
+    two = TrainOdometer({"a": FREE, "b": FREE}, 100.0, record=True)
+    listed = TrainOdometer({"a": FREE, "b": FREE}, 100.0, record=True)
+    for k in range(300):
+        assert two.update({"b": 2 * k, "a": k}) == listed.update([k, 2 * k])
+    with pytest.raises(InputError, match=r"one counter value for each axle \(a, b\), got a$"):
+        two.update({"a": 1})
+    with pytest.raises(InputError, match=r"needs 2 counter values \(one per axle: a, b\), got 0"):
+        two.update([])
 
 
 def test_each_fusion_setting_is_declared_once_and_the_readme_says_the_same() -> None:
@@ -538,6 +548,24 @@ def test_compensate_plot_draws_the_fusion_or_each_axle(tmp_path: Path, capsys) -
     assert code == 0, err
     names = sorted(p.name for p in tmp_path.glob("p-*.png"))
     assert names and "p-train.png" not in names
+
+
+def test_compensate_plot_writes_the_format_its_name_ends_in(tmp_path: Path, capsys) -> None:
+    """A new user's ``--plot fig.pdf`` wrote PNG bytes into fig-train.pdf: a .pdf or .svg
+    name now gets that format; another ending is refused before any work (exit 2, one
+    line, the output not written)."""
+    log, axles = _log(tmp_path)
+    for name, magic in (("g.pdf", b"%PDF"), ("g.svg", b"<?xml")):
+        code, _, err = _run(capsys, "compensate", str(log), "--axles", str(axles),
+                            "-o", str(tmp_path / "g.csv"), "--plot", str(tmp_path / name))  # fmt: skip
+        assert code == 0, err
+        made = tmp_path / name.replace("g.", "g-train.")
+        assert made.read_bytes()[: len(magic)] == magic
+    code, _, err = _run(capsys, "compensate", str(log), "--axles", str(axles),
+                        "-o", str(tmp_path / "h.csv"), "--plot", str(tmp_path / "h.jpg"))  # fmt: skip
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1 and ".png, .pdf or .svg" in err, err
+    assert not (tmp_path / "h.csv").exists()
 
 
 @pytest.mark.parametrize(

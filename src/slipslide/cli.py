@@ -64,8 +64,9 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--json", action="store_true", help="print the summary as JSON")
     c.add_argument(
         "--plot",
-        help="write PNG figures, PLOT with a name inserted: the fusion's train and axles "
-        "(PLOT-train.png); --method paper/truncation: one per axle (PLOT-<axle>.png)",
+        help="write figures (PNG; PDF or SVG for a .pdf or .svg PLOT), PLOT with a name "
+        "inserted: the fusion's train and axles (PLOT-train.png); --method paper/truncation: "
+        "one per axle (PLOT-<axle>.png)",
     )
     c.add_argument(
         "--chunk-rows",
@@ -214,6 +215,10 @@ def _cmd_compensate(args: argparse.Namespace) -> int:
 
     _check_outputs([args.log, args.axles, args.settings], [args.output, args.events])
     _check_outputs([args.log, args.axles, args.settings], [args.plot], tables=False)
+    if args.plot:
+        from slipslide.plotting import figure_format
+
+        figure_format(args.plot)  # an unknown ending is refused before any work
     if _compensate_in_chunks(args):
         return 0
     result = compensate_log(

@@ -28,11 +28,31 @@ def _figure(rows: int, height: float = 2.4, width: float = 10.0) -> tuple[Figure
     return fig, axes
 
 
+#: the figure formats by file ending (matplotlib's own writers, no extra package)
+FORMATS = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
+
+
+def figure_format(path: str | Path) -> str:
+    """The format a figure is written in, from the file's ending: ``.png`` (or none),
+    ``.pdf``, ``.svg``; any other is refused (before a run: ``slipslide compensate``)."""
+    from slipslide.errors import InputError
+
+    suffix = Path(path).suffix.lower()
+    if suffix == "":
+        return "png"
+    if suffix not in FORMATS:
+        raise InputError(
+            f"a figure is written as .png, .pdf or .svg, not {suffix!r}", file=str(path)
+        )
+    return FORMATS[suffix]
+
+
 def save(fig: Figure, path: str | Path) -> Path:
-    """Write ``fig`` as PNG atomically."""
+    """Write ``fig`` atomically, as PNG, PDF or SVG by the file's ending."""
     from slipslide.io.atomic import write_atomic
 
-    write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+    kind = figure_format(path)
+    write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=110, format=kind))
     return Path(path)
 
 

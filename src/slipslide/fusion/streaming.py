@@ -283,11 +283,12 @@ class TrainOdometer:
 
     def update(
         self,
-        counts_row: Sequence[int] | NDArray,
+        counts_row: Sequence[int] | NDArray | Mapping[str, int],
         accel: float | None = None,
         time_s: float | None = None,
     ) -> TrainEstimate:
-        """Take one row of raw counter values (one per axle, in the axles' order).
+        """Take one row of raw counter values (one per axle, in the axles' order, or a
+        mapping of axle name to value).
 
         The first second of rows is buffered: the observers start from the state fitted to
         it when it shows motion (docs/fusion.md Step 1). Until it is full the estimate is
@@ -571,11 +572,26 @@ class TrainOdometer:
         for j, field in enumerate(("state", "used", "candidate", "s")):
             w[5 + j * n : 5 + (j + 1) * n] = ax[field]
 
-    def _checked(self, counts_row: Sequence[int] | NDArray) -> NDArray[np.int64]:
-        """The row as int64 counter values, or a clear error (not a whole number, NaN...)."""
+    def _checked(
+        self, counts_row: Sequence[int] | NDArray | Mapping[str, int]
+    ) -> NDArray[np.int64]:
+        """The row as int64 counter values, or a clear error (not a whole number, NaN...);
+        a mapping of axle name to value is taken in the axles' order."""
+        if isinstance(counts_row, Mapping):
+            if set(counts_row) != set(self.names):
+                raise InputError(
+                    f"needs one counter value for each axle ({', '.join(self.names)}), got "
+                    f"{', '.join(map(str, counts_row)) or 'none'}",
+                    field="counts_row",
+                )
+            counts_row = [counts_row[name] for name in self.names]
         raw = np.asarray(counts_row)
         if raw.shape != (self._n,):
-            raise InputError(f"needs {self._n} counter values, got {raw.shape}", field="counts_row")
+            raise InputError(
+                f"needs {self._n} counter values (one per axle: {', '.join(self.names)}), got "
+                f"{raw.size} (shape {raw.shape})",
+                field="counts_row",
+            )
         finite = raw.dtype.kind == "f" and bool(np.all(np.isfinite(raw)))
         whole = raw.dtype.kind in "iu" or (finite and bool(np.all(raw == np.round(raw))))
         if not whole:
