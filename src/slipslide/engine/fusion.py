@@ -263,6 +263,36 @@ def observe_chunk(
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def observe_pass(
+    y: NDArray,
+    reverse: bool,
+    last: NDArray,
+    start: NDArray[np.float64],
+    ax: Any,
+    T: float,
+    dva: NDArray,
+) -> None:
+    """Step 1 over a whole log as one pass sees it -> ``dva`` (3, n, m), each sample at its
+    own index: the observers' distances, speeds, accelerations from ``start`` at the
+    pass's first sample (``reverse``: the backward pass's, from the last sample, the
+    counters' distances from ``last``; :func:`measured`). The same steps as
+    :func:`causal_pass` takes on its way, so :func:`observed_pass` given ``dva`` is that
+    pass bit for bit: the batch runs each direction's observers once for all its passes."""
+    n, m = y.shape
+    for j in range(m):
+        k = m - 1 - j if reverse else j
+        if reverse:
+            observe_sample(ax, y, k, True, last, j == 0, start, T, ax)
+        else:
+            observe_sample(ax, y, k, False, last, j == 0, start, T, ax)
+        for i in range(n):
+            r = ax[i]
+            dva[0, i, k] = r.d
+            dva[1, i, k] = r.v
+            dva[2, i, k] = r.a
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def restart_from(
     train: Any, ax: Any, p: Any, start: NDArray[np.float64], f: float, out: NDArray
 ) -> None:
@@ -792,6 +822,58 @@ def causal_pass(
                 )
             if keep_scale:
                 scale[i, k] = r.s
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def observed_pass(
+    dva: NDArray,
+    f: NDArray,
+    reverse: bool,
+    train: Any,
+    ax: Any,
+    p: Any,
+    out: NDArray,
+    bias: NDArray,
+    state: NDArray,
+    flags: NDArray,
+) -> None:
+    """:func:`causal_pass` over a whole log (``first``) with its observers' outputs given,
+    ``dva`` (3, n, m) of :func:`observe_pass` in the same direction: Step 2 alone, from
+    ``filter_init`` at the pass's first sample, into the same outputs (no scales'
+    column: the batch keeps none)."""
+    n = dva.shape[1]
+    m = dva.shape[2]
+    tr = train[0]
+    keep_out = out.shape[1] > 0
+    keep_bias = bias.shape[0] > 0
+    keep_state = state.shape[1] > 0
+    for j in range(m):
+        k = m - 1 - j if reverse else j
+        for i in range(n):
+            r = ax[i]
+            r.d = dva[0, i, k]
+            r.v = dva[1, i, k]
+            r.a = dva[2, i, k]
+        fk = -f[k] if reverse else f[k]
+        if j == 0:
+            filter_init(tr, ax, p, fk)
+        else:
+            filter_step(tr, ax, p, fk)
+        if keep_out:
+            out[0, k] = tr.D
+            out[1, k] = tr.V
+            out[2, k] = tr.A
+            out[3, k] = tr.lo
+            out[4, k] = tr.hi
+        if keep_bias:
+            bias[k] = tr.b
+        if keep_state:
+            for i in range(n):
+                r = ax[i]
+                state[i, k] = r.state
+                flags[i, k] = (
+                    (1 if r.anomalous else 0) | (2 if r.candidate else 0) | (4 if r.used else 0)
+                )
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

@@ -450,6 +450,44 @@ def fuse(
         )
         return np.array(ax["s"])
 
+    def observed(
+        dva: NDArray[np.float64],
+        scales: NDArray | None,
+        reverse: bool = False,
+        *,
+        bias: NDArray | None = None,
+        state: NDArray | None = None,
+        flags: NDArray | None = None,
+    ) -> NDArray[np.float64]:
+        """:func:`run` with the observers' outputs given, ``dva`` (3, n, N) of
+        :func:`slipslide.engine.fusion.observe_pass` in the pass's direction (the same
+        bits, :func:`slipslide.engine.fusion.observed_pass`); returns the axles' scales."""
+        ax = axle_records(axl, sample_rate_hz, settings, scales, speed_rows=rows)
+        p = parameters(
+            axl,
+            sample_rate_hz,
+            vehicle,
+            settings,
+            has_accel=has_accel,
+            adaptive=scales is None,
+            reverse=reverse,
+        )
+        train = np.zeros(1, dtype=eng.TRAIN_DTYPE)
+        none_k = np.empty((n, 0), dtype=np.int8)
+        eng.observed_pass(
+            dva,
+            f_arr,
+            reverse,
+            train,
+            ax,
+            p[0],
+            np.empty((5, 0)),
+            np.empty(0) if bias is None else bias,
+            none_k if state is None else state,
+            none_k if flags is None else flags,
+        )
+        return np.array(ax["s"])
+
     def observe() -> NDArray[np.float64]:
         """Step 1 alone: the observers' distances, speeds, accelerations (3, n, N)."""
         dva = np.empty((3, n, N))
@@ -469,23 +507,43 @@ def fuse(
         excluded = (flags & 2) == 0
         z = _compensated(y, out[0], excluded, scale_k)
     else:
-        scales = run(None)  # the adaptive pass: only its scales are kept
-        state2 = np.empty((n, N), dtype=np.int8)
-        flags2 = np.empty((n, N), dtype=np.int8)
-        stateb = np.empty((n, N), dtype=np.int8)
-        flagsb = np.empty((n, N), dtype=np.int8)
-        bias = np.zeros(N)  # the accelerometer's bias (none: 0)
-        # F2 and B are independent given the scales, and the compiled passes release the
-        # GIL: on two cores they run side by side (slipslide.threads: one after the other
-        # where processes share the cores already)
-        if available_threads() > 1:
-            with ThreadPoolExecutor(max_workers=1) as pool:
-                back = pool.submit(run, scales, True, state=stateb, flags=flagsb)
-                run(scales, bias=bias if has_accel else None, state=state2, flags=flags2)
+        # each direction's observers run once (Step 1, the two directions side by side),
+        # for the three passes and the assembly: each pass is then Step 2 alone
+        T = 1.0 / sample_rate_hz
+        dva_f = np.empty((3, n, N))
+        dva_b = np.empty((3, n, N))
+        obs_f = axle_records(axl, sample_rate_hz, settings, speed_rows=rows)
+        obs_b = axle_records(axl, sample_rate_hz, settings, speed_rows=rows)
+        threads = available_threads() > 1
+        with ThreadPoolExecutor(max_workers=1) as pool:
+            back_obs = (
+                pool.submit(eng.observe_pass, y, True, last, behind, obs_b, T, dva_b)
+                if threads
+                else None
+            )
+            eng.observe_pass(y, False, last, ahead, obs_f, T, dva_f)
+            scales = observed(dva_f, None)  # the adaptive pass: only its scales are kept
+            if back_obs is None:
+                eng.observe_pass(y, True, last, behind, obs_b, T, dva_b)
+            else:
+                back_obs.result()
+            state2 = np.empty((n, N), dtype=np.int8)
+            flags2 = np.empty((n, N), dtype=np.int8)
+            stateb = np.empty((n, N), dtype=np.int8)
+            flagsb = np.empty((n, N), dtype=np.int8)
+            bias = np.zeros(N)  # the accelerometer's bias (none: 0)
+            # F2 and B are independent given the scales, and the compiled passes release
+            # the GIL: on two cores they run side by side (slipslide.threads: one after
+            # the other where processes share the cores already)
+            keep_bias = bias if has_accel else None
+            if threads:
+                back = pool.submit(observed, dva_b, scales, True, state=stateb, flags=flagsb)
+                observed(dva_f, scales, bias=keep_bias, state=state2, flags=flags2)
                 back.result()
-        else:
-            run(scales, True, state=stateb, flags=flagsb)
-            run(scales, bias=bias if has_accel else None, state=state2, flags=flags2)
+            else:
+                observed(dva_b, scales, True, state=stateb, flags=flagsb)
+                observed(dva_f, scales, bias=keep_bias, state=state2, flags=flags2)
+        del dva_b
         eng.supported(flagsb, flags2)
         p = parameters(axl, sample_rate_hz, vehicle, settings, has_accel=has_accel, adaptive=False)
         out = np.empty((5, N))
@@ -493,11 +551,10 @@ def fuse(
         # the outputs over the passes' arrays (each sample read before it is written)
         state, used, excluded = state2, flags2.view(np.bool_), flagsb.view(np.bool_)
         unpowered = np.array([ax_.powered is False for ax_ in axl])
-        obs = axle_records(axl, sample_rate_hz, settings, speed_rows=rows)
         eng.smooth_assemble(
             y,
-            np.empty((3, n, 0)),  # the observers run in the assembly
-            obs,
+            dva_f,  # the forward observers' outputs
+            obs_f,
             ahead,
             f_arr,
             scales,
