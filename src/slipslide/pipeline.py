@@ -17,9 +17,10 @@ the engine's output into an :class:`~slipslide.AxleResult`.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import lru_cache
@@ -32,7 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 from slipslide.axle import Axle
 from slipslide.codes import Reason
 from slipslide.compensator.reference import apply_reference
-from slipslide.counter import unwrap_counts
+from slipslide.counter import Unwrapped, unwrap_counts
 from slipslide.engine import layout
 from slipslide.engine.loop import run_axle
 from slipslide.errors import InputError
@@ -562,8 +563,33 @@ def resolve_method(
     return str(method)
 
 
+def unwrap_parts(
+    log: Log, axles: Mapping[str, Axle], max_speed_mps: float
+) -> dict[str, list[Unwrapped]]:
+    """Each counter axle's unwrapped counts, part by part (:attr:`Log.segments`), as both
+    the per-axle runs and :func:`fuse_log` take them: a fused run unwraps each counter
+    once for both (:func:`compensate_log`)."""
+    return {
+        name: [
+            unwrap_counts(
+                log.counters[name][seg],
+                axle,
+                sample_rate_hz=log.sample_rate_hz,
+                max_speed_mps=max_speed_mps,
+            )
+            for seg in log.segments
+        ]
+        for name, axle in axles.items()
+        if not axle.is_speed
+    }
+
+
 def fuse_log(
-    inputs: LogInputs, *, smooth: bool = True, warn: Callable[[str], None] | None = None
+    inputs: LogInputs,
+    *,
+    smooth: bool = True,
+    warn: Callable[[str], None] | None = None,
+    unwrapped: Mapping[str, list[Unwrapped]] | None = None,
 ) -> FusionResult:
     """The fused train odometry of a read log (ALGORITHM.md section 8), segment by segment.
 
@@ -579,6 +605,9 @@ def fuse_log(
     distances (:func:`accelerometer_check`): one that reads against them is left out,
     the log fused as if the axles file declared none, and ``warn`` gets the line that
     says so (without the file's name).
+
+    ``unwrapped``: per counter axle its parts' unwrapped counts (:func:`unwrap_parts`),
+    when the caller has them already; else they are unwrapped here.
     """
     log, config = inputs.log, inputs.config
     names = list(config.axles)
@@ -599,6 +628,9 @@ def fuse_log(
         for name in names:
             if config.axles[name].is_speed:
                 counts[name] = log.speeds[name][seg]
+                continue
+            if unwrapped is not None:
+                counts[name] = unwrapped[name][len(measured)].counts
                 continue
             raw = log.counters[name][seg]
             counts[name] = unwrap_counts(
@@ -957,6 +989,7 @@ def compensate_logged_axle(
     warn: Callable[[str], None] | None = None,
     vehicle: Vehicle | None = None,
     fused: bool = False,
+    unwrapped: list[Unwrapped] | None = None,
 ) -> AxleResult:
     """One axle of a read log (counter or speed channel) under ``settings``: each segment
     on its own, the distance carried over the breaks (as :func:`compensate_log` does);
@@ -965,7 +998,8 @@ def compensate_logged_axle(
     axle (a fused log says it once, :func:`slipslide.segments.fused_wrap_warnings`), and
     a step across a gap beyond the train's reach is left to
     :func:`slipslide.segments.fused_break` (the per-axle methods leave it out here,
-    :func:`slipslide.segments.beyond_reach`)."""
+    :func:`slipslide.segments.beyond_reach`). ``unwrapped``: a counter's parts already
+    unwrapped (:func:`unwrap_parts`), taken in order instead of unwrapping them again."""
     if axle.is_speed:
         return compensate_speed_segments(
             log,
@@ -982,18 +1016,34 @@ def compensate_logged_axle(
         )
     v = vehicle or Vehicle()
     limits = None if fused else (v.max_accel_mps2, v.max_decel_mps2)
+    parts = iter(unwrapped) if unwrapped is not None else None
+
+    def compensate(counts: NDArray[np.int64], t0: float, first: bool) -> AxleResult:
+        if parts is None:
+            return compensate_axle(
+                counts,
+                axle,
+                log.sample_rate_hz,
+                part_settings(settings, first),
+                start_time_s=t0,
+                vehicle=vehicle,
+            )
+        part = next(parts)  # compensate_axle's run, its unwrapping done before
+        return compensate_counts(
+            part.counts,
+            axle,
+            check_rate(log.sample_rate_hz),
+            part_settings(settings, first),
+            start_time_s=t0,
+            spikes=part.spikes,
+            vehicle=vehicle,
+        )
+
     return compensate_segments(
         log,
         name,
         axle,
-        lambda counts, t0, first: compensate_axle(
-            counts,
-            axle,
-            log.sample_rate_hz,
-            part_settings(settings, first),
-            start_time_s=t0,
-            vehicle=vehicle,
-        ),
+        compensate,
         max_speed_mps=settings.max_speed_mps,
         warn=None if fused else warn,
         limits=limits,
@@ -1040,6 +1090,13 @@ def compensate_log(
     log_file = inputs.log_path
     warnings = list(inputs.warnings)
 
+    # a fused run unwraps each counter once, for its own run and the fusion's (a counter
+    # that cannot be unwrapped is reported where it was before: by its own run)
+    unwrapped = None
+    if inputs.method == "fusion":
+        with contextlib.suppress(InputError):
+            unwrapped = unwrap_parts(log, config.axles, settings.max_speed_mps)
+
     def one(name: str) -> AxleResult:
         try:
             return compensate_logged_axle(
@@ -1050,6 +1107,7 @@ def compensate_log(
                 vehicle=config.vehicle,
                 warn=lambda line: warnings.append(f"{log_file}: {line}"),
                 fused=inputs.method == "fusion",
+                unwrapped=None if unwrapped is None else unwrapped.get(name),
             )
         except InputError as exc:
             row = log.row_of(exc.row - 1) if exc.row is not None else None
@@ -1067,14 +1125,14 @@ def compensate_log(
             futures = [pool.submit(one, n) for n in names]
             if inputs.method == "fusion":
                 try:
-                    train = fuse_log(inputs, warn=fused_lines.append)
+                    train = fuse_log(inputs, warn=fused_lines.append, unwrapped=unwrapped)
                 except InputError as exc:
                     failed = exc
             computed = [f.result() for f in futures]
     else:  # slipslide.threads: one after the other where processes share the cores
         computed = [one(n) for n in names]
         if inputs.method == "fusion":
-            train = fuse_log(inputs, warn=fused_lines.append)
+            train = fuse_log(inputs, warn=fused_lines.append, unwrapped=unwrapped)
     if failed is not None:
         raise failed
     if inputs.method == "fusion":
