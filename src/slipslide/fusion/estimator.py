@@ -507,47 +507,44 @@ def fuse(
         excluded = (flags & 2) == 0
         z = _compensated(y, out[0], excluded, scale_k)
     else:
-        # each direction's observers run once (Step 1, the two directions side by side),
-        # for the three passes and the assembly: each pass is then Step 2 alone
+        # the forward observers run once more (Step 1, beside the adaptive pass, which
+        # runs its own) for the forward pass and the assembly, which then run Step 2
+        # alone; the backward pass runs its own (only it needs them). Their outputs
+        # (3, n, N) share one buffer with the assembly's out (5, N) and z (n, N): the
+        # assembly reads each sample's observer outputs before it writes that sample, and
+        # z after the last, so the outputs take no memory of their own (fresh memory
+        # costs the kernel a zeroed page at each first touch)
         T = 1.0 / sample_rate_hz
-        dva_f = np.empty((3, n, N))
-        dva_b = np.empty((3, n, N))
+        buf = np.empty(max(3 * n, n + 5) * N)
+        dva_f = buf[: 3 * n * N].reshape(3, n, N)
         obs_f = axle_records(axl, sample_rate_hz, settings, speed_rows=rows)
-        obs_b = axle_records(axl, sample_rate_hz, settings, speed_rows=rows)
         threads = available_threads() > 1
-        with ThreadPoolExecutor(max_workers=1) as pool:
-            back_obs = (
-                pool.submit(eng.observe_pass, y, True, last, behind, obs_b, T, dva_b)
-                if threads
-                else None
-            )
-            eng.observe_pass(y, False, last, ahead, obs_f, T, dva_f)
-            scales = observed(dva_f, None)  # the adaptive pass: only its scales are kept
-            if back_obs is None:
-                eng.observe_pass(y, True, last, behind, obs_b, T, dva_b)
-            else:
-                back_obs.result()
-            state2 = np.empty((n, N), dtype=np.int8)
-            flags2 = np.empty((n, N), dtype=np.int8)
-            stateb = np.empty((n, N), dtype=np.int8)
-            flagsb = np.empty((n, N), dtype=np.int8)
-            bias = np.zeros(N)  # the accelerometer's bias (none: 0)
+        state2 = np.empty((n, N), dtype=np.int8)
+        flags2 = np.empty((n, N), dtype=np.int8)
+        stateb = np.empty((n, N), dtype=np.int8)
+        flagsb = np.empty((n, N), dtype=np.int8)
+        bias = np.zeros(N)  # the accelerometer's bias (none: 0)
+        keep_bias = bias if has_accel else None
+        if threads:
             # F2 and B are independent given the scales, and the compiled passes release
             # the GIL: on two cores they run side by side (slipslide.threads: one after
             # the other where processes share the cores already)
-            keep_bias = bias if has_accel else None
-            if threads:
-                back = pool.submit(observed, dva_b, scales, True, state=stateb, flags=flagsb)
+            with ThreadPoolExecutor(max_workers=1) as pool:
+                ahead_obs = pool.submit(eng.observe_pass, y, False, last, ahead, obs_f, T, dva_f)
+                scales = run(None)  # the adaptive pass: only its scales are kept
+                ahead_obs.result()
+                back = pool.submit(run, scales, True, state=stateb, flags=flagsb)
                 observed(dva_f, scales, bias=keep_bias, state=state2, flags=flags2)
                 back.result()
-            else:
-                observed(dva_b, scales, True, state=stateb, flags=flagsb)
-                observed(dva_f, scales, bias=keep_bias, state=state2, flags=flags2)
-        del dva_b
+        else:
+            eng.observe_pass(y, False, last, ahead, obs_f, T, dva_f)
+            scales = observed(dva_f, None)
+            run(scales, True, state=stateb, flags=flagsb)
+            observed(dva_f, scales, bias=keep_bias, state=state2, flags=flags2)
         eng.supported(flagsb, flags2)
         p = parameters(axl, sample_rate_hz, vehicle, settings, has_accel=has_accel, adaptive=False)
-        out = np.empty((5, N))
-        z = np.empty((n, N))
+        z = buf[: n * N].reshape(n, N)
+        out = buf[n * N : (n + 5) * N].reshape(5, N)
         # the outputs over the passes' arrays (each sample read before it is written)
         state, used, excluded = state2, flags2.view(np.bool_), flagsb.view(np.bool_)
         unpowered = np.array([ax_.powered is False for ax_ in axl])

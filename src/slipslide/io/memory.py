@@ -131,10 +131,11 @@ def check_memory(path: Path, axles: int, bytes_per_sample: float | None = None) 
 
 #: Bytes per sample and axle of the fused odometry over the whole log (its passes' and the
 #: smoother's arrays): ``benchmarks/memory.py --sim-gb 0.1 --whole`` measured 237
-#: (3.0 GB beyond the imports for 3.2 M rows x 4 axles); the observers' outputs kept for
-#: the passes (:func:`slipslide.fusion.fuse`) added 21 (peak RSS 1258 -> 1439 MB on
-#: ``benchmarks/throughput.py``'s 2.16 M rows x 4 axles).
-FUSION_BYTES_PER_SAMPLE_PER_AXLE = 260
+#: (3.0 GB beyond the imports for 3.2 M rows x 4 axles); the forward observers' outputs
+#: kept for the passes (:func:`slipslide.fusion.fuse`, in the buffer of the smoother's
+#: outputs) added about 4 (peak RSS 1251 -> 1284 MB on ``benchmarks/throughput.py``'s
+#: 2.16 M rows x 4 axles).
+FUSION_BYTES_PER_SAMPLE_PER_AXLE = 245
 #: Samples the chunked path processes at a time by default (:mod:`slipslide.io.chunks`).
 DEFAULT_CHUNK_ROWS = 1 << 18
 #: Whole-log runs whose estimated need is above this (and above twice the file) go by
