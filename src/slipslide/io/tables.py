@@ -17,12 +17,12 @@ import numpy as np
 def write_table(path: str | Path, columns: Mapping[str, Any]) -> None:
     """Write ``columns`` (name -> array or list) to ``path`` in the format its name says.
 
-    Parquet files are written uncompressed, without dictionary encoding, with
-    statistics for ``time_s`` only, and with non-nullable fields for columns that hold
-    no null: measured floats barely compress (snappy saves about 10 %), and each of
-    those choices roughly halves the writer's CPU time (``benchmarks/throughput.py``).
-    Pyarrow writes the file itself (:func:`_parquet_sink`) in pages of up to 1 MiB
-    (:func:`_page_options`).
+    Parquet files are written uncompressed but for the one-byte integer columns
+    (:func:`_codecs`), without dictionary encoding, with statistics for ``time_s`` only,
+    and with non-nullable fields for columns that hold no null: measured floats barely
+    compress (snappy saves about 10 %), and each of those choices roughly halves the
+    writer's CPU time (``benchmarks/throughput.py``). Pyarrow writes the file itself
+    (:func:`_parquet_sink`) in pages of up to 1 MiB (:func:`_page_options`).
     """
     import pyarrow as pa
 
@@ -48,7 +48,7 @@ def write_table(path: str | Path, columns: Mapping[str, Any]) -> None:
                 pq.write_table(
                     table,
                     sink,
-                    compression="none",
+                    compression=_codecs(arrays),
                     use_dictionary=False,
                     write_statistics=stats or False,
                     **_page_options(),
@@ -65,6 +65,23 @@ def write_table(path: str | Path, columns: Mapping[str, Any]) -> None:
                     pacsv.write_csv(table, file, options)
 
     write_atomic(path, write)
+
+
+def _codecs(arrays: Mapping[str, Any]) -> dict[str, str]:
+    """Each Parquet column's codec: snappy for the 8-bit integer columns (the fusion's
+    ``<axle>_slip``, ``_state``, ``_used``), none for the others. Parquet stores an 8-bit
+    integer in 32 bits (its INT32 type, annotated INT(8)): 12 such columns of the
+    benchmark's 2.16 M rows are 104 MB of mostly zeros, which snappy takes down to
+    about 1 MB in less CPU time than the writer spends writing them out (the whole
+    write, best of 3 on a loaded machine: CPU 0.25-0.27 s -> 0.22-0.25 s, 553 -> 454
+    MB). The values and the schema read back the same; a codec is per column chunk in
+    the file, which every Parquet reader decodes."""
+    import pyarrow as pa
+
+    def byte(kind: Any) -> bool:
+        return bool(pa.types.is_integer(kind) and kind.bit_width == 8)
+
+    return {name: "snappy" if byte(a.type) else "none" for name, a in arrays.items()}
 
 
 def _parquet_sink(path: Path) -> Any:
