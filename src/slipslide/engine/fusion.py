@@ -265,26 +265,22 @@ def observe_chunk(
 @njit(cache=True, nogil=True, error_model="numpy")
 def observe_pass(
     y: NDArray,
-    reverse: bool,
-    last: NDArray,
     start: NDArray[np.float64],
     ax: Any,
     T: float,
     dva: NDArray,
+    lo: int,
+    hi: int,
 ) -> None:
-    """Step 1 over a whole log as one pass sees it -> ``dva`` (3, n, m), each sample at its
-    own index: the observers' distances, speeds, accelerations from ``start`` at the
-    pass's first sample (``reverse``: the backward pass's, from the last sample, the
-    counters' distances from ``last``; :func:`measured`). The same steps as
-    :func:`causal_pass` takes on its way, so :func:`observed_pass` given ``dva`` is that
-    pass bit for bit: the batch runs each direction's observers once for all its passes."""
-    n, m = y.shape
-    for j in range(m):
-        k = m - 1 - j if reverse else j
-        if reverse:
-            observe_sample(ax, y, k, True, last, j == 0, start, T, ax)
-        else:
-            observe_sample(ax, y, k, False, last, j == 0, start, T, ax)
+    """Step 1 forwards over samples ``[lo, hi)`` of ``y`` (n, N) -> ``dva`` (3, n, N) at
+    their indices: the observers' distances, speeds, accelerations, from ``start`` at
+    sample 0, else continued from their records ``ax``. The steps :func:`causal_pass`
+    takes on its way, so :func:`observed_pass` given ``dva`` is that pass bit for bit:
+    the batch runs the forward observers once for its forward passes and the assembly."""
+    n = y.shape[0]
+    none = np.empty(0)
+    for k in range(lo, hi):
+        observe_sample(ax, y, k, False, none, k == 0, start, T, ax)
         for i in range(n):
             r = ax[i]
             dva[0, i, k] = r.d
@@ -828,7 +824,8 @@ def causal_pass(
 def observed_pass(
     dva: NDArray,
     f: NDArray,
-    reverse: bool,
+    lo: int,
+    hi: int,
     train: Any,
     ax: Any,
     p: Any,
@@ -837,28 +834,25 @@ def observed_pass(
     state: NDArray,
     flags: NDArray,
 ) -> None:
-    """:func:`causal_pass` over a whole log (``first``) with its observers' outputs given,
-    ``dva`` (3, n, m) of :func:`observe_pass` in the same direction: Step 2 alone, from
-    ``filter_init`` at the pass's first sample, into the same outputs (no scales'
-    column: the batch keeps none)."""
+    """The forward :func:`causal_pass` of a whole log over its samples ``[lo, hi)``, with
+    the observers' outputs given, ``dva`` (3, n, N) of :func:`observe_pass`: Step 2 alone,
+    ``filter_init`` at sample 0, else continued from ``train`` and ``ax``, into the same
+    outputs at the samples' indices (no scales' column: the batch keeps none)."""
     n = dva.shape[1]
-    m = dva.shape[2]
     tr = train[0]
     keep_out = out.shape[1] > 0
     keep_bias = bias.shape[0] > 0
     keep_state = state.shape[1] > 0
-    for j in range(m):
-        k = m - 1 - j if reverse else j
+    for k in range(lo, hi):
         for i in range(n):
             r = ax[i]
             r.d = dva[0, i, k]
             r.v = dva[1, i, k]
             r.a = dva[2, i, k]
-        fk = -f[k] if reverse else f[k]
-        if j == 0:
-            filter_init(tr, ax, p, fk)
+        if k == 0:
+            filter_init(tr, ax, p, f[k])
         else:
-            filter_step(tr, ax, p, fk)
+            filter_step(tr, ax, p, f[k])
         if keep_out:
             out[0, k] = tr.D
             out[1, k] = tr.V

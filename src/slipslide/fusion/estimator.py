@@ -12,7 +12,8 @@ streams.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+import threading
+from collections.abc import Callable, Mapping
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -453,39 +454,40 @@ def fuse(
     def observed(
         dva: NDArray[np.float64],
         scales: NDArray | None,
-        reverse: bool = False,
         *,
+        ready: Callable[[int], int] | None = None,
         bias: NDArray | None = None,
         state: NDArray | None = None,
         flags: NDArray | None = None,
     ) -> NDArray[np.float64]:
-        """:func:`run` with the observers' outputs given, ``dva`` (3, n, N) of
-        :func:`slipslide.engine.fusion.observe_pass` in the pass's direction (the same
-        bits, :func:`slipslide.engine.fusion.observed_pass`); returns the axles' scales."""
+        """The forward :func:`run` with the observers' outputs given, ``dva`` (3, n, N) of
+        :func:`slipslide.engine.fusion.observe_pass` (the same bits,
+        :func:`slipslide.engine.fusion.observed_pass`); returns the axles' scales.
+        ``ready(k)``: the end of the samples from ``k`` on whose outputs are in ``dva``
+        (waiting for them); None: all are."""
         ax = axle_records(axl, sample_rate_hz, settings, scales, speed_rows=rows)
         p = parameters(
-            axl,
-            sample_rate_hz,
-            vehicle,
-            settings,
-            has_accel=has_accel,
-            adaptive=scales is None,
-            reverse=reverse,
+            axl, sample_rate_hz, vehicle, settings, has_accel=has_accel, adaptive=scales is None
         )
         train = np.zeros(1, dtype=eng.TRAIN_DTYPE)
         none_k = np.empty((n, 0), dtype=np.int8)
-        eng.observed_pass(
-            dva,
-            f_arr,
-            reverse,
-            train,
-            ax,
-            p[0],
-            np.empty((5, 0)),
-            np.empty(0) if bias is None else bias,
-            none_k if state is None else state,
-            none_k if flags is None else flags,
-        )
+        k = 0
+        while k < N:
+            end = N if ready is None else ready(k)
+            eng.observed_pass(
+                dva,
+                f_arr,
+                k,
+                end,
+                train,
+                ax,
+                p[0],
+                np.empty((5, 0)),
+                np.empty(0) if bias is None else bias,
+                none_k if state is None else state,
+                none_k if flags is None else flags,
+            )
+            k = end
         return np.array(ax["s"])
 
     def observe() -> NDArray[np.float64]:
@@ -507,9 +509,9 @@ def fuse(
         excluded = (flags & 2) == 0
         z = _compensated(y, out[0], excluded, scale_k)
     else:
-        # the forward observers run once more (Step 1, beside the adaptive pass, which
-        # runs its own) for the forward pass and the assembly, which then run Step 2
-        # alone; the backward pass runs its own (only it needs them). Their outputs
+        # the forward observers run once (Step 1) for the adaptive pass, the forward
+        # pass and the assembly, which then run Step 2 alone; the backward pass runs its
+        # own (only it needs them: a table of them is fresh memory). Their outputs
         # (3, n, N) share one buffer with the assembly's out (5, N) and z (n, N): the
         # assembly reads each sample's observer outputs before it writes that sample, and
         # z after the last, so the outputs take no memory of their own (fresh memory
@@ -526,18 +528,42 @@ def fuse(
         bias = np.zeros(N)  # the accelerometer's bias (none: 0)
         keep_bias = bias if has_accel else None
         if threads:
-            # F2 and B are independent given the scales, and the compiled passes release
-            # the GIL: on two cores they run side by side (slipslide.threads: one after
-            # the other where processes share the cores already)
+            # the forward observers run ahead of the adaptive pass on another thread,
+            # block by block; then F2 and B, independent given the scales, side by side
+            # (the compiled passes release the GIL; slipslide.threads: one after the
+            # other where processes share the cores already)
             with ThreadPoolExecutor(max_workers=1) as pool:
-                ahead_obs = pool.submit(eng.observe_pass, y, False, last, ahead, obs_f, T, dva_f)
-                scales = run(None)  # the adaptive pass: only its scales are kept
+                blocks = range(0, N, _BLOCK)
+                done = [threading.Event() for _ in blocks]
+                observed_ok = [False] * len(done)
+
+                def observe_ahead() -> None:
+                    try:
+                        for j, a in enumerate(blocks):
+                            eng.observe_pass(y, ahead, obs_f, T, dva_f, a, min(N, a + _BLOCK))
+                            observed_ok[j] = True
+                            done[j].set()
+                    finally:
+                        for event in done:  # a failure: nothing waits for it (raised below)
+                            event.set()
+
+                ahead_obs = pool.submit(observe_ahead)
+
+                def ready(k: int) -> int:
+                    j = k // _BLOCK
+                    done[j].wait()
+                    if not observed_ok[j]:
+                        ahead_obs.result()  # its error
+                        raise RuntimeError("the forward observers stopped")  # pragma: no cover
+                    return min(N, (j + 1) * _BLOCK)
+
+                scales = observed(dva_f, None, ready=ready)  # adaptive: only its scales kept
                 ahead_obs.result()
                 back = pool.submit(run, scales, True, state=stateb, flags=flagsb)
                 observed(dva_f, scales, bias=keep_bias, state=state2, flags=flags2)
                 back.result()
         else:
-            eng.observe_pass(y, False, last, ahead, obs_f, T, dva_f)
+            eng.observe_pass(y, ahead, obs_f, T, dva_f, 0, N)
             scales = observed(dva_f, None)
             run(scales, True, state=stateb, flags=flagsb)
             observed(dva_f, scales, bias=keep_bias, state=state2, flags=flags2)
@@ -571,6 +597,10 @@ def fuse(
     raw = y if not y[:, 0].any() else y - y[:, :1]  # (every axle's y(0) is 0)
     result = _result(names, sample_rate_hz, out, state, used, z, raw, scales, smooth, excluded)
     return dataclasses.replace(result, warnings=tuple(said)) if said else result
+
+
+#: Samples the forward observers run ahead of the adaptive pass at a time (:func:`fuse`).
+_BLOCK = 1 << 16
 
 
 def reversed_head(y: NDArray[np.float64], sample_rate_hz: float) -> NDArray[np.float64]:
