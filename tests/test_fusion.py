@@ -387,6 +387,34 @@ def test_one_thread_gives_the_same_result(monkeypatch) -> None:
     assert one.intervals == two.intervals
 
 
+def test_the_adaptive_pass_by_blocks_gives_the_whole_log_pass(monkeypatch) -> None:
+    # on two threads the forward observers run ahead of the adaptive pass block by block
+    # and the pass follows them (fusion.estimator._BLOCK); one thread runs each over the
+    # whole log at once: the same result bit for bit, with block ends inside the slip
+    from slipslide.fusion import estimator
+
+    rate = 100.0
+    v, x = motion(rate, 40.0)
+    t = np.arange(v.size) / rate
+    slip = v + bump(t, 12.0, 2.0, 1.0)
+    axle_a, axle_b = Axle(circumference_m=3.0, powered=False), Axle(circumference_m=2.9)
+    counts_ = {"a": counts(x, axle_a, 0.3), "b": counts(wheel_distance(slip, rate), axle_b, 0.6)}
+    axles = {"a": axle_a, "b": axle_b}
+    monkeypatch.setattr(estimator, "_BLOCK", 701)  # 6 blocks, the last one short
+    monkeypatch.setenv("SLIPSLIDE_THREADS", "2")
+    blocks = fuse(counts_, axles, rate)
+    monkeypatch.setenv("SLIPSLIDE_THREADS", "1")
+    whole = fuse(counts_, axles, rate)
+    assert blocks.intervals and blocks.intervals == whole.intervals
+    assert blocks.scales == whole.scales
+    for field in ("distance_m", "speed_mps", "accel_mps2", "distance_lo_m", "distance_hi_m"):
+        np.testing.assert_array_equal(getattr(blocks, field), getattr(whole, field))
+    for name in axles:
+        np.testing.assert_array_equal(blocks.state[name], whole.state[name])
+        np.testing.assert_array_equal(blocks.used[name], whole.used[name])
+        np.testing.assert_array_equal(blocks.axle_distance_m[name], whole.axle_distance_m[name])
+
+
 def test_settings_and_vehicle_are_validated() -> None:
     with pytest.raises(InputError, match="speed_gate_mps"):
         FusionSettings(speed_gate_mps=0.0)
