@@ -263,6 +263,32 @@ def observe_chunk(
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def observe_pass(
+    y: NDArray,
+    start: NDArray[np.float64],
+    ax: Any,
+    T: float,
+    dva: NDArray,
+    lo: int,
+    hi: int,
+) -> None:
+    """Step 1 forwards over samples ``[lo, hi)`` of ``y`` (n, N) -> ``dva`` (3, n, N) at
+    their indices: the observers' distances, speeds, accelerations, from ``start`` at
+    sample 0, else continued from their records ``ax``. The steps :func:`causal_pass`
+    takes on its way, so :func:`observed_pass` given ``dva`` is that pass bit for bit:
+    the batch runs the forward observers once for its forward passes and the assembly."""
+    n = y.shape[0]
+    none = np.empty(0)
+    for k in range(lo, hi):
+        observe_sample(ax, y, k, False, none, k == 0, start, T, ax)
+        for i in range(n):
+            r = ax[i]
+            dva[0, i, k] = r.d
+            dva[1, i, k] = r.v
+            dva[2, i, k] = r.a
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def restart_from(
     train: Any, ax: Any, p: Any, start: NDArray[np.float64], f: float, out: NDArray
 ) -> None:
@@ -792,6 +818,56 @@ def causal_pass(
                 )
             if keep_scale:
                 scale[i, k] = r.s
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def observed_pass(
+    dva: NDArray,
+    f: NDArray,
+    lo: int,
+    hi: int,
+    train: Any,
+    ax: Any,
+    p: Any,
+    out: NDArray,
+    bias: NDArray,
+    state: NDArray,
+    flags: NDArray,
+) -> None:
+    """The forward :func:`causal_pass` of a whole log over its samples ``[lo, hi)``, with
+    the observers' outputs given, ``dva`` (3, n, N) of :func:`observe_pass`: Step 2 alone,
+    ``filter_init`` at sample 0, else continued from ``train`` and ``ax``, into the same
+    outputs at the samples' indices (no scales' column: the batch keeps none)."""
+    n = dva.shape[1]
+    tr = train[0]
+    keep_out = out.shape[1] > 0
+    keep_bias = bias.shape[0] > 0
+    keep_state = state.shape[1] > 0
+    for k in range(lo, hi):
+        for i in range(n):
+            r = ax[i]
+            r.d = dva[0, i, k]
+            r.v = dva[1, i, k]
+            r.a = dva[2, i, k]
+        if k == 0:
+            filter_init(tr, ax, p, f[k])
+        else:
+            filter_step(tr, ax, p, f[k])
+        if keep_out:
+            out[0, k] = tr.D
+            out[1, k] = tr.V
+            out[2, k] = tr.A
+            out[3, k] = tr.lo
+            out[4, k] = tr.hi
+        if keep_bias:
+            bias[k] = tr.b
+        if keep_state:
+            for i in range(n):
+                r = ax[i]
+                state[i, k] = r.state
+                flags[i, k] = (
+                    (1 if r.anomalous else 0) | (2 if r.candidate else 0) | (4 if r.used else 0)
+                )
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
