@@ -165,6 +165,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("slipslide: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader of stdout went away (``slipslide evaluate ... | head``): not an error
+        # of the run; stdout is pointed at devnull so that Python's flush at exit is quiet
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
     except OSError as exc:
         name = getattr(exc, "filename", None)
         where = f"{name}: " if name else ""
