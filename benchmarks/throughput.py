@@ -312,7 +312,13 @@ def bench_memory(n: int) -> dict:
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     inputs = raw.nbytes
-    outputs = sum(getattr(r, f).nbytes for f in ARRAY_FIELDS)
+    # the result's arrays, each buffer once (some fields are views of one array)
+    buffers: dict[int, int] = {}
+    for name in ARRAY_FIELDS:
+        a = getattr(r, name)
+        base = a if a.base is None else a.base
+        buffers[id(base)] = getattr(base, "nbytes", a.nbytes)
+    outputs = sum(buffers.values())
     return {
         "peak_mb": peak / 1e6,
         "input_mb": inputs / 1e6,
