@@ -767,3 +767,39 @@ def test_streaming_counts_the_sample_into_a_reset_at_the_wheels_pace() -> None:
         est = odo.update([a[i], c[i]])
     assert abs(odo.axle_distance_m["a"] - x[-1]) < 2 * q
     assert abs(est.distance_m - x[-1]) < 2 * q
+
+
+def test_an_axle_that_stops_counting_mid_run_is_warned_of_in_both_paths(tmp_path: Path) -> None:
+    """A new user's free axle stuck from 200 s on: no warning, 1.34 m off. Now a line names
+    the axle and the row it stopped at, the same by chunks; axles that stop together at
+    the end (a stop) are not warned of."""
+    from slipslide.chunked import compensate_chunked
+    from slipslide.pipeline import compensate_log
+
+    rate = 50.0
+    v, x = motion(rate)
+    t = np.arange(v.size) / rate
+    a, b = counts(x, FREE), counts(x, DRIVEN)
+    stuck = a.copy()
+    stuck[3000:] = stuck[3000]  # counts nothing from sample 3001 on (60 s, the train at speed)
+    log = tmp_path / "log.csv"
+    log.write_text(
+        "time_s,a,b\n"
+        + "\n".join(f"{float(t[k])!r},{stuck[k]},{b[k]}" for k in range(v.size))
+        + "\n"
+    )
+    axles = tmp_path / "axles.toml"
+    axles.write_text(
+        f"sample_rate_hz = {rate}\n[axles.a]\ncircumference_m = 3.0188\npowered = false\n"
+        "[axles.b]\ncircumference_m = 2.9714\npowered = true\n"
+    )
+    whole = [w for w in compensate_log(log, axles).warnings if "counts nothing" in w]
+    parts = compensate_chunked(log, axles, tmp_path / "o.csv", chunk_rows=700).warnings
+    assert whole == [w for w in parts if "counts nothing" in w]
+    first = int(np.flatnonzero(stuck == stuck[-1])[0])  # its last pulse's sample
+    assert len(whole) == 1 and f"axle 'a' counts nothing from row {first + 2} on" in whole[0]
+    ok = tmp_path / "ok.csv"
+    ok.write_text(
+        "time_s,a,b\n" + "\n".join(f"{float(t[k])!r},{a[k]},{b[k]}" for k in range(v.size)) + "\n"
+    )
+    assert not [w for w in compensate_log(ok, axles).warnings if "counts nothing" in w]

@@ -1593,6 +1593,17 @@ class _Run:
                     f"{file}: axle '{name}' never moves while the train travels "
                     f"{self.end_D:.0f} m: reported dead and left out"
                 )
+            from slipslide.fusion.checks import stopped_counting, stopped_warnings
+
+            counted = self.counted
+            stopped = stopped_counting(
+                self.names,
+                lambda a, b: counted.read("raw", a, b).T,
+                self.scanned.size,
+                self.chunk_rows,
+            )
+            for line in stopped_warnings(stopped, self.scanned.row_of):
+                self.warnings.append(f"{file}: {line}")
             self.warnings.extend(f"{file}: {line}" for line in self._plausibility())
             if self.accel_line is not None:
                 self.warnings.append(f"{file}: {self.accel_line}")

@@ -1191,6 +1191,14 @@ def compensate_log(
                 f"{log_file}: axle '{name}' never moves while the train travels "
                 f"{train.distance_m[-1]:.0f} m: reported dead and left out"
             )
+        from slipslide.fusion.checks import stopped_counting, stopped_warnings
+
+        names_ = list(train.axle_distance_raw_m)
+        raw_ = np.stack([train.axle_distance_raw_m[name] for name in names_])
+        size = raw_.shape[1]
+        stopped = stopped_counting(names_, lambda a, b: raw_[:, a:b], size, max(size, 1))
+        for line in stopped_warnings(stopped, log.row_of):
+            warnings.append(f"{log_file}: {line}")
         # the accelerometer's sign was checked before fusing (fuse_log)
         for said in (disagreement_warning(train), *fused_lines):
             if said is not None:

@@ -407,3 +407,59 @@ def plausibility_by_chunks(
         raws = raw_of if names else None
         found.append(sign_by_chunks(raws, accel_of, size, rate, chunk_rows, breaks))
     return [w for w in found if w is not None]
+
+
+def stopped_counting(
+    names: Sequence[str],
+    read: Callable[[int, int], NDArray[np.float64]],
+    size: int,
+    chunk_rows: int,
+) -> list[tuple[str, int, float]]:
+    """The axles that stop counting before the log's end while another counts on: each as
+    ``(name, k, metres)``, ``k`` the first sample of its still span to the end, ``metres``
+    what the furthest other axle counted after it, when over
+    :data:`~slipslide.fusion.estimator.DEAD_MOVE_M` (a sensor that died mid-run; the
+    fusion leaves a standing wheel out while another rolls, docs/fusion.md Step 2 rule 2,
+    and this says so). An axle that never counts is the dead axles' case, not this one.
+
+    ``read(a, b)``: the axles' counted distances over samples ``[a, b)``, (n, b - a) m,
+    in order, by chunks of ``chunk_rows`` (the whole log and the chunked path alike).
+    """
+    from slipslide.fusion.estimator import DEAD_MOVE_M
+
+    n = len(names)
+    last = np.full(n, -1, dtype=np.int64)  # the last sample whose value differs from the one before
+    before: NDArray[np.float64] | None = None
+    for a in range(0, size, chunk_rows):
+        r = read(a, min(size, a + chunk_rows))
+        step = np.diff(r, axis=1, prepend=r[:, :1] if before is None else before[:, None])
+        for i in range(n):
+            moved = np.flatnonzero(step[i] != 0)
+            if moved.size:
+                last[i] = a + int(moved[-1])
+        before = r[:, -1].copy()
+    if before is None:
+        return []
+    out = []
+    for i in range(n):
+        k = int(last[i])
+        if k < 0 or k >= size - 1:
+            continue  # never counted (dead), or counted to the end
+        at = read(k, k + 1)[:, 0]
+        others = [before[j] - at[j] for j in range(n) if j != i]
+        gain = max(others, default=0.0)
+        if gain > DEAD_MOVE_M:
+            out.append((names[i], k + 1, float(gain)))
+    return out
+
+
+def stopped_warnings(
+    found: list[tuple[str, int, float]], row_of: Callable[[int], int | None]
+) -> list[str]:
+    """One line for each of :func:`stopped_counting`'s axles (rows as the log counts them)."""
+    return [
+        f"axle '{name}' counts nothing from row {row_of(k)} on, while another axle counts "
+        f"{metres:.0f} m more: a sensor that stopped, or a wheel locked to a stop? Left out "
+        "while it stands"
+        for name, k, metres in found
+    ]
