@@ -372,6 +372,12 @@ def fuse(
     -------
     FusionResult
 
+    Notes
+    -----
+    With ``smooth``, a counter axle that never counts while another counts more than
+    :data:`DEAD_MOVE_M` is left out, as if it were not given (docs/fusion.md Step 3 rule
+    0), and put back in the result: state 2 and unused throughout, the train's distance.
+
     Examples
     --------
     >>> import numpy as np
