@@ -934,3 +934,37 @@ def test_a_runs_warnings_come_by_row_in_both_paths(tmp_path, capsys):
     assert code == 0, err
     said = [err.index(" ".join(w.split())) for w in whole]
     assert said == sorted(said), err
+
+
+def test_resets_that_are_a_narrower_counters_wraps_get_a_hint(tmp_path):
+    """A new user's logger wraps at 15 bits while the axles file says 16: seven "counter
+    reset" warnings and no hint. Now one line per axle asks whether counter_bits is 15,
+    the same by chunks; one reset alone gets no such line."""
+    from slipslide.chunked import compensate_chunked
+    from slipslide.pipeline import compensate_log
+
+    rate = 100.0
+    n = 12000
+    t = np.arange(n) / rate
+    count = np.floor(t * 600.0)  # 30 m/s with 5 cm pulses
+    a = count.astype(np.int64) % 32768  # wraps at 15 bits: at 54.6 s and 109.2 s
+    log, axles = tmp_path / "log.csv", tmp_path / "axles.toml"
+    log.write_text(
+        "time_s,a,b\n" + "\n".join(f"{float(t[k])!r},{a[k]},{a[k]}" for k in range(n)) + "\n"
+    )
+    axles.write_text(
+        "sample_rate_hz = 100.0\n[axles.a]\ncircumference_m = 3.0\npowered = false\n"
+        "counter_bits = 16\n[axles.b]\ncircumference_m = 3.0\ncounter_bits = 16\n"
+    )
+    whole = [w for w in compensate_log(log, axles).warnings if "counter_bits 15" in w]
+    parts = compensate_chunked(log, axles, tmp_path / "o.csv", chunk_rows=1000).warnings
+    assert whole == [w for w in parts if "counter_bits 15" in w]
+    assert len(whole) == 2 and "axle 'a' resets" in whole[0] and "not 16?" in whole[0]
+    one = tmp_path / "one.csv"
+    keep = t < 80.0  # one wrap only
+    one.write_text(
+        "time_s,a,b\n"
+        + "\n".join(f"{float(t[k])!r},{a[k]},{a[k]}" for k in np.flatnonzero(keep))
+        + "\n"
+    )
+    assert not [w for w in compensate_log(one, axles).warnings if "counter_bits" in w]

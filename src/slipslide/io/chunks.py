@@ -446,6 +446,16 @@ def scan_log(
         row = int(filled.read("rows", i, i + 1)[0])
         names, steps = [n for n, _ in resets[i]], [k for _, k in resets[i]]
         warnings.append(logs.reset_warning(file, row, names, steps))
+    for j, (name, axle) in enumerate(axles.items()):
+        pairs = []
+        for i in sorted(resets):
+            if any(n == name for n, _ in resets[i]):
+                values = filled.read("c", i - 1, i + 1)[:, j]
+                pairs.append((int(values[0]), int(values[1])))
+        limit = max_step_pulses(axle, rate, max_speed_mps)
+        hint = logs.bits_hint(file, name, axle, pairs, limit)
+        if hint is not None:
+            warnings.append(hint)
     edges = sorted(starts)
     bounds = [0, *edges, filled.size]
     return ScannedLog(

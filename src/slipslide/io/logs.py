@@ -573,6 +573,31 @@ def implausible_crossings(
     return out
 
 
+def bits_hint(
+    file: str, name: str, axle: Axle, pairs: list[tuple[int, int]], limit: int
+) -> str | None:
+    """A hint when an axle's resets all look like wraps of a narrower counter than its
+    ``counter_bits``: each ``(before, after)`` value pair steps plausibly (at most
+    ``limit`` pulses) modulo the same power of two ``2^b`` below the declared modulus (a
+    logger that wraps at 15 bits while the axles file says 16). At least two resets."""
+    if len(pairs) < 2:
+        return None
+    widths = {int(before).bit_length() for before, _ in pairs}
+    if len(widths) != 1:
+        return None
+    b = widths.pop()
+    m = 1 << b
+    if m >= axle.counter_modulus or any(
+        not 0 < (after - before) % m <= limit for before, after in pairs
+    ):
+        return None
+    return (
+        f"{file}: axle '{name}' resets {len(pairs)} times, each where a {b}-bit counter "
+        f"wraps (just below {m} to just above 0): is its counter_bits {b}, not "
+        f"{axle.counter_bits}?"
+    )
+
+
 def reset_warning(file: str, row: int, names: list[str], steps: list[int]) -> str:
     """The warning for a counter reset or jump of ``names`` at ``row`` (their steps)."""
     what = ", ".join(f"'{n}' (a step of {k} pulses)" for n, k in zip(names, steps, strict=True))
@@ -1002,6 +1027,15 @@ def read_log(
             int((counters[n][i] - counters[n][i - 1]) % axles[n].counter_modulus) for n in resets[i]
         ]
         warnings.append(reset_warning(file, int(rows[i]), resets[i], steps_i))
+    for name, axle in axles.items():
+        pairs = [
+            (int(counters[name][i - 1]), int(counters[name][i]))
+            for i in sorted(resets)
+            if name in resets[i]
+        ]
+        hint = bits_hint(file, name, axle, pairs, max_step_pulses(axle, rate, max_speed_mps))
+        if hint is not None:
+            warnings.append(hint)
     lone = lone_samples(starts, rows.size)
     if lone:
         warnings.append(lone_rows_warning(file, [int(rows[i]) for i in lone]))
