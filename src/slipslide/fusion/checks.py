@@ -418,14 +418,14 @@ def stopped_counting(
     """The axles that stop counting before the log's end while another counts on: each as
     ``(name, k, metres)``, ``k`` the first sample of its still span to the end, ``metres``
     what the furthest other axle counted after it, when over
-    :data:`~slipslide.fusion.estimator.DEAD_MOVE_M` (a sensor that died mid-run; the
+    :data:`~slipslide.fusion.settings.DEAD_MOVE_M` (a sensor that died mid-run; the
     fusion leaves a standing wheel out while another rolls, docs/fusion.md Step 2 rule 2,
     and this says so). An axle that never counts is the dead axles' case, not this one.
 
     ``read(a, b)``: the axles' counted distances over samples ``[a, b)``, (n, b - a) m,
     in order, by chunks of ``chunk_rows`` (the whole log and the chunked path alike).
     """
-    from slipslide.fusion.estimator import DEAD_MOVE_M
+    from slipslide.fusion.settings import DEAD_MOVE_M
 
     n = len(names)
     last = np.full(n, -1, dtype=np.int64)  # the last sample whose value differs from the one before

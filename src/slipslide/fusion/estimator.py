@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from slipslide.axle import Axle
 from slipslide.errors import InputError
-from slipslide.fusion.settings import FusionSettings
+from slipslide.fusion.settings import DEAD_MOVE_M, FusionSettings
 from slipslide.observer.start import fit_start
 from slipslide.threads import available_threads
 from slipslide.vehicle import Vehicle
@@ -414,11 +414,6 @@ def fuse(
         smooth=smooth,
         check_accel=check_accel,
     )
-
-
-DEAD_MOVE_M = 10.0
-"""Docs/fusion.md Step 3 rule 0: an axle whose count never changes while another axle's
-counted distance grows by more than this (m) is dead."""
 
 
 def dead_before(counts: Mapping[str, ArrayLike], axles: Mapping[str, Axle]) -> list[str]:

@@ -13,6 +13,11 @@ from typing import Any
 from slipslide.errors import InputError
 from slipslide.settings import check_fields, describe_fields, setting
 
+#: Docs/fusion.md Step 3 rule 0: an axle whose count never changes while another axle's
+#: counted distance grows by more than this (m) is dead (and the streaming unit warns of
+#: an axle that has counted nothing while the train ran this far).
+DEAD_MOVE_M = 10.0
+
 
 @dataclass(frozen=True, kw_only=True)
 class FusionSettings:

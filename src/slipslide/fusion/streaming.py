@@ -500,10 +500,10 @@ class TrainOdometer:
 
     def _check_quiet(self) -> None:
         """Warn of each axle that has counted no pulse while the train ran more than
-        :data:`~slipslide.fusion.estimator.DEAD_MOVE_M` (docs/fusion.md Step 3 rule 0: the
+        :data:`~slipslide.fusion.settings.DEAD_MOVE_M` (docs/fusion.md Step 3 rule 0: the
         batch leaves such an axle out of the whole log; a causal unit cannot know it will
         never move, and leaves it out while it stands, Step 2 rule 2)."""
-        from slipslide.fusion.estimator import DEAD_MOVE_M
+        from slipslide.fusion.settings import DEAD_MOVE_M
 
         self._quiet = [i for i in self._quiet if self._st[i, 1] == 0]
         if not self._quiet or not self._out[0] > DEAD_MOVE_M:
