@@ -801,23 +801,34 @@ def causal_pass(
             pass_sample(j, k, True, y, f, last, first, start, obs, tr, ax, p)
         else:
             pass_sample(j, k, False, y, f, last, first, start, obs, tr, ax, p)
-        if keep_out:
-            out[0, k] = tr.D
-            out[1, k] = tr.V
-            out[2, k] = tr.A
-            out[3, k] = tr.lo
-            out[4, k] = tr.hi
-        if keep_bias:
-            bias[k] = tr.b
-        for i in range(n):
+        record_sample(k, tr, ax, out, bias, state, flags, keep_out, keep_bias, keep_state)
+        if keep_scale:
+            for i in range(n):
+                scale[i, k] = ax[i].s
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def record_sample(
+    k: int, tr: Any, ax: Any, out: NDArray, bias: NDArray, state: NDArray, flags: NDArray,
+    keep_out: bool, keep_bias: bool, keep_state: bool,
+) -> None:  # fmt: skip
+    """A pass's outputs at sample ``k`` (those it keeps): ``D, V, A, lo, hi``, the bias,
+    each axle's state and flags (1 anomalous, 2 candidate, 4 used)."""
+    if keep_out:
+        out[0, k] = tr.D
+        out[1, k] = tr.V
+        out[2, k] = tr.A
+        out[3, k] = tr.lo
+        out[4, k] = tr.hi
+    if keep_bias:
+        bias[k] = tr.b
+    if keep_state:
+        for i in range(ax.shape[0]):
             r = ax[i]
-            if keep_state:
-                state[i, k] = r.state
-                flags[i, k] = (
-                    (1 if r.anomalous else 0) | (2 if r.candidate else 0) | (4 if r.used else 0)
-                )
-            if keep_scale:
-                scale[i, k] = r.s
+            state[i, k] = r.state
+            flags[i, k] = (
+                (1 if r.anomalous else 0) | (2 if r.candidate else 0) | (4 if r.used else 0)
+            )
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -853,21 +864,7 @@ def observed_pass(
             filter_init(tr, ax, p, f[k])
         else:
             filter_step(tr, ax, p, f[k])
-        if keep_out:
-            out[0, k] = tr.D
-            out[1, k] = tr.V
-            out[2, k] = tr.A
-            out[3, k] = tr.lo
-            out[4, k] = tr.hi
-        if keep_bias:
-            bias[k] = tr.b
-        if keep_state:
-            for i in range(n):
-                r = ax[i]
-                state[i, k] = r.state
-                flags[i, k] = (
-                    (1 if r.anomalous else 0) | (2 if r.candidate else 0) | (4 if r.used else 0)
-                )
+        record_sample(k, tr, ax, out, bias, state, flags, keep_out, keep_bias, keep_state)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
