@@ -508,6 +508,20 @@ def _fuse(
     ahead = observer_starts(y, axl, sample_rate_hz)
     behind = observer_starts(reversed_head(y, sample_rate_hz), axl, sample_rate_hz)
 
+    def pass_parameters(adaptive: bool, reverse: bool = False) -> NDArray:
+        """The engine's parameter record of this fusion's passes (the smoother's share of
+        the tracker with ``smooth``, the causal filter's without)."""
+        return parameters(
+            axl,
+            sample_rate_hz,
+            vehicle,
+            settings,
+            has_accel=has_accel,
+            adaptive=adaptive,
+            reverse=reverse,
+            smoother=smooth,
+        )
+
     def run(
         scales: NDArray | None,
         reverse: bool = False,
@@ -523,16 +537,7 @@ def _fuse(
         scales at its end."""
         ax = axle_records(axl, sample_rate_hz, settings, scales, speed_rows=rows)
         obs = axle_records(axl, sample_rate_hz, settings, speed_rows=rows)
-        p = parameters(
-            axl,
-            sample_rate_hz,
-            vehicle,
-            settings,
-            has_accel=has_accel,
-            adaptive=scales is None,
-            reverse=reverse,
-            smoother=smooth,
-        )
+        p = pass_parameters(scales is None, reverse)
         train = np.zeros(1, dtype=eng.TRAIN_DTYPE)
         none_f, none_k = np.empty((n, 0)), np.empty((n, 0), dtype=np.int8)
         eng.causal_pass(
@@ -569,15 +574,7 @@ def _fuse(
         ``ready(k)``: the end of the samples from ``k`` on whose outputs are in ``dva``
         (waiting for them); None: all are."""
         ax = axle_records(axl, sample_rate_hz, settings, scales, speed_rows=rows)
-        p = parameters(
-            axl,
-            sample_rate_hz,
-            vehicle,
-            settings,
-            has_accel=has_accel,
-            adaptive=scales is None,
-            smoother=True,  # (the smoother's forward passes only)
-        )
+        p = pass_parameters(scales is None)
         train = np.zeros(1, dtype=eng.TRAIN_DTYPE)
         none_k = np.empty((n, 0), dtype=np.int8)
         k = 0
@@ -677,15 +674,7 @@ def _fuse(
             run(scales, True, state=stateb, flags=flagsb)
             observed(dva_f, scales, bias=keep_bias, state=state2, flags=flags2)
         eng.supported(flagsb, flags2)
-        p = parameters(
-            axl,
-            sample_rate_hz,
-            vehicle,
-            settings,
-            has_accel=has_accel,
-            adaptive=False,
-            smoother=True,
-        )
+        p = pass_parameters(False)
         z = buf[: n * N].reshape(n, N)
         out = buf[n * N : (n + 5) * N].reshape(5, N)
         # the outputs over the passes' arrays (each sample read before it is written)
