@@ -908,6 +908,9 @@ class CompensatedLog:
 #: The paper method's detector needs its end threshold above the observer's quantisation
 #: noise: at this share of it or more, intervals open on noise and seldom close.
 NOISE_SHARE_OF_THRESHOLD = 0.75
+#: samples read at a time from the end by the check for axles that stop counting
+#: (fusion.checks.stopped_counting: one chunk on most logs)
+STOPPED_CHUNK = 1 << 16
 
 
 _ROW = re.compile(r"\brows?(?:\(s\))? (\d+)")
@@ -1193,10 +1196,13 @@ def compensate_log(
             )
         from slipslide.fusion.checks import stopped_counting, stopped_warnings
 
-        names_ = list(train.axle_distance_raw_m)
-        raw_ = np.stack([train.axle_distance_raw_m[name] for name in names_])
-        size = raw_.shape[1]
-        stopped = stopped_counting(names_, lambda a, b: raw_[:, a:b], size, max(size, 1))
+        raw_m = train.axle_distance_raw_m
+        stopped = stopped_counting(
+            list(raw_m),
+            lambda a, b: np.stack([column[a:b] for column in raw_m.values()]),
+            train.distance_m.size,
+            STOPPED_CHUNK,
+        )
         for line in stopped_warnings(stopped, log.row_of):
             warnings.append(f"{log_file}: {line}")
         # the accelerometer's sign was checked before fusing (fuse_log)

@@ -21,6 +21,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from slipslide.fusion.settings import DEAD_MOVE_M
+
 if TYPE_CHECKING:  # pragma: no cover (fusion.estimator calls this module before fusing)
     from slipslide.fusion.estimator import FusionResult
 
@@ -423,31 +425,30 @@ def stopped_counting(
     and this says so). An axle that never counts is the dead axles' case, not this one.
 
     ``read(a, b)``: the axles' counted distances over samples ``[a, b)``, (n, b - a) m,
-    in order, by chunks of ``chunk_rows`` (the whole log and the chunked path alike).
+    in order (the whole log and the chunked path alike). Read from the end, ``chunk_rows``
+    samples at a time, until every axle's last change is found: on most logs one chunk.
     """
-    from slipslide.fusion.settings import DEAD_MOVE_M
-
     n = len(names)
-    last = np.full(n, -1, dtype=np.int64)  # the last sample whose value differs from the one before
-    before: NDArray[np.float64] | None = None
-    for a in range(0, size, chunk_rows):
-        r = read(a, min(size, a + chunk_rows))
-        step = np.diff(r, axis=1, prepend=r[:, :1] if before is None else before[:, None])
-        for i in range(n):
-            moved = np.flatnonzero(step[i] != 0)
-            if moved.size:
-                last[i] = a + int(moved[-1])
-        before = r[:, -1].copy()
-    if before is None:
+    if size < 2:
         return []
+    final = read(size - 1, size)[:, 0]
+    last = np.full(n, -1, dtype=np.int64)  # the first sample with each axle's final value
+    b = size
+    while b > 1 and (last < 0).any():
+        a = max(0, b - chunk_rows)
+        r = read(a, b)
+        for i in np.flatnonzero(last < 0).tolist():
+            moved = np.flatnonzero(r[i] != final[i])  # (counted distances only grow)
+            if moved.size:
+                last[i] = a + int(moved[-1]) + 1
+        b = a
     out = []
     for i in range(n):
-        k = int(last[i])
+        k = int(last[i])  # its last pulse: the still span starts after it
         if k < 0 or k >= size - 1:
             continue  # never counted (dead), or counted to the end
         at = read(k, k + 1)[:, 0]
-        others = [before[j] - at[j] for j in range(n) if j != i]
-        gain = max(others, default=0.0)
+        gain = max((final[j] - at[j] for j in range(n) if j != i), default=0.0)
         if gain > DEAD_MOVE_M:
             out.append((names[i], k + 1, float(gain)))
     return out
