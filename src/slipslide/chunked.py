@@ -695,6 +695,8 @@ def _counter_stands(scanned: ScannedLog, chunk_rows: int) -> bool:
                 changed = np.zeros(c.shape[1], dtype=np.bool_)
             assert changed is not None
             changed |= (c != first).any(axis=0)
+            if changed.all():
+                break  # every counter changed in this part (most logs: in its first chunk)
         if changed is not None and changed.any() and not changed.all():
             return True
     return False

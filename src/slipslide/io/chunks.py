@@ -425,6 +425,7 @@ def scan_log(
         )
     gaps = set(gap_after.tolist())
     resets: dict[int, list[tuple[str, int]]] = {}
+    around: dict[str, list[tuple[int, int]]] = {}  # each reset's values before and after it
     part_ends = [*sorted(g + 1 for g in gaps), filled.size]
     for j, (name, axle) in enumerate(axles.items()):
         limit = max_step_pulses(axle, rate, max_speed_mps)
@@ -441,19 +442,15 @@ def scan_log(
                 values = filled.read("c", i - 1, i + 1)[:, j]
                 step = int((int(values[1]) - int(values[0])) % axle.counter_modulus)
                 resets.setdefault(i, []).append((name, step))
+                around.setdefault(name, []).append((int(values[0]), int(values[1])))
     for i in sorted(resets):
         starts[i] = "reset"
         row = int(filled.read("rows", i, i + 1)[0])
         names, steps = [n for n, _ in resets[i]], [k for _, k in resets[i]]
         warnings.append(logs.reset_warning(file, row, names, steps))
-    for j, (name, axle) in enumerate(axles.items()):
-        pairs = []
-        for i in sorted(resets):
-            if any(n == name for n, _ in resets[i]):
-                values = filled.read("c", i - 1, i + 1)[:, j]
-                pairs.append((int(values[0]), int(values[1])))
+    for name, axle in axles.items():
         limit = max_step_pulses(axle, rate, max_speed_mps)
-        hint = logs.bits_hint(file, name, axle, pairs, limit)
+        hint = logs.bits_hint(file, name, axle, around.get(name, []), limit)
         if hint is not None:
             warnings.append(hint)
     edges = sorted(starts)

@@ -1021,19 +1021,19 @@ def read_log(
                     ),
                 )
                 resets.setdefault(i, []).append(name)
+    around: dict[str, list[tuple[int, int]]] = {}  # each reset's values before and after it
     for i in sorted(resets):
         starts[i] = "reset"
         steps_i = [
             int((counters[n][i] - counters[n][i - 1]) % axles[n].counter_modulus) for n in resets[i]
         ]
+        for axle_name in resets[i]:
+            before, after = int(counters[axle_name][i - 1]), int(counters[axle_name][i])
+            around.setdefault(axle_name, []).append((before, after))
         warnings.append(reset_warning(file, int(rows[i]), resets[i], steps_i))
     for name, axle in axles.items():
-        pairs = [
-            (int(counters[name][i - 1]), int(counters[name][i]))
-            for i in sorted(resets)
-            if name in resets[i]
-        ]
-        hint = bits_hint(file, name, axle, pairs, max_step_pulses(axle, rate, max_speed_mps))
+        limit = max_step_pulses(axle, rate, max_speed_mps)
+        hint = bits_hint(file, name, axle, around.get(name, []), limit)
         if hint is not None:
             warnings.append(hint)
     lone = lone_samples(starts, rows.size)
