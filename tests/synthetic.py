@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from slipslide import Axle
@@ -62,3 +64,17 @@ def flicker(n: int, rng: np.random.Generator) -> np.ndarray:
         out[k : k + d] = on
         on, k = not on, k + d
     return out
+
+
+def write_csv(path: Path, cols: dict[str, np.ndarray]) -> None:
+    """A log as CSV: ``time_s`` as exact floats, every other column as integers."""
+    names = list(cols)
+    lines = [",".join(names)]
+    for row in zip(*(cols[n] for n in names), strict=True):
+        lines.append(
+            ",".join(
+                repr(float(v)) if n == "time_s" else str(int(v))
+                for n, v in zip(names, row, strict=True)
+            )
+        )
+    path.write_text("\n".join(lines) + "\n")

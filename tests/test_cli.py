@@ -13,7 +13,7 @@ import pytest
 
 from slipslide import Axle, Settings, compensate_axle
 from slipslide.cli import main
-from synthetic import counts_from_distance, profile, with_ramp
+from synthetic import counts_from_distance, profile, with_ramp, write_csv
 
 AXLES_TOML = """sample_rate_hz = 100.0
 [axles.a1]
@@ -37,19 +37,6 @@ def _log(path: Path, n: int = 3000, seed: int = 3, slips: int = 1) -> dict[str, 
     }
     write_csv(path, cols)
     return cols
-
-
-def write_csv(path: Path, cols: dict[str, np.ndarray]) -> None:
-    names = list(cols)
-    lines = [",".join(names)]
-    for row in zip(*(cols[n] for n in names), strict=True):
-        lines.append(
-            ",".join(
-                repr(float(v)) if n == "time_s" else str(int(v))
-                for n, v in zip(names, row, strict=True)
-            )
-        )
-    path.write_text("\n".join(lines) + "\n")
 
 
 @pytest.fixture

@@ -18,7 +18,7 @@ import pytest
 from slipslide import Axle, fleet
 from slipslide.cli import main
 from slipslide.errors import InputError
-from synthetic import counts_from_distance, profile, with_ramp
+from synthetic import counts_from_distance, profile, with_ramp, write_csv
 
 AXLES_TOML = """sample_rate_hz = 100.0
 [axles.a1]
@@ -50,19 +50,6 @@ def _columns(seed: int, names: tuple[str, str], n: int = 3000) -> dict[str, np.n
     }
 
 
-def _write_csv(path: Path, cols: dict[str, np.ndarray]) -> None:
-    names = list(cols)
-    lines = [",".join(names)]
-    for row in zip(*(cols[n] for n in names), strict=True):
-        lines.append(
-            ",".join(
-                repr(float(v)) if n == "time_s" else str(int(v))
-                for n, v in zip(names, row, strict=True)
-            )
-        )
-    path.write_text("\n".join(lines) + "\n")
-
-
 @pytest.fixture(scope="module")
 def fleet_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """runs/a: two good logs (one with a bridged gap); runs/b: a Parquet log, a broken one."""
@@ -73,15 +60,15 @@ def fleet_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     (root / "b").mkdir()
     (root / "a" / "axles.toml").write_text(AXLES_TOML)
     (root / "b" / "axles.toml").write_text(AXLES_B_TOML)
-    _write_csv(root / "a" / "day1.csv", _columns(1, ("a1", "a3")))
+    write_csv(root / "a" / "day1.csv", _columns(1, ("a1", "a3")))
     gap = _columns(2, ("a1", "a3"))
     keep = np.ones(gap["time_s"].size, bool)
     keep[1500:1503] = False  # 30 ms missing: bridged with a warning
-    _write_csv(root / "a" / "day2.csv", {k: v[keep] for k, v in gap.items()})
+    write_csv(root / "a" / "day2.csv", {k: v[keep] for k, v in gap.items()})
     b = _columns(3, ("b1", "b2"))
     pq.write_table(pa.table(b), root / "b" / "day1.parquet")
     broken = _columns(4, ("b1", "b2"), n=1200)
-    _write_csv(root / "b" / "day2.csv", broken)
+    write_csv(root / "b" / "day2.csv", broken)
     lines = (root / "b" / "day2.csv").read_text().splitlines()
     lines[5] = lines[5].rsplit(",", 1)[0] + ",x12"  # data row 5: not a counter value
     (root / "b" / "day2.csv").write_text("\n".join(lines) + "\n")

@@ -16,7 +16,7 @@ from slipslide import Axle
 from slipslide.counter import unwrap_counts
 from slipslide.errors import InputError
 from slipslide.fusion import FusionSettings, TrainOdometer, Vehicle, fuse
-from synthetic import flicker
+from synthetic import flicker, write_csv
 
 FREE = Axle(circumference_m=3.0188, powered=False)
 DRIVEN = Axle(circumference_m=2.9714, powered=True)
@@ -387,18 +387,23 @@ def test_a_streaming_odometer_from_an_axles_file_reads_it_as_compensate_does(
         TrainOdometer({"a": axle_a}, rate, accel=True, accel_sign=2)
 
 
+def _free_and_slipping(rate: float, seconds: float) -> tuple[dict, dict]:
+    """Counts of a free-rolling axle ``a`` and a driven ``b`` that slips at 12 s."""
+    v, x = motion(rate, seconds)
+    t = np.arange(v.size) / rate
+    slip = v + bump(t, 12.0, 2.0, 1.0)
+    axle_a, axle_b = Axle(circumference_m=3.0, powered=False), Axle(circumference_m=2.9)
+    counts_ = {"a": counts(x, axle_a, 0.3), "b": counts(wheel_distance(slip, rate), axle_b, 0.6)}
+    return counts_, {"a": axle_a, "b": axle_b}
+
+
 def test_one_thread_gives_the_same_result(monkeypatch) -> None:
     # slipslide.threads: a Dask worker (OMP_NUM_THREADS=1) runs F2 and B one after the
     # other, and compensate_log's axles in turn; the result is the same bit for bit
     from slipslide.threads import available_threads
 
     rate = 100.0
-    v, x = motion(rate, 30.0)
-    t = np.arange(v.size) / rate
-    slip = v + bump(t, 12.0, 2.0, 1.0)
-    axle_a, axle_b = Axle(circumference_m=3.0, powered=False), Axle(circumference_m=2.9)
-    counts_ = {"a": counts(x, axle_a, 0.3), "b": counts(wheel_distance(slip, rate), axle_b, 0.6)}
-    axles = {"a": axle_a, "b": axle_b}
+    counts_, axles = _free_and_slipping(rate, 30.0)
     monkeypatch.delenv("SLIPSLIDE_THREADS", raising=False)
     monkeypatch.setenv("OMP_NUM_THREADS", "2")
     assert available_threads() == 2
@@ -422,12 +427,7 @@ def test_the_adaptive_pass_by_blocks_gives_the_whole_log_pass(monkeypatch) -> No
     from slipslide.fusion import estimator
 
     rate = 100.0
-    v, x = motion(rate, 40.0)
-    t = np.arange(v.size) / rate
-    slip = v + bump(t, 12.0, 2.0, 1.0)
-    axle_a, axle_b = Axle(circumference_m=3.0, powered=False), Axle(circumference_m=2.9)
-    counts_ = {"a": counts(x, axle_a, 0.3), "b": counts(wheel_distance(slip, rate), axle_b, 0.6)}
-    axles = {"a": axle_a, "b": axle_b}
+    counts_, axles = _free_and_slipping(rate, 40.0)
     monkeypatch.setattr(estimator, "_BLOCK", 701)  # 6 blocks, the last one short
     monkeypatch.setenv("SLIPSLIDE_THREADS", "2")
     blocks = fuse(counts_, axles, rate)
@@ -783,11 +783,7 @@ def test_an_axle_that_stops_counting_mid_run_is_warned_of_in_both_paths(tmp_path
     stuck = a.copy()
     stuck[3000:] = stuck[3000]  # counts nothing from sample 3001 on (60 s, the train at speed)
     log = tmp_path / "log.csv"
-    log.write_text(
-        "time_s,a,b\n"
-        + "\n".join(f"{float(t[k])!r},{stuck[k]},{b[k]}" for k in range(v.size))
-        + "\n"
-    )
+    write_csv(log, {"time_s": t, "a": stuck, "b": b})
     axles = tmp_path / "axles.toml"
     axles.write_text(
         f"sample_rate_hz = {rate}\n[axles.a]\ncircumference_m = 3.0188\npowered = false\n"
@@ -799,7 +795,5 @@ def test_an_axle_that_stops_counting_mid_run_is_warned_of_in_both_paths(tmp_path
     first = int(np.flatnonzero(stuck == stuck[-1])[0])  # its last pulse's sample
     assert len(whole) == 1 and f"axle 'a' counts nothing from row {first + 2} on" in whole[0]
     ok = tmp_path / "ok.csv"
-    ok.write_text(
-        "time_s,a,b\n" + "\n".join(f"{float(t[k])!r},{a[k]},{b[k]}" for k in range(v.size)) + "\n"
-    )
+    write_csv(ok, {"time_s": t, "a": a, "b": b})
     assert not [w for w in compensate_log(ok, axles).warnings if "counts nothing" in w]

@@ -13,7 +13,7 @@ from slipslide.cli import main
 from slipslide.errors import CounterGlitchError
 from slipslide.io.logs import read_log
 from slipslide.segments import compensate_segments, gap_pulses, part_settings
-from synthetic import counts_from_distance, flicker, profile, with_ramp
+from synthetic import counts_from_distance, flicker, profile, with_ramp, write_csv
 
 AXLE = Axle(circumference_m=3.0188)
 AXLES_TOML = "sample_rate_hz = 100.0\n[axles.a1]\ncircumference_m = 3.0188\n"
@@ -949,9 +949,7 @@ def test_resets_that_are_a_narrower_counters_wraps_get_a_hint(tmp_path):
     count = np.floor(t * 600.0)  # 30 m/s with 5 cm pulses
     a = count.astype(np.int64) % 32768  # wraps at 15 bits: at 54.6 s and 109.2 s
     log, axles = tmp_path / "log.csv", tmp_path / "axles.toml"
-    log.write_text(
-        "time_s,a,b\n" + "\n".join(f"{float(t[k])!r},{a[k]},{a[k]}" for k in range(n)) + "\n"
-    )
+    write_csv(log, {"time_s": t, "a": a, "b": a})
     axles.write_text(
         "sample_rate_hz = 100.0\n[axles.a]\ncircumference_m = 3.0\npowered = false\n"
         "counter_bits = 16\n[axles.b]\ncircumference_m = 3.0\ncounter_bits = 16\n"
@@ -962,9 +960,5 @@ def test_resets_that_are_a_narrower_counters_wraps_get_a_hint(tmp_path):
     assert len(whole) == 2 and "axle 'a' resets" in whole[0] and "not 16?" in whole[0]
     one = tmp_path / "one.csv"
     keep = t < 80.0  # one wrap only
-    one.write_text(
-        "time_s,a,b\n"
-        + "\n".join(f"{float(t[k])!r},{a[k]},{a[k]}" for k in np.flatnonzero(keep))
-        + "\n"
-    )
+    write_csv(one, {"time_s": t[keep], "a": a[keep], "b": a[keep]})
     assert not [w for w in compensate_log(one, axles).warnings if "counter_bits" in w]

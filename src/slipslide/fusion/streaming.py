@@ -54,7 +54,7 @@ from slipslide.fusion.estimator import (
     observer_starts,
     parameters,
 )
-from slipslide.fusion.settings import FusionSettings
+from slipslide.fusion.settings import DEAD_MOVE_M, FusionSettings
 from slipslide.observer.start import start_samples
 from slipslide.vehicle import Vehicle
 
@@ -503,8 +503,6 @@ class TrainOdometer:
         :data:`~slipslide.fusion.settings.DEAD_MOVE_M` (docs/fusion.md Step 3 rule 0: the
         batch leaves such an axle out of the whole log; a causal unit cannot know it will
         never move, and leaves it out while it stands, Step 2 rule 2)."""
-        from slipslide.fusion.settings import DEAD_MOVE_M
-
         self._quiet = [i for i in self._quiet if self._st[i, 1] == 0]
         if not self._quiet or not self._out[0] > DEAD_MOVE_M:
             return
