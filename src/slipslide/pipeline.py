@@ -571,18 +571,20 @@ def unwrap_parts(
     the per-axle runs and :func:`fuse_log` take them: a fused run unwraps each counter
     once for both (:func:`compensate_log`)."""
     return {
-        name: [
-            unwrap_counts(
-                log.counters[name][seg],
-                axle,
-                sample_rate_hz=log.sample_rate_hz,
-                max_speed_mps=max_speed_mps,
-            )
-            for seg in log.segments
-        ]
+        name: [unwrap_part(log, name, axle, seg, max_speed_mps) for seg in log.segments]
         for name, axle in axles.items()
         if not axle.is_speed
     }
+
+
+def unwrap_part(log: Log, name: str, axle: Axle, seg: slice, max_speed_mps: float) -> Unwrapped:
+    """Counter ``name``'s unwrapped counts over one part ``seg`` of the log."""
+    return unwrap_counts(
+        log.counters[name][seg],
+        axle,
+        sample_rate_hz=log.sample_rate_hz,
+        max_speed_mps=max_speed_mps,
+    )
 
 
 def fuse_log(
@@ -633,13 +635,8 @@ def fuse_log(
             if unwrapped is not None:
                 counts[name] = unwrapped[name][len(measured)].counts
                 continue
-            raw = log.counters[name][seg]
-            counts[name] = unwrap_counts(
-                raw,
-                config.axles[name],
-                sample_rate_hz=log.sample_rate_hz,
-                max_speed_mps=inputs.settings.max_speed_mps,
-            ).counts
+            axle = config.axles[name]
+            counts[name] = unwrap_part(log, name, axle, seg, inputs.settings.max_speed_mps).counts
         if seg.stop - seg.start < 2:
             raise InputError(
                 short_part_message(seg.stop - seg.start),
