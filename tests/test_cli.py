@@ -561,3 +561,28 @@ def test_a_counter_too_narrow_for_the_rate_is_refused_naming_the_axle(
     assert err.startswith(f"slipslide: error: {tmp_path / 'log.csv'}, field 'a3': axle 'a3': ")
     assert "6-bit counter (0..63) is too narrow for 10 Hz" in err
     assert not (tmp_path / "o.csv").exists()
+
+
+@pytest.mark.parametrize("chunk_rows", ["0", "400"])
+def test_an_axles_file_without_vehicle_limits_is_warned_of_once(case, capsys, chunk_rows):
+    # found by a new user: without [vehicle] the tram's limits were assumed in silence,
+    # under which a freight train's slips (0.5 m/s^2 beyond its own 0.3) go unflagged
+    args = ["compensate", case["log"], "--axles", case["axles"], "--chunk-rows", chunk_rows]
+    code, _, err = run(capsys, *args, "-o", case["dir"] / "a.csv")
+    assert code == 0, err
+    lines = [w for w in err.splitlines() if "[vehicle]" in w]
+    assert lines == [
+        f"slipslide: warning: {case['axles']}: no [vehicle] table: a tram's limits are assumed"
+        " (up to 1.6 m/s^2 accelerating, 3.2 braking), under which a freight train's slips go"
+        ' unflagged: say class = "freight", "passenger" or "tram" (or max_accel_mps2,'
+        " max_decel_mps2)"
+    ], err
+    for method in ("paper", "truncation"):
+        code, _, err = run(capsys, *args, "-o", case["dir"] / "b.csv", "--method", method)
+        assert code == 0, err
+        assert ("[vehicle]" in err) == (method == "paper"), (method, err)
+    text = case["axles"].read_text()
+    case["axles"].write_text(text.replace("[axles.a1]", '[vehicle]\nclass = "freight"\n[axles.a1]'))
+    code, _, err = run(capsys, *args, "-o", case["dir"] / "c.csv")
+    assert code == 0, err
+    assert "[vehicle]" not in err, err

@@ -797,3 +797,12 @@ def test_an_axle_that_stops_counting_mid_run_is_warned_of_in_both_paths(tmp_path
     ok = tmp_path / "ok.csv"
     write_csv(ok, {"time_s": t, "a": a, "b": b})
     assert not [w for w in compensate_log(ok, axles).warnings if "counts nothing" in w]
+
+
+def test_train_odometer_from_a_file_without_vehicle_limits_warns(tmp_path: Path) -> None:
+    axles = tmp_path / "axles.toml"
+    axles.write_text("sample_rate_hz = 100.0\n[axles.a]\ncircumference_m = 3.0\n")
+    odo = TrainOdometer.from_axles_file(axles)
+    assert len(odo.warnings) == 1 and "no [vehicle] table" in odo.warnings[0], odo.warnings
+    axles.write_text(axles.read_text().replace("[axles.a]", '[vehicle]\nclass = "tram"\n[axles.a]'))
+    assert TrainOdometer.from_axles_file(axles).warnings == []

@@ -139,7 +139,7 @@ def _write_axles(tmp_path: Path, columns: dict[str, np.ndarray], t: np.ndarray) 
         f"{float(t[i])!r}," + ",".join(str(columns[n][i]) for n in names) for i in range(t.size)
     ]
     (tmp_path / "log.csv").write_text("\n".join(lines) + "\n")
-    toml = "sample_rate_hz = 100.0\n"
+    toml = 'sample_rate_hz = 100.0\n[vehicle]\nclass = "tram"\n'
     for n in names:
         toml += f"[axles.{n}]\ncircumference_m = 3.0188\npowered = {str(n != 'free').lower()}\n"
     (tmp_path / "axles.toml").write_text(toml)
@@ -916,7 +916,8 @@ def test_a_runs_warnings_come_by_row_in_both_paths(tmp_path, capsys):
         + "\n"
     )
     axles.write_text(
-        "sample_rate_hz = 100.0\n[axles.a]\ncircumference_m = 3.0\npowered = false\n"
+        'sample_rate_hz = 100.0\n[vehicle]\nclass = "tram"\n'
+        "[axles.a]\ncircumference_m = 3.0\npowered = false\n"
         "[axles.b]\ncircumference_m = 3.0\n[axles.c]\ncircumference_m = 3.0\n"
     )
     whole = compensate_log(log, axles).warnings

@@ -130,7 +130,8 @@ def test_cli_reference_setting(tmp_path: Path, capsys):
     code = main(
         ["compensate", str(log), "--axles", str(axles), "-o", str(out), "--events", str(events)]
     )
-    assert code == 0, capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert code == 0, err
     d = pacsv.read_csv(out).column("tach1_distance_m").to_numpy()
     assert abs(d[-1] - true[-1]) < 0.15
     ev = pacsv.read_csv(events).to_pylist()

@@ -77,7 +77,7 @@ from slipslide.segments import (
 )
 from slipslide.settings import Settings
 from slipslide.threads import available_threads
-from slipslide.vehicle import Vehicle
+from slipslide.vehicle import Vehicle, no_vehicle_message
 
 
 def compensate_counts(
@@ -461,6 +461,8 @@ def read_run_settings(
                 "per-axle method only: the fusion (the default) ignores them (--method "
                 "paper uses them; the fusion's settings go in a [fusion] table)",
             )
+    if config.vehicle is None and log_method in ("fusion", "paper"):
+        implied += (no_vehicle_message(axles_file),)
     # the fusion's per-axle columns are the observer alone (method "raw")
     per_axle = "raw" if log_method == "fusion" else log_method
     settings = read_settings_for(config, settings_name, per_axle, preset)

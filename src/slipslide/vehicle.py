@@ -9,6 +9,7 @@ a freight constant.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from slipslide.errors import InputError
@@ -133,3 +134,16 @@ class Accelerometer:
             return cls(column=values["column"], sign=values.get("sign", 1))
         except InputError as exc:
             raise InputError(exc.message, file=file, field=exc.field) from None
+
+
+def no_vehicle_message(axles_file: str | Path) -> str:
+    """The warning for an axles file without a ``[vehicle]`` table (README, Vehicle limits):
+    the most permissive class's limits are assumed, which a slower train's slips stay
+    under."""
+    v = Vehicle()
+    return (
+        f"{axles_file}: no [vehicle] table: a tram's limits are assumed (up to "
+        f"{v.max_accel_mps2:g} m/s^2 accelerating, {v.max_decel_mps2:g} braking), under which "
+        'a freight train\'s slips go unflagged: say class = "freight", "passenger" or '
+        '"tram" (or max_accel_mps2, max_decel_mps2)'
+    )

@@ -56,7 +56,7 @@ from slipslide.fusion.estimator import (
 )
 from slipslide.fusion.settings import DEAD_MOVE_M, FusionSettings
 from slipslide.observer.start import start_samples
-from slipslide.vehicle import Vehicle
+from slipslide.vehicle import Vehicle, no_vehicle_message
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -271,7 +271,7 @@ class TrainOdometer:
         if settings is None:
             settings = FusionSettings.from_mapping(dict(config.fusion), file=str(path))
         meter = config.accelerometer
-        return cls(
+        odometer = cls(
             config.axles,
             rate,
             vehicle=config.vehicle,
@@ -280,6 +280,9 @@ class TrainOdometer:
             accel_sign=meter.sign if meter is not None else 1,
             record=record,
         )
+        if config.vehicle is None:
+            odometer.warnings.append(no_vehicle_message(path))
+        return odometer
 
     def update(
         self,
