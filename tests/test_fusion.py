@@ -806,3 +806,45 @@ def test_train_odometer_from_a_file_without_vehicle_limits_warns(tmp_path: Path)
     assert len(odo.warnings) == 1 and "no [vehicle] table" in odo.warnings[0], odo.warnings
     axles.write_text(axles.read_text().replace("[axles.a]", '[vehicle]\nclass = "tram"\n[axles.a]'))
     assert TrainOdometer.from_axles_file(axles).warnings == []
+
+
+def test_streaming_warns_of_dither_once_an_axle_and_of_a_spike_on_the_last_row(
+    tmp_path: Path,
+) -> None:
+    """A new user's finding: the batch warned of held dither and of a one-sample spike on
+    a log's last row, the streaming unit of neither. Now it warns of each axle's first
+    dither (in the buffered first second too) and, at finish(), of a value held on the
+    last row, naming the rows the batch names."""
+    import re
+
+    from slipslide.pipeline import compensate_log
+
+    rate = 100.0
+    t = np.arange(0.0, 30.0, 1 / rate)
+    x = wheel_distance(np.minimum(t, 10.0), rate)
+    c = np.floor(x / (3.0 / 60)).astype(np.int64) + 1000
+    a, b = c.copy(), c.copy()
+    a[50:60:2] -= 1  # a pulse back, in the first (buffered) second
+    b[2000] = b[1999] - 2  # two back, at 20 s
+    a[-1] += 20000  # a spike on the last row
+    write_csv(tmp_path / "log.csv", {"time_s": t, "a": a, "b": b})
+    axles = tmp_path / "axles.toml"
+    axles.write_text(
+        'sample_rate_hz = 100.0\n[vehicle]\nclass = "tram"\n'
+        "[axles.a]\ncircumference_m = 3.0\npowered = false\n[axles.b]\ncircumference_m = 3.0\n"
+    )
+    batch = compensate_log(tmp_path / "log.csv", axles).warnings
+    odo = TrainOdometer.from_axles_file(axles, record=True)
+    for i in range(t.size):
+        odo.update([a[i], b[i]])
+    assert len([w for w in odo.warnings if "pulses below" in w]) == 2, odo.warnings
+    odo.finish()
+    odo.finish()  # (said once)
+    for name in ("a", "b"):
+        (line,) = [w for w in batch if f"axle '{name}'" in w and "pulses below" in w]
+        (mine,) = [w for w in odo.warnings if f"axle '{name}'" in w and "pulses below" in w]
+        first = re.search(r"rows? (\d+)", line).group(1)  # type: ignore[union-attr]
+        assert f"(row {first};" in mine, (line, mine)
+    (spike,) = [w for w in batch if "spike" in w]
+    (mine,) = [w for w in odo.warnings if "spike" in w]
+    assert "row 3000" in spike and "row 3000," in mine, (spike, mine)

@@ -1306,6 +1306,7 @@ def distance_bounds(p: Any, driven: NDArray, out: NDArray) -> None:
 UNWRAP_HELD = 1
 UNWRAP_RESET = 2
 UNWRAP_SPIKE = 3
+UNWRAP_DITHER = 4
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1322,10 +1323,11 @@ def unwrap_step(st: NDArray, raw: int, first: bool) -> int:
     pace (the batch splits there and takes the train's distance from the other axles).
 
     ``st[6]`` keeps the last value's code, which is returned: 0 an ordinary value
-    (counted, or dither held), :data:`UNWRAP_HELD` an implausible step held,
-    :data:`UNWRAP_RESET` a reset (the held value before it was the counter's first
-    after it started again), :data:`UNWRAP_SPIKE` an ordinary value after a held one
-    (which was a one-sample spike)."""
+    (counted, or dither held once ``st[7]`` is set), :data:`UNWRAP_HELD` an implausible
+    step held, :data:`UNWRAP_RESET` a reset (the held value before it was the counter's
+    first after it started again), :data:`UNWRAP_SPIKE` an ordinary value after a held one
+    (which was a one-sample spike), :data:`UNWRAP_DITHER` dither held while ``st[7]`` is
+    0 (the caller warns of the first and sets it)."""
     if first:
         st[0] = raw
         st[3] = raw
@@ -1345,6 +1347,8 @@ def unwrap_step(st: NDArray, raw: int, first: bool) -> int:
             code = UNWRAP_RESET
         else:  # (after a held one too: the caller takes that one for a spike)
             code = UNWRAP_HELD
+    elif code == 0 and st[7] == 0:  # dither, held: the first is said
+        code = UNWRAP_DITHER
     st[3] = raw
     st[6] = code
     return code
@@ -1364,9 +1368,10 @@ def stream_row(
     """One streamed row of raw counter values: unwrap (:func:`unwrap_step`), Step 1 +
     Step 2, the axles' compensated distances. ``params`` is the parameters' array of one
     record (not the record: numba types a record given from Python by a slow path, 3-4 us
-    a call, against 0.1-0.2 us for an array). ``st`` (n, 7) int64 holds per axle the
+    a call, against 0.1-0.2 us for an array). ``st`` (n, 8) int64 holds per axle the
     last good raw value, the count, the modulus, the raw value seen last, the largest
-    plausible step, the dither (pulses) and the last value's :func:`unwrap_step` code.
+    plausible step, the dither (pulses), the last value's :func:`unwrap_step` code and
+    whether its dither was said (1).
     ``w`` (5 + 7n float64) is the row's outputs then the axles' running values, in one
     array (each argument costs the call from Python about 0.1 us): ``D, V, A, lo, hi``;
     per axle its ``state``, ``used``, ``candidate`` and scale ``s`` after the row; its

@@ -187,9 +187,9 @@ class TrainOdometer:
         self._n = n
         self._shape = (n,)  # a row's
         # per axle (int64): last good raw value, count, counter modulus, raw value seen
-        # last, largest plausible step, dither, the last value's code
+        # last, largest plausible step, dither, the last value's code, dither said
         # (engine.fusion.unwrap_step)
-        self._st = np.zeros((n, 7), dtype=np.int64)
+        self._st = np.zeros((n, 8), dtype=np.int64)
         self._st[:, 2] = [a.counter_modulus for a in self._axles]
         self._st[:, 4] = [
             max_step_pulses(a, float(sample_rate_hz), max_speed_mps) for a in self._axles
@@ -526,7 +526,14 @@ class TrainOdometer:
         eng = self._eng
         for i in np.flatnonzero(st[:, 6]).tolist():
             code, held = int(st[i, 6]), self._held[i]
-            if code == eng.UNWRAP_HELD:
+            if code == eng.UNWRAP_DITHER:  # the first of this axle's, once
+                self._st[i, 7] = self._pst[i, 7] = 1
+                self.warnings.append(
+                    f"axle '{self.names[i]}': a value 1-{DITHER_PULSES} pulses below the "
+                    f"count before it (row {self._row_no}; a wheel rocking at a pulse edge) "
+                    "held at that count, as any later ones are (not warned one by one)"
+                )
+            elif code == eng.UNWRAP_HELD:
                 if held is not None:
                     self._said_of(i, held, reset=False)
                 step = int((int(raw[i]) - int(st[i, 0])) % int(st[i, 2]))
@@ -612,6 +619,10 @@ class TrainOdometer:
             raise InputError("finish() needs TrainOdometer(..., record=True)")
         if self._pending:  # a log shorter than the start fit
             self._flush()
+        for i, held in enumerate(self._held):
+            if held is not None and not held[2]:  # the last row's value held: a spike
+                self._said_of(i, held, reset=False)
+                self._held[i] = (held[0], held[1], True)  # (said: not again)
         rows = np.concatenate([*self._chunks, self._rec[: self._rec_i]])  # (N, 5 + 5n)
         if rows.shape[0] < 2:
             raise InputError("needs at least two rows")
