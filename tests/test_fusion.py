@@ -97,9 +97,12 @@ def test_a_slipping_driven_axle_is_left_out() -> None:
     # its own distance is mended from the train: the slip is gone
     assert abs(res.axle_distance_m["driven"][-1] - x[-1]) < 0.2
     mine = [iv for iv in res.intervals if iv.axle == "driven"]
-    main = min(mine, key=lambda iv: iv.correction_m)
+    assert len(mine) == 1, mine  # one interval: the axle was left out from first to last
+    (main,) = mine
     assert main.kind == "slip" and main.correction_m < -2.0  # the over-reading taken out
-    assert 19.0 < main.start_s < 21.0
+    # the slip begins at 20 s; the backward pass, which sees its rise as a spin-down,
+    # flags 0.25 s of it 1.3 s early (a 0.018 m interval of its own before stop 22)
+    assert 18.5 < main.start_s < 21.0 and 23.0 < main.end_s < 24.0
     assert res.state["driven"][int(21.5 * rate)] == 1
     assert not any(iv.axle == "free" for iv in res.intervals)
 
@@ -848,3 +851,32 @@ def test_streaming_warns_of_dither_once_an_axle_and_of_a_spike_on_the_last_row(
     (spike,) = [w for w in batch if "spike" in w]
     (mine,) = [w for w in odo.warnings if "spike" in w]
     assert "row 3000" in spike and "row 3000," in mine, (spike, mine)
+
+
+@pytest.mark.parametrize("smooth", [True, False])
+def test_slip_bursts_closer_than_the_readmission_are_one_interval(smooth: bool) -> None:
+    """Docs/fusion.md Step 3 rule 9: a new user's slip read as 30.14-30.16 s and
+    30.26-35.72 s, the demo's 50 true events as 94 intervals. Two bursts 0.4 s apart,
+    between which the axle is never taken back (readmit_s = 1 s), are one interval that
+    ends on the second's last anomalous sample; its correction is the whole slip's."""
+    rate = 100.0
+    v, x = motion(rate)
+    t = np.arange(v.size) / rate
+    slip = v + bump(t, 20.0, 1.0, 1.5) + bump(t, 21.4, 1.0, 1.5)
+    axles = {"free": FREE, "driven": DRIVEN, "driven2": DRIVEN}
+    c = {
+        "free": counts(x, FREE),
+        "driven": counts(wheel_distance(slip, rate), DRIVEN),
+        "driven2": counts(x, DRIVEN, 0.1),
+    }
+    res = fuse(c, axles, rate, vehicle=Vehicle.of_class("passenger"), smooth=smooth)
+    (one,) = [iv for iv in res.intervals if iv.axle == "driven"]
+    # (the smoother's backward pass flags the first rise 1.2 s early, as in the test above)
+    assert one.kind == "slip" and 18.5 < one.start_s < 20.5 and 22.0 < one.end_s < 24.0, one
+    over = res.axle_distance_raw_m["driven"] - res.axle_distance_m["driven"]
+    assert abs(-one.correction_m - (over[one.end] - over[one.start - 1])) < 1e-9
+    assert one.correction_m < -1.0
+    if smooth:  # every sample of it says slip
+        assert (res.state["driven"][one.start : one.end + 1] == 1).all()
+    # its ends are anomalous samples: the left-out ones after it are in no interval
+    assert res.replaced["driven"][one.end + 1]

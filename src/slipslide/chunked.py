@@ -651,7 +651,7 @@ class _Fusion:
                     D_g, lo, hi, zg = D_l, out[3, : e + 1], out[4, : e + 1], z[:, : e + 1]
                 sl = slice(skip, e + 1)
                 raw = w["y"][:, sl]
-                intervals.add(start + skip, state[:, sl], zg[:, sl], raw)
+                intervals.add(start + skip, state[:, sl], ex[:, sl], zg[:, sl], raw)
                 emit(
                     {
                         "D": D_g[sl],
@@ -765,56 +765,69 @@ def _support_runs(
 
 
 class _Intervals:
-    """The fusion's axle intervals (:func:`slipslide.fusion.estimator._result`) by chunk."""
+    """The fusion's axle intervals (:func:`slipslide.fusion.estimator.interval_runs`, Step 3
+    rule 9) by chunk: the runs of anomalous samples, those with only left-out samples
+    between them joined, each from its first anomalous sample to its last."""
 
     def __init__(self, n: int, rate: float) -> None:
         self.n, self.rate = n, rate
-        self.open: list[int | None] = [None] * n  # start of the run in progress
-        self.before = [0.0] * n  # the correction before it
+        #: per axle the interval in progress: first sample, the correction before it, its
+        #: last anomalous sample so far and the correction there; or None
+        self.open: list[list[Any] | None] = [None] * n
+        #: per axle: every sample after the open interval's last so far was left out
+        self.clear = [False] * n
         self.prev_corr = [0.0] * n  # the correction at the last sample seen
         self.found: list[tuple[int, int, int, float]] = []  # start, axle, end, correction
-        self.end = -1
-        self.last_raw = np.zeros(n)
 
-    def add(self, a: int, state: NDArray, z: NDArray, raw: NDArray) -> None:
-        """The samples from ``a`` on: per axle (n, m) ``state``, ``z`` and ``raw``."""
+    def add(self, a: int, state: NDArray, excluded: NDArray, z: NDArray, raw: NDArray) -> None:
+        """The samples from ``a`` on: per axle (n, m) ``state``, ``excluded``, ``z`` and
+        ``raw``."""
         m = state.shape[1]
         if m == 0:
             return
         corr = z - raw
         for i in range(self.n):
-            flagged = state[i] != 0
-            begin_open = self.open[i]
-            if begin_open is not None and not flagged[0]:  # it ended at the last block's end
-                self.found.append((begin_open, i, self.end, self.prev_corr[i] - self.before[i]))
-                self.open[i] = None
-            edges = np.diff(flagged.astype(np.int8), prepend=0, append=0)
+            anomalous = state[i] != 0
+            out = anomalous | excluded[i]
+            edges = np.diff(anomalous.astype(np.int8), prepend=0, append=0)
             starts = np.flatnonzero(edges == 1)
             ends = np.flatnonzero(edges == -1) - 1
             for s0, e0 in zip(starts.tolist(), ends.tolist(), strict=True):
-                if s0 == 0 and self.open[i] is not None:
-                    begin, before = self.open[i], self.before[i]
-                else:
-                    begin = a + s0
-                    before = (
-                        (corr[i, s0 - 1] if s0 > 0 else self.prev_corr[i]) if a + s0 > 0 else 0.0
+                iv = self.open[i]
+                if iv is not None:
+                    last = iv[2] - a  # (negative: in an earlier block)
+                    joined = (
+                        bool(out[last + 1 : s0].all())
+                        if last >= 0
+                        else (self.clear[i] and bool(out[:s0].all()))
                     )
-                self.open[i] = None
-                if e0 == m - 1:
-                    self.open[i], self.before[i] = begin, float(before)
-                    continue
-                assert begin is not None
-                self.found.append((begin, i, a + e0, float(corr[i, e0] - before)))
+                    if joined:
+                        iv[2], iv[3] = a + e0, float(corr[i, e0])
+                        continue
+                    self._close(i)
+                before = (corr[i, s0 - 1] if s0 > 0 else self.prev_corr[i]) if a + s0 > 0 else 0.0
+                self.open[i] = [a + s0, float(before), a + e0, float(corr[i, e0])]
+            iv = self.open[i]
+            if iv is not None:
+                last = iv[2] - a
+                if last >= 0:
+                    self.clear[i] = bool(out[last + 1 :].all())
+                else:
+                    self.clear[i] = self.clear[i] and bool(out.all())
+                if not self.clear[i]:  # a trusted sample after it: it ended
+                    self._close(i)
             self.prev_corr[i] = float(corr[i, -1])
-        self.end = a + m - 1
-        self.last_raw = raw[:, -1].copy()
+
+    def _close(self, i: int) -> None:
+        iv = self.open[i]
+        assert iv is not None
+        self.found.append((iv[0], i, iv[2], iv[3] - iv[1]))
+        self.open[i] = None
 
     def done(self) -> list[tuple[int, int, int, float]]:
         for i in range(self.n):
-            begin = self.open[i]
-            if begin is not None:
-                self.found.append((begin, i, self.end, self.prev_corr[i] - self.before[i]))
-                self.open[i] = None
+            if self.open[i] is not None:
+                self._close(i)
         return self.found
 
 
@@ -1512,8 +1525,9 @@ class _Run:
             cols[f"{name}_speed_mps"] = np.where(
                 f["replaced"][:, i], f["V"] * self.first_scales[i], per[i]["speed_raw"]
             )
-            cols[f"{name}_slip"] = (f["state"][:, i] != 0).astype(np.uint8)
-            cols[f"{name}_state"] = self._interval_states(name, ga, gb, f["state"][:, i])
+            states = self._interval_states(name, ga, gb, f["state"][:, i])
+            cols[f"{name}_slip"] = (states != 0).astype(np.uint8)
+            cols[f"{name}_state"] = states
             cols[f"{name}_used"] = f["used"][:, i].astype(np.uint8)
             self.used_sum[i] += int(f["used"][:, i].sum())
         # as the whole log's axle_distance_raw_m: each part's shifted by its offset

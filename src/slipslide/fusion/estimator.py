@@ -741,6 +741,20 @@ def _compensated(y: NDArray, D: NDArray, excluded: NDArray, scales: NDArray) -> 
     return np.cumsum(step, axis=1)
 
 
+def interval_runs(anomalous: NDArray[np.bool_], excluded: NDArray[np.bool_]) -> list[list[int]]:
+    """Step 3, rule 9: an axle's intervals, ``[first, last]`` samples: its runs of
+    ``anomalous`` samples, those with only ``excluded`` (left-out) samples between them
+    joined, each from its first anomalous sample to its last."""
+    from slipslide.engine.fusion import nonzero_runs
+
+    out: list[list[int]] = []
+    for s0, e0 in nonzero_runs((anomalous | excluded).view(np.int8)).tolist():
+        hit = np.flatnonzero(anomalous[s0 : e0 + 1])
+        if hit.size:
+            out.append([s0 + int(hit[0]), s0 + int(hit[-1])])
+    return out
+
+
 def _result(
     names: list[str],
     rate: float,
@@ -754,15 +768,16 @@ def _result(
     excluded: NDArray,
 ) -> FusionResult:
     """The result of ``out`` (5, N) ``D, V, A, lo, hi`` and the axles' rows (n, N)."""
-    from slipslide.engine.fusion import SLIDE, SLIP, nonzero_runs
+    from slipslide.engine.fusion import SLIDE, SLIP
 
     D = out[0]
     intervals: list[AxleInterval] = []
     dead: list[str] = []
+    flagged = state != 0
     if smooth:  # rule 9: each run takes its interval's kind (the state agrees with events)
         state = state.copy()
     for i, name in enumerate(names):
-        for s0, e0 in nonzero_runs(state[i]).tolist():
+        for s0, e0 in interval_runs(flagged[i], excluded[i]):
             before = z[i, s0 - 1] - raw[i, s0 - 1] if s0 > 0 else 0.0
             correction = z[i, e0] - raw[i, e0] - before
             if smooth:
