@@ -89,6 +89,22 @@ How this reference reads the places where docs/fusion.md leaves a choice
     in the backward pass, so ``tau g_i`` and ``tau A_pred`` are forward-time values); both
     comparisons are non-strict, as written. ``tau = 1`` in F1, F2 and the streaming filter,
     ``-1`` in B.
+23. Step 3 rule 9 (:func:`intervals`): the runs are of ``state_i != 0`` (the passes'
+    states of rule 4, ``extra["pass_state"]``, before any is rewritten) or ``E_i(k)`` as
+    rule 8 uses it, i.e. after rule 5b: an island's used axle is left out there, so one
+    interval may run from an anomaly before an island to one after it. A dead axle (rule
+    0) is left out everywhere (``left_out`` true, its distance the train's). ``E`` at
+    ``k = 0`` is read like any sample (the causal filter's is false: every axle is a
+    candidate; the smoother's is false unless B, at its last sample, left the axle out),
+    and a run from ``k = 0`` has correction ``z - (y - y(0))`` at its end (0 before it).
+    The causal filter's intervals (``Output.left_out = not candidate``) use its own
+    per-sample states, which it keeps. A run left out with no anomaly does not arise here:
+    a pass's maximal run of ``not candidate`` begins (in its own time) with an anomalous
+    sample (``agree_i`` starts at ``readmit_n``), rule 4 clears B's runs whole, and an
+    island's neighbours have an empty ``U`` (no axle a candidate); the condition is kept
+    as written. The smoother's output states give the same runs again
+    (every sample of an interval carries its kind, the others are 0), which is how the
+    engine comparison reads them.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -167,6 +183,9 @@ class Output:
     anomalous: np.ndarray | None = None
     candidate: np.ndarray | None = None
     bias: np.ndarray | None = None
+    # (n_axles, N) bool: E_i(k), the axle left out (rules 8 and 9): the smoother's after
+    # rule 5b, the causal filter's ``not candidate_i``
+    left_out: np.ndarray | None = None
     extra: dict = field(default_factory=dict)
 
 
@@ -594,6 +613,7 @@ def causal_filter(
         anomalous=np.array(rows_anom, dtype=bool).T,
         candidate=np.array(rows_cand, dtype=bool).T,
         bias=np.array(rows_b),
+        left_out=~np.array(rows_cand, dtype=bool).T,  # rule 9: E_i = not candidate_i
         extra={
             "scale_ties": scale_ties,
             "why": np.array(rows_why, dtype=np.int8).T,
@@ -869,11 +889,13 @@ def smoother(
             else:
                 z[i][k] = z[i][k - 1] + yl[i][k] - yl[i][k - 1]
 
-    # 9. Each run of state != 0 takes its interval's kind (the state column agrees with
-    # the events)
+    # 9. Intervals: the maximal runs of state != 0 or E (after rule 5b) that hold a
+    # sample with state != 0 (the passes' states of rule 4); every sample of one takes
+    # its kind (the state column agrees with the events)
     raw = y - y[:, :1]
+    pass_state = np.array(state, dtype=np.int8)
     for i in range(n_axles):
-        for k0, k1, kind, _ in intervals(state[i], np.array(z[i]), raw[i]):
+        for k0, k1, kind, _ in intervals(pass_state[i], np.array(E[i]), np.array(z[i]), raw[i]):
             for k in range(k0, k1 + 1):
                 state[i][k] = SLIP if kind == "slip" else SLIDE
 
@@ -888,7 +910,9 @@ def smoother(
         axle_distance=np.array(z),
         axle_distance_raw=y - y[:, :1],
         scales=np.array(s),
+        left_out=np.array(E),
         extra={
+            "pass_state": pass_state,
             "excluded": np.array(E),
             "f1": f1,
             "f2": f2,
@@ -947,19 +971,26 @@ def anchor_speeds(
     return median(before), median(after)
 
 
-def intervals(state_row: np.ndarray, z_row: np.ndarray, raw_row: np.ndarray):
-    """Rule 9: (first, last, kind, correction_m) of each maximal run of state != 0."""
+def intervals(
+    state_row: np.ndarray, left_out_row: np.ndarray, z_row: np.ndarray, raw_row: np.ndarray
+):
+    """Rule 9: (first, last, kind, correction_m) of each maximal run of samples where
+    ``state != 0`` or ``E`` (left out) that holds at least one sample with ``state != 0``."""
     out = []
     n = len(state_row)
     k = 0
     while k < n:
-        if state_row[k] == ADHERED:
+        if state_row[k] == ADHERED and not left_out_row[k]:
             k += 1
             continue
         k0 = k
-        while k < n and state_row[k] != ADHERED:
+        anomalous = False
+        while k < n and (state_row[k] != ADHERED or left_out_row[k]):
+            anomalous = anomalous or state_row[k] != ADHERED
             k += 1
         k1 = k - 1
+        if not anomalous:
+            continue  # left out, never anomalous: no interval (reading 23)
         before = 0.0 if k0 == 0 else z_row[k0 - 1] - raw_row[k0 - 1]
         correction = (z_row[k1] - raw_row[k1]) - before
         kind = "slip" if correction < 0 else "slide"  # a slipping axle over-read
@@ -1030,6 +1061,7 @@ def with_dead_axles(part: Output, live: list[int], n_axles: int) -> Output:
         axle_distance=rows(part.axle_distance, part.distance, np.float64),
         axle_distance_raw=rows(part.axle_distance_raw, 0.0, np.float64),
         scales=scales,
+        left_out=rows(part.left_out, True, bool),  # its distance is the train's
         extra={**part.extra, "dead": [i for i in range(n_axles) if i not in live]},
     )
 

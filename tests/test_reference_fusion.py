@@ -9,6 +9,7 @@ streaming ``TrainOdometer``) on random logs drawn by hypothesis.
 from __future__ import annotations
 
 import functools
+import itertools
 
 import numpy as np
 import pytest
@@ -220,6 +221,62 @@ def test_a_slip_on_a_powered_axle_does_not_move_the_distance(smooth):
     fixed_error = abs(res.axle_distance[1][-1] - true)
     assert raw_error > 2.0
     assert fixed_error < 0.2 * raw_error
+
+
+def _runs(flags: np.ndarray) -> list[tuple[int, int]]:
+    """(first, last) of each maximal run of true samples."""
+    edges = np.diff(np.concatenate([[0], flags.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1, strict=True))
+
+
+@SMOOTH_AND_CAUSAL
+def test_two_slip_bursts_closer_than_readmit_are_one_interval(smooth):
+    """Rule 9: a driven axle slips twice, 0.3 s bursts 0.4 s apart at 50 Hz; its tests
+    fire in two or more runs, and it is left out from the first to the second and for
+    ``readmit_s`` after it. One interval, from where it is first left out to where it is
+    taken back (the left-out tail after the last anomaly included), every sample of it
+    one kind in the smoother's state column (a run of tests each was two intervals)."""
+    rate = 50.0
+    readmit_n = round(Params().readmit_s * rate)
+    speed = speed_profile([(1.0, 0.0), (6.0, 0.8), (3.0, 0.0)], rate=rate)
+    n = speed.size
+    k0, width, apart = round(5 * rate), round(0.3 * rate), round(0.4 * rate)
+    slipping = speed + bump(n, k0, width, 1.0) + bump(n, k0 + width + apart, width, 1.0)
+    axles = [UNPOWERED, (3.01, 60, False), POWERED_1]
+    res = run([speed, speed, slipping], axles, smooth, rate=rate)
+    assert res.left_out is not None
+    passes = res.extra["pass_state"] if smooth else res.state  # rule 4's states
+    tests = _runs(passes[2] != ADHERED)
+    assert len(tests) >= 2, tests  # the old rule's intervals, one per run
+    assert all(b0 - a1 - 1 < readmit_n for (_, a1), (b0, _) in itertools.pairwise(tests))
+    found = intervals(passes[2], res.left_out[2], res.axle_distance[2], res.axle_distance_raw[2])
+    assert len(found) == 1, found
+    first, last, kind, correction = found[0]
+    assert first <= tests[0][0] and tests[-1][1] < last
+    # the left-out tail: the axle waits readmit_n samples to be taken back
+    assert last - tests[-1][1] >= readmit_n - 1
+    assert res.left_out[2][first : last + 1].all() and not res.left_out[2][last + 1]
+    assert kind == "slip" and correction < -0.1  # the axle over-read
+    if smooth:
+        assert np.all(res.state[2][first : last + 1] == SLIP)
+        assert not np.any(np.delete(res.state[2], np.arange(first, last + 1)))
+        # the output states give the same interval (the engine comparison reads them)
+        again = intervals(
+            res.state[2], res.left_out[2], res.axle_distance[2], res.axle_distance_raw[2]
+        )
+        assert again == found
+    for i in (0, 1):  # the free-rolling axles: adhered, no interval
+        assert not (res.state[i] != ADHERED).any()
+        assert not intervals(
+            res.state[i], res.left_out[i], res.axle_distance[i], res.axle_distance_raw[i]
+        )
+    true = distance(speed, rate)
+    assert np.max(np.abs(res.distance - true)) < 0.1
+    # the axle's own distance put right (the causal filter's only from when it saw the
+    # slip: measured 0.14 m of 0.27 m left)
+    fixed_error = abs(res.axle_distance[2][-1] - true[-1])
+    raw_error = abs(res.axle_distance_raw[2][-1] - true[-1])
+    assert fixed_error < (0.25 if smooth else 0.75) * raw_error, (fixed_error, raw_error)
 
 
 def _scenarios():
@@ -538,12 +595,14 @@ def differences(res, ref: Output, names: list[str]) -> list[str]:
         # 1e-12; 1e-9 when rule 5's "dD > 0" met a floating-point tie (reference_fusion)
         rtol = 1e-9 if ref.extra.get("scale_ties") else 1e-12
         check(f"scales[{name}]", res.scales[name], scale, rtol * abs(scale))
-    # rule 9: the intervals, in axle order then time
+    # rule 9: the intervals, in axle order then time (from the output states: the
+    # smoother's carry each interval's kind over it, so they give its runs again)
+    assert ref.left_out is not None
     want = [
         (name, k0, k1, kind, correction)
         for i, name in enumerate(names)
         for k0, k1, kind, correction in intervals(
-            ref.state[i], ref.axle_distance[i], ref.axle_distance_raw[i]
+            ref.state[i], ref.left_out[i], ref.axle_distance[i], ref.axle_distance_raw[i]
         )
     ]
     got = sorted(
