@@ -89,22 +89,22 @@ How this reference reads the places where docs/fusion.md leaves a choice
     in the backward pass, so ``tau g_i`` and ``tau A_pred`` are forward-time values); both
     comparisons are non-strict, as written. ``tau = 1`` in F1, F2 and the streaming filter,
     ``-1`` in B.
-23. Step 3 rule 9 (:func:`intervals`): the runs are of ``state_i != 0`` (the passes'
-    states of rule 4, ``extra["pass_state"]``, before any is rewritten) or ``E_i(k)`` as
-    rule 8 uses it, i.e. after rule 5b: an island's used axle is left out there, so one
-    interval may run from an anomaly before an island to one after it. A dead axle (rule
-    0) is left out everywhere (``left_out`` true, its distance the train's). ``E`` at
-    ``k = 0`` is read like any sample (the causal filter's is false: every axle is a
-    candidate; the smoother's is false unless B, at its last sample, left the axle out),
-    and a run from ``k = 0`` has correction ``z - (y - y(0))`` at its end (0 before it).
-    The causal filter's intervals (``Output.left_out = not candidate``) use its own
-    per-sample states, which it keeps. A run left out with no anomaly does not arise here:
-    a pass's maximal run of ``not candidate`` begins (in its own time) with an anomalous
-    sample (``agree_i`` starts at ``readmit_n``), rule 4 clears B's runs whole, and an
-    island's neighbours have an empty ``U`` (no axle a candidate); the condition is kept
-    as written. The smoother's output states give the same runs again
-    (every sample of an interval carries its kind, the others are 0), which is how the
-    engine comparison reads them.
+23. Step 3 rule 9 (:func:`intervals`): the runs are of ``state_i != 0``, the passes'
+    states of rule 4 (``extra["pass_state"]``, before any is rewritten), joined across
+    samples of ``E_i(k)`` as rule 8 uses it, i.e. after rule 5b: an island's used axle is
+    left out there, so one interval may join an anomaly before an island to one after it.
+    A sample with ``state_i = 0`` and ``E_i`` false ends an interval; one runs from its
+    first anomalous sample to its last, and the left-out samples before the first and
+    after the last (a pass's readmission) are in no interval and keep ``state = 0`` in the
+    output. A stretch left out with no anomalous sample gives no interval. A dead axle
+    (rule 0) is left out everywhere (``left_out`` true, its distance the train's). ``E``
+    at ``k = 0`` is read like any sample, and an interval from ``k = 0`` has correction
+    ``z - (y - y(0))`` at its last sample (0 before it); otherwise the value before it is
+    taken at the sample before its first, which may be a left-out one. The causal
+    filter's intervals (``Output.left_out = not candidate``) use its own per-sample
+    states, which it keeps. The smoother's output states give the same intervals again
+    (every sample of one carries its kind, every other sample is 0: an anomalous sample
+    is always inside one), which is how the engine comparison reads them.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -889,9 +889,10 @@ def smoother(
             else:
                 z[i][k] = z[i][k - 1] + yl[i][k] - yl[i][k - 1]
 
-    # 9. Intervals: the maximal runs of state != 0 or E (after rule 5b) that hold a
-    # sample with state != 0 (the passes' states of rule 4); every sample of one takes
-    # its kind (the state column agrees with the events)
+    # 9. Intervals: the runs of state != 0 (the passes' states of rule 4) with only
+    # samples of E (after rule 5b) between them joined, each from its first anomalous
+    # sample to its last; every sample of one takes its kind (the state column agrees
+    # with the events), the left-out samples outside them keep state 0
     raw = y - y[:, :1]
     pass_state = np.array(state, dtype=np.int8)
     for i in range(n_axles):
@@ -974,23 +975,25 @@ def anchor_speeds(
 def intervals(
     state_row: np.ndarray, left_out_row: np.ndarray, z_row: np.ndarray, raw_row: np.ndarray
 ):
-    """Rule 9: (first, last, kind, correction_m) of each maximal run of samples where
-    ``state != 0`` or ``E`` (left out) that holds at least one sample with ``state != 0``."""
+    """Rule 9: (first, last, kind, correction_m) of each interval: the runs of
+    ``state != 0`` with only left-out (``E``) samples between them joined into one, from
+    the first sample of ``state != 0`` after a sample with ``state = 0`` and ``E`` false
+    (or the log's start) to the last one before the next such sample (or the log's end).
+    The left-out samples before its first and after its last are in no interval."""
     out = []
     n = len(state_row)
     k = 0
     while k < n:
-        if state_row[k] == ADHERED and not left_out_row[k]:
-            k += 1
+        if state_row[k] == ADHERED:
+            k += 1  # trusted, or left out before the first anomalous sample
             continue
-        k0 = k
-        anomalous = False
+        k0 = k1 = k  # the first anomalous sample, and the last one so far
         while k < n and (state_row[k] != ADHERED or left_out_row[k]):
-            anomalous = anomalous or state_row[k] != ADHERED
+            if state_row[k] != ADHERED:
+                k1 = k
             k += 1
-        k1 = k - 1
-        if not anomalous:
-            continue  # left out, never anomalous: no interval (reading 23)
+        # k is the next sample with state = 0 and E false (or n); the samples k1+1 .. k-1
+        # are left out after the last anomalous one: in no interval
         before = 0.0 if k0 == 0 else z_row[k0 - 1] - raw_row[k0 - 1]
         correction = (z_row[k1] - raw_row[k1]) - before
         kind = "slip" if correction < 0 else "slide"  # a slipping axle over-read

@@ -229,13 +229,39 @@ def _runs(flags: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1, strict=True))
 
 
+def test_intervals_join_runs_across_left_out_samples_and_end_on_anomalies():
+    """Rule 9 on hand-made rows: runs of state != 0 with only left-out samples between
+    them are one interval, from its first anomalous sample to its last; a trusted adhered
+    sample ends one; the left-out samples before the first, after the last, and a stretch
+    left out with no anomaly, are in no interval. Correction: ``z - raw`` at the last
+    sample minus the same at the sample before the first (0 from the log's start)."""
+    #         0  1  2  3  4  5  6  7  8  9 10 11 12
+    state = [0, 0, 1, 0, 0, 2, 0, 0, 0, 0, 1, 0, 0]
+    left = [0, 1, 1, 1, 1, 1, 1, 0, 1, 0, 1, 1, 1]
+    offset = [0, 0.1, -0.1, -0.3, -0.5, -0.6, -0.7, -0.7, -0.7, -0.7, -0.6, -0.4, -0.2]
+    raw = np.arange(13) * 0.5
+    z = raw + np.array(offset)
+    found = intervals(np.array(state, np.int8), np.array(left, bool), z, raw)
+    # (the plain runs of state != 0 were (2,2), (5,5), (10,10); the runs of state != 0 or
+    # left out holding an anomaly (1,6), (10,12))
+    assert [(a, b, kind) for a, b, kind, _ in found] == [(2, 5, "slip"), (10, 10, "slide")]
+    assert [c for *_, c in found] == pytest.approx([-0.6 - 0.1, -0.6 - (-0.7)], abs=1e-12)
+    # from the log's start, and to its end
+    found = intervals(np.array([2, 0, 1, 0], np.int8), np.array([1, 1, 1, 1], bool), z[:4], raw[:4])
+    assert found == [(0, 2, "slip", pytest.approx(-0.1, abs=1e-12))]
+    # left out, never anomalous, and never left out: none
+    for left_row in ([1, 1, 1, 1], [0, 0, 0, 0]):
+        assert not intervals(np.zeros(4, np.int8), np.array(left_row, bool), z[:4], raw[:4])
+
+
 @SMOOTH_AND_CAUSAL
 def test_two_slip_bursts_closer_than_readmit_are_one_interval(smooth):
     """Rule 9: a driven axle slips twice, 0.3 s bursts 0.4 s apart at 50 Hz; its tests
     fire in two or more runs, and it is left out from the first to the second and for
-    ``readmit_s`` after it. One interval, from where it is first left out to where it is
-    taken back (the left-out tail after the last anomaly included), every sample of it
-    one kind in the smoother's state column (a run of tests each was two intervals)."""
+    ``readmit_s`` after it. One interval, from the first anomalous sample to the last,
+    every sample of it one kind in the smoother's state column (a run of tests each was
+    two intervals); the left-out samples before the first and after the last (the
+    passes' readmissions) are in no interval and keep state 0."""
     rate = 50.0
     readmit_n = round(Params().readmit_s * rate)
     speed = speed_profile([(1.0, 0.0), (6.0, 0.8), (3.0, 0.0)], rate=rate)
@@ -252,14 +278,24 @@ def test_two_slip_bursts_closer_than_readmit_are_one_interval(smooth):
     found = intervals(passes[2], res.left_out[2], res.axle_distance[2], res.axle_distance_raw[2])
     assert len(found) == 1, found
     first, last, kind, correction = found[0]
-    assert first <= tests[0][0] and tests[-1][1] < last
-    # the left-out tail: the axle waits readmit_n samples to be taken back
-    assert last - tests[-1][1] >= readmit_n - 1
-    assert res.left_out[2][first : last + 1].all() and not res.left_out[2][last + 1]
+    # the interval's ends are anomalous samples: the first run's first, the last run's last
+    assert (first, last) == (tests[0][0], tests[-1][1]), (found, tests)
+    assert res.left_out[2][first : last + 1].all()
+    # the left-out tail after it (the axle waits readmit_n samples to be taken back) is in
+    # no interval
+    tail = np.arange(last + 1, last + readmit_n)
+    assert res.left_out[2][tail].all() and not res.left_out[2][last + readmit_n]
+    # taken at the last anomalous sample, from the sample before the first
+    offset = res.axle_distance[2] - res.axle_distance_raw[2]
+    assert correction == pytest.approx(offset[last] - offset[first - 1], abs=1e-12)
     assert kind == "slip" and correction < -0.1  # the axle over-read
     if smooth:
+        # the backward pass's readmission: left out before the first anomalous sample, and
+        # in no interval either
+        assert res.left_out[2][first - 1] and res.state[2][first - 1] == ADHERED
         assert np.all(res.state[2][first : last + 1] == SLIP)
         assert not np.any(np.delete(res.state[2], np.arange(first, last + 1)))
+        assert not np.any(res.state[2][tail])  # left out, in no interval: state 0
         # the output states give the same interval (the engine comparison reads them)
         again = intervals(
             res.state[2], res.left_out[2], res.axle_distance[2], res.axle_distance_raw[2]
