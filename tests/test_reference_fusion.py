@@ -1075,11 +1075,23 @@ def test_a_short_trusted_island_in_a_long_slide_is_bridged(engine):
     z_step = np.diff(np.asarray(res.axle_distance_m["a0"]))[island - 1]
     fused_step = np.diff(np.asarray(res.distance_m))[island - 1]
     np.testing.assert_allclose(z_step, res.scales["a0"] * fused_step, rtol=0, atol=1e-9)
-    # the states are kept: the same samples are anomalous with the rule and without
+    # the passes' states are kept: the same samples are anomalous with the rule and
+    # without, but between a0's two intervals of the slide without it (the island and
+    # the samples before it, where a0 waited to be taken back): a0 is now left out from
+    # one to the other, and rule 9 joins them into one interval of that kind
+    before = max(iv.end for iv in res_off.intervals if iv.axle == "a0" and iv.end < r0)
+    after = min(iv.start for iv in res_off.intervals if iv.axle == "a0" and iv.start > r1)
+    joined = np.arange(before + 1, after)
+    outside = np.ones(len(res.distance_m), bool)
+    outside[joined] = False
+    assert np.isin(island, joined).all()
     for name in names:
         assert np.array_equal(
-            np.asarray(res.state[name]) != 0, np.asarray(res_off.state[name]) != 0
+            (np.asarray(res.state[name]) != 0)[outside],
+            (np.asarray(res_off.state[name]) != 0)[outside],
         )
+    assert (np.asarray(res.state["a0"])[joined] == 2).all()
+    assert [iv.axle for iv in res.intervals].count("a0") == 1
 
     # (c) with island_s = 0 the same samples are trusted: a0 is used and follows its count
     assert np.asarray(res_off.used["a0"])[island].all()
