@@ -360,7 +360,10 @@ def test_a_settings_files_fusion_table_and_paper_keys_by_chunks(run_dir, tmp_pat
     err_whole, err_parts = _both_paths(run_dir, "damaged.csv", *extra, axles="axles-acc.toml",
                                        capsys=capsys)  # fmt: skip
     assert err_parts == err_whole
-    assert "onset set the paper's per-axle method only" in err_whole
+    assert (
+        "onset sets the paper's per-axle method only: the fusion (the default) ignores it"
+        in err_whole
+    )
     _same_fused_outputs(run_dir, "whole.parquet", "parts.parquet")
     import pyarrow.parquet as pq
 

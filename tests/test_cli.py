@@ -586,3 +586,15 @@ def test_an_axles_file_without_vehicle_limits_is_warned_of_once(case, capsys, ch
     code, _, err = run(capsys, *args, "-o", case["dir"] / "c.csv")
     assert code == 0, err
     assert "[vehicle]" not in err, err
+
+
+def test_a_fusion_key_outside_its_table_is_pointed_to_the_fusion_table(case, capsys):
+    # a new user's finding: the error listed only the paper's keys
+    settings = case["dir"] / "s.toml"
+    settings.write_text("speed_gate_mps = 0.2\n")
+    out = case["dir"] / "o.csv"
+    code, _, err = run(capsys, "compensate", case["log"], "--axles", case["axles"],
+                       "--settings", settings, "-o", out)  # fmt: skip
+    assert code == 2 and err.count("\n") == 1, err
+    assert "field 'settings.speed_gate_mps'" in err and "go in a [fusion] table" in err, err
+    assert not out.exists()

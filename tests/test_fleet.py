@@ -320,6 +320,25 @@ def test_a_folder_of_simulated_runs_gives_their_logs_only(tmp_path: Path) -> Non
     assert [p.name for p in named] == ["truth.csv"]
 
 
+def test_an_earlier_batchs_outputs_and_an_output_among_the_inputs(tmp_path: Path) -> None:
+    """A new user's findings: ``batch logs -o logs`` said "no log files in this folder",
+    and a second run into another folder below the inputs took the first run's outputs
+    (their log.parquet, summary.parquet) for logs and refused them."""
+    for rel in ["logs/x/log.csv", "logs/x/out/log.parquet", "logs/x/out/summary.csv",
+                "logs/x/out/summary.parquet", "logs/y/day.csv"]:  # fmt: skip
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text("time_s\n")
+    logs = str(tmp_path / "logs")
+    found = sorted(
+        str(p.relative_to(tmp_path)) for p in fleet.discover([logs], skip=tmp_path / "o")
+    )
+    assert found == ["logs/x/log.csv", "logs/y/day.csv"]
+    for folder in (logs, str(tmp_path / "logs" / "y")):  # -o the input, or above it
+        with pytest.raises(InputError, match=r"is the output folder \(-o\) or inside it") as e:
+            fleet.discover([folder], skip=logs)
+        assert e.value.file == folder
+
+
 def test_a_folder_gives_every_format_compensate_reads(tmp_path: Path) -> None:
     """gzip'd CSV and MDF4 too (issue 9: "whatever formats compensate reads"); an output's
     name drops the whole ending (``day.csv.gz`` -> ``day.parquet``)."""

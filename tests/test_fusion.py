@@ -880,3 +880,13 @@ def test_slip_bursts_closer_than_the_readmission_are_one_interval(smooth: bool) 
         assert (res.state["driven"][one.start : one.end + 1] == 1).all()
     # its ends are anomalous samples: the left-out ones after it are in no interval
     assert res.replaced["driven"][one.end + 1]
+
+
+def test_streaming_refuses_an_implausible_accelerometer_value_as_the_readers_do() -> None:
+    # a new user's finding: TrainOdometer took 55 m/s^2, which compensate refuses
+    odo = TrainOdometer({"a": Axle(circumference_m=3.0, powered=False)}, 100.0, accel=True)
+    odo.update([0], 19.5)
+    with pytest.raises(
+        InputError, match=r"field 'accel': -55 m/s\^2 is not a plausible specific force"
+    ):
+        odo.update([1], -55.0)

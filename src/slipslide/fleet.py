@@ -168,10 +168,15 @@ def _is_pattern(text: str) -> bool:
 
 
 def _walk(folder: Path, skip: Path | None) -> list[Path]:
-    """Every log file below ``folder`` (hidden names and the output folder skipped)."""
+    """Every log file below ``folder`` (hidden names, the output folder and the output
+    folders of earlier batches, those with a ``summary.csv`` beside a ``summary.parquet``,
+    skipped)."""
     found: list[Path] = []
     for root, dirs, files in os.walk(folder):
         here = Path(root)
+        if here != folder and {"summary.csv", "summary.parquet"} <= set(files):
+            dirs[:] = []  # an earlier batch's outputs: not logs
+            continue
         dirs[:] = sorted(
             d
             for d in dirs
@@ -226,6 +231,13 @@ def discover(inputs: Sequence[str], *, skip: str | Path | None = None) -> list[P
         if path.is_file():
             found.append(path)
         elif path.is_dir():
+            if _below(path, skip_dir):
+                raise InputError(
+                    "is the output folder (-o) or inside it: the outputs would be written "
+                    "among the logs (and taken for logs by the next run); give -o a folder "
+                    "outside the inputs",
+                    file=text,
+                )
             logs = [p for p in _walk(path, skip_dir) if not _below(p, skip_dir)]
             if not logs:
                 raise InputError(

@@ -457,9 +457,11 @@ def read_run_settings(
         ignored = sorted(k for k in settings_table(config, settings_name) if k in PAPER_ONLY)
         if ignored:
             implied += (
-                f"{settings_name or axles_file}: {', '.join(ignored)} set the paper's "
-                "per-axle method only: the fusion (the default) ignores them (--method "
-                "paper uses them; the fusion's settings go in a [fusion] table)",
+                f"{settings_name or axles_file}: {', '.join(ignored)} "
+                f"{'sets' if len(ignored) == 1 else 'set'} the paper's per-axle method only: "
+                f"the fusion (the default) ignores {'it' if len(ignored) == 1 else 'them'} "
+                f"(--method paper uses {'it' if len(ignored) == 1 else 'them'}; the fusion's "
+                "settings go in a [fusion] table)",
             )
     if config.vehicle is None and log_method in ("fusion", "paper"):
         implied += (no_vehicle_message(axles_file),)

@@ -366,7 +366,9 @@ class Settings:
                 raise InputError(f"renamed to {new} ({hint})", file=file, field=f"settings.{key}")
             if key not in _FIELDS and key != "preset":
                 raise InputError(
-                    f"unknown setting (known: {', '.join(sorted([*_FIELDS, 'preset']))})",
+                    f"unknown setting of the paper's per-axle method (known: "
+                    f"{', '.join(sorted([*_FIELDS, 'preset']))}; the fusion's settings go in a "
+                    "[fusion] table)",
                     file=file,
                     field=f"settings.{key}",
                 )

@@ -15,6 +15,9 @@ from typing import Any
 from slipslide.errors import InputError
 from slipslide.settings import check_fields, setting
 
+#: Largest plausible longitudinal specific force of a train, m/s^2 (issue 11: |a| > 20).
+MAX_SPECIFIC_FORCE_MPS2 = 20.0
+
 
 def _limit(default: float, doc: str) -> Any:
     return setting(default, unit="m/s^2", above=0.0, maximum=20.0, doc=doc)

@@ -56,7 +56,7 @@ from slipslide.fusion.estimator import (
 )
 from slipslide.fusion.settings import DEAD_MOVE_M, FusionSettings
 from slipslide.observer.start import start_samples
-from slipslide.vehicle import Vehicle, no_vehicle_message
+from slipslide.vehicle import MAX_SPECIFIC_FORCE_MPS2, Vehicle, no_vehicle_message
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -316,6 +316,12 @@ class TrainOdometer:
             if accel is None or not math.isfinite(accel):
                 raise InputError(
                     f"needs a finite accelerometer value, got {accel!r}", field="accel"
+                )
+            if abs(accel) > MAX_SPECIFIC_FORCE_MPS2:  # as the readers refuse it
+                raise InputError(
+                    f"{float(accel):g} m/s^2 is not a plausible specific force "
+                    f"(|a| <= {MAX_SPECIFIC_FORCE_MPS2:g})",
+                    field="accel",
                 )
             f = self.accel_sign * float(accel)
         else:

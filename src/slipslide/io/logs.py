@@ -62,6 +62,7 @@ from slipslide.counter import (
 from slipslide.errors import InputError
 from slipslide.io import formats
 from slipslide.io.arrow import to_numpy
+from slipslide.vehicle import MAX_SPECIFIC_FORCE_MPS2
 
 TIME = "time_s"
 #: A column of ISO-8601 timestamps or epoch numbers, used when there is no ``time_s``.
@@ -1237,10 +1238,6 @@ def _list(rows: Sequence[int], most: int = 5, total: int | None = None) -> str:
     count = len(rows) if total is None else total
     text = ", ".join(str(r) for r in rows[:most])
     return text + (f", ... ({count} in all)" if count > most else "")
-
-
-#: Largest plausible longitudinal specific force of a train, m/s^2 (issue 11: |a| > 20).
-MAX_SPECIFIC_FORCE_MPS2 = 20.0
 
 
 def specific_force_values(
