@@ -51,71 +51,8 @@ from slipslide.io.memory import (
     check_chunked_memory,
     check_speed_read_memory,
 )
-
-
-class ChunkStore:
-    """Columns of a long table on disk, appended in pieces and read back by sample range.
-
-    Each piece is one ``.npy`` file per field in ``folder``; :meth:`read` loads only the
-    pieces a range touches.
-    """
-
-    def __init__(self, folder: Path, name: str) -> None:
-        self.folder = folder
-        self.name = name
-        self.starts: list[int] = []
-        self.size = 0
-
-    def append(self, **fields: NDArray) -> None:
-        sizes = {v.shape[0] for v in fields.values()}
-        if len(sizes) != 1:
-            raise ValueError("fields of one piece differ in length")
-        (m,) = sizes
-        if m == 0:
-            return
-        j = len(self.starts)
-        for key, values in fields.items():
-            np.save(self.folder / f"{self.name}-{j}-{key}.npy", values, allow_pickle=False)
-        self.starts.append(self.size)
-        self.size += m
-
-    def move_piece(self, source: ChunkStore, j: int, **fields: NDArray) -> None:
-        """Append piece ``j`` of ``source`` by renaming its files (no copy), with ``fields``
-        added to it."""
-        m = ([*source.starts[1:], source.size][j]) - source.starts[j]
-        k = len(self.starts)
-        for path in source.folder.glob(f"{source.name}-{j}-*.npy"):
-            key = path.name[len(f"{source.name}-{j}-") : -len(".npy")]
-            path.replace(self.folder / f"{self.name}-{k}-{key}.npy")
-        for key, values in fields.items():
-            np.save(self.folder / f"{self.name}-{k}-{key}.npy", values, allow_pickle=False)
-        self.starts.append(self.size)
-        self.size += m
-
-    def read(self, key: str, a: int, b: int) -> NDArray:
-        """Field ``key`` over samples ``[a, b)``."""
-        a, b = max(a, 0), min(b, self.size)
-        j0 = int(np.searchsorted(self.starts, a, side="right")) - 1
-        parts = []
-        j = max(j0, 0)
-        while j < len(self.starts) and self.starts[j] < b:
-            s0 = self.starts[j]
-            piece = np.load(self.folder / f"{self.name}-{j}-{key}.npy")
-            parts.append(piece[max(a - s0, 0) : b - s0])
-            j += 1
-        if not parts:
-            return np.zeros((0,), np.int64)
-        return parts[0].copy() if len(parts) == 1 else np.concatenate(parts)
-
-    def pieces(self) -> Iterator[tuple[int, int]]:
-        """``(start, stop)`` of every piece, in order."""
-        ends = [*self.starts[1:], self.size]
-        return zip(self.starts, ends, strict=True)
-
-    def remove(self) -> None:
-        for path in self.folder.glob(f"{self.name}-*.npy"):
-            path.unlink(missing_ok=True)
-        self.starts, self.size = [], 0
+from slipslide.io.store import ChunkStore
+from slipslide.io.store import row_at as _row_at
 
 
 @dataclass(kw_only=True)
@@ -267,17 +204,6 @@ def _take(
     for buffer in collector.values.values():
         buffer.size = 0
     return t, counts
-
-
-def _seconds(kind: str, t: NDArray, first: Any) -> NDArray[np.float64]:
-    """As :meth:`_Collector.seconds` with the whole file's first value."""
-    if kind == "ns":
-        return (t - first).astype(np.float64) / 1e9
-    if kind == "epoch":
-        f = abs(float(first))
-        scale = 1e-9 if f > 1e17 else 1e-6 if f > 1e14 else 1e-3 if f > 1e11 else 1
-        return (t - first) * scale
-    return t.astype(np.float64, copy=False)
 
 
 # --- the scan -------------------------------------------------------------------------
@@ -557,7 +483,7 @@ def _first_pass(
         kind = collector.time_kind
         if first is None:
             first = raw_t[0]
-        t = _seconds(kind, raw_t, first)
+        t = logs.seconds_from(kind, raw_t, first)
         logs.check_times_are_finite(t, file, offset)
         c = np.empty((m, len(names)), np.int64)
         for j, (name, axle) in enumerate(axles.items()):
@@ -730,20 +656,6 @@ def _fill(
             out.append(t=new_t, rows=new_rows, c=new_c, a=new_a)
         else:
             out.append(t=new_t, rows=new_rows, c=new_c)
-
-
-def _row_at(store: ChunkStore, index: int) -> int | None:
-    """The data row of sample ``index`` of ``store`` (the next real one for a filled one)."""
-    if not 0 <= index < store.size:
-        return None
-    a = index
-    while a < store.size:
-        rows = store.read("rows", a, a + 4096)
-        real = rows[rows > 0]
-        if real.size:
-            return int(real[0])
-        a += 4096
-    return None
 
 
 def _resets(

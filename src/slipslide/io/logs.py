@@ -356,6 +356,18 @@ def _combined(array: Any) -> Any:
     return array
 
 
+def seconds_from(kind: str, t: NDArray, first: Any) -> NDArray[np.float64]:
+    """As :meth:`_Collector.seconds` for a batch ``t`` of the whole file whose first value
+    is ``first`` (``kind``: :attr:`_Collector.time_kind`)."""
+    if kind == "ns":
+        return (t - first).astype(np.float64) / 1e9
+    if kind == "epoch":
+        f = abs(float(first))
+        scale = 1e-9 if f > 1e17 else 1e-6 if f > 1e14 else 1e-3 if f > 1e11 else 1
+        return (t - first) * scale
+    return t.astype(np.float64, copy=False)
+
+
 def _plain(value: float) -> str:
     """A number as a user writes it (``nan``, ``2.5``, ``1e+20``), never ``np.float64(...)``."""
     value = float(value)
@@ -1109,19 +1121,28 @@ def _milliseconds(
     """Read ``time_s`` as milliseconds when its rate is implausible in seconds (``step``:
     :func:`_median_step` of ``dt`` when the caller has it); the same arrays when not."""
     step = _median_step(dt) if step is None else step
+    if not in_milliseconds(step, sample_rate_hz, file, warnings):
+        return t, dt
+    return t / 1000.0, dt / 1000.0
+
+
+def in_milliseconds(
+    step: float, sample_rate_hz: float | None, file: str, warnings: list[str]
+) -> bool:
+    """Whether ``time_s`` is read as milliseconds, from its median step (said in a
+    warning then); raises :class:`InputError` for a step of 0 (no positive step)."""
     if step <= 0:
         raise InputError("cannot infer the sample rate from the time column", file=file, field=TIME)
     if sample_rate_hz is not None:
         in_ms = abs(1000.0 / step / sample_rate_hz - 1) <= RATE_TOLERANCE
     else:
         in_ms = step >= 1.0 and 10.0 <= 1000.0 / step <= 1e5
-    if not in_ms:
-        return t, dt
-    warnings.append(
-        f"{file}: time_s steps by {step:.6g} (median), {1 / step:.3g} Hz in seconds: read as "
-        f"milliseconds ({1000 / step:.6g} Hz); write seconds to silence this"
-    )
-    return t / 1000.0, dt / 1000.0
+    if in_ms:
+        warnings.append(
+            f"{file}: time_s steps by {step:.6g} (median), {1 / step:.3g} Hz in seconds: read "
+            f"as milliseconds ({1000 / step:.6g} Hz); write seconds to silence this"
+        )
+    return in_ms
 
 
 def _median_step(dt: NDArray[np.float64]) -> float:

@@ -153,22 +153,31 @@ def _checked_speeds(
     bad = np.flatnonzero(np.isinf(values) | (np.abs(values) * axle.speed_unit_mps > MAX_SPEED_MPS))
     if bad.size:
         i = int(bad[0])
-        raw = float(values[i])
-        mps = _plain(round(raw * axle.speed_unit_mps, 3))
-        raise InputError(
-            f"speed {_plain(raw)} {axle.unit_label} ({mps} m/s) is not a plausible wheel "
-            f"speed (|v| <= {MAX_SPEED_MPS:g} m/s)",
-            file=file,
-            row=i + 1,
-            field=column,
-        )
+        raise implausible_speed(float(values[i]), axle, file, i + 1, column)
     if not np.isfinite(values).any():
-        raise InputError(
-            f"no speed value in this column (every one of its {rows} cells is empty or NaN)",
-            file=file,
-            field=column,
-        )
+        raise no_speed_value(rows, file, column)
     return values * axle.speed_unit_mps
+
+
+def implausible_speed(raw: float, axle: Axle, file: str, row: int, column: str) -> InputError:
+    """The error for a value ``raw`` (the axle's unit) that is not a plausible speed."""
+    mps = _plain(round(raw * axle.speed_unit_mps, 3))
+    return InputError(
+        f"speed {_plain(raw)} {axle.unit_label} ({mps} m/s) is not a plausible wheel "
+        f"speed (|v| <= {MAX_SPEED_MPS:g} m/s)",
+        file=file,
+        row=row,
+        field=column,
+    )
+
+
+def no_speed_value(rows: int, file: str, column: str) -> InputError:
+    """The error for a column of ``rows`` cells without any speed."""
+    return InputError(
+        f"no speed value in this column (every one of its {rows} cells is empty or NaN)",
+        file=file,
+        field=column,
+    )
 
 
 def _speed_mapping(
@@ -195,6 +204,14 @@ def _speed_mapping(
 
 #: Why an MDF4 log that mixes counters and speed channels is refused.
 _MIXED_MDF_HINT = "beside counters their own time bases are not the counters': export them to CSV"
+
+
+def speed_mapping(
+    p: Path, axles: Mapping[str, Axle], columns: Mapping[str, str] | None
+) -> dict[str, str]:
+    """The columns of a log of speed channels only, checked against its header (an MDF4
+    log's channels as they are read), as :func:`read_speed_log` does first."""
+    return _speed_mapping(p, axles, columns, None)
 
 
 def mixed_mapping(
@@ -256,26 +273,46 @@ def check_silence(
     row of a sample of the log (:meth:`Log.row_of`; the chunked reader's too)."""
     known = np.flatnonzero(np.isfinite(z))
     if known.size == 0:
-        raise InputError(
-            f"axle '{name}' has no message from row {row_of(start)} to row "
-            f"{row_of(start + t.size - 1)}: its speed there is unknown",
-            file=file,
-            row=row_of(start),
-            field=column,
-        )
+        raise no_message(name, row_of(start), row_of(start + t.size - 1), file, column)
     edges = np.concatenate([[0], known, [t.size - 1]])
     silent = np.diff(t[edges])
     worst = int(np.argmax(silent))
     if silent[worst] > max_gap_s + 1e-12:
         a, b = int(edges[worst]) + start, int(edges[worst + 1]) + start
-        raise InputError(
-            f"axle '{name}' has no message for {float(silent[worst]):.6g} s (rows "
-            f"{row_of(a)} to {row_of(b)}), longer than max_gap_s = {max_gap_s:g} s while "
-            "the log goes on: its speed there is unknown",
-            file=file,
-            row=row_of(b),
-            field=column,
-        )
+        raise too_silent(name, float(silent[worst]), row_of(a), row_of(b), max_gap_s, file, column)
+
+
+def no_message(
+    name: str, first: int | None, last: int | None, file: str, column: str
+) -> InputError:
+    """The error for a channel without a message in a part of the log (rows ``first`` to
+    ``last``)."""
+    return InputError(
+        f"axle '{name}' has no message from row {first} to row {last}: its speed there is unknown",
+        file=file,
+        row=first,
+        field=column,
+    )
+
+
+def too_silent(
+    name: str,
+    silent: float,
+    a: int | None,
+    b: int | None,
+    max_gap_s: float,
+    file: str,
+    column: str,
+) -> InputError:
+    """The error for a channel silent for ``silent`` s (rows ``a`` to ``b``)."""
+    return InputError(
+        f"axle '{name}' has no message for {silent:.6g} s (rows "
+        f"{a} to {b}), longer than max_gap_s = {max_gap_s:g} s while "
+        "the log goes on: its speed there is unknown",
+        file=file,
+        row=b,
+        field=column,
+    )
 
 
 def read_speed_log(
@@ -340,12 +377,7 @@ def _message_stream(
         dropped = rows[:cut][empty]
         keep = np.ones(t.size, dtype=bool)
         keep[:cut] = ~empty
-        warnings.append(
-            f"{file}: dropped {dropped.size} row(s) at the start (rows "
-            f"{_ranges(dropped.tolist())}): a backlog of messages with non-increasing or "
-            "nearly equal times (a logger flushing its buffer), whose times are not when "
-            "they were measured"
-        )
+        warnings.append(backlog_warning(file, dropped.size, _ranges(dropped.tolist())))
         t, rows = t[keep], rows[keep]
         values = {n: v[keep] for n, v in values.items()}
     # each channel's own messages in time order; the merged stream may interleave them
@@ -355,13 +387,7 @@ def _message_stream(
         back = np.flatnonzero(np.diff(t[idx]) < 0)
         if back.size:
             i, j = int(idx[back[0]]), int(idx[back[0] + 1])
-            raise InputError(
-                f"time goes backwards for axle '{name}' ({_plain(t[i])} then {_plain(t[j])}) "
-                "after the start",
-                file=file,
-                row=int(rows[j]),
-                field=TIME,
-            )
+            raise backwards(name, float(t[i]), float(t[j]), int(rows[j]), file)
     if np.any(np.diff(t) < 0):
         order = np.argsort(t, kind="stable")
         moved = rows[order != np.arange(t.size)]
@@ -376,11 +402,7 @@ def _message_stream(
     for name, v in values.items():
         tm = t[np.isfinite(v)]
         if tm.size < 2:
-            raise InputError(
-                f"axle '{name}' has {tm.size} message(s) after the start: too few",
-                file=file,
-                field=mapping[name],
-            )
+            raise too_few(name, tm.size, file, mapping[name])
         steps = np.diff(tm)
         regular = steps >= NEARLY_EQUAL * _median_step(steps)
         _refuse_burst(regular, rows[np.isfinite(v)], name, mapping[name], file)
@@ -394,9 +416,67 @@ def _message_stream(
 
 def _ranges(rows: list[int]) -> str:
     """``1 to 30`` for consecutive rows, else the list (shortened)."""
-    if rows and rows[-1] - rows[0] == len(rows) - 1:
-        return f"{rows[0]} to {rows[-1]}" if len(rows) > 1 else str(rows[0])
-    return _list(rows)
+    return ranges_text(rows[:5], len(rows), rows[0] if rows else 0, rows[-1] if rows else 0)
+
+
+def ranges_text(head: list[int], count: int, first: int, last: int) -> str:
+    """:func:`_ranges` of ``count`` increasing rows from ``first`` to ``last`` whose first
+    five are ``head``."""
+    if count and last - first == count - 1:
+        return f"{first} to {last}" if count > 1 else str(first)
+    return _list(head, total=count)
+
+
+def backlog_warning(file: str, count: int, rows: str) -> str:
+    """The warning for ``count`` rows (``rows``: :func:`ranges_text`) of a backlog."""
+    return (
+        f"{file}: dropped {count} row(s) at the start (rows "
+        f"{rows}): a backlog of messages with non-increasing or "
+        "nearly equal times (a logger flushing its buffer), whose times are not when "
+        "they were measured"
+    )
+
+
+def backwards(name: str, before: float, after: float, row: int, file: str) -> InputError:
+    """The error for a channel's own time going back from ``before`` to ``after``."""
+    return InputError(
+        f"time goes backwards for axle '{name}' ({_plain(before)} then {_plain(after)}) "
+        "after the start",
+        file=file,
+        row=row,
+        field=TIME,
+    )
+
+
+def too_few(name: str, count: int, file: str, column: str) -> InputError:
+    """The error for a channel of ``count`` (< 2) messages after the start."""
+    return InputError(
+        f"axle '{name}' has {count} message(s) after the start: too few",
+        file=file,
+        field=column,
+    )
+
+
+def no_regular_stream(name: str, run: int, file: str, column: str) -> InputError:
+    """The error for a channel without ``run`` regular steps in a row."""
+    return InputError(
+        f"axle '{name}': no regular stream of messages ({run} steps forward in a row) "
+        "to start from: the times are not usable",
+        file=file,
+        field=column,
+    )
+
+
+def burst(name: str, first: int, last: int, file: str, column: str) -> InputError:
+    """The error for a burst of messages (rows ``first`` to ``last``) after the start."""
+    return InputError(
+        f"axle '{name}': a burst of {BURST_STEPS + 1} or more messages at nearly the same "
+        f"time (rows {first} to {last}) after the start, as when "
+        "a logger flushes its buffer: their times cannot be trusted",
+        file=file,
+        row=first,
+        field=column,
+    )
 
 
 def _parquet_names(p: Path) -> list[str]:
@@ -434,12 +514,7 @@ def _backlog(
     windows = np.convolve(regular.astype(np.int64), np.ones(run, np.int64), mode="valid")
     starts = np.flatnonzero(windows == run)
     if starts.size == 0:
-        raise InputError(
-            f"axle '{name}': no regular stream of messages ({run} steps forward in a row) "
-            "to start from: the times are not usable",
-            file=file,
-            field=column,
-        )
+        raise no_regular_stream(name, run, file, column)
     # the message that ends the first irregular step run is still part of the burst
     return int(idx[int(starts[0]) + 1])
 
@@ -455,14 +530,7 @@ def _refuse_burst(
     hits = np.flatnonzero(windows == BURST_STEPS)
     if hits.size:
         i = int(hits[0])
-        raise InputError(
-            f"axle '{name}': a burst of {BURST_STEPS + 1} or more messages at nearly the same "
-            f"time (rows {int(rows[i])} to {int(rows[i + BURST_STEPS])}) after the start, as when "
-            "a logger flushes its buffer: their times cannot be trusted",
-            file=file,
-            row=int(rows[i]),
-            field=column,
-        )
+        raise burst(name, int(rows[i]), int(rows[i + BURST_STEPS]), file, column)
 
 
 def _on_grid(
@@ -490,7 +558,7 @@ def _on_grid(
     per_channel = []
     for name, v in values.items():
         steps = np.diff(t[np.isfinite(v)])
-        per_channel.append(f"'{name}' {1.0 / _median_step(steps):.3g} Hz")
+        per_channel.append(channel_rate(name, _median_step(steps)))
     del steps
     tm = t[msg]
     del t
@@ -501,16 +569,13 @@ def _on_grid(
     short = np.flatnonzero((gaps > 2.5 * T) & (gaps <= max_gap_s + 1e-12))
     if short.size:
         gap_lines.append(
-            f"{file}: {short.size} gap(s) in the messages (longest "
-            f"{float(gaps[short].max()):.3g} s, after row(s) "
-            f"{_list(rows[msg[short]].tolist())}): predicted over by the observer"
+            short_gaps_line(
+                file, short.size, float(gaps[short].max()), rows[msg[short[:5]]].tolist()
+            )
         )
     for i in long_gap.tolist():
         gap_lines.append(
-            f"{file}: gap of {float(gaps[i]):.6g} s in the messages between rows "
-            f"{int(rows[msg[i]])} and {int(rows[msg[i + 1]])} is longer than max_gap_s = "
-            f"{max_gap_s:g} s: the log is split there and each part compensated; the distance "
-            "over the gap is estimated from the speeds at its ends"
+            long_gap_line(file, float(gaps[i]), int(rows[msg[i]]), int(rows[msg[i + 1]]), max_gap_s)
         )
     del gaps, short
     # the groups between long gaps: messages [bounds[g], bounds[g + 1])
@@ -551,10 +616,7 @@ def _on_grid(
         shared = int((c[c > 1] - 1).sum())
         del v, has, s, c
         if shared:
-            warnings.append(
-                f"{file}: axle '{name}': {shared} message(s) fall on the same sample as another "
-                f"of the axle (closer than 1/{rate:g} Hz): averaged"
-            )
+            warnings.append(shared_line(file, name, shared, rate))
         speeds[name] = z
     del slot, msg
     segments = [slice(a, b) for a, b in zip(starts, [*starts[1:], n], strict=True)]
@@ -571,11 +633,47 @@ def _on_grid(
     for name, z in speeds.items():
         for seg in segments:
             _check_silence(log, z, seg, name, mapping[name], max_gap_s, file)
-    warnings.insert(
-        0,
-        f"{file}: speed messages at irregular times (median rate {', '.join(per_channel)}): "
-        f"each put on the nearest sample of a {rate:g} Hz grid (at most {500.0 / rate:.3g} ms "
-        "off); the observer predicts over the samples without a message",
-    )
+    warnings.insert(0, grid_line(file, per_channel, rate))
     warnings.extend(gap_lines)
     return log
+
+
+def channel_rate(name: str, step: float) -> str:
+    """A channel's median rate (its median step ``step``) in :func:`grid_line`."""
+    return f"'{name}' {1.0 / step:.3g} Hz"
+
+
+def grid_line(file: str, per_channel: list[str], rate: float) -> str:
+    """The first warning of a log of speed channels only: put on a ``rate`` grid."""
+    return (
+        f"{file}: speed messages at irregular times (median rate {', '.join(per_channel)}): "
+        f"each put on the nearest sample of a {rate:g} Hz grid (at most {500.0 / rate:.3g} ms "
+        "off); the observer predicts over the samples without a message"
+    )
+
+
+def short_gaps_line(file: str, count: int, longest: float, head: list[int]) -> str:
+    """The warning for ``count`` gaps predicted over, the first five after rows ``head``."""
+    return (
+        f"{file}: {count} gap(s) in the messages (longest "
+        f"{longest:.3g} s, after row(s) "
+        f"{_list(head, total=count)}): predicted over by the observer"
+    )
+
+
+def long_gap_line(file: str, gap: float, a: int, b: int, max_gap_s: float) -> str:
+    """The warning for a gap of ``gap`` s between rows ``a`` and ``b`` that splits."""
+    return (
+        f"{file}: gap of {gap:.6g} s in the messages between rows "
+        f"{a} and {b} is longer than max_gap_s = "
+        f"{max_gap_s:g} s: the log is split there and each part compensated; the distance "
+        "over the gap is estimated from the speeds at its ends"
+    )
+
+
+def shared_line(file: str, name: str, shared: int, rate: float) -> str:
+    """The warning for ``shared`` messages of a channel averaged on a sample."""
+    return (
+        f"{file}: axle '{name}': {shared} message(s) fall on the same sample as another "
+        f"of the axle (closer than 1/{rate:g} Hz): averaged"
+    )
