@@ -922,10 +922,15 @@ def test_an_mdf4_log_of_counters_by_chunks_equals_the_whole_log(run_dir, method,
     _same_results(run_dir, out_whole, out_parts)
 
 
-def test_a_speed_log_too_big_to_read_is_refused_up_front(speed_dir, monkeypatch, tmp_path):
-    """A log of speed channels only is read whole before it goes by chunks: a reading that
-    would not fit is refused up front (about 120 bytes a message row for 2 channels)."""
+def test_a_speed_log_is_read_by_chunks_where_the_whole_reading_would_not_fit(
+    speed_dir, monkeypatch, tmp_path
+):
+    """A CSV of speed channels only is read by chunks (:mod:`slipslide.io.messages`): not
+    refused where reading it whole would not fit (about 120 bytes a message row for 2
+    channels) but the chunks do. A stream it leaves to the whole reading (channels out of
+    time order) is still refused up front then."""
     from slipslide.io.chunks import scan_speed_log
+    from test_speed_channels import _csv, _stream
 
     config = read_axles(speed_dir / "axles.toml")
     kwargs = {"columns": config.columns, "chunk_rows": ROWS, "folder": tmp_path}
@@ -933,9 +938,13 @@ def test_a_speed_log_too_big_to_read_is_refused_up_front(speed_dir, monkeypatch,
     need = rows * (
         memory.SPEED_READ_BYTES_PER_ROW + 2 * memory.SPEED_READ_BYTES_PER_ROW_PER_CHANNEL
     )
-    monkeypatch.setattr(memory, "available_bytes", lambda: int(need / memory.HEADROOM) + 1)
-    scan_speed_log(speed_dir / "log.csv", config.axles, **kwargs)  # just fits
     monkeypatch.setattr(memory, "available_bytes", lambda: int(0.9 * need / memory.HEADROOM))
     assert memory.chunked_bytes(rows, 2, ROWS) < 0.9 * need  # the chunks would fit
+    scanned = scan_speed_log(speed_dir / "log.csv", config.axles, **kwargs)
+    assert scanned.size > 0 and len(scanned.segments) == 2
+    cells = _stream(2 * rows)  # needs more than the log above
+    for j in range(50, 150, 10):  # the next channel's message written first
+        cells[j], cells[j + 1] = cells[j + 1], cells[j]
+    (tmp_path / "unordered.csv").write_text(_csv(cells))
     with pytest.raises(InputError, match="speed messages would need about"):
-        scan_speed_log(speed_dir / "log.csv", config.axles, **kwargs)
+        scan_speed_log(tmp_path / "unordered.csv", config.axles, **kwargs)
