@@ -7,6 +7,7 @@ and the exact order statistics (:mod:`slipslide.io.selection`) against numpy's.
 
 from __future__ import annotations
 
+import gzip
 from pathlib import Path
 
 import numpy as np
@@ -72,11 +73,13 @@ def case(tmp_path_factory) -> Path:
     folder = tmp_path_factory.mktemp("messages")
     log, _, _ = write_case(folder, gaps=((100.0, 100.6), (150.0, 152.5)))
     pq.write_table(pacsv.read_csv(log), folder / "log.parquet", row_group_size=700)
+    with open(log, "rb") as fh, gzip.open(folder / "log.csv.gz", "wb") as out:
+        out.write(fh.read())
     return folder
 
 
 @pytest.mark.parametrize("chunk_rows", [500, 37])
-@pytest.mark.parametrize("name", ["log.csv", "log.parquet"])
+@pytest.mark.parametrize("name", ["log.csv", "log.parquet", "log.csv.gz"])
 def test_a_message_log_by_chunks_equals_the_whole_reading(case, tmp_path, name, chunk_rows):
     assert _compare(case / name, tmp_path, chunk_rows=chunk_rows) is None
 
