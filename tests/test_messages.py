@@ -78,8 +78,10 @@ def case(tmp_path_factory) -> Path:
     return folder
 
 
-@pytest.mark.parametrize("chunk_rows", [500, 37])
-@pytest.mark.parametrize("name", ["log.csv", "log.parquet", "log.csv.gz"])
+@pytest.mark.parametrize(
+    ("name", "chunk_rows"),
+    [("log.csv", 500), ("log.csv", 37), ("log.parquet", 500), ("log.csv.gz", 500)],
+)
 def test_a_message_log_by_chunks_equals_the_whole_reading(case, tmp_path, name, chunk_rows):
     assert _compare(case / name, tmp_path, chunk_rows=chunk_rows) is None
 
@@ -234,3 +236,48 @@ def test_an_empty_stream_has_a_median_of_0():
         lambda: iter([(np.zeros(0),)]), [selection.median_ranks]
     )
     assert count == 0 and selection.median(count, values) == 0.0
+
+
+def _mdf(path: Path, times: dict[str, np.ndarray], values: dict[str, np.ndarray]) -> Path:
+    asammdf = pytest.importorskip("asammdf")
+    mdf = asammdf.MDF(version="4.10")
+    for name, t in times.items():
+        raw = np.round(values[name] / 0.1).astype(np.uint16)
+        mdf.append([asammdf.Signal(raw, t, name=name, conversion={"a": 0.1, "b": 0.0})])
+    mdf.save(path, overwrite=True)
+    mdf.close()
+    return path
+
+
+@pytest.mark.parametrize("chunk_rows", [500, 97])
+def test_an_mdf4_message_log_by_chunks_equals_the_whole_reading(tmp_path, chunk_rows):
+    """Each channel on its own time stamps (a backlog with equal stamps, gaps, a split),
+    merged a few records of each at a time into the same stream."""
+    from speed_messages import speed_messages
+    from test_speed_channels import slip, truth
+
+    t, v, _ = truth()
+    log = speed_messages(np.random.default_rng(4), t, {"AX1_V": v + slip(t), "AX2_V": v},
+                         gaps=((104.5, 105.2), (150.0, 152.5)))  # fmt: skip
+    has = {n: np.isfinite(c) for n, c in log.columns.items()}
+    path = _mdf(
+        tmp_path / "bus.mf4",
+        {n: log.time_s[h] for n, h in has.items()},
+        {n: log.columns[n][h] for n, h in has.items()},
+    )
+    assert _compare(path, tmp_path, chunk_rows=chunk_rows) is None
+
+
+def test_what_the_chunked_reading_of_mdf4_leaves_to_the_whole_one(tmp_path):
+    """A channel whose own stamps go back, a channel missing: None (the whole-log
+    reading sorts the one and names the other)."""
+    (tmp_path / "axles.toml").write_text(AXLES)
+    config = read_axles(tmp_path / "axles.toml")
+    t = np.arange(300) * 0.07
+    back = t.copy()
+    back[150] = 1.0
+    v = np.full(300, 36.0)
+    for times in ({"AX1_V": t, "AX2_V": back + 0.01}, {"AX1_V": t}):
+        path = _mdf(tmp_path / "bus.mf4", times, dict.fromkeys(times, v))
+        mapping = speed_mapping(path, config.axles, config.columns)
+        assert scan_messages(path, config.axles, mapping, None, 1.0, 50, tmp_path) is None

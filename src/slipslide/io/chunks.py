@@ -800,21 +800,18 @@ def scan_speed_log(
     p = formats.check_regular_file(path, "log file")
     if not counter_axles:
         check_chunked_memory(p, len(axles), chunk_rows)
-        if formats.input_format(p) != "mdf":
-            from slipslide.io.messages import scan_messages
+        from slipslide.io.messages import scan_messages
 
-            mapping = speeds.speed_mapping(p, speed_axles, columns)
-            grid = scan_messages(
-                p, speed_axles, mapping, sample_rate_hz, max_gap_s, chunk_rows, folder
-            )
-            if grid is not None:
-                return ScannedLog(
-                    file=file, names=[], store=grid.store, size=grid.store.size,
-                    sample_rate_hz=grid.sample_rate_hz, segments=grid.segments,
-                    breaks=["gap"] * (len(grid.segments) - 1), warnings=grid.warnings,
-                    speeds=grid.speeds, speed_names=names,
-                )  # fmt: skip
-        # an MDF4 log, or a stream only the whole-log reading takes (see messages)
+        mapping = speeds.speed_mapping(p, speed_axles, columns)
+        grid = scan_messages(p, speed_axles, mapping, sample_rate_hz, max_gap_s, chunk_rows, folder)
+        if grid is not None:
+            return ScannedLog(
+                file=file, names=[], store=grid.store, size=grid.store.size,
+                sample_rate_hz=grid.sample_rate_hz, segments=grid.segments,
+                breaks=["gap"] * (len(grid.segments) - 1), warnings=grid.warnings,
+                speeds=grid.speeds, speed_names=names,
+            )  # fmt: skip
+        # a stream only the whole-log reading takes (see slipslide.io.messages)
         check_speed_read_memory(p, len(axles))
         log = speeds.read_speed_log(p, speed_axles, columns, sample_rate_hz, max_gap_s)
         store, sp = ChunkStore(folder, "log"), ChunkStore(folder, "speeds")

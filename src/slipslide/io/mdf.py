@@ -169,3 +169,77 @@ def read_mdf_messages(
         out[name] = column[order]
         start += stamps.size
     return time[order], out
+
+
+class ChannelOutOfOrder(Exception):
+    """A channel's own time stamps go back: only the whole stream's sort takes them."""
+
+
+def mdf_message_batches(
+    path: Path, channels: list[str], records: int
+) -> Iterator[tuple[NDArray[np.float64], NDArray[np.float64]]]:
+    """:func:`read_mdf_messages`'s stream a batch at a time: its time and values (rows x
+    ``channels``, NaN in the other channels' rows), in the same order, merged from each
+    channel's own time stamps read ``records`` at a time (``MDF.get(record_offset=,
+    record_count=)``). Each channel's stamps must go forwards (equal ones keep their
+    order); :class:`ChannelOutOfOrder` when not. Raises :class:`InputError` for a channel
+    missing, ambiguous or not of numbers (as :func:`read_mdf_messages`, possibly another
+    first)."""
+    file = str(path)
+    mdf = _open(path)
+    k = len(channels)
+    try:
+        where = [_locate(mdf, name, file) for name in channels]
+        cycles = [int(mdf.groups[g].channel_group.cycles_nr) for g, _ in where]
+        done = [0] * k
+        stamps: list[NDArray[np.float64]] = [np.zeros(0)] * k
+        values: list[NDArray[np.float64]] = [np.zeros(0)] * k
+
+        def fetch(c: int) -> None:
+            span = (done[c], min(records, cycles[c] - done[c]))
+            t, v = _signal(mdf, channels[c], file, raw=False, records=span)
+            if v.dtype.kind not in "iuf":
+                raise InputError(
+                    f"holds {v.dtype} values, not numbers", file=file, field=channels[c]
+                )
+            t = np.concatenate([stamps[c], t])
+            if np.any(np.diff(t) < 0):
+                raise ChannelOutOfOrder(channels[c])
+            stamps[c], values[c] = t, np.concatenate([values[c], v.astype(np.float64)])
+            done[c] += span[1]
+
+        while True:
+            for c in range(k):
+                if not stamps[c].size and done[c] < cycles[c]:
+                    fetch(c)
+            unread = [c for c in range(k) if done[c] < cycles[c]]
+            # every message before ``bound`` is read (each channel's own go forwards)
+            bound = min((float(stamps[c][-1]) for c in unread), default=np.inf)
+            take = [int(np.searchsorted(stamps[c], bound, side="left")) for c in range(k)]
+            if sum(take):
+                yield _merged(stamps, values, take)
+                for c in range(k):
+                    stamps[c], values[c] = stamps[c][take[c] :], values[c][take[c] :]
+            if not unread:
+                return
+            for c in unread:
+                if float(stamps[c][-1]) == bound:
+                    fetch(c)
+    finally:
+        mdf.close()
+
+
+def _merged(
+    stamps: list[NDArray[np.float64]], values: list[NDArray[np.float64]], take: list[int]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The first ``take[c]`` messages of each channel ``c`` as rows in time order, as
+    :func:`read_mdf_messages` orders them (a stable sort of the channels one after the
+    other)."""
+    time = np.concatenate([s[:m] for s, m in zip(stamps, take, strict=True)])
+    order = np.argsort(time, kind="stable")
+    out = np.full((time.size, len(take)), np.nan)
+    start = 0
+    for c, m in enumerate(take):
+        out[start : start + m, c] = values[c][:m]
+        start += m
+    return time[order], out[order]

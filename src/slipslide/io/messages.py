@@ -216,6 +216,42 @@ def _batches(
     return time_column, logs.csv_batches(p, dialect, wanted, types, block)
 
 
+def _rows(
+    p: Path, mapping: Mapping[str, str], chunk_rows: int
+) -> Iterator[tuple[NDArray[np.float64], dict[str, NDArray[np.float64]]]]:
+    """The file's time (s) and speed columns (the axle's unit, NaN: no message) a batch
+    at a time, as the whole-log reading converts them (an MDF4 log: the channels' stream,
+    :func:`slipslide.io.mdf.mdf_message_batches`)."""
+    columns = list(dict.fromkeys(mapping.values()))
+    if formats.input_format(p) == "mdf":
+        from slipslide.io.mdf import mdf_message_batches
+
+        for t, v in mdf_message_batches(p, columns, chunk_rows):
+            yield t, {c: v[:, j] for j, c in enumerate(columns)}
+        return
+    time_column, batches = _batches(p, mapping, chunk_rows)
+    collector = logs._Collector(str(p), time_column, {}, 0)
+    first = None
+    for cells in batches:
+        collector.add({time_column: cells[time_column]})
+        kind = collector.time_kind
+        held = collector.time_ns if kind == "ns" else collector.time
+        t_raw = held.array().copy()
+        held.size = 0
+        if not t_raw.size:
+            continue
+        if first is None:
+            first = t_raw[0]
+        t = logs.seconds_from(kind, t_raw, first)
+        yield (
+            t,
+            {
+                c: logs._combined(cells[c]).to_numpy(zero_copy_only=False).astype(np.float64)
+                for c in columns
+            },
+        )
+
+
 def _read(
     p: Path,
     axles: Mapping[str, Axle],
@@ -225,40 +261,29 @@ def _read(
 ) -> list[int]:
     """Read the file's rows into ``raw`` (time s as read, speeds m/s), checked as
     :func:`slipslide.io.speeds._message_stream` checks the whole columns; each channel's
-    messages and the rows. :class:`_Fallback` where the whole-log reading must say what
-    is wrong."""
+    messages. :class:`_Fallback` where the whole-log reading must say what is wrong (a
+    cell or time the readers refuse) or sort the rows (an MDF4 channel out of order)."""
     import pyarrow as pa
 
+    from slipslide.io.mdf import ChannelOutOfOrder
+
     file = str(p)
-    if p.stat().st_size == 0:
+    mdf = formats.input_format(p) == "mdf"
+    if not mdf and p.stat().st_size == 0:
         raise InputError("empty file", file=file)
     names = list(axles)
     n = 0
-    kind, first = "", None
     bad_time: tuple[int, float] | None = None
     bad: list[tuple[int, float] | None] = [None] * len(names)
     counts = [0] * len(names)
     try:
-        time_column, batches = _batches(p, mapping, chunk_rows)
-        collector = logs._Collector(file, time_column, {}, 0)
-        for columns in batches:
-            collector.add({time_column: columns[time_column]})
-            kind = collector.time_kind
-            held = collector.time_ns if kind == "ns" else collector.time
-            t_raw = held.array().copy()
-            held.size = 0
-            if not t_raw.size:
-                continue
-            if first is None:
-                first = t_raw[0]
-            t = logs.seconds_from(kind, t_raw, first)
+        for t, cells in _rows(p, mapping, chunk_rows):
             if bad_time is None and not np.isfinite(t).all():
                 i = int(np.flatnonzero(~np.isfinite(t))[0])
                 bad_time = (n + i + 1, float(t[i]))
             v = np.empty((t.size, len(names)))
             for j, name in enumerate(names):
-                values = logs._combined(columns[mapping[name]])
-                x = values.to_numpy(zero_copy_only=False).astype(np.float64)
+                x = cells[mapping[name]]
                 unit = axles[name].speed_unit_mps
                 if bad[j] is None:
                     wrong = np.flatnonzero(np.isinf(x) | (np.abs(x) * unit > speeds.MAX_SPEED_MPS))
@@ -268,25 +293,31 @@ def _read(
                 v[:, j] = x * unit
             raw.append(t=t, v=v)
             n += t.size
-    except (InputError, pa.ArrowException, OSError, ValueError):
+    except (InputError, pa.ArrowException, OSError, ValueError, ChannelOutOfOrder):
         raise _Fallback from None
-    if n == 0:
+    if n == 0 and not mdf:
         raise InputError("no data rows (header only)", file=file)
-    if bad_time is not None:
-        row, value = bad_time
-        raise InputError(
-            f"time is {logs._plain(value)}, not a finite number", file=file, row=row,
-            field=logs.TIME,
-        )  # fmt: skip
+    if not mdf:  # the time is checked before the speeds (an MDF4 log's after them)
+        _refuse_time(bad_time, file)
     for j, name in enumerate(names):
         found = bad[j]
         if found is not None:
             raise speeds.implausible_speed(found[1], axles[name], file, found[0], mapping[name])
         if counts[j] == 0:
             raise speeds.no_speed_value(n, file, mapping[name])
+    _refuse_time(bad_time, file)
     if n < 2:
         raise InputError("needs at least two rows", file=file)
     return counts
+
+
+def _refuse_time(bad_time: tuple[int, float] | None, file: str) -> None:
+    if bad_time is not None:
+        row, value = bad_time
+        raise InputError(
+            f"time is {logs._plain(value)}, not a finite number", file=file, row=row,
+            field=logs.TIME,
+        )  # fmt: skip
 
 
 # --- 2. what needs the whole stream ------------------------------------------------------
