@@ -12,10 +12,10 @@ warnings. :meth:`ScannedLog.unwrapped` then unwraps each segment's counters chun
 decision carried over the borders). Held in memory over the whole log: the time column
 and the sample periods of its steps (8 bytes each per sample), while the rate is measured.
 :func:`scan_speed_log` reads a log with speed channels: the counters so, each speed
-column whole; a CSV or Parquet log of speed channels only by chunks too
-(:func:`slipslide.io.messages.scan_messages`), an MDF4 one (and a stream of channels out
-of time order) as :func:`slipslide.io.speeds.read_speed_log` reads it (its message
-stream in memory), then on disk.
+column whole; a log of speed channels only by chunks too
+(:func:`slipslide.io.messages.scan_messages`), or where that does not apply (channels out
+of time order) as :func:`slipslide.io.speeds.read_speed_log` reads it (its message stream
+in memory), then on disk.
 
 The results equal :func:`read_log`'s and :func:`unwrap_counts`'s exactly (the tests compare
 them); only when a file has several problems may a different one be named first (a
@@ -785,9 +785,9 @@ def scan_speed_log(
     With counters the counters are scanned by :func:`scan_log` and each speed sits on the
     sample of its row (the time and one column at a time over the whole log, 8 bytes a row
     each, are held while reading, as :func:`scan_log` holds the time column). Of speed
-    channels only, a CSV or Parquet log is read and put on its grid by chunks
-    (:func:`slipslide.io.messages.scan_messages`); where that does not apply (MDF4,
-    channels out of time order, a cell only the whole-log reading names) the message
+    channels only, the log is read and put on its grid by chunks
+    (:func:`slipslide.io.messages.scan_messages`); where that does not apply (channels
+    out of time order, a cell only the whole-log reading names) the message
     stream is put on its grid by :func:`slipslide.io.speeds.read_speed_log` and its arrays
     moved to disk. Raises :class:`InputError` as :func:`slipslide.io.speeds.read_log` does.
     """

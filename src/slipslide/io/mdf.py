@@ -7,7 +7,8 @@ group, or groups logged at the same instants): counters from different rasters w
 need resampling, which a raw counter does not survive. Speed channels (``signal =
 "speed_mps"`` or ``"speed_kmh"``, a log of speed channels only) may each have their own
 time stamps, as bus messages do: they are read as one message stream
-(:func:`read_mdf_messages`) and put on a grid as a CSV export of them would be.
+(:func:`read_mdf_messages`; by chunks :func:`mdf_message_batches`) and put on a grid as
+a CSV export of them would be.
 """
 
 from __future__ import annotations

@@ -241,8 +241,8 @@ MDF_BYTES_PER_MESSAGE = 10
 def check_speed_read_memory(path: Path, channels: int) -> None:
     """Refuse up front a log of speed channels only whose reading as a whole (its message
     stream in memory, :data:`SPEED_READ_BYTES_PER_ROW`) would exceed :data:`HEADROOM` of
-    what is available: by chunks, an MDF4 log or a stream the chunked reading leaves to
-    the whole one (:mod:`slipslide.io.messages`)."""
+    what is available: by chunks, a stream the chunked reading leaves to the whole one
+    (:mod:`slipslide.io.messages`)."""
     available = available_bytes()
     if available is None:
         return

@@ -1,12 +1,13 @@
 """A log of speed channels only (a message stream), read by chunks into its sample grid.
 
 :func:`scan_messages` does what :func:`slipslide.io.speeds.read_speed_log` does (the same
-checks, repairs, grid, warnings and errors; see :mod:`slipslide.io.speeds`) for a CSV or
-Parquet log, holding a chunk of it at a time instead of the whole message stream:
+checks, repairs, grid, warnings and errors; see :mod:`slipslide.io.speeds`) for a CSV,
+Parquet or MDF4 log, holding a chunk of it at a time instead of the whole message stream:
 
 1. one streaming pass over the file checks the cells as the whole-log reading does and
    keeps the times (s) and speeds (m/s) on disk (:class:`~slipslide.io.store.ChunkStore`,
-   8 bytes a row and channel more);
+   8 bytes a row and channel more; an MDF4 log's channels merged into one stream a
+   range of records at a time, :func:`slipslide.io.mdf.mdf_message_batches`);
 2. passes over those pieces find what needs the whole stream: the median step (read as
    milliseconds?), each channel's median step (its backlog at the start, its regular
    steps), its first regular run, the 5th percentile of its regular steps (the grid's
@@ -19,8 +20,9 @@ Parquet log, holding a chunk of it at a time instead of the whole message stream
 
 Returns None (the caller reads the log whole, as before) where this does not apply: rows
 of different channels out of time order (taken in time order: a sort of the whole
-stream), and any cell or time that pyarrow or the time column's reader refuses (the
-whole-log reading then names the same problem, the first as it finds them).
+stream; in MDF4, a channel whose own stamps go back), and any cell, time or channel
+that pyarrow, the time column's reader or asammdf refuses (the whole-log reading then
+names the same problem, the first as it finds them).
 """
 
 from __future__ import annotations
@@ -125,8 +127,8 @@ def scan_messages(
     chunk_rows: int,
     folder: Path,
 ) -> GriddedLog | None:
-    """A CSV or Parquet log of speed channels only on its grid, by chunks (see the
-    module); None where the whole-log reading is needed.
+    """A log of speed channels only on its grid, by chunks (see the module); None where
+    the whole-log reading is needed.
 
     Raises
     ------
