@@ -12,8 +12,10 @@ warnings. :meth:`ScannedLog.unwrapped` then unwraps each segment's counters chun
 decision carried over the borders). Held in memory over the whole log: the time column
 and the sample periods of its steps (8 bytes each per sample), while the rate is measured.
 :func:`scan_speed_log` reads a log with speed channels: the counters so, each speed
-column whole; a log of speed channels only as :func:`slipslide.io.speeds.read_speed_log`
-reads it (its message stream in memory), then on disk.
+column whole; a log of speed channels only by chunks too
+(:func:`slipslide.io.messages.scan_messages`), or where that does not apply (channels out
+of time order) as :func:`slipslide.io.speeds.read_speed_log` reads it (its message stream
+in memory), then on disk.
 
 The results equal :func:`read_log`'s and :func:`unwrap_counts`'s exactly (the tests compare
 them); only when a file has several problems may a different one be named first (a
@@ -51,71 +53,8 @@ from slipslide.io.memory import (
     check_chunked_memory,
     check_speed_read_memory,
 )
-
-
-class ChunkStore:
-    """Columns of a long table on disk, appended in pieces and read back by sample range.
-
-    Each piece is one ``.npy`` file per field in ``folder``; :meth:`read` loads only the
-    pieces a range touches.
-    """
-
-    def __init__(self, folder: Path, name: str) -> None:
-        self.folder = folder
-        self.name = name
-        self.starts: list[int] = []
-        self.size = 0
-
-    def append(self, **fields: NDArray) -> None:
-        sizes = {v.shape[0] for v in fields.values()}
-        if len(sizes) != 1:
-            raise ValueError("fields of one piece differ in length")
-        (m,) = sizes
-        if m == 0:
-            return
-        j = len(self.starts)
-        for key, values in fields.items():
-            np.save(self.folder / f"{self.name}-{j}-{key}.npy", values, allow_pickle=False)
-        self.starts.append(self.size)
-        self.size += m
-
-    def move_piece(self, source: ChunkStore, j: int, **fields: NDArray) -> None:
-        """Append piece ``j`` of ``source`` by renaming its files (no copy), with ``fields``
-        added to it."""
-        m = ([*source.starts[1:], source.size][j]) - source.starts[j]
-        k = len(self.starts)
-        for path in source.folder.glob(f"{source.name}-{j}-*.npy"):
-            key = path.name[len(f"{source.name}-{j}-") : -len(".npy")]
-            path.replace(self.folder / f"{self.name}-{k}-{key}.npy")
-        for key, values in fields.items():
-            np.save(self.folder / f"{self.name}-{k}-{key}.npy", values, allow_pickle=False)
-        self.starts.append(self.size)
-        self.size += m
-
-    def read(self, key: str, a: int, b: int) -> NDArray:
-        """Field ``key`` over samples ``[a, b)``."""
-        a, b = max(a, 0), min(b, self.size)
-        j0 = int(np.searchsorted(self.starts, a, side="right")) - 1
-        parts = []
-        j = max(j0, 0)
-        while j < len(self.starts) and self.starts[j] < b:
-            s0 = self.starts[j]
-            piece = np.load(self.folder / f"{self.name}-{j}-{key}.npy")
-            parts.append(piece[max(a - s0, 0) : b - s0])
-            j += 1
-        if not parts:
-            return np.zeros((0,), np.int64)
-        return parts[0].copy() if len(parts) == 1 else np.concatenate(parts)
-
-    def pieces(self) -> Iterator[tuple[int, int]]:
-        """``(start, stop)`` of every piece, in order."""
-        ends = [*self.starts[1:], self.size]
-        return zip(self.starts, ends, strict=True)
-
-    def remove(self) -> None:
-        for path in self.folder.glob(f"{self.name}-*.npy"):
-            path.unlink(missing_ok=True)
-        self.starts, self.size = [], 0
+from slipslide.io.store import ChunkStore
+from slipslide.io.store import row_at as _row_at
 
 
 @dataclass(kw_only=True)
@@ -267,17 +206,6 @@ def _take(
     for buffer in collector.values.values():
         buffer.size = 0
     return t, counts
-
-
-def _seconds(kind: str, t: NDArray, first: Any) -> NDArray[np.float64]:
-    """As :meth:`_Collector.seconds` with the whole file's first value."""
-    if kind == "ns":
-        return (t - first).astype(np.float64) / 1e9
-    if kind == "epoch":
-        f = abs(float(first))
-        scale = 1e-9 if f > 1e17 else 1e-6 if f > 1e14 else 1e-3 if f > 1e11 else 1
-        return (t - first) * scale
-    return t.astype(np.float64, copy=False)
 
 
 # --- the scan -------------------------------------------------------------------------
@@ -557,7 +485,7 @@ def _first_pass(
         kind = collector.time_kind
         if first is None:
             first = raw_t[0]
-        t = _seconds(kind, raw_t, first)
+        t = logs.seconds_from(kind, raw_t, first)
         logs.check_times_are_finite(t, file, offset)
         c = np.empty((m, len(names)), np.int64)
         for j, (name, axle) in enumerate(axles.items()):
@@ -732,20 +660,6 @@ def _fill(
             out.append(t=new_t, rows=new_rows, c=new_c)
 
 
-def _row_at(store: ChunkStore, index: int) -> int | None:
-    """The data row of sample ``index`` of ``store`` (the next real one for a filled one)."""
-    if not 0 <= index < store.size:
-        return None
-    a = index
-    while a < store.size:
-        rows = store.read("rows", a, a + 4096)
-        real = rows[rows > 0]
-        if real.size:
-            return int(real[0])
-        a += 4096
-    return None
-
-
 def _resets(
     store: ChunkStore, j: int, axle: Axle, rate: float, max_speed_mps: float, gap_after: set[int]
 ) -> list[int]:
@@ -869,11 +783,13 @@ def scan_speed_log(
     :func:`slipslide.io.speeds.read_log` does, its samples on disk (:attr:`ScannedLog.speeds`).
 
     With counters the counters are scanned by :func:`scan_log` and each speed sits on the
-    sample of its row; of speed channels only, the message stream is put on its grid by
-    :func:`slipslide.io.speeds.read_speed_log` and its arrays moved to disk. Either way the
-    time and one column at a time over the whole log (8 bytes a row each) are held while
-    reading, as :func:`scan_log` holds the time column; raises :class:`InputError` as
-    :func:`slipslide.io.speeds.read_log` does.
+    sample of its row (the time and one column at a time over the whole log, 8 bytes a row
+    each, are held while reading, as :func:`scan_log` holds the time column). Of speed
+    channels only, the log is read and put on its grid by chunks
+    (:func:`slipslide.io.messages.scan_messages`); where that does not apply (channels
+    out of time order, a cell only the whole-log reading names) the message
+    stream is put on its grid by :func:`slipslide.io.speeds.read_speed_log` and its arrays
+    moved to disk. Raises :class:`InputError` as :func:`slipslide.io.speeds.read_log` does.
     """
     from slipslide.io import speeds
 
@@ -884,6 +800,18 @@ def scan_speed_log(
     p = formats.check_regular_file(path, "log file")
     if not counter_axles:
         check_chunked_memory(p, len(axles), chunk_rows)
+        from slipslide.io.messages import scan_messages
+
+        mapping = speeds.speed_mapping(p, speed_axles, columns)
+        grid = scan_messages(p, speed_axles, mapping, sample_rate_hz, max_gap_s, chunk_rows, folder)
+        if grid is not None:
+            return ScannedLog(
+                file=file, names=[], store=grid.store, size=grid.store.size,
+                sample_rate_hz=grid.sample_rate_hz, segments=grid.segments,
+                breaks=["gap"] * (len(grid.segments) - 1), warnings=grid.warnings,
+                speeds=grid.speeds, speed_names=names,
+            )  # fmt: skip
+        # a stream only the whole-log reading takes (see slipslide.io.messages)
         check_speed_read_memory(p, len(axles))
         log = speeds.read_speed_log(p, speed_axles, columns, sample_rate_hz, max_gap_s)
         store, sp = ChunkStore(folder, "log"), ChunkStore(folder, "speeds")
