@@ -90,7 +90,7 @@ def test_paper_settings_under_the_fusion_are_said_to_be_ignored(tmp_path, method
     log, axles = _log(tmp_path, 60, '[settings]\nonset = "search-back"\nmax_gap_s = 2.0\n')
     said = [w for w in compensate_log(log, axles, method=method).warnings if "ignores" in w]
     if method is None:
-        assert len(said) == 1 and "onset set the paper's" in said[0]
+        assert len(said) == 1 and "onset sets the paper's" in said[0]
         assert "max_gap_s" not in said[0]  # the fusion's run reads that one
     else:
         assert said == []
