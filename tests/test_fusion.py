@@ -890,3 +890,20 @@ def test_streaming_refuses_an_implausible_accelerometer_value_as_the_readers_do(
         InputError, match=r"field 'accel': -55 m/s\^2 is not a plausible specific force"
     ):
         odo.update([1], -55.0)
+
+
+def test_streaming_rows_stamped_off_their_grid_fill_no_gap() -> None:
+    """The readers' grid (counter.step_periods) row by row: rows stamped up to 0.35 of a
+    period off their grid point are one period apart, as without their times (a new
+    user's 100 Hz stream with 1.5 ms of jitter ended 1.8-2.2 m off)."""
+    rate = 100.0
+    _, x = motion(rate)
+    c = counts(x, FREE)
+    t = np.arange(c.size) / rate + np.random.default_rng(5).uniform(-0.0035, 0.0035, c.size)
+    assert (np.diff(t) > 0.015).sum() > 20  # steps rounding alone to two periods
+    timed = TrainOdometer({"a": FREE}, rate)
+    plain = TrainOdometer({"a": FREE}, rate)
+    for i in range(c.size):
+        a = timed.update([c[i]], time_s=float(t[i]))
+        b = plain.update([c[i]])
+    assert a == b and timed.warnings == plain.warnings == []

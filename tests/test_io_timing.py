@@ -173,3 +173,37 @@ def test_the_low_rate_warning_names_every_axle_in_the_noise() -> None:
     text = _low_rate_warning(axles, 10.0, Settings())
     assert text.startswith("axle 't2' (also 't1', 't3'):"), text
     assert _low_rate_warning(axles, 1000.0, Settings()) == ""
+
+
+@pytest.mark.parametrize("rate", [None, 100.0])
+@pytest.mark.parametrize("chunked", [False, True])
+def test_rows_stamped_off_their_grid_by_up_to_0_35_period_make_no_gap(tmp_path, rate, chunked):
+    """A new user's finding: each row's time off its grid point (a logger stamping late or
+    early), not each step, by Gaussian 1.5 ms at 100 Hz or uniform +/-3 ms: rounding each
+    step alone took a step of 1.55 periods (0.3 late after 0.25 early) for a missing
+    sample, 94 gaps where none was and 2.2 % of the distance lost, or the rate refused as
+    101.4 Hz. The grid that follows the rows finds none, and the rate is the clock's; a
+    real gap of three missing samples among the same jitter is still found, as three."""
+    from slipslide.io.chunks import scan_log
+
+    rng = np.random.default_rng(7)
+    n = 6000
+    grid = np.arange(n) / 100.0
+    uniform = rng.uniform(-0.0035, 0.0035, n)
+    for jitter in (uniform, np.clip(rng.normal(0, 0.0015, n), -0.0035, 0.0035)):
+        t = 5.0 + grid + jitter
+        assert (np.diff(t) > 0.015).sum() > 20  # steps rounding alone to two periods
+        for keep in (np.ones(n, bool), np.arange(n) // 3 != 1000):  # rows 3000-3002 missing
+            _log(tmp_path / "log.csv", t[keep], decimals=6)
+            axles = {"a1": AXLE}
+            if chunked:
+                got = scan_log(tmp_path / "log.csv", axles, sample_rate_hz=rate, folder=tmp_path,
+                               chunk_rows=700)  # fmt: skip
+                size, filled, hz = got.size, got.filled, got.sample_rate_hz
+            else:
+                log = read_log(tmp_path / "log.csv", axles, sample_rate_hz=rate)
+                size, hz = log.time_s.size, log.sample_rate_hz
+                filled = size - int(keep.sum())
+                assert not any("gap" in w for w in log.warnings) or not keep.all(), log.warnings
+            assert abs(hz - 100.0) < 0.01  # (the end rows' own jitter over 60 s)
+            assert size == n and filled == n - int(keep.sum())

@@ -43,7 +43,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from slipslide.axle import Axle
-from slipslide.counter import DITHER_PULSES, entry_periods, gap_fill, max_step_pulses, may_wrap
+from slipslide.counter import (
+    DITHER_PULSES,
+    GRID_FOLLOW,
+    entry_periods,
+    gap_fill,
+    grid_steps,
+    max_step_pulses,
+    may_wrap,
+)
 from slipslide.errors import InputError
 from slipslide.fusion.checks import _Moments
 from slipslide.fusion.estimator import (
@@ -227,6 +235,9 @@ class TrainOdometer:
         self._told = [[0, 0] for _ in range(n)]  # per axle: spikes, resets warned
         self._replay = False  # running the buffered first second (their values said)
         self._last: tuple[float, NDArray[np.int64], float] | None = None  # time, raw, f
+        # the rows' sample grid (counter.grid_steps): the step in, its periods, the state
+        self._dt, self._m, self._grid = np.zeros(1), np.zeros(1, np.int64), np.zeros(2)
+        self._T = 1.0 / float(sample_rate_hz)
         # the rows since the last gap, the last entry_k periods of them (a gap's entry rate)
         self._entry_k = entry_periods(self.sample_rate_hz)
         self._since_gap: deque[NDArray[np.int64]] = deque(maxlen=self._entry_k + 1)
@@ -348,7 +359,9 @@ class TrainOdometer:
                 raise InputError(
                     f"time goes back or repeats: {t!r} s after {last[0]!r} s", field="time_s"
                 )
-            m = max(round(dt * self.sample_rate_hz), 1)  # sample periods, nearest
+            self._dt[0] = dt  # its sample periods, as the readers count them
+            grid_steps(self._dt, self._T, GRID_FOLLOW, self._m, self._grid)
+            m = int(self._m[0])
             if m > 1:
                 mod = self._st[:, 2]
                 bad = np.flatnonzero((raw < 0) | (raw >= mod))

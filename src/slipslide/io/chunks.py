@@ -45,6 +45,7 @@ from slipslide.counter import (
     is_dither,
     max_step_pulses,
     spike_returns,
+    step_periods,
 )
 from slipslide.errors import CounterGlitchError, InputError
 from slipslide.io import formats, logs
@@ -280,10 +281,7 @@ def scan_log(
             )
         rate = float(sample_rate_hz)
         del whole
-        whole = np.empty(dt.size, np.int64)
-        for a in range(0, dt.size, chunk_rows):
-            part = dt[a : a + chunk_rows]
-            whole[a : a + part.size] = np.maximum(np.rint(part * rate), 1)
+        whole = step_periods(dt, 1.0 / rate)
     else:
         rate = measured
     logs.check_counters_fit(axles, mapping, rate, max_speed_mps, file)
@@ -431,10 +429,7 @@ def _measure_rate(
     T = median(scale)
     if scale != 1.0:
         t /= scale
-    whole = np.empty(dt.size, np.int64)
-    for a in range(0, dt.size, chunk_rows):
-        part = dt[a : a + chunk_rows]
-        whole[a : a + part.size] = np.maximum(np.rint(part / T), 1)
+    whole = step_periods(dt, T)
     span = float(dt.sum())
     rate = float(whole.sum()) / span
     if not (rate > 0 and math.isfinite(rate)):

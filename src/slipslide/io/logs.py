@@ -58,6 +58,7 @@ from slipslide.counter import (
     hold_dither,
     max_step_pulses,
     spike_returns,
+    step_periods,
 )
 from slipslide.errors import InputError
 from slipslide.io import formats
@@ -971,7 +972,7 @@ def read_log(
                 field=time_field(p),
             )
         rate = float(sample_rate_hz)
-        whole = np.maximum(np.rint(dt * rate), 1).astype(np.int64)
+        whole = step_periods(dt, 1.0 / rate)
     else:
         rate = measured
     check_counters_fit(axles, mapping, rate, max_speed_mps, file)
@@ -1161,7 +1162,7 @@ def _periods(dt: NDArray[np.float64], T: float | None = None) -> tuple[NDArray[n
     the time they span, which jitter does not bias.
     """
     T = _median_step(dt) if T is None else T
-    whole = np.maximum(np.rint(dt / T), 1).astype(np.int64)
+    whole = step_periods(dt, T)
     span = float(dt.sum())
     rate = float(whole.sum()) / span
     if not (rate > 0 and math.isfinite(rate)):
