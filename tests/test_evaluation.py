@@ -235,8 +235,14 @@ def test_evaluate_a_truth_on_the_logs_own_samples_scores_every_sample(user_case,
             "field 'time_s': its times (1000 .. 1010 s) do not overlap the log's",
         ),
         (lambda p: None, "no such file"),
+        (  # the log's 60 s at 100 Hz, its truth in milliseconds (a new user's finding)
+            lambda p: p.write_text(
+                "time_s,distance_m\n" + "".join(f"{k * 10},{k}\n" for k in range(6001))
+            ),
+            "field 'time_s': its times span 60000 against the log's",
+        ),
     ],
-    ids=["missing", "text", "empty", "nan", "time-back", "no-overlap", "no-file"],
+    ids=["missing", "text", "empty", "nan", "time-back", "no-overlap", "no-file", "ms"],
 )
 def test_evaluate_refuses_a_bad_truth_in_one_line(user_case, tmp_path, capsys, write, expect):
     truth = tmp_path / "truth.csv"

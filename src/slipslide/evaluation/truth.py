@@ -107,6 +107,19 @@ def align(truth: Truth, time_s: NDArray[np.float64]) -> Aligned:
     """
     t = np.asarray(time_s, dtype=np.float64)
     t0, t1 = float(truth.time_s[0]), float(truth.time_s[-1])
+    span, log_span = t1 - t0, float(t[-1] - t[0])
+    step = float(np.median(np.diff(truth.time_s)))
+    log_step = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    if log_span > 0 and log_step > 0 and all(
+        900.0 <= r <= 1100.0 for r in (span / log_span, step / log_step)
+    ):
+        # (a new user's truth in ms scored 44.9 m off "against 0.00 m true", exit 0)
+        raise InputError(
+            f"its times span {span:g} against the log's {log_span:g} s: milliseconds? "
+            "Write time_s in seconds",
+            file=truth.file,
+            field="time_s",
+        )
     slack = 1e-9 * max(1.0, abs(t0), abs(t1))  # a time written with fewer digits
     start = int(np.searchsorted(t, t0 - slack, side="left"))
     stop = int(np.searchsorted(t, t1 + slack, side="right"))
