@@ -516,3 +516,18 @@ def test_batch_by_chunks_as_compensate_by_chunks(fleet_dir: Path, tmp_path: Path
                 assert a == b, key
     with _no_exit():
         assert main(["batch", *good, "-o", str(tmp_path / "x"), "--chunk-rows", "1", *base]) == 2
+
+
+def test_a_failed_log_leaves_no_empty_output_folder(fleet_dir: Path, tmp_path: Path) -> None:
+    # a new user's finding: out/<folder>/ stayed behind, empty, for a broken log alone
+    root = tmp_path / "runs"
+    (root / "bad").mkdir(parents=True)
+    (root / "bad" / "axles.toml").write_text(AXLES_B_TOML)
+    (root / "bad" / "day2.csv").write_bytes((fleet_dir / BROKEN).read_bytes())
+    (root / "good").mkdir()
+    (root / "good" / "axles.toml").write_text(AXLES_TOML)
+    (root / "good" / "day1.csv").write_bytes((fleet_dir / "a" / "day1.csv").read_bytes())
+    out = tmp_path / "out"
+    assert main(["batch", str(root), "-o", str(out), "--workers", "1"]) == 1
+    assert (out / "good" / "day1.parquet").exists()
+    assert not (out / "bad").exists()

@@ -410,12 +410,15 @@ def run_job(job: Job, options: CompensateOptions) -> dict[str, Any]:
     """
     start = time.perf_counter()
     row = _failed_row(job, "")
+    made: list[Path] = []  # the output's folders this job made (removed again if it fails)
     try:
         if job.axles is None:
             raise InputError(
                 f"no axles file: give --axles or put {AXLES_NAME} beside the log", file=job.log
             )
-        Path(job.output).parent.mkdir(parents=True, exist_ok=True)
+        folder = Path(job.output).parent
+        made = [p for p in (folder, *folder.parents) if not p.exists()]
+        folder.mkdir(parents=True, exist_ok=True)
         summary = _compensate_one(job.log, job.axles, options, job.output)
     except InputError as exc:
         row["error"] = str(exc)
@@ -428,6 +431,10 @@ def run_job(job: Job, options: CompensateOptions) -> dict[str, Any]:
         row.update(summary)
         row["status"] = "ok"
         row["output"] = job.output
+    if row["status"] != "ok":
+        for p in made:  # deepest first: a failed log leaves no empty folder behind
+            with contextlib.suppress(OSError):
+                p.rmdir()  # (only if still empty: another log may have written there)
     row["elapsed_s"] = time.perf_counter() - start
     return row
 
