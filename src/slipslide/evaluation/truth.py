@@ -110,8 +110,10 @@ def align(truth: Truth, time_s: NDArray[np.float64]) -> Aligned:
     span, log_span = t1 - t0, float(t[-1] - t[0])
     step = float(np.median(np.diff(truth.time_s)))
     log_step = float(np.median(np.diff(t))) if t.size > 1 else 0.0
-    if log_span > 0 and log_step > 0 and all(
-        900.0 <= r <= 1100.0 for r in (span / log_span, step / log_step)
+    if (
+        log_span > 0
+        and log_step > 0
+        and all(900.0 <= r <= 1100.0 for r in (span / log_span, step / log_step))
     ):
         # (a new user's truth in ms scored 44.9 m off "against 0.00 m true", exit 0)
         raise InputError(
