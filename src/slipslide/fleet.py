@@ -410,15 +410,12 @@ def run_job(job: Job, options: CompensateOptions) -> dict[str, Any]:
     """
     start = time.perf_counter()
     row = _failed_row(job, "")
-    made: list[Path] = []  # the output's folders this job made (removed again if it fails)
     try:
         if job.axles is None:
             raise InputError(
                 f"no axles file: give --axles or put {AXLES_NAME} beside the log", file=job.log
             )
-        folder = Path(job.output).parent
-        made = [p for p in (folder, *folder.parents) if not p.exists()]
-        folder.mkdir(parents=True, exist_ok=True)
+        Path(job.output).parent.mkdir(parents=True, exist_ok=True)
         summary = _compensate_one(job.log, job.axles, options, job.output)
     except InputError as exc:
         row["error"] = str(exc)
@@ -431,10 +428,6 @@ def run_job(job: Job, options: CompensateOptions) -> dict[str, Any]:
         row.update(summary)
         row["status"] = "ok"
         row["output"] = job.output
-    if row["status"] != "ok":
-        for p in made:  # deepest first: a failed log leaves no empty folder behind
-            with contextlib.suppress(OSError):
-                p.rmdir()  # (only if still empty: another log may have written there)
     row["elapsed_s"] = time.perf_counter() - start
     return row
 
@@ -652,6 +645,24 @@ def _empty(name: str, size: int) -> Any:
     else:
         kind = pa.string()
     return pa.nulls(size, kind)
+
+
+def _remove_empty_folders(
+    rows: Sequence[Mapping[str, Any]], jobs: Sequence[Job], out: Path
+) -> None:
+    """The output folders of failed logs that stayed empty, up to ``out`` (once every log
+    is done: a folder a failed log made may be another's that is still being written)."""
+    failed = {row["input"] for row in rows if row["status"] != "ok"}
+    for job in jobs:
+        if job.log not in failed:
+            continue
+        folder = Path(job.output).parent
+        while folder != out and folder.is_relative_to(out):
+            try:
+                folder.rmdir()  # only an empty one
+            except OSError:
+                break
+            folder = folder.parent
 
 
 def write_summary(rows: Sequence[Mapping[str, Any]], outdir: str | Path) -> list[Path]:
@@ -942,6 +953,7 @@ def batch(
             if on_start:
                 on_start(jobs, where)
             rows = _on_client(client, jobs, options, done)
+    _remove_empty_folders(rows, jobs, out)
     paths = write_summary(rows, out)
     result = BatchResult(
         rows=rows, outputs=paths, elapsed_s=time.perf_counter() - start, workers=where
