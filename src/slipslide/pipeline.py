@@ -456,12 +456,11 @@ def read_run_settings(
     if log_method == "fusion":
         ignored = sorted(k for k in settings_table(config, settings_name) if k in PAPER_ONLY)
         if ignored:
+            sets, them = ("sets", "it") if len(ignored) == 1 else ("set", "them")
             implied += (
-                f"{settings_name or axles_file}: {', '.join(ignored)} "
-                f"{'sets' if len(ignored) == 1 else 'set'} the paper's per-axle method only: "
-                f"the fusion (the default) ignores {'it' if len(ignored) == 1 else 'them'} "
-                f"(--method paper uses {'it' if len(ignored) == 1 else 'them'}; the fusion's "
-                "settings go in a [fusion] table)",
+                f"{settings_name or axles_file}: {', '.join(ignored)} {sets} the paper's "
+                f"per-axle method only: the fusion (the default) ignores {them} (--method "
+                f"paper uses {them}; the fusion's settings go in a [fusion] table)",
             )
     if config.vehicle is None and log_method in ("fusion", "paper"):
         implied += (no_vehicle_message(axles_file),)

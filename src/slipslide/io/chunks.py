@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import bisect
 import itertools
-import math
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -268,7 +267,7 @@ def scan_log(
         warnings.append(logs.duplicated_rows_warning(file, count, first_rows))
     if t.size < 2:
         raise InputError("needs at least two samples", file=file)
-    t, dt, whole, measured = _measure_rate(t, sample_rate_hz, file, warnings, chunk_rows)
+    t, dt, whole, measured = _measure_rate(t, sample_rate_hz, file, warnings)
     if sample_rate_hz is not None:
         if abs(measured / sample_rate_hz - 1) > logs.RATE_TOLERANCE:
             raise InputError(
@@ -399,7 +398,6 @@ def _measure_rate(
     sample_rate_hz: float | None,
     file: str,
     warnings: list[str],
-    chunk_rows: int,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], float]:
     """:func:`logs._milliseconds` then :func:`logs._periods` (the same values), with the
     steps' medians taken in place: the times, their steps, the sample periods of each
@@ -414,27 +412,14 @@ def _measure_rate(
         return value
 
     step = median(1.0)
-    if sample_rate_hz is not None:
-        in_ms = abs(1000.0 / step / sample_rate_hz - 1) <= logs.RATE_TOLERANCE
-    else:
-        in_ms = step >= 1.0 and 10.0 <= 1000.0 / step <= 1e5
-    scale = 1.0
-    if in_ms:
-        warnings.append(
-            f"{file}: time_s steps by {step:.6g} (median), {1 / step:.3g} Hz in seconds: read "
-            f"as milliseconds ({1000 / step:.6g} Hz); write seconds to silence this"
-        )
-        scale = 1000.0
+    scale = 1000.0 if logs.in_milliseconds(step, sample_rate_hz, file, warnings) else 1.0
+    if scale != 1.0:
         dt /= scale
     T = median(scale)
     if scale != 1.0:
         t /= scale
-    whole = step_periods(dt, T)
-    span = float(dt.sum())
-    rate = float(whole.sum()) / span
-    if not (rate > 0 and math.isfinite(rate)):
-        raise InputError("cannot infer the sample rate from the time column", field=logs.TIME)
-    return t, dt, whole, float(f"{rate:.6g}")
+    whole, rate = logs._periods(dt, T)
+    return t, dt, whole, rate
 
 
 def _first_pass(

@@ -19,7 +19,8 @@ After reading, the time column is checked and repaired where that is safe:
   a warning;
 * exact duplicate rows are dropped (warning);
 * timestamp jitter is accepted: each step counts as the whole number of sample periods
-  nearest to it (at least one); the output keeps the logged times;
+  nearest to it (at least one), or one fewer where the grid that follows the rows says so
+  (:func:`slipslide.counter.step_periods`); the output keeps the logged times;
 * gaps up to ``max_gap_s`` are bridged by filling the missing samples, each counter at
   one acceleration from its speed into the gap to its step across it
   (:func:`slipslide.counter.gap_fill`; warning); the distance after the gap is exact
@@ -1157,9 +1158,10 @@ def _periods(dt: NDArray[np.float64], T: float | None = None) -> tuple[NDArray[n
     """Sample periods in each step (nearest whole number, at least 1) and the rate.
 
     The period is first the median step (``T``: :func:`_median_step` of ``dt`` when the
-    caller has it); each step counts as the whole number of periods nearest to it, so
-    jitter up to half a period is accepted; the rate is then the number of periods over
-    the time they span, which jitter does not bias.
+    caller has it); each step counts the periods :func:`slipslide.counter.step_periods`
+    gives it (a row's time may be off its grid point by up to a third of a period); the
+    rate is then the number of periods over the time they span, which jitter does not
+    bias.
     """
     T = _median_step(dt) if T is None else T
     whole = step_periods(dt, T)
