@@ -589,7 +589,9 @@ class _Fusion:
         z0: NDArray[np.float64] = np.zeros(n)
         emitted = 0  # samples of the segment written
         start = 0  # the segment's sample at the window's start
-        intervals = _Intervals(n, self.rate)
+        from slipslide.fusion.estimator import IntervalRuns
+
+        intervals = IntervalRuns(n)
         for a, b in self.grid:
             # every array of a window has its samples last: per axle (n, m), (3, n, m)
             y = self.y(a, b)
@@ -762,73 +764,6 @@ def _support_runs(
     if in_run and not overlap and not (runs and runs[-1][1] == b - a):
         clears.append((b, stop, axle))  # the run that continued past b began right there
     return out
-
-
-class _Intervals:
-    """The fusion's axle intervals (:func:`slipslide.fusion.estimator.interval_runs`, Step 3
-    rule 9) by chunk: the runs of anomalous samples, those with only left-out samples
-    between them joined, each from its first anomalous sample to its last."""
-
-    def __init__(self, n: int, rate: float) -> None:
-        self.n, self.rate = n, rate
-        #: per axle the interval in progress: first sample, the correction before it, its
-        #: last anomalous sample so far and the correction there; or None
-        self.open: list[list[Any] | None] = [None] * n
-        #: per axle: every sample after the open interval's last so far was left out
-        self.clear = [False] * n
-        self.prev_corr = [0.0] * n  # the correction at the last sample seen
-        self.found: list[tuple[int, int, int, float]] = []  # start, axle, end, correction
-
-    def add(self, a: int, state: NDArray, excluded: NDArray, z: NDArray, raw: NDArray) -> None:
-        """The samples from ``a`` on: per axle (n, m) ``state``, ``excluded``, ``z`` and
-        ``raw``."""
-        m = state.shape[1]
-        if m == 0:
-            return
-        corr = z - raw
-        for i in range(self.n):
-            anomalous = state[i] != 0
-            out = anomalous | excluded[i]
-            edges = np.diff(anomalous.astype(np.int8), prepend=0, append=0)
-            starts = np.flatnonzero(edges == 1)
-            ends = np.flatnonzero(edges == -1) - 1
-            for s0, e0 in zip(starts.tolist(), ends.tolist(), strict=True):
-                iv = self.open[i]
-                if iv is not None:
-                    last = iv[2] - a  # (negative: in an earlier block)
-                    joined = (
-                        bool(out[last + 1 : s0].all())
-                        if last >= 0
-                        else (self.clear[i] and bool(out[:s0].all()))
-                    )
-                    if joined:
-                        iv[2], iv[3] = a + e0, float(corr[i, e0])
-                        continue
-                    self._close(i)
-                before = (corr[i, s0 - 1] if s0 > 0 else self.prev_corr[i]) if a + s0 > 0 else 0.0
-                self.open[i] = [a + s0, float(before), a + e0, float(corr[i, e0])]
-            iv = self.open[i]
-            if iv is not None:
-                last = iv[2] - a
-                if last >= 0:
-                    self.clear[i] = bool(out[last + 1 :].all())
-                else:
-                    self.clear[i] = self.clear[i] and bool(out.all())
-                if not self.clear[i]:  # a trusted sample after it: it ended
-                    self._close(i)
-            self.prev_corr[i] = float(corr[i, -1])
-
-    def _close(self, i: int) -> None:
-        iv = self.open[i]
-        assert iv is not None
-        self.found.append((iv[0], i, iv[2], iv[3] - iv[1]))
-        self.open[i] = None
-
-    def done(self) -> list[tuple[int, int, int, float]]:
-        for i in range(self.n):
-            if self.open[i] is not None:
-                self._close(i)
-        return self.found
 
 
 # --- the run ----------------------------------------------------------------------------

@@ -741,18 +741,72 @@ def _compensated(y: NDArray, D: NDArray, excluded: NDArray, scales: NDArray) -> 
     return np.cumsum(step, axis=1)
 
 
-def interval_runs(anomalous: NDArray[np.bool_], excluded: NDArray[np.bool_]) -> list[list[int]]:
-    """Step 3, rule 9: an axle's intervals, ``[first, last]`` samples: its runs of
-    ``anomalous`` samples, those with only ``excluded`` (left-out) samples between them
-    joined, each from its first anomalous sample to its last."""
-    from slipslide.engine.fusion import nonzero_runs
+class IntervalRuns:
+    """Step 3, rule 9: the axles' intervals, fed a block of samples at a time (the whole
+    log in :func:`_result`, chunk by chunk in :mod:`slipslide.chunked`): the runs of
+    anomalous samples, those with only left-out samples between them joined, each from
+    its first anomalous sample to its last, with its correction."""
 
-    out: list[list[int]] = []
-    for s0, e0 in nonzero_runs((anomalous | excluded).view(np.int8)).tolist():
-        hit = np.flatnonzero(anomalous[s0 : e0 + 1])
-        if hit.size:
-            out.append([s0 + int(hit[0]), s0 + int(hit[-1])])
-    return out
+    def __init__(self, n: int) -> None:
+        self.n = n
+        #: per axle the interval in progress: first sample, the correction before it, its
+        #: last anomalous sample so far and the correction there; or None
+        self.open: list[list[Any] | None] = [None] * n
+        #: per axle: every sample after the open interval's last so far was left out
+        self.clear = [False] * n
+        self.prev_corr = [0.0] * n  # the correction at the last sample seen
+        self.found: list[tuple[int, int, int, float]] = []  # start, axle, end, correction
+
+    def add(self, a: int, state: NDArray, excluded: NDArray, z: NDArray, raw: NDArray) -> None:
+        """The samples from ``a`` on: per axle (n, m) ``state``, ``excluded``, ``z`` and
+        ``raw``."""
+        m = state.shape[1]
+        if m == 0:
+            return
+        for i in range(self.n):
+            corr = z[i] - raw[i]  # (one axle at a time: an (n, m) copy less)
+            anomalous = state[i] != 0
+            out = anomalous | excluded[i]
+            edges = np.diff(anomalous.astype(np.int8), prepend=0, append=0)
+            starts = np.flatnonzero(edges == 1)
+            ends = np.flatnonzero(edges == -1) - 1
+            for s0, e0 in zip(starts.tolist(), ends.tolist(), strict=True):
+                iv = self.open[i]
+                if iv is not None:
+                    last = iv[2] - a  # (negative: in an earlier block)
+                    joined = (
+                        bool(out[last + 1 : s0].all())
+                        if last >= 0
+                        else (self.clear[i] and bool(out[:s0].all()))
+                    )
+                    if joined:
+                        iv[2], iv[3] = a + e0, float(corr[e0])
+                        continue
+                    self._close(i)
+                before = (corr[s0 - 1] if s0 > 0 else self.prev_corr[i]) if a + s0 > 0 else 0.0
+                self.open[i] = [a + s0, float(before), a + e0, float(corr[e0])]
+            iv = self.open[i]
+            if iv is not None:
+                last = iv[2] - a
+                if last >= 0:
+                    self.clear[i] = bool(out[last + 1 :].all())
+                else:
+                    self.clear[i] = self.clear[i] and bool(out.all())
+                if not self.clear[i]:  # a trusted sample after it: it ended
+                    self._close(i)
+            self.prev_corr[i] = float(corr[-1])
+
+    def _close(self, i: int) -> None:
+        iv = self.open[i]
+        assert iv is not None
+        self.found.append((iv[0], i, iv[2], iv[3] - iv[1]))
+        self.open[i] = None
+
+    def done(self) -> list[tuple[int, int, int, float]]:
+        for i in range(self.n):
+            if self.open[i] is not None:
+                self._close(i)
+        return self.found
 
 
 def _result(
@@ -773,26 +827,25 @@ def _result(
     D = out[0]
     intervals: list[AxleInterval] = []
     dead: list[str] = []
-    flagged = state != 0
+    runs = IntervalRuns(len(names))
+    runs.add(0, state, excluded, z, raw)  # (the passes' states)
     if smooth:  # rule 9: each run takes its interval's kind (the state agrees with events)
         state = state.copy()
-    for i, name in enumerate(names):
-        for s0, e0 in interval_runs(flagged[i], excluded[i]):
-            before = z[i, s0 - 1] - raw[i, s0 - 1] if s0 > 0 else 0.0
-            correction = z[i, e0] - raw[i, e0] - before
-            if smooth:
-                state[i, s0 : e0 + 1] = SLIP if correction < 0 else SLIDE
-            intervals.append(
-                AxleInterval(
-                    axle=name,
-                    start=s0,
-                    end=e0,
-                    start_s=round(s0 / rate, 9),
-                    end_s=round(e0 / rate, 9),
-                    kind="slip" if correction < 0 else "slide",
-                    correction_m=float(correction),
-                )
+    for s0, i, e0, correction in runs.done():
+        if smooth:
+            state[i, s0 : e0 + 1] = SLIP if correction < 0 else SLIDE
+        intervals.append(
+            AxleInterval(
+                axle=names[i],
+                start=s0,
+                end=e0,
+                start_s=round(s0 / rate, 9),
+                end_s=round(e0 / rate, 9),
+                kind="slip" if correction < 0 else "slide",
+                correction_m=float(correction),
             )
+        )
+    for i, name in enumerate(names):
         if raw[i, -1] == 0.0 and D[-1] > 10.0:
             dead.append(name)
     intervals.sort(key=lambda iv: (iv.start, iv.axle))
