@@ -683,28 +683,43 @@ def test_streaming_warns_of_a_gap_a_counter_may_have_wrapped_in() -> None:
 
 
 @pytest.mark.parametrize("sign", [1, -1])
-def test_streaming_warns_once_of_an_accelerometer_that_reads_against_the_axles(sign: int) -> None:
+def test_streaming_leaves_out_an_accelerometer_that_reads_against_the_axles(sign: int) -> None:
     """The batch runs check the accelerometer's sign over the whole log before fusing;
     a streaming unit checks it second by second and warns once, after 30 s of evidence,
-    when it reads against the axles (it still fuses it as given). Mounted right: no word."""
+    when it reads against the axles, then goes on as a unit without one. Both wheels
+    slide together under braking at 90 s: a backwards accelerometer fused as given
+    ended 2.5 m long (bounds 9.8 m over), where the unit without one ends as the wheels
+    do. Mounted right: no word."""
     rate = 50.0
     rng = np.random.default_rng(11)
     v, x = motion(rate, 120.0)
+    t = np.arange(v.size) / rate
     axle_a = Axle(circumference_m=3.0, powered=False)
     axle_b = Axle(circumference_m=2.9, powered=True)
-    n_a, n_b = counts(x, axle_a) % 65536, counts(x, axle_b) % 65536
+    x_wheel = wheel_distance(np.maximum(v + bump(t, 90.0, 4.0, -1.5), 0.0), rate)
+    n_a, n_b = counts(x_wheel, axle_a) % 65536, counts(x_wheel, axle_b) % 65536
     accel = sign * (np.gradient(v, 1.0 / rate) + rng.normal(0, 0.05, v.size))
     odo = TrainOdometer({"a": axle_a, "b": axle_b}, rate, accel=True)
+    bare = TrainOdometer({"a": axle_a, "b": axle_b}, rate)
     said = []
     for k in range(v.size):
-        odo.update([n_a[k], n_b[k]], accel[k])
+        e = odo.update([n_a[k], n_b[k]], accel[k])
+        e_bare = bare.update([n_a[k], n_b[k]])
         if odo.warnings and not said:
             said.append(k / rate)
     if sign == 1:
         assert odo.warnings == []
+        assert abs(e.distance_m - x[-1]) < 0.5  # the accelerometer bridges the slide
     else:
         assert len(odo.warnings) == 1 and "reads against the axles" in odo.warnings[0]
+        assert "left out from here on" in odo.warnings[0]
         assert 30.0 <= said[0] <= 60.0  # as soon as 30 s of evidence say so
+        for got, want in [
+            (e.distance_m, e_bare.distance_m),
+            (e.distance_lo_m, e_bare.distance_lo_m),
+            (e.distance_hi_m, e_bare.distance_hi_m),
+        ]:
+            assert abs(got - want) < 0.05
 
 
 def test_streaming_takes_dither_spikes_and_a_reset_as_the_reader_does(tmp_path: Path) -> None:

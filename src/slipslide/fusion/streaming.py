@@ -5,12 +5,13 @@ runs it. Each :meth:`TrainOdometer.update` runs the same compiled step as
 ``fuse(..., smooth=False)``, so with ``record=True`` :meth:`TrainOdometer.finish` returns
 that result exactly. Memory without recording: the records of the train and the axles.
 
-An accelerometer is used as given: a streaming unit cannot look ahead to check its sign
-against the axles, as the batch paths do before fusing (they leave an accelerometer that
-reads against the axles out, :func:`slipslide.pipeline.fuse_log`); a backwards one
-(a wrong ``sign``) is fused here as it reads, and said once in
-:attr:`TrainOdometer.warnings` when 30 s of the axles' acceleration say so
-(:class:`_SignWatch`).
+An accelerometer is used as given until it is seen to read against the axles: a
+streaming unit cannot look ahead to check its sign, as the batch paths do before fusing
+(they leave such an accelerometer out, :func:`slipslide.pipeline.fuse_log`). Once 30 s
+of the axles' acceleration say so (:class:`_SignWatch`, a wrong ``sign``), the unit says
+it in :attr:`TrainOdometer.warnings` and leaves the accelerometer out from that row on:
+it goes on as a unit made without one (docs/fusion.md, Streaming). What it fused before
+stays in the distance.
 
 Rows given with their ``time_s`` may come with gaps in time: each step counts as the
 whole number of sample periods nearest to it (at least one), as
@@ -508,7 +509,8 @@ class TrainOdometer:
             if watch.k == watch.n:
                 line = watch.second(self._y)
                 if line is not None:
-                    self.warnings.append(line)
+                    self.warnings.append(f"{line} (row {self._row_no})")
+                    self._drop_accelerometer()
         if self.record:
             i = self._rec_i
             if i == _CHUNK:  # full, or none yet
@@ -519,6 +521,23 @@ class TrainOdometer:
             self._rec[i] = self._kept
             self._rec_i = i + 1
         return _estimate(self._out.tolist(), self._state.copy(), self._used.copy())
+
+    def _drop_accelerometer(self) -> None:
+        """Go on as a unit without an accelerometer (docs/fusion.md, Streaming): the
+        prediction's acceleration, now followed from the axles under the jerk limit, starts
+        from the train's acceleration in force; the coast allowance is the one without."""
+        self._params = parameters(
+            self._axles,
+            self.sample_rate_hz,
+            self.vehicle,
+            self.settings,
+            has_accel=False,
+            adaptive=True,
+        )
+        self._p = self._params[0]
+        tr = self._train[0]
+        tr["Ap"] = tr["A"]
+        self._watch = None
 
     def _check_quiet(self) -> None:
         """Warn of each axle that has counted no pulse while the train ran more than
@@ -678,8 +697,8 @@ class _SignWatch:
     counted distances a second apart) against the accelerometer's mean over the two
     seconds it spans; once at least :data:`SIGN_WATCH_S` of them vary by at least
     :data:`~slipslide.fusion.checks.SIGN_MIN_STD_MPS2` and correlate below
-    :data:`~slipslide.fusion.checks.SIGN_CORRELATION`, one warning. The unit still fuses
-    the accelerometer as given (changing its estimator mid-run would make it another)."""
+    :data:`~slipslide.fusion.checks.SIGN_CORRELATION`, one warning (and the unit leaves
+    the accelerometer out, :meth:`TrainOdometer._drop_accelerometer`)."""
 
     def __init__(self, rate: float) -> None:
         self.n = max(1, round(rate))  # rows in a second
@@ -717,8 +736,8 @@ class _SignWatch:
         return (
             f"the accelerometer reads against the axles (correlation {r:.2f} with their "
             f"acceleration over {mo.n * self.span:.0f} s): is [accelerometer] sign right? (-1 "
-            "when the sensor points backwards); this unit still fuses it as given, and its "
-            "estimates where the train coasts on it are not to be trusted"
+            "when the sensor points backwards); left out from here on, as a batch run leaves "
+            "it out (the distance before may carry what it fused)"
         )
 
 
