@@ -105,6 +105,12 @@ How this reference reads the places where docs/fusion.md leaves a choice
     states, which it keeps. The smoother's output states give the same intervals again
     (every sample of one carries its kind, every other sample is 0: an anomalous sample
     is always inside one), which is how the engine comparison reads them.
+24. Step 2 rule 5 and Step 3 rule 7, the creep allowance: at a trusted sample ``k >= 1``
+    (``W > 0``; in the smoother ``U(k)`` not empty after rule 5b, so an island adds
+    nothing) ``C_lo`` grows by ``creep_ratio * |dD|`` only when ``U`` holds no unpowered
+    axle, ``C_hi`` by the same whenever ``A < -1e-9``, whatever ``U`` holds (free-rolling
+    axles too: a braked wheel creeps back). ``A`` and ``dD`` are the trusted-sample values
+    (the smoother's rule 5: fixed scales, forward observer), never rule 6's bridge ones.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -532,10 +538,13 @@ def causal_filter(
             dD = sum((d[i][k] - d[i][k - 1]) / s[i] for i in U) / W
             V = max(sum(u[i] for i in U) / W, 0.0)
             A = sum(g[i] for i in U) / W
-            if not holds_unpowered(U):  # driven axles only: their creep is unseen
+            # creep, which the gates pass unseen: forward (over-reading) for driven axles
+            # only (no free-rolling wheel to compare with), back (under-reading) for
+            # every braked wheel, whatever U holds (a rounding of A = 0 is not braking)
+            if not holds_unpowered(U):
                 C_lo = C_lo + p.creep_ratio * abs(dD)
-                if A < -1e-9:  # braking: they may slide too (a rounding of 0 is not)
-                    C_hi = C_hi + p.creep_ratio * abs(dD)
+            if A < -1e-9:
+                C_hi = C_hi + p.creep_ratio * abs(dD)
             if has_accel:
                 nb = nb + 1
                 b = b + max(alpha_bias, 1 / nb) * (f[k] - A - b)
@@ -869,10 +878,12 @@ def smoother(
     for k in range(n):
         C_lo = C_lo + C_add[k]
         C_hi = C_hi + C_add[k]
-        # driven axles only (a trusted sample whose U holds no unpowered axle): their
-        # creep; A is still rule 5's value at a trusted sample
-        if k >= 1 and Us[k] and not any(not powered[i] for i in Us[k]):
-            C_lo = C_lo + p.creep_ratio * abs(dD[k])
+        # creep at a trusted sample k >= 1 (U(k) not empty after rule 5b): C_lo for
+        # driven axles only (U(k) holds no unpowered axle), C_hi while braking whatever
+        # U(k) holds; A is still rule 5's value at a trusted sample
+        if k >= 1 and Us[k]:
+            if not any(not powered[i] for i in Us[k]):
+                C_lo = C_lo + p.creep_ratio * abs(dD[k])
             if A[k] < -1e-9:
                 C_hi = C_hi + p.creep_ratio * abs(dD[k])
         base = p.bound_pulses * q_max + p.circumference_tolerance * D[k]
