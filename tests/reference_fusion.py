@@ -31,7 +31,9 @@ How this reference reads the places where docs/fusion.md leaves a choice
    ``x(0) = [0, 0, 0, 0]``); its bias starts at ``f^R(0)``; ``has_free`` is the same (it
    is a property of the axles).
 8. Step 3 rule 6: ``Aa`` and ``Ab`` are clamped to ``[-d_max, a_max]`` in every kind of gap
-   (the sentence before the list); ``Va``, ``Vb`` are the rule 5 values unclamped.
+   (the sentence before the list); ``Va``, ``Vb`` are the rule 5 values unclamped. The end
+   gap's accelerometer ``A_c`` has the limits widened by ``grade_accel`` (reading 25), ``Aa``
+   (without one) does not.
    ``A(k) = (V(k) - V(k-1)) / T`` and ``dD`` use ``V(k-1)`` of the sample before, which at
    ``g0`` is the trusted (rule 5) value.
 9. Step 3 rule 7: a log with no trusted sample at all has no gap width (``open = 0``,
@@ -112,6 +114,17 @@ How this reference reads the places where docs/fusion.md leaves a choice
     axles too: a braked wheel creeps back). ``A`` and ``dD`` are the trusted-sample values
     (the smoother's rule 5: fixed scales, forward observer), never rule 6's bridge ones.
 
+25. Step 2 rule 1 and Step 3 rule 6, ``grade_accel``: with an accelerometer the prediction
+    is ``clamp(f(k) - b, -d_max - grade_accel, a_max + grade_accel)`` in every pass (in B,
+    reversed, ``-a_max - grade_accel .. d_max + grade_accel``: the widening is the same on
+    both sides, so swapping the limits swaps nothing else), and so is an end gap's ``A_c``
+    (with ``b_a``); without one ``A_pred = clamp(Ap, -d_max, a_max)`` and ``Ap`` itself
+    keeps its unclamped value. Everything else that names the limits keeps them as they
+    are: rule 2's feasibility tests (``g_i`` in ``[-d_max, a_max]``), ``limit_i``
+    (``accel_margin``), rule 2b's group ``G``, rule 6's ``Aa``, ``Ab`` and its rate clamp
+    (``accel_margin``), ``a_unc`` and Step 4. Rule 2's common-mode test on the slower side
+    compares with this widened ``A_pred`` (reading 22: rule 1's clamped value).
+
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
 """
@@ -157,6 +170,7 @@ class Params:
     creep_ratio: float = 0.01
     track_time_s: float = 2.0
     accel_margin: float = 0.5
+    grade_accel: float = 0.4
     standin_ratio: float = 0.2
     island_s: float = 15.0
     anchor_s: float = 2.0
@@ -398,12 +412,12 @@ def causal_filter(
 
         # 1. Prediction
         if has_accel:
-            A_pred = f[k] - b
+            # the accelerometer knows a grade: the vehicle's limits widened by grade_accel
+            A_pred = clamp(f[k] - b, -d_max - p.grade_accel, a_max + p.grade_accel)
         else:
             target = mean(a[i][k] / s[i] for i in U_prev) if U_prev and is_reference(U_prev) else Ap
             Ap = Ap + clamp(target - Ap, -p.jerk_limit * T, p.jerk_limit * T)
-            A_pred = Ap
-        A_pred = clamp(A_pred, -d_max, a_max)
+            A_pred = clamp(Ap, -d_max, a_max)
         P_pred = max(P + T * A_pred, 0.0)
 
         # 2. Per-axle test
@@ -803,7 +817,10 @@ def smoother(
             Aa = clamp(A[ka], -d_max, a_max)
             e_w = p.speed_uncertainty + p.speed_gate_ratio * Va
             for k in range(g0, g1 + 1):
-                A_c = clamp(f[k] - f2.bias[ka], -d_max, a_max) if has_accel else Aa
+                if has_accel:
+                    A_c = clamp(f[k] - f2.bias[ka], -d_max - p.grade_accel, a_max + p.grade_accel)
+                else:
+                    A_c = Aa
                 V[k] = max(V[k - 1] + T * A_c, 0.0)
                 tau = (k - ka) * T
                 open_[k] = e_w * tau + a_unc * tau**2 / 2
