@@ -451,6 +451,7 @@ def reference_inputs(counts, axles, sample_rate_hz, accel, vehicle, settings) ->
         creep_ratio=settings.creep_ratio,
         track_time_s=settings.track_time_s,
         accel_margin=settings.accel_margin_mps2,
+        grade_accel=getattr(settings, "grade_accel_mps2", 0.4),
         standin_ratio=settings.standin_ratio,
         island_s=settings.island_s,
         anchor_s=settings.anchor_s,
