@@ -109,10 +109,13 @@ How this reference reads the places where docs/fusion.md leaves a choice
     is always inside one), which is how the engine comparison reads them.
 24. Step 2 rule 5 and Step 3 rule 7, the creep allowance: at a trusted sample ``k >= 1``
     (``W > 0``; in the smoother ``U(k)`` not empty after rule 5b, so an island adds
-    nothing) ``C_lo`` grows by ``creep_ratio * |dD|`` only when ``U`` holds no unpowered
-    axle, ``C_hi`` by the same whenever ``A < -1e-9``, whatever ``U`` holds (free-rolling
-    axles too: a braked wheel creeps back). ``A`` and ``dD`` are the trusted-sample values
-    (the smoother's rule 5: fixed scales, forward observer), never rule 6's bridge ones.
+    nothing), with driven axles only (``U`` holds no unpowered axle) ``C_lo`` grows by
+    ``creep_ratio * |dD|`` and, while ``A < -1e-9``, ``C_hi`` by the same; with an
+    unpowered axle in ``U`` ``C_lo`` keeps its value and, while ``A < -1e-9``, ``C_hi``
+    grows by ``brake_creep_ratio * |dD|`` instead (a braked free-rolling wheel creeps back
+    too). Exactly one of the two ratios widens ``C_hi`` at a braking sample, never both.
+    ``A`` and ``dD`` are the trusted-sample values (the smoother's rule 5: fixed scales,
+    forward observer), never rule 6's bridge ones.
 
 25. Step 2 rule 1 and Step 3 rule 6, ``grade_accel``: with an accelerometer the prediction
     is ``clamp(f(k) - b, -d_max - grade_accel, a_max + grade_accel)`` in every pass (in B,
@@ -168,6 +171,7 @@ class Params:
     coast_accel_ratio: float = 0.25
     leak_s: float = 0.5
     creep_ratio: float = 0.01
+    brake_creep_ratio: float = 0.01
     track_time_s: float = 2.0
     accel_margin: float = 0.5
     grade_accel: float = 0.4
@@ -552,13 +556,16 @@ def causal_filter(
             dD = sum((d[i][k] - d[i][k - 1]) / s[i] for i in U) / W
             V = max(sum(u[i] for i in U) / W, 0.0)
             A = sum(g[i] for i in U) / W
-            # creep, which the gates pass unseen: forward (over-reading) for driven axles
-            # only (no free-rolling wheel to compare with), back (under-reading) for
-            # every braked wheel, whatever U holds (a rounding of A = 0 is not braking)
+            # creep, which the gates pass unseen: with driven axles only (no free-rolling
+            # wheel to compare with) forward (over-reading) and, braking, back
+            # (under-reading), by creep_ratio; with a free-rolling axle used, only back
+            # while braking, by brake_creep_ratio (a rounding of A = 0 is not braking)
             if not holds_unpowered(U):
                 C_lo = C_lo + p.creep_ratio * abs(dD)
-            if A < -1e-9:
-                C_hi = C_hi + p.creep_ratio * abs(dD)
+                if A < -1e-9:
+                    C_hi = C_hi + p.creep_ratio * abs(dD)
+            elif A < -1e-9:
+                C_hi = C_hi + p.brake_creep_ratio * abs(dD)
             if has_accel:
                 nb = nb + 1
                 b = b + max(alpha_bias, 1 / nb) * (f[k] - A - b)
@@ -895,14 +902,17 @@ def smoother(
     for k in range(n):
         C_lo = C_lo + C_add[k]
         C_hi = C_hi + C_add[k]
-        # creep at a trusted sample k >= 1 (U(k) not empty after rule 5b): C_lo for
-        # driven axles only (U(k) holds no unpowered axle), C_hi while braking whatever
-        # U(k) holds; A is still rule 5's value at a trusted sample
+        # creep at a trusted sample k >= 1 (U(k) not empty after rule 5b): driven axles
+        # only (U(k) holds no unpowered axle): C_lo, and C_hi while braking, by
+        # creep_ratio; an unpowered axle in U(k): C_hi while braking, by
+        # brake_creep_ratio; A is still rule 5's value at a trusted sample
         if k >= 1 and Us[k]:
             if not any(not powered[i] for i in Us[k]):
                 C_lo = C_lo + p.creep_ratio * abs(dD[k])
-            if A[k] < -1e-9:
-                C_hi = C_hi + p.creep_ratio * abs(dD[k])
+                if A[k] < -1e-9:
+                    C_hi = C_hi + p.creep_ratio * abs(dD[k])
+            elif A[k] < -1e-9:
+                C_hi = C_hi + p.brake_creep_ratio * abs(dD[k])
         base = p.bound_pulses * q_max + p.circumference_tolerance * D[k]
         hi[k] = D[k] + base + C_hi + open_[k]
         lo[k] = D[k] - base - C_lo - open_[k]
