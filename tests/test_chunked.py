@@ -345,8 +345,29 @@ def _both_paths(folder: Path, log: str, *extra: str, axles: str, capsys, out: st
     out_whole = capsys.readouterr()
     _compensate(folder, log, f"parts.{out}", *extra, "--chunk-rows", str(ROWS), axles=axles)
     out_parts = capsys.readouterr()
-    assert out_parts.out.replace(f"parts.{out}", f"whole.{out}") == out_whole.out
+    said_parts = out_parts.out.replace(f"parts.{out}", f"whole.{out}")
+    if said_parts.startswith("{"):  # --json: the bounds to BOUNDS_TOLERANCE_M
+        _same_summary(json.loads(said_parts), json.loads(out_whole.out))
+    else:
+        assert said_parts == out_whole.out
     return out_whole.err, out_parts.err
+
+
+def _same_summary(parts: Any, whole: Any, key: str = "") -> None:
+    """Two ``--json`` summaries agree: equal, but a bound's value (its key ends
+    ``_lo_m`` or ``_hi_m``) to :data:`BOUNDS_TOLERANCE_M`."""
+    if isinstance(whole, dict):
+        assert isinstance(parts, dict) and list(parts) == list(whole), key
+        for k in whole:
+            _same_summary(parts[k], whole[k], k)
+    elif isinstance(whole, list):
+        assert isinstance(parts, list) and len(parts) == len(whole), key
+        for a, b in zip(parts, whole, strict=True):
+            _same_summary(a, b, key)
+    elif isinstance(whole, float) and key.endswith(("_lo_m", "_hi_m")):
+        assert abs(parts - whole) <= BOUNDS_TOLERANCE_M, (key, parts, whole)
+    else:
+        assert parts == whole, (key, parts, whole)
 
 
 def test_a_settings_files_fusion_table_and_paper_keys_by_chunks(run_dir, tmp_path, capsys):

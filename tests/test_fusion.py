@@ -682,6 +682,26 @@ def test_streaming_warns_of_a_gap_a_counter_may_have_wrapped_in() -> None:
     assert len(odo.warnings) == 1 and "the counter of a may have wrapped" in odo.warnings[0]
 
 
+@pytest.mark.parametrize("smooth", [True, False])
+def test_a_train_passing_its_traction_limit_downhill_is_not_an_anomaly(smooth: bool) -> None:
+    """The vehicle's limits are its traction's and brakes': on a 3.6 % downgrade a train
+    declared at 0.98 m/s^2 accelerates at 1.09. It stood there first, so the accelerometer's
+    bias holds the grade and it predicts the 1.09; clamped to 0.98 that prediction fell
+    behind every clean axle, and the batch bridged them for 19 s (railsim dev
+    ``passenger-grades`` 12 ended 96 m short so)."""
+    rate = 100.0
+    t = np.arange(0.0, 60.0, 1 / rate)
+    acc = np.interp(t, [0, 5, 8, 15, 17, 35, 37, 60], [0, 0, 0.4, 0.4, 1.09, 1.09, 0, 0])
+    v = np.cumsum(acc) / rate
+    x = np.concatenate([[0.0], np.cumsum((v[1:] + v[:-1]) / 2) / rate])
+    f = acc + 9.81 * -0.036 + np.random.default_rng(3).normal(0, 0.03, t.size)
+    vehicle = Vehicle(max_accel_mps2=0.98, max_decel_mps2=1.7)
+    c = {"a": counts(x, FREE), "b": counts(x, DRIVEN, 0.7)}
+    res = fuse(c, {"a": FREE, "b": DRIVEN}, rate, accel=f, vehicle=vehicle, smooth=smooth)
+    assert not res.intervals
+    assert np.max(np.abs(res.distance_m - x)) < 0.05
+
+
 @pytest.mark.parametrize("sign", [1, -1])
 def test_streaming_leaves_out_an_accelerometer_that_reads_against_the_axles(sign: int) -> None:
     """The batch runs check the accelerometer's sign over the whole log before fusing;

@@ -39,7 +39,8 @@ counted distances kept on disk once the dead axles are known.
 
 Everything written equals the whole-log path's bit for bit (the tests compare the files)
 except the fusion's distance bounds (``train_distance_lo_m``/``hi_m``), whose widths are
-recovered from each window's bounds: they differ by rounding, below 1e-12 m in the tests.
+recovered from each window's bounds: they differ by rounding, below 1e-12 m in the tests
+(the ``--json`` summary's bounds with them).
 The warnings are the same lines; the accelerometer-sign check's correlation is merged
 chunk by chunk, so it may differ from the whole log's in its last digits
 (:func:`slipslide.fusion.checks.accelerometer_fit`; the two paths decide differently only

@@ -62,6 +62,7 @@ PARAM_DTYPE = np.dtype(
         ("a_unc", np.float64),  # m/s^2
         ("leak_s", np.float64),  # s
         ("creep_ratio", np.float64),  # 1, undetected creep of driven axles used alone
+        ("brake_creep_ratio", np.float64),  # 1, ... of braked free-rolling ones, braking
         ("beta1", np.float64),  # tracker speed gain
         ("accel_track_ratio", np.float64),  # tracker gain share with an accelerometer
         ("has_free", np.bool_),  # the log has free-rolling (unpowered) axles
@@ -72,6 +73,7 @@ PARAM_DTYPE = np.dtype(
         ("rolling_speed", np.float64),  # m/s: ... while another faster than this rolls
         ("jerk_limit", np.float64),  # m/s^3, how fast the predicted acceleration may change
         ("accel_margin", np.float64),  # m/s^2 beyond the vehicle's limits
+        ("grade_accel", np.float64),  # m/s^2 the accelerometer's prediction may pass them by
         ("island_n", np.int64),  # samples: shorter trusted runs between gaps join them
         ("anchor_n", np.int64),  # samples beside a gap whose speeds give its end speeds
         ("time_sign", np.float64),  # 1 forward, -1 for the backward pass
@@ -622,13 +624,13 @@ def trusted_step(tr: Any, ax: Any, p: Any, f: float, P_pred: float) -> float:
     for i in range(ax.shape[0]):
         if ax[i].used and ax[i].unpowered:
             free_used = True
+    # a creep below the gates is seen by nothing: pulling, driven axles alone over-read
+    # (lo widens); braking, they may also slide, and a braked free-rolling wheel creeps
+    # back: both under-read (hi widens)
     if not free_used:
-        # driven axles only: a creep below the gates is seen by nothing; pulling, they
-        # over-read (lo widens); braking, they may also slide and under-read (hi too)
-        c = p.creep_ratio * abs(dD)
-        tr.C_lo += c
-        if tr.A < -1e-9:  # braking: not a rounding of a standstill's 0
-            tr.C_hi += c
+        tr.C_lo += p.creep_ratio * abs(dD)
+    if tr.A < -1e-9:  # braking: not a rounding of a standstill's 0
+        tr.C_hi += (p.brake_creep_ratio if free_used else p.creep_ratio) * abs(dD)
     reference = free_used or not p.has_free
     gain = p.beta1 if reference else p.beta1 * p.standin_ratio
     if p.has_accel:
@@ -685,7 +687,9 @@ def filter_step(tr: Any, ax: Any, p: Any, f: float) -> None:
     counting references)."""
     # 1. prediction
     if p.has_accel:
-        A_pred = f - tr.b
+        # on a grade the train may pass the vehicle's limits (traction's, brakes'), and
+        # the accelerometer knows it
+        A_pred = clamp(f - tr.b, -p.d_max - p.grade_accel, p.a_max + p.grade_accel)
     else:
         # the used axles' acceleration, followed no faster than the jerk limit
         # (held while driven axles only stand in for the free-rolling ones)
@@ -701,8 +705,7 @@ def filter_step(tr: Any, ax: Any, p: Any, f: float) -> None:
         target = g_used / n_used if n_used > 0 and reference else tr.Ap
         step = p.jerk_limit * p.T
         tr.Ap = tr.Ap + clamp(target - tr.Ap, -step, step)
-        A_pred = tr.Ap
-    A_pred = clamp(A_pred, -p.d_max, p.a_max)
+        A_pred = clamp(tr.Ap, -p.d_max, p.a_max)
     P_pred = max(tr.P + p.T * A_pred, 0.0)
     # 2. per-axle test (the common-mode check may move the prediction)
     P_pred = test_axles(tr, ax, p, P_pred, A_pred)
@@ -1001,7 +1004,7 @@ def smooth_assemble(
         out[4, :] = 0.0
     bridge_gaps(f, p, bias_f, state, trusted, out)
     compensated_distances(y, s, excluded, out[0], z)
-    distance_bounds(p, driven, out)
+    distance_bounds(p, trusted, driven, out)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1193,7 +1196,11 @@ def bridge_gaps(
                 bridged = max(vb - ab * (kb - j) * T, 0.0)
                 open_w[j] = w_start
             elif at_end:
-                ac = clamp(f[j] - bias_f[ka], -p.d_max, p.a_max) if p.has_accel else aa
+                ac = (
+                    clamp(f[j] - bias_f[ka], -p.d_max - p.grade_accel, p.a_max + p.grade_accel)
+                    if p.has_accel
+                    else aa
+                )
                 bridged = max(prev + T * ac, 0.0)
                 prev = bridged
                 open_w[j] = e * tau + p.a_unc * tau * tau / 2.0
@@ -1276,11 +1283,13 @@ def compensated_distances(
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def distance_bounds(p: Any, driven: NDArray, out: NDArray) -> None:
+def distance_bounds(p: Any, trusted: NDArray, driven: NDArray, out: NDArray) -> None:
     """Step 3, rules 6 and 7: ``D`` the sum of the steps ``dD`` (``out[0]``, replaced by
     it), then ``lo``, ``hi`` in ``out[3]``, ``out[4]`` from the open widths there, the
-    permanent ones added to ``C_lo`` and ``C_hi`` (:func:`bridge_gaps`) and the driven
-    axles' creep where they alone are used (``driven``; ``A`` in ``out[2]``)."""
+    permanent ones added to ``C_lo`` and ``C_hi`` (:func:`bridge_gaps`) and the wheels'
+    unseen creep at the trusted samples (``trusted``): of driven axles where they alone
+    are used (``driven``), and braking (``A`` in ``out[2]``) of the free-rolling ones
+    otherwise."""
     N = out.shape[1]
     D = 0.0
     C_lo = 0.0
@@ -1290,11 +1299,11 @@ def distance_bounds(p: Any, driven: NDArray, out: NDArray) -> None:
         D += dD
         C_lo += out[4, k]
         C_hi += out[4, k]
-        if driven[k] and k > 0:
-            c = p.creep_ratio * abs(dD)
-            C_lo += c
+        if trusted[k] and k > 0:
+            if driven[k]:
+                C_lo += p.creep_ratio * abs(dD)
             if out[2, k] < -1e-9:  # braking: not a rounding of 0
-                C_hi += c
+                C_hi += (p.creep_ratio if driven[k] else p.brake_creep_ratio) * abs(dD)
         open_w = out[3, k]
         base = p.bound_pulses * p.q_max + p.circumference_tolerance * D
         out[0, k] = D

@@ -175,6 +175,7 @@ def parameters(
     )
     r["leak_s"] = st.leak_s
     r["creep_ratio"] = st.creep_ratio
+    r["brake_creep_ratio"] = st.brake_creep_ratio
     r["beta1"] = min(1.0, 2.0 * T / st.track_time_s)
     r["jerk_limit"] = st.jerk_limit_mps3
     r["relock_s"] = st.relock_s
@@ -185,6 +186,7 @@ def parameters(
     r["has_free"] = any(a.powered is False for a in axles)
     r["standin_ratio"] = st.standin_ratio
     r["accel_margin"] = st.accel_margin_mps2
+    r["grade_accel"] = st.grade_accel_mps2
     r["island_n"] = round(st.island_s / T)
     r["anchor_n"] = round(st.anchor_s / T)
     r["time_sign"] = -1.0 if reverse else 1.0

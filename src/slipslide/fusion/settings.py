@@ -161,6 +161,14 @@ class FusionSettings:
         doc="bounds: while only driven axles are used, the distance may over-read by this share"
         " (their creep, seen by nothing; under braking also under-read)",
     )
+    brake_creep_ratio: float = setting(
+        0.01,
+        unit="1",
+        minimum=0.0,
+        maximum=0.5,
+        doc="bounds: under braking, while free-rolling axles are used, the distance may "
+        "under-read by this share (a braked free-rolling wheel creeps back below the gates)",
+    )
     track_time_s: float = setting(
         2.0,
         unit="s",
@@ -175,6 +183,15 @@ class FusionSettings:
         minimum=0.0,
         maximum=50.0,
         doc="an axle accelerating beyond the vehicle's limits by more than this is anomalous",
+    )
+    grade_accel_mps2: float = setting(
+        0.4,
+        unit="m/s^2",
+        minimum=0.0,
+        maximum=50.0,
+        doc="with an accelerometer: the acceleration it predicts may pass the vehicle's "
+        "limits by this (they are its traction's and brakes'; gravity on a grade adds to "
+        "them: 0.4 m/s^2 is a 4 % grade)",
     )
     island_s: float = setting(
         15.0,
