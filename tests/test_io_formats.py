@@ -64,6 +64,26 @@ def test_csv_dialects_read_the_same(tmp_path, header, fmt):
     _same(_read(tmp_path, _text(_rows(fmt), header)))
 
 
+def test_a_windows_1252_file_is_read_by_its_names(tmp_path):
+    """Excel's "CSV" on a Western-European Windows is Windows-1252: 'Temp_°C' and 'Zähler'
+    are single bytes that are not UTF-8 (it was refused as "binary data?"). Its names are
+    read as Windows-1252, so an axles file (UTF-8) naming a column 'Zähler' finds it; the
+    counters' cells are digits either way."""
+    rows = [f"{r},21.5,x\u00b0" for r in _rows()]
+    text = _text(rows, "time_s,a1,a2,Temp_\u00b0C,note").encode("cp1252")
+    _same(_read(tmp_path, text))
+    named = {"Z\u00e4hler": AXLES["a1"], "a2": AXLES["a2"]}
+    (tmp_path / "z.csv").write_bytes(_text(_rows(), "time_s,Z\u00e4hler,a2").encode("cp1252"))
+    log = read_log(tmp_path / "z.csv", named)
+    np.testing.assert_array_equal(log.counters["Z\u00e4hler"], C1)
+
+
+def test_a_file_that_is_no_text_is_refused_with_its_row(tmp_path):
+    text = _text(_rows()).encode() + b"\x81\x90,1,2\n"
+    with pytest.raises(InputError, match=r"row 401: not a CSV text file: byte 0x81 is neither"):
+        _read(tmp_path, text)
+
+
 def test_decimal_comma_with_semicolons(tmp_path):
     rows = [r.replace(".", ",", 1) for r in _rows("{t:.2f};{a};{b}")]
     _same(_read(tmp_path, _text(rows, "time_s;a1;a2")))

@@ -125,9 +125,10 @@ def sniff_csv(path: Path) -> Dialect:
     try:
         text = head.decode("utf-8")
     except UnicodeDecodeError as exc:
-        if exc.start < len(head) - 4:  # not just a character cut at the sample's end
-            raise InputError("not a CSV text file (not UTF-8: binary data?)", file=file) from None
-        text = head[: exc.start].decode("utf-8")
+        if exc.start >= len(head) - 4:  # just a character cut at the sample's end
+            text = head[: exc.start].decode("utf-8")
+        else:
+            text = _windows_1252(head, file)
     lines = text.splitlines()
     if len(head) == _SAMPLE_BYTES and len(lines) > 1:
         lines = lines[:-1]  # the last line may be cut
@@ -159,6 +160,24 @@ def sniff_csv(path: Path) -> Dialect:
             _is_decimal_point(c) for c in cells
         )
     return Dialect(names=names, delimiter=delimiter, decimal_comma=decimal_comma, bom=bom)
+
+
+def _windows_1252(head: bytes, file: str) -> str:
+    """The first lines of a CSV file that is not UTF-8, read as Windows-1252 (Excel's
+    "CSV" on a Western-European Windows: ``Temp_°C`` in a header): only the header's
+    names are decoded (pyarrow reads the counters' cells, digits, by position), so a
+    name is the only thing the encoding can change. Not Windows-1252 either: refused,
+    naming the row of the first byte that is not text."""
+    try:
+        return head.decode("cp1252")
+    except UnicodeDecodeError as exc:
+        row = head[: exc.start].count(b"\n")
+        raise InputError(
+            f"not a CSV text file: byte 0x{head[exc.start]:02x} is neither UTF-8 nor "
+            "Windows-1252 text (binary data?)",
+            file=file,
+            row=row,
+        ) from None
 
 
 def _unquoted(name: str) -> str:
