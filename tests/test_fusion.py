@@ -670,6 +670,27 @@ def test_streaming_with_times_fills_a_gap_as_the_reader_does(tmp_path: Path) -> 
         odo.update([n_a[-1], n_b[-1]], accel[-1])
 
 
+def test_a_refused_timed_row_leaves_the_odometer_as_it_was() -> None:
+    """A row refused (a counter value out of range) after a dropout in time used to move
+    the unit's sample grid on first: the rows after it were counted against a grid it
+    never took. Now the unit after the refusal is the unit that never saw the row."""
+    rate = 50.0
+    _, x = motion(rate, 20.0)
+    axles = {"a": FREE, "b": DRIVEN}
+    n_a, n_b = counts(x, FREE) % 65536, counts(x, DRIVEN, 0.7) % 65536
+    t = np.arange(x.size) / rate
+    keep = np.ones(x.size, dtype=bool)
+    keep[600:610] = False  # a 0.2 s dropout before row 610
+    odo, clean = TrainOdometer(axles, rate), TrainOdometer(axles, rate)
+    for k in np.flatnonzero(keep):
+        if k == 610:
+            with pytest.raises(InputError, match="outside 0 .. 2"):
+                odo.update([n_a[k], 70000], time_s=t[k])
+        e = odo.update([n_a[k], n_b[k]], time_s=t[k])
+        e_clean = clean.update([n_a[k], n_b[k]], time_s=t[k])
+        assert e == e_clean, k
+
+
 def test_streaming_warns_of_a_gap_a_counter_may_have_wrapped_in() -> None:
     """An 8-bit counter of 5 cm pulses spans 12.8 m: a 1 s dropout at max_speed_mps = 70
     could hide a wrap. The gap is filled from the step modulo the range and said."""

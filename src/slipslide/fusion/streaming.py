@@ -351,6 +351,7 @@ class TrainOdometer:
         t = float(time_s)
         if not math.isfinite(t):
             raise InputError(f"needs a finite time, got {time_s!r}", field="time_s")
+        self._in_range(raw)  # refused before the sample grid moves on: the unit is as it was
         last = self._last
         if last is not None:
             dt = t - last[0]
@@ -364,10 +365,7 @@ class TrainOdometer:
             grid_steps(self._dt, self._T, GRID_FOLLOW, self._m, self._grid)
             m = int(self._m[0])
             if m > 1:
-                mod = self._st[:, 2]
-                bad = np.flatnonzero((raw < 0) | (raw >= mod))
-                if bad.size == 0:  # (a bad value is refused with its axle below)
-                    self._fill(last[1], raw, last[2], f, m, dt)
+                self._fill(last[1], raw, last[2], f, m, dt)
                 self._since_gap.clear()
         self._last = (t, raw.copy(), f)
         self._since_gap.append(self._last[1])
@@ -417,18 +415,23 @@ class TrainOdometer:
         for j in range(1, m):
             self._one(inside[j - 1], f0 + (f1 - f0) * j / m)
 
+    def _in_range(self, raw: NDArray[np.int64]) -> None:
+        """Refuse a row with a counter value outside its counter's range."""
+        bad = np.flatnonzero((raw < 0) | (raw >= self._st[:, 2]))
+        if bad.size:
+            raise self._range_error(raw, int(bad[0]))
+
+    def _range_error(self, raw: NDArray[np.int64], i: int) -> InputError:
+        return InputError(
+            f"counter value {int(raw[i])} outside 0 .. 2^counter_bits - 1", field=self.names[i]
+        )
+
     def _one(self, raw: NDArray[np.int64], f: float) -> TrainEstimate:
         """One sample period's row, checked."""
         pending = self._pending
         if pending is not None:
             # the first second is buffered: the observers' start is fitted to it
-            bad = np.flatnonzero((raw < 0) | (raw >= self._st[:, 2]))
-            if bad.size:
-                i = int(bad[0])
-                raise InputError(
-                    f"counter value {int(raw[i])} outside 0 .. 2^counter_bits - 1",
-                    field=self.names[i],
-                )
+            self._in_range(raw)
             pending.append((raw.copy(), f))
             events = 0
             for i in range(self._n):  # unwrapped as the compiled step will
@@ -483,10 +486,7 @@ class TrainOdometer:
         )
         if bad != -1:  # (-1: an ordinary row)
             if bad >= 0:
-                raise InputError(
-                    f"counter value {int(raw[bad])} outside 0 .. 2^counter_bits - 1",
-                    field=self.names[bad],
-                )
+                raise self._range_error(raw, bad)
             if bad <= -3 and not self._replay:  # a value held, or what a held one was
                 self._unwrapped(raw, self._st)
         if first and start is not None:
