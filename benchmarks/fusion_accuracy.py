@@ -73,6 +73,30 @@ def _generate(family: str, scenario: str, seed: int, folder: Path) -> None:
         write_run(generate(scenario, rng), folder)
 
 
+def _stream(folder: Path) -> dict[str, np.ndarray]:
+    """The log through :class:`slipslide.TrainOdometer` row by row (counters, the
+    accelerometer, ``time_s``): its distance and bounds per row."""
+    import pyarrow.csv as pacsv
+
+    from slipslide import TrainOdometer
+    from slipslide.io.config import read_axles
+
+    config = read_axles(folder / "axles.toml")
+    odo = TrainOdometer.from_axles_file(folder / "axles.toml")
+    table = pacsv.read_csv(folder / "log.csv")
+    counts = np.stack(
+        [table.column(config.columns.get(n, n)).to_numpy() for n in odo.names], axis=1
+    ).astype(np.int64)
+    meter = config.accelerometer
+    accel = table.column(meter.column).to_numpy() if meter is not None else None
+    times = table.column("time_s").to_numpy()
+    out = np.empty((3, times.size))
+    for k in range(times.size):
+        e = odo.update(counts[k], None if accel is None else float(accel[k]), float(times[k]))
+        out[:, k] = e.distance_m, e.distance_lo_m, e.distance_hi_m
+    return {"time_s": times, "distance_m": out[0], "lo": out[1], "hi": out[2]}
+
+
 def score_run(job: tuple[str, str, int]) -> dict[str, Any]:
     """Generate, compensate (fusion; paper recommended on single-axle logs) and score."""
     from slipslide.pipeline import compensate_log
@@ -86,6 +110,7 @@ def score_run(job: tuple[str, str, int]) -> dict[str, Any]:
         t1 = time.perf_counter()
         res = compensate_log(folder / "log.csv", folder / "axles.toml")
         t_fuse = time.perf_counter() - t1
+        stream = _stream(folder)
         truth = _read_truth(folder / "truth.csv")
         axles = res.inputs.config.axles
         paper = None
@@ -97,7 +122,8 @@ def score_run(job: tuple[str, str, int]) -> dict[str, Any]:
     assert train is not None
     t = res.time_s
     d_true = np.interp(t, truth["time_s"], truth["distance_m"])
-    d_true = d_true - d_true[0]
+    d_true_0 = float(d_true[0])
+    d_true = d_true - d_true_0
     err = train.distance_m - d_true
     out: dict[str, Any] = {
         "family": family,
@@ -119,6 +145,13 @@ def score_run(job: tuple[str, str, int]) -> dict[str, Any]:
         raw_max[name] = float(np.max(np.abs(e)))
         raw_final[name] = float(e[-1])
     out["best_raw_max_m"] = min(raw_max.values())
+    # the causal unit, row by row (TrainOdometer, with the rows' times)
+    s_true = np.interp(stream["time_s"], truth["time_s"], truth["distance_m"]) - d_true_0
+    s_err = stream["distance_m"] - s_true
+    bounded = np.isfinite(stream["lo"])  # (the first second's rows are provisional)
+    s_in = (stream["lo"] - 1e-9 <= s_true) & (s_true <= stream["hi"] + 1e-9)
+    out["stream_max_m"] = float(np.max(np.abs(s_err)))
+    out["stream_inside"] = float(s_in[bounded].mean())
     limits = []
     adhered = []  # the free-rolling axles' adhered distances, the dead ones left out
     for name, axle in axles.items():
@@ -177,9 +210,10 @@ def summarise(rows: list[dict[str, Any]], title: str) -> list[str]:
         "| scenario | runs | axles | accel | fused max m (median / worst) | limit m (median) "
         "| fused - limit m (median / worst) | best raw max m (median) | worse than best raw "
         "| bounds hold (min share) | bound width / ETCS (max) | fused error / ETCS (max) "
-        "| intervals (median) |"
+        "| intervals (median) | streaming max m (median / worst) | streaming bounds hold "
+        "(min share) |"
     )
-    lines.append("|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    lines.append("|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     by: dict[str, list[dict[str, Any]]] = {}
     for r in rows:
         by.setdefault(r["scenario"], []).append(r)
@@ -197,7 +231,10 @@ def summarise(rows: list[dict[str, Any]], title: str) -> list[str]:
             f"| {worse} of {len(rs)} | {min(r['inside'] for r in rs):.4f} "
             f"| {max(r['tightness'] for r in rs):.3f} "
             f"| {max(r['error_etcs'] for r in rs):.3f} "
-            f"| {statistics.median([r['intervals'] for r in rs]):.0f} |"
+            f"| {statistics.median([r['intervals'] for r in rs]):.0f} "
+            f"| {statistics.median([r['stream_max_m'] for r in rs]):.3f} / "
+            f"{max(r['stream_max_m'] for r in rs):.3f} "
+            f"| {min(r['stream_inside'] for r in rs):.4f} |"
         )
     lines.append("")
     return lines
@@ -314,6 +351,15 @@ def floors(rows: list[dict[str, Any]]) -> list[str]:
         f"- bounds contain the truth in >= 99 % of every run's samples: worst run "
         f"{held:.2%}, {verdict(held >= 0.99)}; >= 10x tighter than 5 m + 5 %: widest "
         f"{tight:.3f} of it, {verdict(tight <= 0.1)}"
+    )
+    s_held = [r for r in rows if r["stream_inside"] >= 0.99]
+    s_worse = [r for r in rows if r["stream_max_m"] > r["best_raw_max_m"] + 1e-9]
+    out.append(
+        f"  - (the causal TrainOdometer, row by row; the issue's bounds floor is for every "
+        f"run) streaming bounds hold on {len(s_held)} of {len(rows)} runs, worst "
+        f"{min(r['stream_inside'] for r in rows):.2%}; its max error median "
+        f"{statistics.median([r['stream_max_m'] for r in rows]):.3f} m, worse than the best "
+        f"raw axle on {len(s_worse)} of {len(rows)} runs"
     )
     conflict = [r for r in rows if r["error_etcs"] > 0.1]
     rest = [r for r in rows if r["error_etcs"] <= 0.1]
