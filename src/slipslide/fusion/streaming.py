@@ -351,8 +351,8 @@ class TrainOdometer:
         t = float(time_s)
         if not math.isfinite(t):
             raise InputError(f"needs a finite time, got {time_s!r}", field="time_s")
-        self._in_range(raw)  # refused before the sample grid moves on: the unit is as it was
         last = self._last
+        grid = None
         if last is not None:
             dt = t - last[0]
             if dt == 0 and np.array_equal(raw, last[1]) and f == last[2] and self._estimate:
@@ -361,16 +361,28 @@ class TrainOdometer:
                 raise InputError(
                     f"time goes back or repeats: {t!r} s after {last[0]!r} s", field="time_s"
                 )
+            grid = (float(self._grid[0]), float(self._grid[1]))  # as it was, if refused
             self._dt[0] = dt  # its sample periods, as the readers count them
             grid_steps(self._dt, self._T, GRID_FOLLOW, self._m, self._grid)
             m = int(self._m[0])
             if m > 1:
+                try:
+                    self._in_range(raw)  # refused before the gap is filled
+                except InputError:
+                    self._grid[:] = grid
+                    raise
                 self._fill(last[1], raw, last[2], f, m, dt)
                 self._since_gap.clear()
+        try:
+            estimate = self._row(raw, f) if self._pending is None else self._one(raw, f)
+        except InputError:  # a counter value out of range: the unit is as it was
+            if grid is not None:
+                self._grid[:] = grid
+            raise
         self._last = (t, raw.copy(), f)
         self._since_gap.append(self._last[1])
-        self._estimate = self._row(raw, f) if self._pending is None else self._one(raw, f)
-        return self._estimate
+        self._estimate = estimate
+        return estimate
 
     def _fill(
         self, before: NDArray[np.int64], raw: NDArray[np.int64], f0: float, f1: float, m: int,
