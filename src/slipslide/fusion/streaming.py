@@ -183,15 +183,7 @@ class TrainOdometer:
         self.accel_sign = int(accel_sign)
         n = len(self.names)
         self._ax = axle_records(self._axles, self.sample_rate_hz, self.settings)
-        self._params = parameters(
-            self._axles,
-            self.sample_rate_hz,
-            self.vehicle,
-            self.settings,
-            has_accel=accel,
-            adaptive=True,
-        )  # one record: the compiled step takes the array (a record is slow to pass)
-        self._p = self._params[0]
+        self._use_parameters(accel)
         self._train = np.zeros(1, dtype=eng.TRAIN_DTYPE)
         self._n = n
         self._shape = (n,)  # a row's
@@ -534,19 +526,24 @@ class TrainOdometer:
             self._rec_i = i + 1
         return _estimate(self._out.tolist(), self._state.copy(), self._used.copy())
 
-    def _drop_accelerometer(self) -> None:
-        """Go on as a unit without an accelerometer (docs/fusion.md, Streaming): the
-        prediction's acceleration, now followed from the axles under the jerk limit, starts
-        from the train's acceleration in force; the coast allowance is the one without."""
+    def _use_parameters(self, has_accel: bool) -> None:
+        """The compiled step's parameters, with or without the accelerometer (one record
+        in an array: the compiled step takes the array; a record is slow to pass)."""
         self._params = parameters(
             self._axles,
             self.sample_rate_hz,
             self.vehicle,
             self.settings,
-            has_accel=False,
+            has_accel=has_accel,
             adaptive=True,
         )
         self._p = self._params[0]
+
+    def _drop_accelerometer(self) -> None:
+        """Go on as a unit without an accelerometer (docs/fusion.md, Streaming): the
+        prediction's acceleration, now followed from the axles under the jerk limit, starts
+        from the train's acceleration in force; the coast allowance is the one without."""
+        self._use_parameters(False)
         tr = self._train[0]
         tr["Ap"] = tr["A"]
         self._watch = None
