@@ -684,7 +684,7 @@ def test_a_refused_timed_row_leaves_the_odometer_as_it_was() -> None:
     odo, clean = TrainOdometer(axles, rate), TrainOdometer(axles, rate)
     for k in np.flatnonzero(keep):
         if k == 610:
-            with pytest.raises(InputError, match="outside 0 .. 2"):
+            with pytest.raises(InputError, match=r"outside 0 \.\. 2"):
                 odo.update([n_a[k], 70000], time_s=t[k])
         e = odo.update([n_a[k], n_b[k]], time_s=t[k])
         e_clean = clean.update([n_a[k], n_b[k]], time_s=t[k])
