@@ -22,7 +22,14 @@ How this reference reads the places where docs/fusion.md leaves a choice
 5. Step 2 rule 6: ``min_i e_i`` and ``max_i e_i`` run over every axle (not only candidates),
    with the ``e_i`` of rule 2 (after a common-mode update). As written, both clamps can
    never change ``V`` (every ``u_i > P_pred`` makes ``min(P_pred, min u_i) = P_pred``);
-   they are kept literally anyway.
+   they are kept literally anyway. The bounds' side open (same sample, after those
+   clamps): if ``max_i u_i - min_i u_i <= min_i gate_i`` (over every axle, rule 2's
+   ``u_i`` and ``gate_i``; non-strict, as written), then if ``min_i e_i > 0``
+   ``C_hi += T (min_i u_i - V)``, else if ``max_i e_i < 0`` ``C_lo += T (V - max_i u_i)``,
+   ``V`` the coast step's after its clamps (so ``P_pred``); neither when the ``e_i`` have
+   both signs (or one is 0). These widenings are permanent (``C``), added before rule 7's
+   bounds of the same sample, and only the causal filter's bounds show them (Step 3's
+   bounds are its own rule 7).
 6. Step 2 rule 7: "while coasting" means ``coast > 0`` after rules 5/6 of the same sample,
    i.e. on every sample of a coast; the sample that ends a coast already has ``open = 0``
    and the width moved into ``C``.
@@ -596,6 +603,13 @@ def causal_filter(
                 V = min(V, min(u))
             if max(e) < 0:
                 V = max(V, max(u))
+            # axles that agree with each other may be right and the prediction wrong:
+            # the bounds keep their side open by what they say beyond this V (reading 5)
+            if max(u) - min(u) <= min(gate):
+                if min(e) > 0:
+                    C_hi = C_hi + T * (min(u) - V)
+                elif max(e) < 0:
+                    C_lo = C_lo + T * (V - max(u))
             dD = T * (V_prev + V) / 2
             coast = coast + T
             P = V  # Ap unchanged
