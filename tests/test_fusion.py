@@ -4,6 +4,7 @@ properties and the command line. The independent slow reference is tests/referen
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -721,6 +722,33 @@ def test_a_train_passing_its_traction_limit_downhill_is_not_an_anomaly(smooth: b
     res = fuse(c, {"a": FREE, "b": DRIVEN}, rate, accel=f, vehicle=vehicle, smooth=smooth)
     assert not res.intervals
     assert np.max(np.abs(res.distance_m - x)) < 0.05
+
+
+def test_a_streamed_coast_keeps_the_side_of_agreeing_wheels_in_its_bounds() -> None:
+    """The train stood and ran on a 3 % downgrade (the accelerometer's bias holds it) and
+    leaves it as it brakes: the prediction brakes 0.29 m/s^2 too little, every clean
+    wheel is slower than it, taken for a joint slide, and the causal unit coasts 9.6 m
+    long. It cannot know, so its bounds keep the wheels' side open: they held the truth
+    on 58 % of the samples, now on all."""
+    rate = 50.0
+    t = np.arange(0.0, 90.0, 1 / rate)
+    acc = np.interp(
+        t, [0, 5, 8, 25, 28, 40, 42, 60, 62, 90], [0, 0, 0.8, 0.8, 0, 0, -1.1, -1.1, 0, 0]
+    )
+    v = np.maximum(np.cumsum(acc) / rate, 0)
+    x = np.concatenate([[0.0], np.cumsum((v[1:] + v[:-1]) / 2) / rate])
+    grade = np.where(t < 41, -0.03, 0.0)
+    f = acc + 9.81 * grade + np.random.default_rng(5).normal(0, 0.03, t.size)
+    third = Axle(circumference_m=2.98, powered=True)
+    axles = {"a": FREE, "b": DRIVEN, "c": third}
+    c = [counts(x, FREE), counts(x, DRIVEN, 0.7), counts(x, third, 0.4)]
+    odo = TrainOdometer(axles, rate, vehicle=Vehicle.of_class("passenger"), accel=True)
+    inside = []
+    for k in range(t.size):
+        e = odo.update([c[0][k] % 65536, c[1][k] % 65536, c[2][k] % 65536], f[k])
+        if math.isfinite(e.distance_lo_m):
+            inside.append(e.distance_lo_m <= x[k] <= e.distance_hi_m)
+    assert np.mean(inside) == 1.0
 
 
 @pytest.mark.parametrize("sign", [1, -1])

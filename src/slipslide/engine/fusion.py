@@ -654,24 +654,34 @@ def trusted_step(tr: Any, ax: Any, p: Any, f: float, P_pred: float) -> float:
 def coast_step(tr: Any, ax: Any, p: Any, A_pred: float, P_pred: float) -> float:
     """Step 2, rule 6: no axle trusted; coast on the prediction, kept on the right side of
     the wheels (every wheel faster: not above the slowest; every wheel slower: not below
-    the fastest); returns ``dD``."""
+    the fastest), the bounds widened towards wheels that agree with each other; returns
+    ``dD``."""
     if tr.coast == 0.0:
         tr.v_c = tr.V
     min_e = np.inf
     max_e = -np.inf
     min_u = np.inf
     max_u = -np.inf
+    min_gate = np.inf
     for i in range(ax.shape[0]):
         r = ax[i]
         min_e = min(min_e, r.e)
         max_e = max(max_e, r.e)
         min_u = min(min_u, r.u)
         max_u = max(max_u, r.u)
+        min_gate = min(min_gate, r.gate)
     V = P_pred
     if min_e > 0.0:
         V = min(V, min_u)
     if max_e < 0.0:
         V = max(V, max_u)
+    if max_u - min_u <= min_gate:
+        # the wheels agree with each other: they may be right and the prediction wrong
+        # (a grade its bias has not learnt); the bounds keep their side open
+        if min_e > 0.0:
+            tr.C_hi += p.T * (min_u - V)
+        elif max_e < 0.0:
+            tr.C_lo += p.T * (V - max_u)
     dD = p.T * (tr.V + V) / 2.0
     tr.A = A_pred
     tr.V = V
