@@ -84,6 +84,20 @@ def test_a_file_that_is_no_text_is_refused_with_its_row(tmp_path):
         _read(tmp_path, text)
 
 
+def test_a_byte_that_is_no_text_in_a_counter_is_named_so(tmp_path):
+    """Past the first 64 KiB (sniffed) only the columns read are parsed: a stray byte in
+    a counter's cell is named as such, with its row and field (it was shown as
+    '46080\ufffd' is not a whole number)."""
+    lines = [f"{k / 100:.2f},{k * 2},{k}" for k in range(10000)]
+    body = ("\n".join(lines[:8999]) + "\n").encode()
+    bad = f"{8999 / 100:.2f},{8999 * 2}".encode() + b"\x81," + b"8999\n"
+    rest = ("\n".join(lines[9000:]) + "\n").encode()
+    path = tmp_path / "log.csv"
+    path.write_bytes(b"time_s,a1,a2\n" + body + bad + rest)
+    with pytest.raises(InputError, match=r"row 9000, field 'a1': a byte in the cell is not text"):
+        read_log(path, AXLES)
+
+
 def test_decimal_comma_with_semicolons(tmp_path):
     rows = [r.replace(".", ",", 1) for r in _rows("{t:.2f};{a};{b}")]
     _same(_read(tmp_path, _text(rows, "time_s;a1;a2")))

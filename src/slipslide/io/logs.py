@@ -788,6 +788,8 @@ def _locate_csv_problem(
 def _cell_problem(cell: str, is_time: bool, dialect: formats.Dialect) -> str:
     if cell == "":
         return "empty cell"
+    if "\ufffd" in cell:  # (the lines are read as UTF-8, a byte it cannot read replaced)
+        return "a byte in the cell is not text (binary data?)"
     text = cell.replace(",", ".") if dialect.decimal_comma else cell
     if is_time:
         try:
