@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from slipslide.engine.fusion import nonzero_runs, supported
+from slipslide.engine.fusion import supported
 
 
 def runs_by_numpy(x: np.ndarray) -> list[tuple[int, int]]:
@@ -22,15 +22,6 @@ def supported_by_numpy(flags_b: np.ndarray, flags_f: np.ndarray) -> np.ndarray:
             if not ex_f[a : b + 1].any():
                 out[i, a : b + 1] = (flags_b[i, a : b + 1] & 4) | 2
     return out
-
-
-@pytest.mark.parametrize("seed", range(20))
-def test_the_runs_of_a_state_are_its_intervals(seed: int) -> None:
-    rng = np.random.default_rng(seed)
-    x = (rng.random(rng.integers(1, 300)) < rng.uniform(0.05, 0.95)) * rng.integers(1, 3)
-    assert [tuple(r) for r in nonzero_runs(x.astype(np.int8)).tolist()] == [
-        (int(a), int(b)) for a, b in runs_by_numpy(x)
-    ]
 
 
 @pytest.mark.parametrize("seed", range(20))

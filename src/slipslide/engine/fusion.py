@@ -345,6 +345,27 @@ def set_bounds(tr: Any, p: Any) -> None:
     tr.lo = tr.D - base - tr.C_lo - open_part
 
 
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def creep_widths(p: Any, dD: float, A: float, driven: bool) -> tuple[float, float]:
+    """Step 2 rule 5, Step 3 rule 7: what a trusted sample's step ``dD`` adds to ``C_lo``
+    and ``C_hi`` for a creep below the gates, seen by nothing: pulling, driven axles
+    alone over-read (``driven``: no free-rolling axle used); braking (``A``), they may
+    also slide, and a braked free-rolling wheel creeps back: both under-read."""
+    lo = p.creep_ratio * abs(dD) if driven else 0.0
+    hi = 0.0
+    if A < -1e-9:  # braking: not a rounding of a standstill's 0
+        hi = (p.creep_ratio if driven else p.brake_creep_ratio) * abs(dD)
+    return lo, hi
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def accel_prediction(p: Any, f: float, b: float) -> float:
+    """The accelerometer's acceleration less the bias ``b``, within the vehicle's limits
+    widened by ``grade_accel`` (on a grade the train passes the traction's and brakes'
+    limits, and the accelerometer knows it)."""
+    return clamp(f - b, -p.d_max - p.grade_accel, p.a_max + p.grade_accel)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def filter_init(tr: Any, ax: Any, p: Any, f: float) -> None:
     """Step 2 at ``k = 0`` from the observers' outputs in ``ax`` (``d``, ``v``): every axle
@@ -624,13 +645,9 @@ def trusted_step(tr: Any, ax: Any, p: Any, f: float, P_pred: float) -> float:
     for i in range(ax.shape[0]):
         if ax[i].used and ax[i].unpowered:
             free_used = True
-    # a creep below the gates is seen by nothing: pulling, driven axles alone over-read
-    # (lo widens); braking, they may also slide, and a braked free-rolling wheel creeps
-    # back: both under-read (hi widens)
-    if not free_used:
-        tr.C_lo += p.creep_ratio * abs(dD)
-    if tr.A < -1e-9:  # braking: not a rounding of a standstill's 0
-        tr.C_hi += (p.brake_creep_ratio if free_used else p.creep_ratio) * abs(dD)
+    lo, hi = creep_widths(p, dD, tr.A, not free_used)
+    tr.C_lo += lo
+    tr.C_hi += hi
     reference = free_used or not p.has_free
     gain = p.beta1 if reference else p.beta1 * p.standin_ratio
     if p.has_accel:
@@ -697,9 +714,7 @@ def filter_step(tr: Any, ax: Any, p: Any, f: float) -> None:
     counting references)."""
     # 1. prediction
     if p.has_accel:
-        # on a grade the train may pass the vehicle's limits (traction's, brakes'), and
-        # the accelerometer knows it
-        A_pred = clamp(f - tr.b, -p.d_max - p.grade_accel, p.a_max + p.grade_accel)
+        A_pred = accel_prediction(p, f, tr.b)
     else:
         # the used axles' acceleration, followed no faster than the jerk limit
         # (held while driven axles only stand in for the free-rolling ones)
@@ -948,26 +963,6 @@ def supported(flags_b: NDArray, flags_f: NDArray) -> None:
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def nonzero_runs(x: NDArray) -> NDArray[np.int64]:
-    """The runs of nonzero values of ``x`` (N), ``(r, 2)``: each one's first and last
-    sample (Step 3, rule 9: an axle's intervals are the runs of its state)."""
-    N = x.shape[0]
-    r = 0
-    for k in range(N):
-        if x[k] != 0 and (k == 0 or x[k - 1] == 0):
-            r += 1
-    runs = np.empty((r, 2), dtype=np.int64)
-    j = 0
-    for k in range(N):
-        if x[k] != 0 and (k == 0 or x[k - 1] == 0):
-            runs[j, 0] = k
-        if x[k] != 0 and (k == N - 1 or x[k + 1] == 0):
-            runs[j, 1] = k
-            j += 1
-    return runs
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
 def smooth_assemble(
     y: NDArray,
     dva: NDArray,
@@ -1206,11 +1201,7 @@ def bridge_gaps(
                 bridged = max(vb - ab * (kb - j) * T, 0.0)
                 open_w[j] = w_start
             elif at_end:
-                ac = (
-                    clamp(f[j] - bias_f[ka], -p.d_max - p.grade_accel, p.a_max + p.grade_accel)
-                    if p.has_accel
-                    else aa
-                )
+                ac = accel_prediction(p, f[j], bias_f[ka]) if p.has_accel else aa
                 bridged = max(prev + T * ac, 0.0)
                 prev = bridged
                 open_w[j] = e * tau + p.a_unc * tau * tau / 2.0
@@ -1310,10 +1301,9 @@ def distance_bounds(p: Any, trusted: NDArray, driven: NDArray, out: NDArray) -> 
         C_lo += out[4, k]
         C_hi += out[4, k]
         if trusted[k] and k > 0:
-            if driven[k]:
-                C_lo += p.creep_ratio * abs(dD)
-            if out[2, k] < -1e-9:  # braking: not a rounding of 0
-                C_hi += (p.creep_ratio if driven[k] else p.brake_creep_ratio) * abs(dD)
+            lo, hi = creep_widths(p, dD, out[2, k], driven[k])
+            C_lo += lo
+            C_hi += hi
         open_w = out[3, k]
         base = p.bound_pulses * p.q_max + p.circumference_tolerance * D
         out[0, k] = D
