@@ -344,32 +344,27 @@ class TrainOdometer:
         if not math.isfinite(t):
             raise InputError(f"needs a finite time, got {time_s!r}", field="time_s")
         last = self._last
-        grid = None
-        if last is not None:
-            dt = t - last[0]
-            if dt == 0 and np.array_equal(raw, last[1]) and f == last[2] and self._estimate:
-                return self._estimate  # an exact duplicate row: taken once, as read_log does
-            if not dt > 0:
-                raise InputError(
-                    f"time goes back or repeats: {t!r} s after {last[0]!r} s", field="time_s"
-                )
-            grid = (float(self._grid[0]), float(self._grid[1]))  # as it was, if refused
-            self._dt[0] = dt  # its sample periods, as the readers count them
-            grid_steps(self._dt, self._T, GRID_FOLLOW, self._m, self._grid)
-            m = int(self._m[0])
-            if m > 1:
-                try:
-                    self._in_range(raw)  # refused before the gap is filled
-                except InputError:
-                    self._grid[:] = grid
-                    raise
-                self._fill(last[1], raw, last[2], f, m, dt)
-                self._since_gap.clear()
+        grid = (float(self._grid[0]), float(self._grid[1]))  # as it was, if refused
         try:
+            if last is not None:
+                dt = t - last[0]
+                if dt == 0 and np.array_equal(raw, last[1]) and f == last[2] and self._estimate:
+                    return self._estimate  # an exact duplicate row: taken once, as read_log
+                if not dt > 0:
+                    raise InputError(
+                        f"time goes back or repeats: {t!r} s after {last[0]!r} s",
+                        field="time_s",
+                    )
+                self._dt[0] = dt  # its sample periods, as the readers count them
+                grid_steps(self._dt, self._T, GRID_FOLLOW, self._m, self._grid)
+                m = int(self._m[0])
+                if m > 1:
+                    self._in_range(raw)  # refused before the gap is filled
+                    self._fill(last[1], raw, last[2], f, m, dt)
+                    self._since_gap.clear()
             estimate = self._row(raw, f) if self._pending is None else self._one(raw, f)
-        except InputError:  # a counter value out of range: the unit is as it was
-            if grid is not None:
-                self._grid[:] = grid
+        except InputError:  # (a counter value out of range): the unit is as it was
+            self._grid[:] = grid
             raise
         self._last = (t, raw.copy(), f)
         self._since_gap.append(self._last[1])

@@ -293,15 +293,8 @@ class _Collector:
 
     def seconds(self) -> NDArray[np.float64]:
         """Time of every row, s (``time_s`` as logged; timestamps from the first row)."""
-        if self.time_kind == "ns":
-            ns = self.time_ns.array()
-            return (ns - ns[0]).astype(np.float64) / 1e9
-        t = self.time.array()
-        if self.time_kind == "epoch" and t.size:
-            first = abs(float(t[0]))
-            scale = 1e-9 if first > 1e17 else 1e-6 if first > 1e14 else 1e-3 if first > 1e11 else 1
-            return (t - t[0]) * scale
-        return t
+        t = self.time_ns.array() if self.time_kind == "ns" else self.time.array()
+        return seconds_from(self.time_kind, t, t[0]) if t.size else t.astype(np.float64)
 
     # counters
 
@@ -360,8 +353,9 @@ def _combined(array: Any) -> Any:
 
 
 def seconds_from(kind: str, t: NDArray, first: Any) -> NDArray[np.float64]:
-    """As :meth:`_Collector.seconds` for a batch ``t`` of the whole file whose first value
-    is ``first`` (``kind``: :attr:`_Collector.time_kind`)."""
+    """Seconds from the file's first row of the time values ``t`` (a batch of them, or
+    all) whose first value is ``first``: ``time_s`` as logged; nanosecond timestamps;
+    epoch numbers in s, ms, us or ns by their size (``kind``: :attr:`_Collector.time_kind`)."""
     if kind == "ns":
         return (t - first).astype(np.float64) / 1e9
     if kind == "epoch":
