@@ -28,7 +28,14 @@ class Axle:
     counter_bits : int
         Width ``M`` of the counter that wraps modulo ``2**M`` (paper: 16).
     powered : bool or None
-        Whether the axle is driven/braked by a motor; informative only.
+        Whether the axle is driven (and braked) by a motor. The fusion prefers the
+        axles declared ``False`` (free-rolling) as its reference; ``None``: not known,
+        taken as driven.
+    braked : bool
+        Whether the axle's wheels are braked (a friction brake, or the motor's). Default
+        ``True``. Under braking a braked free-rolling wheel may creep back unseen, and
+        the fusion's distance bounds allow for it; declare ``False`` for an unbraked
+        measuring axle (docs/fusion.md Step 2 rule 5).
     name : str
         Label used in outputs.
     signal : {"counter", "speed_mps", "speed_kmh"}
@@ -51,6 +58,7 @@ class Axle:
     pulses_per_rev: int = 60
     counter_bits: int = 16
     powered: bool | None = None
+    braked: bool = True
     name: str = "axle"
     signal: str = "counter"
     resolution: float | None = None
@@ -88,6 +96,8 @@ class Axle:
             )
         if self.powered is not None and not isinstance(self.powered, bool):
             raise InputError(f"must be true or false, got {self.powered!r}", field="powered")
+        if not isinstance(self.braked, bool):
+            raise InputError(f"must be true or false, got {self.braked!r}", field="braked")
 
     def _check_speed(self) -> None:
         r = self.resolution

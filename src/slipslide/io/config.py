@@ -8,6 +8,7 @@ Axles file::
     pulses_per_rev = 60             # default 60
     counter_bits = 16               # default 16, 1..63
     powered = true                  # optional; unpowered axles are the fusion's reference
+    braked = true                   # default true; false: an unbraked (measuring) axle
     column = "AX1_CNT"              # optional: the log's column (MDF channel) for this axle
     signal = "counter"              # "counter" (default), "speed_mps" or "speed_kmh"
     [axles.ax2]                     # a speed channel: the bus's wheel speed
@@ -45,6 +46,7 @@ _AXLE_KEYS = (
     "pulses_per_rev",
     "counter_bits",
     "powered",
+    "braked",
     "column",
     "signal",
     "resolution",

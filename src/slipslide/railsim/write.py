@@ -39,6 +39,8 @@ def axles_toml(run: RailRun) -> str:
             f"counter_bits = {w.counter_bits}",
             f"powered = {'true' if w.powered else 'false'}",
         ]
+        if not w.braked:  # an unbraked wagon's wheel: the axles file says so
+            lines.append("braked = false")
     return "\n".join(lines) + "\n"
 
 

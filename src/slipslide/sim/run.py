@@ -656,6 +656,8 @@ def axles_toml(result: SimulationResult, *, fusion_tables: bool = True) -> str:
             f"pulses_per_rev = {sc.encoder.pulses_per_rev}",
             f"counter_bits = {sc.encoder.counter_bits}",
             f"powered = {'true' if spec.powered else 'false'}",
+            # a free-rolling axle without a friction brake (a motor brakes the powered ones)
+            *([] if spec.powered or spec.braked else ["braked = false"]),
             "",
         ]
     return "\n".join(lines)
