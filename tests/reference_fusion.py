@@ -51,6 +51,8 @@ How this reference reads the places where docs/fusion.md leaves a choice
 10. Step 3 rule 8 uses the fixed scales and the rule 5/6 ``dD(k)``; the streaming rule 8
     ``s_i`` after sample ``k``'s update and ``D(k) - D(k-1)``, in ``fuse(smooth=False)`` too.
 11. ``powered`` is a plain bool here; the mapping in the tests turns ``None`` into ``False``.
+    ``braked`` (one bool per axle, like ``powered``) is optional everywhere: ``None`` means
+    every axle braked (the spec's default), so callers written before it still run.
 12. Rule 10: "D grows by more than 10 m" is ``D(N-1) - D(0) > 10``.
 13. Step 2 rule 5, "if dD > 1e-9 m": a dD within 1e-12 m of the threshold is a tie that
     two correct implementations may decide either way; when a candidate's observer moves
@@ -119,8 +121,12 @@ How this reference reads the places where docs/fusion.md leaves a choice
     nothing), with driven axles only (``U`` holds no unpowered axle) ``C_lo`` grows by
     ``creep_ratio * |dD|`` and, while ``A < -1e-9``, ``C_hi`` by the same; with an
     unpowered axle in ``U`` ``C_lo`` keeps its value and, while ``A < -1e-9``, ``C_hi``
-    grows by ``brake_creep_ratio * |dD|`` instead (a braked free-rolling wheel creeps back
-    too). Exactly one of the two ratios widens ``C_hi`` at a braking sample, never both.
+    grows by ``brake_creep_ratio * (Wb / W) * |dD|`` instead (a braked free-rolling wheel
+    creeps back too), ``Wb`` the number of axles of ``U`` with ``braked_i`` and ``W = |U|``
+    (``U`` then holds unpowered axles only, rule 3); every axle braked gives ``Wb / W = 1``
+    exactly, so the term is then the one written before ``braked`` existed, and no braked
+    axle in ``U`` adds 0. Exactly one of the two ratios widens ``C_hi`` at a braking
+    sample, never both (with no braked axle in ``U``, neither).
     ``A`` and ``dD`` are the trusted-sample values (the smoother's rule 5: fixed scales,
     forward observer), never rule 6's bridge ones.
 
@@ -350,13 +356,16 @@ def causal_filter(
     p: Params,
     fixed_scales: np.ndarray | None = None,
     tau: float = 1.0,
+    braked: list[bool] | None = None,
 ) -> Output:
     """Step 2 over observer outputs d, v, a (n_axles, N); y (n_axles, N) for rule 8 only.
 
     ``fixed_scales=None`` gives adaptive scales starting at 1. ``tau`` is the direction of
     time of the pass (rule 2, common mode): 1 forward, -1 for Step 3's backward pass.
+    ``braked`` (per axle; ``None``: every axle braked) is read by rule 5's creep only.
     """
     n_axles, n = np.shape(d)
+    braked = [True] * n_axles if braked is None else [bool(x) for x in braked]
     has_accel = f is not None
     # plain Python floats from here on: slow on purpose, but not needlessly slow
     d, v, a, y = (np.asarray(x, dtype=np.float64).tolist() for x in (d, v, a, y))
@@ -566,13 +575,16 @@ def causal_filter(
             # creep, which the gates pass unseen: with driven axles only (no free-rolling
             # wheel to compare with) forward (over-reading) and, braking, back
             # (under-reading), by creep_ratio; with a free-rolling axle used, only back
-            # while braking, by brake_creep_ratio (a rounding of A = 0 is not braking)
+            # while braking, by brake_creep_ratio times the braked share Wb / W of U (an
+            # unbraked wheel has no brake to creep back under; a rounding of A = 0 is not
+            # braking)
             if not holds_unpowered(U):
                 C_lo = C_lo + p.creep_ratio * abs(dD)
                 if A < -1e-9:
                     C_hi = C_hi + p.creep_ratio * abs(dD)
             elif A < -1e-9:
-                C_hi = C_hi + p.brake_creep_ratio * abs(dD)
+                Wb = sum(1 for i in U if braked[i])
+                C_hi = C_hi + p.brake_creep_ratio * (Wb / W) * abs(dD)
             if has_accel:
                 nb = nb + 1
                 b = b + max(alpha_bias, 1 / nb) * (f[k] - A - b)
@@ -681,9 +693,12 @@ def smoother(
     d_max: float,
     T: float,
     p: Params,
+    braked: list[bool] | None = None,
 ) -> Output:
-    """Step 3 on the per-axle distances y (n_axles, N), m."""
+    """Step 3 on the per-axle distances y (n_axles, N), m; ``braked`` per axle (``None``:
+    every axle braked), read by rule 7's creep only."""
     n_axles, n = y.shape
+    braked = [True] * n_axles if braked is None else [bool(x) for x in braked]
     has_accel = f is not None
     _, _, _, _, q_max, a_unc = derived(p, T, q, has_accel, a_max, d_max)
 
@@ -698,9 +713,9 @@ def smoother(
         d[i], v[i], a[i] = observe(y[i], T, p.jerk_rate_std, q[i], start_state(y[i], T, q[i]))
 
     # 1. F1 (adaptive scales), 2. F2 (fixed scales of F1)
-    f1 = causal_filter(d, v, a, y, q, powered, f, a_max, d_max, T, p)
+    f1 = causal_filter(d, v, a, y, q, powered, f, a_max, d_max, T, p, braked=braked)
     s = f1.scales.tolist()
-    f2 = causal_filter(d, v, a, y, q, powered, f, a_max, d_max, T, p, fixed_scales=s)
+    f2 = causal_filter(d, v, a, y, q, powered, f, a_max, d_max, T, p, fixed_scales=s, braked=braked)
 
     # 3. B: the reversed log through Step 1 and the causal filter with the fixed scales
     yR = np.zeros((n_axles, n))
@@ -714,7 +729,20 @@ def smoother(
         dR[i], vR[i], aR[i] = observe(yR[i], T, p.jerk_rate_std, q[i], start_state(yR[i], T, q[i]))
     fR = None if f is None else np.array([-f[n - 1 - k] for k in range(n)])
     bwd = causal_filter(
-        dR, vR, aR, yR, q, powered, fR, d_max, a_max, T, p, fixed_scales=s, tau=-1.0
+        dR,
+        vR,
+        aR,
+        yR,
+        q,
+        powered,
+        fR,
+        d_max,
+        a_max,
+        T,
+        p,
+        fixed_scales=s,
+        tau=-1.0,
+        braked=braked,
     )  # limits swapped: a_max^R = d_max, d_max^R = a_max; time runs backward (tau = -1)
     # its outputs at reversed index N-1-k belong to sample k
     candB = bwd.candidate[:, ::-1].tolist()
@@ -919,14 +947,17 @@ def smoother(
         # creep at a trusted sample k >= 1 (U(k) not empty after rule 5b): driven axles
         # only (U(k) holds no unpowered axle): C_lo, and C_hi while braking, by
         # creep_ratio; an unpowered axle in U(k): C_hi while braking, by
-        # brake_creep_ratio; A is still rule 5's value at a trusted sample
+        # brake_creep_ratio * Wb(k) / W(k), the braked share of U(k); A is still rule
+        # 5's value at a trusted sample
         if k >= 1 and Us[k]:
             if not any(not powered[i] for i in Us[k]):
                 C_lo = C_lo + p.creep_ratio * abs(dD[k])
                 if A[k] < -1e-9:
                     C_hi = C_hi + p.creep_ratio * abs(dD[k])
             elif A[k] < -1e-9:
-                C_hi = C_hi + p.brake_creep_ratio * abs(dD[k])
+                Wk = len(Us[k])
+                Wb = sum(1 for i in Us[k] if braked[i])
+                C_hi = C_hi + p.brake_creep_ratio * (Wb / Wk) * abs(dD[k])
         base = p.bound_pulses * q_max + p.circumference_tolerance * D[k]
         hi[k] = D[k] + base + C_hi + open_[k]
         lo[k] = D[k] - base - C_lo - open_[k]
@@ -1063,9 +1094,14 @@ def fuse_reference(
     d_max: float,
     p: Params,
     smooth: bool = True,
+    braked: list[bool] | None = None,
 ) -> Output:
-    """The whole fusion on unwrapped pulse counts (one array per axle, same length N)."""
+    """The whole fusion on unwrapped pulse counts (one array per axle, same length N);
+    ``braked`` one bool per axle (``None``: every axle braked, the spec's default)."""
     T = 1.0 / sample_rate_hz
+    braked = [True] * len(q) if braked is None else [bool(x) for x in braked]
+    if len(braked) != len(q):
+        raise ValueError(f"braked: {len(braked)} values for {len(q)} axles")
     # counted from the first sample: n_i(0) = 0, as a streaming unit counts
     n0 = [np.asarray(c, dtype=np.int64) - np.asarray(c, dtype=np.int64)[0] for c in counts]
     y = np.array([q[i] * n0[i].astype(np.float64) for i in range(len(q))])
@@ -1078,17 +1114,25 @@ def fuse_reference(
         if dead and len(dead) < len(q):
             live = [i for i in range(len(q)) if i not in dead]
             part = smoother(
-                y[live], [q[i] for i in live], [powered[i] for i in live], f, a_max, d_max, T, p
+                y[live],
+                [q[i] for i in live],
+                [powered[i] for i in live],
+                f,
+                a_max,
+                d_max,
+                T,
+                p,
+                braked=[braked[i] for i in live],
             )
             return with_dead_axles(part, live, len(q))
-        return smoother(y, q, powered, f, a_max, d_max, T, p)
+        return smoother(y, q, powered, f, a_max, d_max, T, p, braked=braked)
     n_axles = len(q)
     d = np.zeros_like(y)
     v = np.zeros_like(y)
     a = np.zeros_like(y)
     for i in range(n_axles):
         d[i], v[i], a[i] = observe(y[i], T, p.jerk_rate_std, q[i], start_state(y[i], T, q[i]))
-    return causal_filter(d, v, a, y, q, powered, f, a_max, d_max, T, p)
+    return causal_filter(d, v, a, y, q, powered, f, a_max, d_max, T, p, braked=braked)
 
 
 def with_dead_axles(part: Output, live: list[int], n_axles: int) -> Output:

@@ -10,6 +10,9 @@ from __future__ import annotations
 
 import functools
 import itertools
+from collections.abc import Iterator
+from types import ModuleType
+from typing import Any
 
 import numpy as np
 import pytest
@@ -82,6 +85,7 @@ def run(
     accel: np.ndarray | None = None,
     params: Params = Params(),  # noqa: B008 - frozen
     rate: float = RATE,
+    braked: list[bool] | None = None,
 ) -> Output:
     counts = [
         pulse_counts(distance(w, rate), c, ppr, phase=0.37 * (i + 1) % 1, start=1000 * i)
@@ -89,16 +93,21 @@ def run(
     ]
     q = [c / ppr for c, ppr, _ in axles]
     powered = [pw for _, _, pw in axles]
-    return reference_once(counts, q, powered, rate, accel, A_MAX, D_MAX, params, smooth)
+    return reference_once(
+        counts, q, powered, rate, accel, A_MAX, D_MAX, params, smooth, braked=braked
+    )
 
 
 _REFERENCE_RUNS: dict[tuple, Output] = {}
 
 
-def reference_once(counts, q, powered, sample_rate_hz, accel, a_max, d_max, p, smooth=True):
+def reference_once(
+    counts, q, powered, sample_rate_hz, accel, a_max, d_max, p, smooth=True, braked=None
+):
     """:func:`fuse_reference`, run once per distinct input: the scenario logs of Part 1 and
     Part 2 are the same logs (keyed on the inputs' exact bytes, so nothing else is shared;
-    the outputs are only read)."""
+    the outputs are only read). ``braked=None``: every axle braked."""
+    braked = [True] * len(q) if braked is None else [bool(x) for x in braked]
     key = (
         tuple(np.asarray(c, dtype=np.int64).tobytes() for c in counts),
         tuple(float(x) for x in q),
@@ -109,10 +118,11 @@ def reference_once(counts, q, powered, sample_rate_hz, accel, a_max, d_max, p, s
         float(d_max),
         p,
         bool(smooth),
+        tuple(braked),
     )
     if key not in _REFERENCE_RUNS:
         _REFERENCE_RUNS[key] = fuse_reference(
-            counts, q, powered, sample_rate_hz, accel, a_max, d_max, p, smooth
+            counts, q, powered, sample_rate_hz, accel, a_max, d_max, p, smooth, braked=braked
         )
     return _REFERENCE_RUNS[key]
 
@@ -408,6 +418,58 @@ def test_a_log_cut_while_moving(cut, smooth):
     assert np.all(res.lo <= true) and np.all(true <= res.hi)
 
 
+#: ``Axle.braked`` on the clean TRIP (braking at 1 m/s^2 from 8 m/s, every wheel rolling
+#: with the train): (axles, braked); an unbraked free-rolling a0 alone (Wb / W = 0), and
+#: beside a braked free-rolling a1 (Wb / W = 1/2); the driven axle is braked
+UNBRAKED = {
+    "one-free": ([UNPOWERED, POWERED_1], [False, True]),
+    "two-free": ([UNPOWERED, (3.01, 60, False), POWERED_1], [False, True, True]),
+}
+
+
+@SMOOTH_AND_CAUSAL
+@pytest.mark.parametrize("case", list(UNBRAKED))
+def test_an_unbraked_free_axle_has_no_braking_creep_in_the_upper_bound(
+    case: str, smooth: bool
+) -> None:
+    """docs/fusion.md Step 2 rule 5 and Step 3 rule 7: under braking (``A < -1e-9``) with
+    an unpowered axle in ``U``, ``C_hi`` grows by ``brake_creep_ratio * (Wb / W) * |dD|``,
+    ``Wb`` the braked axles of ``U``. Declaring the free-rolling a0 unbraked changes nothing
+    but the upper bound, which grows less, by exactly the unbraked share of that term at
+    every braking sample (``braked`` is read nowhere else)."""
+    axles, braked = UNBRAKED[case]
+    speed = speed_profile(TRIP)
+    wheels = [speed] * len(axles)
+    every = run(wheels, axles, smooth)  # every axle braked, the default
+    assert every is run(wheels, axles, smooth, braked=[True] * len(axles))
+    some = run(wheels, axles, smooth, braked=braked)
+    for label in ("distance", "speed", "accel", "lo", "state", "used", "axle_distance", "scales"):
+        np.testing.assert_array_equal(getattr(some, label), getattr(every, label), err_msg=label)
+    margin = every.hi - every.distance
+    margin_some = some.hi - some.distance
+    assert margin_some[-1] < margin[-1]
+    assert np.all(margin_some <= margin)
+    # the difference, sample by sample: at a trusted braking sample k >= 1 whose U holds an
+    # unpowered axle, brake_creep_ratio * (1 - Wb / W) * |dD(k)|
+    powered = np.array([pw for _, _, pw in axles])
+    unbraked_share = np.zeros(speed.size)
+    for k in range(1, speed.size):
+        U = np.flatnonzero(every.used[:, k])
+        if U.size and not powered[U].all() and every.accel[k] < -1e-9:
+            unbraked_share[k] = sum(not braked[i] for i in U) / U.size
+    dD = np.abs(np.diff(every.distance, prepend=every.distance[0]))
+    expected = np.cumsum(Params().brake_creep_ratio * unbraked_share * dD)
+    np.testing.assert_allclose(margin - margin_some, expected, rtol=0, atol=1e-12)
+    # the share: 1 with a0 alone in U, 1/2 beside a1, over the whole brake (32 m) and
+    # wherever the observers' A dips below -1e-9 while cruising (measured 60.5 m of 112 m)
+    assert set(np.unique(unbraked_share)) == {0.0, 1.0 if case == "one-free" else 0.5}
+    braked_m = float(np.sum(dD[unbraked_share > 0]))
+    assert 30.0 < braked_m < every.distance[-1], braked_m
+    # the unbraked bound still holds the truth (the wheels roll with the train here)
+    true = distance(speed)
+    assert np.all(some.lo <= true) and np.all(true <= some.hi)
+
+
 # ---------------------------------------------------------------------------------------
 # Part 2: the compiled engine agrees with the reference (batch smoother and causal filter)
 # ---------------------------------------------------------------------------------------
@@ -470,6 +532,7 @@ def reference_inputs(counts, axles, sample_rate_hz, accel, vehicle, settings) ->
         "counts": [np.asarray(counts[name]) for name in names],
         "q": [axles[name].circumference_m / axles[name].pulses_per_rev for name in names],
         "powered": [bool(axles[name].powered) for name in names],
+        "braked": [bool(axles[name].braked) for name in names],
         "sample_rate_hz": sample_rate_hz,
         "accel": accel,
         "a_max": vehicle.max_accel_mps2,
@@ -494,6 +557,9 @@ def random_logs(draw, max_samples: int = 3000):
     )
     n_axles = draw(st.integers(1, 5))
     powered = draw(st.lists(st.booleans(), min_size=n_axles, max_size=n_axles))
+    # braked independently of powered: an unbraked free-rolling axle (docs/fusion.md
+    # Step 2 rule 5's Wb / W) and, never read, an unbraked driven one
+    braked = draw(st.lists(st.booleans(), min_size=n_axles, max_size=n_axles))
     has_accel = draw(st.booleans())
     a_max = draw(st.floats(0.3, 2.0))
     d_max = draw(st.floats(0.3, 3.0))
@@ -538,7 +604,7 @@ def random_logs(draw, max_samples: int = 3000):
         bits = int(rng.integers(max(8, (4 * step + 1).bit_length()), 17))
         start = int(rng.integers(0, 2**bits))
         counts[f"axle{i}"] = pulses - pulses[0] + start
-        axles[f"axle{i}"] = (circumference, ppr, bits, powered[i])
+        axles[f"axle{i}"] = (circumference, ppr, bits, powered[i], braked[i])
 
     accel = None
     if has_accel:
@@ -558,8 +624,9 @@ class Log(dict):
     def __repr__(self) -> str:
         n = len(next(iter(self["counts"].values())))
         axles = [
-            f"{name}(c={c:.4f}, P={ppr}, bits={bits}, powered={pw}, n0={self['counts'][name][0]})"
-            for name, (c, ppr, bits, pw) in self["axles"].items()
+            f"{name}(c={c:.4f}, P={ppr}, bits={bits}, powered={pw}, braked={br}, "
+            f"n0={self['counts'][name][0]})"
+            for name, (c, ppr, bits, pw, br) in self["axles"].items()
         ]
         return (
             f"Log(N={n}, rate={self['rate']!r}, a_max={self['a_max']!r}, "
@@ -571,8 +638,15 @@ def engine_inputs(engine, log, settings=None):
     from slipslide import Axle
 
     axles = {
-        name: Axle(circumference_m=c, pulses_per_rev=ppr, counter_bits=bits, powered=pw, name=name)
-        for name, (c, ppr, bits, pw) in log["axles"].items()
+        name: Axle(
+            circumference_m=c,
+            pulses_per_rev=ppr,
+            counter_bits=bits,
+            powered=pw,
+            braked=br,
+            name=name,
+        )
+        for name, (c, ppr, bits, pw, br) in log["axles"].items()
     }
     vehicle = engine.Vehicle(max_accel_mps2=log["a_max"], max_decel_mps2=log["d_max"])
     return axles, vehicle, settings if settings is not None else engine.FusionSettings()
@@ -725,7 +799,7 @@ def test_a_steady_train_on_driven_axles_alone_agrees(engine, smooth):
     n = 600
     log = {
         "counts": {"a": 7 * np.arange(n), "b": 7 * np.arange(n) + 3},
-        "axles": {"a": (3.0, 100, 32, True), "b": (3.0, 100, 32, True)},
+        "axles": {"a": (3.0, 100, 32, True, True), "b": (3.0, 100, 32, True, True)},
         "rate": 17.7,
         "accel": None,
         "a_max": 0.6,
@@ -879,7 +953,7 @@ def _tiny_log(first_count: int) -> Log:
     counts = first_count + np.concatenate([np.zeros(10), np.cumsum(np.full(50, 3))])
     return Log(
         counts={"a": counts.astype(np.int64)},
-        axles={"a": (3.0, 60, 15, False)},
+        axles={"a": (3.0, 60, 15, False, True)},
         rate=10.0,
         accel=None,
         a_max=1.0,
@@ -928,6 +1002,41 @@ def test_the_engine_agrees_on_the_scenarios(engine, name, smooth):
     fs = engine.FusionSettings()
     res = engine.fuse(counts, axles, RATE, accel=accel, vehicle=vehicle, settings=fs, smooth=smooth)
     ref = reference_once(**reference_inputs(counts, axles, RATE, accel, vehicle, fs), smooth=smooth)
+    assert_agrees(res, ref, list(axles))
+
+
+def _unbraked_cases() -> Iterator[Any]:
+    for case in UNBRAKED:
+        for smooth in (True, False):
+            pass_name = "smoother" if smooth else "causal"
+            yield pytest.param(case, smooth, id=f"{case}-{pass_name}")
+
+
+@pytest.mark.parametrize(("case", "smooth"), list(_unbraked_cases()))
+def test_the_engine_agrees_on_an_unbraked_free_axle(
+    engine: ModuleType, case: str, smooth: bool
+) -> None:
+    """``Axle(braked=False)`` through the public API: the engine's bounds take the
+    braked share ``Wb / W`` of the braking creep as the reference's do (the reference
+    alone: test_an_unbraked_free_axle_has_no_braking_creep_in_the_upper_bound)."""
+    from slipslide import Axle
+
+    specs, braked = UNBRAKED[case]
+    speed = speed_profile(TRIP)
+    counts, axles = {}, {}
+    for i, ((c, ppr, pw), br) in enumerate(zip(specs, braked, strict=True)):
+        counts[f"a{i}"] = pulse_counts(
+            distance(speed), c, ppr, phase=0.37 * (i + 1) % 1, start=1000 * i
+        )
+        axles[f"a{i}"] = Axle(
+            circumference_m=c, pulses_per_rev=ppr, powered=pw, braked=br, name=f"a{i}"
+        )
+    vehicle = engine.Vehicle(max_accel_mps2=A_MAX, max_decel_mps2=D_MAX)
+    fs = engine.FusionSettings()
+    res = engine.fuse(counts, axles, RATE, vehicle=vehicle, settings=fs, smooth=smooth)
+    inputs = reference_inputs(counts, axles, RATE, None, vehicle, fs)
+    assert inputs["braked"] == braked
+    ref = reference_once(**inputs, smooth=smooth)
     assert_agrees(res, ref, list(axles))
 
 
