@@ -327,6 +327,10 @@ def test_long_gap_splits_the_log(case, capsys):
             "[axles.a1]\ncircumference_m = 3.0\ncounter_bits = 'x'\n[axles.a3]\ncircumference_m = 3.0\n",
             "counter_bits",
         ),
+        (
+            "[axles.a1]\ncircumference_m = 3.0\nbraked = 'no'\n[axles.a3]\ncircumference_m = 3.0\n",
+            "field 'axles.a1.braked': must be true or false",
+        ),
         ("[axles.a1\ncircumference_m = 3.0\n", "malformed TOML"),
         ("sample_rate_hz = 100.0\n", "no axles"),
         ("[axles]\n", "no axles"),

@@ -98,6 +98,12 @@ def test_the_axles_file_written_is_what_io_reads(tmp_path, wet_run):
     assert list(config.axles) == ["tach1", "tach2", "tach3"]
     assert config.vehicle is not None and config.vehicle.vehicle_class == "freight"
     assert config.accelerometer is not None and config.accelerometer.column == "accel_mps2"
+    # the free-rolling tach3 has no friction brake in the scenario, and the file says so
+    declared = {a.name: a.braked for a in wet_run.scenario.axles}
+    assert declared["tach3"] is False
+    assert {n: a.braked for n, a in config.axles.items()} == {
+        "tach1": True, "tach2": True, "tach3": False
+    }  # fmt: skip
     write_run(wet_run, tmp_path / "plain", fusion_tables=False)
     with open(tmp_path / "plain" / "axles.toml", "rb") as f:
         assert "vehicle" not in tomllib.load(f)

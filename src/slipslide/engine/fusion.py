@@ -112,6 +112,7 @@ AXLE_DTYPE = np.dtype(
         ("q_gate", np.float64),  # q / speed_gate_pulse_s, m/s (set by filter_init)
         ("q_drift", np.float64),  # q / drift_time_s, m/s (set by filter_init)
         ("unpowered", np.bool_),
+        ("braked", np.bool_),  # its wheels are braked (may creep back under braking)
         ("K0", np.float64),  # steady observer gain (d, v, a, j)
         ("K1", np.float64),
         ("K2", np.float64),
@@ -346,15 +347,19 @@ def set_bounds(tr: Any, p: Any) -> None:
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def creep_widths(p: Any, dD: float, A: float, driven: bool) -> tuple[float, float]:
+def creep_widths(
+    p: Any, dD: float, A: float, driven: bool, braked_share: float
+) -> tuple[float, float]:
     """Step 2 rule 5, Step 3 rule 7: what a trusted sample's step ``dD`` adds to ``C_lo``
     and ``C_hi`` for a creep below the gates, seen by nothing: pulling, driven axles
     alone over-read (``driven``: no free-rolling axle used); braking (``A``), they may
-    also slide, and a braked free-rolling wheel creeps back: both under-read."""
+    also slide, and a braked free-rolling wheel creeps back: both under-read, the
+    free-rolling ones by the braked share ``Wb / W`` of the used axles."""
     lo = p.creep_ratio * abs(dD) if driven else 0.0
     hi = 0.0
     if A < -1e-9:  # braking: not a rounding of a standstill's 0
-        hi = (p.creep_ratio if driven else p.brake_creep_ratio) * abs(dD)
+        ratio = p.creep_ratio if driven else p.brake_creep_ratio * braked_share
+        hi = ratio * abs(dD)
     return lo, hi
 
 
@@ -642,10 +647,12 @@ def trusted_step(tr: Any, ax: Any, p: Any, f: float, P_pred: float) -> float:
     # the tracker follows the preferred (free-rolling) axles; driven axles standing in
     # for them pull it only weakly
     free_used = False
+    n_braked = 0
     for i in range(ax.shape[0]):
-        if ax[i].used and ax[i].unpowered:
-            free_used = True
-    lo, hi = creep_widths(p, dD, tr.A, not free_used)
+        if ax[i].used:
+            free_used = free_used or ax[i].unpowered
+            n_braked += ax[i].braked
+    lo, hi = creep_widths(p, dD, tr.A, not free_used, n_braked / tr.W)
     tr.C_lo += lo
     tr.C_hi += hi
     reference = free_used or not p.has_free
@@ -971,6 +978,7 @@ def smooth_assemble(
     f: NDArray,
     s: NDArray,
     unpowered: NDArray,
+    braked: NDArray,
     p: Any,
     bias_f: NDArray,
     state_f: NDArray,
@@ -998,10 +1006,11 @@ def smooth_assemble(
     """
     trusted = np.empty(y.shape[1], dtype=np.bool_)
     driven = np.empty(y.shape[1], dtype=np.bool_)
+    share = np.empty(y.shape[1])
     islands = p.has_accel and p.island_n > 0
     trusted_samples(
-        y, dva, obs, start, s, unpowered, p.T, state_f, flags_f, state_b, flags_b,
-        out, state, used, excluded, trusted, driven, islands,
+        y, dva, obs, start, s, unpowered, braked, p.T, state_f, flags_f, state_b, flags_b,
+        out, state, used, excluded, trusted, driven, share, islands,
     )  # fmt: skip
     if islands:
         drop_islands(p.island_n, trusted, driven, used, excluded, out)
@@ -1009,19 +1018,20 @@ def smooth_assemble(
         out[4, :] = 0.0
     bridge_gaps(f, p, bias_f, state, trusted, out)
     compensated_distances(y, s, excluded, out[0], z)
-    distance_bounds(p, trusted, driven, out)
+    distance_bounds(p, trusted, driven, share, out)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def trusted_samples(
     y: NDArray, dva: NDArray, obs: Any, start: NDArray, s: NDArray, unpowered: NDArray,
-    T: float, state_f: NDArray, flags_f: NDArray, state_b: NDArray, flags_b: NDArray,
-    out: NDArray, state: NDArray, used: NDArray, excluded: NDArray, trusted: NDArray,
-    driven: NDArray, span: bool,
+    braked: NDArray, T: float, state_f: NDArray, flags_f: NDArray, state_b: NDArray,
+    flags_b: NDArray, out: NDArray, state: NDArray, used: NDArray, excluded: NDArray,
+    trusted: NDArray, driven: NDArray, share: NDArray, span: bool,
 ) -> None:  # fmt: skip
     """Step 3, rules 4 and 5 (with Step 1 on the way, see :func:`smooth_assemble`): each
     sample's exclusion, state and used set; at a trusted sample (``trusted``; ``driven``
-    where its used axles are all powered) the used axles' means ``V``, ``A`` in
+    where its used axles are all powered; ``share`` the braked share ``Wb / W`` of its
+    used axles, rule 7) the used axles' means ``V``, ``A`` in
     ``out[1]``, ``out[2]`` and ``dD`` in ``out[0]``; at a
     sample of a gap the slowest and the fastest axle speed there in ``out[1]``,
     ``out[2]`` (for rule 6, which replaces them). ``out[3]`` and ``out[4]`` (rule 7's open
@@ -1059,14 +1069,17 @@ def trusted_samples(
             if not ex and unpowered[i]:
                 any_free = True
         W = 0
+        Wb = 0
         for i in range(n):
             use = (not excluded[i, k]) and unpowered[i] == any_free
             used[i, k] = use
             if use:
                 W += 1
+                Wb += braked[i]
         # 5. trusted samples
         trusted[k] = W > 0
         driven[k] = W > 0 and not any_free
+        share[k] = Wb / W if W > 0 else 0.0
         if W > 0:
             sv = 0.0
             sa = 0.0
@@ -1284,13 +1297,15 @@ def compensated_distances(
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def distance_bounds(p: Any, trusted: NDArray, driven: NDArray, out: NDArray) -> None:
+def distance_bounds(
+    p: Any, trusted: NDArray, driven: NDArray, share: NDArray, out: NDArray
+) -> None:
     """Step 3, rules 6 and 7: ``D`` the sum of the steps ``dD`` (``out[0]``, replaced by
     it), then ``lo``, ``hi`` in ``out[3]``, ``out[4]`` from the open widths there, the
     permanent ones added to ``C_lo`` and ``C_hi`` (:func:`bridge_gaps`) and the wheels'
     unseen creep at the trusted samples (``trusted``): of driven axles where they alone
-    are used (``driven``), and braking (``A`` in ``out[2]``) of the free-rolling ones
-    otherwise."""
+    are used (``driven``), and braking (``A`` in ``out[2]``) of the braked share
+    (``share``) of the free-rolling ones otherwise."""
     N = out.shape[1]
     D = 0.0
     C_lo = 0.0
@@ -1301,7 +1316,7 @@ def distance_bounds(p: Any, trusted: NDArray, driven: NDArray, out: NDArray) -> 
         C_lo += out[4, k]
         C_hi += out[4, k]
         if trusted[k] and k > 0:
-            lo, hi = creep_widths(p, dD, out[2, k], driven[k])
+            lo, hi = creep_widths(p, dD, out[2, k], driven[k], share[k])
             C_lo += lo
             C_hi += hi
         open_w = out[3, k]

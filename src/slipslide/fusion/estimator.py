@@ -219,6 +219,7 @@ def axle_records(
             r["q"] = axle.pulse_distance_m
             r["K0"], r["K1"], r["K2"], r["K3"] = K
         r["unpowered"] = axle.powered is False
+        r["braked"] = axle.braked
         r["s"] = 1.0 if scales is None else scales[i]
     return ax
 
@@ -682,6 +683,7 @@ def _fuse(
         # the outputs over the passes' arrays (each sample read before it is written)
         state, used, excluded = state2, flags2.view(np.bool_), flagsb.view(np.bool_)
         unpowered = np.array([ax_.powered is False for ax_ in axl])
+        braked = np.array([ax_.braked for ax_ in axl])
         eng.smooth_assemble(
             y,
             dva_f,  # the forward observers' outputs
@@ -690,6 +692,7 @@ def _fuse(
             f_arr,
             scales,
             unpowered,
+            braked,
             p[0],
             bias,
             state2,
