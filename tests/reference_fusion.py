@@ -140,6 +140,19 @@ How this reference reads the places where docs/fusion.md leaves a choice
     (``accel_margin``), rule 2b's group ``G``, rule 6's ``Aa``, ``Ab`` and its rate clamp
     (``accel_margin``), ``a_unc`` and Step 4. Rule 2's common-mode test on the slower side
     compares with this widened ``A_pred`` (reading 22: rule 1's clamped value).
+26. Step 3 rule 6, ``braking_accel``: a gap brakes when it is interior, the log has no
+    accelerometer, and ``Va - Vb > braking_accel * L`` (strict; ``Va``, ``Vb`` rule 5's
+    ``V(ka)``, ``V(kb)``, there being no anchors without an accelerometer; ``L`` with its
+    ``+ 2 T``). At each of its samples, after the Hermite: the every-axle-slips clamp is
+    skipped, the every-axle-slides one applies, then ``V = max(V, min(max_i v_i / s_i,
+    Va + (Vb - Va) tau / L))`` with ``max_i`` over every axle (every live one: a dead
+    axle of rule 0 is not in the file), whatever its state and whether it is used, the
+    forward observer's ``v_i`` and the fixed scales; then the rate clamp (from ``Va`` at
+    ``g0``) and ``V >= 0`` as in every gap. Each sample's clamps read no other sample, so
+    doing them sample by sample in one loop with the rate clamp is the spec's order.
+    ``extra["braking_gaps"]`` lists those gaps; ``extra["bridge"]`` (the gap formula),
+    ``extra["wheel_clamped"]`` (after the wheel clamps and the lift, before the rate
+    clamp) and ``extra["chord"]`` (braking gaps only) are NaN elsewhere.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -188,6 +201,7 @@ class Params:
     track_time_s: float = 2.0
     accel_margin: float = 0.5
     grade_accel: float = 0.4
+    braking_accel: float = 0.1
     standin_ratio: float = 0.2
     island_s: float = 15.0
     anchor_s: float = 2.0
@@ -844,9 +858,14 @@ def smoother(
     anchor_n = round(p.anchor_s / T)
     open_ = np.zeros(n)  # rule 7's open part inside a gap
     C_add = np.zeros(n)  # rule 7's C increments, at the sample from which they hold
+    bridge = np.full(n, np.nan)  # rule 6's gap formula, before the clamps
+    clamped = np.full(n, np.nan)  # after the wheel clamps, before the rate clamp
+    chord = np.full(n, np.nan)  # the braking gaps' straight line Va + (Vb - Va) tau / L
+    braking_gaps: list[tuple[int, int]] = []
     for g0, g1 in gaps:
         start, end = g0 == 0, g1 == n - 1
         ka, kb = g0 - 1, g1 + 1
+        braking = False  # an interior gap without an accelerometer that brakes
         if start and end:
             # no trusted sample at all: V = 0; no width (reading 9)
             for k in range(n):
@@ -897,6 +916,11 @@ def smoother(
                     h01 = -2 * x**3 + 3 * x**2
                     h11 = x**3 - x**2
                     V[k] = h00 * Va + h10 * L * Aa + h01 * Vb + h11 * L * Ab
+                # a braking gap (no accelerometer): Va - Vb > braking_accel * L, strict,
+                # with rule 5's Va, Vb (reading 26)
+                braking = Va - Vb > p.braking_accel * L
+            if braking:
+                braking_gaps.append((g0, g1))
             # rule 7's v_g takes rule 5's Va, Vb at ka, kb (not the anchors' medians)
             e_w = p.speed_uncertainty + p.speed_gate_ratio * max(V[ka], V[kb])
             for k in range(g0, g1 + 1):
@@ -907,13 +931,23 @@ def smoother(
                     open_[k] = e_w * tau + a_unc * (L**2 / 4 - (L - tau) ** 2 / 2)
             C_add[kb] += e_w * L + a_unc * L**2 / 4
         # the common tail of rule 6, sample by sample (end gaps already clipped above):
-        # the wheel clamp where every axle slips or every axle slides, then the rate
-        # clamp from the sample before, then V >= 0
+        # the wheel clamp where every axle slips or every axle slides (at a braking gap
+        # only the slides one, then the lift to the fastest wheel capped by the chord),
+        # then the rate clamp from the sample before, then V >= 0
         for k in range(g0, g1 + 1):
-            if all(state[i][k] == SLIP for i in range(n_axles)):
+            bridge[k] = V[k]
+            if all(state[i][k] == SLIP for i in range(n_axles)) and not braking:
                 V[k] = min(V[k], min(vl[i][k] / s[i] for i in range(n_axles)))
             elif all(state[i][k] == SLIDE for i in range(n_axles)):
                 V[k] = max(V[k], max(vl[i][k] / s[i] for i in range(n_axles)))
+            if braking:
+                # no wheel turns faster than a braking train: the fastest wheel lifts the
+                # bridge, never above the straight line between the gap's ends
+                tau = (k - ka) * T
+                chord[k] = Va + (Vb - Va) * tau / L
+                fastest = max(vl[i][k] / s[i] for i in range(n_axles))
+                V[k] = max(V[k], min(fastest, chord[k]))
+            clamped[k] = V[k]
             if k >= 1:
                 # the speed moves by no more than the vehicle's limits (+ accel_margin)
                 # per sample from V(k-1) as final (this loop's in the gap), at the gap's
@@ -1002,6 +1036,10 @@ def smoother(
             "f2": f2,
             "backward": bwd,
             "gaps": gaps,
+            "braking_gaps": braking_gaps,
+            "bridge": bridge,
+            "wheel_clamped": clamped,
+            "chord": chord,
             "islands": islands,
             "scale_ties": f1.extra["scale_ties"],
         },

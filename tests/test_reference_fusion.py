@@ -470,6 +470,89 @@ def test_an_unbraked_free_axle_has_no_braking_creep_in_the_upper_bound(
     assert np.all(some.lo <= true) and np.all(true <= some.hi)
 
 
+def _braking_slide_on_the_free_axle() -> tuple[
+    list[np.ndarray], list[tuple[float, int, bool]], float, np.ndarray
+]:
+    """100 Hz, 24 s, no accelerometer: 20 m/s, braking at 0.5 m/s^2 from 2 s to 18 s (2 s
+    eased steps), down to 12 m/s. The driven a0 rolls with the train throughout; the
+    free-rolling a1 slides up to 3 m/s below it, a raised cosine over 5 s from 8 s. Counts
+    ``floor(rolled / pulse distance)``. Returns wheel speeds, axles (circumference, pulses
+    per revolution, powered), rate, true train speed."""
+    rate = 100.0
+    t = np.arange(round(24 * rate)) / rate
+    brake = np.where((t >= 2.0) & (t < 18.0), -0.5, 0.0)
+    width = round(2.0 * rate)
+    padded = np.concatenate([np.zeros(width), brake, np.zeros(width)])
+    brake = np.convolve(padded, np.ones(width) / width, mode="same")[width:-width]
+    speed = 20.0 + np.cumsum(brake) / rate
+    k0, span = round(8.0 * rate), round(5.0 * rate)
+    slide = np.zeros(t.size)
+    slide[k0 : k0 + span] = 1.5 * (1 - np.cos(2 * np.pi * np.arange(span) / span))
+    return [speed, np.maximum(speed - slide, 0.0)], [POWERED_1, UNPOWERED], rate, speed
+
+
+def test_a_braking_gap_is_not_bridged_below_its_fastest_wheel_and_the_chord() -> None:
+    """docs/fusion.md Step 3 rule 6, ``braking_accel``: the only free-rolling axle slides
+    3 m/s under braking at 0.5 m/s^2 without an accelerometer; the healthy driven a0 is
+    left out beside it (taken for slipping), so the smoother bridges the slide with the
+    Hermite, whose end acceleration is a single sample of a1 recovering (+1.17 m/s^2 while
+    the train brakes). With the rule (``Va - Vb > braking_accel * L``) the bridge is lifted
+    to the fastest wheel, capped by the straight line between the gap's ends. Measured
+    final |D - true|: 0.06 m with the default braking_accel, 3.05 m with the rule off."""
+    wheels, axles, rate, speed = _braking_slide_on_the_free_axle()
+    counts = [
+        pulse_counts(distance(w, rate), c, ppr, phase=0.0, start=0)
+        for w, (c, ppr, _) in zip(wheels, axles, strict=True)
+    ]
+    q = [c / ppr for c, ppr, _ in axles]
+    powered = [pw for _, _, pw in axles]
+    true = distance(speed, rate)
+    runs = {
+        ba: reference_once(counts, q, powered, rate, None, A_MAX, D_MAX, Params(braking_accel=ba))
+        for ba in (Params().braking_accel, 100.0)
+    }
+    ref, ref_off = runs[Params().braking_accel], runs[100.0]
+    # one interior gap over the slide, the same either way (the rule moves no sample in or
+    # out of a gap), braking by the rule's test with the default and not with 100 m/s^2
+    assert ref.extra["gaps"] == ref_off.extra["gaps"]
+    assert len(ref.extra["gaps"]) == 1
+    g0, g1 = ref.extra["gaps"][0]
+    assert 7.5 * rate < g0 < g1 < 13.5 * rate
+    assert ref.extra["braking_gaps"] == [(g0, g1)] and ref_off.extra["braking_gaps"] == []
+    ka, kb = g0 - 1, g1 + 1
+    L = (g1 - g0 + 2) / rate
+    assert ref.speed[ka] - ref.speed[kb] > Params().braking_accel * L
+    # the passes' states (rule 4, those rule 6 reads): the healthy a0 is taken for slipping
+    # over the whole gap, a1 for sliding and, as it recovers, for slipping too: every axle
+    # "slips" on part of the gap, where the slips clamp would have held the bridge under
+    # the slowest wheel
+    gap = np.arange(g0, g1 + 1)
+    passes = ref.extra["pass_state"][:, gap]
+    assert not ref.used.any(axis=0)[gap].any()
+    assert np.all(passes[0] == SLIP)
+    assert set(np.unique(passes[1])) == {SLIP, SLIDE}
+    every_slip = np.all(passes == SLIP, axis=0)
+    assert every_slip.sum() > 0.2 * gap.size, every_slip.sum()
+    # the distance: within 1 m of the truth with the rule, worse without it
+    error, error_off = abs(ref.distance[-1] - true[-1]), abs(ref_off.distance[-1] - true[-1])
+    assert error < 1.0 and error_off > 2.0 * error, (error, error_off)
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+    # the lift never moves the bridge above the chord (no sample of the gap has every axle
+    # sliding, so the slides clamp cannot): where the wheel clamps raised the gap formula,
+    # the result is at most the straight line; and it did raise it
+    bridge, lifted, chord = (ref.extra[key][gap] for key in ("bridge", "wheel_clamped", "chord"))
+    assert not np.all(passes == SLIDE, axis=0).any()
+    raised = lifted > bridge
+    assert raised.sum() > 0.5 * gap.size, raised.sum()
+    assert np.all(lifted[raised] <= chord[raised] + 1e-12)
+    tau = (gap - ka) / rate
+    np.testing.assert_allclose(chord, ref.speed[ka] + (ref.speed[kb] - ref.speed[ka]) * tau / L)
+    # the rule off: the bridge is the Hermite's, only the slips clamp may lower it
+    off_bridge, off_clamped = ref_off.extra["bridge"][gap], ref_off.extra["wheel_clamped"][gap]
+    assert np.all(off_clamped <= off_bridge)
+    assert np.all(off_clamped[~every_slip] == off_bridge[~every_slip])
+
+
 # ---------------------------------------------------------------------------------------
 # Part 2: the compiled engine agrees with the reference (batch smoother and causal filter)
 # ---------------------------------------------------------------------------------------
@@ -515,6 +598,7 @@ def reference_inputs(counts, axles, sample_rate_hz, accel, vehicle, settings) ->
         track_time_s=settings.track_time_s,
         accel_margin=settings.accel_margin_mps2,
         grade_accel=settings.grade_accel_mps2,
+        braking_accel=settings.braking_accel_mps2,
         standin_ratio=settings.standin_ratio,
         island_s=settings.island_s,
         anchor_s=settings.anchor_s,
@@ -853,6 +937,7 @@ def random_settings(draw):
         "track_time_s": st.floats(0.2, 10.0),
         "accel_margin_mps2": st.floats(0.0, 2.0),
         "grade_accel_mps2": st.floats(0.0, 2.0),
+        "braking_accel_mps2": st.floats(0.0, 1.0),
         "standin_ratio": st.floats(0.0, 1.0),
         "island_s": st.floats(0.0, 30.0),
         "anchor_s": st.floats(0.0, 5.0),
@@ -1110,6 +1195,31 @@ def test_a_grade_step_in_the_accelerometer_is_not_a_slide(engine, smooth):
     assert not (ref.state != ADHERED).any()
     assert ref.used.any(axis=0).all()
     assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+
+
+@pytest.mark.parametrize("braking_accel", [0.1, 100.0], ids=["default", "off"])
+def test_the_engine_agrees_on_a_braking_gap_without_an_accelerometer(
+    engine: ModuleType, braking_accel: float
+) -> None:
+    """docs/fusion.md Step 3 rule 6, ``braking_accel``, through the public API: the log of
+    test_a_braking_gap_is_not_bridged_below_its_fastest_wheel_and_the_chord (the free-rolling
+    axle slides 3 m/s under braking, no accelerometer), with the rule (the default) and
+    without it (100 m/s^2: the gap never brakes that hard)."""
+    from slipslide import Axle
+
+    wheels, specs, rate, _ = _braking_slide_on_the_free_axle()
+    counts, axles = {}, {}
+    for i, (w, (c, ppr, pw)) in enumerate(zip(wheels, specs, strict=True)):
+        counts[f"a{i}"] = pulse_counts(distance(w, rate), c, ppr, phase=0.0, start=0)
+        axles[f"a{i}"] = Axle(circumference_m=c, pulses_per_rev=ppr, powered=pw, name=f"a{i}")
+    vehicle = engine.Vehicle(max_accel_mps2=A_MAX, max_decel_mps2=D_MAX)
+    fs = engine.FusionSettings(braking_accel_mps2=braking_accel)
+    res = engine.fuse(counts, axles, rate, vehicle=vehicle, settings=fs)
+    inputs = reference_inputs(counts, axles, rate, None, vehicle, fs)
+    assert inputs["p"].braking_accel == braking_accel
+    ref = reference_once(**inputs)
+    assert ref.extra["braking_gaps"] == (ref.extra["gaps"] if braking_accel < 1.0 else [])
+    assert_agrees(res, ref, list(axles))
 
 
 def _smooth_window(t: np.ndarray, t0: float, t1: float, ramp_in: float, ramp_out: float):
