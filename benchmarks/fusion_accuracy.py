@@ -20,6 +20,9 @@ heavy-braking, low-accel-slip, long-haul); the report is on other seeds of the m
 simulator (``--seed-offset``, default 100) and on railsim, which they never saw.
 
     python benchmarks/fusion_accuracy.py [--runs 30] [--seed-offset 100] [--jobs 2]
+
+``--no-accelerometer`` takes every run's ``[accelerometer]`` table out of its axles file
+(the same runs, fused from the wheels alone; docs/fusion-accuracy-noaccel.md).
 """
 
 from __future__ import annotations
@@ -73,6 +76,19 @@ def _generate(family: str, scenario: str, seed: int, folder: Path) -> None:
         write_run(generate(scenario, rng), folder)
 
 
+def _strip_accelerometer(axles_file: Path) -> None:
+    """The axles file without its ``[accelerometer]`` table (the log keeps the column,
+    which then nobody reads)."""
+    kept: list[str] = []
+    inside = False
+    for line in axles_file.read_text().splitlines():
+        if line.strip().startswith("["):
+            inside = line.strip() == "[accelerometer]"
+        if not inside:
+            kept.append(line)
+    axles_file.write_text("\n".join(kept) + "\n")
+
+
 def _stream(folder: Path) -> dict[str, np.ndarray]:
     """The log through :class:`slipslide.TrainOdometer` row by row (counters, the
     accelerometer, ``time_s``): its distance and bounds per row."""
@@ -97,15 +113,19 @@ def _stream(folder: Path) -> dict[str, np.ndarray]:
     return {"time_s": times, "distance_m": out[0], "lo": out[1], "hi": out[2]}
 
 
-def score_run(job: tuple[str, str, int]) -> dict[str, Any]:
-    """Generate, compensate (fusion; paper recommended on single-axle logs) and score."""
+def score_run(job: tuple[Any, ...]) -> dict[str, Any]:
+    """Generate, compensate (fusion; paper recommended on single-axle logs) and score;
+    ``job`` is ``(family, scenario, seed)``, and a fourth item true strips the
+    accelerometer."""
     from slipslide.pipeline import compensate_log
 
-    family, scenario, seed = job
+    family, scenario, seed = job[:3]
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         _generate(family, scenario, seed, folder)
+        if len(job) > 3 and job[3]:
+            _strip_accelerometer(folder / "axles.toml")
         t_gen = time.perf_counter() - t0
         t1 = time.perf_counter()
         res = compensate_log(folder / "log.csv", folder / "axles.toml")
@@ -381,19 +401,26 @@ def main() -> int:
     parser.add_argument("--long", action="store_true", help="add long-haul (1 h) runs")
     parser.add_argument("-o", "--output", default=str(ROOT / "docs" / "fusion-accuracy.md"))
     parser.add_argument("--families", default="sim,railsim")
+    parser.add_argument(
+        "--no-accelerometer",
+        action="store_true",
+        help="take the [accelerometer] table out of every run's axles file",
+    )
     args = parser.parse_args()
     from slipslide.railsim import scenario_names
 
-    jobs: list[tuple[str, str, int]] = []
+    jobs: list[tuple[Any, ...]] = []
     families = args.families.split(",")
     if "sim" in families:
         sims = SIM_SCENARIOS + (LONG if args.long else [])
         for k in range(args.runs):
-            jobs.append(("sim", sims[k % len(sims)], args.seed_offset + 1 + k // len(sims)))
+            seed = args.seed_offset + 1 + k // len(sims)
+            jobs.append(("sim", sims[k % len(sims)], seed, args.no_accelerometer))
     if "railsim" in families:
         rails = scenario_names()
         for k in range(args.runs):
-            jobs.append(("railsim", rails[k % len(rails)], args.seed_offset + 1 + k // len(rails)))
+            seed = args.seed_offset + 1 + k // len(rails)
+            jobs.append(("railsim", rails[k % len(rails)], seed, args.no_accelerometer))
     rows: list[dict[str, Any]] = []
     started = time.perf_counter()
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
@@ -411,7 +438,8 @@ def main() -> int:
         "# Fused train odometry: accuracy on two generators",
         "",
         f"`python benchmarks/fusion_accuracy.py --runs {args.runs} --seed-offset "
-        f"{args.seed_offset}` ({len(rows)} runs, {time.perf_counter() - started:.0f} s). "
+        f"{args.seed_offset}{' --no-accelerometer' if args.no_accelerometer else ''}` "
+        f"({len(rows)} runs, {time.perf_counter() - started:.0f} s). "
         "Settings chosen on main-simulator seeds 1-2; these seeds and railsim were never "
         "used to choose them.",
         "",

@@ -1197,14 +1197,14 @@ def test_a_grade_step_in_the_accelerometer_is_not_a_slide(engine, smooth):
     assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
 
 
-@pytest.mark.parametrize("braking_accel", [0.1, 100.0], ids=["default", "off"])
+@pytest.mark.parametrize("braking_accel", [0.1, 50.0], ids=["default", "off"])
 def test_the_engine_agrees_on_a_braking_gap_without_an_accelerometer(
     engine: ModuleType, braking_accel: float
 ) -> None:
     """docs/fusion.md Step 3 rule 6, ``braking_accel``, through the public API: the log of
     test_a_braking_gap_is_not_bridged_below_its_fastest_wheel_and_the_chord (the free-rolling
     axle slides 3 m/s under braking, no accelerometer), with the rule (the default) and
-    without it (100 m/s^2: the gap never brakes that hard)."""
+    without it (50 m/s^2, the setting's maximum: the gap never brakes that hard)."""
     from slipslide import Axle
 
     wheels, specs, rate, _ = _braking_slide_on_the_free_axle()

@@ -74,6 +74,7 @@ PARAM_DTYPE = np.dtype(
         ("jerk_limit", np.float64),  # m/s^3, how fast the predicted acceleration may change
         ("accel_margin", np.float64),  # m/s^2 beyond the vehicle's limits
         ("grade_accel", np.float64),  # m/s^2 the accelerometer's prediction may pass them by
+        ("braking_accel", np.float64),  # m/s^2: a gap slowing faster than this brakes
         ("island_n", np.int64),  # samples: shorter trusted runs between gaps join them
         ("anchor_n", np.int64),  # samples beside a gap whose speeds give its end speeds
         ("time_sign", np.float64),  # 1 forward, -1 for the backward pass
@@ -1204,6 +1205,8 @@ def bridge_gaps(
                 ws[j - g0] = w_acc
             corr = vb - va - ws[kb - g0]
         prev = va  # an end gap's speed so far (before the wheels' limits)
+        interior = not (whole or at_start or at_end)
+        braking = interior and not p.has_accel and va - vb > p.braking_accel * L
         for j in range(g0, g1 + 1):
             lo_u = V[j]  # the slowest and the fastest wheel (trusted_samples)
             hi_u = A[j]
@@ -1234,7 +1237,13 @@ def bridge_gaps(
             for i in range(n):
                 all_slip = all_slip and state[i, j] == SLIP
                 all_slide = all_slide and state[i, j] == SLIDE
-            if all_slip:
+            if braking:
+                # no wheel outruns a braking train: its "slips" are a slide recovering, and
+                # a wheel above the Hermite's dip below the chord says the dip is wrong
+                if all_slide:
+                    bridged = max(bridged, hi_u)
+                bridged = max(bridged, min(hi_u, va + (vb - va) * tau / L))
+            elif all_slip:
                 bridged = min(bridged, lo_u)
             elif all_slide:
                 bridged = max(bridged, hi_u)

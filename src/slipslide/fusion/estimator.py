@@ -187,6 +187,7 @@ def parameters(
     r["standin_ratio"] = st.standin_ratio
     r["accel_margin"] = st.accel_margin_mps2
     r["grade_accel"] = st.grade_accel_mps2
+    r["braking_accel"] = st.braking_accel_mps2
     r["island_n"] = round(st.island_s / T)
     r["anchor_n"] = round(st.anchor_s / T)
     r["time_sign"] = -1.0 if reverse else 1.0

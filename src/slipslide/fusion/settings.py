@@ -193,6 +193,15 @@ class FusionSettings:
         "limits by this (they are its traction's and brakes'; gravity on a grade adds to "
         "them: 0.4 m/s^2 is a 4 % grade)",
     )
+    braking_accel_mps2: float = setting(
+        0.1,
+        unit="m/s^2",
+        minimum=0.0,
+        maximum=50.0,
+        doc="batch, without an accelerometer: a bridged span whose ends slow down faster "
+        "than this is braking, and no wheel outruns a braking train: the bridge is not "
+        "below both its fastest wheel and the straight line between its ends",
+    )
     island_s: float = setting(
         15.0,
         unit="s",
