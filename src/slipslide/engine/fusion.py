@@ -1155,7 +1155,8 @@ def bridge_gaps(
     """Step 3, rule 6 and the gaps' part of rule 7: each maximal run of samples without a
     trusted one (``trusted``) bridged from the trusted samples at its ends (``V``, ``A``,
     ``dD`` of :func:`trusted_samples` in ``out``), kept on the right side of the wheels
-    where all slip or all slide; its open bound width in ``out[3]`` and the permanent
+    where all slip or all slide (without an accelerometer, over a span that brakes: not
+    below both its fastest wheel and the chord between its ends); its open bound width in ``out[3]`` and the permanent
     one it adds to ``C`` at its end in ``out[4]``."""
     n, N = state.shape
     T = p.T
