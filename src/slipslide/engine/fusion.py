@@ -1156,8 +1156,8 @@ def bridge_gaps(
     trusted one (``trusted``) bridged from the trusted samples at its ends (``V``, ``A``,
     ``dD`` of :func:`trusted_samples` in ``out``), kept on the right side of the wheels
     where all slip or all slide (without an accelerometer, over a span that brakes: not
-    below both its fastest wheel and the chord between its ends); its open bound width in ``out[3]`` and the permanent
-    one it adds to ``C`` at its end in ``out[4]``."""
+    below both its fastest wheel and the chord between its ends); its open bound width in
+    ``out[3]`` and the permanent one it adds to ``C`` at its end in ``out[4]``."""
     n, N = state.shape
     T = p.T
     dD = out[0]
