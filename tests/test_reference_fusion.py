@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import itertools
+import re
 from collections.abc import Iterator
 from types import ModuleType
 from typing import Any
@@ -969,6 +970,11 @@ RESULT_DICTS = ("state", "used", "axle_distance_m", "axle_distance_raw_m")
 
 def stream(engine, log):
     """Feed the log's raw (wrapped) counter values to a TrainOdometer, one row per sample."""
+    return stream_with_warnings(engine, log)[0]
+
+
+def stream_with_warnings(engine, log):
+    """:func:`stream`, and the unit's warnings."""
     axles, vehicle, fs = engine_inputs(engine, log)
     has_accel = log["accel"] is not None
     odometer = engine.TrainOdometer(
@@ -977,20 +983,35 @@ def stream(engine, log):
     raw = np.array([log["counts"][name] % (1 << axles[name].counter_bits) for name in axles])
     for k in range(raw.shape[1]):
         odometer.update(raw[:, k], accel=float(log["accel"][k]) if has_accel else None)
-    return odometer.finish()
+    return odometer.finish(), list(odometer.warnings)
 
 
-def stream_differences(streamed, batch, names, atol) -> list[str]:
-    """Streaming against ``fuse(smooth=False)``: flags exactly, floats to ``atol``."""
+def accelerometer_left_out_at(warnings: list[str]) -> int | None:
+    """The sample (from 0) of the row at which a streaming unit's sign check left the
+    accelerometer out (its warning names the row, from 1), or None."""
+    for w in warnings:
+        if "the accelerometer reads against the axles" in w:
+            m = re.search(r"\(row (\d+)\)", w)
+            assert m is not None, w
+            return int(m.group(1)) - 1
+    return None
+
+
+def stream_differences(streamed, batch, names, atol, upto=None) -> list[str]:
+    """Streaming against ``fuse(smooth=False)``: flags exactly, floats to ``atol``; with
+    ``upto`` only the samples before it (the final scales not compared)."""
     out = []
     pairs = [(f, getattr(streamed, f), getattr(batch, f)) for f in RESULT_ARRAYS]
     for field_name in RESULT_DICTS:
         for name in names:
             got, want = getattr(streamed, field_name)[name], getattr(batch, field_name)[name]
             pairs.append((f"{field_name}[{name}]", got, want))
-    pairs += [(f"scales[{n}]", streamed.scales[n], batch.scales[n]) for n in names]
+    if upto is None:
+        pairs += [(f"scales[{n}]", streamed.scales[n], batch.scales[n]) for n in names]
     for label, got, want in pairs:
         got, want = np.asarray(got), np.asarray(want)
+        if upto is not None and got.ndim == 1:
+            got, want = got[:upto], want[:upto]
         exact = got.dtype.kind in "bi" or atol == 0
         bad = got != want if exact else ~(np.abs(got - want) <= atol)
         if np.any(bad):
@@ -1016,8 +1037,10 @@ def test_streaming_agrees_with_the_causal_filter(engine, width):
 
 
 def _streaming_agrees(engine, log) -> None:
-    streamed = stream(engine, log)
+    streamed, warnings = stream_with_warnings(engine, log)
     axles, vehicle, fs = engine_inputs(engine, log)
+    # the batch's sign check (over the whole log, from 10 s on) would leave a random
+    # log's accelerometer out of all of it, which a causal unit cannot: not here
     batch = engine.fuse(
         log["counts"],
         axles,
@@ -1026,10 +1049,17 @@ def _streaming_agrees(engine, log) -> None:
         vehicle=vehicle,
         settings=fs,
         smooth=False,
+        check_accel=False,
     )
     names = list(log["axles"])
     assert list(streamed.state) == names
-    problems = stream_differences(streamed, batch, names, atol=1e-10)
+    # a random log's accelerometer may read against its axles over the streaming sign
+    # check's first 30 s: the unit then leaves it out from that row on, which the batch
+    # (checking the whole log) need not do; until that row the two are the same
+    cut = accelerometer_left_out_at(warnings)
+    if cut is not None:
+        assert log["accel"] is not None and cut >= 30 * log["rate"] - 1, (cut, warnings)
+    problems = stream_differences(streamed, batch, names, atol=1e-10, upto=cut)
     assert not problems, "stream != fuse(smooth=False):\n" + "\n".join(problems)
 
 
