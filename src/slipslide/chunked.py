@@ -579,8 +579,6 @@ class _Fusion:
             adaptive=False,
             smoother=True,
         )[0]
-        unpowered = np.array([a.powered is False for a in self.axles])
-        braked = np.array([a.braked for a in self.axles])
         island_n = int(p["island_n"]) if has_accel else 0
         anchor_n = int(p["anchor_n"]) if has_accel else 0
         bq = p["bound_pulses"] * p["q_max"]
@@ -631,9 +629,8 @@ class _Fusion:
             z = np.empty((n, L))
             ex = np.empty((n, L), np.bool_)
             eng.smooth_assemble(
-                w["y"], w["dva"], obs, self.starts(), w["f"], scales, unpowered, braked, p,
-                w["bias"], w["state2"], w["flags2"], w["stateb"], w["flagsb"], out, state, used,
-                z, ex,
+                w["y"], w["dva"], obs, self.starts(), w["f"], scales, p, w["bias"],
+                w["state2"], w["flags2"], w["stateb"], w["flagsb"], out, state, used, z, ex,
             )  # fmt: skip
             last = b == self.size
             e = L - 1 if last else _window_end(np.asarray(used.any(axis=0)), island_n, anchor_n)

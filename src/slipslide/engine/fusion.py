@@ -978,8 +978,6 @@ def smooth_assemble(
     start: NDArray,
     f: NDArray,
     s: NDArray,
-    unpowered: NDArray,
-    braked: NDArray,
     p: Any,
     bias_f: NDArray,
     state_f: NDArray,
@@ -1004,14 +1002,16 @@ def smooth_assemble(
     (:func:`observe_chunk`); with no samples in ``dva`` they run here, on the way, from
     ``start`` in their records ``obs`` (:func:`observe_sample`), and no column of them is
     kept. A speed channel's measured distance (its observer's) is written into ``y``.
+    Each axle's ``unpowered`` and ``braked`` (the used set, rule 7's braked share) are
+    read from its record in ``obs``.
     """
     trusted = np.empty(y.shape[1], dtype=np.bool_)
     driven = np.empty(y.shape[1], dtype=np.bool_)
     share = np.empty(y.shape[1])
     islands = p.has_accel and p.island_n > 0
     trusted_samples(
-        y, dva, obs, start, s, unpowered, braked, p.T, state_f, flags_f, state_b, flags_b,
-        out, state, used, excluded, trusted, driven, share, islands,
+        y, dva, obs, start, s, p.T, state_f, flags_f, state_b, flags_b, out, state, used,
+        excluded, trusted, driven, share, islands,
     )  # fmt: skip
     if islands:
         drop_islands(p.island_n, trusted, driven, used, excluded, out)
@@ -1024,10 +1024,10 @@ def smooth_assemble(
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def trusted_samples(
-    y: NDArray, dva: NDArray, obs: Any, start: NDArray, s: NDArray, unpowered: NDArray,
-    braked: NDArray, T: float, state_f: NDArray, flags_f: NDArray, state_b: NDArray,
-    flags_b: NDArray, out: NDArray, state: NDArray, used: NDArray, excluded: NDArray,
-    trusted: NDArray, driven: NDArray, share: NDArray, span: bool,
+    y: NDArray, dva: NDArray, obs: Any, start: NDArray, s: NDArray, T: float,
+    state_f: NDArray, flags_f: NDArray, state_b: NDArray, flags_b: NDArray, out: NDArray,
+    state: NDArray, used: NDArray, excluded: NDArray, trusted: NDArray, driven: NDArray,
+    share: NDArray, span: bool,
 ) -> None:  # fmt: skip
     """Step 3, rules 4 and 5 (with Step 1 on the way, see :func:`smooth_assemble`): each
     sample's exclusion, state and used set; at a trusted sample (``trusted``; ``driven``
@@ -1067,16 +1067,16 @@ def trusted_samples(
                 state[i, k] = ADHERED
             ex = not ((ff & 2) != 0 and (fb & 2) != 0)
             excluded[i, k] = ex
-            if not ex and unpowered[i]:
+            if not ex and obs[i].unpowered:
                 any_free = True
         W = 0
         Wb = 0
         for i in range(n):
-            use = (not excluded[i, k]) and unpowered[i] == any_free
+            use = (not excluded[i, k]) and obs[i].unpowered == any_free
             used[i, k] = use
             if use:
                 W += 1
-                Wb += braked[i]
+                Wb += obs[i].braked
         # 5. trusted samples
         trusted[k] = W > 0
         driven[k] = W > 0 and not any_free

@@ -683,8 +683,6 @@ def _fuse(
         out = buf[n * N : (n + 5) * N].reshape(5, N)
         # the outputs over the passes' arrays (each sample read before it is written)
         state, used, excluded = state2, flags2.view(np.bool_), flagsb.view(np.bool_)
-        unpowered = np.array([ax_.powered is False for ax_ in axl])
-        braked = np.array([ax_.braked for ax_ in axl])
         eng.smooth_assemble(
             y,
             dva_f,  # the forward observers' outputs
@@ -692,8 +690,6 @@ def _fuse(
             ahead,
             f_arr,
             scales,
-            unpowered,
-            braked,
             p[0],
             bias,
             state2,
