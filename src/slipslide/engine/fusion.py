@@ -103,6 +103,7 @@ TRAIN_DTYPE = np.dtype(
         ("lo", np.float64),  # lower distance bound, m
         ("hi", np.float64),  # upper distance bound, m
         ("W", np.int64),  # number of axles used
+        ("h", np.int64),  # samples the braking witness has held (Step 2 rule 2)
     ]
 )
 
@@ -410,6 +411,7 @@ def filter_init(tr: Any, ax: Any, p: Any, f: float) -> None:
     tr.v_c = 0.0
     tr.C_lo = 0.0
     tr.C_hi = 0.0
+    tr.h = 0
     set_bounds(tr, p)
 
 
@@ -494,6 +496,8 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
             for i in range(n):
                 r = ax[i]
                 r.e = r.u - P_pred
+    if not p.has_accel and p.has_free:
+        P_pred = braking_witness(tr, ax, p, P_pred, A_pred)
     n_used = 0
     sum_used = 0.0
     n_free = 0
@@ -541,6 +545,53 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
             r.agree = min(r.agree + 1, p.readmit_n)
             r.state = ADHERED
         r.candidate = (not r.anomalous) and r.agree >= p.readmit_n
+    return P_pred
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def braking_witness(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
+    """Step 2 rule 2, the braking witness (no accelerometer, free-rolling axles): while
+    the train brakes, every driven wheel outrunning the free-rolling reference (or a
+    coast) by more than a gate, together and none spinning up, for ``readmit_s``, says
+    the reference slides (no wheel turns faster than a braking train); the prediction moves to the
+    slowest driven wheel. Returns the prediction in force."""
+    n = ax.shape[0]
+    reference = tr.W == 0  # a coast (U(k-1) empty), or U(k-1) holds a free-rolling axle
+    n_powered = 0
+    held = True
+    min_u = np.inf
+    max_u = -np.inf
+    min_gate = np.inf
+    sum_g = 0.0
+    for i in range(n):
+        r = ax[i]
+        if r.used and r.unpowered:
+            reference = True
+        if r.unpowered:
+            continue
+        n_powered += 1
+        if not (r.e > r.gate and p.time_sign * r.g <= 0.0 and -p.d_max <= r.g <= p.a_max):
+            held = False
+        min_u = min(min_u, r.u)
+        max_u = max(max_u, r.u)
+        min_gate = min(min_gate, r.gate)
+        sum_g += r.g
+    braking = p.time_sign * A_pred < -p.braking_accel
+    if reference and braking and n_powered > 0 and held and max_u - min_u <= min_gate:
+        tr.h += 1
+    else:
+        tr.h = 0
+    if tr.h < p.readmit_n:
+        return P_pred
+    tr.h = 0
+    P_pred = min_u
+    tr.Ap = sum_g / n_powered
+    for i in range(n):
+        r = ax[i]
+        r.e = r.u - P_pred
+        if not r.unpowered:
+            r.m = 0.0
+            r.agree = p.readmit_n - 1
     return P_pred
 
 
