@@ -991,3 +991,29 @@ def test_streaming_rows_stamped_off_their_grid_fill_no_gap() -> None:
         a = timed.update([c[i]], time_s=float(t[i]))
         b = plain.update([c[i]])
     assert a == b and timed.warnings == plain.warnings == []
+
+
+@pytest.mark.parametrize("smooth", [True, False])
+def test_a_free_axle_sliding_slowly_under_braking_is_outrun_by_the_driven_one(
+    smooth: bool,
+) -> None:
+    """The braking witness (docs/fusion.md Step 2 rule 2, no accelerometer): the only
+    free-rolling wheel slides 40 % deep over 10 s, slowly enough to be followed below the
+    gates, while the train brakes at 0.5 m/s^2 and the driven wheel rolls with it. No wheel
+    turns faster than a braking train: the driven one takes over. Before the rule the
+    distance ended 12.7 m short, the truth outside the bounds on 21 % of the samples."""
+    rate = 100.0
+    v, x = motion(rate)
+    t = np.arange(v.size) / rate
+    s = np.clip((t - 90.0) / 10.0, 0.0, 1.0)
+    dip = 1.0 - 0.4 * 0.5 * (1.0 - np.cos(2.0 * np.pi * s))
+    axles = {"free": FREE, "driven": DRIVEN}
+    c = {"free": counts(wheel_distance(v * dip, rate), FREE), "driven": counts(x, DRIVEN, 0.7)}
+    res = fuse(c, axles, rate, vehicle=Vehicle.of_class("freight"), smooth=smooth)
+    assert np.abs(res.axle_distance_raw_m["free"] - x).max() > 12.0
+    # the causal filter waits readmit_s for the evidence; the smoother mends that too
+    assert np.abs(res.distance_m - x).max() < (0.2 if smooth else 1.5)
+    assert np.all(res.distance_lo_m <= x) and np.all(x <= res.distance_hi_m)
+    middle = int(95 * rate)
+    assert res.used["driven"][middle] and not res.used["free"][middle]
+    assert res.used["free"][int(115 * rate)]  # back on the free-rolling axle once it rolls
