@@ -153,6 +153,19 @@ How this reference reads the places where docs/fusion.md leaves a choice
     ``extra["braking_gaps"]`` lists those gaps; ``extra["bridge"]`` (the gap formula),
     ``extra["wheel_clamped"]`` (after the wheel clamps and the lift, before the rate
     clamp) and ``extra["chord"]`` (braking gaps only) are NaN elsewhere.
+27. Step 2 rule 2, the braking witness: tested on every sample of a pass without an
+    accelerometer whose log has an unpowered and a powered axle (otherwise ``h`` stays 0),
+    after the at-rest rule and the common-mode branch (its ``e_i`` and ``P_pred``) and
+    before the per-axle tests, which then read its ``P_pred``, ``e_i``, ``m_i`` and
+    ``agree_i`` on the same sample (``fast_i``, ``c_i``, the drift mean, ``dgate_i``), as
+    do rule 2b, the tracker of rule 5 and rule 6's ``V = P_pred``. ``A_pred`` is rule 1's
+    clamped value (neither the at-rest rule nor the witness moves it, so rule 6's
+    ``A = A_pred`` keeps it); ``P`` itself is not set. "Empty (a coast)" is ``U(k-1)``
+    empty. The ``g_i`` range test is non-strict, ``tau A_pred < -braking_accel`` strict,
+    as written; ``max u_i - min u_i`` and the smallest ``gate_i`` run over the powered axles
+    only. ``h`` is reset to 0 whenever the test fails, and after it fires. ``tau`` as in
+    reading 22. ``extra["witnesses"]`` counts the samples where it fired.
+    ``Params.braking_witness = False`` (not a setting of the spec) leaves the rule out.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -214,6 +227,9 @@ class Params:
     accel_track_ratio: float = 0.5
     smoother_accel_track_ratio: float = 0.1  # accel_track_ratio in Step 3's passes
     max_coast_s: float = 10.0
+    #: not a setting of the spec: False leaves Step 2 rule 2's braking witness out (as the
+    #: spec read before it), for a test of another rule on a log the witness would mend
+    braking_witness: bool = True
 
 
 @dataclass
@@ -389,6 +405,7 @@ def causal_filter(
         p, T, q, has_accel, a_max, d_max
     )
     has_free = not all(powered)
+    driven = [i for i in range(n_axles) if powered[i]]  # the powered axles
     adaptive = fixed_scales is None
     s = [1.0] * n_axles if adaptive else [float(x) for x in fixed_scales]
     axles = range(n_axles)
@@ -418,6 +435,8 @@ def causal_filter(
     m = [0.0] * n_axles
     agree = [readmit_n] * n_axles
     coast = 0.0
+    h = 0  # the witness count (rule 2, braking witness)
+    witnesses = 0  # how often it moved the prediction (extra["witnesses"])
     v_c = 0.0
     C_lo = 0.0  # the bounds' permanent widening below D
     C_hi = 0.0  # ... and above it
@@ -491,6 +510,31 @@ def causal_filter(
                 if has_accel:
                     P_pred = mean(u[i] for i in axles if not powered[i])
                 e = [u[i] - P_pred for i in axles]  # the gates keep their values
+        # braking witness (no accelerometer): every driven wheel outrunning a free-rolling
+        # reference or a coast by more than a gate, together, none spinning up, while the
+        # prediction brakes, for readmit_n samples: the reference slides (reading 27)
+        if p.braking_witness and not has_accel and has_free and driven:
+            if (
+                (not U_prev or holds_unpowered(U_prev))
+                and tau * A_pred < -p.braking_accel
+                and all(
+                    e[i] > gate[i] and tau * g[i] <= 0 and -d_max <= g[i] <= a_max for i in driven
+                )
+                and max(u[i] for i in driven) - min(u[i] for i in driven)
+                <= min(gate[i] for i in driven)
+            ):
+                h = h + 1
+            else:
+                h = 0
+            if h >= readmit_n:
+                h = 0
+                P_pred = min(u[i] for i in driven)
+                Ap = mean(g[i] for i in driven)
+                e = [u[i] - P_pred for i in axles]  # the gates keep their values
+                for i in driven:
+                    m[i] = 0.0
+                    agree[i] = readmit_n - 1
+                witnesses += 1
         anom = [False] * n_axles
         state = [ADHERED] * n_axles
         # a wheel that stands while another rolls is locked or its sensor dead
@@ -686,6 +730,7 @@ def causal_filter(
         left_out=~np.array(rows_cand, dtype=bool).T,  # rule 9: E_i = not candidate_i
         extra={
             "scale_ties": scale_ties,
+            "witnesses": witnesses,
             "why": np.array(rows_why, dtype=np.int8).T,
             "e": np.array(rows_e).T,
             "gate": np.array(rows_gate).T,

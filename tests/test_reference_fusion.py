@@ -12,6 +12,7 @@ import functools
 import itertools
 import re
 from collections.abc import Iterator
+from dataclasses import replace
 from types import ModuleType
 from typing import Any
 
@@ -499,7 +500,9 @@ def test_a_braking_gap_is_not_bridged_below_its_fastest_wheel_and_the_chord() ->
     Hermite, whose end acceleration is a single sample of a1 recovering (+1.17 m/s^2 while
     the train brakes). With the rule (``Va - Vb > braking_accel * L``) the bridge is lifted
     to the fastest wheel, capped by the straight line between the gap's ends. Measured
-    final |D - true|: 0.06 m with the default braking_accel, 3.05 m with the rule off."""
+    final |D - true|: 0.06 m with the default braking_accel, 3.05 m with the rule off
+    (both without Step 2 rule 2's braking witness, ``Params.braking_witness = False``: with
+    it, the spec, F2 relocks to a0 after readmit_s and the gap is B's alone, 0.02 m)."""
     wheels, axles, rate, speed = _braking_slide_on_the_free_axle()
     counts = [
         pulse_counts(distance(w, rate), c, ppr, phase=0.0, start=0)
@@ -508,8 +511,19 @@ def test_a_braking_gap_is_not_bridged_below_its_fastest_wheel_and_the_chord() ->
     q = [c / ppr for c, ppr, _ in axles]
     powered = [pw for _, _, pw in axles]
     true = distance(speed, rate)
+    # Step 2 rule 2's braking witness (which reads braking_accel too) mends most of this
+    # slide in the forward passes; left out, the log has the gap this rule is about
     runs = {
-        ba: reference_once(counts, q, powered, rate, None, A_MAX, D_MAX, Params(braking_accel=ba))
+        ba: reference_once(
+            counts,
+            q,
+            powered,
+            rate,
+            None,
+            A_MAX,
+            D_MAX,
+            Params(braking_accel=ba, braking_witness=False),
+        )
         for ba in (Params().braking_accel, 100.0)
     }
     ref, ref_off = runs[Params().braking_accel], runs[100.0]
@@ -552,6 +566,14 @@ def test_a_braking_gap_is_not_bridged_below_its_fastest_wheel_and_the_chord() ->
     off_bridge, off_clamped = ref_off.extra["bridge"][gap], ref_off.extra["wheel_clamped"][gap]
     assert np.all(off_clamped <= off_bridge)
     assert np.all(off_clamped[~every_slip] == off_bridge[~every_slip])
+    # the spec, the braking witness in: a shorter gap inside this one, still braking, and
+    # the distance as close
+    spec = reference_once(counts, q, powered, rate, None, A_MAX, D_MAX, Params())
+    assert len(spec.extra["gaps"]) == 1 and spec.extra["braking_gaps"] == spec.extra["gaps"]
+    s0, s1 = spec.extra["gaps"][0]
+    assert g0 <= s0 and s1 < g1
+    assert abs(spec.distance[-1] - true[-1]) < 1.0
+    assert np.all(spec.lo <= true) and np.all(true <= spec.hi)
 
 
 # ---------------------------------------------------------------------------------------
@@ -1250,6 +1272,64 @@ def test_the_engine_agrees_on_a_braking_gap_without_an_accelerometer(
     ref = reference_once(**inputs)
     assert ref.extra["braking_gaps"] == (ref.extra["gaps"] if braking_accel < 1.0 else [])
     assert_agrees(res, ref, list(axles))
+
+
+def _slow_slide_of_the_free_axle() -> tuple[
+    list[np.ndarray], list[tuple[float, int, bool]], float, np.ndarray, np.ndarray
+]:
+    """50 Hz, 26 s, no accelerometer: 20 m/s, braking at 0.6 m/s^2 from 2 s to 22 s (2 s
+    eased steps), down to 8 m/s. The driven a0 rolls with the train; the only free-rolling
+    a1 slides slowly, up to 35 % below the train, a raised cosine over 10 s from 6 s.
+    Returns wheel speeds, axles (circumference, pulses per revolution, powered), rate, true
+    train speed and a1's slide depth (share of the train's speed)."""
+    rate = 50.0
+    t = np.arange(round(26 * rate)) / rate
+    brake = np.where((t >= 2.0) & (t < 22.0), -0.6, 0.0)
+    width = round(2.0 * rate)
+    padded = np.concatenate([np.zeros(width), brake, np.zeros(width)])
+    brake = np.convolve(padded, np.ones(width) / width, mode="same")[width:-width]
+    speed = 20.0 + np.cumsum(brake) / rate
+    k0, span = round(6.0 * rate), round(10.0 * rate)
+    depth = np.zeros(t.size)
+    depth[k0 : k0 + span] = 0.35 * 0.5 * (1 - np.cos(2 * np.pi * np.arange(span) / span))
+    return [speed, speed * (1 - depth)], [POWERED_1, UNPOWERED], rate, speed, depth
+
+
+@SMOOTH_AND_CAUSAL
+def test_the_engine_agrees_on_a_braking_witness(engine: ModuleType, smooth: bool) -> None:
+    """docs/fusion.md Step 2 rule 2, the braking witness, through the public API (the drawn
+    logs never fire it): the only free-rolling axle slides slowly, 35 % deep over 10 s,
+    under braking at 0.6 m/s^2, without an accelerometer; the gates follow it down and the
+    healthy driven a0 is judged against it. The witness moves the prediction to a0 after
+    readmit_s and a0 is used over the slide. Measured (reference): max |D - true| 1.49 m
+    causal, 0.12 m smoothed, bounds holding; without the rule (``Params.braking_witness``
+    False) 21.8 m / 24.0 m short, a0 never used in the slide, the truth outside the bounds."""
+    from slipslide import Axle
+
+    wheels, specs, rate, speed, depth = _slow_slide_of_the_free_axle()
+    counts, axles = {}, {}
+    for i, (w, (c, ppr, pw)) in enumerate(zip(wheels, specs, strict=True)):
+        counts[f"a{i}"] = pulse_counts(distance(w, rate), c, ppr, phase=0.3 * i, start=0)
+        axles[f"a{i}"] = Axle(circumference_m=c, pulses_per_rev=ppr, powered=pw, name=f"a{i}")
+    vehicle = engine.Vehicle(max_accel_mps2=A_MAX, max_decel_mps2=D_MAX)
+    fs = engine.FusionSettings()
+    res = engine.fuse(counts, axles, rate, vehicle=vehicle, settings=fs, smooth=smooth)
+    inputs = reference_inputs(counts, axles, rate, None, vehicle, fs)
+    ref = reference_once(**inputs, smooth=smooth)
+    assert_agrees(res, ref, list(axles))
+    without = reference_once(
+        **{**inputs, "p": replace(inputs["p"], braking_witness=False)}, smooth=smooth
+    )
+    if not smooth:
+        assert ref.extra["witnesses"] >= 1 and without.extra["witnesses"] == 0
+    # the rule fired: the driven a0 is used over the slide (a1 more than 10 % deep)
+    sliding = depth > 0.1
+    assert np.mean(res.used["a0"][sliding]) > 0.9
+    assert not without.used[0][sliding].any()
+    true = distance(speed, rate)
+    assert np.max(np.abs(res.distance_m - true)) < 2.0
+    assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
+    assert true[-1] - without.distance[-1] > 10.0
 
 
 def _smooth_window(t: np.ndarray, t0: float, t1: float, ramp_in: float, ramp_out: float):
