@@ -198,9 +198,10 @@ class FusionSettings:
         unit="m/s^2",
         minimum=0.0,
         maximum=50.0,
-        doc="batch, without an accelerometer: a bridged span whose ends slow down faster "
-        "than this is braking, and no wheel outruns a braking train: the bridge is not "
-        "below both its fastest wheel and the straight line between its ends",
+        doc="without an accelerometer, the train slowing faster than this brakes, and no "
+        "wheel outruns a braking train: every driven wheel outrunning the free-rolling "
+        "reference for readmit_s takes over from it, and a bridged span is not below both "
+        "its fastest wheel and the straight line between its ends",
     )
     island_s: float = setting(
         15.0,
