@@ -66,6 +66,7 @@ PARAM_DTYPE = np.dtype(
         ("beta1", np.float64),  # tracker speed gain
         ("accel_track_ratio", np.float64),  # tracker gain share with an accelerometer
         ("has_free", np.bool_),  # the log has free-rolling (unpowered) axles
+        ("causal", np.bool_),  # the causal filter alone (streaming), not a smoother pass
         ("standin_ratio", np.float64),  # tracker gain share while driven axles stand in
         ("relock_s", np.float64),  # s of coasting before the axles may relock it
         ("max_coast_s", np.float64),  # s after which they relock it whatever it predicts
@@ -442,7 +443,7 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
         r.e = r.u - P_pred
         r.gate = gate + r.q_gate
         r.gate += widen
-    if n >= 2 and (p.has_free or not p.has_accel):
+    if n >= 2 and (p.has_free or not p.has_accel or p.causal):
         # common mode: every axle off the same way, together, within the vehicle's limits
         pos = 0
         neg = 0
@@ -484,14 +485,15 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
             # on it (a free wheel slides only under braking, and a sliding one recovers
             # towards the train: the prediction is high, a grade the bias lags).
             # Forward-time accelerations (the backward pass runs time the other way).
+            # Driven axles only (the causal filter alone): the slower case alone (every
+            # driven wheel faster may be every one slipping)
             ahead = p.time_sign * A_pred
-            same_side = (pos > 0 and min_e > 0.0) or (
-                neg > 0 and max_e < 0.0 and ahead >= 0.0 and max_g <= ahead
-            )
+            slower = neg > 0 and max_e < 0.0 and ahead >= 0.0 and max_g <= ahead
+            same_side = slower or (p.has_free and pos > 0 and min_e > 0.0)
         if same_side and max_u - min_u <= min_gate and within:
             P_pred = sum_u / n
             tr.Ap = sum_g / n
-            if p.has_accel:  # the free-rolling wheels' mean: driven ones may creep
+            if p.has_accel and p.has_free:  # the free-rolling wheels' mean: driven ones creep
                 P_pred = sum_free_all / n_free_all
             for i in range(n):
                 r = ax[i]

@@ -184,6 +184,7 @@ def parameters(
     r["rolling_speed"] = st.rolling_speed_mps
     r["accel_track_ratio"] = st.smoother_accel_track_ratio if smoother else st.accel_track_ratio
     r["has_free"] = any(a.powered is False for a in axles)
+    r["causal"] = not smoother
     r["standin_ratio"] = st.standin_ratio
     r["accel_margin"] = st.accel_margin_mps2
     r["grade_accel"] = st.grade_accel_mps2
