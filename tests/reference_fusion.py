@@ -166,6 +166,20 @@ How this reference reads the places where docs/fusion.md leaves a choice
     only. ``h`` is reset to 0 whenever the test fails, and after it fires. ``tau`` as in
     reading 22. ``extra["witnesses"]`` counts the samples where it fired.
     ``Params.braking_witness = False`` (not a setting of the spec) leaves the rule out.
+28. Step 2 rule 2, common mode with an accelerometer on driven axles only (``has_free``
+    false): it runs only in "the causal filter alone" (``causal_filter(alone=True)``:
+    ``fuse(smooth=False)``, which the streaming estimator equals), never in Step 3's F1, F2
+    or B (``alone=False``, the default), and there only "its every-axle-slower case": at
+    least one ``e_i < -gate_i``, every ``e_i < 0``, ``tau A_pred >= 0`` and every
+    ``tau g_i <= tau A_pred`` (``tau = 1``: the filter alone runs forward), with the usual
+    ``max u_i - min u_i <= min gate_i`` and every ``g_i`` in ``[-d_max, a_max]`` (all
+    non-strict as written); the every-axle-faster case never fires there. Firing:
+    ``P_pred = mean_i u_i`` over all axles, ``Ap = mean_i g_i`` (``Ap`` is then read by
+    nothing: with an accelerometer rule 1 does not use it), ``e_i`` again, the gates kept;
+    the unpowered-axle mean is taken only with ``has_free``. Nothing else changes (the
+    witness needs ``has_free``, rule 2b and rule 6 read this ``P_pred``, ``e_i`` as after
+    any common mode). ``extra["common_modes"]`` counts every firing of the branch,
+    ``extra["driven_slower"]`` those of this case.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -387,12 +401,16 @@ def causal_filter(
     fixed_scales: np.ndarray | None = None,
     tau: float = 1.0,
     braked: list[bool] | None = None,
+    alone: bool = False,
 ) -> Output:
     """Step 2 over observer outputs d, v, a (n_axles, N); y (n_axles, N) for rule 8 only.
 
     ``fixed_scales=None`` gives adaptive scales starting at 1. ``tau`` is the direction of
     time of the pass (rule 2, common mode): 1 forward, -1 for Step 3's backward pass.
     ``braked`` (per axle; ``None``: every axle braked) is read by rule 5's creep only.
+    ``alone``: the causal filter used on its own (the streaming estimator and
+    ``fuse(smooth=False)``), not one of Step 3's passes F1, F2, B: only then does rule 2's
+    common mode run with an accelerometer on driven axles only (reading 28).
     """
     n_axles, n = np.shape(d)
     braked = [True] * n_axles if braked is None else [bool(x) for x in braked]
@@ -437,6 +455,8 @@ def causal_filter(
     coast = 0.0
     h = 0  # the witness count (rule 2, braking witness)
     witnesses = 0  # how often it moved the prediction (extra["witnesses"])
+    common_modes = 0  # how often rule 2's common mode fired (extra["common_modes"])
+    driven_slower_fired = 0  # ... of them with an accelerometer on driven axles only
     v_c = 0.0
     C_lo = 0.0  # the bounds' permanent widening below D
     C_hi = 0.0  # ... and above it
@@ -489,11 +509,16 @@ def causal_filter(
             for i in axles
         ]
         fast = [abs(e[i]) > gate[i] for i in axles]
-        # common mode: the whole train changed its motion
-        if n_axles >= 2 and (has_free or not has_accel):
+        # common mode: the whole train changed its motion. Without an accelerometer both
+        # sides; with one and a free-rolling axle both sides; with one on driven axles
+        # only, in the causal filter alone (not Step 3's passes), the slower side only
+        # (reading 28: every driven wheel faster may be every one slipping)
+        driven_slower = has_accel and not has_free
+        if n_axles >= 2 and (has_free or not has_accel or (driven_slower and alone)):
             # at least one axle beyond its gate, and every axle on that same side; with an
             # accelerometer the slower side only while, in forward time, the prediction does
-            # not brake and no wheel gains on it (a free-rolling wheel slides only braked)
+            # not brake and no wheel gains on it (a free-rolling wheel slides only braked,
+            # a driven one too)
             all_above = any(e[i] > gate[i] for i in axles) and all(e[i] > 0 for i in axles)
             all_below = any(e[i] < -gate[i] for i in axles) and all(e[i] < 0 for i in axles)
             if has_accel:
@@ -502,14 +527,19 @@ def causal_filter(
                     and tau * A_pred >= 0
                     and all(tau * g[i] <= tau * A_pred for i in axles)
                 )
+            if driven_slower:
+                all_above = False  # only its every-axle-slower case
             together = max(u) - min(u) <= min(gate)
             feasible = all(-d_max <= g[i] <= a_max for i in axles)
             if (all_above or all_below) and together and feasible:
                 P_pred = mean(u)
                 Ap = mean(g)
-                if has_accel:
+                if has_accel and has_free:
                     P_pred = mean(u[i] for i in axles if not powered[i])
                 e = [u[i] - P_pred for i in axles]  # the gates keep their values
+                common_modes += 1
+                if driven_slower:
+                    driven_slower_fired += 1
         # braking witness (no accelerometer): every driven wheel outrunning a free-rolling
         # reference or a coast by more than a gate, together, none spinning up, while the
         # prediction brakes, for readmit_n samples: the reference slides (reading 27)
@@ -731,6 +761,8 @@ def causal_filter(
         extra={
             "scale_ties": scale_ties,
             "witnesses": witnesses,
+            "common_modes": common_modes,
+            "driven_slower": driven_slower_fired,
             "why": np.array(rows_why, dtype=np.int8).T,
             "e": np.array(rows_e).T,
             "gate": np.array(rows_gate).T,
@@ -1215,7 +1247,8 @@ def fuse_reference(
     a = np.zeros_like(y)
     for i in range(n_axles):
         d[i], v[i], a[i] = observe(y[i], T, p.jerk_rate_std, q[i], start_state(y[i], T, q[i]))
-    return causal_filter(d, v, a, y, q, powered, f, a_max, d_max, T, p, braked=braked)
+    # the causal filter alone (reading 28), not one of Step 3's passes
+    return causal_filter(d, v, a, y, q, powered, f, a_max, d_max, T, p, braked=braked, alone=True)
 
 
 def with_dead_axles(part: Output, live: list[int], n_axles: int) -> Output:
