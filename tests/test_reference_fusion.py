@@ -25,11 +25,13 @@ from reference_fusion import (
     SLIP,
     Output,
     Params,
+    causal_filter,
     dead_axles,
     fuse_reference,
     intervals,
     model,
     observe,
+    start_state,
     steady_state_gain,
 )
 
@@ -1247,6 +1249,81 @@ def test_a_grade_step_in_the_accelerometer_is_not_a_slide(engine, smooth):
     assert not (ref.state != ADHERED).any()
     assert ref.used.any(axis=0).all()
     assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+
+
+def _both_driven_wheels_slip_under_an_accelerometer_step() -> tuple[Log, np.ndarray]:
+    """50 Hz, 40 s: from rest, 0.8 m/s^2 from 2 s to 27 s (2 s eased steps), then a cruise
+    at 20 m/s, on two driven axles alone. Both wheels slip together, sin^2 bumps of 1.5 and
+    1.65 m/s over 4 s from 8 s; the accelerometer reads 0.03 m/s^2 of bias, 0.02 m/s^2 of
+    noise and, from 6 s to 30 s, 0.1 m/s^2 more that the bias has not learnt. Returns the
+    log (the engine's form, 16-bit counters) and the true distance."""
+    rate = 50.0
+    speed = speed_profile([(2.0, 0.0), (25.0, 0.8), (13.0, 0.0)], rate=rate)
+    n = speed.size
+    t = np.arange(n) / rate
+    rng = np.random.default_rng(5)
+    accel = (
+        np.gradient(speed, 1 / rate)
+        + 0.03
+        + 0.02 * rng.standard_normal(n)
+        + 0.1 * ((t >= 6.0) & (t < 30.0))
+    )
+    counts, axles = {}, {}
+    for i, (c, ppr, pw) in enumerate([POWERED_1, POWERED_2]):
+        wheel = speed + bump(n, round(8.0 * rate), round(4.0 * rate), 1.5 * (1 + 0.1 * i))
+        counts[f"a{i}"] = pulse_counts(
+            distance(wheel, rate), c, ppr, phase=0.37 * (i + 1) % 1, start=0
+        )
+        axles[f"a{i}"] = (c, ppr, 16, pw, True)
+    log = Log(counts=counts, axles=axles, rate=rate, accel=accel, a_max=A_MAX, d_max=D_MAX)
+    return log, distance(speed, rate)
+
+
+def test_common_mode_on_driven_axles_with_an_accelerometer_in_the_causal_filter_alone(
+    engine: ModuleType,
+) -> None:
+    """docs/fusion.md Step 2 rule 2, common mode with an accelerometer and driven axles
+    only: in the causal filter alone (``fuse(smooth=False)``, streaming) its every-axle-
+    slower case. Both driven wheels slip together, the filter coasts on an accelerometer
+    reading 0.1 m/s^2 high, and as the slip ends every wheel is slower than the prediction
+    while it does not brake: the prediction is high, and it is taken down to the wheels'
+    mean. Measured (reference, causal): max |D - true| 0.93 m with the rule (it fires on 2
+    samples), 6.48 m without it (``causal_filter(alone=False)``, as in Step 3's passes: it
+    never fires; 905 axle-samples flagged against 237); bounds hold both ways (smoothed
+    0.25 m).
+    The engine agrees with the reference in both modes and streams as ``fuse(smooth=False)``;
+    Step 3's three passes never take the case."""
+    log, true = _both_driven_wheels_slip_under_an_accelerometer_step()
+    res, ref = _compare(engine, log, smooth=False)
+    assert ref.extra["driven_slower"] >= 1
+    assert ref.extra["common_modes"] == ref.extra["driven_slower"]
+    _streaming_agrees(engine, log)
+    # the same causal filter as one of Step 3's passes (alone=False): the rule not taken
+    axles, vehicle, fs = engine_inputs(engine, log)
+    inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
+    T = 1.0 / log["rate"]
+    y = np.array(
+        [qi * (np.asarray(c) - c[0]) for qi, c in zip(inputs["q"], inputs["counts"], strict=True)]
+    )
+    dva = [
+        observe(y[i], T, inputs["p"].jerk_rate_std, qi, start_state(y[i], T, qi))
+        for i, qi in enumerate(inputs["q"])
+    ]
+    d, v, a = (np.array([x[j] for x in dva]) for j in range(3))
+    args = (d, v, a, y, inputs["q"], inputs["powered"], inputs["accel"])
+    limits = (inputs["a_max"], inputs["d_max"], T, inputs["p"])
+    again = causal_filter(*args, *limits, alone=True)
+    np.testing.assert_array_equal(again.distance, ref.distance)  # what fuse_reference ran
+    without = causal_filter(*args, *limits, alone=False)
+    assert without.extra["common_modes"] == 0
+    error = np.max(np.abs(res.distance_m - true))
+    assert error < 1.5, error
+    assert np.max(np.abs(without.distance - true)) > 4 * error
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+    # Step 3's passes (F1, F2, B) keep the rule without the case
+    smoothed = _compare(engine, log, smooth=True)[1]
+    for name in ("f1", "f2", "backward"):
+        assert smoothed.extra[name].extra["common_modes"] == 0, name
 
 
 @pytest.mark.parametrize("braking_accel", [0.1, 50.0], ids=["default", "off"])
