@@ -105,6 +105,7 @@ TRAIN_DTYPE = np.dtype(
         ("hi", np.float64),  # upper distance bound, m
         ("W", np.int64),  # number of axles used
         ("h", np.int64),  # samples the braking witness has held (Step 2 rule 2)
+        ("h_c", np.int64),  # samples every driven axle was slower (common mode)
     ]
 )
 
@@ -413,6 +414,7 @@ def filter_init(tr: Any, ax: Any, p: Any, f: float) -> None:
     tr.C_lo = 0.0
     tr.C_hi = 0.0
     tr.h = 0
+    tr.h_c = 0
     set_bounds(tr, p)
 
 
@@ -489,6 +491,10 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
             # driven wheel faster may be every one slipping)
             ahead = p.time_sign * A_pred
             slower = neg > 0 and max_e < 0.0 and ahead >= 0.0 and max_g <= ahead
+            if not p.has_free:  # driven only: every wheel slower for readmit_s on end (as
+                # two driven wheels spin down from one slip, their observers lag below)
+                tr.h_c = tr.h_c + 1 if max_e < 0.0 else 0
+                slower = slower and tr.h_c >= p.readmit_n
             same_side = slower or (p.has_free and pos > 0 and min_e > 0.0)
         if same_side and max_u - min_u <= min_gate and within:
             P_pred = sum_u / n
