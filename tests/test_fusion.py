@@ -1017,3 +1017,35 @@ def test_a_free_axle_sliding_slowly_under_braking_is_outrun_by_the_driven_one(
     middle = int(95 * rate)
     assert res.used["driven"][middle] and not res.used["free"][middle]
     assert res.used["free"][int(115 * rate)]  # back on the free-rolling axle once it rolls
+
+
+def test_the_causal_filter_takes_two_driven_axles_slower_than_its_coast_as_the_train() -> None:
+    """The common mode with an accelerometer and driven axles only, in the causal filter
+    alone (docs/fusion.md Step 2 rule 2): both driven wheels slip in bursts while the
+    accelerometer's bias rises by 0.15 m/s^2, so the coast on it runs high; between the
+    bursts both wheels roll with the train, slower than the coast: the prediction is high,
+    not every wheel sliding (none slides while the train accelerates), once they have been
+    slower for readmit_s. Before: 45 m over, the truth outside the bounds on 13 % of the
+    samples; now 6.9 m (the raw axles 3.5 m: the bursts are still coasted over). The
+    smoother's passes keep the rule without this case (their gaps are bridged from both
+    ends)."""
+    rate = 100.0
+    v, x = motion(rate)
+    t = np.arange(v.size) / rate
+    starts = np.arange(5.0, 30.0, 5.0)
+    slip_a = sum(bump(t, s, 2.0, 0.8) for s in starts)
+    slip_b = sum(bump(t, s + 0.5, 2.0, 0.7) for s in starts)
+    other = Axle(circumference_m=2.9714, powered=True)
+    axles = {"a": DRIVEN, "b": other}
+    c = {
+        "a": counts(wheel_distance(v + slip_a, rate), DRIVEN),
+        "b": counts(wheel_distance(v + slip_b, rate), other, 0.6),
+    }
+    rng = np.random.default_rng(1)
+    bias = 0.02 + 0.15 * np.clip((t - 8.0) / 4.0, 0.0, 1.0)
+    f = np.gradient(v, 1.0 / rate) + bias + rng.normal(0.0, 0.05, t.size)
+    res = fuse(c, axles, rate, accel=f, vehicle=Vehicle.of_class("passenger"), smooth=False)
+    raw = min(np.abs(res.axle_distance_raw_m[n] - x).max() for n in axles)
+    assert raw > 3.0
+    assert np.abs(res.distance_m - x).max() < 10.0
+    assert np.all(res.distance_lo_m <= x) and np.all(x <= res.distance_hi_m)
