@@ -180,6 +180,15 @@ How this reference reads the places where docs/fusion.md leaves a choice
     witness needs ``has_free``, rule 2b and rule 6 read this ``P_pred``, ``e_i`` as after
     any common mode). ``extra["common_modes"]`` counts every firing of the branch,
     ``extra["driven_slower"]`` those of this case.
+29. Step 2 rule 2, the wait of reading 28's case (docs/fusion.md 77843b7): that case also
+    requires ``h_c >= readmit_n``. ``h_c`` is 0 at ``k = 0`` and, on every sample of a
+    pass with an accelerometer and driven axles only (``has_free`` false), becomes
+    ``h_c + 1`` if every axle has ``e_i < 0`` (strict, as written) and 0 otherwise,
+    "counted before this test": with the ``e_i`` of rule 2 after the at-rest rule and
+    before any common-mode update, whether or not the branch's other conditions hold,
+    the current sample included. It is not reset when the case fires (the spec resets
+    only the witness count ``h``); after a firing the recomputed ``e_i`` do not feed it.
+    Step 3's passes count it too, but never read it (the case does not run there).
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -454,6 +463,7 @@ def causal_filter(
     agree = [readmit_n] * n_axles
     coast = 0.0
     h = 0  # the witness count (rule 2, braking witness)
+    h_c = 0  # the common mode's count of every-axle-slower samples (reading 29)
     witnesses = 0  # how often it moved the prediction (extra["witnesses"])
     common_modes = 0  # how often rule 2's common mode fired (extra["common_modes"])
     driven_slower_fired = 0  # ... of them with an accelerometer on driven axles only
@@ -514,6 +524,10 @@ def causal_filter(
         # only, in the causal filter alone (not Step 3's passes), the slower side only
         # (reading 28: every driven wheel faster may be every one slipping)
         driven_slower = has_accel and not has_free
+        if driven_slower:
+            # every axle slower than the prediction on this sample, counted before the
+            # test on every sample of such a pass (reading 29)
+            h_c = h_c + 1 if all(e[i] < 0 for i in axles) else 0
         if n_axles >= 2 and (has_free or not has_accel or (driven_slower and alone)):
             # at least one axle beyond its gate, and every axle on that same side; with an
             # accelerometer the slower side only while, in forward time, the prediction does
@@ -529,6 +543,8 @@ def causal_filter(
                 )
             if driven_slower:
                 all_above = False  # only its every-axle-slower case
+                # ... and only after readmit_n samples of every axle slower (reading 29)
+                all_below = all_below and h_c >= readmit_n
             together = max(u) - min(u) <= min(gate)
             feasible = all(-d_max <= g[i] <= a_max for i in axles)
             if (all_above or all_below) and together and feasible:

@@ -1286,13 +1286,17 @@ def test_common_mode_on_driven_axles_with_an_accelerometer_in_the_causal_filter_
     only: in the causal filter alone (``fuse(smooth=False)``, streaming) its every-axle-
     slower case. Both driven wheels slip together, the filter coasts on an accelerometer
     reading 0.1 m/s^2 high, and as the slip ends every wheel is slower than the prediction
-    while it does not brake: the prediction is high, and it is taken down to the wheels'
-    mean. Measured (reference, causal): max |D - true| 0.93 m with the rule (it fires on 2
-    samples), 6.48 m without it (``causal_filter(alone=False)``, as in Step 3's passes: it
-    never fires; 905 axle-samples flagged against 237); bounds hold both ways (smoothed
-    0.25 m).
-    The engine agrees with the reference in both modes and streams as ``fuse(smooth=False)``;
-    Step 3's three passes never take the case."""
+    while it does not brake: the prediction is high, and once every wheel has been slower
+    for ``readmit_s`` (the wait, count ``h_c``) it is taken down to the wheels' mean.
+    Measured (reference, causal): max |D - true| 1.29 m with the rule (it fires on 1
+    sample; 0.93 m on 2 samples before the wait), 6.48 m without it
+    (``causal_filter(alone=False)``, as in Step 3's passes: it never fires; 905
+    axle-samples flagged against 286); bounds hold both ways (smoothed 0.25 m).
+    The wait's reason, the scenario ``common-slip-accel`` (both driven wheels slip the same
+    1.5 m/s, their observers spin down together and lag below the train for a moment):
+    causal max |D - true| 0.18 m with the wait (the case never fires there), 5.00 m without
+    it. The engine agrees with the reference in both modes and streams as
+    ``fuse(smooth=False)``; Step 3's three passes never take the case."""
     log, true = _both_driven_wheels_slip_under_an_accelerometer_step()
     res, ref = _compare(engine, log, smooth=False)
     assert ref.extra["driven_slower"] >= 1
@@ -1324,6 +1328,17 @@ def test_common_mode_on_driven_axles_with_an_accelerometer_in_the_causal_filter_
     smoothed = _compare(engine, log, smooth=True)[1]
     for name in ("f1", "f2", "backward"):
         assert smoothed.extra[name].extra["common_modes"] == 0, name
+    # the wait: two identical slips spinning down together are not taken for a high
+    # prediction (5.00 m without the wait, 0.18 m before the rule)
+    counts, axles, accel = scenario_inputs("common-slip-accel")
+    vehicle = engine.Vehicle(max_accel_mps2=A_MAX, max_decel_mps2=D_MAX)
+    fs = engine.FusionSettings()
+    res = engine.fuse(counts, axles, RATE, accel=accel, vehicle=vehicle, settings=fs, smooth=False)
+    ref = reference_once(**reference_inputs(counts, axles, RATE, accel, vehicle, fs), smooth=False)
+    assert_agrees(res, ref, list(axles))
+    true = distance(SCENARIOS["common-slip-accel"][3])
+    assert np.max(np.abs(ref.distance - true)) < 0.5, np.max(np.abs(ref.distance - true))
+    assert np.max(np.abs(res.distance_m - true)) < 0.5
 
 
 @pytest.mark.parametrize("braking_accel", [0.1, 50.0], ids=["default", "off"])
