@@ -571,6 +571,7 @@ def braking_witness(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> f
     max_u = -np.inf
     min_gate = np.inf
     sum_g = 0.0
+    steady = True
     for i in range(n):
         r = ax[i]
         if r.used and r.unpowered:
@@ -578,18 +579,20 @@ def braking_witness(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> f
         if r.unpowered:
             continue
         n_powered += 1
-        if not (r.e > r.gate and p.time_sign * r.g <= 0.0 and -p.d_max <= r.g <= p.a_max):
+        if not r.e > r.gate:
             held = False
+        if not (p.time_sign * r.g <= 0.0 and -p.d_max <= r.g <= p.a_max):
+            steady = False
         min_u = min(min_u, r.u)
         max_u = max(max_u, r.u)
         min_gate = min(min_gate, r.gate)
         sum_g += r.g
     braking = p.time_sign * A_pred < -p.braking_accel
-    if reference and braking and n_powered > 0 and held and max_u - min_u <= min_gate:
+    if reference and braking and n_powered > 0 and held:
         tr.h += 1
     else:
         tr.h = 0
-    if tr.h < p.readmit_n:
+    if tr.h < p.readmit_n or not steady or max_u - min_u > min_gate:
         return P_pred
     tr.h = 0
     P_pred = min_u
