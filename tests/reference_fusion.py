@@ -161,10 +161,18 @@ How this reference reads the places where docs/fusion.md leaves a choice
     do rule 2b, the tracker of rule 5 and rule 6's ``V = P_pred``. ``A_pred`` is rule 1's
     clamped value (neither the at-rest rule nor the witness moves it, so rule 6's
     ``A = A_pred`` keeps it); ``P`` itself is not set. "Empty (a coast)" is ``U(k-1)``
-    empty. The ``g_i`` range test is non-strict, ``tau A_pred < -braking_accel`` strict,
-    as written; ``max u_i - min u_i`` and the smallest ``gate_i`` run over the powered axles
-    only. ``h`` is reset to 0 whenever the test fails, and after it fires. ``tau`` as in
-    reading 22. ``extra["witnesses"]`` counts the samples where it fired.
+    empty. The count (docs/fusion.md d731529): ``h`` becomes ``h + 1`` when ``U(k-1)``
+    holds an unpowered axle or is empty, ``tau A_pred < -braking_accel`` (strict) and every
+    powered axle has ``e_i > gate_i`` (strict), and 0 otherwise; these speed conditions
+    alone, so a noisy ``g_i`` or a spread does not restart the wait. It fires when then
+    ``h >= readmit_n`` and, at this sample only, every powered axle has ``tau g_i <= 0`` and
+    ``g_i`` in ``[-d_max, a_max]`` (non-strict, as written) and the powered axles'
+    ``max u_i - min u_i <= `` the smallest of their ``gate_i`` (both over the powered axles
+    only). "If then ``h >= readmit_n``, ..., and ...: ``h = 0``, ..." puts ``h = 0`` among
+    the firing's actions: ``h`` is reset only when it fires (and when the speed conditions
+    fail); with ``h >= readmit_n`` and a firing condition failing, ``h`` is kept, and keeps
+    counting, so the next sample whose speed conditions hold tests the firing conditions
+    again. ``tau`` as in reading 22. ``extra["witnesses"]`` counts the samples where it fired.
     ``Params.braking_witness = False`` (not a setting of the spec) leaves the rule out.
 28. Step 2 rule 2, common mode with an accelerometer on driven axles only (``has_free``
     false): it runs only in "the causal filter alone" (``causal_filter(alone=True)``:
@@ -557,22 +565,24 @@ def causal_filter(
                 if driven_slower:
                     driven_slower_fired += 1
         # braking witness (no accelerometer): every driven wheel outrunning a free-rolling
-        # reference or a coast by more than a gate, together, none spinning up, while the
-        # prediction brakes, for readmit_n samples: the reference slides (reading 27)
+        # reference or a coast by more than a gate while the prediction brakes, for
+        # readmit_n samples, and then, at the firing sample only, the driven wheels
+        # together and none spinning up: the reference slides (reading 27)
         if p.braking_witness and not has_accel and has_free and driven:
             if (
                 (not U_prev or holds_unpowered(U_prev))
                 and tau * A_pred < -p.braking_accel
-                and all(
-                    e[i] > gate[i] and tau * g[i] <= 0 and -d_max <= g[i] <= a_max for i in driven
-                )
-                and max(u[i] for i in driven) - min(u[i] for i in driven)
-                <= min(gate[i] for i in driven)
+                and all(e[i] > gate[i] for i in driven)
             ):
                 h = h + 1
             else:
                 h = 0
-            if h >= readmit_n:
+            if (
+                h >= readmit_n
+                and all(tau * g[i] <= 0 and -d_max <= g[i] <= a_max for i in driven)
+                and max(u[i] for i in driven) - min(u[i] for i in driven)
+                <= min(gate[i] for i in driven)
+            ):
                 h = 0
                 P_pred = min(u[i] for i in driven)
                 Ap = mean(g[i] for i in driven)
