@@ -172,7 +172,8 @@ How this reference reads the places where docs/fusion.md leaves a choice
     the firing's actions: ``h`` is reset only when it fires (and when the speed conditions
     fail); with ``h >= readmit_n`` and a firing condition failing, ``h`` is kept, and keeps
     counting, so the next sample whose speed conditions hold tests the firing conditions
-    again. ``tau`` as in reading 22. ``extra["witnesses"]`` counts the samples where it fired.
+    again. ``tau`` as in reading 22. ``extra["witnesses"]`` counts the samples where it fired,
+    ``extra["witness_held"]`` those where ``h >= readmit_n`` and a firing condition failed.
     ``Params.braking_witness = False`` (not a setting of the spec) leaves the rule out.
 28. Step 2 rule 2, common mode with an accelerometer on driven axles only (``has_free``
     false): it runs only in "the causal filter alone" (``causal_filter(alone=True)``:
@@ -473,6 +474,7 @@ def causal_filter(
     h = 0  # the witness count (rule 2, braking witness)
     h_c = 0  # the common mode's count of every-axle-slower samples (reading 29)
     witnesses = 0  # how often it moved the prediction (extra["witnesses"])
+    held = 0  # samples with h >= readmit_n whose firing conditions failed (extra["witness_held"])
     common_modes = 0  # how often rule 2's common mode fired (extra["common_modes"])
     driven_slower_fired = 0  # ... of them with an accelerometer on driven axles only
     v_c = 0.0
@@ -591,6 +593,8 @@ def causal_filter(
                     m[i] = 0.0
                     agree[i] = readmit_n - 1
                 witnesses += 1
+            elif h >= readmit_n:
+                held += 1  # waited long enough, a firing condition failed: h is kept
         anom = [False] * n_axles
         state = [ADHERED] * n_axles
         # a wheel that stands while another rolls is locked or its sensor dead
@@ -787,6 +791,7 @@ def causal_filter(
         extra={
             "scale_ties": scale_ties,
             "witnesses": witnesses,
+            "witness_held": held,
             "common_modes": common_modes,
             "driven_slower": driven_slower_fired,
             "why": np.array(rows_why, dtype=np.int8).T,

@@ -1424,6 +1424,63 @@ def test_the_engine_agrees_on_a_braking_witness(engine: ModuleType, smooth: bool
     assert true[-1] - without.distance[-1] > 10.0
 
 
+@pytest.mark.slow
+@SMOOTH_AND_CAUSAL
+def test_the_engine_agrees_on_a_braking_witness_that_waits_on_the_speeds(
+    engine: ModuleType, smooth: bool
+) -> None:
+    """docs/fusion.md Step 2 rule 2, the braking witness's wait on the speeds alone
+    (d731529), on railsim ``freight-brake-lock`` seed 11 at 100 Hz without its
+    accelerometer, to its stop (the first 200 s): the free-rolling ax3 locks under braking
+    while the two driven axles roll faster. The causal filter reaches ``h >= readmit_n``
+    with a firing condition failing on 13 samples (26 over the smoother's passes), so the
+    log reads both the wait and reading 27's "``h`` is kept then" (reset there instead,
+    the engine and the reference differ from k = 17743). Measured (reference): causal, the
+    witness fires once, end 2.87 m over (max 3.77 m), bounds holding; without the rule
+    20.27 m short, the truth outside the bounds on 9.8 % of the samples; smoothed 0.78 m
+    over, without the rule 2.44 m short."""
+    from slipslide import Axle, railsim, unwrap_counts
+
+    rate, n = 100.0, 20000
+    run = railsim.generate("freight-brake-lock", np.random.default_rng(11), sample_rate_hz=rate)
+    axles = {
+        w.name: Axle(
+            circumference_m=w.circumference_declared_m,
+            pulses_per_rev=w.pulses_per_rev,
+            counter_bits=w.counter_bits,
+            powered=w.powered,
+            braked=w.braked,
+            name=w.name,
+        )
+        for w in run.wheels
+    }
+    counts = {
+        name: unwrap_counts(run.counters[name], axle, sample_rate_hz=rate).counts[:n]
+        for name, axle in axles.items()
+    }
+    vehicle = engine.Vehicle(max_accel_mps2=run.max_accel_mps2, max_decel_mps2=run.max_decel_mps2)
+    fs = engine.FusionSettings()
+    res = engine.fuse(counts, axles, rate, vehicle=vehicle, settings=fs, smooth=smooth)
+    inputs = reference_inputs(counts, axles, rate, None, vehicle, fs)
+    ref = reference_once(**inputs, smooth=smooth)
+    assert_agrees(res, ref, list(axles))
+    true = run.distance_m[:n]
+    without = reference_once(
+        **{**inputs, "p": replace(inputs["p"], braking_witness=False)}, smooth=smooth
+    )
+    inside = np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
+    assert inside
+    if not smooth:
+        assert ref.extra["witnesses"] >= 1 and ref.extra["witness_held"] >= 1
+        assert without.extra["witnesses"] == 0
+        assert abs(res.distance_m[-1] - true[-1]) < 5.0
+        assert true[-1] - without.distance[-1] > 10.0
+        assert np.any((without.lo > true) | (true > without.hi))
+    else:
+        assert abs(res.distance_m[-1] - true[-1]) < 1.5
+        assert true[-1] - without.distance[-1] > 2.0
+
+
 def _smooth_window(t: np.ndarray, t0: float, t1: float, ramp_in: float, ramp_out: float):
     """1 on [t0 + ramp_in, t1 - ramp_out], 0 outside [t0, t1], smoothstep ramps between."""
 
