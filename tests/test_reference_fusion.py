@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 import itertools
 import re
+import tomllib
 from collections.abc import Iterator
 from dataclasses import replace
 from types import ModuleType
@@ -73,6 +74,19 @@ def distance(speed: np.ndarray, rate: float = RATE) -> np.ndarray:
 def pulse_counts(rolled_m: np.ndarray, circumference_m: float, ppr: int, phase: float, start: int):
     """Unwrapped counts of an encoder whose wheel rolled ``rolled_m``."""
     return np.floor(rolled_m / (circumference_m / ppr) + phase).astype(np.int64) + start
+
+
+def eased_braking(
+    rate: float, seconds: float, start: float, end: float, decel: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Times and train speed: 20 m/s, braking at ``decel`` m/s^2 from ``start`` to ``end``
+    s, each step of the deceleration eased over 2 s (a moving mean)."""
+    t = np.arange(round(seconds * rate)) / rate
+    brake = np.where((t >= start) & (t < end), -decel, 0.0)
+    width = round(2.0 * rate)
+    padded = np.concatenate([np.zeros(width), brake, np.zeros(width)])
+    brake = np.convolve(padded, np.ones(width) / width, mode="same")[width:-width]
+    return t, 20.0 + np.cumsum(brake) / rate
 
 
 def bump(n: int, k0: int, width: int, amplitude: float) -> np.ndarray:
@@ -483,12 +497,7 @@ def _braking_slide_on_the_free_axle() -> tuple[
     ``floor(rolled / pulse distance)``. Returns wheel speeds, axles (circumference, pulses
     per revolution, powered), rate, true train speed."""
     rate = 100.0
-    t = np.arange(round(24 * rate)) / rate
-    brake = np.where((t >= 2.0) & (t < 18.0), -0.5, 0.0)
-    width = round(2.0 * rate)
-    padded = np.concatenate([np.zeros(width), brake, np.zeros(width)])
-    brake = np.convolve(padded, np.ones(width) / width, mode="same")[width:-width]
-    speed = 20.0 + np.cumsum(brake) / rate
+    t, speed = eased_braking(rate, 24.0, 2.0, 18.0, 0.5)
     k0, span = round(8.0 * rate), round(5.0 * rate)
     slide = np.zeros(t.size)
     slide[k0 : k0 + span] = 1.5 * (1 - np.cos(2 * np.pi * np.arange(span) / span))
@@ -1375,12 +1384,7 @@ def _slow_slide_of_the_free_axle() -> tuple[
     Returns wheel speeds, axles (circumference, pulses per revolution, powered), rate, true
     train speed and a1's slide depth (share of the train's speed)."""
     rate = 50.0
-    t = np.arange(round(26 * rate)) / rate
-    brake = np.where((t >= 2.0) & (t < 22.0), -0.6, 0.0)
-    width = round(2.0 * rate)
-    padded = np.concatenate([np.zeros(width), brake, np.zeros(width)])
-    brake = np.convolve(padded, np.ones(width) / width, mode="same")[width:-width]
-    speed = 20.0 + np.cumsum(brake) / rate
+    t, speed = eased_braking(rate, 26.0, 2.0, 22.0, 0.6)
     k0, span = round(6.0 * rate), round(10.0 * rate)
     depth = np.zeros(t.size)
     depth[k0 : k0 + span] = 0.35 * 0.5 * (1 - np.cos(2 * np.pi * np.arange(span) / span))
@@ -1440,20 +1444,12 @@ def test_the_engine_agrees_on_a_braking_witness_that_waits_on_the_speeds(
     20.27 m short, the truth outside the bounds on 9.8 % of the samples; smoothed 0.78 m
     over, without the rule 2.44 m short."""
     from slipslide import Axle, railsim, unwrap_counts
+    from slipslide.railsim.write import axles_toml
 
     rate, n = 100.0, 20000
     run = railsim.generate("freight-brake-lock", np.random.default_rng(11), sample_rate_hz=rate)
-    axles = {
-        w.name: Axle(
-            circumference_m=w.circumference_declared_m,
-            pulses_per_rev=w.pulses_per_rev,
-            counter_bits=w.counter_bits,
-            powered=w.powered,
-            braked=w.braked,
-            name=w.name,
-        )
-        for w in run.wheels
-    }
+    declared = tomllib.loads(axles_toml(run))["axles"]  # what its axles file says
+    axles = {name: Axle(name=name, **spec) for name, spec in declared.items()}
     counts = {
         name: unwrap_counts(run.counters[name], axle, sample_rate_hz=rate).counts[:n]
         for name, axle in axles.items()
