@@ -560,9 +560,9 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
 def braking_witness(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
     """Step 2 rule 2, the braking witness (no accelerometer, free-rolling axles): while
     the train brakes, every driven wheel outrunning the free-rolling reference (or a
-    coast) by more than a gate, together and none spinning up, for ``readmit_s``, says
-    the reference slides (no wheel turns faster than a braking train); the prediction moves to the
-    slowest driven wheel. Returns the prediction in force."""
+    coast) by more than a gate for ``readmit_s`` (``tr.h``), then together and none
+    spinning up, says the reference slides (no wheel turns faster than a braking train);
+    the prediction moves to the slowest driven wheel. Returns the prediction in force."""
     n = ax.shape[0]
     reference = tr.W == 0  # a coast (U(k-1) empty), or U(k-1) holds a free-rolling axle
     n_powered = 0
