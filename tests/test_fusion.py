@@ -1005,8 +1005,7 @@ def test_a_free_axle_sliding_slowly_under_braking_is_outrun_by_the_driven_one(
     rate = 100.0
     v, x = motion(rate)
     t = np.arange(v.size) / rate
-    s = np.clip((t - 90.0) / 10.0, 0.0, 1.0)
-    dip = 1.0 - 0.4 * 0.5 * (1.0 - np.cos(2.0 * np.pi * s))
+    dip = 1.0 - bump(t, 90.0, 10.0, 0.4)  # the wheel's share of the train's speed
     axles = {"free": FREE, "driven": DRIVEN}
     c = {"free": counts(wheel_distance(v * dip, rate), FREE), "driven": counts(x, DRIVEN, 0.7)}
     res = fuse(c, axles, rate, vehicle=Vehicle.of_class("freight"), smooth=smooth)
