@@ -16,8 +16,9 @@ exactly as ``slipslide compensate`` does, and scored against the generator's tru
   ``recommended`` preset.
 
 The settings were chosen on main-simulator seeds 1-2 (htl, wet, leaves, clean,
-heavy-braking, low-accel-slip, long-haul); the report is on other seeds of the main
-simulator (``--seed-offset``, default 100) and on railsim, which they never saw.
+heavy-braking, low-accel-slip, long-haul), and some rules and settings on railsim's dev
+seeds 1-12 (docs/fusion-experiments.md); the report is on other seeds of both
+(``--seed-offset``, default 100), which no choice saw.
 
     python benchmarks/fusion_accuracy.py [--runs 30] [--seed-offset 100] [--jobs 2]
 
@@ -440,7 +441,8 @@ def main() -> int:
         f"`python benchmarks/fusion_accuracy.py --runs {args.runs} --seed-offset "
         f"{args.seed_offset}{' --no-accelerometer' if args.no_accelerometer else ''}` "
         f"({len(rows)} runs, {time.perf_counter() - started:.0f} s). "
-        "Settings chosen on main-simulator seeds 1-2; these seeds and railsim were never "
+        "Settings chosen on main-simulator seeds 1-2, and some rules and settings on "
+        "railsim's dev seeds 1-12 (docs/fusion-experiments.md); the seeds here were never "
         "used to choose them.",
         "",
     ]
