@@ -153,13 +153,21 @@ How this reference reads the places where docs/fusion.md leaves a choice
     ``extra["braking_gaps"]`` lists those gaps; ``extra["bridge"]`` (the gap formula),
     ``extra["wheel_clamped"]`` (after the wheel clamps and the lift, before the rate
     clamp) and ``extra["chord"]`` (braking gaps only) are NaN elsewhere.
-27. Step 2 rule 2, the braking witness: tested on every sample of a pass without an
-    accelerometer whose log has an unpowered and a powered axle (otherwise ``h`` stays 0),
+27. Step 2 rule 2, the braking witness (docs/fusion.md c1ea29e): tested on every sample
+    of every pass (Step 3's F1, F2 and B as well as the causal filter alone: the spec
+    scopes it by the log, not by the pass) of a log either without an accelerometer with
+    an unpowered and a powered axle, or with an accelerometer and driven axles only
+    (``has_free`` false, so every axle is powered); otherwise ``h`` stays 0 (an
+    accelerometer with a free-rolling axle, or driven axles only without one). With an
+    accelerometer on driven axles only ``U(k-1)`` never holds an unpowered axle, so only a
+    coast (``U(k-1)`` empty) counts, and the ``Ap`` it sets is read by nothing (rule 1
+    takes the accelerometer; as in reading 28). It is tested
     after the at-rest rule and the common-mode branch (its ``e_i`` and ``P_pred``) and
     before the per-axle tests, which then read its ``P_pred``, ``e_i``, ``m_i`` and
     ``agree_i`` on the same sample (``fast_i``, ``c_i``, the drift mean, ``dgate_i``), as
     do rule 2b, the tracker of rule 5 and rule 6's ``V = P_pred``. ``A_pred`` is rule 1's
-    clamped value (neither the at-rest rule nor the witness moves it, so rule 6's
+    clamped value (with an accelerometer the one widened by ``grade_accel``, reading 25;
+    neither the at-rest rule nor the witness moves it, so rule 6's
     ``A = A_pred`` keeps it); ``P`` itself is not set. "Empty (a coast)" is ``U(k-1)``
     empty. The count (docs/fusion.md d731529): ``h`` becomes ``h + 1`` when ``U(k-1)``
     holds an unpowered axle or is empty, ``tau A_pred < -braking_accel`` (strict) and every
@@ -186,8 +194,9 @@ How this reference reads the places where docs/fusion.md leaves a choice
     ``P_pred = mean_i u_i`` over all axles, ``Ap = mean_i g_i`` (``Ap`` is then read by
     nothing: with an accelerometer rule 1 does not use it), ``e_i`` again, the gates kept;
     the unpowered-axle mean is taken only with ``has_free``. Nothing else changes (the
-    witness needs ``has_free``, rule 2b and rule 6 read this ``P_pred``, ``e_i`` as after
-    any common mode). ``extra["common_modes"]`` counts every firing of the branch,
+    braking witness, which runs on such a log too, reading 27, comes after the branch and
+    reads its ``P_pred`` and ``e_i``; rule 2b and rule 6 read them as after any common
+    mode). ``extra["common_modes"]`` counts every firing of the branch,
     ``extra["driven_slower"]`` those of this case.
 29. Step 2 rule 2, the wait of reading 28's case (docs/fusion.md 77843b7): that case also
     requires ``h_c >= readmit_n``. ``h_c`` is 0 at ``k = 0`` and, on every sample of a
@@ -260,7 +269,8 @@ class Params:
     smoother_accel_track_ratio: float = 0.1  # accel_track_ratio in Step 3's passes
     max_coast_s: float = 10.0
     #: not a setting of the spec: False leaves Step 2 rule 2's braking witness out (as the
-    #: spec read before it), for a test of another rule on a log the witness would mend
+    #: spec read before it), for a test of another rule on a log the witness would mend,
+    #: or to show what the witness mends
     braking_witness: bool = True
 
 
@@ -566,11 +576,14 @@ def causal_filter(
                 common_modes += 1
                 if driven_slower:
                     driven_slower_fired += 1
-        # braking witness (no accelerometer): every driven wheel outrunning a free-rolling
-        # reference or a coast by more than a gate while the prediction brakes, for
-        # readmit_n samples, and then, at the firing sample only, the driven wheels
-        # together and none spinning up: the reference slides (reading 27)
-        if p.braking_witness and not has_accel and has_free and driven:
+        # braking witness (without an accelerometer and with a free-rolling axle, or with
+        # one on driven axles only): every driven wheel outrunning a free-rolling reference
+        # or a coast by more than a gate while the prediction brakes, for readmit_n
+        # samples, and then, at the firing sample only, the driven wheels together and
+        # none spinning up: the reference slides, or the coast runs below the train
+        # (reading 27)
+        witness_runs = (not has_accel and has_free) or (has_accel and not has_free)
+        if p.braking_witness and witness_runs and driven:
             if (
                 (not U_prev or holds_unpowered(U_prev))
                 and tau * A_pred < -p.braking_accel
