@@ -1477,6 +1477,70 @@ def test_the_engine_agrees_on_a_braking_witness_that_waits_on_the_speeds(
         assert true[-1] - without.distance[-1] > 2.0
 
 
+def _one_driven_wheel_slips_under_a_drifting_accelerometer() -> tuple[Log, np.ndarray]:
+    """50 Hz, 27 s, one driven axle alone with an accelerometer: from rest, 1.0 m/s^2 from
+    2 s to 13 s, then braking at 1.0 m/s^2 to the stop (2 s eased steps). The wheel slips
+    a sin^2 bump of 1.5 m/s over 7 s from 5.5 s and rolls with the train again from 12.5 s,
+    as the braking begins; the accelerometer reads 0.03 m/s^2 of bias, 0.02 m/s^2 of
+    noise and, from 6 s on (during the slip, and never learnt while the wheel is left
+    out), 0.1 m/s^2 less. Returns the log (the engine's form, 16-bit counter) and the true
+    distance."""
+    rate = 50.0
+    speed = speed_profile([(2.0, 0.0), (11.0, 1.0), (11.0, -1.0), (3.0, 0.0)], rate=rate)
+    n = speed.size
+    t = np.arange(n) / rate
+    rng = np.random.default_rng(3)
+    accel = np.gradient(speed, 1 / rate) + 0.03 + 0.02 * rng.standard_normal(n) - 0.1 * (t >= 6.0)
+    wheel = speed + bump(n, round(5.5 * rate), round(7.0 * rate), 1.5)
+    c, ppr, pw = POWERED_1
+    counts = {"a0": pulse_counts(distance(wheel, rate), c, ppr, phase=0.37, start=0)}
+    log = Log(
+        counts=counts,
+        axles={"a0": (c, ppr, 16, pw, True)},
+        rate=rate,
+        accel=accel,
+        a_max=A_MAX,
+        d_max=D_MAX,
+    )
+    return log, distance(speed, rate)
+
+
+@SMOOTH_AND_CAUSAL
+def test_the_braking_witness_takes_back_a_driven_wheel_above_a_drifted_coast(
+    engine: ModuleType, smooth: bool
+) -> None:
+    """docs/fusion.md Step 2 rule 2, the braking witness with an accelerometer on driven
+    axles only (c1ea29e): the one driven wheel slips, the filter coasts on an accelerometer
+    whose offset moved 0.1 m/s^2 down during the slip, and the coast runs below the train
+    by more than a gate when the wheel re-adheres as the train brakes; rule 2b's relock
+    refuses it (``|V_r - P_pred|`` beyond ``speed_gate + a_unc * coast``) until
+    ``max_coast_s``. The witness takes the wheel back after ``readmit_s`` of braking.
+    Measured (reference): causal end 2.39 m short with the witness (it fires once, at
+    13.98 s, the coast from 6.5 s), 4.26 m short without it (``Params.braking_witness``
+    False: the coast to 16.5 s, the relock forced at ``max_coast_s``); smoothed 2.80 m
+    over with it, 2.11 m without (Step 3 bridges one gap of about 21 s over the offset's
+    step from both ends: the witness is no help there). Bounds hold in all four. The
+    effect needs the coast a gate below the wheel before ``max_coast_s``: a 5 s slip, the
+    offset from 7 s or an offset of 0.08 m/s^2 let the wheel back within a gate, the
+    witness does not fire and with or without it the end is 0.61, 0.26, 0.89 m short."""
+    log, true = _one_driven_wheel_slips_under_a_drifting_accelerometer()
+    res, ref = _compare(engine, log, smooth=smooth)
+    axles, vehicle, fs = engine_inputs(engine, log)
+    inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
+    without = reference_once(
+        **{**inputs, "p": replace(inputs["p"], braking_witness=False)}, smooth=smooth
+    )
+    assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
+    if not smooth:
+        assert ref.extra["witnesses"] > 0 and without.extra["witnesses"] == 0
+        error = abs(ref.distance[-1] - true[-1])
+        error_without = abs(without.distance[-1] - true[-1])
+        assert error < 0.7 * error_without, (error, error_without)
+        _streaming_agrees(engine, log)
+    else:
+        assert ref.extra["f2"].extra["witnesses"] > 0
+
+
 def _smooth_window(t: np.ndarray, t0: float, t1: float, ramp_in: float, ramp_out: float):
     """1 on [t0 + ramp_in, t1 - ramp_out], 0 outside [t0, t1], smoothstep ramps between."""
 
