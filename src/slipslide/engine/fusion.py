@@ -1080,7 +1080,10 @@ def smooth_assemble(
         drop_islands(p.island_n, trusted, driven, used, excluded, out)
         out[3, :] = 0.0  # the wheels' span, read; now rule 7's widths
         out[4, :] = 0.0
-    bridge_gaps(f, p, bias_f, state, trusted, out)
+    q_gate = np.inf  # the smallest pulse term of the speed gates (rule 6's agreeing wheels)
+    for i in range(obs.shape[0]):
+        q_gate = min(q_gate, obs[i].q / p.speed_gate_pulse_s)
+    bridge_gaps(f, p, bias_f, state, trusted, out, q_gate)
     compensated_distances(y, s, excluded, out[0], z)
     distance_bounds(p, trusted, driven, share, out)
 
@@ -1213,7 +1216,13 @@ def drop_islands(
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def bridge_gaps(
-    f: NDArray, p: Any, bias_f: NDArray, state: NDArray, trusted: NDArray, out: NDArray
+    f: NDArray,
+    p: Any,
+    bias_f: NDArray,
+    state: NDArray,
+    trusted: NDArray,
+    out: NDArray,
+    q_gate: float,
 ) -> None:
     """Step 3, rule 6 and the gaps' part of rule 7: each maximal run of samples without a
     trusted one (``trusted``) bridged from the trusted samples at its ends (``V``, ``A``,
@@ -1271,6 +1280,25 @@ def bridge_gaps(
         prev = va  # an end gap's speed so far (before the wheels' limits)
         interior = not (whole or at_start or at_end)
         braking = interior and not p.has_accel and va - vb > p.braking_accel * L
+        # with an accelerometer, wheels that agree with each other throughout, at speeds
+        # the train can reach from the gap's ends, are right and the accelerometer's
+        # bridge wrong (a grade it has not learnt)
+        agreeing = p.has_accel and n >= 2
+        up = p.a_max + p.accel_margin
+        down = p.d_max + p.accel_margin
+        for j in range(g0, g1 + 1):
+            mid = (V[j] + A[j]) / 2.0
+            tol = p.speed_gate + p.speed_gate_ratio * V[j] + q_gate
+            ok = A[j] - V[j] <= tol
+            if g0 > 0:
+                tau = (j - ka) * T
+                ok = ok and V[ka] - tol - down * tau <= mid <= V[ka] + tol + up * tau
+            if g1 < N - 1:
+                rest = (kb - j) * T
+                ok = ok and V[kb] - tol - up * rest <= mid <= V[kb] + tol + down * rest
+            if not ok:
+                agreeing = False
+                break
         for j in range(g0, g1 + 1):
             lo_u = V[j]  # the slowest and the fastest wheel (trusted_samples)
             hi_u = A[j]
@@ -1301,7 +1329,9 @@ def bridge_gaps(
             for i in range(n):
                 all_slip = all_slip and state[i, j] == SLIP
                 all_slide = all_slide and state[i, j] == SLIDE
-            if braking:
+            if agreeing:  # the bounds keep the gap's widths
+                bridged = (lo_u + hi_u) / 2.0
+            elif braking:
                 # no wheel outruns a braking train: its "slips" are a slide recovering, and
                 # a wheel above the Hermite's dip below the chord says the dip is wrong
                 if all_slide:
