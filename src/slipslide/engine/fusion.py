@@ -1228,8 +1228,11 @@ def bridge_gaps(
     trusted one (``trusted``) bridged from the trusted samples at its ends (``V``, ``A``,
     ``dD`` of :func:`trusted_samples` in ``out``), kept on the right side of the wheels
     where all slip or all slide (without an accelerometer, over a span that brakes: not
-    below both its fastest wheel and the chord between its ends); its open bound width in
-    ``out[3]`` and the permanent one it adds to ``C`` at its end in ``out[4]``."""
+    below both its fastest wheel and the chord between its ends), or, with an
+    accelerometer, by the wheels' midrange where they agree within ``tol`` (the smallest
+    pulse term ``q_gate`` in it) and stay within the speeds the train can reach from the
+    gap's ends; its open bound width in ``out[3]`` and the permanent one it adds to ``C``
+    at its end in ``out[4]``."""
     n, N = state.shape
     T = p.T
     dD = out[0]
