@@ -207,6 +207,28 @@ How this reference reads the places where docs/fusion.md leaves a choice
     the current sample included. It is not reset when the case fires (the spec resets
     only the witness count ``h``); after a firing the recomputed ``e_i`` do not feed it.
     Step 3's passes count it too, but never read it (the case does not run there).
+30. Step 3 rule 6, agreeing wheels (docs/fusion.md c6fc0a6; :func:`agreeing_midrange`):
+    tested on every gap of a log with an accelerometer and at least 2 axles, "every axle"
+    being every live axle (a dead axle of rule 0 is not in the file, so it neither counts
+    towards the 2 nor spreads the wheels), used or not, whatever its state, with the forward
+    observer's ``v_i`` and the fixed scales, at island samples too (they are gap samples).
+    ``q_i`` is the pulse distance (this reference takes counters only; for a speed channel
+    it would be Step 1's quantum, resolution x ``speed_gate_pulse_s``). ``tol(k)`` takes
+    that sample's ``lo(k)``; every comparison is non-strict, as written. ``tau = (k - ka) T``
+    with ``ka = g0 - 1`` (an interior or end gap); the ``V(ka)`` test is made where
+    ``g0 > 0`` (interior and end gaps), the ``V(kb)`` one where ``g1 < N - 1`` (interior and
+    start gaps), both with rule 5's ``V`` (not the anchors; rule 5b applied). A log with no
+    trusted sample at all is a gap too ("any of the above"), tested on the wheels' spread
+    alone. Order: the gap's own formula (and its rule 7 widths) as usual, then, if the
+    wheels agree at every sample, ``V(k) = c(k)`` replaces it on the whole gap (never on
+    part of it); the every-axle slip/slide clamps (and the braking lift, which needs no
+    accelerometer and so never meets this rule) are skipped there; then the rate clamp
+    exactly as at every gap (at ``g0`` from the bridge's start speed: the anchored ``Va``
+    at an interior gap, ``V(ka)`` at an end gap; none at ``k = 0``), ``V >= 0``, ``dD``,
+    ``A``. "None of them locking" is read as a consequence of the spread test, not a test
+    of its own. ``extra["agreeing_gaps"]`` lists the gaps it bridged, ``extra["midrange"]``
+    holds their ``c(k)`` (NaN elsewhere); ``extra["bridge"]`` is then ``c(k)`` too.
+    ``Params.agreeing_wheels = False`` (not a setting of the spec) leaves the rule out.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -272,6 +294,9 @@ class Params:
     #: spec read before it), for a test of another rule on a log the witness would mend,
     #: or to show what the witness mends
     braking_witness: bool = True
+    #: not a setting of the spec: False leaves Step 3 rule 6's agreeing wheels out (as the
+    #: spec read before c6fc0a6), to show what the rule mends
+    agreeing_wheels: bool = True
 
 
 @dataclass
@@ -983,6 +1008,9 @@ def smoother(
     clamped = np.full(n, np.nan)  # after the wheel clamps, before the rate clamp
     chord = np.full(n, np.nan)  # the braking gaps' straight line Va + (Vb - Va) tau / L
     braking_gaps: list[tuple[int, int]] = []
+    midrange = np.full(n, np.nan)  # the agreeing wheels' c(k), on the gaps they bridge
+    agreeing_gaps: list[tuple[int, int]] = []
+    q_min = min(q)
     for g0, g1 in gaps:
         start, end = g0 == 0, g1 == n - 1
         ka, kb = g0 - 1, g1 + 1
@@ -1051,13 +1079,29 @@ def smoother(
                 else:
                     open_[k] = e_w * tau + a_unc * (L**2 / 4 - (L - tau) ** 2 / 2)
             C_add[kb] += e_w * L + a_unc * L**2 / 4
+        # agreeing wheels (reading 30): with an accelerometer and >= 2 axles, a gap whose
+        # wheels all agree within tol at every sample, their midrange reachable from rule
+        # 5's V(ka) and V(kb), is bridged by the midrange instead of the formula above
+        wheels = (
+            agreeing_midrange(vl, s, q_min, V, g0, g1, n, T, a_max, d_max, p)
+            if (p.agreeing_wheels and has_accel and n_axles >= 2)
+            else None
+        )
+        if wheels is not None:
+            agreeing_gaps.append((g0, g1))
+            for k in range(g0, g1 + 1):
+                V[k] = wheels[k - g0]
+                midrange[k] = V[k]
         # the common tail of rule 6, sample by sample (end gaps already clipped above):
         # the wheel clamp where every axle slips or every axle slides (at a braking gap
-        # only the slides one, then the lift to the fastest wheel capped by the chord),
-        # then the rate clamp from the sample before, then V >= 0
+        # only the slides one, then the lift to the fastest wheel capped by the chord; at
+        # a gap the agreeing wheels bridge, neither), then the rate clamp from the sample
+        # before, then V >= 0
         for k in range(g0, g1 + 1):
             bridge[k] = V[k]
-            if all(state[i][k] == SLIP for i in range(n_axles)) and not braking:
+            if wheels is not None:
+                pass
+            elif all(state[i][k] == SLIP for i in range(n_axles)) and not braking:
                 V[k] = min(V[k], min(vl[i][k] / s[i] for i in range(n_axles)))
             elif all(state[i][k] == SLIDE for i in range(n_axles)):
                 V[k] = max(V[k], max(vl[i][k] / s[i] for i in range(n_axles)))
@@ -1158,6 +1202,8 @@ def smoother(
             "backward": bwd,
             "gaps": gaps,
             "braking_gaps": braking_gaps,
+            "agreeing_gaps": agreeing_gaps,
+            "midrange": midrange,
             "bridge": bridge,
             "wheel_clamped": clamped,
             "chord": chord,
@@ -1165,6 +1211,47 @@ def smoother(
             "scale_ties": f1.extra["scale_ties"],
         },
     )
+
+
+def agreeing_midrange(
+    vl: list[list[float]],
+    s: list[float],
+    q_min: float,
+    V: list[float],
+    g0: int,
+    g1: int,
+    n: int,
+    T: float,
+    a_max: float,
+    d_max: float,
+    p: Params,
+) -> list[float] | None:
+    """Step 3 rule 6, agreeing wheels: the midrange ``c(k) = (lo + hi) / 2`` of the wheels
+    at every sample of the gap ``[g0, g1]``, or None if at one of them the wheels do not
+    agree (``hi - lo > tol``) or ``c`` is not reachable from the gap's ends (rule 5's
+    ``V(ka)`` where ``g0 > 0``, ``V(kb)`` where ``g1 < N - 1``; non-strict, as written).
+    ``u_i = v_i / s_i`` (forward observer, fixed scales) over every axle, used or not."""
+    ka, kb = g0 - 1, g1 + 1
+    slower = d_max + p.accel_margin  # the most the train loses a second (forward time)
+    faster = a_max + p.accel_margin  # the most it gains
+    out = []
+    for k in range(g0, g1 + 1):
+        u = [vl[i][k] / s[i] for i in range(len(vl))]
+        lo, hi = min(u), max(u)
+        tol = p.speed_gate + p.speed_gate_ratio * lo + q_min / p.speed_gate_pulse_s
+        if hi - lo > tol:
+            return None
+        c = (lo + hi) / 2
+        if g0 > 0:
+            tau = (k - ka) * T
+            if not (V[ka] - tol - slower * tau <= c <= V[ka] + tol + faster * tau):
+                return None
+        if g1 < n - 1:
+            back = (kb - k) * T
+            if not (V[kb] - tol - faster * back <= c <= V[kb] + tol + slower * back):
+                return None
+        out.append(c)
+    return out
 
 
 def median(values: list[float]) -> float:
