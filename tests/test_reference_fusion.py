@@ -382,8 +382,27 @@ def run_scenario(name: str, smooth: bool) -> Output:
     return run(wheels, axles, smooth, accel=accel)
 
 
-@SMOOTH_AND_CAUSAL
-@pytest.mark.parametrize("name", list(SCENARIOS))
+def _bounds_cases() -> Iterator[Any]:
+    for name in SCENARIOS:
+        for smooth in (True, False):
+            pass_name = "smoother" if smooth else "causal"
+            marks = []
+            if name == "common-slip-accel" and smooth:
+                # docs/fusion.md c6fc0a6, Step 3 rule 6's agreeing wheels: two driven wheels
+                # slipping by one and the same amount look like the train, the gap is bridged
+                # by them and the lower bound is 0.28 m above the truth (end 1.07 m over;
+                # 0.81 m short, bounds holding, without the rule); the engine agrees. The
+                # spec accepts it ("wheels sliding together by one amount would look the
+                # same"); strict: it fails once the spec or the reference changes that
+                marks = [
+                    pytest.mark.xfail(
+                        strict=True, reason="spec c6fc0a6: identical slips read as the train"
+                    )
+                ]
+            yield pytest.param(name, smooth, id=f"{name}-{pass_name}", marks=marks)
+
+
+@pytest.mark.parametrize(("name", "smooth"), list(_bounds_cases()))
 def test_the_bounds_contain_the_true_distance(name, smooth):
     speed = SCENARIOS[name][3]
     res = run_scenario(name, smooth)
@@ -1684,7 +1703,14 @@ def test_a_bridge_takes_its_end_speeds_from_before_the_detector_lag(engine):
     accelerometer, most of them where the wheels still (before) or again (after) roll with
     the train. Measured max |D - true|: 0.214 m with anchor_s = 2, 1.097 m with anchor_s = 0
     (whose bounds then miss the truth); the gap's worst speed error 0.086 and 0.320 m/s.
-    The engine agrees with the reference with the rule and without it."""
+    The engine agrees with the reference with the rule and without it.
+
+    Both wheels slide by the same amount, which Step 3 rule 6's agreeing wheels
+    (docs/fusion.md c6fc0a6) cannot tell from the train: the spec's rule bridges this gap by
+    the wheels' midrange instead, whatever ``anchor_s`` (measured: max |D - true| 1.44 m,
+    the gap's worst speed error 0.70 m/s; the bounds still hold with ``anchor_s = 2``). The
+    engine agrees with the reference on that; the anchors are measured on the reference with
+    the rule left out (``Params.agreeing_wheels = False``, not a setting of the spec)."""
     counts, axles, rate, accel, speed = _emergency_brake_slide()
     names = list(axles)
     true = distance(speed, rate)
@@ -1692,10 +1718,16 @@ def test_a_bridge_takes_its_end_speeds_from_before_the_detector_lag(engine):
     runs = {}
     for anchor_s in (2.0, 0.0):
         fs = engine.FusionSettings(anchor_s=anchor_s)
-        ref = fuse_reference(**reference_inputs(counts, axles, rate, accel, vehicle, fs))
+        inputs = reference_inputs(counts, axles, rate, accel, vehicle, fs)
+        spec = fuse_reference(**inputs)
         res = engine.fuse(counts, axles, rate, accel=accel, vehicle=vehicle, settings=fs)
-        assert_agrees(res, ref, names)
-        runs[anchor_s] = ref
+        assert_agrees(res, spec, names)
+        # the spec: one amount of slide on every wheel is bridged by the wheels
+        assert spec.extra["agreeing_gaps"] == spec.extra["gaps"]
+        runs[anchor_s] = fuse_reference(
+            **{**inputs, "p": replace(inputs["p"], agreeing_wheels=False)}
+        )
+        assert runs[anchor_s].extra["agreeing_gaps"] == []
     ref, ref_off = runs[2.0], runs[0.0]
 
     # one interior gap over the slide, the same with either setting (the rule moves no
