@@ -1748,3 +1748,89 @@ def test_a_bridge_takes_its_end_speeds_from_before_the_detector_lag(engine):
     error_off = np.max(np.abs(ref_off.distance - true))
     assert error < 0.35 and error_off > 0.8 and error < 0.4 * error_off, (error, error_off)
     assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+
+
+def _braking_through_a_grade_change(
+    slides: tuple[float, float, float] | None = None,
+) -> tuple[Log, np.ndarray]:
+    """50 Hz, 34 s: 20 m/s, braking at 0.8 m/s^2 from 3 s to 27 s (2 s eased steps, 0.8 m/s
+    at the end), three axles (a0 free-rolling, a1 and a2 driven) rolling with the train.
+    The accelerometer reads 0.03 m/s^2 of bias, 0.02 m/s^2 of noise and a grade the bias
+    has not learnt: ``g sin(grade)`` 0.2 m/s^2 higher from 6 s to 20 s (3 s smoothstep
+    ramps up and back), so the prediction brakes less than the train. ``slides``: each
+    wheel's slide (m/s) over the same 6-20 s (1 s onset, 2 s recovery), instead of rolling.
+    Returns the log (the engine's form, 16-bit counters) and the true distance."""
+    rate = 50.0
+    t, speed = eased_braking(rate, 34.0, 3.0, 27.0, 0.8)
+    n = t.size
+    rng = np.random.default_rng(11)
+    grade = 0.2 * _smooth_window(t, 6.0, 20.0, 3.0, 3.0)
+    accel = np.gradient(speed, 1 / rate) + 0.03 + 0.02 * rng.standard_normal(n) + grade
+    counts, axles = {}, {}
+    for i, (c, ppr, pw) in enumerate([UNPOWERED, POWERED_1, POWERED_2]):
+        wheel = speed
+        if slides is not None:
+            wheel = np.maximum(speed - slides[i] * _smooth_window(t, 6.0, 20.0, 1.0, 2.0), 0.0)
+        counts[f"a{i}"] = pulse_counts(
+            distance(wheel, rate), c, ppr, phase=0.37 * (i + 1) % 1, start=0
+        )
+        axles[f"a{i}"] = (c, ppr, 16, pw, True)
+    log = Log(counts=counts, axles=axles, rate=rate, accel=accel, a_max=A_MAX, d_max=D_MAX)
+    return log, distance(speed, rate)
+
+
+def test_agreeing_wheels_bridge_a_grade_change_under_braking(engine: ModuleType) -> None:
+    """docs/fusion.md Step 3 rule 6, agreeing wheels (c6fc0a6): the train brakes while the
+    accelerometer's ``g sin(grade)`` rises 0.2 m/s^2 and falls back; the passes' prediction
+    brakes less than the wheels, every axle (the free-rolling one too) is flagged sliding
+    and left out although every wheel rolls with the train, and the accelerometer bridge's
+    one bias correction cannot follow the grade's rise and fall. The wheels agree within
+    ``tol`` at every sample of the gap (10-20 s, the relock at ``max_coast_s``) and bridge
+    it. Measured (reference): max |D - true| 0.023 m with the rule, 2.31 m without it
+    (``Params.agreeing_wheels`` False; end +2.29 m); bounds hold both ways. The engine
+    agrees with the reference."""
+    log, true = _braking_through_a_grade_change()
+    res, ref = _compare(engine, log, smooth=True)
+    axles, vehicle, fs = engine_inputs(engine, log)
+    inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
+    without = reference_once(**{**inputs, "p": replace(inputs["p"], agreeing_wheels=False)})
+    rate = log["rate"]
+    # one gap inside the braking and the grade change, every axle left out and flagged
+    assert len(ref.extra["gaps"]) == 1 and ref.extra["agreeing_gaps"] == ref.extra["gaps"]
+    assert without.extra["gaps"] == ref.extra["gaps"] and without.extra["agreeing_gaps"] == []
+    g0, g1 = ref.extra["gaps"][0]
+    assert 6.0 * rate < g0 and g1 < 27.0 * rate and g1 - g0 > 5.0 * rate  # in the braking
+    gap = slice(g0, g1 + 1)
+    assert ref.extra["excluded"][:, gap].all()
+    assert (ref.extra["pass_state"][:, gap] == SLIDE).any(axis=1).all()
+    # the rule fired: the fused speed is the wheels' midrange over the gap, in the engine's
+    # output as well; but for its first samples (7 here), where the rate clamp steps it
+    # down at (d_max + accel_margin) T a sample from the anchored Va, 0.16 m/s above the
+    # midrange at g0 (carried over 2 s by the accelerometer reading the grade)
+    settled = slice(g0 + round(0.5 * rate), g1 + 1)
+    midrange = ref.extra["midrange"]
+    assert not np.isnan(midrange[gap]).any()
+    np.testing.assert_allclose(ref.speed[settled], midrange[settled], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(res.speed_mps[settled], midrange[settled], rtol=0, atol=1e-9)
+    assert np.max(np.abs(ref.speed[gap] - midrange[gap])) < 0.2
+    # what it mends: the accelerometer bridge over-reads through the grade's rise and fall
+    error = np.max(np.abs(ref.distance - true))
+    error_without = np.max(np.abs(without.distance - true))
+    assert error < 0.1 and error_without > 1.5, (error, error_without)
+    assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
+
+
+def test_wheels_sliding_by_their_own_amounts_are_not_agreeing_wheels(engine: ModuleType) -> None:
+    """docs/fusion.md Step 3 rule 6, agreeing wheels, the other side: the same braking
+    through the grade change, every axle sliding, a0 and a1 0.5 m/s and a2 1.5 m/s below
+    the train. The wheels spread beyond ``tol`` inside the gap: the rule does not fire and
+    the gap is the accelerometer bridge, as with the rule left out. The engine agrees."""
+    log, true = _braking_through_a_grade_change(slides=(0.5, 0.5, 1.5))
+    res, ref = _compare(engine, log, smooth=True)
+    axles, vehicle, fs = engine_inputs(engine, log)
+    inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
+    without = reference_once(**{**inputs, "p": replace(inputs["p"], agreeing_wheels=False)})
+    assert ref.extra["gaps"] and ref.extra["agreeing_gaps"] == []
+    assert np.isnan(ref.extra["midrange"]).all()
+    np.testing.assert_array_equal(ref.distance, without.distance)
+    assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
