@@ -1283,10 +1283,11 @@ def bridge_gaps(
         prev = va  # an end gap's speed so far (before the wheels' limits)
         interior = not (whole or at_start or at_end)
         braking = interior and not p.has_accel and va - vb > p.braking_accel * L
-        # with an accelerometer, wheels that agree with each other throughout, at speeds
-        # the train can reach from the gap's ends, are right and the accelerometer's
-        # bridge wrong (a grade it has not learnt)
-        agreeing = p.has_accel and n >= 2
+        # with an accelerometer and free-rolling axles, wheels that agree with each other
+        # throughout, at speeds the train can reach from the gap's ends, are right and
+        # the accelerometer's bridge wrong (a grade it has not learnt)
+        agreeing = p.has_accel and p.has_free and n >= 2 and not whole
+        apart = 0.0  # the accelerometer's bridge less the wheels' so far, m
         up = p.a_max + p.accel_margin
         down = p.d_max + p.accel_margin
         for j in range(g0, g1 + 1):
@@ -1332,8 +1333,11 @@ def bridge_gaps(
             for i in range(n):
                 all_slip = all_slip and state[i, j] == SLIP
                 all_slide = all_slide and state[i, j] == SLIDE
-            if agreeing:  # the bounds keep the gap's widths
-                bridged = (lo_u + hi_u) / 2.0
+            if agreeing:  # the bounds keep the gap's widths and the bridge's reading
+                mid = (lo_u + hi_u) / 2.0
+                apart += T * (bridged - mid)
+                open_w[j] += abs(apart)
+                bridged = mid
             elif braking:
                 # no wheel outruns a braking train: its "slips" are a slide recovering, and
                 # a wheel above the Hermite's dip below the chord says the dip is wrong
@@ -1359,9 +1363,9 @@ def bridge_gaps(
                 dD[j] = T * (V[j - 1] + V[j]) / 2.0
                 A[j] = (V[j] - V[j - 1]) / T
         if at_start:
-            add_c[kb] += w_start
+            add_c[kb] += w_start + abs(apart)
         elif not (whole or at_end):
-            add_c[kb] += e * L + p.a_unc * L * L / 4.0
+            add_c[kb] += e * L + p.a_unc * L * L / 4.0 + abs(apart)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
