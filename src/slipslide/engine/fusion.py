@@ -1229,10 +1229,10 @@ def bridge_gaps(
     ``dD`` of :func:`trusted_samples` in ``out``), kept on the right side of the wheels
     where all slip or all slide (without an accelerometer, over a span that brakes: not
     below both its fastest wheel and the chord between its ends), or, with an
-    accelerometer, by the wheels' midrange where they agree within ``tol`` (the smallest
-    pulse term ``q_gate`` in it) and stay within the speeds the train can reach from the
-    gap's ends; its open bound width in ``out[3]`` and the permanent one it adds to ``C``
-    at its end in ``out[4]``."""
+    accelerometer and free-rolling axles, kept inside the wheels' band where they agree
+    within ``tol`` (the smallest pulse term ``q_gate`` in it) and stay within the speeds
+    the train can reach from the gap's ends; its open bound width in ``out[3]`` and the
+    permanent one it adds to ``C`` at its end in ``out[4]``."""
     n, N = state.shape
     T = p.T
     dD = out[0]
@@ -1333,8 +1333,9 @@ def bridge_gaps(
             for i in range(n):
                 all_slip = all_slip and state[i, j] == SLIP
                 all_slide = all_slide and state[i, j] == SLIDE
-            if agreeing:  # the bounds keep the gap's widths and the bridge's reading
-                mid = (lo_u + hi_u) / 2.0
+            if agreeing:  # the bridge kept inside the wheels' band; the bounds keep the
+                # gap's widths and the bridge's reading (its distance from the band)
+                mid = clamp(bridged, lo_u, hi_u)
                 apart += T * (bridged - mid)
                 open_w[j] += abs(apart)
                 bridged = mid
