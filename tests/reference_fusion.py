@@ -207,27 +207,37 @@ How this reference reads the places where docs/fusion.md leaves a choice
     the current sample included. It is not reset when the case fires (the spec resets
     only the witness count ``h``); after a firing the recomputed ``e_i`` do not feed it.
     Step 3's passes count it too, but never read it (the case does not run there).
-30. Step 3 rule 6, agreeing wheels (docs/fusion.md c6fc0a6; :func:`agreeing_midrange`):
-    tested on every gap of a log with an accelerometer and at least 2 axles, "every axle"
-    being every live axle (a dead axle of rule 0 is not in the file, so it neither counts
-    towards the 2 nor spreads the wheels), used or not, whatever its state, with the forward
-    observer's ``v_i`` and the fixed scales, at island samples too (they are gap samples).
+30. Step 3 rule 6, agreeing wheels (docs/fusion.md c6fc0a6, 51557cc; :func:`agreeing_midrange`):
+    tested on every gap of a log with an accelerometer, ``has_free`` and at least 2 axles
+    but a log with no trusted sample, "every axle" (and ``has_free``) being over the live
+    axles (a dead axle of rule 0 is not in the file, so it neither counts towards the 2,
+    nor makes ``has_free``, nor spreads the wheels), used or not, whatever its state, with
+    the forward observer's ``v_i`` and the fixed scales, at island samples too (they are
+    gap samples).
     ``q_i`` is the pulse distance (this reference takes counters only; for a speed channel
     it would be Step 1's quantum, resolution x ``speed_gate_pulse_s``). ``tol(k)`` takes
     that sample's ``lo(k)``; every comparison is non-strict, as written. ``tau = (k - ka) T``
     with ``ka = g0 - 1`` (an interior or end gap); the ``V(ka)`` test is made where
     ``g0 > 0`` (interior and end gaps), the ``V(kb)`` one where ``g1 < N - 1`` (interior and
     start gaps), both with rule 5's ``V`` (not the anchors; rule 5b applied). A log with no
-    trusted sample at all is a gap too ("any of the above"), tested on the wheels' spread
-    alone. Order: the gap's own formula (and its rule 7 widths) as usual, then, if the
-    wheels agree at every sample, ``V(k) = c(k)`` replaces it on the whole gap (never on
-    part of it); the every-axle slip/slide clamps (and the braking lift, which needs no
-    accelerometer and so never meets this rule) are skipped there; then the rate clamp
+    trusted sample at all is not tested (51557cc). Order: the gap's own formula (and its
+    rule 7 widths) as usual, then, if the wheels agree at every sample, ``V(k) = c(k)``
+    replaces it on the whole gap (never on part of it); the every-axle slip/slide clamps
+    (and the braking lift, which needs no accelerometer and so never meets this rule) are
+    skipped there; then the rate clamp
     exactly as at every gap (at ``g0`` from the bridge's start speed: the anchored ``Va``
     at an interior gap, ``V(ka)`` at an end gap; none at ``k = 0``), ``V >= 0``, ``dD``,
     ``A``. "None of them locking" is read as a consequence of the spread test, not a test
-    of its own. ``extra["agreeing_gaps"]`` lists the gaps it bridged, ``extra["midrange"]``
-    holds their ``c(k)`` (NaN elsewhere); ``extra["bridge"]`` is then ``c(k)`` too.
+    of its own. The bounds (51557cc): ``b(j)`` is the gap's formula as computed above (an
+    interior gap's with the anchored ``Va, Vb``; a start gap's line, which may go below 0;
+    an end gap's chain, already clipped sample by sample), then ``max(0, .)``;
+    ``apart(k) = sum_{j=g0..k} T (b(j) - c(j))``, a plain sum (no trapezoid), in order of
+    ``j``; ``open(k) += |apart(k)|`` at every gap sample, and ``|apart(g1)|`` joins the
+    gap's ``C`` increment at ``kb`` (an interior or a start gap; an end gap has none);
+    rule 7's ``v_g`` and ``gap_width`` are otherwise unchanged. ``extra["agreeing_gaps"]``
+    lists the gaps it bridged, ``extra["midrange"]`` holds their ``c(k)`` and
+    ``extra["apart"]`` their ``apart(k)`` (NaN elsewhere); ``extra["bridge"]`` is then
+    ``c(k)`` too.
     ``Params.agreeing_wheels = False`` (not a setting of the spec) leaves the rule out.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
@@ -1009,6 +1019,8 @@ def smoother(
     chord = np.full(n, np.nan)  # the braking gaps' straight line Va + (Vb - Va) tau / L
     braking_gaps: list[tuple[int, int]] = []
     midrange = np.full(n, np.nan)  # the agreeing wheels' c(k), on the gaps they bridge
+    apart = np.full(n, np.nan)  # their apart(k), the bridge's reading less theirs
+    has_free = not all(powered)  # over the live axles (rule 0 took the dead ones out)
     agreeing_gaps: list[tuple[int, int]] = []
     q_min = min(q)
     for g0, g1 in gaps:
@@ -1079,19 +1091,29 @@ def smoother(
                 else:
                     open_[k] = e_w * tau + a_unc * (L**2 / 4 - (L - tau) ** 2 / 2)
             C_add[kb] += e_w * L + a_unc * L**2 / 4
-        # agreeing wheels (reading 30): with an accelerometer and >= 2 axles, a gap whose
-        # wheels all agree within tol at every sample, their midrange reachable from rule
-        # 5's V(ka) and V(kb), is bridged by the midrange instead of the formula above
+        # agreeing wheels (reading 30): with an accelerometer, a free-rolling axle and >= 2
+        # axles, a gap (not a log with no trusted sample) whose wheels all agree within tol
+        # at every sample, their midrange reachable from rule 5's V(ka) and V(kb), is
+        # bridged by the midrange instead of the formula above; the bounds widen by
+        # |apart|, the formula's clipped reading less the midrange integrated over the gap
         wheels = (
             agreeing_midrange(vl, s, q_min, V, g0, g1, n, T, a_max, d_max, p)
-            if (p.agreeing_wheels and has_accel and n_axles >= 2)
+            if (p.agreeing_wheels and has_accel and has_free and n_axles >= 2)
+            and not (start and end)
             else None
         )
         if wheels is not None:
             agreeing_gaps.append((g0, g1))
+            apart_k = 0.0
             for k in range(g0, g1 + 1):
-                V[k] = wheels[k - g0]
-                midrange[k] = V[k]
+                c = wheels[k - g0]
+                apart_k += T * (max(0.0, V[k]) - c)
+                apart[k] = apart_k
+                open_[k] += abs(apart_k)
+                V[k] = c
+                midrange[k] = c
+            if not end:
+                C_add[kb] += abs(apart_k)
         # the common tail of rule 6, sample by sample (end gaps already clipped above):
         # the wheel clamp where every axle slips or every axle slides (at a braking gap
         # only the slides one, then the lift to the fastest wheel capped by the chord; at
@@ -1204,6 +1226,7 @@ def smoother(
             "braking_gaps": braking_gaps,
             "agreeing_gaps": agreeing_gaps,
             "midrange": midrange,
+            "apart": apart,
             "bridge": bridge,
             "wheel_clamped": clamped,
             "chord": chord,
