@@ -386,20 +386,7 @@ def _bounds_cases() -> Iterator[Any]:
     for name in SCENARIOS:
         for smooth in (True, False):
             pass_name = "smoother" if smooth else "causal"
-            marks = []
-            if name == "common-slip-accel" and smooth:
-                # docs/fusion.md c6fc0a6, Step 3 rule 6's agreeing wheels: two driven wheels
-                # slipping by one and the same amount look like the train, the gap is bridged
-                # by them and the lower bound is 0.28 m above the truth (end 1.07 m over;
-                # 0.81 m short, bounds holding, without the rule); the engine agrees. The
-                # spec accepts it ("wheels sliding together by one amount would look the
-                # same"); strict: it fails once the spec or the reference changes that
-                marks = [
-                    pytest.mark.xfail(
-                        strict=True, reason="spec c6fc0a6: identical slips read as the train"
-                    )
-                ]
-            yield pytest.param(name, smooth, id=f"{name}-{pass_name}", marks=marks)
+            yield pytest.param(name, smooth, id=f"{name}-{pass_name}")
 
 
 @pytest.mark.parametrize(("name", "smooth"), list(_bounds_cases()))
@@ -1702,15 +1689,19 @@ def test_a_bridge_takes_its_end_speeds_from_before_the_detector_lag(engine):
     the medians of 2 s of trusted samples beside the gap, carried to its ends by the
     accelerometer, most of them where the wheels still (before) or again (after) roll with
     the train. Measured max |D - true|: 0.214 m with anchor_s = 2, 1.097 m with anchor_s = 0
-    (whose bounds then miss the truth); the gap's worst speed error 0.086 and 0.320 m/s.
+    (its bounds hold too, the upper one 0.37 m above the truth at the closest; an older
+    note here said they missed); the gap's worst speed error 0.086 and 0.320 m/s.
     The engine agrees with the reference with the rule and without it.
 
     Both wheels slide by the same amount, which Step 3 rule 6's agreeing wheels
     (docs/fusion.md c6fc0a6) cannot tell from the train: the spec's rule bridges this gap by
     the wheels' midrange instead, whatever ``anchor_s`` (measured: max |D - true| 1.44 m,
-    the gap's worst speed error 0.70 m/s; the bounds still hold with ``anchor_s = 2``). The
-    engine agrees with the reference on that; the anchors are measured on the reference with
-    the rule left out (``Params.agreeing_wheels = False``, not a setting of the spec)."""
+    the gap's worst speed error 0.70 m/s). Its bounds hold the bridge's reading too
+    (51557cc: |apart(g1)| 1.49 m with ``anchor_s = 2``, 0.61 m with 0) and contain the truth
+    with either setting (measured: the upper bound 0.48 / 0.45 m above it at the closest
+    from the gap on; without the |apart| widening 0.02 m above / 0.16 m below it). The engine agrees with the reference on that; the anchors are
+    measured on the reference with the rule left out (``Params.agreeing_wheels = False``,
+    not a setting of the spec)."""
     counts, axles, rate, accel, speed = _emergency_brake_slide()
     names = list(axles)
     true = distance(speed, rate)
@@ -1724,6 +1715,7 @@ def test_a_bridge_takes_its_end_speeds_from_before_the_detector_lag(engine):
         assert_agrees(res, spec, names)
         # the spec: one amount of slide on every wheel is bridged by the wheels
         assert spec.extra["agreeing_gaps"] == spec.extra["gaps"]
+        assert np.all(spec.lo <= true) and np.all(true <= spec.hi), anchor_s
         runs[anchor_s] = fuse_reference(
             **{**inputs, "p": replace(inputs["p"], agreeing_wheels=False)}
         )
@@ -1818,6 +1810,20 @@ def test_agreeing_wheels_bridge_a_grade_change_under_braking(engine: ModuleType)
     error_without = np.max(np.abs(without.distance - true))
     assert error < 0.1 and error_without > 1.5, (error, error_without)
     assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+    # the bounds hold the bridge's reading too (51557cc): apart(k), the gap's formula
+    # (clipped at 0, before the clamps: the run without the rule's "bridge") less the
+    # midrange, summed over the gap, 2.31 m at g1; each bound moves out by |apart(g1)|
+    # from the run without the rule at g1 and for good from kb on (measured 2.299 m on
+    # either side: base's circumference_tolerance * D is 0.007 m smaller with the rule)
+    T = 1.0 / rate
+    apart = np.cumsum(T * (np.maximum(without.extra["bridge"][gap], 0.0) - midrange[gap]))
+    np.testing.assert_allclose(ref.extra["apart"][gap], apart, rtol=0, atol=1e-9)
+    assert apart[-1] > 2.0, apart[-1]
+    for k in (g1, g1 + 1, -1):
+        above = (ref.hi[k] - ref.distance[k]) - (without.hi[k] - without.distance[k])
+        below = (ref.distance[k] - ref.lo[k]) - (without.distance[k] - without.lo[k])
+        assert min(above, below) > 0.99 * abs(apart[-1]), (k, above, below, apart[-1])
 
 
 def test_wheels_sliding_by_their_own_amounts_are_not_agreeing_wheels(engine: ModuleType) -> None:
