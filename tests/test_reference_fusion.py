@@ -399,6 +399,21 @@ def test_the_bounds_contain_the_true_distance(name, smooth):
     assert np.all(true <= res.hi), f"first under-reading at {np.argmax(true > res.hi)}"
 
 
+def test_agreeing_wheels_do_not_run_on_driven_axles_only():
+    """docs/fusion.md Step 3 rule 6, agreeing wheels (51557cc): only with ``has_free``. The
+    two driven wheels of ``common-slip-accel`` slip by one and the same amount (one
+    inverter) and agree at every sample of the smoother's gap; under c6fc0a6 the rule
+    bridged it by them (lower bound 0.28 m above the truth). Now the gap is the
+    accelerometer's, the same as with the rule left out."""
+    wheels, axles, accel, _ = SCENARIOS["common-slip-accel"]
+    res = run_scenario("common-slip-accel", True)
+    without = run(wheels, axles, True, accel=accel, params=Params(agreeing_wheels=False))
+    assert res.extra["gaps"] and res.extra["agreeing_gaps"] == []
+    assert np.isnan(res.extra["midrange"]).all()
+    np.testing.assert_array_equal(res.distance, without.distance)
+    np.testing.assert_array_equal(res.hi, without.hi)
+
+
 def _follow_cases():
     for name in WITH_REFERENCE:
         for smooth in (True, False):
@@ -1779,8 +1794,10 @@ def test_agreeing_wheels_bridge_a_grade_change_under_braking(engine: ModuleType)
     one bias correction cannot follow the grade's rise and fall. The wheels agree within
     ``tol`` at every sample of the gap (10-20 s, the relock at ``max_coast_s``) and bridge
     it. Measured (reference): max |D - true| 0.023 m with the rule, 2.31 m without it
-    (``Params.agreeing_wheels`` False; end +2.29 m); bounds hold both ways. The engine
-    agrees with the reference."""
+    (``Params.agreeing_wheels`` False; end +2.29 m); bounds hold both ways, and (51557cc)
+    the rule's bounds also hold the accelerometer bridge's reading: each moves out by
+    |apart(g1)| = 2.31 m (measured 2.299 m, base's ``circumference_tolerance * D`` being
+    0.007 m smaller). The engine agrees with the reference."""
     log, true = _braking_through_a_grade_change()
     res, ref = _compare(engine, log, smooth=True)
     axles, vehicle, fs = engine_inputs(engine, log)
