@@ -1290,7 +1290,7 @@ def bridge_gaps(
         apart = 0.0  # the accelerometer's bridge less the wheels' so far, m
         up = p.a_max + p.accel_margin
         down = p.d_max + p.accel_margin
-        for j in range(g0, g1 + 1):
+        for j in range(g0, g1 + 1 if agreeing else g0):
             mid = (V[j] + A[j]) / 2.0
             tol = p.speed_gate + p.speed_gate_ratio * V[j] + q_gate
             ok = A[j] - V[j] <= tol
