@@ -1074,7 +1074,7 @@ def smooth_assemble(
     islands = p.has_accel and p.island_n > 0
     trusted_samples(
         y, dva, obs, start, s, p.T, state_f, flags_f, state_b, flags_b, out, state, used,
-        excluded, trusted, driven, share, islands,
+        excluded, trusted, driven, share, islands, p,
     )  # fmt: skip
     if islands:
         drop_islands(p.island_n, trusted, driven, used, excluded, out)
@@ -1093,17 +1093,18 @@ def trusted_samples(
     y: NDArray, dva: NDArray, obs: Any, start: NDArray, s: NDArray, T: float,
     state_f: NDArray, flags_f: NDArray, state_b: NDArray, flags_b: NDArray, out: NDArray,
     state: NDArray, used: NDArray, excluded: NDArray, trusted: NDArray, driven: NDArray,
-    share: NDArray, span: bool,
+    share: NDArray, span: bool, p: Any,
 ) -> None:  # fmt: skip
-    """Step 3, rules 4 and 5 (with Step 1 on the way, see :func:`smooth_assemble`): each
-    sample's exclusion, state and used set; at a trusted sample (``trusted``; ``driven``
-    where its used axles are all powered; ``share`` the braked share ``Wb / W`` of its
-    used axles, rule 7) the used axles' means ``V``, ``A`` in
-    ``out[1]``, ``out[2]`` and ``dD`` in ``out[0]``; at a
-    sample of a gap the slowest and the fastest axle speed there in ``out[1]``,
-    ``out[2]`` (for rule 6, which replaces them). ``out[3]`` and ``out[4]`` (rule 7's open
-    and permanent widths) start at 0, or with ``span`` hold those two speeds at every
-    sample (for rule 5b; the caller then zeroes them)."""
+    """Step 3, rules 4, 5a and 5 (with Step 1 on the way, see :func:`smooth_assemble`):
+    each sample's exclusion, state and used set (with an accelerometer, ``p``'s, the
+    braked used axles left out while a rolling wheel slides and they brake); at a trusted
+    sample (``trusted``; ``driven`` where its used axles are all powered; ``share`` the
+    braked share ``Wb / W`` of its used axles, rule 7) the used axles' means ``V``, ``A``
+    in ``out[1]``, ``out[2]`` and ``dD`` in ``out[0]``; at a sample of a gap the slowest
+    and the fastest axle speed there in ``out[1]``, ``out[2]`` (for rule 6, which
+    replaces them). ``out[3]`` and ``out[4]`` (rule 7's open and permanent widths) start
+    at 0, or with ``span`` hold those two speeds at every sample (for rule 5b; the caller
+    then zeroes them)."""
     n, N = y.shape
     observing = dva.shape[2] == 0
     d_prev = np.empty(n)
@@ -1143,6 +1144,24 @@ def trusted_samples(
             if use:
                 W += 1
                 Wb += obs[i].braked
+        if W > 0 and p.has_accel:
+            # 5a. braking on a sliding rail: while a rolling wheel slides and the used ones
+            # brake, the braked ones among them slide too, below the gates
+            any_slide = False
+            sa = 0.0
+            for i in range(n):
+                rolling = obs[i].v / s[i] >= p.rolling_speed
+                any_slide = any_slide or (state[i, k] == SLIDE and rolling)
+                if used[i, k]:
+                    sa += obs[i].a / s[i]
+            if any_slide and sa / W < -p.braking_accel:
+                W = 0
+                Wb = 0
+                for i in range(n):
+                    if used[i, k] and obs[i].braked:
+                        excluded[i, k] = True
+                        used[i, k] = False
+                    W += used[i, k]
         # 5. trusted samples
         trusted[k] = W > 0
         driven[k] = W > 0 and not any_free
