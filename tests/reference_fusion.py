@@ -207,7 +207,8 @@ How this reference reads the places where docs/fusion.md leaves a choice
     the current sample included. It is not reset when the case fires (the spec resets
     only the witness count ``h``); after a firing the recomputed ``e_i`` do not feed it.
     Step 3's passes count it too, but never read it (the case does not run there).
-30. Step 3 rule 6, agreeing wheels (docs/fusion.md c6fc0a6, 51557cc; :func:`agreeing_midrange`):
+30. Step 3 rule 6, agreeing wheels (docs/fusion.md c6fc0a6, 51557cc, 99bae70;
+    :func:`agreeing_band`):
     tested on every gap of a log with an accelerometer, ``has_free`` and at least 2 axles
     but a log with no trusted sample, "every axle" (and ``has_free``) being over the live
     axles (a dead axle of rule 0 is not in the file, so it neither counts towards the 2,
@@ -220,9 +221,16 @@ How this reference reads the places where docs/fusion.md leaves a choice
     with ``ka = g0 - 1`` (an interior or end gap); the ``V(ka)`` test is made where
     ``g0 > 0`` (interior and end gaps), the ``V(kb)`` one where ``g1 < N - 1`` (interior and
     start gaps), both with rule 5's ``V`` (not the anchors; rule 5b applied). A log with no
-    trusted sample at all is not tested (51557cc). Order: the gap's own formula (and its
-    rule 7 widths) as usual, then, if the wheels agree at every sample, ``V(k) = c(k)``
-    replaces it on the whole gap (never on part of it); the every-axle slip/slide clamps
+    trusted sample at all is not tested (51557cc). The midrange ``c(k) = (lo + hi) / 2``
+    only decides whether the gap qualifies (the spread and reach tests); the speed is not
+    ``c`` (99bae70). Order: the gap's own formula (and its rule 7 widths) as usual, then,
+    if the wheels agree at every sample, ``V(k) = min(max(b(k), lo(k)), hi(k))`` replaces
+    it on the whole gap (never on part of it), with ``b(k)`` the clipped formula of the
+    bounds below (the same ``b`` feeds the band and ``apart``: before the every-axle rules
+    and the rate clamp, ``max(0, .)``; to the band the clip matters only where ``lo < 0``,
+    ``max(b, lo)`` being otherwise the same with or without it); an end gap's chain is computed in
+    full first, so its ``V(k-1)`` is its own clipped chain, never the band-kept ``V``
+    (as the spec says); the every-axle slip/slide clamps
     (and the braking lift, which needs no accelerometer and so never meets this rule) are
     skipped there; then the rate clamp
     exactly as at every gap (at ``g0`` from the bridge's start speed: the anchored ``Va``
@@ -231,13 +239,15 @@ How this reference reads the places where docs/fusion.md leaves a choice
     of its own. The bounds (51557cc): ``b(j)`` is the gap's formula as computed above (an
     interior gap's with the anchored ``Va, Vb``; a start gap's line, which may go below 0;
     an end gap's chain, already clipped sample by sample), then ``max(0, .)``;
-    ``apart(k) = sum_{j=g0..k} T (b(j) - c(j))``, a plain sum (no trapezoid), in order of
+    ``apart(k) = sum_{j=g0..k} T (b(j) - V(j))`` with this rule's band-kept ``V(j)``
+    (before the every-axle rules, which it skips, and the rate clamp), a plain sum (no
+    trapezoid), in order of
     ``j``; ``open(k) += |apart(k)|`` at every gap sample, and ``|apart(g1)|`` joins the
     gap's ``C`` increment at ``kb`` (an interior or a start gap; an end gap has none);
     rule 7's ``v_g`` and ``gap_width`` are otherwise unchanged. ``extra["agreeing_gaps"]``
-    lists the gaps it bridged, ``extra["midrange"]`` holds their ``c(k)`` and
-    ``extra["apart"]`` their ``apart(k)`` (NaN elsewhere); ``extra["bridge"]`` is then
-    ``c(k)`` too.
+    lists the gaps it bridged, ``extra["band_lo"]`` and ``extra["band_hi"]`` hold their
+    ``lo(k)``, ``hi(k)`` and ``extra["apart"]`` their ``apart(k)`` (NaN elsewhere);
+    ``extra["bridge"]`` is then the band-kept ``V(k)``.
     ``Params.agreeing_wheels = False`` (not a setting of the spec) leaves the rule out.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
@@ -1018,7 +1028,8 @@ def smoother(
     clamped = np.full(n, np.nan)  # after the wheel clamps, before the rate clamp
     chord = np.full(n, np.nan)  # the braking gaps' straight line Va + (Vb - Va) tau / L
     braking_gaps: list[tuple[int, int]] = []
-    midrange = np.full(n, np.nan)  # the agreeing wheels' c(k), on the gaps they bridge
+    band_lo = np.full(n, np.nan)  # the agreeing wheels' lo(k), on the gaps they bridge
+    band_hi = np.full(n, np.nan)  # and their hi(k)
     apart = np.full(n, np.nan)  # their apart(k), the bridge's reading less theirs
     has_free = not all(powered)  # over the live axles (rule 0 took the dead ones out)
     agreeing_gaps: list[tuple[int, int]] = []
@@ -1094,10 +1105,11 @@ def smoother(
         # agreeing wheels (reading 30): with an accelerometer, a free-rolling axle and >= 2
         # axles, a gap (not a log with no trusted sample) whose wheels all agree within tol
         # at every sample, their midrange reachable from rule 5's V(ka) and V(kb), is
-        # bridged by the midrange instead of the formula above; the bounds widen by
-        # |apart|, the formula's clipped reading less the midrange integrated over the gap
+        # bridged by the formula above (clipped at 0) kept inside the wheels' band
+        # [lo, hi]; the bounds widen by |apart|, the formula's clipped reading less the
+        # band-kept one integrated over the gap
         wheels = (
-            agreeing_midrange(vl, s, q_min, V, g0, g1, n, T, a_max, d_max, p)
+            agreeing_band(vl, s, q_min, V, g0, g1, n, T, a_max, d_max, p)
             if (p.agreeing_wheels and has_accel and has_free and n_axles >= 2)
             and not (start and end)
             else None
@@ -1106,12 +1118,14 @@ def smoother(
             agreeing_gaps.append((g0, g1))
             apart_k = 0.0
             for k in range(g0, g1 + 1):
-                c = wheels[k - g0]
-                apart_k += T * (max(0.0, V[k]) - c)
+                lo, hi = wheels[k - g0]
+                b = max(0.0, V[k])  # the gap's formula above, clipped at 0
+                v_w = min(max(b, lo), hi)  # kept inside the agreeing wheels' band
+                apart_k += T * (b - v_w)
                 apart[k] = apart_k
                 open_[k] += abs(apart_k)
-                V[k] = c
-                midrange[k] = c
+                V[k] = v_w
+                band_lo[k], band_hi[k] = lo, hi
             if not end:
                 C_add[kb] += abs(apart_k)
         # the common tail of rule 6, sample by sample (end gaps already clipped above):
@@ -1225,7 +1239,8 @@ def smoother(
             "gaps": gaps,
             "braking_gaps": braking_gaps,
             "agreeing_gaps": agreeing_gaps,
-            "midrange": midrange,
+            "band_lo": band_lo,
+            "band_hi": band_hi,
             "apart": apart,
             "bridge": bridge,
             "wheel_clamped": clamped,
@@ -1236,7 +1251,7 @@ def smoother(
     )
 
 
-def agreeing_midrange(
+def agreeing_band(
     vl: list[list[float]],
     s: list[float],
     q_min: float,
@@ -1248,16 +1263,17 @@ def agreeing_midrange(
     a_max: float,
     d_max: float,
     p: Params,
-) -> list[float] | None:
-    """Step 3 rule 6, agreeing wheels: the midrange ``c(k) = (lo + hi) / 2`` of the wheels
-    at every sample of the gap ``[g0, g1]``, or None if at one of them the wheels do not
-    agree (``hi - lo > tol``) or ``c`` is not reachable from the gap's ends (rule 5's
-    ``V(ka)`` where ``g0 > 0``, ``V(kb)`` where ``g1 < N - 1``; non-strict, as written).
-    ``u_i = v_i / s_i`` (forward observer, fixed scales) over every axle, used or not."""
+) -> list[tuple[float, float]] | None:
+    """Step 3 rule 6, agreeing wheels: the band ``(lo(k), hi(k))`` of the slowest and the
+    fastest wheel at every sample of the gap ``[g0, g1]``, or None if at one of them the
+    wheels do not agree (``hi - lo > tol``) or their midrange ``c = (lo + hi) / 2`` is not
+    reachable from the gap's ends (rule 5's ``V(ka)`` where ``g0 > 0``, ``V(kb)`` where
+    ``g1 < N - 1``; non-strict, as written). ``u_i = v_i / s_i`` (forward observer, fixed
+    scales) over every axle, used or not."""
     ka, kb = g0 - 1, g1 + 1
     slower = d_max + p.accel_margin  # the most the train loses a second (forward time)
     faster = a_max + p.accel_margin  # the most it gains
-    out = []
+    out: list[tuple[float, float]] = []
     for k in range(g0, g1 + 1):
         u = [vl[i][k] / s[i] for i in range(len(vl))]
         lo, hi = min(u), max(u)
@@ -1273,7 +1289,7 @@ def agreeing_midrange(
             back = (kb - k) * T
             if not (V[kb] - tol - faster * back <= c <= V[kb] + tol + slower * back):
                 return None
-        out.append(c)
+        out.append((lo, hi))
     return out
 
 
