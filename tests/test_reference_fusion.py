@@ -409,7 +409,7 @@ def test_agreeing_wheels_do_not_run_on_driven_axles_only():
     res = run_scenario("common-slip-accel", True)
     without = run(wheels, axles, True, accel=accel, params=Params(agreeing_wheels=False))
     assert res.extra["gaps"] and res.extra["agreeing_gaps"] == []
-    assert np.isnan(res.extra["midrange"]).all()
+    assert np.isnan(res.extra["band_lo"]).all() and np.isnan(res.extra["band_hi"]).all()
     np.testing.assert_array_equal(res.distance, without.distance)
     np.testing.assert_array_equal(res.hi, without.hi)
 
@@ -1709,14 +1709,18 @@ def test_a_bridge_takes_its_end_speeds_from_before_the_detector_lag(engine):
     The engine agrees with the reference with the rule and without it.
 
     Both wheels slide by the same amount, which Step 3 rule 6's agreeing wheels
-    (docs/fusion.md c6fc0a6) cannot tell from the train: the spec's rule bridges this gap by
-    the wheels' midrange instead, whatever ``anchor_s`` (measured: max |D - true| 1.44 m,
-    the gap's worst speed error 0.70 m/s). Its bounds hold the bridge's reading too
-    (51557cc: |apart(g1)| 1.49 m with ``anchor_s = 2``, 0.61 m with 0) and contain the truth
-    with either setting (measured: the upper bound 0.48 / 0.45 m above it at the closest
-    from the gap on; without the |apart| widening 0.02 m above / 0.16 m below it). The engine agrees with the reference on that; the anchors are
-    measured on the reference with the rule left out (``Params.agreeing_wheels = False``,
-    not a setting of the spec)."""
+    (docs/fusion.md c6fc0a6) cannot tell from the train: the spec's rule bridges this gap
+    within the wheels instead (99bae70: the accelerometer's bridge kept inside their band;
+    here it is above the band at every sample, so the gap runs on the fastest wheel, 0.33-
+    0.80 m/s below the train). Measured: max |D - true| 1.42 m with ``anchor_s = 2``, 1.60 m
+    with 0 (the rate clamp's first steps from Va differ); the gap's worst speed error 0.69
+    and 0.77 m/s (at the midrange, 51557cc: 1.44 / 1.62 m, 0.70 / 0.78 m/s). Its bounds
+    hold the bridge's reading too (51557cc: |apart(g1)| 1.46 m with ``anchor_s = 2``, 0.58 m
+    with 0) and contain the truth with either setting (measured: the upper bound 0.48 /
+    0.45 m above it at the closest from the gap on; without the |apart| widening 0.04 m
+    above / 0.13 m below it). The engine agrees with the reference on that; the anchors
+    are measured on the reference with the rule left out (``Params.agreeing_wheels =
+    False``, not a setting of the spec)."""
     counts, axles, rate, accel, speed = _emergency_brake_slide()
     names = list(axles)
     true = distance(speed, rate)
@@ -1728,8 +1732,12 @@ def test_a_bridge_takes_its_end_speeds_from_before_the_detector_lag(engine):
         spec = fuse_reference(**inputs)
         res = engine.fuse(counts, axles, rate, accel=accel, vehicle=vehicle, settings=fs)
         assert_agrees(res, spec, names)
-        # the spec: one amount of slide on every wheel is bridged by the wheels
+        # the spec: one amount of slide on every wheel is bridged within the wheels' band
         assert spec.extra["agreeing_gaps"] == spec.extra["gaps"]
+        g0, g1 = spec.extra["gaps"][0]
+        bridged = spec.extra["bridge"][g0 : g1 + 1]
+        assert np.all(spec.extra["band_lo"][g0 : g1 + 1] <= bridged), anchor_s
+        assert np.all(bridged <= spec.extra["band_hi"][g0 : g1 + 1]), anchor_s
         assert np.all(spec.lo <= true) and np.all(true <= spec.hi), anchor_s
         runs[anchor_s] = fuse_reference(
             **{**inputs, "p": replace(inputs["p"], agreeing_wheels=False)}
@@ -1787,17 +1795,22 @@ def _braking_through_a_grade_change(
 
 
 def test_agreeing_wheels_bridge_a_grade_change_under_braking(engine: ModuleType) -> None:
-    """docs/fusion.md Step 3 rule 6, agreeing wheels (c6fc0a6): the train brakes while the
-    accelerometer's ``g sin(grade)`` rises 0.2 m/s^2 and falls back; the passes' prediction
-    brakes less than the wheels, every axle (the free-rolling one too) is flagged sliding
-    and left out although every wheel rolls with the train, and the accelerometer bridge's
-    one bias correction cannot follow the grade's rise and fall. The wheels agree within
-    ``tol`` at every sample of the gap (10-20 s, the relock at ``max_coast_s``) and bridge
-    it. Measured (reference): max |D - true| 0.023 m with the rule, 2.31 m without it
-    (``Params.agreeing_wheels`` False; end +2.29 m); bounds hold both ways, and (51557cc)
-    the rule's bounds also hold the accelerometer bridge's reading: each moves out by
-    |apart(g1)| = 2.31 m (measured 2.299 m, base's ``circumference_tolerance * D`` being
-    0.007 m smaller). The engine agrees with the reference."""
+    """docs/fusion.md Step 3 rule 6, agreeing wheels (c6fc0a6, 99bae70): the train brakes
+    while the accelerometer's ``g sin(grade)`` rises 0.2 m/s^2 and falls back; the passes'
+    prediction brakes less than the wheels, every axle (the free-rolling one too) is flagged
+    sliding and left out although every wheel rolls with the train, and the accelerometer
+    bridge's one bias correction cannot follow the grade's rise and fall. The wheels agree
+    within ``tol`` at every sample of the gap (10-20 s, the relock at ``max_coast_s``), their
+    midrange reachable, and the gap is bridged within them: the accelerometer's bridge kept
+    inside the band ``[lo, hi]`` of the slowest and the fastest wheel. Here the bridge is
+    above the band at every sample (0.02-0.31 m/s), so the gap runs on the fastest wheel,
+    whose pulses put it 0.02 m/s below to 0.08 m/s above the train (the midrange: within
+    0.05 m/s). Measured (reference): max |D - true| 0.177 m with the rule (end +0.156 m;
+    0.023 m at the midrange, c6fc0a6-51557cc), 2.31 m without it (``Params.agreeing_wheels``
+    False; end +2.29 m); bounds hold both ways, and (51557cc) the rule's bounds also hold
+    the accelerometer bridge's reading: each moves out by |apart(g1)| = 2.15 m (measured
+    2.140 m, base's ``circumference_tolerance * D`` being 0.006 m smaller). The engine
+    agrees with the reference."""
     log, true = _braking_through_a_grade_change()
     res, ref = _compare(engine, log, smooth=True)
     axles, vehicle, fs = engine_inputs(engine, log)
@@ -1812,29 +1825,38 @@ def test_agreeing_wheels_bridge_a_grade_change_under_braking(engine: ModuleType)
     gap = slice(g0, g1 + 1)
     assert ref.extra["excluded"][:, gap].all()
     assert (ref.extra["pass_state"][:, gap] == SLIDE).any(axis=1).all()
-    # the rule fired: the fused speed is the wheels' midrange over the gap, in the engine's
-    # output as well; but for its first samples (7 here), where the rate clamp steps it
-    # down at (d_max + accel_margin) T a sample from the anchored Va, 0.16 m/s above the
-    # midrange at g0 (carried over 2 s by the accelerometer reading the grade)
-    settled = slice(g0 + round(0.5 * rate), g1 + 1)
-    midrange = ref.extra["midrange"]
-    assert not np.isnan(midrange[gap]).any()
-    np.testing.assert_allclose(ref.speed[settled], midrange[settled], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(res.speed_mps[settled], midrange[settled], rtol=0, atol=1e-9)
-    assert np.max(np.abs(ref.speed[gap] - midrange[gap])) < 0.2
+    # the rule fired: on the gap its V is the accelerometer's bridge b (the gap's formula,
+    # clipped at 0, before the clamps: the run without the rule's "bridge") kept inside the
+    # wheels' band, V = min(max(b, lo), hi); here b is above the band throughout, so V = hi
+    lo, hi = ref.extra["band_lo"][gap], ref.extra["band_hi"][gap]
+    assert not np.isnan(lo).any() and not np.isnan(hi).any() and np.all(lo <= hi)
+    b = np.maximum(without.extra["bridge"][gap], 0.0)
+    V = ref.extra["bridge"][gap]
+    np.testing.assert_allclose(V, np.minimum(np.maximum(b, lo), hi), rtol=0, atol=1e-12)
+    assert np.all(b > hi), np.min(b - hi)
+    # the fused speed is that V over the gap, in the engine's output as well, so within
+    # [lo, hi]; but for its first samples (7 here), where the rate clamp steps it down at
+    # (d_max + accel_margin) T a sample from the anchored Va, 0.15 m/s above hi at g0
+    # (carried over 2 s by the accelerometer reading the grade)
+    settled = slice(round(0.5 * rate), None)
+    np.testing.assert_allclose(ref.speed[gap][settled], V[settled], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(res.speed_mps[gap][settled], V[settled], rtol=0, atol=1e-9)
+    assert np.all(lo[settled] <= ref.speed[gap][settled])
+    assert np.all(ref.speed[gap][settled] <= hi[settled])
+    assert np.max(np.abs(ref.speed[gap] - V)) < 0.2
     # what it mends: the accelerometer bridge over-reads through the grade's rise and fall
     error = np.max(np.abs(ref.distance - true))
     error_without = np.max(np.abs(without.distance - true))
-    assert error < 0.1 and error_without > 1.5, (error, error_without)
+    assert error < 0.25 and error_without > 1.5, (error, error_without)
+    assert error < 0.1 * error_without, (error, error_without)
     assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
     assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
-    # the bounds hold the bridge's reading too (51557cc): apart(k), the gap's formula
-    # (clipped at 0, before the clamps: the run without the rule's "bridge") less the
-    # midrange, summed over the gap, 2.31 m at g1; each bound moves out by |apart(g1)|
-    # from the run without the rule at g1 and for good from kb on (measured 2.299 m on
-    # either side: base's circumference_tolerance * D is 0.007 m smaller with the rule)
+    # the bounds hold the bridge's reading too (51557cc): apart(k), b less the rule's V,
+    # summed over the gap, 2.15 m at g1; each bound moves out by |apart(g1)| from the run
+    # without the rule at g1 and for good from kb on (measured 2.140 m on either side:
+    # base's circumference_tolerance * D is 0.006 m smaller with the rule)
     T = 1.0 / rate
-    apart = np.cumsum(T * (np.maximum(without.extra["bridge"][gap], 0.0) - midrange[gap]))
+    apart = np.cumsum(T * (b - V))
     np.testing.assert_allclose(ref.extra["apart"][gap], apart, rtol=0, atol=1e-9)
     assert apart[-1] > 2.0, apart[-1]
     for k in (g1, g1 + 1, -1):
@@ -1854,6 +1876,6 @@ def test_wheels_sliding_by_their_own_amounts_are_not_agreeing_wheels(engine: Mod
     inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
     without = reference_once(**{**inputs, "p": replace(inputs["p"], agreeing_wheels=False)})
     assert ref.extra["gaps"] and ref.extra["agreeing_gaps"] == []
-    assert np.isnan(ref.extra["midrange"]).all()
+    assert np.isnan(ref.extra["band_lo"]).all() and np.isnan(ref.extra["band_hi"]).all()
     np.testing.assert_array_equal(ref.distance, without.distance)
     assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
