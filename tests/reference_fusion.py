@@ -228,26 +228,25 @@ How this reference reads the places where docs/fusion.md leaves a choice
     it on the whole gap (never on part of it), with ``b(k)`` the clipped formula of the
     bounds below (the same ``b`` feeds the band and ``apart``: before the every-axle rules
     and the rate clamp, ``max(0, .)``; to the band the clip matters only where ``lo < 0``,
-    ``max(b, lo)`` being otherwise the same with or without it); an end gap's chain is computed in
-    full first, so its ``V(k-1)`` is its own clipped chain, never the band-kept ``V``
-    (as the spec says); the every-axle slip/slide clamps
-    (and the braking lift, which needs no accelerometer and so never meets this rule) are
-    skipped there; then the rate clamp
-    exactly as at every gap (at ``g0`` from the bridge's start speed: the anchored ``Va``
-    at an interior gap, ``V(ka)`` at an end gap; none at ``k = 0``), ``V >= 0``, ``dD``,
-    ``A``. "None of them locking" is read as a consequence of the spread test, not a test
-    of its own. The bounds (51557cc): ``b(j)`` is the gap's formula as computed above (an
-    interior gap's with the anchored ``Va, Vb``; a start gap's line, which may go below 0;
-    an end gap's chain, already clipped sample by sample), then ``max(0, .)``;
-    ``apart(k) = sum_{j=g0..k} T (b(j) - V(j))`` with this rule's band-kept ``V(j)``
-    (before the every-axle rules, which it skips, and the rate clamp), a plain sum (no
-    trapezoid), in order of
-    ``j``; ``open(k) += |apart(k)|`` at every gap sample, and ``|apart(g1)|`` joins the
-    gap's ``C`` increment at ``kb`` (an interior or a start gap; an end gap has none);
-    rule 7's ``v_g`` and ``gap_width`` are otherwise unchanged. ``extra["agreeing_gaps"]``
-    lists the gaps it bridged, ``extra["band_lo"]`` and ``extra["band_hi"]`` hold their
-    ``lo(k)``, ``hi(k)`` and ``extra["apart"]`` their ``apart(k)`` (NaN elsewhere);
-    ``extra["bridge"]`` is then the band-kept ``V(k)``.
+    ``max(b, lo)`` being otherwise the same with or without it); an end gap's chain is
+    computed in full first, so its ``V(k-1)`` is its own clipped chain, never the
+    band-kept ``V`` (as the spec says); the every-axle slip/slide clamps (and the braking
+    lift, which needs no accelerometer and so never meets this rule) are skipped there;
+    then the rate clamp exactly as at every gap (at ``g0`` from the bridge's start speed:
+    the anchored ``Va`` at an interior gap, ``V(ka)`` at an end gap; none at ``k = 0``),
+    ``V >= 0``, ``dD``, ``A``. "None of them locking" is read as a consequence of the
+    spread test, not a test of its own. The bounds (51557cc): ``b(j)`` is the gap's
+    formula as computed above (an interior gap's with the anchored ``Va, Vb``; a start
+    gap's line, which may go below 0; an end gap's chain, already clipped sample by
+    sample), then ``max(0, .)``; ``apart(k) = sum_{j=g0..k} T (b(j) - V(j))`` with this
+    rule's band-kept ``V(j)`` (before the every-axle rules, which it skips, and the rate
+    clamp), a plain sum (no trapezoid), in order of ``j``; ``open(k) += |apart(k)|`` at
+    every gap sample, and ``|apart(g1)|`` joins the gap's ``C`` increment at ``kb`` (an
+    interior or a start gap; an end gap has none); rule 7's ``v_g`` and ``gap_width`` are
+    otherwise unchanged. ``extra["agreeing_gaps"]`` lists the gaps it bridged,
+    ``extra["band_lo"]`` and ``extra["band_hi"]`` hold their ``lo(k)``, ``hi(k)`` and
+    ``extra["apart"]`` their ``apart(k)`` (NaN elsewhere); ``extra["bridge"]`` is then the
+    band-kept ``V(k)``.
     ``Params.agreeing_wheels = False`` (not a setting of the spec) leaves the rule out.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
