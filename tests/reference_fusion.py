@@ -248,6 +248,28 @@ How this reference reads the places where docs/fusion.md leaves a choice
     ``extra["apart"]`` their ``apart(k)`` (NaN elsewhere); ``extra["bridge"]`` is then the
     band-kept ``V(k)``.
     ``Params.agreeing_wheels = False`` (not a setting of the spec) leaves the rule out.
+31. Step 3 rule 5a, braking on a sliding rail (docs/fusion.md fc9f8c7): tested at every
+    sample of a log with an accelerometer whose ``U(k)`` (rule 4's, before rule 5b) is
+    not empty, after rule 4's states and used set and before rule 5b, so the islands are
+    the runs of trusted samples that this rule leaves (a sample it empties is a gap's for
+    5b and below). "Some axle that rolls" runs over every live axle (a dead one of rule 0
+    is not in the file), used or not, whatever ``E_i(k)``: a used axle with ``state_i(k) =
+    2`` counts too (as written; rule 4 gives a candidate of both passes state 0 unless a
+    pass calls it anomalous, so it is rare). ``u_i(k) = v_i(k) / s_i`` with the forward
+    observer and F1's fixed scales, ``>= rolling_speed`` non-strict as written;
+    ``state_i(k)`` is rule 4's (``state^F2`` if F2 calls it anomalous, else ``state^B``),
+    not rule 9's rewritten output states. The mean ``(1/W) sum_{i in U(k)} a_i(k) / s_i``
+    (forward observer, fixed scales) over ``U(k)`` before the rule, ``< -braking_accel``
+    strict. Every axle of ``U(k)`` with ``braked_i`` gets ``E_i(k) = true`` (so rule 8
+    follows the train's ``dD`` for it and rule 9 joins intervals across it); ``U(k)`` is
+    the rest of the old ``U(k)``, rule 3 is not run again (the powered candidates beside a
+    free axle that left do not step in), and with none left the sample is a gap's: rule
+    5b may take it into an island's neighbourhood, rule 6 bridges it, rule 7's creep
+    skips it. Where the rest is not empty, rule 5's means, ``W`` and ``Wb`` (then 0: the
+    rest is unbraked) are over the rest. The rule reads only rule 4's results, so it is
+    tested on each sample alone. ``extra["sliding_rail"]`` marks the samples where it
+    took an axle out; ``Params.sliding_rail = False`` (not a setting of the spec) leaves
+    the rule out.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -316,6 +338,9 @@ class Params:
     #: not a setting of the spec: False leaves Step 3 rule 6's agreeing wheels out (as the
     #: spec read before c6fc0a6), to show what the rule mends
     agreeing_wheels: bool = True
+    #: not a setting of the spec: False leaves Step 3 rule 5a's braking on a sliding rail
+    #: out (as the spec read before fc9f8c7), to show what the rule mends
+    sliding_rail: bool = True
 
 
 @dataclass
@@ -875,7 +900,7 @@ def smoother(
     braked: list[bool] | None = None,
 ) -> Output:
     """Step 3 on the per-axle distances y (n_axles, N), m; ``braked`` per axle (``None``:
-    every axle braked), read by rule 7's creep only."""
+    every axle braked), read by rule 5a and rule 7's creep."""
     n_axles, n = y.shape
     braked = [True] * n_axles if braked is None else [bool(x) for x in braked]
     has_accel = f is not None
@@ -967,6 +992,29 @@ def smoother(
     V = [0.0] * n
     A = [0.0] * n
     dD = [0.0] * n
+
+    # 5a. Braking on a sliding rail (with an accelerometer; before rule 5's means and rule
+    # 5b's islands): where some rolling axle (u_i >= rolling_speed, forward observer, fixed
+    # scales) has state 2 and the mean g_i over U(k) < -braking_accel, the braked axles of
+    # U(k) leave it; U keeps its unbraked ones, no new rule 3 (reading 31)
+    sliding_rail = np.zeros(n, dtype=bool)  # the samples where the rule took axles out
+    if has_accel and p.sliding_rail:
+        for k in range(n):
+            U = Us[k]
+            if not U:
+                continue
+            slides = any(
+                state[i][k] == SLIDE and vl[i][k] / s[i] >= p.rolling_speed for i in range(n_axles)
+            )
+            if not slides or sum(al[i][k] / s[i] for i in U) / len(U) >= -p.braking_accel:
+                continue
+            out = [i for i in U if braked[i]]
+            if not out:
+                continue
+            for i in out:
+                E[i][k] = True
+            Us[k] = [i for i in U if not braked[i]]
+            sliding_rail[k] = True
     trusted = [len(U) > 0 for U in Us]
 
     # 5b. Islands (with an accelerometer, island_n > 0): a maximal trusted run shorter
@@ -1245,6 +1293,7 @@ def smoother(
             "wheel_clamped": clamped,
             "chord": chord,
             "islands": islands,
+            "sliding_rail": sliding_rail,
             "scale_ties": f1.extra["scale_ties"],
         },
     )
