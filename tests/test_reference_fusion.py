@@ -1605,7 +1605,11 @@ def test_a_short_trusted_island_in_a_long_slide_is_bridged(engine):
     still creeping 0.2 m/s below the train. With the rule the run joins the gaps either side
     (used false, a0 excluded, its compensated distance follows the fused one, the states
     kept) and the accelerometer bridges the whole slide; with island_s = 0 the same run stays
-    trusted. Measured max |D - true|: 0.055 m with the rule, 1.66 m without."""
+    trusted. Rule 5a (braking on a sliding rail, docs/fusion.md fc9f8c7) takes the braked a0
+    out of the run's later 2.2 s, where a1 still slides: the island left is its first
+    0.64 s. Measured max |D - true|: 0.449 m with the rule, 0.714 m with island_s = 0, 1.94
+    m with island_s = 0 and without rule 5a (the reference's ``sliding_rail = False``; the
+    same 0.449 m with the rule and without rule 5a, the island then the whole run)."""
     counts, axles, rate, accel, speed = _long_slide_with_an_island()
     names = list(axles)
     true = distance(speed, rate)
@@ -1614,18 +1618,32 @@ def test_a_short_trusted_island_in_a_long_slide_is_bridged(engine):
     for island_s in (15.0, 0.0):
         fs = engine.FusionSettings(island_s=island_s)
         res = engine.fuse(counts, axles, rate, accel=accel, vehicle=vehicle, settings=fs)
-        ref = fuse_reference(**reference_inputs(counts, axles, rate, accel, vehicle, fs))
+        inputs = reference_inputs(counts, axles, rate, accel, vehicle, fs)
+        ref = fuse_reference(**inputs)
         # (a) the engine agrees with the reference, with the rule and without it
         assert_agrees(res, ref, names)
-        runs[island_s] = res, ref
-    (res, ref), (res_off, ref_off) = runs[15.0], runs[0.0]
+        runs[island_s] = res, ref, inputs
+    (res, ref, inputs_on), (res_off, ref_off, inputs_off) = runs[15.0], runs[0.0]
 
-    # the rule found exactly one island: inside a0's re-adhesion, shorter than island_n
+    # the rule found exactly one island: inside a0's re-adhesion, shorter than island_n.
+    # Rule 5a (braking on a sliding rail) runs first and takes the braked a0 out of the
+    # re-adhesion's later part, where a1 still slides and rolls under the braking: the
+    # island is the part before it, and the two together are the whole trusted run that
+    # the reference without rule 5a finds as one island
     assert len(ref.extra["islands"]) == 1
     r0, r1 = ref.extra["islands"][0]
     island = np.arange(r0, r1 + 1)
-    assert 14.0 * rate < r0 and r1 < 19.0 * rate
-    assert 1.0 * rate < island.size < 15.0 * rate
+    rail = np.flatnonzero(ref.extra["sliding_rail"])
+    assert (
+        rail.size > 0
+        and rail[0] == r1 + 1
+        and np.array_equal(rail, np.arange(r1 + 1, rail[-1] + 1))
+    )
+    assert 14.0 * rate < r0 and rail[-1] < 19.0 * rate
+    assert 1.0 * rate < island.size + rail.size < 15.0 * rate
+    no_rail = fuse_reference(**{**inputs_on, "p": replace(inputs_on["p"], sliding_rail=False)})
+    assert no_rail.extra["islands"] == [(r0, rail[-1])]
+    np.testing.assert_allclose(no_rail.distance, ref.distance, rtol=0, atol=1e-9)
     assert ref_off.extra["islands"] == []
     # ... and it is one gap with the slide on either side
     assert any(g0 < r0 and r1 < g1 for g0, g1 in ref.extra["gaps"])
@@ -1663,10 +1681,16 @@ def test_a_short_trusted_island_in_a_long_slide_is_bridged(engine):
     z_off = np.diff(np.asarray(res_off.axle_distance_m["a0"]))[island - 1]
     np.testing.assert_allclose(z_off, own_step, rtol=0, atol=1e-9)
 
-    # (d) the bridge over the whole slide is the better estimate of the known distance
+    # (d) the bridge over the whole slide is the better estimate of the known distance;
+    # with island_s = 0 rule 5a already bridges the re-adhesion's later part, so the
+    # island left to rule 5b is short and mends less than both rules together (against
+    # the reference with neither)
     error_on = np.max(np.abs(np.asarray(res.distance_m) - true))
     error_off = np.max(np.abs(np.asarray(res_off.distance_m) - true))
-    assert error_on < 0.5 * error_off, (error_on, error_off)
+    assert error_on < 0.75 * error_off, (error_on, error_off)
+    neither = fuse_reference(**{**inputs_off, "p": replace(inputs_off["p"], sliding_rail=False)})
+    error_neither = np.max(np.abs(neither.distance - true))
+    assert error_on < 0.5 * error_neither, (error_on, error_neither)
     assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
 
 
