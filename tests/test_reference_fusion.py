@@ -1694,6 +1694,89 @@ def test_a_short_trusted_island_in_a_long_slide_is_bridged(engine):
     assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
 
 
+def _braking_on_a_sliding_rail(free_braked: bool):
+    """25 Hz, 24 s: 20 m/s, braking at 1 m/s^2 from 2 s (0.3 s onset) to rest at about 22
+    s. On a low-adhesion patch from 5 s (0.5 s onset) to 15 s (1 s recovery) the two driven
+    axles a1, a2 slide 0.8 and 0.88 m/s below the train, above their gates, and the
+    free-rolling a0 (braked unless ``free_braked`` is false) 0.15 m/s, below its gate. An
+    accelerometer with a 0.03 m/s^2 bias and 0.02 m/s^2 noise. Returns counts, axles, rate,
+    accel, true speed, time."""
+    from slipslide import Axle
+
+    rate = 25.0
+    t = np.arange(round(24 * rate)) / rate
+    accel_true = -1.0 / (1 + np.exp(-(t - 2.0) / 0.3))
+    speed = np.maximum(20.0 + np.cumsum(accel_true) / rate, 0.0)
+    patch = _smooth_window(t, 5.0, 15.0, 0.5, 1.0)
+    wheels = [np.maximum(speed - slide * patch, 0.0) for slide in (0.15, 0.8, 0.88)]
+    rng = np.random.default_rng(5)
+    accel = np.gradient(speed, 1 / rate) + 0.03 + 0.02 * rng.standard_normal(t.size)
+    counts, axles = {}, {}
+    specs = [UNPOWERED, POWERED_1, POWERED_2]
+    for i, (w, (c, ppr, pw)) in enumerate(zip(wheels, specs, strict=True)):
+        counts[f"a{i}"] = pulse_counts(distance(w, rate), c, ppr, phase=0.37 * (i + 1) % 1, start=0)
+        axles[f"a{i}"] = Axle(
+            circumference_m=c,
+            pulses_per_rev=ppr,
+            powered=pw,
+            braked=free_braked or i > 0,
+            name=f"a{i}",
+        )
+    return counts, axles, rate, accel, speed, t
+
+
+def test_braking_on_a_sliding_rail_leaves_the_braked_free_axle_out(engine):
+    """docs/fusion.md Step 3 rule 5a: braking at 1 m/s^2 on a low-adhesion patch, both
+    driven wheels slide 0.8-0.9 m/s (flagged, state 2) and the braked free-rolling a0
+    slides 0.15 m/s, below its gate. With the rule a0 leaves U wherever a driven wheel
+    slides under the braking (the whole patch; also from 1.4 s, where the backward pass
+    holds a1 as drifting, state 2, from the patch back to the braking's onset), and the
+    accelerometer bridges it; without it (the reference's ``sliding_rail = False``) a0 is
+    used and under-reads. Measured max |D - true|: 0.161 m with the rule, 1.41 m without.
+    Declared unbraked, a0 stays used (the rule takes braked axles only): 1.41 m."""
+    vehicle = engine.Vehicle(max_accel_mps2=A_MAX, max_decel_mps2=D_MAX)
+    fs = engine.FusionSettings()
+    counts, axles, rate, accel, speed, t = _braking_on_a_sliding_rail(free_braked=True)
+    names = list(axles)
+    true = distance(speed, rate)
+    res = engine.fuse(counts, axles, rate, accel=accel, vehicle=vehicle, settings=fs)
+    inputs = reference_inputs(counts, axles, rate, accel, vehicle, fs)
+    ref = fuse_reference(**inputs)
+    # (a) the engine (batch) agrees with the reference
+    assert_agrees(res, ref, names)
+    without = fuse_reference(**{**inputs, "p": replace(inputs["p"], sliding_rail=False)})
+
+    # (b) on the patch the driven wheels slide and the rule takes the braked a0 out, in
+    # the engine's output too; without the rule a0 is used there
+    patch = (t > 6.0) & (t < 14.0)
+    assert (ref.extra["pass_state"][1:, patch] == 2).all()
+    assert ref.extra["sliding_rail"][patch].all()
+    assert not np.asarray(res.used["a0"])[patch].any()
+    assert ref.extra["excluded"][0][patch].all()
+    assert without.used[0][patch].all()
+    assert not without.extra["sliding_rail"].any()
+    # not before the braking, nor at the stop
+    assert not ref.extra["sliding_rail"][(t < 1.0) | (t > 16.0)].any()
+
+    # (c) the accelerometer's bridge is the better estimate; the bounds hold
+    error_on = np.max(np.abs(np.asarray(res.distance_m) - true))
+    error_off = np.max(np.abs(without.distance - true))
+    assert error_on < 0.25 * error_off, (error_on, error_off)
+    assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
+
+    # (d) declared unbraked, a0 has no brake to slide under: the rule keeps it used
+    counts, axles, rate, accel, speed, t = _braking_on_a_sliding_rail(free_braked=False)
+    res_u = engine.fuse(counts, axles, rate, accel=accel, vehicle=vehicle, settings=fs)
+    inputs_u = reference_inputs(counts, axles, rate, accel, vehicle, fs)
+    assert inputs_u["braked"] == [False, True, True]
+    ref_u = fuse_reference(**inputs_u)
+    assert_agrees(res_u, ref_u, names)
+    assert (ref_u.extra["pass_state"][1:, patch] == 2).all()
+    assert not ref_u.extra["sliding_rail"].any()
+    assert np.asarray(res_u.used["a0"])[patch].all()
+    np.testing.assert_allclose(np.asarray(res_u.distance_m), without.distance, rtol=0, atol=1e-6)
+
+
 def _emergency_brake_slide():
     """50 Hz, 14 s: 12 m/s, an emergency brake at 1.3 m/s^2 from 1 s (0.4 s onset) to rest
     at about 10.2 s. Every axle, the free-rolling a0 among them, slides 0.5 m/s below the
