@@ -249,27 +249,27 @@ How this reference reads the places where docs/fusion.md leaves a choice
     band-kept ``V(k)``.
     ``Params.agreeing_wheels = False`` (not a setting of the spec) leaves the rule out.
 31. Step 3 rule 5a, braking on a sliding rail (docs/fusion.md fc9f8c7): tested at every
-    sample of a log with an accelerometer whose ``U(k)`` (rule 4's, before rule 5b) is
-    not empty, after rule 4's states and used set and before rule 5b, so the islands are
-    the runs of trusted samples that this rule leaves (a sample it empties is a gap's for
-    5b and below). "Some axle that rolls" runs over every live axle (a dead one of rule 0
-    is not in the file), used or not, whatever ``E_i(k)``: a used axle with ``state_i(k) =
-    2`` counts too (as written; rule 4 gives a candidate of both passes state 0 unless a
-    pass calls it anomalous, so it is rare). ``u_i(k) = v_i(k) / s_i`` with the forward
-    observer and F1's fixed scales, ``>= rolling_speed`` non-strict as written;
-    ``state_i(k)`` is rule 4's (``state^F2`` if F2 calls it anomalous, else ``state^B``),
-    not rule 9's rewritten output states. The mean ``(1/W) sum_{i in U(k)} a_i(k) / s_i``
-    (forward observer, fixed scales) over ``U(k)`` before the rule, ``< -braking_accel``
-    strict. Every axle of ``U(k)`` with ``braked_i`` gets ``E_i(k) = true`` (so rule 8
-    follows the train's ``dD`` for it and rule 9 joins intervals across it); ``U(k)`` is
-    the rest of the old ``U(k)``, rule 3 is not run again (the powered candidates beside a
-    free axle that left do not step in), and with none left the sample is a gap's: rule
-    5b may take it into an island's neighbourhood, rule 6 bridges it, rule 7's creep
-    skips it. Where the rest is not empty, rule 5's means, ``W`` and ``Wb`` (then 0: the
-    rest is unbraked) are over the rest. The rule reads only rule 4's results, so it is
-    tested on each sample alone. ``extra["sliding_rail"]`` marks the samples where it
-    took an axle out; ``Params.sliding_rail = False`` (not a setting of the spec) leaves
-    the rule out.
+    sample of a log with an accelerometer whose ``U(k)`` (rule 4's, before rule 5b) is not
+    empty, after rule 4's states and used set and before rule 5b, so the islands are the
+    runs of trusted samples that this rule leaves (a sample it empties is a gap's for 5b and
+    below). "Some axle that rolls" runs over every live axle (a dead one of rule 0 is not in
+    the file), used or not, whatever ``E_i(k)`` (in effect over the left-out axles: a used
+    axle is a candidate of F2 and of B after rule 4's clearing, and a pass's candidate is
+    never anomalous, Step 2 rule 2, so rule 4 gives it state 0). ``u_i(k) = v_i(k) / s_i``
+    with the forward observer and F1's fixed scales, ``>= rolling_speed`` non-strict as
+    written; ``state_i(k)`` is rule 4's (``state^F2`` if F2 calls it anomalous, else
+    ``state^B``), not rule 9's rewritten output states. The mean ``(1/W) sum_{i in U(k)}
+    a_i(k) / s_i`` (forward observer, fixed scales) over ``U(k)`` before the rule, ``<
+    -braking_accel`` strict. Every axle of ``U(k)`` with ``braked_i`` gets ``E_i(k) = true``
+    (so rule 8 follows the train's ``dD`` for it and rule 9 joins intervals across it);
+    ``U(k)`` is the rest of the old ``U(k)``, rule 3 is not run again (the powered
+    candidates beside a free axle that left do not step in), and with none left the sample
+    is a gap's: to rule 5b a run's empty neighbour, rule 6 bridges it, rule 7's creep
+    skips it. Where the rest is not empty, rule 5's means, ``W`` and ``Wb`` (then
+    0: the rest is unbraked) are over the rest. The rule reads only rule 4's results, so it
+    is tested on each sample alone. ``extra["sliding_rail"]`` marks the samples where it
+    took an axle out; ``Params.sliding_rail = False`` (not a setting of the spec) leaves the
+    rule out.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
