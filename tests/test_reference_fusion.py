@@ -1645,6 +1645,15 @@ def test_a_short_trusted_island_in_a_long_slide_is_bridged(engine):
     assert no_rail.extra["islands"] == [(r0, rail[-1])]
     np.testing.assert_allclose(no_rail.distance, ref.distance, rtol=0, atol=1e-9)
     assert ref_off.extra["islands"] == []
+    # rule 5a runs before rule 5b: with island_s = 1 s (25 samples) the whole run (71) is
+    # no island, the part rule 5a leaves (16) is one, and the engine joins it too
+    fs_1 = engine.FusionSettings(island_s=1.0)
+    res_1 = engine.fuse(counts, axles, rate, accel=accel, vehicle=vehicle, settings=fs_1)
+    ref_1 = fuse_reference(**reference_inputs(counts, axles, rate, accel, vehicle, fs_1))
+    assert_agrees(res_1, ref_1, names)
+    assert island.size < round(1.0 * rate) <= island.size + rail.size
+    assert ref_1.extra["islands"] == [(r0, r1)]
+    assert not np.asarray(res_1.used["a0"])[island].any()
     # ... and it is one gap with the slide on either side
     assert any(g0 < r0 and r1 < g1 for g0, g1 in ref.extra["gaps"])
 
