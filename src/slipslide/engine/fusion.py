@@ -504,7 +504,7 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
             for i in range(n):
                 r = ax[i]
                 r.e = r.u - P_pred
-    if p.has_accel != p.has_free:  # no accelerometer with free axles, or one with driven only
+    if p.has_accel or p.has_free:  # not without an accelerometer on driven axles only
         P_pred = braking_witness(tr, ax, p, P_pred, A_pred)
     n_used = 0
     sum_used = 0.0
@@ -558,12 +558,12 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def braking_witness(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
-    """Step 2 rule 2, the braking witness (no accelerometer and free-rolling axles, or
-    an accelerometer and driven axles only): while the train brakes, every driven wheel
-    outrunning the free-rolling reference (or a coast) by more than a gate for
-    ``readmit_s`` (``tr.h``), then together and none spinning up, says the reference
-    slides or the coast is low (no wheel turns faster than a braking train); the
-    prediction moves to the slowest driven wheel. Returns the prediction in force."""
+    """Step 2 rule 2, the braking witness (but not without an accelerometer on driven
+    axles only): while the train brakes, every driven wheel outrunning the free-rolling
+    reference (or a coast) by more than a gate for ``readmit_s`` (``tr.h``), then
+    together and none spinning up, says the reference slides or the coast is low (no
+    wheel turns faster than a braking train); the prediction moves to the slowest driven
+    wheel. Returns the prediction in force."""
     n = ax.shape[0]
     reference = tr.W == 0  # a coast (U(k-1) empty), or U(k-1) holds a free-rolling axle
     n_powered = 0
