@@ -153,15 +153,19 @@ How this reference reads the places where docs/fusion.md leaves a choice
     ``extra["braking_gaps"]`` lists those gaps; ``extra["bridge"]`` (the gap formula),
     ``extra["wheel_clamped"]`` (after the wheel clamps and the lift, before the rate
     clamp) and ``extra["chord"]`` (braking gaps only) are NaN elsewhere.
-27. Step 2 rule 2, the braking witness (docs/fusion.md c1ea29e): tested on every sample
-    of every pass (Step 3's F1, F2 and B as well as the causal filter alone: the spec
-    scopes it by the log, not by the pass) of a log either without an accelerometer with
-    an unpowered and a powered axle, or with an accelerometer and driven axles only
-    (``has_free`` false, so every axle is powered); otherwise ``h`` stays 0 (an
-    accelerometer with a free-rolling axle, or driven axles only without one). With an
-    accelerometer on driven axles only ``U(k-1)`` never holds an unpowered axle, so only a
-    coast (``U(k-1)`` empty) counts, and the ``Ap`` it sets is read by nothing (rule 1
-    takes the accelerometer; as in reading 28). It is tested
+27. Step 2 rule 2, the braking witness (docs/fusion.md c1ea29e, 23a9558): tested on every
+    sample of every pass (Step 3's F1, F2 and B as well as the causal filter alone: the
+    spec scopes it by the log, not by the pass) of a log with at least one powered axle,
+    except one without an accelerometer on driven axles only (``has_free`` false): so
+    without an accelerometer with an unpowered and a powered axle, and with one whenever
+    some axle is powered (driven axles only, or free-rolling ones too); otherwise ``h``
+    stays 0 (no powered axle, or driven axles only without an accelerometer). "At least
+    one powered axle" is over the live axles, as ``has_free`` (rule 0 took the dead ones
+    out). With an accelerometer on driven axles only ``U(k-1)`` never holds an unpowered
+    axle, so only a coast (``U(k-1)`` empty) counts; with an accelerometer and
+    ``has_free`` both count, a free-rolling reference in ``U(k-1)`` or the accelerometer's
+    coast. With an accelerometer the ``Ap`` it sets is read by nothing (rule 1 takes the
+    accelerometer; as in reading 28). It is tested
     after the at-rest rule and the common-mode branch (its ``e_i`` and ``P_pred``) and
     before the per-axle tests, which then read its ``P_pred``, ``e_i``, ``m_i`` and
     ``agree_i`` on the same sample (``fast_i``, ``c_i``, the drift mean, ``dgate_i``), as
@@ -645,13 +649,12 @@ def causal_filter(
                 common_modes += 1
                 if driven_slower:
                     driven_slower_fired += 1
-        # braking witness (without an accelerometer and with a free-rolling axle, or with
-        # one on driven axles only): every driven wheel outrunning a free-rolling reference
-        # or a coast by more than a gate while the prediction brakes, for readmit_n
-        # samples, and then, at the firing sample only, the driven wheels together and
-        # none spinning up: the reference slides, or the coast runs below the train
-        # (reading 27)
-        witness_runs = (not has_accel and has_free) or (has_accel and not has_free)
+        # braking witness (at least one powered axle; not without an accelerometer on
+        # driven axles only): every driven wheel outrunning a free-rolling reference or a
+        # coast by more than a gate while the prediction brakes, for readmit_n samples,
+        # and then, at the firing sample only, the driven wheels together and none
+        # spinning up: the reference slides, or the coast runs below the train (reading 27)
+        witness_runs = has_accel or has_free
         if p.braking_witness and witness_runs and driven:
             if (
                 (not U_prev or holds_unpowered(U_prev))
