@@ -1562,6 +1562,73 @@ def test_the_braking_witness_takes_back_a_driven_wheel_above_a_drifted_coast(
         assert ref.extra["f2"].extra["witnesses"] > 0
 
 
+def _free_axles_lock_under_an_emergency_brake() -> tuple[Log, np.ndarray]:
+    """50 Hz, 26 s, an accelerometer, two driven axles (a0, a1) and two braked free-rolling
+    ones (a2, a3): 16 m/s, an emergency brake at 0.8 m/s^2 from 2 s to rest at about 22 s
+    (2 s eased steps). The driven wheels roll with the train; a2 slides deeper from 5 s and
+    is locked from 7 s (its slide the square of the time since 5 s over 2 s), a3 the same
+    0.5 s later. The accelerometer reads 0.03 m/s^2 of bias, 0.02 m/s^2 of noise and, from
+    5 s (a 1 s ramp), 0.08 m/s^2 more braking than the train: an offset the bias has not
+    learnt (a grade change, the body pitching), so a coast on it drifts below the train.
+    Returns the log (the engine's form, 16-bit counters) and the true distance."""
+    rate = 50.0
+    t, speed = eased_braking(rate, 26.0, 2.0, 22.0, 0.8)
+    speed = np.maximum(speed - 4.0, 0.0)  # from 16 m/s, at rest from about 22 s
+    n = t.size
+    rng = np.random.default_rng(7)
+    offset = 0.08 * _smooth_window(t, 5.0, t[-1] + 2.0, 1.0, 1.0)
+    accel = np.gradient(speed, 1 / rate) + 0.03 + 0.02 * rng.standard_normal(n) - offset
+    counts, axles = {}, {}
+    specs = [(POWERED_1, None), (POWERED_2, None), (UNPOWERED, 5.0), (UNPOWERED, 5.5)]
+    for i, ((c, ppr, pw), lock) in enumerate(specs):
+        wheel = speed
+        if lock is not None:
+            wheel = speed * (1 - np.clip((t - lock) / 2.0, 0.0, 1.0) ** 2)
+        counts[f"a{i}"] = pulse_counts(
+            distance(wheel, rate), c, ppr, phase=0.37 * (i + 1) % 1, start=0
+        )
+        axles[f"a{i}"] = (c, ppr, 16, pw, True)
+    log = Log(counts=counts, axles=axles, rate=rate, accel=accel, a_max=A_MAX, d_max=D_MAX)
+    return log, distance(speed, rate)
+
+
+@SMOOTH_AND_CAUSAL
+def test_the_braking_witness_takes_back_driven_wheels_above_a_coast_as_the_wagons_lock(
+    engine: ModuleType, smooth: bool
+) -> None:
+    """docs/fusion.md Step 2 rule 2, the braking witness with an accelerometer and
+    free-rolling axles (23a9558): under an emergency brake both free-rolling wheels lock;
+    the driven wheels stand in (pulling the tracker only weakly) while the accelerometer's
+    unlearnt offset takes the prediction down, until they are a gate above it and left out
+    (12.1 s): the coast then runs below the driven wheels, which roll with the train, and
+    rule 2b's relock refuses them. The witness takes them back after ``readmit_s`` of
+    braking. Measured (reference): causal end 0.86 m short with the witness (it fires
+    once; the coast 12.1-13.5 s, 0.35-0.42 m/s below the train), 5.98 m short without it
+    (``Params.braking_witness`` False, as the spec read before 23a9558: the coast to
+    20.7 s, 0.78 m/s below at the end); bounds hold both ways. Smoothed 1.39 m over with
+    it, 0.83 m without (the witness fires in F2 too; Step 3 bridges the braking from both
+    ends, and the witness is no help there), bounds holding. The effect needs the offset
+    unlearnt: with it from the start (``b = f(0)`` takes it in) nothing coasts, the witness
+    does not fire and the causal end is 0.32 m short either way; from the brake's onset at
+    2 s the coast begins later (16.1 s), 0.82 m short with the witness, 2.49 m without."""
+    log, true = _free_axles_lock_under_an_emergency_brake()
+    res, ref = _compare(engine, log, smooth=smooth)
+    axles, vehicle, fs = engine_inputs(engine, log)
+    inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
+    without = reference_once(
+        **{**inputs, "p": replace(inputs["p"], braking_witness=False)}, smooth=smooth
+    )
+    assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
+    if not smooth:
+        assert ref.extra["witnesses"] > 0 and without.extra["witnesses"] == 0
+        error = abs(ref.distance[-1] - true[-1])
+        error_without = abs(without.distance[-1] - true[-1])
+        assert error < 0.3 * error_without, (error, error_without)
+        _streaming_agrees(engine, log)
+    else:
+        assert ref.extra["f2"].extra["witnesses"] > 0
+
+
 def _smooth_window(t: np.ndarray, t0: float, t1: float, ramp_in: float, ramp_out: float):
     """1 on [t0 + ramp_in, t1 - ramp_out], 0 outside [t0, t1], smoothstep ramps between."""
 
