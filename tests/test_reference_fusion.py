@@ -1545,6 +1545,15 @@ def test_the_braking_witness_takes_back_a_driven_wheel_above_a_drifted_coast(
     offset from 7 s or an offset of 0.08 m/s^2 let the wheel back within a gate, the
     witness does not fire and with or without it the end is 0.61, 0.26, 0.89 m short."""
     log, true = _one_driven_wheel_slips_under_a_drifting_accelerometer()
+    _the_witness_mends_the_causal_coast(engine, log, true, smooth, 0.7)
+
+
+def _the_witness_mends_the_causal_coast(
+    engine: Any, log: Log, true: np.ndarray, smooth: bool, ratio: float
+) -> None:
+    """Engine and reference agree on ``log``, the bounds hold the ``true`` distance, and
+    the braking witness fires in the causal run (and in the smoother's F2), leaving the
+    causal end error below ``ratio`` times the reference's without it."""
     res, ref = _compare(engine, log, smooth=smooth)
     axles, vehicle, fs = engine_inputs(engine, log)
     inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
@@ -1556,7 +1565,7 @@ def test_the_braking_witness_takes_back_a_driven_wheel_above_a_drifted_coast(
         assert ref.extra["witnesses"] > 0 and without.extra["witnesses"] == 0
         error = abs(ref.distance[-1] - true[-1])
         error_without = abs(without.distance[-1] - true[-1])
-        assert error < 0.7 * error_without, (error, error_without)
+        assert error < ratio * error_without, (error, error_without)
         _streaming_agrees(engine, log)
     else:
         assert ref.extra["f2"].extra["witnesses"] > 0
@@ -1612,21 +1621,7 @@ def test_the_braking_witness_takes_back_driven_wheels_above_a_coast_as_the_wagon
     does not fire and the causal end is 0.32 m short either way; from the brake's onset at
     2 s the coast begins later (16.1 s), 0.82 m short with the witness, 2.49 m without."""
     log, true = _free_axles_lock_under_an_emergency_brake()
-    res, ref = _compare(engine, log, smooth=smooth)
-    axles, vehicle, fs = engine_inputs(engine, log)
-    inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
-    without = reference_once(
-        **{**inputs, "p": replace(inputs["p"], braking_witness=False)}, smooth=smooth
-    )
-    assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
-    if not smooth:
-        assert ref.extra["witnesses"] > 0 and without.extra["witnesses"] == 0
-        error = abs(ref.distance[-1] - true[-1])
-        error_without = abs(without.distance[-1] - true[-1])
-        assert error < 0.3 * error_without, (error, error_without)
-        _streaming_agrees(engine, log)
-    else:
-        assert ref.extra["f2"].extra["witnesses"] > 0
+    _the_witness_mends_the_causal_coast(engine, log, true, smooth, 0.3)
 
 
 def _smooth_window(t: np.ndarray, t0: float, t1: float, ramp_in: float, ramp_out: float):
