@@ -198,10 +198,11 @@ class FusionSettings:
         unit="m/s^2",
         minimum=0.0,
         maximum=50.0,
-        doc="without an accelerometer, the train slowing faster than this brakes, and no "
-        "wheel outruns a braking train: every driven wheel outrunning the free-rolling "
-        "reference for readmit_s takes over from it, and a bridged span is not below both "
-        "its fastest wheel and the straight line between its ends",
+        doc="the train slowing faster than this brakes, and no wheel outruns a braking "
+        "train: every driven wheel outrunning the free-rolling reference or a coast for "
+        "readmit_s takes over from it (but without an accelerometer on driven axles only), "
+        "and without an accelerometer a bridged span is not below both its fastest wheel "
+        "and the straight line between its ends",
     )
     island_s: float = setting(
         15.0,
