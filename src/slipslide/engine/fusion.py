@@ -1148,12 +1148,14 @@ def trusted_samples(
             # 5a. braking on a sliding rail: while a rolling wheel slides and the used ones
             # brake, the braked ones among them slide too, below the gates
             any_slide = False
-            sa = 0.0
             for i in range(n):
-                rolling = obs[i].v / s[i] >= p.rolling_speed
-                any_slide = any_slide or (state[i, k] == SLIDE and rolling)
-                if used[i, k]:
-                    sa += obs[i].a / s[i]
+                if state[i, k] == SLIDE and obs[i].v / s[i] >= p.rolling_speed:
+                    any_slide = True
+            sa = 0.0  # the used axles' mean acceleration, read only where a wheel slides
+            if any_slide:
+                for i in range(n):
+                    if used[i, k]:
+                        sa += obs[i].a / s[i]
             if any_slide and sa / W < -p.braking_accel:
                 W = 0
                 Wb = 0
@@ -1305,23 +1307,10 @@ def bridge_gaps(
         # with an accelerometer and free-rolling axles, wheels that agree with each other
         # throughout, at speeds the train can reach from the gap's ends, are right and
         # the accelerometer's bridge wrong (a grade it has not learnt)
-        agreeing = p.has_accel and p.has_free and n >= 2 and not whole
+        agreeing = (p.has_accel and p.has_free and n >= 2 and not whole) and wheels_agree(
+            V, A, g0, g1, p, q_gate
+        )
         apart = 0.0  # the accelerometer's bridge less the wheels' so far, m
-        up = p.a_max + p.accel_margin
-        down = p.d_max + p.accel_margin
-        for j in range(g0, g1 + 1 if agreeing else g0):
-            mid = (V[j] + A[j]) / 2.0
-            tol = p.speed_gate + p.speed_gate_ratio * V[j] + q_gate
-            ok = A[j] - V[j] <= tol
-            if g0 > 0:
-                tau = (j - ka) * T
-                ok = ok and V[ka] - tol - down * tau <= mid <= V[ka] + tol + up * tau
-            if g1 < N - 1:
-                rest = (kb - j) * T
-                ok = ok and V[kb] - tol - up * rest <= mid <= V[kb] + tol + down * rest
-            if not ok:
-                agreeing = False
-                break
         for j in range(g0, g1 + 1):
             lo_u = V[j]  # the slowest and the fastest wheel (trusted_samples)
             hi_u = A[j]
@@ -1354,10 +1343,10 @@ def bridge_gaps(
                 all_slide = all_slide and state[i, j] == SLIDE
             if agreeing:  # the bridge kept inside the wheels' band; the bounds keep the
                 # gap's widths and the bridge's reading (its distance from the band)
-                mid = clamp(bridged, lo_u, hi_u)
-                apart += T * (bridged - mid)
+                kept = clamp(bridged, lo_u, hi_u)
+                apart += T * (bridged - kept)
                 open_w[j] += abs(apart)
-                bridged = mid
+                bridged = kept
             elif braking:
                 # no wheel outruns a braking train: its "slips" are a slide recovering, and
                 # a wheel above the Hermite's dip below the chord says the dip is wrong
@@ -1386,6 +1375,35 @@ def bridge_gaps(
             add_c[kb] += w_start + abs(apart)
         elif not (whole or at_end):
             add_c[kb] += e * L + p.a_unc * L * L / 4.0 + abs(apart)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def wheels_agree(V: NDArray, A: NDArray, g0: int, g1: int, p: Any, q_gate: float) -> bool:
+    """Step 3, rule 6's agreeing wheels: at every sample of the gap ``g0 .. g1`` the
+    slowest and the fastest wheel (``V``, ``A`` there, :func:`trusted_samples`) within
+    ``tol`` of each other (``q_gate`` the smallest pulse term of the speed gates), their
+    midrange a speed the train can reach from the trusted samples beside the gap (``V``
+    there) within its limits and ``accel_margin``."""
+    N = V.size
+    T = p.T
+    ka = g0 - 1
+    kb = g1 + 1
+    up = p.a_max + p.accel_margin
+    down = p.d_max + p.accel_margin
+    for j in range(g0, g1 + 1):
+        mid = (V[j] + A[j]) / 2.0
+        tol = p.speed_gate + p.speed_gate_ratio * V[j] + q_gate
+        if A[j] - V[j] > tol:
+            return False
+        if g0 > 0:
+            tau = (j - ka) * T
+            if not V[ka] - tol - down * tau <= mid <= V[ka] + tol + up * tau:
+                return False
+        if g1 < N - 1:
+            rest = (kb - j) * T
+            if not V[kb] - tol - up * rest <= mid <= V[kb] + tol + down * rest:
+                return False
+    return True
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
