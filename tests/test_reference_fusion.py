@@ -773,6 +773,13 @@ class Log(dict):
         )
 
 
+def _switched(inputs: dict, **switches: bool) -> dict:
+    """``reference_inputs``'s ``inputs`` with some of the reference's non-spec switches
+    (``Params.braking_witness``, ``agreeing_wheels``, ``sliding_rail``) set, to show what a
+    rule mends."""
+    return {**inputs, "p": replace(inputs["p"], **switches)}
+
+
 def engine_inputs(engine, log, settings=None):
     from slipslide import Axle
 
@@ -1434,9 +1441,7 @@ def test_the_engine_agrees_on_a_braking_witness(engine: ModuleType, smooth: bool
     inputs = reference_inputs(counts, axles, rate, None, vehicle, fs)
     ref = reference_once(**inputs, smooth=smooth)
     assert_agrees(res, ref, list(axles))
-    without = reference_once(
-        **{**inputs, "p": replace(inputs["p"], braking_witness=False)}, smooth=smooth
-    )
+    without = reference_once(**_switched(inputs, braking_witness=False), smooth=smooth)
     if not smooth:
         assert ref.extra["witnesses"] >= 1 and without.extra["witnesses"] == 0
     # the rule fired: the driven a0 is used over the slide (a1 more than 10 % deep)
@@ -1482,9 +1487,7 @@ def test_the_engine_agrees_on_a_braking_witness_that_waits_on_the_speeds(
     ref = reference_once(**inputs, smooth=smooth)
     assert_agrees(res, ref, list(axles))
     true = run.distance_m[:n]
-    without = reference_once(
-        **{**inputs, "p": replace(inputs["p"], braking_witness=False)}, smooth=smooth
-    )
+    without = reference_once(**_switched(inputs, braking_witness=False), smooth=smooth)
     inside = np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
     assert inside
     if not smooth:
@@ -1557,9 +1560,7 @@ def _the_witness_mends_the_causal_coast(
     res, ref = _compare(engine, log, smooth=smooth)
     axles, vehicle, fs = engine_inputs(engine, log)
     inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
-    without = reference_once(
-        **{**inputs, "p": replace(inputs["p"], braking_witness=False)}, smooth=smooth
-    )
+    without = reference_once(**_switched(inputs, braking_witness=False), smooth=smooth)
     assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
     if not smooth:
         assert ref.extra["witnesses"] > 0 and without.extra["witnesses"] == 0
@@ -1703,7 +1704,7 @@ def test_a_short_trusted_island_in_a_long_slide_is_bridged(engine):
     )
     assert 14.0 * rate < r0 and rail[-1] < 19.0 * rate
     assert 1.0 * rate < island.size + rail.size < 15.0 * rate
-    no_rail = fuse_reference(**{**inputs_on, "p": replace(inputs_on["p"], sliding_rail=False)})
+    no_rail = fuse_reference(**_switched(inputs_on, sliding_rail=False))
     assert no_rail.extra["islands"] == [(r0, rail[-1])]
     np.testing.assert_allclose(no_rail.distance, ref.distance, rtol=0, atol=1e-9)
     assert ref_off.extra["islands"] == []
@@ -1759,7 +1760,7 @@ def test_a_short_trusted_island_in_a_long_slide_is_bridged(engine):
     error_on = np.max(np.abs(np.asarray(res.distance_m) - true))
     error_off = np.max(np.abs(np.asarray(res_off.distance_m) - true))
     assert error_on < 0.75 * error_off, (error_on, error_off)
-    neither = fuse_reference(**{**inputs_off, "p": replace(inputs_off["p"], sliding_rail=False)})
+    neither = fuse_reference(**_switched(inputs_off, sliding_rail=False))
     error_neither = np.max(np.abs(neither.distance - true))
     assert error_on < 0.5 * error_neither, (error_on, error_neither)
     assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
@@ -1815,7 +1816,7 @@ def test_braking_on_a_sliding_rail_leaves_the_braked_free_axle_out(engine):
     ref = fuse_reference(**inputs)
     # (a) the engine (batch) agrees with the reference
     assert_agrees(res, ref, names)
-    without = fuse_reference(**{**inputs, "p": replace(inputs["p"], sliding_rail=False)})
+    without = fuse_reference(**_switched(inputs, sliding_rail=False))
 
     # (b) on the patch the driven wheels slide and the rule takes the braked a0 out, in
     # the engine's output too; without the rule a0 is used there
@@ -1917,9 +1918,7 @@ def test_a_bridge_takes_its_end_speeds_from_before_the_detector_lag(engine):
         assert np.all(spec.extra["band_lo"][g0 : g1 + 1] <= bridged), anchor_s
         assert np.all(bridged <= spec.extra["band_hi"][g0 : g1 + 1]), anchor_s
         assert np.all(spec.lo <= true) and np.all(true <= spec.hi), anchor_s
-        runs[anchor_s] = fuse_reference(
-            **{**inputs, "p": replace(inputs["p"], agreeing_wheels=False)}
-        )
+        runs[anchor_s] = fuse_reference(**_switched(inputs, agreeing_wheels=False))
         assert runs[anchor_s].extra["agreeing_gaps"] == []
     ref, ref_off = runs[2.0], runs[0.0]
 
@@ -1993,7 +1992,7 @@ def test_agreeing_wheels_bridge_a_grade_change_under_braking(engine: ModuleType)
     res, ref = _compare(engine, log, smooth=True)
     axles, vehicle, fs = engine_inputs(engine, log)
     inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
-    without = reference_once(**{**inputs, "p": replace(inputs["p"], agreeing_wheels=False)})
+    without = reference_once(**_switched(inputs, agreeing_wheels=False))
     rate = log["rate"]
     # one gap inside the braking and the grade change, every axle left out and flagged
     assert len(ref.extra["gaps"]) == 1 and ref.extra["agreeing_gaps"] == ref.extra["gaps"]
@@ -2052,7 +2051,7 @@ def test_wheels_sliding_by_their_own_amounts_are_not_agreeing_wheels(engine: Mod
     res, ref = _compare(engine, log, smooth=True)
     axles, vehicle, fs = engine_inputs(engine, log)
     inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
-    without = reference_once(**{**inputs, "p": replace(inputs["p"], agreeing_wheels=False)})
+    without = reference_once(**_switched(inputs, agreeing_wheels=False))
     assert ref.extra["gaps"] and ref.extra["agreeing_gaps"] == []
     assert np.isnan(ref.extra["band_lo"]).all() and np.isnan(ref.extra["band_hi"]).all()
     np.testing.assert_array_equal(ref.distance, without.distance)
