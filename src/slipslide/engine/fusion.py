@@ -418,6 +418,11 @@ def filter_init(tr: Any, ax: Any, p: Any, f: float) -> None:
     set_bounds(tr, p)
 
 
+#: Step 2 rule 2's free-rolling common mode: how far below its gate, in gates, a
+#: free-rolling wheel may be and still have drifted there with the prediction
+FREE_DEPTH_GATES = 2.0
+
+
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
     """Step 2, rule 2: each axle's speed against the tracker's prediction (after the
@@ -460,11 +465,30 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
         n_free_all = 0
         sum_free_all = 0.0
         within = True
+        # the free-rolling axles alone (with an accelerometer and >= 2 of them)
+        f_neg = 0
+        f_max_e = -np.inf
+        f_min_u = np.inf
+        f_max_u = -np.inf
+        f_min_gate = np.inf
+        f_max_g = -np.inf
+        f_sum_g = 0.0
+        f_within = True
         for i in range(n):
             r = ax[i]
             if r.unpowered:
                 n_free_all += 1
                 sum_free_all += r.u
+                if r.e < -r.gate:
+                    f_neg += 1
+                f_max_e = max(f_max_e, r.e)
+                f_min_u = min(f_min_u, r.u)
+                f_max_u = max(f_max_u, r.u)
+                f_min_gate = min(f_min_gate, r.gate)
+                f_max_g = max(f_max_g, p.time_sign * r.g)
+                f_sum_g += r.g
+                if r.g < -p.d_max or r.g > p.a_max or r.e < -FREE_DEPTH_GATES * r.gate:
+                    f_within = False
             if r.e > r.gate:
                 pos += 1
             elif r.e < -r.gate:
@@ -504,6 +528,26 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
             for i in range(n):
                 r = ax[i]
                 r.e = r.u - P_pred
+        elif p.has_accel and n_free_all >= 2:
+            # every free-rolling axle slower, whatever the driven ones do (they may slip):
+            # as above, a free wheel slides only under braking; drifted past its gate by
+            # a grade the bias lags, not dropped through it (a sensor or a bogie that
+            # stops), none standing, within the vehicle's limits
+            ahead = p.time_sign * A_pred
+            if (
+                f_neg > 0
+                and f_max_e < 0.0
+                and ahead >= 0.0
+                and f_max_g <= ahead
+                and f_max_u - f_min_u <= f_min_gate
+                and f_within
+                and not (f_min_u < p.standing_speed and max_u > p.rolling_speed)
+            ):
+                P_pred = sum_free_all / n_free_all
+                tr.Ap = f_sum_g / n_free_all
+                for i in range(n):
+                    r = ax[i]
+                    r.e = r.u - P_pred
     if p.has_accel or p.has_free:  # not without an accelerometer on driven axles only
         P_pred = braking_witness(tr, ax, p, P_pred, A_pred)
     n_used = 0
