@@ -274,6 +274,30 @@ How this reference reads the places where docs/fusion.md leaves a choice
     is tested on each sample alone. ``extra["sliding_rail"]`` marks the samples where it
     took an axle out; ``Params.sliding_rail = False`` (not a setting of the spec) leaves the
     rule out.
+32. Step 2 rule 2, the free-rolling common mode (docs/fusion.md 830df2e): tested on every
+    sample of every pass (the causal filter alone and Step 3's F1, F2 and B: the spec
+    scopes it by the log, "with an accelerometer and at least 2 unpowered axles", and its
+    ``tau`` is reading 22's, -1 in B) of a log with an accelerometer and at least 2
+    unpowered axles, over the live axles (a dead one of rule 0 is not in the file). It is
+    tested after the at-rest rule and the common-mode branch, and only where that branch
+    did not fire on this sample ("did not move the prediction" is read as "did not
+    fire": a firing always sets ``P_pred``, even to the value it had), and before the
+    braking witness, which then reads its ``P_pred`` and ``e_i`` (as do the per-axle tests,
+    rule 2b, rule 5's tracker and rule 6's ``V = P_pred``, as after any common mode). Its
+    conditions are over the unpowered axles only but where written otherwise: at least one
+    ``e_i < -gate_i`` (strict), every ``e_i < 0`` (strict) and ``e_i >= -2 gate_i``
+    (non-strict), ``tau A_pred >= 0`` with rule 1's clamped ``A_pred`` (reading 25), every
+    ``tau g_i <= tau A_pred``, ``max u_i - min u_i <= min gate_i``, every ``g_i`` in
+    ``[-d_max, a_max]`` (non-strict, as written), and none has ``u_i < standing_speed``
+    while ``max_j u_j > rolling_speed`` with ``max_j`` over every axle (strict both, as
+    ``standing_i``), with the ``e_i`` of rule 2 after the at-rest rule. Firing:
+    ``P_pred`` and ``Ap`` the means of ``u_i`` and ``g_i`` over the unpowered axles (``Ap``
+    is then read by nothing: with an accelerometer rule 1 does not use it), ``e_i = u_i -
+    P_pred`` for every axle, the gates kept; nothing else (``h``, ``h_c``, ``m_i``,
+    ``agree_i``) changes. With every axle unpowered it never fires (the common mode above
+    fires wherever it would). ``extra["free_common_modes"]`` counts its firings (not in
+    ``extra["common_modes"]``); ``Params.free_common_mode = False`` (not a setting of the
+    spec) leaves the rule out.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -345,6 +369,9 @@ class Params:
     #: not a setting of the spec: False leaves Step 3 rule 5a's braking on a sliding rail
     #: out (as the spec read before fc9f8c7), to show what the rule mends
     sliding_rail: bool = True
+    #: not a setting of the spec: False leaves Step 2 rule 2's free-rolling common mode out
+    #: (as the spec read before 830df2e), to show what the rule mends
+    free_common_mode: bool = True
 
 
 @dataclass
@@ -525,6 +552,7 @@ def causal_filter(
     )
     has_free = not all(powered)
     driven = [i for i in range(n_axles) if powered[i]]  # the powered axles
+    free = [i for i in range(n_axles) if not powered[i]]  # the unpowered axles
     adaptive = fixed_scales is None
     s = [1.0] * n_axles if adaptive else [float(x) for x in fixed_scales]
     axles = range(n_axles)
@@ -560,6 +588,7 @@ def causal_filter(
     held = 0  # samples with h >= readmit_n whose firing conditions failed (extra["witness_held"])
     common_modes = 0  # how often rule 2's common mode fired (extra["common_modes"])
     driven_slower_fired = 0  # ... of them with an accelerometer on driven axles only
+    free_common_modes = 0  # how often the free-rolling common mode fired (reading 32)
     v_c = 0.0
     C_lo = 0.0  # the bounds' permanent widening below D
     C_hi = 0.0  # ... and above it
@@ -612,6 +641,7 @@ def causal_filter(
             for i in axles
         ]
         fast = [abs(e[i]) > gate[i] for i in axles]
+        moved = False  # whether the common mode moved the prediction on this sample
         # common mode: the whole train changed its motion. Without an accelerometer both
         # sides; with one and a free-rolling axle both sides; with one on driven axles
         # only, in the causal filter alone (not Step 3's passes), the slower side only
@@ -647,8 +677,28 @@ def causal_filter(
                     P_pred = mean(u[i] for i in axles if not powered[i])
                 e = [u[i] - P_pred for i in axles]  # the gates keep their values
                 common_modes += 1
+                moved = True
                 if driven_slower:
                     driven_slower_fired += 1
+        # free-rolling common mode (reading 32): with an accelerometer and >= 2 unpowered
+        # axles, where the common mode above did not move the prediction, the every-axle-
+        # slower case for the free-rolling wheels alone, whatever the driven ones do, and
+        # only within two gates (a stopped sensor or bogie drops through them)
+        if p.free_common_mode and has_accel and len(free) >= 2 and not moved:
+            rolls_any = max(u) > p.rolling_speed  # over all axles
+            if (
+                any(e[i] < -gate[i] for i in free)
+                and all(e[i] < 0 and e[i] >= -2 * gate[i] for i in free)
+                and tau * A_pred >= 0
+                and all(tau * g[i] <= tau * A_pred for i in free)
+                and max(u[i] for i in free) - min(u[i] for i in free) <= min(gate[i] for i in free)
+                and all(-d_max <= g[i] <= a_max for i in free)
+                and not any(u[i] < p.standing_speed and rolls_any for i in free)
+            ):
+                P_pred = mean(u[i] for i in free)
+                Ap = mean(g[i] for i in free)
+                e = [u[i] - P_pred for i in axles]  # the gates keep their values
+                free_common_modes += 1
         # braking witness (at least one powered axle; not without an accelerometer on
         # driven axles only): every driven wheel outrunning a free-rolling reference or a
         # coast by more than a gate while the prediction brakes, for readmit_n samples,
@@ -879,6 +929,7 @@ def causal_filter(
             "witness_held": held,
             "common_modes": common_modes,
             "driven_slower": driven_slower_fired,
+            "free_common_modes": free_common_modes,
             "why": np.array(rows_why, dtype=np.int8).T,
             "e": np.array(rows_e).T,
             "gate": np.array(rows_gate).T,

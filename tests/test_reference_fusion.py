@@ -2056,3 +2056,185 @@ def test_wheels_sliding_by_their_own_amounts_are_not_agreeing_wheels(engine: Mod
     assert np.isnan(ref.extra["band_lo"]).all() and np.isnan(ref.extra["band_hi"]).all()
     np.testing.assert_array_equal(ref.distance, without.distance)
     assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
+
+
+def _free_common_modes(ref: Output) -> dict[str, int]:
+    """How often Step 2 rule 2's free-rolling common mode fired, per pass (the causal
+    filter alone: ``causal``; the smoother: ``f1``, ``f2``, ``backward``)."""
+    if "f1" not in ref.extra:
+        return {"causal": ref.extra["free_common_modes"]}
+    return {name: ref.extra[name].extra["free_common_modes"] for name in ("f1", "f2", "backward")}
+
+
+def _four_axles_cruising(
+    rate: float,
+    seed: int,
+    wheel: Any,
+    accel_extra: Any = None,
+    counts_of: Any = None,
+) -> tuple[Log, np.ndarray]:
+    """50 Hz, 24 s: from rest, 0.8 m/s^2 from 2 s to 12 s (2 s eased steps), then a cruise
+    at 8 m/s, on two free-rolling axles and two driven ones (60 pulses per revolution,
+    16-bit counters). ``wheel(i, pw, speed, n)`` gives axle ``i``'s wheel speed,
+    ``accel_extra(t)`` what the accelerometer reads beyond the truth, 0.03 m/s^2 of bias
+    and 0.02 m/s^2 of noise, ``counts_of(i, pw, counts)`` may rewrite a counter. Returns
+    the log and the true distance."""
+    speed = speed_profile([(2.0, 0.0), (10.0, 0.8), (12.0, 0.0)], rate=rate)
+    n = speed.size
+    t = np.arange(n) / rate
+    rng = np.random.default_rng(seed)
+    accel = np.gradient(speed, 1 / rate) + 0.03 + 0.02 * rng.standard_normal(n)
+    if accel_extra is not None:
+        accel = accel + accel_extra(t)
+    counts, axles = {}, {}
+    for i, (c, ppr, pw) in enumerate([UNPOWERED, (2.9950, 60, False), POWERED_1, POWERED_2]):
+        rolled = distance(wheel(i, pw, speed, n), rate)
+        cnt = pulse_counts(rolled, c, ppr, phase=0.37 * (i + 1) % 1, start=0)
+        counts[f"a{i}"] = cnt if counts_of is None else counts_of(i, pw, cnt)
+        axles[f"a{i}"] = (c, ppr, 16, pw, True)
+    log = Log(counts=counts, axles=axles, rate=rate, accel=accel, a_max=A_MAX, d_max=D_MAX)
+    return log, distance(speed, rate)
+
+
+def _driven_wheels_slip_as_the_grade_changes() -> tuple[Log, np.ndarray]:
+    """The four-axle cruise; from 13 s the accelerometer reads 0.4 m/s^2 more (a grade
+    change the bias has not learnt, not braking), and both driven wheels slip through it,
+    sin^2 bumps of 4.0 and 4.5 m/s over 9 s from 12.5 s; the free-rolling wheels roll
+    with the train."""
+    rate = 50.0
+
+    def wheel(i: int, pw: bool, speed: np.ndarray, n: int) -> np.ndarray:
+        slip = bump(n, round(12.5 * rate), round(9.0 * rate), 3.0 + 0.5 * i) if pw else 0.0
+        return speed + slip
+
+    return _four_axles_cruising(rate, 3, wheel, accel_extra=lambda t: 0.4 * (t >= 13.0))
+
+
+@SMOOTH_AND_CAUSAL
+def test_free_rolling_wheels_below_a_lagging_prediction_take_it_while_driven_ones_slip(
+    engine: ModuleType, smooth: bool
+) -> None:
+    """docs/fusion.md Step 2 rule 2, the free-rolling common mode (reference reading 32):
+    with an accelerometer and two free-rolling axles, the prediction integrates a grade
+    change the bias lags and runs above the train while both driven wheels slip; the
+    every-axle test cannot fire (the driven wheels are above the prediction), but both
+    free-rolling wheels below it together, within two gates, while it does not brake,
+    say it is high. Measured (reference): max |D - true| 0.015 m with the rule in both
+    modes (it fires on 3 samples of the causal filter, 5 of F1 and of F2); without it
+    (``free_common_mode=False``) the free wheels are left out on 688 axle-samples (679
+    smoothed), the causal filter coasts 9.36 m over with the truth outside the bounds,
+    the smoother 0.59 m. The engine agrees with the reference (and streams as
+    ``fuse(smooth=False)``)."""
+    log, true = _driven_wheels_slip_as_the_grade_changes()
+    res, ref = _compare(engine, log, smooth=smooth)
+    axles, vehicle, fs = engine_inputs(engine, log)
+    inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
+    without = reference_once(**_switched(inputs, free_common_mode=False), smooth=smooth)
+    fired = _free_common_modes(ref)
+    assert sum(fired.values()) >= 3, fired
+    assert sum(_free_common_modes(without).values()) == 0
+    if not smooth:
+        assert ref.extra["common_modes"] == 0  # the every-axle test never fires here
+        _streaming_agrees(engine, log)
+    # with the rule the free-rolling wheels stay adhered and used throughout
+    assert not (ref.state[:2] != ADHERED).any()
+    assert ref.used[:2].all()
+    pulse = UNPOWERED[0] / UNPOWERED[1]
+    error = np.max(np.abs(ref.distance - true))
+    assert error < pulse, error
+    assert np.max(np.abs(res.distance_m - true)) < pulse
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+    # without it they fall a gate below the prediction and are left out
+    assert (without.state[:2] != ADHERED).sum() > 500
+    assert not without.used[:2].all(axis=0).all()
+    assert np.max(np.abs(without.distance - true)) > 0.5
+    if not smooth:
+        assert np.max(np.abs(without.distance - true)) > 5.0
+        assert not (np.all(without.lo <= true) and np.all(true <= without.hi))
+
+
+def _one_free_wheel_dips() -> tuple[Log, np.ndarray]:
+    """50 Hz, 24 s, the four-axle cruise's speed on one free-rolling axle and two driven
+    ones (no grade): the free-rolling wheel's reading dips by a sin^2 bump of 1 m/s over
+    3 s from 14 s (a sensor that glitches low); the driven wheels roll with the train."""
+    rate = 50.0
+    speed = speed_profile([(2.0, 0.0), (10.0, 0.8), (12.0, 0.0)], rate=rate)
+    n = speed.size
+    rng = np.random.default_rng(4)
+    accel = np.gradient(speed, 1 / rate) + 0.03 + 0.02 * rng.standard_normal(n)
+    counts, axles = {}, {}
+    for i, (c, ppr, pw) in enumerate([UNPOWERED, POWERED_1, POWERED_2]):
+        wheel = speed if pw else speed - bump(n, round(14 * rate), round(3 * rate), 1.0)
+        counts[f"a{i}"] = pulse_counts(
+            distance(wheel, rate), c, ppr, phase=0.37 * (i + 1) % 1, start=0
+        )
+        axles[f"a{i}"] = (c, ppr, 16, pw, True)
+    log = Log(counts=counts, axles=axles, rate=rate, accel=accel, a_max=A_MAX, d_max=D_MAX)
+    return log, distance(speed, rate)
+
+
+@SMOOTH_AND_CAUSAL
+def test_one_free_rolling_wheel_reading_low_is_not_a_free_rolling_common_mode(
+    engine: ModuleType, smooth: bool
+) -> None:
+    """docs/fusion.md Step 2 rule 2, the free-rolling common mode takes two or more
+    free-rolling axles: the only one, reading low, glitches alone. It is left out
+    through its dip and the distance follows the driven wheels. Measured (reference): the
+    rule never fires in any pass, max |D - true| 0.18 m causal, 0.03 m smoothed; a
+    reference that allowed one free-rolling axle followed the dip (it fired once in every
+    pass, 1.55 m causal with the truth outside the bounds). The engine agrees."""
+    log, true = _one_free_wheel_dips()
+    res, ref = _compare(engine, log, smooth=smooth)
+    assert sum(_free_common_modes(ref).values()) == 0
+    dip = slice(round(14.5 * 50), round(16.5 * 50))
+    assert (ref.state[0][dip] != ADHERED).any()  # the dip is not followed: left out
+    assert not ref.used[0][dip].all()
+    error = np.max(np.abs(ref.distance - true))
+    assert error < 0.5, error
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+    assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
+
+
+def _the_free_rolling_bogie_stops_counting() -> tuple[Log, np.ndarray]:
+    """The four-axle cruise, no grade; from 14 s (at 8 m/s) both free-rolling counters
+    freeze (the bogie's sensors dead) while the train runs on and the driven wheels roll
+    with it."""
+    rate = 50.0
+    k0 = round(14.0 * rate)
+
+    def counts_of(i: int, pw: bool, cnt: np.ndarray) -> np.ndarray:
+        if not pw:
+            cnt = cnt.copy()
+            cnt[k0:] = cnt[k0]
+        return cnt
+
+    return _four_axles_cruising(rate, 6, lambda i, pw, speed, n: speed, counts_of=counts_of)
+
+
+@SMOOTH_AND_CAUSAL
+def test_a_free_rolling_bogie_whose_sensors_stop_does_not_take_the_prediction_down(
+    engine: ModuleType, smooth: bool
+) -> None:
+    """docs/fusion.md Step 2 rule 2, the free-rolling common mode's depth test (every
+    free-rolling ``e_i >= -2 gate_i``): both free-rolling counters freeze at 8 m/s, their
+    observers drop through the two gates, and the prediction is not taken down with them
+    (a grade the bias lags moves it off the wheels a little at a time). The free-rolling
+    axles are left out, the driven ones stand in. Measured (reference): the rule never
+    fires in the causal filter (once in B), max |D - true| 0.08 m causal, 0.02 m
+    smoothed; a reference without the depth test fired once in every pass and read 58 m
+    off causal (the truth outside the bounds), 0.47 m smoothed. The engine agrees."""
+    log, true = _the_free_rolling_bogie_stops_counting()
+    res, ref = _compare(engine, log, smooth=smooth)
+    fired = _free_common_modes(ref)
+    if not smooth:
+        assert fired == {"causal": 0}
+        _streaming_agrees(engine, log)
+    else:
+        assert fired["f1"] == fired["f2"] == 0, fired
+    after = slice(round(16.0 * 50), None)
+    assert not ref.used[:2][:, after].any()  # left out once they stop
+    assert ref.used[2:][:, after].all(axis=0).all()  # the driven wheels stand in
+    error = np.max(np.abs(ref.distance - true))
+    assert error < 0.25, error
+    assert np.max(np.abs(res.distance_m - true)) < 0.25
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
