@@ -358,7 +358,8 @@ class Params:
     rolling_speed: float = 1.0
     accel_track_ratio: float = 0.5
     smoother_accel_track_ratio: float = 0.1  # accel_track_ratio in Step 3's passes
-    max_coast_s: float = 10.0
+    max_coast_s: float = 3.0  # the causal filter alone (Inputs)
+    smoother_max_coast_s: float = 10.0  # max_coast_s in Step 3's passes
     #: not a setting of the spec: False leaves Step 2 rule 2's braking witness out (as the
     #: spec read before it), for a test of another rule on a log the witness would mend,
     #: or to show what the witness mends
@@ -961,7 +962,11 @@ def smoother(
     _, _, _, _, q_max, a_unc = derived(p, T, q, has_accel, a_max, d_max)
 
     # the three passes track the axles with the smoother's share (Inputs)
-    p = replace(p, accel_track_ratio=p.smoother_accel_track_ratio)
+    p = replace(
+        p,
+        accel_track_ratio=p.smoother_accel_track_ratio,
+        max_coast_s=p.smoother_max_coast_s,
+    )
 
     # Step 1, forward
     d = np.zeros((n_axles, n))

@@ -666,6 +666,7 @@ def reference_inputs(counts, axles, sample_rate_hz, accel, vehicle, settings) ->
         accel_track_ratio=settings.accel_track_ratio,
         smoother_accel_track_ratio=settings.smoother_accel_track_ratio,
         max_coast_s=settings.max_coast_s,
+        smoother_max_coast_s=settings.smoother_max_coast_s,
     )
     return {
         "counts": [np.asarray(counts[name]) for name in names],
@@ -795,7 +796,16 @@ def engine_inputs(engine, log, settings=None):
         for name, (c, ppr, bits, pw, br) in log["axles"].items()
     }
     vehicle = engine.Vehicle(max_accel_mps2=log["a_max"], max_decel_mps2=log["d_max"])
-    return axles, vehicle, settings if settings is not None else engine.FusionSettings()
+    if settings is None:  # a log's own settings (``_long_coast``), else the defaults
+        settings = engine.FusionSettings(**log.get("settings", {}))
+    return axles, vehicle, settings
+
+
+def _long_coast(log: Log) -> Log:
+    """``log`` with the causal filter's ``max_coast_s`` at Step 3's ``smoother_max_coast_s``
+    (10 s): a test of a rule that acts inside a long causal coast, which the default relock
+    (3 s) ends first."""
+    return Log({**log, "settings": {"max_coast_s": 10.0}})
 
 
 # absolute tolerances: m and m/s to 1e-9 (the brief); m/s^2 the same
@@ -1335,6 +1345,7 @@ def test_common_mode_on_driven_axles_with_an_accelerometer_in_the_causal_filter_
     it. The engine agrees with the reference in both modes and streams as
     ``fuse(smooth=False)``; Step 3's three passes never take the case."""
     log, true = _both_driven_wheels_slip_under_an_accelerometer_step()
+    log = _long_coast(log)  # the case fires inside a coast the default relock ends first
     res, ref = _compare(engine, log, smooth=False)
     assert ref.extra["driven_slower"] >= 1
     assert ref.extra["common_modes"] == ref.extra["driven_slower"]
@@ -1548,7 +1559,8 @@ def test_the_braking_witness_takes_back_a_driven_wheel_above_a_drifted_coast(
     offset from 7 s or an offset of 0.08 m/s^2 let the wheel back within a gate, the
     witness does not fire and with or without it the end is 0.61, 0.26, 0.89 m short."""
     log, true = _one_driven_wheel_slips_under_a_drifting_accelerometer()
-    _the_witness_mends_the_causal_coast(engine, log, true, smooth, 0.7)
+    # the witness acts inside a coast that the default relock (3 s) ends first
+    _the_witness_mends_the_causal_coast(engine, _long_coast(log), true, smooth, 0.7)
 
 
 def _the_witness_mends_the_causal_coast(
@@ -1622,7 +1634,8 @@ def test_the_braking_witness_takes_back_driven_wheels_above_a_coast_as_the_wagon
     does not fire and the causal end is 0.32 m short either way; from the brake's onset at
     2 s the coast begins later (16.1 s), 0.82 m short with the witness, 2.49 m without."""
     log, true = _free_axles_lock_under_an_emergency_brake()
-    _the_witness_mends_the_causal_coast(engine, log, true, smooth, 0.3)
+    # the witness acts inside a coast that the default relock (3 s) ends first
+    _the_witness_mends_the_causal_coast(engine, _long_coast(log), true, smooth, 0.3)
 
 
 def _smooth_window(t: np.ndarray, t0: float, t1: float, ramp_in: float, ramp_out: float):
@@ -2122,8 +2135,9 @@ def test_free_rolling_wheels_below_a_lagging_prediction_take_it_while_driven_one
     say it is high. Measured (reference): max |D - true| 0.015 m with the rule in both
     modes (it fires on 3 samples of the causal filter, 5 of F1 and of F2); without it
     (``free_common_mode=False``) the free wheels are left out on 688 axle-samples (679
-    smoothed), the causal filter coasts 9.36 m over with the truth outside the bounds,
-    the smoother 0.59 m. The engine agrees with the reference (and streams as
+    smoothed), the causal filter coasts 3.94 m over with the truth outside the bounds
+    (9.36 m with its relock forced at 10 s, ``max_coast_s`` before 4a15340), the smoother
+    0.59 m. The engine agrees with the reference (and streams as
     ``fuse(smooth=False)``)."""
     log, true = _driven_wheels_slip_as_the_grade_changes()
     res, ref = _compare(engine, log, smooth=smooth)
@@ -2149,7 +2163,7 @@ def test_free_rolling_wheels_below_a_lagging_prediction_take_it_while_driven_one
     assert not without.used[:2].all(axis=0).all()
     assert np.max(np.abs(without.distance - true)) > 0.5
     if not smooth:
-        assert np.max(np.abs(without.distance - true)) > 5.0
+        assert np.max(np.abs(without.distance - true)) > 3.0
         assert not (np.all(without.lo <= true) and np.all(true <= without.hi))
 
 

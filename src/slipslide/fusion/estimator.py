@@ -141,7 +141,8 @@ def parameters(
     smoother: bool = False,
 ) -> NDArray:
     """The engine's parameter record (docs/fusion.md, Derived); ``smoother`` for the batch
-    smoother's passes (Step 3: ``smoother_accel_track_ratio``), else the causal filter's."""
+    smoother's passes (Step 3: ``smoother_accel_track_ratio``, ``smoother_max_coast_s``), else
+    the causal filter's."""
     from slipslide.engine.fusion import PARAM_DTYPE
 
     st = settings
@@ -179,7 +180,7 @@ def parameters(
     r["beta1"] = min(1.0, 2.0 * T / st.track_time_s)
     r["jerk_limit"] = st.jerk_limit_mps3
     r["relock_s"] = st.relock_s
-    r["max_coast_s"] = st.max_coast_s
+    r["max_coast_s"] = st.smoother_max_coast_s if smoother else st.max_coast_s
     r["standing_speed"] = st.standing_speed_mps
     r["rolling_speed"] = st.rolling_speed_mps
     r["accel_track_ratio"] = st.smoother_accel_track_ratio if smoother else st.accel_track_ratio
