@@ -1189,11 +1189,12 @@ def trusted_samples(
                 W += 1
                 Wb += obs[i].braked
         if W > 0 and p.has_accel:
-            # 5a. braking on a sliding rail: while a rolling wheel slides and the used ones
-            # brake, the braked ones among them slide too, below the gates
+            # 5a. braking on a sliding rail: while a braked rolling wheel slides and the
+            # used ones brake, the braked ones among them slide too, below the gates (an
+            # unbraked wheel read sliding is its sensor's glitch)
             any_slide = False
             for i in range(n):
-                if state[i, k] == SLIDE and obs[i].v / s[i] >= p.rolling_speed:
+                if state[i, k] == SLIDE and obs[i].braked and obs[i].v / s[i] >= p.rolling_speed:
                     any_slide = True
             sa = 0.0  # the used axles' mean acceleration, read only where a wheel slides
             if any_slide:
