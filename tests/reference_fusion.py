@@ -273,7 +273,7 @@ How this reference reads the places where docs/fusion.md leaves a choice
     0: the rest is unbraked) are over the rest. The rule reads only rule 4's results, so it
     is tested on each sample alone. ``extra["sliding_rail"]`` marks the samples where it
     took an axle out; ``Params.sliding_rail = False`` (not a setting of the spec) leaves the
-    rule out.
+    rule out. The axle that slides must be braked since f9ca16c (reading 33).
 32. Step 2 rule 2, the free-rolling common mode (docs/fusion.md 830df2e): tested on every
     sample of every pass (the causal filter alone and Step 3's F1, F2 and B: the spec
     scopes it by the log, "with an accelerometer and at least 2 unpowered axles", and its
@@ -298,6 +298,15 @@ How this reference reads the places where docs/fusion.md leaves a choice
     fires wherever it would). ``extra["free_common_modes"]`` counts its firings (not in
     ``extra["common_modes"]``); ``Params.free_common_mode = False`` (not a setting of the
     spec) leaves the rule out.
+33. Step 3 rule 5a, the sliding axle is braked (docs/fusion.md f9ca16c): reading 31's "some
+    axle that rolls" with ``state_i(k) = 2`` runs over the live axles with ``braked_i``
+    only, used or not, whatever ``E_i(k)``, powered or not: the rule's text says "some
+    braked axle", so an unbraked driven axle read sliding does not fire it either (the
+    spec's reason names only the unbraked free-rolling one, its sensor's glitch). The
+    rest is reading 31's: the mean over ``U(k)``, and the axles that leave are ``U(k)``'s
+    braked ones. With ``braked=None`` (every axle braked) nothing changes.
+    ``Params.sliding_rail_braked_only = False`` (not a setting of the spec) lets any
+    rolling axle's slide fire the rule, as reading 31 did.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -370,6 +379,10 @@ class Params:
     #: not a setting of the spec: False leaves Step 3 rule 5a's braking on a sliding rail
     #: out (as the spec read before fc9f8c7), to show what the rule mends
     sliding_rail: bool = True
+    #: not a setting of the spec: False lets any rolling axle's slide fire Step 3 rule 5a,
+    #: an unbraked one's too (as the spec read before f9ca16c), to show what reading 33
+    #: mends
+    sliding_rail_braked_only: bool = True
     #: not a setting of the spec: False leaves Step 2 rule 2's free-rolling common mode out
     #: (as the spec read before 830df2e), to show what the rule mends
     free_common_mode: bool = True
@@ -1053,9 +1066,10 @@ def smoother(
     dD = [0.0] * n
 
     # 5a. Braking on a sliding rail (with an accelerometer; before rule 5's means and rule
-    # 5b's islands): where some rolling axle (u_i >= rolling_speed, forward observer, fixed
-    # scales) has state 2 and the mean g_i over U(k) < -braking_accel, the braked axles of
-    # U(k) leave it; U keeps its unbraked ones, no new rule 3 (reading 31)
+    # 5b's islands): where some braked axle that rolls (braked_i, u_i >= rolling_speed,
+    # forward observer, fixed scales) has state 2 and the mean g_i over U(k) <
+    # -braking_accel, the braked axles of U(k) leave it; U keeps its unbraked ones, no new
+    # rule 3 (reading 31); an unbraked axle's slide is its sensor's glitch (reading 33)
     sliding_rail = np.zeros(n, dtype=bool)  # the samples where the rule took axles out
     if has_accel and p.sliding_rail:
         for k in range(n):
@@ -1063,7 +1077,10 @@ def smoother(
             if not U:
                 continue
             slides = any(
-                state[i][k] == SLIDE and vl[i][k] / s[i] >= p.rolling_speed for i in range(n_axles)
+                (braked[i] or not p.sliding_rail_braked_only)
+                and state[i][k] == SLIDE
+                and vl[i][k] / s[i] >= p.rolling_speed
+                for i in range(n_axles)
             )
             if not slides or sum(al[i][k] / s[i] for i in U) / len(U) >= -p.braking_accel:
                 continue

@@ -1862,6 +1862,82 @@ def test_braking_on_a_sliding_rail_leaves_the_braked_free_axle_out(engine):
     np.testing.assert_allclose(np.asarray(res_u.distance_m), without.distance, rtol=0, atol=1e-6)
 
 
+def _a_free_wheel_glitches_as_the_train_brakes(free_braked: bool) -> tuple[Log, np.ndarray]:
+    """25 Hz, 24 s: 20 m/s, braking at 1 m/s^2 from 3 s (eased over 2 s) to rest at about
+    23 s; the driven wheels roll with the train, the free-rolling a0's reading (declared
+    braked if ``free_braked``, else unbraked) dips by a sin^2 bump of 1 m/s over 1 s from
+    5 s (a sensor that glitches low, railsim's ``freight-notch`` 9). An accelerometer with
+    a 0.03 m/s^2 bias and 0.02 m/s^2 noise. Returns the log and the true distance."""
+    rate = 25.0
+    t, speed = eased_braking(rate, 24.0, 3.0, 30.0, 1.0)
+    speed = np.maximum(speed, 0.0)
+    n = t.size
+    rng = np.random.default_rng(6)
+    accel = np.gradient(speed, 1 / rate) + 0.03 + 0.02 * rng.standard_normal(n)
+    counts, axles = {}, {}
+    for i, (c, ppr, pw) in enumerate([UNPOWERED, POWERED_1, POWERED_2]):
+        dip = 0.0 if pw else bump(n, round(5.0 * rate), round(1.0 * rate), 1.0)
+        wheel = np.maximum(speed - dip, 0.0)
+        counts[f"a{i}"] = pulse_counts(
+            distance(wheel, rate), c, ppr, phase=0.37 * (i + 1) % 1, start=0
+        )
+        axles[f"a{i}"] = (c, ppr, 16, pw, free_braked or pw)
+    log = Log(counts=counts, axles=axles, rate=rate, accel=accel, a_max=A_MAX, d_max=D_MAX)
+    return log, distance(speed, rate)
+
+
+def test_an_unbraked_free_wheel_read_sliding_under_braking_is_no_sliding_rail(
+    engine: ModuleType,
+) -> None:
+    """docs/fusion.md Step 3 rule 5a (f9ca16c, reference reading 33): braking at 1 m/s^2,
+    the one free-rolling axle's reading dips 1 m/s for a moment (state 2, rolling) while
+    the driven wheels roll with the train. Declared unbraked, a0 has no brake to slide
+    under: its slide is its sensor's glitch, rule 5a does not fire, and the driven wheels
+    stand in for it (used at every sample of its slide). Read as before f9ca16c (the
+    reference's ``sliding_rail_braked_only = False``) the same dip took both driven wheels
+    out of U on 33 of its 55 sliding samples, a gap the accelerometer bridged; declared
+    braked, the identical dip still does (a sliding rail). Measured max |D - true|: 0.099 m
+    unbraked, 0.111 m read as before and braked (the bridge is short and anchored on both
+    sides: the distance barely moves). The engine agrees on both logs."""
+    log, true = _a_free_wheel_glitches_as_the_train_brakes(free_braked=False)
+    res, ref = _compare(engine, log, smooth=True)
+    axles, vehicle, fs = engine_inputs(engine, log)
+    inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
+    assert inputs["braked"] == [False, True, True]
+    before = fuse_reference(**_switched(inputs, sliding_rail_braked_only=False))
+    # a0's dip is a slide (state 2) under the braking, and a0 is left out through it
+    glitch = np.flatnonzero(ref.state[0] == SLIDE)
+    assert glitch.size > 0.5 * 25 and glitch[0] > 3.5 * 25 and glitch[-1] < 7.0 * 25
+    assert not ref.used[0][glitch].any()
+    step = np.diff(true)  # the train brakes through it
+    assert (np.diff(step)[glitch[0] - 1 : glitch[-1]] < 0).all()
+    # (a) with the change rule 5a never fires: the driven wheels are used at every sample
+    # of the slide, in the engine's output too
+    assert not ref.extra["sliding_rail"].any()
+    driven_used = ref.used[1:][:, glitch].all(axis=0)
+    assert driven_used.all()
+    assert np.asarray(res.used["a1"])[glitch].all() and np.asarray(res.used["a2"])[glitch].all()
+    # ... read as before, the glitch took both driven wheels out of U (a gap)
+    fired = before.extra["sliding_rail"]
+    assert fired[glitch].sum() > 0.4 * glitch.size
+    assert np.isin(np.flatnonzero(fired), glitch).all()
+    assert not before.used[:, fired].any()
+    # (b) the distance stays near the truth and within the bounds
+    error = np.max(np.abs(ref.distance - true))
+    assert error < 0.2, error
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+
+    # (c) declared braked, the identical dip is read as a sliding rail: the driven wheels
+    # leave U on the samples where the old reading took them out
+    log_b, _ = _a_free_wheel_glitches_as_the_train_brakes(free_braked=True)
+    res_b, ref_b = _compare(engine, log_b, smooth=True)
+    np.testing.assert_array_equal(ref_b.state[0], ref.state[0])
+    np.testing.assert_array_equal(ref_b.extra["sliding_rail"], fired)
+    assert not ref_b.used[:, fired].any()
+    assert not np.asarray(res_b.used["a1"])[fired].any()
+    np.testing.assert_allclose(ref_b.distance, before.distance, rtol=0, atol=1e-9)
+
+
 def _emergency_brake_slide():
     """50 Hz, 14 s: 12 m/s, an emergency brake at 1.3 m/s^2 from 1 s (0.4 s onset) to rest
     at about 10.2 s. Every axle, the free-rolling a0 among them, slides 0.5 m/s below the
