@@ -1600,18 +1600,25 @@ def _free_axles_lock_under_an_emergency_brake() -> tuple[Log, np.ndarray]:
     rng = np.random.default_rng(7)
     offset = 0.08 * _smooth_window(t, 5.0, t[-1] + 2.0, 1.0, 1.0)
     accel = np.gradient(speed, 1 / rate) + 0.03 + 0.02 * rng.standard_normal(n) - offset
-    counts, axles = {}, {}
     specs = [(POWERED_1, None), (POWERED_2, None), (UNPOWERED, 5.0), (UNPOWERED, 5.5)]
-    for i, ((c, ppr, pw), lock) in enumerate(specs):
-        wheel = speed
-        if lock is not None:
-            wheel = speed * (1 - np.clip((t - lock) / 2.0, 0.0, 1.0) ** 2)
+    wheels = [
+        speed if lock is None else speed * (1 - np.clip((t - lock) / 2.0, 0.0, 1.0) ** 2)
+        for _, lock in specs
+    ]
+    return _wheels_log(wheels, [spec for spec, _ in specs], rate, accel), distance(speed, rate)
+
+
+def _wheels_log(wheels: list, specs: list, rate: float, accel: np.ndarray) -> Log:
+    """The log of wheels turning at ``wheels`` (m/s, one array per axle), axle ``i`` named
+    ``a{i}`` with ``specs[i] = (c, ppr, powered)``, braked, a 16-bit counter whose pulses
+    start at staggered phases; the vehicle's limits ``A_MAX``, ``D_MAX``."""
+    counts, axles = {}, {}
+    for i, (wheel, (c, ppr, pw)) in enumerate(zip(wheels, specs, strict=True)):
         counts[f"a{i}"] = pulse_counts(
             distance(wheel, rate), c, ppr, phase=0.37 * (i + 1) % 1, start=0
         )
         axles[f"a{i}"] = (c, ppr, 16, pw, True)
-    log = Log(counts=counts, axles=axles, rate=rate, accel=accel, a_max=A_MAX, d_max=D_MAX)
-    return log, distance(speed, rate)
+    return Log(counts=counts, axles=axles, rate=rate, accel=accel, a_max=A_MAX, d_max=D_MAX)
 
 
 @SMOOTH_AND_CAUSAL
@@ -2252,15 +2259,10 @@ def _one_free_wheel_dips() -> tuple[Log, np.ndarray]:
     n = speed.size
     rng = np.random.default_rng(4)
     accel = np.gradient(speed, 1 / rate) + 0.03 + 0.02 * rng.standard_normal(n)
-    counts, axles = {}, {}
-    for i, (c, ppr, pw) in enumerate([UNPOWERED, POWERED_1, POWERED_2]):
-        wheel = speed if pw else speed - bump(n, round(14 * rate), round(3 * rate), 1.0)
-        counts[f"a{i}"] = pulse_counts(
-            distance(wheel, rate), c, ppr, phase=0.37 * (i + 1) % 1, start=0
-        )
-        axles[f"a{i}"] = (c, ppr, 16, pw, True)
-    log = Log(counts=counts, axles=axles, rate=rate, accel=accel, a_max=A_MAX, d_max=D_MAX)
-    return log, distance(speed, rate)
+    specs = [UNPOWERED, POWERED_1, POWERED_2]
+    dip = bump(n, round(14 * rate), round(3 * rate), 1.0)
+    wheels = [speed if pw else speed - dip for _, _, pw in specs]
+    return _wheels_log(wheels, specs, rate, accel), distance(speed, rate)
 
 
 @SMOOTH_AND_CAUSAL
