@@ -245,16 +245,17 @@ class FusionSettings:
         maximum=3600.0,
         doc="with an accelerometer, a coast of the causal filter (TrainOdometer) this long "
         "relocks on the wheels even where they disagree with its prediction (a coast on a bias "
-        "that lags a grade runs off the train, and nothing mends it later; at relock_s or less "
-        "it relocks once relock_s has passed)",
+        "that lags a grade runs off the train, and nothing mends it later; a value at or below "
+        "relock_s relocks as soon as relock_s has passed)",
     )
     smoother_max_coast_s: float = setting(
         10.0,
         unit="s",
         above=0.0,
         maximum=3600.0,
-        doc="max_coast_s in the batch smoother's three passes (a pass's coast the wheels end "
-        "early hands a bridged span's end to wheels that may still slide)",
+        doc="max_coast_s in the batch smoother's three passes (the smoother bridges a coast from "
+        "both its ends; a pass's coast ended early would put a bridge's end on wheels that may "
+        "still slide)",
     )
     standing_speed_mps: float = setting(
         0.05,
