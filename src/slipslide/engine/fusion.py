@@ -78,6 +78,7 @@ PARAM_DTYPE = np.dtype(
         ("braking_accel", np.float64),  # m/s^2: a gap slowing faster than this brakes
         ("island_n", np.int64),  # samples: shorter trusted runs between gaps join them
         ("anchor_n", np.int64),  # samples beside a gap whose speeds give its end speeds
+        ("traction_n", np.int64),  # samples of TRACTION_HALF_S (Step 3 rule 6, traction)
         ("time_sign", np.float64),  # 1 forward, -1 for the backward pass
         ("low_speed", np.float64),  # m/s below which the speed gate widens
         ("low_speed_gate", np.float64),  # m/s added to the gate at standstill
@@ -1127,7 +1128,14 @@ def smooth_assemble(
     q_gate = np.inf  # the smallest pulse term of the speed gates (rule 6's agreeing wheels)
     for i in range(obs.shape[0]):
         q_gate = min(q_gate, obs[i].q / p.speed_gate_pulse_s)
-    bridge_gaps(f, p, bias_f, state, trusted, out, q_gate)
+    n = obs.shape[0]
+    powered = np.empty(n, dtype=np.bool_)
+    q_d = 0.0  # the powered axles' largest pulse (rule 6's driven wheels under traction)
+    for i in range(n):
+        powered[i] = not obs[i].unpowered
+        if powered[i]:
+            q_d = max(q_d, obs[i].q)
+    bridge_gaps(f, p, bias_f, state, trusted, out, q_gate, y, s, powered, q_d)
     compensated_distances(y, s, excluded, out[0], z)
     distance_bounds(p, trusted, driven, share, out)
 
@@ -1280,6 +1288,22 @@ def drop_islands(
                 out[2, j] = out[4, j]
 
 
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def driven_cap(
+    y: NDArray, s: NDArray, powered: NDArray, q_d: float, k1: int, k2: int, T: float
+) -> float:
+    """Step 3, rule 6's driven wheels under traction: the counted mean speed of the
+    fastest powered axle from sample ``k1`` to ``k2`` (``y`` the measured distances, ``s``
+    the scales) plus one of the powered axles' largest pulse ``q_d`` over that time, m/s
+    (a driven wheel under traction turns no slower than the train)."""
+    span = (k2 - k1) * T
+    fastest = -np.inf
+    for i in range(y.shape[0]):
+        if powered[i]:
+            fastest = max(fastest, (y[i, k2] - y[i, k1]) / (span * s[i]))
+    return fastest + q_d / span
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def bridge_gaps(
     f: NDArray,
@@ -1289,6 +1313,10 @@ def bridge_gaps(
     trusted: NDArray,
     out: NDArray,
     q_gate: float,
+    y: NDArray,
+    s: NDArray,
+    powered: NDArray,
+    q_d: float,
 ) -> None:
     """Step 3, rule 6 and the gaps' part of rule 7: each maximal run of samples without a
     trusted one (``trusted``) bridged from the trusted samples at its ends (``V``, ``A``,
@@ -1297,8 +1325,11 @@ def bridge_gaps(
     below both its fastest wheel and the chord between its ends), or, with an
     accelerometer and free-rolling axles, kept inside the wheels' band where they agree
     within ``tol`` (the smallest pulse term ``q_gate`` in it) and stay within the speeds
-    the train can reach from the gap's ends; its open bound width in ``out[3]`` and the
-    permanent one it adds to ``C`` at its end in ``out[4]``."""
+    the train can reach from the gap's ends; with an accelerometer, inside a gap, not
+    above the driven wheels' counted speed (:func:`driven_cap`; ``y`` the measured
+    distances, ``s`` the scales, ``powered`` the powered axles, ``q_d`` their largest
+    pulse, 0 without one) where the accelerometer's bridge rises; its open bound width in
+    ``out[3]`` and the permanent one it adds to ``C`` at its end in ``out[4]``."""
     n, N = state.shape
     T = p.T
     dD = out[0]
@@ -1306,6 +1337,7 @@ def bridge_gaps(
     A = out[2]
     open_w = out[3]
     add_c = out[4]  # added to C from this sample on
+    m = max(1, p.traction_n)
     k = 0
     while k < N:
         if trusted[k]:
@@ -1402,6 +1434,15 @@ def bridge_gaps(
                 bridged = min(bridged, lo_u)
             elif all_slide:
                 bridged = max(bridged, hi_u)
+            if p.has_accel and interior and q_d > 0.0:
+                # a train that accelerates is pulled by its driven wheels (or rolls
+                # downhill on them unbraked): none turns slower than the train
+                h1 = max(j - m, g0)
+                h2 = min(j + m, kb)
+                if (ws[h2 - g0] - ws[h1 - g0]) / ((h2 - h1) * T) + corr / L > 0.0:
+                    c = driven_cap(y, s, powered, q_d, max(j - m, ka), h2, T)
+                    if c >= p.rolling_speed:
+                        bridged = min(bridged, c)
             if j > 0:  # no faster a change than the train can make (the wheels' clamps jump)
                 before = va if j == g0 else V[j - 1]  # from the bridge's own start speed
                 bridged = clamp(

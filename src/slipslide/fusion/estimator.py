@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from slipslide.axle import Axle
 from slipslide.errors import InputError
-from slipslide.fusion.settings import DEAD_MOVE_M, FusionSettings
+from slipslide.fusion.settings import DEAD_MOVE_M, TRACTION_HALF_S, FusionSettings
 from slipslide.observer.start import fit_start
 from slipslide.threads import available_threads
 from slipslide.vehicle import Vehicle
@@ -192,6 +192,7 @@ def parameters(
     r["braking_accel"] = st.braking_accel_mps2
     r["island_n"] = round(st.island_s / T)
     r["anchor_n"] = round(st.anchor_s / T)
+    r["traction_n"] = max(1, round(TRACTION_HALF_S / T))
     r["time_sign"] = -1.0 if reverse else 1.0
     r["low_speed"] = st.low_speed_mps
     r["low_speed_gate"] = st.low_speed_gate_mps

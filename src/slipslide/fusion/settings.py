@@ -18,6 +18,11 @@ from slipslide.settings import check_fields, describe_fields, setting
 #: an axle that has counted nothing while the train ran this far).
 DEAD_MOVE_M = 10.0
 
+#: Docs/fusion.md Step 3 rule 6, driven wheels under traction: half the window (s) over
+#: which the accelerometer's bridge must rise and the driven wheels' counted mean speed
+#: caps it.
+TRACTION_HALF_S = 0.5
+
 
 @dataclass(frozen=True, kw_only=True)
 class FusionSettings:
