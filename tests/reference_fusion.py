@@ -307,6 +307,33 @@ How this reference reads the places where docs/fusion.md leaves a choice
     braked ones. With ``braked=None`` (every axle braked) nothing changes.
     ``Params.sliding_rail_braked_only = False`` (not a setting of the spec) lets any
     rolling axle's slide fire the rule, as reading 31 did.
+34. Step 3 rule 6, driven wheels under traction (docs/fusion.md 9532108;
+    :func:`traction_caps`): tested on every interior gap (after rule 5b, islands joined)
+    of a log with an accelerometer and at least one powered axle (over the live axles, a
+    dead one of rule 0 not being in the file), agreeing wheels or not; never at a start or
+    an end gap, nor without an accelerometer (the spec scopes it to an interior gap with
+    one). ``m = max(1, round(TRACTION_HALF_S / T))`` (Python's ``round``; ``TRACTION_HALF_S``
+    = 0.5 s is a constant of the spec, not a setting). The rise test reads the bridge's own
+    ``w`` (``w(ka) = 0``, ``w(k)`` for ``g0 .. kb``, F2's ``b_a``) and the ``Va, Vb`` the
+    bridge used (the anchored medians where ``anchor_n > 1``, rule 5's ``V(ka), V(kb)``
+    otherwise), strict ``> 0``, with ``h1 = max(k - m, g0)`` and ``h2 = min(k + m, kb)``, so
+    ``h2 - h1 >= 1`` always: it is the slope of the bridge formula between ``h1`` and ``h2``
+    (at ``kb`` the formula gives ``Vb``), whatever the agreeing wheels then make of the
+    bridge. ``c(k)`` takes the axle distances ``y_i`` (``q_i`` times the rebased counts,
+    reading 14) at ``k1 = max(k - m, ka)`` and ``k2 = h2`` (both trusted ends may be read)
+    divided by ``(k2 - k1) T`` times F1's fixed scale ``s_i``, the largest over the powered
+    axles (used or not, whatever their state), plus ``q_d / ((k2 - k1) T)`` with ``q_d`` the
+    largest ``q_i`` of the powered axles; ``c(k) >= rolling_speed`` non-strict. Order, per
+    sample: the gap's formula, the agreeing wheels' band (if the gap qualifies) or the
+    every-axle slip/slide clamps, then ``V(k) = min(V(k), c(k))``, then the rate clamp (at
+    ``g0`` from the anchored ``Va``, unchanged), ``V >= 0``, ``dD``, ``A``. Nothing else
+    reads the cap: rule 7's widths (``v_g``, ``apart``, whose ``V`` is the band-kept one
+    before the cap) are unchanged, and the rise test and ``c(k)`` read no rule 6 ``V``, so
+    each sample is capped on its own. ``extra["traction_gaps"]`` lists the gaps it was
+    tested on, ``extra["traction_cap"]`` holds ``c(k)`` where both conditions hold (NaN
+    elsewhere), ``extra["traction_capped"]`` marks the samples whose ``V`` it lowered;
+    ``extra["wheel_clamped"]`` is ``V`` before it. ``Params.traction_cap = False`` (not a
+    setting of the spec) leaves the rule out.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -327,6 +354,9 @@ WHY_FAST, WHY_DRIFT, WHY_LIMIT, WHY_STANDING = 1, 2, 3, 4
 SCALE_STEP_M = 1e-9
 #: ``dD`` within this (m) of SCALE_STEP_M makes rule 5 a tie that rounding decides
 SCALE_TIE_M = 1e-12
+#: Step 3 rule 6, driven wheels under traction: half the window (s) of the bridge's rise
+#: and of the driven wheels' counted mean speed (``TRACTION_HALF_S`` of docs/fusion.md)
+TRACTION_HALF_S = 0.5
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -386,6 +416,9 @@ class Params:
     #: not a setting of the spec: False leaves Step 2 rule 2's free-rolling common mode out
     #: (as the spec read before 830df2e), to show what the rule mends
     free_common_mode: bool = True
+    #: not a setting of the spec: False leaves Step 3 rule 6's driven wheels under traction
+    #: out (as the spec read before 9532108), to show what the rule mends
+    traction_cap: bool = True
 
 
 @dataclass
@@ -1148,7 +1181,7 @@ def smoother(
     open_ = np.zeros(n)  # rule 7's open part inside a gap
     C_add = np.zeros(n)  # rule 7's C increments, at the sample from which they hold
     bridge = np.full(n, np.nan)  # rule 6's gap formula, before the clamps
-    clamped = np.full(n, np.nan)  # after the wheel clamps, before the rate clamp
+    clamped = np.full(n, np.nan)  # after the wheel clamps, before the traction cap
     chord = np.full(n, np.nan)  # the braking gaps' straight line Va + (Vb - Va) tau / L
     braking_gaps: list[tuple[int, int]] = []
     band_lo = np.full(n, np.nan)  # the agreeing wheels' lo(k), on the gaps they bridge
@@ -1156,11 +1189,20 @@ def smoother(
     apart = np.full(n, np.nan)  # their apart(k), the bridge's reading less theirs
     has_free = not all(powered)  # over the live axles (rule 0 took the dead ones out)
     agreeing_gaps: list[tuple[int, int]] = []
+    # driven wheels under traction (reading 34): the cap c(k) where the rule holds at a
+    # sample (the bridge rises, c(k) >= rolling_speed), NaN elsewhere; the samples whose V
+    # it lowered; the gaps it was tested on
+    traction_cap = np.full(n, np.nan)
+    traction_capped = np.zeros(n, dtype=bool)
+    traction_gaps: list[tuple[int, int]] = []
+    traction_m = max(1, round(TRACTION_HALF_S / T))
+    driven = [i for i in range(n_axles) if powered[i]]
     q_min = min(q)
     for g0, g1 in gaps:
         start, end = g0 == 0, g1 == n - 1
         ka, kb = g0 - 1, g1 + 1
         braking = False  # an interior gap without an accelerometer that brakes
+        caps: dict[int, float] = {}  # reading 34: c(k) at the samples the rule caps
         if start and end:
             # no trusted sample at all: V = 0; no width (reading 9)
             for k in range(n):
@@ -1202,6 +1244,9 @@ def smoother(
                 for k in range(g0, g1 + 1):
                     tau = (k - ka) * T
                     V[k] = Va + w[k] + (Vb - Va - w[kb]) * tau / L
+                if p.traction_cap and driven:
+                    caps = traction_caps(y, s, q, driven, w, Va, Vb, g0, g1, L, T, traction_m, p)
+                    traction_gaps.append((g0, g1))
             else:
                 for k in range(g0, g1 + 1):
                     tau = (k - ka) * T
@@ -1272,6 +1317,14 @@ def smoother(
                 fastest = max(vl[i][k] / s[i] for i in range(n_axles))
                 V[k] = max(V[k], min(fastest, chord[k]))
             clamped[k] = V[k]
+            if k in caps:
+                # driven wheels under traction (reading 34): where the accelerometer's
+                # bridge rises, no faster than the fastest driven wheel's counted mean
+                # speed over the window plus one pulse; after the every-axle rules (at an
+                # agreeing wheels' gap too), before the rate clamp
+                traction_cap[k] = caps[k]
+                traction_capped[k] = caps[k] < V[k]
+                V[k] = min(V[k], caps[k])
             if k >= 1:
                 # the speed moves by no more than the vehicle's limits (+ accel_margin)
                 # per sample from V(k-1) as final (this loop's in the gap), at the gap's
@@ -1362,6 +1415,9 @@ def smoother(
             "gaps": gaps,
             "braking_gaps": braking_gaps,
             "agreeing_gaps": agreeing_gaps,
+            "traction_gaps": traction_gaps,
+            "traction_cap": traction_cap,
+            "traction_capped": traction_capped,
             "band_lo": band_lo,
             "band_hi": band_hi,
             "apart": apart,
@@ -1415,6 +1471,46 @@ def agreeing_band(
                 return None
         out.append((lo, hi))
     return out
+
+
+def traction_caps(
+    y: np.ndarray,
+    s: list[float],
+    q: list[float],
+    driven: list[int],
+    w: dict[int, float],
+    Va: float,
+    Vb: float,
+    g0: int,
+    g1: int,
+    L: float,
+    T: float,
+    m: int,
+    p: Params,
+) -> dict[int, float]:
+    """Step 3 rule 6, driven wheels under traction (reading 34), at an interior gap
+    ``[g0, g1]`` with an accelerometer: ``{k: c(k)}`` at each sample where the bridge
+    rises, ``(w(h2) - w(h1)) / ((h2 - h1) T) + (Vb - Va - w(kb)) / L > 0`` with ``h1 =
+    max(k - m, g0)``, ``h2 = min(k + m, kb)`` (``w`` the bridge's, ``Va, Vb`` its anchored
+    end speeds), and ``c(k) >= rolling_speed``; ``c(k) = max_i (y_i(k2) - y_i(k1)) / ((k2 -
+    k1) T s_i) + q_d / ((k2 - k1) T)`` over the powered axles ``driven``, ``k1 = max(k - m,
+    ka)``, ``k2 = h2``, ``q_d`` their largest pulse distance."""
+    ka, kb = g0 - 1, g1 + 1
+    q_d = max(q[i] for i in driven)
+    ends = (Vb - Va - w[kb]) / L  # the bridge's end correction, a slope
+    caps: dict[int, float] = {}
+    for k in range(g0, g1 + 1):
+        h1, h2 = max(k - m, g0), min(k + m, kb)
+        rise = (w[h2] - w[h1]) / ((h2 - h1) * T) + ends
+        if not rise > 0.0:
+            continue
+        k1, k2 = max(k - m, ka), h2
+        span = (k2 - k1) * T
+        fastest = max((float(y[i, k2]) - float(y[i, k1])) / (span * s[i]) for i in driven)
+        c = fastest + q_d / span
+        if c >= p.rolling_speed:
+            caps[k] = c
+    return caps
 
 
 def median(values: list[float]) -> float:
