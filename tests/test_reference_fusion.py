@@ -2154,6 +2154,88 @@ def test_wheels_sliding_by_their_own_amounts_are_not_agreeing_wheels(engine: Mod
     assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
 
 
+def _driven_wheels_slip_in_bursts_as_the_train_accelerates() -> tuple[Log, np.ndarray, np.ndarray]:
+    """50 Hz, 56 s, two driven axles (a0, a1) and an accelerometer, no free-rolling axle:
+    from rest, 0.5 m/s^2 from 2 s to 42 s (2 s eased steps), then a cruise at 20 m/s. Both
+    wheels slip in short bursts, sin^2 bumps of 2.0 m/s (a0) and 2.5 m/s (a1) over 1 s,
+    every 4 s from 6 s (a1 0.3 s later) to 34 s, and roll with the train between them.
+    The accelerometer reads 0.03 m/s^2 of bias, 0.02 m/s^2 of noise and a grade the bias
+    has not learnt: ``g sin(grade)`` 0.25 m/s^2 higher from 10 s to 22 s (2 s smoothstep
+    ramps). Returns the log (the engine's form, 16-bit counters), the true distance and
+    the true speed."""
+    rate = 50.0
+    speed = speed_profile([(2.0, 0.0), (40.0, 0.5), (14.0, 0.0)], rate=rate)
+    n = speed.size
+    t = np.arange(n) / rate
+    rng = np.random.default_rng(5)
+    grade = 0.25 * _smooth_window(t, 10.0, 22.0, 2.0, 2.0)
+    accel = np.gradient(speed, 1 / rate) + 0.03 + 0.02 * rng.standard_normal(n) + grade
+    specs = [POWERED_1, POWERED_2]
+    wheels = []
+    for i, amplitude in enumerate((2.0, 2.5)):
+        wheel = speed.copy()
+        for start in np.arange(6.0, 34.0, 4.0) + 0.3 * i:
+            wheel += bump(n, round(start * rate), round(1.0 * rate), amplitude)
+        wheels.append(wheel)
+    return _wheels_log(wheels, specs, rate, accel), distance(speed, rate), speed
+
+
+def test_driven_wheels_under_traction_cap_the_accelerometer_bridge(engine: ModuleType) -> None:
+    """docs/fusion.md Step 3 rule 6, driven wheels under traction (9532108, reference
+    reading 34): the train accelerates on two driven axles, both wheels slip in short
+    bursts, and every axle is left out for one gap of 36.2 s (5.02-41.16 s, three islands
+    joined); the accelerometer's bridge, its bias off as the grade rises and falls inside
+    the gap, runs up to 1.38 m/s above the train, and so above both wheels between the
+    bursts. Where the bridge rises (here at every sample of the gap), it is capped at the
+    faster wheel's counted mean speed over the second around the sample plus one pulse,
+    which between the bursts is the train's (0.03 m/s below it at most, on 2 samples just
+    before the gap's end, where the window is cut short). Measured (reference): the cap lowers the speed on 1143
+    of the gap's 1808 samples; max |D - true| 5.29 m with the rule (end 5.28 m over), 18.54
+    m without it (``Params.traction_cap`` False, as the spec read before 9532108; end 18.53
+    m over). In the bursts from 14 s on the cap is the slipping wheel's and the speed stays
+    0.15-1.29 m/s above the train (1.38 m/s without the rule); before the grade's rise the
+    bridge runs up to 0.36 m/s below the train, which no cap mends. Bounds hold both ways. The engine agrees with the reference (with the rule left
+    out of the reference, it does not: ``traction_capped`` is then empty and the engine's
+    speed parts from it in the gap)."""
+    log, true, speed = _driven_wheels_slip_in_bursts_as_the_train_accelerates()
+    res, ref = _compare(engine, log, smooth=True)
+    axles, vehicle, fs = engine_inputs(engine, log)
+    inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
+    without = reference_once(**_switched(inputs, traction_cap=False))
+    rate = log["rate"]
+    # one interior gap over the bursts, inside the acceleration, every axle left out
+    assert len(ref.extra["gaps"]) == 1 and ref.extra["islands"]
+    assert without.extra["gaps"] == ref.extra["gaps"]
+    g0, g1 = ref.extra["gaps"][0]
+    assert 0 < g0 < 6.5 * rate and 34.0 * rate < g1 < 42.0 * rate
+    gap = slice(g0, g1 + 1)
+    assert ref.extra["excluded"][:, gap].all()
+    # the rule fired on that gap (and only with it on), lowering the speed on many samples
+    assert ref.extra["traction_gaps"] == ref.extra["gaps"]
+    assert without.extra["traction_gaps"] == [] and not without.extra["traction_capped"].any()
+    capped = ref.extra["traction_capped"]
+    assert capped[gap].sum() > 0.4 * (g1 - g0 + 1), capped.sum()
+    assert not capped[:g0].any() and not capped[g1 + 1 :].any()
+    cap = ref.extra["traction_cap"]
+    k = np.flatnonzero(capped)
+    assert np.all(cap[k] < ref.extra["wheel_clamped"][k])
+    # the cap is an upper bound of the train's speed (up to the window's lag at the gap's
+    # end); the bridge without it runs well above the train
+    assert np.nanmin(cap - speed) > -0.1, np.nanmin(cap - speed)
+    assert np.max(without.speed[gap] - speed[gap]) > 1.0
+    # a cap only lowers the speed, and nothing outside the gap moves
+    assert np.all(ref.speed <= without.speed + 1e-12)
+    np.testing.assert_array_equal(ref.distance[:g0], without.distance[:g0])
+    # what it mends: the distance the bridge over-reads
+    error = np.max(np.abs(ref.distance - true))
+    error_without = np.max(np.abs(without.distance - true))
+    assert error < 7.0 and error_without > 15.0, (error, error_without)
+    assert error < 0.4 * error_without, (error, error_without)
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+    assert np.all(without.lo <= true) and np.all(true <= without.hi)
+    assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
+
+
 def _free_common_modes(ref: Output) -> dict[str, int]:
     """How often Step 2 rule 2's free-rolling common mode fired, per pass (the causal
     filter alone: ``causal``; the smoother: ``f1``, ``f2``, ``backward``)."""
