@@ -1325,10 +1325,10 @@ def bridge_gaps(
     below both its fastest wheel and the chord between its ends), or, with an
     accelerometer and free-rolling axles, kept inside the wheels' band where they agree
     within ``tol`` (the smallest pulse term ``q_gate`` in it) and stay within the speeds
-    the train can reach from the gap's ends; with an accelerometer, inside a gap, not
-    above the driven wheels' counted speed (:func:`driven_cap`; ``y`` the measured
+    the train can reach from the gap's ends; inside a gap, not above the driven wheels'
+    counted speed (:func:`driven_cap`; ``y`` the measured
     distances, ``s`` the scales, ``powered`` the powered axles, ``q_d`` their largest
-    pulse, 0 without one) where the accelerometer's bridge rises; its open bound width in
+    pulse, 0 without one) where the bridge rises; its open bound width in
     ``out[3]`` and the permanent one it adds to ``C`` at its end in ``out[4]``."""
     n, N = state.shape
     T = p.T
@@ -1434,12 +1434,18 @@ def bridge_gaps(
                 bridged = min(bridged, lo_u)
             elif all_slide:
                 bridged = max(bridged, hi_u)
-            if p.has_accel and interior and q_d > 0.0:
+            if interior and q_d > 0.0:
                 # a train that accelerates is pulled by its driven wheels (or rolls
                 # downhill on them unbraked): none turns slower than the train
                 h1 = max(j - m, g0)
                 h2 = min(j + m, kb)
-                if (ws[h2 - g0] - ws[h1 - g0]) / ((h2 - h1) * T) + corr / L > 0.0:
+                if p.has_accel:
+                    rise = (ws[h2 - g0] - ws[h1 - g0]) / ((h2 - h1) * T) + corr / L
+                else:
+                    rise = hermite((h2 - ka) * T / L, L, va, aa, vb, ab) - hermite(
+                        (h1 - ka) * T / L, L, va, aa, vb, ab
+                    )
+                if rise > 0.0:
                     c = driven_cap(y, s, powered, q_d, max(j - m, ka), h2, T)
                     if c >= p.rolling_speed:
                         bridged = min(bridged, c)
