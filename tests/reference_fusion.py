@@ -311,8 +311,7 @@ How this reference reads the places where docs/fusion.md leaves a choice
     :func:`traction_caps`): tested on every interior gap (after rule 5b, islands joined)
     of a log with an accelerometer and at least one powered axle (over the live axles, a
     dead one of rule 0 not being in the file), agreeing wheels or not; never at a start or
-    an end gap, nor without an accelerometer (the spec scopes it to an interior gap with
-    one). ``m = max(1, round(TRACTION_HALF_S / T))`` (Python's ``round``; ``TRACTION_HALF_S``
+    an end gap (without an accelerometer: reading 35). ``m = max(1, round(TRACTION_HALF_S / T))`` (Python's ``round``; ``TRACTION_HALF_S``
     = 0.5 s is a constant of the spec, not a setting). The rise test reads the bridge's own
     ``w`` (``w(ka) = 0``, ``w(k)`` for ``g0 .. kb``, F2's ``b_a``) and the ``Va, Vb`` the
     bridge used (the anchored medians where ``anchor_n > 1``, rule 5's ``V(ka), V(kb)``
@@ -333,7 +332,23 @@ How this reference reads the places where docs/fusion.md leaves a choice
     tested on, ``extra["traction_cap"]`` holds ``c(k)`` where both conditions hold (NaN
     elsewhere), ``extra["traction_capped"]`` marks the samples whose ``V`` it lowered;
     ``extra["wheel_clamped"]`` is ``V`` before it. ``Params.traction_cap = False`` (not a
-    setting of the spec) leaves the rule out.
+    setting of the spec) leaves the rule out. Reading 35 takes the rule to the interior
+    gaps without an accelerometer.
+35. Step 3 rule 6, driven wheels under traction without an accelerometer (docs/fusion.md
+    fdd34b8; :func:`traction_caps` with :func:`hermite`): tested on every interior gap of
+    a log without an accelerometer and with at least one powered axle, braking gap (rule
+    6's "without an accelerometer that brakes") or not; still never at a start or an end
+    gap. The rise test is ``H(h2) - H(h1) > 0`` (strict), ``h1, h2`` as in reading 34,
+    ``H(h)`` the gap's cubic Hermite formula before the clip at 0 and before the every-axle
+    rules, with the ``Va, Aa, Vb, Ab`` the bridge used (rule 5's ``V(ka), A(ka), V(kb),
+    A(kb)``, ``Aa, Ab`` clamped to ``[-d_max, a_max]``; no anchored medians, which belong to
+    the accelerometer bridge) at ``s = (h - ka) T / L``, so ``H(ka) = Va`` and ``H(kb) =
+    Vb`` when ``h`` reaches a trusted end. Everything else is reading 34's: ``m``, ``c(k)``
+    over ``k1 = max(k - m, ka)``, ``k2 = h2``, ``c(k) >= rolling_speed``, the cap after the
+    every-axle clamps and the braking gap's lift to the fastest wheel (capped by the
+    chord), before the rate clamp (at ``g0`` from rule 5's ``Va``), ``V >= 0``, ``dD``,
+    ``A``; rule 7's widths are unchanged, and the same diagnostics and switch
+    (``Params.traction_cap = False`` leaves it out with and without an accelerometer).
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -417,7 +432,8 @@ class Params:
     #: (as the spec read before 830df2e), to show what the rule mends
     free_common_mode: bool = True
     #: not a setting of the spec: False leaves Step 3 rule 6's driven wheels under traction
-    #: out (as the spec read before 9532108), to show what the rule mends
+    #: out, with an accelerometer and without (as the spec read before 9532108), to show
+    #: what the rule mends
     traction_cap: bool = True
 
 
@@ -1245,20 +1261,30 @@ def smoother(
                     tau = (k - ka) * T
                     V[k] = Va + w[k] + (Vb - Va - w[kb]) * tau / L
                 if p.traction_cap and driven:
-                    caps = traction_caps(y, s, q, driven, w, Va, Vb, g0, g1, L, T, traction_m, p)
+                    # reading 34: the accelerometer bridge's slope between h1 and h2
+                    ends = (Vb - Va - w[kb]) / L  # its end correction, a slope
+                    rise = {
+                        k: (w[h2] - w[h1]) / ((h2 - h1) * T) + ends
+                        for k, (h1, h2) in traction_windows(g0, g1, traction_m).items()
+                    }
+                    caps = traction_caps(y, s, q, driven, rise, g0, g1, T, traction_m, p)
                     traction_gaps.append((g0, g1))
             else:
                 for k in range(g0, g1 + 1):
-                    tau = (k - ka) * T
-                    x = tau / L
-                    h00 = 2 * x**3 - 3 * x**2 + 1
-                    h10 = x**3 - 2 * x**2 + x
-                    h01 = -2 * x**3 + 3 * x**2
-                    h11 = x**3 - x**2
-                    V[k] = h00 * Va + h10 * L * Aa + h01 * Vb + h11 * L * Ab
+                    V[k] = hermite(Va, Aa, Vb, Ab, L, (k - ka) * T / L)
                 # a braking gap (no accelerometer): Va - Vb > braking_accel * L, strict,
                 # with rule 5's Va, Vb (reading 26)
                 braking = Va - Vb > p.braking_accel * L
+                if p.traction_cap and driven:
+                    # reading 35: the Hermite's rise H(h2) - H(h1), before the clip at 0,
+                    # with rule 5's Va, Aa, Vb, Ab (the bridge's own)
+                    H = {h: hermite(Va, Aa, Vb, Ab, L, (h - ka) * T / L) for h in range(ka, kb + 1)}
+                    rise = {
+                        k: H[h2] - H[h1]
+                        for k, (h1, h2) in traction_windows(g0, g1, traction_m).items()
+                    }
+                    caps = traction_caps(y, s, q, driven, rise, g0, g1, T, traction_m, p)
+                    traction_gaps.append((g0, g1))
             if braking:
                 braking_gaps.append((g0, g1))
             # rule 7's v_g takes rule 5's Va, Vb at ka, kb (not the anchors' medians)
@@ -1318,10 +1344,11 @@ def smoother(
                 V[k] = max(V[k], min(fastest, chord[k]))
             clamped[k] = V[k]
             if k in caps:
-                # driven wheels under traction (reading 34): where the accelerometer's
-                # bridge rises, no faster than the fastest driven wheel's counted mean
-                # speed over the window plus one pulse; after the every-axle rules (at an
-                # agreeing wheels' gap too), before the rate clamp
+                # driven wheels under traction (readings 34, 35): where the bridge (the
+                # accelerometer's or the Hermite) rises, no faster than the fastest driven
+                # wheel's counted mean speed over the window plus one pulse; after the
+                # every-axle rules (at an agreeing wheels' gap too, at a braking gap after
+                # the lift to the fastest wheel), before the rate clamp
                 traction_cap[k] = caps[k]
                 traction_capped[k] = caps[k] < V[k]
                 V[k] = min(V[k], caps[k])
@@ -1473,36 +1500,49 @@ def agreeing_band(
     return out
 
 
+def hermite(Va: float, Aa: float, Vb: float, Ab: float, L: float, x: float) -> float:
+    """Step 3 rule 6's cubic Hermite bridge of an interior gap without an accelerometer,
+    before the clip at 0: ``h00(x) Va + h10(x) L Aa + h01(x) Vb + h11(x) L Ab``."""
+    h00 = 2 * x**3 - 3 * x**2 + 1
+    h10 = x**3 - 2 * x**2 + x
+    h01 = -2 * x**3 + 3 * x**2
+    h11 = x**3 - x**2
+    return h00 * Va + h10 * L * Aa + h01 * Vb + h11 * L * Ab
+
+
+def traction_windows(g0: int, g1: int, m: int) -> dict[int, tuple[int, int]]:
+    """Step 3 rule 6, driven wheels under traction: the rise test's window ``(h1, h2)`` at
+    each sample ``k`` of the interior gap ``[g0, g1]``, ``h1 = max(k - m, g0)``, ``h2 =
+    min(k + m, kb)``."""
+    kb = g1 + 1
+    return {k: (max(k - m, g0), min(k + m, kb)) for k in range(g0, g1 + 1)}
+
+
 def traction_caps(
     y: np.ndarray,
     s: list[float],
     q: list[float],
     driven: list[int],
-    w: dict[int, float],
-    Va: float,
-    Vb: float,
+    rise: dict[int, float],
     g0: int,
     g1: int,
-    L: float,
     T: float,
     m: int,
     p: Params,
 ) -> dict[int, float]:
-    """Step 3 rule 6, driven wheels under traction (reading 34), at an interior gap
-    ``[g0, g1]`` with an accelerometer: ``{k: c(k)}`` at each sample where the bridge
-    rises, ``(w(h2) - w(h1)) / ((h2 - h1) T) + (Vb - Va - w(kb)) / L > 0`` with ``h1 =
-    max(k - m, g0)``, ``h2 = min(k + m, kb)`` (``w`` the bridge's, ``Va, Vb`` its anchored
-    end speeds), and ``c(k) >= rolling_speed``; ``c(k) = max_i (y_i(k2) - y_i(k1)) / ((k2 -
+    """Step 3 rule 6, driven wheels under traction (readings 34, 35), at an interior gap
+    ``[g0, g1]``: ``{k: c(k)}`` at each sample where the bridge rises, ``rise[k] > 0``
+    over :func:`traction_windows`' ``h1 = max(k - m, g0)``, ``h2 = min(k + m, kb)`` (with
+    an accelerometer ``(w(h2) - w(h1)) / ((h2 - h1) T) + (Vb - Va - w(kb)) / L``, ``w`` the
+    bridge's, ``Va, Vb`` its anchored end speeds; without one ``H(h2) - H(h1)``, ``H`` the
+    cubic Hermite before the clip at 0), and ``c(k) >= rolling_speed``; ``c(k) = max_i (y_i(k2) - y_i(k1)) / ((k2 -
     k1) T s_i) + q_d / ((k2 - k1) T)`` over the powered axles ``driven``, ``k1 = max(k - m,
     ka)``, ``k2 = h2``, ``q_d`` their largest pulse distance."""
-    ka, kb = g0 - 1, g1 + 1
+    ka = g0 - 1
     q_d = max(q[i] for i in driven)
-    ends = (Vb - Va - w[kb]) / L  # the bridge's end correction, a slope
     caps: dict[int, float] = {}
-    for k in range(g0, g1 + 1):
-        h1, h2 = max(k - m, g0), min(k + m, kb)
-        rise = (w[h2] - w[h1]) / ((h2 - h1) * T) + ends
-        if not rise > 0.0:
+    for k, (_, h2) in traction_windows(g0, g1, m).items():
+        if not rise[k] > 0.0:
             continue
         k1, k2 = max(k - m, ka), h2
         span = (k2 - k1) * T
