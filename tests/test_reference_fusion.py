@@ -2236,6 +2236,87 @@ def test_driven_wheels_under_traction_cap_the_accelerometer_bridge(engine: Modul
     assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
 
 
+def _driven_wheels_slip_in_bursts_without_an_accelerometer() -> tuple[Log, np.ndarray, np.ndarray]:
+    """50 Hz, 42 s, two driven axles (a0, a1), no free-rolling axle and no accelerometer:
+    from rest, 0.5 m/s^2 from 2 s to 32 s (2 s eased steps), then a cruise at 15 m/s. Both
+    wheels slip in short bursts, sin^2 bumps of 2.0 m/s (a0) and 2.5 m/s (a1) over 1 s,
+    every 3 s from 4 s (a1 0.3 s later) to 24 s, and roll with the train between them.
+    Returns the log (the engine's form, 16-bit counters), the true distance and the true
+    speed."""
+    rate = 50.0
+    speed = speed_profile([(2.0, 0.0), (30.0, 0.5), (10.0, 0.0)], rate=rate)
+    n = speed.size
+    wheels = []
+    for i, amplitude in enumerate((2.0, 2.5)):
+        wheel = speed.copy()
+        for start in np.arange(4.0, 24.0, 3.0) + 0.3 * i:
+            wheel += bump(n, round(start * rate), round(1.0 * rate), amplitude)
+        wheels.append(wheel)
+    return _wheels_log(wheels, [POWERED_1, POWERED_2], rate, None), distance(speed, rate), speed
+
+
+def test_driven_wheels_under_traction_cap_the_hermite_bridge(engine: ModuleType) -> None:
+    """docs/fusion.md Step 3 rule 6, driven wheels under traction without an accelerometer
+    (fdd34b8, reference reading 35): the train accelerates on two driven axles, both wheels
+    slip in short bursts, and every axle is left out for one interior gap of 20.4 s
+    (3.88-24.30 s; without an accelerometer there are no islands to join). The wheels
+    beside the gap give the cubic Hermite its end accelerations: 0.60 m/s^2 at its start
+    (a wheel beginning to slip), -1.46 m/s^2 at its end (the observers still ringing after
+    the last burst), so between 0.96 and 10.15 m/s it bulges up to 5.37 m/s above the
+    train, and so above both wheels between the bursts. Where the Hermite rises (to its
+    crest at 19.5 s), it is capped at the faster wheel's counted mean speed over the second
+    around the sample plus one pulse, which between the bursts is the train's. Measured
+    (reference): the cap lowers the speed on 698 of the gap's 1022 samples (5.44-19.38 s);
+    max |D - true| 12.78 m with the rule (end 11.21 m over), 59.72 m without it
+    (``Params.traction_cap`` False, as the spec read before fdd34b8; end 58.15 m over).
+    What is left is the Hermite's fall after its crest, which the rule does not cap (there
+    the rate clamp lets the speed climb back to it, up to 2.98 m/s above the train; 5.37
+    m/s without the rule). A second, short gap (24.46-26.46 s) is tested and not capped.
+    Bounds hold both ways. The engine agrees with the reference (with the rule left out of
+    the reference, it does not)."""
+    log, true, speed = _driven_wheels_slip_in_bursts_without_an_accelerometer()
+    res, ref = _compare(engine, log, smooth=True)
+    axles, vehicle, fs = engine_inputs(engine, log)
+    inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
+    without = reference_once(**_switched(inputs, traction_cap=False))
+    rate = log["rate"]
+    # one long interior gap over the bursts, inside the acceleration, every axle left out
+    gaps = ref.extra["gaps"]
+    assert without.extra["gaps"] == gaps and not ref.extra["islands"]
+    g0, g1 = gaps[0]
+    assert 3.0 * rate < g0 < 4.5 * rate and 23.0 * rate < g1 < 25.0 * rate, gaps
+    assert all(g1 < h0 and h1 < 28.0 * rate for h0, h1 in gaps[1:]), gaps
+    gap = slice(g0, g1 + 1)
+    assert ref.extra["excluded"][:, gap].all()
+    assert ref.extra["braking_gaps"] == []
+    # the Hermite's end accelerations bulge it well above the train
+    assert ref.accel[g0 - 1] > 0.3 and ref.accel[g1 + 1] < -1.0
+    assert np.max(ref.extra["bridge"][gap] - speed[gap]) > 4.0
+    # the rule was tested on every interior gap (and only with it on), and lowered the
+    # speed on many samples of the long one, where the Hermite rises
+    assert ref.extra["traction_gaps"] == gaps
+    assert without.extra["traction_gaps"] == [] and not without.extra["traction_capped"].any()
+    capped = ref.extra["traction_capped"]
+    assert capped[gap].sum() > 0.5 * (g1 - g0 + 1), capped.sum()
+    assert not capped[:g0].any() and not capped[g1 + 1 :].any()
+    cap = ref.extra["traction_cap"]
+    k = np.flatnonzero(capped)
+    assert np.all(cap[k] < ref.extra["wheel_clamped"][k])
+    # the cap is an upper bound of the train's speed (up to the window's lag at a gap's end)
+    assert np.nanmin(cap - speed) > -0.1, np.nanmin(cap - speed)
+    # a cap only lowers the speed, and nothing before the gap moves
+    assert np.all(ref.speed <= without.speed + 1e-12)
+    np.testing.assert_array_equal(ref.distance[:g0], without.distance[:g0])
+    # what it mends: the distance the Hermite's bulge over-reads
+    error = np.max(np.abs(ref.distance - true))
+    error_without = np.max(np.abs(without.distance - true))
+    assert error < 15.0 and error_without > 50.0, (error, error_without)
+    assert error < 0.3 * error_without, (error, error_without)
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+    assert np.all(without.lo <= true) and np.all(true <= without.hi)
+    assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
+
+
 def _free_common_modes(ref: Output) -> dict[str, int]:
     """How often Step 2 rule 2's free-rolling common mode fired, per pass (the causal
     filter alone: ``causal``; the smoother: ``f1``, ``f2``, ``backward``)."""
