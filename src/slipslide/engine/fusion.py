@@ -1135,7 +1135,11 @@ def smooth_assemble(
         powered[i] = not obs[i].unpowered
         if powered[i]:
             q_d = max(q_d, obs[i].q)
-    bridge_gaps(f, p, bias_f, state, trusted, out, q_gate, y, s, powered, q_d)
+    from_rest = True  # every axle at rest at the log's start (Step 1's start rule)
+    for i in range(n):
+        if obs[i].speed or start[i, 0] != 0.0 or start[i, 1] != 0.0 or start[i, 2] != 0.0:
+            from_rest = False
+    bridge_gaps(f, p, bias_f, state, trusted, out, q_gate, y, s, powered, q_d, from_rest)
     compensated_distances(y, s, excluded, out[0], z)
     distance_bounds(p, trusted, driven, share, out)
 
@@ -1317,6 +1321,7 @@ def bridge_gaps(
     s: NDArray,
     powered: NDArray,
     q_d: float,
+    from_rest: bool,
 ) -> None:
     """Step 3, rule 6 and the gaps' part of rule 7: each maximal run of samples without a
     trusted one (``trusted``) bridged from the trusted samples at its ends (``V``, ``A``,
@@ -1350,8 +1355,11 @@ def bridge_gaps(
         ka = g0 - 1
         kb = g1 + 1
         whole = g0 == 0 and g1 == N - 1
-        at_start = g0 == 0 and not whole
+        # a gap at the start of a log whose train stood there is bridged from that
+        # standstill, as an interior gap whose start is a sample before the first
+        at_start = g0 == 0 and not whole and not from_rest
         at_end = g1 == N - 1 and not whole
+        ba = max(ka, 0)  # the sample whose F2 bias the accelerometer's bridge takes
         L = (kb - ka) * T
         va = 0.0 if g0 == 0 else V[ka]
         vb = 0.0 if g1 == N - 1 else V[kb]
@@ -1369,13 +1377,14 @@ def bridge_gaps(
         corr = 0.0
         if p.has_accel and not (whole or at_start or at_end):
             if p.anchor_n > 1:
-                va = anchor_speed(f, bias_f[ka], V, trusted, ka, -1, p.anchor_n, T)
-                vb = anchor_speed(f, bias_f[ka], V, trusted, kb, 1, p.anchor_n, T)
+                if ka >= 0:
+                    va = anchor_speed(f, bias_f[ka], V, trusted, ka, -1, p.anchor_n, T)
+                vb = anchor_speed(f, bias_f[ba], V, trusted, kb, 1, p.anchor_n, T)
             # the accelerometer's speed change from ka, its drift spread over the gap
             w_acc = 0.0
             ws = np.empty(kb - g0 + 1)
             for j in range(g0, kb + 1):
-                w_acc += T * (f[j] - bias_f[ka])
+                w_acc += T * (f[j] - bias_f[ba])
                 ws[j - g0] = w_acc
             corr = vb - va - ws[kb - g0]
         prev = va  # an end gap's speed so far (before the wheels' limits)
@@ -1446,7 +1455,7 @@ def bridge_gaps(
                         (h1 - ka) * T / L, L, va, aa, vb, ab
                     )
                 if rise > 0.0:
-                    c = driven_cap(y, s, powered, q_d, max(j - m, ka), h2, T)
+                    c = driven_cap(y, s, powered, q_d, max(j - m, ka, 0), h2, T)
                     if c >= p.rolling_speed:
                         bridged = min(bridged, c)
             if j > 0:  # no faster a change than the train can make (the wheels' clamps jump)
