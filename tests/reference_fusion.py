@@ -349,6 +349,28 @@ How this reference reads the places where docs/fusion.md leaves a choice
     chord), before the rate clamp (at ``g0`` from rule 5's ``Va``), ``V >= 0``, ``dD``,
     ``A``; rule 7's widths are unchanged, and the same diagnostics and switch
     (``Params.traction_cap = False`` leaves it out with and without an accelerometer).
+36. Step 3 rule 6, a gap at the start of a log whose train stood there (docs/fusion.md
+    80fa05e): a start gap (``g0 = 0``; not a log with no trusted sample) of a log whose
+    every live axle (a dead one of rule 0 is not in the file; this reference takes
+    counters only, so "every axle a counter" always holds) had Step 1's forward start rule
+    say at rest (``e_i = v0_i = a0_i = 0``; the backward pass's start rule is not read) is
+    bridged by the interior gap's code with ``ka = -1``: ``Va = 0``, ``Aa = 0`` (both as
+    rule 5's values too, so rule 7's ``v_g = max(0, V(kb))``), ``L = (kb + 1) T``, ``tau =
+    (k + 1) T``. With an accelerometer ``b_a = F2.bias[0]``, ``w(-1) = 0``, ``w(k)`` for
+    ``k = 0 .. kb``, the anchored median ``Vb`` (where ``anchor_n > 1``) and no median at
+    the standstill's end (``Va`` stays 0); without one the Hermite with ``Va = Aa = 0``,
+    and the braking gap's test ``Va - Vb > braking_accel L`` (which then never holds).
+    Then every rule of an interior gap as written: the agreeing wheels (their reach test
+    only from ``V(kb)``, ``g0 = 0`` having no sample before it, as reading 30 already
+    read it), the every-axle rules, the driven wheels under traction (readings 34, 35:
+    rise window ``h1 = max(k - m, 0)``, ``c(k)``'s ``k1 = max(k - m, 0)``), the rate
+    clamp at ``k >= 1`` only (``V(0)`` is the bridge's, not clamped from ``Va = 0``: the
+    spec's clamp starts at ``k = 1``), ``V >= 0``, ``dD``, ``A``; rule 7's interior
+    ``gap_width_at(tau, L)`` at each gap sample and ``gap_width(L)`` (plus ``|apart(g1)|``
+    where the agreeing wheels bridge it) added to ``C`` from ``kb`` on. Any other start
+    gap keeps ``V(k) = Vb - Ab (kb - k) T`` and the start gap's widths.
+    ``extra["rest_start_gaps"]`` lists the gaps so bridged; ``Params.rest_start_gap =
+    False`` (not a setting of the spec) bridges every start gap by the extrapolation.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -435,6 +457,10 @@ class Params:
     #: out, with an accelerometer and without (as the spec read before 9532108), to show
     #: what the rule mends
     traction_cap: bool = True
+    #: not a setting of the spec: False bridges a start gap of a log that starts at rest by
+    #: the extrapolation from the gap's end, as every start gap (as the spec read before
+    #: 80fa05e), to show what reading 36 mends
+    rest_start_gap: bool = True
 
 
 @dataclass
@@ -1034,8 +1060,12 @@ def smoother(
     d = np.zeros((n_axles, n))
     v = np.zeros((n_axles, n))
     a = np.zeros((n_axles, n))
+    starts = [start_state(y[i], T, q[i]) for i in range(n_axles)]
     for i in range(n_axles):
-        d[i], v[i], a[i] = observe(y[i], T, p.jerk_rate_std, q[i], start_state(y[i], T, q[i]))
+        d[i], v[i], a[i] = observe(y[i], T, p.jerk_rate_std, q[i], starts[i])
+    # Step 1's start rule said at rest for every axle (e_i = v0_i = a0_i = 0; the
+    # reference takes counters only), read by rule 6's start gap (reading 36)
+    at_rest = all(x[0] == y[i][0] and x[1] == 0.0 and x[2] == 0.0 for i, x in enumerate(starts))
 
     # 1. F1 (adaptive scales), 2. F2 (fixed scales of F1)
     f1 = causal_filter(d, v, a, y, q, powered, f, a_max, d_max, T, p, braked=braked)
@@ -1214,16 +1244,22 @@ def smoother(
     traction_m = max(1, round(TRACTION_HALF_S / T))
     driven = [i for i in range(n_axles) if powered[i]]
     q_min = min(q)
+    rest_start_gaps: list[tuple[int, int]] = []
     for g0, g1 in gaps:
         start, end = g0 == 0, g1 == n - 1
         ka, kb = g0 - 1, g1 + 1
+        # reading 36: a start gap of a log whose train stood there (every axle at rest by
+        # Step 1's start rule) is an interior gap from a standstill at ka = -1
+        rest = p.rest_start_gap and start and not end and at_rest
+        if rest:
+            rest_start_gaps.append((g0, g1))
         braking = False  # an interior gap without an accelerometer that brakes
         caps: dict[int, float] = {}  # reading 34: c(k) at the samples the rule caps
         if start and end:
             # no trusted sample at all: V = 0; no width (reading 9)
             for k in range(n):
                 V[k] = 0.0
-        elif start:
+        elif start and not rest:
             Vb = V[kb]
             Ab = clamp(A[kb], -d_max, a_max)
             e_w = p.speed_uncertainty + p.speed_gate_ratio * Vb
@@ -1246,14 +1282,18 @@ def smoother(
                 tau = (k - ka) * T
                 open_[k] = e_w * tau + a_unc * tau**2 / 2
         else:
-            L = (g1 - g0 + 2) * T
-            Va, Vb = V[ka], V[kb]
-            Aa = clamp(A[ka], -d_max, a_max)
+            L = (g1 - g0 + 2) * T  # at a rest start gap (kb + 1) T
+            # rule 5's end speeds (a rest start gap: the standstill, Va = Aa = 0)
+            Va5 = 0.0 if rest else V[ka]
+            Va, Vb = Va5, V[kb]
+            Aa = 0.0 if rest else clamp(A[ka], -d_max, a_max)
             Ab = clamp(A[kb], -d_max, a_max)
             if has_accel:
-                b_a = f2.bias[ka]
+                b_a = f2.bias[max(ka, 0)]  # a rest start gap: F2's bias after sample 0
                 if anchor_n > 1:
-                    Va, Vb = anchor_speeds(V, f, b_a, trusted, ka, kb, anchor_n, T)
+                    Va_m, Vb = anchor_speeds(V, f, b_a, trusted, ka, kb, anchor_n, T)
+                    if not rest:  # no median at the standstill's end
+                        Va = Va_m
                 w = {ka: 0.0}
                 for k in range(g0, kb + 1):
                     w[k] = w[k - 1] + T * (f[k] - b_a)
@@ -1288,7 +1328,7 @@ def smoother(
             if braking:
                 braking_gaps.append((g0, g1))
             # rule 7's v_g takes rule 5's Va, Vb at ka, kb (not the anchors' medians)
-            e_w = p.speed_uncertainty + p.speed_gate_ratio * max(V[ka], V[kb])
+            e_w = p.speed_uncertainty + p.speed_gate_ratio * max(Va5, V[kb])
             for k in range(g0, g1 + 1):
                 tau = (k - ka) * T
                 if tau <= L / 2:
@@ -1443,6 +1483,7 @@ def smoother(
             "braking_gaps": braking_gaps,
             "agreeing_gaps": agreeing_gaps,
             "traction_gaps": traction_gaps,
+            "rest_start_gaps": rest_start_gaps,
             "traction_cap": traction_cap,
             "traction_capped": traction_capped,
             "band_lo": band_lo,
@@ -1544,7 +1585,7 @@ def traction_caps(
     for k, (_, h2) in traction_windows(g0, g1, m).items():
         if not rise[k] > 0.0:
             continue
-        k1, k2 = max(k - m, ka), h2
+        k1, k2 = max(k - m, ka, 0), h2  # from max(k - m, 0) at a rest start gap (ka = -1)
         span = (k2 - k1) * T
         fastest = max((float(y[i, k2]) - float(y[i, k1])) / (span * s[i]) for i in driven)
         c = fastest + q_d / span
@@ -1589,6 +1630,8 @@ def anchor_speeds(
         before.append(V[j] + carried)
         carried += T * (f[j] - b_a)
         j -= 1
+    # a rest start gap's standstill (ka = -1) has no sample before it: no median there
+    Va = median(before) if before else float("nan")
     after = []
     carried = 0.0  # sum_{i=kb+1..j} T (f(i) - b_a)
     j = kb
@@ -1597,7 +1640,7 @@ def anchor_speeds(
         j += 1
         if j <= n - 1:
             carried += T * (f[j] - b_a)
-    return median(before), median(after)
+    return Va, median(after)
 
 
 def intervals(
