@@ -2317,6 +2317,88 @@ def test_driven_wheels_under_traction_cap_the_hermite_bridge(engine: ModuleType)
     assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
 
 
+def _driven_wheels_slip_from_a_standstill(accel: bool) -> tuple[Log, np.ndarray, np.ndarray]:
+    """50 Hz, 56 s, two driven axles (a0, a1), no free-rolling axle: the train stands 2 s,
+    accelerates at 0.5 m/s^2 for 40 s (2 s eased steps), then cruises at 20 m/s. Both
+    wheels slip in short bursts, sin^2 bumps of 1.0 m/s (a0) and 1.2 m/s (a1) over 1 s,
+    every 3 s from 6 s (a1 0.3 s later) to 34 s, and roll with the train between them.
+    With ``accel`` an accelerometer reads the train's acceleration, 0.03 m/s^2 of bias,
+    0.02 m/s^2 of noise and 0.25 m/s^2 more from 10 s to 22 s (2 s smoothstep ramps);
+    else none. Returns the log (the engine's form, 16-bit counters), the true distance and
+    the true speed."""
+    rate = 50.0
+    speed = speed_profile([(2.0, 0.0), (40.0, 0.5), (14.0, 0.0)], rate=rate)
+    n = speed.size
+    t = np.arange(n) / rate
+    f = None
+    if accel:
+        rng = np.random.default_rng(5)
+        grade = 0.25 * _smooth_window(t, 10.0, 22.0, 2.0, 2.0)
+        f = np.gradient(speed, 1 / rate) + 0.03 + 0.02 * rng.standard_normal(n) + grade
+    wheels = []
+    for i, amplitude in enumerate((1.0, 1.2)):
+        wheel = speed.copy()
+        for start in np.arange(6.0, 34.0, 3.0) + 0.3 * i:
+            wheel += bump(n, round(start * rate), round(1.0 * rate), amplitude)
+        wheels.append(wheel)
+    return _wheels_log(wheels, [POWERED_1, POWERED_2], rate, f), distance(speed, rate), speed
+
+
+def test_a_start_gap_of_a_train_at_rest_is_bridged_from_the_standstill(engine: ModuleType) -> None:
+    """docs/fusion.md Step 3 rule 6, a gap at the start of a log whose train stood there
+    (80fa05e, reference reading 36): the train stands 2 s, then accelerates on two driven
+    axles whose wheels slip in 1 s bursts every 3 s through 28 s. The passes leave every
+    axle out from the first sample on, and the log's one gap runs from sample 0 to 43.80 s
+    (two islands joined). The old extrapolation from the gap's end, ``Vb - Ab (kb - k) T``,
+    put the standing train at 24.71 m/s. Every axle's start rule said at rest, so the gap
+    is an interior one from a standstill at ``ka = -1`` (``Va = Aa = 0``): the
+    accelerometer's bridge from rest to the gap's end, under the driven wheels' traction
+    cap (which lowers it on 1237 samples); the speed is 0 through the first second and
+    within 0.07 m/s of the train's through the first two. Measured (reference): max
+    |D - true| 3.30 m with the rule (end 3.29 m over, the speed at most 0.67 m/s off),
+    532.03 m without it
+    (``Params.rest_start_gap`` False, as the spec read before 80fa05e; end 532.03 m over,
+    the truth outside the bounds). The engine agrees with the reference. The same log
+    without its accelerometer has no start gap (the first of its six gaps begins at
+    3.76 s, the passes keeping the wheels until the first burst): the rule does not run
+    there, 6.03 m max either way, the engine agreeing."""
+    log, true, speed = _driven_wheels_slip_from_a_standstill(accel=True)
+    res, ref = _compare(engine, log, smooth=True)
+    axles, vehicle, fs = engine_inputs(engine, log)
+    inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
+    without = reference_once(**_switched(inputs, rest_start_gap=False))
+    rate = log["rate"]
+    # one gap from the log's first sample, far into the acceleration, every axle left out
+    gaps = ref.extra["gaps"]
+    assert len(gaps) == 1 and without.extra["gaps"] == gaps, gaps
+    g0, g1 = gaps[0]
+    assert g0 == 0 and 40.0 * rate < g1 < 46.0 * rate, gaps
+    assert ref.extra["excluded"][:, : g1 + 1].all()
+    # the rule ran on it (and only with it on), the traction cap too
+    assert ref.extra["rest_start_gaps"] == gaps and without.extra["rest_start_gaps"] == []
+    assert ref.extra["traction_gaps"] == gaps and without.extra["traction_gaps"] == []
+    # the standing train stands: from rest, not at the extrapolation's 24.7 m/s
+    first = slice(0, round(2.0 * rate))
+    assert np.max(ref.speed[: round(rate)]) < 0.05 and np.max(res.speed_mps[: round(rate)]) < 0.05
+    assert np.max(np.abs(ref.speed[first] - speed[first])) < 0.1
+    assert np.min(without.speed[first]) > 20.0
+    assert np.max(np.abs(ref.speed - speed)) < 1.0
+    # what it mends: the distance the extrapolation over-reads, and the bounds
+    error = np.max(np.abs(ref.distance - true))
+    error_without = np.max(np.abs(without.distance - true))
+    assert error < 5.0 and error_without > 400.0, (error, error_without)
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+    assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
+    assert not (np.all(without.lo <= true) and np.all(true <= without.hi))
+    # without the accelerometer the wheels are kept until the first burst: no start gap
+    log, true, _ = _driven_wheels_slip_from_a_standstill(accel=False)
+    res, ref = _compare(engine, log, smooth=True)
+    assert ref.extra["gaps"][0][0] > 3.0 * rate and ref.extra["rest_start_gaps"] == []
+    error = np.max(np.abs(ref.distance - true))
+    assert error < 8.0, error
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+
+
 def _free_common_modes(ref: Output) -> dict[str, int]:
     """How often Step 2 rule 2's free-rolling common mode fired, per pass (the causal
     filter alone: ``causal``; the smoother: ``f1``, ``f2``, ``backward``)."""
