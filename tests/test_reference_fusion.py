@@ -2399,6 +2399,58 @@ def test_a_start_gap_of_a_train_at_rest_is_bridged_from_the_standstill(engine: M
     assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
 
 
+def _driven_wheels_spin_from_a_standstill() -> tuple[Log, np.ndarray, np.ndarray]:
+    """50 Hz, 28 s, two driven axles (a0, a1), no free-rolling axle and no accelerometer:
+    the train stands 2 s, accelerates at 0.5 m/s^2 for 20 s (2 s eased steps), then
+    cruises at 10 m/s. Both wheels spin in 1 s bursts, sin^2 bumps of 2.0 m/s (a0) and
+    2.4 m/s (a1), every 1.5 s from 0.1 s (a1 0.3 s later) to 14 s, the first ones while the
+    train still stands. Returns the log (the engine's form, 16-bit counters), the true
+    distance and the true speed."""
+    rate = 50.0
+    speed = speed_profile([(2.0, 0.0), (20.0, 0.5), (6.0, 0.0)], rate=rate)
+    n = speed.size
+    wheels = []
+    for i, amplitude in enumerate((2.0, 2.4)):
+        wheel = speed.copy()
+        for start in np.arange(0.1, 14.0, 1.5) + 0.3 * i:
+            wheel += bump(n, round(start * rate), round(1.0 * rate), amplitude)
+        wheels.append(wheel)
+    return _wheels_log(wheels, [POWERED_1, POWERED_2], rate, None), distance(speed, rate), speed
+
+
+def test_a_start_gap_of_a_train_at_rest_without_an_accelerometer_is_a_hermite(
+    engine: ModuleType,
+) -> None:
+    """docs/fusion.md Step 3 rule 6, a gap at the start of a log whose train stood there,
+    without an accelerometer (80fa05e, reference reading 36): the driven wheels spin from
+    0.1 s while the train still stands, every axle is left out from the first sample to
+    15.92 s, and the start rule said at rest. The gap is bridged by the cubic Hermite from
+    the standstill (``Va = Aa = 0`` at ``ka = -1``) to the gap's end, under the driven
+    wheels' traction cap (which lowers it on 208 samples). The old extrapolation from the
+    gap's end took its end acceleration, -1.34 m/s^2 (the observers ringing after the last
+    burst), back to a standing train at 27.42 m/s. Measured (reference): max |D - true|
+    3.93 m with the rule (end 2.82 m over; at most 0.15 m/s through the first second),
+    213.15 m without it (``Params.rest_start_gap`` False; end 212.05 m over, the truth
+    outside the bounds). The engine agrees with the reference."""
+    log, true, _ = _driven_wheels_spin_from_a_standstill()
+    res, ref = _compare(engine, log, smooth=True)
+    axles, vehicle, fs = engine_inputs(engine, log)
+    inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
+    without = reference_once(**_switched(inputs, rest_start_gap=False))
+    rate = log["rate"]
+    gaps = ref.extra["gaps"]
+    assert without.extra["gaps"] == gaps and gaps[0][0] == 0 and gaps[0][1] > 14.0 * rate
+    assert ref.extra["rest_start_gaps"] == gaps[:1] and without.extra["rest_start_gaps"] == []
+    assert ref.extra["traction_capped"][: gaps[0][1] + 1].any()
+    assert np.max(ref.speed[: round(rate)]) < 0.3 and np.min(without.speed[: round(rate)]) > 20.0
+    error = np.max(np.abs(ref.distance - true))
+    error_without = np.max(np.abs(without.distance - true))
+    assert error < 6.0 and error_without > 150.0, (error, error_without)
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+    assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
+    assert not (np.all(without.lo <= true) and np.all(true <= without.hi))
+
+
 def _free_common_modes(ref: Output) -> dict[str, int]:
     """How often Step 2 rule 2's free-rolling common mode fired, per pass (the causal
     filter alone: ``causal``; the smoother: ``f1``, ``f2``, ``backward``)."""
