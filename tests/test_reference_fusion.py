@@ -928,6 +928,14 @@ def _compare(engine, log, smooth: bool, settings=None):
     return res, ref
 
 
+def _compare_without(engine, log, smooth: bool, **switches: bool):
+    """:func:`_compare`, and the reference again with ``switches`` (rules turned off)."""
+    res, ref = _compare(engine, log, smooth=smooth)
+    axles, vehicle, fs = engine_inputs(engine, log)
+    inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
+    return res, ref, reference_once(**_switched(inputs, **switches), smooth=smooth)
+
+
 #: no shrinking: a failure names its log (Log's repr) and the first differing sample already,
 #: and shrinking the slow reference's inputs costs minutes
 NO_SHRINK = [Phase.explicit, Phase.reuse, Phase.generate]
@@ -1569,10 +1577,7 @@ def _the_witness_mends_the_causal_coast(
     """Engine and reference agree on ``log``, the bounds hold the ``true`` distance, and
     the braking witness fires in the causal run (and in the smoother's F2), leaving the
     causal end error below ``ratio`` times the reference's without it."""
-    res, ref = _compare(engine, log, smooth=smooth)
-    axles, vehicle, fs = engine_inputs(engine, log)
-    inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
-    without = reference_once(**_switched(inputs, braking_witness=False), smooth=smooth)
+    res, ref, without = _compare_without(engine, log, smooth, braking_witness=False)
     assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
     if not smooth:
         assert ref.extra["witnesses"] > 0 and without.extra["witnesses"] == 0
@@ -2085,10 +2090,7 @@ def test_agreeing_wheels_bridge_a_grade_change_under_braking(engine: ModuleType)
     2.140 m, base's ``circumference_tolerance * D`` being 0.006 m smaller). The engine
     agrees with the reference."""
     log, true = _braking_through_a_grade_change()
-    res, ref = _compare(engine, log, smooth=True)
-    axles, vehicle, fs = engine_inputs(engine, log)
-    inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
-    without = reference_once(**_switched(inputs, agreeing_wheels=False))
+    res, ref, without = _compare_without(engine, log, True, agreeing_wheels=False)
     rate = log["rate"]
     # one gap inside the braking and the grade change, every axle left out and flagged
     assert len(ref.extra["gaps"]) == 1 and ref.extra["agreeing_gaps"] == ref.extra["gaps"]
@@ -2144,14 +2146,45 @@ def test_wheels_sliding_by_their_own_amounts_are_not_agreeing_wheels(engine: Mod
     the train. The wheels spread beyond ``tol`` inside the gap: the rule does not fire and
     the gap is the accelerometer bridge, as with the rule left out. The engine agrees."""
     log, true = _braking_through_a_grade_change(slides=(0.5, 0.5, 1.5))
-    res, ref = _compare(engine, log, smooth=True)
-    axles, vehicle, fs = engine_inputs(engine, log)
-    inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
-    without = reference_once(**_switched(inputs, agreeing_wheels=False))
+    res, ref, without = _compare_without(engine, log, True, agreeing_wheels=False)
     assert ref.extra["gaps"] and ref.extra["agreeing_gaps"] == []
     assert np.isnan(ref.extra["band_lo"]).all() and np.isnan(ref.extra["band_hi"]).all()
     np.testing.assert_array_equal(ref.distance, without.distance)
     assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
+
+
+def _bursting_driven_wheels(
+    profile: list[tuple[float, float]],
+    amplitudes: tuple[float, float],
+    first_s: float,
+    last_s: float,
+    every_s: float,
+    accel: bool,
+) -> tuple[Log, np.ndarray, np.ndarray]:
+    """50 Hz, two driven axles (a0, a1), no free-rolling axle: the train's speed from
+    ``profile`` (:func:`speed_profile`); both wheels slip in 1 s bursts, sin^2 bumps of
+    ``amplitudes`` (a0, a1) every ``every_s`` from ``first_s`` (a1 0.3 s later) to
+    ``last_s``, and roll with the train between them. With ``accel`` an accelerometer
+    reads the train's acceleration, 0.03 m/s^2 of bias, 0.02 m/s^2 of noise and a grade
+    the bias has not learnt, ``g sin(grade)`` 0.25 m/s^2 higher from 10 s to 22 s (2 s
+    smoothstep ramps); else there is none. Returns the log (the engine's form, 16-bit
+    counters), the true distance and the true speed."""
+    rate = 50.0
+    speed = speed_profile(profile, rate=rate)
+    n = speed.size
+    f = None
+    if accel:
+        t = np.arange(n) / rate
+        rng = np.random.default_rng(5)
+        grade = 0.25 * _smooth_window(t, 10.0, 22.0, 2.0, 2.0)
+        f = np.gradient(speed, 1 / rate) + 0.03 + 0.02 * rng.standard_normal(n) + grade
+    wheels = []
+    for i, amplitude in enumerate(amplitudes):
+        wheel = speed.copy()
+        for start in np.arange(first_s, last_s, every_s) + 0.3 * i:
+            wheel += bump(n, round(start * rate), round(1.0 * rate), amplitude)
+        wheels.append(wheel)
+    return _wheels_log(wheels, [POWERED_1, POWERED_2], rate, f), distance(speed, rate), speed
 
 
 def _driven_wheels_slip_in_bursts_as_the_train_accelerates() -> tuple[Log, np.ndarray, np.ndarray]:
@@ -2163,21 +2196,8 @@ def _driven_wheels_slip_in_bursts_as_the_train_accelerates() -> tuple[Log, np.nd
     has not learnt: ``g sin(grade)`` 0.25 m/s^2 higher from 10 s to 22 s (2 s smoothstep
     ramps). Returns the log (the engine's form, 16-bit counters), the true distance and
     the true speed."""
-    rate = 50.0
-    speed = speed_profile([(2.0, 0.0), (40.0, 0.5), (14.0, 0.0)], rate=rate)
-    n = speed.size
-    t = np.arange(n) / rate
-    rng = np.random.default_rng(5)
-    grade = 0.25 * _smooth_window(t, 10.0, 22.0, 2.0, 2.0)
-    accel = np.gradient(speed, 1 / rate) + 0.03 + 0.02 * rng.standard_normal(n) + grade
-    specs = [POWERED_1, POWERED_2]
-    wheels = []
-    for i, amplitude in enumerate((2.0, 2.5)):
-        wheel = speed.copy()
-        for start in np.arange(6.0, 34.0, 4.0) + 0.3 * i:
-            wheel += bump(n, round(start * rate), round(1.0 * rate), amplitude)
-        wheels.append(wheel)
-    return _wheels_log(wheels, specs, rate, accel), distance(speed, rate), speed
+    profile = [(2.0, 0.0), (40.0, 0.5), (14.0, 0.0)]
+    return _bursting_driven_wheels(profile, (2.0, 2.5), 6.0, 34.0, 4.0, accel=True)
 
 
 def test_driven_wheels_under_traction_cap_the_accelerometer_bridge(engine: ModuleType) -> None:
@@ -2198,10 +2218,7 @@ def test_driven_wheels_under_traction_cap_the_accelerometer_bridge(engine: Modul
     out of the reference, it does not: ``traction_capped`` is then empty and the engine's
     speed parts from it in the gap)."""
     log, true, speed = _driven_wheels_slip_in_bursts_as_the_train_accelerates()
-    res, ref = _compare(engine, log, smooth=True)
-    axles, vehicle, fs = engine_inputs(engine, log)
-    inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
-    without = reference_once(**_switched(inputs, traction_cap=False))
+    res, ref, without = _compare_without(engine, log, True, traction_cap=False)
     rate = log["rate"]
     # one interior gap over the bursts, inside the acceleration, every axle left out
     assert len(ref.extra["gaps"]) == 1 and ref.extra["islands"]
@@ -2212,25 +2229,43 @@ def test_driven_wheels_under_traction_cap_the_accelerometer_bridge(engine: Modul
     assert ref.extra["excluded"][:, gap].all()
     # the rule fired on that gap (and only with it on), lowering the speed on many samples
     assert ref.extra["traction_gaps"] == ref.extra["gaps"]
+    _assert_capped_under_the_wheels(ref, without, g0, g1, speed, share=0.4)
+    # the bridge without it runs well above the train
+    assert np.max(without.speed[gap] - speed[gap]) > 1.0
+    # what it mends: the distance the bridge over-reads
+    _assert_mended(res, ref, without, true, within=7.0, beyond=15.0, ratio=0.4)
+
+
+def _assert_capped_under_the_wheels(
+    ref: Output, without: Output, g0: int, g1: int, speed: np.ndarray, share: float
+) -> None:
+    """The driven wheels' cap (Step 3 rule 6) lowered the speed on more than ``share`` of
+    the gap ``g0 .. g1`` and nowhere else, only with the rule on; where it did, the cap is
+    below the every-axle rules' speed and an upper bound of the train's (up to the window's
+    lag at a gap's end); a cap only lowers the speed, and nothing before the gap moves."""
     assert without.extra["traction_gaps"] == [] and not without.extra["traction_capped"].any()
     capped = ref.extra["traction_capped"]
-    assert capped[gap].sum() > 0.4 * (g1 - g0 + 1), capped.sum()
+    assert capped[g0 : g1 + 1].sum() > share * (g1 - g0 + 1), capped.sum()
     assert not capped[:g0].any() and not capped[g1 + 1 :].any()
     cap = ref.extra["traction_cap"]
     k = np.flatnonzero(capped)
     assert np.all(cap[k] < ref.extra["wheel_clamped"][k])
-    # the cap is an upper bound of the train's speed (up to the window's lag at the gap's
-    # end); the bridge without it runs well above the train
     assert np.nanmin(cap - speed) > -0.1, np.nanmin(cap - speed)
-    assert np.max(without.speed[gap] - speed[gap]) > 1.0
-    # a cap only lowers the speed, and nothing outside the gap moves
     assert np.all(ref.speed <= without.speed + 1e-12)
     np.testing.assert_array_equal(ref.distance[:g0], without.distance[:g0])
-    # what it mends: the distance the bridge over-reads
+
+
+def _assert_mended(
+    res: Any, ref: Output, without: Output, true: np.ndarray, within: float, beyond: float,
+    ratio: float,
+) -> None:  # fmt: skip
+    """The max |D - true| with a rule below ``within`` m and ``ratio`` of the one without
+    it, which is beyond ``beyond`` m; the bounds (the reference's both ways, the engine's
+    ``res``) hold the truth."""
     error = np.max(np.abs(ref.distance - true))
     error_without = np.max(np.abs(without.distance - true))
-    assert error < 7.0 and error_without > 15.0, (error, error_without)
-    assert error < 0.4 * error_without, (error, error_without)
+    assert error < within and error_without > beyond, (error, error_without)
+    assert error < ratio * error_without, (error, error_without)
     assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
     assert np.all(without.lo <= true) and np.all(true <= without.hi)
     assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
@@ -2243,16 +2278,8 @@ def _driven_wheels_slip_in_bursts_without_an_accelerometer() -> tuple[Log, np.nd
     every 3 s from 4 s (a1 0.3 s later) to 24 s, and roll with the train between them.
     Returns the log (the engine's form, 16-bit counters), the true distance and the true
     speed."""
-    rate = 50.0
-    speed = speed_profile([(2.0, 0.0), (30.0, 0.5), (10.0, 0.0)], rate=rate)
-    n = speed.size
-    wheels = []
-    for i, amplitude in enumerate((2.0, 2.5)):
-        wheel = speed.copy()
-        for start in np.arange(4.0, 24.0, 3.0) + 0.3 * i:
-            wheel += bump(n, round(start * rate), round(1.0 * rate), amplitude)
-        wheels.append(wheel)
-    return _wheels_log(wheels, [POWERED_1, POWERED_2], rate, None), distance(speed, rate), speed
+    profile = [(2.0, 0.0), (30.0, 0.5), (10.0, 0.0)]
+    return _bursting_driven_wheels(profile, (2.0, 2.5), 4.0, 24.0, 3.0, accel=False)
 
 
 def test_driven_wheels_under_traction_cap_the_hermite_bridge(engine: ModuleType) -> None:
@@ -2275,10 +2302,7 @@ def test_driven_wheels_under_traction_cap_the_hermite_bridge(engine: ModuleType)
     Bounds hold both ways. The engine agrees with the reference (with the rule left out of
     the reference, it does not)."""
     log, true, speed = _driven_wheels_slip_in_bursts_without_an_accelerometer()
-    res, ref = _compare(engine, log, smooth=True)
-    axles, vehicle, fs = engine_inputs(engine, log)
-    inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
-    without = reference_once(**_switched(inputs, traction_cap=False))
+    res, ref, without = _compare_without(engine, log, True, traction_cap=False)
     rate = log["rate"]
     # one long interior gap over the bursts, inside the acceleration, every axle left out
     gaps = ref.extra["gaps"]
@@ -2295,26 +2319,9 @@ def test_driven_wheels_under_traction_cap_the_hermite_bridge(engine: ModuleType)
     # the rule was tested on every interior gap (and only with it on), and lowered the
     # speed on many samples of the long one, where the Hermite rises
     assert ref.extra["traction_gaps"] == gaps
-    assert without.extra["traction_gaps"] == [] and not without.extra["traction_capped"].any()
-    capped = ref.extra["traction_capped"]
-    assert capped[gap].sum() > 0.5 * (g1 - g0 + 1), capped.sum()
-    assert not capped[:g0].any() and not capped[g1 + 1 :].any()
-    cap = ref.extra["traction_cap"]
-    k = np.flatnonzero(capped)
-    assert np.all(cap[k] < ref.extra["wheel_clamped"][k])
-    # the cap is an upper bound of the train's speed (up to the window's lag at a gap's end)
-    assert np.nanmin(cap - speed) > -0.1, np.nanmin(cap - speed)
-    # a cap only lowers the speed, and nothing before the gap moves
-    assert np.all(ref.speed <= without.speed + 1e-12)
-    np.testing.assert_array_equal(ref.distance[:g0], without.distance[:g0])
+    _assert_capped_under_the_wheels(ref, without, g0, g1, speed, share=0.5)
     # what it mends: the distance the Hermite's bulge over-reads
-    error = np.max(np.abs(ref.distance - true))
-    error_without = np.max(np.abs(without.distance - true))
-    assert error < 15.0 and error_without > 50.0, (error, error_without)
-    assert error < 0.3 * error_without, (error, error_without)
-    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
-    assert np.all(without.lo <= true) and np.all(true <= without.hi)
-    assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
+    _assert_mended(res, ref, without, true, within=15.0, beyond=50.0, ratio=0.3)
 
 
 def _driven_wheels_slip_from_a_standstill(accel: bool) -> tuple[Log, np.ndarray, np.ndarray]:
@@ -2326,22 +2333,8 @@ def _driven_wheels_slip_from_a_standstill(accel: bool) -> tuple[Log, np.ndarray,
     0.02 m/s^2 of noise and 0.25 m/s^2 more from 10 s to 22 s (2 s smoothstep ramps);
     else none. Returns the log (the engine's form, 16-bit counters), the true distance and
     the true speed."""
-    rate = 50.0
-    speed = speed_profile([(2.0, 0.0), (40.0, 0.5), (14.0, 0.0)], rate=rate)
-    n = speed.size
-    t = np.arange(n) / rate
-    f = None
-    if accel:
-        rng = np.random.default_rng(5)
-        grade = 0.25 * _smooth_window(t, 10.0, 22.0, 2.0, 2.0)
-        f = np.gradient(speed, 1 / rate) + 0.03 + 0.02 * rng.standard_normal(n) + grade
-    wheels = []
-    for i, amplitude in enumerate((1.0, 1.2)):
-        wheel = speed.copy()
-        for start in np.arange(6.0, 34.0, 3.0) + 0.3 * i:
-            wheel += bump(n, round(start * rate), round(1.0 * rate), amplitude)
-        wheels.append(wheel)
-    return _wheels_log(wheels, [POWERED_1, POWERED_2], rate, f), distance(speed, rate), speed
+    profile = [(2.0, 0.0), (40.0, 0.5), (14.0, 0.0)]
+    return _bursting_driven_wheels(profile, (1.0, 1.2), 6.0, 34.0, 3.0, accel=accel)
 
 
 def test_a_start_gap_of_a_train_at_rest_is_bridged_from_the_standstill(engine: ModuleType) -> None:
@@ -2363,10 +2356,7 @@ def test_a_start_gap_of_a_train_at_rest_is_bridged_from_the_standstill(engine: M
     3.76 s, the passes keeping the wheels until the first burst): the rule does not run
     there, 6.03 m max either way, the engine agreeing."""
     log, true, speed = _driven_wheels_slip_from_a_standstill(accel=True)
-    res, ref = _compare(engine, log, smooth=True)
-    axles, vehicle, fs = engine_inputs(engine, log)
-    inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
-    without = reference_once(**_switched(inputs, rest_start_gap=False))
+    res, ref, without = _compare_without(engine, log, True, rest_start_gap=False)
     rate = log["rate"]
     # one gap from the log's first sample, far into the acceleration, every axle left out
     gaps = ref.extra["gaps"]
@@ -2406,16 +2396,8 @@ def _driven_wheels_spin_from_a_standstill() -> tuple[Log, np.ndarray, np.ndarray
     2.4 m/s (a1), every 1.5 s from 0.1 s (a1 0.3 s later) to 14 s, the first ones while the
     train still stands. Returns the log (the engine's form, 16-bit counters), the true
     distance and the true speed."""
-    rate = 50.0
-    speed = speed_profile([(2.0, 0.0), (20.0, 0.5), (6.0, 0.0)], rate=rate)
-    n = speed.size
-    wheels = []
-    for i, amplitude in enumerate((2.0, 2.4)):
-        wheel = speed.copy()
-        for start in np.arange(0.1, 14.0, 1.5) + 0.3 * i:
-            wheel += bump(n, round(start * rate), round(1.0 * rate), amplitude)
-        wheels.append(wheel)
-    return _wheels_log(wheels, [POWERED_1, POWERED_2], rate, None), distance(speed, rate), speed
+    profile = [(2.0, 0.0), (20.0, 0.5), (6.0, 0.0)]
+    return _bursting_driven_wheels(profile, (2.0, 2.4), 0.1, 14.0, 1.5, accel=False)
 
 
 def test_a_start_gap_of_a_train_at_rest_without_an_accelerometer_is_a_hermite(
@@ -2433,10 +2415,7 @@ def test_a_start_gap_of_a_train_at_rest_without_an_accelerometer_is_a_hermite(
     213.15 m without it (``Params.rest_start_gap`` False; end 212.05 m over, the truth
     outside the bounds). The engine agrees with the reference."""
     log, true, _ = _driven_wheels_spin_from_a_standstill()
-    res, ref = _compare(engine, log, smooth=True)
-    axles, vehicle, fs = engine_inputs(engine, log)
-    inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
-    without = reference_once(**_switched(inputs, rest_start_gap=False))
+    res, ref, without = _compare_without(engine, log, True, rest_start_gap=False)
     rate = log["rate"]
     gaps = ref.extra["gaps"]
     assert without.extra["gaps"] == gaps and gaps[0][0] == 0 and gaps[0][1] > 14.0 * rate
@@ -2520,10 +2499,7 @@ def test_free_rolling_wheels_below_a_lagging_prediction_take_it_while_driven_one
     0.59 m. The engine agrees with the reference (and streams as
     ``fuse(smooth=False)``)."""
     log, true = _driven_wheels_slip_as_the_grade_changes()
-    res, ref = _compare(engine, log, smooth=smooth)
-    axles, vehicle, fs = engine_inputs(engine, log)
-    inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
-    without = reference_once(**_switched(inputs, free_common_mode=False), smooth=smooth)
+    res, ref, without = _compare_without(engine, log, smooth, free_common_mode=False)
     fired = _free_common_modes(ref)
     assert sum(fired.values()) >= 3, fired
     assert sum(_free_common_modes(without).values()) == 0
