@@ -602,3 +602,36 @@ def test_a_fusion_key_outside_its_table_is_pointed_to_the_fusion_table(case, cap
     assert code == 2 and err.count("\n") == 1, err
     assert "field 'settings.speed_gate_mps'" in err and "go in a [fusion] table" in err, err
     assert not out.exists()
+
+
+def test_a_cold_engine_cache_is_announced_on_a_terminal(case, capsys, monkeypatch):
+    # the first run after installing compiles the kernels for about a minute, silently
+    # but for this note; only on a terminal (or SLIPSLIDE_PROGRESS=1), as the progress bars
+    from slipslide.engine import _cache
+
+    note = "compiling the engine's kernels"
+    args = ["compensate", case["log"], "--axles", case["axles"], "-o", case["dir"] / "o.csv"]
+    monkeypatch.setattr(_cache, "cold", lambda: True)
+    monkeypatch.setenv("SLIPSLIDE_PROGRESS", "1")
+    code, _, err = run(capsys, *args)
+    assert code == 0 and note in err, err
+    monkeypatch.delenv("SLIPSLIDE_PROGRESS")
+    code, _, err = run(capsys, *args)  # stderr is no terminal here
+    assert code == 0 and note not in err, err
+    monkeypatch.setenv("SLIPSLIDE_PROGRESS", "1")
+    monkeypatch.setattr(_cache, "cold", lambda: False)
+    code, _, err = run(capsys, *args)
+    assert code == 0 and note not in err, err
+
+
+def test_the_engine_cache_is_cold_in_an_empty_folder(tmp_path, monkeypatch):
+    from numba.core import config
+
+    from slipslide.engine import _cache
+
+    monkeypatch.setattr(config, "CACHE_DIR", str(tmp_path))
+    assert _cache.cold()
+    folder = _cache.cache_dir()
+    folder.mkdir(parents=True)
+    (folder / "fusion.bridge_gaps-1.py311.nbi").write_bytes(b"")
+    assert not _cache.cold()

@@ -157,6 +157,7 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         handler = globals()[f"_cmd_{args.command}"]
+        _note_cold_engine(args.command)
         with removed_on_signal():  # SIGINT/SIGTERM: temporaries removed, exit 130/143
             return int(handler(args))
     except InputError as exc:
@@ -176,6 +177,27 @@ def main(argv: list[str] | None = None) -> int:
         where = f"{name}: " if name else ""
         print(f"slipslide: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return EXIT_INPUT
+
+
+#: The commands that run the compiled engine.
+ENGINE_COMMANDS = ("compensate", "demo", "evaluate", "reproduce", "batch")
+
+
+def _note_cold_engine(command: str) -> None:
+    """On a terminal, say that the run is about to compile the engine's kernels (the
+    first run after installing or upgrading: about a minute, silent otherwise)."""
+    from slipslide.progress import on_terminal
+
+    if command not in ENGINE_COMMANDS or not on_terminal():
+        return
+    from slipslide.engine import _cache
+
+    if _cache.cold():
+        print(
+            "slipslide: compiling the engine's kernels, once after installing (about a "
+            "minute on 2 cores); later runs start in about a second",
+            file=sys.stderr,
+        )
 
 
 def warn(message: str) -> None:

@@ -12,6 +12,12 @@ import time
 from types import TracebackType
 
 
+def on_terminal() -> bool:
+    """Whether progress and notes about slow work go to stderr: a terminal, or
+    ``SLIPSLIDE_PROGRESS=1``."""
+    return sys.stderr.isatty() or os.environ.get("SLIPSLIDE_PROGRESS") == "1"
+
+
 class Progress:
     """``with Progress("label") as bar: bar.update(done, total)``."""
 
@@ -19,7 +25,7 @@ class Progress:
         self.label = label
         self.delay_s = delay_s
         self.start = time.monotonic()
-        self.enabled = sys.stderr.isatty() or os.environ.get("SLIPSLIDE_PROGRESS") == "1"
+        self.enabled = on_terminal()
         self.drawn = False
         self._last = 0.0
 

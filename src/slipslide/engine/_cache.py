@@ -60,6 +60,12 @@ def cache_dir() -> Path:
     return cache_root() / f"{_PREFIX}{SOURCE_HASH[:20]}"
 
 
+def cold() -> bool:
+    """Whether no kernel of the engine's sources as they are now is cached yet: the next
+    run compiles them (about a minute on 2 cores)."""
+    return not any(cache_dir().glob("*.nbi"))
+
+
 def clear() -> None:
     """Remove every engine cache folder (benchmarks and CI start from a cold cache)."""
     root = cache_root()
