@@ -315,7 +315,8 @@ How this reference reads the places where docs/fusion.md leaves a choice
     = 0.5 s is a constant of the spec, not a setting). The rise test reads the bridge's own
     ``w`` (``w(ka) = 0``, ``w(k)`` for ``g0 .. kb``, F2's ``b_a``) and the ``Va, Vb`` the
     bridge used (the anchored medians where ``anchor_n > 1``, rule 5's ``V(ka), V(kb)``
-    otherwise), strict ``> 0``, with ``h1 = max(k - m, g0)`` and ``h2 = min(k + m, kb)``, so
+    otherwise), ``> 1e-9`` m/s^2 (not a level bridge's rounding, docs/fusion.md), with
+    ``h1 = max(k - m, g0)`` and ``h2 = min(k + m, kb)``, so
     ``h2 - h1 >= 1`` always: it is the slope of the bridge formula between ``h1`` and ``h2``
     (at ``kb`` the formula gives ``Vb``), whatever the agreeing wheels then make of the
     bridge. ``c(k)`` takes the axle distances ``y_i`` (``q_i`` times the rebased counts,
@@ -338,7 +339,7 @@ How this reference reads the places where docs/fusion.md leaves a choice
     fdd34b8; :func:`traction_caps` with :func:`hermite`): tested on every interior gap of
     a log without an accelerometer and with at least one powered axle, braking gap (rule
     6's "without an accelerometer that brakes") or not; still never at a start or an end
-    gap. The rise test is ``H(h2) - H(h1) > 0`` (strict), ``h1, h2`` as in reading 34,
+    gap. The rise test is ``H(h2) - H(h1) > 1e-9`` m/s, ``h1, h2`` as in reading 34,
     ``H(h)`` the gap's cubic Hermite formula before the clip at 0 and before the every-axle
     rules, with the ``Va, Aa, Vb, Ab`` the bridge used (rule 5's ``V(ka), A(ka), V(kb),
     A(kb)``, ``Aa, Ab`` clamped to ``[-d_max, a_max]``; no anchored medians, which belong to
@@ -1583,7 +1584,7 @@ def traction_caps(
     q_d = max(q[i] for i in driven)
     caps: dict[int, float] = {}
     for k, (_, h2) in traction_windows(g0, g1, m).items():
-        if not rise[k] > 0.0:
+        if not rise[k] > 1e-9:  # m/s^2 (accelerometer) or m/s (Hermite), not a rounding
             continue
         k1, k2 = max(k - m, ka, 0), h2  # from max(k - m, 0) at a rest start gap (ka = -1)
         span = (k2 - k1) * T

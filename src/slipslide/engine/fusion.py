@@ -1454,7 +1454,7 @@ def bridge_gaps(
                     rise = hermite((h2 - ka) * T / L, L, va, aa, vb, ab) - hermite(
                         (h1 - ka) * T / L, L, va, aa, vb, ab
                     )
-                if rise > 0.0:
+                if rise > 1e-9:  # not the rounding of a level bridge
                     c = driven_cap(y, s, powered, q_d, max(j - m, ka, 0), h2, T)
                     if c >= p.rolling_speed:
                         bridged = min(bridged, c)
