@@ -216,7 +216,7 @@ def measured(
     return y[i, k]
 
 
-@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@njit(cache=True, nogil=True, error_model="numpy")
 def observe_sample(
     ax: Any,
     y: NDArray,
@@ -424,7 +424,7 @@ def filter_init(tr: Any, ax: Any, p: Any, f: float) -> None:
 FREE_DEPTH_GATES = 2.0
 
 
-@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@njit(cache=True, nogil=True, error_model="numpy")
 def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
     """Step 2, rule 2: each axle's speed against the tracker's prediction (after the
     common-mode check), its drift mean, its acceleration limits, its state.
@@ -601,7 +601,7 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
     return P_pred
 
 
-@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@njit(cache=True, nogil=True, error_model="numpy")
 def braking_witness(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
     """Step 2 rule 2, the braking witness (but not without an accelerometer on driven
     axles only): while the train brakes, every driven wheel outrunning the free-rolling
@@ -728,7 +728,7 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
     return locked
 
 
-@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@njit(cache=True, nogil=True, error_model="numpy")
 def trusted_step(tr: Any, ax: Any, p: Any, f: float, P_pred: float) -> float:
     """Step 2, rule 5: the train from the used axles; bias and scales learnt; returns ``dD``."""
     if tr.coast > 0.0:
@@ -823,7 +823,7 @@ def coast_step(tr: Any, ax: Any, p: Any, A_pred: float, P_pred: float) -> float:
     return dD
 
 
-@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@njit(cache=True, nogil=True, error_model="numpy")
 def filter_step(tr: Any, ax: Any, p: Any, f: float) -> None:
     """Step 2 for one sample ``k >= 1``: ``ax``'s ``d, v, a`` the axles' observer outputs
     at ``k``, ``tr`` the train's record (a record, unlike an array, is passed without
@@ -871,7 +871,7 @@ def filter_step(tr: Any, ax: Any, p: Any, f: float) -> None:
     set_bounds(tr, p)
 
 
-@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@njit(cache=True, nogil=True, error_model="numpy")
 def pass_sample(
     j: int,
     k: int,
@@ -951,7 +951,7 @@ def causal_pass(
                 scale[i, k] = ax[i].s
 
 
-@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@njit(cache=True, nogil=True, error_model="numpy")
 def record_sample(
     k: int, tr: Any, ax: Any, out: NDArray, bias: NDArray, state: NDArray, flags: NDArray,
     keep_out: bool, keep_bias: bool, keep_state: bool,
