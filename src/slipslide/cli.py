@@ -185,7 +185,7 @@ ENGINE_COMMANDS = ("compensate", "demo", "evaluate", "reproduce", "batch")
 
 def _note_cold_engine(command: str) -> None:
     """On a terminal, say that the run is about to compile the engine's kernels (the
-    first run after installing or upgrading: about a minute, silent otherwise)."""
+    first run after installing or upgrading: half a minute to a minute, silent otherwise)."""
     from slipslide.progress import on_terminal
 
     if command not in ENGINE_COMMANDS or not on_terminal():
@@ -194,8 +194,8 @@ def _note_cold_engine(command: str) -> None:
 
     if _cache.cold():
         print(
-            "slipslide: compiling the engine's kernels, once after installing (about a "
-            "minute on 2 cores); later runs start in about a second",
+            "slipslide: compiling the engine's kernels, once after installing (half a "
+            "minute to a minute on 2 cores); later runs start in about a second",
             file=sys.stderr,
         )
 

@@ -62,7 +62,7 @@ def cache_dir() -> Path:
 
 def cold() -> bool:
     """Whether no kernel of the engine's sources as they are now is cached yet: the next
-    run compiles them (about a minute on 2 cores)."""
+    run compiles them (half a minute to a minute on 2 cores)."""
     return not any(cache_dir().glob("*.nbi"))
 
 
