@@ -1125,18 +1125,16 @@ def smooth_assemble(
         drop_islands(p.island_n, trusted, driven, used, excluded, out)
         out[3, :] = 0.0  # the wheels' span, read; now rule 7's widths
         out[4, :] = 0.0
-    q_gate = np.inf  # the smallest pulse term of the speed gates (rule 6's agreeing wheels)
-    for i in range(obs.shape[0]):
-        q_gate = min(q_gate, obs[i].q / p.speed_gate_pulse_s)
     n = obs.shape[0]
+    q_gate = np.inf  # the smallest pulse term of the speed gates (rule 6's agreeing wheels)
     powered = np.empty(n, dtype=np.bool_)
     q_d = 0.0  # the powered axles' largest pulse (rule 6's driven wheels under traction)
+    from_rest = True  # every axle at rest at the log's start (Step 1's start rule)
     for i in range(n):
+        q_gate = min(q_gate, obs[i].q / p.speed_gate_pulse_s)
         powered[i] = not obs[i].unpowered
         if powered[i]:
             q_d = max(q_d, obs[i].q)
-    from_rest = True  # every axle at rest at the log's start (Step 1's start rule)
-    for i in range(n):
         if obs[i].speed or start[i, 0] != 0.0 or start[i, 1] != 0.0 or start[i, 2] != 0.0:
             from_rest = False
     bridge_gaps(f, p, bias_f, state, trusted, out, q_gate, y, s, powered, q_d, from_rest)
@@ -1331,10 +1329,11 @@ def bridge_gaps(
     accelerometer and free-rolling axles, kept inside the wheels' band where they agree
     within ``tol`` (the smallest pulse term ``q_gate`` in it) and stay within the speeds
     the train can reach from the gap's ends; inside a gap, not above the driven wheels'
-    counted speed (:func:`driven_cap`; ``y`` the measured
+    counted speed where the bridge rises (:func:`driven_cap`; ``y`` the measured
     distances, ``s`` the scales, ``powered`` the powered axles, ``q_d`` their largest
-    pulse, 0 without one) where the bridge rises; its open bound width in
-    ``out[3]`` and the permanent one it adds to ``C`` at its end in ``out[4]``."""
+    pulse, 0 without one); a gap at the start bridged from a standstill if
+    ``from_rest``; its open bound width in ``out[3]`` and the permanent one it adds to
+    ``C`` at its end in ``out[4]``."""
     n, N = state.shape
     T = p.T
     dD = out[0]
@@ -1342,7 +1341,7 @@ def bridge_gaps(
     A = out[2]
     open_w = out[3]
     add_c = out[4]  # added to C from this sample on
-    m = max(1, p.traction_n)
+    m = p.traction_n  # samples, at least 1
     k = 0
     while k < N:
         if trusted[k]:
