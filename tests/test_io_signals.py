@@ -63,7 +63,9 @@ def test_a_signal_while_writing_removes_the_temporary(tmp_path, sig, code):
 
 
 def test_a_signal_while_reading_stops_within_a_second(tmp_path):
-    cmd = _case(tmp_path)
+    # a log long enough that the run is still busy 1.5 s in: 600 000 rows were done, and
+    # the process exiting, by then on a warm cache (the signal then met no handler)
+    cmd = _case(tmp_path, n=3_000_000)
     proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, env=dict(os.environ))
     time.sleep(1.5)
     assert proc.poll() is None
