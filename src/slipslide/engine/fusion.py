@@ -100,6 +100,7 @@ TRAIN_DTYPE = np.dtype(
         ("Ap", np.float64),  # tracker acceleration, m/s^2
         ("coast", np.float64),  # time coasting so far, s (0: not coasting)
         ("v_c", np.float64),  # speed when the coast began, m/s
+        ("o_c", np.float64),  # the tracker's distance from the speed when it began, m/s
         ("C_lo", np.float64),  # permanent widening of the bounds below D, m
         ("C_hi", np.float64),  # ... and above D, m
         ("lo", np.float64),  # lower distance bound, m
@@ -337,16 +338,16 @@ def choose_used(ax: Any) -> int:
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def coast_width(t: float, v: float, p: Any) -> float:
-    """``(speed_uncertainty + speed_gate_ratio v) t + a_unc t^2 / 2``, m."""
-    return (p.speed_uncertainty + p.speed_gate_ratio * v) * t + p.a_unc * t * t / 2.0
+def coast_width(t: float, v: float, o: float, p: Any) -> float:
+    """``(speed_uncertainty + speed_gate_ratio v + o) t + a_unc t^2 / 2``, m."""
+    return (p.speed_uncertainty + p.speed_gate_ratio * v + o) * t + p.a_unc * t * t / 2.0
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def set_bounds(tr: Any, p: Any) -> None:
     """Step 2, rule 7: ``lo``/``hi`` around ``D``."""
     base = p.bound_pulses * p.q_max + p.circumference_tolerance * tr.D
-    open_part = coast_width(tr.coast, tr.v_c, p) if tr.coast > 0.0 else 0.0
+    open_part = coast_width(tr.coast, tr.v_c, tr.o_c, p) if tr.coast > 0.0 else 0.0
     tr.hi = tr.D + base + tr.C_hi + open_part
     tr.lo = tr.D - base - tr.C_lo - open_part
 
@@ -412,6 +413,7 @@ def filter_init(tr: Any, ax: Any, p: Any, f: float) -> None:
     tr.n_bias = 1
     tr.coast = 0.0
     tr.v_c = 0.0
+    tr.o_c = 0.0
     tr.C_lo = 0.0
     tr.C_hi = 0.0
     tr.h = 0
@@ -732,7 +734,7 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
 def trusted_step(tr: Any, ax: Any, p: Any, f: float, P_pred: float) -> float:
     """Step 2, rule 5: the train from the used axles; bias and scales learnt; returns ``dD``."""
     if tr.coast > 0.0:
-        w = coast_width(tr.coast, tr.v_c, p)
+        w = coast_width(tr.coast, tr.v_c, tr.o_c, p)
         tr.C_lo += w
         tr.C_hi += w
         tr.coast = 0.0
@@ -791,6 +793,7 @@ def coast_step(tr: Any, ax: Any, p: Any, A_pred: float, P_pred: float) -> float:
     ``dD``."""
     if tr.coast == 0.0:
         tr.v_c = tr.V
+        tr.o_c = abs(tr.P - tr.V)
     min_e = np.inf
     max_e = -np.inf
     min_u = np.inf
