@@ -173,6 +173,8 @@ def score_run(job: tuple[Any, ...]) -> dict[str, Any]:
     s_in = (stream["lo"] - 1e-9 <= s_true) & (s_true <= stream["hi"] + 1e-9)
     out["stream_max_m"] = float(np.max(np.abs(s_err)))
     out["stream_inside"] = float(s_in[bounded].mean())
+    s_half = (stream["hi"] - stream["lo"])[bounded] / 2
+    out["stream_tightness"] = float(np.max(s_half / (5.0 + 0.05 * np.abs(s_true[bounded]))))
     limits = []
     adhered = []  # the free-rolling axles' adhered distances, the dead ones left out
     for name, axle in axles.items():
