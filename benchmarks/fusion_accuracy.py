@@ -234,9 +234,9 @@ def summarise(rows: list[dict[str, Any]], title: str) -> list[str]:
         "| fused - limit m (median / worst) | best raw max m (median) | worse than best raw "
         "| bounds hold (min share) | bound width / ETCS (max) | fused error / ETCS (max) "
         "| intervals (median) | streaming max m (median / worst) | streaming bounds hold "
-        "(min share) |"
+        "(min share) | streaming bound width / ETCS (max) |"
     )
-    lines.append("|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    lines.append("|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     by: dict[str, list[dict[str, Any]]] = {}
     for r in rows:
         by.setdefault(r["scenario"], []).append(r)
@@ -257,7 +257,8 @@ def summarise(rows: list[dict[str, Any]], title: str) -> list[str]:
             f"| {statistics.median([r['intervals'] for r in rs]):.0f} "
             f"| {statistics.median([r['stream_max_m'] for r in rs]):.3f} / "
             f"{max(r['stream_max_m'] for r in rs):.3f} "
-            f"| {min(r['stream_inside'] for r in rs):.4f} |"
+            f"| {min(r['stream_inside'] for r in rs):.4f} "
+            f"| {max(r['stream_tightness'] for r in rs):.3f} |"
         )
     lines.append("")
     return lines
@@ -380,7 +381,8 @@ def floors(rows: list[dict[str, Any]]) -> list[str]:
     out.append(
         f"  - (the causal TrainOdometer, row by row; the issue's bounds floor is for every "
         f"run) streaming bounds hold on {len(s_held)} of {len(rows)} runs, worst "
-        f"{min(r['stream_inside'] for r in rows):.2%}; its max error median "
+        f"{min(r['stream_inside'] for r in rows):.2%}, widest "
+        f"{max(r['stream_tightness'] for r in rows):.3f} of ETCS; its max error median "
         f"{statistics.median([r['stream_max_m'] for r in rows]):.3f} m, worse than the best "
         f"raw axle on {len(s_worse)} of {len(rows)} runs"
     )
@@ -445,7 +447,9 @@ def main() -> int:
         f"({len(rows)} runs, {time.perf_counter() - started:.0f} s). "
         "Settings chosen on main-simulator seeds 1-2, and some rules and settings on "
         "railsim's dev seeds 1-12 (docs/fusion-experiments.md); the seeds here were never "
-        "used to choose them.",
+        "used to choose them, but for one rule found tracing one of them: Step 2 rule 6's "
+        "coast offset `o_c` in the streamed bounds (railsim `passenger-grades` 103, stop "
+        "29; it has no setting).",
         "",
     ]
     for fam in families:
