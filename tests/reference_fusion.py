@@ -373,6 +373,17 @@ How this reference reads the places where docs/fusion.md leaves a choice
     ``extra["rest_start_gaps"]`` lists the gaps so bridged; ``Params.rest_start_gap =
     False`` (not a setting of the spec) bridges every start gap by the extrapolation.
 
+37. Step 2 rule 6, the tracker's offset (docs/fusion.md 19afc37): where a coast begins
+    (``coast = 0`` at rule 6) ``o_c = |P(k-1) - V(k-1)|`` with ``P`` and ``V`` as they stood
+    after sample ``k-1`` was processed (rule 5's tracker update and train speed of that
+    sample, or at ``k = 1`` the start values, ``P = V``), never sample ``k``'s ``P_pred``
+    (nor a common mode's or the witness's): taken, like ``v_c``, once per coast and kept
+    through it. ``coast_width(t, v, o)`` takes it in both places that call it: rule 5's
+    ``C`` increment as the coast ends and rule 7's ``open`` while it runs. Only the causal
+    filter's bounds show it (Step 3's passes run the filter too, but their bounds are
+    Step 3's rule 7). ``Params.coast_offset = False`` (not a setting of the spec) forces
+    ``o_c = 0``, the width as the spec read before 19afc37.
+
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
 """
@@ -462,6 +473,10 @@ class Params:
     #: the extrapolation from the gap's end, as every start gap (as the spec read before
     #: 80fa05e), to show what reading 36 mends
     rest_start_gap: bool = True
+    #: not a setting of the spec: False forces Step 2 rule 6's ``o_c`` to 0, the coast
+    #: width without the tracker's offset (as the spec read before 19afc37), to show what
+    #: reading 37 mends
+    coast_offset: bool = True
 
 
 @dataclass
@@ -595,8 +610,9 @@ def derived(p: Params, T: float, q: list[float], has_accel: bool, a_max: float, 
     return readmit_n, alpha_drift, alpha_bias, beta1, q_max, a_unc
 
 
-def coast_width(t: float, v: float, p: Params, a_unc: float) -> float:
-    return (p.speed_uncertainty + p.speed_gate_ratio * v) * t + a_unc * t**2 / 2
+def coast_width(t: float, v: float, o: float, p: Params, a_unc: float) -> float:
+    """Step 2's ``coast_width(t, v, o)``: ``o`` is rule 6's ``o_c`` (reading 37)."""
+    return (p.speed_uncertainty + p.speed_gate_ratio * v + o) * t + a_unc * t**2 / 2
 
 
 def mean(values) -> float:
@@ -680,6 +696,7 @@ def causal_filter(
     driven_slower_fired = 0  # ... of them with an accelerometer on driven axles only
     free_common_modes = 0  # how often the free-rolling common mode fired (reading 32)
     v_c = 0.0
+    o_c = 0.0  # the tracker's offset from the last trusted speed as a coast began
     C_lo = 0.0  # the bounds' permanent widening below D
     C_hi = 0.0  # ... and above it
     Asum = [0.0] * n_axles
@@ -702,6 +719,7 @@ def causal_filter(
 
     for k in range(1, n):
         V_prev = V
+        P_prev = P  # the tracker after sample k-1 (rule 6's P(k-1))
         D_prev = D
         U_prev = U
 
@@ -909,8 +927,8 @@ def causal_filter(
         if W > 0:
             # 5. Trusted step
             if coast > 0:
-                C_lo = C_lo + coast_width(coast, v_c, p, a_unc)
-                C_hi = C_hi + coast_width(coast, v_c, p, a_unc)
+                C_lo = C_lo + coast_width(coast, v_c, o_c, p, a_unc)
+                C_hi = C_hi + coast_width(coast, v_c, o_c, p, a_unc)
                 coast = 0.0
             dD = sum((d[i][k] - d[i][k - 1]) / s[i] for i in U) / W
             V = max(sum(u[i] for i in U) / W, 0.0)
@@ -951,7 +969,9 @@ def causal_filter(
         else:
             # 6. Coast step
             if coast == 0:
+                # the speed and the tracker's offset from it when the coast began (reading 37)
                 v_c = V_prev
+                o_c = abs(P_prev - V_prev) if p.coast_offset else 0.0
             A = A_pred
             V = P_pred
             if min(e) > 0:
@@ -972,7 +992,7 @@ def causal_filter(
         # 7. Distance and bounds
         D = D + dD
         base = p.bound_pulses * q_max + p.circumference_tolerance * D
-        open_ = coast_width(coast, v_c, p, a_unc) if coast > 0 else 0.0
+        open_ = coast_width(coast, v_c, o_c, p, a_unc) if coast > 0 else 0.0
 
         # Streaming rule 8: E_i(k) = not candidate_i(k), s_i after this sample's update,
         # dD(k) = D(k) - D(k-1)

@@ -2494,10 +2494,12 @@ def test_free_rolling_wheels_below_a_lagging_prediction_take_it_while_driven_one
     say it is high. Measured (reference): max |D - true| 0.015 m with the rule in both
     modes (it fires on 3 samples of the causal filter, 5 of F1 and of F2); without it
     (``free_common_mode=False``) the free wheels are left out on 688 axle-samples (679
-    smoothed), the causal filter coasts 3.94 m over with the truth outside the bounds
-    (9.36 m with its relock forced at 10 s, ``max_coast_s`` before 4a15340), the smoother
-    0.59 m. The engine agrees with the reference (and streams as
-    ``fuse(smooth=False)``)."""
+    smoothed), the causal filter coasts 3.94 m over (9.36 m with its relock forced at 10 s,
+    ``max_coast_s`` before 4a15340), the smoother 0.59 m. The causal bounds then hold the
+    truth only by Step 2 rule 6's ``o_c`` (19afc37: the coast starts from a tracker ahead
+    of the wheels): with ``o_c`` forced to 0 as well (``coast_offset=False``) the truth is
+    outside them on 29.2 % of the samples. The engine agrees with the reference (and
+    streams as ``fuse(smooth=False)``)."""
     log, true = _driven_wheels_slip_as_the_grade_changes()
     res, ref, without = _compare_without(engine, log, smooth, free_common_mode=False)
     fired = _free_common_modes(ref)
@@ -2520,7 +2522,13 @@ def test_free_rolling_wheels_below_a_lagging_prediction_take_it_while_driven_one
     assert np.max(np.abs(without.distance - true)) > 0.5
     if not smooth:
         assert np.max(np.abs(without.distance - true)) > 3.0
-        assert not (np.all(without.lo <= true) and np.all(true <= without.hi))
+        assert np.all(without.lo <= true) and np.all(true <= without.hi)  # by o_c alone
+        axles, vehicle, fs = engine_inputs(engine, log)
+        inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
+        neither = reference_once(
+            **_switched(inputs, free_common_mode=False, coast_offset=False), smooth=False
+        )
+        assert not (np.all(neither.lo <= true) and np.all(true <= neither.hi))
 
 
 def _one_free_wheel_dips() -> tuple[Log, np.ndarray]:
