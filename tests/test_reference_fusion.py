@@ -2611,3 +2611,59 @@ def test_a_free_rolling_bogie_whose_sensors_stop_does_not_take_the_prediction_do
     assert error < 0.25, error
     assert np.max(np.abs(res.distance_m - true)) < 0.25
     assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+
+
+def _free_wheels_slide_in_turns_under_braking_after_a_grade_change() -> tuple[Log, np.ndarray]:
+    """50 Hz, about 40 s, an accelerometer and two braked free-rolling axles: 18 m/s,
+    braking at 0.8 m/s^2 from 14 s to rest at about 37 s (2 s eased steps). The
+    accelerometer reads 0.03 m/s^2 of bias, 0.02 m/s^2 of noise and, from 12 s (a 1 s
+    ramp), 0.25 m/s^2 less braking than the train: a grade change the bias has not learnt,
+    so the tracker runs ahead of the wheels. Every 4 s from 16 s both wheels slide, in
+    turns: a0 by a sin^2 bump of 1.5 m/s over 2 s, a1 0.6 s later by 3.0 m/s over 3 s
+    (their spread beyond a gate: rule 6's agreeing axles do not open the bounds). Returns
+    the log (the engine's form, 16-bit counters) and the true distance."""
+    rate = 50.0
+    t, speed = eased_braking(rate, 40.5, 14.0, 100.0, 0.8)
+    speed = np.maximum(speed - 2.0, 0.0)  # from 18 m/s
+    n = t.size
+    rng = np.random.default_rng(5)
+    grade = 0.25 * _smooth_window(t, 12.0, t[-1] + 10.0, 1.0, 1.0)
+    accel = np.gradient(speed, 1 / rate) + 0.03 + 0.02 * rng.standard_normal(n) + grade
+    slide_a0, slide_a1 = np.zeros(n), np.zeros(n)
+    for t0 in (16.0, 20.0, 24.0, 28.0):
+        slide_a0 += bump(n, round(t0 * rate), round(2.0 * rate), 1.5)
+        slide_a1 += bump(n, round((t0 + 0.6) * rate), round(3.0 * rate), 3.0)
+    wheels = [np.maximum(speed - slide_a0, 0.0), np.maximum(speed - slide_a1, 0.0)]
+    specs = [UNPOWERED, (2.9950, 60, False)]
+    return _wheels_log(wheels, specs, rate, accel), distance(speed, rate)
+
+
+def test_a_coast_from_a_tracker_ahead_of_the_wheels_opens_the_bounds_by_its_offset(
+    engine: ModuleType,
+) -> None:
+    """docs/fusion.md Step 2 rule 6 (19afc37, reference reading 37): a coast starts from
+    the tracker, and the bounds open by its offset from the last trusted speed,
+    ``o_c = |P(k-1) - V(k-1)|``, in ``coast_width``'s speed term. Both free-rolling wheels
+    slide in turns under braking after a grade change the bias has not learnt; each
+    coast begins 0.25-0.5 m/s above the last trusted speed and the streamed distance ends
+    18.7 m over. Measured (reference, causal): the truth outside the bounds on 0 % of the
+    samples with ``o_c`` (at least 0.9 m inside the lower bound after 15 s), below the
+    lower bound on 31.7 % (642 of 2025; by up to 3.8 m) with ``o_c`` forced to 0
+    (``Params.coast_offset`` False, as the spec read before 19afc37); the distance is the
+    same both ways. The engine agrees with the reference, and its streamed bounds equal
+    the reference's."""
+    log, true = _free_wheels_slide_in_turns_under_braking_after_a_grade_change()
+    res, ref, without = _compare_without(engine, log, smooth=False, coast_offset=False)
+    np.testing.assert_array_equal(without.distance, ref.distance)
+    assert (~ref.used.any(axis=0)).sum() > 500  # every wheel out: coasts
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+    assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
+    below = true < without.lo
+    assert below.mean() > 0.2, below.mean()
+    assert np.all(true <= without.hi)
+    # the streamed (TrainOdometer) bounds are the reference's, and hold the truth
+    streamed = stream(engine, log)
+    for got, want in ((streamed.distance_lo_m, ref.lo), (streamed.distance_hi_m, ref.hi)):
+        assert np.max(np.abs(np.asarray(got) - want)) <= ATOL
+    assert np.all(streamed.distance_lo_m <= true) and np.all(true <= streamed.distance_hi_m)
+    _streaming_agrees(engine, log)
