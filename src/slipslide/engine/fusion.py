@@ -69,7 +69,8 @@ PARAM_DTYPE = np.dtype(
         ("causal", np.bool_),  # the causal filter alone (streaming), not a smoother pass
         ("standin_ratio", np.float64),  # tracker gain share while driven axles stand in
         ("relock_s", np.float64),  # s of coasting before the axles may relock it
-        ("max_coast_s", np.float64),  # s after which they relock it whatever it predicts
+        ("max_coast_s", np.float64),  # s after which they relock it within a grade's error
+        ("runaway_coast_s", np.float64),  # s after which they relock it whatever it predicts
         ("standing_speed", np.float64),  # m/s: a wheel slower than this stands
         ("rolling_speed", np.float64),  # m/s: ... while another faster than this rolls
         ("jerk_limit", np.float64),  # m/s^3, how fast the predicted acceleration may change
@@ -700,14 +701,18 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
         elif max_e < 0.0:
             V = max(V, r.u)
     # with an accelerometer the coast is known to within its uncertainty: the wheels must
-    # agree with it too (every wheel may slide together under braking)
-    # (after max_coast_s the wheels are believed anyway: a coast must never run away)
-    if (
-        p.has_accel
-        and tr.coast < p.max_coast_s
-        and abs(V - P_pred) > p.speed_gate + p.a_unc * tr.coast
-    ):
-        locked = False
+    # agree with it too (every wheel may slide together under braking); after max_coast_s
+    # within what a grade its bias has not learnt explains, after runaway_coast_s whatever
+    # it predicts (a coast must never run away)
+    if p.has_accel:
+        if tr.coast < p.max_coast_s:
+            allow = p.speed_gate + p.a_unc * tr.coast
+        elif tr.coast < max(p.max_coast_s, p.runaway_coast_s):
+            allow = p.speed_gate + tr.o_c + p.grade_accel * tr.coast
+        else:
+            allow = np.inf
+        if abs(V - P_pred) > allow:
+            locked = False
     group = 0
     for i in range(n):
         r = ax[i]

@@ -181,6 +181,7 @@ def parameters(
     r["jerk_limit"] = st.jerk_limit_mps3
     r["relock_s"] = st.relock_s
     r["max_coast_s"] = st.smoother_max_coast_s if smoother else st.max_coast_s
+    r["runaway_coast_s"] = st.runaway_coast_s
     r["standing_speed"] = st.standing_speed_mps
     r["rolling_speed"] = st.rolling_speed_mps
     r["accel_track_ratio"] = st.smoother_accel_track_ratio if smoother else st.accel_track_ratio

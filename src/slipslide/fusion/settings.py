@@ -249,9 +249,9 @@ class FusionSettings:
         above=0.0,
         maximum=3600.0,
         doc="with an accelerometer, a coast of the causal filter (TrainOdometer) this long "
-        "relocks on the wheels even where they disagree with its prediction (a coast on a bias "
-        "that lags a grade runs off the train, and nothing mends it later; a value at or below "
-        "relock_s relocks as soon as relock_s has passed)",
+        "relocks on the wheels even where they disagree with its prediction, by up to what a "
+        "grade explains (a coast on a bias that lags a grade runs off the train, and nothing "
+        "mends it later; a value at or below relock_s relocks as soon as relock_s has passed)",
     )
     smoother_max_coast_s: float = setting(
         10.0,
@@ -261,6 +261,16 @@ class FusionSettings:
         doc="max_coast_s in the batch smoother's three passes (the smoother bridges a coast from "
         "both its ends; a pass's coast ended early would put a bridge's end on wheels that may "
         "still slide)",
+    )
+    runaway_coast_s: float = setting(
+        15.0,
+        unit="s",
+        above=0.0,
+        maximum=3600.0,
+        doc="with an accelerometer, a coast past max_coast_s (smoother_max_coast_s) relocks on "
+        "wheels only within what a grade its bias has not learnt explains (grade_accel_mps2), "
+        "and on any wheels once it has lasted this long (every wheel may slide for seconds "
+        "under braking; a coast must never run away)",
     )
     standing_speed_mps: float = setting(
         0.05,
