@@ -73,7 +73,7 @@ How this reference reads the places where docs/fusion.md leaves a choice
     after sample ``k-1``); ``standing_i`` uses ``max_j u_j`` over every axle. The drift mean
     is fed when ``fast_i`` is false after the common-mode branch.
 16. Step 2 rule 2b: ``R``, ``best`` and ``V_r`` use the ``e_i`` of rule 2 (after common
-    mode); the gap to ``P_pred`` (accelerometer, lifted once ``coast >= max_coast_s``) is
+    mode); the gap to ``P_pred`` (accelerometer; its bound ``allow`` is reading 38's) is
     checked before the group ``G``.
 17. Step 3 rule 6, the wheel clamp: applied to every gap sample after the gap's own formula;
     in an end gap the recursion ``V(k-1) + T A_c`` uses ``V(k-1)`` clipped at 0 only (the
@@ -382,7 +382,24 @@ How this reference reads the places where docs/fusion.md leaves a choice
     ``C`` increment as the coast ends and rule 7's ``open`` while it runs. Only the causal
     filter's bounds show it (Step 3's passes run the filter too, but their bounds are
     Step 3's rule 7). ``Params.coast_offset = False`` (not a setting of the spec) forces
-    ``o_c = 0``, the width as the spec read before 19afc37.
+    ``o_c = 0`` in ``coast_width``, the width as the spec read before 19afc37 (rule 2b's
+    relock bound, reading 38, keeps the recorded ``o_c``).
+38. Step 2 rule 2b, the relock's bound with an accelerometer (docs/fusion.md 563de1f):
+    ``|V_r - P_pred| <= allow`` (non-strict, as written; ``V_r`` and ``P_pred`` as in
+    reading 16), ``coast`` the coast's length before this sample (rule 6 adds ``T`` after
+    the relock test: a coast of ``j`` samples reads ``j T``, accumulated by ``coast + T``),
+    both comparisons with it strict (``<``) as written: ``allow = speed_gate + a_unc *
+    coast`` while ``coast < max_coast_s``; else ``allow = speed_gate + o_c + grade_accel *
+    coast`` while ``coast < max(max_coast_s, runaway_coast_s)``; else no bound. In Step 3's
+    passes ``max_coast_s`` reads ``smoother_max_coast_s`` (the passes' ``Params`` replace
+    it), so the runaway limit is ``max(smoother_max_coast_s, runaway_coast_s)`` there.
+    ``o_c`` is reading 37's, the current coast's (taken at its first sample; a relock
+    test needs ``coast >= relock_s > 0``, so it is always set); ``Params.coast_offset =
+    False`` forces only the bounds' ``o_c`` to 0 (reading 37), not this one.
+    ``grade_accel`` is the setting itself (not ``a_unc``). Without an accelerometer
+    nothing is required, as before.
+    ``Params.grade_relock = False`` (not a setting of the spec) gives no bound once
+    ``coast >= max_coast_s``, as the spec read before 563de1f.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -448,6 +465,7 @@ class Params:
     smoother_accel_track_ratio: float = 0.1  # accel_track_ratio in Step 3's passes
     max_coast_s: float = 3.0  # the causal filter alone (Inputs)
     smoother_max_coast_s: float = 10.0  # max_coast_s in Step 3's passes
+    runaway_coast_s: float = 15.0  # rule 2b: past it (and max_coast_s) any wheels relock
     #: not a setting of the spec: False leaves Step 2 rule 2's braking witness out (as the
     #: spec read before it), for a test of another rule on a log the witness would mend,
     #: or to show what the witness mends
@@ -473,10 +491,14 @@ class Params:
     #: the extrapolation from the gap's end, as every start gap (as the spec read before
     #: 80fa05e), to show what reading 36 mends
     rest_start_gap: bool = True
-    #: not a setting of the spec: False forces Step 2 rule 6's ``o_c`` to 0, the coast
-    #: width without the tracker's offset (as the spec read before 19afc37), to show what
-    #: reading 37 mends
+    #: not a setting of the spec: False forces Step 2 rule 6's ``o_c`` to 0 in the coast
+    #: width (not in rule 2b's relock bound, reading 38), the width without the tracker's
+    #: offset (as the spec read before 19afc37), to show what reading 37 mends
     coast_offset: bool = True
+    #: not a setting of the spec: False lifts Step 2 rule 2b's relock bound entirely once
+    #: ``coast >= max_coast_s`` (as the spec read before 563de1f), to show what reading 38
+    #: mends
+    grade_relock: bool = True
 
 
 @dataclass
@@ -697,6 +719,11 @@ def causal_filter(
     free_common_modes = 0  # how often the free-rolling common mode fired (reading 32)
     v_c = 0.0
     o_c = 0.0  # the tracker's offset from the last trusted speed as a coast began
+
+    def width(t: float) -> float:
+        """coast_width(t, v_c, o_c): the bounds' (reading 37's switch forces its o_c to 0)."""
+        return coast_width(t, v_c, o_c if p.coast_offset else 0.0, p, a_unc)
+
     C_lo = 0.0  # the bounds' permanent widening below D
     C_hi = 0.0  # ... and above it
     Asum = [0.0] * n_axles
@@ -898,9 +925,18 @@ def causal_filter(
                     V_r = max(u[i] for i in R)
                 else:
                     V_r = u[best]
-                near = abs(V_r - P_pred) <= p.speed_gate + a_unc * coast
-                if has_accel and not near and coast < p.max_coast_s:
-                    V_r = None  # after max_coast_s the wheels are believed anyway
+                if has_accel:
+                    # the wheels' gap to the prediction (reading 38): the accelerometer's
+                    # own uncertainty until max_coast_s, then a grade the bias has not
+                    # learnt from where the coast began, then (a runaway) none
+                    if coast < p.max_coast_s:
+                        allow = p.speed_gate + a_unc * coast
+                    elif p.grade_relock and coast < max(p.max_coast_s, p.runaway_coast_s):
+                        allow = p.speed_gate + o_c + p.grade_accel * coast
+                    else:
+                        allow = float("inf")
+                    if not abs(V_r - P_pred) <= allow:
+                        V_r = None
             if V_r is not None:
                 G = [i for i in axles if abs(u[i] - V_r) <= gate[i]]
                 if G and all(-d_max <= g[i] <= a_max for i in G):
@@ -927,8 +963,8 @@ def causal_filter(
         if W > 0:
             # 5. Trusted step
             if coast > 0:
-                C_lo = C_lo + coast_width(coast, v_c, o_c, p, a_unc)
-                C_hi = C_hi + coast_width(coast, v_c, o_c, p, a_unc)
+                C_lo = C_lo + width(coast)
+                C_hi = C_hi + width(coast)
                 coast = 0.0
             dD = sum((d[i][k] - d[i][k - 1]) / s[i] for i in U) / W
             V = max(sum(u[i] for i in U) / W, 0.0)
@@ -971,7 +1007,7 @@ def causal_filter(
             if coast == 0:
                 # the speed and the tracker's offset from it when the coast began (reading 37)
                 v_c = V_prev
-                o_c = abs(P_prev - V_prev) if p.coast_offset else 0.0
+                o_c = abs(P_prev - V_prev)
             A = A_pred
             V = P_pred
             if min(e) > 0:
@@ -992,7 +1028,7 @@ def causal_filter(
         # 7. Distance and bounds
         D = D + dD
         base = p.bound_pulses * q_max + p.circumference_tolerance * D
-        open_ = coast_width(coast, v_c, o_c, p, a_unc) if coast > 0 else 0.0
+        open_ = width(coast) if coast > 0 else 0.0
 
         # Streaming rule 8: E_i(k) = not candidate_i(k), s_i after this sample's update,
         # dD(k) = D(k) - D(k-1)

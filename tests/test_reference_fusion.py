@@ -667,6 +667,7 @@ def reference_inputs(counts, axles, sample_rate_hz, accel, vehicle, settings) ->
         smoother_accel_track_ratio=settings.smoother_accel_track_ratio,
         max_coast_s=settings.max_coast_s,
         smoother_max_coast_s=settings.smoother_max_coast_s,
+        runaway_coast_s=settings.runaway_coast_s,
     )
     return {
         "counts": [np.asarray(counts[name]) for name in names],
@@ -1024,6 +1025,10 @@ def random_settings(draw):
         "jerk_limit_mps3": st.floats(0.2, 10.0),
         "low_speed_mps": st.floats(0.1, 3.0),
         "low_speed_gate_mps": st.floats(0.0, 0.5),
+        # Step 2 rule 2b's relock bounds (reading 38)
+        "max_coast_s": st.floats(0.5, 10.0),
+        "smoother_max_coast_s": st.floats(0.5, 20.0),
+        "runaway_coast_s": st.floats(0.5, 20.0),
     }
     keys = draw(st.lists(st.sampled_from(sorted(choices)), max_size=6, unique=True))
     return {key: draw(choices[key]) for key in keys}
@@ -2641,17 +2646,18 @@ def _free_wheels_slide_in_turns_under_braking_after_a_grade_change() -> tuple[Lo
 def test_a_coast_from_a_tracker_ahead_of_the_wheels_opens_the_bounds_by_its_offset(
     engine: ModuleType,
 ) -> None:
-    """docs/fusion.md Step 2 rule 6 (19afc37, reference reading 37): a coast starts from
-    the tracker, and the bounds open by its offset from the last trusted speed,
+    """docs/fusion.md Step 2 rule 6 (19afc37, reference reading 37): a coast starts from the
+    tracker, and the bounds open by its offset from the last trusted speed,
     ``o_c = |P(k-1) - V(k-1)|``, in ``coast_width``'s speed term. Both free-rolling wheels
-    slide in turns under braking after a grade change the bias has not learnt; each
-    coast begins 0.25-0.5 m/s above the last trusted speed and the streamed distance ends
-    18.7 m over. Measured (reference, causal): the truth outside the bounds on 0 % of the
-    samples with ``o_c`` (at least 0.9 m inside the lower bound after 15 s), below the
-    lower bound on 31.7 % (642 of 2025; by up to 3.8 m) with ``o_c`` forced to 0
-    (``Params.coast_offset`` False, as the spec read before 19afc37); the distance is the
-    same both ways. The engine agrees with the reference, and its streamed bounds equal
-    the reference's."""
+    slide in turns under braking after a grade change the bias has not learnt; each coast
+    begins 0.25-0.5 m/s above the last trusted speed and the streamed distance ends 18.8 m
+    over (18.7 m before rule 2b's relock bound of 563de1f). Measured (reference, causal): the truth
+    outside the bounds on 0 % of the samples with ``o_c`` (at least 0.9 m inside the lower
+    bound after 15 s), below the lower bound on 31.7 % (642 of 2025; by up to 3.8 m) with
+    ``o_c`` forced to 0 (``Params.coast_offset`` False, as the spec read before 19afc37);
+    the distance is the same both ways (the switch leaves rule 2b's ``o_c``, reference
+    reading 38). The engine agrees with the reference, and its streamed bounds equal the
+    reference's."""
     log, true = _free_wheels_slide_in_turns_under_braking_after_a_grade_change()
     res, ref, without = _compare_without(engine, log, smooth=False, coast_offset=False)
     np.testing.assert_array_equal(without.distance, ref.distance)
