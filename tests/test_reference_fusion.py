@@ -2673,3 +2673,89 @@ def test_a_coast_from_a_tracker_ahead_of_the_wheels_opens_the_bounds_by_its_offs
         assert np.max(np.abs(np.asarray(got) - want)) <= ATOL
     assert np.all(streamed.distance_lo_m <= true) and np.all(true <= streamed.distance_hi_m)
     _streaming_agrees(engine, log)
+
+
+def _every_wheel_slides_under_braking() -> tuple[Log, np.ndarray]:
+    """50 Hz, 30 s, an accelerometer, two braked free-rolling axles and two driven ones:
+    20 m/s, braking at 0.7 m/s^2 from 3 s on (2 s eased steps; about 3.6 m/s at the end).
+    The accelerometer is correct: 0.03 m/s^2 of bias, 0.02 m/s^2 of noise. From 10 s to
+    16.5 s every wheel slides together, by 3.4, 3.8, 3.6 and 4.0 m/s (0.5 s smoothstep
+    onset and recovery), then adheres again. Returns the log (the engine's form, 16-bit
+    counters) and the true distance."""
+    rate = 50.0
+    t, speed = eased_braking(rate, 30.0, 3.0, 100.0, 0.7)
+    n = t.size
+    rng = np.random.default_rng(3)
+    accel = np.gradient(speed, 1 / rate) + 0.03 + 0.02 * rng.standard_normal(n)
+    slide = _smooth_window(t, 10.0, 16.5, 0.5, 0.5)
+    depths = (3.4, 3.8, 3.6, 4.0)
+    wheels = [np.maximum(speed - depth * slide, 0.0) for depth in depths]
+    specs = [UNPOWERED, (2.9950, 60, False), POWERED_1, POWERED_2]
+    return _wheels_log(wheels, specs, rate, accel), distance(speed, rate)
+
+
+def _coasts(out: Output) -> list[tuple[int, int]]:
+    """The causal filter's coasts (no axle used), as ``(first, relock)``: the coast's first
+    sample and the one after its last (``relock - first`` samples of coast)."""
+    return [(k0, k1 + 1) for k0, k1 in _runs(~np.asarray(out.used).any(axis=0))]
+
+
+def test_a_coast_past_max_coast_s_relocks_only_on_wheels_a_grade_explains(
+    engine: ModuleType,
+) -> None:
+    """docs/fusion.md Step 2 rule 2b (563de1f, reference reading 38): with an accelerometer,
+    a coast past ``max_coast_s`` relocks only on wheels within ``speed_gate + o_c +
+    grade_accel * coast`` of its prediction, on any wheels only past ``runaway_coast_s``.
+    Every wheel slides 3.4-4.0 m/s for 6.5 s under braking, the accelerometer correct.
+    Measured (reference, causal): the coast runs 10.32-16.30 s through the slide and the
+    distance ends 1.34 m short (3.6 m at most, in the wheels' recovery), the truth inside
+    the bounds throughout; with the rule off (``Params.grade_relock`` False, no bound once
+    ``coast >= max_coast_s``, as the spec read before 563de1f) it relocks at 13.32 s on the
+    wheels, 3.6 m/s below the train, and ends 12.13 m short, the truth outside the bounds on
+    21.5 % of the samples. With ``runaway_coast_s`` at 4 s the same coast relocks on the
+    sliding wheels at 4 s (14.32 s, 3.5 m/s below the default's coast), where the default
+    bound refuses them (8.45 m short). Smoothed 0.39 m over. The engine (fuse, causal and
+    smoothed, and TrainOdometer) agrees with the reference."""
+    log, true = _every_wheel_slides_under_braking()
+    rate = log["rate"]
+    res, ref, without = _compare_without(engine, log, smooth=False, grade_relock=False)
+    error, error_without = ref.distance - true, without.distance - true
+    assert abs(error[-1]) < 2.0, error[-1]
+    assert np.max(np.abs(error)) < 5.0
+    assert error_without[-1] < -8.0, error_without[-1]
+    assert abs(error_without[-1]) > 5 * abs(error[-1])
+    # the first coast: through the slide with the rule, ended at max_coast_s without it
+    (k0, k1), (w0, w1) = _coasts(ref)[0], _coasts(without)[0]
+    assert k0 == w0 and k0 < round(10.5 * rate)
+    assert k1 > round(16.0 * rate), k1 / rate
+    assert abs((w1 - w0) - round(Params().max_coast_s * rate)) <= 1, (w1 - w0) / rate
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+    assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
+    outside = (true < without.lo) | (without.hi < true)
+    assert outside.mean() > 0.1, outside.mean()
+    # the streamed (TrainOdometer) result is the reference's, and its bounds hold the truth
+    streamed = stream(engine, log)
+    for got, want in (
+        (streamed.distance_m, ref.distance),
+        (streamed.distance_lo_m, ref.lo),
+        (streamed.distance_hi_m, ref.hi),
+    ):
+        assert np.max(np.abs(np.asarray(got) - want)) <= ATOL
+    assert np.all(streamed.distance_lo_m <= true) and np.all(true <= streamed.distance_hi_m)
+    _streaming_agrees(engine, log)
+    # past runaway_coast_s any wheels relock: at 4 s the same coast takes the sliding
+    # wheels (the default's bound refused them at that sample: its coast went on)
+    short = engine.FusionSettings(runaway_coast_s=4.0)
+    _, runaway = _compare(engine, log, smooth=False, settings=short)
+    r0, r1 = _coasts(runaway)[0]
+    assert r0 == k0 and abs((r1 - r0) - round(4.0 * rate)) <= 1, (r1 - r0) / rate
+    assert r1 < k1
+    assert ref.speed[r1] - runaway.speed[r1] > 3.0  # the wheels, not the prediction
+    # Step 3's passes bound the relock up to max(smoother_max_coast_s, runaway_coast_s)
+    _compare(engine, log, smooth=True)
+    _compare(
+        engine,
+        log,
+        smooth=True,
+        settings=engine.FusionSettings(smoother_max_coast_s=3.0, runaway_coast_s=5.0),
+    )
