@@ -319,313 +319,55 @@ def make_log(
     return "; ".join(desc), t, dist, raw, floor
 
 
-S = [  # (seed, kwargs)
-    (101, {"cls": "freight", "n_axles": 4, "n_powered": 2, "fs": 100, "duration": 600}),
-    (102, {"cls": "passenger", "n_axles": 4, "n_powered": 4, "fs": 100, "duration": 600}),
-    (103, {"cls": "tram", "n_axles": 2, "n_powered": 1, "fs": 50, "duration": 480}),
-    (104, {"cls": "freight", "n_axles": 1, "n_powered": 1, "fs": 100, "duration": 300}),
-    (
-        105,
-        {
-            "cls": "freight",
-            "n_axles": 1,
-            "n_powered": 0,
-            "fs": 20,
-            "duration": 300,
-            "slide_rate": 2,
-        },
-    ),
-    (
-        106,
-        {"cls": "passenger", "n_axles": 8, "n_powered": 4, "fs": 200, "duration": 300, "dead": 1},
-    ),
-    (107, {"cls": "tram", "n_axles": 4, "n_powered": 2, "fs": 10, "duration": 600, "all_slide": 3}),
-    (
-        108,
-        {
-            "cls": "freight",
-            "n_axles": 4,
-            "n_powered": 2,
-            "fs": 10,
-            "duration": 900,
-            "all_slide": 3,
-            "accel": False,
-        },
-    ),
-    (
-        109,
-        {
-            "cls": "passenger",
-            "n_axles": 3,
-            "n_powered": 2,
-            "fs": 1000,
-            "duration": 180,
-            "slip_rate": 2,
-        },
-    ),
-    (
-        110,
-        {
-            "cls": "freight",
-            "n_axles": 2,
-            "n_powered": 2,
-            "fs": 100,
-            "duration": 600,
-            "accel": False,
-            "slip_rate": 1.5,
-        },
-    ),
-    (
-        111,
-        {
-            "cls": "passenger",
-            "n_axles": 4,
-            "n_powered": 2,
-            "fs": 100,
-            "duration": 600,
-            "accel_sign_flip": True,
-        },
-    ),
-    (
-        112,
-        {
-            "cls": "tram",
-            "n_axles": 4,
-            "n_powered": 4,
-            "fs": 50,
-            "duration": 600,
-            "start_moving": True,
-        },
-    ),
-    (
-        113,
-        {
-            "cls": "freight",
-            "n_axles": 6,
-            "n_powered": 3,
-            "fs": 100,
-            "duration": 720,
-            "dead": 2,
-            "max_grade": 0.03,
-        },
-    ),
-    (
-        114,
-        {
-            "cls": "passenger",
-            "n_axles": 2,
-            "n_powered": 1,
-            "fs": 20,
-            "duration": 600,
-            "all_slide": 4,
-            "slide_rate": 2,
-        },
-    ),
-    (
-        115,
-        {
-            "cls": "tram",
-            "n_axles": 8,
-            "n_powered": 6,
-            "fs": 500,
-            "duration": 180,
-            "slip_rate": 2,
-            "slide_rate": 2,
-        },
-    ),
-    (
-        116,
-        {
-            "cls": "freight",
-            "n_axles": 4,
-            "n_powered": 2,
-            "fs": 100,
-            "duration": 600,
-            "ppr": 60,
-            "counter_bits": 12,
-        },
-    ),
-    (
-        117,
-        {
-            "cls": "passenger",
-            "n_axles": 4,
-            "n_powered": 2,
-            "fs": 100,
-            "duration": 600,
-            "start_moving": True,
-            "accel": False,
-        },
-    ),
-    (
-        118,
-        {
-            "cls": "tram",
-            "n_axles": 3,
-            "n_powered": 3,
-            "fs": 10,
-            "duration": 480,
-            "all_slide": 2,
-            "accel": False,
-        },
-    ),
-    (
-        119,
-        {
-            "cls": "freight",
-            "n_axles": 3,
-            "n_powered": 1,
-            "fs": 50,
-            "duration": 600,
-            "dead": 1,
-            "dead_jump": True,
-        },
-    ),
-    (
-        120,
-        {
-            "cls": "passenger",
-            "n_axles": 4,
-            "n_powered": 2,
-            "fs": 100,
-            "duration": 600,
-            "bias_drift": 0.3,
-            "max_grade": 0.035,
-        },
-    ),
-    (
-        121,
-        {
-            "cls": "freight",
-            "n_axles": 4,
-            "n_powered": 2,
-            "fs": 100,
-            "duration": 600,
-            "declare_vehicle": False,
-            "all_slide": 2,
-        },
-    ),
-    (
-        122,
-        {
-            "cls": "tram",
-            "n_axles": 2,
-            "n_powered": 2,
-            "fs": 20,
-            "duration": 600,
-            "slip_rate": 2,
-            "slide_rate": 2,
-        },
-    ),
-    (
-        123,
-        {
-            "cls": "passenger",
-            "n_axles": 6,
-            "n_powered": 6,
-            "fs": 50,
-            "duration": 900,
-            "all_slide": 3,
-        },
-    ),
-    (
-        124,
-        {
-            "cls": "freight",
-            "n_axles": 2,
-            "n_powered": 1,
-            "fs": 1000,
-            "duration": 240,
-            "dead": 1,
-            "slide_rate": 2,
-        },
-    ),
+def _log(
+    seed: int, cls: str, n_axles: int, n_powered: int, fs: float, duration: float, **kw: Any
+) -> tuple[int, dict[str, Any]]:
+    """One log of :data:`S`: its seed and :func:`make_log`'s keywords."""
+    return seed, {
+        "cls": cls,
+        "n_axles": n_axles,
+        "n_powered": n_powered,
+        "fs": fs,
+        "duration": duration,
+        **kw,
+    }
+
+
+#: The 32 logs: 24 planned, then 8 the helper added to isolate what it found.
+S = [
+    _log(101, "freight", 4, 2, 100, 600),
+    _log(102, "passenger", 4, 4, 100, 600),
+    _log(103, "tram", 2, 1, 50, 480),
+    _log(104, "freight", 1, 1, 100, 300),
+    _log(105, "freight", 1, 0, 20, 300, slide_rate=2),
+    _log(106, "passenger", 8, 4, 200, 300, dead=1),
+    _log(107, "tram", 4, 2, 10, 600, all_slide=3),
+    _log(108, "freight", 4, 2, 10, 900, all_slide=3, accel=False),
+    _log(109, "passenger", 3, 2, 1000, 180, slip_rate=2),
+    _log(110, "freight", 2, 2, 100, 600, accel=False, slip_rate=1.5),
+    _log(111, "passenger", 4, 2, 100, 600, accel_sign_flip=True),
+    _log(112, "tram", 4, 4, 50, 600, start_moving=True),
+    _log(113, "freight", 6, 3, 100, 720, dead=2, max_grade=0.03),
+    _log(114, "passenger", 2, 1, 20, 600, all_slide=4, slide_rate=2),
+    _log(115, "tram", 8, 6, 500, 180, slip_rate=2, slide_rate=2),
+    _log(116, "freight", 4, 2, 100, 600, ppr=60, counter_bits=12),
+    _log(117, "passenger", 4, 2, 100, 600, start_moving=True, accel=False),
+    _log(118, "tram", 3, 3, 10, 480, all_slide=2, accel=False),
+    _log(119, "freight", 3, 1, 50, 600, dead=1, dead_jump=True),
+    _log(120, "passenger", 4, 2, 100, 600, bias_drift=0.3, max_grade=0.035),
+    _log(121, "freight", 4, 2, 100, 600, declare_vehicle=False, all_slide=2),
+    _log(122, "tram", 2, 2, 20, 600, slip_rate=2, slide_rate=2),
+    _log(123, "passenger", 6, 6, 50, 900, all_slide=3),
+    _log(124, "freight", 2, 1, 1000, 240, dead=1, slide_rate=2),
     # extra, to isolate findings
-    (
-        124,
-        {
-            "cls": "freight",
-            "n_axles": 2,
-            "n_powered": 1,
-            "fs": 100,
-            "duration": 240,
-            "dead": 1,
-            "slide_rate": 2,
-        },
-    ),
-    (
-        121,
-        {
-            "cls": "freight",
-            "n_axles": 4,
-            "n_powered": 2,
-            "fs": 100,
-            "duration": 600,
-            "declare_vehicle": True,
-            "all_slide": 2,
-        },
-    ),
-    (
-        102,
-        {
-            "cls": "passenger",
-            "n_axles": 4,
-            "n_powered": 4,
-            "fs": 100,
-            "duration": 600,
-            "accel": False,
-        },
-    ),
-    (
-        125,
-        {
-            "cls": "passenger",
-            "n_axles": 4,
-            "n_powered": 4,
-            "fs": 100,
-            "duration": 600,
-            "slide_rate": 2,
-        },
-    ),
-    (126, {"cls": "freight", "n_axles": 2, "n_powered": 1, "fs": 100, "duration": 480, "dead": 1}),
-    (
-        127,
-        {
-            "cls": "passenger",
-            "n_axles": 4,
-            "n_powered": 2,
-            "fs": 10,
-            "duration": 600,
-            "all_slide": 2,
-            "accel_sign_flip": True,
-        },
-    ),
-    (
-        124,
-        {
-            "cls": "freight",
-            "n_axles": 2,
-            "n_powered": 1,
-            "fs": 100,
-            "duration": 240,
-            "dead": 1,
-            "slide_rate": 2,
-            "accel": False,
-        },
-    ),
-    (
-        124,
-        {
-            "cls": "freight",
-            "n_axles": 2,
-            "n_powered": 1,
-            "fs": 100,
-            "duration": 240,
-            "dead": 1,
-            "slide_rate": 2,
-            "slip_rate": 0,
-        },
-    ),
+    _log(124, "freight", 2, 1, 100, 240, dead=1, slide_rate=2),
+    _log(121, "freight", 4, 2, 100, 600, declare_vehicle=True, all_slide=2),
+    _log(102, "passenger", 4, 4, 100, 600, accel=False),
+    _log(125, "passenger", 4, 4, 100, 600, slide_rate=2),
+    _log(126, "freight", 2, 1, 100, 480, dead=1),
+    _log(127, "passenger", 4, 2, 10, 600, all_slide=2, accel_sign_flip=True),
+    _log(124, "freight", 2, 1, 100, 240, dead=1, slide_rate=2, accel=False),
+    _log(124, "freight", 2, 1, 100, 240, dead=1, slide_rate=2, slip_rate=0),
 ]
 
 
@@ -664,7 +406,7 @@ def score(i: int) -> dict[str, Any]:
     s_in = (stream[1] - 1e-9 <= truth) & (truth <= stream[2] + 1e-9)
     out["stream_inside"] = float(s_in[bounded].mean())
     out["stream_half_width_m"] = float(np.max((stream[2] - stream[1])[bounded]) / 2)
-    out["warnings"] = [str(w) for w in res.warnings]
+    out["warnings"] = [str(w).replace(f"{tmp}/", "") for w in res.warnings]
     return out
 
 
