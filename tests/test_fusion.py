@@ -4,7 +4,9 @@ properties and the command line. The independent slow reference is tests/referen
 
 from __future__ import annotations
 
+import itertools
 import math
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -884,6 +886,81 @@ def test_an_axle_that_stops_counting_mid_run_is_warned_of_in_both_paths(tmp_path
     ok = tmp_path / "ok.csv"
     write_csv(ok, {"time_s": t, "a": a, "b": b})
     assert not [w for w in compensate_log(ok, axles).warnings if "counts nothing" in w]
+
+
+def test_an_axle_that_pauses_mid_run_is_warned_of_in_both_paths(tmp_path: Path) -> None:
+    """An independent generator's finding: a counter that froze for 30-40 s and went on,
+    its pulses lost, got no warning (the fusion left it out, rightly). Now one line per
+    axle says how many such still spans it had and the rows of the longest, the same by
+    chunks; a log whose wheels never pause while another counts gets none."""
+    from slipslide.chunked import compensate_chunked
+    from slipslide.pipeline import compensate_log
+
+    rate = 50.0
+    v, x = motion(rate)
+    t = np.arange(v.size) / rate
+    a, b = counts(x, FREE), counts(x, DRIVEN)
+    paused = a.copy()
+    paused[2000:2600] = paused[2000]  # 12 s without a pulse, the train at speed
+    paused[2600:] -= paused[2600] - paused[2000]  # then on, the pulses of the pause lost
+    assert np.all(np.diff(paused) >= 0)
+    log = tmp_path / "log.csv"
+    write_csv(log, {"time_s": t, "a": paused, "b": b})
+    axles = tmp_path / "axles.toml"
+    axles.write_text(
+        f"sample_rate_hz = {rate}\n[axles.a]\ncircumference_m = 3.0188\npowered = false\n"
+        "[axles.b]\ncircumference_m = 2.9714\npowered = true\n"
+    )
+    whole = [w for w in compensate_log(log, axles).warnings if "counts nothing over" in w]
+    parts = compensate_chunked(log, axles, tmp_path / "o.csv", chunk_rows=700).warnings
+    assert whole == [w for w in parts if "counts nothing over" in w]
+    first = int(np.flatnonzero(paused == paused[2000])[0])  # its last pulse before the pause
+    assert len(whole) == 1, whole
+    assert "axle 'a' counts nothing over 1 span" in whole[0]
+    assert f"(the longest rows {first + 2}-{2600 + 1}," in whole[0], whole[0]
+    ok = tmp_path / "ok.csv"
+    write_csv(ok, {"time_s": t, "a": a, "b": b})
+    assert not [w for w in compensate_log(ok, axles).warnings if "counts nothing over" in w]
+
+
+def _columns(d: np.ndarray, a: int, b: int) -> np.ndarray:
+    return d[:, a:b]
+
+
+def test_paused_counting_does_not_depend_on_the_chunks() -> None:
+    """:func:`slipslide.fusion.checks.paused_counting` read by chunks of 7, 50 and 1000
+    samples gives what a direct scan of each axle's still spans gives."""
+    from slipslide.fusion.checks import paused_counting
+    from slipslide.fusion.settings import DEAD_MOVE_M
+
+    def direct(d: np.ndarray) -> list[tuple[str, int, int, int, float]]:
+        n, size = d.shape
+        found = []
+        for i in range(n):
+            spans, best = 0, (0, 0, 0.0)
+            changes = [0, *(k for k in range(1, size) if d[i, k] != d[i, k - 1])]
+            for k0, k1 in itertools.pairwise(changes):  # still from k0 to k1 - 1
+                gain = max((d[j, k1 - 1] - d[j, k0] for j in range(n) if j != i), default=0.0)
+                if gain > DEAD_MOVE_M:
+                    spans += 1
+                    if gain > best[2]:
+                        best = (k0 + 1 if k0 > 0 else 0, k1 - 1, float(gain))
+            if spans:
+                found.append((f"x{i}", spans, *best))
+        return found
+
+    rng = np.random.default_rng(1)
+    for _ in range(30):
+        n, size = int(rng.integers(1, 4)), int(rng.integers(50, 400))
+        step = rng.random((n, size)) * rng.choice(
+            [0.0, 1.0, 3.0], size=(n, size), p=[0.3, 0.5, 0.2]
+        )
+        d = np.cumsum(step, axis=1)
+        want = direct(d)
+        for chunk in (7, 50, 1000):
+            got = paused_counting([f"x{i}" for i in range(n)], partial(_columns, d), size, chunk)
+            assert [g[:4] for g in got] == [w[:4] for w in want]
+            assert np.allclose([g[4] for g in got], [w[4] for w in want])
 
 
 def test_train_odometer_from_a_file_without_vehicle_limits_warns(tmp_path: Path) -> None:

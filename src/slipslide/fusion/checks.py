@@ -454,6 +454,84 @@ def stopped_counting(
     return out
 
 
+def pause_samples(max_speed_mps: float, sample_rate_hz: float) -> int:
+    """:func:`paused_counting`'s ``min_samples``: the fewest samples over which another
+    axle can count :data:`~slipslide.fusion.settings.DEAD_MOVE_M` at ``max_speed_mps``,
+    halved for the timestamps' jitter."""
+    return max(1, int(0.5 * DEAD_MOVE_M / max_speed_mps * sample_rate_hz))
+
+
+def paused_counting(
+    names: Sequence[str],
+    read: Callable[[int, int], NDArray[np.float64]],
+    size: int,
+    chunk_rows: int,
+    min_samples: int = 1,
+) -> list[tuple[str, int, int, int, float]]:
+    """The axles that count nothing for a while and then count again, while another
+    axle counts more than :data:`~slipslide.fusion.settings.DEAD_MOVE_M` meanwhile (a
+    sensor or its cable dropping out, or a wheel locked under braking): each as ``(name,
+    spans, k0, k1, metres)``, ``spans`` how many such still spans it has, ``k0 .. k1``
+    the samples without a pulse of the one over which another axle counted the most
+    (from the sample after its last pulse, as :func:`stopped_counting`'s), ``metres``. A still
+    span that lasts to the log's end is :func:`stopped_counting`'s, one over the whole
+    log the dead axles'.
+
+    ``read(a, b)`` as :func:`stopped_counting`'s; read forward ``chunk_rows`` samples at a
+    time (the result does not depend on the chunks). ``min_samples``: the fewest samples a
+    still span can have and another axle count that far meanwhile (at the largest speed
+    the log allows; shorter ones are not looked at).
+    """
+    n = len(names)
+    spans = [0] * n
+    best: list[tuple[int, int, float]] = [(0, 0, 0.0)] * n
+    start = np.zeros(n, dtype=np.int64)  # the first sample of each axle's still span
+    at_start = np.zeros((n, n))  # every axle's distance at it, (axle, axle)
+    last = np.zeros(n)  # each axle's distance at the sample before the chunk
+    for a in range(0, size, chunk_rows):
+        r = read(a, min(a + chunk_rows, size))
+        if a == 0:
+            last = r[:, 0].copy()
+            at_start[:] = r[:, 0]
+        for i in range(n):
+            moved = np.flatnonzero(np.diff(r[i], prepend=last[i]) != 0)  # (distances grow)
+            if moved.size == 0:
+                continue
+            # the still spans that end here: [start, k - 1] before each change at k
+            ends = moved - 1  # in the chunk; -1 is the sample before it
+            begins = np.concatenate(([start[i] - a], moved[:-1]))
+            others = [j for j in range(n) if j != i]
+            long = np.flatnonzero(ends - begins + 1 >= min_samples)
+            if others and long.size:
+                e, b = ends[long], begins[long]
+                rest = r[others]
+                d_end = np.where(e >= 0, rest[:, np.maximum(e, 0)], last[others][:, None])
+                d_begin = np.where(b >= 0, rest[:, np.maximum(b, 0)], at_start[i, others][:, None])
+                gain = np.max(d_end - d_begin, axis=0)
+                for m in np.flatnonzero(gain > DEAD_MOVE_M).tolist():
+                    spans[i] += 1
+                    if gain[m] > best[i][2]:
+                        k0 = a + int(b[m])  # its last pulse: the still samples follow it
+                        best[i] = (k0 + 1 if k0 > 0 else 0, a + int(e[m]), float(gain[m]))
+            start[i] = a + int(moved[-1])
+            at_start[i] = r[:, moved[-1]]
+        last = r[:, -1].copy()
+    return [(names[i], spans[i], best[i][0], best[i][1], best[i][2]) for i in range(n) if spans[i]]
+
+
+def paused_warnings(
+    found: list[tuple[str, int, int, int, float]], row_of: Callable[[int], int | None]
+) -> list[str]:
+    """One line for each of :func:`paused_counting`'s axles (rows as the log counts them)."""
+    return [
+        f"axle '{name}' counts nothing over {spans} span{'s' if spans > 1 else ''} while "
+        f"another axle counts on (the longest rows {row_of(k0)}-{row_of(k1)}, {metres:.0f} m "
+        "on the other axle): a sensor that drops out, or a wheel locked under braking? Left "
+        "out while it stands"
+        for name, spans, k0, k1, metres in found
+    ]
+
+
 def stopped_warnings(
     found: list[tuple[str, int, float]], row_of: Callable[[int], int | None]
 ) -> list[str]:
