@@ -858,34 +858,41 @@ def test_streaming_counts_the_sample_into_a_reset_at_the_wheels_pace() -> None:
     assert abs(est.distance_m - x[-1]) < 2 * q
 
 
+def _said_both_ways(
+    folder: Path, t: np.ndarray, a: np.ndarray, b: np.ndarray, key: str
+) -> list[str]:
+    """The warnings with ``key`` of a two-axle log (``a`` free-rolling, ``b`` driven)
+    compensated whole, after checking the chunked path (700 rows a chunk) says the same."""
+    from slipslide.chunked import compensate_chunked
+    from slipslide.pipeline import compensate_log
+
+    log = folder / "log.csv"
+    write_csv(log, {"time_s": t, "a": a, "b": b})
+    axles = folder / "axles.toml"
+    axles.write_text(
+        f"sample_rate_hz = {1 / (t[1] - t[0]):g}\n[axles.a]\ncircumference_m = 3.0188\n"
+        "powered = false\n[axles.b]\ncircumference_m = 2.9714\npowered = true\n"
+    )
+    whole = [w for w in compensate_log(log, axles).warnings if key in w]
+    parts = compensate_chunked(log, axles, folder / "o.csv", chunk_rows=700).warnings
+    assert whole == [w for w in parts if key in w]
+    return whole
+
+
 def test_an_axle_that_stops_counting_mid_run_is_warned_of_in_both_paths(tmp_path: Path) -> None:
     """A new user's free axle stuck from 200 s on: no warning, 1.34 m off. Now a line names
     the axle and the row it stopped at, the same by chunks; axles that stop together at
     the end (a stop) are not warned of."""
-    from slipslide.chunked import compensate_chunked
-    from slipslide.pipeline import compensate_log
-
     rate = 50.0
     v, x = motion(rate)
     t = np.arange(v.size) / rate
     a, b = counts(x, FREE), counts(x, DRIVEN)
     stuck = a.copy()
     stuck[3000:] = stuck[3000]  # counts nothing from sample 3001 on (60 s, the train at speed)
-    log = tmp_path / "log.csv"
-    write_csv(log, {"time_s": t, "a": stuck, "b": b})
-    axles = tmp_path / "axles.toml"
-    axles.write_text(
-        f"sample_rate_hz = {rate}\n[axles.a]\ncircumference_m = 3.0188\npowered = false\n"
-        "[axles.b]\ncircumference_m = 2.9714\npowered = true\n"
-    )
-    whole = [w for w in compensate_log(log, axles).warnings if "counts nothing" in w]
-    parts = compensate_chunked(log, axles, tmp_path / "o.csv", chunk_rows=700).warnings
-    assert whole == [w for w in parts if "counts nothing" in w]
+    whole = _said_both_ways(tmp_path, t, stuck, b, "counts nothing")  # (no pause as well)
     first = int(np.flatnonzero(stuck == stuck[-1])[0])  # its last pulse's sample
     assert len(whole) == 1 and f"axle 'a' counts nothing from row {first + 2} on" in whole[0]
-    ok = tmp_path / "ok.csv"
-    write_csv(ok, {"time_s": t, "a": a, "b": b})
-    assert not [w for w in compensate_log(ok, axles).warnings if "counts nothing" in w]
+    assert not _said_both_ways(tmp_path, t, a, b, "counts nothing")
 
 
 def test_an_axle_that_pauses_mid_run_is_warned_of_in_both_paths(tmp_path: Path) -> None:
@@ -893,9 +900,6 @@ def test_an_axle_that_pauses_mid_run_is_warned_of_in_both_paths(tmp_path: Path) 
     its pulses lost, got no warning (the fusion left it out, rightly). Now one line per
     axle says how many such still spans it had and the rows of the longest, the same by
     chunks; a log whose wheels never pause while another counts gets none."""
-    from slipslide.chunked import compensate_chunked
-    from slipslide.pipeline import compensate_log
-
     rate = 50.0
     v, x = motion(rate)
     t = np.arange(v.size) / rate
@@ -904,23 +908,12 @@ def test_an_axle_that_pauses_mid_run_is_warned_of_in_both_paths(tmp_path: Path) 
     paused[2000:2600] = paused[2000]  # 12 s without a pulse, the train at speed
     paused[2600:] -= paused[2600] - paused[2000]  # then on, the pulses of the pause lost
     assert np.all(np.diff(paused) >= 0)
-    log = tmp_path / "log.csv"
-    write_csv(log, {"time_s": t, "a": paused, "b": b})
-    axles = tmp_path / "axles.toml"
-    axles.write_text(
-        f"sample_rate_hz = {rate}\n[axles.a]\ncircumference_m = 3.0188\npowered = false\n"
-        "[axles.b]\ncircumference_m = 2.9714\npowered = true\n"
-    )
-    whole = [w for w in compensate_log(log, axles).warnings if "counts nothing over" in w]
-    parts = compensate_chunked(log, axles, tmp_path / "o.csv", chunk_rows=700).warnings
-    assert whole == [w for w in parts if "counts nothing over" in w]
+    whole = _said_both_ways(tmp_path, t, paused, b, "counts nothing over")
     first = int(np.flatnonzero(paused == paused[2000])[0])  # its last pulse before the pause
     assert len(whole) == 1, whole
     assert "axle 'a' counts nothing over 1 span" in whole[0]
     assert f"(the longest rows {first + 2}-{2600 + 1}," in whole[0], whole[0]
-    ok = tmp_path / "ok.csv"
-    write_csv(ok, {"time_s": t, "a": a, "b": b})
-    assert not [w for w in compensate_log(ok, axles).warnings if "counts nothing over" in w]
+    assert not _said_both_ways(tmp_path, t, a, b, "counts nothing")
 
 
 def _columns(d: np.ndarray, a: int, b: int) -> np.ndarray:
