@@ -704,23 +704,30 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
     # agree with it too (every wheel may slide together under braking); after max_coast_s
     # within what a grade its bias has not learnt explains, after runaway_coast_s whatever
     # it predicts (a coast must never run away)
+    banded = False  # in the grade bound's band: past max_coast_s, before runaway_coast_s
     if p.has_accel:
         if tr.coast < p.max_coast_s:
             allow = p.speed_gate + p.a_unc * tr.coast
         elif tr.coast < max(p.max_coast_s, p.runaway_coast_s):
             allow = p.speed_gate + tr.o_c + p.grade_accel * tr.coast
+            banded = True
         else:
             allow = np.inf
         if abs(V - P_pred) > allow:
             locked = False
     group = 0
+    rolling = 0  # the axles of R
     for i in range(n):
         r = ax[i]
+        if not (r.u < p.standing_speed and max_all > p.rolling_speed):
+            rolling += 1
         if abs(r.u - V) <= r.gate:
             if r.g < -p.d_max or r.g > p.a_max:
                 locked = False  # the group is not moving as a train can (yet)
             group += 1
-    locked = locked and group > 0
+    # in the band, half the rolling wheels at least: a grade leaves the wheels agreeing,
+    # sliding ones scatter
+    locked = locked and group > 0 and not (banded and 2 * group < rolling)
     if locked:
         tr.P = V
         for i in range(n):
