@@ -400,6 +400,16 @@ How this reference reads the places where docs/fusion.md leaves a choice
     nothing is required, as before.
     ``Params.grade_relock = False`` (not a setting of the spec) gives no bound once
     ``coast >= max_coast_s``, as the spec read before 563de1f.
+39. Step 2 rule 2b, half of the rolling axles in the group (docs/fusion.md e76fb0e): with
+    an accelerometer and ``max_coast_s <= coast < max(max_coast_s, runaway_coast_s)``
+    (``coast`` and both comparisons as in reading 38; in Step 3's passes ``max_coast_s``
+    reads ``smoother_max_coast_s``), no relock if ``2 |G| < |R|``: ``G`` counted over all
+    axles as the spec defines it, ``R`` the rolling axles of reading 16. The band is the
+    spec's own, so it holds with ``Params.grade_relock = False`` too (that switch lifts
+    only the bound). Tested after ``V_r`` passes its bound, with the other "no relock"
+    conditions of ``G`` (an empty ``G``, a ``g_i`` out of range); the order does not
+    matter, each only refuses. ``Params.half_group = False`` (not a setting of the spec)
+    drops the condition, as the spec read before e76fb0e.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -499,6 +509,10 @@ class Params:
     #: ``coast >= max_coast_s`` (as the spec read before 563de1f), to show what reading 38
     #: mends
     grade_relock: bool = True
+    #: not a setting of the spec: False lets a relock in the grade bound's band take a group
+    #: of fewer than half of the rolling axles (as the spec read before e76fb0e), to show
+    #: what reading 39 mends
+    half_group: bool = True
 
 
 @dataclass
@@ -939,7 +953,13 @@ def causal_filter(
                         V_r = None
             if V_r is not None:
                 G = [i for i in axles if abs(u[i] - V_r) <= gate[i]]
-                if G and all(-d_max <= g[i] <= a_max for i in G):
+                # in the grade bound's band a relock needs half of R in G (reading 39):
+                # wheels a grade leaves right agree with each other, sliding ones scatter
+                in_band = has_accel and p.max_coast_s <= coast < max(
+                    p.max_coast_s, p.runaway_coast_s
+                )
+                few = p.half_group and in_band and 2 * len(G) < len(R)
+                if G and not few and all(-d_max <= g[i] <= a_max for i in G):
                     P = P_pred = V_r
                     e = [u[i] - V_r for i in axles]
                     for i in G:

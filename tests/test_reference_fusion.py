@@ -2759,3 +2759,70 @@ def test_a_coast_past_max_coast_s_relocks_only_on_wheels_a_grade_explains(
         smooth=True,
         settings=engine.FusionSettings(smoother_max_coast_s=3.0, runaway_coast_s=5.0),
     )
+
+
+def _six_wheels_slide_apart_under_braking() -> tuple[Log, np.ndarray]:
+    """50 Hz, 30 s, an accelerometer and six driven axles: 20 m/s, braking at 0.7 m/s^2
+    from 3 s on (2 s eased steps). The accelerometer is correct: 0.03 m/s^2 of bias, 0.02
+    m/s^2 of noise. From 10 s to 19 s every wheel slides together at its own depth, 2.6,
+    2.8, 3.8, 4.2, 4.6 and 5.0 m/s (0.5 s smoothstep onset and recovery): the two shallow
+    ones within a gate of each other, the others a metre and more below them. Returns the
+    log (the engine's form, 16-bit counters) and the true distance."""
+    rate = 50.0
+    t, speed = eased_braking(rate, 30.0, 3.0, 100.0, 0.7)
+    n = t.size
+    rng = np.random.default_rng(3)
+    accel = np.gradient(speed, 1 / rate) + 0.03 + 0.02 * rng.standard_normal(n)
+    slide = _smooth_window(t, 10.0, 19.0, 0.5, 0.5)
+    depths = (2.6, 2.8, 3.8, 4.2, 4.6, 5.0)
+    wheels = [np.maximum(speed - depth * slide, 0.0) for depth in depths]
+    specs = [(3.0188, 60, True), (2.9950, 60, True), POWERED_1, POWERED_2]
+    specs += [(3.0100, 60, True), (2.9850, 60, True)]
+    return _wheels_log(wheels, specs, rate, accel), distance(speed, rate)
+
+
+def test_a_coast_in_the_grade_band_relocks_only_on_half_of_the_rolling_wheels(
+    engine: ModuleType,
+) -> None:
+    """docs/fusion.md Step 2 rule 2b (e76fb0e, reference reading 39): in the grade bound's
+    band (``max_coast_s <= coast < max(max_coast_s, runaway_coast_s)``, an accelerometer) a
+    relock needs at least half of the rolling axles in its group, ``2 |G| >= |R|``. Six
+    driven wheels slide 2.6-5.0 m/s for 9 s under braking, the two shallow ones within a
+    gate of each other and inside the grade bound once the coast is 5 s long. Measured
+    (reference, causal): the coast runs 10.34-19.92 s through the slide, the distance ends
+    1.30 m over (1.31 m at most), the truth inside the bounds throughout; with the rule off
+    (``Params.half_group`` False, as the spec read before e76fb0e) it relocks at 15.36 s on
+    the two shallow wheels, 2.7 m/s below the train, and ends 16.57 m short, the truth
+    outside the bounds on 37.7 % of the samples. The engine (fuse, causal and smoothed,
+    and TrainOdometer) agrees with the reference."""
+    log, true = _six_wheels_slide_apart_under_braking()
+    rate = log["rate"]
+    res, ref, without = _compare_without(engine, log, smooth=False, half_group=False)
+    error, error_without = ref.distance - true, without.distance - true
+    assert abs(error[-1]) < 2.0, error[-1]
+    assert np.max(np.abs(error)) < 2.0
+    assert error_without[-1] < -10.0, error_without[-1]
+    assert abs(error_without[-1]) > 5 * abs(error[-1])
+    # the first coast: through the slide with the rule; without it, a relock in the band
+    # on the two shallow wheels alone
+    (k0, k1), (w0, w1) = _coasts(ref)[0], _coasts(without)[0]
+    assert k0 == w0 and k0 < round(10.5 * rate)
+    assert k1 > round(19.0 * rate), k1 / rate
+    max_coast_s, runaway_coast_s = Params().max_coast_s, Params().runaway_coast_s
+    assert max_coast_s * rate < w1 - w0 < runaway_coast_s * rate, (w1 - w0) / rate
+    assert list(np.flatnonzero(np.asarray(without.used)[:, w1])) == [0, 1]
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+    assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
+    outside = (true < without.lo) | (without.hi < true)
+    assert outside.mean() > 0.2, outside.mean()
+    # the streamed (TrainOdometer) result is the reference's, and its bounds hold the truth
+    streamed = stream(engine, log)
+    for got, want in (
+        (streamed.distance_m, ref.distance),
+        (streamed.distance_lo_m, ref.lo),
+        (streamed.distance_hi_m, ref.hi),
+    ):
+        assert np.max(np.abs(np.asarray(got) - want)) <= ATOL
+    assert np.all(streamed.distance_lo_m <= true) and np.all(true <= streamed.distance_hi_m)
+    _streaming_agrees(engine, log)
+    _compare(engine, log, smooth=True)
