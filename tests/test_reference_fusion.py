@@ -2700,6 +2700,20 @@ def _coasts(out: Output) -> list[tuple[int, int]]:
     return [(k0, k1 + 1) for k0, k1 in _runs(~np.asarray(out.used).any(axis=0))]
 
 
+def _streamed_is_the_reference(engine: ModuleType, log: Log, ref: Any, true: np.ndarray) -> None:
+    """The streamed (TrainOdometer) distance and bounds are the causal reference's
+    ``ref``, its bounds hold the truth ``true``, and streaming agrees with the causal fuse."""
+    streamed = stream(engine, log)
+    for got, want in (
+        (streamed.distance_m, ref.distance),
+        (streamed.distance_lo_m, ref.lo),
+        (streamed.distance_hi_m, ref.hi),
+    ):
+        assert np.max(np.abs(np.asarray(got) - want)) <= ATOL
+    assert np.all(streamed.distance_lo_m <= true) and np.all(true <= streamed.distance_hi_m)
+    _streaming_agrees(engine, log)
+
+
 def test_a_coast_past_max_coast_s_relocks_only_on_wheels_a_grade_explains(
     engine: ModuleType,
 ) -> None:
@@ -2733,16 +2747,7 @@ def test_a_coast_past_max_coast_s_relocks_only_on_wheels_a_grade_explains(
     assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
     outside = (true < without.lo) | (without.hi < true)
     assert outside.mean() > 0.1, outside.mean()
-    # the streamed (TrainOdometer) result is the reference's, and its bounds hold the truth
-    streamed = stream(engine, log)
-    for got, want in (
-        (streamed.distance_m, ref.distance),
-        (streamed.distance_lo_m, ref.lo),
-        (streamed.distance_hi_m, ref.hi),
-    ):
-        assert np.max(np.abs(np.asarray(got) - want)) <= ATOL
-    assert np.all(streamed.distance_lo_m <= true) and np.all(true <= streamed.distance_hi_m)
-    _streaming_agrees(engine, log)
+    _streamed_is_the_reference(engine, log, ref, true)
     # past runaway_coast_s any wheels relock: at 4 s the same coast takes the sliding
     # wheels (the default's bound refused them at that sample: its coast went on)
     short = engine.FusionSettings(runaway_coast_s=4.0)
@@ -2815,14 +2820,5 @@ def test_a_coast_in_the_grade_band_relocks_only_on_half_of_the_rolling_wheels(
     assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
     outside = (true < without.lo) | (without.hi < true)
     assert outside.mean() > 0.2, outside.mean()
-    # the streamed (TrainOdometer) result is the reference's, and its bounds hold the truth
-    streamed = stream(engine, log)
-    for got, want in (
-        (streamed.distance_m, ref.distance),
-        (streamed.distance_lo_m, ref.lo),
-        (streamed.distance_hi_m, ref.hi),
-    ):
-        assert np.max(np.abs(np.asarray(got) - want)) <= ATOL
-    assert np.all(streamed.distance_lo_m <= true) and np.all(true <= streamed.distance_hi_m)
-    _streaming_agrees(engine, log)
+    _streamed_is_the_reference(engine, log, ref, true)
     _compare(engine, log, smooth=True)
