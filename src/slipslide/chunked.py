@@ -1544,34 +1544,23 @@ class _Run:
                     f"{file}: axle '{name}' never moves while the train travels "
                     f"{self.end_D:.0f} m: reported dead and left out"
                 )
-            from slipslide.fusion.checks import (
-                pause_samples,
-                paused_counting,
-                paused_warnings,
-                stopped_counting,
-                stopped_warnings,
-            )
+            from slipslide.fusion.checks import still_warnings
 
             counted = self.counted
-
-            def read(a: int, b: int) -> NDArray[np.float64]:
-                return counted.read("raw", a, b).T
-
-            size = self.scanned.size
-            stopped = stopped_counting(self.names, read, size, self.chunk_rows)
-            for line in stopped_warnings(stopped, self.scanned.row_of):
-                self.warnings.append(f"{file}: {line}")
-            shortest = pause_samples(self.settings.max_speed_mps, self.scanned.sample_rate_hz)
             live = [i for i, n in enumerate(self.names) if n not in self.dead]
 
-            def read_live(a: int, b: int) -> NDArray[np.float64]:
-                return read(a, b)[live]
+            def read(a: int, b: int) -> NDArray[np.float64]:
+                return counted.read("raw", a, b).T[live]
 
-            names = [self.names[i] for i in live]
-            paused = (
-                paused_counting(names, read_live, size, self.chunk_rows, shortest) if live else []
-            )
-            for line in paused_warnings(paused, self.scanned.row_of):
+            for line in still_warnings(
+                [self.names[i] for i in live],
+                read,
+                self.scanned.size,
+                self.chunk_rows,
+                self.settings.max_speed_mps,
+                self.scanned.sample_rate_hz,
+                self.scanned.row_of,
+            ):
                 self.warnings.append(f"{file}: {line}")
             self.warnings.extend(f"{file}: {line}" for line in self._plausibility())
             if self.accel_line is not None:

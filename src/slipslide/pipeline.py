@@ -1194,31 +1194,23 @@ def compensate_log(
                 f"{log_file}: axle '{name}' never moves while the train travels "
                 f"{train.distance_m[-1]:.0f} m: reported dead and left out"
             )
-        from slipslide.fusion.checks import (
-            pause_samples,
-            paused_counting,
-            paused_warnings,
-            stopped_counting,
-            stopped_warnings,
-        )
+        from slipslide.fusion.checks import still_warnings
 
         raw_m = train.axle_distance_raw_m
-
-        def read(a: int, b: int) -> NDArray[np.float64]:
-            return np.stack([column[a:b] for column in raw_m.values()])
-
-        size = train.distance_m.size
-        stopped = stopped_counting(list(raw_m), read, size, STOPPED_CHUNK)
-        for line in stopped_warnings(stopped, log.row_of):
-            warnings.append(f"{log_file}: {line}")
-        shortest = pause_samples(settings.max_speed_mps, log.sample_rate_hz)
         live = [n for n in raw_m if n not in train.dead]  # (a dead axle never counts)
 
-        def read_live(a: int, b: int) -> NDArray[np.float64]:
+        def read(a: int, b: int) -> NDArray[np.float64]:
             return np.stack([raw_m[n][a:b] for n in live])
 
-        paused = paused_counting(live, read_live, size, STOPPED_CHUNK, shortest) if live else []
-        for line in paused_warnings(paused, log.row_of):
+        for line in still_warnings(
+            live,
+            read,
+            train.distance_m.size,
+            STOPPED_CHUNK,
+            settings.max_speed_mps,
+            log.sample_rate_hz,
+            log.row_of,
+        ):
             warnings.append(f"{log_file}: {line}")
         # the accelerometer's sign was checked before fusing (fuse_log)
         for said in (disagreement_warning(train), *fused_lines):

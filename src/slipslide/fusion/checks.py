@@ -532,6 +532,26 @@ def paused_warnings(
     ]
 
 
+def still_warnings(
+    names: Sequence[str],
+    read: Callable[[int, int], NDArray[np.float64]],
+    size: int,
+    chunk_rows: int,
+    max_speed_mps: float,
+    sample_rate_hz: float,
+    row_of: Callable[[int], int | None],
+) -> list[str]:
+    """The lines of :func:`stopped_counting` and :func:`paused_counting` for the axles
+    ``names`` (the dead ones left out: they never count), read by ``read(a, b)`` as
+    those take it, whole-log and by chunks alike."""
+    if not names:
+        return []
+    stopped = stopped_counting(names, read, size, chunk_rows)
+    shortest = pause_samples(max_speed_mps, sample_rate_hz)
+    paused = paused_counting(names, read, size, chunk_rows, shortest)
+    return stopped_warnings(stopped, row_of) + paused_warnings(paused, row_of)
+
+
 def stopped_warnings(
     found: list[tuple[str, int, float]], row_of: Callable[[int], int | None]
 ) -> list[str]:
