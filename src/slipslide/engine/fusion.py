@@ -669,10 +669,12 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
     min_e = np.inf
     max_e = -np.inf
     best = -1
+    rolling = 0  # the axles of R
     for i in range(n):
         r = ax[i]
         if r.u < p.standing_speed and max_all > p.rolling_speed:
             continue  # standing while another rolls: never a reference
+        rolling += 1
         min_e = min(min_e, r.e)
         max_e = max(max_e, r.e)
         if best < 0 or abs(r.e) < abs(ax[best].e):
@@ -716,11 +718,8 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
         if abs(V - P_pred) > allow:
             locked = False
     group = 0
-    rolling = 0  # the axles of R
     for i in range(n):
         r = ax[i]
-        if not (r.u < p.standing_speed and max_all > p.rolling_speed):
-            rolling += 1
         if abs(r.u - V) <= r.gate:
             if r.g < -p.d_max or r.g > p.a_max:
                 locked = False  # the group is not moving as a train can (yet)
