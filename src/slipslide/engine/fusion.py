@@ -65,6 +65,7 @@ PARAM_DTYPE = np.dtype(
         ("brake_creep_ratio", np.float64),  # 1, ... of braked free-rolling ones, braking
         ("beta1", np.float64),  # tracker speed gain
         ("accel_track_ratio", np.float64),  # tracker gain share with an accelerometer
+        ("bias_track", np.float64),  # 1/s, the bias's share of the tracker's lag (0: none)
         ("has_free", np.bool_),  # the log has free-rolling (unpowered) axles
         ("causal", np.bool_),  # the causal filter alone (streaming), not a smoother pass
         ("standin_ratio", np.float64),  # tracker gain share while driven axles stand in
@@ -742,7 +743,7 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def trusted_step(tr: Any, ax: Any, p: Any, f: float, P_pred: float) -> float:
+def trusted_step(tr: Any, ax: Any, p: Any, f: float, A_pred: float, P_pred: float) -> float:
     """Step 2, rule 5: the train from the used axles; bias and scales learnt; returns ``dD``."""
     if tr.coast > 0.0:
         w = coast_width(tr.coast, tr.v_c, tr.o_c, p)
@@ -766,6 +767,11 @@ def trusted_step(tr: Any, ax: Any, p: Any, f: float, P_pred: float) -> float:
         tr.n_bias += 1
         alpha = max(p.alpha_bias, 1.0 / tr.n_bias)
         tr.b = tr.b + alpha * (f - tr.A - tr.b)
+        # and the tracker's lag, where no slip or slide explains it (the wheels slower
+        # than a prediction that accelerates in forward time, faster than one that brakes)
+        lag = tr.V - P_pred
+        if lag * p.time_sign * A_pred <= 0.0:
+            tr.b -= p.alpha_bias * p.bias_track * lag
     # the tracker follows the preferred (free-rolling) axles; driven axles standing in
     # for them pull it only weakly
     free_used = False
@@ -877,7 +883,10 @@ def filter_step(tr: Any, ax: Any, p: Any, f: float) -> None:
     # 3. used set
     tr.W = choose_used(ax)
     # 5./6. trusted or coasting
-    dD = trusted_step(tr, ax, p, f, P_pred) if tr.W > 0 else coast_step(tr, ax, p, A_pred, P_pred)
+    if tr.W > 0:
+        dD = trusted_step(tr, ax, p, f, A_pred, P_pred)
+    else:
+        dD = coast_step(tr, ax, p, A_pred, P_pred)
     for i in range(ax.shape[0]):
         ax[i].d_prev = ax[i].d
     # 7. distance and bounds

@@ -185,6 +185,8 @@ def parameters(
     r["standing_speed"] = st.standing_speed_mps
     r["rolling_speed"] = st.rolling_speed_mps
     r["accel_track_ratio"] = st.smoother_accel_track_ratio if smoother else st.accel_track_ratio
+    lag_s = st.smoother_bias_track_s if smoother else st.bias_track_s
+    r["bias_track"] = 1.0 / lag_s if lag_s > 0 else 0.0
     r["has_free"] = any(a.powered is False for a in axles)
     r["causal"] = not smoother
     r["standin_ratio"] = st.standin_ratio

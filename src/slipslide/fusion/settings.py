@@ -304,6 +304,23 @@ class FusionSettings:
         " leaves them out sooner and longer, and the smoother bridges from both ends (the causal"
         " TrainOdometer, with no backward pass to mend a coast, keeps accel_track_ratio)",
     )
+    bias_track_s: float = setting(
+        0.5,
+        unit="s",
+        minimum=0.0,
+        maximum=600.0,
+        doc="with an accelerometer the causal filter's bias also learns the tracker's lag behind"
+        " the used axles, where no slip or slide explains it, at 1/bias_track_s of its own rate"
+        " (a grade that changes steadily; 0: off)",
+    )
+    smoother_bias_track_s: float = setting(
+        0.0,
+        unit="s",
+        minimum=0.0,
+        maximum=600.0,
+        doc="bias_track_s in the batch smoother's three passes (0: off; 0.5 helped an independent"
+        " generator's graded logs and cost railsim's driven wheels slipping together)",
+    )
     jerk_limit_mps3: float = setting(
         2.0,
         unit="m/s^3",
