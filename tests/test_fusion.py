@@ -364,7 +364,7 @@ def test_a_streaming_odometer_from_an_axles_file_reads_it_as_compensate_does(
     accel = np.gradient(v, 1.0 / rate) + rng.normal(0, 0.05, v.size)
     (tmp_path / "axles.toml").write_text(
         'sample_rate_hz = 50.0\n[vehicle]\nclass = "tram"\n'
-        '[accelerometer]\ncolumn = "acc"\nsign = -1\n[fusion]\nreadmit_s = 0.5\n'
+        '[accelerometer]\ncolumn = "acc"\nsign = -1\n[fusion]\nreadmit_s = 0.5\nbias_track_s = 0\n'
         "[axles.a]\ncircumference_m = 3.0\npowered = false\n"
         "[axles.b]\ncircumference_m = 2.9\npowered = true\n"
     )
@@ -374,16 +374,19 @@ def test_a_streaming_odometer_from_an_axles_file_reads_it_as_compensate_does(
     streamed = odo.finish()
     batch = fuse({"a": n_a, "b": n_b}, {"a": axle_a, "b": axle_b}, rate, accel=accel,
                  smooth=False, vehicle=Vehicle.of_class("tram"),
-                 settings=FusionSettings(readmit_s=0.5))  # fmt: skip
+                 settings=FusionSettings(readmit_s=0.5, bias_track_s=0))  # fmt: skip
     np.testing.assert_array_equal(streamed.distance_m, batch.distance_m)
     np.testing.assert_array_equal(streamed.distance_hi_m, batch.distance_hi_m)
     as_given = fuse({"a": n_a, "b": n_b}, {"a": axle_a, "b": axle_b}, rate, accel=-accel,
                     smooth=False, vehicle=Vehicle.of_class("tram"),
-                    settings=FusionSettings(readmit_s=0.5), check_accel=False)  # fmt: skip
+                    settings=FusionSettings(readmit_s=0.5, bias_track_s=0),
+                    check_accel=False)  # fmt: skip
     np.testing.assert_array_equal(streamed.state["b"], batch.state["b"])
     # the sign mattered: with it flipped the driven axle's slip is flagged elsewhere (the
     # train's distance follows the free-rolling axle, and the slower common mode takes
-    # the flipped prediction's drift back, so the distance and bounds are the same)
+    # the flipped prediction's drift back, so the distance and bounds are the same); bias_track_s = 0
+    # in the file: the bias learning the tracker's lag follows even a flipped sensor
+    # closely enough here that every output is the same
     assert not np.array_equal(as_given.state["b"], batch.state["b"])
     plain = fuse({"a": n_a, "b": n_b}, {"a": axle_a, "b": axle_b}, rate, accel=accel,
                  smooth=False)  # fmt: skip
