@@ -410,6 +410,18 @@ How this reference reads the places where docs/fusion.md leaves a choice
     conditions of ``G`` (an empty ``G``, a ``g_i`` out of range); the order does not
     matter, each only refuses. ``Params.half_group = False`` (not a setting of the spec)
     drops the condition, as the spec read before e76fb0e.
+40. Step 2 rule 5, the bias's lag term (docs/fusion.md 36647b0): with an accelerometer,
+    after the running-mean update of ``b`` on the same sample, ``b = b - alpha_bias *
+    bias_track * (V - P_pred)`` if ``bias_track > 0`` and ``(V - P_pred) * tau * A_pred <=
+    0`` (non-strict, as written, so ``A_pred = 0`` always passes). ``V`` is rule 5's, after
+    its clip at 0; ``P_pred`` the prediction as it enters rule 5 (after rule 2's common
+    modes, the braking witness or rule 2b's relock, ``P_pred = V_r``, whichever set it
+    last); ``A_pred`` rule 1's clamped value (reading 25), which nothing moves; ``tau``
+    reading 22's (-1 in B, whose ``A_pred`` is the reversed log's). ``bias_track = 1 /
+    bias_track_s`` (0 where the setting is 0) is derived from the pass's ``Params``; Step
+    3's passes replace ``bias_track_s`` by ``smoother_bias_track_s``, as they do
+    ``accel_track_ratio`` (default 0: no lag term there). The tracker of the same sample
+    then reads this ``b`` nowhere (rule 1 of the next sample does).
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -476,6 +488,8 @@ class Params:
     max_coast_s: float = 3.0  # the causal filter alone (Inputs)
     smoother_max_coast_s: float = 10.0  # max_coast_s in Step 3's passes
     runaway_coast_s: float = 15.0  # rule 2b: past it (and max_coast_s) any wheels relock
+    bias_track_s: float = 0.5  # rule 5's lag term, the causal filter (Inputs; 0: off)
+    smoother_bias_track_s: float = 0.0  # bias_track_s in Step 3's passes (0: off)
     #: not a setting of the spec: False leaves Step 2 rule 2's braking witness out (as the
     #: spec read before it), for a test of another rule on a log the witness would mend,
     #: or to show what the witness mends
@@ -646,6 +660,12 @@ def derived(p: Params, T: float, q: list[float], has_accel: bool, a_max: float, 
     return readmit_n, alpha_drift, alpha_bias, beta1, q_max, a_unc
 
 
+def bias_track(p: Params) -> float:
+    """Derived ``bias_track`` (reading 40): ``1 / bias_track_s``, 0 (no lag term) where the
+    setting is 0; Step 3's passes run with ``bias_track_s = smoother_bias_track_s``."""
+    return 1.0 / p.bias_track_s if p.bias_track_s > 0 else 0.0
+
+
 def coast_width(t: float, v: float, o: float, p: Params, a_unc: float) -> float:
     """Step 2's ``coast_width(t, v, o)``: ``o`` is rule 6's ``o_c`` (reading 37)."""
     return (p.speed_uncertainty + p.speed_gate_ratio * v + o) * t + a_unc * t**2 / 2
@@ -692,6 +712,7 @@ def causal_filter(
     readmit_n, alpha_drift, alpha_bias, beta1, q_max, a_unc = derived(
         p, T, q, has_accel, a_max, d_max
     )
+    track_b = bias_track(p)  # rule 5's lag term (reading 40); 0: off
     has_free = not all(powered)
     driven = [i for i in range(n_axles) if powered[i]]  # the powered axles
     free = [i for i in range(n_axles) if not powered[i]]  # the unpowered axles
@@ -1005,6 +1026,10 @@ def causal_filter(
             if has_accel:
                 nb = nb + 1
                 b = b + max(alpha_bias, 1 / nb) * (f[k] - A - b)
+                # the lag term (rule 5, reading 40): the bias learns the tracker's lag,
+                # only where no slip or slide explains the used axles off the prediction
+                if track_b > 0 and (V - P_pred) * tau * A_pred <= 0:
+                    b = b - alpha_bias * track_b * (V - P_pred)
             gain = beta1 if (holds_unpowered(U) or not has_free) else beta1 * p.standin_ratio
             if has_accel:
                 gain = gain * p.accel_track_ratio  # the accelerometer predicts
@@ -1131,6 +1156,7 @@ def smoother(
         p,
         accel_track_ratio=p.smoother_accel_track_ratio,
         max_coast_s=p.smoother_max_coast_s,
+        bias_track_s=p.smoother_bias_track_s,
     )
 
     # Step 1, forward

@@ -668,6 +668,8 @@ def reference_inputs(counts, axles, sample_rate_hz, accel, vehicle, settings) ->
         max_coast_s=settings.max_coast_s,
         smoother_max_coast_s=settings.smoother_max_coast_s,
         runaway_coast_s=settings.runaway_coast_s,
+        bias_track_s=settings.bias_track_s,
+        smoother_bias_track_s=settings.smoother_bias_track_s,
     )
     return {
         "counts": [np.asarray(counts[name]) for name in names],
@@ -807,6 +809,13 @@ def _long_coast(log: Log) -> Log:
     (10 s): a test of a rule that acts inside a long causal coast, which the default relock
     (3 s) ends first."""
     return Log({**log, "settings": {"max_coast_s": 10.0}})
+
+
+def _untracked(log: Log) -> Log:
+    """``log`` with Step 2 rule 5's lag term off (``bias_track_s = 0``, as the spec read
+    before 36647b0; reference reading 40): a test of a rule that mends a bias the running
+    mean has not learnt, which the lag term, learning it faster, partly mends first."""
+    return Log({**log, "settings": {**log.get("settings", {}), "bias_track_s": 0.0}})
 
 
 # absolute tolerances: m and m/s to 1e-9 (the brief); m/s^2 the same
@@ -1029,6 +1038,9 @@ def random_settings(draw):
         "max_coast_s": st.floats(0.5, 10.0),
         "smoother_max_coast_s": st.floats(0.5, 20.0),
         "runaway_coast_s": st.floats(0.5, 20.0),
+        # Step 2 rule 5's lag term (reading 40): 0 turns it off
+        "bias_track_s": st.one_of(st.just(0.0), st.floats(0.05, 10.0)),
+        "smoother_bias_track_s": st.one_of(st.just(0.0), st.floats(0.05, 10.0)),
     }
     keys = draw(st.lists(st.sampled_from(sorted(choices)), max_size=6, unique=True))
     return {key: draw(choices[key]) for key in keys}
@@ -1348,10 +1360,12 @@ def test_common_mode_on_driven_axles_with_an_accelerometer_in_the_causal_filter_
     reading 0.1 m/s^2 high, and as the slip ends every wheel is slower than the prediction
     while it does not brake: the prediction is high, and once every wheel has been slower
     for ``readmit_s`` (the wait, count ``h_c``) it is taken down to the wheels' mean.
-    Measured (reference, causal): max |D - true| 1.29 m with the rule (it fires on 1
-    sample; 0.93 m on 2 samples before the wait), 6.48 m without it
-    (``causal_filter(alone=False)``, as in Step 3's passes: it never fires; 905
-    axle-samples flagged against 286); bounds hold both ways (smoothed 0.25 m).
+    Measured (reference, causal): max |D - true| 1.07 m with the rule (it fires on 1
+    sample), 1.46 m without it (``causal_filter(alone=False)``, as in Step 3's passes: it
+    never fires), Step 2 rule 5's lag term (reading 40) taking most of the high prediction
+    down by itself; with the lag term off (``bias_track_s = 0``, as the spec read before
+    36647b0) 1.29 m with the rule (0.93 m on 2 samples before the wait), 6.48 m without it
+    (1004 axle-samples not candidates against 328); bounds hold every way (smoothed 0.25 m).
     The wait's reason, the scenario ``common-slip-accel`` (both driven wheels slip the same
     1.5 m/s, their observers spin down together and lag below the train for a moment):
     causal max |D - true| 0.18 m with the wait (the case never fires there), 5.00 m without
@@ -1383,8 +1397,17 @@ def test_common_mode_on_driven_axles_with_an_accelerometer_in_the_causal_filter_
     assert without.extra["common_modes"] == 0
     error = np.max(np.abs(res.distance_m - true))
     assert error < 1.5, error
-    assert np.max(np.abs(without.distance - true)) > 4 * error
+    assert np.max(np.abs(without.distance - true)) > error
     assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+    # the rule alone, rule 5's lag term off (bias_track_s = 0): what it mends by itself
+    untracked = (*limits[:3], replace(inputs["p"], bias_track_s=0.0))
+    alone0 = causal_filter(*args, *untracked, alone=True)
+    without0 = causal_filter(*args, *untracked, alone=False)
+    assert alone0.extra["common_modes"] >= 1 and without0.extra["common_modes"] == 0
+    error0 = np.max(np.abs(alone0.distance - true))
+    assert error0 < 1.5, error0
+    assert np.max(np.abs(without0.distance - true)) > 4 * error0
+    assert np.all(alone0.lo <= true) and np.all(true <= alone0.hi)
     # Step 3's passes (F1, F2, B) keep the rule without the case
     smoothed = _compare(engine, log, smooth=True)[1]
     for name in ("f1", "f2", "backward"):
@@ -1649,10 +1672,21 @@ def test_the_braking_witness_takes_back_driven_wheels_above_a_coast_as_the_wagon
     ends, and the witness is no help there), bounds holding. The effect needs the offset
     unlearnt: with it from the start (``b = f(0)`` takes it in) nothing coasts, the witness
     does not fire and the causal end is 0.32 m short either way; from the brake's onset at
-    2 s the coast begins later (16.1 s), 0.82 m short with the witness, 2.49 m without."""
+    2 s the coast begins later (16.1 s), 0.82 m short with the witness, 2.49 m without.
+    These figures are with Step 2 rule 5's lag term off (``bias_track_s = 0``, as the spec
+    read before 36647b0): with it (the default) the bias learns the offset fast enough
+    that the causal filter never coasts on it, the witness does not fire and the causal
+    end is 0.32 m short (smoothed unchanged, the passes run without the lag term)."""
     log, true = _free_axles_lock_under_an_emergency_brake()
     # the witness acts inside a coast that the default relock (3 s) ends first
-    _the_witness_mends_the_causal_coast(engine, _long_coast(log), true, smooth, 0.3)
+    log = _long_coast(log)
+    _the_witness_mends_the_causal_coast(engine, _untracked(log), true, smooth, 0.3)
+    # the default (the lag term in): the engine agrees, and the bias learns the offset
+    _, ref = _compare(engine, log, smooth)
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+    if not smooth:
+        assert ref.extra["witnesses"] == 0
+        assert abs(ref.distance[-1] - true[-1]) < 0.5, ref.distance[-1] - true[-1]
 
 
 def _smooth_window(t: np.ndarray, t0: float, t1: float, ramp_in: float, ramp_out: float):
@@ -2504,8 +2538,16 @@ def test_free_rolling_wheels_below_a_lagging_prediction_take_it_while_driven_one
     truth only by Step 2 rule 6's ``o_c`` (19afc37: the coast starts from a tracker ahead
     of the wheels): with ``o_c`` forced to 0 as well (``coast_offset=False``) the truth is
     outside them on 29.2 % of the samples. The engine agrees with the reference (and
-    streams as ``fuse(smooth=False)``)."""
+    streams as ``fuse(smooth=False)``). These figures are with Step 2 rule 5's lag term
+    off (``bias_track_s = 0``, as the spec read before 36647b0); with it (the default) the
+    bias learns the grade faster and the rule fires on 1 sample of the causal filter, the
+    distance as close (0.015 m)."""
     log, true = _driven_wheels_slip_as_the_grade_changes()
+    # the default (the lag term in): the engine agrees, the distance as close
+    res, ref = _compare(engine, log, smooth)
+    assert np.max(np.abs(ref.distance - true)) < UNPOWERED[0] / UNPOWERED[1]
+    assert sum(_free_common_modes(ref).values()) >= 1
+    log = _untracked(log)
     res, ref, without = _compare_without(engine, log, smooth, free_common_mode=False)
     fired = _free_common_modes(ref)
     assert sum(fired.values()) >= 3, fired
@@ -2822,3 +2864,63 @@ def test_a_coast_in_the_grade_band_relocks_only_on_half_of_the_rolling_wheels(
     assert outside.mean() > 0.2, outside.mean()
     _streamed_is_the_reference(engine, log, ref, true)
     _compare(engine, log, smooth=True)
+
+
+def _a_lone_driven_wheel_on_a_changing_grade() -> tuple[Log, np.ndarray]:
+    """50 Hz, 50 s, an accelerometer, a driven axle (a0) and a free-rolling one (a1): the
+    train cruises at 8 m/s throughout. a1's sensor stops at 4 s (a wheel read standing
+    while another rolls: left out from then on, so a0 stands in alone, the tracker slow).
+    From 8 s to 48 s the grade changes steadily: the accelerometer reads 0.01 m/s^3 more
+    each second (0.4 m/s^2 at the end; a 0.03 m/s^2 bias, 0.02 m/s^2 of noise). Returns
+    the log (the engine's form, 16-bit counters) and the true distance."""
+    rate = 50.0
+    n = round(50.0 * rate)
+    t = np.arange(n) / rate
+    speed = np.full(n, 8.0)
+    rng = np.random.default_rng(5)
+    grade = 0.01 * np.clip(t - 8.0, 0.0, 40.0)
+    accel = np.gradient(speed, 1 / rate) + 0.03 + grade + 0.02 * rng.standard_normal(n)
+    wheels = [speed, np.where(t < 4.0, speed, 0.0)]
+    return _wheels_log(wheels, [POWERED_1, UNPOWERED], rate, accel), distance(speed, rate)
+
+
+def test_the_bias_learns_the_trackers_lag_on_a_steadily_changing_grade(
+    engine: ModuleType,
+) -> None:
+    """docs/fusion.md Step 2 rule 5 (36647b0, reference reading 40): with an accelerometer
+    the bias also learns the tracker's lag behind the used axles where no slip or slide
+    explains it, ``b = b - alpha_bias * bias_track * (V - P_pred)``. A lone driven wheel on
+    the train's speed (the free-rolling one read standing), the grade changing by 0.01
+    m/s^3 for 40 s: ``f - A`` alone leaves the bias 0.1 m/s^2 behind and the slow tracker
+    (``beta1 * standin_ratio * accel_track_ratio``) about 1 m/s off the wheel, past its
+    gate. Measured (reference, causal): with the lag term (the default ``bias_track_s`` 0.5
+    s) a0 is used from 4.04 s to the end, the speed within 0.03 m/s of the train's after
+    10 s and the distance 0.22 m short; with it off (``bias_track_s = 0``, as the spec read
+    before 36647b0) a0 is left out five times from 20.5 s, each time for 3 s (``max_coast_s``
+    then the relock), and the distance ends 7.98 m over; bounds hold both ways. Step 3's
+    passes run without the lag term by default (``smoother_bias_track_s`` 0): smoothed
+    112.2 m over, 0.14 m short with ``smoother_bias_track_s`` 0.5. The engine (fuse,
+    causal and smoothed, and TrainOdometer) agrees with the reference in every case."""
+    log, true = _a_lone_driven_wheel_on_a_changing_grade()
+    rate = log["rate"]
+    k4 = round(4.1 * rate)  # a1 is left out, a0 stands in from here
+    res, ref = _compare(engine, log, smooth=False)
+    assert not ref.used[1, k4:].any()
+    assert ref.used[0, k4:].all()
+    assert np.max(np.abs(ref.speed[round(10.0 * rate) :] - 8.0)) < 0.05
+    assert abs(ref.distance[-1] - true[-1]) < 0.5, ref.distance[-1] - true[-1]
+    assert abs(res.distance_m[-1] - true[-1]) < 0.5
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+    _streamed_is_the_reference(engine, log, ref, true)
+    # the lag term off: the tracker lags past a gate, the wheel is left out again and again
+    _, without = _compare(engine, _untracked(log), smooth=False)
+    assert (~without.used[0, k4:]).sum() > 10 * rate, (~without.used[0, k4:]).sum() / rate
+    assert len(_coasts(without)) >= 3
+    assert without.distance[-1] - true[-1] > 5.0, without.distance[-1] - true[-1]
+    assert not np.array_equal(without.distance, ref.distance)
+    assert np.all(without.lo <= true) and np.all(true <= without.hi)
+    # Step 3's passes: off by default, and the term in the three (B's tau = -1) when set
+    _compare(engine, log, smooth=True)
+    tracked = Log({**log, "settings": {"smoother_bias_track_s": 0.5}})
+    _, smoothed = _compare(engine, tracked, smooth=True)
+    assert abs(smoothed.distance[-1] - true[-1]) < 0.5, smoothed.distance[-1] - true[-1]
