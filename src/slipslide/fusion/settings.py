@@ -318,8 +318,8 @@ class FusionSettings:
         unit="s",
         minimum=0.0,
         maximum=600.0,
-        doc="bias_track_s in the batch smoother's three passes (0: off; 0.5 helped an independent"
-        " generator's graded logs and cost railsim's driven wheels slipping together)",
+        doc="bias_track_s in the batch smoother's three passes (0: off; 0.5 helps on graded track"
+        " with one live wheel, and costs where driven wheels slip together)",
     )
     jerk_limit_mps3: float = setting(
         2.0,
