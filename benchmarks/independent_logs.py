@@ -423,7 +423,9 @@ def main() -> int:
         "",
         f"`python benchmarks/independent_logs.py` ({len(rows)} logs, "
         f"{time.perf_counter() - started:.0f} s): a generator a helper wrote from the README "
-        "alone (the benchmark's docstring says what it models); no setting was chosen on it. "
+        "alone (the benchmark's docstring says what it models); one setting was chosen on it "
+        "with two other families (`bias_track_s`, stop 30) and one rule found on it (Step 2 "
+        "rule 2b, stop 29). "
         "Max distance errors in m; the best raw axle with its declared circumference; "
         "bounds: the share of samples whose truth is inside, the widest half-width in m.",
         "",
