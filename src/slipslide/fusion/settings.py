@@ -310,8 +310,8 @@ class FusionSettings:
         minimum=0.0,
         maximum=600.0,
         doc="with an accelerometer the causal filter's bias also learns the tracker's lag behind"
-        " the used axles, where no slip or slide explains it, at 1/bias_track_s of its own rate"
-        " (a grade that changes steadily; 0: off)",
+        " the used axles where no slip or slide explains it: a 1 m/s lag moves it by"
+        " 1/(bias_time_s * bias_track_s) m/s^2 a second (a grade that changes steadily; 0: off)",
     )
     smoother_bias_track_s: float = setting(
         0.0,
