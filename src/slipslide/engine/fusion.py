@@ -1139,10 +1139,11 @@ def smooth_assemble(
     trusted = np.empty(y.shape[1], dtype=np.bool_)
     driven = np.empty(y.shape[1], dtype=np.bool_)
     share = np.empty(y.shape[1])
+    slid = np.empty(y.shape[1])
     islands = p.has_accel and p.island_n > 0
     trusted_samples(
         y, dva, obs, start, s, p.T, state_f, flags_f, state_b, flags_b, out, state, used,
-        excluded, trusted, driven, share, islands, p,
+        excluded, trusted, driven, share, slid, islands, p,
     )  # fmt: skip
     if islands:
         drop_islands(p.island_n, trusted, driven, used, excluded, out)
@@ -1160,7 +1161,7 @@ def smooth_assemble(
             q_d = max(q_d, obs[i].q)
         if obs[i].speed or start[i, 0] != 0.0 or start[i, 1] != 0.0 or start[i, 2] != 0.0:
             from_rest = False
-    bridge_gaps(f, p, bias_f, state, trusted, out, q_gate, y, s, powered, q_d, from_rest)
+    bridge_gaps(f, p, bias_f, state, trusted, out, q_gate, y, s, powered, q_d, from_rest, slid)
     compensated_distances(y, s, excluded, out[0], z)
     distance_bounds(p, trusted, driven, share, out)
 
@@ -1170,13 +1171,14 @@ def trusted_samples(
     y: NDArray, dva: NDArray, obs: Any, start: NDArray, s: NDArray, T: float,
     state_f: NDArray, flags_f: NDArray, state_b: NDArray, flags_b: NDArray, out: NDArray,
     state: NDArray, used: NDArray, excluded: NDArray, trusted: NDArray, driven: NDArray,
-    share: NDArray, span: bool, p: Any,
+    share: NDArray, slid: NDArray, span: bool, p: Any,
 ) -> None:  # fmt: skip
     """Step 3, rules 4, 5a and 5 (with Step 1 on the way, see :func:`smooth_assemble`):
     each sample's exclusion, state and used set (with an accelerometer, ``p``'s, the
     braked used axles left out while a rolling wheel slides and they brake); at a trusted
     sample (``trusted``; ``driven`` where its used axles are all powered; ``share`` the
-    braked share ``Wb / W`` of its used axles, rule 7) the used axles' means ``V``, ``A``
+    braked share ``Wb / W`` of its used axles, rule 7; ``slid`` the fastest of the axles
+    rule 5a took out, -inf where it took none) the used axles' means ``V``, ``A``
     in ``out[1]``, ``out[2]`` and ``dD`` in ``out[0]``; at a sample of a gap the slowest
     and the fastest axle speed there in ``out[1]``, ``out[2]`` (for rule 6, which
     replaces them). ``out[3]`` and ``out[4]`` (rule 7's open and permanent widths) start
@@ -1234,6 +1236,7 @@ def trusted_samples(
                 for i in range(n):
                     if used[i, k]:
                         sa += obs[i].a / s[i]
+            slid[k] = -np.inf
             if any_slide and sa / W < -p.braking_accel:
                 W = 0
                 Wb = 0
@@ -1241,7 +1244,10 @@ def trusted_samples(
                     if used[i, k] and obs[i].braked:
                         excluded[i, k] = True
                         used[i, k] = False
+                        slid[k] = max(slid[k], obs[i].v / s[i])
                     W += used[i, k]
+        else:
+            slid[k] = -np.inf
         # 5. trusted samples
         trusted[k] = W > 0
         driven[k] = W > 0 and not any_free
@@ -1343,6 +1349,7 @@ def bridge_gaps(
     powered: NDArray,
     q_d: float,
     from_rest: bool,
+    slid: NDArray,
 ) -> None:
     """Step 3, rule 6 and the gaps' part of rule 7: each maximal run of samples without a
     trusted one (``trusted``) bridged from the trusted samples at its ends (``V``, ``A``,
@@ -1354,9 +1361,10 @@ def bridge_gaps(
     the train can reach from the gap's ends; inside a gap, not above the driven wheels'
     counted speed where the bridge rises (:func:`driven_cap`; ``y`` the measured
     distances, ``s`` the scales, ``powered`` the powered axles, ``q_d`` their largest
-    pulse, 0 without one); a gap at the start bridged from a standstill if
-    ``from_rest``; its open bound width in ``out[3]`` and the permanent one it adds to
-    ``C`` at its end in ``out[4]``."""
+    pulse, 0 without one); not below ``slid``, the fastest of the braked axles rule 5a
+    took out of the used set at each sample (-inf where none); a gap at the start bridged
+    from a standstill if ``from_rest``; its open bound width in ``out[3]`` and the
+    permanent one it adds to ``C`` at its end in ``out[4]``."""
     n, N = state.shape
     T = p.T
     dD = out[0]
@@ -1465,6 +1473,8 @@ def bridge_gaps(
                 bridged = min(bridged, lo_u)
             elif all_slide:
                 bridged = max(bridged, hi_u)
+            if not whole:  # no braked wheel rule 5a left out turns faster than the train
+                bridged = max(bridged, slid[j])
             if interior and q_d > 0.0:
                 # a train that accelerates is pulled by its driven wheels (or rolls
                 # downhill on them unbraked): none turns slower than the train
