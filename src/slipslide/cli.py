@@ -418,7 +418,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     print(
         "\n  With the paper's k1 (the sample before the deviation crossed its threshold) the "
         "wheel is\n  already off its nominal speed at k1; the endpoint guard sees it and "
-        "refuses (README, Method)."
+        'refuses (README, "Method notes and limits").'
     )
     for f in demo.files:
         if f.suffix == ".png":
