@@ -422,6 +422,31 @@ How this reference reads the places where docs/fusion.md leaves a choice
     3's passes replace ``bias_track_s`` by ``smoother_bias_track_s``, as they do
     ``accel_track_ratio`` (default 0: no lag term there). The tracker of the same sample
     then reads this ``b`` nowhere (rule 1 of the next sample does).
+41. Step 3 rule 6, braked wheels a sliding rail left out (docs/fusion.md ade12fe): rule 5a
+    records, at each sample where it took axles out of ``U(k)``, the largest ``u_i(k) =
+    v_i(k) / s_i`` (forward observer, F1's fixed scales) over the axles it took out (the
+    braked axles of ``U(k)``, not the unbraked ones that stayed, nor any other axle); at
+    every other sample there is no floor. The floor applies at such a sample only where it
+    is a gap's sample after rule 5b (rule 6 bridges gaps only): a sample 5a emptied, or one
+    it left with unbraked axles that rule 5b then joined to the gaps as an island's (the
+    floor is still over the axles 5a took out, not over those 5b took out). Every kind of
+    gap but a log with no trusted sample (interior, start, rest start, end), with an
+    accelerometer or not (5a needs one, so only with one in effect). Order, per sample:
+    the gap's formula, the agreeing wheels' band (if the gap qualifies) or the every-axle
+    slip/slide clamps (and the braking gap's lift, which needs no accelerometer and so never
+    meets this floor), then ``V(k) = max(V(k), floor(k))``, then the driven wheels' cap
+    (readings 34, 35, which may take ``V`` below the floor again), the rate clamp (from
+    ``V(k-1)`` as final, which includes an earlier sample's floor; at ``g0`` from the
+    bridge's start speed), ``V >= 0``, ``dD``, ``A``. An end gap's chain ``V(k-1) + T A_c``
+    is computed in full first (reading 30), so the floor does not feed the chain (it is
+    the bridge's formula, before the rules after it). Nothing else reads the floor: rule
+    7's widths, the agreeing wheels' ``b(k)`` and ``apart(k)`` (band-kept ``V``, before the
+    floor), the traction cap's rise test and ``c(k)`` are unchanged; ``extra["bridge"]`` is
+    still the gap's formula (band-kept) before it. ``extra["rail_floor"]`` holds the floor
+    per sample (NaN where 5a took no axle out, trusted samples included) and
+    ``extra["rail_floored"]`` marks the gap samples whose ``V`` it raised;
+    ``extra["wheel_clamped"]`` is ``V`` after it, before the cap. ``Params.sliding_rail_floor
+    = False`` (not a setting of the spec) leaves the floor out.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -527,6 +552,10 @@ class Params:
     #: of fewer than half of the rolling axles (as the spec read before e76fb0e), to show
     #: what reading 39 mends
     half_group: bool = True
+    #: not a setting of the spec: False leaves Step 3 rule 6's floor at the braked wheels a
+    #: sliding rail left out (as the spec read before ade12fe), to show what reading 41
+    #: mends
+    sliding_rail_floor: bool = True
 
 
 @dataclass
@@ -1253,6 +1282,8 @@ def smoother(
     # -braking_accel, the braked axles of U(k) leave it; U keeps its unbraked ones, no new
     # rule 3 (reading 31); an unbraked axle's slide is its sensor's glitch (reading 33)
     sliding_rail = np.zeros(n, dtype=bool)  # the samples where the rule took axles out
+    # the fastest u_i of the axles it took out there, rule 6's floor (reading 41); NaN: none
+    rail_floor = np.full(n, np.nan)
     if has_accel and p.sliding_rail:
         for k in range(n):
             U = Us[k]
@@ -1271,6 +1302,7 @@ def smoother(
                 continue
             for i in out:
                 E[i][k] = True
+            rail_floor[k] = max(vl[i][k] / s[i] for i in out)
             Us[k] = [i for i in U if not braked[i]]
             sliding_rail[k] = True
     trusted = [len(U) > 0 for U in Us]
@@ -1331,6 +1363,7 @@ def smoother(
     C_add = np.zeros(n)  # rule 7's C increments, at the sample from which they hold
     bridge = np.full(n, np.nan)  # rule 6's gap formula, before the clamps
     clamped = np.full(n, np.nan)  # after the wheel clamps, before the traction cap
+    floored = np.zeros(n, dtype=bool)  # the gap samples whose V rule 5a's floor raised
     chord = np.full(n, np.nan)  # the braking gaps' straight line Va + (Vb - Va) tau / L
     braking_gaps: list[tuple[int, int]] = []
     band_lo = np.full(n, np.nan)  # the agreeing wheels' lo(k), on the gaps they bridge
@@ -1485,6 +1518,13 @@ def smoother(
                 chord[k] = Va + (Vb - Va) * tau / L
                 fastest = max(vl[i][k] / s[i] for i in range(n_axles))
                 V[k] = max(V[k], min(fastest, chord[k]))
+            if p.sliding_rail_floor and not np.isnan(rail_floor[k]):
+                # braked wheels a sliding rail left out (rule 6, reading 41): where rule 5a
+                # took axles out, no braked wheel turns faster than a braking train, so the
+                # bridge is not below the fastest of them; after the rules above (agreeing
+                # wheels or not), before the traction cap and the rate clamp
+                floored[k] = rail_floor[k] > V[k]
+                V[k] = max(V[k], rail_floor[k])
             clamped[k] = V[k]
             if k in caps:
                 # driven wheels under traction (readings 34, 35): where the bridge (the
@@ -1597,6 +1637,8 @@ def smoother(
             "chord": chord,
             "islands": islands,
             "sliding_rail": sliding_rail,
+            "rail_floor": rail_floor,
+            "rail_floored": floored,
             "scale_ties": f1.extra["scale_ties"],
         },
     )

@@ -1734,9 +1734,11 @@ def test_a_short_trusted_island_in_a_long_slide_is_bridged(engine):
     kept) and the accelerometer bridges the whole slide; with island_s = 0 the same run stays
     trusted. Rule 5a (braking on a sliding rail, docs/fusion.md fc9f8c7) takes the braked a0
     out of the run's later 2.2 s, where a1 still slides: the island left is its first
-    0.64 s. Measured max |D - true|: 0.449 m with the rule, 0.714 m with island_s = 0, 1.94
-    m with island_s = 0 and without rule 5a (the reference's ``sliding_rail = False``; the
-    same 0.449 m with the rule and without rule 5a, the island then the whole run)."""
+    0.64 s. Measured max |D - true|: 0.434 m with the rule, 0.707 m with island_s = 0, 1.94
+    m with island_s = 0 and without rule 5a (the reference's ``sliding_rail = False``;
+    0.449 m with the rule and without rule 5a, the island then the whole run, the same as
+    with rule 5a but without rule 6's floor at the braked wheels it left out, reference
+    reading 41, ``sliding_rail_floor = False``, which lifts 7 of its samples onto a0)."""
     counts, axles, rate, accel, speed = _long_slide_with_an_island()
     names = list(axles)
     true = distance(speed, rate)
@@ -1770,7 +1772,11 @@ def test_a_short_trusted_island_in_a_long_slide_is_bridged(engine):
     assert 1.0 * rate < island.size + rail.size < 15.0 * rate
     no_rail = fuse_reference(**_switched(inputs_on, sliding_rail=False))
     assert no_rail.extra["islands"] == [(r0, rail[-1])]
-    np.testing.assert_allclose(no_rail.distance, ref.distance, rtol=0, atol=1e-9)
+    # the same bridge over the same gap, but where rule 6 floors it at the braked a0 that
+    # rule 5a left out (reading 41): without that floor the two agree
+    no_floor = fuse_reference(**_switched(inputs_on, sliding_rail_floor=False))
+    np.testing.assert_allclose(no_rail.distance, no_floor.distance, rtol=0, atol=1e-9)
+    assert np.isin(np.flatnonzero(ref.extra["rail_floored"]), rail).all()
     assert ref_off.extra["islands"] == []
     # rule 5a runs before rule 5b: with island_s = 1 s (25 samples) the whole run (71) is
     # no island, the part rule 5a leaves (16) is one, and the engine joins it too
@@ -1830,13 +1836,14 @@ def test_a_short_trusted_island_in_a_long_slide_is_bridged(engine):
     assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
 
 
-def _braking_on_a_sliding_rail(free_braked: bool):
+def _braking_on_a_sliding_rail(free_braked: bool, grade: float = 0.0):
     """25 Hz, 24 s: 20 m/s, braking at 1 m/s^2 from 2 s (0.3 s onset) to rest at about 22
     s. On a low-adhesion patch from 5 s (0.5 s onset) to 15 s (1 s recovery) the two driven
     axles a1, a2 slide 0.8 and 0.88 m/s below the train, above their gates, and the
     free-rolling a0 (braked unless ``free_braked`` is false) 0.15 m/s, below its gate. An
-    accelerometer with a 0.03 m/s^2 bias and 0.02 m/s^2 noise. Returns counts, axles, rate,
-    accel, true speed, time."""
+    accelerometer with a 0.03 m/s^2 bias and 0.02 m/s^2 noise, and ``g sin(grade)`` moving
+    by ``grade`` m/s^2 from 7 s to 12 s (1.5 s smoothstep ramps up and back), inside the
+    patch. Returns counts, axles, rate, accel, true speed, time."""
     from slipslide import Axle
 
     rate = 25.0
@@ -1847,6 +1854,7 @@ def _braking_on_a_sliding_rail(free_braked: bool):
     wheels = [np.maximum(speed - slide * patch, 0.0) for slide in (0.15, 0.8, 0.88)]
     rng = np.random.default_rng(5)
     accel = np.gradient(speed, 1 / rate) + 0.03 + 0.02 * rng.standard_normal(t.size)
+    accel = accel + grade * _smooth_window(t, 7.0, 12.0, 1.5, 1.5)
     counts, axles = {}, {}
     specs = [UNPOWERED, POWERED_1, POWERED_2]
     for i, (w, (c, ppr, pw)) in enumerate(zip(wheels, specs, strict=True)):
@@ -1911,6 +1919,50 @@ def test_braking_on_a_sliding_rail_leaves_the_braked_free_axle_out(engine):
     assert not ref_u.extra["sliding_rail"].any()
     assert np.asarray(res_u.used["a0"])[patch].all()
     np.testing.assert_allclose(np.asarray(res_u.distance_m), without.distance, rtol=0, atol=1e-6)
+
+
+def test_a_sliding_rails_bridge_is_not_below_the_braked_wheels_it_left_out(engine):
+    """docs/fusion.md Step 3 rule 6, braked wheels a sliding rail left out (ade12fe,
+    reference reading 41): the braking on a sliding rail above, both driven wheels sliding
+    through the patch and the braked free-rolling a0 0.15 m/s below the train, so rule 5a
+    takes a0 out and the patch is a gap the accelerometer bridges; inside it the
+    accelerometer's ``g sin(grade)`` falls by 0.2 m/s^2 for 5 s, a grade the bridge's one
+    bias correction cannot follow, and the bridge runs up to 0.35 m/s below a0 (and the
+    train). No braked wheel turns faster than a braking train: with the rule the bridge is
+    not below a0 where rule 5a took it out. Measured max |D - true|: 0.805 m with the rule,
+    2.75 m without it (the reference's ``sliding_rail_floor = False``). The engine agrees."""
+    vehicle = engine.Vehicle(max_accel_mps2=A_MAX, max_decel_mps2=D_MAX)
+    fs = engine.FusionSettings()
+    counts, axles, rate, accel, speed, t = _braking_on_a_sliding_rail(True, grade=-0.2)
+    true = distance(speed, rate)
+    res = engine.fuse(counts, axles, rate, accel=accel, vehicle=vehicle, settings=fs)
+    inputs = reference_inputs(counts, axles, rate, accel, vehicle, fs)
+    ref = fuse_reference(**inputs)
+    assert_agrees(res, ref, list(axles))
+    without = fuse_reference(**_switched(inputs, sliding_rail_floor=False))
+
+    # rule 5a took a0 out through the grade change, and nothing is used there: a gap
+    inside = (t > 7.0) & (t < 14.0)
+    assert ref.extra["sliding_rail"][inside].all()
+    assert not ref.used[:, inside].any() and not np.asarray(res.used["a0"])[inside].any()
+    floor = ref.extra["rail_floor"]
+    np.testing.assert_array_equal(~np.isnan(floor), ref.extra["sliding_rail"])
+    # the floor is a0's speed (forward observer, fixed scale), which reads low, not high
+    assert np.all(floor[inside] < speed[inside] + 0.05)
+    assert np.all(floor[inside] > speed[inside] - 0.3)
+    # without the rule the bridge runs below a0 there; with it, at every gap sample where
+    # rule 5a took a0 out, neither the reference's nor the engine's speed is below a0
+    gap = ~ref.used.any(axis=0) & ~np.isnan(floor)
+    assert np.min(without.speed[inside] - floor[inside]) < -0.25
+    assert ref.extra["rail_floored"][inside].sum() > 2.0 * rate
+    assert np.all(ref.speed[gap] >= floor[gap] - 1e-12)
+    assert np.all(np.asarray(res.speed_mps)[gap] >= floor[gap] - 1e-9)
+    assert np.all(ref.extra["wheel_clamped"][gap] >= floor[gap])
+    # ... and the distance is nearer the truth; the bounds hold
+    error_on = np.max(np.abs(np.asarray(res.distance_m) - true))
+    error_off = np.max(np.abs(without.distance - true))
+    assert error_on < 0.4 * error_off, (error_on, error_off)
+    assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
 
 
 def _a_free_wheel_glitches_as_the_train_brakes(free_braked: bool) -> tuple[Log, np.ndarray]:
