@@ -1223,6 +1223,7 @@ def trusted_samples(
             if use:
                 W += 1
                 Wb += obs[i].braked
+        slid[k] = -np.inf  # the speed of the fastest axle rule 5a takes out (-inf: none)
         if W > 0 and p.has_accel:
             # 5a. braking on a sliding rail: while a braked rolling wheel slides and the
             # used ones brake, the braked ones among them slide too, below the gates (an
@@ -1236,7 +1237,6 @@ def trusted_samples(
                 for i in range(n):
                     if used[i, k]:
                         sa += obs[i].a / s[i]
-            slid[k] = -np.inf
             if any_slide and sa / W < -p.braking_accel:
                 W = 0
                 Wb = 0
@@ -1246,8 +1246,6 @@ def trusted_samples(
                         used[i, k] = False
                         slid[k] = max(slid[k], obs[i].v / s[i])
                     W += used[i, k]
-        else:
-            slid[k] = -np.inf
         # 5. trusted samples
         trusted[k] = W > 0
         driven[k] = W > 0 and not any_free
