@@ -770,7 +770,7 @@ def trusted_step(tr: Any, ax: Any, p: Any, f: float, A_pred: float, P_pred: floa
         # and the tracker's lag, where no slip or slide explains it (the wheels slower
         # than a prediction that accelerates in forward time, faster than one that brakes)
         lag = tr.V - P_pred
-        if lag * p.time_sign * A_pred <= 0.0:
+        if p.bias_track > 0.0 and lag * p.time_sign * A_pred <= 0.0:
             tr.b -= p.alpha_bias * p.bias_track * lag
     # the tracker follows the preferred (free-rolling) axles; driven axles standing in
     # for them pull it only weakly
