@@ -806,8 +806,8 @@ def trusted_step(tr: Any, ax: Any, p: Any, f: float, A_pred: float, P_pred: floa
 def coast_step(tr: Any, ax: Any, p: Any, A_pred: float, P_pred: float) -> float:
     """Step 2, rule 6: no axle trusted; coast on the prediction, kept on the right side of
     the wheels (every wheel faster: not above the slowest; every wheel slower: not below
-    the fastest), the bounds widened towards wheels that agree with each other; returns
-    ``dD``."""
+    the fastest), the bounds widened towards wheels that agree with each other, and the
+    upper one towards a wheel faster than a braking coast; returns ``dD``."""
     if tr.coast == 0.0:
         tr.v_c = tr.V
         tr.o_c = abs(tr.P - tr.V)
@@ -828,13 +828,20 @@ def coast_step(tr: Any, ax: Any, p: Any, A_pred: float, P_pred: float) -> float:
         V = min(V, min_u)
     if max_e < 0.0:
         V = max(V, max_u)
+    hi = 0.0  # the upper side's growth at this sample
     if max_u - min_u <= min_gate:
         # the wheels agree with each other: they may be right and the prediction wrong
         # (a grade its bias has not learnt); the bounds keep their side open
         if min_e > 0.0:
-            tr.C_hi += p.T * (min_u - V)
+            hi = p.T * (min_u - V)
         elif max_e < 0.0:
             tr.C_lo += p.T * (V - max_u)
+    if A_pred < -1e-9 and max_u > V:
+        # a wheel faster than a braking coast: no driven wheel slips and no braked one
+        # outruns the train under braking, so the coast may be too slow (the distance
+        # stays: that wheel may be a sensor's glitch)
+        hi = max(hi, p.T * (max_u - V))
+    tr.C_hi += hi
     dD = p.T * (tr.V + V) / 2.0
     tr.A = A_pred
     tr.V = V
