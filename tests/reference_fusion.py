@@ -447,6 +447,21 @@ How this reference reads the places where docs/fusion.md leaves a choice
     ``extra["rail_floored"]`` marks the gap samples whose ``V`` it raised;
     ``extra["wheel_clamped"]`` is ``V`` after it, before the cap. ``Params.sliding_rail_floor
     = False`` (not a setting of the spec) leaves the floor out.
+42. Step 2 rule 6, a braking coast's upper side (docs/fusion.md 59f11bb): at every coast
+    sample, after the clamps (so with ``V = P_pred``, reading 5) and with reading 5's
+    agreeing-axles test, the coast brakes if ``A_pred < -1e-9`` (strict; rule 1's clamped
+    ``A_pred``, with an accelerometer the one widened by ``grade_accel``, reading 25: the
+    ``A = A_pred`` the coast step takes; no ``tau``, as written: in B it reads the reversed
+    log's ``A_pred``, but Step 3's passes' ``C`` is read by nothing, reading 5), and it has
+    an axle faster than it if ``max_i u_i > V`` (strict), ``max_i`` over every axle as
+    ``min_i e_i`` and ``max_i e_i`` there (the live axles, whatever their state, used,
+    candidate or not; rule 2's ``u_i = v_i / s_i``). Then ``C_hi`` grows by ``T (max_i u_i
+    - V)``, or by reading 5's agreeing term ``T (min_i u_i - V)`` where that applies and is
+    larger: one of the two, the larger, per sample (with both applying it never is, since
+    ``max_i u_i >= min_i u_i``, so the new term replaces it). Nothing else changes: the
+    lower side (reading 5's every-axle-slower term), ``V``, ``dD`` and the distance.
+    ``Params.braking_coast_open = False`` (not a setting of the spec) leaves it out, as the
+    spec read before 59f11bb.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -556,6 +571,10 @@ class Params:
     #: sliding rail left out (as the spec read before ade12fe), to show what reading 41
     #: mends
     sliding_rail_floor: bool = True
+    #: not a setting of the spec: False leaves Step 2 rule 6's braking coast's upper side
+    #: open by its fastest wheel out (as the spec read before 59f11bb), to show what
+    #: reading 42 mends
+    braking_coast_open: bool = True
 
 
 @dataclass
@@ -1090,11 +1109,19 @@ def causal_filter(
                 V = max(V, max(u))
             # axles that agree with each other may be right and the prediction wrong:
             # the bounds keep their side open by what they say beyond this V (reading 5)
+            open_hi = 0.0
             if max(u) - min(u) <= min(gate):
                 if min(e) > 0:
-                    C_hi = C_hi + T * (min(u) - V)
+                    open_hi = T * (min(u) - V)
                 elif max(e) < 0:
                     C_lo = C_lo + T * (V - max(u))
+            # a braking coast below its fastest wheel may be too slow (no wheel turns
+            # faster than the train under braking): the upper side open by that wheel,
+            # agreeing or not, in place of the agreeing term where larger (reading 42)
+            if p.braking_coast_open and A_pred < -1e-9 and max(u) > V:
+                open_hi = max(open_hi, T * (max(u) - V))
+            if open_hi > 0:
+                C_hi = C_hi + open_hi
             dD = T * (V_prev + V) / 2
             coast = coast + T
             P = V  # Ap unchanged

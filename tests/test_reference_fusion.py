@@ -1514,8 +1514,10 @@ def test_the_engine_agrees_on_a_braking_witness_that_waits_on_the_speeds(
     log reads both the wait and reading 27's "``h`` is kept then" (reset there instead,
     the engine and the reference differ from k = 17743). Measured (reference): causal, the
     witness fires once, end 2.87 m over (max 3.77 m), bounds holding; without the rule
-    20.27 m short, the truth outside the bounds on 9.8 % of the samples; smoothed 0.78 m
-    over, without the rule 2.44 m short."""
+    20.27 m short, the truth inside the bounds (a braking coast's upper side open by its
+    fastest wheel, 59f11bb, reference reading 42, holds the loss), outside them on 9.6 %
+    of the samples with that off too (``Params.braking_coast_open`` False, as the spec
+    read before 59f11bb); smoothed 0.78 m over, without the rule 2.44 m short."""
     from slipslide import Axle, railsim, unwrap_counts
     from slipslide.railsim.write import axles_toml
 
@@ -1542,7 +1544,12 @@ def test_the_engine_agrees_on_a_braking_witness_that_waits_on_the_speeds(
         assert without.extra["witnesses"] == 0
         assert abs(res.distance_m[-1] - true[-1]) < 5.0
         assert true[-1] - without.distance[-1] > 10.0
-        assert np.any((without.lo > true) | (true > without.hi))
+        assert np.all((without.lo <= true) & (true <= without.hi))
+        neither = reference_once(
+            **_switched(inputs, braking_witness=False, braking_coast_open=False), smooth=smooth
+        )
+        np.testing.assert_array_equal(neither.distance, without.distance)
+        assert np.mean((neither.lo > true) | (true > neither.hi)) > 0.05
     else:
         assert abs(res.distance_m[-1] - true[-1]) < 1.5
         assert true[-1] - without.distance[-1] > 2.0
@@ -2891,12 +2898,17 @@ def test_a_coast_in_the_grade_band_relocks_only_on_half_of_the_rolling_wheels(
     (reference, causal): the coast runs 10.34-19.92 s through the slide, the distance ends
     1.30 m over (1.31 m at most), the truth inside the bounds throughout; with the rule off
     (``Params.half_group`` False, as the spec read before e76fb0e) it relocks at 15.36 s on
-    the two shallow wheels, 2.7 m/s below the train, and ends 16.57 m short, the truth
-    outside the bounds on 37.7 % of the samples. The engine (fuse, causal and smoothed,
-    and TrainOdometer) agrees with the reference."""
+    the two shallow wheels, 2.7 m/s below the train, and ends 16.33 m short, the truth
+    above the upper bound on 1.7 % of the samples (by up to 0.28 m): the later coasts run
+    below the recovering wheels, and a braking coast's upper side open by its fastest
+    wheel (59f11bb, reference reading 42) holds most of the loss; with that off too (``Params.braking_coast_open`` False, as the
+    spec read before 59f11bb) outside the bounds on 37.4 %. The engine (fuse, causal and
+    smoothed, and TrainOdometer) agrees with the reference."""
     log, true = _six_wheels_slide_apart_under_braking()
     rate = log["rate"]
     res, ref, without = _compare_without(engine, log, smooth=False, half_group=False)
+    axles, vehicle, fs = engine_inputs(engine, log)
+    inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
     error, error_without = ref.distance - true, without.distance - true
     assert abs(error[-1]) < 2.0, error[-1]
     assert np.max(np.abs(error)) < 2.0
@@ -2913,6 +2925,12 @@ def test_a_coast_in_the_grade_band_relocks_only_on_half_of_the_rolling_wheels(
     assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
     assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
     outside = (true < without.lo) | (without.hi < true)
+    assert 0 < outside.mean() < 0.05, outside.mean()
+    neither = reference_once(
+        **_switched(inputs, half_group=False, braking_coast_open=False), smooth=False
+    )
+    np.testing.assert_array_equal(neither.distance, without.distance)
+    outside = (true < neither.lo) | (neither.hi < true)
     assert outside.mean() > 0.2, outside.mean()
     _streamed_is_the_reference(engine, log, ref, true)
     _compare(engine, log, smooth=True)
@@ -2976,3 +2994,61 @@ def test_the_bias_learns_the_trackers_lag_on_a_steadily_changing_grade(
     tracked = Log({**log, "settings": {"smoother_bias_track_s": 0.5}})
     _, smoothed = _compare(engine, tracked, smooth=True)
     assert abs(smoothed.distance[-1] - true[-1]) < 0.5, smoothed.distance[-1] - true[-1]
+
+
+def _wagons_lock_under_braking_on_an_unlearnt_grade() -> tuple[Log, np.ndarray]:
+    """50 Hz, 30 s, an accelerometer, two driven axles (a0, a1) and two braked free-rolling
+    ones (a2, a3): 16 m/s, braking at 0.4 m/s^2 from 2 s on (2 s eased steps; about 5 m/s
+    at the end). The accelerometer reads 0.03 m/s^2 of bias, 0.02 m/s^2 of noise and, from
+    5 s (a 1 s ramp), 0.5 m/s^2 more braking than the train: a grade the bias has not
+    learnt. The wagons' free-rolling wheels lock under the brake, a2 from 6 s and a3 0.5 s
+    later (each slide the square of the time since over 2 s), and the driven a1 from 6.25 s;
+    the driven a0 rolls with the train throughout. Returns the log (the engine's form,
+    16-bit counters) and the true distance."""
+    rate = 50.0
+    t, speed = eased_braking(rate, 30.0, 2.0, 100.0, 0.4)
+    speed = speed - 4.0  # from 16 m/s
+    n = t.size
+    rng = np.random.default_rng(7)
+    grade = 0.5 * _smooth_window(t, 5.0, t[-1] + 2.0, 1.0, 1.0)
+    accel = np.gradient(speed, 1 / rate) + 0.03 + 0.02 * rng.standard_normal(n) - grade
+    wheels = [speed] + [
+        speed * (1 - np.clip((t - lock) / 2.0, 0.0, 1.0) ** 2) for lock in (6.25, 6.0, 6.5)
+    ]
+    specs = [POWERED_1, POWERED_2, UNPOWERED, (2.9950, 60, False)]
+    return _wheels_log(wheels, specs, rate, accel), distance(speed, rate)
+
+
+def test_a_braking_coast_keeps_its_upper_bound_open_by_a_wheel_faster_than_it(
+    engine: ModuleType,
+) -> None:
+    """docs/fusion.md Step 2 rule 6 (59f11bb, reference reading 42): a braking coast
+    (``A_pred < -1e-9``) with an axle faster than it keeps the upper side open by that axle,
+    ``C_hi = C_hi + T (max_i u_i - V)``, whether the axles agree or not. The wagons' wheels
+    and one driven wheel lock under braking on a grade the bias has not learnt; the other
+    driven wheel, on the train's speed, is left out as slipping above the prediction (the
+    braking witness never fires: the locked driven wheel is not above it), and rule 6's
+    agreeing axles do not open the bounds (the wheels are metres per second apart).
+    Measured (reference, causal): the first coast runs 7.20-16.80 s, braking at 0.79 m/s^2
+    on average where the train brakes at 0.4 (5.8 m/s at its end, the train 10.1), and the
+    distance ends 28.73 m short either way; the truth inside the bounds throughout with the
+    rule, above the upper bound on 65.3 % of the samples (by up to 13.3 m) without it
+    (``Params.braking_coast_open`` False, as the spec read before 59f11bb). The engine
+    (fuse, causal and smoothed, and TrainOdometer) agrees with the reference."""
+    log, true = _wagons_lock_under_braking_on_an_unlearnt_grade()
+    rate = log["rate"]
+    res, ref, without = _compare_without(engine, log, smooth=False, braking_coast_open=False)
+    np.testing.assert_array_equal(without.distance, ref.distance)
+    np.testing.assert_array_equal(without.lo, ref.lo)
+    assert ref.extra["witnesses"] == 0
+    k0, k1 = _coasts(ref)[0]
+    assert k0 < round(7.5 * rate) and k1 > round(15.0 * rate), (k0 / rate, k1 / rate)
+    assert np.all(np.asarray(ref.state)[0, k0:k1] == SLIP)  # a0 left out on the train's speed
+    assert ref.distance[-1] - true[-1] < -20.0, ref.distance[-1] - true[-1]
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+    assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
+    above = true > without.hi
+    assert above.mean() > 0.5, above.mean()
+    assert np.all(without.lo <= true)
+    _streamed_is_the_reference(engine, log, ref, true)
+    _compare(engine, log, smooth=True)
