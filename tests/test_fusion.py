@@ -796,6 +796,34 @@ def test_streaming_leaves_out_an_accelerometer_that_reads_against_the_axles(sign
             assert abs(got - want) < 0.05
 
 
+@pytest.mark.parametrize("sign", [1, -1])
+def test_the_streaming_sign_check_reads_the_seconds_whose_axles_agree(sign: int) -> None:
+    """The streaming sign check correlates the accelerometer with the axles' median
+    acceleration second by second; with two axles of three losing pulses above 7 m/s
+    (reading the slower the faster the train goes, as a sensor past its bandwidth) the
+    median reads against the train whenever it is that fast, and a rightly mounted
+    accelerometer was left out (a helper's logs: correlations -0.35 and -0.47 over the
+    first 30 s, then 59.5 and 1022 m streamed where 10.4 and 94.7 m with it kept). Only
+    the seconds whose axles agree count: mounted right, no word; backwards, the warning
+    still comes."""
+    rate = 20.0
+    rng = np.random.default_rng(5)
+    t = np.arange(0.0, 300.0, 1.0 / rate)
+    # accelerate and brake between 4 and 12 m/s, mostly above 7 m/s
+    accel = 0.6 * np.sign(np.sin(2 * np.pi * t / 26.7 - 0.6)) * (t > 2.0)
+    v = np.clip(4.0 + np.cumsum(accel) / rate, 4.0, 12.0)
+    a_true = np.gradient(v, 1.0 / rate)
+    folded = np.where(v > 7.0, 14.0 - v, v)
+    good = counts(wheel_distance(v, rate), DRIVEN) % 65536
+    bad = counts(wheel_distance(folded, rate), FREE) % 65536
+    f = sign * (a_true + rng.normal(0.0, 0.05, t.size))
+    odo = TrainOdometer({"a": FREE, "b": FREE, "c": DRIVEN}, rate, accel=True)
+    for k in range(t.size):
+        odo.update([bad[k], bad[k], good[k]], f[k])
+    said = [w for w in odo.warnings if "reads against the axles" in w]
+    assert (len(said) == 1) == (sign == -1), odo.warnings
+
+
 def test_streaming_takes_dither_spikes_and_a_reset_as_the_reader_does(tmp_path: Path) -> None:
     """Raw counters as a real encoder gives them: an up/down encoder flickering a pulse
     back at the standstills, a one-sample spike, and a counter reset. Each step was taken

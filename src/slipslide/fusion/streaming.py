@@ -236,7 +236,7 @@ class TrainOdometer:
         self._since_gap: deque[NDArray[np.int64]] = deque(maxlen=self._entry_k + 1)
         self._timed: bool | None = None  # rows come with time_s (None: no row yet)
         self._estimate: TrainEstimate | None = None  # the last timed row's
-        self._watch = _SignWatch(self.sample_rate_hz) if accel else None
+        self._watch = _SignWatch(self.sample_rate_hz, float(self._q.max())) if accel else None
         # the axles not yet seen to count while the train ran DEAD_MOVE_M (checked once a
         # second): a dead sensor is warned of, as the batch reports it
         self._quiet = list(range(n))
@@ -699,14 +699,19 @@ class _SignWatch:
     (:func:`slipslide.fusion.checks.accelerometer_fit` checks a whole log): each second
     the axles' acceleration (the median over the axles of the second difference of their
     counted distances a second apart) against the accelerometer's mean over the two
-    seconds it spans; once at least :data:`SIGN_WATCH_S` of them vary by at least
+    seconds it spans, in the seconds whose axles' accelerations agree within
+    :data:`SIGN_AGREE_MPS2` (plus two pulses of the coarsest axle over the span: a
+    slipping, sliding or pulse-dropping axle of two is not the median's minority, and
+    those seconds correlated a correctly mounted sensor at -0.35 to -0.47 with the axles
+    over a helper's logs' first 30 s); once at least :data:`SIGN_WATCH_S` of them vary by at least
     :data:`~slipslide.fusion.checks.SIGN_MIN_STD_MPS2` and correlate below
     :data:`~slipslide.fusion.checks.SIGN_CORRELATION`, one warning (and the unit leaves
     the accelerometer out, :meth:`TrainOdometer._drop_accelerometer`)."""
 
-    def __init__(self, rate: float) -> None:
+    def __init__(self, rate: float, q_max: float) -> None:
         self.n = max(1, round(rate))  # rows in a second
         self.span = self.n / rate  # s
+        self.agree = SIGN_AGREE_MPS2 + 2.0 * q_max / self.span**2  # m/s^2
         self.k = 0
         self.fsum = 0.0
         self.y: list[NDArray[np.float64]] = []  # the last three seconds' counted distances
@@ -725,7 +730,13 @@ class _SignWatch:
         if self.done or len(self.y) < 3:
             return None
         y0, y1, y2 = self.y
-        a = float(np.median((y2 - 2 * y1 + y0) / self.span**2))
+        each = (y2 - 2 * y1 + y0) / self.span**2
+        moved = y2 > y0
+        if moved.any():  # (an axle that counted nothing over the 2 s: dead, or locked)
+            each = each[moved]
+        if float(each.max() - each.min()) > self.agree:
+            return None  # the axles disagree: some slip, slide or lose pulses
+        a = float(np.median(each))
         x = (self.f[0] + self.f[1]) / 2
         mo = self.moments
         mo.add(np.array([x]), np.array([a]))
@@ -748,6 +759,10 @@ class _SignWatch:
 #: Seconds of the axles' and the accelerometer's accelerations before the streaming
 #: sign check says anything (the batch check reads the whole log).
 SIGN_WATCH_S = 30.0
+
+#: m/s^2: the streaming sign check takes the seconds whose axles' accelerations agree
+#: within this (and two pulses of the coarsest axle over the second).
+SIGN_AGREE_MPS2 = 0.1
 
 
 #: Counter resets, and one-sample spikes, of an axle the streaming unit warns of one by
