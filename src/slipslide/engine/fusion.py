@@ -110,6 +110,7 @@ TRAIN_DTYPE = np.dtype(
         ("W", np.int64),  # number of axles used
         ("h", np.int64),  # samples the braking witness has held (Step 2 rule 2)
         ("h_c", np.int64),  # samples every driven axle was slower (common mode)
+        ("rolls", np.bool_),  # at least half of the axles roll (rule 2's majority)
     ]
 )
 
@@ -420,6 +421,7 @@ def filter_init(tr: Any, ax: Any, p: Any, f: float) -> None:
     tr.C_hi = 0.0
     tr.h = 0
     tr.h_c = 0
+    tr.rolls = False
     set_bounds(tr, p)
 
 
@@ -436,14 +438,22 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
     Returns the prediction in force (the common-mode check may move it).
     """
     n = ax.shape[0]
-    # at rest: every wheel stands and the prediction is slow (no train slides on locked
-    # wheels below low_speed for long): the train stands (a zero-speed update)
-    rest = P_pred < p.low_speed
+    # majorities: the train rolls when at least half of its axles roll, and stands still
+    # when more than half stand (one chattering sensor is one wheel that rolls, not a
+    # train whose other wheels are locked or dead). At rest: the train stands still and
+    # the prediction is slow (no train slides on locked wheels below low_speed for
+    # long): the train stands (a zero-speed update)
+    n_stand = 0
+    n_roll = 0
     for i in range(n):
         r = ax[i]
         r.u = r.v / r.s
-        if r.u >= p.standing_speed:
-            rest = False
+        if r.u < p.standing_speed:
+            n_stand += 1
+        if r.u > p.rolling_speed:
+            n_roll += 1
+    tr.rolls = 2 * n_roll >= n
+    rest = P_pred < p.low_speed and 2 * n_stand > n
     if rest:
         P_pred = 0.0
         tr.Ap = 0.0
@@ -546,7 +556,7 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
                 and f_max_g <= ahead
                 and f_max_u - f_min_u <= f_min_gate
                 and f_within
-                and not (f_min_u < p.standing_speed and max_u > p.rolling_speed)
+                and not (f_min_u < p.standing_speed and tr.rolls)
             ):
                 P_pred = sum_free_all / n_free_all
                 tr.Ap = f_sum_g / n_free_all
@@ -566,15 +576,12 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
             if ax[i].unpowered:
                 n_free += 1
                 sum_free += ax[i].u
-    max_u = -np.inf
-    for i in range(n):
-        max_u = max(max_u, ax[i].u)
     drift_gate = p.drift_gate + p.drift_gate_ratio * P_pred
     for i in range(n):
         r = ax[i]
         fast = abs(r.e) > r.gate
-        # a wheel that stands while another rolls is locked or its sensor dead
-        standing = r.u < p.standing_speed and max_u > p.rolling_speed
+        # a wheel that stands while the train rolls is locked or its sensor dead
+        standing = r.u < p.standing_speed and tr.rolls
         # cross error against the other axles used at k-1 that may judge this one: a
         # driven axle never judges a free-rolling one
         if r.unpowered:
@@ -664,17 +671,14 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
     prediction is then ``tr.P``)."""
     n = ax.shape[0]
     P_pred = ax[0].u - ax[0].e
-    max_all = -np.inf
-    for i in range(n):
-        max_all = max(max_all, ax[i].u)
     min_e = np.inf
     max_e = -np.inf
     best = -1
     rolling = 0  # the axles of R
     for i in range(n):
         r = ax[i]
-        if r.u < p.standing_speed and max_all > p.rolling_speed:
-            continue  # standing while another rolls: never a reference
+        if r.u < p.standing_speed and tr.rolls:
+            continue  # standing while the train rolls: never a reference
         rolling += 1
         min_e = min(min_e, r.e)
         max_e = max(max_e, r.e)
@@ -686,7 +690,7 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
         smallest = abs(ax[best].e)
         for i in range(n):
             r = ax[i]
-            if r.u < p.standing_speed and max_all > p.rolling_speed:
+            if r.u < p.standing_speed and tr.rolls:
                 continue
             if abs(r.e) <= smallest + 1e-9:
                 best = i
@@ -697,7 +701,7 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
     V = ax[best].u if locked else 0.0
     for i in range(n):
         r = ax[i]
-        if r.u < p.standing_speed and max_all > p.rolling_speed:
+        if r.u < p.standing_speed and tr.rolls:
             continue
         if min_e > 0.0:
             V = min(V, r.u)

@@ -277,8 +277,9 @@ class FusionSettings:
         unit="m/s",
         above=0.0,
         maximum=10.0,
-        doc="a wheel slower than this while another rolls faster than rolling_speed_mps is locked"
-        " or its sensor dead",
+        doc="a wheel slower than this while the train rolls (at least half of the axles faster "
+        "than rolling_speed_mps) is locked or its sensor dead; more than half slower: the "
+        "train stands still",
     )
     rolling_speed_mps: float = setting(
         1.0,
