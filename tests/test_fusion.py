@@ -953,7 +953,8 @@ def _columns(d: np.ndarray, a: int, b: int) -> np.ndarray:
 
 def test_paused_counting_does_not_depend_on_the_chunks() -> None:
     """:func:`slipslide.fusion.checks.paused_counting` read by chunks of 7, 50 and 1000
-    samples gives what a direct scan of each axle's still spans gives."""
+    samples gives what a direct scan of each axle's still spans gives (a still span
+    counts while at least half of the axles count on)."""
     from slipslide.fusion.checks import paused_counting
     from slipslide.fusion.settings import DEAD_MOVE_M
 
@@ -964,7 +965,9 @@ def test_paused_counting_does_not_depend_on_the_chunks() -> None:
             spans, best = 0, (0, 0, 0.0)
             changes = [0, *(k for k in range(1, size) if d[i, k] != d[i, k - 1])]
             for k0, k1 in itertools.pairwise(changes):  # still from k0 to k1 - 1
-                gain = max((d[j, k1 - 1] - d[j, k0] for j in range(n) if j != i), default=0.0)
+                # at least half of the axles count on: the need-th largest of the others
+                others = sorted((d[j, k1 - 1] - d[j, k0] for j in range(n) if j != i), reverse=True)
+                gain = others[(n + 1) // 2 - 1] if others else 0.0
                 if gain > DEAD_MOVE_M:
                     spans += 1
                     if gain > best[2]:
@@ -975,7 +978,7 @@ def test_paused_counting_does_not_depend_on_the_chunks() -> None:
 
     rng = np.random.default_rng(1)
     for _ in range(30):
-        n, size = int(rng.integers(1, 4)), int(rng.integers(50, 400))
+        n, size = int(rng.integers(1, 6)), int(rng.integers(50, 400))
         step = rng.random((n, size)) * rng.choice(
             [0.0, 1.0, 3.0], size=(n, size), p=[0.3, 0.5, 0.2]
         )

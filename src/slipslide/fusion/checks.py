@@ -468,9 +468,11 @@ def paused_counting(
     chunk_rows: int,
     min_samples: int = 1,
 ) -> list[tuple[str, int, int, int, float]]:
-    """The axles that count nothing for a while and then count again, while another
-    axle counts more than :data:`~slipslide.fusion.settings.DEAD_MOVE_M` meanwhile (a
-    sensor or its cable dropping out, or a wheel locked under braking): each as ``(name,
+    """The axles that count nothing for a while and then count again, while at least half
+    of the axles (another one of two) count more than
+    :data:`~slipslide.fusion.settings.DEAD_MOVE_M` meanwhile (a sensor or its cable
+    dropping out, or a wheel locked under braking; one sensor that counts while the
+    others stand does not make them paused): each as ``(name,
     spans, k0, k1, metres)``, ``spans`` how many such still spans it has, ``k0 .. k1``
     the samples without a pulse of the one over which another axle counted the most
     (from the sample after its last pulse, as :func:`stopped_counting`'s), ``metres``. A still
@@ -483,6 +485,7 @@ def paused_counting(
     the log allows; shorter ones are not looked at).
     """
     n = len(names)
+    need = (n + 1) // 2  # of the other axles counting on (with this one: at least half)
     spans = [0] * n
     best: list[tuple[int, int, float]] = [(0, 0, 0.0)] * n
     start = np.zeros(n, dtype=np.int64)  # the first sample of each axle's still span
@@ -507,7 +510,10 @@ def paused_counting(
                 rest = r[others]
                 d_end = np.where(e >= 0, rest[:, np.maximum(e, 0)], last[others][:, None])
                 d_begin = np.where(b >= 0, rest[:, np.maximum(b, 0)], at_start[i, others][:, None])
-                gain = np.max(d_end - d_begin, axis=0)
+                # the train rolls: at least half of the axles count (this one does not;
+                # one chattering sensor is not a train that rolls, docs/fusion.md Step 2
+                # rule 2's majority), so the need-th largest of the others' distances
+                gain = np.sort(d_end - d_begin, axis=0)[len(others) - need]
                 for m in np.flatnonzero(gain > DEAD_MOVE_M).tolist():
                     spans[i] += 1
                     if gain[m] > best[i][2]:
@@ -525,9 +531,9 @@ def paused_warnings(
     """One line for each of :func:`paused_counting`'s axles (rows as the log counts them)."""
     return [
         f"axle '{name}' counts nothing over {spans} span{'s' if spans > 1 else ''} while "
-        f"another axle counts on (the longest rows {row_of(k0)}-{row_of(k1)}, {metres:.0f} m "
-        "on the other axle): a sensor that drops out, or a wheel locked under braking? Left "
-        "out while it stands"
+        f"at least half of the axles count on (the longest rows {row_of(k0)}-{row_of(k1)}, "
+        f"{metres:.0f} m on the others): a sensor that drops out, or a wheel locked under "
+        "braking? Left out while it stands"
         for name, spans, k0, k1, metres in found
     ]
 
