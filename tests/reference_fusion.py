@@ -70,7 +70,8 @@ How this reference reads the places where docs/fusion.md leaves a choice
     both comparisons are strict (``>``), and the rule has no setting here (the library's
     ``observer_start = "auto"``, its default, is what docs/fusion.md describes).
 15. Step 2 rule 2, at rest: tested before the gates with ``u_i = v_i(k) / s_i`` (the scales
-    after sample ``k-1``); ``standing_i`` uses ``max_j u_j`` over every axle. The drift mean
+    after sample ``k-1``); ``standing_i`` uses the train's roll over every axle (reading
+    43's majority; ``max_j u_j`` before 54999fa). The drift mean
     is fed when ``fast_i`` is false after the common-mode branch.
 16. Step 2 rule 2b: ``R``, ``best`` and ``V_r`` use the ``e_i`` of rule 2 (after common
     mode); the gap to ``P_pred`` (accelerometer; its bound ``allow`` is reading 38's) is
@@ -289,8 +290,9 @@ How this reference reads the places where docs/fusion.md leaves a choice
     (non-strict), ``tau A_pred >= 0`` with rule 1's clamped ``A_pred`` (reading 25), every
     ``tau g_i <= tau A_pred``, ``max u_i - min u_i <= min gate_i``, every ``g_i`` in
     ``[-d_max, a_max]`` (non-strict, as written), and none has ``u_i < standing_speed``
-    while ``max_j u_j > rolling_speed`` with ``max_j`` over every axle (strict both, as
-    ``standing_i``), with the ``e_i`` of rule 2 after the at-rest rule. Firing:
+    while the train rolls (reading 43's majority over every axle, as ``standing_i``;
+    ``max_j u_j > rolling_speed`` before 54999fa; strict both), with the ``e_i`` of rule 2
+    after the at-rest rule. Firing:
     ``P_pred`` and ``Ap`` the means of ``u_i`` and ``g_i`` over the unpowered axles (``Ap``
     is then read by nothing: with an accelerometer rule 1 does not use it), ``e_i = u_i -
     P_pred`` for every axle, the gates kept; nothing else (``h``, ``h_c``, ``m_i``,
@@ -462,6 +464,28 @@ How this reference reads the places where docs/fusion.md leaves a choice
     lower side (reading 5's every-axle-slower term), ``V``, ``dD`` and the distance.
     ``Params.braking_coast_open = False`` (not a setting of the spec) leaves it out, as the
     spec read before 59f11bb.
+43. Step 2 rule 2, the majorities (docs/fusion.md 54999fa; :func:`majorities`): computed
+    once per sample of every pass (the causal filter alone and Step 3's F1, F2 and B; in B
+    with the reversed observer's speeds), from ``u_i = v_i(k) / s_i`` at this sample (the
+    observer's speed and the scales after sample ``k-1``, reading 15), before the at-rest
+    rule and any common mode (neither moves ``u_i``; only ``P_pred`` and ``e_i``, which
+    the majorities do not read). ``n`` is the number of live axles (a dead one of rule 0
+    is not in the file), powered or not, used, candidate or not, whatever their state.
+    The train rolls when ``2 n_roll >= n`` with ``n_roll`` the axles with ``u_i >
+    rolling_speed`` (strict), and stands still when ``2 n_stand > n`` with ``n_stand``
+    those with ``u_i < standing_speed`` (strict), both as written. The one roll of the
+    sample is read by every rule that names it: the at-rest rule (``P_pred < low_speed``
+    and the train stands still), ``standing_i`` (``u_i < standing_speed`` and the train
+    rolls), the free-rolling common mode's "no unpowered axle stands" (reading 32), and
+    rule 2b's ``R`` (the axles not ``standing_i``, so ``u_i >= standing_speed`` or the
+    train does not roll) at the same sample. With ``rolling_speed < standing_speed`` (a
+    setting nothing forbids) an axle may count in both; the two majorities are then both
+    taken as written. With one or two axles both are as before 54999fa (one of one or
+    two rolls; every one of one or two stands). Step 3 rule 5a's "some axle that rolls"
+    (readings 31, 33) and rule 0's "below ``rolling_speed``" are other rules, unchanged.
+    ``Params.majorities = False`` (not a setting of the spec) reads the train as rolling
+    when some axle is faster than ``rolling_speed`` and standing still when every axle is
+    slower than ``standing_speed``, as the spec read before 54999fa.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -575,6 +599,10 @@ class Params:
     #: open by its fastest wheel out (as the spec read before 59f11bb), to show what
     #: reading 42 mends
     braking_coast_open: bool = True
+    #: not a setting of the spec: False reads Step 2 rule 2's "the train rolls" as some
+    #: axle faster than rolling_speed and "stands still" as every axle below standing_speed
+    #: (as the spec read before 54999fa), to show what reading 43 mends
+    majorities: bool = True
 
 
 @dataclass
@@ -724,6 +752,18 @@ def mean(values) -> float:
     return sum(values) / len(values)
 
 
+def majorities(u: list[float], p: Params) -> tuple[bool, bool]:
+    """Step 2 rule 2's majorities over all axles of ``u`` (``v_i(k) / s_i``): whether the
+    train rolls (``2 n_roll >= n``, ``u_i > rolling_speed``) and whether it stands still
+    (``2 n_stand > n``, ``u_i < standing_speed``), both strict as written (reading 43).
+    ``Params.majorities = False``: some axle rolls, every axle stands (before 54999fa)."""
+    if not p.majorities:
+        return max(u) > p.rolling_speed, all(x < p.standing_speed for x in u)
+    n_roll = sum(1 for x in u if x > p.rolling_speed)
+    n_stand = sum(1 for x in u if x < p.standing_speed)
+    return 2 * n_roll >= len(u), 2 * n_stand > len(u)
+
+
 def causal_filter(
     d: np.ndarray,
     v: np.ndarray,
@@ -846,8 +886,12 @@ def causal_filter(
         # 2. Per-axle test
         u = [v[i][k] / s[i] for i in axles]
         g = [a[i][k] / s[i] for i in axles]
+        # the majorities (reading 43): the train rolls when at least half of its axles roll,
+        # and stands still when more than half stand; one chattering sensor is one wheel
+        # that rolls, not a train whose other wheels are locked or dead
+        rolls, stands_still = majorities(u, p)
         # at rest: the train stands
-        if P_pred < p.low_speed and all(u[i] < p.standing_speed for i in axles):
+        if P_pred < p.low_speed and stands_still:
             P_pred = 0.0
             Ap = 0.0
         e = [u[i] - P_pred for i in axles]
@@ -902,21 +946,24 @@ def causal_filter(
         # axles, where the common mode above did not move the prediction, the every-axle-
         # slower case for the free-rolling wheels alone, whatever the driven ones do, and
         # only within two gates (a stopped sensor or bogie drops through them)
-        if p.free_common_mode and has_accel and len(free) >= 2 and not moved:
-            rolls_any = max(u) > p.rolling_speed  # over all axles
-            if (
-                any(e[i] < -gate[i] for i in free)
-                and all(e[i] < 0 and e[i] >= -2 * gate[i] for i in free)
-                and tau * A_pred >= 0
-                and all(tau * g[i] <= tau * A_pred for i in free)
-                and max(u[i] for i in free) - min(u[i] for i in free) <= min(gate[i] for i in free)
-                and all(-d_max <= g[i] <= a_max for i in free)
-                and not any(u[i] < p.standing_speed and rolls_any for i in free)
-            ):
-                P_pred = mean(u[i] for i in free)
-                Ap = mean(g[i] for i in free)
-                e = [u[i] - P_pred for i in axles]  # the gates keep their values
-                free_common_modes += 1
+        if (
+            p.free_common_mode
+            and has_accel
+            and len(free) >= 2
+            and not moved
+            and any(e[i] < -gate[i] for i in free)
+            and all(e[i] < 0 and e[i] >= -2 * gate[i] for i in free)
+            and tau * A_pred >= 0
+            and all(tau * g[i] <= tau * A_pred for i in free)
+            and max(u[i] for i in free) - min(u[i] for i in free) <= min(gate[i] for i in free)
+            and all(-d_max <= g[i] <= a_max for i in free)
+            # no unpowered axle stands while the train rolls (the majority, reading 43)
+            and not any(u[i] < p.standing_speed and rolls for i in free)
+        ):
+            P_pred = mean(u[i] for i in free)
+            Ap = mean(g[i] for i in free)
+            e = [u[i] - P_pred for i in axles]  # the gates keep their values
+            free_common_modes += 1
         # braking witness (at least one powered axle; not without an accelerometer on
         # driven axles only): every driven wheel outrunning a free-rolling reference or a
         # coast by more than a gate while the prediction brakes, for readmit_n samples,
@@ -950,8 +997,8 @@ def causal_filter(
                 held += 1  # waited long enough, a firing condition failed: h is kept
         anom = [False] * n_axles
         state = [ADHERED] * n_axles
-        # a wheel that stands while another rolls is locked or its sensor dead
-        rolls = max(u) > p.rolling_speed
+        # a wheel that stands while the train rolls is locked or its sensor dead (the
+        # majority of this sample, reading 43)
         standing = [u[i] < p.standing_speed and rolls for i in axles]
         why = [0] * n_axles
         for i in axles:
@@ -996,6 +1043,7 @@ def causal_filter(
 
         # 2b. Relock: after a long coast, take back the axles that agree with each other
         if not U_prev and coast >= p.relock_s:
+            # not standing: u_i >= standing_speed or the train does not roll (reading 43)
             R = [i for i in axles if not standing[i]]
             V_r = None
             if R:
