@@ -452,7 +452,9 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
             n_stand += 1
         if r.u > p.rolling_speed:
             n_roll += 1
-    tr.rolls = 2 * n_roll >= n
+    # (or some axle rolls with the prediction: wheels that lock under braking while the
+    # train runs on are not a standing train)
+    tr.rolls = 2 * n_roll >= n or (n_roll > 0 and P_pred > p.rolling_speed)
     rest = P_pred < p.low_speed and 2 * n_stand > n
     if rest:
         P_pred = 0.0
