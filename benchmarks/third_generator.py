@@ -45,6 +45,7 @@ import os
 import tempfile
 import time
 import tomllib
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -56,6 +57,9 @@ import pyarrow.csv as pacsv
 ROOT = Path(__file__).resolve().parents[1]
 
 G = 9.80665
+
+Rng = np.random.Generator
+Leg = tuple[Any, ...]  # ("acc", a, v_to), ("cruise", T), ("brake", d, v_to[, wsp]), ...
 
 # ----------------------------------------------------------------------------- generator
 # The helper's generator (gen.py), unchanged but for the output directory and its
@@ -70,7 +74,7 @@ CLASS = {  # (max accel, max decel) as the README's classes; service values used
 
 
 # ----------------------------------------------------------------------------- track
-def grade_profile(rng, length_m, kind):
+def grade_profile(rng: Rng, length_m: float, kind: str) -> Callable[[Any], Any]:
     """Piecewise-constant grades (fraction) with linear vertical-curve transitions.
     Returns a function s -> grade."""
     pts_s, pts_g = [0.0], [0.0]
@@ -96,15 +100,25 @@ def grade_profile(rng, length_m, kind):
         pts_s += [s + trans, s + seg]
         pts_g += [g, g]
         s += seg
-    pts_s = np.array(pts_s)
-    pts_g = np.array(pts_g)
-    return lambda x: np.interp(x, pts_s, pts_g)
+    xs = np.array(pts_s)
+    gs = np.array(pts_g)
+    return lambda x: np.interp(x, xs, gs)
 
 
 # ----------------------------------------------------------------------------- driver
 def simulate_profile(
-    rng, fi, legs, amax, dmax, jerk, grade_fn, v0=0.0, res=(0.008, 2e-5), t_max=None, wsp_decel=None
-):
+    rng: Rng,
+    fi: float,
+    legs: list[Leg],
+    amax: float,
+    dmax: float,
+    jerk: float,
+    grade_fn: Callable[[Any], Any],
+    v0: float = 0.0,
+    res: tuple[float, float] = (0.008, 2e-5),
+    t_max: float | None = None,
+    wsp_decel: float | None = None,
+) -> list[np.ndarray]:
     """Return t, v (>=0), a, s, mode (int codes), leg index, direction, a_tract."""
     dt = 1.0 / fi
     v = v0
@@ -198,17 +212,17 @@ def simulate_profile(
 
 # ----------------------------------------------------------------------------- legs
 def legs_mainline(
-    rng,
-    vmax,
-    amax_s,
-    dmax_s,
-    total_s,
-    stops_every=(300, 900),
-    dwell=(30, 90),
-    wsp_brakes=(),
-    hunting_starts=(),
-):
-    legs = []
+    rng: Rng,
+    vmax: float,
+    amax_s: float,
+    dmax_s: float,
+    total_s: float,
+    stops_every: tuple[float, float] = (300, 900),
+    dwell: tuple[float, float] = (30, 90),
+    wsp_brakes: tuple[Any, ...] = (),
+    hunting_starts: tuple[Any, ...] = (),
+) -> list[Leg]:
+    legs: list[Leg] = []
     t = 0.0
     while t < total_s:
         legs.append(("acc", amax_s * rng.uniform(0.7, 1.0), vmax * rng.uniform(0.8, 1.0)))
@@ -225,8 +239,15 @@ def legs_mainline(
     return legs
 
 
-def legs_metro(rng, vmax, a_s, d_s, total_s, period=(60, 90)):
-    legs = []
+def legs_metro(
+    rng: Rng,
+    vmax: float,
+    a_s: float,
+    d_s: float,
+    total_s: float,
+    period: tuple[float, float] = (60, 90),
+) -> list[Leg]:
+    legs: list[Leg] = []
     t = 0.0
     while t < total_s:
         per = rng.uniform(*period)
@@ -241,8 +262,8 @@ def legs_metro(rng, vmax, a_s, d_s, total_s, period=(60, 90)):
     return legs
 
 
-def legs_shunt(rng, total_s, reversals=False):
-    legs = []
+def legs_shunt(rng: Rng, total_s: float, reversals: bool = False) -> list[Leg]:
+    legs: list[Leg] = []
     t = 0.0
     while t < total_s:
         v = rng.uniform(0.5, 3.0)
@@ -259,9 +280,11 @@ def legs_shunt(rng, total_s, reversals=False):
 
 
 # ----------------------------------------------------------------------------- spans
-def spans_of(mode, legi, code, fi, min_len_s):
+def spans_of(
+    mode: np.ndarray, legi: np.ndarray, code: int, fi: float, min_len_s: float
+) -> list[tuple[int, int]]:
     """Contiguous spans (i0, i1) of a mode, each leg separately, longer than min_len_s."""
-    out = []
+    out: list[tuple[int, int]] = []
     m = mode == code
     idx = np.flatnonzero(m)
     if idx.size == 0:
@@ -275,7 +298,7 @@ def spans_of(mode, legi, code, fi, min_len_s):
     return out
 
 
-def envelope(n, fi, ramp_s=0.7):
+def envelope(n: int, fi: float, ramp_s: float = 0.7) -> np.ndarray:
     e = np.ones(n)
     r = max(1, min(n // 2, int(ramp_s * fi)))
     e[:r] = np.linspace(0, 1, r)
@@ -283,7 +306,7 @@ def envelope(n, fi, ramp_s=0.7):
     return e
 
 
-def wsp_waveform(rng, n, fi, freq, depth):
+def wsp_waveform(rng: Rng, n: int, fi: float, freq: float, depth: float) -> np.ndarray:
     """Slip ratio of one WSP cycling wheel: fast drop, recovery, adhered part; each cycle
     with its own depth/period jitter.  Values 0..depth."""
     out = np.zeros(n)
@@ -641,11 +664,11 @@ def make_log(
         fh.write(f"sample_rate_hz = {float(fs)}\n\n")
         for name, tab in toml_axles:
             fh.write(f"[axles.{name}]\n")
-            for k, val in tab.items():
+            for key, val in tab.items():
                 if isinstance(val, bool):
-                    fh.write(f"{k} = {'true' if val else 'false'}\n")
+                    fh.write(f"{key} = {'true' if val else 'false'}\n")
                 else:
-                    fh.write(f"{k} = {val}\n")
+                    fh.write(f"{key} = {val}\n")
             fh.write("\n")
         fh.write("[vehicle]\n")
         if spec.get("vehicle_limits"):
@@ -675,22 +698,22 @@ def make_log(
 
 
 # ----------------------------------------------------------------------------- specs
-def A(powered=False, braked=True, **kw):
+def A(powered: bool = False, braked: bool = True, **kw: Any) -> dict[str, Any]:
     d = {"powered": powered, "braked": braked}
     d.update(kw)
     return d
 
 
-def reverse_shunt_legs(rng, total):
+def reverse_shunt_legs(rng: Rng, total: float) -> list[Leg]:
     return legs_shunt(rng, total, reversals=True)
 
 
-def start_moving_legs_tram(rng, total):
+def start_moving_legs_tram(rng: Rng, total: float) -> list[Leg]:
     legs = [("cruise", 20), ("brake", 2.5, 0.0, True), ("dwell", 15)]
     return legs + legs_metro(rng, 14.0, 1.2, 1.2, total)
 
 
-def emergency_tram_legs(rng, total):
+def emergency_tram_legs(rng: Rng, total: float) -> list[Leg]:
     legs = []
     t = 0
     while t < total:
@@ -704,11 +727,11 @@ def emergency_tram_legs(rng, total):
     return legs
 
 
-def leafy_metro_legs(rng, total):
+def leafy_metro_legs(rng: Rng, total: float) -> list[Leg]:
     return legs_metro(rng, 22.0, 1.0, 1.1, total)
 
 
-SPECS = [
+SPECS: list[dict[str, Any]] = [
     {
         "desc": "long-haul freight, 1-2 % grades, accel SF+bias+drift",
         "class_": "freight",
@@ -1141,7 +1164,7 @@ SPECS = [
 ]
 
 
-def _variant(base, desc, seed_id=None, **changes):
+def _variant(base: int, desc: str, seed_id: int | None = None, **changes: Any) -> dict[str, Any]:
     sp = dict(SPECS[base - 1])
     sp["axles"] = [dict(a) for a in sp["axles"]]
     for k, v in changes.items():
@@ -1161,7 +1184,7 @@ def _variant(base, desc, seed_id=None, **changes):
 
 # Variants used to dig into the worst findings (python gen.py --variants -> logs_var/1NN).
 # Each keeps its base log's random seed, so only the named change differs.
-VARIANTS = [
+VARIANTS: list[dict[str, Any]] = [
     _variant(10, "spurious 30/s only while moving", ax2_faults={"spurious": (30.0, "moving")}),
     _variant(10, "spurious 5/s always", ax2_faults={"spurious": (5.0, "always")}),
     _variant(10, "spurious 2/s always", ax2_faults={"spurious": (2.0, "always")}),
@@ -1184,6 +1207,8 @@ VARIANTS = [
 # ----------------------------------------------------------------------------- scoring
 def spec_of(lid: int) -> tuple[dict[str, Any], int | None]:
     """Log ``lid``'s spec (1-32 :data:`SPECS`, 101-116 :data:`VARIANTS`) and its seed id."""
+    sp: dict[str, Any]
+    seed_id: int | None
     if 1 <= lid <= len(SPECS):
         sp, seed_id = dict(SPECS[lid - 1]), None
     elif 101 <= lid < 101 + len(VARIANTS):
