@@ -1,4 +1,4 @@
-"""Accuracy on logs of a third independent generator: one a helper wrote from the README alone.
+"""Accuracy on logs of a fourth generator (the third independent one), a helper's.
 
 Neither of slipslide's own simulators (``slipslide.sim``, ``slipslide.railsim``) nor the
 second generator (``benchmarks/independent_logs.py``) made these logs, and nothing here
@@ -32,9 +32,9 @@ truth: max distance error, the best single raw axle's (declared circumferences, 
 hindsight), the "floor" (the mean circumference error of the clean free-rolling axles, else
 of all clean axles, times the distance: what a fusion trusting them perfectly is still off),
 the share of samples inside the bounds and the widest half-width over the ETCS allowance
-(5 m + 5 % of the distance). Writes docs/third-generator.md and its .json.
+(5 m + 5 % of the distance). Writes docs/fourth-generator.md and its .json.
 
-    python benchmarks/third_generator.py [--jobs 2] [--logs 1,5,7] [--variants] [-o FILE.md]
+    python benchmarks/fourth_generator.py [--jobs 2] [--logs 1,5,7] [--variants] [-o FILE.md]
 """
 
 from __future__ import annotations
@@ -1404,7 +1404,7 @@ def table(rows: list[dict[str, Any]]) -> tuple[list[str], dict[str, Any]]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("-o", "--output", default=str(ROOT / "docs" / "third-generator.md"))
+    parser.add_argument("-o", "--output", default=str(ROOT / "docs" / "fourth-generator.md"))
     parser.add_argument("--logs", default=None, help="comma-separated ids (1-32, 101-116 variants)")
     parser.add_argument("--variants", action="store_true", help="also the 16 variants")
     args = parser.parse_args()
@@ -1429,9 +1429,9 @@ def main() -> int:
     base = [by_id[i] for i in lids if i < 101]
     var = [by_id[i] for i in lids if i >= 101]
     lines = [
-        "# Accuracy on logs of a third independent generator",
+        "# Accuracy on logs of a fourth generator (the third independent one)",
         "",
-        f"`python benchmarks/third_generator.py` ({len(lids)} logs, {elapsed:.0f} s with "
+        f"`python benchmarks/fourth_generator.py` ({len(lids)} logs, {elapsed:.0f} s with "
         f"{args.jobs} jobs): a generator a helper wrote from the README alone at stop 31 "
         "(2026-12-24); nothing in slipslide was tuned on it before it was written (the "
         "benchmark's docstring says what it models). Each log is compensated in process "
