@@ -71,7 +71,8 @@ How this reference reads the places where docs/fusion.md leaves a choice
     ``observer_start = "auto"``, its default, is what docs/fusion.md describes).
 15. Step 2 rule 2, at rest: tested before the gates with ``u_i = v_i(k) / s_i`` (the scales
     after sample ``k-1``); ``standing_i`` uses the train's roll over every axle (reading
-    43's majority; ``max_j u_j`` before 54999fa). The drift mean
+    43's majority, or some axle with rule 1's prediction, reading 44; ``max_j u_j``
+    before 54999fa). The drift mean
     is fed when ``fast_i`` is false after the common-mode branch.
 16. Step 2 rule 2b: ``R``, ``best`` and ``V_r`` use the ``e_i`` of rule 2 (after common
     mode); the gap to ``P_pred`` (accelerometer; its bound ``allow`` is reading 38's) is
@@ -290,7 +291,8 @@ How this reference reads the places where docs/fusion.md leaves a choice
     (non-strict), ``tau A_pred >= 0`` with rule 1's clamped ``A_pred`` (reading 25), every
     ``tau g_i <= tau A_pred``, ``max u_i - min u_i <= min gate_i``, every ``g_i`` in
     ``[-d_max, a_max]`` (non-strict, as written), and none has ``u_i < standing_speed``
-    while the train rolls (reading 43's majority over every axle, as ``standing_i``;
+    while the train rolls (reading 43's majority over every axle or reading 44's
+    prediction clause, as ``standing_i``;
     ``max_j u_j > rolling_speed`` before 54999fa; strict both), with the ``e_i`` of rule 2
     after the at-rest rule. Firing:
     ``P_pred`` and ``Ap`` the means of ``u_i`` and ``g_i`` over the unpowered axles (``Ap``
@@ -472,8 +474,9 @@ How this reference reads the places where docs/fusion.md leaves a choice
     the majorities do not read). ``n`` is the number of live axles (a dead one of rule 0
     is not in the file), powered or not, used, candidate or not, whatever their state.
     The train rolls when ``2 n_roll >= n`` with ``n_roll`` the axles with ``u_i >
-    rolling_speed`` (strict), and stands still when ``2 n_stand > n`` with ``n_stand``
-    those with ``u_i < standing_speed`` (strict), both as written. The one roll of the
+    rolling_speed`` (strict; or with one of them and the prediction, reading 44), and
+    stands still when ``2 n_stand > n`` with ``n_stand`` those with ``u_i <
+    standing_speed`` (strict), both as written. The one roll of the
     sample is read by every rule that names it: the at-rest rule (``P_pred < low_speed``
     and the train stands still), ``standing_i`` (``u_i < standing_speed`` and the train
     rolls), the free-rolling common mode's "no unpowered axle stands" (reading 32), and
@@ -486,6 +489,22 @@ How this reference reads the places where docs/fusion.md leaves a choice
     ``Params.majorities = False`` (not a setting of the spec) reads the train as rolling
     when some axle is faster than ``rolling_speed`` and standing still when every axle is
     slower than ``standing_speed``, as the spec read before 54999fa.
+44. Step 2 rule 2, the train also rolls with the prediction (docs/fusion.md 14194d6;
+    :func:`majorities`): the train rolls when ``2 n_roll >= n`` (reading 43) or when
+    ``n_roll >= 1`` and ``P_pred > rolling_speed`` (both strict, as written). ``P_pred`` is
+    rule 1's, as the spec names it: ``max(P + T A_pred, 0)`` of this sample, the tracker
+    after sample ``k-1`` moved by this sample's ``A_pred`` (with an accelerometer
+    ``f - b`` clamped to the limits widened by ``grade_accel``, without one the jerk-limited
+    ``Ap``), as it stands before the at-rest rule (which reads the roll, so cannot come
+    first and set it to 0) and before the common modes and the braking witness (which move
+    ``P_pred`` after the at-rest rule); one roll per sample, so every rule that names it
+    (reading 43's list) reads the same one. In Step 3's backward
+    pass B it is the reversed pass's own rule-1 ``P_pred``, as every rule of that pass.
+    ``n`` and ``n_roll`` are reading 43's (live axles, ``u_i = v_i(k) / s_i``). With one or
+    two axles the clause adds nothing (``n_roll >= 1`` is already ``2 n_roll >= n``); with
+    ``Params.majorities`` False it adds nothing either (some axle rolls). "Stands still"
+    is unchanged. ``Params.rolling_prediction = False`` (not a setting of the spec) leaves
+    the clause out, the majority alone, as the spec read before 14194d6.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -603,6 +622,10 @@ class Params:
     #: axle faster than rolling_speed and "stands still" as every axle below standing_speed
     #: (as the spec read before 54999fa), to show what reading 43 mends
     majorities: bool = True
+    #: not a setting of the spec: False leaves Step 2 rule 2's "or when at least one axle
+    #: rolls and the prediction too" out of "the train rolls", the majority alone (as the
+    #: spec read before 14194d6), to show what reading 44 mends
+    rolling_prediction: bool = True
 
 
 @dataclass
@@ -752,16 +775,21 @@ def mean(values) -> float:
     return sum(values) / len(values)
 
 
-def majorities(u: list[float], p: Params) -> tuple[bool, bool]:
+def majorities(u: list[float], P_pred: float, p: Params) -> tuple[bool, bool]:
     """Step 2 rule 2's majorities over all axles of ``u`` (``v_i(k) / s_i``): whether the
-    train rolls (``2 n_roll >= n``, ``u_i > rolling_speed``) and whether it stands still
-    (``2 n_stand > n``, ``u_i < standing_speed``), both strict as written (reading 43).
-    ``Params.majorities = False``: some axle rolls, every axle stands (before 54999fa)."""
+    train rolls (``2 n_roll >= n``, ``u_i > rolling_speed``; or ``n_roll >= 1`` and rule
+    1's ``P_pred > rolling_speed``, reading 44) and whether it stands still (``2 n_stand >
+    n``, ``u_i < standing_speed``), all strict as written (reading 43).
+    ``Params.majorities = False``: some axle rolls, every axle stands (before 54999fa);
+    ``Params.rolling_prediction = False``: the majority alone (before 14194d6)."""
     if not p.majorities:
         return max(u) > p.rolling_speed, all(x < p.standing_speed for x in u)
     n_roll = sum(1 for x in u if x > p.rolling_speed)
     n_stand = sum(1 for x in u if x < p.standing_speed)
-    return 2 * n_roll >= len(u), 2 * n_stand > len(u)
+    rolls = 2 * n_roll >= len(u)
+    if p.rolling_prediction:
+        rolls = rolls or (n_roll >= 1 and P_pred > p.rolling_speed)
+    return rolls, 2 * n_stand > len(u)
 
 
 def causal_filter(
@@ -888,8 +916,10 @@ def causal_filter(
         g = [a[i][k] / s[i] for i in axles]
         # the majorities (reading 43): the train rolls when at least half of its axles roll,
         # and stands still when more than half stand; one chattering sensor is one wheel
-        # that rolls, not a train whose other wheels are locked or dead
-        rolls, stands_still = majorities(u, p)
+        # that rolls, not a train whose other wheels are locked or dead; and it rolls when
+        # some axle rolls with rule 1's prediction (reading 44): wheels that lock under
+        # braking while the train runs on are not a standing train
+        rolls, stands_still = majorities(u, P_pred, p)
         # at rest: the train stands
         if P_pred < p.low_speed and stands_still:
             P_pred = 0.0

@@ -3039,21 +3039,23 @@ def test_a_braking_coast_keeps_its_upper_bound_open_by_a_wheel_faster_than_it(
     driven wheel, on the train's speed, is left out as slipping above the prediction (the
     braking witness never fires: the locked driven wheel is not above it), and rule 6's
     agreeing axles do not open the bounds (the wheels are metres per second apart).
-    Measured (reference, causal): the first coast runs 7.20-18.16 s, braking at 0.76 m/s^2
-    on average where the train brakes at 0.4; the truth inside the bounds throughout the
-    coast with the rule, above the upper bound on 42.8 % of the coast's samples (by up to
-    17.9 m) without it (``Params.braking_coast_open`` False, as the spec read before
-    59f11bb). Since Step 2 rule 2's majorities (54999fa, reference reading 43) three locked
-    wheels of four are a train that does not roll and stands still: none is "standing"
-    (rule 2b's ``R`` holds every axle), and at 18.16 s, 11 s into the coast (the grade
+    Measured (reference, causal): the first coast runs 7.20-16.80 s, braking at 0.79 m/s^2
+    on average where the train brakes at 0.4 (5.8 m/s at its end, the train 10.1), and the
+    distance ends 28.73 m short either way; the truth inside the bounds throughout with the
+    rule, above the upper bound on 65.3 % of the samples (by up to 13.3 m) without it
+    (``Params.braking_coast_open`` False, as the spec read before 59f11bb).
+
+    Step 2 rule 2's "the train rolls" (14194d6, reference reading 44): three locked wheels
+    of four are not a rolling majority, but one axle (a0) rolls with the prediction
+    (``P_pred > rolling_speed``), so the train rolls and the locked wheels are "standing";
+    the figures above are those of the spec before the majorities (``Params.majorities``
+    False), to the bit. With the majority alone (``Params.rolling_prediction`` False, as
+    the spec read between 54999fa and 14194d6) none is standing, and at 18.16 s (the grade
     bound's band, reading 38; three of four in ``G``, reading 39) the coast relocks on the
-    locked wheels at 0 m/s, and the at-rest rule keeps the train standing while it runs on
-    at 9.6-5.2 m/s: the distance ends 114.59 m short either way and the truth is above the
-    upper bound from 19.36 s on (35.5 % of the samples, by up to 73.7 m; 65.3 % without the
-    rule). Before 54999fa (``Params.majorities`` False) the coast ended at 16.80 s on a0,
-    the only wheel not standing, the distance ended 28.73 m short and the bounds held the
-    truth throughout. The engine (fuse, causal and smoothed, and TrainOdometer) agrees with
-    the reference."""
+    locked wheels a2, a3 at 0 m/s and the at-rest rule keeps the train standing while it
+    runs on at 9.6-5.2 m/s: 114.59 m short, the truth above the upper bound on 35.5 % of
+    the samples (by up to 73.7 m). The engine (fuse, causal and smoothed, and
+    TrainOdometer) agrees with the reference."""
     log, true = _wagons_lock_under_braking_on_an_unlearnt_grade()
     rate = log["rate"]
     res, ref, without = _compare_without(engine, log, smooth=False, braking_coast_open=False)
@@ -3062,26 +3064,32 @@ def test_a_braking_coast_keeps_its_upper_bound_open_by_a_wheel_faster_than_it(
     assert ref.extra["witnesses"] == 0
     k0, k1 = _coasts(ref)[0]
     assert k0 < round(7.5 * rate) and k1 > round(15.0 * rate), (k0 / rate, k1 / rate)
+    assert k1 < round(17.0 * rate), k1 / rate  # relocked on a0, not on the locked wheels
     assert np.all(np.asarray(ref.state)[0, k0:k1] == SLIP)  # a0 left out on the train's speed
+    assert ref.used[0, k1] and not ref.used[1:, k1].any()
     assert ref.distance[-1] - true[-1] < -20.0, ref.distance[-1] - true[-1]
-    # the coast's bounds hold the truth (the rule under test)
-    coast = slice(None, k1 + 1)
-    assert np.all(ref.lo[coast] <= true[coast]) and np.all(true[coast] <= ref.hi[coast])
-    lo, hi = np.asarray(res.distance_lo_m), np.asarray(res.distance_hi_m)
-    assert np.all(lo[coast] <= true[coast]) and np.all(true[coast] <= hi[coast])
+    assert ref.distance[-1] - true[-1] > -30.0, ref.distance[-1] - true[-1]
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+    assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
     above = true > without.hi
-    assert above[coast].mean() > 0.3, above[coast].mean()
+    assert above.mean() > 0.5, above.mean()
     assert np.all(without.lo <= true)
-    # the majorities (reading 43): the coast relocks on the three locked wheels, a train
-    # that stands still, and stands from then on while it runs on
-    assert np.all(ref.used[1:, k1] == [False, True, True]) and not ref.used[0, k1:].any()
-    assert np.max(ref.speed[k1:]) < 0.05
-    assert np.any(true > ref.hi) and np.all(ref.lo <= true)
-    before = reference_once(**_switched(_inputs_of(engine, log), majorities=False), smooth=False)
-    assert _coasts(before)[0][1] < k1
-    assert before.distance[-1] - true[-1] > -30.0, before.distance[-1] - true[-1]
-    assert np.all(before.lo <= true) and np.all(true <= before.hi)
-    _streamed_is_the_reference(engine, log, ref, true, upto=k1 + 1)
+    inputs = _inputs_of(engine, log)
+    # as before the majorities (reading 43), to the bit
+    before = reference_once(**_switched(inputs, majorities=False), smooth=False)
+    np.testing.assert_array_equal(before.distance, ref.distance)
+    np.testing.assert_array_equal(before.hi, ref.hi)
+    # the majority alone (reading 44's clause off): the coast relocks on the locked wheels,
+    # a train that stands still, and stands from then on while it runs on
+    alone = reference_once(**_switched(inputs, rolling_prediction=False), smooth=False)
+    j0, j1 = _coasts(alone)[0]
+    assert j0 == k0 and j1 > k1 + round(1.0 * rate), (j0 / rate, j1 / rate)
+    assert np.all(alone.used[:, j1] == [False, False, True, True])
+    assert not alone.used[0, j1:].any()
+    assert np.max(alone.speed[j1:]) < 0.05
+    assert alone.distance[-1] - true[-1] < -100.0, alone.distance[-1] - true[-1]
+    assert np.mean(true > alone.hi) > 0.3 and np.all(alone.lo <= true)
+    _streamed_is_the_reference(engine, log, ref, true)
     _compare(engine, log, smooth=True)
 
 
