@@ -421,7 +421,7 @@ def stopped_counting(
     ``(name, k, metres)``, ``k`` the first sample of its still span to the end, ``metres``
     what the furthest other axle counted after it, when over
     :data:`~slipslide.fusion.settings.DEAD_MOVE_M` (a sensor that died mid-run; the
-    fusion leaves a standing wheel out while another rolls, docs/fusion.md Step 2 rule 2,
+    fusion leaves a standing wheel out while the train rolls, docs/fusion.md Step 2 rule 2,
     and this says so). An axle that never counts is the dead axles' case, not this one.
 
     ``read(a, b)``: the axles' counted distances over samples ``[a, b)``, (n, b - a) m,
