@@ -947,8 +947,7 @@ def _inputs_of(engine, log) -> dict:
 def _compare_without(engine, log, smooth: bool, **switches: bool):
     """:func:`_compare`, and the reference again with ``switches`` (rules turned off)."""
     res, ref = _compare(engine, log, smooth=smooth)
-    axles, vehicle, fs = engine_inputs(engine, log)
-    inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
+    inputs = _inputs_of(engine, log)
     return res, ref, reference_once(**_switched(inputs, **switches), smooth=smooth)
 
 
@@ -2017,8 +2016,7 @@ def test_an_unbraked_free_wheel_read_sliding_under_braking_is_no_sliding_rail(
     sides: the distance barely moves). The engine agrees on both logs."""
     log, true = _a_free_wheel_glitches_as_the_train_brakes(free_braked=False)
     res, ref = _compare(engine, log, smooth=True)
-    axles, vehicle, fs = engine_inputs(engine, log)
-    inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
+    inputs = _inputs_of(engine, log)
     assert inputs["braked"] == [False, True, True]
     before = fuse_reference(**_switched(inputs, sliding_rail_braked_only=False))
     # a0's dip is a slide (state 2) under the braking, and a0 is left out through it
@@ -2635,8 +2633,7 @@ def test_free_rolling_wheels_below_a_lagging_prediction_take_it_while_driven_one
     if not smooth:
         assert np.max(np.abs(without.distance - true)) > 3.0
         assert np.all(without.lo <= true) and np.all(true <= without.hi)  # by o_c alone
-        axles, vehicle, fs = engine_inputs(engine, log)
-        inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
+        inputs = _inputs_of(engine, log)
         neither = reference_once(
             **_switched(inputs, free_common_mode=False, coast_offset=False), smooth=False
         )
@@ -2911,14 +2908,14 @@ def test_a_coast_in_the_grade_band_relocks_only_on_half_of_the_rolling_wheels(
     the two shallow wheels, 2.7 m/s below the train, and ends 16.33 m short, the truth
     above the upper bound on 1.7 % of the samples (by up to 0.28 m): the later coasts run
     below the recovering wheels, and a braking coast's upper side open by its fastest
-    wheel (59f11bb, reference reading 42) holds most of the loss; with that off too (``Params.braking_coast_open`` False, as the
-    spec read before 59f11bb) outside the bounds on 37.4 %. The engine (fuse, causal and
+    wheel (59f11bb, reference reading 42) holds most of the loss; with that off too
+    (``Params.braking_coast_open`` False, as the spec read before 59f11bb) outside the
+    bounds on 37.4 %. The engine (fuse, causal and
     smoothed, and TrainOdometer) agrees with the reference."""
     log, true = _six_wheels_slide_apart_under_braking()
     rate = log["rate"]
     res, ref, without = _compare_without(engine, log, smooth=False, half_group=False)
-    axles, vehicle, fs = engine_inputs(engine, log)
-    inputs = reference_inputs(log["counts"], axles, log["rate"], log["accel"], vehicle, fs)
+    inputs = _inputs_of(engine, log)
     error, error_without = ref.distance - true, without.distance - true
     assert abs(error[-1]) < 2.0, error[-1]
     assert np.max(np.abs(error)) < 2.0
@@ -3125,8 +3122,8 @@ def test_one_chattering_sensor_of_three_is_one_wheel_that_rolls_not_a_rolling_tr
     at every stop. With the majorities the other two stand, the train stands still at
     each stop (the at-rest rule), a1 is left out as fast over the whole log and a0 is used
     throughout. Measured (reference, with an accelerometer or without, causal or
-    smoothed): the speed below 0.05 m/s from 2 s into every stop, max |D - true| 0.03 m (120.00 m for 120.00 m),
-    the truth inside the bounds. Without them (``Params.majorities`` False, "another axle
+    smoothed): the speed below 0.05 m/s from 2 s into every stop, max |D - true| 0.03 m
+    (120.00 m for 120.00 m), the truth inside the bounds. Without them (``Params.majorities`` False, "another axle
     rolls" and "every axle stands" as the spec read before 54999fa) a1 rolling makes a0
     and a2 wheels that stand while another rolls, every axle is left out, and the relock
     takes the only axle not standing, a1: the estimate rolls at 1.5 m/s through every
