@@ -110,7 +110,7 @@ TRAIN_DTYPE = np.dtype(
         ("W", np.int64),  # number of axles used
         ("h", np.int64),  # samples the braking witness has held (Step 2 rule 2)
         ("h_c", np.int64),  # samples every driven axle was slower (common mode)
-        ("rolls", np.bool_),  # at least half of the axles roll (rule 2's majority)
+        ("rolls", np.bool_),  # the train rolls (rule 2's majority, or one axle with P_pred)
     ]
 )
 
