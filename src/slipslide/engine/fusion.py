@@ -1428,19 +1428,11 @@ def bridge_gaps(
                 w_acc += T * (f[j] - bias_f[ba])
                 ws[j - g0] = w_acc
             corr = vb - va - ws[kb - g0]
-        prev = va  # an end gap's speed so far (before the wheels' limits)
-        interior = not (whole or at_start or at_end)
-        braking = interior and not p.has_accel and va - vb > p.braking_accel * L
-        # with an accelerometer and free-rolling axles, wheels that agree with each other
-        # throughout, at speeds the train can reach from the gap's ends, are right and
-        # the accelerometer's bridge wrong (a grade it has not learnt)
-        agreeing = (p.has_accel and p.has_free and n >= 2 and not whole) and wheels_agree(
-            V, A, g0, g1, p, q_gate
-        )
-        apart = 0.0  # the accelerometer's bridge less the wheels' so far, m
+        # the gap's bridge, clipped at 0, before the wheels' limits (an end gap's chain
+        # of its own clipped bridge), and its open width
+        bridge = np.empty(g1 - g0 + 1)
+        prev = va
         for j in range(g0, g1 + 1):
-            lo_u = V[j]  # the slowest and the fastest wheel (trusted_samples)
-            hi_u = A[j]
             tau = (j - ka) * T
             if whole:
                 bridged = 0.0
@@ -1461,6 +1453,22 @@ def bridge_gaps(
                     open_w[j] = e * tau + p.a_unc * tau * tau / 2.0
                 else:
                     open_w[j] = e * tau + p.a_unc * (L * L / 4.0 - (L - tau) ** 2 / 2.0)
+            bridge[j - g0] = bridged
+        interior = not (whole or at_start or at_end)
+        braking = interior and not p.has_accel and va - vb > p.braking_accel * L
+        # with an accelerometer and free-rolling axles, wheels that agree with each other
+        # throughout, at speeds the train can reach from the gap's ends and no further
+        # from the bridge than a grade explains, are right and the accelerometer's bridge
+        # wrong (a grade it has not learnt)
+        agreeing = (p.has_accel and p.has_free and n >= 2 and not whole) and wheels_agree(
+            V, A, g0, g1, p, q_gate, bridge, at_start, at_end
+        )
+        apart = 0.0  # the accelerometer's bridge less the wheels' so far, m
+        for j in range(g0, g1 + 1):
+            lo_u = V[j]  # the slowest and the fastest wheel (trusted_samples)
+            hi_u = A[j]
+            tau = (j - ka) * T
+            bridged = bridge[j - g0]
             # every wheel slipping: the train is not faster than the slowest; every wheel
             # sliding: not slower than the fastest
             all_slip = True
@@ -1522,22 +1530,45 @@ def bridge_gaps(
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def wheels_agree(V: NDArray, A: NDArray, g0: int, g1: int, p: Any, q_gate: float) -> bool:
+def wheels_agree(
+    V: NDArray,
+    A: NDArray,
+    g0: int,
+    g1: int,
+    p: Any,
+    q_gate: float,
+    bridge: NDArray,
+    at_start: bool,
+    at_end: bool,
+) -> bool:
     """Step 3, rule 6's agreeing wheels: at every sample of the gap ``g0 .. g1`` the
     slowest and the fastest wheel (``V``, ``A`` there, :func:`trusted_samples`) within
     ``tol`` of each other (``q_gate`` the smallest pulse term of the speed gates), their
     midrange a speed the train can reach from the trusted samples beside the gap (``V``
-    there) within its limits and ``accel_margin``."""
+    there) within its limits and ``accel_margin``, and no further from the gap's
+    ``bridge`` than ``grade_accel`` explains (a start gap ``at_start``, an end gap
+    ``at_end``: from their one end)."""
     N = V.size
     T = p.T
     ka = g0 - 1
     kb = g1 + 1
+    L = (kb - ka) * T
     up = p.a_max + p.accel_margin
     down = p.d_max + p.accel_margin
     for j in range(g0, g1 + 1):
         mid = (V[j] + A[j]) / 2.0
         tol = p.speed_gate + p.speed_gate_ratio * V[j] + q_gate
         if A[j] - V[j] > tol:
+            return False
+        # a bias error moving within grade_accel leaves the bridge at most this far off
+        tau = (j - ka) * T
+        if at_start:
+            room = (kb - j) * T
+        elif at_end:
+            room = tau
+        else:
+            room = tau * (L - tau) / L
+        if abs(mid - bridge[j - g0]) > tol + p.grade_accel * room:
             return False
         if g0 > 0:
             tau = (j - ka) * T
