@@ -213,7 +213,7 @@ How this reference reads the places where docs/fusion.md leaves a choice
     the current sample included. It is not reset when the case fires (the spec resets
     only the witness count ``h``); after a firing the recomputed ``e_i`` do not feed it.
     Step 3's passes count it too, but never read it (the case does not run there).
-30. Step 3 rule 6, agreeing wheels (docs/fusion.md c6fc0a6, 51557cc, 99bae70;
+30. Step 3 rule 6, agreeing wheels (docs/fusion.md c6fc0a6, 51557cc, 99bae70, 4aaba06;
     :func:`agreeing_band`):
     tested on every gap of a log with an accelerometer, ``has_free`` and at least 2 axles
     but a log with no trusted sample, "every axle" (and ``has_free``) being over the live
@@ -228,8 +228,8 @@ How this reference reads the places where docs/fusion.md leaves a choice
     ``g0 > 0`` (interior and end gaps), the ``V(kb)`` one where ``g1 < N - 1`` (interior and
     start gaps), both with rule 5's ``V`` (not the anchors; rule 5b applied). A log with no
     trusted sample at all is not tested (51557cc). The midrange ``c(k) = (lo + hi) / 2``
-    only decides whether the gap qualifies (the spread and reach tests); the speed is not
-    ``c`` (99bae70). Order: the gap's own formula (and its rule 7 widths) as usual, then,
+    only decides whether the gap qualifies (the spread, reach and grade tests); the speed is
+    not ``c`` (99bae70). Order: the gap's own formula (and its rule 7 widths) as usual, then,
     if the wheels agree at every sample, ``V(k) = min(max(b(k), lo(k)), hi(k))`` replaces
     it on the whole gap (never on part of it), with ``b(k)`` the clipped formula of the
     bounds below (the same ``b`` feeds the band and ``apart``: before the every-axle rules
@@ -254,6 +254,25 @@ How this reference reads the places where docs/fusion.md leaves a choice
     ``extra["apart"]`` their ``apart(k)`` (NaN elsewhere); ``extra["bridge"]`` is then the
     band-kept ``V(k)``.
     ``Params.agreeing_wheels = False`` (not a setting of the spec) leaves the rule out.
+    The grade test (4aaba06), a third condition at every sample of the gap, tested after
+    the spread and reach tests of the same sample (the order cannot change the outcome):
+    ``|c(k) - b(k)| <= tol(k) + grade_accel * r(k)``, non-strict as written, ``tol(k)`` the
+    spread test's (with that sample's ``lo(k)``), ``grade_accel`` the setting itself
+    (``Params.grade_accel``, the library's ``grade_accel_mps2``; not ``a_unc``), and
+    ``b(k)`` the same clipped bridge as the bounds' below, ``max(0, .)`` of the gap's
+    formula as computed (an interior gap's with the anchored ``Va, Vb``; an end gap's
+    chain already clipped sample by sample, its ``V(k-1)`` its own chain), before the
+    every-axle rules, the traction cap and the rate clamp. ``r(k)``: at an interior gap
+    ``tau (L - tau) / L`` with ``tau = (k - ka) T`` and ``L = (g1 - g0 + 2) T``; at a
+    start gap from a standstill (reading 36: "a start gap from a standstill is one", an
+    interior gap) the same formula with that gap's ``ka = -1``, ``tau = (k + 1) T`` and
+    ``L = (kb + 1) T`` (equal to ``(g1 - g0 + 2) T`` there, ``g0 = 0``); at an end gap
+    ``tau = (k - ka) T``; at any other start gap ``(kb - k) T``, the time to the gap's
+    end. With ``Params.rest_start_gap = False`` a start gap from a standstill is bridged
+    by the extrapolation and so takes ``(kb - k) T`` (the reading follows the bridge the
+    gap has). ``r`` is 0 nowhere inside a gap (``tau >= T`` and ``L - tau >= T``), so the
+    allowance is more than ``tol`` at every sample. ``Params.agreeing_grade_test = False`` (not a
+    setting of the spec) leaves the grade test out, the rule as it read before 4aaba06.
 31. Step 3 rule 5a, braking on a sliding rail (docs/fusion.md fc9f8c7): tested at every
     sample of a log with an accelerometer whose ``U(k)`` (rule 4's, before rule 5b) is not
     empty, after rule 4's states and used set and before rule 5b, so the islands are the
@@ -580,6 +599,10 @@ class Params:
     #: not a setting of the spec: False leaves Step 3 rule 6's agreeing wheels out (as the
     #: spec read before c6fc0a6), to show what the rule mends
     agreeing_wheels: bool = True
+    #: not a setting of the spec: False leaves the agreeing wheels' grade test out (their
+    #: midrange within ``tol + grade_accel r`` of the gap's bridge, as the spec read before
+    #: 4aaba06), to show what reading 30's grade test mends
+    agreeing_grade_test: bool = True
     #: not a setting of the spec: False leaves Step 3 rule 5a's braking on a sliding rail
     #: out (as the spec read before fc9f8c7), to show what the rule mends
     sliding_rail: bool = True
@@ -1579,12 +1602,13 @@ def smoother(
             C_add[kb] += e_w * L + a_unc * L**2 / 4
         # agreeing wheels (reading 30): with an accelerometer, a free-rolling axle and >= 2
         # axles, a gap (not a log with no trusted sample) whose wheels all agree within tol
-        # at every sample, their midrange reachable from rule 5's V(ka) and V(kb), is
+        # at every sample, their midrange reachable from rule 5's V(ka) and V(kb) and
+        # within what an unlearnt grade explains of the clipped formula (4aaba06), is
         # bridged by the formula above (clipped at 0) kept inside the wheels' band
         # [lo, hi]; the bounds widen by |apart|, the formula's clipped reading less the
         # band-kept one integrated over the gap
         wheels = (
-            agreeing_band(vl, s, q_min, V, g0, g1, n, T, a_max, d_max, p)
+            agreeing_band(vl, s, q_min, V, g0, g1, n, T, a_max, d_max, p, rest=rest)
             if (p.agreeing_wheels and has_accel and has_free and n_axles >= 2)
             and not (start and end)
             else None
@@ -1761,16 +1785,23 @@ def agreeing_band(
     a_max: float,
     d_max: float,
     p: Params,
+    rest: bool = False,
 ) -> list[tuple[float, float]] | None:
     """Step 3 rule 6, agreeing wheels: the band ``(lo(k), hi(k))`` of the slowest and the
     fastest wheel at every sample of the gap ``[g0, g1]``, or None if at one of them the
-    wheels do not agree (``hi - lo > tol``) or their midrange ``c = (lo + hi) / 2`` is not
+    wheels do not agree (``hi - lo > tol``), their midrange ``c = (lo + hi) / 2`` is not
     reachable from the gap's ends (rule 5's ``V(ka)`` where ``g0 > 0``, ``V(kb)`` where
-    ``g1 < N - 1``; non-strict, as written). ``u_i = v_i / s_i`` (forward observer, fixed
-    scales) over every axle, used or not."""
+    ``g1 < N - 1``) or (4aaba06, the grade test) ``|c - b| > tol + grade_accel * r``, all
+    non-strict as written. ``u_i = v_i / s_i`` (forward observer, fixed scales) over every
+    axle, used or not. ``V`` holds the gap's formula on ``[g0, g1]`` (an end gap's chain
+    already clipped), so ``b(k) = max(0, V(k))``; ``r(k) = tau (L - tau) / L`` at an
+    interior gap and at a start gap from a standstill (``rest``: ``ka = -1``, ``L = (kb + 1)
+    T``), ``tau`` at an end gap, ``(kb - k) T`` at any other start gap (reading 30)."""
     ka, kb = g0 - 1, g1 + 1
     slower = d_max + p.accel_margin  # the most the train loses a second (forward time)
     faster = a_max + p.accel_margin  # the most it gains
+    start, end = g0 == 0, g1 == n - 1
+    L = (g1 - g0 + 2) * T  # an interior gap's; a rest start gap's (kb + 1) T
     out: list[tuple[float, float]] = []
     for k in range(g0, g1 + 1):
         u = [vl[i][k] / s[i] for i in range(len(vl))]
@@ -1786,6 +1817,19 @@ def agreeing_band(
         if g1 < n - 1:
             back = (kb - k) * T
             if not (V[kb] - tol - faster * back <= c <= V[kb] + tol + slower * back):
+                return None
+        if p.agreeing_grade_test:
+            # the grade test (4aaba06): the bridge's one bias correction leaves a grade
+            # moving within grade_accel at most grade_accel r(k) off the train
+            tau = (k - ka) * T
+            if end:
+                r = tau
+            elif start and not rest:
+                r = (kb - k) * T
+            else:
+                r = tau * (L - tau) / L
+            b = max(0.0, V[k])  # the gap's formula, clipped at 0
+            if not abs(c - b) <= tol + p.grade_accel * r:
                 return None
         out.append((lo, hi))
     return out

@@ -2080,29 +2080,37 @@ def _emergency_brake_slide():
 def test_a_bridge_takes_its_end_speeds_from_before_the_detector_lag(engine):
     """docs/fusion.md Step 3 rule 6, the anchors: under an emergency brake every axle slides
     at once, nothing rolls free to compare with, and the trusted samples right next to the
-    gap are on wheels 0.32 m/s below the train (rule 5's Va: the detector's lag at the
+    gap are on wheels 0.30-0.32 m/s below the train (rule 5's Va: the detector's lag at the
     slide's start; Vb: the wheels still recovering); the accelerometer bridge between them
-    carries that error over the 3 s gap. With anchor_s = 2 s the bridge's end speeds are
-    the medians of 2 s of trusted samples beside the gap, carried to its ends by the
-    accelerometer, most of them where the wheels still (before) or again (after) roll with
-    the train. Measured max |D - true|: 0.214 m with anchor_s = 2, 1.097 m with anchor_s = 0
-    (its bounds hold too, the upper one 0.37 m above the truth at the closest; an older
-    note here said they missed); the gap's worst speed error 0.086 and 0.320 m/s.
-    The engine agrees with the reference with the rule and without it.
+    carries that error over the 3 s gap (3.34-6.34 s). With anchor_s = 2 s the bridge's end
+    speeds are the medians of 2 s of trusted samples beside the gap, carried to its ends by
+    the accelerometer, most of them where the wheels still (before) or again (after) roll
+    with the train. Measured max |D - true|: 0.200 m with anchor_s = 2, 1.061 m with
+    anchor_s = 0 (its bounds hold too, the upper one 0.41 m above the truth at the closest
+    from the gap on); the gap's worst speed error 0.079 and 0.316 m/s (an older note here
+    gave 0.214 / 1.097 m and 0.086 / 0.320 m/s, from before later rules). The engine agrees
+    with the reference with the rule and without it.
 
-    Both wheels slide by the same amount, which Step 3 rule 6's agreeing wheels
-    (docs/fusion.md c6fc0a6) cannot tell from the train: the spec's rule bridges this gap
-    within the wheels instead (99bae70: the accelerometer's bridge kept inside their band;
-    here it is above the band at every sample, so the gap runs on the fastest wheel, 0.33-
-    0.80 m/s below the train). Measured: max |D - true| 1.42 m with ``anchor_s = 2``, 1.60 m
-    with 0 (the rate clamp's first steps from Va differ); the gap's worst speed error 0.69
-    and 0.77 m/s (at the midrange, 51557cc: 1.44 / 1.62 m, 0.70 / 0.78 m/s). Its bounds
-    hold the bridge's reading too (51557cc: |apart(g1)| 1.46 m with ``anchor_s = 2``, 0.58 m
-    with 0) and contain the truth with either setting (measured: the upper bound 0.48 /
-    0.45 m above it at the closest from the gap on; without the |apart| widening 0.04 m
-    above / 0.13 m below it). The engine agrees with the reference on that; the anchors
-    are measured on the reference with the rule left out (``Params.agreeing_wheels =
-    False``, not a setting of the spec)."""
+    Both wheels slide by the same amount (0.32-0.80 m/s below the train), which the spread
+    and reach tests of Step 3 rule 6's agreeing wheels (docs/fusion.md c6fc0a6) cannot tell
+    from the train; the grade test (4aaba06) can where the bridge is on the train: with
+    ``anchor_s = 2`` the wheels' midrange is 0.25-0.76 m/s below the anchored bridge, beyond
+    ``tol + grade_accel tau (L - tau) / L`` first at 3.44 s (on 74 of the gap's 151 samples,
+    by 0.24 m/s at most), so the gap is not the agreeing wheels' and the spec's run is the one
+    without the rule (``Params.agreeing_wheels = False``), 0.200 m. Without the grade test
+    (``Params.agreeing_grade_test = False``, the spec before 4aaba06) the gap is bridged
+    within the wheels (99bae70: the accelerometer's bridge kept inside their band; here above
+    it at every sample, so on the fastest wheel): 1.42 m, the gap's worst speed error
+    0.69 m/s, |apart(g1)| 1.47 m. With ``anchor_s = 0`` the bridge starts and ends on the
+    wheels' trusted speeds off the train, the midrange is at most 0.51 m/s below it and
+    within the grade test's allowance at every sample (by 0.002 m/s at the closest): the gap
+    is still bridged within the wheels, with the grade test and without it alike, 1.59 m
+    (the gap's worst speed error 0.77 m/s; 1.06 m without the rule). Its bounds hold the
+    bridge's reading too (51557cc: |apart(g1)| 0.61 m) and contain the truth (measured: the
+    upper bound 0.48 m above it at the closest from the gap on; without the |apart| widening
+    0.12 m below it). The engine agrees with the reference on all of that; the anchors are
+    measured on the reference with the rule left out (``Params.agreeing_wheels = False``,
+    not a setting of the spec)."""
     counts, axles, rate, accel, speed = _emergency_brake_slide()
     names = list(axles)
     true = distance(speed, rate)
@@ -2114,15 +2122,30 @@ def test_a_bridge_takes_its_end_speeds_from_before_the_detector_lag(engine):
         spec = fuse_reference(**inputs)
         res = engine.fuse(counts, axles, rate, accel=accel, vehicle=vehicle, settings=fs)
         assert_agrees(res, spec, names)
-        # the spec: one amount of slide on every wheel is bridged within the wheels' band
+        assert np.all(spec.lo <= true) and np.all(true <= spec.hi), anchor_s
+        runs[anchor_s] = fuse_reference(**_switched(inputs, agreeing_wheels=False))
+        assert runs[anchor_s].extra["agreeing_gaps"] == []
+        # without the grade test (the spec before 4aaba06) one amount of slide on every
+        # wheel is bridged within the wheels' band, with either setting
+        no_grade = fuse_reference(**_switched(inputs, agreeing_grade_test=False))
+        assert no_grade.extra["agreeing_gaps"] == no_grade.extra["gaps"]
+        if anchor_s == 2.0:
+            # the grade test refuses the gap: the anchored bridge is on the train, the
+            # wheels beyond what a grade explains below it; the spec is the run without
+            # the rule, and it mends the wheels' 1.42 m
+            assert spec.extra["gaps"] and spec.extra["agreeing_gaps"] == []
+            np.testing.assert_array_equal(spec.distance, runs[anchor_s].distance)
+            error = np.max(np.abs(spec.distance - true))
+            error_no_grade = np.max(np.abs(no_grade.distance - true))
+            assert error < 0.25 and error_no_grade > 1.3, (error, error_no_grade)
+            continue
+        # the un-anchored bridge is off the train with the wheels: the grade test passes it
         assert spec.extra["agreeing_gaps"] == spec.extra["gaps"]
+        np.testing.assert_array_equal(spec.distance, no_grade.distance)
         g0, g1 = spec.extra["gaps"][0]
         bridged = spec.extra["bridge"][g0 : g1 + 1]
         assert np.all(spec.extra["band_lo"][g0 : g1 + 1] <= bridged), anchor_s
         assert np.all(bridged <= spec.extra["band_hi"][g0 : g1 + 1]), anchor_s
-        assert np.all(spec.lo <= true) and np.all(true <= spec.hi), anchor_s
-        runs[anchor_s] = fuse_reference(**_switched(inputs, agreeing_wheels=False))
-        assert runs[anchor_s].extra["agreeing_gaps"] == []
     ref, ref_off = runs[2.0], runs[0.0]
 
     # one interior gap over the slide, the same with either setting (the rule moves no
@@ -2189,10 +2212,16 @@ def test_agreeing_wheels_bridge_a_grade_change_under_braking(engine: ModuleType)
     0.023 m at the midrange, c6fc0a6-51557cc), 2.31 m without it (``Params.agreeing_wheels``
     False; end +2.29 m); bounds hold both ways, and (51557cc) the rule's bounds also hold
     the accelerometer bridge's reading: each moves out by |apart(g1)| = 2.15 m (measured
-    2.140 m, base's ``circumference_tolerance * D`` being 0.006 m smaller). The engine
-    agrees with the reference."""
+    2.140 m, base's ``circumference_tolerance * D`` being 0.006 m smaller). The grade test
+    (4aaba06) lets the gap through: the 0.2 m/s^2 grade is half of ``grade_accel``, the
+    wheels' midrange at most 0.31 m/s from the bridge, never more than 0.37 of the allowance
+    ``tol + grade_accel tau (L - tau) / L`` (measured; 0.31 m/s to spare at the closest, the
+    gap's last sample), and the run without the test (``Params.agreeing_grade_test`` False)
+    is the same. The engine agrees with the reference."""
     log, true = _braking_through_a_grade_change()
     res, ref, without = _compare_without(engine, log, True, agreeing_wheels=False)
+    no_grade = reference_once(**_switched(_inputs_of(engine, log), agreeing_grade_test=False))
+    np.testing.assert_array_equal(ref.distance, no_grade.distance)
     rate = log["rate"]
     # one gap inside the braking and the grade change, every axle left out and flagged
     assert len(ref.extra["gaps"]) == 1 and ref.extra["agreeing_gaps"] == ref.extra["gaps"]
