@@ -2284,6 +2284,82 @@ def test_wheels_sliding_by_their_own_amounts_are_not_agreeing_wheels(engine: Mod
     assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
 
 
+def _every_wheel_slides_in_phase_under_braking() -> tuple[Log, np.ndarray, np.ndarray]:
+    """50 Hz, 30 s, an accelerometer, two braked free-rolling axles (a0, a1) and two driven
+    ones (a2, a3): 20 m/s, braking at 0.7 m/s^2 from 3 s to 26 s (2 s eased steps; 3.9 m/s
+    at the end). Every wheel is under one wheel-slide protection controller: all four slide
+    together, in phase and by one amount, 1.0 m/s below the train from 8 s to 14 s (1 s
+    smoothstep onset, 2 s recovery), then adhere again. The accelerometer reads the train:
+    0.03 m/s^2 of bias, 0.02 m/s^2 of noise, no grade. Returns the log (the engine's form,
+    16-bit counters), the true distance and the true speed."""
+    rate = 50.0
+    t, speed = eased_braking(rate, 30.0, 3.0, 26.0, 0.7)
+    n = t.size
+    rng = np.random.default_rng(23)
+    accel = np.gradient(speed, 1 / rate) + 0.03 + 0.02 * rng.standard_normal(n)
+    wheel = np.maximum(speed - 1.0 * _smooth_window(t, 8.0, 14.0, 1.0, 2.0), 0.0)
+    specs = [UNPOWERED, (2.9950, 60, False), POWERED_1, POWERED_2]
+    return _wheels_log([wheel] * 4, specs, rate, accel), distance(speed, rate), speed
+
+
+def test_wheels_sliding_together_in_phase_are_no_grade_the_bias_has_not_learnt(
+    engine: ModuleType,
+) -> None:
+    """docs/fusion.md Step 3 rule 6, agreeing wheels, the grade test (4aaba06): every wheel,
+    the free-rolling ones too, slides by one amount under one wheel-slide protection
+    controller while the accelerometer reads the train. The wheels agree within ``tol`` at
+    every sample of the gap (7.30-13.04 s, 288 samples, every axle left out and flagged
+    sliding) and their midrange is reachable from its ends, so the spread and reach tests
+    cannot tell them from the train; but the anchored accelerometer bridge stays within
+    0.02 m/s of the train, and the midrange falls up to 1.49 m/s below it (the band up to
+    1.47 m/s below the train: the observers lag the 1 s onset, up to 0.47 m/s below the
+    wheels' own speed), beyond ``tol + grade_accel tau (L - tau) / L`` first at 8.92 s (on
+    146 of the 288 samples, by 0.48 m/s at most). Measured (reference): with the grade test
+    the gap stays on the accelerometer's bridge, the same run as with the rule left out
+    (``Params.agreeing_wheels`` False), max |D - true| 0.164 m (end -0.149 m), the gap's
+    worst speed error 0.035 m/s; without it (``Params.agreeing_grade_test`` False, the spec
+    before 4aaba06) the gap is bridged within the wheels, the distance short by the slide
+    (4.5 m of it): max |D - true| 4.31 m (end -4.30 m), the gap's worst speed error 1.43
+    m/s, |apart(g1)| 4.32 m. The bounds hold both ways. The engine agrees with the
+    reference."""
+    log, true, speed = _every_wheel_slides_in_phase_under_braking()
+    res, ref, no_grade = _compare_without(engine, log, True, agreeing_grade_test=False)
+    rate = log["rate"]
+    # one gap inside the braking over the slide, every axle left out and flagged sliding
+    assert len(ref.extra["gaps"]) == 1 and no_grade.extra["gaps"] == ref.extra["gaps"]
+    g0, g1 = ref.extra["gaps"][0]
+    assert 7.0 * rate < g0 < 9.0 * rate and 12.0 * rate < g1 < 14.0 * rate
+    gap = slice(g0, g1 + 1)
+    assert ref.extra["excluded"][:, gap].all()
+    assert (ref.extra["pass_state"][:, gap] == SLIDE).any(axis=1).all()
+    # without the grade test the wheels pass the spread and reach tests: bridged within them
+    assert no_grade.extra["agreeing_gaps"] == no_grade.extra["gaps"]
+    lo, hi = no_grade.extra["band_lo"][gap], no_grade.extra["band_hi"][gap]
+    assert np.max(speed[gap] - hi) > 0.9
+    # with it the gap is refused: the accelerometer's bridge, as with the rule left out
+    assert ref.extra["agreeing_gaps"] == []
+    assert np.isnan(ref.extra["band_lo"]).all() and np.isnan(ref.extra["apart"]).all()
+    inputs = _inputs_of(engine, log)
+    without = reference_once(**_switched(inputs, agreeing_wheels=False))
+    np.testing.assert_array_equal(ref.distance, without.distance)
+    # the midrange is beyond the grade's allowance of the bridge (the rule's clipped b)
+    p, T = inputs["p"], 1.0 / rate
+    b = np.maximum(without.extra["bridge"][gap], 0.0)
+    assert np.max(np.abs(b - speed[gap])) < 0.05
+    tol = p.speed_gate + p.speed_gate_ratio * lo + min(inputs["q"]) / p.speed_gate_pulse_s
+    tau = (np.arange(g0, g1 + 1) - (g0 - 1)) * T
+    L = (g1 - g0 + 2) * T
+    excess = np.abs((lo + hi) / 2 - b) - (tol + p.grade_accel * tau * (L - tau) / L)
+    assert np.max(excess) > 0.3, np.max(excess)
+    # what it mends: the distance short by the slide
+    error = np.max(np.abs(ref.distance - true))
+    error_no_grade = np.max(np.abs(no_grade.distance - true))
+    assert error < 0.25 and error_no_grade > 3.5, (error, error_no_grade)
+    assert no_grade.distance[-1] - true[-1] < -3.5 < -0.25 < ref.distance[-1] - true[-1]
+    assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
+    assert np.all(no_grade.lo <= true) and np.all(true <= no_grade.hi)
+
+
 def _bursting_driven_wheels(
     profile: list[tuple[float, float]],
     amplitudes: tuple[float, float],
