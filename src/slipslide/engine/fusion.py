@@ -103,6 +103,8 @@ TRAIN_DTYPE = np.dtype(
         ("coast", np.float64),  # time coasting so far, s (0: not coasting)
         ("v_c", np.float64),  # speed when the coast began, m/s
         ("o_c", np.float64),  # the tracker's distance from the speed when it began, m/s
+        ("a_c", np.float64),  # the trusted acceleration when it began, m/s^2
+        ("on_line", np.bool_),  # every rolling wheel on v_c + a_c t so far
         ("C_lo", np.float64),  # permanent widening of the bounds below D, m
         ("C_hi", np.float64),  # ... and above D, m
         ("lo", np.float64),  # lower distance bound, m
@@ -417,6 +419,8 @@ def filter_init(tr: Any, ax: Any, p: Any, f: float) -> None:
     tr.coast = 0.0
     tr.v_c = 0.0
     tr.o_c = 0.0
+    tr.a_c = 0.0
+    tr.on_line = False
     tr.C_lo = 0.0
     tr.C_hi = 0.0
     tr.h = 0
@@ -669,7 +673,9 @@ def braking_witness(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> f
 def relock(tr: Any, ax: Any, p: Any) -> bool:
     """Step 2, rule 2b: end a long coast on the axles that move as a train can: when every
     rolling wheel is slower than the prediction, the fastest and those near it; faster, the
-    slowest; otherwise the one nearest the prediction. Returns whether it relocked (the
+    slowest; otherwise the one nearest the prediction; with an accelerometer, within its
+    allowance of the prediction (the causal filter: or wherever every rolling wheel has
+    kept to the coast's line, ``tr.on_line``). Returns whether it relocked (the
     prediction is then ``tr.P``)."""
     n = ax.shape[0]
     P_pred = ax[0].u - ax[0].e
@@ -722,7 +728,9 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
             banded = True
         else:
             allow = np.inf
-        if abs(V - P_pred) > allow:
+        # (the causal filter: not where every rolling wheel has kept to the line the
+        # train was on when the coast began, which the prediction left)
+        if abs(V - P_pred) > allow and not (p.causal and tr.on_line):
             locked = False
     group = 0
     for i in range(n):
@@ -813,10 +821,22 @@ def coast_step(tr: Any, ax: Any, p: Any, A_pred: float, P_pred: float) -> float:
     """Step 2, rule 6: no axle trusted; coast on the prediction, kept on the right side of
     the wheels (every wheel faster: not above the slowest; every wheel slower: not below
     the fastest), the bounds widened towards wheels that agree with each other, and the
-    upper one towards a wheel faster than a braking coast; returns ``dD``."""
+    upper one towards a wheel faster than a braking coast; ``tr.on_line`` kept while every
+    rolling wheel stays within its gate of the speed and acceleration the train had when
+    the coast began (rule 2b); returns ``dD``."""
     if tr.coast == 0.0:
         tr.v_c = tr.V
         tr.o_c = abs(tr.P - tr.V)
+        tr.a_c = tr.A
+        tr.on_line = True
+    # every rolling wheel still on the speed and acceleration the train had then?
+    line = tr.v_c + tr.a_c * (tr.coast + p.T)
+    for i in range(ax.shape[0]):
+        r = ax[i]
+        if r.u < p.standing_speed and tr.rolls:
+            continue
+        if abs(r.u - line) > r.gate:
+            tr.on_line = False
     min_e = np.inf
     max_e = -np.inf
     min_u = np.inf
