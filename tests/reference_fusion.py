@@ -524,6 +524,32 @@ How this reference reads the places where docs/fusion.md leaves a choice
     ``Params.majorities`` False it adds nothing either (some axle rolls). "Stands still"
     is unchanged. ``Params.rolling_prediction = False`` (not a setting of the spec) leaves
     the clause out, the majority alone, as the spec read before 14194d6.
+45. Step 2 rules 2b and 6, the coast's starting line (docs/fusion.md 403b560): at a coast's
+    first sample (``coast = 0``) rule 6 also sets ``a_c = A(k-1)``, the output ``A`` of the
+    sample before (the last trusted one, rule 5's mean ``g_i`` over ``U``, not the
+    accelerometer; ``A = 0`` if that is ``k = 0``), and ``on_line = true``; then, at every
+    coast sample, the first included, ``on_line = false`` if some axle not standing
+    (rule 2b's ``R`` read at this sample: ``standing_i`` of rule 2 with this sample's roll,
+    over every live axle whatever its state, used, candidate or not) has ``|u_i - (v_c +
+    a_c (coast + T))| > gate_i`` (strict, as written; rule 2's ``u_i = v_i / s_i`` and
+    ``gate_i`` of this sample, ``coast`` before rule 6's ``coast + T``, so the line is read
+    ``T`` after the coast's last trusted sample at its first sample). An empty ``R`` clears
+    nothing. Once false it stays false until the next coast begins; nothing else reads it.
+    Rule 2b reads it at the samples after (its ``U(k-1)`` empty means rule 6 ran at
+    ``k-1``, so it is the value rule 6 left there). Where it holds, in the causal filter
+    alone (``alone=True``, reading 28's: ``fuse(smooth=False)`` and the streaming
+    estimator; never Step 3's F1, F2 or B, which compute it but do not read it), the whole
+    accelerometer requirement ``|V_r - P_pred| <= allow`` is waived, in each of its three
+    stages (reading 38; past the runaway there is none to waive); everything else of the
+    relock stands: ``R``, ``best``, ``V_r``, the group ``G`` and its empty test, the half
+    of ``R`` in the grade band (reading 39) and the ``g_i`` limits of ``G``. Reading the
+    spec's "every wheel of the coast's rolling axles" (rule 2b) as rule 6's per-sample
+    test over each sample's ``R``: an axle that stands at one sample is not tested there.
+    Without an accelerometer there is nothing to waive. ``extra["on_line"]`` holds
+    ``on_line`` after each sample (false at trusted samples), ``extra["line_waived"]``
+    counts the relocks that the requirement would have refused and the waiver let
+    through. ``Params.coast_line = False`` (not a setting of the spec) leaves the waiver
+    out, as the spec read before 403b560.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -649,6 +675,10 @@ class Params:
     #: rolls and the prediction too" out of "the train rolls", the majority alone (as the
     #: spec read before 14194d6), to show what reading 44 mends
     rolling_prediction: bool = True
+    #: not a setting of the spec: False leaves the causal filter's waiver of Step 2 rule
+    #: 2b's accelerometer requirement where rule 6's ``on_line`` holds out (as the spec
+    #: read before 403b560), to show what reading 45 mends
+    coast_line: bool = True
 
 
 @dataclass
@@ -893,6 +923,9 @@ def causal_filter(
     free_common_modes = 0  # how often the free-rolling common mode fired (reading 32)
     v_c = 0.0
     o_c = 0.0  # the tracker's offset from the last trusted speed as a coast began
+    a_c = 0.0  # the acceleration as a coast began (rule 6, reading 45)
+    on_line = False  # every rolling wheel on the line v_c + a_c t so far (reading 45)
+    line_waived = 0  # relocks the accelerometer's requirement refused and on_line let through
 
     def width(t: float) -> float:
         """coast_width(t, v_c, o_c): the bounds' (reading 37's switch forces its o_c to 0)."""
@@ -917,9 +950,11 @@ def causal_filter(
     rows_z.append(list(z))
     rows_why.append([0] * n_axles)
     rows_e, rows_gate = [[0.0] * n_axles], [[0.0] * n_axles]  # rule 2's e_i and gate_i
+    rows_on_line = [False]  # rule 6's on_line after the sample (false off a coast)
 
     for k in range(1, n):
         V_prev = V
+        A_prev = A  # rule 6's A(k-1)
         P_prev = P  # the tracker after sample k-1 (rule 6's P(k-1))
         D_prev = D
         U_prev = U
@@ -1099,6 +1134,7 @@ def causal_filter(
             # not standing: u_i >= standing_speed or the train does not roll (reading 43)
             R = [i for i in axles if not standing[i]]
             V_r = None
+            by_line = False  # the waiver let V_r through (reading 45)
             if R:
                 smallest = min(abs(e[i]) for i in R)
                 # the first within 1e-9 m/s of the smallest: a tie is not decided by rounding
@@ -1119,8 +1155,15 @@ def causal_filter(
                         allow = p.speed_gate + o_c + p.grade_accel * coast
                     else:
                         allow = float("inf")
+                    # in the causal filter alone the requirement is waived where every
+                    # rolling wheel has kept to the coast's starting line (reading 45):
+                    # wheels that carry on as the train did say the prediction is wrong
+                    waived = alone and p.coast_line and on_line
                     if not abs(V_r - P_pred) <= allow:
-                        V_r = None
+                        if waived:
+                            by_line = True
+                        else:
+                            V_r = None
             if V_r is not None:
                 G = [i for i in axles if abs(u[i] - V_r) <= gate[i]]
                 # in the grade bound's band a relock needs half of R in G (reading 39):
@@ -1130,6 +1173,7 @@ def causal_filter(
                 )
                 few = p.half_group and in_band and 2 * len(G) < len(R)
                 if G and not few and all(-d_max <= g[i] <= a_max for i in G):
+                    line_waived += by_line
                     P = P_pred = V_r
                     e = [u[i] - V_r for i in axles]
                     for i in G:
@@ -1202,6 +1246,14 @@ def causal_filter(
                 # the speed and the tracker's offset from it when the coast began (reading 37)
                 v_c = V_prev
                 o_c = abs(P_prev - V_prev)
+                # the acceleration then, and every wheel on its line so far (reading 45)
+                a_c = A_prev
+                on_line = True
+            # a rolling axle (rule 2b's R: not standing) off the line v_c + a_c t beyond
+            # its gate, t = coast + T (coast before its step below), ends on_line
+            line = v_c + a_c * (coast + T)
+            if any(abs(u[i] - line) > gate[i] for i in axles if not standing[i]):
+                on_line = False
             A = A_pred
             V = P_pred
             if min(e) > 0:
@@ -1254,6 +1306,7 @@ def causal_filter(
         rows_why.append(list(why))
         rows_e.append(list(e))
         rows_gate.append(list(gate))
+        rows_on_line.append(on_line if W == 0 else False)
 
     y_arr = np.array(y)
     return Output(
@@ -1281,6 +1334,8 @@ def causal_filter(
             "why": np.array(rows_why, dtype=np.int8).T,
             "e": np.array(rows_e).T,
             "gate": np.array(rows_gate).T,
+            "on_line": np.array(rows_on_line, dtype=bool),
+            "line_waived": line_waived,
         },
     )
 

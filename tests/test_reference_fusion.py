@@ -1612,12 +1612,13 @@ def test_the_braking_witness_takes_back_a_driven_wheel_above_a_drifted_coast(
 
 
 def _the_witness_mends_the_causal_coast(
-    engine: Any, log: Log, true: np.ndarray, smooth: bool, ratio: float
+    engine: Any, log: Log, true: np.ndarray, smooth: bool, ratio: float, **off: bool
 ) -> None:
     """Engine and reference agree on ``log``, the bounds hold the ``true`` distance, and
     the braking witness fires in the causal run (and in the smoother's F2), leaving the
-    causal end error below ``ratio`` times the reference's without it."""
-    res, ref, without = _compare_without(engine, log, smooth, braking_witness=False)
+    causal end error below ``ratio`` times the reference's without it (and without the
+    rules ``off`` names, the reference's non-spec switches, which may mend the coast too)."""
+    res, ref, without = _compare_without(engine, log, smooth, braking_witness=False, **off)
     assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
     if not smooth:
         assert ref.extra["witnesses"] > 0 and without.extra["witnesses"] == 0
@@ -1678,13 +1679,18 @@ def test_the_braking_witness_takes_back_driven_wheels_above_a_coast_as_the_wagon
     rule 2b's relock refuses them. The witness takes them back after ``readmit_s`` of
     braking. Measured (reference): causal end 0.86 m short with the witness (it fires
     once; the coast 12.1-13.5 s, 0.35-0.42 m/s below the train), 5.98 m short without it
-    (``Params.braking_witness`` False, as the spec read before 23a9558: the coast to
-    20.7 s, 0.78 m/s below at the end); bounds hold both ways. Smoothed 1.39 m over with
+    and without the coast's starting line (``Params.braking_witness`` and
+    ``Params.coast_line`` False, as the spec read before 23a9558 and 403b560: the coast to
+    20.7 s, 0.78 m/s below at the end); without the witness alone 1.58 m short: the driven wheels keep
+    to the coast's starting line, so its relock at ``relock_s`` (15.06 s) waives the
+    accelerometer's requirement (403b560, reference reading 45; the witness, 1.4 s in, is
+    still the better mend). Bounds hold every way. Smoothed 1.39 m over with
     it, 0.83 m without (the witness fires in F2 too; Step 3 bridges the braking from both
     ends, and the witness is no help there), bounds holding. The effect needs the offset
     unlearnt: with it from the start (``b = f(0)`` takes it in) nothing coasts, the witness
     does not fire and the causal end is 0.32 m short either way; from the brake's onset at
-    2 s the coast begins later (16.1 s), 0.82 m short with the witness, 2.49 m without.
+    2 s the coast begins later (16.1 s), 0.82 m short with the witness, 2.49 m without it
+    and the line (1.31 m without the witness alone, relocking at ``relock_s``).
     These figures are with Step 2 rule 5's lag term off (``bias_track_s = 0``, as the spec
     read before 36647b0): with it (the default) the bias learns the offset fast enough
     that the causal filter never coasts on it, the witness does not fire and the causal
@@ -1692,7 +1698,22 @@ def test_the_braking_witness_takes_back_driven_wheels_above_a_coast_as_the_wagon
     log, true = _free_axles_lock_under_an_emergency_brake()
     # the witness acts inside a coast that the default relock (3 s) ends first
     log = _long_coast(log)
-    _the_witness_mends_the_causal_coast(engine, _untracked(log), true, smooth, 0.3)
+    # measured against the run without the coast's starting line too (reference reading
+    # 45), which also takes the driven wheels back, later
+    _the_witness_mends_the_causal_coast(
+        engine, _untracked(log), true, smooth, 0.3, coast_line=False
+    )
+    if not smooth:
+        # the line alone (no witness): the driven wheels kept to the coast's starting
+        # line, so the relock at relock_s waives the accelerometer's requirement
+        inputs = _inputs_of(engine, _untracked(log))
+        line = reference_once(**_switched(inputs, braking_witness=False), smooth=False)
+        assert line.extra["line_waived"] == 1 and line.extra["witnesses"] == 0
+        (k0, k1), *_ = _coasts(line)
+        assert k1 - k0 == round(Params().relock_s * log["rate"]), (k0, k1)
+        error_line = line.distance[-1] - true[-1]
+        assert -2.0 < error_line < -1.0, error_line
+        assert np.all(line.lo <= true) and np.all(true <= line.hi)
     # the default (the lag term in): the engine agrees, and the bias learns the offset
     _, ref = _compare(engine, log, smooth)
     assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
