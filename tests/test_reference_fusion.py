@@ -3069,6 +3069,105 @@ def test_a_coast_in_the_grade_band_relocks_only_on_half_of_the_rolling_wheels(
     _compare(engine, log, smooth=True)
 
 
+def _an_ato_brakes_through_a_vertical_curve(slide: bool = False) -> tuple[Log, np.ndarray]:
+    """50 Hz, 24 s, an accelerometer, two braked free-rolling axles (a0, a1) and two driven
+    ones (a2, a3), every wheel rolling with the train: 16 m/s, an ATO braking at 1.0 m/s^2
+    from 4 s to rest at 20 s (a 2 s eased onset), at rest to the end. The accelerometer
+    reads the train's acceleration, 0.03 m/s^2 of bias and 0.02 m/s^2 of noise, and from
+    9 s a vertical curve: ``g sin(grade)`` 0.6 m/s^2 higher after a 7 s smoothstep (level
+    before the braking, so the bias has learnt the level), the prediction braking less
+    than the train. ``slide``: no grade change (the accelerometer correct) and every
+    wheel slides together under one wheel-slide protection controller, 1.0 m/s below the
+    train from 8 s to 14 s (1 s smoothstep onset, 2 s recovery). Returns the log (the
+    engine's form, 16-bit counters) and the true distance."""
+    rate = 50.0
+    t, speed = eased_braking(rate, 24.0, 4.0, 100.0, 1.0)
+    speed = np.maximum(speed - 4.0, 0.0)  # from 16 m/s, at rest from 20 s
+    n = t.size
+    rng = np.random.default_rng(11 if slide else 7)
+    accel = np.gradient(speed, 1 / rate) + 0.03 + 0.02 * rng.standard_normal(n)
+    wheel = speed
+    if slide:
+        wheel = np.maximum(speed - 1.0 * _smooth_window(t, 8.0, 14.0, 1.0, 2.0), 0.0)
+    else:
+        accel = accel + 0.6 * _smooth_window(t, 9.0, t[-1] + 10.0, 7.0, 1.0)
+    specs = [UNPOWERED, (2.9950, 60, False), POWERED_1, POWERED_2]
+    return _wheels_log([wheel] * 4, specs, rate, accel), distance(speed, rate)
+
+
+def test_a_causal_coast_relocks_on_wheels_that_kept_to_its_starting_line(
+    engine: ModuleType,
+) -> None:
+    """docs/fusion.md Step 2 rules 2b and 6 (403b560, reference reading 45): in the causal
+    filter alone a relock waives the accelerometer's requirement ``|V_r - P_pred| <=
+    allow`` while every rolling wheel has kept within its gate of the coast's starting line
+    ``v_c + a_c t``. An ATO brakes at 1.0 m/s^2 through a vertical curve that moves the
+    accelerometer's ``g sin(grade)`` by 0.6 m/s^2 in 7 s; every wheel rolls with the train.
+    Measured (reference, causal): every axle is left out at 13.14 s and the coast, on the
+    accelerometer, relocks on the wheels at ``relock_s`` (16.14 s, 1.76 m/s above the train
+    at its last sample), again 16.74-19.74 s (1.83 m/s), each coast on its line at every
+    sample and each relock one the requirement refused (two waived); the distance ends
+    6.11 m over. Without the waiver (``Params.coast_line`` False, as the spec read before
+    403b560) the one coast runs from 13.14 s to the stop at 20.00 s, 3.89 m/s above the
+    train at its end, and the distance ends 13.84 m over. The bounds hold both ways.
+    Smoothed (Step 3's passes keep the requirement) 0.20 m over. The same braking with a
+    correct accelerometer while every wheel slides 1.0 m/s in phase (1 s onset): the
+    wheels leave the line 0.28 s into the slide's coast (their last trusted deceleration
+    was the slide's onset, -1.80 m/s^2; 0.60 s into the recovery's) and the waiver never
+    fires, the same run with or without it: coasts 8.66-11.66 s and 14.84-17.84 s,
+    relocking in the grade band; with
+    ``max_coast_s`` at 10 s the coast runs 8.66-13.16 s, past ``relock_s`` on the
+    accelerometer, where a waiver would have taken the sliding wheels at 11.66 s. The
+    engine (fuse, causal and smoothed, and TrainOdometer) agrees with the reference."""
+    log, true = _an_ato_brakes_through_a_vertical_curve()
+    rate = log["rate"]
+    res, ref, without = _compare_without(engine, log, smooth=False, coast_line=False)
+    relock_n = round(Params().relock_s * rate)
+    # with the waiver: each coast relocks on the wheels at relock_s, on its line throughout
+    coasts = _coasts(ref)
+    assert len(coasts) == 2 and ref.extra["line_waived"] == 2, (coasts, ref.extra["line_waived"])
+    for k0, k1 in coasts:
+        assert k1 - k0 == relock_n, (k0 / rate, k1 / rate)
+        assert ref.extra["on_line"][k0:k1].all()
+        assert np.asarray(ref.candidate)[:, k1].all()  # every axle back
+    k0 = coasts[0][0]
+    assert 13.0 * rate < k0 < 13.5 * rate, k0 / rate
+    # without it: every axle out, the coast on the accelerometer to the stop
+    (w0, w1), *_ = _coasts(without)
+    assert w0 == k0 and w1 - w0 > 2 * relock_n, (w1 - w0) / rate
+    assert not np.asarray(without.used)[:, w0:w1].any()
+    assert without.extra["line_waived"] == 0
+    error, error_without = ref.distance[-1] - true[-1], without.distance[-1] - true[-1]
+    assert 0 < error < 6.5 and error_without > 13.0, (error, error_without)
+    assert np.max(np.abs(ref.distance - true)) < 6.5
+    for out in (ref, without):
+        assert np.all(out.lo <= true) and np.all(true <= out.hi)
+    assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
+    _streamed_is_the_reference(engine, log, ref, true)
+    # Step 3's passes keep the requirement (the reference's F1, F2, B never waive it)
+    _, smoothed = _compare(engine, log, smooth=True)
+    assert abs(smoothed.distance[-1] - true[-1]) < 0.5, smoothed.distance[-1] - true[-1]
+    # sliding wheels leave the line as they start: the waiver never takes them, by default
+    # (the grade band relocks at relock_s) and with a long coast (the bound refuses them)
+    sliding, true = _an_ato_brakes_through_a_vertical_curve(slide=True)
+    for slid in (sliding, _long_coast(sliding)):
+        _, ref, without = _compare_without(engine, slid, smooth=False, coast_line=False)
+        np.testing.assert_array_equal(ref.distance, without.distance)
+        np.testing.assert_array_equal(ref.lo, without.lo)
+        assert ref.extra["line_waived"] == 0
+        coasts = _coasts(ref)
+        assert coasts and coasts[0][1] - coasts[0][0] >= relock_n
+        for j, (k0, k1) in enumerate(coasts):
+            # off the line before relock_s; the slide's coast 0.28 s in, the recovery's 0.60 s
+            off = np.flatnonzero(~ref.extra["on_line"][k0:k1])
+            assert off.size and off[0] < (0.5 * rate if j == 0 else relock_n), (k0, off[:1])
+        assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+        _streaming_agrees(engine, slid)
+    # the long coast runs past relock_s on the accelerometer through the slide
+    k0, k1 = _coasts(ref)[0]
+    assert k1 - k0 > relock_n + rate, (k1 - k0) / rate
+
+
 def _a_lone_driven_wheel_on_a_changing_grade() -> tuple[Log, np.ndarray]:
     """50 Hz, 50 s, an accelerometer, a driven axle (a0) and a free-rolling one (a1): the
     train cruises at 8 m/s throughout. a1's sensor stops at 4 s (a wheel read standing
