@@ -947,8 +947,54 @@ def test_an_axle_that_pauses_mid_run_is_warned_of_in_both_paths(tmp_path: Path) 
     assert not _said_both_ways(tmp_path, t, a, b, "counts nothing")
 
 
+def test_an_axle_that_counts_spurious_pulses_is_warned_of_in_both_paths(tmp_path: Path) -> None:
+    """The fourth generator's log 17: the only free-rolling sensor counted 20 spurious pulses
+    a second while the train moved, the fusion followed it (186 m over 8.7 km) and nothing
+    warned. Its count jitters about each second's trend by far more than counting gives
+    (about 1/6 pulse^2): a line names it, the same by chunks. The same sensor without them,
+    and a driven wheel that slips for 8 s, get none."""
+    rate = 50.0
+    v, x = motion(rate)
+    t = np.arange(v.size) / rate
+    a, b = counts(x, FREE), counts(x, DRIVEN)
+    rng = np.random.default_rng(3)
+    noisy = a + np.cumsum(rng.poisson(20.0 / rate, v.size) * (v > 1.0))
+    whole = _said_both_ways(tmp_path, t, noisy, b, "pulse jitter")
+    assert len(whole) == 1 and "axle 'a' counts with " in whole[0], whole
+    ratio = float(whole[0].split("counts with ")[1].split("x")[0])
+    assert ratio > 2.5, whole[0]
+    assert not _said_both_ways(tmp_path, t, a, b, "pulse jitter")
+    slipping = counts(wheel_distance(v + bump(t, 40.0, 8.0, 1.0), rate), DRIVEN)
+    assert not _said_both_ways(tmp_path, t, a, slipping, "pulse jitter")
+
+
 def _columns(d: np.ndarray, a: int, b: int) -> np.ndarray:
     return d[:, a:b]
+
+
+def test_noisy_counting_does_not_depend_on_the_chunks() -> None:
+    """:func:`slipslide.fusion.checks.noisy_counting` read by chunks of 7, 50 and 1000
+    samples finds what it finds in one read, to the bit; speed channels (no pulse
+    distance) are not looked at."""
+    from slipslide.fusion.checks import noisy_counting
+
+    rng = np.random.default_rng(2)
+    rate, size = 20.0, 1200
+    for _ in range(10):
+        n = int(rng.integers(2, 5))
+        q = rng.uniform(0.02, 0.05, n)
+        steps = rng.poisson(rng.uniform(2.0, 6.0, (n, 1)) * (1 + rng.random((n, size)) * 0.5))
+        steps[0] += rng.poisson(rng.uniform(0.0, 2.0), size)  # maybe noisy
+        d = np.cumsum(steps, axis=1) * q[:, None]
+        names = [f"x{i}" for i in range(n)]
+        pulses = [float(v) for v in q]
+        want = noisy_counting(names, pulses, partial(_columns, d), size, size, rate)
+        for chunk in (7, 50, 1000):
+            got = noisy_counting(names, pulses, partial(_columns, d), size, chunk, rate)
+            assert got == want
+        speed = [None, *pulses[1:]]
+        got = noisy_counting(names, speed, partial(_columns, d), size, 50, rate)
+        assert all(g[0] != "x0" for g in got)
 
 
 def test_paused_counting_does_not_depend_on_the_chunks() -> None:

@@ -49,6 +49,17 @@ GAIN_RANGE = (0.25, 4.0)
 #: its correlation; where every wheel slides for long, the axles' acceleration is far
 #: from the train's and the gain says nothing)
 GAIN_MIN_CORRELATION = 0.8
+#: an axle's pulse jitter (its count's variance about a straight line over each second)
+#: this many times the other axles' median, the median over the seconds when every axle
+#: counts more than a pulse a sample: spurious or dropped pulses. The fourth generator's
+#: faulty sensors (spurious pulses at 5-30 a second, pulses dropped above a bandwidth,
+#: interference under traction) 2.1-50x; its sound sensors, railsim's, the main
+#: simulator's and the independent logs' (164 logs) 0.02-1.97x
+NOISY_RATIO = 2.0
+#: ... and at least this many pulse^2 (counting alone gives about 1/6 about a smooth speed)
+NOISY_PULSES2 = 0.25
+#: the seconds of such counting the jitter check needs
+NOISY_MIN_S = 20
 #: samples the checks of a whole result read at a time (bounded memory): the chunked
 #: path's default chunk (:data:`slipslide.io.memory.DEFAULT_CHUNK_ROWS`), so by default
 #: both paths merge the sign check's correlation over the same chunks, to the same bits
@@ -538,6 +549,87 @@ def paused_warnings(
     ]
 
 
+def noisy_counting(
+    names: Sequence[str],
+    pulses_m: Sequence[float | None],
+    read: Callable[[int, int], NDArray[np.float64]],
+    size: int,
+    chunk_rows: int,
+    sample_rate_hz: float,
+) -> list[tuple[str, float, float, int]]:
+    """The counter axles whose count jitters well beyond what counting gives (spurious
+    pulses from interference or a loose sensor, pulses dropped above a sensor's
+    bandwidth): each as ``(name, ratio, pulses2, seconds)``.
+
+    Over each second (``round(sample_rate_hz)`` samples, at least 5) in which every
+    counter axle counts more than one pulse a sample, each axle's count increments (in
+    its pulses, ``pulses_m`` each; None: a speed channel, not looked at) less their
+    straight line over the second have a variance; ``ratio`` is the median over those
+    seconds of an axle's variance over the median of the other axles' (at least two
+    counter axles), ``pulses2`` the median of its own, ``seconds`` how many there were.
+    Reported where ``ratio >= NOISY_RATIO``, ``pulses2 >= NOISY_PULSES2`` and ``seconds >=
+    NOISY_MIN_S``. A slip, a slide or a flat spot moves a wheel's count for some seconds
+    only, and counting alone gives about 1/6 pulse^2 whatever the speed. ``read(a, b)`` as
+    :func:`stopped_counting`'s, forward ``chunk_rows`` samples at a time (the result does
+    not depend on the chunks).
+    """
+    counters = [i for i, q in enumerate(pulses_m) if q is not None and q > 0]
+    if len(counters) < 2 or size < 3:
+        return []
+    q = np.array([pulses_m[i] for i in counters], dtype=np.float64)[:, None]
+    m = max(5, round(sample_rate_hz))
+    x = np.arange(m) - (m - 1) / 2.0
+    xx = float(x @ x)
+    var_blocks: list[NDArray[np.float64]] = []
+    carry = np.empty((len(counters), 0))
+    last: NDArray[np.float64] | None = None
+    for a in range(0, size, chunk_rows):
+        r = read(a, min(a + chunk_rows, size))[counters]
+        inc = np.diff(r, axis=1, prepend=r[:, :1] if last is None else last) / q
+        if last is None:
+            inc = inc[:, 1:]
+        last = r[:, -1:].copy()
+        inc = np.concatenate([carry, inc], axis=1)
+        nb = inc.shape[1] // m
+        carry = inc[:, nb * m :]
+        if nb == 0:
+            continue
+        blocks = inc[:, : nb * m].reshape(len(counters), nb, m)
+        mean = blocks.mean(axis=2)
+        slope = (blocks * x).sum(axis=2) / xx  # (row by row, not BLAS: the same bits by chunks)
+        res = blocks - mean[:, :, None] - slope[:, :, None] * x
+        var = (res * res).sum(axis=2) / (m - 2)
+        moving = (mean > 1.0).all(axis=0)
+        if moving.any():
+            var_blocks.append(var[:, moving])
+    if not var_blocks:
+        return []
+    var = np.concatenate(var_blocks, axis=1)
+    seconds = var.shape[1]
+    if seconds < NOISY_MIN_S:
+        return []
+    out = []
+    for j, i in enumerate(counters):
+        others = np.delete(var, j, axis=0)
+        ratio = float(np.median(var[j] / np.maximum(np.median(others, axis=0), 1e-3)))
+        own = float(np.median(var[j]))
+        if ratio >= NOISY_RATIO and own >= NOISY_PULSES2:
+            out.append((names[i], ratio, own, seconds))
+    return out
+
+
+def noisy_warnings(found: list[tuple[str, float, float, int]]) -> list[str]:
+    """One line for each of :func:`noisy_counting`'s axles."""
+    return [
+        f"axle '{name}' counts with {ratio:.1f}x the pulse jitter of the other axles "
+        f"({pulses2:.2f} pulse^2 about each second's trend, where counting alone gives "
+        f"about 0.17; the median over {seconds} s while every axle counts): spurious or "
+        "dropped pulses (interference, a loose sensor)? Its distance may be off, and the "
+        "fused one with it where it is the reference"
+        for name, ratio, pulses2, seconds in found
+    ]
+
+
 def still_warnings(
     names: Sequence[str],
     read: Callable[[int, int], NDArray[np.float64]],
@@ -546,16 +638,22 @@ def still_warnings(
     max_speed_mps: float,
     sample_rate_hz: float,
     row_of: Callable[[int], int | None],
+    pulses_m: Sequence[float | None] | None = None,
 ) -> list[str]:
-    """The lines of :func:`stopped_counting` and :func:`paused_counting` for the axles
-    ``names`` (the dead ones left out: they never count), read by ``read(a, b)`` as
-    those take it, whole-log and by chunks alike."""
+    """The lines of :func:`stopped_counting`, :func:`paused_counting` and (given
+    ``pulses_m``) :func:`noisy_counting` for the axles ``names`` (the dead ones left out:
+    they never count), read by ``read(a, b)`` as those take it, whole-log and by chunks
+    alike."""
     if not names:
         return []
     stopped = stopped_counting(names, read, size, chunk_rows)
     shortest = pause_samples(max_speed_mps, sample_rate_hz)
     paused = paused_counting(names, read, size, chunk_rows, shortest)
-    return stopped_warnings(stopped, row_of) + paused_warnings(paused, row_of)
+    lines = stopped_warnings(stopped, row_of) + paused_warnings(paused, row_of)
+    if pulses_m is not None:
+        noisy = noisy_counting(names, pulses_m, read, size, chunk_rows, sample_rate_hz)
+        lines += noisy_warnings(noisy)
+    return lines
 
 
 def stopped_warnings(
