@@ -142,10 +142,13 @@ def parameters(
 ) -> NDArray:
     """The engine's parameter record (docs/fusion.md, Derived); ``smoother`` for the batch
     smoother's passes (Step 3: ``smoother_accel_track_ratio``, ``smoother_max_coast_s``), else
-    the causal filter's."""
+    the causal filter's. With an accelerometer and three or more axles, none free-rolling,
+    the passes are the causal filter's (Step 3, driven axles only)."""
     from slipslide.engine.fusion import PARAM_DTYPE
 
     st = settings
+    if smoother and has_accel and len(axles) >= 3 and not any(a.powered is False for a in axles):
+        smoother = False
     T = 1.0 / sample_rate_hz
     a_max, d_max = vehicle.max_accel_mps2, vehicle.max_decel_mps2
     if reverse:
