@@ -191,8 +191,9 @@ How this reference reads the places where docs/fusion.md leaves a choice
     ``Params.braking_witness = False`` (not a setting of the spec) leaves the rule out.
 28. Step 2 rule 2, common mode with an accelerometer on driven axles only (``has_free``
     false): it runs only in "the causal filter alone" (``causal_filter(alone=True)``:
-    ``fuse(smooth=False)``, which the streaming estimator equals), never in Step 3's F1, F2
-    or B (``alone=False``, the default), and there only "its every-axle-slower case": at
+    ``fuse(smooth=False)``, which the streaming estimator equals), not in Step 3's F1, F2
+    or B (``alone=False``, the default) but where they are the causal filter's (reading
+    46), and there only "its every-axle-slower case": at
     least one ``e_i < -gate_i``, every ``e_i < 0``, ``tau A_pred >= 0`` and every
     ``tau g_i <= tau A_pred`` (``tau = 1``: the filter alone runs forward), with the usual
     ``max u_i - min u_i <= min gate_i`` and every ``g_i`` in ``[-d_max, a_max]`` (all
@@ -212,7 +213,7 @@ How this reference reads the places where docs/fusion.md leaves a choice
     before any common-mode update, whether or not the branch's other conditions hold,
     the current sample included. It is not reset when the case fires (the spec resets
     only the witness count ``h``); after a firing the recomputed ``e_i`` do not feed it.
-    Step 3's passes count it too, but never read it (the case does not run there).
+    Step 3's passes count it too, and read it only where the case runs there (reading 46).
 30. Step 3 rule 6, agreeing wheels (docs/fusion.md c6fc0a6, 51557cc, 99bae70, 4aaba06;
     :func:`agreeing_band`):
     tested on every gap of a log with an accelerometer, ``has_free`` and at least 2 axles
@@ -538,7 +539,8 @@ How this reference reads the places where docs/fusion.md leaves a choice
     Rule 2b reads it at the samples after (its ``U(k-1)`` empty means rule 6 ran at
     ``k-1``, so it is the value rule 6 left there). Where it holds, in the causal filter
     alone (``alone=True``, reading 28's: ``fuse(smooth=False)`` and the streaming
-    estimator; never Step 3's F1, F2 or B, which compute it but do not read it), the whole
+    estimator; not Step 3's F1, F2 or B, which compute it but do not read it, but where
+    they are the causal filter's, reading 46), the whole
     accelerometer requirement ``|V_r - P_pred| <= allow`` is waived, in each of its three
     stages (reading 38; past the runaway there is none to waive); everything else of the
     relock stands: ``R``, ``best``, ``V_r``, the group ``G`` and its empty test, the half
@@ -550,6 +552,34 @@ How this reference reads the places where docs/fusion.md leaves a choice
     counts the relocks that the requirement would have refused and the waiver let
     through. ``Params.coast_line = False`` (not a setting of the spec) leaves the waiver
     out, as the spec read before 403b560.
+46. Step 3, driven axles only (docs/fusion.md 762b2b1, 11285fa): with an accelerometer,
+    ``has_free`` false and at least three axles, the three passes F1, F2 and B are the
+    causal filter's in every respect: they keep ``accel_track_ratio``, ``bias_track_s``
+    and ``max_coast_s`` (the ``smoother_*`` settings are then read by nothing), and run
+    with ``alone=True``, so rule 2's driven common mode (readings 28, 29: every axle slower,
+    after ``h_c >= readmit_n``) and rule 2b's waiver on the coast's line (reading 45) apply
+    in each of them. "At least three axles, rule 0's dead ones left out" counts the live
+    axles (rule 0 runs the steps on them "as if the dead ones were not in the file"), and
+    ``has_free`` is read over the same live axles: four driven axles, one dead, keep the
+    rule; three, one dead, do not. Axles that only fail at some samples (left out,
+    standing, anomalous) still count: the test is on the log's axles, fixed over the log.
+    In B the driven common mode reads ``tau = -1`` (the spec's "``tau = 1`` in a forward
+    pass and ``-1`` in the backward one"; reading 28's ``tau = 1`` was the filter alone's,
+    which runs forward): every ``e_i < 0`` etc. as written, ``tau A_pred >= 0`` and every
+    ``tau g_i <= tau A_pred`` on the reversed log. Rule 2b's limits in those passes are the
+    causal filter's: ``allow = speed_gate + a_unc coast`` while ``coast < max_coast_s``,
+    the grade bound while ``coast < max(max_coast_s, runaway_coast_s)``, and the grade band
+    of reading 39 with the same ``max_coast_s`` (the passes' ``Params`` keep them, so
+    readings 38 and 39 read the causal filter's values). Nothing of Step 3 itself changes:
+    rule 0, the exclusion (rule 4), the means (rule 5), rule 5a, the islands (5b), the gaps
+    and their bridges, the anchors, the agreeing wheels (which need ``has_free`` and so
+    never meet this rule), the floors and caps, the bounds (rule 7: the passes' ``C`` and
+    coast widths are read by nothing), rules 8-10; F2's bias ``b_a`` of rule 6 is the bias
+    of F2 as it ran, with the lag term where ``bias_track_s > 0``. With one or two axles,
+    a free-rolling axle, or no accelerometer the passes are as before (reading 40, 38, 28).
+    ``Params.driven_passes_causal = False`` (not a setting of the spec) leaves the rule out,
+    the passes on the smoother's settings and without the causal-only rules, as the spec
+    read before 762b2b1.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -679,6 +709,10 @@ class Params:
     #: 2b's accelerometer requirement where rule 6's ``on_line`` holds out (as the spec
     #: read before 403b560), to show what reading 45 mends
     coast_line: bool = True
+    #: not a setting of the spec: False runs Step 3's passes with the smoother's settings
+    #: and without the causal filter's own rules on driven axles only too (as the spec read
+    #: before 762b2b1), to show what reading 46 mends
+    driven_passes_causal: bool = True
 
 
 @dataclass
@@ -868,8 +902,10 @@ def causal_filter(
     time of the pass (rule 2, common mode): 1 forward, -1 for Step 3's backward pass.
     ``braked`` (per axle; ``None``: every axle braked) is read by rule 5's creep only.
     ``alone``: the causal filter used on its own (the streaming estimator and
-    ``fuse(smooth=False)``), not one of Step 3's passes F1, F2, B: only then does rule 2's
-    common mode run with an accelerometer on driven axles only (reading 28).
+    ``fuse(smooth=False)``), or one of Step 3's passes F1, F2, B where they are the causal
+    filter's (Step 3's driven axles only, reading 46): only then does rule 2's common mode
+    run with an accelerometer on driven axles only (reading 28), and rule 2b's waiver on
+    the coast's line (reading 45) apply.
     """
     n_axles, n = np.shape(d)
     braked = [True] * n_axles if braked is None else [bool(x) for x in braked]
@@ -1363,13 +1399,18 @@ def smoother(
     has_accel = f is not None
     _, _, _, _, q_max, a_unc = derived(p, T, q, has_accel, a_max, d_max)
 
-    # the three passes track the axles with the smoother's share (Inputs)
-    p = replace(
-        p,
-        accel_track_ratio=p.smoother_accel_track_ratio,
-        max_coast_s=p.smoother_max_coast_s,
-        bias_track_s=p.smoother_bias_track_s,
-    )
+    # driven axles only (reading 46): with an accelerometer, no free-rolling axle and at
+    # least three (live: rule 0's dead ones are not here) axles, the three passes are the
+    # causal filter's in every respect, its parameters and its causal-only rules
+    causal_passes = p.driven_passes_causal and has_accel and all(powered) and n_axles >= 3
+    if not causal_passes:
+        # the three passes track the axles with the smoother's share (Inputs)
+        p = replace(
+            p,
+            accel_track_ratio=p.smoother_accel_track_ratio,
+            max_coast_s=p.smoother_max_coast_s,
+            bias_track_s=p.smoother_bias_track_s,
+        )
 
     # Step 1, forward
     d = np.zeros((n_axles, n))
@@ -1383,9 +1424,26 @@ def smoother(
     at_rest = all(x[0] == y[i][0] and x[1] == 0.0 and x[2] == 0.0 for i, x in enumerate(starts))
 
     # 1. F1 (adaptive scales), 2. F2 (fixed scales of F1)
-    f1 = causal_filter(d, v, a, y, q, powered, f, a_max, d_max, T, p, braked=braked)
+    f1 = causal_filter(
+        d, v, a, y, q, powered, f, a_max, d_max, T, p, braked=braked, alone=causal_passes
+    )
     s = f1.scales.tolist()
-    f2 = causal_filter(d, v, a, y, q, powered, f, a_max, d_max, T, p, fixed_scales=s, braked=braked)
+    f2 = causal_filter(
+        d,
+        v,
+        a,
+        y,
+        q,
+        powered,
+        f,
+        a_max,
+        d_max,
+        T,
+        p,
+        fixed_scales=s,
+        braked=braked,
+        alone=causal_passes,
+    )
 
     # 3. B: the reversed log through Step 1 and the causal filter with the fixed scales
     yR = np.zeros((n_axles, n))
@@ -1413,6 +1471,7 @@ def smoother(
         fixed_scales=s,
         tau=-1.0,
         braked=braked,
+        alone=causal_passes,
     )  # limits swapped: a_max^R = d_max, d_max^R = a_max; time runs backward (tau = -1)
     # its outputs at reversed index N-1-k belong to sample k
     candB = bwd.candidate[:, ::-1].tolist()
