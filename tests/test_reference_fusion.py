@@ -3383,3 +3383,99 @@ def test_one_chattering_sensor_of_three_is_one_wheel_that_rolls_not_a_rolling_tr
     if not smooth:
         assert without.used[1].mean() > 0.9  # the relock took the chattering sensor
         _streamed_is_the_reference(engine, log, ref, true)
+
+
+def _driven_axles_over_vertical_curves(
+    n_driven: int, free: bool = False, dead: bool = False
+) -> tuple[Log, np.ndarray]:
+    """50 Hz, 80 s, an accelerometer and ``n_driven`` driven axles (a0, a1, ...), every
+    wheel rolling with the train: from rest at 2 s, 0.8 m/s^2 for 20 s to 16 m/s, a
+    cruise, braking at 1.0 m/s^2 from 60 s to rest at 76 s (2 s eased steps). The grade
+    goes from level to +3 % over an 8 s vertical curve from 20 s (a smoothstep) and from
+    +3 % to -3 % over another from 45 s; the accelerometer reads the train's acceleration,
+    ``g sin(grade)``, 0.03 m/s^2 of bias and 0.02 m/s^2 of noise. ``free``: a free-rolling
+    axle on the train's speed is added after them; ``dead``: the last axle's sensor never
+    counts (Step 3 rule 0's dead axle). Returns the log (the engine's form, 16-bit
+    counters) and the true distance."""
+    rate = 50.0
+    speed = speed_profile([(2.0, 0.0), (20.0, 0.8), (38.0, 0.0), (16.0, -1.0), (4.0, 0.0)], rate)
+    n = speed.size
+    t = np.arange(n) / rate
+    grade = np.zeros(n)
+    for t0, step in ((20.0, 0.03), (45.0, -0.06)):
+        x = np.clip((t - t0) / 8.0, 0.0, 1.0)
+        grade = grade + step * x * x * (3 - 2 * x)
+    rng = np.random.default_rng(3)
+    accel = (
+        np.gradient(speed, 1 / rate)
+        + 9.81 * np.sin(np.arctan(grade))
+        + 0.03
+        + 0.02 * rng.standard_normal(n)
+    )
+    specs = [POWERED_1, POWERED_2, (2.9950, 60, True), (3.0100, 60, True)][:n_driven]
+    if free:
+        specs.append(UNPOWERED)
+    wheels = [speed] * len(specs)
+    if dead:
+        wheels[-1] = np.zeros(n)
+    return _wheels_log(wheels, specs, rate, accel), distance(speed, rate)
+
+
+def test_the_smoothers_passes_on_three_or_more_driven_axles_are_the_causal_filters(
+    engine: ModuleType,
+) -> None:
+    """docs/fusion.md Step 3, driven axles only (762b2b1, 11285fa, reference reading 46):
+    with an accelerometer, no free-rolling axle and at least three (live) axles, F1, F2
+    and B run with the causal filter's ``accel_track_ratio``, ``bias_track_s`` and
+    ``max_coast_s`` and its causal-only rules. Four driven wheels roll with the train
+    through a start, a cruise and a braking while the grade goes 0 -> +3 % -> -3 % over
+    two 8 s vertical curves. Measured (reference, smoothed): with the rule no axle is ever
+    left out (no gap), max |D - true| 0.024 m, the truth inside the bounds. Without it
+    (``Params.driven_passes_causal`` False, the passes on the smoother's settings as the
+    spec read before 762b2b1) the passes' slow tracker runs off the wheels as the grade
+    moves the accelerometer: F2 leaves every axle out ten times (some axle used on 62.9 %
+    of the samples, B on 38.6 %), and rule 5b joins the seven trusted islands left between
+    into one gap from 2.32 s to 74.70 s, bridged on the accelerometer: 70.50 m max error,
+    70.49 m over at the end (896.0 m), the bounds holding.
+    With only two of the driven axles the rule does not apply (the switch changes
+    nothing): one gap from 20.82 s to 74.70 s, 75.12 m max error either way and the truth
+    outside the batch bounds on 22.3 % of the samples (the causal filter alone 0.02 m: the
+    spec keeps the smoother's settings for one or two axles, from railsim's
+    ``two-powered-allslip``); with a free-rolling axle beside the four it does not either
+    (0.042 m either way). Rule 0's dead axles are left out of the count: three driven axles
+    and a dead free-rolling one take the rule (0.025 m; 79.02 m without, one gap from
+    2.32 s to 74.58 s), three driven with one dead are two and do not (75.12 m either
+    way). The engine's batch result agrees with the reference in every case."""
+
+    def error(out: Any, true: np.ndarray) -> float:
+        """max |D - true| of the reference's output or the engine's."""
+        got = out.distance if isinstance(out, Output) else out.distance_m
+        return float(np.max(np.abs(np.asarray(got) - true)))
+
+    log, true = _driven_axles_over_vertical_curves(4)
+    res, ref, without = _compare_without(engine, log, smooth=True, driven_passes_causal=False)
+    assert not ref.extra["gaps"] and ref.used.any(axis=0).all()
+    assert error(ref, true) < 0.05 and error(res, true) < 0.05, error(ref, true)
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+    # without the rule: the passes leave every axle out, one gap over most of the log
+    (g0, g1), *_ = without.extra["gaps"]
+    assert (g1 - g0) / log["rate"] > 60.0, (g0, g1)
+    assert error(without, true) > 50.0, error(without, true)
+    # two driven axles, a free-rolling one beside four, two live driven of three: the
+    # passes keep the smoother's settings, the switch changes nothing
+    for n_driven, free, dead in ((2, False, False), (4, True, False), (3, False, True)):
+        log, true = _driven_axles_over_vertical_curves(n_driven, free=free, dead=dead)
+        _, ref, without = _compare_without(engine, log, smooth=True, driven_passes_causal=False)
+        for got, want in ((ref.distance, without.distance), (ref.lo, without.lo)):
+            np.testing.assert_array_equal(got, want)
+        np.testing.assert_array_equal(ref.hi, without.hi)
+        if free:
+            assert error(ref, true) < 0.05, error(ref, true)
+        else:  # two live driven axles: the passes leave both out, as without the rule
+            assert error(ref, true) > 50.0, error(ref, true)
+    # three live driven axles and a dead free-rolling one: the rule, counted on live axles
+    log, true = _driven_axles_over_vertical_curves(3, free=True, dead=True)
+    res, ref, without = _compare_without(engine, log, smooth=True, driven_passes_causal=False)
+    assert ref.extra["dead"] == [3]
+    assert error(ref, true) < 0.05 and error(res, true) < 0.05, error(ref, true)
+    assert error(without, true) > 50.0, error(without, true)
