@@ -1476,12 +1476,18 @@ def bridge_gaps(
             bridge[j - g0] = bridged
         interior = not (whole or at_start or at_end)
         braking = interior and not p.has_accel and va - vb > p.braking_accel * L
-        # with an accelerometer and free-rolling axles, wheels that agree with each other
-        # throughout, at speeds the train can reach from the gap's ends and no further
-        # from the bridge than a grade explains, are right and the accelerometer's bridge
-        # wrong (a grade it has not learnt)
-        agreeing = (p.has_accel and p.has_free and n >= 2 and not whole) and wheels_agree(
-            V, A, g0, g1, p, q_gate, bridge, at_start, at_end
+        # with an accelerometer, wheels that agree with each other throughout at speeds the
+        # train can reach from the gap's ends may be right and the accelerometer's bridge
+        # wrong (a grade it has not learnt): the bounds hold both readings; with
+        # free-rolling axles, and no further from the bridge than a grade explains, the
+        # wheels are right
+        band = (p.has_accel and n >= 2 and not whole) and wheels_agree(
+            V, A, g0, g1, p, q_gate, bridge, at_start, at_end, False
+        )
+        agreeing = (
+            band
+            and p.has_free
+            and wheels_agree(V, A, g0, g1, p, q_gate, bridge, at_start, at_end, True)
         )
         apart = 0.0  # the accelerometer's bridge less the wheels' so far, m
         for j in range(g0, g1 + 1):
@@ -1496,12 +1502,13 @@ def bridge_gaps(
             for i in range(n):
                 all_slip = all_slip and state[i, j] == SLIP
                 all_slide = all_slide and state[i, j] == SLIDE
-            if agreeing:  # the bridge kept inside the wheels' band; the bounds keep the
-                # gap's widths and the bridge's reading (its distance from the band)
+            if band:  # the bounds keep the gap's widths and both readings, the bridge's and
+                # the wheels' (the distance between them so far)
                 kept = clamp(bridged, lo_u, hi_u)
                 apart += T * (bridged - kept)
                 open_w[j] += abs(apart)
-                bridged = kept
+            if agreeing:  # the bridge kept inside the wheels' band
+                bridged = clamp(bridged, lo_u, hi_u)
             elif braking:
                 # no wheel outruns a braking train: its "slips" are a slide recovering, and
                 # a wheel above the Hermite's dip below the chord says the dip is wrong
@@ -1560,14 +1567,15 @@ def wheels_agree(
     bridge: NDArray,
     at_start: bool,
     at_end: bool,
+    grade_test: bool,
 ) -> bool:
     """Step 3, rule 6's agreeing wheels: at every sample of the gap ``g0 .. g1`` the
     slowest and the fastest wheel (``V``, ``A`` there, :func:`trusted_samples`) within
     ``tol`` of each other (``q_gate`` the smallest pulse term of the speed gates), their
     midrange a speed the train can reach from the trusted samples beside the gap (``V``
-    there) within its limits and ``accel_margin``, and no further from the gap's
-    ``bridge`` than ``grade_accel`` explains (a start gap ``at_start``, an end gap
-    ``at_end``: from their one end)."""
+    there) within its limits and ``accel_margin``, and (``grade_test``) no further from
+    the gap's ``bridge`` than ``grade_accel`` explains (a start gap ``at_start``, an end
+    gap ``at_end``: from their one end)."""
     N = V.size
     T = p.T
     ka = g0 - 1
@@ -1588,7 +1596,7 @@ def wheels_agree(
             room = tau
         else:
             room = tau * (L - tau) / L
-        if abs(mid - bridge[j - g0]) > tol + p.grade_accel * room:
+        if grade_test and abs(mid - bridge[j - g0]) > tol + p.grade_accel * room:
             return False
         if g0 > 0:
             tau = (j - ka) * T
