@@ -214,7 +214,8 @@ How this reference reads the places where docs/fusion.md leaves a choice
     the current sample included. It is not reset when the case fires (the spec resets
     only the witness count ``h``); after a firing the recomputed ``e_i`` do not feed it.
     Step 3's passes count it too, and read it only where the case runs there (reading 46).
-30. Step 3 rule 6, agreeing wheels (docs/fusion.md c6fc0a6, 51557cc, 99bae70, 4aaba06;
+30. Step 3 rule 6, agreeing wheels (docs/fusion.md c6fc0a6, 51557cc, 99bae70, 4aaba06,
+    d61f184;
     :func:`agreeing_band`):
     tested on every gap of a log with an accelerometer, ``has_free`` and at least 2 axles
     but a log with no trusted sample, "every axle" (and ``has_free``) being over the live
@@ -274,6 +275,26 @@ How this reference reads the places where docs/fusion.md leaves a choice
     gap has). ``r`` is 0 nowhere inside a gap (``tau >= T`` and ``L - tau >= T``), so the
     allowance is more than ``tol`` at every sample. ``Params.agreeing_grade_test = False`` (not a
     setting of the spec) leaves the grade test out, the rule as it read before 4aaba06.
+    Both readings (d61f184), the bounds alone: tested on every gap the rule does not
+    bridge, of a log with an accelerometer and at least 2 (live) axles, ``has_free`` or
+    not, but a log with no trusted sample; the gap qualifies if its wheels pass the spread
+    and reach tests above at every sample (the grade test not made), read as "the rule
+    does not run" being exactly driven axles only or the grade test refusing (a gap the
+    spread or reach test refuses never qualifies; with ``has_free`` and the grade test on
+    a gap that passes all three is the rule's own). ``V`` is untouched: the gap's formula,
+    then the every-axle clamps, rule 5a's floor, the traction cap, the rate clamp and
+    ``V >= 0`` as at any gap. ``apart(k) = sum_{j=g0..k} T (b(j) - kept(j))``, a plain
+    sum in order of ``j``, with ``b(j)`` the rule's clipped bridge (``max(0, .)`` of the
+    gap's formula as computed, before every rule after it) and ``kept(j) = min(max(b(j),
+    lo(j)), hi(j))``; ``open(k) += |apart(k)|`` at every gap sample and ``|apart(g1)|``
+    joins ``C`` at ``kb`` (an interior, a rest start or a start gap; an end gap has none),
+    as the rule's bounds. Not tested where the rule itself is switched off
+    (``Params.agreeing_wheels = False``, the spec before c6fc0a6, which had no such
+    clause); with ``Params.agreeing_grade_test = False`` the grade test never refuses, so
+    only driven-only gaps take the clause. ``extra["both_readings_gaps"]`` lists the gaps
+    whose bounds it widened, ``extra["both_apart"]`` their ``apart(k)`` (NaN elsewhere;
+    ``extra["apart"]``, ``band_lo``, ``band_hi`` stay the rule's own).
+    ``Params.both_readings = False`` (not a setting of the spec) leaves the clause out.
 31. Step 3 rule 5a, braking on a sliding rail (docs/fusion.md fc9f8c7): tested at every
     sample of a log with an accelerometer whose ``U(k)`` (rule 4's, before rule 5b) is not
     empty, after rule 4's states and used set and before rule 5b, so the islands are the
@@ -713,6 +734,11 @@ class Params:
     #: and without the causal filter's own rules on driven axles only too (as the spec read
     #: before 762b2b1), to show what reading 46 mends
     driven_passes_causal: bool = True
+    #: not a setting of the spec: False leaves Step 3 rule 6's both readings out (a gap
+    #: whose wheels agree by the agreeing wheels' spread and reach tests where that rule
+    #: does not run keeps its bounds as at any gap, as the spec read before d61f184), to
+    #: show what reading 30's both readings mend
+    both_readings: bool = True
 
 
 @dataclass
@@ -1613,6 +1639,10 @@ def smoother(
     apart = np.full(n, np.nan)  # their apart(k), the bridge's reading less theirs
     has_free = not all(powered)  # over the live axles (rule 0 took the dead ones out)
     agreeing_gaps: list[tuple[int, int]] = []
+    # both readings (d61f184): the gaps whose bounds gained |apart| where the rule did not
+    # run, and their apart(k) (NaN elsewhere)
+    both_readings_gaps: list[tuple[int, int]] = []
+    both_apart = np.full(n, np.nan)
     # driven wheels under traction (reading 34): the cap c(k) where the rule holds at a
     # sample (the bridge rises, c(k) >= rolling_speed), NaN elsewhere; the samples whose V
     # it lowered; the gaps it was tested on
@@ -1727,6 +1757,29 @@ def smoother(
             and not (start and end)
             else None
         )
+        # both readings (d61f184, reading 30): where the rule does not run (driven axles
+        # only, or its grade test refuses) but the wheels agree by its spread and reach
+        # tests, V stays the gap's own (and every rule below), and the bounds gain |apart|
+        # with the speed the rule would have taken, min(max(b, lo), hi)
+        both = (
+            agreeing_band(vl, s, q_min, V, g0, g1, n, T, a_max, d_max, p, rest=rest, grade=False)
+            if wheels is None
+            and (p.agreeing_wheels and p.both_readings and has_accel and n_axles >= 2)
+            and not (start and end)
+            else None
+        )
+        if both is not None:
+            both_readings_gaps.append((g0, g1))
+            apart_k = 0.0
+            for k in range(g0, g1 + 1):
+                lo, hi = both[k - g0]
+                b = max(0.0, V[k])  # the gap's formula above, clipped at 0
+                kept = min(max(b, lo), hi)  # the speed the rule would have taken
+                apart_k += T * (b - kept)
+                both_apart[k] = apart_k
+                open_[k] += abs(apart_k)
+            if not end:
+                C_add[kb] += abs(apart_k)
         if wheels is not None:
             agreeing_gaps.append((g0, g1))
             apart_k = 0.0
@@ -1868,6 +1921,8 @@ def smoother(
             "gaps": gaps,
             "braking_gaps": braking_gaps,
             "agreeing_gaps": agreeing_gaps,
+            "both_readings_gaps": both_readings_gaps,
+            "both_apart": both_apart,
             "traction_gaps": traction_gaps,
             "rest_start_gaps": rest_start_gaps,
             "traction_cap": traction_cap,
@@ -1900,6 +1955,7 @@ def agreeing_band(
     d_max: float,
     p: Params,
     rest: bool = False,
+    grade: bool = True,
 ) -> list[tuple[float, float]] | None:
     """Step 3 rule 6, agreeing wheels: the band ``(lo(k), hi(k))`` of the slowest and the
     fastest wheel at every sample of the gap ``[g0, g1]``, or None if at one of them the
@@ -1910,7 +1966,9 @@ def agreeing_band(
     axle, used or not. ``V`` holds the gap's formula on ``[g0, g1]`` (an end gap's chain
     already clipped), so ``b(k) = max(0, V(k))``; ``r(k) = tau (L - tau) / L`` at an
     interior gap and at a start gap from a standstill (``rest``: ``ka = -1``, ``L = (kb + 1)
-    T``), ``tau`` at an end gap, ``(kb - k) T`` at any other start gap (reading 30)."""
+    T``), ``tau`` at an end gap, ``(kb - k) T`` at any other start gap (reading 30).
+    ``grade`` False leaves the grade test out (the spread and reach tests alone, which the
+    both-readings clause of d61f184 reads)."""
     ka, kb = g0 - 1, g1 + 1
     slower = d_max + p.accel_margin  # the most the train loses a second (forward time)
     faster = a_max + p.accel_margin  # the most it gains
@@ -1932,7 +1990,7 @@ def agreeing_band(
             back = (kb - k) * T
             if not (V[kb] - tol - faster * back <= c <= V[kb] + tol + slower * back):
                 return None
-        if p.agreeing_grade_test:
+        if grade and p.agreeing_grade_test:
             # the grade test (4aaba06): the bridge's one bias correction leaves a grade
             # moving within grade_accel at most grade_accel r(k) off the train
             tau = (k - ka) * T

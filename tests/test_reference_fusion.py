@@ -403,15 +403,32 @@ def test_agreeing_wheels_do_not_run_on_driven_axles_only():
     """docs/fusion.md Step 3 rule 6, agreeing wheels (51557cc): only with ``has_free``. The
     two driven wheels of ``common-slip-accel`` slip by one and the same amount (one
     inverter) and agree at every sample of the smoother's gap; under c6fc0a6 the rule
-    bridged it by them (lower bound 0.28 m above the truth). Now the gap is the
-    accelerometer's, the same as with the rule left out."""
+    bridged it by them (lower bound 0.28 m above the truth). Now the gap's speed is the
+    accelerometer's, the same as with the rule left out; its bounds hold both readings
+    (d61f184): the wheels' band runs up to 2.94 m of distance ahead of the bridge inside
+    the gap (``apart`` -2.94 m at the most, -2.93 m at ``g1``), so each bound moves out by
+    up to 2.94 m, the final half-width 6.70 -> 9.63 m, the truth inside either way (0.089 m from the upper bound
+    at the closest, as without). With the clause left out (``Params.both_readings``
+    False) the bounds are those of the rule left out."""
     wheels, axles, accel, _ = SCENARIOS["common-slip-accel"]
     res = run_scenario("common-slip-accel", True)
     without = run(wheels, axles, True, accel=accel, params=Params(agreeing_wheels=False))
+    no_both = run(wheels, axles, True, accel=accel, params=Params(both_readings=False))
     assert res.extra["gaps"] and res.extra["agreeing_gaps"] == []
     assert np.isnan(res.extra["band_lo"]).all() and np.isnan(res.extra["band_hi"]).all()
     np.testing.assert_array_equal(res.distance, without.distance)
-    np.testing.assert_array_equal(res.hi, without.hi)
+    np.testing.assert_array_equal(no_both.hi, without.hi)
+    np.testing.assert_array_equal(no_both.lo, without.lo)
+    assert res.extra["both_readings_gaps"] == res.extra["gaps"]
+    (_, g1), *_ = res.extra["gaps"]
+    widened = res.hi - without.hi
+    np.testing.assert_allclose(widened, without.lo - res.lo, rtol=0, atol=1e-9)
+    assert widened.min() >= -1e-12
+    assert np.nanmin(res.extra["both_apart"]) == pytest.approx(-2.94, abs=0.005)
+    assert res.extra["both_apart"][g1] == pytest.approx(-2.93, abs=0.005)
+    assert widened.max() == pytest.approx(2.94, abs=0.005)
+    true = distance(SCENARIOS["common-slip-accel"][3])
+    assert np.all(res.lo <= true) and np.all(true <= res.hi)
 
 
 def _follow_cases():
@@ -2117,8 +2134,10 @@ def test_a_bridge_takes_its_end_speeds_from_before_the_detector_lag(engine):
     from the train; the grade test (4aaba06) can where the bridge is on the train: with
     ``anchor_s = 2`` the wheels' midrange is 0.25-0.76 m/s below the anchored bridge, beyond
     ``tol + grade_accel tau (L - tau) / L`` first at 3.44 s (on 74 of the gap's 151 samples,
-    by 0.24 m/s at most), so the gap is not the agreeing wheels' and the spec's run is the one
-    without the rule (``Params.agreeing_wheels = False``), 0.200 m. Without the grade test
+    by 0.24 m/s at most), so the gap is not the agreeing wheels' and the spec's distance is
+    the one without the rule (``Params.agreeing_wheels = False``), 0.200 m; its bounds hold
+    both readings (d61f184: the wheels pass the spread and reach tests), each moved out by
+    |apart(g1)| 1.47 m from the gap on, the final half-width 1.33 -> 2.80 m. Without the grade test
     (``Params.agreeing_grade_test = False``, the spec before 4aaba06) the gap is bridged
     within the wheels (99bae70: the accelerometer's bridge kept inside their band; here above
     it at every sample, so on the fastest wheel): 1.42 m, the gap's worst speed error
@@ -2152,14 +2171,25 @@ def test_a_bridge_takes_its_end_speeds_from_before_the_detector_lag(engine):
         assert no_grade.extra["agreeing_gaps"] == no_grade.extra["gaps"]
         if anchor_s == 2.0:
             # the grade test refuses the gap: the anchored bridge is on the train, the
-            # wheels beyond what a grade explains below it; the spec is the run without
-            # the rule, and it mends the wheels' 1.42 m
+            # wheels beyond what a grade explains below it; the spec's distance is the run
+            # without the rule, and it mends the wheels' 1.42 m
             assert spec.extra["gaps"] and spec.extra["agreeing_gaps"] == []
             np.testing.assert_array_equal(spec.distance, runs[anchor_s].distance)
+            # both readings (d61f184): the bounds gain the |apart| the rule would have had
+            assert spec.extra["both_readings_gaps"] == spec.extra["gaps"]
+            (g0, g1), *_ = spec.extra["gaps"]
+            gap = slice(g0, g1 + 1)
+            both_apart = spec.extra["both_apart"]
+            np.testing.assert_allclose(both_apart[gap], no_grade.extra["apart"][gap], atol=1e-9)
+            assert both_apart[g1] == pytest.approx(1.47, abs=0.005)
+            after = slice(g1 + 1, None)
+            widened = spec.hi[after] - runs[anchor_s].hi[after]
+            np.testing.assert_allclose(widened, both_apart[g1], rtol=0, atol=1e-9)
             error = np.max(np.abs(spec.distance - true))
             error_no_grade = np.max(np.abs(no_grade.distance - true))
             assert error < 0.25 and error_no_grade > 1.3, (error, error_no_grade)
             continue
+        assert spec.extra["both_readings_gaps"] == []
         # the un-anchored bridge is off the train with the wheels: the grade test passes it
         assert spec.extra["agreeing_gaps"] == spec.extra["gaps"]
         np.testing.assert_array_equal(spec.distance, no_grade.distance)
@@ -2336,9 +2366,11 @@ def test_wheels_sliding_together_in_phase_are_no_grade_the_bias_has_not_learnt(
     1.47 m/s below the train: the observers lag the 1 s onset, up to 0.47 m/s below the
     wheels' own speed), beyond ``tol + grade_accel tau (L - tau) / L`` first at 8.92 s (on
     146 of the 288 samples, by 0.48 m/s at most). Measured (reference): with the grade test
-    the gap stays on the accelerometer's bridge, the same run as with the rule left out
-    (``Params.agreeing_wheels`` False), max |D - true| 0.164 m (end -0.149 m), the gap's
-    worst speed error 0.035 m/s; without it (``Params.agreeing_grade_test`` False, the spec
+    the gap stays on the accelerometer's bridge, the same distance as with the rule left
+    out (``Params.agreeing_wheels`` False), max |D - true| 0.164 m (end -0.149 m), the
+    gap's worst speed error 0.035 m/s, and its bounds hold both readings (d61f184: the
+    wheels pass the spread and reach tests), each moved out by the |apart(g1)| 4.32 m the
+    rule would have had from the gap on, the final half-width 4.95 -> 9.27 m; without it (``Params.agreeing_grade_test`` False, the spec
     before 4aaba06) the gap is bridged within the wheels, the distance short by the slide
     (4.5 m of it): max |D - true| 4.31 m (end -4.30 m), the gap's worst speed error 1.43
     m/s, |apart(g1)| 4.32 m. The bounds hold both ways. The engine agrees with the
@@ -2363,6 +2395,14 @@ def test_wheels_sliding_together_in_phase_are_no_grade_the_bias_has_not_learnt(
     inputs = _inputs_of(engine, log)
     without = reference_once(**_switched(inputs, agreeing_wheels=False))
     np.testing.assert_array_equal(ref.distance, without.distance)
+    # both readings (d61f184): the bounds gain the |apart| the rule would have had
+    assert ref.extra["both_readings_gaps"] == ref.extra["gaps"]
+    both_apart = ref.extra["both_apart"]
+    np.testing.assert_allclose(both_apart[gap], no_grade.extra["apart"][gap], rtol=0, atol=1e-9)
+    assert both_apart[g1] == pytest.approx(4.32, abs=0.005)
+    after = slice(g1 + 1, None)
+    widened = ref.hi[after] - without.hi[after]
+    np.testing.assert_allclose(widened, both_apart[g1], rtol=0, atol=1e-9)
     # the midrange is beyond the grade's allowance of the bridge (the rule's clipped b)
     p, T = inputs["p"], 1.0 / rate
     b = np.maximum(without.extra["bridge"][gap], 0.0)
