@@ -3478,8 +3478,9 @@ def test_the_smoothers_passes_on_three_or_more_driven_axles_are_the_causal_filte
     into one gap from 2.32 s to 74.70 s, bridged on the accelerometer: 70.50 m max error,
     70.49 m over at the end (896.0 m), the bounds holding.
     With only two of the driven axles the rule does not apply (the switch changes
-    nothing): one gap from 20.82 s to 74.70 s, 75.12 m max error either way and the truth
-    outside the batch bounds on 22.3 % of the samples (the causal filter alone 0.02 m: the
+    nothing): one gap from 20.82 s to 74.70 s, 75.12 m max error either way (the truth
+    outside the batch bounds on 22.3 % of the samples without Step 3 rule 6's both
+    readings, d61f184, and on none with them: the next test; the causal filter alone 0.02 m: the
     spec keeps the smoother's settings for one or two axles, from railsim's
     ``two-powered-allslip``); with a free-rolling axle beside the four it does not either
     (0.042 m either way). Rule 0's dead axles are left out of the count: three driven axles
@@ -3519,3 +3520,39 @@ def test_the_smoothers_passes_on_three_or_more_driven_axles_are_the_causal_filte
     assert ref.extra["dead"] == [3]
     assert error(ref, true) < 0.05 and error(res, true) < 0.05, error(ref, true)
     assert error(without, true) > 50.0, error(without, true)
+
+
+def test_driven_wheels_that_agree_keep_both_readings_in_the_bounds(engine: ModuleType) -> None:
+    """docs/fusion.md Step 3 rule 6, agreeing wheels, both readings (d61f184): two driven
+    axles (no free-rolling one, so the rule does not run) roll with the train while the
+    grade goes 0 -> +3 % -> -3 % (:func:`_driven_axles_over_vertical_curves`). The batch
+    passes leave both out from 20.82 s to 74.70 s (one interior gap, 2695 samples) and the
+    accelerometer's bridge cannot follow the grade: 75.12 m max error, 75.10 m over at the
+    end (896.0 m). The wheels agree with each other and the train at every sample of the
+    gap and their midrange is reachable from its ends, so the bounds hold both readings:
+    each moves out by ``|apart|``, the bridge's distance over the wheels' band (``kept =
+    min(max(b, lo), hi)``), 195.37 m at the gap's last sample. Measured (reference): the
+    distance identical with the clause and without it (``Params.both_readings`` False);
+    without it the truth is outside the bounds on 892 of the 4000 samples (22.3 %, every
+    one below the lower bound, from 62.16 s); with it on none (0.089 m inside the upper
+    bound at the closest, at the log's start), the bounds 508.7 m wide at the end (117.98 m
+    without). The engine's batch result agrees with the reference, its bounds contain the
+    truth."""
+    log, true = _driven_axles_over_vertical_curves(2)
+    res, ref, without = _compare_without(engine, log, True, both_readings=False)
+    np.testing.assert_array_equal(ref.distance, without.distance)
+    # one interior gap; driven axles only, so not the agreeing wheels' but the clause's
+    assert len(ref.extra["gaps"]) == 1 and ref.extra["agreeing_gaps"] == []
+    assert ref.extra["both_readings_gaps"] == ref.extra["gaps"]
+    assert without.extra["both_readings_gaps"] == []
+    g0, g1 = ref.extra["gaps"][0]
+    assert g0 > 0 and g1 < true.size - 1
+    assert np.max(np.abs(ref.distance - true)) > 70.0
+    assert ref.extra["both_apart"][g1] == pytest.approx(195.37, abs=0.01)
+    # without the clause the truth leaves the bounds (below the lower one: the bridge is
+    # over); with it, never
+    outside = (without.lo > true) | (true > without.hi)
+    assert outside.mean() == pytest.approx(0.223, abs=0.001), outside.mean()
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+    assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
+    assert ref.hi[-1] - ref.lo[-1] == pytest.approx(508.7, abs=0.1)
