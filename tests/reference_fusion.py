@@ -1768,32 +1768,24 @@ def smoother(
             and not (start and end)
             else None
         )
-        if both is not None:
-            both_readings_gaps.append((g0, g1))
-            apart_k = 0.0
+        # (at most one of the two: both readings only where the rule does not run)
+        for band, gaps_of, apart_of in (
+            (both, both_readings_gaps, both_apart),
+            (wheels, agreeing_gaps, apart),
+        ):
+            if band is None:
+                continue
+            gaps_of.append((g0, g1))
+            kept, run = _kept_in_band(band, V, g0, T)
             for k in range(g0, g1 + 1):
-                lo, hi = both[k - g0]
-                b = max(0.0, V[k])  # the gap's formula above, clipped at 0
-                kept = min(max(b, lo), hi)  # the speed the rule would have taken
-                apart_k += T * (b - kept)
-                both_apart[k] = apart_k
-                open_[k] += abs(apart_k)
+                apart_of[k] = run[k - g0]
+                open_[k] += abs(run[k - g0])
             if not end:
-                C_add[kb] += abs(apart_k)
-        if wheels is not None:
-            agreeing_gaps.append((g0, g1))
-            apart_k = 0.0
-            for k in range(g0, g1 + 1):
-                lo, hi = wheels[k - g0]
-                b = max(0.0, V[k])  # the gap's formula above, clipped at 0
-                v_w = min(max(b, lo), hi)  # kept inside the agreeing wheels' band
-                apart_k += T * (b - v_w)
-                apart[k] = apart_k
-                open_[k] += abs(apart_k)
-                V[k] = v_w
-                band_lo[k], band_hi[k] = lo, hi
-            if not end:
-                C_add[kb] += abs(apart_k)
+                C_add[kb] += abs(run[-1])
+            if band is wheels:  # the rule's V: the formula kept inside the wheels' band
+                for k in range(g0, g1 + 1):
+                    V[k] = kept[k - g0]
+                    band_lo[k], band_hi[k] = wheels[k - g0]
         # the common tail of rule 6, sample by sample (end gaps already clipped above):
         # the wheel clamp where every axle slips or every axle slides (at a braking gap
         # only the slides one, then the lift to the fastest wheel capped by the chord; at
@@ -1940,6 +1932,25 @@ def smoother(
             "scale_ties": f1.extra["scale_ties"],
         },
     )
+
+
+def _kept_in_band(
+    band: list[tuple[float, float]], V: list[float], g0: int, T: float
+) -> tuple[list[float], list[float]]:
+    """Step 3 rule 6 (reading 30): over a gap from ``g0`` whose wheels' band is ``band``
+    (``lo(k), hi(k)`` per sample), the gap's formula clipped at 0, ``b(k) = max(0, V(k))``,
+    kept inside the band, ``min(max(b, lo), hi)``, and ``apart(k)``, the running sum of
+    ``T (b - kept)``."""
+    kept: list[float] = []
+    run: list[float] = []
+    apart_k = 0.0
+    for k, (lo, hi) in enumerate(band, start=g0):
+        b = max(0.0, V[k])  # the gap's formula above, clipped at 0
+        v_w = min(max(b, lo), hi)
+        apart_k += T * (b - v_w)
+        kept.append(v_w)
+        run.append(apart_k)
+    return kept, run
 
 
 def agreeing_band(
