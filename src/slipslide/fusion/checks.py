@@ -638,22 +638,21 @@ def still_warnings(
     max_speed_mps: float,
     sample_rate_hz: float,
     row_of: Callable[[int], int | None],
-    pulses_m: Sequence[float | None] | None = None,
+    pulses_m: Sequence[float | None],
 ) -> list[str]:
-    """The lines of :func:`stopped_counting`, :func:`paused_counting` and (given
-    ``pulses_m``) :func:`noisy_counting` for the axles ``names`` (the dead ones left out:
-    they never count), read by ``read(a, b)`` as those take it, whole-log and by chunks
-    alike."""
+    """The lines of :func:`stopped_counting`, :func:`paused_counting` and
+    :func:`noisy_counting` (``pulses_m`` its pulse distances) for the axles ``names``
+    (the dead ones left out: they never count), read by ``read(a, b)`` as those take it,
+    whole-log and by chunks alike."""
     if not names:
         return []
     stopped = stopped_counting(names, read, size, chunk_rows)
     shortest = pause_samples(max_speed_mps, sample_rate_hz)
     paused = paused_counting(names, read, size, chunk_rows, shortest)
-    lines = stopped_warnings(stopped, row_of) + paused_warnings(paused, row_of)
-    if pulses_m is not None:
-        noisy = noisy_counting(names, pulses_m, read, size, chunk_rows, sample_rate_hz)
-        lines += noisy_warnings(noisy)
-    return lines
+    noisy = noisy_counting(names, pulses_m, read, size, chunk_rows, sample_rate_hz)
+    return (
+        stopped_warnings(stopped, row_of) + paused_warnings(paused, row_of) + noisy_warnings(noisy)
+    )
 
 
 def stopped_warnings(
