@@ -166,6 +166,14 @@ def clamp(x: float, lo: float, hi: float) -> float:
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def stands(u: float, tr: Any, p: Any) -> bool:
+    """Step 2 rule 2: a wheel at ``u`` stands while the train rolls (``tr.rolls``, the
+    majority): locked, or its sensor dead; never a reference (rule 2b's ``R`` leaves it
+    out)."""
+    return u < p.standing_speed and tr.rolls
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def observe_axle(ax: Any, i: int, y: float, T: float) -> None:
     """Step 1 for axle ``i``: the observer step of ALGORITHM.md section 3
     (:func:`slipslide.engine.observer.observer_step`) on the axle's record."""
@@ -562,7 +570,7 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
                 and f_max_g <= ahead
                 and f_max_u - f_min_u <= f_min_gate
                 and f_within
-                and not (f_min_u < p.standing_speed and tr.rolls)
+                and not stands(f_min_u, tr, p)
             ):
                 P_pred = sum_free_all / n_free_all
                 tr.Ap = f_sum_g / n_free_all
@@ -587,7 +595,7 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
         r = ax[i]
         fast = abs(r.e) > r.gate
         # a wheel that stands while the train rolls is locked or its sensor dead
-        standing = r.u < p.standing_speed and tr.rolls
+        standing = stands(r.u, tr, p)
         # cross error against the other axles used at k-1 that may judge this one: a
         # driven axle never judges a free-rolling one
         if r.unpowered:
@@ -685,7 +693,7 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
     rolling = 0  # the axles of R
     for i in range(n):
         r = ax[i]
-        if r.u < p.standing_speed and tr.rolls:
+        if stands(r.u, tr, p):
             continue  # standing while the train rolls: never a reference
         rolling += 1
         min_e = min(min_e, r.e)
@@ -698,7 +706,7 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
         smallest = abs(ax[best].e)
         for i in range(n):
             r = ax[i]
-            if r.u < p.standing_speed and tr.rolls:
+            if stands(r.u, tr, p):
                 continue
             if abs(r.e) <= smallest + 1e-9:
                 best = i
@@ -709,7 +717,7 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
     V = ax[best].u if locked else 0.0
     for i in range(n):
         r = ax[i]
-        if r.u < p.standing_speed and tr.rolls:
+        if stands(r.u, tr, p):
             continue
         if min_e > 0.0:
             V = min(V, r.u)
@@ -829,14 +837,14 @@ def coast_step(tr: Any, ax: Any, p: Any, A_pred: float, P_pred: float) -> float:
         tr.o_c = abs(tr.P - tr.V)
         tr.a_c = tr.A
         tr.on_line = True
-    # every rolling wheel still on the speed and acceleration the train had then?
-    line = tr.v_c + tr.a_c * (tr.coast + p.T)
-    for i in range(ax.shape[0]):
-        r = ax[i]
-        if r.u < p.standing_speed and tr.rolls:
-            continue
-        if abs(r.u - line) > r.gate:
-            tr.on_line = False
+    # every rolling wheel still on the speed and acceleration the train had then? (read
+    # by the causal filter's relock alone)
+    if p.causal:
+        line = tr.v_c + tr.a_c * (tr.coast + p.T)
+        for i in range(ax.shape[0]):
+            r = ax[i]
+            if not stands(r.u, tr, p) and abs(r.u - line) > r.gate:
+                tr.on_line = False
     min_e = np.inf
     max_e = -np.inf
     min_u = np.inf
