@@ -1560,10 +1560,7 @@ class _Run:
                 self.settings.max_speed_mps,
                 self.scanned.sample_rate_hz,
                 self.scanned.row_of,
-                [
-                    None if a.is_speed else a.pulse_distance_m
-                    for a in (self.axles[self.names[i]] for i in live)
-                ],
+                [self.axles[self.names[i]] for i in live],
             ):
                 self.warnings.append(f"{file}: {line}")
             self.warnings.extend(f"{file}: {line}" for line in self._plausibility())

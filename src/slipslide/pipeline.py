@@ -1210,7 +1210,7 @@ def compensate_log(
             settings.max_speed_mps,
             log.sample_rate_hz,
             log.row_of,
-            [None if config.axles[n].is_speed else config.axles[n].pulse_distance_m for n in live],
+            [config.axles[n] for n in live],
         ):
             warnings.append(f"{log_file}: {line}")
         # the accelerometer's sign was checked before fusing (fuse_log)

@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 from slipslide.fusion.settings import DEAD_MOVE_M
 
 if TYPE_CHECKING:  # pragma: no cover (fusion.estimator calls this module before fusing)
+    from slipslide.axle import Axle
     from slipslide.fusion.estimator import FusionResult
 
 #: an axle's factor against the median axle off 1 by more than this: not creep, not wear
@@ -638,17 +639,18 @@ def still_warnings(
     max_speed_mps: float,
     sample_rate_hz: float,
     row_of: Callable[[int], int | None],
-    pulses_m: Sequence[float | None],
+    axles: Sequence[Axle],
 ) -> list[str]:
     """The lines of :func:`stopped_counting`, :func:`paused_counting` and
-    :func:`noisy_counting` (``pulses_m`` its pulse distances) for the axles ``names``
-    (the dead ones left out: they never count), read by ``read(a, b)`` as those take it,
-    whole-log and by chunks alike."""
+    :func:`noisy_counting` for the axles ``names`` (``axles``, in order; the dead ones
+    left out: they never count), read by ``read(a, b)`` as those take it, whole-log and
+    by chunks alike."""
     if not names:
         return []
     stopped = stopped_counting(names, read, size, chunk_rows)
     shortest = pause_samples(max_speed_mps, sample_rate_hz)
     paused = paused_counting(names, read, size, chunk_rows, shortest)
+    pulses_m = [None if a.is_speed else a.pulse_distance_m for a in axles]
     noisy = noisy_counting(names, pulses_m, read, size, chunk_rows, sample_rate_hz)
     return (
         stopped_warnings(stopped, row_of) + paused_warnings(paused, row_of) + noisy_warnings(noisy)
