@@ -1489,14 +1489,11 @@ def bridge_gaps(
         # wrong (a grade it has not learnt): the bounds hold both readings; with
         # free-rolling axles, and no further from the bridge than a grade explains, the
         # wheels are right
-        band = (p.has_accel and n >= 2 and not whole) and wheels_agree(
-            V, A, g0, g1, p, q_gate, bridge, at_start, at_end, False
-        )
-        agreeing = (
-            band
-            and p.has_free
-            and wheels_agree(V, A, g0, g1, p, q_gate, bridge, at_start, at_end, True)
-        )
+        band = False
+        near = False
+        if p.has_accel and n >= 2 and not whole:
+            band, near = wheels_agree(V, A, g0, g1, p, q_gate, bridge, at_start, at_end)
+        agreeing = band and near and p.has_free
         apart = 0.0  # the accelerometer's bridge less the wheels' so far, m
         for j in range(g0, g1 + 1):
             lo_u = V[j]  # the slowest and the fastest wheel (trusted_samples)
@@ -1575,15 +1572,15 @@ def wheels_agree(
     bridge: NDArray,
     at_start: bool,
     at_end: bool,
-    grade_test: bool,
-) -> bool:
+) -> tuple[bool, bool]:
     """Step 3, rule 6's agreeing wheels: at every sample of the gap ``g0 .. g1`` the
     slowest and the fastest wheel (``V``, ``A`` there, :func:`trusted_samples`) within
     ``tol`` of each other (``q_gate`` the smallest pulse term of the speed gates), their
     midrange a speed the train can reach from the trusted samples beside the gap (``V``
-    there) within its limits and ``accel_margin``, and (``grade_test``) no further from
-    the gap's ``bridge`` than ``grade_accel`` explains (a start gap ``at_start``, an end
-    gap ``at_end``: from their one end)."""
+    there) within its limits and ``accel_margin``; and whether they are also, at every
+    sample, no further from the gap's ``bridge`` than ``grade_accel`` explains (a start
+    gap ``at_start``, an end gap ``at_end``: from their one end). Returns both, the second
+    False where the first is."""
     N = V.size
     T = p.T
     ka = g0 - 1
@@ -1591,11 +1588,12 @@ def wheels_agree(
     L = (kb - ka) * T
     up = p.a_max + p.accel_margin
     down = p.d_max + p.accel_margin
+    near = True
     for j in range(g0, g1 + 1):
         mid = (V[j] + A[j]) / 2.0
         tol = p.speed_gate + p.speed_gate_ratio * V[j] + q_gate
         if A[j] - V[j] > tol:
-            return False
+            return False, False
         # a bias error moving within grade_accel leaves the bridge at most this far off
         tau = (j - ka) * T
         if at_start:
@@ -1604,17 +1602,14 @@ def wheels_agree(
             room = tau
         else:
             room = tau * (L - tau) / L
-        if grade_test and abs(mid - bridge[j - g0]) > tol + p.grade_accel * room:
-            return False
-        if g0 > 0:
-            tau = (j - ka) * T
-            if not V[ka] - tol - down * tau <= mid <= V[ka] + tol + up * tau:
-                return False
+        near = near and not abs(mid - bridge[j - g0]) > tol + p.grade_accel * room
+        if g0 > 0 and not V[ka] - tol - down * tau <= mid <= V[ka] + tol + up * tau:
+            return False, False
         if g1 < N - 1:
             rest = (kb - j) * T
             if not V[kb] - tol - up * rest <= mid <= V[kb] + tol + down * rest:
-                return False
-    return True
+                return False, False
+    return True, near
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
