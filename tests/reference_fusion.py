@@ -601,6 +601,23 @@ How this reference reads the places where docs/fusion.md leaves a choice
     ``Params.driven_passes_causal = False`` (not a setting of the spec) leaves the rule out,
     the passes on the smoother's settings and without the causal-only rules, as the spec
     read before 762b2b1.
+47. Step 3 rule 0b, free-rolling sensors that count spurious pulses (docs/fusion.md
+    072004e), in the smooth (batch) branch only, after rule 0 and over its live axles
+    (all of them counters here). ``m = max(5, round(1 / T))`` with Python's ``round``;
+    the blocks are ``k = 1 + b m .. (b + 1) m`` while ``(b + 1) m <= N - 1``. "Every one
+    of those axles has a mean increment above 1 pulse" is ``S_i / m > 1`` for every live
+    axle, powered or not; ``median_{j != i}`` runs over every other live axle, powered or
+    not (only the axle tested must be unpowered). The least-squares line is over the
+    block's sample index ``0 .. m-1`` (any offset of the index gives the same residuals).
+    The per-block ratios ``v_i / max(median_{j != i} v_j, 1e-3)`` and
+    ``q_i S_i / median_{j != i} (q_j S_j)`` are formed first and their medians taken
+    over the moving seconds. The thresholds are inclusive ("at least"), and so is "at
+    least 20" moving seconds. Rule 0's proviso "with at least one axle left" is read for
+    0b too: if every live axle were faulty, none is left out. The faulty axles are put
+    back with ``state = 1`` (the rule's ``slip``), ``used`` false, ``left_out`` true,
+    ``z_i = D``, raw ``q_i (n_i - n_i(0))`` and scale 1, and listed in
+    ``extra["faulty"]`` as rule 0's are in ``extra["dead"]`` (both keys present whenever
+    either rule left an axle out). The causal filter (``smooth=False``) has no such rule.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -739,6 +756,10 @@ class Params:
     #: does not run keeps its bounds as at any gap, as the spec read before d61f184), to
     #: show what reading 30's both readings mend
     both_readings: bool = True
+    #: not a setting of the spec: False leaves Step 3 rule 0b out (a free-rolling sensor
+    #: that counts spurious pulses stays in the batch fusion, as the spec read before
+    #: 072004e), to show what reading 47 mends
+    faulty_sensors: bool = True
 
 
 @dataclass
@@ -2176,20 +2197,31 @@ def fuse_reference(
         moves = [bool(np.any(n0[i] != 0)) for i in range(len(q))]
         furthest = max(q[i] * float(n0[i][-1]) for i in range(len(q)))
         dead = [i for i in range(len(q)) if not moves[i]] if furthest > 10.0 else []
-        if dead and len(dead) < len(q):
-            live = [i for i in range(len(q)) if i not in dead]
+        if not (dead and len(dead) < len(q)):
+            dead = []  # rule 0 leaves an axle out only with at least one axle left
+        live = [i for i in range(len(q)) if i not in dead]
+        # Step 3 rule 0b: over rule 0's live axles, an unpowered counter that counts
+        # pulses its wheel does not turn
+        faulty = faulty_axles(
+            [n0[i] for i in live], [q[i] for i in live], [powered[i] for i in live], T
+        )
+        faulty = [live[j] for j in faulty] if p.faulty_sensors else []
+        if len(faulty) == len(live):
+            faulty = []  # no axle would remain: none is left out
+        if dead or faulty:
+            kept = [i for i in live if i not in faulty]
             part = smoother(
-                y[live],
-                [q[i] for i in live],
-                [powered[i] for i in live],
+                y[kept],
+                [q[i] for i in kept],
+                [powered[i] for i in kept],
                 f,
                 a_max,
                 d_max,
                 T,
                 p,
-                braked=[braked[i] for i in live],
+                braked=[braked[i] for i in kept],
             )
-            return with_dead_axles(part, live, len(q))
+            return with_dead_axles(part, kept, len(q), faulty=faulty, raw=y)
         return smoother(y, q, powered, f, a_max, d_max, T, p, braked=braked)
     n_axles = len(q)
     d = np.zeros_like(y)
@@ -2201,15 +2233,29 @@ def fuse_reference(
     return causal_filter(d, v, a, y, q, powered, f, a_max, d_max, T, p, braked=braked, alone=True)
 
 
-def with_dead_axles(part: Output, live: list[int], n_axles: int) -> Output:
-    """Step 3 rule 0: the smoother's output over the live axles, the dead ones put back:
-    state 2 and unused everywhere, their distance the train's (scale 1), raw distance 0."""
+def with_dead_axles(
+    part: Output,
+    live: list[int],
+    n_axles: int,
+    faulty: list[int] | None = None,
+    raw: np.ndarray | None = None,
+) -> Output:
+    """Step 3 rules 0 and 0b: the smoother's output over the axles it ran on (``live``),
+    the others put back, unused everywhere and their distance the train's (scale 1): rule
+    0's dead ones with state 2 and raw distance 0, rule 0b's ``faulty`` ones with state 1
+    and their own counted distance ``raw[i]`` (``y_i - y_i(0)``)."""
     n = part.distance.size
+    faulty = [] if faulty is None else list(faulty)
 
-    def rows(have: np.ndarray, fill, dtype) -> np.ndarray:
+    def rows(have: np.ndarray, fill, dtype, faulty_fill=None) -> np.ndarray:
         full = np.empty((n_axles, n), dtype=dtype)
         for i in range(n_axles):
-            full[i] = have[live.index(i)] if i in live else fill
+            if i in live:
+                full[i] = have[live.index(i)]
+            elif i in faulty:
+                full[i] = fill if faulty_fill is None else faulty_fill(i)
+            else:
+                full[i] = fill
         return full
 
     scales = np.ones(n_axles)
@@ -2221,14 +2267,75 @@ def with_dead_axles(part: Output, live: list[int], n_axles: int) -> Output:
         accel=part.accel,
         lo=part.lo,
         hi=part.hi,
-        state=rows(part.state, 2, np.int8),
+        state=rows(part.state, SLIDE, np.int8, lambda i: SLIP),
         used=rows(part.used, False, bool),
         axle_distance=rows(part.axle_distance, part.distance, np.float64),
-        axle_distance_raw=rows(part.axle_distance_raw, 0.0, np.float64),
+        axle_distance_raw=rows(part.axle_distance_raw, 0.0, np.float64, lambda i: raw[i]),
         scales=scales,
         left_out=rows(part.left_out, True, bool),  # its distance is the train's
-        extra={**part.extra, "dead": [i for i in range(n_axles) if i not in live]},
+        extra={
+            **part.extra,
+            "dead": [i for i in range(n_axles) if i not in live and i not in faulty],
+            "faulty": sorted(faulty),
+        },
     )
+
+
+def faulty_axles(counts: list[np.ndarray], q: list[float], powered: list[bool], T: float):
+    """Step 3 rule 0b on counter axles (counts counted from 0, pulse distances ``q``):
+    the indices of the unpowered axles whose jitter ratio is at least 2, own jitter at
+    least 0.25 pulse^2 and over-read at least 0.01 over at least 20 moving seconds (none
+    with fewer than two axles). Written out sample by sample, as the spec reads."""
+    n_axles = len(counts)
+    if n_axles < 2:
+        return []
+    m = max(5, round(1 / T))
+    N = len(counts[0])
+    # the increments dn_i(k) = n_i(k) - n_i(k-1), k = 1 .. N-1
+    increments = []
+    for i in range(n_axles):
+        c = [int(x) for x in counts[i]]
+        increments.append([c[k] - c[k - 1] for k in range(1, N)])
+    # whole blocks of m (the first k = 1 .. m), the last partial block dropped
+    n_blocks = (N - 1) // m
+    jitters = []  # per moving second: [v_i for each axle]
+    sums = []  # per moving second: [S_i for each axle]
+    for b in range(n_blocks):
+        blocks = [increments[i][b * m : (b + 1) * m] for i in range(n_axles)]
+        S = [float(sum(block)) for block in blocks]
+        if not all(S[i] / m > 1.0 for i in range(n_axles)):
+            continue  # not a moving second: some axle's mean increment is 1 pulse or less
+        v = []
+        for block in blocks:
+            # the least-squares straight line dn ~ c0 + c1 x over x = 0 .. m-1
+            xs = [float(x) for x in range(m)]
+            x_mean = sum(xs) / m
+            y_mean = sum(block) / m
+            sxx = sum((x - x_mean) ** 2 for x in xs)
+            sxy = sum((x - x_mean) * (yv - y_mean) for x, yv in zip(xs, block, strict=True))
+            c1 = sxy / sxx
+            c0 = y_mean - c1 * x_mean
+            residuals = [yv - (c0 + c1 * x) for x, yv in zip(xs, block, strict=True)]
+            v.append(sum(r * r for r in residuals) / (m - 2))
+        jitters.append(v)
+        sums.append(S)
+    if len(jitters) < 20:
+        return []  # fewer than 20 moving seconds
+    out = []
+    for i in range(n_axles):
+        if powered[i]:
+            continue  # the rule is for unpowered axles
+        ratios, own, over = [], [], []
+        for v, S in zip(jitters, sums, strict=True):
+            others_v = median([v[j] for j in range(n_axles) if j != i])
+            ratios.append(v[i] / max(others_v, 1e-3))
+            own.append(v[i])
+            others_d = median([q[j] * S[j] for j in range(n_axles) if j != i])
+            over.append(q[i] * S[i] / others_d)
+        ratio, jitter, over_read = median(ratios), median(own), median(over) - 1.0
+        if ratio >= 2.0 and jitter >= 0.25 and over_read >= 0.01:
+            out.append(i)
+    return out
 
 
 def dead_axles(counts: list[np.ndarray], D: np.ndarray) -> list[int]:

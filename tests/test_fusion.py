@@ -947,22 +947,49 @@ def test_an_axle_that_pauses_mid_run_is_warned_of_in_both_paths(tmp_path: Path) 
     assert not _said_both_ways(tmp_path, t, a, b, "counts nothing")
 
 
-def test_an_axle_that_counts_spurious_pulses_is_warned_of_in_both_paths(tmp_path: Path) -> None:
+def test_a_free_rolling_axle_that_counts_spurious_pulses_is_left_out_and_warned_of(
+    tmp_path: Path,
+) -> None:
     """The fourth generator's log 17: the only free-rolling sensor counted 20 spurious pulses
     a second while the train moved, the fusion followed it (186 m over 8.7 km) and nothing
     warned. Its count jitters about each second's trend by far more than counting gives
-    (about 1/6 pulse^2): a line names it, the same by chunks. The same sensor without them,
-    and a driven wheel that slips for 8 s, get none."""
+    (about 1/6 pulse^2), and it counts more than the driven wheel, which a free-rolling
+    wheel cannot: the batch fusion leaves it out (docs/fusion.md Step 3 rule 0b), names it
+    faulty, and one line says so; the chunked path leaves such a log to the whole-log path.
+    The same sensor without them, and a driven wheel that slips for 8 s, get no line."""
+    from slipslide.chunked import NotChunkable, compensate_chunked
+    from slipslide.pipeline import compensate_log
+
     rate = 50.0
     v, x = motion(rate)
     t = np.arange(v.size) / rate
     a, b = counts(x, FREE), counts(x, DRIVEN)
     rng = np.random.default_rng(3)
     noisy = a + np.cumsum(rng.poisson(20.0 / rate, v.size) * (v > 1.0))
-    whole = _said_both_ways(tmp_path, t, noisy, b, "pulse jitter")
-    assert len(whole) == 1 and "axle 'a' counts with " in whole[0], whole
-    ratio = float(whole[0].split("counts with ")[1].split("x")[0])
-    assert ratio > 2.5, whole[0]
+    log, axles = tmp_path / "log.csv", tmp_path / "axles.toml"
+    write_csv(log, {"time_s": t, "a": noisy, "b": b})
+    axles.write_text(
+        f"sample_rate_hz = {rate:g}\n[axles.a]\ncircumference_m = 3.0188\n"
+        "powered = false\n[axles.b]\ncircumference_m = 2.9714\npowered = true\n"
+    )
+    res = compensate_log(log, axles)
+    lines = [w for w in res.warnings if "pulse jitter" in w]
+    assert len(lines) == 1 and "axle 'a' counts with " in lines[0], lines
+    ratio = float(lines[0].split("counts with ")[1].split("x")[0])
+    assert ratio > 2.5, lines[0]
+    assert "% more than the other axles" in lines[0] and "left out of the fusion" in lines[0]
+    train = res.train
+    assert train is not None and train.faulty == ["a"] and not train.dead
+    assert not train.used["a"].any() and (train.state["a"] == 1).all()
+    assert np.array_equal(
+        train.axle_distance_raw_m["a"], (noisy - noisy[0]) * FREE.pulse_distance_m
+    )
+    over = train.axle_distance_raw_m["a"][-1] - x[-1]
+    assert over > 20.0, over  # what following it cost
+    assert np.max(np.abs(train.distance_m - x)) < 0.5
+    with pytest.raises(NotChunkable, match="spurious"):
+        compensate_chunked(log, axles, tmp_path / "o.csv", chunk_rows=700)
+    assert not (tmp_path / "o.csv").exists()
     assert not _said_both_ways(tmp_path, t, a, b, "pulse jitter")
     slipping = counts(wheel_distance(v + bump(t, 40.0, 8.0, 1.0), rate), DRIVEN)
     assert not _said_both_ways(tmp_path, t, a, slipping, "pulse jitter")

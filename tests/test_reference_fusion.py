@@ -28,6 +28,7 @@ from reference_fusion import (
     Params,
     causal_filter,
     dead_axles,
+    faulty_axles,
     fuse_reference,
     intervals,
     model,
@@ -625,6 +626,189 @@ def test_a_braking_gap_is_not_bridged_below_its_fastest_wheel_and_the_chord() ->
     assert np.all(spec.lo <= true) and np.all(true <= spec.hi)
 
 
+#: rest, 1.0 m/s^2 to 10 m/s, 30 s at 10 m/s, brake at 1.0 m/s^2 to rest, rest (55 s)
+LONG_TRIP = [(2.0, 0.0), (10.0, 1.0), (30.0, 0.0), (10.0, -1.0), (3.0, 0.0)]
+#: a free-rolling axle, then two driven ones (Step 3 rule 0b's logs)
+FREE_AND_DRIVEN = [UNPOWERED, POWERED_1, POWERED_2]
+
+
+def _a_sensor_miscounts(
+    fault: str = "spurious",
+    axle: int = 0,
+    rate: float = 50.0,
+    seconds: float | None = None,
+    seed: int = 17,
+) -> tuple[Log, np.ndarray]:
+    """Step 3 rule 0b's logs: a free-rolling axle (a0) and two driven ones (a1, a2), every
+    wheel on the train's speed, 16-bit counters, no accelerometer. Over ``LONG_TRIP`` from
+    rest, or with ``seconds`` a log of that length at a steady 10 m/s from its first
+    sample. Axle ``axle``'s sensor then miscounts (a seeded rng): ``fault = "spurious"``
+    counts Poisson 20 extra pulses a second wherever the train moves above 1 m/s (10 m/s:
+    1 m/s, 10 % over); ``"drops"`` loses each pulse with probability 0.1 above 6 m/s (it
+    jitters too, but reads less); ``"none"`` counts right. Returns the log (the engine's
+    form) and the true distance."""
+    if seconds is None:
+        speed = speed_profile(LONG_TRIP, rate=rate)
+    else:
+        speed = np.full(round(seconds * rate) + 1, 10.0)
+    log = _wheels_log([speed] * 3, FREE_AND_DRIVEN, rate, None)
+    rng = np.random.default_rng(seed)
+    name = f"a{axle}"
+    counts = log["counts"][name]
+    steps = np.diff(counts, prepend=counts[0])
+    if fault == "spurious":
+        steps = steps + np.where(speed > 1.0, rng.poisson(20.0 / rate, speed.size), 0)
+    elif fault == "drops":
+        steps = np.where(speed > 6.0, rng.binomial(steps, 0.9), steps)
+    elif fault != "none":
+        raise ValueError(fault)
+    log["counts"][name] = counts[0] + np.cumsum(steps)
+    return log, distance(speed, rate)
+
+
+def _reference_of(log: Log, names: list[str] | None = None, params: Params = Params()):  # noqa: B008
+    """The batch reference on ``log``'s axles ``names`` (all of them by default), from
+    the log's own numbers (Part 1: no engine)."""
+    names = list(log["axles"]) if names is None else names
+    specs = [log["axles"][name] for name in names]
+    return reference_once(
+        [log["counts"][name] for name in names],
+        [c / ppr for c, ppr, *_ in specs],
+        [bool(pw) for _, _, _, pw, _ in specs],
+        log["rate"],
+        log["accel"],
+        log["a_max"],
+        log["d_max"],
+        params,
+        True,
+        braked=[bool(br) for *_, br in specs],
+    )
+
+
+def test_a_free_rolling_sensor_counting_spurious_pulses_is_left_out():
+    """docs/fusion.md Step 3 rule 0b (072004e, reference reading 47): over 55 s at 50 Hz
+    (10 m/s for 30 s), the only free-rolling axle a0 counts Poisson 20 spurious pulses a
+    second while the train moves, beside two sound driven axles. Over its 44 moving
+    seconds it jitters (median 0.42 pulse^2, 7.2 times the others', whose regular pulses
+    jitter 0.03-0.06) and reads 10.4 % over: it is faulty, left out as a dead
+    axle is and put back slipping and unused everywhere, its distance the train's and its
+    raw distance its own count, one slip interval over the whole log. The distance is the
+    one of the log without a0 (to 1e-9), within 2 pulses of the truth (measured: 0.021 m
+    at most, 400.00 m for 400.00 m); without the rule (``Params.faulty_sensors`` False)
+    a0 is used on 6.7 % of the log and the distance ends 6.31 m over."""
+    log, true = _a_sensor_miscounts("spurious")
+    ref = _reference_of(log)
+    alone = _reference_of(log, ["a1", "a2"])
+    without = _reference_of(log, params=Params(faulty_sensors=False))
+    n = true.size
+    assert ref.extra["faulty"] == [0] and ref.extra["dead"] == []
+    assert alone.extra.get("faulty", []) == []
+    # put back: unused, slipping and left out everywhere, the train's distance, scale 1
+    assert not ref.used[0].any() and np.all(ref.state[0] == SLIP) and ref.left_out[0].all()
+    np.testing.assert_array_equal(ref.axle_distance[0], ref.distance)
+    assert ref.scales[0] == 1.0
+    c, ppr, *_ = log["axles"]["a0"]
+    counts = log["counts"]["a0"]
+    own = c / ppr * (counts - counts[0]).astype(np.float64)
+    np.testing.assert_allclose(ref.axle_distance_raw[0], own, rtol=0, atol=1e-9)
+    assert own[-1] > 1.05 * true[-1]  # it did over-read
+    correction = ref.distance[-1] - own[-1]
+    got = intervals(ref.state[0], ref.left_out[0], ref.axle_distance[0], ref.axle_distance_raw[0])
+    assert len(got) == 1 and got[0][:3] == (0, n - 1, "slip")
+    assert got[0][3] == pytest.approx(correction, abs=1e-9)
+    # rules 1-10 on the others as if a0 were not in the file
+    for field_ in ("distance", "speed", "accel", "lo", "hi"):
+        np.testing.assert_allclose(
+            getattr(ref, field_), getattr(alone, field_), rtol=0, atol=1e-9, err_msg=field_
+        )
+    for mine, theirs in ((1, 0), (2, 1)):
+        np.testing.assert_array_equal(ref.state[mine], alone.state[theirs])
+        np.testing.assert_array_equal(ref.used[mine], alone.used[theirs])
+        np.testing.assert_allclose(
+            ref.axle_distance[mine], alone.axle_distance[theirs], rtol=0, atol=1e-9
+        )
+        assert ref.scales[mine] == alone.scales[theirs]
+    pulse = max(c / ppr for c, ppr, _ in FREE_AND_DRIVEN)
+    error = np.max(np.abs(ref.distance - true))
+    assert error < 2 * pulse, error
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+    # without the rule the spurious pulses reach the distance
+    assert without.extra.get("faulty", []) == []
+    error_without = abs(without.distance[-1] - true[-1])
+    assert error_without > 10 * error, (error, error_without)
+
+
+def _blocks(pattern: list[int], blocks: int) -> np.ndarray:
+    """Counts (from 0) whose increments repeat ``pattern`` ``blocks`` times."""
+    return np.concatenate([[0], np.cumsum(np.tile(pattern, blocks))]).astype(np.int64)
+
+
+@pytest.mark.parametrize(
+    ("patterns", "powered", "blocks", "faulty"),
+    [
+        ([[2, 3, 2, 3, 2], [2] * 5, [2] * 5], [False, True, True], 20, [0]),
+        ([[2, 2, 3, 2, 2], [2] * 5, [2] * 5], [False, False, True], 20, [0]),
+        ([[2, 3, 2, 3, 2], [2] * 5], [False, True], 20, [0]),
+        ([[2, 3, 2, 3, 2], [2] * 5, [2] * 5], [True, True, True], 20, []),
+        ([[2, 3, 2, 3, 2], [2] * 5, [2] * 5], [False, True, True], 19, []),
+        ([[1, 2, 3, 4, 5], [2] * 5, [2] * 5], [False, True, True], 20, []),
+        ([[2, 3, 2, 3, 2], [1] * 5, [2] * 5], [False, True, True], 20, []),
+        ([[2, 3, 2, 3, 2]], [False], 20, []),
+    ],
+    ids=[
+        "jitters-and-over-reads",
+        "one-spike-a-second",
+        "two-axles-are-enough",
+        "powered",
+        "19-moving-seconds",
+        "a-ramp-is-no-jitter",
+        "a-mean-of-1-pulse-is-not-moving",
+        "one-axle",
+    ],
+)
+def test_the_spurious_pulse_statistic_by_hand(patterns, powered, blocks, faulty):
+    """Rule 0b's statistic on increments worked out by hand, at 5 Hz (``m = 5``), every
+    block the same. Against sound axles counting 2 pulses a sample (jitter 0, so the ratio
+    takes the floor 1e-3): ``2 3 2 3 2`` has a flat line at 2.4, residuals -0.4, 0.6,
+    -0.4, 0.6, -0.4, jitter 1.2 / 3 = 0.4 pulse^2 and reads 12 / 10 - 1 = 20 % over;
+    ``2 2 3 2 2`` 0.8 / 3 = 0.267 pulse^2, 10 % over; the ramp ``1 .. 5`` lies on its line
+    (jitter 0) however much it over-reads; a sound axle at exactly 1 pulse a sample makes
+    no block a moving second (the mean must be above 1)."""
+    counts = [_blocks(pattern, blocks) for pattern in patterns]
+    q = [0.05] * len(counts)
+    assert faulty_axles(counts, q, powered, 0.2) == faulty
+
+
+@pytest.mark.parametrize(
+    ("fault", "axle"),
+    [("none", 0), ("drops", 0), ("spurious", 1)],
+    ids=["sound", "free-axle-drops-pulses", "driven-axle-counts-spurious-pulses"],
+)
+def test_sensors_that_read_less_or_drive_are_not_faulty(fault, axle):
+    """Rule 0b's controls on the same trip: nothing faulty when every sensor counts right;
+    a free-rolling sensor that drops pulses jitters as well but reads less (the rule needs
+    an over-read of 1 %); a driven axle with the spurious pulses is no free-rolling one
+    (the rule is for unpowered axles). Nothing is left out by the rule."""
+    log, _ = _a_sensor_miscounts(fault, axle=axle)
+    ref = _reference_of(log)
+    assert ref.extra.get("faulty", []) == []
+    if fault == "drops":
+        counts = log["counts"]["a0"]
+        assert counts[-1] - counts[0] < 0.97 * (log["counts"]["a1"][-1] - log["counts"]["a1"][0])
+
+
+@pytest.mark.parametrize(("seconds", "faulty"), [(19.0, []), (20.0, [0])], ids=["19-s", "20-s"])
+def test_the_rule_needs_twenty_moving_seconds(seconds, faulty):
+    """Rule 0b needs at least 20 moving seconds: at a steady 10 m/s from the first sample
+    (every whole block a moving second), with the spurious pulses on the free-rolling axle,
+    a log of 19 s (N - 1 = 950 increments: 19 blocks of 50) finds nothing, one of 20 s (20
+    blocks) the faulty axle."""
+    log, _ = _a_sensor_miscounts("spurious", seconds=seconds)
+    assert log["counts"]["a0"].size - 1 == round(seconds * 50)
+    ref = _reference_of(log)
+    assert ref.extra.get("faulty", []) == faulty
+
+
 # ---------------------------------------------------------------------------------------
 # Part 2: the compiled engine agrees with the reference (batch smoother and causal filter)
 # ---------------------------------------------------------------------------------------
@@ -923,6 +1107,10 @@ def differences(res, ref: Output, names: list[str]) -> list[str]:
     dead = [names[i] for i in sorted(found)]
     if list(res.dead) != dead:
         out.append(f"dead: engine {list(res.dead)}, reference {dead}")
+    # rules 0b and 10: the faulty sensors (an engine without the field names none)
+    faulty = [names[i] for i in ref.extra.get("faulty", [])]
+    if list(getattr(res, "faulty", [])) != faulty:
+        out.append(f"faulty: engine {list(getattr(res, 'faulty', []))}, reference {faulty}")
     return out
 
 
@@ -3395,17 +3583,24 @@ def test_one_chattering_sensor_of_three_is_one_wheel_that_rolls_not_a_rolling_tr
     stop, a0 and a2 are left out over the whole log (a1 used on 96 % of it) and the
     distance ends 233.1 m causal (233.2 m with the accelerometer), 235.3 m smoothed;
     smoothed with the accelerometer every axle is left out over the whole log, 337.2 m.
-    The truth is then outside the bounds on 94.9-99.9 % of the samples. The engine (fuse,
-    causal and smoothed, and TrainOdometer) agrees with the reference."""
+    The truth is then outside the bounds on 94.9-99.9 % of the samples. Batch, Step 3
+    rule 0b (reference reading 47) finds a1 faulty as well (27 moving seconds: jitter ratio
+    2.32, own jitter 0.43 pulse^2, 39 % over) and leaves it out of the file: the same
+    outputs, a1 named faulty. The engine (fuse, causal and smoothed, and TrainOdometer)
+    agrees with the reference."""
     log, true = _shunting_with_a_chattering_sensor(accel)
     rate = log["rate"]
-    res, ref, without = _compare_without(engine, log, smooth=smooth, majorities=False)
+    # (rule 0b off too: it would leave a1 out of the smoothed counterfactual)
+    res, ref, without = _compare_without(
+        engine, log, smooth=smooth, majorities=False, faulty_sensors=False
+    )
     stops = [slice(round((23 * j + 2) * rate), round((23 * j + 7) * rate)) for j in range(4)]
     # with the majorities: the train stands at every stop, a0 is used throughout, a1 never
     for stop in stops:
         assert np.max(ref.speed[stop]) < 0.05
         assert np.max(res.speed_mps[stop]) < 0.05
     assert ref.used[0].all() and not ref.used[1, 1:].any()
+    assert ref.extra.get("faulty", []) == ([1] if smooth else [])
     error = np.max(np.abs(ref.distance - true))
     assert error < 0.1, error
     assert np.max(np.abs(res.distance_m - true)) < 0.1
@@ -3556,3 +3751,21 @@ def test_driven_wheels_that_agree_keep_both_readings_in_the_bounds(engine: Modul
     assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
     assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
     assert ref.hi[-1] - ref.lo[-1] == pytest.approx(508.7, abs=0.1)
+
+
+@pytest.mark.parametrize(
+    ("fault", "faulty"), [("spurious", ["a0"]), ("none", [])], ids=["spurious", "sound"]
+)
+def test_the_engine_agrees_on_a_free_rolling_sensor_counting_spurious_pulses(
+    engine: ModuleType, fault: str, faulty: list[str]
+) -> None:
+    """docs/fusion.md Step 3 rule 0b (reference reading 47): the log of
+    ``test_a_free_rolling_sensor_counting_spurious_pulses_is_left_out`` (the only
+    free-rolling sensor, a0, counting 20 spurious pulses a second) and its control without
+    them. The engine's batch result agrees with the reference in every output and names
+    the faulty axle (``FusionResult.faulty``, beside ``dead``); none in the control."""
+    log, true = _a_sensor_miscounts(fault)
+    res, _ = _compare(engine, log, smooth=True)
+    assert list(res.faulty) == faulty
+    assert list(res.dead) == []
+    assert np.max(np.abs(res.distance_m - true)) < 0.2

@@ -1086,6 +1086,8 @@ class _Run:
         return float(self.scanned.time(k, k + 1)[0])
 
     def all_segments(self) -> None:
+        if self.fused:
+            self._check_sensors()
         if self.fused and self.accel_sign is not None:
             self._check_accelerometer()
         for j, seg in enumerate(self.scanned.segments):
@@ -1116,6 +1118,33 @@ class _Run:
             for n, a in self.axles.items()
         ]
         return un, spikes
+
+    def _check_sensors(self) -> None:
+        """Docs/fusion.md Step 3 rule 0b before fusing, over each segment's unwrapped
+        counts (kept for its turn): a free-rolling sensor that counts spurious pulses is
+        left out of the batch fusion, which the whole-log path does (the passes by chunks
+        take every axle), so such a log raises :class:`NotChunkable`."""
+        from slipslide.fusion.checks import spurious_free
+
+        cols = [i for i, n in enumerate(self.names) if not self.axles[n].is_speed]
+        axles = [self.axles[self.names[i]] for i in cols]
+        if len(cols) < 2 or not any(a.powered is False for a in axles):
+            return
+        q = np.array([a.pulse_distance_m for a in axles])
+        at = [self.column[self.names[i]] for i in cols]  # their columns of the counters
+        for j, seg in enumerate(self.scanned.segments):
+            if j not in self.unwrapped:
+                self.unwrapped[j] = self._unwrap(j, seg)
+            un = self.unwrapped[j][0]
+
+            def counted(a: int, b: int, un: ChunkStore = un) -> NDArray[np.float64]:
+                return np.ascontiguousarray((un.read("n", a, b)[:, at] * q).T)
+
+            size = seg.stop - seg.start
+            names = [self.names[i] for i in cols]
+            rate = self.scanned.sample_rate_hz
+            if spurious_free(names, axles, counted, size, self.chunk_rows, rate):
+                raise NotChunkable("a free-rolling sensor that counts spurious pulses")
 
     def _check_accelerometer(self) -> None:
         """The accelerometer's sign before fusing, as :func:`slipslide.pipeline.fuse_log`

@@ -683,7 +683,12 @@ def fuse_log(
                     offsets[-1],
                     end,
                     config.axles,
-                    {n: pulses[n][j - 1] for n in pulses},
+                    # (not an axle left out as counting spurious pulses on either side)
+                    {
+                        n: pulses[n][j - 1]
+                        for n in pulses
+                        if n not in part.faulty and n not in parts[-1].faulty
+                    },
                     part.scales,
                     [parts[0].scales[n] for n in names],
                     float(part.speed_mps[0]),
@@ -803,6 +808,7 @@ def _join_parts(parts: list[FusionResult], offsets: list[FusedOffsets]) -> Fusio
         axle_distance_raw_m={n: cat_axle("axle_distance_raw_m", n, raw_offsets[n]) for n in names},
         intervals=intervals,
         dead=sorted(set().union(*[set(p.dead) for p in parts])),
+        faulty=sorted(set().union(*[set(p.faulty) for p in parts])),
     )
 
 
@@ -1211,6 +1217,7 @@ def compensate_log(
             log.sample_rate_hz,
             log.row_of,
             [config.axles[n] for n in live],
+            train.faulty,
         ):
             warnings.append(f"{log_file}: {line}")
         # the accelerometer's sign was checked before fusing (fuse_log)

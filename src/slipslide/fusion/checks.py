@@ -15,7 +15,7 @@ accelerometer costs more than none.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -61,6 +61,12 @@ NOISY_RATIO = 2.0
 NOISY_PULSES2 = 0.25
 #: the seconds of such counting the jitter check needs
 NOISY_MIN_S = 20
+#: a free-rolling axle flagged by the jitter check that counts this much more than the
+#: other axles (the median over the same seconds of its count over theirs, less 1) counts
+#: pulses its wheel does not turn: the batch fusion leaves it out (docs/fusion.md Step 3
+#: rule 0b). A free-rolling wheel creeps 0.1-0.3 % at most, and the declared
+#: circumferences are within about 0.3 %; the fourth generator's spurious sources 1.5-52 %
+OVER_READ = 0.01
 #: samples the checks of a whole result read at a time (bounded memory): the chunked
 #: path's default chunk (:data:`slipslide.io.memory.DEFAULT_CHUNK_ROWS`), so by default
 #: both paths merge the sign check's correlation over the same chunks, to the same bits
@@ -557,17 +563,19 @@ def noisy_counting(
     size: int,
     chunk_rows: int,
     sample_rate_hz: float,
-) -> list[tuple[str, float, float, int]]:
+) -> list[tuple[str, float, float, int, float]]:
     """The counter axles whose count jitters well beyond what counting gives (spurious
     pulses from interference or a loose sensor, pulses dropped above a sensor's
-    bandwidth): each as ``(name, ratio, pulses2, seconds)``.
+    bandwidth): each as ``(name, ratio, pulses2, seconds, over)``.
 
     Over each second (``round(sample_rate_hz)`` samples, at least 5) in which every
     counter axle counts more than one pulse a sample, each axle's count increments (in
     its pulses, ``pulses_m`` each; None: a speed channel, not looked at) less their
     straight line over the second have a variance; ``ratio`` is the median over those
     seconds of an axle's variance over the median of the other axles' (at least two
-    counter axles), ``pulses2`` the median of its own, ``seconds`` how many there were.
+    counter axles), ``pulses2`` the median of its own, ``seconds`` how many there were,
+    ``over`` the median of its counted distance over the median of the other axles' in
+    each second, less 1 (spurious pulses read more, dropped ones less).
     Reported where ``ratio >= NOISY_RATIO``, ``pulses2 >= NOISY_PULSES2`` and ``seconds >=
     NOISY_MIN_S``. A slip, a slide or a flat spot moves a wheel's count for some seconds
     only, and counting alone gives about 1/6 pulse^2 whatever the speed. ``read(a, b)`` as
@@ -582,6 +590,7 @@ def noisy_counting(
     x = np.arange(m) - (m - 1) / 2.0
     xx = float(x @ x)
     var_blocks: list[NDArray[np.float64]] = []
+    sum_blocks: list[NDArray[np.float64]] = []
     carry = np.empty((len(counters), 0))
     last: NDArray[np.float64] | None = None
     for a in range(0, size, chunk_rows):
@@ -603,9 +612,11 @@ def noisy_counting(
         moving = (mean > 1.0).all(axis=0)
         if moving.any():
             var_blocks.append(var[:, moving])
+            sum_blocks.append(blocks.sum(axis=2)[:, moving] * q)
     if not var_blocks:
         return []
     var = np.concatenate(var_blocks, axis=1)
+    counted = np.concatenate(sum_blocks, axis=1)
     seconds = var.shape[1]
     if seconds < NOISY_MIN_S:
         return []
@@ -615,20 +626,67 @@ def noisy_counting(
         ratio = float(np.median(var[j] / np.maximum(np.median(others, axis=0), 1e-3)))
         own = float(np.median(var[j]))
         if ratio >= NOISY_RATIO and own >= NOISY_PULSES2:
-            out.append((names[i], ratio, own, seconds))
+            rest = np.median(np.delete(counted, j, axis=0), axis=0)
+            over = float(np.median(counted[j] / rest)) - 1.0
+            out.append((names[i], ratio, own, seconds, over))
     return out
 
 
-def noisy_warnings(found: list[tuple[str, float, float, int]]) -> list[str]:
-    """One line for each of :func:`noisy_counting`'s axles."""
-    return [
-        f"axle '{name}' counts with {ratio:.1f}x the pulse jitter of the other axles "
-        f"({pulses2:.2f} pulse^2 about each second's trend, where counting alone gives "
-        f"about 0.17; the median over {seconds} s while every axle counts): spurious or "
-        "dropped pulses (interference, a loose sensor)? Its distance may be off, and the "
-        "fused one with it where it is the reference"
-        for name, ratio, pulses2, seconds in found
-    ]
+def spurious_free(
+    names: Sequence[str],
+    axles: Sequence[Axle],
+    read: Callable[[int, int], NDArray[np.float64]],
+    size: int,
+    chunk_rows: int,
+    sample_rate_hz: float,
+) -> list[str]:
+    """Docs/fusion.md Step 3 rule 0b: the free-rolling counter axles among ``names``
+    (``axles`` in order; speed channels are not looked at) that :func:`noisy_counting`
+    flags and that read at least :data:`OVER_READ` more than the other counter axles:
+    spurious pulses, left out of the batch fusion. ``read(a, b)``: the counted distances
+    of ``names`` over samples ``[a, b)`` (axles x samples, from the part's first sample),
+    read ``chunk_rows`` at a time.
+    """
+    if not any(a.powered is False and not a.is_speed for a in axles):
+        return []
+    pulses_m = [None if a.is_speed else a.pulse_distance_m for a in axles]
+    found = noisy_counting(names, pulses_m, read, size, chunk_rows, sample_rate_hz)
+    free = {n for n, a in zip(names, axles, strict=True) if a.powered is False}
+    return [name for name, _, _, _, over in found if name in free and over >= OVER_READ]
+
+
+def noisy_warnings(
+    found: list[tuple[str, float, float, int, float]], faulty: Collection[str] = ()
+) -> list[str]:
+    """One line for each of :func:`noisy_counting`'s axles; for those the batch fusion
+    left out (``faulty``, docs/fusion.md Step 3 rule 0b) the line says so, and one names
+    each of ``faulty`` that the whole log's check did not flag (it is decided part by
+    part)."""
+    lines = []
+    for name, ratio, pulses2, seconds, over in found:
+        line = (
+            f"axle '{name}' counts with {ratio:.1f}x the pulse jitter of the other axles "
+            f"({pulses2:.2f} pulse^2 about each second's trend, where counting alone gives "
+            f"about 0.17; the median over {seconds} s while every axle counts): spurious or "
+            "dropped pulses (interference, a loose sensor)? "
+        )
+        if name in faulty:
+            line += (
+                f"It counts {100 * over:.1f} % more than the other axles, which a "
+                "free-rolling wheel cannot: left out of the fusion"
+            )
+        else:
+            line += "Its distance may be off, and the fused one with it where it is the reference"
+        lines.append(line)
+    flagged = {f[0] for f in found}
+    for name in faulty:
+        if name not in flagged:
+            lines.append(
+                f"axle '{name}' counts spurious pulses in part of the log (more pulse jitter "
+                "than the other axles, and more counts, than a free-rolling wheel can have): "
+                "left out of the fusion there"
+            )
+    return lines
 
 
 def still_warnings(
@@ -640,11 +698,13 @@ def still_warnings(
     sample_rate_hz: float,
     row_of: Callable[[int], int | None],
     axles: Sequence[Axle],
+    faulty: Collection[str] = (),
 ) -> list[str]:
     """The lines of :func:`stopped_counting`, :func:`paused_counting` and
     :func:`noisy_counting` for the axles ``names`` (``axles``, in order; the dead ones
     left out: they never count), read by ``read(a, b)`` as those take it, whole-log and
-    by chunks alike."""
+    by chunks alike; ``faulty``: the axles the batch fusion left out as counting spurious
+    pulses (:func:`noisy_warnings`)."""
     if not names:
         return []
     stopped = stopped_counting(names, read, size, chunk_rows)
@@ -653,7 +713,9 @@ def still_warnings(
     pulses_m = [None if a.is_speed else a.pulse_distance_m for a in axles]
     noisy = noisy_counting(names, pulses_m, read, size, chunk_rows, sample_rate_hz)
     return (
-        stopped_warnings(stopped, row_of) + paused_warnings(paused, row_of) + noisy_warnings(noisy)
+        stopped_warnings(stopped, row_of)
+        + paused_warnings(paused, row_of)
+        + noisy_warnings(noisy, faulty)
     )
 
 

@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from slipslide.axle import Axle
 from slipslide.errors import InputError
+from slipslide.fusion.checks import spurious_free
 from slipslide.fusion.settings import DEAD_MOVE_M, TRACTION_HALF_S, FusionSettings
 from slipslide.observer.start import fit_start
 from slipslide.threads import available_threads
@@ -81,6 +82,9 @@ class FusionResult:
     intervals : list of AxleInterval
     dead : list of str
         Axles that never moved while the train did.
+    faulty : list of str
+        Free-rolling axles left out as counting spurious pulses (docs/fusion.md Step 3
+        rule 0b: twice the other axles' pulse jitter and 1 % more counts; batch only).
     smoothed : bool
         True for the batch smoother, False for the causal filter.
     warnings : tuple of str
@@ -102,6 +106,7 @@ class FusionResult:
     scales: dict[str, float]
     intervals: list[AxleInterval] = field(default_factory=list)
     dead: list[str] = field(default_factory=list)
+    faulty: list[str] = field(default_factory=list)
     smoothed: bool = True
     warnings: tuple[str, ...] = ()
 
@@ -123,6 +128,7 @@ class FusionResult:
                     "intervals": sum(1 for iv in self.intervals if iv.axle == name),
                     "used_share": float(self.used[name].mean()),
                     "dead": name in self.dead,
+                    "faulty": name in self.faulty,
                 }
                 for name in self.state
             },
@@ -389,7 +395,9 @@ def fuse(
     -----
     With ``smooth``, a counter axle that never counts while another counts more than
     :data:`DEAD_MOVE_M` is left out, as if it were not given (docs/fusion.md Step 3 rule
-    0), and put back in the result: state 2 and unused throughout, the train's distance.
+    0), and put back in the result: state 2 and unused throughout, the train's distance;
+    so is a free-rolling axle whose count jitters twice the others' and reads 1 % more
+    (rule 0b: spurious pulses), with state 1, reported in ``faulty``.
 
     Examples
     --------
@@ -404,10 +412,29 @@ def fuse(
     """
     if smooth:
         dead = dead_before(counts, axles)
-        if dead and len(dead) < len(counts):
-            live = [name for name in counts if name not in dead]
+        if len(dead) == len(counts):
+            dead = []
+        live = [name for name in counts if name not in dead]
+        faulty: list[str] = []
+        y: dict[str, NDArray[np.float64]] = {}
+        counters = [n for n in live if not axles[n].is_speed]
+        if len(counters) >= 2 and any(axles[n].powered is False for n in counters):
+            for n in counters:
+                c = np.asarray(counts[n], dtype=np.float64)
+                y[n] = (c - c[0]) * axles[n].pulse_distance_m
+            faulty = spurious_free(
+                counters,
+                [axles[n] for n in counters],
+                lambda a, b: np.stack([y[n][a:b] for n in counters]),
+                len(y[counters[0]]),
+                len(y[counters[0]]),
+                sample_rate_hz,
+            )
+            if len(faulty) == len(live):
+                faulty = []
+        if dead or faulty:
             result = _fuse(
-                {name: counts[name] for name in live},
+                {name: counts[name] for name in live if name not in faulty},
                 axles,
                 sample_rate_hz,
                 accel=accel,
@@ -416,7 +443,8 @@ def fuse(
                 smooth=True,
                 check_accel=check_accel,
             )
-            return with_dead(result, list(counts), dead)
+            counted = {n: y[n] for n in faulty}
+            return with_dead(result, list(counts), dead, counted)
     return _fuse(
         counts,
         axles,
@@ -447,40 +475,53 @@ def dead_before(counts: Mapping[str, ArrayLike], axles: Mapping[str, Axle]) -> l
     return [name for name, m in moved.items() if not m]
 
 
-def with_dead(result: FusionResult, names: list[str], dead: list[str]) -> FusionResult:
-    """The batch result of the live axles with the dead ones put back (docs/fusion.md Step 3
-    rule 0): state 2 and not used at every sample, their distance the train's (scale 1),
-    replaced throughout, one interval over the whole log, and reported dead."""
+def with_dead(
+    result: FusionResult,
+    names: list[str],
+    dead: list[str],
+    faulty: Mapping[str, NDArray[np.float64]] | None = None,
+) -> FusionResult:
+    """The batch result of the other axles with the dead ones put back (docs/fusion.md Step
+    3 rule 0): state 2 and not used at every sample, their distance the train's (scale 1),
+    replaced throughout, one interval over the whole log, and reported dead; and rule
+    0b's, ``faulty`` with their counted distances: the same, but state 1, their raw
+    distance their own, and reported faulty."""
     N = result.distance_m.size
     D = result.distance_m
+    faulty = faulty or {}
 
-    def put(field: dict[str, Any], value: Any) -> dict[str, Any]:
-        return {name: field[name] if name in field else value() for name in names}
+    def put(field: dict[str, Any], value: Callable[[str], Any]) -> dict[str, Any]:
+        return {name: field[name] if name in field else value(name) for name in names}
 
     intervals = list(result.intervals)
-    for name in dead:
-        intervals.append(
-            AxleInterval(
-                axle=name,
-                start=0,
-                end=N - 1,
-                start_s=0.0,
-                end_s=round((N - 1) / result.sample_rate_hz, 9),
-                kind="slide",
-                correction_m=float(D[-1]),
+    for name in names:
+        if name in dead or name in faulty:
+            raw = float(faulty[name][-1]) if name in faulty else 0.0
+            intervals.append(
+                AxleInterval(
+                    axle=name,
+                    start=0,
+                    end=N - 1,
+                    start_s=0.0,
+                    end_s=round((N - 1) / result.sample_rate_hz, 9),
+                    kind="slip" if name in faulty else "slide",
+                    correction_m=float(D[-1]) - raw,
+                )
             )
-        )
     intervals.sort(key=lambda iv: (iv.start, iv.axle))
     return dataclasses.replace(
         result,
-        state=put(result.state, lambda: np.full(N, 2, dtype=np.int8)),
-        used=put(result.used, lambda: np.zeros(N, dtype=np.bool_)),
-        axle_distance_m=put(result.axle_distance_m, lambda: D.copy()),
-        axle_distance_raw_m=put(result.axle_distance_raw_m, lambda: np.zeros(N)),
-        replaced=put(result.replaced, lambda: np.ones(N, dtype=np.bool_)),
-        scales=put(result.scales, lambda: 1.0),
+        state=put(result.state, lambda n: np.full(N, 1 if n in faulty else 2, dtype=np.int8)),
+        used=put(result.used, lambda n: np.zeros(N, dtype=np.bool_)),
+        axle_distance_m=put(result.axle_distance_m, lambda n: D.copy()),
+        axle_distance_raw_m=put(
+            result.axle_distance_raw_m, lambda n: faulty[n] if n in faulty else np.zeros(N)
+        ),
+        replaced=put(result.replaced, lambda n: np.ones(N, dtype=np.bool_)),
+        scales=put(result.scales, lambda n: 1.0),
         intervals=intervals,
         dead=[name for name in names if name in dead or name in result.dead],
+        faulty=[name for name in names if name in faulty],
     )
 
 
