@@ -618,6 +618,24 @@ How this reference reads the places where docs/fusion.md leaves a choice
     ``z_i = D``, raw ``q_i (n_i - n_i(0))`` and scale 1, and listed in
     ``extra["faulty"]`` as rule 0's are in ``extra["dead"]`` (both keys present whenever
     either rule left an axle out). The causal filter (``smooth=False``) has no such rule.
+48. Step 3 rule 5a, the train brakes by the accelerometer too (docs/fusion.md 5814947): a
+    third condition beside reading 31's two (a braked rolling axle in state 2, the mean
+    ``g_i`` over ``U(k)`` below ``-braking_accel``), and the rule fires only where all
+    three hold. "and so is the accelerometer's over the last ``readmit_s``" is read as
+    "is below ``-braking_accel``" (strict, as the first mean's "below"), the mean being
+    the formula the spec writes, ``(1 / m) sum_{j = k-m+1 .. k} (f(j) - b(j))``: a plain
+    sum in order of ``j`` of the raw accelerometer less ``b(j)``, then divided by ``m``.
+    ``m = min(k + 1, readmit_n)`` with reading 1's ``readmit_n`` (``readmit_s`` is not one
+    of the ``smoother_*`` settings, so the passes' value is the same). "F2's bias after
+    sample ``j``" is F2's bias state after its sample ``j`` update (``f2.bias[j]``, the
+    same value rule 6's ``b_a`` takes at ``ka``), per ``j``, not one bias for the window;
+    with reading 46 it is F2 as it ran (the lag term where ``bias_track_s > 0``). Not the
+    raw ``f`` clamped to any limits, not ``f`` less a constant bias, and not the backward
+    pass's bias. The mean is computed at every sample of a log with an accelerometer
+    (``extra["rail_accel"]``, NaN without one) and read only where the rule's other two
+    conditions hold; it reads F2 alone, so it does not depend on rule 4, 5a or 5b of other
+    samples. ``Params.braking_by_accel = False`` (not a setting of the spec) leaves the
+    condition out, the rule as it read before 5814947.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -760,6 +778,10 @@ class Params:
     #: that counts spurious pulses stays in the batch fusion, as the spec read before
     #: 072004e), to show what reading 47 mends
     faulty_sensors: bool = True
+    #: not a setting of the spec: False leaves Step 3 rule 5a's accelerometer test out (the
+    #: train brakes by the used wheels' mean acceleration alone, as the spec read before
+    #: 5814947), to show what reading 48 mends
+    braking_by_accel: bool = True
 
 
 @dataclass
@@ -1568,11 +1590,24 @@ def smoother(
     # 5a. Braking on a sliding rail (with an accelerometer; before rule 5's means and rule
     # 5b's islands): where some braked axle that rolls (braked_i, u_i >= rolling_speed,
     # forward observer, fixed scales) has state 2 and the mean g_i over U(k) <
-    # -braking_accel, the braked axles of U(k) leave it; U keeps its unbraked ones, no new
+    # -braking_accel, and the accelerometer's mean over the last readmit_s (less F2's bias)
+    # too (reading 48), the braked axles of U(k) leave it; U keeps its unbraked ones, no new
     # rule 3 (reading 31); an unbraked axle's slide is its sensor's glitch (reading 33)
     sliding_rail = np.zeros(n, dtype=bool)  # the samples where the rule took axles out
     # the fastest u_i of the axles it took out there, rule 6's floor (reading 41); NaN: none
     rail_floor = np.full(n, np.nan)
+    # the accelerometer's mean over the last readmit_s, (1/m) sum_{j=k-m+1..k} (f(j) - b(j)),
+    # m = min(k + 1, readmit_n), b(j) F2's bias after sample j (reading 48); NaN: no
+    # accelerometer
+    rail_accel = np.full(n, np.nan)
+    if has_accel:
+        readmit_n = derived(p, T, q, has_accel, a_max, d_max)[0]
+        for k in range(n):
+            m = min(k + 1, readmit_n)
+            total = 0.0
+            for j in range(k - m + 1, k + 1):
+                total += float(f[j]) - float(f2.bias[j])
+            rail_accel[k] = total / m
     if has_accel and p.sliding_rail:
         for k in range(n):
             U = Us[k]
@@ -1585,6 +1620,9 @@ def smoother(
                 for i in range(n_axles)
             )
             if not slides or sum(al[i][k] / s[i] for i in U) / len(U) >= -p.braking_accel:
+                continue
+            # ... and the train brakes by the accelerometer too (reading 48)
+            if p.braking_by_accel and not rail_accel[k] < -p.braking_accel:
                 continue
             out = [i for i in U if braked[i]]
             if not out:
@@ -1949,6 +1987,7 @@ def smoother(
             "islands": islands,
             "sliding_rail": sliding_rail,
             "rail_floor": rail_floor,
+            "rail_accel": rail_accel,
             "rail_floored": floored,
             "scale_ties": f1.extra["scale_ties"],
         },

@@ -809,6 +809,91 @@ def test_the_rule_needs_twenty_moving_seconds(seconds, faulty):
     assert ref.extra.get("faulty", []) == faulty
 
 
+def _a_free_wheel_reads_slow_for_good(seed: int = 3) -> tuple[Log, np.ndarray, np.ndarray, float]:
+    """20 Hz, 217 s: from rest, 1 m/s^2 from 2 s to 15 m/s, a cruise of 180 s, braking at
+    1 m/s^2 from 197 s to rest (every step eased over 2 s), 5 s at rest. Two braked
+    free-rolling axles and two driven ones (16-bit counters): a0's sensor drops each pulse
+    with probability 0.05 wherever the train moves above 1 m/s (a seeded rng: it reads 4 %
+    slow for good); a1 is sound, its wheel's reading wobbling about the train's speed by
+    0.05 m/s (a smoothed white noise, 1 s moving mean), so its observer's acceleration
+    crosses 0.1 m/s^2 either way at the steady speed; the driven a2 slides 0.8 m/s below
+    the train from 3 s to 10 s into the braking (0.5 s onset, 1 s recovery), a3 rolls with
+    the train. An accelerometer with a 0.03 m/s^2 bias, 0.02 m/s^2 noise and an undulating
+    grade, ``g sin(grade)`` = 0.05 sin(2 pi t / 60 s) m/s^2. Returns the log, the true
+    distance, the times and the time the braking starts."""
+    rate, v, cruise = 20.0, 15.0, 180.0
+    speed = speed_profile([(2.0, 0.0), (v, 1.0), (cruise, 0.0), (v, -1.0), (5.0, 0.0)], rate=rate)
+    n = speed.size
+    t = np.arange(n) / rate
+    rng = np.random.default_rng(seed)
+    width = round(1.0 * rate)
+    wobble = np.convolve(rng.standard_normal(n), np.ones(width) / width, mode="same")
+    wobble = 0.05 * wobble / np.std(wobble)
+    moving = speed > 1.0
+    t_brake = 2.0 + v + cruise
+    patch = _smooth_window(t, t_brake + 3.0, t_brake + 10.0, 0.5, 1.0)
+    wheels = [
+        speed,
+        np.maximum(speed + wobble * moving, 0.0),
+        np.maximum(speed - 0.8 * patch, 0.0),
+        speed,
+    ]
+    accel = (
+        np.gradient(speed, 1 / rate)
+        + 0.03
+        + 0.02 * rng.standard_normal(n)
+        + 0.05 * np.sin(2 * np.pi * t / 60.0)
+    )
+    log = _wheels_log(wheels, [UNPOWERED, UNPOWERED, POWERED_1, POWERED_2], rate, accel)
+    counts = log["counts"]["a0"]
+    steps = np.diff(counts, prepend=counts[0])
+    steps = np.where(moving, rng.binomial(steps, 0.95), steps)
+    log["counts"]["a0"] = counts[0] + np.cumsum(steps)
+    return log, distance(speed, rate), t, t_brake
+
+
+def test_a_free_wheel_reading_slow_for_good_is_no_sliding_rail_at_a_steady_speed():
+    """docs/fusion.md Step 3 rule 5a, the accelerometer's test (5814947, reference reading
+    48): a braked free-rolling sensor that drops 5 % of its pulses (a0) reads slow for good
+    and is in state 2 at every sample of the cruise; the sound free-rolling a1, alone in
+    the used set, wobbles about the train's speed, and its acceleration dips below
+    ``-braking_accel`` again and again at the steady 15 m/s. Read as before 5814947 (the
+    reference's ``braking_by_accel = False``) each such dip was a sliding rail: rule 5a
+    took a1 out on 926 cruising samples, rule 5b joined the trusted runs between them to
+    the gaps, and one gap of 193 s from the cruise into the braking was the
+    accelerometer's, whose grade the bridge's one bias does not follow. With the
+    accelerometer's mean over the last ``readmit_s`` the rule never fires while the train
+    cruises (that mean stays within 0.06 m/s^2 of 0 there), a1 is used, and it still fires
+    through the real braking, where a2 slides. Measured max |D - true| over 2925 m: 1.24
+    m with the test (0.14 m at the end), 40.4 m without it (40.2 m short at the end)."""
+    log, true, t, t_brake = _a_free_wheel_reads_slow_for_good()
+    ref = _reference_of(log)
+    before = _reference_of(log, params=Params(braking_by_accel=False))
+    cruise = (t > 22.0) & (t < t_brake - 1.0)  # the steady speed (the braking eases in 1 s early)
+    assert (ref.state[0][cruise] == SLIDE).all()  # a0 reads slow for good
+    assert not ref.used[0][cruise].any()
+    fired, fired_before = ref.extra["sliding_rail"], before.extra["sliding_rail"]
+    # (a) read as before the rule fired at the steady speed; with the test, never there
+    assert fired_before[cruise].sum() > 500, fired_before[cruise].sum()
+    assert not fired[cruise].any()
+    assert not fired[t < t_brake - 1.0].any()
+    accel_mean = ref.extra["rail_accel"]
+    assert np.all(np.abs(accel_mean[cruise]) < 0.1)
+    assert ref.used[1][cruise].mean() > 0.95 and before.used[1][cruise].mean() < 0.05
+    # (b) a real braking, a2 sliding (state 2): the rule still fires, a1 leaves U
+    patch = (t > t_brake + 3.5) & (t < t_brake + 9.0)
+    assert (ref.state[2][patch] == SLIDE).all()
+    assert fired[patch].all() and np.all(accel_mean[patch] < -0.9)
+    assert not ref.used[:, patch].any()  # every axle is braked: a gap
+    np.testing.assert_array_equal(fired[t > t_brake], fired_before[t > t_brake])
+    # (c) the distance stays near the truth; read as before it drifts by tens of metres
+    error = np.max(np.abs(ref.distance - true))
+    error_before = np.max(np.abs(before.distance - true))
+    assert error < 2.0, error
+    assert error_before > 20 * error, (error, error_before)
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+
+
 # ---------------------------------------------------------------------------------------
 # Part 2: the compiled engine agrees with the reference (batch smoother and causal filter)
 # ---------------------------------------------------------------------------------------
@@ -2276,6 +2361,21 @@ def test_an_unbraked_free_wheel_read_sliding_under_braking_is_no_sliding_rail(
     assert not ref_b.used[:, fired].any()
     assert not np.asarray(res_b.used["a1"])[fired].any()
     np.testing.assert_allclose(ref_b.distance, before.distance, rtol=0, atol=1e-9)
+
+
+def test_the_engine_agrees_on_a_free_wheel_reading_slow_for_good(engine: ModuleType) -> None:
+    """docs/fusion.md Step 3 rule 5a, the accelerometer's test (5814947, reference reading
+    48): the log of ``test_a_free_wheel_reading_slow_for_good_is_no_sliding_rail_at_a_steady_speed``
+    (a braked free-rolling sensor dropping 5 % of its pulses, the sound free-rolling one
+    wobbling at a steady speed, a real braking with a driven wheel sliding). The engine's
+    batch result agrees with the reference in every output; the rule fires only in the
+    braking, in the engine's used set too (a1 used through the cruise)."""
+    log, true, t, t_brake = _a_free_wheel_reads_slow_for_good()
+    res, ref = _compare(engine, log, smooth=True)
+    cruise = (t > 22.0) & (t < t_brake - 1.0)
+    assert not ref.extra["sliding_rail"][cruise].any()
+    assert np.asarray(res.used["a1"])[cruise].mean() > 0.95
+    assert np.max(np.abs(np.asarray(res.distance_m) - true)) < 2.0
 
 
 def _emergency_brake_slide():

@@ -565,7 +565,7 @@ class _Fusion:
         emit: Callable[[dict[str, NDArray]], None],
     ) -> dict[str, Any]:
         from slipslide.engine import fusion as eng
-        from slipslide.fusion.estimator import parameters
+        from slipslide.fusion.estimator import brakes_carry, parameters
 
         n = len(self.axles)
         T = 1.0 / self.rate
@@ -592,6 +592,7 @@ class _Fusion:
         from slipslide.fusion.estimator import IntervalRuns
 
         intervals = IntervalRuns(n)
+        carry = brakes_carry(p)  # rule 5a's accelerometer test, carried from block to block
         for a, b in self.grid:
             # every array of a window has its samples last: per axle (n, m), (3, n, m)
             y = self.y(a, b)
@@ -615,6 +616,9 @@ class _Fusion:
                 "stateb": np.ascontiguousarray(sb[:n]),
                 "flagsb": flagsb,
             }
+            block["brakes"] = np.zeros(m if has_accel else 0, dtype=np.bool_)
+            if has_accel:
+                eng.accel_brakes(block["f"], block["bias"], *carry, block["brakes"])
             for what in ("bias", "sf", "sb"):
                 self._path(what, a).unlink()
             w = (
@@ -631,6 +635,7 @@ class _Fusion:
             eng.smooth_assemble(
                 w["y"], w["dva"], obs, self.starts(), w["f"], scales, p, w["bias"],
                 w["state2"], w["flags2"], w["stateb"], w["flagsb"], out, state, used, z, ex,
+                w["brakes"],
             )  # fmt: skip
             last = b == self.size
             e = L - 1 if last else _window_end(np.asarray(used.any(axis=0)), island_n, anchor_n)

@@ -1161,6 +1161,7 @@ def smooth_assemble(
     used: NDArray,
     z: NDArray,
     excluded: NDArray,
+    brakes: NDArray,
 ) -> None:
     """Step 3, rules 4-8: exclusion from both passes, trusted samples, gap bridges, bounds,
     per-axle compensated distances. Per axle (n, N): ``y`` the measured distances, the
@@ -1175,7 +1176,8 @@ def smooth_assemble(
     ``start`` in their records ``obs`` (:func:`observe_sample`), and no column of them is
     kept. A speed channel's measured distance (its observer's) is written into ``y``.
     Each axle's ``unpowered`` and ``braked`` (the used set, rule 7's braked share) are
-    read from its record in ``obs``.
+    read from its record in ``obs``. ``brakes`` (N, with an accelerometer): where its
+    reading less F2's bias says the train brakes (:func:`accel_brakes`, rule 5a).
     """
     trusted = np.empty(y.shape[1], dtype=np.bool_)
     driven = np.empty(y.shape[1], dtype=np.bool_)
@@ -1184,7 +1186,7 @@ def smooth_assemble(
     islands = p.has_accel and p.island_n > 0
     trusted_samples(
         y, dva, obs, start, s, p.T, state_f, flags_f, state_b, flags_b, out, state, used,
-        excluded, trusted, driven, share, slid, islands, p,
+        excluded, trusted, driven, share, slid, islands, p, brakes,
     )  # fmt: skip
     if islands:
         drop_islands(p.island_n, trusted, driven, used, excluded, out)
@@ -1212,11 +1214,12 @@ def trusted_samples(
     y: NDArray, dva: NDArray, obs: Any, start: NDArray, s: NDArray, T: float,
     state_f: NDArray, flags_f: NDArray, state_b: NDArray, flags_b: NDArray, out: NDArray,
     state: NDArray, used: NDArray, excluded: NDArray, trusted: NDArray, driven: NDArray,
-    share: NDArray, slid: NDArray, span: bool, p: Any,
+    share: NDArray, slid: NDArray, span: bool, p: Any, brakes: NDArray,
 ) -> None:  # fmt: skip
     """Step 3, rules 4, 5a and 5 (with Step 1 on the way, see :func:`smooth_assemble`):
     each sample's exclusion, state and used set (with an accelerometer, ``p``'s, the
-    braked used axles left out while a rolling wheel slides and they brake); at a trusted
+    braked used axles left out while a rolling wheel slides, they brake and ``brakes``
+    says the train does); at a trusted
     sample (``trusted``; ``driven`` where its used axles are all powered; ``share`` the
     braked share ``Wb / W`` of its used axles, rule 7; ``slid`` the fastest of the axles
     rule 5a took out, -inf where it took none) the used axles' means ``V``, ``A``
@@ -1278,7 +1281,7 @@ def trusted_samples(
                 for i in range(n):
                     if used[i, k]:
                         sa += obs[i].a / s[i]
-            if any_slide and sa / W < -p.braking_accel:
+            if any_slide and sa / W < -p.braking_accel and brakes[k]:
                 W = 0
                 Wb = 0
                 for i in range(n):
@@ -1321,6 +1324,24 @@ def trusted_samples(
                 out[2, k] = hi_u
         for i in range(n):
             d_prev[i] = obs[i].d
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def accel_brakes(
+    f: NDArray, bias: NDArray, limit: float, ring: NDArray, acc: NDArray, out: NDArray
+) -> None:
+    """Step 3, rule 5a's accelerometer test: ``out[k]`` whether the mean of ``f - bias``
+    over the last ``ring.size`` samples (fewer at the log's start) is below ``-limit``.
+    ``ring`` (zeros) and ``acc`` (``[sum, samples seen]``, zeros) carry the samples before
+    ``f[0]`` from one block of a log to the next, so blocks give the whole log's bits."""
+    m = ring.size
+    for k in range(f.size):
+        x = f[k] - bias[k]
+        j = int(acc[1]) % m
+        acc[0] += x - ring[j]
+        ring[j] = x
+        acc[1] += 1.0
+        out[k] = acc[0] / min(acc[1], m) < -limit
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

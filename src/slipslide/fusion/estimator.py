@@ -733,6 +733,9 @@ def _fuse(
         out = buf[n * N : (n + 5) * N].reshape(5, N)
         # the outputs over the passes' arrays (each sample read before it is written)
         state, used, excluded = state2, flags2.view(np.bool_), flagsb.view(np.bool_)
+        brakes = np.zeros(N if has_accel else 0, dtype=np.bool_)  # rule 5a's accelerometer
+        if has_accel:
+            eng.accel_brakes(f_arr, bias, *brakes_carry(p[0]), brakes)
         eng.smooth_assemble(
             y,
             dva_f,  # the forward observers' outputs
@@ -751,10 +754,18 @@ def _fuse(
             used,
             z,
             excluded,
+            brakes,
         )
     raw = y if not y[:, 0].any() else y - y[:, :1]  # (every axle's y(0) is 0)
     result = _result(names, sample_rate_hz, out, state, used, z, raw, scales, smooth, excluded)
     return dataclasses.replace(result, warnings=tuple(said)) if said else result
+
+
+def brakes_carry(p: Any) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
+    """The arguments of :func:`slipslide.engine.fusion.accel_brakes` after ``f`` and
+    ``bias`` for the smoother's parameters ``p`` (one record), from a log's first sample:
+    ``braking_accel``, the ring of the last ``readmit_n`` samples and its running sum."""
+    return float(p["braking_accel"]), np.zeros(int(p["readmit_n"])), np.zeros(2)
 
 
 #: Samples the forward observers run ahead of the adaptive pass at a time (:func:`fuse`).
