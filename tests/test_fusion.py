@@ -10,6 +10,7 @@ from functools import partial
 from pathlib import Path
 
 import numpy as np
+import pyarrow.csv as pacsv
 import pytest
 from hypothesis import given
 from hypothesis import settings as hsettings
@@ -948,7 +949,7 @@ def test_an_axle_that_pauses_mid_run_is_warned_of_in_both_paths(tmp_path: Path) 
 
 
 def test_a_free_rolling_axle_that_counts_spurious_pulses_is_left_out_and_warned_of(
-    tmp_path: Path,
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """The fourth generator's log 17: the only free-rolling sensor counted 20 spurious pulses
     a second while the train moved, the fusion followed it (186 m over 8.7 km) and nothing
@@ -990,6 +991,21 @@ def test_a_free_rolling_axle_that_counts_spurious_pulses_is_left_out_and_warned_
     with pytest.raises(NotChunkable, match="spurious"):
         compensate_chunked(log, axles, tmp_path / "o.csv", chunk_rows=700)
     assert not (tmp_path / "o.csv").exists()
+    # the command's table marks it, its state column is 1 throughout, the fleet row names it
+    out = tmp_path / "out.csv"
+    code, table, err = _run(
+        capsys, "compensate", str(log), "--axles", str(axles), "-o", str(out), "--chunk-rows", "700"
+    )
+    assert code == 0, err
+    row = next(line for line in table.splitlines() if line.startswith("a "))
+    assert row.endswith("  faulty"), table
+    written = pacsv.read_csv(out)
+    assert set(written.column("a_state").to_pylist()) == {1}
+    assert set(written.column("a_used").to_pylist()) == {0}
+    from slipslide.fleet import summarise
+
+    fleet = summarise(res.columns(), res.summary(), sample_rate_hz=rate, method="fusion")
+    assert fleet["axles_faulty"] == "a" and fleet["axles_dead"] == ""
     assert not _said_both_ways(tmp_path, t, a, b, "pulse jitter")
     slipping = counts(wheel_distance(v + bump(t, 40.0, 8.0, 1.0), rate), DRIVEN)
     assert not _said_both_ways(tmp_path, t, a, slipping, "pulse jitter")

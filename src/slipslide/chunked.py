@@ -1649,6 +1649,7 @@ class _Run:
                 s["used_share"] = float(self.used_sum[i] / self.scanned.size)
                 s["scale"] = float(self.first_scales[i])
                 s["dead"] = name in self.dead
+                s["faulty"] = False  # (a log with one is not done by chunks)
                 # the fusion accepts no per-axle interval: it leaves the axle out instead
                 s.pop("accepted", None)
                 s.pop("refused", None)

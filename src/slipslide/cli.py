@@ -340,6 +340,8 @@ def _summary_table(summary: dict[str, dict[str, Any]]) -> str:
             tail = f"{100 * s['used_share']:>8.1f} {s['scale']:>8.5f}"
             if s.get("dead"):
                 tail += "  dead"
+            if s.get("faulty"):
+                tail += "  faulty"
         else:
             tail = f"{s['accepted']:>8d}"
         lines.append(

@@ -539,7 +539,9 @@ def summarise(
         bounds (None without fused columns), ``axles_never_used`` (never used for the
         train: dead or anomalous throughout, and also a driven axle beside free-rolling
         ones that stay adhered, the reference) and
-        ``axles_dead`` (comma-separated; None without fused columns), ``slip_share``
+        ``axles_dead`` and ``axles_faulty`` (comma-separated; None without fused columns;
+        faulty: a free-rolling sensor counting spurious pulses, docs/fusion.md Step 3 rule
+        0b), ``slip_share``
         (the largest per-axle share), ``warnings`` (count) and ``warning_text``, and per
         axle ``<axle>_distance_raw_m``, ``<axle>_distance_m``, ``<axle>_intervals``,
         ``<axle>_accepted``, ``<axle>_slip_share`` (share of samples inside an interval,
@@ -556,7 +558,7 @@ def summarise(
     for name in TRAIN_COLUMNS:
         row[name] = figures.last.get(name)
     fused = any(f"{a}_used" in figures.share for a in axles)
-    never_used, dead, shares = [], [], []
+    never_used, dead, faulty, shares = [], [], [], []
     per_axle: dict[str, Any] = {}
     for name, s in axles.items():
         per_axle[f"{name}_distance_raw_m"] = figures.last[f"{name}_distance_raw_m"]
@@ -577,8 +579,11 @@ def summarise(
             never_used.append(name)
         if s.get("dead"):
             dead.append(name)
+        if s.get("faulty"):
+            faulty.append(name)
     row["axles_never_used"] = ", ".join(never_used) if fused else None
     row["axles_dead"] = ", ".join(dead) if any("dead" in s for s in axles.values()) else None
+    row["axles_faulty"] = ", ".join(faulty) if any("faulty" in s for s in axles.values()) else None
     row["slip_share"] = max(shares) if shares else None
     row["warnings"] = len(warnings)
     row["warning_text"] = " | ".join(warnings)
@@ -597,6 +602,7 @@ LEADING_COLUMNS = (
     *TRAIN_COLUMNS,
     "axles_never_used",
     "axles_dead",
+    "axles_faulty",
     "slip_share",
     "warnings",
     "elapsed_s",

@@ -897,6 +897,7 @@ class CompensatedLog:
                 out[name]["used_share"] = s["used_share"]
                 out[name]["scale"] = s["scale"]
                 out[name]["dead"] = s["dead"]
+                out[name]["faulty"] = s["faulty"]
                 # the fusion accepts no per-axle interval: it leaves the axle out instead
                 out[name].pop("accepted", None)
                 out[name].pop("refused", None)
