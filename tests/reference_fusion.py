@@ -636,6 +636,26 @@ How this reference reads the places where docs/fusion.md leaves a choice
     conditions hold; it reads F2 alone, so it does not depend on rule 4, 5a or 5b of other
     samples. ``Params.braking_by_accel = False`` (not a setting of the spec) leaves the
     condition out, the rule as it read before 5814947.
+49. Step 3 rule 5a, the accelerometer asked only where a free-rolling axle is used
+    (docs/fusion.md e368db6): reading 48's third condition now reads "and, where ``U(k)``
+    holds an unpowered axle, so is the accelerometer's over the last ``readmit_s``". The
+    ``U(k)`` of those words is the rule's own, the used set at that sample as rule 4 left
+    it (rule 3 over the axles with ``E_i(k)`` false), before 5a takes any axle out (and
+    before 5b), as the other ``U(k)`` of the rule's first sentence ("a sample with ``U(k)``
+    not empty", "the mean of ``g_i(k)`` over ``U(k)``"). "Holds an unpowered axle" is at
+    least one axle of ``U(k)`` with ``powered`` false, as rule 3 and reading 46 read it
+    (by rule 3 ``U(k)`` then holds unpowered axles only); where every axle of ``U(k)`` is
+    powered (driven axles only, or a log whose free-rolling axles all left the used set at
+    that sample) the rule fires on its other two conditions alone, as before 5814947,
+    "whatever the accelerometer says" (``extra["rail_accel"]`` is still computed, and not
+    read there). The test is per sample, not per log: a log with free-rolling axles whose
+    ``U(k)`` falls back to driven ones at some sample does not ask the accelerometer
+    there (the tests' ``_one_free_wheel_dips`` and ``_the_free_rolling_bogie_stops_counting``:
+    3 and 11 samples where the free-rolling axles had left ``U`` now fire; a reading by
+    the log, ``has_free``, would leave them as under reading 48). The other words of
+    reading 48 are unchanged. ``Params.braking_accel_free_only
+    = False`` (not a setting of the spec) asks the accelerometer of driven axles alone
+    too, the rule as it read from 5814947 to e368db6.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -782,6 +802,10 @@ class Params:
     #: train brakes by the used wheels' mean acceleration alone, as the spec read before
     #: 5814947), to show what reading 48 mends
     braking_by_accel: bool = True
+    #: not a setting of the spec: False asks Step 3 rule 5a's accelerometer test of driven
+    #: axles alone too (as the spec read from 5814947 to e368db6), to show what reading 49
+    #: mends
+    braking_accel_free_only: bool = True
 
 
 @dataclass
@@ -1450,6 +1474,23 @@ def causal_filter(
 # ---------------------------------------------------------------------------------------
 
 
+def sliding_rail_brakes(
+    U: list[int], powered: list[bool], mean_g: float, accel_mean: float, p: Params
+) -> bool:
+    """Step 3 rule 5a's "the train brakes" at a sample where some braked axle that rolls
+    slides: the mean ``g_i`` over ``U`` (``mean_g``, the used set before 5a takes axles
+    out) below ``-braking_accel`` and, where ``U`` holds an unpowered axle, the
+    accelerometer's mean over the last ``readmit_s`` less F2's bias (``accel_mean``) too
+    (reading 48); where every axle of ``U`` is powered, whatever the accelerometer says
+    (reading 49)."""
+    if not mean_g < -p.braking_accel:
+        return False
+    asks_accel = any(not powered[i] for i in U) or not p.braking_accel_free_only
+    if p.braking_by_accel and asks_accel:
+        return accel_mean < -p.braking_accel
+    return True
+
+
 def smoother(
     y: np.ndarray,
     q: list[float],
@@ -1590,8 +1631,8 @@ def smoother(
     # 5a. Braking on a sliding rail (with an accelerometer; before rule 5's means and rule
     # 5b's islands): where some braked axle that rolls (braked_i, u_i >= rolling_speed,
     # forward observer, fixed scales) has state 2 and the mean g_i over U(k) <
-    # -braking_accel, and the accelerometer's mean over the last readmit_s (less F2's bias)
-    # too (reading 48), the braked axles of U(k) leave it; U keeps its unbraked ones, no new
+    # -braking_accel, and, where U(k) holds an unpowered axle, the accelerometer's mean over
+    # the last readmit_s (less F2's bias) too (readings 48, 49), the braked axles of U(k) leave it; U keeps its unbraked ones, no new
     # rule 3 (reading 31); an unbraked axle's slide is its sensor's glitch (reading 33)
     sliding_rail = np.zeros(n, dtype=bool)  # the samples where the rule took axles out
     # the fastest u_i of the axles it took out there, rule 6's floor (reading 41); NaN: none
@@ -1619,10 +1660,10 @@ def smoother(
                 and vl[i][k] / s[i] >= p.rolling_speed
                 for i in range(n_axles)
             )
-            if not slides or sum(al[i][k] / s[i] for i in U) / len(U) >= -p.braking_accel:
+            if not slides:
                 continue
-            # ... and the train brakes by the accelerometer too (reading 48)
-            if p.braking_by_accel and not rail_accel[k] < -p.braking_accel:
+            mean_g = sum(al[i][k] / s[i] for i in U) / len(U)
+            if not sliding_rail_brakes(U, powered, mean_g, float(rail_accel[k]), p):
                 continue
             out = [i for i in U if braked[i]]
             if not out:

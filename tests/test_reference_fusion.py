@@ -33,6 +33,7 @@ from reference_fusion import (
     intervals,
     model,
     observe,
+    sliding_rail_brakes,
     start_state,
     steady_state_gain,
 )
@@ -892,6 +893,104 @@ def test_a_free_wheel_reading_slow_for_good_is_no_sliding_rail_at_a_steady_speed
     assert error < 2.0, error
     assert error_before > 20 * error, (error, error_before)
     assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+
+
+def _driven_wheels_spin_down_apart() -> tuple[Log, np.ndarray, np.ndarray]:
+    """50 Hz, 50 s, two braked driven axles (a0, a1), no free-rolling axle, and an
+    accelerometer: from rest, 0.5 m/s^2 from 2 s to 4 m/s, then 0.1 m/s^2 of traction to
+    the end (2 s eased steps). From 20 s both wheels slip together, 0.6 m/s above the
+    train over a 10 s smoothstep (slowly enough for the tracker to follow them), hold it
+    3 s and spin back down: a0 over 1 s (to the train at 34 s), a1 over 4 s (at 37 s). The
+    accelerometer reads the train's acceleration, 0.03 m/s^2 of bias and 0.02 m/s^2 of
+    noise: it never says the train brakes. Returns the log (16-bit counters), the true
+    distance and the times."""
+    rate = 50.0
+    speed = speed_profile([(2.0, 0.0), (8.0, 0.5), (40.0, 0.1)], rate=rate)
+    n = speed.size
+    t = np.arange(n) / rate
+    rng = np.random.default_rng(7)
+    f = np.gradient(speed, 1 / rate) + 0.03 + 0.02 * rng.standard_normal(n)
+    wheels = [
+        speed + 0.6 * _smooth_window(t, 20.0, 34.0, 10.0, 1.0),
+        speed + 0.6 * _smooth_window(t, 20.0, 37.0, 10.0, 4.0),
+    ]
+    return _wheels_log(wheels, [POWERED_1, POWERED_2], rate, f), distance(speed, rate), t
+
+
+def test_driven_wheels_spinning_down_beside_a_sliding_one_leave_the_used_set():
+    """docs/fusion.md Step 3 rule 5a, the accelerometer asked only where ``U(k)`` holds an
+    unpowered axle (e368db6, reference reading 49): two driven wheels slip together under
+    traction and spin back down, a0 faster, so that against a1 it reads sliding (state 2)
+    while a1, alone in the used set, still decelerates: its observer's acceleration is
+    below ``-braking_accel`` though the train accelerates at 0.1 m/s^2 and the
+    accelerometer's mean over the last ``readmit_s`` (``extra["rail_accel"]``) stays above
+    0.05 m/s^2. With the used axles all driven the rule fires on its other conditions
+    alone, as before 5814947 (the reference's ``braking_by_accel = False``, sample for
+    sample); read as from 5814947 to e368db6 (``braking_accel_free_only = False``) the
+    accelerometer's test kept a1 in ``U`` and the rule never fired. Where ``U`` holds an
+    unpowered axle the accelerometer is still asked (the predicate by hand below; on a log,
+    ``test_a_free_wheel_reading_slow_for_good_is_no_sliding_rail_at_a_steady_speed``)."""
+    log, true, t = _driven_wheels_spin_down_apart()
+    ref = _reference_of(log)
+    before = _reference_of(log, params=Params(braking_accel_free_only=False))
+    pre48 = _reference_of(log, params=Params(braking_by_accel=False))
+    fired = ref.extra["sliding_rail"]
+    # (a) it fires in the spin-down only, a0 sliding there, the accelerometer not braking
+    assert fired.sum() > 30, fired.sum()
+    assert not fired[(t < 33.5) | (t > 36.0)].any()
+    assert (ref.state[0][fired] == SLIDE).all()
+    assert np.all(ref.extra["rail_accel"][fired] > 0.05)
+    assert np.all(ref.extra["rail_accel"] > -Params().braking_accel)  # never says it brakes
+    # a1 (braked) left U there; both driven wheels out: those samples are a gap's
+    assert not ref.used[:, fired].any()
+    # (b) driven axles only: as before 5814947, sample for sample
+    np.testing.assert_array_equal(fired, pre48.extra["sliding_rail"])
+    # (c) read as from 5814947 to e368db6 the accelerometer kept a1 in U
+    assert not before.extra["sliding_rail"].any()
+    assert before.used[1][fired].all()
+    assert np.all(np.isfinite(ref.distance)) and np.max(np.abs(ref.distance - true)) < 10.0
+
+
+@pytest.mark.parametrize(
+    ("U", "accel_mean", "brakes"),
+    [
+        ([0, 1], 0.1, True),
+        ([0, 1], -0.2, True),
+        ([2], 0.1, False),
+        ([2], -0.1, False),
+        ([2], -0.2, True),
+        ([2, 3], 0.1, False),
+        ([2, 3], -0.2, True),
+    ],
+    ids=[
+        "driven-accel-not-braking",
+        "driven-accel-braking",
+        "free-accel-not-braking",
+        "free-accel-at-braking_accel",
+        "free-accel-braking",
+        "two-free-accel-not-braking",
+        "two-free-accel-braking",
+    ],
+)
+def test_rule_5a_asks_the_accelerometer_only_of_a_used_set_with_an_unpowered_axle(
+    U, accel_mean, brakes
+):
+    """Step 3 rule 5a's braking test (reference readings 48, 49), the reference's predicate
+    by hand, axles 0 and 1 driven, 2 and 3 free-rolling, the used wheels' mean ``g`` -0.3
+    m/s^2 (below ``-braking_accel`` = -0.1): a used set of driven axles only brakes
+    whatever the accelerometer says; one holding an unpowered axle brakes only where the
+    accelerometer's mean is below -0.1 too (strict). With the used wheels' mean at -0.05
+    nothing brakes; read as from 5814947 (``braking_accel_free_only = False``) the driven
+    used set asks the accelerometer too, and without reading 48 (``braking_by_accel =
+    False``) nothing does."""
+    powered = [True, True, False, False]
+    p = Params()
+    assert sliding_rail_brakes(U, powered, -0.3, accel_mean, p) is brakes
+    assert sliding_rail_brakes(U, powered, -0.05, accel_mean, p) is False
+    assert sliding_rail_brakes(U, powered, -0.1, -1.0, p) is False
+    old = Params(braking_accel_free_only=False)
+    assert sliding_rail_brakes(U, powered, -0.3, accel_mean, old) is (accel_mean < -0.1)
+    assert sliding_rail_brakes(U, powered, -0.3, accel_mean, Params(braking_by_accel=False))
 
 
 # ---------------------------------------------------------------------------------------
@@ -2376,6 +2475,21 @@ def test_the_engine_agrees_on_a_free_wheel_reading_slow_for_good(engine: ModuleT
     assert not ref.extra["sliding_rail"][cruise].any()
     assert np.asarray(res.used["a1"])[cruise].mean() > 0.95
     assert np.max(np.abs(np.asarray(res.distance_m) - true)) < 2.0
+
+
+def test_the_engine_agrees_on_driven_wheels_spinning_down_apart(engine: ModuleType) -> None:
+    """docs/fusion.md Step 3 rule 5a on driven axles only (e368db6, reference reading 49):
+    the log of ``test_driven_wheels_spinning_down_beside_a_sliding_one_leave_the_used_set``
+    (two driven wheels spinning down from a common slip under traction, a0 faster and read
+    sliding, the accelerometer never braking). The engine's batch result agrees with the
+    reference in every output; the rule fires in the spin-down, in the engine's used set
+    too (a1 out there)."""
+    log, true, t = _driven_wheels_spin_down_apart()
+    res, ref = _compare(engine, log, smooth=True)
+    fired = ref.extra["sliding_rail"]
+    assert fired.sum() > 30 and not fired[(t < 33.5) | (t > 36.0)].any()
+    assert not np.asarray(res.used["a1"])[fired].any()
+    assert np.max(np.abs(np.asarray(res.distance_m) - true)) < 10.0
 
 
 def _emergency_brake_slide():

@@ -1281,7 +1281,9 @@ def trusted_samples(
                 for i in range(n):
                     if used[i, k]:
                         sa += obs[i].a / s[i]
-            if any_slide and sa / W < -p.braking_accel and brakes[k]:
+            # (the accelerometer says the train brakes, or the used axles are all driven:
+            # wheels that decelerate beside a sliding one may be spinning down together)
+            if any_slide and sa / W < -p.braking_accel and (brakes[k] or not any_free):
                 W = 0
                 Wb = 0
                 for i in range(n):
