@@ -427,7 +427,7 @@ def fuse(
                 [axles[n] for n in counters],
                 lambda a, b: np.stack([y[n][a:b] for n in counters]),
                 len(y[counters[0]]),
-                len(y[counters[0]]),
+                _CHECK_ROWS,  # (small reads: no fresh memory for the whole log)
                 sample_rate_hz,
             )
             if len(faulty) == len(live):
@@ -767,6 +767,9 @@ def brakes_carry(p: Any) -> tuple[float, NDArray[np.float64], NDArray[np.float64
     ``braking_accel``, the ring of the last ``readmit_n`` samples and its running sum."""
     return float(p["braking_accel"]), np.zeros(int(p["readmit_n"])), np.zeros(2)
 
+
+#: Samples rule 0b's check reads at a time (:func:`fuse`; the result is the same by any).
+_CHECK_ROWS = 1 << 16
 
 #: Samples the forward observers run ahead of the adaptive pass at a time (:func:`fuse`).
 _BLOCK = 1 << 16
