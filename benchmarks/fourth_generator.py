@@ -1260,38 +1260,38 @@ def bounds_score(
     }
 
 
-def score(lid: int) -> dict[str, Any]:
-    """Generate log ``lid``, compensate it (batch and streamed) and score it."""
+def run_both(folder: Path) -> dict[str, Any]:
+    """Compensate the log in ``folder`` (log.csv, axles.toml, truth.csv) in process as
+    ``slipslide compensate`` does (batch) and row by row through
+    :class:`slipslide.TrainOdometer` (streamed), and score both against the truth: the
+    batch result (``res``), the truth from 0 (``truth``), each raw axle's max error
+    (``raw_m``, declared circumferences) and the best (``best_raw_m``, ``best_raw_axle``),
+    :func:`bounds_score`'s figures with the prefixes ``batch`` and ``stream``, the times
+    and the warnings (the folder's name taken out)."""
     from slipslide import TrainOdometer
     from slipslide.pipeline import compensate_log
 
-    spec, seed_id = spec_of(lid)
-    with tempfile.TemporaryDirectory() as tmp:
-        d = Path(tmp)
-        meta = make_log(spec, lid, d, seed_id=seed_id)
-        log, axles = d / "log.csv", d / "axles.toml"
-        truth_tab = pacsv.read_csv(d / "truth.csv")
-        times = truth_tab.column("time_s").to_numpy()
-        truth = truth_tab.column("distance_m").to_numpy()
-        truth = truth - truth[0]
-        started = time.perf_counter()
-        res = compensate_log(log, axles)
-        batch_s = time.perf_counter() - started
-        cfg = tomllib.loads(axles.read_text())
-        table = pacsv.read_csv(log)
-        names = list(cfg["axles"])
-        counts = np.stack([table.column(nm).to_numpy() for nm in names], axis=1)
-        acc = table.column("accel_mps2").to_numpy() if "accelerometer" in cfg else None
-        log_t = table.column("time_s").to_numpy()
-        started = time.perf_counter()
-        odo = TrainOdometer.from_axles_file(axles)
-        stream = np.empty((3, log_t.size))
-        for k in range(log_t.size):
-            est = odo.update(counts[k], None if acc is None else float(acc[k]), float(log_t[k]))
-            stream[:, k] = est.distance_m, est.distance_lo_m, est.distance_hi_m
-        stream_s = time.perf_counter() - started
-        batch_warnings = [str(w).replace(f"{tmp}/", "") for w in res.warnings]
-        stream_warnings = [str(w).replace(f"{tmp}/", "") for w in odo.warnings]
+    log, axles = folder / "log.csv", folder / "axles.toml"
+    truth_tab = pacsv.read_csv(folder / "truth.csv")
+    times = truth_tab.column("time_s").to_numpy()
+    truth = truth_tab.column("distance_m").to_numpy()
+    truth = truth - truth[0]
+    started = time.perf_counter()
+    res = compensate_log(log, axles)
+    batch_s = time.perf_counter() - started
+    cfg = tomllib.loads(axles.read_text())
+    table = pacsv.read_csv(log)
+    names = list(cfg["axles"])
+    counts = np.stack([table.column(nm).to_numpy() for nm in names], axis=1)
+    acc = table.column("accel_mps2").to_numpy() if "accelerometer" in cfg else None
+    log_t = table.column("time_s").to_numpy()
+    started = time.perf_counter()
+    odo = TrainOdometer.from_axles_file(axles)
+    stream = np.empty((3, log_t.size))
+    for k in range(log_t.size):
+        est = odo.update(counts[k], None if acc is None else float(acc[k]), float(log_t[k]))
+        stream[:, k] = est.distance_m, est.distance_lo_m, est.distance_hi_m
+    stream_s = time.perf_counter() - started
     train = res.train
     assert train is not None
     assert train.time_s.size == times.size
@@ -1305,6 +1305,25 @@ def score(lid: int) -> dict[str, Any]:
             np.max(np.abs(pulses * ax["circumference_m"] / ax["pulses_per_rev"] - truth))
         )
     best = min(raw, key=raw.__getitem__)
+    out: dict[str, Any] = {"res": res, "truth": truth}
+    out |= {"best_raw_m": raw[best], "best_raw_axle": best, "raw_m": raw}
+    out |= bounds_score(train.distance_m, train.distance_lo_m, train.distance_hi_m, truth, "batch")
+    out |= bounds_score(stream[0], stream[1], stream[2], truth, "stream")
+    out |= {
+        "batch_s": batch_s,
+        "stream_s": stream_s,
+        "batch_warnings": [str(w).replace(f"{folder}/", "") for w in res.warnings],
+        "stream_warnings": [str(w).replace(f"{folder}/", "") for w in odo.warnings],
+    }
+    return out
+
+
+def score(lid: int) -> dict[str, Any]:
+    """Generate log ``lid``, compensate it (batch and streamed) and score it."""
+    spec, seed_id = spec_of(lid)
+    with tempfile.TemporaryDirectory() as tmp:
+        meta = make_log(spec, lid, Path(tmp), seed_id=seed_id)
+        scored = run_both(Path(tmp))
     axle_code = "".join(
         "P" if a["powered"] else ("F" if a["braked"] else "f") for a in meta["axles"]
     )
@@ -1316,21 +1335,11 @@ def score(lid: int) -> dict[str, Any]:
         "minutes": meta["minutes"],
         "axles": axle_code,
         "accel": meta["accel"] is not None,
-        "distance_m": float(truth[-1]),
+        "distance_m": float(scored["truth"][-1]),
         "floor_m": floor_m(meta),
-        "best_raw_m": raw[best],
-        "best_raw_axle": best,
-        "raw_m": raw,
     }
-    out |= bounds_score(train.distance_m, train.distance_lo_m, train.distance_hi_m, truth, "batch")
-    out |= bounds_score(stream[0], stream[1], stream[2], truth, "stream")
-    out |= {
-        "batch_s": batch_s,
-        "stream_s": stream_s,
-        "batch_warnings": batch_warnings,
-        "stream_warnings": stream_warnings,
-        "events": [e["kind"] for e in meta["events"]],
-    }
+    out |= {k: v for k, v in scored.items() if k not in ("res", "truth")}
+    out["events"] = [e["kind"] for e in meta["events"]]
     return out
 
 

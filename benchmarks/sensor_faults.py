@@ -47,13 +47,13 @@ import json
 import os
 import tempfile
 import time
-import tomllib
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pyarrow.csv as pacsv
+
+from fourth_generator import run_both
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -569,76 +569,14 @@ def make_log(lid: int, outdir: str | Path) -> dict[str, Any]:
     return res
 
 
-def bounds_score(
-    dist: np.ndarray, lo: np.ndarray, hi: np.ndarray, truth: np.ndarray, prefix: str
-) -> dict[str, float]:
-    """Max error, share of samples inside [lo, hi] (an infinite bound holds), the worst
-    miss and the widest finite half-width over the ETCS allowance; all from the first
-    sample's distance, as the truth starts at 0."""
-    off = dist[0]
-    err = dist - off - truth
-    k = int(np.argmax(np.abs(err)))
-    inside = (lo - off <= truth + 1e-6) & (truth <= hi - off + 1e-6)
-    miss = np.where(inside, 0.0, np.maximum(lo - off - truth, truth - (hi - off)))
-    half = (hi - lo) / 2
-    finite = np.isfinite(half)
-    allow = 5.0 + 0.05 * truth
-    ratio = float(np.max(half[finite] / allow[finite])) if finite.any() else float("nan")
-    return {
-        f"{prefix}_m": float(np.abs(err[k])),
-        f"{prefix}_signed_at_max_m": float(err[k]),
-        f"{prefix}_end_m": float(err[-1]),
-        f"{prefix}_inside": float(inside.mean()),
-        f"{prefix}_worst_miss_m": float(miss.max()),
-        f"{prefix}_half_width_etcs": ratio,
-    }
-
-
 def score(lid: int) -> dict[str, Any]:
-    """Generate log ``lid``, compensate it (batch and streamed) and score it."""
-    from slipslide import TrainOdometer
-    from slipslide.pipeline import compensate_log
-
+    """Generate log ``lid``, compensate it (batch and streamed) and score it (as
+    ``benchmarks/fourth_generator.py`` does, :func:`fourth_generator.run_both`)."""
     spec = spec_of(lid)
     with tempfile.TemporaryDirectory() as tmp:
-        d = Path(tmp)
-        gen = make_log(lid, d)
-        log, axles = d / "log.csv", d / "axles.toml"
-        truth_tab = pacsv.read_csv(d / "truth.csv")
-        times = truth_tab.column("time_s").to_numpy()
-        truth = truth_tab.column("distance_m").to_numpy()
-        truth = truth - truth[0]
-        started = time.perf_counter()
-        res = compensate_log(log, axles)
-        batch_s = time.perf_counter() - started
-        cfg = tomllib.loads(axles.read_text())
-        table = pacsv.read_csv(log)
-        names = list(cfg["axles"])
-        counts = np.stack([table.column(nm).to_numpy() for nm in names], axis=1)
-        acc = table.column("accel_mps2").to_numpy() if "accelerometer" in cfg else None
-        log_t = table.column("time_s").to_numpy()
-        started = time.perf_counter()
-        odo = TrainOdometer.from_axles_file(axles)
-        stream = np.empty((3, log_t.size))
-        for k in range(log_t.size):
-            est = odo.update(counts[k], None if acc is None else float(acc[k]), float(log_t[k]))
-            stream[:, k] = est.distance_m, est.distance_lo_m, est.distance_hi_m
-        stream_s = time.perf_counter() - started
-        batch_warnings = [str(w).replace(f"{tmp}/", "") for w in res.warnings]
-        stream_warnings = [str(w).replace(f"{tmp}/", "") for w in odo.warnings]
-    train = res.train
-    assert train is not None
-    assert train.time_s.size == times.size
-    assert np.allclose(train.time_s, times, atol=1e-6)
-    raw = {}
-    for j, nm in enumerate(names):
-        ax = cfg["axles"][nm]
-        inc = np.diff(counts[:, j].astype(np.int64)) % 2 ** ax.get("counter_bits", 16)
-        pulses = np.r_[0, np.cumsum(inc)]
-        raw[nm] = float(
-            np.max(np.abs(pulses * ax["circumference_m"] / ax["pulses_per_rev"] - truth))
-        )
-    best = min(raw, key=raw.__getitem__)
+        gen = make_log(lid, Path(tmp))
+        scored = run_both(Path(tmp))
+    train = scored["res"].train
     fault = spec["fault"]
     out: dict[str, Any] = {
         "id": lid,
@@ -655,21 +593,14 @@ def score(lid: int) -> dict[str, Any]:
         "fault_pulses": gen["fault_pulses"],
         "fault_m": float(gen["fault_m"]),
         "slip_slide_events": len(gen["events"]),
-        "distance_m": float(truth[-1]),
-        "best_raw_m": raw[best],
-        "best_raw_axle": best,
-        "raw_m": raw,
+        "distance_m": float(scored["truth"][-1]),
+        "best_raw_m": scored["best_raw_m"],
+        "best_raw_axle": scored["best_raw_axle"],
+        "raw_m": scored["raw_m"],
         "batch_faulty": [str(a) for a in train.faulty],
         "batch_dead": [str(a) for a in train.dead],
     }
-    out |= bounds_score(train.distance_m, train.distance_lo_m, train.distance_hi_m, truth, "batch")
-    out |= bounds_score(stream[0], stream[1], stream[2], truth, "stream")
-    out |= {
-        "batch_s": batch_s,
-        "stream_s": stream_s,
-        "batch_warnings": batch_warnings,
-        "stream_warnings": stream_warnings,
-    }
+    out |= {k: v for k, v in scored.items() if k.startswith(("batch_", "stream_"))}
     return out
 
 
