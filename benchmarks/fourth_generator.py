@@ -1260,6 +1260,21 @@ def bounds_score(
     }
 
 
+def bounds_line(rows: list[dict[str, Any]]) -> str:
+    """The summary's line of the logs whose bounds hold the truth on >= 99 % of the
+    samples, batch and streamed, with the others' shares."""
+    held = [sum(r[f"{w}_inside"] >= 0.99 for r in rows) for w in ("batch", "stream")]
+    missed = [
+        ", ".join(f"{r['id']:02d} {100 * r[f'{w}_inside']:.1f} %" for r in rows
+                  if r[f"{w}_inside"] < 0.99) or "none"
+        for w in ("batch", "stream")
+    ]  # fmt: skip
+    return (
+        f"- bounds hold the truth on >= 99 % of the samples: batch on {held[0]} of "
+        f"{len(rows)} logs (missed: {missed[0]}), streamed on {held[1]} (missed: {missed[1]})"
+    )
+
+
 def run_both(folder: Path) -> dict[str, Any]:
     """Compensate the log in ``folder`` (log.csv, axles.toml, truth.csv) in process as
     ``slipslide compensate`` does (batch) and row by row through
@@ -1387,20 +1402,13 @@ def table(rows: list[dict[str, Any]]) -> tuple[list[str], dict[str, Any]]:
     def ids(sel: list[int]) -> str:
         return ", ".join(f"{i:02d}" for i in sel) or "none"
 
-    missed_b = [r for r in rows if r["batch_inside"] < 0.99]
-    missed_s = [r for r in rows if r["stream_inside"] < 0.99]
     lines += [
         "",
         f"- sums of the max errors: batch {summary['batch_m']:.1f} m, streamed "
         f"{summary['stream_m']:.1f} m, the best raw axles {summary['best_raw_m']:.1f} m, the "
         f"floors {summary['floor_m']:.1f} m; medians batch {summary['batch_median_m']:.1f}, "
         f"streamed {summary['stream_median_m']:.1f}, best raw {summary['best_raw_median_m']:.1f} m",
-        f"- bounds hold the truth on >= 99 % of the samples: batch on "
-        f"{len(summary['batch_bounds_99'])} of {n} logs (missed: "
-        + (", ".join(f"{r['id']:02d} {100 * r['batch_inside']:.1f} %" for r in missed_b) or "none")
-        + f"), streamed on {len(summary['stream_bounds_99'])} (missed: "
-        + (", ".join(f"{r['id']:02d} {100 * r['stream_inside']:.1f} %" for r in missed_s) or "none")
-        + ")",
+        bounds_line(rows),
         f"- worse than twice the best raw axle: batch on {len(summary['batch_worse_2x_raw'])} "
         f"of {n} logs ({ids(summary['batch_worse_2x_raw'])}), streamed on "
         f"{len(summary['stream_worse_2x_raw'])} ({ids(summary['stream_worse_2x_raw'])}); the "

@@ -53,7 +53,7 @@ from typing import Any
 
 import numpy as np
 
-from fourth_generator import run_both
+from fourth_generator import bounds_line, run_both
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -666,8 +666,6 @@ def table(rows: list[dict[str, Any]]) -> tuple[list[str], dict[str, Any]]:
 
     n = len(rows)
     a = summary["all"]
-    missed_b = [r for r in rows if r["batch_inside"] < 0.99]
-    missed_s = [r for r in rows if r["stream_inside"] < 0.99]
     faulty = [r for r in rows if r["fault_axle"]]
     lines += [
         "",
@@ -679,12 +677,7 @@ def table(rows: list[dict[str, Any]]) -> tuple[list[str], dict[str, Any]]:
         )
         + f"; all batch {a['batch_m']:.1f} m, streamed {a['stream_m']:.1f} m, best raw "
         f"{a['best_raw_m']:.1f} m",
-        f"- bounds hold the truth on >= 99 % of the samples: batch on "
-        f"{len(a['batch_bounds_99'])} of {n} logs (missed: "
-        + (", ".join(f"{r['id']:02d} {100 * r['batch_inside']:.1f} %" for r in missed_b) or "none")
-        + f"), streamed on {len(a['stream_bounds_99'])} (missed: "
-        + (", ".join(f"{r['id']:02d} {100 * r['stream_inside']:.1f} %" for r in missed_s) or "none")
-        + ")",
+        bounds_line(rows),
         f"- the batch left the faulty axle out on {len(a['fault_axle_left_out'])} of the "
         f"{len(faulty)} logs with a fault, and left an axle out on "
         f"{sum(1 for r in rows if not r['fault_axle'] and r['batch_faulty'])} of the "
