@@ -979,6 +979,8 @@ def test_a_free_rolling_axle_that_counts_spurious_pulses_is_left_out_and_warned_
     ratio = float(lines[0].split("counts with ")[1].split("x")[0])
     assert ratio > 2.5, lines[0]
     assert "% more than the other axles" in lines[0] and "left out of the fusion" in lines[0]
+    # nor does the factor check call the distance untrustworthy for it (a newcomer's log)
+    assert not [w for w in res.warnings if "count a distance off" in w], res.warnings
     train = res.train
     assert train is not None and train.faulty == ["a"] and not train.dead
     assert not train.used["a"].any() and (train.state["a"] == 1).all()
@@ -1006,6 +1008,11 @@ def test_a_free_rolling_axle_that_counts_spurious_pulses_is_left_out_and_warned_
 
     fleet = summarise(res.columns(), res.summary(), sample_rate_hz=rate, method="fusion")
     assert fleet["axles_faulty"] == "a" and fleet["axles_dead"] == ""
+    # fuse() itself says so in its result's warnings
+    from slipslide.fusion import fuse
+
+    direct = fuse({"a": noisy, "b": b}, {"a": FREE, "b": DRIVEN}, rate)
+    assert direct.faulty == ["a"] and any("'a' counts spurious" in w for w in direct.warnings)
     assert not _said_both_ways(tmp_path, t, a, b, "pulse jitter")
     slipping = counts(wheel_distance(v + bump(t, 40.0, 8.0, 1.0), rate), DRIVEN)
     assert not _said_both_ways(tmp_path, t, a, slipping, "pulse jitter")

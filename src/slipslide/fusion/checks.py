@@ -83,8 +83,10 @@ def disagreement_warning(result: FusionResult) -> str | None:
 
 
 def _raw_of(result: FusionResult) -> dict[str, NDArray[np.float64]]:
-    """The counted distances of the axles not reported dead."""
-    return {n: r for n, r in result.axle_distance_raw_m.items() if n not in result.dead}
+    """The counted distances of the axles not reported dead nor left out as faulty (its
+    own line has said that one counts more than the others)."""
+    out = result.axle_distance_raw_m.items()
+    return {n: r for n, r in out if n not in result.dead and n not in result.faulty}
 
 
 def _reader(

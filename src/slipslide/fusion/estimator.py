@@ -89,7 +89,8 @@ class FusionResult:
         True for the batch smoother, False for the causal filter.
     warnings : tuple of str
         What :func:`fuse` decided that its caller should know: an accelerometer that
-        reads against the axles, left out (one line each).
+        reads against the axles, an axle counting spurious pulses, left out (one line
+        each; :func:`slipslide.compensate_log` says the second in its jitter line).
     """
 
     sample_rate_hz: float
@@ -444,7 +445,14 @@ def fuse(
                 check_accel=check_accel,
             )
             counted = {n: y[n] for n in faulty}
-            return with_dead(result, list(counts), dead, counted)
+            put = with_dead(result, list(counts), dead, counted)
+            said = tuple(
+                f"axle '{n}' counts spurious pulses (its count jitters at least twice the "
+                "other axles' and it counts at least 1 % more, which a free-rolling wheel "
+                "cannot): left out (docs/fusion.md Step 3 rule 0b)"
+                for n in faulty
+            )
+            return dataclasses.replace(put, warnings=put.warnings + said) if said else put
     return _fuse(
         counts,
         axles,
