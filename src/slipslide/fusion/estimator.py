@@ -417,17 +417,20 @@ def fuse(
             dead = []
         live = [name for name in counts if name not in dead]
         faulty: list[str] = []
-        y: dict[str, NDArray[np.float64]] = {}
         counters = [n for n in live if not axles[n].is_speed]
+        arrays = {n: np.asarray(counts[n]) for n in counters}
+
+        def counted(n: str, a: int = 0, b: int | None = None) -> NDArray[np.float64]:
+            """Axle ``n``'s counted distance over ``[a, b)``, from its first sample."""
+            c = arrays[n]
+            return (c[a:b].astype(np.float64) - float(c[0])) * axles[n].pulse_distance_m
+
         if len(counters) >= 2 and any(axles[n].powered is False for n in counters):
-            for n in counters:
-                c = np.asarray(counts[n], dtype=np.float64)
-                y[n] = (c - c[0]) * axles[n].pulse_distance_m
             faulty = spurious_free(
                 counters,
                 [axles[n] for n in counters],
-                lambda a, b: np.stack([y[n][a:b] for n in counters]),
-                len(y[counters[0]]),
+                lambda a, b: np.stack([counted(n, a, b) for n in counters]),
+                len(arrays[counters[0]]),
                 _CHECK_ROWS,  # (small reads: no fresh memory for the whole log)
                 sample_rate_hz,
             )
@@ -444,8 +447,7 @@ def fuse(
                 smooth=True,
                 check_accel=check_accel,
             )
-            counted = {n: y[n] for n in faulty}
-            put = with_dead(result, list(counts), dead, counted)
+            put = with_dead(result, list(counts), dead, {n: counted(n) for n in faulty})
             said = tuple(
                 f"axle '{n}' counts spurious pulses (its count jitters at least twice the "
                 "other axles' and it counts at least 1 % more, which a free-rolling wheel "
