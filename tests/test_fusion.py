@@ -1018,6 +1018,42 @@ def test_a_free_rolling_axle_that_counts_spurious_pulses_is_left_out_and_warned_
     assert not _said_both_ways(tmp_path, t, a, slipping, "pulse jitter")
 
 
+def test_the_streaming_unit_warns_of_a_counter_that_jitters_once_and_of_no_sound_one() -> None:
+    """The fifth generator's streamed logs had no warning at all, their faulty sensors
+    followed (log 02: 340 m). The streaming unit now runs the batch's jitter check over
+    the last 300 moving seconds, judged every 20 from 120 on, and warns of an axle flagged
+    at three judgements in a row, once: here a free-rolling sensor counting 20 spurious
+    pulses a second, not the sound driven one, and nothing for the same log without them
+    (on 218 logs of railsim, the main simulator, the independent and the fifth generator's
+    clean controls none; one sound sensor of the fourth generator's 48, a flat spot at
+    2.1x)."""
+    from slipslide.fusion.streaming import JITTER_FIRST_S, JITTER_JUDGEMENTS
+
+    rate = 50.0
+    t = np.arange(0.0, 360.0, 1.0 / rate)
+    v = np.minimum(t * 0.5, 10.0)  # accelerate, then cruise at 10 m/s
+    x = np.concatenate([[0.0], np.cumsum((v[1:] + v[:-1]) / 2) / rate])
+    a, b = counts(x, FREE), counts(x, DRIVEN)
+    rng = np.random.default_rng(5)
+    noisy = a + np.cumsum(rng.poisson(20.0 / rate, v.size) * (v > 1.0))
+
+    def streamed(free: np.ndarray) -> TrainOdometer:
+        odo = TrainOdometer({"a": FREE, "b": DRIVEN}, rate)
+        for k in range(t.size):
+            odo.update(np.array([free[k] % 65536, b[k] % 65536]))
+        return odo
+
+    lines = [w for w in streamed(noisy).warnings if "pulse jitter" in w]
+    assert len(lines) == 1 and lines[0].startswith("axle 'a' counts with "), lines
+    row = int(lines[0].split("by row ")[1].split(")")[0])
+    q = max(FREE.pulse_distance_m, DRIVEN.pulse_distance_m)
+    moving_from = int(np.argmax(v > q * rate))  # every axle counts > 1 pulse a sample
+    first = moving_from + (JITTER_FIRST_S + (JITTER_JUDGEMENTS - 1) * 20) * rate
+    assert first - 2 * rate <= row <= first + 2 * rate, (row, first)
+    assert "% of their counts" in lines[0] and "goes on using it" in lines[0]
+    assert not [w for w in streamed(a).warnings if "pulse jitter" in w]
+
+
 def _columns(d: np.ndarray, a: int, b: int) -> np.ndarray:
     return d[:, a:b]
 

@@ -589,7 +589,7 @@ def noisy_counting(
         return []
     q = np.array([pulses_m[i] for i in counters], dtype=np.float64)[:, None]
     m = max(5, round(sample_rate_hz))
-    x = np.arange(m) - (m - 1) / 2.0
+    x = np.arange(m, dtype=np.float64) - (m - 1) / 2.0
     xx = float(x @ x)
     var_blocks: list[NDArray[np.float64]] = []
     sum_blocks: list[NDArray[np.float64]] = []
@@ -606,31 +606,50 @@ def noisy_counting(
         carry = inc[:, nb * m :]
         if nb == 0:
             continue
-        blocks = inc[:, : nb * m].reshape(len(counters), nb, m)
-        mean = blocks.mean(axis=2)
-        slope = (blocks * x).sum(axis=2) / xx  # (row by row, not BLAS: the same bits by chunks)
-        res = blocks - mean[:, :, None] - slope[:, :, None] * x
-        var = (res * res).sum(axis=2) / (m - 2)
-        moving = (mean > 1.0).all(axis=0)
-        if moving.any():
-            var_blocks.append(var[:, moving])
-            sum_blocks.append(blocks.sum(axis=2)[:, moving] * q)
+        var, counted = second_jitter(inc[:, : nb * m].reshape(len(counters), nb, m), q, x, xx)
+        if var.size:
+            var_blocks.append(var)
+            sum_blocks.append(counted)
     if not var_blocks:
         return []
-    var = np.concatenate(var_blocks, axis=1)
-    counted = np.concatenate(sum_blocks, axis=1)
+    found = noisy_seconds(np.concatenate(var_blocks, axis=1), np.concatenate(sum_blocks, axis=1))
+    return [(names[counters[j]], r, p2, sec, over) for j, r, p2, sec, over in found]
+
+
+def second_jitter(
+    blocks: NDArray[np.float64], q: NDArray[np.float64], x: NDArray[np.float64], xx: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`noisy_counting`'s figures of each moving second of ``blocks`` (axles x
+    seconds x samples, count increments in pulses; ``q`` the pulse distances (axles, 1),
+    ``x`` the sample index about its middle, ``xx = x @ x``): the variance about each
+    second's straight line and the counted distance, (axles, moving seconds) each."""
+    m = blocks.shape[2]
+    mean = blocks.mean(axis=2)
+    slope = (blocks * x).sum(axis=2) / xx  # (row by row, not BLAS: the same bits by chunks)
+    res = blocks - mean[:, :, None] - slope[:, :, None] * x
+    var = (res * res).sum(axis=2) / (m - 2)
+    moving = (mean > 1.0).all(axis=0)
+    return var[:, moving], blocks.sum(axis=2)[:, moving] * q
+
+
+def noisy_seconds(
+    var: NDArray[np.float64], counted: NDArray[np.float64]
+) -> list[tuple[int, float, float, int, float]]:
+    """The axles (rows) :func:`noisy_counting` reports from its moving seconds' variances
+    ``var`` and counted distances ``counted`` (axles x seconds): ``(row, ratio, pulses2,
+    seconds, over)`` each, none with fewer than :data:`NOISY_MIN_S` seconds."""
     seconds = var.shape[1]
     if seconds < NOISY_MIN_S:
         return []
     out = []
-    for j, i in enumerate(counters):
+    for j in range(var.shape[0]):
         others = np.delete(var, j, axis=0)
         ratio = float(np.median(var[j] / np.maximum(np.median(others, axis=0), 1e-3)))
         own = float(np.median(var[j]))
         if ratio >= NOISY_RATIO and own >= NOISY_PULSES2:
             rest = np.median(np.delete(counted, j, axis=0), axis=0)
             over = float(np.median(counted[j] / rest)) - 1.0
-            out.append((names[i], ratio, own, seconds, over))
+            out.append((j, ratio, own, seconds, over))
     return out
 
 

@@ -54,7 +54,7 @@ from slipslide.counter import (
     may_wrap,
 )
 from slipslide.errors import InputError
-from slipslide.fusion.checks import _Moments
+from slipslide.fusion.checks import NOISY_MIN_S, _Moments, noisy_seconds, second_jitter
 from slipslide.fusion.estimator import (
     FusionResult,
     _compensated,
@@ -237,6 +237,8 @@ class TrainOdometer:
         self._timed: bool | None = None  # rows come with time_s (None: no row yet)
         self._estimate: TrainEstimate | None = None  # the last timed row's
         self._watch = _SignWatch(self.sample_rate_hz, float(self._q.max())) if accel else None
+        # the batch's jitter check over the last moving seconds (a warning once per axle)
+        self._jitter = _JitterWatch(self._q, self.sample_rate_hz) if n >= 2 else None
         # the axles not yet seen to count while the train ran DEAD_MOVE_M (checked once a
         # second): a dead sensor is warned of, as the batch reports it
         self._quiet = list(range(n))
@@ -501,6 +503,18 @@ class TrainOdometer:
             if self._quiet_k == self._quiet_n:
                 self._quiet_k = 0
                 self._check_quiet()
+        jitter = self._jitter
+        if jitter is not None:
+            for j, ratio, pulses2, seconds, over in jitter.row(self._y):
+                self.warnings.append(
+                    f"axle '{self.names[j]}' counts with {ratio:.1f}x the pulse jitter of the "
+                    f"other axles ({pulses2:.2f} pulse^2 about each second's trend, where "
+                    f"counting alone gives about 0.17; the median over the last {seconds} s "
+                    f"while every axle counted, by row {self._row_no}), and {100 * over:+.1f} % "
+                    "of their counts: spurious or dropped pulses (interference, a loose "
+                    "sensor)? The streaming unit goes on using it (a batch run leaves a "
+                    "free-rolling one out where it counts 1 % more)"
+                )
         watch = self._watch
         if watch is not None:  # the accelerometer's sign, second by second
             watch.fsum += f
@@ -692,6 +706,59 @@ class TrainOdometer:
             False,
             excluded,
         )
+
+
+#: the moving seconds the streaming unit's jitter check keeps (the last ones), and how
+#: many it needs before it judges (a judgement on fewer flagged sound sensors at a flat
+#: spot: the medians of a few minutes vary more than a whole log's)
+JITTER_WINDOW_S = 300
+JITTER_FIRST_S = 120
+#: ... and it warns of an axle flagged at this many judgements in a row
+JITTER_JUDGEMENTS = 3
+
+
+class _JitterWatch:
+    """The batch's jitter check (:func:`slipslide.fusion.checks.noisy_counting`) second by
+    second over the last :data:`JITTER_WINDOW_S` moving seconds, judged every
+    :data:`~slipslide.fusion.checks.NOISY_MIN_S` of them: the axles it newly flags."""
+
+    def __init__(self, q: NDArray[np.float64], rate: float) -> None:
+        self.m = m = max(5, round(rate))
+        self.q = q[:, None].copy()
+        self.x = np.arange(m, dtype=np.float64) - (m - 1) / 2.0
+        self.xx = float(self.x @ self.x)
+        self.buf = np.empty((q.size, m + 1))  # a second's measured distances and the one before
+        self.k = 0
+        self.var: deque[NDArray[np.float64]] = deque(maxlen=JITTER_WINDOW_S)
+        self.counted: deque[NDArray[np.float64]] = deque(maxlen=JITTER_WINDOW_S)
+        self.fresh = 0  # moving seconds since the last judgement
+        self.said: set[int] = set()
+        self.streak: dict[int, int] = {}  # per axle flagged: the judgements in a row
+
+    def row(self, y: NDArray[np.float64]) -> list[tuple[int, float, float, int, float]]:
+        """Take a row's measured distances ``y``; at the end of a second judged, the axles
+        newly flagged (as :func:`slipslide.fusion.checks.noisy_seconds` gives them)."""
+        self.buf[:, self.k] = y
+        self.k += 1
+        if self.k <= self.m:
+            return []
+        inc = np.diff(self.buf, axis=1) / self.q
+        self.buf[:, 0] = self.buf[:, self.m]
+        self.k = 1
+        var, counted = second_jitter(inc[:, None, :], self.q, self.x, self.xx)
+        if not var.size:
+            return []
+        self.var.append(var[:, 0])
+        self.counted.append(counted[:, 0])
+        self.fresh += 1
+        if self.fresh < NOISY_MIN_S or len(self.var) < JITTER_FIRST_S:
+            return []
+        self.fresh = 0
+        found = noisy_seconds(np.array(self.var).T, np.array(self.counted).T)
+        self.streak = {f[0]: self.streak.get(f[0], 0) + 1 for f in found}
+        new = [f for f in found if f[0] not in self.said and self.streak[f[0]] >= JITTER_JUDGEMENTS]
+        self.said.update(f[0] for f in new)
+        return new
 
 
 class _SignWatch:
