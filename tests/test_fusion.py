@@ -890,6 +890,19 @@ def test_streaming_counts_the_sample_into_a_reset_at_the_wheels_pace() -> None:
     assert abs(est.distance_m - x[-1]) < 2 * q
 
 
+def _two_axle_log(folder: Path, t: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[Path, Path]:
+    """A log of ``a`` (free-rolling, :data:`FREE`) and ``b`` (driven, :data:`DRIVEN`) at the
+    times ``t`` in ``folder``, and its axles file."""
+    log = folder / "log.csv"
+    write_csv(log, {"time_s": t, "a": a, "b": b})
+    axles = folder / "axles.toml"
+    axles.write_text(
+        f"sample_rate_hz = {1 / (t[1] - t[0]):g}\n[axles.a]\ncircumference_m = 3.0188\n"
+        "powered = false\n[axles.b]\ncircumference_m = 2.9714\npowered = true\n"
+    )
+    return log, axles
+
+
 def _said_both_ways(
     folder: Path, t: np.ndarray, a: np.ndarray, b: np.ndarray, key: str
 ) -> list[str]:
@@ -898,13 +911,7 @@ def _said_both_ways(
     from slipslide.chunked import compensate_chunked
     from slipslide.pipeline import compensate_log
 
-    log = folder / "log.csv"
-    write_csv(log, {"time_s": t, "a": a, "b": b})
-    axles = folder / "axles.toml"
-    axles.write_text(
-        f"sample_rate_hz = {1 / (t[1] - t[0]):g}\n[axles.a]\ncircumference_m = 3.0188\n"
-        "powered = false\n[axles.b]\ncircumference_m = 2.9714\npowered = true\n"
-    )
+    log, axles = _two_axle_log(folder, t, a, b)
     whole = [w for w in compensate_log(log, axles).warnings if key in w]
     parts = compensate_chunked(log, axles, folder / "o.csv", chunk_rows=700).warnings
     assert whole == [w for w in parts if key in w]
@@ -967,12 +974,7 @@ def test_a_free_rolling_axle_that_counts_spurious_pulses_is_left_out_and_warned_
     a, b = counts(x, FREE), counts(x, DRIVEN)
     rng = np.random.default_rng(3)
     noisy = a + np.cumsum(rng.poisson(20.0 / rate, v.size) * (v > 1.0))
-    log, axles = tmp_path / "log.csv", tmp_path / "axles.toml"
-    write_csv(log, {"time_s": t, "a": noisy, "b": b})
-    axles.write_text(
-        f"sample_rate_hz = {rate:g}\n[axles.a]\ncircumference_m = 3.0188\n"
-        "powered = false\n[axles.b]\ncircumference_m = 2.9714\npowered = true\n"
-    )
+    log, axles = _two_axle_log(tmp_path, t, noisy, b)
     res = compensate_log(log, axles)
     lines = [w for w in res.warnings if "pulse jitter" in w]
     assert len(lines) == 1 and "axle 'a' counts with " in lines[0], lines

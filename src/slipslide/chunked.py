@@ -1137,6 +1137,7 @@ class _Run:
             return
         q = np.array([a.pulse_distance_m for a in axles])
         at = [self.column[self.names[i]] for i in cols]  # their columns of the counters
+        names, rate = [self.names[i] for i in cols], self.scanned.sample_rate_hz
         for j, seg in enumerate(self.scanned.segments):
             if j not in self.unwrapped:
                 self.unwrapped[j] = self._unwrap(j, seg)
@@ -1146,8 +1147,6 @@ class _Run:
                 return np.ascontiguousarray((un.read("n", a, b)[:, at] * q).T)
 
             size = seg.stop - seg.start
-            names = [self.names[i] for i in cols]
-            rate = self.scanned.sample_rate_hz
             if spurious_free(names, axles, counted, size, self.chunk_rows, rate):
                 raise NotChunkable("a free-rolling sensor that counts spurious pulses")
 

@@ -1530,13 +1530,13 @@ def bridge_gaps(
             for i in range(n):
                 all_slip = all_slip and state[i, j] == SLIP
                 all_slide = all_slide and state[i, j] == SLIDE
+            kept = clamp(bridged, lo_u, hi_u)  # the bridge inside the wheels' band
             if band:  # the bounds keep the gap's widths and both readings, the bridge's and
                 # the wheels' (the distance between them so far)
-                kept = clamp(bridged, lo_u, hi_u)
                 apart += T * (bridged - kept)
                 open_w[j] += abs(apart)
             if agreeing:  # the bridge kept inside the wheels' band
-                bridged = clamp(bridged, lo_u, hi_u)
+                bridged = kept
             elif braking:
                 # no wheel outruns a braking train: its "slips" are a slide recovering, and
                 # a wheel above the Hermite's dip below the chord says the dip is wrong

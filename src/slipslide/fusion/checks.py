@@ -676,6 +676,17 @@ def spurious_free(
     return [name for name, _, _, _, over in found if name in free and over >= OVER_READ]
 
 
+def jitter_head(name: str, ratio: float, pulses2: float, over: str) -> str:
+    """The start of a jitter warning (:func:`noisy_warnings`, the streaming unit's):
+    the axle, its ratio and own jitter, the median ``over`` what (the text after "the
+    median over")."""
+    return (
+        f"axle '{name}' counts with {ratio:.1f}x the pulse jitter of the other axles "
+        f"({pulses2:.2f} pulse^2 about each second's trend, where counting alone gives "
+        f"about 0.17; the median over {over}"
+    )
+
+
 def noisy_warnings(
     found: list[tuple[str, float, float, int, float]], faulty: Collection[str] = ()
 ) -> list[str]:
@@ -686,10 +697,8 @@ def noisy_warnings(
     lines = []
     for name, ratio, pulses2, seconds, over in found:
         line = (
-            f"axle '{name}' counts with {ratio:.1f}x the pulse jitter of the other axles "
-            f"({pulses2:.2f} pulse^2 about each second's trend, where counting alone gives "
-            f"about 0.17; the median over {seconds} s while every axle counts): spurious or "
-            "dropped pulses (interference, a loose sensor)? "
+            jitter_head(name, ratio, pulses2, f"{seconds} s while every axle counts)")
+            + ": spurious or dropped pulses (interference, a loose sensor)? "
         )
         if name in faulty:
             line += (

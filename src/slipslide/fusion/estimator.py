@@ -425,7 +425,7 @@ def fuse(
             c = arrays[n]
             return (c[a:b].astype(np.float64) - float(c[0])) * axles[n].pulse_distance_m
 
-        if len(counters) >= 2 and any(axles[n].powered is False for n in counters):
+        if len(counters) >= 2:  # (spurious_free looks for a free-rolling one)
             faulty = spurious_free(
                 counters,
                 [axles[n] for n in counters],

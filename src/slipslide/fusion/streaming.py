@@ -54,7 +54,13 @@ from slipslide.counter import (
     may_wrap,
 )
 from slipslide.errors import InputError
-from slipslide.fusion.checks import NOISY_MIN_S, _Moments, noisy_seconds, second_jitter
+from slipslide.fusion.checks import (
+    NOISY_MIN_S,
+    _Moments,
+    jitter_head,
+    noisy_seconds,
+    second_jitter,
+)
 from slipslide.fusion.estimator import (
     FusionResult,
     _compensated,
@@ -506,14 +512,12 @@ class TrainOdometer:
         jitter = self._jitter
         if jitter is not None:
             for j, ratio, pulses2, seconds, over in jitter.row(self._y):
+                span = f"the last {seconds} s while every axle counted, by row {self._row_no})"
                 self.warnings.append(
-                    f"axle '{self.names[j]}' counts with {ratio:.1f}x the pulse jitter of the "
-                    f"other axles ({pulses2:.2f} pulse^2 about each second's trend, where "
-                    f"counting alone gives about 0.17; the median over the last {seconds} s "
-                    f"while every axle counted, by row {self._row_no}), and {100 * over:+.1f} % "
-                    "of their counts: spurious or dropped pulses (interference, a loose "
-                    "sensor)? The streaming unit goes on using it (a batch run leaves a "
-                    "free-rolling one out where it counts 1 % more)"
+                    jitter_head(self.names[j], ratio, pulses2, span)
+                    + f", and {100 * over:+.1f} % of their counts: spurious or dropped pulses "
+                    "(interference, a loose sensor)? The streaming unit goes on using it (a "
+                    "batch run leaves a free-rolling one out where it counts 1 % more)"
                 )
         watch = self._watch
         if watch is not None:  # the accelerometer's sign, second by second
