@@ -617,7 +617,8 @@ How this reference reads the places where docs/fusion.md leaves a choice
     back with ``state = 1`` (the rule's ``slip``), ``used`` false, ``left_out`` true,
     ``z_i = D``, raw ``q_i (n_i - n_i(0))`` and scale 1, and listed in
     ``extra["faulty"]`` as rule 0's are in ``extra["dead"]`` (both keys present whenever
-    either rule left an axle out). The causal filter (``smooth=False``) has no such rule.
+    either rule left an axle out). The causal filter (``smooth=False``) has no such rule;
+    it has its own, streaming rule 0b (reading 50).
 48. Step 3 rule 5a, the train brakes by the accelerometer too (docs/fusion.md 5814947): a
     third condition beside reading 31's two (a braked rolling axle in state 2, the mean
     ``g_i`` over ``U(k)`` below ``-braking_accel``), and the rule fires only where all
@@ -656,6 +657,51 @@ How this reference reads the places where docs/fusion.md leaves a choice
     reading 48 are unchanged. ``Params.braking_accel_free_only
     = False`` (not a setting of the spec) asks the accelerometer of driven axles alone
     too, the rule as it read from 5814947 to e368db6.
+50. Streaming rule 0b, the causal filter leaves out a free-rolling axle its own jitter
+    check flags (docs/fusion.md f9cd80e; :func:`streaming_jitter`, ``causal_filter``'s
+    ``leave_out``), in ``fuse(smooth=False)`` (``smooth=False``) only; Step 3 keeps its
+    rule 0b (reading 47). The check: over every axle of the file (all counters here; at
+    least two, else no check), counted from the first row (reading 14), whatever the
+    fusion does, a left-out axle included, so its judgements are made from the counts
+    before the filter runs. Its seconds are reading 47's blocks (rows ``1 + b m .. (b +
+    1) m``, ``m = max(5, round(1 / T))``, Python's ``round``), a moving second where
+    ``S_i / m > 1`` for every axle; the window is the last 300 moving seconds (a 301st
+    drops the oldest); a judgement is made at the ``c``-th moving second where ``c >=
+    120`` and ``c`` is a multiple of 20 (the 120th, 140th, ...), at the row ``r = (b +
+    1) m`` that ends it, over the window (so always at least 20 seconds), with reading
+    47's ratio, own jitter and over-read (per-second ratios first, then medians over the
+    window; ``median_{j != i}`` over every other axle). An axle is *flagged* at a
+    judgement when its ratio is at least 2 and its own jitter at least 0.25 pulse^2
+    (inclusive), powered or not; the over-read is not part of the flag (the spec names
+    ``checks.OVER_READ`` for the leaving out alone). "Three judgements in a row" are
+    three consecutive judgements (one where it is not flagged resets the count); at the
+    third the axle is warned of, once (``extra["jitter_warnings"]``: ``(axle, r,
+    over_read)`` in order), and never again, so an axle warned of while powered or with
+    an over-read below 0.01 is never left out later. It is left out when unpowered, its
+    over-read at that judgement at least 0.01 (inclusive), at least one other axle not
+    yet left out by this rule (several at one judgement: in axle order, each counting the
+    ones before it as out), and the log has a row ``r + 1`` (a warning at its last row
+    leaves nothing out and reports nothing faulty). From row ``k = r + 1`` on, before
+    rule 1 of that row: the fusion's axles are the others, and every rule of Step 2 that
+    reads the axles reads them alone: ``has_free``, the powered and unpowered lists (the
+    witness, the free-rolling common mode), ``q_max`` (the base of the bounds), the
+    majorities' ``n``, the common mode's ``n_axles >= 2``, means and spreads, rule 2b's
+    ``R`` and ``G``, rule 6's ``min/max`` of ``e_i``, ``u_i``, ``gate_i``; their ``s_i =
+    1``, ``Asum_i = Bsum_i = 0``; ``U(k-1)`` is read without ``j`` (empty if ``j`` was
+    all of it: rule 1's target is then ``Ap``, rule 2's cross errors ``c_i = e_i``, no
+    leak for ``j``; ``coast`` is still 0, so no relock); everything else (``D, V, A, P,
+    Ap, b, nb, m_i, agree_i, candidate_i, h, h_c``, the coast's record, ``C_hi``) as it
+    was; ``C_lo += max(0, y_j(r) - median_{i != j} y_i(r))`` over the axles still in,
+    once per axle left out, before row ``r + 1``'s rules (so row ``r + 1``'s bounds
+    show it). Axle ``j`` from row ``r + 1`` on: ``state = 1``, ``used``, ``candidate``
+    and ``anomalous`` false (``left_out`` true), ``why`` 0, ``s_j = 1`` (the final scale
+    too), so rule 8 moves ``z_j`` with ``D(k) - D(k-1)``; raw distance its own count.
+    ``extra["faulty"]`` lists the axles left out (the key only when there is one),
+    ``extra["faulty_from"]`` maps each to its first row left out (``r + 1``, the row the
+    warning names). "With or without the accelerometer as then in force": the reference
+    has no accelerometer sign check, so the accelerometer stays. ``Params.streaming_faulty
+    = False`` (not a setting of the spec) leaves nothing out (the warnings are still
+    recorded), the causal filter as it read before f9cd80e.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -806,6 +852,10 @@ class Params:
     #: axles alone too (as the spec read from 5814947 to e368db6), to show what reading 49
     #: mends
     braking_accel_free_only: bool = True
+    #: not a setting of the spec: False leaves streaming rule 0b out of the causal filter
+    #: (``fuse(smooth=False)``: an axle its own jitter check warns of stays in the fusion,
+    #: the warning only, as the spec read before f9cd80e), to show what reading 50 mends
+    streaming_faulty: bool = True
 
 
 @dataclass
@@ -988,8 +1038,10 @@ def causal_filter(
     tau: float = 1.0,
     braked: list[bool] | None = None,
     alone: bool = False,
+    leave_out: dict[int, int] | None = None,
 ) -> Output:
-    """Step 2 over observer outputs d, v, a (n_axles, N); y (n_axles, N) for rule 8 only.
+    """Step 2 over observer outputs d, v, a (n_axles, N); y (n_axles, N) for rule 8 and
+    streaming rule 0b's ``C_lo`` only.
 
     ``fixed_scales=None`` gives adaptive scales starting at 1. ``tau`` is the direction of
     time of the pass (rule 2, common mode): 1 forward, -1 for Step 3's backward pass.
@@ -999,8 +1051,11 @@ def causal_filter(
     filter's (Step 3's driven axles only, reading 46): only then does rule 2's common mode
     run with an accelerometer on driven axles only (reading 28), and rule 2b's waiver on
     the coast's line (reading 45) apply.
+    ``leave_out`` (streaming rule 0b, reading 50; ``fuse(smooth=False)`` only): axle ->
+    the row ``r + 1`` from which it is left out of the fusion, for good.
     """
     n_axles, n = np.shape(d)
+    leave_out = {} if leave_out is None else dict(leave_out)
     braked = [True] * n_axles if braked is None else [bool(x) for x in braked]
     has_accel = f is not None
     # plain Python floats from here on: slow on purpose, but not needlessly slow
@@ -1016,7 +1071,9 @@ def causal_filter(
     free = [i for i in range(n_axles) if not powered[i]]  # the unpowered axles
     adaptive = fixed_scales is None
     s = [1.0] * n_axles if adaptive else [float(x) for x in fixed_scales]
-    axles = range(n_axles)
+    every = range(n_axles)  # every axle of the file: the per-axle rows and lists
+    axles = list(every)  # the axles in the fusion (streaming rule 0b leaves some out)
+    out = []  # the axles streaming rule 0b left out, in the order it did
     scale_ties = 0
 
     def holds_unpowered(axle_set: list[int]) -> bool:
@@ -1075,7 +1132,7 @@ def causal_filter(
     rows_state.append([ADHERED] * n_axles)
     rows_anom.append([False] * n_axles)
     rows_cand.append(list(cand))
-    rows_used.append([i in U for i in axles])
+    rows_used.append([i in U for i in every])
     rows_z.append(list(z))
     rows_why.append([0] * n_axles)
     rows_e, rows_gate = [[0.0] * n_axles], [[0.0] * n_axles]  # rule 2's e_i and gate_i
@@ -1088,6 +1145,26 @@ def causal_filter(
         D_prev = D
         U_prev = U
 
+        # Streaming rule 0b (reading 50): an axle the jitter check flagged at row k - 1 is
+        # left out from row k on; Step 2 goes on over the others, with their parameters
+        # alone, their scales learnt afresh, and the lower bound widened once by what the
+        # axle had counted over the others' median
+        for j in sorted(i for i, row in leave_out.items() if row == k):
+            axles = [i for i in axles if i != j]
+            out.append(j)
+            others = median([y[i][k - 1] for i in axles])
+            C_lo = C_lo + max(0.0, y[j][k - 1] - others)
+            has_free = any(not powered[i] for i in axles)
+            driven = [i for i in axles if powered[i]]
+            free = [i for i in axles if not powered[i]]
+            q_max = max(q[i] for i in axles)
+            for i in axles:
+                s[i] = 1.0
+                Asum[i] = Bsum[i] = 0.0
+            s[j] = 1.0  # so rule 8 moves z_j with dD
+            cand[j] = False
+            U = U_prev = [i for i in U_prev if i != j]
+
         # 1. Prediction
         if has_accel:
             # the accelerometer knows a grade: the vehicle's limits widened by grade_accel
@@ -1099,27 +1176,27 @@ def causal_filter(
         P_pred = max(P + T * A_pred, 0.0)
 
         # 2. Per-axle test
-        u = [v[i][k] / s[i] for i in axles]
-        g = [a[i][k] / s[i] for i in axles]
+        u = [v[i][k] / s[i] for i in every]
+        g = [a[i][k] / s[i] for i in every]
         # the majorities (reading 43): the train rolls when at least half of its axles roll,
         # and stands still when more than half stand; one chattering sensor is one wheel
         # that rolls, not a train whose other wheels are locked or dead; and it rolls when
         # some axle rolls with rule 1's prediction (reading 44): wheels that lock under
         # braking while the train runs on are not a standing train
-        rolls, stands_still = majorities(u, P_pred, p)
+        rolls, stands_still = majorities([u[i] for i in axles], P_pred, p)
         # at rest: the train stands
         if P_pred < p.low_speed and stands_still:
             P_pred = 0.0
             Ap = 0.0
-        e = [u[i] - P_pred for i in axles]
+        e = [u[i] - P_pred for i in every]
         gate = [
             p.speed_gate
             + p.speed_gate_ratio * P_pred
             + q[i] / p.speed_gate_pulse_s
             + p.low_speed_gate * max(0.0, 1 - P_pred / p.low_speed)
-            for i in axles
+            for i in every
         ]
-        fast = [abs(e[i]) > gate[i] for i in axles]
+        fast = [abs(e[i]) > gate[i] for i in every]
         moved = False  # whether the common mode moved the prediction on this sample
         # common mode: the whole train changed its motion. Without an accelerometer both
         # sides; with one and a free-rolling axle both sides; with one on driven axles
@@ -1130,7 +1207,7 @@ def causal_filter(
             # every axle slower than the prediction on this sample, counted before the
             # test on every sample of such a pass (reading 29)
             h_c = h_c + 1 if all(e[i] < 0 for i in axles) else 0
-        if n_axles >= 2 and (has_free or not has_accel or (driven_slower and alone)):
+        if len(axles) >= 2 and (has_free or not has_accel or (driven_slower and alone)):
             # at least one axle beyond its gate, and every axle on that same side; with an
             # accelerometer the slower side only while, in forward time, the prediction does
             # not brake and no wheel gains on it (a free-rolling wheel slides only braked,
@@ -1147,14 +1224,16 @@ def causal_filter(
                 all_above = False  # only its every-axle-slower case
                 # ... and only after readmit_n samples of every axle slower (reading 29)
                 all_below = all_below and h_c >= readmit_n
-            together = max(u) - min(u) <= min(gate)
+            together = max(u[i] for i in axles) - min(u[i] for i in axles) <= min(
+                gate[i] for i in axles
+            )
             feasible = all(-d_max <= g[i] <= a_max for i in axles)
             if (all_above or all_below) and together and feasible:
-                P_pred = mean(u)
-                Ap = mean(g)
+                P_pred = mean(u[i] for i in axles)
+                Ap = mean(g[i] for i in axles)
                 if has_accel and has_free:
                     P_pred = mean(u[i] for i in axles if not powered[i])
-                e = [u[i] - P_pred for i in axles]  # the gates keep their values
+                e = [u[i] - P_pred for i in every]  # the gates keep their values
                 common_modes += 1
                 moved = True
                 if driven_slower:
@@ -1179,7 +1258,7 @@ def causal_filter(
         ):
             P_pred = mean(u[i] for i in free)
             Ap = mean(g[i] for i in free)
-            e = [u[i] - P_pred for i in axles]  # the gates keep their values
+            e = [u[i] - P_pred for i in every]  # the gates keep their values
             free_common_modes += 1
         # braking witness (at least one powered axle; not without an accelerometer on
         # driven axles only): every driven wheel outrunning a free-rolling reference or a
@@ -1205,7 +1284,7 @@ def causal_filter(
                 h = 0
                 P_pred = min(u[i] for i in driven)
                 Ap = mean(g[i] for i in driven)
-                e = [u[i] - P_pred for i in axles]  # the gates keep their values
+                e = [u[i] - P_pred for i in every]  # the gates keep their values
                 for i in driven:
                     m[i] = 0.0
                     agree[i] = readmit_n - 1
@@ -1216,7 +1295,7 @@ def causal_filter(
         state = [ADHERED] * n_axles
         # a wheel that stands while the train rolls is locked or its sensor dead (the
         # majority of this sample, reading 43)
-        standing = [u[i] < p.standing_speed and rolls for i in axles]
+        standing = [u[i] < p.standing_speed and rolls for i in every]
         why = [0] * n_axles
         for i in axles:
             fast[i] = abs(e[i]) > gate[i]
@@ -1304,7 +1383,7 @@ def causal_filter(
                 if G and not few and all(-d_max <= g[i] <= a_max for i in G):
                     line_waived += by_line
                     P = P_pred = V_r
-                    e = [u[i] - V_r for i in axles]
+                    e = [u[i] - V_r for i in every]
                     for i in G:
                         anom[i] = False
                         why[i] = 0
@@ -1385,23 +1464,26 @@ def causal_filter(
                 on_line = False
             A = A_pred
             V = P_pred
-            if min(e) > 0:
-                V = min(V, min(u))
-            if max(e) < 0:
-                V = max(V, max(u))
+            # over the axles in the fusion (reading 50)
+            e_min, e_max = min(e[i] for i in axles), max(e[i] for i in axles)
+            u_min, u_max = min(u[i] for i in axles), max(u[i] for i in axles)
+            if e_min > 0:
+                V = min(V, u_min)
+            if e_max < 0:
+                V = max(V, u_max)
             # axles that agree with each other may be right and the prediction wrong:
             # the bounds keep their side open by what they say beyond this V (reading 5)
             open_hi = 0.0
-            if max(u) - min(u) <= min(gate):
-                if min(e) > 0:
-                    open_hi = T * (min(u) - V)
-                elif max(e) < 0:
-                    C_lo = C_lo + T * (V - max(u))
+            if u_max - u_min <= min(gate[i] for i in axles):
+                if e_min > 0:
+                    open_hi = T * (u_min - V)
+                elif e_max < 0:
+                    C_lo = C_lo + T * (V - u_max)
             # a braking coast below its fastest wheel may be too slow (no wheel turns
             # faster than the train under braking): the upper side open by that wheel,
             # agreeing or not, in place of the agreeing term where larger (reading 42)
-            if p.braking_coast_open and A_pred < -1e-9 and max(u) > V:
-                open_hi = max(open_hi, T * (max(u) - V))
+            if p.braking_coast_open and A_pred < -1e-9 and u_max > V:
+                open_hi = max(open_hi, T * (u_max - V))
             if open_hi > 0:
                 C_hi = C_hi + open_hi
             dD = T * (V_prev + V) / 2
@@ -1415,12 +1497,17 @@ def causal_filter(
 
         # Streaming rule 8: E_i(k) = not candidate_i(k), s_i after this sample's update,
         # dD(k) = D(k) - D(k-1)
-        for i in axles:
+        for i in every:
             if not cand[i]:
                 z[i] = z[i] + s[i] * (D - D_prev)
             else:
                 z[i] = z[i] + y[i][k] - y[i][k - 1]
 
+        # the axles streaming rule 0b left out: slipping, unused, no candidate (reading 50)
+        for j in out:
+            state[j] = SLIP
+            anom[j] = False
+            why[j] = 0
         rows_D.append(D)
         rows_V.append(V)
         rows_A.append(A)
@@ -1430,7 +1517,7 @@ def causal_filter(
         rows_state.append(state)
         rows_anom.append(list(anom))
         rows_cand.append(list(cand))
-        rows_used.append([i in U for i in axles])
+        rows_used.append([i in U for i in every])
         rows_z.append(list(z))
         rows_why.append(list(why))
         rows_e.append(list(e))
@@ -2309,8 +2396,30 @@ def fuse_reference(
     a = np.zeros_like(y)
     for i in range(n_axles):
         d[i], v[i], a[i] = observe(y[i], T, p.jerk_rate_std, q[i], start_state(y[i], T, q[i]))
+    # streaming rule 0b (reading 50): the jitter check's judgements from the counts alone
+    warnings, leave_out = streaming_jitter(n0, q, powered, T, p)
     # the causal filter alone (reading 28), not one of Step 3's passes
-    return causal_filter(d, v, a, y, q, powered, f, a_max, d_max, T, p, braked=braked, alone=True)
+    out = causal_filter(
+        d,
+        v,
+        a,
+        y,
+        q,
+        powered,
+        f,
+        a_max,
+        d_max,
+        T,
+        p,
+        braked=braked,
+        alone=True,
+        leave_out=leave_out,
+    )
+    out.extra["jitter_warnings"] = warnings
+    out.extra["faulty_from"] = dict(sorted(leave_out.items()))
+    if leave_out:
+        out.extra["faulty"] = sorted(leave_out)
+    return out
 
 
 def with_dead_axles(
@@ -2416,6 +2525,103 @@ def faulty_axles(counts: list[np.ndarray], q: list[float], powered: list[bool], 
         if ratio >= 2.0 and jitter >= 0.25 and over_read >= 0.01:
             out.append(i)
     return out
+
+
+#: the streaming jitter check (docs/fusion.md, Streaming): its window of moving seconds,
+#: a judgement every JUDGE_EVERY of them once JUDGE_FROM are in it, a warning after
+#: WARN_AFTER flagged judgements in a row
+WINDOW_S, JUDGE_EVERY, JUDGE_FROM, WARN_AFTER = 300, 20, 120, 3
+
+
+def block_jitter(block: list[int], m: int) -> float:
+    """Rule 0b's jitter ``v_i`` of one block: the sum of the squared residuals of its
+    ``m`` increments about their least-squares straight line over the block's sample
+    index ``0 .. m-1``, divided by ``m - 2``."""
+    xs = [float(x) for x in range(m)]
+    x_mean = sum(xs) / m
+    y_mean = sum(block) / m
+    sxx = sum((x - x_mean) ** 2 for x in xs)
+    sxy = sum((x - x_mean) * (yv - y_mean) for x, yv in zip(xs, block, strict=True))
+    c1 = sxy / sxx
+    c0 = y_mean - c1 * x_mean
+    residuals = [yv - (c0 + c1 * x) for x, yv in zip(xs, block, strict=True)]
+    return sum(r * r for r in residuals) / (m - 2)
+
+
+def streaming_jitter(
+    counts: list[np.ndarray], q: list[float], powered: list[bool], T: float, p: Params
+) -> tuple[list[tuple[int, int, float]], dict[int, int]]:
+    """The streaming jitter check and streaming rule 0b (docs/fusion.md, Streaming;
+    reading 50) on counter axles counted from 0, second by second as a streaming unit
+    sees them, from the counts alone.
+
+    Each whole block of ``m = max(5, round(1 / T))`` increments from the first (rows
+    ``1 + b m .. (b + 1) m``) in which every axle's mean increment is above 1 pulse is a
+    moving second, ending at row ``r = (b + 1) m``; the window holds the last 300 of
+    them. At the 120th moving second and every 20th after it the window is judged: axle
+    ``i`` is flagged when its jitter ratio (the median over the window of ``v_i /
+    max(median_{j != i} v_j, 1e-3)``) is at least 2 and its own jitter (the median of
+    ``v_i``) at least 0.25 pulse^2; its over-read is the median of ``q_i S_i /
+    median_{j != i} (q_j S_j)`` less 1 (rule 0b's). An axle flagged at three judgements
+    in a row is warned of, once. An unpowered one warned of with an over-read of at least
+    0.01 at that judgement, while at least one other axle is still in the fusion, is left
+    out from row ``r + 1`` (if the log has one).
+
+    Returns the warnings ``(axle, r, over_read)`` in order and the axles left out, axle
+    -> first row left out. Nothing with fewer than two axles (the batch check's "at least
+    two counter axles"); ``Params.streaming_faulty`` False leaves nothing out (the
+    warnings stay).
+    """
+    n_axles = len(counts)
+    if n_axles < 2:
+        return [], {}
+    m = max(5, round(1 / T))
+    N = len(counts[0])
+    c = [[int(x) for x in counts[i]] for i in range(n_axles)]
+    window: list[tuple[list[float], list[float]]] = []  # (v, S) per moving second
+    seen = 0  # moving seconds so far
+    in_a_row = [0] * n_axles
+    warned = [False] * n_axles
+    warnings: list[tuple[int, int, float]] = []
+    left_out: dict[int, int] = {}
+    for b in range((N - 1) // m):
+        r = (b + 1) * m  # the row that ends this second: its last increment is r - 1 -> r
+        blocks = [[c[i][k] - c[i][k - 1] for k in range(1 + b * m, r + 1)] for i in range(n_axles)]
+        S = [float(sum(block)) for block in blocks]
+        if not all(S[i] / m > 1.0 for i in range(n_axles)):
+            continue  # not a moving second
+        window.append(([block_jitter(block, m) for block in blocks], S))
+        if len(window) > WINDOW_S:
+            window.pop(0)
+        seen += 1
+        if seen < JUDGE_FROM or seen % JUDGE_EVERY:
+            continue
+        # a judgement, after row r's Step 2, over the window (>= 120 >= 20 seconds)
+        for i in range(n_axles):
+            ratios, own, over = [], [], []
+            for v, Sb in window:
+                others_v = median([v[j] for j in range(n_axles) if j != i])
+                ratios.append(v[i] / max(others_v, 1e-3))
+                own.append(v[i])
+                others_d = median([q[j] * Sb[j] for j in range(n_axles) if j != i])
+                over.append(q[i] * Sb[i] / others_d)
+            ratio, jitter, over_read = median(ratios), median(own), median(over) - 1.0
+            flagged = ratio >= 2.0 and jitter >= 0.25
+            in_a_row[i] = in_a_row[i] + 1 if flagged else 0
+            if in_a_row[i] < WARN_AFTER or warned[i]:
+                continue
+            warned[i] = True
+            warnings.append((i, r, over_read))
+            still_in = [j for j in range(n_axles) if j != i and j not in left_out]
+            if (
+                p.streaming_faulty
+                and not powered[i]
+                and over_read >= 0.01
+                and still_in
+                and r + 1 <= N - 1
+            ):
+                left_out[i] = r + 1
+    return warnings, left_out
 
 
 def dead_axles(counts: list[np.ndarray], D: np.ndarray) -> list[int]:

@@ -1020,16 +1020,18 @@ def test_a_free_rolling_axle_that_counts_spurious_pulses_is_left_out_and_warned_
     assert not _said_both_ways(tmp_path, t, a, slipping, "pulse jitter")
 
 
-def test_the_streaming_unit_warns_of_a_counter_that_jitters_once_and_of_no_sound_one() -> None:
-    """The fifth generator's streamed logs had no warning at all, their faulty sensors
-    followed (log 02: 340 m). The streaming unit now runs the batch's jitter check over
-    the last 300 moving seconds, judged every 20 from 120 on, and warns of an axle flagged
-    at three judgements in a row, once: here a free-rolling sensor counting 20 spurious
-    pulses a second, not the sound driven one, and nothing for the same log without them
-    (on 218 logs of railsim, the main simulator, the independent and the fifth generator's
-    clean controls none; one sound sensor of the fourth generator's 48, a flat spot at
-    2.1x)."""
-    from slipslide.fusion.streaming import JITTER_FIRST_S, JITTER_JUDGEMENTS
+def test_the_streaming_unit_leaves_out_a_free_axle_that_counts_spurious_pulses() -> None:
+    """The fifth generator's streamed logs followed their faulty sensors (log 02: 340 m).
+    The streaming unit runs the batch's jitter check over the last 300 moving seconds,
+    judged every 20 from 120 on, and warns of an axle flagged at three judgements in a
+    row, once; a free-rolling one that also reads 1 % more is left out from the next row
+    on (docs/fusion.md, Streaming rule 0b): here a free-rolling sensor counting 20
+    spurious pulses a second (10 % over), not the sound driven one. Its recorded result
+    equals ``fuse(smooth=False)`` bit for bit (the same judgements from the counts), the
+    train's distance is near the truth where the faulty axle's is 26 m over, and the
+    lower bound, widened by what it over-read, holds the truth from that row on. The same sensor on the
+    driven axle is warned of and kept; the sound log gives no warning."""
+    from slipslide.fusion.checks import JITTER_FIRST_S, JITTER_JUDGEMENTS
 
     rate = 50.0
     t = np.arange(0.0, 360.0, 1.0 / rate)
@@ -1037,23 +1039,50 @@ def test_the_streaming_unit_warns_of_a_counter_that_jitters_once_and_of_no_sound
     x = np.concatenate([[0.0], np.cumsum((v[1:] + v[:-1]) / 2) / rate])
     a, b = counts(x, FREE), counts(x, DRIVEN)
     rng = np.random.default_rng(5)
-    noisy = a + np.cumsum(rng.poisson(20.0 / rate, v.size) * (v > 1.0))
+    noise = np.cumsum(rng.poisson(20.0 / rate, v.size) * (v > 1.0))
 
-    def streamed(free: np.ndarray) -> TrainOdometer:
-        odo = TrainOdometer({"a": FREE, "b": DRIVEN}, rate)
+    def streamed(free: np.ndarray, driven: np.ndarray) -> TrainOdometer:
+        odo = TrainOdometer({"a": FREE, "b": DRIVEN}, rate, record=True)
         for k in range(t.size):
-            odo.update(np.array([free[k] % 65536, b[k] % 65536]))
+            odo.update(np.array([free[k] % 65536, driven[k] % 65536]))
         return odo
 
-    lines = [w for w in streamed(noisy).warnings if "pulse jitter" in w]
+    odo = streamed(a + noise, b)
+    lines = [w for w in odo.warnings if "pulse jitter" in w]
     assert len(lines) == 1 and lines[0].startswith("axle 'a' counts with "), lines
+    assert "% of their counts" in lines[0] and "Left out from the next row on" in lines[0]
     row = int(lines[0].split("by row ")[1].split(")")[0])
     q = max(FREE.pulse_distance_m, DRIVEN.pulse_distance_m)
     moving_from = int(np.argmax(v > q * rate))  # every axle counts > 1 pulse a sample
     first = moving_from + (JITTER_FIRST_S + (JITTER_JUDGEMENTS - 1) * 20) * rate
     assert first - 2 * rate <= row <= first + 2 * rate, (row, first)
-    assert "% of their counts" in lines[0] and "goes on using it" in lines[0]
-    assert not [w for w in streamed(a).warnings if "pulse jitter" in w]
+    res = odo.finish()
+    assert res.faulty == ["a"]
+    assert (res.state["a"][row:] == 1).all() and not res.used["a"][row:].any()
+    assert res.used["a"][: row - 1].any()  # (used before)
+    assert res.used["b"][row:].all()
+    over = (a + noise - a[0]) * FREE.pulse_distance_m - x
+    assert over[-1] > 25.0
+    assert abs(res.distance_m[-1] - x[-1]) < 0.05 * over[-1]
+    inside = (res.distance_lo_m <= x) & (x <= res.distance_hi_m)
+    assert inside[row:].all()  # (from the row on: before it, the faulty axle led them)
+    batch = fuse(
+        {"a": a + noise - a[0], "b": b - b[0]}, {"a": FREE, "b": DRIVEN}, rate, smooth=False
+    )
+    assert batch.faulty == ["a"]
+    assert any("Left out from the next row on" in w for w in batch.warnings)
+    for field in ("distance_m", "distance_lo_m", "distance_hi_m", "speed_mps", "accel_mps2"):
+        assert np.array_equal(getattr(batch, field), getattr(res, field)), field
+    for name in ("a", "b"):
+        assert np.array_equal(batch.state[name], res.state[name])
+        assert np.array_equal(batch.used[name], res.used[name])
+        assert np.array_equal(batch.axle_distance_m[name], res.axle_distance_m[name])
+
+    kept = streamed(a, b + noise)  # a driven axle over-reads as a slip does: kept
+    lines = [w for w in kept.warnings if "pulse jitter" in w]
+    assert len(lines) == 1 and lines[0].startswith("axle 'b' counts with "), lines
+    assert "goes on using it" in lines[0] and not kept.finish().faulty
+    assert not [w for w in streamed(a, b).warnings if "pulse jitter" in w]
 
 
 def _columns(d: np.ndarray, a: int, b: int) -> np.ndarray:

@@ -36,6 +36,7 @@ from reference_fusion import (
     sliding_rail_brakes,
     start_state,
     steady_state_gain,
+    streaming_jitter,
 )
 
 RATE = 100.0
@@ -808,6 +809,167 @@ def test_the_rule_needs_twenty_moving_seconds(seconds, faulty):
     assert log["counts"]["a0"].size - 1 == round(seconds * 50)
     ref = _reference_of(log)
     assert ref.extra.get("faulty", []) == faulty
+
+
+@pytest.mark.parametrize(
+    ("patterns", "powered", "blocks", "extra", "warned", "left_out"),
+    [
+        ([[2, 3, 2, 3, 2], [2] * 5, [2] * 5], [False, True, True], 160, 1, [0], {0: 801}),
+        ([[2, 3, 2, 3, 2], [2] * 5, [2] * 5], [False, True, True], 159, 1, [], {}),
+        ([[2, 3, 2, 3, 2], [2] * 5, [2] * 5], [False, True, True], 160, 0, [0], {}),
+        ([[2, 3, 2, 3, 2], [2] * 5, [2] * 5], [True, True, True], 160, 1, [0], {}),
+        ([[2, 3, 2, 3, 2], [2, 2, 2, 3, 3]], [False, True], 160, 1, [0], {}),
+        ([[2, 3, 2, 3, 2], [2, 3, 2, 3, 2]], [False, False], 160, 1, [], {}),
+        ([[2, 3, 2, 3, 2], [2] * 5], [False, False], 160, 1, [0], {0: 801}),
+    ],
+    ids=[
+        "third-judgement",
+        "two-judgements",
+        "at-the-last-row",
+        "powered",
+        "no-over-read",
+        "two-alike",
+        "the-other-stays",
+    ],
+)
+def test_the_streaming_jitter_checks_judgements_by_hand(
+    patterns, powered, blocks, extra, warned, left_out
+):
+    """Reference reading 50's judgements on the by-hand blocks of
+    ``test_the_spurious_pulse_statistic_by_hand`` (5 Hz, ``m = 5``, every block a moving
+    second): judged at the 120th, 140th and 160th second, so ``2 3 2 3 2`` beside sound
+    axles is warned of at the third (row 800) and left out from row 801 when the log has
+    one (``extra`` increments after the last whole block); 159 seconds are two judgements
+    only; a powered axle, or one that jitters against a stepping sound one (jitter 0.1,
+    ratio 4) but reads as much (over-read 0), is warned of and stays; two axles that
+    jitter alike are not flagged (ratio 1); of two unpowered axles the one flagged is left out, the
+    other stays in the fusion (``2 2 2 ...`` is never flagged)."""
+    counts = [
+        np.concatenate([_blocks(pattern, blocks), _blocks(pattern, blocks)[-1] + [2] * extra])
+        for pattern in patterns
+    ]
+    warnings, out = streaming_jitter(counts, [0.05] * len(counts), powered, 0.2, Params())
+    assert [axle for axle, _, _ in warnings] == warned
+    assert all(r == 800 for _, r, _ in warnings)
+    assert out == left_out
+    _, none = streaming_jitter(
+        counts, [0.05] * len(counts), powered, 0.2, Params(streaming_faulty=False)
+    )
+    assert none == {}
+
+
+def _causal_reference_of(log: Log, params: Params = Params()) -> Output:  # noqa: B008
+    """The causal filter alone (``fuse(smooth=False)``'s reference) on ``log``'s axles,
+    from the log's own numbers (Part 1: no engine)."""
+    specs = list(log["axles"].values())
+    return reference_once(
+        list(log["counts"].values()),
+        [c / ppr for c, ppr, *_ in specs],
+        [bool(pw) for _, _, _, pw, _ in specs],
+        log["rate"],
+        log["accel"],
+        log["a_max"],
+        log["d_max"],
+        params,
+        False,
+        braked=[bool(br) for *_, br in specs],
+    )
+
+
+def test_the_causal_filter_leaves_out_a_free_wheel_its_jitter_check_flags():
+    """docs/fusion.md, Streaming rule 0b (f9cd80e, reference reading 50): 200 s at a
+    steady 10 m/s, 20 Hz (seconds of ``m = 20`` increments, every one a moving second),
+    the only free-rolling axle a0 counting Poisson 20 spurious pulses a second (9.7 %
+    over). The causal filter's jitter check judges at the 120th moving second and every
+    20th after it; a0 is flagged at each, so the third judgement (160 s, row 3200) warns
+    of it, and with its 9.7 % over-read it is left out from row 3201 on: slipping,
+    unused, no candidate, scale 1, its compensated distance moving with the train's and
+    its raw distance its own count; reported faulty. Nothing changes before row 3201
+    (the run with ``Params.streaming_faulty`` False is the same there, bit for bit). The
+    lower bound widens once, at row 3201, by what a0 had counted over the median of the
+    others (about 155 m). The causal filter had left a0 out nearly everywhere already,
+    so the distance is nearly the one without the rule here (within 1.33 m of the truth
+    all along, 0.89 m short at the end, 7 mm gained from row 3200 on); the next test's
+    log is one where the rule mends."""
+    log, true = _a_sensor_miscounts("spurious", rate=20.0, seconds=200.0)
+    ref = _causal_reference_of(log)
+    off = _causal_reference_of(log, Params(streaming_faulty=False))
+    n = true.size
+    [(axle, r, over_read)] = ref.extra["jitter_warnings"]
+    assert (axle, r) == (0, 3200) and 0.09 < over_read < 0.11
+    assert ref.extra["faulty_from"] == {0: r + 1} and ref.extra["faulty"] == [0]
+    # the same judgements without the rule: a warning only
+    assert off.extra["jitter_warnings"] == ref.extra["jitter_warnings"]
+    assert off.extra["faulty_from"] == {} and "faulty" not in off.extra
+    # nothing changes up to row r
+    for field_ in ("distance", "speed", "accel", "lo", "hi", "state", "used", "axle_distance"):
+        np.testing.assert_array_equal(
+            getattr(ref, field_)[..., : r + 1], getattr(off, field_)[..., : r + 1], field_
+        )
+    # a0 from row r + 1 on: put back as rule 0b puts it back
+    after = slice(r + 1, n)
+    assert np.all(ref.state[0, after] == SLIP) and not ref.used[0, after].any()
+    assert not ref.candidate[0, after].any() and ref.left_out[0, after].all()
+    assert ref.used[1:, after].any(axis=0).all()  # the driven axles carry the train
+    assert ref.scales[0] == 1.0
+    np.testing.assert_allclose(
+        np.diff(ref.axle_distance[0, r:]), np.diff(ref.distance[r:]), rtol=0, atol=1e-9
+    )
+    c, ppr, *_ = log["axles"]["a0"]
+    counts = log["counts"]["a0"]
+    own = c / ppr * (counts - counts[0]).astype(np.float64)
+    np.testing.assert_allclose(ref.axle_distance_raw[0], own, rtol=0, atol=1e-9)
+    # C_lo widened once by y_0(r) less the median (of two: the mean) of the others
+    raw = ref.axle_distance_raw
+    widening = raw[0, r] - (raw[1, r] + raw[2, r]) / 2
+    assert 150.0 < widening < 160.0, widening
+    below = ref.distance - ref.lo
+    # and, as at every row, by the base's circumference tolerance (0.003) and the creep
+    # allowance now that only driven axles are left (creep_ratio 0.01), each times dD
+    dD = ref.distance[r + 1] - ref.distance[r]
+    assert below[r + 1] - below[r] == pytest.approx(widening + 0.013 * dD, abs=1e-9)
+    # the distance: within 1.5 m of the truth, the truth inside the bounds from row r on
+    error = ref.distance - true
+    assert np.max(np.abs(error)) < 1.5, np.max(np.abs(error))
+    assert np.all(ref.lo[r:] <= true[r:]) and np.all(true[r:] <= ref.hi[r:])
+    assert abs(error[-1] - error[r]) < 0.1
+
+
+def test_without_streaming_rule_0b_the_faulty_free_wheel_stays_in_the_causal_filter():
+    """Streaming rule 0b mends (reference reading 50): the log of the test above at 10 Hz
+    (``m = 10``), where the causal filter keeps drawing on a0. The third judgement (160 s,
+    row 1600) leaves it out from row 1601 on; the 40 s after lose 0.04 m. Without the rule
+    (``Params.streaming_faulty`` False) a0 stays in the fusion, a free-rolling axle the
+    driven stand-ins are weighed against, and its spurious pulses keep the filter coasting
+    (13 % of those rows): the distance loses 2.9 m over the same 40 s."""
+    log, true = _a_sensor_miscounts("spurious", rate=10.0, seconds=200.0)
+    ref = _causal_reference_of(log)
+    off = _causal_reference_of(log, Params(streaming_faulty=False))
+    assert ref.extra["faulty_from"] == {0: 1601}
+    r = 1600
+    assert off.extra["faulty_from"] == {} and [w[:2] for w in off.extra["jitter_warnings"]] == [
+        (0, r)
+    ]
+    coasting = ~off.used[:, r + 1 :].any(axis=0)
+    assert coasting.mean() > 0.1, coasting.mean()
+    error_on, error_off = ref.distance - true, off.distance - true
+    lost_on, lost_off = error_on[-1] - error_on[r], error_off[-1] - error_off[r]
+    assert abs(lost_on) < 0.1 and lost_off < -2.0, (lost_on, lost_off)
+
+
+def test_streaming_rule_0b_changes_nothing_on_a_sound_log():
+    """Reference reading 50's control: the log of the tests above with every sensor
+    counting right: the jitter check warns of nothing, nothing is left out, and the
+    causal filter's result is the one without the rule in every output, bit for bit."""
+    log, true = _a_sensor_miscounts("none", rate=20.0, seconds=200.0)
+    ref = _causal_reference_of(log)
+    off = _causal_reference_of(log, Params(streaming_faulty=False))
+    assert ref.extra["jitter_warnings"] == [] and ref.extra["faulty_from"] == {}
+    assert "faulty" not in ref.extra
+    for field_ in ("distance", "speed", "accel", "lo", "hi", "state", "used", "axle_distance"):
+        np.testing.assert_array_equal(getattr(ref, field_), getattr(off, field_), field_)
+    np.testing.assert_array_equal(ref.scales, off.scales)
+    assert abs(ref.distance[-1] - true[-1]) < 0.1
 
 
 def _a_free_wheel_reads_slow_for_good(seed: int = 3) -> tuple[Log, np.ndarray, np.ndarray, float]:
@@ -2490,6 +2652,28 @@ def test_the_engine_agrees_on_driven_wheels_spinning_down_apart(engine: ModuleTy
     assert fired.sum() > 30 and not fired[(t < 33.5) | (t > 36.0)].any()
     assert not np.asarray(res.used["a1"])[fired].any()
     assert np.max(np.abs(np.asarray(res.distance_m) - true)) < 10.0
+
+
+@pytest.mark.parametrize(
+    ("fault", "rate"),
+    [("spurious", 20.0), ("spurious", 10.0), ("none", 20.0)],
+    ids=["spurious-20-Hz", "spurious-10-Hz", "sound"],
+)
+def test_the_engine_causal_filter_agrees_on_streaming_rule_0b(engine, fault, rate):
+    """docs/fusion.md, Streaming rule 0b (f9cd80e, reference reading 50): the logs of
+    ``test_the_causal_filter_leaves_out_a_free_wheel_its_jitter_check_flags`` (20 Hz),
+    ``test_without_streaming_rule_0b_the_faulty_free_wheel_stays_in_the_causal_filter``
+    (10 Hz) and ``test_streaming_rule_0b_changes_nothing_on_a_sound_log``: the engine's
+    ``fuse(smooth=False)`` agrees with the reference in every output, the faulty axle
+    (a0, left out from the third judgement's next row) included, and the streamed result
+    (``TrainOdometer``, row by row) equals it (the spec: "so the streamed result equals
+    it"; flags exactly, floats to 1e-10 as ``test_streaming_agrees_with_the_causal_filter``)."""
+    log, _ = _a_sensor_miscounts(fault, rate=rate, seconds=200.0)
+    res, ref = _compare(engine, log, smooth=False)
+    assert ref.extra.get("faulty", []) == ([0] if fault == "spurious" else [])
+    assert list(getattr(res, "faulty", [])) == (["a0"] if fault == "spurious" else [])
+    problems = stream_differences(stream(engine, log), res, list(log["axles"]), 1e-10)
+    assert not problems, "stream != fuse(smooth=False):\n" + "\n".join(problems)
 
 
 def _emergency_brake_slide():

@@ -15,6 +15,7 @@ accelerometer costs more than none.
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable, Collection, Sequence
 from typing import TYPE_CHECKING
 
@@ -606,7 +607,8 @@ def noisy_counting(
         carry = inc[:, nb * m :]
         if nb == 0:
             continue
-        var, counted = second_jitter(inc[:, : nb * m].reshape(len(counters), nb, m), q, x, xx)
+        blocks = inc[:, : nb * m].reshape(len(counters), nb, m)
+        var, counted, _ = second_jitter(blocks, q, x, xx)
         if var.size:
             var_blocks.append(var)
             sum_blocks.append(counted)
@@ -618,18 +620,19 @@ def noisy_counting(
 
 def second_jitter(
     blocks: NDArray[np.float64], q: NDArray[np.float64], x: NDArray[np.float64], xx: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.intp]]:
     """:func:`noisy_counting`'s figures of each moving second of ``blocks`` (axles x
     seconds x samples, count increments in pulses; ``q`` the pulse distances (axles, 1),
     ``x`` the sample index about its middle, ``xx = x @ x``): the variance about each
-    second's straight line and the counted distance, (axles, moving seconds) each."""
+    second's straight line and the counted distance, (axles, moving seconds) each, and
+    the moving seconds' indices in ``blocks``."""
     m = blocks.shape[2]
     mean = blocks.mean(axis=2)
     slope = (blocks * x).sum(axis=2) / xx  # (row by row, not BLAS: the same bits by chunks)
     res = blocks - mean[:, :, None] - slope[:, :, None] * x
     var = (res * res).sum(axis=2) / (m - 2)
     moving = (mean > 1.0).all(axis=0)
-    return var[:, moving], blocks.sum(axis=2)[:, moving] * q
+    return var[:, moving], blocks.sum(axis=2)[:, moving] * q, np.flatnonzero(moving)
 
 
 def noisy_seconds(
@@ -674,6 +677,129 @@ def spurious_free(
     found = noisy_counting(names, pulses_m, read, size, chunk_rows, sample_rate_hz)
     free = {n for n, a in zip(names, axles, strict=True) if a.powered is False}
     return [name for name, _, _, _, over in found if name in free and over >= OVER_READ]
+
+
+#: the moving seconds the streaming unit's jitter check keeps (the last ones), and how
+#: many it needs before it judges (a judgement on fewer flagged sound sensors at a flat
+#: spot: the medians of a few minutes vary more than a whole log's)
+JITTER_WINDOW_S = 300
+JITTER_FIRST_S = 120
+#: ... and it warns of an axle flagged at this many judgements in a row
+JITTER_JUDGEMENTS = 3
+
+
+class JitterWatch:
+    """The batch's jitter check (:func:`noisy_counting`) second by second over the last
+    :data:`JITTER_WINDOW_S` moving seconds, judged every :data:`NOISY_MIN_S` of them, as
+    the streaming unit runs it (docs/fusion.md, Streaming): the axles it newly flags.
+    :meth:`row` takes a streamed row's measured distances; :func:`faulty_rows` gives it
+    a whole log's seconds at once (:meth:`second`), with the same judgements."""
+
+    def __init__(self, q: NDArray[np.float64], rate: float) -> None:
+        self.m = m = max(5, round(rate))
+        self.q = q[:, None].copy()
+        self.x = np.arange(m, dtype=np.float64) - (m - 1) / 2.0
+        self.xx = float(self.x @ self.x)
+        self.buf = np.empty((q.size, m + 1))  # a second's measured distances and the one before
+        self.k = 0
+        self.var: deque[NDArray[np.float64]] = deque(maxlen=JITTER_WINDOW_S)
+        self.counted: deque[NDArray[np.float64]] = deque(maxlen=JITTER_WINDOW_S)
+        self.fresh = 0  # moving seconds since the last judgement
+        self.said: set[int] = set()
+        self.streak: dict[int, int] = {}  # per axle flagged: the judgements in a row
+
+    def row(self, y: NDArray[np.float64]) -> list[tuple[int, float, float, int, float]]:
+        """Take a row's measured distances ``y``; at the end of a second judged, the axles
+        newly flagged (as :func:`noisy_seconds` gives them)."""
+        self.buf[:, self.k] = y
+        self.k += 1
+        if self.k <= self.m:
+            return []
+        inc = np.diff(self.buf, axis=1) / self.q
+        self.buf[:, 0] = self.buf[:, self.m]
+        self.k = 1
+        var, counted, _ = second_jitter(inc[:, None, :], self.q, self.x, self.xx)
+        if not var.size:
+            return []
+        return self.second(var[:, 0], counted[:, 0])
+
+    def second(
+        self, var: NDArray[np.float64], counted: NDArray[np.float64]
+    ) -> list[tuple[int, float, float, int, float]]:
+        """Take a moving second's jitter ``var`` and counted distances ``counted`` (per
+        axle, :func:`second_jitter`'s); at a judgement, the axles newly flagged."""
+        self.var.append(var)
+        self.counted.append(counted)
+        self.fresh += 1
+        if self.fresh < NOISY_MIN_S or len(self.var) < JITTER_FIRST_S:
+            return []
+        self.fresh = 0
+        found = noisy_seconds(np.array(self.var).T, np.array(self.counted).T)
+        self.streak = {f[0]: self.streak.get(f[0], 0) + 1 for f in found}
+        new = [f for f in found if f[0] not in self.said and self.streak[f[0]] >= JITTER_JUDGEMENTS]
+        self.said.update(f[0] for f in new)
+        return new
+
+
+def leaves_out(
+    found: Sequence[tuple[int, float, float, int, float]],
+    unpowered: Sequence[bool],
+    live: Collection[int],
+) -> list[tuple[int, float, float, int, float]]:
+    """Streaming rule 0b (docs/fusion.md, Streaming): of the axles a :class:`JitterWatch`
+    judgement newly flags (``found``), those the causal filter leaves out from the next
+    row on: unpowered, over-reading at least :data:`OVER_READ`, in the fusion (``live``),
+    while another axle stays in it, in the order found."""
+    out: list[tuple[int, float, float, int, float]] = []
+    left = len(live)
+    for f in found:
+        j, over = f[0], f[4]
+        if unpowered[j] and over >= OVER_READ and j in live and left > 1:
+            out.append(f)
+            left -= 1
+    return out
+
+
+def faulty_rows(
+    y: NDArray[np.float64], q: NDArray[np.float64], unpowered: Sequence[bool], rate: float
+) -> list[tuple[int, tuple[int, float, float, int, float]]]:
+    """Streaming rule 0b's events of a log of counter axles (``y`` (n, N) their measured
+    distances from the first sample, ``q`` their pulse distances): ``(r, found)`` for each
+    axle the causal filter leaves out after row ``r``, in order, as the streaming unit's
+    :class:`JitterWatch` judges row by row (the same seconds, the same bits)."""
+    n, N = y.shape
+    watch = JitterWatch(q, rate)
+    m = watch.m
+    S = (N - 1) // m
+    if n < 2 or S < 1:
+        return []
+    events: list[tuple[int, tuple[int, float, float, int, float]]] = []
+    live = set(range(n))
+    step = 4096  # seconds at a time (bounded memory)
+    for a in range(0, S, step):
+        b = min(a + step, S)
+        inc = np.diff(y[:, a * m : b * m + 1], axis=1) / watch.q
+        blocks = inc.reshape(n, b - a, m)
+        var, counted, moving = second_jitter(blocks, watch.q, watch.x, watch.xx)
+        for t, s in enumerate(moving.tolist()):
+            new = watch.second(var[:, t], counted[:, t])
+            for f in leaves_out(new, unpowered, live) if new else ():
+                live.discard(f[0])
+                events.append(((a + s + 1) * m, f))
+    return events
+
+
+def left_out_line(name: str, found: tuple[int, float, float, int, float], where: str) -> str:
+    """The warning of an axle streaming rule 0b leaves out (``found`` as
+    :class:`JitterWatch` gives it), ``where`` naming the row it is judged at."""
+    _, ratio, pulses2, seconds, over = found
+    span = f"the last {seconds} s while every axle counted, {where})"
+    return (
+        jitter_head(name, ratio, pulses2, span)
+        + f", and {100 * over:+.1f} % of their counts, which a free-rolling wheel cannot: "
+        "spurious pulses (interference, a loose sensor)? Left out from the next row on "
+        "(docs/fusion.md, Streaming rule 0b)"
+    )
 
 
 def jitter_head(name: str, ratio: float, pulses2: float, over: str) -> str:

@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from slipslide.axle import Axle
 from slipslide.errors import InputError
-from slipslide.fusion.checks import spurious_free
+from slipslide.fusion.checks import faulty_rows, left_out_line, spurious_free
 from slipslide.fusion.settings import DEAD_MOVE_M, TRACTION_HALF_S, FusionSettings
 from slipslide.observer.start import fit_start
 from slipslide.threads import available_threads
@@ -667,12 +667,26 @@ def _fuse(
         eng.observe_chunk(y, ax, 1.0 / sample_rate_hz, True, ahead, dva)
         return dva
 
+    faulty: list[str] = []
     if not smooth:
         out = np.empty((5, N))
         state = np.empty((n, N), dtype=np.int8)
         flags = np.empty((n, N), dtype=np.int8)
         scale_k = np.empty((n, N))
-        scales = run(None, out=out, state=state, flags=flags, scale=scale_k)
+        events = []
+        if n >= 2 and not speed.any() and any(a.powered is False for a in axl):
+            q = np.array([a.pulse_distance_m for a in axl])
+            events = faulty_rows(y, q, [a.powered is False for a in axl], sample_rate_hz)
+        if events:  # streaming rule 0b: Step 2 in pieces, each without the axles left out
+            scales = _causal_pieces(
+                y, f_arr, ahead, axl, sample_rate_hz, vehicle, settings, has_accel, events,
+                out, state, flags, scale_k,
+            )  # fmt: skip
+            for r, found in events:
+                faulty.append(names[found[0]])
+                said.append(left_out_line(names[found[0]], found, f"by sample {r}"))
+        else:
+            scales = run(None, out=out, state=state, flags=flags, scale=scale_k)
         if speed.any():  # a speed channel's measured distance: its estimated speed's integral
             y[speed] = observe()[0][speed]
         used = (flags & 4) != 0
@@ -768,7 +782,64 @@ def _fuse(
         )
     raw = y if not y[:, 0].any() else y - y[:, :1]  # (every axle's y(0) is 0)
     result = _result(names, sample_rate_hz, out, state, used, z, raw, scales, smooth, excluded)
+    if faulty:
+        result = dataclasses.replace(result, faulty=[m for m in names if m in faulty])
     return dataclasses.replace(result, warnings=tuple(said)) if said else result
+
+
+def _causal_pieces(
+    y: NDArray[np.float64], f: NDArray[np.float64], start: NDArray[np.float64],
+    axl: list[Axle], rate: float, vehicle: Vehicle, settings: FusionSettings,
+    has_accel: bool, events: list[tuple[int, tuple[int, float, float, int, float]]],
+    out: NDArray, state: NDArray, flags: NDArray, scale: NDArray,
+) -> NDArray[np.float64]:  # fmt: skip
+    """The causal filter (adaptive scales) over a log of counters with streaming rule
+    0b's ``events`` (``(r, found)``, :func:`slipslide.fusion.checks.faulty_rows`):
+    Step 2 over samples ``0 .. r``, then over the other axles from ``r + 1`` on, as the
+    streaming unit runs (docs/fusion.md, Streaming), into the outputs given; returns
+    the scales at the end."""
+    from slipslide.engine import fusion as eng
+
+    n, N = y.shape
+    ax = axle_records(axl, rate, settings)
+    obs = axle_records(axl, rate, settings)
+    train = np.zeros(1, dtype=eng.TRAIN_DTYPE)
+    live = list(range(n))
+    scales = np.ones(n)
+    a = 0
+    for r, found in [*events, (N - 1, None)]:
+        idx = np.array(live)
+        m = r + 1 - a
+        o, st = np.empty((5, m)), np.empty((len(live), m), dtype=np.int8)
+        fl, sc = np.empty((len(live), m), dtype=np.int8), np.empty((len(live), m))
+        p = parameters(
+            [axl[i] for i in live], rate, vehicle, settings, has_accel=has_accel, adaptive=True
+        )
+        eng.causal_pass(
+            np.ascontiguousarray(y[idx, a : r + 1]), f[a : r + 1], False,
+            np.ascontiguousarray(y[idx, -1]), a == 0, np.ascontiguousarray(start[idx]), obs,
+            train, ax, p[0], o, np.empty(0), st, fl, sc,
+        )  # fmt: skip
+        out[:, a : r + 1] = o
+        state[idx, a : r + 1] = st
+        flags[idx, a : r + 1] = fl
+        scale[idx, a : r + 1] = sc
+        scales[idx] = ax["s"]
+        if found is None:
+            break
+        j = found[0]
+        keep = [k for k, i in enumerate(live) if i != j]
+        others = [live[k] for k in keep]
+        train[0]["C_lo"] += max(0.0, float(y[j, r] - np.median(y[others, r])))
+        ax, obs = ax[keep].copy(), obs[keep].copy()
+        ax["s"], ax["asum"], ax["bsum"] = 1.0, 0.0, 0.0
+        live = others
+        state[j, r + 1 :] = eng.SLIP
+        flags[j, r + 1 :] = 0
+        scale[j, r + 1 :] = 1.0
+        scales[j] = 1.0
+        a = r + 1
+    return scales
 
 
 def brakes_carry(p: Any) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:

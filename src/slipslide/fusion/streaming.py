@@ -33,6 +33,7 @@ compiled step flags a row with one, so an ordinary row costs nothing more.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
 from collections.abc import Mapping, Sequence
@@ -55,11 +56,11 @@ from slipslide.counter import (
 )
 from slipslide.errors import InputError
 from slipslide.fusion.checks import (
-    NOISY_MIN_S,
+    JitterWatch,
     _Moments,
     jitter_head,
-    noisy_seconds,
-    second_jitter,
+    leaves_out,
+    left_out_line,
 )
 from slipslide.fusion.estimator import (
     FusionResult,
@@ -189,6 +190,8 @@ class TrainOdometer:
         self.accel_sign = int(accel_sign)
         n = len(self.names)
         self._ax = axle_records(self._axles, self.sample_rate_hz, self.settings)
+        self._live = list(range(n))  # the axles in the compiled step (streaming rule 0b)
+        self._accel_on = accel  # the parameters' (False once the accelerometer is dropped)
         self._use_parameters(accel)
         self._train = np.zeros(1, dtype=eng.TRAIN_DTYPE)
         self._n = n
@@ -244,7 +247,15 @@ class TrainOdometer:
         self._estimate: TrainEstimate | None = None  # the last timed row's
         self._watch = _SignWatch(self.sample_rate_hz, float(self._q.max())) if accel else None
         # the batch's jitter check over the last moving seconds (a warning once per axle)
-        self._jitter = _JitterWatch(self._q, self.sample_rate_hz) if n >= 2 else None
+        self._jitter = JitterWatch(self._q, self.sample_rate_hz) if n >= 2 else None
+        # streaming rule 0b: the axles (indices) in the compiled step, those left out, and
+        # once one is, the compiled step's own unwrap states and row array (the others'),
+        # and where its row array's values go in the whole one (_step_without)
+        self._left: list[int] = []
+        self._unpowered = [a.powered is False for a in self._axles]
+        self._stl = self._st
+        self._wl = self._w
+        self._src = self._dst = np.arange(0)
         # the axles not yet seen to count while the train ran DEAD_MOVE_M (checked once a
         # second): a dead sensor is warned of, as the batch reports it
         self._quiet = list(range(n))
@@ -481,28 +492,31 @@ class TrainOdometer:
     ) -> TrainEstimate:
         """One row through the compiled step (``start``: the first row's fitted start)."""
         first = self._first
-        bad = self._eng.stream_row(
-            raw,
-            f,
-            first,
-            self._train,
-            self._ax,
-            self._params,
-            self._st,
-            self._w,
-        )
+        if self._left:  # streaming rule 0b left an axle out
+            bad = self._step_without(raw, f)
+        else:
+            bad = self._eng.stream_row(
+                raw,
+                f,
+                first,
+                self._train,
+                self._ax,
+                self._params,
+                self._st,
+                self._w,
+            )
         if bad != -1:  # (-1: an ordinary row)
             if bad >= 0:
                 raise self._range_error(raw, bad)
             if bad <= -3 and not self._replay:  # a value held, or what a held one was
                 self._unwrapped(raw, self._st)
+                if self._left:  # (a dither said: the compiled step's copy too)
+                    self._stl[:, 7] = self._st[self._live, 7]
         if first and start is not None:
             self._eng.restart_from(self._train, self._ax, self._p, start, f, self._out)
             self._axles_kept()
-        ax = self._ax
         if not bad & 1 or first:  # (-2, -4) an axle's state or use changed: the dicts anew
-            self._state = dict(zip(self.names, ax["state"].tolist(), strict=True))
-            self._used = dict(zip(self.names, ax["used"].tolist(), strict=True))
+            self._axle_dicts()
         self._first = False
         if self._quiet:
             self._quiet_k += 1
@@ -510,14 +524,21 @@ class TrainOdometer:
                 self._quiet_k = 0
                 self._check_quiet()
         jitter = self._jitter
+        leave: list[tuple[int, float, float, int, float]] = []
         if jitter is not None:
-            for j, ratio, pulses2, seconds, over in jitter.row(self._y):
-                span = f"the last {seconds} s while every axle counted, by row {self._row_no})"
+            found = jitter.row(self._y)
+            if found:
+                leave = leaves_out(found, self._unpowered, self._live)
+            for j, ratio, pulses2, seconds, over in found:
+                where = f"by row {self._row_no}"
+                if any(j == g[0] for g in leave):
+                    continue  # (said as it is left out)
+                span = f"the last {seconds} s while every axle counted, {where})"
                 self.warnings.append(
                     jitter_head(self.names[j], ratio, pulses2, span)
                     + f", and {100 * over:+.1f} % of their counts: spurious or dropped pulses "
-                    "(interference, a loose sensor)? The streaming unit goes on using it (a "
-                    "batch run leaves a free-rolling one out where it counts 1 % more)"
+                    "(interference, a loose sensor)? The streaming unit goes on using it (it "
+                    "leaves a free-rolling one out where it counts 1 % more)"
                 )
         watch = self._watch
         if watch is not None:  # the accelerometer's sign, second by second
@@ -537,13 +558,93 @@ class TrainOdometer:
                 i = 0
             self._rec[i] = self._kept
             self._rec_i = i + 1
-        return _estimate(self._out.tolist(), self._state.copy(), self._used.copy())
+        estimate = _estimate(self._out.tolist(), self._state.copy(), self._used.copy())
+        for gone in leave:  # after the row: from the next one on
+            self.warnings.append(left_out_line(self.names[gone[0]], gone, f"by row {self._row_no}"))
+            self._leave_out(gone[0])
+        return estimate
+
+    def _axle_dicts(self) -> None:
+        """The axles' state and use dicts anew (the compiled step's records; once an
+        axle is left out, the row array's values of all of them)."""
+        if self._left:
+            n, w = len(self.names), self._w
+            state = w[5 : 5 + n].astype(np.int64).tolist()
+            used = (w[5 + n : 5 + 2 * n] != 0).tolist()
+        else:
+            state, used = self._ax["state"].tolist(), self._ax["used"].tolist()
+        self._state = dict(zip(self.names, state, strict=True))
+        self._used = dict(zip(self.names, used, strict=True))
+
+    def _leave_out(self, j: int) -> None:
+        """Streaming rule 0b (docs/fusion.md, Streaming): axle ``j`` out of the compiled
+        step from the next row on. The others' records go on as they were, their scales
+        set back to 1; the lower bound widens by what ``j`` read over the others' median
+        so far; ``j`` is put back as rule 0b puts it back (state 1, unused, scale 1, its
+        compensated distance following the train's)."""
+        eng, w, N = self._eng, self._w, len(self.names)
+        pos = self._live.index(j)
+        keep = [k for k in range(len(self._live)) if k != pos]
+        others = [self._live[k] for k in keep]
+        over = float(self._y[j] - np.median(self._y[others]))
+        self._train[0]["C_lo"] += max(0.0, over)
+        n_old, n = len(self._live), len(others)
+        ax = self._ax[keep].copy()
+        ax["s"], ax["asum"], ax["bsum"] = 1.0, 0.0, 0.0
+        wl = np.empty(5 + 7 * n)
+        wl[:5] = self._wl[:5]
+        for field in range(7):
+            wl[5 + field * n : 5 + (field + 1) * n] = self._wl[5 + field * n_old + np.array(keep)]
+        wl[5 + 3 * n : 5 + 4 * n] = 1.0  # the scales
+        self._stl = np.ascontiguousarray(self._stl[keep])
+        self._ax, self._wl, self._live = ax, wl, others
+        self._left.append(j)
+        live = np.array(others)
+        self._src = np.concatenate(
+            [np.arange(5)] + [5 + field * n + np.arange(n) for field in range(7)]
+        )
+        self._dst = np.concatenate([np.arange(5)] + [5 + field * N + live for field in range(7)])
+        w[self._dst] = wl[self._src]
+        w[5 + j] = eng.SLIP
+        w[5 + N + j] = w[5 + 2 * N + j] = 0.0  # not used, not a candidate
+        w[5 + 3 * N + j] = 1.0
+        self._use_parameters(self._accel_on)
+        self._axle_dicts()
+
+    def _step_without(self, raw: NDArray[np.int64], f: float) -> int:
+        """The compiled step (:func:`~slipslide.engine.fusion.stream_row`) over the axles
+        still in the fusion, the left-out ones' counters unwrapped beside it, and the
+        row array of all of them (its return as the compiled step's)."""
+        eng, st, w, N = self._eng, self._st, self._w, len(self.names)
+        for j in self._left:
+            if raw[j] < 0 or raw[j] >= st[j, 2]:
+                return j
+        live = self._live
+        bad = eng.stream_row(
+            np.ascontiguousarray(raw[live]), f, False, self._train, self._ax, self._params,
+            self._stl, self._wl,
+        )  # fmt: skip
+        if bad >= 0:
+            return live[bad]
+        st[live] = self._stl
+        events = 0
+        for j in self._left:
+            events |= eng.unwrap_step(st[j], int(raw[j]), False)
+        D_prev = float(w[0])
+        w[self._dst] = self._wl[self._src]
+        dD = float(w[0]) - D_prev
+        for j in self._left:  # measured: its own count; compensated: the train's steps
+            w[5 + 4 * N + j] = st[j, 1] * self._q[j]
+            w[5 + 5 * N + j] += dD
+        flags = -1 - bad
+        return -1 - (flags | (2 if events else 0))
 
     def _use_parameters(self, has_accel: bool) -> None:
         """The compiled step's parameters, with or without the accelerometer (one record
         in an array: the compiled step takes the array; a record is slow to pass)."""
+        self._accel_on = has_accel
         self._params = parameters(
-            self._axles,
+            [self._axles[i] for i in self._live],
             self.sample_rate_hz,
             self.vehicle,
             self.settings,
@@ -698,7 +799,7 @@ class TrainOdometer:
         scale_k = cols(5 + 3 * n, n)
         y = cols(5 + 4 * n, n)
         z = _compensated(y, out[0], excluded, scale_k)
-        return _result(
+        result = _result(
             self.names,
             self.sample_rate_hz,
             out,
@@ -710,59 +811,10 @@ class TrainOdometer:
             False,
             excluded,
         )
-
-
-#: the moving seconds the streaming unit's jitter check keeps (the last ones), and how
-#: many it needs before it judges (a judgement on fewer flagged sound sensors at a flat
-#: spot: the medians of a few minutes vary more than a whole log's)
-JITTER_WINDOW_S = 300
-JITTER_FIRST_S = 120
-#: ... and it warns of an axle flagged at this many judgements in a row
-JITTER_JUDGEMENTS = 3
-
-
-class _JitterWatch:
-    """The batch's jitter check (:func:`slipslide.fusion.checks.noisy_counting`) second by
-    second over the last :data:`JITTER_WINDOW_S` moving seconds, judged every
-    :data:`~slipslide.fusion.checks.NOISY_MIN_S` of them: the axles it newly flags."""
-
-    def __init__(self, q: NDArray[np.float64], rate: float) -> None:
-        self.m = m = max(5, round(rate))
-        self.q = q[:, None].copy()
-        self.x = np.arange(m, dtype=np.float64) - (m - 1) / 2.0
-        self.xx = float(self.x @ self.x)
-        self.buf = np.empty((q.size, m + 1))  # a second's measured distances and the one before
-        self.k = 0
-        self.var: deque[NDArray[np.float64]] = deque(maxlen=JITTER_WINDOW_S)
-        self.counted: deque[NDArray[np.float64]] = deque(maxlen=JITTER_WINDOW_S)
-        self.fresh = 0  # moving seconds since the last judgement
-        self.said: set[int] = set()
-        self.streak: dict[int, int] = {}  # per axle flagged: the judgements in a row
-
-    def row(self, y: NDArray[np.float64]) -> list[tuple[int, float, float, int, float]]:
-        """Take a row's measured distances ``y``; at the end of a second judged, the axles
-        newly flagged (as :func:`slipslide.fusion.checks.noisy_seconds` gives them)."""
-        self.buf[:, self.k] = y
-        self.k += 1
-        if self.k <= self.m:
-            return []
-        inc = np.diff(self.buf, axis=1) / self.q
-        self.buf[:, 0] = self.buf[:, self.m]
-        self.k = 1
-        var, counted = second_jitter(inc[:, None, :], self.q, self.x, self.xx)
-        if not var.size:
-            return []
-        self.var.append(var[:, 0])
-        self.counted.append(counted[:, 0])
-        self.fresh += 1
-        if self.fresh < NOISY_MIN_S or len(self.var) < JITTER_FIRST_S:
-            return []
-        self.fresh = 0
-        found = noisy_seconds(np.array(self.var).T, np.array(self.counted).T)
-        self.streak = {f[0]: self.streak.get(f[0], 0) + 1 for f in found}
-        new = [f for f in found if f[0] not in self.said and self.streak[f[0]] >= JITTER_JUDGEMENTS]
-        self.said.update(f[0] for f in new)
-        return new
+        if not self._left:
+            return result
+        faulty = [name for i, name in enumerate(self.names) if i in self._left]
+        return dataclasses.replace(result, faulty=faulty)
 
 
 class _SignWatch:
