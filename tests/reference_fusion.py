@@ -691,7 +691,9 @@ How this reference reads the places where docs/fusion.md leaves a choice
     all of it: rule 1's target is then ``Ap``, rule 2's cross errors ``c_i = e_i``, no
     leak for ``j``; ``coast`` is still 0, so no relock); everything else (``D, V, A, P,
     Ap, b, nb, m_i, agree_i, candidate_i, h, h_c``, the coast's record, ``C_hi``) as it
-    was; ``C_lo += max(0, y_j(r) - median_{i != j} y_i(r))`` over the axles still in,
+    was; ``C_lo += max(0, D(r) - median_{i != j} y_i(r))`` over the axles still in
+    (docs/fusion.md after f9cd80e: ``D(r)``, the fused distance after row ``r``, where
+    f9cd80e read ``y_j(r)``),
     once per axle left out, before row ``r + 1``'s rules (so row ``r + 1``'s bounds
     show it). Axle ``j`` from row ``r + 1`` on: ``state = 1``, ``used``, ``candidate``
     and ``anomalous`` false (``left_out`` true), ``why`` 0, ``s_j = 1`` (the final scale
@@ -1148,12 +1150,12 @@ def causal_filter(
         # Streaming rule 0b (reading 50): an axle the jitter check flagged at row k - 1 is
         # left out from row k on; Step 2 goes on over the others, with their parameters
         # alone, their scales learnt afresh, and the lower bound widened once by what the
-        # axle had counted over the others' median
+        # fused distance had over the others' median count
         for j in sorted(i for i, row in leave_out.items() if row == k):
             axles = [i for i in axles if i != j]
             out.append(j)
             others = median([y[i][k - 1] for i in axles])
-            C_lo = C_lo + max(0.0, y[j][k - 1] - others)
+            C_lo = C_lo + max(0.0, D - others)
             has_free = any(not powered[i] for i in axles)
             driven = [i for i in axles if powered[i]]
             free = [i for i in axles if not powered[i]]

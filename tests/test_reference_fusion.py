@@ -919,10 +919,11 @@ def test_the_causal_filter_leaves_out_a_free_wheel_its_jitter_check_flags():
     counts = log["counts"]["a0"]
     own = c / ppr * (counts - counts[0]).astype(np.float64)
     np.testing.assert_allclose(ref.axle_distance_raw[0], own, rtol=0, atol=1e-9)
-    # C_lo widened once by y_0(r) less the median (of two: the mean) of the others
+    # C_lo widened once by D(r) less the median (of two: the mean) of the others' counts
+    # (none here: Step 2 had left a0 out nearly everywhere, so D is not above them)
     raw = ref.axle_distance_raw
-    widening = raw[0, r] - (raw[1, r] + raw[2, r]) / 2
-    assert 150.0 < widening < 160.0, widening
+    widening = max(0.0, ref.distance[r] - (raw[1, r] + raw[2, r]) / 2)
+    assert raw[0, r] - ref.distance[r] > 150.0  # (what a0 had counted over the train)
     below = ref.distance - ref.lo
     # and, as at every row, by the base's circumference tolerance (0.003) and the creep
     # allowance now that only driven axles are left (creep_ratio 0.01), each times dD

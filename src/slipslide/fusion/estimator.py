@@ -830,7 +830,7 @@ def _causal_pieces(
         j = found[0]
         keep = [k for k, i in enumerate(live) if i != j]
         others = [live[k] for k in keep]
-        train[0]["C_lo"] += max(0.0, float(y[j, r] - np.median(y[others, r])))
+        train[0]["C_lo"] += max(0.0, float(o[0, -1] - np.median(y[others, r])))
         ax, obs = ax[keep].copy(), obs[keep].copy()
         ax["s"], ax["asum"], ax["bsum"] = 1.0, 0.0, 0.0
         live = others

@@ -579,15 +579,14 @@ class TrainOdometer:
     def _leave_out(self, j: int) -> None:
         """Streaming rule 0b (docs/fusion.md, Streaming): axle ``j`` out of the compiled
         step from the next row on. The others' records go on as they were, their scales
-        set back to 1; the lower bound widens by what ``j`` read over the others' median
-        so far; ``j`` is put back as rule 0b puts it back (state 1, unused, scale 1, its
-        compensated distance following the train's)."""
+        set back to 1; the lower bound widens by what the train's distance has over the
+        others' median count; ``j`` is put back as rule 0b puts it back (state 1, unused,
+        scale 1, its compensated distance following the train's)."""
         eng, w, N = self._eng, self._w, len(self.names)
         pos = self._live.index(j)
         keep = [k for k in range(len(self._live)) if k != pos]
         others = [self._live[k] for k in keep]
-        over = float(self._y[j] - np.median(self._y[others]))
-        self._train[0]["C_lo"] += max(0.0, over)
+        self._train[0]["C_lo"] += max(0.0, float(self._out[0] - np.median(self._y[others])))
         n_old, n = len(self._live), len(others)
         ax = self._ax[keep].copy()
         ax["s"], ax["asum"], ax["bsum"] = 1.0, 0.0, 0.0
