@@ -1070,7 +1070,7 @@ def test_the_streaming_unit_leaves_out_a_free_axle_that_counts_spurious_pulses()
         {"a": a + noise - a[0], "b": b - b[0]}, {"a": FREE, "b": DRIVEN}, rate, smooth=False
     )
     assert batch.faulty == ["a"]
-    assert any("Left out from the next row on" in w for w in batch.warnings)
+    assert any("Left out from the next sample on" in w for w in batch.warnings)
     for field in ("distance_m", "distance_lo_m", "distance_hi_m", "speed_mps", "accel_mps2"):
         assert np.array_equal(getattr(batch, field), getattr(res, field)), field
     for name in ("a", "b"):

@@ -67,6 +67,12 @@ def test_duplicate_column_names_are_refused(case, capsys):
     assert "field 'a1'" in msg and "2 columns have this name" in msg
     msg = _error(case, capsys, _log([r + ",5" for r in ROWS], "time_s,a1, time_s"))
     assert "field 'time_s'" in msg and "columns 1, 3" in msg
+    # a header that names one axle twice and lost another's: the duplicate is named (a
+    # newcomer's 'ax1,ax1' had been told only that 'a2' had no column)
+    two = case["dir"] / "two.toml"
+    two.write_text(AXLES_TOML + "[axles.a2]\ncircumference_m = 3.0\n")
+    msg = _error(case, capsys, _log([r + ",5" for r in ROWS], "time_s,a1,a1"), axles=two)
+    assert "field 'a1'" in msg and "2 columns have this name" in msg
 
 
 def test_nan_cells_are_reported_as_nan(case, capsys):

@@ -789,15 +789,17 @@ def faulty_rows(
     return events
 
 
-def left_out_line(name: str, found: tuple[int, float, float, int, float], where: str) -> str:
+def left_out_line(
+    name: str, found: tuple[int, float, float, int, float], where: str, unit: str = "row"
+) -> str:
     """The warning of an axle streaming rule 0b leaves out (``found`` as
-    :class:`JitterWatch` gives it), ``where`` naming the row it is judged at."""
+    :class:`JitterWatch` gives it), ``where`` naming the row (``unit``) it is judged at."""
     _, ratio, pulses2, seconds, over = found
     span = f"the last {seconds} s while every axle counted, {where})"
     return (
         jitter_head(name, ratio, pulses2, span)
         + f", and {100 * over:+.1f} % of their counts, which a free-rolling wheel cannot: "
-        "spurious pulses (interference, a loose sensor)? Left out from the next row on "
+        f"spurious pulses (interference, a loose sensor)? Left out from the next {unit} on "
         "(docs/fusion.md, Streaming rule 0b)"
     )
 

@@ -84,7 +84,9 @@ class FusionResult:
         Axles that never moved while the train did.
     faulty : list of str
         Free-rolling axles left out as counting spurious pulses (docs/fusion.md Step 3
-        rule 0b: twice the other axles' pulse jitter and 1 % more counts; batch only).
+        rule 0b: twice the other axles' pulse jitter and 1 % more counts, over the whole
+        log; the causal filter from the row after its own jitter check flags one, over the
+        last 300 moving seconds: streaming rule 0b).
     smoothed : bool
         True for the batch smoother, False for the causal filter.
     warnings : tuple of str
@@ -684,7 +686,7 @@ def _fuse(
             )  # fmt: skip
             for r, found in events:
                 faulty.append(names[found[0]])
-                said.append(left_out_line(names[found[0]], found, f"by sample {r}"))
+                said.append(left_out_line(names[found[0]], found, f"by sample {r}", "sample"))
         else:
             scales = run(None, out=out, state=state, flags=flags, scale=scale_k)
         if speed.any():  # a speed channel's measured distance: its estimated speed's integral

@@ -5,6 +5,14 @@ runs it. Each :meth:`TrainOdometer.update` runs the same compiled step as
 ``fuse(..., smooth=False)``, so with ``record=True`` :meth:`TrainOdometer.finish` returns
 that result exactly. Memory without recording: the records of the train and the axles.
 
+A free-rolling axle whose count jitters twice the other axles' and reads 1 % more over
+the last 300 moving seconds (the batch's jitter check, judged every 20 of them, three
+judgements in a row: :class:`~slipslide.fusion.checks.JitterWatch`) counts pulses its
+wheel does not turn: the unit says so in :attr:`TrainOdometer.warnings` and leaves it out
+from the next row on, as ``fuse(..., smooth=False)`` does from the same judgements
+(docs/fusion.md, Streaming rule 0b). What it fused before stays in the distance; the
+lower bound widens by what the distance had over the other axles' median count.
+
 An accelerometer is used as given until it is seen to read against the axles: a
 streaming unit cannot look ahead to check its sign, as the batch paths do before fusing
 (they leave such an accelerometer out, :func:`slipslide.pipeline.fuse_log`). Once 30 s

@@ -423,12 +423,8 @@ def _time_column(names: list[str], file: str) -> str:
 def _check_columns(names: list[str], counters: Mapping[str, str], file: str) -> str:
     """The time column's name; refuses missing and duplicated columns."""
     time_column = _time_column(names, file)
-    for name, column in counters.items():
-        if column not in names:
-            what = f"axle '{name}'" + (f" (column '{column}')" if column != name else "")
-            raise InputError(
-                f"no column for {what} (columns: {', '.join(names)})", file=file, field=column
-            )
+    # duplicates first: a header that names one axle's column twice has usually lost
+    # another's (a copy and paste), and that is the mistake to show
     for column in [time_column, *counters.values()]:
         where = [j + 1 for j, n in enumerate(names) if n == column]
         if len(where) > 1:
@@ -437,6 +433,12 @@ def _check_columns(names: list[str], counters: Mapping[str, str], file: str) -> 
                 "is meant is ambiguous; rename the others",
                 file=file,
                 field=column,
+            )
+    for name, column in counters.items():
+        if column not in names:
+            what = f"axle '{name}'" + (f" (column '{column}')" if column != name else "")
+            raise InputError(
+                f"no column for {what} (columns: {', '.join(names)})", file=file, field=column
             )
     return time_column
 
