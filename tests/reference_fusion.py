@@ -704,6 +704,64 @@ How this reference reads the places where docs/fusion.md leaves a choice
     has no accelerometer sign check, so the accelerometer stays. ``Params.streaming_faulty
     = False`` (not a setting of the spec) leaves nothing out (the warnings are still
     recorded), the causal filter as it read before f9cd80e.
+51. Step 3 rule 7, the reference against the driven axles (docs/fusion.md 0344aa7, which
+    replaced a5de452's reading: ``s_d`` was the median of the driven axles' F1 scales and
+    both bounds widened, the upper by ``s_d - 1 - CREEP`` past ``REFERENCE_SPLIT + CREEP``;
+    the spec now reads the driven axles' counts against the free-rolling axles' over 50 m
+    spans, because F1's scale of a driven axle 2 % below the reference hardly learns, and
+    widens the lower side only; :func:`reference_spans`, :func:`driven_factor`,
+    :func:`reference_split`): in the smooth (batch) branch only, over the axles the
+    smoother runs on (rule 0's and 0b's left out; all of them counters here) that counted
+    at all: an axle whose counted distance ``y_i(k) - y_i(0)`` is 0 at every sample is
+    left out (rule 0 keeps such an axle where no axle counts more than 10 m; here it is
+    out whatever the others count). It applies where at least one of those is free-rolling
+    (``powered`` false) and at least one driven (``powered`` true: reading 11's plain
+    bool, so the spec's "``powered`` not false" is ``True``; the tests' mapping turns the
+    library's ``None`` into ``False``, and the tests of this rule declare every axle).
+    ``r(k)`` is the mean over the free-rolling ones of ``y_i(k) - y_i(0)`` (the counted
+    distance, m), ``R(k)`` its running maximum ``max_{j <= k} r(j)``. The span edges are
+    ``e_0 = 0`` and, for ``m = 1, 2, ...`` while some sample reaches it, ``e_m`` the first
+    sample ``k`` with ``R(k) >= 50 m`` (inclusive; ``r(e_m) = R(e_m)`` there); two marks
+    reached at the same sample give an empty span. The spans are ``[e_{m-1}, e_m]``, and
+    none after the last edge: "where ``r(k)`` first reaches each multiple of 50 m" reads as
+    the sample each span ends at, so the rest of the log, which reaches no mark, is no
+    span (the factor check's "50 m spans"); the 25 m test then drops the empty spans of a
+    step past two marks and a span after a step far past its mark. (The other reading, the
+    rest a span too where ``r`` counts 25 m over it, was this reference's first: it gave
+    ``s_d`` 0.9804202 for the engine's 0.9804243 on the over-reading log of the tests, 30
+    spans for 29, and matched the engine on shorter and longer runs only where the rest
+    counted less than 25 m; the spec does not say, and this reference now reads it as the
+    engine does, which the words hold at least as well: a point for the spec to settle.)
+    A span's count of an axle is ``y_i(k1) - y_i(k0)``, of ``r`` ``r(k1) - r(k0)``. The spans kept
+    are those whose ``r`` count is at least 25 m (inclusive); with fewer than 4 kept the
+    rule does not apply (``s_d`` NaN). A driven axle "counted in" a kept span where its
+    count over it is greater than 0; its factor is the median (:func:`median`: of an even
+    count the mean of the middle two) of its count over ``r``'s over those spans (NaN, and
+    not in ``s_d``, where it counted in none of them: the 4 spans are the log's, not each
+    axle's); ``s_d`` is the median (the same :func:`median`) of the driven factors that
+    are not NaN (NaN where none is). ``REFERENCE_SPLIT = 0.01`` is a constant, not
+    ``circumference_tolerance`` nor any setting (a5de452's ``CREEP`` is gone: nothing reads
+    it now). The test is made in floating point as written, inclusive: ``1 - s_d >=
+    REFERENCE_SPLIT`` widens the lower bound by ``(1 - s_d) |D(k)|``, ``D(k)`` rule 6's
+    distance of the same sample, at every sample ``k = 0 .. N-1`` (0 at ``k = 0``), after
+    ``base``, ``C_lo`` and ``open``; the upper bound never widens by this rule. At the
+    threshold's decimal value the floats decide: ``s_d = 0.99`` widens (``1 - 0.99`` is
+    0.010000000000000009), the next float up does not, a tie two implementations may
+    decide differently (as reading 13's), which the tests avoid on logs. Nothing but the
+    lower bound changes (the distance, speed, states, scales and the upper bound are
+    identical with the rule and without it). ``extra["driven_scale"]`` holds ``s_d`` (NaN
+    where the rule does not apply), ``extra["driven_factors"]`` the factor of each of the
+    smoother's axles (NaN for a free-rolling one, one that never counts, one that counted
+    in no kept span, and for every axle where the rule does not apply),
+    ``extra["reference_spans"]`` the kept spans as ``(k0, k1)`` pairs, ``extra["split_lo"]``
+    the factor applied (0.0 where the bound does not widen), ``extra["split_warnings"]``
+    the warning as ``("lo", factor)`` (empty: no warning); the causal filter
+    (``smooth=False``) has none of these keys. ``Params.reference_split = False`` (not a
+    setting of the spec) leaves the widening out (``s_d`` and the factors still recorded,
+    the factor 0.0), the bounds as the spec read before a5de452. With 3852e4e the spans
+    needed are 20 (``SPAN_COUNT``: 1 km), and a driven axle has a factor only where it
+    counted in at least that many of them (the spec's "(at least 20)"); the rest of the
+    log after the last mark is no span, as read above.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -712,6 +770,8 @@ reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
 from __future__ import annotations
 
 import functools
+import itertools
+import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -727,6 +787,16 @@ SCALE_TIE_M = 1e-12
 #: Step 3 rule 6, driven wheels under traction: half the window (s) of the bridge's rise
 #: and of the driven wheels' counted mean speed (``TRACTION_HALF_S`` of docs/fusion.md)
 TRACTION_HALF_S = 0.5
+#: Step 3 rule 7, the reference against the driven axles: the split of the driven axles'
+#: factor from 1 beyond which the free-rolling reference may over-read
+#: (``REFERENCE_SPLIT`` of docs/fusion.md), and the factor check's spans it reads the
+#: factors over: every ``SPAN_M`` of the free-rolling axles' mean count, kept where that
+#: counts at least ``SPAN_MIN_M``, at least ``SPAN_COUNT`` of them (docs/fusion.md
+#: 3852e4e: 20, 1 km), and at least as many counted in by each driven axle with a factor
+REFERENCE_SPLIT = 0.01
+SPAN_M = 50.0
+SPAN_MIN_M = 25.0
+SPAN_COUNT = 20
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -858,6 +928,10 @@ class Params:
     #: (``fuse(smooth=False)``: an axle its own jitter check warns of stays in the fusion,
     #: the warning only, as the spec read before f9cd80e), to show what reading 50 mends
     streaming_faulty: bool = True
+    #: not a setting of the spec: False leaves Step 3 rule 7's reference against the driven
+    #: axles out (the bounds do not widen by the driven wheels' reading, as the spec read
+    #: before a5de452), to show what reading 51 mends
+    reference_split: bool = True
 
 
 @dataclass
@@ -2060,6 +2134,19 @@ def smoother(
         hi[k] = D[k] + base + C_hi + open_[k]
         lo[k] = D[k] - base - C_lo - open_[k]
 
+    # 7, the reference against the driven axles (reading 51): with free-rolling and
+    # driven axles among those the smoother runs on that count at all, s_d the median of
+    # the driven ones' factors over the free-rolling axles' 50 m spans; the lower bound
+    # only, at every sample, after the rest of the rule
+    s_d, factors, ref_spans = driven_factor(y, powered)
+    split_lo = 0.0
+    if p.reference_split and not np.isnan(s_d):
+        split_lo = reference_split(s_d)
+    if split_lo:
+        for k in range(n):
+            lo[k] = lo[k] - split_lo * abs(D[k])
+    split_warnings = [("lo", split_lo)] if split_lo else []
+
     # 8. Per-axle compensated distance
     yl = y.tolist()
     z = [[0.0] * n for _ in range(n_axles)]
@@ -2120,8 +2207,80 @@ def smoother(
             "rail_accel": rail_accel,
             "rail_floored": floored,
             "scale_ties": f1.extra["scale_ties"],
+            "driven_scale": s_d,
+            "driven_factors": factors,
+            "reference_spans": ref_spans,
+            "split_lo": split_lo,
+            "split_warnings": split_warnings,
         },
     )
+
+
+def reference_spans(r: np.ndarray | list[float]) -> list[tuple[int, int]]:
+    """Step 3 rule 7's spans (reading 51), as the factor check cuts them: the edges are
+    sample 0 and, for each multiple of ``SPAN_M``, the first sample where the running
+    maximum of ``r`` (the free-rolling axles' mean counted distance, m) reaches it; the
+    spans run from edge to edge (none after the last edge: the rest of the log reaches no
+    mark), those over which ``r`` counts at least ``SPAN_MIN_M`` kept, as ``(k0, k1)``
+    pairs."""
+    r = [float(x) for x in r]
+    edges = [0]
+    top = -math.inf
+    mark = 1
+    for k, x in enumerate(r):
+        top = max(top, x)
+        while top >= mark * SPAN_M:
+            edges.append(k)
+            mark += 1
+    return [(k0, k1) for k0, k1 in itertools.pairwise(edges) if r[k1] - r[k0] >= SPAN_MIN_M]
+
+
+def driven_factor(
+    y: np.ndarray, powered: list[bool], count: int = SPAN_COUNT
+) -> tuple[float, list[float], list[tuple[int, int]]]:
+    """Step 3 rule 7's ``s_d`` (reading 51) on the per-axle distances ``y`` (n_axles, N;
+    the smoother's axles, rule 0 and 0b's left out): over the axles that count at all,
+    where there are free-rolling and driven ones, ``r`` the free-rolling ones' mean
+    counted distance, the spans :func:`reference_spans` keeps (at least ``SPAN_COUNT``),
+    each driven axle's factor the median over the spans it counted in (count > 0) of its
+    count over ``r``'s, ``s_d`` the median of those factors. Returns ``s_d`` (NaN where the
+    rule does not apply), the factor per axle (NaN where it has none: counted in fewer
+    than ``count`` kept spans) and the spans. ``count`` (``SPAN_COUNT`` by default) only
+    for a hand test on fewer spans."""
+    y = np.asarray(y, dtype=np.float64)
+    n_axles = y.shape[0]
+    factors = [math.nan] * n_axles
+    raw = [[float(x - row[0]) for x in row] for row in y]
+    counts = [any(x != 0.0 for x in raw[i]) for i in range(n_axles)]
+    free = [i for i in range(n_axles) if counts[i] and not powered[i]]
+    driven = [i for i in range(n_axles) if counts[i] and powered[i]]
+    if not free or not driven:
+        return math.nan, factors, []
+    n = y.shape[1]
+    r = [sum(raw[i][k] for i in free) / len(free) for k in range(n)]
+    spans = reference_spans(r)
+    if len(spans) < count:
+        return math.nan, factors, spans
+    for i in driven:
+        ratios = [
+            (raw[i][k1] - raw[i][k0]) / (r[k1] - r[k0])
+            for k0, k1 in spans
+            if raw[i][k1] - raw[i][k0] > 0
+        ]
+        if len(ratios) >= count:
+            factors[i] = median(ratios)
+    have = [x for x in factors if not math.isnan(x)]
+    return (median(have) if have else math.nan), factors, spans
+
+
+def reference_split(s_d: float, split: float | None = None) -> float:
+    """Step 3 rule 7, the reference against the driven axles (reading 51): the factor of
+    ``|D|`` by which the lower bound widens, ``1 - s_d`` if ``1 - s_d >= REFERENCE_SPLIT``
+    (in floating point as written, inclusive), else 0.0; the upper bound never widens.
+    ``split`` (the spec's constant by default) only for a test of the threshold with
+    numbers floating point holds exactly."""
+    split = REFERENCE_SPLIT if split is None else split
+    return 1 - s_d if 1 - s_d >= split else 0.0
 
 
 def _kept_in_band(

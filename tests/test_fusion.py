@@ -918,6 +918,43 @@ def _said_both_ways(
     return whole
 
 
+def test_the_lower_bound_holds_the_driven_axles_reading_where_the_reference_over_reads(
+    tmp_path: Path,
+) -> None:
+    """A newcomer's free-rolling sensor counting 5 spurious pulses a second (1.8 % over,
+    under twice the other axles' jitter) was followed, unwarned, and its bounds missed the
+    truth; so did the fifth generator's log 01 (1.7 %, bounds 24.8 %). Where the driven
+    axles read 1 % or more less than the free-rolling reference (the median of their
+    factors over 50 m spans), the batch's lower bound holds their reading too and a line
+    says so (docs/fusion.md Step 3 rule 7), the same by chunks: here the reference's wheel
+    rolls 2 % less than its declared circumference says (it over-reads 2 %). Nothing is
+    said of a sound log, nor of one whose reference reads less."""
+    from slipslide.chunked import compensate_chunked
+    from slipslide.pipeline import compensate_log
+
+    rate = 50.0
+    v, x = motion(rate)
+    x = 1.5 * x  # (1.5 km: the check needs 20 spans of 50 m)
+    t = np.arange(v.size) / rate
+    a, b = counts(x * 1.02, FREE), counts(x, DRIVEN)
+    lines = _said_both_ways(tmp_path, t, a, b, "driven axles read")
+    assert len(lines) == 1 and "read 2.0 % less than" in lines[0], lines
+    log, axles = _two_axle_log(tmp_path, t, a, b)
+    train = compensate_log(log, axles).train
+    assert train is not None
+    D, lo, hi = train.distance_m, train.distance_lo_m, train.distance_hi_m
+    assert abs(D[-1] - x[-1] * 1.02) < 0.01 * x[-1]  # it follows the reference
+    assert ((lo <= x) & (x <= hi)).all()
+    assert D[-1] - lo[-1] > 0.018 * D[-1]
+    chunked = compensate_chunked(log, axles, tmp_path / "c.csv", chunk_rows=700)
+    assert chunked.warnings == compensate_log(log, axles).warnings
+    by_chunks = pacsv.read_csv(tmp_path / "c.csv")
+    for name, mine in (("train_distance_lo_m", lo), ("train_distance_hi_m", hi)):
+        assert np.allclose(by_chunks.column(name).to_numpy(), mine, rtol=0, atol=1e-9)
+    assert not _said_both_ways(tmp_path, t, counts(x, FREE), b, "driven axles read")
+    assert not _said_both_ways(tmp_path, t, counts(x * 0.98, FREE), b, "driven axles read")
+
+
 def test_an_axle_that_stops_counting_mid_run_is_warned_of_in_both_paths(tmp_path: Path) -> None:
     """A new user's free axle stuck from 200 s on: no warning, 1.34 m off. Now a line names
     the axle and the row it stopped at, the same by chunks; axles that stop together at

@@ -22,17 +22,21 @@ import pytest
 
 from reference_fusion import (
     ADHERED,
+    REFERENCE_SPLIT,
     SLIDE,
     SLIP,
     Output,
     Params,
     causal_filter,
     dead_axles,
+    driven_factor,
     faulty_axles,
     fuse_reference,
     intervals,
     model,
     observe,
+    reference_spans,
+    reference_split,
     sliding_rail_brakes,
     start_state,
     steady_state_gain,
@@ -4168,3 +4172,225 @@ def test_the_engine_agrees_on_a_free_rolling_sensor_counting_spurious_pulses(
     assert list(res.faulty) == faulty
     assert list(res.dead) == []
     assert np.max(np.abs(res.distance_m - true)) < 0.2
+
+
+# ---------------------------------------------------------------------------------------
+# Step 3 rule 7, the reference against the driven axles (docs/fusion.md 0344aa7, reading 51)
+# ---------------------------------------------------------------------------------------
+
+#: a shunting run at 10 Hz: rest, 0.25 m/s^2 to 1.8 m/s, 800 s at 1.8 m/s, braking at
+#: 0.25 m/s^2 to rest, rest (1453.0 m): 28-29 spans of 50 m of the free-rolling count
+SHUNTING_RATE = 10.0
+SHUNTING = [(2.0, 0.0), (7.2, 0.25), (800.0, 0.0), (7.2, -0.25), (3.0, 0.0)]
+
+
+def _a_free_wheel_declared_off(off: float) -> tuple[Log, np.ndarray]:
+    """The log of ``SHUNTING``: a free-rolling axle (a0) and two driven ones (a1, a2),
+    every wheel on the train's speed, no slip, no accelerometer; a0's circumference is
+    declared ``1 + off`` times its wheel's (it reads ``1 + off`` times the truth). Returns
+    the log (the engine's form) and the true distance."""
+    speed = speed_profile(SHUNTING, rate=SHUNTING_RATE)
+    log = _wheels_log([speed] * 3, FREE_AND_DRIVEN, SHUNTING_RATE, None)
+    c, ppr, bits, pw, br = log["axles"]["a0"]
+    log["axles"]["a0"] = (c * (1 + off), ppr, bits, pw, br)
+    return log, distance(speed, SHUNTING_RATE)
+
+
+def _only_the_lower_bound_differs(ref: Output, without: Output) -> None:
+    """Reading 51: nothing but the lower bound changes."""
+    for name in (
+        "distance",
+        "speed",
+        "accel",
+        "state",
+        "used",
+        "axle_distance",
+        "scales",
+        "hi",
+    ):
+        np.testing.assert_array_equal(getattr(ref, name), getattr(without, name), err_msg=name)
+    assert ref.extra["driven_scale"] == without.extra["driven_scale"]
+    assert ref.extra["reference_spans"] == without.extra["reference_spans"]
+    assert without.extra["split_lo"] == 0.0
+    assert without.extra["split_warnings"] == []
+    assert "split_hi" not in ref.extra
+
+
+def test_the_lower_bound_holds_the_driven_axles_reading_where_the_reference_over_reads():
+    """docs/fusion.md Step 3 rule 7, the reference against the driven axles (0344aa7,
+    reading 51): the only free-rolling axle's circumference declared 2 % too large (it
+    over-reads 2 %: the fused distance 1482.01 m for 1452.96 m), two sound driven
+    axles. Over the free-rolling count's 29 spans of 50 m each driven axle counts 1 /
+    1.02 of it: ``s_d`` 0.98042 (``1 - s_d`` >= 0.01), the lower bound widens by ``1 -
+    s_d`` times ``|D|``, 29.01 m at the end. (a5de452's F1 scales had 0.98271: F1 learns
+    some of it on this slow log.) Measured: the truth inside the bounds at every sample
+    with it (the lower bound 4.51 m below the truth at the end), outside at the end
+    without it (``Params.reference_split`` False: 24.50 m above); nothing but the lower
+    bound changes, and the warning says ``1 - s_d``."""
+    log, true = _a_free_wheel_declared_off(0.02)
+    ref = _reference_of(log)
+    without = _reference_of(log, params=Params(reference_split=False))
+    _only_the_lower_bound_differs(ref, without)
+    s_d = ref.extra["driven_scale"]
+    factors = ref.extra["driven_factors"]
+    assert np.isnan(factors[0])
+    assert s_d == (factors[1] + factors[2]) / 2  # the median of two
+    assert s_d == pytest.approx(1 / 1.02, abs=2e-4)
+    assert len(ref.extra["reference_spans"]) == 29
+    lo_f = ref.extra["split_lo"]
+    assert lo_f == 1 - s_d
+    assert ref.extra["split_warnings"] == [("lo", lo_f)]
+    np.testing.assert_array_equal(ref.lo, without.lo - lo_f * np.abs(ref.distance))
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+    assert without.lo[-1] > true[-1] + 20.0, without.lo[-1] - true[-1]
+
+
+def test_a_reference_that_under_reads_does_not_widen_the_bounds():
+    """Reading 51 on the log above with the free-rolling circumference declared 2 % too
+    small (it under-reads 2 %): the driven axles count 1 / 0.98 of it, ``s_d`` 1.02030;
+    the upper side does not widen (0344aa7: a reference that reads less for good is
+    followed, and the bounds miss; the spec took that side out), the lower does not
+    either: the result bit-identical to the rule's off."""
+    log, _ = _a_free_wheel_declared_off(-0.02)
+    ref = _reference_of(log)
+    without = _reference_of(log, params=Params(reference_split=False))
+    _only_the_lower_bound_differs(ref, without)
+    assert ref.extra["driven_scale"] == pytest.approx(1 / 0.98, abs=2e-4)
+    assert ref.extra["split_lo"] == 0.0 and ref.extra["split_warnings"] == []
+    np.testing.assert_array_equal(ref.lo, without.lo)
+
+
+def test_a_sound_reference_does_not_widen_the_bounds():
+    """Reading 51 on the log above with every circumference right: ``s_d`` 0.99996,
+    no widening, the result bit-identical to the rule's off."""
+    log, true = _a_free_wheel_declared_off(0.0)
+    ref = _reference_of(log)
+    without = _reference_of(log, params=Params(reference_split=False))
+    _only_the_lower_bound_differs(ref, without)
+    assert abs(ref.extra["driven_scale"] - 1) < 1e-3
+    assert ref.extra["split_lo"] == 0.0
+    assert ref.extra["split_warnings"] == []
+    np.testing.assert_array_equal(ref.lo, without.lo)
+    np.testing.assert_array_equal(ref.hi, without.hi)
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+
+
+def test_the_reference_split_threshold_by_hand():
+    """Reading 51's :func:`reference_split`: inclusive (shown with a constant floating
+    point holds exactly); at the spec's own the floats decide: ``1 - 0.99`` is
+    0.010000000000000009 (widens), the next float up does not. Never the upper side."""
+    assert REFERENCE_SPLIT == 0.01
+    assert reference_split(0.5, 0.5) == 0.5
+    assert reference_split(float(np.nextafter(0.5, 1.0)), 0.5) == 0.0
+    assert reference_split(0.99) == 1 - 0.99
+    assert reference_split(float(np.nextafter(0.99, 1.0))) == 0.0
+    assert reference_split(0.98) == pytest.approx(0.02)
+    for sound in (1.0, 0.9901, 1.02, 1.05, 1.5):
+        assert reference_split(sound) == 0.0
+
+
+def test_the_reference_spans_by_hand():
+    """Reading 51's :func:`reference_spans`: the edges where the running maximum of ``r``
+    first reaches each multiple of 50 m (inclusive), no span after the last edge, the
+    spans over which ``r`` counts at least 25 m (inclusive) kept; a step past two marks
+    gives an empty span (dropped), a fall of ``r`` moves no edge."""
+    # 0, 50 (edge 1), 100 (edge 2), 90 (a fall), 149.5, 150 (edge 5), 260 (edges 6 and 6:
+    # 200 and 250 at once, the empty span dropped), 285 (the rest: no span)
+    r = [0.0, 50.0, 100.0, 90.0, 149.5, 150.0, 260.0, 285.0]
+    assert reference_spans(r) == [(0, 1), (1, 2), (2, 5), (5, 6)]
+    # the rest after the last mark is no span, however far r counts short of the next
+    assert reference_spans([0.0, 50.0, 74.5]) == [(0, 1)]
+    assert reference_spans([0.0, 50.0, 99.9]) == [(0, 1)]
+    assert reference_spans([0.0, 49.999, 50.0, 75.0]) == [(0, 2)]
+    # two marks at once: the empty span [1, 1] dropped, the next counts from that sample
+    assert reference_spans([0.0, 100.0, 150.0]) == [(0, 1), (1, 2)]
+    # steps past their marks: 60 (edge 1), 100 (edge 2): 40 m, kept; 60, 149 (edge 2), 150
+    # (edge 3): 149 -> 150 counts 1 m, dropped
+    assert reference_spans([0.0, 60.0, 100.0]) == [(0, 1), (1, 2)]
+    assert reference_spans([0.0, 60.0, 149.0, 150.0, 170.0]) == [(0, 1), (1, 2)]
+    # a train that never reaches 50 m: no span
+    assert reference_spans([0.0, 10.0, 49.0]) == []
+
+
+def test_the_driven_factor_by_hand():
+    """Reading 51's :func:`driven_factor` on a hand-made distance array (m), one sample
+    per 50 m of the two free-rolling axles' mean: a0 and a1 free-rolling (5 m under and
+    over ``r`` past the start: their mean is ``r``), a2 driven reading 0.98 of ``r``
+    but slipping (60 m over 50 m) in span 2, a3 driven reading 0.96 of ``r`` but dead
+    (counting nothing) over spans 4 and 5, a4 driven and never counting (left out: not in
+    ``s_d``, NaN), a5 driven reading 0.99.
+    Spans (``r`` 0, 50, 100, ..., 300): six of 50 m. a2's ratios 0.98 x5 and 1.2: its
+    median 0.98 (the slip moves one span, not the median); a3's over spans 1-3 and 6 only
+    (count 0 over 4 and 5: not counted in): 0.96 x4, median 0.96; a5's 0.99. ``s_d`` the
+    median of 0.98, 0.96, 0.99: 0.98 (a4 not a fourth value)."""
+    ks = np.arange(7, dtype=np.float64)
+    r = 50.0 * ks
+    a0 = r - 5.0 * (ks > 0)
+    a1 = r + 5.0 * (ks > 0)
+    a2 = 0.98 * r + 11.0 * (ks >= 2)  # 60 m over span 2
+    a3 = 0.96 * np.minimum(r, 150.0) + 0.96 * np.maximum(r - 250.0, 0.0)
+    a4 = np.zeros(7)
+    a5 = 0.99 * r
+    y = np.array([a0, a1, a2, a3, a4, a5]) + 1234.0  # counted from y(0)
+    powered = [False, False, True, True, True, True]
+    s_d, factors, spans = driven_factor(y, powered, count=4)
+    assert spans == [(k, k + 1) for k in range(6)]
+    assert np.isnan(factors[0]) and np.isnan(factors[1]) and np.isnan(factors[4])
+    assert factors[2] == pytest.approx(0.98, abs=1e-12)
+    assert factors[3] == pytest.approx(0.96, abs=1e-12)
+    assert factors[5] == pytest.approx(0.99, abs=1e-12)
+    assert s_d == factors[2]
+    # an even count: a5 left out, the mean of 0.96 and 0.98
+    s_d, _, _ = driven_factor(y[:5], powered[:5], count=4)
+    assert s_d == pytest.approx(0.97, abs=1e-12)
+    # (``count=4`` here: the spec's 20 spans of 50 m are 1 km)
+    # fewer than 4 kept spans: the rule does not apply
+    s_d, factors, spans = driven_factor(y[:, :4], powered, count=4)
+    assert len(spans) == 3 and np.isnan(s_d) and all(np.isnan(x) for x in factors)
+    # no free-rolling axle, or none that counts; no driven axle that counts
+    assert np.isnan(driven_factor(y[2:], powered[2:], count=4)[0])
+    y_dead_free = y.copy()
+    y_dead_free[:2] = 1234.0
+    assert np.isnan(driven_factor(y_dead_free, powered, count=4)[0])
+    assert np.isnan(driven_factor(y[[0, 1, 4]], [False, False, True], count=4)[0])
+    # a driven axle that counts at all but in no kept span (a sensor counting backwards)
+    # has no factor (NaN) and is not in s_d
+    s_d, factors, _ = driven_factor(
+        np.array([a0, a1, -0.98 * r, a5]), [False, False, True, True], count=4
+    )
+    assert np.isnan(factors[2]) and s_d == factors[3]
+    # a driven axle counting 1 mm in span 6 only: counted in one span, fewer than the
+    # spans asked (3852e4e): no factor; counting in four of them, its factor their median
+    late = np.where(ks == 6, 1e-3, 0.0)
+    s_d, factors, _ = driven_factor(np.array([a0, a1, late]), [False, False, True], count=4)
+    assert np.isnan(factors[2]) and np.isnan(s_d)
+    four = 0.97 * np.minimum(r, 200.0)  # counts over spans 1-4, nothing over 5 and 6
+    s_d, factors, _ = driven_factor(np.array([a0, a1, four]), [False, False, True], count=4)
+    assert factors[2] == pytest.approx(0.97, abs=1e-12) and s_d == factors[2]
+    # with the spec's 20 spans, these 300 m are too short a log
+    assert np.isnan(driven_factor(y, powered)[0])
+
+
+@pytest.mark.parametrize("off", [0.02, -0.02, 0.0], ids=["over-reads", "under-reads", "sound"])
+def test_the_engine_agrees_on_a_reference_against_the_driven_axles(
+    engine: ModuleType, off: float
+) -> None:
+    """Reading 51's logs (the free-rolling axle declared 2 % too large, too small, right):
+    the engine's batch result agrees with the reference in every output (the bounds to
+    ``ATOL``, as every smoother comparison); with the reference declared too large or right
+    its bounds contain the truth."""
+    log, true = _a_free_wheel_declared_off(off)
+    axles, vehicle, fs = engine_inputs(engine, log)
+    res = engine.fuse(
+        log["counts"], axles, log["rate"], accel=log["accel"], vehicle=vehicle, settings=fs
+    )
+    ref = reference_once(**_inputs_of(engine, log), smooth=True)
+    lo_diff = np.max(np.abs(np.asarray(res.distance_lo_m) - ref.lo))
+    hi_diff = np.max(np.abs(np.asarray(res.distance_hi_m) - ref.hi))
+    print(
+        f"off {off}: s_d {ref.extra['driven_scale']!r}, max |lo - ref| {lo_diff:.3e} m,"
+        f" max |hi - ref| {hi_diff:.3e} m, warnings {list(getattr(res, 'warnings', []))}"
+    )
+    assert_agrees(res, ref, list(axles))
+    if off >= 0:
+        assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)

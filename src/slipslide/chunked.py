@@ -428,6 +428,8 @@ class _Fusion:
         #: with speed channels: their reader (samples x channels), each axle's column
         #: (of the counters or of the channels) and the channels' facts
         self.speeds = speeds
+        #: Step 3 rule 7's warning, if the bounds were widened (as the whole log's part)
+        self.reference_lines: list[str] = []
         self.speed_rows = 1
         if speeds is not None:
             facts = speeds[2]
@@ -565,7 +567,13 @@ class _Fusion:
         emit: Callable[[dict[str, NDArray]], None],
     ) -> dict[str, Any]:
         from slipslide.engine import fusion as eng
-        from slipslide.fusion.estimator import brakes_carry, parameters
+        from slipslide.fusion.estimator import (
+            brakes_carry,
+            parameters,
+            reference_line,
+            reference_of,
+            reference_width,
+        )
 
         n = len(self.axles)
         T = 1.0 / self.rate
@@ -583,6 +591,9 @@ class _Fusion:
         anchor_n = int(p["anchor_n"]) if has_accel else 0
         bq = p["bound_pulses"] * p["q_max"]
         tol = p["circumference_tolerance"]
+        below = reference_width(reference_of(self.axles, self.y, self.size, self.chunk_rows))
+        if below:  # Step 3 rule 7
+            self.reference_lines.append(reference_line(below))
         obs = self._observer()
         held: dict[str, NDArray] | None = None
         D0, C0_lo, C0_hi = 0.0, 0.0, 0.0  # the bounds' widths below and above D so far
@@ -664,7 +675,7 @@ class _Fusion:
                         "D": D_g[sl],
                         "V": out[1, sl],
                         "A": out[2, sl],
-                        "lo": lo[sl],
+                        "lo": lo[sl] - below * np.abs(D_g[sl]) if below else lo[sl],
                         "hi": hi[sl],
                         "state": _samples_first(state[:, sl]),
                         "used": _samples_first(used[:, sl]),
@@ -1077,6 +1088,7 @@ class _Run:
         self.intervals: list[dict[str, Any]] = []
         # the accelerometer read against the axles before fusing: left out (the line)
         self.accel_line: str | None = None
+        self.reference_lines: list[str] = []  # Step 3 rule 7's, part by part
         # the segments unwrapped ahead of their turn (the sign check before fusing)
         self.unwrapped: dict[int, tuple[ChunkStore, list[NDArray[np.int64]]]] = {}
 
@@ -1241,6 +1253,7 @@ class _Run:
                 else None,
             )  # fmt: skip
             info = fusion.run(lambda cols: fu.append(**cols))
+            self.reference_lines.extend(fusion.reference_lines)
             self._join_fusion(j, seg, info, float(fu.read("V", 0, 1)[0]))
         un.remove()
         # per-axle offsets for this part
@@ -1599,6 +1612,7 @@ class _Run:
             self.warnings.extend(f"{file}: {line}" for line in self._plausibility())
             if self.accel_line is not None:
                 self.warnings.append(f"{file}: {self.accel_line}")
+            self.warnings.extend(f"{file}: {line}" for line in self.reference_lines)
         self.counted.remove()
 
     def _plausibility(self) -> list[str]:

@@ -40,6 +40,7 @@ from slipslide.engine.loop import run_axle
 from slipslide.errors import InputError
 from slipslide.fusion import FusionResult, FusionSettings, fuse
 from slipslide.fusion.checks import accelerometer_check_arrays, disagreement_warning
+from slipslide.fusion.estimator import reference_warning
 from slipslide.io.config import (
     AxlesConfig,
     per_axle_values,
@@ -667,6 +668,9 @@ def fuse_log(
             smooth=smooth,
             check_accel=False,  # checked above, over every part
         )
+        line = reference_warning(part, config.axles)  # Step 3 rule 7 (batch)
+        if line is not None and warn is not None:
+            warn(line)
         if j > 0:
             # the step across the break where it is the distance (not an axle that reset)
             before = parts[-1]

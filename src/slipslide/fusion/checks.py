@@ -35,6 +35,9 @@ DISAGREEMENT = 0.03
 DISAGREEMENT_SPAN_M = 50.0
 #: spans needed before the factor means anything
 DISAGREEMENT_MIN_SPANS = 4
+#: ... and before the driven axles' factor against the free-rolling reference does (Step 3
+#: rule 7: 1 km, over which a slip or a slide of seconds is a few spans, not the median)
+REFERENCE_MIN_SPANS = 20
 #: the accelerometer's correlation with the axles' acceleration below which it reads
 #: against them
 SIGN_CORRELATION = -0.3
@@ -96,6 +99,75 @@ def _reader(
     return lambda a, b: np.array([np.asarray(r[a:b], dtype=np.float64) for r in raws.values()])
 
 
+def span_steps(
+    raw_of: Callable[[int, int], NDArray[np.float64]],
+    size: int,
+    chunk_rows: int,
+    middle_of: Callable[[NDArray[np.float64]], NDArray[np.float64]],
+    min_spans: int = DISAGREEMENT_MIN_SPANS,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]] | None:
+    """The counts of :func:`disagreement_by_chunks`' spans: the log cut where a middle
+    count (``middle_of`` of the counted distances, per sample) reaches each multiple of
+    ``DISAGREEMENT_SPAN_M`` (the first sample where its running maximum does), read
+    ``chunk_rows`` samples at a time (the result does not depend on the chunks); each
+    axle's count over each span, the middle's, and the spans that count (the middle
+    counted at least half a span in them). None with fewer than ``min_spans``."""
+    end = float(middle_of(raw_of(size - 1, size))[0])
+    if end < DISAGREEMENT_SPAN_M * min_spans:
+        return None
+    marks = np.arange(0.0, end, DISAGREEMENT_SPAN_M)
+    at_raw: list[NDArray[np.float64]] = []  # each axle's count at each edge (n, chunk's edges)
+    at_middle: list[NDArray[np.float64]] = []
+    found, top = 0, -np.inf
+    for a in range(0, size, chunk_rows):
+        if found == marks.size:
+            break
+        raw = raw_of(a, min(a + chunk_rows, size))
+        middle = middle_of(raw)
+        running = np.maximum(np.maximum.accumulate(middle), top)
+        top = float(running[-1])
+        local = np.searchsorted(running, marks[found:])
+        local = local[local < running.size]
+        at_raw.append(raw[:, local])
+        at_middle.append(middle[local])
+        found += local.size
+    steps = np.diff(np.concatenate(at_raw, axis=1), axis=1)  # each axle's count over each span
+    ref = np.diff(np.concatenate(at_middle))
+    keep = ref > 0.5 * DISAGREEMENT_SPAN_M
+    if keep.sum() < min_spans:
+        return None
+    return steps, ref, keep
+
+
+def reference_ratio(
+    unpowered: Sequence[bool],
+    raw_of: Callable[[int, int], NDArray[np.float64]],
+    size: int,
+    chunk_rows: int,
+) -> float | None:
+    """Docs/fusion.md Step 3 rule 7's ``s_d``: how many times the free-rolling reference's
+    count the driven axles count, the median over the driven axles of the median over
+    :func:`span_steps`' spans of the mean free-rolling count (the spans each counted in,
+    at least :data:`REFERENCE_MIN_SPANS`) of each one's count over the reference's (slips
+    and slides move a few spans only).
+    ``raw_of(a, b)``: the counted distances of the counter axles (``unpowered``, in order;
+    the fused ones) over ``[a, b)``. None without both kinds or with too few spans."""
+    free = np.array([bool(u) for u in unpowered])
+    if free.all() or not free.any() or size == 0:
+        return None
+    middle = lambda r: r[free].mean(axis=0)  # noqa: E731
+    spans = span_steps(raw_of, size, chunk_rows, middle, REFERENCE_MIN_SPANS)
+    if spans is None:
+        return None
+    steps, ref, keep = spans
+    factors = []
+    for step in steps[~free]:
+        counted = keep & (step > 0)
+        if counted.sum() >= REFERENCE_MIN_SPANS:
+            factors.append(float(np.median(step[counted] / ref[counted])))
+    return float(np.median(factors)) if factors else None
+
+
 def disagreement_by_chunks(
     names: list[str],
     raw_of: Callable[[int, int], NDArray[np.float64]],
@@ -117,30 +189,10 @@ def disagreement_by_chunks(
     """
     if len(names) < 2 or size == 0:
         return None
-    end = float(np.median(raw_of(size - 1, size), axis=0)[0])
-    if end < DISAGREEMENT_SPAN_M * DISAGREEMENT_MIN_SPANS:
+    spans = span_steps(raw_of, size, chunk_rows, _medians)
+    if spans is None:
         return None
-    marks = np.arange(0.0, end, DISAGREEMENT_SPAN_M)
-    at_raw: list[NDArray[np.float64]] = []  # each axle's count at each edge (n, chunk's edges)
-    at_middle: list[NDArray[np.float64]] = []
-    found, top = 0, -np.inf
-    for a in range(0, size, chunk_rows):
-        if found == marks.size:
-            break
-        raw = raw_of(a, min(a + chunk_rows, size))
-        middle = _medians(raw)
-        running = np.maximum(np.maximum.accumulate(middle), top)
-        top = float(running[-1])
-        local = np.searchsorted(running, marks[found:])
-        local = local[local < running.size]
-        at_raw.append(raw[:, local])
-        at_middle.append(middle[local])
-        found += local.size
-    steps = np.diff(np.concatenate(at_raw, axis=1), axis=1)  # each axle's count over each span
-    ref = np.diff(np.concatenate(at_middle))
-    keep = ref > 0.5 * DISAGREEMENT_SPAN_M
-    if keep.sum() < DISAGREEMENT_MIN_SPANS:
-        return None
+    steps, ref, keep = spans
     off = []
     for name, step in zip(names, steps, strict=True):
         counted = keep & (step > 0)  # a span its encoder gave nothing is a dead one

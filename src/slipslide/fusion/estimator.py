@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import threading
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from slipslide.axle import Axle
 from slipslide.errors import InputError
-from slipslide.fusion.checks import faulty_rows, left_out_line, spurious_free
+from slipslide.fusion.checks import faulty_rows, left_out_line, reference_ratio, spurious_free
 from slipslide.fusion.settings import DEAD_MOVE_M, TRACTION_HALF_S, FusionSettings
 from slipslide.observer.start import fit_start
 from slipslide.threads import available_threads
@@ -783,10 +783,87 @@ def _fuse(
             brakes,
         )
     raw = y if not y[:, 0].any() else y - y[:, :1]  # (every axle's y(0) is 0)
+    if smooth:  # Step 3 rule 7: the bounds hold the driven axles' reading too
+        below = reference_width(reference_of(axl, lambda a, b: raw[:, a:b], N, _CHECK_ROWS))
+        if below:
+            out[3] -= below * np.abs(out[0])
+            said.append(reference_line(below))
     result = _result(names, sample_rate_hz, out, state, used, z, raw, scales, smooth, excluded)
     if faulty:
         result = dataclasses.replace(result, faulty=[m for m in names if m in faulty])
     return dataclasses.replace(result, warnings=tuple(said)) if said else result
+
+
+#: Step 3 rule 7: the driven axles reading this much less than the free-rolling reference
+#: (the median of their factors) say the reference may over-read, and the lower bound
+#: holds their reading too (docs/fusion.md). Their circumferences are declared to 0.3 %
+#: and they creep 0.1-0.3 % (more, not less); railsim's powered wheels are 0.2-1 % off
+#: their declared circumference
+REFERENCE_SPLIT = 0.01
+
+
+def reference_width(s_d: float | None) -> float:
+    """Step 3 rule 7's reference against the driven axles: the share of ``|D|`` by which
+    the batch's lower bound widens (0 where the driven axles read less than the reference
+    by under :data:`REFERENCE_SPLIT`, or more), from ``s_d``, how many times the
+    reference's count they count (:func:`~slipslide.fusion.checks.reference_ratio`;
+    None: no such pair)."""
+    if s_d is None or 1.0 - s_d < REFERENCE_SPLIT:
+        return 0.0
+    return 1.0 - s_d
+
+
+def reference_of(
+    axles: Sequence[Axle],
+    raw_of: Callable[[int, int], NDArray[np.float64]],
+    size: int,
+    rows: int,
+) -> float | None:
+    """:func:`~slipslide.fusion.checks.reference_ratio` of the fused axles ``axles`` from
+    their counted distances ``raw_of(a, b)`` (axles x samples ``[a, b)``, from the part's
+    first sample; ``rows`` a read), over the counter axles that counted at all (one that
+    never did says nothing)."""
+    if size == 0:
+        return None
+    moved = raw_of(size - 1, size)[:, 0] != raw_of(0, 1)[:, 0]
+    keep = [i for i, a in enumerate(axles) if not a.is_speed and bool(moved[i])]
+    return reference_ratio(
+        [axles[i].powered is False for i in keep],
+        lambda a, b: raw_of(a, b)[keep],
+        size,
+        rows,
+    )
+
+
+def reference_warning(result: FusionResult, axles: Mapping[str, Axle]) -> str | None:
+    """:func:`reference_line` of a batch result of one part of a log (None: no widening),
+    from its axles as the fusion took them: not left out as faulty (rule 0b), and counted
+    (rule 0's dead ones count nothing)."""
+    if not result.smoothed:
+        return None
+    names = [n for n in result.axle_distance_raw_m if n not in result.faulty]
+    raw = [result.axle_distance_raw_m[n] for n in names]
+    below = reference_width(
+        reference_of(
+            [axles[n] for n in names],
+            lambda a, b: np.stack([r[a:b] for r in raw]),
+            result.distance_m.size,
+            _CHECK_ROWS,
+        )
+    )
+    return reference_line(below) if below else None
+
+
+def reference_line(below: float) -> str:
+    """The warning of :func:`reference_width`'s widening of the lower bound."""
+    return (
+        f"the driven axles read {100 * below:.1f} % less than the free-rolling reference "
+        "(the median of their factors over 50 m spans), more than declared circumferences "
+        "and creep differ: the reference may over-read (spurious pulses below the jitter "
+        "check, a wheel worn more than the others, a circumference declared too large), "
+        f"and the train distance follows it; its lower bound allows {100 * below:.1f} % of "
+        "it (docs/fusion.md Step 3 rule 7)"
+    )
 
 
 def _causal_pieces(
