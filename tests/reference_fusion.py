@@ -2655,19 +2655,7 @@ def faulty_axles(counts: list[np.ndarray], q: list[float], powered: list[bool], 
         S = [float(sum(block)) for block in blocks]
         if not all(S[i] / m > 1.0 for i in range(n_axles)):
             continue  # not a moving second: some axle's mean increment is 1 pulse or less
-        v = []
-        for block in blocks:
-            # the least-squares straight line dn ~ c0 + c1 x over x = 0 .. m-1
-            xs = [float(x) for x in range(m)]
-            x_mean = sum(xs) / m
-            y_mean = sum(block) / m
-            sxx = sum((x - x_mean) ** 2 for x in xs)
-            sxy = sum((x - x_mean) * (yv - y_mean) for x, yv in zip(xs, block, strict=True))
-            c1 = sxy / sxx
-            c0 = y_mean - c1 * x_mean
-            residuals = [yv - (c0 + c1 * x) for x, yv in zip(xs, block, strict=True)]
-            v.append(sum(r * r for r in residuals) / (m - 2))
-        jitters.append(v)
+        jitters.append([block_jitter(block, m) for block in blocks])
         sums.append(S)
     if len(jitters) < 20:
         return []  # fewer than 20 moving seconds
@@ -2675,14 +2663,7 @@ def faulty_axles(counts: list[np.ndarray], q: list[float], powered: list[bool], 
     for i in range(n_axles):
         if powered[i]:
             continue  # the rule is for unpowered axles
-        ratios, own, over = [], [], []
-        for v, S in zip(jitters, sums, strict=True):
-            others_v = median([v[j] for j in range(n_axles) if j != i])
-            ratios.append(v[i] / max(others_v, 1e-3))
-            own.append(v[i])
-            others_d = median([q[j] * S[j] for j in range(n_axles) if j != i])
-            over.append(q[i] * S[i] / others_d)
-        ratio, jitter, over_read = median(ratios), median(own), median(over) - 1.0
+        ratio, jitter, over_read = jitter_figures(list(zip(jitters, sums, strict=True)), q, i)
         if ratio >= 2.0 and jitter >= 0.25 and over_read >= 0.01:
             out.append(i)
     return out
@@ -2692,6 +2673,24 @@ def faulty_axles(counts: list[np.ndarray], q: list[float], powered: list[bool], 
 #: a judgement every JUDGE_EVERY of them once JUDGE_FROM are in it, a warning after
 #: WARN_AFTER flagged judgements in a row
 WINDOW_S, JUDGE_EVERY, JUDGE_FROM, WARN_AFTER = 300, 20, 120, 3
+
+
+def jitter_figures(
+    seconds: list[tuple[list[float], list[float]]], q: list[float], i: int
+) -> tuple[float, float, float]:
+    """Rule 0b's figures of axle ``i`` over moving ``seconds`` (each the axles' jitters
+    ``v`` and counts ``S``; ``q`` the pulse distances): the median of its per-second
+    jitter ratio to the other axles' median (``max(., 1e-3)``), the median of its own
+    jitter, and the median of its counted distance over the others' median, less 1."""
+    n_axles = len(q)
+    ratios, own, over = [], [], []
+    for v, S in seconds:
+        others_v = median([v[j] for j in range(n_axles) if j != i])
+        ratios.append(v[i] / max(others_v, 1e-3))
+        own.append(v[i])
+        others_d = median([q[j] * S[j] for j in range(n_axles) if j != i])
+        over.append(q[i] * S[i] / others_d)
+    return median(ratios), median(own), median(over) - 1.0
 
 
 def block_jitter(block: list[int], m: int) -> float:
@@ -2759,14 +2758,7 @@ def streaming_jitter(
             continue
         # a judgement, after row r's Step 2, over the window (>= 120 >= 20 seconds)
         for i in range(n_axles):
-            ratios, own, over = [], [], []
-            for v, Sb in window:
-                others_v = median([v[j] for j in range(n_axles) if j != i])
-                ratios.append(v[i] / max(others_v, 1e-3))
-                own.append(v[i])
-                others_d = median([q[j] * Sb[j] for j in range(n_axles) if j != i])
-                over.append(q[i] * Sb[i] / others_d)
-            ratio, jitter, over_read = median(ratios), median(own), median(over) - 1.0
+            ratio, jitter, over_read = jitter_figures(window, q, i)
             flagged = ratio >= 2.0 and jitter >= 0.25
             in_a_row[i] = in_a_row[i] + 1 if flagged else 0
             if in_a_row[i] < WARN_AFTER or warned[i]:

@@ -672,9 +672,14 @@ def _a_sensor_miscounts(
     return log, distance(speed, rate)
 
 
-def _reference_of(log: Log, names: list[str] | None = None, params: Params = Params()):  # noqa: B008
-    """The batch reference on ``log``'s axles ``names`` (all of them by default), from
-    the log's own numbers (Part 1: no engine)."""
+def _reference_of(
+    log: Log,
+    names: list[str] | None = None,
+    params: Params = Params(),  # noqa: B008
+    smooth: bool = True,
+):
+    """The batch reference (``smooth``; else the causal filter) on ``log``'s axles
+    ``names`` (all of them by default), from the log's own numbers (Part 1: no engine)."""
     names = list(log["axles"]) if names is None else names
     specs = [log["axles"][name] for name in names]
     return reference_once(
@@ -686,7 +691,7 @@ def _reference_of(log: Log, names: list[str] | None = None, params: Params = Par
         log["a_max"],
         log["d_max"],
         params,
-        True,
+        smooth,
         braked=[bool(br) for *_, br in specs],
     )
 
@@ -865,19 +870,7 @@ def test_the_streaming_jitter_checks_judgements_by_hand(
 def _causal_reference_of(log: Log, params: Params = Params()) -> Output:  # noqa: B008
     """The causal filter alone (``fuse(smooth=False)``'s reference) on ``log``'s axles,
     from the log's own numbers (Part 1: no engine)."""
-    specs = list(log["axles"].values())
-    return reference_once(
-        list(log["counts"].values()),
-        [c / ppr for c, ppr, *_ in specs],
-        [bool(pw) for _, _, _, pw, _ in specs],
-        log["rate"],
-        log["accel"],
-        log["a_max"],
-        log["d_max"],
-        params,
-        False,
-        braked=[bool(br) for *_, br in specs],
-    )
+    return _reference_of(log, params=params, smooth=False)
 
 
 def test_the_causal_filter_leaves_out_a_free_wheel_its_jitter_check_flags():
