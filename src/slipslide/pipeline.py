@@ -40,7 +40,7 @@ from slipslide.engine.loop import run_axle
 from slipslide.errors import InputError
 from slipslide.fusion import FusionResult, FusionSettings, fuse
 from slipslide.fusion.checks import accelerometer_check_arrays, disagreement_warning
-from slipslide.fusion.estimator import reference_warning
+from slipslide.fusion.estimator import REFERENCE_LINE_HEAD
 from slipslide.io.config import (
     AxlesConfig,
     per_axle_values,
@@ -668,9 +668,9 @@ def fuse_log(
             smooth=smooth,
             check_accel=False,  # checked above, over every part
         )
-        line = reference_warning(part, config.axles)  # Step 3 rule 7 (batch)
-        if line is not None and warn is not None:
-            warn(line)
+        for line in part.warnings:  # Step 3 rule 7's line (batch), part by part
+            if line.startswith(REFERENCE_LINE_HEAD) and warn is not None:
+                warn(line)
         if j > 0:
             # the step across the break where it is the distance (not an axle that reset)
             before = parts[-1]

@@ -835,29 +835,14 @@ def reference_of(
     )
 
 
-def reference_warning(result: FusionResult, axles: Mapping[str, Axle]) -> str | None:
-    """:func:`reference_line` of a batch result of one part of a log (None: no widening),
-    from its axles as the fusion took them: not left out as faulty (rule 0b), and counted
-    (rule 0's dead ones count nothing)."""
-    if not result.smoothed:
-        return None
-    names = [n for n in result.axle_distance_raw_m if n not in result.faulty]
-    raw = [result.axle_distance_raw_m[n] for n in names]
-    below = reference_width(
-        reference_of(
-            [axles[n] for n in names],
-            lambda a, b: np.stack([r[a:b] for r in raw]),
-            result.distance_m.size,
-            _CHECK_ROWS,
-        )
-    )
-    return reference_line(below) if below else None
+#: how Step 3 rule 7's line begins (the batch paths pick it out of a part's warnings)
+REFERENCE_LINE_HEAD = "the driven axles read "
 
 
 def reference_line(below: float) -> str:
     """The warning of :func:`reference_width`'s widening of the lower bound."""
     return (
-        f"the driven axles read {100 * below:.1f} % less than the free-rolling reference "
+        f"{REFERENCE_LINE_HEAD}{100 * below:.1f} % less than the free-rolling reference "
         "(the median of their factors over 50 m spans), more than declared circumferences "
         "and creep differ: the reference may over-read (spurious pulses below the jitter "
         "check, a wheel worn more than the others, a circumference declared too large), "
