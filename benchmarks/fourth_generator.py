@@ -1476,17 +1476,20 @@ def main() -> int:
             *tab,
             "",
         ]
-    out = Path(args.output)
-    out.write_text("\n".join(lines))
-    out.with_suffix(".json").write_text(
-        json.dumps(
-            {"elapsed_s": elapsed, "jobs": args.jobs, "summary": summary, "rows": base + var},
-            indent=1,
-        )
-        + "\n"
+    write_report(
+        Path(args.output),
+        lines,
+        {"elapsed_s": elapsed, "jobs": args.jobs, "summary": summary, "rows": base + var},
     )
-    print("\n".join(lines))
     return 0
+
+
+def write_report(out: Path, lines: list[str], payload: dict[str, Any]) -> None:
+    """The benchmark's Markdown ``lines`` to ``out``, its figures ``payload`` beside it
+    as ``.json``, and the lines printed (this benchmark's and sensor_faults.py's)."""
+    out.write_text("\n".join(lines))
+    out.with_suffix(".json").write_text(json.dumps(payload, indent=1) + "\n")
+    print("\n".join(lines))
 
 
 if __name__ == "__main__":

@@ -43,7 +43,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import os
 import tempfile
 import time
@@ -53,7 +52,7 @@ from typing import Any
 
 import numpy as np
 
-from fourth_generator import bounds_line, run_both
+from fourth_generator import bounds_line, run_both, write_report
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -733,15 +732,11 @@ def main() -> int:
         *tab,
         "",
     ]
-    out = Path(args.output)
-    out.write_text("\n".join(lines))
-    out.with_suffix(".json").write_text(
-        json.dumps(
-            {"elapsed_s": elapsed, "jobs": args.jobs, "summary": summary, "rows": rows}, indent=1
-        )
-        + "\n"
+    write_report(
+        Path(args.output),
+        lines,
+        {"elapsed_s": elapsed, "jobs": args.jobs, "summary": summary, "rows": rows},
     )
-    print("\n".join(lines))
     return 0
 
 
