@@ -851,6 +851,20 @@ def reference_line(below: float) -> str:
     )
 
 
+def leave_out_axle(
+    train: NDArray, ax: NDArray, keep: list[int], D: float, y_others: NDArray[np.float64]
+) -> NDArray:
+    """Streaming rule 0b's step at the row an axle is left out (docs/fusion.md,
+    Streaming): the Step 2 records of the axles kept (``ax[keep]``, a copy) with their
+    scales back to 1, and the train's lower bound widened once by what its distance ``D``
+    has over their measured distances' median ``y_others`` (both paths: the streaming unit
+    and ``fuse(smooth=False)``)."""
+    train[0]["C_lo"] += max(0.0, D - float(np.median(y_others)))
+    kept = ax[keep].copy()
+    kept["s"], kept["asum"], kept["bsum"] = 1.0, 0.0, 0.0
+    return kept
+
+
 def _causal_pieces(
     y: NDArray[np.float64], f: NDArray[np.float64], start: NDArray[np.float64],
     axl: list[Axle], rate: float, vehicle: Vehicle, settings: FusionSettings,
@@ -894,9 +908,8 @@ def _causal_pieces(
         j = found[0]
         keep = [k for k, i in enumerate(live) if i != j]
         others = [live[k] for k in keep]
-        train[0]["C_lo"] += max(0.0, float(o[0, -1] - np.median(y[others, r])))
-        ax, obs = ax[keep].copy(), obs[keep].copy()
-        ax["s"], ax["asum"], ax["bsum"] = 1.0, 0.0, 0.0
+        ax = leave_out_axle(train, ax, keep, float(o[0, -1]), y[others, r])
+        obs = obs[keep].copy()
         live = others
         state[j, r + 1 :] = eng.SLIP
         flags[j, r + 1 :] = 0

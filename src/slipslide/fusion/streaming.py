@@ -75,6 +75,7 @@ from slipslide.fusion.estimator import (
     _compensated,
     _result,
     axle_records,
+    leave_out_axle,
     observer_starts,
     parameters,
 )
@@ -199,7 +200,6 @@ class TrainOdometer:
         n = len(self.names)
         self._ax = axle_records(self._axles, self.sample_rate_hz, self.settings)
         self._live = list(range(n))  # the axles in the compiled step (streaming rule 0b)
-        self._accel_on = accel  # the parameters' (False once the accelerometer is dropped)
         self._use_parameters(accel)
         self._train = np.zeros(1, dtype=eng.TRAIN_DTYPE)
         self._n = n
@@ -594,10 +594,8 @@ class TrainOdometer:
         pos = self._live.index(j)
         keep = [k for k in range(len(self._live)) if k != pos]
         others = [self._live[k] for k in keep]
-        self._train[0]["C_lo"] += max(0.0, float(self._out[0] - np.median(self._y[others])))
+        ax = leave_out_axle(self._train, self._ax, keep, float(self._out[0]), self._y[others])
         n_old, n = len(self._live), len(others)
-        ax = self._ax[keep].copy()
-        ax["s"], ax["asum"], ax["bsum"] = 1.0, 0.0, 0.0
         wl = np.empty(5 + 7 * n)
         wl[:5] = self._wl[:5]
         for field in range(7):
@@ -649,7 +647,7 @@ class TrainOdometer:
     def _use_parameters(self, has_accel: bool) -> None:
         """The compiled step's parameters, with or without the accelerometer (one record
         in an array: the compiled step takes the array; a record is slow to pass)."""
-        self._accel_on = has_accel
+        self._accel_on = has_accel  # (False once the accelerometer is dropped)
         self._params = parameters(
             [self._axles[i] for i in self._live],
             self.sample_rate_hz,
