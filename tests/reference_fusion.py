@@ -733,7 +733,8 @@ How this reference reads the places where docs/fusion.md leaves a choice
     counted less than 25 m; the spec does not say, and this reference now reads it as the
     engine does, which the words hold at least as well: a point for the spec to settle.)
     A span's count of an axle is ``y_i(k1) - y_i(k0)``, of ``r`` ``r(k1) - r(k0)``. The spans kept
-    are those whose ``r`` count is at least 25 m (inclusive); with fewer than 4 kept the
+    are those whose ``r`` count is more than 25 m (strict, since docs/fusion.md said so at
+    streaming rule 7; "at least" before); with fewer than 4 kept the
     rule does not apply (``s_d`` NaN). A driven axle "counted in" a kept span where its
     count over it is greater than 0; its factor is the median (:func:`median`: of an even
     count the mean of the middle two) of its count over ``r``'s over those spans (NaN, and
@@ -762,6 +763,47 @@ How this reference reads the places where docs/fusion.md leaves a choice
     needed are 20 (``SPAN_COUNT``: 1 km), and a driven axle has a factor only where it
     counted in at least that many of them (the spec's "(at least 20)"); the rest of the
     log after the last mark is no span, as read above.
+52. Streaming rule 7, the lower bound holds the driven axles' reading (docs/fusion.md
+    86c6a30; :func:`streaming_share`), in ``fuse(smooth=False)`` (``smooth=False``) only;
+    Step 3 keeps its rule 7 (reading 51) and its passes have none. The check reads the
+    measured distances rule 0b's check reads (reading 50: ``y_i = q_i n_i`` from the first
+    row, reading 14), from the counts alone, so its judgements are made before the filter
+    runs and applied to its output rows. "The axles still in the fusion" are every axle
+    but those streaming rule 0b left out (``leave_out``); unlike reading 51, an axle that
+    never counts stays in (the spec: "a free-rolling axle that never counts drags ``r``
+    down"). "With both kinds": at least one unpowered and one powered axle among them,
+    else ``w = 0`` for good. ``r(k) = sum(y_i(k) for i in F) / |F|`` (Python's ``sum`` in
+    axle order), ``R`` its running maximum from ``k0`` (``R(k0) = r(k0)``), mark ``j`` the
+    float ``R(k0) + 50.0 * j``, edge ``e_j`` the first row ``k >= k0`` with ``R(k) >=``
+    mark ``j`` (inclusive); several marks at one row give empty spans (``ref_j = 0``, not
+    counted); the ``y_i`` are not counted afresh from ``k0`` (only their steps over spans
+    are read, and the marks from ``R(k0)``). The 25 m test is strict, ``ref_j > 25`` as the rule writes it; Step 3's (reading
+    51) read "at least 25 m" until docs/fusion.md said "more than 25 m", as the engine
+    had always counted: the two parted only at exactly 25 m. A driven
+    axle's factor needs its step ``> 0``; ``f_i`` needs at least 20 factors (inclusive; no
+    other count of spans); medians by :func:`median`. Judged at every row ``r`` with ``r %
+    m == 0``, ``m <= r <= N - 1`` (``m = max(5, round(1 / T))``, Python's ``round``),
+    moving second or not, over the spans whose later edge is at a row ``<= r`` (an edge at
+    ``r`` itself included: row ``r``'s Step 2 and its edge come before the judgement).
+    No ``f_i`` at all: ``w`` as it was (0 before the first judgement and after a restart).
+    ``w = 1 - s_d`` where ``1 - s_d >= REFERENCE_SPLIT`` in floating point as written
+    (inclusive, reading 51's :func:`reference_split`), else 0.0, in force from row ``r + 1``
+    through the next judgement's row. At every row with ``w > 0``: ``lo = lo - w |D(k)|``,
+    after Step 2's ``base``, ``C_lo`` and open width, ``D(k)`` the filter's distance of
+    that row; Step 2's record, the upper bound and every other output unchanged. The
+    warning names the row ``r`` of the first judgement with ``w > 0`` (the judgement's
+    row; its ``w`` in force from ``r + 1``), once per log (a later one after a restart is
+    not warned again); a judgement at the last row is made and may warn, widening nothing.
+    Rule 0b leaving an axle out after row ``r`` (``leave_out`` value ``r + 1``; several at
+    one judgement: one restart): no judgement at ``r``; from row ``r + 1`` the check starts
+    afresh with the axles then in (``F``, ``P``, ``R(k0)``, edges and factors anew, the
+    factors before forgotten), ``w = 0`` from that row. ``extra["shares"]`` holds ``w`` per
+    row, ``extra["reference_judgements"]`` every judgement as ``(r, s_d, w)`` (``s_d`` NaN
+    where no axle had 20 factors), ``extra["reference_share"]`` the changes of ``w`` as
+    ``(r, w)`` (``r`` the judgement's row, or the last row before a restart; ``w`` in
+    force from ``r + 1``), ``extra["reference_warning"]`` the warning's row (None: none).
+    ``Params.streaming_reference = False`` (not a setting of the spec) leaves the widening
+    out (the judgements still recorded), the causal filter as the spec read before 86c6a30.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -791,7 +833,7 @@ TRACTION_HALF_S = 0.5
 #: factor from 1 beyond which the free-rolling reference may over-read
 #: (``REFERENCE_SPLIT`` of docs/fusion.md), and the factor check's spans it reads the
 #: factors over: every ``SPAN_M`` of the free-rolling axles' mean count, kept where that
-#: counts at least ``SPAN_MIN_M``, at least ``SPAN_COUNT`` of them (docs/fusion.md
+#: counts more than ``SPAN_MIN_M``, at least ``SPAN_COUNT`` of them (docs/fusion.md
 #: 3852e4e: 20, 1 km), and at least as many counted in by each driven axle with a factor
 REFERENCE_SPLIT = 0.01
 SPAN_M = 50.0
@@ -932,6 +974,11 @@ class Params:
     #: axles out (the bounds do not widen by the driven wheels' reading, as the spec read
     #: before a5de452), to show what reading 51 mends
     reference_split: bool = True
+    #: not a setting of the spec: False leaves streaming rule 7 out of the causal filter
+    #: (``fuse(smooth=False)``: the lower bound does not widen by the driven wheels'
+    #: reading, the judgements still recorded, as the spec read before 86c6a30), to show
+    #: what reading 52 mends
+    streaming_reference: bool = True
 
 
 @dataclass
@@ -2221,7 +2268,7 @@ def reference_spans(r: np.ndarray | list[float]) -> list[tuple[int, int]]:
     sample 0 and, for each multiple of ``SPAN_M``, the first sample where the running
     maximum of ``r`` (the free-rolling axles' mean counted distance, m) reaches it; the
     spans run from edge to edge (none after the last edge: the rest of the log reaches no
-    mark), those over which ``r`` counts at least ``SPAN_MIN_M`` kept, as ``(k0, k1)``
+    mark), those over which ``r`` counts more than ``SPAN_MIN_M`` kept, as ``(k0, k1)``
     pairs."""
     r = [float(x) for x in r]
     edges = [0]
@@ -2232,7 +2279,7 @@ def reference_spans(r: np.ndarray | list[float]) -> list[tuple[int, int]]:
         while top >= mark * SPAN_M:
             edges.append(k)
             mark += 1
-    return [(k0, k1) for k0, k1 in itertools.pairwise(edges) if r[k1] - r[k0] >= SPAN_MIN_M]
+    return [(k0, k1) for k0, k1 in itertools.pairwise(edges) if r[k1] - r[k0] > SPAN_MIN_M]
 
 
 def driven_factor(
@@ -2580,6 +2627,19 @@ def fuse_reference(
     out.extra["faulty_from"] = dict(sorted(leave_out.items()))
     if leave_out:
         out.extra["faulty"] = sorted(leave_out)
+    # streaming rule 7 (reading 52): the lower bound holds the driven axles' reading too,
+    # from the counts so far; the row's output only (Step 2's record untouched)
+    shares, judgements, changes, warned = streaming_share(y, powered, T, leave_out)
+    out.extra["reference_share"] = changes
+    out.extra["reference_judgements"] = judgements
+    out.extra["reference_warning"] = warned
+    out.extra["shares"] = np.array(shares)
+    if p.streaming_reference:
+        lo = out.lo.copy()
+        for k, w in enumerate(shares):
+            if w > 0:
+                lo[k] = lo[k] - w * abs(float(out.distance[k]))
+        out.lo = lo
     return out
 
 
@@ -2775,6 +2835,118 @@ def streaming_jitter(
             ):
                 left_out[i] = r + 1
     return warnings, left_out
+
+
+def streaming_share(
+    y: np.ndarray | list[list[float]],
+    powered: list[bool],
+    T: float,
+    leave_out: dict[int, int] | None = None,
+    count: int = SPAN_COUNT,
+) -> tuple[list[float], list[tuple[int, float, float]], list[tuple[int, float]], int | None]:
+    """Streaming rule 7 (docs/fusion.md, Streaming; reading 52): the share ``w`` of
+    ``|D|`` by which the causal filter's lower bound widens at each row, from the measured
+    distances ``y`` (n_axles, N; counted from the first row, count times ``q_i``) alone.
+
+    Row by row, as a streaming unit sees them, over the axles still in the fusion
+    (``leave_out``: streaming rule 0b's axle -> first row left out): ``r(k)`` the mean of
+    the free-rolling axles' ``y_i(k)`` (their sum in axle order over their number),
+    ``R(k)`` its running maximum from the start row ``k0``, edge ``e_j`` the first row
+    from ``k0`` with ``R >= R(k0) + 50 j`` (``e_0 = k0``); a span between consecutive
+    edges counts where ``ref_j = r(e_j) - r(e_{j-1}) > 25`` m (strict, as the words of
+    the rule), and gives each driven axle whose step over it is above 0 a factor, its
+    step over ``ref_j``. Judged after each row ``r`` that is a multiple of ``m = max(5,
+    round(1 / T))``, ``r >= m``, over the spans whose edges are at rows ``<= r``: ``f_i``
+    the median of axle ``i``'s factors where it has at least ``count`` (20: 1 km), ``s_d``
+    the median of those (none: ``w`` unchanged); ``w = 1 - s_d`` where ``1 - s_d >=
+    REFERENCE_SPLIT``, else 0, in force from row ``r + 1``. Where rule 0b leaves an axle
+    out after row ``r`` no judgement is made there; the check starts again from ``k0 = r +
+    1`` with the axles then in, ``w = 0`` from that row; with one kind of axle left (or
+    none at the start), ``w = 0`` for good. ``count`` (``SPAN_COUNT`` by default) only
+    for a hand test on fewer spans.
+
+    Returns ``w`` per row, every judgement as ``(r, s_d, w)`` (``s_d`` NaN where no axle
+    had enough factors), the changes of ``w`` as ``(r, w)`` (``r`` the judgement's row, or
+    the row before a restart; ``w`` in force from ``r + 1``), and the row of the first
+    judgement with ``w > 0`` (the warning), or None.
+    """
+    y = [[float(x) for x in row] for row in np.asarray(y, dtype=np.float64)]
+    n_axles = len(y)
+    n = len(y[0]) if n_axles else 0
+    leave_out = {} if leave_out is None else dict(leave_out)
+    m = max(5, round(1 / T))
+    axles = list(range(n_axles))
+    w = 0.0
+    shares = [0.0] * n
+    judgements: list[tuple[int, float, float]] = []
+    changes: list[tuple[int, float]] = []
+    warned: int | None = None
+    # the check's record since its start row k0 (set at row 0 and at each restart)
+    free: list[int] = []
+    driven: list[int] = []
+    k0 = -1
+    edges: list[int] = []
+    top0 = top = 0.0  # R(k0) and R(k)
+    mark = 1
+    factors: dict[int, list[float]] = {}
+    r_row: dict[int, float] = {}  # r(k) at the rows that are edges
+
+    def start(k: int) -> None:
+        nonlocal free, driven, k0, edges, mark, factors, r_row
+        free = [i for i in axles if not powered[i]]
+        driven = [i for i in axles if powered[i]]
+        k0 = k
+        edges = []
+        mark = 1
+        factors = {i: [] for i in driven}
+        r_row = {}
+
+    start(0)
+    for k in range(n):
+        gone = sorted(i for i, row in leave_out.items() if row == k)
+        if gone:
+            # rule 0b left these out after row k - 1: the check starts again from k
+            axles = [i for i in axles if i not in gone]
+            start(k)
+            if w != 0.0:
+                changes.append((k - 1, 0.0))
+            w = 0.0
+        shares[k] = w
+        if not free or not driven:
+            continue  # one kind only: w = 0 for good (until nothing else could change it)
+        r = sum(y[i][k] for i in free) / len(free)
+        if k == k0:
+            top0 = top = r
+            edges.append(k)
+            r_row[k] = r
+        top = max(top, r)
+        while top >= top0 + 50.0 * mark:
+            # edge e_mark at row k; the span from the edge before it
+            prev = edges[-1]
+            edges.append(k)
+            r_row[k] = r
+            mark += 1
+            ref = r - r_row[prev]
+            if ref > SPAN_MIN_M:
+                for i in driven:
+                    step = y[i][k] - y[i][prev]
+                    if step > 0:
+                        factors[i].append(step / ref)
+        if k < m or k % m or (k + 1) in leave_out.values():
+            continue  # no judgement at this row
+        have = [median(factors[i]) for i in driven if len(factors[i]) >= count]
+        if not have:
+            judgements.append((k, math.nan, w))
+            continue  # none: no judgement changes w
+        s_d = median(have)
+        new = 1 - s_d if 1 - s_d >= REFERENCE_SPLIT else 0.0
+        judgements.append((k, s_d, new))
+        if new != w:
+            changes.append((k, new))
+        w = new
+        if w > 0 and warned is None:
+            warned = k
+    return shares, judgements, changes, warned
 
 
 def dead_axles(counts: list[np.ndarray], D: np.ndarray) -> list[int]:

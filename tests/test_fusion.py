@@ -1352,3 +1352,48 @@ def test_the_causal_filter_takes_two_driven_axles_slower_than_its_coast_as_the_t
     assert raw > 3.0
     assert np.abs(res.distance_m - x).max() < 10.0
     assert np.all(res.distance_lo_m <= x) and np.all(x <= res.distance_hi_m)
+
+
+@pytest.mark.parametrize("over", [0.02, -0.02])
+def test_streaming_bounds_hold_a_reference_that_over_reads(over: float) -> None:
+    """docs/fusion.md, Streaming rule 7: the only free-rolling axle's circumference is
+    declared 2 % too large (it reads 2 % over the train, below any jitter check) beside two
+    driven axles on the train's speed. The causal filter follows the reference and its
+    lower bound, 0.3 % of the distance, leaves the truth behind; from the first kilometre's
+    spans on it holds the driven axles' reading too, with a warning naming the row, and the
+    recorded stream equals ``fuse(smooth=False)`` bit for bit. Declared 2 % too small (the
+    driven axles read more, as creep makes them), nothing widens and nothing is said."""
+    rate = 50.0
+    t = np.arange(0.0, 300.0, 1 / rate)
+    v = np.minimum(t * 0.5, 20.0)
+    x = wheel_distance(v, rate)
+    true_c = 3.0
+    axles = {
+        "a": Axle(circumference_m=true_c * (1 + over), powered=False),
+        "b": Axle(circumference_m=true_c, powered=True),
+        "c": Axle(circumference_m=true_c, powered=True),
+    }
+    q = true_c / 60
+    counts = {n: np.floor(x / q + 0.5 + 0.37 * i).astype(np.int64) for i, n in enumerate(axles)}
+    odo = TrainOdometer(axles, rate, record=True)
+    lo = np.empty(t.size)
+    for k in range(t.size):
+        lo[k] = odo.update([int(counts[n][k]) % 65536 for n in axles]).distance_lo_m
+    streamed = odo.finish()
+    batch = fuse({n: c - c[0] for n, c in counts.items()}, axles, rate, smooth=False)
+    np.testing.assert_array_equal(streamed.distance_lo_m, batch.distance_lo_m)
+    first = int(rate)  # (the first second's estimates are provisional, unbounded)
+    np.testing.assert_array_equal(streamed.distance_lo_m[first:], lo[first:])
+    np.testing.assert_array_equal(streamed.distance_m, batch.distance_m)
+    truth = x - x[0]
+    said = [w for w in odo.warnings if "Streaming rule 7" in w]
+    if over > 0:
+        assert streamed.distance_m[-1] - truth[-1] > 0.01 * truth[-1]  # it follows a
+        km = int(np.searchsorted(truth, 1100.0))
+        assert np.all(lo[km:] <= truth[km:] + 1e-9)
+        assert np.mean(lo > truth + 1e-9) > 0.001  # before the first km it could not know
+        assert len(said) == 1 and "2.0 % less" in said[0] and "by row " in said[0]
+        assert [w for w in batch.warnings if "Streaming rule 7" in w]
+    else:
+        assert not said
+        assert not [w for w in batch.warnings if "Streaming rule 7" in w]

@@ -41,6 +41,7 @@ from reference_fusion import (
     start_state,
     steady_state_gain,
     streaming_jitter,
+    streaming_share,
 )
 
 RATE = 100.0
@@ -891,6 +892,7 @@ def test_the_causal_filter_leaves_out_a_free_wheel_its_jitter_check_flags():
     log, true = _a_sensor_miscounts("spurious", rate=20.0, seconds=200.0)
     ref = _causal_reference_of(log)
     off = _causal_reference_of(log, Params(streaming_faulty=False))
+    off_7 = _causal_reference_of(log, Params(streaming_reference=False))
     n = true.size
     [(axle, r, over_read)] = ref.extra["jitter_warnings"]
     assert (axle, r) == (0, 3200) and 0.09 < over_read < 0.11
@@ -921,7 +923,13 @@ def test_the_causal_filter_leaves_out_a_free_wheel_its_jitter_check_flags():
     raw = ref.axle_distance_raw
     widening = max(0.0, ref.distance[r] - (raw[1, r] + raw[2, r]) / 2)
     assert raw[0, r] - ref.distance[r] > 150.0  # (what a0 had counted over the train)
-    below = ref.distance - ref.lo
+    # (streaming rule 7, reading 52, had widened the lower bound by w |D| from the first
+    # kilometre on, a0 reading 10 % over the driven axles; with a0 out only driven axles
+    # are left and w = 0 for good from row r + 1: that rule's own part taken out here)
+    w = ref.extra["shares"]
+    assert w[r] > 0.08 and np.all(w[r + 1 :] == 0.0)
+    np.testing.assert_array_equal(ref.lo, off_7.lo - np.where(w > 0, w, 0.0) * np.abs(ref.distance))
+    below = ref.distance - off_7.lo
     # and, as at every row, by the base's circumference tolerance (0.003) and the creep
     # allowance now that only driven axles are left (creep_ratio 0.01), each times dD
     dD = ref.distance[r + 1] - ref.distance[r]
@@ -4387,3 +4395,374 @@ def test_the_engine_agrees_on_a_reference_against_the_driven_axles(
     assert_agrees(res, ref, list(axles))
     if off >= 0:
         assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
+
+
+# ---------------------------------------------------------------------------------------
+# Streaming rule 7, the causal filter's lower bound holds the driven axles' reading
+# (docs/fusion.md 86c6a30, reading 52)
+# ---------------------------------------------------------------------------------------
+
+#: 10 Hz (``m = 10``): rest, 0.5 m/s^2 to 15 m/s, 300 s at 15 m/s, braking at 0.5 m/s^2 to
+#: rest, rest (4950 m): a free-rolling count's 20 spans of 50 m (1 km) in its first 70 s
+CRUISE_RATE = 10.0
+CRUISE = [(2.0, 0.0), (30.0, 0.5), (300.0, 0.0), (30.0, -0.5), (3.0, 0.0)]
+
+
+def _a_cruise(off: float = 0.0, creep: float = 0.0) -> tuple[Log, np.ndarray]:
+    """The log of ``CRUISE``: a free-rolling axle (a0) and two driven ones (a1, a2), no
+    slip, no accelerometer; a0's circumference declared ``1 + off`` times its wheel's (it
+    reads ``1 + off`` times the truth), the driven wheels turning ``1 + creep`` times the
+    train's speed. Returns the log (the engine's form) and the true distance."""
+    speed = speed_profile(CRUISE, rate=CRUISE_RATE)
+    wheels = [speed, speed * (1 + creep), speed * (1 + creep)]
+    log = _wheels_log(wheels, FREE_AND_DRIVEN, CRUISE_RATE, None)
+    c, ppr, bits, pw, br = log["axles"]["a0"]
+    log["axles"]["a0"] = (c * (1 + off), ppr, bits, pw, br)
+    return log, distance(speed, CRUISE_RATE)
+
+
+def _two_free_wheels_one_counting_spurious_pulses() -> tuple[Log, np.ndarray]:
+    """300 s at a steady 10 m/s from the first sample, 10 Hz: two free-rolling axles, a0
+    counting Poisson 20 spurious pulses a second (a seeded rng: 10 % over), a1 declared
+    2 % too large (2 % over, jittering as a sound sensor), and two driven ones (a2, a3),
+    every wheel on the train's speed, no accelerometer (the 4-axle form of
+    ``_a_sensor_miscounts``). Returns the log and the true distance."""
+    rate = 10.0
+    speed = np.full(round(300.0 * rate) + 1, 10.0)
+    log = _wheels_log([speed] * 4, [UNPOWERED, UNPOWERED, POWERED_1, POWERED_2], rate, None)
+    c, ppr, bits, pw, br = log["axles"]["a1"]
+    log["axles"]["a1"] = (c * 1.02, ppr, bits, pw, br)
+    rng = np.random.default_rng(17)
+    counts = log["counts"]["a0"]
+    steps = np.diff(counts, prepend=counts[0]) + rng.poisson(20.0 / rate, speed.size)
+    log["counts"]["a0"] = counts[0] + np.cumsum(steps)
+    return log, distance(speed, rate)
+
+
+def _only_the_causal_lower_bound_differs(ref: Output, without: Output) -> None:
+    """Reading 52: nothing but the lower bound changes, and the judgements are the same."""
+    for name in (
+        "distance",
+        "speed",
+        "accel",
+        "state",
+        "used",
+        "candidate",
+        "axle_distance",
+        "axle_distance_raw",
+        "scales",
+        "hi",
+    ):
+        np.testing.assert_array_equal(getattr(ref, name), getattr(without, name), err_msg=name)
+    for key in ("reference_share", "reference_warning", "faulty_from", "jitter_warnings"):
+        assert ref.extra[key] == without.extra[key], key
+    np.testing.assert_array_equal(ref.extra["shares"], without.extra["shares"])
+    w = ref.extra["shares"]
+    np.testing.assert_array_equal(
+        ref.lo, without.lo - np.where(w > 0, w, 0.0) * np.abs(ref.distance)
+    )
+
+
+def _first_judgement_row(r: np.ndarray, mark: float, m: int) -> int:
+    """The first row that is a multiple of ``m`` at or after the row where ``r`` (the
+    free-rolling axles' mean count) first reaches ``mark`` (the 20th span's edge)."""
+    edge = int(np.argmax(r >= mark))
+    return -(-edge // m) * m
+
+
+def test_the_causal_lower_bound_holds_the_driven_axles_reading_from_the_first_km():
+    """docs/fusion.md, Streaming rule 7 (86c6a30, reference reading 52): the cruise log
+    (4950 m at 10 Hz) with the only free-rolling axle declared 2 % too large (it
+    over-reads 2 %), two sound driven axles. The causal filter follows a0 (1010.6 m fused
+    for 990.8 m true at row 830); the check's 20th span of 50 m of a0's count ends where
+    it reaches 1000 m (row 827), so the first judgement with 20 factors is at row 830:
+    ``s_d`` 0.98038 (the driven wheels read 1 / 1.02 of a0), ``w = 1 - s_d`` 0.01962, in
+    force from row 831, warned of at row 830. From there to the end ``w`` stays within
+    0.0196-0.0199 (re-judged every second), and the truth is inside the bounds at every
+    row from 831 on (the lower bound 16.6 m below it at the end); without the rule
+    (``Params.streaming_reference`` False) it is outside on 98 % of the rows, the lower
+    bound 83.7 m above it at the end. Nothing but the lower bound changes."""
+    log, true = _a_cruise(off=0.02)
+    ref = _causal_reference_of(log)
+    without = _causal_reference_of(log, Params(streaming_reference=False))
+    _only_the_causal_lower_bound_differs(ref, without)
+    m = 10
+    r = ref.axle_distance_raw[0]
+    first = _first_judgement_row(r, 1000.0, m)
+    assert first == 830
+    changes = ref.extra["reference_share"]
+    assert changes[0][0] == first and ref.extra["reference_warning"] == first
+    judged = {row: (s_d, w) for row, s_d, w in ref.extra["reference_judgements"]}
+    # every multiple of m from m on is a judgement; none with 20 factors before row 830
+    assert sorted(judged) == list(range(m, true.size, m))
+    assert all(np.isnan(judged[row][0]) for row in range(m, first, m))
+    s_d, w = judged[first]
+    assert s_d == pytest.approx(1 / 1.02, abs=2e-4) and w == 1 - s_d
+    w_rows = ref.extra["shares"]
+    assert np.all(w_rows[: first + 1] == 0.0)
+    assert w_rows[first + 1] == w
+    assert np.all((w_rows[first + 1 :] > 0.0195) & (w_rows[first + 1 :] < 0.0200))
+    # the bound holds from the first kilometre's judgement on; without it, it misses
+    after = slice(first + 1, true.size)
+    assert np.all(ref.lo[after] <= true[after]) and np.all(true <= ref.hi)
+    assert true[-1] - ref.lo[-1] == pytest.approx(16.6, abs=0.1)
+    assert without.lo[-1] - true[-1] == pytest.approx(83.7, abs=0.1)
+    assert ((without.lo > true) | (true > without.hi)).mean() > 0.95
+
+
+def test_driven_wheels_reading_more_than_the_reference_do_not_widen_the_causal_bound():
+    """Reading 52's control: the cruise log with every circumference right and the driven
+    wheels creeping 0.5 % (they read more than the free-rolling reference): every
+    judgement with 20 factors has ``s_d`` about 1.005 (``1 - s_d < 0``), so ``w`` stays 0
+    at every row, nothing is warned of, and the causal filter's result is the one without
+    the rule, bit for bit; the truth inside the bounds at every row."""
+    log, true = _a_cruise(creep=0.005)
+    ref = _causal_reference_of(log)
+    without = _causal_reference_of(log, Params(streaming_reference=False))
+    _only_the_causal_lower_bound_differs(ref, without)
+    judged = [(row, s_d) for row, s_d, _ in ref.extra["reference_judgements"] if s_d == s_d]
+    assert judged and judged[0][0] == _first_judgement_row(ref.axle_distance_raw[0], 1000.0, 10)
+    assert all(s_d == pytest.approx(1.005, abs=2e-4) for _, s_d in judged)
+    assert ref.extra["reference_share"] == [] and ref.extra["reference_warning"] is None
+    assert np.all(ref.extra["shares"] == 0.0)
+    np.testing.assert_array_equal(ref.lo, without.lo)
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+
+
+def test_the_causal_reference_check_starts_again_when_rule_0b_leaves_an_axle_out():
+    """Reading 52 with streaming rule 0b (reading 50): two free-rolling axles, a0 counting
+    spurious pulses (10 % over) and a1 reading 2 % over, two sound driven ones. Their mean
+    ``r`` reads about 6 % over, so from the first judgement with 20 factors (row 950) ``w``
+    is about 0.055. The jitter check warns of a0 at its third judgement (row 1600) and
+    rule 0b leaves it out from row 1601: no judgement at row 1600, ``w = 0`` from row
+    1601, and the check starts again over a1 alone; its 20 spans of 50 m (1000 m of a1's
+    count, 98 s at 10.2 m/s) end at row 2582, so the first judgement after the restart
+    with 20 factors is at row 2590: ``w`` about 0.0196 (a1's 2 %) from row 2591. The
+    factors before the restart are forgotten (with them the median would stay near 5 %)."""
+    log, true = _two_free_wheels_one_counting_spurious_pulses()
+    ref = _causal_reference_of(log)
+    without = _causal_reference_of(log, Params(streaming_reference=False))
+    _only_the_causal_lower_bound_differs(ref, without)
+    assert ref.extra["faulty_from"] == {0: 1601}
+    judged = {row: (s_d, w) for row, s_d, w in ref.extra["reference_judgements"]}
+    assert 1600 not in judged and 1590 in judged and 1610 in judged
+    w_rows = ref.extra["shares"]
+    changes = ref.extra["reference_share"]
+    assert changes[0][0] == 950 and ref.extra["reference_warning"] == 950
+    assert np.all(w_rows[:951] == 0.0)
+    assert np.all((w_rows[951:1601] > 0.054) & (w_rows[951:1601] < 0.057))
+    assert (1600, 0.0) in changes
+    # after the restart: r is a1's count alone, counted afresh from row 1601
+    r1 = ref.axle_distance_raw[1]
+    restart = _first_judgement_row(r1, r1[1601] + 1000.0, 10)
+    assert restart == 2590
+    assert np.all(w_rows[1601 : restart + 1] == 0.0)
+    assert all(np.isnan(judged[row][0]) for row in range(1610, restart, 10))
+    _, w = judged[restart]
+    assert w == pytest.approx(1 - 1 / 1.02, abs=3e-4)
+    assert w_rows[restart + 1] == w
+    # the truth is inside the bounds at the end again
+    assert ref.lo[-1] <= true[-1] <= ref.hi[-1]
+
+
+def test_the_streaming_share_by_hand():
+    """Reading 52's :func:`streaming_share` on hand-made distances (m, one row per 50 m of
+    the free-rolling count, so every row is an edge), ``T = 0.2`` s (``m = 5``: judged at
+    rows 5, 10, ...). a0 free-rolling, ``50 k``; a1 driven, steps of 45 and 50 m in turn
+    (factors 0.9 at odd rows, 1.0 at even ones); a2 driven, steps of 48 m (0.96). Rows
+    5-15 have fewer than 20 factors: no judgement changes ``w``. Row 20: a1's 20 factors
+    are ten of each, its median of an even count ``(0.9 + 1.0) / 2``; ``s_d`` the median of
+    a1's and a2's, ``(0.95 + 0.96) / 2``; ``w = 1 - s_d`` from row 21. Row 25: 13 of a1's
+    25 are 0.9, its median 0.9, ``s_d = (0.9 + 0.96) / 2``, from row 26. Row 30: 15 and
+    15 again."""
+    k = np.arange(31, dtype=np.float64)
+    a0 = 50.0 * k
+    a1 = np.concatenate([[0.0], np.cumsum(np.where(k[1:] % 2 == 1, 45.0, 50.0))])
+    a2 = 48.0 * k
+    shares, judged, changes, warned = streaming_share(
+        np.array([a0, a1, a2]), [False, True, True], 0.2
+    )
+    assert [row for row, _, _ in judged] == [5, 10, 15, 20, 25, 30]
+    assert all(np.isnan(s_d) and w == 0.0 for _, s_d, w in judged[:3])
+    s20 = ((0.9 + 1.0) / 2 + 0.96) / 2
+    s25 = (0.9 + 0.96) / 2
+    assert judged[3] == (20, s20, 1 - s20)
+    assert judged[4] == (25, s25, 1 - s25)
+    assert judged[5] == (30, s20, 1 - s20)
+    assert changes == [(20, 1 - s20), (25, 1 - s25), (30, 1 - s20)] and warned == 20
+    assert shares == [0.0] * 21 + [1 - s20] * 5 + [1 - s25] * 5
+    # driven axles that read more: s_d above 1, w 0 at every row, no warning
+    shares, _, changes, warned = streaming_share(np.array([a0, 51.0 * k]), [False, True], 0.2)
+    assert shares == [0.0] * 31 and changes == [] and warned is None
+    # one kind only: no judgement at all
+    assert streaming_share(np.array([a1, a2]), [True, True], 0.2)[1] == []
+    assert streaming_share(np.array([a0, a1]), [False, False], 0.2)[1] == []
+
+
+def test_the_streaming_share_span_test_is_strict_and_restarts_by_hand():
+    """Reading 52's 25 m test and restart, with fewer factors asked (``count``) to keep the
+    rows few, ``T = 0.2`` s (``m = 5``). The free-rolling count 0, 125 (marks 50 and 100 at
+    once: edges 1 and 2 at row 1, an empty span), 150 (a span of exactly 25 m: not
+    counted, the rule's ``ref_j > 25``), 200, 250, 300: four counted spans, the driven axle
+    reading 0.97 of each (12.5 m over the 25 m one); with ``count=4`` judged at row 5 (w
+    ``1 - 0.97``), with ``count=5`` nothing (Step 3's inclusive test would count five).
+    Restart: a0 and a1 free-rolling (``50 k``), a2 driven at 0.9 (45 m a row) to row 10,
+    0.95 (47.5 m a row) after; rule 0b leaves a0 out from row 11: row 5's judgement gives
+    ``1 - 0.9``, none at row 10, ``w = 0`` from row 11, the check again from row 11 over
+    a1: edges at rows 12-15, four factors of 0.95 by row 15 (the ten of 0.9 forgotten),
+    ``1 - 0.95`` from row 16; with a0 the only free-rolling axle, ``w = 0`` for good."""
+    r = np.array([0.0, 125.0, 150.0, 200.0, 250.0, 300.0])
+    d = np.array([0.0, 121.25, 133.75, 182.25, 230.75, 279.25])
+    shares, judged, changes, _ = streaming_share(np.array([r, d]), [False, True], 0.2, count=4)
+    assert judged == [(5, 0.97, 1 - 0.97)]
+    assert changes == [(5, judged[0][2])] and shares == [0.0] * 6
+    _, judged, changes, warned = streaming_share(np.array([r, d]), [False, True], 0.2, count=5)
+    assert np.isnan(judged[0][1]) and changes == [] and warned is None
+    # the restart
+    k = np.arange(21, dtype=np.float64)
+    a0 = a1 = 50.0 * k
+    a2 = np.where(k <= 10, 45.0 * k, 450.0 + 47.5 * (k - 10))
+    y = np.array([a0, a1, a2])
+    shares, judged, changes, warned = streaming_share(
+        y, [False, False, True], 0.2, leave_out={0: 11}, count=4
+    )
+    assert [row for row, _, _ in judged] == [5, 15, 20]
+    assert changes == [(5, 1 - 0.9), (10, 0.0), (15, 1 - 0.95)] and warned == 5
+    assert shares == [0.0] * 6 + [1 - 0.9] * 5 + [0.0] * 5 + [1 - 0.95] * 5
+    # without the leave-out the ten factors of 0.9 stay: the median 0.9 at row 15, the
+    # mean of 0.9 and 0.95 at row 20 (ten of each)
+    _, _, changes, _ = streaming_share(y, [False, False, True], 0.2, count=4)
+    assert changes == [(5, 1 - 0.9), (20, 1 - (0.9 + 0.95) / 2)]
+    # a0 the only free-rolling axle: after it is left out, w = 0 for good
+    shares, judged, changes, _ = streaming_share(
+        y[[0, 2]], [False, True], 0.2, leave_out={0: 11}, count=4
+    )
+    assert [row for row, _, _ in judged] == [5]
+    assert changes == [(5, 1 - 0.9), (10, 0.0)] and shares[11:] == [0.0] * 10
+
+
+@pytest.mark.parametrize(
+    "case", ["over-reads", "driven-creep", "rule-0b-restart", "last-row"], ids=lambda c: c
+)
+def test_the_engine_causal_filter_agrees_on_streaming_rule_7(engine, case):
+    """Reading 52's logs (the free-rolling axle 2 % over; the driven wheels creeping 0.5 %;
+    a spurious-pulse free-rolling axle that rule 0b leaves out beside one 2 % over; the
+    first cut after its first judgement with 20 factors, at its last row): the engine's ``fuse(smooth=False)`` agrees with the reference in every output, its lower
+    bound the reference's to 1e-9 (``ATOL``)."""
+    if case == "over-reads":
+        log, _ = _a_cruise(off=0.02)
+    elif case == "driven-creep":
+        log, _ = _a_cruise(creep=0.005)
+    elif case == "last-row":
+        # cut after row 830, the first judgement with 20 factors: made and warned of,
+        # widening nothing
+        log, _ = _a_cruise(off=0.02)
+        log = Log({**log, "counts": {k: v[:831] for k, v in log["counts"].items()}})
+    else:
+        log, _ = _two_free_wheels_one_counting_spurious_pulses()
+    axles, vehicle, fs = engine_inputs(engine, log)
+    res = engine.fuse(
+        log["counts"], axles, log["rate"], accel=None, vehicle=vehicle, settings=fs, smooth=False
+    )
+    ref = reference_once(**_inputs_of(engine, log), smooth=False)
+    lo_diff = np.abs(np.asarray(res.distance_lo_m) - ref.lo)
+    print(
+        f"{case}: share changes {ref.extra['reference_share'][:3]}, warned at"
+        f" {ref.extra['reference_warning']}, max |lo - ref| {lo_diff.max():.3e} m"
+        f" (first > 1e-9 at {int(np.argmax(lo_diff > ATOL)) if (lo_diff > ATOL).any() else None}),"
+        f" warnings {list(getattr(res, 'warnings', []))}"
+    )
+    assert_agrees(res, ref, list(axles))
+    if case == "last-row":
+        assert ref.extra["reference_warning"] == 830 and np.all(ref.extra["shares"] == 0.0)
+    # the warning: once, naming the first judgement's sample with w > 0 (none without)
+    said = [w for w in getattr(res, "warnings", []) if "Streaming rule 7" in w]
+    warned = ref.extra["reference_warning"]
+    assert len(said) == (0 if warned is None else 1), said
+    if warned is not None:
+        assert f"(by sample {warned};" in said[0], said
+
+
+def test_streaming_rule_7_streamed_equals_the_causal_fuse(engine):
+    """Streaming rule 7: "``fuse(..., smooth=False)`` makes the same judgements from its
+    measured distances, so the streamed result equals it": the over-reading cruise log fed
+    row by row to a ``TrainOdometer`` (``record=True``, then ``finish()``) equals
+    ``fuse(smooth=False)`` in every output, bit for bit, and its lower bound is the
+    reference's (to 1e-9)."""
+    log, _ = _a_cruise(off=0.02)
+    streamed, warnings = stream_with_warnings(engine, log)
+    axles, vehicle, fs = engine_inputs(engine, log)
+    batch = engine.fuse(
+        log["counts"], axles, log["rate"], accel=None, vehicle=vehicle, settings=fs, smooth=False
+    )
+    print(f"streamed warnings: {warnings}")
+    problems = stream_differences(streamed, batch, list(log["axles"]), atol=0)
+    assert not problems, "stream != fuse(smooth=False):\n" + "\n".join(problems)
+    ref = reference_once(**_inputs_of(engine, log), smooth=False)
+    assert np.max(np.abs(np.asarray(streamed.distance_lo_m) - ref.lo)) <= ATOL
+    # the unit's warning names the row (from 1) of the reference's judgement (from 0)
+    said = [w for w in warnings if "Streaming rule 7" in w]
+    assert len(said) == 1 and f"(by row {ref.extra['reference_warning'] + 1};" in said[0], said
+
+
+def _spans_of_exactly_25_m() -> Log:
+    """1 Hz (``m = 5``), 407 rows (about 10 km): a free-rolling axle (a0) and two driven
+    ones (a1, a2), pulses of 1/16 m (3.75 m, 60 a revolution: every distance exact in
+    floating point). a0 counts 24, 25, 26, 24, 26, 24 m in the first six rows, then 26,
+    25, 24, 25 m again and again: its count's edges of 50 m come every 100 m in pairs, the
+    first 25 m past its mark and the next exactly 25 m on (spans of 75 and 25 m after the
+    first three of 75, 50 and 50 m). The driven wheels count 0.97 of a0 over each span of
+    more than 25 m and 1.02 of it over each span of exactly 25 m (between edges, the
+    nearest pulse)."""
+    steps = [24, 25, 26, 24, 26, 24] + [26, 25, 24, 25] * 100
+    r = np.concatenate([[0.0], np.cumsum(steps)])
+    edges, top, mark = [0], 0.0, 1
+    for k, x in enumerate(r):
+        top = max(top, x)
+        while top >= 50.0 * mark:
+            edges.append(k)
+            mark += 1
+    driven = np.zeros_like(r)
+    for k0, k1 in itertools.pairwise(edges):
+        if k1 == k0:
+            continue
+        factor = 1.02 if r[k1] - r[k0] == 25.0 else 0.97
+        driven[k0 + 1 : k1 + 1] = driven[k0] + factor * (r[k0 + 1 : k1 + 1] - r[k0])
+    driven[edges[-1] + 1 :] = driven[edges[-1]] + 0.97 * (r[edges[-1] + 1 :] - r[edges[-1]])
+    pulses_free = (16 * r).astype(np.int64)
+    pulses_driven = np.round(16 * driven).astype(np.int64)
+    spec = (3.75, 60, 16, False, True)
+    return Log(
+        counts={"a0": pulses_free, "a1": pulses_driven, "a2": pulses_driven + 7},
+        axles={"a0": spec, "a1": (*spec[:3], True, True), "a2": (*spec[:3], True, True)},
+        rate=1.0,
+        accel=None,
+        a_max=A_MAX,
+        d_max=D_MAX,
+    )
+
+
+def test_spans_of_exactly_25_m_are_not_counted_in_the_causal_check():
+    """Reading 52's strict 25 m test and its edge at the judgement's own row, on a log:
+    ``_spans_of_exactly_25_m``'s spans of more than 25 m give the driven axles factors of
+    0.97, its spans of exactly 25 m (not counted: ``ref_j > 25``) would give 1.02. The
+    20th counted span ends at row 75, a judgement's row (``m = 5``), and counts there:
+    ``w = 1 - 0.97`` from row 76, no judgement before with 20 factors. Read with Step 3's
+    inclusive test the 25 m spans would count from row 40 on, and the median of an even
+    count of both kinds be 0.995 (no widening)."""
+    log = _spans_of_exactly_25_m()
+    ref = _causal_reference_of(log)
+    judged = [(row, s_d, w) for row, s_d, w in ref.extra["reference_judgements"] if s_d == s_d]
+    assert judged[0][0] == 75
+    assert all(s_d == 0.97 and w == 1 - 0.97 for _, s_d, w in judged)
+    assert ref.extra["reference_share"] == [(75, 1 - 0.97)]
+    assert np.all(ref.extra["shares"][:76] == 0.0) and np.all(ref.extra["shares"][76:] == 1 - 0.97)
+
+
+def test_the_engine_causal_filter_agrees_on_spans_of_exactly_25_m(engine):
+    """The log of the test above: the engine's ``fuse(smooth=False)`` agrees with the
+    reference in every output, its lower bound the reference's to 1e-9."""
+    log = _spans_of_exactly_25_m()
+    res, ref = _compare(engine, log, smooth=False)
+    lo_diff = np.abs(np.asarray(res.distance_lo_m) - ref.lo)
+    print(f"max |lo - ref| {lo_diff.max():.3e} m, warnings {list(res.warnings)}")

@@ -15,6 +15,7 @@ accelerometer costs more than none.
 
 from __future__ import annotations
 
+from bisect import insort
 from collections import deque
 from collections.abc import Callable, Collection, Sequence
 from typing import TYPE_CHECKING
@@ -38,6 +39,12 @@ DISAGREEMENT_MIN_SPANS = 4
 #: ... and before the driven axles' factor against the free-rolling reference does (Step 3
 #: rule 7: 1 km, over which a slip or a slide of seconds is a few spans, not the median)
 REFERENCE_MIN_SPANS = 20
+#: Step 3 rule 7 (and streaming rule 7): the driven axles reading this much less than the
+#: free-rolling reference (the median of their factors) say the reference may over-read,
+#: and the lower bound holds their reading too (docs/fusion.md). Their circumferences are
+#: declared to 0.3 % and they creep 0.1-0.3 % (more, not less); railsim's powered wheels
+#: are 0.2-1 % off their declared circumference
+REFERENCE_SPLIT = 0.01
 #: the accelerometer's correlation with the axles' acceleration below which it reads
 #: against them
 SIGN_CORRELATION = -0.3
@@ -747,13 +754,20 @@ class JitterWatch:
     :meth:`row` takes a streamed row's measured distances; :func:`faulty_rows` gives it
     a whole log's seconds at once (:meth:`second`), with the same judgements."""
 
-    def __init__(self, q: NDArray[np.float64], rate: float) -> None:
+    def __init__(
+        self,
+        q: NDArray[np.float64],
+        rate: float,
+        rows: Callable[[NDArray[np.float64]], None] | None = None,
+    ) -> None:
+        self.rows = rows  # given each second's rows (the streaming unit's ReferenceWatch)
         self.m = m = max(5, round(rate))
         self.q = q[:, None].copy()
         self.x = np.arange(m, dtype=np.float64) - (m - 1) / 2.0
         self.xx = float(self.x @ self.x)
         self.buf = np.empty((q.size, m + 1))  # a second's measured distances and the one before
         self.k = 0
+        self.started = False  # a second has ended
         self.var: deque[NDArray[np.float64]] = deque(maxlen=JITTER_WINDOW_S)
         self.counted: deque[NDArray[np.float64]] = deque(maxlen=JITTER_WINDOW_S)
         self.fresh = 0  # moving seconds since the last judgement
@@ -767,6 +781,9 @@ class JitterWatch:
         self.k += 1
         if self.k <= self.m:
             return []
+        if self.rows is not None:  # the second's rows (the first second: its m + 1)
+            self.rows(self.buf[:, 1:] if self.started else self.buf)
+        self.started = True
         inc = np.diff(self.buf, axis=1) / self.q
         self.buf[:, 0] = self.buf[:, self.m]
         self.k = 1
@@ -839,6 +856,118 @@ def faulty_rows(
                 live.discard(f[0])
                 events.append(((a + s + 1) * m, f))
     return events
+
+
+def _sorted_median(v: Sequence[float]) -> float:
+    """The median of the sorted ``v`` (an even count: the mean of the middle two)."""
+    h = len(v) // 2
+    return float(v[h]) if len(v) % 2 else (v[h - 1] + v[h]) / 2
+
+
+class ReferenceWatch:
+    """Streaming rule 7 (docs/fusion.md, Streaming): the driven axles' factor against the
+    free-rolling reference over the 50 m spans of the counts so far, judged every second
+    (at the rows rule 0b's seconds end at, from the first kilometre on), as Step 3 rule 7
+    judges a whole log; :attr:`share`, the lower bound's widening ``w`` in force (a share
+    of ``|D|``). :meth:`block` takes the rows of each second (the streaming unit's
+    :class:`JitterWatch` hands it its seconds' rows, :func:`reference_shares` a whole
+    log's, with the same judgements), :meth:`judge` judges after them."""
+
+    def __init__(self, unpowered: Sequence[bool], rate: float) -> None:
+        self.m = max(5, round(rate))
+        self.unpowered = [bool(u) for u in unpowered]
+        self.restart(range(len(self.unpowered)))
+
+    def restart(self, live: Collection[int]) -> None:
+        """Start again from the next row, over the axles ``live`` (rule 0b left the others
+        out): no span yet, ``w = 0``."""
+        self.free = [i for i in live if self.unpowered[i]]
+        self.driven = [i for i in live if not self.unpowered[i]]
+        self.top = -np.inf  # R, the reference's running maximum
+        self.base: float | None = None  # R at the start row: mark j is base + 50 j
+        self.j = 0  # the next mark
+        self.edge: NDArray[np.float64] | None = None  # every axle's y at the last edge
+        self.edge_r = 0.0  # and the reference's r there
+        self.factors: dict[int, list[float]] = {i: [] for i in self.driven}
+        self.changed = False  # a span came since the last judgement
+        self.share = 0.0
+
+    def block(self, y: NDArray[np.float64]) -> None:
+        """Take the rows ``y`` (every axle's measured distances; the rows since the last
+        judgement, or from the start row): the spans whose edges they hold."""
+        if not self.free or not self.driven:
+            return
+        r = y[self.free[0]].copy()  # the reference: the sum in axle order, then the mean
+        for i in self.free[1:]:
+            r += y[i]
+        r /= len(self.free)
+        R = np.maximum.accumulate(r)
+        if self.base is None:
+            self.base = float(R[0])
+        np.maximum(R, self.top, out=R)
+        self.top = float(R[-1])
+        while self.top >= self.base + DISAGREEMENT_SPAN_M * self.j:
+            e = int(np.searchsorted(R, self.base + DISAGREEMENT_SPAN_M * self.j))
+            y_e, r_e = y[:, e].copy(), float(r[e])
+            if self.edge is not None and r_e - self.edge_r > 0.5 * DISAGREEMENT_SPAN_M:
+                ref = r_e - self.edge_r
+                for i in self.driven:
+                    step = float(y_e[i] - self.edge[i])
+                    if step > 0:
+                        insort(self.factors[i], step / ref)
+                        self.changed = True
+            self.edge, self.edge_r = y_e, r_e
+            self.j += 1
+
+    def judge(self) -> float:
+        """The judgement after the rows taken: the share in force from the next row on."""
+        if self.changed:
+            self.changed = False
+            medians = sorted(
+                _sorted_median(f) for f in self.factors.values() if len(f) >= REFERENCE_MIN_SPANS
+            )
+            if medians:
+                below = 1.0 - _sorted_median(medians)
+                self.share = below if below >= REFERENCE_SPLIT else 0.0
+        return self.share
+
+
+def reference_shares(
+    y: NDArray[np.float64],
+    unpowered: Sequence[bool],
+    rate: float,
+    events: Sequence[tuple[int, tuple[int, float, float, int, float]]],
+) -> tuple[NDArray[np.float64], tuple[int, float] | None]:
+    """Streaming rule 7's widening of a log of counter axles (``y`` (n, N) their measured
+    distances from the first sample; ``events`` rule 0b's, :func:`faulty_rows`): the share
+    ``w`` of ``|D|`` in force at each sample, as the streaming unit's
+    :class:`ReferenceWatch` judges row by row, and the first judgement with ``w > 0``, its
+    row and ``w`` (None: none)."""
+    n, N = y.shape
+    watch = ReferenceWatch(unpowered, rate)
+    m = watch.m
+    w = np.zeros(N)
+    out: dict[int, set[int]] = {}
+    for r, f in events:
+        out.setdefault(r, set()).add(f[0])
+    live = list(range(n))
+    first: tuple[int, float] | None = None
+    share, a = 0.0, 0
+    for r in range(m, N, m):
+        if r in out:
+            live = [i for i in live if i not in out[r]]
+            watch.restart(live)
+            new = 0.0
+        else:
+            watch.block(y[:, a : r + 1])
+            new = watch.judge()
+        a = r + 1
+        if new != share:
+            w[r + 1 :] = new
+            share = new
+            if new > 0 and first is None:
+                first = (r, new)
+    return w, first
 
 
 def left_out_line(

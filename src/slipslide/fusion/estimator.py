@@ -24,7 +24,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from slipslide.axle import Axle
 from slipslide.errors import InputError
-from slipslide.fusion.checks import faulty_rows, left_out_line, reference_ratio, spurious_free
+from slipslide.fusion.checks import (
+    REFERENCE_SPLIT,
+    faulty_rows,
+    left_out_line,
+    reference_ratio,
+    reference_shares,
+    spurious_free,
+)
 from slipslide.fusion.settings import DEAD_MOVE_M, TRACTION_HALF_S, FusionSettings
 from slipslide.observer.start import fit_start
 from slipslide.threads import available_threads
@@ -689,6 +696,14 @@ def _fuse(
                 said.append(left_out_line(names[found[0]], found, f"by sample {r}", "sample"))
         else:
             scales = run(None, out=out, state=state, flags=flags, scale=scale_k)
+        unpowered = [a.powered is False for a in axl]
+        if n >= 2 and not speed.any() and any(unpowered) and not all(unpowered):
+            # streaming rule 7: the lower bound holds the driven axles' reading too
+            share, first = reference_shares(y, unpowered, sample_rate_hz, events)
+            if first is not None:
+                wide = share > 0
+                out[3, wide] -= share[wide] * np.abs(out[0, wide])
+                said.append(streaming_reference_line(first[1], f"by sample {first[0]}"))
         if speed.any():  # a speed channel's measured distance: its estimated speed's integral
             y[speed] = observe()[0][speed]
         used = (flags & 4) != 0
@@ -794,14 +809,6 @@ def _fuse(
     return dataclasses.replace(result, warnings=tuple(said)) if said else result
 
 
-#: Step 3 rule 7: the driven axles reading this much less than the free-rolling reference
-#: (the median of their factors) say the reference may over-read, and the lower bound
-#: holds their reading too (docs/fusion.md). Their circumferences are declared to 0.3 %
-#: and they creep 0.1-0.3 % (more, not less); railsim's powered wheels are 0.2-1 % off
-#: their declared circumference
-REFERENCE_SPLIT = 0.01
-
-
 def reference_width(s_d: float | None) -> float:
     """Step 3 rule 7's reference against the driven axles: the share of ``|D|`` by which
     the batch's lower bound widens (0 where the driven axles read less than the reference
@@ -848,6 +855,18 @@ def reference_line(below: float) -> str:
         "check, a wheel worn more than the others, a circumference declared too large), "
         f"and the train distance follows it; its lower bound allows {100 * below:.1f} % of "
         "it (docs/fusion.md Step 3 rule 7)"
+    )
+
+
+def streaming_reference_line(below: float, where: str) -> str:
+    """The warning of streaming rule 7's first widening of the lower bound (``where``
+    names the row it is judged at)."""
+    return (
+        f"the driven axles have read {100 * below:.1f} % less than the free-rolling "
+        f"reference ({where}; the median of their factors over the 50 m spans so far), "
+        "more than declared circumferences and creep differ: the reference may over-read, "
+        f"and the train distance follows it; its lower bound allows {100 * below:.1f} % of "
+        "it from the next row on (docs/fusion.md, Streaming rule 7)"
     )
 
 

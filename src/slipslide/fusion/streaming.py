@@ -65,6 +65,7 @@ from slipslide.counter import (
 from slipslide.errors import InputError
 from slipslide.fusion.checks import (
     JitterWatch,
+    ReferenceWatch,
     _Moments,
     jitter_head,
     leaves_out,
@@ -78,6 +79,7 @@ from slipslide.fusion.estimator import (
     leave_out_axle,
     observer_starts,
     parameters,
+    streaming_reference_line,
 )
 from slipslide.fusion.settings import DEAD_MOVE_M, FusionSettings
 from slipslide.observer.start import start_samples
@@ -254,13 +256,21 @@ class TrainOdometer:
         self._timed: bool | None = None  # rows come with time_s (None: no row yet)
         self._estimate: TrainEstimate | None = None  # the last timed row's
         self._watch = _SignWatch(self.sample_rate_hz, float(self._q.max())) if accel else None
-        # the batch's jitter check over the last moving seconds (a warning once per axle)
-        self._jitter = JitterWatch(self._q, self.sample_rate_hz) if n >= 2 else None
         # streaming rule 0b: the axles (indices) in the compiled step, those left out, and
         # once one is, the compiled step's own unwrap states and row array (the others'),
         # and where its row array's values go in the whole one (_step_without)
         self._left: list[int] = []
         self._unpowered = [a.powered is False for a in self._axles]
+        # streaming rule 7: the driven axles' factor against the free-rolling reference,
+        # and the lower bound's widening in force (a share of |D|)
+        both = any(self._unpowered) and not all(self._unpowered)
+        self._reference = ReferenceWatch(self._unpowered, self.sample_rate_hz) if both else None
+        self._widen = 0.0
+        self._widen_said = False
+        # the batch's jitter check over the last moving seconds (a warning once per axle),
+        # which hands each second's rows to streaming rule 7's check
+        rows = self._reference.block if self._reference is not None else None
+        self._jitter = JitterWatch(self._q, self.sample_rate_hz, rows) if n >= 2 else None
         self._stl = self._st
         self._wl = self._w
         self._src = self._dst = np.arange(0)
@@ -526,6 +536,8 @@ class TrainOdometer:
         if not bad & 1 or first:  # (-2, -4) an axle's state or use changed: the dicts anew
             self._axle_dicts()
         self._first = False
+        if self._widen:  # streaming rule 7: the row's lower bound (not Step 2's record)
+            self._out[3] -= self._widen * abs(self._out[0])
         if self._quiet:
             self._quiet_k += 1
             if self._quiet_k == self._quiet_n:
@@ -548,6 +560,13 @@ class TrainOdometer:
                     "(interference, a loose sensor)? The streaming unit goes on using it (it "
                     "leaves a free-rolling one out where it counts 1 % more)"
                 )
+        reference = self._reference
+        second = jitter is not None and jitter.k == 1 and jitter.started  # a second ended
+        if reference is not None and second and not leave:  # a judgement row, as rule 0b's
+            self._widen = share = reference.judge()
+            if share and not self._widen_said:
+                self._widen_said = True
+                self.warnings.append(streaming_reference_line(share, f"by row {self._row_no}"))
         watch = self._watch
         if watch is not None:  # the accelerometer's sign, second by second
             watch.fsum += f
@@ -570,6 +589,9 @@ class TrainOdometer:
         for gone in leave:  # after the row: from the next one on
             self.warnings.append(left_out_line(self.names[gone[0]], gone, f"by row {self._row_no}"))
             self._leave_out(gone[0])
+        if leave and reference is not None:  # streaming rule 7 starts again without them
+            reference.restart(self._live)
+            self._widen = 0.0
         return estimate
 
     def _axle_dicts(self) -> None:
