@@ -447,9 +447,12 @@ def main() -> int:
         f"({len(rows)} runs, {time.perf_counter() - started:.0f} s). "
         "Settings chosen on main-simulator seeds 1-2, and some rules and settings on "
         "railsim's dev seeds 1-12 (docs/fusion-experiments.md); the seeds here were never "
-        "used to choose them, but for one rule found tracing one of them: Step 2 rule 6's "
+        "used to choose them, but for two rules found tracing one of them: Step 2 rule 6's "
         "coast offset `o_c` in the streamed bounds (railsim `passenger-grades` 103, stop "
-        "29; it has no setting).",
+        "29; it has no setting), and Step 2 rule 7's tolerance for driven axles only "
+        "(`driven_circumference_tolerance`, stop 35: railsim `single-axle` 101, its "
+        "bounds missing on its wheel's 1 % circumference error, was run with it once "
+        "before it was adopted; the 1 % is the issue's 0.2-1 % wear, not a fit).",
         "",
     ]
     for fam in families:

@@ -804,6 +804,31 @@ How this reference reads the places where docs/fusion.md leaves a choice
     force from ``r + 1``), ``extra["reference_warning"]`` the warning's row (None: none).
     ``Params.streaming_reference = False`` (not a setting of the spec) leaves the widening
     out (the judgements still recorded), the causal filter as the spec read before 86c6a30.
+53. Step 2 rule 7's tolerance on driven axles only (docs/fusion.md 467b85d;
+    :func:`tolerance`): ``base = bound_pulses * q_max + tol * D``, ``tol =
+    circumference_tolerance`` where ``has_free``, else ``tol =
+    driven_circumference_tolerance`` (a setting of the spec, ``Params`` [0.01], mapped from
+    the library's ``FusionSettings`` of the same name). ``has_free`` is the one the other
+    rules read: by the axles the filter runs on, not by ``U(k)`` (a free-rolling axle out
+    of the used set at a sample, or one that never counts, keeps ``circumference_tolerance``
+    where it is among them). ``D`` is the whole distance of the row (``D(k)``, not what was
+    run since the tolerance changed): where the tolerance changes, ``base`` changes by
+    ``(tol_new - tol_old) D`` at once. In the causal filter (``fuse(smooth=False)``):
+    over every axle of the file at ``k = 0`` (it has no rule 0, so a free-rolling axle that
+    never counts keeps ``circumference_tolerance`` there); after streaming rule 0b leaves
+    the last free-rolling axle out after row ``r``, ``has_free`` is false from row ``r + 1``
+    on (reading 50's "before rule 1 of that row"), so row ``r + 1`` is the first row whose
+    bounds take ``driven_circumference_tolerance`` and rows ``0 .. r`` keep theirs. In Step
+    3: rule 7's bounds take ``base(k)`` as in Step 2, ``has_free`` over the axles the
+    smoother runs on (rules 0 and 0b's left out): a log whose only free-rolling axles are
+    dead (rule 0) or faulty (rule 0b) is driven only in Step 3, ``tol`` the driven one at
+    every sample (``k = 0`` too, where ``D = 0``); the passes F1, F2, B read the same
+    ``has_free`` (their bounds are read by nothing, reading 5). Nothing else reads ``tol``:
+    ``q_max`` (reading 50), ``C_lo``, ``C_hi``, the open widths, Step 3 rule 7's reference
+    split and streaming rule 7's ``w |D|`` (after ``base``) are as before, the distance,
+    speed, states and scales unchanged; the upper and lower bounds move by the same
+    ``base``. There is no switch: ``Params(driven_circumference_tolerance=
+    circumference_tolerance)`` is the rule as the spec read before 467b85d.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -858,6 +883,8 @@ class Params:
     max_scale_deviation: float = 0.02
     bound_pulses: float = 2.0
     circumference_tolerance: float = 0.003
+    #: rule 7's tolerance where the fusion has driven axles only (reading 53)
+    driven_circumference_tolerance: float = 0.01
     speed_uncertainty: float = 0.05
     accel_uncertainty: float = 0.05
     coast_accel_ratio: float = 0.25
@@ -1118,6 +1145,12 @@ def bias_track(p: Params) -> float:
     return 1.0 / p.bias_track_s if p.bias_track_s > 0 else 0.0
 
 
+def tolerance(p: Params, has_free: bool) -> float:
+    """Step 2 rule 7's ``tol`` (reading 53): ``circumference_tolerance`` where the fusion
+    has a free-rolling axle, else ``driven_circumference_tolerance``."""
+    return p.circumference_tolerance if has_free else p.driven_circumference_tolerance
+
+
 def coast_width(t: float, v: float, o: float, p: Params, a_unc: float) -> float:
     """Step 2's ``coast_width(t, v, o)``: ``o`` is rule 6's ``o_c`` (reading 37)."""
     return (p.speed_uncertainty + p.speed_gate_ratio * v + o) * t + a_unc * t**2 / 2
@@ -1245,7 +1278,7 @@ def causal_filter(
     Asum = [0.0] * n_axles
     Bsum = [0.0] * n_axles
     z = [0.0] * n_axles
-    base = p.bound_pulses * q_max + p.circumference_tolerance * D
+    base = p.bound_pulses * q_max + tolerance(p, has_free) * D
     rows_D.append(D)
     rows_V.append(V)
     rows_A.append(A)
@@ -1615,7 +1648,9 @@ def causal_filter(
 
         # 7. Distance and bounds
         D = D + dD
-        base = p.bound_pulses * q_max + p.circumference_tolerance * D
+        # has_free over the axles in the fusion: false from the row after streaming rule
+        # 0b left the last free-rolling one out (reading 53)
+        base = p.bound_pulses * q_max + tolerance(p, has_free) * D
         open_ = width(coast) if coast > 0 else 0.0
 
         # Streaming rule 8: E_i(k) = not candidate_i(k), s_i after this sample's update,
@@ -2177,7 +2212,8 @@ def smoother(
                 Wk = len(Us[k])
                 Wb = sum(1 for i in Us[k] if braked[i])
                 C_hi = C_hi + p.brake_creep_ratio * (Wb / Wk) * abs(dD[k])
-        base = p.bound_pulses * q_max + p.circumference_tolerance * D[k]
+        # has_free over the axles the smoother runs on, rules 0 and 0b's left out (reading 53)
+        base = p.bound_pulses * q_max + tolerance(p, has_free) * D[k]
         hi[k] = D[k] + base + C_hi + open_[k]
         lo[k] = D[k] - base - C_lo - open_[k]
 

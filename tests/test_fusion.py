@@ -215,7 +215,8 @@ def test_the_bounds_hold_an_unseen_creep_of_driven_axles_used_alone(smooth: bool
     while the train brakes: nothing can see it (no free-rolling axle; a common creep below
     the gates), the distance over-reads by up to 0.8 % of the run. The bounds' creep
     allowance (``creep_ratio`` 1 % of the distance while driven axles alone are used)
-    holds the truth; without it (0) the old bounds excluded it."""
+    holds the truth; without it (0), and with the free-rolling reference's circumference
+    tolerance (0.3 %), the old bounds excluded it."""
     rate = 100.0
     v, x = motion(rate)
     braking = np.gradient(v) < 0.0
@@ -224,8 +225,11 @@ def test_the_bounds_hold_an_unseen_creep_of_driven_axles_used_alone(smooth: bool
     c = {"a": counts(wheel, DRIVEN), "b": counts(wheel, DRIVEN, 0.6)}
     vehicle = Vehicle.of_class("passenger")
     res = fuse(c, axles, rate, vehicle=vehicle, smooth=smooth)
+    # without it, and with the reference wheels' tolerance (driven_circumference_tolerance,
+    # 1 %, would hold most of it alone)
     old = fuse(c, axles, rate, vehicle=vehicle, smooth=smooth,
-               settings=FusionSettings(creep_ratio=0.0))  # fmt: skip
+               settings=FusionSettings(creep_ratio=0.0,
+                                       driven_circumference_tolerance=0.003))  # fmt: skip
     over = res.distance_m - x
     assert over.max() > 4.0, "the creep is not seen: the distance over-reads"
     assert not any(res.state[n].any() for n in axles)

@@ -930,10 +930,13 @@ def test_the_causal_filter_leaves_out_a_free_wheel_its_jitter_check_flags():
     assert w[r] > 0.08 and np.all(w[r + 1 :] == 0.0)
     np.testing.assert_array_equal(ref.lo, off_7.lo - np.where(w > 0, w, 0.0) * np.abs(ref.distance))
     below = ref.distance - off_7.lo
-    # and, as at every row, by the base's circumference tolerance (0.003) and the creep
-    # allowance now that only driven axles are left (creep_ratio 0.01), each times dD
+    # and by the base, whose tolerance is driven_circumference_tolerance (0.01) from row
+    # r + 1 on, circumference_tolerance (0.003) before (a0 was the only free-rolling axle:
+    # reading 53), and the creep allowance now that only driven axles are left
+    # (creep_ratio 0.01) times dD
     dD = ref.distance[r + 1] - ref.distance[r]
-    assert below[r + 1] - below[r] == pytest.approx(widening + 0.013 * dD, abs=1e-9)
+    base_step = 0.01 * ref.distance[r + 1] - 0.003 * ref.distance[r]
+    assert below[r + 1] - below[r] == pytest.approx(widening + base_step + 0.01 * dD, abs=1e-9)
     # the distance: within 1.5 m of the truth, the truth inside the bounds from row r on
     error = ref.distance - true
     assert np.max(np.abs(error)) < 1.5, np.max(np.abs(error))
@@ -1197,6 +1200,7 @@ def reference_inputs(counts, axles, sample_rate_hz, accel, vehicle, settings) ->
         max_scale_deviation=settings.max_scale_deviation,
         bound_pulses=settings.bound_pulses,
         circumference_tolerance=settings.circumference_tolerance,
+        driven_circumference_tolerance=settings.driven_circumference_tolerance,
         speed_uncertainty=settings.speed_uncertainty_mps,
         accel_uncertainty=settings.accel_uncertainty_mps2,
         coast_accel_ratio=settings.coast_accel_ratio,
@@ -1542,8 +1546,9 @@ def test_a_steady_train_on_driven_axles_alone_agrees(engine, smooth):
         "d_max": 2.3,
     }
     res, _ = _compare(engine, log, smooth)
-    # no braking anywhere: only the over-reading width grows by the creep allowance
-    base = 2 * 0.03 + 0.003 * res.distance_m
+    # no braking anywhere: only the over-reading width grows by the creep allowance; driven
+    # axles only, so the base's tolerance is driven_circumference_tolerance (reading 53)
+    base = 2 * 0.03 + 0.01 * res.distance_m
     np.testing.assert_allclose(res.distance_hi_m - res.distance_m, base, atol=1e-9)
     assert res.distance_m[-1] - res.distance_lo_m[-1] > base[-1] + 0.009 * res.distance_m[-1]
 
@@ -1582,6 +1587,8 @@ def random_settings(draw):
         "scale_prior_m": st.floats(10.0, 1000.0),
         "max_scale_deviation": st.floats(0.001, 0.05),
         "bound_pulses": st.floats(0.0, 5.0),
+        # Step 2 rule 7's tolerance on driven axles only (reading 53)
+        "driven_circumference_tolerance": st.floats(0.0, 0.05),
         "leak_s": st.floats(0.0, 2.0),
         "creep_ratio": st.floats(0.0, 0.1),
         "brake_creep_ratio": st.floats(0.0, 0.1),
@@ -3663,12 +3670,15 @@ def test_a_coast_in_the_grade_band_relocks_only_on_half_of_the_rolling_wheels(
     (reference, causal): the coast runs 10.34-19.92 s through the slide, the distance ends
     1.30 m over (1.31 m at most), the truth inside the bounds throughout; with the rule off
     (``Params.half_group`` False, as the spec read before e76fb0e) it relocks at 15.36 s on
-    the two shallow wheels, 2.7 m/s below the train, and ends 16.33 m short, the truth
-    above the upper bound on 1.7 % of the samples (by up to 0.28 m): the later coasts run
-    below the recovering wheels, and a braking coast's upper side open by its fastest
-    wheel (59f11bb, reference reading 42) holds most of the loss; with that off too
-    (``Params.braking_coast_open`` False, as the spec read before 59f11bb) outside the
-    bounds on 37.4 %. The engine (fuse, causal and
+    the two shallow wheels, 2.7 m/s below the train, and ends 16.33 m short: the later
+    coasts run below the recovering wheels, and a braking coast's upper side open by its
+    fastest wheel (59f11bb, reference reading 42) holds most of the loss; the truth is
+    inside the bounds (0.10 m below the upper one at the closest) with the driven axles'
+    tolerance (``driven_circumference_tolerance`` 0.01, 467b85d, reading 53), above the
+    upper bound on 1.7 % of the samples (by up to 0.28 m) with 0.003, as the bounds read
+    before 467b85d; with the fastest wheel's opening off too (``Params.braking_coast_open``
+    False, as the spec read before 59f11bb) outside the bounds on 34.3 % (37.4 % with
+    0.003). The engine (fuse, causal and
     smoothed, and TrainOdometer) agrees with the reference."""
     log, true = _six_wheels_slide_apart_under_braking()
     rate = log["rate"]
@@ -3690,6 +3700,12 @@ def test_a_coast_in_the_grade_band_relocks_only_on_half_of_the_rolling_wheels(
     assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
     assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
     outside = (true < without.lo) | (without.hi < true)
+    assert not outside.any(), outside.mean()
+    narrow = reference_once(
+        **_switched(inputs, half_group=False, driven_circumference_tolerance=0.003), smooth=False
+    )
+    np.testing.assert_array_equal(narrow.distance, without.distance)
+    outside = (true < narrow.lo) | (narrow.hi < true)
     assert 0 < outside.mean() < 0.05, outside.mean()
     neither = reference_once(
         **_switched(inputs, half_group=False, braking_coast_open=False), smooth=False
@@ -4132,11 +4148,12 @@ def test_driven_wheels_that_agree_keep_both_readings_in_the_bounds(engine: Modul
     each moves out by ``|apart|``, the bridge's distance over the wheels' band (``kept =
     min(max(b, lo), hi)``), 195.37 m at the gap's last sample. Measured (reference): the
     distance identical with the clause and without it (``Params.both_readings`` False);
-    without it the truth is outside the bounds on 892 of the 4000 samples (22.3 %, every
-    one below the lower bound, from 62.16 s); with it on none (0.089 m inside the upper
-    bound at the closest, at the log's start), the bounds 508.7 m wide at the end (117.98 m
-    without). The engine's batch result agrees with the reference, its bounds contain the
-    truth."""
+    without it the truth is outside the bounds on 763 of the 4000 samples (19.1 %, every
+    one below the lower bound, from 64.74 s); with it on none (0.089 m inside the upper
+    bound at the closest, at the log's start), the bounds 522.3 m wide at the end (131.57 m
+    without). (With ``driven_circumference_tolerance`` 0.003, the base as it read before
+    467b85d, reading 53: 892 samples, 22.3 %, from 62.16 s; 508.7 and 117.98 m.) The
+    engine's batch result agrees with the reference, its bounds contain the truth."""
     log, true = _driven_axles_over_vertical_curves(2)
     res, ref, without = _compare_without(engine, log, True, both_readings=False)
     np.testing.assert_array_equal(ref.distance, without.distance)
@@ -4151,10 +4168,11 @@ def test_driven_wheels_that_agree_keep_both_readings_in_the_bounds(engine: Modul
     # without the clause the truth leaves the bounds (below the lower one: the bridge is
     # over); with it, never
     outside = (without.lo > true) | (true > without.hi)
-    assert outside.mean() == pytest.approx(0.223, abs=0.001), outside.mean()
+    assert outside.mean() == pytest.approx(0.191, abs=0.001), outside.mean()
+    assert np.all(without.lo[outside] > true[outside])
     assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
     assert np.all(res.distance_lo_m <= true) and np.all(true <= res.distance_hi_m)
-    assert ref.hi[-1] - ref.lo[-1] == pytest.approx(508.7, abs=0.1)
+    assert ref.hi[-1] - ref.lo[-1] == pytest.approx(522.3, abs=0.1)
 
 
 @pytest.mark.parametrize(
@@ -4766,3 +4784,161 @@ def test_the_engine_causal_filter_agrees_on_spans_of_exactly_25_m(engine):
     res, ref = _compare(engine, log, smooth=False)
     lo_diff = np.abs(np.asarray(res.distance_lo_m) - ref.lo)
     print(f"max |lo - ref| {lo_diff.max():.3e} m, warnings {list(res.warnings)}")
+
+
+# ---------------------------------------------------------------------------------------
+# Step 2 rule 7's tolerance on driven axles only (docs/fusion.md 467b85d, reading 53)
+# ---------------------------------------------------------------------------------------
+
+#: ``driven_circumference_tolerance`` against ``circumference_tolerance`` (their defaults)
+DRIVEN_TOL, FREE_TOL = 0.01, 0.003
+
+
+def _tolerance_log(specs: list, rate: float = 20.0) -> Log:
+    """``LONG_TRIP`` at ``rate`` with every wheel on the train's speed (``_wheels_log``)."""
+    speed = speed_profile(LONG_TRIP, rate=rate)
+    return _wheels_log([speed] * len(specs), specs, rate, None)
+
+
+def _with_settings(log: Log, **settings: float) -> Log:
+    return Log({**log, "settings": {**log.get("settings", {}), **settings}})
+
+
+def test_the_tolerance_defaults_are_the_specs():
+    """docs/fusion.md Inputs: ``driven_circumference_tolerance`` [0.01] beside
+    ``circumference_tolerance`` [0.003], in the reference's ``Params`` and in the
+    library's ``FusionSettings``."""
+    from slipslide.fusion import FusionSettings
+
+    assert Params().driven_circumference_tolerance == DRIVEN_TOL
+    assert Params().circumference_tolerance == FREE_TOL
+    assert FusionSettings().driven_circumference_tolerance == DRIVEN_TOL
+    assert FusionSettings().circumference_tolerance == FREE_TOL
+
+
+@SMOOTH_AND_CAUSAL
+def test_driven_axles_alone_take_the_driven_tolerance(engine, smooth):
+    """Reading 53 on two driven axles (``has_free`` false): the engine agrees with the
+    reference with the default tolerance (0.01) and with ``driven_circumference_tolerance``
+    0.003 (the bounds as the spec read before 467b85d); the distance is the same, and each
+    bound lies ``0.007 D`` further out at every sample with the default (the half-width at
+    the end 0.007 x 400 m = 2.8 m wider); ``circumference_tolerance`` changes nothing."""
+    log = _tolerance_log([POWERED_1, POWERED_2])
+    res, ref = _compare(engine, log, smooth)
+    old, ref_old = _compare(
+        engine, _with_settings(log, driven_circumference_tolerance=FREE_TOL), smooth
+    )
+    other, _ = _compare(engine, _with_settings(log, circumference_tolerance=0.02), smooth)
+    D = ref.distance
+    assert D[-1] > 390.0
+    np.testing.assert_array_equal(ref.distance, ref_old.distance)
+    wider = (DRIVEN_TOL - FREE_TOL) * np.abs(D)
+    np.testing.assert_allclose(ref.hi - ref_old.hi, wider, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(ref_old.lo - ref.lo, wider, rtol=0, atol=1e-9)
+    half, half_old = (ref.hi - ref.lo) / 2, (ref_old.hi - ref_old.lo) / 2
+    assert half[-1] - half_old[-1] == pytest.approx(0.007 * D[-1], abs=1e-9)
+    np.testing.assert_allclose(
+        np.asarray(res.distance_hi_m) - np.asarray(old.distance_hi_m), wider, rtol=0, atol=1e-9
+    )
+    np.testing.assert_array_equal(np.asarray(other.distance_hi_m), np.asarray(res.distance_hi_m))
+    np.testing.assert_array_equal(np.asarray(other.distance_lo_m), np.asarray(res.distance_lo_m))
+
+
+@SMOOTH_AND_CAUSAL
+def test_with_a_free_rolling_axle_the_driven_tolerance_changes_nothing(engine, smooth):
+    """Reading 53's control: a free-rolling axle beside two driven ones (``has_free``):
+    ``driven_circumference_tolerance`` 0.05 gives every output of the default, bit for
+    bit, in the engine and in the reference, which agree; ``circumference_tolerance`` 0.02
+    moves each bound by ``0.017 D``."""
+    log = _tolerance_log(FREE_AND_DRIVEN)
+    res, ref = _compare(engine, log, smooth)
+    odd, ref_odd = _compare(
+        engine, _with_settings(log, driven_circumference_tolerance=0.05), smooth
+    )
+    for name in ("distance_m", "distance_lo_m", "distance_hi_m", "speed_mps"):
+        np.testing.assert_array_equal(getattr(odd, name), getattr(res, name), name)
+    for name in ("distance", "lo", "hi", "speed", "state", "used"):
+        np.testing.assert_array_equal(getattr(ref_odd, name), getattr(ref, name), name)
+    _, ref_wide = _compare(engine, _with_settings(log, circumference_tolerance=0.02), smooth)
+    wider = (0.02 - FREE_TOL) * np.abs(ref.distance)
+    np.testing.assert_allclose(ref_wide.hi - ref.hi, wider, rtol=0, atol=1e-9)
+
+
+@SMOOTH_AND_CAUSAL
+def test_a_dead_free_rolling_axle_is_driven_only_in_the_smoother_alone(engine, smooth):
+    """Reading 53, a free-rolling axle (a0) that never counts beside two driven ones: Step
+    3 rule 0 leaves it out, so the smoother runs on driven axles only and its bounds take
+    ``driven_circumference_tolerance``; the causal filter has no rule 0 and keeps a0, so
+    ``has_free`` and ``circumference_tolerance`` there. Engine and reference agree either
+    way; the bounds with ``driven_circumference_tolerance`` 0.003 lie ``0.007 D`` nearer
+    in the smoother, the same in the causal filter."""
+    log = _tolerance_log(FREE_AND_DRIVEN)
+    log["counts"]["a0"] = np.full_like(log["counts"]["a0"], log["counts"]["a0"][0])
+    res, ref = _compare(engine, log, smooth)
+    old, ref_old = _compare(
+        engine, _with_settings(log, driven_circumference_tolerance=FREE_TOL), smooth
+    )
+    if smooth:
+        assert ref.extra["dead"] == [0]
+    assert ref.distance[-1] > 390.0
+    wider = (DRIVEN_TOL - FREE_TOL) * np.abs(ref.distance) if smooth else 0.0 * ref.distance
+    np.testing.assert_allclose(ref.hi - ref_old.hi, wider, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(ref_old.lo - ref.lo, wider, rtol=0, atol=1e-9)
+    engine_wider = np.asarray(res.distance_hi_m) - np.asarray(old.distance_hi_m)
+    np.testing.assert_allclose(engine_wider, wider, rtol=0, atol=1e-9)
+
+
+def test_a_faulty_only_free_wheel_leaves_the_smoother_on_driven_axles():
+    """Reading 53 with Step 3 rule 0b: ``_a_sensor_miscounts``'s only free-rolling axle,
+    counting spurious pulses, is left out of the batch fusion, whose bounds then take
+    ``driven_circumference_tolerance`` (the reference; the engine's agreement is the next
+    test's)."""
+    log, true = _a_sensor_miscounts("spurious")
+    ref = _reference_of(log)
+    old = _reference_of(log, params=Params(driven_circumference_tolerance=FREE_TOL))
+    assert ref.extra["faulty"] == [0]
+    wider = (DRIVEN_TOL - FREE_TOL) * np.abs(ref.distance)
+    np.testing.assert_allclose(ref.hi - old.hi, wider, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(old.lo - ref.lo, wider, rtol=0, atol=1e-9)
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+
+
+def test_the_engine_agrees_where_rule_0b_leaves_the_only_free_wheel_out(engine):
+    """The log of the test above, batch: engine and reference agree in every output."""
+    log, _ = _a_sensor_miscounts("spurious")
+    res, ref = _compare(engine, log, smooth=True)
+    assert list(res.faulty) == ["a0"] and ref.extra["faulty"] == [0]
+
+
+def test_the_tolerance_switches_the_row_after_streaming_rule_0b_leaves_the_free_wheel_out(
+    engine,
+):
+    """Reading 53 in the causal filter: the log of
+    ``test_the_causal_filter_leaves_out_a_free_wheel_its_jitter_check_flags``, whose only
+    free-rolling axle a0 streaming rule 0b leaves out from row 3201 on. Engine and
+    reference agree (``fuse(smooth=False)``); against ``driven_circumference_tolerance``
+    0.003 nothing differs up to row 3200, and from row 3201 on each bound lies
+    ``0.007 D(k)`` further out, streamed (``TrainOdometer``) too (``D(k)`` the whole
+    distance, 1.6 km there: 11 m)."""
+    log, _ = _a_sensor_miscounts("spurious", rate=20.0, seconds=200.0)
+    res, ref = _compare(engine, log, smooth=False)
+    old, ref_old = _compare(
+        engine, _with_settings(log, driven_circumference_tolerance=FREE_TOL), smooth=False
+    )
+    r = 3200
+    assert ref.extra["faulty_from"] == {0: r + 1}
+    for name in ("distance", "speed", "state", "used"):
+        np.testing.assert_array_equal(getattr(ref, name), getattr(ref_old, name), name)
+    np.testing.assert_array_equal(ref.lo[: r + 1], ref_old.lo[: r + 1])
+    np.testing.assert_array_equal(ref.hi[: r + 1], ref_old.hi[: r + 1])
+    wider = (DRIVEN_TOL - FREE_TOL) * np.abs(ref.distance[r + 1 :])
+    np.testing.assert_allclose(ref.hi[r + 1 :] - ref_old.hi[r + 1 :], wider, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(ref_old.lo[r + 1 :] - ref.lo[r + 1 :], wider, rtol=0, atol=1e-9)
+    assert wider[0] > 11.0
+    engine_wider = np.asarray(res.distance_hi_m) - np.asarray(old.distance_hi_m)
+    np.testing.assert_allclose(engine_wider[: r + 1], 0.0, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(engine_wider[r + 1 :], wider, rtol=0, atol=1e-9)
+    # the streaming unit (TrainOdometer) makes the same switch at the same row
+    streamed = stream(engine, log)
+    for got, want in ((streamed.distance_lo_m, ref.lo), (streamed.distance_hi_m, ref.hi)):
+        assert np.max(np.abs(np.asarray(got) - want)) <= ATOL

@@ -186,7 +186,11 @@ def parameters(
     r["scale_prior_m"] = st.scale_prior_m
     r["max_scale_deviation"] = st.max_scale_deviation
     r["bound_pulses"] = st.bound_pulses
-    r["circumference_tolerance"] = st.circumference_tolerance
+    r["circumference_tolerance"] = (  # Step 2 rule 7: the reference's, or the driven wheels'
+        st.circumference_tolerance
+        if any(a.powered is False for a in axles)
+        else st.driven_circumference_tolerance
+    )
     r["speed_uncertainty"] = st.speed_uncertainty_mps
     r["a_unc"] = (
         st.accel_uncertainty_mps2

@@ -129,6 +129,14 @@ class FusionSettings:
         maximum=0.5,
         doc="relative uncertainty of the reference wheels' circumference (bounds)",
     )
+    driven_circumference_tolerance: float = setting(
+        0.01,
+        unit="1",
+        minimum=0.0,
+        maximum=0.5,
+        doc="the same where the fusion has driven axles only: nothing checks their declared "
+        "circumference, and powered wheels wear faster (0.2-1 % off is common)",
+    )
     speed_uncertainty_mps: float = setting(
         0.05,
         unit="m/s",
