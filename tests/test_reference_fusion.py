@@ -4215,8 +4215,8 @@ def _a_free_wheel_declared_off(off: float) -> tuple[Log, np.ndarray]:
     return log, distance(speed, SHUNTING_RATE)
 
 
-def _only_the_lower_bound_differs(ref: Output, without: Output) -> None:
-    """Reading 51: nothing but the lower bound changes."""
+def _same_but_the_lower_bound(ref: Output, without: Output, *more: str) -> None:
+    """The outputs but the lower bound (and ``more`` of them) equal, field by field."""
     for name in (
         "distance",
         "speed",
@@ -4226,8 +4226,14 @@ def _only_the_lower_bound_differs(ref: Output, without: Output) -> None:
         "axle_distance",
         "scales",
         "hi",
+        *more,
     ):
         np.testing.assert_array_equal(getattr(ref, name), getattr(without, name), err_msg=name)
+
+
+def _only_the_lower_bound_differs(ref: Output, without: Output) -> None:
+    """Reading 51: nothing but the lower bound changes."""
+    _same_but_the_lower_bound(ref, without)
     assert ref.extra["driven_scale"] == without.extra["driven_scale"]
     assert ref.extra["reference_spans"] == without.extra["reference_spans"]
     assert without.extra["split_lo"] == 0.0
@@ -4459,19 +4465,7 @@ def _two_free_wheels_one_counting_spurious_pulses() -> tuple[Log, np.ndarray]:
 
 def _only_the_causal_lower_bound_differs(ref: Output, without: Output) -> None:
     """Reading 52: nothing but the lower bound changes, and the judgements are the same."""
-    for name in (
-        "distance",
-        "speed",
-        "accel",
-        "state",
-        "used",
-        "candidate",
-        "axle_distance",
-        "axle_distance_raw",
-        "scales",
-        "hi",
-    ):
-        np.testing.assert_array_equal(getattr(ref, name), getattr(without, name), err_msg=name)
+    _same_but_the_lower_bound(ref, without, "candidate", "axle_distance_raw")
     for key in ("reference_share", "reference_warning", "faulty_from", "jitter_warnings"):
         assert ref.extra[key] == without.extra[key], key
     np.testing.assert_array_equal(ref.extra["shares"], without.extra["shares"])
