@@ -214,7 +214,7 @@ def disagreement_by_chunks(
         f"axles count a distance off the other axles' by a factor through most of the log "
         f"({listed}; median over {DISAGREEMENT_SPAN_M:.0f} m spans): slip, slide, creep and "
         "wear never do that; check their circumference_m and pulses_per_rev (the train "
-        f"distance {distance_m:.1f} m is not to be trusted)"
+        f"distance, {distance_m:.1f} m, follows such an axle where it is the reference)"
     )
 
 
