@@ -890,11 +890,13 @@ class ReferenceWatch:
         self.edge_r = 0.0  # and the reference's r there
         self.factors: dict[int, list[float]] = {i: [] for i in self.driven}
         self.changed = False  # a span came since the last judgement
+        self.due = False  # rows came since the last judgement (a judgement row)
         self.share = 0.0
 
     def block(self, y: NDArray[np.float64]) -> None:
         """Take the rows ``y`` (every axle's measured distances; the rows since the last
         judgement, or from the start row): the spans whose edges they hold."""
+        self.due = True
         if not self.free or not self.driven:
             return
         r = y[self.free[0]].copy()  # the reference: the sum in axle order, then the mean
@@ -921,6 +923,7 @@ class ReferenceWatch:
 
     def judge(self) -> float:
         """The judgement after the rows taken: the share in force from the next row on."""
+        self.due = False
         if self.changed:
             self.changed = False
             medians = sorted(
@@ -946,13 +949,13 @@ def reference_shares(
     n, N = y.shape
     watch = ReferenceWatch(unpowered, rate)
     m = watch.m
-    w = np.zeros(N)
     out: dict[int, set[int]] = {}
     for r, f in events:
         out.setdefault(r, set()).add(f[0])
     live = list(range(n))
     first: tuple[int, float] | None = None
-    share, a = 0.0, 0
+    rows, shares = [0], [0.0]  # where the share in force changes, and to what
+    a = 0
     for r in range(m, N, m):
         if r in out:
             live = [i for i in live if i not in out[r]]
@@ -962,11 +965,12 @@ def reference_shares(
             watch.block(y[:, a : r + 1])
             new = watch.judge()
         a = r + 1
-        if new != share:
-            w[r + 1 :] = new
-            share = new
-            if new > 0 and first is None:
-                first = (r, new)
+        if new != shares[-1] and r + 1 < N:
+            rows.append(r + 1)
+            shares.append(new)
+        if new > 0 and first is None:
+            first = (r, new)
+    w = np.repeat(np.array(shares), np.diff(np.append(rows, N)))
     return w, first
 
 

@@ -687,9 +687,11 @@ def _fuse(
         flags = np.empty((n, N), dtype=np.int8)
         scale_k = np.empty((n, N))
         events = []
-        if n >= 2 and not speed.any() and any(a.powered is False for a in axl):
+        unpowered = [a.powered is False for a in axl]
+        counters = n >= 2 and not speed.any()  # the streaming unit's kind of log
+        if counters and any(unpowered):
             q = np.array([a.pulse_distance_m for a in axl])
-            events = faulty_rows(y, q, [a.powered is False for a in axl], sample_rate_hz)
+            events = faulty_rows(y, q, unpowered, sample_rate_hz)
         if events:  # streaming rule 0b: Step 2 in pieces, each without the axles left out
             scales = _causal_pieces(
                 y, f_arr, ahead, axl, sample_rate_hz, vehicle, settings, has_accel, events,
@@ -700,8 +702,7 @@ def _fuse(
                 said.append(left_out_line(names[found[0]], found, f"by sample {r}", "sample"))
         else:
             scales = run(None, out=out, state=state, flags=flags, scale=scale_k)
-        unpowered = [a.powered is False for a in axl]
-        if n >= 2 and not speed.any() and any(unpowered) and not all(unpowered):
+        if counters and any(unpowered) and not all(unpowered):
             # streaming rule 7: the lower bound holds the driven axles' reading too
             share, first = reference_shares(y, unpowered, sample_rate_hz, events)
             if first is not None:

@@ -560,9 +560,8 @@ class TrainOdometer:
                     "(interference, a loose sensor)? The streaming unit goes on using it (it "
                     "leaves a free-rolling one out where it counts 1 % more)"
                 )
-        reference = self._reference
-        second = jitter is not None and jitter.k == 1 and jitter.started  # a second ended
-        if reference is not None and second and not leave:  # a judgement row, as rule 0b's
+        reference = self._reference  # (handed this row's second by the jitter watch)
+        if reference is not None and reference.due and not leave:  # a judgement row
             self._widen = share = reference.judge()
             if share and not self._widen_said:
                 self._widen_said = True
