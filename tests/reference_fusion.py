@@ -678,7 +678,8 @@ How this reference reads the places where docs/fusion.md leaves a choice
     third the axle is warned of, once (``extra["jitter_warnings"]``: ``(axle, r,
     over_read)`` in order), and never again, so an axle warned of while powered or with
     an over-read below 0.01 is never left out later. It is left out when unpowered, its
-    over-read at that judgement at least 0.01 (inclusive), at least one other axle not
+    over-read at that judgement at least 0.01 (inclusive; either way since reading 54),
+    at least one other axle not
     yet left out by this rule (several at one judgement: in axle order, each counting the
     ones before it as out), and the log has a row ``r + 1`` (a warning at its last row
     leaves nothing out and reports nothing faulty). From row ``k = r + 1`` on, before
@@ -829,6 +830,35 @@ How this reference reads the places where docs/fusion.md leaves a choice
     speed, states and scales unchanged; the upper and lower bounds move by the same
     ``base``. There is no switch: ``Params(driven_circumference_tolerance=
     circumference_tolerance)`` is the rule as the spec read before 467b85d.
+54. Streaming rule 0b, a free-rolling sensor that reads less is left out too
+    (docs/fusion.md 2a7242d; :func:`streaming_jitter`, ``causal_filter``'s ``leave_out``
+    and ``leave_out_state``): reading 50 as it was, except three things. (a) The leaving
+    out's over-read test is "at least 0.01 either way", ``abs(over_read) >= 0.01`` with
+    ``checks.OVER_READ`` 0.01, inclusive at both ends (``+0.01`` and ``-0.01`` leave out;
+    ``abs`` is exact in floating point, so this is ``over_read >= 0.01 or over_read <=
+    -0.01``); the over-read is reading 50's (rule 0b's median ratio less 1, the same
+    float), and the flag (ratio and own jitter) is unchanged, so the warnings are the same
+    as before; only which warned axles are left out changes. An over-read of exactly 0
+    (or any ``|over_read| < 0.01``) leaves nothing out, so "positive"/"negative" of the
+    state is never asked of 0. (b) At the leave-out, before row ``r + 1``'s rules, beside
+    reading 50's ``C_lo += max(0, D(r) - M)``, ``C_hi += max(0, M - D(r))``, the same
+    ``M = median_{i != j} y_i(r)`` over the axles still in the fusion (``j`` and those
+    left out before it excluded; several at one judgement: each in axle order with the
+    then-remaining axles, as reading 50), ``D(r)`` the fused distance after row ``r``;
+    both terms every time (at most one is non-zero), whatever the sign of ``j``'s
+    over-read ("``C_lo += ...`` and ``C_hi += ...``, once": the rule does not tie the
+    terms to the sign). Reading 50's "everything else (..., ``C_hi``) as it was" now
+    excepts ``C_hi`` too. (c) Axle ``j`` from row ``r + 1`` on: ``state = 1`` where its
+    over-read at the warning's judgement was positive (``> 0``), ``state = 2`` where
+    negative (``< 0``), at every row after (not re-judged row by row); ``used``,
+    ``candidate``, ``anomalous`` false, ``why`` 0, ``s_j = 1`` and its distances as
+    reading 50. The sign read is the warning's own over-read, the one ``extra
+    ["jitter_warnings"]`` records. The spec also rewrites Step 3 rule 0b's sentence ("and
+    one that reads 1 % less too (Streaming, below)"), which names the streaming rule only:
+    Step 3 rule 0b (reading 47) is unchanged and the batch keeps a sensor that reads less
+    (``test_sensors_that_read_less_or_drive_are_not_faulty``). ``Params.streaming_under_read
+    = False`` (not a setting of the spec) leaves out over-reading axles only, in state 1,
+    and widens ``C_lo`` alone, the rule as the spec read from f9cd80e to 2a7242d.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -1006,6 +1036,11 @@ class Params:
     #: reading, the judgements still recorded, as the spec read before 86c6a30), to show
     #: what reading 52 mends
     streaming_reference: bool = True
+    #: not a setting of the spec: False leaves out, by streaming rule 0b, only an axle
+    #: that over-reads by 0.01 (not one that reads 0.01 less), in state 1, and widens
+    #: ``C_lo`` alone there (as the spec read before 2a7242d), to show what reading 54
+    #: mends
+    streaming_under_read: bool = True
 
 
 @dataclass
@@ -1195,6 +1230,7 @@ def causal_filter(
     braked: list[bool] | None = None,
     alone: bool = False,
     leave_out: dict[int, int] | None = None,
+    leave_out_state: dict[int, int] | None = None,
 ) -> Output:
     """Step 2 over observer outputs d, v, a (n_axles, N); y (n_axles, N) for rule 8 and
     streaming rule 0b's ``C_lo`` only.
@@ -1208,10 +1244,13 @@ def causal_filter(
     run with an accelerometer on driven axles only (reading 28), and rule 2b's waiver on
     the coast's line (reading 45) apply.
     ``leave_out`` (streaming rule 0b, reading 50; ``fuse(smooth=False)`` only): axle ->
-    the row ``r + 1`` from which it is left out of the fusion, for good.
+    the row ``r + 1`` from which it is left out of the fusion, for good;
+    ``leave_out_state`` (reading 54): axle -> its state from that row on, ``SLIP`` (the
+    default) where its over-read was positive, ``SLIDE`` where negative.
     """
     n_axles, n = np.shape(d)
     leave_out = {} if leave_out is None else dict(leave_out)
+    leave_out_state = {} if leave_out_state is None else dict(leave_out_state)
     braked = [True] * n_axles if braked is None else [bool(x) for x in braked]
     has_accel = f is not None
     # plain Python floats from here on: slow on purpose, but not needlessly slow
@@ -1310,6 +1349,10 @@ def causal_filter(
             out.append(j)
             others = median([y[i][k - 1] for i in axles])
             C_lo = C_lo + max(0.0, D - others)
+            # ... and the upper one by what the others' median count had over the fused
+            # distance (reading 54: j may have under-read as well as over-read)
+            if p.streaming_under_read:
+                C_hi = C_hi + max(0.0, others - D)
             has_free = any(not powered[i] for i in axles)
             driven = [i for i in axles if powered[i]]
             free = [i for i in axles if not powered[i]]
@@ -1661,9 +1704,10 @@ def causal_filter(
             else:
                 z[i] = z[i] + y[i][k] - y[i][k - 1]
 
-        # the axles streaming rule 0b left out: slipping, unused, no candidate (reading 50)
+        # the axles streaming rule 0b left out: unused, no candidate (reading 50), slipping
+        # where its over-read was positive, sliding where negative (reading 54)
         for j in out:
-            state[j] = SLIP
+            state[j] = leave_out_state.get(j, SLIP)
             anom[j] = False
             why[j] = 0
         rows_D.append(D)
@@ -2642,6 +2686,12 @@ def fuse_reference(
         d[i], v[i], a[i] = observe(y[i], T, p.jerk_rate_std, q[i], start_state(y[i], T, q[i]))
     # streaming rule 0b (reading 50): the jitter check's judgements from the counts alone
     warnings, leave_out = streaming_jitter(n0, q, powered, T, p)
+    # its state from r + 1 on by the sign of its over-read at the warning (reading 54)
+    leave_out_state = {
+        axle: SLIP if over_read > 0 else SLIDE
+        for axle, _, over_read in warnings
+        if axle in leave_out
+    }
     # the causal filter alone (reading 28), not one of Step 3's passes
     out = causal_filter(
         d,
@@ -2658,6 +2708,7 @@ def fuse_reference(
         braked=braked,
         alone=True,
         leave_out=leave_out,
+        leave_out_state=leave_out_state,
     )
     out.extra["jitter_warnings"] = warnings
     out.extra["faulty_from"] = dict(sorted(leave_out.items()))
@@ -2820,13 +2871,16 @@ def streaming_jitter(
     ``v_i``) at least 0.25 pulse^2; its over-read is the median of ``q_i S_i /
     median_{j != i} (q_j S_j)`` less 1 (rule 0b's). An axle flagged at three judgements
     in a row is warned of, once. An unpowered one warned of with an over-read of at least
-    0.01 at that judgement, while at least one other axle is still in the fusion, is left
-    out from row ``r + 1`` (if the log has one).
+    0.01 either way at that judgement (``|over-read| >= 0.01``, reading 54: spurious pulses
+    or dropped ones), while at least one other axle is still in the fusion, is left out
+    from row ``r + 1`` (if the log has one).
 
     Returns the warnings ``(axle, r, over_read)`` in order and the axles left out, axle
-    -> first row left out. Nothing with fewer than two axles (the batch check's "at least
+    -> first row left out (its state after, by the sign of its warning's over-read, is
+    the caller's). Nothing with fewer than two axles (the batch check's "at least
     two counter axles"); ``Params.streaming_faulty`` False leaves nothing out (the
-    warnings stay).
+    warnings stay); ``Params.streaming_under_read`` False leaves out over-reading axles
+    only (reading 50).
     """
     n_axles = len(counts)
     if n_axles < 2:
@@ -2862,13 +2916,9 @@ def streaming_jitter(
             warned[i] = True
             warnings.append((i, r, over_read))
             still_in = [j for j in range(n_axles) if j != i and j not in left_out]
-            if (
-                p.streaming_faulty
-                and not powered[i]
-                and over_read >= 0.01
-                and still_in
-                and r + 1 <= N - 1
-            ):
+            # at least 0.01 either way (reading 54), or over-reading alone as before
+            off = abs(over_read) >= 0.01 if p.streaming_under_read else over_read >= 0.01
+            if p.streaming_faulty and not powered[i] and off and still_in and r + 1 <= N - 1:
                 left_out[i] = r + 1
     return warnings, left_out
 

@@ -1126,6 +1126,51 @@ def test_the_streaming_unit_leaves_out_a_free_axle_that_counts_spurious_pulses()
     assert not [w for w in streamed(a, b).warnings if "pulse jitter" in w]
 
 
+def test_the_streaming_unit_leaves_out_a_free_axle_that_drops_pulses() -> None:
+    """Streaming rule 0b, the other way (docs/fusion.md): a free-rolling sensor that
+    loses each pulse with probability 0.1 jitters and reads 10 % less; the causal
+    filter cannot know that its slow spans will go on (the batch leaves them out as
+    slides over the whole log), so the streaming unit leaves it out from the row after
+    its third judgement: state 2 (it reads slower than the train, as a slide), unused,
+    its raw distance its own count. The driven axle carries the train from there (54 m
+    over at the end before the rule, 11 m with it, 6 m of which before the row), the
+    bounds holding the truth from that row on, and the recorded result equals
+    ``fuse(smooth=False)`` bit for bit."""
+    rate = 50.0
+    t = np.arange(0.0, 360.0, 1.0 / rate)
+    v = np.minimum(t * 0.5, 10.0)
+    x = np.concatenate([[0.0], np.cumsum((v[1:] + v[:-1]) / 2) / rate])
+    a, b = counts(x, FREE), counts(x, DRIVEN)
+    rng = np.random.default_rng(11)
+    kept = np.concatenate([[a[0]], a[0] + np.cumsum(rng.binomial(np.diff(a), 0.9))])
+    odo = TrainOdometer({"a": FREE, "b": DRIVEN}, rate, record=True)
+    for k in range(t.size):
+        odo.update(np.array([kept[k] % 65536, b[k] % 65536]))
+    [line] = [w for w in odo.warnings if "pulse jitter" in w]
+    assert line.startswith("axle 'a' counts with ") and "dropped pulses" in line, line
+    assert "Left out from the next row on" in line, line
+    assert -11.0 < float(line.split("), and ")[1].split(" %")[0]) < -9.0, line
+    row = int(line.split("by row ")[1].split(")")[0])
+    res = odo.finish()
+    assert res.faulty == ["a"]
+    assert (res.state["a"][row:] == 2).all() and not res.used["a"][row:].any()
+    assert res.used["b"][row:].mean() > 0.98  # (a coast begun before the row: 3 s)
+    raw = (kept - kept[0]) * FREE.pulse_distance_m
+    np.testing.assert_allclose(res.axle_distance_raw_m["a"], raw, rtol=0, atol=1e-9)
+    assert x[-1] - raw[-1] > 300.0  # what the faulty sensor under-read
+    error = res.distance_m - x
+    assert abs(error[-1]) < 12.0 and abs(error[-1] - error[row]) < 5.0
+    inside = (res.distance_lo_m <= x) & (x <= res.distance_hi_m)
+    assert inside[row:].all()
+    batch = fuse({"a": kept - kept[0], "b": b - b[0]}, {"a": FREE, "b": DRIVEN}, rate, smooth=False)
+    assert batch.faulty == ["a"]
+    for field in ("distance_m", "distance_lo_m", "distance_hi_m", "speed_mps", "accel_mps2"):
+        assert np.array_equal(getattr(batch, field), getattr(res, field)), field
+    for name in ("a", "b"):
+        assert np.array_equal(batch.state[name], res.state[name])
+        assert np.array_equal(batch.used[name], res.used[name])
+
+
 def _columns(d: np.ndarray, a: int, b: int) -> np.ndarray:
     return d[:, a:b]
 

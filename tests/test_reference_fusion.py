@@ -800,7 +800,10 @@ def test_sensors_that_read_less_or_drive_are_not_faulty(fault, axle):
     """Rule 0b's controls on the same trip: nothing faulty when every sensor counts right;
     a free-rolling sensor that drops pulses jitters as well but reads less (the rule needs
     an over-read of 1 %); a driven axle with the spurious pulses is no free-rolling one
-    (the rule is for unpowered axles). Nothing is left out by the rule."""
+    (the rule is for unpowered axles). Nothing is left out by the rule. (Step 3's rule
+    only: the batch keeps the sensor that reads less, docs/fusion.md 2a7242d; the causal
+    filter's streaming rule 0b leaves such a sensor out since then, reference reading 54,
+    ``test_the_causal_filter_leaves_out_a_free_wheel_its_jitter_check_flags_reading_less``.)"""
     log, _ = _a_sensor_miscounts(fault, axle=axle)
     ref = _reference_of(log)
     assert ref.extra.get("faulty", []) == []
@@ -831,6 +834,12 @@ def test_the_rule_needs_twenty_moving_seconds(seconds, faulty):
         ([[2, 3, 2, 3, 2], [2, 2, 2, 3, 3]], [False, True], 160, 1, [0], {}),
         ([[2, 3, 2, 3, 2], [2, 3, 2, 3, 2]], [False, False], 160, 1, [], {}),
         ([[2, 3, 2, 3, 2], [2] * 5], [False, False], 160, 1, [0], {0: 801}),
+        ([[2, 1, 2, 1, 2], [2] * 5, [2] * 5], [False, True, True], 160, 1, [0], {0: 801}),
+        ([[2, 2, 1, 2, 2], [2] * 5, [2] * 5], [False, True, True], 160, 1, [0], {0: 801}),
+        ([[20, 19, 20, 19, 21], [20] * 5, [20] * 5], [False, True, True], 160, 1, [0], {0: 801}),
+        ([[20, 21, 20, 21, 19], [20] * 5, [20] * 5], [False, True, True], 160, 1, [0], {0: 801}),
+        ([[40, 39, 40, 39, 41], [40] * 5, [40] * 5], [False, True, True], 160, 1, [0], {}),
+        ([[2, 1, 2, 1, 2], [2] * 5, [2] * 5], [True, True, True], 160, 1, [0], {}),
     ],
     ids=[
         "third-judgement",
@@ -840,6 +849,12 @@ def test_the_rule_needs_twenty_moving_seconds(seconds, faulty):
         "no-over-read",
         "two-alike",
         "the-other-stays",
+        "jitters-and-reads-less",
+        "one-spike-short-a-second",
+        "one-percent-less",
+        "one-percent-over",
+        "half-a-percent-less",
+        "powered-and-reads-less",
     ],
 )
 def test_the_streaming_jitter_checks_judgements_by_hand(
@@ -853,7 +868,19 @@ def test_the_streaming_jitter_checks_judgements_by_hand(
     only; a powered axle, or one that jitters against a stepping sound one (jitter 0.1,
     ratio 4) but reads as much (over-read 0), is warned of and stays; two axles that
     jitter alike are not flagged (ratio 1); of two unpowered axles the one flagged is left out, the
-    other stays in the fusion (``2 2 2 ...`` is never flagged)."""
+    other stays in the fusion (``2 2 2 ...`` is never flagged).
+
+    Reading 54 (docs/fusion.md 2a7242d: ``|over-read| >= 0.01``, either way): an unpowered
+    axle that jitters and reads less is left out as one that over-reads is: ``2 1 2 1 2``
+    (the mirror of ``2 3 2 3 2``: jitter 0.4, 8 / 10 - 1 = 20 % less) and ``2 2 1 2 2``
+    (0.267 pulse^2, 10 % less); at the threshold ``20 19 20 19 21`` beside axles counting
+    20 pulses a sample (jitter 2.4 / 3 = 0.8, 99 / 100 - 1 = -0.010000000000000009: at
+    least 0.01 less) is left out, as ``20 21 20 21 19`` 1 % over is, while ``40 39 40 39
+    41`` beside 40 a sample (199 / 200: 0.5 % less) is warned of and stays; a powered axle
+    that reads less stays. The "no-over-read" case above (over-read exactly 0) stays.
+    Under the old reading (``Params.streaming_under_read`` False, reading 50) only the
+    axles warned of with an over-read of at least +0.01 are left out; the warnings are the
+    same either way."""
     counts = [
         np.concatenate([_blocks(pattern, blocks), _blocks(pattern, blocks)[-1] + [2] * extra])
         for pattern in patterns
@@ -866,6 +893,12 @@ def test_the_streaming_jitter_checks_judgements_by_hand(
         counts, [0.05] * len(counts), powered, 0.2, Params(streaming_faulty=False)
     )
     assert none == {}
+    old_warnings, old = streaming_jitter(
+        counts, [0.05] * len(counts), powered, 0.2, Params(streaming_under_read=False)
+    )
+    assert old_warnings == warnings
+    over = {axle for axle, _, over_read in warnings if over_read > 0}
+    assert old == {axle: row for axle, row in left_out.items() if axle in over}
 
 
 def _causal_reference_of(log: Log, params: Params = Params()) -> Output:  # noqa: B008
@@ -884,8 +917,10 @@ def test_the_causal_filter_leaves_out_a_free_wheel_its_jitter_check_flags():
     unused, no candidate, scale 1, its compensated distance moving with the train's and
     its raw distance its own count; reported faulty. Nothing changes before row 3201
     (the run with ``Params.streaming_faulty`` False is the same there, bit for bit). The
-    lower bound widens once, at row 3201, by what a0 had counted over the median of the
-    others (about 155 m). The causal filter had left a0 out nearly everywhere already,
+    lower bound widens once, at row 3201, by what the fused distance had over the median
+    of the others' counts (nothing here; a0 itself had counted about 155 m over them),
+    and since 2a7242d (reading 54) the upper one by what that median had over the fused
+    distance (0.90 m). The causal filter had left a0 out nearly everywhere already,
     so the distance is nearly the one without the rule here (within 1.33 m of the truth
     all along, 0.89 m short at the end, 7 mm gained from row 3200 on); the next test's
     log is one where the rule mends."""
@@ -937,6 +972,15 @@ def test_the_causal_filter_leaves_out_a_free_wheel_its_jitter_check_flags():
     dD = ref.distance[r + 1] - ref.distance[r]
     base_step = 0.01 * ref.distance[r + 1] - 0.003 * ref.distance[r]
     assert below[r + 1] - below[r] == pytest.approx(widening + base_step + 0.01 * dD, abs=1e-9)
+    # (reading 54, docs/fusion.md 2a7242d) the upper bound widens once too, by what the
+    # others' median count had over the fused distance, max(0, M - D(r)) (0.90 m here),
+    # beside the base and the creep allowance back on rows with A < -1e-9 (driven axles
+    # only in U)
+    hi_widening = max(0.0, (raw[1, r] + raw[2, r]) / 2 - ref.distance[r])
+    assert 0.5 < hi_widening < 1.5
+    creep_hi = 0.01 * abs(dD) if ref.accel[r + 1] < -1e-9 else 0.0
+    above = ref.hi - ref.distance
+    assert above[r + 1] - above[r] == pytest.approx(hi_widening + base_step + creep_hi, abs=1e-9)
     # the distance: within 1.5 m of the truth, the truth inside the bounds from row r on
     error = ref.distance - true
     assert np.max(np.abs(error)) < 1.5, np.max(np.abs(error))
@@ -964,6 +1008,125 @@ def test_without_streaming_rule_0b_the_faulty_free_wheel_stays_in_the_causal_fil
     error_on, error_off = ref.distance - true, off.distance - true
     lost_on, lost_off = error_on[-1] - error_on[r], error_off[-1] - error_off[r]
     assert abs(lost_on) < 0.1 and lost_off < -2.0, (lost_on, lost_off)
+
+
+def test_the_causal_filter_leaves_out_a_free_wheel_its_jitter_check_flags_reading_less():
+    """docs/fusion.md, Streaming rule 0b (2a7242d, reference reading 54): the log of
+    ``test_the_causal_filter_leaves_out_a_free_wheel_its_jitter_check_flags`` (200 s at a
+    steady 10 m/s, 20 Hz) with the only free-rolling axle a0's sensor losing each pulse
+    with probability 0.1 instead (``_a_sensor_miscounts("drops")``: it jitters and reads
+    9.7 % less). The jitter check flags it at each judgement, so the third (160 s, row
+    3200) warns of it with an over-read of -9.7 %; at least 0.01 either way, it is left
+    out from row 3201 on (under reading 50 it stayed: an over-read of at least +0.01 was
+    needed), in state 2 (it read less: a slide), unused, no candidate, scale 1, its
+    compensated distance moving with the train's and its raw distance its own count;
+    reported faulty. Nothing changes up to row 3200 (``Params.streaming_faulty`` False
+    is the same there, bit for bit, and ``Params.streaming_under_read`` False, the old
+    reading, everywhere). The upper bound widens once, at row 3201, by what the others'
+    median count had over the fused distance, ``max(0, M - D(r))`` (0.94 m: Step 2 had
+    drawn a little on a0, 0.7 % of the rows), the lower one by ``max(0, D(r) - M)`` = 0.
+    The distance is within 1 m of the truth, the truth inside the bounds from row 3201 on
+    (the upper bound missed it on 5 % of the rows before)."""
+    log, true = _a_sensor_miscounts("drops", rate=20.0, seconds=200.0)
+    ref = _causal_reference_of(log)
+    off = _causal_reference_of(log, Params(streaming_faulty=False))
+    old = _causal_reference_of(log, Params(streaming_under_read=False))
+    n = true.size
+    [(axle, r, over_read)] = ref.extra["jitter_warnings"]
+    assert (axle, r) == (0, 3200) and -0.11 < over_read < -0.09
+    assert ref.extra["faulty_from"] == {0: r + 1} and ref.extra["faulty"] == [0]
+    # the same judgements without the rule, or under reading 50: a warning only
+    for other in (off, old):
+        assert other.extra["jitter_warnings"] == ref.extra["jitter_warnings"]
+        assert other.extra["faulty_from"] == {} and "faulty" not in other.extra
+    fields = ("distance", "speed", "accel", "lo", "hi", "state", "used", "axle_distance")
+    for field_ in fields:
+        np.testing.assert_array_equal(getattr(old, field_), getattr(off, field_), field_)
+    # nothing changes up to row r
+    for field_ in fields:
+        np.testing.assert_array_equal(
+            getattr(ref, field_)[..., : r + 1], getattr(off, field_)[..., : r + 1], field_
+        )
+    # a0 from row r + 1 on: put back sliding (it read less), unused, no candidate
+    after = slice(r + 1, n)
+    assert np.all(ref.state[0, after] == SLIDE) and not ref.used[0, after].any()
+    assert not ref.candidate[0, after].any() and ref.left_out[0, after].all()
+    assert ref.used[1:, after].any(axis=0).all()  # the driven axles carry the train
+    assert ref.scales[0] == 1.0
+    np.testing.assert_allclose(
+        np.diff(ref.axle_distance[0, r:]), np.diff(ref.distance[r:]), rtol=0, atol=1e-9
+    )
+    c, ppr, *_ = log["axles"]["a0"]
+    counts = log["counts"]["a0"]
+    own = c / ppr * (counts - counts[0]).astype(np.float64)
+    np.testing.assert_allclose(ref.axle_distance_raw[0], own, rtol=0, atol=1e-9)
+    # M: the median (of two: the mean) of the others' counts at row r; the fused distance
+    # had drawn on a0 and lay below it, a0 far below both
+    raw = ref.axle_distance_raw
+    M = (raw[1, r] + raw[2, r]) / 2
+    hi_widening = max(0.0, M - ref.distance[r])
+    lo_widening = max(0.0, ref.distance[r] - M)
+    assert 0.5 < hi_widening < 1.5 and lo_widening == 0.0
+    assert ref.distance[r] - raw[0, r] > 150.0  # (what a0 had counted under the train)
+    # C_hi widened once at row r + 1 by max(0, M - D(r)), beside the base, whose tolerance
+    # is driven_circumference_tolerance (0.01) from row r + 1 on, circumference_tolerance
+    # (0.003) before (a0 was the only free-rolling axle: reading 53), and the creep
+    # allowance back (creep_ratio 0.01 times dD on the rows with A < -1e-9: driven axles
+    # only in U); the rows either side grow by the base and the creep alone
+    above = ref.hi - ref.distance
+    D, A = ref.distance, ref.accel
+    assert not ref.used[0, r - 1 : r + 3].any()
+
+    def creep_hi(k: int) -> float:
+        return 0.01 * abs(D[k] - D[k - 1]) if A[k] < -1e-9 else 0.0
+
+    base_step = 0.01 * D[r + 1] - 0.003 * D[r]
+    assert above[r + 1] - above[r] == pytest.approx(
+        hi_widening + base_step + creep_hi(r + 1), abs=1e-9
+    )
+    assert above[r] - above[r - 1] == pytest.approx(
+        0.003 * (D[r] - D[r - 1]) + creep_hi(r), abs=1e-9
+    )
+    assert above[r + 2] - above[r + 1] == pytest.approx(
+        0.01 * (D[r + 2] - D[r + 1]) + creep_hi(r + 2), abs=1e-9
+    )
+    # C_lo by max(0, D(r) - M) = 0: the lower side grows by the base and the creep
+    # allowance (creep_ratio 0.01 times dD, only driven axles left) alone; streaming rule
+    # 7 never widens here (a0 reads less than the driven axles)
+    assert np.all(ref.extra["shares"] == 0.0)
+    below = ref.distance - ref.lo
+    dD = D[r + 1] - D[r]
+    assert below[r + 1] - below[r] == pytest.approx(lo_widening + base_step + 0.01 * dD, abs=1e-9)
+    # the distance: within 1 m of the truth, the truth inside the bounds from row r + 1 on
+    error = ref.distance - true
+    assert np.max(np.abs(error)) < 1.0, np.max(np.abs(error))
+    assert np.all(ref.lo[after] <= true[after]) and np.all(true[after] <= ref.hi[after])
+    assert not np.all(true[: r + 1] <= ref.hi[: r + 1])  # (a0 had pulled D below before)
+    assert abs(error[-1] - error[r]) < 0.01
+
+
+def test_streaming_rule_0b_mends_a_free_wheel_reading_less_at_10_hz():
+    """Reference reading 54 mends: the log of the test above at 10 Hz (``m = 10``), where
+    the causal filter draws more on the dropping a0 (2.5 % of the rows before the
+    warning). The third judgement (160 s, row 1600, -9.8 %) leaves it out from row 1601
+    on, in state 2; the 40 s after lose under 1 mm. Under reading 50
+    (``Params.streaming_under_read`` False: an over-read of +0.01 needed) it stays in the
+    fusion, the result that of ``Params.streaming_faulty`` False, and the distance loses
+    0.53 m over the same 40 s."""
+    log, true = _a_sensor_miscounts("drops", rate=10.0, seconds=200.0)
+    ref = _causal_reference_of(log)
+    old = _causal_reference_of(log, Params(streaming_under_read=False))
+    off = _causal_reference_of(log, Params(streaming_faulty=False))
+    r = 1600
+    assert ref.extra["faulty_from"] == {0: r + 1}
+    assert np.all(ref.state[0, r + 1 :] == SLIDE)
+    assert old.extra["faulty_from"] == {} and [w[:2] for w in old.extra["jitter_warnings"]] == [
+        (0, r)
+    ]
+    np.testing.assert_array_equal(old.distance, off.distance)
+    error_on, error_old = ref.distance - true, old.distance - true
+    lost_on, lost_old = error_on[-1] - error_on[r], error_old[-1] - error_old[r]
+    assert abs(lost_on) < 0.01 and lost_old < -0.4, (lost_on, lost_old)
 
 
 def test_streaming_rule_0b_changes_nothing_on_a_sound_log():
@@ -2669,8 +2832,8 @@ def test_the_engine_agrees_on_driven_wheels_spinning_down_apart(engine: ModuleTy
 
 @pytest.mark.parametrize(
     ("fault", "rate"),
-    [("spurious", 20.0), ("spurious", 10.0), ("none", 20.0)],
-    ids=["spurious-20-Hz", "spurious-10-Hz", "sound"],
+    [("spurious", 20.0), ("spurious", 10.0), ("none", 20.0), ("drops", 20.0), ("drops", 10.0)],
+    ids=["spurious-20-Hz", "spurious-10-Hz", "sound", "drops-20-Hz", "drops-10-Hz"],
 )
 def test_the_engine_causal_filter_agrees_on_streaming_rule_0b(engine, fault, rate):
     """docs/fusion.md, Streaming rule 0b (f9cd80e, reference reading 50): the logs of
@@ -2680,11 +2843,16 @@ def test_the_engine_causal_filter_agrees_on_streaming_rule_0b(engine, fault, rat
     ``fuse(smooth=False)`` agrees with the reference in every output, the faulty axle
     (a0, left out from the third judgement's next row) included, and the streamed result
     (``TrainOdometer``, row by row) equals it (the spec: "so the streamed result equals
-    it"; flags exactly, floats to 1e-10 as ``test_streaming_agrees_with_the_causal_filter``)."""
+    it"; flags exactly, floats to 1e-10 as ``test_streaming_agrees_with_the_causal_filter``).
+    Reading 54 (2a7242d) adds the logs of
+    ``test_the_causal_filter_leaves_out_a_free_wheel_its_jitter_check_flags_reading_less``
+    and ``test_streaming_rule_0b_mends_a_free_wheel_reading_less_at_10_hz`` (a0 dropping
+    10 % of its pulses): a0 is faulty there too now (it stayed under reading 50), in
+    state 2 from its next row on, ``C_hi`` widened, in the engine as in the reference."""
     log, _ = _a_sensor_miscounts(fault, rate=rate, seconds=200.0)
     res, ref = _compare(engine, log, smooth=False)
-    assert ref.extra.get("faulty", []) == ([0] if fault == "spurious" else [])
-    assert list(getattr(res, "faulty", [])) == (["a0"] if fault == "spurious" else [])
+    assert ref.extra.get("faulty", []) == ([0] if fault != "none" else [])
+    assert list(getattr(res, "faulty", [])) == (["a0"] if fault != "none" else [])
     problems = stream_differences(stream(engine, log), res, list(log["axles"]), 1e-10)
     assert not problems, "stream != fuse(smooth=False):\n" + "\n".join(problems)
 

@@ -817,13 +817,14 @@ def leaves_out(
 ) -> list[tuple[int, float, float, int, float]]:
     """Streaming rule 0b (docs/fusion.md, Streaming): of the axles a :class:`JitterWatch`
     judgement newly flags (``found``), those the causal filter leaves out from the next
-    row on: unpowered, over-reading at least :data:`OVER_READ`, in the fusion (``live``),
-    while another axle stays in it, in the order found."""
+    row on: unpowered, reading at least :data:`OVER_READ` more or less than the others
+    (spurious or dropped pulses), in the fusion (``live``), while another axle stays in
+    it, in the order found."""
     out: list[tuple[int, float, float, int, float]] = []
     left = len(live)
     for f in found:
         j, over = f[0], f[4]
-        if unpowered[j] and over >= OVER_READ and j in live and left > 1:
+        if unpowered[j] and abs(over) >= OVER_READ and j in live and left > 1:
             out.append(f)
             left -= 1
     return out
@@ -984,8 +985,12 @@ def left_out_line(
     return (
         jitter_head(name, ratio, pulses2, span)
         + f", and {100 * over:+.1f} % of their counts, which a free-rolling wheel cannot: "
-        f"spurious pulses (interference, a loose sensor)? Left out from the next {unit} on "
-        "(docs/fusion.md, Streaming rule 0b)"
+        + (
+            "spurious pulses (interference, a loose sensor)"
+            if over > 0
+            else "dropped pulses (a failing sensor, pulses above its bandwidth)"
+        )
+        + f"? Left out from the next {unit} on (docs/fusion.md, Streaming rule 0b)"
     )
 
 

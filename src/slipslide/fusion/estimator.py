@@ -93,7 +93,7 @@ class FusionResult:
         Free-rolling axles left out as counting spurious pulses (docs/fusion.md Step 3
         rule 0b: twice the other axles' pulse jitter and 1 % more counts, over the whole
         log; the causal filter from the row after its own jitter check flags one, over the
-        last 300 moving seconds: streaming rule 0b).
+        last 300 moving seconds, and one that counts 1 % less too: streaming rule 0b).
     smoothed : bool
         True for the batch smoother, False for the causal filter.
     warnings : tuple of str
@@ -880,10 +880,12 @@ def leave_out_axle(
 ) -> NDArray:
     """Streaming rule 0b's step at the row an axle is left out (docs/fusion.md,
     Streaming): the Step 2 records of the axles kept (``ax[keep]``, a copy) with their
-    scales back to 1, and the train's lower bound widened once by what its distance ``D``
-    has over their measured distances' median ``y_others`` (both paths: the streaming unit
-    and ``fuse(smooth=False)``)."""
-    train[0]["C_lo"] += max(0.0, D - float(np.median(y_others)))
+    scales back to 1, and the train's bounds widened once by what its distance ``D`` has
+    over their measured distances' median ``y_others`` (below) or under it (above; both
+    paths: the streaming unit and ``fuse(smooth=False)``)."""
+    median = float(np.median(y_others))
+    train[0]["C_lo"] += max(0.0, D - median)
+    train[0]["C_hi"] += max(0.0, median - D)
     kept = ax[keep].copy()
     kept["s"], kept["asum"], kept["bsum"] = 1.0, 0.0, 0.0
     return kept
@@ -935,7 +937,7 @@ def _causal_pieces(
         ax = leave_out_axle(train, ax, keep, float(o[0, -1]), y[others, r])
         obs = obs[keep].copy()
         live = others
-        state[j, r + 1 :] = eng.SLIP
+        state[j, r + 1 :] = eng.SLIP if found[4] > 0 else eng.SLIDE
         flags[j, r + 1 :] = 0
         scale[j, r + 1 :] = 1.0
         scales[j] = 1.0

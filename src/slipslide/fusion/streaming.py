@@ -5,13 +5,14 @@ runs it. Each :meth:`TrainOdometer.update` runs the same compiled step as
 ``fuse(..., smooth=False)``, so with ``record=True`` :meth:`TrainOdometer.finish` returns
 that result exactly. Memory without recording: the records of the train and the axles.
 
-A free-rolling axle whose count jitters twice the other axles' and reads 1 % more over
-the last 300 moving seconds (the batch's jitter check, judged every 20 of them, three
-judgements in a row: :class:`~slipslide.fusion.checks.JitterWatch`) counts pulses its
-wheel does not turn: the unit says so in :attr:`TrainOdometer.warnings` and leaves it out
-from the next row on, as ``fuse(..., smooth=False)`` does from the same judgements
-(docs/fusion.md, Streaming rule 0b). What it fused before stays in the distance; the
-lower bound widens by what the distance had over the other axles' median count.
+A free-rolling axle whose count jitters twice the other axles' and reads 1 % more or
+less over the last 300 moving seconds (the batch's jitter check, judged every 20 of them,
+three judgements in a row: :class:`~slipslide.fusion.checks.JitterWatch`) counts pulses
+its wheel does not turn, or drops them: the unit says so in
+:attr:`TrainOdometer.warnings` and leaves it out from the next row on, as
+``fuse(..., smooth=False)`` does from the same judgements (docs/fusion.md, Streaming rule
+0b). What it fused before stays in the distance; the bounds widen by what the distance
+had over the other axles' median count, or under it.
 
 An accelerometer is used as given until it is seen to read against the axles: a
 streaming unit cannot look ahead to check its sign, as the batch paths do before fusing
@@ -558,7 +559,7 @@ class TrainOdometer:
                     jitter_head(self.names[j], ratio, pulses2, span)
                     + f", and {100 * over:+.1f} % of their counts: spurious or dropped pulses "
                     "(interference, a loose sensor)? The streaming unit goes on using it (it "
-                    "leaves a free-rolling one out where it counts 1 % more)"
+                    "leaves a free-rolling one out where it counts 1 % more or less)"
                 )
         reference = self._reference  # (handed this row's second by the jitter watch)
         if reference is not None and reference.due and not leave:  # a judgement row
@@ -587,7 +588,7 @@ class TrainOdometer:
         estimate = _estimate(self._out.tolist(), self._state.copy(), self._used.copy())
         for gone in leave:  # after the row: from the next one on
             self.warnings.append(left_out_line(self.names[gone[0]], gone, f"by row {self._row_no}"))
-            self._leave_out(gone[0])
+            self._leave_out(gone[0], gone[4])
         if leave and reference is not None:  # streaming rule 7 starts again without them
             reference.restart(self._live)
             self._widen = 0.0
@@ -605,11 +606,12 @@ class TrainOdometer:
         self._state = dict(zip(self.names, state, strict=True))
         self._used = dict(zip(self.names, used, strict=True))
 
-    def _leave_out(self, j: int) -> None:
-        """Streaming rule 0b (docs/fusion.md, Streaming): axle ``j`` out of the compiled
-        step from the next row on. The others' records go on as they were, their scales
-        set back to 1; the lower bound widens by what the train's distance has over the
-        others' median count; ``j`` is put back as rule 0b puts it back (state 1, unused,
+    def _leave_out(self, j: int, over: float) -> None:
+        """Streaming rule 0b (docs/fusion.md, Streaming): axle ``j``, judged ``over``
+        more than the others, out of the compiled step from the next row on. The others'
+        records go on as they were, their scales set back to 1; the bounds widen by what
+        the train's distance has over the others' median count, or under it; ``j`` is put
+        back as rule 0b puts it back (state 1 where it read more, 2 where less, unused,
         scale 1, its compensated distance following the train's)."""
         eng, w, N = self._eng, self._w, len(self.names)
         pos = self._live.index(j)
@@ -631,7 +633,7 @@ class TrainOdometer:
         )
         self._dst = np.concatenate([np.arange(5)] + [5 + field * N + live for field in range(7)])
         w[self._dst] = wl[self._src]
-        w[5 + j] = eng.SLIP
+        w[5 + j] = eng.SLIP if over > 0 else eng.SLIDE
         w[5 + N + j] = w[5 + 2 * N + j] = 0.0  # not used, not a candidate
         w[5 + 3 * N + j] = 1.0
         self._use_parameters(self._accel_on)
