@@ -212,7 +212,9 @@ def test_workers_1_runs_in_process_without_dask(
     code = main(["batch", str(fleet_dir / "*" / "day*"), "-o", str(out), "--workers", "1"])
     captured = capsys.readouterr()
     assert code == 1
-    assert "4 logs on 1 worker in process" in captured.out and "FAILED b/day2.csv" in captured.out
+    assert "4 logs on 1 worker in process" in captured.out
+    # a failed log says why as it fails, its path once
+    assert "FAILED b/day2.csv: row 5, field 'b2': 'x12' is not a whole number" in captured.out
     assert "4 logs: 3 ok, 1 failed" in captured.out
     _check_batch(fleet_dir, out, tmp_path)
     # all good: exit 0, and CSV outputs when asked
@@ -248,7 +250,7 @@ def test_a_bar_on_a_terminal(
     assert main(["batch", log, "-o", str(tmp_path / "out"), "--workers", "1"]) == 0
     captured = capsys.readouterr()
     size = (fleet_dir / GOOD[0]).stat().st_size / 1e6
-    assert "batch: [" in captured.err and f"1/1 logs, {size:.1f}/{size:.1f} MB" in captured.err
+    assert "batch: [" in captured.err and f"1/1 log, {size:.1f}/{size:.1f} MB" in captured.err
     assert "[1/1] ok" not in captured.out  # no plain lines beside the bar
 
 
@@ -531,3 +533,53 @@ def test_a_failed_log_leaves_no_empty_output_folder(fleet_dir: Path, tmp_path: P
     assert main(["batch", str(root), "-o", str(out), "--workers", "1"]) == 1
     assert (out / "good" / "day1.parquet").exists()
     assert not (out / "bad").exists()
+
+
+def test_a_batch_removes_what_an_interrupted_one_left(
+    fleet_dir: Path, tmp_path: Path, capsys
+) -> None:  # type: ignore[no-untyped-def]
+    """An interrupted batch's Dask workers are other processes: what they were writing
+    (``.NAME.XXXXXXXX.part`` files, ``.tmp`` folders of a run by chunks) stayed in OUTDIR,
+    and no later run removed it. A batch removes such temporaries beside its own
+    outputs before it starts, and says how many; others (another output's name, a
+    name that only looks alike, the outputs themselves) stay."""
+    out = tmp_path / "out"
+    (out / "a").mkdir(parents=True)
+    left = [out / "a" / ".day1.parquet.0123abcd.part", out / "a" / ".day1.parquet.89abcdef.tmp"]
+    for box in left:
+        box.mkdir()
+        (box / "x.npy").write_bytes(b"0" * 100)
+    kept = [out / "a" / ".other.parquet.0123abcd.part", out / "a" / ".day1.parquet.part"]
+    for box in kept:
+        box.mkdir()
+    code = main(["batch", *(str(fleet_dir / g) for g in GOOD), "-o", str(out), "--workers", "1"])
+    err = capsys.readouterr().err
+    assert code == 0
+    assert (
+        f"removed 2 hidden temporaries an interrupted batch had left beside the outputs in {out}"
+        in err
+    )
+    assert not any(box.exists() for box in left) and all(box.exists() for box in kept)
+    assert (out / "a" / "day1.parquet").is_file()
+    jobs = fleet.plan(fleet.discover([str(fleet_dir / g) for g in GOOD]), out)
+    assert fleet.remove_leftovers(jobs) == 0
+
+
+def test_the_resource_tracker_leaves_the_signal_mask_as_it_was() -> None:
+    """multiprocessing's resource tracker unblocks SIGINT and SIGTERM in the thread that
+    starts it, and the local cluster started it from its event loop's thread: a signal
+    then ended a batch there, before its temporaries were removed. The batch starts it
+    itself, and the mask of the thread that does is what it was."""
+    import signal
+    import threading
+
+    def mask_after() -> set[int]:
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+        fleet._start_resource_tracker()
+        return set(signal.pthread_sigmask(signal.SIG_BLOCK, []))
+
+    seen: list[set[int]] = []
+    thread = threading.Thread(target=lambda: seen.append(mask_after()))
+    thread.start()
+    thread.join()
+    assert {signal.SIGINT, signal.SIGTERM} <= seen[0]

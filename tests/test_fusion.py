@@ -466,7 +466,7 @@ def test_settings_and_vehicle_are_validated() -> None:
         Vehicle.from_mapping({"max_decel_mps2": -1})
     assert Vehicle.from_mapping({"class": "freight"}).max_accel_mps2 == 0.5
     odo = TrainOdometer({"a": FREE}, 100.0)
-    with pytest.raises(InputError, match="whole numbers"):
+    with pytest.raises(InputError, match=r"^row 1, field 'a': counter value 3\.7 is not a whole"):
         odo.update([3.7])
     with pytest.raises(InputError, match="accelerometer"):
         odo.update([3], accel=0.1)
@@ -480,6 +480,38 @@ def test_settings_and_vehicle_are_validated() -> None:
         two.update({"a": 1})
     with pytest.raises(InputError, match=r"needs 2 counter values \(one per axle: a, b\), got 0"):
         two.update([])
+
+
+def test_a_refused_row_names_its_axle_and_row_and_is_not_counted() -> None:
+    """A newcomer's findings: a NaN, None or string counter value was reported against
+    ``counts_row`` with the whole row, not its axle; a string accelerometer value raised
+    a bare TypeError; and a refused row was counted in the rows the warnings name, so
+    that every row after it was said one row late against ``finish()``'s samples. A
+    refused row now names the row it would have been and its axle, and leaves the
+    numbering (and the unit) as they were."""
+    odo = TrainOdometer({"a": FREE, "b": DRIVEN}, 100.0, record=True, accel=True)
+    ok = TrainOdometer({"a": FREE, "b": DRIVEN}, 100.0, record=True, accel=True)
+    t = np.arange(0.0, 40.0, 0.01)
+    x = np.concatenate([[0.0], np.cumsum(np.minimum(t[1:] * 0.5, 8.0)) / 100.0])
+    a, b = counts(x, FREE), counts(x, DRIVEN)
+    b[2000:] += 65536 // 2  # a counter reset, warned of with its row
+    bad = {
+        500: ([float("nan"), 0], 0.0, r"^row 501, field 'a': counter value nan is not a whole"),
+        700: ([1, None], 0.0, r"^row 701, field 'b': counter value None is not a whole"),
+        900: ([1, "7"], 0.0, r"^row 901, field 'b': counter value '7' is not a whole"),
+        1100: ([1, 2], "x", r"^row 1101, field 'accel': needs a finite accelerometer value"),
+        1300: ([1, 2], True, r"^row 1301, field 'accel': needs a finite"),
+    }
+    for k in range(t.size):
+        if k in bad:
+            row, f, message = bad[k]
+            with pytest.raises(InputError, match=message):
+                odo.update(row, f)
+        assert odo.update([a[k], b[k] % 65536], 0.0) == ok.update([a[k], b[k] % 65536], 0.0)
+    assert odo.warnings == ok.warnings and any("row 2001" in w for w in odo.warnings)
+    mine, theirs = odo.finish(), ok.finish()
+    assert mine.distance_m.size == t.size
+    np.testing.assert_array_equal(mine.distance_m, theirs.distance_m)
 
 
 def test_each_fusion_setting_is_declared_once_and_the_readme_says_the_same() -> None:

@@ -71,3 +71,45 @@ def test_a_signal_while_reading_stops_within_a_second(tmp_path):
     assert proc.poll() is None
     returncode, took, err = _stop(proc, signal.SIGINT)
     assert returncode == 130 and took < 1.0, (returncode, took, err)
+
+
+@pytest.mark.parametrize("group", [False, True], ids=["SIGTERM-to-the-client", "Ctrl-C"])
+def test_an_interrupted_batch_on_a_local_cluster_leaves_nothing_behind(tmp_path, group):
+    """``slipslide batch`` on a local Dask cluster of two worker processes, two logs by
+    chunks. The workers write their outputs' temporaries themselves, and those were left
+    in OUTDIR (hundreds of MB) when the batch was interrupted: SIGTERM to the batch, or
+    SIGINT to its whole process group as Ctrl-C sends it. Now the batch kills its workers
+    and removes what they were writing: exit 143/130 within two seconds, no hidden
+    folder left in OUTDIR, no worker process left."""
+    psutil = pytest.importorskip("psutil")
+    pytest.importorskip("distributed", reason="needs Dask: pip install -e .[fleet]")
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    cmd = _case(logs)
+    (logs / "log.csv").rename(logs / "a.csv")
+    (logs / "b.csv").write_bytes((logs / "a.csv").read_bytes())
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "slipslide", "batch", str(logs), "-o", str(out),
+           "--workers", "2", "--chunk-rows", "20000"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, start_new_session=group)
+    deadline = time.monotonic() + 180
+    while not [p for p in out.glob(".*") if p.name.endswith((".part", ".tmp"))]:
+        assert proc.poll() is None, proc.communicate()[1]
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
+    time.sleep(0.2)
+    children = psutil.Process(proc.pid).children(recursive=True)
+    assert children  # the cluster's processes
+    sent = time.monotonic()
+    if group:
+        os.killpg(proc.pid, signal.SIGINT)
+    else:
+        proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=20)
+    took = time.monotonic() - sent
+    assert proc.returncode == (130 if group else 143), err
+    assert took < 2.0, took
+    assert "interrupted" in err and "Traceback" not in err and "leaked" not in err, err
+    assert [p.name for p in out.iterdir() if p.name.startswith(".")] == []
+    _, alive = psutil.wait_procs(children, timeout=5)  # (the resource tracker ends itself)
+    assert not alive, [p.cmdline() for p in alive]

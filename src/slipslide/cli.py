@@ -480,6 +480,10 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _logs(n: int) -> str:
+    return "log" if n == 1 else "logs"
+
+
 def _cmd_batch(args: argparse.Namespace) -> int:
     """Logic in slipslide.fleet; here the bar (a terminal) or a line per log, exit codes."""
     from slipslide import fleet
@@ -491,21 +495,28 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     def start(jobs: list[Any], where: str) -> None:
         state["total"], state["total_bytes"] = len(jobs), sum(j.size_bytes for j in jobs)
         if bar.enabled:
-            bar.update(0, len(jobs), f"0/{len(jobs)} logs on {where}")
+            bar.update(0, len(jobs), f"0/{len(jobs)} {_logs(len(jobs))} on {where}")
         else:
-            print(f"{len(jobs)} logs on {where}", flush=True)
+            print(f"{len(jobs)} {_logs(len(jobs))} on {where}", flush=True)
 
     def done(row: dict[str, Any]) -> None:
         state["logs"] += 1
         state["bytes"] += row["bytes"]
         n, total = state["logs"], state["total"]
+        failed = None
+        if row["status"] != "ok":  # the log's name, then the error without its path
+            error, path = row["error"], row.get("input", "")
+            reason = error[len(path) :].lstrip(",: ") if path and error.startswith(path) else error
+            failed = f"[{n}/{total}] FAILED {row['log']}: {reason}"
         if bar.enabled:
+            if failed:
+                bar.note(failed)  # (said again at the end, with the others)
             mb = f"{state['bytes'] / 1e6:.1f}/{state['total_bytes'] / 1e6:.1f} MB"
-            bar.update(n, total, f"{n}/{total} logs, {mb}")
-        elif row["status"] == "ok":
-            print(f"[{n}/{total}] ok {row['log']} ({row['elapsed_s']:.2f} s)", flush=True)
+            bar.update(n, total, f"{n}/{total} {_logs(total)}, {mb}")
+        elif failed:
+            print(failed, flush=True)
         else:
-            print(f"[{n}/{total}] FAILED {row['log']}", flush=True)
+            print(f"[{n}/{total}] ok {row['log']} ({row['elapsed_s']:.2f} s)", flush=True)
 
     with bar:
         result = fleet.batch(
@@ -530,8 +541,14 @@ def _cmd_batch(args: argparse.Namespace) -> int:
             warn(line)
     for row in result.failed:
         print(f"slipslide: error: {row['error']}", file=sys.stderr)
+    if result.leftovers:
+        warn(
+            f"removed {result.leftovers} hidden temporaries an interrupted batch had left "
+            f"beside the outputs in {args.output}"
+        )
     print(
-        f"{len(result.rows)} logs: {len(result.rows) - len(result.failed)} ok, "
+        f"{len(result.rows)} {_logs(len(result.rows))}: "
+        f"{len(result.rows) - len(result.failed)} ok, "
         f"{len(result.failed)} failed, {result.elapsed_s:.1f} s on {result.workers}"
     )
     print("wrote " + " and ".join(str(p) for p in result.outputs))

@@ -27,6 +27,9 @@ import io
 import logging
 import math
 import os
+import re
+import shutil
+import threading
 import time
 import uuid
 from collections.abc import Callable, Mapping, Sequence
@@ -35,6 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from slipslide.errors import InputError
+from slipslide.io.atomic import on_interrupt
 
 #: File endings taken from a folder: the formats ``compensate`` reads (CSV, gzip'd CSV,
 #: Parquet, MDF4: :mod:`slipslide.io.formats`), the longest first (an output's name drops it)
@@ -144,12 +148,16 @@ class BatchResult:
         Wall time of the whole batch, start-up of the cluster included, s.
     workers : str
         Where it ran (``"in process"``, ``"local cluster of N processes"``, the scheduler).
+    leftovers : int
+        Hidden temporaries that an interrupted batch had left beside this one's outputs,
+        removed before it started (:func:`remove_leftovers`).
     """
 
     rows: list[dict[str, Any]]
     outputs: list[Path] = field(default_factory=list)
     elapsed_s: float = 0.0
     workers: str = ""
+    leftovers: int = 0
 
     @property
     def failed(self) -> list[dict[str, Any]]:
@@ -747,7 +755,8 @@ def write_report(result: BatchResult, outdir: str | Path) -> Path:
             f"<tr{cls}>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in cells) + "</tr>"
         )
     totals = (
-        f"{len(rows)} logs: {len(ok)} compensated, {len(rows) - len(ok)} failed; "
+        f"{len(rows)} {'log' if len(rows) == 1 else 'logs'}: {len(ok)} compensated, "
+        f"{len(rows) - len(ok)} failed; "
         f"{hours:.2f} h of logs"
         + (f", {sum(train) / 1000:.2f} km of fused train distance" if train else "")
         + f"; {result.elapsed_s:.1f} s on {html.escape(result.workers)}."
@@ -776,6 +785,84 @@ not used by the fused odometry), per axle; the bar is the largest axle's.</p>
 
 
 # --- execution -------------------------------------------------------------------------------
+
+
+#: A temporary of :mod:`slipslide.io.atomic` beside an output: ``.NAME.XXXXXXXX.part``
+#: (a file being written) or ``.tmp`` (a chunked run's work files)
+_TEMPORARY = re.compile(r"^\.(.+)\.[0-9a-f]{8}\.(?:part|tmp)$")
+
+
+def remove_leftovers(jobs: Sequence[Job]) -> int:
+    """Remove the hidden temporaries beside the outputs of ``jobs`` (``.NAME.XXXXXXXX.part``
+    and ``.tmp`` folders of those outputs' names) and return how many there were.
+
+    A process removes its own temporaries when it is interrupted; a batch's Dask workers
+    are other processes, killed or still running when the batch is interrupted, and what
+    they were writing stays. The batch removes it when interrupted (after stopping its
+    workers) and before it starts: an interrupted batch leaves nothing the next one keeps.
+    """
+    names: dict[Path, set[str]] = {}
+    for job in jobs:
+        out = Path(job.output)
+        names.setdefault(out.parent, set()).add(out.name)
+    removed = 0
+    for folder, wanted in names.items():
+        with contextlib.suppress(OSError):
+            for entry in list(folder.iterdir()):
+                match = _TEMPORARY.match(entry.name)
+                if match and match.group(1) in wanted and entry.is_dir():
+                    shutil.rmtree(entry, ignore_errors=True)
+                    removed += 1
+    return removed
+
+
+def _stop_workers(client: Any, futures: Sequence[Any], pids: Sequence[int]) -> None:
+    """On an interrupt: a local cluster's worker processes (``pids``, with their nannies,
+    this process's children) killed; on an existing cluster (no ``pids``) this batch's
+    tasks cancelled: those already running there finish, but their outputs' temporaries
+    are removed after this, so that only a finished output can appear."""
+    if pids:
+        import psutil  # (a dependency of distributed)
+
+        own = os.getpid()
+        for pid in pids:
+            with contextlib.suppress(psutil.Error):
+                worker = psutil.Process(pid)
+                nanny = worker.parent()
+                if nanny is not None and nanny.ppid() == own:
+                    nanny.kill()
+                worker.kill()
+        return
+    cancel = threading.Thread(target=lambda: client.cancel(list(futures), force=True), daemon=True)
+    cancel.start()
+    cancel.join(2.0)  # (a scheduler that does not answer: go on)
+
+
+def _start_resource_tracker() -> None:
+    """Start multiprocessing's resource tracker here, before the local cluster does.
+
+    The thread that starts it leaves SIGINT and SIGTERM unblocked (the standard library
+    blocks them around the start, then unblocks them), and the cluster would start it
+    from its event loop's thread: a signal would then end the process there, at once and
+    without removing anything, where :func:`slipslide.io.atomic.removed_on_signal` has
+    them blocked in every thread to remove the temporaries first. Started here, this
+    thread's signal mask is put back as it was. The tracker process is started without
+    its warning of "leaked" semaphores at shutdown: on an interrupt the workers are
+    killed (:func:`_stop_workers`) and the tracker removes what they held; that is not
+    the user's to see.
+    """
+    import signal
+    import sys
+    from multiprocessing import resource_tracker
+
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, [])
+    quiet = "ignore:resource_tracker:UserWarning"  # (given to the tracker as -W)
+    sys.warnoptions.append(quiet)
+    try:
+        resource_tracker.ensure_running()
+    finally:
+        sys.warnoptions.remove(quiet)
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
 
 
 def _distributed() -> Any:
@@ -833,18 +920,25 @@ def _on_client(
     jobs: Sequence[Job],
     options: CompensateOptions,
     on_done: Callable[[dict[str, Any]], None],
+    submitted: list[Any],
 ) -> list[dict[str, Any]]:
+    """The jobs on a Dask client, ``submitted`` given their futures as they are made."""
     distributed = _distributed()
     # the biggest logs first: the last task to finish is a small one
     order = sorted(range(len(jobs)), key=lambda i: -jobs[i].size_bytes)
     batch_id = uuid.uuid4().hex[:12]  # unique on a shared cluster: equal keys share results
-    futures = {
-        client.submit(run_job, jobs[i], options, pure=False, key=f"slipslide-{batch_id}-{i}"): i
-        for i in order
-    }
+    futures = {}
+    for i in order:
+        future = client.submit(
+            run_job, jobs[i], options, pure=False, key=f"slipslide-{batch_id}-{i}"
+        )
+        submitted.append(future)
+        futures[future] = i
     rows: list[dict[str, Any] | None] = [None] * len(jobs)
     for future in distributed.as_completed(futures):
         i = futures[future]
+        if future.cancelled():  # (an interrupt is stopping the batch: not a failed log)
+            continue
         try:
             row = future.result()
         except Exception as exc:  # the worker died (memory, a crash): that log failed
@@ -918,6 +1012,7 @@ def batch(
         raise InputError("exists and is not a folder", file=str(out))
     jobs = plan(discover(inputs, skip=out), out, axles=axles, fmt=fmt)
     done = on_done or (lambda row: None)
+    leftovers = remove_leftovers(jobs)
     if workers == 1:
         out.mkdir(parents=True, exist_ok=True)
         where = "1 worker in process"
@@ -940,6 +1035,7 @@ def batch(
             else:
                 import dask
 
+                _start_resource_tracker()
                 n = workers or os.cpu_count() or 1
                 # the workers' statistical profiler (for a dashboard nobody here watches)
                 # takes the GIL every 10 ms: about a tenth of their CPU time in the benchmark
@@ -955,14 +1051,26 @@ def batch(
                 )
                 client = stack.enter_context(distributed.Client(cluster))
                 where = f"a local Dask cluster of {n} processes"
+            submitted: list[Any] = []
+            pids = [] if scheduler is not None else list(client.run(os.getpid).values())
+
+            def interrupted() -> None:
+                _stop_workers(client, submitted, pids)
+                remove_leftovers(jobs)
+
+            stack.enter_context(on_interrupt(interrupted))
             client.run(_warm_up)
             if on_start:
                 on_start(jobs, where)
-            rows = _on_client(client, jobs, options, done)
+            rows = _on_client(client, jobs, options, done, submitted)
     _remove_empty_folders(rows, jobs, out)
     paths = write_summary(rows, out)
     result = BatchResult(
-        rows=rows, outputs=paths, elapsed_s=time.perf_counter() - start, workers=where
+        rows=rows,
+        outputs=paths,
+        elapsed_s=time.perf_counter() - start,
+        workers=where,
+        leftovers=leftovers,
     )
     if report:
         paths.append(write_report(result, out))

@@ -53,6 +53,13 @@ class Progress:
         sys.stderr.flush()
         self.drawn = True
 
+    def note(self, line: str) -> None:
+        """Write ``line`` on stderr above the bar (the bar is drawn again at the next
+        update)."""
+        sys.stderr.write(("\r\x1b[K" if self.drawn else "") + line + "\n")
+        sys.stderr.flush()
+        self._last = 0.0
+
     def __exit__(
         self,
         exc_type: type[BaseException] | None,

@@ -298,9 +298,11 @@ class TrainOdometer:
         (rows then need its value, its ``sign`` applied here) and its ``[fusion]`` table
         (unless ``settings`` is given), as ``slipslide compensate`` reads them.
 
-        A streaming unit cannot look ahead: a backwards accelerometer is not found and
-        left out here as the batch runs do (README, "Fused train odometry"); a gap in time
-        is filled when the rows come with their ``time_s`` (:meth:`update`).
+        A streaming unit cannot look ahead: a backwards accelerometer is not found before
+        the first row, as the batch runs find it, but once 30 s of the axles' acceleration
+        read against it (a warning, and it is left out from that row on; module
+        docstring); a gap in time is filled when the rows come with their ``time_s``
+        (:meth:`update`).
         """
         from slipslide.io.config import read_axles
 
@@ -344,37 +346,51 @@ class TrainOdometer:
         one sample period is a gap, filled before this row (module docstring).
         """
         self._row_no += 1
-        timed = time_s is not None
-        if timed is not self._timed:
-            if self._timed is not None:
-                raise InputError("give time_s on every row or on none", field="time_s")
-            self._timed = timed
-        raw = counts_row
-        if not (isinstance(raw, np.ndarray) and raw.dtype is _INT64):
-            raw = self._checked(counts_row)  # (any other int64 dtype too)
-        elif raw.shape != self._shape:
-            raise InputError(f"needs {self._n} counter values, got {raw.shape}", field="counts_row")
-        if self.has_accel:
-            if accel is None or not math.isfinite(accel):
+        try:
+            timed = time_s is not None
+            if timed is not self._timed:
+                if self._timed is not None:
+                    raise InputError("give time_s on every row or on none", field="time_s")
+                self._timed = timed
+            raw = counts_row
+            if not (isinstance(raw, np.ndarray) and raw.dtype is _INT64):
+                raw = self._checked(counts_row)  # (any other int64 dtype too)
+            elif raw.shape != self._shape:
                 raise InputError(
-                    f"needs a finite accelerometer value, got {accel!r}", field="accel"
+                    f"needs {self._n} counter values, got {raw.shape}", field="counts_row"
                 )
-            if abs(accel) > MAX_SPECIFIC_FORCE_MPS2:  # as the readers refuse it
-                raise InputError(
-                    f"{float(accel):g} m/s^2 is not a plausible specific force "
-                    f"(|a| <= {MAX_SPECIFIC_FORCE_MPS2:g})",
-                    field="accel",
-                )
-            f = self.accel_sign * float(accel)
-        else:
-            if accel is not None:
-                raise InputError("this odometer was made without an accelerometer", field="accel")
-            f = 0.0
-        if time_s is not None:
-            return self._timed_row(raw, f, time_s)
-        if self._pending is None:
-            return self._row(raw, f)
-        return self._one(raw, f)
+            if self.has_accel:
+                if (
+                    not isinstance(accel, int | float | np.floating | np.integer)
+                    or isinstance(accel, bool)
+                    or not math.isfinite(accel)
+                ):
+                    raise InputError(
+                        f"needs a finite accelerometer value, got {accel!r}", field="accel"
+                    )
+                if abs(accel) > MAX_SPECIFIC_FORCE_MPS2:  # as the readers refuse it
+                    raise InputError(
+                        f"{float(accel):g} m/s^2 is not a plausible specific force "
+                        f"(|a| <= {MAX_SPECIFIC_FORCE_MPS2:g})",
+                        field="accel",
+                    )
+                f = self.accel_sign * float(accel)
+            else:
+                if accel is not None:
+                    raise InputError(
+                        "this odometer was made without an accelerometer", field="accel"
+                    )
+                f = 0.0
+            if time_s is not None:
+                return self._timed_row(raw, f, time_s)
+            if self._pending is None:
+                return self._row(raw, f)
+            return self._one(raw, f)
+        except InputError as exc:  # refused: not a row of the result, nor of its numbering
+            self._row_no -= 1
+            if exc.row is None:
+                exc.row = self._row_no + 1
+            raise
 
     def _timed_row(self, raw: NDArray[np.int64], f: float, time_s: float) -> TrainEstimate:
         """A row at ``time_s``: the samples of a gap before it filled first."""
@@ -789,12 +805,13 @@ class TrainOdometer:
                 f"{raw.size} (shape {raw.shape})",
                 field="counts_row",
             )
-        finite = raw.dtype.kind == "f" and bool(np.all(np.isfinite(raw)))
-        whole = raw.dtype.kind in "iu" or (finite and bool(np.all(raw == np.round(raw))))
-        if not whole:
-            raise InputError(
-                f"counter values must be whole numbers, got {raw.tolist()}", field="counts_row"
-            )
+        if raw.dtype.kind not in "iu":  # name the first axle whose value is not whole
+            given = raw.tolist() if isinstance(counts_row, np.ndarray) else list(counts_row)
+            for name, value in zip(self.names, given, strict=True):
+                number = int | float | np.integer | np.floating
+                ok = isinstance(value, number) and not isinstance(value, bool | np.bool_)
+                if not (ok and math.isfinite(value) and value == round(value)):
+                    raise InputError(f"counter value {value!r} is not a whole number", field=name)
         return np.ascontiguousarray(raw.astype(np.int64))
 
     @property

@@ -8,7 +8,9 @@
   with several outputs replaces none of them unless all are written.
 * :func:`removed_on_signal` (the command line's main) handles SIGINT and SIGTERM on a
   thread of their own: the temporaries are removed and the process exits with 130 or 143
-  at once, even while the main thread is inside pyarrow or a compiled loop.
+  at once, even while the main thread is inside pyarrow or a compiled loop. What other
+  processes write for this one (a batch's Dask workers) a caller removes in a hook of
+  :func:`on_interrupt`, run first.
 """
 
 from __future__ import annotations
@@ -28,6 +30,8 @@ _live: set[Path] = set()
 _lock = threading.Lock()
 #: The (temporary, target) pairs of the innermost :func:`all_or_nothing`, or None.
 _pending: list[tuple[Path, Path]] | None = None
+#: What :func:`remove_temporaries` calls before it exits (:func:`on_interrupt`).
+_hooks: list[Callable[[], None]] = []
 
 
 def _temporary(target: Path) -> Path:
@@ -174,10 +178,27 @@ def write_text_atomic(path: str | Path, text: str) -> None:
     write_atomic(path, write)
 
 
+@contextlib.contextmanager
+def on_interrupt(hook: Callable[[], None]) -> Iterator[None]:
+    """Inside the block, a signal that ends the process (:func:`removed_on_signal`)
+    calls ``hook()`` first, from the signal's thread (its errors ignored): for what other
+    processes are writing for this one, which this process's own list does not hold."""
+    _hooks.append(hook)
+    try:
+        yield
+    finally:
+        _hooks.remove(hook)
+
+
 def remove_temporaries(exit_code: int | None = None) -> None:
     """Remove every temporary file not yet renamed (safe from any thread); then exit
     the process with ``exit_code`` when given, still holding the lock so that no new
-    temporary can appear in between."""
+    temporary can appear in between. Exiting, the hooks of :func:`on_interrupt` run
+    first, innermost first."""
+    if exit_code is not None:
+        for hook in reversed(list(_hooks)):
+            with contextlib.suppress(Exception):
+                hook()
     with _lock:
         for box in list(_live):
             _wipe(box)
