@@ -360,21 +360,22 @@ class TrainOdometer:
                     f"needs {self._n} counter values, got {raw.shape}", field="counts_row"
                 )
             if self.has_accel:
-                if (
-                    not isinstance(accel, int | float | np.floating | np.integer)
-                    or isinstance(accel, bool)
-                    or not math.isfinite(accel)
-                ):
+                try:
+                    finite = math.isfinite(accel)  # type: ignore[arg-type]
+                except TypeError:  # (None, a string)
+                    finite = False
+                if not finite:
                     raise InputError(
                         f"needs a finite accelerometer value, got {accel!r}", field="accel"
                     )
-                if abs(accel) > MAX_SPECIFIC_FORCE_MPS2:  # as the readers refuse it
+                a = float(accel)  # type: ignore[arg-type]
+                if abs(a) > MAX_SPECIFIC_FORCE_MPS2:  # as the readers refuse it
                     raise InputError(
-                        f"{float(accel):g} m/s^2 is not a plausible specific force "
+                        f"{a:g} m/s^2 is not a plausible specific force "
                         f"(|a| <= {MAX_SPECIFIC_FORCE_MPS2:g})",
                         field="accel",
                     )
-                f = self.accel_sign * float(accel)
+                f = self.accel_sign * a
             else:
                 if accel is not None:
                     raise InputError(
