@@ -907,6 +907,31 @@ def _causal_reference_of(log: Log, params: Params = Params()) -> Output:  # noqa
     return _reference_of(log, params=params, smooth=False)
 
 
+def _put_back_from(ref: Output, off: Output, log: Log, r: int, state: int) -> None:
+    """Streaming rule 0b's put-back of a0 (readings 50 and 54): nothing changes up to row
+    ``r`` against the run without the rule (``off``); from row ``r + 1`` on a0 is in
+    ``state``, unused, no candidate, left out, scale 1, its compensated distance moving
+    with the train's, its raw distance its own count, and the driven axles carry the
+    train."""
+    fields = ("distance", "speed", "accel", "lo", "hi", "state", "used", "axle_distance")
+    for field_ in fields:
+        np.testing.assert_array_equal(
+            getattr(ref, field_)[..., : r + 1], getattr(off, field_)[..., : r + 1], field_
+        )
+    after = slice(r + 1, ref.distance.size)
+    assert np.all(ref.state[0, after] == state) and not ref.used[0, after].any()
+    assert not ref.candidate[0, after].any() and ref.left_out[0, after].all()
+    assert ref.used[1:, after].any(axis=0).all()
+    assert ref.scales[0] == 1.0
+    np.testing.assert_allclose(
+        np.diff(ref.axle_distance[0, r:]), np.diff(ref.distance[r:]), rtol=0, atol=1e-9
+    )
+    c, ppr, *_ = log["axles"]["a0"]
+    counts = log["counts"]["a0"]
+    own = c / ppr * (counts - counts[0]).astype(np.float64)
+    np.testing.assert_allclose(ref.axle_distance_raw[0], own, rtol=0, atol=1e-9)
+
+
 def test_the_causal_filter_leaves_out_a_free_wheel_its_jitter_check_flags():
     """docs/fusion.md, Streaming rule 0b (f9cd80e, reference reading 50): 200 s at a
     steady 10 m/s, 20 Hz (seconds of ``m = 20`` increments, every one a moving second),
@@ -928,31 +953,14 @@ def test_the_causal_filter_leaves_out_a_free_wheel_its_jitter_check_flags():
     ref = _causal_reference_of(log)
     off = _causal_reference_of(log, Params(streaming_faulty=False))
     off_7 = _causal_reference_of(log, Params(streaming_reference=False))
-    n = true.size
     [(axle, r, over_read)] = ref.extra["jitter_warnings"]
     assert (axle, r) == (0, 3200) and 0.09 < over_read < 0.11
     assert ref.extra["faulty_from"] == {0: r + 1} and ref.extra["faulty"] == [0]
     # the same judgements without the rule: a warning only
     assert off.extra["jitter_warnings"] == ref.extra["jitter_warnings"]
     assert off.extra["faulty_from"] == {} and "faulty" not in off.extra
-    # nothing changes up to row r
-    for field_ in ("distance", "speed", "accel", "lo", "hi", "state", "used", "axle_distance"):
-        np.testing.assert_array_equal(
-            getattr(ref, field_)[..., : r + 1], getattr(off, field_)[..., : r + 1], field_
-        )
     # a0 from row r + 1 on: put back as rule 0b puts it back
-    after = slice(r + 1, n)
-    assert np.all(ref.state[0, after] == SLIP) and not ref.used[0, after].any()
-    assert not ref.candidate[0, after].any() and ref.left_out[0, after].all()
-    assert ref.used[1:, after].any(axis=0).all()  # the driven axles carry the train
-    assert ref.scales[0] == 1.0
-    np.testing.assert_allclose(
-        np.diff(ref.axle_distance[0, r:]), np.diff(ref.distance[r:]), rtol=0, atol=1e-9
-    )
-    c, ppr, *_ = log["axles"]["a0"]
-    counts = log["counts"]["a0"]
-    own = c / ppr * (counts - counts[0]).astype(np.float64)
-    np.testing.assert_allclose(ref.axle_distance_raw[0], own, rtol=0, atol=1e-9)
+    _put_back_from(ref, off, log, r, SLIP)
     # C_lo widened once by D(r) less the median (of two: the mean) of the others' counts
     # (none here: Step 2 had left a0 out nearly everywhere, so D is not above them)
     raw = ref.axle_distance_raw
@@ -1031,7 +1039,6 @@ def test_the_causal_filter_leaves_out_a_free_wheel_its_jitter_check_flags_readin
     ref = _causal_reference_of(log)
     off = _causal_reference_of(log, Params(streaming_faulty=False))
     old = _causal_reference_of(log, Params(streaming_under_read=False))
-    n = true.size
     [(axle, r, over_read)] = ref.extra["jitter_warnings"]
     assert (axle, r) == (0, 3200) and -0.11 < over_read < -0.09
     assert ref.extra["faulty_from"] == {0: r + 1} and ref.extra["faulty"] == [0]
@@ -1042,24 +1049,8 @@ def test_the_causal_filter_leaves_out_a_free_wheel_its_jitter_check_flags_readin
     fields = ("distance", "speed", "accel", "lo", "hi", "state", "used", "axle_distance")
     for field_ in fields:
         np.testing.assert_array_equal(getattr(old, field_), getattr(off, field_), field_)
-    # nothing changes up to row r
-    for field_ in fields:
-        np.testing.assert_array_equal(
-            getattr(ref, field_)[..., : r + 1], getattr(off, field_)[..., : r + 1], field_
-        )
     # a0 from row r + 1 on: put back sliding (it read less), unused, no candidate
-    after = slice(r + 1, n)
-    assert np.all(ref.state[0, after] == SLIDE) and not ref.used[0, after].any()
-    assert not ref.candidate[0, after].any() and ref.left_out[0, after].all()
-    assert ref.used[1:, after].any(axis=0).all()  # the driven axles carry the train
-    assert ref.scales[0] == 1.0
-    np.testing.assert_allclose(
-        np.diff(ref.axle_distance[0, r:]), np.diff(ref.distance[r:]), rtol=0, atol=1e-9
-    )
-    c, ppr, *_ = log["axles"]["a0"]
-    counts = log["counts"]["a0"]
-    own = c / ppr * (counts - counts[0]).astype(np.float64)
-    np.testing.assert_allclose(ref.axle_distance_raw[0], own, rtol=0, atol=1e-9)
+    _put_back_from(ref, off, log, r, SLIDE)
     # M: the median (of two: the mean) of the others' counts at row r; the fused distance
     # had drawn on a0 and lay below it, a0 far below both
     raw = ref.axle_distance_raw
@@ -1100,6 +1091,7 @@ def test_the_causal_filter_leaves_out_a_free_wheel_its_jitter_check_flags_readin
     # the distance: within 1 m of the truth, the truth inside the bounds from row r + 1 on
     error = ref.distance - true
     assert np.max(np.abs(error)) < 1.0, np.max(np.abs(error))
+    after = slice(r + 1, true.size)
     assert np.all(ref.lo[after] <= true[after]) and np.all(true[after] <= ref.hi[after])
     assert not np.all(true[: r + 1] <= ref.hi[: r + 1])  # (a0 had pulled D below before)
     assert abs(error[-1] - error[r]) < 0.01
