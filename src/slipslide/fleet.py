@@ -921,8 +921,10 @@ def _on_client(
     options: CompensateOptions,
     on_done: Callable[[dict[str, Any]], None],
     submitted: list[Any],
+    stopping: threading.Event,
 ) -> list[dict[str, Any]]:
-    """The jobs on a Dask client, ``submitted`` given their futures as they are made."""
+    """The jobs on a Dask client, ``submitted`` given their futures as they are made
+    (``stopping``: set by an interrupt, which cancels them)."""
     distributed = _distributed()
     # the biggest logs first: the last task to finish is a small one
     order = sorted(range(len(jobs)), key=lambda i: -jobs[i].size_bytes)
@@ -937,7 +939,7 @@ def _on_client(
     rows: list[dict[str, Any] | None] = [None] * len(jobs)
     for future in distributed.as_completed(futures):
         i = futures[future]
-        if future.cancelled():  # (an interrupt is stopping the batch: not a failed log)
+        if stopping.is_set() and future.cancelled():  # (not a failed log: the batch stops)
             continue
         try:
             row = future.result()
@@ -1054,7 +1056,10 @@ def batch(
             submitted: list[Any] = []
             pids = [] if scheduler is not None else list(client.run(os.getpid).values())
 
+            stopping = threading.Event()
+
             def interrupted() -> None:
+                stopping.set()
                 _stop_workers(client, submitted, pids)
                 remove_leftovers(jobs)
 
@@ -1062,7 +1067,7 @@ def batch(
             client.run(_warm_up)
             if on_start:
                 on_start(jobs, where)
-            rows = _on_client(client, jobs, options, done, submitted)
+            rows = _on_client(client, jobs, options, done, submitted, stopping)
     _remove_empty_folders(rows, jobs, out)
     paths = write_summary(rows, out)
     result = BatchResult(
