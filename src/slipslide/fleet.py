@@ -819,8 +819,9 @@ def remove_leftovers(jobs: Sequence[Job]) -> int:
 def _stop_workers(client: Any, futures: Sequence[Any], pids: Sequence[int]) -> None:
     """On an interrupt: a local cluster's worker processes (``pids``, with their nannies,
     this process's children) killed; on an existing cluster (no ``pids``) this batch's
-    tasks cancelled: those already running there finish, but their outputs' temporaries
-    are removed after this, so that only a finished output can appear."""
+    tasks cancelled: those already running there go on (Dask does not stop a running
+    task); what they were writing is removed after this, and one that had not begun
+    writing may still write its output, whole."""
     if pids:
         import psutil  # (a dependency of distributed)
 
