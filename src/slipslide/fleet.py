@@ -816,23 +816,26 @@ def remove_leftovers(jobs: Sequence[Job]) -> int:
     return removed
 
 
-def _stop_workers(client: Any, futures: Sequence[Any], pids: Sequence[int]) -> None:
-    """On an interrupt: a local cluster's worker processes (``pids``, with their nannies,
-    this process's children) killed; on an existing cluster (no ``pids``) this batch's
-    tasks cancelled: those already running there go on (Dask does not stop a running
-    task); what they were writing is removed after this, and one that had not begun
-    writing may still write its output, whole."""
-    if pids:
+def _stop_workers(client: Any, futures: Sequence[Any], cluster: Any | None) -> None:
+    """On an interrupt: a local ``cluster``'s worker processes killed, its nannies (in this
+    process) first told not to start new ones (a worker started as this process exits
+    finds its parent gone and prints a traceback); on an existing cluster (no ``cluster``)
+    this batch's tasks cancelled: those already running there go on (Dask does not stop
+    a running task); what they were writing is removed after this, and one that had not
+    begun writing may still write its output, whole."""
+    if cluster is not None:
         import psutil  # (a dependency of distributed)
 
+        nannies = list(cluster.workers.values())
+        for nanny in nannies:
+            with contextlib.suppress(Exception):
+                nanny.close_gracefully(reason="slipslide: interrupted")
         own = os.getpid()
-        for pid in pids:
-            with contextlib.suppress(psutil.Error):
-                worker = psutil.Process(pid)
-                nanny = worker.parent()
-                if nanny is not None and nanny.ppid() == own:
-                    nanny.kill()
-                worker.kill()
+        for nanny in nannies:
+            with contextlib.suppress(Exception):
+                worker = psutil.Process(nanny.pid)
+                if worker.ppid() == own:  # (only this process's own children)
+                    worker.kill()
         return
     cancel = threading.Thread(target=lambda: client.cancel(list(futures), force=True), daemon=True)
     cancel.start()
@@ -1027,6 +1030,7 @@ def batch(
         distributed = _distributed()
         out.mkdir(parents=True, exist_ok=True)
         with contextlib.ExitStack() as stack:
+            cluster: Any = None  # (a local one)
             if scheduler is not None:
                 try:
                     client = stack.enter_context(distributed.Client(scheduler, timeout=20))
@@ -1055,13 +1059,11 @@ def batch(
                 client = stack.enter_context(distributed.Client(cluster))
                 where = f"a local Dask cluster of {n} processes"
             submitted: list[Any] = []
-            pids = [] if scheduler is not None else list(client.run(os.getpid).values())
-
             stopping = threading.Event()
 
             def interrupted() -> None:
                 stopping.set()
-                _stop_workers(client, submitted, pids)
+                _stop_workers(client, submitted, cluster)
                 remove_leftovers(jobs)
 
             stack.enter_context(on_interrupt(interrupted))
