@@ -501,6 +501,7 @@ def test_a_refused_row_names_its_axle_and_row_and_is_not_counted() -> None:
         900: ([1, "7"], 0.0, r"^row 901, field 'b': counter value '7' is not a whole"),
         1100: ([1, 2], "x", r"^row 1101, field 'accel': needs a finite accelerometer value"),
         1300: ([1, 2], None, r"^row 1301, field 'accel': needs a finite"),
+        1500: ([1, 2**70], 0.0, r"^row 1501, field 'counts_row': .* at most 64 bits"),
     }
     for k in range(t.size):
         if k in bad:

@@ -891,6 +891,14 @@ def leave_out_axle(
     return kept
 
 
+def left_out_state(over: float) -> int:
+    """Streaming rule 0b: the state of an axle left out, judged ``over`` more than the
+    others (both paths): slip where it read more, slide where it read less."""
+    from slipslide.engine import fusion as eng
+
+    return eng.SLIP if over > 0 else eng.SLIDE
+
+
 def _causal_pieces(
     y: NDArray[np.float64], f: NDArray[np.float64], start: NDArray[np.float64],
     axl: list[Axle], rate: float, vehicle: Vehicle, settings: FusionSettings,
@@ -937,7 +945,7 @@ def _causal_pieces(
         ax = leave_out_axle(train, ax, keep, float(o[0, -1]), y[others, r])
         obs = obs[keep].copy()
         live = others
-        state[j, r + 1 :] = eng.SLIP if found[4] > 0 else eng.SLIDE
+        state[j, r + 1 :] = left_out_state(found[4])
         flags[j, r + 1 :] = 0
         scale[j, r + 1 :] = 1.0
         scales[j] = 1.0

@@ -78,6 +78,7 @@ from slipslide.fusion.estimator import (
     _result,
     axle_records,
     leave_out_axle,
+    left_out_state,
     observer_starts,
     parameters,
     streaming_reference_line,
@@ -101,6 +102,8 @@ class TrainEstimate:
 
 
 _INT64 = np.dtype(np.int64)
+#: What a counter value may be given as (bools are not counts)
+_NUMBER = (int, float, np.integer, np.floating)
 _CHUNK = 4096  # recorded rows an array (tests run more than this)
 _new = object.__new__
 _set = object.__setattr__
@@ -630,7 +633,7 @@ class TrainOdometer:
         the train's distance has over the others' median count, or under it; ``j`` is put
         back as rule 0b puts it back (state 1 where it read more, 2 where less, unused,
         scale 1, its compensated distance following the train's)."""
-        eng, w, N = self._eng, self._w, len(self.names)
+        w, N = self._w, len(self.names)
         pos = self._live.index(j)
         keep = [k for k in range(len(self._live)) if k != pos]
         others = [self._live[k] for k in keep]
@@ -650,7 +653,7 @@ class TrainOdometer:
         )
         self._dst = np.concatenate([np.arange(5)] + [5 + field * N + live for field in range(7)])
         w[self._dst] = wl[self._src]
-        w[5 + j] = eng.SLIP if over > 0 else eng.SLIDE
+        w[5 + j] = left_out_state(over)
         w[5 + N + j] = w[5 + 2 * N + j] = 0.0  # not used, not a candidate
         w[5 + 3 * N + j] = 1.0
         self._use_parameters(self._accel_on)
@@ -806,14 +809,24 @@ class TrainOdometer:
                 f"{raw.size} (shape {raw.shape})",
                 field="counts_row",
             )
-        if raw.dtype.kind not in "iu":  # name the first axle whose value is not whole
+        whole = raw.dtype.kind in "iu" or (
+            raw.dtype.kind == "f"
+            and bool(np.all(np.isfinite(raw)))
+            and bool(np.all(raw == np.round(raw)))
+        )
+        if not whole:  # name the first axle whose value is not a whole number
             given = raw.tolist() if isinstance(counts_row, np.ndarray) else list(counts_row)
             for name, value in zip(self.names, given, strict=True):
-                number = int | float | np.integer | np.floating
-                ok = isinstance(value, number) and not isinstance(value, bool | np.bool_)
+                ok = isinstance(value, _NUMBER) and not isinstance(value, bool | np.bool_)
                 if not (ok and math.isfinite(value) and value == round(value)):
                     raise InputError(f"counter value {value!r} is not a whole number", field=name)
-        return np.ascontiguousarray(raw.astype(np.int64))
+        try:  # (whole numbers of any kind, e.g. Python ints beyond 64 bits)
+            return np.ascontiguousarray(raw.astype(np.int64))
+        except (OverflowError, TypeError, ValueError):
+            raise InputError(
+                f"counter values must be whole numbers of at most 64 bits, got {raw.tolist()}",
+                field="counts_row",
+            ) from None
 
     @property
     def axle_distance_m(self) -> dict[str, float]:
