@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 from slipslide import Axle
 from slipslide.counter import unwrap_counts
 from slipslide.errors import InputError
-from slipslide.fusion import FusionSettings, TrainOdometer, Vehicle, fuse
+from slipslide.fusion import FusionResult, FusionSettings, TrainOdometer, Vehicle, fuse
 from synthetic import flicker, write_csv
 
 FREE = Axle(circumference_m=3.0188, powered=False)
@@ -1094,6 +1094,16 @@ def test_a_free_rolling_axle_that_counts_spurious_pulses_is_left_out_and_warned_
     assert not _said_both_ways(tmp_path, t, a, slipping, "pulse jitter")
 
 
+def _same_causal(batch: FusionResult, res: FusionResult) -> None:
+    """``fuse(smooth=False)``'s result and the streaming unit's recorded one, bit for bit:
+    the train's outputs, and per axle its state, use and compensated distance."""
+    for field in ("distance_m", "distance_lo_m", "distance_hi_m", "speed_mps", "accel_mps2"):
+        assert np.array_equal(getattr(batch, field), getattr(res, field)), field
+    for name in res.state:
+        for part in ("state", "used", "axle_distance_m"):
+            assert np.array_equal(getattr(batch, part)[name], getattr(res, part)[name]), part
+
+
 def test_the_streaming_unit_leaves_out_a_free_axle_that_counts_spurious_pulses() -> None:
     """The fifth generator's streamed logs followed their faulty sensors (log 02: 340 m).
     The streaming unit runs the batch's jitter check over the last 300 moving seconds,
@@ -1145,12 +1155,7 @@ def test_the_streaming_unit_leaves_out_a_free_axle_that_counts_spurious_pulses()
     )
     assert batch.faulty == ["a"]
     assert any("Left out from the next sample on" in w for w in batch.warnings)
-    for field in ("distance_m", "distance_lo_m", "distance_hi_m", "speed_mps", "accel_mps2"):
-        assert np.array_equal(getattr(batch, field), getattr(res, field)), field
-    for name in ("a", "b"):
-        assert np.array_equal(batch.state[name], res.state[name])
-        assert np.array_equal(batch.used[name], res.used[name])
-        assert np.array_equal(batch.axle_distance_m[name], res.axle_distance_m[name])
+    _same_causal(batch, res)
 
     kept = streamed(a, b + noise)  # a driven axle over-reads as a slip does: kept
     lines = [w for w in kept.warnings if "pulse jitter" in w]
@@ -1197,11 +1202,7 @@ def test_the_streaming_unit_leaves_out_a_free_axle_that_drops_pulses() -> None:
     assert inside[row:].all()
     batch = fuse({"a": kept - kept[0], "b": b - b[0]}, {"a": FREE, "b": DRIVEN}, rate, smooth=False)
     assert batch.faulty == ["a"]
-    for field in ("distance_m", "distance_lo_m", "distance_hi_m", "speed_mps", "accel_mps2"):
-        assert np.array_equal(getattr(batch, field), getattr(res, field)), field
-    for name in ("a", "b"):
-        assert np.array_equal(batch.state[name], res.state[name])
-        assert np.array_equal(batch.used[name], res.used[name])
+    _same_causal(batch, res)
 
 
 def _columns(d: np.ndarray, a: int, b: int) -> np.ndarray:
