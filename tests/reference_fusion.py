@@ -816,7 +816,8 @@ How this reference reads the places where docs/fusion.md leaves a choice
     run since the tolerance changed): where the tolerance changes, ``base`` changes by
     ``(tol_new - tol_old) D`` at once. In the causal filter (``fuse(smooth=False)``):
     over every axle of the file at ``k = 0`` (it has no rule 0, so a free-rolling axle that
-    never counts keeps ``circumference_tolerance`` there); after streaming rule 0b leaves
+    never counts keeps ``circumference_tolerance`` there until streaming rule 0 holds it
+    dead, reading 55); after streaming rule 0b leaves
     the last free-rolling axle out after row ``r``, ``has_free`` is false from row ``r + 1``
     on (reading 50's "before rule 1 of that row"), so row ``r + 1`` is the first row whose
     bounds take ``driven_circumference_tolerance`` and rows ``0 .. r`` keep theirs. In Step
@@ -859,6 +860,120 @@ How this reference reads the places where docs/fusion.md leaves a choice
     (``test_sensors_that_read_less_or_drive_are_not_faulty``). ``Params.streaming_under_read
     = False`` (not a setting of the spec) leaves out over-reading axles only, in state 1,
     and widens ``C_lo`` alone, the rule as the spec read from f9cd80e to 2a7242d.
+55. Streaming rule 0, dead sensors (docs/fusion.md 68e7eb2, amended f076da9 and 6bae57c;
+    :func:`streaming_dead`, ``causal_filter``'s ``dead_from``), in ``fuse(smooth=False)``
+    only, with at least two axles (all counters here); Step 3 keeps its rule 0 and rule
+    10's ``dead`` is unchanged. The judgements are made from the measured distances ``y_i
+    = q_i n_i`` (reading 14) alone, so before the filter runs, and applied from row ``r +
+    1``.
+    (a) Judgement rows: ``r = m, 2m, ..`` with ``r <= N - 1``, ``m = max(5, round(1 /
+    T))`` (Python's ``round``), moving second or not. "The fusion's axles" at row ``r``
+    are those rule 0b has not left out by then: an axle rule 0b judges at the same row
+    ``r`` (left out from ``r + 1``) is still one of them, since rule 0's judgement comes
+    first. ``c_j`` is updated at the judgement rows only and for the fusion's axles only,
+    "counted since" is ``y_j(r) != y_j(c_j)`` (exact; the floats ``q_j n_j``), and the
+    whole vector ``y_i(c_j)`` over every axle is kept with it. "More than half" is ``2 ran
+    > len(others)``, ``|y_i(r) - y_i(c_j)| > 10`` strict. "As they were before this row's
+    judgements" is read as before every change of the row, revivals too: an axle alive
+    again at ``r`` is not among the others not dead at ``r`` (nor judged there, its ``c_j =
+    r``); an axle already dead and not alive again is not judged (it stays dead). A
+    judgement at the last row is made (and may warn) but changes nothing.
+    *Out* (6bae57c; f076da9's per-row braking test, which put every dead axle back into
+    Step 2's parameters while the train braked, is gone). The braking test is made at
+    every judgement row ``r >= 4m`` (none before: the train does not brake there) and kept
+    per row: over the fusion's axles at ``r`` not dead before this row's judgements (read
+    as (a)'s "before": before every change of the row, so an axle alive again at ``r`` is
+    not among them though it counted there; the other reading takes it in) that counted
+    at ``r`` (``c_i = r``, after this row's updates of ``c``; none: it does not brake),
+    the train brakes where :func:`median` (of an even count the mean of the middle two) of
+    ``(y_i(r) - y_i(r - m)) - (y_i(r - 3m) - y_i(r - 4m))`` (evaluated as written; ``y_i(0)
+    = 0``) is below ``-3 braking_accel (m T)^2`` (strict; ``Params.braking_accel``, the
+    setting ``braking_accel_mps2``). "The train braked at ``c_j``" is that row's test
+    (``c_j = 0`` or ``c_j < 4m``: it did not). An axle newly judged dead at ``r`` is out
+    from row ``r + 1`` where ``c_j = 0`` or the train did not brake at ``c_j``; else it is
+    *held* (dead, taken as standing, but in the parameters). "Stayed dead through a
+    judgement row at which the train stood": a judgement row ``r'`` later than the one it
+    was judged at (dead before and after ``r'``'s judgements; its own judgement row does
+    not count even where the train stands there, the one new choice here: "stayed dead
+    through" asks it to be dead before the row), at which no fusion axle not dead after
+    ``r'``'s judgements has ``c_i = r'`` (vacuously so, should none be left). It is then
+    out from the row after the first later judgement row ``r''`` at which the train moves
+    (some such axle has ``c_i = r''``; one alive again at ``r''`` is such an axle) where it
+    is still dead after ``r''``'s judgements (it counting again at ``r''`` makes it alive,
+    never out). Out stays while dead; an axle alive again is no longer out, its standing
+    forgotten, and if it dies again it is judged afresh from its new ``c_j``. Only dead
+    axles are out; rule 0b's leave-out takes an axle out of the fusion (so of the
+    parameters) whatever rule 0 says.
+    (b) Which rules read a dead axle: literally only those the rule names. ``standing_i``
+    is true (so ``anomalous_i``, ``state_i = 2`` by ``w = -1``, ``agree_i = 0``, never a
+    candidate; ``why`` the first reason that holds, ``WHY_STANDING`` unless a gate or
+    limit fires first), it is not in rule 2b's ``R`` nor its ``G`` nor rule 6's on-line
+    test, and "Step 2 takes it as standing" is read in the free-rolling common mode's "no
+    unpowered axle stands" as well (the one other place Step 2 asks whether an axle
+    stands). f076da9 settled ``G``: at 68e7eb2 it read "every axle (of all)", and this
+    reference took a dead axle into it as written (a relock with ``V_r`` within a gate of
+    a dead axle's ``u_i``, the train standing, made it adhered and a candidate at that
+    row); the amendment names ``G`` beside ``R`` ("a relock does not take it back"), so a
+    dead axle is in neither (``test_a_relock_does_not_take_a_dead_axle_back``: both
+    locked free-rolling wheels dead at the stop's relock). Step 2's parameters
+    ``has_free``, ``q_max`` and rule 7's ``tol`` (reading 53) are over the fusion's axles
+    not out (6bae57c; all of the fusion's, should every one be out: the majority never
+    makes that, rule 0b could), held dead axles included; recomputed at each row where
+    the out set changes and at each rule 0b leave-out. ``has_free`` is the one
+    every rule of Step 2 reads (the stand-ins' gain, the common mode, the witness, rule
+    1's reference in ``U``), as before. Everything else reads the fusion's axles, dead
+    ones included, out or held, as written: the majorities' ``n`` and ``u_i`` (the dead axle's
+    observer speed as it is), the common mode's every-axle tests, means and spread,
+    ``n_axles >= 2``, the powered and unpowered lists of the braking witness and the
+    free-rolling common mode, rule 4's leak (a dead axle in ``U(k-1)`` leaks once), rule
+    6's ``min/max`` of ``e_i`` and ``u_i``, rule 8. An axle alive again is tested as any
+    other (``agree_i`` from 0, its scale as it was: a non-candidate learns none), taken
+    back after ``readmit_n``.
+    (c) The restart ("some axle judged dead at row ``r`` has ``c_j = 0``": newly judged at
+    ``r``): row ``r``'s output stays as it was; before row ``r + 1`` every ``s_i = 1`` and
+    ``Asum_i = Bsum_i = 0``, then over the fusion's axles ``candidate_i`` = not dead,
+    ``agree_i = readmit_n`` (dead: 0), ``m_i = 0``; ``U`` by rule 3, ``V`` the mean of
+    ``v_i(r)`` over ``U`` (no ``max(0, .)``, as at ``k = 0``), ``P = V``, ``A = Ap = 0``,
+    ``b = f(r)`` (0 without an accelerometer), ``nb = 1``, ``coast = 0``, ``h = h_c = 0``,
+    ``on_line`` false; ``D = M`` by :func:`median` over the fusion's axles not dead (held
+    ones left out too, as written); ``lo(r)``, ``hi(r)`` are the causal filter's own rows
+    (before streaming rule 7's ``w |D|``), ``lo_0, hi_0 = M -/+ (bound_pulses q_max + tol
+    M)`` with "the new parameters" those in force from row ``r + 1``, after row ``r``'s
+    out set (settled in 6bae57c's words as this reference read f076da9's; the axle that
+    restarts never counted, so it is out, while another dead axle may be held) (no open
+    width: ``coast = 0``), ``C_lo = max(0, lo_0 - lo(r))``,
+    ``C_hi = max(0, hi(r) - hi_0)``. Row ``r + 1`` then reads ``V(k-1)``, ``A(k-1) = 0``,
+    ``P(k-1)`` and ``D(k-1) = M`` of the restart. Rule 8 is not Step 2's record: ``z_i``
+    carries on, its ``dD(k) = D(k) - D(k-1)`` of the output rows, so a non-candidate's
+    ``z_i`` takes the restart's jump ``M - D(r)`` at ``r + 1``. The run's counters
+    (``extra["witnesses"]`` etc.) carry on. A later restart (another axle that never
+    counted, judged later) is made the same way.
+    (d) The warning: the first judgement of each axle dead, ``extra["dead_warnings"]`` as
+    ``(axle, r, ran, others)`` (how many of the others ran 10 m, of how many); also
+    ``extra["dead_judgements"]`` (every judgement that changed the dead set or restarted,
+    ``(r, dead after it, restart)``), ``extra["dead_rows"]`` (per axle and row),
+    ``extra["dead_out"]`` (per axle and row: out of Step 2's parameters) and
+    ``extra["dead_restarts"]`` (the rows ``r``); :func:`streaming_dead`'s changes are
+    ``r + 1 -> (dead, restart, out)``. The reference has no accelerometer sign check,
+    so "with or without the accelerometer as then in force" keeps it.
+    ``Params.streaming_dead = False`` (not a setting of the spec) leaves the rule out of
+    Step 2 (the judgements still recorded), the causal filter as the spec read before
+    68e7eb2; ``Params.streaming_dead_held = False`` makes every dead axle out from the
+    row after its judgement (the parameters those of the axles not dead, as at 68e7eb2),
+    and ``Params.streaming_dead_in_relock = True`` takes a dead axle into ``G``: both
+    together the rule as this reference read it at 68e7eb2. Seen while writing this (not
+    a reading): the engine (``fuse(smooth=False)``, main at 6bae57c) agrees with this
+    reference exactly (states, used, distance, speed, bounds) on the tests' logs (a)-(c)
+    and a new (e) (a free-rolling sensor that stops as the train brakes, held, then out
+    from the row after the judgement at which the train moves again after the stop), the
+    quick hypothesis sweep, the locking free-rolling wheels of the relock test (held to
+    the log's end at the stop) and railsim ``freight-brake-lock`` seed 11 without its
+    accelerometer (slow). On (a)-(c) every dead axle is out at once (never counted, or
+    died at cruise): bit for bit as at 68e7eb2, 0.03, 1.9 and 0.02 m at the end again
+    (f076da9: 8.2, 6.8, 8.1 m over); on (e) 1.25 m short against 0.60 m with every dead
+    axle out; on ``freight-brake-lock`` 11 the locked ax3, dead at row 17700, is held to
+    the end (the witness fires once): 2.89 m over, against 17.17 m short with every dead
+    axle out and 14.30 m short under f076da9.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -894,6 +1009,9 @@ REFERENCE_SPLIT = 0.01
 SPAN_M = 50.0
 SPAN_MIN_M = 25.0
 SPAN_COUNT = 20
+#: streaming rule 0: an axle that gave no pulse while more than half of the others ran
+#: more than this (m) is dead (``DEAD_MOVE_M`` of docs/fusion.md)
+DEAD_MOVE_M = 10.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -1041,6 +1159,19 @@ class Params:
     #: ``C_lo`` alone there (as the spec read before 2a7242d), to show what reading 54
     #: mends
     streaming_under_read: bool = True
+    #: not a setting of the spec: False leaves streaming rule 0 out of the causal filter
+    #: (``fuse(smooth=False)``: an axle that gives no pulse while most of the others run
+    #: 10 m stays in Step 2 as any axle, the judgements and warnings still recorded, as the
+    #: spec read before 68e7eb2), to show what reading 55 mends
+    streaming_dead: bool = True
+    #: not a setting of the spec: False makes every dead axle *out* of Step 2's parameters
+    #: from the row after its judgement (the parameters those of the axles not dead, as
+    #: at 68e7eb2), to show what 6bae57c amended (a dead axle that stopped while the
+    #: train braked held in them until the train has stood and moves again)
+    streaming_dead_held: bool = True
+    #: not a setting of the spec: True takes a dead axle into rule 2b's ``G`` (a relock
+    #: takes it back at that row) as reading 55 read 68e7eb2; f076da9 leaves it out
+    streaming_dead_in_relock: bool = False
 
 
 @dataclass
@@ -1231,6 +1362,7 @@ def causal_filter(
     alone: bool = False,
     leave_out: dict[int, int] | None = None,
     leave_out_state: dict[int, int] | None = None,
+    dead_from: dict[int, tuple[frozenset[int], bool, bool]] | None = None,
 ) -> Output:
     """Step 2 over observer outputs d, v, a (n_axles, N); y (n_axles, N) for rule 8 and
     streaming rule 0b's ``C_lo`` only.
@@ -1247,10 +1379,19 @@ def causal_filter(
     the row ``r + 1`` from which it is left out of the fusion, for good;
     ``leave_out_state`` (reading 54): axle -> its state from that row on, ``SLIP`` (the
     default) where its over-read was positive, ``SLIDE`` where negative.
+    ``dead_from`` (streaming rule 0, reading 55; ``fuse(smooth=False)`` only, from
+    :func:`streaming_dead`): row ``r + 1`` -> (the axles dead from that row on, whether
+    Step 2 starts again after row ``r``, the dead axles *out* from that row on: Step 2's
+    parameters those of the fusion's axles not out, docs/fusion.md 6bae57c), at the rows
+    where that changes (a pair without the third: every dead axle out).
     """
     n_axles, n = np.shape(d)
     leave_out = {} if leave_out is None else dict(leave_out)
     leave_out_state = {} if leave_out_state is None else dict(leave_out_state)
+    dead_from = {} if dead_from is None else dict(dead_from)
+    dead: set[int] = set()  # the axles streaming rule 0 holds dead at this row
+    dead_out: set[int] = set()  # the dead axles Step 2's parameters leave out (6bae57c)
+    restarts: list[int] = []  # the rows r after which Step 2 started again (reading 55)
     braked = [True] * n_axles if braked is None else [bool(x) for x in braked]
     has_accel = f is not None
     # plain Python floats from here on: slow on purpose, but not needlessly slow
@@ -1281,6 +1422,19 @@ def causal_filter(
     rows_D, rows_V, rows_A, rows_lo, rows_hi, rows_b = [], [], [], [], [], []
     rows_state, rows_anom, rows_cand, rows_used, rows_z = [], [], [], [], []
     rows_why = []  # why an axle is anomalous (WHY_*), for reading a disagreement
+    rows_dead = []  # streaming rule 0's dead axles per row (reading 55)
+    rows_dead_out = []  # streaming rule 0's out axles per row (6bae57c)
+
+    def not_dead() -> list[int]:
+        """The fusion's axles not dead (reading 55): Step 2's parameters are theirs (all
+        of the fusion's, should every one be dead, which the rule's majority never makes)."""
+        return [i for i in axles if i not in dead] or list(axles)
+
+    def parameter_axles() -> list[int]:
+        """The axles Step 2's parameters (``has_free``, ``q_max``, rule 7's ``tol``) are
+        over (streaming rule 0, reading 55): the fusion's axles not out (6bae57c; all of
+        the fusion's, should every one be out)."""
+        return [i for i in axles if i not in dead_out] or list(axles)
 
     # State at k = 0
     cand = [True] * n_axles
@@ -1330,14 +1484,56 @@ def causal_filter(
     rows_used.append([i in U for i in every])
     rows_z.append(list(z))
     rows_why.append([0] * n_axles)
+    rows_dead.append([False] * n_axles)
+    rows_dead_out.append([False] * n_axles)
     rows_e, rows_gate = [[0.0] * n_axles], [[0.0] * n_axles]  # rule 2's e_i and gate_i
     rows_on_line = [False]  # rule 6's on_line after the sample (false off a coast)
 
     for k in range(1, n):
+        # Streaming rule 0 (reading 55): the judgement after row k - 1 holds these axles
+        # dead from row k on (taken as standing: never a candidate, f076da9: not even by
+        # a relock), Step 2's parameters those of the fusion's axles not out (6bae57c);
+        # where an axle that never counted was judged dead, Step 2 starts again after
+        # row k - 1 as at k = 0 over the others, with the parameters in force from row k
+        # on (after row k - 1's out set)
+        if k in dead_from:
+            dead, restart = set(dead_from[k][0]), dead_from[k][1]
+            dead_out = set(dead_from[k][2]) if len(dead_from[k]) > 2 else set(dead)
+            live = not_dead()
+            params = parameter_axles()
+            has_free = any(not powered[i] for i in params)
+            q_max = max(q[i] for i in params)
+            if restart:
+                r = k - 1
+                restarts.append(r)
+                lo_r, hi_r = rows_lo[-1], rows_hi[-1]  # Step 2's, before streaming rule 7
+                s = [1.0] * n_axles  # every scale 1 first: u_i = v_i(r)
+                Asum = [0.0] * n_axles
+                Bsum = [0.0] * n_axles
+                for i in axles:
+                    cand[i] = i not in dead
+                    agree[i] = 0 if i in dead else readmit_n
+                    m[i] = 0.0
+                U = used_set(cand, powered)  # from the others
+                D = median([y[i][r] for i in live])  # D = M
+                A = 0.0
+                V = mean(v[i][r] / s[i] for i in U)
+                P = V
+                Ap = 0.0
+                b = f[r] if has_accel else 0.0
+                nb = 1
+                coast = 0.0
+                h = 0
+                h_c = 0
+                on_line = False
+                # the bounds keep what they allowed: lo_0, hi_0 rule 7's around D = M
+                # with C_lo = C_hi = 0 and the new parameters
+                base_0 = p.bound_pulses * q_max + tolerance(p, has_free) * D
+                C_lo = max(0.0, (D - base_0) - lo_r)
+                C_hi = max(0.0, hi_r - (D + base_0))
         V_prev = V
         A_prev = A  # rule 6's A(k-1)
         P_prev = P  # the tracker after sample k-1 (rule 6's P(k-1))
-        D_prev = D
         U_prev = U
 
         # Streaming rule 0b (reading 50): an axle the jitter check flagged at row k - 1 is
@@ -1353,10 +1549,11 @@ def causal_filter(
             # distance (reading 54: j may have under-read as well as over-read)
             if p.streaming_under_read:
                 C_hi = C_hi + max(0.0, others - D)
-            has_free = any(not powered[i] for i in axles)
+            # over the fusion's axles not out (streaming rule 0, reading 55)
+            has_free = any(not powered[i] for i in parameter_axles())
             driven = [i for i in axles if powered[i]]
             free = [i for i in axles if not powered[i]]
-            q_max = max(q[i] for i in axles)
+            q_max = max(q[i] for i in parameter_axles())
             for i in axles:
                 s[i] = 1.0
                 Asum[i] = Bsum[i] = 0.0
@@ -1383,6 +1580,10 @@ def causal_filter(
         # some axle rolls with rule 1's prediction (reading 44): wheels that lock under
         # braking while the train runs on are not a standing train
         rolls, stands_still = majorities([u[i] for i in axles], P_pred, p)
+        # a wheel that stands while the train rolls is locked or its sensor dead (the
+        # majority of this sample, reading 43); a dead axle (streaming rule 0, reading 55)
+        # stands whatever the train does
+        standing = [(u[i] < p.standing_speed and rolls) or i in dead for i in every]
         # at rest: the train stands
         if P_pred < p.low_speed and stands_still:
             P_pred = 0.0
@@ -1452,8 +1653,9 @@ def causal_filter(
             and all(tau * g[i] <= tau * A_pred for i in free)
             and max(u[i] for i in free) - min(u[i] for i in free) <= min(gate[i] for i in free)
             and all(-d_max <= g[i] <= a_max for i in free)
-            # no unpowered axle stands while the train rolls (the majority, reading 43)
-            and not any(u[i] < p.standing_speed and rolls for i in free)
+            # no unpowered axle stands while the train rolls (the majority, reading 43),
+            # nor is dead (streaming rule 0 takes it as standing, reading 55)
+            and not any(standing[i] for i in free)
         ):
             P_pred = mean(u[i] for i in free)
             Ap = mean(g[i] for i in free)
@@ -1492,9 +1694,6 @@ def causal_filter(
                 held += 1  # waited long enough, a firing condition failed: h is kept
         anom = [False] * n_axles
         state = [ADHERED] * n_axles
-        # a wheel that stands while the train rolls is locked or its sensor dead (the
-        # majority of this sample, reading 43)
-        standing = [u[i] < p.standing_speed and rolls for i in every]
         why = [0] * n_axles
         for i in axles:
             fast[i] = abs(e[i]) > gate[i]
@@ -1538,7 +1737,8 @@ def causal_filter(
 
         # 2b. Relock: after a long coast, take back the axles that agree with each other
         if not U_prev and coast >= p.relock_s:
-            # not standing: u_i >= standing_speed or the train does not roll (reading 43)
+            # not standing: u_i >= standing_speed or the train does not roll (reading 43),
+            # nor dead (reading 55)
             R = [i for i in axles if not standing[i]]
             V_r = None
             by_line = False  # the waiver let V_r through (reading 45)
@@ -1572,7 +1772,14 @@ def causal_filter(
                         else:
                             V_r = None
             if V_r is not None:
-                G = [i for i in axles if abs(u[i] - V_r) <= gate[i]]
+                # every axle (of all) but a dead one: a relock does not take it back
+                # (streaming rule 0, f076da9; at 68e7eb2 a dead one too, reading 55)
+                G = [
+                    i
+                    for i in axles
+                    if abs(u[i] - V_r) <= gate[i]
+                    and not (i in dead and not p.streaming_dead_in_relock)
+                ]
                 # in the grade bound's band a relock needs half of R in G (reading 39):
                 # wheels a grade leaves right agree with each other, sliding ones scatter
                 in_band = has_accel and p.max_coast_s <= coast < max(
@@ -1690,6 +1897,7 @@ def causal_filter(
             P = V  # Ap unchanged
 
         # 7. Distance and bounds
+        D_prev = rows_D[-1]  # rule 8's D(k-1): the row's output (a restart moves D)
         D = D + dD
         # has_free over the axles in the fusion: false from the row after streaming rule
         # 0b left the last free-rolling one out (reading 53)
@@ -1722,6 +1930,8 @@ def causal_filter(
         rows_used.append([i in U for i in every])
         rows_z.append(list(z))
         rows_why.append(list(why))
+        rows_dead.append([i in dead for i in every])
+        rows_dead_out.append([i in dead_out for i in every])
         rows_e.append(list(e))
         rows_gate.append(list(gate))
         rows_on_line.append(on_line if W == 0 else False)
@@ -1754,6 +1964,9 @@ def causal_filter(
             "gate": np.array(rows_gate).T,
             "on_line": np.array(rows_on_line, dtype=bool),
             "line_waived": line_waived,
+            "dead_rows": np.array(rows_dead, dtype=bool).T,
+            "dead_out": np.array(rows_dead_out, dtype=bool).T,
+            "dead_restarts": restarts,
         },
     )
 
@@ -2692,6 +2905,11 @@ def fuse_reference(
         for axle, _, over_read in warnings
         if axle in leave_out
     }
+    # streaming rule 0 (reading 55): the dead axles' judgements from the counts alone,
+    # over the axles rule 0b has not left out
+    dead_from, dead_warnings, dead_judgements = streaming_dead(
+        y, T, leave_out, p.braking_accel, p.streaming_dead_held
+    )
     # the causal filter alone (reading 28), not one of Step 3's passes
     out = causal_filter(
         d,
@@ -2709,7 +2927,10 @@ def fuse_reference(
         alone=True,
         leave_out=leave_out,
         leave_out_state=leave_out_state,
+        dead_from=dead_from if p.streaming_dead else None,
     )
+    out.extra["dead_warnings"] = dead_warnings
+    out.extra["dead_judgements"] = dead_judgements
     out.extra["jitter_warnings"] = warnings
     out.extra["faulty_from"] = dict(sorted(leave_out.items()))
     if leave_out:
@@ -3033,6 +3254,133 @@ def streaming_share(
         if w > 0 and warned is None:
             warned = k
     return shares, judgements, changes, warned
+
+
+def streaming_dead(
+    y: np.ndarray | list[list[float]],
+    T: float,
+    leave_out: dict[int, int] | None = None,
+    braking_accel: float = 0.1,
+    held: bool = True,
+) -> tuple[
+    dict[int, tuple[frozenset[int], bool, frozenset[int]]],
+    list[tuple[int, int, int, int]],
+    list[tuple[int, frozenset[int], bool]],
+]:
+    """Streaming rule 0 (docs/fusion.md, Streaming; reading 55): the dead axles'
+    judgements from the measured distances ``y`` (n_axles, N; counted from the first row,
+    count times ``q_i``) alone, row by row as a streaming unit sees them.
+
+    After each row ``r`` that is a multiple of ``m = max(5, round(1 / T))``, ``r >= m``,
+    over the fusion's axles (those streaming rule 0b, ``leave_out``: axle -> first row
+    left out, has not left out by row ``r``): each axle ``j`` keeps a row ``c_j`` (0 at
+    first) and every axle's ``y_i(c_j)``; where ``y_j(r) != y_j(c_j)``, ``c_j = r`` and the
+    ``y_i(r)`` are kept, and a dead ``j`` is alive again; then each axle ``j`` not dead
+    (before this row's judgements) with ``c_j < r`` is dead if more than half of the
+    fusion's other axles not dead before this row's judgements have ``|y_i(r) - y_i(c_j)|
+    > DEAD_MOVE_M`` (none: not dead); all judged together.
+
+    The *out* axles (docs/fusion.md 6bae57c; Step 2's parameters are those of the fusion's
+    axles not out): the train brakes at a judgement row ``r >= 4m`` where the
+    :func:`median`, over the fusion's axles not dead before this row's judgements that
+    counted at ``r`` (``c_i = r``; none: it does not brake), of ``(y_i(r) - y_i(r - m)) -
+    (y_i(r - 3m) - y_i(r - 4m))`` is below ``-3 braking_accel (m T)^2`` (strict; before
+    ``4m`` it does not). An axle judged dead at ``r`` is out from row ``r + 1`` where
+    ``c_j = 0`` or the train did not brake at row ``c_j``; else it is held (dead, not out)
+    and becomes out from the row after the first judgement row at which the train moves
+    (some of the fusion's axles not dead after that row's judgements have ``c_i`` that
+    row) that comes after a judgement row, later than its own, at which it stood (none
+    did), it dead throughout. An axle alive again is no longer out. ``held`` False (not a
+    setting of the spec): every dead axle out at once, as 68e7eb2 read.
+
+    The changes hold from row ``r + 1`` on; where an axle judged dead at ``r`` has ``c_j =
+    0``, Step 2 starts again after row ``r``. Nothing with fewer than two axles.
+
+    Returns the changes as row ``r + 1`` -> (the dead axles from that row on, whether Step
+    2 starts again, the out axles from that row on) at each row where the dead or the out
+    set changes or Step 2 starts again (none for a judgement at the last row), the
+    warnings ``(axle, r, ran, others)`` (the first time each axle is judged dead: its row,
+    how many of the others ran 10 m, of how many), and every judgement that changed the
+    dead set or restarted as ``(r, dead after it, restart)`` (the out set is in the
+    changes alone).
+    """
+    y = [[float(x) for x in row] for row in np.asarray(y, dtype=np.float64)]
+    n_axles = len(y)
+    if n_axles < 2:
+        return {}, [], []
+    N = len(y[0])
+    leave_out = {} if leave_out is None else dict(leave_out)
+    m = max(5, round(1 / T))
+    c = [0] * n_axles  # the row each axle last counted at, of the judgement rows
+    kept = [[y[i][0] for i in range(n_axles)] for _ in range(n_axles)]  # y_i(c_j) per j
+    dead: set[int] = set()
+    out: set[int] = set()  # the dead axles Step 2's parameters leave out (6bae57c)
+    stood: set[int] = set()  # held dead axles that have stayed dead through a standing row
+    brakes_at: dict[int, bool] = {}  # the braking test at each judgement row
+    warned: set[int] = set()
+    changes: dict[int, tuple[frozenset[int], bool, frozenset[int]]] = {}
+    warnings: list[tuple[int, int, int, int]] = []
+    judgements: list[tuple[int, frozenset[int], bool]] = []
+    for r in range(m, N, m):
+        # the fusion's axles at this row: rule 0b's judgement at r comes after this one
+        fusion = [i for i in range(n_axles) if leave_out.get(i, N + 1) > r]
+        before = set(dead)
+        out_before = set(out)
+        revived = set()
+        for j in fusion:
+            if y[j][r] != y[j][c[j]]:  # it counted since c_j
+                c[j] = r
+                kept[j] = [y[i][r] for i in range(n_axles)]
+                if j in before:
+                    revived.add(j)
+        # the braking test at r (6bae57c): over the axles not dead before this row's
+        # judgements that counted at r, their last second against the one 3 s before it
+        counted = [i for i in fusion if i not in before and c[i] == r]
+        brakes_at[r] = bool(
+            r >= 4 * m
+            and counted
+            and median(
+                [(y[i][r] - y[i][r - m]) - (y[i][r - 3 * m] - y[i][r - 4 * m]) for i in counted]
+            )
+            < -3 * braking_accel * (m * T) ** 2
+        )
+        newly: list[tuple[int, int, int]] = []
+        for j in fusion:
+            if j in before or c[j] >= r:
+                continue
+            others = [i for i in fusion if i != j and i not in before]
+            ran = sum(1 for i in others if abs(y[i][r] - kept[j][i]) > DEAD_MOVE_M)
+            if others and 2 * ran > len(others):
+                newly.append((j, ran, len(others)))
+        dead = (before - revived) | {j for j, _, _ in newly}
+        restart = any(c[j] == 0 for j, _, _ in newly)
+        for j, ran, others in newly:
+            if j not in warned:
+                warned.add(j)
+                warnings.append((j, r, ran, others))
+        # out (6bae57c): an axle alive again is no longer out; one judged dead here is out
+        # where it never counted or the train did not brake at its row c_j
+        out -= revived
+        stood -= revived
+        for j, _, _ in newly:
+            if not held or c[j] == 0 or not brakes_at[c[j]]:
+                out.add(j)
+        # a held axle (dead through this row, not out) whose train stood at an earlier
+        # judgement row while it was dead is out where the train moves at this one
+        # (some of the fusion's axles not dead after this row's judgements counted here)
+        moves = any(c[i] == r for i in fusion if i not in dead)
+        for j in sorted((before & dead) - out):
+            if j in stood and moves:
+                out.add(j)
+                stood.discard(j)
+            elif not moves:
+                stood.add(j)
+        if dead != before or restart:
+            judgements.append((r, frozenset(dead), restart))
+        changed = dead != before or restart or out != out_before
+        if changed and r + 1 <= N - 1:
+            changes[r + 1] = (frozenset(dead), restart, frozenset(out))
+    return changes, warnings, judgements
 
 
 def dead_axles(counts: list[np.ndarray], D: np.ndarray) -> list[int]:

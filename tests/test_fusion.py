@@ -154,7 +154,8 @@ def test_a_dead_axle_is_reported_and_left_out() -> None:
     """Docs/fusion.md Step 3 rule 0: the batch fuses as if the dead axle were not in the
     file (it was the free-rolling reference while the train started, and pulled the
     estimate to its standstill: 19 m off on the demo run); the causal filter cannot know
-    and leaves it out once another axle rolls, warning from TrainOdometer."""
+    and takes it as standing once the others have run 10 m (streaming rule 0), warning
+    from TrainOdometer."""
     rate = 50.0
     v, x = motion(rate)
     t = np.arange(v.size) / rate
@@ -178,12 +179,13 @@ def test_a_dead_axle_is_reported_and_left_out() -> None:
     whole = [iv for iv in res.intervals if iv.axle == "dead"]
     assert [(iv.start, iv.end, iv.kind) for iv in whole] == [(0, v.size - 1, "slide")]
     assert np.max(np.abs(res.distance_m - x)) < 0.5
-    # streaming: a warning once the train has run 10 m, and only of the dead axle
+    # streaming: a warning once the others have run 10 m, and only of the dead axle
     odo = TrainOdometer(axles, rate, accel=True)
     for k in range(v.size):
         odo.update([int(c["dead"][k]), int(c["good"][k]), int(c["also"][k])], float(accel[k]))
-    dead = [w for w in odo.warnings if "counted no pulse" in w]
-    assert len(dead) == 1 and dead[0].startswith("axle 'dead' has counted no pulse"), odo.warnings
+    dead = [w for w in odo.warnings if "given no pulse" in w]
+    assert len(dead) == 1 and dead[0].startswith("axle 'dead' has given no pulse"), odo.warnings
+    assert "starts again from the others" in dead[0]
     # a train that runs less than 10 m: nobody is dead
     short = np.flatnonzero(x < 9.0)
     few = {n: c[n][short] for n in c}
@@ -1102,6 +1104,98 @@ def _same_causal(batch: FusionResult, res: FusionResult) -> None:
     for name in res.state:
         for part in ("state", "used", "axle_distance_m"):
             assert np.array_equal(getattr(batch, part)[name], getattr(res, part)[name]), part
+
+
+def _stops(rate: float) -> np.ndarray:
+    """Three runs between stops: 0.5 m/s^2 for 30 s, 60 s at 15 m/s, 0.8 m/s^2 of braking
+    to the stop, 30 s standing; the distance (m) at ``rate``."""
+    phases = [(0.5, 30.0), (0.0, 60.0), (-0.8, 18.75), (0.0, 30.0)]
+    acc = np.concatenate([np.full(int(s * rate), a) for a, s in phases * 3])
+    v = np.clip(np.cumsum(acc) / rate, 0.0, 15.0)
+    return np.concatenate([[0.0], np.cumsum((v[1:] + v[:-1]) / 2) / rate])
+
+
+def _streamed(c: dict[str, np.ndarray], axles: dict[str, Axle], rate: float) -> TrainOdometer:
+    """The counts ``c`` streamed row by row (``record=True``); each row's estimate's
+    axle states and use checked against the recorded result."""
+    from slipslide.observer.start import start_samples
+
+    odo = TrainOdometer(axles, rate, record=True)
+    rows = np.stack([c[n] for n in axles], axis=1) % 65536
+    estimates = [odo.update(row) for row in rows]
+    res = odo.finish()
+    for k in range(start_samples(rate) - 1, rows.shape[0]):
+        assert estimates[k].state == {n: int(res.state[n][k]) for n in axles}, k
+        assert estimates[k].used == {n: bool(res.used[n][k]) for n in axles}, k
+    return odo
+
+
+@pytest.mark.parametrize("dies_s", [0.0, 200.0])
+def test_streaming_takes_a_dead_free_axle_as_standing_through_the_stops(dies_s: float) -> None:
+    """Docs/fusion.md, Streaming rule 0: a free-rolling sensor that gives no pulse while
+    the driven axle runs 10 m is dead. Before, the causal filter took it back at each stop
+    (it agrees with a standing train) and, preferring it, held the train standing as it
+    started again: 38.5 m off over three starts with the sensor dead from the first row,
+    22.1 m with it dying at 200 s; now 7.2 m (the first start, before the judgement) and
+    0.04 m. It stays out until it counts again; dead from the first row, Step 2 starts
+    again from the driven axle once it is judged dead. The recorded streamed result
+    equals ``fuse(smooth=False)`` bit for bit."""
+    rate = 20.0
+    x = _stops(rate)
+    t = np.arange(x.size) / rate
+    a, b = counts(x, FREE), counts(x, DRIVEN)
+    k = int(dies_s * rate)
+    c = {"a": np.where(t < dies_s, a, a[k]), "b": b}
+    axles = {"a": FREE, "b": DRIVEN}
+    odo = _streamed(c, axles, rate)
+    res = odo.finish()
+    _same_causal(fuse(c, axles, rate, smooth=False), res)
+    err = res.distance_m - x
+    said = [w for w in odo.warnings if "given no pulse" in w]
+    assert len(said) == 1 and said[0].startswith("axle 'a' has given no pulse"), odo.warnings
+    judged = int(said[0].split("by row ")[1].split(")")[0]) - 1  # (rows count from 1)
+    assert not res.used["a"][judged + 1 :].any()  # never back: it never counts again
+    assert np.abs(err[judged + 1 :]).max() < 0.1
+    assert np.abs(err).max() < (0.1 if dies_s else 7.5)  # (before the judgement: held)
+    inside = (res.distance_lo_m <= x) & (x <= res.distance_hi_m)
+    assert inside[judged + 1 :].all()
+    # a sound sensor: no judgement, the result as before
+    sound = _streamed({"a": a, "b": b}, axles, rate)
+    assert not [w for w in sound.warnings if "given no pulse" in w]
+    assert np.abs(sound.finish().distance_m - x).max() < 0.1
+
+
+def test_streaming_takes_a_free_bogie_back_when_it_counts_again() -> None:
+    """Streaming rule 0: a free-rolling bogie's two sensors that give nothing for the
+    first 30 s are dead from the row the driven ones have run 10 m, the driven axles the
+    reference (Step 2's parameters without free-rolling axles: 28.4 m short before, as
+    stand-ins flagged against a tracker that follows them weakly; now 7.1 m, the first
+    start), and taken back once they count. One sensor that counts while the train stands does not make the others
+    dead (rule 0's majority)."""
+    rate = 20.0
+    x = _stops(rate)[: int(300 * rate)]
+    t = np.arange(x.size) / rate
+    a, b = counts(x, FREE), counts(x * 1.003, DRIVEN)  # (the driven wheels creep 0.3 %)
+    k = int(30.0 * rate)
+    late = np.where(t < 30.0, 0, a - a[k])
+    c = {"f1": late, "f2": late, "d1": b, "d2": b}
+    axles = {"f1": FREE, "f2": FREE, "d1": DRIVEN, "d2": DRIVEN}
+    odo = _streamed(c, axles, rate)
+    res = odo.finish()
+    _same_causal(fuse(c, axles, rate, smooth=False), res)
+    assert len([w for w in odo.warnings if "given no pulse" in w]) == 2
+    assert res.used["f1"][t > 60].mean() > 0.9  # back, the reference again
+    assert np.abs(res.distance_m - x).max() < 7.5
+    assert abs(res.distance_m[-1] - x[-1]) < 1.5
+    # chatter while standing: 10 spurious pulses a second on one of three sensors (15 m
+    # over a 30 s stop), the other two standing with the train
+    standing = np.diff(x, prepend=0.0) == 0.0
+    chatter = a + np.cumsum(standing * (np.arange(x.size) % 2 == 0))
+    c = {"f1": chatter, "f2": a, "d1": b}
+    three = {"f1": FREE, "f2": FREE, "d1": DRIVEN}
+    odo = _streamed(c, three, rate)
+    assert not [w for w in odo.warnings if "given no pulse" in w], odo.warnings
+    _same_causal(fuse(c, three, rate, smooth=False), odo.finish())
 
 
 def test_the_streaming_unit_leaves_out_a_free_axle_that_counts_spurious_pulses() -> None:

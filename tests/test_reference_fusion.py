@@ -40,6 +40,7 @@ from reference_fusion import (
     sliding_rail_brakes,
     start_state,
     steady_state_gain,
+    streaming_dead,
     streaming_jitter,
     streaming_share,
 )
@@ -2241,7 +2242,17 @@ def test_the_engine_agrees_on_a_braking_witness_that_waits_on_the_speeds(
     20.27 m short, the truth inside the bounds (a braking coast's upper side open by its
     fastest wheel, 59f11bb, reference reading 42, holds the loss), outside them on 9.6 %
     of the samples with that off too (``Params.braking_coast_open`` False, as the spec
-    read before 59f11bb); smoothed 0.78 m over, without the rule 2.44 m short."""
+    read before 59f11bb); smoothed 0.78 m over, without the rule 2.44 m short. Streaming
+    rule 0 (68e7eb2, amended 6bae57c): the locked ax3 gives no pulse while the driven
+    axles run 10 m and is judged dead at row 17700, but it stopped counting as the train
+    braked and the train does not stand and move again before the log ends, so it is
+    never *out*: Step 2's parameters keep it (``has_free``, the witness), and the causal
+    figures are those with the rule off (``Params.streaming_dead`` False) but for ax3
+    taken as standing: the witness fires once (held on 13 samples), end 2.89 m over (2.87
+    m with the rule off, max 3.77 m either way), the truth inside the bounds, the engine
+    agreeing. As the rule read at 68e7eb2 (``Params.streaming_dead_held`` False: ax3 out
+    from row 17701, the driven axles the reference, the witness never firing) 17.17 m
+    short; f076da9's per-row braking test gave 14.30 m short."""
     from slipslide import Axle, railsim, unwrap_counts
     from slipslide.railsim.write import axles_toml
 
@@ -2266,7 +2277,17 @@ def test_the_engine_agrees_on_a_braking_witness_that_waits_on_the_speeds(
     if not smooth:
         assert ref.extra["witnesses"] >= 1 and ref.extra["witness_held"] >= 1
         assert without.extra["witnesses"] == 0
-        assert abs(res.distance_m[-1] - true[-1]) < 5.0
+        # streaming rule 0 (68e7eb2, amended 6bae57c): ax3 dead from row 17701 on, held
+        # in Step 2's parameters to the end (it stopped as the train braked, no stop since)
+        assert ref.extra["dead_judgements"] == [(17700, frozenset({2}), False)]
+        assert ref.extra["dead_rows"][2, 17701:].all() and not ref.extra["dead_out"].any()
+        error = res.distance_m[-1] - true[-1]
+        assert 2.5 < error < 3.2, error
+        assert np.max(np.abs(res.distance_m - true)) < 4.0
+        # every dead axle out (as at 68e7eb2): the witness never fires, far short
+        every_out = reference_once(**_switched(inputs, streaming_dead_held=False), smooth=smooth)
+        assert every_out.extra["witnesses"] == 0
+        assert true[-1] - every_out.distance[-1] > 15.0
         assert true[-1] - without.distance[-1] > 10.0
         assert np.all((without.lo <= true) & (true <= without.hi))
         neither = reference_once(
@@ -3978,8 +3999,10 @@ def test_a_causal_coast_relocks_on_wheels_that_kept_to_its_starting_line(
 
 def _a_lone_driven_wheel_on_a_changing_grade() -> tuple[Log, np.ndarray]:
     """50 Hz, 50 s, an accelerometer, a driven axle (a0) and a free-rolling one (a1): the
-    train cruises at 8 m/s throughout. a1's sensor stops at 4 s (a wheel read standing
-    while another rolls: left out from then on, so a0 stands in alone, the tracker slow).
+    train cruises at 8 m/s throughout. a1's wheel all but stops at 4 s (0.03 m/s, a pulse
+    every 1.7 s: a wheel read standing while another rolls, left out from then on, so a0
+    stands in alone, the tracker slow; it counts within every 10 m the other runs, so
+    streaming rule 0 never holds it dead, reading 55, which would make a0 the reference).
     From 8 s to 48 s the grade changes steadily: the accelerometer reads 0.01 m/s^3 more
     each second (0.4 m/s^2 at the end; a 0.03 m/s^2 bias, 0.02 m/s^2 of noise). Returns
     the log (the engine's form, 16-bit counters) and the true distance."""
@@ -3990,7 +4013,7 @@ def _a_lone_driven_wheel_on_a_changing_grade() -> tuple[Log, np.ndarray]:
     rng = np.random.default_rng(5)
     grade = 0.01 * np.clip(t - 8.0, 0.0, 40.0)
     accel = np.gradient(speed, 1 / rate) + 0.03 + grade + 0.02 * rng.standard_normal(n)
-    wheels = [speed, np.where(t < 4.0, speed, 0.0)]
+    wheels = [speed, np.where(t < 4.0, speed, 0.03)]
     return _wheels_log(wheels, [POWERED_1, UNPOWERED], rate, accel), distance(speed, rate)
 
 
@@ -5022,24 +5045,39 @@ def test_with_a_free_rolling_axle_the_driven_tolerance_changes_nothing(engine, s
 def test_a_dead_free_rolling_axle_is_driven_only_in_the_smoother_alone(engine, smooth):
     """Reading 53, a free-rolling axle (a0) that never counts beside two driven ones: Step
     3 rule 0 leaves it out, so the smoother runs on driven axles only and its bounds take
-    ``driven_circumference_tolerance``; the causal filter has no rule 0 and keeps a0, so
-    ``has_free`` and ``circumference_tolerance`` there. Engine and reference agree either
-    way; the bounds with ``driven_circumference_tolerance`` 0.003 lie ``0.007 D`` nearer
-    in the smoother, the same in the causal filter."""
+    ``driven_circumference_tolerance``, the bounds with it at 0.003 ``0.007 D`` nearer.
+    The causal filter keeps a0 and ``circumference_tolerance`` until streaming rule 0
+    judges it dead (reading 55: at row 140, the driven ones past 10 m) and Step 2 starts
+    again from the driven axles, ``has_free`` false: from row 141 on the upper bound lies
+    ``0.007 D`` further out, the lower one ``0.007 (D - M)`` (the restart's ``C_lo`` keeps
+    what the bounds allowed at row 140, ``M`` the driven axles' median count there): a0
+    never counted, so it is *out* of Step 2's parameters from the restart to the end
+    (6bae57c; f076da9's per-row braking test had put it back while the train braked).
+    Engine and reference agree either way."""
     log = _tolerance_log(FREE_AND_DRIVEN)
     log["counts"]["a0"] = np.full_like(log["counts"]["a0"], log["counts"]["a0"][0])
     res, ref = _compare(engine, log, smooth)
     old, ref_old = _compare(
         engine, _with_settings(log, driven_circumference_tolerance=FREE_TOL), smooth
     )
+    assert ref.distance[-1] > 390.0
+    D = np.abs(ref.distance)
     if smooth:
         assert ref.extra["dead"] == [0]
-    assert ref.distance[-1] > 390.0
-    wider = (DRIVEN_TOL - FREE_TOL) * np.abs(ref.distance) if smooth else 0.0 * ref.distance
-    np.testing.assert_allclose(ref.hi - ref_old.hi, wider, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(ref_old.lo - ref.lo, wider, rtol=0, atol=1e-9)
+        wider_hi = wider_lo = (DRIVEN_TOL - FREE_TOL) * D
+    else:
+        assert ref.extra["dead_warnings"] == [(0, 140, 2, 2)]
+        r = ref.extra["dead_restarts"][0]
+        M = np.median(ref.axle_distance_raw[1:, r])
+        np.testing.assert_array_equal(ref.distance, ref_old.distance)
+        after = np.arange(D.size) > r
+        np.testing.assert_array_equal(ref.extra["dead_out"][0], after)
+        wider_hi = np.where(after, (DRIVEN_TOL - FREE_TOL) * D, 0.0)
+        wider_lo = np.where(after, (DRIVEN_TOL - FREE_TOL) * (D - M), 0.0)
+    np.testing.assert_allclose(ref.hi - ref_old.hi, wider_hi, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(ref_old.lo - ref.lo, wider_lo, rtol=0, atol=1e-9)
     engine_wider = np.asarray(res.distance_hi_m) - np.asarray(old.distance_hi_m)
-    np.testing.assert_allclose(engine_wider, wider, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(engine_wider, wider_hi, rtol=0, atol=1e-9)
 
 
 def test_a_faulty_only_free_wheel_leaves_the_smoother_on_driven_axles():
@@ -5096,3 +5134,442 @@ def test_the_tolerance_switches_the_row_after_streaming_rule_0b_leaves_the_free_
     streamed = stream(engine, log)
     for got, want in ((streamed.distance_lo_m, ref.lo), (streamed.distance_hi_m, ref.hi)):
         assert np.max(np.abs(np.asarray(got) - want)) <= ATOL
+
+
+# ---------------------------------------------------------------------------------------
+# Streaming rule 0, dead sensors (docs/fusion.md 68e7eb2, amended f076da9 and 6bae57c;
+# reading 55)
+# ---------------------------------------------------------------------------------------
+
+#: 20 Hz (``m = 20``): three runs to 8 m/s, each with a stop of 6 s, 102 s, 432 m
+DEAD_RATE = 20.0
+THREE_STOPS = [(2.0, 0.0), (8.0, 1.0), (10.0, 0.0), (8.0, -1.0), (6.0, 0.0)] * 3
+#: a start from rest, two runs with a stop between them (76 s, 444 m)
+TWO_RUNS = [
+    (2.0, 0.0),
+    (10.0, 1.0),
+    (20.0, 0.0),
+    (10.0, -1.0),
+    (5.0, 0.0),
+    (8.0, 1.0),
+    (10.0, 0.0),
+    (8.0, -1.0),
+    (3.0, 0.0),
+]
+
+
+def _frozen(counts: np.ndarray, k0: int, k1: int | None = None) -> np.ndarray:
+    """``counts`` with no pulse from row ``k0`` (to ``k1``, after which it counts again
+    from the count it held: the pulses in between lost)."""
+    out = counts.copy()
+    out[k0:] = counts[k0]
+    if k1 is not None:
+        out[k1:] = counts[k1:] - counts[k1] + counts[k0]
+    return out
+
+
+def _a_free_sensor_that_never_counts() -> tuple[Log, np.ndarray]:
+    """(a) A driven axle (a0) beside a free-rolling one (a1) whose sensor never counts,
+    ``TWO_RUNS`` from rest at 20 Hz, no accelerometer."""
+    speed = speed_profile(TWO_RUNS, rate=DEAD_RATE)
+    log = _wheels_log([speed, speed], [POWERED_1, UNPOWERED], DEAD_RATE, None)
+    log["counts"]["a1"] = _frozen(log["counts"]["a1"], 0)
+    return log, distance(speed, DEAD_RATE)
+
+
+def _a_free_sensor_dies_mid_run(free_axles: int) -> tuple[Log, np.ndarray]:
+    """(b) ``THREE_STOPS`` at 20 Hz: the free-rolling sensor a0 gives no pulse from 40 s
+    on (in the second run, at 8 m/s); beside it a driven axle, and with ``free_axles`` 2
+    a sound free-rolling one (a1) before it (the driven one last)."""
+    speed = speed_profile(THREE_STOPS, rate=DEAD_RATE)
+    specs = [UNPOWERED, POWERED_1] if free_axles == 1 else [UNPOWERED, (3.01, 60, False), POWERED_1]
+    log = _wheels_log([speed] * len(specs), specs, DEAD_RATE, None)
+    log["counts"]["a0"] = _frozen(log["counts"]["a0"], round(40.0 * DEAD_RATE))
+    return log, distance(speed, DEAD_RATE)
+
+
+def _a_free_sensor_dies_braking() -> tuple[Log, np.ndarray]:
+    """(e) ``THREE_STOPS`` at 20 Hz, a free-rolling sensor a0 beside a driven axle a1: a0
+    gives no pulse from 22 s on (as the train brakes at 1 m/s^2 to the first stop, at 6
+    m/s), through the stop and to the end."""
+    speed = speed_profile(THREE_STOPS, rate=DEAD_RATE)
+    log = _wheels_log([speed, speed], [UNPOWERED, POWERED_1], DEAD_RATE, None)
+    log["counts"]["a0"] = _frozen(log["counts"]["a0"], round(22.0 * DEAD_RATE))
+    return log, distance(speed, DEAD_RATE)
+
+
+def _a_free_bogie_dead_for_30_s() -> tuple[Log, np.ndarray]:
+    """(c) ``THREE_STOPS`` at 20 Hz on four axles, a free-rolling bogie (a0, a1) and two
+    driven ones (a2, a3): the bogie's sensors give no pulse for the first 30 s (the train
+    starts, stops and starts again), then count again."""
+    speed = speed_profile(THREE_STOPS, rate=DEAD_RATE)
+    specs = [UNPOWERED, (3.01, 60, False), POWERED_1, POWERED_2]
+    log = _wheels_log([speed] * 4, specs, DEAD_RATE, None)
+    for name in ("a0", "a1"):
+        log["counts"][name] = _frozen(log["counts"][name], 0, round(30.0 * DEAD_RATE))
+    return log, distance(speed, DEAD_RATE)
+
+
+def _a_sensor_chatters_at_the_stops() -> tuple[Log, np.ndarray]:
+    """(d) ``THREE_STOPS`` at 20 Hz on three axles (free a0, a1, driven a2): a0 counts
+    Poisson 30 spurious pulses a second wherever the train stands (1.5 m/s of counting:
+    30 m over the log), and a1, a2 count nothing there."""
+    speed = speed_profile(THREE_STOPS, rate=DEAD_RATE)
+    log = _wheels_log([speed] * 3, [UNPOWERED, (3.01, 60, False), POWERED_1], DEAD_RATE, None)
+    rng = np.random.default_rng(5)
+    counts = log["counts"]["a0"]
+    steps = np.diff(counts, prepend=counts[0])
+    steps = steps + np.where(speed < 0.05, rng.poisson(30.0 / DEAD_RATE, speed.size), 0)
+    log["counts"]["a0"] = counts[0] + np.cumsum(steps)
+    return log, distance(speed, DEAD_RATE)
+
+
+def _without_rule_0(log: Log) -> Output:
+    return _causal_reference_of(log, Params(streaming_dead=False))
+
+
+def test_the_dead_sensor_judgements_by_hand():
+    """Reading 55's judgements (:func:`streaming_dead`) on measured distances by hand,
+    ``T = 0.2`` (``m = 5``: judged at rows 5, 10, ..): the rows ``c_j``, more than 10 m
+    (strict), the majority of the others not dead as they were before the row, alive
+    again once counted, and the start (``c_j = 0``: Step 2 starts again). The changes are
+    row ``r + 1`` -> (dead, restart, out): here every dead axle is out at once (it never
+    counted, or its ``c_j`` is before ``4m``, where the train does not brake); the next
+    test has the braking."""
+    T, n = 0.2, 41
+    rows = np.arange(n, dtype=np.float64)
+    a, b = rows.copy(), np.zeros(n)  # a runs 1 m a row from the first; b never counts
+    c = np.minimum(rows, 12.0)  # c counts to row 12, then stands
+    # two axles: a has run 10 m at row 10 (not more), 15 m at row 15: b dead from row 16,
+    # and since it never counted, Step 2 starts again after row 15 (b out: c_b = 0)
+    changes, warnings, judgements = streaming_dead([a, b], T)
+    assert warnings == [(1, 15, 1, 1)]
+    assert changes == {16: (frozenset({1}), True, frozenset({1}))}
+    assert judgements == [(15, frozenset({1}), True)]
+    # three axles: at row 15 both of b's others ran more than 10 m since c_b = 0 (a 15 m,
+    # c 12 m); c last counted at row 15 (y_c(15) = 12 != y_c(10) = 10), so c_c = 15, and
+    # at row 30 its one other not dead (a; b is dead) has run 15 m since: dead, no
+    # restart, out at once (row 15 < 4m = 20: the train did not brake at c_c)
+    changes, warnings, judgements = streaming_dead([a, b, c], T)
+    assert warnings == [(1, 15, 2, 2), (2, 30, 1, 1)]
+    assert changes == {
+        16: (frozenset({1}), True, frozenset({1})),
+        31: (frozenset({1, 2}), False, frozenset({1, 2})),
+    }
+    assert judgements == [(15, frozenset({1}), True), (30, frozenset({1, 2}), False)]
+    # b counts from row 33: alive from the judgement at row 35 on (row 36), no longer out;
+    # c stays dead and out
+    b2 = np.where(rows >= 33, rows - 33, 0.0)
+    changes, warnings, _ = streaming_dead([a, b2, c], T)
+    assert changes[36] == (frozenset({2}), False, frozenset({2})) and len(changes) == 3
+    assert warnings == [(1, 15, 2, 2), (2, 30, 1, 1)]  # warned once each
+    # one sensor that counts while the others stand does not make them dead: each of b
+    # and the third has one of its two others (a) past 10 m, not more than half
+    changes, warnings, _ = streaming_dead([a, b, np.zeros(n)], T)
+    assert changes == {} and warnings == []
+    # rule 0b's left-out axle is not one of the fusion's: the third out from row 16 (its
+    # judgement at row 15 comes after rule 0's there), b's others at row 15 are a and the
+    # third, at row 20 a alone
+    changes, _, _ = streaming_dead([a, b, np.zeros(n)], T, leave_out={2: 16})
+    assert changes == {21: (frozenset({1}), True, frozenset({1}))}
+    # fewer than two axles: no check
+    assert streaming_dead([a], T) == ({}, [], [])
+
+
+def test_the_dead_axles_out_of_step_2s_parameters_by_hand():
+    """Streaming rule 0's *out* axles (docs/fusion.md 6bae57c; reading 55) by hand, ``T =
+    0.2`` (``m = 5``, ``m T = 1 s``: the train brakes at a judgement row ``r >= 20`` where
+    the median over the axles not dead before the row that counted there of ``(y(r) - y(r
+    - 5)) - (y(r - 15) - y(r - 20))`` is below ``-3 braking_accel`` m, -0.3 m). Five axles
+    on one train: 2 m a row to row 40, braking (``s^2 / 32`` m less, ``s`` rows since 40) to
+    a stop at row 72, standing to row 90, then starting (``(t - 90)^2 / 32`` m). a and e
+    are sound; d gives no pulse after row 20 (at cruise); b and c lock after row 45 (as
+    the train brakes), and b counts again as the train starts (from row 90, the pulses
+    lost), c does not.
+
+    - d: ``c_d = 20``, dead at row 30 (its others ran 20 m since): the train did not brake
+      at row 20 (0 m), so d is out from row 31 at once.
+    - b, c: ``c = 45``, where the train brakes (``9.21875 - 10 = -0.78125 < -0.3``); both
+      dead at row 55 (two of their three others not dead, a and e, ran 13.75 m) and held
+      in Step 2's parameters (not out). The train moves at rows 60-75 (a, e count), stands
+      at 80, 85, 90 (none of a, e counts), moves at 95: b has counted again there (alive,
+      never out), c, dead through the stop, is out from row 96 on.
+    - ``held`` False (every dead axle out, as at 68e7eb2): b and c out from row 56; and
+      "below" is strict: ``braking_accel`` 0.26 still brakes at row 45 (-0.78 m), 0.261
+      (-0.783 m) does not, which makes b and c out at once."""
+    T, n = 0.2, 101
+    t = np.arange(n, dtype=np.float64)
+    s = np.clip(t - 40, 0, 32)
+    x = np.where(t <= 40, 2 * t, 80 + 2 * s - s**2 / 32) + np.clip(t - 90, 0, None) ** 2 / 32
+    assert x[45] == 89.21875 and x[55] - x[45] == 13.75 and x[72] == x[90] == 112.0
+    c = x[np.minimum(np.arange(n), 45)]
+    b = np.where(t >= 90, x - (x[90] - x[45]), c)
+    d = x[np.minimum(np.arange(n), 20)]
+    y = [x, b, c, d, x.copy()]
+    dead_d, dead_bcd, dead_cd = frozenset({3}), frozenset({1, 2, 3}), frozenset({2, 3})
+    changes, warnings, judgements = streaming_dead(y, T)
+    assert warnings == [(3, 30, 4, 4), (1, 55, 2, 3), (2, 55, 2, 3)]
+    assert judgements == [(30, dead_d, False), (55, dead_bcd, False), (95, dead_cd, False)]
+    assert changes == {
+        31: (dead_d, False, dead_d),
+        56: (dead_bcd, False, dead_d),  # b and c held: the train braked at row 45
+        96: (dead_cd, False, dead_cd),  # b alive again; c out once the train moves again
+    }
+    every_out = {31: (dead_d, False, dead_d), 56: (dead_bcd, False, dead_bcd), 96: changes[96]}
+    assert streaming_dead(y, T, held=False)[0] == every_out
+    assert streaming_dead(y, T, braking_accel=0.26)[0] == changes
+    assert streaming_dead(y, T, braking_accel=0.261)[0] == every_out
+
+
+def test_a_free_sensor_that_never_counts_is_dead_and_the_estimate_follows_the_driven_axle():
+    """(a) Streaming rule 0 at the start: a free-rolling sensor that never counts beside a
+    driven axle. Without the rule the causal filter prefers it and holds the estimate at
+    its standstill as the train starts (18.6 m off); with it the free axle is judged dead
+    at row 140 (the driven one ran 10 m), Step 2 starts again from the driven axle's count
+    (``D = M``), and the estimate follows the driven axle, the truth inside the bounds
+    from the restart on. The dead axle is never used after, in state 2, and warned of
+    once. It never counted (``c_j = 0``), so it is *out* of Step 2's parameters from the
+    restart on (6bae57c): the driven axle's alone, as every dead axle was at 68e7eb2
+    (bit for bit), 0.03 m off at the end (f076da9's per-row braking test made it 8.2 m
+    over)."""
+    log, true = _a_free_sensor_that_never_counts()
+    ref = _causal_reference_of(log)
+    off = _without_rule_0(log)
+    as_68e7eb2 = _causal_reference_of(log, Params(streaming_dead_held=False))
+    assert ref.extra["dead_warnings"] == [(1, 140, 1, 1)]
+    r = ref.extra["dead_restarts"][0]
+    assert ref.extra["dead_restarts"] == [140]
+    after = slice(r + 1, None)
+    assert ref.extra["dead_rows"][1, after].all() and not ref.extra["dead_rows"][1, : r + 1].any()
+    assert not ref.used[1, after].any() and np.all(ref.state[1, after] == SLIDE)
+    np.testing.assert_array_equal(ref.extra["dead_out"], ref.extra["dead_rows"])
+    assert ref.used[0, after].all()
+    # D = M: the driven axle's count at row r (the median of the one axle not dead)
+    y0 = POWERED_1[0] / POWERED_1[1] * (log["counts"]["a0"] - log["counts"]["a0"][0])
+    assert ref.distance[r + 1] - ref.distance[r] > 8.0  # the estimate stood until then
+    assert abs(ref.distance[r + 1] - y0[r]) < 0.5
+    np.testing.assert_array_equal(ref.distance[: r + 1], off.distance[: r + 1])
+    assert true[-1] > 440.0
+    np.testing.assert_array_equal(ref.distance, as_68e7eb2.distance)
+    assert abs(ref.distance[-1] - true[-1]) < 0.1, ref.distance[-1] - true[-1]
+    assert abs(off.distance[-1] - true[-1]) > 5.0  # what the rule mends
+    assert np.all(ref.lo[after] <= true[after]) and np.all(true[after] <= ref.hi[after])
+    # the bounds keep what they allowed: at the restart the lower bound stays as low
+    assert ref.lo[r + 1] <= ref.lo[r] + 0.5
+
+
+@pytest.mark.parametrize("free_axles", [1, 2], ids=["beside-a-driven-axle", "of-two-free"])
+def test_a_free_sensor_that_dies_mid_run_is_never_used_after_it_is_judged_dead(free_axles):
+    """(b) A free-rolling sensor gives no pulse from 40 s on, on a run with three stops.
+    Without the rule the causal filter takes it back at each stop (it agrees with every
+    wheel while the train stands) and, preferring it, holds the train standing as it
+    starts again (beside one driven axle: 30.7 m off, the truth outside the bounds); with
+    it the axle is dead from the row after its judgement to the end, never used nor a
+    candidate, and the estimate follows the others, the truth inside the bounds at every
+    row: 0.09 m off beside a sound free-rolling axle, 1.9 m beside the driven axle alone.
+    It dies at cruise (the train did not brake at its ``c_j``), so it is *out* of Step 2's
+    parameters from the row after its judgement (6bae57c), as every dead axle was at
+    68e7eb2, bit for bit (f076da9's per-row braking test made it 6.8 m beside the driven
+    axle)."""
+    log, true = _a_free_sensor_dies_mid_run(free_axles)
+    ref = _causal_reference_of(log)
+    off = _without_rule_0(log)
+    as_68e7eb2 = _causal_reference_of(log, Params(streaming_dead_held=False))
+    [(axle, r, ran, others)] = ref.extra["dead_warnings"]
+    assert axle == 0 and ran == others == free_axles
+    assert 40.0 * DEAD_RATE < r < 50.0 * DEAD_RATE and r % round(DEAD_RATE) == 0
+    assert ref.extra["dead_restarts"] == []  # it counted before: no restart
+    after = slice(r + 1, None)
+    assert ref.extra["dead_rows"][0, after].all() and not ref.extra["dead_rows"][0, : r + 1].any()
+    assert not ref.used[0, after].any() and not ref.candidate[0, after].any()
+    assert np.all(ref.state[0, after] == SLIDE)
+    assert off.used[0, after].any()  # taken back at a stop without the rule
+    np.testing.assert_array_equal(ref.distance[: r + 1], off.distance[: r + 1])
+    np.testing.assert_array_equal(ref.extra["dead_out"], ref.extra["dead_rows"])
+    np.testing.assert_array_equal(ref.distance, as_68e7eb2.distance)
+    error = np.max(np.abs(ref.distance - true))
+    assert error < (2.5 if free_axles == 1 else 0.2), error
+    assert error < np.max(np.abs(off.distance - true))
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+
+
+def test_a_free_bogie_dead_through_the_start_is_taken_back_once_it_counts():
+    """(c) A free-rolling bogie (a0, a1) gives no pulse for the first 30 s beside two
+    driven axles: both are judged dead at row 140 together (each has two of its three
+    others past 10 m), Step 2 starts again from the driven axles (``has_free`` false: the
+    reference, not stand-ins), and once they count again (from 30 s, in the first stop:
+    from the second start) they are alive from the next judgement on and taken back (used
+    again). Without the rule the estimate stood through the first start (15.4 m off);
+    with it 0.02 m off at the end. The bogie never counted (``c_j = 0``), so it is *out*
+    of Step 2's parameters while dead (6bae57c), as every dead axle was at 68e7eb2, bit
+    for bit (f076da9's per-row braking test, all four axles' parameters while the train
+    braked to the first stop, made it 8.1 m over)."""
+    log, true = _a_free_bogie_dead_for_30_s()
+    ref = _causal_reference_of(log)
+    off = _without_rule_0(log)
+    as_68e7eb2 = _causal_reference_of(log, Params(streaming_dead_held=False))
+    assert ref.extra["dead_warnings"] == [(0, 140, 2, 3), (1, 140, 2, 3)]
+    assert ref.extra["dead_restarts"] == [140]
+    # they stop at 28 s: their first pulse as the train starts again, from 34 s; alive
+    # from the judgement row after it (a multiple of m = 20)
+    m = round(DEAD_RATE)
+    first = int(np.flatnonzero(log["counts"]["a0"] != log["counts"]["a0"][0])[0])
+    back = -(-first // m) * m
+    assert 34.0 * DEAD_RATE < first < back <= 37.0 * DEAD_RATE
+    assert ref.extra["dead_judgements"] == [
+        (140, frozenset({0, 1}), True),
+        (back, frozenset(), False),
+    ]
+    dead = ref.extra["dead_rows"][:2]
+    assert dead[:, 141 : back + 1].all() and not dead[:, back + 1 :].any()
+    assert not ref.used[:2, 141 : back + 1].any()
+    np.testing.assert_array_equal(ref.extra["dead_out"], ref.extra["dead_rows"])
+    assert ref.used[2:, 141 : back + 1].any(axis=0).all()  # the driven axles carry it
+    np.testing.assert_array_equal(ref.distance, as_68e7eb2.distance)
+    # taken back: used again soon after, and the free-rolling axles are the used set
+    later = slice(back + round(10 * DEAD_RATE), None)
+    assert ref.used[0, later].mean() > 0.95 and ref.used[1, later].mean() > 0.95
+    assert abs(ref.distance[-1] - true[-1]) < 0.1, ref.distance[-1] - true[-1]
+    assert abs(off.distance[-1] - true[-1]) > 2.0
+    assert np.all(ref.lo[141:] <= true[141:]) and np.all(true[141:] <= ref.hi[141:])
+
+
+def test_a_free_sensor_that_stops_as_the_train_brakes_is_out_once_it_moves_again():
+    """(e) Streaming rule 0's *out* (6bae57c): a free-rolling sensor that gives no pulse
+    from 22 s on, as the train brakes to the first stop, beside a driven axle. Its last
+    judgement row that counted is ``c_0 = 440``, where the train brakes (the driven axle's
+    last second 1 m/s slower than the one 3 s before it: below -0.3 m); it is judged dead at
+    row 500 (the driven axle ran 10 m) but held in Step 2's parameters (``has_free``, the
+    driven axle a stand-in): a free wheel that stops as the train brakes is most often
+    locked. The train stands at the judgements of rows 580-700 and moves at row 720 with
+    a0 still dead: a0 is out from row 721 to the end (the driven axle the reference). The
+    estimate differs from every dead axle out (``Params.streaming_dead_held`` False, as at
+    68e7eb2) from row 525 on: 1.25 m short at the end against 0.60 m, the truth inside the
+    bounds either way; without the rule 19.8 m off."""
+    log, true = _a_free_sensor_dies_braking()
+    ref = _causal_reference_of(log)
+    every_out = _causal_reference_of(log, Params(streaming_dead_held=False))
+    off = _without_rule_0(log)
+    assert ref.extra["dead_judgements"] == [(500, frozenset({0}), False)]
+    after = np.arange(true.size) > 500
+    np.testing.assert_array_equal(ref.extra["dead_rows"][0], after)
+    np.testing.assert_array_equal(ref.extra["dead_out"][0], np.arange(true.size) > 720)
+    np.testing.assert_array_equal(every_out.extra["dead_out"][0], after)
+    assert not ref.used[0, after].any() and not ref.candidate[0, after].any()
+    differ = np.flatnonzero(ref.distance != every_out.distance)
+    assert differ[0] == 525
+    error = ref.distance[-1] - true[-1]
+    assert -1.4 < error < -1.1, error
+    assert abs(every_out.distance[-1] - true[-1]) < 0.7
+    assert np.max(np.abs(off.distance - true)) > 15.0
+    for out in (ref, every_out):
+        assert np.all(out.lo <= true) and np.all(true <= out.hi)
+
+
+def test_a_sensor_that_counts_while_the_train_stands_does_not_make_the_others_dead():
+    """(d) The control: one free-rolling sensor of three counts 30 spurious pulses a
+    second at every stop (30 m over the log) while the others count nothing there. At
+    each judgement in a stop the others have one of their two others past 10 m, not more
+    than half: nothing is dead, nothing warned of, and the causal filter is the same as
+    without the rule, bit for bit."""
+    log, _ = _a_sensor_chatters_at_the_stops()
+    ref = _causal_reference_of(log)
+    off = _without_rule_0(log)
+    c, ppr, *_ = log["axles"]["a0"]
+    counts = log["counts"]["a0"]
+    assert (
+        c / ppr * (counts[-1] - counts[0])
+        - distance(speed_profile(THREE_STOPS, rate=DEAD_RATE), DEAD_RATE)[-1]
+        > 20.0
+    )
+    assert ref.extra["dead_warnings"] == [] and ref.extra["dead_judgements"] == []
+    assert not ref.extra["dead_rows"].any()
+    for name in ("distance", "speed", "lo", "hi", "state", "used", "scales"):
+        np.testing.assert_array_equal(getattr(ref, name), getattr(off, name), name)
+
+
+def _dead_sensor_cases() -> dict[str, Any]:
+    return {
+        "never-counts": _a_free_sensor_that_never_counts,
+        "dies-mid-run": functools.partial(_a_free_sensor_dies_mid_run, 1),
+        "dies-mid-run-of-two-free": functools.partial(_a_free_sensor_dies_mid_run, 2),
+        "bogie-dead-for-30-s": _a_free_bogie_dead_for_30_s,
+        "dies-braking": _a_free_sensor_dies_braking,
+    }
+
+
+@pytest.mark.parametrize("case", list(_dead_sensor_cases()))
+def test_crosscheck_the_engine_causal_filter_agrees_on_streaming_rule_0(engine, case):
+    """THE CROSS-CHECK of streaming rule 0 against the compiled engine: on logs (a)-(c)
+    and (e) above the reference (written from docs/fusion.md alone) equals
+    ``fuse(counts, axles, rate, smooth=False)``: distance, speed and both bounds to 1e-9
+    relative (and 1e-9 m absolute), every axle's state and used flag exactly. It fails
+    while the engine does not implement the rule (docs/fusion.md 68e7eb2, amended
+    f076da9: a dead axle not in rule 2b's ``G``; and 6bae57c: Step 2's parameters those of
+    the fusion's axles not *out*: in (a)-(c) every dead axle out at once, in (e) held
+    until the train has stood and moves again)."""
+    log, _ = _dead_sensor_cases()[case]()
+    axles, vehicle, fs = engine_inputs(engine, log)
+    res = engine.fuse(
+        log["counts"], axles, log["rate"], accel=None, vehicle=vehicle, settings=fs, smooth=False
+    )
+    ref = fuse_reference(
+        **reference_inputs(log["counts"], axles, log["rate"], None, vehicle, fs), smooth=False
+    )
+    problems = []
+    for label, got, want in (
+        ("distance_m", res.distance_m, ref.distance),
+        ("speed_mps", res.speed_mps, ref.speed),
+        ("distance_lo_m", res.distance_lo_m, ref.lo),
+        ("distance_hi_m", res.distance_hi_m, ref.hi),
+    ):
+        got = np.asarray(got)
+        bad = ~(np.abs(got - want) <= 1e-9 * np.maximum(1.0, np.abs(want)))
+        if bad.any():
+            k = int(np.argmax(bad))
+            problems.append(f"{label}: {int(bad.sum())} rows, first {k}: {got[k]!r} vs {want[k]!r}")
+    for i, name in enumerate(axles):
+        for label, got, want in (
+            ("state", res.state[name], ref.state[i]),
+            ("used", res.used[name], ref.used[i]),
+        ):
+            bad = np.asarray(got) != want
+            if bad.any():
+                k = int(np.argmax(bad))
+                problems.append(f"{label}[{name}]: {int(bad.sum())} rows, first {k}")
+    assert not problems, "engine != reference:\n" + "\n".join(problems)
+
+
+def test_a_relock_does_not_take_a_dead_axle_back(engine):
+    """Streaming rule 0 amended (f076da9): a dead axle is not in rule 2b's group ``G``. On
+    ``_free_axles_lock_under_an_emergency_brake``'s log (with the long coast) both
+    free-rolling wheels, locked, are judged dead (a2 at row 400, a3 at row 450); they
+    stopped counting as the train braked and the log ends at the stop, so neither is ever
+    *out* (6bae57c: Step 2's parameters all four axles' to the end). At the
+    relock at the stop (row 1160) the two dead wheels, standing as the train does, lie
+    within a gate of ``V_r``: read as 68e7eb2 was (``Params.streaming_dead_in_relock``) they
+    are adhered and candidates at that row and, free-rolling, the used set, the driven
+    axles left out; now they stay standing, no candidate, and the driven axles are used.
+    The engine (``fuse(smooth=False)``) follows the amendment."""
+    log, true = _free_axles_lock_under_an_emergency_brake()
+    log = _long_coast(log)
+    inputs = _inputs_of(engine, log)
+    ref = reference_once(**inputs, smooth=False)
+    as_68e7eb2 = reference_once(**_switched(inputs, streaming_dead_in_relock=True), smooth=False)
+    assert ref.extra["dead_judgements"] == [
+        (400, frozenset({2}), False),
+        (450, frozenset({2, 3}), False),
+    ]
+    assert not ref.extra["dead_out"].any()
+    k = 1160
+    differ = (ref.state != as_68e7eb2.state).any(axis=0) | (ref.used != as_68e7eb2.used).any(axis=0)
+    assert int(np.argmax(differ)) == k
+    np.testing.assert_array_equal(as_68e7eb2.state[:, k], [ADHERED] * 4)
+    np.testing.assert_array_equal(as_68e7eb2.used[:, k], [False, False, True, True])
+    np.testing.assert_array_equal(ref.state[:, k], [ADHERED, ADHERED, SLIDE, SLIDE])
+    np.testing.assert_array_equal(ref.used[:, k], [True, True, False, False])
+    assert not ref.candidate[2:, k].any() and as_68e7eb2.candidate[2:, k].all()
+    assert not (ref.candidate & ref.extra["dead_rows"]).any()
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+    res, _ = _compare(engine, log, smooth=False)
+    np.testing.assert_array_equal(np.asarray(res.used["a2"]), ref.used[2])

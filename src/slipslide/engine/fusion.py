@@ -146,6 +146,7 @@ AXLE_DTYPE = np.dtype(
         ("e", np.float64),  # speed error against the prediction, m/s
         ("gate", np.float64),  # speed gate, m/s
         ("state", np.int8),  # ADHERED, SLIP or SLIDE
+        ("dead", np.bool_),  # streaming rule 0: no pulse while most others ran 10 m
         ("anomalous", np.bool_),
         ("candidate", np.bool_),
         ("used", np.bool_),
@@ -393,15 +394,16 @@ def accel_prediction(p: Any, f: float, b: float) -> float:
 @njit(cache=True, nogil=True, error_model="numpy")
 def filter_init(tr: Any, ax: Any, p: Any, f: float) -> None:
     """Step 2 at ``k = 0`` from the observers' outputs in ``ax`` (``d``, ``v``): every axle
-    a candidate, ``V`` the used-set mean (``tr`` the train's record)."""
+    a candidate but a dead one, ``V`` the used-set mean (``tr`` the train's record)."""
     n = ax.shape[0]
     for i in range(n):
         r = ax[i]
         r.m = 0.0
-        r.agree = p.readmit_n
-        r.state = ADHERED
-        r.anomalous = False
-        r.candidate = True
+        # (a dead axle, streaming rule 0's restart: standing, never a candidate)
+        r.agree = 0 if r.dead else p.readmit_n
+        r.state = SLIDE if r.dead else ADHERED
+        r.anomalous = r.dead
+        r.candidate = not r.dead
         r.asum = 0.0
         r.bsum = 0.0
         r.d_prev = r.d
@@ -434,6 +436,25 @@ def filter_init(tr: Any, ax: Any, p: Any, f: float) -> None:
     tr.h = 0
     tr.h_c = 0
     tr.rolls = False
+    set_bounds(tr, p)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def restart_dead(tr: Any, ax: Any, p: Any, f: float, D: float) -> None:
+    """Streaming rule 0 at the start (docs/fusion.md, Streaming): after a row at which an
+    axle that never counted was judged dead (``ax.dead`` set), Step 2 again as at
+    ``k = 0`` from the observers' outputs in ``ax``, every scale 1 first, the train at
+    ``D`` (the others' median count) and its bounds keeping what they allowed (``p`` the
+    parameters of the axles not dead)."""
+    lo = tr.lo
+    hi = tr.hi
+    for i in range(ax.shape[0]):
+        ax[i].s = 1.0
+    filter_init(tr, ax, p, f)
+    tr.D = D
+    set_bounds(tr, p)
+    tr.C_lo = max(0.0, tr.lo - lo)
+    tr.C_hi = max(0.0, hi - tr.hi)
     set_bounds(tr, p)
 
 
@@ -595,7 +616,7 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
         r = ax[i]
         fast = abs(r.e) > r.gate
         # a wheel that stands while the train rolls is locked or its sensor dead
-        standing = stands(r.u, tr, p)
+        standing = r.dead or stands(r.u, tr, p)  # (dead: streaming rule 0)
         # cross error against the other axles used at k-1 that may judge this one: a
         # driven axle never judges a free-rolling one
         if r.unpowered:
@@ -693,7 +714,7 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
     rolling = 0  # the axles of R
     for i in range(n):
         r = ax[i]
-        if stands(r.u, tr, p):
+        if r.dead or stands(r.u, tr, p):
             continue  # standing while the train rolls: never a reference
         rolling += 1
         min_e = min(min_e, r.e)
@@ -706,7 +727,7 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
         smallest = abs(ax[best].e)
         for i in range(n):
             r = ax[i]
-            if stands(r.u, tr, p):
+            if r.dead or stands(r.u, tr, p):
                 continue
             if abs(r.e) <= smallest + 1e-9:
                 best = i
@@ -717,7 +738,7 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
     V = ax[best].u if locked else 0.0
     for i in range(n):
         r = ax[i]
-        if stands(r.u, tr, p):
+        if r.dead or stands(r.u, tr, p):
             continue
         if min_e > 0.0:
             V = min(V, r.u)
@@ -743,7 +764,7 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
     group = 0
     for i in range(n):
         r = ax[i]
-        if abs(r.u - V) <= r.gate:
+        if not r.dead and abs(r.u - V) <= r.gate:  # (dead: streaming rule 0)
             if r.g < -p.d_max or r.g > p.a_max:
                 locked = False  # the group is not moving as a train can (yet)
             group += 1
@@ -755,7 +776,7 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
         for i in range(n):
             r = ax[i]
             r.e = r.u - V
-            if abs(r.e) <= r.gate:
+            if not r.dead and abs(r.e) <= r.gate:
                 r.anomalous = False
                 r.state = ADHERED
                 r.agree = p.readmit_n
@@ -843,7 +864,7 @@ def coast_step(tr: Any, ax: Any, p: Any, A_pred: float, P_pred: float) -> float:
         line = tr.v_c + tr.a_c * (tr.coast + p.T)
         for i in range(ax.shape[0]):
             r = ax[i]
-            if not stands(r.u, tr, p) and abs(r.u - line) > r.gate:
+            if not (r.dead or stands(r.u, tr, p)) and abs(r.u - line) > r.gate:
                 tr.on_line = False
     min_e = np.inf
     max_e = -np.inf

@@ -32,6 +32,7 @@ from slipslide.fusion.checks import (
     reference_shares,
     spurious_free,
 )
+from slipslide.fusion.dead import DeadJudgement, dead_line, dead_rows
 from slipslide.fusion.settings import DEAD_MOVE_M, TRACTION_HALF_S, FusionSettings
 from slipslide.observer.start import fit_start
 from slipslide.threads import available_threads
@@ -411,7 +412,10 @@ def fuse(
     :data:`DEAD_MOVE_M` is left out, as if it were not given (docs/fusion.md Step 3 rule
     0), and put back in the result: state 2 and unused throughout, the train's distance;
     so is a free-rolling axle whose count jitters twice the others' and reads 1 % more
-    (rule 0b: spurious pulses), with state 1, reported in ``faulty``.
+    (rule 0b: spurious pulses), with state 1, reported in ``faulty``. Without ``smooth``
+    the causal filter makes the streaming unit's judgements (docs/fusion.md, Streaming
+    rules 0, 0b and 7): an axle that gives no pulse while most of the others run 10 m is
+    taken as standing until it counts again (:mod:`slipslide.fusion.dead`).
 
     Examples
     --------
@@ -689,17 +693,35 @@ def _fuse(
         events = []
         unpowered = [a.powered is False for a in axl]
         counters = n >= 2 and not speed.any()  # the streaming unit's kind of log
+        deaths: list[tuple[int, DeadJudgement]] = []
         if counters and any(unpowered):
             q = np.array([a.pulse_distance_m for a in axl])
             events = faulty_rows(y, q, unpowered, sample_rate_hz)
-        if events:  # streaming rule 0b: Step 2 in pieces, each without the axles left out
+        if counters:  # streaming rule 0: dead sensors, judged before rule 0b at a row
+            deaths = dead_rows(
+                y, sample_rate_hz, settings.braking_accel_mps2, [(r, f[0]) for r, f in events]
+            )
+        if events or deaths:  # Step 2 in pieces (streaming rules 0 and 0b)
             scales = _causal_pieces(
                 y, f_arr, ahead, axl, sample_rate_hz, vehicle, settings, has_accel, events,
-                out, state, flags, scale_k,
+                deaths, out, state, flags, scale_k,
             )  # fmt: skip
+            said_dead: set[int] = set()
+            lines: list[tuple[int, int, str]] = []  # (row, rule 0 before 0b, line)
+            for r, judged in deaths:
+                for j in judged.dead:
+                    if j not in said_dead:
+                        said_dead.add(j)
+                        where = f"by sample {r}"
+                        lines.append(
+                            (r, 0, dead_line(names[j], judged.ran[j], where, judged.start))
+                        )
             for r, found in events:
                 faulty.append(names[found[0]])
-                said.append(left_out_line(names[found[0]], found, f"by sample {r}", "sample"))
+                lines.append(
+                    (r, 1, left_out_line(names[found[0]], found, f"by sample {r}", "sample"))
+                )
+            said.extend(line for _, _, line in sorted(lines, key=lambda e: e[:2]))
         else:
             scales = run(None, out=out, state=state, flags=flags, scale=scale_k)
         if counters and any(unpowered) and not all(unpowered):
@@ -903,13 +925,15 @@ def _causal_pieces(
     y: NDArray[np.float64], f: NDArray[np.float64], start: NDArray[np.float64],
     axl: list[Axle], rate: float, vehicle: Vehicle, settings: FusionSettings,
     has_accel: bool, events: list[tuple[int, tuple[int, float, float, int, float]]],
+    deaths: list[tuple[int, DeadJudgement]],
     out: NDArray, state: NDArray, flags: NDArray, scale: NDArray,
 ) -> NDArray[np.float64]:  # fmt: skip
     """The causal filter (adaptive scales) over a log of counters with streaming rule
-    0b's ``events`` (``(r, found)``, :func:`slipslide.fusion.checks.faulty_rows`):
-    Step 2 over samples ``0 .. r``, then over the other axles from ``r + 1`` on, as the
-    streaming unit runs (docs/fusion.md, Streaming), into the outputs given; returns
-    the scales at the end."""
+    0b's ``events`` (``(r, found)``, :func:`slipslide.fusion.checks.faulty_rows`) and
+    rule 0's ``deaths`` (:func:`slipslide.fusion.dead.dead_rows`): Step 2 over samples
+    ``0 .. r``, then from ``r + 1`` on over the axles then in the fusion, the dead ones
+    taken as standing, as the streaming unit runs (docs/fusion.md, Streaming), into the
+    outputs given; returns the scales at the end."""
     from slipslide.engine import fusion as eng
 
     n, N = y.shape
@@ -917,39 +941,61 @@ def _causal_pieces(
     obs = axle_records(axl, rate, settings)
     train = np.zeros(1, dtype=eng.TRAIN_DTYPE)
     live = list(range(n))
+    dead = np.zeros(n, dtype=np.bool_)  # streaming rule 0: taken as standing
+    out_ = np.zeros(n, dtype=np.bool_)  # ... and left out of Step 2's parameters
     scales = np.ones(n)
+    rows = sorted({r for r, _ in events} | {r for r, _ in deaths})
+    left = {r: [f for k, f in events if k == r] for r in rows}
+    judged = dict(deaths)
+
+    def params() -> NDArray:
+        return parameters(
+            [axl[i] for i in live if not out_[i]], rate, vehicle, settings,
+            has_accel=has_accel, adaptive=True,
+        )  # fmt: skip
+
     a = 0
-    for r, found in [*events, (N - 1, None)]:
+    for r in [*rows, N - 1]:
         idx = np.array(live)
         m = r + 1 - a
-        o, st = np.empty((5, m)), np.empty((len(live), m), dtype=np.int8)
-        fl, sc = np.empty((len(live), m), dtype=np.int8), np.empty((len(live), m))
-        p = parameters(
-            [axl[i] for i in live], rate, vehicle, settings, has_accel=has_accel, adaptive=True
-        )
-        eng.causal_pass(
-            np.ascontiguousarray(y[idx, a : r + 1]), f[a : r + 1], False,
-            np.ascontiguousarray(y[idx, -1]), a == 0, np.ascontiguousarray(start[idx]), obs,
-            train, ax, p[0], o, np.empty(0), st, fl, sc,
-        )  # fmt: skip
-        out[:, a : r + 1] = o
-        state[idx, a : r + 1] = st
-        flags[idx, a : r + 1] = fl
-        scale[idx, a : r + 1] = sc
-        scales[idx] = ax["s"]
-        if found is None:
+        if m > 0:
+            o, st = np.empty((5, m)), np.empty((len(live), m), dtype=np.int8)
+            fl, sc = np.empty((len(live), m), dtype=np.int8), np.empty((len(live), m))
+            ax["dead"] = dead[idx]
+            eng.causal_pass(
+                np.ascontiguousarray(y[idx, a : r + 1]), f[a : r + 1], False,
+                np.ascontiguousarray(y[idx, -1]), a == 0, np.ascontiguousarray(start[idx]),
+                obs, train, ax, params()[0], o, np.empty(0), st, fl, sc,
+            )  # fmt: skip
+            out[:, a : r + 1] = o
+            state[idx, a : r + 1] = st
+            flags[idx, a : r + 1] = fl
+            scale[idx, a : r + 1] = sc
+            scales[idx] = ax["s"]
+            a = r + 1
+        if r == N - 1:
             break
-        j = found[0]
-        keep = [k for k, i in enumerate(live) if i != j]
-        others = [live[k] for k in keep]
-        ax = leave_out_axle(train, ax, keep, float(o[0, -1]), y[others, r])
-        obs = obs[keep].copy()
-        live = others
-        state[j, r + 1 :] = left_out_state(found[4])
-        flags[j, r + 1 :] = 0
-        scale[j, r + 1 :] = 1.0
-        scales[j] = 1.0
-        a = r + 1
+        judgement = judged.get(r)
+        if judgement is not None:  # rule 0 first, then rule 0b
+            dead[list(judgement.alive)] = False
+            dead[list(judgement.dead)] = True
+            out_[:] = False
+            out_[list(judgement.out)] = True
+            ax["dead"] = dead[idx]
+            if judgement.start is not None:
+                eng.restart_dead(train[0], ax, params()[0], float(f[r]), judgement.start)
+                scales[idx] = 1.0
+        for found in left[r]:
+            j = found[0]
+            keep = [k for k, i in enumerate(live) if i != j]
+            others = [live[k] for k in keep]
+            ax = leave_out_axle(train, ax, keep, float(out[0, r]), y[others, r])
+            obs = obs[keep].copy()
+            live = others
+            state[j, r + 1 :] = left_out_state(found[4])
+            flags[j, r + 1 :] = 0
+            scale[j, r + 1 :] = 1.0
+            scales[j] = 1.0
     return scales
 
 

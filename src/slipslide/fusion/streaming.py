@@ -14,6 +14,13 @@ its wheel does not turn, or drops them: the unit says so in
 0b). What it fused before stays in the distance; the bounds widen by what the distance
 had over the other axles' median count, or under it.
 
+An axle that gives no pulse while most of the other axles run 10 m is dead, or its wheel
+locked (:class:`~slipslide.fusion.dead.DeadWatch`, judged every second): the unit says so
+once and takes it as standing until it counts again, so that a dead free-rolling sensor
+is not taken back at a stop, where it agrees with a standing train, and does not hold the
+train standing as it starts again (docs/fusion.md, Streaming rule 0). One that never
+counted had held the estimate at the start: Step 2 starts again from the others there.
+
 An accelerometer is used as given until it is seen to read against the axles: a
 streaming unit cannot look ahead to check its sign, as the batch paths do before fusing
 (they leave such an accelerometer out, :func:`slipslide.pipeline.fuse_log`). Once 30 s
@@ -72,6 +79,7 @@ from slipslide.fusion.checks import (
     leaves_out,
     left_out_line,
 )
+from slipslide.fusion.dead import DeadJudgement, DeadWatch, dead_line
 from slipslide.fusion.estimator import (
     FusionResult,
     _compensated,
@@ -83,7 +91,7 @@ from slipslide.fusion.estimator import (
     parameters,
     streaming_reference_line,
 )
-from slipslide.fusion.settings import DEAD_MOVE_M, FusionSettings
+from slipslide.fusion.settings import FusionSettings
 from slipslide.observer.start import start_samples
 from slipslide.vehicle import MAX_SPECIFIC_FORCE_MPS2, Vehicle, no_vehicle_message
 
@@ -206,6 +214,13 @@ class TrainOdometer:
         n = len(self.names)
         self._ax = axle_records(self._axles, self.sample_rate_hz, self.settings)
         self._live = list(range(n))  # the axles in the compiled step (streaming rule 0b)
+        # streaming rule 0: dead sensors, judged at the rows rule 0b's seconds end at
+        # (_dead_k counts the rows since the last), warned of once per axle
+        braking = self.settings.braking_accel_mps2
+        self._dead = DeadWatch(n, self.sample_rate_hz, braking) if n >= 2 else None
+        self._dead_k = -1
+        self._dead_said: set[int] = set()
+        self._restarted = False
         self._use_parameters(accel)
         self._train = np.zeros(1, dtype=eng.TRAIN_DTYPE)
         self._n = n
@@ -278,11 +293,6 @@ class TrainOdometer:
         self._stl = self._st
         self._wl = self._w
         self._src = self._dst = np.arange(0)
-        # the axles not yet seen to count while the train ran DEAD_MOVE_M (checked once a
-        # second): a dead sensor is warned of, as the batch reports it
-        self._quiet = list(range(n))
-        self._quiet_n = max(1, round(float(sample_rate_hz)))
-        self._quiet_k = 0
         # the axles' states and use as of the last row (copied into each estimate)
         self._state: dict[str, int] = {}
         self._used: dict[str, bool] = {}
@@ -554,16 +564,19 @@ class TrainOdometer:
         if first and start is not None:
             self._eng.restart_from(self._train, self._ax, self._p, start, f, self._out)
             self._axles_kept()
-        if not bad & 1 or first:  # (-2, -4) an axle's state or use changed: the dicts anew
+        if not bad & 1 or first or self._restarted:  # (-2, -4) an axle's state or use
+            self._restarted = False  # changed (or Step 2 started again): the dicts anew
             self._axle_dicts()
         self._first = False
         if self._widen:  # streaming rule 7: the row's lower bound (not Step 2's record)
             self._out[3] -= self._widen * abs(self._out[0])
-        if self._quiet:
-            self._quiet_k += 1
-            if self._quiet_k == self._quiet_n:
-                self._quiet_k = 0
-                self._check_quiet()
+        deadwatch = self._dead
+        judged = None
+        if deadwatch is not None:
+            self._dead_k += 1
+            if self._dead_k == deadwatch.m:  # a judgement row (r = m, 2m, ..)
+                self._dead_k = 0
+                judged = deadwatch.judge(self._y, self._live)
         jitter = self._jitter
         leave: list[tuple[int, float, float, int, float]] = []
         if jitter is not None:
@@ -606,6 +619,8 @@ class TrainOdometer:
             self._rec[i] = self._kept
             self._rec_i = i + 1
         estimate = _estimate(self._out.tolist(), self._state.copy(), self._used.copy())
+        if judged is not None:  # after the row: from the next one on (before rule 0b)
+            self._judged(judged, f)
         for gone in leave:  # after the row: from the next one on
             self.warnings.append(left_out_line(self.names[gone[0]], gone, f"by row {self._row_no}"))
             self._leave_out(gone[0], gone[4])
@@ -691,8 +706,9 @@ class TrainOdometer:
         """The compiled step's parameters, with or without the accelerometer (one record
         in an array: the compiled step takes the array; a record is slow to pass)."""
         self._accel_on = has_accel  # (False once the accelerometer is dropped)
+        out = self._dead.out if self._dead is not None else None
         self._params = parameters(
-            [self._axles[i] for i in self._live],
+            [self._axles[i] for i in self._live if out is None or not out[i]],
             self.sample_rate_hz,
             self.vehicle,
             self.settings,
@@ -710,21 +726,22 @@ class TrainOdometer:
         tr["Ap"] = tr["A"]
         self._watch = None
 
-    def _check_quiet(self) -> None:
-        """Warn of each axle that has counted no pulse while the train ran more than
-        :data:`~slipslide.fusion.settings.DEAD_MOVE_M` (docs/fusion.md Step 3 rule 0: the
-        batch leaves such an axle out of the whole log; a causal unit cannot know it will
-        never move, and leaves it out while it stands, Step 2 rule 2)."""
-        self._quiet = [i for i in self._quiet if self._st[i, 1] == 0]
-        if not self._quiet or not self._out[0] > DEAD_MOVE_M:
-            return
-        for i in self._quiet:
-            self.warnings.append(
-                f"axle '{self.names[i]}' has counted no pulse while the train ran "
-                f"{float(self._out[0]):.0f} m (by row {self._row_no}): a dead sensor? Left "
-                "out while it stands (a batch run leaves it out of the whole log)"
-            )
-        self._quiet = []
+    def _judged(self, judged: DeadJudgement, f: float) -> None:
+        """Streaming rule 0 (docs/fusion.md, Streaming): the dead axles taken as standing
+        from the next row on, Step 2's parameters those of the others, and, where one never
+        counted, Step 2 started again from the others; each warned of the first time."""
+        deadwatch = self._dead
+        assert deadwatch is not None
+        for j in judged.dead:
+            if j not in self._dead_said:
+                self._dead_said.add(j)
+                where = f"by row {self._row_no}"
+                self.warnings.append(dead_line(self.names[j], judged.ran[j], where, judged.start))
+        self._ax["dead"] = deadwatch.dead[self._live]
+        self._use_parameters(self._accel_on)
+        if judged.start is not None:
+            self._eng.restart_dead(self._train[0], self._ax, self._p, f, judged.start)
+            self._restarted = True  # (the records' states changed outside a row)
 
     def _unwrapped(self, raw: NDArray[np.int64], st: NDArray[np.int64]) -> None:
         """Warn of what the unwrapping of a row found (``st[:, 6]``, the codes of

@@ -1,0 +1,182 @@
+"""Streaming rule 0: dead sensors (docs/fusion.md, Streaming).
+
+A sensor that gives no pulse while most of the other axles run
+:data:`~slipslide.fusion.settings.DEAD_MOVE_M` is dead, or its wheel is locked: the causal
+filter takes it as standing until it counts again, so that it is not taken back at a stop
+and does not hold the train standing as it starts again. One that never counted is judged
+at the log's start, and Step 2 then starts again from the other axles
+(:func:`slipslide.engine.fusion.restart_dead`). :class:`DeadWatch` judges row by row as the
+streaming unit runs; :func:`dead_rows` judges a whole log's rows with it, with the same bits
+(``fuse(..., smooth=False)``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Collection, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from slipslide.fusion.settings import DEAD_MOVE_M
+
+
+@dataclass(frozen=True)
+class DeadJudgement:
+    """What one judgement row changed.
+
+    Attributes
+    ----------
+    dead : tuple of int
+        The axles judged dead at the row (from the next row on), in axle order.
+    alive : tuple of int
+        The dead axles that counted again (no longer dead from the next row on).
+    ran : dict of int to tuple of (int, int)
+        Per axle judged dead: how many of the fusion's other axles not dead ran more than
+        ``DEAD_MOVE_M`` meanwhile, and how many there were.
+    start : float or None
+        Where an axle judged dead never counted: ``M``, the median measured distance of
+        the fusion's axles not dead, m, at which Step 2 starts again; else None.
+    out : tuple of int
+        The dead axles Step 2's parameters leave out from the next row on
+        (:attr:`DeadWatch.out`).
+    """
+
+    dead: tuple[int, ...]
+    alive: tuple[int, ...]
+    ran: Mapping[int, tuple[int, int]]
+    start: float | None
+    out: tuple[int, ...]
+
+
+class DeadWatch:
+    """Streaming rule 0's judgements over ``n`` counter axles (docs/fusion.md, Streaming):
+    :meth:`judge` after each row that is a multiple of :attr:`m` (``r >= m``), with every
+    axle's measured distance there and the fusion's axles (those rule 0b has not left
+    out). :attr:`dead` says which axles are dead from the row after."""
+
+    def __init__(self, n: int, rate: float, braking_accel: float) -> None:
+        self.m = m = max(5, round(rate))
+        self.dead = np.zeros(n, dtype=np.bool_)
+        #: the dead axles Step 2's parameters leave out: one that never counted, one that
+        #: stopped while the train did not brake, and one still dead as the train moves
+        #: again after a stop (a wheel that locks under braking rolls again with it)
+        self.out = np.zeros(n, dtype=np.bool_)
+        self.never = np.ones(n, dtype=np.bool_)  # c_j = 0 still
+        self.at_c = np.zeros((n, n))  # per axle j: every axle's y at its row c_j (y(0) = 0)
+        self.braked_c = np.zeros(n, dtype=np.bool_)  # the train braked at c_j
+        self.stood = np.zeros(n, dtype=np.bool_)  # dead through a judgement row it stood at
+        # every axle's y at the last four judgement rows (from row 0, where y(0) = 0)
+        self.last: list[NDArray[np.float64]] = [np.zeros(n)]
+        # m: a change of the distance a second over 3 s that brakes
+        self.slowing = -3.0 * braking_accel * (m / rate) ** 2
+
+    def _brakes(self, y: NDArray[np.float64], rolling: list[int]) -> bool:
+        """The train brakes at this judgement row: the median over the axles ``rolling`` of
+        their distance over the last second less their distance over the second that
+        ended 3 s before it is below :attr:`slowing`."""
+        last = self.last
+        if len(last) < 4 or not rolling:
+            return False
+        slower = (y[rolling] - last[-1][rolling]) - (last[-3][rolling] - last[-4][rolling])
+        return bool(np.median(slower) < self.slowing)
+
+    def judge(self, y: NDArray[np.float64], live: Sequence[int]) -> DeadJudgement | None:
+        """The judgement after a judgement row whose measured distances are ``y`` (every
+        axle's), over the fusion's axles ``live``; None where nothing changes."""
+        at_c = self.at_c
+        counted = y != np.diagonal(at_c)
+        rolling = [i for i in live if counted[i] and not self.dead[i]]
+        brakes = self._brakes(y, rolling)
+        self.last = [*self.last[-3:], y.copy()]
+        if counted.all() and not self.dead.any():  # (most rows: every axle counted)
+            at_c[:] = y
+            self.never[:] = False
+            self.braked_c[:] = brakes
+            return None
+        changed = np.flatnonzero(counted).tolist()
+        for j in changed:  # c_j = r
+            at_c[j] = y
+            self.never[j] = False
+            self.braked_c[j] = brakes
+        alive = tuple(j for j in changed if self.dead[j])
+        self.stood[list(alive)] = False
+        before = self.dead.copy()  # (the others as they were before this row's judgements)
+        self.dead[list(alive)] = False
+        newly: list[int] = []
+        ran: dict[int, tuple[int, int]] = {}
+        moved = set(changed)
+        for j in live:
+            if before[j] or j in moved:
+                continue
+            others = [i for i in live if i != j and not before[i]]
+            if not others:
+                continue
+            far = int((np.abs(y[others] - at_c[j, others]) > DEAD_MOVE_M).sum())
+            if 2 * far > len(others):
+                newly.append(j)
+                ran[j] = (far, len(others))
+        self.dead[newly] = True
+        out = self.out & self.dead
+        out[[j for j in newly if self.never[j] or not self.braked_c[j]]] = True
+        if any(counted[i] for i in live if not self.dead[i]):  # the train moves
+            out |= self.dead & self.stood  # (dead through a stop: not a locked wheel)
+        else:  # it stands (dead before this row and still dead after it)
+            self.stood |= before & self.dead
+        changed_out = not np.array_equal(out, self.out)
+        self.out = out
+        if not newly and not alive and not changed_out:
+            return None
+        start = None
+        if any(self.never[j] for j in newly):
+            start = float(np.median(y[[i for i in live if not self.dead[i]]]))
+        return DeadJudgement(tuple(newly), alive, ran, start, tuple(np.flatnonzero(out).tolist()))
+
+
+def dead_rows(
+    y: NDArray[np.float64],
+    rate: float,
+    braking_accel: float,
+    left_out: Collection[tuple[int, int]] = (),
+) -> list[tuple[int, DeadJudgement]]:
+    """Streaming rule 0's judgements over a log of counter axles (``y`` (n, N) their
+    measured distances from the first sample), as the streaming unit's
+    :class:`DeadWatch` makes them row by row: ``(r, judgement)`` in order. ``left_out``:
+    rule 0b's ``(r, j)``, axle ``j`` out of the fusion after row ``r`` (rule 0 judges
+    before rule 0b at a row)."""
+    n, N = y.shape
+    watch = DeadWatch(n, rate, braking_accel)
+    out: dict[int, list[int]] = {}
+    for r, j in left_out:
+        out.setdefault(r, []).append(j)
+    live = list(range(n))
+    found: list[tuple[int, DeadJudgement]] = []
+    for r in range(watch.m, N, watch.m):
+        judged = watch.judge(y[:, r], live)
+        if judged is not None:
+            found.append((r, judged))
+        if r in out:
+            live = [i for i in live if i not in out[r]]
+    return found
+
+
+def dead_line(name: str, ran: tuple[int, int], where: str, start: float | None) -> str:
+    """The warning of an axle streaming rule 0 judges dead the first time (``ran`` as
+    :class:`DeadJudgement` gives it, ``where`` naming the row, ``start`` its ``start``)."""
+    far, of = ran
+    others = (
+        "the other axle"
+        if of == 1
+        else (f"the other {of} axles" if far == of else f"{far} of the other {of} axles")
+    )
+    line = (
+        f"axle '{name}' has given no pulse while {others} ran more than "
+        f"{DEAD_MOVE_M:g} m ({where}): a dead sensor, or a locked wheel? Taken as standing "
+        "until it counts again (docs/fusion.md, Streaming rule 0)"
+    )
+    if start is not None:
+        line += (
+            f"; it never counted, and the train's estimate starts again from the others, "
+            f"at {start:.1f} m"
+        )
+    return line
