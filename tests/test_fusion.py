@@ -707,13 +707,22 @@ def test_streaming_with_times_fills_a_gap_as_the_reader_does(tmp_path: Path) -> 
     streamed = odo.finish()
     for field in ("distance_m", "speed_mps", "distance_lo_m", "distance_hi_m"):
         np.testing.assert_array_equal(getattr(streamed, field), getattr(batch, field))
-    assert odo.warnings == []  # a 16-bit counter of 5 cm pulses does not wrap in 0.9 s
+    # a 16-bit counter of 5 cm pulses does not wrap in 0.9 s; the duplicate is said once,
+    # and not counted among the rows the warnings name (so row r is still sample r - 1)
+    first = int(np.flatnonzero(idx == 500)[0]) + 1
+    assert odo.warnings == [
+        f"a row after row {first} repeats it exactly (time and values): taken once, as the "
+        "readers drop a duplicated row (later ones are not said)"
+    ]
+    assert odo._row_no == v.size - 15 - 45  # (the dropouts' rows were never given)
     assert abs(est.distance_m - x[-1]) < 0.3
     assert abs(late.distance_m - x[-1]) > 5.0  # 0.9 s at 12 m/s taken as one period
     with pytest.raises(InputError, match=r"field 'time_s': time goes back"):
         odo.update([n_a[-1], n_b[-1]], accel[-1], time_s=float(times[-1]) - 1.0)
     with pytest.raises(InputError, match="on every row or on none"):
         odo.update([n_a[-1], n_b[-1]], accel[-1])
+    with pytest.raises(InputError, match="field 'a': counter value True is not a whole"):
+        odo.update([True, n_b[-1]], accel[-1], time_s=float(times[-1]) + 0.02)
 
 
 def test_a_refused_timed_row_leaves_the_odometer_as_it_was() -> None:

@@ -273,6 +273,7 @@ class TrainOdometer:
         self._entry_k = entry_periods(self.sample_rate_hz)
         self._since_gap: deque[NDArray[np.int64]] = deque(maxlen=self._entry_k + 1)
         self._timed: bool | None = None  # rows come with time_s (None: no row yet)
+        self._dup_said = False  # an exact duplicate row said
         self._estimate: TrainEstimate | None = None  # the last timed row's
         self._watch = _SignWatch(self.sample_rate_hz, float(self._q.max())) if accel else None
         # streaming rule 0b: the axles (indices) in the compiled step, those left out, and
@@ -417,7 +418,17 @@ class TrainOdometer:
             if last is not None:
                 dt = t - last[0]
                 if dt == 0 and np.array_equal(raw, last[1]) and f == last[2] and self._estimate:
-                    return self._estimate  # an exact duplicate row: taken once, as read_log
+                    # an exact duplicate row: taken once, as read_log drops it (not counted
+                    # among the rows the warnings name), said the first time
+                    self._row_no -= 1
+                    if not self._dup_said:
+                        self._dup_said = True
+                        self.warnings.append(
+                            f"a row after row {self._row_no} repeats it exactly (time and "
+                            "values): taken once, as the readers drop a duplicated row (later "
+                            "ones are not said)"
+                        )
+                    return self._estimate
                 if not dt > 0:
                     raise InputError(
                         f"time goes back or repeats: {t!r} s after {last[0]!r} s",
@@ -819,6 +830,10 @@ class TrainOdometer:
                     field="counts_row",
                 )
             counts_row = [counts_row[name] for name in self.names]
+        if not isinstance(counts_row, np.ndarray):
+            for name, value in zip(self.names, counts_row, strict=False):
+                if isinstance(value, bool | np.bool_):  # (an int to numpy, not a count)
+                    raise InputError(f"counter value {value!r} is not a whole number", field=name)
         raw = np.asarray(counts_row)
         if raw.shape != (self._n,):
             raise InputError(
@@ -851,7 +866,9 @@ class TrainOdometer:
         return dict(zip(self.names, self._zc.tolist(), strict=True))
 
     def finish(self) -> FusionResult:
-        """The recorded causal result (``record=True``), equal to ``fuse(..., smooth=False)``."""
+        """The recorded causal result (``record=True``), equal to ``fuse(..., smooth=False)``
+        over the rows so far: the unit goes on taking rows after it, and a later call
+        returns the longer result."""
         if not self.record:
             raise InputError("finish() needs TrainOdometer(..., record=True)")
         if self._pending:  # a log shorter than the start fit
