@@ -139,6 +139,10 @@ def _estimate(out: list[float], state: dict[str, int], used: dict[str, bool]) ->
     return estimate
 
 
+#: the types of a truth value, which numpy takes for an integer but no counter gives
+_BOOLS = frozenset((bool, np.bool_))
+
+
 class TrainOdometer:
     """Causal fused odometry over every axle, one row at a time.
 
@@ -830,9 +834,9 @@ class TrainOdometer:
                     field="counts_row",
                 )
             counts_row = [counts_row[name] for name in self.names]
-        if not isinstance(counts_row, np.ndarray):
+        if not isinstance(counts_row, np.ndarray) and not _BOOLS.isdisjoint(map(type, counts_row)):
             for name, value in zip(self.names, counts_row, strict=False):
-                if isinstance(value, bool | np.bool_):  # (an int to numpy, not a count)
+                if type(value) in _BOOLS:  # (an int to numpy, not a count)
                     raise InputError(f"counter value {value!r} is not a whole number", field=name)
         raw = np.asarray(counts_row)
         if raw.shape != (self._n,):
