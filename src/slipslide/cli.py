@@ -480,10 +480,6 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
-def _logs(n: int) -> str:
-    return "log" if n == 1 else "logs"
-
-
 def _cmd_batch(args: argparse.Namespace) -> int:
     """Logic in slipslide.fleet; here the bar (a terminal) or a line per log, exit codes."""
     from slipslide import fleet
@@ -495,9 +491,9 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     def start(jobs: list[Any], where: str) -> None:
         state["total"], state["total_bytes"] = len(jobs), sum(j.size_bytes for j in jobs)
         if bar.enabled:
-            bar.update(0, len(jobs), f"0/{len(jobs)} {_logs(len(jobs))} on {where}")
+            bar.update(0, len(jobs), f"0/{len(jobs)} {fleet.logs_word(len(jobs))} on {where}")
         else:
-            print(f"{len(jobs)} {_logs(len(jobs))} on {where}", flush=True)
+            print(f"{len(jobs)} {fleet.logs_word(len(jobs))} on {where}", flush=True)
 
     def done(row: dict[str, Any]) -> None:
         state["logs"] += 1
@@ -512,7 +508,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
             if failed:
                 bar.note(failed)  # (said again at the end, with the others)
             mb = f"{state['bytes'] / 1e6:.1f}/{state['total_bytes'] / 1e6:.1f} MB"
-            bar.update(n, total, f"{n}/{total} {_logs(total)}, {mb}")
+            bar.update(n, total, f"{n}/{total} {fleet.logs_word(total)}, {mb}")
         elif failed:
             print(failed, flush=True)
         else:
@@ -547,7 +543,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
             f"beside the outputs in {args.output}"
         )
     print(
-        f"{len(result.rows)} {_logs(len(result.rows))}: "
+        f"{len(result.rows)} {fleet.logs_word(len(result.rows))}: "
         f"{len(result.rows) - len(result.failed)} ok, "
         f"{len(result.failed)} failed, {result.elapsed_s:.1f} s on {result.workers}"
     )

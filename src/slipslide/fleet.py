@@ -27,7 +27,6 @@ import io
 import logging
 import math
 import os
-import re
 import shutil
 import threading
 import time
@@ -38,7 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from slipslide.errors import InputError
-from slipslide.io.atomic import on_interrupt
+from slipslide.io.atomic import on_interrupt, temporary_of
 
 #: File endings taken from a folder: the formats ``compensate`` reads (CSV, gzip'd CSV,
 #: Parquet, MDF4: :mod:`slipslide.io.formats`), the longest first (an output's name drops it)
@@ -701,6 +700,11 @@ def _fmt(value: Any, digits: int = 1) -> str:
     return str(value)
 
 
+def logs_word(n: int) -> str:
+    """ "log" for one, "logs" for any other number (the batch's lines and report)."""
+    return "log" if n == 1 else "logs"
+
+
 def write_report(result: BatchResult, outdir: str | Path) -> Path:
     """A one-page HTML overview: totals, the slip/slide share per log, a row per log.
 
@@ -755,7 +759,7 @@ def write_report(result: BatchResult, outdir: str | Path) -> Path:
             f"<tr{cls}>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in cells) + "</tr>"
         )
     totals = (
-        f"{len(rows)} {'log' if len(rows) == 1 else 'logs'}: {len(ok)} compensated, "
+        f"{len(rows)} {logs_word(len(rows))}: {len(ok)} compensated, "
         f"{len(rows) - len(ok)} failed; "
         f"{hours:.2f} h of logs"
         + (f", {sum(train) / 1000:.2f} km of fused train distance" if train else "")
@@ -787,11 +791,6 @@ not used by the fused odometry), per axle; the bar is the largest axle's.</p>
 # --- execution -------------------------------------------------------------------------------
 
 
-#: A temporary of :mod:`slipslide.io.atomic` beside an output: ``.NAME.XXXXXXXX.part``
-#: (a file being written) or ``.tmp`` (a chunked run's work files)
-_TEMPORARY = re.compile(r"^\.(.+)\.[0-9a-f]{8}\.(?:part|tmp)$")
-
-
 def remove_leftovers(jobs: Sequence[Job]) -> int:
     """Remove the hidden temporaries beside the outputs of ``jobs`` (``.NAME.XXXXXXXX.part``
     and ``.tmp`` folders of those outputs' names) and return how many there were.
@@ -809,8 +808,7 @@ def remove_leftovers(jobs: Sequence[Job]) -> int:
     for folder, wanted in names.items():
         with contextlib.suppress(OSError):
             for entry in list(folder.iterdir()):
-                match = _TEMPORARY.match(entry.name)
-                if match and match.group(1) in wanted and entry.is_dir():
+                if temporary_of(entry.name) in wanted and entry.is_dir():
                     shutil.rmtree(entry, ignore_errors=True)
                     removed += 1
     return removed

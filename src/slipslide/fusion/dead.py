@@ -40,6 +40,8 @@ class DeadJudgement:
     out : tuple of int
         The dead axles Step 2's parameters leave out from the next row on
         (:attr:`DeadWatch.out`).
+    first : tuple of int
+        The axles of ``dead`` judged dead for the first time (each is warned of once).
     """
 
     dead: tuple[int, ...]
@@ -47,6 +49,7 @@ class DeadJudgement:
     ran: Mapping[int, tuple[int, int]]
     start: float | None
     out: tuple[int, ...]
+    first: tuple[int, ...]
 
 
 class DeadWatch:
@@ -66,6 +69,7 @@ class DeadWatch:
         self.at_c = np.zeros((n, n))  # per axle j: every axle's y at its row c_j (y(0) = 0)
         self.braked_c = np.zeros(n, dtype=np.bool_)  # the train braked at c_j
         self.stood = np.zeros(n, dtype=np.bool_)  # dead through a judgement row it stood at
+        self.ever = np.zeros(n, dtype=np.bool_)  # judged dead at some row
         # every axle's y at the last four judgement rows (from row 0, where y(0) = 0)
         self.last: list[NDArray[np.float64]] = [np.zeros(n)]
         # m: a change of the distance a second over 3 s that brakes
@@ -130,7 +134,10 @@ class DeadWatch:
         start = None
         if any(self.never[j] for j in newly):
             start = float(np.median(y[[i for i in live if not self.dead[i]]]))
-        return DeadJudgement(tuple(newly), alive, ran, start, tuple(np.flatnonzero(out).tolist()))
+        first = tuple(j for j in newly if not self.ever[j])
+        self.ever[newly] = True
+        out_axles = tuple(np.flatnonzero(out).tolist())
+        return DeadJudgement(tuple(newly), alive, ran, start, out_axles, first)
 
 
 def dead_rows(

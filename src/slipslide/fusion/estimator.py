@@ -706,16 +706,11 @@ def _fuse(
                 y, f_arr, ahead, axl, sample_rate_hz, vehicle, settings, has_accel, events,
                 deaths, out, state, flags, scale_k,
             )  # fmt: skip
-            said_dead: set[int] = set()
             lines: list[tuple[int, int, str]] = []  # (row, rule 0 before 0b, line)
             for r, judged in deaths:
-                for j in judged.dead:
-                    if j not in said_dead:
-                        said_dead.add(j)
-                        where = f"by sample {r}"
-                        lines.append(
-                            (r, 0, dead_line(names[j], judged.ran[j], where, judged.start))
-                        )
+                for j in judged.first:
+                    where = f"by sample {r}"
+                    lines.append((r, 0, dead_line(names[j], judged.ran[j], where, judged.start)))
             for r, found in events:
                 faulty.append(names[found[0]])
                 lines.append(
@@ -961,7 +956,6 @@ def _causal_pieces(
         if m > 0:
             o, st = np.empty((5, m)), np.empty((len(live), m), dtype=np.int8)
             fl, sc = np.empty((len(live), m), dtype=np.int8), np.empty((len(live), m))
-            ax["dead"] = dead[idx]
             eng.causal_pass(
                 np.ascontiguousarray(y[idx, a : r + 1]), f[a : r + 1], False,
                 np.ascontiguousarray(y[idx, -1]), a == 0, np.ascontiguousarray(start[idx]),
@@ -982,9 +976,8 @@ def _causal_pieces(
             out_[:] = False
             out_[list(judgement.out)] = True
             ax["dead"] = dead[idx]
-            if judgement.start is not None:
+            if judgement.start is not None:  # (the next piece reads the scales it set)
                 eng.restart_dead(train[0], ax, params()[0], float(f[r]), judgement.start)
-                scales[idx] = 1.0
         for found in left[r]:
             j = found[0]
             keep = [k for k, i in enumerate(live) if i != j]

@@ -110,7 +110,7 @@ class TrainEstimate:
 
 
 _INT64 = np.dtype(np.int64)
-#: What a counter value may be given as (bools are not counts)
+#: What a counter value may be given as (but a truth value: _BOOLS)
 _NUMBER = (int, float, np.integer, np.floating)
 _CHUNK = 4096  # recorded rows an array (tests run more than this)
 _new = object.__new__
@@ -223,7 +223,6 @@ class TrainOdometer:
         braking = self.settings.braking_accel_mps2
         self._dead = DeadWatch(n, self.sample_rate_hz, braking) if n >= 2 else None
         self._dead_k = -1
-        self._dead_said: set[int] = set()
         self._restarted = False
         self._use_parameters(accel)
         self._train = np.zeros(1, dtype=eng.TRAIN_DTYPE)
@@ -747,11 +746,9 @@ class TrainOdometer:
         counted, Step 2 started again from the others; each warned of the first time."""
         deadwatch = self._dead
         assert deadwatch is not None
-        for j in judged.dead:
-            if j not in self._dead_said:
-                self._dead_said.add(j)
-                where = f"by row {self._row_no}"
-                self.warnings.append(dead_line(self.names[j], judged.ran[j], where, judged.start))
+        for j in judged.first:
+            where = f"by row {self._row_no}"
+            self.warnings.append(dead_line(self.names[j], judged.ran[j], where, judged.start))
         self._ax["dead"] = deadwatch.dead[self._live]
         self._use_parameters(self._accel_on)
         if judged.start is not None:
@@ -853,7 +850,7 @@ class TrainOdometer:
         if not whole:  # name the first axle whose value is not a whole number
             given = raw.tolist() if isinstance(counts_row, np.ndarray) else list(counts_row)
             for name, value in zip(self.names, given, strict=True):
-                ok = isinstance(value, _NUMBER) and not isinstance(value, bool | np.bool_)
+                ok = isinstance(value, _NUMBER) and type(value) not in _BOOLS
                 if not (ok and math.isfinite(value) and value == round(value)):
                     raise InputError(f"counter value {value!r} is not a whole number", field=name)
         try:  # (whole numbers of any kind, e.g. Python ints beyond 64 bits)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import secrets
 import signal
 import threading
@@ -32,6 +33,18 @@ _lock = threading.Lock()
 _pending: list[tuple[Path, Path]] | None = None
 #: What :func:`remove_temporaries` calls before it exits (:func:`on_interrupt`).
 _hooks: list[Callable[[], None]] = []
+
+
+#: The name of a hidden temporary beside an output ``NAME``: :func:`_temporary`'s
+#: ``.NAME.XXXXXXXX.part`` or :func:`scratch_folder`'s ``.NAME.XXXXXXXX.tmp``
+_TEMPORARY = re.compile(r"^\.(.+)\.[0-9a-f]{8}\.(?:part|tmp)$")
+
+
+def temporary_of(name: str) -> str | None:
+    """The output's name a hidden temporary named ``name`` was made beside (None: not
+    one of this module's temporaries)."""
+    match = _TEMPORARY.match(name)
+    return match.group(1) if match else None
 
 
 def _temporary(target: Path) -> Path:
