@@ -974,6 +974,62 @@ How this reference reads the places where docs/fusion.md leaves a choice
     axle out; on ``freight-brake-lock`` 11 the locked ax3, dead at row 17700, is held to
     the end (the witness fires once): 2.89 m over, against 17.17 m short with every dead
     axle out and 14.30 m short under f076da9.
+56. Step 2 rule 2, the sticky rest (docs/fusion.md a1df02e; ``Params.standstill_turn_m``,
+    the setting ``standstill_turn_m`` [0.3 m]), in every pass of Step 2: the causal filter
+    alone and Step 3's F1, F2 and B (the spec scopes it nowhere). The text defines neither
+    ``D_z`` nor rest's ``z_i``, nor how a rest ends (rule 2's "At rest" sentence reads as
+    before); read as the commit's title ("at rest until half of the axles turn") and
+    ``turning_i``'s "the distance at which half of them end the rest" say. The train comes
+    to rest at a sample ``k >= 1`` where it was not at rest at ``k-1``, ``P_pred <
+    low_speed`` (rule 1's) and it stands still (the majority of this sample); it keeps
+    ``D_z = D(k-1)`` (a streaming restart's ``M`` at its row ``r + 1``) and ``z_i =
+    d_i(k-1)`` for every axle (``z_rest`` here: not rule 8's ``z_i``). At rest at ``k-1``
+    it stays at rest unless ``2 n_turned >= n``, ``n_turned`` the fusion's axles with
+    ``|d_i(k) - z_i| > standstill_turn_m + q_i`` (strict), ``n`` the majorities' (the
+    fusion's axles, dead ones included); at that sample it is not at rest, and the entry
+    is tested again from ``k + 1`` (not at the exit's sample; the entry's sample is not
+    tested for the exit). A streaming restart ends a rest (Step 2 as at ``k = 0``). At
+    rest ``P_pred = 0``, ``Ap = 0`` as before, ahead of the gates, the common mode and the
+    witness, which may still move ``P_pred`` while the train rests (kept literally);
+    ``c_i = e_i`` (after those); ``turning_i`` strict, the last reason of
+    ``anomalous_i`` (``WHY_TURNING``; ``w = 1`` after standing's ``-1``). Rule 5: the
+    means first, then the at-rest ``dD`` and ``V`` at the paragraph's place, after the
+    creep, the bias and the tracker have read the means (``Params.rest_before_tracker``
+    takes them right after the means instead: the other reading of "once ``V`` and ``A``
+    are taken as above"); both medians over the fusion's axles ("over every axle", dead
+    ones included) by :func:`median`, with ``s_i`` in force at the sample and ``u_i =
+    v_i(k) / s_i``; ``dD = (D_z + med) - D(k-1)`` evaluated in that order. The scales
+    learn nothing at rest (nor are ties counted there). Rule 6: after the coast's clamps
+    and widenings (which read the coast's ``V``), ``dD`` and ``V`` are rule 5's at rest,
+    and ``P = V`` that ``V``. Step 3's own rules 5-7 keep their means (rule 5's "as in
+    rule 5 of Step 2" names the means; Step 3 has no rest of its own): the rule reaches
+    the batch through the passes' states and candidates only. ``extra["at_rest"]``,
+    ``extra["turning"]`` and ``extra["rests"]`` of the causal filter record it;
+    ``Params.sticky_rest = False`` (not a setting of the spec) leaves it out, the filter as
+    the spec read before a1df02e. Seen while writing this (not a reading): a rest now
+    outlasts the start of a train, ``P_pred`` held at 0 and the gates at about 0.4 m/s
+    (``low_speed_gate``) until half of the wheels have turned 0.35 m, which a start above
+    some 0.23 m/s^2 passes first (``v^2 = 2 a x``); where rule 2's common mode does not
+    then take the prediction to the wheels (one axle; a dead or locked axle beside them;
+    wheels apart by more than a gate) every turning wheel is ``fast_i`` at the start and
+    left out, and the coast that follows the rest keeps ``Ap = 0``. Twelve reference-only
+    tests written before a1df02e (16 cases) fail so, every one passing with
+    ``Params.sticky_rest = False`` (e.g. ``TRIP``'s clean single axle: the causal filter
+    3.58 m off, the smoother 0.25 m; the ``dead`` scenario's free axle beside a dead
+    driven one, whose rest moves by the mean of the two, 7.99 m causal).
+57. Step 2 rule 2's rest as amended (docs/fusion.md 8e8087a, 1620312), in place of 56 where
+    they differ; ``Params.sticky_rest`` and ``rest_before_tracker`` are gone. *Stands*
+    (``P_pred < low_speed`` and it stands still: ``P_pred = 0``, ``Ap = 0``) is tested at
+    every sample, at rest or not; *at rest* exists only with three or more axles (``n``
+    the fusion's axles, dead ones included; with one or two, Stands alone, the filter as
+    before a1df02e), entered where Stands holds and the train was not at rest at ``k-1``
+    (``D_z``, ``z_i`` as 56), left by 56's ``2 n_turned >= n``. At rest, after Stands:
+    ``Ap = 0``, ``P_pred = max(0, median_i u_i)`` over the fusion's axles (the gates, the
+    common mode and the witness read it as written), ``c_i = 0``; rule 5 takes the at-rest
+    ``dD`` and ``V`` right after its means (``A`` the mean), so the creep, the bias (its
+    lag term too) and the scale gate read them, the tracker takes ``P = V``, the scales
+    learn nothing; rule 6 as 56 (``A = A_pred``). The chattering sensor of the new test is
+    now left out by ``turning_i`` alone (its drift mean no longer fed at rest).
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -991,7 +1047,7 @@ from scipy.linalg import solve_discrete_are
 
 ADHERED, SLIP, SLIDE = 0, 1, 2
 #: extra["why"] of the causal filter: the first of rule 2's reasons that holds
-WHY_FAST, WHY_DRIFT, WHY_LIMIT, WHY_STANDING = 1, 2, 3, 4
+WHY_FAST, WHY_DRIFT, WHY_LIMIT, WHY_STANDING, WHY_TURNING = 1, 2, 3, 4, 5
 #: Step 2 rule 5 learns the scales only while the train moves: ``dD > 1e-9`` m
 SCALE_STEP_M = 1e-9
 #: ``dD`` within this (m) of SCALE_STEP_M makes rule 5 a tie that rounding decides
@@ -1052,6 +1108,10 @@ class Params:
     relock_s: float = 3.0
     standing_speed: float = 0.05
     rolling_speed: float = 1.0
+    #: Step 2 rule 2, at rest: the train is at rest until half of its axles have turned
+    #: more than this (plus a pulse) since it came to rest; a wheel that turns twice as far
+    #: while it rests is left out (reading 56)
+    standstill_turn_m: float = 0.3
     accel_track_ratio: float = 0.5
     smoother_accel_track_ratio: float = 0.1  # accel_track_ratio in Step 3's passes
     max_coast_s: float = 3.0  # the causal filter alone (Inputs)
@@ -1460,6 +1520,12 @@ def causal_filter(
     o_c = 0.0  # the tracker's offset from the last trusted speed as a coast began
     a_c = 0.0  # the acceleration as a coast began (rule 6, reading 45)
     on_line = False  # every rolling wheel on the line v_c + a_c t so far (reading 45)
+    # rule 2's rest (reading 56): never at k = 0; D_z = D(k-1) and z_i = d_i(k-1) where
+    # the train came to rest at k (z_rest, not rule 8's z)
+    rest = False
+    D_z = 0.0
+    z_rest = [0.0] * n_axles
+    rests = 0  # how often the train came to rest (extra["rests"])
     line_waived = 0  # relocks the accelerometer's requirement refused and on_line let through
 
     def width(t: float) -> float:
@@ -1488,6 +1554,15 @@ def causal_filter(
     rows_dead_out.append([False] * n_axles)
     rows_e, rows_gate = [[0.0] * n_axles], [[0.0] * n_axles]  # rule 2's e_i and gate_i
     rows_on_line = [False]  # rule 6's on_line after the sample (false off a coast)
+    rows_rest = [False]  # rule 2's at rest (reading 56), never at k = 0
+    rows_turning = [[False] * n_axles]  # rule 2's turning_i (reading 56)
+
+    def at_rest(k: int) -> tuple[float, float]:
+        """Rule 5's at rest (readings 56, 57): ``dD = D_z + med_i((d_i(k) - z_i) / s_i) -
+        D(k-1)`` and ``V = max(0, med_i u_i)`` over every axle of the fusion, ``s_i`` the
+        scales in force at this sample (before its update, which at rest is none)."""
+        turned = median([(d[i][k] - z_rest[i]) / s[i] for i in axles])
+        return D_z + turned - D, max(0.0, median([v[i][k] / s[i] for i in axles]))
 
     for k in range(1, n):
         # Streaming rule 0 (reading 55): the judgement after row k - 1 holds these axles
@@ -1526,6 +1601,7 @@ def causal_filter(
                 h = 0
                 h_c = 0
                 on_line = False
+                rest = False  # as at k = 0 (reading 56)
                 # the bounds keep what they allowed: lo_0, hi_0 rule 7's around D = M
                 # with C_lo = C_hi = 0 and the new parameters
                 base_0 = p.bound_pulses * q_max + tolerance(p, has_free) * D
@@ -1584,10 +1660,32 @@ def causal_filter(
         # majority of this sample, reading 43); a dead axle (streaming rule 0, reading 55)
         # stands whatever the train does
         standing = [(u[i] < p.standing_speed and rolls) or i in dead for i in every]
-        # at rest: the train stands
-        if P_pred < p.low_speed and stands_still:
+        # stands: the train stands, at every sample whatever the rest (reading 57)
+        stands = P_pred < p.low_speed and stands_still
+        if stands:
             P_pred = 0.0
             Ap = 0.0
+        # at rest (reading 57: three or more axles; false with one or two). At rest at
+        # k-1, it stays at rest until half of its axles have turned more than
+        # standstill_turn_m + q_i since it came to rest (then not at rest at k; it may come
+        # to rest again from k + 1); not at rest at k-1, it comes to rest where it stands,
+        # keeping D_z = D(k-1) and z_i = d_i(k-1)
+        if len(axles) < 3:
+            rest = False
+        elif rest:
+            n_turned = sum(
+                1 for i in axles if abs(d[i][k] - z_rest[i]) > p.standstill_turn_m + q[i]
+            )
+            rest = not 2 * n_turned >= len(axles)
+        elif stands:
+            rest = True
+            rests += 1
+            D_z = D  # D(k-1) (a restart's M at its row r + 1)
+            z_rest = [d[i][k - 1] for i in every]
+        if rest:
+            # the train moves as its median wheel (over every axle of the fusion)
+            Ap = 0.0
+            P_pred = max(0.0, median([u[i] for i in axles]))
         e = [u[i] - P_pred for i in every]
         gate = [
             p.speed_gate
@@ -1695,11 +1793,14 @@ def causal_filter(
         anom = [False] * n_axles
         state = [ADHERED] * n_axles
         why = [0] * n_axles
+        turns = [False] * n_axles  # turning_i (reading 56)
         for i in axles:
             fast[i] = abs(e[i]) > gate[i]
             # the cross error against the axles that may judge axle i
             J = [j for j in U_prev if j != i and (powered[i] or not powered[j])]
-            if J:
+            if rest:
+                c = 0.0  # at rest: no drift; turning_i is the test (reading 57)
+            elif J:
                 c = u[i] - mean(u[j] for j in J)
             elif i not in U_prev:
                 c = e[i]
@@ -1710,19 +1811,19 @@ def causal_filter(
             dgate = p.drift_gate + p.drift_gate_ratio * P_pred + q[i] / p.drift_time_s
             drifting = abs(m[i]) > dgate
             limit = g[i] > a_max + p.accel_margin or g[i] < -(d_max + p.accel_margin)
-            anom[i] = fast[i] or drifting or limit or standing[i]
-            why[i] = next(
-                (
-                    c
-                    for c, hit in enumerate((fast[i], drifting, limit, standing[i]), start=1)
-                    if hit
-                ),
-                0,
-            )
+            # a wheel that turns on while the train rests: twice the distance at which half
+            # of them end the rest (reading 56)
+            turning = rest and abs(d[i][k] - z_rest[i]) > 2 * (p.standstill_turn_m + q[i])
+            turns[i] = turning
+            anom[i] = fast[i] or drifting or limit or standing[i] or turning
+            reasons = (fast[i], drifting, limit, standing[i], turning)
+            why[i] = next((c for c, hit in enumerate(reasons, start=1) if hit), 0)
             if anom[i]:
                 agree[i] = 0
                 if standing[i]:
                     w = -1.0
+                elif turning:
+                    w = 1.0
                 elif fast[i]:
                     w = e[i]
                 elif drifting:
@@ -1817,6 +1918,11 @@ def causal_filter(
             dD = sum((d[i][k] - d[i][k - 1]) / s[i] for i in U) / W
             V = max(sum(u[i] for i in U) / W, 0.0)
             A = sum(g[i] for i in U) / W
+            if rest:
+                # at rest, in place of the means (A stays the mean): the train moves as its
+                # median wheel since it came to rest; the creep, the bias, the tracker and
+                # the scales read these (reading 57)
+                dD, V = at_rest(k)
             # creep, which the gates pass unseen: with driven axles only (no free-rolling
             # wheel to compare with) forward (over-reading) and, braking, back
             # (under-reading), by creep_ratio; with a free-rolling axle used, only back
@@ -1840,11 +1946,12 @@ def causal_filter(
             gain = beta1 if (holds_unpowered(U) or not has_free) else beta1 * p.standin_ratio
             if has_accel:
                 gain = gain * p.accel_track_ratio  # the accelerometer predicts
-            P = P_pred + gain * (V - P_pred)
+            P = V if rest else P_pred + gain * (V - P_pred)  # at rest P = V (reading 57)
+            learns = adaptive and not rest  # the scales learn nothing at rest
             moving = [i for i in axles if cand[i] and d[i][k] != d[i][k - 1]]
-            if adaptive and abs(dD - SCALE_STEP_M) < SCALE_TIE_M and moving:
+            if learns and abs(dD - SCALE_STEP_M) < SCALE_TIE_M and moving:
                 scale_ties += 1  # "dD > 1e-9" is a floating-point coin toss that matters
-            if adaptive and dD > SCALE_STEP_M:
+            if learns and dD > SCALE_STEP_M:
                 for i in axles:
                     if cand[i]:
                         Asum[i] += d[i][k] - d[i][k - 1]
@@ -1893,6 +2000,8 @@ def causal_filter(
             if open_hi > 0:
                 C_hi = C_hi + open_hi
             dD = T * (V_prev + V) / 2
+            if rest:
+                dD, V = at_rest(k)  # rule 5's at rest; the widenings above kept the coast's V
             coast = coast + T
             P = V  # Ap unchanged
 
@@ -1935,6 +2044,8 @@ def causal_filter(
         rows_e.append(list(e))
         rows_gate.append(list(gate))
         rows_on_line.append(on_line if W == 0 else False)
+        rows_rest.append(rest)
+        rows_turning.append(turns)
 
     y_arr = np.array(y)
     return Output(
@@ -1963,6 +2074,9 @@ def causal_filter(
             "e": np.array(rows_e).T,
             "gate": np.array(rows_gate).T,
             "on_line": np.array(rows_on_line, dtype=bool),
+            "at_rest": np.array(rows_rest, dtype=bool),
+            "rests": rests,
+            "turning": np.array(rows_turning, dtype=bool).T,
             "line_waived": line_waived,
             "dead_rows": np.array(rows_dead, dtype=bool).T,
             "dead_out": np.array(rows_dead_out, dtype=bool).T,

@@ -1174,6 +1174,43 @@ def test_streaming_takes_a_dead_free_axle_as_standing_through_the_stops(dies_s: 
     assert np.abs(sound.finish().distance_m - x).max() < 0.1
 
 
+@pytest.mark.parametrize("rate", [10.0, 50.0])
+def test_a_free_sensor_counting_while_the_train_stands_does_not_move_it(rate: float) -> None:
+    """Docs/fusion.md Step 2 rule 2, at rest (three or more axles): one free-rolling
+    sensor of three that counts about 3 spurious pulses a second while the train stands
+    (a new user's log, stop 37) is one wheel that turns, not the train. Before, it was
+    the preferred reference and the sound driven axles were flagged drifting against it:
+    at 10 Hz the batch ended 51.6 m over and the streamed estimate 7.6 m (the faulty axle
+    alone 12.3 m). Now both stay within what the sound axles read (measured here: under
+    0.2 m at both rates), the faulty axle is a slip while it chatters, and the streamed
+    result equals ``fuse(smooth=False)``."""
+    # three runs between stops: 0.5 m/s^2 for 30 s, 60 s at 15 m/s, 0.75 m/s^2 of braking
+    # for 20 s to the stop, 30 s standing
+    phases = [(0.5, 30.0), (0.0, 60.0), (-0.75, 20.0), (0.0, 30.0)]
+    acc = np.concatenate([np.full(round(s * rate), a) for a, s in phases * 3])
+    v = np.clip(np.concatenate([[0.0], np.cumsum(acc[:-1]) / rate]), 0.0, 15.0)
+    v[np.abs(v) < 1e-9] = 0.0
+    x = np.concatenate([[0.0], np.cumsum((v[1:] + v[:-1]) / 2) / rate])
+    t = np.arange(x.size) / rate
+    standing = (v == 0.0) & (t > 5.0)
+    extra = np.cumsum(np.random.default_rng(5).poisson(3.0 / rate, x.size) * standing)
+    a = counts(x, FREE) + extra
+    c = {"a": a, "b": counts(x, DRIVEN), "c": counts(x * 1.001, DRIVEN)}
+    axles = {"a": FREE, "b": DRIVEN, "c": DRIVEN}
+    assert (extra[-1] * FREE.pulse_distance_m) > 5.0  # the faulty axle alone: metres over
+    batch = fuse(c, axles, rate)
+    odo = _streamed(c, axles, rate)
+    res = odo.finish()
+    _same_causal(fuse(c, axles, rate, smooth=False), res)
+    for out in (batch, res):
+        assert np.abs(out.distance_m - x).max() < 0.3
+        assert np.all((out.distance_lo_m <= x) & (x <= out.distance_hi_m))
+        late = standing & (np.cumsum(standing) % int(30 * rate) > int(10 * rate))
+        assert np.mean(out.state["a"][late] == 1) > 0.9  # a slip: it turns, the train not
+        assert not out.used["a"][late].any()
+        assert not (out.state["b"][standing] | out.state["c"][standing]).any()
+
+
 def test_streaming_takes_a_free_bogie_back_when_it_counts_again() -> None:
     """Streaming rule 0: a free-rolling bogie's two sensors that give nothing for the
     first 30 s are dead from the row the driven ones have run 10 m, the driven axles the

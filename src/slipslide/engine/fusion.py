@@ -84,6 +84,7 @@ PARAM_DTYPE = np.dtype(
         ("time_sign", np.float64),  # 1 forward, -1 for the backward pass
         ("low_speed", np.float64),  # m/s below which the speed gate widens
         ("low_speed_gate", np.float64),  # m/s added to the gate at standstill
+        ("turn_m", np.float64),  # m an axle may turn while the train stands, beyond 2 pulses
         ("q_max", np.float64),  # m, largest pulse distance
         ("has_accel", np.bool_),
         ("adaptive", np.bool_),  # adaptive scales (F1, streaming) or fixed (F2, B)
@@ -113,6 +114,8 @@ TRAIN_DTYPE = np.dtype(
         ("h", np.int64),  # samples the braking witness has held (Step 2 rule 2)
         ("h_c", np.int64),  # samples every driven axle was slower (common mode)
         ("rolls", np.bool_),  # the train rolls (rule 2's majority, or one axle with P_pred)
+        ("rest", np.bool_),  # the train is at rest (rule 2: three or more axles)
+        ("D_z", np.float64),  # the distance when it came to rest, m
     ]
 )
 
@@ -136,6 +139,7 @@ AXLE_DTYPE = np.dtype(
         ("v", np.float64),  # speed, m/s
         ("a", np.float64),  # acceleration, m/s^2
         ("d_prev", np.float64),  # observer distance at the previous sample, m
+        ("z", np.float64),  # observer distance when the train came to rest, m
         ("s", np.float64),  # circumference scale against the train
         ("asum", np.float64),  # adaptive scale: axle distance summed, m
         ("bsum", np.float64),  # adaptive scale: train distance summed, m
@@ -407,6 +411,7 @@ def filter_init(tr: Any, ax: Any, p: Any, f: float) -> None:
         r.asum = 0.0
         r.bsum = 0.0
         r.d_prev = r.d
+        r.z = r.d
         r.q_gate = r.q / p.speed_gate_pulse_s
         r.q_drift = r.q / p.drift_time_s
         r.u = r.v / r.s
@@ -436,6 +441,8 @@ def filter_init(tr: Any, ax: Any, p: Any, f: float) -> None:
     tr.h = 0
     tr.h_c = 0
     tr.rolls = False
+    tr.rest = False
+    tr.D_z = 0.0
     set_bounds(tr, p)
 
 
@@ -473,7 +480,7 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
     n = ax.shape[0]
     # majorities: the train rolls when at least half of its axles roll, and stands still
     # when more than half stand (one chattering sensor is one wheel that rolls, not a
-    # train whose other wheels are locked or dead). At rest: the train stands still and
+    # train whose other wheels are locked or dead). Stands: the train stands still and
     # the prediction is slow (no train slides on locked wheels below low_speed for
     # long): the train stands (a zero-speed update)
     n_stand = 0
@@ -488,10 +495,28 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
     # (or some axle rolls with the prediction: wheels that lock under braking while the
     # train runs on are not a standing train)
     tr.rolls = 2 * n_roll >= n or (n_roll > 0 and P_pred > p.rolling_speed)
-    rest = P_pred < p.low_speed and 2 * n_stand > n
-    if rest:
+    still = P_pred < p.low_speed and 2 * n_stand > n  # the train stands
+    if n >= 3:  # at rest (one or two axles: no majority tells a wheel from the train)
+        if tr.rest:  # until half of the axles have turned (an observer rings as it stops)
+            n_turned = 0
+            for i in range(n):
+                if abs(ax[i].d - ax[i].z) > p.turn_m + ax[i].q:
+                    n_turned += 1
+            tr.rest = 2 * n_turned < n
+        elif still:  # the train came to rest: its distance and each axle's then
+            tr.rest = True
+            tr.D_z = tr.D
+            for i in range(n):
+                ax[i].z = ax[i].d_prev
+    if still:
         P_pred = 0.0
         tr.Ap = 0.0
+    if tr.rest:  # the train moves as its median wheel (one that turns alone is not it)
+        tr.Ap = 0.0
+        speeds = np.empty(n)
+        for i in range(n):
+            speeds[i] = ax[i].u
+        P_pred = max(np.median(speeds), 0.0)
     gate = p.speed_gate + p.speed_gate_ratio * P_pred
     widen = p.low_speed_gate * max(0.0, 1.0 - P_pred / p.low_speed)
     for i in range(n):
@@ -626,7 +651,9 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
             others = n_used - 1 if r.used else n_used
             total = sum_used - r.u if r.used else sum_used
         c = 0.0
-        if others > 0:
+        if tr.rest:
+            c = 0.0  # the train stands: no drift to judge (turning is its test, below)
+        elif others > 0:
             c = r.u - total / others
         elif not r.used:
             c = r.e  # nothing trusted to compare with: the prediction
@@ -635,10 +662,14 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
         dgate = drift_gate + r.q_drift
         drift = abs(r.m) > dgate
         limit = r.g > p.a_max + p.accel_margin or r.g < -(p.d_max + p.accel_margin)
-        r.anomalous = fast or drift or limit or standing
+        # a wheel that turns on while the train stands slips or its sensor chatters
+        turning = tr.rest and abs(r.d - r.z) > 2.0 * (p.turn_m + r.q)
+        r.anomalous = fast or drift or limit or standing or turning
         if r.anomalous:
             r.agree = 0
-            w = -1.0 if standing else (r.e if fast else (r.m if drift else r.g))
+            w = r.e if fast else (r.m if drift else r.g)
+            if standing or turning:
+                w = -1.0 if standing else 1.0
             r.state = SLIP if w > 0.0 else SLIDE
         else:
             r.agree = min(r.agree + 1, p.readmit_n)
@@ -786,6 +817,22 @@ def relock(tr: Any, ax: Any, p: Any) -> bool:
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def rest_motion(tr: Any, ax: Any) -> float:
+    """Step 2, rules 5 and 6 at rest: the train moves as its median axle since it came to
+    rest (one wheel that turns while the others stand is not the train); sets ``tr.V`` to
+    the median speed and returns ``dD``."""
+    n = ax.shape[0]
+    moved = np.empty(n)
+    speeds = np.empty(n)
+    for i in range(n):
+        moved[i] = (ax[i].d - ax[i].z) / ax[i].s
+        speeds[i] = ax[i].u
+    tr.V = max(np.median(speeds), 0.0)
+    tr.P = tr.V
+    return tr.D_z + np.median(moved) - tr.D
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def trusted_step(tr: Any, ax: Any, p: Any, f: float, A_pred: float, P_pred: float) -> float:
     """Step 2, rule 5: the train from the used axles; bias and scales learnt; returns ``dD``."""
     if tr.coast > 0.0:
@@ -805,6 +852,8 @@ def trusted_step(tr: Any, ax: Any, p: Any, f: float, A_pred: float, P_pred: floa
     dD /= tr.W
     tr.V = max(V / tr.W, 0.0)  # counters count up: a stopping wheel's observer rings below 0
     tr.A = A / tr.W
+    if tr.rest:
+        dD = rest_motion(tr, ax)
     if p.has_accel:
         # a running mean until bias_time_s of trusted samples, then the exponential mean
         tr.n_bias += 1
@@ -830,8 +879,8 @@ def trusted_step(tr: Any, ax: Any, p: Any, f: float, A_pred: float, P_pred: floa
     gain = p.beta1 if reference else p.beta1 * p.standin_ratio
     if p.has_accel:
         gain *= p.accel_track_ratio  # the accelerometer predicts well: follow the axles slowly
-    tr.P = P_pred + gain * (tr.V - P_pred)
-    if p.adaptive and dD > MOVED_M:
+    tr.P = tr.V if tr.rest else P_pred + gain * (tr.V - P_pred)
+    if p.adaptive and dD > MOVED_M and not tr.rest:  # (at rest the train stands)
         for i in range(ax.shape[0]):
             r = ax[i]
             if r.candidate:
@@ -900,7 +949,9 @@ def coast_step(tr: Any, ax: Any, p: Any, A_pred: float, P_pred: float) -> float:
     dD = p.T * (tr.V + V) / 2.0
     tr.A = A_pred
     tr.V = V
-    tr.P = V
+    if tr.rest:
+        dD = rest_motion(tr, ax)
+    tr.P = tr.V
     tr.coast += p.T
     return dD
 

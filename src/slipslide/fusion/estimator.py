@@ -223,6 +223,7 @@ def parameters(
     r["time_sign"] = -1.0 if reverse else 1.0
     r["low_speed"] = st.low_speed_mps
     r["low_speed_gate"] = st.low_speed_gate_mps
+    r["turn_m"] = st.standstill_turn_m
     r["q_max"] = max(a.pulse_distance_m for a in axles)
     r["has_accel"] = has_accel
     r["adaptive"] = adaptive

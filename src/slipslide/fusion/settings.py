@@ -354,6 +354,16 @@ class FusionSettings:
         maximum=10.0,
         doc="what the speed gate gains at standstill",
     )
+    standstill_turn_m: float = setting(
+        0.3,
+        unit="m",
+        minimum=0.0,
+        maximum=100.0,
+        doc="a train at rest (more than half of its axles slower than standing_speed_mps, the"
+        " speed below low_speed_mps) rolls again once half of its axles have turned more than"
+        " this plus a pulse; an axle that turns twice as far while it stands slips or its"
+        " sensor counts spurious pulses, and is left out",
+    )
 
     def __post_init__(self) -> None:
         check_fields(self, numbers_as_float=True)
