@@ -431,6 +431,7 @@ class _Fusion:
         #: Step 3 rule 7's warning, if the bounds were widened (as the whole log's part)
         self.reference_lines: list[str] = []
         self.speed_rows = 1
+        self.spans: list[tuple[int, int, int]] = []  # Step 3 rule 0c (found by run)
         if speeds is not None:
             facts = speeds[2]
             # as fuse: the gain tables' rows for the longest run of empty samples
@@ -514,6 +515,7 @@ class _Fusion:
         continued from ``rec``; with ``record`` its bias (m) and the states and flags
         (n, m), in forward order."""
         from slipslide.engine import fusion as eng
+        from slipslide.fusion.dead import span_mask
 
         n, m = len(self.axles), b - a if record else 0
         first = b == self.size if reverse else a == 0
@@ -524,12 +526,17 @@ class _Fusion:
         eng.causal_pass(
             self.y(a, b), self.f(a, b), reverse, np.empty(0) if last is None else last,
             first, start, obs, train, ax, p[0], np.empty((5, 0)), bias, state, flags,
-            np.empty((n, 0)),
+            np.empty((n, 0)), span_mask(self.spans, n, a, b),
         )  # fmt: skip
         return bias, state, flags
 
     def run(self, emit: Callable[[dict[str, NDArray]], None]) -> dict[str, Any]:
         n = len(self.axles)
+        from slipslide.fusion.dead import dead_spans
+
+        # Step 3 rule 0c: the counters' dead spans, over the chunks once
+        counters = [i for i, axle in enumerate(self.axles) if not axle.is_speed]
+        self.spans = dead_spans(self.y, self.size, counters, self.chunk_rows)
         # 1. the adaptive forward pass: the scales
         ahead, behind = self.starts(), self.starts(reverse=True)
         rec = self._records(None)

@@ -67,6 +67,7 @@ PARAM_DTYPE = np.dtype(
         ("accel_track_ratio", np.float64),  # tracker gain share with an accelerometer
         ("bias_track", np.float64),  # 1/s, the bias's share of the tracker's lag (0: none)
         ("has_free", np.bool_),  # the log has free-rolling (unpowered) axles
+        ("log_free", np.bool_),  # ... has_free as the log has them (Step 3 rule 0c: not dead)
         ("causal", np.bool_),  # the causal filter alone (streaming), not a smoother pass
         ("standin_ratio", np.float64),  # tracker gain share while driven axles stand in
         ("relock_s", np.float64),  # s of coasting before the axles may relock it
@@ -1007,6 +1008,17 @@ def filter_step(tr: Any, ax: Any, p: Any, f: float) -> None:
     set_bounds(tr, p)
 
 
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def set_dead(dead: NDArray, k: int, ax: Any, p: Any) -> None:
+    """Step 3 rule 0c at sample ``k``: each axle dead or not (``dead`` (n, m)), and the
+    fusion has a free-rolling axle where one of the log's is not dead."""
+    free = False
+    for i in range(ax.shape[0]):
+        ax[i].dead = dead[i, k]
+        free = free or (ax[i].unpowered and not ax[i].dead)
+    p.has_free = p.log_free and free
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def pass_sample(
     j: int,
@@ -1050,6 +1062,7 @@ def causal_pass(
     state: NDArray,
     flags: NDArray,
     scale: NDArray,
+    dead: NDArray,
 ) -> None:
     """Steps 1 and 2 over the samples of ``y`` (n, m), the axles' measurements, and ``f``
     (m), the accelerometer (:func:`pass_sample`; the observers in their own records
@@ -1075,8 +1088,11 @@ def causal_pass(
     keep_bias = bias.shape[0] > 0
     keep_state = state.shape[1] > 0
     keep_scale = scale.shape[1] > 0
+    spans = dead.shape[1] > 0
     for j in range(m):
         k = m - 1 - j if reverse else j
+        if spans:
+            set_dead(dead, k, ax, p)
         if reverse:
             pass_sample(j, k, True, y, f, last, first, start, obs, tr, ax, p)
         else:
@@ -1124,6 +1140,7 @@ def observed_pass(
     bias: NDArray,
     state: NDArray,
     flags: NDArray,
+    dead: NDArray,
 ) -> None:
     """The forward :func:`causal_pass` of a whole log over its samples ``[lo, hi)``, with
     the observers' outputs given, ``dva`` (3, n, N) of :func:`observe_pass`: Step 2 alone,
@@ -1134,7 +1151,10 @@ def observed_pass(
     keep_out = out.shape[1] > 0
     keep_bias = bias.shape[0] > 0
     keep_state = state.shape[1] > 0
+    spans = dead.shape[1] > 0
     for k in range(lo, hi):
+        if spans:
+            set_dead(dead, k, ax, p)
         for i in range(n):
             r = ax[i]
             r.d = dva[0, i, k]

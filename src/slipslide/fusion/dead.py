@@ -7,12 +7,13 @@ and does not hold the train standing as it starts again. One that never counted 
 at the log's start, and Step 2 then starts again from the other axles
 (:func:`slipslide.engine.fusion.restart_dead`). :class:`DeadWatch` judges row by row as the
 streaming unit runs; :func:`dead_rows` judges a whole log's rows with it, with the same bits
-(``fuse(..., smooth=False)``).
+(``fuse(..., smooth=False)``). The batch knows each silent run's end, and its passes take
+the whole run as dead (docs/fusion.md Step 3 rule 0c: :func:`dead_spans`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Collection, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -187,3 +188,72 @@ def dead_line(name: str, ran: tuple[int, int], where: str, start: float | None) 
             f"at {start:.1f} m"
         )
     return line
+
+
+def dead_spans(
+    read: Callable[[int, int], NDArray[np.float64]],
+    size: int,
+    counters: Sequence[int],
+    chunk_rows: int,
+) -> list[tuple[int, int, int]]:
+    """Docs/fusion.md Step 3 rule 0c: each counter axle's dead spans, ``(axle, first,
+    last)`` (samples, both included), in the order found.
+
+    A span is a maximal run of samples ``[a, b]`` (``a >= 1``) over which the axle's
+    measured distance does not change, by whose end more than half of the other counter
+    axles have run more than :data:`~slipslide.fusion.settings.DEAD_MOVE_M` since sample
+    ``a - 1``. ``read(a, b)`` gives the measured distances over ``[a, b)``, axle by axle,
+    ``chunk_rows`` samples at a time (the whole log at once, or a file's chunks).
+    """
+    spans: list[tuple[int, int, int]] = []
+    if len(counters) < 2:
+        return spans
+    rows = np.array(counters)
+    start = np.ones(len(rows), dtype=np.int64)  # each axle's silent run so far: its start
+    before: NDArray[np.float64] | None = None  # ... and the distances at its start - 1
+    at: list[NDArray[np.float64]] = []
+    last: NDArray[np.float64] | None = None  # the distances at the previous chunk's end
+    for a in range(0, size, chunk_rows):
+        b = min(size, a + chunk_rows)
+        chunk = read(a, b)[rows]
+        full = chunk if last is None else np.concatenate([last[:, None], chunk], axis=1)
+        base = a if last is None else a - 1  # the sample of full's first column
+        if before is None:
+            before = full[:, 0].copy()
+            at = [before.copy() for _ in rows]
+        for j in range(len(rows)):
+            moved = np.flatnonzero(full[j, 1:] != full[j, :-1]) + 1 + base  # it counted
+            ends = np.concatenate([[start[j]], moved + 1])  # runs: [ends[r], moved[r] - 1]
+            firsts = ends[:-1]
+            stops = moved - 1
+            ref = np.concatenate([at[j][:, None], full[:, moved[:-1] - base]], axis=1)
+            keep = stops >= firsts
+            if keep.any():
+                far = np.abs(full[:, stops[keep] - base] - ref[:, keep]) > DEAD_MOVE_M
+                others = np.delete(far, j, axis=0)
+                dead = 2 * others.sum(axis=0) > others.shape[0]
+                for f, t in zip(firsts[keep][dead], stops[keep][dead], strict=True):
+                    spans.append((int(rows[j]), int(f), int(t)))
+            if moved.size:
+                start[j] = moved[-1] + 1
+                at[j] = full[:, moved[-1] - base].copy()
+        last = full[:, -1].copy()
+    assert last is not None or size == 0
+    for j in range(len(rows)):  # the runs still silent at the log's end
+        if last is not None and start[j] <= size - 1:
+            far = np.abs(last - at[j]) > DEAD_MOVE_M
+            others = np.delete(far, j)
+            if 2 * int(others.sum()) > others.size:
+                spans.append((int(rows[j]), int(start[j]), size - 1))
+    return spans
+
+
+def span_mask(spans: Sequence[tuple[int, int, int]], n: int, a: int, b: int) -> NDArray[np.bool_]:
+    """Step 3 rule 0c over samples ``[a, b)``: ``(n, b - a)``, true where an axle is in one
+    of ``spans`` (:func:`dead_spans`); ``(n, 0)`` where none meets them (the passes then
+    read none)."""
+    mask = np.zeros((n, b - a), dtype=np.bool_)
+    for i, f, t in spans:
+        if f < b and t >= a:
+            mask[i, max(f, a) - a : min(t + 1, b) - a] = True
+    return mask if mask.any() else mask[:, :0]

@@ -32,7 +32,7 @@ from slipslide.fusion.checks import (
     reference_shares,
     spurious_free,
 )
-from slipslide.fusion.dead import DeadJudgement, dead_line, dead_rows
+from slipslide.fusion.dead import DeadJudgement, dead_line, dead_rows, dead_spans, span_mask
 from slipslide.fusion.settings import DEAD_MOVE_M, TRACTION_HALF_S, FusionSettings
 from slipslide.observer.start import fit_start
 from slipslide.threads import available_threads
@@ -212,6 +212,7 @@ def parameters(
     lag_s = st.smoother_bias_track_s if smoother else st.bias_track_s
     r["bias_track"] = 1.0 / lag_s if lag_s > 0 else 0.0
     r["has_free"] = any(a.powered is False for a in axles)
+    r["log_free"] = r["has_free"]
     r["causal"] = not smoother
     r["standin_ratio"] = st.standin_ratio
     r["accel_margin"] = st.accel_margin_mps2
@@ -589,6 +590,13 @@ def _fuse(
     last = np.ascontiguousarray(y[:, -1])
     ahead = observer_starts(y, axl, sample_rate_hz)
     behind = observer_starts(reversed_head(y, sample_rate_hz), axl, sample_rate_hz)
+    # Step 3 rule 0c: the batch knows each silent run's end (the causal filter alone:
+    # streaming rule 0 judges as the streaming unit does)
+    spans = np.empty((n, 0), dtype=np.bool_)
+    if smooth:
+        spans = span_mask(
+            dead_spans(lambda a, b: y[:, a:b], N, np.flatnonzero(~speed).tolist(), N), n, 0, N
+        )
 
     def pass_parameters(adaptive: bool, reverse: bool = False) -> NDArray:
         """The engine's parameter record of this fusion's passes (the smoother's share of
@@ -638,6 +646,7 @@ def _fuse(
             none_k if state is None else state,
             none_k if flags is None else flags,
             none_f if scale is None else scale,
+            spans,
         )
         return np.array(ax["s"])
 
@@ -674,6 +683,7 @@ def _fuse(
                 np.empty(0) if bias is None else bias,
                 none_k if state is None else state,
                 none_k if flags is None else flags,
+                spans,
             )
             k = end
         return np.array(ax["s"])
@@ -961,6 +971,7 @@ def _causal_pieces(
                 np.ascontiguousarray(y[idx, a : r + 1]), f[a : r + 1], False,
                 np.ascontiguousarray(y[idx, -1]), a == 0, np.ascontiguousarray(start[idx]),
                 obs, train, ax, params()[0], o, np.empty(0), st, fl, sc,
+                np.empty((len(live), 0), dtype=np.bool_),
             )  # fmt: skip
             out[:, a : r + 1] = o
             state[idx, a : r + 1] = st
