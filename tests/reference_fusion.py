@@ -1030,6 +1030,15 @@ How this reference reads the places where docs/fusion.md leaves a choice
     lag term too) and the scale gate read them, the tracker takes ``P = V``, the scales
     learn nothing; rule 6 as 56 (``A = A_pred``). The chattering sensor of the new test is
     now left out by ``turning_i`` alone (its drift mean no longer fed at rest).
+58. Step 3 rule 0c, dead spans (docs/fusion.md b97d348; :func:`dead_spans`, the passes'
+    ``span_dead``): each counter's maximal silent run ``[a, b]`` (``1 <= a``) over which
+    more than half of the others ran more than 10 m is dead in F1, F2 and B (reversed),
+    read as streaming rule 0's dead axles (standing, not in ``R`` or ``G``), ``has_free`` per
+    sample in rules 1, 2 and 5 (rule 7's ``tol`` keeps the log's), a dead axle at a pass's
+    first sample started as streaming rule 0's restart starts one; the causal filter alone
+    unchanged. ``extra["dead_spans"]`` ``(i, a, b)`` and ``extra["dead_span_rows"]`` of the
+    smoother, ``extra["span_dead"]`` of each pass; ``Params.dead_spans = False`` (not a
+    setting of the spec) leaves the rule out.
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -1232,6 +1241,10 @@ class Params:
     #: not a setting of the spec: True takes a dead axle into rule 2b's ``G`` (a relock
     #: takes it back at that row) as reading 55 read 68e7eb2; f076da9 leaves it out
     streaming_dead_in_relock: bool = False
+    #: not a setting of the spec: False leaves Step 3 rule 0c out of the smoother's passes
+    #: (no dead spans: a silent counter is read as any axle, ``has_free`` the log's at every
+    #: sample, as the spec read before b97d348), to show what reading 58 mends
+    dead_spans: bool = True
 
 
 @dataclass
@@ -1423,6 +1436,7 @@ def causal_filter(
     leave_out: dict[int, int] | None = None,
     leave_out_state: dict[int, int] | None = None,
     dead_from: dict[int, tuple[frozenset[int], bool, bool]] | None = None,
+    span_dead: np.ndarray | None = None,
 ) -> Output:
     """Step 2 over observer outputs d, v, a (n_axles, N); y (n_axles, N) for rule 8 and
     streaming rule 0b's ``C_lo`` only.
@@ -1444,11 +1458,19 @@ def causal_filter(
     Step 2 starts again after row ``r``, the dead axles *out* from that row on: Step 2's
     parameters those of the fusion's axles not out, docs/fusion.md 6bae57c), at the rows
     where that changes (a pair without the third: every dead axle out).
+    ``span_dead`` (Step 3 rule 0c, reading 58; the smoother's passes only): per axle and
+    sample of this pass (B's reversed), whether the axle is dead there (in one of its dead
+    spans): read as streaming rule 0's dead axles (standing, never in rule 2b's ``R`` or
+    ``G``), ``has_free`` at the sample the log's and some unpowered axle not dead there
+    (rules 1, 2 and 5; rule 7's tolerance keeps the log's), and at the pass's first sample
+    a dead axle starts as streaming rule 0's restart starts one.
     """
     n_axles, n = np.shape(d)
     leave_out = {} if leave_out is None else dict(leave_out)
     leave_out_state = {} if leave_out_state is None else dict(leave_out_state)
     dead_from = {} if dead_from is None else dict(dead_from)
+    # Step 3 rule 0c (reading 58): the axles dead at each sample of this pass
+    spans = None if span_dead is None else np.asarray(span_dead, dtype=bool).tolist()
     dead: set[int] = set()  # the axles streaming rule 0 holds dead at this row
     dead_out: set[int] = set()  # the dead axles Step 2's parameters leave out (6bae57c)
     restarts: list[int] = []  # the rows r after which Step 2 started again (reading 55)
@@ -1476,7 +1498,7 @@ def causal_filter(
         return any(not powered[i] for i in axle_set)
 
     def is_reference(axle_set: list[int]) -> bool:
-        return holds_unpowered(axle_set) or not has_free
+        return holds_unpowered(axle_set) or not free_k
 
     # one row per sample; turned into arrays at the end
     rows_D, rows_V, rows_A, rows_lo, rows_hi, rows_b = [], [], [], [], [], []
@@ -1484,6 +1506,7 @@ def causal_filter(
     rows_why = []  # why an axle is anomalous (WHY_*), for reading a disagreement
     rows_dead = []  # streaming rule 0's dead axles per row (reading 55)
     rows_dead_out = []  # streaming rule 0's out axles per row (6bae57c)
+    rows_span_dead = []  # Step 3 rule 0c's dead axles per sample (reading 58)
 
     def not_dead() -> list[int]:
         """The fusion's axles not dead (reading 55): Step 2's parameters are theirs (all
@@ -1498,6 +1521,12 @@ def causal_filter(
 
     # State at k = 0
     cand = [True] * n_axles
+    # Step 3 rule 0c (reading 58): an axle dead at the pass's first sample (B's k = N-1)
+    # starts as streaming rule 0's restart starts one: anomalous, no candidate, state 2,
+    # agree 0; U, W and V from the others
+    dead_0 = [i for i in every if spans is not None and spans[i][0]]
+    for i in dead_0:
+        cand[i] = False
     U = used_set(cand, powered)
     D = 0.0
     A = 0.0
@@ -1507,7 +1536,8 @@ def causal_filter(
     b = f[0] if has_accel else 0.0
     nb = 1  # the bias count: b is a running mean at first
     m = [0.0] * n_axles
-    agree = [readmit_n] * n_axles
+    agree = [0 if i in dead_0 else readmit_n for i in every]
+    free_k = has_free  # has_free at the sample (Step 3 rule 0c, reading 58)
     coast = 0.0
     h = 0  # the witness count (rule 2, braking witness)
     h_c = 0  # the common mode's count of every-axle-slower samples (reading 29)
@@ -1544,14 +1574,15 @@ def causal_filter(
     rows_lo.append(D - base)
     rows_hi.append(D + base)
     rows_b.append(b)
-    rows_state.append([ADHERED] * n_axles)
-    rows_anom.append([False] * n_axles)
+    rows_state.append([SLIDE if i in dead_0 else ADHERED for i in every])
+    rows_anom.append([i in dead_0 for i in every])
     rows_cand.append(list(cand))
     rows_used.append([i in U for i in every])
     rows_z.append(list(z))
-    rows_why.append([0] * n_axles)
+    rows_why.append([WHY_STANDING if i in dead_0 else 0 for i in every])
     rows_dead.append([False] * n_axles)
     rows_dead_out.append([False] * n_axles)
+    rows_span_dead.append([i in dead_0 for i in every])
     rows_e, rows_gate = [[0.0] * n_axles], [[0.0] * n_axles]  # rule 2's e_i and gate_i
     rows_on_line = [False]  # rule 6's on_line after the sample (false off a coast)
     rows_rest = [False]  # rule 2's at rest (reading 56), never at k = 0
@@ -1637,6 +1668,18 @@ def causal_filter(
             cand[j] = False
             U = U_prev = [i for i in U_prev if i != j]
 
+        # Step 3 rule 0c (reading 58): in the smoother's passes an axle is dead at the
+        # samples of its dead spans, read as streaming rule 0's dead ones; has_free at this
+        # sample (rule 1's reference, rule 2's common modes and braking witness, rule 5's
+        # tracker) is the log's and some unpowered axle not dead here (rule 7's tolerance
+        # keeps the log's)
+        span_k = {i for i in every if spans[i][k]} if spans is not None else set()
+        dead_k = dead | span_k
+        if span_k:
+            free_k = has_free and any(not powered[i] and i not in span_k for i in axles)
+        else:
+            free_k = has_free
+
         # 1. Prediction
         if has_accel:
             # the accelerometer knows a grade: the vehicle's limits widened by grade_accel
@@ -1659,7 +1702,8 @@ def causal_filter(
         # a wheel that stands while the train rolls is locked or its sensor dead (the
         # majority of this sample, reading 43); a dead axle (streaming rule 0, reading 55)
         # stands whatever the train does
-        standing = [(u[i] < p.standing_speed and rolls) or i in dead for i in every]
+        # stands whatever the train does (so does one dead by Step 3 rule 0c, reading 58)
+        standing = [(u[i] < p.standing_speed and rolls) or i in dead_k for i in every]
         # stands: the train stands, at every sample whatever the rest (reading 57)
         stands = P_pred < p.low_speed and stands_still
         if stands:
@@ -1700,12 +1744,12 @@ def causal_filter(
         # sides; with one and a free-rolling axle both sides; with one on driven axles
         # only, in the causal filter alone (not Step 3's passes), the slower side only
         # (reading 28: every driven wheel faster may be every one slipping)
-        driven_slower = has_accel and not has_free
+        driven_slower = has_accel and not free_k
         if driven_slower:
             # every axle slower than the prediction on this sample, counted before the
             # test on every sample of such a pass (reading 29)
             h_c = h_c + 1 if all(e[i] < 0 for i in axles) else 0
-        if len(axles) >= 2 and (has_free or not has_accel or (driven_slower and alone)):
+        if len(axles) >= 2 and (free_k or not has_accel or (driven_slower and alone)):
             # at least one axle beyond its gate, and every axle on that same side; with an
             # accelerometer the slower side only while, in forward time, the prediction does
             # not brake and no wheel gains on it (a free-rolling wheel slides only braked,
@@ -1729,7 +1773,7 @@ def causal_filter(
             if (all_above or all_below) and together and feasible:
                 P_pred = mean(u[i] for i in axles)
                 Ap = mean(g[i] for i in axles)
-                if has_accel and has_free:
+                if has_accel and free_k:
                     P_pred = mean(u[i] for i in axles if not powered[i])
                 e = [u[i] - P_pred for i in every]  # the gates keep their values
                 common_modes += 1
@@ -1764,7 +1808,7 @@ def causal_filter(
         # coast by more than a gate while the prediction brakes, for readmit_n samples,
         # and then, at the firing sample only, the driven wheels together and none
         # spinning up: the reference slides, or the coast runs below the train (reading 27)
-        witness_runs = has_accel or has_free
+        witness_runs = has_accel or free_k
         if p.braking_witness and witness_runs and driven:
             if (
                 (not U_prev or holds_unpowered(U_prev))
@@ -1879,7 +1923,7 @@ def causal_filter(
                     i
                     for i in axles
                     if abs(u[i] - V_r) <= gate[i]
-                    and not (i in dead and not p.streaming_dead_in_relock)
+                    and not (i in dead_k and not p.streaming_dead_in_relock)
                 ]
                 # in the grade bound's band a relock needs half of R in G (reading 39):
                 # wheels a grade leaves right agree with each other, sliding ones scatter
@@ -1943,7 +1987,7 @@ def causal_filter(
                 # only where no slip or slide explains the used axles off the prediction
                 if track_b > 0 and (V - P_pred) * tau * A_pred <= 0:
                     b = b - alpha_bias * track_b * (V - P_pred)
-            gain = beta1 if (holds_unpowered(U) or not has_free) else beta1 * p.standin_ratio
+            gain = beta1 if (holds_unpowered(U) or not free_k) else beta1 * p.standin_ratio
             if has_accel:
                 gain = gain * p.accel_track_ratio  # the accelerometer predicts
             P = V if rest else P_pred + gain * (V - P_pred)  # at rest P = V (reading 57)
@@ -2041,6 +2085,7 @@ def causal_filter(
         rows_why.append(list(why))
         rows_dead.append([i in dead for i in every])
         rows_dead_out.append([i in dead_out for i in every])
+        rows_span_dead.append([i in span_k for i in every])
         rows_e.append(list(e))
         rows_gate.append(list(gate))
         rows_on_line.append(on_line if W == 0 else False)
@@ -2081,6 +2126,7 @@ def causal_filter(
             "dead_rows": np.array(rows_dead, dtype=bool).T,
             "dead_out": np.array(rows_dead_out, dtype=bool).T,
             "dead_restarts": restarts,
+            "span_dead": np.array(rows_span_dead, dtype=bool).T,
         },
     )
 
@@ -2105,6 +2151,37 @@ def sliding_rail_brakes(
     if p.braking_by_accel and asks_accel:
         return accel_mean < -p.braking_accel
     return True
+
+
+def dead_spans(y: np.ndarray) -> list[tuple[int, int, int]]:
+    """Step 3 rule 0c (docs/fusion.md b97d348; reading 58): the dead spans of the
+    measured distances ``y`` (n_axles, N; the counter axles rules 0 and 0b left, at least
+    two): for each axle ``i`` each maximal run ``[a, b]``, ``1 <= a <= b <= N-1``, of
+    samples with ``y_i(k) = y_i(k-1)`` at every ``k`` of it over which more than half of
+    the other axles ``j`` have ``|y_j(b) - y_j(a-1)| > DEAD_MOVE_M`` (strict). Returns
+    ``(i, a, b)`` in axle order, then time."""
+    y = np.asarray(y, dtype=np.float64)
+    n_axles, n = y.shape
+    spans: list[tuple[int, int, int]] = []
+    if n_axles < 2:
+        return spans
+    yl = y.tolist()
+    for i in range(n_axles):
+        k = 1
+        while k < n:
+            if yl[i][k] != yl[i][k - 1]:
+                k += 1
+                continue
+            a = k
+            while k < n and yl[i][k] == yl[i][k - 1]:
+                k += 1
+            b = k - 1
+            ran = sum(
+                1 for j in range(n_axles) if j != i and abs(yl[j][b] - yl[j][a - 1]) > DEAD_MOVE_M
+            )
+            if 2 * ran > n_axles - 1:
+                spans.append((i, a, b))
+    return spans
 
 
 def smoother(
@@ -2149,9 +2226,32 @@ def smoother(
     # reference takes counters only), read by rule 6's start gap (reading 36)
     at_rest = all(x[0] == y[i][0] and x[1] == 0.0 and x[2] == 0.0 for i, x in enumerate(starts))
 
+    # 0c. Dead spans (reading 58): each counter's silent run over which more than half of
+    # the others ran 10 m; every pass reads an axle dead at the samples of its spans (B at
+    # its sample k, so reversed)
+    spans = dead_spans(y) if p.dead_spans else []
+    span_rows = np.zeros((n_axles, n), dtype=bool)
+    for i, a0, b0 in spans:
+        span_rows[i, a0 : b0 + 1] = True
+    span_dead = span_rows if spans else None
+    span_dead_b = span_rows[:, ::-1].copy() if spans else None
+
     # 1. F1 (adaptive scales), 2. F2 (fixed scales of F1)
     f1 = causal_filter(
-        d, v, a, y, q, powered, f, a_max, d_max, T, p, braked=braked, alone=causal_passes
+        d,
+        v,
+        a,
+        y,
+        q,
+        powered,
+        f,
+        a_max,
+        d_max,
+        T,
+        p,
+        braked=braked,
+        alone=causal_passes,
+        span_dead=span_dead,
     )
     s = f1.scales.tolist()
     f2 = causal_filter(
@@ -2169,6 +2269,7 @@ def smoother(
         fixed_scales=s,
         braked=braked,
         alone=causal_passes,
+        span_dead=span_dead,
     )
 
     # 3. B: the reversed log through Step 1 and the causal filter with the fixed scales
@@ -2198,6 +2299,7 @@ def smoother(
         tau=-1.0,
         braked=braked,
         alone=causal_passes,
+        span_dead=span_dead_b,
     )  # limits swapped: a_max^R = d_max, d_max^R = a_max; time runs backward (tau = -1)
     # its outputs at reversed index N-1-k belong to sample k
     candB = bwd.candidate[:, ::-1].tolist()
@@ -2666,6 +2768,8 @@ def smoother(
             "reference_spans": ref_spans,
             "split_lo": split_lo,
             "split_warnings": split_warnings,
+            "dead_spans": spans,
+            "dead_span_rows": span_rows,
         },
     )
 
@@ -3093,6 +3197,10 @@ def with_dead_axles(
     scales = np.ones(n_axles)
     for j, i in enumerate(live):
         scales[i] = part.scales[j]
+    extra = dict(part.extra)
+    if "dead_spans" in extra:  # Step 3 rule 0c's spans (reading 58), by the file's axles
+        extra["dead_spans"] = [(live[j], a, b) for j, a, b in extra["dead_spans"]]
+        extra["dead_span_rows"] = rows(extra["dead_span_rows"], False, bool)
     return Output(
         distance=part.distance,
         speed=part.speed,
@@ -3106,7 +3214,7 @@ def with_dead_axles(
         scales=scales,
         left_out=rows(part.left_out, True, bool),  # its distance is the train's
         extra={
-            **part.extra,
+            **extra,
             "dead": [i for i in range(n_axles) if i not in live and i not in faulty],
             "faulty": sorted(faulty),
         },

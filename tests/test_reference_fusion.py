@@ -29,6 +29,7 @@ from reference_fusion import (
     Params,
     causal_filter,
     dead_axles,
+    dead_spans,
     driven_factor,
     faulty_axles,
     fuse_reference,
@@ -2306,8 +2307,24 @@ def test_the_engine_agrees_on_a_braking_witness_that_waits_on_the_speeds(
         np.testing.assert_array_equal(neither.distance, without.distance)
         assert np.mean((neither.lo > true) | (true > neither.hi)) > 0.05
     else:
-        assert abs(res.distance_m[-1] - true[-1]) < 1.5
-        assert true[-1] - without.distance[-1] > 2.0
+        # Step 3 rule 0c (b97d348, reading 58) changes this figure, as the spec forces and
+        # the engine agrees (above): the locked ax3 gives no pulse from row 17539 to the
+        # cut's end while the driven axles run on, a dead span, so the passes take it as
+        # dead there and ``has_free`` false (no accelerometer: the braking witness does
+        # not run), with no exception for a wheel that stopped as the train braked (the
+        # causal filter's 6bae57c *held* has no counterpart in rule 0c): end 7.87 m short
+        # (max 7.90 m), the truth inside the bounds; with the rule off 0.82 m short, and
+        # without the witness too 2.17 m short (the old figures, kept as the rule-off run)
+        assert ref.extra["dead_spans"] == [(2, 17539, n - 1)]
+        assert all(ref.extra[name].extra["witnesses"] == 0 for name in ("f1", "f2", "backward"))
+        assert 7.5 < true[-1] - res.distance_m[-1] < 8.3
+        assert np.all((ref.lo <= true) & (true <= ref.hi))
+        off = reference_once(**_switched(inputs, dead_spans=False), smooth=smooth)
+        assert abs(off.distance[-1] - true[-1]) < 1.5
+        off_without = reference_once(
+            **_switched(inputs, dead_spans=False, braking_witness=False), smooth=smooth
+        )
+        assert true[-1] - off_without.distance[-1] > 2.0
 
 
 def _one_driven_wheel_slips_under_a_drifting_accelerometer() -> tuple[Log, np.ndarray]:
@@ -5772,3 +5789,228 @@ def test_the_engine_agrees_on_a_wheel_that_turns_while_the_train_stands(
         _compare(engine, log, smooth=smooth)
         if not smooth:
             _streaming_agrees(engine, log)
+
+
+# ---------------------------------------------------------------------------------------
+# Step 3 rule 0c, dead spans (docs/fusion.md b97d348; reading 58)
+# ---------------------------------------------------------------------------------------
+
+#: rest, then three runs: 0.8 m/s^2 to 8 m/s, cruise 30 s, brake at 1 m/s^2 to a stop,
+#: stand 27 s (227 s, 1488 m)
+STOP_RUNS = [(2.0, 0.0)] + [(10.0, 0.8), (30.0, 0.0), (8.0, -1.0), (27.0, 0.0)] * 3
+SPAN_RATES = [10.0, 50.0]
+
+
+@functools.cache
+def _a_free_sensor_dies_at_cruise(rate: float, driven: int) -> tuple[Log, np.ndarray]:
+    """``STOP_RUNS`` at ``rate``: ``driven`` driven axles (a0, a1 or a0 alone) and a
+    free-rolling one last whose sensor gives no pulse from 22 s on (the first run's
+    cruise, at 8 m/s) to the end, through the three stops."""
+    speed = speed_profile(STOP_RUNS, rate=rate)
+    specs = [*[POWERED_1, POWERED_2][:driven], UNPOWERED]
+    log = _wheels_log([speed] * len(specs), specs, rate, None)
+    free = f"a{driven}"
+    log["counts"][free] = _frozen(log["counts"][free], round(22.0 * rate))
+    return log, distance(speed, rate)
+
+
+@functools.cache
+def _a_free_bogie_silent_for_45_s(rate: float) -> tuple[Log, np.ndarray]:
+    """``STOP_RUNS`` at ``rate`` on four axles, a free-rolling bogie (a0, a1) and two
+    driven ones (a2, a3): the bogie's sensors give no pulse for the first 45 s (the train
+    starts, cruises and brakes: 5 m/s at 45 s), then count again."""
+    speed = speed_profile(STOP_RUNS, rate=rate)
+    specs = [UNPOWERED, (3.01, 60, False), POWERED_1, POWERED_2]
+    log = _wheels_log([speed] * 4, specs, rate, None)
+    for name in ("a0", "a1"):
+        log["counts"][name] = _frozen(log["counts"][name], 0, round(45.0 * rate))
+    return log, distance(speed, rate)
+
+
+def _silent_run(counts: np.ndarray, k: int) -> tuple[int, int]:
+    """The maximal run ``[a, b]`` (``1 <= a``) of samples with no new pulse that holds
+    sample ``k``, from the counts (rule 0c: ``y_i(k) = y_i(k-1)`` at each sample of it)."""
+    same = np.concatenate([[False], np.diff(np.asarray(counts)) == 0])
+    assert same[k]
+    a, b = k, k
+    while same[a - 1]:
+        a -= 1
+    while b + 1 < same.size and same[b + 1]:
+        b += 1
+    return a, b
+
+
+def _assert_dead_in_every_pass(ref: Output, spans: list[tuple[int, int, int]]) -> None:
+    """Each pass (F1, F2, B) holds each axle dead at exactly the samples of its spans (B at
+    its sample k, reversed), never a candidate nor used there (standing: anomalous, state
+    2), and the smoother never uses it nor takes its count there."""
+    n_axles, n = ref.state.shape
+    rows = np.zeros((n_axles, n), dtype=bool)
+    for i, a, b in spans:
+        rows[i, a : b + 1] = True
+    assert sorted(ref.extra["dead_spans"]) == sorted(spans)
+    np.testing.assert_array_equal(ref.extra["dead_span_rows"], rows)
+    for name, flip in (("f1", False), ("f2", False), ("backward", True)):
+        out = ref.extra[name]
+        dead = out.extra["span_dead"][:, ::-1] if flip else out.extra["span_dead"]
+        np.testing.assert_array_equal(dead, rows, name)
+        used = out.used[:, ::-1] if flip else out.used
+        cand = out.candidate[:, ::-1] if flip else out.candidate
+        anom = out.anomalous[:, ::-1] if flip else out.anomalous
+        state = out.state[:, ::-1] if flip else out.state
+        assert not used[rows].any() and not cand[rows].any(), name
+        assert anom[rows].all() and np.all(state[rows] == SLIDE), name
+    assert not ref.used[rows].any() and ref.left_out[rows].all()
+
+
+def test_the_dead_spans_by_hand():
+    """Rule 0c's spans (:func:`dead_spans`) on measured distances by hand: maximal runs of
+    samples with no new pulse, from sample 1 (sample 0 is in none), a span where more than
+    half of the other axles ran more than 10 m (strict, either way) from the sample before
+    its first to its last; none with one axle."""
+    ramp = np.arange(12.0) * 2.0  # 2 m a sample: over a run of L samples 2 L m
+    still = np.zeros(12)
+    # silent over 1..4 (the others 8 m: no) and over 6..11 (12 m: yes)
+    a0 = np.array([0.0] * 5 + [1.0] * 7)
+    assert dead_spans(np.array([a0, ramp, ramp])) == [(0, 6, 11)]
+    assert dead_spans(np.array([a0, ramp])) == [(0, 6, 11)]
+    # more than half of the others: two of three (a3, silent throughout, too: a0 ran 1 m)
+    assert dead_spans(np.array([a0, ramp, ramp, still])) == [(0, 6, 11), (3, 1, 11)]
+    # one of three, one of two: not more than half
+    assert dead_spans(np.array([a0, ramp, still, still])) == []
+    assert dead_spans(np.array([a0, ramp, still])) == []
+    # exactly 10 m is not more (runs 1..5 and 7..11 beside 2 m a sample); 10.05 m is
+    a0 = np.array([0.0] * 6 + [1.0] * 6)
+    assert dead_spans(np.array([a0, ramp])) == []
+    assert dead_spans(np.array([a0, ramp * 1.005])) == [(0, 1, 5), (0, 7, 11)]
+    # either way (|y_j(b) - y_j(a-1)|), and sample 0 is in no span
+    assert dead_spans(np.array([still, -ramp])) == [(0, 1, 11)]
+    # one axle: no spans (at least two counter axles)
+    assert dead_spans(np.array([still])) == []
+
+
+@pytest.mark.parametrize("rate", SPAN_RATES, ids=["10Hz", "50Hz"])
+@pytest.mark.parametrize("driven", [2, 1], ids=["three-axles", "two-axles"])
+def test_a_free_sensor_that_dies_at_cruise_is_dead_to_the_end_in_every_pass(rate, driven):
+    """A free-rolling sensor gives no pulse from 22 s on (at cruise) to the end, through
+    three stops, beside two driven axles or one: its one dead span runs from the first
+    sample of its last silent run to ``N-1`` (the others ran 1.3 km over it), and no
+    other axle has one (at the stops every axle stands). In every pass it is dead there,
+    never used nor a candidate (B's first sample, ``k = N-1``, starts it as streaming
+    rule 0's restart does: anomalous, state 2, no candidate). Without the rule the
+    passes take it back at each stop and hold the train against it at the next start:
+    the smoothed distance (max |D - truth| over the log) 6.14 m off at 10 Hz, 9.63 m at
+    50 Hz beside two driven axles, 3.55 m and 8.92 m beside one; with it 0.08, 0.04, 0.05
+    and 0.08 m. The truth stays inside the bounds; the causal filter alone is unchanged."""
+    log, true = _a_free_sensor_dies_at_cruise(rate, driven)
+    free = driven
+    n = true.size
+    a, b = _silent_run(log["counts"][f"a{free}"], round(22.0 * rate) + 1)
+    assert b == n - 1 and a == round(22.0 * rate) + 1
+    ref = _reference_of(log)
+    off = _reference_of(log, params=Params(dead_spans=False))
+    _assert_dead_in_every_pass(ref, [(free, a, b)])
+    bwd = ref.extra["backward"]
+    assert bwd.anomalous[free, 0] and not bwd.candidate[free, 0] and bwd.state[free, 0] == SLIDE
+    assert off.extra["dead_spans"] == [] and off.used[free, a:].any()  # taken back
+    np.testing.assert_array_equal(ref.extra["f1"].distance[:a], off.extra["f1"].distance[:a])
+    error = np.max(np.abs(ref.distance - true))
+    error_off = np.max(np.abs(off.distance - true))
+    assert error < 0.3, error
+    assert error_off > 3.0, error_off
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+    if rate == 10.0:  # the causal filter alone reads no dead span
+        causal = _reference_of(log, smooth=False)
+        causal_off = _reference_of(log, params=Params(dead_spans=False), smooth=False)
+        np.testing.assert_array_equal(causal.distance, causal_off.distance)
+        assert "dead_spans" not in causal.extra
+
+
+@pytest.mark.parametrize("rate", SPAN_RATES, ids=["10Hz", "50Hz"])
+def test_a_free_bogie_silent_for_the_first_45_s_is_dead_until_it_counts(rate):
+    """A free-rolling bogie (a0, a1) gives no pulse for the first 45 s beside two driven
+    axles: each of its sensors has one dead span, from sample 1 to the last sample before
+    it counts again (45 s, braking at 5 m/s; two of its three others ran 300 m), the
+    driven axles none; in every pass both are dead there (``has_free`` false at those
+    samples: the driven axles are the reference) and used again after. Without the rule
+    2.10 m off at 10 Hz, 2.42 m at 50 Hz (max |D - truth|); with it 0.05 and 0.11 m."""
+    log, true = _a_free_bogie_silent_for_45_s(rate)
+    k1 = round(45.0 * rate)
+    spans = []
+    for i in (0, 1):
+        a, b = _silent_run(log["counts"][f"a{i}"], 1)
+        assert a == 1 and b == k1
+        spans.append((i, a, b))
+    ref = _reference_of(log)
+    off = _reference_of(log, params=Params(dead_spans=False))
+    _assert_dead_in_every_pass(ref, spans)
+    assert ref.used[0, k1 + 1 :].any() and ref.used[1, k1 + 1 :].any()  # taken back
+    error = np.max(np.abs(ref.distance - true))
+    error_off = np.max(np.abs(off.distance - true))
+    assert error < 0.4, error
+    assert error_off > 1.5, error_off
+    assert np.all(ref.lo <= true) and np.all(true <= ref.hi)
+
+
+def _dead_span_cases() -> dict[str, Any]:
+    cases: dict[str, Any] = {}
+    for rate in SPAN_RATES:
+        hz = f"{rate:.0f}Hz"
+        cases[f"dies-at-cruise-three-axles-{hz}"] = functools.partial(
+            _a_free_sensor_dies_at_cruise, rate, 2
+        )
+        cases[f"dies-at-cruise-two-axles-{hz}"] = functools.partial(
+            _a_free_sensor_dies_at_cruise, rate, 1
+        )
+        cases[f"bogie-silent-45-s-{hz}"] = functools.partial(_a_free_bogie_silent_for_45_s, rate)
+    return cases
+
+
+@pytest.mark.parametrize("case", list(_dead_span_cases()))
+def test_crosscheck_the_engine_smoother_agrees_on_dead_spans(engine, case):
+    """THE CROSS-CHECK of Step 3 rule 0c against the compiled engine: on the logs above
+    the reference's smoothed output equals ``fuse(counts, axles, rate)`` (batch) to the
+    file's usual tolerance (:func:`assert_agrees`)."""
+    log, _ = _dead_span_cases()[case]()
+    _compare(engine, log, smooth=True)
+
+
+def test_the_engine_by_chunks_agrees_with_its_whole_log_on_a_dead_span(engine, tmp_path):
+    """The dying free-rolling sensor beside two driven axles (10 Hz, 2270 rows) through
+    ``slipslide compensate`` by chunks of 500 rows (its span crosses four borders) and
+    over the whole log (``--chunk-rows 0``): the same columns, bit for bit but the bounds
+    (1e-9 m, tests/test_chunked.py), and the whole log's train distance the in-memory
+    ``fuse``'s."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+    import pyarrow.parquet as pq
+
+    from slipslide.cli import main
+
+    log, true = _a_free_sensor_dies_at_cruise(10.0, 2)
+    columns = {"time_s": np.arange(true.size) / log["rate"]}
+    lines = [f"sample_rate_hz = {log['rate']}"]
+    for name, (c, ppr, bits, pw, _) in log["axles"].items():
+        columns[name] = np.asarray(log["counts"][name]) % (1 << bits)
+        lines += [f"[axles.{name}]", f"circumference_m = {c}", f"pulses_per_rev = {ppr}"]
+        lines += [f"counter_bits = {bits}", f"powered = {str(pw).lower()}"]
+    lines += ["[vehicle]", f"max_accel_mps2 = {log['a_max']}", f"max_decel_mps2 = {log['d_max']}"]
+    pacsv.write_csv(pa.table(columns), tmp_path / "log.csv")
+    (tmp_path / "axles.toml").write_text("\n".join(lines) + "\n")
+    for rows, out in (("0", "whole.parquet"), ("500", "parts.parquet")):
+        args = ["compensate", str(tmp_path / "log.csv"), "--axles", str(tmp_path / "axles.toml")]
+        assert main([*args, "-o", str(tmp_path / out), "--chunk-rows", rows]) == 0
+    whole = pq.read_table(tmp_path / "whole.parquet")
+    parts = pq.read_table(tmp_path / "parts.parquet")
+    assert parts.schema.equals(whole.schema) and parts.num_rows == whole.num_rows
+    for name in whole.column_names:
+        got, want = parts.column(name).to_numpy(), whole.column(name).to_numpy()
+        if name in ("train_distance_lo_m", "train_distance_hi_m"):
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-9, err_msg=name)
+        else:
+            np.testing.assert_array_equal(got, want, err_msg=name)
+    axles, vehicle, fs = engine_inputs(engine, log)
+    res = engine.fuse(log["counts"], axles, log["rate"], vehicle=vehicle, settings=fs)
+    got = whole.column("train_distance_m").to_numpy()
+    np.testing.assert_allclose(got, np.asarray(res.distance_m), rtol=0, atol=ATOL)
+    assert np.max(np.abs(got - true)) < 0.3

@@ -431,7 +431,7 @@ class _Fusion:
         #: Step 3 rule 7's warning, if the bounds were widened (as the whole log's part)
         self.reference_lines: list[str] = []
         self.speed_rows = 1
-        self.spans: list[tuple[int, int, int]] = []  # Step 3 rule 0c (found by run)
+        self.spans: list[tuple[int, int, int, int]] = []  # Step 3 rule 0c (found by run)
         if speeds is not None:
             facts = speeds[2]
             # as fuse: the gain tables' rows for the longest run of empty samples
@@ -532,11 +532,13 @@ class _Fusion:
 
     def run(self, emit: Callable[[dict[str, NDArray]], None]) -> dict[str, Any]:
         n = len(self.axles)
-        from slipslide.fusion.dead import dead_spans
+        from slipslide.fusion.dead import dead_spans, span_outs
 
         # Step 3 rule 0c: the counters' dead spans, over the chunks once
         counters = [i for i, axle in enumerate(self.axles) if not axle.is_speed]
-        self.spans = dead_spans(self.y, self.size, counters, self.chunk_rows)
+        found = dead_spans(self.y, self.size, counters, self.chunk_rows)
+        braking = self.settings.braking_accel_mps2
+        self.spans = span_outs(self.y, found, counters, self.rate, braking, self.chunk_rows)
         # 1. the adaptive forward pass: the scales
         ahead, behind = self.starts(), self.starts(reverse=True)
         rec = self._records(None)

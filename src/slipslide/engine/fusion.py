@@ -165,6 +165,14 @@ AXLE_DTYPE = np.dtype(
 )
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def lower_median(x: NDArray[np.float64]) -> float:
+    """The ``ceil(n / 2)``-th smallest of ``x`` (n >= 1): the median of an odd count, the
+    lower of the middle two of an even one (half of the wheels have moved at least that
+    far, or turn at least that fast)."""
+    return float(np.sort(x)[(x.shape[0] - 1) // 2])
+
+
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def clamp(x: float, lo: float, hi: float) -> float:
     """``min(max(x, lo), hi)``."""
@@ -513,11 +521,13 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
         P_pred = 0.0
         tr.Ap = 0.0
     if tr.rest:  # the train moves as its median wheel (one that turns alone is not it)
-        tr.Ap = 0.0
         speeds = np.empty(n)
+        accels = np.empty(n)
         for i in range(n):
             speeds[i] = ax[i].u
-        P_pred = max(np.median(speeds), 0.0)
+            accels[i] = ax[i].a / ax[i].s
+        P_pred = max(lower_median(speeds), 0.0)
+        tr.Ap = clamp(lower_median(accels), -p.d_max, p.a_max)
     gate = p.speed_gate + p.speed_gate_ratio * P_pred
     widen = p.low_speed_gate * max(0.0, 1.0 - P_pred / p.low_speed)
     for i in range(n):
@@ -676,6 +686,14 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
             r.agree = min(r.agree + 1, p.readmit_n)
             r.state = ADHERED
         r.candidate = (not r.anomalous) and r.agree >= p.readmit_n
+    if tr.rest:  # at rest a wheel off the median wheel's distance is not the train's
+        moved = np.empty(n)
+        for i in range(n):
+            moved[i] = (ax[i].d - ax[i].z) / ax[i].s
+        median = lower_median(moved)
+        for i in range(n):
+            if abs(moved[i] - median) > ax[i].q + p.q_max:
+                ax[i].candidate = False
     return P_pred
 
 
@@ -828,9 +846,9 @@ def rest_motion(tr: Any, ax: Any) -> float:
     for i in range(n):
         moved[i] = (ax[i].d - ax[i].z) / ax[i].s
         speeds[i] = ax[i].u
-    tr.V = max(np.median(speeds), 0.0)
+    tr.V = max(lower_median(speeds), 0.0)
     tr.P = tr.V
-    return tr.D_z + np.median(moved) - tr.D
+    return tr.D_z + lower_median(moved) - tr.D
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1010,12 +1028,12 @@ def filter_step(tr: Any, ax: Any, p: Any, f: float) -> None:
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def set_dead(dead: NDArray, k: int, ax: Any, p: Any) -> None:
-    """Step 3 rule 0c at sample ``k``: each axle dead or not (``dead`` (n, m)), and the
-    fusion has a free-rolling axle where one of the log's is not dead."""
+    """Step 3 rule 0c at sample ``k``: each axle dead or not (``dead`` (n, m), bit 0), and
+    the fusion has a free-rolling axle where one of the log's is not out (bit 1)."""
     free = False
     for i in range(ax.shape[0]):
-        ax[i].dead = dead[i, k]
-        free = free or (ax[i].unpowered and not ax[i].dead)
+        ax[i].dead = (dead[i, k] & 1) != 0
+        free = free or (ax[i].unpowered and (dead[i, k] & 2) == 0)
     p.has_free = p.log_free and free
 
 

@@ -248,12 +248,76 @@ def dead_spans(
     return spans
 
 
-def span_mask(spans: Sequence[tuple[int, int, int]], n: int, a: int, b: int) -> NDArray[np.bool_]:
-    """Step 3 rule 0c over samples ``[a, b)``: ``(n, b - a)``, true where an axle is in one
-    of ``spans`` (:func:`dead_spans`); ``(n, 0)`` where none meets them (the passes then
-    read none)."""
-    mask = np.zeros((n, b - a), dtype=np.bool_)
-    for i, f, t in spans:
+def span_outs(
+    read: Callable[[int, int], NDArray[np.float64]],
+    spans: Sequence[tuple[int, int, int]],
+    counters: Sequence[int],
+    rate: float,
+    braking_accel: float,
+    chunk_rows: int,
+) -> list[tuple[int, int, int, int]]:
+    """Docs/fusion.md Step 3 rule 0c: each dead span ``(axle, first, last)`` with the
+    sample from which it is *out* (takes the axle out of ``has_free``; ``last + 1``:
+    never).
+
+    A span is out from its first sample, but where the train braked at its last count
+    (the sample before it: the median over the other counter axles that counted over
+    the second before of their distance over that second less their distance over the
+    second that ended 3 s before it is below ``-3 braking_accel (1 s)^2``, as streaming
+    rule 0 judges): then from the first sample at which some other counter axle counts
+    after a sample at which none of them had counted over the second before it (a wheel
+    locked under braking rolls again as the train starts; a dead sensor does not).
+    ``read(a, b)``: the measured distances over ``[a, b)``, axle by axle.
+    """
+    m = max(5, round(rate))
+    slowing = -3.0 * braking_accel * (m / rate) ** 2
+    found: list[tuple[int, int, int, int]] = []
+    for i, a, b in spans:
+        others = [j for j in counters if j != i]
+        r = a - 1
+        braked = False
+        if r >= 4 * m:
+            w = read(r - 4 * m, r + 1)[others]
+            rolling = w[:, -1] != w[:, -1 - m]
+            if rolling.any():
+                w = w[rolling]
+                slower = (w[:, -1] - w[:, -1 - m]) - (w[:, m] - w[:, 0])
+                braked = bool(np.median(slower) < slowing)
+        out = a
+        if braked:  # out once the train moves after it stood (none found: never)
+            out = b + 1
+            stood = False
+            for c in range(max(a, m), b + 1, chunk_rows):
+                e = min(b + 1, c + chunk_rows)
+                w = read(c - m, e)[others]  # samples c - m .. e - 1
+                ks = np.arange(c, e)
+                if not stood:
+                    still = (w[:, m:] == w[:, :-m]).all(axis=0)  # none counted over 1 s
+                    if not still.any():
+                        continue
+                    t = int(np.argmax(still))
+                    stood = True
+                    ks, w_from = ks[t + 1 :], t + 1
+                else:
+                    w_from = 0
+                moves = (w[:, m + w_from :] != w[:, m + w_from - 1 : -1]).any(axis=0)
+                if moves.any():
+                    out = int(ks[int(np.argmax(moves))])
+                    break
+        found.append((i, a, b, out))
+    return found
+
+
+def span_mask(
+    spans: Sequence[tuple[int, int, int, int]], n: int, a: int, b: int
+) -> NDArray[np.int8]:
+    """Step 3 rule 0c over samples ``[a, b)``: ``(n, b - a)``, bit 0 where an axle is in
+    one of ``spans`` (:func:`span_outs`: dead), bit 1 where it is also out; ``(n, 0)``
+    where none meets them (the passes then read none)."""
+    mask = np.zeros((n, b - a), dtype=np.int8)
+    for i, f, t, out in spans:
         if f < b and t >= a:
-            mask[i, max(f, a) - a : min(t + 1, b) - a] = True
+            mask[i, max(f, a) - a : min(t + 1, b) - a] = 1
+        if out <= t and out < b and t >= a:
+            mask[i, max(out, a) - a : min(t + 1, b) - a] = 3
     return mask if mask.any() else mask[:, :0]

@@ -32,7 +32,14 @@ from slipslide.fusion.checks import (
     reference_shares,
     spurious_free,
 )
-from slipslide.fusion.dead import DeadJudgement, dead_line, dead_rows, dead_spans, span_mask
+from slipslide.fusion.dead import (
+    DeadJudgement,
+    dead_line,
+    dead_rows,
+    dead_spans,
+    span_mask,
+    span_outs,
+)
 from slipslide.fusion.settings import DEAD_MOVE_M, TRACTION_HALF_S, FusionSettings
 from slipslide.observer.start import fit_start
 from slipslide.threads import available_threads
@@ -592,11 +599,13 @@ def _fuse(
     behind = observer_starts(reversed_head(y, sample_rate_hz), axl, sample_rate_hz)
     # Step 3 rule 0c: the batch knows each silent run's end (the causal filter alone:
     # streaming rule 0 judges as the streaming unit does)
-    spans = np.empty((n, 0), dtype=np.bool_)
+    spans = np.empty((n, 0), dtype=np.int8)
     if smooth:
-        spans = span_mask(
-            dead_spans(lambda a, b: y[:, a:b], N, np.flatnonzero(~speed).tolist(), N), n, 0, N
-        )
+        counted = np.flatnonzero(~speed).tolist()  # (the counter axles)
+        silent = dead_spans(lambda a, b: y[:, a:b], N, counted, N)
+        braking = settings.braking_accel_mps2
+        outs = span_outs(lambda a, b: y[:, a:b], silent, counted, sample_rate_hz, braking, N)
+        spans = span_mask(outs, n, 0, N)
 
     def pass_parameters(adaptive: bool, reverse: bool = False) -> NDArray:
         """The engine's parameter record of this fusion's passes (the smoother's share of
@@ -971,7 +980,7 @@ def _causal_pieces(
                 np.ascontiguousarray(y[idx, a : r + 1]), f[a : r + 1], False,
                 np.ascontiguousarray(y[idx, -1]), a == 0, np.ascontiguousarray(start[idx]),
                 obs, train, ax, params()[0], o, np.empty(0), st, fl, sc,
-                np.empty((len(live), 0), dtype=np.bool_),
+                np.empty((len(live), 0), dtype=np.int8),
             )  # fmt: skip
             out[:, a : r + 1] = o
             state[idx, a : r + 1] = st
