@@ -1620,3 +1620,77 @@ def test_streaming_bounds_hold_a_reference_that_over_reads(over: float) -> None:
     else:
         assert not said
         assert not [w for w in batch.warnings if "Streaming rule 7" in w]
+
+
+def test_the_dead_spans_are_the_same_read_whole_or_by_chunks() -> None:
+    """Docs/fusion.md Step 3 rule 0c: ``dead_spans`` and ``span_outs`` read the measured
+    distances a chunk at a time (the chunked batch, slipslide.chunked) or whole; both give
+    the spans of the rule's plain reading (each silent run, dead where more than half of
+    the other counters ran over 10 m), and the same out samples."""
+    from slipslide.fusion.dead import dead_spans, span_mask, span_outs
+
+    def plain(y: np.ndarray, counters: list[int]) -> np.ndarray:
+        n, N = y.shape
+        dead = np.zeros((n, N), dtype=bool)
+        for i in counters:
+            others = [j for j in counters if j != i]
+            counted = np.flatnonzero(np.diff(y[i]) != 0) + 1
+            firsts = np.concatenate([[1], counted + 1])
+            lasts = np.concatenate([counted - 1, [N - 1]])
+            for a, b in zip(firsts, lasts, strict=True):
+                if b >= a and 2 * int((np.abs(y[others, b] - y[others, a - 1]) > 10.0).sum()) > len(
+                    others
+                ):
+                    dead[i, a : b + 1] = True
+        return dead
+
+    rng = np.random.default_rng(7)
+    for _ in range(120):
+        n, N = int(rng.integers(2, 6)), int(rng.integers(1, 300))
+        inc = rng.poisson(rng.uniform(0, 3), (n, N)) * (rng.random((n, N)) < rng.uniform(0.05, 1))
+        for i in range(n):
+            if rng.random() < 0.6:
+                a = int(rng.integers(0, N))
+                inc[i, a : int(rng.integers(a, N + 1))] = 0
+        y = np.cumsum(inc, axis=1) * rng.uniform(0.05, 1.0, (n, 1))
+        counters = sorted(rng.choice(n, int(rng.integers(2, n + 1)), replace=False).tolist())
+        want = plain(y, counters)
+        outs = None
+        read = partial(lambda y, a, b: y[:, a:b], y)
+        for rows in (N, 1, 7, 64):
+            spans = dead_spans(read, N, counters, rows)
+            got = span_mask([(i, a, b, b + 1) for i, a, b in spans], n, 0, N)
+            assert np.array_equal(got.astype(bool) if got.size else np.zeros((n, N), bool), want)
+            out = sorted(span_outs(read, spans, counters, 10.0, 0.1, rows))
+            assert outs is None or out == outs
+            outs = out
+    # by hand: a wheel locked under braking (10 Hz: braking at 1 m/s^2 from 10 m/s over
+    # 10 s, 5 s standing, then 0.5 m/s^2) is out only once the train moves after the
+    # stop; one that stops at a steady speed is out from its first silent sample
+    rate = 10.0
+    t = np.arange(0, 40, 1 / rate)
+    v = np.where(
+        t < 10, 10.0, np.where(t < 20, 10.0 - (t - 10), np.where(t < 25, 0.0, 0.5 * (t - 25)))
+    )
+    x = np.concatenate([[0.0], np.cumsum((v[1:] + v[:-1]) / 2 / rate)])
+    y = np.stack([np.floor(x / 0.05) * 0.05] * 3)
+    locked = y.copy()
+    locked[0, 150:] = locked[0, 149]  # from 15 s: braking (it never counts again)
+    spans = dead_spans(lambda a, b: locked[:, a:b], t.size, [0, 1, 2], t.size)
+    assert spans == [(0, 150, t.size - 1)]
+    ((_, a, b, out),) = span_outs(lambda a, b: locked[:, a:b], spans, [0, 1, 2], rate, 0.1, 50)
+    first_move = 1 + int(
+        np.flatnonzero((np.diff(locked[1]) != 0) & (np.arange(1, t.size) > 250))[0]
+    )
+    assert (a, b, out) == (150, t.size - 1, first_move)
+    steady = y.copy()
+    steady[0, 50:] = steady[0, 49]  # from 5 s: 10 m/s, not braking
+    ((_, a, _, out),) = span_outs(
+        lambda a, b: steady[:, a:b],
+        dead_spans(lambda a, b: steady[:, a:b], t.size, [0, 1, 2], t.size),
+        [0, 1, 2],
+        rate,
+        0.1,
+        50,
+    )
+    assert out == a == 50

@@ -522,12 +522,9 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
         tr.Ap = 0.0
     if tr.rest:  # the train moves as its median wheel (one that turns alone is not it)
         speeds = np.empty(n)
-        accels = np.empty(n)
         for i in range(n):
             speeds[i] = ax[i].u
-            accels[i] = ax[i].a / ax[i].s
         P_pred = max(lower_median(speeds), 0.0)
-        tr.Ap = clamp(lower_median(accels), -p.d_max, p.a_max)
     gate = p.speed_gate + p.speed_gate_ratio * P_pred
     widen = p.low_speed_gate * max(0.0, 1.0 - P_pred / p.low_speed)
     for i in range(n):
@@ -996,6 +993,11 @@ def filter_step(tr: Any, ax: Any, p: Any, f: float) -> None:
                 if ax[i].unpowered:
                     reference = True
         target = g_used / n_used if n_used > 0 and reference else tr.Ap
+        if tr.rest:  # at rest (rule 2): the median wheel's acceleration
+            accels = np.empty(ax.shape[0])
+            for i in range(ax.shape[0]):
+                accels[i] = ax[i].a / ax[i].s
+            target = lower_median(accels)
         step = p.jerk_limit * p.T
         tr.Ap = tr.Ap + clamp(target - tr.Ap, -step, step)
         A_pred = clamp(tr.Ap, -p.d_max, p.a_max)
