@@ -1039,6 +1039,22 @@ How this reference reads the places where docs/fusion.md leaves a choice
     unchanged. ``extra["dead_spans"]`` ``(i, a, b)`` and ``extra["dead_span_rows"]`` of the
     smoother, ``extra["span_dead"]`` of each pass; ``Params.dead_spans = False`` (not a
     setting of the spec) leaves the rule out.
+59. Step 2 rule 2's rest and Step 3 rule 0c as amended (docs/fusion.md f32e200, a35ab06):
+    (a) at rest ``P_pred = max(0, med_i u_i)`` and ``Ap = clamp(med_i g_i, -d_max,
+    a_max)``, ``med`` the lower median (:func:`lower_median`, the ``ceil(n/2)``-th smallest)
+    over the fusion's axles, rules 5 and 6's at-rest ``dD``, ``V`` the same ``med``
+    (``Params.rest_accel`` False: ``Ap = 0`` and the mean of the middle two, as before).
+    (b) at rest, right after ``candidate_i`` (before rule 2b and rule 3), an axle with
+    ``|x_i - med_j x_j| > q_i + q_max`` (strict; ``x_i = (d_i(k) - z_i) / s_i``, ``q_max``
+    the fusion's parameter) is no candidate, state and ``agree_i`` kept
+    (``Params.rest_off_median`` False leaves it out). (c) rule 0c's ``has_free`` reads
+    the unpowered axles not *out* (:func:`dead_span_outs`; the passes' ``span_out``,
+    ``extra["dead_span_outs"]``): a span is out from ``a`` unless streaming rule 0's
+    braking test holds at ``a - 1`` over the other counter axles, then from the first
+    ``s`` at which one of them counts after a span sample ``t >= m`` none had counted over
+    the second before, never if none; dead as before (``Params.dead_span_braking`` False:
+    every span out from ``a``).
+60. At rest at ``k-1`` rule 1's ``target`` is 59's ``med_i g_i`` and ``Ap`` follows it (70ee100).
 
 ``extra["why"]``, ``extra["e"]``, ``extra["gate"]`` of the causal filter record rule 2's
 reason (``WHY_*``), error and gate per axle and sample, to read a disagreement.
@@ -1245,6 +1261,22 @@ class Params:
     #: (no dead spans: a silent counter is read as any axle, ``has_free`` the log's at every
     #: sample, as the spec read before b97d348), to show what reading 58 mends
     dead_spans: bool = True
+    #: not a setting of the spec: False holds ``Ap = 0`` at rest and takes rule 2's (and
+    #: rules 5 and 6's) at-rest median of an even count as the mean of the middle two (as
+    #: the spec read before f32e200), to show what reading 59 (a) mends
+    rest_accel: bool = True
+    #: not a setting of the spec: False sets ``Ap = clamp(med_i g_i, -d_max, a_max)`` at
+    #: rest at once (as the spec read before 70ee100, reading 59) in place of rule 1's
+    #: following the median wheel's acceleration at the jerk limit, to show what reading
+    #: 60 mends
+    rest_accel_follow: bool = True
+    #: not a setting of the spec: False keeps an axle off the median wheel's distance at
+    #: rest a candidate (as the spec read before a35ab06), to show what reading 59 (b) mends
+    rest_off_median: bool = True
+    #: not a setting of the spec: False makes every dead span *out* (``has_free``) from its
+    #: first sample, a wheel that stopped as the train braked too (as the spec read before
+    #: a35ab06), to show what reading 59 (c) mends
+    dead_span_braking: bool = True
 
 
 @dataclass
@@ -1437,6 +1469,7 @@ def causal_filter(
     leave_out_state: dict[int, int] | None = None,
     dead_from: dict[int, tuple[frozenset[int], bool, bool]] | None = None,
     span_dead: np.ndarray | None = None,
+    span_out: np.ndarray | None = None,
 ) -> Output:
     """Step 2 over observer outputs d, v, a (n_axles, N); y (n_axles, N) for rule 8 and
     streaming rule 0b's ``C_lo`` only.
@@ -1464,6 +1497,9 @@ def causal_filter(
     ``G``), ``has_free`` at the sample the log's and some unpowered axle not dead there
     (rules 1, 2 and 5; rule 7's tolerance keeps the log's), and at the pass's first sample
     a dead axle starts as streaming rule 0's restart starts one.
+    ``span_out`` (Step 3 rule 0c as amended a35ab06, reading 59; like ``span_dead``):
+    whether the axle is *out* there; ``has_free`` at the sample is then the log's and some
+    unpowered axle not out there (``None``: out where dead, reading 58).
     """
     n_axles, n = np.shape(d)
     leave_out = {} if leave_out is None else dict(leave_out)
@@ -1471,6 +1507,8 @@ def causal_filter(
     dead_from = {} if dead_from is None else dict(dead_from)
     # Step 3 rule 0c (reading 58): the axles dead at each sample of this pass
     spans = None if span_dead is None else np.asarray(span_dead, dtype=bool).tolist()
+    # ... and those out (reading 59: has_free reads these; out where dead unless given)
+    outs = spans if span_out is None else np.asarray(span_out, dtype=bool).tolist()
     dead: set[int] = set()  # the axles streaming rule 0 holds dead at this row
     dead_out: set[int] = set()  # the dead axles Step 2's parameters leave out (6bae57c)
     restarts: list[int] = []  # the rows r after which Step 2 started again (reading 55)
@@ -1507,6 +1545,7 @@ def causal_filter(
     rows_dead = []  # streaming rule 0's dead axles per row (reading 55)
     rows_dead_out = []  # streaming rule 0's out axles per row (6bae57c)
     rows_span_dead = []  # Step 3 rule 0c's dead axles per sample (reading 58)
+    rows_span_out = []  # ... and its out axles per sample (reading 59)
 
     def not_dead() -> list[int]:
         """The fusion's axles not dead (reading 55): Step 2's parameters are theirs (all
@@ -1583,17 +1622,23 @@ def causal_filter(
     rows_dead.append([False] * n_axles)
     rows_dead_out.append([False] * n_axles)
     rows_span_dead.append([i in dead_0 for i in every])
+    rows_span_out.append([outs is not None and outs[i][0] for i in every])
     rows_e, rows_gate = [[0.0] * n_axles], [[0.0] * n_axles]  # rule 2's e_i and gate_i
     rows_on_line = [False]  # rule 6's on_line after the sample (false off a coast)
     rows_rest = [False]  # rule 2's at rest (reading 56), never at k = 0
     rows_turning = [[False] * n_axles]  # rule 2's turning_i (reading 56)
 
+    # rule 2's at-rest median (reading 59, f32e200): the lower median over every axle of
+    # the fusion (Params.rest_accel False: of an even count the mean of the middle two)
+    med = lower_median if p.rest_accel else median
+
     def at_rest(k: int) -> tuple[float, float]:
-        """Rule 5's at rest (readings 56, 57): ``dD = D_z + med_i((d_i(k) - z_i) / s_i) -
-        D(k-1)`` and ``V = max(0, med_i u_i)`` over every axle of the fusion, ``s_i`` the
-        scales in force at this sample (before its update, which at rest is none)."""
-        turned = median([(d[i][k] - z_rest[i]) / s[i] for i in axles])
-        return D_z + turned - D, max(0.0, median([v[i][k] / s[i] for i in axles]))
+        """Rule 5's at rest (readings 56, 57, 59): ``dD = D_z + med_i((d_i(k) - z_i) / s_i)
+        - D(k-1)`` and ``V = max(0, med_i u_i)`` over every axle of the fusion, ``s_i`` the
+        scales in force at this sample (before its update, which at rest is none), ``med``
+        rule 2's (the lower median, reading 59)."""
+        turned = med([(d[i][k] - z_rest[i]) / s[i] for i in axles])
+        return D_z + turned - D, max(0.0, med([v[i][k] / s[i] for i in axles]))
 
     for k in range(1, n):
         # Streaming rule 0 (reading 55): the judgement after row k - 1 holds these axles
@@ -1675,8 +1720,11 @@ def causal_filter(
         # keeps the log's)
         span_k = {i for i in every if spans[i][k]} if spans is not None else set()
         dead_k = dead | span_k
-        if span_k:
-            free_k = has_free and any(not powered[i] and i not in span_k for i in axles)
+        # ... has_free reads the axles *out* here (reading 59, a35ab06): a span that began
+        # as the train braked is dead but not out until the train moves after a stop
+        out_k = {i for i in every if outs[i][k]} if outs is not None else set()
+        if out_k:
+            free_k = has_free and any(not powered[i] and i not in out_k for i in axles)
         else:
             free_k = has_free
 
@@ -1685,7 +1733,15 @@ def causal_filter(
             # the accelerometer knows a grade: the vehicle's limits widened by grade_accel
             A_pred = clamp(f[k] - b, -d_max - p.grade_accel, a_max + p.grade_accel)
         else:
-            target = mean(a[i][k] / s[i] for i in U_prev) if U_prev and is_reference(U_prev) else Ap
+            if rest and p.rest_accel and p.rest_accel_follow:
+                # at rest at k-1 (reading 60, 70ee100): the median wheel's acceleration
+                # (rule 2's lower median over every axle of the fusion), followed at the
+                # jerk limit in place of the used axles' mean
+                target = med([a[i][k] / s[i] for i in axles])
+            elif U_prev and is_reference(U_prev):
+                target = mean(a[i][k] / s[i] for i in U_prev)
+            else:
+                target = Ap
             Ap = Ap + clamp(target - Ap, -p.jerk_limit * T, p.jerk_limit * T)
             A_pred = clamp(Ap, -d_max, a_max)
         P_pred = max(P + T * A_pred, 0.0)
@@ -1727,9 +1783,15 @@ def causal_filter(
             D_z = D  # D(k-1) (a restart's M at its row r + 1)
             z_rest = [d[i][k - 1] for i in every]
         if rest:
-            # the train moves as its median wheel (over every axle of the fusion)
-            Ap = 0.0
-            P_pred = max(0.0, median([u[i] for i in axles]))
+            # the train moves as its median wheel (over every axle of the fusion): its
+            # speed, the lower median (reading 59, f32e200); its acceleration is rule 1's
+            # target from k + 1 on, followed (reading 60, 70ee100), no longer set here
+            # (Params.rest_accel_follow False: set at once, as reading 59)
+            if p.rest_accel and not p.rest_accel_follow:
+                Ap = clamp(med([g[i] for i in axles]), -d_max, a_max)
+            elif not p.rest_accel:
+                Ap = 0.0
+            P_pred = max(0.0, med([u[i] for i in axles]))
         e = [u[i] - P_pred for i in every]
         gate = [
             p.speed_gate
@@ -1838,6 +1900,12 @@ def causal_filter(
         state = [ADHERED] * n_axles
         why = [0] * n_axles
         turns = [False] * n_axles  # turning_i (reading 56)
+        # at rest, rule 2's lower median of the distances since the train came to rest
+        # (reading 59, a35ab06): an axle further than q_i + q_max from it is no candidate
+        off_median = rest and p.rest_off_median
+        if off_median:
+            x = [(d[i][k] - z_rest[i]) / s[i] for i in every]
+            x_med = med([x[i] for i in axles])
         for i in axles:
             fast[i] = abs(e[i]) > gate[i]
             # the cross error against the axles that may judge axle i
@@ -1879,6 +1947,10 @@ def causal_filter(
                 agree[i] = min(agree[i] + 1, readmit_n)
                 state[i] = ADHERED
             cand[i] = (not anom[i]) and agree[i] >= readmit_n
+            # ... its state and agree_i as above: not flagged, it just does not move the
+            # train (reading 59; before rule 2b's relock and rule 3's used set)
+            if off_median and abs(x[i] - x_med) > q[i] + q_max:
+                cand[i] = False
 
         # 2b. Relock: after a long coast, take back the axles that agree with each other
         if not U_prev and coast >= p.relock_s:
@@ -2086,6 +2158,7 @@ def causal_filter(
         rows_dead.append([i in dead for i in every])
         rows_dead_out.append([i in dead_out for i in every])
         rows_span_dead.append([i in span_k for i in every])
+        rows_span_out.append([i in out_k for i in every])
         rows_e.append(list(e))
         rows_gate.append(list(gate))
         rows_on_line.append(on_line if W == 0 else False)
@@ -2127,6 +2200,7 @@ def causal_filter(
             "dead_out": np.array(rows_dead_out, dtype=bool).T,
             "dead_restarts": restarts,
             "span_dead": np.array(rows_span_dead, dtype=bool).T,
+            "span_out": np.array(rows_span_out, dtype=bool).T,
         },
     )
 
@@ -2184,6 +2258,51 @@ def dead_spans(y: np.ndarray) -> list[tuple[int, int, int]]:
     return spans
 
 
+def dead_span_outs(
+    y: np.ndarray, spans: list[tuple[int, int, int]], T: float, braking_accel: float = 0.1
+) -> list[int | None]:
+    """Step 3 rule 0c as amended (docs/fusion.md a35ab06; reading 59): for each dead span
+    ``(i, a, b)`` of ``spans`` the first sample from which it is *out* (``has_free`` reads
+    the unpowered axles not out), ``None`` for never. ``a`` unless the train braked at
+    ``r = a - 1`` (streaming rule 0's test, ``m = max(5, round(1 / T))``: ``r >= 4m``, over
+    the other counter axles ``j`` with ``y_j(r) != y_j(r - m)``, none: it did not brake,
+    :func:`median` of ``(y_j(r) - y_j(r - m)) - (y_j(r - 3m) - y_j(r - 4m))`` below ``-3
+    braking_accel (m T)^2``, strict); then the first ``s`` of the span at which some other
+    axle counts (``y_j(s) != y_j(s - 1)``) after a sample ``t`` of the span (``a <= t <
+    s``, ``t >= m``) at which none had counted over the second before (``y_j(t) = y_j(t -
+    m)`` for every other ``j``), ``None`` if there is none."""
+    yl = np.asarray(y, dtype=np.float64).tolist()
+    n_axles = len(yl)
+    m = max(5, round(1 / T))
+    outs: list[int | None] = []
+    for i, a, b in spans:
+        others = [j for j in range(n_axles) if j != i]
+        r = a - 1
+        counted = [j for j in others if r >= m and yl[j][r] != yl[j][r - m]]
+        braked = bool(
+            r >= 4 * m
+            and counted
+            and median(
+                [(yl[j][r] - yl[j][r - m]) - (yl[j][r - 3 * m] - yl[j][r - 4 * m]) for j in counted]
+            )
+            < -3 * braking_accel * (m * T) ** 2
+        )
+        if not braked:
+            outs.append(a)
+            continue
+        out = None
+        stood = False  # a sample t of the span, t >= m, at which no other axle counted
+        for k in range(a, b + 1):
+            # s after such a t (t < s): some other axle counts at k
+            if stood and any(yl[j][k] != yl[j][k - 1] for j in others):
+                out = k
+                break
+            if k >= m and all(yl[j][k] == yl[j][k - m] for j in others):
+                stood = True
+        outs.append(out)
+    return outs
+
+
 def smoother(
     y: np.ndarray,
     q: list[float],
@@ -2235,6 +2354,18 @@ def smoother(
         span_rows[i, a0 : b0 + 1] = True
     span_dead = span_rows if spans else None
     span_dead_b = span_rows[:, ::-1].copy() if spans else None
+    # ... out (has_free) from the sample dead_span_outs gives (reading 59, a35ab06; every
+    # span out from its first sample with Params.dead_span_braking False)
+    if p.dead_span_braking:
+        span_outs = dead_span_outs(y, spans, T, p.braking_accel)
+    else:
+        span_outs = [a0 for _, a0, _ in spans]
+    out_rows = np.zeros((n_axles, n), dtype=bool)
+    for (i, _, b0), s0 in zip(spans, span_outs, strict=True):
+        if s0 is not None:
+            out_rows[i, s0 : b0 + 1] = True
+    span_out = out_rows if spans else None
+    span_out_b = out_rows[:, ::-1].copy() if spans else None
 
     # 1. F1 (adaptive scales), 2. F2 (fixed scales of F1)
     f1 = causal_filter(
@@ -2252,6 +2383,7 @@ def smoother(
         braked=braked,
         alone=causal_passes,
         span_dead=span_dead,
+        span_out=span_out,
     )
     s = f1.scales.tolist()
     f2 = causal_filter(
@@ -2270,6 +2402,7 @@ def smoother(
         braked=braked,
         alone=causal_passes,
         span_dead=span_dead,
+        span_out=span_out,
     )
 
     # 3. B: the reversed log through Step 1 and the causal filter with the fixed scales
@@ -2300,6 +2433,7 @@ def smoother(
         braked=braked,
         alone=causal_passes,
         span_dead=span_dead_b,
+        span_out=span_out_b,
     )  # limits swapped: a_max^R = d_max, d_max^R = a_max; time runs backward (tau = -1)
     # its outputs at reversed index N-1-k belong to sample k
     candB = bwd.candidate[:, ::-1].tolist()
@@ -2770,6 +2904,8 @@ def smoother(
             "split_warnings": split_warnings,
             "dead_spans": spans,
             "dead_span_rows": span_rows,
+            "dead_span_outs": span_outs,  # reading 59: each span's first out sample
+            "dead_span_out_rows": out_rows,
         },
     )
 
@@ -2976,6 +3112,13 @@ def traction_caps(
         if c >= p.rolling_speed:
             caps[k] = c
     return caps
+
+
+def lower_median(values: list[float]) -> float:
+    """Step 2 rule 2's at-rest ``med`` (f32e200, reading 59): the ``ceil(n/2)``-th smallest
+    value (the median of an odd count, the lower of the middle two of an even one)."""
+    ordered = sorted(values)
+    return ordered[(len(ordered) + 1) // 2 - 1]
 
 
 def median(values: list[float]) -> float:
@@ -3201,6 +3344,7 @@ def with_dead_axles(
     if "dead_spans" in extra:  # Step 3 rule 0c's spans (reading 58), by the file's axles
         extra["dead_spans"] = [(live[j], a, b) for j, a, b in extra["dead_spans"]]
         extra["dead_span_rows"] = rows(extra["dead_span_rows"], False, bool)
+        extra["dead_span_out_rows"] = rows(extra["dead_span_out_rows"], False, bool)
     return Output(
         distance=part.distance,
         speed=part.speed,

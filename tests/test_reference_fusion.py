@@ -29,11 +29,13 @@ from reference_fusion import (
     Params,
     causal_filter,
     dead_axles,
+    dead_span_outs,
     dead_spans,
     driven_factor,
     faulty_axles,
     fuse_reference,
     intervals,
+    lower_median,
     model,
     observe,
     reference_spans,
@@ -2253,7 +2255,8 @@ def test_the_engine_agrees_on_a_braking_witness_that_waits_on_the_speeds(
     20.27 m short, the truth inside the bounds (a braking coast's upper side open by its
     fastest wheel, 59f11bb, reference reading 42, holds the loss), outside them on 9.6 %
     of the samples with that off too (``Params.braking_coast_open`` False, as the spec
-    read before 59f11bb); smoothed 0.78 m over, without the rule 2.44 m short. Streaming
+    read before 59f11bb); smoothed 0.78 m over, without the rule 2.44 m short (before
+    f32e200 and a35ab06; now 0.16 m over, 3.47 m short: see the smoother's branch). Streaming
     rule 0 (68e7eb2, amended 6bae57c): the locked ax3 gives no pulse while the driven
     axles run 10 m and is judged dead at row 17700, but it stopped counting as the train
     braked and the train does not stand and move again before the log ends, so it is
@@ -2307,24 +2310,23 @@ def test_the_engine_agrees_on_a_braking_witness_that_waits_on_the_speeds(
         np.testing.assert_array_equal(neither.distance, without.distance)
         assert np.mean((neither.lo > true) | (true > neither.hi)) > 0.05
     else:
-        # Step 3 rule 0c (b97d348, reading 58) changes this figure, as the spec forces and
-        # the engine agrees (above): the locked ax3 gives no pulse from row 17539 to the
-        # cut's end while the driven axles run on, a dead span, so the passes take it as
-        # dead there and ``has_free`` false (no accelerometer: the braking witness does
-        # not run), with no exception for a wheel that stopped as the train braked (the
-        # causal filter's 6bae57c *held* has no counterpart in rule 0c): end 7.87 m short
-        # (max 7.90 m), the truth inside the bounds; with the rule off 0.82 m short, and
-        # without the witness too 2.17 m short (the old figures, kept as the rule-off run)
+        # Step 3 rule 0c as amended (a35ab06, reading 59) restores the old expectation
+        # (reading 58 had changed it): the locked ax3 gives no pulse from row 17539 to the
+        # cut's end while the driven axles run on, a dead span (dead: standing), but it
+        # stopped as the train braked and the train does not move again after a stop
+        # inside it, so it is never *out*: ``has_free`` holds and the braking witness runs
+        # (it fires in F1 and F2). Measured (reference, after f32e200 and a35ab06): end
+        # 0.16 m over (max 0.53 m), without the witness 3.47 m short, the truth inside the
+        # bounds; every span out (``Params.dead_span_braking`` False, reading 58's 7.87 m
+        # short); rule 0c off 0.14 m over, and without the witness too 3.75 m short
         assert ref.extra["dead_spans"] == [(2, 17539, n - 1)]
-        assert all(ref.extra[name].extra["witnesses"] == 0 for name in ("f1", "f2", "backward"))
-        assert 7.5 < true[-1] - res.distance_m[-1] < 8.3
+        assert ref.extra["dead_span_outs"] == [None]
+        assert ref.extra["f1"].extra["witnesses"] >= 1
+        assert abs(res.distance_m[-1] - true[-1]) < 1.5
+        assert true[-1] - without.distance[-1] > 2.0
         assert np.all((ref.lo <= true) & (true <= ref.hi))
-        off = reference_once(**_switched(inputs, dead_spans=False), smooth=smooth)
-        assert abs(off.distance[-1] - true[-1]) < 1.5
-        off_without = reference_once(
-            **_switched(inputs, dead_spans=False, braking_witness=False), smooth=smooth
-        )
-        assert true[-1] - off_without.distance[-1] > 2.0
+        every_out = reference_once(**_switched(inputs, dead_span_braking=False), smooth=smooth)
+        assert true[-1] - every_out.distance[-1] > 7.0
 
 
 def _one_driven_wheel_slips_under_a_drifting_accelerometer() -> tuple[Log, np.ndarray]:
@@ -5080,9 +5082,10 @@ def test_a_dead_free_rolling_axle_is_driven_only_in_the_smoother_alone(engine, s
     ``driven_circumference_tolerance``, the bounds with it at 0.003 ``0.007 D`` nearer.
     The causal filter keeps a0 and ``circumference_tolerance`` until streaming rule 0
     judges it dead (reading 55: at row 140, the driven ones past 10 m) and Step 2 starts
-    again from the driven axles, ``has_free`` false: from row 141 on the upper bound lies
-    ``0.007 D`` further out, the lower one ``0.007 (D - M)`` (the restart's ``C_lo`` keeps
-    what the bounds allowed at row 140, ``M`` the driven axles' median count there): a0
+    again from the driven axles, ``has_free`` false: from row 141 on both bounds lie
+    ``0.007 (D - M)`` further out (the restart's ``C_lo`` and ``C_hi`` keep what the bounds
+    allowed at row 140, ``M`` the driven axles' median count there; the upper one ``0.007
+    D`` before f32e200, reading 59, whose start left it below ``M``'s): a0
     never counted, so it is *out* of Step 2's parameters from the restart to the end
     (6bae57c; f076da9's per-row braking test had put it back while the train braked).
     Engine and reference agree either way."""
@@ -5104,8 +5107,14 @@ def test_a_dead_free_rolling_axle_is_driven_only_in_the_smoother_alone(engine, s
         np.testing.assert_array_equal(ref.distance, ref_old.distance)
         after = np.arange(D.size) > r
         np.testing.assert_array_equal(ref.extra["dead_out"][0], after)
-        wider_hi = np.where(after, (DRIVEN_TOL - FREE_TOL) * D, 0.0)
-        wider_lo = np.where(after, (DRIVEN_TOL - FREE_TOL) * (D - M), 0.0)
+        # both bounds keep what they allowed at row 140 (the restart's C_lo and C_hi): since
+        # f32e200 (reading 59, the start's rest rolling on the median wheel's
+        # acceleration; followed at the jerk limit since 70ee100, reading 60) the causal
+        # D(140) is 10.94 m (10.79 m set at once, 6.71 m before f32e200), its upper bound
+        # 15.31 m (15.11 m, 12.04 m) above the restart's M + base_0 (12.93 m), so C_hi > 0
+        # and the upper bound too lies 0.007 (D - M) further out (0.007 D before: C_hi = 0)
+        wider_hi = wider_lo = np.where(after, (DRIVEN_TOL - FREE_TOL) * (D - M), 0.0)
+        assert ref.hi[r] > M + 2 * max(log["axles"][name][0] / 60 for name in log["axles"])
     np.testing.assert_allclose(ref.hi - ref_old.hi, wider_hi, rtol=0, atol=1e-9)
     np.testing.assert_allclose(ref_old.lo - ref.lo, wider_lo, rtol=0, atol=1e-9)
     engine_wider = np.asarray(res.distance_hi_m) - np.asarray(old.distance_hi_m)
@@ -5723,10 +5732,12 @@ def test_at_rest_the_train_moves_as_its_median_wheel_by_hand():
     """Step 2 on given observer outputs (10 Hz, four free-rolling axles of 0.0503 m a pulse,
     no accelerometer): a0 and a1 stand, a2 creeps at 0.03 m/s (below standing_speed) and a3
     turns at 0.2 m/s from the first sample. The train comes to rest at k = 1 (``D_z = 0``,
-    ``z_i = d_i(0) = 0``) and moves as its median wheel, of an even count the mean of the
-    middle two, ``(0 + d_2) / 2``: D = 0.0015 k, ``P_pred`` = V = P = 0.015 (reading 57:
-    rule 2's median, the tracker takes V; ``c_i = 0``, so a3 is flagged by ``turning_i``
-    alone). a3 turns 0.35 m by k = 18 (one of
+    ``z_i = d_i(0) = 0``) and moves as its median wheel, of an even count the lower of the
+    middle two (f32e200, reading 59; the mean of them, ``(0 + d_2) / 2``, before), a1's
+    0: D = 0, ``P_pred`` = V = P = 0 (reading 57: rule 2's median, the tracker takes V;
+    ``c_i = 0``, so a3 is flagged by ``turning_i`` alone; a2 and a3, off the median wheel's
+    distance by more than ``q_i + q_max``, are no candidates, a35ab06, but not flagged).
+    a3 turns 0.35 m by k = 18 (one of
     four: the rest holds), twice that by k = 36 (``turning_i``: slipping, left out); a2
     turns 0.35 m at k = 117: two of four, so not at rest there (D takes the used axles' mean
     step, 0.001 m), and at rest again from k = 118 with ``D_z = D(117)`` and ``z_i =
@@ -5742,20 +5753,26 @@ def test_at_rest_the_train_moves_as_its_median_wheel_by_hand():
     k_out = 117
     assert not rest[0] and rest[1:k_out].all() and not rest[k_out] and rest[k_out + 1 :].all()
     assert out.extra["rests"] == 2
-    np.testing.assert_allclose(out.distance[:k_out], 0.0015 * np.arange(k_out), rtol=0, atol=1e-12)
-    np.testing.assert_allclose(out.speed[1:k_out], 0.015, rtol=0, atol=1e-12)
+    # the lower median (f32e200): a1's 0 (the mean of the middle two gave 0.0015 k, 0.015)
+    np.testing.assert_array_equal(out.distance[:k_out], 0.0)
+    np.testing.assert_array_equal(out.speed[1:k_out], 0.0)
     # not at rest at k_out: the trusted step's mean over U = {a0, a1, a2}
     assert out.used[:3, k_out].all() and not out.used[3, k_out]
     D_z = out.distance[k_out]
-    assert D_z == pytest.approx(0.0015 * (k_out - 1) + 0.001, abs=1e-12)
+    assert D_z == pytest.approx(0.001, abs=1e-12)  # 0.0015 (k_out - 1) + 0.001 before f32e200
     # ... where the scales of the candidates learn (dD = 0.001 m), and at rest never again
     # (rule 5: the scale in force divides the median wheel's step)
     expected_scales = [200 / 200.001, 200 / 200.001, 200.003 / 200.001, 1.0]
     np.testing.assert_allclose(out.scales, expected_scales, rtol=1e-13, atol=0)
     after = np.arange(k_out + 1, n)
-    median_wheel = 0.003 * (after - k_out) / out.scales[2] / 2
-    np.testing.assert_allclose(out.distance[after], D_z + median_wheel, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(out.speed[after], 0.03 / out.scales[2] / 2, rtol=0, atol=1e-12)
+    # the lower median wheel again a standing one (a0's or a1's 0 since k_out; the mean of
+    # the middle two moved D by 0.0015 / s_2 a sample before f32e200)
+    np.testing.assert_allclose(out.distance[after], D_z, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(out.speed[after], 0.0)
+    # a2 off the median wheel's distance by more than q_i + q_max (a35ab06): no candidate
+    # at rest, not flagged, a candidate again where the rest ends (k_out)
+    off = 0.003 * np.arange(k_out) > q[2] + max(q)
+    assert not out.candidate[2, :k_out][off].any() and out.candidate[2, :k_out][~off].all()
     turning = out.extra["turning"]
     assert not turning[:3].any()
     expected = ((t > 2 * (0.3 + q[3]) / 0.2) & (np.arange(n) < k_out)) | (
@@ -6014,3 +6031,278 @@ def test_the_engine_by_chunks_agrees_with_its_whole_log_on_a_dead_span(engine, t
     got = whole.column("train_distance_m").to_numpy()
     np.testing.assert_allclose(got, np.asarray(res.distance_m), rtol=0, atol=ATOL)
     assert np.max(np.abs(got - true)) < 0.3
+
+
+# ---------------------------------------------------------------------------------------
+# Step 2 rule 2's rest, amended (docs/fusion.md f32e200, a35ab06), and Step 3 rule 0c's
+# braked spans (a35ab06); reading 59
+# ---------------------------------------------------------------------------------------
+
+
+def test_the_lower_median_at_rest_by_hand():
+    """Step 2 rule 2 (f32e200, reading 59): at rest ``med`` is the lower median, the
+    ``ceil(n/2)``-th smallest value. Four axles by hand (50 Hz, 4 s, observer outputs
+    given, 0.05 m pulses): all stand from the start (the train comes to rest at k = 1),
+    then two of them (a2, a3) turn at 0.2 m/s to 0.3 m (1.5 s, not far enough to end the
+    rest: ``0.3 + q_i`` strict) and stand again. The train stays at rest throughout and D
+    does not move (the two standing wheels' 0 m); the mean of the middle two
+    (``Params.rest_accel`` False, as before f32e200) moves it by half their distance,
+    0.15 m."""
+    assert lower_median([3.0, 1.0, 2.0]) == 2.0
+    assert lower_median([4.0, 1.0, 3.0, 2.0]) == 2.0
+    assert lower_median([8.0, 1.0, 7.0, 2.0, 6.0, 3.0, 5.0, 4.0]) == 4.0
+    assert lower_median([0.5]) == 0.5
+    rate, n, k0 = 50.0, 200, 50
+    T = 1 / rate
+    q = [0.05] * 4
+    t = np.arange(n)
+    turned = np.clip(0.2 * (t - k0) * T, 0.0, 0.3)
+    speed = np.where((t > k0) & (turned < 0.3), 0.2, 0.0)
+    d = np.array([np.zeros(n), np.zeros(n), turned, turned])
+    v = np.array([np.zeros(n), np.zeros(n), speed, speed])
+    a = np.zeros((4, n))
+    powered = [False, True, False, True]
+    runs = {}
+    for name, p in (("lower", Params()), ("mean", Params(rest_accel=False))):
+        runs[name] = causal_filter(d, v, a, d, q, powered, None, A_MAX, D_MAX, T, p)
+    lower, mean_of_two = runs["lower"], runs["mean"]
+    assert lower.extra["at_rest"][1:].all() and lower.extra["rests"] == 1
+    assert mean_of_two.extra["at_rest"][1:].all()
+    np.testing.assert_array_equal(lower.distance, np.zeros(n))
+    np.testing.assert_array_equal(lower.speed, np.zeros(n))
+    assert mean_of_two.distance[-1] == pytest.approx(0.15, abs=1e-12)
+    assert mean_of_two.speed.max() == pytest.approx(0.1, abs=1e-12)
+    # the turning wheels are off the median wheel's distance by more than q_i + q_max
+    # (a35ab06, strict: 0.1 m at k = 75): no candidates from k = 76, but never flagged
+    assert not lower.anomalous.any()
+    assert lower.candidate[:2].all() and lower.candidate[2:, :76].all()
+    assert not lower.candidate[2:, 76:].any()
+
+
+@functools.cache
+def _brisk_starts() -> tuple[Log, np.ndarray]:
+    """50 Hz, no accelerometer, four axles (a0, a1 free-rolling, a2, a3 driven): ten starts
+    at 1.2 m/s^2 (``A_MAX``) to 7.2 m/s, cruise 5 s, brake at 1 m/s^2 to a stop, stand 5 s
+    (234 s, 835 m)."""
+    rate = 50.0
+    speed = speed_profile(
+        [(2.0, 0.0)] + [(6.0, 1.2), (5.0, 0.0), (7.2, -1.0), (5.0, 0.0)] * 10, rate
+    )
+    specs = [UNPOWERED, (3.01, 60, False), POWERED_1, POWERED_2]
+    return _wheels_log([speed] * 4, specs, rate, None), distance(speed, rate)
+
+
+@pytest.mark.parametrize("smooth", [False, True], ids=["causal", "smoother"])
+def test_brisk_starts_roll_on_the_median_wheels_acceleration(smooth):
+    """Step 2 rules 1 and 2 (f32e200, reading 59; 70ee100, reading 60): at rest ``Ap``
+    follows the median wheel's acceleration at the jerk limit. Ten starts at 1.2 m/s^2 on four axles, no accelerometer (50 Hz): no axle
+    is flagged at any start (nor anywhere, in the causal filter and in each of the
+    smoother's passes) and the distance stays within a few cm of the truth. Measured: causal
+    end 0.010 m short (max 0.044 m), smoothed 0.013 m over (max 0.022 m); with ``Ap = 0``
+    at rest and the mean of the middle two (``Params.rest_accel`` False, as before
+    f32e200) every wheel is flagged at each start (362-376 anomalous samples an axle) and
+    the causal filter ends 3.27 m short (max 3.31 m), the smoother 0.16 m short (max
+    0.19 m). Reading 59's ``Ap`` set at rest at once (``Params.rest_accel_follow`` False,
+    as before 70ee100) gives the same figures (the causal outputs identical): the rest's
+    ``Ap`` differs (by up to 0.05 m/s^2, ``P_pred`` by 1 mm/s where the rest ends) but
+    every axle is used throughout, so no output reads it here."""
+    log, true = _brisk_starts()
+    ref = _reference_of(log, smooth=smooth)
+    old = _reference_of(log, params=Params(rest_accel=False), smooth=smooth)
+    passes = [ref.extra[name] for name in ("f1", "f2", "backward")] if smooth else [ref]
+    for out in passes:
+        assert not out.anomalous.any()
+    assert not ref.left_out.any()
+    error = np.max(np.abs(ref.distance - true))
+    assert error < 0.06, error
+    assert np.all((ref.lo <= true) & (true <= ref.hi))
+    flagged = (old.extra["f1"] if smooth else old).anomalous.sum(axis=1)
+    assert np.all(flagged > 300), flagged
+    error_old = np.max(np.abs(old.distance - true))
+    assert error_old > (0.15 if smooth else 3.0), error_old
+
+
+#: the stands (s) of :func:`_spurious_pulses_at_short_stands`
+SHORT_STANDS = [5.0, 8.0, 6.0, 10.0, 7.0, 5.0, 9.0, 6.0]
+
+
+@functools.cache
+def _spurious_pulses_at_short_stands() -> tuple[Log, np.ndarray, list[tuple[int, int]]]:
+    """50 Hz, no accelerometer, three axles (a0 free-rolling, a1, a2 driven): eight runs
+    (0.8 m/s^2 5 s, cruise 4 s, brake at 1 m/s^2 to a stop) each followed by a stand of
+    ``SHORT_STANDS`` (5-10 s), the free-rolling sensor counting Poisson 3 spurious pulses
+    a second while the train stands (129 over the log). Returns the log, the truth and
+    the stands ``(first, last)`` sample (the start's 2 s rest the first)."""
+    rate = 50.0
+    runs = [(2.0, 0.0)]
+    for stand in SHORT_STANDS:
+        runs += [(5.0, 0.8), (4.0, 0.0), (4.0, -1.0), (stand, 0.0)]
+    speed = speed_profile(runs, rate=rate)
+    log = _wheels_log([speed] * 3, [UNPOWERED, POWERED_1, POWERED_2], rate, None)
+    still = speed < 1e-6
+    rng = np.random.default_rng(38)
+    log["counts"]["a0"] = log["counts"]["a0"] + np.cumsum(
+        np.where(still, rng.poisson(3.0 / rate, speed.size), 0)
+    )
+    stands, k = [], 0
+    while k < speed.size:
+        if still[k]:
+            a = k
+            while k < speed.size and still[k]:
+                k += 1
+            stands.append((a, k - 1))
+        k += 1
+    return log, distance(speed, rate), stands
+
+
+def test_a_sensor_counting_spurious_pulses_at_short_stands_does_not_move_the_batch():
+    """Step 2 rule 2 (a35ab06, reading 59): at rest an axle off the median wheel's
+    distance by more than ``q_i + q_max`` is not a candidate. One free-rolling sensor of
+    three counts 3 spurious pulses a second while the train stands (stands of 5-10 s):
+    the smoother's distance over each stand moves by no more than 2 pulses (measured: at
+    most 1.09 pulses, at the first, the start's 2 s), end 0.09 m over, the truth inside
+    the bounds throughout. Without it (``Params.rest_off_median`` False, as before
+    a35ab06) the passes keep the sensor a candidate, the batch uses it at the stands and
+    its distance moves by up to 9.0 pulses at a stand (4.9, 6.1, 9.0, 4.9 at four of
+    them), end 1.45 m over, the bounds holding on 37 % of the samples. The causal filter's
+    distance at rest is rule 5's median anyway (unchanged by the rule here: 0.11 m end)."""
+    log, true, stands = _spurious_pulses_at_short_stands()
+    assert len(stands) == len(SHORT_STANDS) + 1
+    q = UNPOWERED[0] / UNPOWERED[1]
+    ref = _reference_of(log)
+    old = _reference_of(log, params=Params(rest_off_median=False))
+    moves = np.array([ref.distance[b] - ref.distance[a] for a, b in stands])
+    moves_old = np.array([old.distance[b] - old.distance[a] for a, b in stands])
+    assert np.all(np.abs(moves) <= 2 * q), moves / q
+    assert np.max(np.abs(moves_old)) > 8 * q, moves_old / q
+    assert np.all((ref.lo <= true) & (true <= ref.hi))
+    assert abs(ref.distance[-1] - true[-1]) < 0.15
+    assert old.distance[-1] - true[-1] > 1.0
+    assert np.mean((old.lo <= true) & (true <= old.hi)) < 0.6
+
+
+def test_a_braked_dead_span_is_out_once_the_train_moves_after_a_stop_by_hand():
+    """Step 3 rule 0c (a35ab06, reading 59, :func:`dead_span_outs`) by hand at 5 Hz (``m =
+    5``): the others run 20 m a sample to sample 20, brake by 2 m a sample to a stop at
+    29, stand to 39 and run 10 m a sample from 40. a0 stops counting after its count at
+    ``r``: at ``r = 25`` the train brakes (the last second 70 m, the one 3 s before 100 m:
+    -30 m, below -0.3 m); the first sample ``t >= 5`` of the span at which none of the
+    others counted over the second before is 34, and they count again at 40, so a span
+    to the end is out from 40, and one that ends as a0 counts again with them at 40 never
+    is; should a0 count again only at 42, its span is out at 40 and 41. At ``r = 20``
+    (cruise, -0 m) or ``r = 15`` (before ``4m``) the train did not brake: out from ``a``."""
+    steps = [0.0] + [20.0] * 20 + [18.0 - 2.0 * j for j in range(9)] + [0.0] * 10 + [10.0] * 15
+    other = np.cumsum(steps)
+    n = other.size
+    assert other[29] == other[30] == other[39] < other[40]
+
+    def a0(r: int, again: int | None = None) -> np.ndarray:
+        y = other.copy()
+        y[r + 1 :] = other[r]
+        if again is not None:
+            y[again:] = other[r] + (other[again:] - other[again - 1])
+        return y
+
+    for r, again, span, out in (
+        (25, None, (0, 26, n - 1), 40),
+        (25, 40, (0, 26, 39), None),
+        (25, 42, (0, 26, 41), 40),
+        (20, None, (0, 21, n - 1), 21),
+        (15, None, (0, 16, n - 1), 16),
+    ):
+        y = np.array([a0(r, again), other, other * 1.001])
+        assert dead_spans(y)[:1] == [span], (r, again)
+        assert dead_span_outs(y, [span], 0.2) == [out], (r, again)
+
+
+@functools.cache
+def _a_free_wheel_locks_under_braking(dies: bool) -> tuple[Log, np.ndarray, int, int]:
+    """50 Hz, no accelerometer, three axles (a0 free-rolling, a1, a2 driven): from rest
+    1 m/s^2 to 10 m/s, cruise 10 s, brake at 1 m/s^2 to a stop (42 s), stand 10 s, and the
+    same again (80 s). The driven wheels slide 2 % under braking. a0 locks 5 s into the
+    first braking (5.45 m/s, at a sample where it is just short of a pulse) and rolls again
+    at the next start (the first to count then), or (``dies``) its sensor gives no pulse
+    from there to the end. Returns the log, the truth, the lock's sample (a0's last count)
+    and the first sample of the next start."""
+    rate = 50.0
+    runs = [(2.0, 0.0)] + [(10.0, 1.0), (10.0, 0.0), (10.0, -1.0), (10.0, 0.0)] * 2
+    speed = speed_profile([*runs[:-1], (8.0, 0.0)], rate=rate)
+    n = speed.size
+    braking = np.concatenate([[False], np.diff(speed) < -1e-9])
+    driven = np.where(braking, 0.98 * speed, speed)
+    q = UNPOWERED[0] / UNPOWERED[1]
+    phase = np.mod(distance(speed, rate) / q + 0.37, 1.0)  # a0's, as _wheels_log counts it
+    k_lock = next(k for k in range(round(26.5 * rate), n) if phase[k] > 0.9)
+    k_start = next(k for k in range(round(35.0 * rate), n) if speed[k] > 0)
+    free = speed.copy()
+    if not dies:
+        free[k_lock:k_start] = 0.0
+    log = _wheels_log([free, driven, driven], [UNPOWERED, POWERED_1, POWERED_2], rate, None)
+    if dies:
+        log["counts"]["a0"] = _frozen(log["counts"]["a0"], k_lock)
+    return log, distance(speed, rate), k_lock, k_start
+
+
+@pytest.mark.parametrize("dies", [False, True], ids=["locks", "dies"])
+def test_a_free_wheel_that_stops_under_braking_is_out_only_if_it_stays_silent(dies):
+    """Step 3 rule 0c (a35ab06, reading 59): a free-rolling wheel locks under braking (5 s
+    before the stop, the driven wheels sliding 2 %, no accelerometer) and rolls again at
+    the next start: its span (its last count 1327, from 1328 to 2069) began as the train
+    braked and the train does not move after the stop inside it (a0 counts first), so it
+    is dead but never out: ``has_free`` holds in every pass (the braking witness may run:
+    it fires once in B). Its sensor dying there and never counting again: out from the
+    first sample at which another axle counts after the stop (2083, a2's first pulse;
+    a1's is 2091), to the end. Measured (smoothed): locks 0.433 m short (every span out,
+    ``Params.dead_span_braking`` False as before a35ab06: 0.557 m; rule 0c off 0.658 m),
+    dies 1.706 m short (1.703 m; off 2.046 m over, max 2.89 m); bounds hold every way.
+    (Re-measured at 70ee100, reading 60: ``Ap`` at rest follows the median wheel's
+    acceleration at the jerk limit, no longer set at once; reading 59 measured locks
+    0.560 m, dies 1.699 m, off 0.657 m and 2.093 m, max 5.93 m.)"""
+    log, true, k_lock, k_start = _a_free_wheel_locks_under_braking(dies)
+    n = true.size
+    counts = {name: np.asarray(c) for name, c in log["counts"].items()}
+    first = {
+        i: k_start + int(np.argmax(np.diff(counts[f"a{i}"][k_start - 1 :]) != 0)) for i in range(3)
+    }
+    ref = _reference_of(log)
+    old = _reference_of(log, params=Params(dead_span_braking=False))
+    a = k_lock + 1
+    assert (k_lock, k_start) == (1327, 2051)
+    if dies:
+        span, out = (0, a, n - 1), min(first[1], first[2])
+        assert out == 2083
+    else:
+        assert first[0] < min(first[1], first[2])  # a0 counts first as the train starts
+        span, out = (0, a, first[0] - 1), None
+    assert ref.extra["dead_spans"] == [span]
+    assert ref.extra["dead_span_outs"] == [out]
+    assert old.extra["dead_span_outs"] == [a]
+    rows = np.zeros((3, n), dtype=bool)
+    if out is not None:
+        rows[0, out : span[2] + 1] = True
+    for name, flip in (("f1", False), ("f2", False), ("backward", True)):
+        got = ref.extra[name].extra["span_out"]
+        np.testing.assert_array_equal(got[:, ::-1] if flip else got, rows, name)
+    _assert_dead_in_every_pass(ref, [span])
+    assert np.all((ref.lo <= true) & (true <= ref.hi))
+    assert abs(ref.distance[-1] - true[-1]) < (2.0 if dies else 0.8)
+
+
+def _rest_amendment_cases() -> dict[str, Any]:
+    return {
+        "brisk-starts": _brisk_starts,
+        "spurious-at-stands": lambda: _spurious_pulses_at_short_stands()[:2],
+        "free-wheel-locks": functools.partial(_a_free_wheel_locks_under_braking, False),
+        "free-sensor-dies-braking": functools.partial(_a_free_wheel_locks_under_braking, True),
+    }
+
+
+@pytest.mark.parametrize("smooth", [True, False], ids=["smoother", "causal"])
+@pytest.mark.parametrize("case", list(_rest_amendment_cases()))
+def test_crosscheck_the_engine_agrees_on_the_rest_and_braked_span_amendments(engine, case, smooth):
+    """THE CROSS-CHECK of reading 59 (Step 2 rule 2's lower median and its acceleration at
+    rest, f32e200; the off-median wheel at rest and Step 3 rule 0c's braked spans,
+    a35ab06) against the compiled engine: on the logs above the reference equals
+    ``fuse(counts, axles, rate)`` (batch and causal) to the file's usual tolerance."""
+    log = _rest_amendment_cases()[case]()[0]
+    _compare(engine, log, smooth=smooth)
