@@ -67,7 +67,7 @@ PARAM_DTYPE = np.dtype(
         ("accel_track_ratio", np.float64),  # tracker gain share with an accelerometer
         ("bias_track", np.float64),  # 1/s, the bias's share of the tracker's lag (0: none)
         ("has_free", np.bool_),  # the log has free-rolling (unpowered) axles
-        ("log_free", np.bool_),  # ... has_free as the log has them (Step 3 rule 0c: not dead)
+        ("log_free", np.bool_),  # has_free as the log has them (Step 3 rule 0c: not out)
         ("causal", np.bool_),  # the causal filter alone (streaming), not a smoother pass
         ("standin_ratio", np.float64),  # tracker gain share while driven axles stand in
         ("relock_s", np.float64),  # s of coasting before the axles may relock it
@@ -85,7 +85,7 @@ PARAM_DTYPE = np.dtype(
         ("time_sign", np.float64),  # 1 forward, -1 for the backward pass
         ("low_speed", np.float64),  # m/s below which the speed gate widens
         ("low_speed_gate", np.float64),  # m/s added to the gate at standstill
-        ("turn_m", np.float64),  # m an axle may turn while the train stands, beyond 2 pulses
+        ("turn_m", np.float64),  # m half of the axles turn, beyond a pulse, to end a rest
         ("q_max", np.float64),  # m, largest pulse distance
         ("has_accel", np.bool_),
         ("adaptive", np.bool_),  # adaptive scales (F1, streaming) or fixed (F2, B)
