@@ -165,12 +165,39 @@ AXLE_DTYPE = np.dtype(
 )
 
 
+#: what :func:`median_wheel` takes of each axle
+SPEED, ACCEL, MOVED = 0, 1, 2
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def wheel_value(r: Any, what: int) -> float:
+    """An axle's speed ``u``, acceleration ``a / s`` or distance since the train came to
+    rest ``(d - z) / s`` (Step 2 rule 2, at rest)."""
+    if what == SPEED:
+        return r.u
+    if what == ACCEL:
+        return r.a / r.s
+    return (r.d - r.z) / r.s
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
-def lower_median(x: NDArray[np.float64]) -> float:
-    """The ``ceil(n / 2)``-th smallest of ``x`` (n >= 1): the median of an odd count, the
-    lower of the middle two of an even one (half of the wheels have moved at least that
-    far, or turn at least that fast)."""
-    return float(np.sort(x)[(x.shape[0] - 1) // 2])
+def median_wheel(ax: Any, what: int) -> float:
+    """Step 2 rule 2's lower median over every axle of :func:`wheel_value`: the
+    ``ceil(n / 2)``-th smallest, the median of an odd count, the lower of the middle two
+    of an even one (half of the wheels have moved at least that far, or turn at least
+    that fast). By rank, without a sort's array: a handful of axles, every sample."""
+    n = ax.shape[0]
+    k = (n - 1) // 2
+    for i in range(n):
+        x = wheel_value(ax[i], what)
+        rank = 0
+        for j in range(n):
+            y = wheel_value(ax[j], what)
+            if y < x or (y == x and j < i):
+                rank += 1
+        if rank == k:
+            return x
+    return wheel_value(ax[0], what)  # (not reached: some value has rank k)
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -521,10 +548,7 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
         P_pred = 0.0
         tr.Ap = 0.0
     if tr.rest:  # the train moves as its median wheel (one that turns alone is not it)
-        speeds = np.empty(n)
-        for i in range(n):
-            speeds[i] = ax[i].u
-        P_pred = max(lower_median(speeds), 0.0)
+        P_pred = max(median_wheel(ax, SPEED), 0.0)
     gate = p.speed_gate + p.speed_gate_ratio * P_pred
     widen = p.low_speed_gate * max(0.0, 1.0 - P_pred / p.low_speed)
     for i in range(n):
@@ -684,12 +708,9 @@ def test_axles(tr: Any, ax: Any, p: Any, P_pred: float, A_pred: float) -> float:
             r.state = ADHERED
         r.candidate = (not r.anomalous) and r.agree >= p.readmit_n
     if tr.rest:  # at rest a wheel off the median wheel's distance is not the train's
-        moved = np.empty(n)
+        median = median_wheel(ax, MOVED)
         for i in range(n):
-            moved[i] = (ax[i].d - ax[i].z) / ax[i].s
-        median = lower_median(moved)
-        for i in range(n):
-            if abs(moved[i] - median) > ax[i].q + p.q_max:
+            if abs(wheel_value(ax[i], MOVED) - median) > ax[i].q + p.q_max:
                 ax[i].candidate = False
     return P_pred
 
@@ -837,15 +858,9 @@ def rest_motion(tr: Any, ax: Any) -> float:
     """Step 2, rules 5 and 6 at rest: the train moves as its median axle since it came to
     rest (one wheel that turns while the others stand is not the train); sets ``tr.V`` to
     the median speed and returns ``dD``."""
-    n = ax.shape[0]
-    moved = np.empty(n)
-    speeds = np.empty(n)
-    for i in range(n):
-        moved[i] = (ax[i].d - ax[i].z) / ax[i].s
-        speeds[i] = ax[i].u
-    tr.V = max(lower_median(speeds), 0.0)
+    tr.V = max(median_wheel(ax, SPEED), 0.0)
     tr.P = tr.V
-    return tr.D_z + lower_median(moved) - tr.D
+    return tr.D_z + median_wheel(ax, MOVED) - tr.D
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -994,10 +1009,7 @@ def filter_step(tr: Any, ax: Any, p: Any, f: float) -> None:
                     reference = True
         target = g_used / n_used if n_used > 0 and reference else tr.Ap
         if tr.rest:  # at rest (rule 2): the median wheel's acceleration
-            accels = np.empty(ax.shape[0])
-            for i in range(ax.shape[0]):
-                accels[i] = ax[i].a / ax[i].s
-            target = lower_median(accels)
+            target = median_wheel(ax, ACCEL)
         step = p.jerk_limit * p.T
         tr.Ap = tr.Ap + clamp(target - tr.Ap, -step, step)
         A_pred = clamp(tr.Ap, -p.d_max, p.a_max)

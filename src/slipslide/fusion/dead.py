@@ -213,6 +213,7 @@ def dead_spans(
     before: NDArray[np.float64] | None = None  # ... and the distances at its start - 1
     at: list[NDArray[np.float64]] = []
     last: NDArray[np.float64] | None = None  # the distances at the previous chunk's end
+    step = 0.0  # the largest change of a distance from one sample to the next so far
     for a in range(0, size, chunk_rows):
         b = min(size, a + chunk_rows)
         chunk = read(a, b)[rows]
@@ -221,15 +222,18 @@ def dead_spans(
         if before is None:
             before = full[:, 0].copy()
             at = [before.copy() for _ in rows]
+        # (a run shorter than 10 m at the largest step so far cannot be dead: most are)
+        step = max(step, float(np.abs(np.diff(full, axis=1)).max(initial=0.0)))
         for j in range(len(rows)):
             moved = np.flatnonzero(full[j, 1:] != full[j, :-1]) + 1 + base  # it counted
-            ends = np.concatenate([[start[j]], moved + 1])  # runs: [ends[r], moved[r] - 1]
-            firsts = ends[:-1]
+            firsts = np.concatenate([[start[j]], moved[:-1] + 1])  # runs: [firsts, moved - 1]
             stops = moved - 1
-            ref = np.concatenate([at[j][:, None], full[:, moved[:-1] - base]], axis=1)
-            keep = stops >= firsts
-            if keep.any():
-                far = np.abs(full[:, stops[keep] - base] - ref[:, keep]) > DEAD_MOVE_M
+            keep = np.flatnonzero((stops >= firsts) & ((stops - firsts + 2) * step > DEAD_MOVE_M))
+            if keep.size:
+                ref = full[:, np.maximum(moved[keep - 1], base) - base]  # each run's sample a - 1
+                if keep[0] == 0:
+                    ref[:, 0] = at[j]
+                far = np.abs(full[:, stops[keep] - base] - ref) > DEAD_MOVE_M
                 others = np.delete(far, j, axis=0)
                 dead = 2 * others.sum(axis=0) > others.shape[0]
                 for f, t in zip(firsts[keep][dead], stops[keep][dead], strict=True):
