@@ -532,13 +532,14 @@ class _Fusion:
 
     def run(self, emit: Callable[[dict[str, NDArray]], None]) -> dict[str, Any]:
         n = len(self.axles)
-        from slipslide.fusion.dead import dead_spans, span_outs
+        from slipslide.fusion.dead import dead_span_outs
 
         # Step 3 rule 0c: the counters' dead spans, over the chunks once
         counters = [i for i, axle in enumerate(self.axles) if not axle.is_speed]
-        found = dead_spans(self.y, self.size, counters, self.chunk_rows)
         braking = self.settings.braking_accel_mps2
-        self.spans = span_outs(self.y, found, counters, self.rate, braking, self.chunk_rows)
+        self.spans = dead_span_outs(
+            self.y, self.size, counters, self.rate, braking, self.chunk_rows
+        )
         # 1. the adaptive forward pass: the scales
         ahead, behind = self.starts(), self.starts(reverse=True)
         rec = self._records(None)

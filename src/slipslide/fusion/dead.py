@@ -22,6 +22,26 @@ from numpy.typing import NDArray
 from slipslide.fusion.settings import DEAD_MOVE_M
 
 
+def judging_second(rate: float, braking_accel: float) -> tuple[int, float]:
+    """Streaming rule 0's second, ``m = max(5, round(rate))`` samples, and the change of
+    a distance a second over 3 s below which the train brakes, ``-3 braking_accel (m T)^2``."""
+    m = max(5, round(rate))
+    return m, -3.0 * braking_accel * (m / rate) ** 2
+
+
+def brakes(
+    now: NDArray[np.float64],
+    second_before: NDArray[np.float64],
+    three_before: NDArray[np.float64],
+    four_before: NDArray[np.float64],
+    slowing: float,
+) -> bool:
+    """The train brakes (streaming rule 0, Step 3 rule 0c): the median over the axles
+    given of their distance over the last second less their distance over the second
+    that ended 3 s before it is below ``slowing`` (:func:`judging_second`)."""
+    return bool(np.median((now - second_before) - (three_before - four_before)) < slowing)
+
+
 @dataclass(frozen=True)
 class DeadJudgement:
     """What one judgement row changed.
@@ -60,7 +80,7 @@ class DeadWatch:
     out). :attr:`dead` says which axles are dead from the row after."""
 
     def __init__(self, n: int, rate: float, braking_accel: float) -> None:
-        self.m = m = max(5, round(rate))
+        self.m, self.slowing = judging_second(rate, braking_accel)
         self.dead = np.zeros(n, dtype=np.bool_)
         #: the dead axles Step 2's parameters leave out: one that never counted, one that
         #: stopped while the train did not brake, and one still dead as the train moves
@@ -73,8 +93,6 @@ class DeadWatch:
         self.ever = np.zeros(n, dtype=np.bool_)  # judged dead at some row
         # every axle's y at the last four judgement rows (from row 0, where y(0) = 0)
         self.last: list[NDArray[np.float64]] = [np.zeros(n)]
-        # m: a change of the distance a second over 3 s that brakes
-        self.slowing = -3.0 * braking_accel * (m / rate) ** 2
 
     def _brakes(self, y: NDArray[np.float64], rolling: list[int]) -> bool:
         """The train brakes at this judgement row: the median over the axles ``rolling`` of
@@ -83,8 +101,9 @@ class DeadWatch:
         last = self.last
         if len(last) < 4 or not rolling:
             return False
-        slower = (y[rolling] - last[-1][rolling]) - (last[-3][rolling] - last[-4][rolling])
-        return bool(np.median(slower) < self.slowing)
+        return brakes(
+            y[rolling], last[-1][rolling], last[-3][rolling], last[-4][rolling], self.slowing
+        )
 
     def judge(self, y: NDArray[np.float64], live: Sequence[int]) -> DeadJudgement | None:
         """The judgement after a judgement row whose measured distances are ``y`` (every
@@ -210,8 +229,7 @@ def dead_spans(
         return spans
     rows = np.array(counters)
     start = np.ones(len(rows), dtype=np.int64)  # each axle's silent run so far: its start
-    before: NDArray[np.float64] | None = None  # ... and the distances at its start - 1
-    at: list[NDArray[np.float64]] = []
+    at: list[NDArray[np.float64]] = []  # ... and the distances at its start - 1
     last: NDArray[np.float64] | None = None  # the distances at the previous chunk's end
     step = 0.0  # the largest change of a distance from one sample to the next so far
     for a in range(0, size, chunk_rows):
@@ -219,9 +237,8 @@ def dead_spans(
         chunk = read(a, b)[rows]
         full = chunk if last is None else np.concatenate([last[:, None], chunk], axis=1)
         base = a if last is None else a - 1  # the sample of full's first column
-        if before is None:
-            before = full[:, 0].copy()
-            at = [before.copy() for _ in rows]
+        if not at:
+            at = [full[:, 0].copy() for _ in rows]
         # (a run shorter than 10 m at the largest step so far cannot be dead: most are)
         step = max(step, float(np.abs(np.diff(full, axis=1)).max(initial=0.0)))
         for j in range(len(rows)):
@@ -273,8 +290,7 @@ def span_outs(
     locked under braking rolls again as the train starts; a dead sensor does not).
     ``read(a, b)``: the measured distances over ``[a, b)``, axle by axle.
     """
-    m = max(5, round(rate))
-    slowing = -3.0 * braking_accel * (m / rate) ** 2
+    m, slowing = judging_second(rate, braking_accel)
     found: list[tuple[int, int, int, int]] = []
     for i, a, b in spans:
         others = [j for j in counters if j != i]
@@ -285,8 +301,7 @@ def span_outs(
             rolling = w[:, -1] != w[:, -1 - m]
             if rolling.any():
                 w = w[rolling]
-                slower = (w[:, -1] - w[:, -1 - m]) - (w[:, m] - w[:, 0])
-                braked = bool(np.median(slower) < slowing)
+                braked = brakes(w[:, -1], w[:, -1 - m], w[:, m], w[:, 0], slowing)
         out = a
         if braked:  # out once the train moves after it stood (none found: never)
             out = b + 1
@@ -310,6 +325,20 @@ def span_outs(
                     break
         found.append((i, a, b, out))
     return found
+
+
+def dead_span_outs(
+    read: Callable[[int, int], NDArray[np.float64]],
+    size: int,
+    counters: Sequence[int],
+    rate: float,
+    braking_accel: float,
+    chunk_rows: int,
+) -> list[tuple[int, int, int, int]]:
+    """Docs/fusion.md Step 3 rule 0c over a log (in memory or by chunks): its dead spans
+    (:func:`dead_spans`) with the samples they are out from (:func:`span_outs`)."""
+    spans = dead_spans(read, size, counters, chunk_rows)
+    return span_outs(read, spans, counters, rate, braking_accel, chunk_rows)
 
 
 def span_mask(

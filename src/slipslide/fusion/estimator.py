@@ -36,9 +36,8 @@ from slipslide.fusion.dead import (
     DeadJudgement,
     dead_line,
     dead_rows,
-    dead_spans,
+    dead_span_outs,
     span_mask,
-    span_outs,
 )
 from slipslide.fusion.settings import DEAD_MOVE_M, TRACTION_HALF_S, FusionSettings
 from slipslide.observer.start import fit_start
@@ -602,9 +601,8 @@ def _fuse(
     spans = np.empty((n, 0), dtype=np.int8)
     if smooth:
         counted = np.flatnonzero(~speed).tolist()  # (the counter axles)
-        silent = dead_spans(lambda a, b: y[:, a:b], N, counted, N)
         braking = settings.braking_accel_mps2
-        outs = span_outs(lambda a, b: y[:, a:b], silent, counted, sample_rate_hz, braking, N)
+        outs = dead_span_outs(lambda a, b: y[:, a:b], N, counted, sample_rate_hz, braking, N)
         spans = span_mask(outs, n, 0, N)
 
     def pass_parameters(adaptive: bool, reverse: bool = False) -> NDArray:
