@@ -5243,12 +5243,18 @@ def _a_free_bogie_dead_for_30_s() -> tuple[Log, np.ndarray]:
     """(c) ``THREE_STOPS`` at 20 Hz on four axles, a free-rolling bogie (a0, a1) and two
     driven ones (a2, a3): the bogie's sensors give no pulse for the first 30 s (the train
     starts, stops and starts again), then count again."""
-    speed = speed_profile(THREE_STOPS, rate=DEAD_RATE)
+    return _a_free_bogie_silent(THREE_STOPS, DEAD_RATE, 30.0)
+
+
+def _a_free_bogie_silent(profile: Any, rate: float, seconds: float) -> tuple[Log, np.ndarray]:
+    """``profile`` at ``rate`` on four axles, a free-rolling bogie (a0, a1) and two driven
+    ones (a2, a3), the bogie's sensors giving no pulse for the first ``seconds``."""
+    speed = speed_profile(profile, rate=rate)
     specs = [UNPOWERED, (3.01, 60, False), POWERED_1, POWERED_2]
-    log = _wheels_log([speed] * 4, specs, DEAD_RATE, None)
+    log = _wheels_log([speed] * 4, specs, rate, None)
     for name in ("a0", "a1"):
-        log["counts"][name] = _frozen(log["counts"][name], 0, round(30.0 * DEAD_RATE))
-    return log, distance(speed, DEAD_RATE)
+        log["counts"][name] = _frozen(log["counts"][name], 0, round(seconds * rate))
+    return log, distance(speed, rate)
 
 
 def _a_sensor_chatters_at_the_stops() -> tuple[Log, np.ndarray]:
@@ -5836,12 +5842,7 @@ def _a_free_bogie_silent_for_45_s(rate: float) -> tuple[Log, np.ndarray]:
     """``STOP_RUNS`` at ``rate`` on four axles, a free-rolling bogie (a0, a1) and two
     driven ones (a2, a3): the bogie's sensors give no pulse for the first 45 s (the train
     starts, cruises and brakes: 5 m/s at 45 s), then count again."""
-    speed = speed_profile(STOP_RUNS, rate=rate)
-    specs = [UNPOWERED, (3.01, 60, False), POWERED_1, POWERED_2]
-    log = _wheels_log([speed] * 4, specs, rate, None)
-    for name in ("a0", "a1"):
-        log["counts"][name] = _frozen(log["counts"][name], 0, round(45.0 * rate))
-    return log, distance(speed, rate)
+    return _a_free_bogie_silent(STOP_RUNS, rate, 45.0)
 
 
 def _silent_run(counts: np.ndarray, k: int) -> tuple[int, int]:
